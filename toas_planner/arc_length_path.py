@@ -1,0 +1,318 @@
+"""A NURBS curve re-parametrised by arc length s (paper Eq. 29-32).
+
+The length is integrated per knot span by the composite Simpson rule of
+Eq. (30)-(32), refined adaptively until the Richardson error estimate of
+every piece is below its share of the tolerance. The accepted pieces form a
+table ``(u_j, s_j)``; s(u) inside a piece is a fixed-order Gauss-Legendre
+integral of |C'| from the piece's start, and u(s) is found by a cubic
+Hermite guess from the table polished by safeguarded Newton steps.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from toas_planner import tolerances
+from toas_planner.nurbs import NurbsCurve
+
+#: Gauss-Legendre nodes and weights on [0, 1] for integrals inside one piece.
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
+_GL_X = 0.5 * (_GL_X + 1.0)
+_GL_W = 0.5 * _GL_W
+
+#: Each knot span starts as this many Simpson pieces, so a single lucky
+#: agreement of the two Simpson estimates cannot end the refinement early.
+_INITIAL_PIECES_PER_SPAN = 4
+
+#: Refinement depth after which a piece is no longer split.
+_MAX_DEPTH = 40
+
+#: Newton iterations of the inverse map before it gives up refining.
+_MAX_NEWTON = 30
+
+
+def _readonly(array):
+    array = np.ascontiguousarray(array, dtype=float)
+    array.setflags(write=False)
+    return array
+
+
+def adaptive_simpson(speed, spans, tol):
+    """Integrate ``speed`` over ``spans`` by adaptive composite Simpson (Eq. 30-32).
+
+    Parameters
+    ----------
+    speed : callable
+        Vectorised integrand, (N,) -> (N,), here |C'(u)| (m per unit u).
+    spans : numpy.ndarray, shape (K, 2)
+        Intervals ``[u_a, u_b]`` on which the integrand is smooth.
+    tol : float
+        Bound on the total estimated error (m), shared among pieces in
+        proportion to their width.
+
+    Returns
+    -------
+    u_nodes : numpy.ndarray, shape (M + 1,)
+        Increasing piece boundaries, covering every span.
+    piece_lengths : numpy.ndarray, shape (M,)
+        Integral over each piece (m).
+    converged : bool
+        False if some piece hit the depth limit before meeting its share.
+    """
+    spans = np.asarray(spans, dtype=float)
+    fractions = np.linspace(0.0, 1.0, _INITIAL_PIECES_PER_SPAN + 1)
+    edges = spans[:, :1] + (spans[:, 1:] - spans[:, :1]) * fractions
+    a = edges[:, :-1].ravel()
+    b = edges[:, 1:].ravel()
+    total_width = float(np.sum(b - a))
+    m = 0.5 * (a + b)
+    fa, fm, fb = speed(a), speed(m), speed(b)
+    whole = (b - a) / 6.0 * (fa + 4.0 * fm + fb)
+    share = tol * (b - a) / total_width
+    done_a, done_values = [], []
+    converged = True
+    for depth in range(_MAX_DEPTH + 1):
+        lm, rm = 0.5 * (a + m), 0.5 * (m + b)
+        f_both = speed(np.concatenate([lm, rm]))
+        flm, frm = f_both[:a.size], f_both[a.size:]
+        # Eq. (31) and (32): the two halves of [u_a, u_b], each (u_b - u_a)/12 [...].
+        left = (b - a) / 12.0 * (fa + 4.0 * flm + fm)
+        right = (b - a) / 12.0 * (fm + 4.0 * frm + fb)
+        error = left + right - whole
+        accept = np.abs(error) <= 15.0 * share
+        if depth == _MAX_DEPTH:
+            converged = bool(np.all(accept))
+            accept[:] = True
+        # Both halves become table pieces; the Richardson term is split evenly.
+        correction = error[accept] / 30.0
+        done_a.append(np.concatenate([a[accept], m[accept]]))
+        done_values.append(np.concatenate([left[accept] + correction,
+                                           right[accept] + correction]))
+        keep = ~accept
+        if not keep.any():
+            break
+        a, m, b = a[keep], m[keep], b[keep]
+        fa, flm, fm, frm, fb = fa[keep], flm[keep], fm[keep], frm[keep], fb[keep]
+        left, right, share = left[keep], right[keep], share[keep] / 2.0
+        a, m, b, fa, fm, fb, whole, share = (
+            np.concatenate([a, m]), np.concatenate([0.5 * (a + m), 0.5 * (m + b)]),
+            np.concatenate([m, b]), np.concatenate([fa, fm]), np.concatenate([flm, frm]),
+            np.concatenate([fm, fb]), np.concatenate([left, right]),
+            np.concatenate([share, share]))
+    starts = np.concatenate(done_a)
+    values = np.concatenate(done_values)
+    order = np.argsort(starts, kind="stable")
+    u_nodes = np.append(starts[order], spans[-1, 1])
+    return u_nodes, values[order], converged
+
+
+@dataclass(frozen=True, eq=False)
+class ArcLengthPath:
+    """A :class:`NurbsCurve` parametrised by arc length s in [0, length] (m).
+
+    Parameters
+    ----------
+    curve : NurbsCurve
+        The geometric path (m, base frame).
+    tol : float
+        Accuracy of :attr:`length`, :meth:`s_of_u` and :meth:`u_of_s` (m).
+
+    Raises
+    ------
+    ValueError
+        If ``tol`` is not finite and > 0, ``curve`` is not a NurbsCurve,
+        its speed |C'(u)| vanishes at a table node (the arc-length
+        parametrisation would be singular), or the length is not above
+        ``tol``.
+    """
+
+    curve: NurbsCurve
+    tol: float = tolerances.ARC_LENGTH_M
+    _u_nodes: np.ndarray = field(init=False, repr=False)
+    _s_nodes: np.ndarray = field(init=False, repr=False)
+    _speed_nodes: np.ndarray = field(init=False, repr=False)
+    _gl_scale: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self):
+        """Validate the inputs and build the arc-length table."""
+        if not isinstance(self.curve, NurbsCurve):
+            raise ValueError(f"curve must be a NurbsCurve, got {type(self.curve).__name__}")
+        tol = float(self.tol)
+        if not (np.isfinite(tol) and tol > 0.0):
+            raise ValueError(f"tol must be finite and > 0, got {self.tol}")
+        object.__setattr__(self, "tol", tol)
+        breaks = self.curve.breakpoints
+        spans = np.column_stack([breaks[:-1], breaks[1:]])
+        # A quarter of the budget: the Richardson estimate is only an estimate.
+        u_nodes, pieces, converged = adaptive_simpson(self.curve.speed, spans, 0.25 * tol)
+        speed_nodes = self.curve.speed(u_nodes)
+        if np.any(speed_nodes <= 0.0):
+            index = int(np.argmax(speed_nodes <= 0.0))
+            raise ValueError(
+                f"curve: |C'(u)| vanishes at u = {u_nodes[index]}; the curve has no "
+                "tangent there and cannot be parametrised by arc length")
+        if not converged:
+            raise ValueError(
+                f"curve: arc length did not converge to tol = {tol} m within "
+                f"{_MAX_DEPTH} Simpson refinements")
+        s_nodes = np.concatenate([[0.0], np.cumsum(pieces)])
+        if not s_nodes[-1] > tol:
+            raise ValueError(f"curve has length {s_nodes[-1]} m, not above tol = {tol} m")
+        # Scale the in-piece Gauss-Legendre integral so that it reproduces the
+        # Simpson piece length at the piece's end: s(u) is then continuous.
+        widths = np.diff(u_nodes)
+        gl_full = self._gauss_legendre(u_nodes[:-1], widths)
+        object.__setattr__(self, "_u_nodes", _readonly(u_nodes))
+        object.__setattr__(self, "_s_nodes", _readonly(s_nodes))
+        object.__setattr__(self, "_speed_nodes", _readonly(speed_nodes))
+        object.__setattr__(self, "_gl_scale", _readonly(pieces / gl_full))
+
+    # ------------------------------------------------------------------
+    @property
+    def length(self):
+        """float: Total arc length L (m)."""
+        return float(self._s_nodes[-1])
+
+    @property
+    def knot_s(self):
+        """numpy.ndarray: Arc length at each distinct knot, shape (k,) (m).
+
+        The path's curvature may jump at these points.
+        """
+        index = np.searchsorted(self._u_nodes, self.curve.breakpoints)
+        values = self._s_nodes[index].copy()
+        values.setflags(write=False)
+        return values
+
+    @property
+    def n_table_pieces(self):
+        """int: Number of Simpson pieces in the arc-length table."""
+        return self._u_nodes.size - 1
+
+    def _gauss_legendre(self, u_start, width):
+        points = u_start[:, None] + width[:, None] * _GL_X[None, :]
+        values = self.curve.speed(points.ravel()).reshape(points.shape)
+        return width * (values @ _GL_W)
+
+    def _s_in_piece(self, piece, u):
+        start = self._u_nodes[piece]
+        partial = self._gauss_legendre(start, u - start)
+        return self._s_nodes[piece] + self._gl_scale[piece] * partial
+
+    def _piece_of_u(self, u):
+        piece = np.searchsorted(self._u_nodes, u, side="right") - 1
+        return np.clip(piece, 0, self._u_nodes.size - 2)
+
+    def s_of_u(self, u):
+        """Return the arc length s(u) from the start of the curve (m).
+
+        Parameters
+        ----------
+        u : float or array_like, shape (N,)
+            Curve parameter(s) in ``curve.domain``.
+
+        Returns
+        -------
+        float or numpy.ndarray, shape (N,)
+        """
+        u = self.curve._parameter(u)
+        scalar = u.ndim == 0
+        u = np.atleast_1d(u)
+        s = self._s_in_piece(self._piece_of_u(u), u)
+        return float(s[0]) if scalar else s
+
+    def _arc_length(self, s):
+        s = np.asarray(s, dtype=float)
+        if s.ndim > 1:
+            raise ValueError(f"s must be a scalar or 1-D, got shape {s.shape}")
+        flat = np.atleast_1d(s)
+        bad = ~((flat >= -self.tol) & (flat <= self.length + self.tol))
+        if bad.any():
+            raise ValueError(
+                f"s must lie in [0, {self.length}] m, got {flat[np.argmax(bad)]}")
+        return s
+
+    def u_of_s(self, s):
+        """Return the curve parameter u at arc length s (inverse of :meth:`s_of_u`).
+
+        Parameters
+        ----------
+        s : float or array_like, shape (N,)
+            Arc length(s) in [0, :attr:`length`] (m); values within ``tol``
+            outside the interval are clamped.
+
+        Returns
+        -------
+        float or numpy.ndarray, shape (N,)
+            u with ``|s_of_u(u) - s| <= tol``.
+        """
+        s = self._arc_length(s)
+        scalar = s.ndim == 0
+        s = np.clip(np.atleast_1d(s), 0.0, self.length)
+        piece = np.searchsorted(self._s_nodes, s, side="right") - 1
+        piece = np.clip(piece, 0, self._s_nodes.size - 2)
+        lo = self._u_nodes[piece].copy()
+        hi = self._u_nodes[piece + 1].copy()
+        s0, s1 = self._s_nodes[piece], self._s_nodes[piece + 1]
+        # Cubic Hermite guess of u(s) from du/ds = 1/|C'| at the piece ends.
+        ds = s1 - s0
+        t = (s - s0) / ds
+        du = hi - lo
+        d0 = ds / self._speed_nodes[piece]
+        d1 = ds / self._speed_nodes[piece + 1]
+        t2, t3 = t * t, t * t * t
+        u = (lo * (2 * t3 - 3 * t2 + 1) + d0 * (t3 - 2 * t2 + t)
+             + (lo + du) * (-2 * t3 + 3 * t2) + d1 * (t3 - t2))
+        u = np.clip(u, lo, hi)
+        active = np.arange(s.size)
+        target = 0.01 * self.tol
+        for _ in range(_MAX_NEWTON):
+            u_a = u[active]
+            residual = self._s_in_piece(piece[active], u_a) - s[active]
+            converged = np.abs(residual) <= target
+            # Keep the bracket: s_of_u is increasing in u.
+            lo[active] = np.where(residual < 0.0, u_a, lo[active])
+            hi[active] = np.where(residual > 0.0, u_a, hi[active])
+            active_next = ~converged
+            if not active_next.any():
+                break
+            active = active[active_next]
+            u_a, residual = u_a[active_next], residual[active_next]
+            step = residual / self.curve.speed(u_a)
+            u_new = u_a - step
+            outside = ~((u_new > lo[active]) & (u_new < hi[active]))
+            u_new[outside] = 0.5 * (lo[active] + hi[active])[outside]
+            u[active] = u_new
+        return float(u[0]) if scalar else u
+
+    def path(self, s, order=0):
+        """Evaluate the path or a derivative with respect to arc length.
+
+        Parameters
+        ----------
+        s : float or array_like, shape (N,)
+            Arc length(s) in [0, :attr:`length`] (m).
+        order : int
+            0: position p(s) (m, base frame); 1: unit tangent dp/ds
+            (dimensionless); 2: d2p/ds2, the curvature vector (1/m).
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape (3,) for scalar ``s``, else (N, 3).
+        """
+        if order not in (0, 1, 2) or isinstance(order, bool):
+            raise ValueError(f"order must be 0, 1 or 2, got {order!r}")
+        u = self.u_of_s(s)
+        derivatives = self.curve.derivatives(u, order)
+        if order == 0:
+            return derivatives[0]
+        c1 = derivatives[1]
+        speed = np.linalg.norm(c1, axis=-1, keepdims=True)
+        tangent = c1 / speed
+        if order == 1:
+            return tangent
+        c2 = derivatives[2]
+        # d2p/ds2 = (C'' - (C'' . T) T) / |C'|^2: the normal part of C''.
+        along = np.sum(c2 * tangent, axis=-1, keepdims=True)
+        return (c2 - along * tangent) / speed ** 2
