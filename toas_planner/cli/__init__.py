@@ -16,7 +16,7 @@ import sys
 from toas_planner.cli.errors import CliError
 
 #: Sub-command modules, in the order ``toas --help`` lists them.
-COMMANDS = ()
+COMMANDS = ("path",)
 
 
 class _Parser(argparse.ArgumentParser):

@@ -1,0 +1,37 @@
+"""``toas path NAME_OR_FILE``: validate a NURBS path and report its size and length."""
+
+from toas_planner.arc_length_path import ArcLengthPath
+from toas_planner.path_library import BUILTIN_PATHS, load_curve, resolve_path_file
+
+
+def register(subparsers):
+    """Add the ``path`` sub-command to ``subparsers``."""
+    parser = subparsers.add_parser(
+        "path", help="validate a NURBS path and print its arc length",
+        description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "name_or_file", metavar="NAME_OR_FILE",
+        help=f"built-in path ({', '.join(BUILTIN_PATHS)}) or a YAML path file")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.set_defaults(handler=run)
+
+
+def run(args):
+    """Load, validate and measure the path; return the report.
+
+    Returns
+    -------
+    dict
+        ``source`` (file), ``length_m`` (m), ``degree``, ``n_control_points``,
+        ``n_knots``.
+    """
+    source = resolve_path_file(args.name_or_file)
+    curve = load_curve(source)
+    path = ArcLengthPath(curve)
+    return {
+        "source": str(source),
+        "length_m": path.length,
+        "degree": curve.degree,
+        "n_control_points": curve.n_control_points,
+        "n_knots": int(curve.knots.size),
+    }
