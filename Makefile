@@ -1,0 +1,59 @@
+# toas_planner: set-up, tests, demo and benchmarks from a fresh clone.
+#
+#   make demo    the whole ROS pipeline on the diamond path (sets itself up)
+#   make test    every test (sets itself up)
+#   make bench   the benchmark suite (never part of make test)
+#   make setup   only the set-up: .venv, interfaces, package (idempotent)
+
+SHELL := /bin/bash
+ROOT := $(CURDIR)
+VENV := $(ROOT)/.venv
+PY := $(VENV)/bin/python
+PYTHON ?= python3.11
+PYTEST_ARGS ?=
+
+# Every process that uses rclpy runs loopback-only (see config/fastdds_loopback.xml).
+export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+export FASTRTPS_DEFAULT_PROFILES_FILE := $(ROOT)/config/fastdds_loopback.xml
+export RMW_IMPLEMENTATION := rmw_fastrtps_cpp
+export AMENT_PREFIX_PATH := $(VENV)
+export PYTHONDONTWRITEBYTECODE := 1
+
+STAMP_REQ := $(VENV)/.stamp-requirements
+STAMP_IFACE := $(VENV)/.stamp-interfaces
+STAMP_PKG := $(VENV)/.stamp-package
+DATA_FILES := $(wildcard config/*.yaml config/*.xml config/paths/*.yaml urdf/*.urdf) \
+	package.xml setup.py setup.cfg resource/toas_planner
+
+.PHONY: setup test lint bench demo clean
+
+setup: $(STAMP_PKG)
+
+$(STAMP_REQ): requirements.txt
+	@command -v $(PYTHON) >/dev/null || { echo "make: $(PYTHON) is required" >&2; exit 1; }
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps -r requirements.txt
+	@tools/system_deps.sh
+	@touch $@
+
+$(STAMP_IFACE): $(STAMP_REQ) $(wildcard toas_planner_interfaces/*.txt toas_planner_interfaces/*.xml toas_planner_interfaces/srv/*.srv) tools/build_interfaces.sh
+	tools/build_interfaces.sh
+	@touch $@
+
+$(STAMP_PKG): $(STAMP_IFACE) $(DATA_FILES)
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
+	$(PY) setup.py --quiet install_data --install-dir $(VENV) 2>/dev/null
+	@touch $@
+
+test: setup
+	$(PY) -m pytest $(PYTEST_ARGS); rc=$$?; \
+	  if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests" >&2; fi; exit $$rc
+
+lint: setup
+	$(PY) -m pytest -q test/test_code_style.py
+
+bench: setup
+	$(VENV)/bin/toas bench
+
+clean:
+	rm -rf build install log .pytest_cache .hypothesis toas_planner.egg-info

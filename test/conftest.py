@@ -1,0 +1,148 @@
+"""Shared fixtures: loopback-only ROS environment and node subprocesses.
+
+Every test process and every node a test starts runs loopback-only DDS
+(``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` plus the Fast DDS profile in
+``config/fastdds_loopback.xml``) on a ``ROS_DOMAIN_ID`` of this pytest run,
+so parallel runs on one machine do not cross-talk.
+
+Fixtures
+--------
+ros_env
+    The environment (dict) for subprocesses that use rclpy.
+ros_node
+    An rclpy node in the test process (rclpy initialised once per session).
+launch_node
+    ``launch_node(module, *args, wait_services=(), wait_topics=(), ...)``
+    starts ``python -m module`` (or a script, if ``module`` ends in ``.py``)
+    as a separate process, waits (bounded) until
+    its services/topics are discoverable and returns a :class:`NodeProcess`.
+    Every process is stopped by PID at teardown, even when the test fails,
+    and the logs of the nodes of a failed test are printed in its report.
+"""
+
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+if str(REPO_ROOT) not in sys.path:
+    sys.path.insert(0, str(REPO_ROOT))
+
+from ros_testing import NodeProcess, wait_until  # noqa: E402
+from toas_planner.dds_env import loopback_environ  # noqa: E402
+
+#: Domain of this pytest run: away from 0 (a user's default) and from other runs.
+DOMAIN_ID = int(os.environ.get("TOAS_TEST_DOMAIN_ID", 100 + os.getpid() % 100))
+
+# The test process itself uses rclpy too: configure it before rclpy loads.
+os.environ.update(loopback_environ(domain_id=DOMAIN_ID))
+os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+os.environ["ROS_DOMAIN_ID"] = str(DOMAIN_ID)
+
+#: Seconds to wait for a node's services/topics to appear.
+DISCOVERY_TIMEOUT_S = 30.0
+
+
+@pytest.hookimpl(tryfirst=True, hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """Remember each phase's report on the item, so teardown sees failures."""
+    outcome = yield
+    report = outcome.get_result()
+    setattr(item, f"rep_{report.when}", report)
+
+
+@pytest.fixture(scope="session")
+def ros_env():
+    """Return the environment for subprocesses that use rclpy."""
+    env = loopback_environ(domain_id=DOMAIN_ID)
+    env.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+    env["PYTHONUNBUFFERED"] = "1"
+    env["PYTHONPATH"] = os.pathsep.join(
+        p for p in (str(REPO_ROOT), env.get("PYTHONPATH", "")) if p)
+    return env
+
+
+@pytest.fixture(scope="session")
+def rclpy_session():
+    """Initialise rclpy once for the test process; shut it down at the end."""
+    import rclpy
+
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    try:
+        yield context
+    finally:
+        rclpy.shutdown(context=context)
+
+
+@pytest.fixture
+def ros_node(rclpy_session, request):
+    """Return an rclpy node in the test process, destroyed after the test."""
+    import rclpy
+
+    name = "test_" + "".join(c if c.isalnum() else "_" for c in request.node.name)[:40]
+    node = rclpy.create_node(name, context=rclpy_session)
+    try:
+        yield node
+    finally:
+        node.destroy_node()
+
+
+def _wait_discoverable(probe, process, services, topics, timeout):
+    """Wait until ``services`` and ``topics`` are in the graph, or fail clearly."""
+    missing = []
+
+    def ready():
+        if not process.alive():
+            return True
+        names = {name for name, _ in probe.get_service_names_and_types()}
+        names |= {name for name, _ in probe.get_topic_names_and_types()}
+        missing[:] = [n for n in (*services, *topics) if n not in names]
+        return not missing
+
+    wait_until(ready, timeout)
+    if not process.alive():
+        pytest.fail(f"{process.name} exited with code {process.popen.returncode} "
+                    f"during start-up; its log:\n{process.log()}", pytrace=False)
+    if missing:
+        pytest.fail(f"{process.name}: {missing} not discoverable after {timeout:.0f} s; "
+                    f"its log:\n{process.log()}", pytrace=False)
+
+
+@pytest.fixture
+def launch_node(request, ros_env, tmp_path, rclpy_session):
+    """Return a factory that starts node processes and stops them at teardown."""
+    import rclpy
+
+    processes = []
+    probe = rclpy.create_node("test_launch_probe", context=rclpy_session)
+
+    def launch(module, *args, name=None, wait_services=(), wait_topics=(),
+               timeout=DISCOVERY_TIMEOUT_S, env=None):
+        if module.endswith(".py"):  # a script, e.g. a test-only node
+            name = name or Path(module).stem
+            argv = [sys.executable, str(Path(module).resolve()), *args]
+        else:
+            name = name or module.rsplit(".", 1)[-1]
+            argv = [sys.executable, "-m", module, *args]
+        log_path = tmp_path / f"{name}-{len(processes)}.log"
+        process = NodeProcess(argv,
+                              {**ros_env, **(env or {})}, log_path, name)
+        processes.append(process)
+        _wait_discoverable(probe, process, tuple(wait_services), tuple(wait_topics), timeout)
+        return process
+
+    try:
+        yield launch
+    finally:
+        probe.destroy_node()
+        for process in processes:
+            process.stop()
+        failed = any(getattr(getattr(request.node, f"rep_{w}", None), "failed", False)
+                     for w in ("setup", "call"))
+        if failed:
+            for process in processes:
+                sys.stderr.write(f"\n----- log of {process.name} (pid {process.pid}, "
+                                 f"exit {process.popen.returncode}) -----\n{process.log()}")

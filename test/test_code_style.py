@@ -1,0 +1,35 @@
+"""flake8 and pydocstyle (numpy convention) over all Python code."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+SOURCES = ["toas_planner", "test", "setup.py"]
+#: Magic methods (``__post_init__`` validation) and ``__init__`` (documented in the class).
+LIBRARY_IGNORES = "D105,D107"
+#: Tests need no docstrings on modules, classes, functions and fixtures.
+TEST_DOCSTRING_IGNORES = "D100,D101,D102,D103,D104,D105,D107"
+
+
+def _run(*argv):
+    result = subprocess.run([sys.executable, "-m", *argv], cwd=REPO_ROOT,
+                            capture_output=True, text=True)
+    return result.returncode, result.stdout + result.stderr
+
+
+def test_flake8():
+    code, output = _run("flake8", "--max-line-length", "99", *SOURCES)
+    assert code == 0, output
+
+
+def test_pydocstyle_library():
+    code, output = _run("pydocstyle", "--convention=numpy", f"--add-ignore={LIBRARY_IGNORES}",
+                        "toas_planner", "setup.py")
+    assert code == 0, output
+
+
+def test_pydocstyle_tests():
+    code, output = _run("pydocstyle", "--convention=numpy",
+                        f"--add-ignore={TEST_DOCSTRING_IGNORES}", "test")
+    assert code == 0, output
