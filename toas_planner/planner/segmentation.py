@@ -1,0 +1,154 @@
+"""Critical points of a velocity-limit curve: where Algorithm 2 splits the path.
+
+The paper splits the path at the local minima of the VLC. A sampled VLC
+(the trial one in particular) ripples from sample to sample, and every ripple
+is a local minimum; splitting there would make many tiny segments. This
+module therefore takes minima of ``log v_lim`` after Gaussian smoothing over
+a few millimetres, keeps only minima whose *prominence* (the relative rise
+needed on both sides before reaching a lower value) exceeds a ratio, and
+keeps them apart by a minimum segment length. Working in ``log v`` makes the
+threshold a ratio, the same on a 15 mm/s experiment and a 0.3 m/s
+simulation.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.ndimage import gaussian_filter1d
+from scipy.signal import find_peaks
+
+
+@dataclass(frozen=True)
+class SegmentationOptions:
+    """How minima are picked.
+
+    Attributes
+    ----------
+    min_prominence_ratio : float
+        A minimum must lie at least this factor below the VLC on both sides
+        (``v_side / v_min - 1``); 0.1 means 10 %.
+    smoothing_m : float
+        Standard deviation of the Gaussian smoothing in arc length (m).
+    min_segment_m : float
+        Smallest distance between critical points, and from them to the
+        path's ends (m).
+    grid_m : float
+        Spacing of the uniform arc-length grid the VLC is resampled on (m).
+    """
+
+    min_prominence_ratio: float = 0.1
+    smoothing_m: float = 0.003
+    min_segment_m: float = 0.02
+    grid_m: float = 5e-4
+
+    def __post_init__(self):
+        """Validate the fields and freeze the arrays."""
+        for name in ("min_prominence_ratio", "smoothing_m", "min_segment_m", "grid_m"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0.0):
+                raise ValueError(f"{name} must be finite and >= 0, got {value}")
+        if not self.grid_m > 0.0:
+            raise ValueError(f"grid_m must be > 0, got {self.grid_m}")
+
+
+@dataclass(frozen=True)
+class Segmentation:
+    """The path split at critical points.
+
+    Attributes
+    ----------
+    boundaries_s : numpy.ndarray
+        (M+1,) arc length of segment boundaries, ``0 .. length`` (m).
+    critical_v : numpy.ndarray
+        (M-1,) the raw VLC minimum near each interior boundary (m/s).
+    """
+
+    boundaries_s: np.ndarray
+    critical_v: np.ndarray
+
+    def __post_init__(self):
+        """Validate the fields and freeze the arrays."""
+        b = np.array(self.boundaries_s, dtype=float)
+        v = np.array(self.critical_v, dtype=float)
+        if b.ndim != 1 or b.size < 2 or np.any(np.diff(b) <= 0.0):
+            raise ValueError("boundaries_s must be strictly increasing with >= 2 entries")
+        if v.shape != (b.size - 2,):
+            raise ValueError(f"critical_v must have shape ({b.size - 2},), got {v.shape}")
+        b.setflags(write=False)
+        v.setflags(write=False)
+        object.__setattr__(self, "boundaries_s", b)
+        object.__setattr__(self, "critical_v", v)
+
+    @property
+    def count(self):
+        """Number of segments ``M``."""
+        return self.boundaries_s.size - 1
+
+    @property
+    def lengths(self):
+        """(M,) segment arc lengths (m)."""
+        return np.diff(self.boundaries_s)
+
+
+def critical_points(s, v_lim, options=None):
+    """Return the ripple-robust local minima of a VLC.
+
+    Parameters
+    ----------
+    s : numpy.ndarray
+        (N,) strictly increasing arc length (m), ``s[0] = 0``.
+    v_lim : numpy.ndarray
+        (N,) speed limit (m/s), >= 0.
+    options : SegmentationOptions, optional
+
+    Returns
+    -------
+    s_critical : numpy.ndarray
+        (K,) arc length of the interior minima (m), increasing.
+    v_critical : numpy.ndarray
+        (K,) the raw (unsmoothed) minimum of ``v_lim`` within one smoothing
+        width of each critical point (m/s) -- never above the true limit.
+    """
+    options = SegmentationOptions() if options is None else options
+    s = np.asarray(s, dtype=float)
+    v_lim = np.asarray(v_lim, dtype=float)
+    if s.ndim != 1 or v_lim.shape != s.shape or s.size < 2:
+        raise ValueError("s and v_lim must be 1-D of equal length >= 2")
+    length = s[-1] - s[0]
+    n_grid = max(int(np.ceil(length / options.grid_m)) + 1, 3)
+    grid = np.linspace(s[0], s[-1], n_grid)
+    ds = grid[1] - grid[0]
+    # Floor keeps log finite where the VLC touches 0 (a trial at rest).
+    floor = max(1e-9, 1e-6 * float(np.max(v_lim)))
+    log_v = np.log(np.maximum(np.interp(grid, s, v_lim), floor))
+    sigma = options.smoothing_m / ds
+    smooth = gaussian_filter1d(log_v, sigma, mode="nearest") if sigma > 0 else log_v
+    distance = max(1, int(round(options.min_segment_m / ds)))
+    peaks, _ = find_peaks(-smooth, prominence=np.log1p(options.min_prominence_ratio),
+                          distance=distance)
+    keep = (grid[peaks] - s[0] >= options.min_segment_m) & \
+        (s[-1] - grid[peaks] >= options.min_segment_m)
+    peaks = peaks[keep]
+    half = max(options.smoothing_m, ds)
+    v_crit = np.array([
+        np.min(v_lim[(s >= grid[p] - half) & (s <= grid[p] + half)], initial=np.interp(
+            grid[p], s, v_lim)) for p in peaks])
+    return grid[peaks], v_crit
+
+
+def segment(s, v_lim, options=None):
+    """Split ``[s[0], s[-1]]`` at the critical points of a VLC.
+
+    Parameters
+    ----------
+    s, v_lim, options
+        As for :func:`critical_points`.
+
+    Returns
+    -------
+    Segmentation
+        ``count`` segments; ``critical_v`` are the interior boundary limits.
+    """
+    s_crit, v_crit = critical_points(s, v_lim, options)
+    boundaries = np.concatenate([[float(s[0])], s_crit, [float(s[-1])]])
+    return Segmentation(boundaries, v_crit)

@@ -1,0 +1,292 @@
+"""The joint-limit verifier every returned trajectory passes through.
+
+A trajectory is checked at its own samples (5 ms apart) with the paper's
+finite differences, Eq. (34)-(35)::
+
+    qd_{k+1}  = (q_{k+1} - q_k) / T
+    qdd_k     = (q_{k+1} - 2 q_k + q_{k-1}) / T^2
+
+against joint position, velocity and acceleration limits. A value violates
+its limit when ``|value| / limit > 1 + rel_tol`` (positions: when outside
+``[lower, upper]`` by more than ``rel_tol * max(1, |bound|)``). Velocities
+are attributed to the later sample of their step (the paper's index
+``k+1``), accelerations to the central sample. Only differences inside the
+trajectory are checked; what happens before its first and after its last
+sample is the executor's business.
+"""
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from toas_planner import tolerances
+
+QUANTITIES = ("position", "velocity", "acceleration")
+
+
+@dataclass(frozen=True)
+class Violation:
+    """One sample and joint beyond its limit.
+
+    Attributes
+    ----------
+    quantity : str
+        ``"position"``, ``"velocity"`` or ``"acceleration"``.
+    sample : int
+        Sample index the value is attributed to.
+    time_s : float
+        Time of that sample (s).
+    s_m : float or None
+        Arc length of that sample (m), when the caller gave ``s``.
+    joint : int
+        Joint index (0-based).
+    joint_name : str
+    value : float
+        The finite-difference value (rad, rad/s, rad/s^2).
+    limit : float
+        The bound it was compared with.
+    ratio : float
+        ``|value| / limit`` (position: distance from mid-range over half range).
+    """
+
+    quantity: str
+    sample: int
+    time_s: float
+    s_m: Optional[float]
+    joint: int
+    joint_name: str
+    value: float
+    limit: float
+    ratio: float
+
+    def describe(self):
+        """Return a one-line human description naming where and which joint."""
+        where = f"s = {self.s_m:.4f} m, " if self.s_m is not None else ""
+        return (f"{self.quantity} limit of joint {self.joint_name} exceeded at "
+                f"{where}t = {self.time_s:.3f} s: |{self.value:.6g}| vs limit "
+                f"{self.limit:.6g} (ratio {self.ratio:.4f})")
+
+
+@dataclass(frozen=True)
+class VerificationReport:
+    """Result of :func:`verify_samples`.
+
+    Attributes
+    ----------
+    max_position_ratio : float
+        Max over samples and joints of ``|q - mid| / half_range`` (1 = at a bound).
+    max_velocity_ratio, max_acceleration_ratio : float
+        Max over samples and joints of ``|value| / limit``.
+    velocity_ratio_per_joint, acceleration_ratio_per_joint : numpy.ndarray
+        (n,) the same maxima per joint.
+    n_position_violations, n_velocity_violations, n_acceleration_violations : int
+        Number of (sample, joint) pairs beyond the limit.
+    first_violation : Violation or None
+        The earliest violation in time (ties: position, velocity,
+        acceleration, then lowest joint).
+    worst_violation : Violation or None
+        The violation with the largest ratio.
+    rel_tol : float
+        The relative tolerance used.
+    n_samples : int
+    """
+
+    max_position_ratio: float
+    max_velocity_ratio: float
+    max_acceleration_ratio: float
+    velocity_ratio_per_joint: np.ndarray
+    acceleration_ratio_per_joint: np.ndarray
+    n_position_violations: int
+    n_velocity_violations: int
+    n_acceleration_violations: int
+    first_violation: Optional[Violation]
+    worst_violation: Optional[Violation]
+    rel_tol: float
+    n_samples: int
+
+    @property
+    def n_violations(self):
+        """Total number of violating (sample, joint) pairs."""
+        return (self.n_position_violations + self.n_velocity_violations
+                + self.n_acceleration_violations)
+
+    @property
+    def ok(self):
+        """True when nothing exceeds its limit."""
+        return self.n_violations == 0
+
+    def as_dict(self):
+        """Return a JSON-serialisable summary."""
+        first = self.first_violation
+        return {
+            "max_position_ratio": self.max_position_ratio,
+            "max_velocity_ratio": self.max_velocity_ratio,
+            "max_acceleration_ratio": self.max_acceleration_ratio,
+            "violations": self.n_violations,
+            "position_violations": self.n_position_violations,
+            "velocity_violations": self.n_velocity_violations,
+            "acceleration_violations": self.n_acceleration_violations,
+            "first_violation": None if first is None else first.describe(),
+        }
+
+
+@dataclass(frozen=True)
+class LimitRatios:
+    """Per-sample ratios from :func:`limit_ratios`.
+
+    Attributes
+    ----------
+    position : numpy.ndarray
+        (N, n) ``|q - mid| / half_range``; > 1 is outside.
+    position_excess : numpy.ndarray
+        (N, n) distance outside ``[lower, upper]`` (rad), 0 inside.
+    velocity : numpy.ndarray
+        (N, n) ``|qd| / qd_lim`` with row 0 zero (no step ends there).
+    acceleration : numpy.ndarray
+        (N, n) ``|qdd| / qdd_lim`` with rows 0 and N-1 zero.
+    qd : numpy.ndarray
+        (N, n) the finite-difference velocities (rad/s), row 0 zero.
+    qdd : numpy.ndarray
+        (N, n) the finite-difference accelerations (rad/s^2), end rows zero.
+    """
+
+    position: np.ndarray
+    position_excess: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+
+
+def _limit_arrays(limits, n_joints):
+    arrays = {}
+    for name in ("position_lower", "position_upper", "velocity", "acceleration"):
+        value = np.asarray(getattr(limits, name), dtype=float)
+        if value.shape != (n_joints,):
+            raise ValueError(f"limits.{name} must have shape ({n_joints},), got {value.shape}")
+        arrays[name] = value
+    for name in ("velocity", "acceleration"):
+        bad = np.flatnonzero(~(arrays[name] > 0.0))
+        if bad.size:
+            raise ValueError(f"limits.{name}[{bad[0]}] must be > 0, got {arrays[name][bad[0]]}")
+    return arrays
+
+
+def limit_ratios(q, ts, limits):
+    """Return the per-sample finite-difference ratios to the joint limits.
+
+    Parameters
+    ----------
+    q : numpy.ndarray
+        (N, n) joint positions sampled every ``ts`` (rad), N >= 1.
+    ts : float
+        Sampling period (s), > 0.
+    limits : JointLimits
+        Anything with ``position_lower``, ``position_upper`` (rad),
+        ``velocity`` (rad/s) and ``acceleration`` (rad/s^2), each (n,).
+
+    Returns
+    -------
+    LimitRatios
+    """
+    q = np.asarray(q, dtype=float)
+    if q.ndim != 2 or q.shape[0] < 1:
+        raise ValueError(f"q must be (N, n) with N >= 1, got shape {q.shape}")
+    if not ts > 0.0:
+        raise ValueError(f"ts must be > 0, got {ts}")
+    lim = _limit_arrays(limits, q.shape[1])
+    lower, upper = lim["position_lower"], lim["position_upper"]
+    mid = 0.5 * (lower + upper)
+    half = np.maximum(0.5 * (upper - lower), np.finfo(float).tiny)
+    position = np.abs(q - mid) / half
+    excess = np.maximum(q - upper, 0.0) + np.maximum(lower - q, 0.0)
+    qd = np.zeros_like(q)
+    qdd = np.zeros_like(q)
+    qd[1:] = np.diff(q, axis=0) / ts
+    if q.shape[0] >= 3:
+        qdd[1:-1] = (q[2:] - 2.0 * q[1:-1] + q[:-2]) / ts ** 2
+    return LimitRatios(position, excess, np.abs(qd) / lim["velocity"],
+                       np.abs(qdd) / lim["acceleration"], qd, qdd)
+
+
+def verify_samples(q, ts, limits, s=None, t0=0.0, rel_tol=tolerances.LIMIT_RELATIVE):
+    """Check a sampled joint trajectory against joint limits.
+
+    Parameters
+    ----------
+    q : numpy.ndarray
+        (N, n) joint positions at ``t0 + k ts`` (rad).
+    ts : float
+        Sampling period (s).
+    limits : JointLimits
+        See :func:`limit_ratios`; ``names`` is used when present.
+    s : numpy.ndarray, optional
+        (N,) arc length of each sample (m), to say where a violation is.
+    t0 : float, optional
+        Time of sample 0 (s).
+    rel_tol : float, optional
+        Relative tolerance (default ``tolerances.LIMIT_RELATIVE``).
+
+    Returns
+    -------
+    VerificationReport
+    """
+    ratios = limit_ratios(q, ts, limits)
+    q = np.asarray(q, dtype=float)
+    n_samples, n_joints = q.shape
+    if s is not None:
+        s = np.asarray(s, dtype=float)
+        if s.shape != (n_samples,):
+            raise ValueError(f"s must have shape ({n_samples},), got {s.shape}")
+    names = tuple(getattr(limits, "names", None) or (f"joint{i + 1}" for i in range(n_joints)))
+    lim = _limit_arrays(limits, n_joints)
+    bounds = np.maximum(np.abs(lim["position_lower"]), np.abs(lim["position_upper"]))
+    masks = {
+        "position": ratios.position_excess > rel_tol * np.maximum(1.0, bounds),
+        "velocity": ratios.velocity > 1.0 + rel_tol,
+        "acceleration": ratios.acceleration > 1.0 + rel_tol,
+    }
+    values = {"position": q, "velocity": ratios.qd, "acceleration": ratios.qdd}
+    ratio_of = {"position": ratios.position, "velocity": ratios.velocity,
+                "acceleration": ratios.acceleration}
+
+    def violation(quantity, k, j):
+        value = float(values[quantity][k, j])
+        if quantity == "position":
+            limit = float(lim["position_upper"][j] if value > lim["position_upper"][j]
+                          else lim["position_lower"][j])
+        else:
+            limit = float(lim[quantity][j])
+        return Violation(quantity, int(k), float(t0 + k * ts),
+                         None if s is None else float(s[k]), int(j), names[j], value, limit,
+                         float(ratio_of[quantity][k, j]))
+
+    first = worst = None
+    first_key = worst_ratio = None
+    for order, quantity in enumerate(QUANTITIES):
+        hits = np.argwhere(masks[quantity])
+        if hits.size == 0:
+            continue
+        k, j = hits[0]  # argwhere is row-major: earliest sample, lowest joint
+        if first_key is None or (k, order) < first_key:
+            first_key, first = (k, order), violation(quantity, k, j)
+        r = np.where(masks[quantity], ratio_of[quantity], -np.inf)
+        kw, jw = np.unravel_index(np.argmax(r), r.shape)
+        if worst_ratio is None or r[kw, jw] > worst_ratio:
+            worst_ratio, worst = r[kw, jw], violation(quantity, kw, jw)
+    vel_pj = ratios.velocity.max(axis=0)
+    acc_pj = ratios.acceleration.max(axis=0)
+    vel_pj.setflags(write=False)
+    acc_pj.setflags(write=False)
+    return VerificationReport(
+        max_position_ratio=float(ratios.position.max()),
+        max_velocity_ratio=float(vel_pj.max()),
+        max_acceleration_ratio=float(acc_pj.max()),
+        velocity_ratio_per_joint=vel_pj,
+        acceleration_ratio_per_joint=acc_pj,
+        n_position_violations=int(masks["position"].sum()),
+        n_velocity_violations=int(masks["velocity"].sum()),
+        n_acceleration_violations=int(masks["acceleration"].sum()),
+        first_violation=first, worst_violation=worst, rel_tol=float(rel_tol),
+        n_samples=int(n_samples))
