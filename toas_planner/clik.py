@@ -1,0 +1,527 @@
+"""Closed-loop inverse kinematics (CLIK) of the 6-D tool task along a path.
+
+Task: tool position on the path ``p(s)`` and a fixed tool orientation
+``R_target`` (default :func:`default_tool_rotation`, tool z along base +x).
+The arm has 9 joints, so 3 degrees of redundancy remain; they are resolved
+in the null space of the task Jacobian by descending the joint-limit cost
+
+    H(q) = 1/2 * sum(((q_i - c_i) / r_i)**2),  c = mid-range, r = half-range,
+
+i.e. the joint path is the integral curve of the vector field
+
+    q'(s) = J+(q) xi(s) + N(q) z(q),   xi = (dp/ds, 0),  z = -k grad H(q),
+
+with ``J+ = J^T (J J^T)^-1``, ``N = I - J+ J`` and ``k`` the null-space gain
+(rad^2/m). Its exact derivative along the path is
+
+    q''(s) = N g + J+ (xi' - J' q'),   g = J'^T c + z',  c = (J J^T)^-1 (xi - J z),
+
+(J' = dJ/ds along q', z' = -k W q', W = diag(1 / r**2)), used both as the
+second-order predictor from sample to sample and by
+:mod:`toas_planner.joint_path` for the Hermite interpolant. Each predicted
+sample is then corrected by Newton steps ``dq = J+ e`` on the pose error
+``e = (p* - p, log(R* R^T))`` until ``|e| <= tolerances.IK_POSE``.
+
+Failures (unreachable sample, joint limit, singularity, branch jump) are
+returned as a :class:`ClikResult` with a status, the failing arc length and
+its residual, never raised.
+"""
+
+import enum
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from scipy.linalg import lapack
+
+from toas_planner import tolerances
+from toas_planner.robot import default_tool_rotation
+
+__all__ = [
+    "ClikStatus", "ClikOptions", "ClikResult", "IkSolution", "track_path", "solve_pose",
+    "optimal_configuration", "pose_error", "default_tool_rotation",
+]
+
+
+class ClikStatus(enum.Enum):
+    """Outcome of a CLIK run."""
+
+    SUCCESS = "success"
+    #: The pose error of a sample did not fall below the tolerance.
+    UNREACHABLE = "unreachable"
+    #: A converged sample has a joint on or outside its position limit.
+    JOINT_LIMIT = "joint_limit"
+    #: |q'(s)| exceeded ``options.max_dq_ds`` or J J^T is not positive definite.
+    SINGULAR = "singular"
+    #: A sample converged to a configuration far from its prediction.
+    DISCONTINUITY = "discontinuity"
+
+
+@dataclass(frozen=True)
+class ClikOptions:
+    """Tuning of :func:`track_path` and :func:`solve_pose`.
+
+    Parameters
+    ----------
+    tolerance : float
+        Pose-error norm at which a sample is converged (m and rad combined).
+    null_space_gain : float
+        ``k`` of the joint-limit descent in the null space (rad^2/m): the
+        self-motion relaxes towards mid-range over path lengths ~ 1/(k W).
+    max_corrector_iterations : int
+        Newton steps per path sample before falling back to the damped
+        solver.
+    max_iterations : int
+        Damped Newton steps of the first sample and of fallbacks.
+    max_step_rad : float
+        Largest joint change of one damped step (rad).
+    max_dq_ds : float
+        Largest |q'(s)| component accepted (rad/m); above it the arm is
+        taken to be at a singularity.
+    max_joint_jump_rad : float
+        Largest joint difference between a converged sample and its
+        prediction (rad); above it the solver changed branch.
+    """
+
+    tolerance: float = tolerances.IK_POSE
+    null_space_gain: float = 100.0
+    max_corrector_iterations: int = 6
+    max_iterations: int = 300
+    max_step_rad: float = 0.2
+    max_dq_ds: float = 200.0
+    max_joint_jump_rad: float = 0.05
+
+    def __post_init__(self):
+        for name in ("tolerance", "max_step_rad", "max_dq_ds", "max_joint_jump_rad"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be finite and > 0, got {value}")
+        if not (np.isfinite(self.null_space_gain) and self.null_space_gain >= 0):
+            raise ValueError(f"null_space_gain must be finite and >= 0, "
+                             f"got {self.null_space_gain}")
+        for name in ("max_corrector_iterations", "max_iterations"):
+            value = getattr(self, name)
+            if int(value) != value or value < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {value}")
+
+
+@dataclass(frozen=True)
+class ClikResult:
+    """Joint samples along a path, or why they stop.
+
+    Attributes
+    ----------
+    status : ClikStatus
+    s : numpy.ndarray
+        (N,) arc lengths of the converged samples (m); on failure the
+        converged prefix only.
+    q : numpy.ndarray
+        (N, 9) joint angles (rad).
+    dq_ds : numpy.ndarray
+        (N, 9) q'(s) (rad/m).
+    d2q_ds2 : numpy.ndarray
+        (N, 9) q''(s) (rad/m^2).
+    residual : numpy.ndarray
+        (N,) pose-error norm of each sample.
+    failed_s : float or None
+        Arc length of the first failing sample (m).
+    failed_residual : float or None
+        Pose-error norm reached at ``failed_s``.
+    message : str
+    iterations : int
+        Newton steps taken in total.
+    """
+
+    status: ClikStatus
+    s: np.ndarray
+    q: np.ndarray
+    dq_ds: np.ndarray
+    d2q_ds2: np.ndarray
+    residual: np.ndarray
+    failed_s: object
+    failed_residual: object
+    message: str
+    iterations: int
+
+    @property
+    def ok(self):
+        """bool: True when every sample converged."""
+        return self.status is ClikStatus.SUCCESS
+
+
+@dataclass(frozen=True)
+class IkSolution:
+    """One pose solved by :func:`solve_pose` or :func:`optimal_configuration`.
+
+    Attributes
+    ----------
+    status : ClikStatus
+    q : numpy.ndarray
+        (9,) best configuration found (rad); valid only if ``ok``.
+    residual : float
+        Its pose-error norm.
+    iterations : int
+    message : str
+    """
+
+    status: ClikStatus
+    q: np.ndarray
+    residual: float
+    iterations: int
+    message: str
+
+    @property
+    def ok(self):
+        """bool: True when the pose was reached inside the joint limits."""
+        return self.status is ClikStatus.SUCCESS
+
+
+def pose_error(R, p, R_target, p_target):
+    """Pose error twist from the current to the target tool pose.
+
+    Parameters
+    ----------
+    R, R_target : numpy.ndarray
+        (3, 3) current and target tool rotations (base frame).
+    p, p_target : numpy.ndarray
+        (3,) current and target tool positions (m).
+
+    Returns
+    -------
+    numpy.ndarray
+        (6,): position error (m) and rotation vector ``log(R_target R^T)``
+        (rad), base axes — the LOCAL_WORLD_ALIGNED twist that closes it.
+    """
+    err = np.empty(6)
+    err[:3] = p_target - p
+    err[3:] = pin.log3(R_target @ R.T)
+    return err
+
+
+def _check_rotation(R_target):
+    if R_target is None:
+        return np.array(default_tool_rotation())
+    R = np.asarray(R_target, dtype=float)
+    if R.shape != (3, 3):
+        raise ValueError(f"R_target must have shape (3, 3), got {R.shape}")
+    if not np.all(np.isfinite(R)):
+        raise ValueError("R_target must be finite")
+    ortho = float(np.abs(R.T @ R - np.eye(3)).max())
+    if ortho > 1e-9 or np.linalg.det(R) < 0:
+        raise ValueError(f"R_target must be a rotation matrix (|R^T R - I| = {ortho:.3g}, "
+                         f"det = {np.linalg.det(R):.6g})")
+    return R.copy()
+
+
+def _limit_arrays(robot, limits):
+    if limits is None:
+        lower, upper = robot.position_lower, robot.position_upper
+    else:
+        lower = np.asarray(limits.position_lower, dtype=float)
+        upper = np.asarray(limits.position_upper, dtype=float)
+        if lower.shape != (robot.nq,) or upper.shape != (robot.nq,):
+            raise ValueError(f"limits position arrays must have shape ({robot.nq},)")
+    centre = 0.5 * (lower + upper)
+    weight = 1.0 / (0.5 * (upper - lower)) ** 2
+    return np.array(lower), np.array(upper), centre, weight
+
+
+class _Kinematics:
+    """Hot-loop helper bound to one model, data, target rotation and limits."""
+
+    def __init__(self, robot, R_target, limits, options):
+        self.model = robot.pinocchio_model
+        self.data = robot.make_data().pin_data
+        self.fid = robot.tool_frame_id
+        self.R_target = R_target
+        self.lower, self.upper, self.centre, self.weight = _limit_arrays(robot, limits)
+        self.options = options
+        self.gain_weight = options.null_space_gain * self.weight
+
+    def evaluate(self, q, p_target):
+        """Return (J, error, |error|) at q; J is Pinocchio's buffer copy."""
+        J = pin.computeFrameJacobian(self.model, self.data, q, self.fid,
+                                     pin.LOCAL_WORLD_ALIGNED)
+        placement = self.data.oMf[self.fid]
+        err = np.empty(6)
+        err[:3] = p_target - placement.translation
+        err[3:] = pin.log3(self.R_target @ placement.rotation.T)
+        return J, err, float(np.sqrt(err @ err))
+
+    def inside(self, q):
+        return bool(np.all(q > self.lower) and np.all(q < self.upper))
+
+    def derivatives(self, q, J, xi, xi_s):
+        """Return (q', q'') of the CLIK vector field, or None if J J^T is not PD."""
+        chol, info = lapack.dpotrf(J @ J.T, lower=1)
+        if info != 0:
+            return None
+        z = -self.gain_weight * (q - self.centre)
+        c, _ = lapack.dpotrs(chol, xi - J @ z, lower=1)
+        dq = J.T @ c + z
+        pin.computeJointJacobiansTimeVariation(self.model, self.data, q, dq)
+        dJ = pin.getFrameJacobianTimeVariation(self.model, self.data, self.fid,
+                                               pin.LOCAL_WORLD_ALIGNED)
+        g = dJ.T @ c - self.gain_weight * dq
+        h, _ = lapack.dpotrs(chol, xi_s - dJ @ dq - J @ g, lower=1)
+        return dq, g + J.T @ h
+
+    def damped_solve(self, q, p_target, null_space=0.0, null_tol=None):
+        """Damped Newton from q; returns (q, residual, iterations, converged).
+
+        With ``null_space > 0`` each step also descends H in the null space
+        (step ``null_space`` times the projected gradient) and convergence
+        additionally needs the projected gradient norm below ``null_tol``.
+        """
+        opts = self.options
+        q = np.array(q, dtype=float)
+        residual = np.inf
+        for iteration in range(1, opts.max_iterations + 1):
+            J, err, residual = self.evaluate(q, p_target)
+            A = J @ J.T
+            projected = None
+            if null_space > 0.0:
+                grad = self.weight * (q - self.centre)
+                chol, info = lapack.dpotrf(A, lower=1)
+                if info == 0:
+                    y, _ = lapack.dpotrs(chol, J @ grad, lower=1)
+                    projected = grad - J.T @ y
+            if residual <= opts.tolerance and (
+                    projected is None or null_tol is None
+                    or float(np.abs(projected).max()) <= null_tol):
+                return q, residual, iteration - 1, True
+            # Levenberg-Marquardt damping vanishes as the error does, so the
+            # last steps are plain Newton steps (quadratic convergence).
+            damping = min(1e-2, (0.1 * residual) ** 2)
+            x, info = lapack.dposv(A + damping * np.eye(6), err)[1:]
+            if info != 0:
+                return q, residual, iteration, False
+            step = J.T @ x
+            if projected is not None:
+                step -= null_space * projected
+            largest = float(np.abs(step).max())
+            if largest > opts.max_step_rad:
+                step *= opts.max_step_rad / largest
+            q += step
+        J, err, residual = self.evaluate(q, p_target)
+        return q, residual, opts.max_iterations, False
+
+
+def _empty_result(status, message, failed_s=None, failed_residual=None):
+    empty9 = np.zeros((0, 9))
+    return _freeze(ClikResult(status, np.zeros(0), empty9, empty9.copy(), empty9.copy(),
+                              np.zeros(0), failed_s, failed_residual, message, 0))
+
+
+def _freeze(result):
+    for name in ("s", "q", "dq_ds", "d2q_ds2", "residual"):
+        getattr(result, name).setflags(write=False)
+    return result
+
+
+def _check_samples(s, path):
+    s = np.asarray(s, dtype=float)
+    if s.ndim != 1 or s.size == 0:
+        raise ValueError(f"s must be a non-empty 1-D array, got shape {s.shape}")
+    if not np.all(np.isfinite(s)):
+        bad = int(np.flatnonzero(~np.isfinite(s))[0])
+        raise ValueError(f"s[{bad}] must be finite, got {s[bad]}")
+    steps = np.diff(s)
+    if np.any(steps <= 0):
+        bad = int(np.flatnonzero(steps <= 0)[0]) + 1
+        raise ValueError(f"s must be strictly increasing: s[{bad}] = {s[bad]} "
+                         f"<= s[{bad - 1}] = {s[bad - 1]}")
+    length = float(path.length)
+    slack = tolerances.ARC_LENGTH_M
+    if s[0] < -slack or s[-1] > length + slack:
+        raise ValueError(f"s must lie in [0, path.length = {length}], got "
+                         f"[{s[0]}, {s[-1]}]")
+    return np.clip(s, 0.0, length)
+
+
+def track_path(robot, path, s, R_target=None, q_start=None, limits=None, options=None):
+    """Joint configurations along a path at the given arc lengths.
+
+    Parameters
+    ----------
+    robot : toas_planner.robot.RobotModel
+    path : object
+        Arc-length parametrised path: ``path.path(s, order)`` -> (N, 3)
+        position (m), unit tangent, curvature vector (1/m); ``path.length``.
+    s : array_like
+        (N,) strictly increasing arc lengths in [0, path.length] (m).
+    R_target : array_like, optional
+        (3, 3) fixed tool orientation; default :func:`default_tool_rotation`.
+    q_start : array_like, optional
+        (9,) initial guess for the first sample (rad); default the robot's
+        home configuration. The first sample is solved from it by damped
+        Newton steps, later samples are warm-started from their predecessor.
+    limits : toas_planner.joint_limits.JointLimits, optional
+        Position limits for the strict-inside check and the null-space cost;
+        default the URDF limits.
+    options : ClikOptions, optional
+
+    Returns
+    -------
+    ClikResult
+        On success every sample has pose error <= ``options.tolerance`` and
+        every joint strictly inside its limits.
+    """
+    options = ClikOptions() if options is None else options
+    if not isinstance(options, ClikOptions):
+        raise ValueError(f"options must be a ClikOptions, got {type(options).__name__}")
+    R_target = _check_rotation(R_target)
+    s = _check_samples(s, path)
+    q_start = robot.home_configuration() if q_start is None else q_start
+    q_start = robot.check_configuration(q_start, "q_start")
+    kin = _Kinematics(robot, R_target, limits, options)
+
+    positions = np.asarray(path.path(s, 0), dtype=float).reshape(-1, 3)
+    xi = np.zeros((s.size, 6))
+    xi_s = np.zeros((s.size, 6))
+    xi[:, :3] = np.asarray(path.path(s, 1), dtype=float).reshape(-1, 3)
+    xi_s[:, :3] = np.asarray(path.path(s, 2), dtype=float).reshape(-1, 3)
+    if not (np.all(np.isfinite(positions)) and np.all(np.isfinite(xi))
+            and np.all(np.isfinite(xi_s))):
+        raise ValueError("path returned non-finite values for the given s")
+
+    n = s.size
+    q_out = np.empty((n, 9))
+    dq_out = np.empty((n, 9))
+    ddq_out = np.empty((n, 9))
+    res_out = np.empty(n)
+    tol = options.tolerance
+    max_corr = options.max_corrector_iterations
+    total_iterations = 0
+
+    def failure(k, status, residual, message):
+        result = ClikResult(status, s[:k].copy(), q_out[:k].copy(), dq_out[:k].copy(),
+                            ddq_out[:k].copy(), res_out[:k].copy(), float(s[k]),
+                            float(residual), message, total_iterations)
+        return _freeze(result)
+
+    q, residual, its, converged = kin.damped_solve(q_start, positions[0])
+    total_iterations += its
+    q_pred = q_start
+    for k in range(n):
+        if k > 0:
+            h = s[k] - s[k - 1]
+            q_pred = q + h * dq + (0.5 * h * h) * ddq
+            q = q_pred.copy()
+            converged = False
+            for _ in range(max_corr + 1):
+                J, err, residual = kin.evaluate(q, positions[k])
+                if residual <= tol:
+                    converged = True
+                    break
+                x, info = lapack.dposv(J @ J.T, err)[1:]
+                if info != 0:
+                    break
+                q += J.T @ x
+                total_iterations += 1
+            if not converged:
+                q, residual, its, converged = kin.damped_solve(q_pred, positions[k])
+                total_iterations += its
+            if converged:
+                jump = float(np.abs(q - q_pred).max())
+                if jump > options.max_joint_jump_rad:
+                    return failure(k, ClikStatus.DISCONTINUITY, residual,
+                                   f"sample at s = {s[k]:.6f} m converged {jump:.3g} rad away "
+                                   f"from its prediction (> max_joint_jump_rad = "
+                                   f"{options.max_joint_jump_rad})")
+        else:
+            J, err, residual = kin.evaluate(q, positions[0])
+            converged = residual <= tol
+        if not converged:
+            return failure(k, ClikStatus.UNREACHABLE, residual,
+                           f"pose at s = {s[k]:.6f} m not reached: pose error {residual:.3g} "
+                           f"> tolerance {tol:.1e}")
+        if not kin.inside(q):
+            i = int(np.flatnonzero((q <= kin.lower) | (q >= kin.upper))[0])
+            return failure(k, ClikStatus.JOINT_LIMIT, residual,
+                           f"at s = {s[k]:.6f} m joint {i + 1} = {q[i]:.6f} rad is outside "
+                           f"({kin.lower[i]:.6f}, {kin.upper[i]:.6f})")
+        derivs = kin.derivatives(q, J, xi[k], xi_s[k])
+        if derivs is None:
+            return failure(k, ClikStatus.SINGULAR, residual,
+                           f"task Jacobian is rank-deficient at s = {s[k]:.6f} m")
+        dq, ddq = derivs
+        speed = float(np.abs(dq).max())
+        if not np.isfinite(speed) or speed > options.max_dq_ds:
+            return failure(k, ClikStatus.SINGULAR, residual,
+                           f"|q'(s)| = {speed:.3g} rad/m at s = {s[k]:.6f} m exceeds "
+                           f"max_dq_ds = {options.max_dq_ds} (near a singularity)")
+        q_out[k] = q
+        dq_out[k] = dq
+        ddq_out[k] = ddq
+        res_out[k] = residual
+    result = ClikResult(ClikStatus.SUCCESS, s.copy(), q_out, dq_out, ddq_out, res_out, None,
+                        None, f"{n} samples converged", total_iterations)
+    return _freeze(result)
+
+
+def solve_pose(robot, p_target, R_target=None, q_start=None, limits=None, options=None):
+    """Solve one tool pose by damped Newton steps from ``q_start``.
+
+    Parameters
+    ----------
+    robot : toas_planner.robot.RobotModel
+    p_target : array_like
+        (3,) tool position (m, base frame).
+    R_target : array_like, optional
+        (3, 3) tool orientation; default :func:`default_tool_rotation`.
+    q_start : array_like, optional
+        (9,) initial guess (rad); default the home configuration.
+    limits : toas_planner.joint_limits.JointLimits, optional
+    options : ClikOptions, optional
+
+    Returns
+    -------
+    IkSolution
+    """
+    return _solve(robot, p_target, R_target, q_start, limits, options, 0.0, None)
+
+
+def optimal_configuration(robot, p_target, R_target=None, q_start=None, limits=None,
+                          options=None, null_step=1.0, gradient_tol=1e-12):
+    """Solve a tool pose at the minimum of the joint-limit cost H.
+
+    Among the self-motions reaching the pose, descend H until its gradient
+    projected on the null space is below ``gradient_tol`` (1/rad).
+
+    Parameters
+    ----------
+    robot, p_target, R_target, q_start, limits, options
+        As :func:`solve_pose`.
+    null_step : float
+        Gradient step in the null space (rad^2).
+    gradient_tol : float
+        Convergence threshold of the projected gradient (1/rad).
+
+    Returns
+    -------
+    IkSolution
+    """
+    if not (np.isfinite(null_step) and null_step > 0):
+        raise ValueError(f"null_step must be finite and > 0, got {null_step}")
+    return _solve(robot, p_target, R_target, q_start, limits, options, null_step, gradient_tol)
+
+
+def _solve(robot, p_target, R_target, q_start, limits, options, null_step, null_tol):
+    options = ClikOptions() if options is None else options
+    R_target = _check_rotation(R_target)
+    p_target = np.asarray(p_target, dtype=float)
+    if p_target.shape != (3,) or not np.all(np.isfinite(p_target)):
+        raise ValueError(f"p_target must be a finite (3,) array, got {p_target!r}")
+    q_start = robot.home_configuration() if q_start is None else q_start
+    q_start = robot.check_configuration(q_start, "q_start")
+    kin = _Kinematics(robot, R_target, limits, options)
+    q, residual, its, converged = kin.damped_solve(q_start, p_target, null_step, null_tol)
+    q.setflags(write=False)
+    if not converged:
+        return IkSolution(ClikStatus.UNREACHABLE, q, residual, its,
+                          f"pose not reached: error {residual:.3g} > {options.tolerance:.1e}")
+    if not kin.inside(q):
+        return IkSolution(ClikStatus.JOINT_LIMIT, q, residual, its,
+                          "solution outside the joint position limits")
+    return IkSolution(ClikStatus.SUCCESS, q, residual, its, "converged")
