@@ -92,6 +92,7 @@ class ClikOptions:
     max_joint_jump_rad: float = 0.05
 
     def __post_init__(self):
+        """Validate every field (ValueError naming it)."""
         for name in ("tolerance", "max_step_rad", "max_dq_ds", "max_joint_jump_rad"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
@@ -105,7 +106,7 @@ class ClikOptions:
                 raise ValueError(f"{name} must be an integer >= 1, got {value}")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ClikResult:
     """Joint samples along a path, or why they stop.
 
@@ -149,7 +150,7 @@ class ClikResult:
         return self.status is ClikStatus.SUCCESS
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class IkSolution:
     """One pose solved by :func:`solve_pose` or :func:`optimal_configuration`.
 
@@ -403,6 +404,7 @@ def track_path(robot, path, s, R_target=None, q_start=None, limits=None, options
     q, residual, its, converged = kin.damped_solve(q_start, positions[0])
     total_iterations += its
     q_pred = q_start
+    dq = ddq = None  # set at sample 0, then predict every later sample
     for k in range(n):
         if k > 0:
             h = s[k] - s[k - 1]

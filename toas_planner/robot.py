@@ -11,8 +11,6 @@ per rad/s), rows 3-5 the angular velocity (rad/s per rad/s), both in base
 axes.
 """
 
-from dataclasses import dataclass
-
 import numpy as np
 import pinocchio as pin
 
@@ -142,7 +140,7 @@ class RobotModel:
 
     @property
     def joint_names(self):
-        """tuple of str: the 9 joint names in configuration order."""
+        """Joint names (tuple of 9 str) in configuration order."""
         return self._joint_names
 
     @property
