@@ -5,7 +5,7 @@ import sys
 from pathlib import Path
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
-SOURCES = ["toas_planner", "test", "setup.py"]
+SOURCES = ["toas_planner", "test", "tools", "setup.py"]
 #: Magic methods (``__post_init__`` validation) and ``__init__`` (documented in the class).
 LIBRARY_IGNORES = "D105,D107"
 #: Tests need no docstrings on modules, classes, functions and fixtures.
