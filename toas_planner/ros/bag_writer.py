@@ -1,0 +1,561 @@
+"""A rosbag2-compatible bag directory with one MCAP file, written without rosbag2.
+
+The layout is what rosbag2 (Jazzy, metadata version 9) records with the
+``mcap`` storage plugin, so ``ros2 bag info/play``, rosbags, Foxglove and
+the project's :mod:`toas_planner.ros.bag_reader` all open it:
+
+- ``<dir>/<dir name>_0.mcap``: profile ``ros2``; per type one schema with
+  encoding ``ros2msg`` carrying the complete definition
+  (:func:`~toas_planner.ros.message_definitions.message_definition_text`);
+  per topic one channel with message encoding ``cdr`` and metadata
+  ``offered_qos_profiles`` (YAML text) and ``topic_type_hash`` (RIHS01);
+  messages serialised by rclpy; at close a ``rosbag2`` metadata record with
+  the serialised bag metadata, as rosbag2's storage plugin writes it.
+- ``<dir>/metadata.yaml``: ``rosbag2_bagfile_information`` with the version
+  9 keys, written when the bag is closed.
+
+Closing on signals: :meth:`BagWriter.request_close` only sets a flag, so it
+may be called from a signal handler; the main thread sees
+:attr:`BagWriter.close_requested` and calls :meth:`BagWriter.close`. Closing
+from inside a signal handler could deadlock on the writer's lock or cut a
+record in half, so the writer never does that itself.
+"""
+
+import contextlib
+import signal
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+from mcap.writer import CompressionType, Writer
+from rosidl_parser import definition as rd
+
+from toas_planner.dds_env import apply_loopback_env
+from toas_planner.ros.message_definitions import (SCHEMA_ENCODING, message_class,
+                                                  message_definition_text, normalize_type_name,
+                                                  type_description_hash, type_name_of)
+
+# rclpy may be imported first here (nodes import this module early), so the
+# loopback-only DDS settings have to be in place before it loads.
+apply_loopback_env()
+from rclpy.serialization import serialize_message  # noqa: E402
+
+#: rosbag2 metadata version written (Jazzy).
+METADATA_VERSION = 9
+
+#: ROS distribution recorded in the metadata.
+ROS_DISTRO = "jazzy"
+
+#: Name of the metadata file inside a bag directory.
+METADATA_FILENAME = "metadata.yaml"
+
+#: MCAP profile of ROS 2 bags.
+MCAP_PROFILE = "ros2"
+
+#: Message encoding of every channel.
+MESSAGE_ENCODING = "cdr"
+
+_LIBRARY = "toas_planner.ros.bag_writer"
+
+
+@dataclass(frozen=True)
+class TopicRecord:
+    """One topic of a bag, as it appears in ``metadata.yaml``.
+
+    Attributes
+    ----------
+    name : str
+        Fully qualified topic name, e.g. ``/joint_states``.
+    type_name : str
+        ``pkg/msg/Type``.
+    offered_qos_profiles : tuple of dict
+        rosbag2 version-9 QoS dictionaries (see :func:`qos_profile_to_dict`).
+    type_description_hash : str
+        ``RIHS01_...`` or empty.
+    """
+
+    name: str
+    type_name: str
+    offered_qos_profiles: tuple
+    type_description_hash: str
+
+
+def _duration_dict(duration):
+    ns = int(duration.nanoseconds)
+    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+
+def qos_profile_to_dict(qos):
+    """Return an rclpy QoS profile as rosbag2 (metadata version 9) writes it.
+
+    Parameters
+    ----------
+    qos : rclpy.qos.QoSProfile
+        The profile.
+
+    Returns
+    -------
+    dict
+        Keys ``history, depth, reliability, durability, deadline, lifespan,
+        liveliness, liveliness_lease_duration,
+        avoid_ros_namespace_conventions``; policies as lower-case names
+        (``keep_last``, ``reliable``, ``transient_local``, ...), times as
+        ``{sec, nsec}``.
+    """
+    return {
+        "history": qos.history.name.lower(),
+        "depth": int(qos.depth),
+        "reliability": qos.reliability.name.lower(),
+        "durability": qos.durability.name.lower(),
+        "deadline": _duration_dict(qos.deadline),
+        "lifespan": _duration_dict(qos.lifespan),
+        "liveliness": qos.liveliness.name.lower(),
+        "liveliness_lease_duration": _duration_dict(qos.liveliness_lease_duration),
+        "avoid_ros_namespace_conventions": bool(qos.avoid_ros_namespace_conventions),
+    }
+
+
+def _qos_dicts(qos):
+    if qos is None:
+        return ()
+    profiles = qos if isinstance(qos, (list, tuple)) else [qos]
+    out = []
+    for i, profile in enumerate(profiles):
+        if not all(hasattr(profile, a) for a in ("history", "depth", "reliability")):
+            raise ValueError(f"qos[{i}] must be an rclpy.qos.QoSProfile, got "
+                             f"{type(profile).__name__}")
+        out.append(qos_profile_to_dict(profile))
+    return tuple(out)
+
+
+_BASIC_SIZES = {
+    "boolean": 1, "octet": 1, "char": 1, "int8": 1, "uint8": 1, "int16": 2, "uint16": 2,
+    "int32": 4, "uint32": 4, "int64": 8, "uint64": 8, "float": 4, "double": 8,
+}
+
+
+class _CdrLayout:
+    """Length and padding positions of a message in plain (XCDR1) CDR.
+
+    rmw_fastrtps' ``rmw_serialize`` (behind ``rclpy.serialization``) reports
+    its size *estimate* as the buffer length, which can exceed the data by a
+    few bytes (an empty ``float64[]`` is counted with its alignment), and it
+    leaves padding bytes uninitialised. Strict readers (rosbags allows at most
+    3 trailing bytes) reject such a payload, so the writer cuts it to the
+    real length and zeroes the padding, computed here from the message's
+    rosidl introspection. Offsets are relative to the payload start (after
+    the 4-byte encapsulation header), as XCDR1 alignment is.
+    """
+
+    def __init__(self):
+        self.offset = 0
+        self.pads = []
+
+    def align(self, size):
+        pad = (-self.offset) % min(size, 8)
+        if pad:
+            self.pads.append((self.offset, self.offset + pad))
+            self.offset += pad
+
+    def basic(self, size, count=1):
+        if count:
+            self.align(size)
+            self.offset += size * count
+
+    def string(self, value):
+        self.basic(4)
+        self.offset += len(value.encode("utf-8")) + 1
+
+    def value(self, slot_type, value):
+        if isinstance(slot_type, rd.BasicType):
+            self.basic(_BASIC_SIZES[slot_type.typename])
+        elif isinstance(slot_type, rd.AbstractWString):
+            raise _UnsupportedLayout()
+        elif isinstance(slot_type, rd.AbstractString):
+            self.string(value)
+        elif isinstance(slot_type, rd.NamespacedType):
+            self.message(value)
+        elif isinstance(slot_type, (rd.Array, rd.AbstractSequence)):
+            if isinstance(slot_type, rd.AbstractSequence):
+                self.basic(4)
+            inner = slot_type.value_type
+            if isinstance(inner, rd.BasicType):
+                self.basic(_BASIC_SIZES[inner.typename], len(value))
+            else:
+                for item in value:
+                    self.value(inner, item)
+        else:
+            raise _UnsupportedLayout()
+
+    def message(self, msg):
+        for name, slot_type in zip(msg.get_fields_and_field_types(), msg.SLOT_TYPES):
+            self.value(slot_type, getattr(msg, name))
+
+
+class _UnsupportedLayout(Exception):
+    """A field type whose CDR layout :class:`_CdrLayout` does not model."""
+
+
+def _exact_cdr(msg):
+    """Serialise ``msg`` with rclpy, cut to its real length, padding zeroed."""
+    data = bytearray(serialize_message(msg))
+    layout = _CdrLayout()
+    try:
+        layout.message(msg)
+    except _UnsupportedLayout:
+        return bytes(data)  # wstrings: keep rclpy's bytes unchanged
+    end = 4 + layout.offset
+    if end > len(data):  # never expected; keep what rclpy produced
+        return bytes(data)
+    for start, stop in layout.pads:
+        data[4 + start:4 + stop] = bytes(stop - start)
+    return bytes(data[:end])
+
+
+def _dump_yaml(data):
+    return yaml.safe_dump(data, default_flow_style=False, sort_keys=False, width=1 << 16)
+
+
+def _check_topic_name(name):
+    if not isinstance(name, str) or not name.startswith("/") or len(name) < 2:
+        raise ValueError(f"name must be a fully qualified topic name like '/joint_states', "
+                         f"got {name!r}")
+    if any(not (c.isalnum() or c in "_/~{}") for c in name) or "//" in name:
+        raise ValueError(f"name {name!r} has characters not allowed in a ROS topic name")
+
+
+def _check_time_ns(field, value):
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ValueError(f"{field} must be an int (ns), got {type(value).__name__}")
+    if not 0 <= value < 1 << 64:
+        raise ValueError(f"{field} must be in [0, 2**64) ns, got {value}")
+
+
+class BagWriter:
+    """Write a rosbag2-compatible MCAP bag directory.
+
+    Parameters
+    ----------
+    directory : str or os.PathLike
+        Bag directory to create. It must not exist, or be an empty directory.
+    storage_id : str
+        Only ``"mcap"`` is supported.
+    chunk_size : int
+        MCAP chunk size in bytes (messages are buffered per chunk until it
+        is full or the bag is closed).
+
+    Notes
+    -----
+    Thread-safe: nodes write from executor callbacks and a streaming thread
+    at once. Use as a context manager, or call :meth:`close`; closing twice
+    is harmless. A process killed without a chance to close (SIGKILL, power
+    loss) leaves an MCAP without its summary and no ``metadata.yaml``.
+    """
+
+    def __init__(self, directory, storage_id="mcap", chunk_size=256 * 1024):
+        if storage_id != "mcap":
+            raise ValueError(f"storage_id must be 'mcap', got {storage_id!r}")
+        if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size <= 0:
+            raise ValueError(f"chunk_size must be a positive int (bytes), got {chunk_size!r}")
+        path = Path(directory)
+        if path.exists() and (not path.is_dir() or any(path.iterdir())):
+            raise ValueError(f"directory {str(path)!r} already exists and is not an empty "
+                             "directory")
+        if not path.name:
+            raise ValueError(f"directory {str(directory)!r} has no name")
+        path.mkdir(parents=True, exist_ok=True)
+        self._path = path
+        self._storage_id = storage_id
+        self._mcap_name = f"{path.name}_0.mcap"
+        self._lock = threading.Lock()
+        self._close_requested = False
+        self._closed = False
+        self._stream = open(path / self._mcap_name, "wb")
+        self._writer = Writer(self._stream, chunk_size=chunk_size,
+                              compression=CompressionType.NONE)
+        self._writer.start(profile=MCAP_PROFILE, library=_LIBRARY)
+        self._schema_ids = {}
+        self._topics = {}
+        self._channel_ids = {}
+        self._classes = {}
+        self._counts = {}
+        self._message_count = 0
+        self._start_ns = None
+        self._end_ns = None
+
+    # ------------------------------------------------------------------ state
+    @property
+    def path(self):
+        """pathlib.Path: the bag directory."""
+        return self._path
+
+    @property
+    def mcap_path(self):
+        """pathlib.Path: the MCAP file inside the bag directory."""
+        return self._path / self._mcap_name
+
+    @property
+    def closed(self):
+        """bool: whether :meth:`close` has completed."""
+        return self._closed
+
+    @property
+    def close_requested(self):
+        """bool: whether :meth:`request_close` was called (e.g. by a signal)."""
+        return self._close_requested
+
+    @property
+    def message_count(self):
+        """int: messages written so far."""
+        return self._message_count
+
+    def topic_message_counts(self):
+        """Return the number of messages written per topic.
+
+        Returns
+        -------
+        dict
+            Topic name -> count.
+        """
+        with self._lock:
+            return dict(self._counts)
+
+    def topics(self):
+        """Return the topics added so far.
+
+        Returns
+        -------
+        tuple of TopicRecord
+            In the order they were added.
+        """
+        with self._lock:
+            return tuple(self._topics.values())
+
+    # ------------------------------------------------------------------ writing
+    def add_topic(self, name, type_name, qos=None):
+        """Add a topic (an MCAP channel, with its type's schema if new).
+
+        Parameters
+        ----------
+        name : str
+            Fully qualified topic name, e.g. ``/joint_commands``.
+        type_name : str
+            ``pkg/msg/Type`` (or ``pkg/Type``).
+        qos : rclpy.qos.QoSProfile or sequence of them, optional
+            The QoS the topic's publishers offer, stored as
+            ``offered_qos_profiles`` (rosbag2 uses it on playback).
+
+        Raises
+        ------
+        ValueError
+            On a malformed or duplicate name, an unknown type or a bad QoS.
+        """
+        _check_topic_name(name)
+        type_name = normalize_type_name(type_name)
+        cls = message_class(type_name)
+        qos_dicts = _qos_dicts(qos)
+        with self._lock:
+            self._check_open()
+            if name in self._topics:
+                raise ValueError(f"name {name!r}: topic already added to the bag")
+            schema_id = self._schema_ids.get(type_name)
+            if schema_id is None:
+                text = message_definition_text(type_name)
+                schema_id = self._writer.register_schema(
+                    name=type_name, encoding=SCHEMA_ENCODING, data=text.encode("utf-8"))
+                self._schema_ids[type_name] = schema_id
+            record = TopicRecord(name=name, type_name=type_name,
+                                 offered_qos_profiles=qos_dicts,
+                                 type_description_hash=type_description_hash(type_name))
+            self._channel_ids[name] = self._writer.register_channel(
+                topic=name, message_encoding=MESSAGE_ENCODING, schema_id=schema_id,
+                metadata={"offered_qos_profiles": _dump_yaml(list(qos_dicts)),
+                          "topic_type_hash": record.type_description_hash})
+            self._topics[name] = record
+            self._classes[name] = cls
+            self._counts[name] = 0
+
+    def write(self, topic, msg, log_time_ns, publish_time_ns=None):
+        """Write one message.
+
+        Parameters
+        ----------
+        topic : str
+            A topic added with :meth:`add_topic`.
+        msg : message or bytes
+            An instance of the topic's message class, or its CDR
+            serialisation (e.g. from a ``raw=True`` subscription).
+        log_time_ns : int
+            Receive/record time, ns since the epoch of the node clock (the
+            bag's time axis; rosbag2's ``recv_timestamp``).
+        publish_time_ns : int, optional
+            Time the message was published (ns); ``log_time_ns`` when None.
+
+        Raises
+        ------
+        ValueError
+            On an unknown topic, a message of another type or bad times.
+        """
+        _check_time_ns("log_time_ns", log_time_ns)
+        if publish_time_ns is None:
+            publish_time_ns = log_time_ns
+        _check_time_ns("publish_time_ns", publish_time_ns)
+        cls = self._classes.get(topic)
+        if cls is None:
+            raise ValueError(f"topic {topic!r} was not added to the bag (add_topic first)")
+        if isinstance(msg, (bytes, bytearray, memoryview)):
+            data = bytes(msg)
+        elif isinstance(msg, cls):
+            data = _exact_cdr(msg)
+        else:
+            raise ValueError(f"msg for topic {topic!r} must be {type_name_of(cls)} or bytes, "
+                             f"got {type(msg).__module__}.{type(msg).__name__}")
+        with self._lock:
+            self._check_open()
+            sequence = self._counts[topic]
+            self._writer.add_message(channel_id=self._channel_ids[topic], log_time=log_time_ns,
+                                     data=data, publish_time=publish_time_ns,
+                                     sequence=sequence & 0xFFFFFFFF)
+            self._counts[topic] = sequence + 1
+            self._message_count += 1
+            if self._start_ns is None or log_time_ns < self._start_ns:
+                self._start_ns = log_time_ns
+            if self._end_ns is None or log_time_ns > self._end_ns:
+                self._end_ns = log_time_ns
+
+    def _check_open(self):
+        if self._closed:
+            raise ValueError(f"bag {str(self._path)!r} is closed")
+
+    # ------------------------------------------------------------------ closing
+    def request_close(self):
+        """Ask the owner of the writer to close it; safe inside a signal handler.
+
+        Only sets :attr:`close_requested` (no locks, no I/O).
+        """
+        self._close_requested = True
+
+    def metadata(self):
+        """Return the bag metadata as rosbag2 writes it to ``metadata.yaml``.
+
+        Returns
+        -------
+        dict
+            ``{"rosbag2_bagfile_information": {...}}`` with the version 9 keys.
+        """
+        with self._lock:
+            return self._metadata_locked()
+
+    def _metadata_locked(self):
+        start = self._start_ns if self._start_ns is not None else 0
+        duration = (self._end_ns - self._start_ns) if self._start_ns is not None else 0
+        topics = [
+            {"topic_metadata": {
+                "name": t.name,
+                "type": t.type_name,
+                "serialization_format": MESSAGE_ENCODING,
+                "offered_qos_profiles": [dict(q) for q in t.offered_qos_profiles],
+                "type_description_hash": t.type_description_hash,
+            },
+             "message_count": self._counts[t.name]}
+            for t in self._topics.values()
+        ]
+        info = {
+            "version": METADATA_VERSION,
+            "storage_identifier": self._storage_id,
+            "duration": {"nanoseconds": duration},
+            "starting_time": {"nanoseconds_since_epoch": start},
+            "message_count": self._message_count,
+            "topics_with_message_count": topics,
+            "compression_format": "",
+            "compression_mode": "",
+            "relative_file_paths": [self._mcap_name],
+            "files": [{
+                "path": self._mcap_name,
+                "starting_time": {"nanoseconds_since_epoch": start},
+                "duration": {"nanoseconds": duration},
+                "message_count": self._message_count,
+            }],
+            "custom_data": {},
+            "ros_distro": ROS_DISTRO,
+        }
+        return {"rosbag2_bagfile_information": info}
+
+    def close(self):
+        """Finish the MCAP file and write ``metadata.yaml``; idempotent.
+
+        Call from normal (not signal-handler) code; see :meth:`request_close`.
+        """
+        with self._lock:
+            if self._closed:
+                return
+            metadata = self._metadata_locked()
+            try:
+                # rosbag2's MCAP plugin stores the same metadata inside the file.
+                self._writer.add_metadata(
+                    "rosbag2",
+                    {"serialized_metadata": _dump_yaml(metadata["rosbag2_bagfile_information"])})
+                self._writer.finish()
+            finally:
+                self._stream.close()
+                self._closed = True
+            tmp = self._path / (METADATA_FILENAME + ".tmp")
+            tmp.write_text(_dump_yaml(metadata), encoding="utf-8")
+            # Atomic rename: a reader never sees a half-written metadata file.
+            tmp.replace(self._path / METADATA_FILENAME)
+
+    def __enter__(self):
+        """Return the writer itself."""
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        """Close the bag, also when the block raised."""
+        self.close()
+        return False
+
+    def __del__(self):
+        """Leave a readable bag even if the owner forgot to close it."""
+        with contextlib.suppress(Exception):
+            if not self._closed:
+                self.close()
+
+
+@contextlib.contextmanager
+def request_close_on_signals(writer, signums=(signal.SIGINT, signal.SIGTERM)):
+    """Make SIGINT/SIGTERM call ``writer.request_close()`` inside the block.
+
+    For processes without rclpy's own signal handling (rclpy.init installs
+    handlers that shut the context down instead; a node then closes the
+    writer in its ``finally``). Must be entered from the main thread. The
+    previous handlers are restored on exit.
+
+    Parameters
+    ----------
+    writer : BagWriter
+        The writer to flag.
+    signums : sequence of int
+        Signals to catch.
+
+    Yields
+    ------
+    BagWriter
+        ``writer``.
+    """
+    previous = {}
+
+    def handler(signum, frame):
+        writer.request_close()
+
+    try:
+        for signum in signums:
+            previous[signum] = signal.signal(signum, handler)
+        yield writer
+    finally:
+        for signum, old in previous.items():
+            signal.signal(signum, old)
+
+
+__all__ = ["BagWriter", "TopicRecord", "qos_profile_to_dict", "request_close_on_signals",
+           "METADATA_VERSION", "METADATA_FILENAME", "MCAP_PROFILE", "MESSAGE_ENCODING",
+           "ROS_DISTRO"]
