@@ -55,6 +55,9 @@ class ClikStatus(enum.Enum):
     SINGULAR = "singular"
     #: A sample converged to a configuration far from its prediction.
     DISCONTINUITY = "discontinuity"
+    #: (JointPath.from_path) FK of the interpolant misses the path between
+    #: nodes even at the finest node spacing allowed.
+    INTERPOLATION = "interpolation"
 
 
 @dataclass(frozen=True)

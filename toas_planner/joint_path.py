@@ -1,0 +1,298 @@
+"""The joint path q(s) along arc length and its derivatives q'(s), q''(s).
+
+A :class:`JointPath` interpolates CLIK nodes ``(s_k, q_k, q'_k, q''_k)``
+(:func:`toas_planner.clik.track_path`) by a piecewise quintic Hermite
+polynomial: on each interval it matches q, q' and q'' at both ends, so the
+interpolant is C2, its q' and q'' at the nodes are the exact differential-
+kinematics values, and between nodes the task error of FK(q(s)) vanishes
+with its first two derivatives at both ends (error ~ h^6).
+
+Joint velocity and acceleration of a motion s(t) along the path follow by
+the chain rule::
+
+    qd = q'(s) * sd,    qdd = q'(s) * sdd + q''(s) * sd**2.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from toas_planner import tolerances
+from toas_planner.clik import ClikStatus, track_path
+from toas_planner.robot import default_tool_rotation
+
+__all__ = ["JointPath", "JointPathResult", "task_errors"]
+
+
+def task_errors(robot, data, q, positions, R_target):
+    """Tool position and orientation errors of configurations against targets.
+
+    Parameters
+    ----------
+    robot : toas_planner.robot.RobotModel
+    data : toas_planner.robot.RobotData
+    q : numpy.ndarray
+        (N, 9) joint angles (rad).
+    positions : numpy.ndarray
+        (N, 3) target tool positions (m).
+    R_target : numpy.ndarray
+        (3, 3) target tool orientation.
+
+    Returns
+    -------
+    position_error : numpy.ndarray
+        (N,) distance of the tool origin from its target (m).
+    orientation_error : numpy.ndarray
+        (N,) rotation angle between tool and target orientation (rad).
+    """
+    model, pdata, fid = robot.pinocchio_model, data.pin_data, robot.tool_frame_id
+    q = np.asarray(q, dtype=float)
+    positions = np.asarray(positions, dtype=float)
+    pos_err = np.empty(len(q))
+    rot_err = np.empty(len(q))
+    for k in range(len(q)):
+        pin.framesForwardKinematics(model, pdata, q[k])
+        placement = pdata.oMf[fid]
+        pos_err[k] = np.linalg.norm(placement.translation - positions[k])
+        rot_err[k] = np.linalg.norm(pin.log3(R_target @ placement.rotation.T))
+    return pos_err, rot_err
+
+
+def _array(value, name, shape_tail):
+    arr = np.array(value, dtype=float)
+    if arr.ndim != 1 + len(shape_tail) or arr.shape[1:] != shape_tail:
+        want = "(N" + "".join(f", {d}" for d in shape_tail) + ")"
+        raise ValueError(f"{name} must have shape {want}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        raise ValueError(f"{name}[{', '.join(str(int(i)) for i in bad)}] must be finite")
+    return arr
+
+
+class JointPath:
+    """Piecewise quintic Hermite joint path q(s) through CLIK nodes.
+
+    Parameters
+    ----------
+    s : array_like
+        (N,) strictly increasing node arc lengths (m), N >= 2.
+    q : array_like
+        (N, n) joint angles at the nodes (rad).
+    dq_ds : array_like
+        (N, n) q'(s) at the nodes (rad/m).
+    d2q_ds2 : array_like
+        (N, n) q''(s) at the nodes (rad/m^2).
+    """
+
+    def __init__(self, s, q, dq_ds, d2q_ds2):
+        s = _array(s, "s", ())
+        if s.size < 2:
+            raise ValueError(f"s must hold at least 2 nodes, got {s.size}")
+        steps = np.diff(s)
+        if np.any(steps <= 0):
+            bad = int(np.flatnonzero(steps <= 0)[0]) + 1
+            raise ValueError(f"s must be strictly increasing: s[{bad}] = {s[bad]} "
+                             f"<= s[{bad - 1}] = {s[bad - 1]}")
+        if np.ndim(q) != 2:
+            raise ValueError(f"q must have shape (N, n), got {np.shape(q)}")
+        n = np.shape(q)[1]
+        q = _array(q, "q", (n,))
+        dq = _array(dq_ds, "dq_ds", (n,))
+        ddq = _array(d2q_ds2, "d2q_ds2", (n,))
+        for name, arr in (("q", q), ("dq_ds", dq), ("d2q_ds2", ddq)):
+            if arr.shape[0] != s.size:
+                raise ValueError(f"{name} must have {s.size} rows (one per node), "
+                                 f"got {arr.shape[0]}")
+        # Power-basis coefficients in sigma = s - s_k of each interval.
+        h = steps[:, None]
+        delta0 = q[1:] - (q[:-1] + h * dq[:-1] + 0.5 * h * h * ddq[:-1])
+        delta1 = dq[1:] - (dq[:-1] + h * ddq[:-1])
+        delta2 = ddq[1:] - ddq[:-1]
+        coef = np.empty((s.size - 1, 6, n))
+        coef[:, 0] = q[:-1]
+        coef[:, 1] = dq[:-1]
+        coef[:, 2] = 0.5 * ddq[:-1]
+        coef[:, 3] = (20 * delta0 - 8 * h * delta1 + h * h * delta2) / (2 * h ** 3)
+        coef[:, 4] = (-30 * delta0 + 14 * h * delta1 - 2 * h * h * delta2) / (2 * h ** 4)
+        coef[:, 5] = (12 * delta0 - 6 * h * delta1 + h * h * delta2) / (2 * h ** 5)
+        powers = np.arange(6, dtype=float)
+        self._coefs = []
+        for order in range(4):
+            factor = np.ones(6 - order)
+            for j in range(order):
+                factor *= powers[order:] - j
+            c = np.ascontiguousarray(coef[:, order:] * factor[None, :, None])
+            c.setflags(write=False)
+            self._coefs.append(c)
+        for arr in (s, q, dq, ddq):
+            arr.setflags(write=False)
+        self._s, self._q, self._dq, self._ddq = s, q, dq, ddq
+
+    @classmethod
+    def from_clik(cls, result):
+        """Build from a successful :class:`toas_planner.clik.ClikResult`.
+
+        Raises
+        ------
+        ValueError
+            If the result is not a success or has fewer than 2 samples.
+        """
+        if not result.ok:
+            raise ValueError(f"result must be a successful ClikResult, got status "
+                             f"{result.status.value}: {result.message}")
+        return cls(result.s, result.q, result.dq_ds, result.d2q_ds2)
+
+    @classmethod
+    def from_path(cls, robot, path, R_target=None, spacing=1e-3, q_start=None, limits=None,
+                  options=None, refine_tol=None, min_spacing=1e-7):
+        """Track a whole path by CLIK and interpolate it, refining where needed.
+
+        Nodes start uniform at ``spacing``. Wherever FK of the interpolant at
+        an interval's midpoint misses the path by more than ``refine_tol``
+        (position, m, or orientation, rad), the interval is split in four and
+        the path re-tracked; this resolves sharp features (the butterfly has
+        curvature radii of 0.1 mm) that 1 mm nodes cannot.
+
+        Parameters
+        ----------
+        robot : toas_planner.robot.RobotModel
+        path : object
+            ``path.path(s, order)`` and ``path.length`` as for
+            :func:`toas_planner.clik.track_path`.
+        R_target : array_like, optional
+            (3, 3) fixed tool orientation; default tool z along base +x.
+        spacing : float
+            Initial uniform node spacing (m).
+        q_start, limits, options
+            As :func:`toas_planner.clik.track_path`.
+        refine_tol : float, optional
+            Midpoint FK tolerance (m and rad); default 1/100 of
+            ``tolerances.PATH_POSITION_M`` (the interpolation error peaks at
+            the midpoint and the margin covers the rest of the interval).
+        min_spacing : float
+            Smallest node spacing refinement may create (m).
+
+        Returns
+        -------
+        JointPathResult
+            ``joint_path`` is None unless ``ok``.
+        """
+        for name, value in (("spacing", spacing), ("min_spacing", min_spacing)):
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be finite and > 0, got {value}")
+        refine_tol = 0.01 * tolerances.PATH_POSITION_M if refine_tol is None else refine_tol
+        if not (np.isfinite(refine_tol) and refine_tol > 0):
+            raise ValueError(f"refine_tol must be finite and > 0, got {refine_tol}")
+        length = float(path.length)
+        if not (np.isfinite(length) and length > 0):
+            raise ValueError(f"path.length must be finite and > 0, got {length}")
+        n_nodes = max(2, int(np.ceil(length / spacing - 1e-9)) + 1)
+        s = np.linspace(0.0, length, n_nodes)
+        R = default_tool_rotation() if R_target is None else np.asarray(R_target, dtype=float)
+        data = robot.make_data()
+        while True:
+            clik = track_path(robot, path, s, R_target, q_start, limits, options)
+            if not clik.ok:
+                return JointPathResult(clik.status, None, clik, clik.message)
+            joint_path = cls.from_clik(clik)
+            mid = 0.5 * (s[:-1] + s[1:])
+            pos_err, rot_err = task_errors(robot, data, joint_path.q(mid), path.path(mid, 0), R)
+            bad = np.flatnonzero((pos_err > refine_tol) | (rot_err > refine_tol))
+            if bad.size == 0:
+                return JointPathResult(ClikStatus.SUCCESS, joint_path, clik,
+                                       f"{s.size} nodes, midpoint FK error <= {refine_tol:.1e}")
+            width = s[bad + 1] - s[bad]
+            if width.min() / 4 < min_spacing:
+                i = int(bad[np.argmin(width)])
+                return JointPathResult(
+                    ClikStatus.INTERPOLATION, None, clik,
+                    f"FK of the joint path misses the path by {pos_err[i]:.3g} m / "
+                    f"{rot_err[i]:.3g} rad at s = {mid[i]:.6f} m even at node spacing "
+                    f"{width.min():.3g} m (min_spacing = {min_spacing})")
+            extra = s[bad][:, None] + width[:, None] * np.array([0.25, 0.5, 0.75])[None, :]
+            s = np.union1d(s, extra.ravel())
+
+    @property
+    def length(self):
+        """float: arc length covered, last node minus first (m)."""
+        return float(self._s[-1] - self._s[0])
+
+    @property
+    def s_nodes(self):
+        """numpy.ndarray: (N,) node arc lengths (m)."""
+        return self._s
+
+    @property
+    def q_nodes(self):
+        """numpy.ndarray: (N, n) node joint angles (rad)."""
+        return self._q
+
+    @property
+    def n_joints(self):
+        """int: number of joints n."""
+        return self._q.shape[1]
+
+    def q(self, s, order=0):
+        """Evaluate the joint path or a derivative w.r.t. arc length.
+
+        Parameters
+        ----------
+        s : float or array_like
+            Arc length(s) in [s_nodes[0], s_nodes[-1]] (m).
+        order : int
+            0: q(s) (rad); 1: q'(s) (rad/m); 2: q''(s) (rad/m^2);
+            3: q'''(s) of the interpolant (rad/m^3, piecewise quadratic,
+            not an exact kinematic value).
+
+        Returns
+        -------
+        numpy.ndarray
+            (n,) for scalar ``s``, else (N, n).
+        """
+        if order not in (0, 1, 2, 3):
+            raise ValueError(f"order must be 0, 1, 2 or 3, got {order}")
+        s_arr = np.asarray(s, dtype=float)
+        scalar = s_arr.ndim == 0
+        s_arr = np.atleast_1d(s_arr)
+        if s_arr.ndim != 1:
+            raise ValueError(f"s must be a scalar or 1-D array, got shape {s_arr.shape}")
+        lo, hi = self._s[0], self._s[-1]
+        slack = tolerances.ARC_LENGTH_M * max(1.0, abs(hi))
+        if s_arr.size and not (np.all(s_arr >= lo - slack) and np.all(s_arr <= hi + slack)):
+            bad = int(np.flatnonzero(~((s_arr >= lo - slack) & (s_arr <= hi + slack)))[0])
+            raise ValueError(f"s[{bad}] = {s_arr[bad]} is outside [{lo}, {hi}]")
+        idx = np.searchsorted(self._s, s_arr, side="right") - 1
+        np.clip(idx, 0, self._s.size - 2, out=idx)
+        sigma = (s_arr - self._s[idx])[:, None]
+        coef = self._coefs[order][idx]
+        out = coef[:, -1].copy()
+        for j in range(coef.shape[1] - 2, -1, -1):
+            out *= sigma
+            out += coef[:, j]
+        return out[0] if scalar else out
+
+
+@dataclass(frozen=True, eq=False)
+class JointPathResult:
+    """Result of :meth:`JointPath.from_path`.
+
+    Attributes
+    ----------
+    status : toas_planner.clik.ClikStatus
+    joint_path : JointPath or None
+        The interpolated path when ``ok``.
+    clik : toas_planner.clik.ClikResult
+        The underlying CLIK run (failing arc length and residual on failure).
+    message : str
+    """
+
+    status: ClikStatus
+    joint_path: object
+    clik: object
+    message: str
+
+    @property
+    def ok(self):
+        """bool: True when the whole path was tracked."""
+        return self.status is ClikStatus.SUCCESS
