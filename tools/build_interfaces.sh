@@ -12,6 +12,7 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 venv=${VENV:-$root/.venv}
 py=$venv/bin/python
 build=$root/build/toas_planner_interfaces
+mkdir -p "$root/build"
 
 py_include=$("$py" -c 'import sysconfig; print(sysconfig.get_paths()["include"])')
 np_include=$("$py" -c 'import numpy; print(numpy.get_include())')
@@ -33,7 +34,7 @@ cmake -S "$root/toas_planner_interfaces" -B "$build" \
   -DPython3_EXECUTABLE="$py" \
   -DPYTHON_EXECUTABLE="$py" \
   -DBUILD_TESTING=OFF \
-  -Wno-dev >"$build.log" 2>&1 || { mkdir -p "$build"; cat "$build.log" >&2; exit 1; }
+  -Wno-dev >"$build.log" 2>&1 || { tail -50 "$build.log" >&2; exit 1; }
 cmake --build "$build" -j"$(nproc)" >>"$build.log" 2>&1 || { tail -50 "$build.log" >&2; exit 1; }
 cmake --install "$build" >>"$build.log" 2>&1 || { tail -50 "$build.log" >&2; exit 1; }
 echo "toas_planner_interfaces installed into $venv"
