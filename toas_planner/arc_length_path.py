@@ -25,7 +25,7 @@ _GL_W = 0.5 * _GL_W
 _INITIAL_PIECES_PER_SPAN = 4
 
 #: Refinement depth after which a piece is no longer split.
-_MAX_DEPTH = 40
+_MAX_DEPTH = 30
 
 #: Newton iterations of the inverse map before it gives up refining.
 _MAX_NEWTON = 30
@@ -56,8 +56,11 @@ def adaptive_simpson(speed, spans, tol):
         Increasing piece boundaries, covering every span.
     piece_lengths : numpy.ndarray, shape (M,)
         Integral over each piece (m).
-    converged : bool
-        False if some piece hit the depth limit before meeting its share.
+    error_estimate : float
+        Sum of the Richardson error estimates |S2 - S1| / 15 of all pieces
+        (m). It exceeds ``tol`` only when pieces had to be accepted at the
+        depth limit or at the resolution of floating point, where rounding
+        in |C'| (not the Simpson rule) dominates their error.
     """
     spans = np.asarray(spans, dtype=float)
     fractions = np.linspace(0.0, 1.0, _INITIAL_PIECES_PER_SPAN + 1)
@@ -66,11 +69,13 @@ def adaptive_simpson(speed, spans, tol):
     b = edges[:, 1:].ravel()
     total_width = float(np.sum(b - a))
     m = 0.5 * (a + b)
-    fa, fm, fb = speed(a), speed(m), speed(b)
+    # One ulp inside the span: at a knot the curve's derivative is that of
+    # the span to the right, and |C'| may jump there.
+    fa, fm, fb = speed(a), speed(m), speed(np.nextafter(b, a))
     whole = (b - a) / 6.0 * (fa + 4.0 * fm + fb)
     share = tol * (b - a) / total_width
     done_a, done_values = [], []
-    converged = True
+    error_estimate = 0.0
     for depth in range(_MAX_DEPTH + 1):
         lm, rm = 0.5 * (a + m), 0.5 * (m + b)
         f_both = speed(np.concatenate([lm, rm]))
@@ -80,9 +85,11 @@ def adaptive_simpson(speed, spans, tol):
         right = (b - a) / 12.0 * (fm + 4.0 * frm + fb)
         error = left + right - whole
         accept = np.abs(error) <= 15.0 * share
+        # Halving further would not change the quarter points in floating point.
+        accept |= (lm - a) <= 4.0 * np.spacing(np.maximum(np.abs(a), np.abs(b)))
         if depth == _MAX_DEPTH:
-            converged = bool(np.all(accept))
             accept[:] = True
+        error_estimate += float(np.sum(np.abs(error[accept]))) / 15.0
         # Both halves become table pieces; the Richardson term is split evenly.
         correction = error[accept] / 30.0
         done_a.append(np.concatenate([a[accept], m[accept]]))
@@ -103,7 +110,7 @@ def adaptive_simpson(speed, spans, tol):
     values = np.concatenate(done_values)
     order = np.argsort(starts, kind="stable")
     u_nodes = np.append(starts[order], spans[-1, 1])
-    return u_nodes, values[order], converged
+    return u_nodes, values[order], error_estimate
 
 
 @dataclass(frozen=True, eq=False)
@@ -130,7 +137,8 @@ class ArcLengthPath:
     tol: float = tolerances.ARC_LENGTH_M
     _u_nodes: np.ndarray = field(init=False, repr=False)
     _s_nodes: np.ndarray = field(init=False, repr=False)
-    _speed_nodes: np.ndarray = field(init=False, repr=False)
+    _speed_start: np.ndarray = field(init=False, repr=False)
+    _speed_end: np.ndarray = field(init=False, repr=False)
     _gl_scale: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
@@ -144,17 +152,20 @@ class ArcLengthPath:
         breaks = self.curve.breakpoints
         spans = np.column_stack([breaks[:-1], breaks[1:]])
         # A quarter of the budget: the Richardson estimate is only an estimate.
-        u_nodes, pieces, converged = adaptive_simpson(self.curve.speed, spans, 0.25 * tol)
-        speed_nodes = self.curve.speed(u_nodes)
-        if np.any(speed_nodes <= 0.0):
-            index = int(np.argmax(speed_nodes <= 0.0))
+        u_nodes, pieces, error_estimate = adaptive_simpson(self.curve.speed, spans, 0.25 * tol)
+        # |C'| at each piece's start and (one ulp inside) at its end.
+        speed_start = self.curve.speed(u_nodes[:-1])
+        speed_end = self.curve.speed(np.nextafter(u_nodes[1:], u_nodes[:-1]))
+        for speeds, nodes in ((speed_start, u_nodes[:-1]), (speed_end, u_nodes[1:])):
+            if np.any(speeds <= 0.0):
+                index = int(np.argmax(speeds <= 0.0))
+                raise ValueError(
+                    f"curve: |C'(u)| vanishes at u = {nodes[index]}; the curve has no "
+                    "tangent there and cannot be parametrised by arc length")
+        if not error_estimate <= tol:
             raise ValueError(
-                f"curve: |C'(u)| vanishes at u = {u_nodes[index]}; the curve has no "
-                "tangent there and cannot be parametrised by arc length")
-        if not converged:
-            raise ValueError(
-                f"curve: arc length did not converge to tol = {tol} m within "
-                f"{_MAX_DEPTH} Simpson refinements")
+                f"curve: the arc length's error estimate {error_estimate:.3g} m exceeds "
+                f"tol = {tol} m after {_MAX_DEPTH} Simpson refinements")
         s_nodes = np.concatenate([[0.0], np.cumsum(pieces)])
         if not s_nodes[-1] > tol:
             raise ValueError(f"curve has length {s_nodes[-1]} m, not above tol = {tol} m")
@@ -164,7 +175,8 @@ class ArcLengthPath:
         gl_full = self._gauss_legendre(u_nodes[:-1], widths)
         object.__setattr__(self, "_u_nodes", _readonly(u_nodes))
         object.__setattr__(self, "_s_nodes", _readonly(s_nodes))
-        object.__setattr__(self, "_speed_nodes", _readonly(speed_nodes))
+        object.__setattr__(self, "_speed_start", _readonly(speed_start))
+        object.__setattr__(self, "_speed_end", _readonly(speed_end))
         object.__setattr__(self, "_gl_scale", _readonly(pieces / gl_full))
 
     # ------------------------------------------------------------------
@@ -258,14 +270,15 @@ class ArcLengthPath:
         ds = s1 - s0
         t = (s - s0) / ds
         du = hi - lo
-        d0 = ds / self._speed_nodes[piece]
-        d1 = ds / self._speed_nodes[piece + 1]
+        d0 = ds / self._speed_start[piece]
+        d1 = ds / self._speed_end[piece]
         t2, t3 = t * t, t * t * t
         u = (lo * (2 * t3 - 3 * t2 + 1) + d0 * (t3 - 2 * t2 + t)
              + (lo + du) * (-2 * t3 + 3 * t2) + d1 * (t3 - t2))
         u = np.clip(u, lo, hi)
         active = np.arange(s.size)
-        target = 0.01 * self.tol
+        # Far inside tol, so that finite differences of p(s) stay smooth.
+        target = 1e-3 * self.tol
         for _ in range(_MAX_NEWTON):
             u_a = u[active]
             residual = self._s_in_piece(piece[active], u_a) - s[active]

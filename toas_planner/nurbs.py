@@ -244,6 +244,28 @@ class NurbsCurve:
             result.append((a2 - 2.0 * w1 * c1 - w2 * c0) / w0)
         return tuple(result)
 
+    def rational_basis(self, u):
+        """Return the rational basis R_i,p(u) = w_i N_i,p(u) / sum_j w_j N_j,p(u).
+
+        ``C(u) = sum_i R_i,p(u) d_i`` (Eq. 26); the R_i,p are non-negative
+        and sum to one.
+
+        Parameters
+        ----------
+        u : float or array_like, shape (N,)
+            Curve parameter(s) in :attr:`domain`.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape (n,) for scalar ``u``, else (N, n), dimensionless.
+        """
+        u = self._parameter(u)
+        basis = BSpline.design_matrix(np.atleast_1d(u), self.knots, self.degree).toarray()
+        weighted = basis * self.weights
+        rational = weighted / weighted.sum(axis=1, keepdims=True)
+        return rational[0] if u.ndim == 0 else rational
+
     def speed(self, u):
         """Return |C'(u)| (m per unit of u), shape () or (N,)."""
         return np.linalg.norm(self.evaluate(u, 1), axis=-1)

@@ -25,3 +25,6 @@ PROFILE_END_RELATIVE = 1e-9
 
 #: Relative tolerance of S-curve limit checks (velocity, acceleration, jerk).
 PROFILE_LIMIT_RELATIVE = 1e-9
+
+#: NURBS evaluation against an independent Cox-de Boor evaluator (m).
+NURBS_EVALUATION_M = 1e-12
