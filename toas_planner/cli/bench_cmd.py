@@ -1,0 +1,27 @@
+"""``toas bench``: run the benchmark suite and write its report."""
+
+from pathlib import Path
+
+
+def register(subparsers):
+    """Add the ``bench`` sub-command."""
+    parser = subparsers.add_parser("bench", help="run the benchmark suite")
+    parser.add_argument("--only", action="append", metavar="NAME",
+                        help="run only this benchmark (repeatable)")
+    parser.add_argument("--out", type=Path, default=Path("bench"),
+                        help="directory for results.json and results.md (default: bench)")
+    parser.add_argument("--json", action="store_true", help="print the results as JSON")
+    parser.set_defaults(handler=run)
+
+
+def run(args):
+    """Run the benchmarks; return the report (printed by the dispatcher)."""
+    from toas_planner.benchmarks.runner import run_benchmarks, write_report
+
+    report = run_benchmarks(args.only)
+    json_path, md_path = write_report(report, args.out)
+    if args.json:
+        return report
+    print(md_path.read_text(), end="")
+    print(f"\nwritten: {json_path}, {md_path}")
+    return None
