@@ -21,9 +21,12 @@ from inside a signal handler could deadlock on the writer's lock or cut a
 record in half, so the writer never does that itself.
 """
 
+import atexit
 import contextlib
+import queue
 import signal
 import threading
+import weakref
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -247,10 +250,15 @@ class BagWriter:
 
     Notes
     -----
-    Thread-safe: nodes write from executor callbacks and a streaming thread
-    at once. Use as a context manager, or call :meth:`close`; closing twice
-    is harmless. A process killed without a chance to close (SIGKILL, power
-    loss) leaves an MCAP without its summary and no ``metadata.yaml``.
+    Callers validate and serialise; a dedicated thread owns the MCAP file
+    and writes in call order. So a node's 200 Hz streaming thread never
+    waits for the disk, and an asynchronous ``KeyboardInterrupt`` (rclpy
+    lets SIGINT raise one in the main thread) can never cut a record in
+    half: the MCAP is only touched by a thread Python signals do not reach.
+    Use as a context manager or call :meth:`close`; closing twice is
+    harmless, and writers still open at interpreter exit are closed then.
+    A process killed without a chance to close (SIGKILL, power loss) leaves
+    an MCAP without its summary and no ``metadata.yaml``.
     """
 
     def __init__(self, directory, storage_id="mcap", chunk_size=256 * 1024):
@@ -259,30 +267,37 @@ class BagWriter:
         if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size <= 0:
             raise ValueError(f"chunk_size must be a positive int (bytes), got {chunk_size!r}")
         path = Path(directory)
+        if not path.name:
+            raise ValueError(f"directory {str(directory)!r} has no name")
         if path.exists() and (not path.is_dir() or any(path.iterdir())):
             raise ValueError(f"directory {str(path)!r} already exists and is not an empty "
                              "directory")
-        if not path.name:
-            raise ValueError(f"directory {str(directory)!r} has no name")
         path.mkdir(parents=True, exist_ok=True)
         self._path = path
         self._storage_id = storage_id
         self._mcap_name = f"{path.name}_0.mcap"
-        self._lock = threading.Lock()
         self._close_requested = False
         self._closed = False
-        self._stream = open(path / self._mcap_name, "wb")
-        self._writer = Writer(self._stream, chunk_size=chunk_size,
-                              compression=CompressionType.NONE)
-        self._writer.start(profile=MCAP_PROFILE, library=_LIBRARY)
-        self._schema_ids = {}
-        self._topics = {}
-        self._channel_ids = {}
+        self._closing = False
+        self._error = None
+        # Caller side: validation state, guarded by _api_lock.
+        self._api_lock = threading.Lock()
         self._classes = {}
+        # Writer-thread side: the file and the statistics of what is in it.
+        self._stats_lock = threading.Lock()
+        self._topics = {}
         self._counts = {}
         self._message_count = 0
         self._start_ns = None
         self._end_ns = None
+        stream = open(path / self._mcap_name, "wb")
+        writer = Writer(stream, chunk_size=chunk_size, compression=CompressionType.NONE)
+        writer.start(profile=MCAP_PROFILE, library=_LIBRARY)
+        self._queue = queue.SimpleQueue()
+        self._thread = threading.Thread(target=self._run, args=(stream, writer),
+                                        name=f"bag_writer[{path.name}]", daemon=True)
+        self._thread.start()
+        _OPEN_WRITERS.add(self)
 
     # ------------------------------------------------------------------ state
     @property
@@ -307,32 +322,38 @@ class BagWriter:
 
     @property
     def message_count(self):
-        """int: messages written so far."""
+        """int: messages in the file so far (written by the writer thread)."""
         return self._message_count
 
     def topic_message_counts(self):
-        """Return the number of messages written per topic.
+        """Return the number of messages in the file per topic.
 
         Returns
         -------
         dict
             Topic name -> count.
         """
-        with self._lock:
+        with self._stats_lock:
             return dict(self._counts)
 
     def topics(self):
-        """Return the topics added so far.
+        """Return the topics in the file.
 
         Returns
         -------
         tuple of TopicRecord
             In the order they were added.
         """
-        with self._lock:
+        with self._stats_lock:
             return tuple(self._topics.values())
 
-    # ------------------------------------------------------------------ writing
+    # ------------------------------------------------------------------ caller side
+    def _check_usable(self):
+        if self._closing:
+            raise ValueError(f"bag {str(self._path)!r} is closed")
+        if self._error is not None:
+            raise OSError(f"bag {str(self._path)!r}: writing failed: {self._error!r}")
+
     def add_topic(self, name, type_name, qos=None):
         """Add a topic (an MCAP channel, with its type's schema if new).
 
@@ -355,29 +376,18 @@ class BagWriter:
         type_name = normalize_type_name(type_name)
         cls = message_class(type_name)
         qos_dicts = _qos_dicts(qos)
-        with self._lock:
-            self._check_open()
-            if name in self._topics:
+        text = message_definition_text(type_name)
+        record = TopicRecord(name=name, type_name=type_name, offered_qos_profiles=qos_dicts,
+                             type_description_hash=type_description_hash(type_name))
+        with self._api_lock:
+            self._check_usable()
+            if name in self._classes:
                 raise ValueError(f"name {name!r}: topic already added to the bag")
-            schema_id = self._schema_ids.get(type_name)
-            if schema_id is None:
-                text = message_definition_text(type_name)
-                schema_id = self._writer.register_schema(
-                    name=type_name, encoding=SCHEMA_ENCODING, data=text.encode("utf-8"))
-                self._schema_ids[type_name] = schema_id
-            record = TopicRecord(name=name, type_name=type_name,
-                                 offered_qos_profiles=qos_dicts,
-                                 type_description_hash=type_description_hash(type_name))
-            self._channel_ids[name] = self._writer.register_channel(
-                topic=name, message_encoding=MESSAGE_ENCODING, schema_id=schema_id,
-                metadata={"offered_qos_profiles": _dump_yaml(list(qos_dicts)),
-                          "topic_type_hash": record.type_description_hash})
-            self._topics[name] = record
             self._classes[name] = cls
-            self._counts[name] = 0
+            self._queue.put(("topic", record, text))
 
     def write(self, topic, msg, log_time_ns, publish_time_ns=None):
-        """Write one message.
+        """Queue one message for writing (in call order).
 
         Parameters
         ----------
@@ -395,7 +405,10 @@ class BagWriter:
         Raises
         ------
         ValueError
-            On an unknown topic, a message of another type or bad times.
+            On an unknown topic, a message of another type, bad times or a
+            closed bag.
+        OSError
+            If the writer thread failed to write earlier messages.
         """
         _check_time_ns("log_time_ns", log_time_ns)
         if publish_time_ns is None:
@@ -411,22 +424,70 @@ class BagWriter:
         else:
             raise ValueError(f"msg for topic {topic!r} must be {type_name_of(cls)} or bytes, "
                              f"got {type(msg).__module__}.{type(msg).__name__}")
-        with self._lock:
-            self._check_open()
-            sequence = self._counts[topic]
-            self._writer.add_message(channel_id=self._channel_ids[topic], log_time=log_time_ns,
-                                     data=data, publish_time=publish_time_ns,
-                                     sequence=sequence & 0xFFFFFFFF)
-            self._counts[topic] = sequence + 1
-            self._message_count += 1
-            if self._start_ns is None or log_time_ns < self._start_ns:
-                self._start_ns = log_time_ns
-            if self._end_ns is None or log_time_ns > self._end_ns:
-                self._end_ns = log_time_ns
+        with self._api_lock:
+            self._check_usable()
+            self._queue.put(("message", topic, data, log_time_ns, publish_time_ns))
 
-    def _check_open(self):
-        if self._closed:
-            raise ValueError(f"bag {str(self._path)!r} is closed")
+    # ------------------------------------------------------------------ writer thread
+    def _run(self, stream, writer):
+        schema_ids = {}
+        channel_ids = {}
+        try:
+            while True:
+                item = self._queue.get()
+                kind = item[0]
+                if kind == "message":
+                    _, topic, data, log_ns, pub_ns = item
+                    sequence = self._counts[topic]
+                    writer.add_message(channel_id=channel_ids[topic], log_time=log_ns,
+                                       data=data, publish_time=pub_ns,
+                                       sequence=sequence & 0xFFFFFFFF)
+                    with self._stats_lock:
+                        self._counts[topic] = sequence + 1
+                        self._message_count += 1
+                        if self._start_ns is None or log_ns < self._start_ns:
+                            self._start_ns = log_ns
+                        if self._end_ns is None or log_ns > self._end_ns:
+                            self._end_ns = log_ns
+                elif kind == "topic":
+                    _, record, text = item
+                    schema_id = schema_ids.get(record.type_name)
+                    if schema_id is None:
+                        schema_id = writer.register_schema(
+                            name=record.type_name, encoding=SCHEMA_ENCODING,
+                            data=text.encode("utf-8"))
+                        schema_ids[record.type_name] = schema_id
+                    channel_ids[record.name] = writer.register_channel(
+                        topic=record.name, message_encoding=MESSAGE_ENCODING,
+                        schema_id=schema_id,
+                        metadata={"offered_qos_profiles":
+                                  _dump_yaml([dict(q) for q in record.offered_qos_profiles]),
+                                  "topic_type_hash": record.type_description_hash})
+                    with self._stats_lock:
+                        self._topics[record.name] = record
+                        self._counts[record.name] = 0
+                else:  # "close"
+                    break
+        except Exception as exc:  # noqa: BLE001 - reported to the caller by close()/write()
+            self._error = exc
+        metadata = self.metadata()
+        try:
+            # rosbag2's MCAP plugin stores the same metadata inside the file.
+            writer.add_metadata(
+                "rosbag2",
+                {"serialized_metadata": _dump_yaml(metadata["rosbag2_bagfile_information"])})
+            writer.finish()
+        except Exception as exc:  # noqa: BLE001
+            self._error = self._error or exc
+        finally:
+            stream.close()
+        try:
+            tmp = self._path / (METADATA_FILENAME + ".tmp")
+            tmp.write_text(_dump_yaml(metadata), encoding="utf-8")
+            # Atomic rename: a reader never sees a half-written metadata file.
+            tmp.replace(self._path / METADATA_FILENAME)
+        except Exception as exc:  # noqa: BLE001
+            self._error = self._error or exc
 
     # ------------------------------------------------------------------ closing
     def request_close(self):
@@ -442,31 +503,30 @@ class BagWriter:
         Returns
         -------
         dict
-            ``{"rosbag2_bagfile_information": {...}}`` with the version 9 keys.
+            ``{"rosbag2_bagfile_information": {...}}`` with the version 9 keys,
+            for the messages in the file so far.
         """
-        with self._lock:
-            return self._metadata_locked()
-
-    def _metadata_locked(self):
-        start = self._start_ns if self._start_ns is not None else 0
-        duration = (self._end_ns - self._start_ns) if self._start_ns is not None else 0
-        topics = [
-            {"topic_metadata": {
-                "name": t.name,
-                "type": t.type_name,
-                "serialization_format": MESSAGE_ENCODING,
-                "offered_qos_profiles": [dict(q) for q in t.offered_qos_profiles],
-                "type_description_hash": t.type_description_hash,
-            },
-             "message_count": self._counts[t.name]}
-            for t in self._topics.values()
-        ]
+        with self._stats_lock:
+            start = self._start_ns if self._start_ns is not None else 0
+            duration = (self._end_ns - self._start_ns) if self._start_ns is not None else 0
+            topics = [
+                {"topic_metadata": {
+                    "name": t.name,
+                    "type": t.type_name,
+                    "serialization_format": MESSAGE_ENCODING,
+                    "offered_qos_profiles": [dict(q) for q in t.offered_qos_profiles],
+                    "type_description_hash": t.type_description_hash,
+                },
+                 "message_count": self._counts[t.name]}
+                for t in self._topics.values()
+            ]
+            count = self._message_count
         info = {
             "version": METADATA_VERSION,
             "storage_identifier": self._storage_id,
             "duration": {"nanoseconds": duration},
             "starting_time": {"nanoseconds_since_epoch": start},
-            "message_count": self._message_count,
+            "message_count": count,
             "topics_with_message_count": topics,
             "compression_format": "",
             "compression_mode": "",
@@ -475,35 +535,41 @@ class BagWriter:
                 "path": self._mcap_name,
                 "starting_time": {"nanoseconds_since_epoch": start},
                 "duration": {"nanoseconds": duration},
-                "message_count": self._message_count,
+                "message_count": count,
             }],
             "custom_data": {},
             "ros_distro": ROS_DISTRO,
         }
         return {"rosbag2_bagfile_information": info}
 
-    def close(self):
-        """Finish the MCAP file and write ``metadata.yaml``; idempotent.
+    def close(self, timeout=None):
+        """Write all queued messages, finish the MCAP, write ``metadata.yaml``.
 
-        Call from normal (not signal-handler) code; see :meth:`request_close`.
+        Idempotent. Call from normal code (not from a signal handler; see
+        :meth:`request_close`).
+
+        Parameters
+        ----------
+        timeout : float, optional
+            Seconds to wait for the writer thread (forever when None).
+
+        Raises
+        ------
+        OSError
+            If writing failed (the bag holds what was written before), or
+            the writer thread did not finish within ``timeout``.
         """
-        with self._lock:
-            if self._closed:
-                return
-            metadata = self._metadata_locked()
-            try:
-                # rosbag2's MCAP plugin stores the same metadata inside the file.
-                self._writer.add_metadata(
-                    "rosbag2",
-                    {"serialized_metadata": _dump_yaml(metadata["rosbag2_bagfile_information"])})
-                self._writer.finish()
-            finally:
-                self._stream.close()
-                self._closed = True
-            tmp = self._path / (METADATA_FILENAME + ".tmp")
-            tmp.write_text(_dump_yaml(metadata), encoding="utf-8")
-            # Atomic rename: a reader never sees a half-written metadata file.
-            tmp.replace(self._path / METADATA_FILENAME)
+        with self._api_lock:
+            if not self._closing:
+                self._closing = True
+                self._queue.put(("close",))
+        self._thread.join(timeout)
+        if self._thread.is_alive():
+            raise OSError(f"bag {str(self._path)!r}: writer still busy after {timeout} s")
+        self._closed = True
+        _OPEN_WRITERS.discard(self)
+        if self._error is not None:
+            raise OSError(f"bag {str(self._path)!r}: writing failed: {self._error!r}")
 
     def __enter__(self):
         """Return the writer itself."""
@@ -514,11 +580,16 @@ class BagWriter:
         self.close()
         return False
 
-    def __del__(self):
-        """Leave a readable bag even if the owner forgot to close it."""
+
+_OPEN_WRITERS = weakref.WeakSet()
+
+
+@atexit.register
+def _close_open_writers():
+    # The writer threads are daemons, still alive while atexit runs.
+    for writer in list(_OPEN_WRITERS):
         with contextlib.suppress(Exception):
-            if not self._closed:
-                self.close()
+            writer.close(timeout=10.0)
 
 
 @contextlib.contextmanager

@@ -47,7 +47,8 @@ def _convert(value, truncate_length):
     if _is_message(value):
         return message_to_ordereddict(value, truncate_length)
     if isinstance(value, (bytes, bytearray)):
-        value = list(value)
+        # rclpy holds ``byte`` fields as bytes; ros2 topic echo shows them as characters.
+        value = "".join(chr(c) for c in value)
     elif isinstance(value, array.array):
         value = value.tolist()
     elif hasattr(value, "tolist") and hasattr(value, "dtype"):  # numpy array or scalar
