@@ -159,19 +159,29 @@ class SetpointInterpolator:
     initial_position_rad : array_like, shape (n,)
     segment_s : float
         Duration of one segment (the nominal command period), > 0.
+    sample_s : float
+        Servo period at which :meth:`advance` samples, in (0, segment_s].
 
     Notes
     -----
     :meth:`push` starts a segment from the current demand (position and
     velocity) to the command, so the demand stays C1 whatever the arrival
-    times. After a segment ends the demand stays at its end position with
-    zero velocity until the next command.
+    times. Time inside a segment is counted in whole servo samples, so a
+    segment ends exactly on a sample (its length is ``segment_s`` rounded
+    to whole samples). A command that comes late is bridged
+    by extrapolating with the last commanded velocity for at most one more
+    segment; after that the demand stands still.
     """
 
-    def __init__(self, initial_position_rad, segment_s):
-        if not (math.isfinite(segment_s) and segment_s > 0.0):
-            raise ValueError(f"segment_s must be a finite number > 0, got {segment_s}")
-        self._h = float(segment_s)
+    def __init__(self, initial_position_rad, segment_s, sample_s):
+        for name, value in (("segment_s", segment_s), ("sample_s", sample_s)):
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"{name} must be a finite number > 0, got {value}")
+        if sample_s > segment_s:
+            raise ValueError(f"sample_s must be <= segment_s ({segment_s}), got {sample_s}")
+        self._dt = float(sample_s)
+        self._segment_ticks = max(1, round(segment_s / sample_s))
+        self._h = self._segment_ticks * self._dt
         self.reset(initial_position_rad)
 
     def reset(self, position_rad, mask=None):
@@ -189,7 +199,7 @@ class SetpointInterpolator:
             self._v0 = np.zeros_like(p)
             self._p1 = p.copy()
             self._v1 = np.zeros_like(p)
-            self._tau = self._h
+            self._ticks = None  # no segment running
             self._p = p.copy()
             self._v = np.zeros_like(p)
             return
@@ -206,17 +216,24 @@ class SetpointInterpolator:
         self._v0 = self._v.copy()
         self._p1 = np.array(position_rad, dtype=float).reshape(self._p.shape)
         self._v1 = np.array(velocity_rad_s, dtype=float).reshape(self._p.shape)
-        self._tau = 0.0
+        self._ticks = 0
 
-    def advance(self, dt_s):
-        """Advance by ``dt_s`` and return ``(position_rad, velocity_rad_s)``."""
-        self._tau += dt_s
-        h = self._h
-        if self._tau >= h:
-            self._p = self._p1.copy()
-            self._v = np.zeros_like(self._p1) if self._tau > h else self._v1.copy()
+    def advance(self):
+        """Advance one servo sample; return ``(position_rad, velocity_rad_s)``."""
+        if self._ticks is None:
             return self._p, self._v
-        s = self._tau / h
+        self._ticks += 1
+        h = self._h
+        late_ticks = self._ticks - self._segment_ticks
+        if late_ticks >= 0:
+            if late_ticks <= self._segment_ticks:
+                self._p = self._p1 + self._v1 * (late_ticks * self._dt)
+                self._v = self._v1.copy()
+            else:
+                self._v = np.zeros_like(self._p1)
+                self._ticks = None
+            return self._p, self._v
+        s = self._ticks / self._segment_ticks
         s2 = s * s
         s3 = s2 * s
         h00 = 2 * s3 - 3 * s2 + 1
@@ -254,7 +271,8 @@ class DriveModel:
         self.parameters = parameters
         q0 = _readonly(initial_position_rad, "initial_position_rad", parameters.n_joints)
         self._alpha = math.exp(-parameters.velocity_bandwidth_rad_s * parameters.servo_period_s)
-        self._interpolator = SetpointInterpolator(q0, parameters.command_period_s)
+        self._interpolator = SetpointInterpolator(
+            q0, parameters.command_period_s, parameters.servo_period_s)
         self._q = q0.copy()
         self._v = np.zeros_like(self._q)
 
@@ -299,7 +317,7 @@ class DriveModel:
         amax = par.acceleration_limit_rad_s2
         q, v = self._q, self._v
 
-        p_d, v_d = self._interpolator.advance(dt)
+        p_d, v_d = self._interpolator.advance()
         following_error = np.where(track, p_d - q, 0.0)
         v_ref = v_d + par.position_gain_1_s * following_error
         v_ref_clipped = np.clip(v_ref, -vmax, vmax)

@@ -1,0 +1,444 @@
+"""ROS 2 node ``servo_bridge``: the simulated EtherCAT-style joint-servo bridge.
+
+Wraps :class:`toas_planner.servo.bridge.ServoBridge` (nine CiA 402 drives in
+cyclic synchronous position mode) for the rest of the system:
+
+* subscribes ``/joint_commands`` (sensor_msgs/JointState, position +
+  velocity, reliable, volatile, depth 10), matched to the drives by joint
+  name;
+* publishes ``/joint_states`` at 200 Hz and ``/diagnostics``
+  (diagnostic_msgs/DiagnosticArray, one status per drive) at 10 Hz;
+* services ``~/enable``, ``~/disable``, ``~/reset_fault`` (std_srvs/Trigger),
+  each answering once the drives got there or with the reason they did not.
+
+The 1 kHz servo cycle and the 200 Hz joint-state publisher run in threads
+of their own on absolute ``time.monotonic`` deadlines; ROS callbacks only
+hand data to the bridge. Parameters come from ``config/servo_bridge.yaml``;
+an invalid one stops the node at start-up with a message naming it.
+"""
+
+import math
+import sys
+import time
+import xml.etree.ElementTree as ET
+
+from toas_planner import dds_env
+
+#: Joint types that the bridge drives (fixed joints have no drive).
+_ACTUATED_JOINT_TYPES = ("revolute", "continuous", "prismatic")
+
+#: Seconds a service waits for the drives to reach the requested state.
+SERVICE_WAIT_S = 2.0
+
+
+class ParameterError(ValueError):
+    """An invalid node parameter; the message names it."""
+
+
+def urdf_joints(path):
+    """Read the actuated joints of a URDF with a small XML parse.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+
+    Returns
+    -------
+    list of tuple
+        ``(name, lower_rad or None, upper_rad or None)`` in file order.
+    """
+    try:
+        root = ET.parse(str(path)).getroot()
+    except (OSError, ET.ParseError) as exc:
+        raise ParameterError(f"urdf_path: cannot read URDF {path}: {exc}") from exc
+    joints = []
+    for joint in root.iter("joint"):
+        if joint.get("type") not in _ACTUATED_JOINT_TYPES:
+            continue
+        limit = joint.find("limit")
+        lower = upper = None
+        if limit is not None and joint.get("type") != "continuous":
+            lower = float(limit.get("lower", "nan"))
+            upper = float(limit.get("upper", "nan"))
+        joints.append((joint.get("name"), lower, upper))
+    if not joints:
+        raise ParameterError(f"urdf_path: no actuated joints in {path}")
+    return joints
+
+
+def _declare(node, name, default):
+    from rclpy.exceptions import InvalidParameterTypeException
+
+    try:
+        return node.declare_parameter(name, default).value
+    except InvalidParameterTypeException as exc:
+        raise ParameterError(f"{name}: wrong type ({exc})") from exc
+
+
+def _declare_optional(node, name, kind):
+    from rclpy.exceptions import InvalidParameterTypeException, ParameterUninitializedException
+
+    try:
+        return node.declare_parameter(name, kind).value
+    except (ParameterUninitializedException, InvalidParameterTypeException) as exc:
+        if isinstance(exc, InvalidParameterTypeException):
+            raise ParameterError(f"{name}: wrong type ({exc})") from exc
+        return None
+
+
+def _positive(name, value):
+    if not (isinstance(value, float) and math.isfinite(value) and value > 0.0):
+        raise ParameterError(f"{name} must be a finite number > 0, got {value!r}")
+    return value
+
+
+def load_config(node):
+    """Declare the node's parameters and build the bridge configuration.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+
+    Returns
+    -------
+    tuple of (BridgeConfig, dict)
+        The bridge configuration and the node's own settings (rates).
+
+    Raises
+    ------
+    ParameterError
+        Naming the invalid parameter.
+    """
+    from rclpy.parameter import Parameter
+
+    from toas_planner.resources import urdf_path
+    from toas_planner.servo.bridge import BridgeConfig
+    from toas_planner.servo.drive_model import DriveParameters
+
+    path = _declare(node, "urdf_path", "") or str(urdf_path())
+    joints = urdf_joints(path)
+    names = _declare_optional(node, "joint_names", Parameter.Type.STRING_ARRAY)
+    if names is None:
+        names = [j[0] for j in joints]
+    by_name = {j[0]: j for j in joints}
+    qmin = _declare_optional(node, "position_min_rad", Parameter.Type.DOUBLE_ARRAY)
+    qmax = _declare_optional(node, "position_max_rad", Parameter.Type.DOUBLE_ARRAY)
+    for key, values, index in (("position_min_rad", qmin, 1), ("position_max_rad", qmax, 2)):
+        if values is None:
+            missing = [n for n in names if n not in by_name or by_name[n][index] is None]
+            if missing:
+                raise ParameterError(f"{key}: not set and the URDF {path} has no position "
+                                     f"limits for {missing}")
+    if qmin is None:
+        qmin = [by_name[n][1] for n in names]
+    if qmax is None:
+        qmax = [by_name[n][2] for n in names]
+
+    settings = {}
+    for key, default in (("servo_rate_hz", 1000.0), ("command_rate_hz", 200.0),
+                         ("joint_state_rate_hz", 200.0), ("diagnostics_rate_hz", 10.0)):
+        settings[key] = _positive(key, _declare(node, key, default))
+    values = {}
+    for key, default in (("velocity_bandwidth_hz", 18.0), ("position_gain_1_s", 0.0),
+                         ("watchdog_timeout_s", 0.05), ("following_error_limit_rad", 0.1),
+                         ("watchdog_rest_velocity_rad_s", 1e-3)):
+        values[key] = _declare(node, key, default)
+    flags = {}
+    for key, default in (("watchdog_trip_at_rest", False), ("stop_all_on_fault", True)):
+        flags[key] = _declare(node, key, default)
+    option = _declare(node, "quick_stop_option_code", 2)
+    arrays = {}
+    for key in ("velocity_limit_rad_s", "acceleration_limit_rad_s2", "initial_position_rad"):
+        arrays[key] = _declare_optional(node, key, Parameter.Type.DOUBLE_ARRAY)
+        if arrays[key] is None:
+            raise ParameterError(f"{key}: required (one value per joint of {list(names)})")
+    if settings["servo_rate_hz"] < settings["command_rate_hz"]:
+        raise ParameterError(f"servo_rate_hz must be >= command_rate_hz "
+                             f"({settings['command_rate_hz']}), got {settings['servo_rate_hz']}")
+    gain = values["position_gain_1_s"]
+    try:
+        drive = DriveParameters(
+            velocity_limit_rad_s=list(arrays["velocity_limit_rad_s"]),
+            acceleration_limit_rad_s2=list(arrays["acceleration_limit_rad_s2"]),
+            velocity_bandwidth_hz=values["velocity_bandwidth_hz"],
+            # 0 means "critically damped default"; a pure feed-forward loop
+            # would drift, so it is no useful setting for the bridge.
+            position_gain_1_s=None if gain == 0.0 else gain,
+            servo_period_s=1.0 / settings["servo_rate_hz"],
+            command_period_s=1.0 / settings["command_rate_hz"])
+        if drive.n_joints != len(names):
+            raise ValueError(f"velocity_limit_rad_s must have {len(names)} entries "
+                             f"(one per joint), got {drive.n_joints}")
+        config = BridgeConfig(
+            joint_names=tuple(names), position_min_rad=list(qmin),
+            position_max_rad=list(qmax),
+            initial_position_rad=list(arrays["initial_position_rad"]), drive=drive,
+            watchdog_timeout_s=values["watchdog_timeout_s"],
+            following_error_limit_rad=values["following_error_limit_rad"],
+            watchdog_trip_at_rest=flags["watchdog_trip_at_rest"],
+            watchdog_rest_velocity_rad_s=values["watchdog_rest_velocity_rad_s"],
+            quick_stop_option_code=option, stop_all_on_fault=flags["stop_all_on_fault"])
+    except ValueError as exc:
+        raise ParameterError(str(exc)) from exc
+    return config, settings
+
+
+def _state_level(drive):
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    from toas_planner.servo.cia402 import Cia402State
+
+    if drive.fault_active:
+        return DiagnosticStatus.ERROR
+    if drive.state is Cia402State.OPERATION_ENABLED:
+        return DiagnosticStatus.OK
+    return DiagnosticStatus.WARN
+
+
+def diagnostics_message(snapshot, stamp, runner_stats=None):
+    """Build the ``/diagnostics`` message of a bridge snapshot.
+
+    Parameters
+    ----------
+    snapshot : BridgeSnapshot
+    stamp : builtin_interfaces.msg.Time
+    runner_stats : RunnerStats, optional
+        Timing of the servo thread, reported on every drive status.
+
+    Returns
+    -------
+    diagnostic_msgs.msg.DiagnosticArray
+        One status per drive, name ``servo_bridge: <joint>``, hardware id
+        ``drive/<joint>``; keys ``state``, ``statusword`` (hex),
+        ``controlword``, ``mode_of_operation``, ``following_error_rad``,
+        ``max_following_error_rad``, ``position_rad``, ``velocity_rad_s``,
+        ``fault_active``, ``last_fault``, ``last_fault_message``,
+        ``fault_count``, ``commands_received``, ``commands_applied``,
+        ``servo_cycle``.
+    """
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    msg = DiagnosticArray()
+    msg.header.stamp = stamp
+    for drive in snapshot.drives:
+        status = DiagnosticStatus()
+        status.level = _state_level(drive)
+        status.name = f"servo_bridge: {drive.name}"
+        status.hardware_id = f"drive/{drive.name}"
+        status.message = drive.state.value
+        if drive.fault_active:
+            status.message += f" ({drive.last_fault.value}: {drive.last_fault_message})"
+        values = [
+            ("state", drive.state.value),
+            ("statusword", f"0x{drive.statusword:04X}"),
+            ("controlword", f"0x{drive.controlword:04X}"),
+            ("mode_of_operation", str(drive.mode_of_operation)),
+            ("following_error_rad", repr(drive.following_error_rad)),
+            ("max_following_error_rad", repr(drive.max_following_error_rad)),
+            ("position_rad", repr(drive.position_rad)),
+            ("velocity_rad_s", repr(drive.velocity_rad_s)),
+            ("fault_active", str(drive.fault_active).lower()),
+            ("last_fault", drive.last_fault.value),
+            ("last_fault_message", drive.last_fault_message),
+            ("fault_count", str(drive.fault_count)),
+            ("commands_received", str(snapshot.commands_received)),
+            ("commands_applied", str(snapshot.commands_applied)),
+            ("servo_cycle", str(snapshot.cycle)),
+        ]
+        if runner_stats is not None:
+            values.append(("servo_late_cycles", str(runner_stats.late_cycles)))
+            values.append(("servo_max_lateness_s", repr(runner_stats.max_lateness_s)))
+        status.values = [KeyValue(key=k, value=v) for k, v in values]
+        msg.status.append(status)
+    return msg
+
+
+def _make_node_class():
+    import numpy as np
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+    from std_srvs.srv import Trigger
+
+    from toas_planner.servo.bridge import PeriodicRunner, ServoBridge
+
+    stream_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                            reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.VOLATILE)
+
+    class ServoBridgeNode(Node):
+        """The ``servo_bridge`` node; see the module docstring."""
+
+        def __init__(self):
+            super().__init__("servo_bridge")
+            config, settings = load_config(self)
+            self.bridge = ServoBridge(config)
+            self._names = config.joint_names
+            self._index = {name: i for i, name in enumerate(self._names)}
+            self._state_pub = self.create_publisher(JointState, "/joint_states", stream_qos)
+            self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+            self.create_subscription(JointState, "/joint_commands", self._on_command, stream_qos)
+            self.create_service(Trigger, "~/enable", self._on_enable)
+            self.create_service(Trigger, "~/disable", self._on_disable)
+            self.create_service(Trigger, "~/reset_fault", self._on_reset_fault)
+            self.create_timer(1.0 / settings["diagnostics_rate_hz"], self._publish_diagnostics)
+            self._bad_command_logged = 0
+            self.servo = PeriodicRunner(config.drive.servo_period_s, self.bridge.cycle,
+                                        name="servo_cycle")
+            self.state_publisher = PeriodicRunner(1.0 / settings["joint_state_rate_hz"],
+                                                  self._publish_joint_state,
+                                                  name="joint_state_publisher")
+            self.servo.start()
+            self.state_publisher.start()
+            self.get_logger().info(
+                f"servo_bridge: {len(self._names)} drives {list(self._names)}, servo "
+                f"{settings['servo_rate_hz']:g} Hz, velocity loop "
+                f"{config.drive.velocity_bandwidth_hz:g} Hz, watchdog "
+                f"{config.watchdog_timeout_s * 1e3:g} ms")
+
+        def stop_threads(self):
+            """Stop the servo and publisher threads."""
+            self.state_publisher.stop()
+            self.servo.stop()
+
+        def _on_command(self, msg):
+            n = len(self._names)
+            try:
+                if list(msg.name) == list(self._names):
+                    q = np.asarray(msg.position, dtype=float)
+                    v = np.asarray(msg.velocity, dtype=float) if len(msg.velocity) else \
+                        np.zeros(n)
+                else:
+                    q, v = self._reorder(msg)
+            except ValueError as exc:
+                self._log_bad_command(str(exc))
+                self.bridge.submit_command([], [])  # counted as rejected
+                return
+            ok, reason = self.bridge.submit_command(q, v)
+            if not ok:
+                self._log_bad_command(reason)
+
+        def _reorder(self, msg):
+            n = len(self._names)
+            if len(msg.name) != len(msg.position):
+                raise ValueError(f"command has {len(msg.name)} names and "
+                                 f"{len(msg.position)} positions")
+            if len(msg.velocity) not in (0, len(msg.name)):
+                raise ValueError(f"command has {len(msg.name)} names and "
+                                 f"{len(msg.velocity)} velocities")
+            q = np.full(n, np.nan)
+            v = np.zeros(n)
+            for k, name in enumerate(msg.name):
+                i = self._index.get(name)
+                if i is None:
+                    raise ValueError(f"command names unknown joint {name!r}")
+                q[i] = msg.position[k]
+                if len(msg.velocity):
+                    v[i] = msg.velocity[k]
+            if np.any(np.isnan(q)):
+                missing = [self._names[i] for i in np.flatnonzero(np.isnan(q))]
+                raise ValueError(f"command lacks joints {missing}")
+            return q, v
+
+        def _log_bad_command(self, reason):
+            # Bounded: a stream of bad commands must not flood the log.
+            self._bad_command_logged += 1
+            if self._bad_command_logged <= 10:
+                self.get_logger().warning(f"dropped /joint_commands message: {reason}")
+
+        def _publish_joint_state(self):
+            snapshot = self.bridge.snapshot()
+            msg = JointState()
+            msg.header.stamp = self.get_clock().now().to_msg()
+            msg.name = list(self._names)
+            msg.position = snapshot.position_rad.tolist()
+            msg.velocity = snapshot.velocity_rad_s.tolist()
+            self._state_pub.publish(msg)
+
+        def _publish_diagnostics(self):
+            msg = diagnostics_message(self.bridge.snapshot(),
+                                      self.get_clock().now().to_msg(), self.servo.stats)
+            self._diag_pub.publish(msg)
+            if self.servo.error is not None:
+                self.get_logger().error(f"servo thread stopped: {self.servo.error!r}")
+
+        def _wait(self, predicate):
+            deadline = time.monotonic() + SERVICE_WAIT_S
+            while time.monotonic() < deadline:
+                snapshot = self.bridge.snapshot()
+                if predicate(snapshot):
+                    return True, snapshot
+                time.sleep(0.002)
+            return False, self.bridge.snapshot()
+
+        @staticmethod
+        def _states(snapshot):
+            return ", ".join(f"{d.name}: {d.state.value}" for d in snapshot.drives)
+
+        def _on_enable(self, request, response):
+            ok, message = self.bridge.request_enable()
+            if ok:
+                ok, snapshot = self._wait(lambda s: s.all_operation_enabled or s.any_fault)
+                ok = ok and snapshot.all_operation_enabled
+                message = ("all drives Operation Enabled" if ok else
+                           "drives did not reach Operation Enabled: " + self._states(snapshot))
+            response.success, response.message = ok, message
+            return response
+
+        def _on_disable(self, request, response):
+            from toas_planner.servo.cia402 import Cia402State
+
+            self.bridge.request_disable()
+            powered = (Cia402State.OPERATION_ENABLED, Cia402State.QUICK_STOP_ACTIVE)
+            ok, snapshot = self._wait(lambda s: all(d.state not in powered for d in s.drives))
+            response.success = ok
+            response.message = ("drives stopped and disabled" if ok else
+                                "drives did not disable: " + self._states(snapshot))
+            return response
+
+        def _on_reset_fault(self, request, response):
+            from toas_planner.servo.cia402 import Cia402State
+
+            # A drive still stopping (Fault Reaction Active) is waited for.
+            self._wait(lambda s: all(d.state is not Cia402State.FAULT_REACTION_ACTIVE
+                                     for d in s.drives))
+            ok, message = self.bridge.request_fault_reset()
+            if ok:
+                ok, snapshot = self._wait(lambda s: not s.any_fault)
+                message = (message + "; drives in Switch On Disabled, call enable" if ok else
+                           "fault reset did not clear: " + self._states(snapshot))
+            response.success, response.message = ok, message
+            return response
+
+    return ServoBridgeNode
+
+
+def main(args=None):
+    """Run the ``servo_bridge`` node until SIGINT/SIGTERM; return an exit code."""
+    dds_env.apply_loopback_env()
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    rclpy.init(args=args)
+    node = None
+    try:
+        try:
+            node = _make_node_class()()
+        except ParameterError as exc:
+            sys.stderr.write(f"servo_bridge: invalid parameter: {exc}\n")
+            return 2
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.stop_threads()
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
