@@ -1,0 +1,62 @@
+# Defaults of the WOA-based asymmetric S-curve scheduler
+# (toas_planner.scurve.plan_asymmetric; paper Section 2.3-2.4, Algorithm 1).
+# Loaded by toas_planner.scurve.options.load_options(); every key is optional
+# and falls back to the AsymmetricOptions default of the same value.
+
+# Swarm size N_s (>= 2) and iteration count N_iter (>= 1) of Algorithm 1.
+# Chosen for well under 50 ms per segment with a sampled v_lim(x).
+population_size: 20
+iterations: 40
+
+# Logarithmic-spiral shape constant b of Eq. 21, and the range of the
+# spiral parameter l (the paper states l in [0, 1]; Mirjalili's original
+# WOA uses [-1, 1]).
+spiral_b: 1.0
+spiral_l_range: [0.0, 1.0]
+
+# Weight factors theta_j of the fitness 1 / sum(theta_j T_j), Eq. 25 (> 0).
+weights: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
+
+# Box bounds of every free duration: [0, bound_factor * sum(theta T_seed) / theta_j]
+# where T_seed is the best feasible seed. With bound_factor = 1 no better
+# solution is cut off (any improvement has sum(theta T) below the seed's).
+bound_factor: 1.0
+
+# Fraction of the initial population drawn as multiplicative perturbations
+# (log-uniform within +-perturbation) of the seeds; the rest is uniform in
+# the box, as in Algorithm 1.
+perturbed_fraction: 0.5
+perturbation: 0.25
+
+# Points per phase (T1..T7, uniform within the phase, plus the end point) at
+# which v(t) <= v_lim(x(t)) is checked during the search; per phase so that
+# short jerk phases are never skipped. The returned profile is re-checked
+# every verify_dt seconds plus verify_per_phase points in every phase, and
+# the next-best candidate is tried if that fails. A candidate that passed the
+# coarse check but fails the dense one adds its violating phase positions to
+# the coarse plan and the search is repeated, at most `refinements` times.
+samples_per_phase: [6, 4, 6, 12, 6, 4, 6]
+verify_dt: 0.001
+verify_per_phase: 64
+refinements: 3
+
+# Seeds for a varying v_lim: for each pair of jerk scales (acceleration,
+# deceleration block) from seed_jerk_scales, the largest feasible peak speed
+# of the time-optimal shape is found by a vectorised grid bisection with
+# seed_grid points per round and seed_rounds rounds.
+seed_jerk_scales: [1.0, 0.25, 0.06, 0.015]
+seed_grid: 10
+seed_rounds: 3
+
+# Deterministic polish after WOA: polish_sweeps sweeps, each trying
+# polish_factors shrink factors on every free duration at once.
+polish_sweeps: 3
+polish_factors: 12
+
+# Type rule for classify(): "reachable" (exact end speed whenever an
+# accelerate-brake profile can meet it; never slower) or "paper"
+# (Section 2.2 literally: Type 2.x on every L < L_ref).
+type_rule: reachable
+
+# Seed of the numpy Generator used when plan_asymmetric gets rng=None.
+seed: 0

@@ -1,0 +1,287 @@
+"""WOA-based asymmetric S-curve of one segment (paper Section 2.4, Algorithm 1).
+
+The search is over the seven durations; the block accelerations follow from
+the equality constraints (:mod:`toas_planner.scurve.candidates`). Structure
+that makes it exact and fast:
+
+1. Seeds. The fastest-block family of the segment's type
+   (:mod:`toas_planner.scurve.time_optimal`) is time-optimal for constant
+   limits. With a velocity-limit function the largest feasible member is
+   found by a vectorised grid bisection on its speed parameter, for several
+   jerk scales of the two blocks (gentler blocks can hug a rising v_lim).
+   Every feasible seed joins the initial population, so the result is never
+   worse than the best seed.
+2. WOA (Eq. 17-25) over the seven durations, box [0, sum(theta T_seed)/theta_j].
+3. A deterministic polish: repeated batched shrink trials of each duration.
+4. The returned profile is re-checked against v_lim every ``verify_dt`` and
+   at ``verify_per_phase`` points of every phase. The first candidate (polished,
+   WOA best, seeds) that passes is returned; if one that passed the coarse
+   check fails here, its violating phase positions join the sample plan and
+   steps 1-3 are repeated (at most ``refinements`` times), so the coarse
+   plan adapts to where this v_lim is tight.
+"""
+
+import numpy as np
+
+from toas_planner.scurve.candidates import (SegmentProblem, feasible_candidates,
+                                            fit_candidates, phase_sample_times,
+                                            velocity_violations)
+from toas_planner.scurve.limits import SegmentLimits, check_segment_request
+from toas_planner.scurve.options import AsymmetricOptions, load_options
+from toas_planner.scurve.profile import SCurveProfile
+from toas_planner.scurve.profile_type import ProfileType, classify
+from toas_planner.scurve.result import SCurveResult, SCurveStatus
+from toas_planner.scurve.time_optimal import family_durations, speed_range
+from toas_planner.scurve.transitions import block_distance
+from toas_planner.scurve.woa import WoaStatus, maximize_woa
+
+
+class _Evaluator:
+    """Fitness of Eq. 25 and feasibility of a population; counts evaluations."""
+
+    def __init__(self, problem, weights, samples_per_phase):
+        self.problem = problem
+        self.weights = np.asarray(weights, dtype=float)
+        # Per-phase sample fractions of the v_lim check; grown by the
+        # verification step where a denser check found a violation.
+        self.fractions = [np.arange(c) / c for c in samples_per_phase]
+        self.count = 0
+
+    def times(self, T):
+        return phase_sample_times(T, self.fractions)
+
+    def add_samples(self, durations, bad_times):
+        """Add the phase positions of violating times to the sample plan."""
+        tau = np.concatenate([[0.0], np.cumsum(durations)])
+        for t in bad_times:
+            k = int(np.clip(np.searchsorted(tau, t, side="right") - 1, 0, 6))
+            if durations[k] > 0.0:
+                f = (t - tau[k]) / durations[k]
+                self.fractions[k] = np.unique(np.concatenate(
+                    [self.fractions[k], np.clip([f - 0.01, f, f + 0.01], 0.0, 1.0)]))
+
+    def fit(self, X):
+        cands = fit_candidates(self.problem, X)
+        ok = feasible_candidates(self.problem, cands, self.times)
+        self.count += cands.durations.shape[0]
+        return cands, ok
+
+    def __call__(self, X):
+        cands, ok = self.fit(X)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cost = cands.durations @ self.weights
+            fitness = np.where(ok & (cost > 0), 1.0 / cost, -np.inf)
+        return fitness, ok
+
+
+def _seed_population(problem, options, evaluator):
+    """Feasible seed durations (M, 7), best first (may be empty)."""
+    lim = problem.limits
+    if lim.v_lim is None:
+        scales = [(1.0, 1.0)]
+    else:
+        scales = [(sa, sd) for sa in options.seed_jerk_scales for sd in options.seed_jerk_scales]
+    rows = []
+    for sa, sd in scales:
+        span = speed_range(problem, lim.j_max * sa, lim.j_max * sd)
+        if span is not None:
+            rows.append((sa, sd, span[0], span[1]))
+    if not rows:
+        return np.zeros((0, 7))
+    j_acc = np.array([r[0] for r in rows]) * lim.j_max
+    j_dec = np.array([r[1] for r in rows]) * lim.j_max
+    lo = np.array([r[2] for r in rows])
+    hi = np.array([r[3] for r in rows])
+    found = []
+    if lim.v_lim is None:
+        T = family_durations(problem, hi, j_acc, j_dec)
+        cands, ok = evaluator.fit(T)
+        found.append(cands.durations[ok])
+    else:
+        # Grid bisection on the speed parameter, all jerk scales at once.
+        g = options.seed_grid
+        frac = np.linspace(0.0, 1.0, g)
+        best_t = [None] * len(rows)
+        for _ in range(options.seed_rounds):
+            p = lo[:, None] + (hi - lo)[:, None] * frac[None, :]
+            T = family_durations(problem, p.reshape(-1), np.repeat(j_acc, g),
+                                 np.repeat(j_dec, g))
+            cands, ok = evaluator.fit(T)
+            ok = ok.reshape(len(rows), g)
+            new_lo, new_hi = lo.copy(), hi.copy()
+            for r in range(len(rows)):
+                idx = np.flatnonzero(ok[r])
+                if idx.size == 0:
+                    new_hi[r] = lo[r]
+                    continue
+                k = idx[-1]
+                best_t[r] = cands.durations[r * g + k]
+                new_lo[r] = p[r, k]
+                new_hi[r] = p[r, min(k + 1, g - 1)]
+            lo, hi = new_lo, new_hi
+            if np.all(hi <= lo):
+                break
+        found.append(np.array([t for t in best_t if t is not None]).reshape(-1, 7))
+    seeds = np.concatenate(found, axis=0)
+    if seeds.shape[0]:
+        seeds = seeds[np.argsort(seeds @ evaluator.weights)]
+    return seeds
+
+
+def _bounds(problem, seeds, weights, options):
+    """Box bounds (lower, upper) of the seven durations."""
+    zero = problem.zero_mask()
+    if seeds.shape[0]:
+        budget = float(seeds[0] @ weights) * options.bound_factor
+    else:
+        # No feasible seed: bound by a slow constant-limit profile instead.
+        lim = problem.limits
+        slow = SegmentLimits(lim.v_max, lim.a_acc_max, lim.a_dec_max, lim.j_max * 0.01)
+        probe = SegmentProblem(problem.profile_type, problem.length, problem.v_start,
+                               problem.v_end, slow)
+        span = speed_range(probe, slow.j_max, slow.j_max)
+        if span is None:
+            budget = 1.0
+        else:
+            p = np.array([max(span[1], 1e-3 * lim.v_max)])
+            ref = family_durations(probe, p, slow.j_max, slow.j_max)[0]
+            budget = 4.0 * float(np.nan_to_num(ref, nan=1.0) @ weights)
+    upper = np.where(zero, 0.0, budget / np.asarray(weights))
+    return np.zeros(7), upper
+
+
+def _initial_population(seeds, lower, upper, options, rng):
+    n = options.population_size
+    pop = rng.uniform(lower, upper, size=(n, 7))
+    n_seed = min(seeds.shape[0], n)
+    pop[:n_seed] = seeds[:n_seed]
+    n_pert = int(round(options.perturbed_fraction * (n - n_seed)))
+    if seeds.shape[0] and n_pert:
+        base = seeds[rng.integers(0, seeds.shape[0], n_pert)]
+        factor = np.exp(rng.uniform(-options.perturbation, options.perturbation, (n_pert, 7)))
+        pop[n_seed:n_seed + n_pert] = np.clip(base * factor, lower, upper)
+    return pop
+
+
+def _polish(x, evaluator, lower, upper, options):
+    """Shrink single durations of ``x`` while feasible (batched trials)."""
+    free = np.flatnonzero(upper > lower)
+    if free.size == 0 or options.polish_sweeps == 0:
+        return x
+    steps = 0.5 ** np.arange(1, options.polish_factors + 1)
+    fit_x, _ = evaluator(x[None, :])
+    best_fit = fit_x[0]
+    for _ in range(options.polish_sweeps):
+        trials = np.repeat(x[None, :], free.size * steps.size, axis=0)
+        rows = np.arange(trials.shape[0])
+        cols = np.repeat(free, steps.size)
+        trials[rows, cols] *= 1.0 - np.tile(steps, free.size)
+        fitness, _ = evaluator(trials)
+        top = int(np.argmax(fitness))
+        if not fitness[top] > best_fit:
+            break
+        best_fit = fitness[top]
+        x = trials[top]
+    return x
+
+
+def _dense_violations(problem, cands, options):
+    """Violating times of one fitted candidate at the verification spacing."""
+    T = cands.durations[0]
+    total = float(T.sum())
+    n = int(np.ceil(total / options.verify_dt)) + 1
+    times = np.concatenate([np.linspace(0.0, total, n),
+                            phase_sample_times(T[None, :], [options.verify_per_phase] * 7)[0]])
+    return velocity_violations(problem, T, cands.jerks[0], times)
+
+
+def _profile(problem, cands):
+    T = cands.durations[0]
+    return SCurveProfile.from_accelerations(np.maximum(T, 0.0), float(cands.a_acc[0]),
+                                            float(cands.a_dec[0]), problem.v_start)
+
+
+def plan_asymmetric(L, v_start, v_end, limits, options=None, rng=None):
+    """Plan the time-optimal asymmetric S-curve of one segment.
+
+    Parameters
+    ----------
+    L : float
+        Segment length (m), > 0.
+    v_start, v_end : float
+        Path speed at the segment start and end (m/s), in [0, v_max]. For the
+        relaxed Types 2.1 / 2.2 the end speed is an upper bound.
+    limits : SegmentLimits
+        Speed, separate acceleration/deceleration and jerk limits, and the
+        optional velocity-limit function v_lim(x).
+    options : AsymmetricOptions, optional
+        Search parameters; defaults from ``config/woa.yaml``.
+    rng : numpy.random.Generator, optional
+        Random source of the WOA; defaults to
+        ``numpy.random.default_rng(options.seed)`` so a call is reproducible.
+
+    Returns
+    -------
+    SCurveResult
+        ``status`` SUCCESS with a feasible profile, UNREACHABLE_END_VELOCITY
+        when the start speed cannot be braked to v_end within L, or
+        VELOCITY_LIMIT_INFEASIBLE when no candidate satisfies v_lim.
+
+    Raises
+    ------
+    ValueError
+        For invalid L, speeds, limits or options (the field is named).
+    """
+    if not isinstance(limits, SegmentLimits):
+        raise ValueError(f"limits must be a SegmentLimits, got {type(limits).__name__}")
+    options = load_options() if options is None else options
+    if not isinstance(options, AsymmetricOptions):
+        raise ValueError(f"options must be an AsymmetricOptions, got {type(options).__name__}")
+    L, vs, ve = check_segment_request(L, v_start, v_end, limits.v_max)
+    kind = classify(L, vs, ve, limits.v_max, limits.a_acc_max, limits.j_max,
+                    a_dec_max=limits.a_dec_max, rule=options.type_rule)
+    if kind is ProfileType.TYPE_2_2 and float(
+            block_distance(vs, ve, limits.a_dec_max, limits.j_max)) > L:
+        return SCurveResult(SCurveStatus.UNREACHABLE_END_VELOCITY, None, kind,
+                            f"cannot brake from v_start={vs} m/s to v_end={ve} m/s within "
+                            f"L={L} m")
+    rng = np.random.default_rng(options.seed) if rng is None else rng
+    problem = SegmentProblem(kind, L, vs, ve, limits)
+    weights = np.asarray(options.weights)
+    evaluator = _Evaluator(problem, weights, options.samples_per_phase)
+    seed_duration = None
+    for attempt in range(options.refinements + 1):
+        seeds = _seed_population(problem, options, evaluator)
+        if seed_duration is None and seeds.shape[0]:
+            seed_duration = float(seeds[0].sum())
+        lower, upper = _bounds(problem, seeds, weights, options)
+        ranked = []
+        if np.any(upper > lower):
+            pop = _initial_population(seeds, lower, upper, options, rng)
+            woa = maximize_woa(evaluator, pop, lower, upper, options.iterations, rng,
+                               options.spiral_b, options.spiral_l_range)
+            if woa.status is WoaStatus.SUCCESS:
+                best = np.array(woa.best_x)
+                ranked.append(_polish(best, evaluator, lower, upper, options))
+                ranked.append(best)
+        ranked.extend(seeds)
+        refined = False
+        for x in ranked:
+            cands, ok = evaluator.fit(np.asarray(x, dtype=float)[None, :])
+            if not ok[0]:
+                continue
+            bad = _dense_violations(problem, cands, options) if limits.v_lim else ()
+            if len(bad) == 0:
+                return SCurveResult(SCurveStatus.SUCCESS, _profile(problem, cands), kind, "",
+                                    seed_duration, evaluator.count)
+            if attempt < options.refinements:
+                # The coarse sample plan missed this violation: check there from
+                # now on and search again.
+                evaluator.add_samples(cands.durations[0], bad[:: max(1, len(bad) // 8)])
+                refined = True
+                break
+        if not refined:
+            break
+    return SCurveResult(SCurveStatus.VELOCITY_LIMIT_INFEASIBLE, None, kind,
+                        f"no candidate profile satisfies v <= v_lim(x) on L={L} m from "
+                        f"v_start={vs} m/s (type {kind.value})", seed_duration, evaluator.count)

@@ -1,0 +1,275 @@
+"""Vectorised construction and feasibility test of candidate duration vectors.
+
+A candidate is a row of seven phase durations. :func:`fit_candidates` turns
+a population of them into block accelerations that meet the equality
+constraints of Eq. 4 for the segment's :class:`ProfileType`, and
+:func:`feasible_candidates` tests the inequality constraints: |a| <= the
+acceleration/deceleration limits (Eq. 5), v <= v_max (Eq. 6) and
+v <= v_lim(x) (Eq. 39, sampled), J1, J5 >= 0 (Eq. 15-16), every jerk <= J_max,
+durations >= 0, speeds >= 0 and the relaxed end-speed constraint (Eq. 12, 14).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from toas_planner import tolerances
+from toas_planner.scurve.jerk_solve import (block_coefficients, solve_acceleration_only,
+                                            solve_deceleration_only, solve_type1)
+from toas_planner.scurve.limits import SegmentLimits
+from toas_planner.scurve.profile import evaluate_batch, jerks_from_accelerations
+from toas_planner.scurve.profile_type import ProfileType
+
+_TOL = tolerances.PROFILE_LIMIT_RELATIVE
+_END_TOL = tolerances.PROFILE_END_RELATIVE
+
+
+@dataclass(frozen=True)
+class SegmentProblem:
+    """One segment to schedule: length, boundary speeds, limits, block structure.
+
+    Attributes
+    ----------
+    profile_type : ProfileType
+        Block structure to plan.
+    length : float
+        L (m).
+    v_start, v_end : float
+        Boundary speeds (m/s); for Types 2.1/2.2 ``v_end`` is an upper bound.
+    limits : SegmentLimits
+        Kinematic limits.
+    """
+
+    profile_type: ProfileType
+    length: float
+    v_start: float
+    v_end: float
+    limits: SegmentLimits
+
+    def zero_mask(self):
+        """Return the durations forced to zero by the type, bool array (7,)."""
+        mask = np.zeros(7, dtype=bool)
+        kind = self.profile_type
+        v_max = self.limits.v_max
+        if kind is ProfileType.TYPE_2_1 or (kind is ProfileType.TYPE_1 and self.v_end >= v_max):
+            mask[4:] = True
+        if kind is ProfileType.TYPE_2_2 or (kind is ProfileType.TYPE_1
+                                            and self.v_start >= v_max):
+            mask[:3] = True
+        if kind is ProfileType.TYPE_2_3:
+            mask[:] = True
+            mask[3] = False
+        return mask
+
+
+@dataclass(frozen=True)
+class Candidates:
+    """A fitted population.
+
+    Attributes
+    ----------
+    durations : ndarray, shape (N, 7)
+        Durations after the type's zeroing and any T4 repair (s).
+    a_acc, a_dec : ndarray, shape (N,)
+        Block accelerations (m/s^2), NaN where no fit exists.
+    v_end : ndarray, shape (N,)
+        Resulting end speed (m/s).
+    """
+
+    durations: np.ndarray
+    a_acc: np.ndarray
+    a_dec: np.ndarray
+    v_end: np.ndarray
+
+    @property
+    def jerks(self):
+        """ndarray, shape (N, 7): signed jerks (m/s^3)."""
+        return jerks_from_accelerations(self.durations, self.a_acc, self.a_dec)
+
+
+def fit_candidates(problem, durations):
+    """Solve the equality constraints of every candidate.
+
+    Type 1 with both blocks non-empty uses the 2x2 system. When one block is
+    empty (forced, or every duration of it clipped to zero) the two
+    equations determine that block's acceleration (speed equation) and the
+    cruise time T4 (distance equation), which then replaces the candidate's
+    T4. Types 2.1 / 2.2 use the distance equation with a free end speed;
+    Type 2.3 sets T4 = L / v_s.
+
+    Parameters
+    ----------
+    problem : SegmentProblem
+        The segment.
+    durations : ndarray, shape (N, 7)
+        Candidate durations (s).
+
+    Returns
+    -------
+    Candidates
+    """
+    T = np.array(durations, dtype=float, ndmin=2)
+    T[:, problem.zero_mask()] = 0.0
+    L, vs, ve = problem.length, problem.v_start, problem.v_end
+    n = T.shape[0]
+    kind = problem.profile_type
+    if kind is ProfileType.TYPE_2_3:
+        T[:, 3] = L / vs
+        zeros = np.zeros(n)
+        return Candidates(T, zeros, zeros.copy(), np.full(n, vs))
+    if kind is ProfileType.TYPE_2_1:
+        a_acc, v_end = solve_acceleration_only(T, L, vs)
+        return Candidates(T, a_acc, np.zeros(n), v_end)
+    if kind is ProfileType.TYPE_2_2:
+        a_dec, v_end = solve_deceleration_only(T, L, vs)
+        return Candidates(T, np.zeros(n), a_dec, v_end)
+    c = block_coefficients(T)
+    acc_empty = c["A_T"] <= 0.0
+    dec_empty = c["C_T"] <= 0.0
+    a_acc, a_dec = solve_type1(T, L, vs, ve)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # Deceleration block only: speed equation -> a_dec, distance -> T4.
+        only_dec = acc_empty & ~dec_empty
+        d_only = 2.0 * (vs - ve) / np.where(only_dec, c["C_T"], 1.0)
+        t4_dec = (L - vs * c["T_dec"] + d_only * c["P_dec"]) / vs
+        # Acceleration block only: speed equation -> a_acc, cruise at ve.
+        only_acc = dec_empty & ~acc_empty
+        a_only = 2.0 * (ve - vs) / np.where(only_acc, c["A_T"], 1.0)
+        ta = T[:, 0] + T[:, 1] + T[:, 2]
+        t4_acc = (L - vs * ta - a_only * c["P_acc"]) / ve
+        neither = acc_empty & dec_empty
+        t4_cruise = L / vs if vs > 0.0 else np.inf
+    a_acc = np.where(only_dec | neither, 0.0, np.where(only_acc, a_only, a_acc))
+    a_dec = np.where(only_acc | neither, 0.0, np.where(only_dec, d_only, a_dec))
+    T[:, 3] = np.where(only_dec, t4_dec, np.where(only_acc, t4_acc,
+                                                  np.where(neither, t4_cruise, T[:, 3])))
+    if vs != ve:
+        # A pure cruise cannot change speed.
+        a_acc = np.where(neither, np.nan, a_acc)
+    c = block_coefficients(np.where(np.isfinite(T), T, 0.0))
+    v_end = vs + 0.5 * a_acc * c["A_T"] - 0.5 * a_dec * c["C_T"]
+    return Candidates(T, a_acc, a_dec, v_end)
+
+
+def phase_sample_times(durations, fractions):
+    """Sample times spread over every phase, so short jerk phases are not skipped.
+
+    Parameters
+    ----------
+    durations : ndarray, shape (N, 7)
+        Phase durations (s).
+    fractions : sequence of 7 ndarray or int
+        Per phase: positions within the phase as fractions in [0, 1), or a
+        count c meaning the uniform fractions 0, 1/c, ..., (c-1)/c. The
+        profile's end time is always added.
+
+    Returns
+    -------
+    ndarray, shape (N, K)
+        Times (s).
+    """
+    T = np.asarray(durations, dtype=float)
+    tau = np.concatenate([np.zeros((T.shape[0], 1)), np.cumsum(T, axis=1)], axis=1)
+    parts = []
+    for k, frac in enumerate(fractions):
+        if np.isscalar(frac):
+            frac = np.arange(int(frac)) / max(int(frac), 1)
+        frac = np.asarray(frac, dtype=float)
+        parts.append(tau[:, k:k + 1] + T[:, k:k + 1] * frac[None, :])
+    parts.append(tau[:, 7:8])
+    return np.concatenate(parts, axis=1)
+
+
+def velocity_violations(problem, profile_durations, jerks, times):
+    """Return the sample times (s) of one candidate where v(t) > v_lim(x(t)).
+
+    Parameters
+    ----------
+    problem : SegmentProblem
+        The segment (``limits.v_lim`` must not be None).
+    profile_durations, jerks : ndarray, shape (7,)
+        The candidate.
+    times : ndarray, shape (K,)
+        Sample times (s).
+
+    Returns
+    -------
+    ndarray, shape (M,)
+        The violating sample times.
+    """
+    t = np.asarray(times, dtype=float)[None, :]
+    x, v, _, _ = evaluate_batch(profile_durations[None, :], jerks[None, :], problem.v_start, t)
+    v_lim = np.asarray(problem.limits.v_lim(x.reshape(-1)), dtype=float).reshape(x.shape)
+    return t[v > v_lim * (1.0 + _TOL)]
+
+
+def velocity_limit_ok(problem, candidates, times):
+    """Check v(t) <= v_lim(x(t)) at sampled times.
+
+    Parameters
+    ----------
+    problem : SegmentProblem
+        The segment (``limits.v_lim`` must not be None).
+    candidates : Candidates
+        Fitted population, shape N.
+    times : callable
+        ``times(durations (N, 7)) -> (N, K)`` sample times (s).
+
+    Returns
+    -------
+    ndarray of bool, shape (N,)
+    """
+    T = candidates.durations
+    t = times(T)
+    x, v, _, _ = evaluate_batch(T, candidates.jerks, problem.v_start, t)
+    v_lim = np.asarray(problem.limits.v_lim(x.reshape(-1)), dtype=float).reshape(x.shape)
+    return np.all(v <= v_lim * (1.0 + _TOL), axis=1)
+
+
+def feasible_candidates(problem, candidates, times=None):
+    """Test every inequality constraint of the candidates.
+
+    Parameters
+    ----------
+    problem : SegmentProblem
+        The segment.
+    candidates : Candidates
+        Fitted population, shape N.
+    times : callable, optional
+        Sample times for the v_lim check (see :func:`velocity_limit_ok`);
+        required iff the limits carry a ``v_lim``.
+
+    Returns
+    -------
+    ndarray of bool, shape (N,)
+    """
+    lim = problem.limits
+    T = candidates.durations
+    A = candidates.a_acc
+    D = candidates.a_dec
+    with np.errstate(invalid="ignore"):
+        ok = np.all(np.isfinite(T), axis=1) & np.all(T >= 0.0, axis=1)
+        ok &= np.isfinite(A) & np.isfinite(D) & np.isfinite(candidates.v_end)
+        # J1, J5 >= 0 (Eq. 15-16): non-negative block accelerations.
+        ok &= (A >= -_TOL * lim.a_acc_max) & (D >= -_TOL * lim.a_dec_max)
+        ok &= (A <= lim.a_acc_max * (1.0 + _TOL)) & (D <= lim.a_dec_max * (1.0 + _TOL))
+        # Every jerk <= J_max, written as a <= J_max * T (no division by T = 0).
+        jt = lim.j_max * (1.0 + _TOL)
+        ok &= (A <= jt * T[:, 0]) & (A <= jt * T[:, 2])
+        ok &= (D <= jt * T[:, 4]) & (D <= jt * T[:, 6])
+        c = block_coefficients(np.where(np.isfinite(T), T, 0.0))
+        v_peak = problem.v_start + 0.5 * A * c["A_T"]
+        ok &= v_peak <= lim.v_max * (1.0 + _TOL)
+        ok &= candidates.v_end >= -_TOL * lim.v_max
+        if problem.profile_type is ProfileType.TYPE_1:
+            # Relative to the segment's speed scale v_max (v_e may be 0).
+            ok &= np.abs(candidates.v_end - problem.v_end) <= _END_TOL * lim.v_max
+        else:
+            ok &= candidates.v_end <= problem.v_end * (1.0 + _END_TOL)
+    if lim.v_lim is not None and np.any(ok):
+        if times is None:
+            raise ValueError("times is required when limits.v_lim is set")
+        idx = np.flatnonzero(ok)
+        sub = Candidates(T[idx], A[idx], D[idx], candidates.v_end[idx])
+        ok[idx] = velocity_limit_ok(problem, sub, times)
+    return ok

@@ -1,0 +1,83 @@
+"""Kinematic limits of one path segment (Eq. 5, 6, 39 and the jerk limit)."""
+
+import math
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+
+def _positive(name, value):
+    value = float(value)
+    if not math.isfinite(value) or value <= 0.0:
+        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class SegmentLimits:
+    """Limits of the path speed on one segment.
+
+    Parameters
+    ----------
+    v_max : float
+        Path-speed limit (m/s), Eq. 6.
+    a_acc_max : float
+        Acceleration limit of the acceleration block (m/s^2), Eq. 5.
+    a_dec_max : float
+        Deceleration magnitude limit of the deceleration block (m/s^2).
+    j_max : float
+        Jerk magnitude limit of every phase (m/s^3).
+    v_lim : callable or None
+        Optional velocity-limit function of Eq. 39: maps an array of
+        distances x (m, measured from the segment start, any shape) to the
+        largest admissible path speed (m/s) at each x, same shape. It is
+        applied in addition to ``v_max``.
+    """
+
+    v_max: float
+    a_acc_max: float
+    a_dec_max: float
+    j_max: float
+    v_lim: Optional[Callable] = None
+
+    def __post_init__(self):
+        """Validate and normalise every field (ValueError names it)."""
+        for name in ("v_max", "a_acc_max", "a_dec_max", "j_max"):
+            object.__setattr__(self, name, _positive(name, getattr(self, name)))
+        if self.v_lim is not None and not callable(self.v_lim):
+            raise ValueError(f"v_lim must be callable or None, got {type(self.v_lim).__name__}")
+
+
+def check_segment_request(length, v_start, v_end, v_max):
+    """Validate the boundary data of one segment.
+
+    Parameters
+    ----------
+    length : float
+        Segment length L (m), finite and > 0.
+    v_start, v_end : float
+        Start and end path speed (m/s), finite, in [0, v_max].
+    v_max : float
+        Path-speed limit (m/s), already validated.
+
+    Returns
+    -------
+    tuple of float
+        ``(length, v_start, v_end)`` as floats.
+
+    Raises
+    ------
+    ValueError
+        Naming the offending field.
+    """
+    length = float(length)
+    if not math.isfinite(length) or length <= 0.0:
+        raise ValueError(f"L must be finite and > 0, got {length!r}")
+    out = [length]
+    for name, value in (("v_start", v_start), ("v_end", v_end)):
+        value = float(value)
+        if not math.isfinite(value) or value < 0.0:
+            raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
+        if value > v_max:
+            raise ValueError(f"{name} must be <= v_max = {v_max!r}, got {value!r}")
+        out.append(value)
+    return tuple(out)

@@ -1,0 +1,260 @@
+"""The seven-phase S-curve profile (Eq. 1-3, A1, A2) and its evaluation.
+
+The profile is piecewise-constant in jerk. Instead of transcribing the
+printed closed forms (Eq. A1/A2 contain typesetting errors) the state at
+every phase boundary is obtained by exact integration of a constant jerk
+over each phase, and any time inside a phase is evaluated by the cubic
+Taylor polynomial from its left boundary. This is exact (up to rounding)
+and continuous in position, velocity and acceleration.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Relative tolerance on the acceleration returning to zero at the end of
+#: the acceleration and deceleration blocks (rounding of J*T products).
+_BLOCK_CLOSURE_RELATIVE = 1e-9
+
+
+def boundary_states(durations, jerks, v_start):
+    """Integrate a constant jerk over each phase.
+
+    Parameters
+    ----------
+    durations : ndarray, shape (N, 7)
+        Phase durations T1..T7 (s).
+    jerks : ndarray, shape (N, 7)
+        Signed jerk of each phase (m/s^3).
+    v_start : float or ndarray, shape (N,)
+        Start velocity (m/s).
+
+    Returns
+    -------
+    tau, x, v, a : ndarray, shape (N, 8)
+        Time (s), position (m), velocity (m/s) and acceleration (m/s^2) at
+        the boundaries tau_0 = 0, tau_1, ..., tau_7.
+    """
+    durations = np.asarray(durations, dtype=float)
+    jerks = np.asarray(jerks, dtype=float)
+    n = durations.shape[0]
+    tau = np.zeros((n, 8))
+    x = np.zeros((n, 8))
+    v = np.zeros((n, 8))
+    a = np.zeros((n, 8))
+    v[:, 0] = v_start
+    for k in range(7):
+        dt = durations[:, k]
+        j = jerks[:, k]
+        tau[:, k + 1] = tau[:, k] + dt
+        a[:, k + 1] = a[:, k] + j * dt
+        v[:, k + 1] = v[:, k] + dt * (a[:, k] + 0.5 * j * dt)
+        x[:, k + 1] = x[:, k] + dt * (v[:, k] + dt * (0.5 * a[:, k] + j * dt / 6.0))
+    return tau, x, v, a
+
+
+def evaluate_batch(durations, jerks, v_start, t):
+    """Evaluate many profiles at many times.
+
+    Parameters
+    ----------
+    durations, jerks : ndarray, shape (N, 7)
+        As in :func:`boundary_states`.
+    v_start : float or ndarray, shape (N,)
+        Start velocity (m/s).
+    t : ndarray, shape (N, K)
+        Times (s) per profile; clamped to [0, duration].
+
+    Returns
+    -------
+    x, v, a, j : ndarray, shape (N, K)
+        Position (m), velocity (m/s), acceleration (m/s^2), jerk (m/s^3).
+    """
+    jerks = np.asarray(jerks, dtype=float)
+    tau, xb, vb, ab = boundary_states(durations, jerks, v_start)
+    t = np.clip(np.asarray(t, dtype=float), 0.0, tau[:, 7:8])
+    # Phase index: number of interior boundaries tau_1..tau_6 at or before t.
+    k = np.sum(t[:, :, None] >= tau[:, None, 1:7], axis=2)
+    dt = t - np.take_along_axis(tau, k, axis=1)
+    j = np.take_along_axis(jerks, k, axis=1)
+    a0 = np.take_along_axis(ab, k, axis=1)
+    v0 = np.take_along_axis(vb, k, axis=1)
+    x0 = np.take_along_axis(xb, k, axis=1)
+    a = a0 + j * dt
+    v = v0 + dt * (a0 + 0.5 * j * dt)
+    x = x0 + dt * (v0 + dt * (0.5 * a0 + j * dt / 6.0))
+    return x, v, a, j
+
+
+def jerks_from_accelerations(durations, a_acc, a_dec):
+    """Return the signed jerks (+J1, 0, -J3, 0, -J5, 0, +J7) of Eq. 1-2.
+
+    Parameters
+    ----------
+    durations : ndarray, shape (N, 7)
+        Phase durations (s).
+    a_acc, a_dec : ndarray, shape (N,)
+        Peak acceleration of the acceleration block and peak deceleration
+        magnitude of the deceleration block (m/s^2).
+
+    Returns
+    -------
+    ndarray, shape (N, 7)
+        Signed jerks (m/s^3); a phase of zero duration gets zero jerk.
+    """
+    durations = np.asarray(durations, dtype=float)
+    jerks = np.zeros_like(durations)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for k, magnitude, sign in ((0, a_acc, 1.0), (2, a_acc, -1.0),
+                                   (4, a_dec, -1.0), (6, a_dec, 1.0)):
+            tk = durations[:, k]
+            jerks[:, k] = np.where(tk > 0.0, sign * magnitude / np.where(tk > 0, tk, 1.0), 0.0)
+    return jerks
+
+
+def _vector7(name, value):
+    arr = np.array(value, dtype=float).reshape(-1)
+    if arr.shape != (7,):
+        raise ValueError(f"{name} must have shape (7,), got {np.shape(value)}")
+    bad = np.flatnonzero(~np.isfinite(arr))
+    if bad.size:
+        raise ValueError(f"{name}[{bad[0]}] must be finite, got {arr[bad[0]]!r}")
+    return arr
+
+
+@dataclass(frozen=True)
+class SCurveProfile:
+    """A seven-phase S-curve of the path speed.
+
+    Parameters
+    ----------
+    durations : array_like, shape (7,)
+        Phase durations T1..T7 (s), each >= 0.
+    jerks : array_like, shape (7,)
+        Signed jerk of each phase (m/s^3) in the pattern
+        (+J1, 0, -J3, 0, -J5, 0, +J7); phases 2, 4, 6 must have zero jerk,
+        and the acceleration must return to zero after phases 3 and 7
+        (J1*T1 = J3*T3 and J5*T5 = J7*T7, Eq. 1-2).
+    v_start : float
+        Path speed at t = 0 (m/s), >= 0.
+
+    Notes
+    -----
+    Both arrays are stored read-only. Use :meth:`from_accelerations` to
+    build a profile from durations and the two block accelerations.
+    """
+
+    durations: np.ndarray
+    jerks: np.ndarray
+    v_start: float
+
+    def __post_init__(self):
+        """Validate, store read-only arrays and integrate the phase boundaries."""
+        durations = _vector7("durations", self.durations)
+        jerks = _vector7("jerks", self.jerks)
+        neg = np.flatnonzero(durations < 0.0)
+        if neg.size:
+            raise ValueError(f"durations[{neg[0]}] must be >= 0, got {durations[neg[0]]!r}")
+        for k in (1, 3, 5):
+            if jerks[k] != 0.0:
+                raise ValueError(f"jerks[{k}] must be 0 (constant-acceleration or cruise "
+                                 f"phase), got {jerks[k]!r}")
+        v_start = float(self.v_start)
+        if not math.isfinite(v_start) or v_start < 0.0:
+            raise ValueError(f"v_start must be finite and >= 0, got {self.v_start!r}")
+        for first, last, block in ((0, 2, "acceleration"), (4, 6, "deceleration")):
+            rise = jerks[first] * durations[first]
+            fall = jerks[last] * durations[last]
+            scale = max(abs(rise), abs(fall))
+            if abs(rise + fall) > _BLOCK_CLOSURE_RELATIVE * scale:
+                raise ValueError(
+                    f"jerks[{first}]*durations[{first}] and jerks[{last}]*durations[{last}] "
+                    f"must cancel so the {block} block ends at zero acceleration, got "
+                    f"{rise!r} and {fall!r}")
+        durations.setflags(write=False)
+        jerks.setflags(write=False)
+        object.__setattr__(self, "durations", durations)
+        object.__setattr__(self, "jerks", jerks)
+        object.__setattr__(self, "v_start", v_start)
+        tau, x, v, a = boundary_states(durations[None, :], jerks[None, :], v_start)
+        for name, arr in (("_tau", tau[0]), ("_x", x[0]), ("_v", v[0]), ("_a", a[0])):
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+
+    @classmethod
+    def from_accelerations(cls, durations, a_acc, a_dec, v_start):
+        """Build a profile from durations and the block accelerations.
+
+        Parameters
+        ----------
+        durations : array_like, shape (7,)
+            Phase durations (s).
+        a_acc : float
+            Peak acceleration of phases 1-3 (m/s^2).
+        a_dec : float
+            Peak deceleration magnitude of phases 5-7 (m/s^2).
+        v_start : float
+            Start speed (m/s).
+
+        Returns
+        -------
+        SCurveProfile
+        """
+        durations = _vector7("durations", durations)
+        jerks = jerks_from_accelerations(durations[None, :], np.array([float(a_acc)]),
+                                         np.array([float(a_dec)]))[0]
+        return cls(durations, jerks, v_start)
+
+    @property
+    def boundary_times(self):
+        """ndarray, shape (8,): tau_0 = 0, tau_1, ..., tau_7 (s)."""
+        return self._tau
+
+    @property
+    def a_acc(self):
+        """float: peak acceleration of the acceleration block (m/s^2)."""
+        return float(self._a[1])
+
+    @property
+    def a_dec(self):
+        """float: peak deceleration magnitude of the deceleration block (m/s^2)."""
+        return float(-self._a[5])
+
+    @property
+    def v_peak(self):
+        """float: speed of the cruise phase 4 (m/s)."""
+        return float(self._v[3])
+
+    @property
+    def v_end(self):
+        """float: speed at the end (m/s)."""
+        return float(self._v[7])
+
+    @property
+    def length(self):
+        """float: distance travelled (m)."""
+        return float(self._x[7])
+
+    @property
+    def duration(self):
+        """float: total time tau_7 (s)."""
+        return float(self._tau[7])
+
+    def evaluate(self, t):
+        """Evaluate the profile.
+
+        Parameters
+        ----------
+        t : array_like, shape (N,) or scalar
+            Times (s); values outside [0, duration] are clamped.
+
+        Returns
+        -------
+        x, v, a, j : ndarray, same shape as ``t``
+            Position (m), velocity (m/s), acceleration (m/s^2), jerk (m/s^3).
+        """
+        t = np.asarray(t, dtype=float)
+        out = evaluate_batch(self.durations[None, :], self.jerks[None, :], self.v_start,
+                             t.reshape(1, -1))
+        return tuple(arr.reshape(t.shape) for arr in out)

@@ -1,0 +1,55 @@
+"""Explicit outcome of an S-curve planning call (never an exception)."""
+
+import enum
+from dataclasses import dataclass
+from typing import Optional
+
+from toas_planner.scurve.profile import SCurveProfile
+from toas_planner.scurve.profile_type import ProfileType
+
+
+class SCurveStatus(enum.Enum):
+    """Why a planning call did or did not return a profile."""
+
+    #: A feasible profile was found.
+    SUCCESS = "success"
+    #: The start velocity cannot be braked to the end velocity within the
+    #: segment length (Type 2.2 with the end-velocity constraint of Eq. 14).
+    UNREACHABLE_END_VELOCITY = "unreachable_end_velocity"
+    #: No candidate satisfies the velocity-limit function v_lim(x) (Eq. 39).
+    VELOCITY_LIMIT_INFEASIBLE = "velocity_limit_infeasible"
+
+
+@dataclass(frozen=True)
+class SCurveResult:
+    """Result of :func:`plan_asymmetric` or :func:`plan_symmetric`.
+
+    Attributes
+    ----------
+    status : SCurveStatus
+        Outcome of the search.
+    profile : SCurveProfile or None
+        The planned profile; ``None`` unless ``status`` is SUCCESS.
+    profile_type : ProfileType or None
+        The block structure that was planned (see
+        :func:`toas_planner.scurve.profile_type.classify`).
+    message : str
+        Human-readable explanation (empty on plain success).
+    seed_duration : float or None
+        Duration (s) of the best deterministic seed profile, before WOA; the
+        gain of the optimiser is ``seed_duration - profile.duration``.
+    evaluations : int
+        Number of candidate profiles evaluated.
+    """
+
+    status: SCurveStatus
+    profile: Optional[SCurveProfile]
+    profile_type: Optional[ProfileType]
+    message: str = ""
+    seed_duration: Optional[float] = None
+    evaluations: int = 0
+
+    @property
+    def ok(self):
+        """bool: True iff a feasible profile was returned."""
+        return self.status is SCurveStatus.SUCCESS and self.profile is not None
