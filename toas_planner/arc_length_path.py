@@ -16,7 +16,7 @@ from toas_planner import tolerances
 from toas_planner.nurbs import NurbsCurve
 
 #: Gauss-Legendre nodes and weights on [0, 1] for integrals inside one piece.
-_GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(5)
 _GL_X = 0.5 * (_GL_X + 1.0)
 _GL_W = 0.5 * _GL_W
 
@@ -129,8 +129,13 @@ class ArcLengthPath:
     ValueError
         If ``tol`` is not finite and > 0, ``curve`` is not a NurbsCurve,
         its speed |C'(u)| vanishes at a table node (the arc-length
-        parametrisation would be singular), or the length is not above
-        ``tol``.
+        parametrisation would be singular), the Simpson error estimate
+        exceeds ``tol``, or the length is not above ``tol``.
+
+    Notes
+    -----
+    Construction costs a few milliseconds for the built-in paths (a few
+    thousand Simpson pieces); build one path and reuse it.
     """
 
     curve: NurbsCurve

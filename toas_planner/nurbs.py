@@ -267,8 +267,20 @@ class NurbsCurve:
         return rational[0] if u.ndim == 0 else rational
 
     def speed(self, u):
-        """Return |C'(u)| (m per unit of u), shape () or (N,)."""
-        return np.linalg.norm(self.evaluate(u, 1), axis=-1)
+        """Return |C'(u)| (m per unit of u), shape () or (N,).
+
+        The arc-length integrals call this on many points at once, so it
+        forms C' = (A' W - A W') / W^2 directly rather than via
+        :meth:`derivatives`.
+        """
+        u = self._parameter(u)
+        flat = np.atleast_1d(u)
+        h0 = self._homogeneous(flat)
+        h1 = self._homogeneous(flat, nu=1)
+        w0 = h0[:, 3:]
+        numerator = h1[:, :3] * w0 - h0[:, :3] * h1[:, 3:]
+        speed = np.sqrt(np.einsum("ij,ij->i", numerator, numerator)) / (w0[:, 0] * w0[:, 0])
+        return speed[0] if u.ndim == 0 else speed
 
     def unit_tangent(self, u):
         """Return the unit tangent C'/|C'| (dimensionless), shape (3,) or (N, 3)."""
