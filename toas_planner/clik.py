@@ -468,6 +468,9 @@ def track_path(robot, path, s, R_target=None, q_start=None, limits=None, options
 def solve_pose(robot, p_target, R_target=None, q_start=None, limits=None, options=None):
     """Solve one tool pose by damped Newton steps from ``q_start``.
 
+    If the minimum-norm solution leaves the joint limits, the pose is solved
+    again with the joint-limit cost descended in the null space.
+
     Parameters
     ----------
     robot : toas_planner.robot.RobotModel
@@ -522,6 +525,12 @@ def _solve(robot, p_target, R_target, q_start, limits, options, null_step, null_
     q_start = robot.check_configuration(q_start, "q_start")
     kin = _Kinematics(robot, R_target, limits, options)
     q, residual, its, converged = kin.damped_solve(q_start, p_target, null_step, null_tol)
+    if converged and not kin.inside(q) and null_step == 0.0:
+        # The minimum-norm solution left the limits: let the null space descend H.
+        q_alt, res_alt, its_alt, conv_alt = kin.damped_solve(q_start, p_target, 1.0, 1e-9)
+        its += its_alt
+        if conv_alt and kin.inside(q_alt):
+            q, residual = q_alt, res_alt
     q.setflags(write=False)
     if not converged:
         return IkSolution(ClikStatus.UNREACHABLE, q, residual, its,
