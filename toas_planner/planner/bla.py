@@ -157,3 +157,102 @@ def scan_boundary_speeds(v_requested, lengths, a_acc, a_dec, j_max):
         v[i + 1] = min(v[i + 1], max_reachable_speed(v[i], lengths[i], a_acc[i], j_max[i]))
     v.setflags(write=False)
     return BoundaryScan(v, bool(v[0] < v_start), bool(v[-1] < v_end))
+
+
+@dataclass(frozen=True)
+class BlaSegmentResult:
+    """Outcome of one BLA segment (duck-compatible with ``SCurveResult``).
+
+    Attributes
+    ----------
+    ok : bool
+    profile : SCurveProfile or None
+    profile_type : ProfileType or None
+    message : str
+    cruise_v : float
+        The scaled-down cruise speed that was kept (m/s).
+    """
+
+    ok: bool
+    profile: object
+    profile_type: object
+    message: str
+    cruise_v: float = 0.0
+
+    @property
+    def status(self):
+        """Short status text."""
+        return "success" if self.ok else "velocity_limit_infeasible"
+
+
+def _under_limit(profile, s0, v_ref_fn, samples):
+    t = np.linspace(0.0, profile.duration, samples)
+    x, v, _, _ = profile.evaluate(t)
+    return bool(np.all(v <= v_ref_fn(s0 + x) * (1.0 + 1e-9) + 1e-12))
+
+
+def bla_segment_planner(boundaries_s, v_max, j_max, samples=400, bisection_steps=30):
+    """Return the ``plan_factory`` of the BLA baseline.
+
+    Per segment a symmetric S-curve (end-effector acceleration and jerk)
+    whose cruise speed is the largest in ``[max(v_start, v_end), v_max]``
+    -- found by bisection, scaling *down* only -- for which the sampled
+    speed stays below ``v_ref = min(v_max, VLC)`` everywhere in the
+    segment. If even the lowest cruise exceeds ``v_ref`` the segment fails
+    and the repair loop lowers its higher boundary speed.
+
+    Parameters
+    ----------
+    boundaries_s : numpy.ndarray
+        (M+1,) segment boundaries (m).
+    v_max, j_max : float
+        End-effector speed (m/s) and jerk (m/s^3) limits.
+    samples : int, optional
+        Time samples per profile for the ``v <= v_ref`` check.
+    bisection_steps : int, optional
+
+    Returns
+    -------
+    callable
+        ``factory(v_lim_fn) -> plan_segment``.
+    """
+    from toas_planner.scurve import plan_symmetric
+
+    boundaries_s = np.asarray(boundaries_s, dtype=float)
+
+    def factory(v_lim_fn):
+        def v_ref_fn(s):
+            return np.minimum(v_lim_fn(s), v_max)
+
+        def plan_segment(i, length, v_start, v_end, a_acc, a_dec):
+            s0 = boundaries_s[i]
+            a = min(a_acc, a_dec)
+            vs, ve = min(v_start, v_max), min(v_end, v_max)
+            lo = max(vs, ve)
+
+            def attempt(cruise):
+                res = plan_symmetric(length, vs, ve, max(cruise, 1e-9), a, j_max)
+                if res.ok and _under_limit(res.profile, s0, v_ref_fn, samples):
+                    return res
+                return None
+
+            best = attempt(v_max)
+            cruise = v_max
+            if best is None:
+                best = attempt(lo) if lo > 0.0 else attempt(min(v_max, 1e-3 * v_max))
+                cruise = lo
+                if best is None:
+                    return BlaSegmentResult(False, None, None, (
+                        f"even cruising at {lo:.6g} m/s exceeds min(v_max, VLC) in the "
+                        "segment"))
+                hi = v_max
+                for _ in range(bisection_steps):
+                    mid = 0.5 * (cruise + hi)
+                    res = attempt(mid)
+                    if res is None:
+                        hi = mid
+                    else:
+                        best, cruise = res, mid
+            return BlaSegmentResult(True, best.profile, best.profile_type, "", cruise)
+        return plan_segment
+    return factory

@@ -1,0 +1,517 @@
+"""``plan(PlanRequest) -> PlanResult``: the planner's single entry point.
+
+Stages (each timed in ``PlanResult.stage_times``):
+
+``ik``
+    One CLIK pass along arc length and its quintic Hermite interpolant
+    q(s) (:class:`toas_planner.joint_path.JointPath`).
+``tmp``
+    The trial motion profile under end-effector limits, sampled at Ts.
+``vlc``
+    The velocity-limit curve: the paper's (``"trial"``, Eq. 34-38, from the
+    TMP's joint samples) or the geometric one from q'(s), q''(s).
+``segmentation``
+    Critical points at the VLC's ripple-robust local minima.
+``woa``
+    Scheduling the segments (WOA for TOAS, symmetric for TSS/BLA, toppra).
+``output``
+    5 ms samples, joint mapping through q(s) and verification (all repair
+    iterations together).
+
+Every result is verified at its 5 ms samples; TOAS and BLA are repaired
+until no joint limit is exceeded, or fail. TMP, TSS and TOP-RA results that
+exceed a limit are returned with status ``LIMITS_VIOLATED`` (``ok`` False)
+and their arrays, so they can be compared. The core never imports rclpy.
+"""
+
+import enum
+import functools
+import time
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+from toas_planner.arc_length_path import ArcLengthPath
+from toas_planner.joint_limits import JointLimits, load_joint_limits
+from toas_planner.joint_path import JointPath
+from toas_planner.nurbs import NurbsCurve
+from toas_planner.planner.bla import bla_segment_planner
+from toas_planner.planner.joint_samples import map_to_joints
+from toas_planner.planner.planner_config import (
+    METHODS, VLC_KINDS, EndEffectorLimits, load_planner_defaults)
+from toas_planner.planner.repair import ScheduleProblem, schedule_and_repair
+from toas_planner.planner.segmentation import SegmentationOptions, segment
+from toas_planner.planner.toas import woa_segment_planner
+from toas_planner.planner.toppra_baseline import plan_toppra
+from toas_planner.planner.trial_profile import plan_trial
+from toas_planner.planner.tss import symmetric_segment_planner
+from toas_planner.planner.velocity_limit import geometric_vlc, trial_vlc
+from toas_planner.planner.verify import verify_samples
+from toas_planner.robot import RobotModel, default_tool_rotation
+from toas_planner.scurve import AsymmetricOptions
+
+#: Node spacing of the one IK pass along arc length (m).
+IK_SPACING_M = 1e-3
+
+#: Grid of the geometric VLC (m); the joint path's nodes are added to it.
+GEOMETRIC_VLC_GRID_M = 5e-4
+
+
+class PlanStatus(enum.Enum):
+    """Outcome of :func:`plan`."""
+
+    SUCCESS = "success"
+    #: A baseline (TMP, TSS, TOPP-RA) whose samples exceed a joint limit.
+    LIMITS_VIOLATED = "limits_violated"
+    #: The path cannot be tracked by the arm (IK failed somewhere on it).
+    UNREACHABLE = "unreachable"
+    #: No trajectory within the joint limits was found (repair exhausted,
+    #: or a segment could not be planned).
+    INFEASIBLE = "infeasible"
+
+
+def _rotation_from(orientation):
+    value = np.asarray(orientation, dtype=float)
+    if value.shape == (4,):  # quaternion (x, y, z, w)
+        norm = np.linalg.norm(value)
+        if not np.isfinite(norm) or norm < 1e-9:
+            raise ValueError("orientation quaternion must be finite and non-zero")
+        x, y, z, w = value / norm
+        return np.array([
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    if value.shape != (3, 3):
+        raise ValueError(f"orientation must be a (3, 3) rotation or an (x, y, z, w) "
+                         f"quaternion, got shape {value.shape}")
+    if not (np.all(np.isfinite(value)) and np.allclose(value.T @ value, np.eye(3), atol=1e-6)
+            and np.linalg.det(value) > 0.0):
+        raise ValueError("orientation must be a proper rotation matrix (R^T R = I, det R = 1)")
+    return value
+
+
+def _finite_nonneg(name, value):
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    if not (np.isfinite(value) and value >= 0.0):
+        raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class PlanRequest:
+    """What to plan; validated on construction (ValueError naming the field).
+
+    Attributes
+    ----------
+    curve : NurbsCurve, optional
+        The path (m, base frame). Exactly one of ``curve`` and ``path``.
+    path : ArcLengthPath, optional
+        The path, already parametrised by arc length.
+    orientation : array_like, optional
+        Fixed tool orientation: (3, 3) rotation or (x, y, z, w) quaternion;
+        default tool z along base +x.
+    v_start, v_end : float
+        Path speed at the ends (m/s), >= 0.
+    method : str
+        One of ``toas``, ``bla``, ``tss``, ``tmp``, ``toppra``.
+    limits : str or JointLimits
+        Joint-limit set name (``simulation``, ``experiment``) or limits.
+    ee_limits : EndEffectorLimits, optional
+        Default: ``config/planner.yaml`` for the limit set's name.
+    woa_options : AsymmetricOptions, optional
+        Default ``config/woa.yaml``.
+    seed : int
+        Seeds the WOA (segment i uses ``default_rng([seed, i])``).
+    ts : float
+        Output sampling period (s), default 0.005.
+    vlc : str, optional
+        ``"trial"`` or ``"geometric"``; default from ``config/planner.yaml``.
+    v_max_hard_cap : bool
+        Keep the end-effector ``v_max`` as a hard cap for TOAS/TOPP-RA too.
+    max_repair_iterations : int, optional
+        Default from ``config/planner.yaml``.
+    q_start : array_like, optional
+        (9,) initial IK guess (rad); default the robot's home configuration.
+    segmentation : SegmentationOptions, optional
+    report_eq28_drift : bool
+        Also run the raw Eq. (28) recurrence on the TMP and report its drift.
+    """
+
+    curve: Optional[NurbsCurve] = None
+    path: Optional[ArcLengthPath] = None
+    orientation: Optional[object] = None
+    v_start: float = 0.0
+    v_end: float = 0.0
+    method: str = "toas"
+    limits: object = "simulation"
+    ee_limits: Optional[EndEffectorLimits] = None
+    woa_options: Optional[AsymmetricOptions] = None
+    seed: int = 0
+    ts: float = 0.005
+    vlc: Optional[str] = None
+    v_max_hard_cap: bool = False
+    max_repair_iterations: Optional[int] = None
+    q_start: Optional[object] = None
+    segmentation: Optional[SegmentationOptions] = None
+    report_eq28_drift: bool = False
+
+    def __post_init__(self):
+        """Validate every field."""
+        if (self.curve is None) == (self.path is None):
+            raise ValueError("curve/path: give exactly one of curve and path")
+        if self.curve is not None and not isinstance(self.curve, NurbsCurve):
+            raise ValueError(f"curve must be a NurbsCurve, got {type(self.curve).__name__}")
+        if self.path is not None and not isinstance(self.path, ArcLengthPath):
+            raise ValueError(f"path must be an ArcLengthPath, got {type(self.path).__name__}")
+        if self.orientation is not None:
+            rotation = _rotation_from(self.orientation)
+            rotation.setflags(write=False)
+            object.__setattr__(self, "orientation", rotation)
+        object.__setattr__(self, "v_start", _finite_nonneg("v_start", self.v_start))
+        object.__setattr__(self, "v_end", _finite_nonneg("v_end", self.v_end))
+        if self.method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
+        if isinstance(self.limits, str):
+            from toas_planner.joint_limits import LIMIT_SETS
+            if self.limits not in LIMIT_SETS:
+                raise ValueError(f"limits must be one of {LIMIT_SETS} or a JointLimits, "
+                                 f"got {self.limits!r}")
+        elif not isinstance(self.limits, JointLimits):
+            raise ValueError(f"limits must be a set name or a JointLimits, got "
+                             f"{type(self.limits).__name__}")
+        if self.ee_limits is not None and not isinstance(self.ee_limits, EndEffectorLimits):
+            raise ValueError(f"ee_limits must be an EndEffectorLimits, got "
+                             f"{type(self.ee_limits).__name__}")
+        if self.woa_options is not None and not isinstance(self.woa_options, AsymmetricOptions):
+            raise ValueError(f"woa_options must be an AsymmetricOptions, got "
+                             f"{type(self.woa_options).__name__}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) \
+                or self.seed < 0:
+            raise ValueError(f"seed must be an integer >= 0, got {self.seed!r}")
+        ts = _finite_nonneg("ts", self.ts)
+        if not 0.0 < ts <= 0.1:
+            raise ValueError(f"ts must be in (0, 0.1] s, got {self.ts!r}")
+        object.__setattr__(self, "ts", ts)
+        if self.vlc is not None and self.vlc not in VLC_KINDS:
+            raise ValueError(f"vlc must be one of {VLC_KINDS}, got {self.vlc!r}")
+        if not isinstance(self.v_max_hard_cap, bool):
+            raise ValueError(f"v_max_hard_cap must be a bool, got {self.v_max_hard_cap!r}")
+        if self.max_repair_iterations is not None and (
+                isinstance(self.max_repair_iterations, bool)
+                or not isinstance(self.max_repair_iterations, (int, np.integer))
+                or self.max_repair_iterations < 0):
+            raise ValueError(f"max_repair_iterations must be an integer >= 0, got "
+                             f"{self.max_repair_iterations!r}")
+        if self.q_start is not None:
+            q = np.array(self.q_start, dtype=float)
+            if q.shape != (9,) or not np.all(np.isfinite(q)):
+                raise ValueError(f"q_start must be 9 finite joint angles, got shape {q.shape}")
+            q.setflags(write=False)
+            object.__setattr__(self, "q_start", q)
+        if self.segmentation is not None and not isinstance(self.segmentation,
+                                                            SegmentationOptions):
+            raise ValueError("segmentation must be a SegmentationOptions")
+
+
+def _empty(shape=(0,)):
+    array = np.zeros(shape)
+    array.setflags(write=False)
+    return array
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """Outcome of :func:`plan`.
+
+    Attributes
+    ----------
+    status : PlanStatus
+    method : str
+    message : str
+        Empty on success; on failure where on the path (``s = ... m``), which
+        joint, and why.
+    t : numpy.ndarray
+        (N,) sample times ``k ts`` (s).
+    s, sd, sdd : numpy.ndarray
+        (N,) arc length (m), path speed (m/s), path acceleration (m/s^2).
+    q, qd, qdd : numpy.ndarray
+        (N, 9) joint positions (rad), velocities (rad/s) and accelerations
+        (rad/s^2); qd, qdd analytic by the chain rule.
+    joint_names : tuple of str
+    duration : float
+        Time of the last sample, a multiple of ``ts`` (s).
+    continuous_duration : float
+        Duration of the continuous profile (s).
+    segments : int
+        Number of path segments (1 for TMP and TOPP-RA).
+    segment_boundaries_s : numpy.ndarray
+        (M+1,) segment boundaries (m).
+    planning_time : float
+        Wall time of :func:`plan` (s).
+    stage_times : dict
+        Seconds per stage: ``ik``, ``tmp``, ``vlc``, ``segmentation``,
+        ``woa``, ``output``.
+    verification : VerificationReport or None
+    vlc_s, vlc_v : numpy.ndarray
+        The VLC before repair (m, m/s).
+    vlc_used : numpy.ndarray
+        (len(vlc_s),) the speed limit after the repairs (m/s).
+    vlc_kind : str
+    repair_iterations : int
+    eq28_drift : Eq28Drift or None
+    failed_s : float or None
+        Where a failure happened (m).
+    failed_joint : str or None
+    ts : float
+    """
+
+    status: PlanStatus
+    method: str
+    message: str = ""
+    t: np.ndarray = field(default_factory=_empty)
+    s: np.ndarray = field(default_factory=_empty)
+    sd: np.ndarray = field(default_factory=_empty)
+    sdd: np.ndarray = field(default_factory=_empty)
+    q: np.ndarray = field(default_factory=lambda: _empty((0, 9)))
+    qd: np.ndarray = field(default_factory=lambda: _empty((0, 9)))
+    qdd: np.ndarray = field(default_factory=lambda: _empty((0, 9)))
+    joint_names: tuple = ()
+    duration: float = 0.0
+    continuous_duration: float = 0.0
+    segments: int = 0
+    segment_boundaries_s: np.ndarray = field(default_factory=_empty)
+    planning_time: float = 0.0
+    stage_times: dict = field(default_factory=dict)
+    verification: object = None
+    vlc_s: np.ndarray = field(default_factory=_empty)
+    vlc_v: np.ndarray = field(default_factory=_empty)
+    vlc_used: np.ndarray = field(default_factory=_empty)
+    vlc_kind: str = ""
+    repair_iterations: int = 0
+    eq28_drift: object = None
+    failed_s: Optional[float] = None
+    failed_joint: Optional[str] = None
+    ts: float = 0.005
+
+    @property
+    def ok(self):
+        """True when a trajectory within every joint limit was found."""
+        return self.status is PlanStatus.SUCCESS
+
+    @property
+    def max_velocity_ratio(self):
+        """Max over joints and samples of ``|qd| / limit`` (finite differences)."""
+        return float("nan") if self.verification is None else \
+            self.verification.max_velocity_ratio
+
+    @property
+    def max_acceleration_ratio(self):
+        """Max over joints and samples of ``|qdd| / limit`` (finite differences)."""
+        return float("nan") if self.verification is None else \
+            self.verification.max_acceleration_ratio
+
+    @property
+    def violations(self):
+        """Number of violating (sample, joint) pairs, or -1 without samples."""
+        return -1 if self.verification is None else self.verification.n_violations
+
+    def summary(self):
+        """Return the CLI's ``plan`` keys as a JSON-serialisable dict."""
+        return {
+            "method": self.method,
+            "status": self.status.value,
+            "duration_s": round(self.duration, 9),
+            "segments": int(self.segments),
+            "planning_time_s": self.planning_time,
+            "samples": int(self.t.size),
+            "max_velocity_ratio": self.max_velocity_ratio,
+            "max_acceleration_ratio": self.max_acceleration_ratio,
+            "violations": int(self.violations),
+            "repair_iterations": int(self.repair_iterations),
+            "message": self.message,
+        }
+
+
+@functools.lru_cache(maxsize=4)
+def _robot(urdf=None):
+    return RobotModel.from_urdf(urdf)
+
+
+@functools.lru_cache(maxsize=8)
+def _joint_limits(set_name):
+    return load_joint_limits(set_name, _robot())
+
+
+def _frozen(array, dtype=float):
+    array = np.array(array, dtype=dtype)
+    array.setflags(write=False)
+    return array
+
+
+class _Stages:
+    def __init__(self):
+        self.times = {name: 0.0 for name in ("ik", "tmp", "vlc", "segmentation", "woa",
+                                             "output")}
+        self._t = None
+
+    def start(self):
+        self._t = time.perf_counter()
+
+    def stop(self, name):
+        self.times[name] += time.perf_counter() - self._t
+
+
+def plan(request):
+    """Plan a trajectory along the request's path.
+
+    Parameters
+    ----------
+    request : PlanRequest
+
+    Returns
+    -------
+    PlanResult
+        Never raises for a valid request: IK failures and infeasibility are
+        statuses with messages.
+    """
+    if not isinstance(request, PlanRequest):
+        raise ValueError(f"request must be a PlanRequest, got {type(request).__name__}")
+    t_begin = time.perf_counter()
+    stages = _Stages()
+    defaults = load_planner_defaults()
+    robot = _robot()
+    if isinstance(request.limits, JointLimits):
+        limits = request.limits
+        set_name = limits.set_name if limits.set_name in defaults.end_effector else "simulation"
+    else:
+        limits = _joint_limits(request.limits)
+        set_name = request.limits
+    if tuple(limits.names) != tuple(robot.joint_names):
+        raise ValueError(f"limits.names {tuple(limits.names)} do not match the robot's "
+                         f"joints {tuple(robot.joint_names)}")
+    ee = request.ee_limits or defaults.end_effector.get(set_name) or \
+        defaults.end_effector["simulation"]
+    for name in ("v_start", "v_end"):
+        if getattr(request, name) > ee.v_max:
+            raise ValueError(f"{name} = {getattr(request, name)} m/s exceeds the end-effector "
+                             f"v_max = {ee.v_max} m/s")
+    vlc_kind = request.vlc or defaults.vlc
+    max_repairs = (defaults.max_repair_iterations if request.max_repair_iterations is None
+                   else int(request.max_repair_iterations))
+    R_target = default_tool_rotation() if request.orientation is None else request.orientation
+    common = dict(method=request.method, joint_names=tuple(robot.joint_names), ts=request.ts,
+                  vlc_kind=vlc_kind)
+
+    def finish(**kwargs):
+        kwargs.setdefault("stage_times", dict(stages.times))
+        return PlanResult(planning_time=time.perf_counter() - t_begin, **common, **kwargs)
+
+    stages.start()
+    path = request.path if request.path is not None else ArcLengthPath(request.curve)
+    jp_result = JointPath.from_path(robot, path, R_target, spacing=IK_SPACING_M,
+                                    q_start=request.q_start, limits=limits)
+    stages.stop("ik")
+    if not jp_result.ok:
+        failed_s = getattr(jp_result.clik, "failed_s", None)
+        where = f" at s = {failed_s:.4f} m" if failed_s is not None else ""
+        return finish(status=PlanStatus.UNREACHABLE, failed_s=failed_s,
+                      message=f"path not trackable{where}: {jp_result.status.value}: "
+                              f"{jp_result.message}")
+    jp = jp_result.joint_path
+
+    stages.start()
+    trial = plan_trial(path, request.v_start, request.v_end, ee, request.ts,
+                       report_drift=request.report_eq28_drift)
+    stages.stop("tmp")
+    if not trial.ok:
+        return finish(status=PlanStatus.INFEASIBLE, message=trial.message)
+
+    stages.start()
+    if vlc_kind == "trial":
+        q_trial = jp.q(trial.motion.s)
+        vlc = trial_vlc(trial.motion.s, trial.motion.sd, q_trial, request.ts,
+                        limits.velocity, limits.acceleration)
+    else:
+        grid = np.union1d(np.linspace(0.0, path.length,
+                                      int(np.ceil(path.length / GEOMETRIC_VLC_GRID_M)) + 1),
+                          np.clip(jp.s_nodes, 0.0, path.length))
+        vlc = geometric_vlc(grid, jp.q(grid, 1), jp.q(grid, 2), limits.velocity,
+                            limits.acceleration)
+    if request.v_max_hard_cap:
+        vlc = vlc.capped(ee.v_max)
+    stages.stop("vlc")
+    vlc_fields = dict(vlc_s=vlc.s, vlc_v=vlc.v_lim, vlc_used=vlc.v_lim,
+                      eq28_drift=trial.drift)
+
+    if request.method == "tmp":
+        return _finish_motion(finish, stages, trial.motion, jp, limits, request.ts, 1,
+                              _frozen([0.0, path.length]), vlc_fields, strict=False)
+    if request.method == "toppra":
+        stages.start()
+        result = plan_toppra(jp, path.length, limits, ee.a_max, request.ts, request.v_start,
+                             request.v_end, ee.v_max if request.v_max_hard_cap else None)
+        stages.stop("woa")
+        if not result.ok:
+            return finish(status=PlanStatus.INFEASIBLE, message=result.message, **vlc_fields)
+        return _finish_motion(finish, stages, result.motion, jp, limits, request.ts, 1,
+                              _frozen([0.0, path.length]), vlc_fields, strict=False)
+
+    stages.start()
+    segmentation = segment(vlc.s, vlc.v_lim, request.segmentation)
+    stages.stop("segmentation")
+    boundaries = segmentation.boundaries_s
+    if request.method == "toas":
+        factory = woa_segment_planner(boundaries, ee.j_max, request.woa_options, request.seed)
+        scheduled_vlc, strict = vlc, True
+    elif request.method == "bla":
+        factory = bla_segment_planner(boundaries, ee.v_max, ee.j_max)
+        scheduled_vlc, strict = vlc.capped(ee.v_max), True
+    else:  # tss
+        factory = symmetric_segment_planner(ee.v_max, ee.j_max)
+        scheduled_vlc, strict = vlc.capped(ee.v_max), False
+    problem = ScheduleProblem(path.length, boundaries, scheduled_vlc, jp, limits,
+                              request.v_start, request.v_end, ee.a_max, ee.j_max, request.ts)
+    outcome = schedule_and_repair(problem, factory, max_repairs if strict else 0,
+                                  require_feasible=strict)
+    stages.times["woa"] += outcome.timings.get("woa", 0.0)
+    stages.times["output"] += outcome.timings.get("output", 0.0)
+    vlc_fields["vlc_used"] = _frozen(outcome.v_lim) if outcome.v_lim is not None else vlc.v_lim
+    seg_fields = dict(segments=segmentation.count, segment_boundaries_s=boundaries,
+                      repair_iterations=outcome.repair_iterations, **vlc_fields)
+    if outcome.motion is None:
+        return finish(status=PlanStatus.INFEASIBLE, message=outcome.message,
+                      failed_s=outcome.failed_s, **seg_fields)
+    motion, joints = outcome.motion, outcome.joints
+    if outcome.ok:
+        status, message = PlanStatus.SUCCESS, ""
+    else:
+        status = PlanStatus.INFEASIBLE if strict else PlanStatus.LIMITS_VIOLATED
+        message = outcome.message
+    return finish(status=status, message=message, t=motion.t, s=motion.s, sd=motion.sd,
+                  sdd=motion.sdd, q=joints.q, qd=joints.qd, qdd=joints.qdd,
+                  duration=motion.duration, continuous_duration=motion.continuous_duration,
+                  verification=outcome.report, failed_s=outcome.failed_s,
+                  failed_joint=outcome.failed_joint, **seg_fields)
+
+
+def _finish_motion(finish, stages, motion, jp, limits, ts, segments, boundaries, vlc_fields,
+                   strict):
+    stages.start()
+    joints = map_to_joints(jp, motion.s, motion.sd, motion.sdd)
+    report = verify_samples(joints.q, ts, limits, s=motion.s)
+    stages.stop("output")
+    if report.ok:
+        status, message, failed_s, failed_joint = PlanStatus.SUCCESS, "", None, None
+    else:
+        first = report.first_violation
+        status = PlanStatus.INFEASIBLE if strict else PlanStatus.LIMITS_VIOLATED
+        message, failed_s, failed_joint = first.describe(), first.s_m, first.joint_name
+    return finish(status=status, message=message, t=motion.t, s=motion.s, sd=motion.sd,
+                  sdd=motion.sdd, q=joints.q, qd=joints.qd, qdd=joints.qdd,
+                  duration=motion.duration, continuous_duration=motion.continuous_duration,
+                  segments=segments, segment_boundaries_s=boundaries, verification=report,
+                  failed_s=failed_s, failed_joint=failed_joint, **vlc_fields)

@@ -1,0 +1,113 @@
+"""End-effector limits and planner defaults, read from ``config/planner.yaml``."""
+
+import math
+from dataclasses import dataclass
+
+import yaml
+
+from toas_planner.resources import config_path
+
+#: Methods :func:`toas_planner.planner.api.plan` knows.
+METHODS = ("toas", "bla", "tss", "tmp", "toppra")
+
+#: Velocity-limit curve constructions.
+VLC_KINDS = ("trial", "geometric")
+
+
+def _positive(name, value):
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    if not (math.isfinite(value) and value > 0.0):
+        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class EndEffectorLimits:
+    """Limits of the tool's path speed (Eq. 5-6 and the jerk limit).
+
+    Attributes
+    ----------
+    v_max : float
+        Path speed (m/s).
+    a_max : float
+        Path acceleration magnitude (m/s^2).
+    j_max : float
+        Path jerk magnitude (m/s^3).
+    """
+
+    v_max: float
+    a_max: float
+    j_max: float
+
+    def __post_init__(self):
+        """Validate: every limit finite and > 0."""
+        for name in ("v_max", "a_max", "j_max"):
+            object.__setattr__(self, name, _positive(name, getattr(self, name)))
+
+
+@dataclass(frozen=True)
+class PlannerDefaults:
+    """Defaults of ``config/planner.yaml``.
+
+    Attributes
+    ----------
+    end_effector : dict
+        Joint-limit set name -> :class:`EndEffectorLimits` used with it.
+    ts : float
+        Output sampling period (s).
+    vlc : str
+        Default velocity-limit curve, one of :data:`VLC_KINDS`.
+    max_repair_iterations : int
+    """
+
+    end_effector: dict
+    ts: float
+    vlc: str
+    max_repair_iterations: int
+
+
+def load_planner_defaults(path=None):
+    """Read the planner defaults.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path, optional
+        A YAML file; default ``config/planner.yaml``.
+
+    Returns
+    -------
+    PlannerDefaults
+
+    Raises
+    ------
+    ValueError
+        Naming the malformed field.
+    """
+    path = config_path("planner.yaml") if path is None else path
+    with open(path, encoding="utf-8") as stream:
+        data = yaml.safe_load(stream)
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: top level must be a mapping")
+    ee = data.get("end_effector")
+    if not isinstance(ee, dict) or not ee:
+        raise ValueError(f"{path}: end_effector must be a non-empty mapping of limit sets")
+    limits = {}
+    for set_name, values in ee.items():
+        if not isinstance(values, dict):
+            raise ValueError(f"{path}: end_effector.{set_name} must be a mapping")
+        try:
+            limits[str(set_name)] = EndEffectorLimits(
+                values.get("v_max"), values.get("a_max"), values.get("j_max"))
+        except ValueError as exc:
+            raise ValueError(f"{path}: end_effector.{set_name}.{exc}") from None
+    ts = _positive("ts", data.get("ts", 0.005))
+    vlc = data.get("vlc", "geometric")
+    if vlc not in VLC_KINDS:
+        raise ValueError(f"{path}: vlc must be one of {VLC_KINDS}, got {vlc!r}")
+    repairs = data.get("max_repair_iterations", 30)
+    if not isinstance(repairs, int) or repairs < 0:
+        raise ValueError(f"{path}: max_repair_iterations must be an integer >= 0, got {repairs!r}")
+    return PlannerDefaults(limits, ts, vlc, repairs)

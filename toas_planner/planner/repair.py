@@ -1,0 +1,282 @@
+"""Schedule, sample, verify -- and repair until the joints are within limits.
+
+The VLC (trial or geometric) only estimates what the final profile needs:
+its accelerations differ from the trial's, and the path-acceleration term
+``q'(s) sdd`` is not in a speed limit at all. So after every schedule the
+5 ms samples are verified (:mod:`toas_planner.planner.verify`), and each
+violation is repaired locally:
+
+* a velocity violation of ratio ``r`` at ``s_k``: cap the speed near
+  ``s_k`` at ``sd_k / r`` (less a margin);
+* an acceleration violation dominated by ``q'' sd^2``: cap the speed near
+  ``s_k`` at ``sd_k / sqrt(r)``;
+* one dominated by ``q' sdd``: lower the acceleration (or deceleration)
+  bound of that segment so ``q' sdd`` fits the remaining headroom.
+
+Then the affected segments are rescheduled (all segments are, in order, so
+the chained speeds stay consistent). The loop is bounded; if it runs out,
+or a segment cannot be planned at all, the result is unsuccessful with a
+message naming the arc length and the joint -- a violating trajectory is
+never returned as a success.
+"""
+
+import time
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+from toas_planner import tolerances
+from toas_planner.planner.joint_samples import map_to_joints
+from toas_planner.planner.sampling import sample_segments
+from toas_planner.planner.schedule import chain_segments
+from toas_planner.planner.verify import limit_ratios, verify_samples
+
+#: Fraction below the exact repair target, so one step usually suffices.
+REPAIR_MARGIN = 0.01
+
+#: Half width of a local speed cap, at least this (m) ...
+CAP_HALF_WIDTH_M = 0.002
+#: ... or the distance travelled in this time at the violating speed (s).
+CAP_HALF_WIDTH_S = 0.02
+
+#: A boundary speed that made its segment unplannable is lowered by this.
+BOUNDARY_BACKOFF = 0.8
+
+#: Smallest factor one repair step applies to a segment's acceleration bound.
+MIN_ACCEL_FACTOR = 0.2
+
+
+@dataclass(frozen=True)
+class ScheduleProblem:
+    """Everything the scheduling loop needs.
+
+    Attributes
+    ----------
+    path_length : float
+        Arc length (m).
+    boundaries_s : numpy.ndarray
+        (M+1,) segment boundaries (m).
+    vlc : VelocityLimitCurve
+        Speed limit before any repair (already capped where a hard cap applies).
+    joint_path : JointPath
+    limits : JointLimits
+    v_start, v_end : float
+        Path speed at the ends (m/s).
+    a_max, j_max : float
+        End-effector acceleration (m/s^2) and jerk (m/s^3) bounds.
+    ts : float
+        Output sampling period (s).
+    boundary_window_m : float
+        A boundary's requested speed is the VLC minimum within this distance.
+    """
+
+    path_length: float
+    boundaries_s: np.ndarray
+    vlc: object
+    joint_path: object
+    limits: object
+    v_start: float
+    v_end: float
+    a_max: float
+    j_max: float
+    ts: float
+    boundary_window_m: float = 0.003
+
+
+@dataclass(frozen=True)
+class ScheduledMotion:
+    """Outcome of :func:`schedule_and_repair` (or of one unrepaired pass).
+
+    Attributes
+    ----------
+    ok : bool
+        True only with zero violations (when ``require_feasible``) .
+    message : str
+    schedule : Schedule or None
+    motion : PathMotion or None
+    joints : JointSamples or None
+    report : VerificationReport or None
+    repair_iterations : int
+        Schedules rebuilt after the first one.
+    v_lim_s, v_lim : numpy.ndarray or None
+        The (repaired) speed limit the last schedule used (m, m/s).
+    failed_s : float or None
+        Where it failed (m).
+    failed_joint : str or None
+    timings : dict
+        Seconds spent per stage: ``"woa"`` (segment scheduling), ``"output"``
+        (sampling, joint mapping, verification).
+    """
+
+    ok: bool
+    message: str
+    schedule: object = None
+    motion: object = None
+    joints: object = None
+    report: object = None
+    repair_iterations: int = 0
+    v_lim_s: Optional[np.ndarray] = None
+    v_lim: Optional[np.ndarray] = None
+    failed_s: Optional[float] = None
+    failed_joint: Optional[str] = None
+    timings: dict = field(default_factory=dict)
+
+
+def _boundary_requests(problem, v_lim):
+    s = problem.vlc.s
+    b = problem.boundaries_s
+    req = np.empty(b.size)
+    req[0], req[-1] = problem.v_start, problem.v_end
+    w = problem.boundary_window_m
+    for i in range(1, b.size - 1):
+        near = (s >= b[i] - w) & (s <= b[i] + w)
+        req[i] = min(float(np.interp(b[i], s, v_lim)),
+                     float(v_lim[near].min()) if near.any() else np.inf)
+    return req
+
+
+def _apply_caps(vlc_s, cap, s_k, v_cap, half_width):
+    near = np.abs(vlc_s - s_k) <= half_width
+    cap[near] = np.minimum(cap[near], v_cap)
+
+
+def schedule_and_repair(problem, plan_factory, max_iterations, require_feasible=True):
+    """Run schedule -> 5 ms samples -> verification, repairing violations.
+
+    Parameters
+    ----------
+    problem : ScheduleProblem
+    plan_factory : callable
+        ``plan_factory(v_lim_fn) -> plan_segment`` where ``v_lim_fn(s)``
+        gives the current speed limit at arc length ``s`` (m -> m/s) and
+        ``plan_segment`` is as for
+        :func:`toas_planner.planner.schedule.chain_segments`.
+    max_iterations : int
+        Repairs allowed after the first schedule (0: verify only).
+    require_feasible : bool, optional
+        False runs exactly one pass and reports its violations (TSS).
+
+    Returns
+    -------
+    ScheduledMotion
+    """
+    timings = {"woa": 0.0, "output": 0.0}
+    vlc = problem.vlc
+    m = problem.boundaries_s.size - 1
+    a_acc = np.full(m, problem.a_max)
+    a_dec = np.full(m, problem.a_max)
+    cap = np.full(vlc.s.size, np.inf)
+    backoff = np.ones(m + 1)
+    qdd_lim = np.asarray(problem.limits.acceleration, dtype=float)
+    names = tuple(problem.limits.names)
+    last = None
+    for iteration in range(max_iterations + 1):
+        v_lim = np.minimum(vlc.v_lim, cap)
+        v_lim_fn = _interpolant(vlc.s, v_lim)
+        request = _boundary_requests(problem, v_lim) * backoff
+        request[0], request[-1] = problem.v_start, problem.v_end
+        t0 = time.perf_counter()
+        schedule = chain_segments(problem.boundaries_s, request, plan_factory(v_lim_fn),
+                                  a_acc, a_dec, problem.j_max)
+        timings["woa"] += time.perf_counter() - t0
+        if not schedule.ok:
+            i = schedule.failed_segment
+            # Lower the higher end of the failing segment (never the path's ends).
+            target = None
+            if i is not None and schedule.segments is not None:
+                lo_end, hi_end = i, i + 1
+                v_b = schedule.boundary_v
+                target = lo_end if v_b[lo_end] >= v_b[hi_end] else hi_end
+                if target in (0, m):
+                    target = hi_end if target == lo_end else lo_end
+                if target in (0, m):
+                    target = None
+            if target is None or iteration == max_iterations or not require_feasible:
+                return ScheduledMotion(False, schedule.message, schedule,
+                                       repair_iterations=iteration, v_lim_s=vlc.s,
+                                       v_lim=v_lim, failed_s=schedule.failed_s,
+                                       timings=timings)
+            backoff[target] *= BOUNDARY_BACKOFF
+            continue
+        t0 = time.perf_counter()
+        motion = sample_segments(schedule.profiles, schedule.s_start, problem.path_length,
+                                 problem.ts)
+        joints = map_to_joints(problem.joint_path, motion.s, motion.sd, motion.sdd)
+        report = verify_samples(joints.q, problem.ts, problem.limits, s=motion.s)
+        timings["output"] += time.perf_counter() - t0
+        last = ScheduledMotion(report.ok or not require_feasible, "", schedule, motion, joints,
+                               report, iteration, vlc.s, v_lim, timings=timings)
+        if report.ok or not require_feasible:
+            if not report.ok:
+                first = report.first_violation
+                last = _with_failure(last, False, first.describe(), first)
+            return last
+        if report.n_position_violations:
+            first = report.first_violation
+            return _with_failure(last, False, "joint position limit on the path itself: "
+                                 + first.describe(), first)
+        if iteration == max_iterations:
+            break
+        _repair(problem, motion, joints, cap, a_acc, a_dec, qdd_lim)
+    first = last.report.worst_violation
+    return _with_failure(last, False, (f"no feasible trajectory after {max_iterations} repair "
+                                       f"iterations; worst remaining: {first.describe()}"),
+                         first, names)
+
+
+def _with_failure(result, ok, message, violation, names=None):
+    return ScheduledMotion(ok, message, result.schedule, result.motion, result.joints,
+                           result.report, result.repair_iterations, result.v_lim_s,
+                           result.v_lim, violation.s_m, violation.joint_name, result.timings)
+
+
+def _repair(problem, motion, joints, cap, a_acc, a_dec, qdd_lim):
+    ratios = limit_ratios(joints.q, problem.ts, problem.limits)
+    tol = tolerances.LIMIT_RELATIVE
+    s_grid = problem.vlc.s
+    # Velocity: row k is the step k-1 -> k; cap the speed over both samples.
+    for k, j in np.argwhere(ratios.velocity > 1.0 + tol):
+        r = ratios.velocity[k, j]
+        v_k = max(motion.sd[k], motion.sd[k - 1])
+        half = max(CAP_HALF_WIDTH_M, CAP_HALF_WIDTH_S * v_k)
+        _apply_caps(s_grid, cap, 0.5 * (motion.s[k] + motion.s[k - 1]),
+                    v_k * (1.0 - REPAIR_MARGIN) / r, half)
+    accel_factor = {}
+    for k, j in np.argwhere(ratios.acceleration > 1.0 + tol):
+        r = ratios.acceleration[k, j]
+        seg = int(motion.segment[k])
+        term_v = abs(joints.q_second[k, j]) * motion.sd[k] ** 2
+        term_a = abs(joints.q_prime[k, j] * motion.sdd[k])
+        if term_v >= term_a or abs(motion.sdd[k]) == 0.0:
+            half = max(CAP_HALF_WIDTH_M, CAP_HALF_WIDTH_S * motion.sd[k])
+            _apply_caps(s_grid, cap, motion.s[k],
+                        motion.sd[k] * np.sqrt((1.0 - REPAIR_MARGIN) / r), half)
+        else:
+            room = qdd_lim[j] * (1.0 - REPAIR_MARGIN) - term_v
+            factor = room / term_a if room > 0.0 else MIN_ACCEL_FACTOR
+            factor = float(np.clip(factor, MIN_ACCEL_FACTOR, 1.0 - REPAIR_MARGIN))
+            key = (seg, motion.sdd[k] > 0.0)
+            accel_factor[key] = min(accel_factor.get(key, 1.0), factor)
+            if room <= 0.0:  # the speed term alone is over: slow down too
+                half = max(CAP_HALF_WIDTH_M, CAP_HALF_WIDTH_S * motion.sd[k])
+                _apply_caps(s_grid, cap, motion.s[k],
+                            motion.sd[k] * np.sqrt((1.0 - REPAIR_MARGIN) / r), half)
+    for (seg, accelerating), factor in accel_factor.items():
+        # Relative to the peak the segment actually used in that block.
+        sdd = motion.sdd[motion.segment == seg]
+        if accelerating:
+            a_acc[seg] = min(a_acc[seg], factor * max(float(sdd.max()), 1e-12))
+        else:
+            a_dec[seg] = min(a_dec[seg], factor * max(float(-sdd.min()), 1e-12))
+
+
+class _interpolant:
+    """Vectorised linear interpolation of a speed limit on arc length."""
+
+    def __init__(self, s, v):
+        self._s = s
+        self._v = v
+
+    def __call__(self, s):
+        return np.interp(s, self._s, self._v)

@@ -1,0 +1,166 @@
+"""Chain per-segment S-curves along a segmented path (Algorithm 2's loop).
+
+Boundary speeds are first made consistent by the look-ahead scans
+(:func:`toas_planner.planner.bla.scan_boundary_speeds`); then the segments
+are planned in order, each starting at the speed the previous one *actually*
+reached (a relaxed Type 2.1/2.2 segment may end below its requested end
+speed). The segment planner itself is a parameter, so TOAS (WOA under the
+VLC), TSS (symmetric, end-effector limits) and BLA share this chaining.
+A segment planner failure is returned as an unsuccessful :class:`Schedule`
+naming the segment and its arc length, never raised.
+"""
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from toas_planner.planner.bla import scan_boundary_speeds
+
+#: Relative slack when comparing a chained start speed with a boundary speed.
+_SPEED_SLACK = 1e-9
+
+
+@dataclass(frozen=True)
+class SegmentPlan:
+    """One planned segment.
+
+    Attributes
+    ----------
+    index : int
+    s_start : float
+        Arc length of the segment start (m).
+    length : float
+        Segment length (m).
+    v_start : float
+        Speed at the start, as chained (m/s).
+    v_end_requested : float
+        End speed the scans asked for (m/s).
+    profile : SCurveProfile
+    profile_type : ProfileType or None
+    a_acc_max, a_dec_max : float
+        Acceleration bounds it was planned with (m/s^2).
+    """
+
+    index: int
+    s_start: float
+    length: float
+    v_start: float
+    v_end_requested: float
+    profile: object
+    profile_type: object
+    a_acc_max: float
+    a_dec_max: float
+
+    @property
+    def v_end(self):
+        """Speed actually reached at the end (m/s)."""
+        return self.profile.v_end
+
+    @property
+    def duration(self):
+        """Segment duration (s)."""
+        return self.profile.duration
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """Result of :func:`chain_segments`.
+
+    Attributes
+    ----------
+    ok : bool
+    message : str
+        Empty on success; else which segment, where, and why.
+    segments : tuple of SegmentPlan
+        The planned segments (all of them on success).
+    boundary_v : numpy.ndarray
+        (M+1,) boundary speeds after the look-ahead scans (m/s).
+    failed_segment : int or None
+    failed_s : float or None
+        Arc length of the failing segment's start (m).
+    """
+
+    ok: bool
+    message: str
+    segments: tuple
+    boundary_v: np.ndarray
+    failed_segment: Optional[int] = None
+    failed_s: Optional[float] = None
+
+    @property
+    def duration(self):
+        """Sum of the segment durations (s)."""
+        return float(sum(seg.duration for seg in self.segments))
+
+    @property
+    def profiles(self):
+        """The segment profiles, in order."""
+        return [seg.profile for seg in self.segments]
+
+    @property
+    def s_start(self):
+        """(M,) arc length of each segment start (m)."""
+        return np.array([seg.s_start for seg in self.segments])
+
+
+def chain_segments(boundaries_s, v_request, plan_segment, a_acc, a_dec, j_max):
+    """Plan all segments in order, chaining the reached speeds.
+
+    Parameters
+    ----------
+    boundaries_s : numpy.ndarray
+        (M+1,) segment boundaries (m).
+    v_request : numpy.ndarray
+        (M+1,) upper bounds of the boundary speeds (m/s); first and last are
+        the path's start and end speed, which must not be lowered.
+    plan_segment : callable
+        ``plan_segment(i, length, v_start, v_end, a_acc_i, a_dec_i) ->
+        SCurveResult``.
+    a_acc, a_dec : numpy.ndarray
+        (M,) acceleration / deceleration bounds per segment (m/s^2).
+    j_max : float
+        Jerk bound (m/s^3).
+
+    Returns
+    -------
+    Schedule
+    """
+    boundaries_s = np.asarray(boundaries_s, dtype=float)
+    lengths = np.diff(boundaries_s)
+    m = lengths.size
+    a_acc = np.broadcast_to(np.asarray(a_acc, dtype=float), (m,))
+    a_dec = np.broadcast_to(np.asarray(a_dec, dtype=float), (m,))
+    scan = scan_boundary_speeds(v_request, lengths, a_acc, a_dec, j_max)
+    v_b = scan.v
+    if scan.start_lowered:
+        return Schedule(False, (f"start speed {v_request[0]:.6g} m/s cannot be braked to "
+                                f"{v_b[1]:.6g} m/s within the first segment "
+                                f"(s = {boundaries_s[0]:.4f} .. {boundaries_s[1]:.4f} m)"),
+                        (), v_b, 0, float(boundaries_s[0]))
+    if scan.end_lowered:
+        return Schedule(False, (f"end speed {v_request[-1]:.6g} m/s cannot be reached: at most "
+                                f"{v_b[-1]:.6g} m/s at s = {boundaries_s[-1]:.4f} m"),
+                        (), v_b, m - 1, float(boundaries_s[-2]))
+    segments = []
+    v_start = float(v_b[0])
+    for i in range(m):
+        # A relaxed previous segment may have ended slower; never faster.
+        v_start = min(v_start, float(v_b[i]) * (1.0 + _SPEED_SLACK))
+        v_end = float(v_b[i + 1])
+        result = plan_segment(i, float(lengths[i]), v_start, v_end, float(a_acc[i]),
+                              float(a_dec[i]))
+        if not result.ok:
+            return Schedule(False, (f"segment {i} (s = {boundaries_s[i]:.4f} .. "
+                                    f"{boundaries_s[i + 1]:.4f} m, v {v_start:.6g} -> "
+                                    f"{v_end:.6g} m/s): {result.message or result.status}"),
+                            tuple(segments), v_b, i, float(boundaries_s[i]))
+        segments.append(SegmentPlan(i, float(boundaries_s[i]), float(lengths[i]), v_start,
+                                    v_end, result.profile, result.profile_type,
+                                    float(a_acc[i]), float(a_dec[i])))
+        v_start = result.profile.v_end
+    if m and abs(segments[-1].v_end - v_request[-1]) > 1e-6 * v_request[-1] + 1e-9:
+        return Schedule(False, (f"last segment ends at {segments[-1].v_end:.6g} m/s, not at the "
+                                f"requested end speed {v_request[-1]:.6g} m/s"),
+                        tuple(segments), v_b, m - 1, float(boundaries_s[-2]))
+    return Schedule(True, "", tuple(segments), v_b)

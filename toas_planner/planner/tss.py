@@ -1,0 +1,34 @@
+"""TSS baseline: symmetric S-curves under end-effector limits on the TOAS segments.
+
+Paper Section 4: the segments and their boundary speeds come from the VLC
+minima (so TSS starts every segment from a speed the joints allow), but
+inside a segment only the end-effector ``v_max``, ``a_max``, ``j_max`` apply
+-- TSS may violate joint limits there, and the planner reports it rather
+than repairing it.
+"""
+
+from toas_planner.scurve import plan_symmetric
+
+
+def symmetric_segment_planner(v_max, j_max):
+    """Return the ``plan_factory`` of TSS for :func:`schedule_and_repair`.
+
+    Parameters
+    ----------
+    v_max : float
+        End-effector speed limit (m/s).
+    j_max : float
+        End-effector jerk limit (m/s^3).
+
+    Returns
+    -------
+    callable
+        ``factory(v_lim_fn) -> plan_segment``; ``v_lim_fn`` is ignored
+        inside segments by design.
+    """
+    def factory(_v_lim_fn):
+        def plan_segment(_i, length, v_start, v_end, a_acc, a_dec):
+            return plan_symmetric(length, min(v_start, v_max), min(v_end, v_max), v_max,
+                                  min(a_acc, a_dec), j_max)
+        return plan_segment
+    return factory
