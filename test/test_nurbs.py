@@ -265,6 +265,19 @@ def test_too_few_control_points():
         NurbsCurve(3, [0, 0, 0, 0, 1, 1, 1], [[0, 0, 0], [1, 0, 0], [2, 0, 0]], [1, 1, 1])
 
 
+def test_end_knot_multiplicity_above_degree_plus_one():
+    # The paper's butterfly data read as degree 2 (55 knots -> 54 by dropping
+    # one leading zero) has a fourfold end knot: the last control point would
+    # have no effect.
+    with pytest.raises(ValueError, match=r"knots: the last knot 1.0 appears 4 times; a clamped "
+                                         r"degree-2 curve has it exactly 3 times"):
+        NurbsCurve(2, [0, 0, 0, 0.5, 1, 1, 1, 1],
+                   [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 1], [0, 2, 0]], [1.0] * 5)
+    with pytest.raises(ValueError, match=r"knots: the first knot 0.0 appears 4 times"):
+        NurbsCurve(2, [0, 0, 0, 0, 0.5, 1, 1, 1],
+                   [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 1], [0, 2, 0]], [1.0] * 5)
+
+
 def test_interior_knot_multiplicity_above_degree():
     with pytest.raises(ValueError, match=r"knots: interior knot 0.5 has multiplicity 3 > "
                                          r"degree 2"):

@@ -65,6 +65,16 @@ def test_butterfly_is_table_a2_as_a_cubic():
     assert np.all(curve.control_points[:, 0] == 0.7)
 
 
+def test_butterfly_read_as_degree_2_is_rejected():
+    # Table A2 says degree 2; with its 55 knots and 51 points that is only
+    # possible with a fourfold end knot, which the validator rejects.
+    curve = load_curve("butterfly")
+    with pytest.raises(ValueError, match=r"knots: the last knot 1.0 appears 4 times"):
+        curve_from_mapping({"degree": 2, "knots": curve.knots[1:].tolist(),
+                            "weights": curve.weights.tolist(),
+                            "control_points": curve.control_points.tolist()})
+
+
 def test_load_curve_accepts_a_file_path(tmp_path):
     source = builtin_path_file("diamond")
     copy = tmp_path / "copy.yaml"

@@ -125,6 +125,14 @@ class NurbsCurve:
         if not knots[0] < knots[-1]:
             raise ValueError(
                 f"knots must span a non-empty domain, got [{knots[0]}, {knots[-1]}]")
+        for end, value in (("first", knots[0]), ("last", knots[-1])):
+            count = int(np.count_nonzero(knots == value))
+            if count > degree + 1:
+                # A basis function would vanish identically and its control
+                # point would have no effect on the curve.
+                raise ValueError(
+                    f"knots: the {end} knot {value} appears {count} times; a clamped "
+                    f"degree-{degree} curve has it exactly {degree + 1} times")
         interior = knots[degree + 1:-degree - 1]
         if interior.size:
             values, counts = np.unique(interior, return_counts=True)

@@ -11,10 +11,18 @@
 #   knots (0,0,0,0 ... 1,1,1,1), as a cubic needs. This file therefore uses
 #   degree 3 and the data exactly as printed.
 # - The paper's text gives the path length as 1.62 m; this curve (degree 3)
-#   measures about 1.5356 m (adaptive Simpson, 1e-9 m, confirmed by an
-#   independent computation). No degree or reading of the table we know of
-#   reproduces 1.62 m, so the figure is reported as a discrepancy, not
-#   matched.
+#   measures 1.5356 m (adaptive Simpson to 1e-9 m, confirmed by scipy quad).
+#   Reading the same data as degree 2 reproduces the paper's figure: with one
+#   of the four leading zeros dropped (54 knots) the curve measures 1.6213 m,
+#   with one trailing one dropped 1.6217 m. Either way a fourfold end knot
+#   makes one end control point inert and the curve no longer closes (it
+#   ends 4 mm from its start), so that reading is not a valid clamped NURBS;
+#   toas_planner rejects it and uses degree 3.
+# - The data are mirror-symmetric about the xz-plane (y -> -y), except that
+#   the printed knots are symmetric (u -> 1 - u) only to 2e-4.
+# Geometry worth knowing when planning: the curve is tangent-continuous but
+# has two near-cusps, curvature up to 1.05e4 1/m (radius about 0.1 mm) at
+# u = 0.2564 and u = 0.7436.
 name: butterfly
 degree: 3
 knots: [
