@@ -35,7 +35,12 @@ perturbation: 0.25
 # the next-best candidate is tried if that fails. A candidate that passed the
 # coarse check but fails the dense one adds its violating phase positions to
 # the coarse plan and the search is repeated, at most `refinements` times.
-samples_per_phase: [6, 4, 6, 12, 6, 4, 6]
+samples_per_phase: [16, 8, 16, 32, 16, 8, 16]
+# During the search candidates must stay below v_lim - v_lim_margin * d(v),
+# d(v) = distance of v to the nearer boundary speed (which may sit on v_lim
+# at the segment ends), so that v - v_lim varying between samples does not
+# hide a violation; the final check uses the plain limit.
+v_lim_margin: 0.003
 verify_dt: 0.001
 verify_per_phase: 64
 refinements: 3

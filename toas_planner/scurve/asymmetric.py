@@ -23,9 +23,8 @@ that makes it exact and fast:
 
 import numpy as np
 
-from toas_planner.scurve.candidates import (SegmentProblem, feasible_candidates,
-                                            fit_candidates, phase_sample_times,
-                                            velocity_violations)
+from toas_planner.scurve.candidates import (SamplePlan, SegmentProblem, feasible_candidates,
+                                            fit_candidates, velocity_violations)
 from toas_planner.scurve.limits import SegmentLimits, check_segment_request
 from toas_planner.scurve.options import AsymmetricOptions, load_options
 from toas_planner.scurve.profile import SCurveProfile
@@ -39,30 +38,27 @@ from toas_planner.scurve.woa import WoaStatus, maximize_woa
 class _Evaluator:
     """Fitness of Eq. 25 and feasibility of a population; counts evaluations."""
 
-    def __init__(self, problem, weights, samples_per_phase):
+    def __init__(self, problem, weights, samples_per_phase, margin):
         self.problem = problem
         self.weights = np.asarray(weights, dtype=float)
-        # Per-phase sample fractions of the v_lim check; grown by the
-        # verification step where a denser check found a violation.
-        self.fractions = [np.arange(c) / c for c in samples_per_phase]
+        # Grown by the verification step where a denser check found a violation.
+        self.plan = SamplePlan.uniform(samples_per_phase)
+        self.margin = margin
         self.count = 0
-
-    def times(self, T):
-        return phase_sample_times(T, self.fractions)
 
     def add_samples(self, durations, bad_times):
         """Add the phase positions of violating times to the sample plan."""
         tau = np.concatenate([[0.0], np.cumsum(durations)])
-        for t in bad_times:
-            k = int(np.clip(np.searchsorted(tau, t, side="right") - 1, 0, 6))
-            if durations[k] > 0.0:
-                f = (t - tau[k]) / durations[k]
-                self.fractions[k] = np.unique(np.concatenate(
-                    [self.fractions[k], np.clip([f - 0.01, f, f + 0.01], 0.0, 1.0)]))
+        k = np.clip(np.searchsorted(tau, bad_times, side="right") - 1, 0, 6)
+        keep = durations[k] > 0.0
+        k = k[keep]
+        f = (np.asarray(bad_times)[keep] - tau[k]) / durations[k]
+        self.plan = self.plan.with_samples(np.repeat(k, 3),
+                                           (f[:, None] + [-0.01, 0.0, 0.01]).reshape(-1))
 
     def fit(self, X):
         cands = fit_candidates(self.problem, X)
-        ok = feasible_candidates(self.problem, cands, self.times)
+        ok = feasible_candidates(self.problem, cands, self.plan, self.margin)
         self.count += cands.durations.shape[0]
         return cands, ok
 
@@ -190,8 +186,10 @@ def _dense_violations(problem, cands, options):
     T = cands.durations[0]
     total = float(T.sum())
     n = int(np.ceil(total / options.verify_dt)) + 1
-    times = np.concatenate([np.linspace(0.0, total, n),
-                            phase_sample_times(T[None, :], [options.verify_per_phase] * 7)[0]])
+    tau = np.concatenate([[0.0], np.cumsum(T)])
+    per_phase = tau[:7, None] + T[:, None] * (np.arange(options.verify_per_phase)
+                                              / options.verify_per_phase)[None, :]
+    times = np.concatenate([np.linspace(0.0, total, n), per_phase.reshape(-1)])
     return velocity_violations(problem, T, cands.jerks[0], times)
 
 
@@ -248,7 +246,7 @@ def plan_asymmetric(L, v_start, v_end, limits, options=None, rng=None):
     rng = np.random.default_rng(options.seed) if rng is None else rng
     problem = SegmentProblem(kind, L, vs, ve, limits)
     weights = np.asarray(options.weights)
-    evaluator = _Evaluator(problem, weights, options.samples_per_phase)
+    evaluator = _Evaluator(problem, weights, options.samples_per_phase, options.v_lim_margin)
     seed_duration = None
     for attempt in range(options.refinements + 1):
         seeds = _seed_population(problem, options, evaluator)

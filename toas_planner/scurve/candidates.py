@@ -17,7 +17,8 @@ from toas_planner import tolerances
 from toas_planner.scurve.jerk_solve import (block_coefficients, solve_acceleration_only,
                                             solve_deceleration_only, solve_type1)
 from toas_planner.scurve.limits import SegmentLimits
-from toas_planner.scurve.profile import evaluate_batch, jerks_from_accelerations
+from toas_planner.scurve.profile import (evaluate_batch, evaluate_in_phases,
+                                         jerks_from_accelerations)
 from toas_planner.scurve.profile_type import ProfileType
 
 _TOL = tolerances.PROFILE_LIMIT_RELATIVE
@@ -126,7 +127,7 @@ def fit_candidates(problem, durations):
     c = block_coefficients(T)
     acc_empty = c["A_T"] <= 0.0
     dec_empty = c["C_T"] <= 0.0
-    a_acc, a_dec = solve_type1(T, L, vs, ve)
+    a_acc, a_dec = solve_type1(T, L, vs, ve, c)
     with np.errstate(divide="ignore", invalid="ignore"):
         # Deceleration block only: speed equation -> a_dec, distance -> T4.
         only_dec = acc_empty & ~dec_empty
@@ -146,38 +147,93 @@ def fit_candidates(problem, durations):
     if vs != ve:
         # A pure cruise cannot change speed.
         a_acc = np.where(neither, np.nan, a_acc)
-    c = block_coefficients(np.where(np.isfinite(T), T, 0.0))
+    # T4 does not enter A_T / C_T, so the coefficients stay valid after the repair.
     v_end = vs + 0.5 * a_acc * c["A_T"] - 0.5 * a_dec * c["C_T"]
     return Candidates(T, a_acc, a_dec, v_end)
 
 
-def phase_sample_times(durations, fractions):
-    """Sample times spread over every phase, so short jerk phases are not skipped.
+@dataclass(frozen=True)
+class SamplePlan:
+    """Where v(t) <= v_lim(x(t)) is checked: positions inside each phase.
+
+    Sampling per phase (instead of uniformly in time) never skips a short
+    jerk phase. The profile's end point is always included.
+
+    Attributes
+    ----------
+    phase : ndarray of int, shape (K,)
+        Phase index 0..6 of every sample.
+    fraction : ndarray, shape (K,)
+        Position inside the phase, in [0, 1].
+    """
+
+    phase: np.ndarray
+    fraction: np.ndarray
+
+    @classmethod
+    def uniform(cls, per_phase):
+        """Return ``per_phase[k]`` uniform samples in every phase k (plus the end).
+
+        Parameters
+        ----------
+        per_phase : sequence of 7 int
+            Samples per phase.
+
+        Returns
+        -------
+        SamplePlan
+        """
+        phase = np.concatenate([np.full(int(c), k) for k, c in enumerate(per_phase)] + [[6]])
+        frac = np.concatenate([np.arange(int(c)) / int(c) for c in per_phase] + [[1.0]])
+        return cls(phase.astype(int), frac)
+
+    def with_samples(self, phase, fraction):
+        """Return a plan with extra samples.
+
+        Parameters
+        ----------
+        phase : array_like of int, shape (M,)
+            Phase indices.
+        fraction : array_like, shape (M,)
+            Positions inside the phases, clipped to [0, 1].
+
+        Returns
+        -------
+        SamplePlan
+        """
+        return SamplePlan(np.concatenate([self.phase, np.asarray(phase, dtype=int)]),
+                          np.concatenate([self.fraction, np.clip(fraction, 0.0, 1.0)]))
+
+
+def velocity_limit_ok(problem, candidates, plan, margin=0.0):
+    """Check v(t) <= v_lim(x(t)) - margin * d(v) at the samples of a plan.
 
     Parameters
     ----------
-    durations : ndarray, shape (N, 7)
-        Phase durations (s).
-    fractions : sequence of 7 ndarray or int
-        Per phase: positions within the phase as fractions in [0, 1), or a
-        count c meaning the uniform fractions 0, 1/c, ..., (c-1)/c. The
-        profile's end time is always added.
+    problem : SegmentProblem
+        The segment (``limits.v_lim`` must not be None).
+    candidates : Candidates
+        Fitted population, shape N.
+    plan : SamplePlan
+        Sample positions.
+    margin : float
+        Relative safety margin (absorbs the variation of v - v_lim between
+        samples during a search). It scales with d(v) = min(|v - v_s|,
+        |v - v_e|), the distance to the nearer boundary speed, because the
+        boundary speeds may sit exactly on v_lim at the segment ends.
 
     Returns
     -------
-    ndarray, shape (N, K)
-        Times (s).
+    ndarray of bool, shape (N,)
     """
-    T = np.asarray(durations, dtype=float)
-    tau = np.concatenate([np.zeros((T.shape[0], 1)), np.cumsum(T, axis=1)], axis=1)
-    parts = []
-    for k, frac in enumerate(fractions):
-        if np.isscalar(frac):
-            frac = np.arange(int(frac)) / max(int(frac), 1)
-        frac = np.asarray(frac, dtype=float)
-        parts.append(tau[:, k:k + 1] + T[:, k:k + 1] * frac[None, :])
-    parts.append(tau[:, 7:8])
-    return np.concatenate(parts, axis=1)
+    x, v = evaluate_in_phases(candidates.durations, candidates.jerks, problem.v_start,
+                              plan.phase, plan.fraction)
+    v_lim = np.asarray(problem.limits.v_lim(x.reshape(-1)), dtype=float).reshape(x.shape)
+    bound = v_lim * (1.0 + _TOL)
+    if margin > 0.0:
+        bound = bound - margin * np.minimum(np.abs(v - problem.v_start),
+                                            np.abs(v - problem.v_end))
+    return np.all(v <= bound, axis=1)
 
 
 def velocity_violations(problem, profile_durations, jerks, times):
@@ -203,30 +259,7 @@ def velocity_violations(problem, profile_durations, jerks, times):
     return t[v > v_lim * (1.0 + _TOL)]
 
 
-def velocity_limit_ok(problem, candidates, times):
-    """Check v(t) <= v_lim(x(t)) at sampled times.
-
-    Parameters
-    ----------
-    problem : SegmentProblem
-        The segment (``limits.v_lim`` must not be None).
-    candidates : Candidates
-        Fitted population, shape N.
-    times : callable
-        ``times(durations (N, 7)) -> (N, K)`` sample times (s).
-
-    Returns
-    -------
-    ndarray of bool, shape (N,)
-    """
-    T = candidates.durations
-    t = times(T)
-    x, v, _, _ = evaluate_batch(T, candidates.jerks, problem.v_start, t)
-    v_lim = np.asarray(problem.limits.v_lim(x.reshape(-1)), dtype=float).reshape(x.shape)
-    return np.all(v <= v_lim * (1.0 + _TOL), axis=1)
-
-
-def feasible_candidates(problem, candidates, times=None):
+def feasible_candidates(problem, candidates, plan=None, margin=0.0):
     """Test every inequality constraint of the candidates.
 
     Parameters
@@ -235,9 +268,10 @@ def feasible_candidates(problem, candidates, times=None):
         The segment.
     candidates : Candidates
         Fitted population, shape N.
-    times : callable, optional
-        Sample times for the v_lim check (see :func:`velocity_limit_ok`);
-        required iff the limits carry a ``v_lim``.
+    plan : SamplePlan, optional
+        Samples of the v_lim check; required iff the limits carry a ``v_lim``.
+    margin : float
+        Relative margin below v_lim (see :func:`velocity_limit_ok`).
 
     Returns
     -------
@@ -267,9 +301,9 @@ def feasible_candidates(problem, candidates, times=None):
         else:
             ok &= candidates.v_end <= problem.v_end * (1.0 + _END_TOL)
     if lim.v_lim is not None and np.any(ok):
-        if times is None:
-            raise ValueError("times is required when limits.v_lim is set")
+        if plan is None:
+            raise ValueError("plan is required when limits.v_lim is set")
         idx = np.flatnonzero(ok)
         sub = Candidates(T[idx], A[idx], D[idx], candidates.v_end[idx])
-        ok[idx] = velocity_limit_ok(problem, sub, times)
+        ok[idx] = velocity_limit_ok(problem, sub, plan, margin)
     return ok

@@ -56,7 +56,7 @@ def block_coefficients(durations):
     }
 
 
-def solve_type1(durations, length, v_start, v_end):
+def solve_type1(durations, length, v_start, v_end, coefficients=None):
     """Solve the 2x2 system of Eq. 4 for (a_acc, a_dec).
 
     Parameters
@@ -67,6 +67,8 @@ def solve_type1(durations, length, v_start, v_end):
         Segment length L (m).
     v_start, v_end : float
         Start and end speed (m/s).
+    coefficients : dict, optional
+        :func:`block_coefficients` of ``durations``, if already computed.
 
     Returns
     -------
@@ -74,7 +76,7 @@ def solve_type1(durations, length, v_start, v_end):
         Block accelerations (m/s^2); NaN where the system is singular
         (an empty block).
     """
-    c = block_coefficients(durations)
+    c = block_coefficients(durations) if coefficients is None else coefficients
     m11 = 0.5 * c["A_T"]
     m12 = -0.5 * c["C_T"]
     m21 = c["P_acc"] + 0.5 * c["A_T"] * (c["T4"] + c["T_dec"])

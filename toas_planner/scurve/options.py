@@ -26,7 +26,8 @@ class AsymmetricOptions:
     bound_factor: float = 1.0
     perturbed_fraction: float = 0.5
     perturbation: float = 0.25
-    samples_per_phase: tuple = (6, 4, 6, 12, 6, 4, 6)
+    samples_per_phase: tuple = (16, 8, 16, 32, 16, 8, 16)
+    v_lim_margin: float = 0.003
     verify_dt: float = 1e-3
     verify_per_phase: int = 64
     refinements: int = 3
@@ -52,6 +53,10 @@ class AsymmetricOptions:
             if not math.isfinite(value) or value <= 0.0:
                 raise ValueError(f"{name} must be finite and > 0, got {value!r}")
             object.__setattr__(self, name, value)
+        margin = float(self.v_lim_margin)
+        if not 0.0 <= margin < 1.0:
+            raise ValueError(f"v_lim_margin must be in [0, 1), got {margin!r}")
+        object.__setattr__(self, "v_lim_margin", margin)
         frac = float(self.perturbed_fraction)
         if not 0.0 <= frac <= 1.0:
             raise ValueError(f"perturbed_fraction must be in [0, 1], got {frac!r}")

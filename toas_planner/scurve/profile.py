@@ -76,15 +76,50 @@ def evaluate_batch(durations, jerks, v_start, t):
     t = np.clip(np.asarray(t, dtype=float), 0.0, tau[:, 7:8])
     # Phase index: number of interior boundaries tau_1..tau_6 at or before t.
     k = np.sum(t[:, :, None] >= tau[:, None, 1:7], axis=2)
-    dt = t - np.take_along_axis(tau, k, axis=1)
-    j = np.take_along_axis(jerks, k, axis=1)
-    a0 = np.take_along_axis(ab, k, axis=1)
-    v0 = np.take_along_axis(vb, k, axis=1)
-    x0 = np.take_along_axis(xb, k, axis=1)
+    rows = np.arange(t.shape[0])[:, None]
+    dt = t - tau[rows, k]
+    j = jerks[rows, k]
+    a0 = ab[rows, k]
+    v0 = vb[rows, k]
+    x0 = xb[rows, k]
     a = a0 + j * dt
     v = v0 + dt * (a0 + 0.5 * j * dt)
     x = x0 + dt * (v0 + dt * (0.5 * a0 + j * dt / 6.0))
     return x, v, a, j
+
+
+def evaluate_in_phases(durations, jerks, v_start, phase, fraction):
+    """Evaluate many profiles at given positions inside given phases.
+
+    Cheaper than :func:`evaluate_batch` when the phase of every sample is
+    known in advance (no search for the phase).
+
+    Parameters
+    ----------
+    durations, jerks : ndarray, shape (N, 7)
+        As in :func:`boundary_states`.
+    v_start : float
+        Start velocity (m/s).
+    phase : ndarray of int, shape (K,)
+        Phase index 0..6 of every sample.
+    fraction : ndarray, shape (K,)
+        Position of every sample inside its phase, in [0, 1].
+
+    Returns
+    -------
+    x, v : ndarray, shape (N, K)
+        Position (m) and velocity (m/s).
+    """
+    durations = np.asarray(durations, dtype=float)
+    jerks = np.asarray(jerks, dtype=float)
+    _, xb, vb, ab = boundary_states(durations, jerks, v_start)
+    dt = durations[:, phase] * fraction[None, :]
+    j = jerks[:, phase]
+    a0 = ab[:, phase]
+    v0 = vb[:, phase]
+    v = v0 + dt * (a0 + 0.5 * j * dt)
+    x = xb[:, phase] + dt * (v0 + dt * (0.5 * a0 + j * dt / 6.0))
+    return x, v
 
 
 def jerks_from_accelerations(durations, a_acc, a_dec):
