@@ -81,6 +81,8 @@ def adaptive_simpson(speed, spans, tol):
         f_both = speed(np.concatenate([lm, rm]))
         flm, frm = f_both[:a.size], f_both[a.size:]
         # Eq. (31) and (32): the two halves of [u_a, u_b], each (u_b - u_a)/12 [...].
+        # The paper prints the quarter points as (3 u_a + u_b)/2 and
+        # (u_a + 3 u_b)/2; Simpson's rule on each half needs /4.
         left = (b - a) / 12.0 * (fa + 4.0 * flm + fm)
         right = (b - a) / 12.0 * (fm + 4.0 * frm + fb)
         error = left + right - whole
