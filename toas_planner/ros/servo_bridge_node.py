@@ -152,6 +152,9 @@ def load_config(node):
         arrays[key] = _declare_optional(node, key, Parameter.Type.DOUBLE_ARRAY)
         if arrays[key] is None:
             raise ParameterError(f"{key}: required (one value per joint of {list(names)})")
+        if len(arrays[key]) != len(names):
+            raise ParameterError(f"{key} must have {len(names)} entries (one per joint of "
+                                 f"{list(names)}), got {len(arrays[key])}")
     if settings["servo_rate_hz"] < settings["command_rate_hz"]:
         raise ParameterError(f"servo_rate_hz must be >= command_rate_hz "
                              f"({settings['command_rate_hz']}), got {settings['servo_rate_hz']}")
@@ -166,9 +169,6 @@ def load_config(node):
             position_gain_1_s=None if gain == 0.0 else gain,
             servo_period_s=1.0 / settings["servo_rate_hz"],
             command_period_s=1.0 / settings["command_rate_hz"])
-        if drive.n_joints != len(names):
-            raise ValueError(f"velocity_limit_rad_s must have {len(names)} entries "
-                             f"(one per joint), got {drive.n_joints}")
         config = BridgeConfig(
             joint_names=tuple(names), position_min_rad=list(qmin),
             position_max_rad=list(qmax),

@@ -586,9 +586,15 @@ class PeriodicRunner:
         Thread name.
     max_catch_up : int
         >= 1.
+    clock : callable, optional
+        Returns seconds; default ``time.monotonic``.
+    sleep : callable, optional
+        ``sleep(seconds)``; default: a wait that :meth:`stop` interrupts.
+        (Both are injectable so the schedule can be tested without time.)
     """
 
-    def __init__(self, period_s, function, name="periodic", max_catch_up=50):
+    def __init__(self, period_s, function, name="periodic", max_catch_up=50, clock=None,
+                 sleep=None):
         if not (math.isfinite(period_s) and period_s > 0.0):
             raise ValueError(f"period_s must be a finite number > 0, got {period_s}")
         if int(max_catch_up) < 1:
@@ -604,15 +610,20 @@ class PeriodicRunner:
         self._max_lateness = 0.0
         self._resyncs = 0
         self.error = None
+        self._clock = time.monotonic if clock is None else clock
+        self._sleep = self._stop.wait if sleep is None else sleep
 
     def start(self):
         """Start the thread."""
         self._thread.start()
 
     def stop(self, timeout_s=1.0):
-        """Stop the thread and wait up to ``timeout_s`` for it to end."""
+        """Stop the thread and wait up to ``timeout_s`` for it to end.
+
+        Called from the function itself, it only asks the loop to end.
+        """
         self._stop.set()
-        if self._thread.is_alive():
+        if self._thread.is_alive() and threading.current_thread() is not self._thread:
             self._thread.join(timeout_s)
 
     @property
@@ -623,15 +634,17 @@ class PeriodicRunner:
 
     def _run(self):
         period = self._period
-        t0 = time.monotonic()
+        clock = self._clock
+        t0 = clock()
         k = 0
         while not self._stop.is_set():
             deadline = t0 + k * period
-            delay = deadline - time.monotonic()
+            delay = deadline - clock()
             if delay > 0.0:
-                if self._stop.wait(delay):
+                self._sleep(delay)
+                if self._stop.is_set():
                     break
-            lateness = time.monotonic() - deadline
+            lateness = clock() - deadline
             try:
                 self._function()
             except Exception as exc:  # noqa: BLE001 - kept for the owner to report
@@ -646,7 +659,7 @@ class PeriodicRunner:
             if lateness > self._max_catch_up * period:
                 with self._stats_lock:
                     self._resyncs += 1
-                t0 = time.monotonic()
+                t0 = clock()
                 k = 1
 
 
