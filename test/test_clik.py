@@ -156,7 +156,7 @@ def test_line_leaving_the_workspace_fails_at_its_boundary(robot):
     wrist = DIAMOND_START - np.array([D[4], 0, 0]) - np.array([0, 0, D[0]])
     reach = sum(D[1:4])
     s_boundary = np.sqrt(reach ** 2 - wrist[1] ** 2 - wrist[2] ** 2) - wrist[0]
-    assert s_boundary - 0.01 <= result.failed_s <= s_boundary + 1e-3
+    assert s_boundary - 2e-3 <= result.failed_s <= s_boundary + 1e-3
     assert result.failed_s == s[len(result.s)]
     assert f"{result.failed_s:.6f}" in result.message
     # Everything returned before the failure is a valid configuration.

@@ -1,0 +1,192 @@
+"""JointPath: Hermite interpolation, FK between nodes, joint velocity/acceleration prediction."""
+
+import numpy as np
+import pytest
+
+from toas_planner import tolerances
+from toas_planner.arc_length_path import ArcLengthPath
+from toas_planner.clik import ClikStatus, track_path
+from toas_planner.joint_path import JointPath, task_errors
+from toas_planner.path_library import BUILTIN_PATHS, load_curve
+from toas_planner.robot import RobotModel, default_tool_rotation
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return RobotModel.from_urdf()
+
+
+@pytest.fixture(scope="module")
+def joint_paths(robot):
+    out = {}
+    for name in BUILTIN_PATHS:
+        path = ArcLengthPath(load_curve(name))
+        result = JointPath.from_path(robot, path, spacing=1e-3)
+        assert result.ok, result.message
+        out[name] = (path, result)
+    return out
+
+
+def test_quintic_polynomials_are_reproduced_exactly():
+    # Nodes sampled from a degree-5 polynomial per joint: the interpolant is that polynomial.
+    rng = np.random.default_rng(21)
+    coef = rng.normal(size=(6, 3))
+    s_nodes = np.sort(rng.uniform(0, 2, 7))
+
+    def poly(s, order):
+        out = np.zeros((len(s), 3))
+        for j in range(order, 6):
+            factor = np.prod(np.arange(j - order + 1, j + 1))
+            out += factor * coef[j] * s[:, None] ** (j - order)
+        return out
+
+    jp = JointPath(s_nodes, poly(s_nodes, 0), poly(s_nodes, 1), poly(s_nodes, 2))
+    s = np.linspace(s_nodes[0], s_nodes[-1], 501)
+    for order in range(4):
+        tol = 1e-9 if order < 3 else 1e-6  # q''' differences nearly equal node data
+        np.testing.assert_allclose(jp.q(s, order), poly(s, order), rtol=tol, atol=tol)
+
+
+def test_interpolant_is_c2_and_matches_the_nodes(joint_paths):
+    path, result = joint_paths["diamond"]
+    jp, clik = result.joint_path, result.clik
+    nodes = jp.s_nodes
+    np.testing.assert_allclose(jp.q(nodes), clik.q, atol=1e-14)
+    np.testing.assert_allclose(jp.q(nodes, 1), clik.dq_ds, atol=1e-12)
+    np.testing.assert_allclose(jp.q(nodes, 2), clik.d2q_ds2, atol=1e-9)
+    inner = nodes[1:-1]
+    eps = 1e-12
+    for order in range(3):
+        left, right = jp.q(inner - eps, order), jp.q(inner + eps, order)
+        scale = max(1.0, np.abs(left).max())
+        assert np.abs(left - right).max() <= 1e-7 * scale
+    assert jp.length == pytest.approx(path.length, abs=1e-12)
+
+
+@pytest.mark.parametrize("name", BUILTIN_PATHS)
+def test_fk_between_nodes_stays_on_the_path(robot, joint_paths, name):
+    path, result = joint_paths[name]
+    jp = result.joint_path
+    rng = np.random.default_rng(22)
+    s = np.concatenate([rng.uniform(0, path.length, 3000),
+                        0.5 * (jp.s_nodes[1:] + jp.s_nodes[:-1])])
+    pos_err, rot_err = task_errors(robot, robot.make_data(), jp.q(s), path.path(s, 0),
+                                   default_tool_rotation())
+    assert pos_err.max() <= tolerances.PATH_POSITION_M
+    assert rot_err.max() <= tolerances.PATH_ORIENTATION_RAD
+    q = jp.q(s)
+    assert np.all(np.abs(q) < robot.position_upper)
+
+
+def _motion(s0, s1, duration, t):
+    """s(t) from s0 to s1, always moving: speed varies between 0.1 and 1.9 (s1 - s0) / T."""
+    length = s1 - s0
+    tau = t / duration
+    w = 2 * np.pi
+    s = s0 + length * (tau - 0.9 * np.sin(w * tau) / w)
+    sd = length / duration * (1 - 0.9 * np.cos(w * tau))
+    sdd = length / duration ** 2 * 0.9 * w * np.sin(w * tau)
+    return np.clip(s, s0, s1), sd, sdd
+
+
+def _sharpest_turn(path):
+    s = np.linspace(0, path.length, 20001)
+    curvature = np.linalg.norm(path.path(s, 2), axis=1)
+    return s, curvature
+
+
+# Relative tolerances (of the largest |qd|, |qdd|) cover the FD truncation error and the
+# different O(h^2) null-space integration error of the two discretisations, which peaks
+# at the sharp turns (diamond corners: curvature ~140 1/m; butterfly: up to ~1e4 1/m).
+@pytest.mark.parametrize("name, window, duration, vel_tol, acc_tol", [
+    ("diamond", None, 10.0, 1e-3, 2e-2),
+    ("butterfly", None, 10.0, 1e-2, 3e-2),
+    # The butterfly's sharpest turn (radius ~0.1 mm) crossed slowly, so that finite
+    # differences at 1 ms resolve it (~10 um of path per sample).
+    ("butterfly", 0.005, 2.0, 5e-3, 1e-2),
+])
+def test_joint_velocity_and_acceleration_predicted_from_path_motion(
+        robot, joint_paths, name, window, duration, vel_tol, acc_tol):
+    path, result = joint_paths[name]
+    jp = result.joint_path
+    grid, curvature = _sharpest_turn(path)
+    if window is None:
+        s0, s1 = 0.0, path.length
+    else:
+        s_sharp = grid[np.argmax(curvature)]
+        s0, s1 = s_sharp - window, s_sharp + window
+    dt = 1e-3
+    t = np.arange(0.0, duration + dt / 2, dt)
+    s, sd, sdd = _motion(s0, s1, duration, t)
+    # Second source: the IK solutions of the sampled motion themselves, differenced in time.
+    sampled = track_path(robot, path, s, q_start=jp.q(s0))
+    assert sampled.ok, sampled.message
+    q = sampled.q
+    qd_fd = (q[2:] - q[:-2]) / (2 * dt)
+    qdd_fd = (q[2:] - 2 * q[1:-1] + q[:-2]) / dt ** 2
+    inner = s[1:-1]
+    qd_pred = jp.q(inner, 1) * sd[1:-1, None]
+    qdd_pred = jp.q(inner, 1) * sdd[1:-1, None] + jp.q(inner, 2) * sd[1:-1, None] ** 2
+    # Same task-space path; the self-motion of two discretisations (1 mm nodes vs. this
+    # grid) differs only by the O(h^2) integration error of the null-space term.
+    assert np.abs(jp.q(s) - q).max() < 1e-4
+    if window is None:
+        # 1 ms steps (up to 0.26 mm of path) cannot resolve turns of radius < 1 mm:
+        # leave samples within 3 mm of them to the windowed case.
+        sharp = grid[curvature > 1000.0]
+        if sharp.size:
+            near = np.abs(inner[:, None] - sharp[None, :]).min(axis=1) < 3e-3
+            qd_fd, qdd_fd = qd_fd[~near], qdd_fd[~near]
+            qd_pred, qdd_pred = qd_pred[~near], qdd_pred[~near]
+    vel_err = np.abs(qd_pred - qd_fd).max()
+    acc_err = np.abs(qdd_pred - qdd_fd).max()
+    assert vel_err <= vel_tol * np.abs(qd_fd).max()
+    assert acc_err <= acc_tol * np.abs(qdd_fd).max()
+
+
+def test_failure_is_a_result_not_a_path(robot):
+    class FarLine:
+        length = 0.1
+
+        def path(self, s, order=0):
+            s = np.atleast_1d(s)[:, None]
+            out = np.zeros((len(s), 3))
+            if order == 0:
+                out[:] = (3.7, -0.15, 1.0)
+                out[:, 1:2] += s
+            elif order == 1:
+                out[:, 1] = 1.0
+            return out
+
+    result = JointPath.from_path(robot, FarLine())
+    assert result.status is ClikStatus.UNREACHABLE
+    assert not result.ok and result.joint_path is None
+    assert result.clik.failed_s == 0.0
+    with pytest.raises(ValueError, match="successful ClikResult"):
+        JointPath.from_clik(result.clik)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(s=[0.0]), "at least 2 nodes"),
+    (dict(s=[0.0, 0.0]), r"s must be strictly increasing: s\[1\]"),
+    (dict(q=np.zeros((2, 3, 1))), r"q must have shape \(N, n\)"),
+    (dict(dq_ds=np.zeros((2, 2))), r"dq_ds must have shape \(N, 3\)"),
+    (dict(d2q_ds2=np.zeros((3, 3))), "d2q_ds2 must have 2 rows"),
+    (dict(q=[[0, 0, np.inf], [0, 0, 0]]), r"q\[0, 2\] must be finite"),
+])
+def test_constructor_validates_fields(kwargs, message):
+    args = dict(s=[0.0, 1.0], q=np.zeros((2, 3)), dq_ds=np.zeros((2, 3)),
+                d2q_ds2=np.zeros((2, 3)))
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=message):
+        JointPath(**args)
+
+
+def test_evaluation_outside_the_path_and_bad_order_are_rejected(joint_paths):
+    jp = joint_paths["diamond"][1].joint_path
+    with pytest.raises(ValueError, match=r"s\[1\] = 2.0 is outside"):
+        jp.q([0.1, 2.0])
+    with pytest.raises(ValueError, match="order must be 0, 1, 2 or 3"):
+        jp.q(0.1, order=4)
+    assert jp.q(0.1).shape == (9,)
+    assert jp.q(np.array([0.1, 0.2]), 2).shape == (2, 9)
