@@ -284,7 +284,8 @@ def _make_node_class():
             self.create_service(Trigger, "~/reset_fault", self._on_reset_fault)
             self.create_timer(1.0 / settings["diagnostics_rate_hz"], self._publish_diagnostics)
             self._bad_command_logged = 0
-            self.servo = PeriodicRunner(config.drive.servo_period_s, self.bridge.cycle,
+            self.servo = PeriodicRunner(config.drive.servo_period_s,
+                                        lambda: self.bridge.cycle(snapshot=False),
                                         name="servo_cycle")
             self.state_publisher = PeriodicRunner(1.0 / settings["joint_state_rate_hz"],
                                                   self._publish_joint_state,

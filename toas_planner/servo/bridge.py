@@ -400,17 +400,23 @@ class ServoBridge:
 
     # -- the servo cycle ------------------------------------------------------
 
-    def cycle(self):
+    def cycle(self, snapshot=True):
         """Run one servo cycle: master, state machines, dynamics, checks.
+
+        Parameters
+        ----------
+        snapshot : bool
+            Build and return the snapshot (skip it in the real-time loop,
+            where readers call :meth:`snapshot` at their own rate).
 
         Returns
         -------
-        BridgeSnapshot
+        BridgeSnapshot or None
             The state after this cycle.
         """
         with self._lock:
             self._cycle_locked()
-            return self._snapshot_locked()
+            return self._snapshot_locked() if snapshot else None
 
     def _cycle_locked(self):
         cfg = self.config
