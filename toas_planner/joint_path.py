@@ -48,14 +48,25 @@ def task_errors(robot, data, q, positions, R_target):
     """
     model, pdata, fid = robot.pinocchio_model, data.pin_data, robot.tool_frame_id
     q = np.asarray(q, dtype=float)
+    n = len(q)
     positions = np.asarray(positions, dtype=float)
-    pos_err = np.empty(len(q))
-    rot_err = np.empty(len(q))
-    for k in range(len(q)):
-        pin.framesForwardKinematics(model, pdata, q[k])
-        placement = pdata.oMf[fid]
-        pos_err[k] = np.linalg.norm(placement.translation - positions[k])
-        rot_err[k] = np.linalg.norm(pin.log3(R_target @ placement.rotation.T))
+    tool_p = np.empty((n, 3))
+    tool_R = np.empty((n, 3, 3))
+    for k in range(n):
+        pin.forwardKinematics(model, pdata, q[k])
+        placement = pin.updateFramePlacement(model, pdata, fid)
+        tool_p[k] = placement.translation
+        tool_R[k] = placement.rotation
+    pos_err = np.linalg.norm(tool_p - positions, axis=1)
+    # Rotation angle of R_target R^T from its trace, clipped against rounding.
+    trace = np.einsum("ij,kij->k", np.asarray(R_target, dtype=float), tool_R)
+    cos_angle = np.clip(0.5 * (trace - 1.0), -1.0, 1.0)
+    # arccos loses precision near 0; use the skew part for small angles instead.
+    relative = np.einsum("ij,kjl->kil", R_target, np.transpose(tool_R, (0, 2, 1)))
+    skew = 0.5 * np.stack([relative[:, 2, 1] - relative[:, 1, 2],
+                           relative[:, 0, 2] - relative[:, 2, 0],
+                           relative[:, 1, 0] - relative[:, 0, 1]], axis=1)
+    rot_err = np.arctan2(np.linalg.norm(skew, axis=1), cos_angle)
     return pos_err, rot_err
 
 
