@@ -1,0 +1,39 @@
+# Parameters of the planner node (node name toas_planner).
+#
+#   planner_node --ros-args --params-file config/toas_planner.yaml
+#
+# Empty paths mean "the file shipped in the package share directory".
+toas_planner:
+  ros__parameters:
+    urdf_path: ""                 # default: urdf/toas_9dof.urdf
+    tool_frame: tool0
+    base_frame: base_link         # frame of ~/path
+    joint_limits_file: ""         # default: config/joint_limits.yaml (named sets)
+    default_limits: simulation    # used when a request leaves `limits` empty
+    # End-effector limits [v_max m/s, a_max m/s^2, j_max m/s^3] per joint-limit
+    # set; the same values as config/planner.yaml (see there for the choice).
+    end_effector_limits:
+      simulation: [0.2, 0.5, 2.0]
+      experiment: [0.015, 0.05, 0.2]
+    # TOAS may exceed v_max where the joints allow it (that is where its
+    # speed-up comes from); true keeps v_max as a hard cap.
+    cap_at_v_max: false
+    woa:
+      agents: 0                   # 0 = config/woa.yaml default
+      iterations: 0               # 0 = config/woa.yaml default
+      seed: 7                     # used when a request leaves `seed` at 0
+    sample_period: 0.005          # Ts (s): one trajectory point, one command
+    # Tool orientation used when a request's quaternion is all zero
+    # [x, y, z, w]: tool z-axis along +x (rotation of +90 deg about y).
+    default_orientation: [0.0, 0.7071067811865476, 0.0, 0.7071067811865476]
+    # Start configuration of the closed-loop IK (rad); empty = the robot's
+    # home configuration (toas_planner.robot.HOME_CONFIGURATION).
+    home_configuration: []
+    # One bag directory per execution below this directory ("" = no bags).
+    bag_directory: bags
+    # Time (s) /joint_states keep being recorded after the last command.
+    settle_time: 0.5
+    # Requests beyond these sizes are refused rather than allowed to
+    # exhaust memory.
+    max_control_points: 2000
+    max_samples: 400000           # 2000 s of trajectory at 200 Hz

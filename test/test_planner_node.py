@@ -1,0 +1,121 @@
+"""The planner node as users meet it: a separate process serving ~/plan."""
+
+import math
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import Point
+from ros_testing import call_service, spin_until
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+from toas_planner.path_library import load_curve
+from toas_planner.robot import RobotModel
+from toas_planner_interfaces.srv import PlanTrajectory
+
+NODE = "toas_planner.ros.planner_node"
+PLAN = "/toas_planner/plan"
+STOP = "/toas_planner/stop"
+
+
+def diamond_request(method="bla", execute=False, **overrides):
+    curve = load_curve("diamond")
+    request = PlanTrajectory.Request()
+    request.degree = curve.degree
+    request.knots = curve.knots.tolist()
+    request.control_points = [Point(x=float(x), y=float(y), z=float(z))
+                              for x, y, z in curve.control_points]
+    request.weights = curve.weights.tolist()
+    request.orientation.w = 0.0  # all zero: the configured default orientation
+    request.method = method
+    request.execute = execute
+    for name, value in overrides.items():
+        setattr(request, name, value)
+    return request
+
+
+@pytest.fixture
+def planner(launch_node, tmp_path):
+    return launch_node(NODE, "--ros-args", "-p", f"bag_directory:={tmp_path / 'bags'}",
+                       wait_services=[PLAN, STOP])
+
+
+def test_plan_returns_a_trajectory_at_5ms_with_urdf_joint_names(planner, ros_node):
+    client = ros_node.create_client(PlanTrajectory, PLAN)
+    response = call_service(ros_node, client, diamond_request("bla"), timeout=120)
+    assert response.success, response.message
+    trajectory = response.trajectory
+    assert list(trajectory.joint_names) == list(RobotModel.from_urdf().joint_names)
+    t = np.array([p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec
+                  for p in trajectory.points])
+    assert np.allclose(np.diff(t), 0.005, atol=1e-9)
+    assert t[0] == 0.0 and math.isclose(t[-1], response.duration, abs_tol=1e-9)
+    for point in trajectory.points[::50]:
+        assert len(point.positions) == len(point.velocities) == len(point.accelerations) == 9
+    assert response.segments >= 1
+    assert response.violations == 0
+    assert 0.0 < response.max_velocity_ratio <= 1.0 + 1e-6
+    assert 0.0 < response.max_acceleration_ratio <= 1.0 + 1e-6
+    assert math.isclose(response.path_length, 1.38647, abs_tol=1e-4)
+    assert response.planning_time > 0.0
+
+
+def _bad_requests():
+    nan_point = diamond_request()
+    nan_point.control_points[3].y = float("nan")
+    too_many = diamond_request()
+    too_many.control_points = [Point(x=0.7, y=0.0, z=1.0)] * 5000
+    far = diamond_request()
+    far.control_points = [Point(x=p.x + 3.0, y=p.y, z=p.z) for p in far.control_points]
+    return [
+        ("knots", diamond_request(knots=[0.0, 0.0, 0.0, 0.5, 1.0, 1.0, 1.0])),
+        ("control_points[3]", nan_point),
+        ("weights[2]", diamond_request(weights=[1.0, 10.0, -1.0] + [1.0] * 6)),
+        ("method", diamond_request(method="fastest")),
+        ("limits", diamond_request(limits="lab")),
+        ("start_velocity", diamond_request(start_velocity=-0.1)),
+        ("orientation", diamond_request(orientation=type(nan_point.orientation)(
+            x=0.0, y=2.0, z=0.0, w=0.0))),
+        ("control_points has 5000", too_many),
+        ("s = 0.0000 m", far),
+    ]
+
+
+def test_bad_requests_get_clear_errors_and_the_node_keeps_serving(planner, ros_node):
+    client = ros_node.create_client(PlanTrajectory, PLAN)
+    for expected, request in _bad_requests():
+        response = call_service(ros_node, client, request, timeout=120)
+        assert not response.success, expected
+        assert expected in response.message, (expected, response.message)
+        assert planner.alive(), planner.log()
+    good = call_service(ros_node, client, diamond_request("bla"), timeout=120)
+    assert good.success, good.message
+
+
+def test_second_execute_is_refused_while_streaming_and_stop_ends_it(planner, ros_node):
+    received = []
+    ros_node.create_subscription(JointState, "/joint_commands", received.append, 10)
+    client = ros_node.create_client(PlanTrajectory, PLAN)
+    stop = ros_node.create_client(Trigger, STOP)
+    first = call_service(ros_node, client, diamond_request("bla", execute=True), timeout=120)
+    assert first.success, first.message
+    assert spin_until(ros_node, lambda: len(received) >= 20, timeout=10.0)
+    second = call_service(ros_node, client, diamond_request("bla", execute=True), timeout=120)
+    assert not second.success
+    assert "busy" in second.message
+    stopped = call_service(ros_node, stop, Trigger.Request())
+    assert stopped.success, stopped.message
+    count = len(received)
+    spin_until(ros_node, lambda: False, timeout=0.5)
+    assert len(received) - count <= 10  # at most what was in flight
+    assert len(received) < len(first.trajectory.points)
+    assert list(received[0].name) == list(first.trajectory.joint_names)
+    np.testing.assert_allclose(received[0].position, first.trajectory.points[0].positions)
+
+
+def test_invalid_parameter_stops_the_node_with_its_name(launch_node):
+    from ros_testing import NodeProcess  # noqa: F401 - type of the returned process
+
+    process = launch_node(NODE, "--ros-args", "-p", "sample_period:=-1.0")
+    code = process.wait_exit(timeout=30)
+    assert code == 2, process.log()
+    assert "sample_period" in process.log()

@@ -1,0 +1,243 @@
+"""Conversions between ROS messages and the core library's inputs and results.
+
+Everything a service request carries is validated here, at the boundary, and
+a bad field raises ``ValueError`` naming it (``request.weights[3] must be >
+0``), so the node can answer ``success=false`` and keep serving.
+"""
+
+import math
+
+import numpy as np
+from builtin_interfaces.msg import Duration
+from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
+from nav_msgs.msg import Path
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from toas_planner.nurbs import NurbsCurve
+
+#: A request quaternion whose norm is off by more than this is rejected
+#: rather than silently normalised (it is then not a rotation the user meant).
+QUATERNION_NORM_TOLERANCE = 1e-3
+
+
+def _finite_list(field, values):
+    array = np.asarray(values, dtype=float)
+    bad = np.argwhere(~np.isfinite(array))
+    if bad.size:
+        index = int(bad[0][0])
+        raise ValueError(f"{field}[{index}] must be finite, got {array[index].tolist()}")
+    return array
+
+
+def curve_from_request(request, max_control_points):
+    """Build the NURBS curve of a PlanTrajectory request.
+
+    Parameters
+    ----------
+    request : toas_planner_interfaces.srv.PlanTrajectory.Request
+        The request.
+    max_control_points : int
+        Largest accepted number of control points (a memory bound).
+
+    Returns
+    -------
+    toas_planner.nurbs.NurbsCurve
+
+    Raises
+    ------
+    ValueError
+        Naming the request field that is wrong.
+    """
+    n_points = len(request.control_points)
+    if n_points > max_control_points:
+        raise ValueError(f"request.control_points has {n_points} points, more than the "
+                         f"configured limit of {max_control_points}")
+    if len(request.knots) > max_control_points + 64 or len(request.weights) > max_control_points:
+        raise ValueError("request.knots/weights are longer than the configured size limit")
+    points = _finite_list("request.control_points",
+                          [[p.x, p.y, p.z] for p in request.control_points]).reshape(-1, 3)
+    knots = _finite_list("request.knots", request.knots)
+    weights = _finite_list("request.weights", request.weights)
+    try:
+        return NurbsCurve(degree=int(request.degree), knots=knots, control_points=points,
+                          weights=weights)
+    except ValueError as exc:
+        raise ValueError(f"request.{exc}") from None
+
+
+def rotation_from_quaternion(q, field="request.orientation"):
+    """Return the rotation matrix of a quaternion, or None for all zeros.
+
+    Parameters
+    ----------
+    q : geometry_msgs.msg.Quaternion
+        Orientation (x, y, z, w); all four zero selects the configured default.
+    field : str
+        Name used in error messages.
+
+    Returns
+    -------
+    numpy.ndarray or None
+        (3, 3) rotation matrix, base frame.
+
+    Raises
+    ------
+    ValueError
+        For non-finite values or a norm that is not 1 within tolerance.
+    """
+    xyzw = np.array([q.x, q.y, q.z, q.w], dtype=float)
+    if not np.all(np.isfinite(xyzw)):
+        raise ValueError(f"{field} must be finite, got {xyzw.tolist()}")
+    norm = float(np.linalg.norm(xyzw))
+    if norm == 0.0:
+        return None
+    if abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
+        raise ValueError(f"{field} must be a unit quaternion (or all zero for the default), "
+                         f"got norm {norm:.6g}")
+    x, y, z, w = xyzw / norm
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def quaternion_from_rotation(rotation):
+    """Return the geometry_msgs Quaternion of a (3, 3) rotation matrix."""
+    m = np.asarray(rotation, dtype=float)
+    trace = np.trace(m)
+    if trace > 0:
+        k = 2.0 * math.sqrt(trace + 1.0)
+        w, x, y, z = 0.25 * k, (m[2, 1] - m[1, 2]) / k, (m[0, 2] - m[2, 0]) / k, \
+            (m[1, 0] - m[0, 1]) / k
+    else:
+        i = int(np.argmax(np.diag(m)))
+        j, k_ = (i + 1) % 3, (i + 2) % 3
+        k = 2.0 * math.sqrt(1.0 + m[i, i] - m[j, j] - m[k_, k_])
+        xyz = np.empty(3)
+        xyz[i] = 0.25 * k
+        xyz[j] = (m[j, i] + m[i, j]) / k
+        xyz[k_] = (m[k_, i] + m[i, k_]) / k
+        w = (m[k_, j] - m[j, k_]) / k
+        x, y, z = xyz
+    return Quaternion(x=float(x), y=float(y), z=float(z), w=float(w))
+
+
+def duration_msg(seconds):
+    """Return a builtin_interfaces Duration of ``seconds`` (>= 0), nanosecond-exact."""
+    total_ns = int(round(seconds * 1e9))
+    return Duration(sec=total_ns // 1_000_000_000, nanosec=total_ns % 1_000_000_000)
+
+
+def joint_trajectory_msg(joint_names, t, q, qd, qdd, stamp=None, frame_id=""):
+    """Return a JointTrajectory with one point per sample.
+
+    Parameters
+    ----------
+    joint_names : sequence of str
+        Length n.
+    t : numpy.ndarray
+        Shape (N,): time from start of each sample (s).
+    q, qd, qdd : numpy.ndarray
+        Shape (N, n): positions (rad), velocities (rad/s), accelerations (rad/s^2).
+    stamp : builtin_interfaces.msg.Time, optional
+        Header stamp (start time of the trajectory); zero means "now" to a controller.
+    frame_id : str
+        Header frame.
+
+    Returns
+    -------
+    trajectory_msgs.msg.JointTrajectory
+    """
+    msg = JointTrajectory()
+    if stamp is not None:
+        msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.joint_names = list(joint_names)
+    q, qd, qdd = (np.asarray(a, dtype=float) for a in (q, qd, qdd))
+    msg.points = [
+        JointTrajectoryPoint(positions=q[k].tolist(), velocities=qd[k].tolist(),
+                             accelerations=qdd[k].tolist(),
+                             time_from_start=duration_msg(float(t[k])))
+        for k in range(len(t))
+    ]
+    return msg
+
+
+def path_msg(positions, rotation, frame_id, stamp):
+    """Return a nav_msgs Path of tool poses.
+
+    Parameters
+    ----------
+    positions : numpy.ndarray
+        Shape (N, 3): tool positions (m) in ``frame_id``.
+    rotation : numpy.ndarray
+        (3, 3) fixed tool orientation.
+    frame_id : str
+        Frame of the poses (the robot base).
+    stamp : builtin_interfaces.msg.Time
+        Stamp of the header and of every pose.
+
+    Returns
+    -------
+    nav_msgs.msg.Path
+    """
+    msg = Path()
+    msg.header.frame_id = frame_id
+    msg.header.stamp = stamp
+    orientation = quaternion_from_rotation(rotation)
+    for x, y, z in np.asarray(positions, dtype=float):
+        pose = PoseStamped()
+        pose.header = msg.header
+        pose.pose = Pose(position=Point(x=float(x), y=float(y), z=float(z)),
+                         orientation=orientation)
+        msg.poses.append(pose)
+    return msg
+
+
+def series_msg(series):
+    """Return a Float64MultiArray holding equally long named series row by row.
+
+    Parameters
+    ----------
+    series : dict of str -> array_like
+        Label -> values, all of the same length N; labels carry units
+        (``"s_m"``, ``"v_lim_m_s"``).
+
+    Returns
+    -------
+    std_msgs.msg.Float64MultiArray
+        ``layout.dim[0]`` lists the rows with the labels joined by ``,``;
+        ``layout.dim[1]`` is the sample axis.
+    """
+    rows = [np.asarray(v, dtype=float).ravel() for v in series.values()]
+    n = len(rows[0]) if rows else 0
+    if any(len(r) != n for r in rows):
+        raise ValueError("series must all have the same length")
+    msg = Float64MultiArray()
+    msg.layout.dim = [
+        MultiArrayDimension(label=",".join(series), size=len(rows), stride=len(rows) * n),
+        MultiArrayDimension(label="sample", size=n, stride=n),
+    ]
+    msg.data = np.concatenate(rows).tolist() if rows else []
+    return msg
+
+
+def series_from_msg(msg):
+    """Invert :func:`series_msg`: return ``{label: numpy array}``."""
+    labels = msg.layout.dim[0].label.split(",") if msg.layout.dim else []
+    n = msg.layout.dim[1].size if len(msg.layout.dim) > 1 else 0
+    data = np.asarray(msg.data, dtype=float)
+    return {label: data[i * n:(i + 1) * n] for i, label in enumerate(labels)}
+
+
+def joint_state_msg(joint_names, position, velocity, stamp):
+    """Return a JointState with positions (rad) and velocities (rad/s)."""
+    msg = JointState()
+    msg.header.stamp = stamp
+    msg.name = list(joint_names)
+    msg.position = [float(v) for v in position]
+    msg.velocity = [float(v) for v in velocity]
+    return msg

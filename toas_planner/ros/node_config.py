@@ -1,0 +1,201 @@
+"""Parameters of the planner node, validated once at start-up.
+
+Kept apart from the node so that the rules (and their messages naming the
+parameter) are testable without starting ROS.
+"""
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from geometry_msgs.msg import Quaternion
+
+from toas_planner.ros import conversions
+
+#: Methods a request may name (an empty ``method`` means ``toas``).
+REQUEST_METHODS = ("toas", "bla", "tss", "tmp")
+
+_DEFAULTS = {
+    "urdf_path": "",
+    "tool_frame": "tool0",
+    "base_frame": "base_link",
+    "joint_limits_file": "",
+    "default_limits": "simulation",
+    "end_effector_limits.simulation": [0.2, 0.5, 2.0],
+    "end_effector_limits.experiment": [0.015, 0.05, 0.2],
+    "cap_at_v_max": False,
+    "woa.agents": 0,
+    "woa.iterations": 0,
+    "woa.seed": 7,
+    "sample_period": 0.005,
+    "default_orientation": [0.0, math.sqrt(0.5), 0.0, math.sqrt(0.5)],
+    "home_configuration": [],
+    "bag_directory": "bags",
+    "settle_time": 0.5,
+    "max_control_points": 2000,
+    "max_samples": 400000,
+}
+
+
+def _require(condition, name, message):
+    if not condition:
+        raise ValueError(f"{name}: {message}")
+
+
+@dataclass(frozen=True)
+class PlannerNodeConfig:
+    """Validated parameters of the ``toas_planner`` node.
+
+    Attributes mirror the parameters of ``config/toas_planner.yaml``;
+    ``end_effector_limits`` maps a limit-set name to ``(v_max, a_max,
+    j_max)`` in m/s, m/s^2, m/s^3; ``default_rotation`` is the (3, 3) matrix
+    of ``default_orientation``; ``home_configuration`` is None for the
+    robot's own home configuration.
+    """
+
+    urdf_path: str
+    tool_frame: str
+    base_frame: str
+    joint_limits_file: str
+    default_limits: str
+    end_effector_limits: dict
+    cap_at_v_max: bool
+    woa_agents: int
+    woa_iterations: int
+    woa_seed: int
+    sample_period: float
+    default_rotation: np.ndarray
+    home_configuration: object
+    bag_directory: str
+    settle_time: float
+    max_control_points: int
+    max_samples: int
+
+    @staticmethod
+    def parameter_defaults():
+        """Return ``{parameter name: default}`` (dotted names for nested ones)."""
+        return {k: (list(v) if isinstance(v, list) else v) for k, v in _DEFAULTS.items()}
+
+    @classmethod
+    def from_parameters(cls, values):
+        """Validate parameter values and return the config.
+
+        Parameters
+        ----------
+        values : dict
+            Parameter name -> value (None for an unset array).
+
+        Returns
+        -------
+        PlannerNodeConfig
+
+        Raises
+        ------
+        ValueError
+            Naming the first invalid parameter.
+        """
+        v = {**_DEFAULTS, **{k: x for k, x in values.items() if x is not None}}
+        for name in ("tool_frame", "base_frame", "default_limits"):
+            _require(isinstance(v[name], str) and v[name], name, "must be a non-empty string")
+        ee = {}
+        for name in (k for k in v if k.startswith("end_effector_limits.")):
+            limits = np.asarray(v[name], dtype=float).ravel()
+            _require(limits.shape == (3,), name, "must be [v_max, a_max, j_max]")
+            _require(bool(np.all(np.isfinite(limits) & (limits > 0))), name,
+                     f"every limit must be finite and > 0, got {limits.tolist()}")
+            ee[name.split(".", 1)[1]] = tuple(float(x) for x in limits)
+        _require(v["default_limits"] in ee, "default_limits",
+                 f"{v['default_limits']!r} has no end_effector_limits entry ({sorted(ee)})")
+        for name in ("woa.agents", "woa.iterations", "woa.seed"):
+            _require(isinstance(v[name], int) and v[name] >= 0, name,
+                     f"must be an integer >= 0, got {v[name]!r}")
+        ts = v["sample_period"]
+        _require(isinstance(ts, float) and math.isfinite(ts) and 1e-4 <= ts <= 0.1,
+                 "sample_period", f"must be in [0.0001, 0.1] s, got {ts!r}")
+        settle = v["settle_time"]
+        _require(isinstance(settle, (int, float)) and 0.0 <= settle <= 60.0, "settle_time",
+                 f"must be in [0, 60] s, got {settle!r}")
+        for name in ("max_control_points", "max_samples"):
+            _require(isinstance(v[name], int) and v[name] > 0, name,
+                     f"must be an integer > 0, got {v[name]!r}")
+        orientation = np.asarray(v["default_orientation"], dtype=float).ravel()
+        _require(orientation.shape == (4,), "default_orientation", "must be [x, y, z, w]")
+        quaternion = Quaternion(**dict(zip("xyzw", (float(x) for x in orientation))))
+        rotation = conversions.rotation_from_quaternion(quaternion, "default_orientation")
+        _require(rotation is not None, "default_orientation", "must not be all zero")
+        home = v["home_configuration"]
+        home = None if home is None or len(home) == 0 else np.asarray(home, dtype=float)
+        if home is not None:
+            _require(bool(np.all(np.isfinite(home))), "home_configuration", "must be finite")
+        return cls(urdf_path=v["urdf_path"], tool_frame=v["tool_frame"],
+                   base_frame=v["base_frame"], joint_limits_file=v["joint_limits_file"],
+                   default_limits=v["default_limits"], end_effector_limits=ee,
+                   cap_at_v_max=bool(v["cap_at_v_max"]), woa_agents=v["woa.agents"],
+                   woa_iterations=v["woa.iterations"], woa_seed=v["woa.seed"],
+                   sample_period=float(ts), default_rotation=rotation,
+                   home_configuration=home, bag_directory=v["bag_directory"],
+                   settle_time=float(settle), max_control_points=v["max_control_points"],
+                   max_samples=v["max_samples"])
+
+    def woa_options(self, defaults):
+        """Return the WOA options: ``defaults`` with ``woa.agents/iterations`` applied.
+
+        Parameters
+        ----------
+        defaults : toas_planner.scurve.AsymmetricOptions
+            Options of ``config/woa.yaml``.
+
+        Returns
+        -------
+        toas_planner.scurve.AsymmetricOptions
+        """
+        changes = {}
+        if self.woa_agents:
+            changes["population_size"] = self.woa_agents
+        if self.woa_iterations:
+            changes["iterations"] = self.woa_iterations
+        return dataclasses.replace(defaults, **changes) if changes else defaults
+
+    def request_inputs(self, request, limit_sets):
+        """Validate a PlanTrajectory request and return the planner's keyword arguments.
+
+        Parameters
+        ----------
+        request : toas_planner_interfaces.srv.PlanTrajectory.Request
+            The request.
+        limit_sets : sequence of str
+            Joint-limit set names the planner knows.
+
+        Returns
+        -------
+        dict
+            ``curve``, ``rotation``, ``v_start``, ``v_end``, ``method``,
+            ``limits``, ``ee_limits``, ``seed``.
+
+        Raises
+        ------
+        ValueError
+            Naming the request field that is wrong.
+        """
+        method = request.method or "toas"
+        if method not in REQUEST_METHODS:
+            raise ValueError(f"request.method: unknown method {method!r}; "
+                             f"one of {list(REQUEST_METHODS)}")
+        limits = request.limits or self.default_limits
+        if limits not in limit_sets or limits not in self.end_effector_limits:
+            known = sorted(set(limit_sets) & set(self.end_effector_limits))
+            raise ValueError(f"request.limits: unknown joint-limit set {limits!r}; "
+                             f"one of {known}")
+        for field in ("start_velocity", "end_velocity"):
+            value = getattr(request, field)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"request.{field} must be finite and >= 0, got {value!r}")
+        curve = conversions.curve_from_request(request, self.max_control_points)
+        rotation = conversions.rotation_from_quaternion(request.orientation)
+        return {"curve": curve,
+                "rotation": self.default_rotation if rotation is None else rotation,
+                "v_start": float(request.start_velocity), "v_end": float(request.end_velocity),
+                "method": method, "limits": limits,
+                "ee_limits": self.end_effector_limits[limits],
+                "seed": int(request.seed) or self.woa_seed}

@@ -1,0 +1,398 @@
+"""The planner node: ``~/plan`` service, trajectory topics, 200 Hz streaming, bags.
+
+Node name ``toas_planner``. The ROS layer is thin: it validates a request at
+the boundary (:mod:`toas_planner.ros.conversions`), calls the core planner
+in-process (:func:`toas_planner.planner.api.plan`) and converts the result.
+
+Interfaces (see CONTRACTS.md)
+-----------------------------
+``~/plan`` (toas_planner_interfaces/srv/PlanTrajectory)
+    Plan along a NURBS path; with ``execute`` also stream the result. The
+    reply never waits for the execution.
+``~/stop`` (std_srvs/Trigger)
+    End a running execution.
+``~/planned_trajectory``, ``~/path`` (transient_local, depth 1)
+    The last plan as JointTrajectory and nav_msgs/Path.
+``~/velocity_limit``, ``~/planned_speed``, ``~/segment_boundaries``
+    (std_msgs/Float64MultiArray, transient_local): the VLC along arc length,
+    the planned tool speed over time/arc length and the segment boundaries,
+    for review figures.
+``/joint_commands`` (sensor_msgs/JointState, reliable, volatile, depth 10)
+    200 Hz commands while executing, from a dedicated thread with absolute
+    deadlines.
+``/diagnostics``
+    The streamer's state after each execution and at 1 Hz.
+"""
+
+import threading
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+
+from toas_planner.dds_env import apply_loopback_env
+
+apply_loopback_env()
+
+import rclpy  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
+from nav_msgs.msg import Path as PathMsg  # noqa: E402
+from rclpy.callback_groups import (MutuallyExclusiveCallbackGroup,  # noqa: E402
+                                   ReentrantCallbackGroup)
+from rclpy.exceptions import ParameterUninitializedException  # noqa: E402
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+from toas_planner_interfaces.srv import PlanTrajectory  # noqa: E402
+from trajectory_msgs.msg import JointTrajectory  # noqa: E402
+
+from toas_planner.joint_limits import load_joint_limits  # noqa: E402
+from toas_planner.planner.api import PlanRequest, plan  # noqa: E402
+from toas_planner.planner.planner_config import EndEffectorLimits  # noqa: E402
+from toas_planner.robot import RobotModel  # noqa: E402
+from toas_planner.ros import conversions  # noqa: E402
+from toas_planner.ros.node_config import PlannerNodeConfig  # noqa: E402
+from toas_planner.scurve import load_options  # noqa: E402
+from toas_planner.streaming import PeriodicStreamer  # noqa: E402
+
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+COMMANDS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
+#: Poses in ~/path (a display of the path, not the trajectory's samples).
+PATH_POINTS = 400
+#: Topics of the servo bridge recorded into each execution's bag.
+RECORDED_INPUTS = (("/joint_states", "sensor_msgs/msg/JointState"),
+                   ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"))
+
+
+def _type_name(msg):
+    """Return ``pkg/msg/Type`` of a message instance."""
+    module = type(msg).__module__.split(".")
+    return f"{module[0]}/msg/{type(msg).__name__}"
+
+
+class PlannerNode(Node):
+    """The ``toas_planner`` node; see the module docstring.
+
+    Parameters
+    ----------
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (e.g. ``parameter_overrides``).
+
+    Raises
+    ------
+    ValueError
+        If a parameter is invalid; the message names it.
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__("toas_planner", **kwargs)
+        self._declare_parameters()
+        self.config = PlannerNodeConfig.from_parameters(self._parameter_values())
+        self.robot = RobotModel.from_urdf(self.config.urdf_path or None,
+                                          tool_frame=self.config.tool_frame)
+        if self.config.home_configuration is not None:
+            self.robot.check_configuration(self.config.home_configuration,
+                                           "home_configuration")
+        self.joint_limits = {name: load_joint_limits(name, self.robot,
+                                                     self.config.joint_limits_file or None)
+                             for name in self.config.end_effector_limits}
+        self.woa_options = self.config.woa_options(load_options())
+        self.joint_names = tuple(self.robot.joint_names)
+        self._plan_group = MutuallyExclusiveCallbackGroup()
+        self._other_group = ReentrantCallbackGroup()
+        self._pub_trajectory = self.create_publisher(JointTrajectory, "~/planned_trajectory",
+                                                     LATCHED)
+        self._pub_path = self.create_publisher(PathMsg, "~/path", LATCHED)
+        self._pub_vlc = self.create_publisher(Float64MultiArray, "~/velocity_limit", LATCHED)
+        self._pub_speed = self.create_publisher(Float64MultiArray, "~/planned_speed", LATCHED)
+        self._pub_segments = self.create_publisher(Float64MultiArray, "~/segment_boundaries",
+                                                   LATCHED)
+        self._pub_commands = self.create_publisher(JointState, "/joint_commands", COMMANDS_QOS)
+        self._pub_diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_service(PlanTrajectory, "~/plan", self._on_plan,
+                            callback_group=self._plan_group)
+        self.create_service(Trigger, "~/stop", self._on_stop, callback_group=self._other_group)
+        self.create_timer(1.0, self._publish_diagnostics, callback_group=self._other_group)
+        self._streamer = PeriodicStreamer(self.config.sample_period)
+        self._execution_lock = threading.Lock()
+        self._execution = None  # dict of the running/last execution
+        self._bag = None
+        self._recorder = None
+        self.get_logger().info(
+            f"ready: {len(self.joint_names)} joints, limit sets {sorted(self.joint_limits)}, "
+            f"bags in {self.config.bag_directory or '(off)'}")
+
+    # -- parameters ----------------------------------------------------------
+    def _declare_parameters(self):
+        for name, default in PlannerNodeConfig.parameter_defaults().items():
+            if isinstance(default, list) and not default:
+                self.declare_parameter(name, Parameter.Type.DOUBLE_ARRAY)
+            else:
+                self.declare_parameter(name, default)
+
+    def _parameter_values(self):
+        values = {}
+        for name in PlannerNodeConfig.parameter_defaults():
+            try:
+                values[name] = self.get_parameter(name).value
+            except ParameterUninitializedException:  # an empty array left unset
+                values[name] = None
+        return values
+
+    # -- services ------------------------------------------------------------
+    def _on_plan(self, request, response):
+        try:
+            self._plan(request, response)
+        except Exception as exc:  # noqa: BLE001 - a node never dies on a request
+            self.get_logger().error(f"plan request failed: {type(exc).__name__}: {exc}")
+            response.success = False
+            response.message = f"internal error: {type(exc).__name__}: {exc}"
+        return response
+
+    def _plan(self, request, response):
+        if request.execute and self._streamer.busy:
+            response.success = False
+            response.message = ("busy: an execution is running; call ~/stop or wait for it "
+                                "to finish")
+            return
+        try:
+            inputs = self.config.request_inputs(request, tuple(self.joint_limits))
+            plan_request = PlanRequest(
+                curve=inputs["curve"], orientation=inputs["rotation"],
+                v_start=inputs["v_start"], v_end=inputs["v_end"], method=inputs["method"],
+                limits=self.joint_limits[inputs["limits"]],
+                ee_limits=EndEffectorLimits(*inputs["ee_limits"]),
+                woa_options=self.woa_options, seed=inputs["seed"],
+                ts=self.config.sample_period, v_max_hard_cap=self.config.cap_at_v_max,
+                q_start=self.config.home_configuration)
+        except ValueError as exc:
+            response.success = False
+            response.message = str(exc)
+            return
+        result = plan(plan_request)
+        response.planning_time = float(result.planning_time)
+        response.segments = int(result.segments)
+        if result.t.size:
+            response.duration = float(result.duration)
+            response.max_velocity_ratio = float(result.max_velocity_ratio)
+            response.max_acceleration_ratio = float(result.max_acceleration_ratio)
+            response.violations = max(int(result.violations), 0)
+            response.path_length = float(result.s[-1])
+        if not result.ok:
+            # Baselines that break a joint limit are returned for review but
+            # never executed; failures say where on the path and why.
+            response.success = False
+            response.message = f"{result.status.value}: {result.message}"
+            if result.t.size:
+                response.trajectory = conversions.joint_trajectory_msg(
+                    self.joint_names, result.t, result.q, result.qd, result.qdd,
+                    frame_id=self.config.base_frame)
+            self.get_logger().warning(f"plan not executable: {response.message}")
+            return
+        if len(result.t) > self.config.max_samples:
+            response.success = False
+            response.message = (f"trajectory has {len(result.t)} samples, more than "
+                                f"max_samples = {self.config.max_samples}")
+            return
+        trajectory = conversions.joint_trajectory_msg(
+            self.joint_names, result.t, result.q, result.qd, result.qdd,
+            frame_id=self.config.base_frame)
+        response.trajectory = trajectory
+        response.success = True
+        response.message = (f"{inputs['method']}: {result.duration:.3f} s over "
+                            f"{response.path_length:.4f} m in {result.segments} segments, "
+                            f"planned in {result.planning_time * 1e3:.0f} ms")
+        review = self._publish_plan(trajectory, result, inputs["curve"], inputs["rotation"])
+        self.get_logger().info(response.message)
+        if request.execute:
+            started, why = self._start_execution(result, review, inputs["method"])
+            if not started:
+                response.success = False
+                response.message = why
+            else:
+                response.message += "; executing"
+
+    def _on_stop(self, request, response):
+        running = self._streamer.stop()
+        response.success = running
+        response.message = "stopping the running execution" if running else "nothing to stop"
+        return response
+
+    # -- publishing ----------------------------------------------------------
+    def _publish_plan(self, trajectory, result, curve, rotation):
+        stamp = self.get_clock().now().to_msg()
+        u_min, u_max = curve.domain
+        points = curve.evaluate(np.linspace(u_min, u_max, PATH_POINTS))
+        path = conversions.path_msg(points, rotation, self.config.base_frame, stamp)
+        vlc = conversions.series_msg({"s_m": result.vlc_s, "v_lim_m_s": result.vlc_v})
+        speed = conversions.series_msg({"t_s": result.t, "s_m": result.s,
+                                        "sd_m_s": result.sd, "sdd_m_s2": result.sdd})
+        segments = conversions.series_msg({"s_m": result.segment_boundaries_s})
+        self._pub_trajectory.publish(trajectory)
+        self._pub_path.publish(path)
+        self._pub_vlc.publish(vlc)
+        self._pub_speed.publish(speed)
+        self._pub_segments.publish(segments)
+        node_name = self.get_fully_qualified_name()
+        return {f"{node_name}/planned_trajectory": (trajectory, LATCHED),
+                f"{node_name}/path": (path, LATCHED),
+                f"{node_name}/velocity_limit": (vlc, LATCHED),
+                f"{node_name}/planned_speed": (speed, LATCHED),
+                f"{node_name}/segment_boundaries": (segments, LATCHED)}
+
+    def _diagnostic_status(self):
+        status = DiagnosticStatus(name="toas_planner: command streamer",
+                                  hardware_id="toas_planner")
+        execution = self._execution
+        busy = self._streamer.busy
+        values = {"busy": str(busy).lower()}
+        if execution is not None:
+            values.update({k: str(v) for k, v in execution.items() if k != "report"})
+            report = execution.get("report")
+            if report is not None:
+                late = report.lateness_percentiles_ms()
+                values.update({"sent": str(report.sent), "planned": str(report.planned),
+                               "stopped": str(report.stopped).lower(),
+                               "lateness_p50_ms": f"{late['p50']:.4f}",
+                               "lateness_p99_ms": f"{late['p99']:.4f}",
+                               "lateness_max_ms": f"{late['max']:.4f}",
+                               "error": report.error})
+        status.level = DiagnosticStatus.OK
+        if execution is not None and execution.get("report") is not None:
+            if execution["report"].error:
+                status.level = DiagnosticStatus.ERROR
+            elif execution["report"].stopped:
+                status.level = DiagnosticStatus.WARN
+        status.message = "executing" if busy else "idle"
+        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        return status
+
+    def _publish_diagnostics(self):
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.status = [self._diagnostic_status()]
+        self._pub_diagnostics.publish(msg)
+
+    # -- execution -----------------------------------------------------------
+    def _open_bag(self, method):
+        if not self.config.bag_directory:
+            return None
+        from toas_planner.ros.bag_recorder import BagRecorder
+        from toas_planner.ros.bag_writer import BagWriter
+
+        stamp = datetime.now(timezone.utc).strftime("%Y%m%d_%H%M%S_%f")
+        directory = Path(self.config.bag_directory).expanduser() / f"toas_{stamp}_{method}"
+        writer = BagWriter(directory)
+        recorder = BagRecorder(self, writer, callback_group=self._other_group)
+        for topic, type_name in RECORDED_INPUTS:
+            recorder.subscribe(topic, type_name)
+        return writer, recorder
+
+    def _start_execution(self, result, review, method):
+        with self._execution_lock:
+            if self._streamer.busy:
+                return False, "busy: an execution is running; call ~/stop or wait for it"
+            self._close_bag()
+            try:
+                opened = self._open_bag(method)
+            except (OSError, ValueError) as exc:
+                return False, f"cannot open a bag in bag_directory: {exc}"
+            if opened is not None:
+                self._bag, self._recorder = opened
+                for topic, (msg, qos) in review.items():
+                    self._recorder.add_topic(topic, _type_name(msg), qos)
+                    self._recorder.record(topic, msg)
+                self._recorder.add_topic("/joint_commands", "sensor_msgs/msg/JointState",
+                                         COMMANDS_QOS)
+            q = np.asarray(result.q, dtype=float)
+            qd = np.asarray(result.qd, dtype=float)
+            names = list(self.joint_names)
+            clock = self.get_clock()
+            recorder = self._recorder
+
+            def send(k):
+                msg = conversions.joint_state_msg(names, q[k], qd[k], clock.now().to_msg())
+                self._pub_commands.publish(msg)
+                if recorder is not None:
+                    recorder.record("/joint_commands", msg)
+
+            self._execution = {"method": method, "samples": len(q),
+                               "bag": str(self._bag.path) if self._bag else "",
+                               "started": time.time(), "report": None}
+            self._streamer.start(len(q), send, on_done=self._on_execution_done)
+            return True, ""
+
+    def _on_execution_done(self, report):
+        execution = self._execution
+        if execution is not None:
+            execution["report"] = report
+        late = report.lateness_percentiles_ms()
+        self.get_logger().info(
+            f"execution {'stopped' if report.stopped else 'done'}: {report.sent}/"
+            f"{report.planned} commands, lateness p50 {late['p50']:.3f} ms, p99 "
+            f"{late['p99']:.3f} ms, max {late['max']:.3f} ms"
+            + (f", error {report.error}" if report.error else ""))
+        # Keep recording the bridge while the joints settle, then close the bag.
+        timer = threading.Timer(self.config.settle_time, self._finish_execution)
+        timer.daemon = True
+        timer.start()
+
+    def _finish_execution(self):
+        with self._execution_lock:
+            if not self._streamer.busy:
+                self._close_bag()
+        try:
+            self._publish_diagnostics()
+        except Exception:  # noqa: BLE001 - the context may be shutting down
+            pass
+
+    def _close_bag(self):
+        recorder, bag = self._recorder, self._bag
+        self._recorder = self._bag = None
+        if recorder is not None:
+            recorder.destroy()
+        if bag is not None:
+            bag.close()
+            self.get_logger().info(f"bag written: {bag.path}")
+
+    def shutdown(self):
+        """Stop a running execution and close its bag (also on SIGINT/SIGTERM)."""
+        self._streamer.stop()
+        self._streamer.wait(timeout=2.0)
+        with self._execution_lock:
+            self._close_bag()
+
+
+def main(args=None):
+    """Run the planner node until shutdown (SIGINT/SIGTERM close the bag cleanly)."""
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        try:
+            node = PlannerNode()
+        except ValueError as exc:
+            rclpy.logging.get_logger("toas_planner").fatal(f"invalid parameter: {exc}")
+            return 2
+        executor = MultiThreadedExecutor(num_threads=4)
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.shutdown()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

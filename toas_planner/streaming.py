@@ -1,0 +1,164 @@
+"""Send a sequence of samples at a fixed rate against absolute deadlines.
+
+The streamer calls ``send(k)`` for k = 0..n-1 at ``t0 + k * period`` on a
+dedicated thread. Deadlines are absolute, so a late wake-up delays one
+sample and never the ones after it (no accumulated drift). Lateness of every
+send is kept for the report. This module is ROS-free: the planner node gives
+it a ``send`` that publishes a JointState.
+"""
+
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Sleep until this long (s) before a deadline, then spin: time.sleep wakes
+#: up to ~0.1 ms late on a loaded Linux box, a short spin absorbs that.
+SPIN_WINDOW_S = 2e-4
+
+
+@dataclass(frozen=True)
+class StreamReport:
+    """What one streaming run did.
+
+    Attributes
+    ----------
+    planned : int
+        Samples the run was asked to send.
+    sent : int
+        Samples actually sent (less than ``planned`` when stopped).
+    stopped : bool
+        True if :meth:`PeriodicStreamer.stop` ended the run early.
+    period_s : float
+        The schedule's period (s).
+    lateness_s : numpy.ndarray
+        Shape (sent,): send time minus deadline (s), >= 0 up to clock noise.
+    error : str
+        Empty, or why ``send`` failed and the run ended.
+    """
+
+    planned: int
+    sent: int
+    stopped: bool
+    period_s: float
+    lateness_s: np.ndarray
+    error: str = ""
+
+    def lateness_percentiles_ms(self):
+        """Return ``{"p50", "p99", "max"}`` lateness in milliseconds (NaN if none sent)."""
+        if self.sent == 0:
+            return {"p50": float("nan"), "p99": float("nan"), "max": float("nan")}
+        late_ms = 1e3 * self.lateness_s
+        return {"p50": float(np.percentile(late_ms, 50)),
+                "p99": float(np.percentile(late_ms, 99)),
+                "max": float(late_ms.max())}
+
+
+class PeriodicStreamer:
+    """Run ``send(k)`` at a fixed period on a dedicated thread, one run at a time.
+
+    Parameters
+    ----------
+    period_s : float
+        Period of the schedule (s), > 0.
+    clock : callable, optional
+        Monotonic clock in seconds (default ``time.monotonic``).
+    """
+
+    def __init__(self, period_s, clock=time.monotonic):
+        if not period_s > 0:
+            raise ValueError(f"period_s must be > 0, got {period_s!r}")
+        self._period = float(period_s)
+        self._clock = clock
+        self._lock = threading.Lock()
+        self._thread = None
+        self._stop = threading.Event()
+        self._report = None
+
+    @property
+    def busy(self):
+        """Return True while a run is in progress."""
+        with self._lock:
+            return self._thread is not None and self._thread.is_alive()
+
+    @property
+    def last_report(self):
+        """Return the :class:`StreamReport` of the last finished run, or None."""
+        return self._report
+
+    def start(self, n_samples, send, on_done=None):
+        """Start a run; return False (and do nothing) if one is in progress.
+
+        Parameters
+        ----------
+        n_samples : int
+            Number of samples to send, >= 1.
+        send : callable
+            ``send(k)`` sends sample k; an exception ends the run (reported).
+        on_done : callable, optional
+            ``on_done(report)`` called on the streaming thread at the end.
+
+        Returns
+        -------
+        bool
+            True if the run started.
+        """
+        if int(n_samples) < 1:
+            raise ValueError(f"n_samples must be >= 1, got {n_samples!r}")
+        with self._lock:
+            if self._thread is not None and self._thread.is_alive():
+                return False
+            self._stop.clear()
+            self._thread = threading.Thread(
+                target=self._run, args=(int(n_samples), send, on_done),
+                name="toas-streamer", daemon=True)
+            self._thread.start()
+        return True
+
+    def stop(self):
+        """Ask a running stream to end after its current sample; return if one ran."""
+        running = self.busy
+        self._stop.set()
+        return running
+
+    def wait(self, timeout=None):
+        """Wait for the current run to finish; return True if none is running."""
+        thread = self._thread
+        if thread is not None:
+            thread.join(timeout)
+        return not self.busy
+
+    def _sleep_until(self, deadline):
+        while True:
+            remaining = deadline - self._clock()
+            if remaining <= 0.0 or self._stop.is_set():
+                return
+            if remaining > SPIN_WINDOW_S:
+                # An Event wait, so stop() interrupts a long sleep at once.
+                self._stop.wait(remaining - SPIN_WINDOW_S)
+
+    def _run(self, n_samples, send, on_done):
+        lateness = np.empty(n_samples)
+        sent = 0
+        error = ""
+        t0 = self._clock()
+        try:
+            for k in range(n_samples):
+                deadline = t0 + k * self._period
+                self._sleep_until(deadline)
+                if self._stop.is_set():
+                    break
+                lateness[k] = self._clock() - deadline
+                send(k)
+                sent += 1
+        except Exception as exc:  # noqa: BLE001 - reported, the thread must not die silently
+            error = f"{type(exc).__name__}: {exc}"
+        report = StreamReport(planned=n_samples, sent=sent,
+                              stopped=self._stop.is_set() and sent < n_samples,
+                              period_s=self._period, lateness_s=lateness[:sent].copy(),
+                              error=error)
+        report.lateness_s.setflags(write=False)
+        self._report = report
+        if on_done is not None:
+            on_done(report)
