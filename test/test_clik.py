@@ -270,3 +270,15 @@ def test_result_arrays_are_read_only(robot):
     assert result.ok
     for name in ("s", "q", "dq_ds", "d2q_ds2", "residual"):
         assert not getattr(result, name).flags.writeable
+
+
+def test_start_outside_narrowed_limits_is_reported_at_s0(robot):
+    base = load_joint_limits("simulation", robot)
+    upper = np.array(base.position_upper)
+    upper[3] = 0.5  # home has joint 4 at 0.567 rad
+    limits = JointLimits(base.names, -upper, upper, base.velocity, base.acceleration)
+    path = LinePath(DIAMOND_START, (0, 1, 0), 0.002)
+    result = track_path(robot, path, [0.0, 0.001, 0.002], limits=limits)
+    assert result.status is ClikStatus.JOINT_LIMIT
+    assert result.failed_s == 0.0 and len(result.s) == 0
+    assert "joint 4" in result.message

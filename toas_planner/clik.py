@@ -398,7 +398,28 @@ def track_path(robot, path, s, R_target=None, q_start=None, limits=None, options
     max_corr = options.max_corrector_iterations
     total_iterations = 0
 
+    def outside_limits(k):
+        """Index of the first of samples [0, k) not strictly inside the limits, or None."""
+        # Checked in bulk, not per sample: the IK of later samples does not depend on it.
+        bad = np.flatnonzero(np.any((q_out[:k] <= kin.lower) | (q_out[:k] >= kin.upper),
+                                    axis=1))
+        return int(bad[0]) if bad.size else None
+
     def failure(k, status, residual, message):
+        """Failure at sample k, unless an earlier sample already left the limits."""
+        j = outside_limits(k)
+        if j is not None:
+            return limit_failure(j)
+        return _failure(k, status, residual, message)
+
+    def limit_failure(j):
+        q_j = q_out[j]
+        i = int(np.flatnonzero((q_j <= kin.lower) | (q_j >= kin.upper))[0])
+        return _failure(j, ClikStatus.JOINT_LIMIT, res_out[j],
+                        f"at s = {s[j]:.6f} m joint {i + 1} = {q_j[i]:.6f} rad is outside "
+                        f"({kin.lower[i]:.6f}, {kin.upper[i]:.6f})")
+
+    def _failure(k, status, residual, message):
         result = ClikResult(status, s[:k].copy(), q_out[:k].copy(), dq_out[:k].copy(),
                             ddq_out[:k].copy(), res_out[:k].copy(), float(s[k]),
                             float(residual), message, total_iterations)
@@ -441,11 +462,6 @@ def track_path(robot, path, s, R_target=None, q_start=None, limits=None, options
             return failure(k, ClikStatus.UNREACHABLE, residual,
                            f"pose at s = {s[k]:.6f} m not reached: pose error {residual:.3g} "
                            f"> tolerance {tol:.1e}")
-        if not kin.inside(q):
-            i = int(np.flatnonzero((q <= kin.lower) | (q >= kin.upper))[0])
-            return failure(k, ClikStatus.JOINT_LIMIT, residual,
-                           f"at s = {s[k]:.6f} m joint {i + 1} = {q[i]:.6f} rad is outside "
-                           f"({kin.lower[i]:.6f}, {kin.upper[i]:.6f})")
         derivs = kin.derivatives(q, J, xi[k], xi_s[k])
         if derivs is None:
             return failure(k, ClikStatus.SINGULAR, residual,
@@ -460,6 +476,9 @@ def track_path(robot, path, s, R_target=None, q_start=None, limits=None, options
         dq_out[k] = dq
         ddq_out[k] = ddq
         res_out[k] = residual
+    j = outside_limits(n)
+    if j is not None:
+        return limit_failure(j)
     result = ClikResult(ClikStatus.SUCCESS, s.copy(), q_out, dq_out, ddq_out, res_out, None,
                         None, f"{n} samples converged", total_iterations)
     return _freeze(result)
