@@ -311,6 +311,7 @@ NODE_WRITER = textwrap.dedent("""
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.qos import QoSProfile
+    from rclpy._rclpy_pybind11 import RCLError
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
     from toas_planner.ros.bag_recorder import BagRecorder
@@ -332,9 +333,11 @@ NODE_WRITER = textwrap.dedent("""
         def tick():
             i = count[0]
             cmd = JointState(name=["j1"], position=[float(i)])
+            # Publishing raises once the signal has shut the context down, so
+            # both publishes come before the record: no record without a print.
+            state_pub.publish(Float64MultiArray(data=[float(i), -float(i)]))
             cmd_pub.publish(cmd)
             recorder.record(prefix + "/cmd", cmd)
-            state_pub.publish(Float64MultiArray(data=[float(i), -float(i)]))
             print("wrote", i, flush=True)
             count[0] = i + 1
 
@@ -342,6 +345,9 @@ NODE_WRITER = textwrap.dedent("""
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        if node.context.ok():
+            raise  # a real failure, not a publish racing the signal's shutdown
     finally:
         writer.close()
         node.destroy_node()
@@ -414,3 +420,10 @@ def test_node_with_recorder_leaves_a_whole_bag_on_signal(tmp_path, ros_env, sign
               for t in info["topics_with_message_count"]}
     assert counts == {prefix + "/cmd": len(cmd), prefix + "/state": len(state)}
     assert Path(bag, info["relative_file_paths"][0]).is_file()
+    # Receive time on the node clock; publish time from the DDS source timestamp.
+    received = list(BagReader(bag).messages(prefix + "/state"))
+    assert len(received) == len(state)
+    assert all(0 < m.publish_time_ns <= m.log_time_ns < m.publish_time_ns + 5_000_000_000
+               for m in received)
+    assert all(m.publish_time_ns == m.log_time_ns
+               for m in BagReader(bag).messages(prefix + "/cmd"))
