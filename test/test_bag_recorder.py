@@ -1,0 +1,36 @@
+"""QoS matching of the recorder and the echo tool (the rule of ros2 bag record / topic echo)."""
+
+from types import SimpleNamespace
+
+import pytest
+
+from toas_planner.ros.bag_recorder import qos_for_publishers
+
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: I100
+
+R, BE = ReliabilityPolicy.RELIABLE, ReliabilityPolicy.BEST_EFFORT
+TL, V = DurabilityPolicy.TRANSIENT_LOCAL, DurabilityPolicy.VOLATILE
+
+
+def _pub(reliability, durability):
+    return SimpleNamespace(qos_profile=QoSProfile(depth=5, reliability=reliability,
+                                                  durability=durability))
+
+
+@pytest.mark.parametrize("publishers, expected", [
+    ([], (R, V)),
+    ([(R, TL)], (R, TL)),
+    ([(R, TL), (R, TL)], (R, TL)),
+    ([(R, V)], (R, V)),
+    ([(R, TL), (R, V)], (R, V)),
+    ([(BE, V)], (BE, V)),
+    ([(R, TL), (BE, TL)], (BE, TL)),
+])
+def test_subscription_qos_is_compatible_with_every_publisher(publishers, expected):
+    qos = qos_for_publishers([_pub(*p) for p in publishers], depth=7)
+    assert (qos.reliability, qos.durability, qos.depth) == (*expected, 7)
+    # DDS request/offer rule: a reliable or transient_local request needs
+    # every publisher to offer at least that.
+    for rel, dur in publishers:
+        assert qos.reliability == BE or rel == R
+        assert qos.durability == V or dur == TL
