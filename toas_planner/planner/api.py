@@ -465,10 +465,10 @@ def plan(request):
     stages.stop("segmentation")
     boundaries = segmentation.boundaries_s
     if request.method == "toas":
-        factory = woa_segment_planner(boundaries, ee.j_max, request.woa_options, request.seed)
+        factory = woa_segment_planner(ee.j_max, request.woa_options, request.seed)
         scheduled_vlc, strict = vlc, True
     elif request.method == "bla":
-        factory = bla_segment_planner(boundaries, ee.v_max, ee.j_max)
+        factory = bla_segment_planner(ee.v_max, ee.j_max)
         scheduled_vlc, strict = vlc.capped(ee.v_max), True
     else:  # tss
         factory = symmetric_segment_planner(ee.v_max, ee.j_max)

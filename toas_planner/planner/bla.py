@@ -191,7 +191,7 @@ def _under_limit(profile, s0, v_ref_fn, samples):
     return bool(np.all(v <= v_ref_fn(s0 + x) * (1.0 + 1e-9) + 1e-12))
 
 
-def bla_segment_planner(boundaries_s, v_max, j_max, samples=400, bisection_steps=30):
+def bla_segment_planner(v_max, j_max, samples=400, bisection_steps=30):
     """Return the ``plan_factory`` of the BLA baseline.
 
     Per segment a symmetric S-curve (end-effector acceleration and jerk)
@@ -203,8 +203,6 @@ def bla_segment_planner(boundaries_s, v_max, j_max, samples=400, bisection_steps
 
     Parameters
     ----------
-    boundaries_s : numpy.ndarray
-        (M+1,) segment boundaries (m).
     v_max, j_max : float
         End-effector speed (m/s) and jerk (m/s^3) limits.
     samples : int, optional
@@ -214,13 +212,11 @@ def bla_segment_planner(boundaries_s, v_max, j_max, samples=400, bisection_steps
     Returns
     -------
     callable
-        ``factory(v_lim_fn) -> plan_segment``.
+        ``factory(v_lim_fn, boundaries_s) -> plan_segment``.
     """
     from toas_planner.scurve import plan_symmetric
 
-    boundaries_s = np.asarray(boundaries_s, dtype=float)
-
-    def factory(v_lim_fn):
+    def factory(v_lim_fn, boundaries_s):
         def v_ref_fn(s):
             return np.minimum(v_lim_fn(s), v_max)
 
@@ -256,3 +252,32 @@ def bla_segment_planner(boundaries_s, v_max, j_max, samples=400, bisection_steps
             return BlaSegmentResult(True, best.profile, best.profile_type, "", cruise)
         return plan_segment
     return factory
+
+
+def max_reachable_speed_array(v0, distance, a_max, j_max, steps=_BISECTION_STEPS):
+    """Vectorised :func:`max_reachable_speed` (no cap).
+
+    Parameters
+    ----------
+    v0, distance : numpy.ndarray
+        Speeds (m/s) and distances (m) of the same shape, >= 0.
+    a_max, j_max : float
+        Acceleration (m/s^2) and jerk (m/s^3) bounds.
+    steps : int, optional
+        Bisection steps.
+
+    Returns
+    -------
+    numpy.ndarray
+        The largest ``v1 >= v0`` with ``speed_change_distance(v0, v1) <= distance``.
+    """
+    v0 = np.asarray(v0, dtype=float)
+    distance = np.asarray(distance, dtype=float)
+    lo = v0.copy()
+    hi = np.sqrt(v0 * v0 + 2.0 * a_max * distance) + 1e-12
+    for _ in range(steps):
+        mid = 0.5 * (lo + hi)
+        ok = speed_change_distance(v0, mid, a_max, j_max) <= distance
+        lo = np.where(ok, mid, lo)
+        hi = np.where(ok, hi, mid)
+    return lo

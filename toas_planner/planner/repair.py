@@ -148,7 +148,7 @@ def schedule_and_repair(problem, plan_factory, max_iterations, require_feasible=
     ----------
     problem : ScheduleProblem
     plan_factory : callable
-        ``plan_factory(v_lim_fn) -> plan_segment`` where ``v_lim_fn(s)``
+        ``plan_factory(v_lim_fn, boundaries_s) -> plan_segment`` where ``v_lim_fn(s)``
         gives the current speed limit at arc length ``s`` (m -> m/s) and
         ``plan_segment`` is as for
         :func:`toas_planner.planner.schedule.chain_segments`.
@@ -177,7 +177,7 @@ def schedule_and_repair(problem, plan_factory, max_iterations, require_feasible=
         request = _boundary_requests(problem, v_lim) * backoff
         request[0], request[-1] = problem.v_start, problem.v_end
         t0 = time.perf_counter()
-        schedule = chain_segments(problem.boundaries_s, request, plan_factory(v_lim_fn),
+        schedule = chain_segments(problem.boundaries_s, request, plan_factory(v_lim_fn, problem.boundaries_s),
                                   a_acc, a_dec, problem.j_max)
         timings["woa"] += time.perf_counter() - t0
         if not schedule.ok:

@@ -8,20 +8,41 @@ loop where the joints need it) and the VLC as its in-segment speed limit
 TOAS may exceed the end-effector ``v_max`` wherever the joints allow --
 unless the request keeps ``v_max`` as a hard cap, in which case the VLC has
 already been capped by the caller.
+
+The WOA is a stochastic search over seven durations with ``v <= v_lim(x)``
+checked on samples; against a VLC that rises and falls steeply inside a
+segment it sometimes finds no candidate, or only a poor one. Each segment is
+therefore also planned by the deterministic fallback of
+:func:`toas_planner.planner.bla.bla_segment_planner` (a symmetric S-curve
+whose cruise speed is bisected under the same VLC, here not capped at the
+end-effector ``v_max``), and the faster of the two feasible profiles is kept.
+:class:`SegmentChoice` counts how often each won.
 """
 
 import numpy as np
 
+from toas_planner.planner.bla import bla_segment_planner
 from toas_planner.scurve import SegmentLimits, plan_asymmetric
 
 
-def woa_segment_planner(boundaries_s, j_max, options=None, seed=0):
+class SegmentChoice:
+    """Counts of which planner produced each TOAS segment (mutable tally)."""
+
+    def __init__(self):
+        self.woa = 0
+        self.fallback = 0
+        self.woa_failed = 0
+
+    def as_dict(self):
+        """Return the tally as a dict."""
+        return {"woa": self.woa, "fallback": self.fallback, "woa_failed": self.woa_failed}
+
+
+def woa_segment_planner(j_max, options=None, seed=0, tally=None, fallback=True):
     """Return the ``plan_factory`` of TOAS for :func:`schedule_and_repair`.
 
     Parameters
     ----------
-    boundaries_s : numpy.ndarray
-        (M+1,) segment boundaries (m).
     j_max : float
         Path jerk limit (m/s^3).
     options : AsymmetricOptions, optional
@@ -30,15 +51,20 @@ def woa_segment_planner(boundaries_s, j_max, options=None, seed=0):
         Segment ``i`` uses ``numpy.random.default_rng([seed, i])``, so a plan
         is reproducible and a segment's search does not depend on how many
         repairs came before.
+    tally : SegmentChoice, optional
+        Receives which planner won each segment.
+    fallback : bool, optional
+        Also plan the deterministic fallback and keep the faster profile.
 
     Returns
     -------
     callable
-        ``factory(v_lim_fn) -> plan_segment(i, L, v_start, v_end, a_acc, a_dec)``.
+        ``factory(v_lim_fn, boundaries_s) -> plan_segment(i, L, v_start, v_end,
+        a_acc, a_dec)``.
     """
-    boundaries_s = np.asarray(boundaries_s, dtype=float)
+    tally = SegmentChoice() if tally is None else tally
 
-    def factory(v_lim_fn):
+    def factory(v_lim_fn, boundaries_s):
         def plan_segment(i, length, v_start, v_end, a_acc, a_dec):
             s0 = boundaries_s[i]
             x = np.linspace(0.0, length, 257)
@@ -48,7 +74,18 @@ def woa_segment_planner(boundaries_s, j_max, options=None, seed=0):
                 return v_lim_fn(s0 + np.asarray(dist, dtype=float))
 
             limits = SegmentLimits(v_cap, a_acc, a_dec, j_max, v_lim)
-            return plan_asymmetric(length, v_start, v_end, limits, options,
-                                   np.random.default_rng([int(seed), int(i)]))
+            woa = plan_asymmetric(length, v_start, v_end, limits, options,
+                                  np.random.default_rng([int(seed), int(i)]))
+            if not fallback:
+                return woa
+            other = bla_segment_planner(v_cap, j_max)(v_lim_fn, boundaries_s)(
+                i, length, v_start, v_end, a_acc, a_dec)
+            if not woa.ok:
+                tally.woa_failed += 1
+            if other.ok and (not woa.ok or other.profile.duration < woa.profile.duration):
+                tally.fallback += 1
+                return other
+            tally.woa += int(woa.ok)
+            return woa
         return plan_segment
     return factory

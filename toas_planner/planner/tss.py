@@ -23,10 +23,10 @@ def symmetric_segment_planner(v_max, j_max):
     Returns
     -------
     callable
-        ``factory(v_lim_fn) -> plan_segment``; ``v_lim_fn`` is ignored
+        ``factory(v_lim_fn, boundaries_s) -> plan_segment``; ``v_lim_fn`` is ignored
         inside segments by design.
     """
-    def factory(_v_lim_fn):
+    def factory(_v_lim_fn, _boundaries_s):
         def plan_segment(_i, length, v_start, v_end, a_acc, a_dec):
             return plan_symmetric(length, min(v_start, v_max), min(v_end, v_max), v_max,
                                   min(a_acc, a_dec), j_max)
