@@ -45,8 +45,9 @@ verify_dt: 0.001
 verify_per_phase: 64
 refinements: 3
 
-# Seeds for a varying v_lim: for each pair of jerk scales (acceleration,
-# deceleration block) from seed_jerk_scales, the largest feasible peak speed
+# Seeds for a varying v_lim: for each pair of scales (acceleration block,
+# deceleration block) from seed_jerk_scales, applied to the block's jerk AND
+# acceleration limit, the largest feasible peak speed
 # of the time-optimal shape is found by a vectorised grid bisection with
 # seed_grid points per round and seed_rounds rounds.
 seed_jerk_scales: [1.0, 0.25, 0.06, 0.015]

@@ -35,6 +35,10 @@ from toas_planner.scurve.transitions import block_distance
 from toas_planner.scurve.woa import WoaStatus, maximize_woa
 
 
+#: Upper bound of the uniform verification samples of one candidate.
+_MAX_VERIFY_SAMPLES = 200_000
+
+
 class _Evaluator:
     """Fitness of Eq. 25 and feasibility of a population; counts evaluations."""
 
@@ -57,8 +61,11 @@ class _Evaluator:
                                            (f[:, None] + [-0.01, 0.0, 0.01]).reshape(-1))
 
     def fit(self, X):
-        cands = fit_candidates(self.problem, X)
-        ok = feasible_candidates(self.problem, cands, self.plan, self.margin)
+        # Far-out WOA moves may overflow; such candidates come out non-finite
+        # and are rejected by the feasibility test.
+        with np.errstate(all="ignore"):
+            cands = fit_candidates(self.problem, X)
+            ok = feasible_candidates(self.problem, cands, self.plan, self.margin)
         self.count += cands.durations.shape[0]
         return cands, ok
 
@@ -79,18 +86,22 @@ def _seed_population(problem, options, evaluator):
         scales = [(sa, sd) for sa in options.seed_jerk_scales for sd in options.seed_jerk_scales]
     rows = []
     for sa, sd in scales:
-        span = speed_range(problem, lim.j_max * sa, lim.j_max * sd)
+        # One scale per block shrinks its jerk AND acceleration limit: a
+        # slowly rising v_lim needs a gentle block, not just a softer jerk.
+        span = speed_range(problem, lim.j_max * sa, lim.j_max * sd,
+                           a_acc=lim.a_acc_max * sa, a_dec=lim.a_dec_max * sd)
         if span is not None:
             rows.append((sa, sd, span[0], span[1]))
     if not rows:
         return np.zeros((0, 7))
-    j_acc = np.array([r[0] for r in rows]) * lim.j_max
-    j_dec = np.array([r[1] for r in rows]) * lim.j_max
+    s_acc = np.array([r[0] for r in rows])
+    s_dec = np.array([r[1] for r in rows])
     lo = np.array([r[2] for r in rows])
     hi = np.array([r[3] for r in rows])
     found = []
     if lim.v_lim is None:
-        T = family_durations(problem, hi, j_acc, j_dec)
+        T = family_durations(problem, hi, s_acc * lim.j_max, s_dec * lim.j_max,
+                             s_acc * lim.a_acc_max, s_dec * lim.a_dec_max)
         cands, ok = evaluator.fit(T)
         found.append(cands.durations[ok])
     else:
@@ -100,8 +111,9 @@ def _seed_population(problem, options, evaluator):
         best_t = [None] * len(rows)
         for _ in range(options.seed_rounds):
             p = lo[:, None] + (hi - lo)[:, None] * frac[None, :]
-            T = family_durations(problem, p.reshape(-1), np.repeat(j_acc, g),
-                                 np.repeat(j_dec, g))
+            sa, sd = np.repeat(s_acc, g), np.repeat(s_dec, g)
+            T = family_durations(problem, p.reshape(-1), sa * lim.j_max, sd * lim.j_max,
+                                 sa * lim.a_acc_max, sd * lim.a_dec_max)
             cands, ok = evaluator.fit(T)
             ok = ok.reshape(len(rows), g)
             new_lo, new_hi = lo.copy(), hi.copy()
@@ -130,18 +142,8 @@ def _bounds(problem, seeds, weights, options):
     if seeds.shape[0]:
         budget = float(seeds[0] @ weights) * options.bound_factor
     else:
-        # No feasible seed: bound by a slow constant-limit profile instead.
-        lim = problem.limits
-        slow = SegmentLimits(lim.v_max, lim.a_acc_max, lim.a_dec_max, lim.j_max * 0.01)
-        probe = SegmentProblem(problem.profile_type, problem.length, problem.v_start,
-                               problem.v_end, slow)
-        span = speed_range(probe, slow.j_max, slow.j_max)
-        if span is None:
-            budget = 1.0
-        else:
-            p = np.array([max(span[1], 1e-3 * lim.v_max)])
-            ref = family_durations(probe, p, slow.j_max, slow.j_max)[0]
-            budget = 4.0 * float(np.nan_to_num(ref, nan=1.0) @ weights)
+        # No feasible seed: allow profiles down to 1 % of v_max on average.
+        budget = 100.0 * problem.length / problem.limits.v_max
     upper = np.where(zero, 0.0, budget / np.asarray(weights))
     return np.zeros(7), upper
 
@@ -185,7 +187,8 @@ def _dense_violations(problem, cands, options):
     """Violating times of one fitted candidate at the verification spacing."""
     T = cands.durations[0]
     total = float(T.sum())
-    n = int(np.ceil(total / options.verify_dt)) + 1
+    # Capped so that an absurdly long candidate cannot stall the check.
+    n = int(min(np.ceil(total / options.verify_dt) + 1, _MAX_VERIFY_SAMPLES))
     tau = np.concatenate([[0.0], np.cumsum(T)])
     per_phase = tau[:7, None] + T[:, None] * (np.arange(options.verify_per_phase)
                                               / options.verify_per_phase)[None, :]

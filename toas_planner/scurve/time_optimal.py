@@ -14,7 +14,7 @@ from toas_planner.scurve.transitions import (block_distance, cruise_profile_dura
                                              max_end_velocity, max_peak_velocity)
 
 
-def speed_range(problem, j_acc, j_dec, v_cap=None):
+def speed_range(problem, j_acc, j_dec, v_cap=None, a_acc=None, a_dec=None):
     """Range of the structure's speed parameter for the fastest-block family.
 
     The family is indexed by one speed p: the cruise speed for Type 1
@@ -30,6 +30,8 @@ def speed_range(problem, j_acc, j_dec, v_cap=None):
         Jerk limits of the two blocks (m/s^3).
     v_cap : float, optional
         Cap on the peak speed (m/s); defaults to ``limits.v_max``.
+    a_acc, a_dec : float, optional
+        Block acceleration limits (m/s^2); default to the problem's limits.
 
     Returns
     -------
@@ -38,23 +40,25 @@ def speed_range(problem, j_acc, j_dec, v_cap=None):
         when no member of the family fits into L.
     """
     lim = problem.limits
+    a_acc = lim.a_acc_max if a_acc is None else a_acc
+    a_dec = lim.a_dec_max if a_dec is None else a_dec
     L, vs, ve = problem.length, problem.v_start, problem.v_end
     cap = lim.v_max if v_cap is None else v_cap
     kind = problem.profile_type
     if kind is ProfileType.TYPE_1:
-        top = max_peak_velocity(L, vs, ve, cap, lim.a_acc_max, lim.a_dec_max, j_acc, j_dec)
+        top = max_peak_velocity(L, vs, ve, cap, a_acc, a_dec, j_acc, j_dec)
         return None if top is None else (max(vs, ve), top)
     if kind is ProfileType.TYPE_2_1:
-        top = max_end_velocity(L, vs, min(ve, cap), lim.a_acc_max, j_acc)
+        top = max_end_velocity(L, vs, min(ve, cap), a_acc, j_acc)
         return (vs, top)
     if kind is ProfileType.TYPE_2_2:
-        if float(block_distance(vs, ve, lim.a_dec_max, j_dec)) > L:
+        if float(block_distance(vs, ve, a_dec, j_dec)) > L:
             return None
         return (0.0, ve)
     return (vs, vs)
 
 
-def family_durations(problem, p, j_acc, j_dec):
+def family_durations(problem, p, j_acc, j_dec, a_acc=None, a_dec=None):
     """Durations of the fastest-block family at speed parameters ``p``.
 
     Parameters
@@ -65,6 +69,8 @@ def family_durations(problem, p, j_acc, j_dec):
         Speed parameters inside :func:`speed_range` (m/s).
     j_acc, j_dec : float or ndarray, shape (M,)
         Block jerk limits (m/s^3).
+    a_acc, a_dec : float or ndarray, shape (M,), optional
+        Block acceleration limits (m/s^2); default to the problem's limits.
 
     Returns
     -------
@@ -72,6 +78,8 @@ def family_durations(problem, p, j_acc, j_dec):
         Phase durations (s); rows whose blocks do not fit get a NaN T4.
     """
     lim = problem.limits
+    a_acc = lim.a_acc_max if a_acc is None else a_acc
+    a_dec = lim.a_dec_max if a_dec is None else a_dec
     L, vs, ve = problem.length, problem.v_start, problem.v_end
     p = np.atleast_1d(np.asarray(p, dtype=float))
     kind = problem.profile_type
@@ -86,10 +94,9 @@ def family_durations(problem, p, j_acc, j_dec):
     else:
         v_peak, v_end = np.full_like(p, vs), p
     with np.errstate(divide="ignore", invalid="ignore"):
-        T = cruise_profile_durations(L, vs, v_end, v_peak, lim.a_acc_max, lim.a_dec_max,
-                                     j_acc, j_dec)
-        gap = L - (block_distance(vs, v_peak, lim.a_acc_max, j_acc)
-                   + block_distance(v_peak, v_end, lim.a_dec_max, j_dec))
+        T = cruise_profile_durations(L, vs, v_end, v_peak, a_acc, a_dec, j_acc, j_dec)
+        gap = L - (block_distance(vs, v_peak, a_acc, j_acc)
+                   + block_distance(v_peak, v_end, a_dec, j_dec))
     T[gap < -1e-12 * L, 3] = np.nan
     return T
 

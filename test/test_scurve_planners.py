@@ -1,0 +1,171 @@
+"""Seeded property tests of plan_symmetric / plan_asymmetric, WOA, and Ruckig optimality."""
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from toas_planner import tolerances
+from toas_planner.scurve import (ProfileType, SCurveStatus, SegmentLimits, plan_asymmetric,
+                                 plan_symmetric)
+from toas_planner.scurve.woa import WoaStatus, maximize_woa
+
+END = tolerances.PROFILE_END_RELATIVE
+LIM = tolerances.PROFILE_LIMIT_RELATIVE
+FAST = settings(derandomize=True, deadline=None, max_examples=40,
+                suppress_health_check=[HealthCheck.too_slow])
+
+
+def _check_profile(res, L, ve, v_max, a_acc, a_dec, j_max, v_lim=None):
+    p = res.profile
+    d = p.durations
+    assert np.all(d >= 0.0) and np.all(np.isfinite(d)) and np.all(np.isfinite(p.jerks))
+    assert p.length == pytest.approx(L, rel=END)
+    if res.profile_type is ProfileType.TYPE_1:
+        assert abs(p.v_end - ve) <= END * v_max
+    else:
+        assert p.v_end <= ve * (1 + END)
+    t = np.arange(0.0, p.duration, 1e-3)
+    t = np.concatenate([t, p.boundary_times])
+    x, v, a, j = p.evaluate(t)
+    for arr in (x, v, a, j):
+        assert np.all(np.isfinite(arr))
+    assert np.all(v <= v_max * (1 + LIM)) and np.all(v >= -LIM * v_max)
+    assert np.all(a <= a_acc * (1 + LIM)) and np.all(a >= -a_dec * (1 + LIM))
+    assert np.all(np.abs(j) <= j_max * (1 + LIM))
+    # J1, J5 >= 0 (Eq. 15-16).
+    assert p.jerks[0] >= 0.0 and p.jerks[4] <= 0.0
+    if v_lim is not None:
+        assert np.all(v <= v_lim(x) * (1 + LIM))
+
+
+problems = st.tuples(
+    st.floats(0.005, 3.0),  # L
+    st.floats(0.0, 1.0),  # vs / v_max
+    st.floats(0.0, 1.0),  # ve / v_max
+    st.floats(0.1, 2.0),  # v_max
+    st.floats(0.2, 5.0),  # a_acc
+    st.floats(0.2, 5.0),  # a_dec
+    st.floats(0.5, 50.0),  # j_max
+)
+
+
+@FAST
+@given(problems)
+def test_symmetric_profiles_feasible_and_exact(prob):
+    L, fs, fe, v_max, a, _, j = prob
+    vs, ve = fs * v_max, fe * v_max
+    res = plan_symmetric(L, vs, ve, v_max, a, j)
+    if res.status is SCurveStatus.UNREACHABLE_END_VELOCITY:
+        assert vs > ve
+        return
+    assert res.ok
+    _check_profile(res, L, ve, v_max, a, a, j)
+
+
+@settings(derandomize=True, deadline=None, max_examples=25,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(problems)
+def test_asymmetric_profiles_feasible_exact_and_not_slower_than_tss(prob):
+    L, fs, fe, v_max, a_acc, a_dec, j = prob
+    vs, ve = fs * v_max, fe * v_max
+    res = plan_asymmetric(L, vs, ve, SegmentLimits(v_max, a_acc, a_dec, j))
+    tss = plan_symmetric(L, vs, ve, v_max, min(a_acc, a_dec), j)
+    if res.status is SCurveStatus.UNREACHABLE_END_VELOCITY:
+        assert vs > ve and not tss.ok
+        return
+    assert res.ok
+    _check_profile(res, L, ve, v_max, a_acc, a_dec, j)
+    if res.profile_type is ProfileType.TYPE_1 and tss.profile_type is ProfileType.TYPE_1:
+        assert res.profile.duration <= tss.profile.duration * (1 + 1e-9)
+
+
+def _tent(vs, ve, v_top, L, slope=2.0):
+    """A velocity-limit curve with V-shaped local minima at the ends (as at the
+    corners of a path), equal to the boundary speeds there; a stop (v = 0)
+    gets 0.05 m/s of room, as a real limit curve is positive everywhere."""
+    v0, v1 = max(vs, 0.05), max(ve, 0.05)
+
+    def v_lim(x):
+        x = np.asarray(x, dtype=float)
+        return np.minimum(np.minimum(v0 + slope * x, v1 + slope * (L - x)), v_top)
+    return v_lim
+
+
+@settings(derandomize=True, deadline=None, max_examples=8,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(st.floats(0.3, 2.0), st.floats(0.0, 0.4), st.floats(0.0, 0.4), st.floats(0.5, 1.0))
+def test_asymmetric_respects_a_varying_velocity_limit(L, vs, ve, v_top):
+    v_lim = _tent(vs, ve, v_top, L, slope=1.0)  # braking along it needs <= 0.4 m/s^2
+    lim = SegmentLimits(1.0, 1.0, 0.8, 5.0, v_lim=v_lim)
+    res = plan_asymmetric(L, vs, ve, lim)
+    assert res.ok, res.message
+    _check_profile(res, L, ve, 1.0, 1.0, 0.8, 5.0, v_lim)
+
+
+def test_velocity_limit_gain_over_seed_and_reproducible():
+    v_lim = _tent(0.0, 0.0, 0.508, 1.383)
+    lim = SegmentLimits(1.0, 1.0, 0.8, 5.0, v_lim=v_lim)
+    r1 = plan_asymmetric(1.383, 0.0, 0.0, lim, rng=np.random.default_rng(5))
+    r2 = plan_asymmetric(1.383, 0.0, 0.0, lim, rng=np.random.default_rng(5))
+    assert r1.ok
+    np.testing.assert_array_equal(r1.profile.durations, r2.profile.durations)
+    # WOA + polish beat the best deterministic seed on this v_lim.
+    assert r1.profile.duration < r1.seed_duration * (1 - 1e-3)
+
+
+def test_infeasible_velocity_limit_is_a_status():
+    lim = SegmentLimits(0.5, 1.0, 1.0, 5.0, v_lim=lambda x: np.full(np.shape(x), 0.1))
+    res = plan_asymmetric(1.0, 0.3, 0.3, lim)
+    assert res.status is SCurveStatus.VELOCITY_LIMIT_INFEASIBLE and res.profile is None
+
+
+def test_ruckig_time_equals_on_constant_limits():
+    ruckig = pytest.importorskip("ruckig")
+    rng = np.random.default_rng(11)
+    compared = 0
+    for _ in range(40):
+        v_max = rng.uniform(0.2, 1.0)
+        a_acc, a_dec = rng.uniform(0.3, 2.0, 2)
+        j = rng.uniform(1.0, 20.0)
+        L = rng.uniform(0.02, 2.0)
+        vs, ve = rng.uniform(0, v_max, 2)
+        res = plan_asymmetric(L, vs, ve, SegmentLimits(v_max, a_acc, a_dec, j))
+        if not res.ok or res.profile_type is not ProfileType.TYPE_1:
+            continue
+        inp = ruckig.InputParameter(1)
+        inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [vs], [0.0]
+        inp.target_position, inp.target_velocity, inp.target_acceleration = [L], [ve], [0.0]
+        inp.max_velocity, inp.max_acceleration, inp.max_jerk = [v_max], [a_acc], [j]
+        inp.min_acceleration = [-a_dec]
+        traj = ruckig.Trajectory(1)
+        assert ruckig.Ruckig(1).calculate(inp, traj) == ruckig.Result.Working
+        t = np.linspace(0, traj.duration, 400)
+        vel = np.array([traj.at_time(ti)[1][0] for ti in t])
+        if vel.min() < -1e-9:
+            continue
+        compared += 1
+        assert res.profile.duration == pytest.approx(traj.duration, rel=1e-6)
+    assert compared >= 15
+
+
+def test_woa_generic_converges_and_respects_feasibility():
+    target = np.array([0.3, 0.4])
+    seen = []
+
+    def evaluate(X):
+        fitness = -np.sum((X - target) ** 2, axis=1)
+        feasible = X.sum(axis=1) <= 0.8  # the unconstrained optimum is feasible
+        seen.append(X[~feasible])
+        return fitness + 10.0 * ~feasible, feasible  # infeasible would look better
+
+    rng = np.random.default_rng(0)
+    init = np.array([[0.1, 0.1]] + list(rng.uniform(0, 1, (19, 2))))
+    res = maximize_woa(evaluate, init, np.zeros(2), np.ones(2), 100, rng)
+    assert res.status is WoaStatus.SUCCESS
+    assert res.best_x.sum() <= 0.8
+    assert sum(len(x) for x in seen) > 0  # infeasible moves happened and were discarded
+    np.testing.assert_allclose(res.best_x, target, atol=5e-3)
+    never = maximize_woa(lambda X: (np.zeros(len(X)), np.zeros(len(X), bool)), init,
+                         np.zeros(2), np.ones(2), 5, rng)
+    assert never.status is WoaStatus.NO_FEASIBLE_AGENT and never.best_x is None
