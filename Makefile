@@ -55,5 +55,8 @@ lint: setup
 bench: setup
 	$(VENV)/bin/toas bench
 
+demo: setup
+	$(VENV)/bin/toas demo --out $(ROOT)/demo_output
+
 clean:
-	rm -rf build install log .pytest_cache .hypothesis toas_planner.egg-info
+	rm -rf build install log .pytest_cache .hypothesis toas_planner.egg-info demo_output

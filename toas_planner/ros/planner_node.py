@@ -24,6 +24,7 @@ Interfaces (see CONTRACTS.md)
     The streamer's state after each execution and at 1 Hz.
 """
 
+import sys
 import threading
 import time
 from datetime import datetime, timezone
@@ -123,6 +124,7 @@ class PlannerNode(Node):
         self._streamer = PeriodicStreamer(self.config.sample_period)
         self._execution_lock = threading.Lock()
         self._execution = None  # dict of the running/last execution
+        self._pending_commands = None  # commands sent but not yet in the bag
         self._bag = None
         self._recorder = None
         self.get_logger().info(
@@ -315,17 +317,21 @@ class PlannerNode(Node):
             qd = np.asarray(result.qd, dtype=float)
             names = list(self.joint_names)
             clock = self.get_clock()
-            recorder = self._recorder
+
+            sent_stamps_ns = []
 
             def send(k):
-                msg = conversions.joint_state_msg(names, q[k], qd[k], clock.now().to_msg())
-                self._pub_commands.publish(msg)
-                if recorder is not None:
-                    recorder.record("/joint_commands", msg)
+                # Only build and publish here: the bag gets the commands after
+                # the run, so serialising never delays a deadline.
+                stamp = clock.now()
+                self._pub_commands.publish(
+                    conversions.joint_state_msg(names, q[k], qd[k], stamp.to_msg()))
+                sent_stamps_ns.append(stamp.nanoseconds)
 
             self._execution = {"method": method, "samples": len(q),
                                "bag": str(self._bag.path) if self._bag else "",
                                "started": time.time(), "report": None}
+            self._pending_commands = (self._bag, names, q, qd, sent_stamps_ns)
             self._streamer.start(len(q), send, on_done=self._on_execution_done)
             return True, ""
 
@@ -353,7 +359,18 @@ class PlannerNode(Node):
         except Exception:  # noqa: BLE001 - the context may be shutting down
             pass
 
+    def _record_sent_commands(self):
+        pending, self._pending_commands = self._pending_commands, None
+        if pending is None or pending[0] is None:
+            return
+        bag, names, q, qd, stamps_ns = pending
+        for k, stamp_ns in enumerate(list(stamps_ns)):
+            stamp = rclpy.time.Time(nanoseconds=stamp_ns).to_msg()
+            bag.write("/joint_commands", conversions.joint_state_msg(names, q[k], qd[k], stamp),
+                      log_time_ns=stamp_ns, publish_time_ns=stamp_ns)
+
     def _close_bag(self):
+        self._record_sent_commands()
         recorder, bag = self._recorder, self._bag
         self._recorder = self._bag = None
         if recorder is not None:
@@ -372,6 +389,9 @@ class PlannerNode(Node):
 
 def main(args=None):
     """Run the planner node until shutdown (SIGINT/SIGTERM close the bag cleanly)."""
+    # Streaming shares the GIL with the executor threads: switch often, so a
+    # due command waits for the interpreter lock ~0.2 ms, not the default 5 ms.
+    sys.setswitchinterval(2e-4)
     rclpy.init(args=args)
     node = None
     code = 0

@@ -1,0 +1,278 @@
+"""``toas demo``: the whole ROS pipeline, orchestrated without ros2 launch.
+
+Starts ``servo_bridge`` and ``planner_node`` as separate processes
+(loopback-only DDS), enables the drives, calls ``/toas_planner/plan`` with
+``execute=true``, follows the execution, and prints a summary: planned
+duration, planning time, commands sent / received / lost, send lateness,
+end-effector tracking error from ``/joint_states`` through FK, and the bag.
+Every failure ends the demo with a non-zero exit code; the processes it
+started are stopped by PID in any case.
+"""
+
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from toas_planner.dds_env import apply_loopback_env, loopback_environ
+
+apply_loopback_env()
+
+import rclpy  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from geometry_msgs.msg import Point  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+from toas_planner_interfaces.srv import PlanTrajectory  # noqa: E402
+
+from toas_planner.path_library import load_curve  # noqa: E402
+from toas_planner.resources import config_path  # noqa: E402
+from toas_planner.robot import RobotModel  # noqa: E402
+from toas_planner.tracking_error import tracking_error  # noqa: E402
+
+#: Seconds to wait for a node's services at start-up.
+STARTUP_TIMEOUT_S = 60.0
+STREAM_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+
+
+class DemoError(Exception):
+    """A step of the demo failed; the message says which and why."""
+
+
+class _Process:
+    """A node process with its log in a file, stopped by PID (process group)."""
+
+    def __init__(self, name, argv, env, log_dir):
+        self.name = name
+        self.log_path = Path(log_dir) / f"{name}.log"
+        self._log = open(self.log_path, "wb")
+        self.popen = subprocess.Popen(argv, env=env, stdout=self._log,
+                                      stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                      start_new_session=True)
+
+    def alive(self):
+        return self.popen.poll() is None
+
+    def tail(self, lines=15):
+        self._log.flush()
+        text = self.log_path.read_text(errors="replace").splitlines()
+        return "\n".join(text[-lines:])
+
+    def stop(self, timeout=10.0):
+        for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+            if not self.alive():
+                break
+            try:
+                os.killpg(self.popen.pid, signum)
+            except ProcessLookupError:
+                break
+            try:
+                self.popen.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                continue
+        self._log.close()
+        return self.popen.poll()
+
+
+def _plan_request(curve, method, limits):
+    request = PlanTrajectory.Request()
+    request.degree = curve.degree
+    request.knots = curve.knots.tolist()
+    request.control_points = [Point(x=float(x), y=float(y), z=float(z))
+                              for x, y, z in curve.control_points]
+    request.weights = curve.weights.tolist()
+    request.orientation.w = 0.0  # all zero: the configured default orientation
+    request.method = method
+    request.limits = limits
+    request.execute = True
+    return request
+
+
+class _Monitor:
+    """Collects what the demo watches on the bus."""
+
+    def __init__(self, node):
+        self.commands = []
+        self.states = []
+        self.planner_status = None
+        self.drives = {}
+        node.create_subscription(JointState, "/joint_commands",
+                                 lambda m: self.commands.append(m), STREAM_QOS)
+        node.create_subscription(JointState, "/joint_states",
+                                 lambda m: self.states.append(m), STREAM_QOS)
+        node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
+
+    def _on_diagnostics(self, msg):
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if status.name.startswith("toas_planner"):
+                self.planner_status = values
+            elif status.name.startswith("servo_bridge"):
+                self.drives[status.name] = (status.message, values)
+
+
+def _spin_until(executor, predicate, timeout, what):
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise DemoError(f"timed out after {timeout:.0f} s waiting for {what}")
+        executor.spin_once(timeout_sec=0.05)
+
+
+def _call(executor, client, request, timeout, what):
+    if not client.wait_for_service(timeout_sec=STARTUP_TIMEOUT_S):
+        raise DemoError(f"{client.srv_name} not available ({what})")
+    future = client.call_async(request)
+    _spin_until(executor, future.done, timeout, what)
+    return future.result()
+
+
+def _stamp_s(stamp):
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def run_demo(path="diamond", limits="simulation", method="toas", out_dir=None, log=print):
+    """Run the demo and return its summary.
+
+    Parameters
+    ----------
+    path : str
+        Built-in path name or a path YAML file.
+    limits : str
+        Joint-limit set (``simulation``, ``experiment``).
+    method : str
+        Planning method (``toas``, ``bla``).
+    out_dir : str or pathlib.Path, optional
+        Where logs and bags go (default: a new temporary directory).
+    log : callable
+        Progress lines (to stderr in the CLI).
+
+    Returns
+    -------
+    dict
+        The summary (also what the CLI prints).
+
+    Raises
+    ------
+    DemoError
+        When any step fails.
+    """
+    curve = load_curve(path)
+    out_dir = Path(out_dir or tempfile.mkdtemp(prefix="toas_demo_"))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    bag_dir = out_dir / "bags"
+    env = loopback_environ()
+    env.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+    env["PYTHONUNBUFFERED"] = "1"
+    processes = []
+    rclpy.init()
+    node = rclpy.create_node("toas_demo")
+    executor = rclpy.executors.SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        log(f"demo: ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '0')}, logs and bags in {out_dir}")
+        processes.append(_Process("servo_bridge", [
+            sys.executable, "-m", "toas_planner.ros.servo_bridge_node", "--ros-args",
+            "--params-file", str(config_path("servo_bridge.yaml"))], env, out_dir))
+        processes.append(_Process("planner_node", [
+            sys.executable, "-m", "toas_planner.ros.planner_node", "--ros-args",
+            "--params-file", str(config_path("toas_planner.yaml")),
+            "-p", f"bag_directory:={bag_dir}"], env, out_dir))
+        monitor = _Monitor(node)
+        enable = node.create_client(Trigger, "/servo_bridge/enable")
+        plan = node.create_client(PlanTrajectory, "/toas_planner/plan")
+        for client, process in ((enable, processes[0]), (plan, processes[1])):
+            deadline = time.monotonic() + STARTUP_TIMEOUT_S
+            while not client.wait_for_service(timeout_sec=0.2):
+                if not process.alive():
+                    raise DemoError(f"{process.name} exited during start-up:\n{process.tail()}")
+                if time.monotonic() > deadline:
+                    raise DemoError(f"{client.srv_name} not available after "
+                                    f"{STARTUP_TIMEOUT_S:.0f} s")
+        enabled = _call(executor, enable, Trigger.Request(), 30.0, "enabling the drives")
+        if not enabled.success:
+            raise DemoError(f"servo_bridge refused to enable: {enabled.message}")
+        log(f"demo: drives enabled; planning {path} ({method}, {limits} limits)")
+        _spin_until(executor, lambda: len(monitor.drives) > 0, 10.0, "bridge diagnostics")
+        received_before = _commands_received(monitor)
+        response = _call(executor, plan, _plan_request(curve, method, limits), 300.0,
+                         "the plan service")
+        if not response.success:
+            raise DemoError(f"planning failed: {response.message}")
+        n_points = len(response.trajectory.points)
+        log(f"demo: {response.message}; streaming {n_points} commands at 200 Hz")
+
+        def finished():
+            status = monitor.planner_status or {}
+            return (status.get("busy") == "false" and status.get("sent") is not None
+                    and int(status.get("planned", -1)) == n_points)
+
+        _spin_until(executor, finished, response.duration + 30.0, "the end of the execution")
+        # Let the joints settle and the bag close (planner settle_time), then
+        # one more round of bridge diagnostics.
+        settle_end = time.monotonic() + 1.0
+        _spin_until(executor, lambda: time.monotonic() > settle_end, 5.0, "settling")
+        status = dict(monitor.planner_status)
+        received = _commands_received(monitor) - received_before
+        faults = {name: msg for name, (msg, values) in monitor.drives.items()
+                  if values.get("fault_active") == "true"}
+        summary = _summary(response, status, received, monitor, curve, faults, out_dir)
+        if faults:
+            raise DemoError(f"drive fault(s) during the execution: {faults}")
+        if summary["commands_lost"] != 0:
+            raise DemoError(f"{summary['commands_lost']} commands lost")
+        if status.get("stopped") == "true" or status.get("error"):
+            raise DemoError(f"execution ended early: {status.get('error') or 'stopped'}")
+        return summary
+    finally:
+        executor.remove_node(node)
+        node.destroy_node()
+        rclpy.try_shutdown()
+        for process in reversed(processes):
+            process.stop()
+
+
+def _commands_received(monitor):
+    counts = [int(values.get("commands_received", 0)) for _, values in monitor.drives.values()]
+    return max(counts) if counts else 0
+
+
+def _summary(response, status, received, monitor, curve, faults, out_dir):
+    trajectory = response.trajectory
+    t_plan = np.array([_stamp_s(p.time_from_start) for p in trajectory.points])
+    q_plan = np.array([p.positions for p in trajectory.points])
+    sent = int(status.get("sent", 0))
+    result = {
+        "planned_duration_s": response.duration,
+        "planning_time_s": response.planning_time,
+        "segments": response.segments,
+        "path_length_m": response.path_length,
+        "commands_sent": sent,
+        "commands_received": received,
+        "commands_lost": sent - received,
+        "commands_seen_by_monitor": len(monitor.commands),
+        "lateness_p50_ms": float(status.get("lateness_p50_ms", "nan")),
+        "lateness_p99_ms": float(status.get("lateness_p99_ms", "nan")),
+        "lateness_max_ms": float(status.get("lateness_max_ms", "nan")),
+        "drive_faults": len(faults),
+        "bag": status.get("bag", ""),
+        "logs": str(out_dir),
+    }
+    if monitor.commands and monitor.states:
+        t0 = _stamp_s(monitor.commands[0].header.stamp)
+        robot = RobotModel.from_urdf()
+        order = [list(monitor.states[0].name).index(n) for n in trajectory.joint_names]
+        t_meas = np.array([_stamp_s(m.header.stamp) for m in monitor.states]) - t0
+        q_meas = np.array([np.asarray(m.position)[order] for m in monitor.states])
+        u_min, u_max = curve.domain
+        error = tracking_error(robot, t_meas, q_meas, t_plan, q_plan,
+                               curve.evaluate(np.linspace(u_min, u_max, 20001)))
+        result.update({f"tracking_{k}": v for k, v in error.summary().items()})
+    return result
