@@ -1,0 +1,155 @@
+"""S-curve engine against Ruckig: optimality and planning time per segment.
+
+Part 1 (constant limits): seeded single-segment problems with separate
+acceleration/deceleration limits. Ruckig (time-optimal, jerk-limited) solves
+the same rest-acceleration to rest-acceleration problem; problems where
+Ruckig's profile goes backwards (v < 0, not a valid path profile) are
+skipped, and so are those where the planner must relax the end speed
+(Types 2.1/2.2: L shorter than the direct speed transition), as Ruckig then
+solves a different problem. Reported: WOA time / Ruckig time and TSS time /
+Ruckig time (TSS uses the smaller of the two acceleration limits).
+
+Part 2 (varying v_lim): tent-shaped velocity-limit curves with V-shaped
+minima at the segment ends, as at the corners of a path. No reference
+optimum exists, so the gain of WOA + polish over its best deterministic seed
+is reported, with the wall time per segment.
+"""
+
+import time
+
+import numpy as np
+
+from toas_planner.scurve import ProfileType, SegmentLimits, plan_asymmetric, plan_symmetric
+
+TITLE = "S-curve engine vs Ruckig (single segments)"
+
+N_CONSTANT = 300
+N_VLIM = 60
+SEED = 20261212
+
+
+def _ruckig_profile(L, vs, ve, v_max, a_acc, a_dec, j_max):
+    import ruckig
+
+    inp = ruckig.InputParameter(1)
+    inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [vs], [0.0]
+    inp.target_position, inp.target_velocity, inp.target_acceleration = [L], [ve], [0.0]
+    inp.max_velocity, inp.max_acceleration, inp.max_jerk = [v_max], [a_acc], [j_max]
+    inp.min_acceleration = [-a_dec]
+    traj = ruckig.Trajectory(1)
+    if ruckig.Ruckig(1).calculate(inp, traj) != ruckig.Result.Working:
+        return None, None
+    t = np.linspace(0.0, traj.duration, 1001)
+    v_min = min(traj.at_time(float(ti))[1][0] for ti in t)
+    return traj.duration, v_min
+
+
+def _constant_limits(rng):
+    rows = []
+    skipped_backwards = skipped_relaxed = 0
+    while len(rows) < N_CONSTANT:
+        v_max = rng.uniform(0.1, 1.5)
+        a_acc, a_dec = rng.uniform(0.2, 3.0, 2)
+        j_max = rng.uniform(0.5, 30.0)
+        L = float(np.exp(rng.uniform(np.log(0.005), np.log(3.0))))
+        vs, ve = rng.uniform(0.0, v_max, 2)
+        t_ref, v_min = _ruckig_profile(L, vs, ve, v_max, a_acc, a_dec, j_max)
+        if t_ref is None or v_min < -1e-9:
+            skipped_backwards += 1
+            continue
+        lim = SegmentLimits(v_max, a_acc, a_dec, j_max)
+        start = time.perf_counter()
+        res = plan_asymmetric(L, vs, ve, lim)
+        wall = time.perf_counter() - start
+        if not res.ok or res.profile_type is not ProfileType.TYPE_1:
+            skipped_relaxed += 1
+            continue
+        tss = plan_symmetric(L, vs, ve, v_max, min(a_acc, a_dec), j_max)
+        # With the smaller acceleration limit TSS may not reach v_e at all.
+        t_tss = tss.profile.duration if tss.ok and tss.profile_type is ProfileType.TYPE_1 \
+            else np.nan
+        rows.append((res.profile.duration / t_ref, t_tss / t_ref, wall,
+                     res.profile.duration < res.seed_duration * (1 - 1e-9)))
+    arr = np.array(rows, dtype=float)
+    return {
+        "problems": N_CONSTANT,
+        "skipped_ruckig_backwards": skipped_backwards,
+        "skipped_relaxed_end_speed": skipped_relaxed,
+        "woa_over_ruckig_median": float(np.median(arr[:, 0])),
+        "woa_over_ruckig_worst": float(arr[:, 0].max()),
+        "woa_over_ruckig_best": float(arr[:, 0].min()),
+        "tss_over_ruckig_median": float(np.nanmedian(arr[:, 1])),
+        "tss_over_ruckig_worst": float(np.nanmax(arr[:, 1])),
+        "tss_unreachable": int(np.isnan(arr[:, 1]).sum()),
+        "woa_wall_ms_median": float(np.median(arr[:, 2]) * 1e3),
+        "woa_wall_ms_p90": float(np.percentile(arr[:, 2], 90) * 1e3),
+        "woa_improved_on_seed": int(arr[:, 3].sum()),
+    }
+
+
+def _varying_limit(rng):
+    gains, walls, failures = [], [], 0
+    for _ in range(N_VLIM):
+        L = rng.uniform(0.2, 2.0)
+        vs, ve = rng.uniform(0.0, 0.4, 2)
+        v_top = rng.uniform(0.5, 1.0)
+        slope = rng.uniform(0.5, 3.0)
+        v0, v1 = max(vs, 0.05), max(ve, 0.05)
+
+        def v_lim(x, v0=v0, v1=v1, L=L, v_top=v_top, slope=slope):
+            x = np.asarray(x, dtype=float)
+            return np.minimum(np.minimum(v0 + slope * x, v1 + slope * (L - x)), v_top)
+
+        lim = SegmentLimits(1.0, rng.uniform(0.5, 2.0), rng.uniform(0.5, 2.0),
+                            rng.uniform(2.0, 20.0), v_lim=v_lim)
+        start = time.perf_counter()
+        res = plan_asymmetric(L, vs, ve, lim)
+        walls.append(time.perf_counter() - start)
+        if not res.ok:
+            failures += 1
+            continue
+        gains.append(res.profile.duration / res.seed_duration)
+    gains = np.array(gains)
+    return {
+        "problems": N_VLIM,
+        "failures": failures,
+        "woa_over_seed_median": float(np.median(gains)),
+        "woa_over_seed_best": float(gains.min()),
+        "improved_fraction": float(np.mean(gains < 1 - 1e-6)),
+        "woa_wall_ms_median": float(np.median(walls) * 1e3),
+        "woa_wall_ms_p90": float(np.percentile(walls, 90) * 1e3),
+    }
+
+
+def run():
+    """Run both parts; return a JSON-serialisable dict of figures."""
+    rng = np.random.default_rng(SEED)
+    return {"constant_limits": _constant_limits(rng), "varying_v_lim": _varying_limit(rng)}
+
+
+def markdown(result):
+    """Return the markdown table lines of a :func:`run` result."""
+    c = result["constant_limits"]
+    v = result["varying_v_lim"]
+    return [
+        "| figure | value |",
+        "|---|---|",
+        f"| constant limits: problems compared (skipped: Ruckig v<0 "
+        f"{c['skipped_ruckig_backwards']}, relaxed end speed "
+        f"{c['skipped_relaxed_end_speed']}) | {c['problems']} |",
+        f"| WOA / Ruckig time, median | {c['woa_over_ruckig_median']:.6f} |",
+        f"| WOA / Ruckig time, worst | {c['woa_over_ruckig_worst']:.6f} |",
+        f"| WOA / Ruckig time, best | {c['woa_over_ruckig_best']:.6f} |",
+        f"| TSS / Ruckig time, median (TSS cannot meet v_e: {c['tss_unreachable']}) | "
+        f"{c['tss_over_ruckig_median']:.4f} |",
+        f"| TSS / Ruckig time, worst | {c['tss_over_ruckig_worst']:.4f} |",
+        f"| WOA wall time per segment, median / p90 (ms) | {c['woa_wall_ms_median']:.1f} / "
+        f"{c['woa_wall_ms_p90']:.1f} |",
+        f"| problems where WOA improved on its seed | {c['woa_improved_on_seed']} |",
+        f"| varying v_lim: problems (failures) | {v['problems']} ({v['failures']}) |",
+        f"| varying v_lim: WOA / seed time, median / best | {v['woa_over_seed_median']:.4f} / "
+        f"{v['woa_over_seed_best']:.4f} |",
+        f"| varying v_lim: fraction improved on seed | {v['improved_fraction']:.2f} |",
+        f"| varying v_lim: wall time per segment, median / p90 (ms) | "
+        f"{v['woa_wall_ms_median']:.1f} / {v['woa_wall_ms_p90']:.1f} |",
+    ]
