@@ -177,8 +177,9 @@ def schedule_and_repair(problem, plan_factory, max_iterations, require_feasible=
         request = _boundary_requests(problem, v_lim) * backoff
         request[0], request[-1] = problem.v_start, problem.v_end
         t0 = time.perf_counter()
-        schedule = chain_segments(problem.boundaries_s, request, plan_factory(v_lim_fn, problem.boundaries_s),
-                                  a_acc, a_dec, problem.j_max)
+        plan_segment = plan_factory(v_lim_fn, problem.boundaries_s)
+        schedule = chain_segments(problem.boundaries_s, request, plan_segment, a_acc, a_dec,
+                                  problem.j_max)
         timings["woa"] += time.perf_counter() - t0
         if not schedule.ok:
             i = schedule.failed_segment

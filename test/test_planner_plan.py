@@ -1,0 +1,158 @@
+"""End-to-end planner: feasibility, path following, baselines, bad requests."""
+
+import numpy as np
+import pytest
+
+from toas_planner import tolerances
+from toas_planner.joint_path import task_errors
+from toas_planner.nurbs import NurbsCurve
+from toas_planner.path_library import load_curve
+from toas_planner.planner.api import PlanRequest, PlanStatus, plan
+from toas_planner.planner.planner_config import EndEffectorLimits
+from toas_planner.planner.verify import verify_samples
+from toas_planner.robot import RobotModel, default_tool_rotation
+from toas_planner.arc_length_path import ArcLengthPath
+
+
+@pytest.fixture(scope="module")
+def diamond():
+    curve = load_curve("diamond")
+    return curve, {m: plan(PlanRequest(curve=curve, method=m))
+                   for m in ("toas", "bla", "tss", "tmp", "toppra")}
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return RobotModel.from_urdf()
+
+
+def _random_curve(seed):
+    # A short planar degree-3 NURBS in the diamond's plane (x = 0.7 m), inside
+    # the workspace the diamond already proves reachable.
+    rng = np.random.default_rng(seed)
+    n = 5
+    y = np.cumsum(rng.uniform(0.03, 0.06, n)) - 0.12
+    z = 0.9 + rng.uniform(-0.06, 0.06, n)
+    points = np.column_stack([np.full(n, 0.7), y, z])
+    knots = np.concatenate([[0.0] * 4, [0.5], [1.0] * 4])
+    return NurbsCurve(3, knots, points, rng.uniform(0.8, 1.2, n))
+
+
+def test_toas_and_bla_have_zero_violations_on_the_diamond(diamond):
+    _, res = diamond
+    for method in ("toas", "bla"):
+        r = res[method]
+        assert r.ok, (method, r.message)
+        assert r.verification.n_violations == 0
+        assert r.max_velocity_ratio <= 1 + tolerances.LIMIT_RELATIVE
+        assert r.max_acceleration_ratio <= 1 + tolerances.LIMIT_RELATIVE
+        # independent re-check of the returned samples with the verifier
+        lim = r.verification
+        again = verify_samples(r.q, r.ts, _limits())
+        assert again.n_violations == 0 and again.max_velocity_ratio == lim.max_velocity_ratio
+
+
+def _limits():
+    from toas_planner.joint_limits import load_joint_limits
+    return load_joint_limits("simulation")
+
+
+def test_toas_is_faster_than_bla_and_than_any_feasible_tss(diamond):
+    _, res = diamond
+    assert res["toas"].duration < res["bla"].duration
+    # TSS only respects end-effector limits; it may only beat TOAS by
+    # violating joint limits (it does on this robot -- reported, not hidden).
+    tss = res["tss"]
+    assert tss.duration > res["toas"].duration or tss.verification.n_violations > 0
+    assert tss.status in (PlanStatus.SUCCESS, PlanStatus.LIMITS_VIOLATED)
+    assert (tss.status is PlanStatus.SUCCESS) == (tss.verification.n_violations == 0)
+
+
+def test_tmp_matches_the_chosen_end_effector_limits(diamond):
+    # The documented choice: the diamond's TMP lasts about the paper's 7.030 s.
+    _, res = diamond
+    assert res["tmp"].duration == pytest.approx(7.03, abs=0.01)
+
+
+def test_every_method_follows_the_path(diamond, robot):
+    curve, res = diamond
+    path = ArcLengthPath(curve)
+    data = robot.make_data()
+    for method, r in res.items():
+        assert r.t.size > 100, method
+        pos, rot = task_errors(robot, data, r.q, path.path(r.s, 0), default_tool_rotation())
+        assert pos.max() <= tolerances.PATH_POSITION_M, method
+        assert rot.max() <= tolerances.PATH_ORIENTATION_RAD, method
+
+
+def test_samples_are_5ms_and_consistent(diamond):
+    _, res = diamond
+    r = res["toas"]
+    assert np.allclose(np.diff(r.t), 0.005)
+    assert r.s[0] == 0.0 and r.s[-1] == pytest.approx(r.vlc_s[-1])
+    assert np.all(np.diff(r.s) >= -1e-12)
+    # analytic qd against central differences of q (independent of the chain rule)
+    fd = (r.q[2:] - r.q[:-2]) / (2 * r.ts)
+    assert np.max(np.abs(fd - r.qd[1:-1])) < 2e-3
+    assert r.segments >= 2 and r.segment_boundaries_s.size == r.segments + 1
+    assert set(r.stage_times) == {"ik", "tmp", "vlc", "segmentation", "woa", "output"}
+    for a in (r.t, r.s, r.q, r.qd, r.qdd, r.vlc_v):
+        assert not a.flags.writeable
+
+
+@pytest.mark.parametrize("seed", [3, 11])
+def test_random_paths_are_feasible_for_toas_and_bla(seed):
+    curve = _random_curve(seed)
+    for method in ("toas", "bla"):
+        r = plan(PlanRequest(curve=curve, method=method, seed=seed))
+        assert r.ok, (seed, method, r.message)
+        assert r.verification.n_violations == 0
+
+
+def test_plan_is_deterministic_for_a_fixed_seed():
+    curve = _random_curve(5)
+    a = plan(PlanRequest(curve=curve, method="toas", seed=7))
+    b = plan(PlanRequest(curve=curve, method="toas", seed=7))
+    assert a.ok and b.ok
+    assert a.duration == b.duration
+    assert np.array_equal(a.q, b.q) and np.array_equal(a.s, b.s)
+
+
+def test_unreachable_path_fails_with_where():
+    far = NurbsCurve(1, [0, 0, 1, 1], [[3.0, 0.0, 1.0], [3.0, 0.3, 1.0]], [1.0, 1.0])
+    r = plan(PlanRequest(curve=far, method="toas"))
+    assert r.status is PlanStatus.UNREACHABLE and not r.ok
+    assert "s = " in r.message
+    assert r.t.size == 0
+
+
+@pytest.mark.parametrize("kwargs,field", [
+    (dict(method="fastest"), "method"),
+    (dict(v_start=-0.1), "v_start"),
+    (dict(ts=0.0), "ts"),
+    (dict(limits="moon"), "limits"),
+    (dict(seed=-1), "seed"),
+    (dict(orientation=np.eye(3) * 2), "orientation"),
+    (dict(q_start=[0.0] * 3), "q_start"),
+])
+def test_bad_requests_name_the_field(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        PlanRequest(curve=load_curve("diamond"), **kwargs)
+
+
+def test_request_needs_exactly_one_path():
+    with pytest.raises(ValueError, match="curve"):
+        PlanRequest()
+
+
+@pytest.mark.parametrize("name", ["v_max", "a_max", "j_max"])
+def test_non_positive_end_effector_limits_are_rejected(name):
+    values = dict(v_max=0.2, a_max=1.0, j_max=10.0)
+    values[name] = 0.0
+    with pytest.raises(ValueError, match=name):
+        EndEffectorLimits(**values)
+
+
+def test_start_speed_above_v_max_is_rejected():
+    with pytest.raises(ValueError, match="v_start"):
+        plan(PlanRequest(curve=load_curve("diamond"), v_start=5.0))

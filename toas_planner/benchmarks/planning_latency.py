@@ -1,0 +1,53 @@
+"""End-to-end planning time per stage, and TOAS / TOPP-RA duration, per path."""
+
+import statistics
+
+from toas_planner.path_library import load_curve
+from toas_planner.planner.api import PlanRequest, plan
+
+TITLE = "Planning latency (per stage) and TOAS / TOPP-RA duration"
+
+#: (path, joint-limit set) pairs benchmarked.
+CASES = (("diamond", "simulation"), ("butterfly", "experiment"))
+
+#: Repeats per case; the medians are reported.
+REPEATS = 3
+
+STAGES = ("ik", "tmp", "vlc", "segmentation", "woa", "output")
+
+
+def run():
+    """Plan TOAS ``REPEATS`` times and TOPP-RA once per case; return medians."""
+    out = {}
+    for name, limits in CASES:
+        curve = load_curve(name)
+        runs = [plan(PlanRequest(curve=curve, method="toas", limits=limits))
+                for _ in range(REPEATS)]
+        toppra = plan(PlanRequest(curve=curve, method="toppra", limits=limits))
+        toas = runs[0]
+        out[name] = {
+            "limits": limits,
+            "status": toas.status.value,
+            "planning_time_s": statistics.median(r.planning_time for r in runs),
+            "stages_s": {k: statistics.median(r.stage_times[k] for r in runs) for k in STAGES},
+            "toas_duration_s": toas.duration if toas.ok else None,
+            "toppra_duration_s": toppra.duration,
+            "toas_over_toppra": (toas.duration / toppra.duration) if toas.ok else None,
+            "repair_iterations": toas.repair_iterations,
+            "segments": toas.segments,
+        }
+    return out
+
+
+def markdown(result):
+    """Return markdown table lines for the report."""
+    lines = ["| path | status | planning (s) | " + " | ".join(STAGES)
+             + " | TOAS (s) | TOPP-RA (s) | ratio |",
+             "|---" * (len(STAGES) + 6) + "|"]
+    for name, r in result.items():
+        ratio = "n/a" if r["toas_over_toppra"] is None else f"{r['toas_over_toppra']:.3f}"
+        toas = "n/a" if r["toas_duration_s"] is None else f"{r['toas_duration_s']:.3f}"
+        lines.append(f"| {name} | {r['status']} | {r['planning_time_s']:.3f} | "
+                     + " | ".join(f"{r['stages_s'][k]:.3f}" for k in STAGES)
+                     + f" | {toas} | {r['toppra_duration_s']:.3f} | {ratio} |")
+    return lines

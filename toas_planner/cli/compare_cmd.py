@@ -1,0 +1,39 @@
+"""``toas compare NAME_OR_FILE``: run every method on one path and compare them."""
+
+from toas_planner.cli.plan_cmd import add_common_arguments
+from toas_planner.path_library import load_curve
+from toas_planner.planner.api import PlanRequest, plan
+from toas_planner.planner.planner_config import METHODS
+
+
+def register(subparsers):
+    """Add the ``compare`` sub-command to ``subparsers``."""
+    parser = subparsers.add_parser(
+        "compare", help="run toas, bla, tss, tmp and toppra on one path",
+        description=__doc__.splitlines()[0])
+    add_common_arguments(parser)
+    parser.set_defaults(handler=run)
+
+
+def run(args):
+    """Return ``{"path", "limits", "methods": {method: plan report}}``.
+
+    Each method's report has the ``toas plan`` keys; the ``tmp`` entry adds
+    ``eq28_drift_m`` (how far the raw Eq. 28 update would have drifted).
+    """
+    curve = load_curve(args.name_or_file)
+    methods = {}
+    for method in METHODS:
+        result = plan(PlanRequest(curve=curve, method=method, limits=args.limits,
+                                  seed=args.seed, report_eq28_drift=(method == "tmp")))
+        report = result.summary()
+        report["stage_times_s"] = result.stage_times
+        if result.eq28_drift is not None:
+            report["eq28_drift_m"] = result.eq28_drift.max_m
+        methods[method] = report
+    toas, bla, tss, toppra = (methods[m]["duration_s"]
+                              for m in ("toas", "bla", "tss", "toppra"))
+    return {"path": args.name_or_file, "limits": args.limits, "methods": methods,
+            "toas_vs_bla_saving": 1.0 - toas / bla if bla and toas else None,
+            "toas_vs_tss_saving": 1.0 - toas / tss if tss and toas else None,
+            "toas_over_toppra": toas / toppra if toppra and toas else None}

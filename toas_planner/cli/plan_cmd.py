@@ -1,0 +1,58 @@
+"""``toas plan NAME_OR_FILE``: plan one trajectory and report its figures."""
+
+import csv
+
+from toas_planner.joint_limits import LIMIT_SETS
+from toas_planner.path_library import BUILTIN_PATHS, load_curve
+from toas_planner.planner.api import PlanRequest, plan
+from toas_planner.planner.planner_config import METHODS
+
+
+def add_common_arguments(parser):
+    """Add the path and ``--limits`` arguments shared with ``toas compare``."""
+    parser.add_argument(
+        "name_or_file", metavar="NAME_OR_FILE",
+        help=f"built-in path ({', '.join(BUILTIN_PATHS)}) or a YAML path file")
+    parser.add_argument("--limits", default="simulation", choices=LIMIT_SETS,
+                        help="joint-limit set (default: simulation)")
+    parser.add_argument("--seed", type=int, default=0, help="WOA seed (default 0)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def register(subparsers):
+    """Add the ``plan`` sub-command to ``subparsers``."""
+    parser = subparsers.add_parser("plan", help="plan a trajectory along a NURBS path",
+                                   description=__doc__.splitlines()[0])
+    add_common_arguments(parser)
+    parser.add_argument("--method", default="toas", choices=METHODS,
+                        help="velocity scheduling method (default: toas)")
+    parser.add_argument("--out", metavar="FILE.csv",
+                        help="write t, q1..q9, qd1..qd9, qdd1..qdd9 per 5 ms sample")
+    parser.set_defaults(handler=run)
+
+
+def write_csv(result, path):
+    """Write one row per sample: ``t, q1..q9, qd1..qd9, qdd1..qdd9``."""
+    n = result.q.shape[1]
+    header = (["t"] + [f"q{i + 1}" for i in range(n)] + [f"qd{i + 1}" for i in range(n)]
+              + [f"qdd{i + 1}" for i in range(n)])
+    with open(path, "w", newline="", encoding="utf-8") as stream:
+        writer = csv.writer(stream)
+        writer.writerow(header)
+        for k in range(result.t.size):
+            writer.writerow([repr(float(result.t[k]))]
+                            + [repr(float(x)) for x in result.q[k]]
+                            + [repr(float(x)) for x in result.qd[k]]
+                            + [repr(float(x)) for x in result.qdd[k]])
+
+
+def run(args):
+    """Plan and return the ``plan`` report of CONTRACTS.md (plus status, message)."""
+    curve = load_curve(args.name_or_file)
+    result = plan(PlanRequest(curve=curve, method=args.method, limits=args.limits,
+                              seed=args.seed))
+    if args.out:
+        if result.t.size == 0:
+            raise ValueError(f"no trajectory to write: {result.message}")
+        write_csv(result, args.out)
+    return result.summary()
