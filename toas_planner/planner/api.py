@@ -328,9 +328,12 @@ class PlanResult:
             "segments": int(self.segments),
             "planning_time_s": self.planning_time,
             "samples": int(self.t.size),
-            "max_velocity_ratio": self.max_velocity_ratio,
-            "max_acceleration_ratio": self.max_acceleration_ratio,
-            "violations": int(self.violations),
+            # None, not NaN, without samples: NaN is not valid JSON.
+            "max_velocity_ratio": None if self.verification is None else
+            self.max_velocity_ratio,
+            "max_acceleration_ratio": None if self.verification is None else
+            self.max_acceleration_ratio,
+            "violations": None if self.verification is None else int(self.violations),
             "repair_iterations": int(self.repair_iterations),
             "message": self.message,
         }
