@@ -28,3 +28,8 @@ PROFILE_LIMIT_RELATIVE = 1e-9
 
 #: NURBS evaluation against an independent Cox-de Boor evaluator (m).
 NURBS_EVALUATION_M = 1e-12
+
+#: Review: how far (relative) a recorded plan's analytic joint velocities or
+#: accelerations may exceed a limit set and still count as planned for it
+#: (the planner verifies finite differences, the bag holds chain-rule values).
+LIMIT_SET_INFERENCE_RELATIVE = 0.02

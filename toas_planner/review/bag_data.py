@@ -1,0 +1,319 @@
+"""Arrays of one recorded execution, read from its bag without ROS.
+
+:func:`load_execution` reads the planner node's bag (see
+:mod:`toas_planner.ros.planner_node`) through
+:class:`toas_planner.ros.bag_reader.BagReader` and returns an
+:class:`ExecutionData` whose fields are None where the bag lacks the topic,
+so a report can draw what the bag supports and say what it cannot.
+
+Times: ``*_stamp_s`` fields are absolute header stamps of the node clock
+(s since the epoch); ``planned_t`` and ``speed_t`` are times from the start
+of the trajectory (s).
+"""
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from toas_planner.ros.bag_reader import BagReader
+
+#: Topic name suffixes (after the planner node's name) of the plan's review topics.
+PLANNED_TRAJECTORY = "planned_trajectory"
+PATH = "path"
+VELOCITY_LIMIT = "velocity_limit"
+PLANNED_SPEED = "planned_speed"
+SEGMENT_BOUNDARIES = "segment_boundaries"
+#: Absolute topics of an execution.
+JOINT_COMMANDS = "/joint_commands"
+JOINT_STATES = "/joint_states"
+DIAGNOSTICS = "/diagnostics"
+
+#: Type of each review topic (``pkg/msg/Type``), to find it under any node name.
+_PLAN_TOPIC_TYPES = {
+    PLANNED_TRAJECTORY: "trajectory_msgs/msg/JointTrajectory",
+    PATH: "nav_msgs/msg/Path",
+    VELOCITY_LIMIT: "std_msgs/msg/Float64MultiArray",
+    PLANNED_SPEED: "std_msgs/msg/Float64MultiArray",
+    SEGMENT_BOUNDARIES: "std_msgs/msg/Float64MultiArray",
+}
+#: DiagnosticStatus name of the planner node's command streamer.
+STREAMER_STATUS = "toas_planner: command streamer"
+#: Prefix of the servo bridge's per-drive DiagnosticStatus names.
+DRIVE_STATUS_PREFIX = "servo_bridge: "
+
+
+def _frozen(values, dtype=float):
+    array = np.array(values, dtype=dtype)
+    array.setflags(write=False)
+    return array
+
+
+def _stamp_s(stamp):
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def series_from_decoded(msg):
+    """Return ``{label: array}`` of a decoded Float64MultiArray series.
+
+    Parameters
+    ----------
+    msg : object
+        A decoded ``std_msgs/Float64MultiArray`` laid out as
+        :func:`toas_planner.ros.conversions.series_msg` writes it:
+        ``layout.dim[0].label`` the row labels joined by ``,``,
+        ``layout.dim[1].size`` the samples per row.
+
+    Returns
+    -------
+    dict
+        Label -> (samples,) read-only float array.
+
+    Raises
+    ------
+    ValueError
+        If the data do not hold ``rows * samples`` values.
+    """
+    dims = list(msg.layout.dim)
+    labels = dims[0].label.split(",") if dims and dims[0].label else []
+    n = int(dims[1].size) if len(dims) > 1 else 0
+    data = np.asarray(msg.data, dtype=float)
+    if data.size != len(labels) * n:
+        raise ValueError(f"series {labels}: {data.size} values for {len(labels)} rows of {n}")
+    return {label: _frozen(data[i * n:(i + 1) * n]) for i, label in enumerate(labels)}
+
+
+@dataclass(frozen=True)
+class ExecutionData:
+    """What one execution's bag holds, as arrays (None where a topic is missing).
+
+    Attributes
+    ----------
+    bag_path : str
+        The bag directory (or ``.mcap`` file) read.
+    message_counts : dict
+        Topic name -> number of messages in the bag.
+    joint_names : tuple of str
+        Joint order of every (., n) array: the planned trajectory's, else
+        the first joint state's.
+    planned_t : numpy.ndarray or None
+        (N,) time from start of each planned point (s).
+    planned_q, planned_qd, planned_qdd : numpy.ndarray or None
+        (N, n) planned positions (rad), velocities (rad/s), accelerations (rad/s^2).
+    speed_t, speed_s, speed_sd, speed_sdd : numpy.ndarray or None
+        (K,) planned tool motion: time (s), arc length (m), speed (m/s),
+        path acceleration (m/s^2).
+    vlc_s, vlc_v : numpy.ndarray or None
+        (L,) velocity-limit curve: arc length (m), speed limit (m/s).
+    segment_boundaries_s : numpy.ndarray or None
+        (M+1,) segment boundaries (m).
+    path_points : numpy.ndarray or None
+        (P, 3) tool positions of the path display (m, base frame).
+    command_stamp_s : numpy.ndarray or None
+        (C,) header stamps of the sent commands (s, node clock).
+    state_stamp_s : numpy.ndarray or None
+        (M,) header stamps of the joint states (s, node clock).
+    state_q, state_qd : numpy.ndarray or None
+        (M, n) measured positions (rad) and velocities (rad/s), in ``joint_names`` order.
+    state_log_delay_s : numpy.ndarray or None
+        (M,) bag log time minus header stamp of each joint state (s).
+    streamer : dict or None
+        Key/values of the last command-streamer diagnostic status.
+    drive_commands_received : int or None
+        Most ``commands_received`` any drive reported in ``/diagnostics``
+        (the servo bridge counts per process, so this is the last execution's
+        count only for a freshly started bridge).
+    drive_commands_received_start : int or None
+        The same count in the first diagnostics of the bag; the difference
+        is what this execution delivered.
+    """
+
+    bag_path: str
+    message_counts: dict = field(default_factory=dict)
+    joint_names: tuple = ()
+    planned_t: Optional[np.ndarray] = None
+    planned_q: Optional[np.ndarray] = None
+    planned_qd: Optional[np.ndarray] = None
+    planned_qdd: Optional[np.ndarray] = None
+    speed_t: Optional[np.ndarray] = None
+    speed_s: Optional[np.ndarray] = None
+    speed_sd: Optional[np.ndarray] = None
+    speed_sdd: Optional[np.ndarray] = None
+    vlc_s: Optional[np.ndarray] = None
+    vlc_v: Optional[np.ndarray] = None
+    segment_boundaries_s: Optional[np.ndarray] = None
+    path_points: Optional[np.ndarray] = None
+    command_stamp_s: Optional[np.ndarray] = None
+    state_stamp_s: Optional[np.ndarray] = None
+    state_q: Optional[np.ndarray] = None
+    state_qd: Optional[np.ndarray] = None
+    state_log_delay_s: Optional[np.ndarray] = None
+    streamer: Optional[dict] = None
+    drive_commands_received: Optional[int] = None
+    drive_commands_received_start: Optional[int] = None
+
+    @property
+    def has_plan(self):
+        """bool: the planned joint trajectory is present."""
+        return self.planned_t is not None and self.planned_t.size > 0
+
+    @property
+    def has_states(self):
+        """bool: measured joint states are present."""
+        return self.state_stamp_s is not None and self.state_stamp_s.size > 0
+
+    @property
+    def has_commands(self):
+        """bool: sent commands are present."""
+        return self.command_stamp_s is not None and self.command_stamp_s.size > 0
+
+    @property
+    def has_speed(self):
+        """bool: the planned tool speed is present."""
+        return self.speed_s is not None and self.speed_s.size > 0
+
+
+def _find_plan_topics(reader):
+    """Return {suffix: topic name} of the review topics present (any node name)."""
+    found = {}
+    for topic in reader.topics:
+        for suffix, type_name in _PLAN_TOPIC_TYPES.items():
+            if topic.name.endswith("/" + suffix) and topic.type_name == type_name \
+                    and topic.message_count > 0 and suffix not in found:
+                found[suffix] = topic.name
+    return found
+
+
+def _last_message(reader, topic):
+    last = None
+    for item in reader.messages(topic):
+        last = item.message
+    return last
+
+
+def _joint_states(reader, topic, joint_names):
+    stamps, positions, velocities, delays = [], [], [], []
+    order = None
+    names = joint_names
+    for item in reader.messages(topic):
+        msg = item.message
+        if order is None:
+            msg_names = list(msg.name)
+            names = tuple(joint_names) or tuple(msg_names)
+            missing = [n for n in names if n not in msg_names]
+            if missing:
+                raise ValueError(f"{topic}: joints {missing} missing from the joint states")
+            order = [msg_names.index(n) for n in names]
+        position = np.asarray(msg.position, dtype=float)
+        velocity = np.asarray(msg.velocity, dtype=float)
+        if position.size <= max(order):
+            continue  # a malformed state: skip rather than misalign the joints
+        stamp = _stamp_s(msg.header.stamp)
+        stamps.append(stamp)
+        positions.append(position[order])
+        velocities.append(velocity[order] if velocity.size > max(order)
+                          else np.full(len(order), np.nan))
+        delays.append(item.log_time_ns * 1e-9 - stamp)
+    if not stamps:
+        return names, None
+    return names, (_frozen(stamps), _frozen(positions), _frozen(velocities), _frozen(delays))
+
+
+def _diagnostics(reader, topic):
+    streamer = None
+    first_received = last_received = None
+    for item in reader.messages(topic):
+        received = []
+        for status in item.message.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if status.name == STREAMER_STATUS:
+                streamer = values
+            elif status.name.startswith(DRIVE_STATUS_PREFIX) and "commands_received" in values:
+                try:
+                    received.append(int(values["commands_received"]))
+                except ValueError:
+                    pass
+        if received:
+            last_received = max(received)
+            if first_received is None:
+                first_received = last_received
+    return streamer, first_received, last_received
+
+
+def load_execution(bag):
+    """Read the arrays of one execution from a bag.
+
+    Parameters
+    ----------
+    bag : str or os.PathLike
+        A bag directory (``metadata.yaml`` + one ``.mcap``) or an ``.mcap`` file.
+
+    Returns
+    -------
+    ExecutionData
+        Fields of missing topics are None.
+
+    Raises
+    ------
+    ValueError
+        If ``bag`` does not exist or is not a readable bag (one line).
+    """
+    path = Path(bag)
+    if not path.exists():
+        raise ValueError(f"bag {str(path)!r} does not exist")
+    try:
+        reader = BagReader(path)
+    except Exception as exc:  # noqa: BLE001 - any unreadable file is the same user error
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ValueError(f"{str(path)!r} is not a readable bag: {reason}") from None
+    counts = reader.message_counts()
+    plan_topics = _find_plan_topics(reader)
+    fields = {"bag_path": str(path), "message_counts": dict(counts)}
+
+    joint_names = ()
+    if PLANNED_TRAJECTORY in plan_topics:
+        msg = _last_message(reader, plan_topics[PLANNED_TRAJECTORY])
+        joint_names = tuple(msg.joint_names)
+        points = list(msg.points)
+        if points:
+            fields.update(
+                planned_t=_frozen([_stamp_s(p.time_from_start) for p in points]),
+                planned_q=_frozen([p.positions for p in points]),
+                planned_qd=_frozen([p.velocities for p in points]),
+                planned_qdd=_frozen([p.accelerations for p in points]))
+    if PLANNED_SPEED in plan_topics:
+        series = series_from_decoded(_last_message(reader, plan_topics[PLANNED_SPEED]))
+        if {"t_s", "s_m", "sd_m_s"} <= set(series):
+            fields.update(speed_t=series["t_s"], speed_s=series["s_m"],
+                          speed_sd=series["sd_m_s"], speed_sdd=series.get("sdd_m_s2"))
+    if VELOCITY_LIMIT in plan_topics:
+        series = series_from_decoded(_last_message(reader, plan_topics[VELOCITY_LIMIT]))
+        if {"s_m", "v_lim_m_s"} <= set(series):
+            fields.update(vlc_s=series["s_m"], vlc_v=series["v_lim_m_s"])
+    if SEGMENT_BOUNDARIES in plan_topics:
+        series = series_from_decoded(_last_message(reader, plan_topics[SEGMENT_BOUNDARIES]))
+        if "s_m" in series:
+            fields["segment_boundaries_s"] = series["s_m"]
+    if PATH in plan_topics:
+        msg = _last_message(reader, plan_topics[PATH])
+        points = [(p.pose.position.x, p.pose.position.y, p.pose.position.z)
+                  for p in msg.poses]
+        if points:
+            fields["path_points"] = _frozen(points)
+    if counts.get(JOINT_COMMANDS, 0):
+        stamps = [_stamp_s(item.message.header.stamp)
+                  for item in reader.messages(JOINT_COMMANDS)]
+        fields["command_stamp_s"] = _frozen(stamps)
+    if counts.get(JOINT_STATES, 0):
+        joint_names, states = _joint_states(reader, JOINT_STATES, joint_names)
+        if states is not None:
+            (fields["state_stamp_s"], fields["state_q"], fields["state_qd"],
+             fields["state_log_delay_s"]) = states
+    if counts.get(DIAGNOSTICS, 0):
+        (fields["streamer"], fields["drive_commands_received_start"],
+         fields["drive_commands_received"]) = _diagnostics(reader, DIAGNOSTICS)
+    return ExecutionData(joint_names=tuple(joint_names), **fields)
+
+
+__all__ = ["ExecutionData", "load_execution", "series_from_decoded"]
