@@ -19,6 +19,11 @@ servo_bridge:
     velocity_bandwidth_hz: 18.0
     # Position-loop gain (1/s); 0.0 = 2*pi*18/4, the critically damped loop.
     position_gain_1_s: 0.0
+    # Velocity feed-forward gain in [0, 1]: the share of the commanded
+    # velocity (/joint_commands velocity, interpolated) added to the position
+    # loop's output, as CSP drives do with the velocity offset (0x60B1).
+    # 1.0: no steady lag on a constant-velocity ramp; 0.0: a lag of v / Kp.
+    velocity_feedforward: 1.0
     servo_rate_hz: 1000.0
     command_rate_hz: 200.0
     joint_state_rate_hz: 200.0

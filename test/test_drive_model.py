@@ -173,6 +173,37 @@ def test_ramp_within_limits_is_tracked_with_the_closed_loop_error_only():
     assert qd[-1] == pytest.approx(v_c, rel=1e-9)
 
 
+@pytest.mark.parametrize("k_ff", [0.0, 0.5, 1.0])
+def test_velocity_feedforward_sets_the_steady_ramp_error(k_ff):
+    # A constant-velocity ramp at 200 Hz, well inside the limits.
+    vmax, amax, v_c = 1.0, 5.0, 0.3
+    par = DriveParameters([vmax], [amax], velocity_feedforward=k_ff)
+    assert par.velocity_feedforward == k_ff
+    model = DriveModel(par, [0.0])
+    fe, lag = [], []
+    for i in range(400):  # 2 s; command i arrives at t = 5 i ms and says q = v t
+        t_arrival = i * 0.005
+        model.push_command([v_c * t_arrival], [v_c])
+        for _ in range(5):
+            s = model.step([T])
+            fe.append(s.following_error_rad[0])
+        # Now t = t_arrival + 5 ms: ramp position minus actual position.
+        lag.append(v_c * (t_arrival + 0.005) - s.position_rad[0])
+    kp = par.position_gain_1_s
+    # Steady state of v_ref = k_ff v + Kp e with v_ref = v: e = (1 - k_ff) v / Kp.
+    # (The ramp starts from rest with a velocity step: a transient of the
+    # critically damped loop first, gone after 2 s.)
+    np.testing.assert_allclose(fe[-500:], (1.0 - k_ff) * v_c / kp, rtol=0, atol=1e-9)
+    # Behind the ramp: the demand reaches a command one segment (5 ms) after
+    # it arrives, the position loop adds (1 - k_ff) v / Kp, and the actual
+    # read at the end of a cycle is one cycle (dt) past the error measured
+    # at its start. With full feed-forward only the interpolation delay is left.
+    np.testing.assert_allclose(lag[-100:], v_c * (0.005 - DT) + (1.0 - k_ff) * v_c / kp,
+                               rtol=0, atol=1e-9)
+    if k_ff == 1.0:
+        assert abs(fe[-1]) < 1e-12
+
+
 def test_over_limit_command_stream_produces_real_tracking_error():
     vmax, amax = 1.0, 5.0
     par = DriveParameters([vmax], [amax])
@@ -292,6 +323,12 @@ def test_matrix_exponential_of_velocity_loop_agrees_with_alpha():
           position_gain_1_s=-1.0), "position_gain_1_s"),
     (dict(velocity_limit_rad_s=[1.0], acceleration_limit_rad_s2=[1.0],
           command_period_s=0.0005), "command_period_s must be >= servo_period_s"),
+    (dict(velocity_limit_rad_s=[1.0], acceleration_limit_rad_s2=[1.0],
+          velocity_feedforward=1.5), r"velocity_feedforward must be a number in \[0, 1\]"),
+    (dict(velocity_limit_rad_s=[1.0], acceleration_limit_rad_s2=[1.0],
+          velocity_feedforward=float("nan")), "velocity_feedforward"),
+    (dict(velocity_limit_rad_s=[1.0], acceleration_limit_rad_s2=[1.0],
+          velocity_feedforward="full"), "velocity_feedforward"),
 ])
 def test_parameter_validation_names_the_field(kwargs, field):
     with pytest.raises(ValueError, match=field):

@@ -197,6 +197,7 @@ def test_joint_states_at_200_hz_and_commands_by_name(bridge):
     ("velocity_limit_rad_s", [1.0] * 4, "velocity_limit_rad_s must have 9 entries"),
     ("watchdog_timeout_s", "soon", "watchdog_timeout_s"),
     ("initial_position_rad", [0.0] * 8 + [4.0], "initial_position_rad[8]"),
+    ("velocity_feedforward", 1.5, "velocity_feedforward must be a number in [0, 1]"),
 ])
 def test_invalid_parameter_stops_node_naming_it(launch_node, tmp_path, key, value, expected):
     params = yaml.safe_load(PARAMS.read_text())

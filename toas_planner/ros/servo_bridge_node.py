@@ -141,7 +141,7 @@ def load_config(node):
     values = {}
     for key, default in (("velocity_bandwidth_hz", 18.0), ("position_gain_1_s", 0.0),
                          ("watchdog_timeout_s", 0.05), ("following_error_limit_rad", 0.1),
-                         ("watchdog_rest_velocity_rad_s", 1e-3)):
+                         ("watchdog_rest_velocity_rad_s", 1e-3), ("velocity_feedforward", 1.0)):
         values[key] = _declare(node, key, default)
     flags = {}
     for key, default in (("watchdog_trip_at_rest", False), ("stop_all_on_fault", True)):
@@ -168,7 +168,8 @@ def load_config(node):
             # would drift, so it is no useful setting for the bridge.
             position_gain_1_s=None if gain == 0.0 else gain,
             servo_period_s=1.0 / settings["servo_rate_hz"],
-            command_period_s=1.0 / settings["command_rate_hz"])
+            command_period_s=1.0 / settings["command_rate_hz"],
+            velocity_feedforward=values["velocity_feedforward"])
         config = BridgeConfig(
             joint_names=tuple(names), position_min_rad=list(qmin),
             position_max_rad=list(qmax),

@@ -9,8 +9,13 @@ velocity loop of 18 Hz bandwidth):
   command period long; the 1 kHz servo cycle samples it. This is the
   usual one-period interpolation delay of a CSP drive, and it keeps the
   demand C1 even when commands arrive with jitter.
-* Position loop (1 kHz, sampled): ``v_ref = v_ff + Kp (q_demand - q)``,
-  saturated at the hardware velocity limit.
+* Position loop (1 kHz, sampled): ``v_ref = k_ff v_demand + Kp (q_demand - q)``,
+  saturated at the hardware velocity limit. ``v_demand`` is the
+  interpolated commanded velocity and ``k_ff`` the velocity feed-forward
+  gain (CiA 402 velocity offset, object 0x60B1, as CSP drives add it):
+  with ``k_ff = 1`` a constant-velocity ramp is followed without steady
+  following error, with ``k_ff = 0`` the position loop alone lags by
+  ``v / Kp``.
 * Velocity loop: first order, ``dv/dt = w_v (v_ref - v)`` with
   ``w_v = 2 pi f_v``; ``f_v`` is the -3 dB bandwidth of ``V / V_ref``. The
   acceleration is saturated at the hardware acceleration limit.
@@ -78,6 +83,9 @@ class DriveParameters:
     command_period_s : float
         Length of an interpolation segment, >= ``servo_period_s`` (5 ms:
         the paper's 200 Hz commands).
+    velocity_feedforward : float
+        Gain ``k_ff`` in [0, 1] of the commanded velocity added to the
+        position loop's output (default 1: full feed-forward).
     """
 
     velocity_limit_rad_s: np.ndarray
@@ -86,6 +94,7 @@ class DriveParameters:
     position_gain_1_s: float = None
     servo_period_s: float = 0.001
     command_period_s: float = 0.005
+    velocity_feedforward: float = 1.0
     n_joints: int = field(init=False)
 
     def __post_init__(self):
@@ -112,6 +121,11 @@ class DriveParameters:
         if not (math.isfinite(gain) and gain >= 0.0):
             raise ValueError(f"position_gain_1_s must be a finite number >= 0, got {gain}")
         object.__setattr__(self, "position_gain_1_s", gain)
+        k_ff = self.velocity_feedforward
+        if isinstance(k_ff, bool) or not isinstance(k_ff, (int, float)) \
+                or not 0.0 <= float(k_ff) <= 1.0:
+            raise ValueError(f"velocity_feedforward must be a number in [0, 1], got {k_ff!r}")
+        object.__setattr__(self, "velocity_feedforward", float(k_ff))
         object.__setattr__(self, "velocity_limit_rad_s", vmax)
         object.__setattr__(self, "acceleration_limit_rad_s2", amax)
         object.__setattr__(self, "n_joints", n)
@@ -319,7 +333,7 @@ class DriveModel:
 
         p_d, v_d = self._interpolator.advance()
         following_error = np.where(track, p_d - q, 0.0)
-        v_ref = v_d + par.position_gain_1_s * following_error
+        v_ref = par.velocity_feedforward * v_d + par.position_gain_1_s * following_error
         v_ref_clipped = np.clip(v_ref, -vmax, vmax)
         v_target = v_ref_clipped + (v - v_ref_clipped) * self._alpha
         a_wanted = np.where(stop, -v / dt, (v_target - v) / dt)
