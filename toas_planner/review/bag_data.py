@@ -6,9 +6,10 @@
 :class:`ExecutionData` whose fields are None where the bag lacks the topic,
 so a report can draw what the bag supports and say what it cannot.
 
-Times: ``*_stamp_s`` fields are absolute header stamps of the node clock
-(s since the epoch); ``planned_t`` and ``speed_t`` are times from the start
-of the trajectory (s).
+Times: ``*_stamp_ns`` fields are absolute header stamps of the node clock
+(integer ns since the epoch; float seconds since the epoch would round to
+0.24 us); ``planned_t`` and ``speed_t`` are times from the start of the
+trajectory (s).
 """
 
 from dataclasses import dataclass, field
@@ -52,6 +53,10 @@ def _frozen(values, dtype=float):
 
 def _stamp_s(stamp):
     return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def _stamp_ns(stamp):
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
 def series_from_decoded(msg):
@@ -110,10 +115,10 @@ class ExecutionData:
         (M+1,) segment boundaries (m).
     path_points : numpy.ndarray or None
         (P, 3) tool positions of the path display (m, base frame).
-    command_stamp_s : numpy.ndarray or None
-        (C,) header stamps of the sent commands (s, node clock).
-    state_stamp_s : numpy.ndarray or None
-        (M,) header stamps of the joint states (s, node clock).
+    command_stamp_ns : numpy.ndarray or None
+        (C,) int64 header stamps of the sent commands (ns, node clock).
+    state_stamp_ns : numpy.ndarray or None
+        (M,) int64 header stamps of the joint states (ns, node clock).
     state_q, state_qd : numpy.ndarray or None
         (M, n) measured positions (rad) and velocities (rad/s), in ``joint_names`` order.
     state_log_delay_s : numpy.ndarray or None
@@ -144,8 +149,8 @@ class ExecutionData:
     vlc_v: Optional[np.ndarray] = None
     segment_boundaries_s: Optional[np.ndarray] = None
     path_points: Optional[np.ndarray] = None
-    command_stamp_s: Optional[np.ndarray] = None
-    state_stamp_s: Optional[np.ndarray] = None
+    command_stamp_ns: Optional[np.ndarray] = None
+    state_stamp_ns: Optional[np.ndarray] = None
     state_q: Optional[np.ndarray] = None
     state_qd: Optional[np.ndarray] = None
     state_log_delay_s: Optional[np.ndarray] = None
@@ -161,12 +166,12 @@ class ExecutionData:
     @property
     def has_states(self):
         """bool: measured joint states are present."""
-        return self.state_stamp_s is not None and self.state_stamp_s.size > 0
+        return self.state_stamp_ns is not None and self.state_stamp_ns.size > 0
 
     @property
     def has_commands(self):
         """bool: sent commands are present."""
-        return self.command_stamp_s is not None and self.command_stamp_s.size > 0
+        return self.command_stamp_ns is not None and self.command_stamp_ns.size > 0
 
     @property
     def has_speed(self):
@@ -209,15 +214,16 @@ def _joint_states(reader, topic, joint_names):
         velocity = np.asarray(msg.velocity, dtype=float)
         if position.size <= max(order):
             continue  # a malformed state: skip rather than misalign the joints
-        stamp = _stamp_s(msg.header.stamp)
+        stamp = _stamp_ns(msg.header.stamp)
         stamps.append(stamp)
         positions.append(position[order])
         velocities.append(velocity[order] if velocity.size > max(order)
                           else np.full(len(order), np.nan))
-        delays.append(item.log_time_ns * 1e-9 - stamp)
+        delays.append((item.log_time_ns - stamp) * 1e-9)
     if not stamps:
         return names, None
-    return names, (_frozen(stamps), _frozen(positions), _frozen(velocities), _frozen(delays))
+    return names, (_frozen(stamps, np.int64), _frozen(positions), _frozen(velocities),
+                   _frozen(delays))
 
 
 def _diagnostics(reader, topic):
@@ -302,13 +308,13 @@ def load_execution(bag):
         if points:
             fields["path_points"] = _frozen(points)
     if counts.get(JOINT_COMMANDS, 0):
-        stamps = [_stamp_s(item.message.header.stamp)
+        stamps = [_stamp_ns(item.message.header.stamp)
                   for item in reader.messages(JOINT_COMMANDS)]
-        fields["command_stamp_s"] = _frozen(stamps)
+        fields["command_stamp_ns"] = _frozen(stamps, np.int64)
     if counts.get(JOINT_STATES, 0):
         joint_names, states = _joint_states(reader, JOINT_STATES, joint_names)
         if states is not None:
-            (fields["state_stamp_s"], fields["state_q"], fields["state_qd"],
+            (fields["state_stamp_ns"], fields["state_q"], fields["state_qd"],
              fields["state_log_delay_s"]) = states
     if counts.get(DIAGNOSTICS, 0):
         (fields["streamer"], fields["drive_commands_received_start"],

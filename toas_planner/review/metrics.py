@@ -97,7 +97,7 @@ def sampling_period(t):
     return float(np.median(np.diff(t)))
 
 
-def command_lateness_s(stamp_s, period_s):
+def command_lateness_s(stamp_ns, period_s):
     """Return each command's lateness against an ideal periodic schedule.
 
     The schedule is ``t0 + k period`` with ``t0`` the latest start for which
@@ -107,8 +107,8 @@ def command_lateness_s(stamp_s, period_s):
 
     Parameters
     ----------
-    stamp_s : numpy.ndarray
-        (C,) send stamps of commands 0..C-1 (s).
+    stamp_ns : numpy.ndarray
+        (C,) integer send stamps of commands 0..C-1 (ns).
     period_s : float
         Command period (s).
 
@@ -117,11 +117,11 @@ def command_lateness_s(stamp_s, period_s):
     numpy.ndarray
         (C,) lateness (s).
     """
-    stamp_s = np.asarray(stamp_s, dtype=float)
-    if stamp_s.size == 0:
+    stamp_ns = np.asarray(stamp_ns, dtype=np.int64)
+    if stamp_ns.size == 0:
         return np.zeros(0)
-    # Relative to the first stamp so absolute epoch times keep their precision.
-    offset = (stamp_s - stamp_s[0]) - period_s * np.arange(stamp_s.size)
+    # Integer differences first: epoch seconds as floats only resolve 0.24 us.
+    offset = (stamp_ns - stamp_ns[0]) * 1e-9 - period_s * np.arange(stamp_ns.size)
     return offset - offset.min()
 
 

@@ -20,7 +20,7 @@ from toas_planner.review import figures
 from toas_planner.review.bag_data import (DIAGNOSTICS, JOINT_COMMANDS, JOINT_STATES,
                                           PLANNED_SPEED, PLANNED_TRAJECTORY,
                                           SEGMENT_BOUNDARIES, VELOCITY_LIMIT, load_execution)
-from toas_planner.review.metrics import (command_lateness_s, densify_polyline,
+from toas_planner.review.metrics import (DEFAULT_PERIOD_S, command_lateness_s, densify_polyline,
                                          increasing_samples, infer_limit_set, max_abs_ratio,
                                          percentiles_ms, resampled_derivative, sampling_period,
                                          tool_positions, windowed_speed)
@@ -151,12 +151,13 @@ def _topic_label(topic):
 
 
 def _time_origin(data, warnings):
+    """Return the stamp (int ns) the measured signals count from, or None."""
     if data.has_commands:
-        return float(data.command_stamp_s[0])
+        return int(data.command_stamp_ns[0])
     started = (data.streamer or {}).get("started")
     if started:
         try:
-            origin = float(started)
+            origin = int(round(float(started) * 1e9))
         except ValueError:
             origin = None
         if origin is not None:
@@ -166,12 +167,11 @@ def _time_origin(data, warnings):
     return None
 
 
-def _limits(data, limits, robot, warnings):
+def _limits(data, given, robot, warnings):
     from toas_planner.joint_limits import LIMIT_SETS, load_joint_limits
 
-    if limits is not None:
-        chosen = load_joint_limits(limits, robot)
-        return chosen, {"limit_set": limits, "limit_set_inferred": False}
+    if given is not None:
+        return given, {"limit_set": given.set_name, "limit_set_inferred": False}
     candidates = {name: load_joint_limits(name, robot) for name in LIMIT_SETS}
     guess = infer_limit_set(data.planned_qd, data.planned_qdd, candidates)
     if not guess.fits:
@@ -200,7 +200,7 @@ def _execution_numbers(data):
     if "sent" in streamer:
         summary["commands_sent"] = int(_float(streamer["sent"]))
     elif data.has_commands:
-        summary["commands_sent"] = int(data.command_stamp_s.size)
+        summary["commands_sent"] = int(data.command_stamp_ns.size)
     summary["commands_recorded"] = int(data.message_counts.get(JOINT_COMMANDS, 0))
     if data.drive_commands_received is not None:
         summary["commands_received"] = (data.drive_commands_received
@@ -211,14 +211,14 @@ def _execution_numbers(data):
         if f"lateness_{key}_ms" in streamer:
             summary[f"lateness_{key}_ms"] = _float(streamer[f"lateness_{key}_ms"])
     if data.has_commands:
-        period = sampling_period(data.planned_t) if data.has_plan else 0.005
-        late = percentiles_ms(command_lateness_s(data.command_stamp_s, period))
+        period = sampling_period(data.planned_t) if data.has_plan else DEFAULT_PERIOD_S
+        late = percentiles_ms(command_lateness_s(data.command_stamp_ns, period))
         summary.update({f"stamp_lateness_{k}_ms": v for k, v in late.items()})
     if data.has_states:
         delay = percentiles_ms(data.state_log_delay_s)
         summary["joint_state_record_delay_p50_ms"] = delay["p50"]
         summary["joint_state_record_delay_max_ms"] = delay["max"]
-        summary["joint_states"] = int(data.state_stamp_s.size)
+        summary["joint_states"] = int(data.state_stamp_ns.size)
     return summary
 
 
@@ -247,25 +247,29 @@ def write_report(bag, out_dir, limits=None, robot=None):
         If ``bag`` is not a readable bag, or ``limits`` is not a known set.
     """
     data = load_execution(bag)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     if robot is None:
         from toas_planner.robot import RobotModel  # deferred: Pinocchio load
         robot = RobotModel.from_urdf()
+    if limits is not None:
+        from toas_planner.joint_limits import load_joint_limits
+        limits = load_joint_limits(limits, robot)  # bad names fail before any file is written
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
     warnings, drawn, skipped = [], [], []
     summary = _execution_numbers(data)
     t0 = _time_origin(data, warnings) if data.has_states else None
 
     measured_t = measured_qd = acc_t = measured_qdd = None
     if data.has_states:
-        keep = increasing_samples(data.state_stamp_s)
-        stamps, q_meas, qd_meas = (data.state_stamp_s[keep], data.state_q[keep],
-                                   data.state_qd[keep])
-        period = sampling_period(data.planned_t) if data.has_plan else 0.005
+        keep = increasing_samples(data.state_stamp_ns)
+        # Seconds from the time origin, differenced in integer ns for precision.
+        reference_ns = t0 if t0 is not None else int(data.state_stamp_ns[0])
+        stamps = (data.state_stamp_ns[keep] - reference_ns) * 1e-9
+        q_meas, qd_meas = data.state_q[keep], data.state_qd[keep]
+        period = sampling_period(data.planned_t) if data.has_plan else DEFAULT_PERIOD_S
         if t0 is not None:
-            measured_t, measured_qd = stamps - t0, qd_meas
-            grid, measured_qdd = resampled_derivative(stamps, qd_meas, period)
-            acc_t = grid - t0
+            measured_t, measured_qd = stamps, qd_meas
+            acc_t, measured_qdd = resampled_derivative(stamps, qd_meas, period)
         p_meas = tool_positions(robot, q_meas)
         travelled = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p_meas, axis=0),
                                                                     axis=1))])
