@@ -10,6 +10,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from toas_planner.path_library import load_curve
 from toas_planner.robot import RobotModel
+from toas_planner.ros.conversions import plan_request
 from toas_planner_interfaces.srv import PlanTrajectory
 
 NODE = "toas_planner.ros.planner_node"
@@ -18,16 +19,7 @@ STOP = "/toas_planner/stop"
 
 
 def diamond_request(method="bla", execute=False, **overrides):
-    curve = load_curve("diamond")
-    request = PlanTrajectory.Request()
-    request.degree = curve.degree
-    request.knots = curve.knots.tolist()
-    request.control_points = [Point(x=float(x), y=float(y), z=float(z))
-                              for x, y, z in curve.control_points]
-    request.weights = curve.weights.tolist()
-    request.orientation.w = 0.0  # all zero: the configured default orientation
-    request.method = method
-    request.execute = execute
+    request = plan_request(load_curve("diamond"), method, execute=execute)
     for name, value in overrides.items():
         setattr(request, name, value)
     return request

@@ -67,6 +67,41 @@ def curve_from_request(request, max_control_points):
         raise ValueError(f"request.{exc}") from None
 
 
+def plan_request(curve, method="toas", limits="", execute=False, rotation=None):
+    """Return a PlanTrajectory request for a NURBS curve (the inverse of the above).
+
+    Parameters
+    ----------
+    curve : toas_planner.nurbs.NurbsCurve
+        The path (m, base frame).
+    method, limits : str
+        Request fields (empty = the node's defaults).
+    execute : bool
+        Stream the result after planning.
+    rotation : numpy.ndarray, optional
+        (3, 3) tool orientation; None sends the all-zero quaternion, i.e.
+        the node's configured default.
+
+    Returns
+    -------
+    toas_planner_interfaces.srv.PlanTrajectory.Request
+    """
+    from toas_planner_interfaces.srv import PlanTrajectory
+
+    request = PlanTrajectory.Request()
+    request.degree = int(curve.degree)
+    request.knots = np.asarray(curve.knots, dtype=float).tolist()
+    request.control_points = [Point(x=float(x), y=float(y), z=float(z))
+                              for x, y, z in curve.control_points]
+    request.weights = np.asarray(curve.weights, dtype=float).tolist()
+    request.orientation = (Quaternion(x=0.0, y=0.0, z=0.0, w=0.0) if rotation is None
+                           else quaternion_from_rotation(rotation))
+    request.method = method
+    request.limits = limits
+    request.execute = bool(execute)
+    return request
+
+
 def rotation_from_quaternion(q, field="request.orientation"):
     """Return the rotation matrix of a quaternion, or None for all zeros.
 

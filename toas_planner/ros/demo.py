@@ -25,7 +25,6 @@ apply_loopback_env()
 
 import rclpy  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from geometry_msgs.msg import Point  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
@@ -34,6 +33,7 @@ from toas_planner_interfaces.srv import PlanTrajectory  # noqa: E402
 from toas_planner.path_library import load_curve  # noqa: E402
 from toas_planner.resources import config_path  # noqa: E402
 from toas_planner.robot import RobotModel  # noqa: E402
+from toas_planner.ros.conversions import plan_request  # noqa: E402
 from toas_planner.tracking_error import tracking_error  # noqa: E402
 
 #: Seconds to wait for a node's services at start-up.
@@ -79,20 +79,6 @@ class _Process:
                 continue
         self._log.close()
         return self.popen.poll()
-
-
-def _plan_request(curve, method, limits):
-    request = PlanTrajectory.Request()
-    request.degree = curve.degree
-    request.knots = curve.knots.tolist()
-    request.control_points = [Point(x=float(x), y=float(y), z=float(z))
-                              for x, y, z in curve.control_points]
-    request.weights = curve.weights.tolist()
-    request.orientation.w = 0.0  # all zero: the configured default orientation
-    request.method = method
-    request.limits = limits
-    request.execute = True
-    return request
 
 
 class _Monitor:
@@ -202,7 +188,7 @@ def run_demo(path="diamond", limits="simulation", method="toas", out_dir=None, l
         log(f"demo: drives enabled; planning {path} ({method}, {limits} limits)")
         _spin_until(executor, lambda: len(monitor.drives) > 0, 10.0, "bridge diagnostics")
         received_before = _commands_received(monitor)
-        response = _call(executor, plan, _plan_request(curve, method, limits), 300.0,
+        response = _call(executor, plan, plan_request(curve, method, limits, execute=True), 300.0,
                          "the plan service")
         if not response.success:
             raise DemoError(f"planning failed: {response.message}")
