@@ -1,0 +1,106 @@
+"""Message conversions and node parameter validation (no ROS graph needed)."""
+
+import math
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import Quaternion
+from scipy.spatial.transform import Rotation
+from toas_planner.path_library import load_curve
+from toas_planner.ros import conversions
+from toas_planner.ros.node_config import PlannerNodeConfig
+
+
+def test_quaternion_to_rotation_agrees_with_scipy_both_ways():
+    rng = np.random.default_rng(1234)
+    for xyzw in Rotation.random(50, random_state=rng).as_quat():
+        q = Quaternion(x=xyzw[0], y=xyzw[1], z=xyzw[2], w=xyzw[3])
+        R = conversions.rotation_from_quaternion(q)
+        np.testing.assert_allclose(R, Rotation.from_quat(xyzw).as_matrix(), atol=1e-12)
+        back = conversions.quaternion_from_rotation(R)
+        back = np.array([back.x, back.y, back.z, back.w])
+        assert min(np.abs(back - xyzw).max(), np.abs(back + xyzw).max()) < 1e-12
+
+
+def test_all_zero_quaternion_means_default_and_bad_ones_are_named():
+    assert conversions.rotation_from_quaternion(Quaternion(x=0.0, y=0.0, z=0.0, w=0.0)) is None
+    with pytest.raises(ValueError, match="request.orientation must be a unit quaternion"):
+        conversions.rotation_from_quaternion(Quaternion(x=0.0, y=2.0, z=0.0, w=0.0))
+    with pytest.raises(ValueError, match="request.orientation must be finite"):
+        conversions.rotation_from_quaternion(Quaternion(x=math.nan, y=0.0, z=0.0, w=1.0))
+
+
+def test_plan_request_round_trips_the_curve():
+    curve = load_curve("butterfly")
+    request = conversions.plan_request(curve, "bla", "experiment", execute=True)
+    rebuilt = conversions.curve_from_request(request, max_control_points=100)
+    assert rebuilt.degree == curve.degree
+    np.testing.assert_array_equal(rebuilt.knots, curve.knots)
+    np.testing.assert_array_equal(rebuilt.control_points, curve.control_points)
+    np.testing.assert_array_equal(rebuilt.weights, curve.weights)
+    assert (request.method, request.limits, request.execute) == ("bla", "experiment", True)
+    with pytest.raises(ValueError, match="more than the configured limit of 50"):
+        conversions.curve_from_request(request, max_control_points=50)
+
+
+def test_trajectory_message_times_are_nanosecond_exact():
+    t = 0.005 * np.arange(2001)
+    q = np.random.default_rng(5).normal(size=(t.size, 9))
+    msg = conversions.joint_trajectory_msg([f"j{i}" for i in range(9)], t, q, 2 * q, 3 * q)
+    stamps = [p.time_from_start.sec * 1_000_000_000 + p.time_from_start.nanosec
+              for p in msg.points]
+    assert stamps == [5_000_000 * k for k in range(t.size)]
+    np.testing.assert_array_equal(msg.points[1234].positions, q[1234])
+    np.testing.assert_array_equal(msg.points[1234].accelerations, 3 * q[1234])
+
+
+def test_series_message_round_trip():
+    series = {"s_m": np.linspace(0.0, 1.0, 7), "v_lim_m_s": np.arange(7.0)}
+    back = conversions.series_from_msg(conversions.series_msg(series))
+    assert list(back) == ["s_m", "v_lim_m_s"]
+    for key in series:
+        np.testing.assert_array_equal(back[key], series[key])
+    with pytest.raises(ValueError, match="same length"):
+        conversions.series_msg({"a": [1.0], "b": [1.0, 2.0]})
+
+
+def test_node_parameters_defaults_are_valid():
+    config = PlannerNodeConfig.from_parameters({})
+    np.testing.assert_allclose(config.default_rotation,
+                               [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]], atol=1e-12)
+    assert config.sample_period == 0.005
+    assert set(config.end_effector_limits) == {"simulation", "experiment"}
+
+
+@pytest.mark.parametrize("name, value, message", [
+    ("sample_period", -1.0, "sample_period"),
+    ("sample_period", 5, "sample_period"),
+    ("end_effector_limits.simulation", [0.2, -1.0, 2.0], "end_effector_limits.simulation"),
+    ("end_effector_limits.experiment", [0.2, 1.0], "end_effector_limits.experiment"),
+    ("default_limits", "lab", "default_limits"),
+    ("woa.agents", -3, "woa.agents"),
+    ("default_orientation", [0.0, 0.0, 0.0, 0.0], "default_orientation"),
+    ("default_orientation", [0.0, 3.0, 0.0, 0.0], "default_orientation"),
+    ("max_samples", 0, "max_samples"),
+    ("settle_time", -0.5, "settle_time"),
+    ("tool_frame", "", "tool_frame"),
+])
+def test_invalid_parameters_are_named(name, value, message):
+    with pytest.raises(ValueError, match=message):
+        PlannerNodeConfig.from_parameters({name: value})
+
+
+def test_request_inputs_validate_fields_by_name():
+    config = PlannerNodeConfig.from_parameters({})
+    request = conversions.plan_request(load_curve("diamond"))
+    inputs = config.request_inputs(request, ("simulation", "experiment"))
+    assert inputs["method"] == "toas" and inputs["limits"] == "simulation"
+    assert inputs["seed"] == config.woa_seed
+    np.testing.assert_array_equal(inputs["rotation"], config.default_rotation)
+    for field, value, match in [("method", "fast", "request.method"),
+                                ("limits", "lab", "request.limits"),
+                                ("end_velocity", math.inf, "request.end_velocity")]:
+        bad = conversions.plan_request(load_curve("diamond"))
+        setattr(bad, field, value)
+        with pytest.raises(ValueError, match=match):
+            config.request_inputs(bad, ("simulation", "experiment"))
