@@ -12,6 +12,9 @@ def register(subparsers):
         "compare", help="run toas, bla, tss, tmp and toppra on one path",
         description=__doc__.splitlines()[0])
     add_common_arguments(parser)
+    parser.add_argument("--plot", metavar="FILE.png",
+                        help="also draw the Figure 7 overlay (speed vs arc length, VLC, "
+                             "durations) to this PNG")
     parser.set_defaults(handler=run)
 
 
@@ -20,12 +23,18 @@ def run(args):
 
     Each method's report has the ``toas plan`` keys; the ``tmp`` entry adds
     ``eq28_drift_m`` (how far the raw Eq. 28 update would have drifted).
+    With ``--plot`` the report adds ``plot``, the PNG written by
+    :func:`toas_planner.review.compare_plot.plot_comparison`.
     """
+    plot_path = getattr(args, "plot", None)
+    if plot_path is not None and not str(plot_path).lower().endswith(".png"):
+        raise ValueError(f"--plot must name a .png file, got {plot_path!r}")
     curve = load_curve(args.name_or_file)
-    methods = {}
+    methods, results = {}, {}
     for method in METHODS:
         result = plan(PlanRequest(curve=curve, method=method, limits=args.limits,
                                   seed=args.seed, report_eq28_drift=(method == "tmp")))
+        results[method] = result
         report = result.summary()
         report["stage_times_s"] = result.stage_times
         if result.eq28_drift is not None:
@@ -33,7 +42,14 @@ def run(args):
         methods[method] = report
     toas, bla, tss, toppra = (methods[m]["duration_s"]
                               for m in ("toas", "bla", "tss", "toppra"))
-    return {"path": args.name_or_file, "limits": args.limits, "methods": methods,
-            "toas_vs_bla_saving": 1.0 - toas / bla if bla and toas else None,
-            "toas_vs_tss_saving": 1.0 - toas / tss if tss and toas else None,
-            "toas_over_toppra": toas / toppra if toppra and toas else None}
+    comparison = {"path": args.name_or_file, "limits": args.limits, "methods": methods,
+                  "toas_vs_bla_saving": 1.0 - toas / bla if bla and toas else None,
+                  "toas_vs_tss_saving": 1.0 - toas / tss if tss and toas else None,
+                  "toas_over_toppra": toas / toppra if toppra and toas else None}
+    if plot_path is not None:
+        from toas_planner.review.compare_plot import plot_comparison
+
+        comparison["plot"] = str(plot_comparison(
+            results, plot_path, title=f"{args.name_or_file}: end-effector speed "
+                                      f"({args.limits} limits)"))
+    return comparison
