@@ -53,7 +53,7 @@ lint: setup
 	$(PY) -m pytest -q test/test_code_style.py
 
 bench: setup
-	$(VENV)/bin/toas bench
+	$(VENV)/bin/toas bench --update-readme README.md
 
 demo: setup
 	$(VENV)/bin/toas demo --out $(ROOT)/demo_output

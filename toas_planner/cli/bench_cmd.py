@@ -10,16 +10,22 @@ def register(subparsers):
                         help="run only this benchmark (repeatable)")
     parser.add_argument("--out", type=Path, default=Path("bench"),
                         help="directory for results.json and results.md (default: bench)")
+    parser.add_argument("--update-readme", type=Path, metavar="README",
+                        help="also replace the README's generated performance section")
     parser.add_argument("--json", action="store_true", help="print the results as JSON")
     parser.set_defaults(handler=run)
 
 
 def run(args):
     """Run the benchmarks; return the report (printed by the dispatcher)."""
-    from toas_planner.benchmarks.runner import run_benchmarks, write_report
+    from toas_planner.benchmarks.runner import run_benchmarks, update_readme, write_report
 
+    if args.update_readme is not None and not args.update_readme.is_file():
+        raise ValueError(f"--update-readme: {args.update_readme} is not a file")
     report = run_benchmarks(args.only)
     json_path, md_path = write_report(report, args.out)
+    if args.update_readme is not None:
+        update_readme(args.update_readme, md_path.read_text())
     if args.json:
         return report
     print(md_path.read_text(), end="")
