@@ -423,8 +423,9 @@ def summary_markdown(report):
     out = [f"# Review of `{Path(report.bag).name}`", "", f"Bag: `{report.bag}`", "",
            "## Figures", "", "| figure | file | shows |", "|---|---|---|"]
     for fig in report.figures:
+        caption = fig.caption.replace("|", "\\|")  # a bare | would end the table cell
         out.append(f"| {fig.name} | [{Path(fig.path).name}]({Path(fig.path).name}) | "
-                   f"{fig.caption} |")
+                   f"{caption} |")
     if report.skipped:
         out += ["", "## Not drawn", ""]
         out += [f"- **{s.name}**: {s.reason}" for s in report.skipped]
