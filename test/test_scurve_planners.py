@@ -169,3 +169,16 @@ def test_woa_generic_converges_and_respects_feasibility():
     never = maximize_woa(lambda X: (np.zeros(len(X)), np.zeros(len(X), bool)), init,
                          np.zeros(2), np.ones(2), 5, rng)
     assert never.status is WoaStatus.NO_FEASIBLE_AGENT and never.best_x is None
+
+
+@pytest.mark.parametrize("L, vs, ve", [(0.5, 0.25, 0.0), (1.0, 0.0, 0.375)])
+def test_narrow_block_acceleration_window_is_found(L, vs, ve):
+    # Feasible only for block accelerations between two coarse seed scales
+    # (braking/accelerating along a slope-1 v_lim near 0.05 m/s needs
+    # a <~ 0.1 m/s^2); the fine seed grid must find them, whatever the
+    # rounding of the coarse candidates.
+    v_lim = _tent(vs, ve, 1.0, L, slope=1.0)
+    lim = SegmentLimits(1.0, 1.0, 0.8, 5.0, v_lim=v_lim)
+    res = plan_asymmetric(L, vs, ve, lim)
+    assert res.ok, res.message
+    _check_profile(res, L, ve, 1.0, 1.0, 0.8, 5.0, v_lim)

@@ -37,6 +37,7 @@ from toas_planner.joint_limits import JointLimits, load_joint_limits
 from toas_planner.joint_path import JointPath
 from toas_planner.nurbs import NurbsCurve
 from toas_planner.planner.bla import bla_segment_planner
+from toas_planner.planner.joint_constraint import JointRateConstraint
 from toas_planner.planner.joint_samples import map_to_joints
 from toas_planner.planner.planner_config import (
     METHODS, VLC_KINDS, EndEffectorLimits, load_planner_defaults)
@@ -56,6 +57,11 @@ IK_SPACING_M = 1e-3
 
 #: Grid of the geometric VLC (m); the joint path's nodes are added to it.
 GEOMETRIC_VLC_GRID_M = 5e-4
+
+
+#: TOAS asks for at most this fraction of the VLC at segment boundaries, so
+#: a segment can accelerate away from a VLC minimum within the joint limits.
+TOAS_BOUNDARY_SCALE = 0.97
 
 
 class PlanStatus(enum.Enum):
@@ -467,9 +473,13 @@ def plan(request):
     segmentation = segment(vlc.s, vlc.v_lim, request.segmentation)
     stages.stop("segmentation")
     boundaries = segmentation.boundaries_s
+    boundary_scale = 1.0
     if request.method == "toas":
-        factory = woa_segment_planner(ee.j_max, request.woa_options, request.seed)
+        constraint = JointRateConstraint(jp, limits.velocity, limits.acceleration)
+        factory = woa_segment_planner(ee.j_max, request.woa_options, request.seed,
+                                      constraint=constraint)
         scheduled_vlc, strict = vlc, True
+        boundary_scale = TOAS_BOUNDARY_SCALE
     elif request.method == "bla":
         factory = bla_segment_planner(ee.v_max, ee.j_max)
         scheduled_vlc, strict = vlc.capped(ee.v_max), True
@@ -477,7 +487,8 @@ def plan(request):
         factory = symmetric_segment_planner(ee.v_max, ee.j_max)
         scheduled_vlc, strict = vlc.capped(ee.v_max), False
     problem = ScheduleProblem(path.length, boundaries, scheduled_vlc, jp, limits,
-                              request.v_start, request.v_end, ee.a_max, ee.j_max, request.ts)
+                              request.v_start, request.v_end, ee.a_max, ee.j_max, request.ts,
+                              boundary_scale=boundary_scale)
     outcome = schedule_and_repair(problem, factory, max_repairs if strict else 0,
                                   require_feasible=strict)
     stages.times["woa"] += outcome.timings.get("woa", 0.0)

@@ -185,13 +185,21 @@ class BlaSegmentResult:
         return "success" if self.ok else "velocity_limit_infeasible"
 
 
-def _under_limit(profile, s0, v_ref_fn, samples):
+#: Headroom below ratio 1 that a sampled joint-constraint check demands, so
+#: the variation between samples cannot hide a violation.
+CONSTRAINT_MARGIN = 0.005
+
+
+def _under_limit(profile, s0, v_ref_fn, samples, constraint=None):
     t = np.linspace(0.0, profile.duration, samples)
-    x, v, _, _ = profile.evaluate(t)
-    return bool(np.all(v <= v_ref_fn(s0 + x) * (1.0 + 1e-9) + 1e-12))
+    x, v, a, _ = profile.evaluate(t)
+    if not np.all(v <= v_ref_fn(s0 + x) * (1.0 + 1e-9) + 1e-12):
+        return False
+    return constraint is None or bool(np.all(constraint(s0 + x, v, a)
+                                             <= 1.0 - CONSTRAINT_MARGIN))
 
 
-def bla_segment_planner(v_max, j_max, samples=400, bisection_steps=30):
+def bla_segment_planner(v_max, j_max, samples=400, bisection_steps=30, constraint=None):
     """Return the ``plan_factory`` of the BLA baseline.
 
     Per segment a symmetric S-curve (end-effector acceleration and jerk)
@@ -208,6 +216,10 @@ def bla_segment_planner(v_max, j_max, samples=400, bisection_steps=30):
     samples : int, optional
         Time samples per profile for the ``v <= v_ref`` check.
     bisection_steps : int, optional
+    constraint : JointRateConstraint, optional
+        When given, a cruise speed is also kept only if the sampled motion
+        meets the joint limits themselves (ratio <= 1 - ``CONSTRAINT_MARGIN``),
+        the ``q' sdd`` term included.
 
     Returns
     -------
@@ -228,7 +240,7 @@ def bla_segment_planner(v_max, j_max, samples=400, bisection_steps=30):
 
             def attempt(cruise):
                 res = plan_symmetric(length, vs, ve, max(cruise, 1e-9), a, j_max)
-                if res.ok and _under_limit(res.profile, s0, v_ref_fn, samples):
+                if res.ok and _under_limit(res.profile, s0, v_ref_fn, samples, constraint):
                     return res
                 return None
 

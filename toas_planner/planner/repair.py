@@ -69,6 +69,10 @@ class ScheduleProblem:
         Output sampling period (s).
     boundary_window_m : float
         A boundary's requested speed is the VLC minimum within this distance.
+    boundary_scale : float
+        ... times this factor (<= 1): headroom for the segments' own
+        accelerations where the joint constraint is searched directly (at a
+        VLC minimum the ``q'' sd^2`` term alone may use the whole limit).
     """
 
     path_length: float
@@ -82,6 +86,7 @@ class ScheduleProblem:
     j_max: float
     ts: float
     boundary_window_m: float = 0.003
+    boundary_scale: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -131,8 +136,8 @@ def _boundary_requests(problem, v_lim):
     w = problem.boundary_window_m
     for i in range(1, b.size - 1):
         near = (s >= b[i] - w) & (s <= b[i] + w)
-        req[i] = min(float(np.interp(b[i], s, v_lim)),
-                     float(v_lim[near].min()) if near.any() else np.inf)
+        req[i] = problem.boundary_scale * min(float(np.interp(b[i], s, v_lim)),
+                                              float(v_lim[near].min()) if near.any() else np.inf)
     return req
 
 

@@ -104,10 +104,11 @@ def critical_points(s, v_lim, options=None):
     Returns
     -------
     s_critical : numpy.ndarray
-        (K,) arc length of the interior minima (m), increasing.
+        (K,) arc length of the interior minima (m), increasing: each is
+        the sample of the raw (unsmoothed) minimum of ``v_lim`` within one
+        smoothing width of a minimum of the smoothed curve.
     v_critical : numpy.ndarray
-        (K,) the raw (unsmoothed) minimum of ``v_lim`` within one smoothing
-        width of each critical point (m/s) -- never above the true limit.
+        (K,) ``v_lim`` there (m/s).
     """
     options = SegmentationOptions() if options is None else options
     s = np.asarray(s, dtype=float)
@@ -130,10 +131,21 @@ def critical_points(s, v_lim, options=None):
         (s[-1] - grid[peaks] >= options.min_segment_m)
     peaks = peaks[keep]
     half = max(options.smoothing_m, ds)
-    v_crit = np.array([
-        np.min(v_lim[(s >= grid[p] - half) & (s <= grid[p] + half)], initial=np.interp(
-            grid[p], s, v_lim)) for p in peaks])
-    return grid[peaks], v_crit
+    s_crit, v_crit = [], []
+    for p in peaks:
+        # Snap to the raw minimum: smoothing shifts a narrow, skewed dip (the
+        # butterfly's near-cusps are < 1 mm wide), and a dip left inside a
+        # segment, below both its boundary speeds, is what a single-peak
+        # S-curve cannot follow.
+        near = np.flatnonzero((s >= grid[p] - half) & (s <= grid[p] + half))
+        if near.size == 0:
+            s_crit.append(float(grid[p]))
+            v_crit.append(float(np.interp(grid[p], s, v_lim)))
+            continue
+        k = near[np.argmin(v_lim[near])]
+        s_crit.append(float(s[k]))
+        v_crit.append(float(v_lim[k]))
+    return np.array(s_crit), np.array(v_crit)
 
 
 def segment(s, v_lim, options=None):

@@ -38,7 +38,8 @@ class SegmentChoice:
         return {"woa": self.woa, "fallback": self.fallback, "woa_failed": self.woa_failed}
 
 
-def woa_segment_planner(j_max, options=None, seed=0, tally=None, fallback=True):
+def woa_segment_planner(j_max, options=None, seed=0, tally=None, fallback=True,
+                        constraint=None):
     """Return the ``plan_factory`` of TOAS for :func:`schedule_and_repair`.
 
     Parameters
@@ -55,6 +56,10 @@ def woa_segment_planner(j_max, options=None, seed=0, tally=None, fallback=True):
         Receives which planner won each segment.
     fallback : bool, optional
         Also plan the deterministic fallback and keep the faster profile.
+    constraint : JointRateConstraint, optional
+        The joint limits as a constraint on (s, sd, sdd); when given, every
+        segment profile is searched under it (feasible by construction),
+        and the fallback is checked against it too.
 
     Returns
     -------
@@ -73,13 +78,14 @@ def woa_segment_planner(j_max, options=None, seed=0, tally=None, fallback=True):
             def v_lim(dist):
                 return v_lim_fn(s0 + np.asarray(dist, dtype=float))
 
-            limits = SegmentLimits(v_cap, a_acc, a_dec, j_max, v_lim)
+            seg_constraint = None if constraint is None else constraint.shifted(s0)
+            limits = SegmentLimits(v_cap, a_acc, a_dec, j_max, v_lim, seg_constraint)
             woa = plan_asymmetric(length, v_start, v_end, limits, options,
                                   np.random.default_rng([int(seed), int(i)]))
             if not fallback:
                 return woa
-            other = bla_segment_planner(v_cap, j_max)(v_lim_fn, boundaries_s)(
-                i, length, v_start, v_end, a_acc, a_dec)
+            other = bla_segment_planner(v_cap, j_max, constraint=constraint)(
+                v_lim_fn, boundaries_s)(i, length, v_start, v_end, a_acc, a_dec)
             if not woa.ok:
                 tally.woa_failed += 1
             if other.ok and (not woa.ok or other.profile.duration < woa.profile.duration):

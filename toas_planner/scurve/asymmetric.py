@@ -42,12 +42,13 @@ _MAX_VERIFY_SAMPLES = 200_000
 class _Evaluator:
     """Fitness of Eq. 25 and feasibility of a population; counts evaluations."""
 
-    def __init__(self, problem, weights, samples_per_phase, margin):
+    def __init__(self, problem, weights, samples_per_phase, margin, constraint_margin):
         self.problem = problem
         self.weights = np.asarray(weights, dtype=float)
         # Grown by the verification step where a denser check found a violation.
         self.plan = SamplePlan.uniform(samples_per_phase)
         self.margin = margin
+        self.constraint_margin = constraint_margin
         self.count = 0
 
     def add_samples(self, durations, bad_times):
@@ -65,7 +66,8 @@ class _Evaluator:
         # and are rejected by the feasibility test.
         with np.errstate(all="ignore"):
             cands = fit_candidates(self.problem, X)
-            ok = feasible_candidates(self.problem, cands, self.plan, self.margin)
+            ok = feasible_candidates(self.problem, cands, self.plan, self.margin,
+                                     self.constraint_margin)
         self.count += cands.durations.shape[0]
         return cands, ok
 
@@ -78,12 +80,30 @@ class _Evaluator:
 
 
 def _seed_population(problem, options, evaluator):
-    """Feasible seed durations (M, 7), best first (may be empty)."""
+    """Feasible seed durations (M, 7), best first (may be empty).
+
+    Under a v_lim or a path constraint the coarse scale grid is tried first;
+    only when none of its scale pairs yields a feasible seed is the finer
+    grid searched. A single grid misses narrow feasible windows of the block
+    acceleration (a falling v_lim near a stop may admit only a_dec in a
+    band between two coarse scales), and which coarse member happens to
+    pass can then hinge on rounding.
+    """
+    if not problem.limits.constrained:
+        return _seeds_for_scales(problem, options, evaluator, [(1.0, 1.0)])
+    coarse = options.seed_jerk_scales
+    seeds = _seeds_for_scales(problem, options, evaluator,
+                              [(sa, sd) for sa in coarse for sd in coarse])
+    if seeds.shape[0] == 0:
+        fine = options.seed_jerk_scales_fine
+        seeds = _seeds_for_scales(problem, options, evaluator,
+                                  [(sa, sd) for sa in fine for sd in fine])
+    return seeds
+
+
+def _seeds_for_scales(problem, options, evaluator, scales):
+    """Best feasible family member per (acc, dec) scale pair, (M, 7), best first."""
     lim = problem.limits
-    if lim.v_lim is None:
-        scales = [(1.0, 1.0)]
-    else:
-        scales = [(sa, sd) for sa in options.seed_jerk_scales for sd in options.seed_jerk_scales]
     rows = []
     for sa, sd in scales:
         # One scale per block shrinks its jerk AND acceleration limit: a
@@ -99,7 +119,7 @@ def _seed_population(problem, options, evaluator):
     lo = np.array([r[2] for r in rows])
     hi = np.array([r[3] for r in rows])
     found = []
-    if lim.v_lim is None:
+    if not lim.constrained:
         T = family_durations(problem, hi, s_acc * lim.j_max, s_dec * lim.j_max,
                              s_acc * lim.a_acc_max, s_dec * lim.a_dec_max)
         cands, ok = evaluator.fit(T)
@@ -213,8 +233,10 @@ def plan_asymmetric(L, v_start, v_end, limits, options=None, rng=None):
         Path speed at the segment start and end (m/s), in [0, v_max]. For the
         relaxed Types 2.1 / 2.2 the end speed is an upper bound.
     limits : SegmentLimits
-        Speed, separate acceleration/deceleration and jerk limits, and the
-        optional velocity-limit function v_lim(x).
+        Speed, separate acceleration/deceleration and jerk limits, the
+        optional velocity-limit function v_lim(x) and the optional path
+        constraint ratio(x, v, a) <= 1 (searched with
+        ``options.constraint_margin`` of headroom, verified densely at 1).
     options : AsymmetricOptions, optional
         Search parameters; defaults from ``config/woa.yaml``.
     rng : numpy.random.Generator, optional
@@ -226,7 +248,8 @@ def plan_asymmetric(L, v_start, v_end, limits, options=None, rng=None):
     SCurveResult
         ``status`` SUCCESS with a feasible profile, UNREACHABLE_END_VELOCITY
         when the start speed cannot be braked to v_end within L, or
-        VELOCITY_LIMIT_INFEASIBLE when no candidate satisfies v_lim.
+        VELOCITY_LIMIT_INFEASIBLE when no candidate satisfies v_lim and the
+        path constraint.
 
     Raises
     ------
@@ -249,7 +272,8 @@ def plan_asymmetric(L, v_start, v_end, limits, options=None, rng=None):
     rng = np.random.default_rng(options.seed) if rng is None else rng
     problem = SegmentProblem(kind, L, vs, ve, limits)
     weights = np.asarray(options.weights)
-    evaluator = _Evaluator(problem, weights, options.samples_per_phase, options.v_lim_margin)
+    evaluator = _Evaluator(problem, weights, options.samples_per_phase, options.v_lim_margin,
+                           options.constraint_margin)
     seed_duration = None
     for attempt in range(options.refinements + 1):
         seeds = _seed_population(problem, options, evaluator)
@@ -271,7 +295,7 @@ def plan_asymmetric(L, v_start, v_end, limits, options=None, rng=None):
             cands, ok = evaluator.fit(np.asarray(x, dtype=float)[None, :])
             if not ok[0]:
                 continue
-            bad = _dense_violations(problem, cands, options) if limits.v_lim else ()
+            bad = _dense_violations(problem, cands, options) if limits.constrained else ()
             if len(bad) == 0:
                 return SCurveResult(SCurveStatus.SUCCESS, _profile(problem, cands), kind, "",
                                     seed_duration, evaluator.count)
@@ -284,5 +308,6 @@ def plan_asymmetric(L, v_start, v_end, limits, options=None, rng=None):
         if not refined:
             break
     return SCurveResult(SCurveStatus.VELOCITY_LIMIT_INFEASIBLE, None, kind,
-                        f"no candidate profile satisfies v <= v_lim(x) on L={L} m from "
+                        f"no candidate profile satisfies v <= v_lim(x) and the path constraint "
+                        f"on L={L} m from "
                         f"v_start={vs} m/s (type {kind.value})", seed_duration, evaluator.count)

@@ -5,7 +5,8 @@ a population of them into block accelerations that meet the equality
 constraints of Eq. 4 for the segment's :class:`ProfileType`, and
 :func:`feasible_candidates` tests the inequality constraints: |a| <= the
 acceleration/deceleration limits (Eq. 5), v <= v_max (Eq. 6) and
-v <= v_lim(x) (Eq. 39, sampled), J1, J5 >= 0 (Eq. 15-16), every jerk <= J_max,
+v <= v_lim(x) (Eq. 39, sampled), an optional path constraint on (x, v, a)
+(sampled; the planner's joint limits), J1, J5 >= 0 (Eq. 15-16), every jerk <= J_max,
 durations >= 0, speeds >= 0 and the relaxed end-speed constraint (Eq. 12, 14).
 """
 
@@ -205,44 +206,56 @@ class SamplePlan:
                           np.concatenate([self.fraction, np.clip(fraction, 0.0, 1.0)]))
 
 
-def velocity_limit_ok(problem, candidates, plan, margin=0.0):
-    """Check v(t) <= v_lim(x(t)) - margin * d(v) at the samples of a plan.
+def velocity_limit_ok(problem, candidates, plan, margin=0.0, constraint_margin=0.0):
+    """Check v_lim and the path constraint at the samples of a plan.
 
     Parameters
     ----------
     problem : SegmentProblem
-        The segment (``limits.v_lim`` must not be None).
+        The segment (``limits.v_lim`` or ``limits.path_constraint`` set).
     candidates : Candidates
         Fitted population, shape N.
     plan : SamplePlan
         Sample positions.
     margin : float
-        Relative safety margin (absorbs the variation of v - v_lim between
-        samples during a search). It scales with d(v) = min(|v - v_s|,
-        |v - v_e|), the distance to the nearer boundary speed, because the
-        boundary speeds may sit exactly on v_lim at the segment ends.
+        Relative safety margin below v_lim: v(t) <= v_lim(x(t)) - margin *
+        d(v) (absorbs the variation of v - v_lim between samples during a
+        search). It scales with d(v) = min(|v - v_s|, |v - v_e|), the
+        distance to the nearer boundary speed, because the boundary speeds
+        may sit exactly on v_lim at the segment ends.
+    constraint_margin : float
+        The path constraint must be <= 1 - constraint_margin at the samples.
 
     Returns
     -------
     ndarray of bool, shape (N,)
     """
-    x, v = evaluate_in_phases(candidates.durations, candidates.jerks, problem.v_start,
-                              plan.phase, plan.fraction)
-    v_lim = np.asarray(problem.limits.v_lim(x.reshape(-1)), dtype=float).reshape(x.shape)
-    bound = v_lim * (1.0 + _TOL)
-    if margin > 0.0:
-        bound = bound - margin * np.minimum(np.abs(v - problem.v_start),
-                                            np.abs(v - problem.v_end))
-    return np.all(v <= bound, axis=1)
+    lim = problem.limits
+    x, v, a = evaluate_in_phases(candidates.durations, candidates.jerks, problem.v_start,
+                                 plan.phase, plan.fraction, acceleration=True)
+    ok = np.ones(x.shape[0], dtype=bool)
+    if lim.v_lim is not None:
+        v_lim = np.asarray(lim.v_lim(x.reshape(-1)), dtype=float).reshape(x.shape)
+        bound = v_lim * (1.0 + _TOL)
+        if margin > 0.0:
+            bound = bound - margin * np.minimum(np.abs(v - problem.v_start),
+                                                np.abs(v - problem.v_end))
+        ok &= np.all(v <= bound, axis=1)
+    if lim.path_constraint is not None and np.any(ok):
+        idx = np.flatnonzero(ok)
+        ratio = np.asarray(lim.path_constraint(x[idx].reshape(-1), v[idx].reshape(-1),
+                                               a[idx].reshape(-1)), dtype=float)
+        ok[idx] = np.all(ratio.reshape(idx.size, -1) <= 1.0 - constraint_margin, axis=1)
+    return ok
 
 
 def velocity_violations(problem, profile_durations, jerks, times):
-    """Return the sample times (s) of one candidate where v(t) > v_lim(x(t)).
+    """Return the sample times (s) of one candidate that break v_lim or the constraint.
 
     Parameters
     ----------
     problem : SegmentProblem
-        The segment (``limits.v_lim`` must not be None).
+        The segment (``limits.v_lim`` or ``limits.path_constraint`` set).
     profile_durations, jerks : ndarray, shape (7,)
         The candidate.
     times : ndarray, shape (K,)
@@ -251,15 +264,23 @@ def velocity_violations(problem, profile_durations, jerks, times):
     Returns
     -------
     ndarray, shape (M,)
-        The violating sample times.
+        The violating sample times: v(t) > v_lim(x(t)) or path constraint > 1.
     """
+    lim = problem.limits
     t = np.asarray(times, dtype=float)[None, :]
-    x, v, _, _ = evaluate_batch(profile_durations[None, :], jerks[None, :], problem.v_start, t)
-    v_lim = np.asarray(problem.limits.v_lim(x.reshape(-1)), dtype=float).reshape(x.shape)
-    return t[v > v_lim * (1.0 + _TOL)]
+    x, v, a, _ = evaluate_batch(profile_durations[None, :], jerks[None, :], problem.v_start, t)
+    bad = np.zeros(x.shape, dtype=bool)
+    if lim.v_lim is not None:
+        v_lim = np.asarray(lim.v_lim(x.reshape(-1)), dtype=float).reshape(x.shape)
+        bad |= v > v_lim * (1.0 + _TOL)
+    if lim.path_constraint is not None:
+        ratio = np.asarray(lim.path_constraint(x.reshape(-1), v.reshape(-1), a.reshape(-1)),
+                           dtype=float).reshape(x.shape)
+        bad |= ratio > 1.0 + _TOL
+    return t[bad]
 
 
-def feasible_candidates(problem, candidates, plan=None, margin=0.0):
+def feasible_candidates(problem, candidates, plan=None, margin=0.0, constraint_margin=0.0):
     """Test every inequality constraint of the candidates.
 
     Parameters
@@ -272,6 +293,8 @@ def feasible_candidates(problem, candidates, plan=None, margin=0.0):
         Samples of the v_lim check; required iff the limits carry a ``v_lim``.
     margin : float
         Relative margin below v_lim (see :func:`velocity_limit_ok`).
+    constraint_margin : float
+        Margin below 1 of the path constraint (see :func:`velocity_limit_ok`).
 
     Returns
     -------
@@ -300,10 +323,10 @@ def feasible_candidates(problem, candidates, plan=None, margin=0.0):
             ok &= np.abs(candidates.v_end - problem.v_end) <= _END_TOL * lim.v_max
         else:
             ok &= candidates.v_end <= problem.v_end * (1.0 + _END_TOL)
-    if lim.v_lim is not None and np.any(ok):
+    if lim.constrained and np.any(ok):
         if plan is None:
-            raise ValueError("plan is required when limits.v_lim is set")
+            raise ValueError("plan is required when limits.v_lim or path_constraint is set")
         idx = np.flatnonzero(ok)
         sub = Candidates(T[idx], A[idx], D[idx], candidates.v_end[idx])
-        ok[idx] = velocity_limit_ok(problem, sub, plan, margin)
+        ok[idx] = velocity_limit_ok(problem, sub, plan, margin, constraint_margin)
     return ok

@@ -31,6 +31,14 @@ class SegmentLimits:
         distances x (m, measured from the segment start, any shape) to the
         largest admissible path speed (m/s) at each x, same shape. It is
         applied in addition to ``v_max``.
+    path_constraint : callable or None
+        Optional vectorised constraint on the motion itself: maps arrays x
+        (m, from the segment start), v (m/s) and a (m/s^2) of one shape to
+        a non-negative ratio of that shape; the motion is feasible where the
+        ratio is <= 1. The planner passes the joint limits here, e.g.
+        ``max_i max(|q_i'(s) v| / qd_lim_i, |q_i'(s) a + q_i''(s) v^2| /
+        qdd_lim_i)``, which a speed limit alone cannot express (the
+        ``q' a`` term).
     """
 
     v_max: float
@@ -38,6 +46,7 @@ class SegmentLimits:
     a_dec_max: float
     j_max: float
     v_lim: Optional[Callable] = None
+    path_constraint: Optional[Callable] = None
 
     def __post_init__(self):
         """Validate and normalise every field (ValueError names it)."""
@@ -45,6 +54,14 @@ class SegmentLimits:
             object.__setattr__(self, name, _positive(name, getattr(self, name)))
         if self.v_lim is not None and not callable(self.v_lim):
             raise ValueError(f"v_lim must be callable or None, got {type(self.v_lim).__name__}")
+        if self.path_constraint is not None and not callable(self.path_constraint):
+            raise ValueError(f"path_constraint must be callable or None, got "
+                             f"{type(self.path_constraint).__name__}")
+
+    @property
+    def constrained(self):
+        """bool: True when a v_lim or a path constraint must be sampled."""
+        return self.v_lim is not None or self.path_constraint is not None
 
 
 def check_segment_request(length, v_start, v_end, v_max):

@@ -28,10 +28,13 @@ class AsymmetricOptions:
     perturbation: float = 0.25
     samples_per_phase: tuple = (16, 8, 16, 32, 16, 8, 16)
     v_lim_margin: float = 0.003
+    constraint_margin: float = 0.01
     verify_dt: float = 1e-3
     verify_per_phase: int = 64
     refinements: int = 3
     seed_jerk_scales: tuple = (1.0, 0.25, 0.06, 0.015)
+    seed_jerk_scales_fine: tuple = (1.0, 0.7, 0.5, 0.35, 0.25, 0.18, 0.125, 0.09, 0.06, 0.045,
+                                    0.03, 0.015, 0.0075, 0.003)
     seed_grid: int = 10
     seed_rounds: int = 3
     polish_sweeps: int = 3
@@ -57,6 +60,10 @@ class AsymmetricOptions:
         if not 0.0 <= margin < 1.0:
             raise ValueError(f"v_lim_margin must be in [0, 1), got {margin!r}")
         object.__setattr__(self, "v_lim_margin", margin)
+        margin = float(self.constraint_margin)
+        if not 0.0 <= margin < 1.0:
+            raise ValueError(f"constraint_margin must be in [0, 1), got {margin!r}")
+        object.__setattr__(self, "constraint_margin", margin)
         frac = float(self.perturbed_fraction)
         if not 0.0 <= frac <= 1.0:
             raise ValueError(f"perturbed_fraction must be in [0, 1], got {frac!r}")
@@ -80,13 +87,14 @@ class AsymmetricOptions:
             if isinstance(c, bool) or not isinstance(c, (int, np.integer)) or c < 1:
                 raise ValueError(f"samples_per_phase[{k}] must be an integer >= 1, got {c!r}")
         object.__setattr__(self, "samples_per_phase", tuple(int(c) for c in counts))
-        scales = tuple(float(s) for s in self.seed_jerk_scales)
-        if not scales:
-            raise ValueError("seed_jerk_scales must not be empty")
-        for k, s in enumerate(scales):
-            if not math.isfinite(s) or not 0.0 < s <= 1.0:
-                raise ValueError(f"seed_jerk_scales[{k}] must be in (0, 1], got {s!r}")
-        object.__setattr__(self, "seed_jerk_scales", scales)
+        for name in ("seed_jerk_scales", "seed_jerk_scales_fine"):
+            scales = tuple(float(s) for s in getattr(self, name))
+            if not scales:
+                raise ValueError(f"{name} must not be empty")
+            for k, s in enumerate(scales):
+                if not math.isfinite(s) or not 0.0 < s <= 1.0:
+                    raise ValueError(f"{name}[{k}] must be in (0, 1], got {s!r}")
+            object.__setattr__(self, name, scales)
         if self.type_rule not in RULES:
             raise ValueError(f"type_rule must be one of {RULES}, got {self.type_rule!r}")
 

@@ -88,7 +88,7 @@ def evaluate_batch(durations, jerks, v_start, t):
     return x, v, a, j
 
 
-def evaluate_in_phases(durations, jerks, v_start, phase, fraction):
+def evaluate_in_phases(durations, jerks, v_start, phase, fraction, acceleration=False):
     """Evaluate many profiles at given positions inside given phases.
 
     Cheaper than :func:`evaluate_batch` when the phase of every sample is
@@ -104,11 +104,15 @@ def evaluate_in_phases(durations, jerks, v_start, phase, fraction):
         Phase index 0..6 of every sample.
     fraction : ndarray, shape (K,)
         Position of every sample inside its phase, in [0, 1].
+    acceleration : bool, optional
+        Also return the acceleration.
 
     Returns
     -------
     x, v : ndarray, shape (N, K)
         Position (m) and velocity (m/s).
+    a : ndarray, shape (N, K)
+        Acceleration (m/s^2), only when ``acceleration`` is True.
     """
     durations = np.asarray(durations, dtype=float)
     jerks = np.asarray(jerks, dtype=float)
@@ -119,6 +123,8 @@ def evaluate_in_phases(durations, jerks, v_start, phase, fraction):
     v0 = vb[:, phase]
     v = v0 + dt * (a0 + 0.5 * j * dt)
     x = xb[:, phase] + dt * (v0 + dt * (0.5 * a0 + j * dt / 6.0))
+    if acceleration:
+        return x, v, a0 + j * dt
     return x, v
 
 

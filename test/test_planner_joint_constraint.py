@@ -1,0 +1,72 @@
+"""JointRateConstraint against the joint path's own derivatives, and its use in plan_asymmetric."""
+
+import numpy as np
+import pytest
+
+from toas_planner.joint_path import JointPath
+from toas_planner.planner.joint_constraint import JointRateConstraint
+from toas_planner.scurve import SegmentLimits, plan_asymmetric
+
+QD = np.array([1.0, 2.0, 0.5])
+QDD = np.array([2.0, 1.0, 4.0])
+
+
+def _analytic_path(length=0.4, nodes=401):
+    s = np.linspace(0.0, length, nodes)
+    k = np.array([3.0, 7.0, 11.0])
+    amp = np.array([0.5, 0.2, 0.1])
+    q = amp * np.sin(k * s[:, None])
+    dq = amp * k * np.cos(k * s[:, None])
+    ddq = -amp * k * k * np.sin(k * s[:, None])
+    return JointPath(s, q, dq, ddq)
+
+
+def _exact_ratio(jp, s, v, a):
+    q1, q2 = jp.q(s, 1), jp.q(s, 2)
+    vel = np.abs(q1 * v[:, None]) / QD
+    acc = np.abs(q1 * a[:, None] + q2 * (v * v)[:, None]) / QDD
+    return np.maximum(vel.max(axis=1), acc.max(axis=1))
+
+
+def test_ratio_matches_the_chain_rule_on_random_states():
+    jp = _analytic_path()
+    con = JointRateConstraint(jp, QD, QDD)
+    rng = np.random.default_rng(3)
+    s = rng.uniform(0.0, jp.length, 5000)
+    v = rng.uniform(0.0, 2.0, 5000)
+    a = rng.uniform(-3.0, 3.0, 5000)
+    np.testing.assert_allclose(con(s, v, a), _exact_ratio(jp, s, v, a), rtol=1e-6, atol=1e-6)
+    # Shape is preserved and the shifted form adds the segment start.
+    got = con.shifted(0.1)(np.full((2, 3), 0.05), np.ones((2, 3)), np.zeros((2, 3)))
+    assert got.shape == (2, 3)
+    np.testing.assert_allclose(got, _exact_ratio(jp, np.full(6, 0.15), np.ones(6),
+                                                 np.zeros(6)).reshape(2, 3), rtol=1e-6)
+
+
+def test_bad_limits_are_rejected():
+    jp = _analytic_path()
+    with pytest.raises(ValueError, match="qdd_lim"):
+        JointRateConstraint(jp, QD, np.array([1.0, -1.0, 1.0]))
+    with pytest.raises(ValueError, match="spacing"):
+        JointRateConstraint(jp, QD, QDD, spacing=0.0)
+
+
+def test_asymmetric_profile_meets_the_joint_constraint_including_the_sdd_term():
+    jp = _analytic_path()
+    con = JointRateConstraint(jp, QD, QDD)
+    s0, length = 0.05, 0.3
+    lim = SegmentLimits(1.0, 3.0, 3.0, 30.0, path_constraint=con.shifted(s0))
+    res = plan_asymmetric(length, 0.0, 0.0, lim)
+    assert res.ok, res.message
+    p = res.profile
+    t = np.concatenate([np.arange(0.0, p.duration, 1e-4), p.boundary_times])
+    x, v, a, _ = p.evaluate(t)
+    ratio = _exact_ratio(jp, s0 + x, v, a)
+    assert ratio.max() <= 1.0 + 1e-6
+    # The constraint binds (the unconstrained profile would break it) ...
+    free = plan_asymmetric(length, 0.0, 0.0, SegmentLimits(1.0, 3.0, 3.0, 30.0))
+    xf, vf, af, _ = free.profile.evaluate(np.arange(0.0, free.profile.duration, 1e-3))
+    assert _exact_ratio(jp, s0 + xf, vf, af).max() > 1.05
+    # ... and the q' sdd term is part of what is checked: it is not small here.
+    q1 = jp.q(s0 + x, 1)
+    assert np.max(np.abs(q1 * a[:, None]) / QDD) > 0.2
