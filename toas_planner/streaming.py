@@ -5,8 +5,19 @@ dedicated thread. Deadlines are absolute, so a late wake-up delays one
 sample and never the ones after it (no accumulated drift). Lateness of every
 send is kept for the report. This module is ROS-free: the planner node gives
 it a ``send`` that publishes a JointState.
+
+Where lateness comes from (measured on the 2-core test machine, planner
+node + servo bridge + a listener, 200 Hz): a streaming thread at normal
+priority waits for a CPU behind every other process (p99 ~4-5 ms, max ~10 ms);
+with ``SCHED_FIFO`` it wakes on time but can still wait for the interpreter
+lock held by a normal-priority thread of its own process that other
+processes have preempted (p99 ~1.5 ms). :func:`set_thread_priority` lets the
+streaming thread (``realtime_priority``) and the threads that share its
+interpreter lock run real-time; where the OS refuses (no CAP_SYS_NICE) the
+run goes on at normal priority and the report says so.
 """
 
+import os
 import threading
 import time
 from dataclasses import dataclass
@@ -16,6 +27,34 @@ import numpy as np
 #: Sleep until this long (s) before a deadline, then spin: time.sleep wakes
 #: up to ~0.1 ms late on a loaded Linux box, a short spin absorbs that.
 SPIN_WINDOW_S = 2e-4
+
+
+def set_thread_priority(priority):
+    """Set the calling thread's scheduling: ``SCHED_FIFO`` at ``priority``, or normal.
+
+    Parameters
+    ----------
+    priority : int or None
+        1..99 for ``SCHED_FIFO``; None or 0 for the normal policy
+        (``SCHED_OTHER``). Threads created afterwards by this thread inherit it.
+
+    Returns
+    -------
+    bool
+        True if the policy was applied; False where the OS refused (no
+        privilege) or has no such scheduler.
+    """
+    if priority is not None and (isinstance(priority, bool) or not isinstance(priority, int)
+                                 or not 0 <= priority <= 99):
+        raise ValueError(f"priority must be None or an int in [0, 99], got {priority!r}")
+    try:
+        if priority:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        else:
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    except (AttributeError, OSError):  # not Linux, or not permitted
+        return False
+    return True
 
 
 @dataclass(frozen=True)
@@ -36,6 +75,8 @@ class StreamReport:
         Shape (sent,): send time minus deadline (s), >= 0 up to clock noise.
     error : str
         Empty, or why ``send`` failed and the run ended.
+    realtime : bool
+        True if the streaming thread ran with ``SCHED_FIFO``.
     """
 
     planned: int
@@ -44,6 +85,7 @@ class StreamReport:
     period_s: float
     lateness_s: np.ndarray
     error: str = ""
+    realtime: bool = False
 
     def lateness_percentiles_ms(self):
         """Return ``{"p50", "p99", "max"}`` lateness in milliseconds (NaN if none sent)."""
@@ -64,11 +106,20 @@ class PeriodicStreamer:
         Period of the schedule (s), > 0.
     clock : callable, optional
         Monotonic clock in seconds (default ``time.monotonic``).
+    realtime_priority : int, optional
+        ``SCHED_FIFO`` priority (1..99) of the streaming thread; None (default)
+        keeps the normal policy. Refused by the OS, the run goes on normally.
     """
 
-    def __init__(self, period_s, clock=time.monotonic):
+    def __init__(self, period_s, clock=time.monotonic, realtime_priority=None):
         if not period_s > 0:
             raise ValueError(f"period_s must be > 0, got {period_s!r}")
+        if realtime_priority is not None and (
+                isinstance(realtime_priority, bool) or not isinstance(realtime_priority, int)
+                or not 1 <= realtime_priority <= 99):
+            raise ValueError(f"realtime_priority must be None or an int in [1, 99], "
+                             f"got {realtime_priority!r}")
+        self._realtime_priority = realtime_priority
         self._period = float(period_s)
         self._clock = clock
         self._lock = threading.Lock()
@@ -139,6 +190,8 @@ class PeriodicStreamer:
                 self._stop.wait(remaining - SPIN_WINDOW_S)
 
     def _run(self, n_samples, send, on_done):
+        realtime = (self._realtime_priority is not None
+                    and set_thread_priority(self._realtime_priority))
         lateness = np.empty(n_samples)
         sent = 0
         error = ""
@@ -157,8 +210,11 @@ class PeriodicStreamer:
         report = StreamReport(planned=n_samples, sent=sent,
                               stopped=self._stop.is_set() and sent < n_samples,
                               period_s=self._period, lateness_s=lateness[:sent].copy(),
-                              error=error)
+                              error=error, realtime=realtime)
         report.lateness_s.setflags(write=False)
         self._report = report
+        if realtime:
+            # on_done (and threads it starts) must not inherit real-time priority.
+            set_thread_priority(None)
         if on_done is not None:
             on_done(report)

@@ -13,4 +13,4 @@ Each benchmark is a module ``toas_planner.benchmarks.<name>`` listed in
 """
 
 #: Benchmark modules, in report order.
-BENCHMARKS = ("ik_throughput", "scurve_vs_ruckig", "planning_latency")
+BENCHMARKS = ("ik_throughput", "scurve_vs_ruckig", "planning_latency", "streaming_latency")

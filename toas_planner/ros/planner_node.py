@@ -41,7 +41,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # n
 from nav_msgs.msg import Path as PathMsg  # noqa: E402
 from rclpy.callback_groups import (MutuallyExclusiveCallbackGroup,  # noqa: E402
                                    ReentrantCallbackGroup)
-from rclpy.exceptions import ParameterUninitializedException  # noqa: E402
+from rclpy.exceptions import InvalidHandle, ParameterUninitializedException  # noqa: E402
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
@@ -59,7 +59,7 @@ from toas_planner.robot import RobotModel  # noqa: E402
 from toas_planner.ros import conversions  # noqa: E402
 from toas_planner.ros.node_config import PlannerNodeConfig  # noqa: E402
 from toas_planner.scurve import load_options  # noqa: E402
-from toas_planner.streaming import PeriodicStreamer  # noqa: E402
+from toas_planner.streaming import PeriodicStreamer, set_thread_priority  # noqa: E402
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -67,6 +67,13 @@ COMMANDS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.VOLATILE)
 #: Poses in ~/path (a display of the path, not the trajectory's samples).
 PATH_POINTS = 400
+#: SCHED_FIFO priority of the streaming thread (where the OS allows it).
+STREAM_PRIORITY = 50
+#: SCHED_FIFO priority of the executor threads. They share the interpreter
+#: lock with the streaming thread; at normal priority a thread holding it can
+#: be preempted by other processes for milliseconds while a command is due.
+#: Planning itself runs at normal priority (see ``_on_plan``).
+EXECUTOR_PRIORITY = 10
 #: Topics of the servo bridge recorded into each execution's bag.
 RECORDED_INPUTS = (("/joint_states", "sensor_msgs/msg/JointState"),
                    ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"))
@@ -121,7 +128,10 @@ class PlannerNode(Node):
                             callback_group=self._plan_group)
         self.create_service(Trigger, "~/stop", self._on_stop, callback_group=self._other_group)
         self.create_timer(1.0, self._publish_diagnostics, callback_group=self._other_group)
-        self._streamer = PeriodicStreamer(self.config.sample_period)
+        self._streamer = PeriodicStreamer(self.config.sample_period,
+                                          realtime_priority=STREAM_PRIORITY)
+        #: Priority the executor threads run at (set by main()), None = normal.
+        self.executor_priority = None
         self._execution_lock = threading.Lock()
         self._execution = None  # dict of the running/last execution
         self._pending_commands = None  # commands sent but not yet in the bag
@@ -150,12 +160,18 @@ class PlannerNode(Node):
 
     # -- services ------------------------------------------------------------
     def _on_plan(self, request, response):
+        # Seconds of planning must not run real-time: drop to normal priority.
+        if self.executor_priority:
+            set_thread_priority(None)
         try:
             self._plan(request, response)
         except Exception as exc:  # noqa: BLE001 - a node never dies on a request
             self.get_logger().error(f"plan request failed: {type(exc).__name__}: {exc}")
             response.success = False
             response.message = f"internal error: {type(exc).__name__}: {exc}"
+        finally:
+            if self.executor_priority:
+                set_thread_priority(self.executor_priority)
         return response
 
     def _plan(self, request, response):
@@ -262,6 +278,7 @@ class PlannerNode(Node):
                 late = report.lateness_percentiles_ms()
                 values.update({"sent": str(report.sent), "planned": str(report.planned),
                                "stopped": str(report.stopped).lower(),
+                               "realtime": str(report.realtime).lower(),
                                "lateness_p50_ms": f"{late['p50']:.4f}",
                                "lateness_p99_ms": f"{late['p99']:.4f}",
                                "lateness_max_ms": f"{late['max']:.4f}",
@@ -344,6 +361,7 @@ class PlannerNode(Node):
             f"execution {'stopped' if report.stopped else 'done'}: {report.sent}/"
             f"{report.planned} commands, lateness p50 {late['p50']:.3f} ms, p99 "
             f"{late['p99']:.3f} ms, max {late['max']:.3f} ms"
+            + ("" if report.realtime else " (normal priority: SCHED_FIFO refused)")
             + (f", error {report.error}" if report.error else ""))
         # Keep recording the bridge while the joints settle, then close the bag.
         timer = threading.Timer(self.config.settle_time, self._finish_execution)
@@ -401,12 +419,22 @@ def main(args=None):
         except ValueError as exc:
             rclpy.logging.get_logger("toas_planner").fatal(f"invalid parameter: {exc}")
             return 2
+        # The executor's threads start from this one and inherit its policy.
+        if set_thread_priority(EXECUTOR_PRIORITY):
+            node.executor_priority = EXECUTOR_PRIORITY
         executor = MultiThreadedExecutor(num_threads=4)
         executor.add_node(node)
-        executor.spin()
+        while rclpy.ok():
+            try:
+                executor.spin()
+            except InvalidHandle:
+                # A bag recorder's subscriptions are destroyed (bag closed) from
+                # another thread while the executor waits on them; wait again.
+                continue
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        set_thread_priority(None)  # closing the bag is no real-time work
         if node is not None:
             node.shutdown()
             node.destroy_node()

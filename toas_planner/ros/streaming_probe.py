@@ -1,0 +1,194 @@
+"""The ROS side of the streaming benchmark: drive one execution and time its commands.
+
+Run as ``python -m toas_planner.ros.streaming_probe --out FILE.json`` with
+``servo_bridge`` and ``planner_node`` already running (the benchmark
+:mod:`toas_planner.benchmarks.streaming_latency` starts all three). It
+enables the drives, calls ``/toas_planner/plan`` with ``execute=true``,
+subscribes to ``/joint_commands`` like any other listener (reliable,
+volatile, depth 10) and records for every command its header stamp and its
+arrival time, both on the system clock in ns. When the planner reports the
+execution finished it writes a JSON file:
+
+``planned``, ``duration_s``, ``planning_time_s``
+    From the plan response.
+``planner_status``
+    The planner's final ``/diagnostics`` values (``sent``, lateness
+    percentiles from its streamer, ``bag``).
+``bridge_commands_received``
+    Commands the servo bridge counted during the execution.
+``stamp_ns``, ``arrival_ns``
+    One entry per command this probe received, in arrival order.
+``bridge_faults``
+    Drives whose diagnostics showed an active fault.
+"""
+
+import argparse
+import json
+import sys
+import time
+
+from toas_planner.dds_env import apply_loopback_env
+
+apply_loopback_env()
+
+import rclpy  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from geometry_msgs.msg import Point  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+from toas_planner_interfaces.srv import PlanTrajectory  # noqa: E402
+
+from toas_planner.path_library import load_curve  # noqa: E402
+
+STREAM_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+
+
+class ProbeError(Exception):
+    """A step of the probe failed; the message says which."""
+
+
+class _Probe:
+    def __init__(self, node):
+        self.node = node
+        self.stamp_ns = []
+        self.arrival_ns = []
+        self.planner_status = None
+        self.drives = {}
+        node.create_subscription(JointState, "/joint_commands", self._on_command, STREAM_QOS)
+        node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
+        self.executor = rclpy.executors.SingleThreadedExecutor()
+        self.executor.add_node(node)
+
+    def _on_command(self, msg):
+        # Arrival first: everything after it is the probe's own overhead.
+        self.arrival_ns.append(time.time_ns())
+        self.stamp_ns.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+
+    def _on_diagnostics(self, msg):
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if status.name.startswith("toas_planner"):
+                self.planner_status = values
+            elif status.name.startswith("servo_bridge"):
+                self.drives[status.name] = values
+
+    def spin_until(self, predicate, timeout, what):
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                raise ProbeError(f"timed out after {timeout:.0f} s waiting for {what}")
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def call(self, client, request, timeout, what):
+        if not client.wait_for_service(timeout_sec=timeout):
+            raise ProbeError(f"{client.srv_name} not available ({what})")
+        future = client.call_async(request)
+        self.spin_until(future.done, timeout, what)
+        return future.result()
+
+    def bridge_received(self):
+        counts = [int(v.get("commands_received", 0)) for v in self.drives.values()]
+        return max(counts) if counts else 0
+
+
+def _plan_request(path, method, limits):
+    curve = load_curve(path)
+    request = PlanTrajectory.Request()
+    request.degree = curve.degree
+    request.knots = curve.knots.tolist()
+    request.control_points = [Point(x=float(x), y=float(y), z=float(z))
+                              for x, y, z in curve.control_points]
+    request.weights = curve.weights.tolist()
+    request.orientation.w = 0.0  # all zero: the configured default orientation
+    request.method = method
+    request.limits = limits
+    request.execute = True
+    return request
+
+
+def run_probe(path, method, limits, startup_timeout_s=60.0):
+    """Enable the drives, execute one plan and return the record (see module docstring).
+
+    Parameters
+    ----------
+    path : str
+        Built-in path name or path YAML.
+    method : str
+        Planning method.
+    limits : str
+        Joint-limit set.
+    startup_timeout_s : float
+        Longest wait for the nodes' services (s).
+
+    Returns
+    -------
+    dict
+        The record written by :func:`main`.
+
+    Raises
+    ------
+    ProbeError
+        When a step fails.
+    """
+    rclpy.init()
+    node = rclpy.create_node("toas_streaming_probe")
+    try:
+        probe = _Probe(node)
+        enable = node.create_client(Trigger, "/servo_bridge/enable")
+        plan = node.create_client(PlanTrajectory, "/toas_planner/plan")
+        response = probe.call(enable, Trigger.Request(), startup_timeout_s, "enabling drives")
+        if not response.success:
+            raise ProbeError(f"servo_bridge refused to enable: {response.message}")
+        probe.spin_until(lambda: len(probe.drives) > 0, 10.0, "bridge diagnostics")
+        # The planner must see this probe's subscription before it streams.
+        probe.spin_until(lambda: node.count_publishers("/joint_commands") > 0, 30.0,
+                         "the /joint_commands publisher")
+        received_before = probe.bridge_received()
+        response = probe.call(plan, _plan_request(path, method, limits), 600.0, "planning")
+        if not response.success:
+            raise ProbeError(f"planning failed: {response.message}")
+        planned = len(response.trajectory.points)
+
+        def finished():
+            status = probe.planner_status or {}
+            return (status.get("busy") == "false" and status.get("sent") is not None
+                    and int(status.get("planned", -1)) == planned)
+
+        probe.spin_until(finished, response.duration + 60.0, "the end of the execution")
+        settle_end = time.monotonic() + 1.0
+        probe.spin_until(lambda: time.monotonic() > settle_end, 5.0, "settling")
+        faults = sorted(name for name, values in probe.drives.items()
+                        if values.get("fault_active") == "true")
+        return {"planned": planned, "duration_s": response.duration,
+                "planning_time_s": response.planning_time,
+                "planner_status": dict(probe.planner_status),
+                "bridge_commands_received": probe.bridge_received() - received_before,
+                "bridge_faults": faults,
+                "stamp_ns": probe.stamp_ns, "arrival_ns": probe.arrival_ns}
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def main(argv=None):
+    """Command line: run the probe and write its JSON record; return an exit code."""
+    parser = argparse.ArgumentParser(prog="streaming_probe", description=__doc__.split("\n")[0])
+    parser.add_argument("--path", default="diamond")
+    parser.add_argument("--method", default="bla")
+    parser.add_argument("--limits", default="experiment")
+    parser.add_argument("--out", required=True, help="JSON file to write")
+    args = parser.parse_args(argv)
+    try:
+        record = run_probe(args.path, args.method, args.limits)
+    except ProbeError as exc:
+        sys.stderr.write(f"streaming_probe: {exc}\n")
+        return 1
+    with open(args.out, "w") as out:
+        json.dump(record, out)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
