@@ -4,9 +4,12 @@
 # and falls back to the AsymmetricOptions default of the same value.
 
 # Swarm size N_s (>= 2) and iteration count N_iter (>= 1) of Algorithm 1.
-# Chosen for well under 50 ms per segment with a sampled v_lim(x).
-population_size: 20
-iterations: 40
+# The seeds (bisected fastest-block family) and the polish do most of the
+# work: measured on the planner (toas compare, seed 0), N_s = 20 / N_iter = 40
+# gave diamond 8.640 s / butterfly 62.700 s, N_s = 12 / N_iter = 10 gave
+# 8.720 s / 62.935 s (+0.9 % / +0.4 %) in about half the WOA time.
+population_size: 12
+iterations: 10
 
 # Logarithmic-spiral shape constant b of Eq. 21, and the range of the
 # spiral parameter l (the paper states l in [0, 1]; Mirjalili's original
@@ -41,6 +44,10 @@ samples_per_phase: [16, 8, 16, 32, 16, 8, 16]
 # at the segment ends), so that v - v_lim varying between samples does not
 # hide a violation; the final check uses the plain limit.
 v_lim_margin: 0.003
+# With a path constraint (the planner's joint limits, ratio(x, v, a) <= 1)
+# candidates must stay below 1 - constraint_margin at the search samples;
+# the final dense check uses 1.
+constraint_margin: 0.01
 verify_dt: 0.001
 verify_per_phase: 64
 refinements: 3
@@ -51,6 +58,12 @@ refinements: 3
 # of the time-optimal shape is found by a vectorised grid bisection with
 # seed_grid points per round and seed_rounds rounds.
 seed_jerk_scales: [1.0, 0.25, 0.06, 0.015]
+# Only when no pair of the coarse scales yields a feasible seed, all pairs of
+# this finer grid are tried (a falling v_lim near a stop can admit only a
+# narrow band of block accelerations, e.g. 0.06..0.1 m/s^2, between two
+# coarse scales).
+seed_jerk_scales_fine: [1.0, 0.7, 0.5, 0.35, 0.25, 0.18, 0.125, 0.09, 0.06, 0.045, 0.03,
+                        0.015, 0.0075, 0.003]
 seed_grid: 10
 seed_rounds: 3
 

@@ -33,6 +33,7 @@ from typing import Optional
 import numpy as np
 
 from toas_planner.arc_length_path import ArcLengthPath
+from toas_planner.clik import ClikOptions
 from toas_planner.joint_limits import JointLimits, load_joint_limits
 from toas_planner.joint_path import JointPath
 from toas_planner.nurbs import NurbsCurve
@@ -145,6 +146,9 @@ class PlanRequest:
     segmentation : SegmentationOptions, optional
     report_eq28_drift : bool
         Also run the raw Eq. (28) recurrence on the TMP and report its drift.
+    clik_options : ClikOptions, optional
+        CLIK tuning of the one IK pass (e.g. ``null_space_gain``, which
+        shapes q(s) and so the VLC); default ``ClikOptions()``.
     """
 
     curve: Optional[NurbsCurve] = None
@@ -164,6 +168,7 @@ class PlanRequest:
     q_start: Optional[object] = None
     segmentation: Optional[SegmentationOptions] = None
     report_eq28_drift: bool = False
+    clik_options: Optional[ClikOptions] = None
 
     def __post_init__(self):
         """Validate every field."""
@@ -221,6 +226,9 @@ class PlanRequest:
         if self.segmentation is not None and not isinstance(self.segmentation,
                                                             SegmentationOptions):
             raise ValueError("segmentation must be a SegmentationOptions")
+        if self.clik_options is not None and not isinstance(self.clik_options, ClikOptions):
+            raise ValueError(f"clik_options must be a ClikOptions, got "
+                             f"{type(self.clik_options).__name__}")
 
 
 def _empty(shape=(0,)):
@@ -422,7 +430,8 @@ def plan(request):
     stages.start()
     path = request.path if request.path is not None else ArcLengthPath(request.curve)
     jp_result = JointPath.from_path(robot, path, R_target, spacing=IK_SPACING_M,
-                                    q_start=request.q_start, limits=limits)
+                                    q_start=request.q_start, limits=limits,
+                                    options=request.clik_options)
     stages.stop("ik")
     if not jp_result.ok:
         failed_s = getattr(jp_result.clik, "failed_s", None)

@@ -24,6 +24,11 @@ import numpy as np
 from toas_planner.planner.bla import bla_segment_planner
 from toas_planner.scurve import SegmentLimits, plan_asymmetric
 
+#: Samples of the speed limit per segment that key the reuse of a segment's
+#: result (denser than the repair's narrowest speed cap, 2 x 2 mm, on any
+#: segment shorter than ~1 m).
+_MEMO_SAMPLES = 1025
+
 
 class SegmentChoice:
     """Counts of which planner produced each TOAS segment (mutable tally)."""
@@ -68,12 +73,24 @@ def woa_segment_planner(j_max, options=None, seed=0, tally=None, fallback=True,
         a_acc, a_dec)``.
     """
     tally = SegmentChoice() if tally is None else tally
+    # Repairs reschedule every segment but change the inputs of only a few;
+    # a segment's search is a pure function of its inputs (its rng is seeded
+    # by [seed, i]), so an unchanged segment reuses its earlier result.
+    memo = {}
 
     def factory(v_lim_fn, boundaries_s):
         def plan_segment(i, length, v_start, v_end, a_acc, a_dec):
             s0 = boundaries_s[i]
-            x = np.linspace(0.0, length, 257)
-            v_cap = max(float(np.max(v_lim_fn(s0 + x))), v_start, v_end)
+            x = np.linspace(0.0, length, _MEMO_SAMPLES)
+            v_here = v_lim_fn(s0 + x)
+            key = (int(i), float(s0), float(length), float(v_start), float(v_end),
+                   float(a_acc), float(a_dec), np.asarray(v_here, dtype=float).tobytes())
+            if key not in memo:
+                memo[key] = _plan(i, s0, length, v_start, v_end, a_acc, a_dec, v_here)
+            return memo[key]
+
+        def _plan(i, s0, length, v_start, v_end, a_acc, a_dec, v_here):
+            v_cap = max(float(np.max(v_here)), v_start, v_end)
 
             def v_lim(dist):
                 return v_lim_fn(s0 + np.asarray(dist, dtype=float))

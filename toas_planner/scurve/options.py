@@ -18,8 +18,8 @@ class AsymmetricOptions:
     The meaning of every field is documented in ``config/woa.yaml``.
     """
 
-    population_size: int = 20
-    iterations: int = 40
+    population_size: int = 12
+    iterations: int = 10
     spiral_b: float = 1.0
     spiral_l_range: tuple = (0.0, 1.0)
     weights: tuple = (1.0,) * 7
