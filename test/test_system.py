@@ -1,0 +1,290 @@
+"""The ROS system end to end: planner + servo bridge as separate processes.
+
+Failure modes users meet: the planner process dies mid-stream (the bridge
+must fault on its watchdog and hold), the planner is terminated mid-run (its
+bag must still read back whole with an independent reader), somebody watches
+the stream with the echo emulation, and ``toas demo`` itself.
+"""
+
+import json
+import signal
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Point
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from ros_testing import REPO_ROOT, call_service, spin_until
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+from toas_planner.path_library import load_curve
+from toas_planner_interfaces.srv import PlanTrajectory
+
+PLANNER = "toas_planner.ros.planner_node"
+BRIDGE = "toas_planner.ros.servo_bridge_node"
+PLANNER_PARAMS = REPO_ROOT / "config" / "toas_planner.yaml"
+BRIDGE_PARAMS = REPO_ROOT / "config" / "servo_bridge.yaml"
+PLAN = "/toas_planner/plan"
+BRIDGE_SERVICES = ("/servo_bridge/enable", "/servo_bridge/disable", "/servo_bridge/reset_fault")
+STREAM_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+#: Topics (and types) of an execution's bag.
+BAG_TOPICS = {
+    "/toas_planner/planned_trajectory": "trajectory_msgs/msg/JointTrajectory",
+    "/toas_planner/path": "nav_msgs/msg/Path",
+    "/toas_planner/velocity_limit": "std_msgs/msg/Float64MultiArray",
+    "/toas_planner/planned_speed": "std_msgs/msg/Float64MultiArray",
+    "/toas_planner/segment_boundaries": "std_msgs/msg/Float64MultiArray",
+    "/joint_commands": "sensor_msgs/msg/JointState",
+    "/joint_states": "sensor_msgs/msg/JointState",
+    "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+}
+#: A joint held in Fault (brake) does not move at all; allow float noise only.
+HOLD_TOLERANCE_RAD = 1e-6
+
+
+def diamond_request(method="bla", execute=True):
+    """Return a PlanTrajectory request for the built-in diamond (copied helper)."""
+    curve = load_curve("diamond")
+    request = PlanTrajectory.Request()
+    request.degree = curve.degree
+    request.knots = curve.knots.tolist()
+    request.control_points = [Point(x=float(x), y=float(y), z=float(z))
+                              for x, y, z in curve.control_points]
+    request.weights = curve.weights.tolist()
+    request.orientation.w = 0.0  # all zero: the configured default orientation
+    request.method = method
+    request.execute = execute
+    return request
+
+
+class Watcher:
+    """Test-side view of the bus: commands, joint states, latest diagnostics by name."""
+
+    def __init__(self, node):
+        self.node = node
+        self.commands = []
+        self.states = []
+        self.status = {}
+        node.create_subscription(JointState, "/joint_commands", self.commands.append, STREAM_QOS)
+        node.create_subscription(JointState, "/joint_states", self.states.append, STREAM_QOS)
+        node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
+        self.bridge = {name: node.create_client(Trigger, f"/servo_bridge/{name}")
+                       for name in ("enable", "disable", "reset_fault")}
+        self.plan = node.create_client(PlanTrajectory, PLAN)
+
+    def _on_diagnostics(self, msg):
+        for status in msg.status:
+            self.status[status.name] = (status, {kv.key: kv.value for kv in status.values})
+
+    def drives(self):
+        """Return {joint: (DiagnosticStatus, values)} of the bridge's drives."""
+        return {name.split(": ", 1)[1]: entry for name, entry in self.status.items()
+                if name.startswith("servo_bridge: ")}
+
+    def wait_drives(self, predicate, timeout=10.0):
+        def ready():
+            drives = self.drives()
+            return len(drives) == 9 and all(predicate(s, v) for s, v in drives.values())
+        return spin_until(self.node, ready, timeout)
+
+    def trigger(self, name):
+        return call_service(self.node, self.bridge[name], Trigger.Request(), timeout=20)
+
+    def spin(self, seconds):
+        spin_until(self.node, lambda: False, seconds)
+
+
+def in_state(state):
+    return lambda status, values: values["state"] == state
+
+
+def positions(msgs):
+    return np.array([m.position for m in msgs])
+
+
+@pytest.fixture
+def system(launch_node, ros_node, tmp_path):
+    """Bridge and planner processes, drives Operation Enabled; returns (planner, watcher)."""
+    launch_node(BRIDGE, "--ros-args", "--params-file", str(BRIDGE_PARAMS),
+                wait_services=BRIDGE_SERVICES, wait_topics=("/joint_states",))
+    planner = launch_node(PLANNER, "--ros-args", "--params-file", str(PLANNER_PARAMS),
+                          "-p", f"bag_directory:={tmp_path / 'bags'}", wait_services=[PLAN])
+    watcher = Watcher(ros_node)
+    assert watcher.wait_drives(in_state("Switch On Disabled"), timeout=15)
+    response = watcher.trigger("enable")
+    assert response.success, response.message
+    assert watcher.wait_drives(in_state("Operation Enabled"))
+    return planner, watcher
+
+
+def start_execution(watcher, min_commands):
+    """Plan the diamond with execute; return the response once streaming is under way."""
+    response = call_service(watcher.node, watcher.plan, diamond_request(), timeout=120)
+    assert response.success, response.message
+    assert spin_until(watcher.node, lambda: len(watcher.commands) >= min_commands, 15), \
+        f"only {len(watcher.commands)} commands arrived"
+    assert len(watcher.commands) < len(response.trajectory.points), "execution already over"
+    return response
+
+
+def test_planner_killed_mid_stream_bridge_faults_on_watchdog_holds_and_resets(system):
+    planner, watcher = system
+    q_home = positions(watcher.states[-1:])[0]
+    start_execution(watcher, min_commands=200)  # 1 s into the motion
+    planner.signal(signal.SIGKILL)
+    assert planner.wait_exit(timeout=10) == -signal.SIGKILL
+
+    def watchdog_fault(status, values):
+        return (values["state"] == "Fault" and values["fault_active"] == "true"
+                and values["last_fault"] == "command watchdog")
+    assert watcher.wait_drives(watchdog_fault, timeout=5), \
+        {j: v["state"] + "/" + v["last_fault"] for j, (_, v) in watcher.drives().items()}
+    for status, values in watcher.drives().values():
+        assert status.level == status.ERROR
+        assert int(values["statusword"], 16) & 0x4F == 0x08  # CiA 402: Fault
+    n_commands = len(watcher.commands)
+
+    # Holding: every /joint_states sample over 0.5 s at the same position.
+    watcher.spin(0.1)
+    first = len(watcher.states)
+    watcher.spin(0.5)
+    held = positions(watcher.states[first:])
+    assert len(held) > 50  # /joint_states keep coming at 200 Hz
+    assert np.max(np.abs(held - held[0])) <= HOLD_TOLERANCE_RAD
+    assert np.all(np.array(watcher.states[-1].velocity) == 0.0)
+    # It had really moved: holding is not just standing at home.
+    assert np.max(np.abs(held[0] - q_home)) > 1e-3
+    assert len(watcher.commands) == n_commands  # nobody streams any more
+
+    response = watcher.trigger("reset_fault")
+    assert response.success, response.message
+    assert watcher.wait_drives(in_state("Switch On Disabled"))
+    response = watcher.trigger("enable")
+    assert response.success, response.message
+    assert watcher.wait_drives(lambda s, v: v["state"] == "Operation Enabled"
+                               and v["fault_active"] == "false" and s.level == s.OK)
+    watcher.spin(0.2)
+    np.testing.assert_allclose(positions(watcher.states[-1:])[0], held[0],
+                               rtol=0, atol=HOLD_TOLERANCE_RAD)
+
+
+def _rosbags_read(bag_dir):
+    """Read a bag with rosbags, types taken only from the bag's own schemas."""
+    store = get_typestore(Stores.EMPTY)
+    with Reader(bag_dir) as reader:
+        for conn in reader.connections:
+            assert conn.msgdef.data, f"{conn.topic}: no schema in the bag"
+            store.register(get_types_from_msg(conn.msgdef.data, conn.msgtype))
+        connections = {c.topic: (c.msgtype, c.msgcount) for c in reader.connections}
+        rows = [(conn.topic, t, store.deserialize_cdr(raw, conn.msgtype))
+                for conn, t, raw in reader.messages()]
+    return connections, rows
+
+
+def test_bag_survives_sigterm_of_the_planner_mid_execution(system, tmp_path):
+    planner, watcher = system
+    response = start_execution(watcher, min_commands=100)
+    planner.signal(signal.SIGTERM)
+    assert planner.wait_exit(timeout=20) == 0, planner.log()
+
+    bags = sorted((tmp_path / "bags").iterdir())
+    assert len(bags) == 1, bags
+    bag_dir = bags[0]
+    assert (bag_dir / "metadata.yaml").is_file()
+    info = yaml.safe_load((bag_dir / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    meta_counts = {t["topic_metadata"]["name"]: t["message_count"]
+                   for t in info["topics_with_message_count"]}
+    meta_types = {t["topic_metadata"]["name"]: t["topic_metadata"]["type"]
+                  for t in info["topics_with_message_count"]}
+    assert meta_types == BAG_TOPICS
+
+    connections, rows = _rosbags_read(bag_dir)
+    assert {topic: msgtype for topic, (msgtype, _) in connections.items()} == BAG_TOPICS
+    counted = {topic: sum(1 for r in rows if r[0] == topic) for topic in BAG_TOPICS}
+    assert counted == meta_counts
+    assert info["message_count"] == len(rows)
+    for topic in ("/toas_planner/planned_trajectory", "/toas_planner/path"):
+        assert counted[topic] == 1
+    assert counted["/joint_states"] > 0 and counted["/diagnostics"] > 0
+
+    # The commands are a gap-free prefix of the planned trajectory, in order.
+    points = response.trajectory.points
+    commands = [msg for topic, _, msg in rows if topic == "/joint_commands"]
+    assert len(watcher.commands) <= len(commands) < len(points)
+    planned = np.array([p.positions for p in points[:len(commands)]])
+    np.testing.assert_array_equal(np.array([c.position for c in commands]), planned)
+    np.testing.assert_array_equal(
+        np.array([c.velocity for c in commands]),
+        np.array([p.velocities for p in points[:len(commands)]]))
+    assert list(commands[0].name) == list(response.trajectory.joint_names)
+    log_times = [t for topic, t, _ in rows if topic == "/joint_commands"]
+    assert np.all(np.diff(log_times) > 0)
+    # Sent at 200 Hz: on average one period apart (single sends may be late).
+    assert np.median(np.diff(log_times)) == pytest.approx(5e6, rel=0.05)
+    planned_in_bag = next(msg for topic, _, msg in rows
+                          if topic == "/toas_planner/planned_trajectory")
+    assert len(planned_in_bag.points) == len(points)
+
+
+def test_echo_emulation_prints_the_commands_of_an_execution(launch_node, ros_node, ros_env,
+                                                            tmp_path):
+    launch_node(PLANNER, "--ros-args", "--params-file", str(PLANNER_PARAMS),
+                "-p", f"bag_directory:={tmp_path / 'bags'}", wait_services=[PLAN])
+    out, err = tmp_path / "echo.out", tmp_path / "echo.err"
+    with open(out, "wb") as out_file, open(err, "wb") as err_file:
+        echo = subprocess.Popen(
+            [sys.executable, "-m", "toas_planner.ros.topic_echo", "/joint_commands",
+             "--count", "3", "--timeout", "60"],
+            env=ros_env, stdout=out_file, stderr=err_file, stdin=subprocess.DEVNULL,
+            start_new_session=True, cwd=str(REPO_ROOT))
+    try:
+        # Plan once the echo subscribes, so it sees the stream from its start.
+        assert spin_until(ros_node, lambda: ros_node.count_subscribers("/joint_commands") > 0
+                          or echo.poll() is not None, 30), err.read_text()
+        assert echo.poll() is None, err.read_text()
+        client = ros_node.create_client(PlanTrajectory, PLAN)
+        response = call_service(ros_node, client, diamond_request(), timeout=120)
+        assert response.success, response.message
+        assert echo.wait(timeout=60) == 0, err.read_text()
+    finally:
+        if echo.poll() is None:
+            echo.send_signal(signal.SIGINT)
+            echo.wait(timeout=10)
+    text = out.read_text()
+    docs = [yaml.safe_load(doc) for doc in text.split("---\n")[:-1]]
+    assert len(docs) == 3, text
+    planned = np.array([p.positions for p in response.trajectory.points])
+    # YAML floats round-trip exactly: the first document is a row of the
+    # trajectory and the next ones are the rows after it.
+    rows = np.flatnonzero(np.all(planned == np.array(docs[0]["position"]), axis=1))
+    assert rows.size >= 1, docs[0]["position"]
+    k0 = rows[0]
+    for k, doc in enumerate(docs):
+        assert doc["name"] == list(response.trajectory.joint_names)
+        assert isinstance(doc["position"], list) and len(doc["position"]) == 9
+        assert doc["position"] == planned[k0 + k].tolist()
+        assert doc["velocity"] == list(response.trajectory.points[k0 + k].velocities)
+
+
+def test_toas_demo_json_exits_0_without_losses_or_faults_and_its_bag_reads_back(
+        ros_env, tmp_path):
+    result = subprocess.run(
+        [sys.executable, "-m", "toas_planner.cli", "demo", "--json", "--out", str(tmp_path)],
+        env=ros_env, capture_output=True, text=True, timeout=120, cwd=str(REPO_ROOT))
+    assert result.returncode == 0, result.stderr[-3000:]
+    summary = json.loads(result.stdout)
+    assert summary["commands_lost"] == 0
+    assert summary["drive_faults"] == 0
+    assert summary["commands_sent"] == summary["commands_received"] > 0
+    assert summary["tracking_samples"] > 0
+    connections, rows = _rosbags_read(summary["bag"])
+    assert {topic: msgtype for topic, (msgtype, _) in connections.items()} == BAG_TOPICS
+    commands = [msg for topic, _, msg in rows if topic == "/joint_commands"]
+    assert len(commands) == summary["commands_sent"]
+    assert connections["/joint_commands"][1] == summary["commands_sent"]
