@@ -277,3 +277,51 @@ def test_periodic_runner_resyncs_after_a_long_stall():
     # After the stall the schedule restarts from now instead of bursting
     # 1000 catch-up calls.
     assert np.allclose(np.diff(starts[11:]), 0.001)
+
+
+def test_a_burst_of_commands_is_replayed_at_the_command_rate_not_overwritten():
+    bridge = make_bridge()
+    enable(bridge)
+    v = np.full(N, 0.05)
+    targets = [HOME + v * 0.005 * (k + 1) for k in range(6)]
+    for q in targets:  # six commands arrive at once (a stalled sender catching up)
+        bridge.submit_command(q, v)
+    applied = []
+    for _ in range(30):
+        applied.append(bridge.cycle().commands_applied)
+    # One command per 5 servo cycles, none lost, none skipped.
+    assert applied[0] == 1 and applied[4] == 1 and applied[5] == 2
+    assert applied[-1] == 6
+    snap = run(bridge, 20)
+    assert snap.commands_received == 6 and snap.commands_skipped == 0
+    np.testing.assert_allclose(snap.position_rad, targets[-1], atol=1e-3)
+
+
+def test_queue_overflow_drops_the_oldest_commands_and_counts_them():
+    from toas_planner.servo.bridge import MAX_QUEUED_COMMANDS
+
+    bridge = make_bridge()
+    enable(bridge)
+    for k in range(MAX_QUEUED_COMMANDS + 7):
+        bridge.submit_command(HOME, np.zeros(N))
+    assert bridge.cycle().commands_skipped == 7
+
+
+def test_watchdog_uses_the_given_clock_so_catch_up_cycles_do_not_trip_it():
+    wall = [0.0]
+    bridge = ServoBridge(BridgeConfig(
+        joint_names=NAMES, position_min_rad=-QLIM, position_max_rad=QLIM,
+        initial_position_rad=HOME, drive=DriveParameters(VMAX, AMAX)),
+        clock=lambda: wall[0])
+    enable(bridge)
+    v = np.full(N, 0.05)
+    bridge.submit_command(HOME + v * 0.005, v)  # moving: the watchdog arms
+    # 200 servo cycles run back to back while no wall time passes: a servo
+    # thread catching up after a stall. No fault, the stream had no gap.
+    snap = run(bridge, 200)
+    assert not snap.any_fault
+    wall[0] = 0.049
+    assert not run(bridge, 1).any_fault
+    wall[0] = 0.051  # now the stream really stopped for longer than 50 ms
+    snap = run(bridge, 1)
+    assert all(d.last_fault is FaultCode.COMMAND_WATCHDOG for d in snap.drives)

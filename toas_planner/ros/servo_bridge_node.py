@@ -244,6 +244,7 @@ def diagnostics_message(snapshot, stamp, runner_stats=None):
             ("fault_count", str(drive.fault_count)),
             ("commands_received", str(snapshot.commands_received)),
             ("commands_applied", str(snapshot.commands_applied)),
+            ("commands_skipped", str(snapshot.commands_skipped)),
             ("servo_cycle", str(snapshot.cycle)),
         ]
         if runner_stats is not None:
@@ -274,7 +275,9 @@ def _make_node_class():
         def __init__(self):
             super().__init__("servo_bridge")
             config, settings = load_config(self)
-            self.bridge = ServoBridge(config)
+            # The watchdog measures real gaps in the stream, not simulated
+            # time a late servo thread catches up on.
+            self.bridge = ServoBridge(config, clock=time.monotonic)
             self._names = config.joint_names
             self._index = {name: i for i, name in enumerate(self._names)}
             self._state_pub = self.create_publisher(JointState, "/joint_states", stream_qos)

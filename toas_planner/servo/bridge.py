@@ -21,6 +21,7 @@ With ``stop_all_on_fault`` a fault on one drive quick-stops the others, as
 a master does for a coupled arm.
 """
 
+import collections
 import enum
 import math
 import threading
@@ -220,11 +221,13 @@ class BridgeSnapshot:
     commands_received : int
         Commands handed to :meth:`ServoBridge.submit_command`.
     commands_applied : int
-        Commands the drives took (a newer one in the same cycle replaces
-        an older one; commands while not enabled are not applied).
+        Commands the drives took, one per command period (commands while
+        not enabled are not applied).
     commands_rejected : int
         Malformed commands (wrong length, not finite).
     watchdog_armed : bool
+    commands_skipped : int
+        Commands dropped because the queue overflowed (servo loop behind).
     """
 
     cycle: int
@@ -237,6 +240,7 @@ class BridgeSnapshot:
     commands_applied: int
     commands_rejected: int
     watchdog_armed: bool
+    commands_skipped: int = 0
 
     @property
     def all_operation_enabled(self):
@@ -254,24 +258,43 @@ class _Target(enum.Enum):
     ENABLED = 1
 
 
+#: Commands the bridge buffers (100 ms at 200 Hz) before it drops the oldest.
+MAX_QUEUED_COMMANDS = 20
+
+
 class ServoBridge:
     """Nine (n) simulated drives and their EtherCAT-style master.
 
     Parameters
     ----------
     config : BridgeConfig
+    clock : callable, optional
+        Seconds on a monotonic clock, used by the command watchdog. Default:
+        the simulated servo time (cycle count x period), which suits
+        stepping the bridge by hand; a node passes ``time.monotonic`` so
+        that a servo thread catching up after a stall on a loaded machine
+        does not see a gap the command stream never had.
 
     Notes
     -----
     Thread safety: :meth:`submit_command`, the ``request_*`` methods and
     :meth:`snapshot` may be called from any thread while another thread
     runs :meth:`cycle`.
+
+    Commands are queued, not overwritten: the drives take one per command
+    period of servo time (every ``command_period_s / servo_period_s``
+    cycles), so a burst after a stall on either side is replayed at the
+    command rate. A queue longer than :data:`MAX_QUEUED_COMMANDS` (the
+    servo loop has fallen that far behind) drops its oldest entries, counted
+    in ``commands_skipped``.
     """
 
-    def __init__(self, config):
+    def __init__(self, config, clock=None):
         if not isinstance(config, BridgeConfig):
             raise ValueError(f"config must be a BridgeConfig, got {type(config).__name__}")
         self.config = config
+        self._clock = clock if clock is not None else (
+            lambda: self._cycle * self.config.drive.servo_period_s)
         n = config.n_joints
         self._lock = threading.Lock()
         self._model = DriveModel(config.drive, config.initial_position_rad)
@@ -279,10 +302,14 @@ class ServoBridge:
         self._target = [_Target.DISABLED] * n
         self._reset_request = [False] * n
         self._controlword = [cia402.CW_CMD_DISABLE_VOLTAGE] * n
-        self._pending = None
+        self._pending = collections.deque()
+        self._skipped = 0
+        self._cycles_per_command = max(1, round(config.drive.command_period_s
+                                                / config.drive.servo_period_s))
+        self._cycles_since_command = self._cycles_per_command
         self._cycle = 0
         self._watchdog_armed = False
-        self._last_command_time_s = 0.0
+        self._last_arrival_s = 0.0
         self._last_command_at_rest = True
         self._received = 0
         self._applied = 0
@@ -331,7 +358,11 @@ class ServoBridge:
             return self._reject("command has non-finite values")
         with self._lock:
             self._received += 1
-            self._pending = (q, v)
+            self._last_arrival_s = self._clock()
+            self._pending.append((q, v))
+            while len(self._pending) > MAX_QUEUED_COMMANDS:
+                self._pending.popleft()
+                self._skipped += 1
         return True, ""
 
     def _reject(self, reason):
@@ -357,7 +388,7 @@ class ServoBridge:
                 return False, f"drives in Fault, call reset_fault first: {', '.join(faulted)}"
             self._target = [_Target.ENABLED] * self.config.n_joints
             self._watchdog_armed = False
-            self._pending = None
+            self._pending.clear()
             self._max_following_error[:] = 0.0
         return True, "enable requested"
 
@@ -421,14 +452,15 @@ class ServoBridge:
     def _cycle_locked(self):
         cfg = self.config
         n = cfg.n_joints
-        now = self._cycle * cfg.drive.servo_period_s
-        command = self._pending
-        self._pending = None
+        self._cycles_since_command += 1
+        command = None
+        if self._pending and self._cycles_since_command >= self._cycles_per_command:
+            command = self._pending.popleft()
+            self._cycles_since_command = 0
         enabled = [d.state is _S.OPERATION_ENABLED for d in self._drives]
 
         if command is not None and any(enabled):
             q_cmd, v_cmd = command
-            self._last_command_time_s = now
             self._last_command_at_rest = bool(
                 np.all(np.abs(v_cmd) <= cfg.watchdog_rest_velocity_rad_s))
             self._watchdog_armed = True
@@ -438,8 +470,8 @@ class ServoBridge:
                     self._fault(i, FaultCode.POSITION_LIMIT,
                                 f"command {q_cmd[i]:.6g} rad outside [{qmin[i]:.6g}, "
                                 f"{qmax[i]:.6g}] rad")
-        elif command is None and self._watchdog_armed and any(enabled):
-            gap = now - self._last_command_time_s
+        elif command is None and not self._pending and self._watchdog_armed and any(enabled):
+            gap = self._clock() - self._last_arrival_s
             stalled = cfg.watchdog_trip_at_rest or not self._last_command_at_rest
             if gap > cfg.watchdog_timeout_s and stalled:
                 self._watchdog_armed = False
@@ -547,7 +579,8 @@ class ServoBridge:
             joint_names=cfg.joint_names, position_rad=self._sample_position,
             velocity_rad_s=self._sample_velocity, drives=tuple(drives),
             commands_received=self._received, commands_applied=self._applied,
-            commands_rejected=self._rejected, watchdog_armed=self._watchdog_armed)
+            commands_rejected=self._rejected, watchdog_armed=self._watchdog_armed,
+            commands_skipped=self._skipped)
 
 
 @dataclass(frozen=True)
