@@ -28,3 +28,15 @@ vlc: geometric
 
 # Bound on the feasibility repair loop (reschedules after the first).
 max_repair_iterations: 40
+
+# Null-space gain k of the planner's one CLIK pass (toas_planner.clik,
+# ClikOptions.null_space_gain; its own default is 100), per joint-limit set.
+# k trades joint-limit avoidance against a smoother q(s): a smaller k gives
+# smaller |q'(s)|, |q''(s)| and so a higher VLC. Measured with this planner
+# (seed 0): diamond, simulation limits -- k = 100: TOAS 8.225 s, TOPP-RA
+# 7.26 s, max |q - mid| / half range 0.823; k = 20: TOAS 6.16 s, TOPP-RA
+# 5.57 s, position ratio 0.925. Butterfly, experiment limits -- k = 100:
+# TOAS 61.11 s; k = 20: TOAS 67.6 s. So each set keeps the better one.
+clik_null_space_gain:
+  simulation: 20.0
+  experiment: 100.0

@@ -148,7 +148,8 @@ class PlanRequest:
         Also run the raw Eq. (28) recurrence on the TMP and report its drift.
     clik_options : ClikOptions, optional
         CLIK tuning of the one IK pass (e.g. ``null_space_gain``, which
-        shapes q(s) and so the VLC); default ``ClikOptions()``.
+        shapes q(s) and so the VLC); default ``ClikOptions()`` with the
+        ``clik_null_space_gain`` of ``config/planner.yaml`` for the limit set.
     """
 
     curve: Optional[NurbsCurve] = None
@@ -427,11 +428,14 @@ def plan(request):
         kwargs.setdefault("stage_times", dict(stages.times))
         return PlanResult(planning_time=time.perf_counter() - t_begin, **common, **kwargs)
 
+    clik_options = request.clik_options
+    if clik_options is None and set_name in (defaults.null_space_gain or {}):
+        clik_options = ClikOptions(null_space_gain=defaults.null_space_gain[set_name])
     stages.start()
     path = request.path if request.path is not None else ArcLengthPath(request.curve)
     jp_result = JointPath.from_path(robot, path, R_target, spacing=IK_SPACING_M,
                                     q_start=request.q_start, limits=limits,
-                                    options=request.clik_options)
+                                    options=clik_options)
     stages.stop("ik")
     if not jp_result.ok:
         failed_s = getattr(jp_result.clik, "failed_s", None)
@@ -484,11 +488,13 @@ def plan(request):
     boundaries = segmentation.boundaries_s
     boundary_scale = 1.0
     if request.method == "toas":
+        stages.start()
         constraint = JointRateConstraint(jp, limits.velocity, limits.acceleration)
         factory = woa_segment_planner(ee.j_max, request.woa_options, request.seed,
                                       constraint=constraint)
         scheduled_vlc, strict = vlc, True
         boundary_scale = TOAS_BOUNDARY_SCALE
+        stages.stop("vlc")
     elif request.method == "bla":
         factory = bla_segment_planner(ee.v_max, ee.j_max)
         scheduled_vlc, strict = vlc.capped(ee.v_max), True

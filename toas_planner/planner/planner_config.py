@@ -61,12 +61,16 @@ class PlannerDefaults:
     vlc : str
         Default velocity-limit curve, one of :data:`VLC_KINDS`.
     max_repair_iterations : int
+    null_space_gain : dict
+        Joint-limit set name -> CLIK null-space gain of the planner's IK pass
+        (sets without an entry use the ``ClikOptions`` default).
     """
 
     end_effector: dict
     ts: float
     vlc: str
     max_repair_iterations: int
+    null_space_gain: dict = None
 
 
 def load_planner_defaults(path=None):
@@ -110,4 +114,18 @@ def load_planner_defaults(path=None):
     repairs = data.get("max_repair_iterations", 30)
     if not isinstance(repairs, int) or repairs < 0:
         raise ValueError(f"{path}: max_repair_iterations must be an integer >= 0, got {repairs!r}")
-    return PlannerDefaults(limits, ts, vlc, repairs)
+    gains = data.get("clik_null_space_gain", {}) or {}
+    if not isinstance(gains, dict):
+        raise ValueError(f"{path}: clik_null_space_gain must be a mapping of limit sets")
+    null_space_gain = {}
+    for set_name, value in gains.items():
+        try:
+            value = float(value)
+        except (TypeError, ValueError):
+            raise ValueError(f"{path}: clik_null_space_gain.{set_name} must be a number, "
+                             f"got {value!r}") from None
+        if not (value >= 0.0 and value < float("inf")):
+            raise ValueError(f"{path}: clik_null_space_gain.{set_name} must be finite and "
+                             f">= 0, got {value!r}")
+        null_space_gain[str(set_name)] = value
+    return PlannerDefaults(limits, ts, vlc, repairs, null_space_gain)

@@ -87,22 +87,57 @@ def _seed_population(problem, options, evaluator):
     grid searched. A single grid misses narrow feasible windows of the block
     acceleration (a falling v_lim near a stop may admit only a_dec in a
     band between two coarse scales), and which coarse member happens to
-    pass can then hinge on rounding.
+    pass can then hinge on rounding. The best pair is then refined: each
+    block's scale alone is varied geometrically around it (``seed_refine_rounds``
+    rounds, the step shrinking fourfold each round), because the fastest
+    profile under a joint constraint usually uses a block acceleration
+    between two grid values.
     """
     if not problem.limits.constrained:
-        return _seeds_for_scales(problem, options, evaluator, [(1.0, 1.0)])
+        return _seeds_for_scales(problem, options, evaluator, [(1.0, 1.0)])[0]
     coarse = options.seed_jerk_scales
-    seeds = _seeds_for_scales(problem, options, evaluator,
-                              [(sa, sd) for sa in coarse for sd in coarse])
+    seeds, pairs = _seeds_for_scales(problem, options, evaluator,
+                                     [(sa, sd) for sa in coarse for sd in coarse])
+    step = max(coarse) / min(coarse) if len(coarse) > 1 else 2.0
+    step = step ** (1.0 / max(len(coarse) - 1, 1))
     if seeds.shape[0] == 0:
         fine = options.seed_jerk_scales_fine
-        seeds = _seeds_for_scales(problem, options, evaluator,
-                                  [(sa, sd) for sa in fine for sd in fine])
+        seeds, pairs = _seeds_for_scales(problem, options, evaluator,
+                                         [(sa, sd) for sa in fine for sd in fine])
+        step = max(fine) / min(fine) if len(fine) > 1 else 2.0
+        step = step ** (1.0 / max(len(fine) - 1, 1))
+    found, tried = [seeds], set(pairs)
+    for _ in range(options.seed_refine_rounds):
+        if not pairs:
+            break
+        sa0, sd0 = pairs[0]
+        factors = step ** (np.arange(-3, 4) / 4.0)
+        trial = [(min(1.0, sa0 * f), sd0) for f in factors] + \
+            [(sa0, min(1.0, sd0 * f)) for f in factors]
+        trial = [pair for pair in dict.fromkeys(trial) if pair not in tried]
+        tried.update(trial)
+        more, more_pairs = _seeds_for_scales(problem, options, evaluator, trial)
+        found.append(more)
+        if more.shape[0] and (not seeds.shape[0] or more[0] @ evaluator.weights
+                              < seeds[0] @ evaluator.weights):
+            seeds, pairs = more, more_pairs
+        step = step ** 0.25
+    seeds = np.concatenate(found, axis=0)
+    if seeds.shape[0]:
+        seeds = seeds[np.argsort(seeds @ evaluator.weights, kind="stable")]
     return seeds
 
 
 def _seeds_for_scales(problem, options, evaluator, scales):
-    """Best feasible family member per (acc, dec) scale pair, (M, 7), best first."""
+    """Best feasible family member per (acc, dec) scale pair.
+
+    Returns
+    -------
+    seeds : ndarray, shape (M, 7)
+        Best first.
+    pairs : list of (float, float)
+        The scale pair of each seed, same order.
+    """
     lim = problem.limits
     rows = []
     for sa, sd in scales:
@@ -113,7 +148,7 @@ def _seeds_for_scales(problem, options, evaluator, scales):
         if span is not None:
             rows.append((sa, sd, span[0], span[1]))
     if not rows:
-        return np.zeros((0, 7))
+        return np.zeros((0, 7)), []
     s_acc = np.array([r[0] for r in rows])
     s_dec = np.array([r[1] for r in rows])
     lo = np.array([r[2] for r in rows])
@@ -124,6 +159,7 @@ def _seeds_for_scales(problem, options, evaluator, scales):
                              s_acc * lim.a_acc_max, s_dec * lim.a_dec_max)
         cands, ok = evaluator.fit(T)
         found.append(cands.durations[ok])
+        pair_of = [(r[0], r[1]) for r, good in zip(rows, ok) if good]
     else:
         # Grid bisection on the speed parameter, all jerk scales at once.
         g = options.seed_grid
@@ -150,10 +186,12 @@ def _seeds_for_scales(problem, options, evaluator, scales):
             if np.all(hi <= lo):
                 break
         found.append(np.array([t for t in best_t if t is not None]).reshape(-1, 7))
+        pair_of = [(r[0], r[1]) for r, t in zip(rows, best_t) if t is not None]
     seeds = np.concatenate(found, axis=0)
-    if seeds.shape[0]:
-        seeds = seeds[np.argsort(seeds @ evaluator.weights)]
-    return seeds
+    if not seeds.shape[0]:
+        return seeds, []
+    order = np.argsort(seeds @ evaluator.weights, kind="stable")
+    return seeds[order], [pair_of[k] for k in order]
 
 
 def _bounds(problem, seeds, weights, options):
@@ -214,6 +252,16 @@ def _dense_violations(problem, cands, options):
                                               / options.verify_per_phase)[None, :]
     times = np.concatenate([np.linspace(0.0, total, n), per_phase.reshape(-1)])
     return velocity_violations(problem, T, cands.jerks[0], times)
+
+
+def _verified_seed_duration(problem, seeds, evaluator, options):
+    """Duration (s) of the best seed that also passes the dense check, or None."""
+    for x in seeds:
+        cands, ok = evaluator.fit(np.asarray(x, dtype=float)[None, :])
+        if ok[0] and (not problem.limits.constrained
+                      or len(_dense_violations(problem, cands, options)) == 0):
+            return float(cands.durations[0].sum())
+    return None
 
 
 def _profile(problem, cands):
@@ -277,8 +325,6 @@ def plan_asymmetric(L, v_start, v_end, limits, options=None, rng=None):
     seed_duration = None
     for attempt in range(options.refinements + 1):
         seeds = _seed_population(problem, options, evaluator)
-        if seed_duration is None and seeds.shape[0]:
-            seed_duration = float(seeds[0].sum())
         lower, upper = _bounds(problem, seeds, weights, options)
         ranked = []
         if np.any(upper > lower):
@@ -298,7 +344,8 @@ def plan_asymmetric(L, v_start, v_end, limits, options=None, rng=None):
             bad = _dense_violations(problem, cands, options) if limits.constrained else ()
             if len(bad) == 0:
                 return SCurveResult(SCurveStatus.SUCCESS, _profile(problem, cands), kind, "",
-                                    seed_duration, evaluator.count)
+                                    _verified_seed_duration(problem, seeds, evaluator, options),
+                                    evaluator.count)
             if attempt < options.refinements:
                 # The coarse sample plan missed this violation: check there from
                 # now on and search again.

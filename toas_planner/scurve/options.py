@@ -35,6 +35,7 @@ class AsymmetricOptions:
     seed_jerk_scales: tuple = (1.0, 0.25, 0.06, 0.015)
     seed_jerk_scales_fine: tuple = (1.0, 0.7, 0.5, 0.35, 0.25, 0.18, 0.125, 0.09, 0.06, 0.045,
                                     0.03, 0.015, 0.0075, 0.003)
+    seed_refine_rounds: int = 2
     seed_grid: int = 10
     seed_rounds: int = 3
     polish_sweeps: int = 3
@@ -45,7 +46,8 @@ class AsymmetricOptions:
     def __post_init__(self):
         """Validate every field (ValueError names it)."""
         for name, low in (("population_size", 2), ("iterations", 0), ("verify_per_phase", 1),
-                          ("refinements", 0), ("seed_grid", 2), ("seed_rounds", 1),
+                          ("refinements", 0), ("seed_grid", 2), ("seed_refine_rounds", 0),
+                          ("seed_rounds", 1),
                           ("polish_sweeps", 0), ("polish_factors", 1), ("seed", 0)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:

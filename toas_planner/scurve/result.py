@@ -36,8 +36,9 @@ class SCurveResult:
     message : str
         Human-readable explanation (empty on plain success).
     seed_duration : float or None
-        Duration (s) of the best deterministic seed profile, before WOA; the
-        gain of the optimiser is ``seed_duration - profile.duration``.
+        Duration (s) of the best deterministic seed profile (of the search
+        round that succeeded) that also passes the dense final check, before
+        WOA; the gain of the optimiser is ``seed_duration - profile.duration``.
     evaluations : int
         Number of candidate profiles evaluated.
     """
