@@ -65,6 +65,12 @@ seed_jerk_scales: [1.0, 0.25, 0.06, 0.015]
 seed_jerk_scales_fine: [1.0, 0.7, 0.5, 0.35, 0.25, 0.18, 0.125, 0.09, 0.06, 0.045, 0.03,
                         0.015, 0.0075, 0.003]
 seed_grid: 10
+# Then the best (acc, dec) scale pair is refined seed_refine_rounds times:
+# each block's scale alone is multiplied by step^(k/4), k = -3..3, where step
+# is the ratio between neighbouring grid scales (shrinking fourfold per
+# round). Under the joint constraint the fastest block acceleration usually
+# lies between two grid values: diamond TOAS 8.72 s -> 8.23 s (k = 100 CLIK).
+seed_refine_rounds: 2
 seed_rounds: 3
 
 # Deterministic polish after WOA: polish_sweeps sweeps, each trying

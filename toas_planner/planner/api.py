@@ -496,7 +496,12 @@ def plan(request):
         boundary_scale = TOAS_BOUNDARY_SCALE
         stages.stop("vlc")
     elif request.method == "bla":
-        factory = bla_segment_planner(ee.v_max, ee.j_max)
+        # The same joint-limit check as TOAS (a cruise speed is kept only if
+        # the joints allow the whole segment, q' sdd included): the baseline
+        # still only scales its speed down, but it is not handicapped by
+        # learning about accelerations from repairs alone.
+        factory = bla_segment_planner(ee.v_max, ee.j_max, constraint=JointRateConstraint(
+            jp, limits.velocity, limits.acceleration))
         scheduled_vlc, strict = vlc.capped(ee.v_max), True
     else:  # tss
         factory = symmetric_segment_planner(ee.v_max, ee.j_max)

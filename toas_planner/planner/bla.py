@@ -199,7 +199,8 @@ def _under_limit(profile, s0, v_ref_fn, samples, constraint=None):
                                              <= 1.0 - CONSTRAINT_MARGIN))
 
 
-def bla_segment_planner(v_max, j_max, samples=400, bisection_steps=30, constraint=None):
+def bla_segment_planner(v_max, j_max, samples=400, bisection_steps=30, constraint=None,
+                        acceleration_halvings=5):
     """Return the ``plan_factory`` of the BLA baseline.
 
     Per segment a symmetric S-curve (end-effector acceleration and jerk)
@@ -220,6 +221,9 @@ def bla_segment_planner(v_max, j_max, samples=400, bisection_steps=30, constrain
         When given, a cruise speed is also kept only if the sampled motion
         meets the joint limits themselves (ratio <= 1 - ``CONSTRAINT_MARGIN``),
         the ``q' sdd`` term included.
+    acceleration_halvings : int, optional
+        With a constraint: when no cruise speed fits at the segment's
+        acceleration bound, retry with it halved, at most this many times.
 
     Returns
     -------
@@ -233,8 +237,17 @@ def bla_segment_planner(v_max, j_max, samples=400, bisection_steps=30, constrain
             return np.minimum(v_lim_fn(s), v_max)
 
         def plan_segment(i, length, v_start, v_end, a_acc, a_dec):
-            s0 = boundaries_s[i]
             a = min(a_acc, a_dec)
+            # Only a joint constraint (q' sdd) can make a gentler block help.
+            halvings = acceleration_halvings if constraint is not None else 0
+            for k in range(halvings + 1):
+                result = _plan_at(i, length, v_start, v_end, a * 0.5 ** k)
+                if result.ok:
+                    return result
+            return result
+
+        def _plan_at(i, length, v_start, v_end, a):
+            s0 = boundaries_s[i]
             vs, ve = min(v_start, v_max), min(v_end, v_max)
             lo = max(vs, ve)
 
@@ -251,8 +264,9 @@ def bla_segment_planner(v_max, j_max, samples=400, bisection_steps=30, constrain
                 cruise = lo
                 if best is None:
                     return BlaSegmentResult(False, None, None, (
-                        f"even cruising at {lo:.6g} m/s exceeds min(v_max, VLC) in the "
-                        "segment"))
+                        f"even cruising at {lo:.6g} m/s exceeds min(v_max, VLC)"
+                        + (" or the joint limits" if constraint is not None else "")
+                        + f" in the segment (a = {a:.6g} m/s^2)"))
                 hi = v_max
                 for _ in range(bisection_steps):
                     mid = 0.5 * (cruise + hi)

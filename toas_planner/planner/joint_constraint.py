@@ -64,14 +64,13 @@ class JointRateConstraint:
         self._s_lo = s_lo
         self._h = (s_hi - s_lo) / (count - 1)
         self._count = count
-        self._vel = np.max(np.abs(q1) / qd_lim, axis=1)
-        self._p = q1 / qdd_lim
-        self._q = q2 / qdd_lim
-        self._dp = np.diff(self._p, axis=0)
-        self._dq = np.diff(self._q, axis=0)
-        self._dvel = np.diff(self._vel)
-        for arr in (self._vel, self._p, self._q, self._dp, self._dq, self._dvel):
-            arr.setflags(write=False)
+        self._n = n
+        vel = np.max(np.abs(q1) / qd_lim, axis=1)
+        # One row per grid interval: [P (n), Q (n), vel | dP (n), dQ (n), dvel]
+        # with P = q'/qdd_lim, Q = q''/qdd_lim, so one gather serves all.
+        base = np.hstack([q1 / qdd_lim, q2 / qdd_lim, vel[:, None]])
+        self._table = np.ascontiguousarray(np.hstack([base[:-1], np.diff(base, axis=0)]))
+        self._table.setflags(write=False)
 
     def __call__(self, s, sd, sdd):
         """Return the largest joint-limit ratio at each sample.
@@ -98,13 +97,14 @@ class JointRateConstraint:
         sdd = np.asarray(sdd, dtype=float).reshape(-1)
         u = np.clip((s - self._s_lo) / self._h, 0.0, self._count - 1.0)
         i = np.minimum(u.astype(np.intp), self._count - 2)
-        w = u - i
-        vel = np.abs(sd) * (self._vel[i] + w * self._dvel[i])
-        wc = w[:, None]
-        p = self._p[i] + wc * self._dp[i]
-        q = self._q[i] + wc * self._dq[i]
-        acc = np.abs(p * sdd[:, None] + q * (sd * sd)[:, None]).max(axis=1)
-        return np.maximum(vel, acc).reshape(shape)
+        w = (u - i)[:, None]
+        rows = self._table[i]
+        m = 2 * self._n + 1
+        pqv = rows[:, :m] + w * rows[:, m:]
+        n = self._n
+        acc = np.abs(pqv[:, :n] * sdd[:, None] + pqv[:, n:2 * n] * (sd * sd)[:, None])
+        vel = np.abs(sd) * pqv[:, 2 * n]
+        return np.maximum(vel, acc.max(axis=1)).reshape(shape)
 
     def shifted(self, s0):
         """Return ``f(x, v, a) = self(s0 + x, v, a)`` for a segment starting at ``s0`` (m)."""

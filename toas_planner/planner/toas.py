@@ -9,14 +9,19 @@ TOAS may exceed the end-effector ``v_max`` wherever the joints allow --
 unless the request keeps ``v_max`` as a hard cap, in which case the VLC has
 already been capped by the caller.
 
-The WOA is a stochastic search over seven durations with ``v <= v_lim(x)``
-checked on samples; against a VLC that rises and falls steeply inside a
-segment it sometimes finds no candidate, or only a poor one. Each segment is
-therefore also planned by the deterministic fallback of
+With a :class:`~toas_planner.planner.joint_constraint.JointRateConstraint`
+the search also enforces the joint limits themselves on (s, sd, sdd) -- the
+``q' sdd`` term included, which no speed limit can hold -- so segment
+profiles are feasible by construction and the repair loop is a rare fix-up.
+
+The WOA is a stochastic search over seven durations with its constraints
+checked on samples; against a limit that rises and falls steeply inside a
+segment it sometimes finds no candidate. Such a segment is then planned by
+the deterministic fallback of
 :func:`toas_planner.planner.bla.bla_segment_planner` (a symmetric S-curve
-whose cruise speed is bisected under the same VLC, here not capped at the
-end-effector ``v_max``), and the faster of the two feasible profiles is kept.
-:class:`SegmentChoice` counts how often each won.
+whose cruise speed is bisected under the same limits, here not capped at
+the end-effector ``v_max``); optionally every segment is, keeping the faster
+profile. :class:`SegmentChoice` counts how often each won.
 """
 
 import numpy as np
@@ -44,7 +49,7 @@ class SegmentChoice:
 
 
 def woa_segment_planner(j_max, options=None, seed=0, tally=None, fallback=True,
-                        constraint=None):
+                        constraint=None, fallback_always=False):
     """Return the ``plan_factory`` of TOAS for :func:`schedule_and_repair`.
 
     Parameters
@@ -60,11 +65,16 @@ def woa_segment_planner(j_max, options=None, seed=0, tally=None, fallback=True,
     tally : SegmentChoice, optional
         Receives which planner won each segment.
     fallback : bool, optional
-        Also plan the deterministic fallback and keep the faster profile.
+        Plan the deterministic fallback where the WOA finds no profile.
     constraint : JointRateConstraint, optional
         The joint limits as a constraint on (s, sd, sdd); when given, every
         segment profile is searched under it (feasible by construction),
         and the fallback is checked against it too.
+    fallback_always : bool, optional
+        Plan the fallback for every segment and keep the faster profile.
+        Measured (seed 0): it won 7 of 28 butterfly segment plans but
+        shortened the trajectory by 0.5 % (61.42 -> 61.09 s) for 40 % more
+        planning time, and never won on the diamond; so off by default.
 
     Returns
     -------
@@ -99,7 +109,8 @@ def woa_segment_planner(j_max, options=None, seed=0, tally=None, fallback=True,
             limits = SegmentLimits(v_cap, a_acc, a_dec, j_max, v_lim, seg_constraint)
             woa = plan_asymmetric(length, v_start, v_end, limits, options,
                                   np.random.default_rng([int(seed), int(i)]))
-            if not fallback:
+            if not fallback or (woa.ok and not fallback_always):
+                tally.woa += int(woa.ok)
                 return woa
             other = bla_segment_planner(v_cap, j_max, constraint=constraint)(
                 v_lim_fn, boundaries_s)(i, length, v_start, v_end, a_acc, a_dec)
