@@ -289,8 +289,10 @@ def test_a_burst_of_commands_is_replayed_at_the_command_rate_not_overwritten():
     applied = []
     for _ in range(30):
         applied.append(bridge.cycle().commands_applied)
-    # One command per 5 servo cycles, none lost, none skipped.
-    assert applied[0] == 1 and applied[4] == 1 and applied[5] == 2
+    # The backlog beyond CATCH_UP_BACKLOG goes one per cycle, then one per
+    # 5 servo cycles; none lost, none skipped.
+    assert applied[:4] == [1, 2, 3, 4]
+    assert applied[4:8] == [4, 4, 4, 4] and applied[8] == 5
     assert applied[-1] == 6
     snap = run(bridge, 20)
     assert snap.commands_received == 6 and snap.commands_skipped == 0

@@ -32,13 +32,15 @@ from toas_planner_interfaces.srv import PlanTrajectory  # noqa: E402
 
 from toas_planner.path_library import load_curve  # noqa: E402
 from toas_planner.resources import config_path  # noqa: E402
+from toas_planner.review.bag_data import load_execution  # noqa: E402
 from toas_planner.robot import RobotModel  # noqa: E402
 from toas_planner.ros.conversions import plan_request  # noqa: E402
 from toas_planner.tracking_error import tracking_error  # noqa: E402
 
 #: Seconds to wait for a node's services at start-up.
 STARTUP_TIMEOUT_S = 60.0
-STREAM_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+#: Same policies as the 200 Hz topics; deep, so the monitor misses nothing.
+STREAM_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
 
 
@@ -251,14 +253,17 @@ def _summary(response, status, received, monitor, curve, faults, out_dir):
         "bag": status.get("bag", ""),
         "logs": str(out_dir),
     }
-    if monitor.commands and monitor.states:
-        t0 = _stamp_s(monitor.commands[0].header.stamp)
-        robot = RobotModel.from_urdf()
-        order = [list(monitor.states[0].name).index(n) for n in trajectory.joint_names]
-        t_meas = np.array([_stamp_s(m.header.stamp) for m in monitor.states]) - t0
-        q_meas = np.array([np.asarray(m.position)[order] for m in monitor.states])
-        u_min, u_max = curve.domain
-        error = tracking_error(robot, t_meas, q_meas, t_plan, q_plan,
-                               curve.evaluate(np.linspace(u_min, u_max, 20001)))
-        result.update({f"tracking_{k}": v for k, v in error.summary().items()})
+    bag = status.get("bag", "")
+    if bag:
+        # The bag holds every command and joint state (the live monitor may
+        # miss some on a loaded machine): measure the tracking error there.
+        data = load_execution(bag)
+        if data.command_stamp_ns is not None and data.state_stamp_ns is not None:
+            t_meas = (data.state_stamp_ns - data.command_stamp_ns[0]) * 1e-9
+            u_min, u_max = curve.domain
+            error = tracking_error(RobotModel.from_urdf(), t_meas, data.state_q,
+                                   t_plan, q_plan,
+                                   curve.evaluate(np.linspace(u_min, u_max, 20001)))
+            result["commands_in_bag"] = int(data.command_stamp_ns.size)
+            result.update({f"tracking_{k}": v for k, v in error.summary().items()})
     return result

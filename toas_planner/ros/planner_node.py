@@ -69,11 +69,12 @@ COMMANDS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
 PATH_POINTS = 400
 #: SCHED_FIFO priority of the streaming thread (where the OS allows it).
 STREAM_PRIORITY = 50
-#: SCHED_FIFO priority of the executor threads. They share the interpreter
-#: lock with the streaming thread; at normal priority a thread holding it can
-#: be preempted by other processes for milliseconds while a command is due.
-#: Planning itself runs at normal priority (see ``_on_plan``).
-EXECUTOR_PRIORITY = 10
+#: SCHED_FIFO priority of the executor threads, or None for normal priority.
+#: Real-time executor threads shorten the streamer's waits for the
+#: interpreter lock, but on a 2-core machine they starve the servo bridge's
+#: process (measured: bridge servo cycles late, watchdog faults), so they
+#: stay at normal priority. Planning always runs at normal priority.
+EXECUTOR_PRIORITY = None
 #: Topics of the servo bridge recorded into each execution's bag.
 RECORDED_INPUTS = (("/joint_states", "sensor_msgs/msg/JointState"),
                    ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"))
@@ -420,7 +421,7 @@ def main(args=None):
             rclpy.logging.get_logger("toas_planner").fatal(f"invalid parameter: {exc}")
             return 2
         # The executor's threads start from this one and inherit its policy.
-        if set_thread_priority(EXECUTOR_PRIORITY):
+        if EXECUTOR_PRIORITY and set_thread_priority(EXECUTOR_PRIORITY):
             node.executor_priority = EXECUTOR_PRIORITY
         executor = MultiThreadedExecutor(num_threads=4)
         executor.add_node(node)

@@ -282,7 +282,12 @@ def _make_node_class():
             self._index = {name: i for i, name in enumerate(self._names)}
             self._state_pub = self.create_publisher(JointState, "/joint_states", stream_qos)
             self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-            self.create_subscription(JointState, "/joint_commands", self._on_command, stream_qos)
+            # Same policies as the 200 Hz publishers (reliable, volatile), a
+            # deeper queue: 0.5 s of commands survive a stalled executor.
+            command_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                                     reliability=stream_qos.reliability,
+                                     durability=stream_qos.durability)
+            self.create_subscription(JointState, "/joint_commands", self._on_command, command_qos)
             self.create_service(Trigger, "~/enable", self._on_enable)
             self.create_service(Trigger, "~/disable", self._on_disable)
             self.create_service(Trigger, "~/reset_fault", self._on_reset_fault)

@@ -260,6 +260,8 @@ class _Target(enum.Enum):
 
 #: Commands the bridge buffers (100 ms at 200 Hz) before it drops the oldest.
 MAX_QUEUED_COMMANDS = 20
+#: Queued commands beyond which the bridge takes one per servo cycle.
+CATCH_UP_BACKLOG = 2
 
 
 class ServoBridge:
@@ -284,7 +286,9 @@ class ServoBridge:
     Commands are queued, not overwritten: the drives take one per command
     period of servo time (every ``command_period_s / servo_period_s``
     cycles), so a burst after a stall on either side is replayed at the
-    command rate. A queue longer than :data:`MAX_QUEUED_COMMANDS` (the
+    command rate; a backlog of more than :data:`CATCH_UP_BACKLOG` commands
+    is worked off at one per cycle, so a stall costs a short catch-up, not a
+    lasting delay. A queue longer than :data:`MAX_QUEUED_COMMANDS` (the
     servo loop has fallen that far behind) drops its oldest entries, counted
     in ``commands_skipped``.
     """
@@ -454,7 +458,11 @@ class ServoBridge:
         n = cfg.n_joints
         self._cycles_since_command += 1
         command = None
-        if self._pending and self._cycles_since_command >= self._cycles_per_command:
+        # On schedule, one command per command period; behind schedule (a
+        # backlog after a stall), one per cycle until caught up, so a stall
+        # costs a short catch-up, not a lasting delay.
+        due = self._cycles_since_command >= self._cycles_per_command
+        if self._pending and (due or len(self._pending) > CATCH_UP_BACKLOG):
             command = self._pending.popleft()
             self._cycles_since_command = 0
         enabled = [d.state is _S.OPERATION_ENABLED for d in self._drives]
