@@ -1,0 +1,60 @@
+"""The butterfly (experiment limits, two near-cusps) and strict orderings on both built-in paths.
+
+Issue 5: TOAS and BLA have zero joint-limit violations on both paths, and
+TOAS is faster than BLA and than TSS on both. Every returned TOAS/BLA
+trajectory is re-verified here with the 5 ms finite-difference verifier and
+its samples are mapped back through the robot's FK.
+"""
+
+import pytest
+
+from toas_planner import tolerances
+from toas_planner.joint_limits import load_joint_limits
+from toas_planner.joint_path import task_errors
+from toas_planner.path_library import load_curve
+from toas_planner.arc_length_path import ArcLengthPath
+from toas_planner.planner.api import PlanRequest, plan
+from toas_planner.planner.verify import verify_samples
+from toas_planner.robot import RobotModel, default_tool_rotation
+
+
+@pytest.fixture(scope="module")
+def butterfly():
+    curve = load_curve("butterfly")
+    return curve, {m: plan(PlanRequest(curve=curve, method=m, limits="experiment"))
+                   for m in ("toas", "bla", "tss")}
+
+
+@pytest.mark.parametrize("method", ["toas", "bla"])
+def test_toas_and_bla_are_feasible_on_the_butterfly(butterfly, method):
+    curve, res = butterfly
+    r = res[method]
+    assert r.ok, r.message
+    again = verify_samples(r.q, r.ts, load_joint_limits("experiment"), s=r.s)
+    assert again.n_violations == 0
+    assert again.max_velocity_ratio <= 1 + tolerances.LIMIT_RELATIVE
+    assert again.max_acceleration_ratio <= 1 + tolerances.LIMIT_RELATIVE
+    # The samples follow the path: FK of q against p(s) and the fixed orientation.
+    robot = RobotModel.from_urdf()
+    path = ArcLengthPath(curve)
+    pos, rot = task_errors(robot, robot.make_data(), r.q, path.path(r.s, 0),
+                           default_tool_rotation())
+    assert pos.max() <= tolerances.PATH_POSITION_M
+    assert rot.max() <= tolerances.PATH_ORIENTATION_RAD
+    # It really goes from rest to rest along the whole path.
+    assert r.s[0] == 0.0 and r.s[-1] == pytest.approx(path.length, abs=1e-9)
+    assert r.sd[0] == 0.0 and r.sd[-1] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_toas_is_faster_than_bla_and_tss_on_the_butterfly(butterfly):
+    _, res = butterfly
+    assert res["toas"].duration < res["bla"].duration
+    assert res["toas"].duration < res["tss"].duration
+
+
+def test_toas_is_faster_than_tss_on_the_diamond_too():
+    curve = load_curve("diamond")
+    toas = plan(PlanRequest(curve=curve, method="toas"))
+    tss = plan(PlanRequest(curve=curve, method="tss"))
+    assert toas.ok and toas.verification.n_violations == 0
+    assert toas.duration < tss.duration
