@@ -18,6 +18,7 @@ run goes on at normal priority and the report says so.
 """
 
 import os
+import gc
 import threading
 import time
 from dataclasses import dataclass
@@ -195,6 +196,11 @@ class PeriodicStreamer:
         lateness = np.empty(n_samples)
         sent = 0
         error = ""
+        # A full cyclic-garbage collection, run by whichever thread allocates,
+        # holds the interpreter lock for tens of ms (measured: one 77 ms stall
+        # per run); the run allocates little cyclic garbage, so collect after.
+        gc_was_enabled = gc.isenabled()
+        gc.disable()
         t0 = self._clock()
         try:
             for k in range(n_samples):
@@ -207,6 +213,9 @@ class PeriodicStreamer:
                 sent += 1
         except Exception as exc:  # noqa: BLE001 - reported, the thread must not die silently
             error = f"{type(exc).__name__}: {exc}"
+        finally:
+            if gc_was_enabled:
+                gc.enable()
         report = StreamReport(planned=n_samples, sent=sent,
                               stopped=self._stop.is_set() and sent < n_samples,
                               period_s=self._period, lateness_s=lateness[:sent].copy(),
