@@ -1,4 +1,10 @@
-"""End-to-end planning time per stage, and TOAS / TOPP-RA duration, per path."""
+"""End-to-end planning time per stage, and TOAS / TOPP-RA duration, per path.
+
+TOPP-RA (no jerk limit) is the lower bound TOAS is measured against; its
+own 5 ms violations are reported beside the ratio, because where its grid
+misses a sharp feature (the butterfly's near-cusps) its duration is not a
+valid bound.
+"""
 
 import statistics
 
@@ -32,6 +38,8 @@ def run():
             "stages_s": {k: statistics.median(r.stage_times[k] for r in runs) for k in STAGES},
             "toas_duration_s": toas.duration if toas.ok else None,
             "toppra_duration_s": toppra.duration,
+            "toppra_violations": toppra.violations,
+            "toppra_max_acceleration_ratio": toppra.max_acceleration_ratio,
             "toas_over_toppra": (toas.duration / toppra.duration) if toas.ok else None,
             "repair_iterations": toas.repair_iterations,
             "segments": toas.segments,
@@ -42,12 +50,15 @@ def run():
 def markdown(result):
     """Return markdown table lines for the report."""
     lines = ["| path | status | planning (s) | " + " | ".join(STAGES)
-             + " | TOAS (s) | TOPP-RA (s) | ratio |",
-             "|---" * (len(STAGES) + 6) + "|"]
+             + " | TOAS (s) | repairs | TOPP-RA (s) | ratio"
+             + " | TOPP-RA violations (max qdd ratio) |",
+             "|---" * (len(STAGES) + 8) + "|"]
     for name, r in result.items():
         ratio = "n/a" if r["toas_over_toppra"] is None else f"{r['toas_over_toppra']:.3f}"
         toas = "n/a" if r["toas_duration_s"] is None else f"{r['toas_duration_s']:.3f}"
         lines.append(f"| {name} | {r['status']} | {r['planning_time_s']:.3f} | "
                      + " | ".join(f"{r['stages_s'][k]:.3f}" for k in STAGES)
-                     + f" | {toas} | {r['toppra_duration_s']:.3f} | {ratio} |")
+                     + f" | {toas} | {r['repair_iterations']} | {r['toppra_duration_s']:.3f} | "
+                     f"{ratio} | {r['toppra_violations']} "
+                     f"({r['toppra_max_acceleration_ratio']:.3f}) |")
     return lines

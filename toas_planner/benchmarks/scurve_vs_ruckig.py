@@ -12,7 +12,8 @@ Ruckig time (TSS uses the smaller of the two acceleration limits).
 Part 2 (varying v_lim): tent-shaped velocity-limit curves with V-shaped
 minima at the segment ends, as at the corners of a path. No reference
 optimum exists, so the gain of WOA + polish over its best deterministic seed
-is reported, with the wall time per segment.
+(the best seed that passes the dense final check) is reported, with the
+wall time per segment.
 """
 
 import time
@@ -88,7 +89,7 @@ def _constant_limits(rng):
 
 
 def _varying_limit(rng):
-    gains, walls, failures = [], [], 0
+    gains, walls, failures, unverified = [], [], 0, 0
     for _ in range(N_VLIM):
         L = rng.uniform(0.2, 2.0)
         vs, ve = rng.uniform(0.0, 0.4, 2)
@@ -108,11 +109,15 @@ def _varying_limit(rng):
         if not res.ok:
             failures += 1
             continue
+        if res.seed_duration is None:  # no seed passed the dense check
+            unverified += 1
+            continue
         gains.append(res.profile.duration / res.seed_duration)
     gains = np.array(gains)
     return {
         "problems": N_VLIM,
         "failures": failures,
+        "no_verified_seed": unverified,
         "woa_over_seed_median": float(np.median(gains)),
         "woa_over_seed_best": float(gains.min()),
         "improved_fraction": float(np.mean(gains < 1 - 1e-6)),
@@ -146,7 +151,8 @@ def markdown(result):
         f"| WOA wall time per segment, median / p90 (ms) | {c['woa_wall_ms_median']:.1f} / "
         f"{c['woa_wall_ms_p90']:.1f} |",
         f"| problems where WOA improved on its seed | {c['woa_improved_on_seed']} |",
-        f"| varying v_lim: problems (failures) | {v['problems']} ({v['failures']}) |",
+        f"| varying v_lim: problems (failures; no densely verified seed) | {v['problems']} "
+        f"({v['failures']}; {v.get('no_verified_seed', 0)}) |",
         f"| varying v_lim: WOA / seed time, median / best | {v['woa_over_seed_median']:.4f} / "
         f"{v['woa_over_seed_best']:.4f} |",
         f"| varying v_lim: fraction improved on seed | {v['improved_fraction']:.2f} |",
