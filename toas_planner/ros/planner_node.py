@@ -24,6 +24,7 @@ Interfaces (see CONTRACTS.md)
     The streamer's state after each execution and at 1 Hz.
 """
 
+import gc
 import sys
 import threading
 import time
@@ -423,6 +424,7 @@ def main(args=None):
         # The executor's threads start from this one and inherit its policy.
         if EXECUTOR_PRIORITY and set_thread_priority(EXECUTOR_PRIORITY):
             node.executor_priority = EXECUTOR_PRIORITY
+        gc.freeze()  # the model and modules stay: keep them out of full collections
         executor = MultiThreadedExecutor(num_threads=4)
         executor.add_node(node)
         while rclpy.ok():

@@ -17,6 +17,7 @@ hand data to the bridge. Parameters come from ``config/servo_bridge.yaml``;
 an invalid one stops the node at start-up with a message naming it.
 """
 
+import gc
 import math
 import sys
 import time
@@ -438,6 +439,9 @@ def main(args=None):
         except ParameterError as exc:
             sys.stderr.write(f"servo_bridge: invalid parameter: {exc}\n")
             return 2
+        # Everything loaded so far lives for the whole run: keep it out of
+        # the collector, so a full collection does not stall the 1 kHz cycle.
+        gc.freeze()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
