@@ -60,9 +60,12 @@ IK_SPACING_M = 1e-3
 GEOMETRIC_VLC_GRID_M = 5e-4
 
 
-#: TOAS asks for at most this fraction of the VLC at segment boundaries, so
-#: a segment can accelerate away from a VLC minimum within the joint limits.
-TOAS_BOUNDARY_SCALE = 0.97
+#: TOAS and BLA ask for at most this fraction of the VLC at segment
+#: boundaries, so a segment can accelerate away from a VLC minimum within the
+#: joint limits (there the ``q'' sd^2`` term alone may use the whole limit,
+#: leaving nothing for ``q' sdd``). Measured: BLA on the butterfly 140.8 s
+#: with 26 repairs at 1.0, 105.0 s with none at 0.97.
+BOUNDARY_SCALE = 0.97
 
 
 class PlanStatus(enum.Enum):
@@ -493,7 +496,7 @@ def plan(request):
         factory = woa_segment_planner(ee.j_max, request.woa_options, request.seed,
                                       constraint=constraint)
         scheduled_vlc, strict = vlc, True
-        boundary_scale = TOAS_BOUNDARY_SCALE
+        boundary_scale = BOUNDARY_SCALE
         stages.stop("vlc")
     elif request.method == "bla":
         # The same joint-limit check as TOAS (a cruise speed is kept only if
@@ -503,6 +506,7 @@ def plan(request):
         factory = bla_segment_planner(ee.v_max, ee.j_max, constraint=JointRateConstraint(
             jp, limits.velocity, limits.acceleration))
         scheduled_vlc, strict = vlc.capped(ee.v_max), True
+        boundary_scale = BOUNDARY_SCALE
     else:  # tss
         factory = symmetric_segment_planner(ee.v_max, ee.j_max)
         scheduled_vlc, strict = vlc.capped(ee.v_max), False
