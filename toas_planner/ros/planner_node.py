@@ -42,6 +42,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # n
 from nav_msgs.msg import Path as PathMsg  # noqa: E402
 from rclpy.callback_groups import (MutuallyExclusiveCallbackGroup,  # noqa: E402
                                    ReentrantCallbackGroup)
+from rclpy._rclpy_pybind11 import RCLError  # noqa: E402
 from rclpy.exceptions import InvalidHandle, ParameterUninitializedException  # noqa: E402
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
@@ -430,10 +431,12 @@ def main(args=None):
         while rclpy.ok():
             try:
                 executor.spin()
-            except InvalidHandle:
+            except (InvalidHandle, RCLError):
                 # A bag recorder's subscriptions are destroyed (bag closed) from
-                # another thread while the executor waits on them; wait again.
-                continue
+                # another thread while the executor waits on them: wait again.
+                # After SIGINT/SIGTERM the context is gone and the loop ends.
+                if not rclpy.ok():
+                    break
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
