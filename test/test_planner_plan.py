@@ -156,3 +156,13 @@ def test_non_positive_end_effector_limits_are_rejected(name):
 def test_start_speed_above_v_max_is_rejected():
     with pytest.raises(ValueError, match="v_start"):
         plan(PlanRequest(curve=load_curve("diamond"), v_start=5.0))
+
+
+def test_request_robot_is_the_model_planned_with():
+    from toas_planner.robot import RobotModel
+
+    robot = RobotModel.from_urdf()
+    result = plan(PlanRequest(curve=load_curve("diamond"), method="tmp", robot=robot))
+    assert result.joint_names == tuple(robot.joint_names)
+    with pytest.raises(ValueError, match="robot must be a RobotModel"):
+        PlanRequest(curve=load_curve("diamond"), robot="toas_9dof.urdf")

@@ -153,6 +153,9 @@ class PlanRequest:
         CLIK tuning of the one IK pass (e.g. ``null_space_gain``, which
         shapes q(s) and so the VLC); default ``ClikOptions()`` with the
         ``clik_null_space_gain`` of ``config/planner.yaml`` for the limit set.
+    robot : RobotModel, optional
+        The arm; default the package's ``urdf/toas_9dof.urdf``. A caller
+        with a URDF of its own (the node's ``urdf_path``) passes its model.
     """
 
     curve: Optional[NurbsCurve] = None
@@ -173,6 +176,7 @@ class PlanRequest:
     segmentation: Optional[SegmentationOptions] = None
     report_eq28_drift: bool = False
     clik_options: Optional[ClikOptions] = None
+    robot: Optional[RobotModel] = None
 
     def __post_init__(self):
         """Validate every field."""
@@ -230,6 +234,8 @@ class PlanRequest:
         if self.segmentation is not None and not isinstance(self.segmentation,
                                                             SegmentationOptions):
             raise ValueError("segmentation must be a SegmentationOptions")
+        if self.robot is not None and not isinstance(self.robot, RobotModel):
+            raise ValueError(f"robot must be a RobotModel, got {type(self.robot).__name__}")
         if self.clik_options is not None and not isinstance(self.clik_options, ClikOptions):
             raise ValueError(f"clik_options must be a ClikOptions, got "
                              f"{type(self.clik_options).__name__}")
@@ -404,12 +410,13 @@ def plan(request):
     t_begin = time.perf_counter()
     stages = _Stages()
     defaults = load_planner_defaults()
-    robot = _robot()
+    robot = request.robot if request.robot is not None else _robot()
     if isinstance(request.limits, JointLimits):
         limits = request.limits
         set_name = limits.set_name if limits.set_name in defaults.end_effector else "simulation"
     else:
-        limits = _joint_limits(request.limits)
+        limits = (_joint_limits(request.limits) if request.robot is None
+                  else load_joint_limits(request.limits, robot))
         set_name = request.limits
     if tuple(limits.names) != tuple(robot.joint_names):
         raise ValueError(f"limits.names {tuple(limits.names)} do not match the robot's "

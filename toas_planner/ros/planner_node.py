@@ -192,7 +192,7 @@ class PlannerNode(Node):
                 ee_limits=EndEffectorLimits(*inputs["ee_limits"]),
                 woa_options=self.woa_options, seed=inputs["seed"],
                 ts=self.config.sample_period, v_max_hard_cap=self.config.cap_at_v_max,
-                q_start=self.config.home_configuration)
+                q_start=self.config.home_configuration, robot=self.robot)
         except ValueError as exc:
             response.success = False
             response.message = str(exc)
