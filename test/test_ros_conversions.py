@@ -104,3 +104,18 @@ def test_request_inputs_validate_fields_by_name():
         setattr(bad, field, value)
         with pytest.raises(ValueError, match=match):
             config.request_inputs(bad, ("simulation", "experiment"))
+
+
+def test_node_end_effector_limits_agree_with_the_planner_defaults():
+    import yaml
+    from toas_planner.planner.planner_config import load_planner_defaults
+    from toas_planner.resources import config_path
+
+    planner = load_planner_defaults().end_effector
+    node_file = yaml.safe_load(config_path("toas_planner.yaml").read_text())
+    node_limits = node_file["toas_planner"]["ros__parameters"]["end_effector_limits"]
+    defaults = PlannerNodeConfig.from_parameters({}).end_effector_limits
+    for name, ee in planner.items():
+        expected = [ee.v_max, ee.a_max, ee.j_max]
+        assert node_limits[name] == expected, name
+        assert list(defaults[name]) == expected, name
