@@ -64,6 +64,19 @@ seed_jerk_scales: [1.0, 0.25, 0.06, 0.015]
 # coarse scales).
 seed_jerk_scales_fine: [1.0, 0.7, 0.5, 0.35, 0.25, 0.18, 0.125, 0.09, 0.06, 0.045, 0.03,
                         0.015, 0.0075, 0.003]
+# Only when neither grid yields a feasible seed, skewed blocks are tried for
+# all pairs (J1 scale, J7 scale) of this list (geometric, 1 .. 0.003): the
+# jerk next to the boundary speed (J1 of the acceleration block, J7 of the
+# deceleration block) is scaled alone, J3, J5 and the acceleration limits
+# stay at their maxima. Starting from (or stopping at) a near-stop under a
+# v_lim that rises with the distance from it, the acceleration may only grow
+# as slowly as v does, and the block must then end hard; e.g. L = 0.5 m,
+# 0 -> 0.375 m/s under min(0.05 + x, 0.875 - x) is feasible only for
+# J1 / J_max in about [0.009, 0.0135] (neighbouring scales differ by 1.22x).
+seed_skewed_scales: [1.0, 0.8185, 0.6699, 0.5483, 0.4488, 0.3673, 0.3006, 0.2461, 0.2014,
+                     0.1648, 0.1349, 0.1104, 0.09038, 0.07397, 0.06054, 0.04955, 0.04056,
+                     0.03319, 0.02717, 0.02224, 0.0182, 0.0149, 0.01219, 0.009979, 0.008168,
+                     0.006685, 0.005472, 0.004478, 0.003665, 0.003]
 seed_grid: 10
 # Then the best (acc, dec) scale pair is refined seed_refine_rounds times:
 # each block's scale alone is multiplied by step^(k/4), k = -3..3, where step

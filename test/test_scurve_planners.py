@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from toas_planner import tolerances
@@ -95,6 +95,11 @@ def _tent(vs, ve, v_top, L, slope=2.0):
 @settings(derandomize=True, deadline=None, max_examples=8,
           suppress_health_check=[HealthCheck.too_slow])
 @given(st.floats(0.3, 2.0), st.floats(0.0, 0.4), st.floats(0.0, 0.4), st.floats(0.5, 1.0))
+# Feasible only with a gentle J1 (or J7) next to the stop and a hard J3 (J5):
+# the skewed seed family.
+@example(0.5, 0.0, 0.375, 1.0)
+@example(0.5, 0.375, 0.0, 1.0)
+@example(0.5, 0.25, 0.0, 1.0)
 def test_asymmetric_respects_a_varying_velocity_limit(L, vs, ve, v_top):
     v_lim = _tent(vs, ve, v_top, L, slope=1.0)  # braking along it needs <= 0.4 m/s^2
     lim = SegmentLimits(1.0, 1.0, 0.8, 5.0, v_lim=v_lim)
@@ -182,3 +187,42 @@ def test_narrow_block_acceleration_window_is_found(L, vs, ve):
     res = plan_asymmetric(L, vs, ve, lim)
     assert res.ok, res.message
     _check_profile(res, L, ve, 1.0, 1.0, 0.8, 5.0, v_lim)
+
+
+@pytest.mark.parametrize("kind, vs, ve", [(ProfileType.TYPE_1, 0.0, 0.375),
+                                          (ProfileType.TYPE_1, 0.3, 0.1),
+                                          (ProfileType.TYPE_2_1, 0.1, 0.9),
+                                          (ProfileType.TYPE_2_2, 0.6, 0.2)])
+def test_skewed_seed_family_meets_the_end_conditions_with_its_jerks(kind, vs, ve):
+    from toas_planner.scurve.candidates import SegmentProblem, fit_candidates
+    from toas_planner.scurve.profile import SCurveProfile
+    from toas_planner.scurve.time_optimal import skewed_family_durations, skewed_speed_range
+
+    L = 0.5
+    problem = SegmentProblem(kind, L, vs, ve, SegmentLimits(1.0, 1.0, 0.8, 5.0))
+    # J1, J3, A, J5, J7, D: gentle boundary jerks, hard peak jerks (and one saturated block).
+    shapes = np.array([[0.06, 5.0, 1.0, 5.0, 1.0, 0.8], [0.3, 5.0, 0.2, 4.0, 0.5, 0.8]])
+    lo, hi = skewed_speed_range(problem, shapes)
+    assert np.all(np.isfinite(hi)) and np.all(hi >= lo)
+    p = np.concatenate([lo + 0.3 * (hi - lo), hi])
+    T = skewed_family_durations(problem, p, np.concatenate([shapes, shapes]))
+    cands = fit_candidates(problem, T)
+    for k in range(p.size):
+        prof = SCurveProfile.from_accelerations(T[k], cands.a_acc[k], cands.a_dec[k], vs)
+        j = prof.jerks
+        shape = shapes[k % 2]
+        # Second source: integrate the piecewise-constant jerk numerically.
+        t = np.linspace(0.0, prof.duration, 200_001)
+        _, v, a, jj = prof.evaluate(t)
+        v_num = vs + np.concatenate([[0.0], np.cumsum(0.5 * (a[1:] + a[:-1]) * np.diff(t))])
+        x_num = np.sum(0.5 * (v_num[1:] + v_num[:-1]) * np.diff(t))
+        assert x_num == pytest.approx(L, rel=1e-6)
+        if kind is ProfileType.TYPE_1:
+            assert v_num[-1] == pytest.approx(ve, abs=1e-6)
+        elif kind is ProfileType.TYPE_2_1:
+            assert v_num[-1] == pytest.approx(p[k], abs=1e-6)
+        if T[k, 0] > 0:
+            assert j[0] == pytest.approx(shape[0], rel=1e-6) and j[2] == pytest.approx(-shape[1])
+        if T[k, 6] > 0:
+            assert j[6] == pytest.approx(shape[4], rel=1e-6) and j[4] == pytest.approx(-shape[3])
+        assert np.all(a <= shape[2] * (1 + LIM)) and np.all(-a <= shape[5] * (1 + LIM))

@@ -9,6 +9,9 @@ that makes it exact and fast:
    limits. With a velocity-limit function the largest feasible member is
    found by a vectorised grid bisection on its speed parameter, for several
    jerk scales of the two blocks (gentler blocks can hug a rising v_lim).
+   When no symmetric member is feasible, skewed blocks are tried: a gentle
+   jerk next to the boundary speed (J1, J7) and hard J3 / J5, the shape a
+   v_lim rising from a near-stop needs.
    Every feasible seed joins the initial population, so the result is never
    worse than the best seed.
 2. WOA (Eq. 17-25) over the seven durations, box [0, sum(theta T_seed)/theta_j].
@@ -30,7 +33,8 @@ from toas_planner.scurve.options import AsymmetricOptions, load_options
 from toas_planner.scurve.profile import SCurveProfile
 from toas_planner.scurve.profile_type import ProfileType, classify
 from toas_planner.scurve.result import SCurveResult, SCurveStatus
-from toas_planner.scurve.time_optimal import family_durations, speed_range
+from toas_planner.scurve.time_optimal import (family_durations, skewed_family_durations,
+                                              skewed_speed_range, speed_range)
 from toas_planner.scurve.transitions import block_distance
 from toas_planner.scurve.woa import WoaStatus, maximize_woa
 
@@ -91,7 +95,9 @@ def _seed_population(problem, options, evaluator):
     block's scale alone is varied geometrically around it (``seed_refine_rounds``
     rounds, the step shrinking fourfold each round), because the fastest
     profile under a joint constraint usually uses a block acceleration
-    between two grid values.
+    between two grid values. If neither grid yields a seed, the skewed
+    family (``seed_skewed_scales`` for J1 and J7, see :func:`_family`) is
+    searched and refined the same way.
     """
     if not problem.limits.constrained:
         return _seeds_for_scales(problem, options, evaluator, [(1.0, 1.0)])[0]
@@ -100,12 +106,20 @@ def _seed_population(problem, options, evaluator):
                                      [(sa, sd) for sa in coarse for sd in coarse])
     step = max(coarse) / min(coarse) if len(coarse) > 1 else 2.0
     step = step ** (1.0 / max(len(coarse) - 1, 1))
+    fine = options.seed_jerk_scales_fine
+    fine_pairs = [(sa, sd) for sa in fine for sd in fine]
+    skewed = False
     if seeds.shape[0] == 0:
-        fine = options.seed_jerk_scales_fine
-        seeds, pairs = _seeds_for_scales(problem, options, evaluator,
-                                         [(sa, sd) for sa in fine for sd in fine])
+        seeds, pairs = _seeds_for_scales(problem, options, evaluator, fine_pairs)
         step = max(fine) / min(fine) if len(fine) > 1 else 2.0
         step = step ** (1.0 / max(len(fine) - 1, 1))
+    if seeds.shape[0] == 0 and problem.profile_type is not ProfileType.TYPE_2_3:
+        skewed = True
+        skew = options.seed_skewed_scales
+        seeds, pairs = _seeds_for_scales(problem, options, evaluator,
+                                         [(s1, s7) for s1 in skew for s7 in skew], skewed=True)
+        step = max(skew) / min(skew) if len(skew) > 1 else 2.0
+        step = step ** (1.0 / max(len(skew) - 1, 1))
     found, tried = [seeds], set(pairs)
     for _ in range(options.seed_refine_rounds):
         if not pairs:
@@ -116,7 +130,7 @@ def _seed_population(problem, options, evaluator):
             [(sa0, min(1.0, sd0 * f)) for f in factors]
         trial = [pair for pair in dict.fromkeys(trial) if pair not in tried]
         tried.update(trial)
-        more, more_pairs = _seeds_for_scales(problem, options, evaluator, trial)
+        more, more_pairs = _seeds_for_scales(problem, options, evaluator, trial, skewed)
         found.append(more)
         if more.shape[0] and (not seeds.shape[0] or more[0] @ evaluator.weights
                               < seeds[0] @ evaluator.weights):
@@ -128,8 +142,67 @@ def _seed_population(problem, options, evaluator):
     return seeds
 
 
-def _seeds_for_scales(problem, options, evaluator, scales):
+def _family(problem, scales, skewed):
+    """Speed ranges and a duration function of the seed families of scale pairs.
+
+    Symmetric families (``skewed`` False) scale each block's jerk AND
+    acceleration limit by its factor: a slowly rising v_lim needs a gentle
+    block, not just a softer jerk. Skewed families scale only the jerk next
+    to the boundary speed (J1 of the acceleration block, J7 of the
+    deceleration block) and keep J3, J5 and the acceleration limits: from a
+    near-stop along a v_lim that rises with x the acceleration may only grow
+    as slowly as v itself, but the block must then end hard, before the
+    speed overshoots the boundary speed's neighbourhood of v_lim.
+
+    Returns
+    -------
+    keep : list of int
+        Indices of the pairs with a family member that fits into L.
+    lo, hi : ndarray, shape (len(keep),)
+        Speed-parameter range (m/s).
+    durations : callable
+        ``durations(p, rows)`` -> (M, 7) for speed parameters ``p`` of the
+        kept pairs ``rows`` (indices into ``keep``).
+    """
+    lim = problem.limits
+    s_acc = np.array([sa for sa, _ in scales], dtype=float)
+    s_dec = np.array([sd for _, sd in scales], dtype=float)
+    if skewed:
+        one = np.ones_like(s_acc)
+        shapes = np.stack([s_acc * lim.j_max, one * lim.j_max, one * lim.a_acc_max,
+                           one * lim.j_max, s_dec * lim.j_max, one * lim.a_dec_max], axis=1)
+        lo, hi = skewed_speed_range(problem, shapes)
+        keep = [k for k in range(len(scales)) if np.isfinite(hi[k])]
+        shapes = shapes[keep]
+
+        def durations(p, rows):
+            return skewed_family_durations(problem, p, shapes[rows])
+        return keep, lo[keep], hi[keep], durations
+    keep, lo, hi = [], [], []
+    for k, (sa, sd) in enumerate(scales):
+        span = speed_range(problem, lim.j_max * sa, lim.j_max * sd,
+                           a_acc=lim.a_acc_max * sa, a_dec=lim.a_dec_max * sd)
+        if span is not None:
+            keep.append(k)
+            lo.append(span[0])
+            hi.append(span[1])
+    sa, sd = s_acc[keep], s_dec[keep]
+
+    def durations(p, rows):
+        return family_durations(problem, p, sa[rows] * lim.j_max, sd[rows] * lim.j_max,
+                                sa[rows] * lim.a_acc_max, sd[rows] * lim.a_dec_max)
+    return keep, np.array(lo), np.array(hi), durations
+
+
+def _seeds_for_scales(problem, options, evaluator, scales, skewed=False):
     """Best feasible family member per (acc, dec) scale pair.
+
+    Parameters
+    ----------
+    scales : list of (float, float)
+        Scale pairs (acceleration block, deceleration block).
+    skewed : bool
+        Which family the scales shape (see :func:`_family`).
 
     Returns
     -------
@@ -139,27 +212,16 @@ def _seeds_for_scales(problem, options, evaluator, scales):
         The scale pair of each seed, same order.
     """
     lim = problem.limits
-    rows = []
-    for sa, sd in scales:
-        # One scale per block shrinks its jerk AND acceleration limit: a
-        # slowly rising v_lim needs a gentle block, not just a softer jerk.
-        span = speed_range(problem, lim.j_max * sa, lim.j_max * sd,
-                           a_acc=lim.a_acc_max * sa, a_dec=lim.a_dec_max * sd)
-        if span is not None:
-            rows.append((sa, sd, span[0], span[1]))
-    if not rows:
+    keep, lo, hi, durations = _family(problem, scales, skewed)
+    if not keep:
         return np.zeros((0, 7)), []
-    s_acc = np.array([r[0] for r in rows])
-    s_dec = np.array([r[1] for r in rows])
-    lo = np.array([r[2] for r in rows])
-    hi = np.array([r[3] for r in rows])
+    rows = [scales[k] for k in keep]
+    every = np.arange(len(rows))
     found = []
     if not lim.constrained:
-        T = family_durations(problem, hi, s_acc * lim.j_max, s_dec * lim.j_max,
-                             s_acc * lim.a_acc_max, s_dec * lim.a_dec_max)
-        cands, ok = evaluator.fit(T)
+        cands, ok = evaluator.fit(durations(hi, every))
         found.append(cands.durations[ok])
-        pair_of = [(r[0], r[1]) for r, good in zip(rows, ok) if good]
+        pair_of = [r for r, good in zip(rows, ok) if good]
     else:
         # Grid bisection on the speed parameter, all jerk scales at once.
         g = options.seed_grid
@@ -167,10 +229,7 @@ def _seeds_for_scales(problem, options, evaluator, scales):
         best_t = [None] * len(rows)
         for _ in range(options.seed_rounds):
             p = lo[:, None] + (hi - lo)[:, None] * frac[None, :]
-            sa, sd = np.repeat(s_acc, g), np.repeat(s_dec, g)
-            T = family_durations(problem, p.reshape(-1), sa * lim.j_max, sd * lim.j_max,
-                                 sa * lim.a_acc_max, sd * lim.a_dec_max)
-            cands, ok = evaluator.fit(T)
+            cands, ok = evaluator.fit(durations(p.reshape(-1), np.repeat(every, g)))
             ok = ok.reshape(len(rows), g)
             new_lo, new_hi = lo.copy(), hi.copy()
             for r in range(len(rows)):
@@ -186,7 +245,7 @@ def _seeds_for_scales(problem, options, evaluator, scales):
             if np.all(hi <= lo):
                 break
         found.append(np.array([t for t in best_t if t is not None]).reshape(-1, 7))
-        pair_of = [(r[0], r[1]) for r, t in zip(rows, best_t) if t is not None]
+        pair_of = [r for r, t in zip(rows, best_t) if t is not None]
     seeds = np.concatenate(found, axis=0)
     if not seeds.shape[0]:
         return seeds, []

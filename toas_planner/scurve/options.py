@@ -35,6 +35,11 @@ class AsymmetricOptions:
     seed_jerk_scales: tuple = (1.0, 0.25, 0.06, 0.015)
     seed_jerk_scales_fine: tuple = (1.0, 0.7, 0.5, 0.35, 0.25, 0.18, 0.125, 0.09, 0.06, 0.045,
                                     0.03, 0.015, 0.0075, 0.003)
+    seed_skewed_scales: tuple = (1.0, 0.8185, 0.6699, 0.5483, 0.4488, 0.3673, 0.3006, 0.2461,
+                                 0.2014, 0.1648, 0.1349, 0.1104, 0.09038, 0.07397, 0.06054,
+                                 0.04955, 0.04056, 0.03319, 0.02717, 0.02224, 0.0182, 0.0149,
+                                 0.01219, 0.009979, 0.008168, 0.006685, 0.005472, 0.004478,
+                                 0.003665, 0.003)
     seed_refine_rounds: int = 2
     seed_grid: int = 10
     seed_rounds: int = 3
@@ -89,7 +94,7 @@ class AsymmetricOptions:
             if isinstance(c, bool) or not isinstance(c, (int, np.integer)) or c < 1:
                 raise ValueError(f"samples_per_phase[{k}] must be an integer >= 1, got {c!r}")
         object.__setattr__(self, "samples_per_phase", tuple(int(c) for c in counts))
-        for name in ("seed_jerk_scales", "seed_jerk_scales_fine"):
+        for name in ("seed_jerk_scales", "seed_jerk_scales_fine", "seed_skewed_scales"):
             scales = tuple(float(s) for s in getattr(self, name))
             if not scales:
                 raise ValueError(f"{name} must not be empty")

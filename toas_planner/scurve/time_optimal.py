@@ -9,6 +9,7 @@ share one acceleration limit, and the deterministic seed of the WOA search.
 
 import numpy as np
 
+from toas_planner.scurve.jerk_solve import block_coefficients
 from toas_planner.scurve.profile_type import ProfileType
 from toas_planner.scurve.transitions import (block_distance, cruise_profile_durations,
                                              max_end_velocity, max_peak_velocity)
@@ -129,3 +130,133 @@ def time_optimal_durations(problem, a_acc=None, a_dec=None, j_max=None):
     if span is None:
         return None
     return family_durations(problem, np.array([span[1]]), lim.j_max, lim.j_max)[0]
+
+
+def _skewed_phases(dv, a_max, j_outer, j_inner):
+    """Phases (outer, constant, inner) of a block with two different jerk limits.
+
+    ``j_outer`` acts in the jerk phase next to the boundary speed (T1 of the
+    acceleration block, T7 of the deceleration block), ``j_inner`` in the
+    one next to the peak speed (T3, T5). The block reaches the acceleration
+    limit iff dv >= a_max^2 (1/j_outer + 1/j_inner) / 2.
+
+    Returns
+    -------
+    t_outer, t_const, t_inner : ndarray
+        Phase durations (s).
+    """
+    dv = np.maximum(np.asarray(dv, dtype=float), 0.0)
+    k = 0.5 * (1.0 / j_outer + 1.0 / j_inner)
+    a = np.minimum(a_max, np.sqrt(dv / k))
+    t_const = np.where(a >= a_max, (dv - a_max * a_max * k) / a_max, 0.0)
+    return a / j_outer, np.maximum(t_const, 0.0), a / j_inner
+
+
+def _skewed_durations(problem, v_peak, v_end, shape):
+    """Durations with T4 = 0 and the two block distances (m) of a skewed family."""
+    j1, j3, a_acc, j5, j7, a_dec = shape
+    vs = problem.v_start
+    t1, t2, t3 = _skewed_phases(v_peak - vs, a_acc, j1, j3)
+    t7, t6, t5 = _skewed_phases(v_peak - v_end, a_dec, j7, j5)
+    T = np.stack([t1, t2, t3, np.zeros_like(t1), t5, t6, t7], axis=1)
+    c = block_coefficients(T)
+    # Block accelerations from the speed changes (an empty block gets 0).
+    a_t = np.where(c["A_T"] > 0.0, c["A_T"], np.inf)
+    c_t = np.where(c["C_T"] > 0.0, c["C_T"], np.inf)
+    a = 2.0 * (v_peak - vs) / a_t
+    d = 2.0 * (v_peak - v_end) / c_t
+    # Distances inside the blocks (the linear coefficients of jerk_solve).
+    dist = vs * (t1 + t2 + t3) + a * c["P_acc"] + v_peak * c["T_dec"] - d * c["P_dec"]
+    return T, dist
+
+
+def _skewed_peak_and_end(problem, p):
+    kind = problem.profile_type
+    if kind is ProfileType.TYPE_1:
+        return p, np.full_like(p, problem.v_end)
+    if kind is ProfileType.TYPE_2_1:
+        return p, p
+    return np.full_like(p, problem.v_start), p
+
+
+def skewed_speed_range(problem, shapes, iterations=60):
+    """Speed-parameter range of skewed-block families (vectorised bisection).
+
+    A skewed block has a different jerk limit in its two jerk phases: a
+    gentle ramp next to the boundary speed (J1, J7) lets the acceleration
+    grow slowly along a v_lim that rises from a near-stop, while a hard
+    jerk next to the peak (J3, J5) ends the block quickly. The symmetric
+    family cannot do both.
+
+    Parameters
+    ----------
+    problem : toas_planner.scurve.candidates.SegmentProblem
+        The segment (Type 1, 2.1 or 2.2).
+    shapes : ndarray, shape (M, 6)
+        Per family: J1, J3 (m/s^3), acceleration limit (m/s^2), J5, J7
+        (m/s^3), deceleration limit (m/s^2).
+    iterations : int
+        Bisection steps on the largest speed parameter that fits into L.
+
+    Returns
+    -------
+    lo, hi : ndarray, shape (M,)
+        Speed parameter range (m/s) as in :func:`speed_range`; ``hi`` is NaN
+        where no member fits.
+    """
+    shapes = np.asarray(shapes, dtype=float).reshape(-1, 6)
+    lim = problem.limits
+    L, vs, ve = problem.length, problem.v_start, problem.v_end
+    m = shapes.shape[0]
+    kind = problem.profile_type
+    if kind is ProfileType.TYPE_1:
+        lo, hi = np.full(m, max(vs, ve)), np.full(m, lim.v_max)
+    elif kind is ProfileType.TYPE_2_1:
+        lo, hi = np.full(m, vs), np.full(m, min(ve, lim.v_max))
+    elif kind is ProfileType.TYPE_2_2:
+        _, dist = _skewed_durations(problem, np.full(m, vs), np.full(m, ve), shapes.T)
+        return np.zeros(m), np.where(dist <= L, ve, np.nan)
+    else:
+        return np.full(m, vs), np.full(m, np.nan)
+
+    def fits(p):
+        return _skewed_durations(problem, *_skewed_peak_and_end(problem, p), shapes.T)[1] <= L
+
+    top_fits = fits(hi)
+    low_fits = fits(lo)
+    a, b = lo.copy(), hi.copy()
+    for _ in range(iterations):
+        mid = 0.5 * (a + b)
+        ok = fits(mid)
+        a = np.where(ok, mid, a)
+        b = np.where(ok, b, mid)
+    hi = np.where(top_fits, hi, np.where(low_fits, a, np.nan))
+    return lo, hi
+
+
+def skewed_family_durations(problem, p, shapes):
+    """Durations of skewed-block family members at speed parameters ``p``.
+
+    Parameters
+    ----------
+    problem : toas_planner.scurve.candidates.SegmentProblem
+        The segment (Type 1, 2.1 or 2.2).
+    p : ndarray, shape (M,)
+        Speed parameters inside :func:`skewed_speed_range` (m/s).
+    shapes : ndarray, shape (M, 6)
+        As in :func:`skewed_speed_range`.
+
+    Returns
+    -------
+    ndarray, shape (M, 7)
+        Phase durations (s); rows whose blocks do not fit get a NaN T4.
+    """
+    p = np.atleast_1d(np.asarray(p, dtype=float))
+    shapes = np.asarray(shapes, dtype=float).reshape(-1, 6)
+    v_peak, v_end = _skewed_peak_and_end(problem, p)
+    T, dist = _skewed_durations(problem, v_peak, v_end, shapes.T)
+    gap = problem.length - dist
+    with np.errstate(divide="ignore", invalid="ignore"):
+        T[:, 3] = np.where(gap >= -1e-12 * problem.length, np.maximum(gap, 0.0) / v_peak,
+                           np.nan)
+    return T
