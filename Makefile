@@ -11,6 +11,7 @@ VENV := $(ROOT)/.venv
 PY := $(VENV)/bin/python
 PYTHON ?= python3.11
 PYTEST_ARGS ?=
+PIP_VERSION := 26.3
 
 # Every process that uses rclpy runs loopback-only (see config/fastdds_loopback.xml).
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
@@ -32,6 +33,9 @@ setup: $(STAMP_PKG)
 $(STAMP_REQ): requirements.txt
 	@command -v $(PYTHON) >/dev/null || { echo "make: $(PYTHON) is required" >&2; exit 1; }
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	@# A pinned pip: older ones install the editable package the legacy way,
+	@# with setup.cfg's ROS script directory instead of .venv/bin.
+	$(PY) -m pip install --quiet --disable-pip-version-check pip==$(PIP_VERSION)
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps -r requirements.txt
 	@tools/system_deps.sh
 	@touch $@

@@ -57,7 +57,7 @@ def test_declared_console_scripts_import_and_are_callable():
     for name, entry_point in scripts.items():
         target = entry_point.load()
         assert callable(target), name
-        assert (Path(sys.prefix) / "bin" / name).exists(), name
+        assert (Path(sys.prefix) / "bin" / name).exists(), name  # .venv/bin/toas
 
 
 def test_setup_cfg_puts_scripts_where_ros2_run_looks():
