@@ -4,13 +4,11 @@ The fixtures that use them live in ``conftest.py``; tests import the helper
 functions from here (``from ros_testing import call_service``).
 """
 
-import os
-import signal
-import subprocess
 import time
 from pathlib import Path
 
 import pytest
+from toas_planner.processes import ManagedProcess
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
@@ -18,8 +16,8 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 STOP_TIMEOUT_S = 5.0
 
 
-class NodeProcess:
-    """A node running as a separate process, with its log captured to a file.
+class NodeProcess(ManagedProcess):
+    """A node under test as a separate process (see :class:`ManagedProcess`).
 
     Parameters
     ----------
@@ -34,61 +32,11 @@ class NodeProcess:
     """
 
     def __init__(self, argv, env, log_path, name):
-        self.argv = list(argv)
-        self.name = name
-        self.log_path = Path(log_path)
-        self._log = open(self.log_path, "wb")
-        # A session of its own, so the whole group can be signalled.
-        self.popen = subprocess.Popen(self.argv, env=env, stdout=self._log,
-                                      stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                      start_new_session=True, cwd=str(REPO_ROOT))
-
-    @property
-    def pid(self):
-        """Return the process id."""
-        return self.popen.pid
-
-    def alive(self):
-        """Return True while the process runs."""
-        return self.popen.poll() is None
-
-    def log(self):
-        """Return everything the process printed so far."""
-        if not self._log.closed:
-            self._log.flush()
-        try:
-            return self.log_path.read_text(errors="replace")
-        except OSError:
-            return ""
-
-    def signal(self, signum):
-        """Send ``signum`` to the process group (no-op once it has exited)."""
-        if self.alive():
-            try:
-                os.killpg(self.popen.pid, signum)
-            except ProcessLookupError:
-                pass
+        super().__init__(name, argv, env, log_path, cwd=REPO_ROOT)
 
     def stop(self, timeout=STOP_TIMEOUT_S):
         """Stop the process: SIGINT, then SIGTERM, then SIGKILL; return its code."""
-        for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-            if not self.alive():
-                break
-            self.signal(signum)
-            try:
-                self.popen.wait(timeout=timeout)
-            except subprocess.TimeoutExpired:
-                continue
-        code = self.popen.wait(timeout=timeout)
-        self._log.close()
-        return code
-
-    def wait_exit(self, timeout):
-        """Wait for the process to exit by itself; return its code or None."""
-        try:
-            return self.popen.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            return None
+        return super().stop(timeout)
 
 
 def wait_until(predicate, timeout, interval=0.05):

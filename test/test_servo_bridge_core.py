@@ -289,10 +289,11 @@ def test_a_burst_of_commands_is_replayed_at_the_command_rate_not_overwritten():
     applied = []
     for _ in range(30):
         applied.append(bridge.cycle().commands_applied)
-    # The backlog beyond CATCH_UP_BACKLOG goes one per cycle, then one per
-    # 5 servo cycles; none lost, none skipped.
-    assert applied[:4] == [1, 2, 3, 4]
-    assert applied[4:8] == [4, 4, 4, 4] and applied[8] == 5
+    # While more than CATCH_UP_BACKLOG wait, one per 4 servo cycles, then one
+    # per 5; none lost, none skipped.
+    changes = [k for k in range(1, 30) if applied[k] != applied[k - 1]]
+    assert applied[0] == 1
+    assert changes == [4, 8, 12, 17, 22]
     assert applied[-1] == 6
     snap = run(bridge, 20)
     assert snap.commands_received == 6 and snap.commands_skipped == 0

@@ -15,7 +15,6 @@ import numpy as np
 import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Point
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from ros_testing import REPO_ROOT, call_service, spin_until
 from rosbags.rosbag2 import Reader
@@ -23,6 +22,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from toas_planner.path_library import load_curve
+from toas_planner.ros.conversions import plan_request
 from toas_planner_interfaces.srv import PlanTrajectory
 
 PLANNER = "toas_planner.ros.planner_node"
@@ -49,18 +49,8 @@ HOLD_TOLERANCE_RAD = 1e-6
 
 
 def diamond_request(method="bla", execute=True):
-    """Return a PlanTrajectory request for the built-in diamond (copied helper)."""
-    curve = load_curve("diamond")
-    request = PlanTrajectory.Request()
-    request.degree = curve.degree
-    request.knots = curve.knots.tolist()
-    request.control_points = [Point(x=float(x), y=float(y), z=float(z))
-                              for x, y, z in curve.control_points]
-    request.weights = curve.weights.tolist()
-    request.orientation.w = 0.0  # all zero: the configured default orientation
-    request.method = method
-    request.execute = execute
-    return request
+    """Return a PlanTrajectory request for the built-in diamond."""
+    return plan_request(load_curve("diamond"), method, execute=execute)
 
 
 class Watcher:

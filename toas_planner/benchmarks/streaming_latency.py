@@ -21,8 +21,6 @@ child processes, which are stopped by PID (their process groups) in any case.
 
 import json
 import os
-import signal
-import subprocess
 import sys
 import tempfile
 import time
@@ -31,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from toas_planner.dds_env import loopback_environ
+from toas_planner.processes import ManagedProcess
 from toas_planner.resources import config_path
 
 TITLE = "Command streaming at 200 Hz: send lateness, inter-arrival, losses"
@@ -43,36 +42,6 @@ SAMPLE_PERIOD_S = 0.005
 OVERHEAD_TIMEOUT_S = 180.0
 #: Aim of the issue for the send lateness p99 (ms).
 AIM_P99_MS = 0.5
-
-
-class _Child:
-    """A child process in its own session with its output in a log file."""
-
-    def __init__(self, name, argv, env, log_dir):
-        self.name = name
-        self.log_path = Path(log_dir) / f"{name}.log"
-        self._log = open(self.log_path, "wb")
-        self.popen = subprocess.Popen(argv, env=env, stdout=self._log,
-                                      stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                      start_new_session=True)
-
-    def stop(self, timeout_s=10.0):
-        for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-            if self.popen.poll() is not None:
-                break
-            try:
-                os.killpg(self.popen.pid, signum)
-            except ProcessLookupError:
-                break
-            try:
-                self.popen.wait(timeout=timeout_s)
-            except subprocess.TimeoutExpired:
-                continue
-        self._log.close()
-
-    def tail(self, lines=20):
-        self._log.flush()
-        return "\n".join(self.log_path.read_text(errors="replace").splitlines()[-lines:])
 
 
 def _environment():
@@ -172,16 +141,18 @@ def run(path=PATH, method=METHOD, limits=LIMITS, out_dir=None):
     python = sys.executable
     children = []
     try:
-        children.append(_Child("servo_bridge", [
+        children.append(ManagedProcess("servo_bridge", [
             python, "-m", "toas_planner.ros.servo_bridge_node", "--ros-args",
-            "--params-file", str(config_path("servo_bridge.yaml"))], env, out_dir))
-        children.append(_Child("planner_node", [
+            "--params-file", str(config_path("servo_bridge.yaml"))], env,
+            out_dir / "servo_bridge.log"))
+        children.append(ManagedProcess("planner_node", [
             python, "-m", "toas_planner.ros.planner_node", "--ros-args",
             "--params-file", str(config_path("toas_planner.yaml")),
-            "-p", f"bag_directory:={out_dir / 'bags'}"], env, out_dir))
-        probe = _Child("streaming_probe", [
+            "-p", f"bag_directory:={out_dir / 'bags'}"], env, out_dir / "planner_node.log"))
+        probe = ManagedProcess("streaming_probe", [
             python, "-m", "toas_planner.ros.streaming_probe", "--path", path,
-            "--method", method, "--limits", limits, "--out", str(record_path)], env, out_dir)
+            "--method", method, "--limits", limits, "--out", str(record_path)], env,
+            out_dir / "streaming_probe.log")
         children.append(probe)
         deadline = time.monotonic() + OVERHEAD_TIMEOUT_S + 600.0
         while probe.popen.poll() is None:

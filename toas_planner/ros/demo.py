@@ -9,9 +9,6 @@ Every failure ends the demo with a non-zero exit code; the processes it
 started are stopped by PID in any case.
 """
 
-import os
-import signal
-import subprocess
 import sys
 import tempfile
 import time
@@ -31,6 +28,7 @@ from std_srvs.srv import Trigger  # noqa: E402
 from toas_planner_interfaces.srv import PlanTrajectory  # noqa: E402
 
 from toas_planner.path_library import load_curve  # noqa: E402
+from toas_planner.processes import ManagedProcess  # noqa: E402
 from toas_planner.resources import config_path  # noqa: E402
 from toas_planner.review.bag_data import load_execution  # noqa: E402
 from toas_planner.robot import RobotModel  # noqa: E402
@@ -46,41 +44,6 @@ STREAM_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE,
 
 class DemoError(Exception):
     """A step of the demo failed; the message says which and why."""
-
-
-class _Process:
-    """A node process with its log in a file, stopped by PID (process group)."""
-
-    def __init__(self, name, argv, env, log_dir):
-        self.name = name
-        self.log_path = Path(log_dir) / f"{name}.log"
-        self._log = open(self.log_path, "wb")
-        self.popen = subprocess.Popen(argv, env=env, stdout=self._log,
-                                      stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                      start_new_session=True)
-
-    def alive(self):
-        return self.popen.poll() is None
-
-    def tail(self, lines=15):
-        self._log.flush()
-        text = self.log_path.read_text(errors="replace").splitlines()
-        return "\n".join(text[-lines:])
-
-    def stop(self, timeout=10.0):
-        for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-            if not self.alive():
-                break
-            try:
-                os.killpg(self.popen.pid, signum)
-            except ProcessLookupError:
-                break
-            try:
-                self.popen.wait(timeout=timeout)
-            except subprocess.TimeoutExpired:
-                continue
-        self._log.close()
-        return self.popen.poll()
 
 
 class _Monitor:
@@ -166,13 +129,14 @@ def run_demo(path="diamond", limits="simulation", method="toas", out_dir=None, l
     executor.add_node(node)
     try:
         log(f"demo: ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '0')}, logs and bags in {out_dir}")
-        processes.append(_Process("servo_bridge", [
+        processes.append(ManagedProcess("servo_bridge", [
             sys.executable, "-m", "toas_planner.ros.servo_bridge_node", "--ros-args",
-            "--params-file", str(config_path("servo_bridge.yaml"))], env, out_dir))
-        processes.append(_Process("planner_node", [
+            "--params-file", str(config_path("servo_bridge.yaml"))], env,
+            out_dir / "servo_bridge.log"))
+        processes.append(ManagedProcess("planner_node", [
             sys.executable, "-m", "toas_planner.ros.planner_node", "--ros-args",
             "--params-file", str(config_path("toas_planner.yaml")),
-            "-p", f"bag_directory:={bag_dir}"], env, out_dir))
+            "-p", f"bag_directory:={bag_dir}"], env, out_dir / "planner_node.log"))
         monitor = _Monitor(node)
         enable = node.create_client(Trigger, "/servo_bridge/enable")
         plan = node.create_client(PlanTrajectory, "/toas_planner/plan")

@@ -256,6 +256,10 @@ def diagnostics_message(snapshot, stamp, runner_stats=None):
     return msg
 
 
+#: Servo cycles a stalled servo thread may run back to back to catch up (1 s).
+SERVO_MAX_CATCH_UP = 1000
+
+
 def _make_node_class():
     import numpy as np
     from diagnostic_msgs.msg import DiagnosticArray
@@ -294,9 +298,14 @@ def _make_node_class():
             self.create_service(Trigger, "~/reset_fault", self._on_reset_fault)
             self.create_timer(1.0 / settings["diagnostics_rate_hz"], self._publish_diagnostics)
             self._bad_command_logged = 0
+            # Simulated time keeps pace with the wall clock: after a stall of
+            # the (non-real-time) servo thread the missed cycles are run, up to
+            # 1 s of them, so queued commands are replayed at the servo rate
+            # rather than piling up behind a schedule that skipped ahead.
             self.servo = PeriodicRunner(config.drive.servo_period_s,
                                         lambda: self.bridge.cycle(snapshot=False),
-                                        name="servo_cycle")
+                                        name="servo_cycle",
+                                        max_catch_up=SERVO_MAX_CATCH_UP)
             self.state_publisher = PeriodicRunner(1.0 / settings["joint_state_rate_hz"],
                                                   self._publish_joint_state,
                                                   name="joint_state_publisher")

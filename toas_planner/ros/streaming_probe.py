@@ -33,13 +33,13 @@ apply_loopback_env()
 
 import rclpy  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from geometry_msgs.msg import Point  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 from toas_planner_interfaces.srv import PlanTrajectory  # noqa: E402
 
 from toas_planner.path_library import load_curve  # noqa: E402
+from toas_planner.ros.conversions import plan_request  # noqa: E402
 
 STREAM_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
@@ -93,21 +93,6 @@ class _Probe:
         return max(counts) if counts else 0
 
 
-def _plan_request(path, method, limits):
-    curve = load_curve(path)
-    request = PlanTrajectory.Request()
-    request.degree = curve.degree
-    request.knots = curve.knots.tolist()
-    request.control_points = [Point(x=float(x), y=float(y), z=float(z))
-                              for x, y, z in curve.control_points]
-    request.weights = curve.weights.tolist()
-    request.orientation.w = 0.0  # all zero: the configured default orientation
-    request.method = method
-    request.limits = limits
-    request.execute = True
-    return request
-
-
 def run_probe(path, method, limits, startup_timeout_s=60.0):
     """Enable the drives, execute one plan and return the record (see module docstring).
 
@@ -146,7 +131,8 @@ def run_probe(path, method, limits, startup_timeout_s=60.0):
         probe.spin_until(lambda: node.count_publishers("/joint_commands") > 0, 30.0,
                          "the /joint_commands publisher")
         received_before = probe.bridge_received()
-        response = probe.call(plan, _plan_request(path, method, limits), 600.0, "planning")
+        request = plan_request(load_curve(path), method, limits, execute=True)
+        response = probe.call(plan, request, 600.0, "planning")
         if not response.success:
             raise ProbeError(f"planning failed: {response.message}")
         planned = len(response.trajectory.points)

@@ -260,7 +260,7 @@ class _Target(enum.Enum):
 
 #: Commands the bridge buffers (100 ms at 200 Hz) before it drops the oldest.
 MAX_QUEUED_COMMANDS = 20
-#: Queued commands beyond which the bridge takes one per servo cycle.
+#: Queued commands beyond which the bridge takes them one cycle early.
 CATCH_UP_BACKLOG = 2
 
 
@@ -287,8 +287,8 @@ class ServoBridge:
     period of servo time (every ``command_period_s / servo_period_s``
     cycles), so a burst after a stall on either side is replayed at the
     command rate; a backlog of more than :data:`CATCH_UP_BACKLOG` commands
-    is worked off at one per cycle, so a stall costs a short catch-up, not a
-    lasting delay. A queue longer than :data:`MAX_QUEUED_COMMANDS` (the
+    is worked off one cycle early per command, so a stall costs a gentle
+    catch-up, not a lasting delay. A queue longer than :data:`MAX_QUEUED_COMMANDS` (the
     servo loop has fallen that far behind) drops its oldest entries, counted
     in ``commands_skipped``.
     """
@@ -459,10 +459,13 @@ class ServoBridge:
         self._cycles_since_command += 1
         command = None
         # On schedule, one command per command period; behind schedule (a
-        # backlog after a stall), one per cycle until caught up, so a stall
-        # costs a short catch-up, not a lasting delay.
-        due = self._cycles_since_command >= self._cycles_per_command
-        if self._pending and (due or len(self._pending) > CATCH_UP_BACKLOG):
+        # backlog after a burst), one period early each time until caught up:
+        # a stall costs a gentle catch-up (25 % faster at 200 Hz / 1 kHz), not
+        # a lasting delay nor a jump the actuators cannot follow.
+        period = self._cycles_per_command
+        if len(self._pending) > CATCH_UP_BACKLOG:
+            period = max(1, period - 1)
+        if self._pending and self._cycles_since_command >= period:
             command = self._pending.popleft()
             self._cycles_since_command = 0
         enabled = [d.state is _S.OPERATION_ENABLED for d in self._drives]
