@@ -32,10 +32,11 @@ servo_bridge:
     # trips when the stream stops for longer than the timeout while the
     # last command still moves (|velocity| > watchdog_rest_velocity_rad_s);
     # watchdog_trip_at_rest: true makes any gap trip.
-    # 100 ms: ten command periods. The simulation runs in non-real-time
-    # Python processes on a shared machine; a real EtherCAT drive would use
-    # a few cycles.
-    watchdog_timeout_s: 0.1
+    # 250 ms: fifty command periods. The simulation runs in non-real-time
+    # Python processes on a shared virtual machine, where whole-machine
+    # stalls of ~150 ms were measured; a real EtherCAT drive would use a few
+    # cycles.
+    watchdog_timeout_s: 0.25
     watchdog_trip_at_rest: false
     watchdog_rest_velocity_rad_s: 0.001
     following_error_limit_rad: 0.1

@@ -19,11 +19,15 @@ run goes on at normal priority and the report says so.
 
 import os
 import gc
+import sys
 import threading
 import time
 from dataclasses import dataclass
 
 import numpy as np
+
+#: Interpreter-lock switch interval while a run streams (s).
+STREAM_SWITCH_INTERVAL_S = 2e-4
 
 #: Sleep until this long (s) before a deadline, then spin: time.sleep wakes
 #: up to ~0.1 ms late on a loaded Linux box, a short spin absorbs that.
@@ -201,6 +205,11 @@ class PeriodicStreamer:
         # per run); the run allocates little cyclic garbage, so collect after.
         gc_was_enabled = gc.isenabled()
         gc.disable()
+        # Switch the interpreter lock often while streaming, so a due send
+        # waits ~0.2 ms for it, not the default 5 ms; restored afterwards,
+        # since frequent switching slows CPU-bound work such as planning.
+        switch_interval = sys.getswitchinterval()
+        sys.setswitchinterval(STREAM_SWITCH_INTERVAL_S)
         t0 = self._clock()
         try:
             for k in range(n_samples):
@@ -214,6 +223,7 @@ class PeriodicStreamer:
         except Exception as exc:  # noqa: BLE001 - reported, the thread must not die silently
             error = f"{type(exc).__name__}: {exc}"
         finally:
+            sys.setswitchinterval(switch_interval)
             if gc_was_enabled:
                 gc.enable()
         report = StreamReport(planned=n_samples, sent=sent,

@@ -27,6 +27,8 @@ def _print_summary(summary):
         f"  planned duration      {summary['planned_duration_s']:.3f} s over "
         f"{summary['path_length_m']:.4f} m, {summary['segments']} segments",
         f"  planning time         {summary['planning_time_s'] * 1e3:.0f} ms",
+        f"  approach to start     {summary['approach_s']:.3f} s (joint move from the arm's "
+        "pose)",
         f"  commands              sent {summary['commands_sent']}, received "
         f"{summary['commands_received']}, lost {summary['commands_lost']}",
         f"  send lateness         p50 {summary['lateness_p50_ms']:.3f} ms, p99 "

@@ -35,6 +35,8 @@ from toas_planner.robot import RobotModel  # noqa: E402
 from toas_planner.ros.conversions import plan_request  # noqa: E402
 from toas_planner.tracking_error import tracking_error  # noqa: E402
 
+#: Seconds to wait for the planner to close an execution's bag.
+BAG_CLOSE_TIMEOUT_S = 120.0
 #: Seconds to wait for a node's services at start-up.
 STARTUP_TIMEOUT_S = 60.0
 #: Same policies as the 200 Hz topics; deep, so the monitor misses nothing.
@@ -164,9 +166,10 @@ def run_demo(path="diamond", limits="simulation", method="toas", out_dir=None, l
         def finished():
             status = monitor.planner_status or {}
             return (status.get("busy") == "false" and status.get("sent") is not None
-                    and int(status.get("planned", -1)) == n_points)
+                    and int(status.get("planned", -1)) >= n_points)
 
-        _spin_until(executor, finished, response.duration + 30.0, "the end of the execution")
+        # The node may first move the arm to the trajectory's start (approach).
+        _spin_until(executor, finished, response.duration + 90.0, "the end of the execution")
         # Let the joints settle and the bag close (planner settle_time), then
         # one more round of bridge diagnostics.
         settle_end = time.monotonic() + 1.0
@@ -206,6 +209,7 @@ def _summary(response, status, received, monitor, curve, faults, out_dir):
         "planning_time_s": response.planning_time,
         "segments": response.segments,
         "path_length_m": response.path_length,
+        "approach_s": float(status.get("approach_s", 0.0)),
         "commands_sent": sent,
         "commands_received": received,
         "commands_lost": sent - received,
@@ -219,11 +223,20 @@ def _summary(response, status, received, monitor, curve, faults, out_dir):
     }
     bag = status.get("bag", "")
     if bag:
+        # The node closes the bag after its settle time; metadata.yaml is
+        # written last, on close.
+        deadline = time.monotonic() + BAG_CLOSE_TIMEOUT_S
+        while not (Path(bag) / "metadata.yaml").is_file():
+            if time.monotonic() > deadline:
+                raise DemoError(f"bag {bag} was not closed within {BAG_CLOSE_TIMEOUT_S:.0f} s")
+            time.sleep(0.1)
         # The bag holds every command and joint state (the live monitor may
         # miss some on a loaded machine): measure the tracking error there.
         data = load_execution(bag)
         if data.command_stamp_ns is not None and data.state_stamp_ns is not None:
-            t_meas = (data.state_stamp_ns - data.command_stamp_ns[0]) * 1e-9
+            # Commands before the trajectory's first point are the approach.
+            first = int(status.get("planned", len(t_plan))) - len(t_plan)
+            t_meas = (data.state_stamp_ns - data.command_stamp_ns[first]) * 1e-9
             u_min, u_max = curve.domain
             error = tracking_error(RobotModel.from_urdf(), t_meas, data.state_q,
                                    t_plan, q_plan,

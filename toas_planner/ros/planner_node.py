@@ -25,7 +25,6 @@ Interfaces (see CONTRACTS.md)
 """
 
 import gc
-import sys
 import threading
 import time
 from datetime import datetime, timezone
@@ -54,6 +53,7 @@ from std_srvs.srv import Trigger  # noqa: E402
 from toas_planner_interfaces.srv import PlanTrajectory  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 
+from toas_planner.approach import approach_motion  # noqa: E402
 from toas_planner.joint_limits import load_joint_limits  # noqa: E402
 from toas_planner.planner.api import PlanRequest, plan  # noqa: E402
 from toas_planner.planner.planner_config import EndEffectorLimits  # noqa: E402
@@ -67,6 +67,10 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 COMMANDS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.VOLATILE)
+#: The arm counts as at a trajectory's start within this (rad, every joint).
+APPROACH_TOLERANCE_RAD = 1e-3
+#: Seconds an execute waits for a first /joint_states (there may be no bridge).
+JOINT_STATE_WAIT_S = 1.0
 #: Poses in ~/path (a display of the path, not the trajectory's samples).
 PATH_POINTS = 400
 #: SCHED_FIFO priority of the streaming thread (where the OS allows it).
@@ -127,6 +131,9 @@ class PlannerNode(Node):
                                                    LATCHED)
         self._pub_commands = self.create_publisher(JointState, "/joint_commands", COMMANDS_QOS)
         self._pub_diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._measured_q = None
+        self.create_subscription(JointState, "/joint_states", self._on_joint_state,
+                                 COMMANDS_QOS, callback_group=self._other_group)
         self.create_service(PlanTrajectory, "~/plan", self._on_plan,
                             callback_group=self._plan_group)
         self.create_service(Trigger, "~/stop", self._on_stop, callback_group=self._other_group)
@@ -233,7 +240,8 @@ class PlannerNode(Node):
         review = self._publish_plan(trajectory, result, inputs["curve"], inputs["rotation"])
         self.get_logger().info(response.message)
         if request.execute:
-            started, why = self._start_execution(result, review, inputs["method"])
+            started, why = self._start_execution(result, review, inputs["method"],
+                                                 self.joint_limits[inputs["limits"]])
             if not started:
                 response.success = False
                 response.message = why
@@ -317,7 +325,28 @@ class PlannerNode(Node):
             recorder.subscribe(topic, type_name)
         return writer, recorder
 
-    def _start_execution(self, result, review, method):
+    def _on_joint_state(self, msg):
+        if len(msg.position) != len(msg.name):
+            return
+        by_name = dict(zip(msg.name, msg.position))
+        if all(name in by_name for name in self.joint_names):
+            self._measured_q = np.array([by_name[name] for name in self.joint_names])
+
+    def _approach(self, q_start, limits):
+        """Return the approach move to ``q_start`` from the measured joints, or None."""
+        deadline = time.monotonic() + JOINT_STATE_WAIT_S
+        while self._measured_q is None and time.monotonic() < deadline:
+            time.sleep(0.01)  # the subscription runs on another executor thread
+        measured = self._measured_q
+        if measured is None:
+            self.get_logger().warning("no /joint_states seen: streaming without an approach")
+            return None
+        if np.max(np.abs(measured - q_start)) <= APPROACH_TOLERANCE_RAD:
+            return None
+        return approach_motion(measured, q_start, limits.velocity, limits.acceleration,
+                               self.config.sample_period)
+
+    def _start_execution(self, result, review, method, limits):
         with self._execution_lock:
             if self._streamer.busy:
                 return False, "busy: an execution is running; call ~/stop or wait for it"
@@ -335,6 +364,12 @@ class PlannerNode(Node):
                                          COMMANDS_QOS)
             q = np.asarray(result.q, dtype=float)
             qd = np.asarray(result.qd, dtype=float)
+            approach = self._approach(q[0], limits)
+            if approach is not None:
+                # The arm stands elsewhere: move to the trajectory's start first.
+                q = np.concatenate([approach.q[:-1], q])
+                qd = np.concatenate([approach.qd[:-1], qd])
+                self.get_logger().info(f"approach to the start: {approach.duration:.3f} s")
             names = list(self.joint_names)
             clock = self.get_clock()
 
@@ -349,6 +384,7 @@ class PlannerNode(Node):
                 sent_stamps_ns.append(stamp.nanoseconds)
 
             self._execution = {"method": method, "samples": len(q),
+                               "approach_s": 0.0 if approach is None else approach.duration,
                                "bag": str(self._bag.path) if self._bag else "",
                                "started": time.time(), "report": None}
             self._pending_commands = (self._bag, names, q, qd, sent_stamps_ns)
@@ -410,9 +446,6 @@ class PlannerNode(Node):
 
 def main(args=None):
     """Run the planner node until shutdown (SIGINT/SIGTERM close the bag cleanly)."""
-    # Streaming shares the GIL with the executor threads: switch often, so a
-    # due command waits for the interpreter lock ~0.2 ms, not the default 5 ms.
-    sys.setswitchinterval(2e-4)
     rclpy.init(args=args)
     node = None
     code = 0
