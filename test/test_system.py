@@ -16,9 +16,7 @@ import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from ros_testing import REPO_ROOT, call_service, spin_until
-from rosbags.rosbag2 import Reader
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from ros_testing import REPO_ROOT, call_service, read_bag_with_rosbags, spin_until
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from toas_planner.path_library import load_curve
@@ -164,19 +162,6 @@ def test_planner_killed_mid_stream_bridge_faults_on_watchdog_holds_and_resets(sy
                                rtol=0, atol=HOLD_TOLERANCE_RAD)
 
 
-def _rosbags_read(bag_dir):
-    """Read a bag with rosbags, types taken only from the bag's own schemas."""
-    store = get_typestore(Stores.EMPTY)
-    with Reader(bag_dir) as reader:
-        for conn in reader.connections:
-            assert conn.msgdef.data, f"{conn.topic}: no schema in the bag"
-            store.register(get_types_from_msg(conn.msgdef.data, conn.msgtype))
-        connections = {c.topic: (c.msgtype, c.msgcount) for c in reader.connections}
-        rows = [(conn.topic, t, store.deserialize_cdr(raw, conn.msgtype))
-                for conn, t, raw in reader.messages()]
-    return connections, rows
-
-
 def test_bag_survives_sigterm_of_the_planner_mid_execution(system, tmp_path):
     planner, watcher = system
     response = start_execution(watcher, min_commands=100)
@@ -194,7 +179,8 @@ def test_bag_survives_sigterm_of_the_planner_mid_execution(system, tmp_path):
                   for t in info["topics_with_message_count"]}
     assert meta_types == BAG_TOPICS
 
-    connections, rows = _rosbags_read(bag_dir)
+    connections, rows, _ = read_bag_with_rosbags(bag_dir)
+    rows = [(topic, t, msg) for topic, _, t, msg in rows]
     assert {topic: msgtype for topic, (msgtype, _) in connections.items()} == BAG_TOPICS
     counted = {topic: sum(1 for r in rows if r[0] == topic) for topic in BAG_TOPICS}
     assert counted == meta_counts
@@ -273,8 +259,46 @@ def test_toas_demo_json_exits_0_without_losses_or_faults_and_its_bag_reads_back(
     assert summary["drive_faults"] == 0
     assert summary["commands_sent"] == summary["commands_received"] > 0
     assert summary["tracking_samples"] > 0
-    connections, rows = _rosbags_read(summary["bag"])
+    connections, rows, _ = read_bag_with_rosbags(summary["bag"])
+    rows = [(topic, t, msg) for topic, _, t, msg in rows]
     assert {topic: msgtype for topic, (msgtype, _) in connections.items()} == BAG_TOPICS
     commands = [msg for topic, _, msg in rows if topic == "/joint_commands"]
     assert len(commands) == summary["commands_sent"]
     assert connections["/joint_commands"][1] == summary["commands_sent"]
+
+
+def test_execution_from_elsewhere_starts_with_an_approach_and_ends_on_the_path(
+        launch_node, ros_node, tmp_path):
+    from toas_planner.robot import RobotModel
+
+    home = RobotModel.from_urdf().home_configuration()
+    elsewhere = home + np.linspace(-0.15, 0.15, 9)
+    launch_node(BRIDGE, "--ros-args", "--params-file", str(BRIDGE_PARAMS), "-p",
+                "initial_position_rad:=[" + ", ".join(f"{x:.12g}" for x in elsewhere) + "]",
+                wait_services=BRIDGE_SERVICES, wait_topics=("/joint_states",))
+    launch_node(PLANNER, "--ros-args", "--params-file", str(PLANNER_PARAMS),
+                "-p", f"bag_directory:={tmp_path / 'bags'}", wait_services=[PLAN])
+    watcher = Watcher(ros_node)
+    assert watcher.wait_drives(in_state("Switch On Disabled"), timeout=15)
+    assert watcher.trigger("enable").success
+    assert watcher.wait_drives(in_state("Operation Enabled"))
+    response = call_service(ros_node, watcher.plan, diamond_request("bla"), timeout=120)
+    assert response.success, response.message
+    n_points = len(response.trajectory.points)
+
+    def finished():
+        status = watcher.status.get("toas_planner: command streamer", (None, {}))[1]
+        return status.get("busy") == "false" and int(status.get("sent", 0)) > n_points
+
+    assert spin_until(ros_node, finished, response.duration + 60.0)
+    status = watcher.status["toas_planner: command streamer"][1]
+    assert float(status["approach_s"]) > 0.0
+    # The approach starts where the arm stood and ends at the trajectory's start.
+    np.testing.assert_allclose(watcher.commands[0].position, elsewhere, atol=1e-9)
+    first = int(status["planned"]) - n_points
+    np.testing.assert_allclose(watcher.commands[first].position,
+                               response.trajectory.points[0].positions, atol=1e-12)
+    watcher.spin(1.0)
+    assert all(v["fault_active"] == "false" for _, v in watcher.drives().values())
+    np.testing.assert_allclose(watcher.states[-1].position,
+                               response.trajectory.points[-1].positions, atol=1e-3)
