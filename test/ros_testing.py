@@ -77,3 +77,33 @@ def call_service(node, client, request, timeout=30.0):
         pytest.fail(f"service {client.srv_name} did not answer within {timeout:.0f} s",
                     pytrace=False)
     return future.result()
+
+
+def read_bag_with_rosbags(bag_dir):
+    """Read a bag with rosbags, the independent reader, types taken only from the bag.
+
+    Returns
+    -------
+    connections : dict
+        topic -> (msgtype, msgcount).
+    rows : list of tuple
+        (topic, msgtype, log_time_ns, message) in log-time order.
+    meta : types.SimpleNamespace
+        ``message_count``, ``start_time``, ``end_time`` of the bag.
+    """
+    import types
+
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.EMPTY)
+    with Reader(bag_dir) as reader:
+        for conn in reader.connections:
+            assert conn.msgdef.data, f"{conn.topic}: no schema in the bag"
+            store.register(get_types_from_msg(conn.msgdef.data, conn.msgtype))
+        connections = {c.topic: (c.msgtype, c.msgcount) for c in reader.connections}
+        rows = [(conn.topic, conn.msgtype, t, store.deserialize_cdr(raw, conn.msgtype))
+                for conn, t, raw in reader.messages()]
+        meta = types.SimpleNamespace(message_count=reader.message_count,
+                                     start_time=reader.start_time, end_time=reader.end_time)
+    return connections, rows, meta

@@ -11,17 +11,14 @@ import dataclasses
 import signal
 import sys
 import textwrap
-import types
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 from mcap.reader import make_reader
-from rosbags.rosbag2 import Reader
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from ros_testing import NodeProcess, wait_until
+from ros_testing import NodeProcess, read_bag_with_rosbags, wait_until
 from toas_planner.ros.bag_reader import BagReader
 from toas_planner.ros.bag_writer import BagWriter, qos_profile_to_dict
 from toas_planner.ros.message_definitions import message_definition_text, type_description_hash
@@ -142,24 +139,9 @@ def _plain(obj):
     return obj
 
 
-def _rosbags_read(bag_dir):
-    """Read a bag with rosbags, types taken only from the bag's own schemas."""
-    store = get_typestore(Stores.EMPTY)
-    with Reader(bag_dir) as reader:
-        for conn in reader.connections:
-            assert conn.msgdef.data, f"{conn.topic}: no schema in the bag"
-            store.register(get_types_from_msg(conn.msgdef.data, conn.msgtype))
-        connections = {c.topic: (c.msgtype, c.msgcount) for c in reader.connections}
-        rows = [(conn.topic, conn.msgtype, t, store.deserialize_cdr(raw, conn.msgtype))
-                for conn, t, raw in reader.messages()]
-        meta = types.SimpleNamespace(message_count=reader.message_count,
-                                     start_time=reader.start_time, end_time=reader.end_time)
-    return connections, rows, meta
-
-
 def test_rosbags_reads_back_topics_counts_stamps_and_payloads(written):
     bag_dir, messages = written
-    connections, rows, meta = _rosbags_read(bag_dir)
+    connections, rows, meta = read_bag_with_rosbags(bag_dir)
     expected_counts = {t: sum(1 for m in messages if m[0] == t) for t in TOPICS}
     assert connections == {t: (TOPICS[t][0], expected_counts[t]) for t in TOPICS}
     assert len(rows) == len(messages) == meta.message_count
@@ -249,7 +231,7 @@ def test_empty_bag_is_readable(tmp_path):
     writer.add_topic("/joint_states", "sensor_msgs/JointState")
     writer.close()
     writer.close()  # idempotent
-    connections, rows, meta = _rosbags_read(tmp_path / "empty")
+    connections, rows, meta = read_bag_with_rosbags(tmp_path / "empty")
     assert connections == {"/joint_states": ("sensor_msgs/msg/JointState", 0)}
     assert rows == [] and meta.message_count == 0
 
@@ -384,7 +366,7 @@ def test_plain_writer_process_leaves_a_whole_bag_on_signal(tmp_path, ros_env, si
     assert "closed" in log
     written = _written_indices(log)
     assert len(written) >= 50
-    connections, rows, meta = _rosbags_read(bag)
+    connections, rows, meta = read_bag_with_rosbags(bag)
     # The handler only sets a flag, so nothing is cut: exactly the messages written are there.
     assert connections == {"/counter": ("std_msgs/msg/Float64MultiArray", len(written))}
     assert [(t, list(m.data)) for _, _, t, m in rows] == \
@@ -399,7 +381,7 @@ def test_node_with_recorder_leaves_a_whole_bag_on_signal(tmp_path, ros_env, sign
     log = _run_until_signalled(tmp_path, ros_env, NODE_WRITER, [str(bag), prefix], signum, 100)
     assert "closed" in log
     written = _written_indices(log)
-    connections, rows, meta = _rosbags_read(bag)
+    connections, rows, meta = read_bag_with_rosbags(bag)
     cmd = [m for topic, _, _, m in rows if topic == prefix + "/cmd"]
     state = [m for topic, _, _, m in rows if topic == prefix + "/state"]
     # Every command recorded before the signal is there, in order. SIGINT may
