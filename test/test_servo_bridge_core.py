@@ -279,24 +279,23 @@ def test_periodic_runner_resyncs_after_a_long_stall():
     assert np.allclose(np.diff(starts[11:]), 0.001)
 
 
-def test_a_burst_of_commands_is_replayed_at_the_command_rate_not_overwritten():
+def test_a_burst_of_commands_keeps_the_newest_and_counts_the_stale_ones():
+    from toas_planner.servo.bridge import CATCH_UP_BACKLOG
+
     bridge = make_bridge()
     enable(bridge)
     v = np.full(N, 0.05)
     targets = [HOME + v * 0.005 * (k + 1) for k in range(6)]
     for q in targets:  # six commands arrive at once (a stalled sender catching up)
         bridge.submit_command(q, v)
-    applied = []
-    for _ in range(30):
-        applied.append(bridge.cycle().commands_applied)
-    # While more than CATCH_UP_BACKLOG wait, one per 4 servo cycles, then one
-    # per 5; none lost, none skipped.
-    changes = [k for k in range(1, 30) if applied[k] != applied[k - 1]]
-    assert applied[0] == 1
-    assert changes == [4, 8, 12, 17, 22]
-    assert applied[-1] == 6
+    applied = [bridge.cycle().commands_applied for _ in range(30)]
     snap = run(bridge, 20)
-    assert snap.commands_received == 6 and snap.commands_skipped == 0
+    # The stale ones beyond CATCH_UP_BACKLOG are skipped, the rest taken one
+    # per command period (5 servo cycles); nothing is silently lost.
+    kept = CATCH_UP_BACKLOG
+    assert snap.commands_received == 6
+    assert snap.commands_skipped == 6 - kept
+    assert applied[0] == 1 and applied[5] == kept and applied[-1] == kept
     np.testing.assert_allclose(snap.position_rad, targets[-1], atol=1e-3)
 
 
@@ -307,7 +306,7 @@ def test_queue_overflow_drops_the_oldest_commands_and_counts_them():
     enable(bridge)
     for k in range(MAX_QUEUED_COMMANDS + 7):
         bridge.submit_command(HOME, np.zeros(N))
-    assert bridge.cycle().commands_skipped == 7
+    assert bridge.snapshot().commands_skipped == 7  # on arrival, before any cycle
 
 
 def test_watchdog_uses_the_given_clock_so_catch_up_cycles_do_not_trip_it():

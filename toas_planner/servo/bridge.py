@@ -260,7 +260,7 @@ class _Target(enum.Enum):
 
 #: Commands the bridge buffers (100 ms at 200 Hz) before it drops the oldest.
 MAX_QUEUED_COMMANDS = 20
-#: Queued commands beyond which the bridge takes them one cycle early.
+#: Queued commands beyond which the oldest are skipped (sender behind).
 CATCH_UP_BACKLOG = 2
 
 
@@ -286,11 +286,9 @@ class ServoBridge:
     Commands are queued, not overwritten: the drives take one per command
     period of servo time (every ``command_period_s / servo_period_s``
     cycles), so a burst after a stall on either side is replayed at the
-    command rate; a backlog of more than :data:`CATCH_UP_BACKLOG` commands
-    is worked off one cycle early per command, so a stall costs a gentle
-    catch-up, not a lasting delay. A queue longer than :data:`MAX_QUEUED_COMMANDS` (the
-    servo loop has fallen that far behind) drops its oldest entries, counted
-    in ``commands_skipped``.
+    command rate; of a backlog longer than :data:`CATCH_UP_BACKLOG` (the
+    sender stalled, then caught up) the oldest commands are skipped, counted
+    in ``commands_skipped``, as a CSP drive takes the newest setpoint.
     """
 
     def __init__(self, config, clock=None):
@@ -458,14 +456,14 @@ class ServoBridge:
         n = cfg.n_joints
         self._cycles_since_command += 1
         command = None
-        # On schedule, one command per command period; behind schedule (a
-        # backlog after a burst), one period early each time until caught up:
-        # a stall costs a gentle catch-up (25 % faster at 200 Hz / 1 kHz), not
-        # a lasting delay nor a jump the actuators cannot follow.
-        period = self._cycles_per_command
-        if len(self._pending) > CATCH_UP_BACKLOG:
-            period = max(1, period - 1)
-        if self._pending and self._cycles_since_command >= period:
+        # One command per command period. Behind schedule (a burst after the
+        # sender stalled), the stale ones are skipped, as a CSP drive takes
+        # the newest setpoint at its sync: a faster replay would ask more of
+        # actuators already near their limits, a delayed one would add up.
+        while len(self._pending) > CATCH_UP_BACKLOG:
+            self._pending.popleft()
+            self._skipped += 1
+        if self._pending and self._cycles_since_command >= self._cycles_per_command:
             command = self._pending.popleft()
             self._cycles_since_command = 0
         enabled = [d.state is _S.OPERATION_ENABLED for d in self._drives]
