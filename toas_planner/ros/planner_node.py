@@ -59,6 +59,7 @@ from toas_planner.planner.api import PlanRequest, plan  # noqa: E402
 from toas_planner.planner.planner_config import EndEffectorLimits  # noqa: E402
 from toas_planner.robot import RobotModel  # noqa: E402
 from toas_planner.ros import conversions  # noqa: E402
+from toas_planner.ros.message_definitions import type_name_of  # noqa: E402
 from toas_planner.ros.node_config import PlannerNodeConfig  # noqa: E402
 from toas_planner.scurve import load_options  # noqa: E402
 from toas_planner.streaming import PeriodicStreamer, set_thread_priority  # noqa: E402
@@ -84,12 +85,6 @@ EXECUTOR_PRIORITY = None
 #: Topics of the servo bridge recorded into each execution's bag.
 RECORDED_INPUTS = (("/joint_states", "sensor_msgs/msg/JointState"),
                    ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"))
-
-
-def _type_name(msg):
-    """Return ``pkg/msg/Type`` of a message instance."""
-    module = type(msg).__module__.split(".")
-    return f"{module[0]}/msg/{type(msg).__name__}"
 
 
 class PlannerNode(Node):
@@ -358,7 +353,7 @@ class PlannerNode(Node):
             if opened is not None:
                 self._bag, self._recorder = opened
                 for topic, (msg, qos) in review.items():
-                    self._recorder.add_topic(topic, _type_name(msg), qos)
+                    self._recorder.add_topic(topic, type_name_of(msg), qos)
                     self._recorder.record(topic, msg)
                 self._recorder.add_topic("/joint_commands", "sensor_msgs/msg/JointState",
                                          COMMANDS_QOS)
