@@ -7,6 +7,7 @@ the stream with the echo emulation, and ``toas demo`` itself.
 """
 
 import json
+from pathlib import Path
 import signal
 import subprocess
 import sys
@@ -293,12 +294,19 @@ def test_execution_from_elsewhere_starts_with_an_approach_and_ends_on_the_path(
     assert spin_until(ros_node, finished, response.duration + 60.0)
     status = watcher.status["toas_planner: command streamer"][1]
     assert float(status["approach_s"]) > 0.0
-    # The approach starts where the arm stood and ends at the trajectory's start.
-    np.testing.assert_allclose(watcher.commands[0].position, elsewhere, atol=1e-9)
-    first = int(status["planned"]) - n_points
-    np.testing.assert_allclose(watcher.commands[first].position,
-                               response.trajectory.points[0].positions, atol=1e-12)
+    # The approach starts where the arm stood and ends at the trajectory's
+    # start: every command sent is in the bag (a live subscriber may match late).
+    bag = Path(status["bag"])
     watcher.spin(1.0)
+    assert spin_until(ros_node, lambda: (bag / "metadata.yaml").is_file(), 30.0)
+    from toas_planner.ros.bag_reader import BagReader
+
+    commands = [m.message.position for m in BagReader(bag).messages(["/joint_commands"])]
+    assert len(commands) == int(status["planned"])
+    np.testing.assert_allclose(commands[0], elsewhere, atol=1e-9)
+    first = int(status["planned"]) - n_points
+    np.testing.assert_allclose(commands[first], response.trajectory.points[0].positions,
+                               atol=1e-12)
     assert all(v["fault_active"] == "false" for _, v in watcher.drives().values())
     np.testing.assert_allclose(watcher.states[-1].position,
                                response.trajectory.points[-1].positions, atol=1e-3)
