@@ -62,7 +62,7 @@ from toas_planner.ros import conversions  # noqa: E402
 from toas_planner.ros.message_definitions import type_name_of  # noqa: E402
 from toas_planner.ros.node_config import PlannerNodeConfig  # noqa: E402
 from toas_planner.scurve import load_options  # noqa: E402
-from toas_planner.streaming import PeriodicStreamer, set_thread_priority  # noqa: E402
+from toas_planner.streaming import PeriodicStreamer  # noqa: E402
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -76,12 +76,10 @@ JOINT_STATE_WAIT_S = 1.0
 PATH_POINTS = 400
 #: SCHED_FIFO priority of the streaming thread (where the OS allows it).
 STREAM_PRIORITY = 50
-#: SCHED_FIFO priority of the executor threads, or None for normal priority.
-#: Real-time executor threads shorten the streamer's waits for the
-#: interpreter lock, but on a 2-core machine they starve the servo bridge's
-#: process (measured: bridge servo cycles late, watchdog faults), so they
-#: stay at normal priority. Planning always runs at normal priority.
-EXECUTOR_PRIORITY = None
+# Only the streaming thread runs real-time: real-time executor threads
+# shortened its waits for the interpreter lock, but on a 2-core machine they
+# starved the servo bridge's process (measured: late servo cycles, watchdog
+# faults), so the executor and planning stay at normal priority.
 #: Topics of the servo bridge recorded into each execution's bag.
 RECORDED_INPUTS = (("/joint_states", "sensor_msgs/msg/JointState"),
                    ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"))
@@ -135,8 +133,6 @@ class PlannerNode(Node):
         self.create_timer(1.0, self._publish_diagnostics, callback_group=self._other_group)
         self._streamer = PeriodicStreamer(self.config.sample_period,
                                           realtime_priority=STREAM_PRIORITY)
-        #: Priority the executor threads run at (set by main()), None = normal.
-        self.executor_priority = None
         self._execution_lock = threading.Lock()
         self._execution = None  # dict of the running/last execution
         self._pending_commands = None  # commands sent but not yet in the bag
@@ -165,18 +161,12 @@ class PlannerNode(Node):
 
     # -- services ------------------------------------------------------------
     def _on_plan(self, request, response):
-        # Seconds of planning must not run real-time: drop to normal priority.
-        if self.executor_priority:
-            set_thread_priority(None)
         try:
             self._plan(request, response)
         except Exception as exc:  # noqa: BLE001 - a node never dies on a request
             self.get_logger().error(f"plan request failed: {type(exc).__name__}: {exc}")
             response.success = False
             response.message = f"internal error: {type(exc).__name__}: {exc}"
-        finally:
-            if self.executor_priority:
-                set_thread_priority(self.executor_priority)
         return response
 
     def _plan(self, request, response):
@@ -450,9 +440,6 @@ def main(args=None):
         except ValueError as exc:
             rclpy.logging.get_logger("toas_planner").fatal(f"invalid parameter: {exc}")
             return 2
-        # The executor's threads start from this one and inherit its policy.
-        if EXECUTOR_PRIORITY and set_thread_priority(EXECUTOR_PRIORITY):
-            node.executor_priority = EXECUTOR_PRIORITY
         gc.freeze()  # the model and modules stay: keep them out of full collections
         executor = MultiThreadedExecutor(num_threads=4)
         executor.add_node(node)
@@ -468,7 +455,6 @@ def main(args=None):
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        set_thread_priority(None)  # closing the bag is no real-time work
         if node is not None:
             node.shutdown()
             node.destroy_node()
