@@ -4,6 +4,7 @@
 #   make test    every test (sets itself up)
 #   make bench   the benchmark suite (never part of make test)
 #   make setup   only the set-up: .venv, interfaces, package (idempotent)
+#   make test-stress  make test in two fresh clones at once, three rounds (not in make test)
 
 SHELL := /bin/bash
 ROOT := $(CURDIR)
@@ -26,7 +27,7 @@ STAMP_PKG := $(VENV)/.stamp-package
 DATA_FILES := $(wildcard config/*.yaml config/*.xml config/paths/*.yaml urdf/*.urdf) \
 	package.xml setup.py setup.cfg resource/toas_planner
 
-.PHONY: setup test lint bench demo clean
+.PHONY: setup test test-stress lint bench demo clean
 
 setup: $(STAMP_PKG)
 
@@ -52,6 +53,11 @@ $(STAMP_PKG): $(STAMP_IFACE) $(DATA_FILES)
 test: setup
 	$(PY) -m pytest $(PYTEST_ARGS); rc=$$?; \
 	  if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests" >&2; fi; exit $$rc
+
+# Two fresh clones of HEAD, make test in both at once, three rounds in a row
+# (STRESS_CLONES, STRESS_ROUNDS override); reports each failing test id.
+test-stress:
+	tools/test_stress.sh
 
 lint: setup
 	$(PY) -m pytest -q test/test_code_style.py

@@ -3,7 +3,9 @@
 Every test process and every node a test starts runs loopback-only DDS
 (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` plus the Fast DDS profile in
 ``config/fastdds_loopback.xml``) on a ``ROS_DOMAIN_ID`` of this pytest run,
-so parallel runs on one machine do not cross-talk.
+claimed with a lock file in ``$TMPDIR/toas_test_domains`` for the whole
+session, so parallel runs on one machine never share a domain
+(``TOAS_TEST_DOMAIN_ID`` overrides the choice).
 
 Fixtures
 --------
@@ -20,8 +22,10 @@ launch_node
     and the logs of the nodes of a failed test are printed in its report.
 """
 
+import fcntl
 import os
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -33,8 +37,67 @@ if str(REPO_ROOT) not in sys.path:
 from ros_testing import NodeProcess, wait_until  # noqa: E402
 from toas_planner.dds_env import loopback_environ  # noqa: E402
 
-#: Domain of this pytest run: away from 0 (a user's default) and from other runs.
-DOMAIN_ID = int(os.environ.get("TOAS_TEST_DOMAIN_ID", 100 + os.getpid() % 100))
+#: Domains a pytest run may claim: away from 0 (a user's default) and the
+#: small ids people use by hand.
+TEST_DOMAIN_IDS = range(100, 200)
+#: One lock file per domain id; a run holds its lock for the whole session.
+DOMAIN_LOCK_DIR = Path(tempfile.gettempdir()) / "toas_test_domains"
+
+
+def claim_domain_id(lock_dir=DOMAIN_LOCK_DIR, candidates=TEST_DOMAIN_IDS, start=None):
+    """Claim a ROS domain id no other pytest run of this machine holds.
+
+    Parameters
+    ----------
+    lock_dir : pathlib.Path
+        Directory of the lock files (created if missing).
+    candidates : sequence of int
+        Domain ids to try, from ``start`` on, wrapping round.
+    start : int, optional
+        Index into ``candidates`` to start at (default: from the pid, so
+        concurrent runs rarely contend for the same file).
+
+    Returns
+    -------
+    tuple of (int, file)
+        The domain id and its open lock file. The ``flock`` lasts as long
+        as the file stays open, i.e. until this process exits (even when
+        killed): a crashed run frees its domain by itself. Two runs that
+        used ``100 + pid % 100`` could share a domain and see each other's
+        nodes; a lock cannot be held twice.
+
+    Raises
+    ------
+    RuntimeError
+        If every candidate is held.
+    """
+    lock_dir.mkdir(parents=True, exist_ok=True)
+    candidates = list(candidates)
+    start = os.getpid() if start is None else start
+    for i in range(len(candidates)):
+        domain = candidates[(start + i) % len(candidates)]
+        # open() makes a non-inheritable fd, so node subprocesses do not keep
+        # the lock alive after this run ends.
+        lock_file = open(lock_dir / f"domain-{domain}.lock", "a+")
+        try:
+            fcntl.flock(lock_file, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            lock_file.close()
+            continue
+        lock_file.seek(0)
+        lock_file.truncate()
+        lock_file.write(f"{os.getpid()}\n")
+        lock_file.flush()
+        return domain, lock_file
+    raise RuntimeError(f"every ROS domain id in {candidates[0]}..{candidates[-1]} is held by "
+                       f"another test run (locks in {lock_dir}); set TOAS_TEST_DOMAIN_ID")
+
+
+if os.environ.get("TOAS_TEST_DOMAIN_ID"):
+    DOMAIN_ID = int(os.environ["TOAS_TEST_DOMAIN_ID"])
+    _DOMAIN_LOCK = None  # chosen by hand: the caller keeps it apart from other runs
+else:
+    DOMAIN_ID, _DOMAIN_LOCK = claim_domain_id()
 
 # The test process itself uses rclpy too: configure it before rclpy loads.
 os.environ.update(loopback_environ(domain_id=DOMAIN_ID))
@@ -43,6 +106,12 @@ os.environ["ROS_DOMAIN_ID"] = str(DOMAIN_ID)
 
 #: Seconds to wait for a node's services/topics to appear.
 DISCOVERY_TIMEOUT_S = 30.0
+
+
+def pytest_report_header(config):
+    """Name the ROS domain of this run in pytest's header."""
+    how = "TOAS_TEST_DOMAIN_ID" if _DOMAIN_LOCK is None else f"locked in {DOMAIN_LOCK_DIR}"
+    return f"ROS_DOMAIN_ID {DOMAIN_ID} ({how})"
 
 
 @pytest.hookimpl(tryfirst=True, hookwrapper=True)

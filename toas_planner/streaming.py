@@ -82,6 +82,9 @@ class StreamReport:
         Empty, or why ``send`` failed and the run ended.
     realtime : bool
         True if the streaming thread ran with ``SCHED_FIFO``.
+    start_s : float
+        ``t0`` on the streamer's clock (s): sample k was due at
+        ``start_s + k * period_s``.
     """
 
     planned: int
@@ -91,6 +94,7 @@ class StreamReport:
     lateness_s: np.ndarray
     error: str = ""
     realtime: bool = False
+    start_s: float = 0.0
 
     def lateness_percentiles_ms(self):
         """Return ``{"p50", "p99", "max"}`` lateness in milliseconds (NaN if none sent)."""
@@ -114,11 +118,23 @@ class PeriodicStreamer:
     realtime_priority : int, optional
         ``SCHED_FIFO`` priority (1..99) of the streaming thread; None (default)
         keeps the normal policy. Refused by the OS, the run goes on normally.
+    sleep : callable, optional
+        ``sleep(seconds)`` between sends. Default: a wait that :meth:`stop`
+        interrupts. With ``clock`` it makes the schedule testable on a fake
+        clock that only moves when slept on.
+    spin_window_s : float, optional
+        Time (s, >= 0) before a deadline spent spinning on ``clock`` instead
+        of sleeping (default :data:`SPIN_WINDOW_S`); 0 for a fake clock,
+        which a spin would never see move.
     """
 
-    def __init__(self, period_s, clock=time.monotonic, realtime_priority=None):
+    def __init__(self, period_s, clock=time.monotonic, realtime_priority=None, sleep=None,
+                 spin_window_s=SPIN_WINDOW_S):
         if not period_s > 0:
             raise ValueError(f"period_s must be > 0, got {period_s!r}")
+        if not (isinstance(spin_window_s, (int, float)) and not isinstance(spin_window_s, bool)
+                and 0.0 <= spin_window_s < float("inf")):
+            raise ValueError(f"spin_window_s must be a finite number >= 0, got {spin_window_s!r}")
         if realtime_priority is not None and (
                 isinstance(realtime_priority, bool) or not isinstance(realtime_priority, int)
                 or not 1 <= realtime_priority <= 99):
@@ -130,6 +146,9 @@ class PeriodicStreamer:
         self._lock = threading.Lock()
         self._thread = None
         self._stop = threading.Event()
+        # An Event wait by default, so stop() interrupts a long sleep at once.
+        self._sleep = self._stop.wait if sleep is None else sleep
+        self._spin_window = float(spin_window_s)
         self._report = None
 
     @property
@@ -190,9 +209,8 @@ class PeriodicStreamer:
             remaining = deadline - self._clock()
             if remaining <= 0.0 or self._stop.is_set():
                 return
-            if remaining > SPIN_WINDOW_S:
-                # An Event wait, so stop() interrupts a long sleep at once.
-                self._stop.wait(remaining - SPIN_WINDOW_S)
+            if remaining > self._spin_window:
+                self._sleep(remaining - self._spin_window)
 
     def _run(self, n_samples, send, on_done):
         realtime = (self._realtime_priority is not None
@@ -229,7 +247,7 @@ class PeriodicStreamer:
         report = StreamReport(planned=n_samples, sent=sent,
                               stopped=self._stop.is_set() and sent < n_samples,
                               period_s=self._period, lateness_s=lateness[:sent].copy(),
-                              error=error, realtime=realtime)
+                              error=error, realtime=realtime, start_s=t0)
         report.lateness_s.setflags(write=False)
         self._report = report
         if realtime:
