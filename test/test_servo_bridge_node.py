@@ -1,7 +1,5 @@
 """The servo_bridge node as a separate process, driven over ROS from the test."""
 
-import time
-
 import numpy as np
 import pytest
 import yaml
@@ -73,37 +71,55 @@ class Probe:
         msg.velocity = [float(x) for x in v]
         self.pub.publish(msg)
 
-    def stream_ramp(self, q_start, velocity, duration_s):
-        """Publish a ramp at 200 Hz from a timer while spinning; return the last command."""
-        t0 = time.monotonic()
-        last = {}
+    def stream_ramp(self, q_start, velocity, n_commands):
+        """Publish ``n_commands`` of a ramp from a 200 Hz timer; return the last command.
+
+        Command k is ``q_start + velocity * (k + 1) * 5 ms`` whenever it goes
+        out: a stalled test process delays the ramp, it never makes it jump.
+        """
+        sent = []
 
         def tick():
-            t = time.monotonic() - t0 + 0.005
-            q = q_start + velocity * t
-            self.send(q, velocity)
-            last["q"] = q
+            if len(sent) < n_commands:
+                q = q_start + velocity * (len(sent) + 1) * 0.005
+                self.send(q, velocity)
+                sent.append(q)
 
         timer = self.node.create_timer(0.005, tick)
         try:
-            spin_until(self.node, lambda: time.monotonic() - t0 > duration_s, duration_s + 5)
+            assert spin_until(self.node, lambda: len(sent) >= n_commands, 60 + n_commands * 0.005)
         finally:
             self.node.destroy_timer(timer)
-        return last["q"]
+        return sent[-1]
+
+    def wait_position(self, predicate, timeout=30.0):
+        """Spin until the latest joint state satisfies ``predicate(position)``."""
+        return spin_until(self.node, lambda: bool(self.states) and predicate(self.position()),
+                          timeout)
+
+    def commands_received(self):
+        return int(self.drive_values()["joint1"]["commands_received"])
 
 
 def all_in(state):
     return lambda drives: all(d["state"] == state for d in drives.values())
 
 
+#: Watchdog of the node under test: seconds, so that a stalled test process
+#: (the command stream here) on a loaded machine does not trip it; the
+#: timeout itself is tested on a fake clock in test_servo_bridge_core.py.
+WATCHDOG_S = 2.0
+
+
 @pytest.fixture
 def bridge(launch_node, ros_node):
     launch_node(NODE, "--ros-args", "--params-file", str(PARAMS),
+                "-p", f"watchdog_timeout_s:={WATCHDOG_S}",
                 wait_services=SERVICES, wait_topics=TOPICS)
     probe = Probe(ros_node)
-    assert spin_until(ros_node, lambda: len(probe.states) > 0 and probe.diagnostics, 15)
+    assert spin_until(ros_node, lambda: len(probe.states) > 0 and probe.diagnostics, 30)
     for client in probe.clients.values():
-        assert client.wait_for_service(timeout_sec=15)
+        assert client.wait_for_service(timeout_sec=30)
     return probe
 
 
@@ -119,32 +135,35 @@ def test_enable_stream_watchdog_fault_hold_and_reset(bridge):
     statuswords = [int(d["statusword"], 16) for d in bridge.drive_values().values()]
     assert all(w & 0x6F == 0x27 for w in statuswords)
 
-    # Stream a 0.05 rad/s ramp on every joint for 1.5 s: the joints follow.
+    # Stream a 0.05 rad/s ramp on every joint, 300 commands (1.5 s): the
+    # joints follow to the last command (plus at most the one segment the
+    # interpolator extrapolates when the stream ends).
     velocity = np.full(9, 0.05)
-    q_last = bridge.stream_ramp(q_home, velocity, 1.5)
-    spin_until(bridge.node, lambda: False, 0.02)
-    moved = bridge.position() - q_home
-    assert np.all(moved > 0.06), moved
-    # Behind the last command by the interpolation delay and the DDS latency.
-    assert np.max(np.abs(bridge.position() - q_last)) < 0.05 * 0.05
+    q_last = bridge.stream_ramp(q_home, velocity, 300)
+    np.testing.assert_allclose(q_last - q_home, 0.075, rtol=1e-9)
+    step = 0.05 * 0.005
+    assert bridge.wait_position(lambda q: np.all(q > q_last - step)), bridge.position() - q_last
     assert float(bridge.drive_values()["joint1"]["max_following_error_rad"]) < 0.01
 
     # Stop sending mid-motion: the watchdog faults every drive, which then holds.
-    assert bridge.wait_diag(all_in("Fault"), timeout=5)
+    assert bridge.wait_diag(all_in("Fault"), timeout=30 + WATCHDOG_S)
     drives = bridge.drive_values()
     assert all(d["last_fault"] == "command watchdog" for d in drives.values())
     assert all(int(d["statusword"], 16) & 0x4F == 0x08 for d in drives.values())
     assert all(s.level == s.ERROR for s in bridge.diagnostics.status)
+    assert spin_until(bridge.node, lambda: np.all(np.array(bridge.states[-1].velocity) == 0.0),
+                      30)
     n_before = len(bridge.states)
-    spin_until(bridge.node, lambda: False, 0.1)
     held = bridge.position()
-    spin_until(bridge.node, lambda: False, 0.5)
-    assert len(bridge.states) > n_before + 50  # /joint_states keeps coming
-    np.testing.assert_array_equal(bridge.position(), held)
-    assert np.all(np.array(bridge.states[-1].velocity) == 0.0)
-    # It stopped at the acceleration limit: at most v^2 / (2 a) + one cycle past
-    # where it was at the fault (joint 1: 0.05 rad/s, 2 rad/s^2).
-    assert np.all(held - q_home < moved + 0.05 ** 2 / (2 * 2.0) + 0.05 * 0.06)
+    # /joint_states keeps coming, every one at the held position.
+    assert spin_until(bridge.node, lambda: len(bridge.states) > n_before + 50, 30)
+    for state in bridge.states[n_before:]:
+        np.testing.assert_array_equal(np.array(state.position), held)
+        assert np.all(np.array(state.velocity) == 0.0)
+    # Where it stands: past the last command by at most the extrapolated
+    # segment plus the stop at the acceleration limit (0.05 rad/s, 2 rad/s^2).
+    assert np.all(held > q_last - step)
+    assert np.all(held < q_last + step + 0.05 ** 2 / (2 * 2.0) + 1e-6)
 
     response = bridge.call("enable")
     assert not response.success and "reset_fault" in response.message
@@ -158,9 +177,9 @@ def test_enable_stream_watchdog_fault_hold_and_reset(bridge):
     np.testing.assert_array_equal(bridge.position(), held)
 
     # Operational again: a new stream from the held position is followed.
-    bridge.stream_ramp(held, -velocity, 0.6)
-    spin_until(bridge.node, lambda: False, 0.02)
-    assert np.all(bridge.position() < held - 0.02)
+    q_back = bridge.stream_ramp(held, -velocity, 120)
+    np.testing.assert_allclose(held - q_back, 0.03, rtol=1e-9)
+    assert bridge.wait_position(lambda q: np.all(q < q_back + step)), bridge.position() - q_back
     drives = bridge.drive_values()
     assert all(d["state"] == "Operation Enabled" for d in drives.values())
     response = bridge.call("disable")
@@ -169,10 +188,14 @@ def test_enable_stream_watchdog_fault_hold_and_reset(bridge):
 
 
 def test_joint_states_at_200_hz_and_commands_by_name(bridge):
-    spin_until(bridge.node, lambda: len(bridge.states) > 150, 10)
-    stamps = [s.header.stamp.sec + 1e-9 * s.header.stamp.nanosec for s in bridge.states]
-    # Median period: robust against a busy shared machine.
-    assert np.median(np.diff(stamps)) == pytest.approx(0.005, abs=0.0005)
+    assert spin_until(bridge.node, lambda: len(bridge.states) > 400, 60)
+    stamps = np.array([s.header.stamp.sec + 1e-9 * s.header.stamp.nanosec
+                       for s in bridge.states])
+    assert np.all(np.diff(stamps) >= 0)
+    # About 200 Hz: loose bounds (a stalled publisher catches up in a burst);
+    # the schedule itself is tested on a fake clock in test_servo_bridge_core.py.
+    rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
+    assert 100.0 < rate < 300.0, rate
 
     assert bridge.call("enable").success
     q_home = home()
@@ -181,11 +204,14 @@ def test_joint_states_at_200_hz_and_commands_by_name(bridge):
     for _ in range(40):
         bridge.send(target[::-1], np.zeros(9), names=NAMES[::-1])
         spin_until(bridge.node, lambda: False, 0.005)
-    spin_until(bridge.node, lambda: False, 0.5)
-    np.testing.assert_allclose(bridge.position(), target, atol=1e-4)
-    # A command naming an unknown joint is dropped; the node keeps serving.
-    bridge.send(target, np.zeros(9), names=NAMES[:-1] + ["elbow"])
-    spin_until(bridge.node, lambda: False, 0.3)
+    assert bridge.wait_position(lambda q: np.allclose(q, target, rtol=0, atol=1e-4)), \
+        bridge.position() - target
+    # A command naming an unknown joint is dropped (counted, once the bridge
+    # had it); the node keeps serving.
+    assert bridge.wait_diag(lambda d: int(d["joint1"]["commands_received"]) >= 40, 30)
+    before = bridge.commands_received()
+    bridge.send(target + 0.01, np.zeros(9), names=NAMES[:-1] + ["elbow"])
+    assert bridge.wait_diag(lambda d: int(d["joint1"]["commands_received"]) > before, 30)
     drives = bridge.drive_values()
     assert all(d["state"] == "Operation Enabled" for d in drives.values())
     np.testing.assert_allclose(bridge.position(), target, atol=1e-4)

@@ -45,6 +45,12 @@ BAG_TOPICS = {
 }
 #: A joint held in Fault (brake) does not move at all; allow float noise only.
 HOLD_TOLERANCE_RAD = 1e-6
+#: Watchdog of the bridge under test: seconds, so that a planner stalled by a
+#: loaded machine does not trip it mid-stream (the timeout itself is tested
+#: on a fake clock in test_servo_bridge_core.py).
+WATCHDOG_S = 2.0
+BRIDGE_ARGS = ("--ros-args", "--params-file", str(BRIDGE_PARAMS),
+               "-p", f"watchdog_timeout_s:={WATCHDOG_S}")
 
 
 def diamond_request(method="bla", execute=True):
@@ -100,12 +106,12 @@ def positions(msgs):
 @pytest.fixture
 def system(launch_node, ros_node, tmp_path):
     """Bridge and planner processes, drives Operation Enabled; returns (planner, watcher)."""
-    launch_node(BRIDGE, "--ros-args", "--params-file", str(BRIDGE_PARAMS),
+    launch_node(BRIDGE, *BRIDGE_ARGS,
                 wait_services=BRIDGE_SERVICES, wait_topics=("/joint_states",))
     planner = launch_node(PLANNER, "--ros-args", "--params-file", str(PLANNER_PARAMS),
                           "-p", f"bag_directory:={tmp_path / 'bags'}", wait_services=[PLAN])
     watcher = Watcher(ros_node)
-    assert watcher.wait_drives(in_state("Switch On Disabled"), timeout=15)
+    assert watcher.wait_drives(in_state("Switch On Disabled"), timeout=30)
     response = watcher.trigger("enable")
     assert response.success, response.message
     assert watcher.wait_drives(in_state("Operation Enabled"))
@@ -116,7 +122,7 @@ def start_execution(watcher, min_commands):
     """Plan the diamond with execute; return the response once streaming is under way."""
     response = call_service(watcher.node, watcher.plan, diamond_request(), timeout=120)
     assert response.success, response.message
-    assert spin_until(watcher.node, lambda: len(watcher.commands) >= min_commands, 15), \
+    assert spin_until(watcher.node, lambda: len(watcher.commands) >= min_commands, 60), \
         f"only {len(watcher.commands)} commands arrived"
     assert len(watcher.commands) < len(response.trajectory.points), "execution already over"
     return response
@@ -132,19 +138,19 @@ def test_planner_killed_mid_stream_bridge_faults_on_watchdog_holds_and_resets(sy
     def watchdog_fault(status, values):
         return (values["state"] == "Fault" and values["fault_active"] == "true"
                 and values["last_fault"] == "command watchdog")
-    assert watcher.wait_drives(watchdog_fault, timeout=5), \
+    assert watcher.wait_drives(watchdog_fault, timeout=30 + WATCHDOG_S), \
         {j: v["state"] + "/" + v["last_fault"] for j, (_, v) in watcher.drives().items()}
     for status, values in watcher.drives().values():
         assert status.level == status.ERROR
         assert int(values["statusword"], 16) & 0x4F == 0x08  # CiA 402: Fault
     n_commands = len(watcher.commands)
 
-    # Holding: every /joint_states sample over 0.5 s at the same position.
-    watcher.spin(0.1)
+    # Holding: once stopped, every further /joint_states sample at the same position.
+    assert spin_until(watcher.node,
+                      lambda: np.all(np.array(watcher.states[-1].velocity) == 0.0), 30)
     first = len(watcher.states)
-    watcher.spin(0.5)
+    assert spin_until(watcher.node, lambda: len(watcher.states) > first + 50, 30)
     held = positions(watcher.states[first:])
-    assert len(held) > 50  # /joint_states keep coming at 200 Hz
     assert np.max(np.abs(held - held[0])) <= HOLD_TOLERANCE_RAD
     assert np.all(np.array(watcher.states[-1].velocity) == 0.0)
     # It had really moved: holding is not just standing at home.
@@ -158,8 +164,10 @@ def test_planner_killed_mid_stream_bridge_faults_on_watchdog_holds_and_resets(sy
     assert response.success, response.message
     assert watcher.wait_drives(lambda s, v: v["state"] == "Operation Enabled"
                                and v["fault_active"] == "false" and s.level == s.OK)
-    watcher.spin(0.2)
-    np.testing.assert_allclose(positions(watcher.states[-1:])[0], held[0],
+    n_states = len(watcher.states)
+    assert spin_until(watcher.node, lambda: len(watcher.states) > n_states + 20, 30)
+    np.testing.assert_allclose(positions(watcher.states[n_states:]),
+                               np.broadcast_to(held[0], (len(watcher.states) - n_states, 9)),
                                rtol=0, atol=HOLD_TOLERANCE_RAD)
 
 
@@ -202,8 +210,10 @@ def test_bag_survives_sigterm_of_the_planner_mid_execution(system, tmp_path):
     assert list(commands[0].name) == list(response.trajectory.joint_names)
     log_times = [t for topic, t, _ in rows if topic == "/joint_commands"]
     assert np.all(np.diff(log_times) > 0)
-    # Sent at 200 Hz: on average one period apart (single sends may be late).
-    assert np.median(np.diff(log_times)) == pytest.approx(5e6, rel=0.05)
+    # Sent on absolute 200 Hz deadlines: a late send may be followed by a
+    # burst, but the stream never runs ahead of its schedule (50 ms of slack
+    # for the first send's own lateness, which the bag cannot see).
+    assert log_times[-1] - log_times[0] >= (len(log_times) - 1) * 5e6 - 50e6
     planned_in_bag = next(msg for topic, _, msg in rows
                           if topic == "/toas_planner/planned_trajectory")
     assert len(planned_in_bag.points) == len(points)
@@ -252,8 +262,9 @@ def test_echo_emulation_prints_the_commands_of_an_execution(launch_node, ros_nod
 def test_toas_demo_json_exits_0_without_losses_or_faults_and_its_bag_reads_back(
         ros_env, tmp_path):
     result = subprocess.run(
-        [sys.executable, "-m", "toas_planner.cli", "demo", "--json", "--out", str(tmp_path)],
-        env=ros_env, capture_output=True, text=True, timeout=120, cwd=str(REPO_ROOT))
+        [sys.executable, "-m", "toas_planner.cli", "demo", "--json", "--out", str(tmp_path),
+         "--bridge-param", f"watchdog_timeout_s:={WATCHDOG_S}"],
+        env=ros_env, capture_output=True, text=True, timeout=300, cwd=str(REPO_ROOT))
     assert result.returncode == 0, result.stderr[-3000:]
     summary = json.loads(result.stdout)
     assert summary["commands_lost"] == 0
@@ -274,13 +285,13 @@ def test_execution_from_elsewhere_starts_with_an_approach_and_ends_on_the_path(
 
     home = RobotModel.from_urdf().home_configuration()
     elsewhere = home + np.linspace(-0.15, 0.15, 9)
-    launch_node(BRIDGE, "--ros-args", "--params-file", str(BRIDGE_PARAMS), "-p",
+    launch_node(BRIDGE, *BRIDGE_ARGS, "-p",
                 "initial_position_rad:=[" + ", ".join(f"{x:.12g}" for x in elsewhere) + "]",
                 wait_services=BRIDGE_SERVICES, wait_topics=("/joint_states",))
     launch_node(PLANNER, "--ros-args", "--params-file", str(PLANNER_PARAMS),
                 "-p", f"bag_directory:={tmp_path / 'bags'}", wait_services=[PLAN])
     watcher = Watcher(ros_node)
-    assert watcher.wait_drives(in_state("Switch On Disabled"), timeout=15)
+    assert watcher.wait_drives(in_state("Switch On Disabled"), timeout=30)
     assert watcher.trigger("enable").success
     assert watcher.wait_drives(in_state("Operation Enabled"))
     response = call_service(ros_node, watcher.plan, diamond_request("bla"), timeout=120)
@@ -307,6 +318,7 @@ def test_execution_from_elsewhere_starts_with_an_approach_and_ends_on_the_path(
     first = int(status["planned"]) - n_points
     np.testing.assert_allclose(commands[first], response.trajectory.points[0].positions,
                                atol=1e-12)
-    assert all(v["fault_active"] == "false" for _, v in watcher.drives().values())
+    assert all(v["fault_active"] == "false" for _, v in watcher.drives().values()), \
+        {j: v["last_fault_message"] for j, (_, v) in watcher.drives().items()}
     np.testing.assert_allclose(watcher.states[-1].position,
                                response.trajectory.points[-1].positions, atol=1e-3)

@@ -18,7 +18,19 @@ def register(subparsers):
     parser.add_argument("--out", default=None,
                         help="directory for logs and bags (default: a new temp directory)")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
+    parser.add_argument("--bridge-param", action="append", default=[], metavar="NAME:=VALUE",
+                        help="override a servo_bridge parameter of config/servo_bridge.yaml "
+                             "(repeatable), e.g. watchdog_timeout_s:=2.0")
     parser.set_defaults(handler=run)
+
+
+def _bridge_params(items):
+    """Check ``NAME:=VALUE`` overrides; raise CliError naming a malformed one."""
+    for item in items:
+        name, sep, value = item.partition(":=")
+        if not sep or not name or not value or not name.replace("_", "").isalnum():
+            raise CliError(f"--bridge-param must be NAME:=VALUE, got {item!r}")
+    return list(items)
 
 
 def _print_summary(summary):
@@ -57,7 +69,8 @@ def run(args):
 
     try:
         summary = run_demo(args.path, args.limits, args.method, args.out,
-                           log=lambda line: print(line, file=sys.stderr, flush=True))
+                           log=lambda line: print(line, file=sys.stderr, flush=True),
+                           bridge_params=_bridge_params(args.bridge_param))
     except DemoError as exc:
         raise CliError(str(exc).replace("\n", " | ")) from None
     if args.json:

@@ -91,7 +91,8 @@ def _stamp_s(stamp):
     return stamp.sec + 1e-9 * stamp.nanosec
 
 
-def run_demo(path="diamond", limits="simulation", method="toas", out_dir=None, log=print):
+def run_demo(path="diamond", limits="simulation", method="toas", out_dir=None, log=print,
+             bridge_params=()):
     """Run the demo and return its summary.
 
     Parameters
@@ -106,6 +107,8 @@ def run_demo(path="diamond", limits="simulation", method="toas", out_dir=None, l
         Where logs and bags go (default: a new temporary directory).
     log : callable
         Progress lines (to stderr in the CLI).
+    bridge_params : sequence of str
+        ``NAME:=VALUE`` overrides of the bridge's parameters (``-p``).
 
     Returns
     -------
@@ -133,7 +136,8 @@ def run_demo(path="diamond", limits="simulation", method="toas", out_dir=None, l
         log(f"demo: ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '0')}, logs and bags in {out_dir}")
         processes.append(ManagedProcess("servo_bridge", [
             sys.executable, "-m", "toas_planner.ros.servo_bridge_node", "--ros-args",
-            "--params-file", str(config_path("servo_bridge.yaml"))], env,
+            "--params-file", str(config_path("servo_bridge.yaml")),
+            *[arg for item in bridge_params for arg in ("-p", item)]], env,
             out_dir / "servo_bridge.log"))
         processes.append(ManagedProcess("planner_node", [
             sys.executable, "-m", "toas_planner.ros.planner_node", "--ros-args",
