@@ -8,7 +8,7 @@ from hypothesis import given, settings, strategies as st
 from scipy.optimize import minimize
 
 from toas_planner import tolerances
-from toas_planner.planner import bla, sampling, segmentation, velocity_limit, verify
+from toas_planner.planner import boundary_scan, sampling, segmentation, velocity_limit, verify
 
 
 # --------------------------------------------------------------- Eq. (37)
@@ -267,16 +267,16 @@ def _simulate_speed_change(v0, v1, a, j, dt=1e-6):
 def test_speed_change_distance_matches_integration(v0, v1, a, j):
     x, v = _simulate_speed_change(v0, v1, a, j, dt=1e-5)
     assert v == pytest.approx(v1, abs=1e-9)
-    assert bla.speed_change_distance(v0, v1, a, j) == pytest.approx(x, rel=1e-7)
+    assert boundary_scan.speed_change_distance(v0, v1, a, j) == pytest.approx(x, rel=1e-7)
 
 
 @given(st.floats(0.0, 0.5), st.floats(1e-4, 0.5), st.floats(0.1, 5.0), st.floats(1.0, 100.0))
 @settings(derandomize=True, max_examples=60, deadline=None)
 def test_max_reachable_speed_inverts_distance(v0, d, a, j):
-    v1 = bla.max_reachable_speed(v0, d, a, j)
+    v1 = boundary_scan.max_reachable_speed(v0, d, a, j)
     assert v1 >= v0
-    assert bla.speed_change_distance(v0, v1, a, j) <= d * (1 + 1e-9)
-    assert bla.speed_change_distance(v0, v1 * (1 + 1e-6) + 1e-12, a, j) > d
+    assert boundary_scan.speed_change_distance(v0, v1, a, j) <= d * (1 + 1e-9)
+    assert boundary_scan.speed_change_distance(v0, v1 * (1 + 1e-6) + 1e-12, a, j) > d
 
 
 @given(st.integers(0, 10_000))
@@ -288,9 +288,9 @@ def test_boundary_scan_is_consistent_and_never_raises_speeds(seed):
     req = rng.uniform(0.0, 0.5, m + 1)
     req[0] = req[-1] = 0.0
     a, j = rng.uniform(0.2, 3.0), rng.uniform(2.0, 50.0)
-    out = bla.scan_boundary_speeds(req, lengths, a, a, j)
+    out = boundary_scan.scan_boundary_speeds(req, lengths, a, a, j)
     v = out.v
     assert np.all(v <= req + 1e-15)
     assert not out.start_lowered and not out.end_lowered
     for i in range(m):
-        assert bla.speed_change_distance(v[i], v[i + 1], a, j) <= lengths[i] * (1 + 1e-9)
+        assert boundary_scan.speed_change_distance(v[i], v[i + 1], a, j) <= lengths[i] * (1 + 1e-9)

@@ -3,13 +3,13 @@
 from toas_planner.cli.plan_cmd import add_common_arguments
 from toas_planner.path_library import load_curve
 from toas_planner.planner.api import PlanRequest, plan
-from toas_planner.planner.planner_config import METHODS
+from toas_planner.planner.methods import METHODS
 
 
 def register(subparsers):
     """Add the ``compare`` sub-command to ``subparsers``."""
     parser = subparsers.add_parser(
-        "compare", help="run toas, bla, tss, tmp and toppra on one path",
+        "compare", help=f"run {', '.join(METHODS)} on one path",
         description=__doc__.splitlines()[0])
     add_common_arguments(parser)
     parser.add_argument("--plot", metavar="FILE.png",
@@ -40,7 +40,7 @@ def run(args):
         if result.eq28_drift is not None:
             report["eq28_drift_m"] = result.eq28_drift.max_m
         methods[method] = report
-    toas, bla, tss, toppra = (methods[m]["duration_s"]
+    toas, bla, tss, toppra = (methods.get(m, {}).get("duration_s")
                               for m in ("toas", "bla", "tss", "toppra"))
     comparison = {"path": args.name_or_file, "limits": args.limits, "methods": methods,
                   "toas_vs_bla_saving": 1.0 - toas / bla if bla and toas else None,

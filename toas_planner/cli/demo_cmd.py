@@ -3,6 +3,7 @@
 import sys
 
 from toas_planner.cli.errors import CliError
+from toas_planner.planner.methods import executable_method_names
 
 
 def register(subparsers):
@@ -13,7 +14,7 @@ def register(subparsers):
                         help="built-in path name or path YAML (default: diamond)")
     parser.add_argument("--limits", default="simulation",
                         help="joint-limit set: simulation (default) or experiment")
-    parser.add_argument("--method", default="toas", choices=("toas", "bla"),
+    parser.add_argument("--method", default="toas", choices=executable_method_names(),
                         help="planning method (default: toas)")
     parser.add_argument("--out", default=None,
                         help="directory for logs and bags (default: a new temp directory)")

@@ -5,7 +5,7 @@ import csv
 from toas_planner.joint_limits import LIMIT_SETS
 from toas_planner.path_library import BUILTIN_PATHS, load_curve
 from toas_planner.planner.api import PlanRequest, plan
-from toas_planner.planner.planner_config import METHODS
+from toas_planner.planner.methods import METHODS
 
 
 def add_common_arguments(parser):
@@ -24,7 +24,7 @@ def register(subparsers):
     parser = subparsers.add_parser("plan", help="plan a trajectory along a NURBS path",
                                    description=__doc__.splitlines()[0])
     add_common_arguments(parser)
-    parser.add_argument("--method", default="toas", choices=METHODS,
+    parser.add_argument("--method", default="toas", choices=tuple(METHODS),
                         help="velocity scheduling method (default: toas)")
     parser.add_argument("--out", metavar="FILE.csv",
                         help="write t, q1..q9, qd1..qd9, qdd1..qdd9 per 5 ms sample")

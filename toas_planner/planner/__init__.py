@@ -21,6 +21,13 @@ Modules, one concept each:
     The symmetric S-curve (TSS) baseline.
 ``toppra_baseline``
     TOPP-RA on the same joint path (comparison only).
+``scheduler``
+    The ``Scheduler`` interface every method implements, and its input
+    ``SchedulingProblem`` and output ``MethodOutcome``.
+``methods``
+    ``METHODS``: the registry of methods, one line each.
+``tmp``
+    The TMP baseline (the trial profile as a method).
 ``api``
     ``plan(PlanRequest) -> PlanResult``, the one entry point.
 """

@@ -13,7 +13,8 @@ Stages (each timed in ``PlanResult.stage_times``):
 ``segmentation``
     Critical points at the VLC's ripple-robust local minima.
 ``woa``
-    Scheduling the segments (WOA for TOAS, symmetric for TSS/BLA, toppra).
+    The method's scheduling (a :class:`~toas_planner.planner.scheduler.Scheduler`
+    from :data:`~toas_planner.planner.methods.METHODS`).
 ``output``
     5 ms samples, joint mapping through q(s) and verification (all repair
     iterations together).
@@ -37,19 +38,13 @@ from toas_planner.clik import ClikOptions
 from toas_planner.joint_limits import JointLimits, load_joint_limits
 from toas_planner.joint_path import JointPath
 from toas_planner.nurbs import NurbsCurve
-from toas_planner.planner.bla import bla_segment_planner
-from toas_planner.planner.joint_constraint import JointRateConstraint
-from toas_planner.planner.joint_samples import map_to_joints
+from toas_planner.planner.methods import METHODS, method_names
 from toas_planner.planner.planner_config import (
-    METHODS, VLC_KINDS, EndEffectorLimits, load_planner_defaults)
-from toas_planner.planner.repair import ScheduleProblem, schedule_and_repair
-from toas_planner.planner.segmentation import SegmentationOptions, segment
-from toas_planner.planner.toas import woa_segment_planner
-from toas_planner.planner.toppra_baseline import plan_toppra
+    VLC_KINDS, EndEffectorLimits, load_planner_defaults)
+from toas_planner.planner.scheduler import BOUNDARY_SCALE, SchedulingProblem  # noqa: F401
+from toas_planner.planner.segmentation import SegmentationOptions
 from toas_planner.planner.trial_profile import plan_trial
-from toas_planner.planner.tss import symmetric_segment_planner
 from toas_planner.planner.velocity_limit import geometric_vlc, trial_vlc
-from toas_planner.planner.verify import verify_samples
 from toas_planner.robot import RobotModel, default_tool_rotation
 from toas_planner.scurve import AsymmetricOptions
 
@@ -58,14 +53,6 @@ IK_SPACING_M = 1e-3
 
 #: Grid of the geometric VLC (m); the joint path's nodes are added to it.
 GEOMETRIC_VLC_GRID_M = 5e-4
-
-
-#: TOAS and BLA ask for at most this fraction of the VLC at segment
-#: boundaries, so a segment can accelerate away from a VLC minimum within the
-#: joint limits (there the ``q'' sd^2`` term alone may use the whole limit,
-#: leaving nothing for ``q' sdd``). Measured: BLA on the butterfly 140.8 s
-#: with 26 repairs at 1.0, 105.0 s with none at 0.97.
-BOUNDARY_SCALE = 0.97
 
 
 class PlanStatus(enum.Enum):
@@ -101,6 +88,12 @@ def _rotation_from(orientation):
     return value
 
 
+def _clipped(value, limit=64):
+    """``repr(value)``, cut to ``limit`` characters (a client's string is echoed back)."""
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit] + f"... ({len(text)} characters)"
+
+
 def _finite_nonneg(name, value):
     try:
         value = float(value)
@@ -127,7 +120,7 @@ class PlanRequest:
     v_start, v_end : float
         Path speed at the ends (m/s), >= 0.
     method : str
-        One of ``toas``, ``bla``, ``tss``, ``tmp``, ``toppra``.
+        A name in :data:`toas_planner.planner.methods.METHODS`.
     limits : str or JointLimits
         Joint-limit set name (``simulation``, ``experiment``) or limits.
     ee_limits : EndEffectorLimits, optional
@@ -193,7 +186,8 @@ class PlanRequest:
         object.__setattr__(self, "v_start", _finite_nonneg("v_start", self.v_start))
         object.__setattr__(self, "v_end", _finite_nonneg("v_end", self.v_end))
         if self.method not in METHODS:
-            raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
+            raise ValueError(f"method must be one of {method_names()}, got "
+                             f"{_clipped(self.method)}")
         if isinstance(self.limits, str):
             from toas_planner.joint_limits import LIMIT_SETS
             if self.limits not in LIMIT_SETS:
@@ -373,12 +367,6 @@ def _joint_limits(set_name):
     return load_joint_limits(set_name, _robot())
 
 
-def _frozen(array, dtype=float):
-    array = np.array(array, dtype=dtype)
-    array.setflags(write=False)
-    return array
-
-
 class _Stages:
     def __init__(self):
         self.times = {name: 0.0 for name in ("ik", "tmp", "vlc", "segmentation", "woa",
@@ -476,87 +464,32 @@ def plan(request):
     if request.v_max_hard_cap:
         vlc = vlc.capped(ee.v_max)
     stages.stop("vlc")
-    vlc_fields = dict(vlc_s=vlc.s, vlc_v=vlc.v_lim, vlc_used=vlc.v_lim,
-                      eq28_drift=trial.drift)
+    vlc_fields = dict(vlc_s=vlc.s, vlc_v=vlc.v_lim, eq28_drift=trial.drift)
 
-    if request.method == "tmp":
-        return _finish_motion(finish, stages, trial.motion, jp, limits, request.ts, 1,
-                              _frozen([0.0, path.length]), vlc_fields, strict=False)
-    if request.method == "toppra":
-        stages.start()
-        result = plan_toppra(jp, path.length, limits, ee.a_max, request.ts, request.v_start,
-                             request.v_end, ee.v_max if request.v_max_hard_cap else None)
-        stages.stop("woa")
-        if not result.ok:
-            return finish(status=PlanStatus.INFEASIBLE, message=result.message, **vlc_fields)
-        return _finish_motion(finish, stages, result.motion, jp, limits, request.ts, 1,
-                              _frozen([0.0, path.length]), vlc_fields, strict=False)
-
-    stages.start()
-    segmentation = segment(vlc.s, vlc.v_lim, request.segmentation)
-    stages.stop("segmentation")
-    boundaries = segmentation.boundaries_s
-    boundary_scale = 1.0
-    if request.method == "toas":
-        stages.start()
-        constraint = JointRateConstraint(jp, limits.velocity, limits.acceleration)
-        factory = woa_segment_planner(ee.j_max, request.woa_options, request.seed,
-                                      constraint=constraint)
-        scheduled_vlc, strict = vlc, True
-        boundary_scale = BOUNDARY_SCALE
-        stages.stop("vlc")
-    elif request.method == "bla":
-        # The same joint-limit check as TOAS (a cruise speed is kept only if
-        # the joints allow the whole segment, q' sdd included): the baseline
-        # still only scales its speed down, but it is not handicapped by
-        # learning about accelerations from repairs alone.
-        factory = bla_segment_planner(ee.v_max, ee.j_max, constraint=JointRateConstraint(
-            jp, limits.velocity, limits.acceleration))
-        scheduled_vlc, strict = vlc.capped(ee.v_max), True
-        boundary_scale = BOUNDARY_SCALE
-    else:  # tss
-        factory = symmetric_segment_planner(ee.v_max, ee.j_max)
-        scheduled_vlc, strict = vlc.capped(ee.v_max), False
-    problem = ScheduleProblem(path.length, boundaries, scheduled_vlc, jp, limits,
-                              request.v_start, request.v_end, ee.a_max, ee.j_max, request.ts,
-                              boundary_scale=boundary_scale)
-    outcome = schedule_and_repair(problem, factory, max_repairs if strict else 0,
-                                  require_feasible=strict)
-    stages.times["woa"] += outcome.timings.get("woa", 0.0)
-    stages.times["output"] += outcome.timings.get("output", 0.0)
-    vlc_fields["vlc_used"] = _frozen(outcome.v_lim) if outcome.v_lim is not None else vlc.v_lim
-    seg_fields = dict(segments=segmentation.count, segment_boundaries_s=boundaries,
-                      repair_iterations=outcome.repair_iterations, **vlc_fields)
+    problem = SchedulingProblem(
+        path_length=path.length, joint_path=jp, limits=limits, ee_limits=ee, vlc=vlc,
+        trial=trial, v_start=request.v_start, v_end=request.v_end, ts=request.ts,
+        seed=int(request.seed), v_max_hard_cap=request.v_max_hard_cap,
+        max_repair_iterations=max_repairs, woa_options=request.woa_options,
+        segmentation=request.segmentation)
+    scheduler = METHODS[request.method]
+    outcome = scheduler.schedule(problem)
+    for name, seconds in outcome.stage_times.items():
+        stages.times[name] += seconds
+    fields = dict(segments=outcome.segments, segment_boundaries_s=outcome.boundaries_s,
+                  repair_iterations=outcome.repair_iterations, failed_s=outcome.failed_s,
+                  vlc_used=vlc.v_lim if outcome.v_lim_used is None else outcome.v_lim_used,
+                  **vlc_fields)
     if outcome.motion is None:
-        return finish(status=PlanStatus.INFEASIBLE, message=outcome.message,
-                      failed_s=outcome.failed_s, **seg_fields)
-    motion, joints = outcome.motion, outcome.joints
+        return finish(status=PlanStatus.INFEASIBLE, message=outcome.message, **fields)
     if outcome.ok:
-        status, message = PlanStatus.SUCCESS, ""
+        status = PlanStatus.SUCCESS
+    elif scheduler.feasible_by_construction:
+        status = PlanStatus.INFEASIBLE
     else:
-        status = PlanStatus.INFEASIBLE if strict else PlanStatus.LIMITS_VIOLATED
-        message = outcome.message
-    return finish(status=status, message=message, t=motion.t, s=motion.s, sd=motion.sd,
+        status = PlanStatus.LIMITS_VIOLATED
+    motion, joints = outcome.motion, outcome.joints
+    return finish(status=status, message=outcome.message, t=motion.t, s=motion.s, sd=motion.sd,
                   sdd=motion.sdd, q=joints.q, qd=joints.qd, qdd=joints.qdd,
                   duration=motion.duration, continuous_duration=motion.continuous_duration,
-                  verification=outcome.report, failed_s=outcome.failed_s,
-                  failed_joint=outcome.failed_joint, **seg_fields)
-
-
-def _finish_motion(finish, stages, motion, jp, limits, ts, segments, boundaries, vlc_fields,
-                   strict):
-    stages.start()
-    joints = map_to_joints(jp, motion.s, motion.sd, motion.sdd)
-    report = verify_samples(joints.q, ts, limits, s=motion.s)
-    stages.stop("output")
-    if report.ok:
-        status, message, failed_s, failed_joint = PlanStatus.SUCCESS, "", None, None
-    else:
-        first = report.first_violation
-        status = PlanStatus.INFEASIBLE if strict else PlanStatus.LIMITS_VIOLATED
-        message, failed_s, failed_joint = first.describe(), first.s_m, first.joint_name
-    return finish(status=status, message=message, t=motion.t, s=motion.s, sd=motion.sd,
-                  sdd=motion.sdd, q=joints.q, qd=joints.qd, qdd=joints.qdd,
-                  duration=motion.duration, continuous_duration=motion.continuous_duration,
-                  segments=segments, segment_boundaries_s=boundaries, verification=report,
-                  failed_s=failed_s, failed_joint=failed_joint, **vlc_fields)
+                  verification=outcome.report, failed_joint=outcome.failed_joint, **fields)

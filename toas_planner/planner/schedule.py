@@ -1,7 +1,7 @@
 """Chain per-segment S-curves along a segmented path (Algorithm 2's loop).
 
 Boundary speeds are first made consistent by the look-ahead scans
-(:func:`toas_planner.planner.bla.scan_boundary_speeds`); then the segments
+(:func:`toas_planner.planner.boundary_scan.scan_boundary_speeds`); then the segments
 are planned in order, each starting at the speed the previous one *actually*
 reached (a relaxed Type 2.1/2.2 segment may end below its requested end
 speed). The segment planner itself is a parameter, so TOAS (WOA under the
@@ -15,7 +15,7 @@ from typing import Optional
 
 import numpy as np
 
-from toas_planner.planner.bla import scan_boundary_speeds
+from toas_planner.planner.boundary_scan import scan_boundary_speeds
 
 #: Relative slack when comparing a chained start speed with a boundary speed.
 _SPEED_SLACK = 1e-9

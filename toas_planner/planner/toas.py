@@ -27,6 +27,9 @@ profile. :class:`SegmentChoice` counts how often each won.
 import numpy as np
 
 from toas_planner.planner.bla import bla_segment_planner
+from toas_planner.planner.joint_constraint import JointRateConstraint
+from toas_planner.planner.scheduler import (
+    BOUNDARY_SCALE, SchedulingProblem, SegmentPlannerFactory, SegmentScheduler)
 from toas_planner.scurve import SegmentLimits, plan_asymmetric
 
 #: Samples of the speed limit per segment that key the reuse of a segment's
@@ -123,3 +126,20 @@ def woa_segment_planner(j_max, options=None, seed=0, tally=None, fallback=True,
             return woa
         return plan_segment
     return factory
+
+
+class ToasScheduler(SegmentScheduler):
+    """TOAS: WOA asymmetric S-curves per segment under the joint limits (Algorithm 2)."""
+
+    name = "toas"
+    label = "TOAS"
+    feasible_by_construction = True
+    description = "WOA asymmetric S-curves per VLC segment, joint limits searched directly"
+    boundary_scale = BOUNDARY_SCALE
+
+    def segment_planner(self, problem: SchedulingProblem) -> SegmentPlannerFactory:
+        """Return the WOA per segment, under the joint-rate constraint of q(s)."""
+        constraint = JointRateConstraint(problem.joint_path, problem.limits.velocity,
+                                         problem.limits.acceleration)
+        return woa_segment_planner(problem.ee_limits.j_max, problem.woa_options, problem.seed,
+                                   constraint=constraint)

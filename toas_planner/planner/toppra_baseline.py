@@ -20,6 +20,7 @@ import toppra.constraint
 import toppra.interpolator
 
 from toas_planner.planner.sampling import PathMotion
+from toas_planner.planner.scheduler import SchedulingProblem, WholePathScheduler
 
 #: Path-speed bound standing in for "no bound" on the augmented coordinate (m/s).
 _NO_SPEED_BOUND = 1e3
@@ -133,3 +134,20 @@ def plan_toppra(joint_path, length, limits, a_max, ts, v_start=0.0, v_end=0.0, v
         arrays.append(array)
     motion = PathMotion(*arrays, float(ts))
     return ToppraResult(True, "", motion, duration, n_grid)
+
+
+class ToppraScheduler(WholePathScheduler):
+    """TOPP-RA (comparison only): the jerk-unlimited time-optimal parametrisation."""
+
+    name = "toppra"
+    label = "TOPP-RA"
+    feasible_by_construction = False
+    description = "TOPP-RA, no jerk limit (comparison; verified at 5 ms like every method)"
+
+    def plan_motion(self, problem: SchedulingProblem) -> tuple:
+        """Run TOPP-RA on q(s) with |sdd| <= a_max (and v_max when capped)."""
+        ee = problem.ee_limits
+        result = plan_toppra(problem.joint_path, problem.path_length, problem.limits, ee.a_max,
+                             problem.ts, problem.v_start, problem.v_end,
+                             ee.v_max if problem.v_max_hard_cap else None)
+        return (result.motion, "") if result.ok else (None, result.message)

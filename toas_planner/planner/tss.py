@@ -7,6 +7,9 @@ inside a segment only the end-effector ``v_max``, ``a_max``, ``j_max`` apply
 than repairing it.
 """
 
+from toas_planner.planner.scheduler import (
+    SchedulingProblem, SegmentPlannerFactory, SegmentScheduler)
+from toas_planner.planner.velocity_limit import VelocityLimitCurve
 from toas_planner.scurve import plan_symmetric
 
 
@@ -32,3 +35,20 @@ def symmetric_segment_planner(v_max, j_max):
                                   min(a_acc, a_dec), j_max)
         return plan_segment
     return factory
+
+
+class TssScheduler(SegmentScheduler):
+    """TSS baseline: symmetric S-curves under the end-effector limits on the TOAS segments."""
+
+    name = "tss"
+    label = "TSS"
+    feasible_by_construction = False
+    description = "symmetric S-curves on the VLC segments, end-effector limits only"
+
+    def scheduled_vlc(self, problem: SchedulingProblem) -> VelocityLimitCurve:
+        """Return the VLC capped at the end-effector v_max."""
+        return problem.vlc.capped(problem.ee_limits.v_max)
+
+    def segment_planner(self, problem: SchedulingProblem) -> SegmentPlannerFactory:
+        """Return a symmetric S-curve planner per segment."""
+        return symmetric_segment_planner(problem.ee_limits.v_max, problem.ee_limits.j_max)

@@ -15,9 +15,11 @@ matplotlib.use("Agg")
 import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
+from toas_planner.planner.methods import METHODS  # noqa: E402
 from toas_planner.review.figures import DPI, draw_vlc_and_boundaries  # noqa: E402
 
-#: Line style of each method (paper Figure 7; TMP and TOPP-RA added).
+#: Line style of the paper's methods (Figure 7; TMP and TOPP-RA added); a
+#: registered method without one gets :func:`method_style`'s default.
 METHOD_STYLES = {
     "toas": dict(color="#e6a700", linestyle="-", linewidth=2.0, label="TOAS"),
     "bla": dict(color="tab:blue", linestyle=":", linewidth=2.0, label="BLA"),
@@ -26,8 +28,21 @@ METHOD_STYLES = {
     "toppra": dict(color="tab:purple", linestyle=(0, (1, 1)), linewidth=1.2,
                    label="TOPP-RA"),
 }
-#: Order of the lines and table rows; other keys follow in the given order.
-METHOD_ORDER = ("toas", "bla", "tss", "tmp", "toppra")
+#: Order of the lines and table rows (the registry's); other keys follow in the given order.
+METHOD_ORDER = tuple(METHODS)
+
+_DEFAULT_COLORS = ("tab:brown", "tab:pink", "tab:gray", "tab:olive", "tab:cyan")
+
+
+def method_style(method):
+    """Line style of ``method``: its own, or a distinct default with its registry label."""
+    if method in METHOD_STYLES:
+        return METHOD_STYLES[method]
+    others = [m for m in METHOD_ORDER if m not in METHOD_STYLES]
+    index = others.index(method) if method in others else len(others)
+    label = METHODS[method].label if method in METHODS else method
+    return dict(color=_DEFAULT_COLORS[index % len(_DEFAULT_COLORS)], linestyle="-",
+                linewidth=1.2, label=label)
 
 
 def _ordered(results):
@@ -67,7 +82,7 @@ def duration_rows(results):
             relative = f"{result.duration / reference - 1.0:+.1%}"
         else:
             relative = ""
-        style = METHOD_STYLES.get(method, {})
+        style = method_style(method)
         rows.append([style.get("label", method), duration, relative, result.status.value])
     return rows
 
@@ -116,7 +131,7 @@ def plot_comparison(results, out_png, title=""):
         result = results[method]
         if result.t.size == 0:
             continue
-        style = dict(METHOD_STYLES.get(method, dict(label=method, linewidth=1.2)))
+        style = dict(method_style(method))
         style["label"] = f"{style['label']} ({result.duration:.3f} s)"
         ax.plot(result.s, result.sd, **style)
         top = max(top, float(np.max(result.sd)))
@@ -146,4 +161,4 @@ def plot_comparison(results, out_png, title=""):
     return out_png
 
 
-__all__ = ["plot_comparison", "duration_rows", "METHOD_STYLES", "METHOD_ORDER"]
+__all__ = ["plot_comparison", "duration_rows", "METHOD_STYLES", "METHOD_ORDER", "method_style"]

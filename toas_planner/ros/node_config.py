@@ -11,10 +11,11 @@ from dataclasses import dataclass
 import numpy as np
 from geometry_msgs.msg import Quaternion
 
+from toas_planner.planner.methods import method_names
 from toas_planner.ros import conversions
 
 #: Methods a request may name (an empty ``method`` means ``toas``).
-REQUEST_METHODS = ("toas", "bla", "tss", "tmp")
+REQUEST_METHODS = method_names()
 
 _DEFAULTS = {
     "urdf_path": "",
@@ -180,7 +181,8 @@ class PlannerNodeConfig:
         """
         method = request.method or "toas"
         if method not in REQUEST_METHODS:
-            raise ValueError(f"request.method: unknown method {method!r}; "
+            shown = method if len(method) <= 64 else f"{method[:64]}... ({len(method)} chars)"
+            raise ValueError(f"request.method: unknown method {shown!r}; "
                              f"one of {list(REQUEST_METHODS)}")
         limits = request.limits or self.default_limits
         if limits not in limit_sets or limits not in self.end_effector_limits:

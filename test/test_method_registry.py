@@ -1,0 +1,118 @@
+"""The method registry: one place that every list of method names comes from."""
+
+import hashlib
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from toas_planner.path_library import load_curve
+from toas_planner.planner import api
+from toas_planner.planner.api import PlanRequest, PlanStatus, plan
+from toas_planner.planner.methods import METHODS, executable_method_names, method_names
+from toas_planner.planner.sampling import PathMotion
+from toas_planner.planner.scheduler import Scheduler, WholePathScheduler
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def test_every_registered_method_is_a_named_scheduler():
+    assert method_names()[0] == "toas"
+    for name, scheduler in METHODS.items():
+        assert isinstance(scheduler, Scheduler)
+        assert scheduler.name == name and name == name.lower()
+        assert scheduler.label and scheduler.description
+    assert set(executable_method_names()) == {"toas", "bla"}
+
+
+def test_srv_comment_lists_exactly_the_registered_methods():
+    text = (REPO / "toas_planner_interfaces/srv/PlanTrajectory.srv").read_text()
+    comment = text[:text.index("string method")]
+    block = comment[comment.rindex("# Planning method"):]
+    first_line = block.splitlines()[0]
+    named = re.findall(r'"([a-z_]+)"', first_line)
+    assert named[0] == "toas"  # the default when empty
+    assert set(named[1:]) == set(METHODS)
+
+
+def test_node_and_cli_take_their_method_lists_from_the_registry():
+    from toas_planner.cli import build_parser
+    from toas_planner.ros.node_config import REQUEST_METHODS
+
+    assert tuple(REQUEST_METHODS) == method_names()
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.dest == "command")
+    plan_method = next(a for a in sub.choices["plan"]._actions if a.dest == "method")
+    demo_method = next(a for a in sub.choices["demo"]._actions if a.dest == "method")
+    assert tuple(plan_method.choices) == method_names()
+    assert tuple(demo_method.choices) == executable_method_names()
+
+
+def test_unknown_method_is_named_and_a_long_one_is_not_echoed_whole():
+    with pytest.raises(ValueError, match=r"method must be one of .*'toas'"):
+        PlanRequest(curve=load_curve("diamond"), method="nope")
+    with pytest.raises(ValueError) as info:
+        PlanRequest(curve=load_curve("diamond"), method="x" * 100_000)
+    assert len(str(info.value)) < 400
+
+
+class _ConstantSpeed(WholePathScheduler):
+    """A toy method: creep along the path at a constant, joint-safe speed."""
+
+    name = "creep"
+    label = "creep"
+    description = "toy"
+
+    def plan_motion(self, problem):
+        speed = 0.5 * float(np.min(problem.vlc.v_lim))
+        steps = int(np.ceil(problem.path_length / (speed * problem.ts)))
+        t = np.arange(steps + 1) * problem.ts
+        s = np.minimum(t * speed, problem.path_length)
+        sd = np.where(s < problem.path_length, speed, 0.0)
+        arrays = [t, s, sd, np.zeros_like(t), np.zeros(t.size, dtype=int),
+                  np.array([0.0, steps * problem.ts])]
+        for a in arrays:
+            a.setflags(write=False)
+        return PathMotion(*arrays, problem.ts), ""
+
+
+def test_a_new_method_is_a_scheduler_plus_one_registry_entry(monkeypatch):
+    # plan() dispatches through the registry only: a scheduler it has never
+    # seen plans, is sampled through q(s) and is verified like any other.
+    registry = dict(METHODS, creep=_ConstantSpeed())
+    monkeypatch.setattr(api, "METHODS", registry)
+    result = plan(PlanRequest(curve=load_curve("diamond"), method="creep"))
+    assert result.method == "creep" and result.segments == 1
+    assert result.verification is not None and result.t.size > 100
+    assert result.s[-1] == pytest.approx(result.segment_boundaries_s[-1])
+    # The toy steps from rest to its speed in one sample: the verifier sees the joint
+    # acceleration of that step, and a method that is not feasible by construction is
+    # reported as limits_violated with where, not repaired.
+    assert result.status is PlanStatus.LIMITS_VIOLATED
+    assert result.verification.n_violations > 0 and "s = " in result.message
+
+
+def _digest(result):
+    h = hashlib.sha256()
+    for a in (result.t, result.s, result.sd, result.sdd, result.q, result.qd, result.qdd,
+              result.segment_boundaries_s, result.vlc_used):
+        h.update(np.ascontiguousarray(a, dtype=float).tobytes())
+    return h.hexdigest()[:16]
+
+
+#: sha256 (first 16 hex digits) of (t, s, sd, sdd, q, qd, qdd, boundaries, vlc_used) of the
+#: default plans. A deliberate planning change updates these in the same commit and says so;
+#: a refactor must leave them alone.
+TRAJECTORY_HASHES = {
+    ("diamond", "simulation", "toas"): "0c8f4eafe5ae467c",
+    ("diamond", "simulation", "bla"): "fac0707cc5287330",
+    ("diamond", "simulation", "tss"): "40261c2a587c3723",
+    ("butterfly", "experiment", "toas"): "41939bc96f231cbc",
+}
+
+
+@pytest.mark.parametrize("path,limits,method", sorted(TRAJECTORY_HASHES))
+def test_default_plans_are_unchanged_bit_for_bit(path, limits, method):
+    result = plan(PlanRequest(curve=load_curve(path), method=method, limits=limits))
+    assert _digest(result) == TRAJECTORY_HASHES[(path, limits, method)]

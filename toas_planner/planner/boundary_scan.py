@@ -1,0 +1,150 @@
+"""Look-ahead scans on segment-boundary speeds, shared by every segmented method.
+
+A jerk-limited change of speed from ``v0`` to ``v1`` that starts and ends at
+zero acceleration, with peak acceleration ``a`` and jerk ``j``, travels
+(paper Eq. 7-8, exact for this symmetric-jerk shape)::
+
+    (v0 + v1) sqrt(|v1 - v0| / j)                   if |v1 - v0| <= a^2 / j
+    (v0 + v1) / 2 (|v1 - v0| / a + a / j)           otherwise
+
+(the same distance as :func:`toas_planner.scurve.transitions.block_distance`,
+written in this form because the scans' results are pinned bit for bit by the
+trajectory-hash test). The bidirectional look-ahead (paper ref. [35]) makes
+boundary speeds consistent with it: a backward scan lowers each boundary speed
+to what can still be decelerated to the next one within the segment, a forward
+scan lowers it to what can be reached from the previous one.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Bisection steps for speeds (relative resolution ~ 2**-60).
+_BISECTION_STEPS = 60
+
+
+def speed_change_distance(v0, v1, a_max, j_max):
+    """Return the distance a jerk-limited speed change ``v0 -> v1`` needs.
+
+    Parameters
+    ----------
+    v0, v1 : float or numpy.ndarray
+        Start and end speed (m/s), >= 0 (either order).
+    a_max : float or numpy.ndarray
+        Acceleration bound (m/s^2), > 0.
+    j_max : float or numpy.ndarray
+        Jerk bound (m/s^3), > 0.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        Distance (m).
+    """
+    v0, v1 = np.asarray(v0, dtype=float), np.asarray(v1, dtype=float)
+    dv = np.abs(v1 - v0)
+    short = dv <= a_max ** 2 / j_max
+    d_short = (v0 + v1) * np.sqrt(dv / j_max)
+    d_long = 0.5 * (v0 + v1) * (dv / a_max + a_max / j_max)
+    out = np.where(short, d_short, d_long)
+    return float(out) if out.ndim == 0 else out
+
+
+def max_reachable_speed(v0, distance, a_max, j_max, v_cap=np.inf):
+    """Return the largest ``v1 >= v0`` reachable from ``v0`` within ``distance``.
+
+    The same number answers the backward question: the largest speed from
+    which ``v0`` can still be reached by braking within ``distance``.
+
+    Parameters
+    ----------
+    v0 : float
+        Speed at one end (m/s), >= 0.
+    distance : float
+        Available distance (m), >= 0.
+    a_max, j_max : float
+        Acceleration (m/s^2) and jerk (m/s^3) bounds, > 0.
+    v_cap : float, optional
+        No answer above this (m/s).
+
+    Returns
+    -------
+    float
+        ``v1`` (m/s), ``v0 <= v1 <= max(v0, v_cap)``.
+    """
+    if v0 >= v_cap:
+        return float(v0)
+    # Upper bracket: with constant a_max alone, v1^2 <= v0^2 + 2 a d.
+    hi = min(v_cap, np.sqrt(v0 * v0 + 2.0 * a_max * distance) + 1e-12)
+    if speed_change_distance(v0, hi, a_max, j_max) <= distance:
+        return float(hi)
+    lo = float(v0)
+    for _ in range(_BISECTION_STEPS):
+        mid = 0.5 * (lo + hi)
+        if speed_change_distance(v0, mid, a_max, j_max) <= distance:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+@dataclass(frozen=True)
+class BoundaryScan:
+    """Result of :func:`scan_boundary_speeds`.
+
+    Attributes
+    ----------
+    v : numpy.ndarray
+        (M+1,) consistent boundary speeds (m/s).
+    start_lowered : bool
+        True when the path's start speed had to be lowered (infeasible
+        request: the caller must not silently start slower).
+    end_lowered : bool
+        True when the path's end speed had to be lowered.
+    """
+
+    v: np.ndarray
+    start_lowered: bool
+    end_lowered: bool
+
+
+def scan_boundary_speeds(v_requested, lengths, a_acc, a_dec, j_max):
+    """Make boundary speeds reachable: backward scan, then forward scan.
+
+    Parameters
+    ----------
+    v_requested : numpy.ndarray
+        (M+1,) upper bounds on the speed at each boundary (m/s), >= 0; the
+        first and last are the path's start and end speeds.
+    lengths : numpy.ndarray
+        (M,) segment lengths (m), > 0.
+    a_acc, a_dec : float or numpy.ndarray
+        Acceleration / deceleration bounds per segment (m/s^2), > 0.
+    j_max : float or numpy.ndarray
+        Jerk bound per segment (m/s^3), > 0.
+
+    Returns
+    -------
+    BoundaryScan
+        After it, for every segment ``i``: ``v[i+1]`` is reachable from
+        ``v[i]`` and ``v[i+1]`` can be braked to from ``v[i]``, within
+        ``lengths[i]``.
+    """
+    v = np.array(v_requested, dtype=float)
+    lengths = np.asarray(lengths, dtype=float)
+    m = lengths.size
+    if v.shape != (m + 1,):
+        raise ValueError(f"v_requested must have shape ({m + 1},), got {v.shape}")
+    if np.any(v < 0.0) or np.any(~np.isfinite(v)):
+        raise ValueError("v_requested must be finite and >= 0")
+    if np.any(~(lengths > 0.0)):
+        raise ValueError("lengths must be > 0")
+    a_acc = np.broadcast_to(np.asarray(a_acc, dtype=float), (m,))
+    a_dec = np.broadcast_to(np.asarray(a_dec, dtype=float), (m,))
+    j_max = np.broadcast_to(np.asarray(j_max, dtype=float), (m,))
+    v_start, v_end = v[0], v[-1]
+    for i in range(m - 1, -1, -1):
+        v[i] = min(v[i], max_reachable_speed(v[i + 1], lengths[i], a_dec[i], j_max[i]))
+    for i in range(m):
+        v[i + 1] = min(v[i + 1], max_reachable_speed(v[i], lengths[i], a_acc[i], j_max[i]))
+    v.setflags(write=False)
+    return BoundaryScan(v, bool(v[0] < v_start), bool(v[-1] < v_end))
