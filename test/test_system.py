@@ -103,10 +103,8 @@ def positions(msgs):
     return np.array([m.position for m in msgs])
 
 
-@pytest.fixture
-def system(launch_node, ros_node, tmp_path):
-    """Bridge and planner processes, drives Operation Enabled; returns (planner, watcher)."""
-    launch_node(BRIDGE, *BRIDGE_ARGS,
+def _start_system(launch_node, ros_node, tmp_path, bridge_args):
+    launch_node(BRIDGE, *bridge_args,
                 wait_services=BRIDGE_SERVICES, wait_topics=("/joint_states",))
     planner = launch_node(PLANNER, "--ros-args", "--params-file", str(PLANNER_PARAMS),
                           "-p", f"bag_directory:={tmp_path / 'bags'}", wait_services=[PLAN])
@@ -116,6 +114,24 @@ def system(launch_node, ros_node, tmp_path):
     assert response.success, response.message
     assert watcher.wait_drives(in_state("Operation Enabled"))
     return planner, watcher
+
+
+@pytest.fixture
+def system(launch_node, ros_node, tmp_path):
+    """Bridge (watchdog WATCHDOG_S) and planner, drives Operation Enabled; (planner, watcher)."""
+    return _start_system(launch_node, ros_node, tmp_path, BRIDGE_ARGS)
+
+
+@pytest.fixture
+def system_configured_watchdog(launch_node, ros_node, tmp_path):
+    """As ``system``, with the watchdog of config/servo_bridge.yaml (250 ms).
+
+    A stopped stream must trip the watchdog before the drives, still moving
+    up to 0.8 rad/s against a demand that stopped, build a following error
+    beyond 0.1 rad (which the seconds-long WATCHDOG_S would let happen).
+    """
+    return _start_system(launch_node, ros_node, tmp_path,
+                         ("--ros-args", "--params-file", str(BRIDGE_PARAMS)))
 
 
 def start_execution(watcher, min_commands):
@@ -128,8 +144,9 @@ def start_execution(watcher, min_commands):
     return response
 
 
-def test_planner_killed_mid_stream_bridge_faults_on_watchdog_holds_and_resets(system):
-    planner, watcher = system
+def test_planner_killed_mid_stream_bridge_faults_on_watchdog_holds_and_resets(
+        system_configured_watchdog):
+    planner, watcher = system_configured_watchdog
     q_home = positions(watcher.states[-1:])[0]
     start_execution(watcher, min_commands=200)  # 1 s into the motion
     planner.signal(signal.SIGKILL)
@@ -138,7 +155,7 @@ def test_planner_killed_mid_stream_bridge_faults_on_watchdog_holds_and_resets(sy
     def watchdog_fault(status, values):
         return (values["state"] == "Fault" and values["fault_active"] == "true"
                 and values["last_fault"] == "command watchdog")
-    assert watcher.wait_drives(watchdog_fault, timeout=30 + WATCHDOG_S), \
+    assert watcher.wait_drives(watchdog_fault, timeout=30), \
         {j: v["state"] + "/" + v["last_fault"] for j, (_, v) in watcher.drives().items()}
     for status, values in watcher.drives().values():
         assert status.level == status.ERROR
