@@ -15,7 +15,8 @@ HEADER = """\
 # Direct: ROS 2 Jazzy wheels (rclpy, common_interfaces, rosidl generators,
 # ament_cmake pieces), numpy, scipy, pin, yourdfpy, mcap, PyYAML, matplotlib;
 # tests: pytest, pytest-timeout, hypothesis, rosbags, catkin_pkg, flake8,
-# pydocstyle; comparisons only: toppra, ruckig; build: setuptools, wheel.
+# pydocstyle; comparisons only: toppra, ruckig; method optimal: casadi (IPOPT);
+# build: setuptools, wheel.
 """
 SKIP = {"pip", "toas-planner", "toas_planner"}
 

@@ -45,6 +45,7 @@ from toas_planner.planner.planner_config import (
 from toas_planner.planner.repair import ScheduleProblem, schedule_and_repair
 from toas_planner.planner.segmentation import SegmentationOptions, segment
 from toas_planner.planner.toas import woa_segment_planner
+from toas_planner.planner.optimal import plan_optimal
 from toas_planner.planner.toppra_baseline import plan_toppra
 from toas_planner.planner.trial_profile import plan_trial
 from toas_planner.planner.tss import symmetric_segment_planner
@@ -127,7 +128,8 @@ class PlanRequest:
     v_start, v_end : float
         Path speed at the ends (m/s), >= 0.
     method : str
-        One of ``toas``, ``bla``, ``tss``, ``tmp``, ``toppra``.
+        One of ``toas``, ``bla``, ``tss``, ``tmp``, ``optimal`` (the
+        jerk-limited optimum, :mod:`toas_planner.planner.optimal`), ``toppra``.
     limits : str or JointLimits
         Joint-limit set name (``simulation``, ``experiment``) or limits.
     ee_limits : EndEffectorLimits, optional
@@ -482,6 +484,16 @@ def plan(request):
     if request.method == "tmp":
         return _finish_motion(finish, stages, trial.motion, jp, limits, request.ts, 1,
                               _frozen([0.0, path.length]), vlc_fields, strict=False)
+    if request.method == "optimal":
+        stages.start()
+        result = plan_optimal(jp, path.length, limits, ee.a_max, ee.j_max, request.ts,
+                              request.v_start, request.v_end,
+                              ee.v_max if request.v_max_hard_cap else None)
+        stages.stop("woa")
+        if result.motion is None:
+            return finish(status=PlanStatus.INFEASIBLE, message=result.message, **vlc_fields)
+        return _finish_motion(finish, stages, result.motion, jp, limits, request.ts, 1,
+                              _frozen([0.0, path.length]), vlc_fields, strict=True)
     if request.method == "toppra":
         stages.start()
         result = plan_toppra(jp, path.length, limits, ee.a_max, request.ts, request.v_start,

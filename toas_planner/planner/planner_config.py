@@ -8,7 +8,7 @@ import yaml
 from toas_planner.resources import config_path
 
 #: Methods :func:`toas_planner.planner.api.plan` knows.
-METHODS = ("toas", "bla", "tss", "tmp", "toppra")
+METHODS = ("toas", "bla", "tss", "tmp", "optimal", "toppra")
 
 #: Velocity-limit curve constructions.
 VLC_KINDS = ("trial", "geometric")
