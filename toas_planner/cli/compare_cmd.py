@@ -9,7 +9,7 @@ from toas_planner.planner.planner_config import METHODS
 def register(subparsers):
     """Add the ``compare`` sub-command to ``subparsers``."""
     parser = subparsers.add_parser(
-        "compare", help="run toas, bla, tss, tmp and toppra on one path",
+        "compare", help="run toas, bla, tss, tmp, optimal and toppra on one path",
         description=__doc__.splitlines()[0])
     add_common_arguments(parser)
     parser.add_argument("--plot", metavar="FILE.png",
@@ -45,7 +45,10 @@ def run(args):
     comparison = {"path": args.name_or_file, "limits": args.limits, "methods": methods,
                   "toas_vs_bla_saving": 1.0 - toas / bla if bla and toas else None,
                   "toas_vs_tss_saving": 1.0 - toas / tss if tss and toas else None,
-                  "toas_over_toppra": toas / toppra if toppra and toas else None}
+                  "toas_over_toppra": toas / toppra if toppra and toas else None,
+                  "toas_over_optimal": (toas / methods["optimal"]["duration_s"]
+                                        if methods["optimal"]["duration_s"] and toas
+                                        else None)}
     if plot_path is not None:
         from toas_planner.review.compare_plot import plot_comparison
 

@@ -59,6 +59,9 @@ INITIAL_LIMIT_SCALE = 0.9995
 #: factor beyond the measured excess.
 REFINE_MARGIN = 0.998
 
+#: Relative margin on a_max and j_max against IPOPT's constraint tolerance.
+_END_EFFECTOR_MARGIN = 1e-4
+
 #: Smallest interval time IPOPT may choose (s); keeps 1/h finite.
 _MIN_H = 1e-9
 
@@ -161,7 +164,10 @@ class _Transcription:
         lbg = [np.zeros(n - 1), np.zeros(n - 1)]
         ubg = [np.zeros(n - 1), np.zeros(n - 1)]
         if j_max is not None:
-            g += [a[1:] - a[:-1] - j_max * h, a[1:] - a[:-1] + j_max * h]
+            # IPOPT meets constraints to ~1e-8 absolute: a relative margin
+            # keeps the jerk of the output at or below j_max.
+            j_eff = j_max * (1.0 - _END_EFFECTOR_MARGIN)
+            g += [(a[1:] - a[:-1]) / j_eff - h, (a[1:] - a[:-1]) / j_eff + h]
             lbg += [np.full(n - 1, -np.inf), np.zeros(n - 1)]
             ubg += [np.zeros(n - 1), np.full(n - 1, np.inf)]
         if k_idx.size:
@@ -177,8 +183,8 @@ class _Transcription:
         ubx_x = x_max.copy()
         lbx_x[0] = ubx_x[0] = v_start
         lbx_x[-1] = ubx_x[-1] = v_end
-        lbx_a = np.full(n, -a_max)
-        ubx_a = np.full(n, a_max)
+        lbx_a = np.full(n, -a_max * (1.0 - _END_EFFECTOR_MARGIN))
+        ubx_a = -lbx_a
         if j_max is not None:
             lbx_a[0] = ubx_a[0] = lbx_a[-1] = ubx_a[-1] = 0.0
         self.lbx = np.concatenate([lbx_x, lbx_a, np.full(n - 1, _MIN_H)])
@@ -248,7 +254,7 @@ def sample_cubic_motion(s_nodes, x, a, h, length, ts):
 
 def plan_optimal(joint_path, length, limits, a_max, j_max, ts, v_start=0.0, v_end=0.0,
                  v_cap=None, grid_m=GRID_M, jerk_limited=True, max_refinements=8,
-                 ipopt_options=None):
+                 ipopt_options=None, initial_scale=INITIAL_LIMIT_SCALE):
     """Time-optimal (jerk-limited) parametrisation of a joint path.
 
     Parameters
@@ -280,6 +286,9 @@ def plan_optimal(joint_path, length, limits, a_max, j_max, ts, v_start=0.0, v_en
         Re-solves allowed to remove violations at the 5 ms samples.
     ipopt_options : dict, optional
         Extra IPOPT options.
+    initial_scale : float, optional
+        Fraction of the joint limits asked for at every node in the first
+        solve (1 for a bound: see :func:`jerk_unlimited_bound`).
 
     Returns
     -------
@@ -299,7 +308,9 @@ def plan_optimal(joint_path, length, limits, a_max, j_max, ts, v_start=0.0, v_en
     nodes = np.union1d(np.linspace(0.0, length, n_grid),
                        np.clip(joint_path.s_nodes, 0.0, length))
     nodes = _merge_close(nodes, 1e-3 * length / n_grid)
-    scale = np.full(nodes.size, INITIAL_LIMIT_SCALE)
+    if not 0.0 < initial_scale <= 1.0:
+        raise ValueError(f"initial_scale must be in (0, 1], got {initial_scale!r}")
+    scale = np.full(nodes.size, float(initial_scale))
     guess = None
     solve_time = 0.0
     status = ""
@@ -380,3 +391,31 @@ def _refine(nodes, scale, motion, q, ts, limits):
         new_scale[inside] = np.minimum(new_scale[inside],
                                        new_scale[inside] / worst[k] * REFINE_MARGIN)
     return new_nodes, new_scale
+
+
+def jerk_unlimited_bound(joint_path, length, limits, a_max, v_start=0.0, v_end=0.0, v_cap=None,
+                         grid_m=GRID_M):
+    """Duration of the jerk-unlimited optimum with the limits held at the nodes (s).
+
+    No method under the same joint and path-acceleration limits can be
+    faster by more than the discretisation error (no jerk bound, no end
+    accelerations, the full limits, no tightening for the 5 ms samples).
+
+    Parameters
+    ----------
+    joint_path, length, limits, a_max, v_start, v_end, v_cap, grid_m
+        As :func:`plan_optimal`.
+
+    Returns
+    -------
+    float or None
+        None when IPOPT did not converge.
+    """
+    result = plan_optimal(joint_path, length, limits, a_max, None, 0.005, v_start, v_end,
+                          v_cap, grid_m, jerk_limited=False, max_refinements=0,
+                          initial_scale=1.0)
+    return result.duration if result.solver_status in _CONVERGED else None
+
+
+#: IPOPT statuses whose solution is an optimum.
+_CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")

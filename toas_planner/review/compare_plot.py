@@ -25,9 +25,11 @@ METHOD_STYLES = {
     "tmp": dict(color="tab:green", linestyle="-.", linewidth=1.4, label="TMP"),
     "toppra": dict(color="tab:purple", linestyle=(0, (1, 1)), linewidth=1.2,
                    label="TOPP-RA"),
+    "optimal": dict(color="black", linestyle=(0, (5, 2, 1, 2)), linewidth=1.2,
+                    label="optimal"),
 }
 #: Order of the lines and table rows; other keys follow in the given order.
-METHOD_ORDER = ("toas", "bla", "tss", "tmp", "toppra")
+METHOD_ORDER = ("toas", "bla", "tss", "tmp", "optimal", "toppra")
 
 
 def _ordered(results):

@@ -14,7 +14,7 @@ from geometry_msgs.msg import Quaternion
 from toas_planner.ros import conversions
 
 #: Methods a request may name (an empty ``method`` means ``toas``).
-REQUEST_METHODS = ("toas", "bla", "tss", "tmp")
+REQUEST_METHODS = ("toas", "bla", "tss", "tmp", "optimal")
 
 _DEFAULTS = {
     "urdf_path": "",

@@ -1,0 +1,102 @@
+"""Method ``optimal``: the jerk-limited optimum, against TOAS, TOPP-RA and its own bound."""
+
+import numpy as np
+import pytest
+
+from toas_planner import tolerances
+from toas_planner.arc_length_path import ArcLengthPath
+from toas_planner.joint_limits import load_joint_limits
+from toas_planner.joint_path import task_errors
+from toas_planner.path_library import load_curve
+from toas_planner.planner import api
+from toas_planner.planner.api import PlanRequest, plan
+from toas_planner.planner.optimal import jerk_unlimited_bound, sample_cubic_motion
+from toas_planner.planner.planner_config import load_planner_defaults
+from toas_planner.planner.verify import verify_samples
+from toas_planner.robot import default_tool_rotation
+
+#: The issue's measured optima (s) and the allowed relative distance.
+PAPER_CASES = {("diamond", "simulation"): 5.76, ("butterfly", "experiment"): 54.91}
+SLACK = 0.005
+
+
+@pytest.fixture(scope="module", params=sorted(PAPER_CASES))
+def case(request):
+    name, limits = request.param
+    curve = load_curve(name)
+    results = {m: plan(PlanRequest(curve=curve, method=m, limits=limits))
+               for m in ("optimal", "toas", "toppra")}
+    return name, limits, curve, results
+
+
+def test_optimal_is_feasible_and_on_the_path(case):
+    name, limits, curve, res = case
+    r = res["optimal"]
+    assert r.ok, r.message
+    again = verify_samples(r.q, r.ts, load_joint_limits(limits))
+    assert again.n_violations == 0
+    assert np.allclose(np.diff(r.t), r.ts)
+    robot = api._robot()
+    pos, rot = task_errors(robot, robot.make_data(), r.q, ArcLengthPath(curve).path(r.s, 0),
+                           default_tool_rotation())
+    assert pos.max() <= tolerances.PATH_POSITION_M
+    assert rot.max() <= tolerances.PATH_ORIENTATION_RAD
+
+
+def test_optimal_meets_the_end_effector_limits_and_rests(case):
+    _, limits, _, res = case
+    r = res["optimal"]
+    ee = load_planner_defaults().end_effector[limits]
+    assert np.abs(r.sdd).max() <= ee.a_max * (1 + 1e-6)
+    # sdd is piecewise linear in t with slopes <= j_max: its difference
+    # quotients at the samples are bounded by j_max as well.
+    assert np.abs(np.diff(r.sdd)).max() / r.ts <= ee.j_max * (1 + 1e-6)
+    assert r.sd[0] == pytest.approx(0.0, abs=1e-12) and r.sd[-1] == pytest.approx(0, abs=1e-9)
+    assert r.s[-1] == pytest.approx(r.s.max()) and np.all(np.diff(r.s) >= 0)
+
+
+def test_optimal_matches_the_measured_optimum_and_bounds_toas(case):
+    name, limits, _, res = case
+    r = res["optimal"]
+    assert r.continuous_duration == pytest.approx(PAPER_CASES[(name, limits)], rel=SLACK)
+    # No method under the same limits is faster (TOAS is jerk-limited too) ...
+    assert r.duration <= res["toas"].duration * (1 + SLACK)
+    # ... and no jerk-limited motion beats the jerk-unlimited TOPP-RA optimum.
+    assert r.continuous_duration >= res["toppra"].continuous_duration * (1 - SLACK)
+
+
+def test_optimal_is_no_faster_than_its_own_jerk_unlimited_bound():
+    curve = load_curve("diamond")
+    defaults = load_planner_defaults()
+    limits = load_joint_limits("simulation")
+    r = plan(PlanRequest(curve=curve, method="optimal"))
+    path = ArcLengthPath(curve)
+    jp = api.JointPath.from_path(
+        api._robot(), path, default_tool_rotation(), spacing=api.IK_SPACING_M, limits=limits,
+        options=api.ClikOptions(null_space_gain=defaults.null_space_gain["simulation"]))
+    bound = jerk_unlimited_bound(jp.joint_path, path.length, limits,
+                                 defaults.end_effector["simulation"].a_max)
+    assert bound is not None
+    assert bound <= r.continuous_duration
+    # The bound is TOPP-RA's problem: the two solvers agree.
+    toppra = plan(PlanRequest(curve=curve, method="toppra"))
+    assert bound == pytest.approx(toppra.continuous_duration, rel=SLACK)
+
+
+def test_sampled_cubic_motion_integrates_its_speed():
+    # A hand-made three-interval solution: constant jerk per interval.
+    rng = np.random.default_rng(7)
+    h = rng.uniform(0.05, 0.2, 3)
+    a = np.array([0.0, 0.4, -0.2, 0.0])
+    x = np.zeros(4)
+    s = np.zeros(4)
+    for k in range(3):
+        x[k + 1] = x[k] + h[k] * (a[k] + a[k + 1]) / 2
+        s[k + 1] = s[k] + x[k] * h[k] + h[k] ** 2 * (2 * a[k] + a[k + 1]) / 6
+    m = sample_cubic_motion(s, x, a, h, s[-1], 1e-4)
+    # Second source: trapezoidal integration of the sampled speed and acceleration.
+    s_int = np.concatenate([[0.0], np.cumsum(0.5 * (m.sd[1:] + m.sd[:-1]) * 1e-4)])
+    v_int = np.concatenate([[0.0], np.cumsum(0.5 * (m.sdd[1:] + m.sdd[:-1]) * 1e-4)])
+    assert np.allclose(m.s, s_int, atol=1e-8)
+    assert np.allclose(m.sd, v_int, atol=1e-8)
+    assert m.s[-1] == pytest.approx(s[-1])
