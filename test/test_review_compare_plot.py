@@ -67,7 +67,8 @@ def test_plot_comparison_rejects_bad_input(tmp_path, results):
 
 
 def test_compare_plot_option_draws_the_planned_results(tmp_path, monkeypatch, capsys):
-    durations = {"toas": 2.0, "bla": 2.5, "tss": 2.4, "tmp": 2.1, "toppra": 1.9}
+    durations = {"toas": 2.0, "bla": 2.5, "tss": 2.4, "tmp": 2.1, "optimal": 1.95,
+                 "toppra": 1.9}
     planned = []
 
     def fake_plan(request):
@@ -84,6 +85,7 @@ def test_compare_plot_option_draws_the_planned_results(tmp_path, monkeypatch, ca
     assert sorted(planned) == sorted(durations)
     assert out.read_bytes()[:8] == PNG_SIGNATURE
     assert report["toas_vs_bla_saving"] == pytest.approx(0.2)
+    assert report["toas_over_optimal"] == pytest.approx(2.0 / 1.95)
 
 
 def test_compare_plot_must_be_a_png(tmp_path, monkeypatch, capsys):

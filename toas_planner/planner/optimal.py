@@ -109,7 +109,7 @@ def _readonly(array, dtype=float):
 
 
 def _initial_guess(s, x_max, a_lim, v_start, v_end):
-    """A smooth speed profile below the bounds: forward/backward pass at ``a_lim``."""
+    """Return a speed profile below the bounds: forward/backward pass at ``a_lim``."""
     ds = np.diff(s)
     b_max = x_max ** 2
     b = b_max.copy()
@@ -322,8 +322,8 @@ def plan_optimal(joint_path, length, limits, a_max, j_max, ts, v_start=0.0, v_en
         nlp = _Transcription(nodes, qp, qpp, vel, acc, scale, a_max,
                              j_max if jerk_limited else None, v_cap, v_start, v_end, options)
         if guess is None:
-            a_lim = 0.25 * min(a_max, float(np.min(acc / np.maximum(np.abs(qp).max(axis=0),
-                                                                   1e-12))))
+            qp_peak = np.maximum(np.abs(qp).max(axis=0), 1e-12)
+            a_lim = 0.25 * min(a_max, float(np.min(acc / qp_peak)))
             start = _initial_guess(nodes, nlp.x_guess_max * 0.8, a_lim, v_start, v_end)
         else:
             start = _interpolate_guess(guess, nodes)
