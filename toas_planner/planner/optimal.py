@@ -43,6 +43,7 @@ from typing import Optional
 import numpy as np
 
 from toas_planner.planner.sampling import PathMotion
+from toas_planner.planner.scheduler import WholePathScheduler
 from toas_planner.planner.verify import verify_samples
 
 #: Default node spacing of the transcription (m).
@@ -419,3 +420,23 @@ def jerk_unlimited_bound(joint_path, length, limits, a_max, v_start=0.0, v_end=0
 
 #: IPOPT statuses whose solution is an optimum.
 _CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+class OptimalScheduler(WholePathScheduler):
+    """The jerk-limited time-optimal parametrisation (the yardstick of every method)."""
+
+    name = "optimal"
+    label = "optimal"
+    # A result is returned as a success only when its 5 ms samples respect
+    # every joint limit; otherwise the plan fails with where and which joint.
+    feasible_by_construction = True
+    description = ("jerk-limited time optimum under the same constraints as TOAS "
+                   "(direct transcription, IPOPT)")
+
+    def plan_motion(self, problem):
+        """Solve the transcription on q(s); the base maps and verifies the samples."""
+        ee = problem.ee_limits
+        result = plan_optimal(problem.joint_path, problem.path_length, problem.limits,
+                              ee.a_max, ee.j_max, problem.ts, problem.v_start, problem.v_end,
+                              ee.v_max if problem.v_max_hard_cap else None)
+        return result.motion, result.message
