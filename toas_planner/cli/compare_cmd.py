@@ -40,12 +40,13 @@ def run(args):
         if result.eq28_drift is not None:
             report["eq28_drift_m"] = result.eq28_drift.max_m
         methods[method] = report
-    toas, bla, tss, toppra = (methods.get(m, {}).get("duration_s")
-                              for m in ("toas", "bla", "tss", "toppra"))
+    toas, bla, tss, toppra, optimal = (methods.get(m, {}).get("duration_s")
+                                       for m in ("toas", "bla", "tss", "toppra", "optimal"))
     comparison = {"path": args.name_or_file, "limits": args.limits, "methods": methods,
                   "toas_vs_bla_saving": 1.0 - toas / bla if bla and toas else None,
                   "toas_vs_tss_saving": 1.0 - toas / tss if tss and toas else None,
-                  "toas_over_toppra": toas / toppra if toppra and toas else None}
+                  "toas_over_toppra": toas / toppra if toppra and toas else None,
+                  "toas_over_optimal": toas / optimal if optimal and toas else None}
     if plot_path is not None:
         from toas_planner.review.compare_plot import plot_comparison
 

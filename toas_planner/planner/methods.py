@@ -11,6 +11,7 @@ from types import MappingProxyType
 from typing import Mapping, Tuple
 
 from toas_planner.planner.bla import BlaScheduler
+from toas_planner.planner.optimal import OptimalScheduler
 from toas_planner.planner.scheduler import Scheduler
 from toas_planner.planner.tmp import TmpScheduler
 from toas_planner.planner.toas import ToasScheduler
@@ -23,6 +24,7 @@ METHODS: Mapping[str, Scheduler] = MappingProxyType({s.name: s for s in (
     BlaScheduler(),
     TssScheduler(),
     TmpScheduler(),
+    OptimalScheduler(),
     ToppraScheduler(),
 )})
 
