@@ -336,6 +336,7 @@ def test_execution_from_elsewhere_starts_with_an_approach_and_ends_on_the_path(
     np.testing.assert_allclose(commands[first], response.trajectory.points[0].positions,
                                atol=1e-12)
     assert all(v["fault_active"] == "false" for _, v in watcher.drives().values()), \
-        {j: v["last_fault_message"] for j, (_, v) in watcher.drives().items()}
+        {j: (v["state"], v["fault_active"], v["last_fault"], v["last_fault_message"])
+         for j, (_, v) in watcher.drives().items()}
     np.testing.assert_allclose(watcher.states[-1].position,
                                response.trajectory.points[-1].positions, atol=1e-3)
