@@ -19,6 +19,23 @@ acceleration limit) into Fault, where it holds position until reset:
 
 With ``stop_all_on_fault`` a fault on one drive quick-stops the others, as
 a master does for a coupled arm.
+
+Command timing (``BridgeConfig.clock``):
+
+* ``"dc"`` (default), as with EtherCAT distributed clocks: a command that
+  carries a stamp (servo time it is due, see :meth:`ServoBridge.submit_command`)
+  is applied at the servo cycle its stamp belongs to, whenever the host gets
+  round to computing that cycle. The drive physics then depend on the
+  command stream only, not on when the host ran the simulation. A command
+  sent more than ``late_window_s`` after its stamp, or one that reaches the
+  bridge after its cycle was computed, is a missed frame: dropped and
+  counted (``commands_late``), while the drive extrapolates or holds
+  (``missed_frame``) as a CSP drive does.
+* ``"wall"``: commands are queued on arrival and taken one per command
+  period of servo time, which the node keeps in step with the wall clock;
+  host stalls then show in the physics (for studying host jitter).
+
+Commands without a stamp always take the ``wall`` path.
 """
 
 import collections
@@ -57,6 +74,15 @@ def _vector(values, name, n):
     return arr
 
 
+#: Values of ``BridgeConfig.clock``.
+CLOCK_MODES = ("dc", "wall")
+#: Values of ``BridgeConfig.missed_frame``.
+MISSED_FRAME_POLICIES = ("extrapolate", "hold")
+#: A stamped command due further ahead than this (s) is rejected: it would
+#: sit in the schedule for long, and no sender plans that far ahead.
+MAX_COMMAND_LEAD_S = 2.0
+
+
 @dataclass(frozen=True)
 class BridgeConfig:
     """Configuration of the servo bridge, validated in full on construction.
@@ -88,6 +114,17 @@ class BridgeConfig:
         Object 0x605A of every drive, see ``cia402.QUICK_STOP_OPTION_CODES``.
     stop_all_on_fault : bool
         Quick-stop every other drive when one faults.
+    clock : str
+        ``"dc"`` (default) or ``"wall"``: how stamped commands are timed,
+        see the module docstring.
+    late_window_s : float
+        ``dc``: how late (s, > 0) after its stamp a command may be sent and
+        still be applied in its cycle (default 10 ms: two command periods).
+    missed_frame : str
+        What the demand does when a command period passes without a
+        command: ``"extrapolate"`` (default; the last commanded velocity for
+        one more period, then stand still) or ``"hold"`` (the last
+        commanded position).
     """
 
     joint_names: tuple
@@ -101,6 +138,9 @@ class BridgeConfig:
     watchdog_rest_velocity_rad_s: float = 1e-3
     quick_stop_option_code: int = 2
     stop_all_on_fault: bool = True
+    clock: str = "dc"
+    late_window_s: float = 0.01
+    missed_frame: str = "extrapolate"
 
     def __post_init__(self):
         names = tuple(self.joint_names)
@@ -127,7 +167,7 @@ class BridgeConfig:
                 raise ValueError(f"initial_position_rad[{i}] must lie in [{qmin[i]}, "
                                  f"{qmax[i]}], got {q0[i]}")
         for name, lower_open in (("watchdog_timeout_s", True), ("following_error_limit_rad", True),
-                                 ("watchdog_rest_velocity_rad_s", False)):
+                                 ("watchdog_rest_velocity_rad_s", False), ("late_window_s", True)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ValueError(f"{name} must be a number, got {value!r}")
@@ -144,6 +184,11 @@ class BridgeConfig:
             raise ValueError(f"quick_stop_option_code must be one of "
                              f"{cia402.QUICK_STOP_OPTION_CODES}, got "
                              f"{self.quick_stop_option_code!r}")
+        if self.clock not in CLOCK_MODES:
+            raise ValueError(f"clock must be one of {CLOCK_MODES}, got {self.clock!r}")
+        if self.missed_frame not in MISSED_FRAME_POLICIES:
+            raise ValueError(f"missed_frame must be one of {MISSED_FRAME_POLICIES}, "
+                             f"got {self.missed_frame!r}")
         object.__setattr__(self, "joint_names", names)
         object.__setattr__(self, "position_min_rad", qmin)
         object.__setattr__(self, "position_max_rad", qmax)
@@ -227,7 +272,17 @@ class BridgeSnapshot:
         Malformed commands (wrong length, not finite).
     watchdog_armed : bool
     commands_skipped : int
-        Commands dropped because the queue overflowed (servo loop behind).
+        Commands dropped because the queue overflowed (servo loop behind),
+        or a second command stamped for the same cycle.
+    commands_late : int
+        Stamped commands that missed their cycle (missed frames), since
+        start-up.
+    stream_start_s : float
+        Stamp (servo time, s) of the first command of the current stream,
+        NaN before any; a stamped command more than ``watchdog_timeout_s``
+        after the previous one starts a new stream.
+    stream_commands_applied, stream_commands_late : int
+        Commands of the current stream applied in their cycle / missed.
     """
 
     cycle: int
@@ -241,6 +296,10 @@ class BridgeSnapshot:
     commands_rejected: int
     watchdog_armed: bool
     commands_skipped: int = 0
+    commands_late: int = 0
+    stream_start_s: float = float("nan")
+    stream_commands_applied: int = 0
+    stream_commands_late: int = 0
 
     @property
     def all_operation_enabled(self):
@@ -262,6 +321,8 @@ class _Target(enum.Enum):
 MAX_QUEUED_COMMANDS = 20
 #: Queued commands beyond which the oldest are skipped (sender behind).
 CATCH_UP_BACKLOG = 2
+#: Joint-state samples kept for :meth:`ServoBridge.drain_samples` (10 s at 200 Hz).
+MAX_STORED_SAMPLES = 2000
 
 
 class ServoBridge:
@@ -275,7 +336,11 @@ class ServoBridge:
         the simulated servo time (cycle count x period), which suits
         stepping the bridge by hand; a node passes ``time.monotonic`` so
         that a servo thread catching up after a stall on a loaded machine
-        does not see a gap the command stream never had.
+        does not see a gap the command stream never had (``wall`` timing;
+        with ``dc`` the default is right: gaps are measured in servo time).
+    sample_every_cycles : int, optional
+        Keep the joint state every this many cycles for
+        :meth:`drain_samples` (0, the default: keep none).
 
     Notes
     -----
@@ -291,20 +356,34 @@ class ServoBridge:
     in ``commands_skipped``, as a CSP drive takes the newest setpoint.
     """
 
-    def __init__(self, config, clock=None):
+    def __init__(self, config, clock=None, sample_every_cycles=0):
         if not isinstance(config, BridgeConfig):
             raise ValueError(f"config must be a BridgeConfig, got {type(config).__name__}")
         self.config = config
         self._clock = clock if clock is not None else (
             lambda: self._cycle * self.config.drive.servo_period_s)
         n = config.n_joints
+        if isinstance(sample_every_cycles, bool) or not isinstance(sample_every_cycles, int) \
+                or sample_every_cycles < 0:
+            raise ValueError(f"sample_every_cycles must be an int >= 0, got "
+                             f"{sample_every_cycles!r}")
+        self._sample_every = sample_every_cycles
         self._lock = threading.Lock()
-        self._model = DriveModel(config.drive, config.initial_position_rad)
+        self._model = DriveModel(config.drive, config.initial_position_rad,
+                                 extrapolate=config.missed_frame == "extrapolate")
         self._drives = [Cia402Drive(config.quick_stop_option_code) for _ in range(n)]
         self._target = [_Target.DISABLED] * n
         self._reset_request = [False] * n
         self._controlword = [cia402.CW_CMD_DISABLE_VOLTAGE] * n
         self._pending = collections.deque()
+        # dc: due cycle -> (q, v), and the current stream's counts.
+        self._scheduled = {}
+        self._late = 0
+        self._stream_start = float("nan")
+        self._stream_last = None
+        self._stream_applied = 0
+        self._stream_late = 0
+        self._samples = collections.deque(maxlen=MAX_STORED_SAMPLES)
         self._skipped = 0
         self._cycles_per_command = max(1, round(config.drive.command_period_s
                                                 / config.drive.servo_period_s))
@@ -331,20 +410,28 @@ class ServoBridge:
 
     # -- requests (any thread) ------------------------------------------------
 
-    def submit_command(self, position_rad, velocity_rad_s):
-        """Hand over a joint command; the drives take it at the next cycle.
+    def submit_command(self, position_rad, velocity_rad_s, stamp_s=None, sent_s=None):
+        """Hand over a joint command.
 
         Parameters
         ----------
         position_rad, velocity_rad_s : array_like, shape (n,)
             Target positions (rad) and velocity feed-forward (rad/s), in
             ``joint_names`` order.
+        stamp_s : float, optional
+            ``dc`` clock: the servo time (s, on the :attr:`time_s` scale) the
+            command is due; it is applied at the first cycle starting at or
+            after it. None: queued for the next cycles (``wall`` timing).
+        sent_s : float, optional
+            Servo time the sender sent it (default: now, the servo time
+            reached); more than ``late_window_s`` after ``stamp_s`` makes
+            it a missed frame.
 
         Returns
         -------
         tuple of (bool, str)
             ``(True, "")`` when accepted, else ``(False, reason)``; a
-            malformed command is dropped and counted, never raised.
+            malformed or late command is dropped and counted, never raised.
         """
         n = self.config.n_joints
         try:
@@ -358,6 +445,8 @@ class ServoBridge:
             return self._reject(f"command velocity has {v.shape[0]} entries, expected {n}")
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
             return self._reject("command has non-finite values")
+        if stamp_s is not None and self.config.clock == "dc":
+            return self._schedule(q, v, float(stamp_s), sent_s)
         with self._lock:
             self._received += 1
             self._last_arrival_s = self._clock()
@@ -365,6 +454,41 @@ class ServoBridge:
             while len(self._pending) > MAX_QUEUED_COMMANDS:
                 self._pending.popleft()
                 self._skipped += 1
+        return True, ""
+
+    def _schedule(self, q, v, stamp, sent):
+        cfg = self.config
+        period = cfg.drive.servo_period_s
+        if not math.isfinite(stamp) or (sent is not None and not math.isfinite(sent)):
+            return self._reject(f"command stamp not finite: {stamp}, sent {sent}")
+        # First cycle starting at or after the stamp (a nanosecond of slack
+        # for stamps that sit on the cycle grid).
+        due = math.ceil(stamp / period - 1e-6)
+        with self._lock:
+            now = self._cycle * period
+            if stamp - now > MAX_COMMAND_LEAD_S:
+                self._received += 1
+                self._rejected += 1
+                return False, (f"command stamp {stamp:.6f} s is {stamp - now:.3f} s ahead of "
+                               f"servo time (at most {MAX_COMMAND_LEAD_S:g} s)")
+            self._received += 1
+            if self._stream_last is None or stamp - self._stream_last > cfg.watchdog_timeout_s:
+                self._stream_start = stamp
+                self._stream_applied = 0
+                self._stream_late = 0
+            self._stream_last = max(stamp, self._stream_last or stamp)
+            sent_at = now if sent is None else float(sent)
+            late_by = sent_at - stamp
+            if late_by > cfg.late_window_s or due < self._cycle:
+                self._late += 1
+                self._stream_late += 1
+                why = (f"sent {late_by * 1e3:.3f} ms after its stamp (window "
+                       f"{cfg.late_window_s * 1e3:g} ms)" if late_by > cfg.late_window_s else
+                       f"arrived after its cycle {due} (servo at cycle {self._cycle})")
+                return False, f"missed frame: command {why}"
+            if due in self._scheduled:
+                self._skipped += 1
+            self._scheduled[due] = (q, v)
         return True, ""
 
     def _reject(self, reason):
@@ -391,6 +515,7 @@ class ServoBridge:
             self._target = [_Target.ENABLED] * self.config.n_joints
             self._watchdog_armed = False
             self._pending.clear()
+            self._scheduled.clear()
             self._max_following_error[:] = 0.0
         return True, "enable requested"
 
@@ -466,6 +591,11 @@ class ServoBridge:
         if self._pending and self._cycles_since_command >= self._cycles_per_command:
             command = self._pending.popleft()
             self._cycles_since_command = 0
+        from_schedule = self._scheduled.pop(self._cycle, None)
+        if from_schedule is not None:
+            # dc: the command due this cycle, whatever the queue holds.
+            command = from_schedule
+            self._cycles_since_command = 0
         enabled = [d.state is _S.OPERATION_ENABLED for d in self._drives]
 
         if command is not None and any(enabled):
@@ -479,7 +609,8 @@ class ServoBridge:
                     self._fault(i, FaultCode.POSITION_LIMIT,
                                 f"command {q_cmd[i]:.6g} rad outside [{qmin[i]:.6g}, "
                                 f"{qmax[i]:.6g}] rad")
-        elif command is None and not self._pending and self._watchdog_armed and any(enabled):
+        elif (command is None and not self._pending and not self._scheduled
+              and self._watchdog_armed and any(enabled)):
             gap = self._clock() - self._last_arrival_s
             stalled = cfg.watchdog_trip_at_rest or not self._last_command_at_rest
             if gap > cfg.watchdog_timeout_s and stalled:
@@ -502,6 +633,8 @@ class ServoBridge:
         if command is not None and DriveMode.TRACK in modes:
             self._model.push_command(*command)
             self._applied += 1
+            if from_schedule is not None:
+                self._stream_applied += 1
         sample = self._model.step(modes)
         fe = sample.following_error_rad
         for i in range(n):
@@ -515,7 +648,14 @@ class ServoBridge:
         self._sample_velocity = sample.velocity_rad_s
         self._sample_demand = sample.demand_position_rad
         self._sample_following_error = fe
+        if from_schedule is not None:
+            # dc: the watchdog measures gaps from the cycle a command was due
+            # (servo time with the default clock), not from its arrival.
+            self._last_arrival_s = self._clock()
         self._cycle += 1
+        if self._sample_every and self._cycle % self._sample_every == 0:
+            self._samples.append((self._cycle * cfg.drive.servo_period_s,
+                                  sample.position_rad, sample.velocity_rad_s))
 
     def _fault(self, i, code, message):
         if self._fault_latched[i]:
@@ -555,6 +695,52 @@ class ServoBridge:
             return DriveMode.STOP
         return DriveMode.HOLD
 
+    def run_until(self, time_s, max_cycles=1000):
+        """Run the cycles that end at or before servo time ``time_s``.
+
+        Parameters
+        ----------
+        time_s : float
+            Servo time (s) to catch up to.
+        max_cycles : int
+            At most this many cycles per call (the caller comes back).
+
+        Returns
+        -------
+        int
+            Cycles run.
+        """
+        period = self.config.drive.servo_period_s
+        done = 0
+        while done < max_cycles:
+            with self._lock:
+                if (self._cycle + 1) * period > time_s + 1e-9:
+                    break
+                self._cycle_locked()
+            done += 1
+        return done
+
+    @property
+    def time_s(self):
+        """float: servo time (s) reached, ``cycle * servo_period_s``."""
+        with self._lock:
+            return self._cycle * self.config.drive.servo_period_s
+
+    def drain_samples(self):
+        """Return and forget the kept joint states (see ``sample_every_cycles``).
+
+        Returns
+        -------
+        list of tuple
+            ``(time_s, position_rad, velocity_rad_s)`` in cycle order: servo
+            time at the end of the cycle and read-only arrays of shape (n,).
+            At most :data:`MAX_STORED_SAMPLES`; older ones were dropped.
+        """
+        with self._lock:
+            samples = list(self._samples)
+            self._samples.clear()
+        return samples
+
     # -- reading --------------------------------------------------------------
 
     def snapshot(self):
@@ -589,7 +775,9 @@ class ServoBridge:
             velocity_rad_s=self._sample_velocity, drives=tuple(drives),
             commands_received=self._received, commands_applied=self._applied,
             commands_rejected=self._rejected, watchdog_armed=self._watchdog_armed,
-            commands_skipped=self._skipped)
+            commands_skipped=self._skipped, commands_late=self._late,
+            stream_start_s=self._stream_start, stream_commands_applied=self._stream_applied,
+            stream_commands_late=self._stream_late)
 
 
 @dataclass(frozen=True)
@@ -711,5 +899,5 @@ class PeriodicRunner:
                 k = 1
 
 
-__all__ = ["BridgeConfig", "BridgeSnapshot", "DriveDiagnostics", "FaultCode",
+__all__ = ["CLOCK_MODES", "MISSED_FRAME_POLICIES", "BridgeConfig", "BridgeSnapshot", "DriveDiagnostics", "FaultCode",
            "PeriodicRunner", "RunnerStats", "ServoBridge"]

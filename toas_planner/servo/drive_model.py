@@ -175,6 +175,11 @@ class SetpointInterpolator:
         Duration of one segment (the nominal command period), > 0.
     sample_s : float
         Servo period at which :meth:`advance` samples, in (0, segment_s].
+    extrapolate : bool
+        What the demand does when a segment ends without a new command (a
+        missed frame): True (default) goes on with the last commanded
+        velocity for one more segment, then stands still; False holds the
+        last commanded position at once.
 
     Notes
     -----
@@ -187,13 +192,14 @@ class SetpointInterpolator:
     segment; after that the demand stands still.
     """
 
-    def __init__(self, initial_position_rad, segment_s, sample_s):
+    def __init__(self, initial_position_rad, segment_s, sample_s, extrapolate=True):
         for name, value in (("segment_s", segment_s), ("sample_s", sample_s)):
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name} must be a finite number > 0, got {value}")
         if sample_s > segment_s:
             raise ValueError(f"sample_s must be <= segment_s ({segment_s}), got {sample_s}")
         self._dt = float(sample_s)
+        self._extrapolate = bool(extrapolate)
         self._segment_ticks = max(1, round(segment_s / sample_s))
         self._h = self._segment_ticks * self._dt
         self.reset(initial_position_rad)
@@ -240,7 +246,12 @@ class SetpointInterpolator:
         h = self._h
         late_ticks = self._ticks - self._segment_ticks
         if late_ticks >= 0:
-            if late_ticks <= self._segment_ticks:
+            if not self._extrapolate and late_ticks > 0:
+                # A segment's last sample (late_ticks 0) is its end point.
+                self._p = self._p1.copy()
+                self._v = np.zeros_like(self._p1)
+                self._ticks = None
+            elif late_ticks <= self._segment_ticks:
                 self._p = self._p1 + self._v1 * (late_ticks * self._dt)
                 self._v = self._v1.copy()
             else:
@@ -276,9 +287,12 @@ class DriveModel:
     parameters : DriveParameters
     initial_position_rad : array_like, shape (n,)
         Actual position at start-up; the joints stand still there.
+    extrapolate : bool
+        Missed-frame behaviour of the setpoint interpolator (see
+        :class:`SetpointInterpolator`).
     """
 
-    def __init__(self, parameters, initial_position_rad):
+    def __init__(self, parameters, initial_position_rad, extrapolate=True):
         if not isinstance(parameters, DriveParameters):
             raise ValueError("parameters must be a DriveParameters, "
                              f"got {type(parameters).__name__}")
@@ -286,7 +300,7 @@ class DriveModel:
         q0 = _readonly(initial_position_rad, "initial_position_rad", parameters.n_joints)
         self._alpha = math.exp(-parameters.velocity_bandwidth_rad_s * parameters.servo_period_s)
         self._interpolator = SetpointInterpolator(
-            q0, parameters.command_period_s, parameters.servo_period_s)
+            q0, parameters.command_period_s, parameters.servo_period_s, extrapolate)
         self._q = q0.copy()
         self._v = np.zeros_like(self._q)
 
