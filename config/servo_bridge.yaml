@@ -40,6 +40,22 @@ servo_bridge:
     watchdog_trip_at_rest: false
     watchdog_rest_velocity_rad_s: 0.001
     following_error_limit_rad: 0.1
+    # Command timing. dc: a distributed-clock model, as with EtherCAT DC:
+    # each command is applied at the servo cycle its header.stamp belongs to
+    # (servo time = the system clock on a 1 ms grid), so host stalls delay
+    # publication, not physics. The servo cycle runs dc_buffer_s behind the
+    # system clock, so stalls of the bridge process up to that long change
+    # nothing; joint states carry their cycle's servo time as stamp. A
+    # command sent more than late_window_s after its stamp (or arriving after
+    # its cycle) is a missed frame: counted (commands_late) while the drive
+    # extrapolates one period then stands still (missed_frame: extrapolate)
+    # or holds the last setpoint (hold). wall: commands are queued on arrival
+    # and the servo cycle follows the wall clock (host jitter shows in the
+    # physics).
+    clock: dc
+    late_window_s: 0.01
+    dc_buffer_s: 0.1
+    missed_frame: extrapolate
     # CiA 402 object 0x605A: 2 = quick stop ramp, then Switch On Disabled;
     # 6 = quick stop ramp, stay in Quick Stop Active.
     quick_stop_option_code: 2

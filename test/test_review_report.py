@@ -197,7 +197,7 @@ def test_summary_md_lists_every_figure(full_report):
     assert Path(full_report.summary_md).name == SUMMARY_FILENAME
     for figure in full_report.figures:
         assert f"]({Path(figure.path).name})" in text
-    assert "sent 201, received 200, lost 1" in text
+    assert "sent 201, received 200, late n/a, lost 1" in text  # a wall bridge: no late count
     assert "Not drawn" not in text
 
 

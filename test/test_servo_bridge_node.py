@@ -109,13 +109,19 @@ def all_in(state):
 #: (the command stream here) on a loaded machine does not trip it; the
 #: timeout itself is tested on a fake clock in test_servo_bridge_core.py.
 WATCHDOG_S = 2.0
+#: dc clock: a command may be sent this late after its stamp and still be
+#: applied in its cycle. On this shared machine a process waits tens of ms
+#: for a CPU between stamping and sending; the window's logic is tested in
+#: test_servo_bridge_dc.py.
+LATE_WINDOW_S = 0.25
+BRIDGE_ARGS = ("-p", f"watchdog_timeout_s:={WATCHDOG_S}", "-p", f"late_window_s:={LATE_WINDOW_S}",
+               "-p", f"dc_buffer_s:={LATE_WINDOW_S + 0.05}")
 
 
 @pytest.fixture
 def bridge(launch_node, ros_node):
     launch_node(NODE, "--ros-args", "--params-file", str(PARAMS),
-                "-p", f"watchdog_timeout_s:={WATCHDOG_S}",
-                wait_services=SERVICES, wait_topics=TOPICS)
+                *BRIDGE_ARGS, wait_services=SERVICES, wait_topics=TOPICS)
     probe = Probe(ros_node)
     assert spin_until(ros_node, lambda: len(probe.states) > 0 and probe.diagnostics, 30)
     for client in probe.clients.values():

@@ -49,8 +49,14 @@ HOLD_TOLERANCE_RAD = 1e-6
 #: loaded machine does not trip it mid-stream (the timeout itself is tested
 #: on a fake clock in test_servo_bridge_core.py).
 WATCHDOG_S = 2.0
+#: dc clock: how late after its stamp a command may be sent and still be
+#: applied in its cycle; generous, since a process on this shared machine
+#: may wait tens of ms for a CPU (the logic: test_servo_bridge_dc.py).
+LATE_WINDOW_S = 0.25
+TIMING_PARAMS = (f"late_window_s:={LATE_WINDOW_S}", f"dc_buffer_s:={LATE_WINDOW_S + 0.05}")
 BRIDGE_ARGS = ("--ros-args", "--params-file", str(BRIDGE_PARAMS),
-               "-p", f"watchdog_timeout_s:={WATCHDOG_S}")
+               "-p", f"watchdog_timeout_s:={WATCHDOG_S}",
+               *[arg for item in TIMING_PARAMS for arg in ("-p", item)])
 
 
 def diamond_request(method="bla", execute=True):
@@ -131,7 +137,8 @@ def system_configured_watchdog(launch_node, ros_node, tmp_path):
     beyond 0.1 rad (which the seconds-long WATCHDOG_S would let happen).
     """
     return _start_system(launch_node, ros_node, tmp_path,
-                         ("--ros-args", "--params-file", str(BRIDGE_PARAMS)))
+                         ("--ros-args", "--params-file", str(BRIDGE_PARAMS),
+                          *[arg for item in TIMING_PARAMS for arg in ("-p", item)]))
 
 
 def start_execution(watcher, min_commands):
@@ -280,7 +287,8 @@ def test_toas_demo_json_exits_0_without_losses_or_faults_and_its_bag_reads_back(
         ros_env, tmp_path):
     result = subprocess.run(
         [sys.executable, "-m", "toas_planner.cli", "demo", "--json", "--out", str(tmp_path),
-         "--bridge-param", f"watchdog_timeout_s:={WATCHDOG_S}"],
+         "--bridge-param", f"watchdog_timeout_s:={WATCHDOG_S}",
+         *[arg for item in TIMING_PARAMS for arg in ("--bridge-param", item)]],
         env=ros_env, capture_output=True, text=True, timeout=300, cwd=str(REPO_ROOT))
     assert result.returncode == 0, result.stderr[-3000:]
     summary = json.loads(result.stdout)
@@ -294,6 +302,23 @@ def test_toas_demo_json_exits_0_without_losses_or_faults_and_its_bag_reads_back(
     commands = [msg for topic, _, msg in rows if topic == "/joint_commands"]
     assert len(commands) == summary["commands_sent"]
     assert connections["/joint_commands"][1] == summary["commands_sent"]
+    # Stamped on the 5 ms grid (the bridge's distributed clock applies each
+    # at its cycle), so exactly one period apart.
+    stamps = np.array([m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in commands])
+    assert np.all(np.diff(stamps) == 5_000_000) and stamps[0] % 5_000_000 == 0
+    # One count of commands: toas report on the same bag prints the demo's.
+    report = subprocess.run(
+        [sys.executable, "-m", "toas_planner.cli", "report", summary["bag"], "--out",
+         str(tmp_path / "report"), "--json"],
+        env=ros_env, capture_output=True, text=True, timeout=300, cwd=str(REPO_ROOT))
+    assert report.returncode == 0, report.stderr[-3000:]
+    reported = json.loads(report.stdout)
+    reported = reported.get("summary", reported)
+    for key in ("commands_sent", "commands_received", "commands_late", "commands_pending",
+                "commands_lost"):
+        assert reported[key] == summary[key], (key, reported[key], summary[key])
+    assert (summary["commands_received"] + summary["commands_late"]
+            + summary["commands_pending"] == summary["commands_sent"])
 
 
 def test_execution_from_elsewhere_starts_with_an_approach_and_ends_on_the_path(

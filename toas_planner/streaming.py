@@ -162,7 +162,7 @@ class PeriodicStreamer:
         """Return the :class:`StreamReport` of the last finished run, or None."""
         return self._report
 
-    def start(self, n_samples, send, on_done=None):
+    def start(self, n_samples, send, on_done=None, start_s=None):
         """Start a run; return False (and do nothing) if one is in progress.
 
         Parameters
@@ -173,6 +173,10 @@ class PeriodicStreamer:
             ``send(k)`` sends sample k; an exception ends the run (reported).
         on_done : callable, optional
             ``on_done(report)`` called on the streaming thread at the end.
+        start_s : float, optional
+            Deadline of sample 0 on the streamer's clock (default: now). A
+            caller that stamps sample k with a time on a grid of its own
+            puts t0 on that grid this way.
 
         Returns
         -------
@@ -186,7 +190,7 @@ class PeriodicStreamer:
                 return False
             self._stop.clear()
             self._thread = threading.Thread(
-                target=self._run, args=(int(n_samples), send, on_done),
+                target=self._run, args=(int(n_samples), send, on_done, start_s),
                 name="toas-streamer", daemon=True)
             self._thread.start()
         return True
@@ -212,7 +216,7 @@ class PeriodicStreamer:
             if remaining > self._spin_window:
                 self._sleep(remaining - self._spin_window)
 
-    def _run(self, n_samples, send, on_done):
+    def _run(self, n_samples, send, on_done, start_s=None):
         realtime = (self._realtime_priority is not None
                     and set_thread_priority(self._realtime_priority))
         lateness = np.empty(n_samples)
@@ -228,7 +232,7 @@ class PeriodicStreamer:
         # since frequent switching slows CPU-bound work such as planning.
         switch_interval = sys.getswitchinterval()
         sys.setswitchinterval(STREAM_SWITCH_INTERVAL_S)
-        t0 = self._clock()
+        t0 = self._clock() if start_s is None else float(start_s)
         try:
             for k in range(n_samples):
                 deadline = t0 + k * self._period

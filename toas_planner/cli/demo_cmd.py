@@ -43,7 +43,9 @@ def _print_summary(summary):
         f"  approach to start     {summary['approach_s']:.3f} s (joint move from the arm's "
         "pose)",
         f"  commands              sent {summary['commands_sent']}, received "
-        f"{summary['commands_received']}, lost {summary['commands_lost']}",
+        f"{summary['commands_received']}, late {summary.get('commands_late', 0)}, lost "
+        f"{summary['commands_lost']}"
+        + (f", pending {summary['commands_pending']}" if summary.get("commands_pending") else ""),
         f"  send lateness         p50 {summary['lateness_p50_ms']:.3f} ms, p99 "
         f"{summary['lateness_p99_ms']:.3f} ms, max {summary['lateness_max_ms']:.3f} ms",
     ]

@@ -132,6 +132,14 @@ class ExecutionData:
     drive_commands_received_start : int or None
         The same count in the first diagnostics of the bag; the difference
         is what this execution delivered.
+    drive_streams : dict
+        ``stream_start_ns`` -> ``(applied, late)``: the last counts the
+        servo bridge (``dc`` clock) reported for each command stream it saw,
+        keyed by the stamp of the stream's first command. Empty for bags of
+        a ``wall`` bridge.
+    drive_servo_time_ns : int or None
+        Servo time (ROS time, ns) the bridge had reached at its last
+        diagnostics in the bag: commands stamped later were not yet due.
     """
 
     bag_path: str
@@ -157,6 +165,8 @@ class ExecutionData:
     streamer: Optional[dict] = None
     drive_commands_received: Optional[int] = None
     drive_commands_received_start: Optional[int] = None
+    drive_streams: dict = field(default_factory=dict)
+    drive_servo_time_ns: Optional[int] = None
 
     @property
     def has_plan(self):
@@ -229,12 +239,27 @@ def _joint_states(reader, topic, joint_names):
 def _diagnostics(reader, topic):
     streamer = None
     first_received = last_received = None
+    streams = {}
+    servo_time = None
     for item in reader.messages(topic):
         received = []
         for status in item.message.status:
             values = {kv.key: kv.value for kv in status.values}
             if status.name == STREAMER_STATUS:
                 streamer = values
+            if status.name.startswith(DRIVE_STATUS_PREFIX) and "stream_start_ns" in values:
+                try:
+                    start = int(values["stream_start_ns"])
+                    counts = (int(values["stream_commands_applied"]),
+                              int(values["stream_commands_late"]))
+                except (KeyError, ValueError):
+                    start = 0
+                if start:
+                    streams[start] = counts
+                try:
+                    servo_time = int(values["servo_time_ns"])
+                except (KeyError, ValueError):
+                    pass
             elif status.name.startswith(DRIVE_STATUS_PREFIX) and "commands_received" in values:
                 try:
                     received.append(int(values["commands_received"]))
@@ -244,7 +269,58 @@ def _diagnostics(reader, topic):
             last_received = max(received)
             if first_received is None:
                 first_received = last_received
-    return streamer, first_received, last_received
+    return streamer, first_received, last_received, streams, servo_time
+
+
+def command_counts(data):
+    """Sent, received, late and lost commands of one execution, from its bag.
+
+    The one count that ``toas demo`` and ``toas report`` both print.
+    *Received* means applied by the drives in the servo cycle the command
+    was due (``dc`` clock); *late* commands reached the bridge too late for
+    their cycle (missed frames); *pending* ones were not yet due when the
+    bridge's last diagnostics in the bag were taken (the bag closed first);
+    *lost* are the rest: sent, never applied nor late. The bridge's
+    counts are those of the stream whose first command is the bag's first
+    command, so earlier executions of the same bridge do not count.
+
+    Parameters
+    ----------
+    data : ExecutionData
+
+    Returns
+    -------
+    dict
+        ``commands_sent`` (the streamer's count, else the commands in the
+        bag) and, when the bag has the bridge's counts of this stream,
+        ``commands_received``, ``commands_late``, ``commands_pending``,
+        ``commands_lost``; with a
+        ``wall`` bridge, ``commands_received`` and ``commands_lost`` from the
+        change of its total over the bag (late ones are not told apart).
+    """
+    counts = {}
+    streamer = data.streamer or {}
+    try:
+        counts["commands_sent"] = int(float(streamer["sent"]))
+    except (KeyError, ValueError):
+        if data.has_commands:
+            counts["commands_sent"] = int(data.command_stamp_ns.size)
+    first = int(data.command_stamp_ns[0]) if data.has_commands else None
+    if first is not None and first in data.drive_streams:
+        applied, late = data.drive_streams[first]
+        counts["commands_received"] = applied
+        counts["commands_late"] = late
+        if data.drive_servo_time_ns is not None:
+            counts["commands_pending"] = int(np.count_nonzero(
+                data.command_stamp_ns >= data.drive_servo_time_ns))
+    elif data.drive_commands_received is not None:
+        counts["commands_received"] = (data.drive_commands_received
+                                       - (data.drive_commands_received_start or 0))
+    if "commands_sent" in counts and "commands_received" in counts:
+        counts["commands_lost"] = (counts["commands_sent"] - counts["commands_received"]
+                                   - counts.get("commands_late", 0)
+                                   - counts.get("commands_pending", 0))
+    return counts
 
 
 def load_execution(bag):
@@ -318,8 +394,9 @@ def load_execution(bag):
              fields["state_log_delay_s"]) = states
     if counts.get(DIAGNOSTICS, 0):
         (fields["streamer"], fields["drive_commands_received_start"],
-         fields["drive_commands_received"]) = _diagnostics(reader, DIAGNOSTICS)
+         fields["drive_commands_received"], fields["drive_streams"],
+         fields["drive_servo_time_ns"]) = _diagnostics(reader, DIAGNOSTICS)
     return ExecutionData(joint_names=tuple(joint_names), **fields)
 
 
-__all__ = ["ExecutionData", "load_execution", "series_from_decoded"]
+__all__ = ["ExecutionData", "command_counts", "load_execution", "series_from_decoded"]

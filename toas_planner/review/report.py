@@ -18,7 +18,7 @@ import numpy as np
 
 from toas_planner.review import figures
 from toas_planner.review.bag_data import (DIAGNOSTICS, JOINT_COMMANDS, JOINT_STATES,
-                                          PLANNED_SPEED, PLANNED_TRAJECTORY,
+                                          PLANNED_SPEED, command_counts, PLANNED_TRAJECTORY,
                                           SEGMENT_BOUNDARIES, VELOCITY_LIMIT, load_execution)
 from toas_planner.review.metrics import (DEFAULT_PERIOD_S, command_lateness_s, densify_polyline,
                                          increasing_samples, infer_limit_set, max_abs_ratio,
@@ -197,16 +197,8 @@ def _execution_numbers(data):
     if data.segment_boundaries_s is not None:
         summary["segments"] = max(int(data.segment_boundaries_s.size) - 1, 0)
     streamer = data.streamer or {}
-    if "sent" in streamer:
-        summary["commands_sent"] = int(_float(streamer["sent"]))
-    elif data.has_commands:
-        summary["commands_sent"] = int(data.command_stamp_ns.size)
+    summary.update(command_counts(data))
     summary["commands_recorded"] = int(data.message_counts.get(JOINT_COMMANDS, 0))
-    if data.drive_commands_received is not None:
-        summary["commands_received"] = (data.drive_commands_received
-                                        - (data.drive_commands_received_start or 0))
-        if "commands_sent" in summary:
-            summary["commands_lost"] = summary["commands_sent"] - summary["commands_received"]
     for key in ("p50", "p99", "max"):
         if f"lateness_{key}_ms" in streamer:
             summary[f"lateness_{key}_ms"] = _float(streamer[f"lateness_{key}_ms"])
@@ -385,8 +377,10 @@ def summary_lines(summary):
                      f"{_fmt(s('path_length_m'), '.4f')} m, {s('segments', 'n/a')} segments")
     if "commands_sent" in summary or "commands_recorded" in summary:
         lines.append(f"  commands              sent {s('commands_sent', 'n/a')}, received "
-                     f"{s('commands_received', 'n/a')}, lost {s('commands_lost', 'n/a')} "
-                     f"(recorded {s('commands_recorded', 0)})")
+                     f"{s('commands_received', 'n/a')}, late {s('commands_late', 'n/a')}, lost "
+                     f"{s('commands_lost', 'n/a')}"
+                     + (f", pending {s('commands_pending')}" if s("commands_pending") else "")
+                     + f" (recorded {s('commands_recorded', 0)})")
     if "lateness_p50_ms" in summary:
         lines.append(f"  send lateness         p50 {_fmt(s('lateness_p50_ms'), '.3f')} ms, p99 "
                      f"{_fmt(s('lateness_p99_ms'), '.3f')} ms, max "

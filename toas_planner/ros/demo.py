@@ -30,7 +30,7 @@ from toas_planner_interfaces.srv import PlanTrajectory  # noqa: E402
 from toas_planner.path_library import load_curve  # noqa: E402
 from toas_planner.processes import ManagedProcess  # noqa: E402
 from toas_planner.resources import config_path  # noqa: E402
-from toas_planner.review.bag_data import load_execution  # noqa: E402
+from toas_planner.review.bag_data import command_counts, load_execution  # noqa: E402
 from toas_planner.robot import RobotModel  # noqa: E402
 from toas_planner.ros.conversions import plan_request  # noqa: E402
 from toas_planner.tracking_error import tracking_error  # noqa: E402
@@ -183,6 +183,9 @@ def run_demo(path="diamond", limits="simulation", method="toas", out_dir=None, l
         faults = {name: msg for name, (msg, values) in monitor.drives.items()
                   if values.get("fault_active") == "true"}
         summary = _summary(response, status, received, monitor, curve, faults, out_dir)
+        if summary.get("commands_late"):
+            log(f"demo: {summary['commands_late']} commands missed their servo cycle "
+                "(sent later than the bridge's late window)")
         if faults:
             raise DemoError(f"drive fault(s) during the execution: {faults}")
         if summary["commands_lost"] != 0:
@@ -214,8 +217,10 @@ def _summary(response, status, received, monitor, curve, faults, out_dir):
         "segments": response.segments,
         "path_length_m": response.path_length,
         "approach_s": float(status.get("approach_s", 0.0)),
+        # Counted from the live diagnostics until the bag is read (below).
         "commands_sent": sent,
         "commands_received": received,
+        "commands_late": 0,
         "commands_lost": sent - received,
         "commands_seen_by_monitor": len(monitor.commands),
         "lateness_p50_ms": float(status.get("lateness_p50_ms", "nan")),
@@ -237,6 +242,9 @@ def _summary(response, status, received, monitor, curve, faults, out_dir):
         # The bag holds every command and joint state (the live monitor may
         # miss some on a loaded machine): measure the tracking error there.
         data = load_execution(bag)
+        # The same count as `toas report` of this bag: received = applied by
+        # the drives in the cycle each command was due.
+        result.update(command_counts(data))
         if data.command_stamp_ns is not None and data.state_stamp_ns is not None:
             # Commands before the trajectory's first point are the approach.
             first = int(status.get("planned", len(t_plan))) - len(t_plan)

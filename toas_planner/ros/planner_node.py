@@ -356,24 +356,32 @@ class PlannerNode(Node):
                 qd = np.concatenate([approach.qd[:-1], qd])
                 self.get_logger().info(f"approach to the start: {approach.duration:.3f} s")
             names = list(self.joint_names)
-            clock = self.get_clock()
+            # Sample k is stamped with its deadline on the sample-period grid
+            # of the system clock (ROS time), where the servo bridge's
+            # distributed clock applies it; the streamer's monotonic t0 is
+            # put on the same instant.
+            period_ns = round(self.config.sample_period * 1e9)
+            now_ns, now_mono = time.time_ns(), time.monotonic()
+            stamp0_ns = (now_ns // period_ns + 2) * period_ns
+            t0 = now_mono + (stamp0_ns - now_ns) * 1e-9
+            stamps = [rclpy.time.Time(nanoseconds=stamp0_ns + k * period_ns).to_msg()
+                      for k in range(len(q))]
 
             sent_stamps_ns = []
 
             def send(k):
                 # Only build and publish here: the bag gets the commands after
                 # the run, so serialising never delays a deadline.
-                stamp = clock.now()
                 self._pub_commands.publish(
-                    conversions.joint_state_msg(names, q[k], qd[k], stamp.to_msg()))
-                sent_stamps_ns.append(stamp.nanoseconds)
+                    conversions.joint_state_msg(names, q[k], qd[k], stamps[k]))
+                sent_stamps_ns.append((stamp0_ns + k * period_ns, time.time_ns()))
 
             self._execution = {"method": method, "samples": len(q),
                                "approach_s": 0.0 if approach is None else approach.duration,
                                "bag": str(self._bag.path) if self._bag else "",
                                "started": time.time(), "report": None}
             self._pending_commands = (self._bag, names, q, qd, sent_stamps_ns)
-            self._streamer.start(len(q), send, on_done=self._on_execution_done)
+            self._streamer.start(len(q), send, on_done=self._on_execution_done, start_s=t0)
             return True, ""
 
     def _on_execution_done(self, report):
@@ -406,10 +414,11 @@ class PlannerNode(Node):
         if pending is None or pending[0] is None:
             return
         bag, names, q, qd, stamps_ns = pending
-        for k, stamp_ns in enumerate(list(stamps_ns)):
+        for k, (stamp_ns, sent_ns) in enumerate(list(stamps_ns)):
             stamp = rclpy.time.Time(nanoseconds=stamp_ns).to_msg()
+            # Log time: the stamp (the deadline); publish time: when it went out.
             bag.write("/joint_commands", conversions.joint_state_msg(names, q[k], qd[k], stamp),
-                      log_time_ns=stamp_ns, publish_time_ns=stamp_ns)
+                      log_time_ns=stamp_ns, publish_time_ns=sent_ns)
 
     def _close_bag(self):
         self._record_sent_commands()

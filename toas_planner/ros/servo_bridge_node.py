@@ -13,7 +13,21 @@ cyclic synchronous position mode) for the rest of the system:
 
 The 1 kHz servo cycle and the 200 Hz joint-state publisher run in threads
 of their own on absolute ``time.monotonic`` deadlines; ROS callbacks only
-hand data to the bridge. Parameters come from ``config/servo_bridge.yaml``;
+hand data to the bridge.
+
+Timing (parameter ``clock``). ``dc`` (default), a distributed-clock model:
+servo time is the system clock (the clock of ROS stamps) on a 1 ms grid,
+and a command is applied at the cycle its ``header.stamp`` belongs to. The
+servo thread computes cycle n once the system clock has passed its end by
+``dc_buffer_s`` (100 ms), so stalls of this process up to that long delay
+publication, not physics. A command whose DDS source timestamp is more than
+``late_window_s`` after its stamp, or that arrives after its cycle was
+computed, is a missed frame (``commands_late`` in ``/diagnostics``). Joint
+states carry the servo time of their cycle as stamp, so they are
+``dc_buffer_s`` old when published, and none is lost or duplicated by a
+stall. A command with a zero stamp is queued as with ``wall``. ``wall``:
+commands are queued on arrival and the servo cycle follows the wall clock,
+catching up after a stall (host jitter shows in the physics). Parameters come from ``config/servo_bridge.yaml``;
 an invalid one stops the node at start-up with a message naming it.
 """
 
@@ -147,6 +161,9 @@ def load_config(node):
     flags = {}
     for key, default in (("watchdog_trip_at_rest", False), ("stop_all_on_fault", True)):
         flags[key] = _declare(node, key, default)
+    timing = {key: _declare(node, key, default) for key, default in (
+        ("clock", "dc"), ("late_window_s", 0.01), ("missed_frame", "extrapolate"))}
+    settings["dc_buffer_s"] = _positive("dc_buffer_s", _declare(node, "dc_buffer_s", 0.1))
     option = _declare(node, "quick_stop_option_code", 2)
     arrays = {}
     for key in ("velocity_limit_rad_s", "acceleration_limit_rad_s2", "initial_position_rad"):
@@ -179,7 +196,9 @@ def load_config(node):
             following_error_limit_rad=values["following_error_limit_rad"],
             watchdog_trip_at_rest=flags["watchdog_trip_at_rest"],
             watchdog_rest_velocity_rad_s=values["watchdog_rest_velocity_rad_s"],
-            quick_stop_option_code=option, stop_all_on_fault=flags["stop_all_on_fault"])
+            quick_stop_option_code=option, stop_all_on_fault=flags["stop_all_on_fault"],
+            clock=timing["clock"], late_window_s=timing["late_window_s"],
+            missed_frame=timing["missed_frame"])
     except ValueError as exc:
         raise ParameterError(str(exc)) from exc
     return config, settings
@@ -197,7 +216,7 @@ def _state_level(drive):
     return DiagnosticStatus.WARN
 
 
-def diagnostics_message(snapshot, stamp, runner_stats=None):
+def diagnostics_message(snapshot, stamp, runner_stats=None, origin_ns=0):
     """Build the ``/diagnostics`` message of a bridge snapshot.
 
     Parameters
@@ -206,6 +225,9 @@ def diagnostics_message(snapshot, stamp, runner_stats=None):
     stamp : builtin_interfaces.msg.Time
     runner_stats : RunnerStats, optional
         Timing of the servo thread, reported on every drive status.
+    origin_ns : int
+        System time (ns) of servo time 0, to turn stream stamps back into
+        ROS time.
 
     Returns
     -------
@@ -216,7 +238,10 @@ def diagnostics_message(snapshot, stamp, runner_stats=None):
         ``max_following_error_rad``, ``position_rad``, ``velocity_rad_s``,
         ``fault_active``, ``last_fault``, ``last_fault_message``,
         ``fault_count``, ``commands_received``, ``commands_applied``,
-        ``servo_cycle``.
+        ``commands_skipped``, ``commands_late`` (missed frames),
+        ``stream_start_ns`` (stamp of the current stream's first command, 0
+        before any), ``stream_commands_applied``, ``stream_commands_late``,
+        ``servo_cycle``, ``servo_time_ns`` (servo time reached, ROS time).
     """
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
@@ -246,7 +271,13 @@ def diagnostics_message(snapshot, stamp, runner_stats=None):
             ("commands_received", str(snapshot.commands_received)),
             ("commands_applied", str(snapshot.commands_applied)),
             ("commands_skipped", str(snapshot.commands_skipped)),
+            ("commands_late", str(snapshot.commands_late)),
+            ("stream_start_ns", str(0 if math.isnan(snapshot.stream_start_s) else
+                                    origin_ns + round(snapshot.stream_start_s * 1e9))),
+            ("stream_commands_applied", str(snapshot.stream_commands_applied)),
+            ("stream_commands_late", str(snapshot.stream_commands_late)),
             ("servo_cycle", str(snapshot.cycle)),
+            ("servo_time_ns", str(origin_ns + round(snapshot.time_s * 1e9))),
         ]
         if runner_stats is not None:
             values.append(("servo_late_cycles", str(runner_stats.late_cycles)))
@@ -258,6 +289,8 @@ def diagnostics_message(snapshot, stamp, runner_stats=None):
 
 #: Servo cycles a stalled servo thread may run back to back to catch up (1 s).
 SERVO_MAX_CATCH_UP = 1000
+#: dc: commands the servo thread takes per step at most (the reader holds 100).
+MAX_COMMANDS_PER_STEP = 200
 
 
 def _make_node_class():
@@ -280,9 +313,19 @@ def _make_node_class():
         def __init__(self):
             super().__init__("servo_bridge")
             config, settings = load_config(self)
-            # The watchdog measures real gaps in the stream, not simulated
-            # time a late servo thread catches up on.
-            self.bridge = ServoBridge(config, clock=time.monotonic)
+            self._dc = config.clock == "dc"
+            period_ns = round(config.drive.servo_period_s * 1e9)
+            # dc: servo time 0 on the cycle grid of the system clock, which
+            # stamps the planner's commands (on its 5 ms grid): a command
+            # stamped on the grid is due exactly at a cycle.
+            self._origin_ns = -(-time.time_ns() // period_ns) * period_ns
+            self._dc_buffer_s = settings["dc_buffer_s"]
+            sample_every = max(1, round(settings["servo_rate_hz"]
+                                        / settings["joint_state_rate_hz"]))
+            # wall: the watchdog measures real gaps in the stream, not
+            # simulated time a late servo thread catches up on; dc: servo time.
+            self.bridge = ServoBridge(config, clock=None if self._dc else time.monotonic,
+                                      sample_every_cycles=sample_every if self._dc else 0)
             self._names = config.joint_names
             self._index = {name: i for i, name in enumerate(self._names)}
             self._state_pub = self.create_publisher(JointState, "/joint_states", stream_qos)
@@ -292,7 +335,20 @@ def _make_node_class():
             command_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                                      reliability=stream_qos.reliability,
                                      durability=stream_qos.durability)
-            self.create_subscription(JointState, "/joint_commands", self._on_command, command_qos)
+            self._command_node = None
+            if self._dc:
+                # dc: the servo thread takes the commands from the DDS reader
+                # itself before each step, on a node no executor spins: DDS
+                # fills the reader on native threads, so a command is there
+                # when its cycle is computed even if this process's Python
+                # threads were starved (the executor thread was measured
+                # delivering commands > 300 ms late on the loaded machine).
+                self._command_node = Node("servo_bridge_commands", context=self.context)
+                self._command_sub = self._command_node.create_subscription(
+                    JointState, "/joint_commands", self._on_command, command_qos)
+            else:
+                self.create_subscription(JointState, "/joint_commands", self._on_command,
+                                         command_qos)
             self.create_service(Trigger, "~/enable", self._on_enable)
             self.create_service(Trigger, "~/disable", self._on_disable)
             self.create_service(Trigger, "~/reset_fault", self._on_reset_fault)
@@ -303,6 +359,7 @@ def _make_node_class():
             # 1 s of them, so queued commands are replayed at the servo rate
             # rather than piling up behind a schedule that skipped ahead.
             self.servo = PeriodicRunner(config.drive.servo_period_s,
+                                        self._dc_step if self._dc else
                                         lambda: self.bridge.cycle(snapshot=False),
                                         name="servo_cycle",
                                         max_catch_up=SERVO_MAX_CATCH_UP)
@@ -315,14 +372,37 @@ def _make_node_class():
                 f"servo_bridge: {len(self._names)} drives {list(self._names)}, servo "
                 f"{settings['servo_rate_hz']:g} Hz, velocity loop "
                 f"{config.drive.velocity_bandwidth_hz:g} Hz, watchdog "
-                f"{config.watchdog_timeout_s * 1e3:g} ms")
+                f"{config.watchdog_timeout_s * 1e3:g} ms, clock {config.clock}"
+                + (f" (late window {config.late_window_s * 1e3:g} ms, buffer "
+                   f"{self._dc_buffer_s * 1e3:g} ms, missed frames: {config.missed_frame})"
+                   if self._dc else ""))
 
         def stop_threads(self):
-            """Stop the servo and publisher threads."""
+            """Stop the servo and publisher threads (and the dc command node)."""
             self.state_publisher.stop()
             self.servo.stop()
+            if self._command_node is not None:
+                self._command_node.destroy_node()
+                self._command_node = None
 
-        def _on_command(self, msg):
+        def _servo_time_s(self, ns):
+            return (ns - self._origin_ns) * 1e-9
+
+        def _dc_step(self):
+            sub = self._command_sub
+            for _ in range(MAX_COMMANDS_PER_STEP):
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                if taken is None:
+                    break
+                self._on_command(*taken)
+            # Cycles up to dc_buffer_s behind the system clock: commands sent
+            # on time have arrived by then, even if this process stalled.
+            self.bridge.run_until(self._servo_time_s(time.time_ns()) - self._dc_buffer_s)
+
+        def _on_command(self, msg, info):
+            # Two parameters, no default: rclpy then passes the message info
+            # (with a default it would bind one argument and pass none).
             n = len(self._names)
             try:
                 if list(msg.name) == list(self._names):
@@ -335,7 +415,14 @@ def _make_node_class():
                 self._log_bad_command(str(exc))
                 self.bridge.submit_command([], [])  # counted as rejected
                 return
-            ok, reason = self.bridge.submit_command(q, v)
+            stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            if self._dc and stamp_ns:
+                sent_ns = int(info.get("source_timestamp", 0)) if isinstance(info, dict) else 0
+                ok, reason = self.bridge.submit_command(
+                    q, v, stamp_s=self._servo_time_s(stamp_ns),
+                    sent_s=self._servo_time_s(sent_ns or time.time_ns()))
+            else:
+                ok, reason = self.bridge.submit_command(q, v)
             if not ok:
                 self._log_bad_command(reason)
 
@@ -368,6 +455,17 @@ def _make_node_class():
                 self.get_logger().warning(f"dropped /joint_commands message: {reason}")
 
         def _publish_joint_state(self):
+            if self._dc:
+                # Every sample the servo kept, stamped with its servo time.
+                for time_s, q, v in self.bridge.drain_samples():
+                    msg = JointState()
+                    ns = self._origin_ns + round(time_s * 1e9)
+                    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+                    msg.name = list(self._names)
+                    msg.position = q.tolist()
+                    msg.velocity = v.tolist()
+                    self._state_pub.publish(msg)
+                return
             snapshot = self.bridge.snapshot()
             msg = JointState()
             msg.header.stamp = self.get_clock().now().to_msg()
@@ -378,7 +476,8 @@ def _make_node_class():
 
         def _publish_diagnostics(self):
             msg = diagnostics_message(self.bridge.snapshot(),
-                                      self.get_clock().now().to_msg(), self.servo.stats)
+                                      self.get_clock().now().to_msg(), self.servo.stats,
+                                      origin_ns=self._origin_ns)
             self._diag_pub.publish(msg)
             if self.servo.error is not None:
                 self.get_logger().error(f"servo thread stopped: {self.servo.error!r}")
