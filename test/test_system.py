@@ -271,16 +271,19 @@ def test_echo_emulation_prints_the_commands_of_an_execution(launch_node, ros_nod
     docs = [yaml.safe_load(doc) for doc in text.split("---\n")[:-1]]
     assert len(docs) == 3, text
     planned = np.array([p.positions for p in response.trajectory.points])
-    # YAML floats round-trip exactly: the first document is a row of the
-    # trajectory and the next ones are the rows after it.
-    rows = np.flatnonzero(np.all(planned == np.array(docs[0]["position"]), axis=1))
-    assert rows.size >= 1, docs[0]["position"]
-    k0 = rows[0]
-    for k, doc in enumerate(docs):
+    # YAML floats round-trip exactly: every document is a row of the
+    # trajectory, in order. (Consecutive on an idle machine; a reliable
+    # keep-last reader that falls behind on a loaded one may miss a sample.)
+    previous = -1
+    for doc in docs:
+        rows = np.flatnonzero(np.all(planned == np.array(doc["position"]), axis=1))
+        rows = rows[rows > previous]
+        assert rows.size >= 1, (doc["position"], previous)
+        k = rows[0]
         assert doc["name"] == list(response.trajectory.joint_names)
         assert isinstance(doc["position"], list) and len(doc["position"]) == 9
-        assert doc["position"] == planned[k0 + k].tolist()
-        assert doc["velocity"] == list(response.trajectory.points[k0 + k].velocities)
+        assert doc["velocity"] == list(response.trajectory.points[k].velocities)
+        previous = k
 
 
 def test_toas_demo_json_exits_0_without_losses_or_faults_and_its_bag_reads_back(
@@ -363,5 +366,9 @@ def test_execution_from_elsewhere_starts_with_an_approach_and_ends_on_the_path(
     assert all(v["fault_active"] == "false" for _, v in watcher.drives().values()), \
         {j: (v["state"], v["fault_active"], v["last_fault"], v["last_fault_message"])
          for j, (_, v) in watcher.drives().items()}
-    np.testing.assert_allclose(watcher.states[-1].position,
-                               response.trajectory.points[-1].positions, atol=1e-3)
+    # The joint states carry servo time and trail the wall clock by the
+    # bridge's dc buffer (more when its process stalls): wait for the end.
+    goal = np.array(response.trajectory.points[-1].positions)
+    assert spin_until(ros_node, lambda: np.allclose(watcher.states[-1].position, goal,
+                                                    rtol=0, atol=1e-3), 60), \
+        np.array(watcher.states[-1].position) - goal

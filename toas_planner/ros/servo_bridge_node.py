@@ -289,8 +289,10 @@ def diagnostics_message(snapshot, stamp, runner_stats=None, origin_ns=0):
 
 #: Servo cycles a stalled servo thread may run back to back to catch up (1 s).
 SERVO_MAX_CATCH_UP = 1000
-#: dc: commands the servo thread takes per step at most (the reader holds 100).
-MAX_COMMANDS_PER_STEP = 200
+#: dc: depth of the command reader (5 s at 200 Hz).
+DC_COMMAND_DEPTH = 1000
+#: dc: commands the servo thread takes per step at most.
+MAX_COMMANDS_PER_STEP = 2000
 
 
 def _make_node_class():
@@ -343,9 +345,15 @@ def _make_node_class():
                 # when its cycle is computed even if this process's Python
                 # threads were starved (the executor thread was measured
                 # delivering commands > 300 ms late on the loaded machine).
+                # 5 s of commands: the servo thread was measured stalling for
+                # over 1 s on the loaded machine, and a keep-last reader that
+                # overflows drops commands for good.
+                dc_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DC_COMMAND_DEPTH,
+                                    reliability=stream_qos.reliability,
+                                    durability=stream_qos.durability)
                 self._command_node = Node("servo_bridge_commands", context=self.context)
                 self._command_sub = self._command_node.create_subscription(
-                    JointState, "/joint_commands", self._on_command, command_qos)
+                    JointState, "/joint_commands", self._on_command, dc_qos)
             else:
                 self.create_subscription(JointState, "/joint_commands", self._on_command,
                                          command_qos)
