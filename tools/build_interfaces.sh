@@ -28,6 +28,19 @@ export CMAKE_PREFIX_PATH=$venv
 export PATH=$venv/bin:$PATH
 export PYTHONPATH=$venv/lib/python3.11/site-packages${PYTHONPATH:+:$PYTHONPATH}
 
+# tf2_msgs (TFMessage for /tf, /tf_static) is not on PyPI. A real Jazzy
+# install has it; only when it is not importable is the fallback in
+# tools/tf2_msgs (Jazzy's one-line definition, same type hash) built.
+if ! "$py" -c 'import tf2_msgs.msg' >/dev/null 2>&1; then
+  tf_build=$root/build/tf2_msgs
+  { cmake -S "$root/tools/tf2_msgs" -B "$tf_build" -DCMAKE_BUILD_TYPE=Release \
+      -DCMAKE_INSTALL_PREFIX="$venv" -DPython3_EXECUTABLE="$py" -DPYTHON_EXECUTABLE="$py" \
+      -DBUILD_TESTING=OFF -Wno-dev &&
+    cmake --build "$tf_build" -j"$(nproc)" && cmake --install "$tf_build"; } \
+    >"$tf_build.log" 2>&1 || { tail -50 "$tf_build.log" >&2; exit 1; }
+  echo "tf2_msgs (fallback, TFMessage only) installed into $venv"
+fi
+
 cmake -S "$root/toas_planner_interfaces" -B "$build" \
   -DCMAKE_BUILD_TYPE=Release \
   -DCMAKE_INSTALL_PREFIX="$venv" \
