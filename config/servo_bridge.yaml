@@ -27,6 +27,9 @@ servo_bridge:
     servo_rate_hz: 1000.0
     command_rate_hz: 200.0
     joint_state_rate_hz: 200.0
+    # /tf from each joint state (Pinocchio FK), /robot_description and
+    # /tf_static once (latched): what RViz and Foxglove need to draw the arm.
+    publish_tf: true
     diagnostics_rate_hz: 10.0
     # Faults. The watchdog arms with the first command after ~/enable and
     # trips when the stream stops for longer than the timeout while the

@@ -107,3 +107,63 @@ def read_bag_with_rosbags(bag_dir):
         meta = types.SimpleNamespace(message_count=reader.message_count,
                                      start_time=reader.start_time, end_time=reader.end_time)
     return connections, rows, meta
+
+
+def check_bag_robot_model(rows, urdf_file, min_matched_fraction=0.9):
+    """Check a bag's robot model and TF against its joint states; return the pairs checked.
+
+    ``rows`` as from :func:`read_bag_with_rosbags`. The URDF in
+    ``/robot_description`` must be ``urdf_file``'s text; composing the recorded
+    ``/tf_static`` and each recorded ``/tf`` from the base to ``tool0`` (a tree
+    walk with scipy's quaternion conversion, independent of the publisher's
+    Pinocchio path) must give Pinocchio's FK of the ``/joint_states`` message
+    with the same stamp, to 1e-9.
+    """
+    from pathlib import Path
+
+    import numpy as np
+    from scipy.spatial.transform import Rotation
+
+    from toas_planner.link_transforms import LinkTransform, compose
+    from toas_planner.robot import RobotModel
+
+    def transforms(msg):
+        out = []
+        for t in msg.transforms:
+            r, p = t.transform.rotation, t.transform.translation
+            out.append(LinkTransform(t.header.frame_id, t.child_frame_id,
+                                     Rotation.from_quat([r.x, r.y, r.z, r.w]).as_matrix(),
+                                     np.array([p.x, p.y, p.z])))
+        return out
+
+    by_topic = {}
+    for topic, _, _, msg in rows:
+        by_topic.setdefault(topic, []).append(msg)
+    descriptions = by_topic.get("/robot_description", [])
+    assert len(descriptions) == 1, f"{len(descriptions)} /robot_description messages"
+    assert descriptions[0].data == Path(urdf_file).read_text(encoding="utf-8")
+    statics = by_topic.get("/tf_static", [])
+    assert len(statics) == 1, f"{len(statics)} /tf_static messages"
+    static = transforms(statics[0])
+    assert [(t.parent, t.child) for t in static] == [("link9", "tool0")]
+    robot = RobotModel.from_urdf(urdf_file)
+    data = robot.make_data()
+    tf_by_stamp = {(m.transforms[0].header.stamp.sec, m.transforms[0].header.stamp.nanosec): m
+                   for m in by_topic.get("/tf", []) if m.transforms}
+    states = by_topic.get("/joint_states", [])
+    assert states, "no /joint_states"
+    matched = 0
+    for state in states:
+        tf = tf_by_stamp.get((state.header.stamp.sec, state.header.stamp.nanosec))
+        if tf is None:
+            continue
+        matched += 1
+        assert len(tf.transforms) == robot.nq
+        q = dict(zip(state.name, state.position))
+        rotation, position = compose(static + transforms(tf), "base_link", "tool0")
+        r_fk, p_fk = robot.fk([q[n] for n in robot.joint_names], data)
+        np.testing.assert_allclose(position, p_fk, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(rotation, r_fk, rtol=0, atol=1e-9)
+    # Both are recorded by subscriptions that start and stop a moment apart.
+    assert matched >= min_matched_fraction * len(states), (matched, len(states))
+    return matched

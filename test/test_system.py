@@ -17,7 +17,8 @@ import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from ros_testing import REPO_ROOT, call_service, read_bag_with_rosbags, spin_until
+from ros_testing import (REPO_ROOT, call_service, check_bag_robot_model,
+                         read_bag_with_rosbags, spin_until)
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from toas_planner.path_library import load_curve
@@ -42,6 +43,10 @@ BAG_TOPICS = {
     "/joint_commands": "sensor_msgs/msg/JointState",
     "/joint_states": "sensor_msgs/msg/JointState",
     "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+    "/tf": "tf2_msgs/msg/TFMessage",
+    "/tf_static": "tf2_msgs/msg/TFMessage",
+    "/robot_description": "std_msgs/msg/String",
+    "/toas_planner/markers": "visualization_msgs/msg/MarkerArray",
 }
 #: A joint held in Fault (brake) does not move at all; allow float noise only.
 HOLD_TOLERANCE_RAD = 1e-6
@@ -180,8 +185,8 @@ def test_bag_survives_sigterm_of_the_planner_mid_execution(system, tmp_path):
                   for t in info["topics_with_message_count"]}
     assert meta_types == BAG_TOPICS
 
-    connections, rows, _ = read_bag_with_rosbags(bag_dir)
-    rows = [(topic, t, msg) for topic, _, t, msg in rows]
+    connections, connections_rows, _ = read_bag_with_rosbags(bag_dir)
+    rows = [(topic, t, msg) for topic, _, t, msg in connections_rows]
     assert {topic: msgtype for topic, (msgtype, _) in connections.items()} == BAG_TOPICS
     counted = {topic: sum(1 for r in rows if r[0] == topic) for topic in BAG_TOPICS}
     assert counted == meta_counts
@@ -207,6 +212,7 @@ def test_bag_survives_sigterm_of_the_planner_mid_execution(system, tmp_path):
     planned_in_bag = next(msg for topic, _, msg in rows
                           if topic == "/toas_planner/planned_trajectory")
     assert len(planned_in_bag.points) == len(points)
+    check_bag_robot_model(connections_rows, REPO_ROOT / "urdf" / "toas_9dof.urdf")
 
 
 def test_echo_emulation_prints_the_commands_of_an_execution(launch_node, ros_node, ros_env,
@@ -260,8 +266,10 @@ def test_toas_demo_json_exits_0_without_losses_or_faults_and_its_bag_reads_back(
     assert summary["drive_faults"] == 0
     assert summary["commands_sent"] == summary["commands_received"] > 0
     assert summary["tracking_samples"] > 0
-    connections, rows, _ = read_bag_with_rosbags(summary["bag"])
-    rows = [(topic, t, msg) for topic, _, t, msg in rows]
+    connections, rosbags_rows, _ = read_bag_with_rosbags(summary["bag"])
+    # The arm is in the bag: URDF, TF that reproduces FK of the joint states.
+    assert check_bag_robot_model(rosbags_rows, REPO_ROOT / "urdf" / "toas_9dof.urdf") > 100
+    rows = [(topic, t, msg) for topic, _, t, msg in rosbags_rows]
     assert {topic: msgtype for topic, (msgtype, _) in connections.items()} == BAG_TOPICS
     commands = [msg for topic, _, msg in rows if topic == "/joint_commands"]
     assert len(commands) == summary["commands_sent"]

@@ -17,6 +17,9 @@ Interfaces (see CONTRACTS.md)
     (std_msgs/Float64MultiArray, transient_local): the VLC along arc length,
     the planned tool speed over time/arc length and the segment boundaries,
     for review figures.
+``~/markers`` (visualization_msgs/MarkerArray, transient_local)
+    The path coloured by planned speed / VLC, segment boundaries, start
+    and end (:mod:`toas_planner.ros.robot_topics`).
 ``/joint_commands`` (sensor_msgs/JointState, reliable, volatile, depth 10)
     200 Hz commands while executing, from a dedicated thread with absolute
     deadlines.
@@ -52,13 +55,16 @@ from std_msgs.msg import Float64MultiArray  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 from toas_planner_interfaces.srv import PlanTrajectory  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory  # noqa: E402
+from visualization_msgs.msg import MarkerArray  # noqa: E402
 
 from toas_planner.approach import approach_motion  # noqa: E402
 from toas_planner.joint_limits import load_joint_limits  # noqa: E402
 from toas_planner.planner.api import PlanRequest, plan  # noqa: E402
+from toas_planner.path_display import path_display  # noqa: E402
 from toas_planner.planner.planner_config import EndEffectorLimits  # noqa: E402
+from toas_planner.resources import urdf_path  # noqa: E402
 from toas_planner.robot import RobotModel  # noqa: E402
-from toas_planner.ros import conversions  # noqa: E402
+from toas_planner.ros import conversions, robot_topics  # noqa: E402
 from toas_planner.ros.message_definitions import type_name_of  # noqa: E402
 from toas_planner.ros.node_config import PlannerNodeConfig  # noqa: E402
 from toas_planner.scurve import load_options  # noqa: E402
@@ -82,7 +88,8 @@ STREAM_PRIORITY = 50
 # faults), so the executor and planning stay at normal priority.
 #: Topics of the servo bridge recorded into each execution's bag.
 RECORDED_INPUTS = (("/joint_states", "sensor_msgs/msg/JointState"),
-                   ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"))
+                   ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"),
+                   ("/tf", "tf2_msgs/msg/TFMessage"))
 
 
 class PlannerNode(Node):
@@ -113,6 +120,10 @@ class PlannerNode(Node):
                              for name in self.config.end_effector_limits}
         self.woa_options = self.config.woa_options(load_options())
         self.joint_names = tuple(self.robot.joint_names)
+        # The URDF and its fixed transforms go into every bag, so a viewer
+        # draws the arm from the recorded /tf.
+        self.robot_topics = robot_topics.RobotModelTopics.from_urdf_file(
+            self.robot, self.config.urdf_path or urdf_path())
         self._plan_group = MutuallyExclusiveCallbackGroup()
         self._other_group = ReentrantCallbackGroup()
         self._pub_trajectory = self.create_publisher(JointTrajectory, "~/planned_trajectory",
@@ -122,6 +133,7 @@ class PlannerNode(Node):
         self._pub_speed = self.create_publisher(Float64MultiArray, "~/planned_speed", LATCHED)
         self._pub_segments = self.create_publisher(Float64MultiArray, "~/segment_boundaries",
                                                    LATCHED)
+        self._pub_markers = self.create_publisher(MarkerArray, "~/markers", LATCHED)
         self._pub_commands = self.create_publisher(JointState, "/joint_commands", COMMANDS_QOS)
         self._pub_diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._measured_q = None
@@ -254,8 +266,14 @@ class PlannerNode(Node):
         self._pub_vlc.publish(vlc)
         self._pub_speed.publish(speed)
         self._pub_segments.publish(segments)
+        markers = robot_topics.markers_msg(
+            path_display(self.robot, result.q, result.s, result.sd, result.vlc_s, result.vlc_v,
+                         result.segment_boundaries_s), self.config.base_frame, stamp)
+        self._pub_markers.publish(markers)
         node_name = self.get_fully_qualified_name()
-        return {f"{node_name}/planned_trajectory": (trajectory, LATCHED),
+        return {**self.robot_topics.latched_records(stamp),
+                f"{node_name}/markers": (markers, LATCHED),
+                f"{node_name}/planned_trajectory": (trajectory, LATCHED),
                 f"{node_name}/path": (path, LATCHED),
                 f"{node_name}/velocity_limit": (vlc, LATCHED),
                 f"{node_name}/planned_speed": (speed, LATCHED),

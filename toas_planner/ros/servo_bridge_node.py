@@ -6,7 +6,9 @@ cyclic synchronous position mode) for the rest of the system:
 * subscribes ``/joint_commands`` (sensor_msgs/JointState, position +
   velocity, reliable, volatile, depth 10), matched to the drives by joint
   name;
-* publishes ``/joint_states`` at 200 Hz and ``/diagnostics``
+* publishes ``/joint_states`` at 200 Hz, ``/tf`` from them (Pinocchio FK,
+  same stamp; ``/robot_description`` and ``/tf_static`` once, latched; off
+  with ``publish_tf: false``) and ``/diagnostics``
   (diagnostic_msgs/DiagnosticArray, one status per drive) at 10 Hz;
 * services ``~/enable``, ``~/disable``, ``~/reset_fault`` (std_srvs/Trigger),
   each answering once the drives got there or with the reason they did not.
@@ -135,7 +137,7 @@ def load_config(node):
     if qmax is None:
         qmax = [by_name[n][2] for n in names]
 
-    settings = {}
+    settings = {"urdf_path": path, "publish_tf": _declare(node, "publish_tf", True)}
     for key, default in (("servo_rate_hz", 1000.0), ("command_rate_hz", 200.0),
                          ("joint_state_rate_hz", 200.0), ("diagnostics_rate_hz", 10.0)):
         settings[key] = _positive(key, _declare(node, key, default))
@@ -297,6 +299,16 @@ def _make_node_class():
             self.create_service(Trigger, "~/disable", self._on_disable)
             self.create_service(Trigger, "~/reset_fault", self._on_reset_fault)
             self.create_timer(1.0 / settings["diagnostics_rate_hz"], self._publish_diagnostics)
+            # /robot_description, /tf_static once; /tf from each joint state.
+            self._robot_state = None
+            if settings["publish_tf"]:
+                from toas_planner.ros.robot_topics import RobotStatePublisher
+
+                try:
+                    self._robot_state = RobotStatePublisher.for_urdf(
+                        self, settings["urdf_path"], self._names)
+                except ValueError as exc:
+                    raise ParameterError(str(exc)) from exc
             self._bad_command_logged = 0
             # Simulated time keeps pace with the wall clock: after a stall of
             # the (non-real-time) servo thread the missed cycles are run, up to
@@ -375,6 +387,8 @@ def _make_node_class():
             msg.position = snapshot.position_rad.tolist()
             msg.velocity = snapshot.velocity_rad_s.tolist()
             self._state_pub.publish(msg)
+            if self._robot_state is not None:
+                self._robot_state.publish(msg.position, msg.header.stamp)
 
         def _publish_diagnostics(self):
             msg = diagnostics_message(self.bridge.snapshot(),
