@@ -217,12 +217,12 @@ class LinkTree:
 
     @property
     def chain(self):
-        """tuple of str: links from the base to the tool frame, in order."""
+        """Links from the base to the tool frame, in order (tuple of str)."""
         return self._chain
 
     @property
     def moving_joint_names(self):
-        """tuple of str: joints whose transform goes to ``/tf``."""
+        """Joints whose transform goes to ``/tf`` (tuple of str)."""
         return tuple(e.joint for e in self._moving)
 
     def static_transforms(self):
@@ -358,4 +358,5 @@ def compose(transforms, base, tip):
     raise ValueError(f"the transforms from {tip!r} loop without reaching {base!r}")
 
 
-__all__ = ["LinkTransform", "quaternions_xyzw", "LinkTree", "compose", "urdf_edges", "MOVING_JOINT_TYPES"]
+__all__ = ["LinkTransform", "quaternions_xyzw", "LinkTree", "compose", "urdf_edges",
+           "MOVING_JOINT_TYPES"]

@@ -188,7 +188,6 @@ class RobotModelTopics:
         return self._tf_cache.fill(self.tree.moving_poses(q, self._data), stamp_sec,
                                    stamp_nanosec)
 
-
     def latched_records(self, stamp):
         """Return ``{topic: (message, qos)}`` of ``/robot_description`` and ``/tf_static``.
 
