@@ -109,7 +109,7 @@ def read_bag_with_rosbags(bag_dir):
     return connections, rows, meta
 
 
-def check_bag_robot_model(rows, urdf_file, min_matched_fraction=0.9):
+def check_bag_robot_model(rows, urdf_file, tf_fraction=0.25, min_matched_fraction=0.9):
     """Check a bag's robot model and TF against its joint states; return the pairs checked.
 
     ``rows`` as from :func:`read_bag_with_rosbags`. The URDF in
@@ -117,7 +117,8 @@ def check_bag_robot_model(rows, urdf_file, min_matched_fraction=0.9):
     ``/tf_static`` and each recorded ``/tf`` from the base to ``tool0`` (a tree
     walk with scipy's quaternion conversion, independent of the publisher's
     Pinocchio path) must give Pinocchio's FK of the ``/joint_states`` message
-    with the same stamp, to 1e-9.
+    with the same stamp, to 1e-9. ``tf_fraction``: /tf per joint state
+    (the bridge's tf_rate_hz / joint_state_rate_hz).
     """
     from pathlib import Path
 
@@ -164,6 +165,10 @@ def check_bag_robot_model(rows, urdf_file, min_matched_fraction=0.9):
         r_fk, p_fk = robot.fk([q[n] for n in robot.joint_names], data)
         np.testing.assert_allclose(position, p_fk, rtol=0, atol=1e-9)
         np.testing.assert_allclose(rotation, r_fk, rtol=0, atol=1e-9)
-    # Both are recorded by subscriptions that start and stop a moment apart.
-    assert matched >= min_matched_fraction * len(states), (matched, len(states))
+    # /tf comes with every n-th joint state, carrying its stamp; both are
+    # recorded by subscriptions that start and stop a moment apart.
+    assert tf_by_stamp, "no /tf"
+    assert matched >= min_matched_fraction * len(tf_by_stamp), (matched, len(tf_by_stamp))
+    assert len(tf_by_stamp) >= min_matched_fraction * len(states) * tf_fraction, \
+        (len(tf_by_stamp), len(states), tf_fraction)
     return matched

@@ -207,6 +207,9 @@ class RobotStatePublisher:
     joint_names : sequence of str
         Order of the joint positions passed to :meth:`publish` (the bridge's
         order, which may differ from the model's).
+    every : int
+        Publish ``/tf`` on every ``every``-th call of :meth:`publish` (1 = each
+        joint state). Each ``/tf`` carries the stamp of its joint state.
 
     Raises
     ------
@@ -214,7 +217,11 @@ class RobotStatePublisher:
         If ``joint_names`` does not name each joint of the model once.
     """
 
-    def __init__(self, node, topics, joint_names):
+    def __init__(self, node, topics, joint_names, every=1):
+        if int(every) < 1:
+            raise ValueError(f"every must be >= 1, got {every}")
+        self._every = int(every)
+        self._calls = 0
         model_names = list(topics.robot.joint_names)
         names = list(joint_names)
         if sorted(names) != sorted(model_names):
@@ -231,7 +238,7 @@ class RobotStatePublisher:
         self._static_pub.publish(topics.tf_static(stamp))
 
     @classmethod
-    def for_urdf(cls, node, path, joint_names, tool_frame="tool0"):
+    def for_urdf(cls, node, path, joint_names, tool_frame="tool0", every=1):
         """Load the URDF at ``path`` and start publishing on ``node``.
 
         Parameters
@@ -243,6 +250,8 @@ class RobotStatePublisher:
             See the class.
         tool_frame : str
             Tool frame of the model.
+        every : int
+            See the class.
 
         Returns
         -------
@@ -262,10 +271,10 @@ class RobotStatePublisher:
         except (OSError, RuntimeError, ValueError) as exc:
             raise ValueError(f"urdf_path: cannot publish the robot model of {path}: "
                              f"{exc}") from exc
-        return cls(node, topics, joint_names)
+        return cls(node, topics, joint_names, every=every)
 
     def publish(self, position, stamp):
-        """Publish ``/tf`` for measured joint positions.
+        """Publish ``/tf`` for measured joint positions (on every ``every``-th call).
 
         Parameters
         ----------
@@ -274,6 +283,9 @@ class RobotStatePublisher:
         stamp : builtin_interfaces.msg.Time
             The stamp of the joint state they come from.
         """
+        self._calls += 1
+        if (self._calls - 1) % self._every:
+            return
         q = [float(position[i]) for i in self._order]
         self._tf_pub.publish(self._topics.tf_serialized(q, stamp.sec, stamp.nanosec))
 

@@ -8,7 +8,8 @@ cyclic synchronous position mode) for the rest of the system:
   name;
 * publishes ``/joint_states`` at 200 Hz, ``/tf`` from them (Pinocchio FK,
   same stamp; ``/robot_description`` and ``/tf_static`` once, latched; off
-  with ``publish_tf: false``) and ``/diagnostics``
+  with ``publish_tf: false``; ``tf_rate_hz`` sets how often, on every n-th
+  joint state) and ``/diagnostics``
   (diagnostic_msgs/DiagnosticArray, one status per drive) at 10 Hz;
 * services ``~/enable``, ``~/disable``, ``~/reset_fault`` (std_srvs/Trigger),
   each answering once the drives got there or with the reason they did not.
@@ -137,7 +138,8 @@ def load_config(node):
     if qmax is None:
         qmax = [by_name[n][2] for n in names]
 
-    settings = {"urdf_path": path, "publish_tf": _declare(node, "publish_tf", True)}
+    settings = {"urdf_path": path, "publish_tf": _declare(node, "publish_tf", True),
+                "tf_rate_hz": _positive("tf_rate_hz", _declare(node, "tf_rate_hz", 50.0))}
     for key, default in (("servo_rate_hz", 1000.0), ("command_rate_hz", 200.0),
                          ("joint_state_rate_hz", 200.0), ("diagnostics_rate_hz", 10.0)):
         settings[key] = _positive(key, _declare(node, key, default))
@@ -306,7 +308,9 @@ def _make_node_class():
 
                 try:
                     self._robot_state = RobotStatePublisher.for_urdf(
-                        self, settings["urdf_path"], self._names)
+                        self, settings["urdf_path"], self._names,
+                        every=max(1, round(settings["joint_state_rate_hz"]
+                                           / settings["tf_rate_hz"])))
                 except ValueError as exc:
                     raise ParameterError(str(exc)) from exc
             self._bad_command_logged = 0
