@@ -41,6 +41,7 @@ setup(
             "planner_node = toas_planner.ros.planner_node:main",
             "servo_bridge = toas_planner.ros.servo_bridge_node:main",
             "topic_echo = toas_planner.ros.topic_echo:main",
+            "live_view = toas_planner.ros.live_view:main",
         ],
     },
 )
