@@ -210,7 +210,7 @@ def test_missing_topics_still_draw_what_they_can(tmp_path, plan, robot, capsys):
     assert code == 0, captured.err
     report = json.loads(captured.out)
     drawn = [f["name"] for f in report["figures"]]
-    assert drawn == ["ee_speed", "joint_limits", "joint_averages"]
+    assert drawn == ["ee_speed", "joint_limits", "joint_averages", "arm_along_path"]
     assert [s["name"] for s in report["skipped"]] == ["tracking_error"]
     assert "/joint_states" in report["skipped"][0]["reason"]
     warnings = [line for line in captured.err.splitlines() if "warning" in line]
@@ -260,3 +260,33 @@ def test_unknown_limit_set_is_an_error(tmp_path, plan, robot, capsys):
     assert code == 2
     assert "fast" in captured.err and len(captured.err.strip().splitlines()) == 1
     assert not (tmp_path / "out").exists()
+
+
+def test_arm_along_path_is_the_fk_chain_with_its_tool_on_the_path(tmp_path, plan, robot):
+    from toas_planner.review.bag_data import load_execution
+    from toas_planner.review.report import ARM_INSTANTS, arm_along_path
+
+    bag = record_bag(tmp_path / "arm", plan, robot)
+    data = load_execution(bag)
+    fk = robot.make_data()
+    tool = np.array([robot.fk(q, fk)[1] for q in plan["q"]])
+    arm = arm_along_path(data, robot)  # planned configurations
+    assert arm.source == "planned" and arm.arms.shape == (ARM_INSTANTS, 11, 3)
+    np.testing.assert_allclose(arm.path_points, tool, atol=1e-12)
+    np.testing.assert_allclose(arm.arms[:, 0], 0.0, atol=1e-15)  # the base
+    for arm_tip, t in zip(arm.arms[:, -1], arm.times):
+        k = int(round(t / TS))
+        np.testing.assert_allclose(arm_tip, tool[k], atol=1e-12)  # on the path
+    # Each link is a rigid segment: its length does not change along the path.
+    lengths = np.linalg.norm(np.diff(arm.arms, axis=1), axis=2)
+    np.testing.assert_allclose(lengths, np.broadcast_to(lengths[0], lengths.shape), atol=1e-12)
+    # Measured: the configurations are the joint states (plan + offset on joint 1).
+    t_meas = np.arange(N) * TS
+    q_meas = plan["q"].copy()
+    q_meas[:, 0] += OFFSET_RAD
+    measured = arm_along_path(data, robot, t_meas, q_meas)
+    assert measured.source == "measured"
+    for arm_tip, t in zip(measured.arms[:, -1], measured.times):
+        np.testing.assert_allclose(arm_tip, robot.fk(q_meas[int(round(t / TS))], fk)[1],
+                                   atol=1e-12)
+    assert measured.tool_trace.shape == (N, 3)

@@ -267,5 +267,84 @@ def tracking_error_figure(out_png, tracking, title=""):
     return _save(fig, out_png)
 
 
-__all__ = ["speed_profile_figure", "joint_limits_figure", "joint_averages_figure",
+def arm_along_path_figure(out_png, arms, arm_times, path_points, tool_trace=None, title="",
+                          arm_source="planned"):
+    """Draw the arm (links as lines from FK) at several instants, the path and the tool trace.
+
+    A 3D view, the top view (x-y) and the front view (y-z, looking along
+    -x: the plane of the paper's paths); the arm's colour goes from light
+    (early) to dark (late), the tool is a red star, the base a black square.
+
+    Parameters
+    ----------
+    out_png : str or os.PathLike
+    arms : array_like
+        (K, L, 3) link-frame origins (m, base frame), base first and tool
+        last, at K instants (:meth:`toas_planner.link_transforms.LinkTree.link_positions`).
+    arm_times : array_like
+        (K,) time of each instant (s), for the legend.
+    path_points : array_like
+        (P, 3) the planned tool path (m).
+    tool_trace : array_like, optional
+        (M, 3) the measured tool positions (m).
+    title : str
+    arm_source : str
+        What the arm configurations are (``planned`` or ``measured``), for the legend.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    from matplotlib import colormaps
+
+    arms = np.asarray(arms, dtype=float)
+    path_points = np.asarray(path_points, dtype=float)
+    fig = Figure(figsize=(17, 6.2))
+    ax3 = fig.add_subplot(1, 3, 1, projection="3d")
+    ax2 = fig.add_subplot(1, 3, 2)
+    ax_front = fig.add_subplot(1, 3, 3)
+    shades = colormaps["Blues"](np.linspace(0.35, 1.0, max(len(arms), 1)))
+    for ax, axes in ((ax3, (0, 1, 2)), (ax2, (0, 1)), (ax_front, (1, 2))):
+        coords = [path_points[:, i] for i in axes]
+        ax.plot(*coords, color="tab:orange", linewidth=2.2, label="planned tool path")
+        if tool_trace is not None and len(tool_trace):
+            trace = np.asarray(tool_trace, dtype=float)
+            ax.plot(*[trace[:, i] for i in axes], color="tab:green", linewidth=1.0,
+                    linestyle="--", label="measured tool trace (FK of /joint_states)")
+        for k, (arm, shade) in enumerate(zip(arms, shades)):
+            ax.plot(*[arm[:, i] for i in axes], color=shade, linewidth=2.4, marker="o",
+                    markersize=3.5, label=f"arm ({arm_source}) at t = {arm_times[k]:.2f} s")
+            ax.plot(*[arm[-1:, i] for i in axes], color="tab:red", marker="*", markersize=9)
+        ax.plot(*[[0.0] for _ in axes], color="black", marker="s", markersize=8)
+    ax3.set_xlabel("x (m)")
+    ax3.set_ylabel("y (m)")
+    ax3.set_zlabel("z (m)")
+    # Equal scale on every axis, so the arm's proportions are true.
+    everything = np.concatenate([arms.reshape(-1, 3), path_points, np.zeros((1, 3))])
+    centre = (everything.max(axis=0) + everything.min(axis=0)) / 2.0
+    half = (everything.max(axis=0) - everything.min(axis=0)).max() / 2.0 * 1.05
+    ax3.set_xlim(centre[0] - half, centre[0] + half)
+    ax3.set_ylim(centre[1] - half, centre[1] + half)
+    ax3.set_zlim(max(centre[2] - half, -0.05), centre[2] + half)
+    ax3.set_box_aspect((1, 1, 1))
+    ax3.view_init(elev=18, azim=-60)
+    ax3.set_title("3D view", fontsize=10)
+    ax2.set_xlabel("x (m)")
+    ax2.set_ylabel("y (m)")
+    ax2.set_aspect("equal", adjustable="datalim")
+    ax2.grid(alpha=0.3)
+    ax2.set_title("top view (x-y)", fontsize=10)
+    ax_front.set_xlabel("y (m)")
+    ax_front.set_ylabel("z (m)")
+    ax_front.set_aspect("equal", adjustable="datalim")
+    ax_front.grid(alpha=0.3)
+    ax_front.set_title("front view (y-z)", fontsize=10)
+    ax2.legend(fontsize=7, loc="best")
+    fig.suptitle(title or "The arm along the path", fontsize=11)
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    return _save(fig, out_png)
+
+
+__all__ = ["arm_along_path_figure", "speed_profile_figure", "joint_limits_figure",
+           "joint_averages_figure",
            "tracking_error_figure", "tracking_metrics_title", "draw_vlc_and_boundaries"]

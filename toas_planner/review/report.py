@@ -13,6 +13,7 @@ from ``/diagnostics`` (wall clock, a few ms early).
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Optional
 
 import numpy as np
 
@@ -48,7 +49,13 @@ FIGURE_SPECS = (
     ("tracking_error", "tracking_error.png", (PLANNED_TRAJECTORY, JOINT_STATES),
      "Tables 3-5 metrics: end-effector position error, path deviation and orientation "
      "error of the measured joints (FK) over time, mean/max in the title."),
+    ("arm_along_path", "arm_along_path.png", (PLANNED_TRAJECTORY,),
+     "The arm (links as lines from FK of the measured joints, else the planned ones) at "
+     "several instants with the planned tool path and the measured tool trace, in 3D and "
+     "from the top."),
 )
+#: Instants at which the arm is drawn in arm_along_path.png.
+ARM_INSTANTS = 6
 
 
 @dataclass(frozen=True)
@@ -363,11 +370,100 @@ def write_report(bag, out_dir, limits=None, robot=None):
                 out_dir / file, error, title="End-effector tracking error (measured joints "
                                              "through FK vs the plan at the same time)"))
 
+    # The arm along the path: measured configurations during the motion when
+    # they can be aligned with it, else the planned ones.
+    file, needs, _ = specs["arm_along_path"]
+    if figure_ready("arm_along_path", needs):
+        add("arm_along_path", _arm_figure(out_dir / file, data, robot, measured_t,
+                                          q_meas if data.has_states else None))
+
     report = ReviewReport(bag=data.bag_path, out_dir=str(out_dir), figures=tuple(drawn),
                           skipped=tuple(skipped), warnings=tuple(warnings), summary=summary,
                           summary_md=str(out_dir / SUMMARY_FILENAME))
     (out_dir / SUMMARY_FILENAME).write_text(summary_markdown(report), encoding="utf-8")
     return report
+
+
+@dataclass(frozen=True)
+class ArmAlongPath:
+    """What arm_along_path.png draws.
+
+    Attributes
+    ----------
+    arms : numpy.ndarray
+        (K, L, 3) link-frame origins at K instants (m, base frame), base
+        first, tool last.
+    times : numpy.ndarray
+        (K,) time of each instant from the motion's start (s).
+    path_points : numpy.ndarray
+        (N, 3) planned tool positions (m).
+    tool_trace : numpy.ndarray or None
+        (M, 3) measured tool positions (m).
+    source : str
+        ``measured`` or ``planned``: where the K configurations come from.
+    """
+
+    arms: np.ndarray
+    times: np.ndarray
+    path_points: np.ndarray
+    tool_trace: Optional[np.ndarray]
+    source: str
+
+
+def arm_along_path(data, robot, measured_t=None, q_meas=None, instants=ARM_INSTANTS):
+    """Return the arm at ``instants`` times evenly over the planned motion.
+
+    Parameters
+    ----------
+    data : toas_planner.review.bag_data.ExecutionData
+        With the planned trajectory.
+    robot : toas_planner.robot.RobotModel
+    measured_t : numpy.ndarray, optional
+        (M,) time of each measured joint state from the motion's start (s).
+    q_meas : numpy.ndarray, optional
+        (M, n) measured joints (rad, ``data.joint_names`` order). With
+        ``measured_t``, the arm is drawn at the measured configurations
+        nearest the instants; else at the planned ones.
+    instants : int
+        Number of configurations (>= 2).
+
+    Returns
+    -------
+    ArmAlongPath
+    """
+    from toas_planner.link_transforms import LinkTree
+    from toas_planner.resources import urdf_path
+
+    tree = LinkTree.from_urdf_file(robot, urdf_path())
+    scratch = robot.make_data()
+    order = [list(data.joint_names).index(n) for n in robot.joint_names]
+    t_end = float(data.planned_t[-1])
+    wanted = np.linspace(0.0, t_end, int(instants))
+    trace = None if q_meas is None else tool_positions(robot, q_meas[:, order])
+    configurations = None
+    source = "planned"
+    if q_meas is not None and measured_t is not None:
+        window = (measured_t >= 0.0) & (measured_t <= t_end)
+        if np.count_nonzero(window) >= len(wanted):
+            t_w, q_w = measured_t[window], q_meas[window]
+            picks = [int(np.argmin(np.abs(t_w - t))) for t in wanted]
+            configurations, times, source = q_w[picks], t_w[picks], "measured"
+            trace = tool_positions(robot, q_w[:, order])
+    if configurations is None:
+        picks = [int(np.argmin(np.abs(data.planned_t - t))) for t in wanted]
+        configurations, times = data.planned_q[picks], data.planned_t[picks]
+    arms = np.array([tree.link_positions(q[order], scratch) for q in configurations])
+    return ArmAlongPath(arms=arms, times=np.asarray(times, dtype=float),
+                        path_points=tool_positions(robot, data.planned_q[:, order]),
+                        tool_trace=trace, source=source)
+
+
+def _arm_figure(out_png, data, robot, measured_t, q_meas):
+    arm = arm_along_path(data, robot, measured_t, q_meas)
+    return figures.arm_along_path_figure(
+        out_png, arm.arms, arm.times, arm.path_points, arm.tool_trace, arm_source=arm.source,
+        title=f"The arm along the path ({Path(data.bag_path).name}): {len(arm.times)} "
+              f"instants, {arm.source} joints")
 
 
 def _fmt(value, spec):
@@ -440,5 +536,6 @@ def summary_markdown(report):
     return "\n".join(out) + "\n"
 
 
-__all__ = ["FIGURE_SPECS", "ReviewFigure", "SkippedFigure", "ReviewReport", "write_report",
+__all__ = ["FIGURE_SPECS", "ArmAlongPath", "arm_along_path", "ReviewFigure", "SkippedFigure",
+           "ReviewReport", "write_report",
            "summary_lines", "summary_markdown", "SUMMARY_FILENAME"]
