@@ -24,7 +24,7 @@ export PYTHONDONTWRITEBYTECODE := 1
 STAMP_REQ := $(VENV)/.stamp-requirements
 STAMP_IFACE := $(VENV)/.stamp-interfaces
 STAMP_PKG := $(VENV)/.stamp-package
-DATA_FILES := $(wildcard config/*.yaml config/*.xml config/paths/*.yaml urdf/*.urdf) \
+DATA_FILES := $(wildcard config/*.yaml config/*.xml config/paths/*.yaml urdf/*.urdf launch/*.py) \
 	package.xml setup.py setup.cfg resource/toas_planner
 
 .PHONY: setup test test-stress lint bench demo clean

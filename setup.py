@@ -27,6 +27,7 @@ setup(
         (f"share/{PACKAGE}/urdf", share("urdf/*.urdf")),
         (f"share/{PACKAGE}/config", share("config/*.yaml", "config/*.xml")),
         (f"share/{PACKAGE}/config/paths", share("config/paths/*.yaml")),
+        (f"share/{PACKAGE}/launch", share("launch/*.launch.py")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
