@@ -49,6 +49,9 @@ v_lim_margin: 0.003
 # the final dense check uses 1.
 constraint_margin: 0.01
 verify_dt: 0.001
+# ... and at most verify_dx (m) apart along the path: the planner's joint
+# constraint is tabulated every 25 um and has peaks that narrow.
+verify_dx: 1.0e-5
 verify_per_phase: 64
 refinements: 3
 

@@ -201,6 +201,93 @@ def test_verifier_tolerance_is_relative():
     assert bad.n_velocity_violations == 9 and bad.first_violation.sample == 1
 
 
+def test_verifier_checks_analytic_values_against_a_naive_loop():
+    # A smooth q whose finite differences are well inside the limits, with
+    # analytic values that poke above them at a few random samples: only the
+    # analytic check can see those (as on the butterfly, where the chain-rule
+    # qdd reached 1.0027 x the limit and the 5 ms differences 0.99997 x).
+    rng = np.random.default_rng(11)
+    ts, n = 0.005, 80
+    lim = _limits()
+    t = np.arange(n) * ts
+    q = 0.1 * np.sin(np.outer(t, [1.0, 2.0, 3.0]))
+    qd = 0.1 * np.cos(np.outer(t, [1.0, 2.0, 3.0])) * [1.0, 2.0, 3.0]
+    qdd = -q * np.array([1.0, 4.0, 9.0])
+    assert verify.verify_samples(q, ts, lim, qd=qd, qdd=qdd).ok
+    qd, qdd = qd.copy(), qdd.copy()
+    spikes = {("velocity", int(k), int(j)) for k, j in zip(rng.integers(0, n, 3),
+                                                        rng.integers(0, 3, 3))}
+    spikes |= {("acceleration", int(k), int(j)) for k, j in zip(rng.integers(0, n, 3),
+                                                            rng.integers(0, 3, 3))}
+    for quantity, k, j in spikes:
+        array, limit = (qd, lim.velocity[j]) if quantity == "velocity" else \
+            (qdd, lim.acceleration[j])
+        array[k, j] = -limit * (1.0 + 3.0 * tolerances.LIMIT_RELATIVE)
+    # Values just inside the tolerance do not count.
+    qd[0, 0] = lim.velocity[0] * (1.0 + 0.5 * tolerances.LIMIT_RELATIVE)
+    rep = verify.verify_samples(q, ts, lim, s=np.linspace(0, 1, n), qd=qd, qdd=qdd)
+    fd_only = verify.verify_samples(q, ts, lim)
+    assert fd_only.ok and rep.n_velocity_violations == rep.n_acceleration_violations == 0
+    naive = sorted((k, 0 if quantity == "velocity" else 1, j) for quantity, k, j in spikes)
+    assert rep.n_analytic_velocity_violations == sum(1 for h in naive if h[1] == 0)
+    assert rep.n_analytic_acceleration_violations == sum(1 for h in naive if h[1] == 1)
+    assert rep.n_violations == len(naive) and not rep.ok
+    first = rep.first_violation
+    assert first.source == verify.ANALYTIC and first.sample == naive[0][0]
+    assert first.joint == naive[0][2] and "analytic" in first.describe()
+    assert rep.max_analytic_velocity_ratio == pytest.approx(np.max(np.abs(qd) / lim.velocity))
+    assert rep.max_analytic_acceleration_ratio == pytest.approx(
+        np.max(np.abs(qdd) / lim.acceleration))
+    assert rep.worst_violation.ratio == pytest.approx(1.0 + 3.0 * tolerances.LIMIT_RELATIVE)
+
+
+def test_verifier_rejects_bad_analytic_arrays():
+    q = np.zeros((5, 3))
+    with pytest.raises(ValueError, match="qd/qdd"):
+        verify.verify_samples(q, 0.005, _limits(), qd=q)
+    with pytest.raises(ValueError, match="qdd must have shape"):
+        verify.verify_samples(q, 0.005, _limits(), qd=q, qdd=np.zeros((4, 3)))
+    bad = q.copy()
+    bad[2, 1] = np.nan
+    with pytest.raises(ValueError, match="qd must be finite"):
+        verify.verify_samples(q, 0.005, _limits(), qd=bad, qdd=q)
+
+
+class _NarrowPeakConstraint:
+    """ratio = (v / 0.01)^2 (0.2 + 0.8 exp(-((s - c) / w)^2)): a q''-like peak 20 um wide."""
+
+    spacing = 8e-6  # the planner samples a quarter of it: 2 um
+
+    def __init__(self, centre, width=2e-5):
+        self.centre, self.width = centre, width
+
+    def __call__(self, s, v, a):
+        s = np.asarray(s, dtype=float)
+        peak = np.exp(-((s - self.centre) / self.width) ** 2)
+        return (np.asarray(v) / 0.01) ** 2 * (0.2 + 0.8 * peak)
+
+
+def test_bla_fallback_sees_a_constraint_peak_narrower_than_its_time_samples():
+    # A slow 6 cm segment (as the butterfly's segment 10): 400 samples in
+    # time lie ~150 um apart, far wider than the 20 um peak; the segment
+    # planner must still keep the whole profile within the constraint.
+    rng = np.random.default_rng(3)
+    for centre in rng.uniform(0.01, 0.05, 4):
+        constraint = _NarrowPeakConstraint(centre)
+        planner = bla.bla_segment_planner(0.05, 0.1, constraint=constraint)(
+            lambda s: np.full_like(np.asarray(s, dtype=float), 1.0), np.array([0.0, 0.06]))
+        result = planner(0, 0.06, 0.005, 0.005, 0.05, 0.05)
+        assert result.ok, result.message
+        t = np.linspace(0.0, result.profile.duration, 200_001)
+        x, v, a, _ = result.profile.evaluate(t)
+        assert abs(x[-1] - 0.06) < 1e-9
+        # Independent of the planner's sampling: 0.3 um apart.
+        assert np.max(constraint(x, v, a)) <= 1.0
+        # And not trivially slow: the cruise is the constraint's at the peak
+        # (ratio 1 - margin there) within the bisection's resolution.
+        assert np.max(constraint(x, v, a)) > 0.98
+
+
 # ---------------------------------------------------------------- sampling
 class _ConstAccel:
     """x = v0 t + a t^2 / 2 on [0, T]: an independent segment profile."""

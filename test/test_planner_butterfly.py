@@ -6,6 +6,7 @@ trajectory is re-verified here with the 5 ms finite-difference verifier and
 its samples are mapped back through the robot's FK.
 """
 
+import numpy as np
 import pytest
 
 from toas_planner import tolerances
@@ -30,10 +31,16 @@ def test_toas_and_bla_are_feasible_on_the_butterfly(butterfly, method):
     curve, res = butterfly
     r = res[method]
     assert r.ok, r.message
-    again = verify_samples(r.q, r.ts, load_joint_limits("experiment"), s=r.s)
+    limits = load_joint_limits("experiment")
+    again = verify_samples(r.q, r.ts, limits, s=r.s, qd=r.qd, qdd=r.qdd)
     assert again.n_violations == 0
     assert again.max_velocity_ratio <= 1 + tolerances.LIMIT_RELATIVE
     assert again.max_acceleration_ratio <= 1 + tolerances.LIMIT_RELATIVE
+    # The trajectory's own (analytic) rates, as a JointTrajectory carries
+    # them, checked here without the verifier (it once let qdd reach 1.0027x).
+    assert np.max(np.abs(r.qd) / limits.velocity) <= 1 + tolerances.LIMIT_RELATIVE
+    assert np.max(np.abs(r.qdd) / limits.acceleration) <= 1 + tolerances.LIMIT_RELATIVE
+    assert r.verification.analytic_checked
     # The samples follow the path: FK of q against p(s) and the fixed orientation.
     robot = RobotModel.from_urdf()
     path = ArcLengthPath(curve)

@@ -547,7 +547,7 @@ def _finish_motion(finish, stages, motion, jp, limits, ts, segments, boundaries,
                    strict):
     stages.start()
     joints = map_to_joints(jp, motion.s, motion.sd, motion.sdd)
-    report = verify_samples(joints.q, ts, limits, s=motion.s)
+    report = verify_samples(joints.q, ts, limits, s=motion.s, qd=joints.qd, qdd=joints.qdd)
     stages.stop("output")
     if report.ok:
         status, message, failed_s, failed_joint = PlanStatus.SUCCESS, "", None, None

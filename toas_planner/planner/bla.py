@@ -190,13 +190,34 @@ class BlaSegmentResult:
 CONSTRAINT_MARGIN = 0.005
 
 
+#: Arc-length spacing (m) of the joint-constraint check when the constraint
+#: does not say its own grid spacing.
+CONSTRAINT_SPACING_M = 2.5e-5
+
+#: Upper bound of the samples of one joint-constraint check.
+_MAX_CONSTRAINT_SAMPLES = 400_000
+
+
 def _under_limit(profile, s0, v_ref_fn, samples, constraint=None):
     t = np.linspace(0.0, profile.duration, samples)
     x, v, a, _ = profile.evaluate(t)
     if not np.all(v <= v_ref_fn(s0 + x) * (1.0 + 1e-9) + 1e-12):
         return False
-    return constraint is None or bool(np.all(constraint(s0 + x, v, a)
-                                             <= 1.0 - CONSTRAINT_MARGIN))
+    if constraint is None:
+        return True
+    # The joint constraint has features as narrow as its grid (q''(s) peaks
+    # of ~0.1 mm at the butterfly's near-cusps): sample it at most a quarter
+    # of that grid apart in arc length, so a peak between two samples is seen
+    # within a fraction of the margin. A fixed count in time missed such a
+    # peak on a slow 0.06 m segment (samples 154 um apart), and the plan's
+    # analytic qdd reached 1.0027 x the limit there.
+    spacing = getattr(constraint, "spacing", CONSTRAINT_SPACING_M) / 4.0
+    dense = int(min(np.ceil(profile.duration * float(np.max(v)) / spacing) + 1,
+                    _MAX_CONSTRAINT_SAMPLES))
+    if dense > samples:
+        t = np.linspace(0.0, profile.duration, dense)
+        x, v, a, _ = profile.evaluate(t)
+    return bool(np.all(constraint(s0 + x, v, a) <= 1.0 - CONSTRAINT_MARGIN))
 
 
 def bla_segment_planner(v_max, j_max, samples=400, bisection_steps=30, constraint=None,

@@ -63,6 +63,9 @@ class JointRateConstraint:
         q2 = joint_path.q(grid, 2)
         self._s_lo = s_lo
         self._h = (s_hi - s_lo) / (count - 1)
+        #: Grid spacing of the tables (m): a sampled check of this
+        #: constraint needs samples at most this far apart in arc length.
+        self.spacing = self._h
         self._count = count
         self._n = n
         vel = np.max(np.abs(q1) / qd_lim, axis=1)

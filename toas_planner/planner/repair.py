@@ -209,7 +209,8 @@ def schedule_and_repair(problem, plan_factory, max_iterations, require_feasible=
         motion = sample_segments(schedule.profiles, schedule.s_start, problem.path_length,
                                  problem.ts)
         joints = map_to_joints(problem.joint_path, motion.s, motion.sd, motion.sdd)
-        report = verify_samples(joints.q, problem.ts, problem.limits, s=motion.s)
+        report = verify_samples(joints.q, problem.ts, problem.limits, s=motion.s,
+                                qd=joints.qd, qdd=joints.qdd)
         timings["output"] += time.perf_counter() - t0
         last = ScheduledMotion(report.ok or not require_feasible, "", schedule, motion, joints,
                                report, iteration, vlc.s, v_lim, timings=timings)
@@ -238,7 +239,7 @@ def _with_failure(result, ok, message, violation, names=None):
 
 
 def _repair(problem, motion, joints, cap, a_acc, a_dec, qdd_lim):
-    ratios = limit_ratios(joints.q, problem.ts, problem.limits)
+    ratios = limit_ratios(joints.q, problem.ts, problem.limits, joints.qd, joints.qdd)
     tol = tolerances.LIMIT_RELATIVE
     s_grid = problem.vlc.s
     # Velocity: row k is the step k-1 -> k; cap the speed over both samples.
@@ -248,9 +249,17 @@ def _repair(problem, motion, joints, cap, a_acc, a_dec, qdd_lim):
         half = max(CAP_HALF_WIDTH_M, CAP_HALF_WIDTH_S * v_k)
         _apply_caps(s_grid, cap, 0.5 * (motion.s[k] + motion.s[k - 1]),
                     v_k * (1.0 - REPAIR_MARGIN) / r, half)
+    # A sample's own (analytic) velocity: qd = q' sd, so cap sd there.
+    for k, j in np.argwhere(ratios.analytic_velocity > 1.0 + tol):
+        r = ratios.analytic_velocity[k, j]
+        half = max(CAP_HALF_WIDTH_M, CAP_HALF_WIDTH_S * motion.sd[k])
+        _apply_caps(s_grid, cap, motion.s[k], motion.sd[k] * (1.0 - REPAIR_MARGIN) / r, half)
     accel_factor = {}
-    for k, j in np.argwhere(ratios.acceleration > 1.0 + tol):
-        r = ratios.acceleration[k, j]
+    # Finite-difference and analytic accelerations are both attributed to
+    # the sample itself and split into the same two terms.
+    acc_ratio = np.maximum(ratios.acceleration, ratios.analytic_acceleration)
+    for k, j in np.argwhere(acc_ratio > 1.0 + tol):
+        r = acc_ratio[k, j]
         seg = int(motion.segment[k])
         term_v = abs(joints.q_second[k, j]) * motion.sd[k] ** 2
         term_a = abs(joints.q_prime[k, j] * motion.sdd[k])

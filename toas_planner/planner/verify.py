@@ -13,6 +13,14 @@ are attributed to the later sample of their step (the paper's index
 ``k+1``), accelerations to the central sample. Only differences inside the
 trajectory are checked; what happens before its first and after its last
 sample is the executor's business.
+
+When the caller also gives the trajectory's own analytic joint velocities
+and accelerations (the chain-rule values ``q' sd`` and ``q' sdd + q'' sd^2``
+that a ``JointTrajectory`` carries in ``velocities`` / ``accelerations``),
+each sample's values are checked against the same limits with the same
+relative tolerance. The two checks differ: a finite difference averages the
+motion over one or two periods, so a narrow peak of ``q''(s) sd^2`` between
+samples can be above the limit at a sample while the difference is not.
 """
 
 from dataclasses import dataclass
@@ -23,6 +31,11 @@ import numpy as np
 from toas_planner import tolerances
 
 QUANTITIES = ("position", "velocity", "acceleration")
+
+#: ``Violation.source`` of a 5 ms finite difference (Eq. 34-35) ...
+FINITE_DIFFERENCE = "finite difference"
+#: ... and of a sample's own analytic (chain-rule) value.
+ANALYTIC = "analytic"
 
 
 @dataclass(frozen=True)
@@ -48,6 +61,9 @@ class Violation:
         The bound it was compared with.
     ratio : float
         ``|value| / limit`` (position: distance from mid-range over half range).
+    source : str
+        ``FINITE_DIFFERENCE`` or ``ANALYTIC`` (the sample's own velocity or
+        acceleration); positions are always ``FINITE_DIFFERENCE``.
     """
 
     quantity: str
@@ -59,11 +75,13 @@ class Violation:
     value: float
     limit: float
     ratio: float
+    source: str = FINITE_DIFFERENCE
 
     def describe(self):
         """Return a one-line human description naming where and which joint."""
         where = f"s = {self.s_m:.4f} m, " if self.s_m is not None else ""
-        return (f"{self.quantity} limit of joint {self.joint_name} exceeded at "
+        what = "analytic " if self.source == ANALYTIC else ""
+        return (f"{what}{self.quantity} limit of joint {self.joint_name} exceeded at "
                 f"{where}t = {self.time_s:.3f} s: |{self.value:.6g}| vs limit "
                 f"{self.limit:.6g} (ratio {self.ratio:.4f})")
 
@@ -77,11 +95,11 @@ class VerificationReport:
     max_position_ratio : float
         Max over samples and joints of ``|q - mid| / half_range`` (1 = at a bound).
     max_velocity_ratio, max_acceleration_ratio : float
-        Max over samples and joints of ``|value| / limit``.
+        Max over samples and joints of ``|value| / limit`` (finite differences).
     velocity_ratio_per_joint, acceleration_ratio_per_joint : numpy.ndarray
         (n,) the same maxima per joint.
     n_position_violations, n_velocity_violations, n_acceleration_violations : int
-        Number of (sample, joint) pairs beyond the limit.
+        Number of (sample, joint) pairs beyond the limit (finite differences).
     first_violation : Violation or None
         The earliest violation in time (ties: position, velocity,
         acceleration, then lowest joint).
@@ -90,6 +108,11 @@ class VerificationReport:
     rel_tol : float
         The relative tolerance used.
     n_samples : int
+    max_analytic_velocity_ratio, max_analytic_acceleration_ratio : float
+        Max over samples and joints of ``|qd| / limit`` and ``|qdd| / limit``
+        of the analytic values; NaN when none were given.
+    n_analytic_velocity_violations, n_analytic_acceleration_violations : int
+        Number of (sample, joint) pairs whose analytic value is beyond the limit.
     """
 
     max_position_ratio: float
@@ -104,12 +127,22 @@ class VerificationReport:
     worst_violation: Optional[Violation]
     rel_tol: float
     n_samples: int
+    max_analytic_velocity_ratio: float = float("nan")
+    max_analytic_acceleration_ratio: float = float("nan")
+    n_analytic_velocity_violations: int = 0
+    n_analytic_acceleration_violations: int = 0
+
+    @property
+    def analytic_checked(self):
+        """True when the analytic velocities and accelerations were checked."""
+        return not np.isnan(self.max_analytic_velocity_ratio)
 
     @property
     def n_violations(self):
-        """Total number of violating (sample, joint) pairs."""
+        """Total number of violating (sample, joint) pairs, both checks."""
         return (self.n_position_violations + self.n_velocity_violations
-                + self.n_acceleration_violations)
+                + self.n_acceleration_violations + self.n_analytic_velocity_violations
+                + self.n_analytic_acceleration_violations)
 
     @property
     def ok(self):
@@ -127,6 +160,12 @@ class VerificationReport:
             "position_violations": self.n_position_violations,
             "velocity_violations": self.n_velocity_violations,
             "acceleration_violations": self.n_acceleration_violations,
+            "max_analytic_velocity_ratio": None if not self.analytic_checked else
+            self.max_analytic_velocity_ratio,
+            "max_analytic_acceleration_ratio": None if not self.analytic_checked else
+            self.max_analytic_acceleration_ratio,
+            "analytic_velocity_violations": self.n_analytic_velocity_violations,
+            "analytic_acceleration_violations": self.n_analytic_acceleration_violations,
             "first_violation": None if first is None else first.describe(),
         }
 
@@ -149,6 +188,9 @@ class LimitRatios:
         (N, n) the finite-difference velocities (rad/s), row 0 zero.
     qdd : numpy.ndarray
         (N, n) the finite-difference accelerations (rad/s^2), end rows zero.
+    analytic_velocity, analytic_acceleration : numpy.ndarray or None
+        (N, n) ``|qd| / qd_lim`` and ``|qdd| / qdd_lim`` of the given
+        analytic values at every sample; None when not given.
     """
 
     position: np.ndarray
@@ -157,6 +199,8 @@ class LimitRatios:
     acceleration: np.ndarray
     qd: np.ndarray
     qdd: np.ndarray
+    analytic_velocity: Optional[np.ndarray] = None
+    analytic_acceleration: Optional[np.ndarray] = None
 
 
 def _limit_arrays(limits, n_joints):
@@ -173,8 +217,19 @@ def _limit_arrays(limits, n_joints):
     return arrays
 
 
-def limit_ratios(q, ts, limits):
-    """Return the per-sample finite-difference ratios to the joint limits.
+def _analytic(name, value, shape):
+    if value is None:
+        return None
+    value = np.asarray(value, dtype=float)
+    if value.shape != shape:
+        raise ValueError(f"{name} must have shape {shape} like q, got {value.shape}")
+    if not np.all(np.isfinite(value)):
+        raise ValueError(f"{name} must be finite")
+    return value
+
+
+def limit_ratios(q, ts, limits, qd=None, qdd=None):
+    """Return the per-sample ratios to the joint limits.
 
     Parameters
     ----------
@@ -185,6 +240,9 @@ def limit_ratios(q, ts, limits):
     limits : JointLimits
         Anything with ``position_lower``, ``position_upper`` (rad),
         ``velocity`` (rad/s) and ``acceleration`` (rad/s^2), each (n,).
+    qd, qdd : numpy.ndarray, optional
+        (N, n) analytic joint velocities (rad/s) and accelerations
+        (rad/s^2) of the same samples; give both or neither.
 
     Returns
     -------
@@ -196,21 +254,28 @@ def limit_ratios(q, ts, limits):
     if not ts > 0.0:
         raise ValueError(f"ts must be > 0, got {ts}")
     lim = _limit_arrays(limits, q.shape[1])
+    if (qd is None) != (qdd is None):
+        raise ValueError("qd/qdd: give both analytic arrays or neither")
+    qd_a = _analytic("qd", qd, q.shape)
+    qdd_a = _analytic("qdd", qdd, q.shape)
     lower, upper = lim["position_lower"], lim["position_upper"]
     mid = 0.5 * (lower + upper)
     half = np.maximum(0.5 * (upper - lower), np.finfo(float).tiny)
     position = np.abs(q - mid) / half
     excess = np.maximum(q - upper, 0.0) + np.maximum(lower - q, 0.0)
-    qd = np.zeros_like(q)
-    qdd = np.zeros_like(q)
-    qd[1:] = np.diff(q, axis=0) / ts
+    fd_qd = np.zeros_like(q)
+    fd_qdd = np.zeros_like(q)
+    fd_qd[1:] = np.diff(q, axis=0) / ts
     if q.shape[0] >= 3:
-        qdd[1:-1] = (q[2:] - 2.0 * q[1:-1] + q[:-2]) / ts ** 2
-    return LimitRatios(position, excess, np.abs(qd) / lim["velocity"],
-                       np.abs(qdd) / lim["acceleration"], qd, qdd)
+        fd_qdd[1:-1] = (q[2:] - 2.0 * q[1:-1] + q[:-2]) / ts ** 2
+    return LimitRatios(position, excess, np.abs(fd_qd) / lim["velocity"],
+                       np.abs(fd_qdd) / lim["acceleration"], fd_qd, fd_qdd,
+                       None if qd_a is None else np.abs(qd_a) / lim["velocity"],
+                       None if qdd_a is None else np.abs(qdd_a) / lim["acceleration"])
 
 
-def verify_samples(q, ts, limits, s=None, t0=0.0, rel_tol=tolerances.LIMIT_RELATIVE):
+def verify_samples(q, ts, limits, s=None, t0=0.0, rel_tol=tolerances.LIMIT_RELATIVE,
+                   qd=None, qdd=None):
     """Check a sampled joint trajectory against joint limits.
 
     Parameters
@@ -227,12 +292,16 @@ def verify_samples(q, ts, limits, s=None, t0=0.0, rel_tol=tolerances.LIMIT_RELAT
         Time of sample 0 (s).
     rel_tol : float, optional
         Relative tolerance (default ``tolerances.LIMIT_RELATIVE``).
+    qd, qdd : numpy.ndarray, optional
+        (N, n) the samples' analytic joint velocities (rad/s) and
+        accelerations (rad/s^2); when given (both), each is checked against
+        the limits too, with the same tolerance.
 
     Returns
     -------
     VerificationReport
     """
-    ratios = limit_ratios(q, ts, limits)
+    ratios = limit_ratios(q, ts, limits, qd, qdd)
     q = np.asarray(q, dtype=float)
     n_samples, n_joints = q.shape
     if s is not None:
@@ -251,8 +320,8 @@ def verify_samples(q, ts, limits, s=None, t0=0.0, rel_tol=tolerances.LIMIT_RELAT
     ratio_of = {"position": ratios.position, "velocity": ratios.velocity,
                 "acceleration": ratios.acceleration}
 
-    def violation(quantity, k, j):
-        value = float(values[quantity][k, j])
+    def violation(quantity, k, j, source, ratio, value):
+        value = float(value[k, j])
         if quantity == "position":
             limit = float(lim["position_upper"][j] if value > lim["position_upper"][j]
                           else lim["position_lower"][j])
@@ -260,21 +329,33 @@ def verify_samples(q, ts, limits, s=None, t0=0.0, rel_tol=tolerances.LIMIT_RELAT
             limit = float(lim[quantity][j])
         return Violation(quantity, int(k), float(t0 + k * ts),
                          None if s is None else float(s[k]), int(j), names[j], value, limit,
-                         float(ratio_of[quantity][k, j]))
+                         float(ratio[k, j]), source)
+
+    checks = [(quantity, FINITE_DIFFERENCE, masks[quantity], ratio_of[quantity],
+               values[quantity]) for quantity in QUANTITIES]
+    analytic = {}
+    if ratios.analytic_velocity is not None:
+        analytic = {"velocity": ratios.analytic_velocity,
+                    "acceleration": ratios.analytic_acceleration}
+        given = {"velocity": np.asarray(qd, dtype=float),
+                 "acceleration": np.asarray(qdd, dtype=float)}
+        for quantity in ("velocity", "acceleration"):
+            checks.append((quantity, ANALYTIC, analytic[quantity] > 1.0 + rel_tol,
+                           analytic[quantity], given[quantity]))
 
     first = worst = None
     first_key = worst_ratio = None
-    for order, quantity in enumerate(QUANTITIES):
-        hits = np.argwhere(masks[quantity])
+    for order, (quantity, source, mask, ratio, value) in enumerate(checks):
+        hits = np.argwhere(mask)
         if hits.size == 0:
             continue
         k, j = hits[0]  # argwhere is row-major: earliest sample, lowest joint
         if first_key is None or (k, order) < first_key:
-            first_key, first = (k, order), violation(quantity, k, j)
-        r = np.where(masks[quantity], ratio_of[quantity], -np.inf)
+            first_key, first = (k, order), violation(quantity, k, j, source, ratio, value)
+        r = np.where(mask, ratio, -np.inf)
         kw, jw = np.unravel_index(np.argmax(r), r.shape)
         if worst_ratio is None or r[kw, jw] > worst_ratio:
-            worst_ratio, worst = r[kw, jw], violation(quantity, kw, jw)
+            worst_ratio, worst = r[kw, jw], violation(quantity, kw, jw, source, ratio, value)
     vel_pj = ratios.velocity.max(axis=0)
     acc_pj = ratios.acceleration.max(axis=0)
     vel_pj.setflags(write=False)
@@ -289,4 +370,10 @@ def verify_samples(q, ts, limits, s=None, t0=0.0, rel_tol=tolerances.LIMIT_RELAT
         n_velocity_violations=int(masks["velocity"].sum()),
         n_acceleration_violations=int(masks["acceleration"].sum()),
         first_violation=first, worst_violation=worst, rel_tol=float(rel_tol),
-        n_samples=int(n_samples))
+        n_samples=int(n_samples),
+        max_analytic_velocity_ratio=float(analytic["velocity"].max()) if analytic
+        else float("nan"),
+        max_analytic_acceleration_ratio=float(analytic["acceleration"].max()) if analytic
+        else float("nan"),
+        n_analytic_velocity_violations=int(checks[3][2].sum()) if analytic else 0,
+        n_analytic_acceleration_violations=int(checks[4][2].sum()) if analytic else 0)

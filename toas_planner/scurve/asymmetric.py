@@ -16,7 +16,8 @@ that makes it exact and fast:
    worse than the best seed.
 2. WOA (Eq. 17-25) over the seven durations, box [0, sum(theta T_seed)/theta_j].
 3. A deterministic polish: repeated batched shrink trials of each duration.
-4. The returned profile is re-checked against v_lim every ``verify_dt`` and
+4. The returned profile is re-checked against v_lim every ``verify_dt``, at
+   most ``verify_dx`` apart along the path, and
    at ``verify_per_phase`` points of every phase. The first candidate (polished,
    WOA best, seeds) that passes is returned; if one that passed the coarse
    check fails here, its violating phase positions join the sample plan and
@@ -30,7 +31,7 @@ from toas_planner.scurve.candidates import (SamplePlan, SegmentProblem, feasible
                                             fit_candidates, velocity_violations)
 from toas_planner.scurve.limits import SegmentLimits, check_segment_request
 from toas_planner.scurve.options import AsymmetricOptions, load_options
-from toas_planner.scurve.profile import SCurveProfile
+from toas_planner.scurve.profile import SCurveProfile, evaluate_batch
 from toas_planner.scurve.profile_type import ProfileType, classify
 from toas_planner.scurve.result import SCurveResult, SCurveStatus
 from toas_planner.scurve.time_optimal import (family_durations, skewed_family_durations,
@@ -304,8 +305,16 @@ def _dense_violations(problem, cands, options):
     """Violating times of one fitted candidate at the verification spacing."""
     T = cands.durations[0]
     total = float(T.sum())
+    # Dense in time and in distance: at most verify_dx apart along the path,
+    # since a path constraint may have features as narrow as its own grid.
+    # The peak speed of the S-curve is at a block boundary (a = 0 there).
+    tau = np.concatenate([[0.0], np.cumsum(T)])
+    _, v_knots, _, _ = evaluate_batch(T[None, :], cands.jerks[0][None, :], problem.v_start,
+                                      tau[None, :])
+    per_time = total / options.verify_dt
+    per_space = total * float(np.max(v_knots)) / options.verify_dx
     # Capped so that an absurdly long candidate cannot stall the check.
-    n = int(min(np.ceil(total / options.verify_dt) + 1, _MAX_VERIFY_SAMPLES))
+    n = int(min(np.ceil(max(per_time, per_space)) + 1, _MAX_VERIFY_SAMPLES))
     tau = np.concatenate([[0.0], np.cumsum(T)])
     per_phase = tau[:7, None] + T[:, None] * (np.arange(options.verify_per_phase)
                                               / options.verify_per_phase)[None, :]

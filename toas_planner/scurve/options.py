@@ -30,6 +30,7 @@ class AsymmetricOptions:
     v_lim_margin: float = 0.003
     constraint_margin: float = 0.01
     verify_dt: float = 1e-3
+    verify_dx: float = 1e-5
     verify_per_phase: int = 64
     refinements: int = 3
     seed_jerk_scales: tuple = (1.0, 0.25, 0.06, 0.015)
@@ -58,7 +59,8 @@ class AsymmetricOptions:
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
                 raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
             object.__setattr__(self, name, int(value))
-        for name in ("spiral_b", "bound_factor", "verify_dt", "perturbation"):
+        for name in ("spiral_b", "bound_factor", "verify_dt", "verify_dx",
+                     "perturbation"):
             value = float(getattr(self, name))
             if not math.isfinite(value) or value <= 0.0:
                 raise ValueError(f"{name} must be finite and > 0, got {value!r}")
