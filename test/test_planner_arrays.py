@@ -8,7 +8,8 @@ from hypothesis import given, settings, strategies as st
 from scipy.optimize import minimize
 
 from toas_planner import tolerances
-from toas_planner.planner import boundary_scan, sampling, segmentation, velocity_limit, verify
+from toas_planner.planner import (bla, boundary_scan, sampling, segmentation, velocity_limit,
+                                  verify)
 
 
 # --------------------------------------------------------------- Eq. (37)
@@ -215,10 +216,9 @@ def test_verifier_checks_analytic_values_against_a_naive_loop():
     qdd = -q * np.array([1.0, 4.0, 9.0])
     assert verify.verify_samples(q, ts, lim, qd=qd, qdd=qdd).ok
     qd, qdd = qd.copy(), qdd.copy()
-    spikes = {("velocity", int(k), int(j)) for k, j in zip(rng.integers(0, n, 3),
-                                                        rng.integers(0, 3, 3))}
-    spikes |= {("acceleration", int(k), int(j)) for k, j in zip(rng.integers(0, n, 3),
-                                                            rng.integers(0, 3, 3))}
+    cells = rng.integers(0, [n, 3], size=(6, 2))
+    spikes = {("velocity" if i < 3 else "acceleration", int(k), int(j))
+              for i, (k, j) in enumerate(cells)}
     for quantity, k, j in spikes:
         array, limit = (qd, lim.velocity[j]) if quantity == "velocity" else \
             (qdd, lim.acceleration[j])
