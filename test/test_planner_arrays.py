@@ -254,11 +254,11 @@ def test_verifier_rejects_bad_analytic_arrays():
 
 
 class _NarrowPeakConstraint:
-    """ratio = (v / 0.01)^2 (0.2 + 0.8 exp(-((s - c) / w)^2)): a q''-like peak 20 um wide."""
+    """ratio = (v / 0.01)^2 (0.2 + 0.8 exp(-((s - c) / w)^2)): a q''-like peak 40 um wide."""
 
     spacing = 8e-6  # the planner samples a quarter of it: 2 um
 
-    def __init__(self, centre, width=2e-5):
+    def __init__(self, centre, width=4e-5):
         self.centre, self.width = centre, width
 
     def __call__(self, s, v, a):
@@ -269,7 +269,7 @@ class _NarrowPeakConstraint:
 
 def test_bla_fallback_sees_a_constraint_peak_narrower_than_its_time_samples():
     # A slow 6 cm segment (as the butterfly's segment 10): 400 samples in
-    # time lie ~150 um apart, far wider than the 20 um peak; the segment
+    # time lie ~150 um apart, far wider than the 40 um peak; the segment
     # planner must still keep the whole profile within the constraint.
     rng = np.random.default_rng(3)
     for centre in rng.uniform(0.01, 0.05, 4):

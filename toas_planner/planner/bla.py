@@ -55,13 +55,15 @@ CONSTRAINT_SPACING_M = 2.5e-5
 _MAX_CONSTRAINT_SAMPLES = 400_000
 
 
-def _under_limit(profile, s0, v_ref_fn, samples, constraint=None):
+def _under_limit(profile, s0, v_ref_fn, samples, constraint=None, dense=True):
     t = np.linspace(0.0, profile.duration, samples)
     x, v, a, _ = profile.evaluate(t)
     if not np.all(v <= v_ref_fn(s0 + x) * (1.0 + 1e-9) + 1e-12):
         return False
     if constraint is None:
         return True
+    if not dense:
+        return bool(np.all(constraint(s0 + x, v, a) <= 1.0 - CONSTRAINT_MARGIN))
     # The joint constraint has features as narrow as its grid (q''(s) peaks
     # of ~0.1 mm at the butterfly's near-cusps): sample it at most a quarter
     # of that grid apart in arc length, so a peak between two samples is seen
@@ -71,10 +73,11 @@ def _under_limit(profile, s0, v_ref_fn, samples, constraint=None):
     spacing = getattr(constraint, "spacing", CONSTRAINT_SPACING_M) / 4.0
     dense = int(min(np.ceil(profile.duration * float(np.max(v)) / spacing) + 1,
                     _MAX_CONSTRAINT_SAMPLES))
-    if dense > samples:
-        t = np.linspace(0.0, profile.duration, dense)
-        x, v, a, _ = profile.evaluate(t)
-    return bool(np.all(constraint(s0 + x, v, a) <= 1.0 - CONSTRAINT_MARGIN))
+    t = np.linspace(0.0, profile.duration, max(dense, samples))
+    x, v, a, _ = profile.evaluate(t)
+    # The margin covers what lies between coarse samples; densely a fifth
+    # of it is kept for what lies between dense ones.
+    return bool(np.all(constraint(s0 + x, v, a) <= 1.0 - 0.2 * CONSTRAINT_MARGIN))
 
 
 def bla_segment_planner(v_max, j_max, samples=400, bisection_steps=30, constraint=None,
@@ -129,30 +132,44 @@ def bla_segment_planner(v_max, j_max, samples=400, bisection_steps=30, constrain
             vs, ve = min(v_start, v_max), min(v_end, v_max)
             lo = max(vs, ve)
 
-            def attempt(cruise):
+            def attempt(cruise, dense):
                 res = plan_symmetric(length, vs, ve, max(cruise, 1e-9), a, j_max)
-                if res.ok and _under_limit(res.profile, s0, v_ref_fn, samples, constraint):
+                if res.ok and _under_limit(res.profile, s0, v_ref_fn, samples, constraint,
+                                           dense):
                     return res
                 return None
 
-            best = attempt(v_max)
-            cruise = v_max
-            if best is None:
-                best = attempt(lo) if lo > 0.0 else attempt(min(v_max, 1e-3 * v_max))
+            def bisect(dense, hi):
+                # The largest cruise speed in [lo, hi] that passes (None: not even lo).
+                best = attempt(hi, dense)
+                if best is not None:
+                    return best, hi
+                floor = lo if lo > 0.0 else min(v_max, 1e-3 * v_max)
+                best = attempt(floor, dense)
                 cruise = lo
                 if best is None:
-                    return BlaSegmentResult(False, None, None, (
-                        f"even cruising at {lo:.6g} m/s exceeds min(v_max, VLC)"
-                        + (" or the joint limits" if constraint is not None else "")
-                        + f" in the segment (a = {a:.6g} m/s^2)"))
-                hi = v_max
+                    return None, lo
                 for _ in range(bisection_steps):
                     mid = 0.5 * (cruise + hi)
-                    res = attempt(mid)
+                    res = attempt(mid, dense)
                     if res is None:
                         hi = mid
                     else:
                         best, cruise = res, mid
+                return best, cruise
+
+            # Bisect with the cheap check (samples in time), then check the
+            # result densely along the path (see _under_limit); only if that
+            # fails -- rarely -- bisect again below it with dense checks.
+            best, cruise = bisect(False, v_max)
+            if best is not None and constraint is not None and not _under_limit(
+                    best.profile, s0, v_ref_fn, samples, constraint, True):
+                best, cruise = bisect(True, cruise)
+            if best is None:
+                return BlaSegmentResult(False, None, None, (
+                    f"even cruising at {lo:.6g} m/s exceeds min(v_max, VLC)"
+                    + (" or the joint limits" if constraint is not None else "")
+                    + f" in the segment (a = {a:.6g} m/s^2)"))
             return BlaSegmentResult(True, best.profile, best.profile_type, "", cruise)
         return plan_segment
     return factory
