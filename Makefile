@@ -4,6 +4,7 @@
 #   make test    every test (sets itself up)
 #   make bench   the benchmark suite (never part of make test)
 #   make setup   only the set-up: .venv, interfaces, package (idempotent)
+#   make test-fast   the unit tests only (no node processes, no DDS)
 #   make test-stress  make test in two fresh clones at once, three rounds (not in make test)
 
 SHELL := /bin/bash
@@ -27,7 +28,7 @@ STAMP_PKG := $(VENV)/.stamp-package
 DATA_FILES := $(wildcard config/*.yaml config/*.xml config/paths/*.yaml urdf/*.urdf) \
 	package.xml setup.py setup.cfg resource/toas_planner
 
-.PHONY: setup test test-stress lint bench demo clean
+.PHONY: setup test test-fast test-stress lint bench demo clean
 
 setup: $(STAMP_PKG)
 
@@ -53,6 +54,9 @@ $(STAMP_PKG): $(STAMP_IFACE) $(DATA_FILES)
 test: setup
 	$(PY) -m pytest $(PYTEST_ARGS); rc=$$?; \
 	  if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests" >&2; fi; exit $$rc
+
+test-fast: setup
+	$(PY) -m pytest -m unit -q $(PYTEST_ARGS)
 
 # Two fresh clones of HEAD, make test in both at once, three rounds in a row
 # (STRESS_CLONES, STRESS_ROUNDS override); reports each failing test id.

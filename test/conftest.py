@@ -114,6 +114,25 @@ def pytest_report_header(config):
     return f"ROS_DOMAIN_ID {DOMAIN_ID} ({how})"
 
 
+#: Fixtures that make a test a ``system`` test (DDS in this process or node processes).
+SYSTEM_FIXTURES = frozenset({"ros_env", "rclpy_session", "ros_node", "launch_node"})
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark every test ``system`` (DDS, processes) or ``unit``.
+
+    A test is a system test when it uses one of :data:`SYSTEM_FIXTURES` or its
+    module says ``pytestmark = pytest.mark.system`` (one that starts processes
+    by itself); every other test is a unit test.
+    """
+    for item in items:
+        if item.get_closest_marker("system") is None and \
+                SYSTEM_FIXTURES.intersection(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.system)
+        if item.get_closest_marker("system") is None:
+            item.add_marker(pytest.mark.unit)
+
+
 @pytest.hookimpl(tryfirst=True, hookwrapper=True)
 def pytest_runtest_makereport(item, call):
     """Remember each phase's report on the item, so teardown sees failures."""

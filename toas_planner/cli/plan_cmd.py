@@ -47,7 +47,7 @@ def write_csv(result, path):
 
 
 def run(args):
-    """Plan and return the ``plan`` report of CONTRACTS.md (plus status, message)."""
+    """Plan and return the ``plan`` report of docs/interfaces.md (plus status, message)."""
     curve = load_curve(args.name_or_file)
     result = plan(PlanRequest(curve=curve, method=args.method, limits=args.limits,
                               seed=args.seed))

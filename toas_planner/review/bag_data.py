@@ -18,27 +18,27 @@ from typing import Optional
 
 import numpy as np
 
+from toas_planner import interface_names as ifn
 from toas_planner.ros.bag_reader import BagReader
 
+
+def _suffix(topic):
+    return topic.name.rsplit("/", 1)[1]
+
+
 #: Topic name suffixes (after the planner node's name) of the plan's review topics.
-PLANNED_TRAJECTORY = "planned_trajectory"
-PATH = "path"
-VELOCITY_LIMIT = "velocity_limit"
-PLANNED_SPEED = "planned_speed"
-SEGMENT_BOUNDARIES = "segment_boundaries"
+PLANNED_TRAJECTORY = _suffix(ifn.PLANNED_TRAJECTORY)
+PATH = _suffix(ifn.PATH)
+VELOCITY_LIMIT = _suffix(ifn.VELOCITY_LIMIT)
+PLANNED_SPEED = _suffix(ifn.PLANNED_SPEED)
+SEGMENT_BOUNDARIES = _suffix(ifn.SEGMENT_BOUNDARIES)
 #: Absolute topics of an execution.
-JOINT_COMMANDS = "/joint_commands"
-JOINT_STATES = "/joint_states"
-DIAGNOSTICS = "/diagnostics"
+JOINT_COMMANDS = ifn.JOINT_COMMANDS.name
+JOINT_STATES = ifn.JOINT_STATES.name
+DIAGNOSTICS = ifn.DIAGNOSTICS.name
 
 #: Type of each review topic (``pkg/msg/Type``), to find it under any node name.
-_PLAN_TOPIC_TYPES = {
-    PLANNED_TRAJECTORY: "trajectory_msgs/msg/JointTrajectory",
-    PATH: "nav_msgs/msg/Path",
-    VELOCITY_LIMIT: "std_msgs/msg/Float64MultiArray",
-    PLANNED_SPEED: "std_msgs/msg/Float64MultiArray",
-    SEGMENT_BOUNDARIES: "std_msgs/msg/Float64MultiArray",
-}
+_PLAN_TOPIC_TYPES = {_suffix(topic): topic.type_name for topic in ifn.PLAN_TOPICS}
 #: DiagnosticStatus name of the planner node's command streamer.
 STREAMER_STATUS = "toas_planner: command streamer"
 #: Prefix of the servo bridge's per-drive DiagnosticStatus names.

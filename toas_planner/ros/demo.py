@@ -21,17 +21,15 @@ from toas_planner.dds_env import apply_loopback_env, loopback_environ
 apply_loopback_env()
 
 import rclpy  # noqa: E402
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
-from toas_planner_interfaces.srv import PlanTrajectory  # noqa: E402
 
+from toas_planner import interface_names as ifn  # noqa: E402
 from toas_planner.path_library import load_curve  # noqa: E402
 from toas_planner.processes import ManagedProcess  # noqa: E402
 from toas_planner.resources import config_path  # noqa: E402
 from toas_planner.review.bag_data import load_execution  # noqa: E402
 from toas_planner.robot import RobotModel  # noqa: E402
+from toas_planner.ros import interfaces as ifc  # noqa: E402
 from toas_planner.ros.conversions import plan_request  # noqa: E402
 from toas_planner.tracking_error import tracking_error  # noqa: E402
 
@@ -39,9 +37,8 @@ from toas_planner.tracking_error import tracking_error  # noqa: E402
 BAG_CLOSE_TIMEOUT_S = 120.0
 #: Seconds to wait for a node's services at start-up.
 STARTUP_TIMEOUT_S = 60.0
-#: Same policies as the 200 Hz topics; deep, so the monitor misses nothing.
-STREAM_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE)
+#: The monitor's queue on the 200 Hz topics: deep, so it misses nothing.
+MONITOR_DEPTH = 200
 
 
 class DemoError(Exception):
@@ -56,11 +53,9 @@ class _Monitor:
         self.states = []
         self.planner_status = None
         self.drives = {}
-        node.create_subscription(JointState, "/joint_commands",
-                                 lambda m: self.commands.append(m), STREAM_QOS)
-        node.create_subscription(JointState, "/joint_states",
-                                 lambda m: self.states.append(m), STREAM_QOS)
-        node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
+        ifc.subscription(node, ifn.JOINT_COMMANDS, self.commands.append, depth=MONITOR_DEPTH)
+        ifc.subscription(node, ifn.JOINT_STATES, self.states.append, depth=MONITOR_DEPTH)
+        ifc.subscription(node, ifn.DIAGNOSTICS, self._on_diagnostics)
 
     def _on_diagnostics(self, msg):
         for status in msg.status:
@@ -140,8 +135,8 @@ def run_demo(path="diamond", limits="simulation", method="toas", out_dir=None, l
             "--params-file", str(config_path("toas_planner.yaml")),
             "-p", f"bag_directory:={bag_dir}"], env, out_dir / "planner_node.log"))
         monitor = _Monitor(node)
-        enable = node.create_client(Trigger, "/servo_bridge/enable")
-        plan = node.create_client(PlanTrajectory, "/toas_planner/plan")
+        enable = ifc.client(node, ifn.ENABLE)
+        plan = ifc.client(node, ifn.PLAN)
         for client, process in ((enable, processes[0]), (plan, processes[1])):
             deadline = time.monotonic() + STARTUP_TIMEOUT_S
             while not client.wait_for_service(timeout_sec=0.2):

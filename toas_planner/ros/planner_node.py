@@ -4,8 +4,8 @@ Node name ``toas_planner``. The ROS layer is thin: it validates a request at
 the boundary (:mod:`toas_planner.ros.conversions`), calls the core planner
 in-process (:func:`toas_planner.planner.api.plan`) and converts the result.
 
-Interfaces (see CONTRACTS.md)
------------------------------
+Interfaces (declared in :mod:`toas_planner.interface_names`; docs/interfaces.md)
+---------------------------------------------------------------------------------
 ``~/plan`` (toas_planner_interfaces/srv/PlanTrajectory)
     Plan along a NURBS path; with ``execute`` also stream the result. The
     reply never waits for the execution.
@@ -38,7 +38,6 @@ apply_loopback_env()
 
 import rclpy  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
-from nav_msgs.msg import Path as PathMsg  # noqa: E402
 from rclpy.callback_groups import (MutuallyExclusiveCallbackGroup,  # noqa: E402
                                    ReentrantCallbackGroup)
 from rclpy._rclpy_pybind11 import RCLError  # noqa: E402
@@ -46,28 +45,20 @@ from rclpy.exceptions import InvalidHandle, ParameterUninitializedException  # n
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import Float64MultiArray  # noqa: E402
-from std_srvs.srv import Trigger  # noqa: E402
-from toas_planner_interfaces.srv import PlanTrajectory  # noqa: E402
-from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 
 from toas_planner.approach import approach_motion  # noqa: E402
 from toas_planner.joint_limits import load_joint_limits  # noqa: E402
 from toas_planner.planner.api import PlanRequest, plan  # noqa: E402
 from toas_planner.planner.planner_config import EndEffectorLimits  # noqa: E402
 from toas_planner.robot import RobotModel  # noqa: E402
+from toas_planner import interface_names as ifn  # noqa: E402
 from toas_planner.ros import conversions  # noqa: E402
+from toas_planner.ros import interfaces as ifc  # noqa: E402
 from toas_planner.ros.message_definitions import type_name_of  # noqa: E402
 from toas_planner.ros.node_config import PlannerNodeConfig  # noqa: E402
 from toas_planner.scurve import load_options  # noqa: E402
 from toas_planner.streaming import PeriodicStreamer  # noqa: E402
 
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
-COMMANDS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.VOLATILE)
 #: The arm counts as at a trajectory's start within this (rad, every joint).
 APPROACH_TOLERANCE_RAD = 1e-3
 #: Seconds an execute waits for a first /joint_states (there may be no bridge).
@@ -80,9 +71,6 @@ STREAM_PRIORITY = 50
 # shortened its waits for the interpreter lock, but on a 2-core machine they
 # starved the servo bridge's process (measured: late servo cycles, watchdog
 # faults), so the executor and planning stay at normal priority.
-#: Topics of the servo bridge recorded into each execution's bag.
-RECORDED_INPUTS = (("/joint_states", "sensor_msgs/msg/JointState"),
-                   ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"))
 
 
 class PlannerNode(Node):
@@ -115,21 +103,18 @@ class PlannerNode(Node):
         self.joint_names = tuple(self.robot.joint_names)
         self._plan_group = MutuallyExclusiveCallbackGroup()
         self._other_group = ReentrantCallbackGroup()
-        self._pub_trajectory = self.create_publisher(JointTrajectory, "~/planned_trajectory",
-                                                     LATCHED)
-        self._pub_path = self.create_publisher(PathMsg, "~/path", LATCHED)
-        self._pub_vlc = self.create_publisher(Float64MultiArray, "~/velocity_limit", LATCHED)
-        self._pub_speed = self.create_publisher(Float64MultiArray, "~/planned_speed", LATCHED)
-        self._pub_segments = self.create_publisher(Float64MultiArray, "~/segment_boundaries",
-                                                   LATCHED)
-        self._pub_commands = self.create_publisher(JointState, "/joint_commands", COMMANDS_QOS)
-        self._pub_diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._pub_trajectory = ifc.publisher(self, ifn.PLANNED_TRAJECTORY)
+        self._pub_path = ifc.publisher(self, ifn.PATH)
+        self._pub_vlc = ifc.publisher(self, ifn.VELOCITY_LIMIT)
+        self._pub_speed = ifc.publisher(self, ifn.PLANNED_SPEED)
+        self._pub_segments = ifc.publisher(self, ifn.SEGMENT_BOUNDARIES)
+        self._pub_commands = ifc.publisher(self, ifn.JOINT_COMMANDS)
+        self._pub_diagnostics = ifc.publisher(self, ifn.DIAGNOSTICS)
         self._measured_q = None
-        self.create_subscription(JointState, "/joint_states", self._on_joint_state,
-                                 COMMANDS_QOS, callback_group=self._other_group)
-        self.create_service(PlanTrajectory, "~/plan", self._on_plan,
-                            callback_group=self._plan_group)
-        self.create_service(Trigger, "~/stop", self._on_stop, callback_group=self._other_group)
+        ifc.subscription(self, ifn.JOINT_STATES, self._on_joint_state,
+                         callback_group=self._other_group)
+        ifc.service(self, ifn.PLAN, self._on_plan, callback_group=self._plan_group)
+        ifc.service(self, ifn.STOP, self._on_stop, callback_group=self._other_group)
         self.create_timer(1.0, self._publish_diagnostics, callback_group=self._other_group)
         self._streamer = PeriodicStreamer(self.config.sample_period,
                                           realtime_priority=STREAM_PRIORITY)
@@ -254,12 +239,11 @@ class PlannerNode(Node):
         self._pub_vlc.publish(vlc)
         self._pub_speed.publish(speed)
         self._pub_segments.publish(segments)
-        node_name = self.get_fully_qualified_name()
-        return {f"{node_name}/planned_trajectory": (trajectory, LATCHED),
-                f"{node_name}/path": (path, LATCHED),
-                f"{node_name}/velocity_limit": (vlc, LATCHED),
-                f"{node_name}/planned_speed": (speed, LATCHED),
-                f"{node_name}/segment_boundaries": (segments, LATCHED)}
+        published = (trajectory, path, vlc, speed, segments)
+        return {publisher.topic_name: (msg, ifc.qos_profile(topic))
+                for publisher, topic, msg in zip(
+                    (self._pub_trajectory, self._pub_path, self._pub_vlc, self._pub_speed,
+                     self._pub_segments), ifn.PLAN_TOPICS, published)}
 
     def _diagnostic_status(self):
         status = DiagnosticStatus(name="toas_planner: command streamer",
@@ -306,8 +290,8 @@ class PlannerNode(Node):
         directory = Path(self.config.bag_directory).expanduser() / f"toas_{stamp}_{method}"
         writer = BagWriter(directory)
         recorder = BagRecorder(self, writer, callback_group=self._other_group)
-        for topic, type_name in RECORDED_INPUTS:
-            recorder.subscribe(topic, type_name)
+        for topic in ifn.RECORDED_INPUTS:
+            recorder.subscribe(topic.name, topic.type_name)
         return writer, recorder
 
     def _on_joint_state(self, msg):
@@ -345,8 +329,9 @@ class PlannerNode(Node):
                 for topic, (msg, qos) in review.items():
                     self._recorder.add_topic(topic, type_name_of(msg), qos)
                     self._recorder.record(topic, msg)
-                self._recorder.add_topic("/joint_commands", "sensor_msgs/msg/JointState",
-                                         COMMANDS_QOS)
+                self._recorder.add_topic(ifn.JOINT_COMMANDS.name,
+                                         ifn.JOINT_COMMANDS.type_name,
+                                         ifc.qos_profile(ifn.JOINT_COMMANDS))
             q = np.asarray(result.q, dtype=float)
             qd = np.asarray(result.qd, dtype=float)
             approach = self._approach(q[0], limits)
@@ -405,10 +390,11 @@ class PlannerNode(Node):
         pending, self._pending_commands = self._pending_commands, None
         if pending is None or pending[0] is None:
             return
-        bag, names, q, qd, stamps_ns = pending
+        bag, joint_names, q, qd, stamps_ns = pending
         for k, stamp_ns in enumerate(list(stamps_ns)):
             stamp = rclpy.time.Time(nanoseconds=stamp_ns).to_msg()
-            bag.write("/joint_commands", conversions.joint_state_msg(names, q[k], qd[k], stamp),
+            bag.write(ifn.JOINT_COMMANDS.name,
+                      conversions.joint_state_msg(joint_names, q[k], qd[k], stamp),
                       log_time_ns=stamp_ns, publish_time_ns=stamp_ns)
 
     def _close_bag(self):

@@ -258,21 +258,18 @@ def diagnostics_message(snapshot, stamp, runner_stats=None):
 
 #: Servo cycles a stalled servo thread may run back to back to catch up (1 s).
 SERVO_MAX_CATCH_UP = 1000
+#: History depth of the command subscription (0.5 s of 200 Hz commands).
+COMMAND_QUEUE_DEPTH = 100
 
 
 def _make_node_class():
     import numpy as np
-    from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.node import Node
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
-    from std_srvs.srv import Trigger
 
+    from toas_planner import interface_names as ifn
+    from toas_planner.ros import interfaces as ifc
     from toas_planner.servo.bridge import PeriodicRunner, ServoBridge
-
-    stream_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                            reliability=ReliabilityPolicy.RELIABLE,
-                            durability=DurabilityPolicy.VOLATILE)
 
     class ServoBridgeNode(Node):
         """The ``servo_bridge`` node; see the module docstring."""
@@ -285,17 +282,15 @@ def _make_node_class():
             self.bridge = ServoBridge(config, clock=time.monotonic)
             self._names = config.joint_names
             self._index = {name: i for i, name in enumerate(self._names)}
-            self._state_pub = self.create_publisher(JointState, "/joint_states", stream_qos)
-            self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+            self._state_pub = ifc.publisher(self, ifn.JOINT_STATES)
+            self._diag_pub = ifc.publisher(self, ifn.DIAGNOSTICS)
             # Same policies as the 200 Hz publishers (reliable, volatile), a
             # deeper queue: 0.5 s of commands survive a stalled executor.
-            command_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
-                                     reliability=stream_qos.reliability,
-                                     durability=stream_qos.durability)
-            self.create_subscription(JointState, "/joint_commands", self._on_command, command_qos)
-            self.create_service(Trigger, "~/enable", self._on_enable)
-            self.create_service(Trigger, "~/disable", self._on_disable)
-            self.create_service(Trigger, "~/reset_fault", self._on_reset_fault)
+            ifc.subscription(self, ifn.JOINT_COMMANDS, self._on_command,
+                             depth=COMMAND_QUEUE_DEPTH)
+            ifc.service(self, ifn.ENABLE, self._on_enable)
+            ifc.service(self, ifn.DISABLE, self._on_disable)
+            ifc.service(self, ifn.RESET_FAULT, self._on_reset_fault)
             self.create_timer(1.0 / settings["diagnostics_rate_hz"], self._publish_diagnostics)
             self._bad_command_logged = 0
             # Simulated time keeps pace with the wall clock: after a stall of

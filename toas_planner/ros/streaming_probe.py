@@ -32,17 +32,12 @@ from toas_planner.dds_env import apply_loopback_env
 apply_loopback_env()
 
 import rclpy  # noqa: E402
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
-from toas_planner_interfaces.srv import PlanTrajectory  # noqa: E402
 
+from toas_planner import interface_names as ifn  # noqa: E402
 from toas_planner.path_library import load_curve  # noqa: E402
+from toas_planner.ros import interfaces as ifc  # noqa: E402
 from toas_planner.ros.conversions import plan_request  # noqa: E402
-
-STREAM_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE)
 
 
 class ProbeError(Exception):
@@ -56,8 +51,8 @@ class _Probe:
         self.arrival_ns = []
         self.planner_status = None
         self.drives = {}
-        node.create_subscription(JointState, "/joint_commands", self._on_command, STREAM_QOS)
-        node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
+        ifc.subscription(node, ifn.JOINT_COMMANDS, self._on_command)
+        ifc.subscription(node, ifn.DIAGNOSTICS, self._on_diagnostics)
         self.executor = rclpy.executors.SingleThreadedExecutor()
         self.executor.add_node(node)
 
@@ -121,14 +116,14 @@ def run_probe(path, method, limits, startup_timeout_s=60.0):
     node = rclpy.create_node("toas_streaming_probe")
     try:
         probe = _Probe(node)
-        enable = node.create_client(Trigger, "/servo_bridge/enable")
-        plan = node.create_client(PlanTrajectory, "/toas_planner/plan")
+        enable = ifc.client(node, ifn.ENABLE)
+        plan = ifc.client(node, ifn.PLAN)
         response = probe.call(enable, Trigger.Request(), startup_timeout_s, "enabling drives")
         if not response.success:
             raise ProbeError(f"servo_bridge refused to enable: {response.message}")
         probe.spin_until(lambda: len(probe.drives) > 0, 10.0, "bridge diagnostics")
         # The planner must see this probe's subscription before it streams.
-        probe.spin_until(lambda: node.count_publishers("/joint_commands") > 0, 30.0,
+        probe.spin_until(lambda: node.count_publishers(ifn.JOINT_COMMANDS.name) > 0, 30.0,
                          "the /joint_commands publisher")
         received_before = probe.bridge_received()
         request = plan_request(load_curve(path), method, limits, execute=True)

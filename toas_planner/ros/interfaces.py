@@ -1,0 +1,72 @@
+"""rclpy views of :mod:`toas_planner.interface_names`: QoS profiles and message classes.
+
+Nodes, the demo, probes and tests create every publisher, subscription and
+service through these, so a name, type or QoS is written in one place.
+"""
+
+import functools
+import importlib
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from toas_planner.interface_names import QosSpec, Service, Topic
+
+__all__ = ["qos_profile", "message_class", "publisher", "subscription", "service", "client"]
+
+
+def qos_profile(spec, depth=None) -> QoSProfile:
+    """Return the rclpy profile of a :class:`QosSpec` (or a Topic's), optionally deeper.
+
+    Parameters
+    ----------
+    spec : QosSpec or Topic
+    depth : int, optional
+        A subscriber's own history depth (same policies, so it still matches).
+    """
+    if isinstance(spec, Topic):
+        spec = spec.qos
+    if not isinstance(spec, QosSpec):
+        raise ValueError(f"spec must be a QosSpec or Topic, got {type(spec).__name__}")
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=int(spec.depth if depth is None else depth),
+        reliability=ReliabilityPolicy.RELIABLE if spec.reliable
+        else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local
+        else DurabilityPolicy.VOLATILE)
+
+
+@functools.lru_cache(maxsize=None)
+def message_class(type_name: str):
+    """Return the Python class of ``pkg/msg/Name`` or ``pkg/srv/Name``."""
+    package, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{package}.{kind}"), name)
+
+
+def _resolve(node, name):
+    # Declarations are the names in the root namespace; the owning node creates its own
+    # as private names (~/x), so a node started in a namespace keeps them under it.
+    own = f"/{node.get_name()}/"
+    return "~/" + name[len(own):] if name.startswith(own) else name
+
+
+def publisher(node, topic: Topic, **kwargs):
+    """Create ``node``'s publisher of ``topic`` with its declared type and QoS."""
+    return node.create_publisher(message_class(topic.type_name), _resolve(node, topic.name),
+                                 qos_profile(topic), **kwargs)
+
+
+def subscription(node, topic: Topic, callback, depth=None, **kwargs):
+    """Create a subscription to ``topic`` (declared QoS; optionally a deeper queue)."""
+    return node.create_subscription(message_class(topic.type_name), _resolve(node, topic.name),
+                                    callback, qos_profile(topic, depth), **kwargs)
+
+
+def service(node, declared: Service, callback, **kwargs):
+    """Create ``node``'s server of ``declared``."""
+    return node.create_service(message_class(declared.type_name),
+                               _resolve(node, declared.name), callback, **kwargs)
+
+
+def client(node, declared: Service, **kwargs):
+    """Create a client of ``declared``."""
+    return node.create_client(message_class(declared.type_name), declared.name, **kwargs)
