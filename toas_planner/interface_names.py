@@ -77,6 +77,12 @@ VELOCITY_LIMIT = Topic(_planner("velocity_limit"), "std_msgs/msg/Float64MultiArr
 PLANNED_SPEED = Topic(_planner("planned_speed"), "std_msgs/msg/Float64MultiArray", LATCHED)
 SEGMENT_BOUNDARIES = Topic(_planner("segment_boundaries"), "std_msgs/msg/Float64MultiArray",
                            LATCHED)
+MARKERS = Topic(_planner("markers"), "visualization_msgs/msg/MarkerArray", LATCHED)
+#: The robot model, latched for late joiners (as robot_state_publisher does).
+ROBOT_DESCRIPTION = Topic("/robot_description", "std_msgs/msg/String", LATCHED)
+#: tf2_ros's dynamic broadcaster profile (reliable, volatile, depth 100).
+TF = Topic("/tf", "tf2_msgs/msg/TFMessage", QosSpec(depth=100))
+TF_STATIC = Topic("/tf_static", "tf2_msgs/msg/TFMessage", LATCHED)
 
 PLAN = Service(_planner("plan"), "toas_planner_interfaces/srv/PlanTrajectory")
 STOP = Service(_planner("stop"), "std_srvs/srv/Trigger")
@@ -87,10 +93,10 @@ RESET_FAULT = Service(_bridge("reset_fault"), "std_srvs/srv/Trigger")
 #: Every topic by name.
 TOPICS = MappingProxyType({t.name: t for t in (
     JOINT_COMMANDS, JOINT_STATES, DIAGNOSTICS, PLANNED_TRAJECTORY, PATH, VELOCITY_LIMIT,
-    PLANNED_SPEED, SEGMENT_BOUNDARIES)})
+    PLANNED_SPEED, SEGMENT_BOUNDARIES, MARKERS, ROBOT_DESCRIPTION, TF, TF_STATIC)})
 #: Every service by name.
 SERVICES = MappingProxyType({s.name: s for s in (PLAN, STOP, ENABLE, DISABLE, RESET_FAULT)})
 #: The planner's topics recorded into each execution's bag, besides what it sends.
 PLAN_TOPICS = (PLANNED_TRAJECTORY, PATH, VELOCITY_LIMIT, PLANNED_SPEED, SEGMENT_BOUNDARIES)
 #: The servo bridge's topics recorded into each execution's bag.
-RECORDED_INPUTS = (JOINT_STATES, DIAGNOSTICS)
+RECORDED_INPUTS = (JOINT_STATES, DIAGNOSTICS, TF)

@@ -17,6 +17,9 @@ Interfaces (declared in :mod:`toas_planner.interface_names`; docs/interfaces.md)
     (std_msgs/Float64MultiArray, transient_local): the VLC along arc length,
     the planned tool speed over time/arc length and the segment boundaries,
     for review figures.
+``~/markers`` (visualization_msgs/MarkerArray, transient_local)
+    The path coloured by planned speed / VLC, segment boundaries, start
+    and end (:mod:`toas_planner.ros.robot_topics`).
 ``/joint_commands`` (sensor_msgs/JointState, reliable, volatile, depth 10)
     200 Hz commands while executing, from a dedicated thread with absolute
     deadlines.
@@ -49,10 +52,12 @@ from rclpy.parameter import Parameter  # noqa: E402
 from toas_planner.approach import approach_motion  # noqa: E402
 from toas_planner.joint_limits import load_joint_limits  # noqa: E402
 from toas_planner.planner.api import PlanRequest, plan  # noqa: E402
+from toas_planner.path_display import path_display  # noqa: E402
 from toas_planner.planner.planner_config import EndEffectorLimits  # noqa: E402
+from toas_planner.resources import urdf_path  # noqa: E402
 from toas_planner.robot import RobotModel  # noqa: E402
 from toas_planner import interface_names as ifn  # noqa: E402
-from toas_planner.ros import conversions  # noqa: E402
+from toas_planner.ros import conversions, robot_topics  # noqa: E402
 from toas_planner.ros import interfaces as ifc  # noqa: E402
 from toas_planner.ros.message_definitions import type_name_of  # noqa: E402
 from toas_planner.ros.node_config import PlannerNodeConfig  # noqa: E402
@@ -101,6 +106,10 @@ class PlannerNode(Node):
                              for name in self.config.end_effector_limits}
         self.woa_options = self.config.woa_options(load_options())
         self.joint_names = tuple(self.robot.joint_names)
+        # The URDF and its fixed transforms go into every bag, so a viewer
+        # draws the arm from the recorded /tf.
+        self.robot_topics = robot_topics.RobotModelTopics.from_urdf_file(
+            self.robot, self.config.urdf_path or urdf_path())
         self._plan_group = MutuallyExclusiveCallbackGroup()
         self._other_group = ReentrantCallbackGroup()
         self._pub_trajectory = ifc.publisher(self, ifn.PLANNED_TRAJECTORY)
@@ -108,6 +117,7 @@ class PlannerNode(Node):
         self._pub_vlc = ifc.publisher(self, ifn.VELOCITY_LIMIT)
         self._pub_speed = ifc.publisher(self, ifn.PLANNED_SPEED)
         self._pub_segments = ifc.publisher(self, ifn.SEGMENT_BOUNDARIES)
+        self._pub_markers = ifc.publisher(self, ifn.MARKERS)
         self._pub_commands = ifc.publisher(self, ifn.JOINT_COMMANDS)
         self._pub_diagnostics = ifc.publisher(self, ifn.DIAGNOSTICS)
         self._measured_q = None
@@ -239,11 +249,18 @@ class PlannerNode(Node):
         self._pub_vlc.publish(vlc)
         self._pub_speed.publish(speed)
         self._pub_segments.publish(segments)
+        markers = robot_topics.markers_msg(
+            path_display(self.robot, result.q, result.s, result.sd, result.vlc_s, result.vlc_v,
+                         result.segment_boundaries_s), self.config.base_frame, stamp)
+        self._pub_markers.publish(markers)
         published = (trajectory, path, vlc, speed, segments)
-        return {publisher.topic_name: (msg, ifc.qos_profile(topic))
-                for publisher, topic, msg in zip(
-                    (self._pub_trajectory, self._pub_path, self._pub_vlc, self._pub_speed,
-                     self._pub_segments), ifn.PLAN_TOPICS, published)}
+        records = {publisher.topic_name: (msg, ifc.qos_profile(topic))
+                   for publisher, topic, msg in zip(
+                       (self._pub_trajectory, self._pub_path, self._pub_vlc, self._pub_speed,
+                        self._pub_segments), ifn.PLAN_TOPICS, published)}
+        return {**self.robot_topics.latched_records(stamp),
+                self._pub_markers.topic_name: (markers, ifc.qos_profile(ifn.MARKERS)),
+                **records}
 
     def _diagnostic_status(self):
         status = DiagnosticStatus(name="toas_planner: command streamer",
