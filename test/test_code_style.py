@@ -1,4 +1,4 @@
-"""flake8 and pydocstyle (numpy convention) over all Python code."""
+"""flake8, pydocstyle (numpy convention) and mypy over all Python code."""
 
 import subprocess
 import sys
@@ -32,4 +32,11 @@ def test_pydocstyle_library():
 def test_pydocstyle_tests():
     code, output = _run("pydocstyle", "--convention=numpy",
                         f"--add-ignore={TEST_DOCSTRING_IGNORES}", "test")
+    assert code == 0, output
+
+
+def test_mypy_library(tmp_path):
+    # Default mypy (annotated code is checked; rclpy and other untyped wheels are Any).
+    code, output = _run("mypy", "--ignore-missing-imports", "--no-error-summary",
+                        "--cache-dir", str(tmp_path / "mypy_cache"), "toas_planner")
     assert code == 0, output

@@ -29,6 +29,7 @@ its residual, never raised.
 
 import enum
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 import pinocchio as pin
@@ -142,8 +143,8 @@ class ClikResult:
     dq_ds: np.ndarray
     d2q_ds2: np.ndarray
     residual: np.ndarray
-    failed_s: object
-    failed_residual: object
+    failed_s: Optional[float]
+    failed_residual: Optional[float]
     message: str
     iterations: int
 

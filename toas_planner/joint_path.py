@@ -14,12 +14,13 @@ the chain rule::
 """
 
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 import pinocchio as pin
 
 from toas_planner import tolerances
-from toas_planner.clik import ClikStatus, track_path
+from toas_planner.clik import ClikResult, ClikStatus, track_path
 from toas_planner.robot import default_tool_rotation
 
 __all__ = ["JointPath", "JointPathResult", "task_errors"]
@@ -299,8 +300,8 @@ class JointPathResult:
     """
 
     status: ClikStatus
-    joint_path: object
-    clik: object
+    joint_path: Optional[JointPath]
+    clik: ClikResult
     message: str
 
     @property

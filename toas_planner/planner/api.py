@@ -29,9 +29,10 @@ import enum
 import functools
 import time
 from dataclasses import dataclass, field
-from typing import Optional
+from typing import Optional, Union
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from toas_planner.arc_length_path import ArcLengthPath
 from toas_planner.clik import ClikOptions
@@ -43,8 +44,9 @@ from toas_planner.planner.planner_config import (
     VLC_KINDS, EndEffectorLimits, load_planner_defaults)
 from toas_planner.planner.scheduler import BOUNDARY_SCALE, SchedulingProblem  # noqa: F401
 from toas_planner.planner.segmentation import SegmentationOptions
-from toas_planner.planner.trial_profile import plan_trial
+from toas_planner.planner.trial_profile import Eq28Drift, plan_trial
 from toas_planner.planner.velocity_limit import geometric_vlc, trial_vlc
+from toas_planner.planner.verify import VerificationReport
 from toas_planner.robot import RobotModel, default_tool_rotation
 from toas_planner.scurve import AsymmetricOptions
 
@@ -153,11 +155,11 @@ class PlanRequest:
 
     curve: Optional[NurbsCurve] = None
     path: Optional[ArcLengthPath] = None
-    orientation: Optional[object] = None
+    orientation: Optional[ArrayLike] = None
     v_start: float = 0.0
     v_end: float = 0.0
     method: str = "toas"
-    limits: object = "simulation"
+    limits: Union[str, JointLimits] = "simulation"
     ee_limits: Optional[EndEffectorLimits] = None
     woa_options: Optional[AsymmetricOptions] = None
     seed: int = 0
@@ -165,7 +167,7 @@ class PlanRequest:
     vlc: Optional[str] = None
     v_max_hard_cap: bool = False
     max_repair_iterations: Optional[int] = None
-    q_start: Optional[object] = None
+    q_start: Optional[ArrayLike] = None
     segmentation: Optional[SegmentationOptions] = None
     report_eq28_drift: bool = False
     clik_options: Optional[ClikOptions] = None
@@ -304,13 +306,13 @@ class PlanResult:
     segment_boundaries_s: np.ndarray = field(default_factory=_empty)
     planning_time: float = 0.0
     stage_times: dict = field(default_factory=dict)
-    verification: object = None
+    verification: Optional[VerificationReport] = None
     vlc_s: np.ndarray = field(default_factory=_empty)
     vlc_v: np.ndarray = field(default_factory=_empty)
     vlc_used: np.ndarray = field(default_factory=_empty)
     vlc_kind: str = ""
     repair_iterations: int = 0
-    eq28_drift: object = None
+    eq28_drift: Optional[Eq28Drift] = None
     failed_s: Optional[float] = None
     failed_joint: Optional[str] = None
     ts: float = 0.005

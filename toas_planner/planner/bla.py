@@ -7,6 +7,7 @@ scans of :mod:`toas_planner.planner.boundary_scan`.
 """
 
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 
@@ -14,6 +15,8 @@ from toas_planner.planner.joint_constraint import JointRateConstraint
 from toas_planner.planner.scheduler import (
     BOUNDARY_SCALE, SchedulingProblem, SegmentPlannerFactory, SegmentScheduler)
 from toas_planner.planner.velocity_limit import VelocityLimitCurve
+from toas_planner.scurve.profile import SCurveProfile
+from toas_planner.scurve.profile_type import ProfileType
 
 
 @dataclass(frozen=True)
@@ -31,8 +34,8 @@ class BlaSegmentResult:
     """
 
     ok: bool
-    profile: object
-    profile_type: object
+    profile: Optional[SCurveProfile]
+    profile_type: Optional[ProfileType]
     message: str
     cruise_v: float = 0.0
 

@@ -2,6 +2,7 @@
 
 import math
 from dataclasses import dataclass
+from typing import Optional
 
 import yaml
 
@@ -67,7 +68,7 @@ class PlannerDefaults:
     ts: float
     vlc: str
     max_repair_iterations: int
-    null_space_gain: dict = None
+    null_space_gain: Optional[dict] = None
 
 
 def load_planner_defaults(path=None):

@@ -27,10 +27,13 @@ from typing import Optional
 import numpy as np
 
 from toas_planner import tolerances
-from toas_planner.planner.joint_samples import map_to_joints
-from toas_planner.planner.sampling import sample_segments
-from toas_planner.planner.schedule import chain_segments
-from toas_planner.planner.verify import limit_ratios, verify_samples
+from toas_planner.joint_limits import JointLimits
+from toas_planner.joint_path import JointPath
+from toas_planner.planner.joint_samples import JointSamples, map_to_joints
+from toas_planner.planner.sampling import PathMotion, sample_segments
+from toas_planner.planner.schedule import Schedule, chain_segments
+from toas_planner.planner.velocity_limit import VelocityLimitCurve
+from toas_planner.planner.verify import VerificationReport, limit_ratios, verify_samples
 
 #: Fraction below the exact repair target, so one step usually suffices.
 REPAIR_MARGIN = 0.01
@@ -77,9 +80,9 @@ class ScheduleProblem:
 
     path_length: float
     boundaries_s: np.ndarray
-    vlc: object
-    joint_path: object
-    limits: object
+    vlc: VelocityLimitCurve
+    joint_path: JointPath
+    limits: JointLimits
     v_start: float
     v_end: float
     a_max: float
@@ -116,10 +119,10 @@ class ScheduledMotion:
 
     ok: bool
     message: str
-    schedule: object = None
-    motion: object = None
-    joints: object = None
-    report: object = None
+    schedule: Optional[Schedule] = None
+    motion: Optional[PathMotion] = None
+    joints: Optional[JointSamples] = None
+    report: Optional[VerificationReport] = None
     repair_iterations: int = 0
     v_lim_s: Optional[np.ndarray] = None
     v_lim: Optional[np.ndarray] = None

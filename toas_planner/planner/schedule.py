@@ -16,6 +16,8 @@ from typing import Optional
 import numpy as np
 
 from toas_planner.planner.boundary_scan import scan_boundary_speeds
+from toas_planner.scurve.profile import SCurveProfile
+from toas_planner.scurve.profile_type import ProfileType
 
 #: Relative slack when comparing a chained start speed with a boundary speed.
 _SPEED_SLACK = 1e-9
@@ -47,8 +49,8 @@ class SegmentPlan:
     length: float
     v_start: float
     v_end_requested: float
-    profile: object
-    profile_type: object
+    profile: Optional[SCurveProfile]
+    profile_type: Optional[ProfileType]
     a_acc_max: float
     a_dec_max: float
 

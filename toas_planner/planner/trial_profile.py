@@ -14,11 +14,13 @@ how far the uncorrected update would have drifted.
 """
 
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 
-from toas_planner.planner.sampling import sample_segments
+from toas_planner.planner.sampling import PathMotion, sample_segments
 from toas_planner.scurve import plan_symmetric
+from toas_planner.scurve.profile import SCurveProfile
 
 
 @dataclass(frozen=True)
@@ -61,10 +63,10 @@ class TrialProfile:
 
     ok: bool
     message: str
-    profile: object = None
-    motion: object = None
-    u: np.ndarray = None
-    drift: Eq28Drift = None
+    profile: Optional[SCurveProfile] = None
+    motion: Optional[PathMotion] = None
+    u: Optional[np.ndarray] = None
+    drift: Optional[Eq28Drift] = None
 
 
 def eq28_drift(path, motion, u_corrected):

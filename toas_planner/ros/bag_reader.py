@@ -8,6 +8,7 @@ attributes (``msg.header.stamp.sec``, ``msg.position`` as a list).
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import yaml
 from mcap.reader import make_reader
@@ -61,7 +62,8 @@ class BagMessage:
     type_name: str
     log_time_ns: int
     publish_time_ns: int
-    message: object
+    # A decoded message is an instance of a class built at run time from its schema.
+    message: Any
 
 
 def _mcap_path(bag):

@@ -581,7 +581,7 @@ class BagWriter:
         return False
 
 
-_OPEN_WRITERS = weakref.WeakSet()
+_OPEN_WRITERS: "weakref.WeakSet[BagWriter]" = weakref.WeakSet()
 
 
 @atexit.register

@@ -7,6 +7,7 @@ parameter) are testable without starting ROS.
 import dataclasses
 import math
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 from geometry_msgs.msg import Quaternion
@@ -67,7 +68,7 @@ class PlannerNodeConfig:
     woa_seed: int
     sample_period: float
     default_rotation: np.ndarray
-    home_configuration: object
+    home_configuration: Optional[np.ndarray]
     bag_directory: str
     settle_time: float
     max_control_points: int

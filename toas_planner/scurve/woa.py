@@ -11,6 +11,7 @@ coefficients A and C are drawn per agent (scalars), which makes the test
 
 import enum
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 
@@ -42,7 +43,7 @@ class WoaResult:
     """
 
     status: WoaStatus
-    best_x: object
+    best_x: Optional[np.ndarray]
     best_fitness: float
     evaluations: int
     accepted: int

@@ -33,6 +33,7 @@ velocities in rad/s, accelerations in rad/s^2, times in s.
 import enum
 import math
 from dataclasses import dataclass, field
+from typing import Optional
 
 import numpy as np
 
@@ -91,7 +92,7 @@ class DriveParameters:
     velocity_limit_rad_s: np.ndarray
     acceleration_limit_rad_s2: np.ndarray
     velocity_bandwidth_hz: float = PAPER_VELOCITY_BANDWIDTH_HZ
-    position_gain_1_s: float = None
+    position_gain_1_s: Optional[float] = None
     servo_period_s: float = 0.001
     command_period_s: float = 0.005
     velocity_feedforward: float = 1.0
