@@ -192,7 +192,8 @@ class WholePathScheduler(Scheduler):
             return MethodOutcome(False, message, segments=1, boundaries_s=boundaries,
                                  stage_times={"woa": t1 - t0})
         joints = map_to_joints(problem.joint_path, motion.s, motion.sd, motion.sdd)
-        report = verify_samples(joints.q, problem.ts, problem.limits, s=motion.s)
+        report = verify_samples(joints.q, problem.ts, problem.limits, s=motion.s,
+                                qd=joints.qd, qdd=joints.qdd)
         times = {"woa": t1 - t0, "output": time.perf_counter() - t1}
         if report.ok:
             return MethodOutcome(True, "", motion, joints, report, 1, boundaries,
