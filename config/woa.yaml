@@ -101,3 +101,8 @@ type_rule: reachable
 
 # Seed of the numpy Generator used when plan_asymmetric gets rng=None.
 seed: 0
+
+# Also check the best seed densely to report SCurveResult.seed_duration (the
+# optimiser's gain); the planner turns it off (it never reads it and the
+# check was half of its dense checks).
+report_seed_duration: true

@@ -28,6 +28,24 @@ def _exact_ratio(jp, s, v, a):
     return np.maximum(vel.max(axis=1), acc.max(axis=1))
 
 
+def test_compiled_ratio_equals_the_numpy_version_bit_for_bit():
+    jp = _analytic_path()
+    fast = JointRateConstraint(jp, QD, QDD)
+    reference = JointRateConstraint(jp, QD, QDD, compiled=False)
+    assert fast.compiled, "numba is a pinned dependency: the compiled loop must be in use"
+    assert not reference.compiled
+    rng = np.random.default_rng(7)
+    # Arc lengths beyond both ends are clipped the same way.
+    s = rng.uniform(-0.05, jp.length + 0.05, 20_000)
+    v = rng.uniform(-2.0, 2.0, 20_000)
+    a = rng.uniform(-3.0, 3.0, 20_000)
+    got, want = fast(s, v, a), reference(s, v, a)
+    assert got.dtype == want.dtype and np.array_equal(got, want)
+    v[5] = np.nan
+    assert np.isnan(fast(s[:10], v[:10], a[:10])[5])
+    assert np.isnan(reference(s[:10], v[:10], a[:10])[5])
+
+
 def test_ratio_matches_the_chain_rule_on_random_states():
     jp = _analytic_path()
     con = JointRateConstraint(jp, QD, QDD)

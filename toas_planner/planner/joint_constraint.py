@@ -21,9 +21,70 @@ against the joint path's features (the butterfly's near-cusps have radii of
 The 5 ms finite differences of the verifier (Eq. 34-35) are weighted
 averages of qd and qdd over one or two periods, so a motion whose
 continuous ratio is <= 1 everywhere also passes the verifier.
+
+Evaluating it was the largest single item of a TOAS plan's profile (31 %
+of the CPU time on both paper paths: the numpy version gathers 38 table
+columns per point and makes a dozen temporaries of shape (N, 9)), so a
+compiled loop (numba) does the same arithmetic in the same order when numba
+is installed, bit for bit equal to the numpy version (tested).
 """
 
+import functools
+import importlib.util
+
 import numpy as np
+
+#: numba is a pinned dependency; the numpy path stays as the reference and
+#: is used where numba is missing. Imported on first use only: importing it
+#: costs about a second, which a process that never plans need not pay.
+HAVE_NUMBA = importlib.util.find_spec("numba") is not None
+
+
+def _ratio_loop(s, sd, sdd, s_lo, h, count, table, n, out):
+    """Compiled loop of :meth:`JointRateConstraint.__call__` (same operations, same order)."""
+    m = 2 * n + 1
+    top = count - 1.0
+    for k in range(s.shape[0]):
+        u = (s[k] - s_lo) / h
+        u = min(max(u, 0.0), top)
+        i = min(int(u), count - 2)
+        w = u - i
+        v = sd[k]
+        a = sdd[k]
+        v2 = v * v
+        best = abs(v) * (table[i, 2 * n] + w * table[i, m + 2 * n])
+        worst_acc = -1.0
+        for j in range(n):
+            p = table[i, j] + w * table[i, m + j]
+            q = table[i, n + j] + w * table[i, m + n + j]
+            r = abs(p * a + q * v2)
+            if r > worst_acc or r != r:  # NaN propagates, as in numpy's max
+                worst_acc = r
+        out[k] = worst_acc if (worst_acc > best or worst_acc != worst_acc) else best
+
+
+@functools.lru_cache(maxsize=None)
+def _ratio_compiled():
+    """Return the compiled loop (compiled once, cached on disk by numba)."""
+    import numba
+    return numba.njit(cache=True, nogil=True)(_ratio_loop)
+
+
+def warm_up():
+    """Load (or compile) the compiled loop now, e.g. at a node's start-up.
+
+    The first call in a process otherwise pays it: about a second with
+    numba's on-disk cache, a few seconds without. No-op without numba.
+    """
+    if not HAVE_NUMBA:
+        return
+    table = np.zeros((1, 6))
+    out = np.empty(1)
+    zero = np.zeros(1)
+    _ratio_compiled()(zero, zero, zero, 0.0, 1.0, 2, table, 1, out)
+    table.setflags(write=False)  # the planner's tables are read-only
+    _ratio_compiled()(zero, zero, zero, 0.0, 1.0, 2, table, 1, out)
+
 
 #: Default spacing of the tabulation grid (m).
 GRID_SPACING_M = 2.5e-5
@@ -40,6 +101,9 @@ class JointRateConstraint:
         (n,) joint velocity (rad/s) and acceleration (rad/s^2) limits, > 0.
     spacing : float, optional
         Grid spacing of the tabulation (m), > 0.
+    compiled : bool, optional
+        Evaluate with the compiled loop when numba is installed (False:
+        always the numpy version; both give the same bits).
 
     Notes
     -----
@@ -47,7 +111,7 @@ class JointRateConstraint:
     thread-safe.
     """
 
-    def __init__(self, joint_path, qd_lim, qdd_lim, spacing=GRID_SPACING_M):
+    def __init__(self, joint_path, qd_lim, qdd_lim, spacing=GRID_SPACING_M, compiled=True):
         qd_lim = np.asarray(qd_lim, dtype=float)
         qdd_lim = np.asarray(qdd_lim, dtype=float)
         n = joint_path.n_joints
@@ -63,16 +127,26 @@ class JointRateConstraint:
         q2 = joint_path.q(grid, 2)
         self._s_lo = s_lo
         self._h = (s_hi - s_lo) / (count - 1)
+        #: True when calls run the compiled loop.
+        self.compiled = bool(compiled) and HAVE_NUMBA
         #: Grid spacing of the tables (m): a sampled check of this
         #: constraint needs samples at most this far apart in arc length.
         self.spacing = self._h
         self._count = count
         self._n = n
-        vel = np.max(np.abs(q1) / qd_lim, axis=1)
         # One row per grid interval: [P (n), Q (n), vel | dP (n), dQ (n), dvel]
         # with P = q'/qdd_lim, Q = q''/qdd_lim, so one gather serves all.
-        base = np.hstack([q1 / qdd_lim, q2 / qdd_lim, vel[:, None]])
-        self._table = np.ascontiguousarray(np.hstack([base[:-1], np.diff(base, axis=0)]))
+        # Filled in place: two hstacks of this (count, 4n + 2) table were a
+        # tenth of a diamond plan's profile.
+        m = 2 * n + 1
+        base = np.empty((count, m))
+        np.divide(q1, qdd_lim, out=base[:, :n])
+        np.divide(q2, qdd_lim, out=base[:, n:2 * n])
+        np.max(np.abs(q1) / qd_lim, axis=1, out=base[:, 2 * n])
+        table = np.empty((count - 1, 2 * m))
+        table[:, :m] = base[:-1]
+        np.subtract(base[1:], base[:-1], out=table[:, m:])
+        self._table = table
         self._table.setflags(write=False)
 
     def __call__(self, s, sd, sdd):
@@ -98,6 +172,15 @@ class JointRateConstraint:
         s = s.reshape(-1)
         sd = np.asarray(sd, dtype=float).reshape(-1)
         sdd = np.asarray(sdd, dtype=float).reshape(-1)
+        if self.compiled:
+            out = np.empty(s.shape[0])
+            loop = _ratio_compiled()
+            loop(np.ascontiguousarray(s), np.ascontiguousarray(sd), np.ascontiguousarray(sdd),
+                 self._s_lo, self._h, self._count, self._table, self._n, out)
+            return out.reshape(shape)
+        return self._numpy_ratio(s, sd, sdd).reshape(shape)
+
+    def _numpy_ratio(self, s, sd, sdd):
         u = np.clip((s - self._s_lo) / self._h, 0.0, self._count - 1.0)
         i = np.minimum(u.astype(np.intp), self._count - 2)
         w = (u - i)[:, None]
@@ -107,7 +190,7 @@ class JointRateConstraint:
         n = self._n
         acc = np.abs(pqv[:, :n] * sdd[:, None] + pqv[:, n:2 * n] * (sd * sd)[:, None])
         vel = np.abs(sd) * pqv[:, 2 * n]
-        return np.maximum(vel, acc.max(axis=1)).reshape(shape)
+        return np.maximum(vel, acc.max(axis=1))
 
     def shifted(self, s0):
         """Return ``f(x, v, a) = self(s0 + x, v, a)`` for a segment starting at ``s0`` (m)."""

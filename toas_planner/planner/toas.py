@@ -24,6 +24,8 @@ the end-effector ``v_max``); optionally every segment is, keeping the faster
 profile. :class:`SegmentChoice` counts how often each won.
 """
 
+import dataclasses
+
 import numpy as np
 
 from toas_planner.planner.bla import bla_segment_planner
@@ -31,6 +33,7 @@ from toas_planner.planner.joint_constraint import JointRateConstraint
 from toas_planner.planner.scheduler import (
     BOUNDARY_SCALE, SchedulingProblem, SegmentPlannerFactory, SegmentScheduler)
 from toas_planner.scurve import SegmentLimits, plan_asymmetric
+from toas_planner.scurve.options import load_options
 
 #: Samples of the speed limit per segment that key the reuse of a segment's
 #: result (denser than the repair's narrowest speed cap, 2 x 2 mm, on any
@@ -86,6 +89,10 @@ def woa_segment_planner(j_max, options=None, seed=0, tally=None, fallback=True,
         a_acc, a_dec)``.
     """
     tally = SegmentChoice() if tally is None else tally
+    # The planner never reads SCurveResult.seed_duration; its dense check
+    # of the best seed is skipped (the trajectory does not depend on it).
+    options = dataclasses.replace(load_options() if options is None else options,
+                                  report_seed_duration=False)
     # Repairs reschedule every segment but change the inputs of only a few;
     # a segment's search is a pure function of its inputs (its rng is seeded
     # by [seed, i]), so an unchanged segment reuses its earlier result.

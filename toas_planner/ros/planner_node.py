@@ -443,6 +443,9 @@ def main(args=None):
         except ValueError as exc:
             rclpy.logging.get_logger("toas_planner").fatal(f"invalid parameter: {exc}")
             return 2
+        # Load the planner's compiled loop before the first request, not in it.
+        from toas_planner.planner.joint_constraint import warm_up
+        warm_up()
         gc.freeze()  # the model and modules stay: keep them out of full collections
         executor = MultiThreadedExecutor(num_threads=4)
         executor.add_node(node)

@@ -412,7 +412,8 @@ def plan_asymmetric(L, v_start, v_end, limits, options=None, rng=None):
             bad = _dense_violations(problem, cands, options) if limits.constrained else ()
             if len(bad) == 0:
                 return SCurveResult(SCurveStatus.SUCCESS, _profile(problem, cands), kind, "",
-                                    _verified_seed_duration(problem, seeds, evaluator, options),
+                                    _verified_seed_duration(problem, seeds, evaluator, options)
+                                    if options.report_seed_duration else None,
                                     evaluator.count)
             if attempt < options.refinements:
                 # The coarse sample plan missed this violation: check there from

@@ -48,6 +48,7 @@ class AsymmetricOptions:
     polish_factors: int = 12
     type_rule: str = "reachable"
     seed: int = 0
+    report_seed_duration: bool = True
 
     def __post_init__(self):
         """Validate every field (ValueError names it)."""
@@ -104,6 +105,9 @@ class AsymmetricOptions:
                 if not math.isfinite(s) or not 0.0 < s <= 1.0:
                     raise ValueError(f"{name}[{k}] must be in (0, 1], got {s!r}")
             object.__setattr__(self, name, scales)
+        if not isinstance(self.report_seed_duration, bool):
+            raise ValueError(f"report_seed_duration must be a bool, got "
+                             f"{self.report_seed_duration!r}")
         if self.type_rule not in RULES:
             raise ValueError(f"type_rule must be one of {RULES}, got {self.type_rule!r}")
 

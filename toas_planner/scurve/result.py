@@ -39,6 +39,7 @@ class SCurveResult:
         Duration (s) of the best deterministic seed profile (of the search
         round that succeeded) that also passes the dense final check, before
         WOA; the gain of the optimiser is ``seed_duration - profile.duration``.
+        None also when ``options.report_seed_duration`` is False.
     evaluations : int
         Number of candidate profiles evaluated.
     """
