@@ -27,6 +27,7 @@ setup(
         (f"share/{PACKAGE}/urdf", share("urdf/*.urdf")),
         (f"share/{PACKAGE}/config", share("config/*.yaml", "config/*.xml")),
         (f"share/{PACKAGE}/config/paths", share("config/paths/*.yaml")),
+        (f"share/{PACKAGE}/launch", share("launch/*.launch.py")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -41,6 +42,7 @@ setup(
             "planner_node = toas_planner.ros.planner_node:main",
             "servo_bridge = toas_planner.ros.servo_bridge_node:main",
             "topic_echo = toas_planner.ros.topic_echo:main",
+            "live_view = toas_planner.ros.live_view:main",
         ],
     },
 )

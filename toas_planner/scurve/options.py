@@ -30,6 +30,7 @@ class AsymmetricOptions:
     v_lim_margin: float = 0.003
     constraint_margin: float = 0.01
     verify_dt: float = 1e-3
+    verify_dx: float = 1e-5
     verify_per_phase: int = 64
     refinements: int = 3
     seed_jerk_scales: tuple = (1.0, 0.25, 0.06, 0.015)
@@ -47,6 +48,7 @@ class AsymmetricOptions:
     polish_factors: int = 12
     type_rule: str = "reachable"
     seed: int = 0
+    report_seed_duration: bool = True
 
     def __post_init__(self):
         """Validate every field (ValueError names it)."""
@@ -58,7 +60,8 @@ class AsymmetricOptions:
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
                 raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
             object.__setattr__(self, name, int(value))
-        for name in ("spiral_b", "bound_factor", "verify_dt", "perturbation"):
+        for name in ("spiral_b", "bound_factor", "verify_dt", "verify_dx",
+                     "perturbation"):
             value = float(getattr(self, name))
             if not math.isfinite(value) or value <= 0.0:
                 raise ValueError(f"{name} must be finite and > 0, got {value!r}")
@@ -102,6 +105,9 @@ class AsymmetricOptions:
                 if not math.isfinite(s) or not 0.0 < s <= 1.0:
                     raise ValueError(f"{name}[{k}] must be in (0, 1], got {s!r}")
             object.__setattr__(self, name, scales)
+        if not isinstance(self.report_seed_duration, bool):
+            raise ValueError(f"report_seed_duration must be a bool, got "
+                             f"{self.report_seed_duration!r}")
         if self.type_rule not in RULES:
             raise ValueError(f"type_rule must be one of {RULES}, got {self.type_rule!r}")
 
