@@ -30,7 +30,9 @@ states carry the servo time of their cycle as stamp, so they are
 ``dc_buffer_s`` old when published, and none is lost or duplicated by a
 stall. A command with a zero stamp is queued as with ``wall``. ``wall``:
 commands are queued on arrival and the servo cycle follows the wall clock,
-catching up after a stall (host jitter shows in the physics). Parameters come from ``config/servo_bridge.yaml``;
+catching up after a stall (host jitter shows in the physics).
+
+Parameters come from ``config/servo_bridge.yaml``;
 an invalid one stops the node at start-up with a message naming it.
 """
 

@@ -899,5 +899,6 @@ class PeriodicRunner:
                 k = 1
 
 
-__all__ = ["CLOCK_MODES", "MISSED_FRAME_POLICIES", "BridgeConfig", "BridgeSnapshot", "DriveDiagnostics", "FaultCode",
+__all__ = ["CLOCK_MODES", "MISSED_FRAME_POLICIES", "BridgeConfig", "BridgeSnapshot",
+           "DriveDiagnostics", "FaultCode",
            "PeriodicRunner", "RunnerStats", "ServoBridge"]
