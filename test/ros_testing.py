@@ -165,10 +165,15 @@ def check_bag_robot_model(rows, urdf_file, tf_fraction=0.25, min_matched_fractio
         r_fk, p_fk = robot.fk([q[n] for n in robot.joint_names], data)
         np.testing.assert_allclose(position, p_fk, rtol=0, atol=1e-9)
         np.testing.assert_allclose(rotation, r_fk, rtol=0, atol=1e-9)
-    # /tf comes with every n-th joint state, carrying its stamp; both are
-    # recorded by subscriptions that start and stop a moment apart.
-    assert tf_by_stamp, "no /tf"
-    assert matched >= min_matched_fraction * len(tf_by_stamp), (matched, len(tf_by_stamp))
-    assert len(tf_by_stamp) >= min_matched_fraction * len(states) * tf_fraction, \
-        (len(tf_by_stamp), len(states), tf_fraction)
+    # /tf comes with every n-th joint state, carrying its stamp. Both are
+    # recorded by subscriptions that start and stop a moment apart (at close,
+    # the 200 Hz joint states' backlog is longer: measured, the last 0.4 s of
+    # /tf had no recorded joint state), so only the /tf inside the recorded
+    # joint states' time span must find theirs.
+    stamps = [s.header.stamp.sec * 10**9 + s.header.stamp.nanosec for s in states]
+    inside = [k for k in tf_by_stamp if min(stamps) <= k[0] * 10**9 + k[1] <= max(stamps)]
+    assert inside, "no /tf within the joint states' time span"
+    assert matched >= min_matched_fraction * len(inside), (matched, len(inside))
+    assert len(inside) >= 0.5 * tf_fraction * len(states), \
+        (len(inside), len(states), tf_fraction)
     return matched

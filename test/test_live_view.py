@@ -206,3 +206,13 @@ def test_toas_live_rejects_a_bad_port_by_name(ros_env):
                             cwd=str(REPO_ROOT))
     assert result.returncode == 2
     assert "--port must be in [0, 65535], got 70000" in result.stderr
+
+
+def test_without_foxglove_sdk_the_error_says_what_to_install(monkeypatch):
+    import sys
+
+    from toas_planner.ros.live_view import import_foxglove
+
+    monkeypatch.setitem(sys.modules, "foxglove", None)  # import foxglove -> ImportError
+    with pytest.raises(ImportError, match=r"foxglove-sdk==0\.30\.3"):
+        import_foxglove()
