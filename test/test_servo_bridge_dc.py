@@ -205,11 +205,16 @@ def test_streams_are_counted_from_their_first_stamp():
 def test_stamps_far_ahead_or_not_finite_are_rejected_and_counted():
     bridge = enabled_bridge()
     ok, reason = bridge.submit_command(HOME, np.zeros(N), stamp_s=5.0)
+    assert not ok and "ahead of its send time" in reason
+    # Servo time trailing the sender (a stalled host catching up) is fine...
+    assert bridge.submit_command(HOME, np.zeros(N), stamp_s=5.0, sent_s=4.9)[0]
+    # ... within bounds.
+    ok, reason = bridge.submit_command(HOME, np.zeros(N), stamp_s=50.0, sent_s=49.9)
     assert not ok and "ahead of servo time" in reason
     ok, reason = bridge.submit_command(HOME, np.zeros(N), stamp_s=float("nan"))
     assert not ok and "not finite" in reason
     snap = bridge.snapshot()
-    assert snap.commands_rejected == 2 and snap.commands_late == 0
+    assert snap.commands_rejected == 3 and snap.commands_late == 0
 
 
 def test_drained_samples_are_bounded_and_in_cycle_order():

@@ -78,9 +78,13 @@ def _vector(values, name, n):
 CLOCK_MODES = ("dc", "wall")
 #: Values of ``BridgeConfig.missed_frame``.
 MISSED_FRAME_POLICIES = ("extrapolate", "hold")
-#: A stamped command due further ahead than this (s) is rejected: it would
-#: sit in the schedule for long, and no sender plans that far ahead.
+#: A stamped command due further ahead of its send time than this (s) is
+#: rejected: no sender plans that far ahead.
 MAX_COMMAND_LEAD_S = 2.0
+#: ... and one due further ahead of the servo time than this (s): it bounds
+#: the schedule (servo time may trail the sender's clock by a stalled
+#: host's catch-up, so this is looser).
+MAX_SCHEDULE_AHEAD_S = 30.0
 
 
 @dataclass(frozen=True)
@@ -466,18 +470,20 @@ class ServoBridge:
         due = math.ceil(stamp / period - 1e-6)
         with self._lock:
             now = self._cycle * period
-            if stamp - now > MAX_COMMAND_LEAD_S:
-                self._received += 1
-                self._rejected += 1
-                return False, (f"command stamp {stamp:.6f} s is {stamp - now:.3f} s ahead of "
-                               f"servo time (at most {MAX_COMMAND_LEAD_S:g} s)")
+            sent_at = now if sent is None else float(sent)
+            for ahead, limit, of in ((stamp - sent_at, MAX_COMMAND_LEAD_S, "its send time"),
+                                     (stamp - now, MAX_SCHEDULE_AHEAD_S, "servo time")):
+                if ahead > limit:
+                    self._received += 1
+                    self._rejected += 1
+                    return False, (f"command stamp {stamp:.6f} s is {ahead:.3f} s ahead of "
+                                   f"{of} (at most {limit:g} s)")
             self._received += 1
             if self._stream_last is None or stamp - self._stream_last > cfg.watchdog_timeout_s:
                 self._stream_start = stamp
                 self._stream_applied = 0
                 self._stream_late = 0
             self._stream_last = max(stamp, self._stream_last or stamp)
-            sent_at = now if sent is None else float(sent)
             late_by = sent_at - stamp
             if late_by > cfg.late_window_s or due < self._cycle:
                 self._late += 1
