@@ -130,6 +130,7 @@ def test_a_late_command_is_a_missed_frame_counted_while_the_drive_bridges_it(pol
     velocity = np.full(N, 0.05)
     t0 = 0.020
     demand = {}
+    late_seen_at = None
     for k in range(60):
         t = t0 + k * PERIOD
         q = HOME + velocity * (k + 1) * PERIOD
@@ -141,10 +142,14 @@ def test_a_late_command_is_a_missed_frame_counted_while_the_drive_bridges_it(pol
             assert "missed frame" in reason and "15.000 ms after its stamp" in reason
         for _ in range(5):
             bridge.run_until(bridge.time_s + DT)
-            demand[round(bridge.time_s / DT)] = bridge.snapshot().drives[0].demand_position_rad
+            snap = bridge.snapshot()
+            demand[round(snap.time_s / DT)] = snap.drives[0].demand_position_rad
+            if snap.commands_late and late_seen_at is None:
+                late_seen_at = round(snap.time_s / DT)
     bridge.run_until(0.33)  # the last commands were due 5 and 10 ms ahead of the loop
     snap = bridge.snapshot()
     assert snap.commands_late == 1 and snap.stream_commands_late == 1
+    assert late_seen_at == round((t0 + 30 * PERIOD) / DT) + 1  # counted once it was due
     assert snap.stream_commands_applied == 59 and snap.commands_applied == 59
     # Command 29 is applied at cycle 20 + 145 and reached 5 ms later (cycle
     # 170); the period of the missed command 30 follows.

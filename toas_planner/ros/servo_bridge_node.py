@@ -319,10 +319,11 @@ def _make_node_class():
             super().__init__("servo_bridge")
             config, settings = load_config(self)
             self._dc = config.clock == "dc"
-            period_ns = round(config.drive.servo_period_s * 1e9)
-            # dc: servo time 0 on the cycle grid of the system clock, which
-            # stamps the planner's commands (on its 5 ms grid): a command
-            # stamped on the grid is due exactly at a cycle.
+            period_ns = round(config.drive.command_period_s * 1e9)
+            # dc: servo time 0 on the command-period grid of the system clock,
+            # which stamps the planner's commands (on its 5 ms grid): a command
+            # stamped on the grid is due exactly at a cycle, and the joint
+            # states (every 5 cycles) fall on the same grid in every run.
             self._origin_ns = -(-time.time_ns() // period_ns) * period_ns
             self._dc_buffer_s = settings["dc_buffer_s"]
             sample_every = max(1, round(settings["servo_rate_hz"]

@@ -280,7 +280,9 @@ class BridgeSnapshot:
         or a second command stamped for the same cycle.
     commands_late : int
         Stamped commands that missed their cycle (missed frames), since
-        start-up.
+        start-up; counted once their cycle was computed (or on arrival,
+        when that was after it), so with ``commands_applied`` it refers to
+        commands already due.
     stream_start_s : float
         Stamp (servo time, s) of the first command of the current stream,
         NaN before any; a stamped command more than ``watchdog_timeout_s``
@@ -382,6 +384,7 @@ class ServoBridge:
         self._pending = collections.deque()
         # dc: due cycle -> (q, v), and the current stream's counts.
         self._scheduled = {}
+        self._late_marks = {}
         self._late = 0
         self._stream_start = float("nan")
         self._stream_last = None
@@ -486,8 +489,13 @@ class ServoBridge:
             self._stream_last = max(stamp, self._stream_last or stamp)
             late_by = sent_at - stamp
             if late_by > cfg.late_window_s or due < self._cycle:
-                self._late += 1
-                self._stream_late += 1
+                if due < self._cycle:
+                    self._late += 1
+                    self._stream_late += 1
+                else:
+                    # Counted when its cycle comes, like an applied command:
+                    # every count then refers to commands already due.
+                    self._late_marks[due] = self._late_marks.get(due, 0) + 1
                 why = (f"sent {late_by * 1e3:.3f} ms after its stamp (window "
                        f"{cfg.late_window_s * 1e3:g} ms)" if late_by > cfg.late_window_s else
                        f"arrived after its cycle {due} (servo at cycle {self._cycle})")
@@ -598,6 +606,10 @@ class ServoBridge:
             command = self._pending.popleft()
             self._cycles_since_command = 0
         from_schedule = self._scheduled.pop(self._cycle, None)
+        late_here = self._late_marks.pop(self._cycle, 0)
+        if late_here:
+            self._late += late_here
+            self._stream_late += late_here
         if from_schedule is not None:
             # dc: the command due this cycle, whatever the queue holds.
             command = from_schedule
