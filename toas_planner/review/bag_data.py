@@ -291,8 +291,8 @@ def command_counts(data):
     Returns
     -------
     dict
-        ``commands_sent`` (the streamer's count, else the commands in the
-        bag) and, when the bag has the bridge's counts of this stream,
+        ``commands_sent`` (the commands in the bag, else the streamer's
+        last count) and, when the bag has the bridge's counts of this stream,
         ``commands_received``, ``commands_late``, ``commands_pending``,
         ``commands_lost``; with a
         ``wall`` bridge, ``commands_received`` and ``commands_lost`` from the
@@ -300,11 +300,15 @@ def command_counts(data):
     """
     counts = {}
     streamer = data.streamer or {}
-    try:
-        counts["commands_sent"] = int(float(streamer["sent"]))
-    except (KeyError, ValueError):
-        if data.has_commands:
-            counts["commands_sent"] = int(data.command_stamp_ns.size)
+    if data.has_commands:
+        # The planner writes every command it sent into the bag when the run
+        # ends; its last status in the bag may be from mid-stream.
+        counts["commands_sent"] = int(data.command_stamp_ns.size)
+    else:
+        try:
+            counts["commands_sent"] = int(float(streamer["sent"]))
+        except (KeyError, ValueError):
+            pass
     first = int(data.command_stamp_ns[0]) if data.has_commands else None
     if first is not None and first in data.drive_streams:
         applied, late = data.drive_streams[first]
