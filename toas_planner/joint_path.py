@@ -159,7 +159,10 @@ class JointPath:
                   options=None, refine_tol=None, min_spacing=1e-7):
         """Track a whole path by CLIK and interpolate it, refining where needed.
 
-        Nodes start uniform at ``spacing``. Wherever FK of the interpolant at
+        Nodes start uniform at ``spacing``. Where a sample converges far
+        from its prediction (the path bends too sharply for the spacing),
+        the interval before it is split in four and the path re-tracked.
+        Wherever FK of the interpolant at
         an interval's midpoint misses the path by more than ``refine_tol``
         (position, m, or orientation, rad), the interval is split in four and
         the path re-tracked; this resolves sharp features (the butterfly has
@@ -205,6 +208,15 @@ class JointPath:
         while True:
             clik = track_path(robot, path, s, R_target, q_start, limits, options)
             if not clik.ok:
+                k = int(np.searchsorted(s, clik.failed_s)) if clik.failed_s is not None else 0
+                if (clik.status is ClikStatus.DISCONTINUITY and 0 < k < s.size
+                        and (s[k] - s[k - 1]) / 4 >= min_spacing):
+                    # The predictor q + h q' + h^2/2 q'' overshot: where the
+                    # path bends sharply (next to a cusp the curvature grows
+                    # without bound) the nodes must be closer. Quarter the
+                    # interval and track again.
+                    s = np.union1d(s, s[k - 1] + (s[k] - s[k - 1]) * np.array([0.25, 0.5, 0.75]))
+                    continue
                 return JointPathResult(clik.status, None, clik, clik.message)
             joint_path = cls.from_clik(clik)
             mid = 0.5 * (s[:-1] + s[1:])

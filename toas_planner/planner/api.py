@@ -39,6 +39,7 @@ from toas_planner.joint_limits import JointLimits, load_joint_limits
 from toas_planner.joint_path import JointPath
 from toas_planner.nurbs import NurbsCurve
 from toas_planner.planner.methods import METHODS, method_names
+from toas_planner.planner.pieces import plan_pieces, split_request
 from toas_planner.planner.planner_config import (
     VLC_KINDS, EndEffectorLimits, load_planner_defaults)
 from toas_planner.planner.scheduler import BOUNDARY_SCALE, SchedulingProblem  # noqa: F401
@@ -285,6 +286,9 @@ class PlanResult:
         Where a failure happened (m).
     failed_joint : str or None
     ts : float
+    rest_points_s : numpy.ndarray
+        (K,) arc lengths where the path was split at a tangent corner or a
+        cusp and the motion comes to rest (m); empty for a smooth path.
     """
 
     status: PlanStatus
@@ -314,6 +318,7 @@ class PlanResult:
     failed_s: Optional[float] = None
     failed_joint: Optional[str] = None
     ts: float = 0.005
+    rest_points_s: np.ndarray = field(default_factory=_empty)
 
     @property
     def ok(self):
@@ -395,6 +400,18 @@ def plan(request):
     """
     if not isinstance(request, PlanRequest):
         raise ValueError(f"request must be a PlanRequest, got {type(request).__name__}")
+    # Tangent corners and cusps: plan the pieces between them, resting at each.
+    pieces = split_request(request)
+    if pieces is not None:
+        limits = request.limits if isinstance(request.limits, JointLimits) else (
+            _joint_limits(request.limits) if request.robot is None
+            else load_joint_limits(request.limits, request.robot))
+        return plan_pieces(request, pieces, _plan_one, limits, PlanResult, PlanStatus)
+    return _plan_one(request)
+
+
+def _plan_one(request):
+    """Plan along a path that has a tangent everywhere (see :func:`plan`)."""
     t_begin = time.perf_counter()
     stages = _Stages()
     defaults = load_planner_defaults()
