@@ -199,25 +199,33 @@ def find_split_points(curve):
     breaks = np.asarray(curve.breakpoints, dtype=float)
     dense = np.concatenate([np.linspace(a, b, _SAMPLES_PER_SPAN + 1)[:-1]
                             for a, b in zip(breaks[:-1], breaks[1:])] + [[hi]])
-    speed = np.asarray(curve.speed(dense), dtype=float)
+    derivs = curve.derivatives(dense, 2)
+    speed = np.linalg.norm(derivs[1], axis=1)
+    bend = np.linalg.norm(derivs[2], axis=1)
     scale = float(speed.max())
     threshold = CUSP_RELATIVE_SPEED * scale
     candidates = {}
     knots = np.asarray(curve.knots, dtype=float)
     for u in breaks[1:-1]:
         mult = int(np.sum(knots == u))
+        if mult < p:
+            continue  # C' is continuous there; a zero of it is found below
         left = _one_sided_derivative(curve, u, -1)
         right = _one_sided_derivative(curve, u, +1)
         small = min(np.linalg.norm(left), np.linalg.norm(right)) <= threshold
         angle = _angle(left, right)
         if small:
             candidates[float(u)] = ("cusp", angle)
-        elif mult >= p and angle > CORNER_ANGLE_RAD:
+        elif angle > CORNER_ANGLE_RAD:
             candidates[float(u)] = ("corner", angle)
     # Zeros of |C'| inside the spans (and at the domain ends).
     for i in range(1, dense.size - 1):
         if speed[i] <= speed[i - 1] and speed[i] <= speed[i + 1]:
             a, b = dense[i - 1], dense[i + 1]
+            # |C'| can only vanish within the bracket if |C''| times the
+            # distance allows it (twice the sampled |C''| as a safety factor).
+            if speed[i] > 2.0 * bend[i - 1:i + 2].max() * (b - a):
+                continue
             res = minimize_scalar(lambda v: float(np.sum(curve.derivatives(
                 np.array([v]), 1)[1][0] ** 2)), bounds=(a, b), method="bounded",
                 options={"xatol": 1e-14 * max(1.0, abs(hi))})

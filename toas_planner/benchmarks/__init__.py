@@ -13,4 +13,5 @@ Each benchmark is a module ``toas_planner.benchmarks.<name>`` listed in
 """
 
 #: Benchmark modules, in report order.
-BENCHMARKS = ("ik_throughput", "scurve_vs_ruckig", "planning_latency", "streaming_latency")
+BENCHMARKS = ("ik_throughput", "scurve_vs_ruckig", "planning_latency", "path_suite",
+              "streaming_latency")
