@@ -156,7 +156,7 @@ class JointPath:
 
     @classmethod
     def from_path(cls, robot, path, R_target=None, spacing=1e-3, q_start=None, limits=None,
-                  options=None, refine_tol=None, min_spacing=1e-7):
+                  options=None, refine_tol=None, min_spacing=1e-9):
         """Track a whole path by CLIK and interpolate it, refining where needed.
 
         Nodes start uniform at ``spacing``. Where a sample converges far
@@ -185,7 +185,8 @@ class JointPath:
             ``tolerances.PATH_POSITION_M`` (the interpolation error peaks at
             the midpoint and the margin covers the rest of the interval).
         min_spacing : float
-            Smallest node spacing refinement may create (m).
+            Smallest node spacing refinement may create (m); 1 nm resolves
+            near-cusps of a few micrometres radius (1e-7 m did not).
 
         Returns
         -------

@@ -162,5 +162,43 @@ def segment(s, v_lim, options=None):
         ``count`` segments; ``critical_v`` are the interior boundary limits.
     """
     s_crit, v_crit = critical_points(s, v_lim, options)
+    s_crit, v_crit = _add_deep_dips(np.asarray(s, dtype=float), np.asarray(v_lim, dtype=float),
+                                    s_crit, v_crit)
     boundaries = np.concatenate([[float(s[0])], s_crit, [float(s[-1])]])
     return Segmentation(boundaries, v_crit)
+
+
+#: A raw VLC minimum inside a segment below this fraction of both boundary
+#: limits becomes a boundary itself.
+DEEP_DIP_RATIO = 0.5
+
+
+def _add_deep_dips(s, v_lim, s_crit, v_crit):
+    """Split segments whose raw VLC dips far below both boundary limits.
+
+    A dip narrower than the resampling grid (a near-cusp a fraction of a
+    millimetre wide) can vanish from the smoothed curve; left inside a
+    segment, below both its boundary speeds, no single-peak S-curve can
+    follow it (measured: a near-cusp with a 0.4 mm/s dip inside a 0.16 m
+    segment made TOAS fail). Each such dip becomes a boundary, deepest
+    first, until none is left.
+    """
+    s_crit, v_crit = list(map(float, s_crit)), list(map(float, v_crit))
+    for _ in range(s.size):
+        bounds = [float(s[0])] + s_crit + [float(s[-1])]
+        v_bounds = [float(v_lim[0])] + v_crit + [float(v_lim[-1])]
+        worst = None
+        for i in range(len(bounds) - 1):
+            inside = np.flatnonzero((s > bounds[i]) & (s < bounds[i + 1]))
+            if inside.size == 0:
+                continue
+            k = inside[np.argmin(v_lim[inside])]
+            if v_lim[k] < DEEP_DIP_RATIO * min(v_bounds[i], v_bounds[i + 1]):
+                if worst is None or v_lim[k] < v_lim[worst]:
+                    worst = k
+        if worst is None:
+            break
+        at = int(np.searchsorted(s_crit, s[worst]))
+        s_crit.insert(at, float(s[worst]))
+        v_crit.insert(at, float(v_lim[worst]))
+    return np.array(s_crit), np.array(v_crit)
