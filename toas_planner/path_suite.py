@@ -110,15 +110,16 @@ def _random_frame(rng):
 
 
 def _random_smooth_points(rng, n, scale=1.0):
-    """n points of a random smooth closed-form curve inside the box (scaled about its centre)."""
+    """Return n points of a random smooth curve inside the box (scaled about its centre)."""
     center, half = _center_and_half()
     t = np.linspace(0.0, 1.0, n)
     modes = max(1, min(n // 4, 12))
     out = np.zeros((n, 3))
     for axis in range(3):
         for k in range(1, modes + 1):
-            out[:, axis] += rng.normal() / k * np.sin(2 * np.pi * k * t * rng.uniform(0.3, 1.0)
-                                                       + rng.uniform(0, 2 * np.pi))
+            amplitude = rng.normal() / k
+            frequency = 2 * np.pi * k * rng.uniform(0.3, 1.0)
+            out[:, axis] += amplitude * np.sin(frequency * t + rng.uniform(0, 2 * np.pi))
     out -= out.mean(axis=0)
     span = np.abs(out).max(axis=0)
     out = out / np.maximum(span, 1e-12) * half * 0.95 * scale
