@@ -1,6 +1,7 @@
 """``toas path NAME_OR_FILE``: validate a NURBS path and report its size and length."""
 
 from toas_planner.arc_length_path import ArcLengthPath
+from toas_planner.path_split import find_split_points, split_curve
 from toas_planner.path_library import BUILTIN_PATHS, load_curve, resolve_path_file
 
 
@@ -23,15 +24,21 @@ def run(args):
     -------
     dict
         ``source`` (file), ``length_m`` (m), ``degree``, ``n_control_points``,
-        ``n_knots``.
+        ``n_knots``, ``corners`` and ``cusps`` (where the planner splits the
+        path and rests).
     """
     source = resolve_path_file(args.name_or_file)
     curve = load_curve(source)
-    path = ArcLengthPath(curve)
+    # Split where the path has no tangent (corners, cusps): the length is
+    # that of the pieces the planner plans, the split points are reported.
+    pieces = split_curve(curve)
+    points = find_split_points(curve)
     return {
         "source": str(source),
-        "length_m": path.length,
+        "length_m": float(sum(ArcLengthPath(piece.curve).length for piece in pieces)),
         "degree": curve.degree,
         "n_control_points": curve.n_control_points,
         "n_knots": int(curve.knots.size),
+        "corners": sum(1 for p in points if p.kind == "corner"),
+        "cusps": sum(1 for p in points if p.kind == "cusp"),
     }
