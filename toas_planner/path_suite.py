@@ -56,8 +56,8 @@ KINDS = ("paper", "random", "circle", "arc", "helix", "line", "polyline", "tange
          "cusp", "near_cusp", "long", "tiny", "unreachable")
 
 #: One path of each kind, small enough for ``make test``.
-TEST_SUBSET = ("polyline_03", "tangent_corner_00", "cusp_00", "cusp_02", "near_cusp_01",
-               "circle_00", "long_00", "tiny_00", "tiny_03", "random_00", "unreachable_00")
+TEST_SUBSET = ("polyline_01", "tangent_corner_00", "cusp_01", "cusp_02", "near_cusp_01",
+               "circle_01", "long_01", "tiny_00", "tiny_03", "random_00", "unreachable_00")
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,7 @@ the paths it marks unreachable a method succeeds by failing with status
 ``unreachable``.
 """
 
+import sys
 import time
 import traceback
 
@@ -56,7 +57,7 @@ def _percentile(values, q):
     return float(np.percentile(values, q)) if values else None
 
 
-def run(seed=DEFAULT_SEED, names=None, log=None):
+def run(seed=DEFAULT_SEED, names=None, log=sys.stderr):
     """Plan every suite path with every method.
 
     Parameters
@@ -65,8 +66,8 @@ def run(seed=DEFAULT_SEED, names=None, log=None):
         Suite seed.
     names : sequence of str, optional
         Only these suite paths (default all).
-    log : file-like, optional
-        Progress lines (one per path).
+    log : file-like or None, optional
+        Progress lines (one per path); default stderr.
 
     Returns
     -------
