@@ -21,27 +21,24 @@ The transforms themselves are computed in the core
 
 import numpy as np
 from geometry_msgs.msg import Point, Quaternion, Transform, TransformStamped, Vector3
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import ColorRGBA, String
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
+from toas_planner import interface_names as ifn
 from toas_planner.link_transforms import LinkTree
+from toas_planner.ros import interfaces as ifc
 from toas_planner.path_display import speed_colour
 
 #: /robot_description and /tf_static: latched for late joiners (as robot_state_publisher).
-LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATCHED_QOS = ifc.qos_profile(ifn.ROBOT_DESCRIPTION)
 #: /tf: tf2_ros's dynamic broadcaster profile (reliable, volatile, depth 100).
-TF_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
-                    reliability=ReliabilityPolicy.RELIABLE,
-                    durability=DurabilityPolicy.VOLATILE)
+TF_QOS = ifc.qos_profile(ifn.TF)
 #: Topic names (absolute: tools look for exactly these).
-ROBOT_DESCRIPTION_TOPIC = "/robot_description"
-TF_TOPIC = "/tf"
-TF_STATIC_TOPIC = "/tf_static"
-MARKERS_TOPIC = "/toas_planner/markers"
+ROBOT_DESCRIPTION_TOPIC = ifn.ROBOT_DESCRIPTION.name
+TF_TOPIC = ifn.TF.name
+TF_STATIC_TOPIC = ifn.TF_STATIC.name
+MARKERS_TOPIC = ifn.MARKERS.name
 #: Width of the path line strip and size of the point markers (m).
 PATH_LINE_WIDTH_M = 0.006
 POINT_MARKER_SIZE_M = 0.025
