@@ -44,7 +44,8 @@ import numpy as np
 
 from toas_planner.planner.sampling import PathMotion
 from toas_planner.planner.scheduler import WholePathScheduler
-from toas_planner.planner.verify import verify_samples
+from toas_planner.planner.joint_samples import map_to_joints
+from toas_planner.planner.verify import limit_ratios, verify_samples
 
 #: Default node spacing of the transcription (m).
 GRID_M = 1e-3
@@ -337,8 +338,10 @@ def plan_optimal(joint_path, length, limits, a_max, j_max, ts, v_start=0.0, v_en
                                  refinement, status, solve_time)
         guess = (nodes, x, a, h)
         motion = sample_cubic_motion(nodes, x, a, h, length, ts)
-        q = joint_path.q(motion.s)
-        report = verify_samples(q, ts, limits, s=motion.s)
+        joints = map_to_joints(joint_path, motion.s, motion.sd, motion.sdd)
+        # Finite differences and the analytic chain-rule values, as every
+        # method's output is verified.
+        report = verify_samples(joints.q, ts, limits, s=motion.s, qd=joints.qd, qdd=joints.qdd)
         duration = float(np.sum(h))
         if report.ok:
             return OptimalResult(True, "", motion, duration, nodes.size, refinement, status,
@@ -346,7 +349,7 @@ def plan_optimal(joint_path, length, limits, a_max, j_max, ts, v_start=0.0, v_en
         message = (f"optimal: {report.n_violations} violations at the {ts * 1e3:g} ms samples "
                    f"after {refinement} refinements; first: "
                    f"{report.first_violation.describe()}")
-        nodes, scale = _refine(nodes, scale, motion, q, ts, limits)
+        nodes, scale = _refine(nodes, scale, motion, joints, ts, limits)
     return OptimalResult(False, message, motion, float(np.sum(h)), nodes.size,
                          max_refinements, status, solve_time)
 
@@ -371,14 +374,13 @@ def _interpolate_guess(guess, nodes):
     return x_new, a_new, h_new
 
 
-def _refine(nodes, scale, motion, q, ts, limits):
+def _refine(nodes, scale, motion, joints, ts, limits):
     """Tighten the limits around violating samples and add their arc lengths as nodes."""
-    from toas_planner.planner.verify import limit_ratios
-
-    ratios = limit_ratios(q, ts, limits)
-    vel_r = ratios.velocity.max(axis=1)
-    acc_r = ratios.acceleration.max(axis=1)
-    worst = np.maximum(vel_r, acc_r)
+    ratios = limit_ratios(joints.q, ts, limits, qd=joints.qd, qdd=joints.qdd)
+    analytic_v, analytic_a = ratios.analytic_velocity, ratios.analytic_acceleration
+    assert analytic_v is not None and analytic_a is not None  # qd, qdd were given
+    worst = np.max(np.stack([ratios.velocity.max(axis=1), ratios.acceleration.max(axis=1),
+                             analytic_v.max(axis=1), analytic_a.max(axis=1)]), axis=0)
     bad = np.flatnonzero(worst > 1.0)
     s = np.asarray(motion.s)
     lo = s[np.maximum(bad - 1, 0)]

@@ -117,7 +117,8 @@ def _chain(results, offsets, pieces, limits, stage_times, result_type, status_ty
         t_offset += r.duration
     arrays = {name: np.concatenate(chunks) for name, chunks in parts.items()}
     t = np.arange(arrays["s"].size) * ts
-    report = verify_samples(arrays["q"], ts, limits, s=arrays["s"])
+    report = verify_samples(arrays["q"], ts, limits, s=arrays["s"], qd=arrays["qd"],
+                            qdd=arrays["qdd"])
     failed = [i for i, r in enumerate(results) if r.status is not status_type.SUCCESS]
     if failed:
         i = failed[0]
