@@ -105,22 +105,29 @@ def test_split_points_are_found_where_the_generator_put_them(suite):
 
 
 def _distance_to_curve(curve, points):
-    """Distance of each point from the curve: dense search, then Newton on |C(u) - p|^2."""
+    """Distance of each point from the curve: dense search, then Newton on |C(u) - p|^2.
+
+    Newton starts from the 4 nearest grid points (next to a corner the
+    nearest one may lie on the other side of it) and stays within one grid
+    cell of its start.
+    """
     lo, hi = curve.domain
     grid = np.linspace(lo, hi, 200_001)
     tree = cKDTree(curve.evaluate(grid))
-    _, index = tree.query(points)
-    u = grid[index]
-    best = np.linalg.norm(curve.evaluate(u) - points, axis=1)
-    for _ in range(12):
-        c0, c1, c2 = curve.derivatives(u, 2)
-        d = c0 - points
-        f = np.sum(d * c1, axis=1)
-        fp = np.sum(c1 * c1, axis=1) + np.sum(d * c2, axis=1)
-        step = np.where(fp > 0, f / np.where(fp > 0, fp, 1.0), 0.0)
-        u = np.clip(u - step, np.maximum(grid[np.maximum(index - 1, 0)], lo),
-                    np.minimum(grid[np.minimum(index + 1, grid.size - 1)], hi))
+    _, nearest = tree.query(points, k=4)
+    best = np.full(len(points), np.inf)
+    for index in nearest.T:
+        u = grid[index]
         best = np.minimum(best, np.linalg.norm(curve.evaluate(u) - points, axis=1))
+        for _ in range(12):
+            c0, c1, c2 = curve.derivatives(u, 2)
+            d = c0 - points
+            f = np.sum(d * c1, axis=1)
+            fp = np.sum(c1 * c1, axis=1) + np.sum(d * c2, axis=1)
+            step = np.where(fp > 0, f / np.where(fp > 0, fp, 1.0), 0.0)
+            u = np.clip(u - step, grid[np.maximum(index - 1, 0)],
+                        grid[np.minimum(index + 1, grid.size - 1)])
+            best = np.minimum(best, np.linalg.norm(curve.evaluate(u) - points, axis=1))
     return best
 
 
