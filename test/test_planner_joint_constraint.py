@@ -88,3 +88,41 @@ def test_asymmetric_profile_meets_the_joint_constraint_including_the_sdd_term():
     # ... and the q' sdd term is part of what is checked: it is not small here.
     q1 = jp.q(s0 + x, 1)
     assert np.max(np.abs(q1 * a[:, None]) / QDD) > 0.2
+
+
+def _dip_limit(depth):
+    # 0.5 m/s with one narrow dip to `depth` at s = 0.25 m.
+    def v_lim(s):
+        s = np.asarray(s, dtype=float)
+        return 0.5 - (0.5 - depth) * np.exp(-((s - 0.25) / 0.02) ** 2)
+    return v_lim
+
+
+@pytest.mark.parametrize("vs,ve", [(0.2, 0.2), (0.2, 0.3), (0.0, 0.2), (0.3, 0.2)])
+def test_a_dip_below_both_boundary_speeds_fails_at_once_as_the_full_search_would(vs, ve):
+    from toas_planner.planner.toas import SegmentChoice, woa_segment_planner
+    boundaries = np.array([0.0, 0.5])
+    tally = SegmentChoice()
+    planner = woa_segment_planner(10.0, tally=tally)(_dip_limit(0.1), boundaries)
+    result = planner(0, 0.5, vs, ve, 1.0, 1.0)
+    # The full search (WOA seeds, WOA, then the fallback) on the same
+    # segment, without the shortcut, comes to the same verdict.
+    full = plan_asymmetric(0.5, vs, ve, SegmentLimits(0.5, 1.0, 1.0, 10.0, _dip_limit(0.1)))
+    if min(vs, ve) > 0.1:
+        assert not result.ok and "dips to" in result.message and tally.woa_failed == 1
+        assert not full.ok
+    else:
+        # From rest the profile may pass below the dip: no shortcut, searched as usual.
+        assert "dips to" not in result.message
+        if result.ok:
+            x, v, _, _ = result.profile.evaluate(np.linspace(0, result.profile.duration, 20001))
+            assert np.all(v <= _dip_limit(0.1)(x) * (1 + 1e-9))
+
+
+def test_a_dip_above_the_boundary_speeds_is_searched_as_usual():
+    from toas_planner.planner.toas import woa_segment_planner
+    planner = woa_segment_planner(10.0)(_dip_limit(0.25), np.array([0.0, 0.5]))
+    result = planner(0, 0.5, 0.2, 0.2, 1.0, 1.0)
+    assert result.ok
+    x, v, _, _ = result.profile.evaluate(np.linspace(0, result.profile.duration, 20001))
+    assert np.all(v <= _dip_limit(0.25)(x) * (1 + 1e-9))

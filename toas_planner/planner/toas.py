@@ -32,7 +32,10 @@ from toas_planner.planner.bla import bla_segment_planner
 from toas_planner.planner.joint_constraint import JointRateConstraint
 from toas_planner.planner.scheduler import (
     BOUNDARY_SCALE, SchedulingProblem, SegmentPlannerFactory, SegmentScheduler)
+from toas_planner import tolerances
 from toas_planner.scurve import SegmentLimits, plan_asymmetric
+from toas_planner.scurve.profile_type import ProfileType, classify
+from toas_planner.scurve.result import SCurveResult, SCurveStatus
 from toas_planner.scurve.options import load_options
 
 #: Samples of the speed limit per segment that key the reuse of a segment's
@@ -115,6 +118,13 @@ def woa_segment_planner(j_max, options=None, seed=0, tally=None, fallback=True,
             def v_lim(dist):
                 return v_lim_fn(s0 + np.asarray(dist, dtype=float))
 
+            dip = _dip_below_both_ends(length, v_start, v_end, v_cap, a_acc, a_dec, j_max,
+                                       v_here, options.type_rule)
+            if dip is not None:
+                tally.woa_failed += 1
+                return SCurveResult(SCurveStatus.VELOCITY_LIMIT_INFEASIBLE, None, dip[0], (
+                    f"v_lim dips to {dip[1]:.6g} m/s inside the segment, below both "
+                    f"boundary speeds ({v_start:.6g}, {v_end:.6g} m/s)"))
             seg_constraint = None if constraint is None else constraint.shifted(s0)
             limits = SegmentLimits(v_cap, a_acc, a_dec, j_max, v_lim, seg_constraint)
             woa = plan_asymmetric(length, v_start, v_end, limits, options,
@@ -133,6 +143,28 @@ def woa_segment_planner(j_max, options=None, seed=0, tally=None, fallback=True,
             return woa
         return plan_segment
     return factory
+
+
+def _dip_below_both_ends(length, v_start, v_end, v_cap, a_acc, a_dec, j_max, v_here,
+                         type_rule):
+    """Return ``(type, dip)`` when the segment is infeasible for certain, else None.
+
+    Every profile the segment searches can return is unimodal in speed (an
+    acceleration block, a cruise, a deceleration block; J1, J5 >= 0), so
+    along the segment ``v >= min(v_start, v_end)`` -- except Type 2.2, whose
+    end speed is only an upper bound. If the sampled v_lim lies below both
+    boundary speeds somewhere, no candidate can pass: the searches (WOA
+    seeds, WOA, fallback) would fail after their full cost, which on
+    generated paths was most of the planning time (random_10 of the path
+    suite: 15 of 19 failed searches, ~0.35 s CPU each). Failing at once
+    gives the same schedule.
+    """
+    dip = float(np.min(v_here))
+    if min(v_start, v_end) <= dip * (1.0 + tolerances.PROFILE_LIMIT_RELATIVE):
+        return None
+    kind = classify(length, v_start, v_end, v_cap, a_acc, j_max, a_dec_max=a_dec,
+                    rule=type_rule)
+    return None if kind is ProfileType.TYPE_2_2 else (kind, dip)
 
 
 class ToasScheduler(SegmentScheduler):
