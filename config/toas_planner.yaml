@@ -38,3 +38,23 @@ toas_planner:
     # exhaust memory.
     max_control_points: 2000
     max_samples: 400000           # 2000 s of trajectory at 200 Hz
+    # Planning runs in a worker process with this deadline (s) and address-
+    # space limit (MB); past either the request fails (`timeout`, `resources`)
+    # and the node keeps serving with a fresh worker.
+    planning_timeout: 10.0
+    planning_memory_limit_mb: 3000
+    # Plan requests waiting for the worker beyond this many are refused at
+    # once with `busy: queue full`; the others are answered in order.
+    plan_queue_depth: 32
+    # Sanity bounds of a requested path, checked before any numerics; each
+    # rejection names the field.
+    path_bounds:
+      workspace_min: [-4.0, -4.0, -4.0]   # m, base frame: every control point
+      workspace_max: [4.0, 4.0, 4.0]
+      max_degree: 7
+      min_knot_domain: 1.0e-6             # knots[-1] - knots[0]
+      max_knot_domain: 1.0e+6
+      max_abs_knot: 1.0e+6
+      min_knot_span_ratio: 1.0e-9         # shortest non-empty span / domain
+      max_weight_ratio: 1.0e+6            # max(weights) / min(weights)
+      min_path_length: 1.0e-4             # m

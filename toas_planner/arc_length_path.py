@@ -27,6 +27,13 @@ _INITIAL_PIECES_PER_SPAN = 4
 #: Refinement depth after which a piece is no longer split.
 _MAX_DEPTH = 30
 
+#: Most pieces the refinement may hold at once (active plus accepted). The
+#: built-in paths need a few thousand; a curve that needs more is far beyond
+#: what a robot path needs (or its |C'| is not resolvable in floating point),
+#: and without a bound the active arrays double at every depth (2**30
+#: pieces, tens of GB).
+MAX_PIECES = 1 << 20
+
 #: Newton iterations of the inverse map before it gives up refining.
 _MAX_NEWTON = 30
 
@@ -35,6 +42,15 @@ def _readonly(array):
     array = np.ascontiguousarray(array, dtype=float)
     array.setflags(write=False)
     return array
+
+
+def _require_finite(values, where):
+    bad = ~np.isfinite(values)
+    if bad.any():
+        index = int(np.argmax(bad))
+        raise ValueError(
+            f"curve: |C'(u)| = {values[index]} is not finite at u = {where[index]:.6g}; the "
+            "knots, weights or control points are beyond floating-point range")
 
 
 def adaptive_simpson(speed, spans, tol):
@@ -61,6 +77,14 @@ def adaptive_simpson(speed, spans, tol):
         (m). It exceeds ``tol`` only when pieces had to be accepted at the
         depth limit or at the resolution of floating point, where rounding
         in |C'| (not the Simpson rule) dominates their error.
+
+    Raises
+    ------
+    ValueError
+        If ``speed`` returns a value that is not finite (the error estimate
+        would be NaN and no piece ever accepted), or the refinement would
+        hold more than :data:`MAX_PIECES` pieces. Work and memory are
+        bounded by ``MAX_PIECES`` evaluations per depth.
     """
     spans = np.asarray(spans, dtype=float)
     fractions = np.linspace(0.0, 1.0, _INITIAL_PIECES_PER_SPAN + 1)
@@ -72,6 +96,8 @@ def adaptive_simpson(speed, spans, tol):
     # One ulp inside the span: at a knot the curve's derivative is that of
     # the span to the right, and |C'| may jump there.
     fa, fm, fb = speed(a), speed(m), speed(np.nextafter(b, a))
+    for values, where in ((fa, a), (fm, m), (fb, b)):
+        _require_finite(values, where)
     whole = (b - a) / 6.0 * (fa + 4.0 * fm + fb)
     share = tol * (b - a) / total_width
     done_a, done_values = [], []
@@ -79,6 +105,7 @@ def adaptive_simpson(speed, spans, tol):
     for depth in range(_MAX_DEPTH + 1):
         lm, rm = 0.5 * (a + m), 0.5 * (m + b)
         f_both = speed(np.concatenate([lm, rm]))
+        _require_finite(f_both, np.concatenate([lm, rm]))
         flm, frm = f_both[:a.size], f_both[a.size:]
         # Eq. (31) and (32): the two halves of [u_a, u_b], each (u_b - u_a)/12 [...].
         # The paper prints the quarter points as (3 u_a + u_b)/2 and
@@ -100,6 +127,12 @@ def adaptive_simpson(speed, spans, tol):
         keep = ~accept
         if not keep.any():
             break
+        held = sum(chunk.size for chunk in done_a) + 2 * int(np.count_nonzero(keep))
+        if held > MAX_PIECES:
+            raise ValueError(
+                f"curve: the arc length does not converge to {tol:.3g} m within "
+                f"{MAX_PIECES} Simpson pieces (depth {depth}); the curve is too long or "
+                "too irregular for its parameter range")
         a, m, b = a[keep], m[keep], b[keep]
         fa, flm, fm, frm, fb = fa[keep], flm[keep], fm[keep], frm[keep], fb[keep]
         left, right, share = left[keep], right[keep], share[keep] / 2.0

@@ -16,6 +16,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from toas_planner.nurbs import NurbsCurve
+from toas_planner.path_bounds import check_path_arrays
 
 #: A request quaternion whose norm is off by more than this is rejected
 #: rather than silently normalised (it is then not a rotation the user meant).
@@ -31,7 +32,7 @@ def _finite_list(field, values):
     return array
 
 
-def curve_from_request(request, max_control_points):
+def curve_from_request(request, max_control_points, bounds=None):
     """Build the NURBS curve of a PlanTrajectory request.
 
     Parameters
@@ -40,6 +41,10 @@ def curve_from_request(request, max_control_points):
         The request.
     max_control_points : int
         Largest accepted number of control points (a memory bound).
+    bounds : toas_planner.path_bounds.PathBounds, optional
+        Workspace box, degree, knot and weight ranges, minimum length
+        (checked before the curve is built); None checks only the curve's
+        own rules.
 
     Returns
     -------
@@ -60,6 +65,8 @@ def curve_from_request(request, max_control_points):
                           [[p.x, p.y, p.z] for p in request.control_points]).reshape(-1, 3)
     knots = _finite_list("request.knots", request.knots)
     weights = _finite_list("request.weights", request.weights)
+    if bounds is not None:
+        check_path_arrays(int(request.degree), knots, points, weights, bounds)
     try:
         return NurbsCurve(degree=int(request.degree), knots=knots, control_points=points,
                           weights=weights)

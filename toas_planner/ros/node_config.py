@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from geometry_msgs.msg import Quaternion
 
+from toas_planner.path_bounds import PathBounds, echo
 from toas_planner.ros import conversions
 
 #: Methods a request may name (an empty ``method`` means ``toas``).
@@ -35,6 +36,18 @@ _DEFAULTS = {
     "settle_time": 0.5,
     "max_control_points": 2000,
     "max_samples": 400000,
+    "planning_timeout": 10.0,
+    "planning_memory_limit_mb": 3000,
+    "plan_queue_depth": 32,
+    "path_bounds.workspace_min": [-4.0, -4.0, -4.0],
+    "path_bounds.workspace_max": [4.0, 4.0, 4.0],
+    "path_bounds.max_degree": 7,
+    "path_bounds.min_knot_domain": 1e-6,
+    "path_bounds.max_knot_domain": 1e6,
+    "path_bounds.max_abs_knot": 1e6,
+    "path_bounds.min_knot_span_ratio": 1e-9,
+    "path_bounds.max_weight_ratio": 1e6,
+    "path_bounds.min_path_length": 1e-4,
 }
 
 
@@ -71,6 +84,10 @@ class PlannerNodeConfig:
     settle_time: float
     max_control_points: int
     max_samples: int
+    planning_timeout: float = 10.0
+    planning_memory_limit_mb: int = 3000
+    plan_queue_depth: int = 32
+    path_bounds: PathBounds = PathBounds()
 
     @staticmethod
     def parameter_defaults():
@@ -119,6 +136,23 @@ class PlannerNodeConfig:
         for name in ("max_control_points", "max_samples"):
             _require(isinstance(v[name], int) and v[name] > 0, name,
                      f"must be an integer > 0, got {v[name]!r}")
+        timeout = v["planning_timeout"]
+        _require(isinstance(timeout, (int, float)) and math.isfinite(timeout)
+                 and 0.1 <= timeout <= 3600.0, "planning_timeout",
+                 f"must be in [0.1, 3600] s, got {timeout!r}")
+        for name, low in (("planning_memory_limit_mb", 200), ("plan_queue_depth", 1)):
+            _require(isinstance(v[name], int) and v[name] >= low, name,
+                     f"must be an integer >= {low}, got {v[name]!r}")
+        bounds = {}
+        for name in (k for k in _DEFAULTS if k.startswith("path_bounds.")):
+            value = v[name]
+            if isinstance(value, (list, tuple)):
+                value = tuple(value)
+            bounds[name.split(".", 1)[1]] = value
+        try:
+            path_bounds = PathBounds(**bounds)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"path_bounds: {exc}") from None
         orientation = np.asarray(v["default_orientation"], dtype=float).ravel()
         _require(orientation.shape == (4,), "default_orientation", "must be [x, y, z, w]")
         quaternion = Quaternion(**dict(zip("xyzw", (float(x) for x in orientation))))
@@ -136,7 +170,9 @@ class PlannerNodeConfig:
                    sample_period=float(ts), default_rotation=rotation,
                    home_configuration=home, bag_directory=v["bag_directory"],
                    settle_time=float(settle), max_control_points=v["max_control_points"],
-                   max_samples=v["max_samples"])
+                   max_samples=v["max_samples"], planning_timeout=float(timeout),
+                   planning_memory_limit_mb=v["planning_memory_limit_mb"],
+                   plan_queue_depth=v["plan_queue_depth"], path_bounds=path_bounds)
 
     def woa_options(self, defaults):
         """Return the WOA options: ``defaults`` with ``woa.agents/iterations`` applied.
@@ -180,18 +216,24 @@ class PlannerNodeConfig:
         """
         method = request.method or "toas"
         if method not in REQUEST_METHODS:
-            raise ValueError(f"request.method: unknown method {method!r}; "
+            # A client's string is echoed cut short: it may be megabytes long.
+            raise ValueError(f"request.method: unknown method {echo(method)}; "
                              f"one of {list(REQUEST_METHODS)}")
         limits = request.limits or self.default_limits
         if limits not in limit_sets or limits not in self.end_effector_limits:
             known = sorted(set(limit_sets) & set(self.end_effector_limits))
-            raise ValueError(f"request.limits: unknown joint-limit set {limits!r}; "
+            raise ValueError(f"request.limits: unknown joint-limit set {echo(limits)}; "
                              f"one of {known}")
+        v_max = self.end_effector_limits[limits][0]
         for field in ("start_velocity", "end_velocity"):
             value = getattr(request, field)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"request.{field} must be finite and >= 0, got {value!r}")
-        curve = conversions.curve_from_request(request, self.max_control_points)
+            if value > v_max:
+                raise ValueError(f"request.{field} = {value:.6g} m/s exceeds the end-effector "
+                                 f"v_max = {v_max} m/s of limit set {limits!r}")
+        curve = conversions.curve_from_request(request, self.max_control_points,
+                                               self.path_bounds)
         rotation = conversions.rotation_from_quaternion(request.orientation)
         return {"curve": curve,
                 "rotation": self.default_rotation if rotation is None else rotation,

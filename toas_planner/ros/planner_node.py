@@ -24,6 +24,7 @@ Interfaces (see CONTRACTS.md)
     The streamer's state after each execution and at 1 Hz.
 """
 
+import collections
 import gc
 import threading
 import time
@@ -46,7 +47,8 @@ from rclpy.exceptions import InvalidHandle, ParameterUninitializedException  # n
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,  # noqa: E402
+                       ReliabilityPolicy)
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
@@ -55,8 +57,9 @@ from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 
 from toas_planner.approach import approach_motion  # noqa: E402
 from toas_planner.joint_limits import load_joint_limits  # noqa: E402
-from toas_planner.planner.api import PlanRequest, plan  # noqa: E402
+from toas_planner.planner.api import PlanRequest  # noqa: E402
 from toas_planner.planner.planner_config import EndEffectorLimits  # noqa: E402
+from toas_planner.planner.worker import PlanWorker, WorkerStatus  # noqa: E402
 from toas_planner.robot import RobotModel  # noqa: E402
 from toas_planner.ros import conversions  # noqa: E402
 from toas_planner.ros.message_definitions import type_name_of  # noqa: E402
@@ -83,6 +86,33 @@ STREAM_PRIORITY = 50
 #: Topics of the servo bridge recorded into each execution's bag.
 RECORDED_INPUTS = (("/joint_states", "sensor_msgs/msg/JointState"),
                    ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"))
+
+
+def _service_qos(queue_depth):
+    """QoS of ``~/plan``: deeper than the plan queue.
+
+    The default service QoS keeps 10 requests; with plans answered one at a
+    time the oldest of a burst were dropped by the middleware and never
+    answered. Here the executor takes every request at once (the callback
+    only queues it), so the depth needs to cover a burst arriving between
+    two executor wake-ups; anything beyond ``plan_queue_depth`` is answered
+    ``busy: queue full``.
+    """
+    return QoSProfile(depth=max(100, 4 * queue_depth), history=HistoryPolicy.KEEP_LAST,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+class _PlanJob:
+    """One queued ``~/plan`` request: the request, its response and its header."""
+
+    __slots__ = ("request", "response", "header", "received")
+
+    def __init__(self, request, response):
+        self.request = request
+        self.response = response
+        self.header = None
+        self.received = time.monotonic()
 
 
 class PlannerNode(Node):
@@ -127,8 +157,29 @@ class PlannerNode(Node):
         self._measured_q = None
         self.create_subscription(JointState, "/joint_states", self._on_joint_state,
                                  COMMANDS_QOS, callback_group=self._other_group)
-        self.create_service(PlanTrajectory, "~/plan", self._on_plan,
-                            callback_group=self._plan_group)
+        # Plans run in a worker process (deadline, memory bound) fed by one
+        # planning thread, so the executor threads only queue requests and
+        # stay free for ~/stop, /joint_states and the timers.
+        self._worker = PlanWorker(
+            memory_limit_bytes=self.config.planning_memory_limit_mb * 1_000_000)
+        self._jobs = collections.deque()
+        self._jobs_ready = threading.Condition()
+        self._deferred = {}  # id(response) -> _PlanJob until its header is known
+        self._pending_jobs = 0  # queued, waiting for the header, or planning
+        self._closing = False
+        self._plan_service = self.create_service(
+            PlanTrajectory, "~/plan", self._on_plan,
+            qos_profile=_service_qos(self.config.plan_queue_depth),
+            callback_group=self._plan_group)
+        self._send_response = self._plan_service.send_response
+        # The executor sends what the callback returns through this method;
+        # a queued request's response is instead sent by the planning
+        # thread once planned (rclpy has no deferred-response API, and an
+        # async callback awaiting a future makes the executor poll it).
+        self._plan_service.send_response = self._on_plan_response_ready
+        self._planning_thread = threading.Thread(target=self._planning_loop,
+                                                 name="toas_planning", daemon=True)
+        self._planning_thread.start()
         self.create_service(Trigger, "~/stop", self._on_stop, callback_group=self._other_group)
         self.create_timer(1.0, self._publish_diagnostics, callback_group=self._other_group)
         self._streamer = PeriodicStreamer(self.config.sample_period,
@@ -161,13 +212,54 @@ class PlannerNode(Node):
 
     # -- services ------------------------------------------------------------
     def _on_plan(self, request, response):
+        with self._jobs_ready:
+            if self._pending_jobs >= self.config.plan_queue_depth:
+                response.success = False
+                response.message = (f"busy: queue full ({self._pending_jobs} plan requests "
+                                    f"waiting, plan_queue_depth = "
+                                    f"{self.config.plan_queue_depth}); try again later")
+                return response
+            self._pending_jobs += 1
+            self._deferred[id(response)] = _PlanJob(request, response)
+        return response
+
+    def _on_plan_response_ready(self, response, header):
+        """Queue a deferred request now that its header is known; send others."""
+        with self._jobs_ready:
+            job = self._deferred.pop(id(response), None)
+            if job is not None:
+                job.header = header
+                self._jobs.append(job)
+                self._jobs_ready.notify()
+                return
+        self._send_response(response, header)
+
+    def _planning_loop(self):
+        """Answer queued plan requests in order, one at a time."""
+        while True:
+            with self._jobs_ready:
+                while not self._jobs and not self._closing:
+                    self._jobs_ready.wait()
+                if self._closing:
+                    return
+                job = self._jobs.popleft()
+            try:
+                self._answer(job.request, job.response)
+            finally:
+                with self._jobs_ready:
+                    self._pending_jobs -= 1
+            try:
+                self._send_response(job.response, job.header)
+            except Exception as exc:  # noqa: BLE001 - the client or context may be gone
+                self.get_logger().warning(f"plan reply not sent: {type(exc).__name__}: {exc}")
+
+    def _answer(self, request, response):
         try:
             self._plan(request, response)
         except Exception as exc:  # noqa: BLE001 - a node never dies on a request
             self.get_logger().error(f"plan request failed: {type(exc).__name__}: {exc}")
             response.success = False
             response.message = f"internal error: {type(exc).__name__}: {exc}"
-        return response
 
     def _plan(self, request, response):
         if request.execute and self._streamer.busy:
@@ -189,7 +281,27 @@ class PlannerNode(Node):
             response.success = False
             response.message = str(exc)
             return
-        result = plan(plan_request)
+        outcome = self._worker.run(plan_request, self.config.planning_timeout)
+        if outcome.status is not WorkerStatus.DONE:
+            response.success = False
+            response.planning_time = float(outcome.elapsed)
+            prefix = {WorkerStatus.INVALID: "request", WorkerStatus.TIMEOUT: "timeout",
+                      WorkerStatus.RESOURCES: "resources",
+                      WorkerStatus.ERROR: "internal error"}[outcome.status]
+            if outcome.status is WorkerStatus.TIMEOUT:
+                response.message = (f"timeout: planning took longer than planning_timeout = "
+                                    f"{self.config.planning_timeout:g} s and was stopped")
+            else:
+                response.message = f"{prefix}: {outcome.message}"
+            self.get_logger().warning(f"plan failed: {response.message}")
+            return
+        result = outcome.result
+        bounds = self.config.path_bounds
+        if result.s.size and float(result.s[-1]) < bounds.min_path_length:
+            response.success = False
+            response.message = (f"request.control_points: the path is {float(result.s[-1]):.3g} "
+                                f"m long, below min_path_length = {bounds.min_path_length} m")
+            return
         response.planning_time = float(result.planning_time)
         response.segments = int(result.segments)
         if result.t.size:
@@ -423,6 +535,10 @@ class PlannerNode(Node):
 
     def shutdown(self):
         """Stop a running execution and close its bag (also on SIGINT/SIGTERM)."""
+        with self._jobs_ready:
+            self._closing = True
+            self._jobs_ready.notify_all()
+        self._worker.close()
         self._streamer.stop()
         self._streamer.wait(timeout=2.0)
         with self._execution_lock:
