@@ -32,7 +32,7 @@ _MAX_DEPTH = 30
 #: what a robot path needs (or its |C'| is not resolvable in floating point),
 #: and without a bound the active arrays double at every depth (2**30
 #: pieces, tens of GB).
-MAX_PIECES = 1 << 20
+MAX_PIECES = 1 << 21
 
 #: Newton iterations of the inverse map before it gives up refining.
 _MAX_NEWTON = 30

@@ -155,7 +155,11 @@ class NurbsCurve:
         object.__setattr__(self, "knots", _readonly(knots))
         object.__setattr__(self, "control_points", _readonly(points))
         object.__setattr__(self, "weights", _readonly(weights))
-        coefficients = np.hstack([points * weights[:, None], weights[:, None]])
+        # C(u) is unchanged by scaling every weight alike; scaled to a largest
+        # weight of 1, W(u)^2 in the derivatives cannot underflow (weights of
+        # 1e-300 made |C'| = 0/0).
+        scaled = weights / weights.max()
+        coefficients = np.hstack([points * scaled[:, None], scaled[:, None]])
         object.__setattr__(
             self, "_homogeneous", BSpline(knots, coefficients, degree, extrapolate=True))
 

@@ -151,7 +151,8 @@ def check_path_arrays(degree, knots, control_points, weights, bounds, prefix="re
                 f"control polygon), below min_path_length = {bounds.min_path_length} m")
     w = np.asarray(weights, dtype=float)
     if w.ndim == 1 and w.size and np.all(w > 0):
-        ratio = float(w.max() / w.min())
+        # In logarithms: 1e200 / 1e-200 overflows.
+        ratio = float(np.exp(min(np.log(w.max()) - np.log(w.min()), 700.0)))
         if not ratio <= bounds.max_weight_ratio:
             raise ValueError(
                 f"{prefix}weights: max/min = {ratio:.3g} exceeds max_weight_ratio = "

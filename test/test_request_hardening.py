@@ -1,0 +1,211 @@
+"""Issue 12's bad-input cases at the validation layer and in the core (no ROS graph).
+
+Each case of the issue's battery is a named regression: the request is
+refused by ``PlannerNodeConfig.request_inputs`` with the field named, in
+bounded time and memory, or (for what only numerics can tell) the core
+raises a ValueError instead of looping.
+"""
+
+import resource
+
+import numpy as np
+import pytest
+from toas_planner.arc_length_path import MAX_PIECES, ArcLengthPath, adaptive_simpson
+from toas_planner.nurbs import NurbsCurve
+from toas_planner.path_bounds import PathBounds, check_path_arrays, echo
+from toas_planner.path_library import load_curve
+from toas_planner.ros.conversions import plan_request
+from toas_planner.ros.node_config import PlannerNodeConfig
+
+LIMIT_SETS = ("simulation", "experiment")
+
+
+@pytest.fixture(scope="module")
+def config():
+    return PlannerNodeConfig.from_parameters({})
+
+
+def diamond(**overrides):
+    request = plan_request(load_curve("diamond"), "bla")
+    for name, value in overrides.items():
+        setattr(request, name, value)
+    return request
+
+
+def _scaled_points(request, index=None, factor=1e300):
+    for i, p in enumerate(request.control_points):
+        if index is None or i == index:
+            p.x *= factor
+    return request
+
+
+def _issue_cases():
+    """(name, request, text the message must contain) of the issue's battery."""
+    base = diamond()
+    n_w = len(base.weights)
+    return [
+        ("knots_times_1e-300", diamond(knots=[k * 1e-300 for k in base.knots]),
+         "request.knots"),
+        ("knots_times_1e300", diamond(knots=[k * 1e300 for k in base.knots]),
+         "request.knots"),
+        ("control_point_1_x_1e300", _scaled_points(diamond(), 1), "request.control_points[1]"),
+        ("all_control_points_x_1e300", _scaled_points(diamond()), "request.control_points[0]"),
+        ("weights_1e-300", diamond(weights=[1e-300] * n_w), None),
+        ("weights_alternating_1e-200_1e200",
+         diamond(weights=[1e-200 if i % 2 else 1e200 for i in range(n_w)]), "request.weights"),
+        ("path_1e-9_m",
+         diamond(control_points=[type(p)(x=0.7 + 1e-9 * (p.x - 0.7), y=1e-9 * p.y,
+                                         z=1.0 + 1e-9 * (p.z - 1.0))
+                                 for p in base.control_points]),
+         "min_path_length"),
+        ("start_velocity_1", diamond(start_velocity=1.0), "request.start_velocity"),
+        ("start_velocity_1e6", diamond(start_velocity=1e6), "request.start_velocity"),
+        ("end_velocity_1", diamond(end_velocity=1.0), "request.end_velocity"),
+        ("degree_above_max", diamond(degree=12), "request.degree"),
+    ]
+
+
+@pytest.mark.parametrize("name,request_,expected", _issue_cases(),
+                         ids=[c[0] for c in _issue_cases()])
+def test_issue_case_is_refused_with_its_field_named(config, name, request_, expected):
+    if name == "weights_1e-300":
+        # Uniformly scaled weights describe the same curve: it must be
+        # accepted (and so must not blow up later, see the core test below).
+        inputs = config.request_inputs(request_, LIMIT_SETS)
+        assert inputs["curve"].n_control_points == len(request_.control_points)
+        return
+    with pytest.raises(ValueError) as error:
+        config.request_inputs(request_, LIMIT_SETS)
+    assert expected in str(error.value), str(error.value)
+
+
+def test_uniformly_tiny_weights_give_the_diamond_itself():
+    curve = load_curve("diamond")
+    tiny = NurbsCurve(curve.degree, curve.knots, curve.control_points, curve.weights * 1e-300)
+    assert ArcLengthPath(tiny).length == pytest.approx(ArcLengthPath(curve).length, rel=1e-9)
+
+
+@pytest.mark.parametrize("field", ["method", "limits"])
+def test_a_long_string_is_echoed_cut_short(config, field):
+    with pytest.raises(ValueError) as error:
+        config.request_inputs(diamond(**{field: "x" * 100_000}), LIMIT_SETS)
+    message = str(error.value)
+    assert f"request.{field}" in message
+    assert len(message) < 400, len(message)
+    assert "100000 characters" in message
+
+
+def test_echo_keeps_short_values_whole():
+    assert echo("toas") == "'toas'"
+    assert echo("y" * 1000).endswith("(1000 characters)")
+
+
+def test_valid_requests_still_pass(config):
+    inputs = config.request_inputs(diamond(), LIMIT_SETS)
+    assert inputs["curve"].n_control_points == 9
+    butterfly = plan_request(load_curve("butterfly"), "toas")
+    assert config.request_inputs(butterfly, LIMIT_SETS)["curve"].degree == 3
+
+
+def test_bounds_reject_what_they_name():
+    curve = load_curve("diamond")
+    args = (curve.degree, curve.knots, curve.control_points, curve.weights)
+    check_path_arrays(*args, PathBounds())  # the diamond passes
+    cases = [
+        (PathBounds(max_degree=1), "degree"),
+        (PathBounds(workspace_max=(0.5, 4.0, 4.0)), "control_points[0]"),
+        (PathBounds(min_path_length=10.0), "control_points:"),
+        (PathBounds(max_weight_ratio=1.0), "weights"),
+        (PathBounds(max_knot_domain=0.5), "knots"),
+        (PathBounds(max_abs_knot=0.5), "knots[7]"),
+        (PathBounds(min_knot_span_ratio=0.3), "knots[3]"),
+    ]
+    for bounds, field in cases:
+        with pytest.raises(ValueError) as error:
+            check_path_arrays(*args, bounds, prefix="")
+        assert str(error.value).startswith(field), (field, str(error.value))
+
+
+def test_bounds_validate_themselves():
+    for kwargs in ({"workspace_min": (0, 0, 0), "workspace_max": (0, 1, 1)},
+                   {"max_degree": 0}, {"min_path_length": float("nan")},
+                   {"max_weight_ratio": 0.5}):
+        with pytest.raises(ValueError):
+            PathBounds(**kwargs)
+
+
+def test_node_parameters_carry_the_bounds_and_reject_bad_ones():
+    config = PlannerNodeConfig.from_parameters({"path_bounds.max_degree": 3,
+                                                "planning_timeout": 2.5,
+                                                "plan_queue_depth": 4})
+    assert config.path_bounds.max_degree == 3
+    assert config.planning_timeout == 2.5 and config.plan_queue_depth == 4
+    for name, value in (("planning_timeout", 0.0), ("plan_queue_depth", 0),
+                        ("path_bounds.min_path_length", -1.0),
+                        ("planning_memory_limit_mb", 10)):
+        with pytest.raises(ValueError) as error:
+            PlannerNodeConfig.from_parameters({name: value})
+        assert name.split(".")[0] in str(error.value)
+
+
+# -- the core's own bounds ---------------------------------------------------------
+
+def _address_space_limit(nbytes):
+    """Context: limit this process's address space growth (restored after)."""
+    class Limit:
+        def __enter__(self):
+            self.old = resource.getrlimit(resource.RLIMIT_AS)
+            with open("/proc/self/statm") as f:
+                current = int(f.read().split()[0]) * resource.getpagesize()
+            resource.setrlimit(resource.RLIMIT_AS, (current + nbytes, self.old[1]))
+
+        def __exit__(self, *exc):
+            resource.setrlimit(resource.RLIMIT_AS, self.old)
+    return Limit()
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_adaptive_simpson_refuses_a_non_finite_integrand(bad):
+    def speed(u):
+        values = np.ones_like(u)
+        values[u > 0.3] = bad
+        return values
+
+    with pytest.raises(ValueError, match="not finite"):
+        adaptive_simpson(speed, np.array([[0.0, 1.0]]), 1e-9)
+
+
+def test_adaptive_simpson_stops_at_its_piece_budget_within_bounded_memory():
+    # Noise never passes the Richardson test: before the budget the active
+    # pieces doubled at every depth up to 2**30.
+    rng = np.random.default_rng(12)
+
+    def speed(u):
+        return 1.0 + rng.random(np.shape(u))
+
+    with _address_space_limit(2_000_000_000):
+        with pytest.raises(ValueError, match=f"{MAX_PIECES} Simpson pieces"):
+            adaptive_simpson(speed, np.array([[0.0, 1.0]]), 1e-12)
+
+
+def test_arc_length_of_the_issue_curves_fails_fast_or_not_at_all():
+    # The curves the validation layer now refuses, built directly: the core
+    # must raise (never loop or exhaust memory) or give a finite length.
+    curve = load_curve("diamond")
+    points = curve.control_points.copy()
+    points[1, 0] *= 1e300
+    weights = np.where(np.arange(curve.n_control_points) % 2, 1e-200, 1e200)
+    cases = [NurbsCurve(curve.degree, curve.knots * 1e-300, curve.control_points,
+                        curve.weights),
+             NurbsCurve(curve.degree, curve.knots * 1e300, curve.control_points,
+                        curve.weights),
+             NurbsCurve(curve.degree, curve.knots, points, curve.weights),
+             NurbsCurve(curve.degree, curve.knots, curve.control_points, weights)]
+    with _address_space_limit(2_000_000_000):
+        for case in cases:
+            try:
+                length = ArcLengthPath(case).length
+            except ValueError as exc:
+                assert "curve" in str(exc)
+            else:
+                assert np.isfinite(length)
