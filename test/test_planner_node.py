@@ -83,11 +83,11 @@ def test_bad_requests_get_clear_errors_and_the_node_keeps_serving(planner, ros_n
     assert good.success, good.message
 
 
-def test_second_execute_is_refused_while_streaming_and_stop_ends_it(planner, ros_node):
+def test_second_execute_is_refused_while_streaming_and_halt_ends_it_at_once(planner, ros_node):
     received = []
     ros_node.create_subscription(JointState, "/joint_commands", received.append, 10)
     client = ros_node.create_client(PlanTrajectory, PLAN)
-    stop = ros_node.create_client(Trigger, STOP)
+    stop = ros_node.create_client(Trigger, "/toas_planner/halt")
     first = call_service(ros_node, client, diamond_request("bla", execute=True), timeout=120)
     assert first.success, first.message
     assert spin_until(ros_node, lambda: len(received) >= 20, timeout=10.0)
@@ -96,6 +96,7 @@ def test_second_execute_is_refused_while_streaming_and_stop_ends_it(planner, ros
     assert "busy" in second.message
     stopped = call_service(ros_node, stop, Trigger.Request())
     assert stopped.success, stopped.message
+    assert stopped.message.startswith("halted")
     count = len(received)
     spin_until(ros_node, lambda: False, timeout=0.5)
     assert len(received) - count <= 10  # at most what was in flight

@@ -44,7 +44,6 @@ def test_deadline_kills_the_worker_and_the_next_call_gets_a_fresh_one(worker):
     restarts = worker.restarts
     outcome = worker.run(PlanRequest(curve=load_curve("butterfly"), method="toas"), 0.01)
     assert outcome.status is WorkerStatus.TIMEOUT
-    assert worker.pid is None
     good = worker.run(PlanRequest(curve=load_curve("diamond"), method="bla"), DEADLINE_S)
     assert good.status is WorkerStatus.DONE and good.result.ok
     assert worker.restarts == restarts + 1

@@ -190,15 +190,22 @@ def test_bag_survives_sigterm_of_the_planner_mid_execution(system, tmp_path):
         assert counted[topic] == 1
     assert counted["/joint_states"] > 0 and counted["/diagnostics"] > 0
 
-    # The commands are a gap-free prefix of the planned trajectory, in order.
+    # The commands are a gap-free prefix of the planned trajectory, in order,
+    # then the controlled stop SIGTERM asked for: it ends at rest.
     points = response.trajectory.points
     commands = [msg for topic, _, msg in rows if topic == "/joint_commands"]
     assert len(watcher.commands) <= len(commands) < len(points)
+    sent = np.array([c.position for c in commands])
     planned = np.array([p.positions for p in points[:len(commands)]])
-    np.testing.assert_array_equal(np.array([c.position for c in commands]), planned)
-    np.testing.assert_array_equal(
-        np.array([c.velocity for c in commands]),
-        np.array([p.velocities for p in points[:len(commands)]]))
+    same = np.all(sent == planned, axis=1)
+    start = int(np.argmin(same)) if not same.all() else len(commands)
+    assert start >= 100 and same[:start].all()
+    # (the stop's first command is the plan's sample, its velocity recomputed)
+    np.testing.assert_allclose(
+        np.array([c.velocity for c in commands[:start]]),
+        np.array([p.velocities for p in points[:start]]), rtol=0, atol=1e-12)
+    assert np.all(np.array(commands[-1].velocity) == 0.0)
+    assert "stopping" in planner.log() and "SIGTERM" in planner.log()
     assert list(commands[0].name) == list(response.trajectory.joint_names)
     log_times = [t for topic, t, _ in rows if topic == "/joint_commands"]
     assert np.all(np.diff(log_times) > 0)

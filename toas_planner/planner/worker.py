@@ -180,7 +180,10 @@ class PlanWorker:
                 while True:
                     remaining = start + timeout - time.monotonic()
                     if remaining <= 0 or not self._recv.poll(remaining):
+                        # A fresh worker imports while the caller reports.
                         self._kill()
+                        self._spawn()
+                        self.restarts += 1
                         return WorkerOutcome(
                             WorkerStatus.TIMEOUT,
                             message=f"planning took longer than {timeout:g} s; stopped",

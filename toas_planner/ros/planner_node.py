@@ -26,6 +26,7 @@ Interfaces (see CONTRACTS.md)
 
 import collections
 import gc
+import signal
 import threading
 import time
 from datetime import datetime, timezone
@@ -65,6 +66,7 @@ from toas_planner.ros import conversions  # noqa: E402
 from toas_planner.ros.message_definitions import type_name_of  # noqa: E402
 from toas_planner.ros.node_config import PlannerNodeConfig  # noqa: E402
 from toas_planner.scurve import load_options  # noqa: E402
+from toas_planner.stopping import plan_stop  # noqa: E402
 from toas_planner.streaming import PeriodicStreamer  # noqa: E402
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -181,6 +183,9 @@ class PlannerNode(Node):
                                                  name="toas_planning", daemon=True)
         self._planning_thread.start()
         self.create_service(Trigger, "~/stop", self._on_stop, callback_group=self._other_group)
+        self.create_service(Trigger, "~/halt", self._on_halt, callback_group=self._other_group)
+        self._run = None  # the streaming run: arrays, limits, stop profile
+        self._stop_lock = threading.Lock()
         self.create_timer(1.0, self._publish_diagnostics, callback_group=self._other_group)
         self._streamer = PeriodicStreamer(self.config.sample_period,
                                           realtime_priority=STREAM_PRIORITY)
@@ -346,12 +351,69 @@ class PlannerNode(Node):
                 response.message += "; executing"
 
     def _on_stop(self, request, response):
-        running = self._streamer.stop()
-        response.success = running
-        response.message = "stopping the running execution" if running else "nothing to stop"
+        response.success, response.message = self.controlled_stop("~/stop")
         return response
 
-    # -- publishing ----------------------------------------------------------
+    def _on_halt(self, request, response):
+        # Emergency: the stream ends after the current command; a moving arm's
+        # drives then fault on their watchdog and hold position.
+        running = self._streamer.stop()
+        response.success = running
+        response.message = ("halted: the stream ended at once (drives fault if moving)"
+                            if running else "nothing to halt")
+        if running:
+            self.get_logger().warning("emergency halt")
+        return response
+
+    def controlled_stop(self, why):
+        """Bring a running execution to rest along its path within the joint limits.
+
+        Parameters
+        ----------
+        why : str
+            Who asked (for the log).
+
+        Returns
+        -------
+        (bool, str)
+            Whether an execution was running, and what the stop does: its
+            start, time to rest and arc length covered.
+        """
+        with self._stop_lock:
+            run = self._run
+            if run is None or not self._streamer.busy:
+                return False, "nothing to stop"
+            if run["profile"] is not None:
+                return True, run["stop_message"]
+            # Plan from a few samples ahead of the stream: the stream goes on
+            # while this computes; if it overtook the start, plan again.
+            lead = max(1, int(round(0.05 / self.config.sample_period)))
+            for _ in range(50):
+                k_from = min(len(run["stamps"]) + lead, len(run["q"]) - 1)
+                profile = plan_stop(run["q"], run["qd"], self.config.sample_period,
+                                    run["limits"], k_from)
+                if len(run["stamps"]) < profile.start or profile.finishes:
+                    break
+                lead *= 2
+            s_all = run["s"]
+            index = np.arange(len(s_all))
+            ts = self.config.sample_period
+            s_begin = float(np.interp(profile.start, index, s_all))
+            s_end = float(np.interp(profile.tau[-1] / ts, index, s_all))
+            if profile.finishes:
+                message = (f"stopping: finishing the trajectory is the soonest rest "
+                           f"({profile.time_to_rest:.3f} s, {s_end - s_begin:.4f} m of path)")
+            else:
+                message = (f"stopping: decelerating along the path from s = {s_begin:.4f} m "
+                           f"over {profile.time_to_rest:.3f} s and {s_end - s_begin:.4f} m, "
+                           f"within the joint limits; drives stay enabled")
+            run["stop_message"] = message
+            run["profile"] = profile
+            self._execution["stop"] = message
+        self.get_logger().info(f"{why}: {message}")
+        return True, message
+
+        # -- publishing ----------------------------------------------------------
     def _publish_plan(self, trajectory, result, curve, rotation):
         stamp = self.get_clock().now().to_msg()
         u_min, u_max = curve.domain
@@ -461,30 +523,44 @@ class PlannerNode(Node):
                                          COMMANDS_QOS)
             q = np.asarray(result.q, dtype=float)
             qd = np.asarray(result.qd, dtype=float)
+            s_all = np.asarray(result.s, dtype=float)
             approach = self._approach(q[0], limits)
             if approach is not None:
                 # The arm stands elsewhere: move to the trajectory's start first.
                 q = np.concatenate([approach.q[:-1], q])
                 qd = np.concatenate([approach.qd[:-1], qd])
+                s_all = np.concatenate([np.zeros(len(approach.q) - 1), s_all])
                 self.get_logger().info(f"approach to the start: {approach.duration:.3f} s")
             names = list(self.joint_names)
             clock = self.get_clock()
 
             sent_stamps_ns = []
+            run = {"q": q, "qd": qd, "s": s_all, "limits": limits, "stamps": sent_stamps_ns,
+                   "profile": None, "stop_message": ""}
+            streamer = self._streamer
 
             def send(k):
                 # Only build and publish here: the bag gets the commands after
                 # the run, so serialising never delays a deadline.
+                profile = run["profile"]
+                if profile is not None and k >= profile.start:
+                    j = k - profile.start
+                    q_k, qd_k = profile.q[j], profile.qd[j]
+                    if j == len(profile.q) - 1:
+                        streamer.stop()  # at rest: this is the last command
+                else:
+                    q_k, qd_k = q[k], qd[k]
                 stamp = clock.now()
                 self._pub_commands.publish(
-                    conversions.joint_state_msg(names, q[k], qd[k], stamp.to_msg()))
+                    conversions.joint_state_msg(names, q_k, qd_k, stamp.to_msg()))
                 sent_stamps_ns.append(stamp.nanoseconds)
 
             self._execution = {"method": method, "samples": len(q),
                                "approach_s": 0.0 if approach is None else approach.duration,
                                "bag": str(self._bag.path) if self._bag else "",
                                "started": time.time(), "report": None}
-            self._pending_commands = (self._bag, names, q, qd, sent_stamps_ns)
+            self._pending_commands = (self._bag, names, run, sent_stamps_ns)
+            self._run = run
             self._streamer.start(len(q), send, on_done=self._on_execution_done)
             return True, ""
 
@@ -517,7 +593,11 @@ class PlannerNode(Node):
         pending, self._pending_commands = self._pending_commands, None
         if pending is None or pending[0] is None:
             return
-        bag, names, q, qd, stamps_ns = pending
+        bag, names, run, stamps_ns = pending
+        q, qd, profile = run["q"], run["qd"], run["profile"]
+        if profile is not None:  # what was sent: the plan, then the stop
+            q = np.concatenate([q[:profile.start], profile.q])
+            qd = np.concatenate([qd[:profile.start], profile.qd])
         for k, stamp_ns in enumerate(list(stamps_ns)):
             stamp = rclpy.time.Time(nanoseconds=stamp_ns).to_msg()
             bag.write("/joint_commands", conversions.joint_state_msg(names, q[k], qd[k], stamp),
@@ -545,17 +625,59 @@ class PlannerNode(Node):
             self._close_bag()
 
 
+def _on_signal(node, signum, state):
+    """SIGINT/SIGTERM: stop a running execution under control, then shut down.
+
+    A second signal during the stop halts at once (the emergency path).
+    """
+    name = signal.Signals(signum).name
+    if state.get("stopping"):
+        node.get_logger().warning(f"{name} again: emergency halt")
+        node._streamer.stop()
+        rclpy.try_shutdown()
+        return
+    state["stopping"] = True
+    running, message = node.controlled_stop(name)
+    if running:
+        # Bounded: a stop takes at most the rest of the trajectory.
+        node._streamer.wait(timeout=SIGNAL_STOP_TIMEOUT_S)
+        deadline = time.monotonic() + node.config.settle_time + 10.0
+        while node._bag is not None and time.monotonic() < deadline:
+            time.sleep(0.05)  # the settle timer closes the bag
+    rclpy.try_shutdown()
+
+
+#: Longest a signal waits for the controlled stop before shutting down anyway (s).
+SIGNAL_STOP_TIMEOUT_S = 120.0
+
+
 def main(args=None):
-    """Run the planner node until shutdown (SIGINT/SIGTERM close the bag cleanly)."""
-    rclpy.init(args=args)
+    """Run the planner node until shutdown.
+
+    SIGINT/SIGTERM while executing bring the arm to rest along the path
+    first (a controlled stop; a second signal halts at once); the bag is
+    closed cleanly either way.
+    """
+    from rclpy.signals import SignalHandlerOptions
+
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     code = 0
+    state = {}
     try:
         try:
             node = PlannerNode()
         except ValueError as exc:
             rclpy.logging.get_logger("toas_planner").fatal(f"invalid parameter: {exc}")
             return 2
+
+        def handler(signum, frame):
+            # Not in the handler itself: the stop waits for the stream.
+            threading.Thread(target=_on_signal, args=(node, signum, state),
+                             daemon=True).start()
+
+        signal.signal(signal.SIGINT, handler)
+        signal.signal(signal.SIGTERM, handler)
         gc.freeze()  # the model and modules stay: keep them out of full collections
         executor = MultiThreadedExecutor(num_threads=4)
         executor.add_node(node)

@@ -1,0 +1,212 @@
+"""A controlled stop of a running joint trajectory: slow its clock to rest, jerk-limited.
+
+A stop must stay on the path and within the joint limits, and end at rest
+so the drives stay enabled (a stream that ends while moving trips their
+watchdog). Given the trajectory's samples ``q_k``, ``qd_k`` at ``k Ts`` this
+module time-warps the rest of it: the commanded pose at wall time t is
+``Q(tau(t))``, where the trajectory clock ``tau`` slows from rate 1 to 0 along
+a jerk-limited profile (rate change: jerk ramp, constant deceleration
+``A`` (1/s^2), jerk ramp). Joint velocity is ``Q'(tau) tau_dot`` (never above
+the plan's), joint acceleration ``Q''(tau) tau_dot^2 + Q'(tau) tau_ddot``;
+the second term can add to a joint that is already braking at its limit,
+so candidates (start delay, ``A``) are tried in order of their time to rest
+and the first one whose 5 ms samples pass the finite-difference limit check
+(the planner's own verifier) is taken. Finishing the trajectory as planned
+is always within the limits and ends at rest; it is the fallback when it is
+sooner than any feasible deceleration. The core never imports rclpy.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from toas_planner import tolerances
+from toas_planner.planner.verify import limit_ratios
+
+#: Decelerations of the trajectory clock tried (1/s^2): 1/A s to rest plus the jerk ramp.
+DECELERATIONS = (16.0, 8.0, 4.0, 2.0, 1.0, 0.5, 0.25)
+
+#: Duration of each jerk ramp of the clock rate (s).
+JERK_RAMP_S = 0.05
+
+#: Latest start of the deceleration after the requested sample (s).
+MAX_DELAY_S = 2.0
+
+#: Step of the start delays tried (samples).
+DELAY_STEP = 2
+
+
+@dataclass(frozen=True)
+class StopProfile:
+    """How a running trajectory comes to rest.
+
+    Attributes
+    ----------
+    start : int
+        First sample index replaced; samples before it are sent as planned.
+    q, qd : numpy.ndarray
+        (W, n) the commands from ``start`` on (rad, rad/s); the last one is
+        at rest (``qd`` exactly 0).
+    tau : numpy.ndarray
+        (W,) trajectory time of each command (s).
+    deceleration : float
+        ``A`` of the clock (1/s^2); 0 when the trajectory is finished as planned.
+    finishes : bool
+        True if no deceleration comes to rest sooner than the plan itself:
+        the rest of the trajectory is sent unchanged.
+    ts : float
+        Wall time between commands (s).
+    """
+
+    start: int
+    q: np.ndarray
+    qd: np.ndarray
+    tau: np.ndarray
+    deceleration: float
+    finishes: bool
+
+    ts: float = 0.005
+
+    @property
+    def time_to_rest(self):
+        """float: Seconds from the ``start`` sample to the last command."""
+        return float((len(self.tau) - 1) * self.ts) if len(self.tau) else 0.0
+
+
+def clock_profile(acceleration, ramp_s, ts):
+    """Return the trajectory clock's rate and position over wall time for one stop.
+
+    Parameters
+    ----------
+    acceleration : float
+        Constant deceleration ``A`` of the rate (1/s^2), > 0.
+    ramp_s : float
+        Jerk ramp time (s); shortened to ``1 / (2 A)`` if the rate change
+        would not reach ``A``.
+    ts : float
+        Wall sampling period (s).
+
+    Returns
+    -------
+    rate : numpy.ndarray
+        (W,) ``tau_dot`` at ``j ts``, from 1 to exactly 0.
+    advance : numpy.ndarray
+        (W,) ``tau(j ts) - tau(0)`` (s), non-decreasing.
+    """
+    a = float(acceleration)
+    ramp = min(float(ramp_s), 0.5 / a)
+    jerk = a / ramp
+    hold = 1.0 / a - ramp  # constant phase: the ramps together remove a * ramp
+    t1, t2 = ramp, ramp + hold
+    total = t2 + ramp
+    n = int(np.ceil(total / ts)) + 1
+    t = np.minimum(np.arange(n) * ts, total)
+    rate = np.empty(n)
+    adv = np.empty(n)
+    p1 = t <= t1
+    rate[p1] = 1.0 - 0.5 * jerk * t[p1] ** 2
+    adv[p1] = t[p1] - jerk * t[p1] ** 3 / 6.0
+    r1, x1 = 1.0 - 0.5 * jerk * t1 ** 2, t1 - jerk * t1 ** 3 / 6.0
+    p2 = (t > t1) & (t <= t2)
+    d = t[p2] - t1
+    rate[p2] = r1 - a * d
+    adv[p2] = x1 + r1 * d - 0.5 * a * d ** 2
+    r2, x2 = r1 - a * hold, x1 + r1 * hold - 0.5 * a * hold ** 2
+    p3 = t > t2
+    d = t[p3] - t2
+    rate[p3] = r2 - a * d + 0.5 * jerk * d ** 2
+    adv[p3] = x2 + r2 * d - 0.5 * a * d ** 2 + jerk * d ** 3 / 6.0
+    rate[-1] = 0.0
+    np.maximum(rate, 0.0, out=rate)
+    return rate, np.maximum.accumulate(adv)
+
+
+def _hermite(q, qd, ts, tau):
+    """Cubic Hermite Q(tau) and Q'(tau) through the samples; tau in [0, (N-1) ts]."""
+    f = np.clip(tau / ts, 0.0, len(q) - 1)
+    i = np.minimum(np.floor(f).astype(int), len(q) - 2)
+    u = (f - i)[:, None]
+    p0, p1 = q[i], q[i + 1]
+    m0, m1 = qd[i] * ts, qd[i + 1] * ts
+    u2, u3 = u * u, u * u * u
+    pos = ((2 * u3 - 3 * u2 + 1) * p0 + (u3 - 2 * u2 + u) * m0
+           + (-2 * u3 + 3 * u2) * p1 + (u3 - u2) * m1)
+    dpos = ((6 * u2 - 6 * u) * p0 + (3 * u2 - 4 * u + 1) * m0
+            + (-6 * u2 + 6 * u) * p1 + (3 * u2 - 2 * u) * m1) / ts
+    return pos, dpos
+
+
+def plan_stop(q, qd, ts, limits, k_from, rel_tol=tolerances.LIMIT_RELATIVE):
+    """Return the soonest controlled stop of a trajectory from sample ``k_from`` on.
+
+    Parameters
+    ----------
+    q, qd : numpy.ndarray
+        (N, n) the trajectory's commands (rad, rad/s) at ``k ts``; the
+        trajectory itself passes the limit check and ends at rest.
+    ts : float
+        Sampling period (s).
+    limits : JointLimits
+        Joint limits the stop's samples are checked against (finite
+        differences at ``ts``, as the planner verifies).
+    k_from : int
+        First sample that may differ from the plan (the samples before it
+        may already be sent).
+    rel_tol : float
+        Relative tolerance of the limit check.
+
+    Returns
+    -------
+    StopProfile
+        ``finishes`` True when finishing as planned is the soonest rest.
+
+    Raises
+    ------
+    ValueError
+        If the arrays do not match or ``k_from`` is outside the trajectory.
+    """
+    q = np.asarray(q, dtype=float)
+    qd = np.asarray(qd, dtype=float)
+    if q.ndim != 2 or q.shape != qd.shape or q.shape[0] < 2:
+        raise ValueError(f"q and qd must both be (N, n) with N >= 2, got {q.shape}, "
+                         f"{qd.shape}")
+    n_samples = q.shape[0]
+    k_from = int(k_from)
+    if not 0 <= k_from < n_samples:
+        raise ValueError(f"k_from must lie in [0, {n_samples - 1}], got {k_from}")
+    finish_time = (n_samples - 1 - k_from) * ts
+
+    def finish():
+        return StopProfile(start=k_from, q=q[k_from:].copy(), qd=qd[k_from:].copy(),
+                           tau=ts * np.arange(k_from, n_samples), deceleration=0.0,
+                           finishes=True, ts=ts)
+
+    profiles = {a: clock_profile(a, JERK_RAMP_S, ts) for a in DECELERATIONS}
+    candidates = []
+    for delay in range(0, int(round(MAX_DELAY_S / ts)) + 1, DELAY_STEP):
+        start = k_from + delay
+        for a, (rate, _) in profiles.items():
+            rest = delay * ts + (len(rate) - 1) * ts
+            if start < n_samples - 1 and rest < finish_time:
+                candidates.append((rest, start, a))
+    candidates.sort()
+    history = 2  # samples before the start that enter its finite differences
+    for _, start, a in candidates:
+        rate, advance = profiles[a]
+        tau = start * ts + advance
+        if tau[-1] > (n_samples - 1) * ts:
+            continue  # would run past the end: finishing is as good
+        pos, dpos = _hermite(q, qd, ts, tau)
+        vel = dpos * rate[:, None]
+        lo = max(0, start - history)
+        # The drives hold the last command: one more sample of it closes
+        # the last acceleration difference.
+        window = np.vstack([q[lo:start], pos, pos[-1:]])
+        ratios = limit_ratios(window, ts, limits)
+        if (ratios.velocity.max() <= 1.0 + rel_tol
+                and ratios.acceleration.max() <= 1.0 + rel_tol
+                and not np.any(ratios.position_excess > 0.0)):
+            vel[-1] = 0.0
+            return StopProfile(start=start, q=pos, qd=vel, tau=tau, deceleration=a,
+                               finishes=False, ts=ts)
+    return finish()
