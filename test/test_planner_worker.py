@@ -64,8 +64,8 @@ def test_a_worker_that_dies_is_reported_and_replaced(worker):
 def test_memory_limit_is_applied_in_the_worker_only(worker):
     worker.run(PlanRequest(curve=load_curve("diamond"), method="bla"), DEADLINE_S)
     with open(f"/proc/{worker.pid}/limits") as f:
-        line = next(l for l in f if l.startswith("Max address space"))
+        line = next(row for row in f if row.startswith("Max address space"))
     assert line.split()[3] == "3000000000"
     with open("/proc/self/limits") as f:
-        mine = next(l for l in f if l.startswith("Max address space"))
+        mine = next(row for row in f if row.startswith("Max address space"))
     assert mine.split()[3] != "3000000000"

@@ -69,7 +69,7 @@ class StopProfile:
 
     @property
     def time_to_rest(self):
-        """float: Seconds from the ``start`` sample to the last command."""
+        """Return the seconds from the ``start`` sample to the last command."""
         return float((len(self.tau) - 1) * self.ts) if len(self.tau) else 0.0
 
 

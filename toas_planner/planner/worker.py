@@ -138,7 +138,7 @@ class PlanWorker:
 
     @property
     def pid(self):
-        """int or None: PID of the running worker."""
+        """Return the PID of the running worker, or None."""
         return None if self._process is None else self._process.pid
 
     # -- calls ---------------------------------------------------------------

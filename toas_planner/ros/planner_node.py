@@ -91,7 +91,7 @@ RECORDED_INPUTS = (("/joint_states", "sensor_msgs/msg/JointState"),
 
 
 def _service_qos(queue_depth):
-    """QoS of ``~/plan``: deeper than the plan queue.
+    """Return the QoS of ``~/plan``: deeper than the plan queue.
 
     The default service QoS keeps 10 requests; with plans answered one at a
     time the oldest of a burst were dropped by the middleware and never
