@@ -12,10 +12,11 @@ import numpy as np
 from geometry_msgs.msg import Quaternion
 
 from toas_planner.path_bounds import PathBounds, echo
+from toas_planner.planner.methods import method_names
 from toas_planner.ros import conversions
 
 #: Methods a request may name (an empty ``method`` means ``toas``).
-REQUEST_METHODS = ("toas", "bla", "tss", "tmp")
+REQUEST_METHODS = method_names()
 
 _DEFAULTS = {
     "urdf_path": "",
