@@ -6,6 +6,8 @@ with the servo bridge (drives stay Operation Enabled, no fault, every
 command within the limits, the last one at rest).
 """
 
+import time
+
 import numpy as np
 import pytest
 from ros_testing import call_service, read_bag_with_rosbags, spin_until
@@ -112,14 +114,24 @@ def test_stop_service_decelerates_without_fault_and_the_bag_shows_it(launch_node
     assert watcher.wait_drives(in_state("Switch On Disabled"), timeout=30)
     assert watcher.trigger("enable").success
     assert watcher.wait_drives(in_state("Operation Enabled"), timeout=30)
-    response = call_service(ros_node, watcher.plan, diamond_request("toas"), timeout=120)
+    # The experiment limits (0.1 rad/s): slow enough that a bridge starved
+    # by a loaded machine keeps its following error far inside its window,
+    # so a fault here would be the stop's.
+    request = diamond_request("bla")
+    request.limits = "experiment"
+    response = call_service(ros_node, watcher.plan, request, timeout=120)
     assert response.success, response.message
     assert spin_until(ros_node, lambda: len(watcher.commands) >= 300, 60)
     stop = ros_node.create_client(Trigger, "/toas_planner/stop")
+    assert stop.wait_for_service(timeout_sec=30)
+    n_before = len(watcher.commands)
+    began = time.monotonic()
     reply = call_service(ros_node, stop, Trigger.Request(), timeout=30)
+    elapsed = time.monotonic() - began
     assert reply.success, reply.message
     assert reply.message.startswith("stopping"), reply.message
-    print(f"\n~/stop: {reply.message}")
+    print(f"\n~/stop after {n_before} commands seen, answered in {elapsed:.3f} s: "
+          f"{reply.message}")
     bags = tmp_path / "bags"
     assert spin_until(ros_node, lambda: any((d / "metadata.yaml").is_file()
                                             for d in bags.iterdir()), 60)
@@ -134,7 +146,7 @@ def test_stop_service_decelerates_without_fault_and_the_bag_shows_it(launch_node
     last_velocity = [msg.velocity for topic, _, _, msg in rows
                      if topic == "/joint_commands"][-1]
     assert 300 <= len(commands) < len(response.trajectory.points)
-    limits = load_joint_limits("simulation")
+    limits = load_joint_limits("experiment")
     v, a, inside = _fd_within_limits(np.vstack([commands, commands[-1:]]), limits)
     print(f"stop from the bag: {len(commands)} commands, max |qd|/limit {v:.4f}, "
           f"max |qdd|/limit {a:.4f}")

@@ -16,6 +16,7 @@ results cross two pipes as pickles (both ends are this package).
 import enum
 import os
 import resource
+import signal
 import subprocess
 import sys
 import threading
@@ -220,6 +221,9 @@ class PlanWorker:
 
 def _serve(request_fd, result_fd, memory_limit):
     """Worker main loop: plan every request received, reply with the outcome."""
+    # The node's process group gets the user's Ctrl-C too: the worker ends
+    # when its parent closes the pipe (or kills it), not on SIGINT.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     requests = Connection(request_fd, writable=False)
     results = Connection(result_fd, readable=False)
     from toas_planner.planner.api import plan  # noqa: F401 - import before the limit
