@@ -6,7 +6,10 @@ cyclic synchronous position mode) for the rest of the system:
 * subscribes ``/joint_commands`` (sensor_msgs/JointState, position +
   velocity, reliable, volatile, depth 10), matched to the drives by joint
   name;
-* publishes ``/joint_states`` at 200 Hz and ``/diagnostics``
+* publishes ``/joint_states`` at 200 Hz, ``/tf`` from them (Pinocchio FK,
+  same stamp; ``/robot_description`` and ``/tf_static`` once, latched; off
+  with ``publish_tf: false``; ``tf_rate_hz`` sets how often, on every n-th
+  joint state) and ``/diagnostics``
   (diagnostic_msgs/DiagnosticArray, one status per drive) at 10 Hz;
 * services ``~/enable``, ``~/disable``, ``~/reset_fault`` (std_srvs/Trigger),
   each answering once the drives got there or with the reason they did not.
@@ -135,7 +138,8 @@ def load_config(node):
     if qmax is None:
         qmax = [by_name[n][2] for n in names]
 
-    settings = {}
+    settings = {"urdf_path": path, "publish_tf": _declare(node, "publish_tf", True),
+                "tf_rate_hz": _positive("tf_rate_hz", _declare(node, "tf_rate_hz", 50.0))}
     for key, default in (("servo_rate_hz", 1000.0), ("command_rate_hz", 200.0),
                          ("joint_state_rate_hz", 200.0), ("diagnostics_rate_hz", 10.0)):
         settings[key] = _positive(key, _declare(node, key, default))
@@ -258,21 +262,18 @@ def diagnostics_message(snapshot, stamp, runner_stats=None):
 
 #: Servo cycles a stalled servo thread may run back to back to catch up (1 s).
 SERVO_MAX_CATCH_UP = 1000
+#: History depth of the command subscription (0.5 s of 200 Hz commands).
+COMMAND_QUEUE_DEPTH = 100
 
 
 def _make_node_class():
     import numpy as np
-    from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.node import Node
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
-    from std_srvs.srv import Trigger
 
+    from toas_planner import interface_names as ifn
+    from toas_planner.ros import interfaces as ifc
     from toas_planner.servo.bridge import PeriodicRunner, ServoBridge
-
-    stream_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                            reliability=ReliabilityPolicy.RELIABLE,
-                            durability=DurabilityPolicy.VOLATILE)
 
     class ServoBridgeNode(Node):
         """The ``servo_bridge`` node; see the module docstring."""
@@ -285,18 +286,28 @@ def _make_node_class():
             self.bridge = ServoBridge(config, clock=time.monotonic)
             self._names = config.joint_names
             self._index = {name: i for i, name in enumerate(self._names)}
-            self._state_pub = self.create_publisher(JointState, "/joint_states", stream_qos)
-            self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+            self._state_pub = ifc.publisher(self, ifn.JOINT_STATES)
+            self._diag_pub = ifc.publisher(self, ifn.DIAGNOSTICS)
             # Same policies as the 200 Hz publishers (reliable, volatile), a
             # deeper queue: 0.5 s of commands survive a stalled executor.
-            command_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
-                                     reliability=stream_qos.reliability,
-                                     durability=stream_qos.durability)
-            self.create_subscription(JointState, "/joint_commands", self._on_command, command_qos)
-            self.create_service(Trigger, "~/enable", self._on_enable)
-            self.create_service(Trigger, "~/disable", self._on_disable)
-            self.create_service(Trigger, "~/reset_fault", self._on_reset_fault)
+            ifc.subscription(self, ifn.JOINT_COMMANDS, self._on_command,
+                             depth=COMMAND_QUEUE_DEPTH)
+            ifc.service(self, ifn.ENABLE, self._on_enable)
+            ifc.service(self, ifn.DISABLE, self._on_disable)
+            ifc.service(self, ifn.RESET_FAULT, self._on_reset_fault)
             self.create_timer(1.0 / settings["diagnostics_rate_hz"], self._publish_diagnostics)
+            # /robot_description, /tf_static once; /tf from each joint state.
+            self._robot_state = None
+            if settings["publish_tf"]:
+                from toas_planner.ros.robot_topics import RobotStatePublisher
+
+                try:
+                    self._robot_state = RobotStatePublisher.for_urdf(
+                        self, settings["urdf_path"], self._names,
+                        every=max(1, round(settings["joint_state_rate_hz"]
+                                           / settings["tf_rate_hz"])))
+                except ValueError as exc:
+                    raise ParameterError(str(exc)) from exc
             self._bad_command_logged = 0
             # Simulated time keeps pace with the wall clock: after a stall of
             # the (non-real-time) servo thread the missed cycles are run, up to
@@ -375,6 +386,8 @@ def _make_node_class():
             msg.position = snapshot.position_rad.tolist()
             msg.velocity = snapshot.velocity_rad_s.tolist()
             self._state_pub.publish(msg)
+            if self._robot_state is not None:
+                self._robot_state.publish(msg.position, msg.header.stamp)
 
         def _publish_diagnostics(self):
             msg = diagnostics_message(self.bridge.snapshot(),
