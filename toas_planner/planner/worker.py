@@ -227,6 +227,9 @@ def _serve(request_fd, result_fd, memory_limit):
     requests = Connection(request_fd, writable=False)
     results = Connection(result_fd, readable=False)
     from toas_planner.planner.api import plan  # noqa: F401 - import before the limit
+    from toas_planner.planner.joint_constraint import warm_up
+
+    warm_up()  # load the compiled loop before the first request, not in it
 
     if memory_limit:
         resource.setrlimit(resource.RLIMIT_AS, (memory_limit, memory_limit))

@@ -689,6 +689,8 @@ def main(args=None):
 
         signal.signal(signal.SIGINT, handler)
         signal.signal(signal.SIGTERM, handler)
+        # (The planner's compiled loop is warmed up in the planning worker,
+        # before it reports ready.)
         gc.freeze()  # the model and modules stay: keep them out of full collections
         executor = MultiThreadedExecutor(num_threads=4)
         executor.add_node(node)
