@@ -97,8 +97,8 @@ TOPICS = MappingProxyType({t.name: t for t in (
     JOINT_COMMANDS, JOINT_STATES, DIAGNOSTICS, PLANNED_TRAJECTORY, PATH, VELOCITY_LIMIT,
     PLANNED_SPEED, SEGMENT_BOUNDARIES, MARKERS, ROBOT_DESCRIPTION, TF, TF_STATIC)})
 #: Every service by name.
-SERVICES = MappingProxyType({s.name: s for s in (PLAN, STOP, HALT, ENABLE, DISABLE,
-                                                   RESET_FAULT)})
+SERVICES = MappingProxyType(
+    {s.name: s for s in (PLAN, STOP, HALT, ENABLE, DISABLE, RESET_FAULT)})
 #: The planner's topics recorded into each execution's bag, besides what it sends.
 PLAN_TOPICS = (PLANNED_TRAJECTORY, PATH, VELOCITY_LIMIT, PLANNED_SPEED, SEGMENT_BOUNDARIES)
 #: The servo bridge's topics recorded into each execution's bag.
