@@ -86,6 +86,8 @@ TF_STATIC = Topic("/tf_static", "tf2_msgs/msg/TFMessage", LATCHED)
 
 PLAN = Service(_planner("plan"), "toas_planner_interfaces/srv/PlanTrajectory")
 STOP = Service(_planner("stop"), "std_srvs/srv/Trigger")
+#: Emergency: end the stream at once (a moving arm's drives then fault).
+HALT = Service(_planner("halt"), "std_srvs/srv/Trigger")
 ENABLE = Service(_bridge("enable"), "std_srvs/srv/Trigger")
 DISABLE = Service(_bridge("disable"), "std_srvs/srv/Trigger")
 RESET_FAULT = Service(_bridge("reset_fault"), "std_srvs/srv/Trigger")
@@ -95,7 +97,8 @@ TOPICS = MappingProxyType({t.name: t for t in (
     JOINT_COMMANDS, JOINT_STATES, DIAGNOSTICS, PLANNED_TRAJECTORY, PATH, VELOCITY_LIMIT,
     PLANNED_SPEED, SEGMENT_BOUNDARIES, MARKERS, ROBOT_DESCRIPTION, TF, TF_STATIC)})
 #: Every service by name.
-SERVICES = MappingProxyType({s.name: s for s in (PLAN, STOP, ENABLE, DISABLE, RESET_FAULT)})
+SERVICES = MappingProxyType(
+    {s.name: s for s in (PLAN, STOP, HALT, ENABLE, DISABLE, RESET_FAULT)})
 #: The planner's topics recorded into each execution's bag, besides what it sends.
 PLAN_TOPICS = (PLANNED_TRAJECTORY, PATH, VELOCITY_LIMIT, PLANNED_SPEED, SEGMENT_BOUNDARIES)
 #: The servo bridge's topics recorded into each execution's bag.

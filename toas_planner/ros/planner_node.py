@@ -8,9 +8,15 @@ Interfaces (declared in :mod:`toas_planner.interface_names`; docs/interfaces.md)
 ---------------------------------------------------------------------------------
 ``~/plan`` (toas_planner_interfaces/srv/PlanTrajectory)
     Plan along a NURBS path; with ``execute`` also stream the result. The
-    reply never waits for the execution.
+    reply never waits for the execution. Requests are queued (up to
+    ``plan_queue_depth``, beyond it ``busy: queue full``) and planned in
+    order by a worker process with a deadline (``planning_timeout``).
 ``~/stop`` (std_srvs/Trigger)
-    End a running execution.
+    Controlled stop of a running execution: jerk-limited deceleration along
+    the path within the joint limits, drives stay enabled (also on
+    SIGINT/SIGTERM).
+``~/halt`` (std_srvs/Trigger)
+    Emergency: end the stream at once; a moving arm's drives fault.
 ``~/planned_trajectory``, ``~/path`` (transient_local, depth 1)
     The last plan as JointTrajectory and nav_msgs/Path.
 ``~/velocity_limit``, ``~/planned_speed``, ``~/segment_boundaries``
@@ -27,7 +33,9 @@ Interfaces (declared in :mod:`toas_planner.interface_names`; docs/interfaces.md)
     The streamer's state after each execution and at 1 Hz.
 """
 
+import collections
 import gc
+import signal
 import threading
 import time
 from datetime import datetime, timezone
@@ -48,12 +56,15 @@ from rclpy.exceptions import InvalidHandle, ParameterUninitializedException  # n
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,  # noqa: E402
+                       ReliabilityPolicy)
 
 from toas_planner.approach import approach_motion  # noqa: E402
 from toas_planner.joint_limits import load_joint_limits  # noqa: E402
-from toas_planner.planner.api import PlanRequest, plan  # noqa: E402
+from toas_planner.planner.api import PlanRequest  # noqa: E402
 from toas_planner.path_display import path_display  # noqa: E402
 from toas_planner.planner.planner_config import EndEffectorLimits  # noqa: E402
+from toas_planner.planner.worker import PlanWorker, WorkerStatus  # noqa: E402
 from toas_planner.resources import urdf_path  # noqa: E402
 from toas_planner.robot import RobotModel  # noqa: E402
 from toas_planner import interface_names as ifn  # noqa: E402
@@ -62,6 +73,7 @@ from toas_planner.ros import interfaces as ifc  # noqa: E402
 from toas_planner.ros.message_definitions import type_name_of  # noqa: E402
 from toas_planner.ros.node_config import PlannerNodeConfig  # noqa: E402
 from toas_planner.scurve import load_options  # noqa: E402
+from toas_planner.stopping import plan_stop  # noqa: E402
 from toas_planner.streaming import PeriodicStreamer  # noqa: E402
 
 #: The arm counts as at a trajectory's start within this (rad, every joint).
@@ -76,6 +88,33 @@ STREAM_PRIORITY = 50
 # shortened its waits for the interpreter lock, but on a 2-core machine they
 # starved the servo bridge's process (measured: late servo cycles, watchdog
 # faults), so the executor and planning stay at normal priority.
+
+
+def _service_qos(queue_depth):
+    """Return the QoS of ``~/plan``: deeper than the plan queue.
+
+    The default service QoS keeps 10 requests; with plans answered one at a
+    time the oldest of a burst were dropped by the middleware and never
+    answered. Here the executor takes every request at once (the callback
+    only queues it), so the depth needs to cover a burst arriving between
+    two executor wake-ups; anything beyond ``plan_queue_depth`` is answered
+    ``busy: queue full``.
+    """
+    return QoSProfile(depth=max(100, 4 * queue_depth), history=HistoryPolicy.KEEP_LAST,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+class _PlanJob:
+    """One queued ``~/plan`` request: the request, its response and its header."""
+
+    __slots__ = ("request", "response", "header", "received")
+
+    def __init__(self, request, response):
+        self.request = request
+        self.response = response
+        self.header = None
+        self.received = time.monotonic()
 
 
 class PlannerNode(Node):
@@ -123,8 +162,33 @@ class PlannerNode(Node):
         self._measured_q = None
         ifc.subscription(self, ifn.JOINT_STATES, self._on_joint_state,
                          callback_group=self._other_group)
-        ifc.service(self, ifn.PLAN, self._on_plan, callback_group=self._plan_group)
+        # Plans run in a worker process (deadline, memory bound) fed by one
+        # planning thread, so the executor threads only queue requests and
+        # stay free for ~/stop, /joint_states and the timers.
+        self._worker = PlanWorker(
+            memory_limit_bytes=self.config.planning_memory_limit_mb * 1_000_000)
+        self._jobs = collections.deque()
+        self._jobs_ready = threading.Condition()
+        self._deferred = {}  # id(response) -> _PlanJob until its header is known
+        self._pending_jobs = 0  # queued, waiting for the header, or planning
+        self._closing = False
+        self._plan_service = ifc.service(
+            self, ifn.PLAN, self._on_plan,
+            qos_profile=_service_qos(self.config.plan_queue_depth),
+            callback_group=self._plan_group)
+        self._send_response = self._plan_service.send_response
+        # The executor sends what the callback returns through this method;
+        # a queued request's response is instead sent by the planning
+        # thread once planned (rclpy has no deferred-response API, and an
+        # async callback awaiting a future makes the executor poll it).
+        self._plan_service.send_response = self._on_plan_response_ready
+        self._planning_thread = threading.Thread(target=self._planning_loop,
+                                                 name="toas_planning", daemon=True)
+        self._planning_thread.start()
         ifc.service(self, ifn.STOP, self._on_stop, callback_group=self._other_group)
+        ifc.service(self, ifn.HALT, self._on_halt, callback_group=self._other_group)
+        self._run = None  # the streaming run: arrays, limits, stop profile
+        self._stop_lock = threading.Lock()
         self.create_timer(1.0, self._publish_diagnostics, callback_group=self._other_group)
         self._streamer = PeriodicStreamer(self.config.sample_period,
                                           realtime_priority=STREAM_PRIORITY)
@@ -156,13 +220,54 @@ class PlannerNode(Node):
 
     # -- services ------------------------------------------------------------
     def _on_plan(self, request, response):
+        with self._jobs_ready:
+            if self._pending_jobs >= self.config.plan_queue_depth:
+                response.success = False
+                response.message = (f"busy: queue full ({self._pending_jobs} plan requests "
+                                    f"waiting, plan_queue_depth = "
+                                    f"{self.config.plan_queue_depth}); try again later")
+                return response
+            self._pending_jobs += 1
+            self._deferred[id(response)] = _PlanJob(request, response)
+        return response
+
+    def _on_plan_response_ready(self, response, header):
+        """Queue a deferred request now that its header is known; send others."""
+        with self._jobs_ready:
+            job = self._deferred.pop(id(response), None)
+            if job is not None:
+                job.header = header
+                self._jobs.append(job)
+                self._jobs_ready.notify()
+                return
+        self._send_response(response, header)
+
+    def _planning_loop(self):
+        """Answer queued plan requests in order, one at a time."""
+        while True:
+            with self._jobs_ready:
+                while not self._jobs and not self._closing:
+                    self._jobs_ready.wait()
+                if self._closing:
+                    return
+                job = self._jobs.popleft()
+            try:
+                self._answer(job.request, job.response)
+            finally:
+                with self._jobs_ready:
+                    self._pending_jobs -= 1
+            try:
+                self._send_response(job.response, job.header)
+            except Exception as exc:  # noqa: BLE001 - the client or context may be gone
+                self.get_logger().warning(f"plan reply not sent: {type(exc).__name__}: {exc}")
+
+    def _answer(self, request, response):
         try:
             self._plan(request, response)
         except Exception as exc:  # noqa: BLE001 - a node never dies on a request
             self.get_logger().error(f"plan request failed: {type(exc).__name__}: {exc}")
             response.success = False
             response.message = f"internal error: {type(exc).__name__}: {exc}"
-        return response
 
     def _plan(self, request, response):
         if request.execute and self._streamer.busy:
@@ -184,7 +289,27 @@ class PlannerNode(Node):
             response.success = False
             response.message = str(exc)
             return
-        result = plan(plan_request)
+        outcome = self._worker.run(plan_request, self.config.planning_timeout)
+        if outcome.status is not WorkerStatus.DONE:
+            response.success = False
+            response.planning_time = float(outcome.elapsed)
+            prefix = {WorkerStatus.INVALID: "request", WorkerStatus.TIMEOUT: "timeout",
+                      WorkerStatus.RESOURCES: "resources",
+                      WorkerStatus.ERROR: "internal error"}[outcome.status]
+            if outcome.status is WorkerStatus.TIMEOUT:
+                response.message = (f"timeout: planning took longer than planning_timeout = "
+                                    f"{self.config.planning_timeout:g} s and was stopped")
+            else:
+                response.message = f"{prefix}: {outcome.message}"
+            self.get_logger().warning(f"plan failed: {response.message}")
+            return
+        result = outcome.result
+        bounds = self.config.path_bounds
+        if result.s.size and float(result.s[-1]) < bounds.min_path_length:
+            response.success = False
+            response.message = (f"request.control_points: the path is {float(result.s[-1]):.3g} "
+                                f"m long, below min_path_length = {bounds.min_path_length} m")
+            return
         response.planning_time = float(result.planning_time)
         response.segments = int(result.segments)
         if result.t.size:
@@ -229,12 +354,69 @@ class PlannerNode(Node):
                 response.message += "; executing"
 
     def _on_stop(self, request, response):
-        running = self._streamer.stop()
-        response.success = running
-        response.message = "stopping the running execution" if running else "nothing to stop"
+        response.success, response.message = self.controlled_stop("~/stop")
         return response
 
-    # -- publishing ----------------------------------------------------------
+    def _on_halt(self, request, response):
+        # Emergency: the stream ends after the current command; a moving arm's
+        # drives then fault on their watchdog and hold position.
+        running = self._streamer.stop()
+        response.success = running
+        response.message = ("halted: the stream ended at once (drives fault if moving)"
+                            if running else "nothing to halt")
+        if running:
+            self.get_logger().warning("emergency halt")
+        return response
+
+    def controlled_stop(self, why):
+        """Bring a running execution to rest along its path within the joint limits.
+
+        Parameters
+        ----------
+        why : str
+            Who asked (for the log).
+
+        Returns
+        -------
+        (bool, str)
+            Whether an execution was running, and what the stop does: its
+            start, time to rest and arc length covered.
+        """
+        with self._stop_lock:
+            run = self._run
+            if run is None or not self._streamer.busy:
+                return False, "nothing to stop"
+            if run["profile"] is not None:
+                return True, run["stop_message"]
+            # Plan from a few samples ahead of the stream: the stream goes on
+            # while this computes; if it overtook the start, plan again.
+            lead = max(1, int(round(0.05 / self.config.sample_period)))
+            for _ in range(50):
+                k_from = min(len(run["stamps"]) + lead, len(run["q"]) - 1)
+                profile = plan_stop(run["q"], run["qd"], self.config.sample_period,
+                                    run["limits"], k_from)
+                if len(run["stamps"]) < profile.start or profile.finishes:
+                    break
+                lead *= 2
+            s_all = run["s"]
+            index = np.arange(len(s_all))
+            ts = self.config.sample_period
+            s_begin = float(np.interp(profile.start, index, s_all))
+            s_end = float(np.interp(profile.tau[-1] / ts, index, s_all))
+            if profile.finishes:
+                message = (f"stopping: finishing the trajectory is the soonest rest "
+                           f"({profile.time_to_rest:.3f} s, {s_end - s_begin:.4f} m of path)")
+            else:
+                message = (f"stopping: decelerating along the path from s = {s_begin:.4f} m "
+                           f"over {profile.time_to_rest:.3f} s and {s_end - s_begin:.4f} m, "
+                           f"within the joint limits; drives stay enabled")
+            run["stop_message"] = message
+            run["profile"] = profile
+            self._execution["stop"] = message
+        self.get_logger().info(f"{why}: {message}")
+        return True, message
+
+        # -- publishing ----------------------------------------------------------
     def _publish_plan(self, trajectory, result, curve, rotation):
         stamp = self.get_clock().now().to_msg()
         u_min, u_max = curve.domain
@@ -351,11 +533,13 @@ class PlannerNode(Node):
                                          ifc.qos_profile(ifn.JOINT_COMMANDS))
             q = np.asarray(result.q, dtype=float)
             qd = np.asarray(result.qd, dtype=float)
+            s_all = np.asarray(result.s, dtype=float)
             approach = self._approach(q[0], limits)
             if approach is not None:
                 # The arm stands elsewhere: move to the trajectory's start first.
                 q = np.concatenate([approach.q[:-1], q])
                 qd = np.concatenate([approach.qd[:-1], qd])
+                s_all = np.concatenate([np.zeros(len(approach.q) - 1), s_all])
                 self.get_logger().info(f"approach to the start: {approach.duration:.3f} s")
             names = list(self.joint_names)
             # Sample k is stamped with its deadline on the sample-period grid
@@ -370,19 +554,31 @@ class PlannerNode(Node):
                       for k in range(len(q))]
 
             sent_stamps_ns = []
+            run = {"q": q, "qd": qd, "s": s_all, "limits": limits, "stamps": sent_stamps_ns,
+                   "profile": None, "stop_message": ""}
+            streamer = self._streamer
 
             def send(k):
                 # Only build and publish here: the bag gets the commands after
                 # the run, so serialising never delays a deadline.
+                profile = run["profile"]
+                if profile is not None and k >= profile.start:
+                    j = k - profile.start
+                    q_k, qd_k = profile.q[j], profile.qd[j]
+                    if j == len(profile.q) - 1:
+                        streamer.stop()  # at rest: this is the last command
+                else:
+                    q_k, qd_k = q[k], qd[k]
                 self._pub_commands.publish(
-                    conversions.joint_state_msg(names, q[k], qd[k], stamps[k]))
+                    conversions.joint_state_msg(names, q_k, qd_k, stamps[k]))
                 sent_stamps_ns.append((stamp0_ns + k * period_ns, time.time_ns()))
 
             self._execution = {"method": method, "samples": len(q),
                                "approach_s": 0.0 if approach is None else approach.duration,
                                "bag": str(self._bag.path) if self._bag else "",
                                "started": time.time(), "report": None}
-            self._pending_commands = (self._bag, names, q, qd, sent_stamps_ns)
+            self._pending_commands = (self._bag, names, run, sent_stamps_ns)
+            self._run = run
             self._streamer.start(len(q), send, on_done=self._on_execution_done, start_s=t0)
             return True, ""
 
@@ -415,7 +611,11 @@ class PlannerNode(Node):
         pending, self._pending_commands = self._pending_commands, None
         if pending is None or pending[0] is None:
             return
-        bag, joint_names, q, qd, stamps_ns = pending
+        bag, joint_names, run, stamps_ns = pending
+        q, qd, profile = run["q"], run["qd"], run["profile"]
+        if profile is not None:  # what was sent: the plan, then the stop
+            q = np.concatenate([q[:profile.start], profile.q])
+            qd = np.concatenate([qd[:profile.start], profile.qd])
         for k, (stamp_ns, sent_ns) in enumerate(list(stamps_ns)):
             stamp = rclpy.time.Time(nanoseconds=stamp_ns).to_msg()
             # Log time: the stamp (the deadline); publish time: when it went out.
@@ -435,26 +635,71 @@ class PlannerNode(Node):
 
     def shutdown(self):
         """Stop a running execution and close its bag (also on SIGINT/SIGTERM)."""
+        with self._jobs_ready:
+            self._closing = True
+            self._jobs_ready.notify_all()
+        self._worker.close()
         self._streamer.stop()
         self._streamer.wait(timeout=2.0)
         with self._execution_lock:
             self._close_bag()
 
 
+def _on_signal(node, signum, state):
+    """SIGINT/SIGTERM: stop a running execution under control, then shut down.
+
+    A second signal during the stop halts at once (the emergency path).
+    """
+    name = signal.Signals(signum).name
+    if state.get("stopping"):
+        node.get_logger().warning(f"{name} again: emergency halt")
+        node._streamer.stop()
+        rclpy.try_shutdown()
+        return
+    state["stopping"] = True
+    running, message = node.controlled_stop(name)
+    if running:
+        # Bounded: a stop takes at most the rest of the trajectory.
+        node._streamer.wait(timeout=SIGNAL_STOP_TIMEOUT_S)
+        deadline = time.monotonic() + node.config.settle_time + 10.0
+        while node._bag is not None and time.monotonic() < deadline:
+            time.sleep(0.05)  # the settle timer closes the bag
+    rclpy.try_shutdown()
+
+
+#: Longest a signal waits for the controlled stop before shutting down anyway (s).
+SIGNAL_STOP_TIMEOUT_S = 120.0
+
+
 def main(args=None):
-    """Run the planner node until shutdown (SIGINT/SIGTERM close the bag cleanly)."""
-    rclpy.init(args=args)
+    """Run the planner node until shutdown.
+
+    SIGINT/SIGTERM while executing bring the arm to rest along the path
+    first (a controlled stop; a second signal halts at once); the bag is
+    closed cleanly either way.
+    """
+    from rclpy.signals import SignalHandlerOptions
+
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     code = 0
+    state = {}
     try:
         try:
             node = PlannerNode()
         except ValueError as exc:
             rclpy.logging.get_logger("toas_planner").fatal(f"invalid parameter: {exc}")
             return 2
-        # Load the planner's compiled loop before the first request, not in it.
-        from toas_planner.planner.joint_constraint import warm_up
-        warm_up()
+
+        def handler(signum, frame):
+            # Not in the handler itself: the stop waits for the stream.
+            threading.Thread(target=_on_signal, args=(node, signum, state),
+                             daemon=True).start()
+
+        signal.signal(signal.SIGINT, handler)
+        signal.signal(signal.SIGTERM, handler)
+        # (The planner's compiled loop is warmed up in the planning worker,
+        # before it reports ready.)
         gc.freeze()  # the model and modules stay: keep them out of full collections
         executor = MultiThreadedExecutor(num_threads=4)
         executor.add_node(node)
