@@ -104,12 +104,14 @@ def _digest(result):
 #: sha256 (first 16 hex digits) of (t, s, sd, sdd, q, qd, qdd, boundaries, vlc_used) of the
 #: default plans. A deliberate planning change updates these in the same commit and says so;
 #: a refactor must leave them alone. Changed deliberately: TOAS butterfly (61.110 -> 61.120 s)
-#: when the segment searches began to check the joint constraint densely in arc length.
+#: when the segment searches began to check the joint constraint densely in arc length, and
+#: again, all four (the last bits of the path, same durations), when NurbsCurve began to
+#: scale its weights to a largest weight of 1.
 TRAJECTORY_HASHES = {
-    ("diamond", "simulation", "toas"): "0c8f4eafe5ae467c",
-    ("diamond", "simulation", "bla"): "fac0707cc5287330",
-    ("diamond", "simulation", "tss"): "40261c2a587c3723",
-    ("butterfly", "experiment", "toas"): "d5d5af5298040571",
+    ("diamond", "simulation", "toas"): "74b2c7f4459a1f7d",
+    ("diamond", "simulation", "bla"): "a2676350e476e7f5",
+    ("diamond", "simulation", "tss"): "743ea5fafe29a1b7",
+    ("butterfly", "experiment", "toas"): "a4ce495b3f08259d",
 }
 
 
