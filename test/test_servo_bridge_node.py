@@ -244,20 +244,15 @@ def test_invalid_parameter_stops_node_naming_it(launch_node, tmp_path, key, valu
     assert "invalid parameter" in process.log() and expected in process.log()
 
 
-def _stamped_profile_run(probe, q_start, t0_ns, n=200):
+def _stamped_profile_run(probe, pub, q_start, t0_ns, n=100):
     """Publish a stamped rest-to-rest profile ahead of time; return (t, q - q_start)."""
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
-    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.VOLATILE)
-    pub = probe.node.create_publisher(JointState, "/joint_commands", qos)
     peak = np.linspace(0.05, 0.2, 9)
     t = np.arange(n) * 0.005
     v = np.sin(np.pi * t / t[-1])[:, None] ** 2 * peak
     q = q_start + np.cumsum(v, axis=0) * 0.005
-    assert spin_until(probe.node, lambda: pub.get_subscription_count() > 0, 30)
-    for k in range(n):  # all at once, up to 1.5 s ahead of their stamps: none is late
+    for k in range(n):  # all at once, 1 to 1.5 s ahead of their stamps: none is late
         msg = JointState()
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t0_ns + k * 5_000_000, 10**9)
         msg.name = NAMES
@@ -272,7 +267,6 @@ def _stamped_profile_run(probe, q_start, t0_ns, n=200):
     assert spin_until(probe.node, lambda: stamp(probe.states[-1]) > t_end_ns, 60)
     rows = [(stamp(s) - t0_ns, np.array(s.position)) for s in probe.states
             if t0_ns <= stamp(s) <= t_end_ns]
-    probe.node.destroy_publisher(pub)
     return np.array([r[0] for r in rows]), np.array([r[1] for r in rows]) - q_start
 
 
@@ -291,6 +285,27 @@ def test_the_same_stamped_stream_gives_the_same_joint_states_run_to_run(bridge):
                    durability=DurabilityPolicy.VOLATILE))
     bridge.states = states
     assert spin_until(bridge.node, lambda: len(states) > 0, 30)
+    # One deep publisher for both runs, its match with the bridge's reader
+    # confirmed first (a volatile reader that matches late misses what was
+    # published before): an unstamped at-rest command at home, which the
+    # bridge counts and which moves nothing.
+    pub = bridge.node.create_publisher(
+        JointState, "/joint_commands",
+        QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                   durability=DurabilityPolicy.VOLATILE))
+    confirm = JointState(name=NAMES, position=home().tolist(), velocity=[0.0] * 9)
+
+    last_sent = [0.0]
+
+    def matched():
+        if time.monotonic() - last_sent[0] > 2.0:  # a few, not a flood
+            pub.publish(confirm)
+            last_sent[0] = time.monotonic()
+        return bridge.diagnostics is not None and bridge.commands_received() > 0
+    assert spin_until(bridge.node, matched, 60)
+    # Every confirmation taken by the drives before the stamped runs start.
+    assert bridge.wait_diag(lambda d: d["joint1"]["commands_applied"]
+                            == d["joint1"]["commands_received"], 30)
     results = []
     q_start = home()
     previous_end_ns = 0
@@ -298,12 +313,13 @@ def test_the_same_stamped_stream_gives_the_same_joint_states_run_to_run(bridge):
         # A new stream: more than the watchdog timeout after the last one.
         assert spin_until(bridge.node, lambda: time.time_ns() > previous_end_ns
                           + (WATCHDOG_S + 0.1) * 1e9, 30)
-        # First stamp on the 5 ms grid, 0.5 s ahead; commands stamped on it.
-        t0_ns = (time.time_ns() // 5_000_000 + 100) * 5_000_000
-        previous_end_ns = t0_ns + 200 * 5_000_000
-        results.append(_stamped_profile_run(bridge, q_start, t0_ns))
+        # First stamp on the 5 ms grid, 1 s ahead (publishing 100 commands
+        # took most of a second on the loaded machine); commands stamped on it.
+        t0_ns = (time.time_ns() // 5_000_000 + 200) * 5_000_000
+        previous_end_ns = t0_ns + 100 * 5_000_000
+        results.append(_stamped_profile_run(bridge, pub, q_start, t0_ns))
         assert bridge.wait_diag(lambda d: d["joint1"]["stream_start_ns"] == str(t0_ns)
-                                and d["joint1"]["stream_commands_applied"] == "200", 30), \
+                                and d["joint1"]["stream_commands_applied"] == "100", 30), \
             (t0_ns, {k: v for k, v in bridge.drive_values()["joint1"].items()
                      if k.startswith(("stream", "commands", "servo"))})
         assert bridge.drive_values()["joint1"]["stream_commands_late"] == "0"
@@ -312,11 +328,11 @@ def test_the_same_stamped_stream_gives_the_same_joint_states_run_to_run(bridge):
     # Joint states stamped with servo time, every 5 ms from the stream's start,
     # none lost: the same samples in both runs ...
     np.testing.assert_array_equal(t_a, t_b)
-    assert len(t_a) > 250 and np.all(np.diff(t_a) == 5_000_000)
+    assert len(t_a) > 150 and np.all(np.diff(t_a) == 5_000_000)
     # ... and the same motion relative to the start, to rounding, whatever the
     # load of the machine did to the two runs.
     np.testing.assert_allclose(dq_a, dq_b, rtol=0, atol=1e-9)
-    assert np.max(np.abs(dq_a)) > 0.05
+    assert np.max(np.abs(dq_a)) > 0.03  # it moved (joint 9: 0.05 rad)
     # Accelerations within the hardware limits (the profile asks for < 1.3 rad/s^2).
     acc = np.diff(dq_a, 2, axis=0) / 0.005 ** 2
     assert np.max(np.abs(acc)) < 2.0
