@@ -29,7 +29,7 @@ vlc: geometric
 # Bound on the feasibility repair loop (reschedules after the first).
 max_repair_iterations: 40
 
-# Null-space gain k of the planner's one CLIK pass (toas_planner.clik,
+# Null-space gain k of the planner's one CLIK pass (toas_planner.kinematics.clik,
 # ClikOptions.null_space_gain; its own default is 100), per joint-limit set.
 # k trades joint-limit avoidance against a smoother q(s): a smaller k gives
 # smaller |q'(s)|, |q''(s)| and so a higher VLC. Measured with this planner

@@ -47,7 +47,7 @@ servo_bridge:
     # 6 = quick stop ramp, stay in Quick Stop Active.
     quick_stop_option_code: 2
     stop_all_on_fault: true
-    # Home configuration (rad), joint1..joint9: toas_planner.robot.HOME_CONFIGURATION.
+    # Home configuration (rad), joint1..joint9: toas_planner.kinematics.robot.HOME_CONFIGURATION.
     initial_position_rad: [-0.3542434936414103, 0.07786586845849433, -0.1066806624226686,
                            0.5667360714080567, 0.42657799570034277, 0.5775831842253818,
                            0.26436942971225547, 0.4311179455066479, -0.48596145263429996]

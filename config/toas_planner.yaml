@@ -28,7 +28,7 @@ toas_planner:
     # [x, y, z, w]: tool z-axis along +x (rotation of +90 deg about y).
     default_orientation: [0.0, 0.7071067811865476, 0.0, 0.7071067811865476]
     # Start configuration of the closed-loop IK (rad); empty = the robot's
-    # home configuration (toas_planner.robot.HOME_CONFIGURATION).
+    # home configuration (toas_planner.kinematics.robot.HOME_CONFIGURATION).
     home_configuration: []
     # One bag directory per execution below this directory ("" = no bags).
     bag_directory: bags

@@ -35,7 +35,7 @@ if str(REPO_ROOT) not in sys.path:
     sys.path.insert(0, str(REPO_ROOT))
 
 from ros_testing import NodeProcess, wait_until  # noqa: E402
-from toas_planner.dds_env import loopback_environ  # noqa: E402
+from toas_planner.runtime.dds_env import loopback_environ  # noqa: E402
 
 #: Domains a pytest run may claim: away from 0 (a user's default) and the
 #: small ids people use by hand.

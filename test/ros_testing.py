@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 import pytest
-from toas_planner.processes import ManagedProcess
+from toas_planner.runtime.processes import ManagedProcess
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
@@ -125,8 +125,8 @@ def check_bag_robot_model(rows, urdf_file, tf_fraction=0.25, min_matched_fractio
     import numpy as np
     from scipy.spatial.transform import Rotation
 
-    from toas_planner.link_transforms import LinkTransform, compose
-    from toas_planner.robot import RobotModel
+    from toas_planner.kinematics.link_transforms import LinkTransform, compose
+    from toas_planner.kinematics.robot import RobotModel
 
     def transforms(msg):
         out = []

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from toas_planner.approach import APPROACH_LIMIT_FRACTION, approach_motion
+from toas_planner.planner.approach import APPROACH_LIMIT_FRACTION, approach_motion
 
 QD = np.array([0.8, 0.8, 0.9, 0.9, 0.9, 0.9, 1.0, 1.0, 1.0])
 QDD = np.array([2.0, 2.0, 3.0, 3.0, 3.0, 3.0, 5.0, 5.0, 5.0])

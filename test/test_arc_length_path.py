@@ -8,9 +8,9 @@ import pytest
 from scipy.integrate import quad
 
 from toas_planner import tolerances
-from toas_planner.arc_length_path import ArcLengthPath, adaptive_simpson
-from toas_planner.nurbs import NurbsCurve
-from toas_planner.path_library import BUILTIN_PATHS, load_curve
+from toas_planner.path.arc_length import ArcLengthPath, adaptive_simpson
+from toas_planner.path.nurbs import NurbsCurve
+from toas_planner.path.library import BUILTIN_PATHS, load_curve
 
 TOL = tolerances.ARC_LENGTH_M
 

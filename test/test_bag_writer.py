@@ -19,9 +19,9 @@ import yaml
 from mcap.reader import make_reader
 
 from ros_testing import NodeProcess, read_bag_with_rosbags, wait_until
-from toas_planner.ros.bag_reader import BagReader
+from toas_planner.bags.reader import BagReader
 from toas_planner.ros.bag_writer import BagWriter, qos_profile_to_dict
-from toas_planner.ros.message_definitions import message_definition_text, type_description_hash
+from toas_planner.bags.message_definitions import message_definition_text, type_description_hash
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: I100
 from geometry_msgs.msg import PoseStamped
@@ -288,7 +288,7 @@ PLAIN_WRITER = textwrap.dedent("""
 
 NODE_WRITER = textwrap.dedent("""
     import sys
-    from toas_planner.dds_env import apply_loopback_env
+    from toas_planner.runtime.dds_env import apply_loopback_env
     apply_loopback_env()
     import rclpy
     from rclpy.executors import ExternalShutdownException

@@ -9,11 +9,11 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from toas_planner import tolerances
-from toas_planner.arc_length_path import ArcLengthPath
-from toas_planner.clik import ClikOptions, ClikStatus, solve_pose, track_path
-from toas_planner.joint_limits import JointLimits, load_joint_limits
-from toas_planner.path_library import BUILTIN_PATHS, load_curve
-from toas_planner.robot import RobotModel, default_tool_rotation
+from toas_planner.path.arc_length import ArcLengthPath
+from toas_planner.kinematics.clik import ClikOptions, ClikStatus, solve_pose, track_path
+from toas_planner.kinematics.joint_limits import JointLimits, load_joint_limits
+from toas_planner.path.library import BUILTIN_PATHS, load_curve
+from toas_planner.kinematics.robot import RobotModel, default_tool_rotation
 
 D = (0.2878, 0.3498, 0.3187, 0.2940, 0.2350)
 DIAMOND_START = np.array([0.70, -0.15, 1.00])

@@ -13,7 +13,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
-from toas_planner.dds_env import loopback_environ, loopback_profile_path
+from toas_planner.runtime.dds_env import loopback_environ, loopback_profile_path
 
 PROBE = str(Path(__file__).parent / "nodes" / "loopback_probe.py")
 NS = {"dds": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}

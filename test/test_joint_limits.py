@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from toas_planner.joint_limits import LIMIT_SETS, JointLimits, load_joint_limits
-from toas_planner.robot import RobotModel
+from toas_planner.kinematics.joint_limits import LIMIT_SETS, JointLimits, load_joint_limits
+from toas_planner.kinematics.robot import RobotModel
 
 
 @pytest.fixture(scope="module")

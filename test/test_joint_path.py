@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 
 from toas_planner import tolerances
-from toas_planner.arc_length_path import ArcLengthPath
-from toas_planner.clik import ClikStatus, track_path
-from toas_planner.joint_path import JointPath, task_errors
-from toas_planner.path_library import BUILTIN_PATHS, load_curve
-from toas_planner.robot import RobotModel, default_tool_rotation
+from toas_planner.path.arc_length import ArcLengthPath
+from toas_planner.kinematics.clik import ClikStatus, track_path
+from toas_planner.kinematics.joint_path import JointPath, task_errors
+from toas_planner.path.library import BUILTIN_PATHS, load_curve
+from toas_planner.kinematics.robot import RobotModel, default_tool_rotation
 
 
 @pytest.fixture(scope="module")

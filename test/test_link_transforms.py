@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from toas_planner.link_transforms import (LinkTransform, LinkTree, compose, quaternions_xyzw,
-                                          urdf_edges)
-from toas_planner.path_display import path_display, speed_colour
+from toas_planner.kinematics.link_transforms import (LinkTransform, LinkTree, compose,
+                                                     quaternions_xyzw, urdf_edges)
+from toas_planner.planner.path_display import path_display, speed_colour
 from toas_planner.resources import urdf_path
-from toas_planner.robot import RobotModel
+from toas_planner.kinematics.robot import RobotModel
 
 
 @pytest.fixture(scope="module")

@@ -18,9 +18,9 @@ from mcap_ros2._dynamic import generate_dynamic
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from toas_planner.ros.bag_writer import _exact_cdr
-from toas_planner.ros.message_definitions import (DELIMITER, message_class,
-                                                  message_definition_text, msg_file_path,
-                                                  normalize_type_name, type_description_hash)
+from toas_planner.bags.message_definitions import (DELIMITER, message_class,
+                                                   message_definition_text, msg_file_path,
+                                                   normalize_type_name, type_description_hash)
 
 SHARE = Path(sys.prefix) / "share"
 ALL_TYPES = sorted(f"{p.parent.parent.name}/msg/{p.stem}" for p in SHARE.glob("*/msg/*.msg"))

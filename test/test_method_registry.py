@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from toas_planner.path_library import load_curve
+from toas_planner.path.library import load_curve
 from toas_planner.planner import api
 from toas_planner.planner.api import PlanRequest, PlanStatus, plan
 from toas_planner.planner.methods import METHODS, executable_method_names, method_names

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from toas_planner import tolerances
-from toas_planner.nurbs import NurbsCurve
-from toas_planner.path_library import load_curve
+from toas_planner.path.nurbs import NurbsCurve
+from toas_planner.path.library import load_curve
 
 EVAL_TOL = tolerances.NURBS_EVALUATION_M
 

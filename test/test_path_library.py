@@ -5,8 +5,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from toas_planner.arc_length_path import ArcLengthPath
-from toas_planner.path_library import (BUILTIN_PATHS, builtin_path_file, curve_from_mapping,
+from toas_planner.path.arc_length import ArcLengthPath
+from toas_planner.path.library import (BUILTIN_PATHS, builtin_path_file, curve_from_mapping,
                                        load_curve, resolve_path_file)
 
 #: Sanity figures from an independent computation quoted in the issue (m).

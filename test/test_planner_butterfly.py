@@ -10,13 +10,13 @@ import numpy as np
 import pytest
 
 from toas_planner import tolerances
-from toas_planner.joint_limits import load_joint_limits
-from toas_planner.joint_path import task_errors
-from toas_planner.path_library import load_curve
-from toas_planner.arc_length_path import ArcLengthPath
+from toas_planner.kinematics.joint_limits import load_joint_limits
+from toas_planner.kinematics.joint_path import task_errors
+from toas_planner.path.library import load_curve
+from toas_planner.path.arc_length import ArcLengthPath
 from toas_planner.planner.api import PlanRequest, plan
 from toas_planner.planner.verify import verify_samples
-from toas_planner.robot import RobotModel, default_tool_rotation
+from toas_planner.kinematics.robot import RobotModel, default_tool_rotation
 
 
 @pytest.fixture(scope="module")

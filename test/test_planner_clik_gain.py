@@ -2,8 +2,8 @@
 
 import pytest
 
-from toas_planner.clik import ClikOptions
-from toas_planner.path_library import load_curve
+from toas_planner.kinematics.clik import ClikOptions
+from toas_planner.path.library import load_curve
 from toas_planner.planner.api import PlanRequest, plan
 from toas_planner.planner.planner_config import load_planner_defaults
 

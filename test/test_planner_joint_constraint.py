@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from toas_planner.joint_path import JointPath
+from toas_planner.kinematics.joint_path import JointPath
 from toas_planner.planner.joint_constraint import JointRateConstraint
 from toas_planner.scurve import SegmentLimits, plan_asymmetric
 

@@ -8,8 +8,8 @@ from geometry_msgs.msg import Point
 from ros_testing import call_service, spin_until
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
-from toas_planner.path_library import load_curve
-from toas_planner.robot import RobotModel
+from toas_planner.path.library import load_curve
+from toas_planner.kinematics.robot import RobotModel
 from toas_planner.ros.conversions import plan_request
 from toas_planner_interfaces.srv import PlanTrajectory
 

@@ -4,16 +4,16 @@ import numpy as np
 import pytest
 
 from toas_planner import tolerances
-from toas_planner.arc_length_path import ArcLengthPath
-from toas_planner.joint_limits import load_joint_limits
-from toas_planner.joint_path import task_errors
-from toas_planner.path_library import load_curve
+from toas_planner.path.arc_length import ArcLengthPath
+from toas_planner.kinematics.joint_limits import load_joint_limits
+from toas_planner.kinematics.joint_path import task_errors
+from toas_planner.path.library import load_curve
 from toas_planner.planner import api
 from toas_planner.planner.api import PlanRequest, plan
 from toas_planner.planner.optimal import jerk_unlimited_bound, sample_cubic_motion
 from toas_planner.planner.planner_config import load_planner_defaults
 from toas_planner.planner.verify import verify_samples
-from toas_planner.robot import default_tool_rotation
+from toas_planner.kinematics.robot import default_tool_rotation
 
 #: The issue's measured optima (s) and the allowed relative distance.
 PAPER_CASES = {("diamond", "simulation"): 5.76, ("butterfly", "experiment"): 54.91}

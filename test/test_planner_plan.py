@@ -4,14 +4,14 @@ import numpy as np
 import pytest
 
 from toas_planner import tolerances
-from toas_planner.joint_path import task_errors
-from toas_planner.nurbs import NurbsCurve
-from toas_planner.path_library import load_curve
+from toas_planner.kinematics.joint_path import task_errors
+from toas_planner.path.nurbs import NurbsCurve
+from toas_planner.path.library import load_curve
 from toas_planner.planner.api import PlanRequest, PlanStatus, plan
 from toas_planner.planner.planner_config import EndEffectorLimits
 from toas_planner.planner.verify import verify_samples
-from toas_planner.robot import RobotModel, default_tool_rotation
-from toas_planner.arc_length_path import ArcLengthPath
+from toas_planner.kinematics.robot import RobotModel, default_tool_rotation
+from toas_planner.path.arc_length import ArcLengthPath
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +53,7 @@ def test_toas_and_bla_have_zero_violations_on_the_diamond(diamond):
 
 
 def _limits():
-    from toas_planner.joint_limits import load_joint_limits
+    from toas_planner.kinematics.joint_limits import load_joint_limits
     return load_joint_limits("simulation")
 
 
@@ -159,7 +159,7 @@ def test_start_speed_above_v_max_is_rejected():
 
 
 def test_request_robot_is_the_model_planned_with():
-    from toas_planner.robot import RobotModel
+    from toas_planner.kinematics.robot import RobotModel
 
     robot = RobotModel.from_urdf()
     result = plan(PlanRequest(curve=load_curve("diamond"), method="tmp", robot=robot))

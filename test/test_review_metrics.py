@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from toas_planner.joint_limits import JointLimits
+from toas_planner.kinematics.joint_limits import JointLimits
 from toas_planner.review.bag_data import series_from_decoded
 from toas_planner.review.metrics import (command_lateness_s, densify_polyline,
                                          increasing_samples, infer_limit_set, max_abs_ratio,

@@ -16,9 +16,9 @@ import pytest
 from PIL import Image
 
 from toas_planner.cli import main
-from toas_planner.joint_limits import load_joint_limits
+from toas_planner.kinematics.joint_limits import load_joint_limits
 from toas_planner.review.report import FIGURE_SPECS, SUMMARY_FILENAME, write_report
-from toas_planner.robot import RobotModel
+from toas_planner.kinematics.robot import RobotModel
 from toas_planner.ros import conversions
 from toas_planner.ros.bag_writer import BagWriter
 

@@ -5,9 +5,9 @@ import pinocchio as pin
 import pytest
 
 from toas_planner import tolerances
-from toas_planner.clik import ClikOptions, optimal_configuration
-from toas_planner.path_library import load_curve
-from toas_planner.robot import HOME_CONFIGURATION, RobotModel, default_tool_rotation
+from toas_planner.kinematics.clik import ClikOptions, optimal_configuration
+from toas_planner.path.library import load_curve
+from toas_planner.kinematics.robot import HOME_CONFIGURATION, RobotModel, default_tool_rotation
 
 
 @pytest.fixture(scope="module")

@@ -15,13 +15,13 @@ from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
-from toas_planner.link_transforms import LinkTransform, compose
-from toas_planner.path_display import path_display
-from toas_planner.path_library import load_curve
+from toas_planner.kinematics.link_transforms import LinkTransform, compose
+from toas_planner.planner.path_display import path_display
+from toas_planner.path.library import load_curve
 from toas_planner.resources import urdf_path
-from toas_planner.robot import RobotModel
+from toas_planner.kinematics.robot import RobotModel
 from toas_planner.ros.conversions import plan_request
-from toas_planner.ros.message_definitions import msg_file_path, type_description_hash
+from toas_planner.bags.message_definitions import msg_file_path, type_description_hash
 from toas_planner.ros.robot_topics import RobotModelTopics, RobotStatePublisher, markers_msg
 from toas_planner_interfaces.srv import PlanTrajectory
 from visualization_msgs.msg import Marker, MarkerArray

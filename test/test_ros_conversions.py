@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import Quaternion
 from scipy.spatial.transform import Rotation
-from toas_planner.path_library import load_curve
+from toas_planner.path.library import load_curve
 from toas_planner.ros import conversions
 from toas_planner.ros.node_config import PlannerNodeConfig
 

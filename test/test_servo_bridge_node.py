@@ -18,7 +18,7 @@ def home():
 
 
 def test_config_home_is_the_robot_home_configuration():
-    from toas_planner.robot import HOME_CONFIGURATION
+    from toas_planner.kinematics.robot import HOME_CONFIGURATION
 
     np.testing.assert_array_equal(home(), HOME_CONFIGURATION)
 

@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 import pytest
-from toas_planner.streaming import PeriodicStreamer
+from toas_planner.runtime.streaming import PeriodicStreamer
 
 PERIOD = 0.005
 

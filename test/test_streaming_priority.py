@@ -4,7 +4,7 @@ import os
 import threading
 
 import pytest
-from toas_planner.streaming import PeriodicStreamer, set_thread_priority
+from toas_planner.runtime.streaming import PeriodicStreamer, set_thread_priority
 
 PERIOD = 0.005
 

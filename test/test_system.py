@@ -21,7 +21,7 @@ from ros_testing import (REPO_ROOT, call_service, check_bag_robot_model,
                          read_bag_with_rosbags, spin_until)
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
-from toas_planner.path_library import load_curve
+from toas_planner.path.library import load_curve
 from toas_planner.ros.conversions import plan_request
 from toas_planner_interfaces.srv import PlanTrajectory
 
@@ -306,7 +306,7 @@ def test_toas_demo_json_exits_0_without_losses_or_faults_and_its_bag_reads_back(
 
 def test_execution_from_elsewhere_starts_with_an_approach_and_ends_on_the_path(
         launch_node, ros_node, tmp_path):
-    from toas_planner.robot import RobotModel
+    from toas_planner.kinematics.robot import RobotModel
 
     home = RobotModel.from_urdf().home_configuration()
     elsewhere = home + np.linspace(-0.15, 0.15, 9)
@@ -335,7 +335,7 @@ def test_execution_from_elsewhere_starts_with_an_approach_and_ends_on_the_path(
     bag = Path(status["bag"])
     watcher.spin(1.0)
     assert spin_until(ros_node, lambda: (bag / "metadata.yaml").is_file(), 30.0)
-    from toas_planner.ros.bag_reader import BagReader
+    from toas_planner.bags.reader import BagReader
 
     commands = [m.message.position for m in BagReader(bag).messages(["/joint_commands"])]
     assert len(commands) == int(status["planned"])

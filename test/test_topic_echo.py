@@ -22,7 +22,7 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 
 PUBLISHER = textwrap.dedent("""
     import sys
-    from toas_planner.dds_env import apply_loopback_env
+    from toas_planner.runtime.dds_env import apply_loopback_env
     apply_loopback_env()
     import rclpy
     from rclpy.executors import ExternalShutdownException

@@ -6,7 +6,7 @@ import yourdfpy
 from scipy.linalg import expm
 
 from toas_planner.resources import urdf_path
-from toas_planner.robot import RobotModel
+from toas_planner.kinematics.robot import RobotModel
 
 D = (0.2878, 0.3498, 0.3187, 0.2940, 0.2350)
 VELOCITY = (0.8, 0.8, 0.9, 0.9, 0.9, 0.9, 1.0, 1.0, 1.0)

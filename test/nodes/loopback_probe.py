@@ -8,7 +8,7 @@ N`` exits 0 once it received N messages (1 after a 20 s time-out).
 import sys
 import time
 
-from toas_planner.dds_env import apply_loopback_env
+from toas_planner.runtime.dds_env import apply_loopback_env
 
 apply_loopback_env()
 

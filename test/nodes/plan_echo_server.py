@@ -8,7 +8,7 @@ fields, the rest as JSON in ``message``) plus a trajectory built from it.
 import json
 import sys
 
-from toas_planner.dds_env import apply_loopback_env
+from toas_planner.runtime.dds_env import apply_loopback_env
 
 apply_loopback_env()
 

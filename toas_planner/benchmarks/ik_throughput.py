@@ -2,7 +2,7 @@
 
 IK is measured at 200 Hz spacing of a ~0.2 m/s motion, i.e. one sample per
 millimetre of path (the spacing JointPath uses), warm-started sample to
-sample by :func:`toas_planner.clik.track_path`. Also reported: the time to
+sample by :func:`toas_planner.kinematics.clik.track_path`. Also reported: the time to
 build the arc-length parametrisation (``ArcLengthPath``) of each built-in
 path, the time of ``JointPath.from_path`` (CLIK plus adaptive refinement),
 JointPath evaluation throughput, and the largest |q| / limit on each path.
@@ -12,11 +12,11 @@ import time
 
 import numpy as np
 
-from toas_planner.arc_length_path import ArcLengthPath
-from toas_planner.clik import track_path
-from toas_planner.joint_path import JointPath
-from toas_planner.path_library import BUILTIN_PATHS, load_curve
-from toas_planner.robot import RobotModel
+from toas_planner.path.arc_length import ArcLengthPath
+from toas_planner.kinematics.clik import track_path
+from toas_planner.kinematics.joint_path import JointPath
+from toas_planner.path.library import BUILTIN_PATHS, load_curve
+from toas_planner.kinematics.robot import RobotModel
 
 TITLE = "CLIK along the paths (1 mm spacing) and arc-length set-up"
 

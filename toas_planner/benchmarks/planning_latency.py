@@ -8,7 +8,7 @@ valid bound.
 
 import statistics
 
-from toas_planner.path_library import load_curve
+from toas_planner.path.library import load_curve
 from toas_planner.planner.api import PlanRequest, plan
 
 TITLE = "Planning latency (per stage) and TOAS / TOPP-RA duration"

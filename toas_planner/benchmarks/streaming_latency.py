@@ -28,8 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from toas_planner.dds_env import loopback_environ
-from toas_planner.processes import ManagedProcess
+from toas_planner.runtime.dds_env import loopback_environ
+from toas_planner.runtime.processes import ManagedProcess
 from toas_planner.resources import config_path
 
 TITLE = "Command streaming at 200 Hz: send lateness, inter-arrival, losses"
@@ -60,7 +60,7 @@ def _percentiles_ms(values_s, quantiles):
 
 
 def _bag_send_stamps_ns(bag_dir):
-    from toas_planner.ros.bag_reader import BagReader
+    from toas_planner.bags.reader import BagReader
 
     return np.array([m.log_time_ns for m in BagReader(bag_dir).messages(["/joint_commands"])],
                     dtype=np.int64)

@@ -1,7 +1,7 @@
 """``toas compare NAME_OR_FILE``: run every method on one path and compare them."""
 
 from toas_planner.cli.plan_cmd import add_common_arguments
-from toas_planner.path_library import load_curve
+from toas_planner.path.library import load_curve
 from toas_planner.planner.api import PlanRequest, plan
 from toas_planner.planner.methods import METHODS
 

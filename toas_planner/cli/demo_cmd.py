@@ -66,12 +66,14 @@ def _print_summary(summary):
 
 def run(args):
     """Run the demo; print its summary; exit non-zero on any failure."""
+    from toas_planner.review.bag_data import tracking_from_bag
     from toas_planner.ros.demo import DemoError, run_demo
 
     try:
         summary = run_demo(args.path, args.limits, args.method, args.out,
                            log=lambda line: print(line, file=sys.stderr, flush=True),
-                           bridge_params=_bridge_params(args.bridge_param))
+                           bridge_params=_bridge_params(args.bridge_param),
+                           analyse_bag=tracking_from_bag)
     except DemoError as exc:
         raise CliError(str(exc).replace("\n", " | ")) from None
     if args.json:

@@ -1,7 +1,7 @@
 """``toas path NAME_OR_FILE``: validate a NURBS path and report its size and length."""
 
-from toas_planner.arc_length_path import ArcLengthPath
-from toas_planner.path_library import BUILTIN_PATHS, load_curve, resolve_path_file
+from toas_planner.path.arc_length import ArcLengthPath
+from toas_planner.path.library import BUILTIN_PATHS, load_curve, resolve_path_file
 
 
 def register(subparsers):

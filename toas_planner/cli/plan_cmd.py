@@ -2,8 +2,8 @@
 
 import csv
 
-from toas_planner.joint_limits import LIMIT_SETS
-from toas_planner.path_library import BUILTIN_PATHS, load_curve
+from toas_planner.kinematics.joint_limits import LIMIT_SETS
+from toas_planner.path.library import BUILTIN_PATHS, load_curve
 from toas_planner.planner.api import PlanRequest, plan
 from toas_planner.planner.methods import METHODS
 

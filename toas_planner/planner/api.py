@@ -4,7 +4,7 @@ Stages (each timed in ``PlanResult.stage_times``):
 
 ``ik``
     One CLIK pass along arc length and its quintic Hermite interpolant
-    q(s) (:class:`toas_planner.joint_path.JointPath`).
+    q(s) (:class:`toas_planner.kinematics.joint_path.JointPath`).
 ``tmp``
     The trial motion profile under end-effector limits, sampled at Ts.
 ``vlc``
@@ -34,11 +34,11 @@ from typing import Optional, Union
 import numpy as np
 from numpy.typing import ArrayLike
 
-from toas_planner.arc_length_path import ArcLengthPath
-from toas_planner.clik import ClikOptions
-from toas_planner.joint_limits import JointLimits, load_joint_limits
-from toas_planner.joint_path import JointPath
-from toas_planner.nurbs import NurbsCurve
+from toas_planner.path.arc_length import ArcLengthPath
+from toas_planner.kinematics.clik import ClikOptions
+from toas_planner.kinematics.joint_limits import JointLimits, load_joint_limits
+from toas_planner.kinematics.joint_path import JointPath
+from toas_planner.path.nurbs import NurbsCurve
 from toas_planner.planner.methods import METHODS, method_names
 from toas_planner.planner.planner_config import (
     VLC_KINDS, EndEffectorLimits, load_planner_defaults)
@@ -47,7 +47,7 @@ from toas_planner.planner.segmentation import SegmentationOptions
 from toas_planner.planner.trial_profile import Eq28Drift, plan_trial
 from toas_planner.planner.velocity_limit import geometric_vlc, trial_vlc
 from toas_planner.planner.verify import VerificationReport
-from toas_planner.robot import RobotModel, default_tool_rotation
+from toas_planner.kinematics.robot import RobotModel, default_tool_rotation
 from toas_planner.scurve import AsymmetricOptions
 
 #: Node spacing of the one IK pass along arc length (m).
@@ -191,7 +191,7 @@ class PlanRequest:
             raise ValueError(f"method must be one of {method_names()}, got "
                              f"{_clipped(self.method)}")
         if isinstance(self.limits, str):
-            from toas_planner.joint_limits import LIMIT_SETS
+            from toas_planner.kinematics.joint_limits import LIMIT_SETS
             if self.limits not in LIMIT_SETS:
                 raise ValueError(f"limits must be one of {LIMIT_SETS} or a JointLimits, "
                                  f"got {self.limits!r}")

@@ -34,7 +34,7 @@ class JointRateConstraint:
 
     Parameters
     ----------
-    joint_path : toas_planner.joint_path.JointPath
+    joint_path : toas_planner.kinematics.joint_path.JointPath
         q(s) with ``q(s, 1)`` (rad/m) and ``q(s, 2)`` (rad/m^2).
     qd_lim, qdd_lim : array_like
         (n,) joint velocity (rad/s) and acceleration (rad/s^2) limits, > 0.

@@ -27,8 +27,8 @@ from typing import Optional
 import numpy as np
 
 from toas_planner import tolerances
-from toas_planner.joint_limits import JointLimits
-from toas_planner.joint_path import JointPath
+from toas_planner.kinematics.joint_limits import JointLimits
+from toas_planner.kinematics.joint_path import JointPath
 from toas_planner.planner.joint_samples import JointSamples, map_to_joints
 from toas_planner.planner.sampling import PathMotion, sample_segments
 from toas_planner.planner.schedule import Schedule, chain_segments

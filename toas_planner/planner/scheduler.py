@@ -24,8 +24,8 @@ from typing import Callable, Mapping, Optional
 
 import numpy as np
 
-from toas_planner.joint_limits import JointLimits
-from toas_planner.joint_path import JointPath
+from toas_planner.kinematics.joint_limits import JointLimits
+from toas_planner.kinematics.joint_path import JointPath
 from toas_planner.planner.joint_samples import JointSamples, map_to_joints
 from toas_planner.planner.planner_config import EndEffectorLimits
 from toas_planner.planner.repair import ScheduleProblem, schedule_and_repair

@@ -2,7 +2,7 @@
 
 :func:`load_execution` reads the planner node's bag (see
 :mod:`toas_planner.ros.planner_node`) through
-:class:`toas_planner.ros.bag_reader.BagReader` and returns an
+:class:`toas_planner.bags.reader.BagReader` and returns an
 :class:`ExecutionData` whose fields are None where the bag lacks the topic,
 so a report can draw what the bag supports and say what it cannot.
 
@@ -19,7 +19,7 @@ from typing import Optional
 import numpy as np
 
 from toas_planner import interface_names as ifn
-from toas_planner.ros.bag_reader import BagReader
+from toas_planner.bags.reader import BagReader
 
 
 def _suffix(topic):
@@ -323,3 +323,40 @@ def load_execution(bag):
 
 
 __all__ = ["ExecutionData", "load_execution", "series_from_decoded"]
+
+
+def tracking_from_bag(bag_dir, first_command, t_plan, q_plan, curve):
+    """Measure an execution's tracking error in its bag (what ``toas demo`` prints).
+
+    Parameters
+    ----------
+    bag_dir : str or pathlib.Path
+        A closed execution bag.
+    first_command : int
+        Index of the command that is the trajectory's first point (earlier
+        ones are the approach move).
+    t_plan : numpy.ndarray
+        (N,) planned sample times (s).
+    q_plan : numpy.ndarray
+        (N, 9) planned joint positions (rad).
+    curve : NurbsCurve
+        The path (m).
+
+    Returns
+    -------
+    dict
+        ``commands_in_bag`` and ``tracking_*`` figures; empty without commands
+        or joint states in the bag.
+    """
+    from toas_planner.kinematics.robot import RobotModel
+    from toas_planner.kinematics.tracking_error import tracking_error
+
+    data = load_execution(bag_dir)
+    if data.command_stamp_ns is None or data.state_stamp_ns is None:
+        return {}
+    t_meas = (data.state_stamp_ns - data.command_stamp_ns[first_command]) * 1e-9
+    u_min, u_max = curve.domain
+    error = tracking_error(RobotModel.from_urdf(), t_meas, data.state_q, t_plan, q_plan,
+                           curve.evaluate(np.linspace(u_min, u_max, 20001)))
+    return {"commands_in_bag": int(data.command_stamp_ns.size),
+            **{f"tracking_{k}": v for k, v in error.summary().items()}}

@@ -236,7 +236,7 @@ def tracking_error_figure(out_png, tracking, title=""):
     Parameters
     ----------
     out_png : str or os.PathLike
-    tracking : toas_planner.tracking_error.TrackingError
+    tracking : toas_planner.kinematics.tracking_error.TrackingError
         Errors of the measured joint states against the plan.
     title : str
         First title line; the metrics line is added below it.

@@ -69,7 +69,7 @@ def infer_limit_set(qd, qdd, candidates):
     qd, qdd : numpy.ndarray
         (N, n) planned joint velocities (rad/s) and accelerations (rad/s^2).
     candidates : dict
-        Set name -> :class:`toas_planner.joint_limits.JointLimits`.
+        Set name -> :class:`toas_planner.kinematics.joint_limits.JointLimits`.
 
     Returns
     -------
@@ -250,7 +250,7 @@ def tool_positions(robot, q):
 
     Parameters
     ----------
-    robot : toas_planner.robot.RobotModel
+    robot : toas_planner.kinematics.robot.RobotModel
     q : numpy.ndarray
         (M, 9) joint positions (rad).
 

@@ -168,7 +168,7 @@ def _time_origin(data, warnings):
 
 
 def _limits(data, given, robot, warnings):
-    from toas_planner.joint_limits import LIMIT_SETS, load_joint_limits
+    from toas_planner.kinematics.joint_limits import LIMIT_SETS, load_joint_limits
 
     if given is not None:
         return given, {"limit_set": given.set_name, "limit_set_inferred": False}
@@ -234,7 +234,7 @@ def write_report(bag, out_dir, limits=None, robot=None):
     limits : str, optional
         Joint-limit set name; default: inferred from the planned trajectory
         (:func:`toas_planner.review.metrics.infer_limit_set`).
-    robot : toas_planner.robot.RobotModel, optional
+    robot : toas_planner.kinematics.robot.RobotModel, optional
         Default: the package URDF.
 
     Returns
@@ -248,10 +248,10 @@ def write_report(bag, out_dir, limits=None, robot=None):
     """
     data = load_execution(bag)
     if robot is None:
-        from toas_planner.robot import RobotModel  # deferred: Pinocchio load
+        from toas_planner.kinematics.robot import RobotModel  # deferred: Pinocchio load
         robot = RobotModel.from_urdf()
     if limits is not None:
-        from toas_planner.joint_limits import load_joint_limits
+        from toas_planner.kinematics.joint_limits import load_joint_limits
         limits = load_joint_limits(limits, robot)  # bad names fail before any file is written
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -352,7 +352,7 @@ def write_report(bag, out_dir, limits=None, robot=None):
                 "tracking_error", f"missing topic(s): {JOINT_COMMANDS} and the streamer "
                                   f"status on {DIAGNOSTICS} (no time origin)"))
         else:
-            from toas_planner.tracking_error import tracking_error
+            from toas_planner.kinematics.tracking_error import tracking_error
 
             path_points = densify_polyline(tool_positions(robot, data.planned_q),
                                            PATH_DENSIFY)

@@ -11,8 +11,8 @@ Two paths into the bag:
   is called.
 """
 
-from toas_planner.dds_env import apply_loopback_env
-from toas_planner.ros.message_definitions import message_class, normalize_type_name
+from toas_planner.runtime.dds_env import apply_loopback_env
+from toas_planner.bags.message_definitions import message_class, normalize_type_name
 
 apply_loopback_env()
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,  # noqa: E402

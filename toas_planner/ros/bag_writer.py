@@ -2,11 +2,11 @@
 
 The layout is what rosbag2 (Jazzy, metadata version 9) records with the
 ``mcap`` storage plugin, so ``ros2 bag info/play``, rosbags, Foxglove and
-the project's :mod:`toas_planner.ros.bag_reader` all open it:
+the project's :mod:`toas_planner.bags.reader` all open it:
 
 - ``<dir>/<dir name>_0.mcap``: profile ``ros2``; per type one schema with
   encoding ``ros2msg`` carrying the complete definition
-  (:func:`~toas_planner.ros.message_definitions.message_definition_text`);
+  (:func:`~toas_planner.bags.message_definitions.message_definition_text`);
   per topic one channel with message encoding ``cdr`` and metadata
   ``offered_qos_profiles`` (YAML text) and ``topic_type_hash`` (RIHS01);
   messages serialised by rclpy; at close a ``rosbag2`` metadata record with
@@ -34,10 +34,10 @@ import yaml
 from mcap.writer import CompressionType, Writer
 from rosidl_parser import definition as rd
 
-from toas_planner.dds_env import apply_loopback_env
-from toas_planner.ros.message_definitions import (SCHEMA_ENCODING, message_class,
-                                                  message_definition_text, normalize_type_name,
-                                                  type_description_hash, type_name_of)
+from toas_planner.runtime.dds_env import apply_loopback_env
+from toas_planner.bags.message_definitions import (SCHEMA_ENCODING, message_class,
+                                                   message_definition_text, normalize_type_name,
+                                                   type_description_hash, type_name_of)
 
 # rclpy may be imported first here (nodes import this module early), so the
 # loopback-only DDS settings have to be in place before it loads.

@@ -15,7 +15,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from toas_planner.nurbs import NurbsCurve
+from toas_planner.path.nurbs import NurbsCurve
 
 #: A request quaternion whose norm is off by more than this is rejected
 #: rather than silently normalised (it is then not a rotation the user meant).
@@ -43,7 +43,7 @@ def curve_from_request(request, max_control_points):
 
     Returns
     -------
-    toas_planner.nurbs.NurbsCurve
+    toas_planner.path.nurbs.NurbsCurve
 
     Raises
     ------
@@ -72,7 +72,7 @@ def plan_request(curve, method="toas", limits="", execute=False, rotation=None):
 
     Parameters
     ----------
-    curve : toas_planner.nurbs.NurbsCurve
+    curve : toas_planner.path.nurbs.NurbsCurve
         The path (m, base frame).
     method, limits : str
         Request fields (empty = the node's defaults).

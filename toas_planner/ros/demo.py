@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from toas_planner.dds_env import apply_loopback_env, loopback_environ
+from toas_planner.runtime.dds_env import apply_loopback_env, loopback_environ
 
 apply_loopback_env()
 
@@ -24,14 +24,11 @@ import rclpy  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from toas_planner import interface_names as ifn  # noqa: E402
-from toas_planner.path_library import load_curve  # noqa: E402
-from toas_planner.processes import ManagedProcess  # noqa: E402
+from toas_planner.path.library import load_curve  # noqa: E402
+from toas_planner.runtime.processes import ManagedProcess  # noqa: E402
 from toas_planner.resources import config_path  # noqa: E402
-from toas_planner.review.bag_data import load_execution  # noqa: E402
-from toas_planner.robot import RobotModel  # noqa: E402
 from toas_planner.ros import interfaces as ifc  # noqa: E402
 from toas_planner.ros.conversions import plan_request  # noqa: E402
-from toas_planner.tracking_error import tracking_error  # noqa: E402
 
 #: Seconds to wait for the planner to close an execution's bag.
 BAG_CLOSE_TIMEOUT_S = 120.0
@@ -87,7 +84,7 @@ def _stamp_s(stamp):
 
 
 def run_demo(path="diamond", limits="simulation", method="toas", out_dir=None, log=print,
-             bridge_params=()):
+             bridge_params=(), analyse_bag=None):
     """Run the demo and return its summary.
 
     Parameters
@@ -104,6 +101,11 @@ def run_demo(path="diamond", limits="simulation", method="toas", out_dir=None, l
         Progress lines (to stderr in the CLI).
     bridge_params : sequence of str
         ``NAME:=VALUE`` overrides of the bridge's parameters (``-p``).
+    analyse_bag : callable, optional
+        ``analyse_bag(bag_dir, first_command, t_plan, q_plan, curve) -> dict`` of
+        figures measured in the closed bag (the CLI passes
+        :func:`toas_planner.review.bag_data.tracking_from_bag`; the ROS layer does not
+        import the review layer).
 
     Returns
     -------
@@ -177,7 +179,8 @@ def run_demo(path="diamond", limits="simulation", method="toas", out_dir=None, l
         received = _commands_received(monitor) - received_before
         faults = {name: msg for name, (msg, values) in monitor.drives.items()
                   if values.get("fault_active") == "true"}
-        summary = _summary(response, status, received, monitor, curve, faults, out_dir)
+        summary = _summary(response, status, received, monitor, curve, faults, out_dir,
+                           analyse_bag)
         if faults:
             raise DemoError(f"drive fault(s) during the execution: {faults}")
         if summary["commands_lost"] != 0:
@@ -198,7 +201,7 @@ def _commands_received(monitor):
     return max(counts) if counts else 0
 
 
-def _summary(response, status, received, monitor, curve, faults, out_dir):
+def _summary(response, status, received, monitor, curve, faults, out_dir, analyse_bag):
     trajectory = response.trajectory
     t_plan = np.array([_stamp_s(p.time_from_start) for p in trajectory.points])
     q_plan = np.array([p.positions for p in trajectory.points])
@@ -221,7 +224,7 @@ def _summary(response, status, received, monitor, curve, faults, out_dir):
         "logs": str(out_dir),
     }
     bag = status.get("bag", "")
-    if bag:
+    if bag and analyse_bag is not None:
         # The node closes the bag after its settle time; metadata.yaml is
         # written last, on close.
         deadline = time.monotonic() + BAG_CLOSE_TIMEOUT_S
@@ -231,15 +234,7 @@ def _summary(response, status, received, monitor, curve, faults, out_dir):
             time.sleep(0.1)
         # The bag holds every command and joint state (the live monitor may
         # miss some on a loaded machine): measure the tracking error there.
-        data = load_execution(bag)
-        if data.command_stamp_ns is not None and data.state_stamp_ns is not None:
-            # Commands before the trajectory's first point are the approach.
-            first = int(status.get("planned", len(t_plan))) - len(t_plan)
-            t_meas = (data.state_stamp_ns - data.command_stamp_ns[first]) * 1e-9
-            u_min, u_max = curve.domain
-            error = tracking_error(RobotModel.from_urdf(), t_meas, data.state_q,
-                                   t_plan, q_plan,
-                                   curve.evaluate(np.linspace(u_min, u_max, 20001)))
-            result["commands_in_bag"] = int(data.command_stamp_ns.size)
-            result.update({f"tracking_{k}": v for k, v in error.summary().items()})
+        # Commands before the trajectory's first point are the approach.
+        first = int(status.get("planned", len(t_plan))) - len(t_plan)
+        result.update(analyse_bag(bag, first, t_plan, q_plan, curve))
     return result

@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from toas_planner.dds_env import apply_loopback_env
+from toas_planner.runtime.dds_env import apply_loopback_env
 
 apply_loopback_env()
 
@@ -49,20 +49,20 @@ from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor  # 
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
-from toas_planner.approach import approach_motion  # noqa: E402
-from toas_planner.joint_limits import load_joint_limits  # noqa: E402
+from toas_planner.planner.approach import approach_motion  # noqa: E402
+from toas_planner.kinematics.joint_limits import load_joint_limits  # noqa: E402
 from toas_planner.planner.api import PlanRequest, plan  # noqa: E402
-from toas_planner.path_display import path_display  # noqa: E402
+from toas_planner.planner.path_display import path_display  # noqa: E402
 from toas_planner.planner.planner_config import EndEffectorLimits  # noqa: E402
 from toas_planner.resources import urdf_path  # noqa: E402
-from toas_planner.robot import RobotModel  # noqa: E402
+from toas_planner.kinematics.robot import RobotModel  # noqa: E402
 from toas_planner import interface_names as ifn  # noqa: E402
 from toas_planner.ros import conversions, robot_topics  # noqa: E402
 from toas_planner.ros import interfaces as ifc  # noqa: E402
-from toas_planner.ros.message_definitions import type_name_of  # noqa: E402
+from toas_planner.bags.message_definitions import type_name_of  # noqa: E402
 from toas_planner.ros.node_config import PlannerNodeConfig  # noqa: E402
 from toas_planner.scurve import load_options  # noqa: E402
-from toas_planner.streaming import PeriodicStreamer  # noqa: E402
+from toas_planner.runtime.streaming import PeriodicStreamer  # noqa: E402
 
 #: The arm counts as at a trajectory's start within this (rad, every joint).
 APPROACH_TOLERANCE_RAD = 1e-3

@@ -16,7 +16,7 @@ the arm (the role ``robot_state_publisher`` plays on a real system):
   VLC, the segment boundaries, the start and the end (:func:`markers_msg`).
 
 The transforms themselves are computed in the core
-(:mod:`toas_planner.link_transforms`, :mod:`toas_planner.path_display`).
+(:mod:`toas_planner.kinematics.link_transforms`, :mod:`toas_planner.planner.path_display`).
 """
 
 import numpy as np
@@ -26,9 +26,9 @@ from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
 from toas_planner import interface_names as ifn
-from toas_planner.link_transforms import LinkTree
+from toas_planner.kinematics.link_transforms import LinkTree
 from toas_planner.ros import interfaces as ifc
-from toas_planner.path_display import speed_colour
+from toas_planner.planner.path_display import speed_colour
 
 #: /robot_description and /tf_static: latched for late joiners (as robot_state_publisher).
 LATCHED_QOS = ifc.qos_profile(ifn.ROBOT_DESCRIPTION)
@@ -49,7 +49,7 @@ def transform_stamped(link_transform, stamp):
 
     Parameters
     ----------
-    link_transform : toas_planner.link_transforms.LinkTransform
+    link_transform : toas_planner.kinematics.link_transforms.LinkTransform
     stamp : builtin_interfaces.msg.Time
 
     Returns
@@ -112,7 +112,7 @@ class RobotModelTopics:
 
     Parameters
     ----------
-    robot : toas_planner.robot.RobotModel
+    robot : toas_planner.kinematics.robot.RobotModel
     urdf_text : str
         The URDF the robot was loaded from.
     """
@@ -260,7 +260,7 @@ class RobotStatePublisher:
             If the URDF is not an arm this package can model (the message
             names ``urdf_path``).
         """
-        from toas_planner.robot import RobotModel
+        from toas_planner.kinematics.robot import RobotModel
 
         try:
             robot = RobotModel.from_urdf(path, tool_frame=tool_frame)
@@ -296,11 +296,11 @@ def _colour(rgba):
 
 
 def markers_msg(display, frame_id, stamp):
-    """Return the MarkerArray of a plan's :class:`~toas_planner.path_display.PathDisplay`.
+    """Return the MarkerArray of a plan's :class:`~toas_planner.planner.path_display.PathDisplay`.
 
     Parameters
     ----------
-    display : toas_planner.path_display.PathDisplay
+    display : toas_planner.planner.path_display.PathDisplay
     frame_id : str
         Frame of the points (the robot base).
     stamp : builtin_interfaces.msg.Time

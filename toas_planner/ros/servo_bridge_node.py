@@ -26,7 +26,7 @@ import sys
 import time
 import xml.etree.ElementTree as ET
 
-from toas_planner import dds_env
+from toas_planner.runtime import dds_env
 
 #: Joint types that the bridge drives (fixed joints have no drive).
 _ACTUATED_JOINT_TYPES = ("revolute", "continuous", "prismatic")

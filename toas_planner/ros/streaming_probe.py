@@ -27,7 +27,7 @@ import json
 import sys
 import time
 
-from toas_planner.dds_env import apply_loopback_env
+from toas_planner.runtime.dds_env import apply_loopback_env
 
 apply_loopback_env()
 
@@ -35,7 +35,7 @@ import rclpy  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from toas_planner import interface_names as ifn  # noqa: E402
-from toas_planner.path_library import load_curve  # noqa: E402
+from toas_planner.path.library import load_curve  # noqa: E402
 from toas_planner.ros import interfaces as ifc  # noqa: E402
 from toas_planner.ros.conversions import plan_request  # noqa: E402
 

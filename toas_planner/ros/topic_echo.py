@@ -25,7 +25,7 @@ from collections import OrderedDict
 
 import yaml
 
-from toas_planner.dds_env import apply_loopback_env
+from toas_planner.runtime.dds_env import apply_loopback_env
 
 #: Default cut-off of arrays and strings, as ``ros2 topic echo``.
 DEFAULT_TRUNCATE_LENGTH = 128
@@ -164,7 +164,7 @@ def _wait_for_type(rclpy, node, topic, spin_time):
 
 def _echo(rclpy, node, ns, wanted):
     from toas_planner.ros.bag_recorder import qos_for_publishers
-    from toas_planner.ros.message_definitions import message_class
+    from toas_planner.bags.message_definitions import message_class
 
     topic = ns.topic_name
     type_name = ns.message_type

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from toas_planner import tolerances
-from toas_planner.nurbs import NurbsCurve
+from toas_planner.path.nurbs import NurbsCurve
 
 #: Gauss-Legendre nodes and weights on [0, 1] for integrals inside one piece.
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(5)

@@ -6,7 +6,7 @@ transform per joint: fixed joints (``tool0_joint``) never change and go to
 ``/tf``. The moving ones are computed with Pinocchio forward kinematics of
 the link frames (``oMf[parent]^-1 * oMf[child]``), the same model the
 planner plans with, so the TF tree composed from the base to ``tool0``
-reproduces :meth:`toas_planner.robot.RobotModel.fk` exactly.
+reproduces :meth:`toas_planner.kinematics.robot.RobotModel.fk` exactly.
 
 This module does not import rclpy; :mod:`toas_planner.ros.robot_topics`
 turns the transforms into ``tf2_msgs/msg/TFMessage``.
@@ -139,11 +139,11 @@ def urdf_edges(urdf_text):
 
 
 class LinkTree:
-    """The URDF's link tree over a :class:`~toas_planner.robot.RobotModel`.
+    """The URDF's link tree over a :class:`~toas_planner.kinematics.robot.RobotModel`.
 
     Parameters
     ----------
-    robot : toas_planner.robot.RobotModel
+    robot : toas_planner.kinematics.robot.RobotModel
         The kinematic model (its Pinocchio model must have a frame per link).
     urdf_text : str
         The URDF the model was built from (for the tree's parent/child links).
@@ -195,7 +195,7 @@ class LinkTree:
 
         Parameters
         ----------
-        robot : toas_planner.robot.RobotModel
+        robot : toas_planner.kinematics.robot.RobotModel
         path : str or path-like
 
         Returns
@@ -207,7 +207,7 @@ class LinkTree:
 
     @property
     def robot(self):
-        """toas_planner.robot.RobotModel: the model the transforms come from."""
+        """toas_planner.kinematics.robot.RobotModel: the model the transforms come from."""
         return self._robot
 
     @property
@@ -255,7 +255,7 @@ class LinkTree:
         ----------
         q : array_like
             (9,) joint angles (rad), the robot's joint order.
-        data : toas_planner.robot.RobotData
+        data : toas_planner.kinematics.robot.RobotData
             Scratch data from ``robot.make_data()``.
 
         Returns
@@ -274,7 +274,7 @@ class LinkTree:
         ----------
         q : array_like
             (9,) joint angles (rad), the robot's joint order.
-        data : toas_planner.robot.RobotData
+        data : toas_planner.kinematics.robot.RobotData
             Scratch data.
 
         Returns
@@ -304,7 +304,7 @@ class LinkTree:
         ----------
         q : array_like
             (9,) joint angles (rad).
-        data : toas_planner.robot.RobotData
+        data : toas_planner.kinematics.robot.RobotData
 
         Returns
         -------

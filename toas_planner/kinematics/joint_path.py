@@ -1,7 +1,7 @@
 """The joint path q(s) along arc length and its derivatives q'(s), q''(s).
 
 A :class:`JointPath` interpolates CLIK nodes ``(s_k, q_k, q'_k, q''_k)``
-(:func:`toas_planner.clik.track_path`) by a piecewise quintic Hermite
+(:func:`toas_planner.kinematics.clik.track_path`) by a piecewise quintic Hermite
 polynomial: on each interval it matches q, q' and q'' at both ends, so the
 interpolant is C2, its q' and q'' at the nodes are the exact differential-
 kinematics values, and between nodes the task error of FK(q(s)) vanishes
@@ -20,8 +20,8 @@ import numpy as np
 import pinocchio as pin
 
 from toas_planner import tolerances
-from toas_planner.clik import ClikResult, ClikStatus, track_path
-from toas_planner.robot import default_tool_rotation
+from toas_planner.kinematics.clik import ClikResult, ClikStatus, track_path
+from toas_planner.kinematics.robot import default_tool_rotation
 
 __all__ = ["JointPath", "JointPathResult", "task_errors"]
 
@@ -31,8 +31,8 @@ def task_errors(robot, data, q, positions, R_target):
 
     Parameters
     ----------
-    robot : toas_planner.robot.RobotModel
-    data : toas_planner.robot.RobotData
+    robot : toas_planner.kinematics.robot.RobotModel
+    data : toas_planner.kinematics.robot.RobotData
     q : numpy.ndarray
         (N, 9) joint angles (rad).
     positions : numpy.ndarray
@@ -143,7 +143,7 @@ class JointPath:
 
     @classmethod
     def from_clik(cls, result):
-        """Build from a successful :class:`toas_planner.clik.ClikResult`.
+        """Build from a successful :class:`toas_planner.kinematics.clik.ClikResult`.
 
         Raises
         ------
@@ -168,16 +168,16 @@ class JointPath:
 
         Parameters
         ----------
-        robot : toas_planner.robot.RobotModel
+        robot : toas_planner.kinematics.robot.RobotModel
         path : object
             ``path.path(s, order)`` and ``path.length`` as for
-            :func:`toas_planner.clik.track_path`.
+            :func:`toas_planner.kinematics.clik.track_path`.
         R_target : array_like, optional
             (3, 3) fixed tool orientation; default tool z along base +x.
         spacing : float
             Initial uniform node spacing (m).
         q_start, limits, options
-            As :func:`toas_planner.clik.track_path`.
+            As :func:`toas_planner.kinematics.clik.track_path`.
         refine_tol : float, optional
             Midpoint FK tolerance (m and rad); default 1/100 of
             ``tolerances.PATH_POSITION_M`` (the interpolation error peaks at
@@ -291,10 +291,10 @@ class JointPathResult:
 
     Attributes
     ----------
-    status : toas_planner.clik.ClikStatus
+    status : toas_planner.kinematics.clik.ClikStatus
     joint_path : JointPath or None
         The interpolated path when ``ok``.
-    clik : toas_planner.clik.ClikResult
+    clik : toas_planner.kinematics.clik.ClikResult
         The underlying CLIK run (failing arc length and residual on failure).
     message : str
     """

@@ -24,7 +24,7 @@ N_JOINTS = 9
 #: (tool z along base +x), and among the self-motions reaching that pose it
 #: minimises the joint-limit cost sum((q_i / q_lim_i)**2) that the CLIK null
 #: space descends, so a path starting there starts at rest in the null space.
-#: Computed by ``toas_planner.clik.optimal_configuration`` (see
+#: Computed by ``toas_planner.kinematics.clik.optimal_configuration`` (see
 #: test/test_robot.py, which re-derives it).
 HOME_CONFIGURATION = (
     -0.3542434936414103, 0.07786586845849433, -0.1066806624226686,

@@ -68,7 +68,7 @@ def path_display(robot, q, s, sd, vlc_s, vlc_v, boundaries_s, max_points=MAX_DIS
 
     Parameters
     ----------
-    robot : toas_planner.robot.RobotModel
+    robot : toas_planner.kinematics.robot.RobotModel
         Forward kinematics of the planned joints.
     q : array_like
         (K, 9) planned joint positions (rad), K >= 2.

@@ -18,7 +18,7 @@ with ``J+ = J^T (J J^T)^-1``, ``N = I - J+ J`` and ``k`` the null-space gain
 
 (J' = dJ/ds along q', z' = -k W q', W = diag(1 / r**2)), used both as the
 second-order predictor from sample to sample and by
-:mod:`toas_planner.joint_path` for the Hermite interpolant. Each predicted
+:mod:`toas_planner.kinematics.joint_path` for the Hermite interpolant. Each predicted
 sample is then corrected by Newton steps ``dq = J+ e`` on the pose error
 ``e = (p* - p, log(R* R^T))`` until ``|e| <= tolerances.IK_POSE``.
 
@@ -36,7 +36,7 @@ import pinocchio as pin
 from scipy.linalg import lapack
 
 from toas_planner import tolerances
-from toas_planner.robot import default_tool_rotation
+from toas_planner.kinematics.robot import default_tool_rotation
 
 __all__ = [
     "ClikStatus", "ClikOptions", "ClikResult", "IkSolution", "track_path", "solve_pose",
@@ -349,7 +349,7 @@ def track_path(robot, path, s, R_target=None, q_start=None, limits=None, options
 
     Parameters
     ----------
-    robot : toas_planner.robot.RobotModel
+    robot : toas_planner.kinematics.robot.RobotModel
     path : object
         Arc-length parametrised path: ``path.path(s, order)`` -> (N, 3)
         position (m), unit tangent, curvature vector (1/m); ``path.length``.
@@ -361,7 +361,7 @@ def track_path(robot, path, s, R_target=None, q_start=None, limits=None, options
         (9,) initial guess for the first sample (rad); default the robot's
         home configuration. The first sample is solved from it by damped
         Newton steps, later samples are warm-started from their predecessor.
-    limits : toas_planner.joint_limits.JointLimits, optional
+    limits : toas_planner.kinematics.joint_limits.JointLimits, optional
         Position limits for the strict-inside check and the null-space cost;
         default the URDF limits.
     options : ClikOptions, optional
@@ -493,14 +493,14 @@ def solve_pose(robot, p_target, R_target=None, q_start=None, limits=None, option
 
     Parameters
     ----------
-    robot : toas_planner.robot.RobotModel
+    robot : toas_planner.kinematics.robot.RobotModel
     p_target : array_like
         (3,) tool position (m, base frame).
     R_target : array_like, optional
         (3, 3) tool orientation; default :func:`default_tool_rotation`.
     q_start : array_like, optional
         (9,) initial guess (rad); default the home configuration.
-    limits : toas_planner.joint_limits.JointLimits, optional
+    limits : toas_planner.kinematics.joint_limits.JointLimits, optional
     options : ClikOptions, optional
 
     Returns

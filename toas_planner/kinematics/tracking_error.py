@@ -63,7 +63,7 @@ def tracking_error(robot, t_measured, q_measured, t_planned, q_planned, path_poi
 
     Parameters
     ----------
-    robot : toas_planner.robot.RobotModel
+    robot : toas_planner.kinematics.robot.RobotModel
         The arm.
     t_measured : numpy.ndarray
         (M,) time of each measurement from the trajectory's start (s).

@@ -90,7 +90,7 @@ def load_joint_limits(set_name="simulation", robot=None, file=None):
     set_name : str
         ``simulation`` (paper Eq. 40) or ``experiment`` (Section 5), or any
         other set of ``file``.
-    robot : toas_planner.robot.RobotModel, optional
+    robot : toas_planner.kinematics.robot.RobotModel, optional
         Source of joint names and position limits; default the package
         URDF.
     file : str or path-like, optional
@@ -101,7 +101,7 @@ def load_joint_limits(set_name="simulation", robot=None, file=None):
     JointLimits
     """
     if robot is None:
-        from toas_planner.robot import RobotModel  # deferred: Pinocchio load is slow
+        from toas_planner.kinematics.robot import RobotModel  # deferred: Pinocchio load is slow
 
         robot = RobotModel.from_urdf()
     path = config_path("joint_limits.yaml") if file is None else file

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import yaml
 
-from toas_planner.nurbs import NurbsCurve
+from toas_planner.path.nurbs import NurbsCurve
 from toas_planner.resources import config_path
 
 #: Names of the paths shipped in ``config/paths/<name>.yaml``.

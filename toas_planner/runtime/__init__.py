@@ -1,0 +1,1 @@
+"""Run-time support without ROS: loopback DDS environment, processes, periodic streaming."""
