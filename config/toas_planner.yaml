@@ -11,11 +11,9 @@ toas_planner:
     joint_limits_file: ""         # default: config/joint_limits.yaml (named sets)
     default_limits: simulation    # used when a request leaves `limits` empty
     # End-effector limits [v_max m/s, a_max m/s^2, j_max m/s^3] per joint-limit
-    # set; the same values as config/planner.yaml (see there for the choice;
-    # test_ros_conversions.py checks they agree).
-    end_effector_limits:
-      simulation: [0.2062, 1.0, 10.0]
-      experiment: [0.015, 0.05, 0.1]
+    # set come from config/planner.yaml; to override one set here, e.g.
+    #   end_effector_limits:
+    #     simulation: [0.2062, 1.0, 10.0]
     # TOAS may exceed v_max where the joints allow it (that is where its
     # speed-up comes from); true keeps v_max as a hard cap.
     cap_at_v_max: false

@@ -111,3 +111,20 @@ def test_invalid_parameter_stops_the_node_with_its_name(launch_node):
     code = process.wait_exit(timeout=30)
     assert code == 2, process.log()
     assert "sample_period" in process.log()
+
+
+def test_parameters_are_described_read_only_with_their_ranges(planner, ros_node):
+    from rcl_interfaces.srv import DescribeParameters
+
+    from toas_planner.ros.node_config import PARAMETER_DESCRIPTIONS, PlannerNodeConfig
+
+    client = ros_node.create_client(DescribeParameters, "/toas_planner/describe_parameters")
+    request = DescribeParameters.Request(names=list(PlannerNodeConfig.parameter_defaults()))
+    response = call_service(ros_node, client, request, timeout=60)
+    by_name = {d.name: d for d in response.descriptors}
+    assert set(by_name) == set(PlannerNodeConfig.parameter_defaults())
+    for name, descriptor in by_name.items():
+        assert descriptor.description == PARAMETER_DESCRIPTIONS[name][0] != "", name
+        assert descriptor.read_only, name
+    assert by_name["sample_period"].floating_point_range[0].to_value == 0.1
+    assert by_name["max_samples"].integer_range[0].from_value == 1

@@ -106,16 +106,21 @@ def test_request_inputs_validate_fields_by_name():
             config.request_inputs(bad, ("simulation", "experiment"))
 
 
-def test_node_end_effector_limits_agree_with_the_planner_defaults():
+def test_node_end_effector_limits_come_from_the_planner_config_with_overrides():
     import yaml
     from toas_planner.planner.planner_config import load_planner_defaults
     from toas_planner.resources import config_path
 
     planner = load_planner_defaults().end_effector
     node_file = yaml.safe_load(config_path("toas_planner.yaml").read_text())
-    node_limits = node_file["toas_planner"]["ros__parameters"]["end_effector_limits"]
+    # One source: the node's parameter file does not repeat the limits.
+    assert "end_effector_limits" not in node_file["toas_planner"]["ros__parameters"]
     defaults = PlannerNodeConfig.from_parameters({}).end_effector_limits
+    assert set(defaults) == set(planner)
     for name, ee in planner.items():
-        expected = [ee.v_max, ee.a_max, ee.j_max]
-        assert node_limits[name] == expected, name
-        assert list(defaults[name]) == expected, name
+        assert defaults[name] == (ee.v_max, ee.a_max, ee.j_max), name
+    # An override replaces its set only.
+    overridden = PlannerNodeConfig.from_parameters(
+        {"end_effector_limits.simulation": [0.1, 0.5, 5.0]}).end_effector_limits
+    assert overridden["simulation"] == (0.1, 0.5, 5.0)
+    assert overridden["experiment"] == defaults["experiment"]

@@ -13,6 +13,7 @@ import numpy as np
 from geometry_msgs.msg import Quaternion
 
 from toas_planner.planner.methods import method_names
+from toas_planner.planner.planner_config import load_planner_defaults
 from toas_planner.ros import conversions
 
 #: Methods a request may name (an empty ``method`` means ``toas``).
@@ -24,8 +25,6 @@ _DEFAULTS = {
     "base_frame": "base_link",
     "joint_limits_file": "",
     "default_limits": "simulation",
-    "end_effector_limits.simulation": [0.2062, 1.0, 10.0],
-    "end_effector_limits.experiment": [0.015, 0.05, 0.1],
     "cap_at_v_max": False,
     "woa.agents": 0,
     "woa.iterations": 0,
@@ -38,6 +37,42 @@ _DEFAULTS = {
     "max_control_points": 2000,
     "max_samples": 400000,
 }
+
+
+#: The end-effector limits come from config/planner.yaml (the one source); a node
+#: parameter ``end_effector_limits.<set>`` = [v_max, a_max, j_max] overrides one set,
+#: an empty one (the default) keeps the file's values.
+_PLANNER_EE = load_planner_defaults().end_effector
+_DEFAULTS.update({f"end_effector_limits.{name}": [] for name in _PLANNER_EE})
+
+
+#: ``name -> (description, (low, high) or None)`` for ``ros2 param describe``; every
+#: parameter is read once at start-up (read-only). Ranges are the validation's.
+PARAMETER_DESCRIPTIONS = {
+    "urdf_path": ("URDF of the arm; empty = the package's urdf/toas_9dof.urdf", None),
+    "tool_frame": ("URDF frame of the tool", None),
+    "base_frame": ("frame_id of ~/path and the markers", None),
+    "joint_limits_file": ("named joint-limit sets; empty = config/joint_limits.yaml", None),
+    "default_limits": ("joint-limit set of a request whose `limits` is empty", None),
+    "cap_at_v_max": ("keep the end-effector v_max as a hard cap for TOAS too", None),
+    "woa.agents": ("whale optimiser population; 0 = config/woa.yaml", (0, 10000)),
+    "woa.iterations": ("whale optimiser iterations; 0 = config/woa.yaml", (0, 10000)),
+    "woa.seed": ("seed of a request whose `seed` is 0", (0, 2**31 - 1)),
+    "sample_period": ("Ts (s): one trajectory point and one command per period",
+                      (1e-4, 0.1)),
+    "default_orientation": ("tool orientation [x, y, z, w] of a request whose quaternion "
+                            "is all zero", None),
+    "home_configuration": ("start configuration of the IK (rad, 9 values); empty = the "
+                           "robot's home", None),
+    "bag_directory": ("one bag per execution below this directory; empty = no bags", None),
+    "settle_time": ("s of /joint_states recorded after the last command", (0.0, 60.0)),
+    "max_control_points": ("requests with more control points are refused", (1, 10**7)),
+    "max_samples": ("plans with more 5 ms samples are refused", (1, 10**9)),
+}
+PARAMETER_DESCRIPTIONS.update({
+    f"end_effector_limits.{name}": (
+        f"[v_max m/s, a_max m/s^2, j_max m/s^3] of the {name!r} set; empty = "
+        f"config/planner.yaml", None) for name in _PLANNER_EE})
 
 
 def _require(condition, name, message):
@@ -102,6 +137,12 @@ class PlannerNodeConfig:
             _require(isinstance(v[name], str) and v[name], name, "must be a non-empty string")
         ee = {}
         for name in (k for k in v if k.startswith("end_effector_limits.")):
+            set_name = name.split(".", 1)[1]
+            if v[name] is None or len(v[name]) == 0:
+                if set_name in _PLANNER_EE:
+                    file_ee = _PLANNER_EE[set_name]
+                    ee[set_name] = (file_ee.v_max, file_ee.a_max, file_ee.j_max)
+                    continue
             limits = np.asarray(v[name], dtype=float).ravel()
             _require(limits.shape == (3,), name, "must be [v_max, a_max, j_max]")
             _require(bool(np.all(np.isfinite(limits) & (limits > 0))), name,

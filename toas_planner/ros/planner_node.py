@@ -47,6 +47,8 @@ from rclpy._rclpy_pybind11 import RCLError  # noqa: E402
 from rclpy.exceptions import InvalidHandle, ParameterUninitializedException  # noqa: E402
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
+from rcl_interfaces.msg import (  # noqa: E402
+    FloatingPointRange, IntegerRange, ParameterDescriptor)
 from rclpy.parameter import Parameter  # noqa: E402
 
 from toas_planner.planner.approach import approach_motion  # noqa: E402
@@ -60,7 +62,8 @@ from toas_planner import interface_names as ifn  # noqa: E402
 from toas_planner.ros import conversions, robot_topics  # noqa: E402
 from toas_planner.ros import interfaces as ifc  # noqa: E402
 from toas_planner.bags.message_definitions import type_name_of  # noqa: E402
-from toas_planner.ros.node_config import PlannerNodeConfig  # noqa: E402
+from toas_planner.ros.node_config import (  # noqa: E402
+    PARAMETER_DESCRIPTIONS, PlannerNodeConfig)
 from toas_planner.scurve import load_options  # noqa: E402
 from toas_planner.runtime.streaming import PeriodicStreamer  # noqa: E402
 
@@ -76,6 +79,19 @@ STREAM_PRIORITY = 50
 # shortened its waits for the interpreter lock, but on a 2-core machine they
 # starved the servo bridge's process (measured: late servo cycles, watchdog
 # faults), so the executor and planning stay at normal priority.
+
+
+def _descriptor(name, default):
+    """Return the ParameterDescriptor of a node parameter (description, range, read-only)."""
+    text, bounds = PARAMETER_DESCRIPTIONS.get(name, ("", None))
+    descriptor = ParameterDescriptor(name=name, description=text, read_only=True)
+    if bounds is not None and isinstance(default, float):
+        descriptor.floating_point_range = [FloatingPointRange(
+            from_value=float(bounds[0]), to_value=float(bounds[1]), step=0.0)]
+    elif bounds is not None and isinstance(default, int) and not isinstance(default, bool):
+        descriptor.integer_range = [IntegerRange(from_value=int(bounds[0]),
+                                                 to_value=int(bounds[1]), step=0)]
+    return descriptor
 
 
 class PlannerNode(Node):
@@ -140,10 +156,11 @@ class PlannerNode(Node):
     # -- parameters ----------------------------------------------------------
     def _declare_parameters(self):
         for name, default in PlannerNodeConfig.parameter_defaults().items():
+            descriptor = _descriptor(name, default)
             if isinstance(default, list) and not default:
-                self.declare_parameter(name, Parameter.Type.DOUBLE_ARRAY)
+                self.declare_parameter(name, Parameter.Type.DOUBLE_ARRAY, descriptor)
             else:
-                self.declare_parameter(name, default)
+                self.declare_parameter(name, default, descriptor)
 
     def _parameter_values(self):
         values = {}
