@@ -44,7 +44,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # n
 from rclpy.callback_groups import (MutuallyExclusiveCallbackGroup,  # noqa: E402
                                    ReentrantCallbackGroup)
 from rclpy._rclpy_pybind11 import RCLError  # noqa: E402
-from rclpy.exceptions import InvalidHandle, ParameterUninitializedException  # noqa: E402
+from rclpy.exceptions import (  # noqa: E402
+    InvalidHandle, InvalidParameterValueException, ParameterUninitializedException)
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rcl_interfaces.msg import (  # noqa: E402
@@ -157,10 +158,14 @@ class PlannerNode(Node):
     def _declare_parameters(self):
         for name, default in PlannerNodeConfig.parameter_defaults().items():
             descriptor = _descriptor(name, default)
-            if isinstance(default, list) and not default:
-                self.declare_parameter(name, Parameter.Type.DOUBLE_ARRAY, descriptor)
-            else:
-                self.declare_parameter(name, default, descriptor)
+            try:
+                if isinstance(default, list) and not default:
+                    self.declare_parameter(name, Parameter.Type.DOUBLE_ARRAY, descriptor)
+                else:
+                    self.declare_parameter(name, default, descriptor)
+            except InvalidParameterValueException as exc:
+                # Out of its descriptor's range: the same exit as any invalid parameter.
+                raise ValueError(f"{name}: {exc}") from None
 
     def _parameter_values(self):
         values = {}
