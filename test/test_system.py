@@ -54,8 +54,14 @@ HOLD_TOLERANCE_RAD = 1e-6
 #: loaded machine does not trip it mid-stream (the timeout itself is tested
 #: on a fake clock in test_servo_bridge_core.py).
 WATCHDOG_S = 2.0
+#: dc clock: how late after its stamp a command may be sent and still be
+#: applied in its cycle; generous, since a process on this shared machine
+#: may wait tens of ms for a CPU (the logic: test_servo_bridge_dc.py).
+LATE_WINDOW_S = 0.25
+TIMING_PARAMS = (f"late_window_s:={LATE_WINDOW_S}", f"dc_buffer_s:={LATE_WINDOW_S + 0.05}")
 BRIDGE_ARGS = ("--ros-args", "--params-file", str(BRIDGE_PARAMS),
-               "-p", f"watchdog_timeout_s:={WATCHDOG_S}")
+               "-p", f"watchdog_timeout_s:={WATCHDOG_S}",
+               *[arg for item in TIMING_PARAMS for arg in ("-p", item)])
 
 
 def diamond_request(method="bla", execute=True):
@@ -136,7 +142,8 @@ def system_configured_watchdog(launch_node, ros_node, tmp_path):
     beyond 0.1 rad (which the seconds-long WATCHDOG_S would let happen).
     """
     return _start_system(launch_node, ros_node, tmp_path,
-                         ("--ros-args", "--params-file", str(BRIDGE_PARAMS)))
+                         ("--ros-args", "--params-file", str(BRIDGE_PARAMS),
+                          *[arg for item in TIMING_PARAMS for arg in ("-p", item)]))
 
 
 def start_execution(watcher, min_commands):
@@ -270,23 +277,27 @@ def test_echo_emulation_prints_the_commands_of_an_execution(launch_node, ros_nod
     docs = [yaml.safe_load(doc) for doc in text.split("---\n")[:-1]]
     assert len(docs) == 3, text
     planned = np.array([p.positions for p in response.trajectory.points])
-    # YAML floats round-trip exactly: the first document is a row of the
-    # trajectory and the next ones are the rows after it.
-    rows = np.flatnonzero(np.all(planned == np.array(docs[0]["position"]), axis=1))
-    assert rows.size >= 1, docs[0]["position"]
-    k0 = rows[0]
-    for k, doc in enumerate(docs):
+    # YAML floats round-trip exactly: every document is a row of the
+    # trajectory, in order. (Consecutive on an idle machine; a reliable
+    # keep-last reader that falls behind on a loaded one may miss a sample.)
+    previous = -1
+    for doc in docs:
+        rows = np.flatnonzero(np.all(planned == np.array(doc["position"]), axis=1))
+        rows = rows[rows > previous]
+        assert rows.size >= 1, (doc["position"], previous)
+        k = rows[0]
         assert doc["name"] == list(response.trajectory.joint_names)
         assert isinstance(doc["position"], list) and len(doc["position"]) == 9
-        assert doc["position"] == planned[k0 + k].tolist()
-        assert doc["velocity"] == list(response.trajectory.points[k0 + k].velocities)
+        assert doc["velocity"] == list(response.trajectory.points[k].velocities)
+        previous = k
 
 
 def test_toas_demo_json_exits_0_without_losses_or_faults_and_its_bag_reads_back(
         ros_env, tmp_path):
     result = subprocess.run(
         [sys.executable, "-m", "toas_planner.cli", "demo", "--json", "--out", str(tmp_path),
-         "--bridge-param", f"watchdog_timeout_s:={WATCHDOG_S}"],
+         "--bridge-param", f"watchdog_timeout_s:={WATCHDOG_S}",
+         *[arg for item in TIMING_PARAMS for arg in ("--bridge-param", item)]],
         env=ros_env, capture_output=True, text=True, timeout=300, cwd=str(REPO_ROOT))
     assert result.returncode == 0, result.stderr[-3000:]
     summary = json.loads(result.stdout)
@@ -302,6 +313,23 @@ def test_toas_demo_json_exits_0_without_losses_or_faults_and_its_bag_reads_back(
     commands = [msg for topic, _, msg in rows if topic == "/joint_commands"]
     assert len(commands) == summary["commands_sent"]
     assert connections["/joint_commands"][1] == summary["commands_sent"]
+    # Stamped on the 5 ms grid (the bridge's distributed clock applies each
+    # at its cycle), so exactly one period apart.
+    stamps = np.array([m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in commands])
+    assert np.all(np.diff(stamps) == 5_000_000) and stamps[0] % 5_000_000 == 0
+    # One count of commands: toas report on the same bag prints the demo's.
+    report = subprocess.run(
+        [sys.executable, "-m", "toas_planner.cli", "report", summary["bag"], "--out",
+         str(tmp_path / "report"), "--json"],
+        env=ros_env, capture_output=True, text=True, timeout=300, cwd=str(REPO_ROOT))
+    assert report.returncode == 0, report.stderr[-3000:]
+    reported = json.loads(report.stdout)
+    reported = reported.get("summary", reported)
+    for key in ("commands_sent", "commands_received", "commands_late", "commands_pending",
+                "commands_lost"):
+        assert reported[key] == summary[key], (key, reported[key], summary[key])
+    assert (summary["commands_received"] + summary["commands_late"]
+            + summary["commands_pending"] == summary["commands_sent"])
 
 
 def test_execution_from_elsewhere_starts_with_an_approach_and_ends_on_the_path(
@@ -346,5 +374,9 @@ def test_execution_from_elsewhere_starts_with_an_approach_and_ends_on_the_path(
     assert all(v["fault_active"] == "false" for _, v in watcher.drives().values()), \
         {j: (v["state"], v["fault_active"], v["last_fault"], v["last_fault_message"])
          for j, (_, v) in watcher.drives().items()}
-    np.testing.assert_allclose(watcher.states[-1].position,
-                               response.trajectory.points[-1].positions, atol=1e-3)
+    # The joint states carry servo time and trail the wall clock by the
+    # bridge's dc buffer (more when its process stalls): wait for the end.
+    goal = np.array(response.trajectory.points[-1].positions)
+    assert spin_until(ros_node, lambda: np.allclose(watcher.states[-1].position, goal,
+                                                    rtol=0, atol=1e-3), 60), \
+        np.array(watcher.states[-1].position) - goal

@@ -181,6 +181,9 @@ def run_demo(path="diamond", limits="simulation", method="toas", out_dir=None, l
                   if values.get("fault_active") == "true"}
         summary = _summary(response, status, received, monitor, curve, faults, out_dir,
                            analyse_bag)
+        if summary.get("commands_late"):
+            log(f"demo: {summary['commands_late']} commands missed their servo cycle "
+                "(sent later than the bridge's late window)")
         if faults:
             raise DemoError(f"drive fault(s) during the execution: {faults}")
         if summary["commands_lost"] != 0:
@@ -212,8 +215,10 @@ def _summary(response, status, received, monitor, curve, faults, out_dir, analys
         "segments": response.segments,
         "path_length_m": response.path_length,
         "approach_s": float(status.get("approach_s", 0.0)),
+        # Counted from the live diagnostics until the bag is read (below).
         "commands_sent": sent,
         "commands_received": received,
+        "commands_late": 0,
         "commands_lost": sent - received,
         "commands_seen_by_monitor": len(monitor.commands),
         "lateness_p50_ms": float(status.get("lateness_p50_ms", "nan")),
