@@ -124,3 +124,12 @@ def test_node_end_effector_limits_come_from_the_planner_config_with_overrides():
         {"end_effector_limits.simulation": [0.1, 0.5, 5.0]}).end_effector_limits
     assert overridden["simulation"] == (0.1, 0.5, 5.0)
     assert overridden["experiment"] == defaults["experiment"]
+
+
+def test_every_node_parameter_has_a_description():
+    from toas_planner.ros.node_config import PARAMETER_DESCRIPTIONS
+
+    missing = [name for name in PlannerNodeConfig.parameter_defaults()
+               if not PARAMETER_DESCRIPTIONS.get(name, ("",))[0]]
+    assert not missing, (f"describe {missing} in node_config.PARAMETER_DESCRIPTIONS "
+                         "(ros2 param describe shows it)")

@@ -81,6 +81,22 @@ PARAMETER_DESCRIPTIONS = {
     "settle_time": ("s of /joint_states recorded after the last command", (0.0, 60.0)),
     "max_control_points": ("requests with more control points are refused", (1, 10**7)),
     "max_samples": ("plans with more 5 ms samples are refused", (1, 10**9)),
+    "planning_timeout": ("s a plan may take before it fails with `timeout`", (0.1, 3600.0)),
+    "planning_memory_limit_mb": ("address-space limit of the planning worker (MB)",
+                                 (200, 10**6)),
+    "plan_queue_depth": ("plan requests queued while one plans; more are refused "
+                         "`busy: queue full`", (1, 10**4)),
+    "path_bounds.workspace_min": ("lower corner of the box control points must lie in (m)",
+                                  None),
+    "path_bounds.workspace_max": ("upper corner of the box control points must lie in (m)",
+                                  None),
+    "path_bounds.max_degree": ("largest NURBS degree accepted", (1, 100)),
+    "path_bounds.min_knot_domain": ("smallest knot domain u_max - u_min accepted", None),
+    "path_bounds.max_knot_domain": ("largest knot domain u_max - u_min accepted", None),
+    "path_bounds.max_abs_knot": ("largest |knot| accepted", None),
+    "path_bounds.min_knot_span_ratio": ("smallest non-zero knot span / knot domain", None),
+    "path_bounds.max_weight_ratio": ("largest max(weight) / min(weight)", None),
+    "path_bounds.min_path_length": ("shortest path accepted (m)", None),
 }
 PARAMETER_DESCRIPTIONS.update({
     f"end_effector_limits.{name}": (
