@@ -1,7 +1,7 @@
 """Layering runs one way: no module of toas_planner imports a layer above its own.
 
     cli -> ros | review | benchmarks -> planner -> kinematics | servo -> path | scurve | bags
-        -> runtime -> the shared top-level modules (resources, tolerances, interface_names)
+        -> runtime -> the shared top-level modules (resources, tolerances, interface_names, arrays)
 
 Imports inside functions count too (a lazy import is still a dependency). ``ros``,
 ``review`` and ``benchmarks`` share a rank and must not import each other; a package
@@ -18,7 +18,7 @@ PACKAGE_DIR = Path(__file__).resolve().parent.parent / "toas_planner"
 
 #: Rank of each sub-package; top-level modules are shared foundations (rank 0).
 RANKS = {
-    "resources": 0, "tolerances": 0, "interface_names": 0,
+    "resources": 0, "tolerances": 0, "interface_names": 0, "arrays": 0,
     "runtime": 1,
     "path": 2, "scurve": 2, "bags": 2,
     "kinematics": 3, "servo": 3,

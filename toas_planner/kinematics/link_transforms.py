@@ -22,6 +22,25 @@ import pinocchio as pin
 MOVING_JOINT_TYPES = ("revolute", "continuous", "prismatic")
 
 
+def rotation_from_xyzw(x, y, z, w):
+    """Return the (3, 3) rotation matrix of the unit quaternion (x, y, z, w).
+
+    Parameters
+    ----------
+    x, y, z, w : float
+        A unit quaternion (the caller normalises and validates).
+
+    Returns
+    -------
+    numpy.ndarray
+        (3, 3) rotation matrix.
+    """
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
 def quaternions_xyzw(rotations):
     """Convert rotation matrices to unit quaternions (Shepperd's method, vectorised).
 

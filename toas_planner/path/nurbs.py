@@ -11,16 +11,12 @@ from dataclasses import dataclass, field
 import numbers
 
 import numpy as np
+
+from toas_planner.arrays import readonly as _readonly
 from scipy.interpolate import BSpline
 
 #: Highest derivative order :meth:`NurbsCurve.evaluate` provides.
 MAX_ORDER = 2
-
-
-def _readonly(array):
-    array = np.array(array, dtype=float, copy=True)
-    array.setflags(write=False)
-    return array
 
 
 def _first_bad_index(mask):

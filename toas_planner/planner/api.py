@@ -38,6 +38,7 @@ from toas_planner.path.arc_length import ArcLengthPath
 from toas_planner.kinematics.clik import ClikOptions
 from toas_planner.kinematics.joint_limits import JointLimits, load_joint_limits
 from toas_planner.kinematics.joint_path import JointPath
+from toas_planner.kinematics.link_transforms import rotation_from_xyzw
 from toas_planner.path.nurbs import NurbsCurve
 from toas_planner.planner.methods import METHODS, method_names
 from toas_planner.planner.pieces import plan_pieces, split_request
@@ -77,11 +78,7 @@ def _rotation_from(orientation):
         norm = np.linalg.norm(value)
         if not np.isfinite(norm) or norm < 1e-9:
             raise ValueError("orientation quaternion must be finite and non-zero")
-        x, y, z, w = value / norm
-        return np.array([
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+        return rotation_from_xyzw(*(value / norm))
     if value.shape != (3, 3):
         raise ValueError(f"orientation must be a (3, 3) rotation or an (x, y, z, w) "
                          f"quaternion, got shape {value.shape}")

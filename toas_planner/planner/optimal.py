@@ -42,6 +42,7 @@ from typing import Optional
 
 import numpy as np
 
+from toas_planner.arrays import readonly as _readonly
 from toas_planner.planner.sampling import PathMotion
 from toas_planner.planner.scheduler import WholePathScheduler
 from toas_planner.planner.joint_samples import map_to_joints
@@ -102,12 +103,6 @@ class OptimalResult:
     refinements: int = 0
     solver_status: str = ""
     solve_time: float = 0.0
-
-
-def _readonly(array, dtype=float):
-    array = np.array(array, dtype=dtype)
-    array.setflags(write=False)
-    return array
 
 
 def _initial_guess(s, x_max, a_lim, v_start, v_end):

@@ -14,15 +14,10 @@ import dataclasses
 
 import numpy as np
 
+from toas_planner.arrays import readonly as _frozen
 from toas_planner.path.arc_length import ArcLengthPath
 from toas_planner.path.split import split_curve
 from toas_planner.planner.verify import verify_samples
-
-
-def _frozen(array, dtype=float):
-    array = np.array(array, dtype=dtype)
-    array.setflags(write=False)
-    return array
 
 
 def split_request(request):

@@ -12,14 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from toas_planner.arrays import readonly as _readonly
+
 #: Samples within this fraction of Ts of the continuous end count as on it.
 _END_SLACK = 1e-9
-
-
-def _readonly(array, dtype=float):
-    array = np.array(array, dtype=dtype)
-    array.setflags(write=False)
-    return array
 
 
 @dataclass(frozen=True)

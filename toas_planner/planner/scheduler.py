@@ -24,6 +24,7 @@ from typing import Callable, Mapping, Optional
 
 import numpy as np
 
+from toas_planner.arrays import readonly as _frozen
 from toas_planner.kinematics.joint_limits import JointLimits
 from toas_planner.kinematics.joint_path import JointPath
 from toas_planner.planner.joint_samples import JointSamples, map_to_joints
@@ -46,12 +47,6 @@ SegmentPlannerFactory = Callable[..., Callable]
 #: leaving nothing for ``q' sdd``). Measured: BLA on the butterfly 140.8 s
 #: with 26 repairs at 1.0, 105.0 s with none at 0.97.
 BOUNDARY_SCALE = 0.97
-
-
-def _frozen(array) -> np.ndarray:
-    array = np.array(array, dtype=float)
-    array.setflags(write=False)
-    return array
 
 
 @dataclass(frozen=True)

@@ -23,15 +23,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from toas_planner.arrays import readonly as _readonly
+
 #: Largest speed a VLC reports (m/s); stands in for "unbounded" where a joint
 #: path is locally straight in joint space, so minima and logs stay finite.
 VLC_CEILING_MPS = 1.0e3
-
-
-def _readonly(array):
-    array = np.array(array, dtype=float)
-    array.setflags(write=False)
-    return array
 
 
 @dataclass(frozen=True)

@@ -18,6 +18,7 @@ from typing import Optional
 
 import numpy as np
 
+from toas_planner.arrays import readonly as _frozen
 from toas_planner import interface_names as ifn
 from toas_planner.bags.reader import BagReader
 
@@ -43,12 +44,6 @@ _PLAN_TOPIC_TYPES = {_suffix(topic): topic.type_name for topic in ifn.PLAN_TOPIC
 STREAMER_STATUS = "toas_planner: command streamer"
 #: Prefix of the servo bridge's per-drive DiagnosticStatus names.
 DRIVE_STATUS_PREFIX = "servo_bridge: "
-
-
-def _frozen(values, dtype=float):
-    array = np.array(values, dtype=dtype)
-    array.setflags(write=False)
-    return array
 
 
 def _stamp_s(stamp):

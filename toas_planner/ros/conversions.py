@@ -15,6 +15,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from toas_planner.kinematics.link_transforms import rotation_from_xyzw
 from toas_planner.path.nurbs import NurbsCurve
 from toas_planner.path.bounds import check_path_arrays
 
@@ -138,12 +139,7 @@ def rotation_from_quaternion(q, field="request.orientation"):
     if abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
         raise ValueError(f"{field} must be a unit quaternion (or all zero for the default), "
                          f"got norm {norm:.6g}")
-    x, y, z, w = xyzw / norm
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
+    return rotation_from_xyzw(*(xyzw / norm))
 
 
 def quaternion_from_rotation(rotation):
