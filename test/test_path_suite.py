@@ -5,17 +5,17 @@ import pytest
 from scipy.spatial import cKDTree
 
 from toas_planner import tolerances
-from toas_planner.arc_length_path import ArcLengthPath
-from toas_planner.nurbs import NurbsCurve
-from toas_planner.path_library import load_curve
-from toas_planner.path_split import find_split_points, insert_knot, split_curve, sub_curve
-from toas_planner.path_suite import (KINDS, TEST_SUBSET, generate_suite, suite_path,
+from toas_planner.path.arc_length import ArcLengthPath
+from toas_planner.path.nurbs import NurbsCurve
+from toas_planner.path.library import load_curve
+from toas_planner.path.split import find_split_points, insert_knot, split_curve, sub_curve
+from toas_planner.path.suite import (KINDS, TEST_SUBSET, generate_suite, suite_path,
                                      write_suite)
 from toas_planner.planner import api
 from toas_planner.planner.api import PlanRequest, PlanStatus, plan
 from toas_planner.planner.verify import verify_samples
-from toas_planner.joint_limits import load_joint_limits
-from toas_planner.robot import default_tool_rotation
+from toas_planner.kinematics.joint_limits import load_joint_limits
+from toas_planner.kinematics.robot import default_tool_rotation
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,7 @@ import signal
 
 import numpy as np
 import pytest
-from toas_planner.path_library import load_curve
+from toas_planner.path.library import load_curve
 from toas_planner.planner.api import PlanRequest, plan
 from toas_planner.planner.worker import PlanWorker, WorkerStatus
 

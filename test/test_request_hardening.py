@@ -10,10 +10,10 @@ import resource
 
 import numpy as np
 import pytest
-from toas_planner.arc_length_path import MAX_PIECES, ArcLengthPath, adaptive_simpson
-from toas_planner.nurbs import NurbsCurve
-from toas_planner.path_bounds import PathBounds, check_path_arrays, echo
-from toas_planner.path_library import load_curve
+from toas_planner.path.arc_length import MAX_PIECES, ArcLengthPath, adaptive_simpson
+from toas_planner.path.nurbs import NurbsCurve
+from toas_planner.path.bounds import PathBounds, check_path_arrays, echo
+from toas_planner.path.library import load_curve
 from toas_planner.ros.conversions import plan_request
 from toas_planner.ros.node_config import PlannerNodeConfig
 

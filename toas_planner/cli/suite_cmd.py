@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from toas_planner.path_suite import DEFAULT_SEED, generate_suite, write_suite
+from toas_planner.path.suite import DEFAULT_SEED, generate_suite, write_suite
 
 
 def register(subparsers):

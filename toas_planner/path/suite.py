@@ -42,8 +42,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from toas_planner.nurbs import NurbsCurve
-from toas_planner.path_library import load_curve
+from toas_planner.path.nurbs import NurbsCurve
+from toas_planner.path.library import load_curve
 
 #: (lower, upper) corners of the box every reachable path stays in (m).
 WORKSPACE_BOX = (np.array([0.62, -0.22, 0.74]), np.array([0.78, 0.22, 1.06]))

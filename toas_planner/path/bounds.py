@@ -1,6 +1,6 @@
 """Sanity bounds for a robot path given by a client, checked before any numerics.
 
-:class:`~toas_planner.nurbs.NurbsCurve` accepts every finite, well-formed
+:class:`~toas_planner.path.nurbs.NurbsCurve` accepts every finite, well-formed
 curve; a client of the plan service can still send one that is finite but
 absurd for a robot (coordinates of 1e300 m, a knot domain of 1e-300, weights
 differing by 1e400), and the arc-length integration of such a curve either
@@ -108,7 +108,7 @@ def check_path_arrays(degree, knots, control_points, weights, bounds, prefix="re
     """Check a path's raw arrays against ``bounds``; raise naming the first bad field.
 
     Call it after the arrays are known to be finite and before building the
-    curve. Shapes are left to :class:`~toas_planner.nurbs.NurbsCurve`, which
+    curve. Shapes are left to :class:`~toas_planner.path.nurbs.NurbsCurve`, which
     names them too; an array of the wrong shape is skipped here.
 
     Parameters
