@@ -58,3 +58,11 @@ toas_planner:
       min_knot_span_ratio: 1.0e-9         # shortest non-empty span / domain
       max_weight_ratio: 1.0e+6            # max(weights) / min(weights)
       min_path_length: 1.0e-4             # m
+    # Execution needs the drives' feedback: every drive must report Operation
+    # Enabled (bridge diagnostics) before streaming, and while streaming the
+    # stream stops with an ERROR when /joint_states are older than
+    # feedback_timeout (s) or a joint is further than feedback_max_error_rad
+    # from its command. false streams open-loop (tests without a bridge).
+    require_drive_feedback: true
+    feedback_timeout: 1.0
+    feedback_max_error_rad: 0.2

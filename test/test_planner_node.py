@@ -27,8 +27,9 @@ def diamond_request(method="bla", execute=False, **overrides):
 
 @pytest.fixture
 def planner(launch_node, tmp_path):
+    # No servo bridge here: executions stream open-loop.
     return launch_node(NODE, "--ros-args", "-p", f"bag_directory:={tmp_path / 'bags'}",
-                       wait_services=[PLAN, STOP])
+                       "-p", "require_drive_feedback:=false", wait_services=[PLAN, STOP])
 
 
 def test_plan_returns_a_trajectory_at_5ms_with_urdf_joint_names(planner, ros_node):

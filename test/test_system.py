@@ -258,8 +258,10 @@ def test_bag_survives_sigterm_of_the_planner_mid_execution(system, tmp_path):
 
 def test_echo_emulation_prints_the_commands_of_an_execution(launch_node, ros_node, ros_env,
                                                             tmp_path):
+    # No servo bridge: the execution streams open-loop.
     launch_node(PLANNER, "--ros-args", "--params-file", str(PLANNER_PARAMS),
-                "-p", f"bag_directory:={tmp_path / 'bags'}", wait_services=[PLAN])
+                "-p", f"bag_directory:={tmp_path / 'bags'}",
+                "-p", "require_drive_feedback:=false", wait_services=[PLAN])
     out, err = tmp_path / "echo.out", tmp_path / "echo.err"
     with open(out, "wb") as out_file, open(err, "wb") as err_file:
         echo = subprocess.Popen(

@@ -41,6 +41,9 @@ _DEFAULTS = {
     "planning_timeout": 10.0,
     "planning_memory_limit_mb": 3000,
     "plan_queue_depth": 32,
+    "require_drive_feedback": True,
+    "feedback_timeout": 1.0,
+    "feedback_max_error_rad": 0.2,
     "path_bounds.workspace_min": [-4.0, -4.0, -4.0],
     "path_bounds.workspace_max": [4.0, 4.0, 4.0],
     "path_bounds.max_degree": 7,
@@ -89,6 +92,9 @@ class PlannerNodeConfig:
     planning_timeout: float = 10.0
     planning_memory_limit_mb: int = 3000
     plan_queue_depth: int = 32
+    require_drive_feedback: bool = True
+    feedback_timeout: float = 1.0
+    feedback_max_error_rad: float = 0.2
     path_bounds: PathBounds = PathBounds()
 
     @staticmethod
@@ -145,6 +151,12 @@ class PlannerNodeConfig:
         for name, low in (("planning_memory_limit_mb", 200), ("plan_queue_depth", 1)):
             _require(isinstance(v[name], int) and v[name] >= low, name,
                      f"must be an integer >= {low}, got {v[name]!r}")
+        for name, high in (("feedback_timeout", 60.0), ("feedback_max_error_rad", 10.0)):
+            value = v[name]
+            _require(isinstance(value, (int, float)) and math.isfinite(value)
+                     and 0.0 < value <= high, name, f"must be in (0, {high:g}], got {value!r}")
+        _require(isinstance(v["require_drive_feedback"], bool), "require_drive_feedback",
+                 f"must be true or false, got {v['require_drive_feedback']!r}")
         bounds = {}
         for name in (k for k in _DEFAULTS if k.startswith("path_bounds.")):
             value = v[name]
@@ -174,7 +186,10 @@ class PlannerNodeConfig:
                    settle_time=float(settle), max_control_points=v["max_control_points"],
                    max_samples=v["max_samples"], planning_timeout=float(timeout),
                    planning_memory_limit_mb=v["planning_memory_limit_mb"],
-                   plan_queue_depth=v["plan_queue_depth"], path_bounds=path_bounds)
+                   plan_queue_depth=v["plan_queue_depth"], path_bounds=path_bounds,
+                   require_drive_feedback=v["require_drive_feedback"],
+                   feedback_timeout=float(v["feedback_timeout"]),
+                   feedback_max_error_rad=float(v["feedback_max_error_rad"]))
 
     def woa_options(self, defaults):
         """Return the WOA options: ``defaults`` with ``woa.agents/iterations`` applied.

@@ -35,6 +35,7 @@ Interfaces (declared in :mod:`toas_planner.interface_names`; docs/interfaces.md)
 
 import collections
 import gc
+import math
 import signal
 import threading
 import time
@@ -76,6 +77,13 @@ from toas_planner.scurve import load_options  # noqa: E402
 from toas_planner.stopping import plan_stop  # noqa: E402
 from toas_planner.streaming import PeriodicStreamer  # noqa: E402
 
+#: Drive diagnostics (servo bridge, 10 Hz) older than this count as missing (s).
+DRIVE_STATE_MAX_AGE_S = 2.0
+#: Longest an execute waits for the drives to report Operation Enabled (s):
+#: an enable just requested takes a few servo cycles and one diagnostics period.
+DRIVES_ENABLED_WAIT_S = 3.0
+#: Prefix of the bridge's per-drive diagnostics status names.
+DRIVE_STATUS_PREFIX = "servo_bridge: "
 #: The arm counts as at a trajectory's start within this (rad, every joint).
 APPROACH_TOLERANCE_RAD = 1e-3
 #: Seconds an execute waits for a first /joint_states (there may be no bridge).
@@ -88,6 +96,10 @@ STREAM_PRIORITY = 50
 # shortened its waits for the interpreter lock, but on a 2-core machine they
 # starved the servo bridge's process (measured: late servo cycles, watchdog
 # faults), so the executor and planning stay at normal priority.
+
+
+class FeedbackFailure(RuntimeError):
+    """The drives' feedback says to stop streaming (lost, or too far from the commands)."""
 
 
 def _service_qos(queue_depth):
@@ -160,6 +172,10 @@ class PlannerNode(Node):
         self._pub_commands = ifc.publisher(self, ifn.JOINT_COMMANDS)
         self._pub_diagnostics = ifc.publisher(self, ifn.DIAGNOSTICS)
         self._measured_q = None
+        self._measured_at = -math.inf
+        self._drive_states = {}  # joint -> (CiA 402 state, monotonic time seen)
+        ifc.subscription(self, ifn.DIAGNOSTICS, self._on_diagnostics,
+                         callback_group=self._other_group)
         ifc.subscription(self, ifn.JOINT_STATES, self._on_joint_state,
                          callback_group=self._other_group)
         # Plans run in a worker process (deadline, memory bound) fed by one
@@ -463,12 +479,16 @@ class PlannerNode(Node):
                                "lateness_max_ms": f"{late['max']:.4f}",
                                "error": report.error})
         status.level = DiagnosticStatus.OK
-        if execution is not None and execution.get("report") is not None:
+        if execution is not None and execution.get("failure"):
+            status.level = DiagnosticStatus.ERROR
+        elif execution is not None and execution.get("report") is not None:
             if execution["report"].error:
                 status.level = DiagnosticStatus.ERROR
             elif execution["report"].stopped:
                 status.level = DiagnosticStatus.WARN
         status.message = "executing" if busy else "idle"
+        if execution is not None and execution.get("failure"):
+            status.message = f"execution failed: {execution['failure']}"
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         return status
 
@@ -499,6 +519,36 @@ class PlannerNode(Node):
         by_name = dict(zip(msg.name, msg.position))
         if all(name in by_name for name in self.joint_names):
             self._measured_q = np.array([by_name[name] for name in self.joint_names])
+            self._measured_at = time.monotonic()
+
+    def _on_diagnostics(self, msg):
+        """Keep each drive's last reported CiA 402 state (the bridge's diagnostics)."""
+        now = time.monotonic()
+        for status in msg.status:
+            if status.name.startswith(DRIVE_STATUS_PREFIX):
+                state = next((kv.value for kv in status.values if kv.key == "state"), "")
+                self._drive_states[status.name[len(DRIVE_STATUS_PREFIX):]] = (state, now)
+
+    def _drives_not_enabled(self):
+        """Return '' when every drive recently reported Operation Enabled, else why not."""
+        now = time.monotonic()
+        bad = []
+        for name in self.joint_names:
+            state, seen = self._drive_states.get(name, ("no report", -math.inf))
+            if now - seen > DRIVE_STATE_MAX_AGE_S:
+                state = "no recent report"
+            if state != "Operation Enabled":
+                bad.append(f"{name}: {state}")
+        return ", ".join(bad)
+
+    def _wait_drives_enabled(self):
+        """Wait (bounded) for the drives to report Operation Enabled; return why not, or ''."""
+        deadline = time.monotonic() + DRIVES_ENABLED_WAIT_S
+        while True:
+            why = self._drives_not_enabled()
+            if not why or time.monotonic() >= deadline:
+                return why
+            time.sleep(0.02)  # the diagnostics arrive on an executor thread
 
     def _approach(self, q_start, limits):
         """Return the approach move to ``q_start`` from the measured joints, or None."""
@@ -518,6 +568,14 @@ class PlannerNode(Node):
         with self._execution_lock:
             if self._streamer.busy:
                 return False, "busy: an execution is running; call ~/stop or wait for it"
+            # Streaming to drives that cannot follow moves nothing (and a lost
+            # enable went unnoticed before): refuse unless they report enabled.
+            feedback = self.config.require_drive_feedback
+            if feedback:
+                why = self._wait_drives_enabled()
+                if why:
+                    return False, (f"drives not enabled ({why}); call /servo_bridge/enable "
+                                   "(or set require_drive_feedback false to stream open-loop)")
             self._close_bag()
             try:
                 opened = self._open_bag(method)
@@ -555,7 +613,7 @@ class PlannerNode(Node):
 
             sent_stamps_ns = []
             run = {"q": q, "qd": qd, "s": s_all, "limits": limits, "stamps": sent_stamps_ns,
-                   "profile": None, "stop_message": ""}
+                   "profile": None, "stop_message": "", "failure": ""}
             streamer = self._streamer
 
             def send(k):
@@ -569,6 +627,13 @@ class PlannerNode(Node):
                         streamer.stop()  # at rest: this is the last command
                 else:
                     q_k, qd_k = q[k], qd[k]
+                if feedback:
+                    failure = self._feedback_failure(q_k)
+                    if failure:
+                        # Ends the run here (the streamer reports it as the
+                        # run's error); this command is not sent.
+                        run["failure"] = failure
+                        raise FeedbackFailure(failure)
                 self._pub_commands.publish(
                     conversions.joint_state_msg(names, q_k, qd_k, stamps[k]))
                 sent_stamps_ns.append((stamp0_ns + k * period_ns, time.time_ns()))
@@ -582,10 +647,34 @@ class PlannerNode(Node):
             self._streamer.start(len(q), send, on_done=self._on_execution_done, start_s=t0)
             return True, ""
 
+    def _feedback_failure(self, q_command):
+        """Return why the drives' feedback says to stop streaming, or ''."""
+        age = time.monotonic() - self._measured_at
+        if age > self.config.feedback_timeout:
+            return (f"feedback lost: no /joint_states for {age:.3f} s (feedback_timeout = "
+                    f"{self.config.feedback_timeout:g} s)")
+        measured = self._measured_q
+        if measured is not None:
+            error = np.abs(measured - q_command)
+            j = int(np.argmax(error))
+            if error[j] > self.config.feedback_max_error_rad:
+                return (f"following error: {self.joint_names[j]} measured {error[j]:.4f} rad "
+                        f"from the command (feedback_max_error_rad = "
+                        f"{self.config.feedback_max_error_rad:g})")
+        return ""
+
     def _on_execution_done(self, report):
         execution = self._execution
+        run = self._run
         if execution is not None:
             execution["report"] = report
+            if run is not None and run.get("failure"):
+                execution["failure"] = run["failure"]
+                self.get_logger().error(f"execution failed: {run['failure']}")
+                try:
+                    self._publish_diagnostics()  # ERROR now, recorded in the bag
+                except Exception:  # noqa: BLE001 - the context may be shutting down
+                    pass
         late = report.lateness_percentiles_ms()
         self.get_logger().info(
             f"execution {'stopped' if report.stopped else 'done'}: {report.sent}/"

@@ -1,0 +1,74 @@
+"""The planner watches its drives: no streaming to disabled drives or to a dead bridge."""
+
+import signal
+
+from ros_testing import call_service, read_bag_with_rosbags, spin_until
+from test_system import (BRIDGE, BRIDGE_ARGS, BRIDGE_SERVICES, PLAN, PLANNER,
+                         PLANNER_PARAMS, Watcher, diamond_request, in_state)
+
+STREAMER = "toas_planner: command streamer"
+
+
+def _start(launch_node, ros_node, tmp_path):
+    bridge = launch_node(BRIDGE, *BRIDGE_ARGS, wait_services=BRIDGE_SERVICES,
+                         wait_topics=("/joint_states",))
+    planner = launch_node(PLANNER, "--ros-args", "--params-file", str(PLANNER_PARAMS),
+                          "-p", f"bag_directory:={tmp_path / 'bags'}", wait_services=[PLAN])
+    watcher = Watcher(ros_node)
+    assert watcher.wait_drives(in_state("Switch On Disabled"), timeout=30)
+    return bridge, planner, watcher
+
+
+def test_execute_to_disabled_drives_is_refused_and_nothing_is_streamed(launch_node, ros_node,
+                                                                      tmp_path):
+    _, planner, watcher = _start(launch_node, ros_node, tmp_path)
+    response = call_service(ros_node, watcher.plan, diamond_request("bla"), timeout=120)
+    assert not response.success
+    assert response.message.startswith("drives not enabled"), response.message
+    assert "joint1: Switch On Disabled" in response.message
+    print(f"\ndisabled drives: {response.message}")
+    assert watcher.commands == []
+    assert not (tmp_path / "bags").exists() or not any((tmp_path / "bags").iterdir())
+    # Once enabled, the same request executes.
+    assert watcher.trigger("enable").success
+    assert watcher.wait_drives(in_state("Operation Enabled"), timeout=30)
+    response = call_service(ros_node, watcher.plan, diamond_request("bla"), timeout=120)
+    assert response.success, response.message
+    assert spin_until(ros_node, lambda: len(watcher.commands) > 0, 60)
+
+
+def test_bridge_killed_mid_run_stops_the_stream_with_an_error_in_the_bag(launch_node, ros_node,
+                                                                        tmp_path):
+    bridge, planner, watcher = _start(launch_node, ros_node, tmp_path)
+    assert watcher.trigger("enable").success
+    assert watcher.wait_drives(in_state("Operation Enabled"), timeout=30)
+    request = diamond_request("bla")
+    request.limits = "experiment"  # about 112 s: the run is surely under way
+    response = call_service(ros_node, watcher.plan, request, timeout=120)
+    assert response.success, response.message
+    assert spin_until(ros_node, lambda: len(watcher.commands) >= 100, 60)
+    bridge.signal(signal.SIGKILL)
+
+    def failed():
+        entry = watcher.status.get(STREAMER)
+        return entry is not None and entry[0].level == entry[0].ERROR
+
+    assert spin_until(ros_node, failed, 60), watcher.status.get(STREAMER)
+    status, values = watcher.status[STREAMER]
+    print(f"\nbridge killed: {status.message}")
+    assert "feedback lost: no /joint_states" in status.message
+    assert int(values["sent"]) < int(values["planned"])
+    bags = tmp_path / "bags"
+    assert spin_until(ros_node, lambda: any((d / "metadata.yaml").is_file()
+                                            for d in bags.iterdir()), 60)
+    bag_dir = next(d for d in bags.iterdir() if (d / "metadata.yaml").is_file())
+    _, rows, _ = read_bag_with_rosbags(bag_dir)
+    recorded = [s for topic, _, _, msg in rows if topic == "/diagnostics"
+                for s in msg.status if s.name == STREAMER and s.level == s.ERROR]
+    assert recorded and "feedback lost" in recorded[0].message
+    commands = sum(1 for topic, *_ in rows if topic == "/joint_commands")
+    assert commands == int(values["sent"]) < len(response.trajectory.points)
+    # The node itself is fine and answers.
+    good = call_service(ros_node, watcher.plan, diamond_request("bla", execute=False),
+                        timeout=120)
+    assert good.success, good.message
