@@ -19,8 +19,8 @@ def _start(launch_node, ros_node, tmp_path):
     return bridge, planner, watcher
 
 
-def test_execute_to_disabled_drives_is_refused_and_nothing_is_streamed(launch_node, ros_node,
-                                                                      tmp_path):
+def test_execute_to_disabled_drives_is_refused_and_nothing_is_streamed(
+        launch_node, ros_node, tmp_path):
     _, planner, watcher = _start(launch_node, ros_node, tmp_path)
     response = call_service(ros_node, watcher.plan, diamond_request("bla"), timeout=120)
     assert not response.success
@@ -37,8 +37,8 @@ def test_execute_to_disabled_drives_is_refused_and_nothing_is_streamed(launch_no
     assert spin_until(ros_node, lambda: len(watcher.commands) > 0, 60)
 
 
-def test_bridge_killed_mid_run_stops_the_stream_with_an_error_in_the_bag(launch_node, ros_node,
-                                                                        tmp_path):
+def test_bridge_killed_mid_run_stops_the_stream_with_an_error_in_the_bag(
+        launch_node, ros_node, tmp_path):
     bridge, planner, watcher = _start(launch_node, ros_node, tmp_path)
     assert watcher.trigger("enable").success
     assert watcher.wait_drives(in_state("Operation Enabled"), timeout=30)
@@ -72,3 +72,37 @@ def test_bridge_killed_mid_run_stops_the_stream_with_an_error_in_the_bag(launch_
     good = call_service(ros_node, watcher.plan, diamond_request("bla", execute=False),
                         timeout=120)
     assert good.success, good.message
+
+
+def test_bag_directory_removed_mid_run_is_reported_as_bag_lost(launch_node, ros_node,
+                                                               tmp_path):
+    import shutil
+
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+    from toas_planner_interfaces.srv import PlanTrajectory
+
+    planner = launch_node(PLANNER, "--ros-args", "--params-file", str(PLANNER_PARAMS),
+                          "-p", f"bag_directory:={tmp_path / 'bags'}",
+                          "-p", "require_drive_feedback:=false", wait_services=[PLAN])
+    commands, status = [], {}
+    ros_node.create_subscription(JointState, "/joint_commands", commands.append, 10)
+    ros_node.create_subscription(
+        DiagnosticArray, "/diagnostics",
+        lambda msg: status.update({s.name: s for s in msg.status}), 10)
+    client = ros_node.create_client(PlanTrajectory, PLAN)
+    response = call_service(ros_node, client, diamond_request("bla"), timeout=120)
+    assert response.success, response.message
+    assert spin_until(ros_node, lambda: len(commands) >= 20, 60)
+    shutil.rmtree(tmp_path / "bags")
+
+    def bag_lost():
+        entry = status.get(STREAMER)
+        return entry is not None and "bag lost" in entry.message
+
+    assert spin_until(ros_node, bag_lost, response.duration + 60), status.get(STREAMER)
+    print(f"\nbag removed: {status[STREAMER].message}")
+    assert status[STREAMER].level == status[STREAMER].ERROR
+    assert planner.alive()
+    assert "Traceback" not in planner.log(), planner.log()
+    assert "bag lost" in planner.log()

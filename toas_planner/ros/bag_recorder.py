@@ -84,6 +84,10 @@ class BagRecorder:
                 raise ValueError(f"topics[{i}] must be a (topic, type_name) pair, got {pair!r}")
             self.subscribe(pair[0], pair[1])
 
+    #: Messages lost to a failed writer, and the first reason (see ``_write``).
+    write_errors = 0
+    error = ""
+
     def _now_ns(self):
         return int(self._node.get_clock().now().nanoseconds)
 
@@ -169,6 +173,14 @@ class BagRecorder:
                 self.dropped_after_close += 1
                 return False
             raise
+        except OSError as exc:
+            # The writer thread failed (disk full, directory gone): this runs
+            # in a subscription callback, where a raise is only a traceback.
+            # Keep the first reason for the owner to report.
+            self.write_errors += 1
+            if not self.error:
+                self.error = str(exc)
+            return False
         return True
 
     def destroy(self):

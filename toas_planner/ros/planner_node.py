@@ -82,6 +82,8 @@ DRIVE_STATE_MAX_AGE_S = 2.0
 #: Longest an execute waits for the drives to report Operation Enabled (s):
 #: an enable just requested takes a few servo cycles and one diagnostics period.
 DRIVES_ENABLED_WAIT_S = 3.0
+#: Commands the measured pose is compared with: those of the last this many s.
+FEEDBACK_WINDOW_S = 0.5
 #: Prefix of the bridge's per-drive diagnostics status names.
 DRIVE_STATUS_PREFIX = "servo_bridge: "
 #: The arm counts as at a trajectory's start within this (rad, every joint).
@@ -615,6 +617,11 @@ class PlannerNode(Node):
             run = {"q": q, "qd": qd, "s": s_all, "limits": limits, "stamps": sent_stamps_ns,
                    "profile": None, "stop_message": "", "failure": ""}
             streamer = self._streamer
+            # Commands of the last FEEDBACK_WINDOW_S: the measured pose lags
+            # the command (drive loop, stamps applied ahead of time), so the
+            # following check asks for a joint near any of them.
+            window = max(1, round(FEEDBACK_WINDOW_S / self.config.sample_period))
+            recent = collections.deque(maxlen=window)
 
             def send(k):
                 # Only build and publish here: the bag gets the commands after
@@ -628,7 +635,8 @@ class PlannerNode(Node):
                 else:
                     q_k, qd_k = q[k], qd[k]
                 if feedback:
-                    failure = self._feedback_failure(q_k)
+                    recent.append(q_k)
+                    failure = self._feedback_failure(recent) if k % 10 == 0 else ""
                     if failure:
                         # Ends the run here (the streamer reports it as the
                         # run's error); this command is not sent.
@@ -647,20 +655,29 @@ class PlannerNode(Node):
             self._streamer.start(len(q), send, on_done=self._on_execution_done, start_s=t0)
             return True, ""
 
-    def _feedback_failure(self, q_command):
-        """Return why the drives' feedback says to stop streaming, or ''."""
+    def _feedback_failure(self, recent):
+        """Return why the drives' feedback says to stop streaming, or ''.
+
+        Parameters
+        ----------
+        recent : collections.deque of numpy.ndarray
+            The last commands sent, each (n,) rad, newest last.
+        """
         age = time.monotonic() - self._measured_at
         if age > self.config.feedback_timeout:
             return (f"feedback lost: no /joint_states for {age:.3f} s (feedback_timeout = "
                     f"{self.config.feedback_timeout:g} s)")
+        not_enabled = self._drives_not_enabled()
+        if not_enabled:
+            return f"drives left Operation Enabled: {not_enabled}"
         measured = self._measured_q
-        if measured is not None:
-            error = np.abs(measured - q_command)
+        if measured is not None and recent:
+            error = np.min(np.abs(np.asarray(recent) - measured), axis=0)
             j = int(np.argmax(error))
             if error[j] > self.config.feedback_max_error_rad:
-                return (f"following error: {self.joint_names[j]} measured {error[j]:.4f} rad "
-                        f"from the command (feedback_max_error_rad = "
-                        f"{self.config.feedback_max_error_rad:g})")
+                return (f"following error: {self.joint_names[j]} is {error[j]:.4f} rad from "
+                        f"every command of the last {FEEDBACK_WINDOW_S:g} s "
+                        f"(feedback_max_error_rad = {self.config.feedback_max_error_rad:g})")
         return ""
 
     def _on_execution_done(self, report):
@@ -713,14 +730,32 @@ class PlannerNode(Node):
                       log_time_ns=stamp_ns, publish_time_ns=sent_ns)
 
     def _close_bag(self):
-        self._record_sent_commands()
+        # Runs on the settle timer's thread too: every failure is reported
+        # as one line and in the execution's status, never raised.
+        why = ""
+        try:
+            self._record_sent_commands()
+        except (OSError, ValueError) as exc:
+            why = f"commands not recorded: {exc}"
         recorder, bag = self._recorder, self._bag
         self._recorder = self._bag = None
         if recorder is not None:
             recorder.destroy()
+            if recorder.error and not why:
+                why = f"{recorder.write_errors} messages not recorded: {recorder.error}"
         if bag is not None:
-            bag.close()
-            self.get_logger().info(f"bag written: {bag.path}")
+            try:
+                bag.close()
+            except OSError as exc:
+                why = why or str(exc)
+            if why:
+                self.get_logger().error(f"bag lost: {bag.path}: {why}")
+                if self._execution is not None:
+                    self._execution["bag_status"] = f"bag lost: {why}"
+                    self._execution["failure"] = self._execution.get("failure") or \
+                        f"bag lost: {why}"
+            else:
+                self.get_logger().info(f"bag written: {bag.path}")
 
     def shutdown(self):
         """Stop a running execution and close its bag (also on SIGINT/SIGTERM)."""
