@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 from ros_testing import call_service, read_bag_with_rosbags, spin_until
 from std_srvs.srv import Trigger
-from toas_planner.joint_limits import load_joint_limits
-from toas_planner.path_library import load_curve
+from toas_planner.kinematics.joint_limits import load_joint_limits
+from toas_planner.path.library import load_curve
 from toas_planner.planner.api import PlanRequest, plan
-from toas_planner.stopping import clock_profile, plan_stop
+from toas_planner.planner.stopping import clock_profile, plan_stop
 
 TS = 0.005
 REL = 1e-6

@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 from ros_testing import REPO_ROOT, call_service, wait_until
 from std_srvs.srv import Trigger
-from toas_planner.path_library import load_curve
+from toas_planner.path.library import load_curve
 from toas_planner.resources import urdf_path
-from toas_planner.robot import RobotModel
+from toas_planner.kinematics.robot import RobotModel
 from toas_planner.ros.conversions import plan_request
 from toas_planner.ros.live_view import FORWARDED, TOOL_SPEED_TOPIC
 from toas_planner_interfaces.srv import PlanTrajectory

@@ -13,8 +13,8 @@ from hypothesis import HealthCheck, given, seed, settings
 from hypothesis import strategies as st
 from ros_testing import call_service, spin_until
 from std_srvs.srv import Trigger
-from toas_planner.nurbs import NurbsCurve
-from toas_planner.path_library import load_curve
+from toas_planner.path.nurbs import NurbsCurve
+from toas_planner.path.library import load_curve
 from toas_planner.ros.conversions import plan_request
 from toas_planner_interfaces.srv import PlanTrajectory
 

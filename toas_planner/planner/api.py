@@ -4,7 +4,7 @@ Stages (each timed in ``PlanResult.stage_times``):
 
 ``ik``
     One CLIK pass along arc length and its quintic Hermite interpolant
-    q(s) (:class:`toas_planner.joint_path.JointPath`).
+    q(s) (:class:`toas_planner.kinematics.joint_path.JointPath`).
 ``tmp``
     The trial motion profile under end-effector limits, sampled at Ts.
 ``vlc``
@@ -34,12 +34,13 @@ from typing import Optional, Union
 import numpy as np
 from numpy.typing import ArrayLike
 
-from toas_planner.arc_length_path import ArcLengthPath
-from toas_planner.clik import ClikOptions
-from toas_planner.joint_limits import JointLimits, load_joint_limits
-from toas_planner.joint_path import JointPath
-from toas_planner.nurbs import NurbsCurve
+from toas_planner.path.arc_length import ArcLengthPath
+from toas_planner.kinematics.clik import ClikOptions
+from toas_planner.kinematics.joint_limits import JointLimits, load_joint_limits
+from toas_planner.kinematics.joint_path import JointPath
+from toas_planner.path.nurbs import NurbsCurve
 from toas_planner.planner.methods import METHODS, method_names
+from toas_planner.planner.pieces import plan_pieces, split_request
 from toas_planner.planner.planner_config import (
     VLC_KINDS, EndEffectorLimits, load_planner_defaults)
 from toas_planner.planner.scheduler import BOUNDARY_SCALE, SchedulingProblem  # noqa: F401
@@ -47,7 +48,7 @@ from toas_planner.planner.segmentation import SegmentationOptions
 from toas_planner.planner.trial_profile import Eq28Drift, plan_trial
 from toas_planner.planner.velocity_limit import geometric_vlc, trial_vlc
 from toas_planner.planner.verify import VerificationReport
-from toas_planner.robot import RobotModel, default_tool_rotation
+from toas_planner.kinematics.robot import RobotModel, default_tool_rotation
 from toas_planner.scurve import AsymmetricOptions
 
 #: Node spacing of the one IK pass along arc length (m).
@@ -191,7 +192,7 @@ class PlanRequest:
             raise ValueError(f"method must be one of {method_names()}, got "
                              f"{_clipped(self.method)}")
         if isinstance(self.limits, str):
-            from toas_planner.joint_limits import LIMIT_SETS
+            from toas_planner.kinematics.joint_limits import LIMIT_SETS
             if self.limits not in LIMIT_SETS:
                 raise ValueError(f"limits must be one of {LIMIT_SETS} or a JointLimits, "
                                  f"got {self.limits!r}")
@@ -287,6 +288,9 @@ class PlanResult:
         Where a failure happened (m).
     failed_joint : str or None
     ts : float
+    rest_points_s : numpy.ndarray
+        (K,) arc lengths where the path was split at a tangent corner or a
+        cusp and the motion comes to rest (m); empty for a smooth path.
     """
 
     status: PlanStatus
@@ -316,6 +320,7 @@ class PlanResult:
     failed_s: Optional[float] = None
     failed_joint: Optional[str] = None
     ts: float = 0.005
+    rest_points_s: np.ndarray = field(default_factory=_empty)
 
     @property
     def ok(self):
@@ -397,6 +402,18 @@ def plan(request):
     """
     if not isinstance(request, PlanRequest):
         raise ValueError(f"request must be a PlanRequest, got {type(request).__name__}")
+    # Tangent corners and cusps: plan the pieces between them, resting at each.
+    pieces = split_request(request)
+    if pieces is not None:
+        limits = request.limits if isinstance(request.limits, JointLimits) else (
+            _joint_limits(request.limits) if request.robot is None
+            else load_joint_limits(request.limits, request.robot))
+        return plan_pieces(request, pieces, _plan_one, limits, PlanResult, PlanStatus)
+    return _plan_one(request)
+
+
+def _plan_one(request):
+    """Plan along a path that has a tangent everywhere (see :func:`plan`)."""
     t_begin = time.perf_counter()
     stages = _Stages()
     defaults = load_planner_defaults()

@@ -2,7 +2,7 @@
 
 :func:`load_execution` reads the planner node's bag (see
 :mod:`toas_planner.ros.planner_node`) through
-:class:`toas_planner.ros.bag_reader.BagReader` and returns an
+:class:`toas_planner.bags.reader.BagReader` and returns an
 :class:`ExecutionData` whose fields are None where the bag lacks the topic,
 so a report can draw what the bag supports and say what it cannot.
 
@@ -19,7 +19,7 @@ from typing import Optional
 import numpy as np
 
 from toas_planner import interface_names as ifn
-from toas_planner.ros.bag_reader import BagReader
+from toas_planner.bags.reader import BagReader
 
 
 def _suffix(topic):
@@ -291,8 +291,8 @@ def command_counts(data):
     Returns
     -------
     dict
-        ``commands_sent`` (the streamer's count, else the commands in the
-        bag) and, when the bag has the bridge's counts of this stream,
+        ``commands_sent`` (the commands in the bag, else the streamer's
+        last count) and, when the bag has the bridge's counts of this stream,
         ``commands_received``, ``commands_late``, ``commands_pending``,
         ``commands_lost``; with a
         ``wall`` bridge, ``commands_received`` and ``commands_lost`` from the
@@ -300,11 +300,15 @@ def command_counts(data):
     """
     counts = {}
     streamer = data.streamer or {}
-    try:
-        counts["commands_sent"] = int(float(streamer["sent"]))
-    except (KeyError, ValueError):
-        if data.has_commands:
-            counts["commands_sent"] = int(data.command_stamp_ns.size)
+    if data.has_commands:
+        # The planner writes every command it sent into the bag when the run
+        # ends; its last status in the bag may be from mid-stream.
+        counts["commands_sent"] = int(data.command_stamp_ns.size)
+    else:
+        try:
+            counts["commands_sent"] = int(float(streamer["sent"]))
+        except (KeyError, ValueError):
+            pass
     first = int(data.command_stamp_ns[0]) if data.has_commands else None
     if first is not None and first in data.drive_streams:
         applied, late = data.drive_streams[first]
@@ -399,4 +403,45 @@ def load_execution(bag):
     return ExecutionData(joint_names=tuple(joint_names), **fields)
 
 
-__all__ = ["ExecutionData", "command_counts", "load_execution", "series_from_decoded"]
+__all__ = ["ExecutionData", "command_counts", "load_execution", "series_from_decoded",
+           "tracking_from_bag"]
+
+
+def tracking_from_bag(bag_dir, first_command, t_plan, q_plan, curve):
+    """Measure an execution's tracking error in its bag (what ``toas demo`` prints).
+
+    Parameters
+    ----------
+    bag_dir : str or pathlib.Path
+        A closed execution bag.
+    first_command : int
+        Index of the command that is the trajectory's first point (earlier
+        ones are the approach move).
+    t_plan : numpy.ndarray
+        (N,) planned sample times (s).
+    q_plan : numpy.ndarray
+        (N, 9) planned joint positions (rad).
+    curve : NurbsCurve
+        The path (m).
+
+    Returns
+    -------
+    dict
+        The bag's command counts (:func:`command_counts`: the same figures as
+        ``toas report``), ``commands_in_bag`` and ``tracking_*`` figures (these
+        need commands and joint states in the bag).
+    """
+    from toas_planner.kinematics.robot import RobotModel
+    from toas_planner.kinematics.tracking_error import tracking_error
+
+    data = load_execution(bag_dir)
+    # Received = applied by the drives in the cycle each command was due.
+    counts = dict(command_counts(data))
+    if data.command_stamp_ns is None or data.state_stamp_ns is None:
+        return counts
+    t_meas = (data.state_stamp_ns - data.command_stamp_ns[first_command]) * 1e-9
+    u_min, u_max = curve.domain
+    error = tracking_error(RobotModel.from_urdf(), t_meas, data.state_q, t_plan, q_plan,
+                           curve.evaluate(np.linspace(u_min, u_max, 20001)))
+    return {**counts, "commands_in_bag": int(data.command_stamp_ns.size),
+            **{f"tracking_{k}": v for k, v in error.summary().items()}}

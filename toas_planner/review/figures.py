@@ -236,7 +236,7 @@ def tracking_error_figure(out_png, tracking, title=""):
     Parameters
     ----------
     out_png : str or os.PathLike
-    tracking : toas_planner.tracking_error.TrackingError
+    tracking : toas_planner.kinematics.tracking_error.TrackingError
         Errors of the measured joint states against the plan.
     title : str
         First title line; the metrics line is added below it.
@@ -280,7 +280,8 @@ def arm_along_path_figure(out_png, arms, arm_times, path_points, tool_trace=None
     out_png : str or os.PathLike
     arms : array_like
         (K, L, 3) link-frame origins (m, base frame), base first and tool
-        last, at K instants (:meth:`toas_planner.link_transforms.LinkTree.link_positions`).
+        last, at K instants
+        (:meth:`toas_planner.kinematics.link_transforms.LinkTree.link_positions`).
     arm_times : array_like
         (K,) time of each instant (s), for the legend.
     path_points : array_like

@@ -15,8 +15,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from toas_planner.nurbs import NurbsCurve
-from toas_planner.path_bounds import check_path_arrays
+from toas_planner.path.nurbs import NurbsCurve
+from toas_planner.path.bounds import check_path_arrays
 
 #: A request quaternion whose norm is off by more than this is rejected
 #: rather than silently normalised (it is then not a rotation the user meant).
@@ -41,14 +41,14 @@ def curve_from_request(request, max_control_points, bounds=None):
         The request.
     max_control_points : int
         Largest accepted number of control points (a memory bound).
-    bounds : toas_planner.path_bounds.PathBounds, optional
+    bounds : toas_planner.path.bounds.PathBounds, optional
         Workspace box, degree, knot and weight ranges, minimum length
         (checked before the curve is built); None checks only the curve's
         own rules.
 
     Returns
     -------
-    toas_planner.nurbs.NurbsCurve
+    toas_planner.path.nurbs.NurbsCurve
 
     Raises
     ------
@@ -79,7 +79,7 @@ def plan_request(curve, method="toas", limits="", execute=False, rotation=None):
 
     Parameters
     ----------
-    curve : toas_planner.nurbs.NurbsCurve
+    curve : toas_planner.path.nurbs.NurbsCurve
         The path (m, base frame).
     method, limits : str
         Request fields (empty = the node's defaults).

@@ -44,7 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
-from toas_planner.dds_env import apply_loopback_env
+from toas_planner.runtime.dds_env import apply_loopback_env
 
 apply_loopback_env()
 
@@ -53,29 +53,33 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # n
 from rclpy.callback_groups import (MutuallyExclusiveCallbackGroup,  # noqa: E402
                                    ReentrantCallbackGroup)
 from rclpy._rclpy_pybind11 import RCLError  # noqa: E402
-from rclpy.exceptions import InvalidHandle, ParameterUninitializedException  # noqa: E402
+from rclpy.exceptions import (  # noqa: E402
+    InvalidHandle, InvalidParameterValueException, ParameterUninitializedException)
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
+from rcl_interfaces.msg import (  # noqa: E402
+    FloatingPointRange, IntegerRange, ParameterDescriptor)
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,  # noqa: E402
                        ReliabilityPolicy)
 
-from toas_planner.approach import approach_motion  # noqa: E402
-from toas_planner.joint_limits import load_joint_limits  # noqa: E402
+from toas_planner.planner.approach import approach_motion  # noqa: E402
+from toas_planner.kinematics.joint_limits import load_joint_limits  # noqa: E402
 from toas_planner.planner.api import PlanRequest  # noqa: E402
-from toas_planner.path_display import path_display  # noqa: E402
+from toas_planner.planner.path_display import path_display  # noqa: E402
 from toas_planner.planner.planner_config import EndEffectorLimits  # noqa: E402
 from toas_planner.planner.worker import PlanWorker, WorkerStatus  # noqa: E402
 from toas_planner.resources import urdf_path  # noqa: E402
-from toas_planner.robot import RobotModel  # noqa: E402
+from toas_planner.kinematics.robot import RobotModel  # noqa: E402
 from toas_planner import interface_names as ifn  # noqa: E402
 from toas_planner.ros import conversions, robot_topics  # noqa: E402
 from toas_planner.ros import interfaces as ifc  # noqa: E402
-from toas_planner.ros.message_definitions import type_name_of  # noqa: E402
-from toas_planner.ros.node_config import PlannerNodeConfig  # noqa: E402
+from toas_planner.bags.message_definitions import type_name_of  # noqa: E402
+from toas_planner.ros.node_config import (  # noqa: E402
+    PARAMETER_DESCRIPTIONS, PlannerNodeConfig)
 from toas_planner.scurve import load_options  # noqa: E402
-from toas_planner.stopping import plan_stop  # noqa: E402
-from toas_planner.streaming import PeriodicStreamer  # noqa: E402
+from toas_planner.planner.stopping import plan_stop  # noqa: E402
+from toas_planner.runtime.streaming import PeriodicStreamer  # noqa: E402
 
 #: Drive diagnostics (servo bridge, 10 Hz) older than this count as missing (s).
 DRIVE_STATE_MAX_AGE_S = 2.0
@@ -102,6 +106,19 @@ STREAM_PRIORITY = 50
 
 class FeedbackFailure(RuntimeError):
     """The drives' feedback says to stop streaming (lost, or too far from the commands)."""
+
+
+def _descriptor(name, default):
+    """Return the ParameterDescriptor of a node parameter (description, range, read-only)."""
+    text, bounds = PARAMETER_DESCRIPTIONS.get(name, ("", None))
+    descriptor = ParameterDescriptor(name=name, description=text, read_only=True)
+    if bounds is not None and isinstance(default, float):
+        descriptor.floating_point_range = [FloatingPointRange(
+            from_value=float(bounds[0]), to_value=float(bounds[1]), step=0.0)]
+    elif bounds is not None and isinstance(default, int) and not isinstance(default, bool):
+        descriptor.integer_range = [IntegerRange(from_value=int(bounds[0]),
+                                                 to_value=int(bounds[1]), step=0)]
+    return descriptor
 
 
 def _service_qos(queue_depth):
@@ -222,10 +239,15 @@ class PlannerNode(Node):
     # -- parameters ----------------------------------------------------------
     def _declare_parameters(self):
         for name, default in PlannerNodeConfig.parameter_defaults().items():
-            if isinstance(default, list) and not default:
-                self.declare_parameter(name, Parameter.Type.DOUBLE_ARRAY)
-            else:
-                self.declare_parameter(name, default)
+            descriptor = _descriptor(name, default)
+            try:
+                if isinstance(default, list) and not default:
+                    self.declare_parameter(name, Parameter.Type.DOUBLE_ARRAY, descriptor)
+                else:
+                    self.declare_parameter(name, default, descriptor)
+            except InvalidParameterValueException as exc:
+                # Out of its descriptor's range: the same exit as any invalid parameter.
+                raise ValueError(f"{name}: {exc}") from None
 
     def _parameter_values(self):
         values = {}

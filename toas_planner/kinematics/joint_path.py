@@ -1,7 +1,7 @@
 """The joint path q(s) along arc length and its derivatives q'(s), q''(s).
 
 A :class:`JointPath` interpolates CLIK nodes ``(s_k, q_k, q'_k, q''_k)``
-(:func:`toas_planner.clik.track_path`) by a piecewise quintic Hermite
+(:func:`toas_planner.kinematics.clik.track_path`) by a piecewise quintic Hermite
 polynomial: on each interval it matches q, q' and q'' at both ends, so the
 interpolant is C2, its q' and q'' at the nodes are the exact differential-
 kinematics values, and between nodes the task error of FK(q(s)) vanishes
@@ -20,8 +20,8 @@ import numpy as np
 import pinocchio as pin
 
 from toas_planner import tolerances
-from toas_planner.clik import ClikResult, ClikStatus, track_path
-from toas_planner.robot import default_tool_rotation
+from toas_planner.kinematics.clik import ClikResult, ClikStatus, track_path
+from toas_planner.kinematics.robot import default_tool_rotation
 
 __all__ = ["JointPath", "JointPathResult", "task_errors"]
 
@@ -31,8 +31,8 @@ def task_errors(robot, data, q, positions, R_target):
 
     Parameters
     ----------
-    robot : toas_planner.robot.RobotModel
-    data : toas_planner.robot.RobotData
+    robot : toas_planner.kinematics.robot.RobotModel
+    data : toas_planner.kinematics.robot.RobotData
     q : numpy.ndarray
         (N, 9) joint angles (rad).
     positions : numpy.ndarray
@@ -143,7 +143,7 @@ class JointPath:
 
     @classmethod
     def from_clik(cls, result):
-        """Build from a successful :class:`toas_planner.clik.ClikResult`.
+        """Build from a successful :class:`toas_planner.kinematics.clik.ClikResult`.
 
         Raises
         ------
@@ -157,10 +157,13 @@ class JointPath:
 
     @classmethod
     def from_path(cls, robot, path, R_target=None, spacing=1e-3, q_start=None, limits=None,
-                  options=None, refine_tol=None, min_spacing=1e-7):
+                  options=None, refine_tol=None, min_spacing=1e-9):
         """Track a whole path by CLIK and interpolate it, refining where needed.
 
-        Nodes start uniform at ``spacing``. Wherever FK of the interpolant at
+        Nodes start uniform at ``spacing``. Where a sample converges far
+        from its prediction (the path bends too sharply for the spacing),
+        the interval before it is split in four and the path re-tracked.
+        Wherever FK of the interpolant at
         an interval's midpoint misses the path by more than ``refine_tol``
         (position, m, or orientation, rad), the interval is split in four and
         the path re-tracked; this resolves sharp features (the butterfly has
@@ -168,22 +171,23 @@ class JointPath:
 
         Parameters
         ----------
-        robot : toas_planner.robot.RobotModel
+        robot : toas_planner.kinematics.robot.RobotModel
         path : object
             ``path.path(s, order)`` and ``path.length`` as for
-            :func:`toas_planner.clik.track_path`.
+            :func:`toas_planner.kinematics.clik.track_path`.
         R_target : array_like, optional
             (3, 3) fixed tool orientation; default tool z along base +x.
         spacing : float
             Initial uniform node spacing (m).
         q_start, limits, options
-            As :func:`toas_planner.clik.track_path`.
+            As :func:`toas_planner.kinematics.clik.track_path`.
         refine_tol : float, optional
             Midpoint FK tolerance (m and rad); default 1/100 of
             ``tolerances.PATH_POSITION_M`` (the interpolation error peaks at
             the midpoint and the margin covers the rest of the interval).
         min_spacing : float
-            Smallest node spacing refinement may create (m).
+            Smallest node spacing refinement may create (m); 1 nm resolves
+            near-cusps of a few micrometres radius (1e-7 m did not).
 
         Returns
         -------
@@ -206,6 +210,15 @@ class JointPath:
         while True:
             clik = track_path(robot, path, s, R_target, q_start, limits, options)
             if not clik.ok:
+                k = int(np.searchsorted(s, clik.failed_s)) if clik.failed_s is not None else 0
+                if (clik.status is ClikStatus.DISCONTINUITY and 0 < k < s.size
+                        and (s[k] - s[k - 1]) / 4 >= min_spacing):
+                    # The predictor q + h q' + h^2/2 q'' overshot: where the
+                    # path bends sharply (next to a cusp the curvature grows
+                    # without bound) the nodes must be closer. Quarter the
+                    # interval and track again.
+                    s = np.union1d(s, s[k - 1] + (s[k] - s[k - 1]) * np.array([0.25, 0.5, 0.75]))
+                    continue
                 return JointPathResult(clik.status, None, clik, clik.message)
             joint_path = cls.from_clik(clik)
             mid = 0.5 * (s[:-1] + s[1:])
@@ -291,10 +304,10 @@ class JointPathResult:
 
     Attributes
     ----------
-    status : toas_planner.clik.ClikStatus
+    status : toas_planner.kinematics.clik.ClikStatus
     joint_path : JointPath or None
         The interpolated path when ``ok``.
-    clik : toas_planner.clik.ClikResult
+    clik : toas_planner.kinematics.clik.ClikResult
         The underlying CLIK run (failing arc length and residual on failure).
     message : str
     """
