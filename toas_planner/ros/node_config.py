@@ -89,6 +89,12 @@ PARAMETER_DESCRIPTIONS = {
                                  (200, 10**6)),
     "plan_queue_depth": ("plan requests queued while one plans; more are refused "
                          "`busy: queue full`", (1, 10**4)),
+    "require_drive_feedback": ("execute only to drives reporting Operation Enabled, and "
+                               "stop on lost feedback; false streams open-loop", None),
+    "feedback_timeout": ("s without /joint_states after which an execution stops",
+                         (1e-3, 60.0)),
+    "feedback_max_error_rad": ("largest distance (rad) of a joint from its recent commands "
+                               "before an execution stops", (1e-3, 10.0)),
     "path_bounds.workspace_min": ("lower corner of the box control points must lie in (m)",
                                   None),
     "path_bounds.workspace_max": ("upper corner of the box control points must lie in (m)",
