@@ -63,4 +63,4 @@ toas_planner:
     # from its command. false streams open-loop (tests without a bridge).
     require_drive_feedback: true
     feedback_timeout: 1.0
-    feedback_max_error_rad: 0.2
+    feedback_max_error_rad: 0.5

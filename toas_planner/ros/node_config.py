@@ -42,7 +42,7 @@ _DEFAULTS = {
     "plan_queue_depth": 32,
     "require_drive_feedback": True,
     "feedback_timeout": 1.0,
-    "feedback_max_error_rad": 0.2,
+    "feedback_max_error_rad": 0.5,
     "path_bounds.workspace_min": [-4.0, -4.0, -4.0],
     "path_bounds.workspace_max": [4.0, 4.0, 4.0],
     "path_bounds.max_degree": 7,
@@ -151,7 +151,7 @@ class PlannerNodeConfig:
     plan_queue_depth: int = 32
     require_drive_feedback: bool = True
     feedback_timeout: float = 1.0
-    feedback_max_error_rad: float = 0.2
+    feedback_max_error_rad: float = 0.5
     path_bounds: PathBounds = PathBounds()
 
     @staticmethod

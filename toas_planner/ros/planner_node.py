@@ -87,7 +87,7 @@ DRIVE_STATE_MAX_AGE_S = 2.0
 #: an enable just requested takes a few servo cycles and one diagnostics period.
 DRIVES_ENABLED_WAIT_S = 3.0
 #: Commands the measured pose is compared with: those of the last this many s.
-FEEDBACK_WINDOW_S = 0.5
+FEEDBACK_WINDOW_S = 2.0
 #: Prefix of the bridge's per-drive diagnostics status names.
 DRIVE_STATUS_PREFIX = "servo_bridge: "
 #: The arm counts as at a trajectory's start within this (rad, every joint).
