@@ -40,6 +40,9 @@ _DEFAULTS = {
     "planning_timeout": 10.0,
     "planning_memory_limit_mb": 3000,
     "plan_queue_depth": 32,
+    "require_drive_feedback": True,
+    "feedback_timeout": 1.0,
+    "feedback_max_error_rad": 0.5,
     "path_bounds.workspace_min": [-4.0, -4.0, -4.0],
     "path_bounds.workspace_max": [4.0, 4.0, 4.0],
     "path_bounds.max_degree": 7,
@@ -86,6 +89,12 @@ PARAMETER_DESCRIPTIONS = {
                                  (200, 10**6)),
     "plan_queue_depth": ("plan requests queued while one plans; more are refused "
                          "`busy: queue full`", (1, 10**4)),
+    "require_drive_feedback": ("execute only to drives reporting Operation Enabled, and "
+                               "stop on lost feedback; false streams open-loop", None),
+    "feedback_timeout": ("s without /joint_states after which an execution stops",
+                         (1e-3, 60.0)),
+    "feedback_max_error_rad": ("largest distance (rad) of a joint from its recent commands "
+                               "before an execution stops", (1e-3, 10.0)),
     "path_bounds.workspace_min": ("lower corner of the box control points must lie in (m)",
                                   None),
     "path_bounds.workspace_max": ("upper corner of the box control points must lie in (m)",
@@ -140,6 +149,9 @@ class PlannerNodeConfig:
     planning_timeout: float = 10.0
     planning_memory_limit_mb: int = 3000
     plan_queue_depth: int = 32
+    require_drive_feedback: bool = True
+    feedback_timeout: float = 1.0
+    feedback_max_error_rad: float = 0.5
     path_bounds: PathBounds = PathBounds()
 
     @staticmethod
@@ -202,6 +214,12 @@ class PlannerNodeConfig:
         for name, low in (("planning_memory_limit_mb", 200), ("plan_queue_depth", 1)):
             _require(isinstance(v[name], int) and v[name] >= low, name,
                      f"must be an integer >= {low}, got {v[name]!r}")
+        for name, high in (("feedback_timeout", 60.0), ("feedback_max_error_rad", 10.0)):
+            value = v[name]
+            _require(isinstance(value, (int, float)) and math.isfinite(value)
+                     and 0.0 < value <= high, name, f"must be in (0, {high:g}], got {value!r}")
+        _require(isinstance(v["require_drive_feedback"], bool), "require_drive_feedback",
+                 f"must be true or false, got {v['require_drive_feedback']!r}")
         bounds = {}
         for name in (k for k in _DEFAULTS if k.startswith("path_bounds.")):
             value = v[name]
@@ -231,7 +249,10 @@ class PlannerNodeConfig:
                    settle_time=float(settle), max_control_points=v["max_control_points"],
                    max_samples=v["max_samples"], planning_timeout=float(timeout),
                    planning_memory_limit_mb=v["planning_memory_limit_mb"],
-                   plan_queue_depth=v["plan_queue_depth"], path_bounds=path_bounds)
+                   plan_queue_depth=v["plan_queue_depth"], path_bounds=path_bounds,
+                   require_drive_feedback=v["require_drive_feedback"],
+                   feedback_timeout=float(v["feedback_timeout"]),
+                   feedback_max_error_rad=float(v["feedback_max_error_rad"]))
 
     def woa_options(self, defaults):
         """Return the WOA options: ``defaults`` with ``woa.agents/iterations`` applied.
