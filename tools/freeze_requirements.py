@@ -16,7 +16,7 @@ HEADER = """\
 # ament_cmake pieces), numpy, scipy, numba (planner's joint-constraint loop), pin,
 # yourdfpy, mcap, PyYAML, matplotlib;
 # tests: pytest, pytest-timeout, hypothesis, rosbags, catkin_pkg, flake8,
-# pydocstyle; comparisons only: toppra, ruckig; method optimal: casadi (IPOPT);
+# pydocstyle, mypy; comparisons only: toppra, ruckig; method optimal: casadi (IPOPT);
 # build: setuptools, wheel.
 """
 SKIP = {"pip", "toas-planner", "toas_planner"}
