@@ -35,6 +35,7 @@ Interfaces (declared in :mod:`toas_planner.interface_names`; docs/interfaces.md)
 
 import collections
 import gc
+import math
 import signal
 import threading
 import time
@@ -80,6 +81,15 @@ from toas_planner.scurve import load_options  # noqa: E402
 from toas_planner.planner.stopping import plan_stop  # noqa: E402
 from toas_planner.runtime.streaming import PeriodicStreamer  # noqa: E402
 
+#: Drive diagnostics (servo bridge, 10 Hz) older than this count as missing (s).
+DRIVE_STATE_MAX_AGE_S = 2.0
+#: Longest an execute waits for the drives to report Operation Enabled (s):
+#: an enable just requested takes a few servo cycles and one diagnostics period.
+DRIVES_ENABLED_WAIT_S = 3.0
+#: Commands the measured pose is compared with: those of the last this many s.
+FEEDBACK_WINDOW_S = 2.0
+#: Prefix of the bridge's per-drive diagnostics status names.
+DRIVE_STATUS_PREFIX = "servo_bridge: "
 #: The arm counts as at a trajectory's start within this (rad, every joint).
 APPROACH_TOLERANCE_RAD = 1e-3
 #: Seconds an execute waits for a first /joint_states (there may be no bridge).
@@ -92,6 +102,10 @@ STREAM_PRIORITY = 50
 # shortened its waits for the interpreter lock, but on a 2-core machine they
 # starved the servo bridge's process (measured: late servo cycles, watchdog
 # faults), so the executor and planning stay at normal priority.
+
+
+class FeedbackFailure(RuntimeError):
+    """The drives' feedback says to stop streaming (lost, or too far from the commands)."""
 
 
 def _descriptor(name, default):
@@ -177,6 +191,10 @@ class PlannerNode(Node):
         self._pub_commands = ifc.publisher(self, ifn.JOINT_COMMANDS)
         self._pub_diagnostics = ifc.publisher(self, ifn.DIAGNOSTICS)
         self._measured_q = None
+        self._measured_at = -math.inf
+        self._drive_states = {}  # joint -> (CiA 402 state, monotonic time seen)
+        ifc.subscription(self, ifn.DIAGNOSTICS, self._on_diagnostics,
+                         callback_group=self._other_group)
         ifc.subscription(self, ifn.JOINT_STATES, self._on_joint_state,
                          callback_group=self._other_group)
         # Plans run in a worker process (deadline, memory bound) fed by one
@@ -485,12 +503,16 @@ class PlannerNode(Node):
                                "lateness_max_ms": f"{late['max']:.4f}",
                                "error": report.error})
         status.level = DiagnosticStatus.OK
-        if execution is not None and execution.get("report") is not None:
+        if execution is not None and execution.get("failure"):
+            status.level = DiagnosticStatus.ERROR
+        elif execution is not None and execution.get("report") is not None:
             if execution["report"].error:
                 status.level = DiagnosticStatus.ERROR
             elif execution["report"].stopped:
                 status.level = DiagnosticStatus.WARN
         status.message = "executing" if busy else "idle"
+        if execution is not None and execution.get("failure"):
+            status.message = f"execution failed: {execution['failure']}"
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         return status
 
@@ -521,6 +543,36 @@ class PlannerNode(Node):
         by_name = dict(zip(msg.name, msg.position))
         if all(name in by_name for name in self.joint_names):
             self._measured_q = np.array([by_name[name] for name in self.joint_names])
+            self._measured_at = time.monotonic()
+
+    def _on_diagnostics(self, msg):
+        """Keep each drive's last reported CiA 402 state (the bridge's diagnostics)."""
+        now = time.monotonic()
+        for status in msg.status:
+            if status.name.startswith(DRIVE_STATUS_PREFIX):
+                state = next((kv.value for kv in status.values if kv.key == "state"), "")
+                self._drive_states[status.name[len(DRIVE_STATUS_PREFIX):]] = (state, now)
+
+    def _drives_not_enabled(self):
+        """Return '' when every drive recently reported Operation Enabled, else why not."""
+        now = time.monotonic()
+        bad = []
+        for name in self.joint_names:
+            state, seen = self._drive_states.get(name, ("no report", -math.inf))
+            if now - seen > DRIVE_STATE_MAX_AGE_S:
+                state = "no recent report"
+            if state != "Operation Enabled":
+                bad.append(f"{name}: {state}")
+        return ", ".join(bad)
+
+    def _wait_drives_enabled(self):
+        """Wait (bounded) for the drives to report Operation Enabled; return why not, or ''."""
+        deadline = time.monotonic() + DRIVES_ENABLED_WAIT_S
+        while True:
+            why = self._drives_not_enabled()
+            if not why or time.monotonic() >= deadline:
+                return why
+            time.sleep(0.02)  # the diagnostics arrive on an executor thread
 
     def _approach(self, q_start, limits):
         """Return the approach move to ``q_start`` from the measured joints, or None."""
@@ -540,6 +592,14 @@ class PlannerNode(Node):
         with self._execution_lock:
             if self._streamer.busy:
                 return False, "busy: an execution is running; call ~/stop or wait for it"
+            # Streaming to drives that cannot follow moves nothing (and a lost
+            # enable went unnoticed before): refuse unless they report enabled.
+            feedback = self.config.require_drive_feedback
+            if feedback:
+                why = self._wait_drives_enabled()
+                if why:
+                    return False, (f"drives not enabled ({why}); call /servo_bridge/enable "
+                                   "(or set require_drive_feedback false to stream open-loop)")
             self._close_bag()
             try:
                 opened = self._open_bag(method)
@@ -577,8 +637,13 @@ class PlannerNode(Node):
 
             sent_stamps_ns = []
             run = {"q": q, "qd": qd, "s": s_all, "limits": limits, "stamps": sent_stamps_ns,
-                   "profile": None, "stop_message": ""}
+                   "profile": None, "stop_message": "", "failure": ""}
             streamer = self._streamer
+            # Commands of the last FEEDBACK_WINDOW_S: the measured pose lags
+            # the command (drive loop, stamps applied ahead of time), so the
+            # following check asks for a joint near any of them.
+            window = max(1, round(FEEDBACK_WINDOW_S / self.config.sample_period))
+            recent = collections.deque(maxlen=window)
 
             def send(k):
                 # Only build and publish here: the bag gets the commands after
@@ -591,6 +656,14 @@ class PlannerNode(Node):
                         streamer.stop()  # at rest: this is the last command
                 else:
                     q_k, qd_k = q[k], qd[k]
+                if feedback:
+                    recent.append(q_k)
+                    failure = self._feedback_failure(recent) if k % 10 == 0 else ""
+                    if failure:
+                        # Ends the run here (the streamer reports it as the
+                        # run's error); this command is not sent.
+                        run["failure"] = failure
+                        raise FeedbackFailure(failure)
                 self._pub_commands.publish(
                     conversions.joint_state_msg(names, q_k, qd_k, stamps[k]))
                 sent_stamps_ns.append((stamp0_ns + k * period_ns, time.time_ns()))
@@ -604,10 +677,43 @@ class PlannerNode(Node):
             self._streamer.start(len(q), send, on_done=self._on_execution_done, start_s=t0)
             return True, ""
 
+    def _feedback_failure(self, recent):
+        """Return why the drives' feedback says to stop streaming, or ''.
+
+        Parameters
+        ----------
+        recent : collections.deque of numpy.ndarray
+            The last commands sent, each (n,) rad, newest last.
+        """
+        age = time.monotonic() - self._measured_at
+        if age > self.config.feedback_timeout:
+            return (f"feedback lost: no /joint_states for {age:.3f} s (feedback_timeout = "
+                    f"{self.config.feedback_timeout:g} s)")
+        not_enabled = self._drives_not_enabled()
+        if not_enabled:
+            return f"drives left Operation Enabled: {not_enabled}"
+        measured = self._measured_q
+        if measured is not None and recent:
+            error = np.min(np.abs(np.asarray(recent) - measured), axis=0)
+            j = int(np.argmax(error))
+            if error[j] > self.config.feedback_max_error_rad:
+                return (f"following error: {self.joint_names[j]} is {error[j]:.4f} rad from "
+                        f"every command of the last {FEEDBACK_WINDOW_S:g} s "
+                        f"(feedback_max_error_rad = {self.config.feedback_max_error_rad:g})")
+        return ""
+
     def _on_execution_done(self, report):
         execution = self._execution
+        run = self._run
         if execution is not None:
             execution["report"] = report
+            if run is not None and run.get("failure"):
+                execution["failure"] = run["failure"]
+                self.get_logger().error(f"execution failed: {run['failure']}")
+                try:
+                    self._publish_diagnostics()  # ERROR now, recorded in the bag
+                except Exception:  # noqa: BLE001 - the context may be shutting down
+                    pass
         late = report.lateness_percentiles_ms()
         self.get_logger().info(
             f"execution {'stopped' if report.stopped else 'done'}: {report.sent}/"
@@ -646,14 +752,32 @@ class PlannerNode(Node):
                       log_time_ns=stamp_ns, publish_time_ns=sent_ns)
 
     def _close_bag(self):
-        self._record_sent_commands()
+        # Runs on the settle timer's thread too: every failure is reported
+        # as one line and in the execution's status, never raised.
+        why = ""
+        try:
+            self._record_sent_commands()
+        except (OSError, ValueError) as exc:
+            why = f"commands not recorded: {exc}"
         recorder, bag = self._recorder, self._bag
         self._recorder = self._bag = None
         if recorder is not None:
             recorder.destroy()
+            if recorder.error and not why:
+                why = f"{recorder.write_errors} messages not recorded: {recorder.error}"
         if bag is not None:
-            bag.close()
-            self.get_logger().info(f"bag written: {bag.path}")
+            try:
+                bag.close()
+            except OSError as exc:
+                why = why or str(exc)
+            if why:
+                self.get_logger().error(f"bag lost: {bag.path}: {why}")
+                if self._execution is not None:
+                    self._execution["bag_status"] = f"bag lost: {why}"
+                    self._execution["failure"] = self._execution.get("failure") or \
+                        f"bag lost: {why}"
+            else:
+                self.get_logger().info(f"bag written: {bag.path}")
 
     def shutdown(self):
         """Stop a running execution and close its bag (also on SIGINT/SIGTERM)."""
