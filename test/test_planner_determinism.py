@@ -14,7 +14,7 @@ import sys
 import numpy as np
 import pytest
 
-from toas_planner.nurbs import NurbsCurve
+from toas_planner.path.nurbs import NurbsCurve
 from toas_planner.planner import joint_constraint
 from toas_planner.planner.api import PlanRequest, plan
 

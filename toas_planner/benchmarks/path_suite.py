@@ -1,6 +1,6 @@
 """Every method on the generated path suite: success, duration against the optimum, planning time.
 
-The suite is :func:`toas_planner.path_suite.generate_suite` (seeded). For
+The suite is :func:`toas_planner.path.suite.generate_suite` (seeded). For
 each path: the status and duration of TOAS, the jerk-limited optimum
 (``optimal``), TOPP-RA (no jerk limit; comparison only) and BLA, the
 ratios toas/optimal and optimal/TOPP-RA, and the planning time of each.
@@ -15,7 +15,7 @@ import traceback
 
 import numpy as np
 
-from toas_planner.path_suite import DEFAULT_SEED, generate_suite
+from toas_planner.path.suite import DEFAULT_SEED, generate_suite
 from toas_planner.planner.api import PlanRequest, plan
 
 TITLE = "Path suite: every method on generated paths, TOAS against the jerk-limited optimum"
@@ -75,8 +75,8 @@ def run(seed=DEFAULT_SEED, names=None, log=sys.stderr):
         ``seed``, ``paths`` (name -> kind, limits, expect, length, and per
         method the :func:`_run_one` entry) and ``summary``.
     """
-    from toas_planner.arc_length_path import ArcLengthPath
-    from toas_planner.path_split import split_curve
+    from toas_planner.path.arc_length import ArcLengthPath
+    from toas_planner.path.split import split_curve
 
     suite = [p for p in generate_suite(seed) if names is None or p.name in names]
     paths = {}

@@ -1,6 +1,6 @@
 """Plan a path with tangent corners or cusps as pieces that rest at each of them.
 
-:func:`toas_planner.path_split.split_curve` cuts the curve where it has no
+:func:`toas_planner.path.split.split_curve` cuts the curve where it has no
 tangent; every piece is planned on its own by the same method (its IK
 starts from the joint angles the previous piece ended with, so q is
 continuous across the split), starts and ends at rest (the path speed a
@@ -14,15 +14,10 @@ import dataclasses
 
 import numpy as np
 
-from toas_planner.arc_length_path import ArcLengthPath
-from toas_planner.path_split import split_curve
+from toas_planner.arrays import readonly as _frozen
+from toas_planner.path.arc_length import ArcLengthPath
+from toas_planner.path.split import split_curve
 from toas_planner.planner.verify import verify_samples
-
-
-def _frozen(array, dtype=float):
-    array = np.array(array, dtype=dtype)
-    array.setflags(write=False)
-    return array
 
 
 def split_request(request):

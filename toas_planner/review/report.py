@@ -175,7 +175,7 @@ def _time_origin(data, warnings):
 
 
 def _limits(data, given, robot, warnings):
-    from toas_planner.joint_limits import LIMIT_SETS, load_joint_limits
+    from toas_planner.kinematics.joint_limits import LIMIT_SETS, load_joint_limits
 
     if given is not None:
         return given, {"limit_set": given.set_name, "limit_set_inferred": False}
@@ -233,7 +233,7 @@ def write_report(bag, out_dir, limits=None, robot=None):
     limits : str, optional
         Joint-limit set name; default: inferred from the planned trajectory
         (:func:`toas_planner.review.metrics.infer_limit_set`).
-    robot : toas_planner.robot.RobotModel, optional
+    robot : toas_planner.kinematics.robot.RobotModel, optional
         Default: the package URDF.
 
     Returns
@@ -247,10 +247,10 @@ def write_report(bag, out_dir, limits=None, robot=None):
     """
     data = load_execution(bag)
     if robot is None:
-        from toas_planner.robot import RobotModel  # deferred: Pinocchio load
+        from toas_planner.kinematics.robot import RobotModel  # deferred: Pinocchio load
         robot = RobotModel.from_urdf()
     if limits is not None:
-        from toas_planner.joint_limits import load_joint_limits
+        from toas_planner.kinematics.joint_limits import load_joint_limits
         limits = load_joint_limits(limits, robot)  # bad names fail before any file is written
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -351,7 +351,7 @@ def write_report(bag, out_dir, limits=None, robot=None):
                 "tracking_error", f"missing topic(s): {JOINT_COMMANDS} and the streamer "
                                   f"status on {DIAGNOSTICS} (no time origin)"))
         else:
-            from toas_planner.tracking_error import tracking_error
+            from toas_planner.kinematics.tracking_error import tracking_error
 
             path_points = densify_polyline(tool_positions(robot, data.planned_q),
                                            PATH_DENSIFY)
@@ -409,7 +409,7 @@ def arm_along_path(data, robot, measured_t=None, q_meas=None, instants=ARM_INSTA
     ----------
     data : toas_planner.review.bag_data.ExecutionData
         With the planned trajectory.
-    robot : toas_planner.robot.RobotModel
+    robot : toas_planner.kinematics.robot.RobotModel
     measured_t : numpy.ndarray, optional
         (M,) time of each measured joint state from the motion's start (s).
     q_meas : numpy.ndarray, optional
@@ -423,7 +423,7 @@ def arm_along_path(data, robot, measured_t=None, q_meas=None, instants=ARM_INSTA
     -------
     ArmAlongPath
     """
-    from toas_planner.link_transforms import LinkTree
+    from toas_planner.kinematics.link_transforms import LinkTree
     from toas_planner.resources import urdf_path
 
     tree = LinkTree.from_urdf_file(robot, urdf_path())

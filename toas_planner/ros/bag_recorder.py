@@ -11,8 +11,8 @@ Two paths into the bag:
   is called.
 """
 
-from toas_planner.dds_env import apply_loopback_env
-from toas_planner.ros.message_definitions import message_class, normalize_type_name
+from toas_planner.runtime.dds_env import apply_loopback_env
+from toas_planner.bags.message_definitions import message_class, normalize_type_name
 
 apply_loopback_env()
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,  # noqa: E402
@@ -83,6 +83,10 @@ class BagRecorder:
             if not (isinstance(pair, (tuple, list)) and len(pair) == 2):
                 raise ValueError(f"topics[{i}] must be a (topic, type_name) pair, got {pair!r}")
             self.subscribe(pair[0], pair[1])
+
+    #: Messages lost to a failed writer, and the first reason (see ``_write``).
+    write_errors = 0
+    error = ""
 
     def _now_ns(self):
         return int(self._node.get_clock().now().nanoseconds)
@@ -169,6 +173,14 @@ class BagRecorder:
                 self.dropped_after_close += 1
                 return False
             raise
+        except OSError as exc:
+            # The writer thread failed (disk full, directory gone): this runs
+            # in a subscription callback, where a raise is only a traceback.
+            # Keep the first reason for the owner to report.
+            self.write_errors += 1
+            if not self.error:
+                self.error = str(exc)
+            return False
         return True
 
     def destroy(self):

@@ -29,7 +29,7 @@ import json
 import sys
 import threading
 
-from toas_planner.dds_env import apply_loopback_env
+from toas_planner.runtime.dds_env import apply_loopback_env
 
 #: The only interface the server binds to: the view is for this machine.
 HOST = "127.0.0.1"
@@ -76,7 +76,7 @@ class ToolSpeed:
 
     Parameters
     ----------
-    robot : toas_planner.robot.RobotModel
+    robot : toas_planner.kinematics.robot.RobotModel
     """
 
     def __init__(self, robot):
@@ -109,8 +109,8 @@ def _make_node_class():
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import JointState
 
-    from toas_planner.robot import RobotModel
-    from toas_planner.ros.message_definitions import message_class, message_definition_text
+    from toas_planner.kinematics.robot import RobotModel
+    from toas_planner.bags.message_definitions import message_class, message_definition_text
 
     latched_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                              reliability=ReliabilityPolicy.RELIABLE,

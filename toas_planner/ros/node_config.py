@@ -12,8 +12,9 @@ from typing import Optional
 import numpy as np
 from geometry_msgs.msg import Quaternion
 
-from toas_planner.path_bounds import PathBounds, echo
+from toas_planner.path.bounds import PathBounds, echo
 from toas_planner.planner.methods import method_names
+from toas_planner.planner.planner_config import load_planner_defaults
 from toas_planner.ros import conversions
 
 #: Methods a request may name (an empty ``method`` means ``toas``).
@@ -25,8 +26,6 @@ _DEFAULTS = {
     "base_frame": "base_link",
     "joint_limits_file": "",
     "default_limits": "simulation",
-    "end_effector_limits.simulation": [0.2062, 1.0, 10.0],
-    "end_effector_limits.experiment": [0.015, 0.05, 0.1],
     "cap_at_v_max": False,
     "woa.agents": 0,
     "woa.iterations": 0,
@@ -41,6 +40,9 @@ _DEFAULTS = {
     "planning_timeout": 10.0,
     "planning_memory_limit_mb": 3000,
     "plan_queue_depth": 32,
+    "require_drive_feedback": True,
+    "feedback_timeout": 1.0,
+    "feedback_max_error_rad": 0.5,
     "path_bounds.workspace_min": [-4.0, -4.0, -4.0],
     "path_bounds.workspace_max": [4.0, 4.0, 4.0],
     "path_bounds.max_degree": 7,
@@ -51,6 +53,64 @@ _DEFAULTS = {
     "path_bounds.max_weight_ratio": 1e6,
     "path_bounds.min_path_length": 1e-4,
 }
+
+
+#: The end-effector limits come from config/planner.yaml (the one source); a node
+#: parameter ``end_effector_limits.<set>`` = [v_max, a_max, j_max] overrides one set,
+#: an empty one (the default) keeps the file's values.
+_PLANNER_EE = load_planner_defaults().end_effector
+_DEFAULTS.update({f"end_effector_limits.{name}": [] for name in _PLANNER_EE})
+
+
+#: ``name -> (description, (low, high) or None)`` for ``ros2 param describe``; every
+#: parameter is read once at start-up (read-only). Ranges are the validation's.
+PARAMETER_DESCRIPTIONS = {
+    "urdf_path": ("URDF of the arm; empty = the package's urdf/toas_9dof.urdf", None),
+    "tool_frame": ("URDF frame of the tool", None),
+    "base_frame": ("frame_id of ~/path and the markers", None),
+    "joint_limits_file": ("named joint-limit sets; empty = config/joint_limits.yaml", None),
+    "default_limits": ("joint-limit set of a request whose `limits` is empty", None),
+    "cap_at_v_max": ("keep the end-effector v_max as a hard cap for TOAS too", None),
+    "woa.agents": ("whale optimiser population; 0 = config/woa.yaml", (0, 10000)),
+    "woa.iterations": ("whale optimiser iterations; 0 = config/woa.yaml", (0, 10000)),
+    "woa.seed": ("seed of a request whose `seed` is 0", (0, 2**31 - 1)),
+    "sample_period": ("Ts (s): one trajectory point and one command per period",
+                      (1e-4, 0.1)),
+    "default_orientation": ("tool orientation [x, y, z, w] of a request whose quaternion "
+                            "is all zero", None),
+    "home_configuration": ("start configuration of the IK (rad, 9 values); empty = the "
+                           "robot's home", None),
+    "bag_directory": ("one bag per execution below this directory; empty = no bags", None),
+    "settle_time": ("s of /joint_states recorded after the last command", (0.0, 60.0)),
+    "max_control_points": ("requests with more control points are refused", (1, 10**7)),
+    "max_samples": ("plans with more 5 ms samples are refused", (1, 10**9)),
+    "planning_timeout": ("s a plan may take before it fails with `timeout`", (0.1, 3600.0)),
+    "planning_memory_limit_mb": ("address-space limit of the planning worker (MB)",
+                                 (200, 10**6)),
+    "plan_queue_depth": ("plan requests queued while one plans; more are refused "
+                         "`busy: queue full`", (1, 10**4)),
+    "require_drive_feedback": ("execute only to drives reporting Operation Enabled, and "
+                               "stop on lost feedback; false streams open-loop", None),
+    "feedback_timeout": ("s without /joint_states after which an execution stops",
+                         (1e-3, 60.0)),
+    "feedback_max_error_rad": ("largest distance (rad) of a joint from its recent commands "
+                               "before an execution stops", (1e-3, 10.0)),
+    "path_bounds.workspace_min": ("lower corner of the box control points must lie in (m)",
+                                  None),
+    "path_bounds.workspace_max": ("upper corner of the box control points must lie in (m)",
+                                  None),
+    "path_bounds.max_degree": ("largest NURBS degree accepted", (1, 100)),
+    "path_bounds.min_knot_domain": ("smallest knot domain u_max - u_min accepted", None),
+    "path_bounds.max_knot_domain": ("largest knot domain u_max - u_min accepted", None),
+    "path_bounds.max_abs_knot": ("largest |knot| accepted", None),
+    "path_bounds.min_knot_span_ratio": ("smallest non-zero knot span / knot domain", None),
+    "path_bounds.max_weight_ratio": ("largest max(weight) / min(weight)", None),
+    "path_bounds.min_path_length": ("shortest path accepted (m)", None),
+}
+PARAMETER_DESCRIPTIONS.update({
+    f"end_effector_limits.{name}": (
+        f"[v_max m/s, a_max m/s^2, j_max m/s^3] of the {name!r} set; empty = "
+        f"config/planner.yaml", None) for name in _PLANNER_EE})
 
 
 def _require(condition, name, message):
@@ -89,6 +149,9 @@ class PlannerNodeConfig:
     planning_timeout: float = 10.0
     planning_memory_limit_mb: int = 3000
     plan_queue_depth: int = 32
+    require_drive_feedback: bool = True
+    feedback_timeout: float = 1.0
+    feedback_max_error_rad: float = 0.5
     path_bounds: PathBounds = PathBounds()
 
     @staticmethod
@@ -119,6 +182,12 @@ class PlannerNodeConfig:
             _require(isinstance(v[name], str) and v[name], name, "must be a non-empty string")
         ee = {}
         for name in (k for k in v if k.startswith("end_effector_limits.")):
+            set_name = name.split(".", 1)[1]
+            if v[name] is None or len(v[name]) == 0:
+                if set_name in _PLANNER_EE:
+                    file_ee = _PLANNER_EE[set_name]
+                    ee[set_name] = (file_ee.v_max, file_ee.a_max, file_ee.j_max)
+                    continue
             limits = np.asarray(v[name], dtype=float).ravel()
             _require(limits.shape == (3,), name, "must be [v_max, a_max, j_max]")
             _require(bool(np.all(np.isfinite(limits) & (limits > 0))), name,
@@ -145,6 +214,12 @@ class PlannerNodeConfig:
         for name, low in (("planning_memory_limit_mb", 200), ("plan_queue_depth", 1)):
             _require(isinstance(v[name], int) and v[name] >= low, name,
                      f"must be an integer >= {low}, got {v[name]!r}")
+        for name, high in (("feedback_timeout", 60.0), ("feedback_max_error_rad", 10.0)):
+            value = v[name]
+            _require(isinstance(value, (int, float)) and math.isfinite(value)
+                     and 0.0 < value <= high, name, f"must be in (0, {high:g}], got {value!r}")
+        _require(isinstance(v["require_drive_feedback"], bool), "require_drive_feedback",
+                 f"must be true or false, got {v['require_drive_feedback']!r}")
         bounds = {}
         for name in (k for k in _DEFAULTS if k.startswith("path_bounds.")):
             value = v[name]
@@ -174,7 +249,10 @@ class PlannerNodeConfig:
                    settle_time=float(settle), max_control_points=v["max_control_points"],
                    max_samples=v["max_samples"], planning_timeout=float(timeout),
                    planning_memory_limit_mb=v["planning_memory_limit_mb"],
-                   plan_queue_depth=v["plan_queue_depth"], path_bounds=path_bounds)
+                   plan_queue_depth=v["plan_queue_depth"], path_bounds=path_bounds,
+                   require_drive_feedback=v["require_drive_feedback"],
+                   feedback_timeout=float(v["feedback_timeout"]),
+                   feedback_max_error_rad=float(v["feedback_max_error_rad"]))
 
     def woa_options(self, defaults):
         """Return the WOA options: ``defaults`` with ``woa.agents/iterations`` applied.

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from toas_planner.nurbs import NurbsCurve
+from toas_planner.path.nurbs import NurbsCurve
 
 #: One-sided tangents further apart than this are a corner (rad).
 CORNER_ANGLE_RAD = 1e-7
