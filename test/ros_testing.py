@@ -123,20 +123,10 @@ def check_bag_robot_model(rows, urdf_file, tf_fraction=0.25, min_matched_fractio
     from pathlib import Path
 
     import numpy as np
-    from scipy.spatial.transform import Rotation
-
-    from toas_planner.kinematics.link_transforms import LinkTransform, compose
+    from toas_planner.kinematics.link_transforms import compose
     from toas_planner.kinematics.robot import RobotModel
 
-    def transforms(msg):
-        out = []
-        for t in msg.transforms:
-            r, p = t.transform.rotation, t.transform.translation
-            out.append(LinkTransform(t.header.frame_id, t.child_frame_id,
-                                     Rotation.from_quat([r.x, r.y, r.z, r.w]).as_matrix(),
-                                     np.array([p.x, p.y, p.z])))
-        return out
-
+    transforms = link_transforms_of
     by_topic = {}
     for topic, _, _, msg in rows:
         by_topic.setdefault(topic, []).append(msg)
@@ -177,3 +167,19 @@ def check_bag_robot_model(rows, urdf_file, tf_fraction=0.25, min_matched_fractio
     assert len(inside) >= 0.5 * tf_fraction * len(states), \
         (len(inside), len(states), tf_fraction)
     return matched
+
+
+def link_transforms_of(msg):
+    """Return a TFMessage's transforms as LinkTransforms (parent, child, R, p)."""
+    import numpy as np
+    from scipy.spatial.transform import Rotation
+
+    from toas_planner.kinematics.link_transforms import LinkTransform
+
+    out = []
+    for t in msg.transforms:
+        r, p = t.transform.rotation, t.transform.translation
+        out.append(LinkTransform(t.header.frame_id, t.child_frame_id,
+                                 Rotation.from_quat([r.x, r.y, r.z, r.w]).as_matrix(),
+                                 np.array([p.x, p.y, p.z])))
+    return out

@@ -10,12 +10,11 @@ import numpy as np
 import pytest
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
-from ros_testing import REPO_ROOT, call_service, spin_until
-from scipy.spatial.transform import Rotation
+from ros_testing import REPO_ROOT, call_service, link_transforms_of, spin_until
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
-from toas_planner.kinematics.link_transforms import LinkTransform, compose
+from toas_planner.kinematics.link_transforms import compose
 from toas_planner.planner.path_display import path_display
 from toas_planner.path.library import load_curve
 from toas_planner.resources import urdf_path
@@ -40,14 +39,7 @@ def topics():
     return RobotModelTopics.from_urdf_file(robot, urdf_path())
 
 
-def _transforms(msg):
-    out = []
-    for t in msg.transforms:
-        r, p = t.transform.rotation, t.transform.translation
-        out.append(LinkTransform(t.header.frame_id, t.child_frame_id,
-                                 Rotation.from_quat([r.x, r.y, r.z, r.w]).as_matrix(),
-                                 np.array([p.x, p.y, p.z])))
-    return out
+_transforms = link_transforms_of
 
 
 @pytest.mark.parametrize("type_name", ["tf2_msgs/msg/TFMessage",
