@@ -42,7 +42,8 @@ $(STAMP_REQ): requirements.txt
 	@tools/system_deps.sh
 	@touch $@
 
-$(STAMP_IFACE): $(STAMP_REQ) $(wildcard toas_planner_interfaces/*.txt toas_planner_interfaces/*.xml toas_planner_interfaces/srv/*.srv) \
+$(STAMP_IFACE): $(STAMP_REQ) $(wildcard toas_planner_interfaces/*.txt toas_planner_interfaces/*.xml toas_planner_interfaces/srv/*.srv \
+		toas_planner_interfaces/action/*.action) \
 		$(wildcard tools/tf2_msgs/*.txt tools/tf2_msgs/*.xml tools/tf2_msgs/msg/*.msg) tools/build_interfaces.sh
 	tools/build_interfaces.sh
 	@touch $@

@@ -59,6 +59,14 @@ class Service:
     type_name: str
 
 
+@dataclass(frozen=True)
+class Action:
+    """An action: absolute name and type (``pkg/action/Name``)."""
+
+    name: str
+    type_name: str
+
+
 def _planner(name):
     return f"/{PLANNER_NODE}/{name}"
 
@@ -83,6 +91,11 @@ ROBOT_DESCRIPTION = Topic("/robot_description", "std_msgs/msg/String", LATCHED)
 #: tf2_ros's dynamic broadcaster profile (reliable, volatile, depth 100).
 TF = Topic("/tf", "tf2_msgs/msg/TFMessage", QosSpec(depth=100))
 TF_STATIC = Topic("/tf_static", "tf2_msgs/msg/TFMessage", LATCHED)
+#: Speed override of the running execution (0..1), jerk-limited by the planner.
+SPEED_SCALE = Topic(_planner("speed_scale"), "std_msgs/msg/Float64", DEFAULT)
+#: ros2_control's forward_command_controller convention: positions in URDF joint order.
+FORWARD_COMMANDS = Topic("/forward_position_controller/commands",
+                         "std_msgs/msg/Float64MultiArray", DEFAULT)
 
 PLAN = Service(_planner("plan"), "toas_planner_interfaces/srv/PlanTrajectory")
 STOP = Service(_planner("stop"), "std_srvs/srv/Trigger")
@@ -91,14 +104,19 @@ HALT = Service(_planner("halt"), "std_srvs/srv/Trigger")
 ENABLE = Service(_bridge("enable"), "std_srvs/srv/Trigger")
 DISABLE = Service(_bridge("disable"), "std_srvs/srv/Trigger")
 RESET_FAULT = Service(_bridge("reset_fault"), "std_srvs/srv/Trigger")
+#: Plan and execute a path: feedback, cancel (controlled stop), preemption.
+EXECUTE_PATH = Action(_planner("execute_path"), "toas_planner_interfaces/action/ExecutePath")
 
 #: Every topic by name.
 TOPICS = MappingProxyType({t.name: t for t in (
     JOINT_COMMANDS, JOINT_STATES, DIAGNOSTICS, PLANNED_TRAJECTORY, PATH, VELOCITY_LIMIT,
-    PLANNED_SPEED, SEGMENT_BOUNDARIES, MARKERS, ROBOT_DESCRIPTION, TF, TF_STATIC)})
+    PLANNED_SPEED, SEGMENT_BOUNDARIES, MARKERS, ROBOT_DESCRIPTION, TF, TF_STATIC,
+    SPEED_SCALE, FORWARD_COMMANDS)})
 #: Every service by name.
 SERVICES = MappingProxyType(
     {s.name: s for s in (PLAN, STOP, HALT, ENABLE, DISABLE, RESET_FAULT)})
+#: Every action by name.
+ACTIONS = MappingProxyType({a.name: a for a in (EXECUTE_PATH,)})
 #: The planner's topics recorded into each execution's bag, besides what it sends.
 PLAN_TOPICS = (PLANNED_TRAJECTORY, PATH, VELOCITY_LIMIT, PLANNED_SPEED, SEGMENT_BOUNDARIES)
 #: The servo bridge's topics recorded into each execution's bag.

@@ -3,7 +3,7 @@
 <package format="3">
   <name>toas_planner_interfaces</name>
   <version>0.1.0</version>
-  <description>Service definitions of toas_planner: the PlanTrajectory service.</description>
+  <description>Interface definitions of toas_planner: the PlanTrajectory service and the ExecutePath action.</description>
   <maintainer email="toas-planner@users.noreply.github.com">toas_planner developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -12,6 +12,8 @@
 
   <depend>geometry_msgs</depend>
   <depend>trajectory_msgs</depend>
+
+  <depend>action_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
 

@@ -73,52 +73,193 @@ class StopProfile:
         return float((len(self.tau) - 1) * self.ts) if len(self.tau) else 0.0
 
 
-def clock_profile(acceleration, ramp_s, ts):
-    """Return the trajectory clock's rate and position over wall time for one stop.
+def clock_profile(acceleration, ramp_s, ts, rate_from=1.0, rate_to=0.0):
+    """Return the trajectory clock's rate and position over wall time for one rate change.
 
     Parameters
     ----------
     acceleration : float
-        Constant deceleration ``A`` of the rate (1/s^2), > 0.
+        Constant acceleration ``A`` of the rate (1/s^2), > 0.
     ramp_s : float
-        Jerk ramp time (s); shortened to ``1 / (2 A)`` if the rate change
-        would not reach ``A``.
+        Jerk ramp time (s); shortened to ``|rate_to - rate_from| / (2 A)`` if
+        the rate change would not reach ``A``.
     ts : float
         Wall sampling period (s).
+    rate_from, rate_to : float
+        Clock rate at the start and the end (default 1 -> 0: a stop), >= 0.
 
     Returns
     -------
     rate : numpy.ndarray
-        (W,) ``tau_dot`` at ``j ts``, from 1 to exactly 0.
+        (W,) ``tau_dot`` at ``j ts``, from ``rate_from`` to exactly ``rate_to``.
     advance : numpy.ndarray
         (W,) ``tau(j ts) - tau(0)`` (s), non-decreasing.
     """
     a = float(acceleration)
-    ramp = min(float(ramp_s), 0.5 / a)
+    r0, r_end = float(rate_from), float(rate_to)
+    change = abs(r_end - r0)
+    sign = 1.0 if r_end >= r0 else -1.0
+    if change == 0.0:
+        return np.array([r0]), np.zeros(1)
+    ramp = min(float(ramp_s), 0.5 * change / a)
     jerk = a / ramp
-    hold = 1.0 / a - ramp  # constant phase: the ramps together remove a * ramp
+    hold = change / a - ramp  # constant phase: the ramps together change it by a * ramp
     t1, t2 = ramp, ramp + hold
     total = t2 + ramp
     n = int(np.ceil(total / ts)) + 1
     t = np.minimum(np.arange(n) * ts, total)
-    rate = np.empty(n)
-    adv = np.empty(n)
+    # The rate change dr(t) >= 0 and its integral, then rate = r0 + sign * dr.
+    dr = np.empty(n)
+    dx = np.empty(n)
     p1 = t <= t1
-    rate[p1] = 1.0 - 0.5 * jerk * t[p1] ** 2
-    adv[p1] = t[p1] - jerk * t[p1] ** 3 / 6.0
-    r1, x1 = 1.0 - 0.5 * jerk * t1 ** 2, t1 - jerk * t1 ** 3 / 6.0
+    dr[p1] = 0.5 * jerk * t[p1] ** 2
+    dx[p1] = jerk * t[p1] ** 3 / 6.0
+    r1, x1 = 0.5 * jerk * t1 ** 2, jerk * t1 ** 3 / 6.0
     p2 = (t > t1) & (t <= t2)
     d = t[p2] - t1
-    rate[p2] = r1 - a * d
-    adv[p2] = x1 + r1 * d - 0.5 * a * d ** 2
-    r2, x2 = r1 - a * hold, x1 + r1 * hold - 0.5 * a * hold ** 2
+    dr[p2] = r1 + a * d
+    dx[p2] = x1 + r1 * d + 0.5 * a * d ** 2
+    r2, x2 = r1 + a * hold, x1 + r1 * hold + 0.5 * a * hold ** 2
     p3 = t > t2
     d = t[p3] - t2
-    rate[p3] = r2 - a * d + 0.5 * jerk * d ** 2
-    adv[p3] = x2 + r2 * d - 0.5 * a * d ** 2 + jerk * d ** 3 / 6.0
-    rate[-1] = 0.0
+    dr[p3] = r2 + a * d - 0.5 * jerk * d ** 2
+    dx[p3] = x2 + r2 * d + 0.5 * a * d ** 2 - jerk * d ** 3 / 6.0
+    rate = r0 + sign * dr
+    adv = r0 * t + sign * dx
+    rate[-1] = r_end
     np.maximum(rate, 0.0, out=rate)
     return rate, np.maximum.accumulate(adv)
+
+
+@dataclass(frozen=True)
+class RateChange:
+    """A jerk-limited change of the trajectory clock's rate, checked against the limits.
+
+    Attributes
+    ----------
+    delay : int
+        Samples after the requested one at which the change starts (the
+        clock keeps ``rate_from`` until then).
+    tau : numpy.ndarray
+        (W,) trajectory time of each command of the change (s).
+    rate : numpy.ndarray
+        (W,) clock rate of each command, ``rate_from`` to ``rate_to``.
+    q, qd : numpy.ndarray
+        (W, n) the commands (rad, rad/s); ``qd`` is exactly 0 at the end of a stop.
+    acceleration : float
+        ``A`` of the rate (1/s^2).
+    """
+
+    delay: int
+    tau: np.ndarray
+    rate: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    acceleration: float
+
+
+def warp_samples(q, qd, ts, tau):
+    """Return the trajectory's pose and velocity ``Q(tau)``, ``Q'(tau)`` (cubic Hermite).
+
+    Parameters
+    ----------
+    q, qd : numpy.ndarray
+        (N, n) samples at ``k ts`` (rad, rad/s).
+    ts : float
+        Sampling period (s).
+    tau : numpy.ndarray
+        (W,) trajectory times (s), clipped to ``[0, (N-1) ts]``.
+
+    Returns
+    -------
+    pos, vel : numpy.ndarray
+        (W, n) each; at a sample time exactly that sample.
+    """
+    return _hermite(q, qd, ts, np.asarray(tau, dtype=float))
+
+
+def plan_rate_change(q, qd, ts, limits, tau_from, rate_from, rate_to, history,
+                     accelerations=None, max_time=np.inf, max_delay_s=None,
+                     rel_tol=tolerances.LIMIT_RELATIVE):
+    """Return the soonest rate change of the trajectory clock within the joint limits, or None.
+
+    The clock runs at ``rate_from`` from trajectory time ``tau_from`` (the
+    command of the requested sample) for a delay, then changes its rate to
+    ``rate_to`` along :func:`clock_profile`. Candidates (delay, ``A``) are
+    tried in order of the time to reach ``rate_to``; the first whose commands,
+    with the ones before them and one held (a stop) or two at ``rate_to``
+    after them, pass the finite-difference check of the planner's verifier
+    is returned.
+
+    Parameters
+    ----------
+    q, qd : numpy.ndarray
+        (N, n) the trajectory's samples (rad, rad/s) at ``k ts``.
+    ts : float
+        Sampling period (s).
+    limits : JointLimits
+        Joint limits of the check.
+    tau_from : float
+        Trajectory time of the requested sample (s).
+    rate_from, rate_to : float
+        Clock rate before and after the change, in [0, 1]; ``rate_from`` > 0.
+    history : numpy.ndarray
+        (h, n) the commands sent just before the requested sample (rad), h >= 0.
+    accelerations : sequence of float, optional
+        Rate accelerations ``A`` tried (1/s^2); default :data:`DECELERATIONS`.
+    max_time : float
+        Only changes that reach ``rate_to`` sooner than this (s) are tried.
+    max_delay_s : float, optional
+        Latest start after the requested sample (s); default :data:`MAX_DELAY_S`.
+    rel_tol : float
+        Relative tolerance of the limit check.
+
+    Returns
+    -------
+    RateChange or None
+        None when no candidate passes (or all would run past the end).
+    """
+    q = np.asarray(q, dtype=float)
+    qd = np.asarray(qd, dtype=float)
+    end_tau = (q.shape[0] - 1) * ts
+    accelerations = DECELERATIONS if accelerations is None else tuple(accelerations)
+    max_delay = MAX_DELAY_S if max_delay_s is None else float(max_delay_s)
+    history = np.asarray(history, dtype=float).reshape(-1, q.shape[1])
+    profiles = {a: clock_profile(a, JERK_RAMP_S, ts, rate_from, rate_to) for a in accelerations}
+    candidates = []
+    for delay in range(0, int(round(max_delay / ts)) + 1, DELAY_STEP):
+        tau_start = tau_from + delay * rate_from * ts
+        if tau_start >= end_tau - ts:
+            break
+        for a, (rate, _) in profiles.items():
+            reach = delay * ts + (len(rate) - 1) * ts
+            if reach < max_time:
+                candidates.append((reach, delay, a))
+    candidates.sort()
+    stop = rate_to == 0.0
+    for _, delay, a in candidates:
+        rate, advance = profiles[a]
+        tau_start = tau_from + delay * rate_from * ts
+        tau = tau_start + advance
+        tail = tau[-1] + rate_to * ts * np.arange(1, 3)
+        if (tau[-1] if stop else tail[-1]) > end_tau:
+            continue  # would run past the end (for a stop finishing is as good)
+        lead_tau = tau_from + rate_from * ts * np.arange(delay)
+        pos, dpos = _hermite(q, qd, ts, np.concatenate([lead_tau, tau]))
+        after = pos[-1:] if stop else _hermite(q, qd, ts, tail)[0]
+        # The drives hold the last command of a stop: one more sample of it
+        # closes the last acceleration difference.
+        window = np.vstack([history, pos, after])
+        ratios = limit_ratios(window, ts, limits)
+        if (ratios.velocity.max() <= 1.0 + rel_tol
+                and ratios.acceleration.max() <= 1.0 + rel_tol
+                and not np.any(ratios.position_excess > 0.0)):
+            vel = dpos[delay:] * rate[:, None]
+            if stop:
+                vel[-1] = 0.0
+            return RateChange(delay=delay, tau=tau, rate=rate, q=pos[delay:], qd=vel,
+                              acceleration=a)
+    return None
 
 
 def _hermite(q, qd, ts, tau):
@@ -181,32 +322,10 @@ def plan_stop(q, qd, ts, limits, k_from, rel_tol=tolerances.LIMIT_RELATIVE):
                            tau=ts * np.arange(k_from, n_samples), deceleration=0.0,
                            finishes=True, ts=ts)
 
-    profiles = {a: clock_profile(a, JERK_RAMP_S, ts) for a in DECELERATIONS}
-    candidates = []
-    for delay in range(0, int(round(MAX_DELAY_S / ts)) + 1, DELAY_STEP):
-        start = k_from + delay
-        for a, (rate, _) in profiles.items():
-            rest = delay * ts + (len(rate) - 1) * ts
-            if start < n_samples - 1 and rest < finish_time:
-                candidates.append((rest, start, a))
-    candidates.sort()
-    history = 2  # samples before the start that enter its finite differences
-    for _, start, a in candidates:
-        rate, advance = profiles[a]
-        tau = start * ts + advance
-        if tau[-1] > (n_samples - 1) * ts:
-            continue  # would run past the end: finishing is as good
-        pos, dpos = _hermite(q, qd, ts, tau)
-        vel = dpos * rate[:, None]
-        lo = max(0, start - history)
-        # The drives hold the last command: one more sample of it closes
-        # the last acceleration difference.
-        window = np.vstack([q[lo:start], pos, pos[-1:]])
-        ratios = limit_ratios(window, ts, limits)
-        if (ratios.velocity.max() <= 1.0 + rel_tol
-                and ratios.acceleration.max() <= 1.0 + rel_tol
-                and not np.any(ratios.position_excess > 0.0)):
-            vel[-1] = 0.0
-            return StopProfile(start=start, q=pos, qd=vel, tau=tau, deceleration=a,
-                               finishes=False, ts=ts)
-    return finish()
+    history = q[max(0, k_from - 2):k_from]  # samples before the start in its differences
+    change = plan_rate_change(q, qd, ts, limits, k_from * ts, 1.0, 0.0, history,
+                              max_time=finish_time, rel_tol=rel_tol)
+    if change is None or k_from + change.delay >= n_samples - 1:
+        return finish()
+    return StopProfile(start=k_from + change.delay, q=change.q, qd=change.qd, tau=change.tau,
+                       deceleration=change.acceleration, finishes=False, ts=ts)

@@ -75,8 +75,8 @@ def curve_from_request(request, max_control_points, bounds=None):
         raise ValueError(f"request.{exc}") from None
 
 
-def plan_request(curve, method="toas", limits="", execute=False, rotation=None):
-    """Return a PlanTrajectory request for a NURBS curve (the inverse of the above).
+def plan_request(curve, method="toas", limits="", execute=False, rotation=None, message=None):
+    """Return a PlanTrajectory request (or ``message``) for a NURBS curve (the inverse of the above).
 
     Parameters
     ----------
@@ -89,6 +89,9 @@ def plan_request(curve, method="toas", limits="", execute=False, rotation=None):
     rotation : numpy.ndarray, optional
         (3, 3) tool orientation; None sends the all-zero quaternion, i.e.
         the node's configured default.
+    message : object, optional
+        A message with the same path fields to fill instead (an
+        ``ExecutePath.Goal``); ``execute`` is then not set.
 
     Returns
     -------
@@ -96,7 +99,7 @@ def plan_request(curve, method="toas", limits="", execute=False, rotation=None):
     """
     from toas_planner_interfaces.srv import PlanTrajectory
 
-    request = PlanTrajectory.Request()
+    request = PlanTrajectory.Request() if message is None else message
     request.degree = int(curve.degree)
     request.knots = np.asarray(curve.knots, dtype=float).tolist()
     request.control_points = [Point(x=float(x), y=float(y), z=float(z))
@@ -106,7 +109,8 @@ def plan_request(curve, method="toas", limits="", execute=False, rotation=None):
                            else quaternion_from_rotation(rotation))
     request.method = method
     request.limits = limits
-    request.execute = bool(execute)
+    if message is None:
+        request.execute = bool(execute)
     return request
 
 

@@ -9,9 +9,10 @@ import importlib
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from toas_planner.interface_names import QosSpec, Service, Topic
+from toas_planner.interface_names import Action, QosSpec, Service, Topic
 
-__all__ = ["qos_profile", "message_class", "publisher", "subscription", "service", "client"]
+__all__ = ["qos_profile", "message_class", "publisher", "subscription", "service", "client",
+           "action_server", "action_client"]
 
 
 def qos_profile(spec, depth=None) -> QoSProfile:
@@ -37,7 +38,7 @@ def qos_profile(spec, depth=None) -> QoSProfile:
 
 @functools.lru_cache(maxsize=None)
 def message_class(type_name: str):
-    """Return the Python class of ``pkg/msg/Name`` or ``pkg/srv/Name``."""
+    """Return the Python class of ``pkg/msg/Name``, ``pkg/srv/Name`` or ``pkg/action/Name``."""
     package, kind, name = type_name.split("/")
     return getattr(importlib.import_module(f"{package}.{kind}"), name)
 
@@ -70,3 +71,18 @@ def service(node, declared: Service, callback, **kwargs):
 def client(node, declared: Service, **kwargs):
     """Create a client of ``declared``."""
     return node.create_client(message_class(declared.type_name), declared.name, **kwargs)
+
+
+def action_server(node, declared: Action, execute_callback, **kwargs):
+    """Create ``node``'s server of ``declared`` (``rclpy.action.ActionServer`` keywords)."""
+    from rclpy.action import ActionServer
+
+    return ActionServer(node, message_class(declared.type_name), _resolve(node, declared.name),
+                        execute_callback, **kwargs)
+
+
+def action_client(node, declared: Action, **kwargs):
+    """Create a client of ``declared``."""
+    from rclpy.action import ActionClient
+
+    return ActionClient(node, message_class(declared.type_name), declared.name, **kwargs)

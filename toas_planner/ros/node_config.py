@@ -15,10 +15,15 @@ from geometry_msgs.msg import Quaternion
 from toas_planner.path.bounds import PathBounds, echo
 from toas_planner.planner.methods import method_names
 from toas_planner.planner.planner_config import load_planner_defaults
+from toas_planner.planner.time_scaling import MIN_SPEED_SCALE
 from toas_planner.ros import conversions
 
 #: Methods a request may name (an empty ``method`` means ``toas``).
 REQUEST_METHODS = method_names()
+#: Values of the ``preemption`` parameter.
+PREEMPTION_MODES = ("reject", "replace")
+#: End-effector limit fields of a request, in the order of ``ee_limits``.
+EE_LIMIT_FIELDS = ("v_max", "a_max", "j_max")
 
 _DEFAULTS = {
     "urdf_path": "",
@@ -43,6 +48,9 @@ _DEFAULTS = {
     "require_drive_feedback": True,
     "feedback_timeout": 1.0,
     "feedback_max_error_rad": 0.5,
+    "preemption": "reject",
+    "path_tolerance": 0.05,
+    "goal_tolerance": 0.005,
     "path_bounds.workspace_min": [-4.0, -4.0, -4.0],
     "path_bounds.workspace_max": [4.0, 4.0, 4.0],
     "path_bounds.max_degree": 7,
@@ -95,6 +103,14 @@ PARAMETER_DESCRIPTIONS = {
                          (1e-3, 60.0)),
     "feedback_max_error_rad": ("largest distance (rad) of a joint from its recent commands "
                                "before an execution stops", (1e-3, 10.0)),
+    "preemption": ("a new execute_path goal while one runs: `reject` it, or `replace` the "
+                   "running one (controlled stop, aborted `preempted`, the new one starts "
+                   "from where the arm is)", None),
+    "path_tolerance": ("m an execute_path goal's measured tool position may be from the "
+                       "path before the goal is stopped and aborted (a goal's 0)",
+                       (1e-6, 10.0)),
+    "goal_tolerance": ("m the measured tool position may end from the path's end for an "
+                       "execute_path goal to succeed (a goal's 0)", (1e-6, 10.0)),
     "path_bounds.workspace_min": ("lower corner of the box control points must lie in (m)",
                                   None),
     "path_bounds.workspace_max": ("upper corner of the box control points must lie in (m)",
@@ -153,6 +169,9 @@ class PlannerNodeConfig:
     feedback_timeout: float = 1.0
     feedback_max_error_rad: float = 0.5
     path_bounds: PathBounds = PathBounds()
+    preemption: str = "reject"
+    path_tolerance: float = 0.05
+    goal_tolerance: float = 0.005
 
     @staticmethod
     def parameter_defaults():
@@ -218,6 +237,12 @@ class PlannerNodeConfig:
             value = v[name]
             _require(isinstance(value, (int, float)) and math.isfinite(value)
                      and 0.0 < value <= high, name, f"must be in (0, {high:g}], got {value!r}")
+        _require(v["preemption"] in PREEMPTION_MODES, "preemption",
+                 f"must be one of {list(PREEMPTION_MODES)}, got {echo(str(v['preemption']))}")
+        for name in ("path_tolerance", "goal_tolerance"):
+            value = v[name]
+            _require(isinstance(value, (int, float)) and math.isfinite(value)
+                     and 1e-6 <= value <= 10.0, name, f"must be in [1e-6, 10] m, got {value!r}")
         _require(isinstance(v["require_drive_feedback"], bool), "require_drive_feedback",
                  f"must be true or false, got {v['require_drive_feedback']!r}")
         bounds = {}
@@ -252,7 +277,9 @@ class PlannerNodeConfig:
                    plan_queue_depth=v["plan_queue_depth"], path_bounds=path_bounds,
                    require_drive_feedback=v["require_drive_feedback"],
                    feedback_timeout=float(v["feedback_timeout"]),
-                   feedback_max_error_rad=float(v["feedback_max_error_rad"]))
+                   feedback_max_error_rad=float(v["feedback_max_error_rad"]),
+                   preemption=v["preemption"], path_tolerance=float(v["path_tolerance"]),
+                   goal_tolerance=float(v["goal_tolerance"]))
 
     def woa_options(self, defaults):
         """Return the WOA options: ``defaults`` with ``woa.agents/iterations`` applied.
@@ -287,7 +314,10 @@ class PlannerNodeConfig:
         -------
         dict
             ``curve``, ``rotation``, ``v_start``, ``v_end``, ``method``,
-            ``limits``, ``ee_limits``, ``seed``.
+            ``limits``, ``ee_limits`` (the set's, each lowered by a request's
+            non-zero ``v_max``/``a_max``/``j_max``), ``v_max_cap`` (True if the
+            request gave ``v_max``: it is then a hard cap), ``speed_scale``
+            (in (0, 1]), ``seed``.
 
         Raises
         ------
@@ -304,14 +334,31 @@ class PlannerNodeConfig:
             known = sorted(set(limit_sets) & set(self.end_effector_limits))
             raise ValueError(f"request.limits: unknown joint-limit set {echo(limits)}; "
                              f"one of {known}")
-        v_max = self.end_effector_limits[limits][0]
+        configured = self.end_effector_limits[limits]
+        ee = []
+        for field, value_set in zip(EE_LIMIT_FIELDS, configured):
+            value = getattr(request, field)
+            # A request may tighten the configured limits, never widen them.
+            if not (math.isfinite(value) and 0.0 <= value <= value_set):
+                raise ValueError(f"request.{field} must be 0 (configured) or in (0, {value_set:g}] "
+                                 f"(limit set {limits!r}), got {value!r}")
+            ee.append(float(value) if value > 0.0 else float(value_set))
+        scale = request.speed_scale
+        if not (math.isfinite(scale) and 0.0 <= scale <= 1.0):
+            raise ValueError(f"request.speed_scale must be in (0, 1] (0 = 1), got {scale!r}")
+        scale = float(scale) if scale > 0.0 else 1.0
+        if scale < MIN_SPEED_SCALE:
+            raise ValueError(f"request.speed_scale must be >= {MIN_SPEED_SCALE} (or 0 = 1), "
+                             f"got {scale!r}")
+        v_max = ee[0]
         for field in ("start_velocity", "end_velocity"):
             value = getattr(request, field)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"request.{field} must be finite and >= 0, got {value!r}")
             if value > v_max:
                 raise ValueError(f"request.{field} = {value:.6g} m/s exceeds the end-effector "
-                                 f"v_max = {v_max} m/s of limit set {limits!r}")
+                                 f"v_max = {v_max:g} m/s of this request (limit set "
+                                 f"{limits!r})")
         curve = conversions.curve_from_request(request, self.max_control_points,
                                                self.path_bounds)
         rotation = conversions.rotation_from_quaternion(request.orientation)
@@ -319,5 +366,5 @@ class PlannerNodeConfig:
                 "rotation": self.default_rotation if rotation is None else rotation,
                 "v_start": float(request.start_velocity), "v_end": float(request.end_velocity),
                 "method": method, "limits": limits,
-                "ee_limits": self.end_effector_limits[limits],
-                "seed": int(request.seed) or self.woa_seed}
+                "ee_limits": tuple(ee), "v_max_cap": request.v_max > 0.0,
+                "speed_scale": scale, "seed": int(request.seed) or self.woa_seed}

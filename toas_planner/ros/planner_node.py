@@ -73,12 +73,13 @@ from toas_planner.resources import urdf_path  # noqa: E402
 from toas_planner.kinematics.robot import RobotModel  # noqa: E402
 from toas_planner import interface_names as ifn  # noqa: E402
 from toas_planner.ros import conversions, robot_topics  # noqa: E402
+from toas_planner.ros.execute_action import ExecutePathServer  # noqa: E402
 from toas_planner.ros import interfaces as ifc  # noqa: E402
 from toas_planner.bags.message_definitions import type_name_of  # noqa: E402
 from toas_planner.ros.node_config import (  # noqa: E402
     PARAMETER_DESCRIPTIONS, PlannerNodeConfig)
 from toas_planner.scurve import load_options  # noqa: E402
-from toas_planner.planner.stopping import plan_stop  # noqa: E402
+from toas_planner.planner.time_scaling import TimeWarp, check_speed_scale  # noqa: E402
 from toas_planner.runtime.streaming import PeriodicStreamer  # noqa: E402
 
 #: Drive diagnostics (servo bridge, 10 Hz) older than this count as missing (s).
@@ -137,15 +138,25 @@ def _service_qos(queue_depth):
 
 
 class _PlanJob:
-    """One queued ``~/plan`` request: the request, its response and its header."""
+    """One queued plan: the request, its response, and how the response goes back.
 
-    __slots__ = ("request", "response", "header", "received")
+    A ``~/plan`` request's response is sent with its ``header``; a goal's
+    (``on_done`` set) is handed to ``on_done``, and ``run`` is the execution
+    it started (or None).
+    """
 
-    def __init__(self, request, response):
+    __slots__ = ("request", "response", "header", "received", "on_done", "run", "done",
+                 "result", "review", "inputs")
+
+    def __init__(self, request, response, on_done=None):
         self.request = request
         self.response = response
         self.header = None
         self.received = time.monotonic()
+        self.on_done = on_done
+        self.run = None
+        self.done = threading.Event()
+        self.result = self.review = self.inputs = None
 
 
 class PlannerNode(Node):
@@ -221,6 +232,8 @@ class PlannerNode(Node):
                                                  name="toas_planning", daemon=True)
         self._planning_thread.start()
         ifc.service(self, ifn.STOP, self._on_stop, callback_group=self._other_group)
+        ifc.subscription(self, ifn.SPEED_SCALE, self._on_speed_scale,
+                         callback_group=self._other_group)
         ifc.service(self, ifn.HALT, self._on_halt, callback_group=self._other_group)
         self._run = None  # the streaming run: arrays, limits, stop profile
         self._stop_lock = threading.Lock()
@@ -232,6 +245,7 @@ class PlannerNode(Node):
         self._pending_commands = None  # commands sent but not yet in the bag
         self._bag = None
         self._recorder = None
+        self._execute_server = ExecutePathServer(self, ReentrantCallbackGroup())
         self.get_logger().info(
             f"ready: {len(self.joint_names)} joints, limit sets {sorted(self.joint_limits)}, "
             f"bags in {self.config.bag_directory or '(off)'}")
@@ -292,24 +306,27 @@ class PlannerNode(Node):
                     return
                 job = self._jobs.popleft()
             try:
-                self._answer(job.request, job.response)
+                self._answer(job.request, job.response, job)
             finally:
                 with self._jobs_ready:
                     self._pending_jobs -= 1
             try:
-                self._send_response(job.response, job.header)
+                if job.on_done is not None:
+                    job.on_done(job)
+                else:
+                    self._send_response(job.response, job.header)
             except Exception as exc:  # noqa: BLE001 - the client or context may be gone
                 self.get_logger().warning(f"plan reply not sent: {type(exc).__name__}: {exc}")
 
-    def _answer(self, request, response):
+    def _answer(self, request, response, job=None):
         try:
-            self._plan(request, response)
+            self._plan(request, response, job)
         except Exception as exc:  # noqa: BLE001 - a node never dies on a request
             self.get_logger().error(f"plan request failed: {type(exc).__name__}: {exc}")
             response.success = False
             response.message = f"internal error: {type(exc).__name__}: {exc}"
 
-    def _plan(self, request, response):
+    def _plan(self, request, response, job=None):
         if request.execute and self._streamer.busy:
             response.success = False
             response.message = ("busy: an execution is running; call ~/stop or wait for it "
@@ -323,7 +340,9 @@ class PlannerNode(Node):
                 limits=self.joint_limits[inputs["limits"]],
                 ee_limits=EndEffectorLimits(*inputs["ee_limits"]),
                 woa_options=self.woa_options, seed=inputs["seed"],
-                ts=self.config.sample_period, v_max_hard_cap=self.config.cap_at_v_max,
+                ts=self.config.sample_period,
+                # A request's own v_max is a cap (the user asked for that speed).
+                v_max_hard_cap=self.config.cap_at_v_max or inputs["v_max_cap"],
                 q_start=self.config.home_configuration, robot=self.robot)
         except ValueError as exc:
             response.success = False
@@ -384,14 +403,84 @@ class PlannerNode(Node):
                             f"planned in {result.planning_time * 1e3:.0f} ms")
         review = self._publish_plan(trajectory, result, inputs["curve"], inputs["rotation"])
         self.get_logger().info(response.message)
+        if job is not None:
+            job.result, job.review, job.inputs = result, review, inputs
         if request.execute:
-            started, why = self._start_execution(result, review, inputs["method"],
-                                                 self.joint_limits[inputs["limits"]])
+            started, why, run = self._start_execution(
+                result, review, inputs["method"], self.joint_limits[inputs["limits"]],
+                inputs["speed_scale"], curve=inputs["curve"])
             if not started:
                 response.success = False
                 response.message = why
             else:
                 response.message += "; executing"
+                if job is not None:
+                    job.run = run
+
+    # -- used by the execute_path action (toas_planner.ros.execute_action) ---
+    def queue_plan(self, request, response):
+        """Queue a plan like ``~/plan`` does; return the job (``done`` is set when planned).
+
+        Returns
+        -------
+        _PlanJob or str
+            The job, or why it was not queued (``busy: queue full``).
+        """
+        job = _PlanJob(request, response, on_done=lambda job: job.done.set())
+        with self._jobs_ready:
+            if self._pending_jobs >= self.config.plan_queue_depth:
+                return (f"busy: queue full ({self._pending_jobs} plan requests waiting, "
+                        f"plan_queue_depth = {self.config.plan_queue_depth}); try again later")
+            self._pending_jobs += 1
+            self._jobs.append(job)
+            self._jobs_ready.notify()
+        return job
+
+    def start_planned_execution(self, job):
+        """Stream a job's successful plan; return (started, why not, the run dict)."""
+        inputs = job.inputs
+        return self._start_execution(job.result, job.review, inputs["method"],
+                                     self.joint_limits[inputs["limits"]],
+                                     inputs["speed_scale"], curve=inputs["curve"])
+
+    @property
+    def executing(self):
+        """Return True while commands stream."""
+        return self._streamer.busy
+
+    def wait_execution(self, timeout):
+        """Wait (bounded) until no commands stream; return True if none does."""
+        return self._streamer.wait(timeout)
+
+    @property
+    def measured_joints(self):
+        """Return the last measured joint positions (n,) rad, or None."""
+        return self._measured_q
+
+    @property
+    def execution_bag(self):
+        """Return the bag directory of the last execution ('' when bags are off)."""
+        execution = self._execution
+        return execution.get("bag", "") if execution is not None else ""
+
+    def _on_speed_scale(self, msg):
+        """Speed override of the running execution (jerk-limited, within the limits)."""
+        try:
+            scale = check_speed_scale(float(msg.data), ifn.SPEED_SCALE.name)
+        except ValueError as exc:
+            self.get_logger().warning(f"speed scale ignored: {exc}")
+            return
+        run = self._run
+        if run is None or not self._streamer.busy:
+            self.get_logger().info(f"speed scale {scale:g} ignored: no execution running")
+            return
+        outcome, change, start = run["warp"].request(scale)
+        if outcome == "changed":
+            self.get_logger().info(
+                f"speed scale -> {scale:g} from sample {start} over "
+                f"{(len(change.tau) - 1) * self.config.sample_period:.3f} s")
+        else:
+            self.get_logger().info(f"speed scale {scale:g}: {outcome}")
 
     def _on_stop(self, request, response):
         response.success, response.message = self.controlled_stop("~/stop")
@@ -426,32 +515,30 @@ class PlannerNode(Node):
             run = self._run
             if run is None or not self._streamer.busy:
                 return False, "nothing to stop"
-            if run["profile"] is not None:
+            if run["stop_message"]:
                 return True, run["stop_message"]
-            # Plan from a few samples ahead of the stream: the stream goes on
-            # while this computes; if it overtook the start, plan again.
-            lead = max(1, int(round(0.05 / self.config.sample_period)))
-            for _ in range(50):
-                k_from = min(len(run["stamps"]) + lead, len(run["q"]) - 1)
-                profile = plan_stop(run["q"], run["qd"], self.config.sample_period,
-                                    run["limits"], k_from)
-                if len(run["stamps"]) < profile.start or profile.finishes:
-                    break
-                lead *= 2
+            warp = run["warp"]
+            outcome, change, start = warp.request(0.0)
             s_all = run["s"]
             index = np.arange(len(s_all))
             ts = self.config.sample_period
-            s_begin = float(np.interp(profile.start, index, s_all))
-            s_end = float(np.interp(profile.tau[-1] / ts, index, s_all))
-            if profile.finishes:
-                message = (f"stopping: finishing the trajectory is the soonest rest "
-                           f"({profile.time_to_rest:.3f} s, {s_end - s_begin:.4f} m of path)")
-            else:
+            if outcome == "changed":
+                s_begin = float(np.interp(change.tau[0] / ts, index, s_all))
+                s_end = float(np.interp(change.tau[-1] / ts, index, s_all))
+                run["stop_s"] = s_end
                 message = (f"stopping: decelerating along the path from s = {s_begin:.4f} m "
-                           f"over {profile.time_to_rest:.3f} s and {s_end - s_begin:.4f} m, "
-                           f"within the joint limits; drives stay enabled")
+                           f"over {(len(change.tau) - 1) * ts:.3f} s and "
+                           f"{s_end - s_begin:.4f} m, within the joint limits; drives stay "
+                           f"enabled")
+            else:
+                # No deceleration comes to rest sooner than the plan itself.
+                tau, rate = warp.clock(warp.latest + 1)
+                s_begin = float(np.interp(tau / ts, index, s_all))
+                run["stop_s"] = float(s_all[-1])
+                message = (f"stopping: finishing the trajectory is the soonest rest "
+                           f"({(warp.end_tau - tau) / max(rate, 1e-9):.3f} s, "
+                           f"{float(s_all[-1]) - s_begin:.4f} m of path)")
             run["stop_message"] = message
-            run["profile"] = profile
             self._execution["stop"] = message
         self.get_logger().info(f"{why}: {message}")
         return True, message
@@ -544,6 +631,13 @@ class PlannerNode(Node):
         if all(name in by_name for name in self.joint_names):
             self._measured_q = np.array([by_name[name] for name in self.joint_names])
             self._measured_at = time.monotonic()
+            run = self._run
+            # Kept for the goal's result (tracking error, path deviation),
+            # bounded by the run's own length plus its settle time.
+            if run is not None and not run["closed"].is_set() and \
+                    len(run["measured"]) < 2 * len(run["sent_q"]) + 10000:
+                stamp = msg.header.stamp
+                run["measured"].append((stamp.sec + 1e-9 * stamp.nanosec, self._measured_q))
 
     def _on_diagnostics(self, msg):
         """Keep each drive's last reported CiA 402 state (the bridge's diagnostics)."""
@@ -588,10 +682,11 @@ class PlannerNode(Node):
         return approach_motion(measured, q_start, limits.velocity, limits.acceleration,
                                self.config.sample_period)
 
-    def _start_execution(self, result, review, method, limits):
+    def _start_execution(self, result, review, method, limits, speed_scale=1.0, curve=None):
+        """Start streaming ``result``; return (started, why not, the run dict)."""
         with self._execution_lock:
             if self._streamer.busy:
-                return False, "busy: an execution is running; call ~/stop or wait for it"
+                return False, "busy: an execution is running; call ~/stop or wait for it", None
             # Streaming to drives that cannot follow moves nothing (and a lost
             # enable went unnoticed before): refuse unless they report enabled.
             feedback = self.config.require_drive_feedback
@@ -599,12 +694,13 @@ class PlannerNode(Node):
                 why = self._wait_drives_enabled()
                 if why:
                     return False, (f"drives not enabled ({why}); call /servo_bridge/enable "
-                                   "(or set require_drive_feedback false to stream open-loop)")
+                                   "(or set require_drive_feedback false to stream "
+                                   "open-loop)"), None
             self._close_bag()
             try:
                 opened = self._open_bag(method)
             except (OSError, ValueError) as exc:
-                return False, f"cannot open a bag in bag_directory: {exc}"
+                return False, f"cannot open a bag in bag_directory: {exc}", None
             if opened is not None:
                 self._bag, self._recorder = opened
                 for topic, (msg, qos) in review.items():
@@ -617,7 +713,9 @@ class PlannerNode(Node):
             qd = np.asarray(result.qd, dtype=float)
             s_all = np.asarray(result.s, dtype=float)
             approach = self._approach(q[0], limits)
+            n_approach = 0
             if approach is not None:
+                n_approach = len(approach.q) - 1
                 # The arm stands elsewhere: move to the trajectory's start first.
                 q = np.concatenate([approach.q[:-1], q])
                 qd = np.concatenate([approach.qd[:-1], qd])
@@ -632,12 +730,16 @@ class PlannerNode(Node):
             now_ns, now_mono = time.time_ns(), time.monotonic()
             stamp0_ns = (now_ns // period_ns + 2) * period_ns
             t0 = now_mono + (stamp0_ns - now_ns) * 1e-9
-            stamps = [rclpy.time.Time(nanoseconds=stamp0_ns + k * period_ns).to_msg()
-                      for k in range(len(q))]
-
+            # The stream's clock: the plan's samples at speed scale 1; a
+            # speed override or a stop warps it (jerk-limited, within the limits).
+            warp = TimeWarp(q, qd, self.config.sample_period, limits, scale=speed_scale)
             sent_stamps_ns = []
+            sent_q, sent_qd, sent_tau = [], [], []
             run = {"q": q, "qd": qd, "s": s_all, "limits": limits, "stamps": sent_stamps_ns,
-                   "profile": None, "stop_message": "", "failure": ""}
+                   "warp": warp, "sent_q": sent_q, "sent_qd": sent_qd, "sent_tau": sent_tau,
+                   "measured": [], "n_approach": n_approach, "stamp0_ns": stamp0_ns,
+                   "result": result, "curve": curve, "stop_message": "", "stop_s": None,
+                   "failure": "", "done": threading.Event(), "closed": threading.Event()}
             streamer = self._streamer
             # Commands of the last FEEDBACK_WINDOW_S: the measured pose lags
             # the command (drive loop, stamps applied ahead of time), so the
@@ -648,14 +750,8 @@ class PlannerNode(Node):
             def send(k):
                 # Only build and publish here: the bag gets the commands after
                 # the run, so serialising never delays a deadline.
-                profile = run["profile"]
-                if profile is not None and k >= profile.start:
-                    j = k - profile.start
-                    q_k, qd_k = profile.q[j], profile.qd[j]
-                    if j == len(profile.q) - 1:
-                        streamer.stop()  # at rest: this is the last command
-                else:
-                    q_k, qd_k = q[k], qd[k]
+                sample = warp.sample(k)
+                q_k, qd_k = sample.q, sample.qd
                 if feedback:
                     recent.append(q_k)
                     failure = self._feedback_failure(recent) if k % 10 == 0 else ""
@@ -664,9 +760,18 @@ class PlannerNode(Node):
                         # run's error); this command is not sent.
                         run["failure"] = failure
                         raise FeedbackFailure(failure)
-                self._pub_commands.publish(
-                    conversions.joint_state_msg(names, q_k, qd_k, stamps[k]))
-                sent_stamps_ns.append((stamp0_ns + k * period_ns, time.time_ns()))
+                stamp_ns = stamp0_ns + k * period_ns
+                self._pub_commands.publish(conversions.joint_state_msg(
+                    names, q_k, qd_k, rclpy.time.Time(nanoseconds=stamp_ns).to_msg()))
+                sent_q.append(q_k)
+                sent_qd.append(qd_k)
+                sent_tau.append(sample.tau)
+                sent_stamps_ns.append((stamp_ns, time.time_ns()))
+                if sample.last:
+                    if sample.rate == 0.0:
+                        streamer.stop()  # at rest after a controlled stop: the last command
+                    return False
+                return True
 
             self._execution = {"method": method, "samples": len(q),
                                "approach_s": 0.0 if approach is None else approach.duration,
@@ -674,8 +779,9 @@ class PlannerNode(Node):
                                "started": time.time(), "report": None}
             self._pending_commands = (self._bag, names, run, sent_stamps_ns)
             self._run = run
-            self._streamer.start(len(q), send, on_done=self._on_execution_done, start_s=t0)
-            return True, ""
+            self._streamer.start(warp.max_samples(), send, on_done=self._on_execution_done,
+                                 start_s=t0, planned=len(q))
+            return True, "", run
 
     def _feedback_failure(self, recent):
         """Return why the drives' feedback says to stop streaming, or ''.
@@ -705,6 +811,9 @@ class PlannerNode(Node):
     def _on_execution_done(self, report):
         execution = self._execution
         run = self._run
+        if run is not None:
+            run["report"] = report
+            run["done"].set()
         if execution is not None:
             execution["report"] = report
             if run is not None and run.get("failure"):
@@ -736,29 +845,38 @@ class PlannerNode(Node):
             pass
 
     def _record_sent_commands(self):
+        """Write the commands of the last run into its bag; return that run (or None)."""
         pending, self._pending_commands = self._pending_commands, None
-        if pending is None or pending[0] is None:
-            return
+        if pending is None:
+            return None
+        if pending[0] is None:
+            return pending[2]
         bag, joint_names, run, stamps_ns = pending
-        q, qd, profile = run["q"], run["qd"], run["profile"]
-        if profile is not None:  # what was sent: the plan, then the stop
-            q = np.concatenate([q[:profile.start], profile.q])
-            qd = np.concatenate([qd[:profile.start], profile.qd])
+        q, qd = run["sent_q"], run["sent_qd"]  # what was sent (warped by a stop/override)
         for k, (stamp_ns, sent_ns) in enumerate(list(stamps_ns)):
             stamp = rclpy.time.Time(nanoseconds=stamp_ns).to_msg()
             # Log time: the stamp (the deadline); publish time: when it went out.
             bag.write(ifn.JOINT_COMMANDS.name,
                       conversions.joint_state_msg(joint_names, q[k], qd[k], stamp),
                       log_time_ns=stamp_ns, publish_time_ns=sent_ns)
+        return run
 
     def _close_bag(self):
         # Runs on the settle timer's thread too: every failure is reported
         # as one line and in the execution's status, never raised.
         why = ""
+        run = self._pending_commands[2] if self._pending_commands is not None else None
         try:
             self._record_sent_commands()
         except (OSError, ValueError) as exc:
             why = f"commands not recorded: {exc}"
+        try:
+            self._close_recorder_and_bag(why)
+        finally:
+            if run is not None:
+                run["closed"].set()  # the goal's result may read the bag now
+
+    def _close_recorder_and_bag(self, why):
         recorder, bag = self._recorder, self._bag
         self._recorder = self._bag = None
         if recorder is not None:
@@ -847,7 +965,9 @@ def main(args=None):
         # (The planner's compiled loop is warmed up in the planning worker,
         # before it reports ready.)
         gc.freeze()  # the model and modules stay: keep them out of full collections
-        executor = MultiThreadedExecutor(num_threads=4)
+        # Two more threads than before: a running execute_path goal (and one
+        # replacing it) each block one while they report feedback.
+        executor = MultiThreadedExecutor(num_threads=6)
         executor.add_node(node)
         while rclpy.ok():
             try:

@@ -162,21 +162,25 @@ class PeriodicStreamer:
         """Return the :class:`StreamReport` of the last finished run, or None."""
         return self._report
 
-    def start(self, n_samples, send, on_done=None, start_s=None):
+    def start(self, n_samples, send, on_done=None, start_s=None, planned=None):
         """Start a run; return False (and do nothing) if one is in progress.
 
         Parameters
         ----------
         n_samples : int
-            Number of samples to send, >= 1.
+            Number of samples to send at most, >= 1.
         send : callable
-            ``send(k)`` sends sample k; an exception ends the run (reported).
+            ``send(k)`` sends sample k; an exception ends the run (reported);
+            returning False says k was the last one (the run ends, not stopped).
         on_done : callable, optional
             ``on_done(report)`` called on the streaming thread at the end.
         start_s : float, optional
             Deadline of sample 0 on the streamer's clock (default: now). A
             caller that stamps sample k with a time on a grid of its own
             puts t0 on that grid this way.
+        planned : int, optional
+            The report's ``planned`` (default ``n_samples``): the samples the
+            run is expected to send when ``n_samples`` is only a bound.
 
         Returns
         -------
@@ -190,7 +194,9 @@ class PeriodicStreamer:
                 return False
             self._stop.clear()
             self._thread = threading.Thread(
-                target=self._run, args=(int(n_samples), send, on_done, start_s),
+                target=self._run,
+                args=(int(n_samples), send, on_done, start_s,
+                      int(n_samples) if planned is None else int(planned)),
                 name="toas-streamer", daemon=True)
             self._thread.start()
         return True
@@ -216,10 +222,11 @@ class PeriodicStreamer:
             if remaining > self._spin_window:
                 self._sleep(remaining - self._spin_window)
 
-    def _run(self, n_samples, send, on_done, start_s=None):
+    def _run(self, n_samples, send, on_done, start_s=None, planned=None):
         realtime = (self._realtime_priority is not None
                     and set_thread_priority(self._realtime_priority))
-        lateness = np.empty(n_samples)
+        # A list: n_samples may be a loose bound (a time-scaled run).
+        lateness = []
         sent = 0
         error = ""
         # A full cyclic-garbage collection, run by whichever thread allocates,
@@ -239,18 +246,21 @@ class PeriodicStreamer:
                 self._sleep_until(deadline)
                 if self._stop.is_set():
                     break
-                lateness[k] = self._clock() - deadline
-                send(k)
+                lateness.append(self._clock() - deadline)
+                more = send(k)
                 sent += 1
+                if more is False:
+                    break
         except Exception as exc:  # noqa: BLE001 - reported, the thread must not die silently
             error = f"{type(exc).__name__}: {exc}"
         finally:
             sys.setswitchinterval(switch_interval)
             if gc_was_enabled:
                 gc.enable()
-        report = StreamReport(planned=n_samples, sent=sent,
+        report = StreamReport(planned=n_samples if planned is None else planned, sent=sent,
                               stopped=self._stop.is_set() and sent < n_samples,
-                              period_s=self._period, lateness_s=lateness[:sent].copy(),
+                              period_s=self._period,
+                              lateness_s=np.array(lateness[:sent], dtype=float),
                               error=error, realtime=realtime, start_s=t0)
         report.lateness_s.setflags(write=False)
         self._report = report

@@ -1,0 +1,105 @@
+"""``toas execute PATH``: plan and execute a path through the running planner node.
+
+Sends an ``execute_path`` goal to ``/toas_planner/execute_path`` (the planner
+node and the servo bridge must be running, e.g. ``ros2 launch toas_planner
+demo.launch.py``), draws a progress bar from the feedback on stderr, cancels
+on Ctrl-C (the node's controlled stop: the arm comes to rest along the path,
+drives stay enabled) and prints the result.
+"""
+
+import sys
+
+from toas_planner.cli.errors import CliError
+from toas_planner.planner.methods import executable_method_names
+
+#: Width of the progress bar (characters).
+BAR_WIDTH = 30
+
+
+def register(subparsers):
+    """Add the ``execute`` sub-command."""
+    parser = subparsers.add_parser(
+        "execute", help="plan and execute a path on the running planner node (action goal)")
+    parser.add_argument("path", help="built-in path name or path YAML")
+    parser.add_argument("--limits", default="", help="joint-limit set (default: the node's)")
+    parser.add_argument("--method", default="toas", choices=executable_method_names(),
+                        help="planning method (default: toas)")
+    parser.add_argument("--speed-scale", type=float, default=0.0,
+                        help="time scale in (0, 1] (default: 1)")
+    for name, unit in (("v-max", "m/s"), ("a-max", "m/s^2"), ("j-max", "m/s^3")):
+        parser.add_argument(f"--{name}", type=float, default=0.0,
+                            help=f"end-effector limit ({unit}; default: the node's)")
+    parser.add_argument("--timeout", type=float, default=600.0,
+                        help="longest wait for the result (s, default 600)")
+    parser.add_argument("--json", action="store_true", help="print the result as JSON")
+    parser.set_defaults(handler=run)
+
+
+def progress_line(feedback):
+    """Return the one-line progress bar of a feedback message."""
+    fraction = min(max(feedback.fraction, 0.0), 1.0)
+    filled = int(round(fraction * BAR_WIDTH))
+    deviation = feedback.path_deviation
+    deviation_text = "  n/a  " if deviation != deviation else f"{deviation * 1e3:6.3f}"
+    return (f"[{'#' * filled}{'.' * (BAR_WIDTH - filled)}] {100 * fraction:5.1f} % "
+            f"{feedback.arc_length:.3f}/{feedback.path_length:.3f} m  t {feedback.time_from_start:6.2f} s"
+            f"  remaining {feedback.time_remaining:6.2f} s  deviation {deviation_text} mm"
+            f"  scale {feedback.speed_scale:.2f}  segment {feedback.segment}")
+
+
+def result_report(outcome):
+    """Return the result of a goal as a dict (the printed report)."""
+    result = outcome.result
+    return {"status": outcome.status, "message": result.message,
+            "planned_duration_s": result.planned_duration,
+            "execution_time_s": result.execution_time, "arc_length_m": result.arc_length,
+            "path_length_m": result.path_length,
+            "max_path_deviation_m": result.max_path_deviation,
+            "max_tracking_error_m": result.max_tracking_error,
+            "lateness_p99_ms": result.lateness_p99_ms, "bag": result.bag,
+            "feedback_messages": len(outcome.feedback)}
+
+
+def run(args):
+    """Send the goal, show progress, print the result; exit 1 unless it succeeded."""
+    from toas_planner.path.library import load_curve
+    from toas_planner.runtime.dds_env import apply_loopback_env
+
+    apply_loopback_env()
+    import rclpy
+
+    from toas_planner.ros.execute_client import ExecuteError, execute_path, make_goal
+
+    curve = load_curve(args.path)
+    goal = make_goal(curve, args.method, args.limits, speed_scale=args.speed_scale,
+                     v_max=args.v_max, a_max=args.a_max, j_max=args.j_max)
+    tty = sys.stderr.isatty()
+
+    def show(feedback):
+        line = progress_line(feedback)
+        sys.stderr.write(("\r" + line) if tty else (line + "\n"))
+        sys.stderr.flush()
+
+    rclpy.init()
+    node = rclpy.create_node("toas_execute")
+    executor = rclpy.executors.SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        sys.stderr.write(f"toas execute: {args.path} ({args.method}); Ctrl-C stops the arm "
+                         "along the path\n")
+        outcome = execute_path(node, executor, goal, on_feedback=show, timeout=args.timeout)
+    except ExecuteError as exc:
+        raise CliError(str(exc)) from None
+    finally:
+        if tty:
+            sys.stderr.write("\n")
+        executor.remove_node(node)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    if not outcome.accepted:
+        raise CliError("goal rejected: an execution is running (preemption: reject)")
+    report = result_report(outcome)
+    from toas_planner.cli import emit
+
+    emit(report, args.json)
+    return 0 if outcome.status == "SUCCEEDED" else 1

@@ -1,0 +1,254 @@
+"""The planner node's ``execute_path`` action: plan, stream, report, cancel, preempt.
+
+A thin layer over the node's own machinery: the goal is planned through the
+node's plan queue (the same worker, deadline and validation as ``~/plan``),
+streamed by the node's execution (approach move, drive-feedback watchdog,
+bag), cancelled or preempted by the node's controlled stop, and its
+feedback and result figures come from :mod:`toas_planner.planner.progress`.
+
+Goal status: a path the planner refuses is accepted and then aborted with
+the planner's reason (``STATUS_PLANNING_FAILED``); a cancel brings the arm to
+rest along the path (``STATUS_CANCELED``, drives stay enabled); a goal
+replaced by a newer one (``preemption: replace``) is stopped the same way
+and aborted with ``preempted``.
+"""
+
+import math
+import threading
+import time
+
+import numpy as np
+from geometry_msgs.msg import Point
+from rclpy.action import CancelResponse, GoalResponse
+
+from toas_planner import interface_names as ifn
+from toas_planner.planner.progress import PathProgress
+from toas_planner.ros import interfaces as ifc
+
+#: Feedback period (s): 15 Hz, inside the 10-20 Hz the action promises.
+FEEDBACK_PERIOD_S = 1.0 / 15.0
+#: Longest a goal waits for its bag to close after the last command (s), beyond settle_time.
+BAG_CLOSE_WAIT_S = 60.0
+#: Longest a goal waits for the execution it replaces to come to rest (s).
+PREEMPT_WAIT_S = 120.0
+
+#: The request fields a goal shares with PlanTrajectory.
+_PLAN_FIELDS = ("degree", "knots", "control_points", "weights", "orientation",
+                "start_velocity", "end_velocity", "method", "limits", "seed",
+                "v_max", "a_max", "j_max", "speed_scale")
+
+
+def _point(p):
+    if p is None or not np.all(np.isfinite(p)):
+        return Point(x=math.nan, y=math.nan, z=math.nan)
+    return Point(x=float(p[0]), y=float(p[1]), z=float(p[2]))
+
+
+class _Goal:
+    """One goal's shared state: asked to give way (preempted), and finished."""
+
+    def __init__(self):
+        self.preempted = threading.Event()
+        self.finished = threading.Event()
+
+
+class ExecutePathServer:
+    """Serve ``/toas_planner/execute_path`` for a planner node.
+
+    Parameters
+    ----------
+    node : toas_planner.ros.planner_node.PlannerNode
+        The node whose plan queue, execution and controlled stop are used.
+    callback_group : rclpy callback group
+        Reentrant: a running goal's execute callback blocks one executor thread.
+    """
+
+    def __init__(self, node, callback_group):
+        self.node = node
+        self.action = ifc.message_class(ifn.EXECUTE_PATH.type_name)
+        self._plan_type = ifc.message_class(ifn.PLAN.type_name)
+        self._lock = threading.Lock()
+        self._active = None  # the _Goal that streams or will stream next
+        self._in_flight = 0  # accepted goals whose execute callback has not returned
+        self.server = ifc.action_server(node, ifn.EXECUTE_PATH, self._execute,
+                                        goal_callback=self._on_goal,
+                                        cancel_callback=self._on_cancel,
+                                        callback_group=callback_group)
+
+    # -- goal and cancel requests -------------------------------------------
+    def _on_goal(self, goal_request):
+        with self._lock:
+            busy = self._in_flight > 0 or self.node.executing
+            if busy and self.node.config.preemption == "reject":
+                self.node.get_logger().warning(
+                    "execute_path goal rejected: an execution is running (preemption: reject)")
+                return GoalResponse.REJECT
+            self._in_flight += 1
+        return GoalResponse.ACCEPT
+
+    def _on_cancel(self, goal_handle):
+        return CancelResponse.ACCEPT
+
+    # -- execution ----------------------------------------------------------
+    def _execute(self, goal_handle):
+        state = _Goal()
+        with self._lock:
+            previous, self._active = self._active, state
+        try:
+            if previous is not None:
+                previous.preempted.set()
+                self.node.controlled_stop("preempted by a new execute_path goal")
+            return self._run_goal(goal_handle, state, previous)
+        except Exception as exc:  # noqa: BLE001 - a goal never ends without a result
+            self.node.get_logger().error(f"execute_path failed: {type(exc).__name__}: {exc}")
+            return self._finish(goal_handle, self.action.Result.STATUS_ABORTED,
+                                f"internal error: {type(exc).__name__}: {exc}")
+        finally:
+            state.finished.set()
+            with self._lock:
+                self._in_flight -= 1
+                if self._active is state:
+                    self._active = None
+
+    def _finish(self, goal_handle, status, message, **figures):
+        result = self.action.Result(status=status, message=message)
+        for name, value in figures.items():
+            setattr(result, name, value)
+        if status == self.action.Result.STATUS_SUCCEEDED:
+            goal_handle.succeed()
+        elif status == self.action.Result.STATUS_CANCELED and goal_handle.is_cancel_requested:
+            goal_handle.canceled()
+        else:
+            goal_handle.abort()
+        self.node.get_logger().info(f"execute_path: {message}")
+        return result
+
+    def _plan(self, goal, state, goal_handle):
+        """Plan the goal in the node's queue; return the job, or (None, why)."""
+        request = self._plan_type.Request()
+        for name in _PLAN_FIELDS:
+            setattr(request, name, getattr(goal, name))
+        request.execute = False  # the goal starts the stream itself (after a preempted one)
+        job = self.node.queue_plan(request, self._plan_type.Response())
+        if isinstance(job, str):
+            return None, job
+        while not job.done.wait(0.1):
+            pass  # planning has its own deadline (planning_timeout)
+        response = job.response
+        if not response.success:
+            # Field names in the goal are the request's.
+            message = response.message.replace("request.", "goal.")
+            return None, message
+        return job, ""
+
+    def _run_goal(self, goal_handle, state, previous):
+        node = self.node
+        Result = self.action.Result
+        goal = goal_handle.request
+        for name in ("path_tolerance", "goal_tolerance"):
+            value = getattr(goal, name)
+            if not (math.isfinite(value) and 0.0 <= value <= 10.0):
+                return self._finish(goal_handle, Result.STATUS_PLANNING_FAILED,
+                                    f"goal.{name} must be 0 (configured) or in (0, 10] m, "
+                                    f"got {value!r}")
+        path_tol = goal.path_tolerance or node.config.path_tolerance
+        goal_tol = goal.goal_tolerance or node.config.goal_tolerance
+        job, why = self._plan(goal, state, goal_handle)
+        if job is None:
+            return self._finish(goal_handle, Result.STATUS_PLANNING_FAILED, why)
+        result = job.result
+        planned = float(result.duration)
+        if goal_handle.is_cancel_requested:
+            return self._finish(goal_handle, Result.STATUS_CANCELED,
+                                "canceled before the execution started", planned_duration=planned)
+        if state.preempted.is_set():
+            return self._finish(goal_handle, Result.STATUS_ABORTED,
+                                "preempted: replaced by a newer goal before it started",
+                                planned_duration=planned)
+        # The execution this goal replaces (or a ~/plan one) comes to rest first.
+        if previous is not None:
+            previous.finished.wait(PREEMPT_WAIT_S)
+        if node.executing:
+            node.controlled_stop("a new execute_path goal (preemption: replace)")
+            node.wait_execution(PREEMPT_WAIT_S)
+        started, why, run = node.start_planned_execution(job)
+        if not started:
+            return self._finish(goal_handle, Result.STATUS_ABORTED, f"not executed: {why}",
+                                planned_duration=planned)
+        progress = PathProgress(node.robot, job.inputs["curve"], run["s"],
+                                result.segment_boundaries_s, node.config.sample_period,
+                                run["n_approach"])
+        warp = run["warp"]
+        reason = ""  # why the goal ends before the path's end
+        status = Result.STATUS_SUCCEEDED
+        feedback = self.action.Feedback()
+        next_feedback = time.monotonic()
+        while not run["done"].wait(max(0.0, next_feedback - time.monotonic())):
+            next_feedback += FEEDBACK_PERIOD_S
+            if not reason:
+                if goal_handle.is_cancel_requested:
+                    reason, status = "canceled", Result.STATUS_CANCELED
+                elif state.preempted.is_set():
+                    reason, status = "preempted: replaced by a newer goal", \
+                        Result.STATUS_ABORTED
+                if reason:
+                    node.controlled_stop(f"execute_path {reason}")
+            if not run["sent_q"]:
+                continue
+            k = len(run["sent_q"]) - 1
+            tau = run["sent_tau"][k]
+            _, rate = warp.clock(k)
+            now = progress.progress(k, tau, rate, run["sent_q"][k], node.measured_joints,
+                                    warp.end_tau)
+            if not reason and now.path_deviation > path_tol:
+                reason = (f"path_tolerance: the measured tool is {now.path_deviation:.4f} m "
+                          f"from the path (tolerance {path_tol:g} m)")
+                status = Result.STATUS_ABORTED
+                node.controlled_stop(f"execute_path {reason}")
+            feedback.arc_length = now.arc_length
+            feedback.path_length = now.path_length
+            feedback.fraction = now.fraction
+            feedback.time_from_start = now.time_from_start
+            feedback.time_remaining = now.time_remaining
+            feedback.segment = now.segment
+            feedback.commanded_position = _point(now.commanded_position)
+            feedback.measured_position = _point(now.measured_position)
+            feedback.path_deviation = now.path_deviation
+            feedback.speed_scale = now.rate
+            goal_handle.publish_feedback(feedback)
+        run["closed"].wait(node.config.settle_time + BAG_CLOSE_WAIT_S)
+        report = run.get("report")
+        stamps = np.array([stamp for stamp, _ in run["stamps"]], dtype=np.int64)
+        origin = int(stamps[0]) if stamps.size else 0
+        measured = list(run["measured"])
+        outcome = progress.outcome(
+            (stamps - origin) * 1e-9, np.array(run["sent_q"]), np.array(run["sent_tau"]),
+            np.array([t for t, _ in measured]) - origin * 1e-9,
+            np.array([q for _, q in measured]))
+        late = report.lateness_percentiles_ms() if report is not None else {"p99": math.nan}
+        figures = dict(planned_duration=planned, execution_time=outcome.execution_time,
+                       arc_length=outcome.arc_length, path_length=progress.path_length,
+                       max_path_deviation=outcome.max_path_deviation,
+                       max_tracking_error=outcome.max_tracking_error,
+                       lateness_p99_ms=float(late["p99"]),
+                       bag=node.execution_bag)
+        failure = run.get("failure") or (report.error if report is not None else "")
+        where = (f"at s = {outcome.arc_length:.4f} m of {progress.path_length:.4f} m")
+        if failure:
+            return self._finish(goal_handle, Result.STATUS_ABORTED,
+                                f"aborted: {failure} ({where})", **figures)
+        if reason:
+            message = f"{reason}: came to rest {where}; {run['stop_message']}"
+            return self._finish(goal_handle, status, message, **figures)
+        if outcome.samples and outcome.final_distance_to_end > goal_tol:
+            return self._finish(goal_handle, Result.STATUS_ABORTED,
+                                f"goal_tolerance: the tool ended "
+                                f"{outcome.final_distance_to_end:.4f} m from the path's end "
+                                f"(tolerance {goal_tol:g} m)", **figures)
+        measured_note = "" if outcome.samples else " (no /joint_states measured)"
+        approach = run["n_approach"] * node.config.sample_period
+        return self._finish(
+            goal_handle, Result.STATUS_SUCCEEDED,
+            f"succeeded: {progress.path_length:.4f} m in {outcome.execution_time:.3f} s "
+            f"(planned {planned:.3f} s + approach {approach:.3f} s), max path deviation "
+            f"{outcome.max_path_deviation:.3e} m{measured_note}", **figures)

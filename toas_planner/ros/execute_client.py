@@ -1,0 +1,112 @@
+"""A client of ``/toas_planner/execute_path``: send a goal, follow it, cancel it.
+
+Used by ``toas execute`` and ``toas demo``; the caller's node and executor
+spin here, so feedback arrives while this waits.
+"""
+
+import time
+from dataclasses import dataclass
+
+from toas_planner import interface_names as ifn
+from toas_planner.ros import interfaces as ifc
+from toas_planner.ros.conversions import plan_request
+
+#: Names of the result's status codes.
+STATUS_NAMES = {0: "SUCCEEDED", 1: "PLANNING_FAILED", 2: "ABORTED", 3: "CANCELED"}
+
+
+class ExecuteError(Exception):
+    """The goal could not be sent or its result not obtained; the message says why."""
+
+
+@dataclass(frozen=True)
+class ExecuteOutcome:
+    """A finished goal: its result message, the feedback received, and the status name."""
+
+    result: object
+    feedback: tuple
+    status: str
+    accepted: bool = True
+
+
+def make_goal(curve, method="toas", limits="", speed_scale=0.0, v_max=0.0, a_max=0.0,
+              j_max=0.0, seed=0):
+    """Return an ``ExecutePath.Goal`` for a NURBS curve (0 = the node's configured value)."""
+    goal = ifc.message_class(ifn.EXECUTE_PATH.type_name).Goal()
+    plan_request(curve, method, limits, message=goal)
+    goal.speed_scale = float(speed_scale)
+    goal.v_max, goal.a_max, goal.j_max = float(v_max), float(a_max), float(j_max)
+    goal.seed = int(seed)
+    return goal
+
+
+def _spin_until(executor, predicate, timeout, what):
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise ExecuteError(f"timed out after {timeout:.0f} s waiting for {what}")
+        executor.spin_once(timeout_sec=0.05)
+
+
+def execute_path(node, executor, goal, on_feedback=None, timeout=600.0,
+                 server_timeout=60.0, client=None):
+    """Send ``goal`` and wait for its result; Ctrl-C (KeyboardInterrupt) cancels it.
+
+    Parameters
+    ----------
+    node, executor
+        The caller's rclpy node and the executor spinning it.
+    goal : ExecutePath.Goal
+    on_feedback : callable, optional
+        ``on_feedback(feedback)`` for each feedback message, in order.
+    timeout : float
+        Longest wait for the result after acceptance (s).
+    server_timeout : float
+        Longest wait for the action server (s).
+    client : ActionClient, optional
+        Reused between calls (default: a new one).
+
+    Returns
+    -------
+    ExecuteOutcome
+        ``accepted`` False (and ``result`` None) when the server rejected
+        the goal (another runs and ``preemption`` is ``reject``).
+
+    Raises
+    ------
+    ExecuteError
+        No server, or no result in time.
+    """
+    client = client or ifc.action_client(node, ifn.EXECUTE_PATH)
+    if not client.wait_for_server(timeout_sec=server_timeout):
+        raise ExecuteError(f"{ifn.EXECUTE_PATH.name} not available after {server_timeout:.0f} s")
+    received = []
+
+    def feedback(message):
+        received.append(message.feedback)
+        if on_feedback is not None:
+            on_feedback(message.feedback)
+
+    sent = client.send_goal_async(goal, feedback_callback=feedback)
+    _spin_until(executor, sent.done, server_timeout, "the goal's acceptance")
+    handle = sent.result()
+    if not handle.accepted:
+        return ExecuteOutcome(result=None, feedback=tuple(received), status="REJECTED",
+                              accepted=False)
+    result_future = handle.get_result_async()
+    canceled = False
+    deadline = time.monotonic() + timeout
+    while not result_future.done():
+        try:
+            while not result_future.done():
+                if time.monotonic() > deadline:
+                    raise ExecuteError(f"no result after {timeout:.0f} s")
+                executor.spin_once(timeout_sec=0.05)
+        except KeyboardInterrupt:
+            if canceled:
+                raise
+            canceled = True  # a second Ctrl-C leaves at once (the node still stops)
+            handle.cancel_goal_async()
+    result = result_future.result().result
+    return ExecuteOutcome(result=result, feedback=tuple(received),
+                          status=STATUS_NAMES.get(result.status, str(result.status)))
