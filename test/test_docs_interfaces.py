@@ -7,7 +7,7 @@ import pytest
 from toas_planner import interface_names as ifn
 
 DOC = (Path(__file__).resolve().parent.parent / "docs" / "interfaces.md").read_text()
-DECLARED = [*ifn.TOPICS.values(), *ifn.SERVICES.values()]
+DECLARED = [*ifn.TOPICS.values(), *ifn.SERVICES.values(), *ifn.ACTIONS.values()]
 
 
 @pytest.mark.parametrize("declared", DECLARED, ids=lambda d: d.name)

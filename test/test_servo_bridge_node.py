@@ -226,6 +226,32 @@ def test_joint_states_at_200_hz_and_commands_by_name(bridge):
     assert bridge.call("disable").success
 
 
+def test_forward_position_controller_commands_in_urdf_joint_order(bridge):
+    """ros2_control's forward_command_controller convention moves the drives too."""
+    from std_msgs.msg import Float64MultiArray
+    from toas_planner import interface_names as ifn
+    from toas_planner.ros import interfaces as ifc
+
+    pub = ifc.publisher(bridge.node, ifn.FORWARD_COMMANDS)
+    assert spin_until(bridge.node, lambda: pub.get_subscription_count() > 0, 30)
+    assert bridge.call("enable").success
+    # A different offset per joint: a reordering would show.
+    target = home() + 0.002 * np.arange(1, 10)
+    for _ in range(40):
+        pub.publish(Float64MultiArray(data=[float(x) for x in target]))
+        spin_until(bridge.node, lambda: False, 0.005)
+    assert bridge.wait_position(lambda q: np.allclose(q, target, rtol=0, atol=1e-4)), \
+        bridge.position() - target
+    # The wrong number of positions is dropped (counted); the drives hold.
+    assert bridge.wait_diag(lambda d: int(d["joint1"]["commands_received"]) >= 40, 30)
+    before = bridge.commands_received()
+    pub.publish(Float64MultiArray(data=[float(x) for x in target[:-1] + 0.05]))
+    assert bridge.wait_diag(lambda d: int(d["joint1"]["commands_received"]) > before, 30)
+    assert all(d["state"] == "Operation Enabled" for d in bridge.drive_values().values())
+    np.testing.assert_allclose(bridge.position(), target, atol=1e-4)
+    assert bridge.call("disable").success
+
+
 @pytest.mark.parametrize("key, value, expected", [
     ("acceleration_limit_rad_s2", [2.0] * 8 + [-1.0], r"acceleration_limit_rad_s2[8] must be > 0"),
     ("velocity_limit_rad_s", [1.0] * 4, "velocity_limit_rad_s must have 9 entries"),

@@ -42,7 +42,8 @@ def progress_line(feedback):
     deviation = feedback.path_deviation
     deviation_text = "  n/a  " if deviation != deviation else f"{deviation * 1e3:6.3f}"
     return (f"[{'#' * filled}{'.' * (BAR_WIDTH - filled)}] {100 * fraction:5.1f} % "
-            f"{feedback.arc_length:.3f}/{feedback.path_length:.3f} m  t {feedback.time_from_start:6.2f} s"
+            f"{feedback.arc_length:.3f}/{feedback.path_length:.3f} m"
+            f"  t {feedback.time_from_start:6.2f} s"
             f"  remaining {feedback.time_remaining:6.2f} s  deviation {deviation_text} mm"
             f"  scale {feedback.speed_scale:.2f}  segment {feedback.segment}")
 
@@ -63,12 +64,7 @@ def result_report(outcome):
 def run(args):
     """Send the goal, show progress, print the result; exit 1 unless it succeeded."""
     from toas_planner.path.library import load_curve
-    from toas_planner.runtime.dds_env import apply_loopback_env
-
-    apply_loopback_env()
-    import rclpy
-
-    from toas_planner.ros.execute_client import ExecuteError, execute_path, make_goal
+    from toas_planner.ros.execute_client import ExecuteError, execute_standalone, make_goal
 
     curve = load_curve(args.path)
     goal = make_goal(curve, args.method, args.limits, speed_scale=args.speed_scale,
@@ -80,22 +76,15 @@ def run(args):
         sys.stderr.write(("\r" + line) if tty else (line + "\n"))
         sys.stderr.flush()
 
-    rclpy.init()
-    node = rclpy.create_node("toas_execute")
-    executor = rclpy.executors.SingleThreadedExecutor()
-    executor.add_node(node)
+    sys.stderr.write(f"toas execute: {args.path} ({args.method}); Ctrl-C stops the arm "
+                     "along the path\n")
     try:
-        sys.stderr.write(f"toas execute: {args.path} ({args.method}); Ctrl-C stops the arm "
-                         "along the path\n")
-        outcome = execute_path(node, executor, goal, on_feedback=show, timeout=args.timeout)
+        outcome = execute_standalone(goal, on_feedback=show, timeout=args.timeout)
     except ExecuteError as exc:
         raise CliError(str(exc)) from None
     finally:
         if tty:
             sys.stderr.write("\n")
-        executor.remove_node(node)
-        node.destroy_node()
-        rclpy.try_shutdown()
     if not outcome.accepted:
         raise CliError("goal rejected: an execution is running (preemption: reject)")
     report = result_report(outcome)

@@ -76,7 +76,9 @@ def curve_from_request(request, max_control_points, bounds=None):
 
 
 def plan_request(curve, method="toas", limits="", execute=False, rotation=None, message=None):
-    """Return a PlanTrajectory request (or ``message``) for a NURBS curve (the inverse of the above).
+    """Return a PlanTrajectory request (or fill ``message``) for a NURBS curve.
+
+    The inverse of :func:`curve_from_request`.
 
     Parameters
     ----------

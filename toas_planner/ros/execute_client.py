@@ -110,3 +110,25 @@ def execute_path(node, executor, goal, on_feedback=None, timeout=600.0,
     result = result_future.result().result
     return ExecuteOutcome(result=result, feedback=tuple(received),
                           status=STATUS_NAMES.get(result.status, str(result.status)))
+
+
+def execute_standalone(goal, on_feedback=None, timeout=600.0, node_name="toas_execute"):
+    """Send ``goal`` from a node of its own (rclpy initialised here) and return its outcome.
+
+    See :func:`execute_path`; rclpy is shut down again before returning.
+    """
+    from toas_planner.runtime.dds_env import apply_loopback_env
+
+    apply_loopback_env()
+    import rclpy
+
+    rclpy.init()
+    node = rclpy.create_node(node_name)
+    executor = rclpy.executors.SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        return execute_path(node, executor, goal, on_feedback=on_feedback, timeout=timeout)
+    finally:
+        executor.remove_node(node)
+        node.destroy_node()
+        rclpy.try_shutdown()

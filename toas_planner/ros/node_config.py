@@ -340,8 +340,8 @@ class PlannerNodeConfig:
             value = getattr(request, field)
             # A request may tighten the configured limits, never widen them.
             if not (math.isfinite(value) and 0.0 <= value <= value_set):
-                raise ValueError(f"request.{field} must be 0 (configured) or in (0, {value_set:g}] "
-                                 f"(limit set {limits!r}), got {value!r}")
+                raise ValueError(f"request.{field} must be 0 (configured) or in "
+                                 f"(0, {value_set:g}] (limit set {limits!r}), got {value!r}")
             ee.append(float(value) if value > 0.0 else float(value_set))
         scale = request.speed_scale
         if not (math.isfinite(scale) and 0.0 <= scale <= 1.0):

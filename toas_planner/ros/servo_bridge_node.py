@@ -5,7 +5,10 @@ cyclic synchronous position mode) for the rest of the system:
 
 * subscribes ``/joint_commands`` (sensor_msgs/JointState, position +
   velocity, reliable, volatile, depth 10), matched to the drives by joint
-  name;
+  name, and ``/forward_position_controller/commands``
+  (std_msgs/Float64MultiArray: one position per joint in the URDF's joint
+  order, ros2_control's forward_command_controller convention; no stamp, so
+  applied on arrival, no velocity feed-forward);
 * publishes ``/joint_states`` at 200 Hz, ``/tf`` from them (Pinocchio FK,
   same stamp; ``/robot_description`` and ``/tf_static`` once, latched; off
   with ``publish_tf: false``; ``tf_rate_hz`` sets how often, on every n-th
@@ -355,6 +358,8 @@ def _make_node_class():
             else:
                 ifc.subscription(self, ifn.JOINT_COMMANDS, self._on_command,
                                  depth=COMMAND_QUEUE_DEPTH)
+            ifc.subscription(self, ifn.FORWARD_COMMANDS, self._on_forward_command,
+                             depth=COMMAND_QUEUE_DEPTH)
             ifc.service(self, ifn.ENABLE, self._on_enable)
             ifc.service(self, ifn.DISABLE, self._on_disable)
             ifc.service(self, ifn.RESET_FAULT, self._on_reset_fault)
@@ -441,6 +446,20 @@ def _make_node_class():
                     sent_s=self._servo_time_s(sent_ns or time.time_ns()))
             else:
                 ok, reason = self.bridge.submit_command(q, v)
+            if not ok:
+                self._log_bad_command(reason)
+
+        def _on_forward_command(self, msg):
+            """A forward_command_controller command: positions in URDF joint order."""
+            n = len(self._names)
+            q = np.asarray(msg.data, dtype=float)
+            if q.shape != (n,) or not np.all(np.isfinite(q)):
+                self._log_bad_command(
+                    f"{ifn.FORWARD_COMMANDS.name}: data must be {n} finite positions in the "
+                    f"joint order {list(self._names)}, got {len(msg.data)} values")
+                self.bridge.submit_command([], [])  # counted as rejected
+                return
+            ok, reason = self.bridge.submit_command(q, np.zeros(n))
             if not ok:
                 self._log_bad_command(reason)
 
