@@ -13,7 +13,7 @@ ros_env
     The environment (dict) for subprocesses that use rclpy.
 ros_node
     An rclpy node in the test process (rclpy initialised once per session).
-launch_node
+launch_node, module_launch_node
     ``launch_node(module, *args, wait_services=(), wait_topics=(), ...)``
     starts ``python -m module`` (or a script, if ``module`` ends in ``.py``)
     as a separate process, waits (bounded) until
@@ -115,7 +115,8 @@ def pytest_report_header(config):
 
 
 #: Fixtures that make a test a ``system`` test (DDS in this process or node processes).
-SYSTEM_FIXTURES = frozenset({"ros_env", "rclpy_session", "ros_node", "launch_node"})
+SYSTEM_FIXTURES = frozenset({"ros_env", "rclpy_session", "ros_node", "launch_node",
+                             "module_launch_node"})
 
 
 def pytest_collection_modifyitems(config, items):
@@ -199,9 +200,8 @@ def _wait_discoverable(probe, process, services, topics, timeout):
                     f"its log:\n{process.log()}", pytrace=False)
 
 
-@pytest.fixture
-def launch_node(request, ros_env, tmp_path, rclpy_session):
-    """Return a factory that starts node processes and stops them at teardown."""
+def _launcher(ros_env, log_dir, rclpy_session, failed):
+    """Yield a node-process factory; stop its processes after, printing logs if ``failed()``."""
     import rclpy
 
     processes = []
@@ -215,7 +215,7 @@ def launch_node(request, ros_env, tmp_path, rclpy_session):
         else:
             name = name or module.rsplit(".", 1)[-1]
             argv = [sys.executable, "-m", module, *args]
-        log_path = tmp_path / f"{name}-{len(processes)}.log"
+        log_path = log_dir / f"{name}-{len(processes)}.log"
         process = NodeProcess(argv,
                               {**ros_env, **(env or {})}, log_path, name)
         processes.append(process)
@@ -228,9 +228,29 @@ def launch_node(request, ros_env, tmp_path, rclpy_session):
         probe.destroy_node()
         for process in processes:
             process.stop()
-        failed = any(getattr(getattr(request.node, f"rep_{w}", None), "failed", False)
-                     for w in ("setup", "call"))
-        if failed:
+        if failed():
             for process in processes:
                 sys.stderr.write(f"\n----- log of {process.name} (pid {process.pid}, "
                                  f"exit {process.popen.returncode}) -----\n{process.log()}")
+
+
+@pytest.fixture
+def launch_node(request, ros_env, tmp_path, rclpy_session):
+    """Return a factory that starts node processes and stops them at teardown."""
+    def failed():
+        return any(getattr(getattr(request.node, f"rep_{w}", None), "failed", False)
+                   for w in ("setup", "call"))
+
+    yield from _launcher(ros_env, tmp_path, rclpy_session, failed)
+
+
+@pytest.fixture(scope="module")
+def module_launch_node(request, ros_env, tmp_path_factory, rclpy_session):
+    """Like ``launch_node``, for one node set shared by a module's tests.
+
+    The processes stop after the module's last test; their logs are printed
+    when any test failed meanwhile.
+    """
+    failures_before = request.session.testsfailed
+    yield from _launcher(ros_env, tmp_path_factory.mktemp("nodes"), rclpy_session,
+                         lambda: request.session.testsfailed > failures_before)

@@ -1,0 +1,292 @@
+"""``/toas_planner/execute_path`` through the real action interface, across processes.
+
+One servo bridge and one planner node (``preemption: reject``) serve every
+test of this module. Each test sends goals with its own rclpy
+``ActionClient`` and judges the outcome from the result, the feedback and
+the execution's bag read with ``rosbags`` (an independent reader): joint
+limits by hand-written finite differences, tool speed by forward
+kinematics of the recorded commands. Nothing here depends on wall-clock
+margins: every wait is for a condition, with a deadline of tens of seconds.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from action_msgs.msg import GoalStatus
+from ros_testing import call_service, read_bag_with_rosbags, spin_until
+from std_msgs.msg import Float64
+from test_system import (BRIDGE, BRIDGE_ARGS, BRIDGE_SERVICES, PLAN, PLANNER, PLANNER_PARAMS,
+                         Watcher, diamond_request)
+from toas_planner import interface_names as ifn
+from toas_planner.kinematics.joint_limits import load_joint_limits
+from toas_planner.kinematics.robot import RobotModel
+from toas_planner.path.library import load_curve
+from toas_planner.ros import interfaces as ifc
+from toas_planner.ros.conversions import plan_request
+
+ExecutePath = ifc.message_class(ifn.EXECUTE_PATH.type_name)
+Result = ExecutePath.Result
+SEND_GOAL = f"{ifn.EXECUTE_PATH.name}/_action/send_goal"
+#: Relative tolerance of the limit checks (the planner verifies to 1e-6).
+REL = 1e-6
+TS = 0.005
+#: Longest wait for one goal's result (planning + execution + settle), s.
+RESULT_TIMEOUT_S = 300.0
+
+
+@pytest.fixture(scope="module")
+def bags(module_launch_node, tmp_path_factory):
+    """Start the bridge and the planner once; return the planner's bag directory."""
+    bag_dir = tmp_path_factory.mktemp("bags")
+    module_launch_node(BRIDGE, *BRIDGE_ARGS, wait_services=BRIDGE_SERVICES,
+                       wait_topics=("/joint_states",))
+    module_launch_node(PLANNER, "--ros-args", "--params-file", str(PLANNER_PARAMS),
+                       "-p", f"bag_directory:={bag_dir}", "-p", "preemption:=reject",
+                       wait_services=[PLAN, SEND_GOAL])
+    return bag_dir
+
+
+@pytest.fixture
+def bus(bags, ros_node):
+    """Return (watcher, action client) with every drive Operation Enabled."""
+    watcher = Watcher(ros_node)
+    assert watcher.wait_drives(lambda s, v: True, timeout=30)
+    if any(v["state"] == "Fault" for _, v in watcher.drives().values()):
+        assert watcher.trigger("reset_fault").success
+    if not all(v["state"] == "Operation Enabled" for _, v in watcher.drives().values()):
+        reply = watcher.trigger("enable")
+        assert reply.success, reply.message
+    assert watcher.wait_drives(lambda s, v: v["state"] == "Operation Enabled", timeout=30)
+    client = ifc.action_client(ros_node, ifn.EXECUTE_PATH)
+    assert client.wait_for_server(timeout_sec=30)
+    return watcher, client
+
+
+def diamond_goal(method="bla", **fields):
+    goal = ExecutePath.Goal()
+    plan_request(load_curve("diamond"), method, message=goal)
+    for name, value in fields.items():
+        setattr(goal, name, value)
+    return goal
+
+
+class GoalRun:
+    """One goal sent through the action client: its handle, feedback and result."""
+
+    def __init__(self, node, client, goal, on_feedback=None):
+        self.node = node
+        self.feedback = []
+        self.handle = None
+        self._on_feedback = on_feedback
+        sent = client.send_goal_async(goal, feedback_callback=self._feedback)
+        assert spin_until(node, sent.done, 60), "goal not answered"
+        self.handle = sent.result()
+        self._result = self.handle.get_result_async() if self.handle.accepted else None
+
+    def _feedback(self, message):
+        self.feedback.append(message.feedback)
+        if self._on_feedback is not None and self.handle is not None:
+            self._on_feedback(self, message.feedback)
+
+    def wait(self, timeout=RESULT_TIMEOUT_S):
+        """Return (goal status, result) once the result arrived."""
+        assert spin_until(self.node, self._result.done, timeout), "no result in time"
+        response = self._result.result()
+        return response.status, response.result
+
+
+def bag_rows(result):
+    assert result.bag, result.message
+    _, rows, _ = read_bag_with_rosbags(result.bag)
+    return rows
+
+
+def commands_of(rows):
+    msgs = [msg for topic, _, _, msg in rows if topic == "/joint_commands"]
+    return np.array([m.position for m in msgs]), np.array([m.velocity for m in msgs])
+
+
+def fd_ratios(q, limits):
+    """Max |qd|/limit, |qdd|/limit of 5 ms commands (the drives hold the last) and inside."""
+    q = np.vstack([q, q[-1:]])
+    qd = np.diff(q, axis=0) / TS
+    qdd = (q[2:] - 2 * q[1:-1] + q[:-2]) / TS ** 2
+    inside = bool(np.all((q >= np.asarray(limits.position_lower) - 1e-9)
+                         & (q <= np.asarray(limits.position_upper) + 1e-9)))
+    return (float(np.max(np.abs(qd) / np.asarray(limits.velocity))),
+            float(np.max(np.abs(qdd) / np.asarray(limits.acceleration))), inside)
+
+
+def no_drive_fault(rows):
+    for topic, _, _, msg in rows:
+        if topic == "/diagnostics":
+            for status in msg.status:
+                if status.name.startswith("servo_bridge: "):
+                    values = {kv.key: kv.value for kv in status.values}
+                    if values.get("fault_active") == "true":
+                        return False
+    return True
+
+
+def test_invalid_goal_is_aborted_with_the_field_named(bus, ros_node):
+    watcher, client = bus
+    goal = diamond_goal()
+    goal.weights = [1.0] * (len(goal.weights) - 1) + [-2.0]
+    run = GoalRun(ros_node, client, goal)
+    assert run.handle.accepted  # accepted, then aborted with the planner's reason
+    status, result = run.wait()
+    assert status == GoalStatus.STATUS_ABORTED
+    assert result.status == Result.STATUS_PLANNING_FAILED
+    assert "goal.weights" in result.message, result.message
+    assert not run.feedback
+    # A goal field of its own: named too; so is a per-request limit above the set's.
+    status, result = GoalRun(ros_node, client, diamond_goal(speed_scale=1.5)).wait()
+    assert result.status == Result.STATUS_PLANNING_FAILED and "goal.speed_scale" in \
+        result.message, result.message
+    status, result = GoalRun(ros_node, client, diamond_goal(v_max=50.0)).wait()
+    assert result.status == Result.STATUS_PLANNING_FAILED and "goal.v_max" in result.message
+    # PlanTrajectory has the same fields, named as request fields.
+    request = diamond_request(execute=False)
+    request.a_max = -1.0
+    response = call_service(ros_node, watcher.plan, request, timeout=120)
+    assert not response.success and "request.a_max" in response.message, response.message
+
+
+def test_valid_goal_feedback_is_monotone_and_it_succeeds_with_figures(bus, ros_node):
+    watcher, client = bus
+    run = GoalRun(ros_node, client, diamond_goal())
+    assert run.handle.accepted
+    status, result = run.wait()
+    assert status == GoalStatus.STATUS_SUCCEEDED, result.message
+    assert result.status == Result.STATUS_SUCCEEDED, result.message
+    feedback = run.feedback
+    assert len(feedback) >= 2
+    arc = np.array([f.arc_length for f in feedback])
+    since = np.array([f.time_from_start for f in feedback])
+    # Non-decreasing: a stalled stream may send nothing between two feedbacks.
+    assert np.all(np.diff(arc) >= 0.0) and np.all(np.diff(since) >= 0.0)
+    assert since[-1] > since[0] and arc[-1] > arc[0]
+    assert all(0.0 <= f.fraction <= 1.0 and f.path_length == pytest.approx(result.path_length)
+               for f in feedback)
+    rate = (len(feedback) - 1) / (since[-1] - since[0]) if since[-1] > since[0] else math.nan
+    print(f"\nfeedback: {len(feedback)} messages, {rate:.1f} per s of stream time; result: "
+          f"{result.message}; planned {result.planned_duration:.3f} s, executed "
+          f"{result.execution_time:.3f} s, max path deviation {result.max_path_deviation:.3e} m,"
+          f" max tracking error {result.max_tracking_error:.3e} m, lateness p99 "
+          f"{result.lateness_p99_ms:.2f} ms")
+    assert result.arc_length == pytest.approx(result.path_length, rel=1e-9)
+    assert result.execution_time >= result.planned_duration - TS
+    assert 0.0 <= result.max_path_deviation < 0.05  # path_tolerance of the node
+    assert 0.0 <= result.max_tracking_error < 0.05
+    rows = bag_rows(result)
+    q, _ = commands_of(rows)
+    v, a, inside = fd_ratios(q, load_joint_limits("simulation"))
+    assert v <= 1 + REL and a <= 1 + REL and inside
+    assert no_drive_fault(rows)
+    # The measured deviation in the feedback agrees with the result's maximum.
+    measured = [f.path_deviation for f in feedback if not math.isnan(f.path_deviation)]
+    assert measured and max(measured) <= result.max_path_deviation + 1e-3
+
+
+def test_cancel_mid_run_stops_along_the_path_and_drives_stay_enabled(bus, ros_node):
+    watcher, client = bus
+    canceled = []
+
+    def cancel_at_30_percent(run, feedback):
+        if feedback.fraction > 0.3 and not canceled:
+            canceled.append(feedback.arc_length)
+            run.handle.cancel_goal_async()
+
+    run = GoalRun(ros_node, client, diamond_goal(), on_feedback=cancel_at_30_percent)
+    status, result = run.wait()
+    assert canceled, "the run ended before 30 % feedback"
+    assert status == GoalStatus.STATUS_CANCELED, result.message
+    assert result.status == Result.STATUS_CANCELED
+    assert canceled[0] <= result.arc_length < result.path_length
+    assert "came to rest at s = " in result.message, result.message
+    rows = bag_rows(result)
+    q, qd = commands_of(rows)
+    v, a, inside = fd_ratios(q, load_joint_limits("simulation"))
+    print(f"\ncancel at s = {canceled[0]:.4f} m: came to rest at s = {result.arc_length:.4f} m "
+          f"({result.arc_length - canceled[0]:.4f} m later) of {result.path_length:.4f} m; "
+          f"stop from the bag: max |qd|/limit {v:.4f}, |qdd|/limit {a:.4f}")
+    assert v <= 1 + REL and a <= 1 + REL and inside
+    assert np.all(qd[-1] == 0.0)
+    assert no_drive_fault(rows)
+    assert watcher.wait_drives(lambda s, v: v["state"] == "Operation Enabled"
+                               and v["fault_active"] == "false", timeout=30)
+
+
+def test_speed_override_one_to_03_to_one_holds_the_limits_and_rejects_a_second_goal(
+        bus, ros_node):
+    watcher, client = bus
+    speed = ifc.publisher(ros_node, ifn.SPEED_SCALE)
+    assert spin_until(ros_node, lambda: speed.get_subscription_count() > 0, 30)
+    steps = []
+    second = []
+
+    def override(run, feedback):
+        if not steps and feedback.fraction > 0.1:
+            steps.append("0.3")
+            speed.publish(Float64(data=0.3))
+            # Preemption is `reject`: a second goal now is refused at once.
+            second.append(client.send_goal_async(diamond_goal()))
+        elif steps == ["0.3"] and feedback.speed_scale <= 0.3 + 1e-9:
+            steps.append("at 0.3")
+        elif steps == ["0.3", "at 0.3"] and feedback.fraction > 0.4:
+            steps.append("1")
+            speed.publish(Float64(data=1.0))
+
+    run = GoalRun(ros_node, client, diamond_goal(), on_feedback=override)
+    status, result = run.wait()
+    assert status == GoalStatus.STATUS_SUCCEEDED, result.message
+    assert steps == ["0.3", "at 0.3", "1"], steps
+    scales = np.array([f.speed_scale for f in run.feedback])
+    assert scales.min() == pytest.approx(0.3) and scales[-1] == pytest.approx(1.0)
+    assert spin_until(ros_node, second[0].done, 60)
+    assert not second[0].result().accepted
+    rows = bag_rows(result)
+    q, qd = commands_of(rows)
+    n_plan = len(next(msg for topic, _, _, msg in rows
+                      if topic == "/toas_planner/planned_trajectory").points)
+    v, a, inside = fd_ratios(q, load_joint_limits("simulation"))
+    print(f"\nspeed override 1 -> 0.3 -> 1: {len(q)} commands for {n_plan} planned samples; "
+          f"from the bag max |qd|/limit {v:.4f}, |qdd|/limit {a:.4f}")
+    assert len(q) > n_plan  # slower part of the way
+    assert v <= 1 + REL and a <= 1 + REL and inside
+    assert no_drive_fault(rows)
+
+
+def test_per_request_v_max_caps_the_tool_speed(bus, ros_node):
+    watcher, client = bus
+    v_max = 0.1  # the simulation set's is 0.2062 m/s
+    status, result = GoalRun(ros_node, client, diamond_goal(v_max=v_max)).wait()
+    assert status == GoalStatus.STATUS_SUCCEEDED, result.message
+    rows = bag_rows(result)
+    q, _ = commands_of(rows)
+    planned = next(msg for topic, _, _, msg in rows
+                   if topic == "/toas_planner/planned_trajectory")
+    q_plan = np.array([p.positions for p in planned.points])
+    # At speed scale 1 the stream ends with the plan's own samples (after an
+    # approach move, which is a joint move, not on the path).
+    np.testing.assert_allclose(q[-len(q_plan):], q_plan, atol=1e-12)
+    robot = RobotModel.from_urdf()
+    data = robot.make_data()
+
+    def tool_speed(q):
+        p = np.array([robot.fk(qk, data)[1] for qk in q])
+        return float(np.max(np.linalg.norm(np.diff(p, axis=0), axis=1) / TS))
+
+    # The same path planned with the configured limits goes faster than v_max,
+    # so the request's v_max is what holds the speed down.
+    default = call_service(ros_node, watcher.plan, diamond_request(execute=False), timeout=120)
+    assert default.success, default.message
+    fast = tool_speed(np.array([p.positions for p in default.trajectory.points]))
+    capped = tool_speed(q_plan)
+    print(f"\nv_max {v_max} m/s: planned {result.planned_duration:.3f} s, max tool speed "
+          f"from the bag {capped:.5f} m/s; configured limits: {default.duration:.3f} s, "
+          f"{fast:.5f} m/s")
+    assert capped <= v_max * (1 + 1e-6) < fast
+    v, a, inside = fd_ratios(q, load_joint_limits("simulation"))
+    assert v <= 1 + REL and a <= 1 + REL and inside
