@@ -36,7 +36,7 @@ def _fd_within_limits(q, limits, ts=TS):
 def planned(request):
     result = plan(PlanRequest(curve=load_curve("diamond"), method=request.param, seed=5))
     assert result.ok, result.message
-    return result, load_joint_limits("simulation")
+    return result.trajectory, load_joint_limits("simulation")
 
 
 def test_clock_profile_goes_from_rate_one_to_rest_with_bounded_jerk():
@@ -56,13 +56,13 @@ def test_clock_profile_goes_from_rate_one_to_rest_with_bounded_jerk():
 
 
 def test_stop_from_anywhere_ends_at_rest_on_the_trajectory_within_the_limits(planned):
-    result, limits = planned
-    n = len(result.q)
+    trajectory, limits = planned
+    n = len(trajectory.q)
     rng = np.random.default_rng(12)
     for k in sorted(rng.integers(0, n - 1, size=25)):
-        stop = plan_stop(result.q, result.qd, TS, limits, int(k))
+        stop = plan_stop(trajectory.q, trajectory.qd, TS, limits, int(k))
         assert stop.start >= k
-        sent = np.vstack([result.q[:stop.start], stop.q, stop.q[-1:]])  # the drives hold
+        sent = np.vstack([trajectory.q[:stop.start], stop.q, stop.q[-1:]])  # the drives hold
         v, a, inside = _fd_within_limits(sent, limits)
         assert v <= 1 + REL and a <= 1 + REL and inside, (k, v, a)
         assert np.all(stop.qd[-1] == 0.0)
@@ -75,23 +75,23 @@ def test_stop_from_anywhere_ends_at_rest_on_the_trajectory_within_the_limits(pla
             # Between the plan's samples: each stop sample is within one
             # sample step of the plan (joint space).
             j = np.clip(np.round(stop.tau / TS).astype(int), 0, n - 1)
-            step = np.max(np.abs(np.diff(result.q, axis=0)))
-            assert np.max(np.abs(stop.q - result.q[j])) <= step
+            step = np.max(np.abs(np.diff(trajectory.q, axis=0)))
+            assert np.max(np.abs(stop.q - trajectory.q[j])) <= step
 
 
 def test_stop_requested_at_the_very_end_finishes_the_plan(planned):
-    result, limits = planned
-    stop = plan_stop(result.q, result.qd, TS, limits, len(result.q) - 3)
+    trajectory, limits = planned
+    stop = plan_stop(trajectory.q, trajectory.qd, TS, limits, len(trajectory.q) - 3)
     assert stop.finishes
-    np.testing.assert_array_equal(stop.q, result.q[-3:])
+    np.testing.assert_array_equal(stop.q, trajectory.q[-3:])
 
 
 def test_plan_stop_names_bad_arguments(planned):
-    result, limits = planned
+    trajectory, limits = planned
     with pytest.raises(ValueError, match="k_from"):
-        plan_stop(result.q, result.qd, TS, limits, len(result.q))
+        plan_stop(trajectory.q, trajectory.qd, TS, limits, len(trajectory.q))
     with pytest.raises(ValueError, match="q and qd"):
-        plan_stop(result.q, result.qd[:-1], TS, limits, 0)
+        plan_stop(trajectory.q, trajectory.qd[:-1], TS, limits, 0)
 
 
 # -- through the node, with the servo bridge ---------------------------------------

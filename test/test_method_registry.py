@@ -83,20 +83,22 @@ def test_a_new_method_is_a_scheduler_plus_one_registry_entry(monkeypatch):
     registry = dict(METHODS, creep=_ConstantSpeed())
     monkeypatch.setattr(api, "METHODS", registry)
     result = plan(PlanRequest(curve=load_curve("diamond"), method="creep"))
-    assert result.method == "creep" and result.segments == 1
-    assert result.verification is not None and result.t.size > 100
-    assert result.s[-1] == pytest.approx(result.segment_boundaries_s[-1])
+    traj, diag = result.trajectory, result.diagnostics
+    assert result.method == "creep" and diag.segments == 1
+    assert diag.verification is not None and traj.n_samples > 100
+    assert traj.s[-1] == pytest.approx(diag.segment_boundaries_s[-1])
     # The toy steps from rest to its speed in one sample: the verifier sees the joint
     # acceleration of that step, and a method that is not feasible by construction is
     # reported as limits_violated with where, not repaired.
     assert result.status is PlanStatus.LIMITS_VIOLATED
-    assert result.verification.n_violations > 0 and "s = " in result.message
+    assert diag.verification.n_violations > 0 and "s = " in result.message
 
 
 def _digest(result):
     h = hashlib.sha256()
-    for a in (result.t, result.s, result.sd, result.sdd, result.q, result.qd, result.qdd,
-              result.segment_boundaries_s, result.vlc_used):
+    traj, diag = result.trajectory, result.diagnostics
+    for a in (traj.t, traj.s, traj.sd, traj.sdd, traj.q, traj.qd, traj.qdd,
+              diag.segment_boundaries_s, diag.vlc_used):
         h.update(np.ascontiguousarray(a, dtype=float).tobytes())
     return h.hexdigest()[:16]
 

@@ -148,8 +148,9 @@ def test_subset_plans_within_every_limit_and_on_the_path(planned):
     limits = load_joint_limits(path.limits)
     for method, r in results.items():
         assert r.status is PlanStatus.SUCCESS, (path.name, method, r.message)
-        assert verify_samples(r.q, r.ts, limits).n_violations == 0, (path.name, method)
-        fk = [robot.fk(q, data) for q in r.q]
+        traj = r.trajectory
+        assert verify_samples(traj.q, traj.ts, limits).n_violations == 0, (path.name, method)
+        fk = [robot.fk(q, data) for q in traj.q]
         positions = np.array([p for _, p in fk])
         distance = _distance_to_curve(path.curve, positions)
         assert distance.max() <= tolerances.PATH_POSITION_M, (path.name, method)
@@ -157,16 +158,18 @@ def test_subset_plans_within_every_limit_and_on_the_path(planned):
         cos = (np.einsum("ij,kij->k", default_tool_rotation(), rot) - 1) / 2
         assert np.arccos(np.clip(cos, -1, 1)).max() <= tolerances.PATH_ORIENTATION_RAD, (
             path.name, method)
-        assert r.sd[0] == pytest.approx(0, abs=1e-9) and r.sd[-1] == pytest.approx(0, abs=1e-9)
+        assert traj.sd[0] == pytest.approx(0, abs=1e-9), (path.name, method)
+        assert traj.sd[-1] == pytest.approx(0, abs=1e-9), (path.name, method)
 
 
 def test_subset_optimal_is_no_slower_than_toas_or_bla(planned):
     path, results = planned
-    opt = results["optimal"].duration
+    optimal = results["optimal"].trajectory
+    opt = optimal.duration
     # 0.5 % and one sample per rest (each piece ends on a 5 ms sample).
-    slack = 0.005 * opt + results["optimal"].ts * (1 + len(results["optimal"].rest_points_s))
-    assert opt <= results["toas"].duration + slack, path.name
-    assert opt <= results["bla"].duration + slack, path.name
+    slack = 0.005 * opt + optimal.ts * (1 + len(optimal.rest_points_s))
+    assert opt <= results["toas"].trajectory.duration + slack, path.name
+    assert opt <= results["bla"].trajectory.duration + slack, path.name
 
 
 def test_subset_rests_at_every_corner_and_cusp(planned):
@@ -174,11 +177,12 @@ def test_subset_rests_at_every_corner_and_cusp(planned):
     n_split = len([sp for sp in find_split_points(path.curve)
                    if path.curve.domain[0] < sp.u < path.curve.domain[1]])
     for method, r in results.items():
-        assert len(r.rest_points_s) == n_split, (path.name, method)
-        for s_rest in r.rest_points_s:
-            k = int(np.argmin(np.abs(r.s - s_rest)))
-            assert r.s[k] == pytest.approx(s_rest, abs=1e-9), (path.name, method)
-            assert abs(r.sd[k]) <= 1e-9 and abs(r.sdd[k]) <= 1e-6, (path.name, method)
+        traj = r.trajectory
+        assert len(traj.rest_points_s) == n_split, (path.name, method)
+        for s_rest in traj.rest_points_s:
+            k = int(np.argmin(np.abs(traj.s - s_rest)))
+            assert traj.s[k] == pytest.approx(s_rest, abs=1e-9), (path.name, method)
+            assert abs(traj.sd[k]) <= 1e-9 and abs(traj.sdd[k]) <= 1e-6, (path.name, method)
 
 
 @pytest.mark.parametrize("name", [n for n in TEST_SUBSET if n.startswith("unreachable")])
@@ -187,4 +191,4 @@ def test_unreachable_suite_paths_fail_with_where(name):
     for method in ("toas", "optimal"):
         r = plan(PlanRequest(curve=path.curve, method=method, limits=path.limits))
         assert r.status is PlanStatus.UNREACHABLE, (method, r.message)
-        assert "s = " in r.message and r.failed_s is not None
+        assert "s = " in r.message and r.diagnostics.failed_s is not None

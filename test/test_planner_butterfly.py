@@ -30,38 +30,40 @@ def butterfly():
 def test_toas_and_bla_are_feasible_on_the_butterfly(butterfly, method):
     curve, res = butterfly
     r = res[method]
+    diag = r.diagnostics
+    traj = r.trajectory
     assert r.ok, r.message
     limits = load_joint_limits("experiment")
-    again = verify_samples(r.q, r.ts, limits, s=r.s, qd=r.qd, qdd=r.qdd)
+    again = verify_samples(traj.q, traj.ts, limits, s=traj.s, qd=traj.qd, qdd=traj.qdd)
     assert again.n_violations == 0
     assert again.max_velocity_ratio <= 1 + tolerances.LIMIT_RELATIVE
     assert again.max_acceleration_ratio <= 1 + tolerances.LIMIT_RELATIVE
     # The trajectory's own (analytic) rates, as a JointTrajectory carries
     # them, checked here without the verifier (it once let qdd reach 1.0027x).
-    assert np.max(np.abs(r.qd) / limits.velocity) <= 1 + tolerances.LIMIT_RELATIVE
-    assert np.max(np.abs(r.qdd) / limits.acceleration) <= 1 + tolerances.LIMIT_RELATIVE
-    assert r.verification.analytic_checked
+    assert np.max(np.abs(traj.qd) / limits.velocity) <= 1 + tolerances.LIMIT_RELATIVE
+    assert np.max(np.abs(traj.qdd) / limits.acceleration) <= 1 + tolerances.LIMIT_RELATIVE
+    assert diag.verification.analytic_checked
     # The samples follow the path: FK of q against p(s) and the fixed orientation.
     robot = RobotModel.from_urdf()
     path = ArcLengthPath(curve)
-    pos, rot = task_errors(robot, robot.make_data(), r.q, path.path(r.s, 0),
+    pos, rot = task_errors(robot, robot.make_data(), traj.q, path.path(traj.s, 0),
                            default_tool_rotation())
     assert pos.max() <= tolerances.PATH_POSITION_M
     assert rot.max() <= tolerances.PATH_ORIENTATION_RAD
     # It really goes from rest to rest along the whole path.
-    assert r.s[0] == 0.0 and r.s[-1] == pytest.approx(path.length, abs=1e-9)
-    assert r.sd[0] == 0.0 and r.sd[-1] == pytest.approx(0.0, abs=1e-9)
+    assert traj.s[0] == 0.0 and traj.s[-1] == pytest.approx(path.length, abs=1e-9)
+    assert traj.sd[0] == 0.0 and traj.sd[-1] == pytest.approx(0.0, abs=1e-9)
 
 
 def test_toas_is_faster_than_bla_and_tss_on_the_butterfly(butterfly):
     _, res = butterfly
-    assert res["toas"].duration < res["bla"].duration
-    assert res["toas"].duration < res["tss"].duration
+    assert res["toas"].trajectory.duration < res["bla"].trajectory.duration
+    assert res["toas"].trajectory.duration < res["tss"].trajectory.duration
 
 
 def test_toas_is_faster_than_tss_on_the_diamond_too():
     curve = load_curve("diamond")
     toas = plan(PlanRequest(curve=curve, method="toas"))
     tss = plan(PlanRequest(curve=curve, method="tss"))
-    assert toas.ok and toas.verification.n_violations == 0
-    assert toas.duration < tss.duration
+    assert toas.ok and toas.diagnostics.verification.n_violations == 0
+    assert toas.trajectory.duration < tss.trajectory.duration

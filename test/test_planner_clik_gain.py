@@ -31,6 +31,6 @@ def test_configured_gain_is_used_and_beats_the_clik_default_on_the_diamond():
     assert configured.ok and default_k.ok
     # Lower |q'| -> higher VLC -> shorter trajectory, with the joints still
     # strictly inside their position limits.
-    assert configured.duration < default_k.duration
-    assert configured.verification.max_position_ratio < 1.0
-    assert configured.verification.n_violations == 0
+    assert configured.trajectory.duration < default_k.trajectory.duration
+    assert configured.diagnostics.verification.max_position_ratio < 1.0
+    assert configured.diagnostics.verification.n_violations == 0

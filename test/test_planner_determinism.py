@@ -18,7 +18,13 @@ from toas_planner.path.nurbs import NurbsCurve
 from toas_planner.planner import joint_constraint
 from toas_planner.planner.api import PlanRequest, plan
 
-ARRAYS = ("t", "s", "sd", "sdd", "q", "qd", "qdd", "segment_boundaries_s", "vlc_used")
+#: (part of the PlanResult, field) of every array compared.
+ARRAYS = tuple([("trajectory", name) for name in ("t", "s", "sd", "sdd", "q", "qd", "qdd")]
+               + [("diagnostics", "segment_boundaries_s"), ("diagnostics", "vlc_used")])
+
+
+def _array(result, part, name):
+    return getattr(getattr(result, part), name)
 
 
 def _curve(seed=4):
@@ -34,8 +40,8 @@ def _curve(seed=4):
 
 def _digest(result):
     h = hashlib.sha256()
-    for name in ARRAYS:
-        h.update(np.ascontiguousarray(getattr(result, name), dtype=float).tobytes())
+    for part, name in ARRAYS:
+        h.update(np.ascontiguousarray(_array(result, part, name), dtype=float).tobytes())
     return h.hexdigest()
 
 
@@ -59,11 +65,11 @@ def first():
 
 def test_planning_twice_in_one_process_gives_the_same_bits(first):
     again = plan(PlanRequest(curve=_curve(), seed=3))
-    for name in ARRAYS:
-        a, b = getattr(first, name), getattr(again, name)
+    for part, name in ARRAYS:
+        a, b = _array(first, part, name), _array(again, part, name)
         assert a.shape == b.shape and np.array_equal(a, b), name
-    assert again.duration == first.duration
-    assert again.repair_iterations == first.repair_iterations
+    assert again.trajectory.duration == first.trajectory.duration
+    assert again.diagnostics.repair_iterations == first.diagnostics.repair_iterations
 
 
 def test_a_fresh_process_plans_the_same_bits(first):

@@ -32,12 +32,13 @@ def case(request):
 def test_optimal_is_feasible_and_on_the_path(case):
     name, limits, curve, res = case
     r = res["optimal"]
+    traj = r.trajectory
     assert r.ok, r.message
-    again = verify_samples(r.q, r.ts, load_joint_limits(limits))
+    again = verify_samples(traj.q, traj.ts, load_joint_limits(limits))
     assert again.n_violations == 0
-    assert np.allclose(np.diff(r.t), r.ts)
+    assert np.allclose(np.diff(traj.t), traj.ts)
     robot = api._robot()
-    pos, rot = task_errors(robot, robot.make_data(), r.q, ArcLengthPath(curve).path(r.s, 0),
+    pos, rot = task_errors(robot, robot.make_data(), traj.q, ArcLengthPath(curve).path(traj.s, 0),
                            default_tool_rotation())
     assert pos.max() <= tolerances.PATH_POSITION_M
     assert rot.max() <= tolerances.PATH_ORIENTATION_RAD
@@ -46,23 +47,27 @@ def test_optimal_is_feasible_and_on_the_path(case):
 def test_optimal_meets_the_end_effector_limits_and_rests(case):
     _, limits, _, res = case
     r = res["optimal"]
+    traj = r.trajectory
     ee = load_planner_defaults().end_effector[limits]
-    assert np.abs(r.sdd).max() <= ee.a_max * (1 + 1e-6)
+    assert np.abs(traj.sdd).max() <= ee.a_max * (1 + 1e-6)
     # sdd is piecewise linear in t with slopes <= j_max: its difference
     # quotients at the samples are bounded by j_max as well.
-    assert np.abs(np.diff(r.sdd)).max() / r.ts <= ee.j_max * (1 + 1e-6)
-    assert r.sd[0] == pytest.approx(0.0, abs=1e-12) and r.sd[-1] == pytest.approx(0, abs=1e-9)
-    assert r.s[-1] == pytest.approx(r.s.max()) and np.all(np.diff(r.s) >= 0)
+    assert np.abs(np.diff(traj.sdd)).max() / traj.ts <= ee.j_max * (1 + 1e-6)
+    assert traj.sd[0] == pytest.approx(0.0, abs=1e-12)
+    assert traj.sd[-1] == pytest.approx(0, abs=1e-9)
+    assert traj.s[-1] == pytest.approx(traj.s.max()) and np.all(np.diff(traj.s) >= 0)
 
 
 def test_optimal_matches_the_measured_optimum_and_bounds_toas(case):
     name, limits, _, res = case
     r = res["optimal"]
-    assert r.continuous_duration == pytest.approx(PAPER_CASES[(name, limits)], rel=SLACK)
+    diag = r.diagnostics
+    traj = r.trajectory
+    assert diag.continuous_duration == pytest.approx(PAPER_CASES[(name, limits)], rel=SLACK)
     # No method under the same limits is faster (TOAS is jerk-limited too) ...
-    assert r.duration <= res["toas"].duration * (1 + SLACK)
+    assert traj.duration <= res["toas"].trajectory.duration * (1 + SLACK)
     # ... and no jerk-limited motion beats the jerk-unlimited TOPP-RA optimum.
-    assert r.continuous_duration >= res["toppra"].continuous_duration * (1 - SLACK)
+    assert diag.continuous_duration >= res["toppra"].diagnostics.continuous_duration * (1 - SLACK)
 
 
 def test_optimal_is_no_faster_than_its_own_jerk_unlimited_bound():
@@ -70,6 +75,7 @@ def test_optimal_is_no_faster_than_its_own_jerk_unlimited_bound():
     defaults = load_planner_defaults()
     limits = load_joint_limits("simulation")
     r = plan(PlanRequest(curve=curve, method="optimal"))
+    diag = r.diagnostics
     path = ArcLengthPath(curve)
     jp = api.JointPath.from_path(
         api._robot(), path, default_tool_rotation(), spacing=api.IK_SPACING_M, limits=limits,
@@ -77,10 +83,10 @@ def test_optimal_is_no_faster_than_its_own_jerk_unlimited_bound():
     bound = jerk_unlimited_bound(jp.joint_path, path.length, limits,
                                  defaults.end_effector["simulation"].a_max)
     assert bound is not None
-    assert bound <= r.continuous_duration
+    assert bound <= diag.continuous_duration
     # The bound is TOPP-RA's problem: the two solvers agree.
     toppra = plan(PlanRequest(curve=curve, method="toppra"))
-    assert bound == pytest.approx(toppra.continuous_duration, rel=SLACK)
+    assert bound == pytest.approx(toppra.diagnostics.continuous_duration, rel=SLACK)
 
 
 def test_sampled_cubic_motion_integrates_its_speed():

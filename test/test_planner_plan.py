@@ -42,13 +42,15 @@ def test_toas_and_bla_have_zero_violations_on_the_diamond(diamond):
     _, res = diamond
     for method in ("toas", "bla"):
         r = res[method]
+        diag = r.diagnostics
+        traj = r.trajectory
         assert r.ok, (method, r.message)
-        assert r.verification.n_violations == 0
-        assert r.max_velocity_ratio <= 1 + tolerances.LIMIT_RELATIVE
-        assert r.max_acceleration_ratio <= 1 + tolerances.LIMIT_RELATIVE
+        assert diag.verification.n_violations == 0
+        assert diag.max_velocity_ratio <= 1 + tolerances.LIMIT_RELATIVE
+        assert diag.max_acceleration_ratio <= 1 + tolerances.LIMIT_RELATIVE
         # independent re-check of the returned samples with the verifier
-        lim = r.verification
-        again = verify_samples(r.q, r.ts, _limits())
+        lim = diag.verification
+        again = verify_samples(traj.q, traj.ts, _limits())
         assert again.n_violations == 0 and again.max_velocity_ratio == lim.max_velocity_ratio
 
 
@@ -59,19 +61,20 @@ def _limits():
 
 def test_toas_is_faster_than_bla_and_than_any_feasible_tss(diamond):
     _, res = diamond
-    assert res["toas"].duration < res["bla"].duration
+    assert res["toas"].trajectory.duration < res["bla"].trajectory.duration
     # TSS only respects end-effector limits; it may only beat TOAS by
     # violating joint limits (it does on this robot -- reported, not hidden).
     tss = res["tss"]
-    assert tss.duration > res["toas"].duration or tss.verification.n_violations > 0
+    assert (tss.trajectory.duration > res["toas"].trajectory.duration
+            or tss.diagnostics.verification.n_violations > 0)
     assert tss.status in (PlanStatus.SUCCESS, PlanStatus.LIMITS_VIOLATED)
-    assert (tss.status is PlanStatus.SUCCESS) == (tss.verification.n_violations == 0)
+    assert (tss.status is PlanStatus.SUCCESS) == (tss.diagnostics.verification.n_violations == 0)
 
 
 def test_tmp_matches_the_chosen_end_effector_limits(diamond):
     # The documented choice: the diamond's TMP lasts about the paper's 7.030 s.
     _, res = diamond
-    assert res["tmp"].duration == pytest.approx(7.03, abs=0.01)
+    assert res["tmp"].trajectory.duration == pytest.approx(7.03, abs=0.01)
 
 
 def test_every_method_follows_the_path(diamond, robot):
@@ -79,8 +82,9 @@ def test_every_method_follows_the_path(diamond, robot):
     path = ArcLengthPath(curve)
     data = robot.make_data()
     for method, r in res.items():
-        assert r.t.size > 100, method
-        pos, rot = task_errors(robot, data, r.q, path.path(r.s, 0), default_tool_rotation())
+        traj = r.trajectory
+        assert traj.t.size > 100, method
+        pos, rot = task_errors(robot, data, traj.q, path.path(traj.s, 0), default_tool_rotation())
         assert pos.max() <= tolerances.PATH_POSITION_M, method
         assert rot.max() <= tolerances.PATH_ORIENTATION_RAD, method
 
@@ -88,15 +92,17 @@ def test_every_method_follows_the_path(diamond, robot):
 def test_samples_are_5ms_and_consistent(diamond):
     _, res = diamond
     r = res["toas"]
-    assert np.allclose(np.diff(r.t), 0.005)
-    assert r.s[0] == 0.0 and r.s[-1] == pytest.approx(r.vlc_s[-1])
-    assert np.all(np.diff(r.s) >= -1e-12)
+    diag = r.diagnostics
+    traj = r.trajectory
+    assert np.allclose(np.diff(traj.t), 0.005)
+    assert traj.s[0] == 0.0 and traj.s[-1] == pytest.approx(diag.vlc_s[-1])
+    assert np.all(np.diff(traj.s) >= -1e-12)
     # analytic qd against central differences of q (independent of the chain rule)
-    fd = (r.q[2:] - r.q[:-2]) / (2 * r.ts)
-    assert np.max(np.abs(fd - r.qd[1:-1])) < 2e-3
-    assert r.segments >= 2 and r.segment_boundaries_s.size == r.segments + 1
-    assert set(r.stage_times) == {"ik", "tmp", "vlc", "segmentation", "woa", "output"}
-    for a in (r.t, r.s, r.q, r.qd, r.qdd, r.vlc_v):
+    fd = (traj.q[2:] - traj.q[:-2]) / (2 * traj.ts)
+    assert np.max(np.abs(fd - traj.qd[1:-1])) < 2e-3
+    assert diag.segments >= 2 and diag.segment_boundaries_s.size == diag.segments + 1
+    assert set(diag.stage_times) == {"ik", "tmp", "vlc", "segmentation", "woa", "output"}
+    for a in (traj.t, traj.s, traj.q, traj.qd, traj.qdd, diag.vlc_v):
         assert not a.flags.writeable
 
 
@@ -105,8 +111,9 @@ def test_random_paths_are_feasible_for_toas_and_bla(seed):
     curve = _random_curve(seed)
     for method in ("toas", "bla"):
         r = plan(PlanRequest(curve=curve, method=method, seed=seed))
+        diag = r.diagnostics
         assert r.ok, (seed, method, r.message)
-        assert r.verification.n_violations == 0
+        assert diag.verification.n_violations == 0
 
 
 def test_plan_is_deterministic_for_a_fixed_seed():
@@ -114,16 +121,18 @@ def test_plan_is_deterministic_for_a_fixed_seed():
     a = plan(PlanRequest(curve=curve, method="toas", seed=7))
     b = plan(PlanRequest(curve=curve, method="toas", seed=7))
     assert a.ok and b.ok
-    assert a.duration == b.duration
-    assert np.array_equal(a.q, b.q) and np.array_equal(a.s, b.s)
+    assert a.trajectory.duration == b.trajectory.duration
+    assert np.array_equal(a.trajectory.q, b.trajectory.q)
+    assert np.array_equal(a.trajectory.s, b.trajectory.s)
 
 
 def test_unreachable_path_fails_with_where():
     far = NurbsCurve(1, [0, 0, 1, 1], [[3.0, 0.0, 1.0], [3.0, 0.3, 1.0]], [1.0, 1.0])
     r = plan(PlanRequest(curve=far, method="toas"))
+    traj = r.trajectory
     assert r.status is PlanStatus.UNREACHABLE and not r.ok
     assert "s = " in r.message
-    assert r.t.size == 0
+    assert traj.t.size == 0
 
 
 @pytest.mark.parametrize("kwargs,field", [
@@ -163,6 +172,6 @@ def test_request_robot_is_the_model_planned_with():
 
     robot = RobotModel.from_urdf()
     result = plan(PlanRequest(curve=load_curve("diamond"), method="tmp", robot=robot))
-    assert result.joint_names == tuple(robot.joint_names)
+    assert result.trajectory.joint_names == tuple(robot.joint_names)
     with pytest.raises(ValueError, match="robot must be a RobotModel"):
         PlanRequest(curve=load_curve("diamond"), robot="toas_9dof.urdf")

@@ -26,9 +26,9 @@ def test_worker_result_equals_the_in_process_plan(worker):
     assert outcome.status is WorkerStatus.DONE, outcome.message
     reference = plan(request)
     assert outcome.result.status is reference.status
-    np.testing.assert_array_equal(outcome.result.q, reference.q)
-    np.testing.assert_array_equal(outcome.result.t, reference.t)
-    assert outcome.result.duration == reference.duration
+    np.testing.assert_array_equal(outcome.result.trajectory.q, reference.trajectory.q)
+    np.testing.assert_array_equal(outcome.result.trajectory.t, reference.trajectory.t)
+    assert outcome.result.trajectory.duration == reference.trajectory.duration
 
 
 def test_invalid_request_is_reported_and_the_worker_keeps_serving(worker):

@@ -7,7 +7,7 @@ import pytest
 from PIL import Image
 
 from toas_planner.cli import compare_cmd, main
-from toas_planner.planner.api import PlanResult, PlanStatus
+from toas_planner.planner.api import PlanResult, PlanStatus, plan_result
 from toas_planner.review.compare_plot import duration_rows, plot_comparison
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -24,10 +24,10 @@ def _result(method, duration, status=PlanStatus.SUCCESS):
     sd = LENGTH_M * np.pi / (2.0 * duration) * np.sin(phase)
     sdd = LENGTH_M * np.pi ** 2 / (2.0 * duration ** 2) * np.cos(phase)
     vlc_s = np.linspace(0.0, LENGTH_M, 51)
-    return PlanResult(status=status, method=method, t=t, s=s, sd=sd, sdd=sdd,
-                      duration=float(t[-1]), segments=2,
-                      segment_boundaries_s=np.array([0.0, 0.2, LENGTH_M]),
-                      vlc_s=vlc_s, vlc_v=0.4 + 0.2 * np.cos(8 * vlc_s))
+    return plan_result(status=status, method=method, t=t, s=s, sd=sd, sdd=sdd,
+                       duration=float(t[-1]), segments=2,
+                       segment_boundaries_s=np.array([0.0, 0.2, LENGTH_M]),
+                       vlc_s=vlc_s, vlc_v=0.4 + 0.2 * np.cos(8 * vlc_s))
 
 
 @pytest.fixture

@@ -36,12 +36,13 @@ def _run_one(path, method):
                 "planning_time_s": time.perf_counter() - start,
                 "message": f"{type(exc).__name__}: {exc}"[:300],
                 "traceback": traceback.format_exc(limit=3)[-600:]}
+    traj, diag = result.trajectory, result.diagnostics
     return {"status": result.status.value,
-            "duration_s": result.duration if result.t.size else None,
-            "violations": None if result.verification is None else int(result.violations),
-            "planning_time_s": result.planning_time,
-            "segments": int(result.segments),
-            "rest_points": int(len(result.rest_points_s)),
+            "duration_s": traj.duration if traj.n_samples else None,
+            "violations": None if diag.verification is None else int(diag.violations),
+            "planning_time_s": diag.planning_time,
+            "segments": int(diag.segments),
+            "rest_points": int(len(traj.rest_points_s)),
             "message": result.message[:300]}
 
 

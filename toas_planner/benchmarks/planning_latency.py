@@ -34,15 +34,17 @@ def run():
         out[name] = {
             "limits": limits,
             "status": toas.status.value,
-            "planning_time_s": statistics.median(r.planning_time for r in runs),
-            "stages_s": {k: statistics.median(r.stage_times[k] for r in runs) for k in STAGES},
-            "toas_duration_s": toas.duration if toas.ok else None,
-            "toppra_duration_s": toppra.duration,
-            "toppra_violations": toppra.violations,
-            "toppra_max_acceleration_ratio": toppra.max_acceleration_ratio,
-            "toas_over_toppra": (toas.duration / toppra.duration) if toas.ok else None,
-            "repair_iterations": toas.repair_iterations,
-            "segments": toas.segments,
+            "planning_time_s": statistics.median(r.diagnostics.planning_time for r in runs),
+            "stages_s": {k: statistics.median(r.diagnostics.stage_times[k] for r in runs)
+                         for k in STAGES},
+            "toas_duration_s": toas.trajectory.duration if toas.ok else None,
+            "toppra_duration_s": toppra.trajectory.duration,
+            "toppra_violations": toppra.diagnostics.violations,
+            "toppra_max_acceleration_ratio": toppra.diagnostics.max_acceleration_ratio,
+            "toas_over_toppra": (toas.trajectory.duration / toppra.trajectory.duration)
+            if toas.ok else None,
+            "repair_iterations": toas.diagnostics.repair_iterations,
+            "segments": toas.diagnostics.segments,
         }
     return out
 

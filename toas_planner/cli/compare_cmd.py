@@ -36,9 +36,9 @@ def run(args):
                                   seed=args.seed, report_eq28_drift=(method == "tmp")))
         results[method] = result
         report = result.summary()
-        report["stage_times_s"] = result.stage_times
-        if result.eq28_drift is not None:
-            report["eq28_drift_m"] = result.eq28_drift.max_m
+        report["stage_times_s"] = result.diagnostics.stage_times
+        if result.diagnostics.eq28_drift is not None:
+            report["eq28_drift_m"] = result.diagnostics.eq28_drift.max_m
         methods[method] = report
     toas, bla, tss, toppra, optimal = (methods.get(m, {}).get("duration_s")
                                        for m in ("toas", "bla", "tss", "toppra", "optimal"))

@@ -31,19 +31,19 @@ def register(subparsers):
     parser.set_defaults(handler=run)
 
 
-def write_csv(result, path):
-    """Write one row per sample: ``t, q1..q9, qd1..qd9, qdd1..qdd9``."""
-    n = result.q.shape[1]
+def write_csv(trajectory, path):
+    """Write one row per sample of a ``Trajectory``: ``t, q1..q9, qd1..qd9, qdd1..qdd9``."""
+    n = trajectory.q.shape[1]
     header = (["t"] + [f"q{i + 1}" for i in range(n)] + [f"qd{i + 1}" for i in range(n)]
               + [f"qdd{i + 1}" for i in range(n)])
     with open(path, "w", newline="", encoding="utf-8") as stream:
         writer = csv.writer(stream)
         writer.writerow(header)
-        for k in range(result.t.size):
-            writer.writerow([repr(float(result.t[k]))]
-                            + [repr(float(x)) for x in result.q[k]]
-                            + [repr(float(x)) for x in result.qd[k]]
-                            + [repr(float(x)) for x in result.qdd[k]])
+        for k in range(trajectory.n_samples):
+            writer.writerow([repr(float(trajectory.t[k]))]
+                            + [repr(float(x)) for x in trajectory.q[k]]
+                            + [repr(float(x)) for x in trajectory.qd[k]]
+                            + [repr(float(x)) for x in trajectory.qdd[k]])
 
 
 def run(args):
@@ -52,7 +52,7 @@ def run(args):
     result = plan(PlanRequest(curve=curve, method=args.method, limits=args.limits,
                               seed=args.seed))
     if args.out:
-        if result.t.size == 0:
+        if result.trajectory.n_samples == 0:
             raise ValueError(f"no trajectory to write: {result.message}")
-        write_csv(result, args.out)
+        write_csv(result.trajectory, args.out)
     return result.summary()

@@ -29,5 +29,6 @@ Modules, one concept each:
 ``tmp``
     The TMP baseline (the trial profile as a method).
 ``api``
-    ``plan(PlanRequest) -> PlanResult``, the one entry point.
+    ``plan(PlanRequest) -> PlanResult`` (a ``Trajectory`` and its
+    ``PlanDiagnostics``), the one entry point.
 """

@@ -1,6 +1,6 @@
 """``plan(PlanRequest) -> PlanResult``: the planner's single entry point.
 
-Stages (each timed in ``PlanResult.stage_times``):
+Stages (each timed in ``PlanResult.diagnostics.stage_times``):
 
 ``ik``
     One CLIK pass along arc length and its quintic Hermite interpolant
@@ -28,8 +28,8 @@ and their arrays, so they can be compared. The core never imports rclpy.
 import enum
 import functools
 import time
-from dataclasses import dataclass, field
-from typing import Optional, Union
+from dataclasses import dataclass, field, fields
+from typing import Any, Dict, Optional, Tuple, Union
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -242,16 +242,11 @@ def _empty(shape=(0,)):
 
 
 @dataclass(frozen=True)
-class PlanResult:
-    """Outcome of :func:`plan`.
+class Trajectory:
+    """The planned motion: 5 ms samples of the path and joint motion.
 
     Attributes
     ----------
-    status : PlanStatus
-    method : str
-    message : str
-        Empty on success; on failure where on the path (``s = ... m``), which
-        joint, and why.
     t : numpy.ndarray
         (N,) sample times ``k ts`` (s).
     s, sd, sdd : numpy.ndarray
@@ -260,8 +255,40 @@ class PlanResult:
         (N, 9) joint positions (rad), velocities (rad/s) and accelerations
         (rad/s^2); qd, qdd analytic by the chain rule.
     joint_names : tuple of str
+        (9,) the columns of ``q``, ``qd``, ``qdd``.
     duration : float
-        Time of the last sample, a multiple of ``ts`` (s).
+        Time of the last sample, a multiple of ``ts`` (s); 0 without samples.
+    ts : float
+        Sampling period (s).
+    rest_points_s : numpy.ndarray
+        (K,) arc lengths where the path was split at a tangent corner or a
+        cusp and the motion comes to rest (m); empty for a smooth path.
+    """
+
+    t: np.ndarray = field(default_factory=_empty)
+    s: np.ndarray = field(default_factory=_empty)
+    sd: np.ndarray = field(default_factory=_empty)
+    sdd: np.ndarray = field(default_factory=_empty)
+    q: np.ndarray = field(default_factory=lambda: _empty((0, 9)))
+    qd: np.ndarray = field(default_factory=lambda: _empty((0, 9)))
+    qdd: np.ndarray = field(default_factory=lambda: _empty((0, 9)))
+    joint_names: Tuple[str, ...] = ()
+    duration: float = 0.0
+    ts: float = 0.005
+    rest_points_s: np.ndarray = field(default_factory=_empty)
+
+    @property
+    def n_samples(self) -> int:
+        """Number of samples N (0 when planning failed before sampling)."""
+        return int(self.t.size)
+
+
+@dataclass(frozen=True)
+class PlanDiagnostics:
+    """How a trajectory was found: stage data, timings and verification.
+
+    Attributes
+    ----------
     continuous_duration : float
         Duration of the continuous profile (s).
     segments : int
@@ -274,39 +301,26 @@ class PlanResult:
         Seconds per stage: ``ik``, ``tmp``, ``vlc``, ``segmentation``,
         ``woa``, ``output``.
     verification : VerificationReport or None
+        The check of the trajectory's samples against every joint limit;
+        None when there are no samples.
     vlc_s, vlc_v : numpy.ndarray
         The VLC before repair (m, m/s).
     vlc_used : numpy.ndarray
         (len(vlc_s),) the speed limit after the repairs (m/s).
     vlc_kind : str
+        ``"trial"`` or ``"geometric"``.
     repair_iterations : int
     eq28_drift : Eq28Drift or None
     failed_s : float or None
         Where a failure happened (m).
     failed_joint : str or None
-    ts : float
-    rest_points_s : numpy.ndarray
-        (K,) arc lengths where the path was split at a tangent corner or a
-        cusp and the motion comes to rest (m); empty for a smooth path.
     """
 
-    status: PlanStatus
-    method: str
-    message: str = ""
-    t: np.ndarray = field(default_factory=_empty)
-    s: np.ndarray = field(default_factory=_empty)
-    sd: np.ndarray = field(default_factory=_empty)
-    sdd: np.ndarray = field(default_factory=_empty)
-    q: np.ndarray = field(default_factory=lambda: _empty((0, 9)))
-    qd: np.ndarray = field(default_factory=lambda: _empty((0, 9)))
-    qdd: np.ndarray = field(default_factory=lambda: _empty((0, 9)))
-    joint_names: tuple = ()
-    duration: float = 0.0
     continuous_duration: float = 0.0
     segments: int = 0
     segment_boundaries_s: np.ndarray = field(default_factory=_empty)
     planning_time: float = 0.0
-    stage_times: dict = field(default_factory=dict)
+    stage_times: Dict[str, float] = field(default_factory=dict)
     verification: Optional[VerificationReport] = None
     vlc_s: np.ndarray = field(default_factory=_empty)
     vlc_v: np.ndarray = field(default_factory=_empty)
@@ -316,49 +330,102 @@ class PlanResult:
     eq28_drift: Optional[Eq28Drift] = None
     failed_s: Optional[float] = None
     failed_joint: Optional[str] = None
-    ts: float = 0.005
-    rest_points_s: np.ndarray = field(default_factory=_empty)
 
     @property
-    def ok(self):
-        """True when a trajectory within every joint limit was found."""
-        return self.status is PlanStatus.SUCCESS
-
-    @property
-    def max_velocity_ratio(self):
+    def max_velocity_ratio(self) -> float:
         """Max over joints and samples of ``|qd| / limit`` (finite differences)."""
         return float("nan") if self.verification is None else \
             self.verification.max_velocity_ratio
 
     @property
-    def max_acceleration_ratio(self):
+    def max_acceleration_ratio(self) -> float:
         """Max over joints and samples of ``|qdd| / limit`` (finite differences)."""
         return float("nan") if self.verification is None else \
             self.verification.max_acceleration_ratio
 
     @property
-    def violations(self):
+    def violations(self) -> int:
         """Number of violating (sample, joint) pairs, or -1 without samples."""
         return -1 if self.verification is None else self.verification.n_violations
 
-    def summary(self):
+
+#: Names of the :class:`Trajectory` and :class:`PlanDiagnostics` fields, so
+#: a stage can hand :func:`plan_result` one flat set of keyword arguments.
+TRAJECTORY_FIELDS = frozenset(f.name for f in fields(Trajectory))
+DIAGNOSTICS_FIELDS = frozenset(f.name for f in fields(PlanDiagnostics))
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """Outcome of :func:`plan`: the trajectory and how it was found.
+
+    Attributes
+    ----------
+    status : PlanStatus
+    method : str
+        The method's name in :data:`~toas_planner.planner.methods.METHODS`.
+    message : str
+        Empty on success; on failure where on the path (``s = ... m``), which
+        joint, and why.
+    trajectory : Trajectory
+        The samples (empty arrays when planning failed before sampling).
+    diagnostics : PlanDiagnostics
+        Stage data, timings and the verification report.
+    """
+
+    status: PlanStatus
+    method: str
+    message: str = ""
+    trajectory: Trajectory = field(default_factory=Trajectory)
+    diagnostics: PlanDiagnostics = field(default_factory=PlanDiagnostics)
+
+    @property
+    def ok(self) -> bool:
+        """True when a trajectory within every joint limit was found."""
+        return self.status is PlanStatus.SUCCESS
+
+    def summary(self) -> Dict[str, Any]:
         """Return the CLI's ``plan`` keys as a JSON-serialisable dict."""
+        traj, diag = self.trajectory, self.diagnostics
         return {
             "method": self.method,
             "status": self.status.value,
-            "duration_s": round(self.duration, 9),
-            "segments": int(self.segments),
-            "planning_time_s": self.planning_time,
-            "samples": int(self.t.size),
+            "duration_s": round(traj.duration, 9),
+            "segments": int(diag.segments),
+            "planning_time_s": diag.planning_time,
+            "samples": traj.n_samples,
             # None, not NaN, without samples: NaN is not valid JSON.
-            "max_velocity_ratio": None if self.verification is None else
-            self.max_velocity_ratio,
-            "max_acceleration_ratio": None if self.verification is None else
-            self.max_acceleration_ratio,
-            "violations": None if self.verification is None else int(self.violations),
-            "repair_iterations": int(self.repair_iterations),
+            "max_velocity_ratio": None if diag.verification is None else
+            diag.max_velocity_ratio,
+            "max_acceleration_ratio": None if diag.verification is None else
+            diag.max_acceleration_ratio,
+            "violations": None if diag.verification is None else int(diag.violations),
+            "repair_iterations": int(diag.repair_iterations),
             "message": self.message,
         }
+
+
+def plan_result(status: PlanStatus, method: str, message: str = "",
+                **values: Any) -> PlanResult:
+    """Build a :class:`PlanResult` from one flat set of field values.
+
+    Parameters
+    ----------
+    status : PlanStatus
+    method : str
+    message : str
+    **values
+        Fields of :class:`Trajectory` and :class:`PlanDiagnostics` by name;
+        an unknown name is a ``TypeError`` (a programming error, not input).
+    """
+    unknown = set(values) - TRAJECTORY_FIELDS - DIAGNOSTICS_FIELDS
+    if unknown:
+        raise TypeError(f"plan_result: unknown fields {sorted(unknown)}")
+    return PlanResult(
+        status=status, method=method, message=message,
+        trajectory=Trajectory(**{k: v for k, v in values.items() if k in TRAJECTORY_FIELDS}),
+        diagnostics=PlanDiagnostics(**{k: v for k, v in values.items()
+                                       if k in DIAGNOSTICS_FIELDS}))
 
 
 @functools.lru_cache(maxsize=4)
@@ -405,7 +472,7 @@ def plan(request):
         limits = request.limits if isinstance(request.limits, JointLimits) else (
             _joint_limits(request.limits) if request.robot is None
             else load_joint_limits(request.limits, request.robot))
-        return plan_pieces(request, pieces, _plan_one, limits, PlanResult, PlanStatus)
+        return plan_pieces(request, pieces, _plan_one, limits, plan_result, PlanStatus)
     return _plan_one(request)
 
 
@@ -440,7 +507,7 @@ def _plan_one(request):
 
     def finish(**kwargs):
         kwargs.setdefault("stage_times", dict(stages.times))
-        return PlanResult(planning_time=time.perf_counter() - t_begin, **common, **kwargs)
+        return plan_result(planning_time=time.perf_counter() - t_begin, **common, **kwargs)
 
     clik_options = request.clik_options
     if clik_options is None and set_name in (defaults.null_space_gain or {}):

@@ -38,7 +38,7 @@ def split_request(request):
     return pieces
 
 
-def plan_pieces(request, pieces, plan_one, limits, result_type, status_type):
+def plan_pieces(request, pieces, plan_one, limits, make_result, status_type):
     """Plan every piece with ``plan_one`` and chain the results.
 
     Parameters
@@ -51,16 +51,19 @@ def plan_pieces(request, pieces, plan_one, limits, result_type, status_type):
         ``PlanRequest -> PlanResult`` for one unsplit path.
     limits : JointLimits
         The limits the chained samples are verified against.
-    result_type, status_type : type
-        ``PlanResult`` and ``PlanStatus`` (passed in: this module is
-        imported by :mod:`toas_planner.planner.api`).
+    make_result : callable
+        :func:`toas_planner.planner.api.plan_result` (flat fields ->
+        ``PlanResult``).
+    status_type : type
+        ``PlanStatus`` (both passed in: this module is imported by
+        :mod:`toas_planner.planner.api`).
 
     Returns
     -------
     PlanResult
         On failure of a piece: that piece's status and message, prefixed
         with the piece and its arc-length range on the whole path, and
-        ``failed_s`` on the whole path.
+        ``diagnostics.failed_s`` on the whole path.
     """
     results = []
     offsets = []
@@ -75,41 +78,45 @@ def plan_pieces(request, pieces, plan_one, limits, result_type, status_type):
             v_start=request.v_start if i == 0 else 0.0,
             v_end=request.v_end if i == n - 1 else 0.0)
         result = plan_one(sub)
-        for name, seconds in result.stage_times.items():
+        diag = result.diagnostics
+        for name, seconds in diag.stage_times.items():
             stage_times[name] = stage_times.get(name, 0.0) + seconds
         where = (f"piece {i + 1} of {n} (s = {offset:.4f} .. {offset + path.length:.4f} m, "
                  f"from a {piece.start_kind} to a {piece.end_kind})")
-        if result.status is not status_type.SUCCESS and result.t.size == 0:
-            failed_s = None if result.failed_s is None else offset + result.failed_s
+        if result.status is not status_type.SUCCESS and result.trajectory.n_samples == 0:
+            failed_s = None if diag.failed_s is None else offset + diag.failed_s
             return dataclasses.replace(
-                result, message=f"{where}: {result.message}", failed_s=failed_s,
-                stage_times=stage_times, planning_time=sum(r.planning_time for r in results)
-                + result.planning_time)
+                result, message=f"{where}: {result.message}",
+                diagnostics=dataclasses.replace(
+                    diag, failed_s=failed_s, stage_times=stage_times,
+                    planning_time=sum(r.diagnostics.planning_time for r in results)
+                    + diag.planning_time))
         results.append(result)
         offsets.append(offset)
         offset += path.length
-        q_start = result.q[-1]
-    return _chain(results, offsets, pieces, limits, stage_times, result_type, status_type)
+        q_start = result.trajectory.q[-1]
+    return _chain(results, offsets, pieces, limits, stage_times, make_result, status_type)
 
 
-def _chain(results, offsets, pieces, limits, stage_times, result_type, status_type):
+def _chain(results, offsets, pieces, limits, stage_times, make_result, status_type):
     first = results[0]
-    ts = first.ts
+    ts = first.trajectory.ts
     parts = {name: [] for name in ("s", "sd", "sdd", "q", "qd", "qdd")}
     vlc_s, vlc_v, vlc_used, bounds = [], [], [], []
     t_offset = 0.0
     continuous = 0.0
-    for k, (r, off) in enumerate(zip(results, offsets)):
+    for k, (result, off) in enumerate(zip(results, offsets)):
+        traj, diag = result.trajectory, result.diagnostics
         start = 0 if k == 0 else 1  # sample 0 repeats the previous piece's last
-        parts["s"].append(np.asarray(r.s[start:]) + off)
+        parts["s"].append(np.asarray(traj.s[start:]) + off)
         for name in ("sd", "sdd", "q", "qd", "qdd"):
-            parts[name].append(np.asarray(getattr(r, name))[start:])
-        vlc_s.append(np.asarray(r.vlc_s) + off)
-        vlc_v.append(r.vlc_v)
-        vlc_used.append(r.vlc_used)
-        bounds.append(np.asarray(r.segment_boundaries_s) + off)
-        continuous = t_offset + r.continuous_duration
-        t_offset += r.duration
+            parts[name].append(np.asarray(getattr(traj, name))[start:])
+        vlc_s.append(np.asarray(diag.vlc_s) + off)
+        vlc_v.append(diag.vlc_v)
+        vlc_used.append(diag.vlc_used)
+        bounds.append(np.asarray(diag.segment_boundaries_s) + off)
+        continuous = t_offset + diag.continuous_duration
+        t_offset += traj.duration
     arrays = {name: np.concatenate(chunks) for name, chunks in parts.items()}
     t = np.arange(arrays["s"].size) * ts
     report = verify_samples(arrays["q"], ts, limits, s=arrays["s"], qd=arrays["qd"],
@@ -127,19 +134,19 @@ def _chain(results, offsets, pieces, limits, stage_times, result_type, status_ty
         status = status_type.INFEASIBLE if strict else status_type.LIMITS_VIOLATED
         message = f"at a junction of pieces: {report.first_violation.describe()}"
     first_violation = report.first_violation
-    return result_type(
+    return make_result(
         status=status, method=first.method, message=message, t=_frozen(t),
         s=_frozen(arrays["s"]), sd=_frozen(arrays["sd"]), sdd=_frozen(arrays["sdd"]),
         q=_frozen(arrays["q"]), qd=_frozen(arrays["qd"]), qdd=_frozen(arrays["qdd"]),
-        joint_names=first.joint_names, duration=float(t[-1]),
+        joint_names=first.trajectory.joint_names, duration=float(t[-1]),
         continuous_duration=float(continuous),
-        segments=int(sum(r.segments for r in results)),
+        segments=int(sum(r.diagnostics.segments for r in results)),
         segment_boundaries_s=_frozen(np.unique(np.concatenate(bounds))),
-        planning_time=float(sum(r.planning_time for r in results)),
+        planning_time=float(sum(r.diagnostics.planning_time for r in results)),
         stage_times=stage_times, verification=report,
         vlc_s=_frozen(np.concatenate(vlc_s)), vlc_v=_frozen(np.concatenate(vlc_v)),
-        vlc_used=_frozen(np.concatenate(vlc_used)), vlc_kind=first.vlc_kind,
-        repair_iterations=int(sum(r.repair_iterations for r in results)),
+        vlc_used=_frozen(np.concatenate(vlc_used)), vlc_kind=first.diagnostics.vlc_kind,
+        repair_iterations=int(sum(r.diagnostics.repair_iterations for r in results)),
         failed_s=None if report.ok or first_violation is None else first_violation.s_m,
         failed_joint=None if report.ok or first_violation is None
         else first_violation.joint_name,

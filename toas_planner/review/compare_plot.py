@@ -53,11 +53,11 @@ def _ordered(results):
 
 
 def _vlc_source(results):
-    """Return the result whose VLC and boundaries to draw (TOAS first)."""
+    """Return the diagnostics whose VLC and boundaries to draw (TOAS first)."""
     for method in ("toas", *results):
         result = results.get(method)
-        if result is not None and len(result.vlc_s):
-            return result
+        if result is not None and len(result.diagnostics.vlc_s):
+            return result.diagnostics
     return None
 
 
@@ -74,14 +74,16 @@ def duration_rows(results):
     list of list of str
     """
     toas = results.get("toas")
-    reference = toas.duration if toas is not None and toas.t.size else None
+    reference = (toas.trajectory.duration if toas is not None and toas.trajectory.n_samples
+                 else None)
     rows = []
     for method in _ordered(results):
         result = results[method]
-        has_samples = result.t.size > 0
-        duration = f"{result.duration:.3f}" if has_samples else "-"
+        traj = result.trajectory
+        has_samples = traj.n_samples > 0
+        duration = f"{traj.duration:.3f}" if has_samples else "-"
         if has_samples and reference and method != "toas":
-            relative = f"{result.duration / reference - 1.0:+.1%}"
+            relative = f"{traj.duration / reference - 1.0:+.1%}"
         else:
             relative = ""
         style = method_style(method)
@@ -130,14 +132,14 @@ def plot_comparison(results, out_png, title=""):
                                 source.segment_boundaries_s if source.segments > 1 else None)
     top, length = 0.0, 0.0
     for method in _ordered(results):
-        result = results[method]
-        if result.t.size == 0:
+        traj = results[method].trajectory
+        if traj.n_samples == 0:
             continue
         style = dict(method_style(method))
-        style["label"] = f"{style['label']} ({result.duration:.3f} s)"
-        ax.plot(result.s, result.sd, **style)
-        top = max(top, float(np.max(result.sd)))
-        length = max(length, float(result.s[-1]))
+        style["label"] = f"{style['label']} ({traj.duration:.3f} s)"
+        ax.plot(traj.s, traj.sd, **style)
+        top = max(top, float(np.max(traj.sd)))
+        length = max(length, float(traj.s[-1]))
     ax.set_xlim(0.0, length if length > 0 else 1.0)
     ax.set_ylim(0.0, 1.3 * top if top > 0 else 1.0)  # the VLC is unbounded on straights
     ax.set_xlabel("arc length s (m)")

@@ -344,48 +344,49 @@ class PlannerNode(Node):
             self.get_logger().warning(f"plan failed: {response.message}")
             return
         result = outcome.result
+        traj, diag = result.trajectory, result.diagnostics
         bounds = self.config.path_bounds
-        if result.s.size and float(result.s[-1]) < bounds.min_path_length:
+        if traj.s.size and float(traj.s[-1]) < bounds.min_path_length:
             response.success = False
-            response.message = (f"request.control_points: the path is {float(result.s[-1]):.3g} "
+            response.message = (f"request.control_points: the path is {float(traj.s[-1]):.3g} "
                                 f"m long, below min_path_length = {bounds.min_path_length} m")
             return
-        response.planning_time = float(result.planning_time)
-        response.segments = int(result.segments)
-        if result.t.size:
-            response.duration = float(result.duration)
-            response.max_velocity_ratio = float(result.max_velocity_ratio)
-            response.max_acceleration_ratio = float(result.max_acceleration_ratio)
-            response.violations = max(int(result.violations), 0)
-            response.path_length = float(result.s[-1])
+        response.planning_time = float(diag.planning_time)
+        response.segments = int(diag.segments)
+        if traj.n_samples:
+            response.duration = float(traj.duration)
+            response.max_velocity_ratio = float(diag.max_velocity_ratio)
+            response.max_acceleration_ratio = float(diag.max_acceleration_ratio)
+            response.violations = max(int(diag.violations), 0)
+            response.path_length = float(traj.s[-1])
         if not result.ok:
             # Baselines that break a joint limit are returned for review but
             # never executed; failures say where on the path and why.
             response.success = False
             response.message = f"{result.status.value}: {result.message}"
-            if result.t.size:
+            if traj.n_samples:
                 response.trajectory = conversions.joint_trajectory_msg(
-                    self.joint_names, result.t, result.q, result.qd, result.qdd,
+                    self.joint_names, traj.t, traj.q, traj.qd, traj.qdd,
                     frame_id=self.config.base_frame)
             self.get_logger().warning(f"plan not executable: {response.message}")
             return
-        if len(result.t) > self.config.max_samples:
+        if traj.n_samples > self.config.max_samples:
             response.success = False
-            response.message = (f"trajectory has {len(result.t)} samples, more than "
+            response.message = (f"trajectory has {traj.n_samples} samples, more than "
                                 f"max_samples = {self.config.max_samples}")
             return
         trajectory = conversions.joint_trajectory_msg(
-            self.joint_names, result.t, result.q, result.qd, result.qdd,
+            self.joint_names, traj.t, traj.q, traj.qd, traj.qdd,
             frame_id=self.config.base_frame)
         response.trajectory = trajectory
         response.success = True
-        response.message = (f"{inputs['method']}: {result.duration:.3f} s over "
-                            f"{response.path_length:.4f} m in {result.segments} segments, "
-                            f"planned in {result.planning_time * 1e3:.0f} ms")
-        review = self._publish_plan(trajectory, result, inputs["curve"], inputs["rotation"])
+        response.message = (f"{inputs['method']}: {traj.duration:.3f} s over "
+                            f"{response.path_length:.4f} m in {diag.segments} segments, "
+                            f"planned in {diag.planning_time * 1e3:.0f} ms")
+        review = self._publish_plan(trajectory, traj, diag, inputs["curve"], inputs["rotation"])
         self.get_logger().info(response.message)
         if request.execute:
-            started, why = self._start_execution(result, review, inputs["method"],
+            started, why = self._start_execution(traj, review, inputs["method"],
                                                  self.joint_limits[inputs["limits"]])
             if not started:
                 response.success = False
@@ -457,23 +458,23 @@ class PlannerNode(Node):
         return True, message
 
         # -- publishing ----------------------------------------------------------
-    def _publish_plan(self, trajectory, result, curve, rotation):
+    def _publish_plan(self, trajectory, traj, diag, curve, rotation):
         stamp = self.get_clock().now().to_msg()
         u_min, u_max = curve.domain
         points = curve.evaluate(np.linspace(u_min, u_max, PATH_POINTS))
         path = conversions.path_msg(points, rotation, self.config.base_frame, stamp)
-        vlc = conversions.series_msg({"s_m": result.vlc_s, "v_lim_m_s": result.vlc_v})
-        speed = conversions.series_msg({"t_s": result.t, "s_m": result.s,
-                                        "sd_m_s": result.sd, "sdd_m_s2": result.sdd})
-        segments = conversions.series_msg({"s_m": result.segment_boundaries_s})
+        vlc = conversions.series_msg({"s_m": diag.vlc_s, "v_lim_m_s": diag.vlc_v})
+        speed = conversions.series_msg({"t_s": traj.t, "s_m": traj.s,
+                                        "sd_m_s": traj.sd, "sdd_m_s2": traj.sdd})
+        segments = conversions.series_msg({"s_m": diag.segment_boundaries_s})
         self._pub_trajectory.publish(trajectory)
         self._pub_path.publish(path)
         self._pub_vlc.publish(vlc)
         self._pub_speed.publish(speed)
         self._pub_segments.publish(segments)
         markers = robot_topics.markers_msg(
-            path_display(self.robot, result.q, result.s, result.sd, result.vlc_s, result.vlc_v,
-                         result.segment_boundaries_s), self.config.base_frame, stamp)
+            path_display(self.robot, traj.q, traj.s, traj.sd, diag.vlc_s, diag.vlc_v,
+                         diag.segment_boundaries_s), self.config.base_frame, stamp)
         self._pub_markers.publish(markers)
         published = (trajectory, path, vlc, speed, segments)
         records = {publisher.topic_name: (msg, ifc.qos_profile(topic))
@@ -588,7 +589,7 @@ class PlannerNode(Node):
         return approach_motion(measured, q_start, limits.velocity, limits.acceleration,
                                self.config.sample_period)
 
-    def _start_execution(self, result, review, method, limits):
+    def _start_execution(self, traj, review, method, limits):
         with self._execution_lock:
             if self._streamer.busy:
                 return False, "busy: an execution is running; call ~/stop or wait for it"
@@ -613,9 +614,9 @@ class PlannerNode(Node):
                 self._recorder.add_topic(ifn.JOINT_COMMANDS.name,
                                          ifn.JOINT_COMMANDS.type_name,
                                          ifc.qos_profile(ifn.JOINT_COMMANDS))
-            q = np.asarray(result.q, dtype=float)
-            qd = np.asarray(result.qd, dtype=float)
-            s_all = np.asarray(result.s, dtype=float)
+            q = np.asarray(traj.q, dtype=float)
+            qd = np.asarray(traj.qd, dtype=float)
+            s_all = np.asarray(traj.s, dtype=float)
             approach = self._approach(q[0], limits)
             if approach is not None:
                 # The arm stands elsewhere: move to the trajectory's start first.
