@@ -252,13 +252,17 @@ def _stamped_profile_run(probe, pub, q_start, t0_ns, n=100):
     t = np.arange(n) * 0.005
     v = np.sin(np.pi * t / t[-1])[:, None] ** 2 * peak
     q = q_start + np.cumsum(v, axis=0) * 0.005
-    for k in range(n):  # all at once, 1 to 1.5 s ahead of their stamps: none is late
+    for k in range(n):  # all at once, ahead of their stamps: none is late
         msg = JointState()
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t0_ns + k * 5_000_000, 10**9)
         msg.name = NAMES
         msg.position = q[k].tolist()
         msg.velocity = v[k].tolist()
         pub.publish(msg)
+    # When this process could not publish them all before the first stamp
+    # (a host stall of more than the lead), the input itself was late: the
+    # caller retries rather than judge the bridge on it.
+    published_in_time = time.time_ns() < t0_ns
     t_end_ns = t0_ns + n * 5_000_000 + 300_000_000
 
     def stamp(s):
@@ -267,7 +271,8 @@ def _stamped_profile_run(probe, pub, q_start, t0_ns, n=100):
     assert spin_until(probe.node, lambda: stamp(probe.states[-1]) > t_end_ns, 60)
     rows = [(stamp(s) - t0_ns, np.array(s.position)) for s in probe.states
             if t0_ns <= stamp(s) <= t_end_ns]
-    return np.array([r[0] for r in rows]), np.array([r[1] for r in rows]) - q_start
+    return (published_in_time, np.array([r[0] for r in rows]),
+            np.array([r[1] for r in rows]) - q_start)
 
 
 def test_the_same_stamped_stream_gives_the_same_joint_states_run_to_run(bridge):
@@ -309,21 +314,31 @@ def test_the_same_stamped_stream_gives_the_same_joint_states_run_to_run(bridge):
     results = []
     q_start = home()
     previous_end_ns = 0
-    for _ in range(2):
+    attempts = 0
+    while len(results) < 2:
+        attempts += 1
+        assert attempts <= 6, "this process could not publish 100 commands in 1.5 s 6 times"
         # A new stream: more than the watchdog timeout after the last one.
         assert spin_until(bridge.node, lambda: time.time_ns() > previous_end_ns
                           + (WATCHDOG_S + 0.1) * 1e9, 30)
-        # First stamp on the 5 ms grid, 1 s ahead (publishing 100 commands
-        # took most of a second on the loaded machine); commands stamped on it.
-        t0_ns = (time.time_ns() // 5_000_000 + 200) * 5_000_000
+        # First stamp on the 5 ms grid, 1.5 s ahead (publishing 100 commands
+        # took most of a second on a loaded machine; the bridge refuses
+        # stamps more than 2 s ahead of their send time).
+        t0_ns = (time.time_ns() // 5_000_000 + 300) * 5_000_000
         previous_end_ns = t0_ns + 100 * 5_000_000
-        results.append(_stamped_profile_run(bridge, pub, q_start, t0_ns))
+        in_time, t_run, dq_run = _stamped_profile_run(bridge, pub, q_start, t0_ns)
         assert bridge.wait_diag(lambda d: d["joint1"]["stream_start_ns"] == str(t0_ns)
-                                and d["joint1"]["stream_commands_applied"] == "100", 30), \
+                                and int(d["joint1"]["stream_commands_applied"])
+                                + int(d["joint1"]["stream_commands_late"]) == 100, 30), \
             (t0_ns, {k: v for k, v in bridge.drive_values()["joint1"].items()
                      if k.startswith(("stream", "commands", "servo"))})
-        assert bridge.drive_values()["joint1"]["stream_commands_late"] == "0"
         q_start = bridge.position()
+        if not in_time:
+            continue  # the input was late, not the bridge: run again
+        # Sent before their stamps, so every one was applied in its cycle.
+        assert bridge.drive_values()["joint1"]["stream_commands_applied"] == "100"
+        assert bridge.drive_values()["joint1"]["stream_commands_late"] == "0"
+        results.append((t_run, dq_run))
     (t_a, dq_a), (t_b, dq_b) = results
     # Joint states stamped with servo time, every 5 ms from the stream's start,
     # none lost: the same samples in both runs ...

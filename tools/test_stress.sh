@@ -41,7 +41,8 @@ for r in $(seq 1 "$ROUNDS"); do
         wait "${pids[$((c - 1))]}"
         rc=$?
         log="$logs/round$r-clone$c.log"
-        summary=$(grep -E '^=+ .*(passed|failed|error).* in [0-9.]+s' "$log" | tail -1 | tr -d '=' | sed 's/^ *//; s/ *$//')
+        # pytest -q ends with "N passed, M skipped in T s (h:mm:ss)", without '='.
+        summary=$(grep -E '^=* *[0-9]+ (passed|failed|error).* in [0-9.]+s' "$log" | tail -1 | tr -d '=' | sed 's/^ *//; s/ *$//')
         if [ "$rc" -eq 0 ]; then
             echo "round $r clone $c: ok (${summary:-no pytest summary})"
             continue
