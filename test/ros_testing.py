@@ -4,6 +4,7 @@ The fixtures that use them live in ``conftest.py``; tests import the helper
 functions from here (``from ros_testing import call_service``).
 """
 
+import contextlib
 import time
 from pathlib import Path
 
@@ -183,3 +184,34 @@ def link_transforms_of(msg):
                                  Rotation.from_quat([r.x, r.y, r.z, r.w]).as_matrix(),
                                  np.array([p.x, p.y, p.z])))
     return out
+
+
+@contextlib.contextmanager
+def unwritable_directory(path):
+    """Make ``path`` refuse new entries inside the block; restore it after.
+
+    As root (mode bits do not stop root) the directory is made immutable
+    with ``chattr +i``, as the fault battery did; otherwise its write bits
+    are cleared. Files already open inside it stay writable either way.
+    Skips the test when neither is possible (no CAP_LINUX_IMMUTABLE).
+    """
+    import os
+    import stat
+    import subprocess
+
+    path = Path(path)
+    if os.geteuid() == 0:
+        done = subprocess.run(["chattr", "+i", str(path)], capture_output=True, text=True)
+        if done.returncode != 0:
+            pytest.skip(f"cannot make a directory immutable here: {done.stderr.strip()}")
+        try:
+            yield path
+        finally:
+            subprocess.run(["chattr", "-i", str(path)], check=True)
+    else:
+        mode = path.stat().st_mode
+        path.chmod(mode & ~(stat.S_IWUSR | stat.S_IWGRP | stat.S_IWOTH))
+        try:
+            yield path
+        finally:
+            path.chmod(mode)

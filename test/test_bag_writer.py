@@ -267,6 +267,115 @@ def test_bad_calls_are_refused_with_the_field_named(tmp_path):
     assert writer.closed and writer.message_count == 1
 
 
+# ----------------------------------------------------------------- metadata lost, reindex
+
+def _reindex_cli(bag_dir, capsys):
+    from toas_planner.cli import main
+
+    code = main(["bag", "reindex", str(bag_dir), "--json"])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def _rosbags_cannot_open(bag_dir):
+    from rosbags.rosbag2 import Reader
+
+    try:
+        with Reader(bag_dir):
+            return False
+    except Exception:  # noqa: BLE001 - any refusal: the point is that it does not open
+        return True
+
+
+def test_reindex_rebuilds_the_metadata_the_writer_wrote(written, tmp_path, capsys):
+    import json
+    import shutil
+
+    bag_dir, messages = written
+    copy = tmp_path / "run_0001"
+    shutil.copytree(bag_dir, copy)
+    original = yaml.safe_load((copy / "metadata.yaml").read_text())
+    (copy / "metadata.yaml").unlink()
+    assert _rosbags_cannot_open(copy)  # what the lost metadata costs
+    code, out, err = _reindex_cli(copy, capsys)
+    assert code == 0, err
+    report = json.loads(out)
+    assert report == {"bag": str(copy), "mcap": "run_0001_0.mcap", "replaced": False,
+                      "topics": len(TOPICS), "message_count": len(messages)}
+    # Second source: the writer's own accounting of what it wrote, key for key.
+    assert yaml.safe_load((copy / "metadata.yaml").read_text()) == original
+    connections, rows, meta = read_bag_with_rosbags(copy)
+    assert connections == {t: (TOPICS[t][0], sum(1 for m in messages if m[0] == t))
+                           for t in TOPICS}
+    assert meta.message_count == len(rows) == len(messages)
+    # Run again on a bag that has its metadata: replaced, same content.
+    code, out, _ = _reindex_cli(copy, capsys)
+    assert code == 0 and json.loads(out)["replaced"] is True
+    assert yaml.safe_load((copy / "metadata.yaml").read_text()) == original
+
+
+def test_reindex_of_an_empty_bag_matches_the_writer(tmp_path):
+    from toas_planner.bags.metadata import reindex
+
+    with BagWriter(tmp_path / "empty") as writer:
+        writer.add_topic("/joint_states", "sensor_msgs/msg/JointState", STREAM)
+    original = yaml.safe_load((tmp_path / "empty" / "metadata.yaml").read_text())
+    (tmp_path / "empty" / "metadata.yaml").unlink()
+    assert reindex(tmp_path / "empty")["message_count"] == 0
+    assert yaml.safe_load((tmp_path / "empty" / "metadata.yaml").read_text()) == original
+
+
+def test_reindex_refuses_what_it_cannot_repair_and_writes_nothing(written, tmp_path, capsys):
+    code, _, err = _reindex_cli(tmp_path / "missing", capsys)
+    assert code == 2 and "bag_dir" in err and "not a directory" in err
+    (tmp_path / "none").mkdir()
+    code, _, err = _reindex_cli(tmp_path / "none", capsys)
+    assert code == 2 and "expected one .mcap file, found 0" in err
+    # An MCAP cut short (its writer was killed) has no summary: refused, named.
+    bag_dir, _ = written
+    cut = tmp_path / "cut"
+    cut.mkdir()
+    data = (bag_dir / "run_0001_0.mcap").read_bytes()
+    (cut / "cut_0.mcap").write_bytes(data[:len(data) // 2])
+    code, _, err = _reindex_cli(cut, capsys)
+    assert code == 2 and "no summary" in err and "Traceback" not in err
+    (tmp_path / "text").mkdir()
+    (tmp_path / "text" / "x.mcap").write_text("not an mcap")
+    code, _, err = _reindex_cli(tmp_path / "text", capsys)
+    assert code == 2 and "not a readable MCAP" in err
+    for d in ("none", "cut", "text"):
+        assert sorted(p.name for p in (tmp_path / d).iterdir()) == \
+            sorted(p.name for p in (tmp_path / d).iterdir() if p.suffix == ".mcap")
+
+
+def test_metadata_not_writable_at_close_is_named_and_reindex_recovers_the_bag(
+        tmp_path, capsys):
+    from ros_testing import unwritable_directory
+
+    bag_dir = tmp_path / "ro"
+    messages = _make_messages()
+    writer = BagWriter(bag_dir)
+    for name, (type_name, qos) in TOPICS.items():
+        writer.add_topic(name, type_name, qos)
+    for topic, msg, log_ns, pub_ns in messages:
+        writer.write(topic, msg, log_ns, pub_ns)
+    with unwritable_directory(bag_dir):
+        with pytest.raises(OSError, match=r"metadata.yaml not written .*the MCAP is complete: "
+                                          r"`toas bag reindex "):
+            writer.close()
+        assert not (bag_dir / "metadata.yaml").exists()
+        assert not (bag_dir / "metadata.yaml.tmp").exists()
+        code, _, err = _reindex_cli(bag_dir, capsys)
+        assert code == 2 and "cannot write" in err and "Traceback" not in err
+    assert _rosbags_cannot_open(bag_dir)
+    code, _, err = _reindex_cli(bag_dir, capsys)
+    assert code == 0, err
+    connections, rows, meta = read_bag_with_rosbags(bag_dir)
+    assert meta.message_count == len(rows) == len(messages)
+    assert connections == {t: (TOPICS[t][0], sum(1 for m in messages if m[0] == t))
+                           for t in TOPICS}
+
+
 # ----------------------------------------------------------------- signals
 
 PLAIN_WRITER = textwrap.dedent("""

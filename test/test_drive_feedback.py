@@ -74,10 +74,12 @@ def test_bridge_killed_mid_run_stops_the_stream_with_an_error_in_the_bag(
     assert good.success, good.message
 
 
-def test_bag_directory_removed_mid_run_is_reported_as_bag_lost(launch_node, ros_node,
-                                                               tmp_path):
-    import shutil
+def _stream_with_bag(launch_node, ros_node, tmp_path):
+    """Start the planner alone (open-loop) and one diamond execution with a bag.
 
+    Returns the planner, the reply, the commands received so far (a live
+    list) and the last streamer status (a live dict), once 20 commands came.
+    """
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
     from toas_planner_interfaces.srv import PlanTrajectory
@@ -94,15 +96,50 @@ def test_bag_directory_removed_mid_run_is_reported_as_bag_lost(launch_node, ros_
     response = call_service(ros_node, client, diamond_request("bla"), timeout=120)
     assert response.success, response.message
     assert spin_until(ros_node, lambda: len(commands) >= 20, 60)
-    shutil.rmtree(tmp_path / "bags")
+    return planner, response, commands, status
 
+
+def _wait_bag_lost(ros_node, planner, response, status):
+    """Wait for ``bag lost`` on the streamer status; check it is one line, no traceback."""
     def bag_lost():
         entry = status.get(STREAMER)
         return entry is not None and "bag lost" in entry.message
 
     assert spin_until(ros_node, bag_lost, response.duration + 60), status.get(STREAMER)
-    print(f"\nbag removed: {status[STREAMER].message}")
     assert status[STREAMER].level == status[STREAMER].ERROR
     assert planner.alive()
     assert "Traceback" not in planner.log(), planner.log()
     assert "bag lost" in planner.log()
+    return status[STREAMER]
+
+
+def test_bag_directory_removed_mid_run_is_reported_as_bag_lost(launch_node, ros_node,
+                                                               tmp_path):
+    import shutil
+
+    planner, response, _, status = _stream_with_bag(launch_node, ros_node, tmp_path)
+    shutil.rmtree(tmp_path / "bags")
+    lost = _wait_bag_lost(ros_node, planner, response, status)
+    print(f"\nbag removed: {lost.message}")
+
+
+def test_bag_directory_made_read_only_mid_run_is_reported_and_reindex_recovers_it(
+        launch_node, ros_node, tmp_path):
+    from ros_testing import unwritable_directory
+    from toas_planner.cli import main
+
+    planner, response, commands, status = _stream_with_bag(launch_node, ros_node, tmp_path)
+    (bag_dir,) = (tmp_path / "bags").iterdir()
+    with unwritable_directory(bag_dir):
+        lost = _wait_bag_lost(ros_node, planner, response, status)
+        print(f"\nbag made read-only: {lost.message}")
+        assert "metadata.yaml not written" in lost.message
+        assert f"toas bag reindex {bag_dir}" in lost.message
+        assert not (bag_dir / "metadata.yaml").exists()
+    # The MCAP is complete: rebuilt metadata makes the bag readable by rosbags,
+    # with every command the streamer reports as sent.
+    assert main(["bag", "reindex", str(bag_dir)]) == 0
+    connections, rows, _ = read_bag_with_rosbags(bag_dir)
+    sent = int({kv.key: kv.value for kv in lost.values}["sent"])
+    assert connections["/joint_commands"] == ("sensor_msgs/msg/JointState", sent)
+    assert sent >= len(commands) > 0

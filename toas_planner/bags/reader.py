@@ -14,8 +14,7 @@ import yaml
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-#: Name of the metadata file inside a bag directory.
-METADATA_FILENAME = "metadata.yaml"
+from toas_planner.bags.metadata import METADATA_FILENAME
 
 
 @dataclass(frozen=True)

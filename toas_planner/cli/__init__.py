@@ -16,7 +16,7 @@ import sys
 from toas_planner.cli.errors import CliError
 
 #: Sub-command modules, in the order ``toas --help`` lists them.
-COMMANDS = ("path", "plan", "compare", "suite", "bench", "demo", "report", "live")
+COMMANDS = ("path", "plan", "compare", "suite", "bench", "demo", "report", "live", "bag")
 
 
 class _Parser(argparse.ArgumentParser):

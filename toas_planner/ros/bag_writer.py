@@ -12,7 +12,10 @@ the project's :mod:`toas_planner.bags.reader` all open it:
   messages serialised by rclpy; at close a ``rosbag2`` metadata record with
   the serialised bag metadata, as rosbag2's storage plugin writes it.
 - ``<dir>/metadata.yaml``: ``rosbag2_bagfile_information`` with the version
-  9 keys, written when the bag is closed.
+  9 keys (:mod:`toas_planner.bags.metadata`), written when the bag is
+  closed. Its presence marks a closed bag (the demo and the tests wait for
+  it). If it cannot be written then (the directory was made read-only),
+  the MCAP is still complete and ``toas bag reindex DIR`` rebuilds it.
 
 Closing on signals: :meth:`BagWriter.request_close` only sets a flag, so it
 may be called from a signal handler; the main thread sees
@@ -30,11 +33,13 @@ import weakref
 from dataclasses import dataclass
 from pathlib import Path
 
-import yaml
 from mcap.writer import CompressionType, Writer
 from rosidl_parser import definition as rd
 
 from toas_planner.runtime.dds_env import apply_loopback_env
+from toas_planner.bags.metadata import (METADATA_FILENAME, METADATA_VERSION,  # noqa: F401
+                                        MESSAGE_ENCODING, ROS_DISTRO, bag_information,
+                                        dump_yaml, topic_entry, write_metadata)
 from toas_planner.bags.message_definitions import (SCHEMA_ENCODING, message_class,
                                                    message_definition_text, normalize_type_name,
                                                    type_description_hash, type_name_of)
@@ -44,20 +49,8 @@ from toas_planner.bags.message_definitions import (SCHEMA_ENCODING, message_clas
 apply_loopback_env()
 from rclpy.serialization import serialize_message  # noqa: E402
 
-#: rosbag2 metadata version written (Jazzy).
-METADATA_VERSION = 9
-
-#: ROS distribution recorded in the metadata.
-ROS_DISTRO = "jazzy"
-
-#: Name of the metadata file inside a bag directory.
-METADATA_FILENAME = "metadata.yaml"
-
 #: MCAP profile of ROS 2 bags.
 MCAP_PROFILE = "ros2"
-
-#: Message encoding of every channel.
-MESSAGE_ENCODING = "cdr"
 
 _LIBRARY = "toas_planner.ros.bag_writer"
 
@@ -216,10 +209,6 @@ def _exact_cdr(msg):
     return bytes(data[:end])
 
 
-def _dump_yaml(data):
-    return yaml.safe_dump(data, default_flow_style=False, sort_keys=False, width=1 << 16)
-
-
 def _check_topic_name(name):
     if not isinstance(name, str) or not name.startswith("/") or len(name) < 2:
         raise ValueError(f"name must be a fully qualified topic name like '/joint_states', "
@@ -233,6 +222,14 @@ def _check_time_ns(field, value):
         raise ValueError(f"{field} must be an int (ns), got {type(value).__name__}")
     if not 0 <= value < 1 << 64:
         raise ValueError(f"{field} must be in [0, 2**64) ns, got {value}")
+
+
+class _MetadataNotWritten(Exception):
+    """The MCAP was finished but ``metadata.yaml`` could not be written."""
+
+    def __init__(self, path, cause):
+        super().__init__(f"metadata.yaml not written ({type(cause).__name__}: {cause}); the "
+                         f"MCAP is complete: `toas bag reindex {path}` rebuilds it")
 
 
 class BagWriter:
@@ -461,7 +458,7 @@ class BagWriter:
                         topic=record.name, message_encoding=MESSAGE_ENCODING,
                         schema_id=schema_id,
                         metadata={"offered_qos_profiles":
-                                  _dump_yaml([dict(q) for q in record.offered_qos_profiles]),
+                                  dump_yaml([dict(q) for q in record.offered_qos_profiles]),
                                   "topic_type_hash": record.type_description_hash})
                     with self._stats_lock:
                         self._topics[record.name] = record
@@ -475,19 +472,16 @@ class BagWriter:
             # rosbag2's MCAP plugin stores the same metadata inside the file.
             writer.add_metadata(
                 "rosbag2",
-                {"serialized_metadata": _dump_yaml(metadata["rosbag2_bagfile_information"])})
+                {"serialized_metadata": dump_yaml(metadata["rosbag2_bagfile_information"])})
             writer.finish()
         except Exception as exc:  # noqa: BLE001
             self._error = self._error or exc
         finally:
             stream.close()
         try:
-            tmp = self._path / (METADATA_FILENAME + ".tmp")
-            tmp.write_text(_dump_yaml(metadata), encoding="utf-8")
-            # Atomic rename: a reader never sees a half-written metadata file.
-            tmp.replace(self._path / METADATA_FILENAME)
+            write_metadata(self._path, metadata)
         except Exception as exc:  # noqa: BLE001
-            self._error = self._error or exc
+            self._error = self._error or _MetadataNotWritten(self._path, exc)
 
     # ------------------------------------------------------------------ closing
     def request_close(self):
@@ -507,40 +501,12 @@ class BagWriter:
             for the messages in the file so far.
         """
         with self._stats_lock:
-            start = self._start_ns if self._start_ns is not None else 0
-            duration = (self._end_ns - self._start_ns) if self._start_ns is not None else 0
-            topics = [
-                {"topic_metadata": {
-                    "name": t.name,
-                    "type": t.type_name,
-                    "serialization_format": MESSAGE_ENCODING,
-                    "offered_qos_profiles": [dict(q) for q in t.offered_qos_profiles],
-                    "type_description_hash": t.type_description_hash,
-                },
-                 "message_count": self._counts[t.name]}
-                for t in self._topics.values()
-            ]
-            count = self._message_count
-        info = {
-            "version": METADATA_VERSION,
-            "storage_identifier": self._storage_id,
-            "duration": {"nanoseconds": duration},
-            "starting_time": {"nanoseconds_since_epoch": start},
-            "message_count": count,
-            "topics_with_message_count": topics,
-            "compression_format": "",
-            "compression_mode": "",
-            "relative_file_paths": [self._mcap_name],
-            "files": [{
-                "path": self._mcap_name,
-                "starting_time": {"nanoseconds_since_epoch": start},
-                "duration": {"nanoseconds": duration},
-                "message_count": count,
-            }],
-            "custom_data": {},
-            "ros_distro": ROS_DISTRO,
-        }
-        return {"rosbag2_bagfile_information": info}
+            topics = [topic_entry(t.name, t.type_name, t.offered_qos_profiles,
+                                  t.type_description_hash, self._counts[t.name])
+                      for t in self._topics.values()]
+            start_ns, end_ns = self._start_ns, self._end_ns
+        return bag_information(self._mcap_name, topics, start_ns, end_ns,
+                               storage_id=self._storage_id)
 
     def close(self, timeout=None):
         """Write all queued messages, finish the MCAP, write ``metadata.yaml``.
@@ -568,6 +534,8 @@ class BagWriter:
             raise OSError(f"bag {str(self._path)!r}: writer still busy after {timeout} s")
         self._closed = True
         _OPEN_WRITERS.discard(self)
+        if isinstance(self._error, _MetadataNotWritten):
+            raise OSError(str(self._error))
         if self._error is not None:
             raise OSError(f"bag {str(self._path)!r}: writing failed: {self._error!r}")
 
