@@ -121,6 +121,7 @@ def test_bag_directory_removed_mid_run_is_reported_as_bag_lost(launch_node, ros_
     shutil.rmtree(tmp_path / "bags")
     lost = _wait_bag_lost(ros_node, planner, response, status)
     print(f"\nbag removed: {lost.message}")
+    assert "no longer exists" in lost.message and "reindex" not in lost.message
 
 
 def test_bag_directory_made_read_only_mid_run_is_reported_and_reindex_recovers_it(

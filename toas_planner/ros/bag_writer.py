@@ -227,9 +227,12 @@ def _check_time_ns(field, value):
 class _MetadataNotWritten(Exception):
     """The MCAP was finished but ``metadata.yaml`` could not be written."""
 
-    def __init__(self, path, cause):
-        super().__init__(f"metadata.yaml not written ({type(cause).__name__}: {cause}); the "
-                         f"MCAP is complete: `toas bag reindex {path}` rebuilds it")
+    def __init__(self, path, mcap_path, cause):
+        if mcap_path.is_file():
+            then = f"the MCAP is complete: `toas bag reindex {path}` rebuilds it"
+        else:  # the directory (or the file) was removed: nothing to repair
+            then = f"{mcap_path} no longer exists"
+        super().__init__(f"metadata.yaml not written ({type(cause).__name__}: {cause}); {then}")
 
 
 class BagWriter:
@@ -481,7 +484,7 @@ class BagWriter:
         try:
             write_metadata(self._path, metadata)
         except Exception as exc:  # noqa: BLE001
-            self._error = self._error or _MetadataNotWritten(self._path, exc)
+            self._error = self._error or _MetadataNotWritten(self._path, self.mcap_path, exc)
 
     # ------------------------------------------------------------------ closing
     def request_close(self):
