@@ -21,7 +21,7 @@ REL = 1e-6
 def planned():
     result = plan(PlanRequest(curve=load_curve("diamond"), seed=5))
     assert result.ok, result.message
-    return result, load_joint_limits("simulation")
+    return result.trajectory, load_joint_limits("simulation")
 
 
 def _ratios(q, limits):

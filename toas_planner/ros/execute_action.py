@@ -156,8 +156,7 @@ class ExecutePathServer:
         job, why = self._plan(goal, state, goal_handle)
         if job is None:
             return self._finish(goal_handle, Result.STATUS_PLANNING_FAILED, why)
-        result = job.result
-        planned = float(result.duration)
+        planned = float(job.result.trajectory.duration)
         if goal_handle.is_cancel_requested:
             return self._finish(goal_handle, Result.STATUS_CANCELED,
                                 "canceled before the execution started", planned_duration=planned)
@@ -176,7 +175,8 @@ class ExecutePathServer:
             return self._finish(goal_handle, Result.STATUS_ABORTED, f"not executed: {why}",
                                 planned_duration=planned)
         progress = PathProgress(node.robot, job.inputs["curve"], run["s"],
-                                result.segment_boundaries_s, node.config.sample_period,
+                                job.result.diagnostics.segment_boundaries_s,
+                                node.config.sample_period,
                                 run["n_approach"])
         warp = run["warp"]
         reason = ""  # why the goal ends before the path's end

@@ -450,7 +450,7 @@ def _make_node_class():
                 self._log_bad_command(reason)
 
         def _on_forward_command(self, msg):
-            """A forward_command_controller command: positions in URDF joint order."""
+            """Apply a forward_command_controller command: positions in URDF joint order."""
             n = len(self._names)
             q = np.asarray(msg.data, dtype=float)
             if q.shape != (n,) or not np.all(np.isfinite(q)):
