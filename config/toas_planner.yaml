@@ -64,3 +64,10 @@ toas_planner:
     require_drive_feedback: true
     feedback_timeout: 1.0
     feedback_max_error_rad: 0.5
+    # execute_path goals: a new goal while one runs is rejected (`reject`) or
+    # stops the running one and starts after it (`replace`); a goal's 0
+    # tolerances take these (m): the measured tool's distance to the path
+    # while executing, and to the path's end at the end.
+    preemption: reject
+    path_tolerance: 0.05
+    goal_tolerance: 0.005

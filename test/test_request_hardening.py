@@ -209,3 +209,28 @@ def test_arc_length_of_the_issue_curves_fails_fast_or_not_at_all():
                 assert "curve" in str(exc)
             else:
                 assert np.isfinite(length)
+
+
+@pytest.mark.parametrize("field, value", [
+    ("v_max", -0.1), ("v_max", 0.3), ("a_max", float("nan")), ("a_max", 1e9),
+    ("j_max", float("inf")), ("j_max", -1.0), ("speed_scale", 1.5), ("speed_scale", -0.2),
+    ("speed_scale", 0.01), ("speed_scale", float("nan")),
+])
+def test_per_request_limits_and_speed_scale_are_checked_with_the_field_named(config, field,
+                                                                             value):
+    with pytest.raises(ValueError) as error:
+        config.request_inputs(diamond(**{field: value}), LIMIT_SETS)
+    assert f"request.{field}" in str(error.value), str(error.value)
+
+
+def test_per_request_limits_lower_the_configured_ones(config):
+    configured = config.end_effector_limits["simulation"]
+    inputs = config.request_inputs(diamond(), LIMIT_SETS)
+    assert inputs["ee_limits"] == configured and not inputs["v_max_cap"]
+    assert inputs["speed_scale"] == 1.0
+    inputs = config.request_inputs(diamond(v_max=0.1, j_max=5.0, speed_scale=0.5), LIMIT_SETS)
+    assert inputs["ee_limits"] == (0.1, configured[1], 5.0)
+    assert inputs["v_max_cap"] and inputs["speed_scale"] == 0.5
+    # The start speed is checked against the request's own v_max.
+    with pytest.raises(ValueError, match="request.start_velocity"):
+        config.request_inputs(diamond(v_max=0.1, start_velocity=0.15), LIMIT_SETS)

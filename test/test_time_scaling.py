@@ -100,3 +100,34 @@ def test_speed_scale_inputs_are_checked_with_the_field_named():
     for bad in (-0.1, 1.5, float("nan"), True, "1"):
         with pytest.raises(ValueError, match="speed_scale"):
             check_speed_scale(bad, "speed_scale")
+
+
+def test_a_streamer_on_a_fake_clock_sends_the_override_and_ends_at_the_last_sample(planned):
+    """The node's wiring: the streamer runs until the warp's last sample (send -> False)."""
+    from test_streaming import FakeClock, fake_streamer
+
+    result, limits = planned
+    warp = TimeWarp(result.q, result.qd, TS, limits)
+    clock = FakeClock(jitter=[0.002] * 50)  # some late wake-ups: deadlines stay absolute
+    sent, times = [], []
+
+    def send(k):
+        if k == 300:
+            assert warp.request(0.3)[0] == "changed"
+        sample = warp.sample(k)
+        sent.append(sample.q)
+        times.append(clock.now)
+        return not sample.last
+
+    streamer = fake_streamer(clock)
+    assert streamer.start(warp.max_samples(), send, planned=len(result.q))
+    assert streamer.wait(timeout=60.0)
+    report = streamer.last_report
+    assert not report.stopped and report.error == "" and report.sent == len(sent)
+    assert report.planned == len(result.q) < report.sent < warp.max_samples()
+    np.testing.assert_allclose(sent[-1], result.q[-1], atol=1e-12)
+    v, a = _ratios(np.array(sent), limits)
+    assert v <= 1.0 + REL and a <= 1.0 + REL
+    # On the fake clock sample k went out at its deadline t0 + k Ts (or later, never earlier).
+    lateness = np.array(times) - (times[0] + TS * np.arange(len(times)))
+    assert lateness.min() >= -1e-9

@@ -1,8 +1,9 @@
 """``toas demo``: the whole ROS pipeline, orchestrated without ros2 launch.
 
 Starts ``servo_bridge`` and ``planner_node`` as separate processes
-(loopback-only DDS), enables the drives, calls ``/toas_planner/plan`` with
-``execute=true``, follows the execution, and prints a summary: planned
+(loopback-only DDS), enables the drives, sends the path as an
+``/toas_planner/execute_path`` goal, logs its progress from the feedback,
+and prints a summary: planned
 duration, planning time, commands sent / received / lost, send lateness,
 end-effector tracking error from ``/joint_states`` through FK, and the bag.
 Every failure ends the demo with a non-zero exit code; the processes it
@@ -28,7 +29,8 @@ from toas_planner.path.library import load_curve  # noqa: E402
 from toas_planner.runtime.processes import ManagedProcess  # noqa: E402
 from toas_planner.resources import config_path  # noqa: E402
 from toas_planner.ros import interfaces as ifc  # noqa: E402
-from toas_planner.ros.conversions import plan_request  # noqa: E402
+from toas_planner.ros.execute_client import (ExecuteError, execute_path,  # noqa: E402
+                                             make_goal)
 
 #: Seconds to wait for the planner to close an execution's bag.
 BAG_CLOSE_TIMEOUT_S = 120.0
@@ -42,6 +44,10 @@ class DemoError(Exception):
     """A step of the demo failed; the message says which and why."""
 
 
+#: The demo logs a progress line each time the path's fraction passes a multiple of this.
+PROGRESS_STEP = 0.1
+
+
 class _Monitor:
     """Collects what the demo watches on the bus."""
 
@@ -50,9 +56,14 @@ class _Monitor:
         self.states = []
         self.planner_status = None
         self.drives = {}
+        self.planned = None
+        ifc.subscription(node, ifn.PLANNED_TRAJECTORY, self._on_planned)
         ifc.subscription(node, ifn.JOINT_COMMANDS, self.commands.append, depth=MONITOR_DEPTH)
         ifc.subscription(node, ifn.JOINT_STATES, self.states.append, depth=MONITOR_DEPTH)
         ifc.subscription(node, ifn.DIAGNOSTICS, self._on_diagnostics)
+
+    def _on_planned(self, msg):
+        self.planned = msg
 
     def _on_diagnostics(self, msg):
         for status in msg.status:
@@ -143,6 +154,7 @@ def run_demo(path="diamond", limits="simulation", method="toas", out_dir=None, l
         monitor = _Monitor(node)
         enable = ifc.client(node, ifn.ENABLE)
         plan = ifc.client(node, ifn.PLAN)
+        action = ifc.action_client(node, ifn.EXECUTE_PATH)
         for client, process in ((enable, processes[0]), (plan, processes[1])):
             deadline = time.monotonic() + STARTUP_TIMEOUT_S
             while not client.wait_for_service(timeout_sec=0.2):
@@ -157,24 +169,42 @@ def run_demo(path="diamond", limits="simulation", method="toas", out_dir=None, l
         log(f"demo: drives enabled; planning {path} ({method}, {limits} limits)")
         _spin_until(executor, lambda: len(monitor.drives) > 0, 10.0, "bridge diagnostics")
         received_before = _commands_received(monitor)
-        response = _call(executor, plan, plan_request(curve, method, limits, execute=True), 300.0,
-                         "the plan service")
-        if not response.success:
-            raise DemoError(f"planning failed: {response.message}")
-        n_points = len(response.trajectory.points)
-        log(f"demo: {response.message}; streaming {n_points} commands at 200 Hz")
+        log(f"demo: sending {ifn.EXECUTE_PATH.name} goal (planning inside the goal)")
+        shown = [-1]
 
-        def finished():
-            status = monitor.planner_status or {}
-            return (status.get("busy") == "false" and status.get("sent") is not None
-                    and int(status.get("planned", -1)) >= n_points)
+        def progress(feedback):
+            step = int(feedback.fraction / PROGRESS_STEP + 1e-9)
+            if step > shown[0]:
+                shown[0] = step
+                log(f"demo: {100 * feedback.fraction:5.1f} % of {feedback.path_length:.4f} m, "
+                    f"t {feedback.time_from_start:.2f} s, remaining "
+                    f"{feedback.time_remaining:.2f} s, path deviation "
+                    f"{feedback.path_deviation * 1e3:.3f} mm, segment {feedback.segment}")
 
-        # The node may first move the arm to the trajectory's start (approach).
-        _spin_until(executor, finished, response.duration + 90.0, "the end of the execution")
-        # Let the joints settle and the bag close (planner settle_time), then
-        # one more round of bridge diagnostics.
+        try:
+            outcome = execute_path(node, executor, make_goal(curve, method, limits),
+                                   on_feedback=progress, timeout=600.0, client=action)
+        except ExecuteError as exc:
+            raise DemoError(str(exc)) from None
+        result = outcome.result
+        if not outcome.accepted:
+            raise DemoError("the planner rejected the goal (an execution is running)")
+        if outcome.status != "SUCCEEDED":
+            raise DemoError(f"execute_path {outcome.status.lower()}: {result.message}")
+        log(f"demo: {result.message}")
+        # One more round of bridge diagnostics after the joints settled.
         settle_end = time.monotonic() + 1.0
         _spin_until(executor, lambda: time.monotonic() > settle_end, 5.0, "settling")
+        # The plan (latched) for the tracking analysis, and the planner's
+        # diagnostics of this execution (published when its bag closed).
+        _spin_until(executor, lambda: monitor.planned is not None, 30.0, "the planned trajectory")
+        _spin_until(executor, lambda: (monitor.planner_status or {}).get("bag") == result.bag
+                    and (monitor.planner_status or {}).get("busy") == "false"
+                    and "sent" in (monitor.planner_status or {}), 30.0,
+                    "the planner's diagnostics of the execution")
+        response = _PlanFigures(duration=result.planned_duration,
+                                planning_time=result.planning_time, segments=result.segments,
+                                path_length=result.path_length, trajectory=monitor.planned)
         status = dict(monitor.planner_status)
         received = _commands_received(monitor) - received_before
         faults = {name: msg for name, (msg, values) in monitor.drives.items()
@@ -197,6 +227,17 @@ def run_demo(path="diamond", limits="simulation", method="toas", out_dir=None, l
         rclpy.try_shutdown()
         for process in reversed(processes):
             process.stop()
+
+
+class _PlanFigures:
+    """What the summary reads of the plan (the fields of a PlanTrajectory response)."""
+
+    def __init__(self, duration, planning_time, segments, path_length, trajectory):
+        self.duration = duration
+        self.planning_time = planning_time
+        self.segments = segments
+        self.path_length = path_length
+        self.trajectory = trajectory
 
 
 def _commands_received(monitor):

@@ -75,6 +75,10 @@ class ExecutePathServer:
                                         cancel_callback=self._on_cancel,
                                         callback_group=callback_group)
 
+    def destroy(self):
+        """Destroy the action server (before the node: rclpy's destroy_node leaves it)."""
+        self.server.destroy()
+
     # -- goal and cancel requests -------------------------------------------
     def _on_goal(self, goal_request):
         with self._lock:
@@ -157,13 +161,16 @@ class ExecutePathServer:
         if job is None:
             return self._finish(goal_handle, Result.STATUS_PLANNING_FAILED, why)
         planned = float(job.result.trajectory.duration)
+        planning = dict(planning_time=float(job.result.diagnostics.planning_time),
+                        segments=int(job.result.diagnostics.segments))
         if goal_handle.is_cancel_requested:
             return self._finish(goal_handle, Result.STATUS_CANCELED,
-                                "canceled before the execution started", planned_duration=planned)
+                                "canceled before the execution started", planned_duration=planned,
+                                **planning)
         if state.preempted.is_set():
             return self._finish(goal_handle, Result.STATUS_ABORTED,
                                 "preempted: replaced by a newer goal before it started",
-                                planned_duration=planned)
+                                planned_duration=planned, **planning)
         # The execution this goal replaces (or a ~/plan one) comes to rest first.
         if previous is not None:
             previous.finished.wait(PREEMPT_WAIT_S)
@@ -173,7 +180,7 @@ class ExecutePathServer:
         started, why, run = node.start_planned_execution(job)
         if not started:
             return self._finish(goal_handle, Result.STATUS_ABORTED, f"not executed: {why}",
-                                planned_duration=planned)
+                                planned_duration=planned, **planning)
         progress = PathProgress(node.robot, job.inputs["curve"], run["s"],
                                 job.result.diagnostics.segment_boundaries_s,
                                 node.config.sample_period,
@@ -231,7 +238,7 @@ class ExecutePathServer:
                        max_path_deviation=outcome.max_path_deviation,
                        max_tracking_error=outcome.max_tracking_error,
                        lateness_p99_ms=float(late["p99"]),
-                       bag=node.execution_bag)
+                       bag=node.execution_bag, **planning)
         failure = run.get("failure") or (report.error if report is not None else "")
         where = (f"at s = {outcome.arc_length:.4f} m of {progress.path_length:.4f} m")
         if failure:

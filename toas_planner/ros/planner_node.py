@@ -908,6 +908,9 @@ class PlannerNode(Node):
         self._streamer.wait(timeout=2.0)
         with self._execution_lock:
             self._close_bag()
+        # Node.destroy_node does not destroy an action server: left to the
+        # interpreter's exit, its handle outlived the node's.
+        self._execute_server.destroy()
 
 
 def _on_signal(node, signum, state):
