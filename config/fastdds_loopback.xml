@@ -22,6 +22,14 @@
         <!-- Initial peers probe participant ids 0..31 on 127.0.0.1, enough
              for the demo, the tests and a few user tools at once. -->
         <maxInitialPeersRange>32</maxInitialPeersRange>
+        <!-- Socket buffers of 4 MiB (Linux caps them at net.core.rmem_max /
+             wmem_max): with the 208 KiB default, a process that waits for a
+             CPU on a loaded host overflows its receive buffer, the kernel
+             drops datagrams (RcvbufErrors in /proc/net/snmp), and a reliable
+             sample lost that way arrives only after the writer's next
+             heartbeat, seconds late for a 200 Hz command. -->
+        <sendBufferSize>4194304</sendBufferSize>
+        <receiveBufferSize>4194304</receiveBufferSize>
       </transport_descriptor>
     </transport_descriptors>
     <participant profile_name="toas_loopback_participant" is_default_profile="true">
