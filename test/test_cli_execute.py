@@ -1,4 +1,4 @@
-"""``toas execute``: its arguments, progress bar and report (the run itself: test_execute_action)."""
+"""``toas execute``: arguments, progress bar and report (the run: test_execute_action)."""
 
 import math
 from types import SimpleNamespace

@@ -244,6 +244,9 @@ class ExecutePathServer:
         if failure:
             return self._finish(goal_handle, Result.STATUS_ABORTED,
                                 f"aborted: {failure} ({where})", **figures)
+        if not reason and run["stop_message"]:
+            # Stopped by ~/stop or a signal to the node, not by this goal's client.
+            reason, status = "aborted: stopped by ~/stop", Result.STATUS_ABORTED
         if reason:
             message = f"{reason}: came to rest {where}; {run['stop_message']}"
             return self._finish(goal_handle, status, message, **figures)
