@@ -26,14 +26,24 @@ def test_every_registered_method_is_a_named_scheduler():
     assert set(executable_method_names()) == {"toas", "bla", "optimal"}
 
 
-def test_srv_comment_lists_exactly_the_registered_methods():
+def test_srv_comment_points_to_the_node_parameters_that_list_the_methods():
+    # The .srv names no method but the default, so a new method needs no edit
+    # there; it points to the read-only parameters that list the registry.
     text = (REPO / "toas_planner_interfaces/srv/PlanTrajectory.srv").read_text()
     comment = text[:text.index("string method")]
     block = comment[comment.rindex("# Planning method"):]
-    first_line = block.splitlines()[0]
-    named = re.findall(r'"([a-z_]+)"', first_line)
-    assert named[0] == "toas"  # the default when empty
-    assert set(named[1:]) == set(METHODS)
+    assert re.findall(r'"([a-z_]+)"', block) == ["toas"]  # the default when empty
+    assert "`methods`" in block and "`executable_methods`" in block
+    assert not set(re.findall(r"[a-z_]+", block.replace("toas plan", ""))) & (
+        set(METHODS) - {"toas"})
+    from toas_planner.ros.node_config import PARAMETER_DESCRIPTIONS, PlannerNodeConfig
+
+    defaults = PlannerNodeConfig.parameter_defaults()
+    assert defaults["methods"] == list(method_names())
+    assert defaults["executable_methods"] == list(executable_method_names())
+    assert "read-only" in PARAMETER_DESCRIPTIONS["methods"][0]
+    with pytest.raises(ValueError, match="methods: is read-only"):
+        PlannerNodeConfig.from_parameters({"methods": ["toas"]})
 
 
 def test_node_and_cli_take_their_method_lists_from_the_registry():

@@ -130,3 +130,12 @@ def test_parameters_are_described_read_only_with_their_ranges(planner, ros_node)
         assert descriptor.read_only, name
     assert by_name["sample_period"].floating_point_range[0].to_value == 0.1
     assert by_name["max_samples"].integer_range[0].from_value == 1
+    # The method names a ROS user reads from the node are the registry's.
+    from rcl_interfaces.srv import GetParameters
+    from toas_planner.planner.methods import executable_method_names, method_names
+
+    client = ros_node.create_client(GetParameters, "/toas_planner/get_parameters")
+    got = call_service(ros_node, client, GetParameters.Request(
+        names=["methods", "executable_methods"]), timeout=60)
+    assert [list(v.string_array_value) for v in got.values] == \
+        [list(method_names()), list(executable_method_names())]

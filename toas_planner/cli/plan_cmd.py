@@ -25,7 +25,10 @@ def register(subparsers):
                                    description=__doc__.splitlines()[0])
     add_common_arguments(parser)
     parser.add_argument("--method", default="toas", choices=tuple(METHODS),
-                        help="velocity scheduling method (default: toas)")
+                        help="velocity scheduling method (default: toas): " + "; ".join(
+                            f"{name}: {s.description}"
+                            + ("" if s.feasible_by_construction else " [baseline]")
+                            for name, s in METHODS.items()))
     parser.add_argument("--out", metavar="FILE.csv",
                         help="write t, q1..q9, qd1..qd9, qdd1..qdd9 per 5 ms sample")
     parser.set_defaults(handler=run)

@@ -13,7 +13,7 @@ import numpy as np
 from geometry_msgs.msg import Quaternion
 
 from toas_planner.path.bounds import PathBounds, echo
-from toas_planner.planner.methods import method_names
+from toas_planner.planner.methods import executable_method_names, method_names
 from toas_planner.planner.planner_config import load_planner_defaults
 from toas_planner.ros import conversions
 
@@ -52,6 +52,10 @@ _DEFAULTS = {
     "path_bounds.min_knot_span_ratio": 1e-9,
     "path_bounds.max_weight_ratio": 1e6,
     "path_bounds.min_path_length": 1e-4,
+    # Read-only views of the method registry, so that ROS users (and the
+    # .srv comment, which points here) learn the names from the node.
+    "methods": list(method_names()),
+    "executable_methods": list(executable_method_names()),
 }
 
 
@@ -106,6 +110,10 @@ PARAMETER_DESCRIPTIONS = {
     "path_bounds.min_knot_span_ratio": ("smallest non-zero knot span / knot domain", None),
     "path_bounds.max_weight_ratio": ("largest max(weight) / min(weight)", None),
     "path_bounds.min_path_length": ("shortest path accepted (m)", None),
+    "methods": ("read-only: the planning methods a request's `method` may name (the "
+                "registry, first = the default)", None),
+    "executable_methods": ("read-only: the methods feasible by construction, whose plans "
+                           "are executed; the others are baselines, reported only", None),
 }
 PARAMETER_DESCRIPTIONS.update({
     f"end_effector_limits.{name}": (
@@ -220,6 +228,9 @@ class PlannerNodeConfig:
                      and 0.0 < value <= high, name, f"must be in (0, {high:g}], got {value!r}")
         _require(isinstance(v["require_drive_feedback"], bool), "require_drive_feedback",
                  f"must be true or false, got {v['require_drive_feedback']!r}")
+        for name in ("methods", "executable_methods"):
+            _require(list(v[name]) == _DEFAULTS[name], name,
+                     f"is read-only (it lists the registry: {_DEFAULTS[name]}), got {v[name]!r}")
         bounds = {}
         for name in (k for k in _DEFAULTS if k.startswith("path_bounds.")):
             value = v[name]
