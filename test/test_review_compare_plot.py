@@ -8,6 +8,7 @@ from PIL import Image
 
 from toas_planner.cli import compare_cmd, main
 from toas_planner.planner.api import PlanResult, PlanStatus, plan_result
+from toas_planner.planner.methods import METHODS
 from toas_planner.review.compare_plot import duration_rows, plot_comparison
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -72,8 +73,9 @@ def test_compare_plot_option_draws_the_planned_results(tmp_path, monkeypatch, ca
     planned = []
 
     def fake_plan(request):
+        # A method added to the registry later plans (slower than TOAS) too.
         planned.append(request.method)
-        return _result(request.method, durations[request.method])
+        return _result(request.method, durations.get(request.method, 3.0))
 
     monkeypatch.setattr(compare_cmd, "plan", fake_plan)
     out = tmp_path / "fig7.png"
@@ -82,7 +84,8 @@ def test_compare_plot_option_draws_the_planned_results(tmp_path, monkeypatch, ca
     assert code == 0, captured.err
     report = json.loads(captured.out)
     assert report["plot"] == str(out)
-    assert sorted(planned) == sorted(durations)
+    assert planned == list(METHODS)  # every registered method, in registry order
+    assert set(durations) <= set(METHODS)
     assert out.read_bytes()[:8] == PNG_SIGNATURE
     assert report["toas_vs_bla_saving"] == pytest.approx(0.2)
     assert report["toas_over_optimal"] == pytest.approx(2.0 / 1.95)
