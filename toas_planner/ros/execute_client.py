@@ -121,8 +121,11 @@ def execute_standalone(goal, on_feedback=None, timeout=600.0, node_name="toas_ex
 
     apply_loopback_env()
     import rclpy
+    from rclpy.signals import SignalHandlerOptions
 
-    rclpy.init()
+    # rclpy's own SIGINT handler would shut the context down; Python's
+    # KeyboardInterrupt is what cancels the goal here.
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node(node_name)
     executor = rclpy.executors.SingleThreadedExecutor()
     executor.add_node(node)
