@@ -16,7 +16,7 @@ from scipy.spatial import cKDTree
 from toas_planner.kinematics.tracking_error import tracking_error
 
 #: Spacing of the path points the deviation is measured against (m).
-PATH_POINT_SPACING_M = 1e-5
+PATH_POINT_SPACING_M = 2e-5
 #: Bounds of the number of those points.
 PATH_POINTS_MIN, PATH_POINTS_MAX = 1000, 200000
 
@@ -93,22 +93,26 @@ class PathProgress:
         The arm (FK of commanded and measured joints).
     curve : NurbsCurve
         The path (m, base frame).
-    s : numpy.ndarray
-        (N,) arc length of each streamed sample at rate 1 (m), approach samples 0.
+    path_length : float
+        Arc length of the path (m).
     segment_boundaries_s : numpy.ndarray
         (B,) arc lengths of the segment boundaries (m), increasing.
     ts : float
         Sampling period (s).
-    n_approach : int
-        Samples of the approach move before the path's first sample.
+
+    Notes
+    -----
+    The constructor samples the path and builds its search tree (tens of ms
+    of CPU): done before the stream starts, so it never competes with it;
+    :meth:`start` then gives the streamed samples' arc lengths.
     """
 
-    def __init__(self, robot, curve, s, segment_boundaries_s, ts, n_approach):
+    def __init__(self, robot, curve, path_length, segment_boundaries_s, ts):
         self.robot = robot
-        self.s = np.asarray(s, dtype=float)
+        self.s = np.zeros(1)
         self.ts = float(ts)
-        self.n_approach = int(n_approach)
-        self.path_length = float(self.s[-1]) if self.s.size else 0.0
+        self.n_approach = 0
+        self.path_length = float(path_length)
         self.bounds = np.asarray(segment_boundaries_s, dtype=float)
         u_min, u_max = curve.domain
         count = int(np.clip(self.path_length / PATH_POINT_SPACING_M, PATH_POINTS_MIN,
@@ -116,6 +120,19 @@ class PathProgress:
         self.path_points = np.asarray(curve.evaluate(np.linspace(u_min, u_max, count)))
         self._tree = cKDTree(self.path_points)
         self._data = robot.make_data()
+
+    def start(self, s, n_approach):
+        """Set the streamed samples: (N,) arc lengths at rate 1 (m), approach samples first.
+
+        Parameters
+        ----------
+        s : numpy.ndarray
+            (N,) arc length of each streamed sample (m), 0 during the approach.
+        n_approach : int
+            Samples of the approach move before the path's first sample.
+        """
+        self.s = np.asarray(s, dtype=float)
+        self.n_approach = int(n_approach)
 
     def arc_length_at(self, tau):
         """Return the arc length (m) of trajectory time ``tau`` (s)."""

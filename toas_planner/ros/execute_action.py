@@ -177,14 +177,15 @@ class ExecutePathServer:
         if node.executing:
             node.controlled_stop("a new execute_path goal (preemption: replace)")
             node.wait_execution(PREEMPT_WAIT_S)
+        trajectory = job.result.trajectory
+        progress = PathProgress(node.robot, job.inputs["curve"], float(trajectory.s[-1]),
+                                job.result.diagnostics.segment_boundaries_s,
+                                node.config.sample_period)
         started, why, run = node.start_planned_execution(job)
         if not started:
             return self._finish(goal_handle, Result.STATUS_ABORTED, f"not executed: {why}",
                                 planned_duration=planned, **planning)
-        progress = PathProgress(node.robot, job.inputs["curve"], run["s"],
-                                job.result.diagnostics.segment_boundaries_s,
-                                node.config.sample_period,
-                                run["n_approach"])
+        progress.start(run["s"], run["n_approach"])
         warp = run["warp"]
         reason = ""  # why the goal ends before the path's end
         status = Result.STATUS_SUCCEEDED
