@@ -38,9 +38,13 @@ from toas_planner.planner.verify import VerificationReport, limit_ratios, verify
 #: Fraction below the exact repair target, so one step usually suffices.
 REPAIR_MARGIN = 0.01
 
-#: Half width of a local speed cap, at least this (m) ...
-CAP_HALF_WIDTH_M = 0.002
-#: ... or the distance travelled in this time at the violating speed (s).
+#: Half width of a local speed cap: the distance travelled in this time at
+#: the violating speed (s), and at least out to the VLC grid nodes on both
+#: sides of the violation (so the interpolated limit there is capped).
+#: There is no fixed floor in metres: a 2 mm floor once made a 0.44 mm/s cap
+#: at a near-cusp 4 mm wide (10 s of travel), a plateau at the boundary
+#: speed reaching into both neighbouring segments, which no single-peak
+#: S-curve can follow (it is above its end speed until its very end).
 CAP_HALF_WIDTH_S = 0.02
 
 #: A boundary speed that made its segment unplannable is lowered by this.
@@ -144,9 +148,39 @@ def _boundary_requests(problem, v_lim):
     return req
 
 
-def _apply_caps(vlc_s, cap, s_k, v_cap, half_width):
-    near = np.abs(vlc_s - s_k) <= half_width
-    cap[near] = np.minimum(cap[near], v_cap)
+def _cap_half_width(vlc_s, s_k, v_k):
+    """Return the half width (m) of a speed cap at ``s_k`` for a violation at ``v_k`` (m/s)."""
+    k = int(np.clip(np.searchsorted(vlc_s, s_k), 1, vlc_s.size - 1))
+    bracket = max(s_k - vlc_s[k - 1], vlc_s[k] - s_k)
+    return max(CAP_HALF_WIDTH_S * float(v_k), float(bracket))
+
+
+class _SpeedCaps:
+    """The repairs' speed caps: on the VLC grid, and on the segment boundaries.
+
+    A violation within a cap's half width of an interior segment boundary
+    lowers that boundary's speed instead of the limit around it: a capped
+    plateau next to a boundary, a few per cent above the boundary speed,
+    cannot be followed by a single-peak S-curve leaving (or reaching) the
+    boundary at full jerk (measured on a near-cusp of the path suite: every
+    reschedule then failed).
+    """
+
+    def __init__(self, vlc_s, boundaries_s):
+        self.s = vlc_s
+        self.grid = np.full(vlc_s.size, np.inf)
+        self.interior = np.asarray(boundaries_s, dtype=float)[1:-1]
+        self.boundary = np.full(self.interior.size + 2, np.inf)
+
+    def apply(self, s_k, v_cap, v_k):
+        """Cap the speed at ``v_cap`` (m/s) around ``s_k`` (m), violating speed ``v_k``."""
+        half = _cap_half_width(self.s, s_k, v_k)
+        at = np.flatnonzero(np.abs(self.interior - s_k) <= half)
+        if at.size:
+            self.boundary[at + 1] = np.minimum(self.boundary[at + 1], v_cap)
+            return
+        near = np.abs(self.s - s_k) <= half
+        self.grid[near] = np.minimum(self.grid[near], v_cap)
 
 
 def schedule_and_repair(problem, plan_factory, max_iterations, require_feasible=True):
@@ -174,15 +208,15 @@ def schedule_and_repair(problem, plan_factory, max_iterations, require_feasible=
     m = problem.boundaries_s.size - 1
     a_acc = np.full(m, problem.a_max)
     a_dec = np.full(m, problem.a_max)
-    cap = np.full(vlc.s.size, np.inf)
+    caps = _SpeedCaps(vlc.s, problem.boundaries_s)
     backoff = np.ones(m + 1)
     qdd_lim = np.asarray(problem.limits.acceleration, dtype=float)
     names = tuple(problem.limits.names)
     last = None
     for iteration in range(max_iterations + 1):
-        v_lim = np.minimum(vlc.v_lim, cap)
+        v_lim = np.minimum(vlc.v_lim, caps.grid)
         v_lim_fn = _interpolant(vlc.s, v_lim)
-        request = _boundary_requests(problem, v_lim) * backoff
+        request = np.minimum(_boundary_requests(problem, v_lim) * backoff, caps.boundary)
         request[0], request[-1] = problem.v_start, problem.v_end
         t0 = time.perf_counter()
         plan_segment = plan_factory(v_lim_fn, problem.boundaries_s)
@@ -228,7 +262,7 @@ def schedule_and_repair(problem, plan_factory, max_iterations, require_feasible=
                                  + first.describe(), first)
         if iteration == max_iterations:
             break
-        _repair(problem, motion, joints, cap, a_acc, a_dec, qdd_lim)
+        _repair(problem, motion, joints, caps, a_acc, a_dec, qdd_lim)
     first = last.report.worst_violation
     return _with_failure(last, False, (f"no feasible trajectory after {max_iterations} repair "
                                        f"iterations; worst remaining: {first.describe()}"),
@@ -241,22 +275,20 @@ def _with_failure(result, ok, message, violation, names=None):
                            result.v_lim, violation.s_m, violation.joint_name, result.timings)
 
 
-def _repair(problem, motion, joints, cap, a_acc, a_dec, qdd_lim):
+def _repair(problem, motion, joints, caps, a_acc, a_dec, qdd_lim):
     ratios = limit_ratios(joints.q, problem.ts, problem.limits, joints.qd, joints.qdd)
     tol = tolerances.LIMIT_RELATIVE
-    s_grid = problem.vlc.s
     # Velocity: row k is the step k-1 -> k; cap the speed over both samples.
     for k, j in np.argwhere(ratios.velocity > 1.0 + tol):
         r = ratios.velocity[k, j]
         v_k = max(motion.sd[k], motion.sd[k - 1])
-        half = max(CAP_HALF_WIDTH_M, CAP_HALF_WIDTH_S * v_k)
-        _apply_caps(s_grid, cap, 0.5 * (motion.s[k] + motion.s[k - 1]),
-                    v_k * (1.0 - REPAIR_MARGIN) / r, half)
+        caps.apply(0.5 * (motion.s[k] + motion.s[k - 1]),
+                    v_k * (1.0 - REPAIR_MARGIN) / r, v_k)
     # A sample's own (analytic) velocity: qd = q' sd, so cap sd there.
     for k, j in np.argwhere(ratios.analytic_velocity > 1.0 + tol):
         r = ratios.analytic_velocity[k, j]
-        half = max(CAP_HALF_WIDTH_M, CAP_HALF_WIDTH_S * motion.sd[k])
-        _apply_caps(s_grid, cap, motion.s[k], motion.sd[k] * (1.0 - REPAIR_MARGIN) / r, half)
+        caps.apply(motion.s[k], motion.sd[k] * (1.0 - REPAIR_MARGIN) / r,
+                    motion.sd[k])
     accel_factor = {}
     # Finite-difference and analytic accelerations are both attributed to
     # the sample itself and split into the same two terms.
@@ -267,9 +299,8 @@ def _repair(problem, motion, joints, cap, a_acc, a_dec, qdd_lim):
         term_v = abs(joints.q_second[k, j]) * motion.sd[k] ** 2
         term_a = abs(joints.q_prime[k, j] * motion.sdd[k])
         if term_v >= term_a or abs(motion.sdd[k]) == 0.0:
-            half = max(CAP_HALF_WIDTH_M, CAP_HALF_WIDTH_S * motion.sd[k])
-            _apply_caps(s_grid, cap, motion.s[k],
-                        motion.sd[k] * np.sqrt((1.0 - REPAIR_MARGIN) / r), half)
+            caps.apply(motion.s[k],
+                        motion.sd[k] * np.sqrt((1.0 - REPAIR_MARGIN) / r), motion.sd[k])
         else:
             room = qdd_lim[j] * (1.0 - REPAIR_MARGIN) - term_v
             factor = room / term_a if room > 0.0 else MIN_ACCEL_FACTOR
@@ -277,9 +308,8 @@ def _repair(problem, motion, joints, cap, a_acc, a_dec, qdd_lim):
             key = (seg, motion.sdd[k] > 0.0)
             accel_factor[key] = min(accel_factor.get(key, 1.0), factor)
             if room <= 0.0:  # the speed term alone is over: slow down too
-                half = max(CAP_HALF_WIDTH_M, CAP_HALF_WIDTH_S * motion.sd[k])
-                _apply_caps(s_grid, cap, motion.s[k],
-                            motion.sd[k] * np.sqrt((1.0 - REPAIR_MARGIN) / r), half)
+                caps.apply(motion.s[k],
+                            motion.sd[k] * np.sqrt((1.0 - REPAIR_MARGIN) / r), motion.sd[k])
     for (seg, accelerating), factor in accel_factor.items():
         # Relative to the peak the segment actually used in that block.
         sdd = motion.sdd[motion.segment == seg]
