@@ -14,13 +14,14 @@ from toas_planner.planner.bla import BlaScheduler
 from toas_planner.planner.optimal import OptimalScheduler
 from toas_planner.planner.scheduler import Scheduler
 from toas_planner.planner.tmp import TmpScheduler
-from toas_planner.planner.toas import ToasScheduler
+from toas_planner.planner.toas import ToasPaperScheduler, ToasScheduler
 from toas_planner.planner.toppra_baseline import ToppraScheduler
 from toas_planner.planner.tss import TssScheduler
 
 #: Method name -> scheduler, in the order tables and figures show them.
 METHODS: Mapping[str, Scheduler] = MappingProxyType({s.name: s for s in (
     ToasScheduler(),
+    ToasPaperScheduler(),
     BlaScheduler(),
     TssScheduler(),
     TmpScheduler(),

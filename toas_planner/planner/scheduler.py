@@ -219,16 +219,20 @@ class SegmentScheduler(Scheduler):
         """Return the speed limit the segments are planned under (default: the VLC)."""
         return problem.vlc
 
+    def boundaries(self, problem: SchedulingProblem) -> np.ndarray:
+        """Return the segment boundaries (m): by default the VLC's critical points."""
+        return segment(problem.vlc.s, problem.vlc.v_lim, problem.segmentation).boundaries_s
+
     def schedule(self, problem: SchedulingProblem) -> MethodOutcome:
         """Segment, schedule, sample, verify and (if feasible by construction) repair."""
         t0 = time.perf_counter()
-        segmentation = segment(problem.vlc.s, problem.vlc.v_lim, problem.segmentation)
+        boundaries = self.boundaries(problem)
         t1 = time.perf_counter()
         factory = self.segment_planner(problem)
         strict = self.feasible_by_construction
         ee = problem.ee_limits
         sched_problem = ScheduleProblem(
-            problem.path_length, segmentation.boundaries_s, self.scheduled_vlc(problem),
+            problem.path_length, boundaries, self.scheduled_vlc(problem),
             problem.joint_path, problem.limits, problem.v_start, problem.v_end, ee.a_max,
             ee.j_max, problem.ts, boundary_scale=self.boundary_scale)
         outcome = schedule_and_repair(sched_problem, factory,
@@ -237,7 +241,7 @@ class SegmentScheduler(Scheduler):
         times = {"segmentation": t1 - t0,
                  "woa": outcome.timings.get("woa", 0.0),
                  "output": outcome.timings.get("output", 0.0)}
-        common = dict(segments=segmentation.count, boundaries_s=segmentation.boundaries_s,
+        common = dict(segments=boundaries.size - 1, boundaries_s=_frozen(boundaries),
                       repair_iterations=outcome.repair_iterations,
                       v_lim_used=None if outcome.v_lim is None else _frozen(outcome.v_lim),
                       failed_s=outcome.failed_s, stage_times=times)

@@ -17,6 +17,8 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 from scipy.signal import find_peaks
 
+from toas_planner.planner.boundary_scan import speed_change_distance
+
 
 @dataclass(frozen=True)
 class SegmentationOptions:
@@ -202,3 +204,62 @@ def _add_deep_dips(s, v_lim, s_crit, v_crit):
         s_crit.insert(at, float(s[worst]))
         v_crit.insert(at, float(v_lim[worst]))
     return np.array(s_crit), np.array(v_crit)
+
+
+
+def subdivide(s, v_lim, boundaries_s, ratio, a_max, j_max):
+    """Split every segment where its speed limit changes by more than ``ratio``.
+
+    One seven-phase S-curve per segment has a single speed peak and one
+    acceleration plateau per block: where the limit falls inside a segment
+    its speed must stay under the lowest stretch of the limit after the
+    peak, and where it rises steeply then slowly the one plateau cannot
+    follow it (measured on the path suite: most of TOAS's time over the
+    optimum was lost this way; a segment whose limit rose from 0.028 to
+    0.066 m/s and fell to 0.017 m/s was crossed at about 0.026 m/s, a
+    line's rising limit 0.025 -> 0.046 m/s at 0.029 m/s). Walking along
+    the path, a boundary is placed where the limit has fallen below
+    ``1 / (1 + ratio)`` of its highest value, or risen above ``1 + ratio``
+    times its lowest value, since the last boundary, but only once that
+    change fits a jerk-limited speed change in the distance since it
+    (:func:`~toas_planner.planner.boundary_scan.speed_change_distance` at
+    ``a_max``, ``j_max``): shorter pieces cost more in their ramps of
+    acceleration to and from zero than they gain.
+
+    Parameters
+    ----------
+    s, v_lim : numpy.ndarray
+        (N,) the speed limit on arc length (m, m/s), as for :func:`segment`.
+    boundaries_s : numpy.ndarray
+        (M+1,) the boundaries to keep (m), increasing.
+    ratio : float
+        Relative change of the limit that starts a new segment (> 0).
+    a_max, j_max : float
+        Path acceleration (m/s^2) and jerk (m/s^3) bounds (> 0).
+
+    Returns
+    -------
+    numpy.ndarray
+        (M'+1,) the boundaries, every one of ``boundaries_s`` among them (m).
+    """
+    s = np.asarray(s, dtype=float)
+    v_lim = np.asarray(v_lim, dtype=float)
+    boundaries_s = np.asarray(boundaries_s, dtype=float)
+    if not (ratio > 0.0 and a_max > 0.0 and j_max > 0.0):
+        raise ValueError(f"ratio, a_max and j_max must be > 0, got {ratio}, {a_max}, {j_max}")
+    out = [float(boundaries_s[0])]
+    for a, c in zip(boundaries_s[:-1], boundaries_s[1:]):
+        last = float(a)
+        lo = hi = float(np.interp(a, s, v_lim))
+        for k in np.flatnonzero((s > a) & (s < c)):
+            v = float(v_lim[k])
+            lo, hi = min(lo, v), max(hi, v)
+            fell = v * (1.0 + ratio) < hi
+            ref = hi if fell else lo
+            if ((fell or v > (1.0 + ratio) * lo)
+                    and s[k] - last >= speed_change_distance(ref, v, a_max, j_max)):
+                last = float(s[k])
+                out.append(last)
+                lo = hi = v
+        out.append(float(c))
+    return np.array(out)

@@ -29,9 +29,11 @@ import dataclasses
 import numpy as np
 
 from toas_planner.planner.bla import bla_segment_planner
+from toas_planner.planner.boundary_scan import max_reachable_speed
 from toas_planner.planner.joint_constraint import JointRateConstraint
 from toas_planner.planner.scheduler import (
     BOUNDARY_SCALE, SchedulingProblem, SegmentPlannerFactory, SegmentScheduler)
+from toas_planner.planner.segmentation import subdivide
 from toas_planner import tolerances
 from toas_planner.scurve import SegmentLimits, plan_asymmetric
 from toas_planner.scurve.profile_type import ProfileType, classify
@@ -42,6 +44,11 @@ from toas_planner.scurve.options import load_options
 #: result (denser than the repair's narrowest speed cap, 2 x 2 mm, on any
 #: segment shorter than ~1 m).
 _MEMO_SAMPLES = 1025
+
+#: Relative excess of a chained start speed over the brakeable one that is
+#: taken as rounding (the chain's own slack, see
+#: :mod:`toas_planner.planner.schedule`).
+_START_SLACK = 1e-9
 
 
 class SegmentChoice:
@@ -113,6 +120,13 @@ def woa_segment_planner(j_max, options=None, seed=0, tally=None, fallback=True,
             return memo[key]
 
         def _plan(i, s0, length, v_start, v_end, a_acc, a_dec, v_here):
+            # The chain may hand over a start speed up to 1e-9 (relative) above
+            # the boundary speed the scan made brakeable within this segment;
+            # where the scan's bound is tight (short segments, a small jerk)
+            # that hair made the segment unplannable.
+            v_brake = max_reachable_speed(v_end, length, a_dec, j_max)
+            if v_brake < v_start <= v_brake * (1.0 + _START_SLACK):
+                v_start = v_brake
             v_cap = max(float(np.max(v_here)), v_start, v_end)
 
             def v_lim(dist):
@@ -167,13 +181,19 @@ def _dip_below_both_ends(length, v_start, v_end, v_cap, a_acc, a_dec, j_max, v_h
     return None if kind is ProfileType.TYPE_2_2 else (kind, dip)
 
 
-class ToasScheduler(SegmentScheduler):
-    """TOAS: WOA asymmetric S-curves per segment under the joint limits (Algorithm 2)."""
+#: TOAS splits a segment where its speed limit has changed by this ratio
+#: (measured on four suite paths, seeded: 0.025, 0.05 and 0.1 gave durations
+#: within 2 % of each other; 0.1 makes the fewest segments).
+SUBDIVIDE_RATIO = 0.1
 
-    name = "toas"
-    label = "TOAS"
+
+class ToasPaperScheduler(SegmentScheduler):
+    """TOAS as the paper's Algorithm 2: one S-curve per segment between VLC minima."""
+
+    name = "toas_paper"
+    label = "TOAS (paper)"
     feasible_by_construction = True
-    description = "WOA asymmetric S-curves per VLC segment, joint limits searched directly"
+    description = "TOAS with the paper's segments (VLC minima only), for the reproduction"
     boundary_scale = BOUNDARY_SCALE
 
     def segment_planner(self, problem: SchedulingProblem) -> SegmentPlannerFactory:
@@ -182,3 +202,23 @@ class ToasScheduler(SegmentScheduler):
                                          problem.limits.acceleration)
         return woa_segment_planner(problem.ee_limits.j_max, problem.woa_options, problem.seed,
                                    constraint=constraint)
+
+
+class ToasScheduler(ToasPaperScheduler):
+    """TOAS: the paper's segments split further where the limit changes (the default).
+
+    Beyond Algorithm 2: a segment between two VLC minima is split wherever
+    its limit has changed by :data:`SUBDIVIDE_RATIO`, so the chain of
+    single-peak S-curves follows a limit that rises and falls inside the
+    paper's segment instead of staying under its lowest stretch.
+    """
+
+    name = "toas"
+    label = "TOAS"
+    description = "WOA asymmetric S-curves per VLC segment, joint limits searched directly"
+
+    def boundaries(self, problem: SchedulingProblem) -> np.ndarray:
+        """Return the VLC's critical points plus the splits of :func:`subdivide`."""
+        ee = problem.ee_limits
+        return subdivide(problem.vlc.s, problem.vlc.v_lim, super().boundaries(problem),
+                         SUBDIVIDE_RATIO, ee.a_max, ee.j_max)
