@@ -23,7 +23,7 @@ def test_every_registered_method_is_a_named_scheduler():
         assert isinstance(scheduler, Scheduler)
         assert scheduler.name == name and name == name.lower()
         assert scheduler.label and scheduler.description
-    assert set(executable_method_names()) == {"toas", "bla", "optimal"}
+    assert set(executable_method_names()) == {"toas", "toas_paper", "bla", "optimal"}
 
 
 def test_srv_comment_lists_exactly_the_registered_methods():

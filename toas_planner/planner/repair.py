@@ -75,11 +75,14 @@ class ScheduleProblem:
     ts : float
         Output sampling period (s).
     boundary_window_m : float
-        A boundary's requested speed is the VLC minimum within this distance.
+        A boundary's requested speed is the VLC minimum within this distance (m).
     boundary_scale : float
         ... times this factor (<= 1): headroom for the segments' own
         accelerations where the joint constraint is searched directly (at a
         VLC minimum the ``q'' sd^2`` term alone may use the whole limit).
+    boundary_caps : numpy.ndarray, optional
+        (M+1,) further upper bounds of the requested boundary speeds (m/s),
+        before the repairs' caps; None: none.
     """
 
     path_length: float
@@ -94,6 +97,7 @@ class ScheduleProblem:
     ts: float
     boundary_window_m: float = 0.003
     boundary_scale: float = 1.0
+    boundary_caps: Optional[np.ndarray] = None
 
 
 @dataclass(frozen=True)
@@ -145,7 +149,7 @@ def _boundary_requests(problem, v_lim):
         near = (s >= b[i] - w) & (s <= b[i] + w)
         req[i] = problem.boundary_scale * min(float(np.interp(b[i], s, v_lim)),
                                               float(v_lim[near].min()) if near.any() else np.inf)
-    return req
+    return req if problem.boundary_caps is None else np.minimum(req, problem.boundary_caps)
 
 
 def _cap_half_width(vlc_s, s_k, v_k):

@@ -219,26 +219,52 @@ class SegmentScheduler(Scheduler):
         """Return the speed limit the segments are planned under (default: the VLC)."""
         return problem.vlc
 
-    def boundaries(self, problem: SchedulingProblem) -> np.ndarray:
-        """Return the segment boundaries (m): by default the VLC's critical points."""
-        return segment(problem.vlc.s, problem.vlc.v_lim, problem.segmentation).boundaries_s
+    def boundaries(self, problem: SchedulingProblem) -> tuple:
+        """Return the segment boundaries and upper bounds of their speeds.
+
+        Returns
+        -------
+        boundaries_s : numpy.ndarray
+            (M+1,) segment boundaries (m); by default the VLC's critical points.
+        caps : numpy.ndarray or None
+            (M+1,) upper bounds of the boundary speeds (m/s) beyond the
+            default requests of :func:`~toas_planner.planner.repair.schedule_and_repair`;
+            None: none.
+        """
+        return segment(problem.vlc.s, problem.vlc.v_lim, problem.segmentation).boundaries_s, None
 
     def schedule(self, problem: SchedulingProblem) -> MethodOutcome:
         """Segment, schedule, sample, verify and (if feasible by construction) repair."""
         t0 = time.perf_counter()
-        boundaries = self.boundaries(problem)
-        t1 = time.perf_counter()
+        boundaries, caps = self.boundaries(problem)
+        return self.schedule_on(problem, boundaries, caps, time.perf_counter() - t0)
+
+    def schedule_on(self, problem: SchedulingProblem, boundaries: np.ndarray,
+                    caps: Optional[np.ndarray] = None,
+                    segmentation_s: float = 0.0) -> MethodOutcome:
+        """Schedule, sample, verify and (if feasible by construction) repair on given segments.
+
+        Parameters
+        ----------
+        problem : SchedulingProblem
+        boundaries : numpy.ndarray
+            (M+1,) segment boundaries (m).
+        caps : numpy.ndarray, optional
+            (M+1,) upper bounds of the boundary speeds (m/s), see :meth:`boundaries`.
+        segmentation_s : float, optional
+            Seconds spent finding the boundaries (reported as a stage time).
+        """
         factory = self.segment_planner(problem)
         strict = self.feasible_by_construction
         ee = problem.ee_limits
         sched_problem = ScheduleProblem(
             problem.path_length, boundaries, self.scheduled_vlc(problem),
             problem.joint_path, problem.limits, problem.v_start, problem.v_end, ee.a_max,
-            ee.j_max, problem.ts, boundary_scale=self.boundary_scale)
+            ee.j_max, problem.ts, boundary_scale=self.boundary_scale, boundary_caps=caps)
         outcome = schedule_and_repair(sched_problem, factory,
                                       problem.max_repair_iterations if strict else 0,
                                       require_feasible=strict)
-        times = {"segmentation": t1 - t0,
+        times = {"segmentation": segmentation_s,
                  "woa": outcome.timings.get("woa", 0.0),
                  "output": outcome.timings.get("output", 0.0)}
         common = dict(segments=boundaries.size - 1, boundaries_s=_frozen(boundaries),

@@ -25,14 +25,15 @@ profile. :class:`SegmentChoice` counts how often each won.
 """
 
 import dataclasses
+import time
 
 import numpy as np
 
 from toas_planner.planner.bla import bla_segment_planner
-from toas_planner.planner.boundary_scan import max_reachable_speed
+from toas_planner.planner.boundary_scan import max_reachable_speed, speed_change_distance
 from toas_planner.planner.joint_constraint import JointRateConstraint
 from toas_planner.planner.scheduler import (
-    BOUNDARY_SCALE, SchedulingProblem, SegmentPlannerFactory, SegmentScheduler)
+    BOUNDARY_SCALE, MethodOutcome, SchedulingProblem, SegmentPlannerFactory, SegmentScheduler)
 from toas_planner.planner.segmentation import subdivide
 from toas_planner import tolerances
 from toas_planner.scurve import SegmentLimits, plan_asymmetric
@@ -205,20 +206,99 @@ class ToasPaperScheduler(SegmentScheduler):
 
 
 class ToasScheduler(ToasPaperScheduler):
-    """TOAS: the paper's segments split further where the limit changes (the default).
+    """TOAS: the paper's segments, and the same split further where the limit changes.
 
-    Beyond Algorithm 2: a segment between two VLC minima is split wherever
-    its limit has changed by :data:`SUBDIVIDE_RATIO`, so the chain of
-    single-peak S-curves follows a limit that rises and falls inside the
-    paper's segment instead of staying under its lowest stretch.
+    Beyond Algorithm 2: a segment between two VLC minima is also split
+    wherever its limit has changed by :data:`SUBDIVIDE_RATIO`, so the chain
+    of single-peak S-curves follows a limit that rises and falls inside the
+    paper's segment instead of staying under its lowest stretch. Both
+    schedules are planned and verified; the shorter feasible one is
+    returned (the paper's on a tie). Measured: the split one wins on slowly
+    varying limits (a circle under the experiment limits 28.995 -> 23.45 s),
+    the paper's where the limit rises steeply out of sharp minima and the
+    split ends leave no room for the joint constraint's ``q' sdd`` term
+    (diamond: 6.15 s paper, 6.60 s split).
     """
 
     name = "toas"
     label = "TOAS"
-    description = "WOA asymmetric S-curves per VLC segment, joint limits searched directly"
+    description = ("WOA asymmetric S-curves per VLC segment (and per sub-segment where the "
+                   "limit changes), joint limits searched directly")
 
-    def boundaries(self, problem: SchedulingProblem) -> np.ndarray:
-        """Return the VLC's critical points plus the splits of :func:`subdivide`."""
+    def schedule(self, problem: SchedulingProblem) -> MethodOutcome:
+        """Plan on the paper's segments and on the split ones; return the shorter."""
+        t0 = time.perf_counter()
+        critical, _ = ToasPaperScheduler.boundaries(self, problem)
+        paper = self.schedule_on(problem, critical, None, time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        boundaries, caps = self.boundaries(problem)
+        split = self.schedule_on(problem, boundaries, caps, time.perf_counter() - t0)
+        best = split if split.ok and (not paper.ok or _duration(split) < _duration(paper)) \
+            else paper
+        other = paper if best is split else split
+        times = {k: best.stage_times.get(k, 0.0) + other.stage_times.get(k, 0.0)
+                 for k in set(best.stage_times) | set(other.stage_times)}
+        return dataclasses.replace(best, stage_times=times)
+
+    def boundaries(self, problem: SchedulingProblem) -> tuple:
+        """Return the VLC's critical points plus the splits of :func:`subdivide`.
+
+        An added boundary is not at a minimum of the limit, so its speed is
+        also capped by the limit's jerk-limited envelope over both
+        neighbouring segments (:func:`_envelope_cap`): a profile leaving it
+        at 0.97 of the limit right there could not brake under a steeply
+        falling limit (the searches failed, and the back-off lost more than
+        the split won).
+        """
         ee = problem.ee_limits
-        return subdivide(problem.vlc.s, problem.vlc.v_lim, super().boundaries(problem),
-                         SUBDIVIDE_RATIO, ee.a_max, ee.j_max)
+        vlc = problem.vlc
+        critical, _ = super().boundaries(problem)
+        b = subdivide(vlc.s, vlc.v_lim, critical, SUBDIVIDE_RATIO, ee.a_max, ee.j_max)
+        caps = np.full(b.size, np.inf)
+        added = ~np.isin(b, critical)
+        scale = self.boundary_scale
+        for i in np.flatnonzero(added):
+            near = (vlc.s >= b[i - 1]) & (vlc.s <= b[i + 1])
+            caps[i] = scale * _envelope_cap(b[i], vlc.s[near], vlc.v_lim[near], ee.a_max,
+                                            ee.j_max)
+        # A single-peak profile never goes below the lower of its end speeds,
+        # so one end of every segment must be at or below the segment's
+        # lowest limit: where the limit dips inside a new segment below both
+        # ends, the added end with the lower speed is brought down to it
+        # (else the search can only creep: measured 9.8 s instead of 4.2 s
+        # on a 94 mm segment).
+        v_at = np.minimum(caps, scale * np.interp(b, vlc.s, vlc.v_lim))
+        for k in range(b.size - 1):
+            inside = (vlc.s >= b[k]) & (vlc.s <= b[k + 1])
+            low = scale * float(np.min(vlc.v_lim[inside], initial=np.inf))
+            ends = [i for i in (k, k + 1) if added[i]]
+            if not ends or min(v_at[k], v_at[k + 1]) <= low:
+                continue
+            i = min(ends, key=lambda e: v_at[e])
+            caps[i] = v_at[i] = low
+        return b, caps
+
+
+def _duration(outcome):
+    return float(outcome.motion.t[-1])
+
+
+def _envelope_cap(s_b, s, v_lim, a_max, j_max):
+    """Return the highest speed at ``s_b`` from which the limit is never crossed.
+
+    For every sample ``(s, v_lim)``: the speed at ``s_b`` from which
+    ``v_lim`` can still be reached within ``|s - s_b|`` by one jerk-limited
+    speed change (:func:`~toas_planner.planner.boundary_scan.speed_change_distance`,
+    braking ahead of ``s_b``, accelerating behind it); the minimum of these.
+    Vectorised bisection (60 steps, relative resolution ~1e-18).
+    """
+    d = np.abs(np.asarray(s, dtype=float) - s_b)
+    v1 = np.asarray(v_lim, dtype=float)
+    lo = v1.copy()
+    hi = np.sqrt(v1 * v1 + 2.0 * a_max * d) + 1e-12
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        fits = speed_change_distance(v1, mid, a_max, j_max) <= d
+        lo = np.where(fits, mid, lo)
+        hi = np.where(fits, hi, mid)
+    return float(np.min(lo)) if lo.size else np.inf
