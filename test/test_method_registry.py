@@ -106,12 +106,16 @@ def _digest(result):
 #: a refactor must leave them alone. Changed deliberately: TOAS butterfly (61.110 -> 61.120 s)
 #: when the segment searches began to check the joint constraint densely in arc length, and
 #: again, all four (the last bits of the path, same durations), when NurbsCurve began to
-#: scale its weights to a largest weight of 1.
+#: scale its weights to a largest weight of 1. TOAS butterfly again (61.120 -> 58.970 s) when
+#: TOAS began to also plan on segments split where the limit changes and keep the shorter;
+#: toas_paper, the paper's segments only, keeps TOAS's former trajectories bit for bit.
 TRAJECTORY_HASHES = {
     ("diamond", "simulation", "toas"): "74b2c7f4459a1f7d",
+    ("diamond", "simulation", "toas_paper"): "74b2c7f4459a1f7d",
     ("diamond", "simulation", "bla"): "a2676350e476e7f5",
     ("diamond", "simulation", "tss"): "743ea5fafe29a1b7",
-    ("butterfly", "experiment", "toas"): "a4ce495b3f08259d",
+    ("butterfly", "experiment", "toas"): "6cab445fb12a8873",
+    ("butterfly", "experiment", "toas_paper"): "a4ce495b3f08259d",
 }
 
 

@@ -169,6 +169,13 @@ def test_subset_optimal_is_no_slower_than_toas_or_bla(planned):
     assert opt <= results["bla"].duration + slack, path.name
 
 
+def test_subset_toas_is_never_slower_than_bla(planned):
+    # TOAS's profiles may rise above a segment's cruise where BLA only
+    # scales its speed down; on the same segments it must not lose.
+    path, results = planned
+    assert results["toas"].duration <= results["bla"].duration, path.name
+
+
 def test_subset_rests_at_every_corner_and_cusp(planned):
     path, results = planned
     n_split = len([sp for sp in find_split_points(path.curve)

@@ -286,13 +286,11 @@ def _repair(problem, motion, joints, caps, a_acc, a_dec, qdd_lim):
     for k, j in np.argwhere(ratios.velocity > 1.0 + tol):
         r = ratios.velocity[k, j]
         v_k = max(motion.sd[k], motion.sd[k - 1])
-        caps.apply(0.5 * (motion.s[k] + motion.s[k - 1]),
-                    v_k * (1.0 - REPAIR_MARGIN) / r, v_k)
+        caps.apply(0.5 * (motion.s[k] + motion.s[k - 1]), v_k * (1.0 - REPAIR_MARGIN) / r, v_k)
     # A sample's own (analytic) velocity: qd = q' sd, so cap sd there.
     for k, j in np.argwhere(ratios.analytic_velocity > 1.0 + tol):
         r = ratios.analytic_velocity[k, j]
-        caps.apply(motion.s[k], motion.sd[k] * (1.0 - REPAIR_MARGIN) / r,
-                    motion.sd[k])
+        caps.apply(motion.s[k], motion.sd[k] * (1.0 - REPAIR_MARGIN) / r, motion.sd[k])
     accel_factor = {}
     # Finite-difference and analytic accelerations are both attributed to
     # the sample itself and split into the same two terms.
@@ -303,8 +301,8 @@ def _repair(problem, motion, joints, caps, a_acc, a_dec, qdd_lim):
         term_v = abs(joints.q_second[k, j]) * motion.sd[k] ** 2
         term_a = abs(joints.q_prime[k, j] * motion.sdd[k])
         if term_v >= term_a or abs(motion.sdd[k]) == 0.0:
-            caps.apply(motion.s[k],
-                        motion.sd[k] * np.sqrt((1.0 - REPAIR_MARGIN) / r), motion.sd[k])
+            caps.apply(motion.s[k], motion.sd[k] * np.sqrt((1.0 - REPAIR_MARGIN) / r),
+                       motion.sd[k])
         else:
             room = qdd_lim[j] * (1.0 - REPAIR_MARGIN) - term_v
             factor = room / term_a if room > 0.0 else MIN_ACCEL_FACTOR
@@ -312,8 +310,8 @@ def _repair(problem, motion, joints, caps, a_acc, a_dec, qdd_lim):
             key = (seg, motion.sdd[k] > 0.0)
             accel_factor[key] = min(accel_factor.get(key, 1.0), factor)
             if room <= 0.0:  # the speed term alone is over: slow down too
-                caps.apply(motion.s[k],
-                            motion.sd[k] * np.sqrt((1.0 - REPAIR_MARGIN) / r), motion.sd[k])
+                caps.apply(motion.s[k], motion.sd[k] * np.sqrt((1.0 - REPAIR_MARGIN) / r),
+                           motion.sd[k])
     for (seg, accelerating), factor in accel_factor.items():
         # Relative to the peak the segment actually used in that block.
         sdd = motion.sdd[motion.segment == seg]

@@ -206,7 +206,6 @@ def _add_deep_dips(s, v_lim, s_crit, v_crit):
     return np.array(s_crit), np.array(v_crit)
 
 
-
 def subdivide(s, v_lim, boundaries_s, ratio, a_max, j_max):
     """Split every segment where its speed limit changes by more than ``ratio``.
 

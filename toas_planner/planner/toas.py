@@ -271,11 +271,11 @@ class ToasScheduler(ToasPaperScheduler):
         for k in range(b.size - 1):
             inside = (vlc.s >= b[k]) & (vlc.s <= b[k + 1])
             low = scale * float(np.min(vlc.v_lim[inside], initial=np.inf))
-            ends = [i for i in (k, k + 1) if added[i]]
+            ends = [e for e in (k, k + 1) if added[e]]
             if not ends or min(v_at[k], v_at[k + 1]) <= low:
                 continue
-            i = min(ends, key=lambda e: v_at[e])
-            caps[i] = v_at[i] = low
+            lower = ends[int(np.argmin([v_at[e] for e in ends]))]
+            caps[lower] = v_at[lower] = low
         return b, caps
 
 

@@ -1,0 +1,95 @@
+"""The repair's speed caps: no plateau next to a boundary, widths from the speed, not a floor.
+
+A near-cusp of the generated path suite (near_cusp_02) failed TOAS because
+a violation at the near-cusp, at 0.44 mm/s, was capped over +-2 mm (a fixed
+floor of the cap's width; 10 s of travel there): a plateau at the boundary
+speed reaching into both neighbouring segments, which no single-peak
+S-curve can follow, so every reschedule failed. These tests pin the
+properties that rule that out, on seeded random grids and violations.
+"""
+
+import numpy as np
+import pytest
+
+from toas_planner.path.suite import suite_path
+from toas_planner.planner.api import PlanRequest, PlanStatus, plan
+from toas_planner.planner.repair import CAP_HALF_WIDTH_S, _SpeedCaps
+from toas_planner.planner.segmentation import subdivide
+from toas_planner.planner.boundary_scan import speed_change_distance
+
+
+def _random_case(rng):
+    # A non-uniform grid (refined somewhere, like the IK's nodes next to a
+    # near-cusp), a few interior boundaries on it, a violation anywhere, at
+    # speeds from a near-stop to fast.
+    coarse = np.sort(rng.uniform(0.0, 0.5, rng.integers(50, 400)))
+    centre = rng.uniform(0.05, 0.45)
+    fine = centre + rng.uniform(-1e-3, 1e-3, rng.integers(0, 200))
+    s = np.unique(np.concatenate([[0.0, 0.5], coarse, fine]))
+    boundaries = np.concatenate([[0.0], np.sort(rng.choice(s[1:-1], rng.integers(1, 6),
+                                                           replace=False)), [0.5]])
+    s_k = float(rng.choice([rng.uniform(0.0, 0.5), rng.choice(boundaries[1:-1]) +
+                            rng.normal(0.0, 1e-5)]))
+    v_k = float(10.0 ** rng.uniform(-4.0, -0.5))
+    return s, boundaries, float(np.clip(s_k, 0.0, 0.5)), v_k
+
+
+@pytest.mark.parametrize("seed", range(200))
+def test_a_cap_is_as_wide_as_the_speed_needs_and_never_a_plateau_at_a_boundary(seed):
+    rng = np.random.default_rng([20261215, seed])
+    s, boundaries, s_k, v_k = _random_case(rng)
+    caps = _SpeedCaps(s, boundaries)
+    v_cap = 0.9 * v_k
+    caps.apply(s_k, v_cap, v_k)
+    k = int(np.clip(np.searchsorted(s, s_k), 1, s.size - 1))
+    half = max(CAP_HALF_WIDTH_S * v_k, s_k - s[k - 1], s[k] - s_k)
+    interior = boundaries[1:-1]
+    capped = np.flatnonzero(np.isfinite(caps.grid))
+    if np.any(np.abs(interior - s_k) <= half):
+        # Next to a boundary: the boundary's speed is capped, the limit is not.
+        assert capped.size == 0
+        assert np.nanmin(caps.boundary) == v_cap
+        assert np.isinf(caps.boundary[0]) and np.isinf(caps.boundary[-1])
+    else:
+        assert np.all(np.isinf(caps.boundary))
+        # The grid nodes on both sides of the violation are capped (so the
+        # interpolated limit there is), and nothing further than the distance
+        # travelled in CAP_HALF_WIDTH_S at the violating speed, or than those nodes.
+        assert {k - 1, k} <= set(capped.tolist())
+        assert np.all(np.abs(s[capped] - s_k) <= half)
+        assert np.all(caps.grid[capped] == v_cap)
+        # No capped stretch reaches a boundary: it could not be followed.
+        assert not np.any(np.abs(interior[:, None] - s[capped][None, :]) < 1e-15)
+
+
+def test_the_generated_near_cusp_that_failed_now_plans_within_the_limits():
+    # near_cusp_02 of the seeded suite: a cubic with three control points
+    # spread over 0.1 mm (generated, not a file).
+    path = suite_path("near_cusp_02")
+    r = plan(PlanRequest(curve=path.curve, method="toas", limits=path.limits))
+    assert r.status is PlanStatus.SUCCESS, r.message
+    assert r.violations == 0
+    assert r.repair_iterations <= 3
+
+
+@pytest.mark.parametrize("seed", range(50))
+def test_subdivide_keeps_the_boundaries_and_splits_only_where_the_limit_changed(seed):
+    rng = np.random.default_rng([20261216, seed])
+    s = np.linspace(0.0, rng.uniform(0.05, 2.0), rng.integers(100, 2000))
+    phases = rng.uniform(0, 2 * np.pi, 3)
+    v = 0.05 + 0.04 * sum(np.sin(f * s / s[-1] * np.pi * 2 + p) / f
+                          for f, p in zip((1, 3, 7), phases)) ** 2
+    keep = np.concatenate([[0.0], np.sort(rng.choice(s[1:-1], 3, replace=False)), [s[-1]]])
+    ratio, a_max, j_max = 0.1, rng.uniform(0.05, 1.0), rng.uniform(0.1, 10.0)
+    b = subdivide(s, v, keep, ratio, a_max, j_max)
+    assert np.all(np.diff(b) > 0.0) and set(keep) <= set(b)
+    for left, right in zip(b[:-1], b[1:]):
+        if right in keep:
+            continue
+        # An added boundary: the limit changed by more than the ratio since
+        # the previous one, and that change fits in the distance.
+        piece = v[(s >= left) & (s <= right)]
+        v_here = float(np.interp(right, s, v))
+        assert piece.max() > (1 + ratio) * v_here or v_here > (1 + ratio) * piece.min()
+        ref = piece.max() if piece.max() > (1 + ratio) * v_here else piece.min()
+        assert right - left >= speed_change_distance(ref, v_here, a_max, j_max)
