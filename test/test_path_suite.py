@@ -176,7 +176,7 @@ def test_subset_toas_is_never_slower_than_bla(planned):
     # TOAS's profiles may rise above a segment's cruise where BLA only
     # scales its speed down; on the same segments it must not lose.
     path, results = planned
-    assert results["toas"].duration <= results["bla"].duration, path.name
+    assert results["toas"].trajectory.duration <= results["bla"].trajectory.duration, path.name
 
 
 def test_subset_rests_at_every_corner_and_cusp(planned):

@@ -68,8 +68,8 @@ def test_the_generated_near_cusp_that_failed_now_plans_within_the_limits():
     path = suite_path("near_cusp_02")
     r = plan(PlanRequest(curve=path.curve, method="toas", limits=path.limits))
     assert r.status is PlanStatus.SUCCESS, r.message
-    assert r.violations == 0
-    assert r.repair_iterations <= 3
+    assert r.diagnostics.violations == 0
+    assert r.diagnostics.repair_iterations <= 3
 
 
 @pytest.mark.parametrize("seed", range(50))

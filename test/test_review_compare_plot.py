@@ -67,8 +67,8 @@ def test_plot_comparison_rejects_bad_input(tmp_path, results):
 
 
 def test_compare_plot_option_draws_the_planned_results(tmp_path, monkeypatch, capsys):
-    durations = {"toas": 2.0, "bla": 2.5, "tss": 2.4, "tmp": 2.1, "optimal": 1.95,
-                 "toppra": 1.9}
+    durations = {"toas": 2.0, "toas_paper": 2.05, "bla": 2.5, "tss": 2.4, "tmp": 2.1,
+                 "optimal": 1.95, "toppra": 1.9}
     planned = []
 
     def fake_plan(request):
