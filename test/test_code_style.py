@@ -35,8 +35,14 @@ def test_pydocstyle_tests():
     assert code == 0, output
 
 
-def test_mypy_library(tmp_path):
+#: mypy's incremental cache, kept between runs (ignored by git): a cold run
+#: re-analyses numpy and the other typed wheels, ~20 s of test-fast; mypy
+#: re-checks every module whose source (or a dependency) changed.
+MYPY_CACHE = REPO_ROOT / ".mypy_cache"
+
+
+def test_mypy_library():
     # Default mypy (annotated code is checked; rclpy and other untyped wheels are Any).
     code, output = _run("mypy", "--ignore-missing-imports", "--no-error-summary",
-                        "--cache-dir", str(tmp_path / "mypy_cache"), "toas_planner")
+                        "--cache-dir", str(MYPY_CACHE), "toas_planner")
     assert code == 0, output

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from plan_cache import cached_plan
 from toas_planner.path.library import load_curve
 from toas_planner.planner import api
 from toas_planner.planner.api import PlanRequest, PlanStatus, plan
@@ -129,5 +130,5 @@ TRAJECTORY_HASHES = {
 
 @pytest.mark.parametrize("path,limits,method", sorted(TRAJECTORY_HASHES))
 def test_default_plans_are_unchanged_bit_for_bit(path, limits, method):
-    result = plan(PlanRequest(curve=load_curve(path), method=method, limits=limits))
+    result = cached_plan(path, method, limits)  # the default request, as plan() returns it
     assert _digest(result) == TRAJECTORY_HASHES[(path, limits, method)]

@@ -9,6 +9,7 @@ its samples are mapped back through the robot's FK.
 import numpy as np
 import pytest
 
+from plan_cache import cached_plan
 from toas_planner import tolerances
 from toas_planner.kinematics.joint_limits import load_joint_limits
 from toas_planner.kinematics.joint_path import task_errors
@@ -21,9 +22,8 @@ from toas_planner.kinematics.robot import RobotModel, default_tool_rotation
 
 @pytest.fixture(scope="module")
 def butterfly():
-    curve = load_curve("butterfly")
-    return curve, {m: plan(PlanRequest(curve=curve, method=m, limits="experiment"))
-                   for m in ("toas", "bla", "tss")}
+    return load_curve("butterfly"), {m: cached_plan("butterfly", m, "experiment")
+                                     for m in ("toas", "bla", "tss")}
 
 
 @pytest.mark.parametrize("method", ["toas", "bla"])

@@ -3,13 +3,13 @@
 import numpy as np
 import pytest
 
+from plan_cache import cached_plan
 from toas_planner import tolerances
 from toas_planner.path.arc_length import ArcLengthPath
 from toas_planner.kinematics.joint_limits import load_joint_limits
 from toas_planner.kinematics.joint_path import task_errors
 from toas_planner.path.library import load_curve
 from toas_planner.planner import api
-from toas_planner.planner.api import PlanRequest, plan
 from toas_planner.planner.optimal import jerk_unlimited_bound, sample_cubic_motion
 from toas_planner.planner.planner_config import load_planner_defaults
 from toas_planner.planner.verify import verify_samples
@@ -23,10 +23,8 @@ SLACK = 0.005
 @pytest.fixture(scope="module", params=sorted(PAPER_CASES))
 def case(request):
     name, limits = request.param
-    curve = load_curve(name)
-    results = {m: plan(PlanRequest(curve=curve, method=m, limits=limits))
-               for m in ("optimal", "toas", "toppra")}
-    return name, limits, curve, results
+    results = {m: cached_plan(name, m, limits) for m in ("optimal", "toas", "toppra")}
+    return name, limits, load_curve(name), results
 
 
 def test_optimal_is_feasible_and_on_the_path(case):
@@ -74,7 +72,7 @@ def test_optimal_is_no_faster_than_its_own_jerk_unlimited_bound():
     curve = load_curve("diamond")
     defaults = load_planner_defaults()
     limits = load_joint_limits("simulation")
-    r = plan(PlanRequest(curve=curve, method="optimal"))
+    r = cached_plan("diamond", "optimal")
     diag = r.diagnostics
     path = ArcLengthPath(curve)
     jp = api.JointPath.from_path(
@@ -85,7 +83,7 @@ def test_optimal_is_no_faster_than_its_own_jerk_unlimited_bound():
     assert bound is not None
     assert bound <= diag.continuous_duration
     # The bound is TOPP-RA's problem: the two solvers agree.
-    toppra = plan(PlanRequest(curve=curve, method="toppra"))
+    toppra = cached_plan("diamond", "toppra")
     assert bound == pytest.approx(toppra.diagnostics.continuous_duration, rel=SLACK)
 
 

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from plan_cache import cached_plan
 from toas_planner import tolerances
 from toas_planner.kinematics.joint_path import task_errors
 from toas_planner.path.nurbs import NurbsCurve
@@ -16,9 +17,8 @@ from toas_planner.path.arc_length import ArcLengthPath
 
 @pytest.fixture(scope="module")
 def diamond():
-    curve = load_curve("diamond")
-    return curve, {m: plan(PlanRequest(curve=curve, method=m))
-                   for m in ("toas", "bla", "tss", "tmp", "toppra")}
+    return load_curve("diamond"), {m: cached_plan("diamond", m)
+                                   for m in ("toas", "bla", "tss", "tmp", "toppra")}
 
 
 @pytest.fixture(scope="module")
