@@ -10,14 +10,11 @@ turns the grid speeds into ``s(t)``. The 5 ms samples are then mapped to
 joints through the same ``q(s)`` and verified like every other method.
 """
 
+import functools
 from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
-import toppra
-import toppra.algorithm
-import toppra.constraint
-import toppra.interpolator
 
 from toas_planner.planner.sampling import PathMotion
 from toas_planner.planner.scheduler import SchedulingProblem, WholePathScheduler
@@ -26,29 +23,42 @@ from toas_planner.planner.scheduler import SchedulingProblem, WholePathScheduler
 _NO_SPEED_BOUND = 1e3
 
 
-class _AugmentedJointPath(toppra.interpolator.AbstractGeometricPath):
-    """``(q(s), s)``: the joint path with arc length appended as a coordinate."""
+@functools.lru_cache(maxsize=1)
+def _augmented_path_type():
+    """Return the ``_AugmentedJointPath`` class, importing toppra on first use.
 
-    def __init__(self, joint_path, length):
-        self._jp = joint_path
-        self._length = float(length)
+    toppra imports matplotlib.pyplot when it loads (about 2 s); every
+    process that imports the method registry (the CLI, the nodes, the
+    planning worker) would pay that even when it never plans TOPP-RA.
+    """
+    import toppra.interpolator
 
-    def __call__(self, path_positions, order=0):
-        s = np.clip(np.asarray(path_positions, dtype=float), 0.0, self._length)
-        scalar = s.ndim == 0
-        s1 = np.atleast_1d(s)
-        q = np.asarray(self._jp.q(s1, order), dtype=float)
-        extra = s1 if order == 0 else (np.ones_like(s1) if order == 1 else np.zeros_like(s1))
-        out = np.column_stack([q, extra])
-        return out[0] if scalar else out
+    class _AugmentedJointPath(toppra.interpolator.AbstractGeometricPath):
+        """``(q(s), s)``: the joint path with arc length appended as a coordinate."""
 
-    @property
-    def dof(self):
-        return self._jp.n_joints + 1
+        def __init__(self, joint_path, length):
+            self._jp = joint_path
+            self._length = float(length)
 
-    @property
-    def path_interval(self):
-        return np.array([0.0, self._length])
+        def __call__(self, path_positions, order=0):
+            s = np.clip(np.asarray(path_positions, dtype=float), 0.0, self._length)
+            scalar = s.ndim == 0
+            s1 = np.atleast_1d(s)
+            q = np.asarray(self._jp.q(s1, order), dtype=float)
+            extra = s1 if order == 0 else (np.ones_like(s1) if order == 1
+                                           else np.zeros_like(s1))
+            out = np.column_stack([q, extra])
+            return out[0] if scalar else out
+
+        @property
+        def dof(self):
+            return self._jp.n_joints + 1
+
+        @property
+        def path_interval(self):
+            return np.array([0.0, self._length])
+
+    return _AugmentedJointPath
 
 
 @dataclass(frozen=True)
@@ -99,8 +109,11 @@ def plan_toppra(joint_path, length, limits, a_max, ts, v_start=0.0, v_end=0.0, v
     -------
     ToppraResult
     """
+    import toppra.algorithm
+    import toppra.constraint
+
     n = joint_path.n_joints
-    path = _AugmentedJointPath(joint_path, length)
+    path = _augmented_path_type()(joint_path, length)
     vel = np.asarray(limits.velocity, dtype=float)
     acc = np.asarray(limits.acceleration, dtype=float)
     s_cap = _NO_SPEED_BOUND if v_cap is None else float(v_cap)
