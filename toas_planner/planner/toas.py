@@ -229,10 +229,13 @@ class ToasScheduler(ToasPaperScheduler):
         """Plan on the paper's segments and on the split ones; return the shorter."""
         t0 = time.perf_counter()
         critical, _ = ToasPaperScheduler.boundaries(self, problem)
-        paper = self.schedule_on(problem, critical, None, time.perf_counter() - t0)
-        t0 = time.perf_counter()
+        t1 = time.perf_counter()
         boundaries, caps = self.boundaries(problem)
-        split = self.schedule_on(problem, boundaries, caps, time.perf_counter() - t0)
+        t2 = time.perf_counter()
+        paper = self.schedule_on(problem, critical, None, (t1 - t0) + (t2 - t1))
+        if boundaries.size == critical.size:  # nothing split: the same schedule
+            return paper
+        split = self.schedule_on(problem, boundaries, caps, 0.0)
         best = split if split.ok and (not paper.ok or _duration(split) < _duration(paper)) \
             else paper
         other = paper if best is split else split
