@@ -89,6 +89,10 @@ def test_compare_plot_option_draws_the_planned_results(tmp_path, monkeypatch, ca
     assert out.read_bytes()[:8] == PNG_SIGNATURE
     assert report["toas_vs_bla_saving"] == pytest.approx(0.2)
     assert report["toas_over_optimal"] == pytest.approx(2.0 / 1.95)
+    # Every registered method against the optimum, new ones included.
+    assert set(report["over_optimal"]) == set(METHODS)
+    for method, ratio in report["over_optimal"].items():
+        assert ratio == pytest.approx(durations.get(method, 3.0) / 1.95), method
 
 
 def test_compare_plot_must_be_a_png(tmp_path, monkeypatch, capsys):

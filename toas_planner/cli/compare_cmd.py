@@ -19,7 +19,10 @@ def register(subparsers):
 
 
 def run(args):
-    """Return ``{"path", "limits", "methods": {method: plan report}}``.
+    """Return ``{"path", "limits", "methods": {method: plan report}, ...}``.
+
+    Besides the TOAS ratios, ``over_optimal`` maps every registered method
+    to its duration over ``optimal``'s.
 
     Each method's report has the ``toas plan`` keys; the ``tmp`` entry adds
     ``eq28_drift_m`` (how far the raw Eq. 28 update would have drifted).
@@ -46,7 +49,13 @@ def run(args):
                   "toas_vs_bla_saving": 1.0 - toas / bla if bla and toas else None,
                   "toas_vs_tss_saving": 1.0 - toas / tss if tss and toas else None,
                   "toas_over_toppra": toas / toppra if toppra and toas else None,
-                  "toas_over_optimal": toas / optimal if optimal and toas else None}
+                  "toas_over_optimal": toas / optimal if optimal and toas else None,
+                  # Every registered method against the jerk-limited optimum
+                  # (None where either failed): a new method appears here too.
+                  "over_optimal": {
+                      m: (r["duration_s"] / optimal
+                          if optimal and r.get("duration_s") else None)
+                      for m, r in methods.items()}}
     if plot_path is not None:
         from toas_planner.review.compare_plot import plot_comparison
 
