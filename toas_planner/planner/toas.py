@@ -25,13 +25,16 @@ profile. :class:`SegmentChoice` counts how often each won.
 """
 
 import dataclasses
+import time
 
 import numpy as np
 
 from toas_planner.planner.bla import bla_segment_planner
+from toas_planner.planner.boundary_scan import max_reachable_speed, speed_change_distance
 from toas_planner.planner.joint_constraint import JointRateConstraint
 from toas_planner.planner.scheduler import (
-    BOUNDARY_SCALE, SchedulingProblem, SegmentPlannerFactory, SegmentScheduler)
+    BOUNDARY_SCALE, MethodOutcome, SchedulingProblem, SegmentPlannerFactory, SegmentScheduler)
+from toas_planner.planner.segmentation import subdivide
 from toas_planner import tolerances
 from toas_planner.scurve import SegmentLimits, plan_asymmetric
 from toas_planner.scurve.profile_type import ProfileType, classify
@@ -42,6 +45,11 @@ from toas_planner.scurve.options import load_options
 #: result (denser than the repair's narrowest speed cap, 2 x 2 mm, on any
 #: segment shorter than ~1 m).
 _MEMO_SAMPLES = 1025
+
+#: Relative excess of a chained start speed over the brakeable one that is
+#: taken as rounding (the chain's own slack, see
+#: :mod:`toas_planner.planner.schedule`).
+_START_SLACK = 1e-9
 
 
 class SegmentChoice:
@@ -113,6 +121,13 @@ def woa_segment_planner(j_max, options=None, seed=0, tally=None, fallback=True,
             return memo[key]
 
         def _plan(i, s0, length, v_start, v_end, a_acc, a_dec, v_here):
+            # The chain may hand over a start speed up to 1e-9 (relative) above
+            # the boundary speed the scan made brakeable within this segment;
+            # where the scan's bound is tight (short segments, a small jerk)
+            # that hair made the segment unplannable.
+            v_brake = max_reachable_speed(v_end, length, a_dec, j_max)
+            if v_brake < v_start <= v_brake * (1.0 + _START_SLACK):
+                v_start = v_brake
             v_cap = max(float(np.max(v_here)), v_start, v_end)
 
             def v_lim(dist):
@@ -167,13 +182,19 @@ def _dip_below_both_ends(length, v_start, v_end, v_cap, a_acc, a_dec, j_max, v_h
     return None if kind is ProfileType.TYPE_2_2 else (kind, dip)
 
 
-class ToasScheduler(SegmentScheduler):
-    """TOAS: WOA asymmetric S-curves per segment under the joint limits (Algorithm 2)."""
+#: TOAS splits a segment where its speed limit has changed by this ratio
+#: (measured on four suite paths, seeded: 0.025, 0.05 and 0.1 gave durations
+#: within 2 % of each other; 0.1 makes the fewest segments).
+SUBDIVIDE_RATIO = 0.1
 
-    name = "toas"
-    label = "TOAS"
+
+class ToasPaperScheduler(SegmentScheduler):
+    """TOAS as the paper's Algorithm 2: one S-curve per segment between VLC minima."""
+
+    name = "toas_paper"
+    label = "TOAS (paper)"
     feasible_by_construction = True
-    description = "WOA asymmetric S-curves per VLC segment, joint limits searched directly"
+    description = "TOAS with the paper's segments (VLC minima only), for the reproduction"
     boundary_scale = BOUNDARY_SCALE
 
     def segment_planner(self, problem: SchedulingProblem) -> SegmentPlannerFactory:
@@ -182,3 +203,105 @@ class ToasScheduler(SegmentScheduler):
                                          problem.limits.acceleration)
         return woa_segment_planner(problem.ee_limits.j_max, problem.woa_options, problem.seed,
                                    constraint=constraint)
+
+
+class ToasScheduler(ToasPaperScheduler):
+    """TOAS: the paper's segments, and the same split further where the limit changes.
+
+    Beyond Algorithm 2: a segment between two VLC minima is also split
+    wherever its limit has changed by :data:`SUBDIVIDE_RATIO`, so the chain
+    of single-peak S-curves follows a limit that rises and falls inside the
+    paper's segment instead of staying under its lowest stretch. Both
+    schedules are planned and verified; the shorter feasible one is
+    returned (the paper's on a tie). Measured: the split one wins on slowly
+    varying limits (a circle under the experiment limits 28.995 -> 23.45 s),
+    the paper's where the limit rises steeply out of sharp minima and the
+    split ends leave no room for the joint constraint's ``q' sdd`` term
+    (diamond: 6.15 s paper, 6.60 s split).
+    """
+
+    name = "toas"
+    label = "TOAS"
+    description = ("WOA asymmetric S-curves per VLC segment (and per sub-segment where the "
+                   "limit changes), joint limits searched directly")
+
+    def schedule(self, problem: SchedulingProblem) -> MethodOutcome:
+        """Plan on the paper's segments and on the split ones; return the shorter."""
+        t0 = time.perf_counter()
+        critical, _ = ToasPaperScheduler.boundaries(self, problem)
+        t1 = time.perf_counter()
+        boundaries, caps = self.boundaries(problem)
+        t2 = time.perf_counter()
+        paper = self.schedule_on(problem, critical, None, (t1 - t0) + (t2 - t1))
+        if boundaries.size == critical.size:  # nothing split: the same schedule
+            return paper
+        split = self.schedule_on(problem, boundaries, caps, 0.0)
+        best = split if split.ok and (not paper.ok or _duration(split) < _duration(paper)) \
+            else paper
+        other = paper if best is split else split
+        times = {k: best.stage_times.get(k, 0.0) + other.stage_times.get(k, 0.0)
+                 for k in set(best.stage_times) | set(other.stage_times)}
+        return dataclasses.replace(best, stage_times=times)
+
+    def boundaries(self, problem: SchedulingProblem) -> tuple:
+        """Return the VLC's critical points plus the splits of :func:`subdivide`.
+
+        An added boundary is not at a minimum of the limit, so its speed is
+        also capped by the limit's jerk-limited envelope over both
+        neighbouring segments (:func:`_envelope_cap`): a profile leaving it
+        at 0.97 of the limit right there could not brake under a steeply
+        falling limit (the searches failed, and the back-off lost more than
+        the split won).
+        """
+        ee = problem.ee_limits
+        vlc = problem.vlc
+        critical, _ = super().boundaries(problem)
+        b = subdivide(vlc.s, vlc.v_lim, critical, SUBDIVIDE_RATIO, ee.a_max, ee.j_max)
+        caps = np.full(b.size, np.inf)
+        added = ~np.isin(b, critical)
+        scale = self.boundary_scale
+        for i in np.flatnonzero(added):
+            near = (vlc.s >= b[i - 1]) & (vlc.s <= b[i + 1])
+            caps[i] = scale * _envelope_cap(b[i], vlc.s[near], vlc.v_lim[near], ee.a_max,
+                                            ee.j_max)
+        # A single-peak profile never goes below the lower of its end speeds,
+        # so one end of every segment must be at or below the segment's
+        # lowest limit: where the limit dips inside a new segment below both
+        # ends, the added end with the lower speed is brought down to it
+        # (else the search can only creep: measured 9.8 s instead of 4.2 s
+        # on a 94 mm segment).
+        v_at = np.minimum(caps, scale * np.interp(b, vlc.s, vlc.v_lim))
+        for k in range(b.size - 1):
+            inside = (vlc.s >= b[k]) & (vlc.s <= b[k + 1])
+            low = scale * float(np.min(vlc.v_lim[inside], initial=np.inf))
+            ends = [e for e in (k, k + 1) if added[e]]
+            if not ends or min(v_at[k], v_at[k + 1]) <= low:
+                continue
+            lower = ends[int(np.argmin([v_at[e] for e in ends]))]
+            caps[lower] = v_at[lower] = low
+        return b, caps
+
+
+def _duration(outcome):
+    return float(outcome.motion.t[-1])
+
+
+def _envelope_cap(s_b, s, v_lim, a_max, j_max):
+    """Return the highest speed at ``s_b`` from which the limit is never crossed.
+
+    For every sample ``(s, v_lim)``: the speed at ``s_b`` from which
+    ``v_lim`` can still be reached within ``|s - s_b|`` by one jerk-limited
+    speed change (:func:`~toas_planner.planner.boundary_scan.speed_change_distance`,
+    braking ahead of ``s_b``, accelerating behind it); the minimum of these.
+    Vectorised bisection (60 steps, relative resolution ~1e-18).
+    """
+    d = np.abs(np.asarray(s, dtype=float) - s_b)
+    v1 = np.asarray(v_lim, dtype=float)
+    lo = v1.copy()
+    hi = np.sqrt(v1 * v1 + 2.0 * a_max * d) + 1e-12
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        fits = speed_change_distance(v1, mid, a_max, j_max) <= d
+        lo = np.where(fits, mid, lo)
+        hi = np.where(fits, hi, mid)
+    return float(np.min(lo)) if lo.size else np.inf
