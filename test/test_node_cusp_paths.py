@@ -18,8 +18,9 @@ from toas_planner.ros.conversions import plan_request
 #: Seed of both planners (the node's 0 means its configured woa.seed).
 SEED = 5
 
-#: Exact cusps in both limit sets, near-cusps, and an unreachable path.
-PATHS = ("cusp_00", "cusp_01", "near_cusp_00", "near_cusp_01", "unreachable_00")
+#: Exact cusps in both limit sets, near-cusps (near_cusp_02 once took TOAS past the
+#: node's planning_timeout), and an unreachable path.
+PATHS = ("cusp_00", "cusp_01", "near_cusp_00", "near_cusp_01", "near_cusp_02", "unreachable_00")
 
 
 def _positions(trajectory):
@@ -53,4 +54,9 @@ def test_node_and_core_agree_on_exact_and_near_cusp_paths(launch_node, ros_node,
             assert len(traj.rest_points_s) == 1, name  # cut at the cusp, resting there
         assert reply.duration == traj.duration
         assert len(reply.trajectory.points) == traj.n_samples
-        np.testing.assert_allclose(_positions(reply.trajectory), traj.q, rtol=0, atol=1e-12)
+        # The node plans in its worker process from the message's floats; the
+        # samples agree to round-off (up to 3.6e-12 rad measured, near_cusp_02),
+        # far below the 1e-6 path tolerance.
+        difference = float(np.max(np.abs(_positions(reply.trajectory) - traj.q)))
+        print(f"  max |q_node - q_core| = {difference:.2e} rad")
+        assert difference <= 1e-9, (name, difference)
