@@ -92,6 +92,10 @@ def test_stop_while_scaled_ends_at_rest_within_the_limits(planned):
     v, a = _ratios(q, limits)
     assert v <= 1.0 + REL and a <= 1.0 + REL
     assert warp.request(1.0)[0] == "stopping"  # a stop is final
+    # While stopping, the time left is the time to rest, down to 0 at the last command.
+    last = len(q) - 1
+    assert warp.time_to_end(last) == 0.0
+    assert warp.time_to_end(last - 10) == pytest.approx(10 * TS)
 
 
 def test_speed_scale_inputs_are_checked_with_the_field_named():

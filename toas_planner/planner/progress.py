@@ -146,7 +146,7 @@ class PathProgress:
         """Return the distance (m) of a tool position (3,) to the path."""
         return float(self._tree.query(np.asarray(position, dtype=float))[0])
 
-    def progress(self, k, tau, rate, q_command, q_measured, end_tau):
+    def progress(self, k, tau, rate, q_command, q_measured, remaining):
         """Return the :class:`Progress` after the command of sample ``k``.
 
         Parameters
@@ -157,8 +157,8 @@ class PathProgress:
             Its trajectory time (s) and the clock rate.
         q_command, q_measured : numpy.ndarray or None
             (n,) the last command and the last measured joints (rad).
-        end_tau : float
-            Trajectory time of the last sample (s).
+        remaining : float
+            Seconds to the last command as scheduled (s).
         """
         s_now = self.arc_length_at(tau)
         commanded = self.tool_position(q_command)
@@ -170,7 +170,6 @@ class PathProgress:
             deviation = self.deviation(measured) if on_path else float("nan")
         segment = int(np.clip(np.searchsorted(self.bounds, s_now, side="right") - 1, 0,
                               max(len(self.bounds) - 2, 0)))
-        remaining = (end_tau - tau) / rate if rate > 0.0 else 0.0
         return Progress(arc_length=s_now, path_length=self.path_length,
                         fraction=s_now / self.path_length if self.path_length > 0 else 1.0,
                         time_from_start=k * self.ts, time_remaining=max(remaining, 0.0),

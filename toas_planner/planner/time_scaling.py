@@ -150,6 +150,19 @@ class TimeWarp:
         tau, rate, _ = self._clock(self._schedule, int(k))
         return min(tau, self.end_tau), rate
 
+    def time_to_end(self, k):
+        """Return the seconds from sample ``k`` to the last one as scheduled now.
+
+        During a stop, the time to rest; otherwise the rest of the trajectory
+        at the rate of sample ``k``.
+        """
+        schedule = self._schedule
+        if self._stopping and schedule.change is not None:
+            last = schedule.change_k + len(schedule.change.tau) - 1
+            return max(0, last - int(k)) * self.ts
+        tau, rate = self.clock(k)
+        return (self.end_tau - tau) / rate if rate > 0.0 else 0.0
+
     def sample(self, k):
         """Return the command of sample ``k`` (called by the sender, k increasing).
 

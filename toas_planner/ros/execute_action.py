@@ -207,7 +207,7 @@ class ExecutePathServer:
             tau = run["sent_tau"][k]
             _, rate = warp.clock(k)
             now = progress.progress(k, tau, rate, run["sent_q"][k], node.measured_joints,
-                                    warp.end_tau)
+                                    warp.time_to_end(k))
             if not reason and now.path_deviation > path_tol:
                 reason = (f"path_tolerance: the measured tool is {now.path_deviation:.4f} m "
                           f"from the path (tolerance {path_tol:g} m)")
