@@ -241,7 +241,8 @@ class SegmentScheduler(Scheduler):
 
     def schedule_on(self, problem: SchedulingProblem, boundaries: np.ndarray,
                     caps: Optional[np.ndarray] = None,
-                    segmentation_s: float = 0.0) -> MethodOutcome:
+                    segmentation_s: float = 0.0,
+                    factory: Optional[SegmentPlannerFactory] = None) -> MethodOutcome:
         """Schedule, sample, verify and (if feasible by construction) repair on given segments.
 
         Parameters
@@ -253,8 +254,10 @@ class SegmentScheduler(Scheduler):
             (M+1,) upper bounds of the boundary speeds (m/s), see :meth:`boundaries`.
         segmentation_s : float, optional
             Seconds spent finding the boundaries (reported as a stage time).
+        factory : SegmentPlannerFactory, optional
+            The per-segment planner; defaults to :meth:`segment_planner`.
         """
-        factory = self.segment_planner(problem)
+        factory = self.segment_planner(problem) if factory is None else factory
         strict = self.feasible_by_construction
         ee = problem.ee_limits
         sched_problem = ScheduleProblem(

@@ -26,6 +26,7 @@ profile. :class:`SegmentChoice` counts how often each won.
 
 import dataclasses
 import time
+from typing import Optional
 
 import numpy as np
 
@@ -197,12 +198,23 @@ class ToasPaperScheduler(SegmentScheduler):
     description = "TOAS with the paper's segments (VLC minima only), for the reproduction"
     boundary_scale = BOUNDARY_SCALE
 
-    def segment_planner(self, problem: SchedulingProblem) -> SegmentPlannerFactory:
-        """Return the WOA per segment, under the joint-rate constraint of q(s)."""
-        constraint = JointRateConstraint(problem.joint_path, problem.limits.velocity,
-                                         problem.limits.acceleration)
+    def segment_planner(self, problem: SchedulingProblem,
+                        constraint: Optional[JointRateConstraint] = None
+                        ) -> SegmentPlannerFactory:
+        """Return the WOA per segment, under the joint-rate constraint of q(s).
+
+        ``constraint`` (the problem's, see :func:`_joint_constraint`) is
+        built when not given.
+        """
+        constraint = _joint_constraint(problem) if constraint is None else constraint
         return woa_segment_planner(problem.ee_limits.j_max, problem.woa_options, problem.seed,
                                    constraint=constraint)
+
+
+def _joint_constraint(problem):
+    """Return the joint-rate constraint of the problem's q(s) and joint limits."""
+    return JointRateConstraint(problem.joint_path, problem.limits.velocity,
+                               problem.limits.acceleration)
 
 
 class ToasScheduler(ToasPaperScheduler):
@@ -232,10 +244,15 @@ class ToasScheduler(ToasPaperScheduler):
         t1 = time.perf_counter()
         boundaries, caps = self.boundaries(problem)
         t2 = time.perf_counter()
-        paper = self.schedule_on(problem, critical, None, (t1 - t0) + (t2 - t1))
+        # One tabulated constraint for both schedules: it depends on the
+        # problem only, and building it was ~0.2 s of a diamond plan.
+        constraint = _joint_constraint(problem)
+        paper = self.schedule_on(problem, critical, None, (t1 - t0) + (t2 - t1),
+                                 self.segment_planner(problem, constraint))
         if boundaries.size == critical.size:  # nothing split: the same schedule
             return paper
-        split = self.schedule_on(problem, boundaries, caps, 0.0)
+        split = self.schedule_on(problem, boundaries, caps, 0.0,
+                                 self.segment_planner(problem, constraint))
         best = split if split.ok and (not paper.ok or _duration(split) < _duration(paper)) \
             else paper
         other = paper if best is split else split

@@ -12,6 +12,8 @@ These closed forms build the constant-limit time-optimal profile (the TSS
 baseline and the seed of the WOA search).
 """
 
+import math
+
 import numpy as np
 from scipy.optimize import brentq
 
@@ -78,11 +80,18 @@ def max_peak_velocity(length, v_start, v_end, v_cap, a_acc, a_dec, j_acc, j_dec)
         The peak speed (m/s); ``v_cap`` when a cruise phase remains; None
         when even the direct transition v_start -> v_end is longer than L.
     """
-    args = (v_start, v_end, a_acc, a_dec, j_acc, j_dec)
+    # Float twin of peak_distance (same bits, no array overhead: the numpy
+    # version was most of the WOA seed search's time).
+    vs, ve = float(v_start), float(v_end)
+    aa, ad, ja, jd = float(a_acc), float(a_dec), float(j_acc), float(j_dec)
+
+    def distance(vp):
+        return _block_distance_float(vs, vp, aa, ja) + _block_distance_float(vp, ve, ad, jd)
+
     v_low = max(v_start, v_end)
-    if float(peak_distance(v_cap, *args)) <= length:
+    if distance(float(v_cap)) <= length:
         return float(v_cap)
-    if float(peak_distance(v_low, *args)) > length:
+    if distance(float(v_low)) > length:
         return None
     # Both blocks acceleration-saturated: distance is quadratic in v_peak.
     qa = 0.5 / a_acc + 0.5 / a_dec
@@ -96,8 +105,18 @@ def max_peak_velocity(length, v_start, v_end, v_cap, a_acc, a_dec, j_acc, j_dec)
                 and (vp - v_end) * j_dec >= a_dec ** 2):
             return float(vp)
     # Otherwise distance is monotone in v_peak: bracketing root search.
-    return float(brentq(lambda vp: float(peak_distance(vp, *args)) - length, v_low, v_cap,
+    return float(brentq(lambda vp: distance(vp) - length, v_low, v_cap,
                         xtol=1e-15 * max(v_cap, 1e-300), rtol=1e-15, maxiter=200))
+
+
+def _block_distance_float(v0, v1, a_max, j_max):
+    """:func:`block_distance` of Python floats, operation for operation (same bits)."""
+    dv = abs(v1 - v0)
+    if dv * j_max > a_max * a_max:
+        t1, t2 = a_max / j_max, dv / a_max - a_max / j_max
+    else:
+        t1, t2 = math.sqrt(dv / j_max), 0.0
+    return 0.5 * (v0 + v1) * (2.0 * t1 + t2)
 
 
 def cruise_profile_durations(length, v_start, v_end, v_peak, a_acc, a_dec, j_acc, j_dec):
