@@ -15,6 +15,7 @@ to what can still be decelerated to the next one within the segment, a forward
 scan lowers it to what can be reached from the previous one.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,6 +50,14 @@ def speed_change_distance(v0, v1, a_max, j_max):
     return float(out) if out.ndim == 0 else out
 
 
+def _speed_change_distance_float(v0, v1, a_max, j_max):
+    """:func:`speed_change_distance` of Python floats, operation for operation."""
+    dv = abs(v1 - v0)
+    if dv <= a_max ** 2 / j_max:
+        return (v0 + v1) * math.sqrt(dv / j_max)
+    return 0.5 * (v0 + v1) * (dv / a_max + a_max / j_max)
+
+
 def max_reachable_speed(v0, distance, a_max, j_max, v_cap=np.inf):
     """Return the largest ``v1 >= v0`` reachable from ``v0`` within ``distance``.
 
@@ -75,12 +84,16 @@ def max_reachable_speed(v0, distance, a_max, j_max, v_cap=np.inf):
         return float(v0)
     # Upper bracket: with constant a_max alone, v1^2 <= v0^2 + 2 a d.
     hi = min(v_cap, np.sqrt(v0 * v0 + 2.0 * a_max * distance) + 1e-12)
-    if speed_change_distance(v0, hi, a_max, j_max) <= distance:
+    # The bisection runs on floats (_speed_change_distance_float, same bits
+    # as speed_change_distance without its array overhead: 60 calls a scan).
+    v0f, af, jf = float(v0), float(a_max), float(j_max)
+    if _speed_change_distance_float(v0f, float(hi), af, jf) <= distance:
         return float(hi)
-    lo = float(v0)
+    lo = v0f
+    hi = float(hi)
     for _ in range(_BISECTION_STEPS):
         mid = 0.5 * (lo + hi)
-        if speed_change_distance(v0, mid, a_max, j_max) <= distance:
+        if _speed_change_distance_float(v0f, mid, af, jf) <= distance:
             lo = mid
         else:
             hi = mid
