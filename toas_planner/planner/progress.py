@@ -146,7 +146,7 @@ class PathProgress:
         """Return the distance (m) of a tool position (3,) to the path."""
         return float(self._tree.query(np.asarray(position, dtype=float))[0])
 
-    def progress(self, k, tau, rate, q_command, q_measured, remaining):
+    def progress(self, k, tau, rate, q_command, q_measured, remaining, measured_k=None):
         """Return the :class:`Progress` after the command of sample ``k``.
 
         Parameters
@@ -159,6 +159,12 @@ class PathProgress:
             (n,) the last command and the last measured joints (rad).
         remaining : float
             Seconds to the last command as scheduled (s).
+        measured_k : float, optional
+            Stream sample that ``q_measured`` belongs to (its stamp on the
+            commands' grid). The measurement trails the command (drive loop,
+            transport, a distributed-clock buffer: seconds on a loaded host),
+            so the path deviation is computed only once the measurement
+            itself is past the approach; by default the command's ``k``.
         """
         s_now = self.arc_length_at(tau)
         commanded = self.tool_position(q_command)
@@ -166,7 +172,7 @@ class PathProgress:
             measured, deviation = np.full(3, np.nan), float("nan")
         else:
             measured = self.tool_position(q_measured)
-            on_path = tau >= self.n_approach * self.ts
+            on_path = (k if measured_k is None else measured_k) >= self.n_approach
             deviation = self.deviation(measured) if on_path else float("nan")
         segment = int(np.clip(np.searchsorted(self.bounds, s_now, side="right") - 1, 0,
                               max(len(self.bounds) - 2, 0)))

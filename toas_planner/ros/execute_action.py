@@ -190,6 +190,7 @@ class ExecutePathServer:
         reason = ""  # why the goal ends before the path's end
         status = Result.STATUS_SUCCEEDED
         feedback = self.action.Feedback()
+        period_ns = round(node.config.sample_period * 1e9)
         next_feedback = time.monotonic()
         while not run["done"].wait(max(0.0, next_feedback - time.monotonic())):
             next_feedback += FEEDBACK_PERIOD_S
@@ -206,8 +207,14 @@ class ExecutePathServer:
             k = len(run["sent_q"]) - 1
             tau = run["sent_tau"][k]
             _, rate = warp.clock(k)
-            now = progress.progress(k, tau, rate, run["sent_q"][k], node.measured_joints,
-                                    warp.time_to_end(k))
+            # The measured joints trail the commands (by seconds on a loaded
+            # host): place them on the stream's sample grid by their stamp,
+            # so the arm still finishing the approach is not judged against
+            # the path.
+            q_measured, measured_ns = node.measured_joint_state
+            measured_k = (measured_ns - run["stamp0_ns"]) / period_ns
+            now = progress.progress(k, tau, rate, run["sent_q"][k], q_measured,
+                                    warp.time_to_end(k), measured_k=measured_k)
             if not reason and now.path_deviation > path_tol:
                 reason = (f"path_tolerance: the measured tool is {now.path_deviation:.4f} m "
                           f"from the path (tolerance {path_tol:g} m)")

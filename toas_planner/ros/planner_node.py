@@ -202,6 +202,8 @@ class PlannerNode(Node):
         self._pub_commands = ifc.publisher(self, ifn.JOINT_COMMANDS)
         self._pub_diagnostics = ifc.publisher(self, ifn.DIAGNOSTICS)
         self._measured_q = None
+        # (_measured_q, header stamp ns of the joint state it came from).
+        self._measured = (None, 0)
         self._measured_at = -math.inf
         self._drive_states = {}  # joint -> (CiA 402 state, monotonic time seen)
         ifc.subscription(self, ifn.DIAGNOSTICS, self._on_diagnostics,
@@ -454,9 +456,9 @@ class PlannerNode(Node):
         return self._streamer.wait(timeout)
 
     @property
-    def measured_joints(self):
-        """Return the last measured joint positions (n,) rad, or None."""
-        return self._measured_q
+    def measured_joint_state(self):
+        """Return (positions (n,) rad or None, header stamp ns) of the last joint state."""
+        return self._measured
 
     @property
     def execution_bag(self):
@@ -631,6 +633,9 @@ class PlannerNode(Node):
         by_name = dict(zip(msg.name, msg.position))
         if all(name in by_name for name in self.joint_names):
             self._measured_q = np.array([by_name[name] for name in self.joint_names])
+            stamp = msg.header.stamp
+            # One attribute: a reader on another thread gets a matching pair.
+            self._measured = (self._measured_q, stamp.sec * 1_000_000_000 + stamp.nanosec)
             self._measured_at = time.monotonic()
             run = self._run
             # Kept for the goal's result (tracking error, path deviation),

@@ -1,0 +1,36 @@
+"""The live path deviation of an execution judges a measurement by its own place in the stream."""
+
+import math
+
+import numpy as np
+
+from toas_planner.kinematics.robot import RobotModel
+from toas_planner.path.library import load_curve
+from toas_planner.planner.progress import PathProgress
+
+TS = 0.005
+
+
+def _progress(n_approach=40, n_path=100):
+    robot = RobotModel.from_urdf()
+    curve = load_curve("diamond")
+    progress = PathProgress(robot, curve, 1.0, np.array([0.0, 1.0]), TS)
+    progress.start(np.r_[np.zeros(n_approach), np.linspace(0.0, 0.1, n_path)], n_approach)
+    return robot, progress
+
+
+def test_a_measurement_still_on_the_approach_is_not_judged_against_the_path():
+    robot, progress = _progress()
+    q_off = robot.home_configuration() + 0.2  # far from the path, as mid-approach
+    k = 60  # the last command is on the path ...
+    # ... but the measurement trails it, stamped at sample 30 of the approach.
+    behind = progress.progress(k, k * TS, 1.0, q_off, q_off, 1.0, measured_k=30.0)
+    assert math.isnan(behind.path_deviation)
+    # Once the measurement itself is on the path, it is judged.
+    caught_up = progress.progress(k, k * TS, 1.0, q_off, q_off, 1.0, measured_k=45.0)
+    expected = float(np.min(np.linalg.norm(
+        progress.path_points - robot.fk(q_off, robot.make_data())[1], axis=1)))
+    assert caught_up.path_deviation == expected > 0.01
+    # Without a stamp the command's sample decides, as before.
+    assert progress.progress(k, k * TS, 1.0, q_off, q_off, 1.0).path_deviation == expected
+    assert math.isnan(progress.progress(10, 10 * TS, 1.0, q_off, q_off, 1.0).path_deviation)
