@@ -34,3 +34,29 @@ def test_subscription_qos_is_compatible_with_every_publisher(publishers, expecte
     for rel, dur in publishers:
         assert qos.reliability == BE or rel == R
         assert qos.durability == V or dur == TL
+
+
+def test_a_message_while_the_bag_is_closing_is_dropped_not_raised(tmp_path):
+    """A subscription callback that fires while close() runs must not raise (it would end the executor)."""
+    from std_msgs.msg import String
+
+    from toas_planner.ros.bag_recorder import BagRecorder
+    from toas_planner.ros.bag_writer import BagWriter
+
+    clock = SimpleNamespace(now=lambda: SimpleNamespace(nanoseconds=1_000))
+    node = SimpleNamespace(get_clock=lambda: clock)
+    writer = BagWriter(tmp_path / "bag")
+    recorder = BagRecorder(node, writer)
+    recorder.add_topic("/chatter", "std_msgs/msg/String")
+    assert recorder.record("/chatter", String(data="before"))
+    # close() has begun (its writer thread not yet joined): the state a
+    # callback on another executor thread can meet.
+    writer._closing = True
+    assert writer.closing and not writer.closed
+    with pytest.raises(ValueError, match="is closed"):
+        writer.write("/chatter", String(data="direct"), 2_000)
+    assert recorder.record("/chatter", String(data="late")) is False
+    assert recorder.dropped_after_close == 1
+    writer._closing = False
+    writer.close()
+    assert writer.topic_message_counts() == {"/chatter": 1}

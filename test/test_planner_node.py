@@ -103,7 +103,15 @@ def test_second_execute_is_refused_while_streaming_and_halt_ends_it_at_once(plan
     assert len(received) - count <= 10  # at most what was in flight
     assert len(received) < len(first.trajectory.points)
     assert list(received[0].name) == list(first.trajectory.joint_names)
-    np.testing.assert_allclose(received[0].position, first.trajectory.points[0].positions)
+    # What arrived is the trajectory's own points, in order. This 10-deep
+    # reader keeps only the newest while the test thread waits (and may
+    # match after the stream began), so it may skip points: find each one.
+    points = np.array([p.positions for p in first.trajectory.points])
+    got = np.array([m.position for m in received])
+    gaps = np.abs(points[None, :, :] - got[:, None, :]).max(axis=2)
+    index = gaps.argmin(axis=1)
+    assert gaps[np.arange(len(got)), index].max() <= 1e-12
+    assert np.all(np.diff(index) > 0)
 
 
 def test_invalid_parameter_stops_the_node_with_its_name(launch_node):

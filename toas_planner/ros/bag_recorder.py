@@ -163,13 +163,16 @@ class BagRecorder:
         return self._write(topic, msg, publish_time_ns)
 
     def _write(self, topic, msg, publish_time_ns):
-        if self._writer.closed:
+        # "closing", not "closed": while close() waits for the writer thread
+        # a subscription callback may still fire, and a raise there ends the
+        # node's executor (measured: it took the planner node down).
+        if self._writer.closing:
             self.dropped_after_close += 1
             return False
         try:
             self._writer.write(topic, msg, self._now_ns(), publish_time_ns)
         except ValueError:
-            if self._writer.closed:  # closed between the check and the write
+            if self._writer.closing:  # closing began between the check and the write
                 self.dropped_after_close += 1
                 return False
             raise

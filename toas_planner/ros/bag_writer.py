@@ -316,6 +316,11 @@ class BagWriter:
         return self._closed
 
     @property
+    def closing(self):
+        """bool: whether :meth:`close` has begun (no message is taken after that)."""
+        return self._closing
+
+    @property
     def close_requested(self):
         """bool: whether :meth:`request_close` was called (e.g. by a signal)."""
         return self._close_requested
