@@ -37,7 +37,7 @@ def test_subscription_qos_is_compatible_with_every_publisher(publishers, expecte
 
 
 def test_a_message_while_the_bag_is_closing_is_dropped_not_raised(tmp_path):
-    """A subscription callback that fires while close() runs must not raise (it would end the executor)."""
+    """A callback that fires while close() runs must not raise (it would end the executor)."""
     from std_msgs.msg import String
 
     from toas_planner.ros.bag_recorder import BagRecorder
