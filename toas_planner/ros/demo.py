@@ -29,7 +29,7 @@ from toas_planner.path.library import load_curve  # noqa: E402
 from toas_planner.runtime.processes import ManagedProcess  # noqa: E402
 from toas_planner.resources import config_path  # noqa: E402
 from toas_planner.ros import interfaces as ifc  # noqa: E402
-from toas_planner.ros.execute_client import (ExecuteError, execute_path,  # noqa: E402
+from toas_planner.ros.execute_client import (ExecuteError, execute_path, spin_until,  # noqa: E402
                                              make_goal)
 
 #: Seconds to wait for the planner to close an execution's bag.
@@ -75,11 +75,7 @@ class _Monitor:
 
 
 def _spin_until(executor, predicate, timeout, what):
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > deadline:
-            raise DemoError(f"timed out after {timeout:.0f} s waiting for {what}")
-        executor.spin_once(timeout_sec=0.05)
+    spin_until(executor, predicate, timeout, what, error=DemoError)
 
 
 def _call(executor, client, request, timeout, what):

@@ -40,11 +40,12 @@ def make_goal(curve, method="toas", limits="", speed_scale=0.0, v_max=0.0, a_max
     return goal
 
 
-def _spin_until(executor, predicate, timeout, what):
+def spin_until(executor, predicate, timeout, what, error=None):
+    """Spin until ``predicate()`` holds; after ``timeout`` s raise ``error`` (ExecuteError)."""
     deadline = time.monotonic() + timeout
     while not predicate():
         if time.monotonic() > deadline:
-            raise ExecuteError(f"timed out after {timeout:.0f} s waiting for {what}")
+            raise (error or ExecuteError)(f"timed out after {timeout:.0f} s waiting for {what}")
         executor.spin_once(timeout_sec=0.05)
 
 
@@ -88,7 +89,7 @@ def execute_path(node, executor, goal, on_feedback=None, timeout=600.0,
             on_feedback(message.feedback)
 
     sent = client.send_goal_async(goal, feedback_callback=feedback)
-    _spin_until(executor, sent.done, server_timeout, "the goal's acceptance")
+    spin_until(executor, sent.done, server_timeout, "the goal's acceptance")
     handle = sent.result()
     if not handle.accepted:
         return ExecuteOutcome(result=None, feedback=tuple(received), status="REJECTED",
