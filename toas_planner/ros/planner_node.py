@@ -62,6 +62,7 @@ from rcl_interfaces.msg import (  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,  # noqa: E402
                        ReliabilityPolicy)
+from sensor_msgs.msg import JointState  # noqa: E402
 
 from toas_planner.planner.approach import approach_motion  # noqa: E402
 from toas_planner.kinematics.joint_limits import load_joint_limits  # noqa: E402
@@ -75,6 +76,7 @@ from toas_planner import interface_names as ifn  # noqa: E402
 from toas_planner.ros import conversions, robot_topics  # noqa: E402
 from toas_planner.ros.execute_action import ExecutePathServer  # noqa: E402
 from toas_planner.ros import interfaces as ifc  # noqa: E402
+from toas_planner.ros.polled import polled_subscription, take  # noqa: E402
 from toas_planner.bags.message_definitions import type_name_of  # noqa: E402
 from toas_planner.ros.node_config import (  # noqa: E402
     PARAMETER_DESCRIPTIONS, PlannerNodeConfig)
@@ -95,6 +97,12 @@ DRIVE_STATUS_PREFIX = "servo_bridge: "
 APPROACH_TOLERANCE_RAD = 1e-3
 #: Seconds an execute waits for a first /joint_states (there may be no bridge).
 JOINT_STATE_WAIT_S = 1.0
+#: Seconds between two takes of /joint_states and /diagnostics while no
+#: command streams (while one does, the streaming thread takes them).
+FEEDBACK_POLL_S = 0.02
+#: History depth of those polled subscriptions: 1 s of /joint_states, so a
+#: poller delayed by a loaded host loses none of the run's joint states.
+FEEDBACK_DEPTH = 200
 #: Poses in ~/path (a display of the path, not the trajectory's samples).
 PATH_POINTS = 400
 #: SCHED_FIFO priority of the streaming thread (where the OS allows it).
@@ -206,10 +214,17 @@ class PlannerNode(Node):
         self._measured = (None, 0)
         self._measured_at = -math.inf
         self._drive_states = {}  # joint -> (CiA 402 state, monotonic time seen)
-        ifc.subscription(self, ifn.DIAGNOSTICS, self._on_diagnostics,
-                         callback_group=self._other_group)
-        ifc.subscription(self, ifn.JOINT_STATES, self._on_joint_state,
-                         callback_group=self._other_group)
+        # The drives' feedback is taken, not called back: no executor wakes
+        # for the 200 Hz /joint_states (see toas_planner.ros.polled); the
+        # streaming thread takes it after each send, a poller otherwise.
+        self._feedback_lock = threading.Lock()
+        self._state_names = None  # (names as received, their index of each joint)
+        self._state_sub = polled_subscription(
+            self, JointState, ifn.JOINT_STATES.name,
+            ifc.qos_profile(ifn.JOINT_STATES, FEEDBACK_DEPTH))
+        self._diagnostics_sub = polled_subscription(
+            self, DiagnosticArray, ifn.DIAGNOSTICS.name,
+            ifc.qos_profile(ifn.DIAGNOSTICS, FEEDBACK_DEPTH))
         # Plans run in a worker process (deadline, memory bound) fed by one
         # planning thread, so the executor threads only queue requests and
         # stay free for ~/stop, /joint_states and the timers.
@@ -242,6 +257,9 @@ class PlannerNode(Node):
         self.create_timer(1.0, self._publish_diagnostics, callback_group=self._other_group)
         self._streamer = PeriodicStreamer(self.config.sample_period,
                                           realtime_priority=STREAM_PRIORITY)
+        self._feedback_thread = threading.Thread(target=self._feedback_loop,
+                                                 name="toas_feedback", daemon=True)
+        self._feedback_thread.start()
         self._execution_lock = threading.Lock()
         self._execution = None  # dict of the running/last execution
         self._pending_commands = None  # commands sent but not yet in the bag
@@ -627,23 +645,49 @@ class PlannerNode(Node):
             recorder.subscribe(topic.name, topic.type_name)
         return writer, recorder
 
+    def _feedback_loop(self):
+        """Take the drives' feedback while no command streams (the streaming thread does then)."""
+        while not self._closing:
+            if not self._streamer.busy:
+                self._take_feedback()
+            time.sleep(FEEDBACK_POLL_S)
+
+    def _take_feedback(self, block=True):
+        """Handle the /joint_states and /diagnostics waiting; skip if another thread is at it."""
+        if not self._feedback_lock.acquire(blocking=block):
+            return
+        try:
+            for msg, _ in take(self._state_sub):
+                self._on_joint_state(msg)
+            for msg, _ in take(self._diagnostics_sub):
+                self._on_diagnostics(msg)
+        except RCLError:  # the context is shutting down
+            pass
+        finally:
+            self._feedback_lock.release()
+
     def _on_joint_state(self, msg):
         if len(msg.position) != len(msg.name):
             return
-        by_name = dict(zip(msg.name, msg.position))
-        if all(name in by_name for name in self.joint_names):
-            self._measured_q = np.array([by_name[name] for name in self.joint_names])
-            stamp = msg.header.stamp
-            # One attribute: a reader on another thread gets a matching pair.
-            self._measured = (self._measured_q, stamp.sec * 1_000_000_000 + stamp.nanosec)
-            self._measured_at = time.monotonic()
-            run = self._run
-            # Kept for the goal's result (tracking error, path deviation),
-            # bounded by the run's own length plus its settle time.
-            if run is not None and not run["closed"].is_set() and \
-                    len(run["measured"]) < 2 * len(run["sent_q"]) + 10000:
-                stamp = msg.header.stamp
-                run["measured"].append((stamp.sec + 1e-9 * stamp.nanosec, self._measured_q))
+        names = self._state_names
+        if names is None or names[0] != msg.name:
+            # The bridge sends the same names every time: map them once.
+            by_name = {name: i for i, name in enumerate(msg.name)}
+            if not all(name in by_name for name in self.joint_names):
+                return
+            names = self._state_names = (list(msg.name), np.array(
+                [by_name[name] for name in self.joint_names]))
+        self._measured_q = np.frombuffer(msg.position, dtype=float)[names[1]]
+        stamp = msg.header.stamp
+        # One attribute: a reader on another thread gets a matching pair.
+        self._measured = (self._measured_q, stamp.sec * 1_000_000_000 + stamp.nanosec)
+        self._measured_at = time.monotonic()
+        run = self._run
+        # Kept for the goal's result (tracking error, path deviation),
+        # bounded by the run's own length plus its settle time.
+        if run is not None and not run["closed"].is_set() and \
+                len(run["measured"]) < 2 * len(run["sent_q"]) + 10000:
+            run["measured"].append((stamp.sec + 1e-9 * stamp.nanosec, self._measured_q))
 
     def _on_diagnostics(self, msg):
         """Keep each drive's last reported CiA 402 state (the bridge's diagnostics)."""
@@ -773,6 +817,7 @@ class PlannerNode(Node):
                 sent_qd.append(qd_k)
                 sent_tau.append(sample.tau)
                 sent_stamps_ns.append((stamp_ns, time.time_ns()))
+                self._take_feedback(block=False)
                 if sample.last:
                     if sample.rate == 0.0:
                         streamer.stop()  # at rest after a controlled stop: the last command
@@ -913,6 +958,7 @@ class PlannerNode(Node):
         self._streamer.wait(timeout=2.0)
         with self._execution_lock:
             self._close_bag()
+        self._feedback_thread.join(timeout=2.0)
         # Node.destroy_node does not destroy an action server: left to the
         # interpreter's exit, its handle outlived the node's.
         self._execute_server.destroy()
