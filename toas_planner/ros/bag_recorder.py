@@ -2,10 +2,13 @@
 
 Two paths into the bag:
 
-- :meth:`BagRecorder.subscribe`: a raw (still serialised) subscription whose
-  callback writes every message with its receive time on the node clock,
-  like ``ros2 bag record``; the QoS is chosen to match the publishers
-  already visible (:func:`qos_for_publishers`).
+- :meth:`BagRecorder.subscribe`: a raw (still serialised) subscription that
+  no executor runs (:mod:`toas_planner.ros.polled`); :meth:`BagRecorder.poll`
+  writes every message waiting with its receive time (the middleware's
+  reception stamp, system clock), like ``ros2 bag record``; the QoS is
+  chosen to match the publishers already visible (:func:`qos_for_publishers`).
+  The planner node runs this in a process of its own
+  (:mod:`toas_planner.ros.recorder_process`), away from its streaming thread.
 - :meth:`BagRecorder.record`: messages the node publishes itself, written
   directly (no loop-back through DDS), stamped with the node clock when it
   is called.
@@ -18,8 +21,11 @@ apply_loopback_env()
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,  # noqa: E402
                        ReliabilityPolicy)
 
-#: History depth of the recorder's subscriptions (absorbs executor hiccups).
-RECORD_DEPTH = 100
+from toas_planner.ros.polled import polled_subscription, take  # noqa: E402
+
+#: History depth of the recorder's subscriptions: what waits between two
+#: polls (1 s of the 200 Hz topics, for a poller delayed by a loaded host).
+RECORD_DEPTH = 200
 
 
 def qos_for_publishers(endpoints, depth=RECORD_DEPTH):
@@ -63,20 +69,17 @@ class BagRecorder:
         The open bag.
     topics : sequence of (str, str), optional
         ``(topic, type_name)`` pairs to subscribe to at once.
-    callback_group : rclpy.callback_groups.CallbackGroup, optional
-        Group of the subscriptions (e.g. to keep them off the service's).
 
     Notes
     -----
-    The writer is thread-safe, so subscriptions and :meth:`record` may run
+    The writer is thread-safe, so :meth:`poll` and :meth:`record` may run
     on different threads. Messages arriving after the writer was closed are
     dropped (counted in :attr:`dropped_after_close`).
     """
 
-    def __init__(self, node, writer, topics=(), callback_group=None):
+    def __init__(self, node, writer, topics=()):
         self._node = node
         self._writer = writer
-        self._callback_group = callback_group
         self._subscriptions = {}
         self.dropped_after_close = 0
         for i, pair in enumerate(topics):
@@ -106,7 +109,7 @@ class BagRecorder:
         self._writer.add_topic(topic, type_name, qos)
 
     def subscribe(self, topic, type_name, qos=None):
-        """Subscribe to a topic and write every message received.
+        """Subscribe to a topic; :meth:`poll` writes every message received.
 
         Parameters
         ----------
@@ -121,7 +124,7 @@ class BagRecorder:
         Returns
         -------
         rclpy.subscription.Subscription
-            The subscription (kept alive by the recorder).
+            The (polled) subscription, kept alive by the recorder.
         """
         if topic in self._subscriptions:
             raise ValueError(f"topic {topic!r} is already recorded")
@@ -132,17 +135,25 @@ class BagRecorder:
         offered = [e.qos_profile for e in endpoints] or [sub_qos]
         self._writer.add_topic(topic, type_name, offered)
 
-        def on_message(data, info):
-            # data is the CDR payload as received (raw subscription).
-            publish_ns = int(info.get("source_timestamp", 0)) if isinstance(info, dict) else 0
-            self._write(topic, data, publish_ns or None)
-
-        sub = self._node.create_subscription(cls, topic, on_message, sub_qos, raw=True,
-                                             callback_group=self._callback_group)
+        sub = polled_subscription(self._node, cls, topic, sub_qos, raw=True)
         self._subscriptions[topic] = sub
         return sub
 
-    def record(self, topic, msg, publish_time_ns=None):
+    def poll(self):
+        """Write every message waiting on the subscriptions; return how many were written.
+
+        Each is written as received (CDR), log time its reception stamp,
+        publish time its source stamp (the node clock's now if missing).
+        """
+        written = 0
+        for topic, sub in list(self._subscriptions.items()):
+            for data, info in take(sub):
+                publish_ns = int(info.get("source_timestamp") or 0) or None
+                received_ns = int(info.get("received_timestamp") or 0) or None
+                written += self._write(topic, data, publish_ns, received_ns)
+        return written
+
+    def record(self, topic, msg, publish_time_ns=None, log_time_ns=None):
         """Write a message the node publishes itself.
 
         Parameters
@@ -154,32 +165,35 @@ class BagRecorder:
         publish_time_ns : int, optional
             When it was (or is scheduled to be) published, ns on the node
             clock; the record time when None.
+        log_time_ns : int, optional
+            The bag's time of the message (ns); the node clock's now when None.
 
         Returns
         -------
         bool
             False if the bag was already closed (message dropped).
         """
-        return self._write(topic, msg, publish_time_ns)
+        return self._write(topic, msg, publish_time_ns, log_time_ns)
 
-    def _write(self, topic, msg, publish_time_ns):
+    def _write(self, topic, msg, publish_time_ns, log_time_ns=None):
         # "closing", not "closed": while close() waits for the writer thread
-        # a subscription callback may still fire, and a raise there ends the
-        # node's executor (measured: it took the planner node down).
+        # a record from another thread may still come, and a raise there
+        # ended the node's executor when the recorder ran on it.
         if self._writer.closing:
             self.dropped_after_close += 1
             return False
         try:
-            self._writer.write(topic, msg, self._now_ns(), publish_time_ns)
+            self._writer.write(topic, msg, self._now_ns() if log_time_ns is None else log_time_ns,
+                               publish_time_ns)
         except ValueError:
             if self._writer.closing:  # closing began between the check and the write
                 self.dropped_after_close += 1
                 return False
             raise
         except OSError as exc:
-            # The writer thread failed (disk full, directory gone): this runs
-            # in a subscription callback, where a raise is only a traceback.
-            # Keep the first reason for the owner to report.
+            # The writer thread failed (disk full, directory gone): the poll
+            # goes on (a raise would end the recorder's loop); keep the first
+            # reason for the owner to report.
             self.write_errors += 1
             if not self.error:
                 self.error = str(exc)

@@ -112,12 +112,23 @@ def qos_profile_to_dict(qos):
     }
 
 
+_QOS_KEYS = frozenset(("history", "depth", "reliability", "durability", "deadline", "lifespan",
+                       "liveliness", "liveliness_lease_duration",
+                       "avoid_ros_namespace_conventions"))
+
+
 def _qos_dicts(qos):
     if qos is None:
         return ()
     profiles = qos if isinstance(qos, (list, tuple)) else [qos]
     out = []
     for i, profile in enumerate(profiles):
+        if isinstance(profile, dict):  # already converted (e.g. sent by another process)
+            if set(profile) != _QOS_KEYS:
+                raise ValueError(f"qos[{i}] must have the keys {sorted(_QOS_KEYS)}, got "
+                                 f"{sorted(profile)}")
+            out.append(dict(profile))
+            continue
         if not all(hasattr(profile, a) for a in ("history", "depth", "reliability")):
             raise ValueError(f"qos[{i}] must be an rclpy.qos.QoSProfile, got "
                              f"{type(profile).__name__}")
@@ -207,6 +218,22 @@ def _exact_cdr(msg):
     for start, stop in layout.pads:
         data[4 + start:4 + stop] = bytes(stop - start)
     return bytes(data[:end])
+
+
+def message_cdr(msg):
+    """Return the CDR bytes :meth:`BagWriter.write` stores for ``msg``.
+
+    Parameters
+    ----------
+    msg : message
+        A ROS message instance.
+
+    Returns
+    -------
+    bytes
+        rclpy's serialisation cut to its real length, padding zeroed.
+    """
+    return _exact_cdr(msg)
 
 
 def _check_topic_name(name):
@@ -370,7 +397,8 @@ class BagWriter:
             ``pkg/msg/Type`` (or ``pkg/Type``).
         qos : rclpy.qos.QoSProfile or sequence of them, optional
             The QoS the topic's publishers offer, stored as
-            ``offered_qos_profiles`` (rosbag2 uses it on playback).
+            ``offered_qos_profiles`` (rosbag2 uses it on playback); a profile
+            may also be given as the dict of :func:`qos_profile_to_dict`.
 
         Raises
         ------
@@ -603,6 +631,6 @@ def request_close_on_signals(writer, signums=(signal.SIGINT, signal.SIGTERM)):
             signal.signal(signum, old)
 
 
-__all__ = ["BagWriter", "TopicRecord", "qos_profile_to_dict", "request_close_on_signals",
-           "METADATA_VERSION", "METADATA_FILENAME", "MCAP_PROFILE", "MESSAGE_ENCODING",
-           "ROS_DISTRO"]
+__all__ = ["BagWriter", "message_cdr", "TopicRecord", "qos_profile_to_dict",
+           "request_close_on_signals", "METADATA_VERSION", "METADATA_FILENAME", "MCAP_PROFILE",
+           "MESSAGE_ENCODING", "ROS_DISTRO"]

@@ -83,6 +83,7 @@ from toas_planner.ros.node_config import (  # noqa: E402
 from toas_planner.scurve import load_options  # noqa: E402
 from toas_planner.planner.time_scaling import TimeWarp, check_speed_scale  # noqa: E402
 from toas_planner.runtime.streaming import PeriodicStreamer  # noqa: E402
+from toas_planner.ros.recorder_process import RecorderProcess  # noqa: E402
 
 #: Drive diagnostics (servo bridge, 10 Hz) older than this count as missing (s).
 DRIVE_STATE_MAX_AGE_S = 2.0
@@ -264,7 +265,11 @@ class PlannerNode(Node):
         self._execution = None  # dict of the running/last execution
         self._pending_commands = None  # commands sent but not yet in the bag
         self._bag = None
+        # The bag's subscriptions run in a process of their own, away from
+        # the streaming thread's interpreter lock (recorder_process).
         self._recorder = None
+        if self.config.bag_directory:
+            self._recorder = RecorderProcess()
         self._execute_server = ExecutePathServer(self, ReentrantCallbackGroup())
         self.get_logger().info(
             f"ready: {len(self.joint_names)} joints, limit sets {sorted(self.joint_limits)}, "
@@ -634,16 +639,16 @@ class PlannerNode(Node):
     def _open_bag(self, method):
         if not self.config.bag_directory:
             return None
-        from toas_planner.ros.bag_recorder import BagRecorder
-        from toas_planner.ros.bag_writer import BagWriter
-
         stamp = datetime.now(timezone.utc).strftime("%Y%m%d_%H%M%S_%f")
         directory = Path(self.config.bag_directory).expanduser() / f"toas_{stamp}_{method}"
-        writer = BagWriter(directory)
-        recorder = BagRecorder(self, writer, callback_group=self._other_group)
-        for topic in ifn.RECORDED_INPUTS:
-            recorder.subscribe(topic.name, topic.type_name)
-        return writer, recorder
+        if self._recorder is None or not self._recorder.alive():
+            if self._recorder is not None:
+                self.get_logger().warning(
+                    f"bag recorder process ended (exit code {self._recorder.popen.poll()}); "
+                    "starting a new one")
+            self._recorder = RecorderProcess()
+        return self._recorder.open(directory, [(topic.name, topic.type_name)
+                                               for topic in ifn.RECORDED_INPUTS])
 
     def _feedback_loop(self):
         """Take the drives' feedback while no command streams (the streaming thread does then)."""
@@ -752,13 +757,12 @@ class PlannerNode(Node):
             except (OSError, ValueError) as exc:
                 return False, f"cannot open a bag in bag_directory: {exc}", None
             if opened is not None:
-                self._bag, self._recorder = opened
+                self._bag = opened
                 for topic, (msg, qos) in review.items():
-                    self._recorder.add_topic(topic, type_name_of(msg), qos)
-                    self._recorder.record(topic, msg)
-                self._recorder.add_topic(ifn.JOINT_COMMANDS.name,
-                                         ifn.JOINT_COMMANDS.type_name,
-                                         ifc.qos_profile(ifn.JOINT_COMMANDS))
+                    self._bag.add_topic(topic, type_name_of(msg), qos)
+                    self._bag.record(topic, msg)
+                self._bag.add_topic(ifn.JOINT_COMMANDS.name, ifn.JOINT_COMMANDS.type_name,
+                                    ifc.qos_profile(ifn.JOINT_COMMANDS))
             q = np.asarray(traj.q, dtype=float)
             qd = np.asarray(traj.qd, dtype=float)
             s_all = np.asarray(traj.s, dtype=float)
@@ -928,12 +932,7 @@ class PlannerNode(Node):
                 run["closed"].set()  # the goal's result may read the bag now
 
     def _close_recorder_and_bag(self, why):
-        recorder, bag = self._recorder, self._bag
-        self._recorder = self._bag = None
-        if recorder is not None:
-            recorder.destroy()
-            if recorder.error and not why:
-                why = f"{recorder.write_errors} messages not recorded: {recorder.error}"
+        bag, self._bag = self._bag, None
         if bag is not None:
             try:
                 bag.close()
@@ -958,6 +957,8 @@ class PlannerNode(Node):
         self._streamer.wait(timeout=2.0)
         with self._execution_lock:
             self._close_bag()
+        if self._recorder is not None:
+            self._recorder.stop()
         self._feedback_thread.join(timeout=2.0)
         # Node.destroy_node does not destroy an action server: left to the
         # interpreter's exit, its handle outlived the node's.
