@@ -33,6 +33,7 @@ Interfaces (declared in :mod:`toas_planner.interface_names`; docs/interfaces.md)
     The streamer's state after each execution and at 1 Hz.
 """
 
+import array
 import collections
 import gc
 import math
@@ -801,27 +802,45 @@ class PlannerNode(Node):
             window = max(1, round(FEEDBACK_WINDOW_S / self.config.sample_period))
             recent = collections.deque(maxlen=window)
 
+            # One message, filled in place for every command: the send path
+            # allocates no message, list or stamp object.
+            command = JointState()
+            command.name = names
+            command.position = array.array("d", bytes(8 * len(names)))
+            command.velocity = array.array("d", bytes(8 * len(names)))
+            command_stamp = command.header.stamp
+            position = np.frombuffer(command.position, dtype=float)
+            velocity = np.frombuffer(command.velocity, dtype=float)
+            pending_failure = [""]
+
             def send(k):
-                # Only build and publish here: the bag gets the commands after
-                # the run, so serialising never delays a deadline.
+                # Only fill and publish before the clock is read: the bag gets
+                # the commands after the run, and the feedback is taken and
+                # judged after the publish, for the next command.
+                if k == 0 and feedback:
+                    self._take_feedback(block=False)
+                    pending_failure[0] = self._feedback_failure(recent)
+                if pending_failure[0]:
+                    # Ends the run here (the streamer reports it as the run's
+                    # error); this command is not sent.
+                    run["failure"] = pending_failure[0]
+                    raise FeedbackFailure(pending_failure[0])
                 sample = warp.sample(k)
                 q_k, qd_k = sample.q, sample.qd
-                if feedback:
-                    recent.append(q_k)
-                    failure = self._feedback_failure(recent) if k % 10 == 0 else ""
-                    if failure:
-                        # Ends the run here (the streamer reports it as the
-                        # run's error); this command is not sent.
-                        run["failure"] = failure
-                        raise FeedbackFailure(failure)
                 stamp_ns = stamp0_ns + k * period_ns
-                self._pub_commands.publish(conversions.joint_state_msg(
-                    names, q_k, qd_k, rclpy.time.Time(nanoseconds=stamp_ns).to_msg()))
+                command_stamp.sec, command_stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+                position[:] = q_k
+                velocity[:] = qd_k
+                self._pub_commands.publish(command)
+                sent_stamps_ns.append((stamp_ns, time.time_ns()))
                 sent_q.append(q_k)
                 sent_qd.append(qd_k)
                 sent_tau.append(sample.tau)
-                sent_stamps_ns.append((stamp_ns, time.time_ns()))
                 self._take_feedback(block=False)
+                if feedback:
+                    recent.append(q_k)
+                    if k % 10 == 9:
+                        pending_failure[0] = self._feedback_failure(recent)
                 if sample.last:
                     if sample.rate == 0.0:
                         streamer.stop()  # at rest after a controlled stop: the last command
