@@ -7,19 +7,27 @@ which executes the diamond under the ``experiment`` limits with ``bla``
 third process. Figures:
 
 * send lateness (send time minus the absolute deadline ``t0 + k Ts``), from
-  the planner's streamer (``planner_*``) and, independently, from the
-  publish stamps in the execution's bag against ``stamp_0 + k Ts``
+  the planner's streamer (``planner_*``) and, independently, from the bag:
+  each command's publish time (taken right after the publish) minus its
+  scheduled send time, its stamp minus the planner's ``command_lead``
   (``bag_*``);
 * receive inter-arrival at a subscriber (p1/p50/p99/max) and the DDS
-  latency (arrival minus header stamp, one system clock);
+  latency (arrival at the subscriber minus the publish time in the bag,
+  one system clock);
 * commands lost: sent by the planner minus counted by the bridge, and
-  minus received by the probe.
+  minus received by the probe;
+* CPU time of the planner node's process (its planning worker and bag
+  recorder are processes of their own, counted apart) idle for
+  :data:`IDLE_WINDOW_S` before the execution and over the execution, as a
+  share of one core, and the load average of the machine at start and end
+  (the figures depend on what else runs).
 
 This module stays ROS-free: everything that needs rclpy runs in the three
 child processes, which are stopped by PID (their process groups) in any case.
 """
 
 import json
+import math
 import os
 import sys
 import tempfile
@@ -40,8 +48,13 @@ PATH, METHOD, LIMITS = "diamond", "bla", "experiment"
 SAMPLE_PERIOD_S = 0.005
 #: Longest the probe may take beyond the motion (start-up, planning, settling).
 OVERHEAD_TIMEOUT_S = 180.0
-#: Aim of the issue for the send lateness p99 (ms).
+#: Aim of the issue for the send lateness p99 and max (ms).
 AIM_P99_MS = 0.5
+AIM_MAX_MS = 5.0
+#: Seconds the planner node's idle CPU use is measured before the execution.
+IDLE_WINDOW_S = 10.0
+#: What the planner node logs once it serves.
+READY_LINE = "ready:"
 
 
 def _environment():
@@ -59,24 +72,80 @@ def _percentiles_ms(values_s, quantiles):
         {"max": float(values_ms.max())}
 
 
-def _bag_send_stamps_ns(bag_dir):
+def process_cpu_s(pid):
+    """Return the CPU time (user + system, s) of one process so far, or NaN if it is gone.
+
+    Parameters
+    ----------
+    pid : int
+        The process (its threads included, its children not).
+    """
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            fields = stat.read().rsplit(")", 1)[1].split()
+    except OSError:
+        return float("nan")
+    # Fields 14 and 15 of proc(5) (utime, stime), after the command's ")".
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def child_pids(pid, marker):
+    """Return the pids of ``pid``'s direct children whose command line contains ``marker``."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            cmdline = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(
+                errors="replace")
+        except (OSError, ValueError, IndexError):
+            continue
+        if ppid == pid and marker in cmdline:
+            found.append(int(entry.name))
+    return found
+
+
+class _CpuMeter:
+    """CPU share (of one core) of a few processes between :meth:`start` and :meth:`stop`."""
+
+    def __init__(self, pids):
+        self.pids = dict(pids)  # name -> pid
+
+    def start(self):
+        self._t0 = time.monotonic()
+        self._cpu0 = {name: process_cpu_s(pid) for name, pid in self.pids.items()}
+
+    def stop(self):
+        wall = time.monotonic() - self._t0
+        return {name: (process_cpu_s(pid) - self._cpu0[name]) / wall
+                for name, pid in self.pids.items()}
+
+
+def _bag_commands_ns(bag_dir):
+    """Return (stamps, publish times) of the bag's ``/joint_commands``, ns, shape (N,) each."""
     from toas_planner.bags.reader import BagReader
 
-    return np.array([m.log_time_ns for m in BagReader(bag_dir).messages(["/joint_commands"])],
-                    dtype=np.int64)
+    # The planner writes each command with its stamp as log time and the
+    # system time right after its publish as publish time.
+    rows = [(m.log_time_ns, m.publish_time_ns)
+            for m in BagReader(bag_dir).messages(["/joint_commands"])]
+    table = np.array(rows, dtype=np.int64).reshape(-1, 2)
+    return table[:, 0], table[:, 1]
 
 
-def analyse(record, bag_stamps_ns, period_s=SAMPLE_PERIOD_S):
-    """Turn the probe's record and the bag's send stamps into the benchmark figures.
+def analyse(record, bag_commands_ns, lead_s=0.0):
+    """Turn the probe's record and the bag's commands into the benchmark figures.
 
     Parameters
     ----------
     record : dict
         What :mod:`toas_planner.ros.streaming_probe` wrote.
-    bag_stamps_ns : numpy.ndarray
-        (N,) publish stamps of ``/joint_commands`` in the bag (ns), in order.
-    period_s : float
-        The schedule's period (s).
+    bag_commands_ns : tuple of numpy.ndarray
+        (N,) stamps and (N,) publish times of ``/joint_commands`` in the bag (ns).
+    lead_s : float
+        The planner's ``command_lead`` (s): command k was due to be sent
+        that long before its stamp.
 
     Returns
     -------
@@ -85,17 +154,20 @@ def analyse(record, bag_stamps_ns, period_s=SAMPLE_PERIOD_S):
     """
     status = record["planner_status"]
     sent = int(status["sent"])
-    k = np.arange(len(bag_stamps_ns))
-    # Relative to the first stamp: the planner's own t0 is taken just before.
-    bag_late_s = (bag_stamps_ns - bag_stamps_ns[0]) * 1e-9 - k * period_s
+    bag_stamps_ns, bag_publish_ns = bag_commands_ns
+    bag_late_s = (bag_publish_ns - bag_stamps_ns) * 1e-9 + lead_s
     arrival = np.asarray(record["arrival_ns"], dtype=np.int64)
     stamps = np.asarray(record["stamp_ns"], dtype=np.int64)
     inter_arrival_s = np.diff(arrival) * 1e-9
-    latency_s = (arrival - stamps) * 1e-9
+    published = dict(zip(bag_stamps_ns.tolist(), bag_publish_ns.tolist()))
+    matched = np.array([(a, published[st]) for a, st in zip(arrival.tolist(), stamps.tolist())
+                        if st in published], dtype=np.int64).reshape(-1, 2)
+    latency_s = (matched[:, 0] - matched[:, 1]) * 1e-9
     return {
         "commands_planned": record["planned"],
         "commands_sent": sent,
         "commands_in_bag": int(len(bag_stamps_ns)),
+        "command_lead_ms": 1e3 * lead_s,
         "commands_received_bridge": int(record["bridge_commands_received"]),
         "commands_received_probe": int(len(arrival)),
         "lost_bridge": sent - int(record["bridge_commands_received"]),
@@ -110,6 +182,7 @@ def analyse(record, bag_stamps_ns, period_s=SAMPLE_PERIOD_S):
         "inter_arrival_ms": _percentiles_ms(inter_arrival_s, (1, 50, 99)),
         "latency_ms": _percentiles_ms(latency_s, (50, 99)),
         "aim_p99_ms": AIM_P99_MS,
+        "aim_max_ms": AIM_MAX_MS,
     }
 
 
@@ -145,10 +218,25 @@ def run(path=PATH, method=METHOD, limits=LIMITS, out_dir=None):
             python, "-m", "toas_planner.ros.servo_bridge_node", "--ros-args",
             "--params-file", str(config_path("servo_bridge.yaml"))], env,
             out_dir / "servo_bridge.log"))
-        children.append(ManagedProcess("planner_node", [
+        planner = ManagedProcess("planner_node", [
             python, "-m", "toas_planner.ros.planner_node", "--ros-args",
             "--params-file", str(config_path("toas_planner.yaml")),
-            "-p", f"bag_directory:={out_dir / 'bags'}"], env, out_dir / "planner_node.log"))
+            "-p", f"bag_directory:={out_dir / 'bags'}"], env, out_dir / "planner_node.log")
+        children.append(planner)
+        deadline = time.monotonic() + OVERHEAD_TIMEOUT_S
+        while READY_LINE not in planner.log():
+            if not planner.alive() or time.monotonic() > deadline:
+                raise RuntimeError(f"planner_node did not get ready:\n{planner.tail()}")
+            time.sleep(0.2)
+        load_start = os.getloadavg()
+        idle = _CpuMeter({"planner": planner.pid})
+        idle.start()
+        time.sleep(IDLE_WINDOW_S)
+        idle_cpu = idle.stop()
+        recorders = child_pids(planner.pid, "recorder_process")
+        busy = _CpuMeter({"planner": planner.pid,
+                          **({"recorder": recorders[0]} if recorders else {})})
+        busy.start()
         probe = ManagedProcess("streaming_probe", [
             python, "-m", "toas_planner.ros.streaming_probe", "--path", path,
             "--method", method, "--limits", limits, "--out", str(record_path)], env,
@@ -162,13 +250,21 @@ def run(path=PATH, method=METHOD, limits=LIMITS, out_dir=None):
             if time.monotonic() > deadline:
                 raise RuntimeError(f"streaming probe did not finish:\n{probe.tail()}")
             time.sleep(0.5)
+        busy_cpu = busy.stop()
+        load_end = os.getloadavg()
         if probe.popen.returncode != 0:
             raise RuntimeError(f"streaming probe failed:\n{probe.tail()}")
         record = json.loads(record_path.read_text())
     finally:
         for child in reversed(children):
             child.stop()
-    figures = analyse(record, _bag_send_stamps_ns(record["planner_status"]["bag"]))
+    status = record["planner_status"]
+    figures = analyse(record, _bag_commands_ns(status["bag"]),
+                      lead_s=float(status.get("command_lead_s", 0.0)))
+    figures["cpu_share"] = {"planner_idle": idle_cpu["planner"],
+                            "planner_executing": busy_cpu["planner"],
+                            "recorder_executing": busy_cpu.get("recorder", float("nan"))}
+    figures["load_average_1min"] = {"start": load_start[0], "end": load_end[0]}
     figures["logs"] = str(out_dir)
     return figures
 
@@ -179,20 +275,34 @@ def markdown(result):
     ia, lat = result["inter_arrival_ms"], result["latency_ms"]
     return [
         f"{result['commands_sent']} commands sent at 200 Hz ({result['motion_s']:.1f} s); "
-        f"aim: send lateness p99 <= {result['aim_p99_ms']} ms.",
+        f"aim: send lateness p99 <= {result['aim_p99_ms']} ms, max <= "
+        f"{result.get('aim_max_ms', AIM_MAX_MS)} ms; each command sent "
+        f"{result.get('command_lead_ms', 0.0):g} ms before its stamp.",
         "",
         "| figure | p1 | p50 | p99 | max |",
         "|---|---|---|---|---|",
         f"| send lateness, planner streamer (ms) | | {pl['p50']:.3f} | {pl['p99']:.3f} "
         f"| {pl['max']:.3f} |",
-        f"| send lateness, bag publish stamps (ms) | | {bl['p50']:.3f} | {bl['p99']:.3f} "
+        f"| send lateness, bag publish times (ms) | | {bl['p50']:.3f} | {bl['p99']:.3f} "
         f"| {bl['max']:.3f} |",
         f"| inter-arrival at a subscriber (ms) | {ia['p1']:.3f} | {ia['p50']:.3f} "
         f"| {ia['p99']:.3f} | {ia['max']:.3f} |",
-        f"| DDS latency stamp -> arrival (ms) | | {lat['p50']:.3f} | {lat['p99']:.3f} "
+        f"| DDS latency publish -> arrival (ms) | | {lat['p50']:.3f} | {lat['p99']:.3f} "
         f"| {lat['max']:.3f} |",
         "",
         f"Lost: {result['lost_bridge']} at the bridge "
         f"({result['commands_received_bridge']} received), {result['lost_probe']} at the "
         f"subscriber; drive faults: {len(result['bridge_faults'])}.",
+        *_cpu_lines(result),
     ]
+
+
+def _cpu_lines(result):
+    cpu, load = result.get("cpu_share"), result.get("load_average_1min")
+    if not cpu or not load:
+        return []
+    recorder = cpu["recorder_executing"]
+    return ["", f"CPU (share of one core): planner node idle {100 * cpu['planner_idle']:.0f} %, "
+            f"while executing {100 * cpu['planner_executing']:.0f} % (its bag recorder "
+            + ("in-process" if math.isnan(recorder) else f"process {100 * recorder:.0f} %")
+            + f"); load average (1 min) {load['start']:.1f} at start, {load['end']:.1f} at end."]
