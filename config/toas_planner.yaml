@@ -32,6 +32,10 @@ toas_planner:
     bag_directory: bags
     # Time (s) /joint_states keep being recorded after the last command.
     settle_time: 0.5
+    # Each 200 Hz command is stamped with the servo cycle it is due and sent
+    # this long (s) before it: a send delayed by less than the lead (plus the
+    # servo bridge's late_window) still reaches the drives in its cycle.
+    command_lead: 0.01
     # Requests beyond these sizes are refused rather than allowed to
     # exhaust memory.
     max_control_points: 2000

@@ -83,6 +83,8 @@ def test_node_parameters_defaults_are_valid():
     ("default_orientation", [0.0, 3.0, 0.0, 0.0], "default_orientation"),
     ("max_samples", 0, "max_samples"),
     ("settle_time", -0.5, "settle_time"),
+    ("command_lead", -0.01, "command_lead"),
+    ("command_lead", 2.0, "command_lead"),
     ("tool_frame", "", "tool_frame"),
 ])
 def test_invalid_parameters_are_named(name, value, message):

@@ -40,6 +40,7 @@ _DEFAULTS = {
     "home_configuration": [],
     "bag_directory": "bags",
     "settle_time": 0.5,
+    "command_lead": 0.01,
     "max_control_points": 2000,
     "max_samples": 400000,
     "planning_timeout": 10.0,
@@ -94,6 +95,8 @@ PARAMETER_DESCRIPTIONS = {
                            "robot's home", None),
     "bag_directory": ("one bag per execution below this directory; empty = no bags", None),
     "settle_time": ("s of /joint_states recorded after the last command", (0.0, 60.0)),
+    "command_lead": ("s each command is sent before its stamp (the servo cycle it is due)",
+                     (0.0, 1.0)),
     "max_control_points": ("requests with more control points are refused", (1, 10**7)),
     "max_samples": ("plans with more 5 ms samples are refused", (1, 10**9)),
     "planning_timeout": ("s a plan may take before it fails with `timeout`", (0.1, 3600.0)),
@@ -180,6 +183,7 @@ class PlannerNodeConfig:
     preemption: str = "reject"
     path_tolerance: float = 0.05
     goal_tolerance: float = 0.005
+    command_lead: float = 0.01
 
     @staticmethod
     def parameter_defaults():
@@ -231,6 +235,9 @@ class PlannerNodeConfig:
         settle = v["settle_time"]
         _require(isinstance(settle, (int, float)) and 0.0 <= settle <= 60.0, "settle_time",
                  f"must be in [0, 60] s, got {settle!r}")
+        lead = v["command_lead"]
+        _require(isinstance(lead, (int, float)) and not isinstance(lead, bool)
+                 and 0.0 <= lead <= 1.0, "command_lead", f"must be in [0, 1] s, got {lead!r}")
         for name in ("max_control_points", "max_samples"):
             _require(isinstance(v[name], int) and v[name] > 0, name,
                      f"must be an integer > 0, got {v[name]!r}")
@@ -290,7 +297,7 @@ class PlannerNodeConfig:
                    feedback_timeout=float(v["feedback_timeout"]),
                    feedback_max_error_rad=float(v["feedback_max_error_rad"]),
                    preemption=v["preemption"], path_tolerance=float(v["path_tolerance"]),
-                   goal_tolerance=float(v["goal_tolerance"]))
+                   goal_tolerance=float(v["goal_tolerance"]), command_lead=float(lead))
 
     def woa_options(self, defaults):
         """Return the WOA options: ``defaults`` with ``woa.agents/iterations`` applied.

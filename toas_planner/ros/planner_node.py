@@ -105,6 +105,13 @@ FEEDBACK_POLL_S = 0.02
 #: History depth of those polled subscriptions: 1 s of /joint_states, so a
 #: poller delayed by a loaded host loses none of the run's joint states.
 FEEDBACK_DEPTH = 200
+#: After a run, the bag keeps recording until a joint state stamped
+#: ``settle_time`` after the last command came (the servo bridge publishes
+#: its cycles ~0.1 s behind, more on a loaded host), at most this much
+#: longer than ``settle_time`` (s), and not while no joint state comes for
+#: SETTLE_FEEDBACK_GAP_S (s): the bridge is gone.
+SETTLE_WAIT_MAX_S = 5.0
+SETTLE_FEEDBACK_GAP_S = 1.0
 #: Poses in ~/path (a display of the path, not the trajectory's samples).
 PATH_POINTS = 400
 #: SCHED_FIFO priority of the streaming thread (where the OS allows it).
@@ -777,14 +784,17 @@ class PlannerNode(Node):
                 s_all = np.concatenate([np.zeros(len(approach.q) - 1), s_all])
                 self.get_logger().info(f"approach to the start: {approach.duration:.3f} s")
             names = list(self.joint_names)
-            # Sample k is stamped with its deadline on the sample-period grid
-            # of the system clock (ROS time), where the servo bridge's
-            # distributed clock applies it; the streamer's monotonic t0 is
-            # put on the same instant.
+            # Sample k is stamped with the instant it is due on the
+            # sample-period grid of the system clock (ROS time), where the
+            # servo bridge's distributed clock applies it, and sent
+            # command_lead before that (the streamer's monotonic t0): a send
+            # that is late by less than the lead still arrives before its
+            # cycle, so the drives' motion does not depend on it.
             period_ns = round(self.config.sample_period * 1e9)
+            lead_ns = round(self.config.command_lead * 1e9)
             now_ns, now_mono = time.time_ns(), time.monotonic()
-            stamp0_ns = (now_ns // period_ns + 2) * period_ns
-            t0 = now_mono + (stamp0_ns - now_ns) * 1e-9
+            stamp0_ns = ((now_ns + lead_ns) // period_ns + 2) * period_ns
+            t0 = now_mono + (stamp0_ns - lead_ns - now_ns) * 1e-9
             # The stream's clock: the plan's samples at speed scale 1; a
             # speed override or a stop warps it (jerk-limited, within the limits).
             warp = TimeWarp(q, qd, self.config.sample_period, limits, scale=speed_scale)
@@ -849,6 +859,7 @@ class PlannerNode(Node):
 
             self._execution = {"method": method, "samples": len(q),
                                "approach_s": 0.0 if approach is None else approach.duration,
+                               "command_lead_s": self.config.command_lead,
                                "bag": str(self._bag.path) if self._bag else "",
                                "started": time.time(), "report": None}
             self._pending_commands = (self._bag, names, run, sent_stamps_ns)
@@ -905,9 +916,22 @@ class PlannerNode(Node):
             + ("" if report.realtime else " (normal priority: SCHED_FIFO refused)")
             + (f", error {report.error}" if report.error else ""))
         # Keep recording the bridge while the joints settle, then close the bag.
-        timer = threading.Timer(self.config.settle_time, self._finish_execution)
-        timer.daemon = True
-        timer.start()
+        threading.Thread(target=self._settle_then_finish, args=(run,), name="toas_settle",
+                         daemon=True).start()
+
+    def _settle_then_finish(self, run):
+        """Wait ``settle_time``, and for the joint states of that time, then close the bag."""
+        start = time.monotonic()
+        time.sleep(self.config.settle_time)
+        if run is not None and run["stamps"] and run["measured"]:
+            # Servo time, not host time: the bag then holds the same settling
+            # for every run, however late the bridge published it.
+            target_ns = run["stamps"][-1][0] + round(self.config.settle_time * 1e9)
+            deadline = start + self.config.settle_time + SETTLE_WAIT_MAX_S
+            while (self._measured[1] < target_ns and time.monotonic() < deadline
+                   and time.monotonic() - self._measured_at < SETTLE_FEEDBACK_GAP_S):
+                time.sleep(FEEDBACK_POLL_S)
+        self._finish_execution()
 
     def _finish_execution(self):
         with self._execution_lock:
@@ -1000,7 +1024,7 @@ def _on_signal(node, signum, state):
     if running:
         # Bounded: a stop takes at most the rest of the trajectory.
         node._streamer.wait(timeout=SIGNAL_STOP_TIMEOUT_S)
-        deadline = time.monotonic() + node.config.settle_time + 10.0
+        deadline = time.monotonic() + node.config.settle_time + SETTLE_WAIT_MAX_S + 10.0
         while node._bag is not None and time.monotonic() < deadline:
             time.sleep(0.05)  # the settle timer closes the bag
     rclpy.try_shutdown()
