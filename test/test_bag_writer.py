@@ -429,6 +429,7 @@ NODE_WRITER = textwrap.dedent("""
             state_pub.publish(Float64MultiArray(data=[float(i), -float(i)]))
             cmd_pub.publish(cmd)
             recorder.record(prefix + "/cmd", cmd)
+            recorder.poll()  # the subscribed copies that arrived so far
             print("wrote", i, flush=True)
             count[0] = i + 1
 
