@@ -51,6 +51,9 @@ OVERHEAD_TIMEOUT_S = 180.0
 #: Aim of the issue for the send lateness p99 and max (ms).
 AIM_P99_MS = 0.5
 AIM_MAX_MS = 5.0
+#: The servo bridge's late_window_s (config/servo_bridge.yaml): a command
+#: sent later than this after its stamp is a missed frame.
+LATE_WINDOW_S = 0.01
 #: Seconds the planner node's idle CPU use is measured before the execution.
 IDLE_WINDOW_S = 10.0
 #: What the planner node logs once it serves.
@@ -179,6 +182,9 @@ def analyse(record, bag_commands_ns, lead_s=0.0):
                                 "max": float(status["lateness_max_ms"])},
         "bag_lateness_ms": _percentiles_ms(bag_late_s, (50, 99)),
         "bag_late_over_1ms": int(np.sum(bag_late_s > 1e-3)),
+        # By its publish time; the bridge judges by the DDS source timestamp.
+        "sent_after_late_window": int(np.sum(bag_publish_ns - bag_stamps_ns
+                                             > LATE_WINDOW_S * 1e9)),
         "inter_arrival_ms": _percentiles_ms(inter_arrival_s, (1, 50, 99)),
         "latency_ms": _percentiles_ms(latency_s, (50, 99)),
         "aim_p99_ms": AIM_P99_MS,
@@ -290,6 +296,8 @@ def markdown(result):
         f"| DDS latency publish -> arrival (ms) | | {lat['p50']:.3f} | {lat['p99']:.3f} "
         f"| {lat['max']:.3f} |",
         "",
+        f"Sent more than {1e3 * LATE_WINDOW_S:g} ms after their stamp (missed frames): "
+        f"{result.get('sent_after_late_window', 'n/a')}. "
         f"Lost: {result['lost_bridge']} at the bridge "
         f"({result['commands_received_bridge']} received), {result['lost_probe']} at the "
         f"subscriber; drive faults: {len(result['bridge_faults'])}.",
