@@ -144,3 +144,36 @@ def test_bag_directory_made_read_only_mid_run_is_reported_and_reindex_recovers_i
     sent = int({kv.key: kv.value for kv in lost.values}["sent"])
     assert connections["/joint_commands"] == ("sensor_msgs/msg/JointState", sent)
     assert sent >= len(commands) > 0
+
+
+def test_the_following_check_judges_a_joint_state_by_its_stamp_not_by_its_arrival():
+    """A joint state that arrives seconds late is compared with the commands due at its stamp."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from toas_planner.ros.planner_node import FEEDBACK_WINDOW_S, PlannerNode
+
+    ts, stamp0 = 0.005, 1_000_000_000
+    sent_q = [np.full(2, 0.001 * k) for k in range(3000)]  # 0.2 rad/s on both joints
+    node = SimpleNamespace(
+        config=SimpleNamespace(feedback_timeout=1.0, feedback_max_error_rad=0.5,
+                               sample_period=ts),
+        joint_names=("joint1", "joint2"), _measured_at=float("inf"),
+        _drives_not_enabled=lambda: "")
+
+    def check(k_stamp, q):
+        node._measured = (np.asarray(q, dtype=float), stamp0 + round(k_stamp * ts * 1e9))
+        return PlannerNode._feedback_failure(node, sent_q, stamp0)
+
+    # Stamped at command 1000 and where command 1000 put it, 10 s of commands
+    # later: the bridge is late, the arm is not off its commands.
+    assert check(1000, sent_q[1000]) == ""
+    # Lagging its command within the window is fine; beyond it is not.
+    lag = round(0.5 * FEEDBACK_WINDOW_S / ts)
+    assert check(1000, sent_q[1000 - lag]) == ""
+    failure = check(1000, [sent_q[1000][0], sent_q[1000][1] + 0.6])
+    assert failure.startswith("following error: joint2 is 0.6") and "before its joint" in failure
+    # Before the first command's stamp (at rest before the stream): command 0.
+    assert check(-50, sent_q[0]) == ""
+    assert "joint1" in check(-50, [0.7, 0.0])

@@ -91,7 +91,7 @@ DRIVE_STATE_MAX_AGE_S = 2.0
 #: Longest an execute waits for the drives to report Operation Enabled (s):
 #: an enable just requested takes a few servo cycles and one diagnostics period.
 DRIVES_ENABLED_WAIT_S = 3.0
-#: Commands the measured pose is compared with: those of the last this many s.
+#: Commands a measured pose is compared with: those due in this many s up to its stamp.
 FEEDBACK_WINDOW_S = 2.0
 #: Prefix of the bridge's per-drive diagnostics status names.
 DRIVE_STATUS_PREFIX = "servo_bridge: "
@@ -806,11 +806,6 @@ class PlannerNode(Node):
                    "trajectory": traj, "curve": curve, "stop_message": "", "stop_s": None,
                    "failure": "", "done": threading.Event(), "closed": threading.Event()}
             streamer = self._streamer
-            # Commands of the last FEEDBACK_WINDOW_S: the measured pose lags
-            # the command (drive loop, stamps applied ahead of time), so the
-            # following check asks for a joint near any of them.
-            window = max(1, round(FEEDBACK_WINDOW_S / self.config.sample_period))
-            recent = collections.deque(maxlen=window)
 
             # One message, filled in place for every command: the send path
             # allocates no message, list or stamp object.
@@ -829,7 +824,7 @@ class PlannerNode(Node):
                 # judged after the publish, for the next command.
                 if k == 0 and feedback:
                     self._take_feedback(block=False)
-                    pending_failure[0] = self._feedback_failure(recent)
+                    pending_failure[0] = self._feedback_failure(sent_q, stamp0_ns)
                 if pending_failure[0]:
                     # Ends the run here (the streamer reports it as the run's
                     # error); this command is not sent.
@@ -847,10 +842,8 @@ class PlannerNode(Node):
                 sent_qd.append(qd_k)
                 sent_tau.append(sample.tau)
                 self._take_feedback(block=False)
-                if feedback:
-                    recent.append(q_k)
-                    if k % 10 == 9:
-                        pending_failure[0] = self._feedback_failure(recent)
+                if feedback and k % 10 == 9:
+                    pending_failure[0] = self._feedback_failure(sent_q, stamp0_ns)
                 if sample.last:
                     if sample.rate == 0.0:
                         streamer.stop()  # at rest after a controlled stop: the last command
@@ -868,13 +861,16 @@ class PlannerNode(Node):
                                  start_s=t0, planned=len(q))
             return True, "", run
 
-    def _feedback_failure(self, recent):
+    def _feedback_failure(self, sent_q, stamp0_ns):
         """Return why the drives' feedback says to stop streaming, or ''.
 
         Parameters
         ----------
-        recent : collections.deque of numpy.ndarray
-            The last commands sent, each (n,) rad, newest last.
+        sent_q : list of numpy.ndarray
+            The commands sent so far, each (n,) rad; command k is stamped
+            ``stamp0_ns + k`` sample periods.
+        stamp0_ns : int
+            Stamp of command 0 (ns).
         """
         age = time.monotonic() - self._measured_at
         if age > self.config.feedback_timeout:
@@ -883,14 +879,23 @@ class PlannerNode(Node):
         not_enabled = self._drives_not_enabled()
         if not_enabled:
             return f"drives left Operation Enabled: {not_enabled}"
-        measured = self._measured_q
-        if measured is not None and recent:
-            error = np.min(np.abs(np.asarray(recent) - measured), axis=0)
+        measured, measured_ns = self._measured
+        if measured is not None and sent_q:
+            # Against the commands due in the FEEDBACK_WINDOW_S up to the
+            # joint state's own stamp (its servo cycle): the drives lag their
+            # commands, and a bridge that publishes late (by seconds on a
+            # loaded host) must not look like an arm off its commands.
+            period_ns = round(self.config.sample_period * 1e9)
+            window = max(1, round(FEEDBACK_WINDOW_S / self.config.sample_period))
+            end = min(len(sent_q), max(0, (measured_ns - stamp0_ns) // period_ns) + 1)
+            error = np.min(np.abs(np.asarray(sent_q[max(0, end - window):end]) - measured),
+                           axis=0)
             j = int(np.argmax(error))
             if error[j] > self.config.feedback_max_error_rad:
                 return (f"following error: {self.joint_names[j]} is {error[j]:.4f} rad from "
-                        f"every command of the last {FEEDBACK_WINDOW_S:g} s "
-                        f"(feedback_max_error_rad = {self.config.feedback_max_error_rad:g})")
+                        f"every command of the {FEEDBACK_WINDOW_S:g} s before its joint "
+                        f"state's stamp (feedback_max_error_rad = "
+                        f"{self.config.feedback_max_error_rad:g})")
         return ""
 
     def _on_execution_done(self, report):
