@@ -42,7 +42,9 @@ MYPY_CACHE = REPO_ROOT / ".mypy_cache"
 
 
 def test_mypy_library():
-    # Default mypy (annotated code is checked; rclpy and other untyped wheels are Any).
-    code, output = _run("mypy", "--ignore-missing-imports", "--no-error-summary",
+    # setup.cfg's [mypy] sections: the modules that must annotate every function.
+    # Annotated code is checked; rclpy and other untyped wheels are Any.
+    code, output = _run("mypy", "--config-file", "setup.cfg", "--ignore-missing-imports",
+                        "--no-error-summary",
                         "--cache-dir", str(MYPY_CACHE), "toas_planner")
     assert code == 0, output

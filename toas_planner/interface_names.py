@@ -67,11 +67,11 @@ class Action:
     type_name: str
 
 
-def _planner(name):
+def _planner(name: str) -> str:
     return f"/{PLANNER_NODE}/{name}"
 
 
-def _bridge(name):
+def _bridge(name: str) -> str:
     return f"/{BRIDGE_NODE}/{name}"
 
 

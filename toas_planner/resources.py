@@ -13,7 +13,7 @@ PACKAGE = "toas_planner"
 _SOURCE_ROOT = Path(__file__).resolve().parent.parent
 
 
-def share_directory():
+def share_directory() -> Path:
     """Return the package share directory holding ``urdf/`` and ``config/``.
 
     Returns
@@ -38,11 +38,11 @@ def share_directory():
     return _SOURCE_ROOT
 
 
-def config_path(*parts):
+def config_path(*parts: str) -> Path:
     """Return the absolute path of a file under ``config/``."""
     return share_directory().joinpath("config", *parts)
 
 
-def urdf_path(name="toas_9dof.urdf"):
+def urdf_path(name: str = "toas_9dof.urdf") -> Path:
     """Return the absolute path of a URDF under ``urdf/``."""
     return share_directory().joinpath("urdf", name)

@@ -18,6 +18,7 @@ import json
 import os
 import re
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 #: The delimiter line rosbag2 puts before each dependency (80 ``=``).
@@ -42,7 +43,7 @@ _FIELD_TYPE_RE = re.compile(
 _MAX_DEPTH = 64
 
 
-def normalize_type_name(type_name):
+def normalize_type_name(type_name: str) -> str:
     """Return a message type name in the form ``pkg/msg/Type``.
 
     Parameters
@@ -69,7 +70,7 @@ def normalize_type_name(type_name):
     return f"{match.group(1)}/msg/{match.group(3)}"
 
 
-def message_class(type_name):
+def message_class(type_name: str) -> type:
     """Import and return the Python message class of a type name.
 
     Parameters
@@ -100,7 +101,7 @@ def message_class(type_name):
     return cls
 
 
-def type_name_of(msg_or_class):
+def type_name_of(msg_or_class: object) -> str:
     """Return the ``pkg/msg/Type`` name of a generated message class or instance.
 
     Parameters
@@ -121,7 +122,7 @@ def type_name_of(msg_or_class):
     return f"{parts[0]}/msg/{cls.__name__}"
 
 
-def _share_candidates(package):
+def _share_candidates(package: str) -> Iterator[Path]:
     """Yield share directories that may hold ``package``'s interface files."""
     seen = set()
     prefixes = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
@@ -140,7 +141,7 @@ def _share_candidates(package):
             yield share
 
 
-def msg_file_path(type_name):
+def msg_file_path(type_name: str) -> Path:
     """Return the path of the installed ``.msg`` file of a message type.
 
     Parameters
@@ -168,7 +169,7 @@ def msg_file_path(type_name):
     raise LookupError(f"no .msg definition of {package}/msg/{name}; looked in {tried}")
 
 
-def msg_dependencies(text, package):
+def msg_dependencies(text: str, package: str) -> list[str]:
     """Return the non-primitive field types a ``.msg`` text refers to.
 
     Parameters
@@ -200,7 +201,7 @@ def msg_dependencies(text, package):
     return sorted(deps)
 
 
-def message_definition_text(type_name):
+def message_definition_text(type_name: str) -> str:
     """Return the complete ``ros2msg`` definition of a message type.
 
     Parameters
@@ -222,14 +223,14 @@ def message_definition_text(type_name):
     """
     root = normalize_type_name(type_name)
     seen = {root}
-    texts = {}
+    texts: dict[str, str] = {}
 
-    def load(name):
+    def load(name: str) -> str:
         if name not in texts:
             texts[name] = msg_file_path(name).read_text(encoding="utf-8")
         return texts[name]
 
-    def append(name, depth):
+    def append(name: str, depth: int) -> str:
         if depth > _MAX_DEPTH:
             raise LookupError(f"message definition of {root} nests deeper than {_MAX_DEPTH}")
         text = load(name)
@@ -245,7 +246,7 @@ def message_definition_text(type_name):
     return append(root, 0)
 
 
-def type_description_hash(type_name):
+def type_description_hash(type_name: str) -> str:
     """Return the RIHS01 type hash rosidl generated for a message type.
 
     Parameters

@@ -6,6 +6,8 @@ message packages. Decoded messages are plain objects with the fields as
 attributes (``msg.header.stamp.sec``, ``msg.position`` as a list).
 """
 
+import os
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -65,7 +67,7 @@ class BagMessage:
     message: Any
 
 
-def _mcap_path(bag):
+def _mcap_path(bag: str | os.PathLike[str]) -> Path:
     bag = Path(bag)
     if bag.is_file():
         return bag
@@ -98,7 +100,7 @@ class BagReader:
         closed).
     """
 
-    def __init__(self, bag):
+    def __init__(self, bag: str | os.PathLike[str]) -> None:
         self._mcap_path = _mcap_path(bag)
         if not self._mcap_path.is_file():
             raise ValueError(f"bag {str(bag)!r}: storage file {str(self._mcap_path)!r} missing")
@@ -123,26 +125,26 @@ class BagReader:
         self._topics = tuple(topics)
 
     @property
-    def mcap_path(self):
+    def mcap_path(self) -> Path:
         """pathlib.Path: the MCAP file read."""
         return self._mcap_path
 
     @property
-    def profile(self):
+    def profile(self) -> str:
         """str: the MCAP profile (``ros2`` for ROS 2 bags)."""
         return self._profile
 
     @property
-    def metadata(self):
+    def metadata(self) -> dict[str, Any] | None:
         """Parsed ``metadata.yaml`` as a dict (None for a bare .mcap)."""
         return self._metadata
 
     @property
-    def topics(self):
+    def topics(self) -> tuple[BagTopic, ...]:
         """Topics of the bag (tuple of BagTopic), in channel order."""
         return self._topics
 
-    def message_counts(self):
+    def message_counts(self) -> dict[str, int]:
         """Return the number of messages per topic.
 
         Returns
@@ -152,7 +154,7 @@ class BagReader:
         """
         return {t.name: t.message_count for t in self._topics}
 
-    def messages(self, topics=None):
+    def messages(self, topics: str | Iterable[str] | None = None) -> Iterator[BagMessage]:
         """Iterate over decoded messages in log-time order.
 
         Parameters

@@ -9,14 +9,16 @@ JointPath evaluation throughput, and the largest |q| / limit on each path.
 """
 
 import time
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 import numpy as np
 
-from toas_planner.path.arc_length import ArcLengthPath
 from toas_planner.kinematics.clik import track_path
 from toas_planner.kinematics.joint_path import JointPath
-from toas_planner.path.library import BUILTIN_PATHS, load_curve
 from toas_planner.kinematics.robot import RobotModel
+from toas_planner.path.arc_length import ArcLengthPath
+from toas_planner.path.library import BUILTIN_PATHS, load_curve
 
 TITLE = "CLIK along the paths (1 mm spacing) and arc-length set-up"
 
@@ -25,10 +27,11 @@ SPEED_M_S = 0.2
 PERIOD_S = 0.005
 REPEATS = 5
 
+T = TypeVar("T")
 
-def _median_time(fn, repeats=REPEATS):
+
+def _median_time(fn: Callable[[], T], repeats: int = REPEATS) -> tuple[float, T]:
     times = []
-    value = None
     for _ in range(repeats):
         start = time.perf_counter()
         value = fn()
@@ -36,7 +39,7 @@ def _median_time(fn, repeats=REPEATS):
     return float(np.median(times)), value
 
 
-def run():
+def run() -> dict[str, Any]:
     """Run the benchmark.
 
     Returns
@@ -50,7 +53,8 @@ def run():
     """
     robot = RobotModel.from_urdf()
     spacing = SPEED_M_S * PERIOD_S
-    out = {"spacing_m": spacing, "repeats": REPEATS, "paths": {}}
+    paths: dict[str, dict[str, Any]] = {}
+    out: dict[str, Any] = {"spacing_m": spacing, "repeats": REPEATS, "paths": paths}
     for name in BUILTIN_PATHS:
         curve = load_curve(name)
         setup_s, path = _median_time(lambda: ArcLengthPath(curve))
@@ -74,11 +78,11 @@ def run():
                 query = np.random.default_rng(0).uniform(0.0, jp.length, 20000)
                 eval_s, _ = _median_time(lambda: jp.q(query, 2))
                 out["joint_path_eval_samples_per_s"] = query.size / eval_s
-        out["paths"][name] = entry
+        paths[name] = entry
     return out
 
 
-def markdown(result):
+def markdown(result: dict[str, Any]) -> list[str]:
     """Return markdown table lines for :func:`run`'s result."""
     lines = [f"IK spacing {result['spacing_m'] * 1e3:.1f} mm "
              f"({SPEED_M_S} m/s at {PERIOD_S * 1e3:.0f} ms), medians of {result['repeats']}.",

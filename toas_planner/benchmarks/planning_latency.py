@@ -7,6 +7,7 @@ valid bound.
 """
 
 import statistics
+from typing import Any
 
 from toas_planner.path.library import load_curve
 from toas_planner.planner.api import PlanRequest, plan
@@ -22,9 +23,9 @@ REPEATS = 3
 STAGES = ("ik", "tmp", "vlc", "segmentation", "woa", "output")
 
 
-def run():
+def run() -> dict[str, Any]:
     """Plan TOAS ``REPEATS`` times and TOPP-RA once per case; return medians."""
-    out = {}
+    out: dict[str, Any] = {}
     for name, limits in CASES:
         curve = load_curve(name)
         runs = [plan(PlanRequest(curve=curve, method="toas", limits=limits))
@@ -49,7 +50,7 @@ def run():
     return out
 
 
-def markdown(result):
+def markdown(result: dict[str, Any]) -> list[str]:
     """Return markdown table lines for the report."""
     lines = ["| path | status | planning (s) | " + " | ".join(STAGES)
              + " | TOAS (s) | repairs | TOPP-RA (s) | ratio"

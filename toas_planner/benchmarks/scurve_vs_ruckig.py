@@ -17,8 +17,10 @@ wall time per segment.
 """
 
 import time
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from toas_planner.scurve import ProfileType, SegmentLimits, plan_asymmetric, plan_symmetric
 
@@ -29,7 +31,8 @@ N_VLIM = 60
 SEED = 20261212
 
 
-def _ruckig_profile(L, vs, ve, v_max, a_acc, a_dec, j_max):
+def _ruckig_profile(L: float, vs: float, ve: float, v_max: float, a_acc: float, a_dec: float,
+                    j_max: float) -> tuple[float | None, float]:
     import ruckig
 
     inp = ruckig.InputParameter(1)
@@ -39,14 +42,14 @@ def _ruckig_profile(L, vs, ve, v_max, a_acc, a_dec, j_max):
     inp.min_acceleration = [-a_dec]
     traj = ruckig.Trajectory(1)
     if ruckig.Ruckig(1).calculate(inp, traj) != ruckig.Result.Working:
-        return None, None
+        return None, np.nan
     t = np.linspace(0.0, traj.duration, 1001)
     v_min = min(traj.at_time(float(ti))[1][0] for ti in t)
     return traj.duration, v_min
 
 
-def _constant_limits(rng):
-    rows = []
+def _constant_limits(rng: np.random.Generator) -> dict[str, Any]:
+    rows: list[tuple[float, float, float, bool]] = []
     skipped_backwards = skipped_relaxed = 0
     while len(rows) < N_CONSTANT:
         v_max = rng.uniform(0.1, 1.5)
@@ -88,8 +91,10 @@ def _constant_limits(rng):
     }
 
 
-def _varying_limit(rng):
-    gains, walls, failures, unverified = [], [], 0, 0
+def _varying_limit(rng: np.random.Generator) -> dict[str, Any]:
+    gains: list[float] = []
+    walls: list[float] = []
+    failures = unverified = 0
     for _ in range(N_VLIM):
         L = rng.uniform(0.2, 2.0)
         vs, ve = rng.uniform(0.0, 0.4, 2)
@@ -97,7 +102,8 @@ def _varying_limit(rng):
         slope = rng.uniform(0.5, 3.0)
         v0, v1 = max(vs, 0.05), max(ve, 0.05)
 
-        def v_lim(x, v0=v0, v1=v1, L=L, v_top=v_top, slope=slope):
+        def v_lim(x: npt.ArrayLike, v0: float = v0, v1: float = v1, L: float = L,
+                  v_top: float = v_top, slope: float = slope) -> np.ndarray:
             x = np.asarray(x, dtype=float)
             return np.minimum(np.minimum(v0 + slope * x, v1 + slope * (L - x)), v_top)
 
@@ -113,26 +119,26 @@ def _varying_limit(rng):
             unverified += 1
             continue
         gains.append(res.profile.duration / res.seed_duration)
-    gains = np.array(gains)
+    ratios = np.array(gains)
     return {
         "problems": N_VLIM,
         "failures": failures,
         "no_verified_seed": unverified,
-        "woa_over_seed_median": float(np.median(gains)),
-        "woa_over_seed_best": float(gains.min()),
-        "improved_fraction": float(np.mean(gains < 1 - 1e-6)),
+        "woa_over_seed_median": float(np.median(ratios)),
+        "woa_over_seed_best": float(ratios.min()),
+        "improved_fraction": float(np.mean(ratios < 1 - 1e-6)),
         "woa_wall_ms_median": float(np.median(walls) * 1e3),
         "woa_wall_ms_p90": float(np.percentile(walls, 90) * 1e3),
     }
 
 
-def run():
+def run() -> dict[str, Any]:
     """Run both parts; return a JSON-serialisable dict of figures."""
     rng = np.random.default_rng(SEED)
     return {"constant_limits": _constant_limits(rng), "varying_v_lim": _varying_limit(rng)}
 
 
-def markdown(result):
+def markdown(result: dict[str, Any]) -> list[str]:
     """Return the markdown table lines of a :func:`run` result."""
     c = result["constant_limits"]
     v = result["varying_v_lim"]

@@ -12,6 +12,8 @@ import argparse
 import importlib
 import json
 import sys
+from collections.abc import Sequence
+from typing import Any, NoReturn, TextIO
 
 from toas_planner.cli.errors import CliError
 
@@ -23,11 +25,11 @@ COMMANDS = ("path", "plan", "compare", "suite", "bench", "demo", "execute", "rep
 class _Parser(argparse.ArgumentParser):
     """An argument parser whose usage errors are one line, exit code 2."""
 
-    def error(self, message):
+    def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def build_parser():
+def build_parser() -> argparse.ArgumentParser:
     """Return the ``toas`` argument parser with every sub-command."""
     parser = _Parser(prog="toas", description=__doc__.splitlines()[0])
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND",
@@ -39,7 +41,7 @@ def build_parser():
     return parser
 
 
-def emit(report, as_json, stream=None):
+def emit(report: dict[str, Any], as_json: bool, stream: TextIO | None = None) -> None:
     """Print a sub-command's report as one JSON object or as plain lines."""
     stream = sys.stdout if stream is None else stream
     if as_json:
@@ -53,7 +55,7 @@ def emit(report, as_json, stream=None):
         stream.write(f"{key}: {value}\n")
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``toas`` command line; return the process exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -72,6 +74,6 @@ def main(argv=None):
     return 0
 
 
-def console_main():
+def console_main() -> None:
     """Entry point of the ``toas`` console script."""
     sys.exit(main())

@@ -1,9 +1,13 @@
 """``toas bag reindex DIR``: rebuild a bag directory's metadata.yaml from its MCAP."""
 
+import argparse
+from typing import Any
+
 from toas_planner.bags.metadata import reindex
+from toas_planner.cli.errors import Subparsers
 
 
-def register(subparsers):
+def register(subparsers: Subparsers) -> None:
     """Add the ``bag`` sub-command (with its ``reindex`` action) to ``subparsers``."""
     parser = subparsers.add_parser(
         "bag", help="repair a recorded bag directory",
@@ -21,7 +25,7 @@ def register(subparsers):
     sub.set_defaults(handler=run)
 
 
-def run(args):
+def run(args: argparse.Namespace) -> dict[str, Any]:
     """Rebuild the metadata; return the report.
 
     Returns

@@ -1,9 +1,13 @@
 """``toas bench``: run the benchmark suite and write its report."""
 
+import argparse
 from pathlib import Path
+from typing import Any
+
+from toas_planner.cli.errors import Subparsers
 
 
-def register(subparsers):
+def register(subparsers: Subparsers) -> None:
     """Add the ``bench`` sub-command."""
     parser = subparsers.add_parser("bench", help="run the benchmark suite")
     parser.add_argument("--only", action="append", metavar="NAME",
@@ -16,7 +20,7 @@ def register(subparsers):
     parser.set_defaults(handler=run)
 
 
-def run(args):
+def run(args: argparse.Namespace) -> dict[str, Any] | None:
     """Run the benchmarks; return the report (printed by the dispatcher)."""
     from toas_planner.benchmarks.runner import run_benchmarks, update_readme, write_report
 

@@ -1,12 +1,16 @@
 """``toas compare NAME_OR_FILE``: run every method on one path and compare them."""
 
+import argparse
+from typing import Any
+
+from toas_planner.cli.errors import Subparsers
 from toas_planner.cli.plan_cmd import add_common_arguments
 from toas_planner.path.library import load_curve
 from toas_planner.planner.api import PlanRequest, plan
 from toas_planner.planner.methods import METHODS
 
 
-def register(subparsers):
+def register(subparsers: Subparsers) -> None:
     """Add the ``compare`` sub-command to ``subparsers``."""
     parser = subparsers.add_parser(
         "compare", help=f"run {', '.join(METHODS)} on one path",
@@ -18,7 +22,7 @@ def register(subparsers):
     parser.set_defaults(handler=run)
 
 
-def run(args):
+def run(args: argparse.Namespace) -> dict[str, Any]:
     """Return ``{"path", "limits", "methods": {method: plan report}, ...}``.
 
     Besides the TOAS ratios, ``over_optimal`` maps every registered method

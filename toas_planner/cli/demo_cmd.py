@@ -1,12 +1,15 @@
 """``toas demo``: the whole ROS pipeline on a built-in path."""
 
+import argparse
 import sys
+from collections.abc import Iterable
+from typing import Any
 
-from toas_planner.cli.errors import CliError
+from toas_planner.cli.errors import CliError, Subparsers
 from toas_planner.planner.methods import executable_method_names
 
 
-def register(subparsers):
+def register(subparsers: Subparsers) -> None:
     """Add the ``demo`` sub-command."""
     parser = subparsers.add_parser(
         "demo", help="run servo_bridge + planner_node, plan and execute a path, summarise")
@@ -25,7 +28,7 @@ def register(subparsers):
     parser.set_defaults(handler=run)
 
 
-def _bridge_params(items):
+def _bridge_params(items: Iterable[str]) -> list[str]:
     """Check ``NAME:=VALUE`` overrides; raise CliError naming a malformed one."""
     for item in items:
         name, sep, value = item.partition(":=")
@@ -34,7 +37,7 @@ def _bridge_params(items):
     return list(items)
 
 
-def _print_summary(summary):
+def _print_summary(summary: dict[str, Any]) -> None:
     lines = [
         "toas demo summary",
         f"  planned duration      {summary['planned_duration_s']:.3f} s over "
@@ -66,7 +69,7 @@ def _print_summary(summary):
     print("\n".join(lines))
 
 
-def run(args):
+def run(args: argparse.Namespace) -> dict[str, Any] | None:
     """Run the demo; print its summary; exit non-zero on any failure."""
     from toas_planner.review.bag_data import tracking_from_bag
     from toas_planner.ros.demo import DemoError, run_demo

@@ -7,16 +7,21 @@ on Ctrl-C (the node's controlled stop: the arm comes to rest along the path,
 drives stay enabled) and prints the result.
 """
 
+import argparse
 import sys
+from typing import Any, TYPE_CHECKING
 
-from toas_planner.cli.errors import CliError
+from toas_planner.cli.errors import CliError, Subparsers
 from toas_planner.planner.methods import executable_method_names
+
+if TYPE_CHECKING:
+    from toas_planner.ros.execute_client import ExecuteOutcome
 
 #: Width of the progress bar (characters).
 BAR_WIDTH = 30
 
 
-def register(subparsers):
+def register(subparsers: Subparsers) -> None:
     """Add the ``execute`` sub-command."""
     parser = subparsers.add_parser(
         "execute", help="plan and execute a path on the running planner node (action goal)")
@@ -35,8 +40,8 @@ def register(subparsers):
     parser.set_defaults(handler=run)
 
 
-def progress_line(feedback):
-    """Return the one-line progress bar of a feedback message."""
+def progress_line(feedback: Any) -> str:
+    """Return the one-line progress bar of a feedback message (``ExecutePath.Feedback``)."""
     fraction = min(max(feedback.fraction, 0.0), 1.0)
     filled = int(round(fraction * BAR_WIDTH))
     deviation = feedback.path_deviation
@@ -48,9 +53,10 @@ def progress_line(feedback):
             f"  scale {feedback.speed_scale:.2f}  segment {feedback.segment}")
 
 
-def result_report(outcome):
+def result_report(outcome: "ExecuteOutcome") -> dict[str, Any]:
     """Return the result of a goal as a dict (the printed report)."""
-    result = outcome.result
+    # An ExecutePath.Result; the generated message classes carry no types.
+    result: Any = outcome.result
     return {"status": outcome.status, "message": result.message,
             "planned_duration_s": result.planned_duration,
             "execution_time_s": result.execution_time, "arc_length_m": result.arc_length,
@@ -61,7 +67,7 @@ def result_report(outcome):
             "feedback_messages": len(outcome.feedback)}
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     """Send the goal, show progress, print the result; exit 1 unless it succeeded."""
     from toas_planner.path.library import load_curve
     from toas_planner.ros.execute_client import ExecuteError, execute_standalone, make_goal
@@ -71,7 +77,7 @@ def run(args):
                      v_max=args.v_max, a_max=args.a_max, j_max=args.j_max)
     tty = sys.stderr.isatty()
 
-    def show(feedback):
+    def show(feedback: Any) -> None:
         line = progress_line(feedback)
         sys.stderr.write(("\r" + line) if tty else (line + "\n"))
         sys.stderr.flush()

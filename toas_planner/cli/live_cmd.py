@@ -1,9 +1,11 @@
 """``toas live [--port N]``: watch the running system in Foxglove (WebSocket, 127.0.0.1 only)."""
 
-from toas_planner.cli.errors import CliError
+import argparse
+
+from toas_planner.cli.errors import CliError, Subparsers
 
 
-def register(subparsers):
+def register(subparsers: Subparsers) -> None:
     """Add the ``live`` sub-command to ``subparsers``."""
     parser = subparsers.add_parser(
         "live", help="Foxglove live view of the running system (ws://127.0.0.1:PORT)",
@@ -14,7 +16,7 @@ def register(subparsers):
     parser.set_defaults(handler=run)
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     """Run the ``toas_live`` node until Ctrl-C; return its exit code."""
     if not 0 <= args.port <= 65535:
         raise CliError(f"--port must be in [0, 65535], got {args.port}")

@@ -1,11 +1,15 @@
 """``toas path NAME_OR_FILE``: validate a NURBS path and report its size and length."""
 
+import argparse
+from typing import Any
+
+from toas_planner.cli.errors import Subparsers
 from toas_planner.path.arc_length import ArcLengthPath
-from toas_planner.path.split import find_split_points, split_curve
 from toas_planner.path.library import BUILTIN_PATHS, load_curve, resolve_path_file
+from toas_planner.path.split import find_split_points, split_curve
 
 
-def register(subparsers):
+def register(subparsers: Subparsers) -> None:
     """Add the ``path`` sub-command to ``subparsers``."""
     parser = subparsers.add_parser(
         "path", help="validate a NURBS path and print its arc length",
@@ -17,7 +21,7 @@ def register(subparsers):
     parser.set_defaults(handler=run)
 
 
-def run(args):
+def run(args: argparse.Namespace) -> dict[str, Any]:
     """Load, validate and measure the path; return the report.
 
     Returns

@@ -1,14 +1,21 @@
 """``toas plan NAME_OR_FILE``: plan one trajectory and report its figures."""
 
+import argparse
 import csv
+import os
+from typing import Any, TYPE_CHECKING
 
+from toas_planner.cli.errors import Subparsers
 from toas_planner.kinematics.joint_limits import LIMIT_SETS
 from toas_planner.path.library import BUILTIN_PATHS, load_curve
 from toas_planner.planner.api import PlanRequest, plan
 from toas_planner.planner.methods import METHODS
 
+if TYPE_CHECKING:
+    from toas_planner.planner.api import Trajectory
 
-def add_common_arguments(parser):
+
+def add_common_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the path and ``--limits`` arguments shared with ``toas compare``."""
     parser.add_argument(
         "name_or_file", metavar="NAME_OR_FILE",
@@ -19,7 +26,7 @@ def add_common_arguments(parser):
     parser.add_argument("--json", action="store_true", help="print one JSON object")
 
 
-def register(subparsers):
+def register(subparsers: Subparsers) -> None:
     """Add the ``plan`` sub-command to ``subparsers``."""
     parser = subparsers.add_parser("plan", help="plan a trajectory along a NURBS path",
                                    description=__doc__.splitlines()[0])
@@ -34,7 +41,7 @@ def register(subparsers):
     parser.set_defaults(handler=run)
 
 
-def write_csv(trajectory, path):
+def write_csv(trajectory: "Trajectory", path: str | os.PathLike[str]) -> None:
     """Write one row per sample of a ``Trajectory``: ``t, q1..q9, qd1..qd9, qdd1..qdd9``."""
     n = trajectory.q.shape[1]
     header = (["t"] + [f"q{i + 1}" for i in range(n)] + [f"qd{i + 1}" for i in range(n)]
@@ -49,7 +56,7 @@ def write_csv(trajectory, path):
                             + [repr(float(x)) for x in trajectory.qdd[k]])
 
 
-def run(args):
+def run(args: argparse.Namespace) -> dict[str, Any]:
     """Plan and return the ``plan`` report of docs/interfaces.md (plus status, message)."""
     curve = load_curve(args.name_or_file)
     result = plan(PlanRequest(curve=curve, method=args.method, limits=args.limits,

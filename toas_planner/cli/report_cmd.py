@@ -1,11 +1,13 @@
 """``toas report BAG_DIR --out DIR``: review figures and summary.md from a recorded bag."""
 
+import argparse
 import sys
+from typing import Any
 
-from toas_planner.cli.errors import CliError
+from toas_planner.cli.errors import CliError, Subparsers
 
 
-def register(subparsers):
+def register(subparsers: Subparsers) -> None:
     """Add the ``report`` sub-command to ``subparsers``."""
     parser = subparsers.add_parser(
         "report", help="PNG figures and summary.md for offline review of a recorded bag",
@@ -19,7 +21,7 @@ def register(subparsers):
     parser.set_defaults(handler=run)
 
 
-def run(args):
+def run(args: argparse.Namespace) -> dict[str, Any] | None:
     """Write the review; return its figures, skipped figures, warnings and numbers.
 
     Every figure that could not be drawn, and every figure drawn with less

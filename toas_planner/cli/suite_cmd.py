@@ -1,11 +1,14 @@
 """``toas suite --out DIR``: write the generated path suite as YAML path files."""
 
+import argparse
 from pathlib import Path
+from typing import Any
 
+from toas_planner.cli.errors import Subparsers
 from toas_planner.path.suite import DEFAULT_SEED, generate_suite, write_suite
 
 
-def register(subparsers):
+def register(subparsers: Subparsers) -> None:
     """Add the ``suite`` sub-command to ``subparsers``."""
     parser = subparsers.add_parser(
         "suite", help="write the generated path suite (YAML, replayable with toas plan)",
@@ -18,7 +21,7 @@ def register(subparsers):
     parser.set_defaults(handler=run)
 
 
-def run(args):
+def run(args: argparse.Namespace) -> dict[str, Any]:
     """Write the files; return ``{"seed", "directory", "paths": [{name, kind, limits, ...}]}``."""
     files = write_suite(args.out, args.seed)
     paths = [{"name": p.name, "kind": p.kind, "limits": p.limits, "expect": p.expect,

@@ -8,9 +8,12 @@ integral of |C'| from the piece's start, and u(s) is found by a cubic
 Hermite guess from the table polished by safeguarded Newton steps.
 """
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any, overload
 
 import numpy as np
+import numpy.typing as npt
 
 from toas_planner import tolerances
 from toas_planner.path.nurbs import NurbsCurve
@@ -38,13 +41,13 @@ MAX_PIECES = 1 << 21
 _MAX_NEWTON = 30
 
 
-def _readonly(array):
+def _readonly(array: npt.ArrayLike) -> np.ndarray:
     array = np.ascontiguousarray(array, dtype=float)
     array.setflags(write=False)
     return array
 
 
-def _require_finite(values, where):
+def _require_finite(values: np.ndarray, where: np.ndarray) -> None:
     bad = ~np.isfinite(values)
     if bad.any():
         index = int(np.argmax(bad))
@@ -53,7 +56,8 @@ def _require_finite(values, where):
             "knots, weights or control points are beyond floating-point range")
 
 
-def adaptive_simpson(speed, spans, tol):
+def adaptive_simpson(speed: Callable[..., Any], spans: np.ndarray,
+                     tol: float) -> tuple[np.ndarray, np.ndarray, float]:
     """Integrate ``speed`` over ``spans`` by adaptive composite Simpson (Eq. 30-32).
 
     Parameters
@@ -181,7 +185,7 @@ class ArcLengthPath:
     _speed_end: np.ndarray = field(init=False, repr=False)
     _gl_scale: np.ndarray = field(init=False, repr=False)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         """Validate the inputs and build the arc-length table."""
         if not isinstance(self.curve, NurbsCurve):
             raise ValueError(f"curve must be a NurbsCurve, got {type(self.curve).__name__}")
@@ -221,12 +225,12 @@ class ArcLengthPath:
 
     # ------------------------------------------------------------------
     @property
-    def length(self):
+    def length(self) -> float:
         """float: Total arc length L (m)."""
         return float(self._s_nodes[-1])
 
     @property
-    def knot_s(self):
+    def knot_s(self) -> np.ndarray:
         """numpy.ndarray: Arc length at each distinct knot, shape (k,) (m).
 
         The path's curvature may jump at these points.
@@ -237,25 +241,34 @@ class ArcLengthPath:
         return values
 
     @property
-    def n_table_pieces(self):
+    def n_table_pieces(self) -> int:
         """int: Number of Simpson pieces in the arc-length table."""
         return self._u_nodes.size - 1
 
-    def _gauss_legendre(self, u_start, width):
+    def _gauss_legendre(self, u_start: np.ndarray, width: np.ndarray) -> np.ndarray:
         points = u_start[:, None] + width[:, None] * _GL_X[None, :]
         values = self.curve.speed(points.ravel()).reshape(points.shape)
         return width * (values @ _GL_W)
 
-    def _s_in_piece(self, piece, u):
+    def _s_in_piece(self, piece: np.ndarray, u: np.ndarray) -> np.ndarray:
         start = self._u_nodes[piece]
         partial = self._gauss_legendre(start, u - start)
         return self._s_nodes[piece] + self._gl_scale[piece] * partial
 
-    def _piece_of_u(self, u):
+    def _piece_of_u(self, u: np.ndarray) -> np.ndarray:
         piece = np.searchsorted(self._u_nodes, u, side="right") - 1
         return np.clip(piece, 0, self._u_nodes.size - 2)
 
-    def s_of_u(self, u):
+    @overload
+    def s_of_u(self, u: float) -> float: ...
+
+    @overload
+    def s_of_u(self, u: np.ndarray) -> np.ndarray: ...
+
+    @overload
+    def s_of_u(self, u: npt.ArrayLike) -> float | np.ndarray: ...
+
+    def s_of_u(self, u: npt.ArrayLike) -> float | np.ndarray:
         """Return the arc length s(u) from the start of the curve (m).
 
         Parameters
@@ -273,7 +286,7 @@ class ArcLengthPath:
         s = self._s_in_piece(self._piece_of_u(u), u)
         return float(s[0]) if scalar else s
 
-    def _arc_length(self, s):
+    def _arc_length(self, s: npt.ArrayLike) -> np.ndarray:
         s = np.asarray(s, dtype=float)
         if s.ndim > 1:
             raise ValueError(f"s must be a scalar or 1-D, got shape {s.shape}")
@@ -284,7 +297,16 @@ class ArcLengthPath:
                 f"s must lie in [0, {self.length}] m, got {flat[np.argmax(bad)]}")
         return s
 
-    def u_of_s(self, s):
+    @overload
+    def u_of_s(self, s: float) -> float: ...
+
+    @overload
+    def u_of_s(self, s: np.ndarray) -> np.ndarray: ...
+
+    @overload
+    def u_of_s(self, s: npt.ArrayLike) -> float | np.ndarray: ...
+
+    def u_of_s(self, s: npt.ArrayLike) -> float | np.ndarray:
         """Return the curve parameter u at arc length s (inverse of :meth:`s_of_u`).
 
         Parameters
@@ -300,7 +322,7 @@ class ArcLengthPath:
         """
         s = self._arc_length(s)
         scalar = s.ndim == 0
-        s = np.clip(np.atleast_1d(s), 0.0, self.length)
+        s = np.atleast_1d(s).clip(0.0, self.length)
         piece = np.searchsorted(self._s_nodes, s, side="right") - 1
         piece = np.clip(piece, 0, self._s_nodes.size - 2)
         lo = self._u_nodes[piece].copy()
@@ -338,7 +360,7 @@ class ArcLengthPath:
             u[active] = u_new
         return float(u[0]) if scalar else u
 
-    def path(self, s, order=0):
+    def path(self, s: npt.ArrayLike, order: int = 0) -> np.ndarray:
         """Evaluate the path or a derivative with respect to arc length.
 
         Parameters

@@ -18,7 +18,7 @@ import numpy as np
 MAX_ECHO_CHARS = 64
 
 
-def echo(value, limit=MAX_ECHO_CHARS):
+def echo(value: object, limit: int = MAX_ECHO_CHARS) -> str:
     """Return ``repr(value)`` cut to about ``limit`` characters for an error message.
 
     Parameters
@@ -79,7 +79,7 @@ class PathBounds:
     max_weight_ratio: float = 1e6
     min_path_length: float = 1e-4
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         """Validate the bounds themselves (ValueError naming the attribute)."""
         low = np.asarray(self.workspace_min, dtype=float)
         high = np.asarray(self.workspace_max, dtype=float)
@@ -104,7 +104,8 @@ class PathBounds:
             raise ValueError(f"max_weight_ratio must be >= 1, got {self.max_weight_ratio}")
 
 
-def check_path_arrays(degree, knots, control_points, weights, bounds, prefix="request."):
+def check_path_arrays(degree: int, knots: np.ndarray, control_points: np.ndarray,
+                      weights: np.ndarray, bounds: PathBounds, prefix: str = "request.") -> None:
     """Check a path's raw arrays against ``bounds``; raise naming the first bad field.
 
     Call it after the arrays are known to be finite and before building the

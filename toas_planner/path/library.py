@@ -8,8 +8,11 @@ file and the field.
 """
 
 import numbers
+import os
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 import yaml
 
 from toas_planner.path.nurbs import NurbsCurve
@@ -22,7 +25,7 @@ _REQUIRED = ("degree", "knots", "weights", "control_points")
 _OPTIONAL = ("name", "description")
 
 
-def builtin_path_file(name):
+def builtin_path_file(name: str) -> Path:
     """Return the YAML file of the built-in path ``name``.
 
     Raises
@@ -35,7 +38,7 @@ def builtin_path_file(name):
     return config_path("paths", f"{name}.yaml")
 
 
-def resolve_path_file(name_or_file):
+def resolve_path_file(name_or_file: str | os.PathLike[str]) -> Path:
     """Return the YAML file for a built-in name or a file path.
 
     Parameters
@@ -62,19 +65,19 @@ def resolve_path_file(name_or_file):
     return path
 
 
-def _number(field_name, value):
+def _number(field_name: str, value: object) -> float:
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ValueError(f"{field_name} must be a number, got {value!r}")
     return float(value)
 
 
-def _number_list(field_name, value):
+def _number_list(field_name: str, value: object) -> list[float]:
     if not isinstance(value, list):
         raise ValueError(f"{field_name} must be a list of numbers, got {type(value).__name__}")
     return [_number(f"{field_name}[{i}]", item) for i, item in enumerate(value)]
 
 
-def curve_from_mapping(data):
+def curve_from_mapping(data: dict[str, Any]) -> NurbsCurve:
     """Build a :class:`NurbsCurve` from a parsed path-file mapping.
 
     Parameters
@@ -120,10 +123,11 @@ def curve_from_mapping(data):
         rows.append([_number(f"control_points[{i}][{j}]", v) for j, v in enumerate(point)])
     if not rows:
         raise ValueError("control_points must not be empty")
-    return NurbsCurve(degree=degree, knots=knots, control_points=rows, weights=weights)
+    return NurbsCurve(degree=degree, knots=np.asarray(knots), control_points=np.asarray(rows),
+                      weights=np.asarray(weights))
 
 
-def load_curve_file(path):
+def load_curve_file(path: str | os.PathLike[str]) -> NurbsCurve:
     """Read and validate one YAML path file.
 
     Parameters
@@ -157,7 +161,7 @@ def load_curve_file(path):
         raise ValueError(f"{path}: {exc}") from None
 
 
-def load_curve(name_or_file):
+def load_curve(name_or_file: str | os.PathLike[str]) -> NurbsCurve:
     """Return the NURBS curve of a built-in path name or of a YAML file.
 
     Parameters

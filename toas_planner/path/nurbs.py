@@ -7,25 +7,27 @@ the quotient rule. :class:`scipy.interpolate.BSpline` evaluates the
 non-rational part.
 """
 
-from dataclasses import dataclass, field
 import numbers
+from dataclasses import dataclass, field
+from typing import overload
 
 import numpy as np
+import numpy.typing as npt
+from scipy.interpolate import BSpline
 
 from toas_planner.arrays import readonly as _readonly
-from scipy.interpolate import BSpline
 
 #: Highest derivative order :meth:`NurbsCurve.evaluate` provides.
 MAX_ORDER = 2
 
 
-def _first_bad_index(mask):
+def _first_bad_index(mask: np.ndarray) -> int | tuple[int, ...]:
     """Return the first index (as a tuple or int) where ``mask`` is true."""
     index = np.argwhere(mask)[0]
     return int(index[0]) if index.size == 1 else tuple(int(i) for i in index)
 
 
-def _as_float_array(name, value, ndim):
+def _as_float_array(name: str, value: npt.ArrayLike, ndim: int) -> np.ndarray:
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -73,7 +75,7 @@ class NurbsCurve:
     weights: np.ndarray
     _homogeneous: BSpline = field(init=False, repr=False, compare=False)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         """Validate every field and store read-only copies."""
         degree = self.degree
         if isinstance(degree, (bool, np.bool_)) or not isinstance(degree, numbers.Integral):
@@ -161,17 +163,17 @@ class NurbsCurve:
 
     # ------------------------------------------------------------------
     @property
-    def n_control_points(self):
+    def n_control_points(self) -> int:
         """int: Number of control points n."""
         return self.control_points.shape[0]
 
     @property
-    def domain(self):
+    def domain(self) -> tuple[float, float]:
         """(float, float): Parameter interval ``(u_min, u_max)``."""
         return float(self.knots[0]), float(self.knots[-1])
 
     @property
-    def breakpoints(self):
+    def breakpoints(self) -> np.ndarray:
         """numpy.ndarray: Distinct knots in the domain, shape (k,), increasing.
 
         C(u) is a smooth rational function between consecutive breakpoints;
@@ -181,7 +183,7 @@ class NurbsCurve:
         values.setflags(write=False)
         return values
 
-    def _parameter(self, u):
+    def _parameter(self, u: npt.ArrayLike) -> np.ndarray:
         u = np.asarray(u, dtype=float)
         if u.ndim > 1:
             raise ValueError(f"u must be a scalar or 1-D, got shape {u.shape}")
@@ -192,7 +194,7 @@ class NurbsCurve:
             raise ValueError(f"u must lie in [{u_min}, {u_max}], got {value}")
         return u
 
-    def evaluate(self, u, order=0):
+    def evaluate(self, u: npt.ArrayLike, order: int = 0) -> np.ndarray:
         """Evaluate C(u) or one of its derivatives with respect to u.
 
         Parameters
@@ -218,7 +220,7 @@ class NurbsCurve:
             raise ValueError(f"order must be 0, 1 or 2, got {order!r}")
         return self.derivatives(u, order)[order]
 
-    def derivatives(self, u, order=MAX_ORDER):
+    def derivatives(self, u: npt.ArrayLike, order: int = MAX_ORDER) -> tuple[np.ndarray, ...]:
         """Return C(u) and its derivatives up to ``order`` in one pass.
 
         Parameters
@@ -252,7 +254,7 @@ class NurbsCurve:
             result.append((a2 - 2.0 * w1 * c1 - w2 * c0) / w0)
         return tuple(result)
 
-    def rational_basis(self, u):
+    def rational_basis(self, u: npt.ArrayLike) -> np.ndarray:
         """Return the rational basis R_i,p(u) = w_i N_i,p(u) / sum_j w_j N_j,p(u).
 
         ``C(u) = sum_i R_i,p(u) d_i`` (Eq. 26); the R_i,p are non-negative
@@ -274,7 +276,16 @@ class NurbsCurve:
         rational = weighted / weighted.sum(axis=1, keepdims=True)
         return rational[0] if u.ndim == 0 else rational
 
-    def speed(self, u):
+    @overload
+    def speed(self, u: float) -> float: ...
+
+    @overload
+    def speed(self, u: np.ndarray) -> np.ndarray: ...
+
+    @overload
+    def speed(self, u: npt.ArrayLike) -> float | np.ndarray: ...
+
+    def speed(self, u: npt.ArrayLike) -> float | np.ndarray:
         """Return |C'(u)| (m per unit of u), shape () or (N,).
 
         The arc-length integrals call this on many points at once, so it
@@ -290,12 +301,21 @@ class NurbsCurve:
         speed = np.sqrt(np.einsum("ij,ij->i", numerator, numerator)) / (w0[:, 0] * w0[:, 0])
         return speed[0] if u.ndim == 0 else speed
 
-    def unit_tangent(self, u):
+    def unit_tangent(self, u: npt.ArrayLike) -> np.ndarray:
         """Return the unit tangent C'/|C'| (dimensionless), shape (3,) or (N, 3)."""
         c1 = self.evaluate(u, 1)
         return c1 / np.linalg.norm(c1, axis=-1, keepdims=True)
 
-    def curvature(self, u):
+    @overload
+    def curvature(self, u: float) -> float: ...
+
+    @overload
+    def curvature(self, u: np.ndarray) -> np.ndarray: ...
+
+    @overload
+    def curvature(self, u: npt.ArrayLike) -> float | np.ndarray: ...
+
+    def curvature(self, u: npt.ArrayLike) -> float | np.ndarray:
         """Return the curvature |C' x C''| / |C'|^3 (1/m), shape () or (N,)."""
         _, c1, c2 = self.derivatives(u, 2)
         cross = np.linalg.norm(np.cross(c1, c2), axis=-1)

@@ -68,7 +68,7 @@ class SplitPoint:
     angle_rad: float
 
 
-def insert_knot(curve, u, times):
+def insert_knot(curve: NurbsCurve, u: float, times: int) -> tuple[np.ndarray, np.ndarray]:
     """Insert the knot ``u`` ``times`` times (the curve does not change).
 
     Parameters
@@ -103,7 +103,7 @@ def insert_knot(curve, u, times):
     return knots, pw
 
 
-def sub_curve(curve, u_a, u_b):
+def sub_curve(curve: NurbsCurve, u_a: float, u_b: float) -> NurbsCurve:
     """Return the part of ``curve`` on ``[u_a, u_b]`` as a NURBS on [0, 1].
 
     Parameters
@@ -142,7 +142,7 @@ def sub_curve(curve, u_a, u_b):
     return NurbsCurve(p, new_knots, pts[:, :3] / pts[:, 3:], pts[:, 3])
 
 
-def _one_sided_derivative(curve, u, side):
+def _one_sided_derivative(curve: NurbsCurve, u: float, side: int) -> np.ndarray:
     """C'(u) from the span left (side -1) or right (+1) of u."""
     lo, hi = curve.domain
     eps = 1e-10 * (hi - lo)
@@ -152,7 +152,7 @@ def _one_sided_derivative(curve, u, side):
     return curve.derivatives(np.array([v]), 1)[1][0]
 
 
-def _angle(a, b):
+def _angle(a: np.ndarray, b: np.ndarray) -> float:
     na, nb = np.linalg.norm(a), np.linalg.norm(b)
     if na == 0.0 or nb == 0.0:
         return float("nan")
@@ -160,7 +160,7 @@ def _angle(a, b):
     return float(np.arctan2(np.linalg.norm(np.cross(a, b)) / (na * nb), cos))
 
 
-def _trim(curve, u, direction, limit):
+def _trim(curve: NurbsCurve, u: float, direction: int, limit: float) -> float:
     """Parameter step from ``u`` towards ``limit`` after which the curve is CUSP_GAP_M away."""
     p0 = curve.evaluate(np.array([u]))[0]
     width = abs(limit - u)
@@ -180,7 +180,7 @@ def _trim(curve, u, direction, limit):
     return lo_d
 
 
-def find_split_points(curve):
+def find_split_points(curve: NurbsCurve) -> tuple[SplitPoint, ...]:
     """Find the tangent corners and cusps of a curve.
 
     Parameters
@@ -273,7 +273,7 @@ class CurvePiece:
     end_kind: str
 
 
-def split_curve(curve):
+def split_curve(curve: NurbsCurve) -> tuple[CurvePiece, ...]:
     """Split a curve at its tangent corners and cusps.
 
     Parameters

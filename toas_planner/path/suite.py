@@ -36,14 +36,16 @@ Half of the paths use the ``simulation`` joint-limit set, half
 each as a YAML path file, replayable with ``toas plan FILE --limits L``.
 """
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
 
-from toas_planner.path.nurbs import NurbsCurve
 from toas_planner.path.library import load_curve
+from toas_planner.path.nurbs import NurbsCurve
 
 #: (lower, upper) corners of the box every reachable path stays in (m).
 WORKSPACE_BOX = (np.array([0.62, -0.22, 0.74]), np.array([0.78, 0.22, 1.06]))
@@ -88,12 +90,12 @@ class SuitePath:
     expect: str = "plan"
 
 
-def _center_and_half():
+def _center_and_half() -> tuple[np.ndarray, np.ndarray]:
     lo, hi = WORKSPACE_BOX
     return 0.5 * (lo + hi), 0.5 * (hi - lo)
 
 
-def _clamped_knots(n, degree, rng=None):
+def _clamped_knots(n: int, degree: int, rng: np.random.Generator | None = None) -> np.ndarray:
     """Clamped knot vector for n control points; interior knots jittered when rng given."""
     inner = n - degree - 1
     interior = np.linspace(0.0, 1.0, inner + 2)[1:-1]
@@ -103,13 +105,13 @@ def _clamped_knots(n, degree, rng=None):
     return np.concatenate([np.zeros(degree + 1), interior, np.ones(degree + 1)])
 
 
-def _random_frame(rng):
+def _random_frame(rng: np.random.Generator) -> np.ndarray:
     """Rotation with random orientation (columns: orthonormal axes)."""
     q, r = np.linalg.qr(rng.normal(size=(3, 3)))
     return q * np.sign(np.diag(r))
 
 
-def _random_smooth_points(rng, n, scale=1.0):
+def _random_smooth_points(rng: np.random.Generator, n: int, scale: float = 1.0) -> np.ndarray:
     """Return n points of a random smooth curve inside the box (scaled about its centre)."""
     center, half = _center_and_half()
     t = np.linspace(0.0, 1.0, n)
@@ -126,7 +128,8 @@ def _random_smooth_points(rng, n, scale=1.0):
     return center + out
 
 
-def _circle(center, radius, frame, start_angle, sweep):
+def _circle(center: np.ndarray, radius: float, frame: np.ndarray, start_angle: float,
+            sweep: float) -> NurbsCurve:
     """Exact rational quadratic NURBS arc (sweep <= 2 pi) in the frame's x-y plane."""
     n_arcs = int(np.ceil(sweep / (np.pi / 2) - 1e-9))
     dtheta = sweep / n_arcs
@@ -148,10 +151,11 @@ def _circle(center, radius, frame, start_angle, sweep):
         knots += [i / n_arcs] * 2
     knots += [1.0] * 3
     pts = center + np.asarray(points) @ frame.T
-    return NurbsCurve(2, knots, pts, weights)
+    return NurbsCurve(2, np.array(knots), pts, np.array(weights))
 
 
-def _helix_curve(center, radius, pitch_x, turns, n_per_turn=16):
+def _helix_curve(center: np.ndarray, radius: float, pitch_x: float, turns: float,
+                 n_per_turn: int = 16) -> NurbsCurve:
     from scipy.interpolate import make_interp_spline
 
     t = np.linspace(0.0, 1.0, int(turns * n_per_turn) + 1)
@@ -165,20 +169,21 @@ def _helix_curve(center, radius, pitch_x, turns, n_per_turn=16):
     return NurbsCurve(3, knots, coef, np.ones(coef.shape[0]))
 
 
-def _polyline(points):
+def _polyline(points: np.ndarray) -> NurbsCurve:
     n = len(points)
     chord = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
     knots = np.concatenate([[0.0], chord / chord[-1], [1.0]])
     return NurbsCurve(1, knots, np.asarray(points), np.ones(n))
 
 
-def _cusp_bezier(center, size, frame):
+def _cusp_bezier(center: np.ndarray, size: float, frame: np.ndarray) -> NurbsCurve:
     local = np.array([[0, 0, 0], [1, 1, 0], [0, 1, 0], [1, 0, 0]], dtype=float) - [0.5, 0.5, 0]
     pts = center + size * local @ frame.T
-    return NurbsCurve(3, [0, 0, 0, 0, 1, 1, 1, 1], pts, np.ones(4))
+    return NurbsCurve(3, np.array([0., 0, 0, 0, 1, 1, 1, 1]), pts, np.ones(4))
 
 
-def _triple_point_cubic(rng, n, spread, scale=0.5):
+def _triple_point_cubic(rng: np.random.Generator, n: int, spread: float,
+                        scale: float = 0.5) -> NurbsCurve:
     """Random cubic with three (nearly) equal control points: a (near-)cusp there."""
     pts = _random_smooth_points(rng, n, scale)
     i = n // 2 - 1
@@ -193,11 +198,11 @@ def _triple_point_cubic(rng, n, spread, scale=0.5):
     return NurbsCurve(3, _clamped_knots(n, 3, rng), pts, rng.uniform(0.6, 1.6, n))
 
 
-def _limits_for(index):
+def _limits_for(index: int) -> str:
     return "simulation" if index % 2 == 0 else "experiment"
 
 
-def generate_suite(seed=DEFAULT_SEED):
+def generate_suite(seed: int = DEFAULT_SEED) -> tuple[SuitePath, ...]:
     """Generate the suite.
 
     Parameters
@@ -214,9 +219,10 @@ def generate_suite(seed=DEFAULT_SEED):
     children = dict(zip(KINDS, np.random.SeedSequence(seed).spawn(len(KINDS))))
     rng = {kind: np.random.default_rng(children[kind]) for kind in KINDS}
     center, half = _center_and_half()
-    out = []
+    out: list[SuitePath] = []
 
-    def add(kind, curve, description, limits=None, expect="plan"):
+    def add(kind: str, curve: NurbsCurve, description: str, limits: str | None = None,
+            expect: str = "plan") -> None:
         index = sum(1 for p in out if p.kind == kind)
         out.append(SuitePath(f"{kind}_{index:02d}", kind, curve,
                              limits or _limits_for(index), description, expect))
@@ -256,12 +262,13 @@ def generate_suite(seed=DEFAULT_SEED):
         a = center + r.uniform(-0.9, 0.9, 3) * half
         b = center + r.uniform(-0.9, 0.9, 3) * half
         if i % 2 == 0:
-            add("line", NurbsCurve(1, [0, 0, 1, 1], [a, b], [1, 1]),
+            add("line", NurbsCurve(1, np.array([0., 0, 1, 1]), np.array([a, b]), np.ones(2)),
                 f"straight line, degree 1, {np.linalg.norm(b - a):.3f} m")
         else:
             f = np.sort(r.uniform(0.0, 1.0, 2))
-            pts = [a, a + f[0] * (b - a), a + f[1] * (b - a), b]
-            add("line", NurbsCurve(3, [0, 0, 0, 0, 1, 1, 1, 1], pts, r.uniform(0.5, 2, 4)),
+            line_pts = np.array([a, a + f[0] * (b - a), a + f[1] * (b - a), b])
+            add("line", NurbsCurve(3, np.array([0., 0, 0, 0, 1, 1, 1, 1]), line_pts,
+                                   r.uniform(0.5, 2, 4)),
                 "straight line, degree 3, uneven collinear control points")
 
     r = rng["polyline"]
@@ -281,7 +288,7 @@ def generate_suite(seed=DEFAULT_SEED):
         extra = n + degree + 1 - len(knots) - (degree + 1)
         simple = list(np.linspace(inner[-1] if inner else 0, 1, extra + 2)[1:-1])
         knots = sorted(knots + simple) + [1.0] * (degree + 1)
-        add("tangent_corner", NurbsCurve(degree, knots, pts, r.uniform(0.5, 2.0, n)),
+        add("tangent_corner", NurbsCurve(degree, np.array(knots), pts, r.uniform(0.5, 2.0, n)),
             f"degree {degree}, {n} control points, interior knots of multiplicity {degree}")
 
     r = rng["cusp"]
@@ -289,7 +296,7 @@ def generate_suite(seed=DEFAULT_SEED):
         "cubic Bezier with a cusp at u = 0.5")
     a = center + r.uniform(-0.5, 0.5, 3) * half
     b = center + r.uniform(-0.5, 0.5, 3) * half
-    add("cusp", NurbsCurve(2, [0, 0, 0, 1, 1, 1], [a, b, a], [1, 1, 1]),
+    add("cusp", NurbsCurve(2, np.array([0., 0, 0, 1, 1, 1]), np.array([a, b, a]), np.ones(3)),
         "out-and-back quadratic (C'(0.5) = 0, straight back)")
     for n in (9, 16):
         add("cusp", _triple_point_cubic(r, n, 0.0),
@@ -318,7 +325,8 @@ def generate_suite(seed=DEFAULT_SEED):
         a = center + r.uniform(-0.5, 0.5, 3) * half
         direction = _random_frame(r)[:, 0]
         if len(out) % 2 == 0:
-            curve = NurbsCurve(1, [0, 0, 1, 1], [a, a + length * direction], [1, 1])
+            curve = NurbsCurve(1, np.array([0., 0, 1, 1]), np.array([a, a + length * direction]),
+                               np.ones(2))
             what = "line"
         else:
             curve = _circle(a, length / np.pi, _random_frame(r), 0.0, np.pi)
@@ -327,16 +335,18 @@ def generate_suite(seed=DEFAULT_SEED):
 
     r = rng["unreachable"]
     far = np.array([1.6, 0.0, 0.9])
-    add("unreachable", NurbsCurve(1, [0, 0, 1, 1], [far, far + [0.0, 0.2, 0.0]], [1, 1]),
+    add("unreachable", NurbsCurve(1, np.array([0., 0, 1, 1]),
+                                  np.array([far, far + [0.0, 0.2, 0.0]]), np.ones(2)),
         "line 1.6 m in front of the base (beyond the arm's reach)", "simulation",
         expect="unreachable")
-    add("unreachable", NurbsCurve(1, [0, 0, 1, 1], [center, [0.7, 0.0, 2.2]], [1, 1]),
+    add("unreachable", NurbsCurve(1, np.array([0., 0, 1, 1]), np.array([center, [0.7, 0.0, 2.2]]),
+                                  np.ones(2)),
         "line from the workspace up to z = 2.2 m (leaves the reach on the way)", "experiment",
         expect="unreachable")
     return tuple(out)
 
 
-def suite_path(name, seed=DEFAULT_SEED):
+def suite_path(name: str, seed: int = DEFAULT_SEED) -> SuitePath:
     """Return the suite path called ``name``."""
     for path in generate_suite(seed):
         if path.name == name:
@@ -344,7 +354,7 @@ def suite_path(name, seed=DEFAULT_SEED):
     raise ValueError(f"no suite path named {name!r}")
 
 
-def path_mapping(path):
+def path_mapping(path: SuitePath) -> dict[str, Any]:
     """Return the YAML mapping of a suite path (the path-file format of ``toas plan``)."""
     c = path.curve
     return {"name": path.name,
@@ -355,7 +365,7 @@ def path_mapping(path):
             "control_points": [[float(v) for v in row] for row in c.control_points]}
 
 
-def write_suite(directory, seed=DEFAULT_SEED):
+def write_suite(directory: str | os.PathLike[str], seed: int = DEFAULT_SEED) -> list[Path]:
     """Write every path of the suite as ``<directory>/<name>.yaml``.
 
     Parameters

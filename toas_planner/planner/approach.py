@@ -12,6 +12,7 @@ stays within its own limits and all arrive together.
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from toas_planner.scurve import plan_symmetric
 
@@ -44,8 +45,9 @@ class ApproachMotion:
         return float(self.t[-1]) if self.t.size else 0.0
 
 
-def approach_motion(q_from, q_to, velocity_limit, acceleration_limit, ts,
-                    fraction=APPROACH_LIMIT_FRACTION):
+def approach_motion(q_from: npt.ArrayLike, q_to: npt.ArrayLike, velocity_limit: npt.ArrayLike,
+                    acceleration_limit: npt.ArrayLike, ts: float,
+                    fraction: float = APPROACH_LIMIT_FRACTION) -> ApproachMotion:
     """Plan the synchronised rest-to-rest move from ``q_from`` to ``q_to``.
 
     Parameters

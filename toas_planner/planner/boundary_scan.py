@@ -24,7 +24,9 @@ import numpy as np
 _BISECTION_STEPS = 60
 
 
-def speed_change_distance(v0, v1, a_max, j_max):
+def speed_change_distance(v0: float | np.ndarray, v1: float | np.ndarray,
+                          a_max: float | np.ndarray,
+                          j_max: float | np.ndarray) -> float | np.ndarray:
     """Return the distance a jerk-limited speed change ``v0 -> v1`` needs.
 
     Parameters
@@ -58,7 +60,8 @@ def _speed_change_distance_float(v0, v1, a_max, j_max):
     return 0.5 * (v0 + v1) * (dv / a_max + a_max / j_max)
 
 
-def max_reachable_speed(v0, distance, a_max, j_max, v_cap=np.inf):
+def max_reachable_speed(v0: float, distance: float, a_max: float, j_max: float,
+                        v_cap: float = np.inf) -> float:
     """Return the largest ``v1 >= v0`` reachable from ``v0`` within ``distance``.
 
     The same number answers the backward question: the largest speed from
@@ -120,7 +123,8 @@ class BoundaryScan:
     end_lowered: bool
 
 
-def scan_boundary_speeds(v_requested, lengths, a_acc, a_dec, j_max):
+def scan_boundary_speeds(v_requested: np.ndarray, lengths: np.ndarray, a_acc: float | np.ndarray,
+                         a_dec: float | np.ndarray, j_max: float | np.ndarray) -> BoundaryScan:
     """Make boundary speeds reachable: backward scan, then forward scan.
 
     Parameters

@@ -40,7 +40,7 @@ class JointSamples:
     q_second: np.ndarray
 
 
-def map_to_joints(joint_path, s, sd, sdd):
+def map_to_joints(joint_path, s: np.ndarray, sd: np.ndarray, sdd: np.ndarray) -> JointSamples:
     """Evaluate the joint samples of a path motion.
 
     Parameters

@@ -107,7 +107,7 @@ class PathProgress:
     :meth:`start` then gives the streamed samples' arc lengths.
     """
 
-    def __init__(self, robot, curve, path_length, segment_boundaries_s, ts):
+    def __init__(self, robot, curve, path_length, segment_boundaries_s, ts) -> None:
         self.robot = robot
         self.s = np.zeros(1)
         self.ts = float(ts)
@@ -121,7 +121,7 @@ class PathProgress:
         self._tree = cKDTree(self.path_points)
         self._data = robot.make_data()
 
-    def start(self, s, n_approach):
+    def start(self, s: np.ndarray, n_approach: int) -> None:
         """Set the streamed samples: (N,) arc lengths at rate 1 (m), approach samples first.
 
         Parameters
@@ -134,7 +134,7 @@ class PathProgress:
         self.s = np.asarray(s, dtype=float)
         self.n_approach = int(n_approach)
 
-    def arc_length_at(self, tau):
+    def arc_length_at(self, tau) -> float:
         """Return the arc length (m) of trajectory time ``tau`` (s)."""
         return float(np.interp(tau / self.ts, np.arange(len(self.s)), self.s))
 
@@ -142,11 +142,12 @@ class PathProgress:
         """Return the tool position (3,) of joints ``q`` (m)."""
         return self.robot.fk(q, self._data)[1]
 
-    def deviation(self, position):
+    def deviation(self, position) -> float:
         """Return the distance (m) of a tool position (3,) to the path."""
         return float(self._tree.query(np.asarray(position, dtype=float))[0])
 
-    def progress(self, k, tau, rate, q_command, q_measured, remaining, measured_k=None):
+    def progress(self, k: int, tau: float, rate: float, q_command: np.ndarray | None,
+                 q_measured: np.ndarray | None, remaining: float, measured_k: float | None = None):
         """Return the :class:`Progress` after the command of sample ``k``.
 
         Parameters
@@ -182,7 +183,8 @@ class PathProgress:
                         segment=segment, commanded_position=commanded,
                         measured_position=measured, path_deviation=deviation, rate=rate)
 
-    def outcome(self, command_t, command_q, command_tau, measured_t, measured_q):
+    def outcome(self, command_t: np.ndarray, command_q: np.ndarray, command_tau: np.ndarray,
+                measured_t: np.ndarray, measured_q: np.ndarray):
         """Return the :class:`Outcome` of a finished execution.
 
         Parameters

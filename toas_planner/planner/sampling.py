@@ -8,7 +8,9 @@ after the continuous duration ``T`` and holds the end state (``s = length``),
 so the sampled trajectory lasts ``K Ts``, a whole number of 5 ms periods.
 """
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -49,17 +51,18 @@ class PathMotion:
     ts: float
 
     @property
-    def continuous_duration(self):
+    def continuous_duration(self) -> float:
         """Sum of the segment durations (s)."""
         return float(self.segment_start_t[-1])
 
     @property
-    def duration(self):
+    def duration(self) -> float:
         """Time of the last sample (s), a multiple of ``ts``."""
         return float(self.t[-1])
 
 
-def sample_segments(profiles, s_start, length, ts):
+def sample_segments(profiles: Sequence[Any], s_start: np.ndarray, length: float,
+                    ts: float) -> PathMotion:
     """Sample a chain of segment profiles every ``ts``.
 
     Parameters

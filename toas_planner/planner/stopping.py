@@ -16,6 +16,7 @@ is always within the limits and ends at rest; it is the fallback when it is
 sooner than any feasible deceleration. The core never imports rclpy.
 """
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -73,7 +74,8 @@ class StopProfile:
         return float((len(self.tau) - 1) * self.ts) if len(self.tau) else 0.0
 
 
-def clock_profile(acceleration, ramp_s, ts, rate_from=1.0, rate_to=0.0):
+def clock_profile(acceleration: float, ramp_s: float, ts: float, rate_from: float = 1.0,
+                  rate_to: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Return the trajectory clock's rate and position over wall time for one rate change.
 
     Parameters
@@ -158,7 +160,7 @@ class RateChange:
     acceleration: float
 
 
-def warp_samples(q, qd, ts, tau):
+def warp_samples(q: np.ndarray, qd: np.ndarray, ts: float, tau: np.ndarray) -> np.ndarray:
     """Return the trajectory's pose and velocity ``Q(tau)``, ``Q'(tau)`` (cubic Hermite).
 
     Parameters
@@ -178,9 +180,11 @@ def warp_samples(q, qd, ts, tau):
     return _hermite(q, qd, ts, np.asarray(tau, dtype=float))
 
 
-def plan_rate_change(q, qd, ts, limits, tau_from, rate_from, rate_to, history,
-                     accelerations=None, max_time=np.inf, max_delay_s=None,
-                     rel_tol=tolerances.LIMIT_RELATIVE):
+def plan_rate_change(q: np.ndarray, qd: np.ndarray, ts: float, limits, tau_from: float,
+                     rate_from: float, rate_to: float, history: np.ndarray,
+                     accelerations: Sequence[float] | None = None, max_time: float = np.inf,
+                     max_delay_s: float | None = None,
+                     rel_tol: float = tolerances.LIMIT_RELATIVE) -> RateChange | None:
     """Return the soonest rate change of the trajectory clock within the joint limits, or None.
 
     The clock runs at ``rate_from`` from trajectory time ``tau_from`` (the
@@ -277,7 +281,8 @@ def _hermite(q, qd, ts, tau):
     return pos, dpos
 
 
-def plan_stop(q, qd, ts, limits, k_from, rel_tol=tolerances.LIMIT_RELATIVE):
+def plan_stop(q: np.ndarray, qd: np.ndarray, ts: float, limits, k_from: int,
+              rel_tol: float = tolerances.LIMIT_RELATIVE) -> StopProfile:
     """Return the soonest controlled stop of a trajectory from sample ``k_from`` on.
 
     Parameters

@@ -69,7 +69,7 @@ class TrialProfile:
     drift: Optional[Eq28Drift] = None
 
 
-def eq28_drift(path, motion, u_corrected):
+def eq28_drift(path, motion: PathMotion, u_corrected: np.ndarray) -> Eq28Drift:
     """Run the raw Eq. (28) recurrence and measure its drift.
 
     Parameters
@@ -103,7 +103,8 @@ def eq28_drift(path, motion, u_corrected):
                      float(one_step.max()) if one_step.size else 0.0)
 
 
-def plan_trial(path, v_start, v_end, ee_limits, ts, report_drift=False):
+def plan_trial(path, v_start: float, v_end: float, ee_limits, ts: float,
+               report_drift: bool = False) -> TrialProfile:
     """Plan and sample the TMP.
 
     Parameters

@@ -7,13 +7,16 @@ inside a segment only the end-effector ``v_max``, ``a_max``, ``j_max`` apply
 than repairing it.
 """
 
+from collections.abc import Callable
+from typing import Any
+
 from toas_planner.planner.scheduler import (
     SchedulingProblem, SegmentPlannerFactory, SegmentScheduler)
 from toas_planner.planner.velocity_limit import VelocityLimitCurve
 from toas_planner.scurve import plan_symmetric
 
 
-def symmetric_segment_planner(v_max, j_max):
+def symmetric_segment_planner(v_max: float, j_max: float) -> Callable[..., Any]:
     """Return the ``plan_factory`` of TSS for :func:`schedule_and_repair`.
 
     Parameters

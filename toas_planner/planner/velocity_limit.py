@@ -57,7 +57,7 @@ class VelocityLimitCurve:
     limiting_joint: np.ndarray
     kind: str
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         """Validate the fields and freeze the arrays."""
         s = _readonly(self.s)
         v_lim = _readonly(self.v_lim)
@@ -79,7 +79,7 @@ class VelocityLimitCurve:
         object.__setattr__(self, "acceleration_bound", _readonly(self.acceleration_bound))
         object.__setattr__(self, "limiting_joint", joints)
 
-    def __call__(self, s):
+    def __call__(self, s: float | np.ndarray) -> float | np.ndarray:
         """Return the limit at arc length ``s`` (m), linear between samples.
 
         Parameters
@@ -120,7 +120,8 @@ def _check_limits(qd_lim, qdd_lim, n_joints):
     return qd_lim, qdd_lim
 
 
-def scaling_rate(dq, d2q, qd_lim, qdd_lim):
+def scaling_rate(dq: np.ndarray, d2q: np.ndarray, qd_lim: np.ndarray,
+                 qdd_lim: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Solve Eq. (37) in closed form: the largest admissible ``Gamma = 1/T``.
 
     ``max Gamma`` subject to ``|dq_i| Gamma <= qd_lim_i`` and
@@ -162,7 +163,8 @@ def scaling_rate(dq, d2q, qd_lim, qdd_lim):
     return gamma, g_vel.min(axis=1), g_acc.min(axis=1), joint
 
 
-def trial_vlc(s, v_trial, q_trial, ts, qd_lim, qdd_lim):
+def trial_vlc(s: np.ndarray, v_trial: np.ndarray, q_trial: np.ndarray, ts: float,
+              qd_lim: np.ndarray, qdd_lim: np.ndarray) -> VelocityLimitCurve:
     """Return the paper's VLC (Eq. 34-38) from a trial joint trajectory.
 
     For interior samples ``k = 1 .. N-2``: ``T_k = 1 / Gamma_k`` from
@@ -230,7 +232,8 @@ def _merge_equal_s(s, v_lim, v_vel, v_acc, joint, kind):
                               np.minimum.reduceat(v_acc, start), joint[best], kind)
 
 
-def geometric_vlc(s, q_prime, q_second, qd_lim, qdd_lim, sdd_bound=0.0):
+def geometric_vlc(s: np.ndarray, q_prime: np.ndarray, q_second: np.ndarray, qd_lim: np.ndarray,
+                  qdd_lim: np.ndarray, sdd_bound: float = 0.0) -> VelocityLimitCurve:
     """Return the VLC from the joint path's derivatives along arc length.
 
     With ``qd = q' sd`` and ``qdd = q' sdd + q'' sd^2``:

@@ -6,7 +6,9 @@ TSS dashed, TMP dash-dotted, as in the paper), the velocity-limit curve and
 TOAS's segment boundaries, and a small table of durations.
 """
 
+import os
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -61,7 +63,7 @@ def _vlc_source(results):
     return None
 
 
-def duration_rows(results):
+def duration_rows(results: dict[str, Any]) -> list[list[str]]:
     """Return the table rows ``[method, duration (s), vs TOAS, status]`` as strings.
 
     Parameters
@@ -91,7 +93,8 @@ def duration_rows(results):
     return rows
 
 
-def plot_comparison(results, out_png, title=""):
+def plot_comparison(results: dict[str, Any], out_png: str | os.PathLike[str],
+                    title: str = "") -> Path:
     """Draw the Figure 7 overlay of several plans of one path.
 
     Parameters

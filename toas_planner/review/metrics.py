@@ -6,6 +6,7 @@ the arrays of :class:`toas_planner.review.bag_data.ExecutionData`.
 """
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -15,7 +16,7 @@ from toas_planner.tolerances import LIMIT_SET_INFERENCE_RELATIVE
 DEFAULT_PERIOD_S = 0.005
 
 
-def max_abs_ratio(values, limit):
+def max_abs_ratio(values: np.ndarray, limit: np.ndarray) -> np.ndarray:
     """Return the per-joint maximum of ``|values| / limit``.
 
     Parameters
@@ -57,7 +58,7 @@ class LimitSetGuess:
     worst_ratio: dict
 
 
-def infer_limit_set(qd, qdd, candidates):
+def infer_limit_set(qd: np.ndarray, qdd: np.ndarray, candidates: dict[str, Any]) -> LimitSetGuess:
     """Guess the joint-limit set a planned trajectory was made for.
 
     A planner under limits L uses them nearly fully, so among the sets the
@@ -97,7 +98,7 @@ def sampling_period(t):
     return float(np.median(np.diff(t)))
 
 
-def command_lateness_s(stamp_ns, period_s):
+def command_lateness_s(stamp_ns: np.ndarray, period_s: float) -> np.ndarray:
     """Return each command's lateness against an ideal periodic schedule.
 
     The schedule is ``t0 + k period`` with ``t0`` the latest start for which
@@ -135,7 +136,7 @@ def percentiles_ms(values_s):
             "max": float(values_s.max() * 1e3)}
 
 
-def differentiate(t, values):
+def differentiate(t: np.ndarray, values: np.ndarray) -> np.ndarray:
     """Return the time derivative of sampled values (second-order central differences).
 
     Parameters
@@ -157,7 +158,8 @@ def differentiate(t, values):
     return np.gradient(values, t, axis=0)
 
 
-def resampled_derivative(t, values, period_s):
+def resampled_derivative(t: np.ndarray, values: np.ndarray,
+                         period_s: float) -> tuple[np.ndarray, np.ndarray]:
     """Differentiate irregularly stamped samples on a uniform grid.
 
     Stamps that arrive in bursts (0.1 ms apart after a late cycle) make
@@ -190,7 +192,8 @@ def resampled_derivative(t, values, period_s):
     return grid, differentiate(grid, resampled)
 
 
-def windowed_speed(t, distance, period_s, window_s):
+def windowed_speed(t: np.ndarray, distance: np.ndarray, period_s: float,
+                   window_s: float) -> tuple[np.ndarray, np.ndarray]:
     """Return the speed of a travelled distance, averaged over a centred time window.
 
     Joint states stamped at publish time jitter by whole servo cycles
@@ -245,7 +248,7 @@ def increasing_samples(t):
     return keep
 
 
-def tool_positions(robot, q):
+def tool_positions(robot, q: np.ndarray) -> np.ndarray:
     """Return the tool-origin positions ``oMtool.translation`` of joint samples.
 
     Parameters
@@ -267,7 +270,7 @@ def tool_positions(robot, q):
     return out
 
 
-def densify_polyline(points, factor):
+def densify_polyline(points: np.ndarray, factor: int) -> np.ndarray:
     """Return a polyline with ``factor - 1`` evenly spaced points inserted per edge.
 
     Parameters

@@ -8,6 +8,9 @@ only by asking explicitly, with ``TOAS_KEEP_DDS_ENV=1``.
 """
 
 import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
 
 #: Set to ``1`` to keep an already-set discovery range / Fast DDS profile.
 KEEP_ENV_VAR = "TOAS_KEEP_DDS_ENV"
@@ -15,7 +18,7 @@ KEEP_ENV_VAR = "TOAS_KEEP_DDS_ENV"
 PROFILE_NAME = "fastdds_loopback.xml"
 
 
-def loopback_profile_path():
+def loopback_profile_path() -> Path:
     """Return the path of the loopback-only Fast DDS profile.
 
     Looks in the installed package share first, then in the source tree.
@@ -30,7 +33,8 @@ def loopback_profile_path():
     return config_path(PROFILE_NAME)
 
 
-def loopback_environ(base=None, domain_id=None):
+def loopback_environ(base: Mapping[str, Any] | None = None,
+                     domain_id: int | None = None) -> dict[str, Any]:
     """Return a copy of an environment with loopback-only DDS settings.
 
     Parameters
@@ -61,7 +65,7 @@ def loopback_environ(base=None, domain_id=None):
     return env
 
 
-def apply_loopback_env():
+def apply_loopback_env() -> None:
     """Apply :func:`loopback_environ` to this process, before rclpy loads."""
     env = loopback_environ()
     for key in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "FASTRTPS_DEFAULT_PROFILES_FILE",

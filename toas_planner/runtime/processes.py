@@ -10,6 +10,7 @@ time-out. Nothing here imports rclpy.
 import os
 import signal
 import subprocess
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 #: Seconds a process gets to exit after each of SIGINT and SIGTERM.
@@ -33,7 +34,9 @@ class ManagedProcess:
         Working directory.
     """
 
-    def __init__(self, name, argv, env, log_path, cwd=None):
+    def __init__(self, name: str, argv: Sequence[str], env: Mapping[str, str],
+                 log_path: str | os.PathLike[str],
+                 cwd: str | os.PathLike[str] | None = None) -> None:
         self.name = name
         self.argv = list(argv)
         self.log_path = Path(log_path)
@@ -44,15 +47,15 @@ class ManagedProcess:
                                       cwd=None if cwd is None else str(cwd))
 
     @property
-    def pid(self):
+    def pid(self) -> int:
         """Return the process id (also its process group id)."""
         return self.popen.pid
 
-    def alive(self):
+    def alive(self) -> bool:
         """Return True while the process runs."""
         return self.popen.poll() is None
 
-    def log(self):
+    def log(self) -> str:
         """Return everything the process printed so far."""
         if not self._log.closed:
             self._log.flush()
@@ -61,11 +64,11 @@ class ManagedProcess:
         except OSError:
             return ""
 
-    def tail(self, lines=20):
+    def tail(self, lines: int = 20) -> str:
         """Return the last ``lines`` lines of the log."""
         return "\n".join(self.log().splitlines()[-lines:])
 
-    def signal(self, signum):
+    def signal(self, signum: int) -> None:
         """Send ``signum`` to the process group (no-op once it has exited)."""
         if self.alive():
             try:
@@ -73,7 +76,7 @@ class ManagedProcess:
             except ProcessLookupError:
                 pass
 
-    def stop(self, timeout=STOP_TIMEOUT_S):
+    def stop(self, timeout: float = STOP_TIMEOUT_S) -> int:
         """Stop the process (SIGINT, SIGTERM, SIGKILL); return its exit code."""
         for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
             if not self.alive():
@@ -87,7 +90,7 @@ class ManagedProcess:
         self._log.close()
         return code
 
-    def wait_exit(self, timeout):
+    def wait_exit(self, timeout: float) -> int | None:
         """Wait for the process to exit by itself; return its code or None."""
         try:
             return self.popen.wait(timeout=timeout)
