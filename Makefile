@@ -13,6 +13,8 @@ VENV := $(ROOT)/.venv
 PY := $(VENV)/bin/python
 PYTHON ?= python3.11
 PYTEST_ARGS ?=
+# Worker processes for the path-suite benchmark (independent plans side by side).
+BENCH_JOBS ?= 2
 PIP_VERSION := 26.3
 
 # Every process that uses rclpy runs loopback-only (see config/fastdds_loopback.xml).
@@ -69,7 +71,7 @@ lint: setup
 	$(PY) -m pytest -q test/test_code_style.py
 
 bench: setup
-	$(VENV)/bin/toas bench --update-readme README.md
+	$(VENV)/bin/toas bench --jobs $(BENCH_JOBS) --update-readme README.md
 
 demo: setup
 	$(VENV)/bin/toas demo --out $(ROOT)/demo_output

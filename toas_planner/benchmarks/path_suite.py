@@ -7,8 +7,18 @@ ratios toas/optimal and optimal/TOPP-RA, and the planning time of each.
 Success counts paths the generator expects to plan (``expect = plan``); on
 the paths it marks unreachable a method succeeds by failing with status
 ``unreachable``.
+
+The (path, method) plans are independent, so ``jobs`` worker processes
+plan them side by side (``toas bench --jobs N``). Each plan's CPU time
+(``time.process_time`` in its worker, the whole ``plan()`` with IK) is
+reported beside its wall time: on a machine shared with other work the
+wall time measures the host as much as the planner, the CPU time much
+less so.
 """
 
+import concurrent.futures
+import multiprocessing
+import resource
 import sys
 import time
 import traceback
@@ -26,24 +36,63 @@ METHODS = ("toas", "optimal", "toppra", "bla")
 #: Methods that must succeed on every plannable path (TOPP-RA is a comparison).
 REQUIRED = ("toas", "optimal", "bla")
 
+#: Address-space limit of a worker process (bytes): a runaway plan fails
+#: with MemoryError in its worker instead of taking the machine.
+WORKER_MEMORY_LIMIT = 6_000_000_000
+
+#: Paths of SHORT_PATH_M (m) are "short" in the seconds-per-metre figure,
+#: paths at least :data:`LONG_PATH_M` long are "long". The tiny paths
+#: (1 mm and less) are left out of it: their fixed costs per plan divided
+#: by a millimetre say nothing about growth with length.
+SHORT_PATH_M = (0.1, 1.0)
+LONG_PATH_M = 5.0
+
+#: Planned once in every process before the measured plans, so that the
+#: first measured plan does not pay one-off costs (compiling the numba
+#: loops, loading the robot model and configuration).
+WARM_UP_PATH = "line_00"
+
 
 def _run_one(path, method):
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     try:
         result = plan(PlanRequest(curve=path.curve, method=method, limits=path.limits))
     except Exception as exc:  # reported, never hidden: a crash is a failure of the planner
         return {"status": "error", "duration_s": None, "violations": None,
                 "planning_time_s": time.perf_counter() - start,
+                "planning_cpu_s": time.process_time() - cpu_start,
                 "message": f"{type(exc).__name__}: {exc}"[:300],
                 "traceback": traceback.format_exc(limit=3)[-600:]}
+    cpu = time.process_time() - cpu_start
     traj, diag = result.trajectory, result.diagnostics
     return {"status": result.status.value,
             "duration_s": traj.duration if traj.n_samples else None,
             "violations": None if diag.verification is None else int(diag.violations),
             "planning_time_s": diag.planning_time,
+            "planning_cpu_s": cpu,
+            "repair_iterations": int(diag.repair_iterations),
             "segments": int(diag.segments),
             "rest_points": int(len(traj.rest_points_s)),
             "message": result.message[:300]}
+
+
+def _warm_up(seed):
+    path = next(p for p in generate_suite(seed) if p.name == WARM_UP_PATH)
+    plan(PlanRequest(curve=path.curve, method="toas", limits=path.limits))
+
+
+def _start_worker(seed):
+    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+    limit = WORKER_MEMORY_LIMIT if hard == resource.RLIM_INFINITY else min(
+        hard, WORKER_MEMORY_LIMIT)
+    resource.setrlimit(resource.RLIMIT_AS, (limit, hard))
+    _warm_up(seed)
+
+
+def _run_by_name(seed, name, method):
+    """Worker entry point: regenerate the (seeded) suite and plan one path."""
+    path = next(p for p in generate_suite(seed) if p.name == name)
+    return _run_one(path, method)
 
 
 def _passed(path, entry, method):
@@ -58,7 +107,7 @@ def _percentile(values, q):
     return float(np.percentile(values, q)) if values else None
 
 
-def run(seed=DEFAULT_SEED, names=None, log=sys.stderr):
+def run(seed=DEFAULT_SEED, names=None, log=sys.stderr, jobs=1, methods=METHODS):
     """Plan every suite path with every method.
 
     Parameters
@@ -69,94 +118,193 @@ def run(seed=DEFAULT_SEED, names=None, log=sys.stderr):
         Only these suite paths (default all).
     log : file-like or None, optional
         Progress lines (one per path); default stderr.
+    jobs : int, optional
+        Worker processes planning side by side (default 1: in this
+        process). Results do not depend on it; planning times do, through
+        the machine's load.
+    methods : sequence of str, optional
+        Methods to run (default :data:`METHODS`); ratios need toas,
+        optimal and TOPP-RA.
 
     Returns
     -------
     dict
-        ``seed``, ``paths`` (name -> kind, limits, expect, length, and per
-        method the :func:`_run_one` entry) and ``summary``.
+        ``seed``, ``jobs``, ``methods``, ``paths`` (name -> kind, limits,
+        expect, length, and per method the :func:`_run_one` entry) and
+        ``summary``.
     """
     from toas_planner.path.arc_length import ArcLengthPath
     from toas_planner.path.split import split_curve
 
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ValueError(f"jobs must be an integer >= 1, got {jobs!r}")
+    methods = tuple(methods)
+    unknown = sorted(set(methods) - set(METHODS))
+    if not methods or unknown:
+        raise ValueError(f"methods must be a non-empty subset of {METHODS}, got {methods!r}")
     suite = [p for p in generate_suite(seed) if names is None or p.name in names]
     paths = {}
     for path in suite:
-        entry = {"kind": path.kind, "limits": path.limits, "expect": path.expect,
-                 "control_points": int(path.curve.n_control_points),
-                 "length_m": float(sum(ArcLengthPath(piece.curve).length
-                                       for piece in split_curve(path.curve)))}
-        for method in METHODS:
-            entry[method] = _run_one(path, method)
-            entry[method]["passed"] = _passed(path, entry[method], method)
-        toas, opt, topp = (entry[m]["duration_s"] for m in ("toas", "optimal", "toppra"))
-        ok = path.expect == "plan"
+        paths[path.name] = {
+            "kind": path.kind, "limits": path.limits, "expect": path.expect,
+            "control_points": int(path.curve.n_control_points),
+            "length_m": float(sum(ArcLengthPath(piece.curve).length
+                                  for piece in split_curve(path.curve)))}
+    by_name = {p.name: p for p in suite}
+
+    def record(name, method, entry):
+        entry["passed"] = _passed(by_name[name], entry, method)
+        paths[name][method] = entry
+        if log is not None:
+            log.write(f"path_suite: {name} {method}: {entry['status']} "
+                      f"{entry['duration_s']} (cpu {entry['planning_cpu_s']:.2f} s)\n")
+            log.flush()
+
+    tasks = [(p.name, m) for p in suite for m in methods]
+    if jobs == 1:
+        _warm_up(seed)
+        for name, method in tasks:
+            record(name, method, _run_one(by_name[name], method))
+    else:
+        context = multiprocessing.get_context("spawn")
+        with concurrent.futures.ProcessPoolExecutor(
+                jobs, mp_context=context, initializer=_start_worker,
+                initargs=(seed,)) as pool:
+            futures = {pool.submit(_run_by_name, seed, name, method): (name, method)
+                       for name, method in tasks}
+            for future in concurrent.futures.as_completed(futures):
+                name, method = futures[future]
+                try:
+                    entry = future.result()
+                except Exception as exc:  # a worker that died: a failure, reported
+                    entry = {"status": "error", "duration_s": None, "violations": None,
+                             "planning_time_s": float("nan"), "planning_cpu_s": float("nan"),
+                             "message": f"worker: {type(exc).__name__}: {exc}"[:300]}
+                record(name, method, entry)
+    for name, entry in paths.items():
+        ok = entry["expect"] == "plan"
+
+        def duration(method):
+            return entry[method]["duration_s"] if method in entry else None
+
+        toas, opt, topp = duration("toas"), duration("optimal"), duration("toppra")
         entry["toas_over_optimal"] = (toas / opt if ok and toas and opt
                                       and entry["toas"]["passed"] and entry["optimal"]["passed"]
                                       else None)
         entry["optimal_over_toppra"] = (opt / topp if ok and opt and topp
                                         and entry["optimal"]["passed"] else None)
-        paths[path.name] = entry
-        if log is not None:
-            log.write(f"path_suite: {path.name}: " + ", ".join(
-                f"{m} {entry[m]['status']} {entry[m]['duration_s']}" for m in METHODS) + "\n")
-            log.flush()
-    return {"seed": seed, "paths": paths, "summary": summarize(paths)}
+    return {"seed": seed, "jobs": jobs, "methods": list(methods), "paths": paths,
+            "summary": summarize(paths, methods)}
 
 
-def summarize(paths):
-    """Success rates, the toas/optimal distribution and planning-time percentiles."""
+def _seconds_per_metre(paths, method, keep):
+    """Median CPU seconds of planning per metre of path over the paths ``keep`` selects."""
+    values = [e[method]["planning_cpu_s"] / e["length_m"] for e in paths.values()
+              if method in e and e["expect"] == "plan" and e["length_m"] > 0 and keep(e)]
+    return (_percentile(values, 50), len(values))
+
+
+def summarize(paths, methods=METHODS):
+    """Success rates, the toas/optimal distribution and planning-time percentiles.
+
+    Parameters
+    ----------
+    paths : dict
+        ``run()``'s per-path entries.
+    methods : sequence of str, optional
+        The methods the entries hold.
+
+    Returns
+    -------
+    dict
+        ``paths``, ``plannable``, ``methods`` (per method: passed, of,
+        success_rate, failed, wall and CPU planning time p50/p99 (s), CPU
+        seconds per metre on short and long paths, most repairs),
+        ``toas_over_optimal`` (median, p90, worst, best, worst_paths),
+        ``toas_faster_than_optimal`` and ``toas_slower_than_bla`` (names).
+    """
     summary = {"paths": len(paths),
                "plannable": sum(1 for e in paths.values() if e["expect"] == "plan"),
                "methods": {}}
-    for method in METHODS:
-        passed = [e[method]["passed"] for e in paths.values()]
-        times = [e[method]["planning_time_s"] for e in paths.values()]
+    for method in methods:
+        entries = [e for e in paths.values() if method in e]
+        passed = [e[method]["passed"] for e in entries]
+        times = [e[method]["planning_time_s"] for e in entries]
+        cpu = [e[method]["planning_cpu_s"] for e in entries]
+        repairs = [(e[method].get("repair_iterations") or 0, name) for name, e in paths.items()
+                   if method in e and e["expect"] == "plan"]
+        short = _seconds_per_metre(
+            paths, method, lambda e: SHORT_PATH_M[0] <= e["length_m"] < SHORT_PATH_M[1])
+        long = _seconds_per_metre(paths, method, lambda e: e["length_m"] >= LONG_PATH_M)
         summary["methods"][method] = {
             "passed": int(sum(passed)), "of": len(passed),
             "success_rate": float(np.mean(passed)) if passed else None,
-            "failed": sorted(name for name, e in paths.items() if not e[method]["passed"]),
+            "failed": sorted(name for name, e in paths.items()
+                             if method in e and not e[method]["passed"]),
             "planning_time_p50_s": _percentile(times, 50),
-            "planning_time_p99_s": _percentile(times, 99)}
+            "planning_time_p99_s": _percentile(times, 99),
+            "planning_cpu_p50_s": _percentile(cpu, 50),
+            "planning_cpu_p99_s": _percentile(cpu, 99),
+            "cpu_s_per_m_short": short[0], "short_paths": short[1],
+            "cpu_s_per_m_long": long[0], "long_paths": long[1],
+            "max_repairs": max(repairs)[0] if repairs else None,
+            "max_repairs_path": max(repairs)[1] if repairs else None}
     ratios = sorted(((e["toas_over_optimal"], name) for name, e in paths.items()
-                     if e["toas_over_optimal"] is not None), reverse=True)
+                     if e.get("toas_over_optimal") is not None), reverse=True)
     values = [r for r, _ in ratios]
     summary["toas_over_optimal"] = {
         "paths": len(values), "median": _percentile(values, 50), "p90": _percentile(values, 90),
         "worst": values[0] if values else None, "best": values[-1] if values else None,
         "worst_paths": [name for _, name in ratios[:5]]}
-    below = [name for name, e in paths.items()
-             if e["toas_over_optimal"] is not None and e["toas_over_optimal"] < 1.0 - 0.005]
-    summary["toas_faster_than_optimal"] = below
+    summary["toas_faster_than_optimal"] = sorted(
+        name for name, e in paths.items()
+        if e.get("toas_over_optimal") is not None and e["toas_over_optimal"] < 1.0 - 0.005)
+    summary["toas_slower_than_bla"] = sorted(
+        name for name, e in paths.items()
+        if "toas" in e and "bla" in e and e["toas"]["passed"] and e["bla"]["passed"]
+        and e["expect"] == "plan" and e["toas"]["duration_s"] > e["bla"]["duration_s"])
     return summary
 
 
 def markdown(result):
     """Return markdown lines: the summary, then the worst five paths by toas/optimal."""
     s = result["summary"]
-    lines = [f"Suite seed {result['seed']}: {s['paths']} paths ({s['plannable']} plannable, "
-             f"the rest marked unreachable and expected to fail as such).", "",
-             "| method | passed | success rate | planning time p50 (s) | p99 (s) | failed |",
-             "|---|---|---|---|---|---|"]
-    for method, m in s["methods"].items():
-        failed = ", ".join(m["failed"][:8]) + (" ..." if len(m["failed"]) > 8 else "")
-        lines.append(f"| {method} | {m['passed']}/{m['of']} | {100 * m['success_rate']:.1f} % "
-                     f"| {m['planning_time_p50_s']:.2f} | {m['planning_time_p99_s']:.2f} "
-                     f"| {failed or '-'} |")
-    r = s["toas_over_optimal"]
-    if r["paths"]:
-        lines += ["", f"toas / optimal over {r['paths']} paths: median {r['median']:.3f}, "
-                      f"p90 {r['p90']:.3f}, worst {r['worst']:.3f}, best {r['best']:.3f}.", ""]
-    lines += ["| worst paths | kind | limits | length (m) | toas (s) | optimal (s) | TOPP-RA (s) "
-              "| BLA (s) | toas/optimal | optimal/TOPP-RA |", "|---" * 10 + "|"]
 
     def fmt(value, digits=3):
         return "-" if value is None else f"{value:.{digits}f}"
 
-    for name in r["worst_paths"]:
-        e = result["paths"][name]
-        lines.append(f"| {name} | {e['kind']} | {e['limits']} | {e['length_m']:.4g} | "
-                     f"{fmt(e['toas']['duration_s'])} | {fmt(e['optimal']['duration_s'])} | "
-                     f"{fmt(e['toppra']['duration_s'])} | {fmt(e['bla']['duration_s'])} | "
-                     f"{fmt(e['toas_over_optimal'])} | {fmt(e['optimal_over_toppra'])} |")
+    lines = [f"Suite seed {result['seed']}: {s['paths']} paths ({s['plannable']} plannable, "
+             f"the rest marked unreachable and expected to fail as such); "
+             f"{result.get('jobs', 1)} worker process(es).", "",
+             "| method | passed | success rate | CPU p50 (s) | CPU p99 (s) | wall p50 (s) "
+             "| wall p99 (s) | CPU s/m, paths 0.1-1 m | CPU s/m, paths >= 5 m | most repairs "
+             "| failed |",
+             "|---" * 11 + "|"]
+    for method, m in s["methods"].items():
+        failed = ", ".join(m["failed"][:8]) + (" ..." if len(m["failed"]) > 8 else "")
+        repairs = ("-" if m["max_repairs"] is None
+                   else f"{m['max_repairs']} ({m['max_repairs_path']})" if m["max_repairs"]
+                   else "0")
+        lines.append(f"| {method} | {m['passed']}/{m['of']} | {100 * m['success_rate']:.1f} % "
+                     f"| {fmt(m['planning_cpu_p50_s'], 2)} | {fmt(m['planning_cpu_p99_s'], 2)} "
+                     f"| {fmt(m['planning_time_p50_s'], 2)} | {fmt(m['planning_time_p99_s'], 2)} "
+                     f"| {fmt(m['cpu_s_per_m_short'], 2)} | {fmt(m['cpu_s_per_m_long'], 2)} "
+                     f"| {repairs} | {failed or '-'} |")
+    r = s["toas_over_optimal"]
+    if r["paths"]:
+        lines += ["", f"toas / optimal over {r['paths']} paths: median {r['median']:.3f}, "
+                      f"p90 {r['p90']:.3f}, worst {r['worst']:.3f}, best {r['best']:.3f}. "
+                      f"TOAS slower than BLA on {len(s['toas_slower_than_bla'])} path(s)"
+                      + (f" ({', '.join(s['toas_slower_than_bla'][:8])})"
+                         if s["toas_slower_than_bla"] else "") + ".", ""]
+        lines += ["| worst paths | kind | limits | length (m) | toas (s) | optimal (s) "
+                  "| TOPP-RA (s) | BLA (s) | toas/optimal | optimal/TOPP-RA |",
+                  "|---" * 10 + "|"]
+        for name in r["worst_paths"]:
+            e = result["paths"][name]
+            lines.append(f"| {name} | {e['kind']} | {e['limits']} | {e['length_m']:.4g} | "
+                         f"{fmt(e['toas']['duration_s'])} | {fmt(e['optimal']['duration_s'])} | "
+                         f"{fmt(e.get('toppra', {}).get('duration_s'))} | "
+                         f"{fmt(e.get('bla', {}).get('duration_s'))} | "
+                         f"{fmt(e['toas_over_optimal'])} | {fmt(e['optimal_over_toppra'])} |")
     return lines

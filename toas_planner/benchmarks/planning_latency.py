@@ -1,66 +1,93 @@
-"""End-to-end planning time per stage, and TOAS / TOPP-RA duration, per path.
+"""Planning time per stage, and TOAS, its paper variant, BLA and the optimum side by side.
 
-TOPP-RA (no jerk limit) is the lower bound TOAS is measured against; its
-own 5 ms violations are reported beside the ratio, because where its grid
-misses a sharp feature (the butterfly's near-cusps) its duration is not a
-valid bound.
+On the paper's two paths: TOAS (``toas``), Algorithm 2 as published
+(``toas_paper``) and BLA are planned :data:`REPEATS` times each (medians
+of wall and CPU time); the jerk-limited optimum (``optimal``) and TOPP-RA
+(no jerk limit) once each, being deterministic and slow (optimal) or a
+comparison only (TOPP-RA). Every duration is divided by the optimum's.
+TOPP-RA's own 5 ms violations are reported beside it, because where its
+grid misses a sharp feature (the butterfly's near-cusps) its duration is
+not a valid bound.
 """
 
 import statistics
+import time
 
 from toas_planner.path.library import load_curve
 from toas_planner.planner.api import PlanRequest, plan
 
-TITLE = "Planning latency (per stage) and TOAS / TOPP-RA duration"
+TITLE = "Planning time per stage, and TOAS / paper variant / BLA against the optimum"
 
 #: (path, joint-limit set) pairs benchmarked.
 CASES = (("diamond", "simulation"), ("butterfly", "experiment"))
 
-#: Repeats per case; the medians are reported.
+#: Methods planned REPEATS times (medians) and the ones planned once.
+REPEATED = ("toas", "toas_paper", "bla")
+ONCE = ("optimal", "toppra")
+
+#: Repeats per repeated method; the medians are reported.
 REPEATS = 3
 
 STAGES = ("ik", "tmp", "vlc", "segmentation", "woa", "output")
 
 
+def _timed(curve, method, limits):
+    cpu = time.process_time()
+    result = plan(PlanRequest(curve=curve, method=method, limits=limits))
+    return result, time.process_time() - cpu
+
+
 def run():
-    """Plan TOAS ``REPEATS`` times and TOPP-RA once per case; return medians."""
+    """Plan every case with every method; return durations, medians and stage times."""
     out = {}
     for name, limits in CASES:
         curve = load_curve(name)
-        runs = [plan(PlanRequest(curve=curve, method="toas", limits=limits))
-                for _ in range(REPEATS)]
-        toppra = plan(PlanRequest(curve=curve, method="toppra", limits=limits))
-        toas = runs[0]
-        out[name] = {
-            "limits": limits,
-            "status": toas.status.value,
-            "planning_time_s": statistics.median(r.diagnostics.planning_time for r in runs),
-            "stages_s": {k: statistics.median(r.diagnostics.stage_times[k] for r in runs)
-                         for k in STAGES},
-            "toas_duration_s": toas.trajectory.duration if toas.ok else None,
-            "toppra_duration_s": toppra.trajectory.duration,
-            "toppra_violations": toppra.diagnostics.violations,
-            "toppra_max_acceleration_ratio": toppra.diagnostics.max_acceleration_ratio,
-            "toas_over_toppra": (toas.trajectory.duration / toppra.trajectory.duration)
-            if toas.ok else None,
-            "repair_iterations": toas.diagnostics.repair_iterations,
-            "segments": toas.diagnostics.segments,
-        }
+        plan(PlanRequest(curve=curve, method="toas", limits=limits))  # warm-up: caches, JIT
+        case = {"limits": limits, "methods": {}}
+        for method in REPEATED + ONCE:
+            runs = [_timed(curve, method, limits)
+                    for _ in range(REPEATS if method in REPEATED else 1)]
+            result = runs[0][0]
+            diag = result.diagnostics
+            case["methods"][method] = {
+                "status": result.status.value,
+                "duration_s": result.trajectory.duration if result.trajectory.n_samples else None,
+                "violations": diag.violations,
+                "max_acceleration_ratio": diag.max_acceleration_ratio,
+                "planning_time_s": statistics.median(r.diagnostics.planning_time
+                                                     for r, _ in runs),
+                "planning_cpu_s": statistics.median(cpu for _, cpu in runs),
+                "repeats": len(runs),
+                "stages_s": {k: statistics.median(r.diagnostics.stage_times.get(k, 0.0)
+                                                  for r, _ in runs) for k in STAGES},
+                "repair_iterations": diag.repair_iterations,
+                "segments": diag.segments}
+        optimum = case["methods"]["optimal"]["duration_s"]
+        for entry in case["methods"].values():
+            entry["over_optimal"] = (entry["duration_s"] / optimum
+                                     if entry["duration_s"] and optimum else None)
+        out[name] = case
     return out
 
 
 def markdown(result):
     """Return markdown table lines for the report."""
-    lines = ["| path | status | planning (s) | " + " | ".join(STAGES)
-             + " | TOAS (s) | repairs | TOPP-RA (s) | ratio"
-             + " | TOPP-RA violations (max qdd ratio) |",
-             "|---" * (len(STAGES) + 8) + "|"]
-    for name, r in result.items():
-        ratio = "n/a" if r["toas_over_toppra"] is None else f"{r['toas_over_toppra']:.3f}"
-        toas = "n/a" if r["toas_duration_s"] is None else f"{r['toas_duration_s']:.3f}"
-        lines.append(f"| {name} | {r['status']} | {r['planning_time_s']:.3f} | "
-                     + " | ".join(f"{r['stages_s'][k]:.3f}" for k in STAGES)
-                     + f" | {toas} | {r['repair_iterations']} | {r['toppra_duration_s']:.3f} | "
-                     f"{ratio} | {r['toppra_violations']} "
-                     f"({r['toppra_max_acceleration_ratio']:.3f}) |")
+    def fmt(value, digits=3):
+        return "n/a" if value is None else f"{value:.{digits}f}"
+
+    lines = ["| path | method | status | duration (s) | / optimal | violations (max qdd ratio) "
+             "| CPU (s) | wall (s) | repeats | repairs | segments |",
+             "|---" * 11 + "|"]
+    for name, case in result.items():
+        for method, r in case["methods"].items():
+            lines.append(f"| {name} | {method} | {r['status']} | {fmt(r['duration_s'])} | "
+                         f"{fmt(r['over_optimal'])} | {r['violations']} "
+                         f"({fmt(r['max_acceleration_ratio'])}) | {fmt(r['planning_cpu_s'])} | "
+                         f"{fmt(r['planning_time_s'])} | {r['repeats']} | "
+                         f"{r['repair_iterations']} | {r['segments']} |")
+    lines += ["", "TOAS wall time per stage (s, medians):", "",
+              "| path | " + " | ".join(STAGES) + " |", "|---" * (len(STAGES) + 1) + "|"]
+    for name, case in result.items():
+        stages = case["methods"]["toas"]["stages_s"]
+        lines.append(f"| {name} | " + " | ".join(f"{stages[k]:.3f}" for k in STAGES) + " |")
     return lines

@@ -1,6 +1,7 @@
 """Run the registered benchmarks and write ``results.json`` and ``results.md``."""
 
 import importlib
+import inspect
 import json
 import os
 import platform
@@ -33,7 +34,7 @@ def machine_info():
             "platform": platform.platform()}
 
 
-def run_benchmarks(names=None, log=sys.stderr):
+def run_benchmarks(names=None, log=sys.stderr, jobs=1):
     """Run benchmarks and return their results.
 
     Parameters
@@ -42,6 +43,9 @@ def run_benchmarks(names=None, log=sys.stderr):
         Benchmark module names to run (default: every registered one).
     log : file-like
         Where progress lines go.
+    jobs : int, optional
+        Worker processes for the benchmarks whose ``run`` takes ``jobs``
+        (independent plans side by side); the others run as they are.
 
     Returns
     -------
@@ -59,7 +63,8 @@ def run_benchmarks(names=None, log=sys.stderr):
         log.write(f"bench: {name}: {module.TITLE} ...\n")
         log.flush()
         start = time.perf_counter()
-        result = module.run()
+        takes_jobs = "jobs" in inspect.signature(module.run).parameters
+        result = module.run(jobs=jobs) if takes_jobs else module.run()
         wall = time.perf_counter() - start
         results[name] = {"title": module.TITLE, "wall_time_s": wall, "result": result}
         log.write(f"bench: {name}: done in {wall:.1f} s\n")

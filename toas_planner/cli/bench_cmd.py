@@ -13,7 +13,22 @@ def register(subparsers):
     parser.add_argument("--update-readme", type=Path, metavar="README",
                         help="also replace the README's generated performance section")
     parser.add_argument("--json", action="store_true", help="print the results as JSON")
+    parser.add_argument("--jobs", type=_jobs, default=1, metavar="N",
+                        help="worker processes for benchmarks of independent plans "
+                             "(the path suite); default 1")
     parser.set_defaults(handler=run)
+
+
+def _jobs(text):
+    import argparse
+
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
+    return value
 
 
 def run(args):
@@ -22,7 +37,7 @@ def run(args):
 
     if args.update_readme is not None and not args.update_readme.is_file():
         raise ValueError(f"--update-readme: {args.update_readme} is not a file")
-    report = run_benchmarks(args.only)
+    report = run_benchmarks(args.only, jobs=args.jobs)
     json_path, md_path = write_report(report, args.out)
     if args.update_readme is not None:
         update_readme(args.update_readme, md_path.read_text())

@@ -1,0 +1,73 @@
+"""The path-suite benchmark: its summary and its worker pool (the full suite: make bench only)."""
+
+import math
+
+import pytest
+from toas_planner.benchmarks import path_suite
+
+
+def _entry(status="success", duration=1.0, cpu=0.1, repairs=0, violations=0):
+    return {"status": status, "duration_s": duration, "violations": violations,
+            "planning_time_s": 2 * cpu, "planning_cpu_s": cpu, "repair_iterations": repairs,
+            "passed": status == "success" and violations == 0}
+
+
+def _path(length, expect="plan", **methods):
+    entry = {"kind": "random", "limits": "simulation", "expect": expect, "control_points": 8,
+             "length_m": length}
+    entry.update(methods)
+    toas, opt = entry["toas"], entry["optimal"]
+    entry["toas_over_optimal"] = (toas["duration_s"] / opt["duration_s"]
+                                  if toas["passed"] and opt["passed"] else None)
+    entry["optimal_over_toppra"] = None
+    return entry
+
+
+def test_summary_counts_ratios_repairs_and_slower_than_bla_from_the_entries():
+    paths = {
+        "a": _path(0.5, toas=_entry(duration=1.2, cpu=0.2, repairs=2),
+                   optimal=_entry(duration=1.0), bla=_entry(duration=1.5)),
+        "b": _path(6.0, toas=_entry(duration=3.3, cpu=6.0),
+                   optimal=_entry(duration=3.0), bla=_entry(duration=3.1)),
+        "c": _path(0.0005, toas=_entry(duration=0.2, cpu=0.05),
+                   optimal=_entry(duration=0.2), bla=_entry(duration=0.2)),
+        "d": _path(0.3, toas=_entry(status="infeasible", duration=None),
+                   optimal=_entry(duration=2.0), bla=_entry(duration=2.5)),
+    }
+    s = path_suite.summarize(paths, methods=("toas", "optimal", "bla"))
+    toas = s["methods"]["toas"]
+    assert (toas["passed"], toas["of"], toas["failed"]) == (3, 4, ["d"])
+    assert toas["max_repairs"] == 2 and toas["max_repairs_path"] == "a"
+    # Seconds per metre: short paths 0.1-1 m only (the 0.5 mm path is left out).
+    assert toas["short_paths"] == 2 and toas["long_paths"] == 1
+    assert math.isclose(toas["cpu_s_per_m_long"], 1.0)
+    ratios = s["toas_over_optimal"]
+    assert ratios["paths"] == 3 and ratios["worst_paths"][:2] == ["a", "b"]
+    assert math.isclose(ratios["worst"], 1.2) and math.isclose(ratios["best"], 1.0)
+    assert s["toas_slower_than_bla"] == ["b"]
+    assert s["toas_faster_than_optimal"] == []
+    lines = path_suite.markdown({"seed": 1, "jobs": 1, "paths": paths, "summary": s})
+    assert any(line.startswith("| toas | 3/4 | 75.0 %") for line in lines)
+    assert any("TOAS slower than BLA on 1 path(s) (b)" in line for line in lines)
+
+
+def test_bad_jobs_and_methods_are_refused_by_name():
+    with pytest.raises(ValueError, match="jobs"):
+        path_suite.run(names=["tiny_03"], jobs=0, log=None)
+    with pytest.raises(ValueError, match="methods"):
+        path_suite.run(names=["tiny_03"], methods=("nosuch",), log=None)
+
+
+@pytest.mark.system  # spawns worker processes
+def test_worker_processes_give_the_same_plans_as_one_process():
+    # Spawned workers regenerate the seeded suite; statuses and durations must
+    # not depend on where a plan ran.
+    kwargs = dict(names=["tiny_03", "line_00"], methods=("bla",), log=None)
+    one = path_suite.run(jobs=1, **kwargs)
+    two = path_suite.run(jobs=2, **kwargs)
+    assert two["jobs"] == 2
+    for name in ("tiny_03", "line_00"):
+        a, b = one["paths"][name]["bla"], two["paths"][name]["bla"]
+        assert a["status"] == b["status"] == "success"
+        assert a["duration_s"] == b["duration_s"] and a["violations"] == b["violations"] == 0
+        assert b["planning_cpu_s"] > 0
