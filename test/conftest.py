@@ -119,18 +119,27 @@ SYSTEM_FIXTURES = frozenset({"ros_env", "rclpy_session", "ros_node", "launch_nod
                              "module_launch_node"})
 
 
-def pytest_collection_modifyitems(config, items):
-    """Mark every test ``system`` (DDS, processes) or ``unit``.
+#: Markers a test module or test sets itself that keep it out of ``unit``.
+NOT_UNIT_MARKERS = ("system", "integration", "lint")
 
-    A test is a system test when it uses one of :data:`SYSTEM_FIXTURES` or its
-    module says ``pytestmark = pytest.mark.system`` (one that starts processes
-    by itself); every other test is a unit test.
+
+# tryfirst: the markers must be on the items before ``-m`` deselects (its
+# hook is in pytest's mark plugin), in pytest-xdist workers as well.
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config, items):
+    """Mark every test ``system``, ``integration``, ``lint`` or ``unit``.
+
+    A test is a system test when it uses one of :data:`SYSTEM_FIXTURES`, or
+    when it or its module is marked ``system`` (one that starts processes by
+    itself). Tests that plan whole paths end to end are marked
+    ``integration`` and the whole-code linters ``lint`` by their modules or
+    themselves. Every other test is a unit test.
     """
     for item in items:
         if item.get_closest_marker("system") is None and \
                 SYSTEM_FIXTURES.intersection(getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.system)
-        if item.get_closest_marker("system") is None:
+        if not any(item.get_closest_marker(name) for name in NOT_UNIT_MARKERS):
             item.add_marker(pytest.mark.unit)
 
 

@@ -41,6 +41,7 @@ def test_machine_info_states_cores_and_cpu():
     assert info["cores"] >= 1 and info["cpu_model"]
 
 
+@pytest.mark.system
 def test_unknown_benchmark_is_a_one_line_error(tmp_path):
     result = subprocess.run([sys.executable, "-m", "toas_planner.cli", "bench", "--only",
                              "nosuch", "--out", str(tmp_path)], capture_output=True, text=True)

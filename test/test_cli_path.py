@@ -35,6 +35,7 @@ def check_report(report, name):
     assert Path(report["source"]).name == f"{name}.yaml"
 
 
+@pytest.mark.system
 @pytest.mark.parametrize("name", sorted(EXPECTED))
 def test_subprocess_json(name):
     result = run_toas(name, "--json")
@@ -84,6 +85,7 @@ def _error_cases(tmp_path):
     ]
 
 
+@pytest.mark.system
 def test_errors_in_subprocess(tmp_path):
     for arguments, fragment in _error_cases(tmp_path):
         result = run_toas(*arguments)

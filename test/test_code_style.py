@@ -4,12 +4,17 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 REPO_ROOT = Path(__file__).resolve().parent.parent
 SOURCES = ["toas_planner", "test", "tools", "setup.py"]
 #: Magic methods (``__post_init__`` validation) and ``__init__`` (documented in the class).
 LIBRARY_IGNORES = "D105,D107"
 #: Tests need no docstrings on modules, classes, functions and fixtures.
 TEST_DOCSTRING_IGNORES = "D100,D101,D102,D103,D104,D105,D107"
+
+#: Whole-code checks (a cold mypy alone is ~25 s): `make lint` and `make test` run them.
+pytestmark = pytest.mark.lint
 
 
 def _run(*argv):

@@ -23,6 +23,7 @@ def test_claims_skip_held_ids_and_free_ones_are_reused(tmp_path):
     lock_c.close()
 
 
+@pytest.mark.system
 def test_a_domain_held_by_another_process_is_not_claimed_until_it_exits(tmp_path):
     holder = subprocess.Popen(
         [sys.executable, "-c", textwrap.dedent(f"""

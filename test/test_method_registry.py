@@ -132,6 +132,7 @@ TRAJECTORY_HASHES = {
 }
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("path,limits,method", sorted(TRAJECTORY_HASHES))
 def test_default_plans_are_unchanged_bit_for_bit(path, limits, method):
     result = cached_plan(path, method, limits)  # the default request, as plan() returns it

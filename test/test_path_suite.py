@@ -141,6 +141,7 @@ def planned(request):
                   for m in ("toas", "bla", "optimal")}
 
 
+@pytest.mark.integration
 def test_subset_plans_within_every_limit_and_on_the_path(planned):
     path, results = planned
     robot = api._robot()
@@ -162,6 +163,7 @@ def test_subset_plans_within_every_limit_and_on_the_path(planned):
         assert traj.sd[-1] == pytest.approx(0, abs=1e-9), (path.name, method)
 
 
+@pytest.mark.integration
 def test_subset_optimal_is_no_slower_than_toas_or_bla(planned):
     path, results = planned
     optimal = results["optimal"].trajectory
@@ -172,6 +174,7 @@ def test_subset_optimal_is_no_slower_than_toas_or_bla(planned):
     assert opt <= results["bla"].trajectory.duration + slack, path.name
 
 
+@pytest.mark.integration
 def test_subset_toas_is_never_slower_than_bla(planned):
     # TOAS's profiles may rise above a segment's cruise where BLA only
     # scales its speed down; on the same segments it must not lose.
@@ -179,6 +182,7 @@ def test_subset_toas_is_never_slower_than_bla(planned):
     assert results["toas"].trajectory.duration <= results["bla"].trajectory.duration, path.name
 
 
+@pytest.mark.integration
 def test_subset_rests_at_every_corner_and_cusp(planned):
     path, results = planned
     n_split = len([sp for sp in find_split_points(path.curve)
@@ -192,6 +196,7 @@ def test_subset_rests_at_every_corner_and_cusp(planned):
             assert abs(traj.sd[k]) <= 1e-9 and abs(traj.sdd[k]) <= 1e-6, (path.name, method)
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("name", [n for n in TEST_SUBSET if n.startswith("unreachable")])
 def test_unreachable_suite_paths_fail_with_where(name):
     path = suite_path(name)

@@ -19,6 +19,9 @@ from toas_planner.planner.api import PlanRequest, plan
 from toas_planner.planner.verify import verify_samples
 from toas_planner.kinematics.robot import RobotModel, default_tool_rotation
 
+#: Plans of the paper's butterfly (and the diamond) with every method, end to end.
+pytestmark = pytest.mark.integration
+
 
 @pytest.fixture(scope="module")
 def butterfly():

@@ -22,6 +22,7 @@ def test_bad_gain_in_config_names_the_field(tmp_path, value):
         load_planner_defaults(text)
 
 
+@pytest.mark.integration
 def test_configured_gain_is_used_and_beats_the_clik_default_on_the_diamond():
     curve = load_curve("diamond")
     configured = plan(PlanRequest(curve=curve, method="toas"))

@@ -72,6 +72,7 @@ def test_planning_twice_in_one_process_gives_the_same_bits(first):
     assert again.diagnostics.repair_iterations == first.diagnostics.repair_iterations
 
 
+@pytest.mark.system
 def test_a_fresh_process_plans_the_same_bits(first):
     env = dict(os.environ, PYTHONHASHSEED="12345")
     code = _CHILD.format(test_dir=os.path.dirname(__file__), seed=3)

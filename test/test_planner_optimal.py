@@ -27,6 +27,7 @@ def case(request):
     return name, limits, load_curve(name), results
 
 
+@pytest.mark.integration
 def test_optimal_is_feasible_and_on_the_path(case):
     name, limits, curve, res = case
     r = res["optimal"]
@@ -42,6 +43,7 @@ def test_optimal_is_feasible_and_on_the_path(case):
     assert rot.max() <= tolerances.PATH_ORIENTATION_RAD
 
 
+@pytest.mark.integration
 def test_optimal_meets_the_end_effector_limits_and_rests(case):
     _, limits, _, res = case
     r = res["optimal"]
@@ -56,6 +58,7 @@ def test_optimal_meets_the_end_effector_limits_and_rests(case):
     assert traj.s[-1] == pytest.approx(traj.s.max()) and np.all(np.diff(traj.s) >= 0)
 
 
+@pytest.mark.integration
 def test_optimal_matches_the_measured_optimum_and_bounds_toas(case):
     name, limits, _, res = case
     r = res["optimal"]
@@ -68,6 +71,7 @@ def test_optimal_matches_the_measured_optimum_and_bounds_toas(case):
     assert diag.continuous_duration >= res["toppra"].diagnostics.continuous_duration * (1 - SLACK)
 
 
+@pytest.mark.integration
 def test_optimal_is_no_faster_than_its_own_jerk_unlimited_bound():
     curve = load_curve("diamond")
     defaults = load_planner_defaults()

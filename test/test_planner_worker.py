@@ -9,6 +9,9 @@ from toas_planner.path.library import load_curve
 from toas_planner.planner.api import PlanRequest, plan
 from toas_planner.planner.worker import PlanWorker, WorkerStatus
 
+#: Every test here talks to a worker process.
+pytestmark = pytest.mark.system
+
 #: Generous: a worker start imports numpy/scipy on a loaded machine.
 DEADLINE_S = 120.0
 

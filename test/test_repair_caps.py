@@ -62,6 +62,7 @@ def test_a_cap_is_as_wide_as_the_speed_needs_and_never_a_plateau_at_a_boundary(s
         assert not np.any(np.abs(interior[:, None] - s[capped][None, :]) < 1e-15)
 
 
+@pytest.mark.integration
 def test_the_generated_near_cusp_that_failed_now_plans_within_the_limits():
     # near_cusp_02 of the seeded suite: a cubic with three control points
     # spread over 0.1 mm (generated, not a file).
