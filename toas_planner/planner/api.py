@@ -72,7 +72,7 @@ class PlanStatus(enum.Enum):
     INFEASIBLE = "infeasible"
 
 
-def _rotation_from(orientation):
+def _rotation_from(orientation: ArrayLike) -> np.ndarray:
     value = np.asarray(orientation, dtype=float)
     if value.shape == (4,):  # quaternion (x, y, z, w)
         norm = np.linalg.norm(value)
@@ -88,13 +88,13 @@ def _rotation_from(orientation):
     return value
 
 
-def _clipped(value, limit=64):
+def _clipped(value: object, limit: int = 64) -> str:
     """``repr(value)``, cut to ``limit`` characters (a client's string is echoed back)."""
     text = repr(value)
     return text if len(text) <= limit else text[:limit] + f"... ({len(text)} characters)"
 
 
-def _finite_nonneg(name, value):
+def _finite_nonneg(name: str, value: Any) -> float:
     try:
         value = float(value)
     except (TypeError, ValueError):
@@ -171,7 +171,7 @@ class PlanRequest:
     clik_options: Optional[ClikOptions] = None
     robot: Optional[RobotModel] = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         """Validate every field."""
         if (self.curve is None) == (self.path is None):
             raise ValueError("curve/path: give exactly one of curve and path")
@@ -235,7 +235,7 @@ class PlanRequest:
                              f"{type(self.clik_options).__name__}")
 
 
-def _empty(shape=(0,)):
+def _empty(shape: tuple[int, ...] = (0,)) -> np.ndarray:
     array = np.zeros(shape)
     array.setflags(write=False)
     return array
@@ -429,29 +429,29 @@ def plan_result(status: PlanStatus, method: str, message: str = "",
 
 
 @functools.lru_cache(maxsize=4)
-def _robot(urdf=None):
+def _robot(urdf: str | None = None) -> RobotModel:
     return RobotModel.from_urdf(urdf)
 
 
 @functools.lru_cache(maxsize=8)
-def _joint_limits(set_name):
+def _joint_limits(set_name: str) -> JointLimits:
     return load_joint_limits(set_name, _robot())
 
 
 class _Stages:
-    def __init__(self):
+    def __init__(self) -> None:
         self.times = {name: 0.0 for name in ("ik", "tmp", "vlc", "segmentation", "woa",
                                              "output")}
-        self._t = None
+        self._t = 0.0
 
-    def start(self):
+    def start(self) -> None:
         self._t = time.perf_counter()
 
-    def stop(self, name):
+    def stop(self, name: str) -> None:
         self.times[name] += time.perf_counter() - self._t
 
 
-def plan(request):
+def plan(request: PlanRequest) -> PlanResult:
     """Plan a trajectory along the request's path.
 
     Parameters
@@ -476,7 +476,7 @@ def plan(request):
     return _plan_one(request)
 
 
-def _plan_one(request):
+def _plan_one(request: PlanRequest) -> PlanResult:
     """Plan along a path that has a tangent everywhere (see :func:`plan`)."""
     t_begin = time.perf_counter()
     stages = _Stages()
@@ -502,18 +502,23 @@ def _plan_one(request):
     max_repairs = (defaults.max_repair_iterations if request.max_repair_iterations is None
                    else int(request.max_repair_iterations))
     R_target = default_tool_rotation() if request.orientation is None else request.orientation
-    common = dict(method=request.method, joint_names=tuple(robot.joint_names), ts=request.ts,
-                  vlc_kind=vlc_kind)
+    common: dict[str, Any] = dict(method=request.method, joint_names=tuple(robot.joint_names),
+                                  ts=request.ts, vlc_kind=vlc_kind)
 
-    def finish(**kwargs):
+    def finish(**kwargs: Any) -> PlanResult:
         kwargs.setdefault("stage_times", dict(stages.times))
         return plan_result(planning_time=time.perf_counter() - t_begin, **common, **kwargs)
 
     clik_options = request.clik_options
-    if clik_options is None and set_name in (defaults.null_space_gain or {}):
-        clik_options = ClikOptions(null_space_gain=defaults.null_space_gain[set_name])
+    gains = defaults.null_space_gain or {}
+    if clik_options is None and set_name in gains:
+        clik_options = ClikOptions(null_space_gain=gains[set_name])
     stages.start()
-    path = request.path if request.path is not None else ArcLengthPath(request.curve)
+    if request.path is not None:
+        path = request.path
+    else:
+        assert request.curve is not None  # PlanRequest holds exactly one of the two
+        path = ArcLengthPath(request.curve)
     jp_result = JointPath.from_path(robot, path, R_target, spacing=IK_SPACING_M,
                                     q_start=request.q_start, limits=limits,
                                     options=clik_options)
@@ -532,6 +537,7 @@ def _plan_one(request):
     stages.stop("tmp")
     if not trial.ok:
         return finish(status=PlanStatus.INFEASIBLE, message=trial.message)
+    assert trial.motion is not None  # a trial that is ok has its motion
 
     stages.start()
     if vlc_kind == "trial":
@@ -572,6 +578,7 @@ def _plan_one(request):
     else:
         status = PlanStatus.LIMITS_VIOLATED
     motion, joints = outcome.motion, outcome.joints
+    assert joints is not None  # the scheduler maps every motion it returns to the joints
     return finish(status=status, message=outcome.message, t=motion.t, s=motion.s, sd=motion.sd,
                   sdd=motion.sdd, q=joints.q, qd=joints.qd, qdd=joints.qdd,
                   duration=motion.duration, continuous_duration=motion.continuous_duration,

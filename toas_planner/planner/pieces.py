@@ -11,6 +11,8 @@ show as a violation there.
 """
 
 import dataclasses
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -19,8 +21,13 @@ from toas_planner.path.arc_length import ArcLengthPath
 from toas_planner.path.split import split_curve
 from toas_planner.planner.verify import verify_samples
 
+if TYPE_CHECKING:
+    from toas_planner.kinematics.joint_limits import JointLimits
+    from toas_planner.path.split import CurvePiece
+    from toas_planner.planner.api import PlanRequest, PlanResult, PlanStatus
 
-def split_request(request):
+
+def split_request(request: "PlanRequest") -> "tuple[CurvePiece, ...] | None":
     """Return the request's curve pieces, or None when it needs no split.
 
     Parameters
@@ -31,14 +38,21 @@ def split_request(request):
     -------
     tuple of CurvePiece or None
     """
-    curve = request.curve if request.curve is not None else request.path.curve
+    if request.curve is not None:
+        curve = request.curve
+    else:
+        assert request.path is not None  # PlanRequest holds exactly one of the two
+        curve = request.path.curve
     pieces = split_curve(curve)
     if len(pieces) == 1 and pieces[0].start_kind == "end" and pieces[0].end_kind == "end":
         return None
     return pieces
 
 
-def plan_pieces(request, pieces, plan_one, limits, make_result, status_type):
+def plan_pieces(request: "PlanRequest", pieces: "tuple[CurvePiece, ...]",
+                plan_one: "Callable[[PlanRequest], PlanResult]", limits: "JointLimits",
+                make_result: "Callable[..., PlanResult]",
+                status_type: "type[PlanStatus]") -> "PlanResult":
     """Plan every piece with ``plan_one`` and chain the results.
 
     Parameters
@@ -65,12 +79,12 @@ def plan_pieces(request, pieces, plan_one, limits, make_result, status_type):
         with the piece and its arc-length range on the whole path, and
         ``diagnostics.failed_s`` on the whole path.
     """
-    results = []
-    offsets = []
+    results: list[PlanResult] = []
+    offsets: list[float] = []
     offset = 0.0
     q_start = request.q_start
     n = len(pieces)
-    stage_times = {}
+    stage_times: dict[str, float] = {}
     for i, piece in enumerate(pieces):
         path = ArcLengthPath(piece.curve)
         sub = dataclasses.replace(
@@ -98,11 +112,18 @@ def plan_pieces(request, pieces, plan_one, limits, make_result, status_type):
     return _chain(results, offsets, pieces, limits, stage_times, make_result, status_type)
 
 
-def _chain(results, offsets, pieces, limits, stage_times, make_result, status_type):
+def _chain(results: "list[PlanResult]", offsets: list[float], pieces: "tuple[CurvePiece, ...]",
+           limits: "JointLimits", stage_times: dict[str, float],
+           make_result: "Callable[..., PlanResult]",
+           status_type: "type[PlanStatus]") -> "PlanResult":
     first = results[0]
     ts = first.trajectory.ts
-    parts = {name: [] for name in ("s", "sd", "sdd", "q", "qd", "qdd")}
-    vlc_s, vlc_v, vlc_used, bounds = [], [], [], []
+    parts: dict[str, list[np.ndarray]] = {name: [] for name in ("s", "sd", "sdd", "q", "qd",
+                                                                "qdd")}
+    vlc_s: list[np.ndarray] = []
+    vlc_v: list[np.ndarray] = []
+    vlc_used: list[np.ndarray] = []
+    bounds: list[np.ndarray] = []
     t_offset = 0.0
     continuous = 0.0
     for k, (result, off) in enumerate(zip(results, offsets)):
@@ -132,6 +153,7 @@ def _chain(results, offsets, pieces, limits, stage_times, make_result, status_ty
     else:
         strict = any(r.status is status_type.SUCCESS for r in results)
         status = status_type.INFEASIBLE if strict else status_type.LIMITS_VIOLATED
+        assert report.first_violation is not None  # a report that is not ok has one
         message = f"at a junction of pieces: {report.first_violation.describe()}"
     first_violation = report.first_violation
     return make_result(

@@ -2,7 +2,8 @@
 
 import math
 from dataclasses import dataclass
-from typing import Optional
+from pathlib import Path
+from typing import Any, Optional
 
 import yaml
 
@@ -12,7 +13,7 @@ from toas_planner.resources import config_path
 VLC_KINDS = ("trial", "geometric")
 
 
-def _positive(name, value):
+def _positive(name: str, value: Any) -> float:
     try:
         value = float(value)
     except (TypeError, ValueError):
@@ -40,7 +41,7 @@ class EndEffectorLimits:
     a_max: float
     j_max: float
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         """Validate: every limit finite and > 0."""
         for name in ("v_max", "a_max", "j_max"):
             object.__setattr__(self, name, _positive(name, getattr(self, name)))
@@ -71,7 +72,7 @@ class PlannerDefaults:
     null_space_gain: Optional[dict] = None
 
 
-def load_planner_defaults(path=None):
+def load_planner_defaults(path: str | Path | None = None) -> PlannerDefaults:
     """Read the planner defaults.
 
     Parameters
@@ -101,8 +102,10 @@ def load_planner_defaults(path=None):
         if not isinstance(values, dict):
             raise ValueError(f"{path}: end_effector.{set_name} must be a mapping")
         try:
+            # A missing value is None here, which EndEffectorLimits refuses by name.
             limits[str(set_name)] = EndEffectorLimits(
-                values.get("v_max"), values.get("a_max"), values.get("j_max"))
+                values.get("v_max"), values.get("a_max"),  # type: ignore[arg-type]
+                values.get("j_max"))  # type: ignore[arg-type]
         except ValueError as exc:
             raise ValueError(f"{path}: end_effector.{set_name}.{exc}") from None
     ts = _positive("ts", data.get("ts", 0.005))

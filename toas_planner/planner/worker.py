@@ -23,7 +23,10 @@ import threading
 import time
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
-from typing import Optional
+from typing import TYPE_CHECKING, Optional
+
+if TYPE_CHECKING:
+    from toas_planner.planner.api import PlanRequest
 
 #: Seconds a freshly started worker gets to import the library and say ready.
 START_TIMEOUT_S = 120.0
@@ -82,13 +85,14 @@ class PlanWorker:
     between requests. Each call carries a sequence number the worker echoes.
     """
 
-    def __init__(self, memory_limit_bytes=None, start=True):
+    def __init__(self, memory_limit_bytes: int | None = None, start: bool = True) -> None:
         if memory_limit_bytes is not None and int(memory_limit_bytes) <= 0:
             raise ValueError(f"memory_limit_bytes must be > 0, got {memory_limit_bytes!r}")
         self._limit = None if memory_limit_bytes is None else int(memory_limit_bytes)
         self._lock = threading.Lock()
-        self._process = None
-        self._send = self._recv = None
+        self._process: subprocess.Popen[bytes] | None = None
+        self._send: Connection | None = None
+        self._recv: Connection | None = None
         self._ready = False
         self._sequence = 0
         #: Workers started after the first (a kill, a crash, a close).
@@ -99,7 +103,7 @@ class PlanWorker:
                 self.restarts = 0
 
     # -- process management --------------------------------------------------
-    def _spawn(self):
+    def _spawn(self) -> None:
         request_r, request_w = os.pipe()
         result_r, result_w = os.pipe()
         argv = [sys.executable, "-m", "toas_planner.planner.worker", str(request_r),
@@ -112,7 +116,7 @@ class PlanWorker:
         self._recv = Connection(result_r, writable=False)
         self._ready = False
 
-    def _kill(self):
+    def _kill(self) -> None:
         process, self._process = self._process, None
         for connection in (self._send, self._recv):
             if connection is not None:
@@ -123,27 +127,34 @@ class PlanWorker:
         if process is not None:
             process.wait()
 
-    def _ensure_ready(self, deadline):
+    def _pipes(self) -> tuple[Connection, Connection]:
+        """Return the request and result connections of the running worker."""
+        if self._send is None or self._recv is None:
+            raise EOFError("the planning worker is not running")
+        return self._send, self._recv
+
+    def _ensure_ready(self, deadline: float) -> bool:
         if self._process is None or self._process.poll() is not None:
             self._kill()
             self.restarts += 1
             self._spawn()
         if not self._ready:
-            if not self._recv.poll(max(0.0, deadline - time.monotonic())):
+            _, results = self._pipes()
+            if not results.poll(max(0.0, deadline - time.monotonic())):
                 return False
-            message = self._recv.recv()
+            message = results.recv()
             if message != ("ready",):
                 raise RuntimeError(f"planning worker said {message!r} instead of ready")
             self._ready = True
         return True
 
     @property
-    def pid(self):
+    def pid(self) -> int | None:
         """Return the PID of the running worker, or None."""
         return None if self._process is None else self._process.pid
 
     # -- calls ---------------------------------------------------------------
-    def run(self, request, timeout):
+    def run(self, request: "PlanRequest", timeout: float) -> WorkerOutcome:
         """Plan ``request`` in the worker within ``timeout`` seconds.
 
         Parameters
@@ -177,10 +188,11 @@ class PlanWorker:
             sequence = self._sequence
             start = time.monotonic()
             try:
-                self._send.send(("plan", sequence, request))
+                requests, results = self._pipes()
+                requests.send(("plan", sequence, request))
                 while True:
                     remaining = start + timeout - time.monotonic()
-                    if remaining <= 0 or not self._recv.poll(remaining):
+                    if remaining <= 0 or not results.poll(remaining):
                         # A fresh worker imports while the caller reports.
                         self._kill()
                         self._spawn()
@@ -189,7 +201,7 @@ class PlanWorker:
                             WorkerStatus.TIMEOUT,
                             message=f"planning took longer than {timeout:g} s; stopped",
                             elapsed=time.monotonic() - start)
-                    reply = self._recv.recv()
+                    reply = results.recv()
                     if reply[1] == sequence:
                         break
             except (OSError, EOFError):
@@ -206,7 +218,7 @@ class PlanWorker:
                 return WorkerOutcome(WorkerStatus.DONE, result=payload, elapsed=elapsed)
             return WorkerOutcome(WorkerStatus(status), message=payload, elapsed=elapsed)
 
-    def close(self):
+    def close(self) -> None:
         """Stop the worker (it is started again by the next :meth:`run`).
 
         A call in progress ends at once with status RESOURCES: the worker is
@@ -219,7 +231,7 @@ class PlanWorker:
             self._kill()
 
 
-def _serve(request_fd, result_fd, memory_limit):
+def _serve(request_fd: int, result_fd: int, memory_limit: int) -> int:
     """Worker main loop: plan every request received, reply with the outcome."""
     # The node's process group gets the user's Ctrl-C too: the worker ends
     # when its parent closes the pipe (or kills it), not on SIGINT.
@@ -240,6 +252,7 @@ def _serve(request_fd, result_fd, memory_limit):
         except EOFError:
             return 0
         _, sequence, request = message
+        reply: tuple[str, int, object]
         try:
             reply = ("done", sequence, plan(request))
         except MemoryError:
