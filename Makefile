@@ -4,7 +4,7 @@
 #   make test    every test (sets itself up)
 #   make bench   the benchmark suite (never part of make test)
 #   make setup   only the set-up: .venv, interfaces, package (idempotent)
-#   make test-fast   the unit tests only (no node processes, no DDS)
+#   make test-fast   the unit tests only (no processes, no DDS, no whole-path plans, no lint)
 #   make test-stress  make test in two fresh clones at once, three rounds (not in make test)
 
 SHELL := /bin/bash
@@ -13,6 +13,8 @@ VENV := $(ROOT)/.venv
 PY := $(VENV)/bin/python
 PYTHON ?= python3.11
 PYTEST_ARGS ?=
+# pytest-xdist workers of make test-fast (one per core of the 2-core machines here).
+TEST_FAST_JOBS ?= 2
 # Worker processes for the path-suite benchmark (independent plans side by side).
 BENCH_JOBS ?= 2
 PIP_VERSION := 26.3
@@ -59,8 +61,10 @@ test: setup
 	$(PY) -m pytest $(PYTEST_ARGS); rc=$$?; \
 	  if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests" >&2; fi; exit $$rc
 
+# The unit tests in TEST_FAST_JOBS worker processes; --dist loadfile keeps a
+# test module in one worker, so its module-scoped fixtures are built once.
 test-fast: setup
-	$(PY) -m pytest -m unit -q $(PYTEST_ARGS)
+	$(PY) -m pytest -m unit -q -n $(TEST_FAST_JOBS) --dist loadfile $(PYTEST_ARGS)
 
 # Two fresh clones of HEAD, make test in both at once, three rounds in a row
 # (STRESS_CLONES, STRESS_ROUNDS override); reports each failing test id.

@@ -15,8 +15,9 @@ HEADER = """\
 # Direct: ROS 2 Jazzy wheels (rclpy, common_interfaces, rosidl generators,
 # ament_cmake pieces), numpy, scipy, numba (planner's joint-constraint loop), pin,
 # yourdfpy, mcap, PyYAML, matplotlib;
-# tests: pytest, pytest-timeout, hypothesis, rosbags, catkin_pkg, flake8,
-# pydocstyle, mypy; comparisons only: toppra, ruckig; method optimal: casadi (IPOPT);
+# tests: pytest, pytest-timeout, pytest-xdist (make test-fast), hypothesis, rosbags,
+# catkin_pkg, flake8, pydocstyle, mypy; comparisons only: toppra, ruckig; method
+# optimal: casadi (IPOPT);
 # build: setuptools, wheel.
 """
 SKIP = {"pip", "toas-planner", "toas_planner"}

@@ -40,7 +40,7 @@ class ApproachMotion:
     qd: np.ndarray
 
     @property
-    def duration(self):
+    def duration(self) -> float:
         """Return the time of the last sample (s)."""
         return float(self.t[-1]) if self.t.size else 0.0
 

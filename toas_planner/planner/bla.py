@@ -6,8 +6,9 @@ symmetric S-curve whose cruise speed is only ever scaled *down* to
 scans of :mod:`toas_planner.planner.boundary_scan`.
 """
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Optional
+from typing import Any, Optional
 
 import numpy as np
 
@@ -17,6 +18,7 @@ from toas_planner.planner.scheduler import (
 from toas_planner.planner.velocity_limit import VelocityLimitCurve
 from toas_planner.scurve.profile import SCurveProfile
 from toas_planner.scurve.profile_type import ProfileType
+from toas_planner.scurve.result import SCurveResult
 
 
 @dataclass(frozen=True)
@@ -40,7 +42,7 @@ class BlaSegmentResult:
     cruise_v: float = 0.0
 
     @property
-    def status(self):
+    def status(self) -> str:
         """Short status text."""
         return "success" if self.ok else "velocity_limit_infeasible"
 
@@ -58,7 +60,9 @@ CONSTRAINT_SPACING_M = 2.5e-5
 _MAX_CONSTRAINT_SAMPLES = 400_000
 
 
-def _under_limit(profile, s0, v_ref_fn, samples, constraint=None, dense=True):
+def _under_limit(profile: SCurveProfile, s0: float,
+                 v_ref_fn: Callable[[np.ndarray], np.ndarray], samples: int,
+                 constraint: JointRateConstraint | None = None, dense: bool = True) -> bool:
     t = np.linspace(0.0, profile.duration, samples)
     x, v, a, _ = profile.evaluate(t)
     if not np.all(v <= v_ref_fn(s0 + x) * (1.0 + 1e-9) + 1e-12):
@@ -74,17 +78,18 @@ def _under_limit(profile, s0, v_ref_fn, samples, constraint=None, dense=True):
     # peak on a slow 0.06 m segment (samples 154 um apart), and the plan's
     # analytic qdd reached 1.0027 x the limit there.
     spacing = getattr(constraint, "spacing", CONSTRAINT_SPACING_M) / 4.0
-    dense = int(min(np.ceil(profile.duration * float(np.max(v)) / spacing) + 1,
-                    _MAX_CONSTRAINT_SAMPLES))
-    t = np.linspace(0.0, profile.duration, max(dense, samples))
+    n_dense = int(min(np.ceil(profile.duration * float(np.max(v)) / spacing) + 1,
+                      _MAX_CONSTRAINT_SAMPLES))
+    t = np.linspace(0.0, profile.duration, max(n_dense, samples))
     x, v, a, _ = profile.evaluate(t)
     # The margin covers what lies between coarse samples; densely a fifth
     # of it is kept for what lies between dense ones.
     return bool(np.all(constraint(s0 + x, v, a) <= 1.0 - 0.2 * CONSTRAINT_MARGIN))
 
 
-def bla_segment_planner(v_max, j_max, samples=400, bisection_steps=30, constraint=None,
-                        acceleration_halvings=5):
+def bla_segment_planner(v_max: float, j_max: float, samples: int = 400, bisection_steps: int = 30,
+                        constraint: JointRateConstraint | None = None,
+                        acceleration_halvings: int = 5) -> Callable[..., Any]:
     """Return the ``plan_factory`` of the BLA baseline.
 
     Per segment a symmetric S-curve (end-effector acceleration and jerk)
@@ -116,11 +121,13 @@ def bla_segment_planner(v_max, j_max, samples=400, bisection_steps=30, constrain
     """
     from toas_planner.scurve import plan_symmetric
 
-    def factory(v_lim_fn, boundaries_s):
-        def v_ref_fn(s):
+    def factory(v_lim_fn: Callable[[np.ndarray], np.ndarray],
+                boundaries_s: np.ndarray) -> Callable[..., BlaSegmentResult]:
+        def v_ref_fn(s: np.ndarray) -> np.ndarray:
             return np.minimum(v_lim_fn(s), v_max)
 
-        def plan_segment(i, length, v_start, v_end, a_acc, a_dec):
+        def plan_segment(i: int, length: float, v_start: float, v_end: float, a_acc: float,
+                         a_dec: float) -> BlaSegmentResult:
             a = min(a_acc, a_dec)
             # Only a joint constraint (q' sdd) can make a gentler block help.
             halvings = acceleration_halvings if constraint is not None else 0
@@ -130,19 +137,20 @@ def bla_segment_planner(v_max, j_max, samples=400, bisection_steps=30, constrain
                     return result
             return result
 
-        def _plan_at(i, length, v_start, v_end, a):
+        def _plan_at(i: int, length: float, v_start: float, v_end: float,
+                     a: float) -> BlaSegmentResult:
             s0 = boundaries_s[i]
             vs, ve = min(v_start, v_max), min(v_end, v_max)
             lo = max(vs, ve)
 
-            def attempt(cruise, dense):
+            def attempt(cruise: float, dense: bool) -> SCurveResult | None:
                 res = plan_symmetric(length, vs, ve, max(cruise, 1e-9), a, j_max)
                 if res.ok and _under_limit(res.profile, s0, v_ref_fn, samples, constraint,
                                            dense):
                     return res
                 return None
 
-            def bisect(dense, hi):
+            def bisect(dense: bool, hi: float) -> tuple[SCurveResult | None, float]:
                 # The largest cruise speed in [lo, hi] that passes (None: not even lo).
                 best = attempt(hi, dense)
                 if best is not None:
@@ -165,8 +173,9 @@ def bla_segment_planner(v_max, j_max, samples=400, bisection_steps=30, constrain
             # result densely along the path (see _under_limit); only if that
             # fails -- rarely -- bisect again below it with dense checks.
             best, cruise = bisect(False, v_max)
-            if best is not None and constraint is not None and not _under_limit(
-                    best.profile, s0, v_ref_fn, samples, constraint, True):
+            # (best.profile is never None here: attempt returns only results that are ok.)
+            if best is not None and best.profile is not None and constraint is not None \
+                    and not _under_limit(best.profile, s0, v_ref_fn, samples, constraint, True):
                 best, cruise = bisect(True, cruise)
             if best is None:
                 return BlaSegmentResult(False, None, None, (

@@ -52,7 +52,7 @@ def speed_change_distance(v0: float | np.ndarray, v1: float | np.ndarray,
     return float(out) if out.ndim == 0 else out
 
 
-def _speed_change_distance_float(v0, v1, a_max, j_max):
+def _speed_change_distance_float(v0: float, v1: float, a_max: float, j_max: float) -> float:
     """:func:`speed_change_distance` of Python floats, operation for operation."""
     dv = abs(v1 - v0)
     if dv <= a_max ** 2 / j_max:

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from toas_planner.kinematics.joint_path import JointPath
+
 
 @dataclass(frozen=True)
 class JointSamples:
@@ -40,7 +42,8 @@ class JointSamples:
     q_second: np.ndarray
 
 
-def map_to_joints(joint_path, s: np.ndarray, sd: np.ndarray, sdd: np.ndarray) -> JointSamples:
+def map_to_joints(joint_path: JointPath, s: np.ndarray, sd: np.ndarray,
+                  sdd: np.ndarray) -> JointSamples:
     """Evaluate the joint samples of a path motion.
 
     Parameters

@@ -38,14 +38,16 @@ bound TOPP-RA also computes.
 
 import time
 from dataclasses import dataclass
-from typing import Optional
+from typing import Any, Optional
 
 import numpy as np
 
 from toas_planner.arrays import readonly as _readonly
+from toas_planner.kinematics.joint_limits import JointLimits
+from toas_planner.kinematics.joint_path import JointPath
+from toas_planner.planner.joint_samples import JointSamples, map_to_joints
 from toas_planner.planner.sampling import PathMotion
-from toas_planner.planner.scheduler import WholePathScheduler
-from toas_planner.planner.joint_samples import map_to_joints
+from toas_planner.planner.scheduler import SchedulingProblem, WholePathScheduler
 from toas_planner.planner.verify import limit_ratios, verify_samples
 
 #: Default node spacing of the transcription (m).
@@ -105,7 +107,8 @@ class OptimalResult:
     solve_time: float = 0.0
 
 
-def _initial_guess(s, x_max, a_lim, v_start, v_end):
+def _initial_guess(s: np.ndarray, x_max: np.ndarray, a_lim: float, v_start: float,
+                   v_end: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Return a speed profile below the bounds: forward/backward pass at ``a_lim``."""
     ds = np.diff(s)
     b_max = x_max ** 2
@@ -129,8 +132,10 @@ def _initial_guess(s, x_max, a_lim, v_start, v_end):
 class _Transcription:
     """One NLP on fixed nodes; solved by IPOPT through CasADi."""
 
-    def __init__(self, s, qp, qpp, vel, acc, scale, a_max, j_max, v_cap, v_start, v_end,
-                 ipopt_options):
+    def __init__(self, s: np.ndarray, qp: np.ndarray, qpp: np.ndarray, vel: np.ndarray,
+                 acc: np.ndarray, scale: np.ndarray, a_max: float, j_max: float | None,
+                 v_cap: float | None, v_start: float, v_end: float,
+                 ipopt_options: dict[str, Any]) -> None:
         import casadi  # only this method needs it; keep the core import light
 
         self.s = s
@@ -194,7 +199,8 @@ class _Transcription:
         self.solver = casadi.nlpsol("optimal", "ipopt", nlp, {
             "ipopt": ipopt_options, "print_time": False})
 
-    def solve(self, x0, a0, h0):
+    def solve(self, x0: np.ndarray, a0: np.ndarray,
+              h0: np.ndarray) -> tuple[str, bool, np.ndarray, np.ndarray, np.ndarray]:
         """Solve from a guess; return (status, success, x, a, h)."""
         guess = np.concatenate([np.clip(x0, self.lbx[:self.n], self.ubx[:self.n]),
                                 np.clip(a0, self.lbx[self.n:2 * self.n],
@@ -208,7 +214,8 @@ class _Transcription:
                 z[:n], z[n:2 * n], z[2 * n:])
 
 
-def sample_cubic_motion(s_nodes, x, a, h, length, ts):
+def sample_cubic_motion(s_nodes: np.ndarray, x: np.ndarray, a: np.ndarray, h: np.ndarray,
+                        length: float, ts: float) -> PathMotion:
     """Sample the transcription's piecewise-cubic ``s(t)`` every ``ts``.
 
     Parameters
@@ -249,9 +256,12 @@ def sample_cubic_motion(s_nodes, x, a, h, length, ts):
                       _readonly(np.zeros(t.size), int), _readonly([0.0, total]), float(ts))
 
 
-def plan_optimal(joint_path, length, limits, a_max, j_max, ts, v_start=0.0, v_end=0.0,
-                 v_cap=None, grid_m=GRID_M, jerk_limited=True, max_refinements=8,
-                 ipopt_options=None, initial_scale=INITIAL_LIMIT_SCALE):
+def plan_optimal(joint_path: JointPath, length: float, limits: JointLimits, a_max: float,
+                 j_max: float | None, ts: float,
+                 v_start: float = 0.0, v_end: float = 0.0, v_cap: float | None = None,
+                 grid_m: float = GRID_M, jerk_limited: bool = True, max_refinements: int = 8,
+                 ipopt_options: dict[str, Any] | None = None,
+                 initial_scale: float = INITIAL_LIMIT_SCALE) -> OptimalResult:
     """Time-optimal (jerk-limited) parametrisation of a joint path.
 
     Parameters
@@ -294,7 +304,7 @@ def plan_optimal(joint_path, length, limits, a_max, j_max, ts, v_start=0.0, v_en
     for name, value in (("length", length), ("a_max", a_max), ("ts", ts), ("grid_m", grid_m)):
         if not (np.isfinite(value) and value > 0):
             raise ValueError(f"{name} must be finite and > 0, got {value!r}")
-    if jerk_limited and not (np.isfinite(j_max) and j_max > 0):
+    if jerk_limited and (j_max is None or not (np.isfinite(j_max) and j_max > 0)):
         raise ValueError(f"j_max must be finite and > 0, got {j_max!r}")
     options = {"print_level": 0, "sb": "yes", "tol": 1e-9, "acceptable_tol": 1e-6,
                "max_iter": 3000, "mu_strategy": "adaptive"}
@@ -341,6 +351,7 @@ def plan_optimal(joint_path, length, limits, a_max, j_max, ts, v_start=0.0, v_en
         if report.ok:
             return OptimalResult(True, "", motion, duration, nodes.size, refinement, status,
                                  solve_time)
+        assert report.first_violation is not None  # a report that is not ok has one
         message = (f"optimal: {report.n_violations} violations at the {ts * 1e3:g} ms samples "
                    f"after {refinement} refinements; first: "
                    f"{report.first_violation.describe()}")
@@ -349,7 +360,7 @@ def plan_optimal(joint_path, length, limits, a_max, j_max, ts, v_start=0.0, v_en
                          max_refinements, status, solve_time)
 
 
-def _merge_close(nodes, min_gap):
+def _merge_close(nodes: np.ndarray, min_gap: float) -> np.ndarray:
     keep = np.concatenate([[True], np.diff(nodes) > min_gap])
     keep[-1] = True
     out = nodes[keep]
@@ -358,7 +369,8 @@ def _merge_close(nodes, min_gap):
     return out
 
 
-def _interpolate_guess(guess, nodes):
+def _interpolate_guess(guess: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+                       nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Carry a solution (nodes, x, a, h) over to new nodes."""
     old_nodes, x, a, h = guess
     x_new = np.interp(nodes, old_nodes, x)
@@ -369,7 +381,8 @@ def _interpolate_guess(guess, nodes):
     return x_new, a_new, h_new
 
 
-def _refine(nodes, scale, motion, joints, ts, limits):
+def _refine(nodes: np.ndarray, scale: np.ndarray, motion: PathMotion, joints: JointSamples,
+            ts: float, limits: JointLimits) -> tuple[np.ndarray, np.ndarray]:
     """Tighten the limits around violating samples and add their arc lengths as nodes."""
     ratios = limit_ratios(joints.q, ts, limits, qd=joints.qd, qdd=joints.qdd)
     analytic_v, analytic_a = ratios.analytic_velocity, ratios.analytic_acceleration
@@ -391,8 +404,9 @@ def _refine(nodes, scale, motion, joints, ts, limits):
     return new_nodes, new_scale
 
 
-def jerk_unlimited_bound(joint_path, length, limits, a_max, v_start=0.0, v_end=0.0, v_cap=None,
-                         grid_m=GRID_M):
+def jerk_unlimited_bound(joint_path: JointPath, length: float, limits: JointLimits,
+                         a_max: float, v_start: float = 0.0, v_end: float = 0.0,
+                         v_cap: float | None = None, grid_m: float = GRID_M) -> float | None:
     """Duration of the jerk-unlimited optimum with the limits held at the nodes (s).
 
     No method under the same joint and path-acceleration limits can be
@@ -430,7 +444,7 @@ class OptimalScheduler(WholePathScheduler):
     description = ("jerk-limited time optimum under the same constraints as TOAS "
                    "(direct transcription, IPOPT)")
 
-    def plan_motion(self, problem):
+    def plan_motion(self, problem: SchedulingProblem) -> tuple[PathMotion | None, str]:
         """Solve the transcription on q(s); the base maps and verifies the samples."""
         ee = problem.ee_limits
         result = plan_optimal(problem.joint_path, problem.path_length, problem.limits,

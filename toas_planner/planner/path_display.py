@@ -11,6 +11,9 @@ turns it into a ``visualization_msgs/MarkerArray``. No rclpy here.
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
+
+from toas_planner.kinematics.robot import RobotModel
 
 #: Most points of the displayed line strip (a display, not the samples).
 MAX_DISPLAY_POINTS = 600
@@ -43,17 +46,17 @@ class PathDisplay:
     boundary_points: np.ndarray
 
     @property
-    def start(self):
+    def start(self) -> np.ndarray:
         """numpy.ndarray: (3,) the first point."""
         return self.points[0]
 
     @property
-    def end(self):
+    def end(self) -> np.ndarray:
         """numpy.ndarray: (3,) the last point."""
         return self.points[-1]
 
 
-def _check_1d(name, value, length=None):
+def _check_1d(name: str, value: npt.ArrayLike, length: int | None = None) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.ndim != 1 or (length is not None and arr.shape[0] != length):
         want = f"({length},)" if length is not None else "one-dimensional"
@@ -63,7 +66,9 @@ def _check_1d(name, value, length=None):
     return arr
 
 
-def path_display(robot, q, s, sd, vlc_s, vlc_v, boundaries_s, max_points=MAX_DISPLAY_POINTS):
+def path_display(robot: RobotModel, q: npt.ArrayLike, s: npt.ArrayLike, sd: npt.ArrayLike,
+                 vlc_s: npt.ArrayLike, vlc_v: npt.ArrayLike, boundaries_s: npt.ArrayLike,
+                 max_points: int = MAX_DISPLAY_POINTS) -> PathDisplay:
     """Reduce a plan to what its markers show.
 
     Parameters
@@ -120,7 +125,7 @@ def path_display(robot, q, s, sd, vlc_s, vlc_v, boundaries_s, max_points=MAX_DIS
                        boundary_points=boundary_points)
 
 
-def speed_colour(ratio):
+def speed_colour(ratio: npt.ArrayLike) -> np.ndarray:
     """Colour of a speed ratio: blue (slow) - green - yellow - red (on the VLC), magenta above.
 
     Parameters

@@ -174,7 +174,7 @@ class WholePathScheduler(Scheduler):
     """A method that plans s(t) over the whole path at once."""
 
     @abc.abstractmethod
-    def plan_motion(self, problem: SchedulingProblem) -> tuple:
+    def plan_motion(self, problem: SchedulingProblem) -> tuple[PathMotion | None, str]:
         """Return ``(motion, message)``: the path motion, or None and why not."""
 
     def schedule(self, problem: SchedulingProblem) -> MethodOutcome:
@@ -194,6 +194,7 @@ class WholePathScheduler(Scheduler):
             return MethodOutcome(True, "", motion, joints, report, 1, boundaries,
                                  stage_times=times)
         first = report.first_violation
+        assert first is not None  # a report that is not ok has one
         return MethodOutcome(False, first.describe(), motion, joints, report, 1, boundaries,
                              failed_s=first.s_m, failed_joint=first.joint_name,
                              stage_times=times)

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from toas_planner import tolerances
+from toas_planner.kinematics.joint_limits import JointLimits
 from toas_planner.planner.verify import limit_ratios
 
 #: Decelerations of the trajectory clock tried (1/s^2): 1/A s to rest plus the jerk ramp.
@@ -69,7 +70,7 @@ class StopProfile:
     ts: float = 0.005
 
     @property
-    def time_to_rest(self):
+    def time_to_rest(self) -> float:
         """Return the seconds from the ``start`` sample to the last command."""
         return float((len(self.tau) - 1) * self.ts) if len(self.tau) else 0.0
 
@@ -160,7 +161,8 @@ class RateChange:
     acceleration: float
 
 
-def warp_samples(q: np.ndarray, qd: np.ndarray, ts: float, tau: np.ndarray) -> np.ndarray:
+def warp_samples(q: np.ndarray, qd: np.ndarray, ts: float,
+                 tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Return the trajectory's pose and velocity ``Q(tau)``, ``Q'(tau)`` (cubic Hermite).
 
     Parameters
@@ -180,7 +182,8 @@ def warp_samples(q: np.ndarray, qd: np.ndarray, ts: float, tau: np.ndarray) -> n
     return _hermite(q, qd, ts, np.asarray(tau, dtype=float))
 
 
-def plan_rate_change(q: np.ndarray, qd: np.ndarray, ts: float, limits, tau_from: float,
+def plan_rate_change(q: np.ndarray, qd: np.ndarray, ts: float, limits: JointLimits,
+                     tau_from: float,
                      rate_from: float, rate_to: float, history: np.ndarray,
                      accelerations: Sequence[float] | None = None, max_time: float = np.inf,
                      max_delay_s: float | None = None,
@@ -266,7 +269,8 @@ def plan_rate_change(q: np.ndarray, qd: np.ndarray, ts: float, limits, tau_from:
     return None
 
 
-def _hermite(q, qd, ts, tau):
+def _hermite(q: np.ndarray, qd: np.ndarray, ts: float,
+             tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Cubic Hermite Q(tau) and Q'(tau) through the samples; tau in [0, (N-1) ts]."""
     f = np.clip(tau / ts, 0.0, len(q) - 1)
     i = np.minimum(np.floor(f).astype(int), len(q) - 2)
@@ -281,7 +285,7 @@ def _hermite(q, qd, ts, tau):
     return pos, dpos
 
 
-def plan_stop(q: np.ndarray, qd: np.ndarray, ts: float, limits, k_from: int,
+def plan_stop(q: np.ndarray, qd: np.ndarray, ts: float, limits: JointLimits, k_from: int,
               rel_tol: float = tolerances.LIMIT_RELATIVE) -> StopProfile:
     """Return the soonest controlled stop of a trajectory from sample ``k_from`` on.
 
@@ -322,7 +326,7 @@ def plan_stop(q: np.ndarray, qd: np.ndarray, ts: float, limits, k_from: int,
         raise ValueError(f"k_from must lie in [0, {n_samples - 1}], got {k_from}")
     finish_time = (n_samples - 1 - k_from) * ts
 
-    def finish():
+    def finish() -> StopProfile:
         return StopProfile(start=k_from, q=q[k_from:].copy(), qd=qd[k_from:].copy(),
                            tau=ts * np.arange(k_from, n_samples), deceleration=0.0,
                            finishes=True, ts=ts)

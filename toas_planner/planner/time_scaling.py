@@ -19,7 +19,9 @@ from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
+import numpy.typing as npt
 
+from toas_planner.kinematics.joint_limits import JointLimits
 from toas_planner.planner.stopping import RateChange, plan_rate_change, warp_samples
 
 #: Lowest speed scale (a lower request is raised to it): the stream always moves on.
@@ -32,7 +34,7 @@ SCALE_ACCELERATIONS = (4.0, 2.0, 1.0, 0.5, 0.25)
 LEAD_S = 0.05
 
 
-def check_speed_scale(value, field):
+def check_speed_scale(value: float, field: str) -> float:
     """Return a speed scale in [MIN_SPEED_SCALE, 1] from ``value`` in [0, 1], or raise.
 
     Parameters
@@ -104,7 +106,8 @@ class TimeWarp:
         Initial clock rate in (0, 1] (from rest any constant rate is feasible).
     """
 
-    def __init__(self, q, qd, ts, limits, scale=1.0):
+    def __init__(self, q: npt.ArrayLike, qd: npt.ArrayLike, ts: float, limits: JointLimits,
+                 scale: float = 1.0) -> None:
         self.q = np.asarray(q, dtype=float)
         self.qd = np.asarray(qd, dtype=float)
         if self.q.ndim != 2 or self.q.shape != self.qd.shape or self.q.shape[0] < 2:
@@ -120,21 +123,21 @@ class TimeWarp:
         self._stopping = False
 
     @property
-    def stopping(self):
+    def stopping(self) -> bool:
         """Return True once a stop to rest is scheduled."""
         return self._stopping
 
     @property
-    def latest(self):
+    def latest(self) -> int:
         """Return the index of the last sample handed out (-1 before the first)."""
         return self._latest
 
-    def max_samples(self):
+    def max_samples(self) -> int:
         """Return an upper bound of the samples the stream can send (at the lowest scale)."""
         return int(math.ceil(self.end_tau / (self.ts * MIN_SPEED_SCALE))) + 1 + \
             int(math.ceil(10.0 / self.ts))
 
-    def _clock(self, schedule, k):
+    def _clock(self, schedule: "_Schedule", k: int) -> tuple[float, float, int]:
         """Return (tau, rate, change row or -1) of sample ``k`` under ``schedule``."""
         if schedule.change is not None and k >= schedule.change_k:
             j = k - schedule.change_k
@@ -145,12 +148,12 @@ class TimeWarp:
                     * self.ts, schedule.rate_after, -1)
         return schedule.tau0 + (k - schedule.k0) * schedule.rate0 * self.ts, schedule.rate0, -1
 
-    def clock(self, k):
+    def clock(self, k: int) -> tuple[float, float]:
         """Return ``(tau, rate)`` of sample ``k`` (s, 1) as scheduled now."""
         tau, rate, _ = self._clock(self._schedule, int(k))
         return min(tau, self.end_tau), rate
 
-    def time_to_end(self, k):
+    def time_to_end(self, k: int) -> float:
         """Return the seconds from sample ``k`` to the last one as scheduled now.
 
         During a stop, the time to rest; otherwise the rest of the trajectory
@@ -163,7 +166,7 @@ class TimeWarp:
         tau, rate = self.clock(k)
         return (self.end_tau - tau) / rate if rate > 0.0 else 0.0
 
-    def sample(self, k):
+    def sample(self, k: int) -> WarpSample:
         """Return the command of sample ``k`` (called by the sender, k increasing).
 
         Returns
@@ -175,6 +178,7 @@ class TimeWarp:
         tau, rate, row = self._clock(schedule, k)
         if row >= 0:
             change = schedule.change
+            assert change is not None  # a change row only exists under a change
             last = rate == 0.0 and row == len(change.tau) - 1
             return WarpSample(change.q[row], change.qd[row], tau, rate, last)
         if tau >= self.end_tau - 1e-12:
@@ -186,7 +190,8 @@ class TimeWarp:
         pos, vel = warp_samples(self.q, self.qd, self.ts, np.array([tau]))
         return WarpSample(pos[0], vel[0] * rate, tau, rate, False)
 
-    def request(self, scale, lead_s=LEAD_S):
+    def request(self, scale: float,
+                lead_s: float = LEAD_S) -> tuple[str, RateChange | None, int]:
         """Change the clock rate to ``scale`` (0 = stop to rest), jerk-limited, within the limits.
 
         Planned from a little ahead of the sender; if the sender overtakes the
@@ -245,9 +250,10 @@ class TimeWarp:
             lead *= 2
         return "infeasible", None, -1
 
-    def _pose_at(self, schedule, k):
+    def _pose_at(self, schedule: "_Schedule", k: int) -> np.ndarray:
         """Return the commanded pose (n,) of sample ``k`` under ``schedule`` (rad)."""
         tau, _, row = self._clock(schedule, k)
         if row >= 0:
+            assert schedule.change is not None  # a change row only exists under a change
             return schedule.change.q[row]
         return warp_samples(self.q, self.qd, self.ts, np.array([min(tau, self.end_tau)]))[0][0]

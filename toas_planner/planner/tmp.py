@@ -6,6 +6,7 @@ method it is the paper's "TMP" baseline: one S-curve under the end-effector
 limits only, with joint-limit violations reported, not repaired.
 """
 
+from toas_planner.planner.sampling import PathMotion
 from toas_planner.planner.scheduler import SchedulingProblem, WholePathScheduler
 
 
@@ -17,6 +18,6 @@ class TmpScheduler(WholePathScheduler):
     feasible_by_construction = False
     description = "the trial motion profile: one S-curve, end-effector limits only"
 
-    def plan_motion(self, problem: SchedulingProblem) -> tuple:
+    def plan_motion(self, problem: SchedulingProblem) -> tuple[PathMotion | None, str]:
         """Return the trial profile's samples (already planned by the planner)."""
         return problem.trial.motion, ""

@@ -15,6 +15,10 @@ from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
+import numpy.typing as npt
+
+from toas_planner.kinematics.joint_limits import JointLimits
+from toas_planner.kinematics.joint_path import JointPath
 
 from toas_planner.planner.sampling import PathMotion
 from toas_planner.planner.scheduler import SchedulingProblem, WholePathScheduler
@@ -24,7 +28,7 @@ _NO_SPEED_BOUND = 1e3
 
 
 @functools.lru_cache(maxsize=1)
-def _augmented_path_type():
+def _augmented_path_type() -> type:
     """Return the ``_AugmentedJointPath`` class, importing toppra on first use.
 
     toppra imports matplotlib.pyplot when it loads (about 2 s); every
@@ -36,11 +40,11 @@ def _augmented_path_type():
     class _AugmentedJointPath(toppra.interpolator.AbstractGeometricPath):
         """``(q(s), s)``: the joint path with arc length appended as a coordinate."""
 
-        def __init__(self, joint_path, length):
+        def __init__(self, joint_path: JointPath, length: float) -> None:
             self._jp = joint_path
             self._length = float(length)
 
-        def __call__(self, path_positions, order=0):
+        def __call__(self, path_positions: npt.ArrayLike, order: int = 0) -> np.ndarray:
             s = np.clip(np.asarray(path_positions, dtype=float), 0.0, self._length)
             scalar = s.ndim == 0
             s1 = np.atleast_1d(s)
@@ -51,11 +55,11 @@ def _augmented_path_type():
             return out[0] if scalar else out
 
         @property
-        def dof(self):
+        def dof(self) -> int:
             return self._jp.n_joints + 1
 
         @property
-        def path_interval(self):
+        def path_interval(self) -> np.ndarray:
             return np.array([0.0, self._length])
 
     return _AugmentedJointPath
@@ -83,8 +87,9 @@ class ToppraResult:
     gridpoints: int = 0
 
 
-def plan_toppra(joint_path, length, limits, a_max, ts, v_start=0.0, v_end=0.0, v_cap=None,
-                grid_m=5e-4):
+def plan_toppra(joint_path: JointPath, length: float, limits: JointLimits, a_max: float,
+                ts: float, v_start: float = 0.0, v_end: float = 0.0, v_cap: float | None = None,
+                grid_m: float = 5e-4) -> ToppraResult:
     """Time-optimal parametrisation without a jerk limit.
 
     Parameters
@@ -145,7 +150,8 @@ def plan_toppra(joint_path, length, limits, a_max, ts, v_start=0.0, v_end=0.0, v
         array = np.array(array)
         array.setflags(write=False)
         arrays.append(array)
-    motion = PathMotion(*arrays, float(ts))
+    motion = PathMotion(arrays[0], arrays[1], arrays[2], arrays[3], arrays[4], arrays[5],
+                        float(ts))
     return ToppraResult(True, "", motion, duration, n_grid)
 
 
@@ -157,7 +163,7 @@ class ToppraScheduler(WholePathScheduler):
     feasible_by_construction = False
     description = "TOPP-RA, no jerk limit (comparison; verified at 5 ms like every method)"
 
-    def plan_motion(self, problem: SchedulingProblem) -> tuple:
+    def plan_motion(self, problem: SchedulingProblem) -> tuple[PathMotion | None, str]:
         """Run TOPP-RA on q(s) with |sdd| <= a_max (and v_max when capped)."""
         ee = problem.ee_limits
         result = plan_toppra(problem.joint_path, problem.path_length, problem.limits, ee.a_max,

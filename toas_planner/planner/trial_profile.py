@@ -18,6 +18,8 @@ from typing import Optional
 
 import numpy as np
 
+from toas_planner.path.arc_length import ArcLengthPath
+from toas_planner.planner.planner_config import EndEffectorLimits
 from toas_planner.planner.sampling import PathMotion, sample_segments
 from toas_planner.scurve import plan_symmetric
 from toas_planner.scurve.profile import SCurveProfile
@@ -69,7 +71,7 @@ class TrialProfile:
     drift: Optional[Eq28Drift] = None
 
 
-def eq28_drift(path, motion: PathMotion, u_corrected: np.ndarray) -> Eq28Drift:
+def eq28_drift(path: ArcLengthPath, motion: PathMotion, u_corrected: np.ndarray) -> Eq28Drift:
     """Run the raw Eq. (28) recurrence and measure its drift.
 
     Parameters
@@ -103,7 +105,8 @@ def eq28_drift(path, motion: PathMotion, u_corrected: np.ndarray) -> Eq28Drift:
                      float(one_step.max()) if one_step.size else 0.0)
 
 
-def plan_trial(path, v_start: float, v_end: float, ee_limits, ts: float,
+def plan_trial(path: ArcLengthPath, v_start: float, v_end: float, ee_limits: EndEffectorLimits,
+               ts: float,
                report_drift: bool = False) -> TrialProfile:
     """Plan and sample the TMP.
 

@@ -10,10 +10,13 @@ than repairing it.
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
+
 from toas_planner.planner.scheduler import (
     SchedulingProblem, SegmentPlannerFactory, SegmentScheduler)
 from toas_planner.planner.velocity_limit import VelocityLimitCurve
 from toas_planner.scurve import plan_symmetric
+from toas_planner.scurve.result import SCurveResult
 
 
 def symmetric_segment_planner(v_max: float, j_max: float) -> Callable[..., Any]:
@@ -32,8 +35,10 @@ def symmetric_segment_planner(v_max: float, j_max: float) -> Callable[..., Any]:
         ``factory(v_lim_fn, boundaries_s) -> plan_segment``; ``v_lim_fn`` is ignored
         inside segments by design.
     """
-    def factory(_v_lim_fn, _boundaries_s):
-        def plan_segment(_i, length, v_start, v_end, a_acc, a_dec):
+    def factory(_v_lim_fn: Callable[[np.ndarray], np.ndarray],
+                _boundaries_s: np.ndarray) -> Callable[..., SCurveResult]:
+        def plan_segment(_i: int, length: float, v_start: float, v_end: float, a_acc: float,
+                         a_dec: float) -> SCurveResult:
             return plan_symmetric(length, min(v_start, v_max), min(v_end, v_max), v_max,
                                   min(a_acc, a_dec), j_max)
         return plan_segment

@@ -22,6 +22,7 @@ arc length:
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from toas_planner.arrays import readonly as _readonly
 
@@ -94,7 +95,7 @@ class VelocityLimitCurve:
         """
         return np.interp(s, self.s, self.v_lim)
 
-    def scaled(self, factor):
+    def scaled(self, factor: npt.ArrayLike) -> "VelocityLimitCurve":
         """Return a copy with ``v_lim`` multiplied by ``factor`` (scalar or (N,))."""
         factor = np.broadcast_to(np.asarray(factor, dtype=float), self.s.shape)
         if np.any(factor < 0.0) or np.any(~np.isfinite(factor)):
@@ -102,13 +103,14 @@ class VelocityLimitCurve:
         return VelocityLimitCurve(self.s, self.v_lim * factor, self.velocity_bound,
                                   self.acceleration_bound, self.limiting_joint, self.kind)
 
-    def capped(self, v_cap):
+    def capped(self, v_cap: float) -> "VelocityLimitCurve":
         """Return a copy with ``v_lim`` limited to ``v_cap`` (m/s)."""
         return VelocityLimitCurve(self.s, np.minimum(self.v_lim, v_cap), self.velocity_bound,
                                   self.acceleration_bound, self.limiting_joint, self.kind)
 
 
-def _check_limits(qd_lim, qdd_lim, n_joints):
+def _check_limits(qd_lim: npt.ArrayLike, qdd_lim: npt.ArrayLike,
+                  n_joints: int) -> tuple[np.ndarray, np.ndarray]:
     qd_lim = np.asarray(qd_lim, dtype=float)
     qdd_lim = np.asarray(qdd_lim, dtype=float)
     for name, value in (("qd_lim", qd_lim), ("qdd_lim", qdd_lim)):
@@ -218,7 +220,8 @@ def trial_vlc(s: np.ndarray, v_trial: np.ndarray, q_trial: np.ndarray, ts: float
     return _merge_equal_s(s, v_lim, v_vel, v_acc, joint, "trial")
 
 
-def _merge_equal_s(s, v_lim, v_vel, v_acc, joint, kind):
+def _merge_equal_s(s: np.ndarray, v_lim: np.ndarray, v_vel: np.ndarray, v_acc: np.ndarray,
+                   joint: np.ndarray, kind: str) -> "VelocityLimitCurve":
     if np.any(np.diff(s) < 0.0):
         raise ValueError("s must be non-decreasing")
     # A trial at rest (start, end) repeats s; keep the smallest limit there.

@@ -24,11 +24,15 @@ samples can be above the limit at a sample while the difference is not.
 """
 
 from dataclasses import dataclass
-from typing import Optional
+from typing import TYPE_CHECKING, Any, Optional
 
 import numpy as np
+import numpy.typing as npt
 
 from toas_planner import tolerances
+
+if TYPE_CHECKING:
+    from toas_planner.kinematics.joint_limits import JointLimits
 
 QUANTITIES = ("position", "velocity", "acceleration")
 
@@ -77,7 +81,7 @@ class Violation:
     ratio: float
     source: str = FINITE_DIFFERENCE
 
-    def describe(self):
+    def describe(self) -> str:
         """Return a one-line human description naming where and which joint."""
         where = f"s = {self.s_m:.4f} m, " if self.s_m is not None else ""
         what = "analytic " if self.source == ANALYTIC else ""
@@ -133,23 +137,23 @@ class VerificationReport:
     n_analytic_acceleration_violations: int = 0
 
     @property
-    def analytic_checked(self):
+    def analytic_checked(self) -> bool:
         """True when the analytic velocities and accelerations were checked."""
         return not np.isnan(self.max_analytic_velocity_ratio)
 
     @property
-    def n_violations(self):
+    def n_violations(self) -> int:
         """Total number of violating (sample, joint) pairs, both checks."""
         return (self.n_position_violations + self.n_velocity_violations
                 + self.n_acceleration_violations + self.n_analytic_velocity_violations
                 + self.n_analytic_acceleration_violations)
 
     @property
-    def ok(self):
+    def ok(self) -> bool:
         """True when nothing exceeds its limit."""
         return self.n_violations == 0
 
-    def as_dict(self):
+    def as_dict(self) -> dict[str, Any]:
         """Return a JSON-serialisable summary."""
         first = self.first_violation
         return {
@@ -203,7 +207,7 @@ class LimitRatios:
     analytic_acceleration: Optional[np.ndarray] = None
 
 
-def _limit_arrays(limits, n_joints):
+def _limit_arrays(limits: "JointLimits", n_joints: int) -> dict[str, np.ndarray]:
     arrays = {}
     for name in ("position_lower", "position_upper", "velocity", "acceleration"):
         value = np.asarray(getattr(limits, name), dtype=float)
@@ -217,18 +221,21 @@ def _limit_arrays(limits, n_joints):
     return arrays
 
 
-def _analytic(name, value, shape):
+def _analytic(name: str, value: npt.ArrayLike | None,
+              shape: tuple[int, ...]) -> np.ndarray | None:
     if value is None:
         return None
-    value = np.asarray(value, dtype=float)
-    if value.shape != shape:
-        raise ValueError(f"{name} must have shape {shape} like q, got {value.shape}")
-    if not np.all(np.isfinite(value)):
+    array = np.asarray(value, dtype=float)
+    if array.shape != shape:
+        raise ValueError(f"{name} must have shape {shape} like q, got {array.shape}")
+    if not np.all(np.isfinite(array)):
         raise ValueError(f"{name} must be finite")
-    return value
+    return array
 
 
-def limit_ratios(q, ts, limits, qd=None, qdd=None):
+def limit_ratios(q: npt.ArrayLike, ts: float, limits: "JointLimits",
+                 qd: npt.ArrayLike | None = None,
+                 qdd: npt.ArrayLike | None = None) -> "LimitRatios":
     """Return the per-sample ratios to the joint limits.
 
     Parameters
@@ -274,8 +281,10 @@ def limit_ratios(q, ts, limits, qd=None, qdd=None):
                        None if qdd_a is None else np.abs(qdd_a) / lim["acceleration"])
 
 
-def verify_samples(q, ts, limits, s=None, t0=0.0, rel_tol=tolerances.LIMIT_RELATIVE,
-                   qd=None, qdd=None):
+def verify_samples(q: npt.ArrayLike, ts: float, limits: "JointLimits",
+                   s: npt.ArrayLike | None = None, t0: float = 0.0,
+                   rel_tol: float = tolerances.LIMIT_RELATIVE, qd: npt.ArrayLike | None = None,
+                   qdd: npt.ArrayLike | None = None) -> "VerificationReport":
     """Check a sampled joint trajectory against joint limits.
 
     Parameters
@@ -304,10 +313,9 @@ def verify_samples(q, ts, limits, s=None, t0=0.0, rel_tol=tolerances.LIMIT_RELAT
     ratios = limit_ratios(q, ts, limits, qd, qdd)
     q = np.asarray(q, dtype=float)
     n_samples, n_joints = q.shape
-    if s is not None:
-        s = np.asarray(s, dtype=float)
-        if s.shape != (n_samples,):
-            raise ValueError(f"s must have shape ({n_samples},), got {s.shape}")
+    s_samples = None if s is None else np.asarray(s, dtype=float)
+    if s_samples is not None and s_samples.shape != (n_samples,):
+        raise ValueError(f"s must have shape ({n_samples},), got {s_samples.shape}")
     names = tuple(getattr(limits, "names", None) or (f"joint{i + 1}" for i in range(n_joints)))
     lim = _limit_arrays(limits, n_joints)
     bounds = np.maximum(np.abs(lim["position_lower"]), np.abs(lim["position_upper"]))
@@ -320,21 +328,25 @@ def verify_samples(q, ts, limits, s=None, t0=0.0, rel_tol=tolerances.LIMIT_RELAT
     ratio_of = {"position": ratios.position, "velocity": ratios.velocity,
                 "acceleration": ratios.acceleration}
 
-    def violation(quantity, k, j, source, ratio, value):
-        value = float(value[k, j])
+    def violation(quantity: str, k: int | np.integer[Any], j: int | np.integer[Any],
+                  source: str, ratio: np.ndarray,
+                  values: np.ndarray) -> Violation:
+        value = float(values[k, j])
         if quantity == "position":
             limit = float(lim["position_upper"][j] if value > lim["position_upper"][j]
                           else lim["position_lower"][j])
         else:
             limit = float(lim[quantity][j])
         return Violation(quantity, int(k), float(t0 + k * ts),
-                         None if s is None else float(s[k]), int(j), names[j], value, limit,
+                         None if s_samples is None else float(s_samples[k]), int(j), names[j],
+                         value, limit,
                          float(ratio[k, j]), source)
 
-    checks = [(quantity, FINITE_DIFFERENCE, masks[quantity], ratio_of[quantity],
-               values[quantity]) for quantity in QUANTITIES]
-    analytic = {}
-    if ratios.analytic_velocity is not None:
+    checks: list[tuple[str, str, np.ndarray, np.ndarray, np.ndarray]] = [
+        (quantity, FINITE_DIFFERENCE, masks[quantity], ratio_of[quantity], values[quantity])
+        for quantity in QUANTITIES]
+    analytic: dict[str, np.ndarray] = {}
+    if ratios.analytic_velocity is not None and ratios.analytic_acceleration is not None:
         analytic = {"velocity": ratios.analytic_velocity,
                     "acceleration": ratios.analytic_acceleration}
         given = {"velocity": np.asarray(qd, dtype=float),
@@ -343,8 +355,10 @@ def verify_samples(q, ts, limits, s=None, t0=0.0, rel_tol=tolerances.LIMIT_RELAT
             checks.append((quantity, ANALYTIC, analytic[quantity] > 1.0 + rel_tol,
                            analytic[quantity], given[quantity]))
 
-    first = worst = None
-    first_key = worst_ratio = None
+    first: Violation | None = None
+    worst: Violation | None = None
+    first_key: tuple[int, int] | None = None
+    worst_ratio: float | None = None
     for order, (quantity, source, mask, ratio, value) in enumerate(checks):
         hits = np.argwhere(mask)
         if hits.size == 0:
