@@ -29,10 +29,11 @@ compiled loop (numba) does the same arithmetic in the same order when numba
 is installed, bit for bit equal to the numpy version (tested).
 """
 
-import functools
 import importlib.util
 
 import numpy as np
+
+from toas_planner.scurve.tables import RateTable, ShiftedRateConstraint
 
 #: numba is a pinned dependency; the numpy path stays as the reference and
 #: is used where numba is missing. Imported on first use only: importing it
@@ -40,50 +41,17 @@ import numpy as np
 HAVE_NUMBA = importlib.util.find_spec("numba") is not None
 
 
-def _ratio_loop(s, sd, sdd, s_lo, h, count, table, n, out):
-    """Compiled loop of :meth:`JointRateConstraint.__call__` (same operations, same order)."""
-    m = 2 * n + 1
-    top = count - 1.0
-    for k in range(s.shape[0]):
-        u = (s[k] - s_lo) / h
-        u = min(max(u, 0.0), top)
-        i = min(int(u), count - 2)
-        w = u - i
-        v = sd[k]
-        a = sdd[k]
-        v2 = v * v
-        best = abs(v) * (table[i, 2 * n] + w * table[i, m + 2 * n])
-        worst_acc = -1.0
-        for j in range(n):
-            p = table[i, j] + w * table[i, m + j]
-            q = table[i, n + j] + w * table[i, m + n + j]
-            r = abs(p * a + q * v2)
-            if r > worst_acc or r != r:  # NaN propagates, as in numpy's max
-                worst_acc = r
-        out[k] = worst_acc if (worst_acc > best or worst_acc != worst_acc) else best
-
-
-@functools.lru_cache(maxsize=None)
-def _ratio_compiled():
-    """Return the compiled loop (compiled once, cached on disk by numba)."""
-    import numba
-    return numba.njit(cache=True, nogil=True)(_ratio_loop)
-
-
 def warm_up():
-    """Load (or compile) the compiled loop now, e.g. at a node's start-up.
+    """Load (or compile) the compiled loops now, e.g. at a node's start-up.
 
     The first call in a process otherwise pays it: about a second with
     numba's on-disk cache, a few seconds without. No-op without numba.
     """
     if not HAVE_NUMBA:
         return
-    table = np.zeros((1, 6))
-    out = np.empty(1)
-    zero = np.zeros(1)
-    _ratio_compiled()(zero, zero, zero, 0.0, 1.0, 2, table, 1, out)
-    table.setflags(write=False)  # the planner's tables are read-only
-    _ratio_compiled()(zero, zero, zero, 0.0, 1.0, 2, table, 1, out)
+    from toas_planner.scurve import compiled
+
+    compiled.warm_up()
 
 
 #: Default spacing of the tabulation grid (m).
@@ -148,6 +116,8 @@ class JointRateConstraint:
         np.subtract(base[1:], base[:-1], out=table[:, m:])
         self._table = table
         self._table.setflags(write=False)
+        #: The tables as the segment searches' compiled check reads them.
+        self.rate_table = RateTable(s_lo, self._h, count, table, n)
 
     def __call__(self, s, sd, sdd):
         """Return the largest joint-limit ratio at each sample.
@@ -173,10 +143,12 @@ class JointRateConstraint:
         sd = np.asarray(sd, dtype=float).reshape(-1)
         sdd = np.asarray(sdd, dtype=float).reshape(-1)
         if self.compiled:
+            from toas_planner.scurve import compiled
+
             out = np.empty(s.shape[0])
-            loop = _ratio_compiled()
-            loop(np.ascontiguousarray(s), np.ascontiguousarray(sd), np.ascontiguousarray(sdd),
-                 self._s_lo, self._h, self._count, self._table, self._n, out)
+            compiled.rate_ratio_loop(np.ascontiguousarray(s), np.ascontiguousarray(sd),
+                                     np.ascontiguousarray(sdd), self._s_lo, self._h,
+                                     self._count, self._table, self._n, out)
             return out.reshape(shape)
         return self._numpy_ratio(s, sd, sdd).reshape(shape)
 
@@ -193,9 +165,10 @@ class JointRateConstraint:
         return np.maximum(vel, acc.max(axis=1))
 
     def shifted(self, s0):
-        """Return ``f(x, v, a) = self(s0 + x, v, a)`` for a segment starting at ``s0`` (m)."""
-        s0 = float(s0)
+        """Return ``f(x, v, a) = self(s0 + x, v, a)`` for a segment starting at ``s0`` (m).
 
-        def segment_constraint(x, v, a):
-            return self(s0 + np.asarray(x, dtype=float), v, a)
-        return segment_constraint
+        A :class:`~toas_planner.scurve.tables.ShiftedRateConstraint`, so the
+        segment search's sampled check can evaluate the table in its own
+        compiled loop (when this constraint is compiled).
+        """
+        return ShiftedRateConstraint(self, self.rate_table, float(s0), self.compiled)

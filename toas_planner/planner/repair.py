@@ -34,6 +34,7 @@ from toas_planner.planner.sampling import PathMotion, sample_segments
 from toas_planner.planner.schedule import Schedule, chain_segments
 from toas_planner.planner.velocity_limit import VelocityLimitCurve
 from toas_planner.planner.verify import VerificationReport, limit_ratios, verify_samples
+from toas_planner.scurve.tables import InterpolatedSpeedLimit
 
 #: Fraction below the exact repair target, so one step usually suffices.
 REPAIR_MARGIN = 0.01
@@ -219,7 +220,7 @@ def schedule_and_repair(problem, plan_factory, max_iterations, require_feasible=
     last = None
     for iteration in range(max_iterations + 1):
         v_lim = np.minimum(vlc.v_lim, caps.grid)
-        v_lim_fn = _interpolant(vlc.s, v_lim)
+        v_lim_fn = InterpolatedSpeedLimit(vlc.s, v_lim)
         request = np.minimum(_boundary_requests(problem, v_lim) * backoff, caps.boundary)
         request[0], request[-1] = problem.v_start, problem.v_end
         t0 = time.perf_counter()
@@ -319,14 +320,3 @@ def _repair(problem, motion, joints, caps, a_acc, a_dec, qdd_lim):
             a_acc[seg] = min(a_acc[seg], factor * max(float(sdd.max()), 1e-12))
         else:
             a_dec[seg] = min(a_dec[seg], factor * max(float(-sdd.min()), 1e-12))
-
-
-class _interpolant:
-    """Vectorised linear interpolation of a speed limit on arc length."""
-
-    def __init__(self, s, v):
-        self._s = s
-        self._v = v
-
-    def __call__(self, s):
-        return np.interp(s, self._s, self._v)

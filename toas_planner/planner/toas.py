@@ -41,6 +41,7 @@ from toas_planner.scurve import SegmentLimits, plan_asymmetric
 from toas_planner.scurve.profile_type import ProfileType, classify
 from toas_planner.scurve.result import SCurveResult, SCurveStatus
 from toas_planner.scurve.options import load_options
+from toas_planner.scurve.tables import InterpolatedSpeedLimit
 
 #: Samples of the speed limit per segment that key the reuse of a segment's
 #: result (denser than the repair's narrowest speed cap, 2 x 2 mm, on any
@@ -131,8 +132,12 @@ def woa_segment_planner(j_max, options=None, seed=0, tally=None, fallback=True,
                 v_start = v_brake
             v_cap = max(float(np.max(v_here)), v_start, v_end)
 
-            def v_lim(dist):
-                return v_lim_fn(s0 + np.asarray(dist, dtype=float))
+            if isinstance(v_lim_fn, InterpolatedSpeedLimit):
+                # The same numbers, in a form the sampled check can compile.
+                v_lim = v_lim_fn.shifted(s0)
+            else:
+                def v_lim(dist):
+                    return v_lim_fn(s0 + np.asarray(dist, dtype=float))
 
             dip = _dip_below_both_ends(length, v_start, v_end, v_cap, a_acc, a_dec, j_max,
                                        v_here, options.type_rule)

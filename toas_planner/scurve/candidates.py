@@ -17,6 +17,7 @@ import numpy as np
 from toas_planner import tolerances
 from toas_planner.scurve.jerk_solve import (block_coefficients, solve_acceleration_only,
                                             solve_deceleration_only, solve_type1)
+from toas_planner.scurve import tables
 from toas_planner.scurve.limits import SegmentLimits
 from toas_planner.scurve.profile import (evaluate_batch, evaluate_in_phases,
                                          jerks_from_accelerations)
@@ -24,6 +25,23 @@ from toas_planner.scurve.profile_type import ProfileType
 
 _TOL = tolerances.PROFILE_LIMIT_RELATIVE
 _END_TOL = tolerances.PROFILE_END_RELATIVE
+
+
+def _empty_table():
+    table = np.zeros((1, 2))
+    table.setflags(write=False)
+    return tables.RateTable(0.0, 1.0, 2, table, 0)
+
+
+def _empty_nodes():
+    nodes = np.zeros(1)
+    nodes.setflags(write=False)
+    return nodes, nodes
+
+
+#: Placeholders of an absent limit in the compiled loop (same argument types).
+_NO_TABLE = _empty_table()
+_NO_NODES = _empty_nodes()
 
 
 @dataclass(frozen=True)
@@ -230,6 +248,54 @@ def velocity_limit_ok(problem, candidates, plan, margin=0.0, constraint_margin=0
     -------
     ndarray of bool, shape (N,)
     """
+    status = _compiled_status(problem, candidates, plan, margin, constraint_margin)
+    if status is None:
+        return _numpy_velocity_limit_ok(problem, candidates, plan, margin, constraint_margin)
+    ok = status == 1
+    undecided = np.flatnonzero(status < 0)
+    if undecided.size:
+        sub = Candidates(candidates.durations[undecided], candidates.a_acc[undecided],
+                         candidates.a_dec[undecided], candidates.v_end[undecided])
+        ok[undecided] = _numpy_velocity_limit_ok(problem, sub, plan, margin, constraint_margin)
+    return ok
+
+
+def _compiled_status(problem, candidates, plan, margin, constraint_margin):
+    """Status per candidate from the compiled loop (1, 0, -1 undecided), or None.
+
+    None when numba is missing or a limit is not in a tabulated form
+    (:mod:`toas_planner.scurve.tables`); the numpy check then runs.
+    """
+    lim = problem.limits
+    v_lim, rate = lim.v_lim, lim.path_constraint
+    if not tables.HAVE_NUMBA:
+        return None
+    if v_lim is not None and not (isinstance(v_lim, tables.InterpolatedSpeedLimit)
+                                  and v_lim.strictly_increasing):
+        return None
+    if rate is not None and not (isinstance(rate, tables.ShiftedRateConstraint)
+                                 and rate.compiled):
+        return None
+    from toas_planner.scurve import compiled
+
+    T = np.ascontiguousarray(candidates.durations, dtype=float)
+    J = np.ascontiguousarray(candidates.jerks, dtype=float)
+    status = np.empty(T.shape[0], dtype=np.int8)
+    nodes = _NO_NODES if v_lim is None else (v_lim.s, v_lim.v)
+    tab = _NO_TABLE if rate is None else rate.table
+    compiled.sampled_ok_loop(
+        T, J, float(problem.v_start), float(problem.v_end),
+        np.ascontiguousarray(plan.phase, dtype=np.intp),
+        np.ascontiguousarray(plan.fraction, dtype=float),
+        v_lim is not None, 0.0 if v_lim is None else v_lim.offset, nodes[0], nodes[1],
+        _TOL, float(margin), rate is not None, 0.0 if rate is None else rate.offset,
+        float(tab.s_lo), float(tab.h), int(tab.count), tab.table, int(tab.n),
+        1.0 - constraint_margin, status)
+    return status
+
+
+def _numpy_velocity_limit_ok(problem, candidates, plan, margin, constraint_margin):
+    """:func:`velocity_limit_ok` in numpy (the reference of the compiled loop)."""
     lim = problem.limits
     x, v, a = evaluate_in_phases(candidates.durations, candidates.jerks, problem.v_start,
                                  plan.phase, plan.fraction, acceleration=True)

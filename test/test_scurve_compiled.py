@@ -1,0 +1,99 @@
+"""The compiled sampled check of the segment search against its numpy reference, bit for bit."""
+
+import numpy as np
+import pytest
+
+from toas_planner.kinematics.joint_path import JointPath
+from toas_planner.planner.joint_constraint import JointRateConstraint
+from toas_planner.scurve import SegmentLimits, candidates, compiled, tables
+from toas_planner.scurve.candidates import (SamplePlan, SegmentProblem, fit_candidates,
+                                            velocity_limit_ok)
+from toas_planner.scurve.profile_type import ProfileType
+
+QD = np.array([1.0, 2.0, 0.5])
+QDD = np.array([2.0, 1.0, 4.0])
+
+
+def _joint_path(length=0.6, nodes=601):
+    s = np.linspace(0.0, length, nodes)
+    k = np.array([3.0, 7.0, 11.0])
+    amp = np.array([0.5, 0.2, 0.1])
+    return JointPath(s, amp * np.sin(k * s[:, None]), amp * k * np.cos(k * s[:, None]),
+                     -amp * k * k * np.sin(k * s[:, None]))
+
+
+def test_interpolation_equals_numpy_interp_bit_for_bit():
+    rng = np.random.default_rng(5)
+    xp = np.cumsum(rng.uniform(1e-4, 2e-3, 800))
+    fp = rng.uniform(0.01, 0.5, xp.size)
+    fp[100:103] = fp[100]  # a flat stretch
+    x = np.concatenate([rng.uniform(xp[0] - 0.01, xp[-1] + 0.01, 4000), xp, xp[[0, -1]],
+                        np.nextafter(xp, np.inf), np.nextafter(xp, -np.inf)])
+    want = np.interp(x, xp, fp)
+    for order in (np.arange(x.size), rng.permutation(x.size), np.argsort(x)):
+        guess = 0
+        for k in order:  # guesses from well-ordered and from shuffled keys
+            got, guess = compiled._interp(x[k], xp, fp, guess)
+            assert got == want[k] or (np.isnan(got) and np.isnan(want[k])), (k, x[k])
+
+
+def _problem(kind=ProfileType.TYPE_1, v_start=0.05, v_end=0.1, s0=0.1, length=0.4):
+    jp = _joint_path()
+    con = JointRateConstraint(jp, QD, QDD)
+    assert con.compiled, "numba is a pinned dependency"
+    s = np.linspace(0.0, jp.length, 1201)
+    v_lim = tables.InterpolatedSpeedLimit(s, 0.3 + 0.2 * np.sin(9.0 * s))
+    lim = SegmentLimits(0.6, 2.0, 2.0, 20.0, v_lim.shifted(s0), con.shifted(s0))
+    return SegmentProblem(kind, length, v_start, v_end, lim)
+
+
+@pytest.mark.parametrize("kind,v_start,v_end", [(ProfileType.TYPE_1, 0.05, 0.1),
+                                                (ProfileType.TYPE_1, 0.0, 0.0),
+                                                (ProfileType.TYPE_2_1, 0.05, 0.5)])
+def test_compiled_feasibility_equals_the_numpy_check(kind, v_start, v_end):
+    problem = _problem(kind, v_start, v_end)
+    rng = np.random.default_rng(11)
+    T = rng.uniform(0.0, 1.0, (3000, 7)) * rng.choice([0.1, 0.5, 1.0, 2.0], (3000, 1))
+    cands = fit_candidates(problem, T)
+    keep = np.all(np.isfinite(cands.durations), axis=1) & np.isfinite(cands.a_acc) \
+        & np.isfinite(cands.a_dec) & np.all(cands.durations >= 0.0, axis=1)
+    sub = candidates.Candidates(cands.durations[keep], cands.a_acc[keep], cands.a_dec[keep],
+                                cands.v_end[keep])
+    plan = SamplePlan.uniform([16, 8, 16, 32, 16, 8, 16]).with_samples([3, 5], [0.37, 0.9])
+    for margin, constraint_margin in ((0.0, 0.0), (0.003, 0.01)):
+        status = candidates._compiled_status(problem, sub, plan, margin, constraint_margin)
+        assert status is not None, "the tabulated limits must take the compiled path"
+        want = candidates._numpy_velocity_limit_ok(problem, sub, plan, margin,
+                                                   constraint_margin)
+        got = velocity_limit_ok(problem, sub, plan, margin, constraint_margin)
+        assert np.array_equal(got, want)
+        # The population has both outcomes, so the comparison can fail.
+        assert 0 < int(want.sum()) < want.size
+
+
+def test_non_finite_states_are_left_to_the_numpy_check():
+    problem = _problem()
+    T = np.full((3, 7), 0.2)
+    cands = fit_candidates(problem, T)
+    jerks_overflow = candidates.Candidates(cands.durations.copy(), cands.a_acc.copy(),
+                                           cands.a_dec.copy(), cands.v_end.copy())
+    jerks_overflow.a_acc[1] = 1e308  # a / T overflows to inf inside the loop
+    plan = SamplePlan.uniform([4] * 7)
+    status = candidates._compiled_status(problem, jerks_overflow, plan, 0.0, 0.0)
+    assert status[1] in (-1, 0)
+    with np.errstate(all="ignore"):  # the numpy check meets the same inf and NaN
+        got = velocity_limit_ok(problem, jerks_overflow, plan)
+        want = candidates._numpy_velocity_limit_ok(problem, jerks_overflow, plan, 0.0, 0.0)
+    assert np.array_equal(got, want)
+
+
+def test_untabulated_limits_take_the_numpy_path():
+    problem = _problem()
+    lim = problem.limits
+    plain = SegmentLimits(lim.v_max, lim.a_acc_max, lim.a_dec_max, lim.j_max,
+                          lambda x: lim.v_lim(x), lim.path_constraint)
+    other = SegmentProblem(problem.profile_type, problem.length, problem.v_start,
+                           problem.v_end, plain)
+    cands = fit_candidates(other, np.full((2, 7), 0.2))
+    assert candidates._compiled_status(other, cands, SamplePlan.uniform([4] * 7), 0.0,
+                                       0.0) is None

@@ -1,0 +1,167 @@
+"""Compiled (numba) loops of the sampled checks; import only where numba is installed.
+
+Each loop does the floating-point operations of its numpy reference in the
+same order, so results are equal bit for bit (tested):
+
+* :func:`rate_ratio_loop` -- :meth:`JointRateConstraint.__call__
+  <toas_planner.planner.joint_constraint.JointRateConstraint.__call__>`
+  on a :class:`~toas_planner.scurve.tables.RateTable`.
+* :func:`sampled_ok_loop` -- the sampled part of
+  :func:`toas_planner.scurve.candidates.velocity_limit_ok`: the profile
+  states of :func:`~toas_planner.scurve.profile.evaluate_in_phases`, the
+  speed limit by ``numpy.interp`` and the rate table, per candidate, with
+  an exit at its first violation.
+
+numba's on-disk cache keeps the compiled code between processes; the
+first call in a process loads it (:func:`warm_up`).
+"""
+
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True, nogil=True)
+def _rate_ratio(s, v, a, s_lo, h, count, table, n):
+    """One sample of the rate table's ratio (the order of ``_numpy_ratio``)."""
+    m = 2 * n + 1
+    u = (s - s_lo) / h
+    u = min(max(u, 0.0), count - 1.0)
+    i = min(int(u), count - 2)
+    w = u - i
+    v2 = v * v
+    best = abs(v) * (table[i, 2 * n] + w * table[i, m + 2 * n])
+    worst_acc = -1.0
+    for j in range(n):
+        p = table[i, j] + w * table[i, m + j]
+        q = table[i, n + j] + w * table[i, m + n + j]
+        r = abs(p * a + q * v2)
+        if r > worst_acc or r != r:  # NaN propagates, as in numpy's max
+            worst_acc = r
+    return worst_acc if (worst_acc > best or worst_acc != worst_acc) else best
+
+
+@numba.njit(cache=True, nogil=True)
+def rate_ratio_loop(s, sd, sdd, s_lo, h, count, table, n, out):
+    """Fill ``out[k]`` with the ratio at ``(s[k], sd[k], sdd[k])`` (NaN propagates)."""
+    for k in range(s.shape[0]):
+        out[k] = _rate_ratio(s[k], sd[k], sdd[k], s_lo, h, count, table, n)
+
+
+@numba.njit(cache=True, nogil=True)
+def _interp(x, xp, fp, guess):
+    """``numpy.interp(x, xp, fp)`` of one finite ``x`` on strictly increasing ``xp``.
+
+    numpy's algorithm: ends and exact nodes return the node value, inside an
+    interval ``slope * (x - xp[j]) + fp[j]`` with the slope formed first,
+    and where that is NaN the same from the right node. The interval is
+    searched from ``guess`` (the previous sample's, as numpy does; on
+    strictly increasing nodes it is the same interval). Returns the value
+    and the interval index (the next guess).
+    """
+    k = xp.shape[0]
+    if x < xp[0]:
+        return fp[0], 0
+    if x >= xp[k - 1]:
+        return fp[k - 1], k - 2 if k > 1 else 0
+    # Find lo with xp[lo] <= x < xp[lo + 1]: a few steps from the guess,
+    # else bisection.
+    lo = min(max(guess, 0), k - 2)
+    if xp[lo] <= x:
+        steps = 0
+        while xp[lo + 1] <= x and steps < 4:
+            lo += 1
+            steps += 1
+        if xp[lo + 1] <= x:
+            lo, hi = lo + 1, k - 1
+            while hi - lo > 1:
+                mid = (lo + hi) >> 1
+                if xp[mid] <= x:
+                    lo = mid
+                else:
+                    hi = mid
+    else:
+        lo, hi = 0, lo
+        while hi - lo > 1:
+            mid = (lo + hi) >> 1
+            if xp[mid] <= x:
+                lo = mid
+            else:
+                hi = mid
+    if xp[lo] == x:
+        return fp[lo], lo
+    slope = (fp[lo + 1] - fp[lo]) / (xp[lo + 1] - xp[lo])
+    y = slope * (x - xp[lo]) + fp[lo]
+    if y != y:
+        y = slope * (x - xp[lo + 1]) + fp[lo + 1]
+        if y != y and fp[lo] == fp[lo + 1]:
+            y = fp[lo]
+    return y, lo
+
+
+@numba.njit(cache=True, nogil=True)
+def sampled_ok_loop(T, J, v_start, v_end, phase, frac, has_v_lim, v_off, xp, fp, tol,
+                    margin, has_rate, r_off, s_lo, h, count, table, n, r_bound, out):
+    """Sampled feasibility of every candidate: 1 feasible, 0 not, -1 undecided.
+
+    ``T``, ``J`` (N, 7) durations and jerks; the samples are at
+    ``frac[k]`` of phase ``phase[k]``. A candidate fails at the first
+    sample with ``v > v_lim (1 + tol) - margin d(v)`` or ``ratio > r_bound``.
+    A candidate with a non-finite state at some sample and no violation is
+    left undecided (-1) for the numpy check, which defines that case.
+    """
+    xb = np.empty(8)
+    vb = np.empty(8)
+    ab = np.empty(8)
+    for c in range(T.shape[0]):
+        xb[0] = 0.0
+        vb[0] = v_start
+        ab[0] = 0.0
+        for k in range(7):  # boundary_states, operation for operation
+            dt = T[c, k]
+            j = J[c, k]
+            ab[k + 1] = ab[k] + j * dt
+            vb[k + 1] = vb[k] + dt * (ab[k] + 0.5 * j * dt)
+            xb[k + 1] = xb[k] + dt * (vb[k] + dt * (0.5 * ab[k] + j * dt / 6.0))
+        status = 1
+        guess = 0
+        for q in range(phase.shape[0]):
+            k = phase[q]
+            dt = T[c, k] * frac[q]
+            j = J[c, k]
+            a0 = ab[k]
+            v0 = vb[k]
+            v = v0 + dt * (a0 + 0.5 * j * dt)
+            x = xb[k] + dt * (v0 + dt * (0.5 * a0 + j * dt / 6.0))
+            a = a0 + j * dt
+            if not (np.isfinite(x) and np.isfinite(v) and np.isfinite(a)):
+                status = -1
+                continue
+            if has_v_lim:
+                v_lim, guess = _interp(v_off + x, xp, fp, guess)
+                bound = v_lim * (1.0 + tol)
+                if margin > 0.0:
+                    bound = bound - margin * min(abs(v - v_start), abs(v - v_end))
+                if not v <= bound:
+                    status = 0
+                    break
+            if has_rate:
+                r = _rate_ratio(r_off + x, v, a, s_lo, h, count, table, n)
+                if not r <= r_bound:
+                    status = 0
+                    break
+        out[c] = status
+
+
+def warm_up():
+    """Load (or compile) the loops with the argument types the planner passes."""
+    table = np.zeros((1, 6))
+    table.setflags(write=False)  # the planner's tables are read-only
+    one = np.zeros(1)
+    out = np.empty(1)
+    rate_ratio_loop(one, one, one, 0.0, 1.0, 2, table, 1, out)
+    nodes = np.array([0.0, 1.0])
+    nodes.setflags(write=False)
+    status = np.empty(1, dtype=np.int8)
+    sampled_ok_loop(np.zeros((1, 7)), np.zeros((1, 7)), 0.0, 0.0, np.zeros(1, dtype=np.intp),
+                    one, True, 0.0, nodes, nodes, 0.0, 0.0, True, 0.0, 0.0, 1.0, 2, table, 1,
+                    1.0, status)
