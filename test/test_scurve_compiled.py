@@ -97,3 +97,31 @@ def test_untabulated_limits_take_the_numpy_path():
     cands = fit_candidates(other, np.full((2, 7), 0.2))
     assert candidates._compiled_status(other, cands, SamplePlan.uniform([4] * 7), 0.0,
                                        0.0) is None
+
+
+def test_grouped_check_keeps_each_groups_last_feasible_candidate():
+    problem = _problem()
+    rng = np.random.default_rng(13)
+    # Ten groups of twelve grid points each, as the seed search asks.
+    T = rng.uniform(0.0, 1.0, (120, 7)) * rng.choice([0.2, 0.6, 1.5], (120, 1))
+    cands = fit_candidates(problem, T)
+    groups = np.repeat(np.arange(10), 12)
+    plan = SamplePlan.uniform([16, 8, 16, 32, 16, 8, 16])
+    full = candidates.feasible_candidates(problem, cands, plan, 0.003, 0.01)
+    got = candidates.feasible_candidates(problem, cands, plan, 0.003, 0.01, groups)
+    want = np.zeros_like(full)
+    for g in range(10):
+        idx = np.flatnonzero(full & (groups == g))
+        if idx.size:
+            want[idx[-1]] = True
+    assert np.array_equal(got, want)
+    assert 1 < int(want.sum()) < 10 and int(full.sum()) > int(want.sum())
+    # The numpy path (untabulated limits) keeps the same ones.
+    lim = problem.limits
+    plain = SegmentProblem(problem.profile_type, problem.length, problem.v_start,
+                           problem.v_end,
+                           SegmentLimits(lim.v_max, lim.a_acc_max, lim.a_dec_max, lim.j_max,
+                                         lambda x: lim.v_lim(x),
+                                         lambda x, v, a: lim.path_constraint(x, v, a)))
+    assert np.array_equal(candidates.feasible_candidates(plain, cands, plan, 0.003, 0.01,
+                                                         groups), want)

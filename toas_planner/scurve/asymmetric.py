@@ -66,13 +66,14 @@ class _Evaluator:
         self.plan = self.plan.with_samples(np.repeat(k, 3),
                                            (f[:, None] + [-0.01, 0.0, 0.01]).reshape(-1))
 
-    def fit(self, X):
+    def fit(self, X, groups=None):
+        """Fit ``X`` and test it; with ``groups`` only each group's last feasible row is True."""
         # Far-out WOA moves may overflow; such candidates come out non-finite
         # and are rejected by the feasibility test.
         with np.errstate(all="ignore"):
             cands = fit_candidates(self.problem, X)
             ok = feasible_candidates(self.problem, cands, self.plan, self.margin,
-                                     self.constraint_margin)
+                                     self.constraint_margin, groups)
         self.count += cands.durations.shape[0]
         return cands, ok
 
@@ -230,7 +231,9 @@ def _seeds_for_scales(problem, options, evaluator, scales, skewed=False):
         best_t = [None] * len(rows)
         for _ in range(options.seed_rounds):
             p = lo[:, None] + (hi - lo)[:, None] * frac[None, :]
-            cands, ok = evaluator.fit(durations(p.reshape(-1), np.repeat(every, g)))
+            # Only the largest feasible grid point of each pair is used.
+            cands, ok = evaluator.fit(durations(p.reshape(-1), np.repeat(every, g)),
+                                      groups=np.repeat(every, g))
             ok = ok.reshape(len(rows), g)
             new_lo, new_hi = lo.copy(), hi.copy()
             for r in range(len(rows)):

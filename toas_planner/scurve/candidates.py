@@ -42,6 +42,7 @@ def _empty_nodes():
 #: Placeholders of an absent limit in the compiled loop (same argument types).
 _NO_TABLE = _empty_table()
 _NO_NODES = _empty_nodes()
+_NO_GROUPS = np.zeros(0, dtype=np.intp)
 
 
 @dataclass(frozen=True)
@@ -224,7 +225,8 @@ class SamplePlan:
                           np.concatenate([self.fraction, np.clip(fraction, 0.0, 1.0)]))
 
 
-def velocity_limit_ok(problem, candidates, plan, margin=0.0, constraint_margin=0.0):
+def velocity_limit_ok(problem, candidates, plan, margin=0.0, constraint_margin=0.0,
+                      groups=None):
     """Check v_lim and the path constraint at the samples of a plan.
 
     Parameters
@@ -243,24 +245,44 @@ def velocity_limit_ok(problem, candidates, plan, margin=0.0, constraint_margin=0
         may sit exactly on v_lim at the segment ends.
     constraint_margin : float
         The path constraint must be <= 1 - constraint_margin at the samples.
+    groups : ndarray of int, shape (N,), optional
+        Non-decreasing group labels: only the last feasible candidate of
+        each group is wanted (a grid search keeps its largest feasible
+        member), so the others come back False and the compiled check does
+        not look at the candidates before it.
 
     Returns
     -------
     ndarray of bool, shape (N,)
     """
-    status = _compiled_status(problem, candidates, plan, margin, constraint_margin)
+    status = _compiled_status(problem, candidates, plan, margin, constraint_margin, groups)
     if status is None:
-        return _numpy_velocity_limit_ok(problem, candidates, plan, margin, constraint_margin)
-    ok = status == 1
-    undecided = np.flatnonzero(status < 0)
-    if undecided.size:
-        sub = Candidates(candidates.durations[undecided], candidates.a_acc[undecided],
-                         candidates.a_dec[undecided], candidates.v_end[undecided])
-        ok[undecided] = _numpy_velocity_limit_ok(problem, sub, plan, margin, constraint_margin)
-    return ok
+        ok = _numpy_velocity_limit_ok(problem, candidates, plan, margin, constraint_margin)
+    else:
+        ok = status == 1
+        undecided = np.flatnonzero(status < 0)
+        if undecided.size:
+            sub = Candidates(candidates.durations[undecided], candidates.a_acc[undecided],
+                             candidates.a_dec[undecided], candidates.v_end[undecided])
+            ok[undecided] = _numpy_velocity_limit_ok(problem, sub, plan, margin,
+                                                     constraint_margin)
+    return ok if groups is None else _last_of_groups(ok, groups)
 
 
-def _compiled_status(problem, candidates, plan, margin, constraint_margin):
+def _last_of_groups(ok, groups):
+    """Keep only the last True of every run of equal labels in ``groups``."""
+    groups = np.asarray(groups)
+    last = np.ones(ok.shape[0], dtype=bool)
+    idx = np.flatnonzero(ok)
+    if idx.size:
+        # Among the True ones, a later True of the same group replaces it.
+        later_same = np.zeros(idx.size, dtype=bool)
+        later_same[:-1] = groups[idx[1:]] == groups[idx[:-1]]
+        last[idx[later_same]] = False
+    return ok & last
+
+
+def _compiled_status(problem, candidates, plan, margin, constraint_margin, groups=None):
     """Status per candidate from the compiled loop (1, 0, -1 undecided), or None.
 
     None when numba is missing or a limit is not in a tabulated form
@@ -290,7 +312,8 @@ def _compiled_status(problem, candidates, plan, margin, constraint_margin):
         v_lim is not None, 0.0 if v_lim is None else v_lim.offset, nodes[0], nodes[1],
         _TOL, float(margin), rate is not None, 0.0 if rate is None else rate.offset,
         float(tab.s_lo), float(tab.h), int(tab.count), tab.table, int(tab.n),
-        1.0 - constraint_margin, status)
+        1.0 - constraint_margin,
+        _NO_GROUPS if groups is None else np.ascontiguousarray(groups, dtype=np.intp), status)
     return status
 
 
@@ -346,7 +369,8 @@ def velocity_violations(problem, profile_durations, jerks, times):
     return t[bad]
 
 
-def feasible_candidates(problem, candidates, plan=None, margin=0.0, constraint_margin=0.0):
+def feasible_candidates(problem, candidates, plan=None, margin=0.0, constraint_margin=0.0,
+                        groups=None):
     """Test every inequality constraint of the candidates.
 
     Parameters
@@ -361,6 +385,9 @@ def feasible_candidates(problem, candidates, plan=None, margin=0.0, constraint_m
         Relative margin below v_lim (see :func:`velocity_limit_ok`).
     constraint_margin : float
         Margin below 1 of the path constraint (see :func:`velocity_limit_ok`).
+    groups : ndarray of int, shape (N,), optional
+        Only the last feasible candidate of each group is wanted (see
+        :func:`velocity_limit_ok`); the others come back False.
 
     Returns
     -------
@@ -394,5 +421,8 @@ def feasible_candidates(problem, candidates, plan=None, margin=0.0, constraint_m
             raise ValueError("plan is required when limits.v_lim or path_constraint is set")
         idx = np.flatnonzero(ok)
         sub = Candidates(T[idx], A[idx], D[idx], candidates.v_end[idx])
-        ok[idx] = velocity_limit_ok(problem, sub, plan, margin, constraint_margin)
+        ok[idx] = velocity_limit_ok(problem, sub, plan, margin, constraint_margin,
+                                    None if groups is None else np.asarray(groups)[idx])
+    elif groups is not None:
+        ok = _last_of_groups(ok, groups)
     return ok

@@ -100,19 +100,34 @@ def _interp(x, xp, fp, guess):
 
 @numba.njit(cache=True, nogil=True)
 def sampled_ok_loop(T, J, v_start, v_end, phase, frac, has_v_lim, v_off, xp, fp, tol,
-                    margin, has_rate, r_off, s_lo, h, count, table, n, r_bound, out):
+                    margin, has_rate, r_off, s_lo, h, count, table, n, r_bound, group, out):
     """Sampled feasibility of every candidate: 1 feasible, 0 not, -1 undecided.
 
     ``T``, ``J`` (N, 7) durations and jerks; the samples are at
-    ``frac[k]`` of phase ``phase[k]``. A candidate fails at the first
-    sample with ``v > v_lim (1 + tol) - margin d(v)`` or ``ratio > r_bound``.
+    ``frac[k]`` of phase ``phase[k]``. A candidate fails at a sample with
+    ``v > v_lim (1 + tol) - margin d(v)`` or ``ratio > r_bound``; the check
+    stops there, and the next candidate starts at that sample.
+
+    ``group`` (N,) int, non-decreasing, or empty: candidates of one group
+    where only the last feasible one is wanted (a grid search). They are
+    checked from the last one back, and once one is feasible the earlier
+    ones of its group are not checked (status 0).
     A candidate with a non-finite state at some sample and no violation is
     left undecided (-1) for the numpy check, which defines that case.
     """
     xb = np.empty(8)
     vb = np.empty(8)
     ab = np.empty(8)
-    for c in range(T.shape[0]):
+    count_samples = phase.shape[0]
+    start = 0
+    grouped = group.shape[0] > 0
+    found = -1
+    found_group = 0
+    for c_step in range(T.shape[0]):
+        c = T.shape[0] - 1 - c_step if grouped else c_step
+        if grouped and found >= 0 and group[c] == found_group:
+            out[c] = 0
+            continue
         xb[0] = 0.0
         vb[0] = v_start
         ab[0] = 0.0
@@ -124,7 +139,13 @@ def sampled_ok_loop(T, J, v_start, v_end, phase, frac, has_v_lim, v_off, xp, fp,
             xb[k + 1] = xb[k] + dt * (vb[k] + dt * (0.5 * ab[k] + j * dt / 6.0))
         status = 1
         guess = 0
-        for q in range(phase.shape[0]):
+        for step in range(count_samples):
+            # From the sample where the last candidate failed: neighbours in
+            # a population tend to fail at the same place. The order of the
+            # samples does not change a candidate's outcome.
+            q = start + step
+            if q >= count_samples:
+                q -= count_samples
             k = phase[q]
             dt = T[c, k] * frac[q]
             j = J[c, k]
@@ -143,13 +164,18 @@ def sampled_ok_loop(T, J, v_start, v_end, phase, frac, has_v_lim, v_off, xp, fp,
                     bound = bound - margin * min(abs(v - v_start), abs(v - v_end))
                 if not v <= bound:
                     status = 0
+                    start = q
                     break
             if has_rate:
                 r = _rate_ratio(r_off + x, v, a, s_lo, h, count, table, n)
                 if not r <= r_bound:
                     status = 0
+                    start = q
                     break
         out[c] = status
+        if grouped and status == 1:
+            found = c
+            found_group = group[c]
 
 
 def warm_up():
@@ -164,4 +190,4 @@ def warm_up():
     status = np.empty(1, dtype=np.int8)
     sampled_ok_loop(np.zeros((1, 7)), np.zeros((1, 7)), 0.0, 0.0, np.zeros(1, dtype=np.intp),
                     one, True, 0.0, nodes, nodes, 0.0, 0.0, True, 0.0, 0.0, 1.0, 2, table, 1,
-                    1.0, status)
+                    1.0, np.zeros(0, dtype=np.intp), status)
