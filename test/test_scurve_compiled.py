@@ -125,3 +125,29 @@ def test_grouped_check_keeps_each_groups_last_feasible_candidate():
                                          lambda x, v, a: lim.path_constraint(x, v, a)))
     assert np.array_equal(candidates.feasible_candidates(plain, cands, plan, 0.003, 0.01,
                                                          groups), want)
+
+
+def test_compiled_dense_check_equals_the_numpy_one():
+    problem = _problem()
+    rng = np.random.default_rng(17)
+    cands = fit_candidates(problem, rng.uniform(0.05, 1.0, (40, 7)))
+    seen = set()
+    for r in range(40):
+        if not (np.all(np.isfinite(cands.durations[r])) and np.isfinite(cands.a_acc[r])
+                and np.isfinite(cands.a_dec[r])):
+            continue
+        T, J = cands.durations[r], cands.jerks[r]
+        times = np.concatenate([np.linspace(-0.1, T.sum() + 0.1, 5000),
+                                np.concatenate([[0.0], np.cumsum(T)])])
+        want = candidates._numpy_violations(problem, T, J, times)
+        got = candidates.velocity_violations(problem, T, J, times)
+        assert np.array_equal(got, want)
+        speed, rate = candidates._tabulated_limits(problem)
+        mask = np.zeros(times.size, dtype=bool)
+        assert compiled.dense_bad_loop(T, J, problem.v_start, times, *speed, *rate, False,
+                                       mask), "finite states: the compiled loop decides"
+        assert np.array_equal(times[mask], want)
+        first = candidates.velocity_violations(problem, T, J, times, first_only=True)
+        assert np.array_equal(first, want[:1])
+        seen.add(want.size > 0)
+    assert seen == {True, False}, "both passing and failing profiles must be compared"

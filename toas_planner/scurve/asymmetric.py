@@ -304,8 +304,11 @@ def _polish(x, evaluator, lower, upper, options):
     return x
 
 
-def _dense_violations(problem, cands, options):
-    """Violating times of one fitted candidate at the verification spacing."""
+def _dense_violations(problem, cands, options, first_only=False):
+    """Violating times of one fitted candidate at the verification spacing.
+
+    ``first_only``: at most the first one (enough to reject the candidate).
+    """
     T = cands.durations[0]
     total = float(T.sum())
     # Dense in time and in distance: at most verify_dx apart along the path,
@@ -322,7 +325,7 @@ def _dense_violations(problem, cands, options):
     per_phase = tau[:7, None] + T[:, None] * (np.arange(options.verify_per_phase)
                                               / options.verify_per_phase)[None, :]
     times = np.concatenate([np.linspace(0.0, total, n), per_phase.reshape(-1)])
-    return velocity_violations(problem, T, cands.jerks[0], times)
+    return velocity_violations(problem, T, cands.jerks[0], times, first_only)
 
 
 def _verified_seed_duration(problem, seeds, evaluator, options):
@@ -412,7 +415,10 @@ def plan_asymmetric(L, v_start, v_end, limits, options=None, rng=None):
             cands, ok = evaluator.fit(np.asarray(x, dtype=float)[None, :])
             if not ok[0]:
                 continue
-            bad = _dense_violations(problem, cands, options) if limits.constrained else ()
+            # The violating times are needed only to refine the sample plan.
+            bad = _dense_violations(problem, cands, options,
+                                    first_only=attempt >= options.refinements) \
+                if limits.constrained else ()
             if len(bad) == 0:
                 return SCurveResult(SCurveStatus.SUCCESS, _profile(problem, cands), kind, "",
                                     _verified_seed_duration(problem, seeds, evaluator, options)

@@ -282,8 +282,8 @@ def _last_of_groups(ok, groups):
     return ok & last
 
 
-def _compiled_status(problem, candidates, plan, margin, constraint_margin, groups=None):
-    """Status per candidate from the compiled loop (1, 0, -1 undecided), or None.
+def _tabulated_limits(problem):
+    """Compiled-loop arguments of the problem's v_lim and path constraint, or None.
 
     None when numba is missing or a limit is not in a tabulated form
     (:mod:`toas_planner.scurve.tables`); the numpy check then runs.
@@ -298,20 +298,32 @@ def _compiled_status(problem, candidates, plan, margin, constraint_margin, group
     if rate is not None and not (isinstance(rate, tables.ShiftedRateConstraint)
                                  and rate.compiled):
         return None
+    nodes = _NO_NODES if v_lim is None else (v_lim.s, v_lim.v)
+    tab = _NO_TABLE if rate is None else rate.table
+    return ((v_lim is not None, 0.0 if v_lim is None else v_lim.offset, nodes[0], nodes[1],
+             _TOL),
+            (rate is not None, 0.0 if rate is None else rate.offset, float(tab.s_lo),
+             float(tab.h), int(tab.count), tab.table, int(tab.n)))
+
+
+def _compiled_status(problem, candidates, plan, margin, constraint_margin, groups=None):
+    """Status per candidate from the compiled loop (1, 0, -1 undecided), or None.
+
+    None when :func:`_tabulated_limits` is None.
+    """
+    args = _tabulated_limits(problem)
+    if args is None:
+        return None
     from toas_planner.scurve import compiled
 
+    speed, rate = args
     T = np.ascontiguousarray(candidates.durations, dtype=float)
     J = np.ascontiguousarray(candidates.jerks, dtype=float)
     status = np.empty(T.shape[0], dtype=np.int8)
-    nodes = _NO_NODES if v_lim is None else (v_lim.s, v_lim.v)
-    tab = _NO_TABLE if rate is None else rate.table
     compiled.sampled_ok_loop(
         T, J, float(problem.v_start), float(problem.v_end),
         np.ascontiguousarray(plan.phase, dtype=np.intp),
-        np.ascontiguousarray(plan.fraction, dtype=float),
-        v_lim is not None, 0.0 if v_lim is None else v_lim.offset, nodes[0], nodes[1],
-        _TOL, float(margin), rate is not None, 0.0 if rate is None else rate.offset,
-        float(tab.s_lo), float(tab.h), int(tab.count), tab.table, int(tab.n),
+        np.ascontiguousarray(plan.fraction, dtype=float), *speed, float(margin), *rate,
         1.0 - constraint_margin,
         _NO_GROUPS if groups is None else np.ascontiguousarray(groups, dtype=np.intp), status)
     return status
@@ -338,7 +350,7 @@ def _numpy_velocity_limit_ok(problem, candidates, plan, margin, constraint_margi
     return ok
 
 
-def velocity_violations(problem, profile_durations, jerks, times):
+def velocity_violations(problem, profile_durations, jerks, times, first_only=False):
     """Return the sample times (s) of one candidate that break v_lim or the constraint.
 
     Parameters
@@ -349,12 +361,33 @@ def velocity_violations(problem, profile_durations, jerks, times):
         The candidate.
     times : ndarray, shape (K,)
         Sample times (s).
+    first_only : bool, optional
+        Return at most the first violating time (enough to reject it; the
+        compiled check stops there).
 
     Returns
     -------
     ndarray, shape (M,)
         The violating sample times: v(t) > v_lim(x(t)) or path constraint > 1.
     """
+    t = np.asarray(times, dtype=float)
+    args = _tabulated_limits(problem)
+    if args is not None:
+        from toas_planner.scurve import compiled
+
+        bad = np.zeros(t.shape[0], dtype=bool)
+        speed, rate = args
+        if compiled.dense_bad_loop(
+                np.ascontiguousarray(profile_durations, dtype=float),
+                np.ascontiguousarray(jerks, dtype=float), float(problem.v_start),
+                np.ascontiguousarray(t), *speed, *rate, bool(first_only), bad):
+            return t[bad][:1] if first_only else t[bad]
+    bad_t = _numpy_violations(problem, profile_durations, jerks, t)
+    return bad_t[:1] if first_only else bad_t
+
+
+def _numpy_violations(problem, profile_durations, jerks, times):
+    """:func:`velocity_violations` in numpy (the reference of the compiled loop)."""
     lim = problem.limits
     t = np.asarray(times, dtype=float)[None, :]
     x, v, a, _ = evaluate_batch(profile_durations[None, :], jerks[None, :], problem.v_start, t)

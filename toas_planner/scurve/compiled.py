@@ -178,6 +178,63 @@ def sampled_ok_loop(T, J, v_start, v_end, phase, frac, has_v_lim, v_off, xp, fp,
             found_group = group[c]
 
 
+@numba.njit(cache=True, nogil=True)
+def dense_bad_loop(T, J, v_start, times, has_v_lim, v_off, xp, fp, tol, has_rate, r_off,
+                   s_lo, h, count, table, n, first_only, bad):
+    """Mark the times of one profile that break the speed limit or the rate table.
+
+    The states of :func:`~toas_planner.scurve.profile.evaluate_batch` (time
+    clipped to the profile, phase = number of interior boundaries at or
+    before it), ``bad[k]`` where ``v > v_lim (1 + tol)`` or
+    ``ratio > 1 + tol``. With ``first_only`` it stops at the first one.
+    Returns False (``bad`` incomplete) at a non-finite state, which the
+    numpy check defines.
+    """
+    tau = np.empty(8)
+    xb = np.empty(8)
+    vb = np.empty(8)
+    ab = np.empty(8)
+    tau[0] = 0.0
+    xb[0] = 0.0
+    vb[0] = v_start
+    ab[0] = 0.0
+    for k in range(7):  # boundary_states, operation for operation
+        dt = T[k]
+        j = J[k]
+        tau[k + 1] = tau[k] + dt
+        ab[k + 1] = ab[k] + j * dt
+        vb[k + 1] = vb[k] + dt * (ab[k] + 0.5 * j * dt)
+        xb[k + 1] = xb[k] + dt * (vb[k] + dt * (0.5 * ab[k] + j * dt / 6.0))
+    guess = 0
+    limit = 1.0 + tol
+    for q in range(times.shape[0]):
+        t = min(max(times[q], 0.0), tau[7])
+        k = 0
+        for m in range(1, 7):
+            if t >= tau[m]:
+                k += 1
+        dt = t - tau[k]
+        j = J[k]
+        a0 = ab[k]
+        v0 = vb[k]
+        a = a0 + j * dt
+        v = v0 + dt * (a0 + 0.5 * j * dt)
+        x = xb[k] + dt * (v0 + dt * (0.5 * a0 + j * dt / 6.0))
+        if not (np.isfinite(x) and np.isfinite(v) and np.isfinite(a)):
+            return False
+        hit = False
+        if has_v_lim:
+            v_lim, guess = _interp(v_off + x, xp, fp, guess)
+            hit = v > v_lim * limit
+        if has_rate and not hit:
+            hit = _rate_ratio(r_off + x, v, a, s_lo, h, count, table, n) > limit
+        if hit:
+            bad[q] = True
+            if first_only:
+                return True
+    return True
+
+
 def warm_up():
     """Load (or compile) the loops with the argument types the planner passes."""
     table = np.zeros((1, 6))
@@ -191,3 +248,5 @@ def warm_up():
     sampled_ok_loop(np.zeros((1, 7)), np.zeros((1, 7)), 0.0, 0.0, np.zeros(1, dtype=np.intp),
                     one, True, 0.0, nodes, nodes, 0.0, 0.0, True, 0.0, 0.0, 1.0, 2, table, 1,
                     1.0, np.zeros(0, dtype=np.intp), status)
+    dense_bad_loop(np.zeros(7), np.zeros(7), 0.0, one, True, 0.0, nodes, nodes, 0.0, True,
+                   0.0, 0.0, 1.0, 2, table, 1, False, np.zeros(1, dtype=bool))
