@@ -99,6 +99,34 @@ def test_untabulated_limits_take_the_numpy_path():
                                        0.0) is None
 
 
+def _untabulated(problem):
+    lim = problem.limits
+    return SegmentProblem(problem.profile_type, problem.length, problem.v_start,
+                          problem.v_end,
+                          SegmentLimits(lim.v_max, lim.a_acc_max, lim.a_dec_max, lim.j_max,
+                                        lambda x: lim.v_lim(x),
+                                        lambda x, v, a: lim.path_constraint(x, v, a)))
+
+
+@pytest.mark.parametrize("kind,v_start,v_end", [(ProfileType.TYPE_1, 0.05, 0.1),
+                                                (ProfileType.TYPE_1, 0.0, 0.0),
+                                                (ProfileType.TYPE_2_1, 0.05, 0.5),
+                                                (ProfileType.TYPE_2_2, 0.3, 0.1)])
+def test_compiled_bounds_equal_the_numpy_ones(kind, v_start, v_end):
+    problem = _problem(kind, v_start, v_end)
+    rng = np.random.default_rng(19)
+    T = rng.uniform(-0.05, 1.0, (4000, 7)) * rng.choice([0.1, 0.5, 1.0, 2.0], (4000, 1))
+    T[::97, 2] = np.nan
+    with np.errstate(all="ignore"):
+        cands = fit_candidates(problem, T)
+        plan = SamplePlan.uniform([8] * 7)
+        got = candidates.feasible_candidates(problem, cands, plan, 0.003, 0.01)
+        want = candidates.feasible_candidates(_untabulated(problem), cands, plan, 0.003, 0.01)
+    assert candidates._tabulated_limits(problem) is not None
+    assert np.array_equal(got, want)
+    assert 0 < int(want.sum()) < want.size
+
+
 def test_grouped_check_keeps_each_groups_last_feasible_candidate():
     problem = _problem()
     rng = np.random.default_rng(13)
@@ -116,6 +144,9 @@ def test_grouped_check_keeps_each_groups_last_feasible_candidate():
             want[idx[-1]] = True
     assert np.array_equal(got, want)
     assert 1 < int(want.sum()) < 10 and int(full.sum()) > int(want.sum())
+    # The bounds of the compiled loop equal the numpy ones (all checks, no groups).
+    ref = _untabulated(problem)
+    assert np.array_equal(full, candidates.feasible_candidates(ref, cands, plan, 0.003, 0.01))
     # The numpy path (untabulated limits) keeps the same ones.
     lim = problem.limits
     plain = SegmentProblem(problem.profile_type, problem.length, problem.v_start,

@@ -258,14 +258,18 @@ def velocity_limit_ok(problem, candidates, plan, margin=0.0, constraint_margin=0
     status = _compiled_status(problem, candidates, plan, margin, constraint_margin, groups)
     if status is None:
         ok = _numpy_velocity_limit_ok(problem, candidates, plan, margin, constraint_margin)
-    else:
-        ok = status == 1
-        undecided = np.flatnonzero(status < 0)
-        if undecided.size:
-            sub = Candidates(candidates.durations[undecided], candidates.a_acc[undecided],
-                             candidates.a_dec[undecided], candidates.v_end[undecided])
-            ok[undecided] = _numpy_velocity_limit_ok(problem, sub, plan, margin,
-                                                     constraint_margin)
+        return ok if groups is None else _last_of_groups(ok, groups)
+    return _settle(problem, candidates, status, plan, margin, constraint_margin, groups)
+
+
+def _settle(problem, candidates, status, plan, margin, constraint_margin, groups):
+    """Feasibility from the compiled status; the numpy check settles the undecided ones."""
+    ok = status == 1
+    undecided = np.flatnonzero(status < 0)
+    if undecided.size:
+        sub = Candidates(candidates.durations[undecided], candidates.a_acc[undecided],
+                         candidates.a_dec[undecided], candidates.v_end[undecided])
+        ok[undecided] = _numpy_velocity_limit_ok(problem, sub, plan, margin, constraint_margin)
     return ok if groups is None else _last_of_groups(ok, groups)
 
 
@@ -306,10 +310,13 @@ def _tabulated_limits(problem):
              float(tab.h), int(tab.count), tab.table, int(tab.n)))
 
 
-def _compiled_status(problem, candidates, plan, margin, constraint_margin, groups=None):
+def _compiled_status(problem, candidates, plan, margin, constraint_margin, groups=None,
+                     bounds=None):
     """Status per candidate from the compiled loop (1, 0, -1 undecided), or None.
 
-    None when :func:`_tabulated_limits` is None.
+    None when :func:`_tabulated_limits` is None. ``bounds``
+    (:func:`_bound_values`): also the cheap checks of
+    :func:`feasible_candidates`, first.
     """
     args = _tabulated_limits(problem)
     if args is None:
@@ -318,15 +325,28 @@ def _compiled_status(problem, candidates, plan, margin, constraint_margin, group
 
     speed, rate = args
     T = np.ascontiguousarray(candidates.durations, dtype=float)
-    J = np.ascontiguousarray(candidates.jerks, dtype=float)
     status = np.empty(T.shape[0], dtype=np.int8)
-    compiled.sampled_ok_loop(
-        T, J, float(problem.v_start), float(problem.v_end),
-        np.ascontiguousarray(plan.phase, dtype=np.intp),
+    compiled.feasible_loop(
+        T, np.ascontiguousarray(candidates.a_acc, dtype=float),
+        np.ascontiguousarray(candidates.a_dec, dtype=float),
+        np.ascontiguousarray(candidates.v_end, dtype=float), bounds is not None,
+        (0.0,) * 11 if bounds is None else bounds, float(problem.v_start),
+        float(problem.v_end), np.ascontiguousarray(plan.phase, dtype=np.intp),
         np.ascontiguousarray(plan.fraction, dtype=float), *speed, float(margin), *rate,
         1.0 - constraint_margin,
         _NO_GROUPS if groups is None else np.ascontiguousarray(groups, dtype=np.intp), status)
     return status
+
+
+def _bound_values(problem):
+    """The scalar bounds of :func:`feasible_candidates`, formed as it forms them."""
+    lim = problem.limits
+    return (float(-_TOL * lim.a_acc_max), float(-_TOL * lim.a_dec_max),
+            float(lim.a_acc_max * (1.0 + _TOL)), float(lim.a_dec_max * (1.0 + _TOL)),
+            float(lim.j_max * (1.0 + _TOL)), float(lim.v_max * (1.0 + _TOL)),
+            float(-_TOL * lim.v_max), 1.0 if problem.profile_type is ProfileType.TYPE_1 else 0.0,
+            float(_END_TOL * lim.v_max), float(problem.v_end),
+            float(problem.v_end * (1.0 + _END_TOL)))
 
 
 def _numpy_velocity_limit_ok(problem, candidates, plan, margin, constraint_margin):
@@ -427,6 +447,12 @@ def feasible_candidates(problem, candidates, plan=None, margin=0.0, constraint_m
     ndarray of bool, shape (N,)
     """
     lim = problem.limits
+    if lim.constrained and plan is not None:
+        # The whole test in one compiled loop where the limits allow it.
+        status = _compiled_status(problem, candidates, plan, margin, constraint_margin, groups,
+                                  _bound_values(problem))
+        if status is not None:  # undecided ones passed the bounds, not the samples
+            return _settle(problem, candidates, status, plan, margin, constraint_margin, groups)
     T = candidates.durations
     A = candidates.a_acc
     D = candidates.a_dec

@@ -6,11 +6,13 @@ same order, so results are equal bit for bit (tested):
 * :func:`rate_ratio_loop` -- :meth:`JointRateConstraint.__call__
   <toas_planner.planner.joint_constraint.JointRateConstraint.__call__>`
   on a :class:`~toas_planner.scurve.tables.RateTable`.
-* :func:`sampled_ok_loop` -- the sampled part of
-  :func:`toas_planner.scurve.candidates.velocity_limit_ok`: the profile
-  states of :func:`~toas_planner.scurve.profile.evaluate_in_phases`, the
-  speed limit by ``numpy.interp`` and the rate table, per candidate, with
-  an exit at its first violation.
+* :func:`feasible_loop` -- :func:`toas_planner.scurve.candidates.feasible_candidates`
+  with its sampled part (:func:`~toas_planner.scurve.candidates.velocity_limit_ok`):
+  the bounds, the jerks, the profile states of
+  :func:`~toas_planner.scurve.profile.evaluate_in_phases`, the speed limit
+  by ``numpy.interp`` and the rate table, per candidate, with an exit at
+  its first violation.
+* :func:`dense_bad_loop` -- :func:`toas_planner.scurve.candidates.velocity_violations`.
 
 numba's on-disk cache keeps the compiled code between processes; the
 first call in a process loads it (:func:`warm_up`).
@@ -99,25 +101,74 @@ def _interp(x, xp, fp, guess):
 
 
 @numba.njit(cache=True, nogil=True)
-def sampled_ok_loop(T, J, v_start, v_end, phase, frac, has_v_lim, v_off, xp, fp, tol,
-                    margin, has_rate, r_off, s_lo, h, count, table, n, r_bound, group, out):
-    """Sampled feasibility of every candidate: 1 feasible, 0 not, -1 undecided.
+def _jerks(T, A, D, c, J):
+    """``jerks_from_accelerations`` of candidate ``c`` into ``J`` (7,)."""
+    for k in range(7):
+        J[k] = 0.0
+    if T[c, 0] > 0.0:
+        J[0] = (1.0 * A[c]) / T[c, 0]
+    if T[c, 2] > 0.0:
+        J[2] = (-1.0 * A[c]) / T[c, 2]
+    if T[c, 4] > 0.0:
+        J[4] = (-1.0 * D[c]) / T[c, 4]
+    if T[c, 6] > 0.0:
+        J[6] = (1.0 * D[c]) / T[c, 6]
 
-    ``T``, ``J`` (N, 7) durations and jerks; the samples are at
-    ``frac[k]`` of phase ``phase[k]``. A candidate fails at a sample with
-    ``v > v_lim (1 + tol) - margin d(v)`` or ``ratio > r_bound``; the check
-    stops there, and the next candidate starts at that sample.
+
+@numba.njit(cache=True, nogil=True)
+def _bounds_ok(T, A, D, V, c, v_start, bounds):
+    """The cheap inequality checks of ``feasible_candidates`` for candidate ``c``.
+
+    ``bounds`` = (a_lo, d_lo, a_hi, d_hi, jt, v_peak_hi, v_end_lo, type1,
+    end_abs, v_end_target, v_end_hi), each formed as the numpy check forms it.
+    """
+    a_lo, d_lo, a_hi, d_hi, jt, v_peak_hi, v_end_lo, type1, end_abs, target, v_end_hi = bounds
+    for k in range(7):
+        if not (np.isfinite(T[c, k]) and T[c, k] >= 0.0):
+            return False
+    a, d, v_end = A[c], D[c], V[c]
+    if not (np.isfinite(a) and np.isfinite(d) and np.isfinite(v_end)):
+        return False
+    if not (a >= a_lo and d >= d_lo and a <= a_hi and d <= d_hi):
+        return False
+    if not (a <= jt * T[c, 0] and a <= jt * T[c, 2] and d <= jt * T[c, 4]
+            and d <= jt * T[c, 6]):
+        return False
+    a_t = T[c, 0] + 2.0 * T[c, 1] + T[c, 2]
+    if not v_start + 0.5 * a * a_t <= v_peak_hi:
+        return False
+    if not v_end >= v_end_lo:
+        return False
+    if type1 > 0.0:
+        return abs(v_end - target) <= end_abs
+    return v_end <= v_end_hi
+
+
+@numba.njit(cache=True, nogil=True)
+def feasible_loop(T, A, D, V, check_bounds, bounds, v_start, v_end, phase, frac, has_v_lim,
+                  v_off, xp, fp, tol, margin, has_rate, r_off, s_lo, h, count, table, n,
+                  r_bound, group, out):
+    """Feasibility of every candidate: 1 feasible, 0 not, -1 undecided.
+
+    ``T`` (N, 7) durations, ``A``, ``D``, ``V`` (N,) block accelerations
+    and end speeds. With ``check_bounds`` the cheap checks of
+    ``feasible_candidates`` come first (:func:`_bounds_ok`). Then the
+    samples at ``frac[k]`` of phase ``phase[k]``: a candidate fails at a
+    sample with ``v > v_lim (1 + tol) - margin d(v)`` or ``ratio > r_bound``;
+    the check stops there, and the next candidate starts at that sample.
 
     ``group`` (N,) int, non-decreasing, or empty: candidates of one group
     where only the last feasible one is wanted (a grid search). They are
     checked from the last one back, and once one is feasible the earlier
     ones of its group are not checked (status 0).
+
     A candidate with a non-finite state at some sample and no violation is
     left undecided (-1) for the numpy check, which defines that case.
     """
     xb = np.empty(8)
     vb = np.empty(8)
     ab = np.empty(8)
+    J = np.empty(7)
     count_samples = phase.shape[0]
     start = 0
     grouped = group.shape[0] > 0
@@ -128,12 +179,16 @@ def sampled_ok_loop(T, J, v_start, v_end, phase, frac, has_v_lim, v_off, xp, fp,
         if grouped and found >= 0 and group[c] == found_group:
             out[c] = 0
             continue
+        if check_bounds and not _bounds_ok(T, A, D, V, c, v_start, bounds):
+            out[c] = 0
+            continue
+        _jerks(T, A, D, c, J)
         xb[0] = 0.0
         vb[0] = v_start
         ab[0] = 0.0
         for k in range(7):  # boundary_states, operation for operation
             dt = T[c, k]
-            j = J[c, k]
+            j = J[k]
             ab[k + 1] = ab[k] + j * dt
             vb[k + 1] = vb[k] + dt * (ab[k] + 0.5 * j * dt)
             xb[k + 1] = xb[k] + dt * (vb[k] + dt * (0.5 * ab[k] + j * dt / 6.0))
@@ -148,7 +203,7 @@ def sampled_ok_loop(T, J, v_start, v_end, phase, frac, has_v_lim, v_off, xp, fp,
                 q -= count_samples
             k = phase[q]
             dt = T[c, k] * frac[q]
-            j = J[c, k]
+            j = J[k]
             a0 = ab[k]
             v0 = vb[k]
             v = v0 + dt * (a0 + 0.5 * j * dt)
@@ -245,8 +300,8 @@ def warm_up():
     nodes = np.array([0.0, 1.0])
     nodes.setflags(write=False)
     status = np.empty(1, dtype=np.int8)
-    sampled_ok_loop(np.zeros((1, 7)), np.zeros((1, 7)), 0.0, 0.0, np.zeros(1, dtype=np.intp),
-                    one, True, 0.0, nodes, nodes, 0.0, 0.0, True, 0.0, 0.0, 1.0, 2, table, 1,
-                    1.0, np.zeros(0, dtype=np.intp), status)
+    feasible_loop(np.zeros((1, 7)), one, one, one, True, (0.0,) * 11, 0.0, 0.0,
+                  np.zeros(1, dtype=np.intp), one, True, 0.0, nodes, nodes, 0.0, 0.0, True, 0.0,
+                  0.0, 1.0, 2, table, 1, 1.0, np.zeros(0, dtype=np.intp), status)
     dense_bad_loop(np.zeros(7), np.zeros(7), 0.0, one, True, 0.0, nodes, nodes, 0.0, True,
                    0.0, 0.0, 1.0, 2, table, 1, False, np.zeros(1, dtype=bool))
