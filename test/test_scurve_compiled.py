@@ -182,3 +182,31 @@ def test_compiled_dense_check_equals_the_numpy_one():
         assert np.array_equal(first, want[:1])
         seen.add(want.size > 0)
     assert seen == {True, False}, "both passing and failing profiles must be compared"
+
+
+@pytest.mark.parametrize("kind,v_start,v_end", [(ProfileType.TYPE_1, 0.02, 0.1),
+                                                (ProfileType.TYPE_1, 0.0, 0.0),
+                                                (ProfileType.TYPE_2_1, 0.05, 0.5)])
+def test_compiled_skewed_bisection_equals_the_numpy_one(kind, v_start, v_end, monkeypatch):
+    from toas_planner.scurve import time_optimal
+
+    rng = np.random.default_rng(23)
+    outcomes = set()
+    for length in (0.002, 0.01, 0.05, 0.4, 3.0):
+        problem = _problem(kind, v_start, v_end, length=length)
+        lim = problem.limits
+        s1, s7 = rng.uniform(0.001, 1.0, (2, 300))
+        one = np.ones(300)
+        shapes = np.stack([s1 * lim.j_max, one * lim.j_max, one * lim.a_acc_max,
+                           one * lim.j_max, s7 * lim.j_max, one * lim.a_dec_max], axis=1)
+        lo, hi = time_optimal.skewed_speed_range(problem, shapes)
+        monkeypatch.setattr(time_optimal, "_NUMPY_ONLY", True)
+        want_lo, want_hi = time_optimal.skewed_speed_range(problem, shapes)
+        monkeypatch.setattr(time_optimal, "_NUMPY_ONLY", False)
+        assert np.array_equal(lo, want_lo)
+        assert np.array_equal(hi, want_hi, equal_nan=True)
+        top = lim.v_max if kind is ProfileType.TYPE_1 else min(v_end, lim.v_max)
+        outcomes |= {"none" if np.isnan(h) else "top" if h == top else "bisected" for h in hi}
+    assert {"top", "bisected"} <= outcomes
+    if kind is ProfileType.TYPE_1 and v_start != v_end:  # from rest to rest everything fits
+        assert "none" in outcomes

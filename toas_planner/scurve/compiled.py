@@ -13,6 +13,8 @@ same order, so results are equal bit for bit (tested):
   by ``numpy.interp`` and the rate table, per candidate, with an exit at
   its first violation.
 * :func:`dense_bad_loop` -- :func:`toas_planner.scurve.candidates.velocity_violations`.
+* :func:`skewed_top_loop` -- the bisection of
+  :func:`toas_planner.scurve.time_optimal.skewed_speed_range`.
 
 numba's on-disk cache keeps the compiled code between processes; the
 first call in a process loads it (:func:`warm_up`).
@@ -290,6 +292,67 @@ def dense_bad_loop(T, J, v_start, times, has_v_lim, v_off, xp, fp, tol, has_rate
     return True
 
 
+@numba.njit(cache=True, nogil=True)
+def _skewed_phases(dv, a_max, j_outer, j_inner):
+    """``time_optimal._skewed_phases`` of one block (same operations)."""
+    dv = max(dv, 0.0) if dv == dv else dv
+    k = 0.5 * (1.0 / j_outer + 1.0 / j_inner)
+    a = min(a_max, np.sqrt(dv / k)) if dv == dv else dv
+    t_const = (dv - a_max * a_max * k) / a_max if a >= a_max else 0.0
+    t_const = max(t_const, 0.0) if t_const == t_const else t_const
+    return a / j_outer, t_const, a / j_inner
+
+
+@numba.njit(cache=True, nogil=True)
+def _skewed_distance(vs, v_peak, v_end, j1, j3, a_acc, j5, j7, a_dec):
+    """The block distance of ``time_optimal._skewed_durations`` (same operations)."""
+    t1, t2, t3 = _skewed_phases(v_peak - vs, a_acc, j1, j3)
+    t7, t6, t5 = _skewed_phases(v_peak - v_end, a_dec, j7, j5)
+    a_big = t1 + 2.0 * t2 + t3
+    c_big = t5 + 2.0 * t6 + t7
+    p_acc = t1 * t1 / 6.0 + 0.5 * t1 * t2 + 0.5 * t2 * t2 + (0.5 * t1 + t2) * t3 \
+        + t3 * t3 / 3.0
+    p_dec = t5 * t5 / 6.0 + 0.5 * t5 * t6 + 0.5 * t6 * t6 + (0.5 * t5 + t6) * t7 \
+        + t7 * t7 / 3.0
+    t_dec = t5 + t6 + t7
+    a_t = a_big if a_big > 0.0 else np.inf
+    c_t = c_big if c_big > 0.0 else np.inf
+    a = 2.0 * (v_peak - vs) / a_t
+    d = 2.0 * (v_peak - v_end) / c_t
+    return vs * (t1 + t2 + t3) + a * p_acc + v_peak * t_dec - d * p_dec
+
+
+@numba.njit(cache=True, nogil=True)
+def skewed_top_loop(end_is_peak, vs, ve, length, lo, hi, shapes, iterations, out):
+    """``time_optimal.skewed_speed_range``'s bisection per family (Types 1 and 2.1).
+
+    ``end_is_peak``: Type 2.1 (the end speed is the parameter), else the
+    end speed is ``ve``. ``out[m]`` gets the range's top (NaN: none fits).
+    """
+    for m in range(shapes.shape[0]):
+        j1, j3, a_acc, j5, j7, a_dec = (shapes[m, 0], shapes[m, 1], shapes[m, 2],
+                                        shapes[m, 3], shapes[m, 4], shapes[m, 5])
+        top = hi[m]
+        end = top if end_is_peak else ve
+        top_fits = _skewed_distance(vs, top, end, j1, j3, a_acc, j5, j7, a_dec) <= length
+        if top_fits:
+            out[m] = top
+            continue
+        end = lo[m] if end_is_peak else ve
+        if not _skewed_distance(vs, lo[m], end, j1, j3, a_acc, j5, j7, a_dec) <= length:
+            out[m] = np.nan
+            continue
+        a, b = lo[m], top
+        for _ in range(iterations):
+            mid = 0.5 * (a + b)
+            end = mid if end_is_peak else ve
+            if _skewed_distance(vs, mid, end, j1, j3, a_acc, j5, j7, a_dec) <= length:
+                a = mid
+            else:
+                b = mid
+        out[m] = a
+
+
 def warm_up():
     """Load (or compile) the loops with the argument types the planner passes."""
     table = np.zeros((1, 6))
@@ -305,3 +368,4 @@ def warm_up():
                   0.0, 1.0, 2, table, 1, 1.0, np.zeros(0, dtype=np.intp), status)
     dense_bad_loop(np.zeros(7), np.zeros(7), 0.0, one, True, 0.0, nodes, nodes, 0.0, True,
                    0.0, 0.0, 1.0, 2, table, 1, False, np.zeros(1, dtype=bool))
+    skewed_top_loop(False, 0.0, 0.0, 1.0, one, one, np.ones((1, 6)), 1, np.empty(1))

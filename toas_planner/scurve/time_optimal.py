@@ -9,10 +9,15 @@ share one acceleration limit, and the deterministic seed of the WOA search.
 
 import numpy as np
 
+from toas_planner.scurve import tables
 from toas_planner.scurve.jerk_solve import block_coefficients
 from toas_planner.scurve.profile_type import ProfileType
 from toas_planner.scurve.transitions import (block_distance, cruise_profile_durations,
                                              max_end_velocity, max_peak_velocity)
+
+
+#: Tests set this to run the numpy reference of the compiled bisection.
+_NUMPY_ONLY = False
 
 
 def speed_range(problem, j_acc, j_dec, v_cap=None, a_acc=None, a_dec=None):
@@ -218,6 +223,16 @@ def skewed_speed_range(problem, shapes, iterations=60):
         return np.zeros(m), np.where(dist <= L, ve, np.nan)
     else:
         return np.full(m, vs), np.full(m, np.nan)
+
+    if tables.HAVE_NUMBA and not _NUMPY_ONLY:
+        from toas_planner.scurve import compiled
+
+        # The same bisection per family in one compiled loop (same operations).
+        top = np.empty(m)
+        compiled.skewed_top_loop(kind is ProfileType.TYPE_2_1, float(vs), float(ve), float(L),
+                                 np.ascontiguousarray(lo), np.ascontiguousarray(hi),
+                                 np.ascontiguousarray(shapes), int(iterations), top)
+        return lo, top
 
     def fits(p):
         return _skewed_durations(problem, *_skewed_peak_and_end(problem, p), shapes.T)[1] <= L
