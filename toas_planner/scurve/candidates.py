@@ -339,7 +339,7 @@ def _compiled_status(problem, candidates, plan, margin, constraint_margin, group
 
 
 def _bound_values(problem):
-    """The scalar bounds of :func:`feasible_candidates`, formed as it forms them."""
+    """Return the scalar bounds of :func:`feasible_candidates`, formed as it forms them."""
     lim = problem.limits
     return (float(-_TOL * lim.a_acc_max), float(-_TOL * lim.a_dec_max),
             float(lim.a_acc_max * (1.0 + _TOL)), float(lim.a_dec_max * (1.0 + _TOL)),

@@ -119,7 +119,7 @@ def _jerks(T, A, D, c, J):
 
 @numba.njit(cache=True, nogil=True)
 def _bounds_ok(T, A, D, V, c, v_start, bounds):
-    """The cheap inequality checks of ``feasible_candidates`` for candidate ``c``.
+    """Return the cheap inequality checks of ``feasible_candidates`` for candidate ``c``.
 
     ``bounds`` = (a_lo, d_lo, a_hi, d_hi, jt, v_peak_hi, v_end_lo, type1,
     end_abs, v_end_target, v_end_hi), each formed as the numpy check forms it.
@@ -305,7 +305,7 @@ def _skewed_phases(dv, a_max, j_outer, j_inner):
 
 @numba.njit(cache=True, nogil=True)
 def _skewed_distance(vs, v_peak, v_end, j1, j3, a_acc, j5, j7, a_dec):
-    """The block distance of ``time_optimal._skewed_durations`` (same operations)."""
+    """Return the block distance of ``time_optimal._skewed_durations`` (same operations)."""
     t1, t2, t3 = _skewed_phases(v_peak - vs, a_acc, j1, j3)
     t7, t6, t5 = _skewed_phases(v_peak - v_end, a_dec, j7, j5)
     a_big = t1 + 2.0 * t2 + t3
