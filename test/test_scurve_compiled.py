@@ -210,3 +210,32 @@ def test_compiled_skewed_bisection_equals_the_numpy_one(kind, v_start, v_end, mo
     assert {"top", "bisected"} <= outcomes
     if kind is ProfileType.TYPE_1 and v_start != v_end:  # from rest to rest everything fits
         assert "none" in outcomes
+
+
+def test_compiled_peak_speed_equals_max_peak_velocity():
+    from toas_planner.scurve.transitions import max_peak_velocity
+
+    rng = np.random.default_rng(29)
+    kinds = set()
+    for _ in range(300):
+        length = float(rng.choice([1e-3, 0.01, 0.05, 0.2, 1.0]) * rng.uniform(0.5, 1.5))
+        vs, ve = (float(v) for v in rng.uniform(0.0, 0.4, 2) * rng.integers(0, 2, 2))
+        cap = max(vs, ve) + float(rng.uniform(0.0, 0.6))
+        m = 40
+        scale = rng.choice([1.0, 0.25, 0.06, 0.015], (2, m))
+        a_acc, a_dec = 2.0 * scale
+        j_acc, j_dec = 20.0 * scale
+        top = np.empty(m)
+        state = np.empty(m, dtype=np.int8)
+        compiled.peak_speed_loop(length, vs, ve, cap, a_acc, a_dec, j_acc, j_dec, top, state)
+        for k in range(m):
+            want = max_peak_velocity(length, vs, ve, cap, float(a_acc[k]), float(a_dec[k]),
+                                     float(j_acc[k]), float(j_dec[k]))
+            assert state[k] >= 0
+            if want is None:
+                assert state[k] == 0
+                kinds.add("none")
+            else:
+                assert state[k] == 1 and top[k] == want, (length, vs, ve, cap, k)
+                kinds.add("cap" if want == cap else "root")
+    assert kinds == {"none", "cap", "root"}

@@ -29,6 +29,7 @@ import numpy as np
 
 from toas_planner.scurve.candidates import (SamplePlan, SegmentProblem, feasible_candidates,
                                             fit_candidates, velocity_violations)
+from toas_planner.scurve import tables
 from toas_planner.scurve.limits import SegmentLimits, check_segment_request
 from toas_planner.scurve.options import AsymmetricOptions, load_options
 from toas_planner.scurve.profile import SCurveProfile, evaluate_batch
@@ -55,6 +56,8 @@ class _Evaluator:
         self.margin = margin
         self.constraint_margin = constraint_margin
         self.count = 0
+        #: Seed families by (scale pairs, skewed), see :func:`_seeds_for_scales`.
+        self.families = {}
 
     def add_samples(self, durations, bad_times):
         """Add the phase positions of violating times to the sample plan."""
@@ -181,9 +184,14 @@ def _family(problem, scales, skewed):
             return skewed_family_durations(problem, p, shapes[rows])
         return keep, lo[keep], hi[keep], durations
     keep, lo, hi = [], [], []
+    peaks = _peak_speeds(problem, s_acc, s_dec)
     for k, (sa, sd) in enumerate(scales):
-        span = speed_range(problem, lim.j_max * sa, lim.j_max * sd,
-                           a_acc=lim.a_acc_max * sa, a_dec=lim.a_dec_max * sd)
+        if peaks is not None and peaks[1][k] >= 0:  # the compiled max_peak_velocity
+            span = (max(problem.v_start, problem.v_end), float(peaks[0][k])) \
+                if peaks[1][k] == 1 else None
+        else:
+            span = speed_range(problem, lim.j_max * sa, lim.j_max * sd,
+                               a_acc=lim.a_acc_max * sa, a_dec=lim.a_dec_max * sd)
         if span is not None:
             keep.append(k)
             lo.append(span[0])
@@ -194,6 +202,31 @@ def _family(problem, scales, skewed):
         return family_durations(problem, p, sa[rows] * lim.j_max, sd[rows] * lim.j_max,
                                 sa[rows] * lim.a_acc_max, sd[rows] * lim.a_dec_max)
     return keep, np.array(lo), np.array(hi), durations
+
+
+def _peak_speeds(problem, s_acc, s_dec):
+    """``speed_range`` of Type 1 for every scale pair in one compiled loop, or None.
+
+    Returns ``(top, state)``: state 1 where the range is ``(max(v_s, v_e),
+    top)``, 0 where no member fits, -1 where :func:`speed_range` must be asked
+    (the cases in which scipy's root search would raise). None without numba
+    or for other types.
+    """
+    if problem.profile_type is not ProfileType.TYPE_1 or not tables.HAVE_NUMBA:
+        return None
+    from toas_planner.scurve import compiled
+
+    lim = problem.limits
+    top = np.empty(s_acc.size)
+    state = np.empty(s_acc.size, dtype=np.int8)
+    # The block limits formed as speed_range's callers form them.
+    compiled.peak_speed_loop(float(problem.length), float(problem.v_start),
+                             float(problem.v_end), float(lim.v_max),
+                             np.array([lim.a_acc_max * s for s in s_acc]),
+                             np.array([lim.a_dec_max * s for s in s_dec]),
+                             np.array([lim.j_max * s for s in s_acc]),
+                             np.array([lim.j_max * s for s in s_dec]), top, state)
+    return top, state
 
 
 def _seeds_for_scales(problem, options, evaluator, scales, skewed=False):
@@ -214,7 +247,12 @@ def _seeds_for_scales(problem, options, evaluator, scales, skewed=False):
         The scale pair of each seed, same order.
     """
     lim = problem.limits
-    keep, lo, hi, durations = _family(problem, scales, skewed)
+    # The families depend on the problem only, not on the sample plan, so a
+    # refinement's repeated seed search reuses them.
+    key = (tuple(scales), bool(skewed))
+    if key not in evaluator.families:
+        evaluator.families[key] = _family(problem, scales, skewed)
+    keep, lo, hi, durations = evaluator.families[key]
     if not keep:
         return np.zeros((0, 7)), []
     rows = [scales[k] for k in keep]

@@ -15,6 +15,8 @@ same order, so results are equal bit for bit (tested):
 * :func:`dense_bad_loop` -- :func:`toas_planner.scurve.candidates.velocity_violations`.
 * :func:`skewed_top_loop` -- the bisection of
   :func:`toas_planner.scurve.time_optimal.skewed_speed_range`.
+* :func:`peak_speed_loop` -- :func:`toas_planner.scurve.transitions.max_peak_velocity`
+  for many block limits, with scipy's ``brentq`` steps.
 
 numba's on-disk cache keeps the compiled code between processes; the
 first call in a process loads it (:func:`warm_up`).
@@ -353,6 +355,118 @@ def skewed_top_loop(end_is_peak, vs, ve, length, lo, hi, shapes, iterations, out
         out[m] = a
 
 
+@numba.njit(cache=True, nogil=True)
+def _block_distance(v0, v1, a_max, j_max):
+    """``transitions._block_distance_float`` (same operations)."""
+    dv = abs(v1 - v0)
+    if dv * j_max > a_max * a_max:
+        t1 = a_max / j_max
+        t2 = dv / a_max - a_max / j_max
+    else:
+        t1 = np.sqrt(dv / j_max)
+        t2 = 0.0
+    return 0.5 * (v0 + v1) * (2.0 * t1 + t2)
+
+
+@numba.njit(cache=True, nogil=True)
+def _peak_gap(vp, vs, ve, aa, ad, ja, jd, length):
+    return _block_distance(vs, vp, aa, ja) + _block_distance(vp, ve, ad, jd) - length
+
+
+@numba.njit(cache=True, nogil=True)
+def _brent_peak(xa, xb, xtol, rtol, maxiter, vs, ve, aa, ad, ja, jd, length):
+    """Brent's bracketing root search of :func:`_peak_gap` between ``xa`` and ``xb``.
+
+    The steps of scipy's ``brentq`` (its C implementation, in the same
+    order), so the root is the one ``scipy.optimize.brentq`` returns.
+    Returns ``(root, ok)``; ``ok`` False where scipy would raise (a NaN, no
+    sign change, no convergence): the caller then asks scipy itself.
+    """
+    x_pre, x_cur = xa, xb
+    x_blk, f_blk, s_pre, s_cur = 0.0, 0.0, 0.0, 0.0
+    f_pre = _peak_gap(x_pre, vs, ve, aa, ad, ja, jd, length)
+    f_cur = _peak_gap(x_cur, vs, ve, aa, ad, ja, jd, length)
+    if f_pre != f_pre or f_cur != f_cur or f_pre * f_cur > 0.0:
+        return 0.0, False
+    if f_pre == 0.0:
+        return x_pre, True
+    if f_cur == 0.0:
+        return x_cur, True
+    for _ in range(maxiter):
+        if f_pre != 0.0 and f_cur != 0.0 and (np.signbit(f_pre) != np.signbit(f_cur)):
+            x_blk, f_blk = x_pre, f_pre
+            s_cur = x_cur - x_pre
+            s_pre = s_cur
+        if abs(f_blk) < abs(f_cur):
+            x_pre, x_cur, x_blk = x_cur, x_blk, x_cur
+            f_pre, f_cur, f_blk = f_cur, f_blk, f_cur
+        delta = (xtol + rtol * abs(x_cur)) / 2.0
+        s_bis = (x_blk - x_cur) / 2.0
+        if f_cur == 0.0 or abs(s_bis) < delta:
+            return x_cur, True
+        bisect = True
+        if abs(s_pre) > delta and abs(f_cur) < abs(f_pre):
+            if x_pre == x_blk:  # interpolate
+                s_try = -f_cur * (x_cur - x_pre) / (f_cur - f_pre)
+            else:  # extrapolate
+                d_pre = (f_pre - f_cur) / (x_pre - x_cur)
+                d_blk = (f_blk - f_cur) / (x_blk - x_cur)
+                s_try = -f_cur * (f_blk * d_blk - f_pre * d_pre) / (d_blk * d_pre
+                                                                     * (f_blk - f_pre))
+            if 2.0 * abs(s_try) < min(abs(s_pre), 3.0 * abs(s_bis) - delta):
+                s_pre = s_cur
+                s_cur = s_try
+                bisect = False
+        if bisect:
+            s_pre = s_bis
+            s_cur = s_bis
+        x_pre, f_pre = x_cur, f_cur
+        if abs(s_cur) > delta:
+            x_cur += s_cur
+        else:
+            x_cur += delta if s_bis > 0.0 else -delta
+        f_cur = _peak_gap(x_cur, vs, ve, aa, ad, ja, jd, length)
+        if f_cur != f_cur:
+            return 0.0, False
+    return x_cur, False
+
+
+@numba.njit(cache=True, nogil=True)
+def peak_speed_loop(length, vs, ve, cap, a_acc, a_dec, j_acc, j_dec, out, state):
+    """``transitions.max_peak_velocity`` for every block-limit set (same operations).
+
+    ``state[m]``: 1 ``out[m]`` is the peak speed, 0 none fits (None), -1
+    left to the Python version (where scipy would raise).
+    """
+    v_low = max(vs, ve)
+    for m in range(a_acc.shape[0]):
+        aa, ad, ja, jd = a_acc[m], a_dec[m], j_acc[m], j_dec[m]
+        if _peak_gap(cap, vs, ve, aa, ad, ja, jd, 0.0) <= length:
+            out[m] = cap
+            state[m] = 1
+            continue
+        if _peak_gap(v_low, vs, ve, aa, ad, ja, jd, 0.0) > length:
+            state[m] = 0
+            continue
+        # Both blocks acceleration-saturated: distance is quadratic in v_peak.
+        qa = 0.5 / aa + 0.5 / ad
+        qb = 0.5 * aa / ja + 0.5 * ad / jd
+        qc = (-(vs * vs) / (2.0 * aa) + vs * aa / (2.0 * ja) - (ve * ve) / (2.0 * ad)
+              + ve * ad / (2.0 * jd) - length)
+        disc = qb * qb - 4.0 * qa * qc
+        if disc >= 0.0:
+            vp = (-qb + np.sqrt(disc)) / (2.0 * qa)
+            if (v_low <= vp and vp <= cap and (vp - vs) * ja >= aa * aa
+                    and (vp - ve) * jd >= ad * ad):
+                out[m] = vp
+                state[m] = 1
+                continue
+        root, ok = _brent_peak(v_low, cap, 1e-15 * max(cap, 1e-300), 1e-15, 200, vs, ve, aa,
+                               ad, ja, jd, length)
+        out[m] = root
+        state[m] = 1 if ok else -1
+
+
 def warm_up():
     """Load (or compile) the loops with the argument types the planner passes."""
     table = np.zeros((1, 6))
@@ -369,3 +483,5 @@ def warm_up():
     dense_bad_loop(np.zeros(7), np.zeros(7), 0.0, one, True, 0.0, nodes, nodes, 0.0, True,
                    0.0, 0.0, 1.0, 2, table, 1, False, np.zeros(1, dtype=bool))
     skewed_top_loop(False, 0.0, 0.0, 1.0, one, one, np.ones((1, 6)), 1, np.empty(1))
+    peak_speed_loop(1.0, 0.0, 0.0, 1.0, one + 1.0, one + 1.0, one + 1.0, one + 1.0, np.empty(1),
+                    np.empty(1, dtype=np.int8))
