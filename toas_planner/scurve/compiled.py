@@ -411,8 +411,8 @@ def _brent_peak(xa, xb, xtol, rtol, maxiter, vs, ve, aa, ad, ja, jd, length):
             else:  # extrapolate
                 d_pre = (f_pre - f_cur) / (x_pre - x_cur)
                 d_blk = (f_blk - f_cur) / (x_blk - x_cur)
-                s_try = -f_cur * (f_blk * d_blk - f_pre * d_pre) / (d_blk * d_pre
-                                                                     * (f_blk - f_pre))
+                s_try = -f_cur * (f_blk * d_blk - f_pre * d_pre) / (
+                    d_blk * d_pre * (f_blk - f_pre))
             if 2.0 * abs(s_try) < min(abs(s_pre), 3.0 * abs(s_bis) - delta):
                 s_pre = s_cur
                 s_cur = s_try
