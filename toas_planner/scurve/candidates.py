@@ -17,6 +17,7 @@ import numpy as np
 from toas_planner import tolerances
 from toas_planner.scurve.jerk_solve import (block_coefficients, solve_acceleration_only,
                                             solve_deceleration_only, solve_type1)
+from toas_planner.scurve import tables
 from toas_planner.scurve.limits import SegmentLimits
 from toas_planner.scurve.profile import (evaluate_batch, evaluate_in_phases,
                                          jerks_from_accelerations)
@@ -24,6 +25,24 @@ from toas_planner.scurve.profile_type import ProfileType
 
 _TOL = tolerances.PROFILE_LIMIT_RELATIVE
 _END_TOL = tolerances.PROFILE_END_RELATIVE
+
+
+def _empty_table():
+    table = np.zeros((1, 2))
+    table.setflags(write=False)
+    return tables.RateTable(0.0, 1.0, 2, table, 0)
+
+
+def _empty_nodes():
+    nodes = np.zeros(1)
+    nodes.setflags(write=False)
+    return nodes, nodes
+
+
+#: Placeholders of an absent limit in the compiled loop (same argument types).
+_NO_TABLE = _empty_table()
+_NO_NODES = _empty_nodes()
+_NO_GROUPS = np.zeros(0, dtype=np.intp)
 
 
 @dataclass(frozen=True)
@@ -206,7 +225,8 @@ class SamplePlan:
                           np.concatenate([self.fraction, np.clip(fraction, 0.0, 1.0)]))
 
 
-def velocity_limit_ok(problem, candidates, plan, margin=0.0, constraint_margin=0.0):
+def velocity_limit_ok(problem, candidates, plan, margin=0.0, constraint_margin=0.0,
+                      groups=None):
     """Check v_lim and the path constraint at the samples of a plan.
 
     Parameters
@@ -225,11 +245,112 @@ def velocity_limit_ok(problem, candidates, plan, margin=0.0, constraint_margin=0
         may sit exactly on v_lim at the segment ends.
     constraint_margin : float
         The path constraint must be <= 1 - constraint_margin at the samples.
+    groups : ndarray of int, shape (N,), optional
+        Non-decreasing group labels: only the last feasible candidate of
+        each group is wanted (a grid search keeps its largest feasible
+        member), so the others come back False and the compiled check does
+        not look at the candidates before it.
 
     Returns
     -------
     ndarray of bool, shape (N,)
     """
+    status = _compiled_status(problem, candidates, plan, margin, constraint_margin, groups)
+    if status is None:
+        ok = _numpy_velocity_limit_ok(problem, candidates, plan, margin, constraint_margin)
+        return ok if groups is None else _last_of_groups(ok, groups)
+    return _settle(problem, candidates, status, plan, margin, constraint_margin, groups)
+
+
+def _settle(problem, candidates, status, plan, margin, constraint_margin, groups):
+    """Feasibility from the compiled status; the numpy check settles the undecided ones."""
+    ok = status == 1
+    undecided = np.flatnonzero(status < 0)
+    if undecided.size:
+        sub = Candidates(candidates.durations[undecided], candidates.a_acc[undecided],
+                         candidates.a_dec[undecided], candidates.v_end[undecided])
+        ok[undecided] = _numpy_velocity_limit_ok(problem, sub, plan, margin, constraint_margin)
+    return ok if groups is None else _last_of_groups(ok, groups)
+
+
+def _last_of_groups(ok, groups):
+    """Keep only the last True of every run of equal labels in ``groups``."""
+    groups = np.asarray(groups)
+    last = np.ones(ok.shape[0], dtype=bool)
+    idx = np.flatnonzero(ok)
+    if idx.size:
+        # Among the True ones, a later True of the same group replaces it.
+        later_same = np.zeros(idx.size, dtype=bool)
+        later_same[:-1] = groups[idx[1:]] == groups[idx[:-1]]
+        last[idx[later_same]] = False
+    return ok & last
+
+
+def _tabulated_limits(problem):
+    """Compiled-loop arguments of the problem's v_lim and path constraint, or None.
+
+    None when numba is missing or a limit is not in a tabulated form
+    (:mod:`toas_planner.scurve.tables`); the numpy check then runs.
+    """
+    lim = problem.limits
+    v_lim, rate = lim.v_lim, lim.path_constraint
+    if not tables.HAVE_NUMBA:
+        return None
+    if v_lim is not None and not (isinstance(v_lim, tables.InterpolatedSpeedLimit)
+                                  and v_lim.strictly_increasing):
+        return None
+    if rate is not None and not (isinstance(rate, tables.ShiftedRateConstraint)
+                                 and rate.compiled):
+        return None
+    nodes = _NO_NODES if v_lim is None else (v_lim.s, v_lim.v)
+    tab = _NO_TABLE if rate is None else rate.table
+    return ((v_lim is not None, 0.0 if v_lim is None else v_lim.offset, nodes[0], nodes[1],
+             _TOL),
+            (rate is not None, 0.0 if rate is None else rate.offset, float(tab.s_lo),
+             float(tab.h), int(tab.count), tab.table, int(tab.n)))
+
+
+def _compiled_status(problem, candidates, plan, margin, constraint_margin, groups=None,
+                     bounds=None):
+    """Status per candidate from the compiled loop (1, 0, -1 undecided), or None.
+
+    None when :func:`_tabulated_limits` is None. ``bounds``
+    (:func:`_bound_values`): also the cheap checks of
+    :func:`feasible_candidates`, first.
+    """
+    args = _tabulated_limits(problem)
+    if args is None:
+        return None
+    from toas_planner.scurve import compiled
+
+    speed, rate = args
+    T = np.ascontiguousarray(candidates.durations, dtype=float)
+    status = np.empty(T.shape[0], dtype=np.int8)
+    compiled.feasible_loop(
+        T, np.ascontiguousarray(candidates.a_acc, dtype=float),
+        np.ascontiguousarray(candidates.a_dec, dtype=float),
+        np.ascontiguousarray(candidates.v_end, dtype=float), bounds is not None,
+        (0.0,) * 11 if bounds is None else bounds, float(problem.v_start),
+        float(problem.v_end), np.ascontiguousarray(plan.phase, dtype=np.intp),
+        np.ascontiguousarray(plan.fraction, dtype=float), *speed, float(margin), *rate,
+        1.0 - constraint_margin,
+        _NO_GROUPS if groups is None else np.ascontiguousarray(groups, dtype=np.intp), status)
+    return status
+
+
+def _bound_values(problem):
+    """Return the scalar bounds of :func:`feasible_candidates`, formed as it forms them."""
+    lim = problem.limits
+    return (float(-_TOL * lim.a_acc_max), float(-_TOL * lim.a_dec_max),
+            float(lim.a_acc_max * (1.0 + _TOL)), float(lim.a_dec_max * (1.0 + _TOL)),
+            float(lim.j_max * (1.0 + _TOL)), float(lim.v_max * (1.0 + _TOL)),
+            float(-_TOL * lim.v_max), 1.0 if problem.profile_type is ProfileType.TYPE_1 else 0.0,
+            float(_END_TOL * lim.v_max), float(problem.v_end),
+            float(problem.v_end * (1.0 + _END_TOL)))
+
+
+def _numpy_velocity_limit_ok(problem, candidates, plan, margin, constraint_margin):
+    """:func:`velocity_limit_ok` in numpy (the reference of the compiled loop)."""
     lim = problem.limits
     x, v, a = evaluate_in_phases(candidates.durations, candidates.jerks, problem.v_start,
                                  plan.phase, plan.fraction, acceleration=True)
@@ -249,7 +370,7 @@ def velocity_limit_ok(problem, candidates, plan, margin=0.0, constraint_margin=0
     return ok
 
 
-def velocity_violations(problem, profile_durations, jerks, times):
+def velocity_violations(problem, profile_durations, jerks, times, first_only=False):
     """Return the sample times (s) of one candidate that break v_lim or the constraint.
 
     Parameters
@@ -260,12 +381,33 @@ def velocity_violations(problem, profile_durations, jerks, times):
         The candidate.
     times : ndarray, shape (K,)
         Sample times (s).
+    first_only : bool, optional
+        Return at most the first violating time (enough to reject it; the
+        compiled check stops there).
 
     Returns
     -------
     ndarray, shape (M,)
         The violating sample times: v(t) > v_lim(x(t)) or path constraint > 1.
     """
+    t = np.asarray(times, dtype=float)
+    args = _tabulated_limits(problem)
+    if args is not None:
+        from toas_planner.scurve import compiled
+
+        bad = np.zeros(t.shape[0], dtype=bool)
+        speed, rate = args
+        if compiled.dense_bad_loop(
+                np.ascontiguousarray(profile_durations, dtype=float),
+                np.ascontiguousarray(jerks, dtype=float), float(problem.v_start),
+                np.ascontiguousarray(t), *speed, *rate, bool(first_only), bad):
+            return t[bad][:1] if first_only else t[bad]
+    bad_t = _numpy_violations(problem, profile_durations, jerks, t)
+    return bad_t[:1] if first_only else bad_t
+
+
+def _numpy_violations(problem, profile_durations, jerks, times):
+    """:func:`velocity_violations` in numpy (the reference of the compiled loop)."""
     lim = problem.limits
     t = np.asarray(times, dtype=float)[None, :]
     x, v, a, _ = evaluate_batch(profile_durations[None, :], jerks[None, :], problem.v_start, t)
@@ -280,7 +422,8 @@ def velocity_violations(problem, profile_durations, jerks, times):
     return t[bad]
 
 
-def feasible_candidates(problem, candidates, plan=None, margin=0.0, constraint_margin=0.0):
+def feasible_candidates(problem, candidates, plan=None, margin=0.0, constraint_margin=0.0,
+                        groups=None):
     """Test every inequality constraint of the candidates.
 
     Parameters
@@ -295,12 +438,21 @@ def feasible_candidates(problem, candidates, plan=None, margin=0.0, constraint_m
         Relative margin below v_lim (see :func:`velocity_limit_ok`).
     constraint_margin : float
         Margin below 1 of the path constraint (see :func:`velocity_limit_ok`).
+    groups : ndarray of int, shape (N,), optional
+        Only the last feasible candidate of each group is wanted (see
+        :func:`velocity_limit_ok`); the others come back False.
 
     Returns
     -------
     ndarray of bool, shape (N,)
     """
     lim = problem.limits
+    if lim.constrained and plan is not None:
+        # The whole test in one compiled loop where the limits allow it.
+        status = _compiled_status(problem, candidates, plan, margin, constraint_margin, groups,
+                                  _bound_values(problem))
+        if status is not None:  # undecided ones passed the bounds, not the samples
+            return _settle(problem, candidates, status, plan, margin, constraint_margin, groups)
     T = candidates.durations
     A = candidates.a_acc
     D = candidates.a_dec
@@ -328,5 +480,8 @@ def feasible_candidates(problem, candidates, plan=None, margin=0.0, constraint_m
             raise ValueError("plan is required when limits.v_lim or path_constraint is set")
         idx = np.flatnonzero(ok)
         sub = Candidates(T[idx], A[idx], D[idx], candidates.v_end[idx])
-        ok[idx] = velocity_limit_ok(problem, sub, plan, margin, constraint_margin)
+        ok[idx] = velocity_limit_ok(problem, sub, plan, margin, constraint_margin,
+                                    None if groups is None else np.asarray(groups)[idx])
+    elif groups is not None:
+        ok = _last_of_groups(ok, groups)
     return ok
