@@ -837,7 +837,34 @@ class PlannerNode(Node):
             + ("" if report.realtime else " (normal priority: SCHED_FIFO refused)")
             + (f", error {report.error}" if report.error else ""))
         # Keep recording the bridge while the joints settle, then close the bag.
-        timer = threading.Timer(self.config.settle_time, self._finish_execution)
+        end_ns = run["stamps"][-1][0] if run is not None and run["stamps"] else None
+        self._settle_after(end_ns, time.monotonic() + self.config.settle_time
+                           + SETTLE_CATCH_UP_S)
+
+    def _settle_after(self, end_ns, latest):
+        """Close the execution once /joint_states cover the settle time after the last command.
+
+        On a loaded host the measurements reach this node seconds after
+        their stamps, so closing a wall-clock ``settle_time`` after the last
+        send would cut the bag, and the goal's figures, before the arm's
+        arrival had been measured. Waits until a joint state stamped
+        ``settle_time`` after the last command's stamp (``end_ns``, ns) has
+        arrived, for at most ``latest`` (monotonic s), and not at all when
+        the feedback has stopped (no /joint_states for ``feedback_timeout``)
+        or nothing was sent.
+        """
+        def check():
+            now = time.monotonic()
+            if settle_done(self._measured[1], end_ns, self.config.settle_time,
+                           now - self._measured_at, self.config.feedback_timeout,
+                           now >= latest):
+                self._finish_execution()
+                return
+            timer = threading.Timer(SETTLE_POLL_S, check)
+            timer.daemon = True
+            timer.start()
+
+        timer = threading.Timer(self.config.settle_time, check)
         timer.daemon = True
         timer.start()
 
@@ -934,7 +961,7 @@ def _on_signal(node, signum, state):
     if running:
         # Bounded: a stop takes at most the rest of the trajectory.
         node._streamer.wait(timeout=SIGNAL_STOP_TIMEOUT_S)
-        deadline = time.monotonic() + node.config.settle_time + 10.0
+        deadline = time.monotonic() + node.config.settle_time + SETTLE_CATCH_UP_S + 10.0
         while node._bag is not None and time.monotonic() < deadline:
             time.sleep(0.05)  # the settle timer closes the bag
     rclpy.try_shutdown()
@@ -942,6 +969,43 @@ def _on_signal(node, signum, state):
 
 #: Longest a signal waits for the controlled stop before shutting down anyway (s).
 SIGNAL_STOP_TIMEOUT_S = 120.0
+
+#: Longest the bag stays open beyond ``settle_time`` waiting for the
+#: /joint_states of the settle time to arrive (s); see ``_settle_after``.
+SETTLE_CATCH_UP_S = 30.0
+
+#: How often the settle wait looks at the newest joint-state stamp (s).
+SETTLE_POLL_S = 0.05
+
+
+def settle_done(measured_ns, end_ns, settle_time, silent_s, feedback_timeout, too_late):
+    """Return whether an execution's settle wait is over (see ``PlannerNode._settle_after``).
+
+    Parameters
+    ----------
+    measured_ns : int
+        Stamp of the newest /joint_states (ns).
+    end_ns : int or None
+        Stamp of the last command sent (ns); None when nothing was sent.
+    settle_time : float
+        Time the arm is recorded after the last command's stamp (s).
+    silent_s : float
+        Time since the newest /joint_states arrived (s).
+    feedback_timeout : float
+        Silence after which the feedback counts as gone (s).
+    too_late : bool
+        The wait's upper bound has passed.
+
+    Returns
+    -------
+    bool
+        True when a joint state stamped ``settle_time`` after the last
+        command has arrived, when the feedback has gone silent, when
+        nothing was sent, or when the bound has passed.
+    """
+    if end_ns is None or too_late or silent_s > feedback_timeout:
+        return True
+    return measured_ns >= end_ns + int(round(settle_time * 1e9))
 
 
 def main(args=None):
