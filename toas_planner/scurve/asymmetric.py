@@ -273,17 +273,14 @@ def _seeds_for_scales(problem, options, evaluator, scales, skewed=False):
             cands, ok = evaluator.fit(durations(p.reshape(-1), np.repeat(every, g)),
                                       groups=np.repeat(every, g))
             ok = ok.reshape(len(rows), g)
-            new_lo, new_hi = lo.copy(), hi.copy()
-            for r in range(len(rows)):
-                idx = np.flatnonzero(ok[r])
-                if idx.size == 0:
-                    new_hi[r] = lo[r]
-                    continue
-                k = idx[-1]
-                best_t[r] = cands.durations[r * g + k]
-                new_lo[r] = p[r, k]
-                new_hi[r] = p[r, min(k + 1, g - 1)]
-            lo, hi = new_lo, new_hi
+            # Per pair: the largest feasible grid point k brackets the next
+            # round [p_k, p_k+1]; a pair with none closes (hi = lo).
+            has = ok.any(axis=1)
+            k = g - 1 - np.argmax(ok[:, ::-1], axis=1)
+            for r in np.flatnonzero(has):
+                best_t[r] = cands.durations[r * g + k[r]]
+            lo, hi = (np.where(has, p[every, k], lo),
+                      np.where(has, p[every, np.minimum(k + 1, g - 1)], lo))
             if np.all(hi <= lo):
                 break
         found.append(np.array([t for t in best_t if t is not None]).reshape(-1, 7))
