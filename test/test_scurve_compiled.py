@@ -239,3 +239,23 @@ def test_compiled_peak_speed_equals_max_peak_velocity():
                 assert state[k] == 1 and top[k] == want, (length, vs, ve, cap, k)
                 kinds.add("cap" if want == cap else "root")
     assert kinds == {"none", "cap", "root"}
+
+
+@pytest.mark.parametrize("v_start,v_end", [(0.05, 0.1), (0.0, 0.0), (0.2, 0.2), (0.3, 0.0)])
+def test_compiled_type1_fit_equals_the_numpy_one(v_start, v_end, monkeypatch):
+    problem = _problem(ProfileType.TYPE_1, v_start, v_end)
+    rng = np.random.default_rng(31)
+    T = rng.uniform(0.0, 1.0, (5000, 7)) * rng.choice([1e-3, 0.1, 1.0, 3.0], (5000, 1))
+    T[rng.random((5000, 7)) < 0.15] = 0.0  # empty phases
+    T[7::100, [0, 1, 2, 4, 5, 6]] = 0.0  # cruise only
+    T[9::100, :3] = 0.0  # deceleration block only
+    T[11::100, 4:] = 0.0  # acceleration block only
+    T[::211] = np.nan
+    T[5::307, 4] = np.inf
+    with np.errstate(all="ignore"):
+        got = fit_candidates(problem, T)
+        monkeypatch.setattr(candidates, "_NUMPY_ONLY", True)
+        want = fit_candidates(problem, T)
+    for name in ("durations", "a_acc", "a_dec", "v_end"):
+        assert np.array_equal(getattr(got, name), getattr(want, name), equal_nan=True), name
+    assert np.isnan(want.a_acc).any() and np.isfinite(want.a_acc).any()

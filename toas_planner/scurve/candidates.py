@@ -39,6 +39,9 @@ def _empty_nodes():
     return nodes, nodes
 
 
+#: Tests set this to run the numpy reference of the compiled fit.
+_NUMPY_ONLY = False
+
 #: Placeholders of an absent limit in the compiled loop (same argument types).
 _NO_TABLE = _empty_table()
 _NO_NODES = _empty_nodes()
@@ -144,6 +147,17 @@ def fit_candidates(problem, durations):
     if kind is ProfileType.TYPE_2_2:
         a_dec, v_end = solve_deceleration_only(T, L, vs)
         return Candidates(T, np.zeros(n), a_dec, v_end)
+    if tables.HAVE_NUMBA and not _NUMPY_ONLY:
+        from toas_planner.scurve import compiled
+
+        # One compiled loop; the sum and the power are numpy's (their
+        # rounding is numpy's reduction and pow), the rest per candidate.
+        total = T.sum(axis=1)
+        threshold = 1e-14 * np.maximum(total, 1e-300) ** 3
+        a_acc, a_dec, v_end = np.empty(n), np.empty(n), np.empty(n)
+        compiled.fit_type1_loop(T, total, threshold, float(L), float(vs), float(ve), a_acc,
+                                a_dec, v_end)
+        return Candidates(T, a_acc, a_dec, v_end)
     c = block_coefficients(T)
     acc_empty = c["A_T"] <= 0.0
     dec_empty = c["C_T"] <= 0.0

@@ -13,6 +13,8 @@ same order, so results are equal bit for bit (tested):
   by ``numpy.interp`` and the rate table, per candidate, with an exit at
   its first violation.
 * :func:`dense_bad_loop` -- :func:`toas_planner.scurve.candidates.velocity_violations`.
+* :func:`fit_type1_loop` -- :func:`toas_planner.scurve.candidates.fit_candidates`
+  of Type 1.
 * :func:`skewed_top_loop` -- the bisection of
   :func:`toas_planner.scurve.time_optimal.skewed_speed_range`.
 * :func:`peak_speed_loop` -- :func:`toas_planner.scurve.transitions.max_peak_velocity`
@@ -25,8 +27,12 @@ first call in a process loads it (:func:`warm_up`).
 import numba
 import numpy as np
 
+#: IEEE arithmetic as in numpy and C: a division by zero gives inf or NaN
+#: (numba's default would raise ZeroDivisionError, as Python does).
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
-@numba.njit(cache=True, nogil=True)
+
+@_jit
 def _rate_ratio(s, v, a, s_lo, h, count, table, n):
     """One sample of the rate table's ratio (the order of ``_numpy_ratio``)."""
     m = 2 * n + 1
@@ -46,14 +52,14 @@ def _rate_ratio(s, v, a, s_lo, h, count, table, n):
     return worst_acc if (worst_acc > best or worst_acc != worst_acc) else best
 
 
-@numba.njit(cache=True, nogil=True)
+@_jit
 def rate_ratio_loop(s, sd, sdd, s_lo, h, count, table, n, out):
     """Fill ``out[k]`` with the ratio at ``(s[k], sd[k], sdd[k])`` (NaN propagates)."""
     for k in range(s.shape[0]):
         out[k] = _rate_ratio(s[k], sd[k], sdd[k], s_lo, h, count, table, n)
 
 
-@numba.njit(cache=True, nogil=True)
+@_jit
 def _interp(x, xp, fp, guess):
     """``numpy.interp(x, xp, fp)`` of one finite ``x`` on strictly increasing ``xp``.
 
@@ -104,7 +110,7 @@ def _interp(x, xp, fp, guess):
     return y, lo
 
 
-@numba.njit(cache=True, nogil=True)
+@_jit
 def _jerks(T, A, D, c, J):
     """``jerks_from_accelerations`` of candidate ``c`` into ``J`` (7,)."""
     for k in range(7):
@@ -119,7 +125,7 @@ def _jerks(T, A, D, c, J):
         J[6] = (1.0 * D[c]) / T[c, 6]
 
 
-@numba.njit(cache=True, nogil=True)
+@_jit
 def _bounds_ok(T, A, D, V, c, v_start, bounds):
     """Return the cheap inequality checks of ``feasible_candidates`` for candidate ``c``.
 
@@ -148,7 +154,7 @@ def _bounds_ok(T, A, D, V, c, v_start, bounds):
     return v_end <= v_end_hi
 
 
-@numba.njit(cache=True, nogil=True)
+@_jit
 def feasible_loop(T, A, D, V, check_bounds, bounds, v_start, v_end, phase, frac, has_v_lim,
                   v_off, xp, fp, tol, margin, has_rate, r_off, s_lo, h, count, table, n,
                   r_bound, group, out):
@@ -237,7 +243,7 @@ def feasible_loop(T, A, D, V, check_bounds, bounds, v_start, v_end, phase, frac,
             found_group = group[c]
 
 
-@numba.njit(cache=True, nogil=True)
+@_jit
 def dense_bad_loop(T, J, v_start, times, has_v_lim, v_off, xp, fp, tol, has_rate, r_off,
                    s_lo, h, count, table, n, first_only, bad):
     """Mark the times of one profile that break the speed limit or the rate table.
@@ -294,7 +300,7 @@ def dense_bad_loop(T, J, v_start, times, has_v_lim, v_off, xp, fp, tol, has_rate
     return True
 
 
-@numba.njit(cache=True, nogil=True)
+@_jit
 def _skewed_phases(dv, a_max, j_outer, j_inner):
     """``time_optimal._skewed_phases`` of one block (same operations)."""
     dv = max(dv, 0.0) if dv == dv else dv
@@ -305,7 +311,7 @@ def _skewed_phases(dv, a_max, j_outer, j_inner):
     return a / j_outer, t_const, a / j_inner
 
 
-@numba.njit(cache=True, nogil=True)
+@_jit
 def _skewed_distance(vs, v_peak, v_end, j1, j3, a_acc, j5, j7, a_dec):
     """Return the block distance of ``time_optimal._skewed_durations`` (same operations)."""
     t1, t2, t3 = _skewed_phases(v_peak - vs, a_acc, j1, j3)
@@ -324,7 +330,7 @@ def _skewed_distance(vs, v_peak, v_end, j1, j3, a_acc, j5, j7, a_dec):
     return vs * (t1 + t2 + t3) + a * p_acc + v_peak * t_dec - d * p_dec
 
 
-@numba.njit(cache=True, nogil=True)
+@_jit
 def skewed_top_loop(end_is_peak, vs, ve, length, lo, hi, shapes, iterations, out):
     """``time_optimal.skewed_speed_range``'s bisection per family (Types 1 and 2.1).
 
@@ -355,7 +361,7 @@ def skewed_top_loop(end_is_peak, vs, ve, length, lo, hi, shapes, iterations, out
         out[m] = a
 
 
-@numba.njit(cache=True, nogil=True)
+@_jit
 def _block_distance(v0, v1, a_max, j_max):
     """``transitions._block_distance_float`` (same operations)."""
     dv = abs(v1 - v0)
@@ -368,12 +374,12 @@ def _block_distance(v0, v1, a_max, j_max):
     return 0.5 * (v0 + v1) * (2.0 * t1 + t2)
 
 
-@numba.njit(cache=True, nogil=True)
+@_jit
 def _peak_gap(vp, vs, ve, aa, ad, ja, jd, length):
     return _block_distance(vs, vp, aa, ja) + _block_distance(vp, ve, ad, jd) - length
 
 
-@numba.njit(cache=True, nogil=True)
+@_jit
 def _brent_peak(xa, xb, xtol, rtol, maxiter, vs, ve, aa, ad, ja, jd, length):
     """Brent's bracketing root search of :func:`_peak_gap` between ``xa`` and ``xb``.
 
@@ -431,7 +437,7 @@ def _brent_peak(xa, xb, xtol, rtol, maxiter, vs, ve, aa, ad, ja, jd, length):
     return x_cur, False
 
 
-@numba.njit(cache=True, nogil=True)
+@_jit
 def peak_speed_loop(length, vs, ve, cap, a_acc, a_dec, j_acc, j_dec, out, state):
     """``transitions.max_peak_velocity`` for every block-limit set (same operations).
 
@@ -467,6 +473,61 @@ def peak_speed_loop(length, vs, ve, cap, a_acc, a_dec, j_acc, j_dec, out, state)
         state[m] = 1 if ok else -1
 
 
+@_jit
+def fit_type1_loop(T, total, threshold, length, vs, ve, a_acc, a_dec, v_end):
+    """``candidates.fit_candidates`` of Type 1 (same operations), T4 repaired in place.
+
+    ``T`` (N, 7) durations after the type's zeroing; ``total`` (N,) their
+    sums and ``threshold`` (N,) ``1e-14 max(total, 1e-300)^3`` (numpy's
+    reduction and power, formed by the caller); outputs (N,).
+    """
+    t4_cruise = length / vs if vs > 0.0 else np.inf
+    for c in range(T.shape[0]):
+        t1, t2, t3, t4, t5, t6, t7 = T[c, 0], T[c, 1], T[c, 2], T[c, 3], T[c, 4], T[c, 5], \
+            T[c, 6]
+        a_t = t1 + 2.0 * t2 + t3
+        c_t = t5 + 2.0 * t6 + t7
+        p_acc = t1 * t1 / 6.0 + 0.5 * t1 * t2 + 0.5 * t2 * t2 + (0.5 * t1 + t2) * t3 \
+            + t3 * t3 / 3.0
+        p_dec = t5 * t5 / 6.0 + 0.5 * t5 * t6 + 0.5 * t6 * t6 + (0.5 * t5 + t6) * t7 \
+            + t7 * t7 / 3.0
+        t_dec = t5 + t6 + t7
+        # solve_type1
+        m11 = 0.5 * a_t
+        m12 = -0.5 * c_t
+        m21 = p_acc + 0.5 * a_t * (t4 + t_dec)
+        m22 = -p_dec
+        r1 = ve - vs
+        r2 = length - vs * total[c]
+        det = m11 * m22 - m12 * m21
+        if abs(det) <= threshold[c]:
+            acc, dec = np.nan, np.nan
+        else:
+            acc = (r1 * m22 - m12 * r2) / det
+            dec = (m11 * r2 - m21 * r1) / det
+        acc_empty = a_t <= 0.0
+        dec_empty = c_t <= 0.0
+        only_dec = acc_empty and not dec_empty
+        only_acc = dec_empty and not acc_empty
+        neither = acc_empty and dec_empty
+        if only_dec:
+            d_only = 2.0 * (vs - ve) / c_t
+            T[c, 3] = (length - vs * t_dec + d_only * p_dec) / vs
+            acc, dec = 0.0, d_only
+        elif only_acc:
+            a_only = 2.0 * (ve - vs) / a_t
+            T[c, 3] = (length - vs * (t1 + t2 + t3) - a_only * p_acc) / ve
+            acc, dec = a_only, 0.0
+        elif neither:
+            T[c, 3] = t4_cruise
+            acc, dec = 0.0, 0.0
+        if vs != ve and neither:
+            acc = np.nan  # a pure cruise cannot change speed
+        a_acc[c] = acc
+        a_dec[c] = dec
+        v_end[c] = vs + 0.5 * acc * a_t - 0.5 * dec * c_t
+
+
 def warm_up():
     """Load (or compile) the loops with the argument types the planner passes."""
     table = np.zeros((1, 6))
@@ -483,5 +544,7 @@ def warm_up():
     dense_bad_loop(np.zeros(7), np.zeros(7), 0.0, one, True, 0.0, nodes, nodes, 0.0, True,
                    0.0, 0.0, 1.0, 2, table, 1, False, np.zeros(1, dtype=bool))
     skewed_top_loop(False, 0.0, 0.0, 1.0, one, one, np.ones((1, 6)), 1, np.empty(1))
+    fit_type1_loop(np.ones((1, 7)), one, one, 1.0, 0.0, 0.0, np.empty(1), np.empty(1),
+                   np.empty(1))
     peak_speed_loop(1.0, 0.0, 0.0, 1.0, one + 1.0, one + 1.0, one + 1.0, one + 1.0, np.empty(1),
                     np.empty(1, dtype=np.int8))
