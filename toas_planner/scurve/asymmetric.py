@@ -29,6 +29,7 @@ import numpy as np
 
 from toas_planner.scurve.candidates import (SamplePlan, SegmentProblem, feasible_candidates,
                                             fit_candidates, velocity_violations)
+from toas_planner.scurve import tables
 from toas_planner.scurve.limits import SegmentLimits, check_segment_request
 from toas_planner.scurve.options import AsymmetricOptions, load_options
 from toas_planner.scurve.profile import SCurveProfile, evaluate_batch
@@ -55,6 +56,8 @@ class _Evaluator:
         self.margin = margin
         self.constraint_margin = constraint_margin
         self.count = 0
+        #: Seed families by (scale pairs, skewed), see :func:`_seeds_for_scales`.
+        self.families = {}
 
     def add_samples(self, durations, bad_times):
         """Add the phase positions of violating times to the sample plan."""
@@ -66,13 +69,14 @@ class _Evaluator:
         self.plan = self.plan.with_samples(np.repeat(k, 3),
                                            (f[:, None] + [-0.01, 0.0, 0.01]).reshape(-1))
 
-    def fit(self, X):
+    def fit(self, X, groups=None):
+        """Fit ``X`` and test it; with ``groups`` only each group's last feasible row is True."""
         # Far-out WOA moves may overflow; such candidates come out non-finite
         # and are rejected by the feasibility test.
         with np.errstate(all="ignore"):
             cands = fit_candidates(self.problem, X)
             ok = feasible_candidates(self.problem, cands, self.plan, self.margin,
-                                     self.constraint_margin)
+                                     self.constraint_margin, groups)
         self.count += cands.durations.shape[0]
         return cands, ok
 
@@ -180,9 +184,14 @@ def _family(problem, scales, skewed):
             return skewed_family_durations(problem, p, shapes[rows])
         return keep, lo[keep], hi[keep], durations
     keep, lo, hi = [], [], []
+    peaks = _peak_speeds(problem, s_acc, s_dec)
     for k, (sa, sd) in enumerate(scales):
-        span = speed_range(problem, lim.j_max * sa, lim.j_max * sd,
-                           a_acc=lim.a_acc_max * sa, a_dec=lim.a_dec_max * sd)
+        if peaks is not None and peaks[1][k] >= 0:  # the compiled max_peak_velocity
+            span = (max(problem.v_start, problem.v_end), float(peaks[0][k])) \
+                if peaks[1][k] == 1 else None
+        else:
+            span = speed_range(problem, lim.j_max * sa, lim.j_max * sd,
+                               a_acc=lim.a_acc_max * sa, a_dec=lim.a_dec_max * sd)
         if span is not None:
             keep.append(k)
             lo.append(span[0])
@@ -193,6 +202,31 @@ def _family(problem, scales, skewed):
         return family_durations(problem, p, sa[rows] * lim.j_max, sd[rows] * lim.j_max,
                                 sa[rows] * lim.a_acc_max, sd[rows] * lim.a_dec_max)
     return keep, np.array(lo), np.array(hi), durations
+
+
+def _peak_speeds(problem, s_acc, s_dec):
+    """``speed_range`` of Type 1 for every scale pair in one compiled loop, or None.
+
+    Returns ``(top, state)``: state 1 where the range is ``(max(v_s, v_e),
+    top)``, 0 where no member fits, -1 where :func:`speed_range` must be asked
+    (the cases in which scipy's root search would raise). None without numba
+    or for other types.
+    """
+    if problem.profile_type is not ProfileType.TYPE_1 or not tables.HAVE_NUMBA:
+        return None
+    from toas_planner.scurve import compiled
+
+    lim = problem.limits
+    top = np.empty(s_acc.size)
+    state = np.empty(s_acc.size, dtype=np.int8)
+    # The block limits formed as speed_range's callers form them.
+    compiled.peak_speed_loop(float(problem.length), float(problem.v_start),
+                             float(problem.v_end), float(lim.v_max),
+                             np.array([lim.a_acc_max * s for s in s_acc]),
+                             np.array([lim.a_dec_max * s for s in s_dec]),
+                             np.array([lim.j_max * s for s in s_acc]),
+                             np.array([lim.j_max * s for s in s_dec]), top, state)
+    return top, state
 
 
 def _seeds_for_scales(problem, options, evaluator, scales, skewed=False):
@@ -213,7 +247,12 @@ def _seeds_for_scales(problem, options, evaluator, scales, skewed=False):
         The scale pair of each seed, same order.
     """
     lim = problem.limits
-    keep, lo, hi, durations = _family(problem, scales, skewed)
+    # The families depend on the problem only, not on the sample plan, so a
+    # refinement's repeated seed search reuses them.
+    key = (tuple(scales), bool(skewed))
+    if key not in evaluator.families:
+        evaluator.families[key] = _family(problem, scales, skewed)
+    keep, lo, hi, durations = evaluator.families[key]
     if not keep:
         return np.zeros((0, 7)), []
     rows = [scales[k] for k in keep]
@@ -230,19 +269,18 @@ def _seeds_for_scales(problem, options, evaluator, scales, skewed=False):
         best_t = [None] * len(rows)
         for _ in range(options.seed_rounds):
             p = lo[:, None] + (hi - lo)[:, None] * frac[None, :]
-            cands, ok = evaluator.fit(durations(p.reshape(-1), np.repeat(every, g)))
+            # Only the largest feasible grid point of each pair is used.
+            cands, ok = evaluator.fit(durations(p.reshape(-1), np.repeat(every, g)),
+                                      groups=np.repeat(every, g))
             ok = ok.reshape(len(rows), g)
-            new_lo, new_hi = lo.copy(), hi.copy()
-            for r in range(len(rows)):
-                idx = np.flatnonzero(ok[r])
-                if idx.size == 0:
-                    new_hi[r] = lo[r]
-                    continue
-                k = idx[-1]
-                best_t[r] = cands.durations[r * g + k]
-                new_lo[r] = p[r, k]
-                new_hi[r] = p[r, min(k + 1, g - 1)]
-            lo, hi = new_lo, new_hi
+            # Per pair: the largest feasible grid point k brackets the next
+            # round [p_k, p_k+1]; a pair with none closes (hi = lo).
+            has = ok.any(axis=1)
+            k = g - 1 - np.argmax(ok[:, ::-1], axis=1)
+            for r in np.flatnonzero(has):
+                best_t[r] = cands.durations[r * g + k[r]]
+            lo, hi = (np.where(has, p[every, k], lo),
+                      np.where(has, p[every, np.minimum(k + 1, g - 1)], lo))
             if np.all(hi <= lo):
                 break
         found.append(np.array([t for t in best_t if t is not None]).reshape(-1, 7))
@@ -301,8 +339,11 @@ def _polish(x, evaluator, lower, upper, options):
     return x
 
 
-def _dense_violations(problem, cands, options):
-    """Violating times of one fitted candidate at the verification spacing."""
+def _dense_violations(problem, cands, options, first_only=False):
+    """Violating times of one fitted candidate at the verification spacing.
+
+    ``first_only``: at most the first one (enough to reject the candidate).
+    """
     T = cands.durations[0]
     total = float(T.sum())
     # Dense in time and in distance: at most verify_dx apart along the path,
@@ -319,7 +360,7 @@ def _dense_violations(problem, cands, options):
     per_phase = tau[:7, None] + T[:, None] * (np.arange(options.verify_per_phase)
                                               / options.verify_per_phase)[None, :]
     times = np.concatenate([np.linspace(0.0, total, n), per_phase.reshape(-1)])
-    return velocity_violations(problem, T, cands.jerks[0], times)
+    return velocity_violations(problem, T, cands.jerks[0], times, first_only)
 
 
 def _verified_seed_duration(problem, seeds, evaluator, options):
@@ -409,7 +450,10 @@ def plan_asymmetric(L, v_start, v_end, limits, options=None, rng=None):
             cands, ok = evaluator.fit(np.asarray(x, dtype=float)[None, :])
             if not ok[0]:
                 continue
-            bad = _dense_violations(problem, cands, options) if limits.constrained else ()
+            # The violating times are needed only to refine the sample plan.
+            bad = _dense_violations(problem, cands, options,
+                                    first_only=attempt >= options.refinements) \
+                if limits.constrained else ()
             if len(bad) == 0:
                 return SCurveResult(SCurveStatus.SUCCESS, _profile(problem, cands), kind, "",
                                     _verified_seed_duration(problem, seeds, evaluator, options)

@@ -1,0 +1,261 @@
+"""The compiled sampled check of the segment search against its numpy reference, bit for bit."""
+
+import numpy as np
+import pytest
+
+from toas_planner.kinematics.joint_path import JointPath
+from toas_planner.planner.joint_constraint import JointRateConstraint
+from toas_planner.scurve import SegmentLimits, candidates, compiled, tables
+from toas_planner.scurve.candidates import (SamplePlan, SegmentProblem, fit_candidates,
+                                            velocity_limit_ok)
+from toas_planner.scurve.profile_type import ProfileType
+
+QD = np.array([1.0, 2.0, 0.5])
+QDD = np.array([2.0, 1.0, 4.0])
+
+
+def _joint_path(length=0.6, nodes=601):
+    s = np.linspace(0.0, length, nodes)
+    k = np.array([3.0, 7.0, 11.0])
+    amp = np.array([0.5, 0.2, 0.1])
+    return JointPath(s, amp * np.sin(k * s[:, None]), amp * k * np.cos(k * s[:, None]),
+                     -amp * k * k * np.sin(k * s[:, None]))
+
+
+def test_interpolation_equals_numpy_interp_bit_for_bit():
+    rng = np.random.default_rng(5)
+    xp = np.cumsum(rng.uniform(1e-4, 2e-3, 800))
+    fp = rng.uniform(0.01, 0.5, xp.size)
+    fp[100:103] = fp[100]  # a flat stretch
+    x = np.concatenate([rng.uniform(xp[0] - 0.01, xp[-1] + 0.01, 4000), xp, xp[[0, -1]],
+                        np.nextafter(xp, np.inf), np.nextafter(xp, -np.inf)])
+    want = np.interp(x, xp, fp)
+    for order in (np.arange(x.size), rng.permutation(x.size), np.argsort(x)):
+        guess = 0
+        for k in order:  # guesses from well-ordered and from shuffled keys
+            got, guess = compiled._interp(x[k], xp, fp, guess)
+            assert got == want[k] or (np.isnan(got) and np.isnan(want[k])), (k, x[k])
+
+
+def _problem(kind=ProfileType.TYPE_1, v_start=0.05, v_end=0.1, s0=0.1, length=0.4):
+    jp = _joint_path()
+    con = JointRateConstraint(jp, QD, QDD)
+    assert con.compiled, "numba is a pinned dependency"
+    s = np.linspace(0.0, jp.length, 1201)
+    v_lim = tables.InterpolatedSpeedLimit(s, 0.3 + 0.2 * np.sin(9.0 * s))
+    lim = SegmentLimits(0.6, 2.0, 2.0, 20.0, v_lim.shifted(s0), con.shifted(s0))
+    return SegmentProblem(kind, length, v_start, v_end, lim)
+
+
+@pytest.mark.parametrize("kind,v_start,v_end", [(ProfileType.TYPE_1, 0.05, 0.1),
+                                                (ProfileType.TYPE_1, 0.0, 0.0),
+                                                (ProfileType.TYPE_2_1, 0.05, 0.5)])
+def test_compiled_feasibility_equals_the_numpy_check(kind, v_start, v_end):
+    problem = _problem(kind, v_start, v_end)
+    rng = np.random.default_rng(11)
+    T = rng.uniform(0.0, 1.0, (3000, 7)) * rng.choice([0.1, 0.5, 1.0, 2.0], (3000, 1))
+    cands = fit_candidates(problem, T)
+    keep = np.all(np.isfinite(cands.durations), axis=1) & np.isfinite(cands.a_acc) \
+        & np.isfinite(cands.a_dec) & np.all(cands.durations >= 0.0, axis=1)
+    sub = candidates.Candidates(cands.durations[keep], cands.a_acc[keep], cands.a_dec[keep],
+                                cands.v_end[keep])
+    plan = SamplePlan.uniform([16, 8, 16, 32, 16, 8, 16]).with_samples([3, 5], [0.37, 0.9])
+    for margin, constraint_margin in ((0.0, 0.0), (0.003, 0.01)):
+        status = candidates._compiled_status(problem, sub, plan, margin, constraint_margin)
+        assert status is not None, "the tabulated limits must take the compiled path"
+        want = candidates._numpy_velocity_limit_ok(problem, sub, plan, margin,
+                                                   constraint_margin)
+        got = velocity_limit_ok(problem, sub, plan, margin, constraint_margin)
+        assert np.array_equal(got, want)
+        # The population has both outcomes, so the comparison can fail.
+        assert 0 < int(want.sum()) < want.size
+
+
+def test_non_finite_states_are_left_to_the_numpy_check():
+    problem = _problem()
+    T = np.full((3, 7), 0.2)
+    cands = fit_candidates(problem, T)
+    jerks_overflow = candidates.Candidates(cands.durations.copy(), cands.a_acc.copy(),
+                                           cands.a_dec.copy(), cands.v_end.copy())
+    jerks_overflow.a_acc[1] = 1e308  # a / T overflows to inf inside the loop
+    plan = SamplePlan.uniform([4] * 7)
+    status = candidates._compiled_status(problem, jerks_overflow, plan, 0.0, 0.0)
+    assert status[1] in (-1, 0)
+    with np.errstate(all="ignore"):  # the numpy check meets the same inf and NaN
+        got = velocity_limit_ok(problem, jerks_overflow, plan)
+        want = candidates._numpy_velocity_limit_ok(problem, jerks_overflow, plan, 0.0, 0.0)
+    assert np.array_equal(got, want)
+
+
+def test_untabulated_limits_take_the_numpy_path():
+    problem = _problem()
+    lim = problem.limits
+    plain = SegmentLimits(lim.v_max, lim.a_acc_max, lim.a_dec_max, lim.j_max,
+                          lambda x: lim.v_lim(x), lim.path_constraint)
+    other = SegmentProblem(problem.profile_type, problem.length, problem.v_start,
+                           problem.v_end, plain)
+    cands = fit_candidates(other, np.full((2, 7), 0.2))
+    assert candidates._compiled_status(other, cands, SamplePlan.uniform([4] * 7), 0.0,
+                                       0.0) is None
+
+
+def _untabulated(problem):
+    lim = problem.limits
+    return SegmentProblem(problem.profile_type, problem.length, problem.v_start,
+                          problem.v_end,
+                          SegmentLimits(lim.v_max, lim.a_acc_max, lim.a_dec_max, lim.j_max,
+                                        lambda x: lim.v_lim(x),
+                                        lambda x, v, a: lim.path_constraint(x, v, a)))
+
+
+@pytest.mark.parametrize("kind,v_start,v_end", [(ProfileType.TYPE_1, 0.05, 0.1),
+                                                (ProfileType.TYPE_1, 0.0, 0.0),
+                                                (ProfileType.TYPE_2_1, 0.05, 0.5),
+                                                (ProfileType.TYPE_2_2, 0.3, 0.1)])
+def test_compiled_bounds_equal_the_numpy_ones(kind, v_start, v_end):
+    problem = _problem(kind, v_start, v_end)
+    rng = np.random.default_rng(19)
+    T = rng.uniform(-0.05, 1.0, (4000, 7)) * rng.choice([0.1, 0.5, 1.0, 2.0], (4000, 1))
+    T[::97, 2] = np.nan
+    with np.errstate(all="ignore"):
+        cands = fit_candidates(problem, T)
+        plan = SamplePlan.uniform([8] * 7)
+        got = candidates.feasible_candidates(problem, cands, plan, 0.003, 0.01)
+        want = candidates.feasible_candidates(_untabulated(problem), cands, plan, 0.003, 0.01)
+    assert candidates._tabulated_limits(problem) is not None
+    assert np.array_equal(got, want)
+    assert 0 < int(want.sum()) < want.size
+
+
+def test_grouped_check_keeps_each_groups_last_feasible_candidate():
+    problem = _problem()
+    rng = np.random.default_rng(13)
+    # Ten groups of twelve grid points each, as the seed search asks.
+    T = rng.uniform(0.0, 1.0, (120, 7)) * rng.choice([0.2, 0.6, 1.5], (120, 1))
+    cands = fit_candidates(problem, T)
+    groups = np.repeat(np.arange(10), 12)
+    plan = SamplePlan.uniform([16, 8, 16, 32, 16, 8, 16])
+    full = candidates.feasible_candidates(problem, cands, plan, 0.003, 0.01)
+    got = candidates.feasible_candidates(problem, cands, plan, 0.003, 0.01, groups)
+    want = np.zeros_like(full)
+    for g in range(10):
+        idx = np.flatnonzero(full & (groups == g))
+        if idx.size:
+            want[idx[-1]] = True
+    assert np.array_equal(got, want)
+    assert 1 < int(want.sum()) < 10 and int(full.sum()) > int(want.sum())
+    # The bounds of the compiled loop equal the numpy ones (all checks, no groups).
+    ref = _untabulated(problem)
+    assert np.array_equal(full, candidates.feasible_candidates(ref, cands, plan, 0.003, 0.01))
+    # The numpy path (untabulated limits) keeps the same ones.
+    lim = problem.limits
+    plain = SegmentProblem(problem.profile_type, problem.length, problem.v_start,
+                           problem.v_end,
+                           SegmentLimits(lim.v_max, lim.a_acc_max, lim.a_dec_max, lim.j_max,
+                                         lambda x: lim.v_lim(x),
+                                         lambda x, v, a: lim.path_constraint(x, v, a)))
+    assert np.array_equal(candidates.feasible_candidates(plain, cands, plan, 0.003, 0.01,
+                                                         groups), want)
+
+
+def test_compiled_dense_check_equals_the_numpy_one():
+    problem = _problem()
+    rng = np.random.default_rng(17)
+    cands = fit_candidates(problem, rng.uniform(0.05, 1.0, (40, 7)))
+    seen = set()
+    for r in range(40):
+        if not (np.all(np.isfinite(cands.durations[r])) and np.isfinite(cands.a_acc[r])
+                and np.isfinite(cands.a_dec[r])):
+            continue
+        T, J = cands.durations[r], cands.jerks[r]
+        times = np.concatenate([np.linspace(-0.1, T.sum() + 0.1, 5000),
+                                np.concatenate([[0.0], np.cumsum(T)])])
+        want = candidates._numpy_violations(problem, T, J, times)
+        got = candidates.velocity_violations(problem, T, J, times)
+        assert np.array_equal(got, want)
+        speed, rate = candidates._tabulated_limits(problem)
+        mask = np.zeros(times.size, dtype=bool)
+        assert compiled.dense_bad_loop(T, J, problem.v_start, times, *speed, *rate, False,
+                                       mask), "finite states: the compiled loop decides"
+        assert np.array_equal(times[mask], want)
+        first = candidates.velocity_violations(problem, T, J, times, first_only=True)
+        assert np.array_equal(first, want[:1])
+        seen.add(want.size > 0)
+    assert seen == {True, False}, "both passing and failing profiles must be compared"
+
+
+@pytest.mark.parametrize("kind,v_start,v_end", [(ProfileType.TYPE_1, 0.02, 0.1),
+                                                (ProfileType.TYPE_1, 0.0, 0.0),
+                                                (ProfileType.TYPE_2_1, 0.05, 0.5)])
+def test_compiled_skewed_bisection_equals_the_numpy_one(kind, v_start, v_end, monkeypatch):
+    from toas_planner.scurve import time_optimal
+
+    rng = np.random.default_rng(23)
+    outcomes = set()
+    for length in (0.002, 0.01, 0.05, 0.4, 3.0):
+        problem = _problem(kind, v_start, v_end, length=length)
+        lim = problem.limits
+        s1, s7 = rng.uniform(0.001, 1.0, (2, 300))
+        one = np.ones(300)
+        shapes = np.stack([s1 * lim.j_max, one * lim.j_max, one * lim.a_acc_max,
+                           one * lim.j_max, s7 * lim.j_max, one * lim.a_dec_max], axis=1)
+        lo, hi = time_optimal.skewed_speed_range(problem, shapes)
+        monkeypatch.setattr(time_optimal, "_NUMPY_ONLY", True)
+        want_lo, want_hi = time_optimal.skewed_speed_range(problem, shapes)
+        monkeypatch.setattr(time_optimal, "_NUMPY_ONLY", False)
+        assert np.array_equal(lo, want_lo)
+        assert np.array_equal(hi, want_hi, equal_nan=True)
+        top = lim.v_max if kind is ProfileType.TYPE_1 else min(v_end, lim.v_max)
+        outcomes |= {"none" if np.isnan(h) else "top" if h == top else "bisected" for h in hi}
+    assert {"top", "bisected"} <= outcomes
+    if kind is ProfileType.TYPE_1 and v_start != v_end:  # from rest to rest everything fits
+        assert "none" in outcomes
+
+
+def test_compiled_peak_speed_equals_max_peak_velocity():
+    from toas_planner.scurve.transitions import max_peak_velocity
+
+    rng = np.random.default_rng(29)
+    kinds = set()
+    for _ in range(300):
+        length = float(rng.choice([1e-3, 0.01, 0.05, 0.2, 1.0]) * rng.uniform(0.5, 1.5))
+        vs, ve = (float(v) for v in rng.uniform(0.0, 0.4, 2) * rng.integers(0, 2, 2))
+        cap = max(vs, ve) + float(rng.uniform(0.0, 0.6))
+        m = 40
+        scale = rng.choice([1.0, 0.25, 0.06, 0.015], (2, m))
+        a_acc, a_dec = 2.0 * scale
+        j_acc, j_dec = 20.0 * scale
+        top = np.empty(m)
+        state = np.empty(m, dtype=np.int8)
+        compiled.peak_speed_loop(length, vs, ve, cap, a_acc, a_dec, j_acc, j_dec, top, state)
+        for k in range(m):
+            want = max_peak_velocity(length, vs, ve, cap, float(a_acc[k]), float(a_dec[k]),
+                                     float(j_acc[k]), float(j_dec[k]))
+            assert state[k] >= 0
+            if want is None:
+                assert state[k] == 0
+                kinds.add("none")
+            else:
+                assert state[k] == 1 and top[k] == want, (length, vs, ve, cap, k)
+                kinds.add("cap" if want == cap else "root")
+    assert kinds == {"none", "cap", "root"}
+
+
+@pytest.mark.parametrize("v_start,v_end", [(0.05, 0.1), (0.0, 0.0), (0.2, 0.2), (0.3, 0.0)])
+def test_compiled_type1_fit_equals_the_numpy_one(v_start, v_end, monkeypatch):
+    problem = _problem(ProfileType.TYPE_1, v_start, v_end)
+    rng = np.random.default_rng(31)
+    T = rng.uniform(0.0, 1.0, (5000, 7)) * rng.choice([1e-3, 0.1, 1.0, 3.0], (5000, 1))
+    T[rng.random((5000, 7)) < 0.15] = 0.0  # empty phases
+    T[7::100, [0, 1, 2, 4, 5, 6]] = 0.0  # cruise only
+    T[9::100, :3] = 0.0  # deceleration block only
+    T[11::100, 4:] = 0.0  # acceleration block only
+    T[::211] = np.nan
+    T[5::307, 4] = np.inf
+    with np.errstate(all="ignore"):
+        got = fit_candidates(problem, T)
+        monkeypatch.setattr(candidates, "_NUMPY_ONLY", True)
+        want = fit_candidates(problem, T)
+    for name in ("durations", "a_acc", "a_dec", "v_end"):
+        assert np.array_equal(getattr(got, name), getattr(want, name), equal_nan=True), name
+    assert np.isnan(want.a_acc).any() and np.isfinite(want.a_acc).any()

@@ -1,0 +1,550 @@
+"""Compiled (numba) loops of the sampled checks; import only where numba is installed.
+
+Each loop does the floating-point operations of its numpy reference in the
+same order, so results are equal bit for bit (tested):
+
+* :func:`rate_ratio_loop` -- :meth:`JointRateConstraint.__call__
+  <toas_planner.planner.joint_constraint.JointRateConstraint.__call__>`
+  on a :class:`~toas_planner.scurve.tables.RateTable`.
+* :func:`feasible_loop` -- :func:`toas_planner.scurve.candidates.feasible_candidates`
+  with its sampled part (:func:`~toas_planner.scurve.candidates.velocity_limit_ok`):
+  the bounds, the jerks, the profile states of
+  :func:`~toas_planner.scurve.profile.evaluate_in_phases`, the speed limit
+  by ``numpy.interp`` and the rate table, per candidate, with an exit at
+  its first violation.
+* :func:`dense_bad_loop` -- :func:`toas_planner.scurve.candidates.velocity_violations`.
+* :func:`fit_type1_loop` -- :func:`toas_planner.scurve.candidates.fit_candidates`
+  of Type 1.
+* :func:`skewed_top_loop` -- the bisection of
+  :func:`toas_planner.scurve.time_optimal.skewed_speed_range`.
+* :func:`peak_speed_loop` -- :func:`toas_planner.scurve.transitions.max_peak_velocity`
+  for many block limits, with scipy's ``brentq`` steps.
+
+numba's on-disk cache keeps the compiled code between processes; the
+first call in a process loads it (:func:`warm_up`).
+"""
+
+import numba
+import numpy as np
+
+#: IEEE arithmetic as in numpy and C: a division by zero gives inf or NaN
+#: (numba's default would raise ZeroDivisionError, as Python does).
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+
+
+@_jit
+def _rate_ratio(s, v, a, s_lo, h, count, table, n):
+    """One sample of the rate table's ratio (the order of ``_numpy_ratio``)."""
+    m = 2 * n + 1
+    u = (s - s_lo) / h
+    u = min(max(u, 0.0), count - 1.0)
+    i = min(int(u), count - 2)
+    w = u - i
+    v2 = v * v
+    best = abs(v) * (table[i, 2 * n] + w * table[i, m + 2 * n])
+    worst_acc = -1.0
+    for j in range(n):
+        p = table[i, j] + w * table[i, m + j]
+        q = table[i, n + j] + w * table[i, m + n + j]
+        r = abs(p * a + q * v2)
+        if r > worst_acc or r != r:  # NaN propagates, as in numpy's max
+            worst_acc = r
+    return worst_acc if (worst_acc > best or worst_acc != worst_acc) else best
+
+
+@_jit
+def rate_ratio_loop(s, sd, sdd, s_lo, h, count, table, n, out):
+    """Fill ``out[k]`` with the ratio at ``(s[k], sd[k], sdd[k])`` (NaN propagates)."""
+    for k in range(s.shape[0]):
+        out[k] = _rate_ratio(s[k], sd[k], sdd[k], s_lo, h, count, table, n)
+
+
+@_jit
+def _interp(x, xp, fp, guess):
+    """``numpy.interp(x, xp, fp)`` of one finite ``x`` on strictly increasing ``xp``.
+
+    numpy's algorithm: ends and exact nodes return the node value, inside an
+    interval ``slope * (x - xp[j]) + fp[j]`` with the slope formed first,
+    and where that is NaN the same from the right node. The interval is
+    searched from ``guess`` (the previous sample's, as numpy does; on
+    strictly increasing nodes it is the same interval). Returns the value
+    and the interval index (the next guess).
+    """
+    k = xp.shape[0]
+    if x < xp[0]:
+        return fp[0], 0
+    if x >= xp[k - 1]:
+        return fp[k - 1], k - 2 if k > 1 else 0
+    # Find lo with xp[lo] <= x < xp[lo + 1]: a few steps from the guess,
+    # else bisection.
+    lo = min(max(guess, 0), k - 2)
+    if xp[lo] <= x:
+        steps = 0
+        while xp[lo + 1] <= x and steps < 4:
+            lo += 1
+            steps += 1
+        if xp[lo + 1] <= x:
+            lo, hi = lo + 1, k - 1
+            while hi - lo > 1:
+                mid = (lo + hi) >> 1
+                if xp[mid] <= x:
+                    lo = mid
+                else:
+                    hi = mid
+    else:
+        lo, hi = 0, lo
+        while hi - lo > 1:
+            mid = (lo + hi) >> 1
+            if xp[mid] <= x:
+                lo = mid
+            else:
+                hi = mid
+    if xp[lo] == x:
+        return fp[lo], lo
+    slope = (fp[lo + 1] - fp[lo]) / (xp[lo + 1] - xp[lo])
+    y = slope * (x - xp[lo]) + fp[lo]
+    if y != y:
+        y = slope * (x - xp[lo + 1]) + fp[lo + 1]
+        if y != y and fp[lo] == fp[lo + 1]:
+            y = fp[lo]
+    return y, lo
+
+
+@_jit
+def _jerks(T, A, D, c, J):
+    """``jerks_from_accelerations`` of candidate ``c`` into ``J`` (7,)."""
+    for k in range(7):
+        J[k] = 0.0
+    if T[c, 0] > 0.0:
+        J[0] = (1.0 * A[c]) / T[c, 0]
+    if T[c, 2] > 0.0:
+        J[2] = (-1.0 * A[c]) / T[c, 2]
+    if T[c, 4] > 0.0:
+        J[4] = (-1.0 * D[c]) / T[c, 4]
+    if T[c, 6] > 0.0:
+        J[6] = (1.0 * D[c]) / T[c, 6]
+
+
+@_jit
+def _bounds_ok(T, A, D, V, c, v_start, bounds):
+    """Return the cheap inequality checks of ``feasible_candidates`` for candidate ``c``.
+
+    ``bounds`` = (a_lo, d_lo, a_hi, d_hi, jt, v_peak_hi, v_end_lo, type1,
+    end_abs, v_end_target, v_end_hi), each formed as the numpy check forms it.
+    """
+    a_lo, d_lo, a_hi, d_hi, jt, v_peak_hi, v_end_lo, type1, end_abs, target, v_end_hi = bounds
+    for k in range(7):
+        if not (np.isfinite(T[c, k]) and T[c, k] >= 0.0):
+            return False
+    a, d, v_end = A[c], D[c], V[c]
+    if not (np.isfinite(a) and np.isfinite(d) and np.isfinite(v_end)):
+        return False
+    if not (a >= a_lo and d >= d_lo and a <= a_hi and d <= d_hi):
+        return False
+    if not (a <= jt * T[c, 0] and a <= jt * T[c, 2] and d <= jt * T[c, 4]
+            and d <= jt * T[c, 6]):
+        return False
+    a_t = T[c, 0] + 2.0 * T[c, 1] + T[c, 2]
+    if not v_start + 0.5 * a * a_t <= v_peak_hi:
+        return False
+    if not v_end >= v_end_lo:
+        return False
+    if type1 > 0.0:
+        return abs(v_end - target) <= end_abs
+    return v_end <= v_end_hi
+
+
+@_jit
+def feasible_loop(T, A, D, V, check_bounds, bounds, v_start, v_end, phase, frac, has_v_lim,
+                  v_off, xp, fp, tol, margin, has_rate, r_off, s_lo, h, count, table, n,
+                  r_bound, group, out):
+    """Feasibility of every candidate: 1 feasible, 0 not, -1 undecided.
+
+    ``T`` (N, 7) durations, ``A``, ``D``, ``V`` (N,) block accelerations
+    and end speeds. With ``check_bounds`` the cheap checks of
+    ``feasible_candidates`` come first (:func:`_bounds_ok`). Then the
+    samples at ``frac[k]`` of phase ``phase[k]``: a candidate fails at a
+    sample with ``v > v_lim (1 + tol) - margin d(v)`` or ``ratio > r_bound``;
+    the check stops there, and the next candidate starts at that sample.
+
+    ``group`` (N,) int, non-decreasing, or empty: candidates of one group
+    where only the last feasible one is wanted (a grid search). They are
+    checked from the last one back, and once one is feasible the earlier
+    ones of its group are not checked (status 0).
+
+    A candidate with a non-finite state at some sample and no violation is
+    left undecided (-1) for the numpy check, which defines that case.
+    """
+    xb = np.empty(8)
+    vb = np.empty(8)
+    ab = np.empty(8)
+    J = np.empty(7)
+    count_samples = phase.shape[0]
+    start = 0
+    grouped = group.shape[0] > 0
+    found = -1
+    found_group = 0
+    for c_step in range(T.shape[0]):
+        c = T.shape[0] - 1 - c_step if grouped else c_step
+        if grouped and found >= 0 and group[c] == found_group:
+            out[c] = 0
+            continue
+        if check_bounds and not _bounds_ok(T, A, D, V, c, v_start, bounds):
+            out[c] = 0
+            continue
+        _jerks(T, A, D, c, J)
+        xb[0] = 0.0
+        vb[0] = v_start
+        ab[0] = 0.0
+        for k in range(7):  # boundary_states, operation for operation
+            dt = T[c, k]
+            j = J[k]
+            ab[k + 1] = ab[k] + j * dt
+            vb[k + 1] = vb[k] + dt * (ab[k] + 0.5 * j * dt)
+            xb[k + 1] = xb[k] + dt * (vb[k] + dt * (0.5 * ab[k] + j * dt / 6.0))
+        status = 1
+        guess = 0
+        for step in range(count_samples):
+            # From the sample where the last candidate failed: neighbours in
+            # a population tend to fail at the same place. The order of the
+            # samples does not change a candidate's outcome.
+            q = start + step
+            if q >= count_samples:
+                q -= count_samples
+            k = phase[q]
+            dt = T[c, k] * frac[q]
+            j = J[k]
+            a0 = ab[k]
+            v0 = vb[k]
+            v = v0 + dt * (a0 + 0.5 * j * dt)
+            x = xb[k] + dt * (v0 + dt * (0.5 * a0 + j * dt / 6.0))
+            a = a0 + j * dt
+            if not (np.isfinite(x) and np.isfinite(v) and np.isfinite(a)):
+                status = -1
+                continue
+            if has_v_lim:
+                v_lim, guess = _interp(v_off + x, xp, fp, guess)
+                bound = v_lim * (1.0 + tol)
+                if margin > 0.0:
+                    bound = bound - margin * min(abs(v - v_start), abs(v - v_end))
+                if not v <= bound:
+                    status = 0
+                    start = q
+                    break
+            if has_rate:
+                r = _rate_ratio(r_off + x, v, a, s_lo, h, count, table, n)
+                if not r <= r_bound:
+                    status = 0
+                    start = q
+                    break
+        out[c] = status
+        if grouped and status == 1:
+            found = c
+            found_group = group[c]
+
+
+@_jit
+def dense_bad_loop(T, J, v_start, times, has_v_lim, v_off, xp, fp, tol, has_rate, r_off,
+                   s_lo, h, count, table, n, first_only, bad):
+    """Mark the times of one profile that break the speed limit or the rate table.
+
+    The states of :func:`~toas_planner.scurve.profile.evaluate_batch` (time
+    clipped to the profile, phase = number of interior boundaries at or
+    before it), ``bad[k]`` where ``v > v_lim (1 + tol)`` or
+    ``ratio > 1 + tol``. With ``first_only`` it stops at the first one.
+    Returns False (``bad`` incomplete) at a non-finite state, which the
+    numpy check defines.
+    """
+    tau = np.empty(8)
+    xb = np.empty(8)
+    vb = np.empty(8)
+    ab = np.empty(8)
+    tau[0] = 0.0
+    xb[0] = 0.0
+    vb[0] = v_start
+    ab[0] = 0.0
+    for k in range(7):  # boundary_states, operation for operation
+        dt = T[k]
+        j = J[k]
+        tau[k + 1] = tau[k] + dt
+        ab[k + 1] = ab[k] + j * dt
+        vb[k + 1] = vb[k] + dt * (ab[k] + 0.5 * j * dt)
+        xb[k + 1] = xb[k] + dt * (vb[k] + dt * (0.5 * ab[k] + j * dt / 6.0))
+    guess = 0
+    limit = 1.0 + tol
+    for q in range(times.shape[0]):
+        t = min(max(times[q], 0.0), tau[7])
+        k = 0
+        for m in range(1, 7):
+            if t >= tau[m]:
+                k += 1
+        dt = t - tau[k]
+        j = J[k]
+        a0 = ab[k]
+        v0 = vb[k]
+        a = a0 + j * dt
+        v = v0 + dt * (a0 + 0.5 * j * dt)
+        x = xb[k] + dt * (v0 + dt * (0.5 * a0 + j * dt / 6.0))
+        if not (np.isfinite(x) and np.isfinite(v) and np.isfinite(a)):
+            return False
+        hit = False
+        if has_v_lim:
+            v_lim, guess = _interp(v_off + x, xp, fp, guess)
+            hit = v > v_lim * limit
+        if has_rate and not hit:
+            hit = _rate_ratio(r_off + x, v, a, s_lo, h, count, table, n) > limit
+        if hit:
+            bad[q] = True
+            if first_only:
+                return True
+    return True
+
+
+@_jit
+def _skewed_phases(dv, a_max, j_outer, j_inner):
+    """``time_optimal._skewed_phases`` of one block (same operations)."""
+    dv = max(dv, 0.0) if dv == dv else dv
+    k = 0.5 * (1.0 / j_outer + 1.0 / j_inner)
+    a = min(a_max, np.sqrt(dv / k)) if dv == dv else dv
+    t_const = (dv - a_max * a_max * k) / a_max if a >= a_max else 0.0
+    t_const = max(t_const, 0.0) if t_const == t_const else t_const
+    return a / j_outer, t_const, a / j_inner
+
+
+@_jit
+def _skewed_distance(vs, v_peak, v_end, j1, j3, a_acc, j5, j7, a_dec):
+    """Return the block distance of ``time_optimal._skewed_durations`` (same operations)."""
+    t1, t2, t3 = _skewed_phases(v_peak - vs, a_acc, j1, j3)
+    t7, t6, t5 = _skewed_phases(v_peak - v_end, a_dec, j7, j5)
+    a_big = t1 + 2.0 * t2 + t3
+    c_big = t5 + 2.0 * t6 + t7
+    p_acc = t1 * t1 / 6.0 + 0.5 * t1 * t2 + 0.5 * t2 * t2 + (0.5 * t1 + t2) * t3 \
+        + t3 * t3 / 3.0
+    p_dec = t5 * t5 / 6.0 + 0.5 * t5 * t6 + 0.5 * t6 * t6 + (0.5 * t5 + t6) * t7 \
+        + t7 * t7 / 3.0
+    t_dec = t5 + t6 + t7
+    a_t = a_big if a_big > 0.0 else np.inf
+    c_t = c_big if c_big > 0.0 else np.inf
+    a = 2.0 * (v_peak - vs) / a_t
+    d = 2.0 * (v_peak - v_end) / c_t
+    return vs * (t1 + t2 + t3) + a * p_acc + v_peak * t_dec - d * p_dec
+
+
+@_jit
+def skewed_top_loop(end_is_peak, vs, ve, length, lo, hi, shapes, iterations, out):
+    """``time_optimal.skewed_speed_range``'s bisection per family (Types 1 and 2.1).
+
+    ``end_is_peak``: Type 2.1 (the end speed is the parameter), else the
+    end speed is ``ve``. ``out[m]`` gets the range's top (NaN: none fits).
+    """
+    for m in range(shapes.shape[0]):
+        j1, j3, a_acc, j5, j7, a_dec = (shapes[m, 0], shapes[m, 1], shapes[m, 2],
+                                        shapes[m, 3], shapes[m, 4], shapes[m, 5])
+        top = hi[m]
+        end = top if end_is_peak else ve
+        top_fits = _skewed_distance(vs, top, end, j1, j3, a_acc, j5, j7, a_dec) <= length
+        if top_fits:
+            out[m] = top
+            continue
+        end = lo[m] if end_is_peak else ve
+        if not _skewed_distance(vs, lo[m], end, j1, j3, a_acc, j5, j7, a_dec) <= length:
+            out[m] = np.nan
+            continue
+        a, b = lo[m], top
+        for _ in range(iterations):
+            mid = 0.5 * (a + b)
+            end = mid if end_is_peak else ve
+            if _skewed_distance(vs, mid, end, j1, j3, a_acc, j5, j7, a_dec) <= length:
+                a = mid
+            else:
+                b = mid
+        out[m] = a
+
+
+@_jit
+def _block_distance(v0, v1, a_max, j_max):
+    """``transitions._block_distance_float`` (same operations)."""
+    dv = abs(v1 - v0)
+    if dv * j_max > a_max * a_max:
+        t1 = a_max / j_max
+        t2 = dv / a_max - a_max / j_max
+    else:
+        t1 = np.sqrt(dv / j_max)
+        t2 = 0.0
+    return 0.5 * (v0 + v1) * (2.0 * t1 + t2)
+
+
+@_jit
+def _peak_gap(vp, vs, ve, aa, ad, ja, jd, length):
+    return _block_distance(vs, vp, aa, ja) + _block_distance(vp, ve, ad, jd) - length
+
+
+@_jit
+def _brent_peak(xa, xb, xtol, rtol, maxiter, vs, ve, aa, ad, ja, jd, length):
+    """Brent's bracketing root search of :func:`_peak_gap` between ``xa`` and ``xb``.
+
+    The steps of scipy's ``brentq`` (its C implementation, in the same
+    order), so the root is the one ``scipy.optimize.brentq`` returns.
+    Returns ``(root, ok)``; ``ok`` False where scipy would raise (a NaN, no
+    sign change, no convergence): the caller then asks scipy itself.
+    """
+    x_pre, x_cur = xa, xb
+    x_blk, f_blk, s_pre, s_cur = 0.0, 0.0, 0.0, 0.0
+    f_pre = _peak_gap(x_pre, vs, ve, aa, ad, ja, jd, length)
+    f_cur = _peak_gap(x_cur, vs, ve, aa, ad, ja, jd, length)
+    if f_pre != f_pre or f_cur != f_cur or f_pre * f_cur > 0.0:
+        return 0.0, False
+    if f_pre == 0.0:
+        return x_pre, True
+    if f_cur == 0.0:
+        return x_cur, True
+    for _ in range(maxiter):
+        if f_pre != 0.0 and f_cur != 0.0 and (np.signbit(f_pre) != np.signbit(f_cur)):
+            x_blk, f_blk = x_pre, f_pre
+            s_cur = x_cur - x_pre
+            s_pre = s_cur
+        if abs(f_blk) < abs(f_cur):
+            x_pre, x_cur, x_blk = x_cur, x_blk, x_cur
+            f_pre, f_cur, f_blk = f_cur, f_blk, f_cur
+        delta = (xtol + rtol * abs(x_cur)) / 2.0
+        s_bis = (x_blk - x_cur) / 2.0
+        if f_cur == 0.0 or abs(s_bis) < delta:
+            return x_cur, True
+        bisect = True
+        if abs(s_pre) > delta and abs(f_cur) < abs(f_pre):
+            if x_pre == x_blk:  # interpolate
+                s_try = -f_cur * (x_cur - x_pre) / (f_cur - f_pre)
+            else:  # extrapolate
+                d_pre = (f_pre - f_cur) / (x_pre - x_cur)
+                d_blk = (f_blk - f_cur) / (x_blk - x_cur)
+                s_try = -f_cur * (f_blk * d_blk - f_pre * d_pre) / (
+                    d_blk * d_pre * (f_blk - f_pre))
+            if 2.0 * abs(s_try) < min(abs(s_pre), 3.0 * abs(s_bis) - delta):
+                s_pre = s_cur
+                s_cur = s_try
+                bisect = False
+        if bisect:
+            s_pre = s_bis
+            s_cur = s_bis
+        x_pre, f_pre = x_cur, f_cur
+        if abs(s_cur) > delta:
+            x_cur += s_cur
+        else:
+            x_cur += delta if s_bis > 0.0 else -delta
+        f_cur = _peak_gap(x_cur, vs, ve, aa, ad, ja, jd, length)
+        if f_cur != f_cur:
+            return 0.0, False
+    return x_cur, False
+
+
+@_jit
+def peak_speed_loop(length, vs, ve, cap, a_acc, a_dec, j_acc, j_dec, out, state):
+    """``transitions.max_peak_velocity`` for every block-limit set (same operations).
+
+    ``state[m]``: 1 ``out[m]`` is the peak speed, 0 none fits (None), -1
+    left to the Python version (where scipy would raise).
+    """
+    v_low = max(vs, ve)
+    for m in range(a_acc.shape[0]):
+        aa, ad, ja, jd = a_acc[m], a_dec[m], j_acc[m], j_dec[m]
+        if _peak_gap(cap, vs, ve, aa, ad, ja, jd, 0.0) <= length:
+            out[m] = cap
+            state[m] = 1
+            continue
+        if _peak_gap(v_low, vs, ve, aa, ad, ja, jd, 0.0) > length:
+            state[m] = 0
+            continue
+        # Both blocks acceleration-saturated: distance is quadratic in v_peak.
+        qa = 0.5 / aa + 0.5 / ad
+        qb = 0.5 * aa / ja + 0.5 * ad / jd
+        qc = (-(vs * vs) / (2.0 * aa) + vs * aa / (2.0 * ja) - (ve * ve) / (2.0 * ad)
+              + ve * ad / (2.0 * jd) - length)
+        disc = qb * qb - 4.0 * qa * qc
+        if disc >= 0.0:
+            vp = (-qb + np.sqrt(disc)) / (2.0 * qa)
+            if (v_low <= vp and vp <= cap and (vp - vs) * ja >= aa * aa
+                    and (vp - ve) * jd >= ad * ad):
+                out[m] = vp
+                state[m] = 1
+                continue
+        root, ok = _brent_peak(v_low, cap, 1e-15 * max(cap, 1e-300), 1e-15, 200, vs, ve, aa,
+                               ad, ja, jd, length)
+        out[m] = root
+        state[m] = 1 if ok else -1
+
+
+@_jit
+def fit_type1_loop(T, total, threshold, length, vs, ve, a_acc, a_dec, v_end):
+    """``candidates.fit_candidates`` of Type 1 (same operations), T4 repaired in place.
+
+    ``T`` (N, 7) durations after the type's zeroing; ``total`` (N,) their
+    sums and ``threshold`` (N,) ``1e-14 max(total, 1e-300)^3`` (numpy's
+    reduction and power, formed by the caller); outputs (N,).
+    """
+    t4_cruise = length / vs if vs > 0.0 else np.inf
+    for c in range(T.shape[0]):
+        t1, t2, t3, t4, t5, t6, t7 = T[c, 0], T[c, 1], T[c, 2], T[c, 3], T[c, 4], T[c, 5], \
+            T[c, 6]
+        a_t = t1 + 2.0 * t2 + t3
+        c_t = t5 + 2.0 * t6 + t7
+        p_acc = t1 * t1 / 6.0 + 0.5 * t1 * t2 + 0.5 * t2 * t2 + (0.5 * t1 + t2) * t3 \
+            + t3 * t3 / 3.0
+        p_dec = t5 * t5 / 6.0 + 0.5 * t5 * t6 + 0.5 * t6 * t6 + (0.5 * t5 + t6) * t7 \
+            + t7 * t7 / 3.0
+        t_dec = t5 + t6 + t7
+        # solve_type1
+        m11 = 0.5 * a_t
+        m12 = -0.5 * c_t
+        m21 = p_acc + 0.5 * a_t * (t4 + t_dec)
+        m22 = -p_dec
+        r1 = ve - vs
+        r2 = length - vs * total[c]
+        det = m11 * m22 - m12 * m21
+        if abs(det) <= threshold[c]:
+            acc, dec = np.nan, np.nan
+        else:
+            acc = (r1 * m22 - m12 * r2) / det
+            dec = (m11 * r2 - m21 * r1) / det
+        acc_empty = a_t <= 0.0
+        dec_empty = c_t <= 0.0
+        only_dec = acc_empty and not dec_empty
+        only_acc = dec_empty and not acc_empty
+        neither = acc_empty and dec_empty
+        if only_dec:
+            d_only = 2.0 * (vs - ve) / c_t
+            T[c, 3] = (length - vs * t_dec + d_only * p_dec) / vs
+            acc, dec = 0.0, d_only
+        elif only_acc:
+            a_only = 2.0 * (ve - vs) / a_t
+            T[c, 3] = (length - vs * (t1 + t2 + t3) - a_only * p_acc) / ve
+            acc, dec = a_only, 0.0
+        elif neither:
+            T[c, 3] = t4_cruise
+            acc, dec = 0.0, 0.0
+        if vs != ve and neither:
+            acc = np.nan  # a pure cruise cannot change speed
+        a_acc[c] = acc
+        a_dec[c] = dec
+        v_end[c] = vs + 0.5 * acc * a_t - 0.5 * dec * c_t
+
+
+def warm_up():
+    """Load (or compile) the loops with the argument types the planner passes."""
+    table = np.zeros((1, 6))
+    table.setflags(write=False)  # the planner's tables are read-only
+    one = np.zeros(1)
+    out = np.empty(1)
+    rate_ratio_loop(one, one, one, 0.0, 1.0, 2, table, 1, out)
+    nodes = np.array([0.0, 1.0])
+    nodes.setflags(write=False)
+    status = np.empty(1, dtype=np.int8)
+    feasible_loop(np.zeros((1, 7)), one, one, one, True, (0.0,) * 11, 0.0, 0.0,
+                  np.zeros(1, dtype=np.intp), one, True, 0.0, nodes, nodes, 0.0, 0.0, True, 0.0,
+                  0.0, 1.0, 2, table, 1, 1.0, np.zeros(0, dtype=np.intp), status)
+    dense_bad_loop(np.zeros(7), np.zeros(7), 0.0, one, True, 0.0, nodes, nodes, 0.0, True,
+                   0.0, 0.0, 1.0, 2, table, 1, False, np.zeros(1, dtype=bool))
+    skewed_top_loop(False, 0.0, 0.0, 1.0, one, one, np.ones((1, 6)), 1, np.empty(1))
+    fit_type1_loop(np.ones((1, 7)), one, one, 1.0, 0.0, 0.0, np.empty(1), np.empty(1),
+                   np.empty(1))
+    peak_speed_loop(1.0, 0.0, 0.0, 1.0, one + 1.0, one + 1.0, one + 1.0, one + 1.0, np.empty(1),
+                    np.empty(1, dtype=np.int8))
