@@ -16,11 +16,13 @@ is always within the limits and ends at rest; it is the fallback when it is
 sooner than any feasible deceleration. The core never imports rclpy.
 """
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from toas_planner import tolerances
+from toas_planner.kinematics.joint_limits import JointLimits
 from toas_planner.planner.verify import limit_ratios
 
 #: Decelerations of the trajectory clock tried (1/s^2): 1/A s to rest plus the jerk ramp.
@@ -68,12 +70,13 @@ class StopProfile:
     ts: float = 0.005
 
     @property
-    def time_to_rest(self):
+    def time_to_rest(self) -> float:
         """Return the seconds from the ``start`` sample to the last command."""
         return float((len(self.tau) - 1) * self.ts) if len(self.tau) else 0.0
 
 
-def clock_profile(acceleration, ramp_s, ts, rate_from=1.0, rate_to=0.0):
+def clock_profile(acceleration: float, ramp_s: float, ts: float, rate_from: float = 1.0,
+                  rate_to: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Return the trajectory clock's rate and position over wall time for one rate change.
 
     Parameters
@@ -158,7 +161,8 @@ class RateChange:
     acceleration: float
 
 
-def warp_samples(q, qd, ts, tau):
+def warp_samples(q: np.ndarray, qd: np.ndarray, ts: float,
+                 tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Return the trajectory's pose and velocity ``Q(tau)``, ``Q'(tau)`` (cubic Hermite).
 
     Parameters
@@ -178,9 +182,12 @@ def warp_samples(q, qd, ts, tau):
     return _hermite(q, qd, ts, np.asarray(tau, dtype=float))
 
 
-def plan_rate_change(q, qd, ts, limits, tau_from, rate_from, rate_to, history,
-                     accelerations=None, max_time=np.inf, max_delay_s=None,
-                     rel_tol=tolerances.LIMIT_RELATIVE):
+def plan_rate_change(q: np.ndarray, qd: np.ndarray, ts: float, limits: JointLimits,
+                     tau_from: float,
+                     rate_from: float, rate_to: float, history: np.ndarray,
+                     accelerations: Sequence[float] | None = None, max_time: float = np.inf,
+                     max_delay_s: float | None = None,
+                     rel_tol: float = tolerances.LIMIT_RELATIVE) -> RateChange | None:
     """Return the soonest rate change of the trajectory clock within the joint limits, or None.
 
     The clock runs at ``rate_from`` from trajectory time ``tau_from`` (the
@@ -262,7 +269,8 @@ def plan_rate_change(q, qd, ts, limits, tau_from, rate_from, rate_to, history,
     return None
 
 
-def _hermite(q, qd, ts, tau):
+def _hermite(q: np.ndarray, qd: np.ndarray, ts: float,
+             tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Cubic Hermite Q(tau) and Q'(tau) through the samples; tau in [0, (N-1) ts]."""
     f = np.clip(tau / ts, 0.0, len(q) - 1)
     i = np.minimum(np.floor(f).astype(int), len(q) - 2)
@@ -277,7 +285,8 @@ def _hermite(q, qd, ts, tau):
     return pos, dpos
 
 
-def plan_stop(q, qd, ts, limits, k_from, rel_tol=tolerances.LIMIT_RELATIVE):
+def plan_stop(q: np.ndarray, qd: np.ndarray, ts: float, limits: JointLimits, k_from: int,
+              rel_tol: float = tolerances.LIMIT_RELATIVE) -> StopProfile:
     """Return the soonest controlled stop of a trajectory from sample ``k_from`` on.
 
     Parameters
@@ -317,7 +326,7 @@ def plan_stop(q, qd, ts, limits, k_from, rel_tol=tolerances.LIMIT_RELATIVE):
         raise ValueError(f"k_from must lie in [0, {n_samples - 1}], got {k_from}")
     finish_time = (n_samples - 1 - k_from) * ts
 
-    def finish():
+    def finish() -> StopProfile:
         return StopProfile(start=k_from, q=q[k_from:].copy(), qd=qd[k_from:].copy(),
                            tau=ts * np.arange(k_from, n_samples), deceleration=0.0,
                            finishes=True, ts=ts)

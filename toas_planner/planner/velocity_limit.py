@@ -22,6 +22,7 @@ arc length:
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from toas_planner.arrays import readonly as _readonly
 
@@ -57,7 +58,7 @@ class VelocityLimitCurve:
     limiting_joint: np.ndarray
     kind: str
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         """Validate the fields and freeze the arrays."""
         s = _readonly(self.s)
         v_lim = _readonly(self.v_lim)
@@ -79,7 +80,7 @@ class VelocityLimitCurve:
         object.__setattr__(self, "acceleration_bound", _readonly(self.acceleration_bound))
         object.__setattr__(self, "limiting_joint", joints)
 
-    def __call__(self, s):
+    def __call__(self, s: float | np.ndarray) -> float | np.ndarray:
         """Return the limit at arc length ``s`` (m), linear between samples.
 
         Parameters
@@ -94,7 +95,7 @@ class VelocityLimitCurve:
         """
         return np.interp(s, self.s, self.v_lim)
 
-    def scaled(self, factor):
+    def scaled(self, factor: npt.ArrayLike) -> "VelocityLimitCurve":
         """Return a copy with ``v_lim`` multiplied by ``factor`` (scalar or (N,))."""
         factor = np.broadcast_to(np.asarray(factor, dtype=float), self.s.shape)
         if np.any(factor < 0.0) or np.any(~np.isfinite(factor)):
@@ -102,13 +103,14 @@ class VelocityLimitCurve:
         return VelocityLimitCurve(self.s, self.v_lim * factor, self.velocity_bound,
                                   self.acceleration_bound, self.limiting_joint, self.kind)
 
-    def capped(self, v_cap):
+    def capped(self, v_cap: float) -> "VelocityLimitCurve":
         """Return a copy with ``v_lim`` limited to ``v_cap`` (m/s)."""
         return VelocityLimitCurve(self.s, np.minimum(self.v_lim, v_cap), self.velocity_bound,
                                   self.acceleration_bound, self.limiting_joint, self.kind)
 
 
-def _check_limits(qd_lim, qdd_lim, n_joints):
+def _check_limits(qd_lim: npt.ArrayLike, qdd_lim: npt.ArrayLike,
+                  n_joints: int) -> tuple[np.ndarray, np.ndarray]:
     qd_lim = np.asarray(qd_lim, dtype=float)
     qdd_lim = np.asarray(qdd_lim, dtype=float)
     for name, value in (("qd_lim", qd_lim), ("qdd_lim", qdd_lim)):
@@ -120,7 +122,8 @@ def _check_limits(qd_lim, qdd_lim, n_joints):
     return qd_lim, qdd_lim
 
 
-def scaling_rate(dq, d2q, qd_lim, qdd_lim):
+def scaling_rate(dq: np.ndarray, d2q: np.ndarray, qd_lim: np.ndarray,
+                 qdd_lim: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Solve Eq. (37) in closed form: the largest admissible ``Gamma = 1/T``.
 
     ``max Gamma`` subject to ``|dq_i| Gamma <= qd_lim_i`` and
@@ -162,7 +165,8 @@ def scaling_rate(dq, d2q, qd_lim, qdd_lim):
     return gamma, g_vel.min(axis=1), g_acc.min(axis=1), joint
 
 
-def trial_vlc(s, v_trial, q_trial, ts, qd_lim, qdd_lim):
+def trial_vlc(s: np.ndarray, v_trial: np.ndarray, q_trial: np.ndarray, ts: float,
+              qd_lim: np.ndarray, qdd_lim: np.ndarray) -> VelocityLimitCurve:
     """Return the paper's VLC (Eq. 34-38) from a trial joint trajectory.
 
     For interior samples ``k = 1 .. N-2``: ``T_k = 1 / Gamma_k`` from
@@ -216,7 +220,8 @@ def trial_vlc(s, v_trial, q_trial, ts, qd_lim, qdd_lim):
     return _merge_equal_s(s, v_lim, v_vel, v_acc, joint, "trial")
 
 
-def _merge_equal_s(s, v_lim, v_vel, v_acc, joint, kind):
+def _merge_equal_s(s: np.ndarray, v_lim: np.ndarray, v_vel: np.ndarray, v_acc: np.ndarray,
+                   joint: np.ndarray, kind: str) -> "VelocityLimitCurve":
     if np.any(np.diff(s) < 0.0):
         raise ValueError("s must be non-decreasing")
     # A trial at rest (start, end) repeats s; keep the smallest limit there.
@@ -230,7 +235,8 @@ def _merge_equal_s(s, v_lim, v_vel, v_acc, joint, kind):
                               np.minimum.reduceat(v_acc, start), joint[best], kind)
 
 
-def geometric_vlc(s, q_prime, q_second, qd_lim, qdd_lim, sdd_bound=0.0):
+def geometric_vlc(s: np.ndarray, q_prime: np.ndarray, q_second: np.ndarray, qd_lim: np.ndarray,
+                  qdd_lim: np.ndarray, sdd_bound: float = 0.0) -> VelocityLimitCurve:
     """Return the VLC from the joint path's derivatives along arc length.
 
     With ``qd = q' sd`` and ``qdd = q' sdd + q'' sd^2``:
