@@ -34,8 +34,10 @@ toas_planner:
     settle_time: 0.5
     # Each 200 Hz command is stamped with the servo cycle it is due and sent
     # this long (s) before it: a send delayed by less than the lead (plus the
-    # servo bridge's late_window) still reaches the drives in its cycle.
-    command_lead: 0.01
+    # servo bridge's late_window) still reaches the drives in its cycle. The
+    # drives' buffer, as with EtherCAT DC: a stop or speed change takes effect
+    # from the first command not yet sent, i.e. this much later.
+    command_lead: 0.1
     # Requests beyond these sizes are refused rather than allowed to
     # exhaust memory.
     max_control_points: 2000

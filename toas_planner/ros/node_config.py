@@ -40,7 +40,7 @@ _DEFAULTS = {
     "home_configuration": [],
     "bag_directory": "bags",
     "settle_time": 0.5,
-    "command_lead": 0.01,
+    "command_lead": 0.1,
     "max_control_points": 2000,
     "max_samples": 400000,
     "planning_timeout": 10.0,
@@ -183,7 +183,7 @@ class PlannerNodeConfig:
     preemption: str = "reject"
     path_tolerance: float = 0.05
     goal_tolerance: float = 0.005
-    command_lead: float = 0.01
+    command_lead: float = 0.1
 
     @staticmethod
     def parameter_defaults():
