@@ -255,6 +255,10 @@ class ToasScheduler(ToasPaperScheduler):
                                  self.segment_planner(problem, constraint))
         best = split if split.ok and (not paper.ok or _duration(split) < _duration(paper)) \
             else paper
+        import os
+        if os.environ.get('TOAS_DEBUG'):
+            print('DEBUG paper', paper.ok, paper.motion is not None and _duration(paper), paper.repair_iterations, paper.segments,
+                  'split', split.ok, split.motion is not None and _duration(split), split.repair_iterations, split.segments, split.message[:150])
         other = paper if best is split else split
         times = {k: best.stage_times.get(k, 0.0) + other.stage_times.get(k, 0.0)
                  for k in set(best.stage_times) | set(other.stage_times)}
@@ -274,6 +278,9 @@ class ToasScheduler(ToasPaperScheduler):
         vlc = problem.vlc
         critical, _ = super().boundaries(problem)
         b = subdivide(vlc.s, vlc.v_lim, critical, SUBDIVIDE_RATIO, ee.a_max, ee.j_max)
+        b = split_at_dips(vlc.s, vlc.v_lim, b, DIP_SPLIT_GAIN, SUBDIVIDE_RATIO)
+        b = _drop_envelope_bound(b, critical, vlc.s, vlc.v_lim, problem.v_start, problem.v_end,
+                                 ee.a_max, ee.j_max)
         caps = np.full(b.size, np.inf)
         added = ~np.isin(b, critical)
         scale = self.boundary_scale
@@ -288,6 +295,8 @@ class ToasScheduler(ToasPaperScheduler):
         # (else the search can only creep: measured 9.8 s instead of 4.2 s
         # on a 94 mm segment).
         v_at = np.minimum(caps, scale * np.interp(b, vlc.s, vlc.v_lim))
+        # The path's own end speeds (at rest, usually) are the ends' speeds.
+        v_at[0], v_at[-1] = problem.v_start, problem.v_end
         for k in range(b.size - 1):
             inside = (vlc.s >= b[k]) & (vlc.s <= b[k + 1])
             low = scale * float(np.min(vlc.v_lim[inside], initial=np.inf))
@@ -297,6 +306,125 @@ class ToasScheduler(ToasPaperScheduler):
             lower = ends[int(np.argmin([v_at[e] for e in ends]))]
             caps[lower] = v_at[lower] = low
         return b, caps
+
+
+#: A segment is split at a dip of its limit where that shortens the time
+#: under its single-peak envelope by at least this fraction (see
+#: :func:`split_at_dips`).
+DIP_SPLIT_GAIN = 0.02
+
+
+def _unimodal_time(s, v):
+    """Return the time (s) along ``s`` (m) under the largest single-peak minorant of ``v`` (m/s).
+
+    The minorant rises to the global maximum of ``v`` and falls after it
+    (running minima from either end): what one single-peak S-curve can at
+    best follow, ignoring its accelerations.
+    """
+    p = int(np.argmax(v))
+    u = np.empty_like(v)
+    u[:p + 1] = np.minimum.accumulate(v[:p + 1][::-1])[::-1]
+    u[p:] = np.minimum.accumulate(v[p:])
+    inv = 1.0 / np.maximum(u, 1e-12)
+    return float(np.sum(0.5 * (inv[1:] + inv[:-1]) * np.diff(s)))
+
+
+def split_at_dips(s, v_lim, boundaries_s, gain, depth):
+    """Split segments at the dips of the limit that a single peak cannot follow.
+
+    One seven-phase S-curve has a single speed peak: where the limit dips
+    inside a segment and rises again, the speed after the peak stays under
+    the dip. Neither the VLC's minima (prominence and a minimum segment
+    length) nor :func:`~toas_planner.planner.segmentation.subdivide` (a
+    change must fit a jerk-limited speed change in the distance) split at a
+    dip that is deep and narrow; measured on the path suite, such a
+    segment's end speed was brought down to the dip (random_08: a boundary
+    at 0.026 m/s where the optimum passes at 0.083 m/s, 0.28 s of its 0.73 s
+    over the optimum). Repeatedly, the sample inside a segment whose split
+    shortens the time under the single-peak envelopes
+    (:func:`_unimodal_time`) the most becomes a boundary, as long as that
+    gain is at least ``gain`` of the segment's envelope time.
+
+    Parameters
+    ----------
+    s, v_lim : numpy.ndarray
+        (N,) the speed limit on arc length (m, m/s).
+    boundaries_s : numpy.ndarray
+        (M+1,) boundaries to keep (m), increasing.
+    gain : float
+        Smallest relative gain that splits (> 0).
+
+    Returns
+    -------
+    numpy.ndarray
+        (M'+1,) the boundaries, every one of ``boundaries_s`` among them (m).
+    """
+    s = np.asarray(s, dtype=float)
+    v = np.asarray(v_lim, dtype=float)
+    todo = [(float(a), float(c), None) for a, c in zip(boundaries_s[:-1], boundaries_s[1:])]
+    out = [float(boundaries_s[0])]
+    while todo:
+        a, c, threshold = todo.pop(0)
+        inside = np.flatnonzero((s > a) & (s < c))
+        if inside.size < 3:
+            out.append(c)
+            continue
+        ss = np.concatenate([[a], s[inside], [c]])
+        vv = np.concatenate([[np.interp(a, s, v)], v[inside], [np.interp(c, s, v)]])
+        whole = _unimodal_time(ss, vv)
+        # Relative to the segment as given, so ripples of the pieces do not split them.
+        threshold = gain * whole if threshold is None else threshold
+        # Only local minima of the limit are candidates, (a boundary anywhere
+        # else forces the profile's acceleration to zero on a slope), and
+        # only those the limit rises from by ``depth`` on both sides.
+        left = np.maximum.accumulate(vv)
+        right = np.maximum.accumulate(vv[::-1])[::-1]
+        cand = np.flatnonzero((vv[1:-1] <= vv[:-2]) & (vv[1:-1] <= vv[2:])) + 1
+        cand = cand[(left[cand] > (1.0 + depth) * vv[cand]) & (right[cand] > (1.0 + depth) * vv[cand])]
+        best, best_gain = None, threshold
+        for k in cand:
+            split = _unimodal_time(ss[:k + 1], vv[:k + 1]) + _unimodal_time(ss[k:], vv[k:])
+            if whole - split > best_gain:
+                best, best_gain = k, whole - split
+        if best is None:
+            out.append(c)
+            continue
+        todo[:0] = [(a, float(ss[best]), threshold), (float(ss[best]), c, threshold)]
+    return np.array(out)
+
+
+#: An added boundary is dropped where the jerk-limited envelope of the limit
+#: (braking towards a lower limit or a path end, accelerating from one) is
+#: below this fraction of the limit there.
+ENVELOPE_DROP = float(__import__("os").environ.get("TOAS_DROP", "0.95"))
+
+
+def _drop_envelope_bound(b, keep, s, v_lim, v_start, v_end, a_max, j_max):
+    """Return ``b`` without the added boundaries where the envelope, not the limit, binds.
+
+    Where the speed is set by a jerk-limited speed change towards (or from)
+    a lower limit or a path end, one S-curve follows that change exactly;
+    a boundary inside it only forces the acceleration to zero there and
+    back (measured: a braking staircase into a path end on the suite's
+    cusp_02). Boundaries in ``keep`` stay.
+    """
+    if ENVELOPE_DROP <= 0.0:
+        return b
+    s_all = np.concatenate([[s[0]], s, [s[-1]]])
+    v_all = np.concatenate([[v_start], v_lim, [v_end]])
+    v_top = float(np.max(v_lim))
+    # No speed change from v_top needs more distance than this.
+    reach = float(speed_change_distance(0.0, v_top, a_max, j_max)) + 1e-9
+    out = []
+    for x in b:
+        if x in keep or x <= s[0] or x >= s[-1]:
+            out.append(x)
+            continue
+        near = np.abs(s_all - x) <= reach
+        env = _envelope_cap(x, s_all[near], v_all[near], a_max, j_max)
+        if env >= ENVELOPE_DROP * float(np.interp(x, s, v_lim)):
+            out.append(x)
+    return np.array(out)
 
 
 def _duration(outcome):
