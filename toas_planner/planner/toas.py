@@ -278,7 +278,8 @@ class ToasScheduler(ToasPaperScheduler):
         vlc = problem.vlc
         critical, _ = super().boundaries(problem)
         b = subdivide(vlc.s, vlc.v_lim, critical, SUBDIVIDE_RATIO, ee.a_max, ee.j_max)
-        b = split_at_dips(vlc.s, vlc.v_lim, b, DIP_SPLIT_GAIN, SUBDIVIDE_RATIO)
+        if __import__("os").environ.get("TOAS_DIPS", "1") == "1":
+            b = split_at_dips(vlc.s, vlc.v_lim, b, DIP_SPLIT_GAIN, SUBDIVIDE_RATIO)
         b = _drop_envelope_bound(b, critical, vlc.s, vlc.v_lim, problem.v_start, problem.v_end,
                                  ee.a_max, ee.j_max)
         caps = np.full(b.size, np.inf)
@@ -295,8 +296,6 @@ class ToasScheduler(ToasPaperScheduler):
         # (else the search can only creep: measured 9.8 s instead of 4.2 s
         # on a 94 mm segment).
         v_at = np.minimum(caps, scale * np.interp(b, vlc.s, vlc.v_lim))
-        # The path's own end speeds (at rest, usually) are the ends' speeds.
-        v_at[0], v_at[-1] = problem.v_start, problem.v_end
         for k in range(b.size - 1):
             inside = (vlc.s >= b[k]) & (vlc.s <= b[k + 1])
             low = scale * float(np.min(vlc.v_lim[inside], initial=np.inf))
