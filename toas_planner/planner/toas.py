@@ -234,34 +234,47 @@ class ToasScheduler(ToasPaperScheduler):
 
     name = "toas"
     label = "TOAS"
+    boundary_scale = float(__import__("os").environ.get("TOAS_SCALE", str(BOUNDARY_SCALE)))
     description = ("WOA asymmetric S-curves per VLC segment (and per sub-segment where the "
                    "limit changes), joint limits searched directly")
 
     def schedule(self, problem: SchedulingProblem) -> MethodOutcome:
-        """Plan on the paper's segments and on the split ones; return the shorter."""
+        """Plan on the paper's segments, on the split ones and on a mix; return the shortest.
+
+        The mix takes, between every two consecutive VLC minima (boundaries
+        of both schedules), the segments of whichever schedule crossed that
+        stretch faster; it is planned (and verified, and repaired) like the
+        others, its segments by the same searches with the same seeds, so
+        most of them are the earlier results reused.
+        """
         t0 = time.perf_counter()
         critical, _ = ToasPaperScheduler.boundaries(self, problem)
-        t1 = time.perf_counter()
         boundaries, caps = self.boundaries(problem)
-        t2 = time.perf_counter()
-        # One tabulated constraint for both schedules: it depends on the
+        t1 = time.perf_counter()
+        # One tabulated constraint for every schedule: it depends on the
         # problem only, and building it was ~0.2 s of a diamond plan.
         constraint = _joint_constraint(problem)
-        paper = self.schedule_on(problem, critical, None, (t1 - t0) + (t2 - t1),
-                                 self.segment_planner(problem, constraint))
+        f_paper = self.segment_planner(problem, constraint)
+        paper = self.schedule_on(problem, critical, None, t1 - t0, f_paper)
         if boundaries.size == critical.size:  # nothing split: the same schedule
             return paper
-        split = self.schedule_on(problem, boundaries, caps, 0.0,
-                                 self.segment_planner(problem, constraint))
-        best = split if split.ok and (not paper.ok or _duration(split) < _duration(paper)) \
-            else paper
+        f_split = self.segment_planner(problem, constraint)
+        split = self.schedule_on(problem, boundaries, caps, 0.0, f_split)
+        outcomes = [paper, split]
+        if paper.ok and split.ok:
+            mixed = _mixed_boundaries(critical, boundaries, caps, paper.motion, split.motion)
+            if mixed is not None:
+                outcomes.append(self.schedule_on(
+                    problem, mixed[0], mixed[1], 0.0,
+                    _delegating_factory(critical, boundaries, f_paper, f_split)))
         import os
         if os.environ.get('TOAS_DEBUG'):
-            print('DEBUG paper', paper.ok, paper.motion is not None and _duration(paper), paper.repair_iterations, paper.segments,
-                  'split', split.ok, split.motion is not None and _duration(split), split.repair_iterations, split.segments, split.message[:150])
-        other = paper if best is split else split
-        times = {k: best.stage_times.get(k, 0.0) + other.stage_times.get(k, 0.0)
-                 for k in set(best.stage_times) | set(other.stage_times)}
+            print('DEBUG', [(o.ok, o.motion is not None and _duration(o), o.repair_iterations, o.segments) for o in outcomes])
+        feasible = [o for o in outcomes if o.ok]
+        # min() keeps the first of equal durations: the paper's, then the split one.
+        best = min(feasible, key=_duration) if feasible else paper
+        times = {k: sum(o.stage_times.get(k, 0.0) for o in outcomes)
+                 for o in outcomes for k in o.stage_times}
         return dataclasses.replace(best, stage_times=times)
 
     def boundaries(self, problem: SchedulingProblem) -> tuple:
@@ -424,6 +437,47 @@ def _drop_envelope_bound(b, keep, s, v_lim, v_start, v_end, a_max, j_max):
         if env >= ENVELOPE_DROP * float(np.interp(x, s, v_lim)):
             out.append(x)
     return np.array(out)
+
+
+def _mixed_boundaries(critical, boundaries, caps, paper, split):
+    """Return ``(boundaries, caps)`` of the faster schedule per stretch between minima.
+
+    ``paper`` and ``split`` are the two schedules' motions; ``critical``
+    their common boundaries, ``boundaries``/``caps`` the split ones. None
+    when one schedule is faster (or equal) on every stretch.
+    """
+    t_paper = np.interp(critical, paper.s, paper.t)
+    t_split = np.interp(critical, split.s, split.t)
+    use_split = np.diff(t_split) < np.diff(t_paper)
+    if use_split.all() or not use_split.any():
+        return None
+    region = np.clip(np.searchsorted(critical, boundaries, side="right") - 1, 0,
+                     critical.size - 2)
+    keep = np.isin(boundaries, critical) | use_split[region]
+    return boundaries[keep], caps[keep]
+
+
+def _delegating_factory(critical, boundaries, f_paper, f_split):
+    """Return a ``plan_factory`` for the mixed schedule that plans with the two others.
+
+    A mixed segment is one of the paper's (between two of ``critical``) or
+    one of the split schedule's; it is planned by that schedule's planner
+    under that schedule's index, so with the same seed and, where the
+    inputs are unchanged, from its memo.
+    """
+    def factory(v_lim_fn, boundaries_s):
+        by_paper = f_paper(v_lim_fn, critical)
+        by_split = f_split(v_lim_fn, boundaries)
+
+        def plan_segment(i, length, v_start, v_end, a_acc, a_dec):
+            j = int(np.searchsorted(critical, boundaries_s[i]))
+            if (j + 1 < critical.size and critical[j] == boundaries_s[i]
+                    and critical[j + 1] == boundaries_s[i + 1]):
+                return by_paper(j, length, v_start, v_end, a_acc, a_dec)
+            j = int(np.searchsorted(boundaries, boundaries_s[i]))
+            return by_split(j, length, v_start, v_end, a_acc, a_dec)
+        return plan_segment
+    return factory
 
 
 def _duration(outcome):
