@@ -234,7 +234,6 @@ class ToasScheduler(ToasPaperScheduler):
 
     name = "toas"
     label = "TOAS"
-    boundary_scale = float(__import__("os").environ.get("TOAS_SCALE", str(BOUNDARY_SCALE)))
     description = ("WOA asymmetric S-curves per VLC segment (and per sub-segment where the "
                    "limit changes), joint limits searched directly")
 
@@ -267,9 +266,6 @@ class ToasScheduler(ToasPaperScheduler):
                 outcomes.append(self.schedule_on(
                     problem, mixed[0], mixed[1], 0.0,
                     _delegating_factory(critical, boundaries, f_paper, f_split)))
-        import os
-        if os.environ.get('TOAS_DEBUG'):
-            print('DEBUG', [(o.ok, o.motion is not None and _duration(o), o.repair_iterations, o.segments) for o in outcomes])
         feasible = [o for o in outcomes if o.ok]
         # min() keeps the first of equal durations: the paper's, then the split one.
         best = min(feasible, key=_duration) if feasible else paper
@@ -291,8 +287,7 @@ class ToasScheduler(ToasPaperScheduler):
         vlc = problem.vlc
         critical, _ = super().boundaries(problem)
         b = subdivide(vlc.s, vlc.v_lim, critical, SUBDIVIDE_RATIO, ee.a_max, ee.j_max)
-        if __import__("os").environ.get("TOAS_DIPS", "1") == "1":
-            b = split_at_dips(vlc.s, vlc.v_lim, b, DIP_SPLIT_GAIN, SUBDIVIDE_RATIO)
+        b = split_at_dips(vlc.s, vlc.v_lim, b, DIP_SPLIT_GAIN, SUBDIVIDE_RATIO)
         b = _drop_envelope_bound(b, critical, vlc.s, vlc.v_lim, problem.v_start, problem.v_end,
                                  ee.a_max, ee.j_max)
         caps = np.full(b.size, np.inf)
@@ -327,11 +322,12 @@ DIP_SPLIT_GAIN = 0.02
 
 
 def _unimodal_time(s, v):
-    """Return the time (s) along ``s`` (m) under the largest single-peak minorant of ``v`` (m/s).
+    """Return the time (s) along ``s`` (m) under a single-peak minorant of ``v`` (m/s).
 
-    The minorant rises to the global maximum of ``v`` and falls after it
-    (running minima from either end): what one single-peak S-curve can at
-    best follow, ignoring its accelerations.
+    The minorant peaks at the highest sample of ``v`` and is the running
+    minimum towards it from either end: an estimate (not always the best
+    peak) of what one single-peak S-curve can follow, ignoring its
+    accelerations.
     """
     p = int(np.argmax(v))
     u = np.empty_like(v)
@@ -408,7 +404,7 @@ def split_at_dips(s, v_lim, boundaries_s, gain, depth):
 #: An added boundary is dropped where the jerk-limited envelope of the limit
 #: (braking towards a lower limit or a path end, accelerating from one) is
 #: below this fraction of the limit there.
-ENVELOPE_DROP = float(__import__("os").environ.get("TOAS_DROP", "0.95"))
+ENVELOPE_DROP = 0.95
 
 
 def _drop_envelope_bound(b, keep, s, v_lim, v_start, v_end, a_max, j_max):
@@ -420,8 +416,6 @@ def _drop_envelope_bound(b, keep, s, v_lim, v_start, v_end, a_max, j_max):
     back (measured: a braking staircase into a path end on the suite's
     cusp_02). Boundaries in ``keep`` stay.
     """
-    if ENVELOPE_DROP <= 0.0:
-        return b
     s_all = np.concatenate([[s[0]], s, [s[-1]]])
     v_all = np.concatenate([[v_start], v_lim, [v_end]])
     v_top = float(np.max(v_lim))

@@ -1,0 +1,128 @@
+"""TOAS's schedules beyond Algorithm 2: dips split, envelope-bound splits dropped, the mix.
+
+Seeded random limits check the properties the scheduling relies on, with
+a brute-force second computation where one exists; two generated suite
+paths check that the default TOAS is never slower than the paper's
+schedule alone (the paper's one is among its candidates).
+"""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from toas_planner.path.suite import suite_path
+from toas_planner.planner.api import PlanRequest, PlanStatus, plan
+from toas_planner.planner.boundary_scan import speed_change_distance
+from toas_planner.planner.toas import (ENVELOPE_DROP, _drop_envelope_bound, _mixed_boundaries,
+                                       _unimodal_time, split_at_dips)
+
+
+def _smooth_limit(rng, n=1500):
+    s = np.linspace(0.0, rng.uniform(0.1, 1.0), n)
+    phases = rng.uniform(0, 2 * np.pi, 3)
+    v = 0.05 + 0.04 * sum(np.sin(f * s / s[-1] * np.pi * 2 + p) / f
+                          for f, p in zip((1, 2, 3), phases)) ** 2
+    return s, v
+
+
+def _brute_unimodal_time(s, v):
+    # The single-peak minorant peaking at the highest sample, point by point.
+    p = int(np.argmax(v))
+    u = np.array([v[k:p + 1].min() if k <= p else v[p:k + 1].min() for k in range(v.size)])
+    inv = 1.0 / u
+    return float(np.sum(0.5 * (inv[1:] + inv[:-1]) * np.diff(s)))
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_unimodal_time_is_the_time_under_the_minorant_peaking_at_the_maximum(seed):
+    rng = np.random.default_rng([20261217, seed])
+    s = np.sort(rng.uniform(0.0, 1.0, 40))
+    v = rng.uniform(0.01, 1.0, 40)
+    assert _unimodal_time(s, v) == pytest.approx(_brute_unimodal_time(s, v), rel=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_a_deep_narrow_dip_inside_a_segment_becomes_a_boundary(seed):
+    rng = np.random.default_rng([20261218, seed])
+    s, v = _smooth_limit(rng)
+    keep = np.array([0.0, s[-1]])
+    k = int(rng.integers(300, 1200))
+    width = int(rng.integers(1, 6))
+    v = v.copy()
+    v[k - width:k + width + 1] = np.minimum(v[k - width:k + width + 1],
+                                            0.2 * v.min() + 1e-4 * np.abs(np.arange(-width, width + 1)))
+    b = split_at_dips(s, v, keep, 0.02, 0.1)
+    assert set(keep) <= set(b) and np.all(np.diff(b) > 0.0)
+    assert s[k] in b
+    # Every added boundary is a local minimum of the limit that it rises
+    # from by more than 10 % on both sides within its parent segment.
+    for x in b[1:-1]:
+        i = int(np.searchsorted(s, x))
+        assert s[i] == x and v[i] <= v[i - 1] and v[i] <= v[i + 1]
+        assert v[:i].max() > 1.1 * v[i] and v[i + 1:].max() > 1.1 * v[i]
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_a_monotone_limit_is_not_split_at_dips(seed):
+    rng = np.random.default_rng([20261219, seed])
+    s = np.linspace(0.0, 0.5, 800)
+    v = np.cumsum(rng.uniform(0.0, 1e-3, s.size)) + 0.01
+    keep = np.array([0.0, 0.5])
+    assert np.array_equal(split_at_dips(s, v, keep, 0.02, 0.1), keep)
+    assert np.array_equal(split_at_dips(s, v[::-1].copy(), keep, 0.02, 0.1), keep)
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_only_boundaries_the_limit_binds_at_survive_the_envelope_drop(seed):
+    rng = np.random.default_rng([20261220, seed])
+    s, v = _smooth_limit(rng, 600)
+    a_max, j_max = rng.uniform(0.05, 1.0), rng.uniform(0.5, 10.0)
+    keep = np.array([0.0, s[-1]])
+    candidates = np.concatenate([[0.0], np.sort(rng.choice(s[1:-1], 12, replace=False)),
+                                 [s[-1]]])
+    out = _drop_envelope_bound(candidates, keep, s, v, 0.0, 0.0, a_max, j_max)
+    assert set(keep) <= set(out) and set(out) <= set(candidates)
+    # Brute force: x survives iff from ENVELOPE_DROP times the limit at x,
+    # every sample of the limit below that speed -- and rest at both path
+    # ends -- is reachable by one jerk-limited speed change within its distance.
+    s_all = np.concatenate([[s[0]], s, [s[-1]]])
+    v_all = np.concatenate([[0.0], v, [0.0]])
+
+    def fits(x, v_x):
+        below = v_all < v_x
+        return bool(np.all(speed_change_distance(v_all[below], v_x, a_max, j_max)
+                           <= np.abs(s_all[below] - x)))
+
+    for x in candidates[1:-1]:
+        target = ENVELOPE_DROP * float(np.interp(x, s, v))
+        if x in out:
+            assert fits(x, target * (1.0 - 1e-9))
+        else:
+            assert not fits(x, target * (1.0 + 1e-9))
+
+
+def test_the_mix_takes_the_faster_schedule_between_every_two_minima():
+    critical = np.array([0.0, 1.0, 2.0, 3.0])
+    split_b = np.array([0.0, 0.5, 1.0, 1.3, 1.6, 2.0, 2.5, 3.0])
+    caps = np.arange(split_b.size, dtype=float)
+    s = np.linspace(0.0, 3.0, 301)
+    # The paper's schedule is faster on [1, 2], the split one elsewhere.
+    paper = SimpleNamespace(s=s, t=np.interp(s, critical, [0.0, 2.0, 3.0, 5.0]))
+    split = SimpleNamespace(s=s, t=np.interp(s, critical, [0.0, 1.0, 2.5, 3.5]))
+    b, c = _mixed_boundaries(critical, split_b, caps, paper, split)
+    assert b.tolist() == [0.0, 0.5, 1.0, 2.0, 2.5, 3.0]
+    assert c.tolist() == [0.0, 1.0, 2.0, 5.0, 6.0, 7.0]
+    assert _mixed_boundaries(critical, split_b, caps, paper, paper) is None
+    faster = SimpleNamespace(s=s, t=np.interp(s, critical, [0.0, 1.0, 1.5, 2.0]))
+    assert _mixed_boundaries(critical, split_b, caps, paper, faster) is None
+
+
+@pytest.mark.parametrize("name", ["cusp_02", "random_08"])
+def test_toas_is_never_slower_than_the_paper_schedule_and_within_the_limits(name):
+    path = suite_path(name)
+    toas = plan(PlanRequest(curve=path.curve, method="toas", limits=path.limits))
+    paper = plan(PlanRequest(curve=path.curve, method="toas_paper", limits=path.limits))
+    assert toas.status is PlanStatus.SUCCESS, toas.message
+    assert toas.diagnostics.violations == 0
+    assert toas.trajectory.duration <= paper.trajectory.duration
