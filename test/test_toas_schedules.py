@@ -82,24 +82,26 @@ def test_only_boundaries_the_limit_binds_at_survive_the_envelope_drop(seed):
     candidates = np.concatenate([[0.0], np.sort(rng.choice(s[1:-1], 12, replace=False)),
                                  [s[-1]]])
     out = _drop_envelope_bound(candidates, keep, s, v, 0.0, 0.0, a_max, j_max)
-    assert set(keep) <= set(out) and set(out) <= set(candidates)
-    # Brute force: x survives iff from ENVELOPE_DROP times the limit at x,
-    # every sample of the limit below that speed -- and rest at both path
-    # ends -- is reachable by one jerk-limited speed change within its distance.
+    assert set(keep) <= set(out) and set(out) <= set(candidates) | set(s)
+    assert np.all(np.diff(out) > 0.0)
+    # Brute force: the limit binds at x iff from ENVELOPE_DROP times the
+    # limit at x every sample of the limit below that speed -- and rest at
+    # both path ends -- is reachable by one jerk-limited speed change
+    # within its distance.
     s_all = np.concatenate([[s[0]], s, [s[-1]]])
     v_all = np.concatenate([[0.0], v, [0.0]])
 
-    def fits(x, v_x):
+    def fits(x, factor):
+        v_x = factor * ENVELOPE_DROP * float(np.interp(x, s, v))
         below = v_all < v_x
         return bool(np.all(speed_change_distance(v_all[below], v_x, a_max, j_max)
                            <= np.abs(s_all[below] - x)))
 
-    for x in candidates[1:-1]:
-        target = ENVELOPE_DROP * float(np.interp(x, s, v))
-        if x in out:
-            assert fits(x, target * (1.0 - 1e-9))
-        else:
-            assert not fits(x, target * (1.0 + 1e-9))
+    for x in out[1:-1]:  # every added boundary left (kept or moved) is one the limit binds at
+        assert fits(x, 1.0 - 1e-9)
+    for x in candidates[1:-1]:  # and every candidate the limit binds at is kept
+        if fits(x, 1.0 + 1e-9):
+            assert x in out
 
 
 def test_the_mix_takes_the_faster_schedule_between_every_two_minima():

@@ -408,29 +408,47 @@ ENVELOPE_DROP = 0.95
 
 
 def _drop_envelope_bound(b, keep, s, v_lim, v_start, v_end, a_max, j_max):
-    """Return ``b`` without the added boundaries where the envelope, not the limit, binds.
+    """Return ``b`` with the added boundaries where the envelope, not the limit, binds moved.
 
     Where the speed is set by a jerk-limited speed change towards (or from)
     a lower limit or a path end, one S-curve follows that change exactly;
     a boundary inside it only forces the acceleration to zero there and
     back (measured: a braking staircase into a path end on the suite's
-    cusp_02). Boundaries in ``keep`` stay.
+    cusp_02). Such a boundary moves to the nearest sample between its
+    neighbours where the limit binds again (where the speed reached from
+    rest meets a rising limit: on the suite's circle_02 the one S-curve
+    from rest otherwise crept under the limit for 0.2 m), or is dropped
+    when there is none. Boundaries in ``keep`` stay.
     """
     s_all = np.concatenate([[s[0]], s, [s[-1]]])
     v_all = np.concatenate([[v_start], v_lim, [v_end]])
     v_top = float(np.max(v_lim))
     # No speed change from v_top needs more distance than this.
     reach = float(speed_change_distance(0.0, v_top, a_max, j_max)) + 1e-9
-    out = []
-    for x in b:
-        if x in keep or x <= s[0] or x >= s[-1]:
-            out.append(x)
-            continue
+
+    def binds(x):
         near = np.abs(s_all - x) <= reach
         env = _envelope_cap(x, s_all[near], v_all[near], a_max, j_max)
-        if env >= ENVELOPE_DROP * float(np.interp(x, s, v_lim)):
-            out.append(x)
+        return env >= ENVELOPE_DROP * float(np.interp(x, s, v_lim))
+
+    out = []
+    for i, x in enumerate(b):
+        if x in keep or x <= s[0] or x >= s[-1] or binds(x):
+            out.append(float(x))
+            continue
+        between = s[(s > out[-1]) & (s < b[i + 1])]
+        order = between[np.argsort(np.abs(between - x), kind="stable")]
+        # A bounded number of tries, nearest first (each is a bisection
+        # over the samples within reach).
+        for y in order[::max(1, order.size // _MOVE_TRIES)][:_MOVE_TRIES]:
+            if binds(y):
+                out.append(float(y))
+                break
     return np.array(out)
+
+
+#: Most positions tried for a boundary :func:`_drop_envelope_bound` moves.
+_MOVE_TRIES = 24
 
 
 def _mixed_boundaries(critical, boundaries, caps, paper, split):
