@@ -4,12 +4,17 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 REPO_ROOT = Path(__file__).resolve().parent.parent
 SOURCES = ["toas_planner", "test", "tools", "setup.py"]
 #: Magic methods (``__post_init__`` validation) and ``__init__`` (documented in the class).
 LIBRARY_IGNORES = "D105,D107"
 #: Tests need no docstrings on modules, classes, functions and fixtures.
 TEST_DOCSTRING_IGNORES = "D100,D101,D102,D103,D104,D105,D107"
+
+#: Whole-code checks (a cold mypy alone is ~25 s): `make lint` and `make test` run them.
+pytestmark = pytest.mark.lint
 
 
 def _run(*argv):
@@ -42,7 +47,9 @@ MYPY_CACHE = REPO_ROOT / ".mypy_cache"
 
 
 def test_mypy_library():
-    # Default mypy (annotated code is checked; rclpy and other untyped wheels are Any).
-    code, output = _run("mypy", "--ignore-missing-imports", "--no-error-summary",
+    # setup.cfg's [mypy] sections: the modules that must annotate every function.
+    # Annotated code is checked; rclpy and other untyped wheels are Any.
+    code, output = _run("mypy", "--config-file", "setup.cfg", "--ignore-missing-imports",
+                        "--no-error-summary",
                         "--cache-dir", str(MYPY_CACHE), "toas_planner")
     assert code == 0, output
