@@ -122,15 +122,15 @@ def _digest(result):
 #: scale its weights to a largest weight of 1. TOAS butterfly again (61.120 -> 58.970 s) when
 #: TOAS began to also plan on segments split where the limit changes and keep the shorter;
 #: toas_paper, the paper's segments only, keeps TOAS's former trajectories bit for bit.
-#: TOAS both (diamond 6.150 -> 6.115 s, butterfly 58.970 -> 57.285 s) when its split
-#: schedule began to split at narrow dips, to drop splits where a speed change (not the
-#: limit) binds, and TOAS to also plan the mix of the faster schedule per stretch.
+#: TOAS both (diamond 6.150 -> 6.120 s, butterfly 58.970 -> 56.915 s) when its split
+#: schedule began to split at narrow dips, to move (or drop) splits where a speed change,
+#: not the limit, binds, and TOAS to also plan the mix of the faster schedule per stretch.
 TRAJECTORY_HASHES = {
-    ("diamond", "simulation", "toas"): "71de04ee3a494bf5",
+    ("diamond", "simulation", "toas"): "aabed885d04258f6",
     ("diamond", "simulation", "toas_paper"): "74b2c7f4459a1f7d",
     ("diamond", "simulation", "bla"): "a2676350e476e7f5",
     ("diamond", "simulation", "tss"): "743ea5fafe29a1b7",
-    ("butterfly", "experiment", "toas"): "d7e9d673b2141525",
+    ("butterfly", "experiment", "toas"): "5f87e3ba6fe467ee",
     ("butterfly", "experiment", "toas_paper"): "a4ce495b3f08259d",
 }
 

@@ -50,8 +50,8 @@ def test_a_deep_narrow_dip_inside_a_segment_becomes_a_boundary(seed):
     k = int(rng.integers(300, 1200))
     width = int(rng.integers(1, 6))
     v = v.copy()
-    v[k - width:k + width + 1] = np.minimum(v[k - width:k + width + 1],
-                                            0.2 * v.min() + 1e-4 * np.abs(np.arange(-width, width + 1)))
+    vee = 0.2 * v.min() + 1e-4 * np.abs(np.arange(-width, width + 1))
+    v[k - width:k + width + 1] = np.minimum(v[k - width:k + width + 1], vee)
     b = split_at_dips(s, v, keep, 0.02, 0.1)
     assert set(keep) <= set(b) and np.all(np.diff(b) > 0.0)
     assert s[k] in b

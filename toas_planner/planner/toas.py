@@ -26,7 +26,7 @@ profile. :class:`SegmentChoice` counts how often each won.
 
 import dataclasses
 import time
-from typing import Optional
+from typing import Any, Callable, Optional
 
 import numpy as np
 
@@ -326,7 +326,7 @@ class ToasScheduler(ToasPaperScheduler):
 DIP_SPLIT_GAIN = 0.02
 
 
-def _unimodal_time(s, v):
+def _unimodal_time(s: np.ndarray, v: np.ndarray) -> float:
     """Return the time (s) along ``s`` (m) under a single-peak minorant of ``v`` (m/s).
 
     The minorant peaks at the highest sample of ``v`` and is the running
@@ -342,7 +342,8 @@ def _unimodal_time(s, v):
     return float(np.sum(0.5 * (inv[1:] + inv[:-1]) * np.diff(s)))
 
 
-def split_at_dips(s, v_lim, boundaries_s, gain, depth):
+def split_at_dips(s: np.ndarray, v_lim: np.ndarray, boundaries_s: np.ndarray, gain: float,
+                  depth: float) -> np.ndarray:
     """Split segments at the dips of the limit that a single peak cannot follow.
 
     One seven-phase S-curve has a single speed peak: where the limit dips
@@ -374,7 +375,7 @@ def split_at_dips(s, v_lim, boundaries_s, gain, depth):
     """
     s = np.asarray(s, dtype=float)
     v = np.asarray(v_lim, dtype=float)
-    todo = [(float(a), float(c), None) for a, c in zip(boundaries_s[:-1], boundaries_s[1:])]
+    todo: list = [(float(a), float(c), None) for a, c in zip(boundaries_s[:-1], boundaries_s[1:])]
     out = [float(boundaries_s[0])]
     while todo:
         a, c, threshold = todo.pop(0)
@@ -387,13 +388,14 @@ def split_at_dips(s, v_lim, boundaries_s, gain, depth):
         whole = _unimodal_time(ss, vv)
         # Relative to the segment as given, so ripples of the pieces do not split them.
         threshold = gain * whole if threshold is None else threshold
-        # Only local minima of the limit are candidates, (a boundary anywhere
+        # Only local minima of the limit are candidates (a boundary anywhere
         # else forces the profile's acceleration to zero on a slope), and
         # only those the limit rises from by ``depth`` on both sides.
         left = np.maximum.accumulate(vv)
         right = np.maximum.accumulate(vv[::-1])[::-1]
         cand = np.flatnonzero((vv[1:-1] <= vv[:-2]) & (vv[1:-1] <= vv[2:])) + 1
-        cand = cand[(left[cand] > (1.0 + depth) * vv[cand]) & (right[cand] > (1.0 + depth) * vv[cand])]
+        rises = (1.0 + depth) * vv[cand]
+        cand = cand[(left[cand] > rises) & (right[cand] > rises)]
         best, best_gain = None, threshold
         for k in cand:
             split = _unimodal_time(ss[:k + 1], vv[:k + 1]) + _unimodal_time(ss[k:], vv[k:])
@@ -412,7 +414,9 @@ def split_at_dips(s, v_lim, boundaries_s, gain, depth):
 ENVELOPE_DROP = 0.95
 
 
-def _drop_envelope_bound(b, keep, s, v_lim, v_start, v_end, a_max, j_max):
+def _drop_envelope_bound(b: np.ndarray, keep: np.ndarray, s: np.ndarray, v_lim: np.ndarray,
+                         v_start: float, v_end: float, a_max: float,
+                         j_max: float) -> np.ndarray:
     """Return ``b`` with the added boundaries where the envelope, not the limit, binds moved.
 
     Where the speed is set by a jerk-limited speed change towards (or from)
@@ -431,7 +435,7 @@ def _drop_envelope_bound(b, keep, s, v_lim, v_start, v_end, a_max, j_max):
     # No speed change from v_top needs more distance than this.
     reach = float(speed_change_distance(0.0, v_top, a_max, j_max)) + 1e-9
 
-    def binds(x):
+    def binds(x: float) -> bool:
         near = np.abs(s_all - x) <= reach
         env = _envelope_cap(x, s_all[near], v_all[near], a_max, j_max)
         return env >= ENVELOPE_DROP * float(np.interp(x, s, v_lim))
@@ -456,7 +460,8 @@ def _drop_envelope_bound(b, keep, s, v_lim, v_start, v_end, a_max, j_max):
 _MOVE_TRIES = 24
 
 
-def _mixed_boundaries(critical, boundaries, caps, paper, split):
+def _mixed_boundaries(critical: np.ndarray, boundaries: np.ndarray, caps: np.ndarray,
+                      paper: Any, split: Any) -> Optional[tuple]:
     """Return ``(boundaries, caps)`` of the faster schedule per stretch between minima.
 
     ``paper`` and ``split`` are the two schedules' motions; ``critical``
@@ -474,7 +479,9 @@ def _mixed_boundaries(critical, boundaries, caps, paper, split):
     return boundaries[keep], caps[keep]
 
 
-def _delegating_factory(critical, boundaries, f_paper, f_split):
+def _delegating_factory(critical: np.ndarray, boundaries: np.ndarray,
+                        f_paper: SegmentPlannerFactory,
+                        f_split: SegmentPlannerFactory) -> SegmentPlannerFactory:
     """Return a ``plan_factory`` for the mixed schedule that plans with the two others.
 
     A mixed segment is one of the paper's (between two of ``critical``) or
@@ -482,11 +489,12 @@ def _delegating_factory(critical, boundaries, f_paper, f_split):
     under that schedule's index, so with the same seed and, where the
     inputs are unchanged, from its memo.
     """
-    def factory(v_lim_fn, boundaries_s):
+    def factory(v_lim_fn: Callable, boundaries_s: np.ndarray) -> Callable:
         by_paper = f_paper(v_lim_fn, critical)
         by_split = f_split(v_lim_fn, boundaries)
 
-        def plan_segment(i, length, v_start, v_end, a_acc, a_dec):
+        def plan_segment(i: int, length: float, v_start: float, v_end: float, a_acc: float,
+                         a_dec: float) -> SCurveResult:
             j = int(np.searchsorted(critical, boundaries_s[i]))
             if (j + 1 < critical.size and critical[j] == boundaries_s[i]
                     and critical[j + 1] == boundaries_s[i + 1]):
