@@ -12,18 +12,21 @@ Times: ``*_stamp_ns`` fields are absolute header stamps of the node clock
 trajectory (s).
 """
 
+import os
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Optional
+from typing import Any, Optional
 
 import numpy as np
 
-from toas_planner.arrays import readonly as _frozen
 from toas_planner import interface_names as ifn
+from toas_planner.arrays import readonly as _frozen
 from toas_planner.bags.reader import BagReader
+from toas_planner.path.nurbs import NurbsCurve
 
 
-def _suffix(topic):
+def _suffix(topic: ifn.Topic) -> str:
     return topic.name.rsplit("/", 1)[1]
 
 
@@ -46,15 +49,15 @@ STREAMER_STATUS = "toas_planner: command streamer"
 DRIVE_STATUS_PREFIX = "servo_bridge: "
 
 
-def _stamp_s(stamp):
+def _stamp_s(stamp: Any) -> float:
     return stamp.sec + 1e-9 * stamp.nanosec
 
 
-def _stamp_ns(stamp):
+def _stamp_ns(stamp: Any) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
-def series_from_decoded(msg):
+def series_from_decoded(msg: Any) -> dict[str, np.ndarray]:
     """Return ``{label: array}`` of a decoded Float64MultiArray series.
 
     Parameters
@@ -164,27 +167,27 @@ class ExecutionData:
     drive_servo_time_ns: Optional[int] = None
 
     @property
-    def has_plan(self):
+    def has_plan(self) -> bool:
         """bool: the planned joint trajectory is present."""
         return self.planned_t is not None and self.planned_t.size > 0
 
     @property
-    def has_states(self):
+    def has_states(self) -> bool:
         """bool: measured joint states are present."""
         return self.state_stamp_ns is not None and self.state_stamp_ns.size > 0
 
     @property
-    def has_commands(self):
+    def has_commands(self) -> bool:
         """bool: sent commands are present."""
         return self.command_stamp_ns is not None and self.command_stamp_ns.size > 0
 
     @property
-    def has_speed(self):
+    def has_speed(self) -> bool:
         """bool: the planned tool speed is present."""
         return self.speed_s is not None and self.speed_s.size > 0
 
 
-def _find_plan_topics(reader):
+def _find_plan_topics(reader: BagReader) -> dict[str, str]:
     """Return {suffix: topic name} of the review topics present (any node name)."""
     found = {}
     for topic in reader.topics:
@@ -195,14 +198,15 @@ def _find_plan_topics(reader):
     return found
 
 
-def _last_message(reader, topic):
+def _last_message(reader: BagReader, topic: str) -> Any:
     last = None
     for item in reader.messages(topic):
         last = item.message
     return last
 
 
-def _joint_states(reader, topic, joint_names):
+def _joint_states(reader: BagReader, topic: str, joint_names: Sequence[str]
+                  ) -> tuple[Sequence[str], tuple[np.ndarray, ...] | None]:
     stamps, positions, velocities, delays = [], [], [], []
     order = None
     names = joint_names
@@ -231,7 +235,8 @@ def _joint_states(reader, topic, joint_names):
                    _frozen(delays))
 
 
-def _diagnostics(reader, topic):
+def _diagnostics(reader: BagReader, topic: str) -> tuple[
+        dict[str, str] | None, int | None, int | None, dict[int, tuple[int, int]], int | None]:
     streamer = None
     first_received = last_received = None
     streams = {}
@@ -267,7 +272,7 @@ def _diagnostics(reader, topic):
     return streamer, first_received, last_received, streams, servo_time
 
 
-def command_counts(data):
+def command_counts(data: ExecutionData) -> dict[str, Any]:
     """Sent, received, late and lost commands of one execution, from its bag.
 
     The one count that ``toas demo`` and ``toas report`` both print.
@@ -293,25 +298,26 @@ def command_counts(data):
         ``wall`` bridge, ``commands_received`` and ``commands_lost`` from the
         change of its total over the bag (late ones are not told apart).
     """
-    counts = {}
+    counts: dict[str, int] = {}
     streamer = data.streamer or {}
-    if data.has_commands:
+    stamps = data.command_stamp_ns if data.has_commands else None
+    if stamps is not None:
         # The planner writes every command it sent into the bag when the run
         # ends; its last status in the bag may be from mid-stream.
-        counts["commands_sent"] = int(data.command_stamp_ns.size)
+        counts["commands_sent"] = int(stamps.size)
     else:
         try:
             counts["commands_sent"] = int(float(streamer["sent"]))
         except (KeyError, ValueError):
             pass
-    first = int(data.command_stamp_ns[0]) if data.has_commands else None
-    if first is not None and first in data.drive_streams:
+    first = int(stamps[0]) if stamps is not None else None
+    if stamps is not None and first in data.drive_streams:
         applied, late = data.drive_streams[first]
         counts["commands_received"] = applied
         counts["commands_late"] = late
         if data.drive_servo_time_ns is not None:
             counts["commands_pending"] = int(np.count_nonzero(
-                data.command_stamp_ns >= data.drive_servo_time_ns))
+                stamps >= data.drive_servo_time_ns))
     elif data.drive_commands_received is not None:
         counts["commands_received"] = (data.drive_commands_received
                                        - (data.drive_commands_received_start or 0))
@@ -322,7 +328,7 @@ def command_counts(data):
     return counts
 
 
-def load_execution(bag):
+def load_execution(bag: str | os.PathLike[str]) -> ExecutionData:
     """Read the arrays of one execution from a bag.
 
     Parameters
@@ -350,9 +356,9 @@ def load_execution(bag):
         raise ValueError(f"{str(path)!r} is not a readable bag: {reason}") from None
     counts = reader.message_counts()
     plan_topics = _find_plan_topics(reader)
-    fields = {"bag_path": str(path), "message_counts": dict(counts)}
+    fields: dict[str, Any] = {"bag_path": str(path), "message_counts": dict(counts)}
 
-    joint_names = ()
+    joint_names: Sequence[str] = ()
     if PLANNED_TRAJECTORY in plan_topics:
         msg = _last_message(reader, plan_topics[PLANNED_TRAJECTORY])
         joint_names = tuple(msg.joint_names)
@@ -402,7 +408,8 @@ __all__ = ["ExecutionData", "command_counts", "load_execution", "series_from_dec
            "tracking_from_bag"]
 
 
-def tracking_from_bag(bag_dir, first_command, t_plan, q_plan, curve):
+def tracking_from_bag(bag_dir: str | Path, first_command: int, t_plan: np.ndarray,
+                      q_plan: np.ndarray, curve: NurbsCurve) -> dict[str, Any]:
     """Measure an execution's tracking error in its bag (what ``toas demo`` prints).
 
     Parameters

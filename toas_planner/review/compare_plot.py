@@ -8,7 +8,8 @@ TOAS's segment boundaries, and a small table of durations.
 
 import os
 from pathlib import Path
-from typing import Any
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
 
 import matplotlib
 
@@ -19,6 +20,9 @@ from matplotlib.figure import Figure  # noqa: E402
 
 from toas_planner.planner.methods import METHODS  # noqa: E402
 from toas_planner.review.figures import DPI, draw_vlc_and_boundaries  # noqa: E402
+
+if TYPE_CHECKING:
+    from toas_planner.planner.api import PlanDiagnostics, PlanResult
 
 #: Line style of the paper's methods (Figure 7; TMP and TOPP-RA added); a
 #: registered method without one gets :func:`method_style`'s default.
@@ -38,7 +42,7 @@ METHOD_ORDER = tuple(METHODS)
 _DEFAULT_COLORS = ("tab:brown", "tab:pink", "tab:gray", "tab:olive", "tab:cyan")
 
 
-def method_style(method):
+def method_style(method: str) -> dict[str, Any]:
     """Line style of ``method``: its own, or a distinct default with its registry label."""
     if method in METHOD_STYLES:
         return METHOD_STYLES[method]
@@ -49,12 +53,12 @@ def method_style(method):
                 linewidth=1.2, label=label)
 
 
-def _ordered(results):
+def _ordered(results: Mapping[str, "PlanResult"]) -> list[str]:
     known = [m for m in METHOD_ORDER if m in results]
     return known + [m for m in results if m not in known]
 
 
-def _vlc_source(results):
+def _vlc_source(results: Mapping[str, "PlanResult"]) -> "PlanDiagnostics | None":
     """Return the diagnostics whose VLC and boundaries to draw (TOAS first)."""
     for method in ("toas", *results):
         result = results.get(method)

@@ -6,32 +6,41 @@ measured thin; limits dashed; segment boundaries dashed black; the VLC
 dotted grey (as in the paper).
 """
 
+import os
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
 matplotlib.use("Agg")
 
 import numpy as np  # noqa: E402
+import numpy.typing as npt  # noqa: E402
+from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
+
+from toas_planner.kinematics.tracking_error import TrackingError  # noqa: E402
 
 #: Resolution of every review PNG (dots per inch).
 DPI = 100
-PLANNED_STYLE = dict(color="tab:orange", linewidth=1.6)
-MEASURED_STYLE = dict(color="tab:blue", linewidth=0.8, alpha=0.75)
-LIMIT_STYLE = dict(color="0.35", linestyle="--", linewidth=1.0)
-VLC_STYLE = dict(color="0.55", linestyle=":", linewidth=1.6)
-BOUNDARY_STYLE = dict(color="black", linestyle="--", linewidth=0.7, alpha=0.7)
+PLANNED_STYLE: dict[str, Any] = dict(color="tab:orange", linewidth=1.6)
+MEASURED_STYLE: dict[str, Any] = dict(color="tab:blue", linewidth=0.8, alpha=0.75)
+LIMIT_STYLE: dict[str, Any] = dict(color="0.35", linestyle="--", linewidth=1.0)
+VLC_STYLE: dict[str, Any] = dict(color="0.55", linestyle=":", linewidth=1.6)
+BOUNDARY_STYLE: dict[str, Any] = dict(color="black", linestyle="--", linewidth=0.7, alpha=0.7)
 
 
-def _save(fig, out_png):
+def _save(fig: Figure, out_png: str | os.PathLike[str]) -> Path:
     out_png = Path(out_png)
     out_png.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out_png, dpi=DPI)
     return out_png
 
 
-def draw_vlc_and_boundaries(ax, vlc_s=None, vlc_v=None, boundaries_s=None):
+def draw_vlc_and_boundaries(ax: Axes, vlc_s: np.ndarray | None = None,
+                            vlc_v: np.ndarray | None = None,
+                            boundaries_s: np.ndarray | None = None) -> None:
     """Draw the VLC (dotted grey) and segment boundaries (dashed black) on ``ax``.
 
     Parameters
@@ -49,9 +58,12 @@ def draw_vlc_and_boundaries(ax, vlc_s=None, vlc_v=None, boundaries_s=None):
             ax.axvline(s, label="segment boundaries" if k == 0 else None, **BOUNDARY_STYLE)
 
 
-def speed_profile_figure(out_png, s, sd, vlc_s=None, vlc_v=None, boundaries_s=None,
-                         measured_s=None, measured_sd=None, title="",
-                         measured_label="measured tool speed"):
+def speed_profile_figure(out_png: str | os.PathLike[str], s: np.ndarray, sd: np.ndarray,
+                         vlc_s: np.ndarray | None = None, vlc_v: np.ndarray | None = None,
+                         boundaries_s: np.ndarray | None = None,
+                         measured_s: np.ndarray | None = None,
+                         measured_sd: np.ndarray | None = None, title: str = "",
+                         measured_label: str = "measured tool speed") -> Path:
     """Figure 7: end-effector speed along arc length with the VLC and segments.
 
     Parameters
@@ -91,18 +103,22 @@ def speed_profile_figure(out_png, s, sd, vlc_s=None, vlc_v=None, boundaries_s=No
     return _save(fig, out_png)
 
 
-def _worst(values, limit):
+def _worst(values: npt.ArrayLike, limit: float) -> tuple[float, int | None]:
     """Return (ratio, sample index) of the largest |values| / limit, or (nan, None)."""
-    values = np.abs(np.asarray(values, dtype=float))
-    if values.size == 0 or np.all(np.isnan(values)):
+    magnitude = np.abs(np.asarray(values, dtype=float))
+    if magnitude.size == 0 or np.all(np.isnan(magnitude)):
         return float("nan"), None
-    k = int(np.nanargmax(values))
-    return float(values[k] / limit), k
+    k = int(np.nanargmax(magnitude))
+    return float(magnitude[k] / limit), k
 
 
-def joint_limits_figure(out_png, joint_names, planned_t, planned_qd, planned_qdd,
-                        velocity_limit, acceleration_limit, measured_t=None, measured_qd=None,
-                        measured_acc_t=None, measured_qdd=None, title=""):
+def joint_limits_figure(out_png: str | os.PathLike[str], joint_names: Sequence[str],
+                        planned_t: np.ndarray, planned_qd: np.ndarray, planned_qdd: np.ndarray,
+                        velocity_limit: np.ndarray, acceleration_limit: np.ndarray,
+                        measured_t: np.ndarray | None = None,
+                        measured_qd: np.ndarray | None = None,
+                        measured_acc_t: np.ndarray | None = None,
+                        measured_qdd: np.ndarray | None = None, title: str = "") -> Path:
     """Figure 8: per joint velocity and acceleration, planned and measured, against limits.
 
     Parameters
@@ -177,8 +193,10 @@ def joint_limits_figure(out_png, joint_names, planned_t, planned_qd, planned_qdd
     return _save(fig, out_png)
 
 
-def joint_averages_figure(out_png, joint_names, planned_qd, planned_qdd, measured_qd=None,
-                          measured_qdd=None, title=""):
+def joint_averages_figure(out_png: str | os.PathLike[str], joint_names: Sequence[str],
+                          planned_qd: np.ndarray, planned_qdd: np.ndarray,
+                          measured_qd: np.ndarray | None = None,
+                          measured_qdd: np.ndarray | None = None, title: str = "") -> Path:
     """Figure 9: average |joint velocity| and |joint acceleration| per joint as bars.
 
     Parameters
@@ -220,7 +238,7 @@ def joint_averages_figure(out_png, joint_names, planned_qd, planned_qdd, measure
     return _save(fig, out_png)
 
 
-def tracking_metrics_title(summary):
+def tracking_metrics_title(summary: Mapping[str, Any]) -> str:
     """Return the Tables 3-5 metrics of a TrackingError summary as one title line."""
     return (f"position error mean {summary['mean_position_m']:.3e} m, max "
             f"{summary['max_position_m']:.3e} m | orientation error mean "
@@ -230,7 +248,8 @@ def tracking_metrics_title(summary):
             f"{summary['max_path_deviation_m']:.3e} m ({summary['samples']} joint states)")
 
 
-def tracking_error_figure(out_png, tracking, title=""):
+def tracking_error_figure(out_png: str | os.PathLike[str], tracking: TrackingError,
+                          title: str = "") -> Path:
     """End-effector position and orientation tracking error over time (Tables 3-5).
 
     Parameters
@@ -267,8 +286,10 @@ def tracking_error_figure(out_png, tracking, title=""):
     return _save(fig, out_png)
 
 
-def arm_along_path_figure(out_png, arms, arm_times, path_points, tool_trace=None, title="",
-                          arm_source="planned"):
+def arm_along_path_figure(out_png: str | os.PathLike[str], arms: npt.ArrayLike,
+                          arm_times: npt.ArrayLike, path_points: npt.ArrayLike,
+                          tool_trace: npt.ArrayLike | None = None, title: str = "",
+                          arm_source: str = "planned") -> Path:
     """Draw the arm (links as lines from FK) at several instants, the path and the tool trace.
 
     A 3D view, the top view (x-y) and the front view (y-z, looking along
@@ -299,7 +320,9 @@ def arm_along_path_figure(out_png, arms, arm_times, path_points, tool_trace=None
     from matplotlib import colormaps
 
     arms = np.asarray(arms, dtype=float)
+    arm_times = np.asarray(arm_times, dtype=float)
     path_points = np.asarray(path_points, dtype=float)
+    trace = None if tool_trace is None else np.asarray(tool_trace, dtype=float)
     fig = Figure(figsize=(17, 6.2))
     ax3 = fig.add_subplot(1, 3, 1, projection="3d")
     ax2 = fig.add_subplot(1, 3, 2)
@@ -308,8 +331,7 @@ def arm_along_path_figure(out_png, arms, arm_times, path_points, tool_trace=None
     for ax, axes in ((ax3, (0, 1, 2)), (ax2, (0, 1)), (ax_front, (1, 2))):
         coords = [path_points[:, i] for i in axes]
         ax.plot(*coords, color="tab:orange", linewidth=2.2, label="planned tool path")
-        if tool_trace is not None and len(tool_trace):
-            trace = np.asarray(tool_trace, dtype=float)
+        if trace is not None and len(trace):
             ax.plot(*[trace[:, i] for i in axes], color="tab:green", linewidth=1.0,
                     linestyle="--", label="measured tool trace (FK of /joint_states)")
         for k, (arm, shade) in enumerate(zip(arms, shades)):

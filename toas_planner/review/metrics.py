@@ -6,11 +6,15 @@ the arrays of :class:`toas_planner.review.bag_data.ExecutionData`.
 """
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 from toas_planner.tolerances import LIMIT_SET_INFERENCE_RELATIVE
+
+if TYPE_CHECKING:
+    from toas_planner.kinematics.robot import RobotModel
 
 #: Sampling period assumed when a bag has no planned trajectory (s).
 DEFAULT_PERIOD_S = 0.005
@@ -90,7 +94,7 @@ def infer_limit_set(qd: np.ndarray, qdd: np.ndarray, candidates: dict[str, Any])
     return LimitSetGuess(name=name, fits=bool(fitting), worst_ratio=worst)
 
 
-def sampling_period(t):
+def sampling_period(t: npt.ArrayLike) -> float:
     """Return the median spacing of sample times ``t`` (s), or the 5 ms default."""
     t = np.asarray(t, dtype=float)
     if t.size < 2:
@@ -126,7 +130,7 @@ def command_lateness_s(stamp_ns: np.ndarray, period_s: float) -> np.ndarray:
     return offset - offset.min()
 
 
-def percentiles_ms(values_s):
+def percentiles_ms(values_s: npt.ArrayLike) -> dict[str, float]:
     """Return ``{"p50", "p99", "max"}`` of ``values_s`` in milliseconds (NaN if empty)."""
     values_s = np.asarray(values_s, dtype=float)
     if values_s.size == 0:
@@ -232,7 +236,7 @@ def windowed_speed(t: np.ndarray, distance: np.ndarray, period_s: float,
     return d, (d[hi] - d[lo]) / span
 
 
-def increasing_samples(t):
+def increasing_samples(t: npt.ArrayLike) -> np.ndarray:
     """Return a boolean mask keeping the samples whose time increases strictly.
 
     Duplicated or out-of-order stamps would make finite differences infinite.
@@ -248,7 +252,7 @@ def increasing_samples(t):
     return keep
 
 
-def tool_positions(robot, q: np.ndarray) -> np.ndarray:
+def tool_positions(robot: "RobotModel", q: np.ndarray) -> np.ndarray:
     """Return the tool-origin positions ``oMtool.translation`` of joint samples.
 
     Parameters
