@@ -10,7 +10,7 @@ Hermite guess from the table polished by safeguarded Newton steps.
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, overload
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -247,7 +247,7 @@ class ArcLengthPath:
 
     def _gauss_legendre(self, u_start: np.ndarray, width: np.ndarray) -> np.ndarray:
         points = u_start[:, None] + width[:, None] * _GL_X[None, :]
-        values = self.curve.speed(points.ravel()).reshape(points.shape)
+        values = np.asarray(self.curve.speed(points.ravel())).reshape(points.shape)
         return width * (values @ _GL_W)
 
     def _s_in_piece(self, piece: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -258,15 +258,6 @@ class ArcLengthPath:
     def _piece_of_u(self, u: np.ndarray) -> np.ndarray:
         piece = np.searchsorted(self._u_nodes, u, side="right") - 1
         return np.clip(piece, 0, self._u_nodes.size - 2)
-
-    @overload
-    def s_of_u(self, u: float) -> float: ...
-
-    @overload
-    def s_of_u(self, u: np.ndarray) -> np.ndarray: ...
-
-    @overload
-    def s_of_u(self, u: npt.ArrayLike) -> float | np.ndarray: ...
 
     def s_of_u(self, u: npt.ArrayLike) -> float | np.ndarray:
         """Return the arc length s(u) from the start of the curve (m).
@@ -296,15 +287,6 @@ class ArcLengthPath:
             raise ValueError(
                 f"s must lie in [0, {self.length}] m, got {flat[np.argmax(bad)]}")
         return s
-
-    @overload
-    def u_of_s(self, s: float) -> float: ...
-
-    @overload
-    def u_of_s(self, s: np.ndarray) -> np.ndarray: ...
-
-    @overload
-    def u_of_s(self, s: npt.ArrayLike) -> float | np.ndarray: ...
 
     def u_of_s(self, s: npt.ArrayLike) -> float | np.ndarray:
         """Return the curve parameter u at arc length s (inverse of :meth:`s_of_u`).

@@ -9,7 +9,6 @@ non-rational part.
 
 import numbers
 from dataclasses import dataclass, field
-from typing import overload
 
 import numpy as np
 import numpy.typing as npt
@@ -276,15 +275,6 @@ class NurbsCurve:
         rational = weighted / weighted.sum(axis=1, keepdims=True)
         return rational[0] if u.ndim == 0 else rational
 
-    @overload
-    def speed(self, u: float) -> float: ...
-
-    @overload
-    def speed(self, u: np.ndarray) -> np.ndarray: ...
-
-    @overload
-    def speed(self, u: npt.ArrayLike) -> float | np.ndarray: ...
-
     def speed(self, u: npt.ArrayLike) -> float | np.ndarray:
         """Return |C'(u)| (m per unit of u), shape () or (N,).
 
@@ -305,15 +295,6 @@ class NurbsCurve:
         """Return the unit tangent C'/|C'| (dimensionless), shape (3,) or (N, 3)."""
         c1 = self.evaluate(u, 1)
         return c1 / np.linalg.norm(c1, axis=-1, keepdims=True)
-
-    @overload
-    def curvature(self, u: float) -> float: ...
-
-    @overload
-    def curvature(self, u: np.ndarray) -> np.ndarray: ...
-
-    @overload
-    def curvature(self, u: npt.ArrayLike) -> float | np.ndarray: ...
 
     def curvature(self, u: npt.ArrayLike) -> float | np.ndarray:
         """Return the curvature |C' x C''| / |C'|^3 (1/m), shape () or (N,)."""
