@@ -11,9 +11,12 @@ only converts them to messages.
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 from scipy.spatial import cKDTree
 
+from toas_planner.kinematics.robot import RobotModel
 from toas_planner.kinematics.tracking_error import tracking_error
+from toas_planner.path.nurbs import NurbsCurve
 
 #: Spacing of the path points the deviation is measured against (m).
 PATH_POINT_SPACING_M = 2e-5
@@ -107,7 +110,8 @@ class PathProgress:
     :meth:`start` then gives the streamed samples' arc lengths.
     """
 
-    def __init__(self, robot, curve, path_length, segment_boundaries_s, ts) -> None:
+    def __init__(self, robot: RobotModel, curve: NurbsCurve, path_length: float,
+                 segment_boundaries_s: npt.ArrayLike, ts: float) -> None:
         self.robot = robot
         self.s = np.zeros(1)
         self.ts = float(ts)
@@ -134,20 +138,21 @@ class PathProgress:
         self.s = np.asarray(s, dtype=float)
         self.n_approach = int(n_approach)
 
-    def arc_length_at(self, tau) -> float:
+    def arc_length_at(self, tau: float) -> float:
         """Return the arc length (m) of trajectory time ``tau`` (s)."""
         return float(np.interp(tau / self.ts, np.arange(len(self.s)), self.s))
 
-    def tool_position(self, q):
+    def tool_position(self, q: np.ndarray) -> np.ndarray:
         """Return the tool position (3,) of joints ``q`` (m)."""
         return self.robot.fk(q, self._data)[1]
 
-    def deviation(self, position) -> float:
+    def deviation(self, position: npt.ArrayLike) -> float:
         """Return the distance (m) of a tool position (3,) to the path."""
         return float(self._tree.query(np.asarray(position, dtype=float))[0])
 
-    def progress(self, k: int, tau: float, rate: float, q_command: np.ndarray | None,
-                 q_measured: np.ndarray | None, remaining: float, measured_k: float | None = None):
+    def progress(self, k: int, tau: float, rate: float, q_command: np.ndarray,
+                 q_measured: np.ndarray | None, remaining: float,
+                 measured_k: float | None = None) -> "Progress":
         """Return the :class:`Progress` after the command of sample ``k``.
 
         Parameters
@@ -156,8 +161,10 @@ class PathProgress:
             Index of the last command sent.
         tau, rate : float
             Its trajectory time (s) and the clock rate.
-        q_command, q_measured : numpy.ndarray or None
-            (n,) the last command and the last measured joints (rad).
+        q_command : numpy.ndarray
+            (n,) the last command (rad).
+        q_measured : numpy.ndarray or None
+            (n,) the last measured joints (rad), None before the first.
         remaining : float
             Seconds to the last command as scheduled (s).
         measured_k : float, optional
@@ -184,7 +191,7 @@ class PathProgress:
                         measured_position=measured, path_deviation=deviation, rate=rate)
 
     def outcome(self, command_t: np.ndarray, command_q: np.ndarray, command_tau: np.ndarray,
-                measured_t: np.ndarray, measured_q: np.ndarray):
+                measured_t: np.ndarray, measured_q: np.ndarray) -> "Outcome":
         """Return the :class:`Outcome` of a finished execution.
 
         Parameters
