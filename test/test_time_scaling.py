@@ -57,8 +57,12 @@ def test_speed_override_one_to_03_to_one_stays_within_the_limits(planned):
     assert rates.min() == pytest.approx(0.3) and rates[-1] == 1.0
     assert np.all(np.diff(taus) >= 0.0) and taus[-1] == pytest.approx(result.t[-1])
     np.testing.assert_allclose(q[-1], result.q[-1], atol=1e-12)
-    # Longer than the plan by about the time spent at 0.3.
-    assert len(q) > n * 1.2
+    # Longer than the plan by the time lost at the lower rates (tau advances
+    # rate * TS per sample, so the extra samples are the sum of 1 - rate),
+    # and most of the 0.3 n samples between the two requests ran slow.
+    extra = float(np.sum(1.0 - rates))
+    assert abs((len(q) - n) - extra) <= 2.0
+    assert extra > 0.15 * n
     v, a = _ratios(q, limits)
     v_plan, a_plan = _ratios(result.q, limits)
     print(f"override 1 -> 0.3 -> 1: max velocity ratio {v:.4f}, acceleration ratio {a:.4f} "
