@@ -26,7 +26,7 @@ profile. :class:`SegmentChoice` counts how often each won.
 
 import dataclasses
 import time
-from typing import Optional
+from typing import Any, Callable, Optional
 
 import numpy as np
 
@@ -243,26 +243,39 @@ class ToasScheduler(ToasPaperScheduler):
                    "limit changes), joint limits searched directly")
 
     def schedule(self, problem: SchedulingProblem) -> MethodOutcome:
-        """Plan on the paper's segments and on the split ones; return the shorter."""
+        """Plan on the paper's segments, on the split ones and on a mix; return the shortest.
+
+        The mix takes, between every two consecutive VLC minima (boundaries
+        of both schedules), the segments of whichever schedule crossed that
+        stretch faster; it is planned (and verified, and repaired) like the
+        others, its segments by the same searches with the same seeds, so
+        most of them are the earlier results reused.
+        """
         t0 = time.perf_counter()
         critical, _ = ToasPaperScheduler.boundaries(self, problem)
-        t1 = time.perf_counter()
         boundaries, caps = self.boundaries(problem)
-        t2 = time.perf_counter()
-        # One tabulated constraint for both schedules: it depends on the
+        t1 = time.perf_counter()
+        # One tabulated constraint for every schedule: it depends on the
         # problem only, and building it was ~0.2 s of a diamond plan.
         constraint = _joint_constraint(problem)
-        paper = self.schedule_on(problem, critical, None, (t1 - t0) + (t2 - t1),
-                                 self.segment_planner(problem, constraint))
+        f_paper = self.segment_planner(problem, constraint)
+        paper = self.schedule_on(problem, critical, None, t1 - t0, f_paper)
         if boundaries.size == critical.size:  # nothing split: the same schedule
             return paper
-        split = self.schedule_on(problem, boundaries, caps, 0.0,
-                                 self.segment_planner(problem, constraint))
-        best = split if split.ok and (not paper.ok or _duration(split) < _duration(paper)) \
-            else paper
-        other = paper if best is split else split
-        times = {k: best.stage_times.get(k, 0.0) + other.stage_times.get(k, 0.0)
-                 for k in set(best.stage_times) | set(other.stage_times)}
+        f_split = self.segment_planner(problem, constraint)
+        split = self.schedule_on(problem, boundaries, caps, 0.0, f_split)
+        outcomes = [paper, split]
+        if paper.ok and split.ok:
+            mixed = _mixed_boundaries(critical, boundaries, caps, paper.motion, split.motion)
+            if mixed is not None:
+                outcomes.append(self.schedule_on(
+                    problem, mixed[0], mixed[1], 0.0,
+                    _delegating_factory(critical, boundaries, f_paper, f_split)))
+        feasible = [o for o in outcomes if o.ok]
+        # min() keeps the first of equal durations: the paper's, then the split one.
+        best = min(feasible, key=_duration) if feasible else paper
+        times = {k: sum(o.stage_times.get(k, 0.0) for o in outcomes)
+                 for o in outcomes for k in o.stage_times}
         return dataclasses.replace(best, stage_times=times)
 
     def boundaries(self, problem: SchedulingProblem) -> tuple:
@@ -279,6 +292,9 @@ class ToasScheduler(ToasPaperScheduler):
         vlc = problem.vlc
         critical, _ = super().boundaries(problem)
         b = subdivide(vlc.s, vlc.v_lim, critical, SUBDIVIDE_RATIO, ee.a_max, ee.j_max)
+        b = split_at_dips(vlc.s, vlc.v_lim, b, DIP_SPLIT_GAIN, SUBDIVIDE_RATIO)
+        b = _drop_envelope_bound(b, critical, vlc.s, vlc.v_lim, problem.v_start, problem.v_end,
+                                 ee.a_max, ee.j_max)
         caps = np.full(b.size, np.inf)
         added = ~np.isin(b, critical)
         scale = self.boundary_scale
@@ -302,6 +318,191 @@ class ToasScheduler(ToasPaperScheduler):
             lower = ends[int(np.argmin([v_at[e] for e in ends]))]
             caps[lower] = v_at[lower] = low
         return b, caps
+
+
+#: A segment is split at a dip of its limit where that shortens the time
+#: under its single-peak envelope by at least this fraction (see
+#: :func:`split_at_dips`).
+DIP_SPLIT_GAIN = 0.02
+
+
+def _unimodal_time(s: np.ndarray, v: np.ndarray) -> float:
+    """Return the time (s) along ``s`` (m) under a single-peak minorant of ``v`` (m/s).
+
+    The minorant peaks at the highest sample of ``v`` and is the running
+    minimum towards it from either end: an estimate (not always the best
+    peak) of what one single-peak S-curve can follow, ignoring its
+    accelerations.
+    """
+    p = int(np.argmax(v))
+    u = np.empty_like(v)
+    u[:p + 1] = np.minimum.accumulate(v[:p + 1][::-1])[::-1]
+    u[p:] = np.minimum.accumulate(v[p:])
+    inv = 1.0 / np.maximum(u, 1e-12)
+    return float(np.sum(0.5 * (inv[1:] + inv[:-1]) * np.diff(s)))
+
+
+def split_at_dips(s: np.ndarray, v_lim: np.ndarray, boundaries_s: np.ndarray, gain: float,
+                  depth: float) -> np.ndarray:
+    """Split segments at the dips of the limit that a single peak cannot follow.
+
+    One seven-phase S-curve has a single speed peak: where the limit dips
+    inside a segment and rises again, the speed after the peak stays under
+    the dip. Neither the VLC's minima (prominence and a minimum segment
+    length) nor :func:`~toas_planner.planner.segmentation.subdivide` (a
+    change must fit a jerk-limited speed change in the distance) split at a
+    dip that is deep and narrow; measured on the path suite, such a
+    segment's end speed was brought down to the dip (random_08: a boundary
+    at 0.026 m/s where the optimum passes at 0.083 m/s, 0.28 s of its 0.73 s
+    over the optimum). Repeatedly, the sample inside a segment whose split
+    shortens the time under the single-peak envelopes
+    (:func:`_unimodal_time`) the most becomes a boundary, as long as that
+    gain is at least ``gain`` of the segment's envelope time.
+
+    Parameters
+    ----------
+    s, v_lim : numpy.ndarray
+        (N,) the speed limit on arc length (m, m/s).
+    boundaries_s : numpy.ndarray
+        (M+1,) boundaries to keep (m), increasing.
+    gain : float
+        Smallest relative gain that splits (> 0).
+
+    Returns
+    -------
+    numpy.ndarray
+        (M'+1,) the boundaries, every one of ``boundaries_s`` among them (m).
+    """
+    s = np.asarray(s, dtype=float)
+    v = np.asarray(v_lim, dtype=float)
+    todo: list = [(float(a), float(c), None) for a, c in zip(boundaries_s[:-1], boundaries_s[1:])]
+    out = [float(boundaries_s[0])]
+    while todo:
+        a, c, threshold = todo.pop(0)
+        inside = np.flatnonzero((s > a) & (s < c))
+        if inside.size < 3:
+            out.append(c)
+            continue
+        ss = np.concatenate([[a], s[inside], [c]])
+        vv = np.concatenate([[np.interp(a, s, v)], v[inside], [np.interp(c, s, v)]])
+        whole = _unimodal_time(ss, vv)
+        # Relative to the segment as given, so ripples of the pieces do not split them.
+        threshold = gain * whole if threshold is None else threshold
+        # Only local minima of the limit are candidates (a boundary anywhere
+        # else forces the profile's acceleration to zero on a slope), and
+        # only those the limit rises from by ``depth`` on both sides.
+        left = np.maximum.accumulate(vv)
+        right = np.maximum.accumulate(vv[::-1])[::-1]
+        cand = np.flatnonzero((vv[1:-1] <= vv[:-2]) & (vv[1:-1] <= vv[2:])) + 1
+        rises = (1.0 + depth) * vv[cand]
+        cand = cand[(left[cand] > rises) & (right[cand] > rises)]
+        best, best_gain = None, threshold
+        for k in cand:
+            split = _unimodal_time(ss[:k + 1], vv[:k + 1]) + _unimodal_time(ss[k:], vv[k:])
+            if whole - split > best_gain:
+                best, best_gain = k, whole - split
+        if best is None:
+            out.append(c)
+            continue
+        todo[:0] = [(a, float(ss[best]), threshold), (float(ss[best]), c, threshold)]
+    return np.array(out)
+
+
+#: An added boundary is dropped where the jerk-limited envelope of the limit
+#: (braking towards a lower limit or a path end, accelerating from one) is
+#: below this fraction of the limit there.
+ENVELOPE_DROP = 0.95
+
+
+def _drop_envelope_bound(b: np.ndarray, keep: np.ndarray, s: np.ndarray, v_lim: np.ndarray,
+                         v_start: float, v_end: float, a_max: float,
+                         j_max: float) -> np.ndarray:
+    """Return ``b`` with the added boundaries where the envelope, not the limit, binds moved.
+
+    Where the speed is set by a jerk-limited speed change towards (or from)
+    a lower limit or a path end, one S-curve follows that change exactly;
+    a boundary inside it only forces the acceleration to zero there and
+    back (measured: a braking staircase into a path end on the suite's
+    cusp_02). Such a boundary moves to the nearest sample between its
+    neighbours where the limit binds again (where the speed reached from
+    rest meets a rising limit: on the suite's circle_02 the one S-curve
+    from rest otherwise crept under the limit for 0.2 m), or is dropped
+    when there is none. Boundaries in ``keep`` stay.
+    """
+    s_all = np.concatenate([[s[0]], s, [s[-1]]])
+    v_all = np.concatenate([[v_start], v_lim, [v_end]])
+    v_top = float(np.max(v_lim))
+    # No speed change from v_top needs more distance than this.
+    reach = float(speed_change_distance(0.0, v_top, a_max, j_max)) + 1e-9
+
+    def binds(x: float) -> bool:
+        near = np.abs(s_all - x) <= reach
+        env = _envelope_cap(x, s_all[near], v_all[near], a_max, j_max)
+        return env >= ENVELOPE_DROP * float(np.interp(x, s, v_lim))
+
+    out = []
+    for i, x in enumerate(b):
+        if x in keep or x <= s[0] or x >= s[-1] or binds(x):
+            out.append(float(x))
+            continue
+        between = s[(s > out[-1]) & (s < b[i + 1])]
+        order = between[np.argsort(np.abs(between - x), kind="stable")]
+        # A bounded number of tries, nearest first (each is a bisection
+        # over the samples within reach).
+        for y in order[::max(1, order.size // _MOVE_TRIES)][:_MOVE_TRIES]:
+            if binds(y):
+                out.append(float(y))
+                break
+    return np.array(out)
+
+
+#: Most positions tried for a boundary :func:`_drop_envelope_bound` moves.
+_MOVE_TRIES = 24
+
+
+def _mixed_boundaries(critical: np.ndarray, boundaries: np.ndarray, caps: np.ndarray,
+                      paper: Any, split: Any) -> Optional[tuple]:
+    """Return ``(boundaries, caps)`` of the faster schedule per stretch between minima.
+
+    ``paper`` and ``split`` are the two schedules' motions; ``critical``
+    their common boundaries, ``boundaries``/``caps`` the split ones. None
+    when one schedule is faster (or equal) on every stretch.
+    """
+    t_paper = np.interp(critical, paper.s, paper.t)
+    t_split = np.interp(critical, split.s, split.t)
+    use_split = np.diff(t_split) < np.diff(t_paper)
+    if use_split.all() or not use_split.any():
+        return None
+    region = np.clip(np.searchsorted(critical, boundaries, side="right") - 1, 0,
+                     critical.size - 2)
+    keep = np.isin(boundaries, critical) | use_split[region]
+    return boundaries[keep], caps[keep]
+
+
+def _delegating_factory(critical: np.ndarray, boundaries: np.ndarray,
+                        f_paper: SegmentPlannerFactory,
+                        f_split: SegmentPlannerFactory) -> SegmentPlannerFactory:
+    """Return a ``plan_factory`` for the mixed schedule that plans with the two others.
+
+    A mixed segment is one of the paper's (between two of ``critical``) or
+    one of the split schedule's; it is planned by that schedule's planner
+    under that schedule's index, so with the same seed and, where the
+    inputs are unchanged, from its memo.
+    """
+    def factory(v_lim_fn: Callable, boundaries_s: np.ndarray) -> Callable:
+        by_paper = f_paper(v_lim_fn, critical)
+        by_split = f_split(v_lim_fn, boundaries)
+
+        def plan_segment(i: int, length: float, v_start: float, v_end: float, a_acc: float,
+                         a_dec: float) -> SCurveResult:
+            j = int(np.searchsorted(critical, boundaries_s[i]))
+            if (j + 1 < critical.size and critical[j] == boundaries_s[i]
+                    and critical[j + 1] == boundaries_s[i + 1]):
+                return by_paper(j, length, v_start, v_end, a_acc, a_dec)
+            j = int(np.searchsorted(boundaries, boundaries_s[i]))
+            return by_split(j, length, v_start, v_end, a_acc, a_dec)
+        return plan_segment
+    return factory
 
 
 def _duration(outcome):
