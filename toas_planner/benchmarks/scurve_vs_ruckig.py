@@ -70,8 +70,8 @@ def _constant_limits(rng: np.random.Generator) -> dict[str, Any]:
             continue
         tss = plan_symmetric(L, vs, ve, v_max, min(a_acc, a_dec), j_max)
         # With the smaller acceleration limit TSS may not reach v_e at all.
-        t_tss = tss.profile.duration if tss.ok and tss.profile_type is ProfileType.TYPE_1 \
-            else np.nan
+        t_tss = tss.profile.duration if tss.ok and tss.profile is not None \
+            and tss.profile_type is ProfileType.TYPE_1 else np.nan
         rows.append((res.profile.duration / t_ref, t_tss / t_ref, wall,
                      res.profile.duration < res.seed_duration * (1 - 1e-9)))
     arr = np.array(rows, dtype=float)

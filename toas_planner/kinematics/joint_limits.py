@@ -6,18 +6,24 @@ the named sets of ``config/joint_limits.yaml`` (``simulation``: paper Eq. 40;
 acceleration: ``|qd_i| <= velocity[i]``, ``|qdd_i| <= acceleration[i]``.
 """
 
+import os
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 import yaml
 
 from toas_planner.resources import config_path
+
+if TYPE_CHECKING:
+    from toas_planner.kinematics.robot import RobotModel
 
 #: Names of the shipped limit sets.
 LIMIT_SETS = ("simulation", "experiment")
 
 
-def _vector(value, name, n):
+def _vector(value: npt.ArrayLike, name: str, n: int) -> np.ndarray:
     arr = np.array(value, dtype=float)
     if arr.shape != (n,):
         raise ValueError(f"{name} must have shape ({n},), got {arr.shape}")
@@ -53,7 +59,7 @@ class JointLimits:
     acceleration: np.ndarray
     set_name: str = "custom"
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         """Validate shapes and values (ValueError naming the field)."""
         names = tuple(self.names)
         if not names or not all(isinstance(n, str) and n for n in names):
@@ -77,12 +83,13 @@ class JointLimits:
                 raise ValueError(f"{field}[{i}] must be > 0, got {arr[i]}")
 
     @property
-    def n_joints(self):
+    def n_joints(self) -> int:
         """int: number of joints."""
         return len(self.names)
 
 
-def load_joint_limits(set_name="simulation", robot=None, file=None):
+def load_joint_limits(set_name: str = "simulation", robot: "RobotModel | None" = None,
+                      file: str | os.PathLike[str] | None = None) -> JointLimits:
     """Load a named limit set, with position limits from the URDF.
 
     Parameters

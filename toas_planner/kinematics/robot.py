@@ -11,7 +11,11 @@ per rad/s), rows 3-5 the angular velocity (rad/s per rad/s), both in base
 axes.
 """
 
+import os
+from typing import Any
+
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 
 from toas_planner.resources import urdf_path
@@ -33,7 +37,7 @@ HOME_CONFIGURATION = (
 )
 
 
-def default_tool_rotation():
+def default_tool_rotation() -> np.ndarray:
     """Return the default fixed tool orientation ``oRtool``.
 
     The tool z axis points along base +x ("perpendicular to the yz-plane",
@@ -63,7 +67,7 @@ class RobotData:
 
     __slots__ = ("pin_data",)
 
-    def __init__(self, model):
+    def __init__(self, model: Any) -> None:
         self.pin_data = model.createData()
 
 
@@ -83,7 +87,7 @@ class RobotModel:
         Where the model came from (for messages).
     """
 
-    def __init__(self, model, tool_frame, source):
+    def __init__(self, model: Any, tool_frame: str, source: str | os.PathLike[str]) -> None:
         if model.nq != N_JOINTS or model.nv != N_JOINTS:
             raise ValueError(f"model must have nq = nv = {N_JOINTS}, got nq = {model.nq}, "
                              f"nv = {model.nv} ({source})")
@@ -105,7 +109,8 @@ class RobotModel:
         self._home = home
 
     @classmethod
-    def from_urdf(cls, path=None, tool_frame="tool0"):
+    def from_urdf(cls, path: str | os.PathLike[str] | None = None,
+                  tool_frame: str = "tool0") -> "RobotModel":
         """Load the arm from a URDF file.
 
         Parameters
@@ -124,46 +129,46 @@ class RobotModel:
         return cls(model, tool_frame, path)
 
     @property
-    def pinocchio_model(self):
+    def pinocchio_model(self) -> Any:
         """pinocchio.Model: the underlying model (do not modify)."""
         return self._model
 
     @property
-    def tool_frame(self):
+    def tool_frame(self) -> str:
         """str: name of the tool frame."""
         return self._tool_frame
 
     @property
-    def tool_frame_id(self):
+    def tool_frame_id(self) -> int:
         """int: Pinocchio frame index of the tool frame."""
         return self._frame_id
 
     @property
-    def joint_names(self):
+    def joint_names(self) -> tuple[str, ...]:
         """Joint names (tuple of 9 str) in configuration order."""
         return self._joint_names
 
     @property
-    def nq(self):
+    def nq(self) -> int:
         """int: number of configuration variables (9)."""
         return self._model.nq
 
     @property
-    def position_lower(self):
+    def position_lower(self) -> np.ndarray:
         """numpy.ndarray: (9,) lower position limits from the URDF (rad)."""
         return self._lower
 
     @property
-    def position_upper(self):
+    def position_upper(self) -> np.ndarray:
         """numpy.ndarray: (9,) upper position limits from the URDF (rad)."""
         return self._upper
 
     @property
-    def velocity_limit(self):
+    def velocity_limit(self) -> np.ndarray:
         """numpy.ndarray: (9,) URDF velocity limits (rad/s)."""
         return self._velocity
 
-    def make_data(self):
+    def make_data(self) -> RobotData:
         """Return fresh scratch data for this model.
 
         Returns
@@ -172,7 +177,7 @@ class RobotModel:
         """
         return RobotData(self._model)
 
-    def home_configuration(self):
+    def home_configuration(self) -> np.ndarray:
         """Return the home configuration (see :data:`HOME_CONFIGURATION`).
 
         Returns
@@ -182,7 +187,7 @@ class RobotModel:
         """
         return self._home
 
-    def check_configuration(self, q, name="q"):
+    def check_configuration(self, q: npt.ArrayLike, name: str = "q") -> np.ndarray:
         """Return ``q`` as a float (9,) array or raise ValueError naming ``name``."""
         arr = np.asarray(q, dtype=float)
         if arr.shape != (self.nq,):
@@ -192,7 +197,7 @@ class RobotModel:
             raise ValueError(f"{name}[{bad}] must be finite, got {arr[bad]}")
         return arr
 
-    def fk(self, q, data):
+    def fk(self, q: npt.ArrayLike, data: RobotData) -> tuple[np.ndarray, np.ndarray]:
         """Tool pose ``oMtool`` at configuration ``q``.
 
         Parameters
@@ -214,7 +219,7 @@ class RobotModel:
         placement = data.pin_data.oMf[self._frame_id]
         return placement.rotation.copy(), placement.translation.copy()
 
-    def jacobian(self, q, data):
+    def jacobian(self, q: npt.ArrayLike, data: RobotData) -> np.ndarray:
         """Tool Jacobian at ``q``, LOCAL_WORLD_ALIGNED.
 
         Parameters
@@ -234,7 +239,8 @@ class RobotModel:
         return pin.computeFrameJacobian(self._model, data.pin_data, q, self._frame_id,
                                         pin.LOCAL_WORLD_ALIGNED)
 
-    def jacobian_derivative(self, q, v, data):
+    def jacobian_derivative(self, q: npt.ArrayLike, v: npt.ArrayLike,
+                            data: RobotData) -> np.ndarray:
         """Directional derivative of :meth:`jacobian` along ``v``.
 
         Parameters

@@ -11,9 +11,13 @@ Two measures, both through forward kinematics of the measured joints:
 """
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.spatial import cKDTree
+
+if TYPE_CHECKING:
+    from toas_planner.kinematics.robot import RobotModel
 
 
 @dataclass(frozen=True)
@@ -37,14 +41,14 @@ class TrackingError:
     orientation_rad: np.ndarray
     path_deviation_m: np.ndarray
 
-    def summary(self):
+    def summary(self) -> dict[str, float]:
         """Return mean/max of each measure as a dict of floats."""
-        def stats(values):
+        def stats(values: np.ndarray) -> tuple[float, float]:
             if values.size == 0:
                 return float("nan"), float("nan")
             return float(values.mean()), float(values.max())
 
-        out = {"samples": int(self.t.size)}
+        out: dict[str, float] = {"samples": int(self.t.size)}
         for name in ("position_m", "orientation_rad", "path_deviation_m"):
             mean, peak = stats(getattr(self, name))
             out[f"mean_{name}"] = mean
@@ -52,13 +56,15 @@ class TrackingError:
         return out
 
 
-def _rotation_angle(R_a, R_b):
+def _rotation_angle(R_a: np.ndarray, R_b: np.ndarray) -> np.ndarray:
     """Return the angle (rad) of R_a^T R_b for stacks of rotations, shape (M,)."""
     cos = (np.einsum("mij,mij->m", R_a, R_b) - 1.0) / 2.0
     return np.arccos(np.clip(cos, -1.0, 1.0))
 
 
-def tracking_error(robot, t_measured, q_measured, t_planned, q_planned, path_points):
+def tracking_error(robot: "RobotModel", t_measured: np.ndarray, q_measured: np.ndarray,
+                   t_planned: np.ndarray, q_planned: np.ndarray,
+                   path_points: np.ndarray) -> TrackingError:
     """Compute the tracking error of measured joint positions.
 
     Parameters

@@ -97,6 +97,8 @@ def approach_motion(q_from: npt.ArrayLike, q_to: npt.ArrayLike, velocity_limit: 
     a_sigma = fraction * float(np.min(qdd_lim[moving] / distance[moving]))
     result = plan_symmetric(1.0, 0.0, 0.0, v_sigma, a_sigma, JERK_PER_ACCELERATION_1_S * a_sigma)
     profile = result.profile
+    if profile is None:  # never: a rest-to-rest move under positive limits always exists
+        raise RuntimeError(f"approach move: {result.message}")
     n = int(np.ceil(profile.duration / ts))
     t = np.minimum(ts * np.arange(n + 1), profile.duration)
     sigma, sigma_d, _, _ = profile.evaluate(t)

@@ -145,8 +145,8 @@ def bla_segment_planner(v_max: float, j_max: float, samples: int = 400, bisectio
 
             def attempt(cruise: float, dense: bool) -> SCurveResult | None:
                 res = plan_symmetric(length, vs, ve, max(cruise, 1e-9), a, j_max)
-                if res.ok and _under_limit(res.profile, s0, v_ref_fn, samples, constraint,
-                                           dense):
+                if res.ok and res.profile is not None and _under_limit(
+                        res.profile, s0, v_ref_fn, samples, constraint, dense):
                     return res
                 return None
 

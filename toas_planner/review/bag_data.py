@@ -439,7 +439,7 @@ def tracking_from_bag(bag_dir: str | Path, first_command: int, t_plan: np.ndarra
     data = load_execution(bag_dir)
     # Received = applied by the drives in the cycle each command was due.
     counts = dict(command_counts(data))
-    if data.command_stamp_ns is None or data.state_stamp_ns is None:
+    if data.command_stamp_ns is None or data.state_stamp_ns is None or data.state_q is None:
         return counts
     t_meas = (data.state_stamp_ns - data.command_stamp_ns[first_command]) * 1e-9
     u_min, u_max = curve.domain

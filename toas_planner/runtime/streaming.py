@@ -17,12 +17,14 @@ interpreter lock run real-time; where the OS refuses (no CAP_SYS_NICE) the
 run goes on at normal priority and the report says so.
 """
 
-import os
 import gc
+import os
 import sys
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -34,7 +36,7 @@ STREAM_SWITCH_INTERVAL_S = 2e-4
 SPIN_WINDOW_S = 2e-4
 
 
-def set_thread_priority(priority):
+def set_thread_priority(priority: int | None) -> bool:
     """Set the calling thread's scheduling: ``SCHED_FIFO`` at ``priority``, or normal.
 
     Parameters
@@ -96,7 +98,7 @@ class StreamReport:
     realtime: bool = False
     start_s: float = 0.0
 
-    def lateness_percentiles_ms(self):
+    def lateness_percentiles_ms(self) -> dict[str, float]:
         """Return ``{"p50", "p99", "max"}`` lateness in milliseconds (NaN if none sent)."""
         if self.sent == 0:
             return {"p50": float("nan"), "p99": float("nan"), "max": float("nan")}
@@ -128,8 +130,10 @@ class PeriodicStreamer:
         which a spin would never see move.
     """
 
-    def __init__(self, period_s, clock=time.monotonic, realtime_priority=None, sleep=None,
-                 spin_window_s=SPIN_WINDOW_S):
+    def __init__(self, period_s: float, clock: Callable[[], float] = time.monotonic,
+                 realtime_priority: int | None = None,
+                 sleep: Callable[[float], object] | None = None,
+                 spin_window_s: float = SPIN_WINDOW_S) -> None:
         if not period_s > 0:
             raise ValueError(f"period_s must be > 0, got {period_s!r}")
         if not (isinstance(spin_window_s, (int, float)) and not isinstance(spin_window_s, bool)
@@ -144,25 +148,27 @@ class PeriodicStreamer:
         self._period = float(period_s)
         self._clock = clock
         self._lock = threading.Lock()
-        self._thread = None
+        self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         # An Event wait by default, so stop() interrupts a long sleep at once.
-        self._sleep = self._stop.wait if sleep is None else sleep
+        self._sleep: Callable[[float], object] = self._stop.wait if sleep is None else sleep
         self._spin_window = float(spin_window_s)
-        self._report = None
+        self._report: StreamReport | None = None
 
     @property
-    def busy(self):
+    def busy(self) -> bool:
         """Return True while a run is in progress."""
         with self._lock:
             return self._thread is not None and self._thread.is_alive()
 
     @property
-    def last_report(self):
+    def last_report(self) -> "StreamReport | None":
         """Return the :class:`StreamReport` of the last finished run, or None."""
         return self._report
 
-    def start(self, n_samples, send, on_done=None, start_s=None, planned=None):
+    def start(self, n_samples: int, send: Callable[..., Any],
+              on_done: Callable[..., Any] | None = None, start_s: float | None = None,
+              planned: int | None = None) -> bool:
         """Start a run; return False (and do nothing) if one is in progress.
 
         Parameters
@@ -201,20 +207,20 @@ class PeriodicStreamer:
             self._thread.start()
         return True
 
-    def stop(self):
+    def stop(self) -> bool:
         """Ask a running stream to end after its current sample; return if one ran."""
         running = self.busy
         self._stop.set()
         return running
 
-    def wait(self, timeout=None):
+    def wait(self, timeout: float | None = None) -> bool:
         """Wait for the current run to finish; return True if none is running."""
         thread = self._thread
         if thread is not None:
             thread.join(timeout)
         return not self.busy
 
-    def _sleep_until(self, deadline):
+    def _sleep_until(self, deadline: float) -> None:
         while True:
             remaining = deadline - self._clock()
             if remaining <= 0.0 or self._stop.is_set():
@@ -222,11 +228,13 @@ class PeriodicStreamer:
             if remaining > self._spin_window:
                 self._sleep(remaining - self._spin_window)
 
-    def _run(self, n_samples, send, on_done, start_s=None, planned=None):
+    def _run(self, n_samples: int, send: Callable[[int], object],
+             on_done: Callable[["StreamReport"], object] | None, start_s: float | None = None,
+             planned: int | None = None) -> None:
         realtime = (self._realtime_priority is not None
                     and set_thread_priority(self._realtime_priority))
         # A list: n_samples may be a loose bound (a time-scaled run).
-        lateness = []
+        lateness: list[float] = []
         sent = 0
         error = ""
         # A full cyclic-garbage collection, run by whichever thread allocates,

@@ -22,10 +22,12 @@ distance equation alone gives a_acc and the end speed is an output
 Every function is vectorised over a population of duration vectors.
 """
 
+from typing import Any
+
 import numpy as np
 
 
-def block_coefficients(durations):
+def block_coefficients(durations: np.ndarray) -> dict[str, np.ndarray]:
     """Return the linear coefficients of the two blocks.
 
     Parameters
@@ -56,7 +58,8 @@ def block_coefficients(durations):
     }
 
 
-def solve_type1(durations, length, v_start, v_end, coefficients=None):
+def solve_type1(durations: np.ndarray, length: float, v_start: float, v_end: float,
+                coefficients: dict[str, Any] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Solve the 2x2 system of Eq. 4 for (a_acc, a_dec).
 
     Parameters
@@ -94,7 +97,8 @@ def solve_type1(durations, length, v_start, v_end, coefficients=None):
     return a_acc, a_dec
 
 
-def solve_acceleration_only(durations, length, v_start):
+def solve_acceleration_only(durations: np.ndarray, length: float,
+                            v_start: float) -> tuple[np.ndarray, np.ndarray]:
     """Type 2.1 (Eq. 11): a_acc from x(tau_4) = L with T5 = T6 = T7 = 0.
 
     Parameters
@@ -121,7 +125,8 @@ def solve_acceleration_only(durations, length, v_start):
     return a_acc, v_start + 0.5 * a_acc * c["A_T"]
 
 
-def solve_deceleration_only(durations, length, v_start):
+def solve_deceleration_only(durations: np.ndarray, length: float,
+                            v_start: float) -> tuple[np.ndarray, np.ndarray]:
     """Type 2.2 (Eq. 13): a_dec from x(tau_7) = L with T1 = T2 = T3 = 0.
 
     Parameters

@@ -2,10 +2,10 @@
 
 import math
 from dataclasses import dataclass
-from typing import Callable, Optional
+from typing import Any, Callable, Optional
 
 
-def _positive(name, value):
+def _positive(name: str, value: Any) -> float:
     value = float(value)
     if not math.isfinite(value) or value <= 0.0:
         raise ValueError(f"{name} must be finite and > 0, got {value!r}")
@@ -48,7 +48,7 @@ class SegmentLimits:
     v_lim: Optional[Callable] = None
     path_constraint: Optional[Callable] = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         """Validate and normalise every field (ValueError names it)."""
         for name in ("v_max", "a_acc_max", "a_dec_max", "j_max"):
             object.__setattr__(self, name, _positive(name, getattr(self, name)))
@@ -59,12 +59,13 @@ class SegmentLimits:
                              f"{type(self.path_constraint).__name__}")
 
     @property
-    def constrained(self):
+    def constrained(self) -> bool:
         """bool: True when a v_lim or a path constraint must be sampled."""
         return self.v_lim is not None or self.path_constraint is not None
 
 
-def check_segment_request(length, v_start, v_end, v_max):
+def check_segment_request(length: float, v_start: float, v_end: float,
+                          v_max: float) -> tuple[float, ...]:
     """Validate the boundary data of one segment.
 
     Parameters

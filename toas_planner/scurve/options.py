@@ -3,6 +3,9 @@
 import functools
 import math
 from dataclasses import dataclass, fields
+import os
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
@@ -50,7 +53,7 @@ class AsymmetricOptions:
     seed: int = 0
     report_seed_duration: bool = True
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         """Validate every field (ValueError names it)."""
         for name, low in (("population_size", 2), ("iterations", 0), ("verify_per_phase", 1),
                           ("refinements", 0), ("seed_grid", 2), ("seed_refine_rounds", 0),
@@ -112,7 +115,7 @@ class AsymmetricOptions:
             raise ValueError(f"type_rule must be one of {RULES}, got {self.type_rule!r}")
 
 
-def options_from_mapping(mapping):
+def options_from_mapping(mapping: dict[str, Any]) -> AsymmetricOptions:
     """Build :class:`AsymmetricOptions` from a dict (unknown keys are an error).
 
     Parameters
@@ -132,7 +135,7 @@ def options_from_mapping(mapping):
 
 
 @functools.lru_cache(maxsize=None)
-def _load_default(path):
+def _load_default(path: str | os.PathLike[str]) -> "AsymmetricOptions":
     with open(path, encoding="utf-8") as stream:
         data = yaml.safe_load(stream) or {}
     if not isinstance(data, dict):
@@ -140,7 +143,7 @@ def _load_default(path):
     return options_from_mapping(data)
 
 
-def load_options(path=None):
+def load_options(path: str | Path | None = None) -> AsymmetricOptions:
     """Load options from a YAML file (default ``config/woa.yaml``).
 
     Parameters

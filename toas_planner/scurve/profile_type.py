@@ -2,6 +2,7 @@
 
 import enum
 import math
+from typing import Any
 
 from toas_planner.scurve.limits import check_segment_request
 from toas_planner.scurve.transitions import block_distance
@@ -23,14 +24,15 @@ class ProfileType(enum.Enum):
     TYPE_2_3 = "2.3"
 
 
-def _positive(name, value):
+def _positive(name: str, value: Any) -> float:
     value = float(value)
     if not math.isfinite(value) or value <= 0.0:
         raise ValueError(f"{name} must be finite and > 0, got {value!r}")
     return value
 
 
-def reference_length(vs, ve, v_max, a_max, j_max, a_dec_max=None):
+def reference_length(vs: float, ve: float, v_max: float, a_max: float, j_max: float,
+                     a_dec_max: float | None = None) -> float:
     """Return L_ref = L_acc + L_dec of Eq. 7-8 (m).
 
     The acceleration limit is reached iff the speed change exceeds
@@ -64,7 +66,8 @@ def reference_length(vs, ve, v_max, a_max, j_max, a_dec_max=None):
     return float(block_distance(vs, v_max, a_max, j_max) + block_distance(v_max, ve, a_dec, j_max))
 
 
-def classify(L, vs, ve, v_max, a_max, j_max, *, a_dec_max=None, rule="paper"):
+def classify(L: float, vs: float, ve: float, v_max: float, a_max: float, j_max: float, *,
+             a_dec_max: float | None = None, rule: str = "paper") -> ProfileType:
     """Return the :class:`ProfileType` of a segment.
 
     Parameters

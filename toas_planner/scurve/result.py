@@ -52,6 +52,6 @@ class SCurveResult:
     evaluations: int = 0
 
     @property
-    def ok(self):
+    def ok(self) -> bool:
         """bool: True iff a feasible profile was returned."""
         return self.status is SCurveStatus.SUCCESS and self.profile is not None

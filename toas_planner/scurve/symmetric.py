@@ -18,7 +18,8 @@ from toas_planner.scurve.result import SCurveResult, SCurveStatus
 from toas_planner.scurve.time_optimal import time_optimal_durations
 
 
-def plan_symmetric(L, v_start, v_end, v_max, a_max, j_max, rule="reachable"):
+def plan_symmetric(L: float, v_start: float, v_end: float, v_max: float, a_max: float,
+                   j_max: float, rule: str = "reachable") -> SCurveResult:
     """Plan the symmetric S-curve (TSS) of one segment.
 
     Parameters

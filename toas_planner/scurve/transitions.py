@@ -18,7 +18,8 @@ import numpy as np
 from scipy.optimize import brentq
 
 
-def transition_phases(dv, a_max, j_max):
+def transition_phases(dv: float | np.ndarray, a_max: float | np.ndarray,
+                      j_max: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Return (T1, T2) of the fastest block changing speed by ``dv``.
 
     Parameters
@@ -40,26 +41,31 @@ def transition_phases(dv, a_max, j_max):
     return t1, t2
 
 
-def transition_time(dv, a_max, j_max):
+def transition_time(dv: float | np.ndarray, a_max: float | np.ndarray,
+                    j_max: float | np.ndarray) -> np.ndarray:
     """Return the duration (s) of the fastest block changing speed by ``dv``."""
     t1, t2 = transition_phases(dv, a_max, j_max)
     return 2.0 * t1 + t2
 
 
-def block_distance(v0, v1, a_max, j_max):
+def block_distance(v0: float | np.ndarray, v1: float | np.ndarray, a_max: float | np.ndarray,
+                   j_max: float | np.ndarray) -> np.ndarray:
     """Return the distance (m) of the fastest block from speed v0 to v1."""
     v0 = np.asarray(v0, dtype=float)
     v1 = np.asarray(v1, dtype=float)
     return 0.5 * (v0 + v1) * transition_time(np.abs(v1 - v0), a_max, j_max)
 
 
-def peak_distance(v_peak, v_start, v_end, a_acc, a_dec, j_acc, j_dec):
+def peak_distance(v_peak: float | np.ndarray, v_start: float | np.ndarray,
+                  v_end: float | np.ndarray, a_acc: float | np.ndarray, a_dec: float | np.ndarray,
+                  j_acc: float | np.ndarray, j_dec: float | np.ndarray) -> np.ndarray:
     """Return the distance (m) of accelerating to ``v_peak`` and braking to ``v_end``."""
     return (block_distance(v_start, v_peak, a_acc, j_acc)
             + block_distance(v_peak, v_end, a_dec, j_dec))
 
 
-def max_peak_velocity(length, v_start, v_end, v_cap, a_acc, a_dec, j_acc, j_dec):
+def max_peak_velocity(length: float, v_start: float, v_end: float, v_cap: float, a_acc: float,
+                      a_dec: float, j_acc: float, j_dec: float) -> float | None:
     """Largest peak speed of an accelerate-cruise-brake profile of length L.
 
     Parameters
@@ -85,7 +91,7 @@ def max_peak_velocity(length, v_start, v_end, v_cap, a_acc, a_dec, j_acc, j_dec)
     vs, ve = float(v_start), float(v_end)
     aa, ad, ja, jd = float(a_acc), float(a_dec), float(j_acc), float(j_dec)
 
-    def distance(vp):
+    def distance(vp: float) -> float:
         return _block_distance_float(vs, vp, aa, ja) + _block_distance_float(vp, ve, ad, jd)
 
     v_low = max(v_start, v_end)
@@ -109,7 +115,7 @@ def max_peak_velocity(length, v_start, v_end, v_cap, a_acc, a_dec, j_acc, j_dec)
                         xtol=1e-15 * max(v_cap, 1e-300), rtol=1e-15, maxiter=200))
 
 
-def _block_distance_float(v0, v1, a_max, j_max):
+def _block_distance_float(v0: float, v1: float, a_max: float, j_max: float) -> float:
     """:func:`block_distance` of Python floats, operation for operation (same bits)."""
     dv = abs(v1 - v0)
     if dv * j_max > a_max * a_max:
@@ -119,7 +125,9 @@ def _block_distance_float(v0, v1, a_max, j_max):
     return 0.5 * (v0 + v1) * (2.0 * t1 + t2)
 
 
-def cruise_profile_durations(length, v_start, v_end, v_peak, a_acc, a_dec, j_acc, j_dec):
+def cruise_profile_durations(length: float, v_start: float, v_end: float, v_peak: np.ndarray,
+                             a_acc: float | np.ndarray, a_dec: float | np.ndarray,
+                             j_acc: float | np.ndarray, j_dec: float | np.ndarray) -> np.ndarray:
     """Durations of accelerate-to-``v_peak``, cruise, brake-to-``v_end`` profiles.
 
     Parameters
@@ -147,7 +155,8 @@ def cruise_profile_durations(length, v_start, v_end, v_peak, a_acc, a_dec, j_acc
     return np.stack([t1, t2, t1, t4, t5, t6, t5], axis=1)
 
 
-def max_end_velocity(length, v_start, v_end_cap, a_acc, j_acc):
+def max_end_velocity(length: float, v_start: float, v_end_cap: float, a_acc: float,
+                     j_acc: float) -> float:
     """Largest end speed reachable by accelerating only over distance L.
 
     Parameters
@@ -167,7 +176,7 @@ def max_end_velocity(length, v_start, v_end_cap, a_acc, j_acc):
         The end speed (m/s): ``v_end_cap`` if reachable within L, else the
         speed at which the fastest block is exactly L long.
     """
-    def gap(v1):
+    def gap(v1: float) -> float:
         return float(block_distance(v_start, v1, a_acc, j_acc)) - length
 
     if gap(v_end_cap) <= 0.0:

@@ -43,9 +43,12 @@ import enum
 import math
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from toas_planner.servo import cia402
 from toas_planner.servo.cia402 import Cia402Drive, Cia402State
@@ -63,7 +66,7 @@ class FaultCode(enum.Enum):
     POSITION_LIMIT = "command outside position limits"
 
 
-def _vector(values, name, n):
+def _vector(values: npt.ArrayLike, name: str, n: int) -> np.ndarray:
     arr = np.array(values, dtype=float).reshape(-1)
     if arr.shape != (n,):
         raise ValueError(f"{name} must have {n} entries (one per joint), got {arr.shape[0]}")
@@ -146,7 +149,7 @@ class BridgeConfig:
     late_window_s: float = 0.01
     missed_frame: str = "extrapolate"
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         names = tuple(self.joint_names)
         if not names:
             raise ValueError("joint_names must not be empty")
@@ -199,7 +202,7 @@ class BridgeConfig:
         object.__setattr__(self, "initial_position_rad", q0)
 
     @property
-    def n_joints(self):
+    def n_joints(self) -> int:
         """int: number of drives."""
         return len(self.joint_names)
 
@@ -308,12 +311,12 @@ class BridgeSnapshot:
     stream_commands_late: int = 0
 
     @property
-    def all_operation_enabled(self):
+    def all_operation_enabled(self) -> bool:
         """bool: every drive in Operation Enabled."""
         return all(d.state is _S.OPERATION_ENABLED for d in self.drives)
 
     @property
-    def any_fault(self):
+    def any_fault(self) -> bool:
         """bool: some drive in Fault Reaction Active or Fault."""
         return any(d.fault_active for d in self.drives)
 
@@ -362,10 +365,12 @@ class ServoBridge:
     in ``commands_skipped``, as a CSP drive takes the newest setpoint.
     """
 
-    def __init__(self, config, clock=None, sample_every_cycles=0):
+    def __init__(self, config: BridgeConfig, clock: Callable[[], float] | None = None,
+                 sample_every_cycles: int = 0) -> None:
         if not isinstance(config, BridgeConfig):
             raise ValueError(f"config must be a BridgeConfig, got {type(config).__name__}")
         self.config = config
+        self._cycle = 0
         self._clock = clock if clock is not None else (
             lambda: self._cycle * self.config.drive.servo_period_s)
         n = config.n_joints
@@ -381,21 +386,21 @@ class ServoBridge:
         self._target = [_Target.DISABLED] * n
         self._reset_request = [False] * n
         self._controlword = [cia402.CW_CMD_DISABLE_VOLTAGE] * n
-        self._pending = collections.deque()
+        self._pending: collections.deque[tuple[np.ndarray, np.ndarray]] = collections.deque()
         # dc: due cycle -> (q, v), and the current stream's counts.
-        self._scheduled = {}
-        self._late_marks = {}
+        self._scheduled: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._late_marks: dict[int, int] = {}
         self._late = 0
         self._stream_start = float("nan")
-        self._stream_last = None
+        self._stream_last: float | None = None
         self._stream_applied = 0
         self._stream_late = 0
-        self._samples = collections.deque(maxlen=MAX_STORED_SAMPLES)
+        self._samples: collections.deque[tuple[float, np.ndarray, np.ndarray]] = \
+            collections.deque(maxlen=MAX_STORED_SAMPLES)
         self._skipped = 0
         self._cycles_per_command = max(1, round(config.drive.command_period_s
                                                 / config.drive.servo_period_s))
         self._cycles_since_command = self._cycles_per_command
-        self._cycle = 0
         self._watchdog_armed = False
         self._last_arrival_s = 0.0
         self._last_command_at_rest = True
@@ -417,7 +422,9 @@ class ServoBridge:
 
     # -- requests (any thread) ------------------------------------------------
 
-    def submit_command(self, position_rad, velocity_rad_s, stamp_s=None, sent_s=None):
+    def submit_command(self, position_rad: npt.ArrayLike, velocity_rad_s: npt.ArrayLike,
+                       stamp_s: float | None = None,
+                       sent_s: float | None = None) -> tuple[bool, str]:
         """Hand over a joint command.
 
         Parameters
@@ -463,7 +470,8 @@ class ServoBridge:
                 self._skipped += 1
         return True, ""
 
-    def _schedule(self, q, v, stamp, sent):
+    def _schedule(self, q: np.ndarray, v: np.ndarray, stamp: float,
+                  sent: float | None) -> tuple[bool, str]:
         cfg = self.config
         period = cfg.drive.servo_period_s
         if not math.isfinite(stamp) or (sent is not None and not math.isfinite(sent)):
@@ -505,13 +513,13 @@ class ServoBridge:
             self._scheduled[due] = (q, v)
         return True, ""
 
-    def _reject(self, reason):
+    def _reject(self, reason: str) -> tuple[bool, str]:
         with self._lock:
             self._received += 1
             self._rejected += 1
         return False, reason
 
-    def request_enable(self):
+    def request_enable(self) -> tuple[bool, str]:
         """Ask every drive to go to Operation Enabled.
 
         Returns
@@ -533,7 +541,7 @@ class ServoBridge:
             self._max_following_error[:] = 0.0
         return True, "enable requested"
 
-    def request_disable(self):
+    def request_disable(self) -> tuple[bool, str]:
         """Ask every drive to stop (quick stop ramp) and switch off.
 
         Returns
@@ -545,7 +553,7 @@ class ServoBridge:
             self._watchdog_armed = False
         return True, "disable requested"
 
-    def request_fault_reset(self):
+    def request_fault_reset(self) -> tuple[bool, str]:
         """Send a fault reset (rising edge of controlword bit 7) to drives in Fault.
 
         Returns
@@ -572,7 +580,7 @@ class ServoBridge:
 
     # -- the servo cycle ------------------------------------------------------
 
-    def cycle(self, snapshot=True):
+    def cycle(self, snapshot: bool = True) -> BridgeSnapshot | None:
         """Run one servo cycle: master, state machines, dynamics, checks.
 
         Parameters
@@ -590,7 +598,7 @@ class ServoBridge:
             self._cycle_locked()
             return self._snapshot_locked() if snapshot else None
 
-    def _cycle_locked(self):
+    def _cycle_locked(self) -> None:
         cfg = self.config
         n = cfg.n_joints
         self._cycles_since_command += 1
@@ -675,7 +683,7 @@ class ServoBridge:
             self._samples.append((self._cycle * cfg.drive.servo_period_s,
                                   sample.position_rad, sample.velocity_rad_s))
 
-    def _fault(self, i, code, message):
+    def _fault(self, i: int, code: FaultCode, message: str) -> None:
         if self._fault_latched[i]:
             return
         self._fault_latched[i] = True
@@ -688,7 +696,7 @@ class ServoBridge:
             self._target = [_Target.DISABLED] * self.config.n_joints
             self._watchdog_armed = False
 
-    def _master_controlword(self, i, drive, stopped):
+    def _master_controlword(self, i: int, drive: Cia402Drive, stopped: bool) -> int:
         state = drive.state
         if state is _S.FAULT:
             if self._reset_request[i]:
@@ -706,14 +714,14 @@ class ServoBridge:
         return cia402.CW_CMD_DISABLE_VOLTAGE
 
     @staticmethod
-    def _mode(state):
+    def _mode(state: Cia402State) -> DriveMode:
         if state is _S.OPERATION_ENABLED:
             return DriveMode.TRACK
         if state in (_S.QUICK_STOP_ACTIVE, _S.FAULT_REACTION_ACTIVE):
             return DriveMode.STOP
         return DriveMode.HOLD
 
-    def run_until(self, time_s, max_cycles=1000):
+    def run_until(self, time_s: float, max_cycles: int = 1000) -> int:
         """Run the cycles that end at or before servo time ``time_s``.
 
         Parameters
@@ -739,12 +747,12 @@ class ServoBridge:
         return done
 
     @property
-    def time_s(self):
+    def time_s(self) -> float:
         """float: servo time (s) reached, ``cycle * servo_period_s``."""
         with self._lock:
             return self._cycle * self.config.drive.servo_period_s
 
-    def drain_samples(self):
+    def drain_samples(self) -> list[tuple[Any, ...]]:
         """Return and forget the kept joint states (see ``sample_every_cycles``).
 
         Returns
@@ -761,12 +769,12 @@ class ServoBridge:
 
     # -- reading --------------------------------------------------------------
 
-    def snapshot(self):
+    def snapshot(self) -> BridgeSnapshot:
         """Return the :class:`BridgeSnapshot` of the last cycle."""
         with self._lock:
             return self._snapshot_locked()
 
-    def _snapshot_locked(self):
+    def _snapshot_locked(self) -> BridgeSnapshot:
         cfg = self.config
         drives = []
         for i, drive in enumerate(self._drives):
@@ -847,8 +855,9 @@ class PeriodicRunner:
         (Both are injectable so the schedule can be tested without time.)
     """
 
-    def __init__(self, period_s, function, name="periodic", max_catch_up=50, clock=None,
-                 sleep=None):
+    def __init__(self, period_s: float, function: Callable[[], object], name: str = "periodic",
+                 max_catch_up: int = 50, clock: Callable[[], float] | None = None,
+                 sleep: Callable[[float], object] | None = None) -> None:
         if not (math.isfinite(period_s) and period_s > 0.0):
             raise ValueError(f"period_s must be a finite number > 0, got {period_s}")
         if int(max_catch_up) < 1:
@@ -863,15 +872,15 @@ class PeriodicRunner:
         self._late = 0
         self._max_lateness = 0.0
         self._resyncs = 0
-        self.error = None
-        self._clock = time.monotonic if clock is None else clock
-        self._sleep = self._stop.wait if sleep is None else sleep
+        self.error: Exception | None = None
+        self._clock: Callable[[], float] = time.monotonic if clock is None else clock
+        self._sleep: Callable[[float], object] = self._stop.wait if sleep is None else sleep
 
-    def start(self):
+    def start(self) -> None:
         """Start the thread."""
         self._thread.start()
 
-    def stop(self, timeout_s=1.0):
+    def stop(self, timeout_s: float = 1.0) -> None:
         """Stop the thread and wait up to ``timeout_s`` for it to end.
 
         Called from the function itself, it only asks the loop to end.
@@ -881,12 +890,12 @@ class PeriodicRunner:
             self._thread.join(timeout_s)
 
     @property
-    def stats(self):
+    def stats(self) -> RunnerStats:
         """RunnerStats: timing so far."""
         with self._stats_lock:
             return RunnerStats(self._cycles, self._late, self._max_lateness, self._resyncs)
 
-    def _run(self):
+    def _run(self) -> None:
         period = self._period
         clock = self._clock
         t0 = clock()

@@ -110,7 +110,7 @@ POWERED_STATES = frozenset({Cia402State.OPERATION_ENABLED, Cia402State.QUICK_STO
                             Cia402State.FAULT_REACTION_ACTIVE})
 
 
-def decode_state(statusword):
+def decode_state(statusword: int) -> Cia402State | None:
     """Return the state a statusword reports.
 
     Parameters
@@ -129,7 +129,7 @@ def decode_state(statusword):
     return None
 
 
-def statusword_bits(state):
+def statusword_bits(state: Cia402State) -> int:
     """Return the state bits (0-3, 5, 6) of the statusword for a state.
 
     Parameters
@@ -145,7 +145,7 @@ def statusword_bits(state):
     return STATE_MASKS[state][1]
 
 
-def decode_command(controlword):
+def decode_command(controlword: int) -> Cia402Command | None:
     """Return the device control command of a controlword (bits 0-3).
 
     Bit 7 (fault reset) is edge-triggered and handled by the machine itself;
@@ -193,7 +193,7 @@ class Cia402Drive:
     standard numbers them (0-16), or None.
     """
 
-    def __init__(self, quick_stop_option_code=2):
+    def __init__(self, quick_stop_option_code: int = 2) -> None:
         if quick_stop_option_code not in QUICK_STOP_OPTION_CODES:
             raise ValueError(
                 f"quick_stop_option_code must be one of {QUICK_STOP_OPTION_CODES}, "
@@ -202,19 +202,19 @@ class Cia402Drive:
         self._state = Cia402State.NOT_READY_TO_SWITCH_ON
         self._previous_controlword = 0
         self._fault_pending = False
-        self.transition = None
+        self.transition: int | None = None
 
     @property
-    def state(self):
+    def state(self) -> Cia402State:
         """Cia402State: the current state."""
         return self._state
 
     @property
-    def quick_stop_option_code(self):
+    def quick_stop_option_code(self) -> int:
         """int: object 0x605A."""
         return self._quick_stop_option_code
 
-    def raise_fault(self):
+    def raise_fault(self) -> None:
         """Signal a fault; the next :meth:`update` takes transition 13.
 
         A fault raised while already in Fault Reaction Active or Fault is
@@ -223,7 +223,7 @@ class Cia402Drive:
         if self._state not in (Cia402State.FAULT_REACTION_ACTIVE, Cia402State.FAULT):
             self._fault_pending = True
 
-    def update(self, controlword, motion_stopped=True):
+    def update(self, controlword: int, motion_stopped: bool = True) -> Cia402State:
         """Evaluate one servo cycle with the current controlword.
 
         Parameters
@@ -294,8 +294,8 @@ class Cia402Drive:
                 self._go(s.OPERATION_ENABLED, 16)
         return self._state
 
-    def statusword(self, following_error=False, target_position_used=None,
-                   internal_limit=False, warning=False):
+    def statusword(self, following_error: bool = False, target_position_used: bool | None = None,
+                   internal_limit: bool = False, warning: bool = False) -> int:
         """Return the statusword (object 0x6041) of the current state.
 
         Parameters
@@ -329,7 +329,7 @@ class Cia402Drive:
             word |= SW_WARNING
         return word
 
-    def _go(self, state, transition):
+    def _go(self, state: Cia402State, transition: int) -> None:
         self._state = state
         self.transition = transition
 

@@ -32,16 +32,18 @@ velocities in rad/s, accelerations in rad/s^2, times in s.
 
 import enum
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Optional
 
 import numpy as np
+import numpy.typing as npt
 
 #: Velocity-loop bandwidth of the paper's robot (Section 5), Hz.
 PAPER_VELOCITY_BANDWIDTH_HZ = 18.0
 
 
-def _readonly(values, name, n=None):
+def _readonly(values: npt.ArrayLike, name: str, n: int | None = None) -> np.ndarray:
     arr = np.array(values, dtype=float).reshape(-1)
     if n is not None and arr.shape != (n,):
         raise ValueError(f"{name} must have {n} entries, got {arr.shape[0]}")
@@ -98,7 +100,7 @@ class DriveParameters:
     velocity_feedforward: float = 1.0
     n_joints: int = field(init=False)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         vmax = _readonly(self.velocity_limit_rad_s, "velocity_limit_rad_s")
         n = vmax.shape[0]
         if n == 0:
@@ -132,7 +134,7 @@ class DriveParameters:
         object.__setattr__(self, "n_joints", n)
 
     @property
-    def velocity_bandwidth_rad_s(self):
+    def velocity_bandwidth_rad_s(self) -> float:
         """float: ``w_v = 2 pi f_v`` (rad/s)."""
         return 2.0 * math.pi * self.velocity_bandwidth_hz
 
@@ -193,7 +195,8 @@ class SetpointInterpolator:
     segment; after that the demand stands still.
     """
 
-    def __init__(self, initial_position_rad, segment_s, sample_s, extrapolate=True):
+    def __init__(self, initial_position_rad: npt.ArrayLike, segment_s: float, sample_s: float,
+                 extrapolate: bool = True) -> None:
         for name, value in (("segment_s", segment_s), ("sample_s", sample_s)):
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name} must be a finite number > 0, got {value}")
@@ -205,7 +208,7 @@ class SetpointInterpolator:
         self._h = self._segment_ticks * self._dt
         self.reset(initial_position_rad)
 
-    def reset(self, position_rad, mask=None):
+    def reset(self, position_rad: npt.ArrayLike, mask: npt.ArrayLike | None = None) -> None:
         """Stand still at ``position_rad``: demand = position, velocity 0.
 
         Parameters
@@ -220,7 +223,7 @@ class SetpointInterpolator:
             self._v0 = np.zeros_like(p)
             self._p1 = p.copy()
             self._v1 = np.zeros_like(p)
-            self._ticks = None  # no segment running
+            self._ticks: int | None = None  # no segment running
             self._p = p.copy()
             self._v = np.zeros_like(p)
             return
@@ -231,7 +234,7 @@ class SetpointInterpolator:
         for arr in (self._v0, self._v1, self._v):
             arr[mask] = 0.0
 
-    def push(self, position_rad, velocity_rad_s):
+    def push(self, position_rad: npt.ArrayLike, velocity_rad_s: npt.ArrayLike) -> None:
         """Start a segment to a new command (position rad, velocity rad/s)."""
         self._p0 = self._p.copy()
         self._v0 = self._v.copy()
@@ -239,7 +242,7 @@ class SetpointInterpolator:
         self._v1 = np.array(velocity_rad_s, dtype=float).reshape(self._p.shape)
         self._ticks = 0
 
-    def advance(self):
+    def advance(self) -> tuple[np.ndarray, np.ndarray]:
         """Advance one servo sample; return ``(position_rad, velocity_rad_s)``."""
         if self._ticks is None:
             return self._p, self._v
@@ -275,7 +278,7 @@ class SetpointInterpolator:
         return self._p, self._v
 
     @property
-    def target_position_rad(self):
+    def target_position_rad(self) -> np.ndarray:
         """numpy.ndarray: the position of the last command (end of segment)."""
         return self._p1.copy()
 
@@ -293,7 +296,8 @@ class DriveModel:
         :class:`SetpointInterpolator`).
     """
 
-    def __init__(self, parameters, initial_position_rad, extrapolate=True):
+    def __init__(self, parameters: "DriveParameters", initial_position_rad: npt.ArrayLike,
+                 extrapolate: bool = True) -> None:
         if not isinstance(parameters, DriveParameters):
             raise ValueError("parameters must be a DriveParameters, "
                              f"got {type(parameters).__name__}")
@@ -306,16 +310,16 @@ class DriveModel:
         self._v = np.zeros_like(self._q)
 
     @property
-    def position_rad(self):
+    def position_rad(self) -> np.ndarray:
         """numpy.ndarray, shape (n,): actual positions (a copy)."""
         return self._q.copy()
 
     @property
-    def velocity_rad_s(self):
+    def velocity_rad_s(self) -> np.ndarray:
         """numpy.ndarray, shape (n,): actual velocities (a copy)."""
         return self._v.copy()
 
-    def push_command(self, position_rad, velocity_rad_s):
+    def push_command(self, position_rad: npt.ArrayLike, velocity_rad_s: npt.ArrayLike) -> None:
         """Take a new cyclic command for all joints.
 
         Parameters
@@ -324,7 +328,7 @@ class DriveModel:
         """
         self._interpolator.push(position_rad, velocity_rad_s)
 
-    def step(self, modes):
+    def step(self, modes: Sequence[DriveMode]) -> DriveSample:
         """Advance all joints by one servo cycle.
 
         Parameters
@@ -338,10 +342,10 @@ class DriveModel:
         """
         par = self.parameters
         dt = par.servo_period_s
-        modes = np.asarray([int(m) for m in modes])
-        track = modes == DriveMode.TRACK
-        stop = modes == DriveMode.STOP
-        hold = modes == DriveMode.HOLD
+        codes = np.asarray([int(m) for m in modes])
+        track = codes == DriveMode.TRACK
+        stop = codes == DriveMode.STOP
+        hold = codes == DriveMode.HOLD
         vmax = par.velocity_limit_rad_s
         amax = par.acceleration_limit_rad_s2
         q, v = self._q, self._v
@@ -376,12 +380,13 @@ class DriveModel:
             v_d = np.where(not_tracking, 0.0, v_d)
         return _sample(q_new, v_new, a, p_d, v_d, following_error, saturated)
 
-    def is_stopped(self):
+    def is_stopped(self) -> np.ndarray:
         """Return a bool array, shape (n,): True where the joint is at rest."""
         return self._v == 0.0
 
 
-def _sample(q, v, a, p_d, v_d, following_error, saturated):
+def _sample(q: np.ndarray, v: np.ndarray, a: np.ndarray, p_d: np.ndarray, v_d: np.ndarray,
+            following_error: np.ndarray, saturated: np.ndarray) -> "DriveSample":
     arrays = [np.array(x, dtype=float) for x in (q, v, a, p_d, v_d, following_error)]
     arrays.append(np.array(saturated, dtype=bool))
     for arr in arrays:
