@@ -12,17 +12,24 @@ This module does not import rclpy; :mod:`toas_planner.ros.robot_topics`
 turns the transforms into ``tf2_msgs/msg/TFMessage``.
 """
 
+import os
 import xml.etree.ElementTree as ET
+from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
+
+if TYPE_CHECKING:
+    from toas_planner.kinematics.robot import RobotData, RobotModel
 
 #: URDF joint types whose transform depends on the joint angle.
 MOVING_JOINT_TYPES = ("revolute", "continuous", "prismatic")
 
 
-def rotation_from_xyzw(x, y, z, w):
+def rotation_from_xyzw(x: float, y: float, z: float, w: float) -> np.ndarray:
     """Return the (3, 3) rotation matrix of the unit quaternion (x, y, z, w).
 
     Parameters
@@ -41,7 +48,7 @@ def rotation_from_xyzw(x, y, z, w):
         [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
-def quaternions_xyzw(rotations):
+def quaternions_xyzw(rotations: npt.ArrayLike) -> np.ndarray:
     """Convert rotation matrices to unit quaternions (Shepperd's method, vectorised).
 
     Each quaternion comes from the formula of the largest of w, x, y, z, so
@@ -110,7 +117,7 @@ class LinkTransform:
     translation: np.ndarray
 
     @property
-    def quaternion_xyzw(self):
+    def quaternion_xyzw(self) -> np.ndarray:
         """numpy.ndarray: (4,) the rotation as a unit quaternion (x, y, z, w), w >= 0."""
         return quaternions_xyzw(self.rotation)[0]
 
@@ -123,7 +130,7 @@ class _Edge:
     child: str
 
 
-def urdf_edges(urdf_text):
+def urdf_edges(urdf_text: str) -> tuple[tuple[Any, ...], ...]:
     """Return the joints of a URDF as ``(joint, type, parent, child)`` tuples.
 
     Parameters
@@ -174,7 +181,7 @@ class LinkTree:
         is not one of the model's joints.
     """
 
-    def __init__(self, robot, urdf_text):
+    def __init__(self, robot: "RobotModel", urdf_text: str) -> None:
         self._robot = robot
         model = robot.pinocchio_model
         edges = [_Edge(*e) for e in urdf_edges(urdf_text)]
@@ -199,7 +206,7 @@ class LinkTree:
         poses = self._poses(np.zeros(robot.nq), data)
         self._static = tuple(self._relative(poses, e) for e in self._static_edges)
 
-    def _chain_to(self, tip, edges):
+    def _chain_to(self, tip: str, edges: list[_Edge]) -> tuple[str, ...]:
         parent_of = {e.child: e.parent for e in edges}
         chain = [tip]
         while chain[-1] != self._base:
@@ -209,7 +216,7 @@ class LinkTree:
         return tuple(reversed(chain))
 
     @classmethod
-    def from_urdf_file(cls, robot, path):
+    def from_urdf_file(cls, robot: "RobotModel", path: str | os.PathLike[str]) -> "LinkTree":
         """Build the tree from the URDF file the robot was loaded from.
 
         Parameters
@@ -225,26 +232,26 @@ class LinkTree:
             return cls(robot, handle.read())
 
     @property
-    def robot(self):
+    def robot(self) -> "RobotModel":
         """toas_planner.kinematics.robot.RobotModel: the model the transforms come from."""
         return self._robot
 
     @property
-    def base_frame(self):
+    def base_frame(self) -> str:
         """str: the root link (frame of every pose returned here)."""
         return self._base
 
     @property
-    def chain(self):
+    def chain(self) -> tuple[str, ...]:
         """Links from the base to the tool frame, in order (tuple of str)."""
         return self._chain
 
     @property
-    def moving_joint_names(self):
+    def moving_joint_names(self) -> tuple[str, ...]:
         """Joints whose transform goes to ``/tf`` (tuple of str)."""
         return tuple(e.joint for e in self._moving)
 
-    def static_transforms(self):
+    def static_transforms(self) -> tuple[LinkTransform, ...]:
         """Return the transforms of the fixed joints (for ``/tf_static``).
 
         Returns
@@ -253,13 +260,13 @@ class LinkTree:
         """
         return self._static
 
-    def _poses(self, q, data):
+    def _poses(self, q: np.ndarray, data: "RobotData") -> dict[str, Any]:
         model = self._robot.pinocchio_model
         pin.framesForwardKinematics(model, data.pin_data, q)
         return {link: data.pin_data.oMf[fid] for link, fid in self._frame_ids.items()}
 
     @staticmethod
-    def _relative(poses, edge):
+    def _relative(poses: dict[str, Any], edge: _Edge) -> LinkTransform:
         rel = poses[edge.parent].actInv(poses[edge.child])
         rotation = rel.rotation.copy()
         translation = rel.translation.copy()
@@ -267,7 +274,7 @@ class LinkTree:
         translation.setflags(write=False)
         return LinkTransform(edge.parent, edge.child, rotation, translation)
 
-    def moving_transforms(self, q, data):
+    def moving_transforms(self, q: npt.ArrayLike, data: "RobotData") -> tuple[LinkTransform, ...]:
         """Return the transforms of the moving joints at ``q`` (for ``/tf``).
 
         Parameters
@@ -286,7 +293,7 @@ class LinkTree:
         poses = self._poses(q, data)
         return tuple(self._relative(poses, e) for e in self._moving)
 
-    def moving_poses(self, q, data):
+    def moving_poses(self, q: npt.ArrayLike, data: "RobotData") -> np.ndarray:
         """Return the moving joints' transforms at ``q`` as one array (the fast path of /tf).
 
         Parameters
@@ -316,7 +323,7 @@ class LinkTree:
         translation = np.einsum("kji,kj->ki", rp, dp)
         return np.hstack([translation, quaternions_xyzw(rotation)])
 
-    def link_positions(self, q, data):
+    def link_positions(self, q: npt.ArrayLike, data: "RobotData") -> np.ndarray:
         """Return the origins of the chain's links in the base frame at ``q``.
 
         Parameters
@@ -336,7 +343,8 @@ class LinkTree:
         return np.array([poses[link].translation for link in self._chain])
 
 
-def compose(transforms, base, tip):
+def compose(transforms: Iterable[LinkTransform], base: str,
+            tip: str) -> tuple[np.ndarray, np.ndarray]:
     """Compose a set of link transforms from ``base`` down to ``tip``.
 
     An independent walk of the tree, as a TF listener does it: follow the

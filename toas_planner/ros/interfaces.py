@@ -6,7 +6,10 @@ service through these, so a name, type or QoS is written in one place.
 
 import functools
 import importlib
+from collections.abc import Callable
+from typing import Any
 
+from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from toas_planner.interface_names import Action, QosSpec, Service, Topic
@@ -15,7 +18,7 @@ __all__ = ["qos_profile", "message_class", "publisher", "subscription", "service
            "action_server", "action_client"]
 
 
-def qos_profile(spec, depth=None) -> QoSProfile:
+def qos_profile(spec: QosSpec | Topic, depth: int | None = None) -> QoSProfile:
     """Return the rclpy profile of a :class:`QosSpec` (or a Topic's), optionally deeper.
 
     Parameters
@@ -37,43 +40,46 @@ def qos_profile(spec, depth=None) -> QoSProfile:
 
 
 @functools.lru_cache(maxsize=None)
-def message_class(type_name: str):
+def message_class(type_name: str) -> Any:
     """Return the Python class of ``pkg/msg/Name``, ``pkg/srv/Name`` or ``pkg/action/Name``."""
     package, kind, name = type_name.split("/")
     return getattr(importlib.import_module(f"{package}.{kind}"), name)
 
 
-def _resolve(node, name):
+def _resolve(node: Node, name: str) -> str:
     # Declarations are the names in the root namespace; the owning node creates its own
     # as private names (~/x), so a node started in a namespace keeps them under it.
     own = f"/{node.get_name()}/"
     return "~/" + name[len(own):] if name.startswith(own) else name
 
 
-def publisher(node, topic: Topic, **kwargs):
+def publisher(node: Node, topic: Topic, **kwargs: Any) -> Any:
     """Create ``node``'s publisher of ``topic`` with its declared type and QoS."""
     return node.create_publisher(message_class(topic.type_name), _resolve(node, topic.name),
                                  qos_profile(topic), **kwargs)
 
 
-def subscription(node, topic: Topic, callback, depth=None, **kwargs):
+def subscription(node: Node, topic: Topic, callback: Callable[[Any], None],
+                 depth: int | None = None, **kwargs: Any) -> Any:
     """Create a subscription to ``topic`` (declared QoS; optionally a deeper queue)."""
     return node.create_subscription(message_class(topic.type_name), _resolve(node, topic.name),
                                     callback, qos_profile(topic, depth), **kwargs)
 
 
-def service(node, declared: Service, callback, **kwargs):
+def service(node: Node, declared: Service, callback: Callable[[Any, Any], Any],
+            **kwargs: Any) -> Any:
     """Create ``node``'s server of ``declared``."""
     return node.create_service(message_class(declared.type_name),
                                _resolve(node, declared.name), callback, **kwargs)
 
 
-def client(node, declared: Service, **kwargs):
+def client(node: Node, declared: Service, **kwargs: Any) -> Any:
     """Create a client of ``declared``."""
     return node.create_client(message_class(declared.type_name), declared.name, **kwargs)
 
 
-def action_server(node, declared: Action, execute_callback, **kwargs):
+def action_server(node: Node, declared: Action, execute_callback: Callable[[Any], Any],
+                  **kwargs: Any) -> Any:
     """Create ``node``'s server of ``declared`` (``rclpy.action.ActionServer`` keywords)."""
     from rclpy.action import ActionServer
 
@@ -81,7 +87,7 @@ def action_server(node, declared: Action, execute_callback, **kwargs):
                         execute_callback, **kwargs)
 
 
-def action_client(node, declared: Action, **kwargs):
+def action_client(node: Node, declared: Action, **kwargs: Any) -> Any:
     """Create a client of ``declared``."""
     from rclpy.action import ActionClient
 
