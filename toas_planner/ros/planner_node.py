@@ -33,6 +33,7 @@ Interfaces (declared in :mod:`toas_planner.interface_names`; docs/interfaces.md)
     The streamer's state after each execution and at 1 Hz.
 """
 
+import array
 import collections
 import gc
 import math
@@ -62,6 +63,7 @@ from rcl_interfaces.msg import (  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,  # noqa: E402
                        ReliabilityPolicy)
+from sensor_msgs.msg import JointState  # noqa: E402
 
 from toas_planner.planner.approach import approach_motion  # noqa: E402
 from toas_planner.kinematics.joint_limits import load_joint_limits  # noqa: E402
@@ -75,19 +77,21 @@ from toas_planner import interface_names as ifn  # noqa: E402
 from toas_planner.ros import conversions, robot_topics  # noqa: E402
 from toas_planner.ros.execute_action import ExecutePathServer  # noqa: E402
 from toas_planner.ros import interfaces as ifc  # noqa: E402
+from toas_planner.ros.polled import polled_subscription, take  # noqa: E402
 from toas_planner.bags.message_definitions import type_name_of  # noqa: E402
 from toas_planner.ros.node_config import (  # noqa: E402
     PARAMETER_DESCRIPTIONS, PlannerNodeConfig)
 from toas_planner.scurve import load_options  # noqa: E402
 from toas_planner.planner.time_scaling import TimeWarp, check_speed_scale  # noqa: E402
 from toas_planner.runtime.streaming import PeriodicStreamer  # noqa: E402
+from toas_planner.ros.recorder_process import RecorderProcess  # noqa: E402
 
 #: Drive diagnostics (servo bridge, 10 Hz) older than this count as missing (s).
 DRIVE_STATE_MAX_AGE_S = 2.0
 #: Longest an execute waits for the drives to report Operation Enabled (s):
 #: an enable just requested takes a few servo cycles and one diagnostics period.
 DRIVES_ENABLED_WAIT_S = 3.0
-#: Commands the measured pose is compared with: those of the last this many s.
+#: Commands a measured pose is compared with: those due in this many s up to its stamp.
 FEEDBACK_WINDOW_S = 2.0
 #: Prefix of the bridge's per-drive diagnostics status names.
 DRIVE_STATUS_PREFIX = "servo_bridge: "
@@ -95,6 +99,12 @@ DRIVE_STATUS_PREFIX = "servo_bridge: "
 APPROACH_TOLERANCE_RAD = 1e-3
 #: Seconds an execute waits for a first /joint_states (there may be no bridge).
 JOINT_STATE_WAIT_S = 1.0
+#: Seconds between two takes of /joint_states and /diagnostics while no
+#: command streams (while one does, the streaming thread takes them).
+FEEDBACK_POLL_S = 0.02
+#: History depth of those polled subscriptions: 1 s of /joint_states, so a
+#: poller delayed by a loaded host loses none of the run's joint states.
+FEEDBACK_DEPTH = 200
 #: Poses in ~/path (a display of the path, not the trajectory's samples).
 PATH_POINTS = 400
 #: SCHED_FIFO priority of the streaming thread (where the OS allows it).
@@ -206,10 +216,17 @@ class PlannerNode(Node):
         self._measured = (None, 0)
         self._measured_at = -math.inf
         self._drive_states = {}  # joint -> (CiA 402 state, monotonic time seen)
-        ifc.subscription(self, ifn.DIAGNOSTICS, self._on_diagnostics,
-                         callback_group=self._other_group)
-        ifc.subscription(self, ifn.JOINT_STATES, self._on_joint_state,
-                         callback_group=self._other_group)
+        # The drives' feedback is taken, not called back: no executor wakes
+        # for the 200 Hz /joint_states (see toas_planner.ros.polled); the
+        # streaming thread takes it after each send, a poller otherwise.
+        self._feedback_lock = threading.Lock()
+        self._state_names = None  # (names as received, their index of each joint)
+        self._state_sub = polled_subscription(
+            self, JointState, ifn.JOINT_STATES.name,
+            ifc.qos_profile(ifn.JOINT_STATES, FEEDBACK_DEPTH))
+        self._diagnostics_sub = polled_subscription(
+            self, DiagnosticArray, ifn.DIAGNOSTICS.name,
+            ifc.qos_profile(ifn.DIAGNOSTICS, FEEDBACK_DEPTH))
         # Plans run in a worker process (deadline, memory bound) fed by one
         # planning thread, so the executor threads only queue requests and
         # stay free for ~/stop, /joint_states and the timers.
@@ -242,11 +259,18 @@ class PlannerNode(Node):
         self.create_timer(1.0, self._publish_diagnostics, callback_group=self._other_group)
         self._streamer = PeriodicStreamer(self.config.sample_period,
                                           realtime_priority=STREAM_PRIORITY)
+        self._feedback_thread = threading.Thread(target=self._feedback_loop,
+                                                 name="toas_feedback", daemon=True)
+        self._feedback_thread.start()
         self._execution_lock = threading.Lock()
         self._execution = None  # dict of the running/last execution
         self._pending_commands = None  # commands sent but not yet in the bag
         self._bag = None
+        # The bag's subscriptions run in a process of their own, away from
+        # the streaming thread's interpreter lock (recorder_process).
         self._recorder = None
+        if self.config.bag_directory:
+            self._recorder = RecorderProcess()
         self._execute_server = ExecutePathServer(self, ReentrantCallbackGroup())
         self.get_logger().info(
             f"ready: {len(self.joint_names)} joints, limit sets {sorted(self.joint_limits)}, "
@@ -616,34 +640,60 @@ class PlannerNode(Node):
     def _open_bag(self, method):
         if not self.config.bag_directory:
             return None
-        from toas_planner.ros.bag_recorder import BagRecorder
-        from toas_planner.ros.bag_writer import BagWriter
-
         stamp = datetime.now(timezone.utc).strftime("%Y%m%d_%H%M%S_%f")
         directory = Path(self.config.bag_directory).expanduser() / f"toas_{stamp}_{method}"
-        writer = BagWriter(directory)
-        recorder = BagRecorder(self, writer, callback_group=self._other_group)
-        for topic in ifn.RECORDED_INPUTS:
-            recorder.subscribe(topic.name, topic.type_name)
-        return writer, recorder
+        if self._recorder is None or not self._recorder.alive():
+            if self._recorder is not None:
+                self.get_logger().warning(
+                    f"bag recorder process ended (exit code {self._recorder.popen.poll()}); "
+                    "starting a new one")
+            self._recorder = RecorderProcess()
+        return self._recorder.open(directory, [(topic.name, topic.type_name)
+                                               for topic in ifn.RECORDED_INPUTS])
+
+    def _feedback_loop(self):
+        """Take the drives' feedback while no command streams (the streaming thread does then)."""
+        while not self._closing:
+            if not self._streamer.busy:
+                self._take_feedback()
+            time.sleep(FEEDBACK_POLL_S)
+
+    def _take_feedback(self, block=True):
+        """Handle the /joint_states and /diagnostics waiting; skip if another thread is at it."""
+        if not self._feedback_lock.acquire(blocking=block):
+            return
+        try:
+            for msg, _ in take(self._state_sub):
+                self._on_joint_state(msg)
+            for msg, _ in take(self._diagnostics_sub):
+                self._on_diagnostics(msg)
+        except RCLError:  # the context is shutting down
+            pass
+        finally:
+            self._feedback_lock.release()
 
     def _on_joint_state(self, msg):
         if len(msg.position) != len(msg.name):
             return
-        by_name = dict(zip(msg.name, msg.position))
-        if all(name in by_name for name in self.joint_names):
-            self._measured_q = np.array([by_name[name] for name in self.joint_names])
-            stamp = msg.header.stamp
-            # One attribute: a reader on another thread gets a matching pair.
-            self._measured = (self._measured_q, stamp.sec * 1_000_000_000 + stamp.nanosec)
-            self._measured_at = time.monotonic()
-            run = self._run
-            # Kept for the goal's result (tracking error, path deviation),
-            # bounded by the run's own length plus its settle time.
-            if run is not None and not run["closed"].is_set() and \
-                    len(run["measured"]) < 2 * len(run["sent_q"]) + 10000:
-                stamp = msg.header.stamp
-                run["measured"].append((stamp.sec + 1e-9 * stamp.nanosec, self._measured_q))
+        names = self._state_names
+        if names is None or names[0] != msg.name:
+            # The bridge sends the same names every time: map them once.
+            by_name = {name: i for i, name in enumerate(msg.name)}
+            if not all(name in by_name for name in self.joint_names):
+                return
+            names = self._state_names = (list(msg.name), np.array(
+                [by_name[name] for name in self.joint_names]))
+        self._measured_q = np.frombuffer(msg.position, dtype=float)[names[1]]
+        stamp = msg.header.stamp
+        # One attribute: a reader on another thread gets a matching pair.
+        self._measured = (self._measured_q, stamp.sec * 1_000_000_000 + stamp.nanosec)
+        self._measured_at = time.monotonic()
+        run = self._run
+        # Kept for the goal's result (tracking error, path deviation),
+        # bounded by the run's own length plus its settle time.
+        if run is not None and not run["closed"].is_set() and \
+                len(run["measured"]) < 2 * len(run["sent_q"]) + 10000:
+            run["measured"].append((stamp.sec + 1e-9 * stamp.nanosec, self._measured_q))
 
     def _on_diagnostics(self, msg):
         """Keep each drive's last reported CiA 402 state (the bridge's diagnostics)."""
@@ -708,13 +758,12 @@ class PlannerNode(Node):
             except (OSError, ValueError) as exc:
                 return False, f"cannot open a bag in bag_directory: {exc}", None
             if opened is not None:
-                self._bag, self._recorder = opened
+                self._bag = opened
                 for topic, (msg, qos) in review.items():
-                    self._recorder.add_topic(topic, type_name_of(msg), qos)
-                    self._recorder.record(topic, msg)
-                self._recorder.add_topic(ifn.JOINT_COMMANDS.name,
-                                         ifn.JOINT_COMMANDS.type_name,
-                                         ifc.qos_profile(ifn.JOINT_COMMANDS))
+                    self._bag.add_topic(topic, type_name_of(msg), qos)
+                    self._bag.record(topic, msg)
+                self._bag.add_topic(ifn.JOINT_COMMANDS.name, ifn.JOINT_COMMANDS.type_name,
+                                    ifc.qos_profile(ifn.JOINT_COMMANDS))
             q = np.asarray(traj.q, dtype=float)
             qd = np.asarray(traj.qd, dtype=float)
             s_all = np.asarray(traj.s, dtype=float)
@@ -728,14 +777,17 @@ class PlannerNode(Node):
                 s_all = np.concatenate([np.zeros(len(approach.q) - 1), s_all])
                 self.get_logger().info(f"approach to the start: {approach.duration:.3f} s")
             names = list(self.joint_names)
-            # Sample k is stamped with its deadline on the sample-period grid
-            # of the system clock (ROS time), where the servo bridge's
-            # distributed clock applies it; the streamer's monotonic t0 is
-            # put on the same instant.
+            # Sample k is stamped with the instant it is due on the
+            # sample-period grid of the system clock (ROS time), where the
+            # servo bridge's distributed clock applies it, and sent
+            # command_lead before that (the streamer's monotonic t0): a send
+            # that is late by less than the lead still arrives before its
+            # cycle, so the drives' motion does not depend on it.
             period_ns = round(self.config.sample_period * 1e9)
+            lead_ns = round(self.config.command_lead * 1e9)
             now_ns, now_mono = time.time_ns(), time.monotonic()
-            stamp0_ns = (now_ns // period_ns + 2) * period_ns
-            t0 = now_mono + (stamp0_ns - now_ns) * 1e-9
+            stamp0_ns = ((now_ns + lead_ns) // period_ns + 2) * period_ns
+            t0 = now_mono + (stamp0_ns - lead_ns - now_ns) * 1e-9
             # The stream's clock: the plan's samples at speed scale 1; a
             # speed override or a stop warps it (jerk-limited, within the limits).
             warp = TimeWarp(q, qd, self.config.sample_period, limits, scale=speed_scale)
@@ -747,32 +799,44 @@ class PlannerNode(Node):
                    "trajectory": traj, "curve": curve, "stop_message": "", "stop_s": None,
                    "failure": "", "done": threading.Event(), "closed": threading.Event()}
             streamer = self._streamer
-            # Commands of the last FEEDBACK_WINDOW_S: the measured pose lags
-            # the command (drive loop, stamps applied ahead of time), so the
-            # following check asks for a joint near any of them.
-            window = max(1, round(FEEDBACK_WINDOW_S / self.config.sample_period))
-            recent = collections.deque(maxlen=window)
+
+            # One message, filled in place for every command: the send path
+            # allocates no message, list or stamp object.
+            command = JointState()
+            command.name = names
+            command.position = array.array("d", bytes(8 * len(names)))
+            command.velocity = array.array("d", bytes(8 * len(names)))
+            command_stamp = command.header.stamp
+            position = np.frombuffer(command.position, dtype=float)
+            velocity = np.frombuffer(command.velocity, dtype=float)
+            pending_failure = [""]
 
             def send(k):
-                # Only build and publish here: the bag gets the commands after
-                # the run, so serialising never delays a deadline.
+                # Only fill and publish before the clock is read: the bag gets
+                # the commands after the run, and the feedback is taken and
+                # judged after the publish, for the next command.
+                if k == 0 and feedback:
+                    self._take_feedback(block=False)
+                    pending_failure[0] = self._feedback_failure(sent_q, stamp0_ns)
+                if pending_failure[0]:
+                    # Ends the run here (the streamer reports it as the run's
+                    # error); this command is not sent.
+                    run["failure"] = pending_failure[0]
+                    raise FeedbackFailure(pending_failure[0])
                 sample = warp.sample(k)
                 q_k, qd_k = sample.q, sample.qd
-                if feedback:
-                    recent.append(q_k)
-                    failure = self._feedback_failure(recent) if k % 10 == 0 else ""
-                    if failure:
-                        # Ends the run here (the streamer reports it as the
-                        # run's error); this command is not sent.
-                        run["failure"] = failure
-                        raise FeedbackFailure(failure)
                 stamp_ns = stamp0_ns + k * period_ns
-                self._pub_commands.publish(conversions.joint_state_msg(
-                    names, q_k, qd_k, rclpy.time.Time(nanoseconds=stamp_ns).to_msg()))
+                command_stamp.sec, command_stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+                position[:] = q_k
+                velocity[:] = qd_k
+                self._pub_commands.publish(command)
+                sent_stamps_ns.append((stamp_ns, time.time_ns()))
                 sent_q.append(q_k)
                 sent_qd.append(qd_k)
                 sent_tau.append(sample.tau)
-                sent_stamps_ns.append((stamp_ns, time.time_ns()))
+                self._take_feedback(block=False)
+                if feedback and k % 10 == 9:
+                    pending_failure[0] = self._feedback_failure(sent_q, stamp0_ns)
                 if sample.last:
                     if sample.rate == 0.0:
                         streamer.stop()  # at rest after a controlled stop: the last command
@@ -781,6 +845,7 @@ class PlannerNode(Node):
 
             self._execution = {"method": method, "samples": len(q),
                                "approach_s": 0.0 if approach is None else approach.duration,
+                               "command_lead_s": self.config.command_lead,
                                "bag": str(self._bag.path) if self._bag else "",
                                "started": time.time(), "report": None}
             self._pending_commands = (self._bag, names, run, sent_stamps_ns)
@@ -789,13 +854,16 @@ class PlannerNode(Node):
                                  start_s=t0, planned=len(q))
             return True, "", run
 
-    def _feedback_failure(self, recent):
+    def _feedback_failure(self, sent_q, stamp0_ns):
         """Return why the drives' feedback says to stop streaming, or ''.
 
         Parameters
         ----------
-        recent : collections.deque of numpy.ndarray
-            The last commands sent, each (n,) rad, newest last.
+        sent_q : list of numpy.ndarray
+            The commands sent so far, each (n,) rad; command k is stamped
+            ``stamp0_ns + k`` sample periods.
+        stamp0_ns : int
+            Stamp of command 0 (ns).
         """
         age = time.monotonic() - self._measured_at
         if age > self.config.feedback_timeout:
@@ -804,14 +872,23 @@ class PlannerNode(Node):
         not_enabled = self._drives_not_enabled()
         if not_enabled:
             return f"drives left Operation Enabled: {not_enabled}"
-        measured = self._measured_q
-        if measured is not None and recent:
-            error = np.min(np.abs(np.asarray(recent) - measured), axis=0)
+        measured, measured_ns = self._measured
+        if measured is not None and sent_q:
+            # Against the commands due in the FEEDBACK_WINDOW_S up to the
+            # joint state's own stamp (its servo cycle): the drives lag their
+            # commands, and a bridge that publishes late (by seconds on a
+            # loaded host) must not look like an arm off its commands.
+            period_ns = round(self.config.sample_period * 1e9)
+            window = max(1, round(FEEDBACK_WINDOW_S / self.config.sample_period))
+            end = min(len(sent_q), max(0, (measured_ns - stamp0_ns) // period_ns) + 1)
+            error = np.min(np.abs(np.asarray(sent_q[max(0, end - window):end]) - measured),
+                           axis=0)
             j = int(np.argmax(error))
             if error[j] > self.config.feedback_max_error_rad:
                 return (f"following error: {self.joint_names[j]} is {error[j]:.4f} rad from "
-                        f"every command of the last {FEEDBACK_WINDOW_S:g} s "
-                        f"(feedback_max_error_rad = {self.config.feedback_max_error_rad:g})")
+                        f"every command of the {FEEDBACK_WINDOW_S:g} s before its joint "
+                        f"state's stamp (feedback_max_error_rad = "
+                        f"{self.config.feedback_max_error_rad:g})")
         return ""
 
     def _on_execution_done(self, report):
@@ -910,12 +987,7 @@ class PlannerNode(Node):
                 run["closed"].set()  # the goal's result may read the bag now
 
     def _close_recorder_and_bag(self, why):
-        recorder, bag = self._recorder, self._bag
-        self._recorder = self._bag = None
-        if recorder is not None:
-            recorder.destroy()
-            if recorder.error and not why:
-                why = f"{recorder.write_errors} messages not recorded: {recorder.error}"
+        bag, self._bag = self._bag, None
         if bag is not None:
             try:
                 bag.close()
@@ -940,6 +1012,9 @@ class PlannerNode(Node):
         self._streamer.wait(timeout=2.0)
         with self._execution_lock:
             self._close_bag()
+        if self._recorder is not None:
+            self._recorder.stop()
+        self._feedback_thread.join(timeout=2.0)
         # Node.destroy_node does not destroy an action server: left to the
         # interpreter's exit, its handle outlived the node's.
         self._execute_server.destroy()
