@@ -3,22 +3,17 @@
 import numpy as np
 import pytest
 
-from toas_planner.kinematics.joint_path import JointPath
 from toas_planner.planner.joint_constraint import JointRateConstraint
 from toas_planner.scurve import SegmentLimits, plan_asymmetric
+
+from sine_joint_path import sine_joint_path
 
 QD = np.array([1.0, 2.0, 0.5])
 QDD = np.array([2.0, 1.0, 4.0])
 
 
 def _analytic_path(length=0.4, nodes=401):
-    s = np.linspace(0.0, length, nodes)
-    k = np.array([3.0, 7.0, 11.0])
-    amp = np.array([0.5, 0.2, 0.1])
-    q = amp * np.sin(k * s[:, None])
-    dq = amp * k * np.cos(k * s[:, None])
-    ddq = -amp * k * k * np.sin(k * s[:, None])
-    return JointPath(s, q, dq, ddq)
+    return sine_joint_path(length, nodes)
 
 
 def _exact_ratio(jp, s, v, a):

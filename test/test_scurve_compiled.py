@@ -3,23 +3,20 @@
 import numpy as np
 import pytest
 
-from toas_planner.kinematics.joint_path import JointPath
 from toas_planner.planner.joint_constraint import JointRateConstraint
 from toas_planner.scurve import SegmentLimits, candidates, compiled, tables
 from toas_planner.scurve.candidates import (SamplePlan, SegmentProblem, fit_candidates,
                                             velocity_limit_ok)
 from toas_planner.scurve.profile_type import ProfileType
 
+from sine_joint_path import sine_joint_path
+
 QD = np.array([1.0, 2.0, 0.5])
 QDD = np.array([2.0, 1.0, 4.0])
 
 
 def _joint_path(length=0.6, nodes=601):
-    s = np.linspace(0.0, length, nodes)
-    k = np.array([3.0, 7.0, 11.0])
-    amp = np.array([0.5, 0.2, 0.1])
-    return JointPath(s, amp * np.sin(k * s[:, None]), amp * k * np.cos(k * s[:, None]),
-                     -amp * k * k * np.sin(k * s[:, None]))
+    return sine_joint_path(length, nodes)
 
 
 def test_interpolation_equals_numpy_interp_bit_for_bit():

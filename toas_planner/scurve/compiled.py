@@ -312,16 +312,26 @@ def _skewed_phases(dv, a_max, j_outer, j_inner):
 
 
 @_jit
+def _ramp_moment(t1, t2, t3):
+    """Return the distance moment of a jerk-limited ramp with phases t1, t2, t3 (s^2).
+
+    The acceleration (or deceleration) block's distance is ``v0 (t1 + t2 + t3)
+    + a * moment``; the operations are those of the numpy references, in
+    their order.
+    """
+    return t1 * t1 / 6.0 + 0.5 * t1 * t2 + 0.5 * t2 * t2 + (0.5 * t1 + t2) * t3 \
+        + t3 * t3 / 3.0
+
+
+@_jit
 def _skewed_distance(vs, v_peak, v_end, j1, j3, a_acc, j5, j7, a_dec):
     """Return the block distance of ``time_optimal._skewed_durations`` (same operations)."""
     t1, t2, t3 = _skewed_phases(v_peak - vs, a_acc, j1, j3)
     t7, t6, t5 = _skewed_phases(v_peak - v_end, a_dec, j7, j5)
     a_big = t1 + 2.0 * t2 + t3
     c_big = t5 + 2.0 * t6 + t7
-    p_acc = t1 * t1 / 6.0 + 0.5 * t1 * t2 + 0.5 * t2 * t2 + (0.5 * t1 + t2) * t3 \
-        + t3 * t3 / 3.0
-    p_dec = t5 * t5 / 6.0 + 0.5 * t5 * t6 + 0.5 * t6 * t6 + (0.5 * t5 + t6) * t7 \
-        + t7 * t7 / 3.0
+    p_acc = _ramp_moment(t1, t2, t3)
+    p_dec = _ramp_moment(t5, t6, t7)
     t_dec = t5 + t6 + t7
     a_t = a_big if a_big > 0.0 else np.inf
     c_t = c_big if c_big > 0.0 else np.inf
@@ -487,10 +497,8 @@ def fit_type1_loop(T, total, threshold, length, vs, ve, a_acc, a_dec, v_end):
             T[c, 6]
         a_t = t1 + 2.0 * t2 + t3
         c_t = t5 + 2.0 * t6 + t7
-        p_acc = t1 * t1 / 6.0 + 0.5 * t1 * t2 + 0.5 * t2 * t2 + (0.5 * t1 + t2) * t3 \
-            + t3 * t3 / 3.0
-        p_dec = t5 * t5 / 6.0 + 0.5 * t5 * t6 + 0.5 * t6 * t6 + (0.5 * t5 + t6) * t7 \
-            + t7 * t7 / 3.0
+        p_acc = _ramp_moment(t1, t2, t3)
+        p_dec = _ramp_moment(t5, t6, t7)
         t_dec = t5 + t6 + t7
         # solve_type1
         m11 = 0.5 * a_t
