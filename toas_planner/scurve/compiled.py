@@ -60,6 +60,18 @@ def rate_ratio_loop(s, sd, sdd, s_lo, h, count, table, n, out):
 
 
 @_jit
+def _bisect(x, xp, lo, hi):
+    """Return j in [lo, hi) with xp[j] <= x < xp[j + 1], given xp[lo] <= x < xp[hi]."""
+    while hi - lo > 1:
+        mid = (lo + hi) >> 1
+        if xp[mid] <= x:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+@_jit
 def _interp(x, xp, fp, guess):
     """``numpy.interp(x, xp, fp)`` of one finite ``x`` on strictly increasing ``xp``.
 
@@ -84,21 +96,9 @@ def _interp(x, xp, fp, guess):
             lo += 1
             steps += 1
         if xp[lo + 1] <= x:
-            lo, hi = lo + 1, k - 1
-            while hi - lo > 1:
-                mid = (lo + hi) >> 1
-                if xp[mid] <= x:
-                    lo = mid
-                else:
-                    hi = mid
+            lo = _bisect(x, xp, lo + 1, k - 1)
     else:
-        lo, hi = 0, lo
-        while hi - lo > 1:
-            mid = (lo + hi) >> 1
-            if xp[mid] <= x:
-                lo = mid
-            else:
-                hi = mid
+        lo = _bisect(x, xp, 0, lo)
     if xp[lo] == x:
         return fp[lo], lo
     slope = (fp[lo + 1] - fp[lo]) / (xp[lo + 1] - xp[lo])
