@@ -26,7 +26,7 @@ from multiprocessing.connection import Connection
 from typing import TYPE_CHECKING, Optional
 
 if TYPE_CHECKING:
-    from toas_planner.planner.api import PlanRequest
+    from toas_planner.planner.api import PlanRequest, PlanResult
 
 #: Seconds a freshly started worker gets to import the library and say ready.
 START_TIMEOUT_S = 120.0
@@ -63,7 +63,7 @@ class WorkerOutcome:
     """
 
     status: WorkerStatus
-    result: Optional[object] = None
+    result: Optional["PlanResult"] = None
     message: str = ""
     elapsed: float = 0.0
 
@@ -252,7 +252,7 @@ def _serve(request_fd: int, result_fd: int, memory_limit: int) -> int:
         except EOFError:
             return 0
         _, sequence, request = message
-        reply: tuple[str, int, object]
+        reply: "tuple[str, int, PlanResult | str]"
         try:
             reply = ("done", sequence, plan(request))
         except MemoryError:

@@ -6,8 +6,11 @@ a bad field raises ``ValueError`` naming it (``request.weights[3] must be >
 """
 
 import math
+from collections.abc import Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
 from nav_msgs.msg import Path
@@ -17,14 +20,18 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from toas_planner.kinematics.link_transforms import rotation_from_xyzw
 from toas_planner.path.nurbs import NurbsCurve
-from toas_planner.path.bounds import check_path_arrays
+from toas_planner.path.bounds import PathBounds, check_path_arrays
+
+if TYPE_CHECKING:
+    from builtin_interfaces.msg import Time
+    from toas_planner_interfaces.srv import PlanTrajectory
 
 #: A request quaternion whose norm is off by more than this is rejected
 #: rather than silently normalised (it is then not a rotation the user meant).
 QUATERNION_NORM_TOLERANCE = 1e-3
 
 
-def _finite_list(field, values):
+def _finite_list(field: str, values: npt.ArrayLike) -> np.ndarray:
     array = np.asarray(values, dtype=float)
     bad = np.argwhere(~np.isfinite(array))
     if bad.size:
@@ -33,7 +40,8 @@ def _finite_list(field, values):
     return array
 
 
-def curve_from_request(request, max_control_points, bounds=None):
+def curve_from_request(request: "PlanTrajectory.Request", max_control_points: int,
+                       bounds: PathBounds | None = None) -> NurbsCurve:
     """Build the NURBS curve of a PlanTrajectory request.
 
     Parameters
@@ -75,7 +83,9 @@ def curve_from_request(request, max_control_points, bounds=None):
         raise ValueError(f"request.{exc}") from None
 
 
-def plan_request(curve, method="toas", limits="", execute=False, rotation=None, message=None):
+def plan_request(curve: NurbsCurve, method: str = "toas", limits: str = "",
+                 execute: bool = False, rotation: npt.ArrayLike | None = None,
+                 message: Any = None) -> Any:
     """Return a PlanTrajectory request (or fill ``message``) for a NURBS curve.
 
     The inverse of :func:`curve_from_request`.
@@ -91,13 +101,14 @@ def plan_request(curve, method="toas", limits="", execute=False, rotation=None, 
     rotation : numpy.ndarray, optional
         (3, 3) tool orientation; None sends the all-zero quaternion, i.e.
         the node's configured default.
-    message : object, optional
-        A message with the same path fields to fill instead (an
-        ``ExecutePath.Goal``); ``execute`` is then not set.
+    message : toas_planner_interfaces.action.ExecutePath.Goal, optional
+        A message with the same path fields to fill instead; ``execute`` is
+        then not set.
 
     Returns
     -------
-    toas_planner_interfaces.srv.PlanTrajectory.Request
+    toas_planner_interfaces.srv.PlanTrajectory.Request or ExecutePath.Goal
+        ``message`` when given, filled in.
     """
     from toas_planner_interfaces.srv import PlanTrajectory
 
@@ -116,7 +127,8 @@ def plan_request(curve, method="toas", limits="", execute=False, rotation=None, 
     return request
 
 
-def rotation_from_quaternion(q, field="request.orientation"):
+def rotation_from_quaternion(q: Quaternion,
+                             field: str = "request.orientation") -> np.ndarray | None:
     """Return the rotation matrix of a quaternion, or None for all zeros.
 
     Parameters
@@ -148,7 +160,7 @@ def rotation_from_quaternion(q, field="request.orientation"):
     return rotation_from_xyzw(*(xyzw / norm))
 
 
-def quaternion_from_rotation(rotation):
+def quaternion_from_rotation(rotation: npt.ArrayLike) -> Quaternion:
     """Return the geometry_msgs Quaternion of a (3, 3) rotation matrix."""
     m = np.asarray(rotation, dtype=float)
     trace = np.trace(m)
@@ -169,13 +181,15 @@ def quaternion_from_rotation(rotation):
     return Quaternion(x=float(x), y=float(y), z=float(z), w=float(w))
 
 
-def duration_msg(seconds):
+def duration_msg(seconds: float) -> Duration:
     """Return a builtin_interfaces Duration of ``seconds`` (>= 0), nanosecond-exact."""
     total_ns = int(round(seconds * 1e9))
     return Duration(sec=total_ns // 1_000_000_000, nanosec=total_ns % 1_000_000_000)
 
 
-def joint_trajectory_msg(joint_names, t, q, qd, qdd, stamp=None, frame_id=""):
+def joint_trajectory_msg(joint_names: Sequence[str], t: np.ndarray, q: npt.ArrayLike,
+                         qd: npt.ArrayLike, qdd: npt.ArrayLike, stamp: "Time | None" = None,
+                         frame_id: str = "") -> JointTrajectory:
     """Return a JointTrajectory with one point per sample.
 
     Parameters
@@ -210,7 +224,8 @@ def joint_trajectory_msg(joint_names, t, q, qd, qdd, stamp=None, frame_id=""):
     return msg
 
 
-def path_msg(positions, rotation, frame_id, stamp):
+def path_msg(positions: npt.ArrayLike, rotation: npt.ArrayLike, frame_id: str,
+             stamp: "Time") -> Path:
     """Return a nav_msgs Path of tool poses.
 
     Parameters
@@ -241,7 +256,7 @@ def path_msg(positions, rotation, frame_id, stamp):
     return msg
 
 
-def series_msg(series):
+def series_msg(series: Mapping[str, npt.ArrayLike]) -> Float64MultiArray:
     """Return a Float64MultiArray holding equally long named series row by row.
 
     Parameters
@@ -269,7 +284,7 @@ def series_msg(series):
     return msg
 
 
-def series_from_msg(msg):
+def series_from_msg(msg: Float64MultiArray) -> dict[str, np.ndarray]:
     """Invert :func:`series_msg`: return ``{label: numpy array}``."""
     labels = msg.layout.dim[0].label.split(",") if msg.layout.dim else []
     n = msg.layout.dim[1].size if len(msg.layout.dim) > 1 else 0
@@ -277,8 +292,9 @@ def series_from_msg(msg):
     return {label: data[i * n:(i + 1) * n] for i, label in enumerate(labels)}
 
 
-def joint_state_msg(joint_names, position, velocity, stamp):
-    """Return a JointState with positions (rad) and velocities (rad/s)."""
+def joint_state_msg(joint_names: Sequence[str], position: Iterable[float],
+                    velocity: Iterable[float], stamp: "Time") -> JointState:
+    """Return a JointState with positions (rad) and velocities (rad/s), one per joint name."""
     msg = JointState()
     msg.header.stamp = stamp
     msg.name = list(joint_names)

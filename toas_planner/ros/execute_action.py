@@ -16,14 +16,21 @@ and aborted with ``preempted``.
 import math
 import threading
 import time
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from geometry_msgs.msg import Point
 from rclpy.action import CancelResponse, GoalResponse
+from rclpy.action.server import ServerGoalHandle
+from rclpy.callback_groups import CallbackGroup
 
 from toas_planner import interface_names as ifn
 from toas_planner.planner.progress import PathProgress
 from toas_planner.ros import interfaces as ifc
+
+if TYPE_CHECKING:  # the node imports this module
+    from toas_planner.ros.planner_node import PlannerNode, _PlanJob
+    from toas_planner_interfaces.action import ExecutePath
 
 #: Feedback period (s): 15 Hz, inside the 10-20 Hz the action promises.
 FEEDBACK_PERIOD_S = 1.0 / 15.0
@@ -38,7 +45,7 @@ _PLAN_FIELDS = ("degree", "knots", "control_points", "weights", "orientation",
                 "v_max", "a_max", "j_max", "speed_scale")
 
 
-def _point(p):
+def _point(p: np.ndarray | None) -> Point:
     if p is None or not np.all(np.isfinite(p)):
         return Point(x=math.nan, y=math.nan, z=math.nan)
     return Point(x=float(p[0]), y=float(p[1]), z=float(p[2]))
@@ -47,7 +54,7 @@ def _point(p):
 class _Goal:
     """One goal's shared state: asked to give way (preempted), and finished."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.preempted = threading.Event()
         self.finished = threading.Event()
 
@@ -63,24 +70,24 @@ class ExecutePathServer:
         Reentrant: a running goal's execute callback blocks one executor thread.
     """
 
-    def __init__(self, node, callback_group):
+    def __init__(self, node: "PlannerNode", callback_group: CallbackGroup) -> None:
         self.node = node
         self.action = ifc.message_class(ifn.EXECUTE_PATH.type_name)
         self._plan_type = ifc.message_class(ifn.PLAN.type_name)
         self._lock = threading.Lock()
-        self._active = None  # the _Goal that streams or will stream next
+        self._active: _Goal | None = None  # the _Goal that streams or will stream next
         self._in_flight = 0  # accepted goals whose execute callback has not returned
         self.server = ifc.action_server(node, ifn.EXECUTE_PATH, self._execute,
                                         goal_callback=self._on_goal,
                                         cancel_callback=self._on_cancel,
                                         callback_group=callback_group)
 
-    def destroy(self):
+    def destroy(self) -> None:
         """Destroy the action server (before the node: rclpy's destroy_node leaves it)."""
         self.server.destroy()
 
     # -- goal and cancel requests -------------------------------------------
-    def _on_goal(self, goal_request):
+    def _on_goal(self, goal_request: "ExecutePath.Goal") -> GoalResponse:
         with self._lock:
             busy = self._in_flight > 0 or self.node.executing
             if busy and self.node.config.preemption == "reject":
@@ -90,11 +97,11 @@ class ExecutePathServer:
             self._in_flight += 1
         return GoalResponse.ACCEPT
 
-    def _on_cancel(self, goal_handle):
+    def _on_cancel(self, goal_handle: ServerGoalHandle) -> CancelResponse:
         return CancelResponse.ACCEPT
 
     # -- execution ----------------------------------------------------------
-    def _execute(self, goal_handle):
+    def _execute(self, goal_handle: ServerGoalHandle) -> "ExecutePath.Result":
         state = _Goal()
         with self._lock:
             previous, self._active = self._active, state
@@ -114,7 +121,8 @@ class ExecutePathServer:
                 if self._active is state:
                     self._active = None
 
-    def _finish(self, goal_handle, status, message, **figures):
+    def _finish(self, goal_handle: ServerGoalHandle, status: int, message: str,
+                **figures: Any) -> "ExecutePath.Result":
         result = self.action.Result(status=status, message=message)
         for name, value in figures.items():
             setattr(result, name, value)
@@ -127,7 +135,8 @@ class ExecutePathServer:
         self.node.get_logger().info(f"execute_path: {message}")
         return result
 
-    def _plan(self, goal, state, goal_handle):
+    def _plan(self, goal: "ExecutePath.Goal", state: _Goal,
+              goal_handle: ServerGoalHandle) -> "tuple[_PlanJob | None, str]":
         """Plan the goal in the node's queue; return the job, or (None, why)."""
         request = self._plan_type.Request()
         for name in _PLAN_FIELDS:
@@ -145,7 +154,8 @@ class ExecutePathServer:
             return None, message
         return job, ""
 
-    def _run_goal(self, goal_handle, state, previous):
+    def _run_goal(self, goal_handle: ServerGoalHandle, state: _Goal,
+                  previous: _Goal | None) -> "ExecutePath.Result":
         node = self.node
         Result = self.action.Result
         goal = goal_handle.request
@@ -160,9 +170,11 @@ class ExecutePathServer:
         job, why = self._plan(goal, state, goal_handle)
         if job is None:
             return self._finish(goal_handle, Result.STATUS_PLANNING_FAILED, why)
-        planned = float(job.result.trajectory.duration)
-        planning = dict(planning_time=float(job.result.diagnostics.planning_time),
-                        segments=int(job.result.diagnostics.segments))
+        result, inputs = job.result, job.inputs
+        assert result is not None and inputs is not None  # set for a successful plan
+        planned = float(result.trajectory.duration)
+        planning = dict(planning_time=float(result.diagnostics.planning_time),
+                        segments=int(result.diagnostics.segments))
         if goal_handle.is_cancel_requested:
             return self._finish(goal_handle, Result.STATUS_CANCELED,
                                 "canceled before the execution started", planned_duration=planned,
@@ -177,12 +189,12 @@ class ExecutePathServer:
         if node.executing:
             node.controlled_stop("a new execute_path goal (preemption: replace)")
             node.wait_execution(PREEMPT_WAIT_S)
-        trajectory = job.result.trajectory
-        progress = PathProgress(node.robot, job.inputs["curve"], float(trajectory.s[-1]),
-                                job.result.diagnostics.segment_boundaries_s,
+        trajectory = result.trajectory
+        progress = PathProgress(node.robot, inputs["curve"], float(trajectory.s[-1]),
+                                result.diagnostics.segment_boundaries_s,
                                 node.config.sample_period)
         started, why, run = node.start_planned_execution(job)
-        if not started:
+        if not started or run is None:  # a started execution has its run
             return self._finish(goal_handle, Result.STATUS_ABORTED, f"not executed: {why}",
                                 planned_duration=planned, **planning)
         progress.start(run["s"], run["n_approach"])

@@ -5,11 +5,20 @@ spin here, so feedback arrives while this waits.
 """
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from toas_planner import interface_names as ifn
 from toas_planner.ros import interfaces as ifc
+from toas_planner.path.nurbs import NurbsCurve
 from toas_planner.ros.conversions import plan_request
+
+if TYPE_CHECKING:  # rclpy is imported after the loopback DDS environment is applied
+    from rclpy.action import ActionClient
+    from rclpy.executors import Executor
+    from rclpy.node import Node
+    from toas_planner_interfaces.action import ExecutePath
 
 #: Names of the result's status codes.
 STATUS_NAMES = {0: "SUCCEEDED", 1: "PLANNING_FAILED", 2: "ABORTED", 3: "CANCELED"}
@@ -21,16 +30,29 @@ class ExecuteError(Exception):
 
 @dataclass(frozen=True)
 class ExecuteOutcome:
-    """A finished goal: its result message, the feedback received, and the status name."""
+    """A finished goal: its result message, the feedback received, and the status name.
 
-    result: object
-    feedback: tuple
+    Attributes
+    ----------
+    result : ExecutePath.Result or None
+        The action's result; None when the goal was rejected.
+    feedback : tuple of ExecutePath.Feedback
+        Every feedback message received, in order.
+    status : str
+        A :data:`STATUS_NAMES` value, or ``"REJECTED"``.
+    accepted : bool
+        False when the server rejected the goal.
+    """
+
+    result: "ExecutePath.Result | None"
+    feedback: "tuple[ExecutePath.Feedback, ...]"
     status: str
     accepted: bool = True
 
 
-def make_goal(curve, method="toas", limits="", speed_scale=0.0, v_max=0.0, a_max=0.0,
-              j_max=0.0, seed=0):
+def make_goal(curve: NurbsCurve, method: str = "toas", limits: str = "",
+              speed_scale: float = 0.0, v_max: float = 0.0, a_max: float = 0.0,
+              j_max: float = 0.0, seed: int = 0) -> "ExecutePath.Goal":
     """Return an ``ExecutePath.Goal`` for a NURBS curve (0 = the node's configured value)."""
     goal = ifc.message_class(ifn.EXECUTE_PATH.type_name).Goal()
     plan_request(curve, method, limits, message=goal)
@@ -40,7 +62,8 @@ def make_goal(curve, method="toas", limits="", speed_scale=0.0, v_max=0.0, a_max
     return goal
 
 
-def spin_until(executor, predicate, timeout, what, error=None):
+def spin_until(executor: "Executor", predicate: Callable[[], bool], timeout: float, what: str,
+               error: type[Exception] | None = None) -> None:
     """Spin until ``predicate()`` holds; after ``timeout`` s raise ``error`` (ExecuteError)."""
     deadline = time.monotonic() + timeout
     while not predicate():
@@ -49,8 +72,10 @@ def spin_until(executor, predicate, timeout, what, error=None):
         executor.spin_once(timeout_sec=0.05)
 
 
-def execute_path(node, executor, goal, on_feedback=None, timeout=600.0,
-                 server_timeout=60.0, client=None):
+def execute_path(node: "Node", executor: "Executor", goal: "ExecutePath.Goal",
+                 on_feedback: "Callable[[ExecutePath.Feedback], object] | None" = None,
+                 timeout: float = 600.0, server_timeout: float = 60.0,
+                 client: "ActionClient | None" = None) -> ExecuteOutcome:
     """Send ``goal`` and wait for its result; Ctrl-C (KeyboardInterrupt) cancels it.
 
     Parameters
@@ -83,7 +108,7 @@ def execute_path(node, executor, goal, on_feedback=None, timeout=600.0,
         raise ExecuteError(f"{ifn.EXECUTE_PATH.name} not available after {server_timeout:.0f} s")
     received = []
 
-    def feedback(message):
+    def feedback(message: "ExecutePath.Impl.FeedbackMessage") -> None:
         received.append(message.feedback)
         if on_feedback is not None:
             on_feedback(message.feedback)
@@ -113,7 +138,9 @@ def execute_path(node, executor, goal, on_feedback=None, timeout=600.0,
                           status=STATUS_NAMES.get(result.status, str(result.status)))
 
 
-def execute_standalone(goal, on_feedback=None, timeout=600.0, node_name="toas_execute"):
+def execute_standalone(goal: "ExecutePath.Goal",
+                       on_feedback: "Callable[[ExecutePath.Feedback], object] | None" = None,
+                       timeout: float = 600.0, node_name: str = "toas_execute") -> ExecuteOutcome:
     """Send ``goal`` from a node of its own (rclpy initialised here) and return its outcome.
 
     See :func:`execute_path`; rclpy is shut down again before returning.

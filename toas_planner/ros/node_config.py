@@ -7,16 +7,22 @@ parameter) are testable without starting ROS.
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Optional
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Optional, TypedDict
 
 import numpy as np
 from geometry_msgs.msg import Quaternion
 
 from toas_planner.path.bounds import PathBounds, echo
+from toas_planner.path.nurbs import NurbsCurve
 from toas_planner.planner.methods import executable_method_names, method_names
 from toas_planner.planner.planner_config import load_planner_defaults
 from toas_planner.planner.time_scaling import MIN_SPEED_SCALE
 from toas_planner.ros import conversions
+from toas_planner.scurve.options import AsymmetricOptions
+
+if TYPE_CHECKING:
+    from toas_planner_interfaces.srv import PlanTrajectory
 
 #: Methods a request may name (an empty ``method`` means ``toas``).
 REQUEST_METHODS = method_names()
@@ -140,7 +146,28 @@ PARAMETER_DESCRIPTIONS.update({
         f"config/planner.yaml", None) for name in _PLANNER_EE})
 
 
-def _require(condition, name, message):
+class RequestInputs(TypedDict):
+    """A validated PlanTrajectory request, as :meth:`PlannerNodeConfig.request_inputs` returns it.
+
+    Keys: ``curve`` (the path, m), ``rotation`` ((3, 3) tool orientation),
+    ``v_start``/``v_end`` (m/s), ``method``, ``limits`` (joint-limit set
+    name), ``ee_limits`` (v_max m/s, a_max m/s^2, j_max m/s^3), ``v_max_cap``,
+    ``speed_scale`` (in (0, 1]) and ``seed``.
+    """
+
+    curve: NurbsCurve
+    rotation: np.ndarray
+    v_start: float
+    v_end: float
+    method: str
+    limits: str
+    ee_limits: tuple[float, float, float]
+    v_max_cap: bool
+    speed_scale: float
+    seed: int
+
+
+def _require(condition: bool, name: str, message: str) -> None:
     if not condition:
         raise ValueError(f"{name}: {message}")
 
@@ -161,7 +188,7 @@ class PlannerNodeConfig:
     base_frame: str
     joint_limits_file: str
     default_limits: str
-    end_effector_limits: dict
+    end_effector_limits: dict[str, tuple[float, float, float]]
     cap_at_v_max: bool
     woa_agents: int
     woa_iterations: int
@@ -186,12 +213,12 @@ class PlannerNodeConfig:
     command_lead: float = 0.1
 
     @staticmethod
-    def parameter_defaults():
+    def parameter_defaults() -> dict[str, Any]:
         """Return ``{parameter name: default}`` (dotted names for nested ones)."""
         return {k: (list(v) if isinstance(v, list) else v) for k, v in _DEFAULTS.items()}
 
     @classmethod
-    def from_parameters(cls, values):
+    def from_parameters(cls, values: Mapping[str, Any]) -> "PlannerNodeConfig":
         """Validate parameter values and return the config.
 
         Parameters
@@ -211,7 +238,7 @@ class PlannerNodeConfig:
         v = {**_DEFAULTS, **{k: x for k, x in values.items() if x is not None}}
         for name in ("tool_frame", "base_frame", "default_limits"):
             _require(isinstance(v[name], str) and v[name], name, "must be a non-empty string")
-        ee = {}
+        ee: dict[str, tuple[float, float, float]] = {}
         for name in (k for k in v if k.startswith("end_effector_limits.")):
             set_name = name.split(".", 1)[1]
             if v[name] is None or len(v[name]) == 0:
@@ -223,7 +250,7 @@ class PlannerNodeConfig:
             _require(limits.shape == (3,), name, "must be [v_max, a_max, j_max]")
             _require(bool(np.all(np.isfinite(limits) & (limits > 0))), name,
                      f"every limit must be finite and > 0, got {limits.tolist()}")
-            ee[name.split(".", 1)[1]] = tuple(float(x) for x in limits)
+            ee[name.split(".", 1)[1]] = (float(limits[0]), float(limits[1]), float(limits[2]))
         _require(v["default_limits"] in ee, "default_limits",
                  f"{v['default_limits']!r} has no end_effector_limits entry ({sorted(ee)})")
         for name in ("woa.agents", "woa.iterations", "woa.seed"):
@@ -277,7 +304,8 @@ class PlannerNodeConfig:
         _require(orientation.shape == (4,), "default_orientation", "must be [x, y, z, w]")
         quaternion = Quaternion(**dict(zip("xyzw", (float(x) for x in orientation))))
         rotation = conversions.rotation_from_quaternion(quaternion, "default_orientation")
-        _require(rotation is not None, "default_orientation", "must not be all zero")
+        if rotation is None:
+            raise ValueError("default_orientation: must not be all zero")
         home = v["home_configuration"]
         home = None if home is None or len(home) == 0 else np.asarray(home, dtype=float)
         if home is not None:
@@ -299,7 +327,7 @@ class PlannerNodeConfig:
                    preemption=v["preemption"], path_tolerance=float(v["path_tolerance"]),
                    goal_tolerance=float(v["goal_tolerance"]), command_lead=float(lead))
 
-    def woa_options(self, defaults):
+    def woa_options(self, defaults: AsymmetricOptions) -> AsymmetricOptions:
         """Return the WOA options: ``defaults`` with ``woa.agents/iterations`` applied.
 
         Parameters
@@ -311,14 +339,14 @@ class PlannerNodeConfig:
         -------
         toas_planner.scurve.AsymmetricOptions
         """
-        changes = {}
-        if self.woa_agents:
-            changes["population_size"] = self.woa_agents
-        if self.woa_iterations:
-            changes["iterations"] = self.woa_iterations
-        return dataclasses.replace(defaults, **changes) if changes else defaults
+        if not (self.woa_agents or self.woa_iterations):
+            return defaults
+        return dataclasses.replace(
+            defaults, population_size=self.woa_agents or defaults.population_size,
+            iterations=self.woa_iterations or defaults.iterations)
 
-    def request_inputs(self, request, limit_sets):
+    def request_inputs(self, request: "PlanTrajectory.Request",
+                       limit_sets: Sequence[str]) -> RequestInputs:
         """Validate a PlanTrajectory request and return the planner's keyword arguments.
 
         Parameters
@@ -330,7 +358,7 @@ class PlannerNodeConfig:
 
         Returns
         -------
-        dict
+        RequestInputs
             ``curve``, ``rotation``, ``v_start``, ``v_end``, ``method``,
             ``limits``, ``ee_limits`` (the set's, each lowered by a request's
             non-zero ``v_max``/``a_max``/``j_max``), ``v_max_cap`` (True if the
@@ -353,7 +381,7 @@ class PlannerNodeConfig:
             raise ValueError(f"request.limits: unknown joint-limit set {echo(limits)}; "
                              f"one of {known}")
         configured = self.end_effector_limits[limits]
-        ee = []
+        ee: list[float] = []
         for field, value_set in zip(EE_LIMIT_FIELDS, configured):
             value = getattr(request, field)
             # A request may tighten the configured limits, never widen them.
@@ -384,5 +412,5 @@ class PlannerNodeConfig:
                 "rotation": self.default_rotation if rotation is None else rotation,
                 "v_start": float(request.start_velocity), "v_end": float(request.end_velocity),
                 "method": method, "limits": limits,
-                "ee_limits": tuple(ee), "v_max_cap": request.v_max > 0.0,
+                "ee_limits": (ee[0], ee[1], ee[2]), "v_max_cap": request.v_max > 0.0,
                 "speed_scale": scale, "seed": int(request.seed) or self.woa_seed}

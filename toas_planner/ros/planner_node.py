@@ -40,8 +40,11 @@ import math
 import signal
 import threading
 import time
+from collections.abc import Callable
 from datetime import datetime, timezone
 from pathlib import Path
+from types import FrameType
+from typing import TYPE_CHECKING, Any, NotRequired, TypedDict
 
 import numpy as np
 
@@ -65,9 +68,11 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,  # noqa: E40
                        ReliabilityPolicy)
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from toas_planner.planner.approach import approach_motion  # noqa: E402
-from toas_planner.kinematics.joint_limits import load_joint_limits  # noqa: E402
-from toas_planner.planner.api import PlanRequest  # noqa: E402
+from toas_planner.planner.approach import ApproachMotion, approach_motion  # noqa: E402
+from toas_planner.kinematics.joint_limits import JointLimits, load_joint_limits  # noqa: E402
+from toas_planner.path.nurbs import NurbsCurve  # noqa: E402
+from toas_planner.planner.api import (  # noqa: E402
+    PlanDiagnostics, PlanRequest, PlanResult, Trajectory)
 from toas_planner.planner.path_display import path_display  # noqa: E402
 from toas_planner.planner.planner_config import EndEffectorLimits  # noqa: E402
 from toas_planner.planner.worker import PlanWorker, WorkerStatus  # noqa: E402
@@ -80,11 +85,18 @@ from toas_planner.ros import interfaces as ifc  # noqa: E402
 from toas_planner.ros.polled import polled_subscription, take  # noqa: E402
 from toas_planner.bags.message_definitions import type_name_of  # noqa: E402
 from toas_planner.ros.node_config import (  # noqa: E402
-    PARAMETER_DESCRIPTIONS, PlannerNodeConfig)
+    PARAMETER_DESCRIPTIONS, PlannerNodeConfig, RequestInputs)
+from toas_planner.ros.robot_topics import LatchedRecords  # noqa: E402
 from toas_planner.scurve import load_options  # noqa: E402
 from toas_planner.planner.time_scaling import TimeWarp, check_speed_scale  # noqa: E402
-from toas_planner.runtime.streaming import PeriodicStreamer  # noqa: E402
-from toas_planner.ros.recorder_process import RecorderProcess  # noqa: E402
+from toas_planner.runtime.streaming import PeriodicStreamer, StreamReport  # noqa: E402
+from toas_planner.ros.recorder_process import RecorderProcess, RemoteBag  # noqa: E402
+
+if TYPE_CHECKING:
+    from toas_planner_interfaces.srv import PlanTrajectory
+    from std_msgs.msg import Float64
+    from std_srvs.srv import Trigger
+    from trajectory_msgs.msg import JointTrajectory
 
 #: Drive diagnostics (servo bridge, 10 Hz) older than this count as missing (s).
 DRIVE_STATE_MAX_AGE_S = 2.0
@@ -119,7 +131,56 @@ class FeedbackFailure(RuntimeError):
     """The drives' feedback says to stop streaming (lost, or too far from the commands)."""
 
 
-def _descriptor(name, default):
+class StreamRun(TypedDict):
+    """One streaming run, shared by the streaming thread, the services and the action.
+
+    Arrays are per sample k of the stream (approach move first, then the
+    plan's samples at speed scale 1): ``q``, ``qd`` (N, n) rad, rad/s; ``s``
+    (N,) arc length (m, 0 during the approach). ``stamps`` holds (stamp ns,
+    sent ns) per command sent, ``sent_q``/``sent_qd`` (n,) each and
+    ``sent_tau`` (s, the warped clock) what was sent, ``measured``
+    (stamp s, (n,) rad) the joint states received. ``stop_s`` is where a
+    controlled stop comes to rest (m); ``report`` is set when the stream ends.
+    """
+
+    q: np.ndarray
+    qd: np.ndarray
+    s: np.ndarray
+    limits: JointLimits
+    stamps: list[tuple[int, int]]
+    warp: TimeWarp
+    sent_q: list[np.ndarray]
+    sent_qd: list[np.ndarray]
+    sent_tau: list[float]
+    measured: list[tuple[float, np.ndarray]]
+    n_approach: int
+    stamp0_ns: int
+    trajectory: Trajectory
+    curve: NurbsCurve | None
+    stop_message: str
+    stop_s: float | None
+    failure: str
+    done: threading.Event
+    closed: threading.Event
+    report: NotRequired[StreamReport]
+
+
+class ExecutionStatus(TypedDict):
+    """The running or last execution as ``/diagnostics`` reports it (times in s)."""
+
+    method: str
+    samples: int
+    approach_s: float
+    command_lead_s: float
+    bag: str
+    started: float
+    report: StreamReport | None
+    stop: NotRequired[str]
+    failure: NotRequired[str]
+    bag_status: NotRequired[str]
+
+
+def _descriptor(name: str, default: object) -> ParameterDescriptor:
     """Return the ParameterDescriptor of a node parameter (description, range, read-only)."""
     text, bounds = PARAMETER_DESCRIPTIONS.get(name, ("", None))
     descriptor = ParameterDescriptor(name=name, description=text, read_only=True)
@@ -132,7 +193,7 @@ def _descriptor(name, default):
     return descriptor
 
 
-def _service_qos(queue_depth):
+def _service_qos(queue_depth: int) -> QoSProfile:
     """Return the QoS of ``~/plan``: deeper than the plan queue.
 
     The default service QoS keeps 10 requests; with plans answered one at a
@@ -158,15 +219,18 @@ class _PlanJob:
     __slots__ = ("request", "response", "header", "received", "on_done", "run", "done",
                  "result", "review", "inputs")
 
-    def __init__(self, request, response, on_done=None):
+    def __init__(self, request: "PlanTrajectory.Request", response: "PlanTrajectory.Response",
+                 on_done: "Callable[[_PlanJob], None] | None" = None) -> None:
         self.request = request
         self.response = response
-        self.header = None
+        self.header: Any = None  # rclpy's request header (untyped in rclpy)
         self.received = time.monotonic()
         self.on_done = on_done
-        self.run = None
+        self.run: StreamRun | None = None
         self.done = threading.Event()
-        self.result = self.review = self.inputs = None
+        self.result: PlanResult | None = None
+        self.review: LatchedRecords | None = None
+        self.inputs: RequestInputs | None = None
 
 
 class PlannerNode(Node):
@@ -183,7 +247,7 @@ class PlannerNode(Node):
         If a parameter is invalid; the message names it.
     """
 
-    def __init__(self, **kwargs):
+    def __init__(self, **kwargs: Any) -> None:
         super().__init__("toas_planner", **kwargs)
         self._declare_parameters()
         self.config = PlannerNodeConfig.from_parameters(self._parameter_values())
@@ -211,16 +275,18 @@ class PlannerNode(Node):
         self._pub_markers = ifc.publisher(self, ifn.MARKERS)
         self._pub_commands = ifc.publisher(self, ifn.JOINT_COMMANDS)
         self._pub_diagnostics = ifc.publisher(self, ifn.DIAGNOSTICS)
-        self._measured_q = None
+        self._measured_q: np.ndarray | None = None
         # (_measured_q, header stamp ns of the joint state it came from).
-        self._measured = (None, 0)
+        self._measured: tuple[np.ndarray | None, int] = (None, 0)
         self._measured_at = -math.inf
-        self._drive_states = {}  # joint -> (CiA 402 state, monotonic time seen)
+        # joint -> (CiA 402 state, monotonic time seen)
+        self._drive_states: dict[str, tuple[str, float]] = {}
         # The drives' feedback is taken, not called back: no executor wakes
         # for the 200 Hz /joint_states (see toas_planner.ros.polled); the
         # streaming thread takes it after each send, a poller otherwise.
         self._feedback_lock = threading.Lock()
-        self._state_names = None  # (names as received, their index of each joint)
+        # (names as received, their index of each joint)
+        self._state_names: tuple[list[str], np.ndarray] | None = None
         self._state_sub = polled_subscription(
             self, JointState, ifn.JOINT_STATES.name,
             ifc.qos_profile(ifn.JOINT_STATES, FEEDBACK_DEPTH))
@@ -232,9 +298,9 @@ class PlannerNode(Node):
         # stay free for ~/stop, /joint_states and the timers.
         self._worker = PlanWorker(
             memory_limit_bytes=self.config.planning_memory_limit_mb * 1_000_000)
-        self._jobs = collections.deque()
+        self._jobs: collections.deque[_PlanJob] = collections.deque()
         self._jobs_ready = threading.Condition()
-        self._deferred = {}  # id(response) -> _PlanJob until its header is known
+        self._deferred: dict[int, _PlanJob] = {}  # id(response) -> job until its header is known
         self._pending_jobs = 0  # queued, waiting for the header, or planning
         self._closing = False
         self._plan_service = ifc.service(
@@ -254,7 +320,7 @@ class PlannerNode(Node):
         ifc.subscription(self, ifn.SPEED_SCALE, self._on_speed_scale,
                          callback_group=self._other_group)
         ifc.service(self, ifn.HALT, self._on_halt, callback_group=self._other_group)
-        self._run = None  # the streaming run: arrays, limits, stop profile
+        self._run: StreamRun | None = None  # the streaming run: arrays, limits, stop profile
         self._stop_lock = threading.Lock()
         self.create_timer(1.0, self._publish_diagnostics, callback_group=self._other_group)
         self._streamer = PeriodicStreamer(self.config.sample_period,
@@ -263,12 +329,14 @@ class PlannerNode(Node):
                                                  name="toas_feedback", daemon=True)
         self._feedback_thread.start()
         self._execution_lock = threading.Lock()
-        self._execution = None  # dict of the running/last execution
-        self._pending_commands = None  # commands sent but not yet in the bag
-        self._bag = None
+        self._execution: ExecutionStatus | None = None  # the running/last execution
+        # Commands sent but not yet in the bag: (bag, joint names, run, stamps).
+        self._pending_commands: tuple[RemoteBag | None, list[str], StreamRun,
+                                      list[tuple[int, int]]] | None = None
+        self._bag: RemoteBag | None = None
         # The bag's subscriptions run in a process of their own, away from
         # the streaming thread's interpreter lock (recorder_process).
-        self._recorder = None
+        self._recorder: RecorderProcess | None = None
         if self.config.bag_directory:
             self._recorder = RecorderProcess()
         self._execute_server = ExecutePathServer(self, ReentrantCallbackGroup())
@@ -277,7 +345,7 @@ class PlannerNode(Node):
             f"bags in {self.config.bag_directory or '(off)'}")
 
     # -- parameters ----------------------------------------------------------
-    def _declare_parameters(self):
+    def _declare_parameters(self) -> None:
         for name, default in PlannerNodeConfig.parameter_defaults().items():
             descriptor = _descriptor(name, default)
             try:
@@ -289,8 +357,8 @@ class PlannerNode(Node):
                 # Out of its descriptor's range: the same exit as any invalid parameter.
                 raise ValueError(f"{name}: {exc}") from None
 
-    def _parameter_values(self):
-        values = {}
+    def _parameter_values(self) -> dict[str, Any]:
+        values: dict[str, Any] = {}
         for name in PlannerNodeConfig.parameter_defaults():
             try:
                 values[name] = self.get_parameter(name).value
@@ -299,7 +367,8 @@ class PlannerNode(Node):
         return values
 
     # -- services ------------------------------------------------------------
-    def _on_plan(self, request, response):
+    def _on_plan(self, request: "PlanTrajectory.Request",
+                 response: "PlanTrajectory.Response") -> "PlanTrajectory.Response":
         with self._jobs_ready:
             if self._pending_jobs >= self.config.plan_queue_depth:
                 response.success = False
@@ -311,7 +380,7 @@ class PlannerNode(Node):
             self._deferred[id(response)] = _PlanJob(request, response)
         return response
 
-    def _on_plan_response_ready(self, response, header):
+    def _on_plan_response_ready(self, response: "PlanTrajectory.Response", header: Any) -> None:
         """Queue a deferred request now that its header is known; send others."""
         with self._jobs_ready:
             job = self._deferred.pop(id(response), None)
@@ -322,7 +391,7 @@ class PlannerNode(Node):
                 return
         self._send_response(response, header)
 
-    def _planning_loop(self):
+    def _planning_loop(self) -> None:
         """Answer queued plan requests in order, one at a time."""
         while True:
             with self._jobs_ready:
@@ -344,7 +413,8 @@ class PlannerNode(Node):
             except Exception as exc:  # noqa: BLE001 - the client or context may be gone
                 self.get_logger().warning(f"plan reply not sent: {type(exc).__name__}: {exc}")
 
-    def _answer(self, request, response, job=None):
+    def _answer(self, request: "PlanTrajectory.Request", response: "PlanTrajectory.Response",
+                job: _PlanJob | None = None) -> None:
         try:
             self._plan(request, response, job)
         except Exception as exc:  # noqa: BLE001 - a node never dies on a request
@@ -352,7 +422,8 @@ class PlannerNode(Node):
             response.success = False
             response.message = f"internal error: {type(exc).__name__}: {exc}"
 
-    def _plan(self, request, response, job=None):
+    def _plan(self, request: "PlanTrajectory.Request", response: "PlanTrajectory.Response",
+              job: _PlanJob | None = None) -> None:
         if request.execute and self._streamer.busy:
             response.success = False
             response.message = ("busy: an execution is running; call ~/stop or wait for it "
@@ -389,6 +460,7 @@ class PlannerNode(Node):
             self.get_logger().warning(f"plan failed: {response.message}")
             return
         result = outcome.result
+        assert result is not None  # WorkerStatus.DONE carries the PlanResult
         traj, diag = result.trajectory, result.diagnostics
         bounds = self.config.path_bounds
         if traj.s.size and float(traj.s[-1]) < bounds.min_path_length:
@@ -445,7 +517,8 @@ class PlannerNode(Node):
                     job.run = run
 
     # -- used by the execute_path action (toas_planner.ros.execute_action) ---
-    def queue_plan(self, request, response):
+    def queue_plan(self, request: "PlanTrajectory.Request",
+                   response: "PlanTrajectory.Response") -> "_PlanJob | str":
         """Queue a plan like ``~/plan`` does; return the job (``done`` is set when planned).
 
         Returns
@@ -463,34 +536,36 @@ class PlannerNode(Node):
             self._jobs_ready.notify()
         return job
 
-    def start_planned_execution(self, job):
+    def start_planned_execution(self, job: _PlanJob) -> tuple[bool, str, StreamRun | None]:
         """Stream a job's successful plan; return (started, why not, the run dict)."""
         inputs = job.inputs
+        if job.result is None or job.review is None or inputs is None:
+            raise ValueError("job: not a successfully planned job (no result)")
         return self._start_execution(job.result.trajectory, job.review, inputs["method"],
                                      self.joint_limits[inputs["limits"]],
                                      inputs["speed_scale"], curve=inputs["curve"])
 
     @property
-    def executing(self):
+    def executing(self) -> bool:
         """Return True while commands stream."""
         return self._streamer.busy
 
-    def wait_execution(self, timeout):
+    def wait_execution(self, timeout: float) -> bool:
         """Wait (bounded) until no commands stream; return True if none does."""
         return self._streamer.wait(timeout)
 
     @property
-    def measured_joint_state(self):
+    def measured_joint_state(self) -> tuple[np.ndarray | None, int]:
         """Return (positions (n,) rad or None, header stamp ns) of the last joint state."""
         return self._measured
 
     @property
-    def execution_bag(self):
+    def execution_bag(self) -> str:
         """Return the bag directory of the last execution ('' when bags are off)."""
         execution = self._execution
         return execution.get("bag", "") if execution is not None else ""
 
-    def _on_speed_scale(self, msg):
+    def _on_speed_scale(self, msg: "Float64") -> None:
         """Speed override of the running execution (jerk-limited, within the limits)."""
         try:
             scale = check_speed_scale(float(msg.data), ifn.SPEED_SCALE.name)
@@ -502,18 +577,20 @@ class PlannerNode(Node):
             self.get_logger().info(f"speed scale {scale:g} ignored: no execution running")
             return
         outcome, change, start = run["warp"].request(scale)
-        if outcome == "changed":
+        if outcome == "changed" and change is not None:
             self.get_logger().info(
                 f"speed scale -> {scale:g} from sample {start} over "
                 f"{(len(change.tau) - 1) * self.config.sample_period:.3f} s")
         else:
             self.get_logger().info(f"speed scale {scale:g}: {outcome}")
 
-    def _on_stop(self, request, response):
+    def _on_stop(self, request: "Trigger.Request",
+                 response: "Trigger.Response") -> "Trigger.Response":
         response.success, response.message = self.controlled_stop("~/stop")
         return response
 
-    def _on_halt(self, request, response):
+    def _on_halt(self, request: "Trigger.Request",
+                 response: "Trigger.Response") -> "Trigger.Response":
         # Emergency: the stream ends after the current command; a moving arm's
         # drives then fault on their watchdog and hold position.
         running = self._streamer.stop()
@@ -524,7 +601,7 @@ class PlannerNode(Node):
             self.get_logger().warning("emergency halt")
         return response
 
-    def controlled_stop(self, why):
+    def controlled_stop(self, why: str) -> tuple[bool, str]:
         """Bring a running execution to rest along its path within the joint limits.
 
         Parameters
@@ -549,7 +626,7 @@ class PlannerNode(Node):
             s_all = run["s"]
             index = np.arange(len(s_all))
             ts = self.config.sample_period
-            if outcome == "changed":
+            if outcome == "changed" and change is not None:
                 s_begin = float(np.interp(change.tau[0] / ts, index, s_all))
                 s_end = float(np.interp(change.tau[-1] / ts, index, s_all))
                 run["stop_s"] = s_end
@@ -566,12 +643,14 @@ class PlannerNode(Node):
                            f"({(warp.end_tau - tau) / max(rate, 1e-9):.3f} s, "
                            f"{float(s_all[-1]) - s_begin:.4f} m of path)")
             run["stop_message"] = message
-            self._execution["stop"] = message
+            if self._execution is not None:  # set with self._run
+                self._execution["stop"] = message
         self.get_logger().info(f"{why}: {message}")
         return True, message
 
         # -- publishing ----------------------------------------------------------
-    def _publish_plan(self, trajectory, traj, diag, curve, rotation):
+    def _publish_plan(self, trajectory: JointTrajectory, traj: Trajectory, diag: PlanDiagnostics,
+                      curve: NurbsCurve, rotation: np.ndarray) -> LatchedRecords:
         stamp = self.get_clock().now().to_msg()
         u_min, u_max = curve.domain
         points = curve.evaluate(np.linspace(u_min, u_max, PATH_POINTS))
@@ -598,7 +677,7 @@ class PlannerNode(Node):
                 self._pub_markers.topic_name: (markers, ifc.qos_profile(ifn.MARKERS)),
                 **records}
 
-    def _diagnostic_status(self):
+    def _diagnostic_status(self) -> DiagnosticStatus:
         status = DiagnosticStatus(name="toas_planner: command streamer",
                                   hardware_id="toas_planner")
         execution = self._execution
@@ -619,10 +698,10 @@ class PlannerNode(Node):
         status.level = DiagnosticStatus.OK
         if execution is not None and execution.get("failure"):
             status.level = DiagnosticStatus.ERROR
-        elif execution is not None and execution.get("report") is not None:
-            if execution["report"].error:
+        elif execution is not None and (last := execution.get("report")) is not None:
+            if last.error:
                 status.level = DiagnosticStatus.ERROR
-            elif execution["report"].stopped:
+            elif last.stopped:
                 status.level = DiagnosticStatus.WARN
         status.message = "executing" if busy else "idle"
         if execution is not None and execution.get("failure"):
@@ -630,14 +709,14 @@ class PlannerNode(Node):
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         return status
 
-    def _publish_diagnostics(self):
+    def _publish_diagnostics(self) -> None:
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.status = [self._diagnostic_status()]
         self._pub_diagnostics.publish(msg)
 
     # -- execution -----------------------------------------------------------
-    def _open_bag(self, method):
+    def _open_bag(self, method: str) -> RemoteBag | None:
         if not self.config.bag_directory:
             return None
         stamp = datetime.now(timezone.utc).strftime("%Y%m%d_%H%M%S_%f")
@@ -651,14 +730,14 @@ class PlannerNode(Node):
         return self._recorder.open(directory, [(topic.name, topic.type_name)
                                                for topic in ifn.RECORDED_INPUTS])
 
-    def _feedback_loop(self):
+    def _feedback_loop(self) -> None:
         """Take the drives' feedback while no command streams (the streaming thread does then)."""
         while not self._closing:
             if not self._streamer.busy:
                 self._take_feedback()
             time.sleep(FEEDBACK_POLL_S)
 
-    def _take_feedback(self, block=True):
+    def _take_feedback(self, block: bool = True) -> None:
         """Handle the /joint_states and /diagnostics waiting; skip if another thread is at it."""
         if not self._feedback_lock.acquire(blocking=block):
             return
@@ -672,7 +751,7 @@ class PlannerNode(Node):
         finally:
             self._feedback_lock.release()
 
-    def _on_joint_state(self, msg):
+    def _on_joint_state(self, msg: JointState) -> None:
         if len(msg.position) != len(msg.name):
             return
         names = self._state_names
@@ -695,7 +774,7 @@ class PlannerNode(Node):
                 len(run["measured"]) < 2 * len(run["sent_q"]) + 10000:
             run["measured"].append((stamp.sec + 1e-9 * stamp.nanosec, self._measured_q))
 
-    def _on_diagnostics(self, msg):
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         """Keep each drive's last reported CiA 402 state (the bridge's diagnostics)."""
         now = time.monotonic()
         for status in msg.status:
@@ -703,7 +782,7 @@ class PlannerNode(Node):
                 state = next((kv.value for kv in status.values if kv.key == "state"), "")
                 self._drive_states[status.name[len(DRIVE_STATUS_PREFIX):]] = (state, now)
 
-    def _drives_not_enabled(self):
+    def _drives_not_enabled(self) -> str:
         """Return '' when every drive recently reported Operation Enabled, else why not."""
         now = time.monotonic()
         bad = []
@@ -715,7 +794,7 @@ class PlannerNode(Node):
                 bad.append(f"{name}: {state}")
         return ", ".join(bad)
 
-    def _wait_drives_enabled(self):
+    def _wait_drives_enabled(self) -> str:
         """Wait (bounded) for the drives to report Operation Enabled; return why not, or ''."""
         deadline = time.monotonic() + DRIVES_ENABLED_WAIT_S
         while True:
@@ -724,7 +803,7 @@ class PlannerNode(Node):
                 return why
             time.sleep(0.02)  # the diagnostics arrive on an executor thread
 
-    def _approach(self, q_start, limits):
+    def _approach(self, q_start: np.ndarray, limits: JointLimits) -> ApproachMotion | None:
         """Return the approach move to ``q_start`` from the measured joints, or None."""
         deadline = time.monotonic() + JOINT_STATE_WAIT_S
         while self._measured_q is None and time.monotonic() < deadline:
@@ -738,7 +817,9 @@ class PlannerNode(Node):
         return approach_motion(measured, q_start, limits.velocity, limits.acceleration,
                                self.config.sample_period)
 
-    def _start_execution(self, traj, review, method, limits, speed_scale=1.0, curve=None):
+    def _start_execution(self, traj: Trajectory, review: LatchedRecords, method: str,
+                         limits: JointLimits, speed_scale: float = 1.0,
+                         curve: NurbsCurve | None = None) -> tuple[bool, str, StreamRun | None]:
         """Start streaming ``traj``; return (started, why not, the run dict)."""
         with self._execution_lock:
             if self._streamer.busy:
@@ -791,13 +872,16 @@ class PlannerNode(Node):
             # The stream's clock: the plan's samples at speed scale 1; a
             # speed override or a stop warps it (jerk-limited, within the limits).
             warp = TimeWarp(q, qd, self.config.sample_period, limits, scale=speed_scale)
-            sent_stamps_ns = []
-            sent_q, sent_qd, sent_tau = [], [], []
-            run = {"q": q, "qd": qd, "s": s_all, "limits": limits, "stamps": sent_stamps_ns,
-                   "warp": warp, "sent_q": sent_q, "sent_qd": sent_qd, "sent_tau": sent_tau,
-                   "measured": [], "n_approach": n_approach, "stamp0_ns": stamp0_ns,
-                   "trajectory": traj, "curve": curve, "stop_message": "", "stop_s": None,
-                   "failure": "", "done": threading.Event(), "closed": threading.Event()}
+            sent_stamps_ns: list[tuple[int, int]] = []
+            sent_q: list[np.ndarray] = []
+            sent_qd: list[np.ndarray] = []
+            sent_tau: list[float] = []
+            run: StreamRun = {
+                "q": q, "qd": qd, "s": s_all, "limits": limits, "stamps": sent_stamps_ns,
+                "warp": warp, "sent_q": sent_q, "sent_qd": sent_qd, "sent_tau": sent_tau,
+                "measured": [], "n_approach": n_approach, "stamp0_ns": stamp0_ns,
+                "trajectory": traj, "curve": curve, "stop_message": "", "stop_s": None,
+                "failure": "", "done": threading.Event(), "closed": threading.Event()}
             streamer = self._streamer
 
             # One message, filled in place for every command: the send path
@@ -811,7 +895,7 @@ class PlannerNode(Node):
             velocity = np.frombuffer(command.velocity, dtype=float)
             pending_failure = [""]
 
-            def send(k):
+            def send(k: int) -> bool:
                 # Only fill and publish before the clock is read: the bag gets
                 # the commands after the run, and the feedback is taken and
                 # judged after the publish, for the next command.
@@ -854,7 +938,7 @@ class PlannerNode(Node):
                                  start_s=t0, planned=len(q))
             return True, "", run
 
-    def _feedback_failure(self, sent_q, stamp0_ns):
+    def _feedback_failure(self, sent_q: list[np.ndarray], stamp0_ns: int) -> str:
         """Return why the drives' feedback says to stop streaming, or ''.
 
         Parameters
@@ -891,7 +975,7 @@ class PlannerNode(Node):
                         f"{self.config.feedback_max_error_rad:g})")
         return ""
 
-    def _on_execution_done(self, report):
+    def _on_execution_done(self, report: StreamReport) -> None:
         execution = self._execution
         run = self._run
         if run is not None:
@@ -918,7 +1002,7 @@ class PlannerNode(Node):
         self._settle_after(end_ns, time.monotonic() + self.config.settle_time
                            + SETTLE_CATCH_UP_S)
 
-    def _settle_after(self, end_ns, latest):
+    def _settle_after(self, end_ns: int | None, latest: float) -> None:
         """Close the execution once /joint_states cover the settle time after the last command.
 
         On a loaded host the measurements reach this node seconds after
@@ -930,7 +1014,7 @@ class PlannerNode(Node):
         the feedback has stopped (no /joint_states for ``feedback_timeout``)
         or nothing was sent.
         """
-        def check():
+        def check() -> None:
             now = time.monotonic()
             if settle_done(self._measured[1], end_ns, self.config.settle_time,
                            now - self._measured_at, self.config.feedback_timeout,
@@ -945,7 +1029,7 @@ class PlannerNode(Node):
         timer.daemon = True
         timer.start()
 
-    def _finish_execution(self):
+    def _finish_execution(self) -> None:
         with self._execution_lock:
             if not self._streamer.busy:
                 self._close_bag()
@@ -954,14 +1038,14 @@ class PlannerNode(Node):
         except Exception:  # noqa: BLE001 - the context may be shutting down
             pass
 
-    def _record_sent_commands(self):
+    def _record_sent_commands(self) -> StreamRun | None:
         """Write the commands of the last run into its bag; return that run (or None)."""
         pending, self._pending_commands = self._pending_commands, None
         if pending is None:
             return None
-        if pending[0] is None:
-            return pending[2]
         bag, joint_names, run, stamps_ns = pending
+        if bag is None:
+            return run
         q, qd = run["sent_q"], run["sent_qd"]  # what was sent (warped by a stop/override)
         for k, (stamp_ns, sent_ns) in enumerate(list(stamps_ns)):
             stamp = rclpy.time.Time(nanoseconds=stamp_ns).to_msg()
@@ -971,7 +1055,7 @@ class PlannerNode(Node):
                       log_time_ns=stamp_ns, publish_time_ns=sent_ns)
         return run
 
-    def _close_bag(self):
+    def _close_bag(self) -> None:
         # Runs on the settle timer's thread too: every failure is reported
         # as one line and in the execution's status, never raised.
         why = ""
@@ -986,7 +1070,7 @@ class PlannerNode(Node):
             if run is not None:
                 run["closed"].set()  # the goal's result may read the bag now
 
-    def _close_recorder_and_bag(self, why):
+    def _close_recorder_and_bag(self, why: str) -> None:
         bag, self._bag = self._bag, None
         if bag is not None:
             try:
@@ -1002,7 +1086,7 @@ class PlannerNode(Node):
             else:
                 self.get_logger().info(f"bag written: {bag.path}")
 
-    def shutdown(self):
+    def shutdown(self) -> None:
         """Stop a running execution and close its bag (also on SIGINT/SIGTERM)."""
         with self._jobs_ready:
             self._closing = True
@@ -1020,7 +1104,7 @@ class PlannerNode(Node):
         self._execute_server.destroy()
 
 
-def _on_signal(node, signum, state):
+def _on_signal(node: PlannerNode, signum: int, state: dict[str, bool]) -> None:
     """SIGINT/SIGTERM: stop a running execution under control, then shut down.
 
     A second signal during the stop halts at once (the emergency path).
@@ -1053,7 +1137,8 @@ SETTLE_CATCH_UP_S = 30.0
 SETTLE_POLL_S = 0.05
 
 
-def settle_done(measured_ns, end_ns, settle_time, silent_s, feedback_timeout, too_late):
+def settle_done(measured_ns: int, end_ns: int | None, settle_time: float, silent_s: float,
+                feedback_timeout: float, too_late: bool) -> bool:
     """Return whether an execution's settle wait is over (see ``PlannerNode._settle_after``).
 
     Parameters
@@ -1083,7 +1168,7 @@ def settle_done(measured_ns, end_ns, settle_time, silent_s, feedback_timeout, to
     return measured_ns >= end_ns + int(round(settle_time * 1e9))
 
 
-def main(args=None):
+def main(args: list[str] | None = None) -> int:
     """Run the planner node until shutdown.
 
     SIGINT/SIGTERM while executing bring the arm to rest along the path
@@ -1095,7 +1180,7 @@ def main(args=None):
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     code = 0
-    state = {}
+    state: dict[str, bool] = {}
     try:
         try:
             node = PlannerNode()
@@ -1103,7 +1188,7 @@ def main(args=None):
             rclpy.logging.get_logger("toas_planner").fatal(f"invalid parameter: {exc}")
             return 2
 
-        def handler(signum, frame):
+        def handler(signum: int, frame: FrameType | None) -> None:
             # Not in the handler itself: the stop waits for the stream.
             threading.Thread(target=_on_signal, args=(node, signum, state),
                              daemon=True).start()

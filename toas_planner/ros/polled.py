@@ -11,11 +11,16 @@ the middleware's queue (its history depth bounds what waits there) until
 awake anyway.
 """
 
+from typing import Any
+
 from toas_planner.runtime.dds_env import apply_loopback_env
 
 apply_loopback_env()
 from rclpy.callback_groups import CallbackGroup  # noqa: E402
 from rclpy.exceptions import InvalidHandle  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.qos import QoSProfile  # noqa: E402
+from rclpy.subscription import Subscription  # noqa: E402
 
 #: Most messages one :func:`take` returns (a bound on the time it holds the lock).
 TAKE_LIMIT = 1000
@@ -24,23 +29,24 @@ TAKE_LIMIT = 1000
 class PolledGroup(CallbackGroup):
     """A callback group no executor runs (its entities never enter a wait set)."""
 
-    def can_execute(self, entity):
+    def can_execute(self, entity: object) -> bool:
         """Return False: nothing in this group is executed by an executor."""
         return False
 
-    def beginning_execution(self, entity):
+    def beginning_execution(self, entity: object) -> bool:
         """Return False: nothing in this group is executed by an executor."""
         return False
 
-    def ending_execution(self, entity):
+    def ending_execution(self, entity: object) -> None:
         """Do nothing (never called: nothing begins)."""
 
 
-def _never_called(*_args):
+def _never_called(*_args: object) -> None:
     raise AssertionError("a polled subscription's callback is never called")
 
 
-def polled_subscription(node, msg_type, topic, qos, raw=False):
+def polled_subscription(node: Node, msg_type: type, topic: str, qos: QoSProfile,
+                        raw: bool = False) -> Subscription:
     """Create a subscription that only :func:`take` reads.
 
     Parameters
@@ -65,7 +71,7 @@ def polled_subscription(node, msg_type, topic, qos, raw=False):
                                     callback_group=PolledGroup(), raw=raw)
 
 
-def take(subscription, limit=TAKE_LIMIT):
+def take(subscription: Subscription, limit: int = TAKE_LIMIT) -> list[tuple[Any, dict[str, int]]]:
     """Return the messages waiting on a polled subscription, oldest first.
 
     Parameters

@@ -19,16 +19,30 @@ The transforms themselves are computed in the core
 (:mod:`toas_planner.kinematics.link_transforms`, :mod:`toas_planner.planner.path_display`).
 """
 
+import os
+from collections.abc import Iterable, Sequence
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
+import numpy.typing as npt
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Quaternion, Transform, TransformStamped, Vector3
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
 from std_msgs.msg import ColorRGBA, String
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
 from toas_planner import interface_names as ifn
-from toas_planner.kinematics.link_transforms import LinkTree
+from toas_planner.kinematics.link_transforms import LinkTransform, LinkTree
 from toas_planner.ros import interfaces as ifc
-from toas_planner.planner.path_display import speed_colour
+from toas_planner.planner.path_display import PathDisplay, speed_colour
+
+if TYPE_CHECKING:
+    from toas_planner.kinematics.robot import RobotModel
+
+#: Messages a bag records first, by topic: (message, its publisher's QoS).
+LatchedRecords = dict[str, tuple[Any, QoSProfile]]
 
 #: /robot_description and /tf_static: latched for late joiners (as robot_state_publisher).
 LATCHED_QOS = ifc.qos_profile(ifn.ROBOT_DESCRIPTION)
@@ -44,7 +58,7 @@ PATH_LINE_WIDTH_M = 0.006
 POINT_MARKER_SIZE_M = 0.025
 
 
-def transform_stamped(link_transform, stamp):
+def transform_stamped(link_transform: LinkTransform, stamp: Time) -> TransformStamped:
     """Return a geometry_msgs/TransformStamped of a :class:`LinkTransform`.
 
     Parameters
@@ -67,7 +81,7 @@ def transform_stamped(link_transform, stamp):
     return msg
 
 
-def tf_message(link_transforms, stamp):
+def tf_message(link_transforms: Iterable[LinkTransform], stamp: Time) -> TFMessage:
     """Return a tf2_msgs/TFMessage of link transforms, all with ``stamp``."""
     return TFMessage(transforms=[transform_stamped(t, stamp) for t in link_transforms])
 
@@ -75,8 +89,7 @@ def tf_message(link_transforms, stamp):
 class _TfTemplate:
     """A serialised TFMessage of the moving joints with the offsets of its numbers."""
 
-    def __init__(self, tree):
-        from builtin_interfaces.msg import Time
+    def __init__(self, tree: LinkTree) -> None:
         from rclpy.serialization import serialize_message
 
         n = len(tree.moving_joint_names)
@@ -100,7 +113,8 @@ class _TfTemplate:
                                      for k in range(n)])
         self._doubles, self._words = doubles, words  # views: writes patch the buffer
 
-    def fill(self, poses, sec, nanosec):
+    def fill(self, poses: npt.ArrayLike, sec: int, nanosec: int) -> bytes:
+        """Return the template's bytes with (n, 7) ``poses`` and the stamp written in."""
         self._doubles[self._double_index] = np.asarray(poses, dtype=float).ravel()
         self._words[self._sec_index] = np.uint32(int(sec) & 0xFFFFFFFF)
         self._words[self._nsec_index] = np.uint32(nanosec)
@@ -117,30 +131,31 @@ class RobotModelTopics:
         The URDF the robot was loaded from.
     """
 
-    def __init__(self, robot, urdf_text):
+    def __init__(self, robot: "RobotModel", urdf_text: str) -> None:
         self.robot = robot
         self.urdf_text = str(urdf_text)
         self.tree = LinkTree(robot, self.urdf_text)
         self._data = robot.make_data()
-        self._tf_cache = None
+        self._tf_cache: _TfTemplate | None = None
         self._moving_links = [(t.parent, t.child) for t in self.tree.moving_transforms(
             np.zeros(robot.nq), self._data)]
 
     @classmethod
-    def from_urdf_file(cls, robot, path):
+    def from_urdf_file(cls, robot: "RobotModel",
+                       path: str | os.PathLike[str]) -> "RobotModelTopics":
         """Read the URDF at ``path`` (the one ``robot`` was built from)."""
         with open(path, encoding="utf-8") as handle:
             return cls(robot, handle.read())
 
-    def robot_description(self):
+    def robot_description(self) -> String:
         """std_msgs/String: the URDF."""
         return String(data=self.urdf_text)
 
-    def tf_static(self, stamp):
+    def tf_static(self, stamp: Time) -> TFMessage:
         """tf2_msgs/TFMessage: the fixed joints' transforms."""
         return tf_message(self.tree.static_transforms(), stamp)
 
-    def tf(self, q, stamp):
+    def tf(self, q: npt.ArrayLike, stamp: Time) -> TFMessage:
         """tf2_msgs/TFMessage of the moving joints at ``q`` (9,) rad, robot joint order.
 
         Not thread-safe (one scratch data and one reused message): call from
@@ -158,7 +173,7 @@ class RobotModelTopics:
             msg.transforms.append(out)
         return msg
 
-    def tf_serialized(self, q, stamp_sec, stamp_nanosec):
+    def tf_serialized(self, q: npt.ArrayLike, stamp_sec: int, stamp_nanosec: int) -> bytes:
         """Return the CDR bytes of :meth:`tf` (what a publisher sends), built fast.
 
         At 200 Hz, building nine TransformStamped messages and serialising
@@ -185,7 +200,7 @@ class RobotModelTopics:
         return self._tf_cache.fill(self.tree.moving_poses(q, self._data), stamp_sec,
                                    stamp_nanosec)
 
-    def latched_records(self, stamp):
+    def latched_records(self, stamp: Time) -> LatchedRecords:
         """Return ``{topic: (message, qos)}`` of ``/robot_description`` and ``/tf_static``.
 
         What a bag needs so a viewer can draw the arm from its ``/tf``.
@@ -214,7 +229,8 @@ class RobotStatePublisher:
         If ``joint_names`` does not name each joint of the model once.
     """
 
-    def __init__(self, node, topics, joint_names, every=1):
+    def __init__(self, node: Node, topics: RobotModelTopics, joint_names: Sequence[str],
+                 every: int = 1) -> None:
         if int(every) < 1:
             raise ValueError(f"every must be >= 1, got {every}")
         self._every = int(every)
@@ -235,7 +251,8 @@ class RobotStatePublisher:
         self._static_pub.publish(topics.tf_static(stamp))
 
     @classmethod
-    def for_urdf(cls, node, path, joint_names, tool_frame="tool0", every=1):
+    def for_urdf(cls, node: Node, path: str | os.PathLike[str], joint_names: Sequence[str],
+                 tool_frame: str = "tool0", every: int = 1) -> "RobotStatePublisher":
         """Load the URDF at ``path`` and start publishing on ``node``.
 
         Parameters
@@ -270,7 +287,7 @@ class RobotStatePublisher:
                              f"{exc}") from exc
         return cls(node, topics, joint_names, every=every)
 
-    def publish(self, position, stamp):
+    def publish(self, position: Sequence[float] | np.ndarray, stamp: Time) -> None:
         """Publish ``/tf`` for measured joint positions (on every ``every``-th call).
 
         Parameters
@@ -287,15 +304,15 @@ class RobotStatePublisher:
         self._tf_pub.publish(self._topics.tf_serialized(q, stamp.sec, stamp.nanosec))
 
 
-def _point(p):
+def _point(p: Sequence[float] | np.ndarray) -> Point:
     return Point(x=float(p[0]), y=float(p[1]), z=float(p[2]))
 
 
-def _colour(rgba):
+def _colour(rgba: Sequence[float] | np.ndarray) -> ColorRGBA:
     return ColorRGBA(r=float(rgba[0]), g=float(rgba[1]), b=float(rgba[2]), a=float(rgba[3]))
 
 
-def markers_msg(display, frame_id, stamp):
+def markers_msg(display: PathDisplay, frame_id: str, stamp: Time) -> MarkerArray:
     """Return the MarkerArray of a plan's :class:`~toas_planner.planner.path_display.PathDisplay`.
 
     Parameters
@@ -313,7 +330,7 @@ def markers_msg(display, frame_id, stamp):
         VLC, magenta above it), ``segment_boundaries`` (SPHERE_LIST),
         ``start`` (green sphere), ``end`` (red sphere), ``labels`` (text).
     """
-    def marker(ns, kind, marker_id=0):
+    def marker(ns: str, kind: int, marker_id: int = 0) -> Marker:
         m = Marker()
         m.header.frame_id = frame_id
         m.header.stamp = stamp
