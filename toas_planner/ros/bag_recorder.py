@@ -14,6 +14,9 @@ Two paths into the bag:
   is called.
 """
 
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
 from toas_planner.runtime.dds_env import apply_loopback_env
 from toas_planner.bags.message_definitions import message_class, normalize_type_name
 
@@ -21,14 +24,22 @@ apply_loopback_env()
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,  # noqa: E402
                        ReliabilityPolicy)
 
+from rclpy.node import Node  # noqa: E402
+from rclpy.subscription import Subscription  # noqa: E402
+from rclpy.topic_endpoint_info import TopicEndpointInfo  # noqa: E402
+
 from toas_planner.ros.polled import polled_subscription, take  # noqa: E402
+
+if TYPE_CHECKING:
+    from toas_planner.ros.bag_writer import BagWriter, QosArgument
 
 #: History depth of the recorder's subscriptions: what waits between two
 #: polls (1 s of the 200 Hz topics, for a poller delayed by a loaded host).
 RECORD_DEPTH = 200
 
 
-def qos_for_publishers(endpoints, depth=RECORD_DEPTH):
+def qos_for_publishers(endpoints: Sequence[TopicEndpointInfo],
+                       depth: int = RECORD_DEPTH) -> QoSProfile:
     """Return a subscription QoS compatible with every given publisher.
 
     The same rule as ``ros2 bag record`` and ``ros2 topic echo``: reliable
@@ -77,10 +88,11 @@ class BagRecorder:
     dropped (counted in :attr:`dropped_after_close`).
     """
 
-    def __init__(self, node, writer, topics=()):
+    def __init__(self, node: Node, writer: "BagWriter",
+                 topics: Sequence[tuple[str, str]] = ()) -> None:
         self._node = node
         self._writer = writer
-        self._subscriptions = {}
+        self._subscriptions: dict[str, Subscription] = {}
         self.dropped_after_close = 0
         for i, pair in enumerate(topics):
             if not (isinstance(pair, (tuple, list)) and len(pair) == 2):
@@ -91,10 +103,10 @@ class BagRecorder:
     write_errors = 0
     error = ""
 
-    def _now_ns(self):
+    def _now_ns(self) -> int:
         return int(self._node.get_clock().now().nanoseconds)
 
-    def add_topic(self, topic, type_name, qos=None):
+    def add_topic(self, topic: str, type_name: str, qos: "QosArgument" = None) -> None:
         """Add a topic the node publishes itself (then use :meth:`record`).
 
         Parameters
@@ -103,12 +115,14 @@ class BagRecorder:
             Fully qualified topic name.
         type_name : str
             ``pkg/msg/Type``.
-        qos : rclpy.qos.QoSProfile, optional
-            The profile the node's publisher offers.
+        qos : rclpy.qos.QoSProfile or sequence of them, optional
+            The profile(s) the node's publisher offers (or their dicts, see
+            :meth:`BagWriter.add_topic`).
         """
         self._writer.add_topic(topic, type_name, qos)
 
-    def subscribe(self, topic, type_name, qos=None):
+    def subscribe(self, topic: str, type_name: str,
+                  qos: QoSProfile | None = None) -> Subscription:
         """Subscribe to a topic; :meth:`poll` writes every message received.
 
         Parameters
@@ -139,7 +153,7 @@ class BagRecorder:
         self._subscriptions[topic] = sub
         return sub
 
-    def poll(self):
+    def poll(self) -> int:
         """Write every message waiting on the subscriptions; return how many were written.
 
         Each is written as received (CDR), log time its reception stamp,
@@ -153,7 +167,8 @@ class BagRecorder:
                 written += self._write(topic, data, publish_ns, received_ns)
         return written
 
-    def record(self, topic, msg, publish_time_ns=None, log_time_ns=None):
+    def record(self, topic: str, msg: Any, publish_time_ns: int | None = None,
+               log_time_ns: int | None = None) -> bool:
         """Write a message the node publishes itself.
 
         Parameters
@@ -175,7 +190,8 @@ class BagRecorder:
         """
         return self._write(topic, msg, publish_time_ns, log_time_ns)
 
-    def _write(self, topic, msg, publish_time_ns, log_time_ns=None):
+    def _write(self, topic: str, msg: Any, publish_time_ns: int | None,
+               log_time_ns: int | None = None) -> bool:
         # "closing", not "closed": while close() waits for the writer thread
         # a record from another thread may still come, and a raise there
         # ended the node's executor when the recorder ran on it.
@@ -200,7 +216,7 @@ class BagRecorder:
             return False
         return True
 
-    def destroy(self):
+    def destroy(self) -> None:
         """Destroy the recorder's subscriptions (the writer stays open)."""
         for sub in self._subscriptions.values():
             self._node.destroy_subscription(sub)

@@ -26,12 +26,16 @@ record in half, so the writer never does that itself.
 
 import atexit
 import contextlib
+import os
 import queue
 import signal
 import threading
 import weakref
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from types import FrameType, TracebackType
+from typing import IO, Any, Literal
 
 from mcap.writer import CompressionType, Writer
 from rosidl_parser import definition as rd
@@ -47,6 +51,8 @@ from toas_planner.bags.message_definitions import (SCHEMA_ENCODING, message_clas
 # rclpy may be imported first here (nodes import this module early), so the
 # loopback-only DDS settings have to be in place before it loads.
 apply_loopback_env()
+from rclpy.duration import Duration  # noqa: E402
+from rclpy.qos import QoSProfile  # noqa: E402
 from rclpy.serialization import serialize_message  # noqa: E402
 
 #: MCAP profile of ROS 2 bags.
@@ -73,16 +79,24 @@ class TopicRecord:
 
     name: str
     type_name: str
-    offered_qos_profiles: tuple
+    offered_qos_profiles: tuple[dict[str, Any], ...]
     type_description_hash: str
 
 
-def _duration_dict(duration):
+#: What the writer thread is handed, in call order.
+_QueueItem = (tuple[Literal["message"], str, bytes, int, int]
+              | tuple[Literal["topic"], TopicRecord, str] | tuple[Literal["close"]])
+#: A topic's QoS as :meth:`BagWriter.add_topic` takes it.
+QosArgument = (QoSProfile | Mapping[str, Any] | Sequence[QoSProfile | Mapping[str, Any]]
+               | None)
+
+
+def _duration_dict(duration: Duration) -> dict[str, int]:
     ns = int(duration.nanoseconds)
     return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
 
 
-def qos_profile_to_dict(qos):
+def qos_profile_to_dict(qos: QoSProfile) -> dict[str, Any]:
     """Return an rclpy QoS profile as rosbag2 (metadata version 9) writes it.
 
     Parameters
@@ -117,7 +131,7 @@ _QOS_KEYS = frozenset(("history", "depth", "reliability", "durability", "deadlin
                        "avoid_ros_namespace_conventions"))
 
 
-def _qos_dicts(qos):
+def _qos_dicts(qos: QosArgument) -> tuple[dict[str, Any], ...]:
     if qos is None:
         return ()
     profiles = qos if isinstance(qos, (list, tuple)) else [qos]
@@ -155,26 +169,26 @@ class _CdrLayout:
     the 4-byte encapsulation header), as XCDR1 alignment is.
     """
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.offset = 0
-        self.pads = []
+        self.pads: list[tuple[int, int]] = []  # [start, stop) byte ranges
 
-    def align(self, size):
+    def align(self, size: int) -> None:
         pad = (-self.offset) % min(size, 8)
         if pad:
             self.pads.append((self.offset, self.offset + pad))
             self.offset += pad
 
-    def basic(self, size, count=1):
+    def basic(self, size: int, count: int = 1) -> None:
         if count:
             self.align(size)
             self.offset += size * count
 
-    def string(self, value):
+    def string(self, value: str) -> None:
         self.basic(4)
         self.offset += len(value.encode("utf-8")) + 1
 
-    def value(self, slot_type, value):
+    def value(self, slot_type: rd.AbstractType, value: Any) -> None:
         if isinstance(slot_type, rd.BasicType):
             self.basic(_BASIC_SIZES[slot_type.typename])
         elif isinstance(slot_type, rd.AbstractWString):
@@ -195,7 +209,7 @@ class _CdrLayout:
         else:
             raise _UnsupportedLayout()
 
-    def message(self, msg):
+    def message(self, msg: Any) -> None:
         for name, slot_type in zip(msg.get_fields_and_field_types(), msg.SLOT_TYPES):
             self.value(slot_type, getattr(msg, name))
 
@@ -204,7 +218,7 @@ class _UnsupportedLayout(Exception):
     """A field type whose CDR layout :class:`_CdrLayout` does not model."""
 
 
-def _exact_cdr(msg):
+def _exact_cdr(msg: Any) -> bytes:
     """Serialise ``msg`` with rclpy, cut to its real length, padding zeroed."""
     data = bytearray(serialize_message(msg))
     layout = _CdrLayout()
@@ -220,7 +234,7 @@ def _exact_cdr(msg):
     return bytes(data[:end])
 
 
-def message_cdr(msg):
+def message_cdr(msg: Any) -> bytes:
     """Return the CDR bytes :meth:`BagWriter.write` stores for ``msg``.
 
     Parameters
@@ -236,7 +250,7 @@ def message_cdr(msg):
     return _exact_cdr(msg)
 
 
-def _check_topic_name(name):
+def _check_topic_name(name: object) -> None:
     if not isinstance(name, str) or not name.startswith("/") or len(name) < 2:
         raise ValueError(f"name must be a fully qualified topic name like '/joint_states', "
                          f"got {name!r}")
@@ -244,7 +258,7 @@ def _check_topic_name(name):
         raise ValueError(f"name {name!r} has characters not allowed in a ROS topic name")
 
 
-def _check_time_ns(field, value):
+def _check_time_ns(field: str, value: object) -> None:
     if isinstance(value, bool) or not isinstance(value, int):
         raise ValueError(f"{field} must be an int (ns), got {type(value).__name__}")
     if not 0 <= value < 1 << 64:
@@ -254,7 +268,7 @@ def _check_time_ns(field, value):
 class _MetadataNotWritten(Exception):
     """The MCAP was finished but ``metadata.yaml`` could not be written."""
 
-    def __init__(self, path, mcap_path, cause):
+    def __init__(self, path: Path, mcap_path: Path, cause: BaseException) -> None:
         if mcap_path.is_file():
             then = f"the MCAP is complete: `toas bag reindex {path}` rebuilds it"
         else:  # the directory (or the file) was removed: nothing to repair
@@ -288,7 +302,8 @@ class BagWriter:
     an MCAP without its summary and no ``metadata.yaml``.
     """
 
-    def __init__(self, directory, storage_id="mcap", chunk_size=256 * 1024):
+    def __init__(self, directory: str | os.PathLike[str], storage_id: str = "mcap",
+                 chunk_size: int = 256 * 1024) -> None:
         if storage_id != "mcap":
             raise ValueError(f"storage_id must be 'mcap', got {storage_id!r}")
         if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size <= 0:
@@ -306,21 +321,21 @@ class BagWriter:
         self._close_requested = False
         self._closed = False
         self._closing = False
-        self._error = None
+        self._error: BaseException | None = None
         # Caller side: validation state, guarded by _api_lock.
         self._api_lock = threading.Lock()
-        self._classes = {}
+        self._classes: dict[str, type] = {}  # topic -> its message class
         # Writer-thread side: the file and the statistics of what is in it.
         self._stats_lock = threading.Lock()
-        self._topics = {}
-        self._counts = {}
+        self._topics: dict[str, TopicRecord] = {}
+        self._counts: dict[str, int] = {}
         self._message_count = 0
-        self._start_ns = None
-        self._end_ns = None
+        self._start_ns: int | None = None
+        self._end_ns: int | None = None
         stream = open(path / self._mcap_name, "wb")
         writer = Writer(stream, chunk_size=chunk_size, compression=CompressionType.NONE)
         writer.start(profile=MCAP_PROFILE, library=_LIBRARY)
-        self._queue = queue.SimpleQueue()
+        self._queue: queue.SimpleQueue[_QueueItem] = queue.SimpleQueue()
         self._thread = threading.Thread(target=self._run, args=(stream, writer),
                                         name=f"bag_writer[{path.name}]", daemon=True)
         self._thread.start()
@@ -328,36 +343,36 @@ class BagWriter:
 
     # ------------------------------------------------------------------ state
     @property
-    def path(self):
+    def path(self) -> Path:
         """pathlib.Path: the bag directory."""
         return self._path
 
     @property
-    def mcap_path(self):
+    def mcap_path(self) -> Path:
         """pathlib.Path: the MCAP file inside the bag directory."""
         return self._path / self._mcap_name
 
     @property
-    def closed(self):
+    def closed(self) -> bool:
         """bool: whether :meth:`close` has completed."""
         return self._closed
 
     @property
-    def closing(self):
+    def closing(self) -> bool:
         """bool: whether :meth:`close` has begun (no message is taken after that)."""
         return self._closing
 
     @property
-    def close_requested(self):
+    def close_requested(self) -> bool:
         """bool: whether :meth:`request_close` was called (e.g. by a signal)."""
         return self._close_requested
 
     @property
-    def message_count(self):
+    def message_count(self) -> int:
         """int: messages in the file so far (written by the writer thread)."""
         return self._message_count
 
-    def topic_message_counts(self):
+    def topic_message_counts(self) -> dict[str, int]:
         """Return the number of messages in the file per topic.
 
         Returns
@@ -368,7 +383,7 @@ class BagWriter:
         with self._stats_lock:
             return dict(self._counts)
 
-    def topics(self):
+    def topics(self) -> tuple[TopicRecord, ...]:
         """Return the topics in the file.
 
         Returns
@@ -380,13 +395,13 @@ class BagWriter:
             return tuple(self._topics.values())
 
     # ------------------------------------------------------------------ caller side
-    def _check_usable(self):
+    def _check_usable(self) -> None:
         if self._closing:
             raise ValueError(f"bag {str(self._path)!r} is closed")
         if self._error is not None:
             raise OSError(f"bag {str(self._path)!r}: writing failed: {self._error!r}")
 
-    def add_topic(self, name, type_name, qos=None):
+    def add_topic(self, name: str, type_name: str, qos: QosArgument = None) -> None:
         """Add a topic (an MCAP channel, with its type's schema if new).
 
         Parameters
@@ -419,7 +434,8 @@ class BagWriter:
             self._classes[name] = cls
             self._queue.put(("topic", record, text))
 
-    def write(self, topic, msg, log_time_ns, publish_time_ns=None):
+    def write(self, topic: str, msg: Any, log_time_ns: int,
+              publish_time_ns: int | None = None) -> None:
         """Queue one message for writing (in call order).
 
         Parameters
@@ -462,14 +478,13 @@ class BagWriter:
             self._queue.put(("message", topic, data, log_time_ns, publish_time_ns))
 
     # ------------------------------------------------------------------ writer thread
-    def _run(self, stream, writer):
-        schema_ids = {}
-        channel_ids = {}
+    def _run(self, stream: IO[bytes], writer: Writer) -> None:
+        schema_ids: dict[str, int] = {}
+        channel_ids: dict[str, int] = {}
         try:
             while True:
                 item = self._queue.get()
-                kind = item[0]
-                if kind == "message":
+                if item[0] == "message" and len(item) == 5:
                     _, topic, data, log_ns, pub_ns = item
                     sequence = self._counts[topic]
                     writer.add_message(channel_id=channel_ids[topic], log_time=log_ns,
@@ -482,7 +497,7 @@ class BagWriter:
                             self._start_ns = log_ns
                         if self._end_ns is None or log_ns > self._end_ns:
                             self._end_ns = log_ns
-                elif kind == "topic":
+                elif item[0] == "topic" and len(item) == 3:
                     _, record, text = item
                     schema_id = schema_ids.get(record.type_name)
                     if schema_id is None:
@@ -520,14 +535,14 @@ class BagWriter:
             self._error = self._error or _MetadataNotWritten(self._path, self.mcap_path, exc)
 
     # ------------------------------------------------------------------ closing
-    def request_close(self):
+    def request_close(self) -> None:
         """Ask the owner of the writer to close it; safe inside a signal handler.
 
         Only sets :attr:`close_requested` (no locks, no I/O).
         """
         self._close_requested = True
 
-    def metadata(self):
+    def metadata(self) -> dict[str, Any]:
         """Return the bag metadata as rosbag2 writes it to ``metadata.yaml``.
 
         Returns
@@ -544,7 +559,7 @@ class BagWriter:
         return bag_information(self._mcap_name, topics, start_ns, end_ns,
                                storage_id=self._storage_id)
 
-    def close(self, timeout=None):
+    def close(self, timeout: float | None = None) -> None:
         """Write all queued messages, finish the MCAP, write ``metadata.yaml``.
 
         Idempotent. Call from normal code (not from a signal handler; see
@@ -575,11 +590,12 @@ class BagWriter:
         if self._error is not None:
             raise OSError(f"bag {str(self._path)!r}: writing failed: {self._error!r}")
 
-    def __enter__(self):
+    def __enter__(self) -> "BagWriter":
         """Return the writer itself."""
         return self
 
-    def __exit__(self, exc_type, exc, tb):
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> Literal[False]:
         """Close the bag, also when the block raised."""
         self.close()
         return False
@@ -589,7 +605,7 @@ _OPEN_WRITERS: "weakref.WeakSet[BagWriter]" = weakref.WeakSet()
 
 
 @atexit.register
-def _close_open_writers():
+def _close_open_writers() -> None:
     # The writer threads are daemons, still alive while atexit runs.
     for writer in list(_OPEN_WRITERS):
         with contextlib.suppress(Exception):
@@ -597,7 +613,9 @@ def _close_open_writers():
 
 
 @contextlib.contextmanager
-def request_close_on_signals(writer, signums=(signal.SIGINT, signal.SIGTERM)):
+def request_close_on_signals(writer: BagWriter,
+                             signums: Sequence[int] = (signal.SIGINT, signal.SIGTERM)
+                             ) -> Iterator[BagWriter]:
     """Make SIGINT/SIGTERM call ``writer.request_close()`` inside the block.
 
     For processes without rclpy's own signal handling (rclpy.init installs
@@ -617,9 +635,9 @@ def request_close_on_signals(writer, signums=(signal.SIGINT, signal.SIGTERM)):
     BagWriter
         ``writer``.
     """
-    previous = {}
+    previous: dict[int, Any] = {}  # signal.signal's previous handlers
 
-    def handler(signum, frame):
+    def handler(signum: int, frame: FrameType | None) -> None:
         writer.request_close()
 
     try:

@@ -7,12 +7,19 @@ service through these, so a name, type or QoS is written in one place.
 import functools
 import importlib
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.client import Client
+from rclpy.publisher import Publisher
+from rclpy.service import Service as RclpyService
+from rclpy.subscription import Subscription
 
 from toas_planner.interface_names import Action, QosSpec, Service, Topic
+
+if TYPE_CHECKING:  # rclpy.action is imported where it is used
+    from rclpy.action import ActionClient, ActionServer
 
 __all__ = ["qos_profile", "message_class", "publisher", "subscription", "service", "client",
            "action_server", "action_client"]
@@ -53,33 +60,40 @@ def _resolve(node: Node, name: str) -> str:
     return "~/" + name[len(own):] if name.startswith(own) else name
 
 
-def publisher(node: Node, topic: Topic, **kwargs: Any) -> Any:
+def publisher(node: Node, topic: Topic, **kwargs: Any) -> Publisher:
     """Create ``node``'s publisher of ``topic`` with its declared type and QoS."""
     return node.create_publisher(message_class(topic.type_name), _resolve(node, topic.name),
                                  qos_profile(topic), **kwargs)
 
 
-def subscription(node: Node, topic: Topic, callback: Callable[[Any], None],
-                 depth: int | None = None, **kwargs: Any) -> Any:
-    """Create a subscription to ``topic`` (declared QoS; optionally a deeper queue)."""
+def subscription(node: Node, topic: Topic,
+                 callback: Callable[[Any], None] | Callable[[Any, dict[str, int]], None],
+                 depth: int | None = None, **kwargs: Any) -> Subscription:
+    """Create a subscription to ``topic`` (declared QoS; optionally a deeper queue).
+
+    ``callback(msg)`` or ``callback(msg, info)``: rclpy passes the message info
+    (``source_timestamp``, ``received_timestamp``, ns) to a two-argument callback.
+    """
+    # rclpy's annotation names only the one-argument form it also accepts.
     return node.create_subscription(message_class(topic.type_name), _resolve(node, topic.name),
-                                    callback, qos_profile(topic, depth), **kwargs)
+                                    cast(Callable[[Any], None], callback),
+                                    qos_profile(topic, depth), **kwargs)
 
 
 def service(node: Node, declared: Service, callback: Callable[[Any, Any], Any],
-            **kwargs: Any) -> Any:
+            **kwargs: Any) -> RclpyService:
     """Create ``node``'s server of ``declared``."""
     return node.create_service(message_class(declared.type_name),
                                _resolve(node, declared.name), callback, **kwargs)
 
 
-def client(node: Node, declared: Service, **kwargs: Any) -> Any:
+def client(node: Node, declared: Service, **kwargs: Any) -> Client:
     """Create a client of ``declared``."""
     return node.create_client(message_class(declared.type_name), declared.name, **kwargs)
 
 
 def action_server(node: Node, declared: Action, execute_callback: Callable[[Any], Any],
-                  **kwargs: Any) -> Any:
+                  **kwargs: Any) -> "ActionServer":
     """Create ``node``'s server of ``declared`` (``rclpy.action.ActionServer`` keywords)."""
     from rclpy.action import ActionServer
 
@@ -87,7 +101,7 @@ def action_server(node: Node, declared: Action, execute_callback: Callable[[Any]
                         execute_callback, **kwargs)
 
 
-def action_client(node: Node, declared: Action, **kwargs: Any) -> Any:
+def action_client(node: Node, declared: Action, **kwargs: Any) -> "ActionClient":
     """Create a client of ``declared``."""
     from rclpy.action import ActionClient
 

@@ -312,7 +312,8 @@ class PlannerNode(Node):
         # a queued request's response is instead sent by the planning
         # thread once planned (rclpy has no deferred-response API, and an
         # async callback awaiting a future makes the executor poll it).
-        self._plan_service.send_response = self._on_plan_response_ready
+        self._plan_service.send_response = (  # type: ignore[method-assign]
+            self._on_plan_response_ready)
         self._planning_thread = threading.Thread(target=self._planning_loop,
                                                  name="toas_planning", daemon=True)
         self._planning_thread.start()

@@ -17,7 +17,7 @@ node calls it on shutdown.
 
 Protocol (pickled tuples over :class:`multiprocessing.connection.Connection`):
 ``("open", directory, ((topic, type_name), ...))`` -> ``("ok", path)`` or
-``("error", why)``; ``("topic", name, type_name, qos_dicts)``;
+``("error", exception type name, why)``; ``("topic", name, type_name, qos_dicts)``;
 ``("message", name, cdr, log_time_ns or None, publish_time_ns or None)``;
 ``("close",)`` -> ``("closed", why)`` (empty when the bag is complete);
 ``("exit",)``.
@@ -30,8 +30,17 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Mapping, Sequence
 from multiprocessing.connection import Connection
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal
+
+if TYPE_CHECKING:
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile
+
+    from toas_planner.ros.bag_recorder import BagRecorder
+    from toas_planner.ros.bag_writer import BagWriter
 
 #: Name of the recorder's node (leading underscore: hidden in ``ros2 node list``).
 RECORDER_NODE = "_toas_planner_bag_recorder"
@@ -41,6 +50,16 @@ POLL_PERIOD_S = 0.02
 REPLY_TIMEOUT_S = 60.0
 #: Seconds the child gets to exit after ``exit`` before it is killed.
 EXIT_TIMEOUT_S = 20.0
+
+
+#: A protocol item the parent sends (see the module docstring).
+Request = (tuple[Literal["open"], str, tuple[tuple[str, str], ...]]
+           | tuple[Literal["topic"], str, str, tuple[dict[str, Any], ...]]
+           | tuple[Literal["message"], str, bytes, int | None, int | None]
+           | tuple[Literal["close"]] | tuple[Literal["exit"]])
+#: The child's reply to ``open`` and ``close``.
+Reply = (tuple[Literal["ok"], str] | tuple[Literal["error"], str, str]
+         | tuple[Literal["closed"], str])
 
 
 class RecorderError(OSError):
@@ -56,12 +75,14 @@ class RemoteBag:
         The bag directory.
     """
 
-    def __init__(self, process, path):
+    def __init__(self, process: "RecorderProcess", path: str | os.PathLike[str]) -> None:
         self._process = process
         self.path = Path(path)
         self._closed = False
 
-    def add_topic(self, topic, type_name, qos=None):
+    def add_topic(self, topic: str, type_name: str,
+                  qos: "QoSProfile | list[QoSProfile] | tuple[QoSProfile, ...] | None" = None
+                  ) -> None:
         """Add a topic the parent records itself (see ``BagWriter.add_topic``)."""
         from toas_planner.ros.bag_writer import qos_profile_to_dict
 
@@ -69,18 +90,19 @@ class RemoteBag:
         self._process.send(("topic", topic, type_name,
                             tuple(qos_profile_to_dict(q) for q in profiles)))
 
-    def write(self, topic, msg, log_time_ns=None, publish_time_ns=None):
+    def write(self, topic: str, msg: Any, log_time_ns: int | None = None,
+              publish_time_ns: int | None = None) -> None:
         """Queue one message (instance or CDR bytes); times in ns, None = the child's now."""
         from toas_planner.ros.bag_writer import message_cdr
 
         data = msg if isinstance(msg, (bytes, bytearray)) else message_cdr(msg)
         self._process.send(("message", topic, bytes(data), log_time_ns, publish_time_ns))
 
-    def record(self, topic, msg, publish_time_ns=None):
+    def record(self, topic: str, msg: Any, publish_time_ns: int | None = None) -> None:
         """Write a message published now (log time: the child's clock when it arrives)."""
         self.write(topic, msg, None, publish_time_ns)
 
-    def close(self, timeout=REPLY_TIMEOUT_S):
+    def close(self, timeout: float = REPLY_TIMEOUT_S) -> None:
         """Close the bag (after everything sent before); raise OSError saying why it is incomplete.
 
         Idempotent.
@@ -104,7 +126,7 @@ class RecorderProcess:
         Its environment (default: this process's).
     """
 
-    def __init__(self, env=None):
+    def __init__(self, env: Mapping[str, str] | None = None) -> None:
         parent, child = socket.socketpair()
         environ = dict(os.environ if env is None else env)
         # The child imports this package the way the parent did.
@@ -123,15 +145,15 @@ class RecorderProcess:
         self._request_lock = threading.Lock()
 
     @property
-    def pid(self):
+    def pid(self) -> int:
         """Return the child's process id."""
         return self.popen.pid
 
-    def alive(self):
+    def alive(self) -> bool:
         """Return True while the child runs."""
         return self.popen.poll() is None
 
-    def send(self, item):
+    def send(self, item: Request) -> None:
         """Send one protocol item (no reply); raise RecorderError if the child is gone."""
         try:
             with self._send_lock:
@@ -140,7 +162,7 @@ class RecorderProcess:
             raise RecorderError(f"bag recorder process gone ({type(exc).__name__}: {exc}; "
                                 f"exit code {self.popen.poll()})") from None
 
-    def request(self, item, timeout=REPLY_TIMEOUT_S):
+    def request(self, item: Request, timeout: float = REPLY_TIMEOUT_S) -> Reply:
         """Send ``item`` and return the child's reply (a tuple)."""
         with self._request_lock:
             self.send(item)
@@ -155,7 +177,8 @@ class RecorderProcess:
                                 f"{timeout:g} s")
         return reply
 
-    def open(self, directory, subscribe):
+    def open(self, directory: str | os.PathLike[str],
+             subscribe: Sequence[tuple[str, str]]) -> RemoteBag:
         """Open a bag in the child and subscribe it to topics.
 
         Parameters
@@ -175,13 +198,16 @@ class RecorderProcess:
         ValueError or OSError
             The child's reason the bag cannot be opened.
         """
-        reply = self.request(("open", str(directory), tuple(tuple(t) for t in subscribe)))
-        if reply[0] == "ok":
-            return RemoteBag(self, reply[1])
-        kind, why = reply[1], reply[2]
-        raise (ValueError if kind == "ValueError" else OSError)(why)
+        reply = self.request(("open", str(directory),
+                              tuple((topic, type_name) for topic, type_name in subscribe)))
+        match reply:
+            case ("ok", path):
+                return RemoteBag(self, path)
+            case ("error", kind, why):
+                raise (ValueError if kind == "ValueError" else OSError)(why)
+        raise RecorderError(f"bag {directory}: unexpected reply {reply!r}")
 
-    def stop(self, timeout=EXIT_TIMEOUT_S):
+    def stop(self, timeout: float = EXIT_TIMEOUT_S) -> int:
         """End the child (it closes an open bag first); return its exit code."""
         try:
             self.send(("exit",))
@@ -201,40 +227,42 @@ class RecorderProcess:
 class _Recorder:
     """The child's state: the node, and the open bag (writer + recorder) if any."""
 
-    def __init__(self, node):
+    def __init__(self, node: "Node") -> None:
         self.node = node
-        self.writer = None
-        self.recorder = None
+        self.writer: BagWriter | None = None
+        self.recorder: BagRecorder | None = None
 
-    def handle(self, item):
+    def handle(self, item: Request) -> Reply | None:
         """Carry out one protocol item; return the reply or None."""
-        kind = item[0]
-        if kind == "open":
-            return self._open(item[1], item[2])
-        if kind == "close":
-            return ("closed", self.close())
+        match item:
+            case ("open", directory, subscribe):
+                return self._open(directory, subscribe)
+            case ("close",):
+                return ("closed", self.close())
         if self.recorder is None:
             return None  # a late record for a bag already closed: dropped
-        if kind == "topic":
-            try:
-                self.recorder.add_topic(item[1], item[2], list(item[3]) or None)
-            except ValueError as exc:
-                self._note(f"topic {item[1]!r} not recorded: {exc}")
-        elif kind == "message":
-            _, topic, data, log_ns, publish_ns = item
-            try:
-                self.recorder.record(topic, data, publish_ns, log_ns)
-            except ValueError as exc:
-                self._note(f"message on {topic!r} not recorded: {exc}")
+        match item:
+            case ("topic", name, type_name, qos_dicts):
+                try:
+                    self.recorder.add_topic(name, type_name, list(qos_dicts) or None)
+                except ValueError as exc:
+                    self._note(f"topic {name!r} not recorded: {exc}")
+            case ("message", topic, data, log_ns, publish_ns):
+                try:
+                    self.recorder.record(topic, data, publish_ns, log_ns)
+                except ValueError as exc:
+                    self._note(f"message on {topic!r} not recorded: {exc}")
         return None
 
-    def _note(self, why):
+    def _note(self, why: str) -> None:
         recorder = self.recorder
+        if recorder is None:
+            return
         recorder.write_errors += 1
         if not recorder.error:
             recorder.error = why
 
-    def _open(self, directory, subscribe):
+    def _open(self, directory: str, subscribe: Sequence[tuple[str, str]]) -> Reply:
         from toas_planner.ros.bag_recorder import BagRecorder
         from toas_planner.ros.bag_writer import BagWriter
 
@@ -258,15 +286,16 @@ class _Recorder:
         self.writer, self.recorder = writer, recorder
         return ("ok", str(writer.path))
 
-    def poll(self):
+    def poll(self) -> None:
+        """Write what waits on the open bag's subscriptions."""
         if self.recorder is not None:
             self.recorder.poll()
 
-    def close(self):
+    def close(self) -> str:
         """Close the open bag; return why it is incomplete ('' if it is not)."""
         writer, recorder = self.writer, self.recorder
         self.writer = self.recorder = None
-        if writer is None:
+        if writer is None or recorder is None:  # (set together)
             return ""
         recorder.poll()  # what arrived up to now
         recorder.destroy()
@@ -280,7 +309,7 @@ class _Recorder:
         return why
 
 
-def serve(conn, node):
+def serve(conn: Connection, node: "Node") -> None:
     """Run the child's loop until ``exit`` or the parent's end; close an open bag last."""
     state = _Recorder(node)
     try:
@@ -306,7 +335,7 @@ def serve(conn, node):
         state.close()
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     """Child entry point: ``python -m toas_planner.ros.recorder_process FD``."""
     argv = sys.argv[1:] if argv is None else argv
     # The parent decides when recording ends (a Ctrl-C reaches the whole

@@ -44,8 +44,29 @@ import math
 import sys
 import time
 import xml.etree.ElementTree as ET
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, cast
 
 from toas_planner.runtime import dds_env
+
+if TYPE_CHECKING:  # rclpy is imported after the loopback DDS environment is applied
+    import os
+
+    from builtin_interfaces.msg import Time
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.node import Node
+    from std_msgs.msg import Float64MultiArray
+    from std_srvs.srv import Trigger
+
+    from toas_planner.servo.bridge import (BridgeConfig, BridgeSnapshot, DriveDiagnostics,
+                                           RunnerStats)
+
+    class ServoBridgeNodeType(Node):
+        """The interface of the node class :func:`_make_node_class` builds."""
+
+        def __init__(self) -> None: ...
+
+        def stop_threads(self) -> None: ...
 
 #: Joint types that the bridge drives (fixed joints have no drive).
 _ACTUATED_JOINT_TYPES = ("revolute", "continuous", "prismatic")
@@ -58,7 +79,8 @@ class ParameterError(ValueError):
     """An invalid node parameter; the message names it."""
 
 
-def urdf_joints(path):
+def urdf_joints(path: "str | os.PathLike[str]"
+                ) -> list[tuple[str | None, float | None, float | None]]:
     """Read the actuated joints of a URDF with a small XML parse.
 
     Parameters
@@ -89,7 +111,7 @@ def urdf_joints(path):
     return joints
 
 
-def _declare(node, name, default):
+def _declare(node: "Node", name: str, default: Any) -> Any:
     from rclpy.exceptions import InvalidParameterTypeException
 
     try:
@@ -98,7 +120,7 @@ def _declare(node, name, default):
         raise ParameterError(f"{name}: wrong type ({exc})") from exc
 
 
-def _declare_optional(node, name, kind):
+def _declare_optional(node: "Node", name: str, kind: Any) -> Any:
     from rclpy.exceptions import InvalidParameterTypeException, ParameterUninitializedException
 
     try:
@@ -109,13 +131,13 @@ def _declare_optional(node, name, kind):
         return None
 
 
-def _positive(name, value):
+def _positive(name: str, value: object) -> float:
     if not (isinstance(value, float) and math.isfinite(value) and value > 0.0):
         raise ParameterError(f"{name} must be a finite number > 0, got {value!r}")
     return value
 
 
-def load_config(node):
+def load_config(node: "Node") -> "tuple[BridgeConfig, dict[str, Any]]":
     """Declare the node's parameters and build the bridge configuration.
 
     Parameters
@@ -132,6 +154,7 @@ def load_config(node):
     ParameterError
         Naming the invalid parameter.
     """
+    import numpy as np
     from rclpy.parameter import Parameter
 
     from toas_planner.resources import urdf_path
@@ -188,8 +211,8 @@ def load_config(node):
     gain = values["position_gain_1_s"]
     try:
         drive = DriveParameters(
-            velocity_limit_rad_s=list(arrays["velocity_limit_rad_s"]),
-            acceleration_limit_rad_s2=list(arrays["acceleration_limit_rad_s2"]),
+            velocity_limit_rad_s=np.array(arrays["velocity_limit_rad_s"], dtype=float),
+            acceleration_limit_rad_s2=np.array(arrays["acceleration_limit_rad_s2"], dtype=float),
             velocity_bandwidth_hz=values["velocity_bandwidth_hz"],
             # 0 means "critically damped default"; a pure feed-forward loop
             # would drift, so it is no useful setting for the bridge.
@@ -198,9 +221,10 @@ def load_config(node):
             command_period_s=1.0 / settings["command_rate_hz"],
             velocity_feedforward=values["velocity_feedforward"])
         config = BridgeConfig(
-            joint_names=tuple(names), position_min_rad=list(qmin),
-            position_max_rad=list(qmax),
-            initial_position_rad=list(arrays["initial_position_rad"]), drive=drive,
+            joint_names=tuple(names), position_min_rad=np.array(qmin, dtype=float),
+            position_max_rad=np.array(qmax, dtype=float),
+            initial_position_rad=np.array(arrays["initial_position_rad"], dtype=float),
+            drive=drive,
             watchdog_timeout_s=values["watchdog_timeout_s"],
             following_error_limit_rad=values["following_error_limit_rad"],
             watchdog_trip_at_rest=flags["watchdog_trip_at_rest"],
@@ -213,7 +237,7 @@ def load_config(node):
     return config, settings
 
 
-def _state_level(drive):
+def _state_level(drive: "DriveDiagnostics") -> bytes:
     from diagnostic_msgs.msg import DiagnosticStatus
 
     from toas_planner.servo.cia402 import Cia402State
@@ -225,7 +249,9 @@ def _state_level(drive):
     return DiagnosticStatus.WARN
 
 
-def diagnostics_message(snapshot, stamp, runner_stats=None, origin_ns=0):
+def diagnostics_message(snapshot: "BridgeSnapshot", stamp: "Time",
+                        runner_stats: "RunnerStats | None" = None,
+                        origin_ns: int = 0) -> "DiagnosticArray":
     """Build the ``/diagnostics`` message of a bridge snapshot.
 
     Parameters
@@ -306,7 +332,9 @@ DC_COMMAND_DEPTH = 1000
 MAX_COMMANDS_PER_STEP = 2000
 
 
-def _make_node_class():
+def _make_node_class() -> "type[ServoBridgeNodeType]":
+    # The class is built here so that rclpy is imported after the loopback
+    # DDS environment is applied (main); its type is declared above.
     import numpy as np
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
@@ -318,7 +346,7 @@ def _make_node_class():
     class ServoBridgeNode(Node):
         """The ``servo_bridge`` node; see the module docstring."""
 
-        def __init__(self):
+        def __init__(self) -> None:
             super().__init__("servo_bridge")
             config, settings = load_config(self)
             self._dc = config.clock == "dc"
@@ -341,7 +369,7 @@ def _make_node_class():
             self._diag_pub = ifc.publisher(self, ifn.DIAGNOSTICS)
             # Same policies as the 200 Hz publishers (reliable, volatile), a
             # deeper queue: 0.5 s of commands survive a stalled executor.
-            self._command_node = None
+            self._command_node: Node | None = None
             if self._dc:
                 # dc: the servo thread takes the commands from the DDS reader
                 # itself before each step, on a node no executor spins: DDS
@@ -365,7 +393,7 @@ def _make_node_class():
             ifc.service(self, ifn.RESET_FAULT, self._on_reset_fault)
             self.create_timer(1.0 / settings["diagnostics_rate_hz"], self._publish_diagnostics)
             # /robot_description, /tf_static once; /tf from each joint state.
-            self._robot_state = None
+            self._robot_state: RobotStatePublisher | None = None
             if settings["publish_tf"]:
                 from toas_planner.ros.robot_topics import RobotStatePublisher
 
@@ -400,7 +428,7 @@ def _make_node_class():
                    f"{self._dc_buffer_s * 1e3:g} ms, missed frames: {config.missed_frame})"
                    if self._dc else ""))
 
-        def stop_threads(self):
+        def stop_threads(self) -> None:
             """Stop the servo and publisher threads (and the dc command node)."""
             self.state_publisher.stop()
             self.servo.stop()
@@ -408,10 +436,10 @@ def _make_node_class():
                 self._command_node.destroy_node()
                 self._command_node = None
 
-        def _servo_time_s(self, ns):
+        def _servo_time_s(self, ns: int) -> float:
             return (ns - self._origin_ns) * 1e-9
 
-        def _dc_step(self):
+        def _dc_step(self) -> None:
             sub = self._command_sub
             for _ in range(MAX_COMMANDS_PER_STEP):
                 with sub.handle:
@@ -423,7 +451,7 @@ def _make_node_class():
             # on time have arrived by then, even if this process stalled.
             self.bridge.run_until(self._servo_time_s(time.time_ns()) - self._dc_buffer_s)
 
-        def _on_command(self, msg, info):
+        def _on_command(self, msg: JointState, info: dict[str, int]) -> None:
             # Two parameters, no default: rclpy then passes the message info
             # (with a default it would bind one argument and pass none).
             n = len(self._names)
@@ -449,7 +477,7 @@ def _make_node_class():
             if not ok:
                 self._log_bad_command(reason)
 
-        def _on_forward_command(self, msg):
+        def _on_forward_command(self, msg: "Float64MultiArray") -> None:
             """Apply a forward_command_controller command: positions in URDF joint order."""
             n = len(self._names)
             q = np.asarray(msg.data, dtype=float)
@@ -463,7 +491,7 @@ def _make_node_class():
             if not ok:
                 self._log_bad_command(reason)
 
-        def _reorder(self, msg):
+        def _reorder(self, msg: JointState) -> tuple[np.ndarray, np.ndarray]:
             n = len(self._names)
             if len(msg.name) != len(msg.position):
                 raise ValueError(f"command has {len(msg.name)} names and "
@@ -485,13 +513,13 @@ def _make_node_class():
                 raise ValueError(f"command lacks joints {missing}")
             return q, v
 
-        def _log_bad_command(self, reason):
+        def _log_bad_command(self, reason: str) -> None:
             # Bounded: a stream of bad commands must not flood the log.
             self._bad_command_logged += 1
             if self._bad_command_logged <= 10:
                 self.get_logger().warning(f"dropped /joint_commands message: {reason}")
 
-        def _publish_joint_state(self):
+        def _publish_joint_state(self) -> None:
             if self._dc:
                 # Every sample the servo kept, stamped with its servo time.
                 for time_s, q, v in self.bridge.drain_samples():
@@ -515,7 +543,7 @@ def _make_node_class():
             if self._robot_state is not None:
                 self._robot_state.publish(msg.position, msg.header.stamp)
 
-        def _publish_diagnostics(self):
+        def _publish_diagnostics(self) -> None:
             msg = diagnostics_message(self.bridge.snapshot(),
                                       self.get_clock().now().to_msg(), self.servo.stats,
                                       origin_ns=self._origin_ns)
@@ -523,7 +551,8 @@ def _make_node_class():
             if self.servo.error is not None:
                 self.get_logger().error(f"servo thread stopped: {self.servo.error!r}")
 
-        def _wait(self, predicate):
+        def _wait(self, predicate: "Callable[[BridgeSnapshot], bool]"
+                  ) -> "tuple[bool, BridgeSnapshot]":
             deadline = time.monotonic() + SERVICE_WAIT_S
             while time.monotonic() < deadline:
                 snapshot = self.bridge.snapshot()
@@ -533,10 +562,11 @@ def _make_node_class():
             return False, self.bridge.snapshot()
 
         @staticmethod
-        def _states(snapshot):
+        def _states(snapshot: "BridgeSnapshot") -> str:
             return ", ".join(f"{d.name}: {d.state.value}" for d in snapshot.drives)
 
-        def _on_enable(self, request, response):
+        def _on_enable(self, request: "Trigger.Request",
+                       response: "Trigger.Response") -> "Trigger.Response":
             ok, message = self.bridge.request_enable()
             if ok:
                 ok, snapshot = self._wait(lambda s: s.all_operation_enabled or s.any_fault)
@@ -546,7 +576,8 @@ def _make_node_class():
             response.success, response.message = ok, message
             return response
 
-        def _on_disable(self, request, response):
+        def _on_disable(self, request: "Trigger.Request",
+                        response: "Trigger.Response") -> "Trigger.Response":
             from toas_planner.servo.cia402 import Cia402State
 
             self.bridge.request_disable()
@@ -557,7 +588,8 @@ def _make_node_class():
                                 "drives did not disable: " + self._states(snapshot))
             return response
 
-        def _on_reset_fault(self, request, response):
+        def _on_reset_fault(self, request: "Trigger.Request",
+                            response: "Trigger.Response") -> "Trigger.Response":
             from toas_planner.servo.cia402 import Cia402State
 
             # A drive still stopping (Fault Reaction Active) is waited for.
@@ -571,10 +603,10 @@ def _make_node_class():
             response.success, response.message = ok, message
             return response
 
-    return ServoBridgeNode
+    return cast("type[ServoBridgeNodeType]", ServoBridgeNode)
 
 
-def main(args=None):
+def main(args: list[str] | None = None) -> int:
     """Run the ``servo_bridge`` node until SIGINT/SIGTERM; return an exit code."""
     dds_env.apply_loopback_env()
     import rclpy

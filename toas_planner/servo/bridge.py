@@ -752,7 +752,7 @@ class ServoBridge:
         with self._lock:
             return self._cycle * self.config.drive.servo_period_s
 
-    def drain_samples(self) -> list[tuple[Any, ...]]:
+    def drain_samples(self) -> list[tuple[float, np.ndarray, np.ndarray]]:
         """Return and forget the kept joint states (see ``sample_every_cycles``).
 
         Returns
