@@ -10,10 +10,13 @@ Every failure ends the demo with a non-zero exit code; the processes it
 started are stopped by PID in any case.
 """
 
+import os
 import sys
 import tempfile
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -31,6 +34,22 @@ from toas_planner.resources import config_path  # noqa: E402
 from toas_planner.ros import interfaces as ifc  # noqa: E402
 from toas_planner.ros.execute_client import (ExecuteError, execute_path, spin_until,  # noqa: E402
                                              make_goal)
+from builtin_interfaces.msg import Duration, Time  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from rclpy.client import Client  # noqa: E402
+from rclpy.executors import Executor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from trajectory_msgs.msg import JointTrajectory  # noqa: E402
+
+from toas_planner.path.nurbs import NurbsCurve  # noqa: E402
+
+if TYPE_CHECKING:
+    from toas_planner_interfaces.action import ExecutePath
+
+#: ``analyse_bag(bag_dir, first_command, t_plan (N,) s, q_plan (N, n) rad, curve)``:
+#: figures measured in a closed bag.
+BagAnalysis = Callable[[str, int, np.ndarray, np.ndarray, NurbsCurve], dict[str, Any]]
 
 #: Seconds to wait for the planner to close an execution's bag.
 BAG_CLOSE_TIMEOUT_S = 120.0
@@ -51,21 +70,22 @@ PROGRESS_STEP = 0.1
 class _Monitor:
     """Collects what the demo watches on the bus."""
 
-    def __init__(self, node):
-        self.commands = []
-        self.states = []
-        self.planner_status = None
-        self.drives = {}
-        self.planned = None
+    def __init__(self, node: Node) -> None:
+        self.commands: list[JointState] = []
+        self.states: list[JointState] = []
+        self.planner_status: dict[str, str] | None = None
+        # status name -> (status message, its key/values)
+        self.drives: dict[str, tuple[str, dict[str, str]]] = {}
+        self.planned: JointTrajectory | None = None
         ifc.subscription(node, ifn.PLANNED_TRAJECTORY, self._on_planned)
         ifc.subscription(node, ifn.JOINT_COMMANDS, self.commands.append, depth=MONITOR_DEPTH)
         ifc.subscription(node, ifn.JOINT_STATES, self.states.append, depth=MONITOR_DEPTH)
         ifc.subscription(node, ifn.DIAGNOSTICS, self._on_diagnostics)
 
-    def _on_planned(self, msg):
+    def _on_planned(self, msg: JointTrajectory) -> None:
         self.planned = msg
 
-    def _on_diagnostics(self, msg):
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
             values = {kv.key: kv.value for kv in status.values}
             if status.name.startswith("toas_planner"):
@@ -74,11 +94,12 @@ class _Monitor:
                 self.drives[status.name] = (status.message, values)
 
 
-def _spin_until(executor, predicate, timeout, what):
+def _spin_until(executor: Executor, predicate: Callable[[], bool], timeout: float,
+                what: str) -> None:
     spin_until(executor, predicate, timeout, what, error=DemoError)
 
 
-def _call(executor, client, request, timeout, what):
+def _call(executor: Executor, client: Client, request: Any, timeout: float, what: str) -> Any:
     if not client.wait_for_service(timeout_sec=STARTUP_TIMEOUT_S):
         raise DemoError(f"{client.srv_name} not available ({what})")
     future = client.call_async(request)
@@ -86,12 +107,14 @@ def _call(executor, client, request, timeout, what):
     return future.result()
 
 
-def _stamp_s(stamp):
+def _stamp_s(stamp: Time | Duration) -> float:
     return stamp.sec + 1e-9 * stamp.nanosec
 
 
-def run_demo(path="diamond", limits="simulation", method="toas", out_dir=None, log=print,
-             bridge_params=(), analyse_bag=None):
+def run_demo(path: str = "diamond", limits: str = "simulation", method: str = "toas",
+             out_dir: str | os.PathLike[str] | None = None,
+             log: Callable[[str], object] = print, bridge_params: Sequence[str] = (),
+             analyse_bag: BagAnalysis | None = None) -> dict[str, Any]:
     """Run the demo and return its summary.
 
     Parameters
@@ -131,7 +154,7 @@ def run_demo(path="diamond", limits="simulation", method="toas", out_dir=None, l
     env = loopback_environ()
     env.setdefault("AMENT_PREFIX_PATH", sys.prefix)
     env["PYTHONUNBUFFERED"] = "1"
-    processes = []
+    processes: list[ManagedProcess] = []
     rclpy.init()
     node = rclpy.create_node("toas_demo")
     executor = rclpy.executors.SingleThreadedExecutor()
@@ -168,7 +191,7 @@ def run_demo(path="diamond", limits="simulation", method="toas", out_dir=None, l
         log(f"demo: sending {ifn.EXECUTE_PATH.name} goal (planning inside the goal)")
         shown = [-1]
 
-        def progress(feedback):
+        def progress(feedback: "ExecutePath.Feedback") -> None:
             step = int(feedback.fraction / PROGRESS_STEP + 1e-9)
             if step > shown[0]:
                 shown[0] = step
@@ -183,7 +206,7 @@ def run_demo(path="diamond", limits="simulation", method="toas", out_dir=None, l
         except ExecuteError as exc:
             raise DemoError(str(exc)) from None
         result = outcome.result
-        if not outcome.accepted:
+        if not outcome.accepted or result is None:  # (no result: rejected)
             raise DemoError("the planner rejected the goal (an execution is running)")
         if outcome.status != "SUCCEEDED":
             raise DemoError(f"execute_path {outcome.status.lower()}: {result.message}")
@@ -201,7 +224,7 @@ def run_demo(path="diamond", limits="simulation", method="toas", out_dir=None, l
         response = _PlanFigures(duration=result.planned_duration,
                                 planning_time=result.planning_time, segments=result.segments,
                                 path_length=result.path_length, trajectory=monitor.planned)
-        status = dict(monitor.planner_status)
+        status = dict(monitor.planner_status or {})  # (set: waited for above)
         received = _commands_received(monitor) - received_before
         faults = {name: msg for name, (msg, values) in monitor.drives.items()
                   if values.get("fault_active") == "true"}
@@ -228,7 +251,8 @@ def run_demo(path="diamond", limits="simulation", method="toas", out_dir=None, l
 class _PlanFigures:
     """What the summary reads of the plan (the fields of a PlanTrajectory response)."""
 
-    def __init__(self, duration, planning_time, segments, path_length, trajectory):
+    def __init__(self, duration: float, planning_time: float, segments: int,
+                 path_length: float, trajectory: JointTrajectory) -> None:
         self.duration = duration
         self.planning_time = planning_time
         self.segments = segments
@@ -236,12 +260,14 @@ class _PlanFigures:
         self.trajectory = trajectory
 
 
-def _commands_received(monitor):
+def _commands_received(monitor: _Monitor) -> int:
     counts = [int(values.get("commands_received", 0)) for _, values in monitor.drives.values()]
     return max(counts) if counts else 0
 
 
-def _summary(response, status, received, monitor, curve, faults, out_dir, analyse_bag):
+def _summary(response: _PlanFigures, status: dict[str, str], received: int, monitor: _Monitor,
+             curve: NurbsCurve, faults: dict[str, str], out_dir: Path,
+             analyse_bag: BagAnalysis | None) -> dict[str, Any]:
     trajectory = response.trajectory
     t_plan = np.array([_stamp_s(p.time_from_start) for p in trajectory.points])
     q_plan = np.array([p.positions for p in trajectory.points])

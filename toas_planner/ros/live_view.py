@@ -28,8 +28,31 @@ Foxglove with "Open connection" -> "Foxglove WebSocket" -> that address.
 import json
 import sys
 import threading
+from collections.abc import Callable, Sequence
+from types import ModuleType
+from typing import TYPE_CHECKING, cast
 
 from toas_planner.runtime.dds_env import apply_loopback_env
+
+if TYPE_CHECKING:  # rclpy after the loopback DDS environment; foxglove-sdk is optional
+    from foxglove import Channel
+    from foxglove.websocket import ChannelView, Client
+    from rclpy.node import Node
+
+    from toas_planner.kinematics.robot import RobotModel
+
+    class LiveViewNodeType(Node):
+        """The interface of the node class :func:`_make_node_class` builds."""
+
+        port: int
+
+        def __init__(self) -> None: ...
+
+        def resend_latched(self, topic: str) -> None:
+            """Send the last message of a latched topic again."""
+
+        def stop_server(self) -> None:
+            """Stop the WebSocket server."""
 
 #: The only interface the server binds to: the view is for this machine.
 HOST = "127.0.0.1"
@@ -61,7 +84,7 @@ TOOL_SPEED_SCHEMA = {
 }
 
 
-def import_foxglove():
+def import_foxglove() -> ModuleType:
     """Import ``foxglove`` (foxglove-sdk) or raise ImportError saying how to get it."""
     try:
         import foxglove
@@ -79,7 +102,7 @@ class ToolSpeed:
     robot : toas_planner.kinematics.robot.RobotModel
     """
 
-    def __init__(self, robot):
+    def __init__(self, robot: "RobotModel") -> None:
         import numpy as np
 
         self._np = np
@@ -87,8 +110,17 @@ class ToolSpeed:
         self._data = robot.make_data()
         self._names = list(robot.joint_names)
 
-    def of(self, names, position, velocity):
-        """Return the tool speed (m/s) of one JointState's fields, or None if incomplete."""
+    def of(self, names: Sequence[str], position: Sequence[float],
+           velocity: Sequence[float]) -> float | None:
+        """Return the tool speed (m/s) of one JointState's fields, or None if incomplete.
+
+        Parameters
+        ----------
+        names : sequence of str
+            Joint names, in the order of ``position`` and ``velocity``.
+        position, velocity : sequence of float
+            Joint positions (rad) and velocities (rad/s), one per name.
+        """
         np = self._np
         if len(position) != len(names) or len(velocity) != len(names):
             return None
@@ -102,7 +134,9 @@ class ToolSpeed:
         return float(np.linalg.norm((self._robot.jacobian(q, self._data) @ v)[:3]))
 
 
-def _make_node_class():
+def _make_node_class() -> "type[LiveViewNodeType]":
+    # Built here: rclpy is imported after the loopback DDS environment is
+    # applied; its type is declared above.
     apply_loopback_env()
     from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -122,7 +156,7 @@ def _make_node_class():
     class LiveViewNode(Node):
         """The ``toas_live`` node; see the module docstring."""
 
-        def __init__(self):
+        def __init__(self) -> None:
             super().__init__("toas_live")
             foxglove = import_foxglove()
             port = self.declare_parameter("port", DEFAULT_PORT).value
@@ -134,9 +168,10 @@ def _make_node_class():
             self._every = every
             self._context = foxglove.Context()
             self._lock = threading.Lock()
-            self._latched = {}  # topic -> (payload, log_time_ns) of the last message
-            self._channels = {}
-            self._channel_topics = {}
+            # topic -> (payload, log_time_ns) of the last message
+            self._latched: dict[str, tuple[bytes, int]] = {}
+            self._channels: dict[str, Channel] = {}
+            self._channel_topics: dict[str, str] = {}
             for topic, type_name, _ in FORWARDED:
                 schema = foxglove.Schema(
                     name=type_name, encoding="ros2msg",
@@ -151,7 +186,7 @@ def _make_node_class():
                                                  server_listener=_Listener(self))
             self.port = self._server.port
             self._tool_speed = ToolSpeed(RobotModel.from_urdf())
-            self._last_planned = None
+            self._last_planned: bytes | None = None  # CDR of the last /joint_commands
             self._states_seen = 0
             for topic, type_name, latched in FORWARDED:
                 self.create_subscription(
@@ -161,10 +196,10 @@ def _make_node_class():
             self._joint_state = JointState
             self.get_logger().info(f"foxglove server on ws://{HOST}:{self.port}")
 
-        def _forwarder(self, topic, latched):
+        def _forwarder(self, topic: str, latched: bool) -> Callable[[bytes], None]:
             channel = self._channels[topic]
 
-            def forward(data):
+            def forward(data: bytes) -> None:
                 now_ns = self.get_clock().now().nanoseconds
                 if latched:
                     with self._lock:
@@ -177,7 +212,7 @@ def _make_node_class():
 
             return forward
 
-        def _on_joint_state(self, data, now_ns):
+        def _on_joint_state(self, data: bytes, now_ns: int) -> None:
             self._states_seen += 1
             if (self._states_seen - 1) % self._every:
                 return
@@ -194,33 +229,33 @@ def _make_node_class():
                                                 "planned_m_s": planned}).encode("utf-8"),
                                     log_time=now_ns)
 
-        def resend_latched(self, topic):
+        def resend_latched(self, topic: str) -> None:
             """Send the last message of a latched topic again (a client subscribed)."""
             with self._lock:
                 last = self._latched.get(topic)
             if last is not None:
                 self._channels[topic].log(last[0], log_time=last[1])
 
-        def stop_server(self):
+        def stop_server(self) -> None:
             """Stop the WebSocket server."""
             self._server.stop()
 
     class _Listener:
         """Foxglove server callbacks: replay latched topics to a new subscriber."""
 
-        def __init__(self, node):
+        def __init__(self, node: LiveViewNode) -> None:
             self._node = node
 
-        def on_subscribe(self, client, channel):
+        def on_subscribe(self, client: "Client", channel: "ChannelView") -> None:
             self._node.resend_latched(channel.topic)
 
-        def on_unsubscribe(self, client, channel):
+        def on_unsubscribe(self, client: "Client", channel: "ChannelView") -> None:
             pass
 
-    return LiveViewNode
+    return cast("type[LiveViewNodeType]", LiveViewNode)
 
 
-def main(args=None):
+def main(args: list[str] | None = None) -> int:
     """Run the ``toas_live`` node until SIGINT/SIGTERM; return an exit code."""
     apply_loopback_env()
     import rclpy

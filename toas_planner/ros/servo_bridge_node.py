@@ -66,7 +66,8 @@ if TYPE_CHECKING:  # rclpy is imported after the loopback DDS environment is app
 
         def __init__(self) -> None: ...
 
-        def stop_threads(self) -> None: ...
+        def stop_threads(self) -> None:
+            """Stop the servo and publisher threads."""
 
 #: Joint types that the bridge drives (fixed joints have no drive).
 _ACTUATED_JOINT_TYPES = ("revolute", "continuous", "prismatic")
@@ -341,6 +342,7 @@ def _make_node_class() -> "type[ServoBridgeNodeType]":
 
     from toas_planner import interface_names as ifn
     from toas_planner.ros import interfaces as ifc
+    from toas_planner.ros.robot_topics import RobotStatePublisher
     from toas_planner.servo.bridge import PeriodicRunner, ServoBridge
 
     class ServoBridgeNode(Node):
@@ -395,8 +397,6 @@ def _make_node_class() -> "type[ServoBridgeNodeType]":
             # /robot_description, /tf_static once; /tf from each joint state.
             self._robot_state: RobotStatePublisher | None = None
             if settings["publish_tf"]:
-                from toas_planner.ros.robot_topics import RobotStatePublisher
-
                 try:
                     self._robot_state = RobotStatePublisher.for_urdf(
                         self, settings["urdf_path"], self._names,

@@ -26,12 +26,18 @@ import argparse
 import json
 import sys
 import time
+from collections.abc import Callable, Sequence
+from typing import Any
 
 from toas_planner.runtime.dds_env import apply_loopback_env
 
 apply_loopback_env()
 
 import rclpy  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from rclpy.client import Client  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from toas_planner import interface_names as ifn  # noqa: E402
@@ -45,23 +51,25 @@ class ProbeError(Exception):
 
 
 class _Probe:
-    def __init__(self, node):
+    """The probe's node, executor and what it saw on the bus."""
+
+    def __init__(self, node: Node) -> None:
         self.node = node
-        self.stamp_ns = []
-        self.arrival_ns = []
-        self.planner_status = None
-        self.drives = {}
+        self.stamp_ns: list[int] = []
+        self.arrival_ns: list[int] = []
+        self.planner_status: dict[str, str] | None = None
+        self.drives: dict[str, dict[str, str]] = {}  # status name -> its key/values
         ifc.subscription(node, ifn.JOINT_COMMANDS, self._on_command)
         ifc.subscription(node, ifn.DIAGNOSTICS, self._on_diagnostics)
         self.executor = rclpy.executors.SingleThreadedExecutor()
         self.executor.add_node(node)
 
-    def _on_command(self, msg):
+    def _on_command(self, msg: JointState) -> None:
         # Arrival first: everything after it is the probe's own overhead.
         self.arrival_ns.append(time.time_ns())
         self.stamp_ns.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
 
-    def _on_diagnostics(self, msg):
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
             values = {kv.key: kv.value for kv in status.values}
             if status.name.startswith("toas_planner"):
@@ -69,26 +77,30 @@ class _Probe:
             elif status.name.startswith("servo_bridge"):
                 self.drives[status.name] = values
 
-    def spin_until(self, predicate, timeout, what):
+    def spin_until(self, predicate: Callable[[], bool], timeout: float, what: str) -> None:
+        """Spin until ``predicate()`` holds; raise ProbeError after ``timeout`` s."""
         deadline = time.monotonic() + timeout
         while not predicate():
             if time.monotonic() > deadline:
                 raise ProbeError(f"timed out after {timeout:.0f} s waiting for {what}")
             self.executor.spin_once(timeout_sec=0.05)
 
-    def call(self, client, request, timeout, what):
+    def call(self, client: Client, request: Any, timeout: float, what: str) -> Any:
+        """Call a service and return its response (ProbeError after ``timeout`` s)."""
         if not client.wait_for_service(timeout_sec=timeout):
             raise ProbeError(f"{client.srv_name} not available ({what})")
         future = client.call_async(request)
         self.spin_until(future.done, timeout, what)
         return future.result()
 
-    def bridge_received(self):
+    def bridge_received(self) -> int:
+        """Return the most commands any drive counted as received."""
         counts = [int(v.get("commands_received", 0)) for v in self.drives.values()]
         return max(counts) if counts else 0
 
 
-def run_probe(path, method, limits, startup_timeout_s=60.0):
+def run_probe(path: str, method: str, limits: str,
+              startup_timeout_s: float = 60.0) -> dict[str, Any]:
     """Enable the drives, execute one plan and return the record (see module docstring).
 
     Parameters
@@ -132,7 +144,7 @@ def run_probe(path, method, limits, startup_timeout_s=60.0):
             raise ProbeError(f"planning failed: {response.message}")
         planned = len(response.trajectory.points)
 
-        def finished():
+        def finished() -> bool:
             status = probe.planner_status or {}
             return (status.get("busy") == "false" and status.get("sent") is not None
                     and int(status.get("planned", -1)) == planned)
@@ -144,7 +156,7 @@ def run_probe(path, method, limits, startup_timeout_s=60.0):
                         if values.get("fault_active") == "true")
         return {"planned": planned, "duration_s": response.duration,
                 "planning_time_s": response.planning_time,
-                "planner_status": dict(probe.planner_status),
+                "planner_status": dict(probe.planner_status or {}),
                 "bridge_commands_received": probe.bridge_received() - received_before,
                 "bridge_faults": faults,
                 "stamp_ns": probe.stamp_ns, "arrival_ns": probe.arrival_ns}
@@ -153,7 +165,7 @@ def run_probe(path, method, limits, startup_timeout_s=60.0):
         rclpy.try_shutdown()
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     """Command line: run the probe and write its JSON record; return an exit code."""
     parser = argparse.ArgumentParser(prog="streaming_probe", description=__doc__.split("\n")[0])
     parser.add_argument("--path", default="diamond")

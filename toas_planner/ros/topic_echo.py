@@ -22,10 +22,15 @@ import os
 import sys
 import time
 from collections import OrderedDict
+from types import ModuleType
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
 from toas_planner.runtime.dds_env import apply_loopback_env
+
+if TYPE_CHECKING:  # rclpy is imported after the loopback DDS environment is applied
+    from rclpy.node import Node
 
 #: Default cut-off of arrays and strings, as ``ros2 topic echo``.
 DEFAULT_TRUNCATE_LENGTH = 128
@@ -39,11 +44,11 @@ _EchoDumper.add_representer(
     OrderedDict, lambda dumper, data: dumper.represent_dict(data.items()))
 
 
-def _is_message(value):
+def _is_message(value: object) -> bool:
     return hasattr(value, "get_fields_and_field_types") and hasattr(value, "SLOT_TYPES")
 
 
-def _convert(value, truncate_length):
+def _convert(value: Any, truncate_length: int | None) -> Any:
     if _is_message(value):
         return message_to_ordereddict(value, truncate_length)
     if isinstance(value, (bytes, bytearray)):
@@ -67,7 +72,8 @@ def _convert(value, truncate_length):
     return value
 
 
-def message_to_ordereddict(msg, truncate_length=None):
+def message_to_ordereddict(msg: Any, truncate_length: int | None = None
+                           ) -> "OrderedDict[str, Any]":
     """Return a message as nested ordered dictionaries, fields in definition order.
 
     Parameters
@@ -87,7 +93,8 @@ def message_to_ordereddict(msg, truncate_length=None):
         for name in msg.get_fields_and_field_types())
 
 
-def message_to_yaml(msg, truncate_length=None, flow_style=False):
+def message_to_yaml(msg: Any, truncate_length: int | None = None,
+                    flow_style: bool = False) -> str:
     """Return a message as block YAML, as ``ros2 topic echo`` prints it.
 
     Parameters
@@ -109,7 +116,7 @@ def message_to_yaml(msg, truncate_length=None, flow_style=False):
                      sort_keys=False)
 
 
-def build_parser():
+def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser of the echo tool.
 
     Returns
@@ -139,7 +146,7 @@ def build_parser():
     return parser
 
 
-def _validate(parser, ns):
+def _validate(parser: argparse.ArgumentParser, ns: argparse.Namespace) -> None:
     if ns.count is not None and ns.count < 1:
         parser.error(f"--count must be >= 1, got {ns.count}")
     if ns.spin_time < 0:
@@ -150,7 +157,7 @@ def _validate(parser, ns):
         parser.error(f"--truncate-length must be >= 0, got {ns.truncate_length}")
 
 
-def _wait_for_type(rclpy, node, topic, spin_time):
+def _wait_for_type(rclpy: ModuleType, node: "Node", topic: str, spin_time: float) -> str | None:
     """Return the topic's type from the graph, or None after ``spin_time`` s."""
     deadline = time.monotonic() + spin_time
     while True:
@@ -162,7 +169,7 @@ def _wait_for_type(rclpy, node, topic, spin_time):
         rclpy.spin_once(node, timeout_sec=0.05)
 
 
-def _echo(rclpy, node, ns, wanted):
+def _echo(rclpy: ModuleType, node: "Node", ns: argparse.Namespace, wanted: int | None) -> int:
     from toas_planner.ros.bag_recorder import qos_for_publishers
     from toas_planner.bags.message_definitions import message_class
 
@@ -188,7 +195,7 @@ def _echo(rclpy, node, ns, wanted):
     truncate = None if ns.full_length else ns.truncate_length
     received = [0]
 
-    def on_message(msg):
+    def on_message(msg: Any) -> None:
         if wanted is not None and received[0] >= wanted:
             return
         sys.stdout.write(message_to_yaml(msg, truncate, ns.flow_style) + "---\n")
@@ -206,7 +213,7 @@ def _echo(rclpy, node, ns, wanted):
     return 0
 
 
-def main(args=None):
+def main(args: list[str] | None = None) -> int:
     """Run the echo tool.
 
     Parameters
