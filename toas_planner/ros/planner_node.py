@@ -650,7 +650,7 @@ class PlannerNode(Node):
         return True, message
 
         # -- publishing ----------------------------------------------------------
-    def _publish_plan(self, trajectory: JointTrajectory, traj: Trajectory, diag: PlanDiagnostics,
+    def _publish_plan(self, trajectory: "JointTrajectory", traj: Trajectory, diag: PlanDiagnostics,
                       curve: NurbsCurve, rotation: np.ndarray) -> LatchedRecords:
         stamp = self.get_clock().now().to_msg()
         u_min, u_max = curve.domain
