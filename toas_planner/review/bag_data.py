@@ -141,8 +141,8 @@ class ExecutionData:
     """
 
     bag_path: str
-    message_counts: dict = field(default_factory=dict)
-    joint_names: tuple = ()
+    message_counts: dict[str, int] = field(default_factory=dict)
+    joint_names: tuple[str, ...] = ()
     planned_t: Optional[np.ndarray] = None
     planned_q: Optional[np.ndarray] = None
     planned_qd: Optional[np.ndarray] = None
@@ -160,10 +160,10 @@ class ExecutionData:
     state_q: Optional[np.ndarray] = None
     state_qd: Optional[np.ndarray] = None
     state_log_delay_s: Optional[np.ndarray] = None
-    streamer: Optional[dict] = None
+    streamer: Optional[dict[str, str]] = None
     drive_commands_received: Optional[int] = None
     drive_commands_received_start: Optional[int] = None
-    drive_streams: dict = field(default_factory=dict)
+    drive_streams: dict[int, tuple[int, int]] = field(default_factory=dict)
     drive_servo_time_ns: Optional[int] = None
 
     @property
@@ -185,6 +185,61 @@ class ExecutionData:
     def has_speed(self) -> bool:
         """bool: the planned tool speed is present."""
         return self.speed_s is not None and self.speed_s.size > 0
+
+    @property
+    def plan(self) -> "PlannedJoints | None":
+        """The planned joint trajectory, None unless :attr:`has_plan`."""
+        t, q, qd, qdd = self.planned_t, self.planned_q, self.planned_qd, self.planned_qdd
+        if not self.has_plan or t is None or q is None or qd is None or qdd is None:
+            return None
+        return PlannedJoints(t, q, qd, qdd)
+
+    @property
+    def states(self) -> "MeasuredJoints | None":
+        """The measured joint states, None unless :attr:`has_states`."""
+        stamps, q, qd, delay = (self.state_stamp_ns, self.state_q, self.state_qd,
+                                self.state_log_delay_s)
+        if not self.has_states or stamps is None or q is None or qd is None or delay is None:
+            return None
+        return MeasuredJoints(stamps, q, qd, delay)
+
+
+@dataclass(frozen=True)
+class PlannedJoints:
+    """The planned joint trajectory of an :class:`ExecutionData` (its ``planned_*``).
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        (N,) time from the trajectory's start (s).
+    q, qd, qdd : numpy.ndarray
+        (N, n) positions (rad), velocities (rad/s), accelerations (rad/s^2).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+
+
+@dataclass(frozen=True)
+class MeasuredJoints:
+    """The measured joint states of an :class:`ExecutionData` (its ``state_*``).
+
+    Attributes
+    ----------
+    stamp_ns : numpy.ndarray
+        (M,) int64 header stamps (ns since the epoch).
+    q, qd : numpy.ndarray
+        (M, n) positions (rad), velocities (rad/s).
+    log_delay_s : numpy.ndarray
+        (M,) record time minus stamp (s).
+    """
+
+    stamp_ns: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    log_delay_s: np.ndarray
 
 
 def _find_plan_topics(reader: BagReader) -> dict[str, str]:
@@ -404,7 +459,7 @@ def load_execution(bag: str | os.PathLike[str]) -> ExecutionData:
     return ExecutionData(joint_names=tuple(joint_names), **fields)
 
 
-__all__ = ["ExecutionData", "command_counts", "load_execution", "series_from_decoded",
+__all__ = ["ExecutionData", "MeasuredJoints", "PlannedJoints", "command_counts", "load_execution", "series_from_decoded",
            "tracking_from_bag"]
 
 

@@ -11,20 +11,26 @@ from ``/diagnostics`` (wall clock, a few ms early).
 """
 
 import math
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Optional
+from typing import TYPE_CHECKING, Any, Optional
 
 import numpy as np
 
 from toas_planner.review import figures
 from toas_planner.review.bag_data import (DIAGNOSTICS, JOINT_COMMANDS, JOINT_STATES,
                                           PLANNED_SPEED, command_counts, PLANNED_TRAJECTORY,
-                                          SEGMENT_BOUNDARIES, VELOCITY_LIMIT, load_execution)
+                                          SEGMENT_BOUNDARIES, VELOCITY_LIMIT, ExecutionData,
+                                          PlannedJoints, load_execution)
 from toas_planner.review.metrics import (DEFAULT_PERIOD_S, command_lateness_s, densify_polyline,
                                          increasing_samples, infer_limit_set, max_abs_ratio,
                                          percentiles_ms, resampled_derivative, sampling_period,
                                          tool_positions, windowed_speed)
+
+if TYPE_CHECKING:  # deferred where used: Pinocchio load
+    from toas_planner.kinematics.joint_limits import JointLimits
+    from toas_planner.kinematics.robot import RobotModel
 
 #: Name of the summary file written beside the figures.
 SUMMARY_FILENAME = "summary.md"
@@ -116,15 +122,15 @@ class ReviewReport:
 
     bag: str
     out_dir: str
-    figures: tuple = ()
-    skipped: tuple = ()
-    warnings: tuple = ()
-    summary: dict = field(default_factory=dict)
+    figures: tuple[ReviewFigure, ...] = ()
+    skipped: tuple[SkippedFigure, ...] = ()
+    warnings: tuple[str, ...] = ()
+    summary: dict[str, Any] = field(default_factory=dict)
     summary_md: str = ""
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """Return the report as a JSON-serialisable dict (NaN becomes None)."""
-        def clean(value):
+        def clean(value: Any) -> Any:
             if isinstance(value, float) and not math.isfinite(value):
                 return None
             if isinstance(value, dict):
@@ -139,7 +145,7 @@ class ReviewReport:
                 "summary_md": self.summary_md}
 
 
-def _missing(data, topic):
+def _missing(data: ExecutionData, topic: str) -> bool:
     """Return whether the review topic ``topic`` is absent from ``data``."""
     present = {
         PLANNED_SPEED: data.has_speed,
@@ -153,13 +159,13 @@ def _missing(data, topic):
     return not present[topic]
 
 
-def _topic_label(topic):
+def _topic_label(topic: str) -> str:
     return topic if topic.startswith("/") else f"/toas_planner/{topic}"
 
 
-def _time_origin(data, warnings):
+def _time_origin(data: ExecutionData, warnings: list[str]) -> int | None:
     """Return the stamp (int ns) the measured signals count from, or None."""
-    if data.has_commands:
+    if data.has_commands and data.command_stamp_ns is not None:
         return int(data.command_stamp_ns[0])
     started = (data.streamer or {}).get("started")
     if started:
@@ -174,32 +180,34 @@ def _time_origin(data, warnings):
     return None
 
 
-def _limits(data, given, robot, warnings):
+def _limits(plan: PlannedJoints, given: "JointLimits | None", robot: "RobotModel",
+            warnings: list[str]) -> "tuple[JointLimits, dict[str, Any]]":
     from toas_planner.kinematics.joint_limits import LIMIT_SETS, load_joint_limits
 
     if given is not None:
         return given, {"limit_set": given.set_name, "limit_set_inferred": False}
     candidates = {name: load_joint_limits(name, robot) for name in LIMIT_SETS}
-    guess = infer_limit_set(data.planned_qd, data.planned_qdd, candidates)
+    guess = infer_limit_set(plan.qd, plan.qdd, candidates)
     if not guess.fits:
         warnings.append(f"the planned trajectory exceeds every limit set; drawn against "
                         f"{guess.name!r} (worst ratio {guess.worst_ratio[guess.name]:.3f})")
     return candidates[guess.name], {"limit_set": guess.name, "limit_set_inferred": True}
 
 
-def _float(value):
+def _float(value: str | float) -> float:
     try:
         return float(value)
     except (TypeError, ValueError):
         return float("nan")
 
 
-def _execution_numbers(data):
-    summary = {}
-    if data.has_plan:
-        summary["planned_duration_s"] = float(data.planned_t[-1] - data.planned_t[0])
-        summary["planned_samples"] = int(data.planned_t.size)
-    if data.has_speed:
+def _execution_numbers(data: ExecutionData) -> dict[str, Any]:
+    summary: dict[str, Any] = {}
+    plan, states = data.plan, data.states
+    if plan is not None:
+        summary["planned_duration_s"] = float(plan.t[-1] - plan.t[0])
+        summary["planned_samples"] = int(plan.t.size)
+    if data.has_speed and data.speed_s is not None:
         summary["path_length_m"] = float(data.speed_s[-1])
     if data.segment_boundaries_s is not None:
         summary["segments"] = max(int(data.segment_boundaries_s.size) - 1, 0)
@@ -209,19 +217,20 @@ def _execution_numbers(data):
     for key in ("p50", "p99", "max"):
         if f"lateness_{key}_ms" in streamer:
             summary[f"lateness_{key}_ms"] = _float(streamer[f"lateness_{key}_ms"])
-    if data.has_commands:
-        period = sampling_period(data.planned_t) if data.has_plan else DEFAULT_PERIOD_S
+    if data.has_commands and data.command_stamp_ns is not None:
+        period = sampling_period(plan.t) if plan is not None else DEFAULT_PERIOD_S
         late = percentiles_ms(command_lateness_s(data.command_stamp_ns, period))
         summary.update({f"stamp_lateness_{k}_ms": v for k, v in late.items()})
-    if data.has_states:
-        delay = percentiles_ms(data.state_log_delay_s)
+    if states is not None:
+        delay = percentiles_ms(states.log_delay_s)
         summary["joint_state_record_delay_p50_ms"] = delay["p50"]
         summary["joint_state_record_delay_max_ms"] = delay["max"]
-        summary["joint_states"] = int(data.state_stamp_ns.size)
+        summary["joint_states"] = int(states.stamp_ns.size)
     return summary
 
 
-def write_report(bag, out_dir, limits=None, robot=None):
+def write_report(bag: str | os.PathLike[str], out_dir: str | os.PathLike[str],
+                 limits: str | None = None, robot: "RobotModel | None" = None) -> ReviewReport:
     """Draw the review figures of one recorded execution and write ``summary.md``.
 
     Parameters
@@ -249,23 +258,33 @@ def write_report(bag, out_dir, limits=None, robot=None):
     if robot is None:
         from toas_planner.kinematics.robot import RobotModel  # deferred: Pinocchio load
         robot = RobotModel.from_urdf()
+    given: JointLimits | None = None
     if limits is not None:
         from toas_planner.kinematics.joint_limits import load_joint_limits
-        limits = load_joint_limits(limits, robot)  # bad names fail before any file is written
+        given = load_joint_limits(limits, robot)  # bad names fail before any file is written
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    warnings, drawn, skipped = [], [], []
+    warnings: list[str] = []
+    drawn: list[ReviewFigure] = []
+    skipped: list[SkippedFigure] = []
     summary = _execution_numbers(data)
-    t0 = _time_origin(data, warnings) if data.has_states else None
+    plan, states = data.plan, data.states
+    t0 = _time_origin(data, warnings) if states is not None else None
 
-    measured_t = measured_qd = acc_t = measured_qdd = None
-    if data.has_states:
-        keep = increasing_samples(data.state_stamp_ns)
+    measured_t: np.ndarray | None = None
+    measured_qd: np.ndarray | None = None
+    acc_t: np.ndarray | None = None
+    measured_qdd: np.ndarray | None = None
+    q_meas: np.ndarray | None = None
+    tool_s: np.ndarray | None = None
+    tool_speed: np.ndarray | None = None
+    if states is not None:
+        keep = increasing_samples(states.stamp_ns)
         # Seconds from the time origin, differenced in integer ns for precision.
-        reference_ns = t0 if t0 is not None else int(data.state_stamp_ns[0])
-        stamps = (data.state_stamp_ns[keep] - reference_ns) * 1e-9
-        q_meas, qd_meas = data.state_q[keep], data.state_qd[keep]
-        period = sampling_period(data.planned_t) if data.has_plan else DEFAULT_PERIOD_S
+        reference_ns = t0 if t0 is not None else int(states.stamp_ns[0])
+        stamps = (states.stamp_ns[keep] - reference_ns) * 1e-9
+        q_meas, qd_meas = states.q[keep], states.qd[keep]
+        period = sampling_period(plan.t) if plan is not None else DEFAULT_PERIOD_S
         if t0 is not None:
             measured_t, measured_qd = stamps, qd_meas
             acc_t, measured_qdd = resampled_derivative(stamps, qd_meas, period)
@@ -273,13 +292,11 @@ def write_report(bag, out_dir, limits=None, robot=None):
         travelled = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p_meas, axis=0),
                                                                     axis=1))])
         tool_s, tool_speed = windowed_speed(stamps, travelled, period, SPEED_WINDOW_S)
-    else:
-        tool_speed = tool_s = None
-    if data.has_plan and t0 is None and data.has_states:
+    if plan is not None and t0 is None and states is not None:
         warnings.append(f"{JOINT_COMMANDS} and the streamer status missing: measured joint "
                         "signals cannot be aligned with the plan and are left out")
 
-    def figure_ready(name, needs):
+    def figure_ready(name: str, needs: tuple[str, ...]) -> bool:
         missing = [_topic_label(t) for t in needs if _missing(data, t)]
         if missing:
             skipped.append(SkippedFigure(name, f"missing topic(s): {', '.join(missing)}"))
@@ -287,12 +304,13 @@ def write_report(bag, out_dir, limits=None, robot=None):
 
     specs = {name: (file, needs, caption) for name, file, needs, caption in FIGURE_SPECS}
 
-    def add(name, path):
+    def add(name: str, path: str | os.PathLike[str]) -> None:
         drawn.append(ReviewFigure(name, str(path), specs[name][2]))
 
     # Figure 7 style.
     file, needs, _ = specs["ee_speed"]
-    if figure_ready("ee_speed", needs):
+    if figure_ready("ee_speed", needs) and data.speed_s is not None \
+            and data.speed_sd is not None:
         for topic in (VELOCITY_LIMIT, SEGMENT_BOUNDARIES):
             if _missing(data, topic):
                 warnings.append(f"ee_speed drawn without {_topic_label(topic)} (missing)")
@@ -303,60 +321,59 @@ def write_report(bag, out_dir, limits=None, robot=None):
                             f"{SPEED_WINDOW_S * 1e3:.0f} ms mean)"),
             title=f"End-effector speed along the path ({Path(data.bag_path).name})"))
 
-    limit_set = None
-    if data.has_plan:
-        limit_set, limit_info = _limits(data, limits, robot, warnings)
+    limit_set: JointLimits | None = None
+    window: np.ndarray | None = None
+    acc_window: np.ndarray | None = None
+    if plan is not None:
+        limit_set, limit_info = _limits(plan, given, robot, warnings)
         summary.update(limit_info)
         summary["max_planned_velocity_ratio"] = float(
-            max_abs_ratio(data.planned_qd, limit_set.velocity).max())
+            max_abs_ratio(plan.qd, limit_set.velocity).max())
         summary["max_planned_acceleration_ratio"] = float(
-            max_abs_ratio(data.planned_qdd, limit_set.acceleration).max())
-    if limit_set is not None and measured_qd is not None:
-        window = (measured_t >= 0.0) & (measured_t <= data.planned_t[-1])
-        acc_window = (acc_t >= 0.0) & (acc_t <= data.planned_t[-1])
+            max_abs_ratio(plan.qdd, limit_set.acceleration).max())
+    if plan is not None and limit_set is not None and measured_t is not None \
+            and measured_qd is not None and acc_t is not None and measured_qdd is not None:
+        window = (measured_t >= 0.0) & (measured_t <= plan.t[-1])
+        acc_window = (acc_t >= 0.0) & (acc_t <= plan.t[-1])
         summary["max_measured_velocity_ratio"] = float(
             max_abs_ratio(measured_qd[window], limit_set.velocity).max())
         summary["max_measured_acceleration_ratio"] = float(
             max_abs_ratio(measured_qdd[acc_window], limit_set.acceleration).max())
-    else:
-        window = acc_window = None
 
     # Figure 8 style.
     file, needs, _ = specs["joint_limits"]
-    if figure_ready("joint_limits", needs):
-        if not data.has_states:
+    if figure_ready("joint_limits", needs) and plan is not None and limit_set is not None:
+        if states is None:
             warnings.append(f"joint_limits drawn without measured curves ({JOINT_STATES} "
                             "missing)")
         add("joint_limits", figures.joint_limits_figure(
-            out_dir / file, data.joint_names, data.planned_t, data.planned_qd,
-            data.planned_qdd, limit_set.velocity, limit_set.acceleration, measured_t,
+            out_dir / file, data.joint_names, plan.t, plan.qd, plan.qdd, limit_set.velocity, limit_set.acceleration, measured_t,
             measured_qd, acc_t, measured_qdd,
             title=f"Joint velocity and acceleration vs the {limit_set.set_name!r} limits"))
 
     # Figure 9 style: measured averages over the planned duration only, so the
     # rest before and after the motion does not dilute them.
     file, needs, _ = specs["joint_averages"]
-    if figure_ready("joint_averages", needs):
+    if figure_ready("joint_averages", needs) and plan is not None:
         add("joint_averages", figures.joint_averages_figure(
-            out_dir / file, data.joint_names, data.planned_qd, data.planned_qdd,
-            measured_qd[window] if window is not None else None,
-            measured_qdd[acc_window] if acc_window is not None else None,
+            out_dir / file, data.joint_names, plan.qd, plan.qdd,
+            measured_qd[window] if window is not None and measured_qd is not None else None,
+            measured_qdd[acc_window] if acc_window is not None and measured_qdd is not None
+            else None,
             title="Average |joint velocity| and |joint acceleration| over the motion"))
 
     # Tables 3-5.
     file, needs, _ = specs["tracking_error"]
-    if figure_ready("tracking_error", needs):
-        if t0 is None:
+    if figure_ready("tracking_error", needs) and plan is not None:
+        if t0 is None or measured_t is None or q_meas is None:  # (all three set together)
             skipped.append(SkippedFigure(
                 "tracking_error", f"missing topic(s): {JOINT_COMMANDS} and the streamer "
                                   f"status on {DIAGNOSTICS} (no time origin)"))
         else:
             from toas_planner.kinematics.tracking_error import tracking_error
 
-            path_points = densify_polyline(tool_positions(robot, data.planned_q),
-                                           PATH_DENSIFY)
-            error = tracking_error(robot, measured_t, q_meas, data.planned_t, data.planned_q,
-                                   path_points)
+            path_points = densify_polyline(tool_positions(robot, plan.q), PATH_DENSIFY)
+            error = tracking_error(robot, measured_t, q_meas, plan.t, plan.q, path_points)
             summary.update({f"tracking_{k}": v for k, v in error.summary().items()})
             add("tracking_error", figures.tracking_error_figure(
                 out_dir / file, error, title="End-effector tracking error (measured joints "
@@ -365,9 +382,8 @@ def write_report(bag, out_dir, limits=None, robot=None):
     # The arm along the path: measured configurations during the motion when
     # they can be aligned with it, else the planned ones.
     file, needs, _ = specs["arm_along_path"]
-    if figure_ready("arm_along_path", needs):
-        add("arm_along_path", _arm_figure(out_dir / file, data, robot, measured_t,
-                                          q_meas if data.has_states else None))
+    if figure_ready("arm_along_path", needs) and plan is not None:
+        add("arm_along_path", _arm_figure(out_dir / file, data, robot, measured_t, q_meas))
 
     report = ReviewReport(bag=data.bag_path, out_dir=str(out_dir), figures=tuple(drawn),
                           skipped=tuple(skipped), warnings=tuple(warnings), summary=summary,
@@ -402,7 +418,9 @@ class ArmAlongPath:
     source: str
 
 
-def arm_along_path(data, robot, measured_t=None, q_meas=None, instants=ARM_INSTANTS):
+def arm_along_path(data: ExecutionData, robot: "RobotModel",
+                   measured_t: np.ndarray | None = None, q_meas: np.ndarray | None = None,
+                   instants: int = ARM_INSTANTS) -> ArmAlongPath:
     """Return the arm at ``instants`` times evenly over the planned motion.
 
     Parameters
@@ -422,17 +440,25 @@ def arm_along_path(data, robot, measured_t=None, q_meas=None, instants=ARM_INSTA
     Returns
     -------
     ArmAlongPath
+
+    Raises
+    ------
+    ValueError
+        If ``data`` has no planned trajectory.
     """
     from toas_planner.kinematics.link_transforms import LinkTree
     from toas_planner.resources import urdf_path
 
+    plan = data.plan
+    if plan is None:
+        raise ValueError(f"data: {data.bag_path} has no planned trajectory")
     tree = LinkTree.from_urdf_file(robot, urdf_path())
     scratch = robot.make_data()
     order = [list(data.joint_names).index(n) for n in robot.joint_names]
-    t_end = float(data.planned_t[-1])
+    t_end = float(plan.t[-1])
     wanted = np.linspace(0.0, t_end, int(instants))
     trace = None if q_meas is None else tool_positions(robot, q_meas[:, order])
-    configurations = None
+    configurations: np.ndarray | None = None
     source = "planned"
     if q_meas is not None and measured_t is not None:
         window = (measured_t >= 0.0) & (measured_t <= t_end)
@@ -442,15 +468,16 @@ def arm_along_path(data, robot, measured_t=None, q_meas=None, instants=ARM_INSTA
             configurations, times, source = q_w[picks], t_w[picks], "measured"
             trace = tool_positions(robot, q_w[:, order])
     if configurations is None:
-        picks = [int(np.argmin(np.abs(data.planned_t - t))) for t in wanted]
-        configurations, times = data.planned_q[picks], data.planned_t[picks]
+        picks = [int(np.argmin(np.abs(plan.t - t))) for t in wanted]
+        configurations, times = plan.q[picks], plan.t[picks]
     arms = np.array([tree.link_positions(q[order], scratch) for q in configurations])
     return ArmAlongPath(arms=arms, times=np.asarray(times, dtype=float),
-                        path_points=tool_positions(robot, data.planned_q[:, order]),
+                        path_points=tool_positions(robot, plan.q[:, order]),
                         tool_trace=trace, source=source)
 
 
-def _arm_figure(out_png, data, robot, measured_t, q_meas):
+def _arm_figure(out_png: str | os.PathLike[str], data: ExecutionData, robot: "RobotModel",
+                measured_t: np.ndarray | None, q_meas: np.ndarray | None) -> Path:
     arm = arm_along_path(data, robot, measured_t, q_meas)
     return figures.arm_along_path_figure(
         out_png, arm.arms, arm.times, arm.path_points, arm.tool_trace, arm_source=arm.source,
@@ -458,14 +485,20 @@ def _arm_figure(out_png, data, robot, measured_t, q_meas):
               f"instants, {arm.source} joints")
 
 
-def _fmt(value, spec):
+def _fmt(value: object, spec: str) -> str:
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return "n/a"
     return format(value, spec)
 
 
-def summary_lines(summary):
-    """Return the demo's summary block recomputed from a bag (list of str)."""
+def summary_lines(summary: dict[str, Any]) -> list[str]:
+    """Return the demo's summary block recomputed from a bag (list of str).
+
+    Parameters
+    ----------
+    summary : dict
+        :attr:`ReviewReport.summary` (durations s, lengths m, lateness ms).
+    """
     s = summary.get
     lines = ["toas report summary"]
     if "planned_duration_s" in summary:
@@ -508,7 +541,7 @@ def summary_lines(summary):
     return lines
 
 
-def summary_markdown(report):
+def summary_markdown(report: ReviewReport) -> str:
     """Return ``summary.md`` of a review: figures, skipped figures, warnings, numbers."""
     out = [f"# Review of `{Path(report.bag).name}`", "", f"Bag: `{report.bag}`", "",
            "## Figures", "", "| figure | file | shows |", "|---|---|---|"]
