@@ -22,10 +22,12 @@ import resource
 import sys
 import time
 import traceback
+from collections.abc import Callable, Collection, Sequence
+from typing import Any, TextIO
 
 import numpy as np
 
-from toas_planner.path.suite import DEFAULT_SEED, generate_suite
+from toas_planner.path.suite import DEFAULT_SEED, SuitePath, generate_suite
 from toas_planner.planner.api import PlanRequest, plan
 
 TITLE = "Path suite: every method on generated paths, TOAS against the jerk-limited optimum"
@@ -53,7 +55,12 @@ LONG_PATH_M = 5.0
 WARM_UP_PATH = "line_00"
 
 
-def _run_one(path, method):
+#: One plan's figures (:func:`_run_one`): status, duration_s, violations,
+#: planning_time_s, planning_cpu_s, ... (JSON-serialisable).
+Entry = dict[str, Any]
+
+
+def _run_one(path: SuitePath, method: str) -> Entry:
     start, cpu_start = time.perf_counter(), time.process_time()
     try:
         result = plan(PlanRequest(curve=path.curve, method=method, limits=path.limits))
@@ -76,12 +83,12 @@ def _run_one(path, method):
             "message": result.message[:300]}
 
 
-def _warm_up(seed):
+def _warm_up(seed: int) -> None:
     path = next(p for p in generate_suite(seed) if p.name == WARM_UP_PATH)
     plan(PlanRequest(curve=path.curve, method="toas", limits=path.limits))
 
 
-def _start_worker(seed):
+def _start_worker(seed: int) -> None:
     soft, hard = resource.getrlimit(resource.RLIMIT_AS)
     limit = WORKER_MEMORY_LIMIT if hard == resource.RLIM_INFINITY else min(
         hard, WORKER_MEMORY_LIMIT)
@@ -89,13 +96,13 @@ def _start_worker(seed):
     _warm_up(seed)
 
 
-def _run_by_name(seed, name, method):
+def _run_by_name(seed: int, name: str, method: str) -> Entry:
     """Worker entry point: regenerate the (seeded) suite and plan one path."""
     path = next(p for p in generate_suite(seed) if p.name == name)
     return _run_one(path, method)
 
 
-def _passed(path, entry, method):
+def _passed(path: SuitePath, entry: Entry, method: str) -> bool:
     if path.expect == "unreachable":
         return entry["status"] == "unreachable"
     if method == "toppra":
@@ -103,11 +110,13 @@ def _passed(path, entry, method):
     return entry["status"] == "success" and entry["violations"] == 0
 
 
-def _percentile(values, q):
+def _percentile(values: Sequence[float], q: float) -> float | None:
     return float(np.percentile(values, q)) if values else None
 
 
-def run(seed=DEFAULT_SEED, names=None, log=sys.stderr, jobs=1, methods=METHODS):
+def run(seed: int = DEFAULT_SEED, names: Collection[str] | None = None,
+        log: TextIO | None = sys.stderr, jobs: int = 1,
+        methods: Sequence[str] = METHODS) -> dict[str, Any]:
     """Plan every suite path with every method.
 
     Parameters
@@ -143,7 +152,7 @@ def run(seed=DEFAULT_SEED, names=None, log=sys.stderr, jobs=1, methods=METHODS):
     if not methods or unknown:
         raise ValueError(f"methods must be a non-empty subset of {METHODS}, got {methods!r}")
     suite = [p for p in generate_suite(seed) if names is None or p.name in names]
-    paths = {}
+    paths: dict[str, dict[str, Any]] = {}
     for path in suite:
         paths[path.name] = {
             "kind": path.kind, "limits": path.limits, "expect": path.expect,
@@ -152,7 +161,7 @@ def run(seed=DEFAULT_SEED, names=None, log=sys.stderr, jobs=1, methods=METHODS):
                                   for piece in split_curve(path.curve)))}
     by_name = {p.name: p for p in suite}
 
-    def record(name, method, entry):
+    def record(name: str, method: str, entry: Entry) -> None:
         entry["passed"] = _passed(by_name[name], entry, method)
         paths[name][method] = entry
         if log is not None:
@@ -184,7 +193,7 @@ def run(seed=DEFAULT_SEED, names=None, log=sys.stderr, jobs=1, methods=METHODS):
     for name, entry in paths.items():
         ok = entry["expect"] == "plan"
 
-        def duration(method):
+        def duration(method: str) -> float | None:
             return entry[method]["duration_s"] if method in entry else None
 
         toas, opt, topp = duration("toas"), duration("optimal"), duration("toppra")
@@ -197,14 +206,16 @@ def run(seed=DEFAULT_SEED, names=None, log=sys.stderr, jobs=1, methods=METHODS):
             "summary": summarize(paths, methods)}
 
 
-def _seconds_per_metre(paths, method, keep):
+def _seconds_per_metre(paths: dict[str, dict[str, Any]], method: str,
+                       keep: Callable[[dict[str, Any]], bool]) -> tuple[float | None, int]:
     """Median CPU seconds of planning per metre of path over the paths ``keep`` selects."""
     values = [e[method]["planning_cpu_s"] / e["length_m"] for e in paths.values()
               if method in e and e["expect"] == "plan" and e["length_m"] > 0 and keep(e)]
     return (_percentile(values, 50), len(values))
 
 
-def summarize(paths, methods=METHODS):
+def summarize(paths: dict[str, dict[str, Any]],
+              methods: Sequence[str] = METHODS) -> dict[str, Any]:
     """Success rates, the toas/optimal distribution and planning-time percentiles.
 
     Parameters
@@ -223,9 +234,10 @@ def summarize(paths, methods=METHODS):
         ``toas_over_optimal`` (median, p90, worst, best, worst_paths),
         ``toas_faster_than_optimal`` and ``toas_slower_than_bla`` (names).
     """
-    summary = {"paths": len(paths),
-               "plannable": sum(1 for e in paths.values() if e["expect"] == "plan"),
-               "methods": {}}
+    summary: dict[str, Any] = {
+        "paths": len(paths),
+        "plannable": sum(1 for e in paths.values() if e["expect"] == "plan"),
+        "methods": {}}
     for method in methods:
         entries = [e for e in paths.values() if method in e]
         passed = [e[method]["passed"] for e in entries]
@@ -266,11 +278,11 @@ def summarize(paths, methods=METHODS):
     return summary
 
 
-def markdown(result):
+def markdown(result: dict[str, Any]) -> list[str]:
     """Return markdown lines: the summary, then the worst five paths by toas/optimal."""
     s = result["summary"]
 
-    def fmt(value, digits=3):
+    def fmt(value: float | None, digits: int = 3) -> str:
         return "-" if value is None else f"{value:.{digits}f}"
 
     lines = [f"Suite seed {result['seed']}: {s['paths']} paths ({s['plannable']} plannable, "

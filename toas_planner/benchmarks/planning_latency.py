@@ -12,9 +12,11 @@ not a valid bound.
 
 import statistics
 import time
+from typing import Any
 
 from toas_planner.path.library import load_curve
-from toas_planner.planner.api import PlanRequest, plan
+from toas_planner.path.nurbs import NurbsCurve
+from toas_planner.planner.api import PlanRequest, PlanResult, plan
 
 TITLE = "Planning time per stage, and TOAS / paper variant / BLA against the optimum"
 
@@ -31,25 +33,33 @@ REPEATS = 3
 STAGES = ("ik", "tmp", "vlc", "segmentation", "woa", "output")
 
 
-def _timed(curve, method, limits):
+def _timed(curve: NurbsCurve, method: str, limits: str) -> tuple[PlanResult, float]:
     cpu = time.process_time()
     result = plan(PlanRequest(curve=curve, method=method, limits=limits))
     return result, time.process_time() - cpu
 
 
-def run():
-    """Plan every case with every method; return durations, medians and stage times."""
-    out = {}
+def run() -> dict[str, Any]:
+    """Plan every case with every method; return durations, medians and stage times.
+
+    Returns
+    -------
+    dict
+        Path name -> ``{"limits", "methods": {method: figures}}``; durations
+        and times in s, ratios dimensionless (JSON-serialisable).
+    """
+    out: dict[str, Any] = {}
     for name, limits in CASES:
         curve = load_curve(name)
         plan(PlanRequest(curve=curve, method="toas", limits=limits))  # warm-up: caches, JIT
-        case = {"limits": limits, "methods": {}}
+        methods: dict[str, dict[str, Any]] = {}
+        case = {"limits": limits, "methods": methods}
         for method in REPEATED + ONCE:
             runs = [_timed(curve, method, limits)
                     for _ in range(REPEATS if method in REPEATED else 1)]
             result = runs[0][0]
             diag = result.diagnostics
-            case["methods"][method] = {
+            methods[method] = {
                 "status": result.status.value,
                 "duration_s": result.trajectory.duration if result.trajectory.n_samples else None,
                 "violations": diag.violations,
@@ -62,17 +72,17 @@ def run():
                                                   for r, _ in runs) for k in STAGES},
                 "repair_iterations": diag.repair_iterations,
                 "segments": diag.segments}
-        optimum = case["methods"]["optimal"]["duration_s"]
-        for entry in case["methods"].values():
+        optimum = methods["optimal"]["duration_s"]
+        for entry in methods.values():
             entry["over_optimal"] = (entry["duration_s"] / optimum
                                      if entry["duration_s"] and optimum else None)
         out[name] = case
     return out
 
 
-def markdown(result):
-    """Return markdown table lines for the report."""
-    def fmt(value, digits=3):
+def markdown(result: dict[str, Any]) -> list[str]:
+    """Return markdown table lines for the report (the :func:`run` result)."""
+    def fmt(value: float | None, digits: int = 3) -> str:
         return "n/a" if value is None else f"{value:.{digits}f}"
 
     lines = ["| path | method | status | duration (s) | / optimal | violations (max qdd ratio) "

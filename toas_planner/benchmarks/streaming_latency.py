@@ -32,9 +32,12 @@ import os
 import sys
 import tempfile
 import time
+from collections.abc import Iterable, Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from toas_planner.runtime.dds_env import loopback_environ
 from toas_planner.runtime.processes import ManagedProcess
@@ -60,7 +63,7 @@ IDLE_WINDOW_S = 10.0
 READY_LINE = "ready:"
 
 
-def _environment():
+def _environment() -> dict[str, str]:
     env = loopback_environ(domain_id=DOMAIN_ID)
     env.setdefault("AMENT_PREFIX_PATH", sys.prefix)
     env["PYTHONUNBUFFERED"] = "1"
@@ -69,13 +72,13 @@ def _environment():
     return env
 
 
-def _percentiles_ms(values_s, quantiles):
+def _percentiles_ms(values_s: npt.ArrayLike, quantiles: Iterable[float]) -> dict[str, float]:
     values_ms = 1e3 * np.asarray(values_s, dtype=float)
     return {f"p{q:g}": float(np.percentile(values_ms, q)) for q in quantiles} | \
         {"max": float(values_ms.max())}
 
 
-def process_cpu_s(pid):
+def process_cpu_s(pid: int) -> float:
     """Return the CPU time (user + system, s) of one process so far, or NaN if it is gone.
 
     Parameters
@@ -92,7 +95,7 @@ def process_cpu_s(pid):
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def child_pids(pid, marker):
+def child_pids(pid: int, marker: str) -> list[int]:
     """Return the pids of ``pid``'s direct children whose command line contains ``marker``."""
     found = []
     for entry in Path("/proc").iterdir():
@@ -112,20 +115,22 @@ def child_pids(pid, marker):
 class _CpuMeter:
     """CPU share (of one core) of a few processes between :meth:`start` and :meth:`stop`."""
 
-    def __init__(self, pids):
+    def __init__(self, pids: Mapping[str, int]) -> None:
         self.pids = dict(pids)  # name -> pid
 
-    def start(self):
+    def start(self) -> None:
+        """Note the wall clock and each process's CPU time."""
         self._t0 = time.monotonic()
         self._cpu0 = {name: process_cpu_s(pid) for name, pid in self.pids.items()}
 
-    def stop(self):
+    def stop(self) -> dict[str, float]:
+        """Return each process's CPU share (of one core) since :meth:`start`."""
         wall = time.monotonic() - self._t0
         return {name: (process_cpu_s(pid) - self._cpu0[name]) / wall
                 for name, pid in self.pids.items()}
 
 
-def _bag_commands_ns(bag_dir):
+def _bag_commands_ns(bag_dir: str) -> tuple[np.ndarray, np.ndarray]:
     """Return (stamps, publish times) of the bag's ``/joint_commands``, ns, shape (N,) each."""
     from toas_planner.bags.reader import BagReader
 
@@ -137,7 +142,8 @@ def _bag_commands_ns(bag_dir):
     return table[:, 0], table[:, 1]
 
 
-def analyse(record, bag_commands_ns, lead_s=0.0):
+def analyse(record: Mapping[str, Any], bag_commands_ns: tuple[np.ndarray, np.ndarray],
+            lead_s: float = 0.0) -> dict[str, Any]:
     """Turn the probe's record and the bag's commands into the benchmark figures.
 
     Parameters
@@ -192,7 +198,8 @@ def analyse(record, bag_commands_ns, lead_s=0.0):
     }
 
 
-def run(path=PATH, method=METHOD, limits=LIMITS, out_dir=None):
+def run(path: str = PATH, method: str = METHOD, limits: str = LIMITS,
+        out_dir: str | os.PathLike[str] | None = None) -> dict[str, Any]:
     """Run the three processes once and return the figures (see :func:`analyse`).
 
     Parameters
@@ -218,7 +225,7 @@ def run(path=PATH, method=METHOD, limits=LIMITS, out_dir=None):
     env = _environment()
     record_path = out_dir / "probe.json"
     python = sys.executable
-    children = []
+    children: list[ManagedProcess] = []
     try:
         children.append(ManagedProcess("servo_bridge", [
             python, "-m", "toas_planner.ros.servo_bridge_node", "--ros-args",
@@ -275,7 +282,7 @@ def run(path=PATH, method=METHOD, limits=LIMITS, out_dir=None):
     return figures
 
 
-def markdown(result):
+def markdown(result: Mapping[str, Any]) -> list[str]:
     """Return the report table of :func:`run`'s figures."""
     pl, bl = result["planner_lateness_ms"], result["bag_lateness_ms"]
     ia, lat = result["inter_arrival_ms"], result["latency_ms"]
@@ -305,7 +312,7 @@ def markdown(result):
     ]
 
 
-def _cpu_lines(result):
+def _cpu_lines(result: Mapping[str, Any]) -> list[str]:
     cpu, load = result.get("cpu_share"), result.get("load_average_1min")
     if not cpu or not load:
         return []

@@ -459,8 +459,8 @@ def load_execution(bag: str | os.PathLike[str]) -> ExecutionData:
     return ExecutionData(joint_names=tuple(joint_names), **fields)
 
 
-__all__ = ["ExecutionData", "MeasuredJoints", "PlannedJoints", "command_counts", "load_execution", "series_from_decoded",
-           "tracking_from_bag"]
+__all__ = ["ExecutionData", "MeasuredJoints", "PlannedJoints", "command_counts",
+           "load_execution", "series_from_decoded", "tracking_from_bag"]
 
 
 def tracking_from_bag(bag_dir: str | Path, first_command: int, t_plan: np.ndarray,

@@ -347,8 +347,8 @@ def write_report(bag: str | os.PathLike[str], out_dir: str | os.PathLike[str],
             warnings.append(f"joint_limits drawn without measured curves ({JOINT_STATES} "
                             "missing)")
         add("joint_limits", figures.joint_limits_figure(
-            out_dir / file, data.joint_names, plan.t, plan.qd, plan.qdd, limit_set.velocity, limit_set.acceleration, measured_t,
-            measured_qd, acc_t, measured_qdd,
+            out_dir / file, data.joint_names, plan.t, plan.qd, plan.qdd, limit_set.velocity,
+            limit_set.acceleration, measured_t, measured_qd, acc_t, measured_qdd,
             title=f"Joint velocity and acceleration vs the {limit_set.set_name!r} limits"))
 
     # Figure 9 style: measured averages over the planned duration only, so the
