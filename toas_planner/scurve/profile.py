@@ -9,16 +9,19 @@ and continuous in position, velocity and acceleration.
 """
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Literal, overload
 
 import numpy as np
+import numpy.typing as npt
 
 #: Relative tolerance on the acceleration returning to zero at the end of
 #: the acceleration and deceleration blocks (rounding of J*T products).
 _BLOCK_CLOSURE_RELATIVE = 1e-9
 
 
-def boundary_states(durations, jerks, v_start):
+def boundary_states(durations: npt.ArrayLike, jerks: npt.ArrayLike, v_start: float | np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Integrate a constant jerk over each phase.
 
     Parameters
@@ -54,7 +57,9 @@ def boundary_states(durations, jerks, v_start):
     return tau, x, v, a
 
 
-def evaluate_batch(durations, jerks, v_start, t):
+def evaluate_batch(durations: npt.ArrayLike, jerks: npt.ArrayLike,
+                   v_start: float | np.ndarray, t: npt.ArrayLike
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Evaluate many profiles at many times.
 
     Parameters
@@ -71,14 +76,14 @@ def evaluate_batch(durations, jerks, v_start, t):
     x, v, a, j : ndarray, shape (N, K)
         Position (m), velocity (m/s), acceleration (m/s^2), jerk (m/s^3).
     """
-    jerks = np.asarray(jerks, dtype=float)
-    tau, xb, vb, ab = boundary_states(durations, jerks, v_start)
-    t = np.clip(np.asarray(t, dtype=float), 0.0, tau[:, 7:8])
+    jerk_array = np.asarray(jerks, dtype=float)
+    tau, xb, vb, ab = boundary_states(durations, jerk_array, v_start)
+    times = np.clip(np.asarray(t, dtype=float), 0.0, tau[:, 7:8])
     # Phase index: number of interior boundaries tau_1..tau_6 at or before t.
-    k = np.sum(t[:, :, None] >= tau[:, None, 1:7], axis=2)
-    rows = np.arange(t.shape[0])[:, None]
-    dt = t - tau[rows, k]
-    j = jerks[rows, k]
+    k = np.sum(times[:, :, None] >= tau[:, None, 1:7], axis=2)
+    rows = np.arange(times.shape[0])[:, None]
+    dt = times - tau[rows, k]
+    j = jerk_array[rows, k]
     a0 = ab[rows, k]
     v0 = vb[rows, k]
     x0 = xb[rows, k]
@@ -88,7 +93,24 @@ def evaluate_batch(durations, jerks, v_start, t):
     return x, v, a, j
 
 
-def evaluate_in_phases(durations, jerks, v_start, phase, fraction, acceleration=False):
+@overload
+def evaluate_in_phases(durations: npt.ArrayLike, jerks: npt.ArrayLike, v_start: float,
+                       phase: np.ndarray, fraction: np.ndarray,
+                       acceleration: Literal[False] = False) -> tuple[np.ndarray, np.ndarray]:
+    ...
+
+
+@overload
+def evaluate_in_phases(durations: npt.ArrayLike, jerks: npt.ArrayLike, v_start: float,
+                       phase: np.ndarray, fraction: np.ndarray, acceleration: Literal[True]
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    ...
+
+
+def evaluate_in_phases(durations: npt.ArrayLike, jerks: npt.ArrayLike, v_start: float,
+                       phase: np.ndarray, fraction: np.ndarray, acceleration: bool = False
+                       ) -> tuple[np.ndarray, np.ndarray] | tuple[np.ndarray, np.ndarray,
+                                                                  np.ndarray]:
     """Evaluate many profiles at given positions inside given phases.
 
     Cheaper than :func:`evaluate_batch` when the phase of every sample is
@@ -128,7 +150,8 @@ def evaluate_in_phases(durations, jerks, v_start, phase, fraction, acceleration=
     return x, v
 
 
-def jerks_from_accelerations(durations, a_acc, a_dec):
+def jerks_from_accelerations(durations: npt.ArrayLike, a_acc: np.ndarray,
+                             a_dec: np.ndarray) -> np.ndarray:
     """Return the signed jerks (+J1, 0, -J3, 0, -J5, 0, +J7) of Eq. 1-2.
 
     Parameters
@@ -154,7 +177,7 @@ def jerks_from_accelerations(durations, a_acc, a_dec):
     return jerks
 
 
-def _vector7(name, value):
+def _vector7(name: str, value: npt.ArrayLike) -> np.ndarray:
     arr = np.array(value, dtype=float).reshape(-1)
     if arr.shape != (7,):
         raise ValueError(f"{name} must have shape (7,), got {np.shape(value)}")
@@ -189,8 +212,13 @@ class SCurveProfile:
     durations: np.ndarray
     jerks: np.ndarray
     v_start: float
+    # Boundary states tau_0..tau_7 (s, m, m/s, m/s^2), set by __post_init__.
+    _tau: np.ndarray = field(init=False, repr=False, compare=False)
+    _x: np.ndarray = field(init=False, repr=False, compare=False)
+    _v: np.ndarray = field(init=False, repr=False, compare=False)
+    _a: np.ndarray = field(init=False, repr=False, compare=False)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         """Validate, store read-only arrays and integrate the phase boundaries."""
         durations = _vector7("durations", self.durations)
         jerks = _vector7("jerks", self.jerks)
@@ -224,7 +252,8 @@ class SCurveProfile:
             object.__setattr__(self, name, arr)
 
     @classmethod
-    def from_accelerations(cls, durations, a_acc, a_dec, v_start):
+    def from_accelerations(cls, durations: npt.ArrayLike, a_acc: float, a_dec: float,
+                           v_start: float) -> "SCurveProfile":
         """Build a profile from durations and the block accelerations.
 
         Parameters
@@ -248,41 +277,41 @@ class SCurveProfile:
         return cls(durations, jerks, v_start)
 
     @property
-    def boundary_times(self):
+    def boundary_times(self) -> np.ndarray:
         """ndarray, shape (8,): tau_0 = 0, tau_1, ..., tau_7 (s)."""
         return self._tau
 
     @property
-    def a_acc(self):
+    def a_acc(self) -> float:
         """float: peak acceleration of the acceleration block (m/s^2)."""
         return float(self._a[1])
 
     @property
-    def a_dec(self):
+    def a_dec(self) -> float:
         """float: peak deceleration magnitude of the deceleration block (m/s^2)."""
         return float(-self._a[5])
 
     @property
-    def v_peak(self):
+    def v_peak(self) -> float:
         """float: speed of the cruise phase 4 (m/s)."""
         return float(self._v[3])
 
     @property
-    def v_end(self):
+    def v_end(self) -> float:
         """float: speed at the end (m/s)."""
         return float(self._v[7])
 
     @property
-    def length(self):
+    def length(self) -> float:
         """float: distance travelled (m)."""
         return float(self._x[7])
 
     @property
-    def duration(self):
+    def duration(self) -> float:
         """float: total time tau_7 (s)."""
         return float(self._tau[7])
 
-    def evaluate(self, t):
+    def evaluate(self, t: npt.ArrayLike) -> tuple[np.ndarray, ...]:
         """Evaluate the profile.
 
         Parameters

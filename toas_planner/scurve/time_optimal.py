@@ -7,7 +7,10 @@ or the latest braking (Type 2.2). This is the TSS baseline when both blocks
 share one acceleration limit, and the deterministic seed of the WOA search.
 """
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+import numpy.typing as npt
 
 from toas_planner.scurve import tables
 from toas_planner.scurve.jerk_solve import block_coefficients
@@ -15,12 +18,17 @@ from toas_planner.scurve.profile_type import ProfileType
 from toas_planner.scurve.transitions import (block_distance, cruise_profile_durations,
                                              max_end_velocity, max_peak_velocity)
 
+if TYPE_CHECKING:  # candidates imports this module
+    from toas_planner.scurve.candidates import SegmentProblem
+
 
 #: Tests set this to run the numpy reference of the compiled bisection.
 _NUMPY_ONLY = False
 
 
-def speed_range(problem, j_acc, j_dec, v_cap=None, a_acc=None, a_dec=None):
+def speed_range(problem: "SegmentProblem", j_acc: float, j_dec: float,
+                v_cap: float | None = None, a_acc: float | None = None,
+                a_dec: float | None = None) -> tuple[float, float] | None:
     """Range of the structure's speed parameter for the fastest-block family.
 
     The family is indexed by one speed p: the cruise speed for Type 1
@@ -64,7 +72,9 @@ def speed_range(problem, j_acc, j_dec, v_cap=None, a_acc=None, a_dec=None):
     return (vs, vs)
 
 
-def family_durations(problem, p, j_acc, j_dec, a_acc=None, a_dec=None):
+def family_durations(problem: "SegmentProblem", p: npt.ArrayLike, j_acc: float | np.ndarray,
+                     j_dec: float | np.ndarray, a_acc: float | np.ndarray | None = None,
+                     a_dec: float | np.ndarray | None = None) -> np.ndarray:
     """Durations of the fastest-block family at speed parameters ``p``.
 
     Parameters
@@ -93,6 +103,7 @@ def family_durations(problem, p, j_acc, j_dec, a_acc=None, a_dec=None):
         T = np.zeros((p.size, 7))
         T[:, 3] = L / vs
         return T
+    v_end: float | np.ndarray
     if kind is ProfileType.TYPE_1:
         v_peak, v_end = p, ve
     elif kind is ProfileType.TYPE_2_1:
@@ -107,7 +118,9 @@ def family_durations(problem, p, j_acc, j_dec, a_acc=None, a_dec=None):
     return T
 
 
-def time_optimal_durations(problem, a_acc=None, a_dec=None, j_max=None):
+def time_optimal_durations(problem: "SegmentProblem", a_acc: float | None = None,
+                           a_dec: float | None = None,
+                           j_max: float | None = None) -> np.ndarray | None:
     """Durations of the constant-limit time-optimal profile of the problem's type.
 
     Parameters
@@ -137,7 +150,8 @@ def time_optimal_durations(problem, a_acc=None, a_dec=None, j_max=None):
     return family_durations(problem, np.array([span[1]]), lim.j_max, lim.j_max)[0]
 
 
-def _skewed_phases(dv, a_max, j_outer, j_inner):
+def _skewed_phases(dv: float | np.ndarray, a_max: float | np.ndarray, j_outer: float | np.ndarray,
+                   j_inner: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Phases (outer, constant, inner) of a block with two different jerk limits.
 
     ``j_outer`` acts in the jerk phase next to the boundary speed (T1 of the
@@ -150,14 +164,15 @@ def _skewed_phases(dv, a_max, j_outer, j_inner):
     t_outer, t_const, t_inner : ndarray
         Phase durations (s).
     """
-    dv = np.maximum(np.asarray(dv, dtype=float), 0.0)
+    dv_clipped = np.maximum(np.asarray(dv, dtype=float), 0.0)
     k = 0.5 * (1.0 / j_outer + 1.0 / j_inner)
-    a = np.minimum(a_max, np.sqrt(dv / k))
-    t_const = np.where(a >= a_max, (dv - a_max * a_max * k) / a_max, 0.0)
+    a = np.minimum(a_max, np.sqrt(dv_clipped / k))
+    t_const = np.where(a >= a_max, (dv_clipped - a_max * a_max * k) / a_max, 0.0)
     return a / j_outer, np.maximum(t_const, 0.0), a / j_inner
 
 
-def _skewed_durations(problem, v_peak, v_end, shape):
+def _skewed_durations(problem: "SegmentProblem", v_peak: np.ndarray, v_end: np.ndarray,
+                      shape: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Durations with T4 = 0 and the two block distances (m) of a skewed family."""
     j1, j3, a_acc, j5, j7, a_dec = shape
     vs = problem.v_start
@@ -175,7 +190,8 @@ def _skewed_durations(problem, v_peak, v_end, shape):
     return T, dist
 
 
-def _skewed_peak_and_end(problem, p):
+def _skewed_peak_and_end(problem: "SegmentProblem",
+                         p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     kind = problem.profile_type
     if kind is ProfileType.TYPE_1:
         return p, np.full_like(p, problem.v_end)
@@ -184,7 +200,8 @@ def _skewed_peak_and_end(problem, p):
     return np.full_like(p, problem.v_start), p
 
 
-def skewed_speed_range(problem, shapes, iterations=60):
+def skewed_speed_range(problem: "SegmentProblem", shapes: npt.ArrayLike,
+                       iterations: int = 60) -> tuple[np.ndarray, np.ndarray]:
     """Speed-parameter range of skewed-block families (vectorised bisection).
 
     A skewed block has a different jerk limit in its two jerk phases: a
@@ -234,7 +251,7 @@ def skewed_speed_range(problem, shapes, iterations=60):
                                  np.ascontiguousarray(shapes), int(iterations), top)
         return lo, top
 
-    def fits(p):
+    def fits(p: np.ndarray) -> np.ndarray:
         return _skewed_durations(problem, *_skewed_peak_and_end(problem, p), shapes.T)[1] <= L
 
     top_fits = fits(hi)
@@ -249,7 +266,8 @@ def skewed_speed_range(problem, shapes, iterations=60):
     return lo, hi
 
 
-def skewed_family_durations(problem, p, shapes):
+def skewed_family_durations(problem: "SegmentProblem", p: npt.ArrayLike,
+                            shapes: npt.ArrayLike) -> np.ndarray:
     """Durations of skewed-block family members at speed parameters ``p``.
 
     Parameters

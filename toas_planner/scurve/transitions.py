@@ -125,8 +125,8 @@ def _block_distance_float(v0: float, v1: float, a_max: float, j_max: float) -> f
     return 0.5 * (v0 + v1) * (2.0 * t1 + t2)
 
 
-def cruise_profile_durations(length: float, v_start: float, v_end: float, v_peak: np.ndarray,
-                             a_acc: float | np.ndarray, a_dec: float | np.ndarray,
+def cruise_profile_durations(length: float, v_start: float, v_end: float | np.ndarray,
+                             v_peak: np.ndarray, a_acc: float | np.ndarray, a_dec: float | np.ndarray,
                              j_acc: float | np.ndarray, j_dec: float | np.ndarray) -> np.ndarray:
     """Durations of accelerate-to-``v_peak``, cruise, brake-to-``v_end`` profiles.
 
@@ -134,8 +134,10 @@ def cruise_profile_durations(length: float, v_start: float, v_end: float, v_peak
     ----------
     length : float
         Segment length (m).
-    v_start, v_end : float
-        Boundary speeds (m/s).
+    v_start : float
+        Start speed (m/s).
+    v_end : float or ndarray, shape (M,)
+        End speed(s) (m/s).
     v_peak : ndarray, shape (M,)
         Cruise speeds (m/s), each >= max(v_start, v_end) and small enough
         that the two blocks fit into ``length``; must be > 0.
