@@ -25,10 +25,14 @@ that makes it exact and fast:
    plan adapts to where this v_lim is tight.
 """
 
-import numpy as np
+from collections.abc import Callable, Sequence
 
-from toas_planner.scurve.candidates import (SamplePlan, SegmentProblem, feasible_candidates,
-                                            fit_candidates, velocity_violations)
+import numpy as np
+import numpy.typing as npt
+
+from toas_planner.scurve.candidates import (Candidates, SamplePlan, SegmentProblem,
+                                            feasible_candidates, fit_candidates,
+                                            velocity_violations)
 from toas_planner.scurve import tables
 from toas_planner.scurve.limits import SegmentLimits, check_segment_request
 from toas_planner.scurve.options import AsymmetricOptions, load_options
@@ -44,11 +48,20 @@ from toas_planner.scurve.woa import WoaStatus, maximize_woa
 #: Upper bound of the uniform verification samples of one candidate.
 _MAX_VERIFY_SAMPLES = 200_000
 
+#: ``durations(p, rows)``: (M, 7) durations (s) of seed-family members at speed
+#: parameters ``p`` (M,) (m/s) of the families ``rows`` (M,).
+FamilyDurations = Callable[[np.ndarray, np.ndarray], np.ndarray]
+#: What :func:`_family` returns: kept pair indices, their speed ranges lo, hi
+#: (m/s) and the duration function.
+Family = tuple[list[int], np.ndarray, np.ndarray, FamilyDurations]
+
 
 class _Evaluator:
     """Fitness of Eq. 25 and feasibility of a population; counts evaluations."""
 
-    def __init__(self, problem, weights, samples_per_phase, margin, constraint_margin):
+    def __init__(self, problem: SegmentProblem, weights: npt.ArrayLike,
+                 samples_per_phase: Sequence[int], margin: float,
+                 constraint_margin: float) -> None:
         self.problem = problem
         self.weights = np.asarray(weights, dtype=float)
         # Grown by the verification step where a denser check found a violation.
@@ -57,9 +70,9 @@ class _Evaluator:
         self.constraint_margin = constraint_margin
         self.count = 0
         #: Seed families by (scale pairs, skewed), see :func:`_seeds_for_scales`.
-        self.families = {}
+        self.families: dict[tuple[tuple[tuple[float, float], ...], bool], Family] = {}
 
-    def add_samples(self, durations, bad_times):
+    def add_samples(self, durations: np.ndarray, bad_times: npt.ArrayLike) -> None:
         """Add the phase positions of violating times to the sample plan."""
         tau = np.concatenate([[0.0], np.cumsum(durations)])
         k = np.clip(np.searchsorted(tau, bad_times, side="right") - 1, 0, 6)
@@ -69,7 +82,8 @@ class _Evaluator:
         self.plan = self.plan.with_samples(np.repeat(k, 3),
                                            (f[:, None] + [-0.01, 0.0, 0.01]).reshape(-1))
 
-    def fit(self, X, groups=None):
+    def fit(self, X: np.ndarray,
+            groups: np.ndarray | None = None) -> tuple[Candidates, np.ndarray]:
         """Fit ``X`` and test it; with ``groups`` only each group's last feasible row is True."""
         # Far-out WOA moves may overflow; such candidates come out non-finite
         # and are rejected by the feasibility test.
@@ -80,7 +94,8 @@ class _Evaluator:
         self.count += cands.durations.shape[0]
         return cands, ok
 
-    def __call__(self, X):
+    def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return the fitness (1 / weighted duration, -inf if infeasible) and feasibility."""
         cands, ok = self.fit(X)
         with np.errstate(divide="ignore", invalid="ignore"):
             cost = cands.durations @ self.weights
@@ -88,7 +103,8 @@ class _Evaluator:
         return fitness, ok
 
 
-def _seed_population(problem, options, evaluator):
+def _seed_population(problem: SegmentProblem, options: AsymmetricOptions,
+                     evaluator: _Evaluator) -> np.ndarray:
     """Feasible seed durations (M, 7), best first (may be empty).
 
     Under a v_lim or a path constraint the coarse scale grid is tried first;
@@ -147,7 +163,8 @@ def _seed_population(problem, options, evaluator):
     return seeds
 
 
-def _family(problem, scales, skewed):
+def _family(problem: SegmentProblem, scales: Sequence[tuple[float, float]],
+            skewed: bool) -> Family:
     """Speed ranges and a duration function of the seed families of scale pairs.
 
     Symmetric families (``skewed`` False) scale each block's jerk AND
@@ -180,10 +197,12 @@ def _family(problem, scales, skewed):
         keep = [k for k in range(len(scales)) if np.isfinite(hi[k])]
         shapes = shapes[keep]
 
-        def durations(p, rows):
+        def durations(p: np.ndarray, rows: np.ndarray) -> np.ndarray:
             return skewed_family_durations(problem, p, shapes[rows])
         return keep, lo[keep], hi[keep], durations
-    keep, lo, hi = [], [], []
+    kept: list[int] = []
+    lows: list[float] = []
+    highs: list[float] = []
     peaks = _peak_speeds(problem, s_acc, s_dec)
     for k, (sa, sd) in enumerate(scales):
         if peaks is not None and peaks[1][k] >= 0:  # the compiled max_peak_velocity
@@ -193,18 +212,20 @@ def _family(problem, scales, skewed):
             span = speed_range(problem, lim.j_max * sa, lim.j_max * sd,
                                a_acc=lim.a_acc_max * sa, a_dec=lim.a_dec_max * sd)
         if span is not None:
-            keep.append(k)
-            lo.append(span[0])
-            hi.append(span[1])
-    sa, sd = s_acc[keep], s_dec[keep]
+            kept.append(k)
+            lows.append(span[0])
+            highs.append(span[1])
+    sa_kept, sd_kept = s_acc[kept], s_dec[kept]
 
-    def durations(p, rows):
-        return family_durations(problem, p, sa[rows] * lim.j_max, sd[rows] * lim.j_max,
-                                sa[rows] * lim.a_acc_max, sd[rows] * lim.a_dec_max)
-    return keep, np.array(lo), np.array(hi), durations
+    def symmetric_durations(p: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        return family_durations(problem, p, sa_kept[rows] * lim.j_max,
+                                sd_kept[rows] * lim.j_max, sa_kept[rows] * lim.a_acc_max,
+                                sd_kept[rows] * lim.a_dec_max)
+    return kept, np.array(lows), np.array(highs), symmetric_durations
 
 
-def _peak_speeds(problem, s_acc, s_dec):
+def _peak_speeds(problem: SegmentProblem, s_acc: np.ndarray,
+                 s_dec: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     """``speed_range`` of Type 1 for every scale pair in one compiled loop, or None.
 
     Returns ``(top, state)``: state 1 where the range is ``(max(v_s, v_e),
@@ -229,7 +250,9 @@ def _peak_speeds(problem, s_acc, s_dec):
     return top, state
 
 
-def _seeds_for_scales(problem, options, evaluator, scales, skewed=False):
+def _seeds_for_scales(problem: SegmentProblem, options: AsymmetricOptions,
+                      evaluator: _Evaluator, scales: Sequence[tuple[float, float]],
+                      skewed: bool = False) -> tuple[np.ndarray, list[tuple[float, float]]]:
     """Best feasible family member per (acc, dec) scale pair.
 
     Parameters
@@ -292,7 +315,8 @@ def _seeds_for_scales(problem, options, evaluator, scales, skewed=False):
     return seeds[order], [pair_of[k] for k in order]
 
 
-def _bounds(problem, seeds, weights, options):
+def _bounds(problem: SegmentProblem, seeds: np.ndarray, weights: np.ndarray,
+            options: AsymmetricOptions) -> tuple[np.ndarray, np.ndarray]:
     """Box bounds (lower, upper) of the seven durations."""
     zero = problem.zero_mask()
     if seeds.shape[0]:
@@ -304,7 +328,8 @@ def _bounds(problem, seeds, weights, options):
     return np.zeros(7), upper
 
 
-def _initial_population(seeds, lower, upper, options, rng):
+def _initial_population(seeds: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                        options: AsymmetricOptions, rng: np.random.Generator) -> np.ndarray:
     n = options.population_size
     pop = rng.uniform(lower, upper, size=(n, 7))
     n_seed = min(seeds.shape[0], n)
@@ -317,7 +342,8 @@ def _initial_population(seeds, lower, upper, options, rng):
     return pop
 
 
-def _polish(x, evaluator, lower, upper, options):
+def _polish(x: np.ndarray, evaluator: _Evaluator, lower: np.ndarray, upper: np.ndarray,
+            options: AsymmetricOptions) -> np.ndarray:
     """Shrink single durations of ``x`` while feasible (batched trials)."""
     free = np.flatnonzero(upper > lower)
     if free.size == 0 or options.polish_sweeps == 0:
@@ -339,7 +365,8 @@ def _polish(x, evaluator, lower, upper, options):
     return x
 
 
-def _dense_violations(problem, cands, options, first_only=False):
+def _dense_violations(problem: SegmentProblem, cands: Candidates, options: AsymmetricOptions,
+                      first_only: bool = False) -> np.ndarray:
     """Violating times of one fitted candidate at the verification spacing.
 
     ``first_only``: at most the first one (enough to reject the candidate).
@@ -363,7 +390,8 @@ def _dense_violations(problem, cands, options, first_only=False):
     return velocity_violations(problem, T, cands.jerks[0], times, first_only)
 
 
-def _verified_seed_duration(problem, seeds, evaluator, options):
+def _verified_seed_duration(problem: SegmentProblem, seeds: np.ndarray, evaluator: _Evaluator,
+                            options: AsymmetricOptions) -> float | None:
     """Duration (s) of the best seed that also passes the dense check, or None."""
     for x in seeds:
         cands, ok = evaluator.fit(np.asarray(x, dtype=float)[None, :])
@@ -373,13 +401,15 @@ def _verified_seed_duration(problem, seeds, evaluator, options):
     return None
 
 
-def _profile(problem, cands):
+def _profile(problem: SegmentProblem, cands: Candidates) -> SCurveProfile:
     T = cands.durations[0]
     return SCurveProfile.from_accelerations(np.maximum(T, 0.0), float(cands.a_acc[0]),
                                             float(cands.a_dec[0]), problem.v_start)
 
 
-def plan_asymmetric(L, v_start, v_end, limits, options=None, rng=None):
+def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimits,
+                    options: AsymmetricOptions | None = None,
+                    rng: np.random.Generator | None = None) -> SCurveResult:
     """Plan the time-optimal asymmetric S-curve of one segment.
 
     Parameters
