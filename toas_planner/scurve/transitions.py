@@ -126,8 +126,9 @@ def _block_distance_float(v0: float, v1: float, a_max: float, j_max: float) -> f
 
 
 def cruise_profile_durations(length: float, v_start: float, v_end: float | np.ndarray,
-                             v_peak: np.ndarray, a_acc: float | np.ndarray, a_dec: float | np.ndarray,
-                             j_acc: float | np.ndarray, j_dec: float | np.ndarray) -> np.ndarray:
+                             v_peak: np.ndarray, a_acc: float | np.ndarray,
+                             a_dec: float | np.ndarray, j_acc: float | np.ndarray,
+                             j_dec: float | np.ndarray) -> np.ndarray:
     """Durations of accelerate-to-``v_peak``, cruise, brake-to-``v_end`` profiles.
 
     Parameters
