@@ -65,9 +65,13 @@ def _constant_limits(rng: np.random.Generator) -> dict[str, Any]:
         start = time.perf_counter()
         res = plan_asymmetric(L, vs, ve, lim)
         wall = time.perf_counter() - start
-        if not res.ok or res.profile_type is not ProfileType.TYPE_1:
+        if not res.ok or res.profile is None or res.profile_type is not ProfileType.TYPE_1:
             skipped_relaxed += 1
             continue
+        if res.seed_duration is None:
+            # (off in config/woa.yaml, or no seed fitted: the gain is undefined)
+            raise RuntimeError(f"plan_asymmetric reported no seed duration for L={L} m, "
+                               f"v_start={vs} m/s, v_end={ve} m/s")
         tss = plan_symmetric(L, vs, ve, v_max, min(a_acc, a_dec), j_max)
         # With the smaller acceleration limit TSS may not reach v_e at all.
         t_tss = tss.profile.duration if tss.ok and tss.profile is not None \
@@ -112,7 +116,7 @@ def _varying_limit(rng: np.random.Generator) -> dict[str, Any]:
         start = time.perf_counter()
         res = plan_asymmetric(L, vs, ve, lim)
         walls.append(time.perf_counter() - start)
-        if not res.ok:
+        if not res.ok or res.profile is None:
             failures += 1
             continue
         if res.seed_duration is None:  # no seed passed the dense check
