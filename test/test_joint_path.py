@@ -190,3 +190,29 @@ def test_evaluation_outside_the_path_and_bad_order_are_rejected(joint_paths):
         jp.q(0.1, order=4)
     assert jp.q(0.1).shape == (9,)
     assert jp.q(np.array([0.1, 0.2]), 2).shape == (2, 9)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_compiled_evaluation_equals_the_numpy_horner_bit_for_bit(seed):
+    from toas_planner.scurve.tables import HAVE_NUMBA
+
+    assert HAVE_NUMBA, "numba is a pinned dependency"
+    rng = np.random.default_rng(seed)
+    s_nodes = np.cumsum(rng.uniform(1e-4, 3e-3, int(rng.integers(2, 400))))
+    n = int(rng.integers(1, 10))
+    jp = JointPath(s_nodes, rng.normal(size=(s_nodes.size, n)),
+                   rng.normal(size=(s_nodes.size, n)) * 10.0,
+                   rng.normal(size=(s_nodes.size, n)) * 100.0)
+    # Inside, at the nodes, just beside them and at the clipped ends.
+    queries = np.concatenate([rng.uniform(s_nodes[0], s_nodes[-1], 3000), s_nodes,
+                              np.nextafter(s_nodes, np.inf), np.nextafter(s_nodes, -np.inf)])
+    queries = np.clip(queries, s_nodes[0], s_nodes[-1])
+    readonly = queries.copy()
+    readonly.setflags(write=False)
+    for order in range(4):
+        want = jp._numpy_q(np.atleast_1d(queries), order, False)
+        for arg in (queries, readonly, queries[::-1][::-1], list(queries[:5])):
+            got = jp.q(arg, order)
+            assert np.array_equal(got, want[:len(got)]), order
+        assert np.array_equal(jp.q(float(queries[7]), order), want[7])
+        assert jp.q(np.zeros(0), order).shape == (0, n)

@@ -22,6 +22,7 @@ import pinocchio as pin
 from toas_planner import tolerances
 from toas_planner.kinematics.clik import ClikResult, ClikStatus, track_path
 from toas_planner.kinematics.robot import default_tool_rotation
+from toas_planner.scurve.tables import HAVE_NUMBA
 
 __all__ = ["JointPath", "JointPathResult", "task_errors"]
 
@@ -287,6 +288,20 @@ class JointPath:
         if s_arr.size and not (np.all(s_arr >= lo - slack) and np.all(s_arr <= hi + slack)):
             bad = int(np.flatnonzero(~((s_arr >= lo - slack) & (s_arr <= hi + slack)))[0])
             raise ValueError(f"s[{bad}] = {s_arr[bad]} is outside [{lo}, {hi}]")
+        if HAVE_NUMBA:
+            from toas_planner.kinematics import compiled
+
+            # The same operations per point and joint as below, without the
+            # (N, 6, n) gather (tested bit for bit); s copied so that one
+            # compiled signature serves read-only and strided queries alike.
+            out = np.empty((s_arr.size, self._q.shape[1]))
+            compiled.horner_loop(self._s, self._coefs[order], np.array(s_arr, dtype=float),
+                                 out)
+            return out[0] if scalar else out
+        return self._numpy_q(s_arr, order, scalar)
+
+    def _numpy_q(self, s_arr, order, scalar):
+        """:meth:`q` in numpy: the reference of the compiled loop."""
         idx = np.searchsorted(self._s, s_arr, side="right") - 1
         np.clip(idx, 0, self._s.size - 2, out=idx)
         sigma = (s_arr - self._s[idx])[:, None]

@@ -19,6 +19,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
+
+from toas_planner.scurve.tables import HAVE_NUMBA
 
 #: Bisection steps for speeds (relative resolution ~ 2**-60).
 _BISECTION_STEPS = 60
@@ -101,6 +104,79 @@ def max_reachable_speed(v0: float, distance: float, a_max: float, j_max: float,
         else:
             hi = mid
     return lo
+
+
+def envelope_cap_numpy(s_b: float, s: ArrayLike, v_lim: ArrayLike, a_max: float,
+                       j_max: float) -> float:
+    """Return the highest speed at ``s_b`` from which the limit is never crossed (numpy).
+
+    For every sample ``(s, v_lim)``: the speed at ``s_b`` from which
+    ``v_lim`` can still be reached within ``|s - s_b|`` by one jerk-limited
+    speed change (:func:`speed_change_distance`, braking ahead of ``s_b``,
+    accelerating behind it); the minimum of these. Vectorised bisection
+    (60 steps, relative resolution ~1e-18). The reference of
+    :func:`envelope_cap`.
+
+    Parameters
+    ----------
+    s_b : float
+        Where the speed is capped (m).
+    s, v_lim : array_like
+        (K,) samples of the speed limit (m, m/s).
+    a_max, j_max : float
+        Acceleration (m/s^2) and jerk (m/s^3) bounds, > 0.
+
+    Returns
+    -------
+    float
+        The cap (m/s); inf without samples.
+    """
+    d = np.abs(np.asarray(s, dtype=float) - s_b)
+    v1 = np.asarray(v_lim, dtype=float)
+    lo = v1.copy()
+    hi = np.sqrt(v1 * v1 + 2.0 * a_max * d) + 1e-12
+    for _ in range(_BISECTION_STEPS):
+        mid = 0.5 * (lo + hi)
+        fits = speed_change_distance(v1, mid, a_max, j_max) <= d
+        lo = np.where(fits, mid, lo)
+        hi = np.where(fits, hi, mid)
+    return float(np.min(lo)) if lo.size else np.inf
+
+
+def envelope_cap(s_b: float, s: ArrayLike, v_lim: ArrayLike, a_max: float,
+                 j_max: float) -> float:
+    """Return :func:`envelope_cap_numpy`, by a compiled loop when numba is installed.
+
+    The same number bit for bit (tested): the loop does the reference's
+    operations per sample and skips only work that cannot change the
+    minimum. It was the largest item of a TOAS plan's profile (a quarter
+    of the butterfly's CPU time: ~500 calls of 60 numpy steps each).
+
+    Parameters
+    ----------
+    s_b, s, v_lim, a_max, j_max
+        As :func:`envelope_cap_numpy`.
+
+    Returns
+    -------
+    float
+        The cap (m/s); inf without samples.
+    """
+    if not HAVE_NUMBA:
+        return envelope_cap_numpy(s_b, s, v_lim, a_max, j_max)
+    from toas_planner.scurve import compiled
+
+    s_arr = np.ascontiguousarray(s, dtype=float)
+    v_arr = np.ascontiguousarray(v_lim, dtype=float)
+    if s_arr.shape != v_arr.shape or s_arr.ndim != 1:
+        # Let numpy broadcast (or refuse) odd shapes as the reference does.
+        return envelope_cap_numpy(s_b, s, v_lim, a_max, j_max)
+    # Formed as speed_change_distance forms them, from the same objects.
+    short_dv = a_max ** 2 / j_max
+    a_over_j = a_max / j_max
+    return float(compiled.envelope_cap_loop(float(s_b), s_arr, v_arr, float(a_max),
+                                            float(j_max), float(short_dv), float(a_over_j),
+                                            _BISECTION_STEPS))
 
 
 @dataclass(frozen=True)

@@ -49,9 +49,11 @@ def warm_up():
     """
     if not HAVE_NUMBA:
         return
+    from toas_planner.kinematics import compiled as joint_path_loops
     from toas_planner.scurve import compiled
 
     compiled.warm_up()
+    joint_path_loops.warm_up()
 
 
 #: Default spacing of the tabulation grid (m).

@@ -31,7 +31,8 @@ from typing import Any, Callable, Optional
 import numpy as np
 
 from toas_planner.planner.bla import bla_segment_planner
-from toas_planner.planner.boundary_scan import max_reachable_speed, speed_change_distance
+from toas_planner.planner.boundary_scan import (
+    envelope_cap, max_reachable_speed, speed_change_distance)
 from toas_planner.planner.joint_constraint import JointRateConstraint
 from toas_planner.planner.scheduler import (
     BOUNDARY_SCALE, MethodOutcome, SchedulingProblem, SegmentPlannerFactory, SegmentScheduler)
@@ -512,19 +513,7 @@ def _duration(outcome):
 def _envelope_cap(s_b, s, v_lim, a_max, j_max):
     """Return the highest speed at ``s_b`` from which the limit is never crossed.
 
-    For every sample ``(s, v_lim)``: the speed at ``s_b`` from which
-    ``v_lim`` can still be reached within ``|s - s_b|`` by one jerk-limited
-    speed change (:func:`~toas_planner.planner.boundary_scan.speed_change_distance`,
-    braking ahead of ``s_b``, accelerating behind it); the minimum of these.
-    Vectorised bisection (60 steps, relative resolution ~1e-18).
+    :func:`~toas_planner.planner.boundary_scan.envelope_cap` (a compiled
+    loop, bit for bit its numpy reference).
     """
-    d = np.abs(np.asarray(s, dtype=float) - s_b)
-    v1 = np.asarray(v_lim, dtype=float)
-    lo = v1.copy()
-    hi = np.sqrt(v1 * v1 + 2.0 * a_max * d) + 1e-12
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        fits = speed_change_distance(v1, mid, a_max, j_max) <= d
-        lo = np.where(fits, mid, lo)
-        hi = np.where(fits, hi, mid)
-    return float(np.min(lo)) if lo.size else np.inf
+    return envelope_cap(s_b, s, v_lim, a_max, j_max)

@@ -19,6 +19,8 @@ same order, so results are equal bit for bit (tested):
   :func:`toas_planner.scurve.time_optimal.skewed_speed_range`.
 * :func:`peak_speed_loop` -- :func:`toas_planner.scurve.transitions.max_peak_velocity`
   for many block limits, with scipy's ``brentq`` steps.
+* :func:`envelope_cap_loop` -- the vectorised bisection of
+  :func:`toas_planner.planner.boundary_scan.envelope_cap_numpy`.
 
 numba's on-disk cache keeps the compiled code between processes; the
 first call in a process loads it (:func:`warm_up`).
@@ -536,6 +538,48 @@ def fit_type1_loop(T, total, threshold, length, vs, ve, a_acc, a_dec, v_end):
         v_end[c] = vs + 0.5 * acc * a_t - 0.5 * dec * c_t
 
 
+@_jit
+def envelope_cap_loop(s_b, s, v_lim, a_max, j_max, short_dv, a_over_j, steps):
+    """Return ``min_k`` of the highest speed at ``s_b`` that still reaches ``v_lim[k]``.
+
+    The bisection of :func:`toas_planner.planner.boundary_scan.envelope_cap_numpy`
+    per sample, operation for operation: ``short_dv`` is its ``a_max ** 2 /
+    j_max`` and ``a_over_j`` its ``a_max / j_max`` (formed by the caller as
+    numpy forms them). Two exits that cannot change the minimum: a sample is
+    skipped when its limit (the bisection's lower end, which only rises) is
+    not below the minimum so far, and its bisection stops once the lower end
+    reaches that minimum or the midpoint no longer moves (then no later step
+    changes the lower end). NaN propagates as in ``numpy.min``.
+    """
+    best = np.inf
+    for k in range(s.shape[0]):
+        v1 = v_lim[k]
+        if v1 >= best:
+            continue
+        d = abs(s[k] - s_b)
+        lo = v1
+        hi = np.sqrt(v1 * v1 + 2.0 * a_max * d) + 1e-12
+        for _ in range(steps):
+            mid = 0.5 * (lo + hi)
+            dv = abs(mid - v1)
+            if dv <= short_dv:
+                dist = (v1 + mid) * np.sqrt(dv / j_max)
+            else:
+                dist = 0.5 * (v1 + mid) * (dv / a_max + a_over_j)
+            lo_was, hi_was = lo, hi
+            if dist <= d:
+                lo = mid
+            else:
+                hi = mid
+            if mid == lo_was or mid == hi_was or lo >= best:
+                break
+        if lo != lo:
+            return lo
+        if lo < best:
+            best = lo
+    return best
+
+
 def warm_up():
     """Load (or compile) the loops with the argument types the planner passes."""
     table = np.zeros((1, 6))
@@ -556,3 +600,4 @@ def warm_up():
                    np.empty(1))
     peak_speed_loop(1.0, 0.0, 0.0, 1.0, one + 1.0, one + 1.0, one + 1.0, one + 1.0, np.empty(1),
                     np.empty(1, dtype=np.int8))
+    envelope_cap_loop(0.0, one, one, 1.0, 1.0, 1.0, 1.0, 1)

@@ -1,0 +1,57 @@
+"""The compiled envelope cap of the TOAS split boundaries against its numpy reference, bit for bit."""
+
+import numpy as np
+import pytest
+
+from toas_planner.planner import boundary_scan
+from toas_planner.planner.boundary_scan import envelope_cap, envelope_cap_numpy
+from toas_planner.scurve.tables import HAVE_NUMBA
+
+
+def _limit(rng, n):
+    s = np.sort(rng.uniform(0.0, 0.5, n))
+    v = 0.05 + 0.4 * rng.random(n) * (1.0 + np.sin(40.0 * s))
+    return s, v
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_compiled_envelope_cap_equals_the_numpy_bisection(seed):
+    assert HAVE_NUMBA, "numba is a pinned dependency"
+    rng = np.random.default_rng(seed)
+    s, v = _limit(rng, int(rng.integers(1, 400)))
+    # Limits from the two limit sets' scales: short (sqrt) and long (linear) speed changes.
+    for a_max, j_max in ((2.0, 20.0), (0.5, 100.0), (3.0, 1.0)):
+        for s_b in np.concatenate([rng.uniform(-0.05, 0.55, 8), s[[0, -1]]]):
+            want = envelope_cap_numpy(s_b, s, v, a_max, j_max)
+            got = envelope_cap(s_b, s, v, a_max, j_max)
+            assert got == want, (seed, a_max, j_max, s_b)
+
+
+def test_the_cap_binds_somewhere_and_is_reachable_from_every_sample():
+    # A check of the reference itself against its definition: from the cap the
+    # limit is reachable at every sample, and a hair above it at some sample not.
+    rng = np.random.default_rng(3)
+    s, v = _limit(rng, 200)
+    s_b, a_max, j_max = 0.25, 2.0, 20.0
+    cap = envelope_cap(s_b, s, v, a_max, j_max)
+    d = np.abs(s - s_b)
+    reach = boundary_scan.speed_change_distance(v, np.maximum(v, cap), a_max, j_max)
+    assert np.all(reach <= d + 1e-12)
+    above = boundary_scan.speed_change_distance(v, np.maximum(v, cap * (1 + 1e-9)), a_max,
+                                                j_max)
+    assert np.any(above > d)
+
+
+def test_empty_and_nan_limits_behave_like_numpy():
+    assert envelope_cap(0.1, np.zeros(0), np.zeros(0), 2.0, 20.0) == np.inf
+    s = np.array([0.0, 0.1, 0.2])
+    v = np.array([0.3, np.nan, 0.1])
+    assert np.isnan(envelope_cap(0.05, s, v, 2.0, 20.0))
+    assert np.isnan(envelope_cap_numpy(0.05, s, v, 2.0, 20.0))
+
+
+def test_without_numba_the_numpy_reference_runs(monkeypatch):
+    monkeypatch.setattr(boundary_scan, "HAVE_NUMBA", False)
+    rng = np.random.default_rng(8)
+    s, v = _limit(rng, 50)
+    assert envelope_cap(0.2, s, v, 2.0, 20.0) == envelope_cap_numpy(0.2, s, v, 2.0, 20.0)
