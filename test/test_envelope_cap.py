@@ -1,4 +1,4 @@
-"""The compiled envelope cap of the TOAS split boundaries against its numpy reference, bit for bit."""
+"""The compiled envelope cap of the TOAS split boundaries against its numpy reference."""
 
 import numpy as np
 import pytest

@@ -14,20 +14,26 @@ the chain rule::
 """
 
 from dataclasses import dataclass
-from typing import Optional
+from typing import TYPE_CHECKING, Any, List, Optional, Tuple
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from toas_planner import tolerances
-from toas_planner.kinematics.clik import ClikResult, ClikStatus, track_path
+from toas_planner.kinematics.clik import ClikOptions, ClikResult, ClikStatus, track_path
 from toas_planner.kinematics.robot import default_tool_rotation
 from toas_planner.scurve.tables import HAVE_NUMBA
+
+if TYPE_CHECKING:
+    from toas_planner.kinematics.joint_limits import JointLimits
+    from toas_planner.kinematics.robot import RobotData, RobotModel
 
 __all__ = ["JointPath", "JointPathResult", "task_errors"]
 
 
-def task_errors(robot, data, q, positions, R_target):
+def task_errors(robot: "RobotModel", data: "RobotData", q: ArrayLike, positions: ArrayLike,
+                R_target: ArrayLike) -> Tuple[np.ndarray, np.ndarray]:
     """Tool position and orientation errors of configurations against targets.
 
     Parameters
@@ -64,7 +70,8 @@ def task_errors(robot, data, q, positions, R_target):
     trace = np.einsum("ij,kij->k", np.asarray(R_target, dtype=float), tool_R)
     cos_angle = np.clip(0.5 * (trace - 1.0), -1.0, 1.0)
     # arccos loses precision near 0; use the skew part for small angles instead.
-    relative = np.einsum("ij,kjl->kil", R_target, np.transpose(tool_R, (0, 2, 1)))
+    relative = np.einsum("ij,kjl->kil", np.asarray(R_target, dtype=float),
+                         np.transpose(tool_R, (0, 2, 1)))
     skew = 0.5 * np.stack([relative[:, 2, 1] - relative[:, 1, 2],
                            relative[:, 0, 2] - relative[:, 2, 0],
                            relative[:, 1, 0] - relative[:, 0, 1]], axis=1)
@@ -72,7 +79,7 @@ def task_errors(robot, data, q, positions, R_target):
     return pos_err, rot_err
 
 
-def _array(value, name, shape_tail):
+def _array(value: ArrayLike, name: str, shape_tail: Tuple[int, ...]) -> np.ndarray:
     arr = np.array(value, dtype=float)
     if arr.ndim != 1 + len(shape_tail) or arr.shape[1:] != shape_tail:
         want = "(N" + "".join(f", {d}" for d in shape_tail) + ")"
@@ -98,7 +105,8 @@ class JointPath:
         (N, n) q''(s) at the nodes (rad/m^2).
     """
 
-    def __init__(self, s, q, dq_ds, d2q_ds2):
+    def __init__(self, s: ArrayLike, q: ArrayLike, dq_ds: ArrayLike,
+                 d2q_ds2: ArrayLike) -> None:
         s = _array(s, "s", ())
         if s.size < 2:
             raise ValueError(f"s must hold at least 2 nodes, got {s.size}")
@@ -130,7 +138,7 @@ class JointPath:
         coef[:, 4] = (-30 * delta0 + 14 * h * delta1 - 2 * h * h * delta2) / (2 * h ** 4)
         coef[:, 5] = (12 * delta0 - 6 * h * delta1 + h * h * delta2) / (2 * h ** 5)
         powers = np.arange(6, dtype=float)
-        self._coefs = []
+        self._coefs: List[np.ndarray] = []
         for order in range(4):
             factor = np.ones(6 - order)
             for j in range(order):
@@ -143,7 +151,7 @@ class JointPath:
         self._s, self._q, self._dq, self._ddq = s, q, dq, ddq
 
     @classmethod
-    def from_clik(cls, result):
+    def from_clik(cls, result: ClikResult) -> "JointPath":
         """Build from a successful :class:`toas_planner.kinematics.clik.ClikResult`.
 
         Raises
@@ -157,8 +165,11 @@ class JointPath:
         return cls(result.s, result.q, result.dq_ds, result.d2q_ds2)
 
     @classmethod
-    def from_path(cls, robot, path, R_target=None, spacing=1e-3, q_start=None, limits=None,
-                  options=None, refine_tol=None, min_spacing=1e-9):
+    def from_path(cls, robot: "RobotModel", path: Any, R_target: Optional[ArrayLike] = None,
+                  spacing: float = 1e-3, q_start: Optional[ArrayLike] = None,
+                  limits: Optional["JointLimits"] = None, options: Optional[ClikOptions] = None,
+                  refine_tol: Optional[float] = None,
+                  min_spacing: float = 1e-9) -> "JointPathResult":
         """Track a whole path by CLIK and interpolate it, refining where needed.
 
         Nodes start uniform at ``spacing``. Where a sample converges far
@@ -240,26 +251,26 @@ class JointPath:
             s = np.union1d(s, extra.ravel())
 
     @property
-    def length(self):
+    def length(self) -> float:
         """float: arc length covered, last node minus first (m)."""
         return float(self._s[-1] - self._s[0])
 
     @property
-    def s_nodes(self):
+    def s_nodes(self) -> np.ndarray:
         """numpy.ndarray: (N,) node arc lengths (m)."""
         return self._s
 
     @property
-    def q_nodes(self):
+    def q_nodes(self) -> np.ndarray:
         """numpy.ndarray: (N, n) node joint angles (rad)."""
         return self._q
 
     @property
-    def n_joints(self):
+    def n_joints(self) -> int:
         """int: number of joints n."""
         return self._q.shape[1]
 
-    def q(self, s, order=0):
+    def q(self, s: ArrayLike, order: int = 0) -> np.ndarray:
         """Evaluate the joint path or a derivative w.r.t. arc length.
 
         Parameters
@@ -300,7 +311,7 @@ class JointPath:
             return out[0] if scalar else out
         return self._numpy_q(s_arr, order, scalar)
 
-    def _numpy_q(self, s_arr, order, scalar):
+    def _numpy_q(self, s_arr: np.ndarray, order: int, scalar: bool) -> np.ndarray:
         """:meth:`q` in numpy: the reference of the compiled loop."""
         idx = np.searchsorted(self._s, s_arr, side="right") - 1
         np.clip(idx, 0, self._s.size - 2, out=idx)
@@ -333,6 +344,6 @@ class JointPathResult:
     message: str
 
     @property
-    def ok(self):
+    def ok(self) -> bool:
         """bool: True when the whole path was tracked."""
         return self.status is ClikStatus.SUCCESS

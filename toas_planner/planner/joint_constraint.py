@@ -32,7 +32,9 @@ is installed, bit for bit equal to the numpy version (tested).
 import importlib.util
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from toas_planner.kinematics.joint_path import JointPath
 from toas_planner.scurve.tables import RateTable, ShiftedRateConstraint
 
 #: numba is a pinned dependency; the numpy path stays as the reference and
@@ -41,7 +43,7 @@ from toas_planner.scurve.tables import RateTable, ShiftedRateConstraint
 HAVE_NUMBA = importlib.util.find_spec("numba") is not None
 
 
-def warm_up():
+def warm_up() -> None:
     """Load (or compile) the compiled loops now, e.g. at a node's start-up.
 
     The first call in a process otherwise pays it: about a second with
@@ -81,7 +83,8 @@ class JointRateConstraint:
     thread-safe.
     """
 
-    def __init__(self, joint_path, qd_lim, qdd_lim, spacing=GRID_SPACING_M, compiled=True):
+    def __init__(self, joint_path: JointPath, qd_lim: ArrayLike, qdd_lim: ArrayLike,
+                 spacing: float = GRID_SPACING_M, compiled: bool = True) -> None:
         qd_lim = np.asarray(qd_lim, dtype=float)
         qdd_lim = np.asarray(qdd_lim, dtype=float)
         n = joint_path.n_joints
@@ -121,7 +124,7 @@ class JointRateConstraint:
         #: The tables as the segment searches' compiled check reads them.
         self.rate_table = RateTable(s_lo, self._h, count, table, n)
 
-    def __call__(self, s, sd, sdd):
+    def __call__(self, s: ArrayLike, sd: ArrayLike, sdd: ArrayLike) -> np.ndarray:
         """Return the largest joint-limit ratio at each sample.
 
         Parameters
@@ -154,7 +157,7 @@ class JointRateConstraint:
             return out.reshape(shape)
         return self._numpy_ratio(s, sd, sdd).reshape(shape)
 
-    def _numpy_ratio(self, s, sd, sdd):
+    def _numpy_ratio(self, s: np.ndarray, sd: np.ndarray, sdd: np.ndarray) -> np.ndarray:
         u = np.clip((s - self._s_lo) / self._h, 0.0, self._count - 1.0)
         i = np.minimum(u.astype(np.intp), self._count - 2)
         w = (u - i)[:, None]
@@ -166,7 +169,7 @@ class JointRateConstraint:
         vel = np.abs(sd) * pqv[:, 2 * n]
         return np.maximum(vel, acc.max(axis=1))
 
-    def shifted(self, s0):
+    def shifted(self, s0: float) -> ShiftedRateConstraint:
         """Return ``f(x, v, a) = self(s0 + x, v, a)`` for a segment starting at ``s0`` (m).
 
         A :class:`~toas_planner.scurve.tables.ShiftedRateConstraint`, so the

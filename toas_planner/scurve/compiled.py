@@ -26,6 +26,8 @@ numba's on-disk cache keeps the compiled code between processes; the
 first call in a process loads it (:func:`warm_up`).
 """
 
+from typing import Tuple
+
 import numba
 import numpy as np
 
@@ -35,7 +37,8 @@ _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
 @_jit
-def _rate_ratio(s, v, a, s_lo, h, count, table, n):
+def _rate_ratio(s: float, v: float, a: float, s_lo: float, h: float, count: int,
+                table: np.ndarray, n: int) -> float:
     """One sample of the rate table's ratio (the order of ``_numpy_ratio``)."""
     m = 2 * n + 1
     u = (s - s_lo) / h
@@ -55,14 +58,15 @@ def _rate_ratio(s, v, a, s_lo, h, count, table, n):
 
 
 @_jit
-def rate_ratio_loop(s, sd, sdd, s_lo, h, count, table, n, out):
+def rate_ratio_loop(s: np.ndarray, sd: np.ndarray, sdd: np.ndarray, s_lo: float, h: float,
+                    count: int, table: np.ndarray, n: int, out: np.ndarray) -> None:
     """Fill ``out[k]`` with the ratio at ``(s[k], sd[k], sdd[k])`` (NaN propagates)."""
     for k in range(s.shape[0]):
         out[k] = _rate_ratio(s[k], sd[k], sdd[k], s_lo, h, count, table, n)
 
 
 @_jit
-def _bisect(x, xp, lo, hi):
+def _bisect(x: float, xp: np.ndarray, lo: int, hi: int) -> int:
     """Return j in [lo, hi) with xp[j] <= x < xp[j + 1], given xp[lo] <= x < xp[hi]."""
     while hi - lo > 1:
         mid = (lo + hi) >> 1
@@ -74,7 +78,7 @@ def _bisect(x, xp, lo, hi):
 
 
 @_jit
-def _interp(x, xp, fp, guess):
+def _interp(x: float, xp: np.ndarray, fp: np.ndarray, guess: int) -> Tuple[float, int]:
     """``numpy.interp(x, xp, fp)`` of one finite ``x`` on strictly increasing ``xp``.
 
     numpy's algorithm: ends and exact nodes return the node value, inside an
@@ -113,7 +117,7 @@ def _interp(x, xp, fp, guess):
 
 
 @_jit
-def _jerks(T, A, D, c, J):
+def _jerks(T: np.ndarray, A: np.ndarray, D: np.ndarray, c: int, J: np.ndarray) -> None:
     """``jerks_from_accelerations`` of candidate ``c`` into ``J`` (7,)."""
     for k in range(7):
         J[k] = 0.0
@@ -128,7 +132,8 @@ def _jerks(T, A, D, c, J):
 
 
 @_jit
-def _bounds_ok(T, A, D, V, c, v_start, bounds):
+def _bounds_ok(T: np.ndarray, A: np.ndarray, D: np.ndarray, V: np.ndarray, c: int,
+               v_start: float, bounds: Tuple[float, ...]) -> bool:
     """Return the cheap inequality checks of ``feasible_candidates`` for candidate ``c``.
 
     ``bounds`` = (a_lo, d_lo, a_hi, d_hi, jt, v_peak_hi, v_end_lo, type1,
@@ -157,9 +162,13 @@ def _bounds_ok(T, A, D, V, c, v_start, bounds):
 
 
 @_jit
-def feasible_loop(T, A, D, V, check_bounds, bounds, v_start, v_end, phase, frac, has_v_lim,
-                  v_off, xp, fp, tol, margin, has_rate, r_off, s_lo, h, count, table, n,
-                  r_bound, group, out):
+def feasible_loop(T: np.ndarray, A: np.ndarray, D: np.ndarray, V: np.ndarray,
+                  check_bounds: bool, bounds: Tuple[float, ...], v_start: float,
+                  v_end: float, phase: np.ndarray, frac: np.ndarray, has_v_lim: bool,
+                  v_off: float, xp: np.ndarray, fp: np.ndarray, tol: float, margin: float,
+                  has_rate: bool, r_off: float, s_lo: float, h: float, count: int,
+                  table: np.ndarray, n: int, r_bound: float, group: np.ndarray,
+                  out: np.ndarray) -> None:
     """Feasibility of every candidate: 1 feasible, 0 not, -1 undecided.
 
     ``T`` (N, 7) durations, ``A``, ``D``, ``V`` (N,) block accelerations
@@ -246,8 +255,10 @@ def feasible_loop(T, A, D, V, check_bounds, bounds, v_start, v_end, phase, frac,
 
 
 @_jit
-def dense_bad_loop(T, J, v_start, times, has_v_lim, v_off, xp, fp, tol, has_rate, r_off,
-                   s_lo, h, count, table, n, first_only, bad):
+def dense_bad_loop(T: np.ndarray, J: np.ndarray, v_start: float, times: np.ndarray,
+                   has_v_lim: bool, v_off: float, xp: np.ndarray, fp: np.ndarray, tol: float,
+                   has_rate: bool, r_off: float, s_lo: float, h: float, count: int,
+                   table: np.ndarray, n: int, first_only: bool, bad: np.ndarray) -> bool:
     """Mark the times of one profile that break the speed limit or the rate table.
 
     The states of :func:`~toas_planner.scurve.profile.evaluate_batch` (time
@@ -303,7 +314,8 @@ def dense_bad_loop(T, J, v_start, times, has_v_lim, v_off, xp, fp, tol, has_rate
 
 
 @_jit
-def _skewed_phases(dv, a_max, j_outer, j_inner):
+def _skewed_phases(dv: float, a_max: float, j_outer: float,
+                   j_inner: float) -> Tuple[float, float, float]:
     """``time_optimal._skewed_phases`` of one block (same operations)."""
     dv = max(dv, 0.0) if dv == dv else dv
     k = 0.5 * (1.0 / j_outer + 1.0 / j_inner)
@@ -314,7 +326,7 @@ def _skewed_phases(dv, a_max, j_outer, j_inner):
 
 
 @_jit
-def _ramp_moment(t1, t2, t3):
+def _ramp_moment(t1: float, t2: float, t3: float) -> float:
     """Return the distance moment of a jerk-limited ramp with phases t1, t2, t3 (s^2).
 
     The acceleration (or deceleration) block's distance is ``v0 (t1 + t2 + t3)
@@ -326,7 +338,8 @@ def _ramp_moment(t1, t2, t3):
 
 
 @_jit
-def _skewed_distance(vs, v_peak, v_end, j1, j3, a_acc, j5, j7, a_dec):
+def _skewed_distance(vs: float, v_peak: float, v_end: float, j1: float, j3: float,
+                     a_acc: float, j5: float, j7: float, a_dec: float) -> float:
     """Return the block distance of ``time_optimal._skewed_durations`` (same operations)."""
     t1, t2, t3 = _skewed_phases(v_peak - vs, a_acc, j1, j3)
     t7, t6, t5 = _skewed_phases(v_peak - v_end, a_dec, j7, j5)
@@ -343,7 +356,9 @@ def _skewed_distance(vs, v_peak, v_end, j1, j3, a_acc, j5, j7, a_dec):
 
 
 @_jit
-def skewed_top_loop(end_is_peak, vs, ve, length, lo, hi, shapes, iterations, out):
+def skewed_top_loop(end_is_peak: bool, vs: float, ve: float, length: float, lo: np.ndarray,
+                    hi: np.ndarray, shapes: np.ndarray, iterations: int,
+                    out: np.ndarray) -> None:
     """``time_optimal.skewed_speed_range``'s bisection per family (Types 1 and 2.1).
 
     ``end_is_peak``: Type 2.1 (the end speed is the parameter), else the
@@ -374,7 +389,7 @@ def skewed_top_loop(end_is_peak, vs, ve, length, lo, hi, shapes, iterations, out
 
 
 @_jit
-def _block_distance(v0, v1, a_max, j_max):
+def _block_distance(v0: float, v1: float, a_max: float, j_max: float) -> float:
     """``transitions._block_distance_float`` (same operations)."""
     dv = abs(v1 - v0)
     if dv * j_max > a_max * a_max:
@@ -387,12 +402,15 @@ def _block_distance(v0, v1, a_max, j_max):
 
 
 @_jit
-def _peak_gap(vp, vs, ve, aa, ad, ja, jd, length):
+def _peak_gap(vp: float, vs: float, ve: float, aa: float, ad: float, ja: float, jd: float,
+              length: float) -> float:
     return _block_distance(vs, vp, aa, ja) + _block_distance(vp, ve, ad, jd) - length
 
 
 @_jit
-def _brent_peak(xa, xb, xtol, rtol, maxiter, vs, ve, aa, ad, ja, jd, length):
+def _brent_peak(xa: float, xb: float, xtol: float, rtol: float, maxiter: int, vs: float,
+                ve: float, aa: float, ad: float, ja: float, jd: float,
+                length: float) -> Tuple[float, bool]:
     """Brent's bracketing root search of :func:`_peak_gap` between ``xa`` and ``xb``.
 
     The steps of scipy's ``brentq`` (its C implementation, in the same
@@ -450,7 +468,9 @@ def _brent_peak(xa, xb, xtol, rtol, maxiter, vs, ve, aa, ad, ja, jd, length):
 
 
 @_jit
-def peak_speed_loop(length, vs, ve, cap, a_acc, a_dec, j_acc, j_dec, out, state):
+def peak_speed_loop(length: float, vs: float, ve: float, cap: float, a_acc: np.ndarray,
+                    a_dec: np.ndarray, j_acc: np.ndarray, j_dec: np.ndarray,
+                    out: np.ndarray, state: np.ndarray) -> None:
     """``transitions.max_peak_velocity`` for every block-limit set (same operations).
 
     ``state[m]``: 1 ``out[m]`` is the peak speed, 0 none fits (None), -1
@@ -486,7 +506,9 @@ def peak_speed_loop(length, vs, ve, cap, a_acc, a_dec, j_acc, j_dec, out, state)
 
 
 @_jit
-def fit_type1_loop(T, total, threshold, length, vs, ve, a_acc, a_dec, v_end):
+def fit_type1_loop(T: np.ndarray, total: np.ndarray, threshold: np.ndarray, length: float,
+                   vs: float, ve: float, a_acc: np.ndarray, a_dec: np.ndarray,
+                   v_end: np.ndarray) -> None:
     """``candidates.fit_candidates`` of Type 1 (same operations), T4 repaired in place.
 
     ``T`` (N, 7) durations after the type's zeroing; ``total`` (N,) their
@@ -539,7 +561,8 @@ def fit_type1_loop(T, total, threshold, length, vs, ve, a_acc, a_dec, v_end):
 
 
 @_jit
-def envelope_cap_loop(s_b, s, v_lim, a_max, j_max, short_dv, a_over_j, steps):
+def envelope_cap_loop(s_b: float, s: np.ndarray, v_lim: np.ndarray, a_max: float,
+                      j_max: float, short_dv: float, a_over_j: float, steps: int) -> float:
     """Return ``min_k`` of the highest speed at ``s_b`` that still reaches ``v_lim[k]``.
 
     The bisection of :func:`toas_planner.planner.boundary_scan.envelope_cap_numpy`
@@ -580,7 +603,7 @@ def envelope_cap_loop(s_b, s, v_lim, a_max, j_max, short_dv, a_over_j, steps):
     return best
 
 
-def warm_up():
+def warm_up() -> None:
     """Load (or compile) the loops with the argument types the planner passes."""
     table = np.zeros((1, 6))
     table.setflags(write=False)  # the planner's tables are read-only
