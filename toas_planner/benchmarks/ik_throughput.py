@@ -68,6 +68,7 @@ def run() -> dict[str, Any]:
                  "joint_path_ok": jp_result.ok}
         if jp_result.ok:
             jp = jp_result.joint_path
+            assert jp is not None  # a result that is ok has its joint path
             dense = jp.q(np.linspace(0.0, jp.length, 200001))
             ratio = np.abs(dense).max(axis=0) / robot.position_upper
             entry.update(joint_path_nodes=int(jp.s_nodes.size),

@@ -530,6 +530,7 @@ def _plan_one(request: PlanRequest) -> PlanResult:
                       message=f"path not trackable{where}: {jp_result.status.value}: "
                               f"{jp_result.message}")
     jp = jp_result.joint_path
+    assert jp is not None  # a result that is ok has its joint path
 
     stages.start()
     trial = plan_trial(path, request.v_start, request.v_end, ee, request.ts,
