@@ -16,6 +16,7 @@ from toas_planner.planner.methods import executable_method_names
 
 if TYPE_CHECKING:
     from toas_planner.ros.execute_client import ExecuteOutcome
+    from toas_planner_interfaces.action import ExecutePath
 
 #: Width of the progress bar (characters).
 BAR_WIDTH = 30
@@ -40,7 +41,7 @@ def register(subparsers: Subparsers) -> None:
     parser.set_defaults(handler=run)
 
 
-def progress_line(feedback: Any) -> str:
+def progress_line(feedback: "ExecutePath.Feedback") -> str:
     """Return the one-line progress bar of a feedback message (``ExecutePath.Feedback``)."""
     fraction = min(max(feedback.fraction, 0.0), 1.0)
     filled = int(round(fraction * BAR_WIDTH))
@@ -55,8 +56,9 @@ def progress_line(feedback: Any) -> str:
 
 def result_report(outcome: "ExecuteOutcome") -> dict[str, Any]:
     """Return the result of a goal as a dict (the printed report)."""
-    # An ExecutePath.Result; the generated message classes carry no types.
-    result: Any = outcome.result
+    result = outcome.result
+    if result is None:
+        raise ValueError("outcome: the goal was rejected (no result)")
     return {"status": outcome.status, "message": result.message,
             "planned_duration_s": result.planned_duration,
             "execution_time_s": result.execution_time, "arc_length_m": result.arc_length,
@@ -77,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
                      v_max=args.v_max, a_max=args.a_max, j_max=args.j_max)
     tty = sys.stderr.isatty()
 
-    def show(feedback: Any) -> None:
+    def show(feedback: "ExecutePath.Feedback") -> None:
         line = progress_line(feedback)
         sys.stderr.write(("\r" + line) if tty else (line + "\n"))
         sys.stderr.flush()

@@ -52,7 +52,7 @@ class JointLimits:
         Name of the velocity/acceleration set these came from.
     """
 
-    names: tuple
+    names: tuple[str, ...]
     position_lower: np.ndarray
     position_upper: np.ndarray
     velocity: np.ndarray

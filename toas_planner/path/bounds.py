@@ -69,8 +69,8 @@ class PathBounds:
         once it is known.
     """
 
-    workspace_min: tuple = (-4.0, -4.0, -4.0)
-    workspace_max: tuple = (4.0, 4.0, 4.0)
+    workspace_min: tuple[float, float, float] = (-4.0, -4.0, -4.0)
+    workspace_max: tuple[float, float, float] = (4.0, 4.0, 4.0)
     max_degree: int = 7
     min_knot_domain: float = 1e-6
     max_knot_domain: float = 1e6

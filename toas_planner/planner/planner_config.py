@@ -65,11 +65,11 @@ class PlannerDefaults:
         (sets without an entry use the ``ClikOptions`` default).
     """
 
-    end_effector: dict
+    end_effector: dict[str, EndEffectorLimits]
     ts: float
     vlc: str
     max_repair_iterations: int
-    null_space_gain: Optional[dict] = None
+    null_space_gain: Optional[dict[str, float]] = None
 
 
 def load_planner_defaults(path: str | Path | None = None) -> PlannerDefaults:

@@ -6,7 +6,8 @@ the arrays of :class:`toas_planner.review.bag_data.ExecutionData`.
 """
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from collections.abc import Mapping
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
@@ -14,6 +15,7 @@ import numpy.typing as npt
 from toas_planner.tolerances import LIMIT_SET_INFERENCE_RELATIVE
 
 if TYPE_CHECKING:
+    from toas_planner.kinematics.joint_limits import JointLimits
     from toas_planner.kinematics.robot import RobotModel
 
 #: Sampling period assumed when a bag has no planned trajectory (s).
@@ -59,10 +61,11 @@ class LimitSetGuess:
 
     name: str
     fits: bool
-    worst_ratio: dict
+    worst_ratio: dict[str, float]
 
 
-def infer_limit_set(qd: np.ndarray, qdd: np.ndarray, candidates: dict[str, Any]) -> LimitSetGuess:
+def infer_limit_set(qd: np.ndarray, qdd: np.ndarray,
+                    candidates: "Mapping[str, JointLimits]") -> LimitSetGuess:
     """Guess the joint-limit set a planned trajectory was made for.
 
     A planner under limits L uses them nearly fully, so among the sets the

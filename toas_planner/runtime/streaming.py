@@ -24,7 +24,6 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -166,8 +165,9 @@ class PeriodicStreamer:
         """Return the :class:`StreamReport` of the last finished run, or None."""
         return self._report
 
-    def start(self, n_samples: int, send: Callable[..., Any],
-              on_done: Callable[..., Any] | None = None, start_s: float | None = None,
+    def start(self, n_samples: int, send: Callable[[int], object],
+              on_done: Callable[["StreamReport"], object] | None = None,
+              start_s: float | None = None,
               planned: int | None = None) -> bool:
         """Start a run; return False (and do nothing) if one is in progress.
 

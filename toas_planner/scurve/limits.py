@@ -4,6 +4,8 @@ import math
 from dataclasses import dataclass
 from typing import Any, Callable, Optional
 
+import numpy as np
+
 
 def _positive(name: str, value: Any) -> float:
     value = float(value)
@@ -45,8 +47,8 @@ class SegmentLimits:
     a_acc_max: float
     a_dec_max: float
     j_max: float
-    v_lim: Optional[Callable] = None
-    path_constraint: Optional[Callable] = None
+    v_lim: Optional[Callable[[np.ndarray], np.ndarray]] = None
+    path_constraint: Optional[Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]] = None
 
     def __post_init__(self) -> None:
         """Validate and normalise every field (ValueError names it)."""

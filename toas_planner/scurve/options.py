@@ -24,26 +24,25 @@ class AsymmetricOptions:
     population_size: int = 12
     iterations: int = 10
     spiral_b: float = 1.0
-    spiral_l_range: tuple = (0.0, 1.0)
-    weights: tuple = (1.0,) * 7
+    spiral_l_range: tuple[float, float] = (0.0, 1.0)
+    weights: tuple[float, ...] = (1.0,) * 7
     bound_factor: float = 1.0
     perturbed_fraction: float = 0.5
     perturbation: float = 0.25
-    samples_per_phase: tuple = (16, 8, 16, 32, 16, 8, 16)
+    samples_per_phase: tuple[int, ...] = (16, 8, 16, 32, 16, 8, 16)
     v_lim_margin: float = 0.003
     constraint_margin: float = 0.01
     verify_dt: float = 1e-3
     verify_dx: float = 1e-5
     verify_per_phase: int = 64
     refinements: int = 3
-    seed_jerk_scales: tuple = (1.0, 0.25, 0.06, 0.015)
-    seed_jerk_scales_fine: tuple = (1.0, 0.7, 0.5, 0.35, 0.25, 0.18, 0.125, 0.09, 0.06, 0.045,
-                                    0.03, 0.015, 0.0075, 0.003)
-    seed_skewed_scales: tuple = (1.0, 0.8185, 0.6699, 0.5483, 0.4488, 0.3673, 0.3006, 0.2461,
-                                 0.2014, 0.1648, 0.1349, 0.1104, 0.09038, 0.07397, 0.06054,
-                                 0.04955, 0.04056, 0.03319, 0.02717, 0.02224, 0.0182, 0.0149,
-                                 0.01219, 0.009979, 0.008168, 0.006685, 0.005472, 0.004478,
-                                 0.003665, 0.003)
+    seed_jerk_scales: tuple[float, ...] = (1.0, 0.25, 0.06, 0.015)
+    seed_jerk_scales_fine: tuple[float, ...] = (
+        1.0, 0.7, 0.5, 0.35, 0.25, 0.18, 0.125, 0.09, 0.06, 0.045, 0.03, 0.015, 0.0075, 0.003)
+    seed_skewed_scales: tuple[float, ...] = (
+        1.0, 0.8185, 0.6699, 0.5483, 0.4488, 0.3673, 0.3006, 0.2461, 0.2014, 0.1648, 0.1349,
+        0.1104, 0.09038, 0.07397, 0.06054, 0.04955, 0.04056, 0.03319, 0.02717, 0.02224, 0.0182,
+        0.0149, 0.01219, 0.009979, 0.008168, 0.006685, 0.005472, 0.004478, 0.003665, 0.003)
     seed_refine_rounds: int = 2
     seed_grid: int = 10
     seed_rounds: int = 3

@@ -12,7 +12,7 @@ coefficients A and C are drawn per agent (scalars), which makes the test
 import enum
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Optional
+from typing import Optional
 
 import numpy as np
 
@@ -50,9 +50,9 @@ class WoaResult:
     accepted: int
 
 
-def maximize_woa(evaluate: Callable[..., Any], initial: np.ndarray, lower: np.ndarray,
-                 upper: np.ndarray, iterations: int, rng: np.random.Generator,
-                 spiral_b: float = 1.0,
+def maximize_woa(evaluate: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+                 initial: np.ndarray, lower: np.ndarray, upper: np.ndarray, iterations: int,
+                 rng: np.random.Generator, spiral_b: float = 1.0,
                  spiral_l_range: tuple[float, float] = (0.0, 1.0)) -> WoaResult:
     """Maximise a fitness over a box with the whale optimisation algorithm.
 

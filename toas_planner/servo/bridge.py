@@ -133,7 +133,7 @@ class BridgeConfig:
         commanded position).
     """
 
-    joint_names: tuple
+    joint_names: tuple[str, ...]
     position_min_rad: np.ndarray
     position_max_rad: np.ndarray
     initial_position_rad: np.ndarray
@@ -295,10 +295,10 @@ class BridgeSnapshot:
 
     cycle: int
     time_s: float
-    joint_names: tuple
+    joint_names: tuple[str, ...]
     position_rad: np.ndarray
     velocity_rad_s: np.ndarray
-    drives: tuple
+    drives: tuple[DriveDiagnostics, ...]
     commands_received: int
     commands_applied: int
     commands_rejected: int
