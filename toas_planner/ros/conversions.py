@@ -285,7 +285,7 @@ def series_msg(series: Mapping[str, npt.ArrayLike]) -> Float64MultiArray:
 
 
 def series_from_msg(msg: Float64MultiArray) -> dict[str, np.ndarray]:
-    """Invert :func:`series_msg`: return ``{label: numpy array}``."""
+    """Invert :func:`series_msg`: return ``{label: (N,) numpy array}`` in the message's units."""
     labels = msg.layout.dim[0].label.split(",") if msg.layout.dim else []
     n = msg.layout.dim[1].size if len(msg.layout.dim) > 1 else 0
     data = np.asarray(msg.data, dtype=float)

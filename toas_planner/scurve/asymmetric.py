@@ -73,7 +73,15 @@ class _Evaluator:
         self.families: dict[tuple[tuple[tuple[float, float], ...], bool], Family] = {}
 
     def add_samples(self, durations: np.ndarray, bad_times: npt.ArrayLike) -> None:
-        """Add the phase positions of violating times to the sample plan."""
+        """Add the phase positions of violating times to the sample plan.
+
+        Parameters
+        ----------
+        durations : ndarray, shape (7,)
+            The candidate's phase durations (s).
+        bad_times : array_like, shape (K,)
+            Its violating times (s).
+        """
         tau = np.concatenate([[0.0], np.cumsum(durations)])
         k = np.clip(np.searchsorted(tau, bad_times, side="right") - 1, 0, 6)
         keep = durations[k] > 0.0
@@ -84,7 +92,22 @@ class _Evaluator:
 
     def fit(self, X: np.ndarray,
             groups: np.ndarray | None = None) -> tuple[Candidates, np.ndarray]:
-        """Fit ``X`` and test it; with ``groups`` only each group's last feasible row is True."""
+        """Fit ``X`` and test it; with ``groups`` only each group's last feasible row is True.
+
+        Parameters
+        ----------
+        X : ndarray, shape (N, 7)
+            Phase durations (s) of N candidates.
+        groups : ndarray of int, shape (N,), optional
+            Group of each row (see :func:`feasible_candidates`).
+
+        Returns
+        -------
+        cands : Candidates
+            The fitted candidates (block accelerations from the equality constraints).
+        ok : ndarray of bool, shape (N,)
+            Feasibility of each.
+        """
         # Far-out WOA moves may overflow; such candidates come out non-finite
         # and are rejected by the feasibility test.
         with np.errstate(all="ignore"):
