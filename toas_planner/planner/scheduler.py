@@ -220,7 +220,7 @@ class SegmentScheduler(Scheduler):
         """Return the speed limit the segments are planned under (default: the VLC)."""
         return problem.vlc
 
-    def boundaries(self, problem: SchedulingProblem) -> tuple:
+    def boundaries(self, problem: SchedulingProblem) -> tuple[np.ndarray, np.ndarray | None]:
         """Return the segment boundaries and upper bounds of their speeds.
 
         Returns
