@@ -8,13 +8,14 @@ scans of :mod:`toas_planner.planner.boundary_scan`.
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Optional
+from typing import Optional
 
 import numpy as np
 
 from toas_planner.planner.joint_constraint import JointRateConstraint
 from toas_planner.planner.scheduler import (
-    BOUNDARY_SCALE, SchedulingProblem, SegmentPlannerFactory, SegmentScheduler)
+    BOUNDARY_SCALE, SchedulingProblem, SegmentPlanner, SegmentPlannerFactory, SegmentScheduler,
+    SpeedLimitFn)
 from toas_planner.planner.velocity_limit import VelocityLimitCurve
 from toas_planner.scurve.profile import SCurveProfile
 from toas_planner.scurve.profile_type import ProfileType
@@ -89,7 +90,8 @@ def _under_limit(profile: SCurveProfile, s0: float,
 
 def bla_segment_planner(v_max: float, j_max: float, samples: int = 400, bisection_steps: int = 30,
                         constraint: JointRateConstraint | None = None,
-                        acceleration_halvings: int = 5) -> Callable[..., Any]:
+                        acceleration_halvings: int = 5
+                        ) -> Callable[[SpeedLimitFn, np.ndarray], SegmentPlanner]:
     """Return the ``plan_factory`` of the BLA baseline.
 
     Per segment a symmetric S-curve (end-effector acceleration and jerk)
@@ -121,8 +123,7 @@ def bla_segment_planner(v_max: float, j_max: float, samples: int = 400, bisectio
     """
     from toas_planner.scurve import plan_symmetric
 
-    def factory(v_lim_fn: Callable[[np.ndarray], np.ndarray],
-                boundaries_s: np.ndarray) -> Callable[..., BlaSegmentResult]:
+    def factory(v_lim_fn: SpeedLimitFn, boundaries_s: np.ndarray) -> SegmentPlanner:
         def v_ref_fn(s: np.ndarray) -> np.ndarray:
             return np.minimum(v_lim_fn(s), v_max)
 

@@ -20,7 +20,7 @@ Two bases cover the methods so far:
 import abc
 import time
 from dataclasses import dataclass, field
-from typing import Callable, Mapping, Optional
+from typing import Callable, Mapping, Optional, Protocol
 
 import numpy as np
 
@@ -36,9 +36,46 @@ from toas_planner.planner.trial_profile import TrialProfile
 from toas_planner.planner.velocity_limit import VelocityLimitCurve
 from toas_planner.planner.verify import VerificationReport, verify_samples
 from toas_planner.scurve import AsymmetricOptions
+from toas_planner.scurve.profile import SCurveProfile
+from toas_planner.scurve.profile_type import ProfileType
+from toas_planner.scurve.result import SCurveStatus
 
-#: ``plan_factory(v_lim_fn, boundaries_s) -> plan_segment(i, L, v0, v1, a_acc, a_dec)``
-#: as :func:`toas_planner.planner.repair.schedule_and_repair` takes it.
+
+class SegmentResult(Protocol):
+    """What a per-segment planner returns (an ``SCurveResult``, or BLA's own result)."""
+
+    @property
+    def ok(self) -> bool:
+        """Whether ``profile`` is a feasible profile of the segment."""
+
+    @property
+    def profile(self) -> Optional[SCurveProfile]:
+        """The segment's speed profile (None unless ``ok``)."""
+
+    @property
+    def profile_type(self) -> Optional[ProfileType]:
+        """Its block structure."""
+
+    @property
+    def message(self) -> str:
+        """Why it failed ('' on success)."""
+
+    @property
+    def status(self) -> "SCurveStatus | str":
+        """Outcome, for messages."""
+
+
+#: ``plan_segment(i, length, v_start, v_end, a_acc, a_dec)``: segment ``i`` of
+#: ``length`` (m) from ``v_start`` to ``v_end`` (m/s) within block accelerations
+#: ``a_acc``, ``a_dec`` (m/s^2), as :func:`toas_planner.planner.schedule.chain_segments`
+#: calls it.
+SegmentPlanner = Callable[[int, float, float, float, float, float], SegmentResult]
+#: ``v_lim_fn(s)``: the speed limit (m/s) at arc lengths ``s`` (m), same shape.
+SpeedLimitFn = Callable[[np.ndarray], np.ndarray]
+#: ``plan_factory(v_lim_fn, boundaries_s) -> plan_segment`` as
+#: :func:`toas_planner.planner.repair.schedule_and_repair` takes it;
+#: ``boundaries_s`` (M+1,) in m. (The precise form is
+#: ``Callable[[SpeedLimitFn, np.ndarray], SegmentPlanner]``.)
 SegmentPlannerFactory = Callable[..., Callable]
 
 #: TOAS and BLA ask for at most this fraction of the VLC at segment

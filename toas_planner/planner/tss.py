@@ -8,18 +8,18 @@ than repairing it.
 """
 
 from collections.abc import Callable
-from typing import Any
 
 import numpy as np
 
 from toas_planner.planner.scheduler import (
-    SchedulingProblem, SegmentPlannerFactory, SegmentScheduler)
+    SchedulingProblem, SegmentPlanner, SegmentPlannerFactory, SegmentScheduler, SpeedLimitFn)
 from toas_planner.planner.velocity_limit import VelocityLimitCurve
 from toas_planner.scurve import plan_symmetric
 from toas_planner.scurve.result import SCurveResult
 
 
-def symmetric_segment_planner(v_max: float, j_max: float) -> Callable[..., Any]:
+def symmetric_segment_planner(v_max: float, j_max: float
+                              ) -> Callable[[SpeedLimitFn, np.ndarray], SegmentPlanner]:
     """Return the ``plan_factory`` of TSS for :func:`schedule_and_repair`.
 
     Parameters
@@ -35,8 +35,7 @@ def symmetric_segment_planner(v_max: float, j_max: float) -> Callable[..., Any]:
         ``factory(v_lim_fn, boundaries_s) -> plan_segment``; ``v_lim_fn`` is ignored
         inside segments by design.
     """
-    def factory(_v_lim_fn: Callable[[np.ndarray], np.ndarray],
-                _boundaries_s: np.ndarray) -> Callable[..., SCurveResult]:
+    def factory(_v_lim_fn: SpeedLimitFn, _boundaries_s: np.ndarray) -> SegmentPlanner:
         def plan_segment(_i: int, length: float, v_start: float, v_end: float, a_acc: float,
                          a_dec: float) -> SCurveResult:
             return plan_symmetric(length, min(v_start, v_max), min(v_end, v_max), v_max,
