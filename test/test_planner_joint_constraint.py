@@ -121,3 +121,24 @@ def test_a_dip_above_the_boundary_speeds_is_searched_as_usual():
     assert result.ok
     x, v, _, _ = result.profile.evaluate(np.linspace(0, result.profile.duration, 20001))
     assert np.all(v <= _dip_limit(0.25)(x) * (1 + 1e-9))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_compiled_table_equals_the_numpy_construction_bit_for_bit(seed):
+    from toas_planner.planner.joint_constraint import HAVE_NUMBA, _numpy_table
+
+    assert HAVE_NUMBA, "numba is a pinned dependency"
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 10))
+    q1 = rng.normal(size=(int(rng.integers(2, 3000)), n)) * 10.0 ** rng.uniform(-3, 3)
+    q2 = rng.normal(size=q1.shape) * 10.0 ** rng.uniform(-3, 3)
+    q1[rng.integers(0, q1.shape[0], 3)] = 0.0  # ties and zeros in the max
+    qd, qdd = rng.uniform(0.1, 5.0, n), rng.uniform(0.1, 5.0, n)
+    from toas_planner.scurve import compiled
+
+    got = np.empty((q1.shape[0] - 1, 2 * (2 * n + 1)))
+    compiled.rate_table_loop(q1, q2, qd, qdd, got)
+    assert np.array_equal(got, _numpy_table(q1, q2, qd, qdd))
+    q1[1, 0] = np.nan  # NaN propagates through the max as numpy's does
+    compiled.rate_table_loop(q1, q2, qd, qdd, got)
+    assert np.array_equal(got, _numpy_table(q1, q2, qd, qdd), equal_nan=True)

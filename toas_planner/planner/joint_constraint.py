@@ -62,6 +62,38 @@ def warm_up() -> None:
 GRID_SPACING_M = 2.5e-5
 
 
+def _numpy_table(q1: np.ndarray, q2: np.ndarray, qd_lim: np.ndarray,
+                 qdd_lim: np.ndarray) -> np.ndarray:
+    """Return the rate table of q' and q'' on the grid (the compiled loop's reference).
+
+    Parameters
+    ----------
+    q1, q2 : numpy.ndarray
+        (count, n) q'(s) (rad/m) and q''(s) (rad/m^2) at the grid nodes.
+    qd_lim, qdd_lim : numpy.ndarray
+        (n,) joint velocity (rad/s) and acceleration (rad/s^2) limits.
+
+    Returns
+    -------
+    numpy.ndarray
+        (count - 1, 2 (2 n + 1)) rows ``[P, Q, c | dP, dQ, dc]`` (see
+        :class:`~toas_planner.scurve.tables.RateTable`).
+    """
+    n = q1.shape[1]
+    count = q1.shape[0]
+    m = 2 * n + 1
+    # Filled in place: two hstacks of this (count, 4n + 2) table were a
+    # tenth of a diamond plan's profile.
+    base = np.empty((count, m))
+    np.divide(q1, qdd_lim, out=base[:, :n])
+    np.divide(q2, qdd_lim, out=base[:, n:2 * n])
+    np.max(np.abs(q1) / qd_lim, axis=1, out=base[:, 2 * n])
+    table = np.empty((count - 1, 2 * m))
+    table[:, :m] = base[:-1]
+    np.subtract(base[1:], base[:-1], out=table[:, m:])
+    return table
+
+
 class JointRateConstraint:
     """Vectorised ``ratio(s, sd, sdd)`` of the joint limits along a joint path.
 
@@ -109,16 +141,15 @@ class JointRateConstraint:
         self._n = n
         # One row per grid interval: [P (n), Q (n), vel | dP (n), dQ (n), dvel]
         # with P = q'/qdd_lim, Q = q''/qdd_lim, so one gather serves all.
-        # Filled in place: two hstacks of this (count, 4n + 2) table were a
-        # tenth of a diamond plan's profile.
-        m = 2 * n + 1
-        base = np.empty((count, m))
-        np.divide(q1, qdd_lim, out=base[:, :n])
-        np.divide(q2, qdd_lim, out=base[:, n:2 * n])
-        np.max(np.abs(q1) / qd_lim, axis=1, out=base[:, 2 * n])
-        table = np.empty((count - 1, 2 * m))
-        table[:, :m] = base[:-1]
-        np.subtract(base[1:], base[:-1], out=table[:, m:])
+        if self.compiled:
+            from toas_planner.scurve import compiled as loops
+
+            # The same divisions and subtractions in one pass (tested bit for bit).
+            table = np.empty((count - 1, 2 * (2 * n + 1)))
+            # (Copies: one compiled signature for read-only limit arrays too.)
+            loops.rate_table_loop(q1, q2, np.array(qd_lim), np.array(qdd_lim), table)
+        else:
+            table = _numpy_table(q1, q2, qd_lim, qdd_lim)
         self._table = table
         self._table.setflags(write=False)
         #: The tables as the segment searches' compiled check reads them.

@@ -19,6 +19,8 @@ same order, so results are equal bit for bit (tested):
   :func:`toas_planner.scurve.time_optimal.skewed_speed_range`.
 * :func:`peak_speed_loop` -- :func:`toas_planner.scurve.transitions.max_peak_velocity`
   for many block limits, with scipy's ``brentq`` steps.
+* :func:`rate_table_loop` -- the tables of
+  :class:`~toas_planner.planner.joint_constraint.JointRateConstraint`.
 * :func:`envelope_cap_loop` -- the vectorised bisection of
   :func:`toas_planner.planner.boundary_scan.envelope_cap_numpy`.
 
@@ -55,6 +57,38 @@ def _rate_ratio(s: float, v: float, a: float, s_lo: float, h: float, count: int,
         if r > worst_acc or r != r:  # NaN propagates, as in numpy's max
             worst_acc = r
     return worst_acc if (worst_acc > best or worst_acc != worst_acc) else best
+
+
+@_jit
+def rate_table_loop(q1: np.ndarray, q2: np.ndarray, qd_lim: np.ndarray, qdd_lim: np.ndarray,
+                    table: np.ndarray) -> None:
+    """Fill the (count - 1, 2 (2 n + 1)) rate table from q' and q'' on its grid.
+
+    Row ``i``: ``[P, Q, c]`` at node ``i`` and the increments to node
+    ``i + 1``, with ``P = q1 / qdd_lim``, ``Q = q2 / qdd_lim`` and ``c =
+    max_j |q1_j| / qd_lim_j`` (NaN propagates, as in ``numpy.max``): the
+    divisions and subtractions of the numpy construction, one per entry.
+    """
+    n = q1.shape[1]
+    m = 2 * n + 1
+    prev = np.empty(m)
+    here = np.empty(m)
+    for k in range(q1.shape[0]):
+        best = abs(q1[k, 0]) / qd_lim[0]
+        for j in range(n):
+            here[j] = q1[k, j] / qdd_lim[j]
+            here[n + j] = q2[k, j] / qdd_lim[j]
+            if j > 0:
+                r = abs(q1[k, j]) / qd_lim[j]
+                if r > best or r != r:
+                    best = r
+        here[2 * n] = best
+        if k > 0:
+            for j in range(m):
+                table[k - 1, j] = prev[j]
+                table[k - 1, m + j] = here[j] - prev[j]
+        for j in range(m):
+            prev[j] = here[j]
 
 
 @_jit
@@ -624,3 +658,4 @@ def warm_up() -> None:
     peak_speed_loop(1.0, 0.0, 0.0, 1.0, one + 1.0, one + 1.0, one + 1.0, one + 1.0, np.empty(1),
                     np.empty(1, dtype=np.int8))
     envelope_cap_loop(0.0, one, one, 1.0, 1.0, 1.0, 1.0, 1)
+    rate_table_loop(np.zeros((2, 1)), np.zeros((2, 1)), one + 1.0, one + 1.0, np.empty((1, 6)))
