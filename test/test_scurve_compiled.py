@@ -177,6 +177,17 @@ def test_compiled_dense_check_equals_the_numpy_one():
         assert np.array_equal(times[mask], want)
         first = candidates.velocity_violations(problem, T, J, times, first_only=True)
         assert np.array_equal(first, want[:1])
+        # From any start: a violation iff there is one, and it is one of them,
+        # the first at or after the start (wrapping around).
+        for start in (1, times.size // 2, times.size - 1, times.size + 5):
+            hit = candidates.velocity_violations(problem, T, J, times, first_only=True,
+                                                 start=start)
+            assert hit.size == min(want.size, 1)
+            if want.size:
+                k = min(start, times.size - 1)
+                later = np.flatnonzero(np.isin(times, want) & (np.arange(times.size) >= k))
+                expect = times[later[0]] if later.size else want[0]
+                assert hit[0] == expect
         seen.add(want.size > 0)
     assert seen == {True, False}, "both passing and failing profiles must be compared"
 

@@ -58,6 +58,11 @@ class _Evaluator:
         self.count = 0
         #: Seed families by (scale pairs, skewed), see :func:`_seeds_for_scales`.
         self.families = {}
+        #: Where (fraction of its duration) the last rejected candidate broke
+        #: the dense check: the next one's check starts there (the ranked
+        #: candidates of a search tend to break at the same place; on the
+        #: suite's random_18 the first violation was at ~96 % of the scan).
+        self.dense_hint = 0.0
 
     def add_samples(self, durations, bad_times):
         """Add the phase positions of violating times to the sample plan."""
@@ -339,10 +344,12 @@ def _polish(x, evaluator, lower, upper, options):
     return x
 
 
-def _dense_violations(problem, cands, options, first_only=False):
+def _dense_violations(problem, cands, options, first_only=False, evaluator=None):
     """Violating times of one fitted candidate at the verification spacing.
 
-    ``first_only``: at most the first one (enough to reject the candidate).
+    ``first_only``: at most one (enough to reject the candidate), searched
+    from ``evaluator.dense_hint`` on when an evaluator is given (which is
+    then moved to the violation found).
     """
     T = cands.durations[0]
     total = float(T.sum())
@@ -360,7 +367,12 @@ def _dense_violations(problem, cands, options, first_only=False):
     per_phase = tau[:7, None] + T[:, None] * (np.arange(options.verify_per_phase)
                                               / options.verify_per_phase)[None, :]
     times = np.concatenate([np.linspace(0.0, total, n), per_phase.reshape(-1)])
-    return velocity_violations(problem, T, cands.jerks[0], times, first_only)
+    hinted = first_only and evaluator is not None
+    start = int(round(evaluator.dense_hint * (n - 1))) if hinted else 0
+    bad = velocity_violations(problem, T, cands.jerks[0], times, first_only, start)
+    if hinted and len(bad) and total > 0.0:
+        evaluator.dense_hint = min(max(float(bad[0]) / total, 0.0), 1.0)
+    return bad
 
 
 def _verified_seed_duration(problem, seeds, evaluator, options):
@@ -452,7 +464,8 @@ def plan_asymmetric(L, v_start, v_end, limits, options=None, rng=None):
                 continue
             # The violating times are needed only to refine the sample plan.
             bad = _dense_violations(problem, cands, options,
-                                    first_only=attempt >= options.refinements) \
+                                    first_only=attempt >= options.refinements,
+                                    evaluator=evaluator) \
                 if limits.constrained else ()
             if len(bad) == 0:
                 return SCurveResult(SCurveStatus.SUCCESS, _profile(problem, cands), kind, "",

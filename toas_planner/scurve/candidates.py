@@ -384,7 +384,7 @@ def _numpy_velocity_limit_ok(problem, candidates, plan, margin, constraint_margi
     return ok
 
 
-def velocity_violations(problem, profile_durations, jerks, times, first_only=False):
+def velocity_violations(problem, profile_durations, jerks, times, first_only=False, start=0):
     """Return the sample times (s) of one candidate that break v_lim or the constraint.
 
     Parameters
@@ -396,8 +396,13 @@ def velocity_violations(problem, profile_durations, jerks, times, first_only=Fal
     times : ndarray, shape (K,)
         Sample times (s).
     first_only : bool, optional
-        Return at most the first violating time (enough to reject it; the
-        compiled check stops there).
+        Return at most one violating time (enough to reject the candidate;
+        the compiled check stops there): the first from ``times[start]`` on,
+        wrapping around, in the compiled check, the first in time otherwise.
+        Whether one is returned does not depend on ``start``.
+    start : int, optional
+        With ``first_only``, the index the compiled check starts at (where
+        a similar candidate broke the limit).
 
     Returns
     -------
@@ -414,7 +419,7 @@ def velocity_violations(problem, profile_durations, jerks, times, first_only=Fal
         if compiled.dense_bad_loop(
                 np.ascontiguousarray(profile_durations, dtype=float),
                 np.ascontiguousarray(jerks, dtype=float), float(problem.v_start),
-                np.ascontiguousarray(t), *speed, *rate, bool(first_only), bad):
+                np.ascontiguousarray(t), *speed, *rate, bool(first_only), bad, int(start)):
             return t[bad][:1] if first_only else t[bad]
     bad_t = _numpy_violations(problem, profile_durations, jerks, t)
     return bad_t[:1] if first_only else bad_t

@@ -292,15 +292,18 @@ def feasible_loop(T: np.ndarray, A: np.ndarray, D: np.ndarray, V: np.ndarray,
 def dense_bad_loop(T: np.ndarray, J: np.ndarray, v_start: float, times: np.ndarray,
                    has_v_lim: bool, v_off: float, xp: np.ndarray, fp: np.ndarray, tol: float,
                    has_rate: bool, r_off: float, s_lo: float, h: float, count: int,
-                   table: np.ndarray, n: int, first_only: bool, bad: np.ndarray) -> bool:
+                   table: np.ndarray, n: int, first_only: bool, bad: np.ndarray,
+                   start: int = 0) -> bool:
     """Mark the times of one profile that break the speed limit or the rate table.
 
     The states of :func:`~toas_planner.scurve.profile.evaluate_batch` (time
     clipped to the profile, phase = number of interior boundaries at or
     before it), ``bad[k]`` where ``v > v_lim (1 + tol)`` or
-    ``ratio > 1 + tol``. With ``first_only`` it stops at the first one.
-    Returns False (``bad`` incomplete) at a non-finite state, which the
-    numpy check defines.
+    ``ratio > 1 + tol``. With ``first_only`` it stops at the first one it
+    meets, scanning from ``times[start]`` on and wrapping around (whether a
+    profile has a violation does not depend on the order; each sample's
+    outcome is the same). Returns False (``bad`` incomplete) at a
+    non-finite state, which the numpy check defines.
     """
     tau = np.empty(8)
     xb = np.empty(8)
@@ -319,7 +322,12 @@ def dense_bad_loop(T: np.ndarray, J: np.ndarray, v_start: float, times: np.ndarr
         xb[k + 1] = xb[k] + dt * (vb[k] + dt * (0.5 * ab[k] + j * dt / 6.0))
     guess = 0
     limit = 1.0 + tol
-    for q in range(times.shape[0]):
+    count_times = times.shape[0]
+    first = min(max(start, 0), count_times - 1) if first_only and count_times > 0 else 0
+    for step in range(count_times):
+        q = first + step
+        if q >= count_times:
+            q -= count_times
         t = min(max(times[q], 0.0), tau[7])
         k = 0
         for m in range(1, 7):
@@ -651,7 +659,7 @@ def warm_up() -> None:
                   np.zeros(1, dtype=np.intp), one, True, 0.0, nodes, nodes, 0.0, 0.0, True, 0.0,
                   0.0, 1.0, 2, table, 1, 1.0, np.zeros(0, dtype=np.intp), status)
     dense_bad_loop(np.zeros(7), np.zeros(7), 0.0, one, True, 0.0, nodes, nodes, 0.0, True,
-                   0.0, 0.0, 1.0, 2, table, 1, False, np.zeros(1, dtype=bool))
+                   0.0, 0.0, 1.0, 2, table, 1, False, np.zeros(1, dtype=bool), 0)
     skewed_top_loop(False, 0.0, 0.0, 1.0, one, one, np.ones((1, 6)), 1, np.empty(1))
     fit_type1_loop(np.ones((1, 7)), one, one, 1.0, 0.0, 0.0, np.empty(1), np.empty(1),
                    np.empty(1))
