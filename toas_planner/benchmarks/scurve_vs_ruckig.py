@@ -68,6 +68,7 @@ def _constant_limits(rng: np.random.Generator) -> dict[str, Any]:
         if not res.ok or res.profile_type is not ProfileType.TYPE_1:
             skipped_relaxed += 1
             continue
+        assert res.profile is not None and res.seed_duration is not None  # ok: both set
         tss = plan_symmetric(L, vs, ve, v_max, min(a_acc, a_dec), j_max)
         # With the smaller acceleration limit TSS may not reach v_e at all.
         t_tss = tss.profile.duration if tss.ok and tss.profile is not None \
@@ -118,6 +119,7 @@ def _varying_limit(rng: np.random.Generator) -> dict[str, Any]:
         if res.seed_duration is None:  # no seed passed the dense check
             unverified += 1
             continue
+        assert res.profile is not None  # an ok result has its profile
         gains.append(res.profile.duration / res.seed_duration)
     ratios = np.array(gains)
     return {

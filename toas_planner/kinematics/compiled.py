@@ -14,11 +14,13 @@ numba is a pinned dependency; import this module only where it is installed
 compiled code between processes.
 """
 
+from typing import Any
+
 import numba
 import numpy as np
 
 #: IEEE arithmetic as numpy does it (no ZeroDivisionError, no fast-math).
-_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+_jit: Any = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
 @_jit

@@ -25,10 +25,14 @@ that makes it exact and fast:
    plan adapts to where this v_lim is tight.
 """
 
-import numpy as np
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
-from toas_planner.scurve.candidates import (SamplePlan, SegmentProblem, feasible_candidates,
-                                            fit_candidates, velocity_violations)
+import numpy as np
+from numpy.typing import ArrayLike
+
+from toas_planner.scurve.candidates import (Candidates, SamplePlan, SegmentProblem,
+                                            feasible_candidates, fit_candidates,
+                                            velocity_violations)
 from toas_planner.scurve import tables
 from toas_planner.scurve.limits import SegmentLimits, check_segment_request
 from toas_planner.scurve.options import AsymmetricOptions, load_options
@@ -48,7 +52,9 @@ _MAX_VERIFY_SAMPLES = 200_000
 class _Evaluator:
     """Fitness of Eq. 25 and feasibility of a population; counts evaluations."""
 
-    def __init__(self, problem, weights, samples_per_phase, margin, constraint_margin):
+    def __init__(self, problem: SegmentProblem, weights: ArrayLike,
+                 samples_per_phase: Sequence[int], margin: float,
+                 constraint_margin: float) -> None:
         self.problem = problem
         self.weights = np.asarray(weights, dtype=float)
         # Grown by the verification step where a denser check found a violation.
@@ -57,14 +63,14 @@ class _Evaluator:
         self.constraint_margin = constraint_margin
         self.count = 0
         #: Seed families by (scale pairs, skewed), see :func:`_seeds_for_scales`.
-        self.families = {}
+        self.families: Dict[Tuple[Any, bool], Any] = {}
         #: Where (fraction of its duration) the last rejected candidate broke
         #: the dense check: the next one's check starts there (the ranked
         #: candidates of a search tend to break at the same place; on the
         #: suite's random_18 the first violation was at ~96 % of the scan).
         self.dense_hint = 0.0
 
-    def add_samples(self, durations, bad_times):
+    def add_samples(self, durations: np.ndarray, bad_times: ArrayLike) -> None:
         """Add the phase positions of violating times to the sample plan."""
         tau = np.concatenate([[0.0], np.cumsum(durations)])
         k = np.clip(np.searchsorted(tau, bad_times, side="right") - 1, 0, 6)
@@ -74,7 +80,8 @@ class _Evaluator:
         self.plan = self.plan.with_samples(np.repeat(k, 3),
                                            (f[:, None] + [-0.01, 0.0, 0.01]).reshape(-1))
 
-    def fit(self, X, groups=None):
+    def fit(self, X: ArrayLike,
+            groups: Optional[np.ndarray] = None) -> Tuple[Candidates, np.ndarray]:
         """Fit ``X`` and test it; with ``groups`` only each group's last feasible row is True."""
         # Far-out WOA moves may overflow; such candidates come out non-finite
         # and are rejected by the feasibility test.
@@ -85,7 +92,7 @@ class _Evaluator:
         self.count += cands.durations.shape[0]
         return cands, ok
 
-    def __call__(self, X):
+    def __call__(self, X: ArrayLike) -> Tuple[np.ndarray, np.ndarray]:
         cands, ok = self.fit(X)
         with np.errstate(divide="ignore", invalid="ignore"):
             cost = cands.durations @ self.weights
@@ -93,7 +100,8 @@ class _Evaluator:
         return fitness, ok
 
 
-def _seed_population(problem, options, evaluator):
+def _seed_population(problem: SegmentProblem, options: AsymmetricOptions,
+                     evaluator: _Evaluator) -> np.ndarray:
     """Feasible seed durations (M, 7), best first (may be empty).
 
     Under a v_lim or a path constraint the coarse scale grid is tried first;
@@ -152,7 +160,8 @@ def _seed_population(problem, options, evaluator):
     return seeds
 
 
-def _family(problem, scales, skewed):
+def _family(problem: SegmentProblem, scales: Sequence[Tuple[float, float]],
+            skewed: bool) -> Tuple[List[int], np.ndarray, np.ndarray, Callable[..., np.ndarray]]:
     """Speed ranges and a duration function of the seed families of scale pairs.
 
     Symmetric families (``skewed`` False) scale each block's jerk AND
@@ -185,10 +194,12 @@ def _family(problem, scales, skewed):
         keep = [k for k in range(len(scales)) if np.isfinite(hi[k])]
         shapes = shapes[keep]
 
-        def durations(p, rows):
-            return skewed_family_durations(problem, p, shapes[rows])
-        return keep, lo[keep], hi[keep], durations
-    keep, lo, hi = [], [], []
+        def skewed_durations(p: np.ndarray, rows: ArrayLike) -> np.ndarray:
+            return skewed_family_durations(problem, p, shapes[np.asarray(rows)])
+        return keep, lo[keep], hi[keep], skewed_durations
+    keep = []
+    lo_list: List[float] = []
+    hi_list: List[float] = []
     peaks = _peak_speeds(problem, s_acc, s_dec)
     for k, (sa, sd) in enumerate(scales):
         if peaks is not None and peaks[1][k] >= 0:  # the compiled max_peak_velocity
@@ -199,17 +210,19 @@ def _family(problem, scales, skewed):
                                a_acc=lim.a_acc_max * sa, a_dec=lim.a_dec_max * sd)
         if span is not None:
             keep.append(k)
-            lo.append(span[0])
-            hi.append(span[1])
-    sa, sd = s_acc[keep], s_dec[keep]
+            lo_list.append(span[0])
+            hi_list.append(span[1])
+    s_a, s_d = s_acc[keep], s_dec[keep]
 
-    def durations(p, rows):
-        return family_durations(problem, p, sa[rows] * lim.j_max, sd[rows] * lim.j_max,
-                                sa[rows] * lim.a_acc_max, sd[rows] * lim.a_dec_max)
-    return keep, np.array(lo), np.array(hi), durations
+    def durations(p: np.ndarray, rows: ArrayLike) -> np.ndarray:
+        r = np.asarray(rows)
+        return family_durations(problem, p, s_a[r] * lim.j_max, s_d[r] * lim.j_max,
+                                s_a[r] * lim.a_acc_max, s_d[r] * lim.a_dec_max)
+    return keep, np.array(lo_list), np.array(hi_list), durations
 
 
-def _peak_speeds(problem, s_acc, s_dec):
+def _peak_speeds(problem: SegmentProblem, s_acc: np.ndarray,
+                 s_dec: np.ndarray) -> Optional[Tuple[np.ndarray, np.ndarray]]:
     """``speed_range`` of Type 1 for every scale pair in one compiled loop, or None.
 
     Returns ``(top, state)``: state 1 where the range is ``(max(v_s, v_e),
@@ -234,7 +247,9 @@ def _peak_speeds(problem, s_acc, s_dec):
     return top, state
 
 
-def _seeds_for_scales(problem, options, evaluator, scales, skewed=False):
+def _seeds_for_scales(problem: SegmentProblem, options: AsymmetricOptions,
+                      evaluator: _Evaluator, scales: Sequence[Tuple[float, float]],
+                      skewed: bool = False) -> Tuple[np.ndarray, List[Tuple[float, float]]]:
     """Best feasible family member per (acc, dec) scale pair.
 
     Parameters
@@ -297,7 +312,8 @@ def _seeds_for_scales(problem, options, evaluator, scales, skewed=False):
     return seeds[order], [pair_of[k] for k in order]
 
 
-def _bounds(problem, seeds, weights, options):
+def _bounds(problem: SegmentProblem, seeds: np.ndarray, weights: ArrayLike,
+            options: AsymmetricOptions) -> Tuple[np.ndarray, np.ndarray]:
     """Box bounds (lower, upper) of the seven durations."""
     zero = problem.zero_mask()
     if seeds.shape[0]:
@@ -309,7 +325,8 @@ def _bounds(problem, seeds, weights, options):
     return np.zeros(7), upper
 
 
-def _initial_population(seeds, lower, upper, options, rng):
+def _initial_population(seeds: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                        options: AsymmetricOptions, rng: np.random.Generator) -> np.ndarray:
     n = options.population_size
     pop = rng.uniform(lower, upper, size=(n, 7))
     n_seed = min(seeds.shape[0], n)
@@ -322,7 +339,8 @@ def _initial_population(seeds, lower, upper, options, rng):
     return pop
 
 
-def _polish(x, evaluator, lower, upper, options):
+def _polish(x: np.ndarray, evaluator: _Evaluator, lower: np.ndarray, upper: np.ndarray,
+            options: AsymmetricOptions) -> np.ndarray:
     """Shrink single durations of ``x`` while feasible (batched trials)."""
     free = np.flatnonzero(upper > lower)
     if free.size == 0 or options.polish_sweeps == 0:
@@ -344,7 +362,9 @@ def _polish(x, evaluator, lower, upper, options):
     return x
 
 
-def _dense_violations(problem, cands, options, first_only=False, evaluator=None):
+def _dense_violations(problem: SegmentProblem, cands: Candidates, options: AsymmetricOptions,
+                      first_only: bool = False,
+                      evaluator: Optional[_Evaluator] = None) -> np.ndarray:
     """Violating times of one fitted candidate at the verification spacing.
 
     ``first_only``: at most one (enough to reject the candidate), searched
@@ -367,15 +387,16 @@ def _dense_violations(problem, cands, options, first_only=False, evaluator=None)
     per_phase = tau[:7, None] + T[:, None] * (np.arange(options.verify_per_phase)
                                               / options.verify_per_phase)[None, :]
     times = np.concatenate([np.linspace(0.0, total, n), per_phase.reshape(-1)])
-    hinted = first_only and evaluator is not None
-    start = int(round(evaluator.dense_hint * (n - 1))) if hinted else 0
+    hint = evaluator if first_only else None
+    start = 0 if hint is None else int(round(hint.dense_hint * (n - 1)))
     bad = velocity_violations(problem, T, cands.jerks[0], times, first_only, start)
-    if hinted and len(bad) and total > 0.0:
-        evaluator.dense_hint = min(max(float(bad[0]) / total, 0.0), 1.0)
+    if hint is not None and len(bad) and total > 0.0:
+        hint.dense_hint = min(max(float(bad[0]) / total, 0.0), 1.0)
     return bad
 
 
-def _verified_seed_duration(problem, seeds, evaluator, options):
+def _verified_seed_duration(problem: SegmentProblem, seeds: np.ndarray, evaluator: _Evaluator,
+                            options: AsymmetricOptions) -> Optional[float]:
     """Duration (s) of the best seed that also passes the dense check, or None."""
     for x in seeds:
         cands, ok = evaluator.fit(np.asarray(x, dtype=float)[None, :])
@@ -385,13 +406,15 @@ def _verified_seed_duration(problem, seeds, evaluator, options):
     return None
 
 
-def _profile(problem, cands):
+def _profile(problem: SegmentProblem, cands: Candidates) -> SCurveProfile:
     T = cands.durations[0]
     return SCurveProfile.from_accelerations(np.maximum(T, 0.0), float(cands.a_acc[0]),
                                             float(cands.a_dec[0]), problem.v_start)
 
 
-def plan_asymmetric(L, v_start, v_end, limits, options=None, rng=None):
+def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimits,
+                    options: Optional[AsymmetricOptions] = None,
+                    rng: Optional[np.random.Generator] = None) -> SCurveResult:
     """Plan the time-optimal asymmetric S-curve of one segment.
 
     Parameters

@@ -11,8 +11,10 @@ durations >= 0, speeds >= 0 and the relaxed end-speed constraint (Eq. 12, 14).
 """
 
 from dataclasses import dataclass
+from typing import Optional, Sequence, Tuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from toas_planner import tolerances
 from toas_planner.scurve.jerk_solve import (block_coefficients, solve_acceleration_only,
@@ -27,13 +29,13 @@ _TOL = tolerances.PROFILE_LIMIT_RELATIVE
 _END_TOL = tolerances.PROFILE_END_RELATIVE
 
 
-def _empty_table():
+def _empty_table() -> tables.RateTable:
     table = np.zeros((1, 2))
     table.setflags(write=False)
     return tables.RateTable(0.0, 1.0, 2, table, 0)
 
 
-def _empty_nodes():
+def _empty_nodes() -> Tuple[np.ndarray, np.ndarray]:
     nodes = np.zeros(1)
     nodes.setflags(write=False)
     return nodes, nodes
@@ -70,7 +72,7 @@ class SegmentProblem:
     v_end: float
     limits: SegmentLimits
 
-    def zero_mask(self):
+    def zero_mask(self) -> np.ndarray:
         """Return the durations forced to zero by the type, bool array (7,)."""
         mask = np.zeros(7, dtype=bool)
         kind = self.profile_type
@@ -106,12 +108,12 @@ class Candidates:
     v_end: np.ndarray
 
     @property
-    def jerks(self):
+    def jerks(self) -> np.ndarray:
         """ndarray, shape (N, 7): signed jerks (m/s^3)."""
         return jerks_from_accelerations(self.durations, self.a_acc, self.a_dec)
 
 
-def fit_candidates(problem, durations):
+def fit_candidates(problem: SegmentProblem, durations: ArrayLike) -> "Candidates":
     """Solve the equality constraints of every candidate.
 
     Type 1 with both blocks non-empty uses the 2x2 system. When one block is
@@ -205,7 +207,7 @@ class SamplePlan:
     fraction: np.ndarray
 
     @classmethod
-    def uniform(cls, per_phase):
+    def uniform(cls, per_phase: Sequence[int]) -> "SamplePlan":
         """Return ``per_phase[k]`` uniform samples in every phase k (plus the end).
 
         Parameters
@@ -221,7 +223,7 @@ class SamplePlan:
         frac = np.concatenate([np.arange(int(c)) / int(c) for c in per_phase] + [[1.0]])
         return cls(phase.astype(int), frac)
 
-    def with_samples(self, phase, fraction):
+    def with_samples(self, phase: ArrayLike, fraction: ArrayLike) -> "SamplePlan":
         """Return a plan with extra samples.
 
         Parameters
@@ -239,8 +241,9 @@ class SamplePlan:
                           np.concatenate([self.fraction, np.clip(fraction, 0.0, 1.0)]))
 
 
-def velocity_limit_ok(problem, candidates, plan, margin=0.0, constraint_margin=0.0,
-                      groups=None):
+def velocity_limit_ok(problem: SegmentProblem, candidates: Candidates, plan: SamplePlan,
+                      margin: float = 0.0, constraint_margin: float = 0.0,
+                      groups: Optional[np.ndarray] = None) -> np.ndarray:
     """Check v_lim and the path constraint at the samples of a plan.
 
     Parameters
@@ -276,7 +279,9 @@ def velocity_limit_ok(problem, candidates, plan, margin=0.0, constraint_margin=0
     return _settle(problem, candidates, status, plan, margin, constraint_margin, groups)
 
 
-def _settle(problem, candidates, status, plan, margin, constraint_margin, groups):
+def _settle(problem: SegmentProblem, candidates: Candidates, status: np.ndarray,
+            plan: SamplePlan, margin: float, constraint_margin: float,
+            groups: Optional[np.ndarray]) -> np.ndarray:
     """Feasibility from the compiled status; the numpy check settles the undecided ones."""
     ok = status == 1
     undecided = np.flatnonzero(status < 0)
@@ -287,7 +292,7 @@ def _settle(problem, candidates, status, plan, margin, constraint_margin, groups
     return ok if groups is None else _last_of_groups(ok, groups)
 
 
-def _last_of_groups(ok, groups):
+def _last_of_groups(ok: np.ndarray, groups: ArrayLike) -> np.ndarray:
     """Keep only the last True of every run of equal labels in ``groups``."""
     groups = np.asarray(groups)
     last = np.ones(ok.shape[0], dtype=bool)
@@ -300,7 +305,7 @@ def _last_of_groups(ok, groups):
     return ok & last
 
 
-def _tabulated_limits(problem):
+def _tabulated_limits(problem: SegmentProblem) -> Optional[Tuple[tuple, tuple]]:
     """Compiled-loop arguments of the problem's v_lim and path constraint, or None.
 
     None when numba is missing or a limit is not in a tabulated form
@@ -324,8 +329,10 @@ def _tabulated_limits(problem):
              float(tab.h), int(tab.count), tab.table, int(tab.n)))
 
 
-def _compiled_status(problem, candidates, plan, margin, constraint_margin, groups=None,
-                     bounds=None):
+def _compiled_status(problem: SegmentProblem, candidates: Candidates, plan: SamplePlan,
+                     margin: float, constraint_margin: float,
+                     groups: Optional[np.ndarray] = None,
+                     bounds: Optional[Tuple[float, ...]] = None) -> Optional[np.ndarray]:
     """Status per candidate from the compiled loop (1, 0, -1 undecided), or None.
 
     None when :func:`_tabulated_limits` is None. ``bounds``
@@ -352,7 +359,7 @@ def _compiled_status(problem, candidates, plan, margin, constraint_margin, group
     return status
 
 
-def _bound_values(problem):
+def _bound_values(problem: SegmentProblem) -> Tuple[float, ...]:
     """Return the scalar bounds of :func:`feasible_candidates`, formed as it forms them."""
     lim = problem.limits
     return (float(-_TOL * lim.a_acc_max), float(-_TOL * lim.a_dec_max),
@@ -363,7 +370,8 @@ def _bound_values(problem):
             float(problem.v_end * (1.0 + _END_TOL)))
 
 
-def _numpy_velocity_limit_ok(problem, candidates, plan, margin, constraint_margin):
+def _numpy_velocity_limit_ok(problem: SegmentProblem, candidates: Candidates, plan: SamplePlan,
+                             margin: float, constraint_margin: float) -> np.ndarray:
     """:func:`velocity_limit_ok` in numpy (the reference of the compiled loop)."""
     lim = problem.limits
     x, v, a = evaluate_in_phases(candidates.durations, candidates.jerks, problem.v_start,
@@ -384,7 +392,9 @@ def _numpy_velocity_limit_ok(problem, candidates, plan, margin, constraint_margi
     return ok
 
 
-def velocity_violations(problem, profile_durations, jerks, times, first_only=False, start=0):
+def velocity_violations(problem: SegmentProblem, profile_durations: np.ndarray,
+                        jerks: np.ndarray, times: ArrayLike, first_only: bool = False,
+                        start: int = 0) -> np.ndarray:
     """Return the sample times (s) of one candidate that break v_lim or the constraint.
 
     Parameters
@@ -425,7 +435,8 @@ def velocity_violations(problem, profile_durations, jerks, times, first_only=Fal
     return bad_t[:1] if first_only else bad_t
 
 
-def _numpy_violations(problem, profile_durations, jerks, times):
+def _numpy_violations(problem: SegmentProblem, profile_durations: np.ndarray,
+                      jerks: np.ndarray, times: ArrayLike) -> np.ndarray:
     """:func:`velocity_violations` in numpy (the reference of the compiled loop)."""
     lim = problem.limits
     t = np.asarray(times, dtype=float)[None, :]
@@ -441,8 +452,10 @@ def _numpy_violations(problem, profile_durations, jerks, times):
     return t[bad]
 
 
-def feasible_candidates(problem, candidates, plan=None, margin=0.0, constraint_margin=0.0,
-                        groups=None):
+def feasible_candidates(problem: SegmentProblem, candidates: Candidates,
+                        plan: Optional[SamplePlan] = None, margin: float = 0.0,
+                        constraint_margin: float = 0.0,
+                        groups: Optional[np.ndarray] = None) -> np.ndarray:
     """Test every inequality constraint of the candidates.
 
     Parameters

@@ -28,14 +28,14 @@ numba's on-disk cache keeps the compiled code between processes; the
 first call in a process loads it (:func:`warm_up`).
 """
 
-from typing import Tuple
+from typing import Any, Tuple
 
 import numba
 import numpy as np
 
 #: IEEE arithmetic as in numpy and C: a division by zero gives inf or NaN
 #: (numba's default would raise ZeroDivisionError, as Python does).
-_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+_jit: Any = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
 @_jit
