@@ -25,10 +25,10 @@ that makes it exact and fast:
    plan adapts to where this v_lim is tight.
 """
 
-from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
+from collections.abc import Callable, Sequence
 
 import numpy as np
-from numpy.typing import ArrayLike
+import numpy.typing as npt
 
 from toas_planner.scurve.candidates import (Candidates, SamplePlan, SegmentProblem,
                                             feasible_candidates, fit_candidates,
@@ -48,11 +48,18 @@ from toas_planner.scurve.woa import WoaStatus, maximize_woa
 #: Upper bound of the uniform verification samples of one candidate.
 _MAX_VERIFY_SAMPLES = 200_000
 
+#: ``durations(p, rows)``: (M, 7) durations (s) of seed-family members at speed
+#: parameters ``p`` (M,) (m/s) of the families ``rows`` (M,).
+FamilyDurations = Callable[[np.ndarray, np.ndarray], np.ndarray]
+#: What :func:`_family` returns: kept pair indices, their speed ranges lo, hi
+#: (m/s) and the duration function.
+Family = tuple[list[int], np.ndarray, np.ndarray, FamilyDurations]
+
 
 class _Evaluator:
     """Fitness of Eq. 25 and feasibility of a population; counts evaluations."""
 
-    def __init__(self, problem: SegmentProblem, weights: ArrayLike,
+    def __init__(self, problem: SegmentProblem, weights: npt.ArrayLike,
                  samples_per_phase: Sequence[int], margin: float,
                  constraint_margin: float) -> None:
         self.problem = problem
@@ -63,14 +70,14 @@ class _Evaluator:
         self.constraint_margin = constraint_margin
         self.count = 0
         #: Seed families by (scale pairs, skewed), see :func:`_seeds_for_scales`.
-        self.families: Dict[Tuple[Any, bool], Any] = {}
+        self.families: dict[tuple[tuple[tuple[float, float], ...], bool], Family] = {}
         #: Where (fraction of its duration) the last rejected candidate broke
         #: the dense check: the next one's check starts there (the ranked
         #: candidates of a search tend to break at the same place; on the
         #: suite's random_18 the first violation was at ~96 % of the scan).
         self.dense_hint = 0.0
 
-    def add_samples(self, durations: np.ndarray, bad_times: ArrayLike) -> None:
+    def add_samples(self, durations: np.ndarray, bad_times: npt.ArrayLike) -> None:
         """Add the phase positions of violating times to the sample plan."""
         tau = np.concatenate([[0.0], np.cumsum(durations)])
         k = np.clip(np.searchsorted(tau, bad_times, side="right") - 1, 0, 6)
@@ -80,8 +87,8 @@ class _Evaluator:
         self.plan = self.plan.with_samples(np.repeat(k, 3),
                                            (f[:, None] + [-0.01, 0.0, 0.01]).reshape(-1))
 
-    def fit(self, X: ArrayLike,
-            groups: Optional[np.ndarray] = None) -> Tuple[Candidates, np.ndarray]:
+    def fit(self, X: np.ndarray,
+            groups: np.ndarray | None = None) -> tuple[Candidates, np.ndarray]:
         """Fit ``X`` and test it; with ``groups`` only each group's last feasible row is True."""
         # Far-out WOA moves may overflow; such candidates come out non-finite
         # and are rejected by the feasibility test.
@@ -92,7 +99,8 @@ class _Evaluator:
         self.count += cands.durations.shape[0]
         return cands, ok
 
-    def __call__(self, X: ArrayLike) -> Tuple[np.ndarray, np.ndarray]:
+    def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return the fitness (1 / weighted duration, -inf if infeasible) and feasibility."""
         cands, ok = self.fit(X)
         with np.errstate(divide="ignore", invalid="ignore"):
             cost = cands.durations @ self.weights
@@ -160,8 +168,8 @@ def _seed_population(problem: SegmentProblem, options: AsymmetricOptions,
     return seeds
 
 
-def _family(problem: SegmentProblem, scales: Sequence[Tuple[float, float]],
-            skewed: bool) -> Tuple[List[int], np.ndarray, np.ndarray, Callable[..., np.ndarray]]:
+def _family(problem: SegmentProblem, scales: Sequence[tuple[float, float]],
+            skewed: bool) -> Family:
     """Speed ranges and a duration function of the seed families of scale pairs.
 
     Symmetric families (``skewed`` False) scale each block's jerk AND
@@ -194,12 +202,12 @@ def _family(problem: SegmentProblem, scales: Sequence[Tuple[float, float]],
         keep = [k for k in range(len(scales)) if np.isfinite(hi[k])]
         shapes = shapes[keep]
 
-        def skewed_durations(p: np.ndarray, rows: ArrayLike) -> np.ndarray:
-            return skewed_family_durations(problem, p, shapes[np.asarray(rows)])
-        return keep, lo[keep], hi[keep], skewed_durations
-    keep = []
-    lo_list: List[float] = []
-    hi_list: List[float] = []
+        def durations(p: np.ndarray, rows: np.ndarray) -> np.ndarray:
+            return skewed_family_durations(problem, p, shapes[rows])
+        return keep, lo[keep], hi[keep], durations
+    kept: list[int] = []
+    lows: list[float] = []
+    highs: list[float] = []
     peaks = _peak_speeds(problem, s_acc, s_dec)
     for k, (sa, sd) in enumerate(scales):
         if peaks is not None and peaks[1][k] >= 0:  # the compiled max_peak_velocity
@@ -209,20 +217,20 @@ def _family(problem: SegmentProblem, scales: Sequence[Tuple[float, float]],
             span = speed_range(problem, lim.j_max * sa, lim.j_max * sd,
                                a_acc=lim.a_acc_max * sa, a_dec=lim.a_dec_max * sd)
         if span is not None:
-            keep.append(k)
-            lo_list.append(span[0])
-            hi_list.append(span[1])
-    s_a, s_d = s_acc[keep], s_dec[keep]
+            kept.append(k)
+            lows.append(span[0])
+            highs.append(span[1])
+    sa_kept, sd_kept = s_acc[kept], s_dec[kept]
 
-    def durations(p: np.ndarray, rows: ArrayLike) -> np.ndarray:
-        r = np.asarray(rows)
-        return family_durations(problem, p, s_a[r] * lim.j_max, s_d[r] * lim.j_max,
-                                s_a[r] * lim.a_acc_max, s_d[r] * lim.a_dec_max)
-    return keep, np.array(lo_list), np.array(hi_list), durations
+    def symmetric_durations(p: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        return family_durations(problem, p, sa_kept[rows] * lim.j_max,
+                                sd_kept[rows] * lim.j_max, sa_kept[rows] * lim.a_acc_max,
+                                sd_kept[rows] * lim.a_dec_max)
+    return kept, np.array(lows), np.array(highs), symmetric_durations
 
 
 def _peak_speeds(problem: SegmentProblem, s_acc: np.ndarray,
-                 s_dec: np.ndarray) -> Optional[Tuple[np.ndarray, np.ndarray]]:
+                 s_dec: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     """``speed_range`` of Type 1 for every scale pair in one compiled loop, or None.
 
     Returns ``(top, state)``: state 1 where the range is ``(max(v_s, v_e),
@@ -248,8 +256,8 @@ def _peak_speeds(problem: SegmentProblem, s_acc: np.ndarray,
 
 
 def _seeds_for_scales(problem: SegmentProblem, options: AsymmetricOptions,
-                      evaluator: _Evaluator, scales: Sequence[Tuple[float, float]],
-                      skewed: bool = False) -> Tuple[np.ndarray, List[Tuple[float, float]]]:
+                      evaluator: _Evaluator, scales: Sequence[tuple[float, float]],
+                      skewed: bool = False) -> tuple[np.ndarray, list[tuple[float, float]]]:
     """Best feasible family member per (acc, dec) scale pair.
 
     Parameters
@@ -312,8 +320,8 @@ def _seeds_for_scales(problem: SegmentProblem, options: AsymmetricOptions,
     return seeds[order], [pair_of[k] for k in order]
 
 
-def _bounds(problem: SegmentProblem, seeds: np.ndarray, weights: ArrayLike,
-            options: AsymmetricOptions) -> Tuple[np.ndarray, np.ndarray]:
+def _bounds(problem: SegmentProblem, seeds: np.ndarray, weights: np.ndarray,
+            options: AsymmetricOptions) -> tuple[np.ndarray, np.ndarray]:
     """Box bounds (lower, upper) of the seven durations."""
     zero = problem.zero_mask()
     if seeds.shape[0]:
@@ -364,7 +372,7 @@ def _polish(x: np.ndarray, evaluator: _Evaluator, lower: np.ndarray, upper: np.n
 
 def _dense_violations(problem: SegmentProblem, cands: Candidates, options: AsymmetricOptions,
                       first_only: bool = False,
-                      evaluator: Optional[_Evaluator] = None) -> np.ndarray:
+                      evaluator: _Evaluator | None = None) -> np.ndarray:
     """Violating times of one fitted candidate at the verification spacing.
 
     ``first_only``: at most one (enough to reject the candidate), searched
@@ -396,7 +404,7 @@ def _dense_violations(problem: SegmentProblem, cands: Candidates, options: Asymm
 
 
 def _verified_seed_duration(problem: SegmentProblem, seeds: np.ndarray, evaluator: _Evaluator,
-                            options: AsymmetricOptions) -> Optional[float]:
+                            options: AsymmetricOptions) -> float | None:
     """Duration (s) of the best seed that also passes the dense check, or None."""
     for x in seeds:
         cands, ok = evaluator.fit(np.asarray(x, dtype=float)[None, :])
@@ -413,8 +421,8 @@ def _profile(problem: SegmentProblem, cands: Candidates) -> SCurveProfile:
 
 
 def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimits,
-                    options: Optional[AsymmetricOptions] = None,
-                    rng: Optional[np.random.Generator] = None) -> SCurveResult:
+                    options: AsymmetricOptions | None = None,
+                    rng: np.random.Generator | None = None) -> SCurveResult:
     """Plan the time-optimal asymmetric S-curve of one segment.
 
     Parameters
