@@ -71,6 +71,11 @@ class _Evaluator:
         self.count = 0
         #: Seed families by (scale pairs, skewed), see :func:`_seeds_for_scales`.
         self.families: dict[tuple[tuple[tuple[float, float], ...], bool], Family] = {}
+        #: Where (fraction of its duration) the last rejected candidate broke
+        #: the dense check: the next one's check starts there (the ranked
+        #: candidates of a search tend to break at the same place; on the
+        #: suite's random_18 the first violation was at ~96 % of the scan).
+        self.dense_hint = 0.0
 
     def add_samples(self, durations: np.ndarray, bad_times: npt.ArrayLike) -> None:
         """Add the phase positions of violating times to the sample plan.
@@ -389,10 +394,13 @@ def _polish(x: np.ndarray, evaluator: _Evaluator, lower: np.ndarray, upper: np.n
 
 
 def _dense_violations(problem: SegmentProblem, cands: Candidates, options: AsymmetricOptions,
-                      first_only: bool = False) -> np.ndarray:
+                      first_only: bool = False,
+                      evaluator: _Evaluator | None = None) -> np.ndarray:
     """Violating times of one fitted candidate at the verification spacing.
 
-    ``first_only``: at most the first one (enough to reject the candidate).
+    ``first_only``: at most one (enough to reject the candidate), searched
+    from ``evaluator.dense_hint`` on when an evaluator is given (which is
+    then moved to the violation found).
     """
     T = cands.durations[0]
     total = float(T.sum())
@@ -410,7 +418,12 @@ def _dense_violations(problem: SegmentProblem, cands: Candidates, options: Asymm
     per_phase = tau[:7, None] + T[:, None] * (np.arange(options.verify_per_phase)
                                               / options.verify_per_phase)[None, :]
     times = np.concatenate([np.linspace(0.0, total, n), per_phase.reshape(-1)])
-    return velocity_violations(problem, T, cands.jerks[0], times, first_only)
+    hint = evaluator if first_only else None
+    start = 0 if hint is None else int(round(hint.dense_hint * (n - 1)))
+    bad = velocity_violations(problem, T, cands.jerks[0], times, first_only, start)
+    if hint is not None and len(bad) and total > 0.0:
+        hint.dense_hint = min(max(float(bad[0]) / total, 0.0), 1.0)
+    return bad
 
 
 def _verified_seed_duration(problem: SegmentProblem, seeds: np.ndarray, evaluator: _Evaluator,
@@ -505,7 +518,8 @@ def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimit
                 continue
             # The violating times are needed only to refine the sample plan.
             bad = _dense_violations(problem, cands, options,
-                                    first_only=attempt >= options.refinements) \
+                                    first_only=attempt >= options.refinements,
+                                    evaluator=evaluator) \
                 if limits.constrained else ()
             if len(bad) == 0:
                 return SCurveResult(SCurveStatus.SUCCESS, _profile(problem, cands), kind, "",

@@ -19,6 +19,8 @@ same order, so results are equal bit for bit (tested):
   :func:`toas_planner.scurve.time_optimal.skewed_speed_range`.
 * :func:`peak_speed_loop` -- :func:`toas_planner.scurve.transitions.max_peak_velocity`
   for many block limits, with scipy's ``brentq`` steps.
+* :func:`rate_table_loop` -- the tables of
+  :class:`~toas_planner.planner.joint_constraint.JointRateConstraint`.
 * :func:`envelope_cap_loop` -- the vectorised bisection of
   :func:`toas_planner.planner.boundary_scan.envelope_cap_numpy`.
 
@@ -26,14 +28,14 @@ numba's on-disk cache keeps the compiled code between processes; the
 first call in a process loads it (:func:`warm_up`).
 """
 
-from typing import Tuple
+from typing import Any, Tuple
 
 import numba
 import numpy as np
 
 #: IEEE arithmetic as in numpy and C: a division by zero gives inf or NaN
 #: (numba's default would raise ZeroDivisionError, as Python does).
-_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+_jit: Any = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
 @_jit
@@ -55,6 +57,38 @@ def _rate_ratio(s: float, v: float, a: float, s_lo: float, h: float, count: int,
         if r > worst_acc or r != r:  # NaN propagates, as in numpy's max
             worst_acc = r
     return worst_acc if (worst_acc > best or worst_acc != worst_acc) else best
+
+
+@_jit
+def rate_table_loop(q1: np.ndarray, q2: np.ndarray, qd_lim: np.ndarray, qdd_lim: np.ndarray,
+                    table: np.ndarray) -> None:
+    """Fill the (count - 1, 2 (2 n + 1)) rate table from q' and q'' on its grid.
+
+    Row ``i``: ``[P, Q, c]`` at node ``i`` and the increments to node
+    ``i + 1``, with ``P = q1 / qdd_lim``, ``Q = q2 / qdd_lim`` and ``c =
+    max_j |q1_j| / qd_lim_j`` (NaN propagates, as in ``numpy.max``): the
+    divisions and subtractions of the numpy construction, one per entry.
+    """
+    n = q1.shape[1]
+    m = 2 * n + 1
+    prev = np.empty(m)
+    here = np.empty(m)
+    for k in range(q1.shape[0]):
+        best = abs(q1[k, 0]) / qd_lim[0]
+        for j in range(n):
+            here[j] = q1[k, j] / qdd_lim[j]
+            here[n + j] = q2[k, j] / qdd_lim[j]
+            if j > 0:
+                r = abs(q1[k, j]) / qd_lim[j]
+                if r > best or r != r:
+                    best = r
+        here[2 * n] = best
+        if k > 0:
+            for j in range(m):
+                table[k - 1, j] = prev[j]
+                table[k - 1, m + j] = here[j] - prev[j]
+        for j in range(m):
+            prev[j] = here[j]
 
 
 @_jit
@@ -258,15 +292,18 @@ def feasible_loop(T: np.ndarray, A: np.ndarray, D: np.ndarray, V: np.ndarray,
 def dense_bad_loop(T: np.ndarray, J: np.ndarray, v_start: float, times: np.ndarray,
                    has_v_lim: bool, v_off: float, xp: np.ndarray, fp: np.ndarray, tol: float,
                    has_rate: bool, r_off: float, s_lo: float, h: float, count: int,
-                   table: np.ndarray, n: int, first_only: bool, bad: np.ndarray) -> bool:
+                   table: np.ndarray, n: int, first_only: bool, bad: np.ndarray,
+                   start: int = 0) -> bool:
     """Mark the times of one profile that break the speed limit or the rate table.
 
     The states of :func:`~toas_planner.scurve.profile.evaluate_batch` (time
     clipped to the profile, phase = number of interior boundaries at or
     before it), ``bad[k]`` where ``v > v_lim (1 + tol)`` or
-    ``ratio > 1 + tol``. With ``first_only`` it stops at the first one.
-    Returns False (``bad`` incomplete) at a non-finite state, which the
-    numpy check defines.
+    ``ratio > 1 + tol``. With ``first_only`` it stops at the first one it
+    meets, scanning from ``times[start]`` on and wrapping around (whether a
+    profile has a violation does not depend on the order; each sample's
+    outcome is the same). Returns False (``bad`` incomplete) at a
+    non-finite state, which the numpy check defines.
     """
     tau = np.empty(8)
     xb = np.empty(8)
@@ -285,7 +322,12 @@ def dense_bad_loop(T: np.ndarray, J: np.ndarray, v_start: float, times: np.ndarr
         xb[k + 1] = xb[k] + dt * (vb[k] + dt * (0.5 * ab[k] + j * dt / 6.0))
     guess = 0
     limit = 1.0 + tol
-    for q in range(times.shape[0]):
+    count_times = times.shape[0]
+    first = min(max(start, 0), count_times - 1) if first_only and count_times > 0 else 0
+    for step in range(count_times):
+        q = first + step
+        if q >= count_times:
+            q -= count_times
         t = min(max(times[q], 0.0), tau[7])
         k = 0
         for m in range(1, 7):
@@ -617,10 +659,11 @@ def warm_up() -> None:
                   np.zeros(1, dtype=np.intp), one, True, 0.0, nodes, nodes, 0.0, 0.0, True, 0.0,
                   0.0, 1.0, 2, table, 1, 1.0, np.zeros(0, dtype=np.intp), status)
     dense_bad_loop(np.zeros(7), np.zeros(7), 0.0, one, True, 0.0, nodes, nodes, 0.0, True,
-                   0.0, 0.0, 1.0, 2, table, 1, False, np.zeros(1, dtype=bool))
+                   0.0, 0.0, 1.0, 2, table, 1, False, np.zeros(1, dtype=bool), 0)
     skewed_top_loop(False, 0.0, 0.0, 1.0, one, one, np.ones((1, 6)), 1, np.empty(1))
     fit_type1_loop(np.ones((1, 7)), one, one, 1.0, 0.0, 0.0, np.empty(1), np.empty(1),
                    np.empty(1))
     peak_speed_loop(1.0, 0.0, 0.0, 1.0, one + 1.0, one + 1.0, one + 1.0, one + 1.0, np.empty(1),
                     np.empty(1, dtype=np.int8))
     envelope_cap_loop(0.0, one, one, 1.0, 1.0, 1.0, 1.0, 1)
+    rate_table_loop(np.zeros((2, 1)), np.zeros((2, 1)), one + 1.0, one + 1.0, np.empty((1, 6)))
