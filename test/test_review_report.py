@@ -290,3 +290,28 @@ def test_arm_along_path_is_the_fk_chain_with_its_tool_on_the_path(tmp_path, plan
         np.testing.assert_allclose(arm_tip, robot.fk(q_meas[int(round(t / TS))], fk)[1],
                                    atol=1e-12)
     assert measured.tool_trace.shape == (N, 3)
+
+
+def test_typed_views_are_the_recorded_arrays_or_none(tmp_path, plan, robot):
+    from toas_planner.review.bag_data import load_execution
+    from toas_planner.review.report import arm_along_path
+
+    data = load_execution(record_bag(tmp_path / "full", plan, robot))
+    # What the bag was written from is the second source.
+    np.testing.assert_allclose(data.plan.t, plan["t"], atol=1e-9)
+    for name in ("q", "qd", "qdd"):
+        np.testing.assert_array_equal(getattr(data.plan, name), plan[name])
+    reverse = [plan["names"].index(n) for n in data.joint_names]  # the states' order
+    assert data.states.stamp_ns.shape == (N + 40,)
+    np.testing.assert_array_equal(data.states.stamp_ns[20:20 + N],
+                                  T_START_NS + 5_000_000 * np.arange(N))
+    np.testing.assert_allclose(data.states.q[20:20 + N, reverse[0]],
+                               plan["q"][:, 0] + OFFSET_RAD, atol=1e-15)
+    np.testing.assert_allclose(data.states.log_delay_s, 1e-3, atol=1e-9)
+
+    partial = load_execution(record_bag(
+        tmp_path / "partial", plan, robot,
+        skip=("/joint_states", "/toas_planner/planned_trajectory")))
+    assert partial.plan is None and partial.states is None
+    with pytest.raises(ValueError, match="no planned trajectory"):
+        arm_along_path(partial, robot)
