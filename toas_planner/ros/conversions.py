@@ -31,7 +31,8 @@ if TYPE_CHECKING:
 QUATERNION_NORM_TOLERANCE = 1e-3
 
 
-def _finite_list(field: str, values: npt.ArrayLike) -> np.ndarray:
+def _finite_list(field: str, values: npt.ArrayLike | Sequence[float]) -> np.ndarray:
+    # A request's float64[] fields are array.array (a Sequence, not an ArrayLike).
     array = np.asarray(values, dtype=float)
     bad = np.argwhere(~np.isfinite(array))
     if bad.size:

@@ -167,7 +167,8 @@ class RequestInputs(TypedDict):
     seed: int
 
 
-def _require(condition: bool, name: str, message: str) -> None:
+def _require(condition: object, name: str, message: str) -> None:
+    # ``condition`` is tested for truth: callers pass ``x and y`` expressions.
     if not condition:
         raise ValueError(f"{name}: {message}")
 
