@@ -42,15 +42,15 @@ def transition_phases(dv: float | np.ndarray, a_max: float | np.ndarray,
 
 
 def transition_time(dv: float | np.ndarray, a_max: float | np.ndarray,
-                    j_max: float | np.ndarray) -> np.ndarray:
-    """Return the duration (s) of the fastest block changing speed by ``dv``."""
+                    j_max: float | np.ndarray) -> float | np.ndarray:
+    """Return the duration (s) of the fastest block changing speed by ``dv`` (float for floats)."""
     t1, t2 = transition_phases(dv, a_max, j_max)
     return 2.0 * t1 + t2
 
 
 def block_distance(v0: float | np.ndarray, v1: float | np.ndarray, a_max: float | np.ndarray,
-                   j_max: float | np.ndarray) -> np.ndarray:
-    """Return the distance (m) of the fastest block from speed v0 to v1."""
+                   j_max: float | np.ndarray) -> float | np.ndarray:
+    """Return the distance (m) of the fastest block from speed v0 to v1 (a float for floats)."""
     v0 = np.asarray(v0, dtype=float)
     v1 = np.asarray(v1, dtype=float)
     return 0.5 * (v0 + v1) * transition_time(np.abs(v1 - v0), a_max, j_max)
@@ -58,7 +58,7 @@ def block_distance(v0: float | np.ndarray, v1: float | np.ndarray, a_max: float 
 
 def peak_distance(v_peak: float | np.ndarray, v_start: float | np.ndarray,
                   v_end: float | np.ndarray, a_acc: float | np.ndarray, a_dec: float | np.ndarray,
-                  j_acc: float | np.ndarray, j_dec: float | np.ndarray) -> np.ndarray:
+                  j_acc: float | np.ndarray, j_dec: float | np.ndarray) -> float | np.ndarray:
     """Return the distance (m) of accelerating to ``v_peak`` and braking to ``v_end``."""
     return (block_distance(v_start, v_peak, a_acc, j_acc)
             + block_distance(v_peak, v_end, a_dec, j_dec))
