@@ -357,7 +357,7 @@ def verify_samples(q: npt.ArrayLike, ts: float, limits: "JointLimits",
 
     first: Violation | None = None
     worst: Violation | None = None
-    first_key: tuple[int, int] | None = None
+    first_key: tuple[int | np.integer[Any], int] | None = None  # (sample from argwhere, check)
     worst_ratio: float | None = None
     for order, (quantity, source, mask, ratio, value) in enumerate(checks):
         hits = np.argwhere(mask)
