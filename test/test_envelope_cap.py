@@ -1,4 +1,4 @@
-"""The compiled envelope cap of the TOAS split boundaries against its numpy reference."""
+"""The compiled boundary-speed bisections (envelope cap, reachable speed) vs. their references."""
 
 import numpy as np
 import pytest
@@ -51,7 +51,30 @@ def test_empty_and_nan_limits_behave_like_numpy():
 
 
 def test_without_numba_the_numpy_reference_runs(monkeypatch):
-    monkeypatch.setattr(boundary_scan, "HAVE_NUMBA", False)
     rng = np.random.default_rng(8)
     s, v = _limit(rng, 50)
+    reach = boundary_scan.max_reachable_speed(0.1, 0.02, 2.0, 20.0)
+    monkeypatch.setattr(boundary_scan, "HAVE_NUMBA", False)
     assert envelope_cap(0.2, s, v, 2.0, 20.0) == envelope_cap_numpy(0.2, s, v, 2.0, 20.0)
+    assert boundary_scan.max_reachable_speed(0.1, 0.02, 2.0, 20.0) == reach
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_compiled_reachable_speed_equals_the_float_bisection(seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(400):
+        v0 = float(rng.choice([0.0, rng.uniform(0.0, 1.0)]))
+        distance = float(10.0 ** rng.uniform(-6, 0))
+        a_max, j_max = float(rng.uniform(0.1, 5.0)), float(10.0 ** rng.uniform(-1, 3))
+        v_cap = float(rng.choice([np.inf, v0 + rng.uniform(0.0, 0.5)]))
+        hi = min(v_cap, np.sqrt(v0 * v0 + 2.0 * a_max * distance) + 1e-12)
+        want = boundary_scan._max_reachable_speed_float(v0, float(hi), a_max, j_max, distance)
+        if v0 >= v_cap:
+            want = v0
+        got = boundary_scan.max_reachable_speed(v0, distance, a_max, j_max, v_cap)
+        assert got == want, (v0, distance, a_max, j_max, v_cap)
+        # And it is what it claims: reachable, and a hair more is not (below the cap).
+        assert boundary_scan.speed_change_distance(v0, got, a_max, j_max) <= distance
+        if got < v_cap and got > v0:
+            assert boundary_scan.speed_change_distance(v0, got * (1 + 1e-9), a_max,
+                                                       j_max) > distance

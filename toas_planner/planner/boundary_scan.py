@@ -93,10 +93,23 @@ def max_reachable_speed(v0: float, distance: float, a_max: float, j_max: float,
     # The bisection runs on floats (_speed_change_distance_float, same bits
     # as speed_change_distance without its array overhead: 60 calls a scan).
     v0f, af, jf = float(v0), float(a_max), float(j_max)
+    if HAVE_NUMBA:
+        from toas_planner.scurve import compiled
+
+        # The same bisection compiled (tested bit for bit): the scans of a
+        # long path (long_02 of the suite: 8000 calls, 490 000 distances)
+        # took a tenth of its plan in this loop.
+        return float(compiled.reach_bisect_loop(v0f, float(hi), af, jf, af ** 2 / jf, af / jf,
+                                                float(distance), _BISECTION_STEPS))
+    return _max_reachable_speed_float(v0f, float(hi), af, jf, distance)
+
+
+def _max_reachable_speed_float(v0f: float, hi: float, af: float, jf: float,
+                               distance: float) -> float:
+    """The bisection of :func:`max_reachable_speed` in Python floats (the reference)."""
     if _speed_change_distance_float(v0f, float(hi), af, jf) <= distance:
         return float(hi)
     lo = v0f
-    hi = float(hi)
     for _ in range(_BISECTION_STEPS):
         mid = 0.5 * (lo + hi)
         if _speed_change_distance_float(v0f, mid, af, jf) <= distance:

@@ -23,6 +23,8 @@ same order, so results are equal bit for bit (tested):
   :class:`~toas_planner.planner.joint_constraint.JointRateConstraint`.
 * :func:`envelope_cap_loop` -- the vectorised bisection of
   :func:`toas_planner.planner.boundary_scan.envelope_cap_numpy`.
+* :func:`reach_bisect_loop` -- the bisection of
+  :func:`toas_planner.planner.boundary_scan.max_reachable_speed`.
 
 numba's on-disk cache keeps the compiled code between processes; the
 first call in a process loads it (:func:`warm_up`).
@@ -603,18 +605,57 @@ def fit_type1_loop(T: np.ndarray, total: np.ndarray, threshold: np.ndarray, leng
 
 
 @_jit
+def _change_distance(v0: float, v1: float, a_max: float, j_max: float, short_dv: float,
+                     a_over_j: float) -> float:
+    """``speed_change_distance(v0, v1, a_max, j_max)`` of the planner's boundary scans.
+
+    Operation for operation its float form; ``short_dv`` is its ``a_max ** 2
+    / j_max`` and ``a_over_j`` its ``a_max / j_max``, formed by the caller
+    (a power is not left to the compiler).
+    """
+    dv = abs(v1 - v0)
+    if dv <= short_dv:
+        return (v0 + v1) * np.sqrt(dv / j_max)
+    return 0.5 * (v0 + v1) * (dv / a_max + a_over_j)
+
+
+@_jit
+def reach_bisect_loop(v0: float, hi: float, a_max: float, j_max: float, short_dv: float,
+                      a_over_j: float, distance: float, steps: int) -> float:
+    """The bisection of :func:`toas_planner.planner.boundary_scan.max_reachable_speed`.
+
+    From its upper bracket ``hi``: ``hi`` when that is reachable within
+    ``distance``, else ``steps`` halvings of ``[v0, hi]``, stopping early
+    once the midpoint no longer moves (no later step could change the lower
+    end then).
+    """
+    if _change_distance(v0, hi, a_max, j_max, short_dv, a_over_j) <= distance:
+        return hi
+    lo = v0
+    for _ in range(steps):
+        mid = 0.5 * (lo + hi)
+        lo_was, hi_was = lo, hi
+        if _change_distance(v0, mid, a_max, j_max, short_dv, a_over_j) <= distance:
+            lo = mid
+        else:
+            hi = mid
+        if mid == lo_was or mid == hi_was:
+            break
+    return lo
+
+
+@_jit
 def envelope_cap_loop(s_b: float, s: np.ndarray, v_lim: np.ndarray, a_max: float,
                       j_max: float, short_dv: float, a_over_j: float, steps: int) -> float:
     """Return ``min_k`` of the highest speed at ``s_b`` that still reaches ``v_lim[k]``.
 
     The bisection of :func:`toas_planner.planner.boundary_scan.envelope_cap_numpy`
-    per sample, operation for operation: ``short_dv`` is its ``a_max ** 2 /
-    j_max`` and ``a_over_j`` its ``a_max / j_max`` (formed by the caller as
-    numpy forms them). Two exits that cannot change the minimum: a sample is
-    skipped when its limit (the bisection's lower end, which only rises) is
-    not below the minimum so far, and its bisection stops once the lower end
-    reaches that minimum or the midpoint no longer moves (then no later step
-    changes the lower end). NaN propagates as in ``numpy.min``.
+    per sample, operation for operation (:func:`_change_distance` from the
+    limit to the midpoint). Two exits that cannot change the minimum: a
+    sample is skipped when its limit (the bisection's lower end, which only
+    rises) is not below the minimum so far, and its bisection stops once the
+    lower end reaches that minimum or the midpoint no longer moves (then no
+    later step changes the lower end). NaN propagates as in ``numpy.min``.
     """
     best = np.inf
     for k in range(s.shape[0]):
@@ -626,13 +667,8 @@ def envelope_cap_loop(s_b: float, s: np.ndarray, v_lim: np.ndarray, a_max: float
         hi = np.sqrt(v1 * v1 + 2.0 * a_max * d) + 1e-12
         for _ in range(steps):
             mid = 0.5 * (lo + hi)
-            dv = abs(mid - v1)
-            if dv <= short_dv:
-                dist = (v1 + mid) * np.sqrt(dv / j_max)
-            else:
-                dist = 0.5 * (v1 + mid) * (dv / a_max + a_over_j)
             lo_was, hi_was = lo, hi
-            if dist <= d:
+            if _change_distance(v1, mid, a_max, j_max, short_dv, a_over_j) <= d:
                 lo = mid
             else:
                 hi = mid
@@ -666,4 +702,5 @@ def warm_up() -> None:
     peak_speed_loop(1.0, 0.0, 0.0, 1.0, one + 1.0, one + 1.0, one + 1.0, one + 1.0, np.empty(1),
                     np.empty(1, dtype=np.int8))
     envelope_cap_loop(0.0, one, one, 1.0, 1.0, 1.0, 1.0, 1)
+    reach_bisect_loop(0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1)
     rate_table_loop(np.zeros((2, 1)), np.zeros((2, 1)), one + 1.0, one + 1.0, np.empty((1, 6)))
