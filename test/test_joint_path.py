@@ -216,3 +216,34 @@ def test_compiled_evaluation_equals_the_numpy_horner_bit_for_bit(seed):
             assert np.array_equal(got, want[:len(got)]), order
         assert np.array_equal(jp.q(float(queries[7]), order), want[7])
         assert jp.q(np.zeros(0), order).shape == (0, n)
+
+
+def _same_clik(a, b):
+    return (a.status is b.status and a.iterations == b.iterations
+            and all(np.array_equal(getattr(a, f), getattr(b, f))
+                    for f in ("s", "q", "dq_ds", "d2q_ds2", "residual")))
+
+
+def test_refinement_resumes_the_ik_and_gets_the_ik_of_its_final_nodes(robot):
+    from toas_planner.kinematics.clik import track_path_resumable
+
+    # The butterfly is refined twice (nodes added near its sharp features).
+    path = ArcLengthPath(load_curve("butterfly"))
+    result = JointPath.from_path(robot, path, spacing=1e-3)
+    assert result.ok and result.clik.s.size > 1387
+    fresh = track_path(robot, path, result.clik.s)
+    assert _same_clik(result.clik, fresh)
+    # Resuming from a run on the first nodes only, and from one on other nodes.
+    s = result.clik.s
+    for first in (s[: s.size // 3], np.linspace(0.0, path.length, 50)):
+        _, state = track_path_resumable(robot, path, first)
+        resumed, _ = track_path_resumable(robot, path, s, resume=state)
+        assert _same_clik(resumed, fresh)
+    # A different setting shares nothing.
+    _, state = track_path_resumable(robot, path, s[:200])
+    other = np.eye(3)[[1, 2, 0]]
+    assert state.common_prefix((robot, other, None, None, None), s, state.inputs) == 0
+    assert state.common_prefix((robot, None, None, None, None), s, state.inputs) == 200
+    bumped = state.inputs.copy()
+    bumped[17, 0] = np.nextafter(bumped[17, 0], 1.0)
+    assert state.common_prefix((robot, None, None, None, None), s, bumped) == 17

@@ -39,7 +39,8 @@ from toas_planner import tolerances
 from toas_planner.kinematics.robot import default_tool_rotation
 
 __all__ = [
-    "ClikStatus", "ClikOptions", "ClikResult", "IkSolution", "track_path", "solve_pose",
+    "ClikStatus", "ClikOptions", "ClikResult", "IkSolution", "TrackState", "track_path",
+    "track_path_resumable", "solve_pose",
     "optimal_configuration", "pose_error", "default_tool_rotation",
 ]
 
@@ -344,6 +345,58 @@ def _check_samples(s, path):
     return np.clip(s, 0.0, length)
 
 
+@dataclass(frozen=True, eq=False)
+class TrackState:
+    """What one CLIK run along a path computed, so that a run on refined nodes can resume.
+
+    A later run whose first ``k`` samples have the same arc lengths and the
+    same path values (bit for bit), with the same robot, target rotation,
+    start guess, limits and options, computes the same first ``k`` samples:
+    sample ``k`` depends only on sample ``k - 1`` and its own inputs. So it
+    copies them and starts at ``k`` (:func:`track_path_resumable`); the
+    result is the one a run from the first sample gives.
+
+    Attributes
+    ----------
+    key : tuple
+        The run's settings (robot, rotation, start guess, limits, options),
+        compared by identity.
+    s : numpy.ndarray
+        (N,) the run's arc lengths (m).
+    inputs : numpy.ndarray
+        (N, 9) its path samples: position (m), tangent, curvature (1/m).
+    q, dq_ds, d2q_ds2 : numpy.ndarray
+        (N, 9) its samples (rad, rad/m, rad/m^2), valid for the first ``done``.
+    residual : numpy.ndarray
+        (N,) pose-error norms.
+    iterations : numpy.ndarray
+        (N,) Newton steps taken up to and including each sample.
+    done : int
+        Number of samples computed (all of them unless the run failed).
+    """
+
+    key: tuple
+    s: np.ndarray
+    inputs: np.ndarray
+    q: np.ndarray
+    dq_ds: np.ndarray
+    d2q_ds2: np.ndarray
+    residual: np.ndarray
+    iterations: np.ndarray
+    done: int
+
+    def common_prefix(self, key: tuple, s: np.ndarray, inputs: np.ndarray) -> int:
+        """Return how many leading samples a run with these inputs shares with this one."""
+        if len(key) != len(self.key) or any(a is not b for a, b in zip(key, self.key)):
+            return 0
+        m = min(self.done, s.size, self.s.size)
+        # Bit patterns, not values: -0.0 and 0.0 (or NaNs) must not be taken as equal.
+        differs = s[:m].view(np.int64) != self.s[:m].view(np.int64)
+        differs |= np.any(inputs[:m].view(np.int64) != self.inputs[:m].view(np.int64), axis=1)
+        first = np.flatnonzero(differs)
+        return int(first[0]) if first.size else m
+
+
 def track_path(robot, path, s, R_target=None, q_start=None, limits=None, options=None):
     """Joint configurations along a path at the given arc lengths.
 
@@ -372,6 +425,32 @@ def track_path(robot, path, s, R_target=None, q_start=None, limits=None, options
         On success every sample has pose error <= ``options.tolerance`` and
         every joint strictly inside its limits.
     """
+    return track_path_resumable(robot, path, s, R_target, q_start, limits, options)[0]
+
+
+def track_path_resumable(robot, path, s, R_target=None, q_start=None, limits=None,
+                         options=None, resume=None):
+    """:func:`track_path`, resuming from an earlier run where its inputs are the same.
+
+    Parameters
+    ----------
+    robot, path, s, R_target, q_start, limits, options
+        As :func:`track_path`.
+    resume : TrackState, optional
+        An earlier run's state (:class:`TrackState`): its leading samples
+        with the same inputs are copied instead of solved again (the
+        refinements of :meth:`JointPath.from_path
+        <toas_planner.kinematics.joint_path.JointPath.from_path>` add nodes
+        but leave the path before the first one alone).
+
+    Returns
+    -------
+    result : ClikResult
+        Equal, bit for bit, to ``track_path(robot, path, s, ...)`` (tested).
+    state : TrackState
+        This run's state, to resume from.
+    """
+    key = (robot, R_target, q_start, limits, options)
     options = ClikOptions() if options is None else options
     if not isinstance(options, ClikOptions):
         raise ValueError(f"options must be a ClikOptions, got {type(options).__name__}")
@@ -395,6 +474,9 @@ def track_path(robot, path, s, R_target=None, q_start=None, limits=None, options
     dq_out = np.empty((n, 9))
     ddq_out = np.empty((n, 9))
     res_out = np.empty(n)
+    iters_out = np.zeros(n, dtype=np.int64)
+    inputs = np.concatenate([positions, xi[:, :3], xi_s[:, :3]], axis=1)
+    shared = 0 if resume is None else resume.common_prefix(key, s, inputs)
     tol = options.tolerance
     max_corr = options.max_corrector_iterations
     total_iterations = 0
@@ -420,17 +502,32 @@ def track_path(robot, path, s, R_target=None, q_start=None, limits=None, options
                         f"at s = {s[j]:.6f} m joint {i + 1} = {q_j[i]:.6f} rad is outside "
                         f"({kin.lower[i]:.6f}, {kin.upper[i]:.6f})")
 
+    def state(done):
+        return TrackState(key, s, inputs, q_out, dq_out, ddq_out, res_out, iters_out, done)
+
     def _failure(k, status, residual, message):
         result = ClikResult(status, s[:k].copy(), q_out[:k].copy(), dq_out[:k].copy(),
                             ddq_out[:k].copy(), res_out[:k].copy(), float(s[k]),
                             float(residual), message, total_iterations)
-        return _freeze(result)
+        return _freeze(result), state(k)
 
-    q, residual, its, converged = kin.damped_solve(q_start, positions[0])
-    total_iterations += its
-    q_pred = q_start
-    dq = ddq = None  # set at sample 0, then predict every later sample
-    for k in range(n):
+    if shared > 0:
+        # The first `shared` samples are the earlier run's (same inputs, same
+        # arithmetic); sample `shared` continues from its last one.
+        assert resume is not None  # shared > 0 only with a state to resume from
+        for mine, theirs in ((q_out, resume.q), (dq_out, resume.dq_ds),
+                             (ddq_out, resume.d2q_ds2), (res_out, resume.residual),
+                             (iters_out, resume.iterations)):
+            mine[:shared] = theirs[:shared]
+        q = q_out[shared - 1].copy()
+        dq, ddq = dq_out[shared - 1].copy(), ddq_out[shared - 1].copy()
+        total_iterations = int(iters_out[shared - 1])
+    else:
+        q, residual, its, converged = kin.damped_solve(q_start, positions[0])
+        total_iterations += its
+        q_pred = q_start
+        dq = ddq = None  # set at sample 0, then predict every later sample
+    for k in range(shared, n):
         if k > 0:
             h = s[k] - s[k - 1]
             q_pred = q + h * dq + (0.5 * h * h) * ddq
@@ -477,12 +574,14 @@ def track_path(robot, path, s, R_target=None, q_start=None, limits=None, options
         dq_out[k] = dq
         ddq_out[k] = ddq
         res_out[k] = residual
+        iters_out[k] = total_iterations
     j = outside_limits(n)
     if j is not None:
         return limit_failure(j)
     result = ClikResult(ClikStatus.SUCCESS, s.copy(), q_out, dq_out, ddq_out, res_out, None,
                         None, f"{n} samples converged", total_iterations)
-    return _freeze(result)
+    # The state shares the (now read-only) arrays: it is only read from.
+    return _freeze(result), state(n)
 
 
 def solve_pose(robot, p_target, R_target=None, q_start=None, limits=None, options=None):

@@ -21,7 +21,8 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from toas_planner import tolerances
-from toas_planner.kinematics.clik import ClikOptions, ClikResult, ClikStatus, track_path
+from toas_planner.kinematics.clik import (ClikOptions, ClikResult, ClikStatus, TrackState,
+                                          track_path_resumable)
 from toas_planner.kinematics.robot import default_tool_rotation
 from toas_planner.scurve.tables import HAVE_NUMBA
 
@@ -219,8 +220,12 @@ class JointPath:
         s = np.linspace(0.0, length, n_nodes)
         R = default_tool_rotation() if R_target is None else np.asarray(R_target, dtype=float)
         data = robot.make_data()
+        state: Optional[TrackState] = None
         while True:
-            clik = track_path(robot, path, s, R_target, q_start, limits, options)
+            # Each refinement re-tracks from the first node it added: the
+            # samples before it are the previous run's (bit for bit the same).
+            clik, state = track_path_resumable(robot, path, s, R_target, q_start, limits,
+                                               options, state)
             if not clik.ok:
                 k = int(np.searchsorted(s, clik.failed_s)) if clik.failed_s is not None else 0
                 if (clik.status is ClikStatus.DISCONTINUITY and 0 < k < s.size
