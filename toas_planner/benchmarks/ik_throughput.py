@@ -62,10 +62,10 @@ def run() -> dict[str, Any]:
         ik_s, result = _median_time(lambda: track_path(robot, path, s))
         jp_s, jp_result = _median_time(lambda: JointPath.from_path(robot, path, spacing=spacing),
                                        repeats=3)
-        entry = {"length_m": path.length, "arc_length_setup_s": setup_s,
-                 "ik_samples": int(s.size), "ik_s": ik_s, "ik_ok": result.ok,
-                 "ik_samples_per_s": s.size / ik_s, "joint_path_s": jp_s,
-                 "joint_path_ok": jp_result.ok}
+        entry: dict[str, Any] = {
+            "length_m": path.length, "arc_length_setup_s": setup_s, "ik_samples": int(s.size),
+            "ik_s": ik_s, "ik_ok": result.ok, "ik_samples_per_s": s.size / ik_s,
+            "joint_path_s": jp_s, "joint_path_ok": jp_result.ok}
         if jp_result.ok:
             jp = jp_result.joint_path
             assert jp is not None  # a result that is ok has its joint path

@@ -29,14 +29,19 @@ its residual, never raised.
 
 import enum
 from dataclasses import dataclass
-from typing import Optional
+from typing import TYPE_CHECKING, Any, Optional, Tuple
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 from scipy.linalg import lapack
 
 from toas_planner import tolerances
 from toas_planner.kinematics.robot import default_tool_rotation
+
+if TYPE_CHECKING:
+    from toas_planner.kinematics.joint_limits import JointLimits
+    from toas_planner.kinematics.robot import RobotModel
 
 __all__ = [
     "ClikStatus", "ClikOptions", "ClikResult", "IkSolution", "TrackState", "track_path",
@@ -96,7 +101,7 @@ class ClikOptions:
     max_dq_ds: float = 200.0
     max_joint_jump_rad: float = 0.05
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         """Validate every field (ValueError naming it)."""
         for name in ("tolerance", "max_step_rad", "max_dq_ds", "max_joint_jump_rad"):
             value = getattr(self, name)
@@ -150,7 +155,7 @@ class ClikResult:
     iterations: int
 
     @property
-    def ok(self):
+    def ok(self) -> bool:
         """bool: True when every sample converged."""
         return self.status is ClikStatus.SUCCESS
 
@@ -177,12 +182,13 @@ class IkSolution:
     message: str
 
     @property
-    def ok(self):
+    def ok(self) -> bool:
         """bool: True when the pose was reached inside the joint limits."""
         return self.status is ClikStatus.SUCCESS
 
 
-def pose_error(R, p, R_target, p_target):
+def pose_error(R: np.ndarray, p: np.ndarray, R_target: np.ndarray,
+               p_target: np.ndarray) -> np.ndarray:
     """Pose error twist from the current to the target tool pose.
 
     Parameters
@@ -204,7 +210,7 @@ def pose_error(R, p, R_target, p_target):
     return err
 
 
-def _check_rotation(R_target):
+def _check_rotation(R_target: Optional[ArrayLike]) -> np.ndarray:
     if R_target is None:
         return np.array(default_tool_rotation())
     R = np.asarray(R_target, dtype=float)
@@ -219,7 +225,8 @@ def _check_rotation(R_target):
     return R.copy()
 
 
-def _limit_arrays(robot, limits):
+def _limit_arrays(robot: "RobotModel", limits: Optional["JointLimits"]
+                  ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     if limits is None:
         lower, upper = robot.position_lower, robot.position_upper
     else:
@@ -235,7 +242,8 @@ def _limit_arrays(robot, limits):
 class _Kinematics:
     """Hot-loop helper bound to one model, data, target rotation and limits."""
 
-    def __init__(self, robot, R_target, limits, options):
+    def __init__(self, robot: "RobotModel", R_target: np.ndarray, limits: Optional["JointLimits"],
+                 options: ClikOptions) -> None:
         self.model = robot.pinocchio_model
         self.data = robot.make_data().pin_data
         self.fid = robot.tool_frame_id
@@ -244,7 +252,8 @@ class _Kinematics:
         self.options = options
         self.gain_weight = options.null_space_gain * self.weight
 
-    def evaluate(self, q, p_target):
+    def evaluate(self, q: np.ndarray,
+                 p_target: np.ndarray) -> Tuple[np.ndarray, np.ndarray, float]:
         """Return (J, error, |error|) at q; J is Pinocchio's buffer copy."""
         J = pin.computeFrameJacobian(self.model, self.data, q, self.fid,
                                      pin.LOCAL_WORLD_ALIGNED)
@@ -254,10 +263,11 @@ class _Kinematics:
         err[3:] = pin.log3(self.R_target @ placement.rotation.T)
         return J, err, float(np.sqrt(err @ err))
 
-    def inside(self, q):
+    def inside(self, q: np.ndarray) -> bool:
         return bool(np.all(q > self.lower) and np.all(q < self.upper))
 
-    def derivatives(self, q, J, xi, xi_s):
+    def derivatives(self, q: np.ndarray, J: np.ndarray, xi: np.ndarray,
+                    xi_s: np.ndarray) -> Optional[Tuple[np.ndarray, np.ndarray]]:
         """Return (q', q'') of the CLIK vector field, or None if J J^T is not PD."""
         chol, info = lapack.dpotrf(J @ J.T, lower=1)
         if info != 0:
@@ -272,7 +282,8 @@ class _Kinematics:
         h, _ = lapack.dpotrs(chol, xi_s - dJ @ dq - J @ g, lower=1)
         return dq, g + J.T @ h
 
-    def damped_solve(self, q, p_target, null_space=0.0, null_tol=None):
+    def damped_solve(self, q: ArrayLike, p_target: np.ndarray, null_space: float = 0.0,
+                     null_tol: Optional[float] = None) -> Tuple[np.ndarray, float, int, bool]:
         """Damped Newton from q; returns (q, residual, iterations, converged).
 
         With ``null_space > 0`` each step also descends H in the null space
@@ -313,19 +324,20 @@ class _Kinematics:
         return q, residual, opts.max_iterations, False
 
 
-def _empty_result(status, message, failed_s=None, failed_residual=None):
+def _empty_result(status: ClikStatus, message: str, failed_s: Optional[float] = None,
+                  failed_residual: Optional[float] = None) -> ClikResult:
     empty9 = np.zeros((0, 9))
     return _freeze(ClikResult(status, np.zeros(0), empty9, empty9.copy(), empty9.copy(),
                               np.zeros(0), failed_s, failed_residual, message, 0))
 
 
-def _freeze(result):
+def _freeze(result: ClikResult) -> ClikResult:
     for name in ("s", "q", "dq_ds", "d2q_ds2", "residual"):
         getattr(result, name).setflags(write=False)
     return result
 
 
-def _check_samples(s, path):
+def _check_samples(s: ArrayLike, path: Any) -> np.ndarray:
     s = np.asarray(s, dtype=float)
     if s.ndim != 1 or s.size == 0:
         raise ValueError(f"s must be a non-empty 1-D array, got shape {s.shape}")
@@ -397,7 +409,9 @@ class TrackState:
         return int(first[0]) if first.size else m
 
 
-def track_path(robot, path, s, R_target=None, q_start=None, limits=None, options=None):
+def track_path(robot: "RobotModel", path: Any, s: ArrayLike, R_target: Optional[ArrayLike] = None,
+               q_start: Optional[ArrayLike] = None, limits: Optional["JointLimits"] = None,
+               options: Optional[ClikOptions] = None) -> ClikResult:
     """Joint configurations along a path at the given arc lengths.
 
     Parameters
@@ -428,8 +442,12 @@ def track_path(robot, path, s, R_target=None, q_start=None, limits=None, options
     return track_path_resumable(robot, path, s, R_target, q_start, limits, options)[0]
 
 
-def track_path_resumable(robot, path, s, R_target=None, q_start=None, limits=None,
-                         options=None, resume=None):
+def track_path_resumable(robot: "RobotModel", path: Any, s: ArrayLike,
+                         R_target: Optional[ArrayLike] = None,
+                         q_start: Optional[ArrayLike] = None,
+                         limits: Optional["JointLimits"] = None,
+                         options: Optional[ClikOptions] = None,
+                         resume: Optional[TrackState] = None) -> Tuple[ClikResult, TrackState]:
     """:func:`track_path`, resuming from an earlier run where its inputs are the same.
 
     Parameters
@@ -481,31 +499,33 @@ def track_path_resumable(robot, path, s, R_target=None, q_start=None, limits=Non
     max_corr = options.max_corrector_iterations
     total_iterations = 0
 
-    def outside_limits(k):
+    def outside_limits(k: int) -> Optional[int]:
         """Index of the first of samples [0, k) not strictly inside the limits, or None."""
         # Checked in bulk, not per sample: the IK of later samples does not depend on it.
         bad = np.flatnonzero(np.any((q_out[:k] <= kin.lower) | (q_out[:k] >= kin.upper),
                                     axis=1))
         return int(bad[0]) if bad.size else None
 
-    def failure(k, status, residual, message):
+    def failure(k: int, status: ClikStatus, residual: float,
+                message: str) -> Tuple[ClikResult, TrackState]:
         """Failure at sample k, unless an earlier sample already left the limits."""
         j = outside_limits(k)
         if j is not None:
             return limit_failure(j)
         return _failure(k, status, residual, message)
 
-    def limit_failure(j):
+    def limit_failure(j: int) -> Tuple[ClikResult, TrackState]:
         q_j = q_out[j]
         i = int(np.flatnonzero((q_j <= kin.lower) | (q_j >= kin.upper))[0])
         return _failure(j, ClikStatus.JOINT_LIMIT, res_out[j],
                         f"at s = {s[j]:.6f} m joint {i + 1} = {q_j[i]:.6f} rad is outside "
                         f"({kin.lower[i]:.6f}, {kin.upper[i]:.6f})")
 
-    def state(done):
+    def state(done: int) -> TrackState:
         return TrackState(key, s, inputs, q_out, dq_out, ddq_out, res_out, iters_out, done)
 
-    def _failure(k, status, residual, message):
+    def _failure(k: int, status: ClikStatus, residual: float,
+                 message: str) -> Tuple[ClikResult, TrackState]:
         result = ClikResult(status, s[:k].copy(), q_out[:k].copy(), dq_out[:k].copy(),
                             ddq_out[:k].copy(), res_out[:k].copy(), float(s[k]),
                             float(residual), message, total_iterations)
@@ -584,7 +604,9 @@ def track_path_resumable(robot, path, s, R_target=None, q_start=None, limits=Non
     return _freeze(result), state(n)
 
 
-def solve_pose(robot, p_target, R_target=None, q_start=None, limits=None, options=None):
+def solve_pose(robot: "RobotModel", p_target: ArrayLike, R_target: Optional[ArrayLike] = None,
+               q_start: Optional[ArrayLike] = None, limits: Optional["JointLimits"] = None,
+               options: Optional[ClikOptions] = None) -> IkSolution:
     """Solve one tool pose by damped Newton steps from ``q_start``.
 
     If the minimum-norm solution leaves the joint limits, the pose is solved
@@ -609,8 +631,12 @@ def solve_pose(robot, p_target, R_target=None, q_start=None, limits=None, option
     return _solve(robot, p_target, R_target, q_start, limits, options, 0.0, None)
 
 
-def optimal_configuration(robot, p_target, R_target=None, q_start=None, limits=None,
-                          options=None, null_step=1.0, gradient_tol=1e-12):
+def optimal_configuration(robot: "RobotModel", p_target: ArrayLike,
+                          R_target: Optional[ArrayLike] = None,
+                          q_start: Optional[ArrayLike] = None,
+                          limits: Optional["JointLimits"] = None,
+                          options: Optional[ClikOptions] = None, null_step: float = 1.0,
+                          gradient_tol: float = 1e-12) -> IkSolution:
     """Solve a tool pose at the minimum of the joint-limit cost H.
 
     Among the self-motions reaching the pose, descend H until its gradient
@@ -634,7 +660,10 @@ def optimal_configuration(robot, p_target, R_target=None, q_start=None, limits=N
     return _solve(robot, p_target, R_target, q_start, limits, options, null_step, gradient_tol)
 
 
-def _solve(robot, p_target, R_target, q_start, limits, options, null_step, null_tol):
+def _solve(robot: "RobotModel", p_target: ArrayLike, R_target: Optional[ArrayLike],
+           q_start: Optional[ArrayLike], limits: Optional["JointLimits"],
+           options: Optional[ClikOptions],
+           null_step: float, null_tol: Optional[float]) -> IkSolution:
     options = ClikOptions() if options is None else options
     R_target = _check_rotation(R_target)
     p_target = np.asarray(p_target, dtype=float)
