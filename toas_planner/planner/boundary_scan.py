@@ -106,7 +106,7 @@ def max_reachable_speed(v0: float, distance: float, a_max: float, j_max: float,
 
 def _max_reachable_speed_float(v0f: float, hi: float, af: float, jf: float,
                                distance: float) -> float:
-    """The bisection of :func:`max_reachable_speed` in Python floats (the reference)."""
+    """Return the bisection of :func:`max_reachable_speed` in Python floats (the reference)."""
     if _speed_change_distance_float(v0f, float(hi), af, jf) <= distance:
         return float(hi)
     lo = v0f

@@ -622,7 +622,7 @@ def _change_distance(v0: float, v1: float, a_max: float, j_max: float, short_dv:
 @_jit
 def reach_bisect_loop(v0: float, hi: float, a_max: float, j_max: float, short_dv: float,
                       a_over_j: float, distance: float, steps: int) -> float:
-    """The bisection of :func:`toas_planner.planner.boundary_scan.max_reachable_speed`.
+    """Run the bisection of :func:`toas_planner.planner.boundary_scan.max_reachable_speed`.
 
     From its upper bracket ``hi``: ``hi`` when that is reachable within
     ``distance``, else ``steps`` halvings of ``[v0, hi]``, stopping early
