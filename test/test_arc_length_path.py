@@ -262,3 +262,16 @@ def test_arc_length_within_tolerance_outside_is_clamped():
     path = ArcLengthPath(circle())
     np.testing.assert_array_equal(path.path(-0.5 * TOL), path.path(0.0))
     np.testing.assert_array_equal(path.path(path.length + 0.5 * TOL), path.path(path.length))
+
+
+def test_path_orders_are_the_three_path_calls_bit_for_bit():
+    from toas_planner.path.library import BUILTIN_PATHS, load_curve
+
+    for name in BUILTIN_PATHS:
+        path = ArcLengthPath(load_curve(name))
+        s = np.linspace(0.0, path.length, 997)
+        for got, order in zip(path.path_orders(s), range(3)):
+            assert np.array_equal(got, path.path(s, order)), (name, order)
+        scalar = path.path_orders(0.3 * path.length)
+        assert all(np.array_equal(a, path.path(0.3 * path.length, k))
+                   for k, a in enumerate(scalar))

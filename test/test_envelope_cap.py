@@ -25,6 +25,9 @@ def test_compiled_envelope_cap_equals_the_numpy_bisection(seed):
             want = envelope_cap_numpy(s_b, s, v, a_max, j_max)
             got = envelope_cap(s_b, s, v, a_max, j_max)
             assert got == want, (seed, a_max, j_max, s_b)
+            # The visiting order is a heuristic: unsorted samples give the same cap.
+            order = rng.permutation(s.size)
+            assert envelope_cap(s_b, s[order], v[order], a_max, j_max) == want
 
 
 def test_the_cap_binds_somewhere_and_is_reachable_from_every_sample():

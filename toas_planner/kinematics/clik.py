@@ -478,11 +478,15 @@ def track_path_resumable(robot: "RobotModel", path: Any, s: ArrayLike,
     q_start = robot.check_configuration(q_start, "q_start")
     kin = _Kinematics(robot, R_target, limits, options)
 
-    positions = np.asarray(path.path(s, 0), dtype=float).reshape(-1, 3)
+    # One arc-length inversion for the three orders where the path offers it
+    # (ArcLengthPath.path_orders: the same numbers as three path() calls).
+    orders = getattr(path, "path_orders", None)
+    p0, p1, p2 = orders(s) if orders is not None else (path.path(s, k) for k in range(3))
+    positions = np.asarray(p0, dtype=float).reshape(-1, 3)
     xi = np.zeros((s.size, 6))
     xi_s = np.zeros((s.size, 6))
-    xi[:, :3] = np.asarray(path.path(s, 1), dtype=float).reshape(-1, 3)
-    xi_s[:, :3] = np.asarray(path.path(s, 2), dtype=float).reshape(-1, 3)
+    xi[:, :3] = np.asarray(p1, dtype=float).reshape(-1, 3)
+    xi_s[:, :3] = np.asarray(p2, dtype=float).reshape(-1, 3)
     if not (np.all(np.isfinite(positions)) and np.all(np.isfinite(xi))
             and np.all(np.isfinite(xi_s))):
         raise ValueError("path returned non-finite values for the given s")

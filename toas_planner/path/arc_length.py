@@ -360,7 +360,30 @@ class ArcLengthPath:
         """
         if order not in (0, 1, 2) or isinstance(order, bool):
             raise ValueError(f"order must be 0, 1 or 2, got {order!r}")
+        return self._path_at(self.u_of_s(s), order)
+
+    def path_orders(self, s: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return :meth:`path` of orders 0, 1 and 2 at ``s``, inverting the arc length once.
+
+        The same numbers as three calls of :meth:`path` (the inversion of a
+        given ``s`` is deterministic; each order is then evaluated as
+        :meth:`path` does), for a caller that needs all three (the IK pass).
+
+        Parameters
+        ----------
+        s : float or array_like, shape (N,)
+            Arc length(s) in [0, :attr:`length`] (m).
+
+        Returns
+        -------
+        position, tangent, curvature : numpy.ndarray
+            Each shape (3,) for scalar ``s``, else (N, 3).
+        """
         u = self.u_of_s(s)
+        return self._path_at(u, 0), self._path_at(u, 1), self._path_at(u, 2)
+
+    def _path_at(self, u: float | np.ndarray, order: int) -> np.ndarray:
+        """Return :meth:`path` of ``order`` at curve parameter(s) ``u``."""
         derivatives = self.curve.derivatives(u, order)
         if order == 0:
             return derivatives[0]

@@ -655,10 +655,29 @@ def envelope_cap_loop(s_b: float, s: np.ndarray, v_lim: np.ndarray, a_max: float
     sample is skipped when its limit (the bisection's lower end, which only
     rises) is not below the minimum so far, and its bisection stops once the
     lower end reaches that minimum or the midpoint no longer moves (then no
-    later step changes the lower end). NaN propagates as in ``numpy.min``.
+    later step changes the lower end). The samples are visited from the one
+    nearest ``s_b`` outwards (on increasing ``s``; any order visits each
+    once), since the nearest usually bind and then prune the rest. NaN
+    propagates as in ``numpy.min``.
     """
     best = np.inf
-    for k in range(s.shape[0]):
+    count = s.shape[0]
+    # First sample at or after s_b (bisection; exact for increasing s).
+    lo_i, hi_i = 0, count
+    while lo_i < hi_i:
+        mid_i = (lo_i + hi_i) >> 1
+        if s[mid_i] < s_b:
+            lo_i = mid_i + 1
+        else:
+            hi_i = mid_i
+    left, right = lo_i - 1, lo_i
+    for _ in range(count):
+        if right >= count or (left >= 0 and abs(s[left] - s_b) <= abs(s[right] - s_b)):
+            k = left
+            left -= 1
+        else:
+            k = right
+            right += 1
         v1 = v_lim[k]
         if v1 >= best:
             continue
