@@ -20,6 +20,7 @@ from toas_planner.planner.velocity_limit import VelocityLimitCurve
 from toas_planner.scurve.profile import SCurveProfile
 from toas_planner.scurve.profile_type import ProfileType
 from toas_planner.scurve.result import SCurveResult
+from toas_planner.scurve.tables import HAVE_NUMBA, InterpolatedSpeedLimit
 
 
 @dataclass(frozen=True)
@@ -61,17 +62,72 @@ CONSTRAINT_SPACING_M = 2.5e-5
 _MAX_CONSTRAINT_SAMPLES = 400_000
 
 
+#: ``v <= v_ref rel + slack`` is the speed test of :func:`_under_limit`.
+_SPEED_REL = 1.0 + 1e-9
+_SPEED_SLACK = 1e-12
+
+
+def _compiled_speed(v_lim_fn: SpeedLimitFn, v_max: float) -> tuple | None:
+    """Return the compiled speed check's ``(v_off, xp, fp, v_max)`` for ``min(v_lim, v_max)``.
+
+    None where numba is missing or the limit is not a tabulated
+    :class:`~toas_planner.scurve.tables.InterpolatedSpeedLimit` on strictly
+    increasing nodes (the numpy check then runs).
+    """
+    if not (HAVE_NUMBA and isinstance(v_lim_fn, InterpolatedSpeedLimit)
+            and v_lim_fn.strictly_increasing):
+        return None
+    return (v_lim_fn.offset, v_lim_fn.s, v_lim_fn.v, float(v_max))
+
+
 def _under_limit(profile: SCurveProfile, s0: float,
                  v_ref_fn: Callable[[np.ndarray], np.ndarray], samples: int,
-                 constraint: JointRateConstraint | None = None, dense: bool = True) -> bool:
+                 constraint: JointRateConstraint | None = None, dense: bool = True,
+                 speed: tuple | None = None) -> bool:
+    """Return whether the sampled profile stays under ``v_ref`` and the joint limits.
+
+    ``speed`` (:func:`_compiled_speed` of the limit behind ``v_ref_fn``):
+    run both tests in compiled loops, sample by sample the numpy tests of
+    :func:`_under_limit_numpy` (the same outcome, tested; a non-finite state
+    is left to numpy). The bisections of a segment call this ~30-60 times,
+    and in numpy it was most of a BLA or TOAS-fallback segment's time.
+    """
+    if speed is None:
+        return _under_limit_numpy(profile, s0, v_ref_fn, samples, constraint, dense)
+    from toas_planner.scurve import compiled
+
     t = np.linspace(0.0, profile.duration, samples)
-    x, v, a, _ = profile.evaluate(t)
-    if not np.all(v <= v_ref_fn(s0 + x) * (1.0 + 1e-9) + 1e-12):
-        return False
-    if constraint is None:
-        return True
+    # Copies: one compiled signature whether the profile's arrays are read-only or not.
+    T = np.array(profile.durations, dtype=float)
+    J = np.array(profile.jerks, dtype=float)
+    v_start, start = float(profile.v_start), float(s0)
+    status, v_peak = compiled.speed_check_loop(T, J, v_start, t, start, *speed, _SPEED_REL,
+                                               _SPEED_SLACK)
+    if status < 0:
+        return _under_limit_numpy(profile, s0, v_ref_fn, samples, constraint, dense)
+    if status == 0 or constraint is None:
+        return bool(status)
+    times, bound = _constraint_samples(profile, t, v_peak, samples, constraint, dense)
+    if isinstance(constraint, JointRateConstraint) and constraint.compiled:
+        tab = constraint.rate_table
+        status = compiled.rate_check_loop(T, J, v_start, times, start, float(tab.s_lo),
+                                          float(tab.h), int(tab.count), tab.table, int(tab.n),
+                                          bound)
+        if status >= 0:
+            return bool(status)
+    x, v, a, _ = profile.evaluate(times)
+    return bool(np.all(constraint(s0 + x, v, a) <= bound))
+
+
+def _constraint_samples(profile: SCurveProfile, t: np.ndarray, v_peak: float, samples: int,
+                        constraint: JointRateConstraint, dense: bool) -> tuple[np.ndarray, float]:
+    """Return the times (s) and the ratio bound of :func:`_under_limit`'s joint check.
+
+    ``t`` are the speed check's times and ``v_peak`` the largest speed
+    there (m/s).
+    """
     if not dense:
-        return bool(np.all(constraint(s0 + x, v, a) <= 1.0 - CONSTRAINT_MARGIN))
+        return t, 1.0 - CONSTRAINT_MARGIN
     # The joint constraint has features as narrow as its grid (q''(s) peaks
     # of ~0.1 mm at the butterfly's near-cusps): sample it at most a quarter
     # of that grid apart in arc length, so a peak between two samples is seen
@@ -79,13 +135,29 @@ def _under_limit(profile: SCurveProfile, s0: float,
     # peak on a slow 0.06 m segment (samples 154 um apart), and the plan's
     # analytic qdd reached 1.0027 x the limit there.
     spacing = getattr(constraint, "spacing", CONSTRAINT_SPACING_M) / 4.0
-    n_dense = int(min(np.ceil(profile.duration * float(np.max(v)) / spacing) + 1,
+    n_dense = int(min(np.ceil(profile.duration * v_peak / spacing) + 1,
                       _MAX_CONSTRAINT_SAMPLES))
-    t = np.linspace(0.0, profile.duration, max(n_dense, samples))
-    x, v, a, _ = profile.evaluate(t)
     # The margin covers what lies between coarse samples; densely a fifth
     # of it is kept for what lies between dense ones.
-    return bool(np.all(constraint(s0 + x, v, a) <= 1.0 - 0.2 * CONSTRAINT_MARGIN))
+    return (np.linspace(0.0, profile.duration, max(n_dense, samples)),
+            1.0 - 0.2 * CONSTRAINT_MARGIN)
+
+
+def _under_limit_numpy(profile: SCurveProfile, s0: float,
+                       v_ref_fn: Callable[[np.ndarray], np.ndarray], samples: int,
+                       constraint: JointRateConstraint | None = None,
+                       dense: bool = True) -> bool:
+    """:func:`_under_limit` in numpy (the reference of its compiled loops)."""
+    t = np.linspace(0.0, profile.duration, samples)
+    x, v, a, _ = profile.evaluate(t)
+    if not np.all(v <= v_ref_fn(s0 + x) * _SPEED_REL + _SPEED_SLACK):
+        return False
+    if constraint is None:
+        return True
+    times, bound = _constraint_samples(profile, t, float(np.max(v)), samples, constraint, dense)
+    if times is not t:
+        x, v, a, _ = profile.evaluate(times)
+    return bool(np.all(constraint(s0 + x, v, a) <= bound))
 
 
 def bla_segment_planner(v_max: float, j_max: float, samples: int = 400, bisection_steps: int = 30,
@@ -127,6 +199,8 @@ def bla_segment_planner(v_max: float, j_max: float, samples: int = 400, bisectio
         def v_ref_fn(s: np.ndarray) -> np.ndarray:
             return np.minimum(v_lim_fn(s), v_max)
 
+        speed = _compiled_speed(v_lim_fn, v_max)
+
         def plan_segment(i: int, length: float, v_start: float, v_end: float, a_acc: float,
                          a_dec: float) -> BlaSegmentResult:
             a = min(a_acc, a_dec)
@@ -147,7 +221,7 @@ def bla_segment_planner(v_max: float, j_max: float, samples: int = 400, bisectio
             def attempt(cruise: float, dense: bool) -> SCurveResult | None:
                 res = plan_symmetric(length, vs, ve, max(cruise, 1e-9), a, j_max)
                 if res.ok and res.profile is not None and _under_limit(
-                        res.profile, s0, v_ref_fn, samples, constraint, dense):
+                        res.profile, s0, v_ref_fn, samples, constraint, dense, speed):
                     return res
                 return None
 
@@ -176,7 +250,8 @@ def bla_segment_planner(v_max: float, j_max: float, samples: int = 400, bisectio
             best, cruise = bisect(False, v_max)
             # (best.profile is never None here: attempt returns only results that are ok.)
             if best is not None and best.profile is not None and constraint is not None \
-                    and not _under_limit(best.profile, s0, v_ref_fn, samples, constraint, True):
+                    and not _under_limit(best.profile, s0, v_ref_fn, samples, constraint, True,
+                                         speed):
                 best, cruise = bisect(True, cruise)
             if best is None:
                 return BlaSegmentResult(False, None, None, (

@@ -13,6 +13,8 @@ same order, so results are equal bit for bit (tested):
   by ``numpy.interp`` and the rate table, per candidate, with an exit at
   its first violation.
 * :func:`dense_bad_loop` -- :func:`toas_planner.scurve.candidates.velocity_violations`.
+* :func:`speed_check_loop`, :func:`rate_check_loop` -- the two sampled tests of
+  :func:`toas_planner.planner.bla._under_limit`.
 * :func:`fit_type1_loop` -- :func:`toas_planner.scurve.candidates.fit_candidates`
   of Type 1.
 * :func:`skewed_top_loop` -- the bisection of
@@ -291,6 +293,101 @@ def feasible_loop(T: np.ndarray, A: np.ndarray, D: np.ndarray, V: np.ndarray,
 
 
 @_jit
+def _profile_knots(T: np.ndarray, J: np.ndarray, v_start: float
+                   ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Return ``boundary_states`` of one profile, operation for operation: tau, x, v, a (8,)."""
+    tau = np.empty(8)
+    xb = np.empty(8)
+    vb = np.empty(8)
+    ab = np.empty(8)
+    tau[0] = 0.0
+    xb[0] = 0.0
+    vb[0] = v_start
+    ab[0] = 0.0
+    for k in range(7):
+        dt = T[k]
+        j = J[k]
+        tau[k + 1] = tau[k] + dt
+        ab[k + 1] = ab[k] + j * dt
+        vb[k + 1] = vb[k] + dt * (ab[k] + 0.5 * j * dt)
+        xb[k + 1] = xb[k] + dt * (vb[k] + dt * (0.5 * ab[k] + j * dt / 6.0))
+    return tau, xb, vb, ab
+
+
+@_jit
+def _profile_state(time: float, J: np.ndarray, tau: np.ndarray, xb: np.ndarray,
+                   vb: np.ndarray, ab: np.ndarray) -> Tuple[float, float, float]:
+    """Return ``(x, v, a)`` of ``evaluate_batch`` at one time, operation for operation.
+
+    The time is clipped to the profile; the phase is the number of interior
+    boundaries at or before it.
+    """
+    t = min(max(time, 0.0), tau[7])
+    k = 0
+    for m in range(1, 7):
+        if t >= tau[m]:
+            k += 1
+    dt = t - tau[k]
+    j = J[k]
+    a0 = ab[k]
+    v0 = vb[k]
+    a = a0 + j * dt
+    v = v0 + dt * (a0 + 0.5 * j * dt)
+    x = xb[k] + dt * (v0 + dt * (0.5 * a0 + j * dt / 6.0))
+    return x, v, a
+
+
+@_jit
+def speed_check_loop(T: np.ndarray, J: np.ndarray, v_start: float, times: np.ndarray,
+                     s0: float, v_off: float, xp: np.ndarray, fp: np.ndarray, v_max: float,
+                     rel: float, slack: float) -> Tuple[int, float]:
+    """BLA's speed check of one profile: ``v <= min(v_lim(s0 + x), v_max) rel + slack``.
+
+    :func:`toas_planner.planner.bla._under_limit`'s first test at every time,
+    with ``v_lim(y) = numpy.interp(v_off + y, xp, fp)`` (``v_off`` 0: no
+    shift). Returns ``(status, v_peak)``: status 1 when every sample passes
+    (``v_peak`` their largest speed, as ``numpy.max``), 0 at the first that
+    does not, -1 at a non-finite state (the numpy check decides then).
+    """
+    tau, xb, vb, ab = _profile_knots(T, J, v_start)
+    guess = 0
+    v_peak = -np.inf
+    for q in range(times.shape[0]):
+        x, v, a = _profile_state(times[q], J, tau, xb, vb, ab)
+        if not (np.isfinite(x) and np.isfinite(v) and np.isfinite(a)):
+            return -1, v_peak
+        y = s0 + x
+        if v_off != 0.0:
+            y = v_off + y
+        v_lim, guess = _interp(y, xp, fp, guess)
+        v_ref = v_max if v_lim > v_max else v_lim  # numpy.minimum (v_max is finite)
+        if not v <= v_ref * rel + slack:
+            return 0, v_peak
+        if v > v_peak:
+            v_peak = v
+    return 1, v_peak
+
+
+@_jit
+def rate_check_loop(T: np.ndarray, J: np.ndarray, v_start: float, times: np.ndarray,
+                    s0: float, s_lo: float, h: float, count: int, table: np.ndarray, n: int,
+                    bound: float) -> int:
+    """BLA's joint check of one profile: the rate table's ratio at ``s0 + x`` <= ``bound``.
+
+    Returns 1 when every sample passes, 0 at the first that does not, -1 at
+    a non-finite state (the numpy check decides then).
+    """
+    tau, xb, vb, ab = _profile_knots(T, J, v_start)
+    for q in range(times.shape[0]):
+        x, v, a = _profile_state(times[q], J, tau, xb, vb, ab)
+        if not (np.isfinite(x) and np.isfinite(v) and np.isfinite(a)):
+            return -1
+        if not _rate_ratio(s0 + x, v, a, s_lo, h, count, table, n) <= bound:
+            return 0
+    return 1
+
+
+@_jit
 def dense_bad_loop(T: np.ndarray, J: np.ndarray, v_start: float, times: np.ndarray,
                    has_v_lim: bool, v_off: float, xp: np.ndarray, fp: np.ndarray, tol: float,
                    has_rate: bool, r_off: float, s_lo: float, h: float, count: int,
@@ -307,21 +404,7 @@ def dense_bad_loop(T: np.ndarray, J: np.ndarray, v_start: float, times: np.ndarr
     outcome is the same). Returns False (``bad`` incomplete) at a
     non-finite state, which the numpy check defines.
     """
-    tau = np.empty(8)
-    xb = np.empty(8)
-    vb = np.empty(8)
-    ab = np.empty(8)
-    tau[0] = 0.0
-    xb[0] = 0.0
-    vb[0] = v_start
-    ab[0] = 0.0
-    for k in range(7):  # boundary_states, operation for operation
-        dt = T[k]
-        j = J[k]
-        tau[k + 1] = tau[k] + dt
-        ab[k + 1] = ab[k] + j * dt
-        vb[k + 1] = vb[k] + dt * (ab[k] + 0.5 * j * dt)
-        xb[k + 1] = xb[k] + dt * (vb[k] + dt * (0.5 * ab[k] + j * dt / 6.0))
+    tau, xb, vb, ab = _profile_knots(T, J, v_start)
     guess = 0
     limit = 1.0 + tol
     count_times = times.shape[0]
@@ -330,18 +413,7 @@ def dense_bad_loop(T: np.ndarray, J: np.ndarray, v_start: float, times: np.ndarr
         q = first + step
         if q >= count_times:
             q -= count_times
-        t = min(max(times[q], 0.0), tau[7])
-        k = 0
-        for m in range(1, 7):
-            if t >= tau[m]:
-                k += 1
-        dt = t - tau[k]
-        j = J[k]
-        a0 = ab[k]
-        v0 = vb[k]
-        a = a0 + j * dt
-        v = v0 + dt * (a0 + 0.5 * j * dt)
-        x = xb[k] + dt * (v0 + dt * (0.5 * a0 + j * dt / 6.0))
+        x, v, a = _profile_state(times[q], J, tau, xb, vb, ab)
         if not (np.isfinite(x) and np.isfinite(v) and np.isfinite(a)):
             return False
         hit = False
@@ -715,6 +787,8 @@ def warm_up() -> None:
                   0.0, 1.0, 2, table, 1, 1.0, np.zeros(0, dtype=np.intp), status)
     dense_bad_loop(np.zeros(7), np.zeros(7), 0.0, one, True, 0.0, nodes, nodes, 0.0, True,
                    0.0, 0.0, 1.0, 2, table, 1, False, np.zeros(1, dtype=bool), 0)
+    speed_check_loop(np.zeros(7), np.zeros(7), 0.0, one, 0.0, 0.0, nodes, nodes, 1.0, 1.0, 0.0)
+    rate_check_loop(np.zeros(7), np.zeros(7), 0.0, one, 0.0, 0.0, 1.0, 2, table, 1, 1.0)
     skewed_top_loop(False, 0.0, 0.0, 1.0, one, one, np.ones((1, 6)), 1, np.empty(1))
     fit_type1_loop(np.ones((1, 7)), one, one, 1.0, 0.0, 0.0, np.empty(1), np.empty(1),
                    np.empty(1))
