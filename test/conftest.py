@@ -107,6 +107,21 @@ os.environ["ROS_DOMAIN_ID"] = str(DOMAIN_ID)
 #: Seconds to wait for a node's services/topics to appear.
 DISCOVERY_TIMEOUT_S = 30.0
 
+#: The planner node's ``planning_timeout`` (s) in tests that do not set one.
+#: It is a wall-clock deadline (10 s by default): two suites sharing two cores
+#: plan several times slower than an idle machine, and a test about anything
+#: but the deadline must not fail because of the host's load.
+TEST_PLANNING_TIMEOUT_S = 600.0
+PLANNER_NODE = "toas_planner.ros.planner_node"
+
+
+def with_test_planning_timeout(module, args):
+    """Return ``args`` with ``planning_timeout`` set for the planner node, unless given."""
+    if module != PLANNER_NODE or any("planning_timeout" in str(a) for a in args):
+        return tuple(args)
+    ros_args = () if "--ros-args" in args else ("--ros-args",)
+    return (*args, *ros_args, "-p", f"planning_timeout:={TEST_PLANNING_TIMEOUT_S}")
+
 
 def pytest_report_header(config):
     """Name the ROS domain of this run in pytest's header."""
@@ -223,7 +238,7 @@ def _launcher(ros_env, log_dir, rclpy_session, failed):
             argv = [sys.executable, str(Path(module).resolve()), *args]
         else:
             name = name or module.rsplit(".", 1)[-1]
-            argv = [sys.executable, "-m", module, *args]
+            argv = [sys.executable, "-m", module, *with_test_planning_timeout(module, args)]
         log_path = log_dir / f"{name}-{len(processes)}.log"
         process = NodeProcess(argv,
                               {**ros_env, **(env or {})}, log_path, name)

@@ -68,16 +68,30 @@ def spin_until(node, predicate, timeout):
         executor.remove_node(node)
 
 
-def call_service(node, client, request, timeout=30.0):
-    """Call a service and return its response; fail the test on a time-out."""
+def call_service(node, client, request, timeout=30.0, resend_after=None):
+    """Call a service and return its response; fail the test on a time-out.
+
+    ``resend_after`` (s), for idempotent services only: send the request
+    again when no reply came within that time, until ``timeout``. A server
+    that answers at once can lose the reply to a client it discovered less
+    than rmw_fastrtps's 100 ms before (the server logs "failed to send
+    response"); on a loaded host that happens to the first call after
+    ``wait_for_service``, and a second request is then answered.
+    """
     if not client.wait_for_service(timeout_sec=timeout):
         pytest.fail(f"service {client.srv_name} not available after {timeout:.0f} s",
                     pytrace=False)
-    future = client.call_async(request)
-    if not spin_until(node, future.done, timeout):
-        pytest.fail(f"service {client.srv_name} did not answer within {timeout:.0f} s",
-                    pytrace=False)
-    return future.result()
+    deadline = time.monotonic() + timeout
+    futures = [client.call_async(request)]
+    while True:
+        remaining = deadline - time.monotonic()
+        wait = remaining if resend_after is None else min(remaining, resend_after)
+        if spin_until(node, lambda: any(f.done() for f in futures), max(wait, 0.0)):
+            return next(f for f in futures if f.done()).result()
+        if time.monotonic() >= deadline:
+            pytest.fail(f"service {client.srv_name} did not answer within {timeout:.0f} s "
+                        f"({len(futures)} request(s) sent)", pytrace=False)
+        futures.append(client.call_async(request))
 
 
 def read_bag_with_rosbags(bag_dir):

@@ -28,7 +28,9 @@ def test_request_and_response_round_trip(launch_node, ros_node):
     request.execute = True
     request.seed = 424242
 
-    response = call_service(ros_node, client, request)
+    # The echo is idempotent and answers at once: a reply lost to discovery
+    # under load (see call_service) is asked for again.
+    response = call_service(ros_node, client, request, timeout=120.0, resend_after=10.0)
 
     echoed = json.loads(response.message)
     assert echoed == {

@@ -21,8 +21,11 @@ from toas_planner_interfaces.srv import PlanTrajectory
 NODE = "toas_planner.ros.planner_node"
 PLAN = "/toas_planner/plan"
 STOP = "/toas_planner/stop"
-#: Generous deadline for one reply (s); the node's own planning_timeout is shorter.
+#: Generous deadline for one reply (s).
 REPLY_DEADLINE_S = 120.0
+#: The node's planning_timeout (s) while fuzzing: it bounds each of the 300
+#: replies, and a timeout is one of the answers the fuzz accepts.
+FUZZ_PLANNING_TIMEOUT_S = 5.0
 
 
 def diamond(method="bla", **overrides):
@@ -52,7 +55,9 @@ def _launch(launch_node, tmp_path, *params):
 
 @pytest.fixture
 def planner(launch_node, tmp_path):
-    return _launch(launch_node, tmp_path, "planning_timeout:=5.0")
+    # The test default planning_timeout (conftest): these tests compare
+    # answers, and a loaded machine must not turn a plan into a timeout.
+    return _launch(launch_node, tmp_path)
 
 
 def timed_call(node, client, request, timeout=REPLY_DEADLINE_S):
@@ -133,7 +138,10 @@ def test_every_case_of_the_issue_is_answered_with_a_reason(planner, ros_node):
 
 def test_planning_past_its_deadline_times_out_and_stop_answers_meanwhile(
         launch_node, tmp_path, ros_node):
-    _launch(launch_node, tmp_path, "planning_timeout:=2.0")
+    # 20 s: the long path needs minutes of CPU (over 370 s measured before it
+    # was stopped), the diamond afterwards a fraction of a second, even on a
+    # loaded machine.
+    _launch(launch_node, tmp_path, "planning_timeout:=20.0")
     client = ros_node.create_client(PlanTrajectory, PLAN)
     stop = ros_node.create_client(Trigger, STOP)
     assert client.wait_for_service(timeout_sec=30) and stop.wait_for_service(timeout_sec=30)
@@ -273,7 +281,9 @@ def _mutated_request(draw):
     return request
 
 
-def test_fuzzed_requests_are_all_answered_and_the_node_keeps_serving(planner, ros_node):
+def test_fuzzed_requests_are_all_answered_and_the_node_keeps_serving(
+        launch_node, tmp_path, ros_node):
+    planner = _launch(launch_node, tmp_path, f"planning_timeout:={FUZZ_PLANNING_TIMEOUT_S}")
     client = ros_node.create_client(PlanTrajectory, PLAN)
     assert client.wait_for_service(timeout_sec=30)
     seen = {"count": 0, "success": 0, "max_s": 0.0}
@@ -296,5 +306,11 @@ def test_fuzzed_requests_are_all_answered_and_the_node_keeps_serving(planner, ro
           f"slowest reply {seen['max_s']:.3f} s")
     assert seen["count"] >= 300
     assert planner.alive(), planner.log()
-    good = call_service(ros_node, client, diamond(), timeout=REPLY_DEADLINE_S)
+    # The node still plans: the diamond succeeds. Under the fuzz's short
+    # wall-clock deadline a loaded host may turn it into a timeout, which is
+    # an answer too but proves nothing; only then is it asked again.
+    for _ in range(5):
+        good = call_service(ros_node, client, diamond(), timeout=REPLY_DEADLINE_S)
+        if not good.message.startswith("timeout:"):
+            break
     assert good.success, good.message
