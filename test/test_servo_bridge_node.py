@@ -378,3 +378,26 @@ def test_the_same_stamped_stream_gives_the_same_joint_states_run_to_run(bridge):
     acc = np.diff(dq_a, 2, axis=0) / 0.005 ** 2
     assert np.max(np.abs(acc)) < 2.0
     assert bridge.call("disable").success
+
+
+def test_the_bursting_writers_keep_a_whole_burst_with_the_declared_policies(ros_node):
+    """A reliable writer resends only from its history: it must hold a burst."""
+    from rclpy.qos import ReliabilityPolicy
+    from toas_planner import interface_names as ifn
+    from toas_planner.ros import interfaces as ifc
+    from toas_planner.ros.planner_node import COMMAND_WRITER_DEPTH
+    from toas_planner.ros.servo_bridge_node import DC_COMMAND_DEPTH, STATE_WRITER_DEPTH
+    from toas_planner.servo.bridge import MAX_STORED_SAMPLES
+
+    # The bridge publishes at most what it kept; the planner's writer holds
+    # as many commands as the bridge's dc reader.
+    assert STATE_WRITER_DEPTH >= MAX_STORED_SAMPLES
+    assert COMMAND_WRITER_DEPTH >= DC_COMMAND_DEPTH
+    for topic, depth in ((ifn.JOINT_STATES, STATE_WRITER_DEPTH),
+                         (ifn.JOINT_COMMANDS, COMMAND_WRITER_DEPTH)):
+        pub = ifc.publisher(ros_node, topic, depth=depth)
+        declared = ifc.qos_profile(topic)
+        assert pub.qos_profile.depth == depth
+        assert pub.qos_profile.reliability == declared.reliability == ReliabilityPolicy.RELIABLE
+        assert pub.qos_profile.durability == declared.durability
+        ros_node.destroy_publisher(pub)

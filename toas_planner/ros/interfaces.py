@@ -53,10 +53,15 @@ def _resolve(node: Node, name: str) -> str:
     return "~/" + name[len(own):] if name.startswith(own) else name
 
 
-def publisher(node: Node, topic: Topic, **kwargs: Any) -> Any:
-    """Create ``node``'s publisher of ``topic`` with its declared type and QoS."""
+def publisher(node: Node, topic: Topic, depth: int | None = None, **kwargs: Any) -> Any:
+    """Create ``node``'s publisher of ``topic`` with its declared type and QoS.
+
+    ``depth``: the writer's own history depth (same policies, so it still
+    matches). A reliable writer can resend only what its history still
+    holds, so one that publishes in bursts keeps a burst.
+    """
     return node.create_publisher(message_class(topic.type_name), _resolve(node, topic.name),
-                                 qos_profile(topic), **kwargs)
+                                 qos_profile(topic, depth), **kwargs)
 
 
 def subscription(node: Node, topic: Topic, callback: Callable[[Any], None],

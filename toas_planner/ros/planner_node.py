@@ -91,6 +91,8 @@ DRIVE_STATE_MAX_AGE_S = 2.0
 #: Longest an execute waits for the drives to report Operation Enabled (s):
 #: an enable just requested takes a few servo cycles and one diagnostics period.
 DRIVES_ENABLED_WAIT_S = 3.0
+#: History depth of the /joint_commands writer (5 s at 200 Hz).
+COMMAND_WRITER_DEPTH = 1000
 #: Commands a measured pose is compared with: those due in this many s up to its stamp.
 FEEDBACK_WINDOW_S = 2.0
 #: Prefix of the bridge's per-drive diagnostics status names.
@@ -209,7 +211,10 @@ class PlannerNode(Node):
         self._pub_speed = ifc.publisher(self, ifn.PLANNED_SPEED)
         self._pub_segments = ifc.publisher(self, ifn.SEGMENT_BOUNDARIES)
         self._pub_markers = ifc.publisher(self, ifn.MARKERS)
-        self._pub_commands = ifc.publisher(self, ifn.JOINT_COMMANDS)
+        # A writer history of 5 s: after a stall the streamer catches up
+        # with a burst, and a reliable writer resends only what it holds.
+        self._pub_commands = ifc.publisher(self, ifn.JOINT_COMMANDS,
+                                           depth=COMMAND_WRITER_DEPTH)
         self._pub_diagnostics = ifc.publisher(self, ifn.DIAGNOSTICS)
         self._measured_q = None
         # (_measured_q, header stamp ns of the joint state it came from).

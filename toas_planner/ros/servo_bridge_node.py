@@ -304,6 +304,12 @@ COMMAND_QUEUE_DEPTH = 100
 DC_COMMAND_DEPTH = 1000
 #: dc: commands the servo thread takes per step at most.
 MAX_COMMANDS_PER_STEP = 2000
+#: History depth of the /joint_states writer: after a stall the bridge
+#: publishes every sample it kept (up to MAX_STORED_SAMPLES, 10 s) in one
+#: burst, and a reliable writer resends what a reader missed (a full socket
+#: buffer on a loaded machine) only from its history. With 10, a stress
+#: round saw a deep reader miss 136 of the 161 states of one stream.
+STATE_WRITER_DEPTH = 2000
 
 
 def _make_node_class():
@@ -337,7 +343,7 @@ def _make_node_class():
                                       sample_every_cycles=sample_every if self._dc else 0)
             self._names = config.joint_names
             self._index = {name: i for i, name in enumerate(self._names)}
-            self._state_pub = ifc.publisher(self, ifn.JOINT_STATES)
+            self._state_pub = ifc.publisher(self, ifn.JOINT_STATES, depth=STATE_WRITER_DEPTH)
             self._diag_pub = ifc.publisher(self, ifn.DIAGNOSTICS)
             # Same policies as the 200 Hz publishers (reliable, volatile), a
             # deeper queue: 0.5 s of commands survive a stalled executor.
