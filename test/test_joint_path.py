@@ -190,3 +190,60 @@ def test_evaluation_outside_the_path_and_bad_order_are_rejected(joint_paths):
         jp.q(0.1, order=4)
     assert jp.q(0.1).shape == (9,)
     assert jp.q(np.array([0.1, 0.2]), 2).shape == (2, 9)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_compiled_evaluation_equals_the_numpy_horner_bit_for_bit(seed):
+    from toas_planner.scurve.tables import HAVE_NUMBA
+
+    assert HAVE_NUMBA, "numba is a pinned dependency"
+    rng = np.random.default_rng(seed)
+    s_nodes = np.cumsum(rng.uniform(1e-4, 3e-3, int(rng.integers(2, 400))))
+    n = int(rng.integers(1, 10))
+    jp = JointPath(s_nodes, rng.normal(size=(s_nodes.size, n)),
+                   rng.normal(size=(s_nodes.size, n)) * 10.0,
+                   rng.normal(size=(s_nodes.size, n)) * 100.0)
+    # Inside, at the nodes, just beside them and at the clipped ends.
+    queries = np.concatenate([rng.uniform(s_nodes[0], s_nodes[-1], 3000), s_nodes,
+                              np.nextafter(s_nodes, np.inf), np.nextafter(s_nodes, -np.inf)])
+    queries = np.clip(queries, s_nodes[0], s_nodes[-1])
+    readonly = queries.copy()
+    readonly.setflags(write=False)
+    for order in range(4):
+        want = jp._numpy_q(np.atleast_1d(queries), order, False)
+        for arg in (queries, readonly, queries[::-1][::-1], list(queries[:5])):
+            got = jp.q(arg, order)
+            assert np.array_equal(got, want[:len(got)]), order
+        assert np.array_equal(jp.q(float(queries[7]), order), want[7])
+        assert jp.q(np.zeros(0), order).shape == (0, n)
+
+
+def _same_clik(a, b):
+    return (a.status is b.status and a.iterations == b.iterations
+            and all(np.array_equal(getattr(a, f), getattr(b, f))
+                    for f in ("s", "q", "dq_ds", "d2q_ds2", "residual")))
+
+
+def test_refinement_resumes_the_ik_and_gets_the_ik_of_its_final_nodes(robot):
+    from toas_planner.kinematics.clik import track_path_resumable
+
+    # The butterfly is refined twice (nodes added near its sharp features).
+    path = ArcLengthPath(load_curve("butterfly"))
+    result = JointPath.from_path(robot, path, spacing=1e-3)
+    assert result.ok and result.clik.s.size > 1387
+    fresh = track_path(robot, path, result.clik.s)
+    assert _same_clik(result.clik, fresh)
+    # Resuming from a run on the first nodes only, and from one on other nodes.
+    s = result.clik.s
+    for first in (s[: s.size // 3], np.linspace(0.0, path.length, 50)):
+        _, state = track_path_resumable(robot, path, first)
+        resumed, _ = track_path_resumable(robot, path, s, resume=state)
+        assert _same_clik(resumed, fresh)
+    # A different setting shares nothing.
+    _, state = track_path_resumable(robot, path, s[:200])
+    other = np.eye(3)[[1, 2, 0]]
+    assert state.common_prefix((robot, other, None, None, None), s, state.inputs) == 0
+    assert state.common_prefix((robot, None, None, None, None), s, state.inputs) == 200
+    bumped = state.inputs.copy()
+    bumped[17, 0] = np.nextafter(bumped[17, 0], 1.0)
+    assert state.common_prefix((robot, None, None, None, None), s, bumped) == 17

@@ -29,17 +29,23 @@ its residual, never raised.
 
 import enum
 from dataclasses import dataclass
-from typing import Optional
+from typing import TYPE_CHECKING, Any, Optional, Tuple
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 from scipy.linalg import lapack
 
 from toas_planner import tolerances
 from toas_planner.kinematics.robot import default_tool_rotation
 
+if TYPE_CHECKING:
+    from toas_planner.kinematics.joint_limits import JointLimits
+    from toas_planner.kinematics.robot import RobotModel
+
 __all__ = [
-    "ClikStatus", "ClikOptions", "ClikResult", "IkSolution", "track_path", "solve_pose",
+    "ClikStatus", "ClikOptions", "ClikResult", "IkSolution", "TrackState", "track_path",
+    "track_path_resumable", "solve_pose",
     "optimal_configuration", "pose_error", "default_tool_rotation",
 ]
 
@@ -95,7 +101,7 @@ class ClikOptions:
     max_dq_ds: float = 200.0
     max_joint_jump_rad: float = 0.05
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         """Validate every field (ValueError naming it)."""
         for name in ("tolerance", "max_step_rad", "max_dq_ds", "max_joint_jump_rad"):
             value = getattr(self, name)
@@ -149,7 +155,7 @@ class ClikResult:
     iterations: int
 
     @property
-    def ok(self):
+    def ok(self) -> bool:
         """bool: True when every sample converged."""
         return self.status is ClikStatus.SUCCESS
 
@@ -176,12 +182,13 @@ class IkSolution:
     message: str
 
     @property
-    def ok(self):
+    def ok(self) -> bool:
         """bool: True when the pose was reached inside the joint limits."""
         return self.status is ClikStatus.SUCCESS
 
 
-def pose_error(R, p, R_target, p_target):
+def pose_error(R: np.ndarray, p: np.ndarray, R_target: np.ndarray,
+               p_target: np.ndarray) -> np.ndarray:
     """Pose error twist from the current to the target tool pose.
 
     Parameters
@@ -203,7 +210,7 @@ def pose_error(R, p, R_target, p_target):
     return err
 
 
-def _check_rotation(R_target):
+def _check_rotation(R_target: Optional[ArrayLike]) -> np.ndarray:
     if R_target is None:
         return np.array(default_tool_rotation())
     R = np.asarray(R_target, dtype=float)
@@ -218,7 +225,8 @@ def _check_rotation(R_target):
     return R.copy()
 
 
-def _limit_arrays(robot, limits):
+def _limit_arrays(robot: "RobotModel", limits: Optional["JointLimits"]
+                  ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     if limits is None:
         lower, upper = robot.position_lower, robot.position_upper
     else:
@@ -234,7 +242,8 @@ def _limit_arrays(robot, limits):
 class _Kinematics:
     """Hot-loop helper bound to one model, data, target rotation and limits."""
 
-    def __init__(self, robot, R_target, limits, options):
+    def __init__(self, robot: "RobotModel", R_target: np.ndarray, limits: Optional["JointLimits"],
+                 options: ClikOptions) -> None:
         self.model = robot.pinocchio_model
         self.data = robot.make_data().pin_data
         self.fid = robot.tool_frame_id
@@ -243,7 +252,8 @@ class _Kinematics:
         self.options = options
         self.gain_weight = options.null_space_gain * self.weight
 
-    def evaluate(self, q, p_target):
+    def evaluate(self, q: np.ndarray,
+                 p_target: np.ndarray) -> Tuple[np.ndarray, np.ndarray, float]:
         """Return (J, error, |error|) at q; J is Pinocchio's buffer copy."""
         J = pin.computeFrameJacobian(self.model, self.data, q, self.fid,
                                      pin.LOCAL_WORLD_ALIGNED)
@@ -253,10 +263,11 @@ class _Kinematics:
         err[3:] = pin.log3(self.R_target @ placement.rotation.T)
         return J, err, float(np.sqrt(err @ err))
 
-    def inside(self, q):
+    def inside(self, q: np.ndarray) -> bool:
         return bool(np.all(q > self.lower) and np.all(q < self.upper))
 
-    def derivatives(self, q, J, xi, xi_s):
+    def derivatives(self, q: np.ndarray, J: np.ndarray, xi: np.ndarray,
+                    xi_s: np.ndarray) -> Optional[Tuple[np.ndarray, np.ndarray]]:
         """Return (q', q'') of the CLIK vector field, or None if J J^T is not PD."""
         chol, info = lapack.dpotrf(J @ J.T, lower=1)
         if info != 0:
@@ -271,7 +282,8 @@ class _Kinematics:
         h, _ = lapack.dpotrs(chol, xi_s - dJ @ dq - J @ g, lower=1)
         return dq, g + J.T @ h
 
-    def damped_solve(self, q, p_target, null_space=0.0, null_tol=None):
+    def damped_solve(self, q: ArrayLike, p_target: np.ndarray, null_space: float = 0.0,
+                     null_tol: Optional[float] = None) -> Tuple[np.ndarray, float, int, bool]:
         """Damped Newton from q; returns (q, residual, iterations, converged).
 
         With ``null_space > 0`` each step also descends H in the null space
@@ -312,19 +324,20 @@ class _Kinematics:
         return q, residual, opts.max_iterations, False
 
 
-def _empty_result(status, message, failed_s=None, failed_residual=None):
+def _empty_result(status: ClikStatus, message: str, failed_s: Optional[float] = None,
+                  failed_residual: Optional[float] = None) -> ClikResult:
     empty9 = np.zeros((0, 9))
     return _freeze(ClikResult(status, np.zeros(0), empty9, empty9.copy(), empty9.copy(),
                               np.zeros(0), failed_s, failed_residual, message, 0))
 
 
-def _freeze(result):
+def _freeze(result: ClikResult) -> ClikResult:
     for name in ("s", "q", "dq_ds", "d2q_ds2", "residual"):
         getattr(result, name).setflags(write=False)
     return result
 
 
-def _check_samples(s, path):
+def _check_samples(s: ArrayLike, path: Any) -> np.ndarray:
     s = np.asarray(s, dtype=float)
     if s.ndim != 1 or s.size == 0:
         raise ValueError(f"s must be a non-empty 1-D array, got shape {s.shape}")
@@ -344,7 +357,61 @@ def _check_samples(s, path):
     return np.clip(s, 0.0, length)
 
 
-def track_path(robot, path, s, R_target=None, q_start=None, limits=None, options=None):
+@dataclass(frozen=True, eq=False)
+class TrackState:
+    """What one CLIK run along a path computed, so that a run on refined nodes can resume.
+
+    A later run whose first ``k`` samples have the same arc lengths and the
+    same path values (bit for bit), with the same robot, target rotation,
+    start guess, limits and options, computes the same first ``k`` samples:
+    sample ``k`` depends only on sample ``k - 1`` and its own inputs. So it
+    copies them and starts at ``k`` (:func:`track_path_resumable`); the
+    result is the one a run from the first sample gives.
+
+    Attributes
+    ----------
+    key : tuple
+        The run's settings (robot, rotation, start guess, limits, options),
+        compared by identity.
+    s : numpy.ndarray
+        (N,) the run's arc lengths (m).
+    inputs : numpy.ndarray
+        (N, 9) its path samples: position (m), tangent, curvature (1/m).
+    q, dq_ds, d2q_ds2 : numpy.ndarray
+        (N, 9) its samples (rad, rad/m, rad/m^2), valid for the first ``done``.
+    residual : numpy.ndarray
+        (N,) pose-error norms.
+    iterations : numpy.ndarray
+        (N,) Newton steps taken up to and including each sample.
+    done : int
+        Number of samples computed (all of them unless the run failed).
+    """
+
+    key: tuple
+    s: np.ndarray
+    inputs: np.ndarray
+    q: np.ndarray
+    dq_ds: np.ndarray
+    d2q_ds2: np.ndarray
+    residual: np.ndarray
+    iterations: np.ndarray
+    done: int
+
+    def common_prefix(self, key: tuple, s: np.ndarray, inputs: np.ndarray) -> int:
+        """Return how many leading samples a run with these inputs shares with this one."""
+        if len(key) != len(self.key) or any(a is not b for a, b in zip(key, self.key)):
+            return 0
+        m = min(self.done, s.size, self.s.size)
+        # Bit patterns, not values: -0.0 and 0.0 (or NaNs) must not be taken as equal.
+        differs = s[:m].view(np.int64) != self.s[:m].view(np.int64)
+        differs |= np.any(inputs[:m].view(np.int64) != self.inputs[:m].view(np.int64), axis=1)
+        first = np.flatnonzero(differs)
+        return int(first[0]) if first.size else m
+
+
+def track_path(robot: "RobotModel", path: Any, s: ArrayLike, R_target: Optional[ArrayLike] = None,
+               q_start: Optional[ArrayLike] = None, limits: Optional["JointLimits"] = None,
+               options: Optional[ClikOptions] = None) -> ClikResult:
     """Joint configurations along a path at the given arc lengths.
 
     Parameters
@@ -372,6 +439,36 @@ def track_path(robot, path, s, R_target=None, q_start=None, limits=None, options
         On success every sample has pose error <= ``options.tolerance`` and
         every joint strictly inside its limits.
     """
+    return track_path_resumable(robot, path, s, R_target, q_start, limits, options)[0]
+
+
+def track_path_resumable(robot: "RobotModel", path: Any, s: ArrayLike,
+                         R_target: Optional[ArrayLike] = None,
+                         q_start: Optional[ArrayLike] = None,
+                         limits: Optional["JointLimits"] = None,
+                         options: Optional[ClikOptions] = None,
+                         resume: Optional[TrackState] = None) -> Tuple[ClikResult, TrackState]:
+    """:func:`track_path`, resuming from an earlier run where its inputs are the same.
+
+    Parameters
+    ----------
+    robot, path, s, R_target, q_start, limits, options
+        As :func:`track_path`.
+    resume : TrackState, optional
+        An earlier run's state (:class:`TrackState`): its leading samples
+        with the same inputs are copied instead of solved again (the
+        refinements of :meth:`JointPath.from_path
+        <toas_planner.kinematics.joint_path.JointPath.from_path>` add nodes
+        but leave the path before the first one alone).
+
+    Returns
+    -------
+    result : ClikResult
+        Equal, bit for bit, to ``track_path(robot, path, s, ...)`` (tested).
+    state : TrackState
+        This run's state, to resume from.
+    """
+    key = (robot, R_target, q_start, limits, options)
     options = ClikOptions() if options is None else options
     if not isinstance(options, ClikOptions):
         raise ValueError(f"options must be a ClikOptions, got {type(options).__name__}")
@@ -395,42 +492,62 @@ def track_path(robot, path, s, R_target=None, q_start=None, limits=None, options
     dq_out = np.empty((n, 9))
     ddq_out = np.empty((n, 9))
     res_out = np.empty(n)
+    iters_out = np.zeros(n, dtype=np.int64)
+    inputs = np.concatenate([positions, xi[:, :3], xi_s[:, :3]], axis=1)
+    shared = 0 if resume is None else resume.common_prefix(key, s, inputs)
     tol = options.tolerance
     max_corr = options.max_corrector_iterations
     total_iterations = 0
 
-    def outside_limits(k):
+    def outside_limits(k: int) -> Optional[int]:
         """Index of the first of samples [0, k) not strictly inside the limits, or None."""
         # Checked in bulk, not per sample: the IK of later samples does not depend on it.
         bad = np.flatnonzero(np.any((q_out[:k] <= kin.lower) | (q_out[:k] >= kin.upper),
                                     axis=1))
         return int(bad[0]) if bad.size else None
 
-    def failure(k, status, residual, message):
+    def failure(k: int, status: ClikStatus, residual: float,
+                message: str) -> Tuple[ClikResult, TrackState]:
         """Failure at sample k, unless an earlier sample already left the limits."""
         j = outside_limits(k)
         if j is not None:
             return limit_failure(j)
         return _failure(k, status, residual, message)
 
-    def limit_failure(j):
+    def limit_failure(j: int) -> Tuple[ClikResult, TrackState]:
         q_j = q_out[j]
         i = int(np.flatnonzero((q_j <= kin.lower) | (q_j >= kin.upper))[0])
         return _failure(j, ClikStatus.JOINT_LIMIT, res_out[j],
                         f"at s = {s[j]:.6f} m joint {i + 1} = {q_j[i]:.6f} rad is outside "
                         f"({kin.lower[i]:.6f}, {kin.upper[i]:.6f})")
 
-    def _failure(k, status, residual, message):
+    def state(done: int) -> TrackState:
+        return TrackState(key, s, inputs, q_out, dq_out, ddq_out, res_out, iters_out, done)
+
+    def _failure(k: int, status: ClikStatus, residual: float,
+                 message: str) -> Tuple[ClikResult, TrackState]:
         result = ClikResult(status, s[:k].copy(), q_out[:k].copy(), dq_out[:k].copy(),
                             ddq_out[:k].copy(), res_out[:k].copy(), float(s[k]),
                             float(residual), message, total_iterations)
-        return _freeze(result)
+        return _freeze(result), state(k)
 
-    q, residual, its, converged = kin.damped_solve(q_start, positions[0])
-    total_iterations += its
-    q_pred = q_start
-    dq = ddq = None  # set at sample 0, then predict every later sample
-    for k in range(n):
+    if shared > 0:
+        # The first `shared` samples are the earlier run's (same inputs, same
+        # arithmetic); sample `shared` continues from its last one.
+        assert resume is not None  # shared > 0 only with a state to resume from
+        for mine, theirs in ((q_out, resume.q), (dq_out, resume.dq_ds),
+                             (ddq_out, resume.d2q_ds2), (res_out, resume.residual),
+                             (iters_out, resume.iterations)):
+            mine[:shared] = theirs[:shared]
+        q = q_out[shared - 1].copy()
+        dq, ddq = dq_out[shared - 1].copy(), ddq_out[shared - 1].copy()
+        total_iterations = int(iters_out[shared - 1])
+    else:
+        q, residual, its, converged = kin.damped_solve(q_start, positions[0])
+        total_iterations += its
+        q_pred = q_start
+        dq = ddq = None  # set at sample 0, then predict every later sample
+    for k in range(shared, n):
         if k > 0:
             h = s[k] - s[k - 1]
             q_pred = q + h * dq + (0.5 * h * h) * ddq
@@ -477,15 +594,19 @@ def track_path(robot, path, s, R_target=None, q_start=None, limits=None, options
         dq_out[k] = dq
         ddq_out[k] = ddq
         res_out[k] = residual
+        iters_out[k] = total_iterations
     j = outside_limits(n)
     if j is not None:
         return limit_failure(j)
     result = ClikResult(ClikStatus.SUCCESS, s.copy(), q_out, dq_out, ddq_out, res_out, None,
                         None, f"{n} samples converged", total_iterations)
-    return _freeze(result)
+    # The state shares the (now read-only) arrays: it is only read from.
+    return _freeze(result), state(n)
 
 
-def solve_pose(robot, p_target, R_target=None, q_start=None, limits=None, options=None):
+def solve_pose(robot: "RobotModel", p_target: ArrayLike, R_target: Optional[ArrayLike] = None,
+               q_start: Optional[ArrayLike] = None, limits: Optional["JointLimits"] = None,
+               options: Optional[ClikOptions] = None) -> IkSolution:
     """Solve one tool pose by damped Newton steps from ``q_start``.
 
     If the minimum-norm solution leaves the joint limits, the pose is solved
@@ -510,8 +631,12 @@ def solve_pose(robot, p_target, R_target=None, q_start=None, limits=None, option
     return _solve(robot, p_target, R_target, q_start, limits, options, 0.0, None)
 
 
-def optimal_configuration(robot, p_target, R_target=None, q_start=None, limits=None,
-                          options=None, null_step=1.0, gradient_tol=1e-12):
+def optimal_configuration(robot: "RobotModel", p_target: ArrayLike,
+                          R_target: Optional[ArrayLike] = None,
+                          q_start: Optional[ArrayLike] = None,
+                          limits: Optional["JointLimits"] = None,
+                          options: Optional[ClikOptions] = None, null_step: float = 1.0,
+                          gradient_tol: float = 1e-12) -> IkSolution:
     """Solve a tool pose at the minimum of the joint-limit cost H.
 
     Among the self-motions reaching the pose, descend H until its gradient
@@ -535,7 +660,10 @@ def optimal_configuration(robot, p_target, R_target=None, q_start=None, limits=N
     return _solve(robot, p_target, R_target, q_start, limits, options, null_step, gradient_tol)
 
 
-def _solve(robot, p_target, R_target, q_start, limits, options, null_step, null_tol):
+def _solve(robot: "RobotModel", p_target: ArrayLike, R_target: Optional[ArrayLike],
+           q_start: Optional[ArrayLike], limits: Optional["JointLimits"],
+           options: Optional[ClikOptions],
+           null_step: float, null_tol: Optional[float]) -> IkSolution:
     options = ClikOptions() if options is None else options
     R_target = _check_rotation(R_target)
     p_target = np.asarray(p_target, dtype=float)

@@ -32,7 +32,9 @@ is installed, bit for bit equal to the numpy version (tested).
 import importlib.util
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from toas_planner.kinematics.joint_path import JointPath
 from toas_planner.scurve.tables import RateTable, ShiftedRateConstraint
 
 #: numba is a pinned dependency; the numpy path stays as the reference and
@@ -41,7 +43,7 @@ from toas_planner.scurve.tables import RateTable, ShiftedRateConstraint
 HAVE_NUMBA = importlib.util.find_spec("numba") is not None
 
 
-def warm_up():
+def warm_up() -> None:
     """Load (or compile) the compiled loops now, e.g. at a node's start-up.
 
     The first call in a process otherwise pays it: about a second with
@@ -49,13 +51,47 @@ def warm_up():
     """
     if not HAVE_NUMBA:
         return
+    from toas_planner.kinematics import compiled as joint_path_loops
     from toas_planner.scurve import compiled
 
     compiled.warm_up()
+    joint_path_loops.warm_up()
 
 
 #: Default spacing of the tabulation grid (m).
 GRID_SPACING_M = 2.5e-5
+
+
+def _numpy_table(q1: np.ndarray, q2: np.ndarray, qd_lim: np.ndarray,
+                 qdd_lim: np.ndarray) -> np.ndarray:
+    """Return the rate table of q' and q'' on the grid (the compiled loop's reference).
+
+    Parameters
+    ----------
+    q1, q2 : numpy.ndarray
+        (count, n) q'(s) (rad/m) and q''(s) (rad/m^2) at the grid nodes.
+    qd_lim, qdd_lim : numpy.ndarray
+        (n,) joint velocity (rad/s) and acceleration (rad/s^2) limits.
+
+    Returns
+    -------
+    numpy.ndarray
+        (count - 1, 2 (2 n + 1)) rows ``[P, Q, c | dP, dQ, dc]`` (see
+        :class:`~toas_planner.scurve.tables.RateTable`).
+    """
+    n = q1.shape[1]
+    count = q1.shape[0]
+    m = 2 * n + 1
+    # Filled in place: two hstacks of this (count, 4n + 2) table were a
+    # tenth of a diamond plan's profile.
+    base = np.empty((count, m))
+    np.divide(q1, qdd_lim, out=base[:, :n])
+    np.divide(q2, qdd_lim, out=base[:, n:2 * n])
+    np.max(np.abs(q1) / qd_lim, axis=1, out=base[:, 2 * n])
+    table = np.empty((count - 1, 2 * m))
+    table[:, :m] = base[:-1]
+    np.subtract(base[1:], base[:-1], out=table[:, m:])
+    return table
 
 
 class JointRateConstraint:
@@ -79,7 +115,8 @@ class JointRateConstraint:
     thread-safe.
     """
 
-    def __init__(self, joint_path, qd_lim, qdd_lim, spacing=GRID_SPACING_M, compiled=True):
+    def __init__(self, joint_path: JointPath, qd_lim: ArrayLike, qdd_lim: ArrayLike,
+                 spacing: float = GRID_SPACING_M, compiled: bool = True) -> None:
         qd_lim = np.asarray(qd_lim, dtype=float)
         qdd_lim = np.asarray(qdd_lim, dtype=float)
         n = joint_path.n_joints
@@ -104,22 +141,21 @@ class JointRateConstraint:
         self._n = n
         # One row per grid interval: [P (n), Q (n), vel | dP (n), dQ (n), dvel]
         # with P = q'/qdd_lim, Q = q''/qdd_lim, so one gather serves all.
-        # Filled in place: two hstacks of this (count, 4n + 2) table were a
-        # tenth of a diamond plan's profile.
-        m = 2 * n + 1
-        base = np.empty((count, m))
-        np.divide(q1, qdd_lim, out=base[:, :n])
-        np.divide(q2, qdd_lim, out=base[:, n:2 * n])
-        np.max(np.abs(q1) / qd_lim, axis=1, out=base[:, 2 * n])
-        table = np.empty((count - 1, 2 * m))
-        table[:, :m] = base[:-1]
-        np.subtract(base[1:], base[:-1], out=table[:, m:])
+        if self.compiled:
+            from toas_planner.scurve import compiled as loops
+
+            # The same divisions and subtractions in one pass (tested bit for bit).
+            table = np.empty((count - 1, 2 * (2 * n + 1)))
+            # (Copies: one compiled signature for read-only limit arrays too.)
+            loops.rate_table_loop(q1, q2, np.array(qd_lim), np.array(qdd_lim), table)
+        else:
+            table = _numpy_table(q1, q2, qd_lim, qdd_lim)
         self._table = table
         self._table.setflags(write=False)
         #: The tables as the segment searches' compiled check reads them.
         self.rate_table = RateTable(s_lo, self._h, count, table, n)
 
-    def __call__(self, s, sd, sdd):
+    def __call__(self, s: ArrayLike, sd: ArrayLike, sdd: ArrayLike) -> np.ndarray:
         """Return the largest joint-limit ratio at each sample.
 
         Parameters
@@ -152,7 +188,7 @@ class JointRateConstraint:
             return out.reshape(shape)
         return self._numpy_ratio(s, sd, sdd).reshape(shape)
 
-    def _numpy_ratio(self, s, sd, sdd):
+    def _numpy_ratio(self, s: np.ndarray, sd: np.ndarray, sdd: np.ndarray) -> np.ndarray:
         u = np.clip((s - self._s_lo) / self._h, 0.0, self._count - 1.0)
         i = np.minimum(u.astype(np.intp), self._count - 2)
         w = (u - i)[:, None]
@@ -164,7 +200,7 @@ class JointRateConstraint:
         vel = np.abs(sd) * pqv[:, 2 * n]
         return np.maximum(vel, acc.max(axis=1))
 
-    def shifted(self, s0):
+    def shifted(self, s0: float) -> ShiftedRateConstraint:
         """Return ``f(x, v, a) = self(s0 + x, v, a)`` for a segment starting at ``s0`` (m).
 
         A :class:`~toas_planner.scurve.tables.ShiftedRateConstraint`, so the

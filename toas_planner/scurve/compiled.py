@@ -19,21 +19,30 @@ same order, so results are equal bit for bit (tested):
   :func:`toas_planner.scurve.time_optimal.skewed_speed_range`.
 * :func:`peak_speed_loop` -- :func:`toas_planner.scurve.transitions.max_peak_velocity`
   for many block limits, with scipy's ``brentq`` steps.
+* :func:`rate_table_loop` -- the tables of
+  :class:`~toas_planner.planner.joint_constraint.JointRateConstraint`.
+* :func:`envelope_cap_loop` -- the vectorised bisection of
+  :func:`toas_planner.planner.boundary_scan.envelope_cap_numpy`.
+* :func:`reach_bisect_loop` -- the bisection of
+  :func:`toas_planner.planner.boundary_scan.max_reachable_speed`.
 
 numba's on-disk cache keeps the compiled code between processes; the
 first call in a process loads it (:func:`warm_up`).
 """
+
+from typing import Any, Tuple
 
 import numba
 import numpy as np
 
 #: IEEE arithmetic as in numpy and C: a division by zero gives inf or NaN
 #: (numba's default would raise ZeroDivisionError, as Python does).
-_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+_jit: Any = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
 @_jit
-def _rate_ratio(s, v, a, s_lo, h, count, table, n):
+def _rate_ratio(s: float, v: float, a: float, s_lo: float, h: float, count: int,
+                table: np.ndarray, n: int) -> float:
     """One sample of the rate table's ratio (the order of ``_numpy_ratio``)."""
     m = 2 * n + 1
     u = (s - s_lo) / h
@@ -53,14 +62,47 @@ def _rate_ratio(s, v, a, s_lo, h, count, table, n):
 
 
 @_jit
-def rate_ratio_loop(s, sd, sdd, s_lo, h, count, table, n, out):
+def rate_table_loop(q1: np.ndarray, q2: np.ndarray, qd_lim: np.ndarray, qdd_lim: np.ndarray,
+                    table: np.ndarray) -> None:
+    """Fill the (count - 1, 2 (2 n + 1)) rate table from q' and q'' on its grid.
+
+    Row ``i``: ``[P, Q, c]`` at node ``i`` and the increments to node
+    ``i + 1``, with ``P = q1 / qdd_lim``, ``Q = q2 / qdd_lim`` and ``c =
+    max_j |q1_j| / qd_lim_j`` (NaN propagates, as in ``numpy.max``): the
+    divisions and subtractions of the numpy construction, one per entry.
+    """
+    n = q1.shape[1]
+    m = 2 * n + 1
+    prev = np.empty(m)
+    here = np.empty(m)
+    for k in range(q1.shape[0]):
+        best = abs(q1[k, 0]) / qd_lim[0]
+        for j in range(n):
+            here[j] = q1[k, j] / qdd_lim[j]
+            here[n + j] = q2[k, j] / qdd_lim[j]
+            if j > 0:
+                r = abs(q1[k, j]) / qd_lim[j]
+                if r > best or r != r:
+                    best = r
+        here[2 * n] = best
+        if k > 0:
+            for j in range(m):
+                table[k - 1, j] = prev[j]
+                table[k - 1, m + j] = here[j] - prev[j]
+        for j in range(m):
+            prev[j] = here[j]
+
+
+@_jit
+def rate_ratio_loop(s: np.ndarray, sd: np.ndarray, sdd: np.ndarray, s_lo: float, h: float,
+                    count: int, table: np.ndarray, n: int, out: np.ndarray) -> None:
     """Fill ``out[k]`` with the ratio at ``(s[k], sd[k], sdd[k])`` (NaN propagates)."""
     for k in range(s.shape[0]):
         out[k] = _rate_ratio(s[k], sd[k], sdd[k], s_lo, h, count, table, n)
 
 
 @_jit
-def _bisect(x, xp, lo, hi):
+def _bisect(x: float, xp: np.ndarray, lo: int, hi: int) -> int:
     """Return j in [lo, hi) with xp[j] <= x < xp[j + 1], given xp[lo] <= x < xp[hi]."""
     while hi - lo > 1:
         mid = (lo + hi) >> 1
@@ -72,7 +114,7 @@ def _bisect(x, xp, lo, hi):
 
 
 @_jit
-def _interp(x, xp, fp, guess):
+def _interp(x: float, xp: np.ndarray, fp: np.ndarray, guess: int) -> Tuple[float, int]:
     """``numpy.interp(x, xp, fp)`` of one finite ``x`` on strictly increasing ``xp``.
 
     numpy's algorithm: ends and exact nodes return the node value, inside an
@@ -111,7 +153,7 @@ def _interp(x, xp, fp, guess):
 
 
 @_jit
-def _jerks(T, A, D, c, J):
+def _jerks(T: np.ndarray, A: np.ndarray, D: np.ndarray, c: int, J: np.ndarray) -> None:
     """``jerks_from_accelerations`` of candidate ``c`` into ``J`` (7,)."""
     for k in range(7):
         J[k] = 0.0
@@ -126,7 +168,8 @@ def _jerks(T, A, D, c, J):
 
 
 @_jit
-def _bounds_ok(T, A, D, V, c, v_start, bounds):
+def _bounds_ok(T: np.ndarray, A: np.ndarray, D: np.ndarray, V: np.ndarray, c: int,
+               v_start: float, bounds: Tuple[float, ...]) -> bool:
     """Return the cheap inequality checks of ``feasible_candidates`` for candidate ``c``.
 
     ``bounds`` = (a_lo, d_lo, a_hi, d_hi, jt, v_peak_hi, v_end_lo, type1,
@@ -155,9 +198,13 @@ def _bounds_ok(T, A, D, V, c, v_start, bounds):
 
 
 @_jit
-def feasible_loop(T, A, D, V, check_bounds, bounds, v_start, v_end, phase, frac, has_v_lim,
-                  v_off, xp, fp, tol, margin, has_rate, r_off, s_lo, h, count, table, n,
-                  r_bound, group, out):
+def feasible_loop(T: np.ndarray, A: np.ndarray, D: np.ndarray, V: np.ndarray,
+                  check_bounds: bool, bounds: Tuple[float, ...], v_start: float,
+                  v_end: float, phase: np.ndarray, frac: np.ndarray, has_v_lim: bool,
+                  v_off: float, xp: np.ndarray, fp: np.ndarray, tol: float, margin: float,
+                  has_rate: bool, r_off: float, s_lo: float, h: float, count: int,
+                  table: np.ndarray, n: int, r_bound: float, group: np.ndarray,
+                  out: np.ndarray) -> None:
     """Feasibility of every candidate: 1 feasible, 0 not, -1 undecided.
 
     ``T`` (N, 7) durations, ``A``, ``D``, ``V`` (N,) block accelerations
@@ -244,16 +291,21 @@ def feasible_loop(T, A, D, V, check_bounds, bounds, v_start, v_end, phase, frac,
 
 
 @_jit
-def dense_bad_loop(T, J, v_start, times, has_v_lim, v_off, xp, fp, tol, has_rate, r_off,
-                   s_lo, h, count, table, n, first_only, bad):
+def dense_bad_loop(T: np.ndarray, J: np.ndarray, v_start: float, times: np.ndarray,
+                   has_v_lim: bool, v_off: float, xp: np.ndarray, fp: np.ndarray, tol: float,
+                   has_rate: bool, r_off: float, s_lo: float, h: float, count: int,
+                   table: np.ndarray, n: int, first_only: bool, bad: np.ndarray,
+                   start: int = 0) -> bool:
     """Mark the times of one profile that break the speed limit or the rate table.
 
     The states of :func:`~toas_planner.scurve.profile.evaluate_batch` (time
     clipped to the profile, phase = number of interior boundaries at or
     before it), ``bad[k]`` where ``v > v_lim (1 + tol)`` or
-    ``ratio > 1 + tol``. With ``first_only`` it stops at the first one.
-    Returns False (``bad`` incomplete) at a non-finite state, which the
-    numpy check defines.
+    ``ratio > 1 + tol``. With ``first_only`` it stops at the first one it
+    meets, scanning from ``times[start]`` on and wrapping around (whether a
+    profile has a violation does not depend on the order; each sample's
+    outcome is the same). Returns False (``bad`` incomplete) at a
+    non-finite state, which the numpy check defines.
     """
     tau = np.empty(8)
     xb = np.empty(8)
@@ -272,7 +324,12 @@ def dense_bad_loop(T, J, v_start, times, has_v_lim, v_off, xp, fp, tol, has_rate
         xb[k + 1] = xb[k] + dt * (vb[k] + dt * (0.5 * ab[k] + j * dt / 6.0))
     guess = 0
     limit = 1.0 + tol
-    for q in range(times.shape[0]):
+    count_times = times.shape[0]
+    first = min(max(start, 0), count_times - 1) if first_only and count_times > 0 else 0
+    for step in range(count_times):
+        q = first + step
+        if q >= count_times:
+            q -= count_times
         t = min(max(times[q], 0.0), tau[7])
         k = 0
         for m in range(1, 7):
@@ -301,7 +358,8 @@ def dense_bad_loop(T, J, v_start, times, has_v_lim, v_off, xp, fp, tol, has_rate
 
 
 @_jit
-def _skewed_phases(dv, a_max, j_outer, j_inner):
+def _skewed_phases(dv: float, a_max: float, j_outer: float,
+                   j_inner: float) -> Tuple[float, float, float]:
     """``time_optimal._skewed_phases`` of one block (same operations)."""
     dv = max(dv, 0.0) if dv == dv else dv
     k = 0.5 * (1.0 / j_outer + 1.0 / j_inner)
@@ -312,7 +370,7 @@ def _skewed_phases(dv, a_max, j_outer, j_inner):
 
 
 @_jit
-def _ramp_moment(t1, t2, t3):
+def _ramp_moment(t1: float, t2: float, t3: float) -> float:
     """Return the distance moment of a jerk-limited ramp with phases t1, t2, t3 (s^2).
 
     The acceleration (or deceleration) block's distance is ``v0 (t1 + t2 + t3)
@@ -324,7 +382,8 @@ def _ramp_moment(t1, t2, t3):
 
 
 @_jit
-def _skewed_distance(vs, v_peak, v_end, j1, j3, a_acc, j5, j7, a_dec):
+def _skewed_distance(vs: float, v_peak: float, v_end: float, j1: float, j3: float,
+                     a_acc: float, j5: float, j7: float, a_dec: float) -> float:
     """Return the block distance of ``time_optimal._skewed_durations`` (same operations)."""
     t1, t2, t3 = _skewed_phases(v_peak - vs, a_acc, j1, j3)
     t7, t6, t5 = _skewed_phases(v_peak - v_end, a_dec, j7, j5)
@@ -341,7 +400,9 @@ def _skewed_distance(vs, v_peak, v_end, j1, j3, a_acc, j5, j7, a_dec):
 
 
 @_jit
-def skewed_top_loop(end_is_peak, vs, ve, length, lo, hi, shapes, iterations, out):
+def skewed_top_loop(end_is_peak: bool, vs: float, ve: float, length: float, lo: np.ndarray,
+                    hi: np.ndarray, shapes: np.ndarray, iterations: int,
+                    out: np.ndarray) -> None:
     """``time_optimal.skewed_speed_range``'s bisection per family (Types 1 and 2.1).
 
     ``end_is_peak``: Type 2.1 (the end speed is the parameter), else the
@@ -372,7 +433,7 @@ def skewed_top_loop(end_is_peak, vs, ve, length, lo, hi, shapes, iterations, out
 
 
 @_jit
-def _block_distance(v0, v1, a_max, j_max):
+def _block_distance(v0: float, v1: float, a_max: float, j_max: float) -> float:
     """``transitions._block_distance_float`` (same operations)."""
     dv = abs(v1 - v0)
     if dv * j_max > a_max * a_max:
@@ -385,12 +446,15 @@ def _block_distance(v0, v1, a_max, j_max):
 
 
 @_jit
-def _peak_gap(vp, vs, ve, aa, ad, ja, jd, length):
+def _peak_gap(vp: float, vs: float, ve: float, aa: float, ad: float, ja: float, jd: float,
+              length: float) -> float:
     return _block_distance(vs, vp, aa, ja) + _block_distance(vp, ve, ad, jd) - length
 
 
 @_jit
-def _brent_peak(xa, xb, xtol, rtol, maxiter, vs, ve, aa, ad, ja, jd, length):
+def _brent_peak(xa: float, xb: float, xtol: float, rtol: float, maxiter: int, vs: float,
+                ve: float, aa: float, ad: float, ja: float, jd: float,
+                length: float) -> Tuple[float, bool]:
     """Brent's bracketing root search of :func:`_peak_gap` between ``xa`` and ``xb``.
 
     The steps of scipy's ``brentq`` (its C implementation, in the same
@@ -448,7 +512,9 @@ def _brent_peak(xa, xb, xtol, rtol, maxiter, vs, ve, aa, ad, ja, jd, length):
 
 
 @_jit
-def peak_speed_loop(length, vs, ve, cap, a_acc, a_dec, j_acc, j_dec, out, state):
+def peak_speed_loop(length: float, vs: float, ve: float, cap: float, a_acc: np.ndarray,
+                    a_dec: np.ndarray, j_acc: np.ndarray, j_dec: np.ndarray,
+                    out: np.ndarray, state: np.ndarray) -> None:
     """``transitions.max_peak_velocity`` for every block-limit set (same operations).
 
     ``state[m]``: 1 ``out[m]`` is the peak speed, 0 none fits (None), -1
@@ -484,7 +550,9 @@ def peak_speed_loop(length, vs, ve, cap, a_acc, a_dec, j_acc, j_dec, out, state)
 
 
 @_jit
-def fit_type1_loop(T, total, threshold, length, vs, ve, a_acc, a_dec, v_end):
+def fit_type1_loop(T: np.ndarray, total: np.ndarray, threshold: np.ndarray, length: float,
+                   vs: float, ve: float, a_acc: np.ndarray, a_dec: np.ndarray,
+                   v_end: np.ndarray) -> None:
     """``candidates.fit_candidates`` of Type 1 (same operations), T4 repaired in place.
 
     ``T`` (N, 7) durations after the type's zeroing; ``total`` (N,) their
@@ -536,7 +604,84 @@ def fit_type1_loop(T, total, threshold, length, vs, ve, a_acc, a_dec, v_end):
         v_end[c] = vs + 0.5 * acc * a_t - 0.5 * dec * c_t
 
 
-def warm_up():
+@_jit
+def _change_distance(v0: float, v1: float, a_max: float, j_max: float, short_dv: float,
+                     a_over_j: float) -> float:
+    """``speed_change_distance(v0, v1, a_max, j_max)`` of the planner's boundary scans.
+
+    Operation for operation its float form; ``short_dv`` is its ``a_max ** 2
+    / j_max`` and ``a_over_j`` its ``a_max / j_max``, formed by the caller
+    (a power is not left to the compiler).
+    """
+    dv = abs(v1 - v0)
+    if dv <= short_dv:
+        return (v0 + v1) * np.sqrt(dv / j_max)
+    return 0.5 * (v0 + v1) * (dv / a_max + a_over_j)
+
+
+@_jit
+def reach_bisect_loop(v0: float, hi: float, a_max: float, j_max: float, short_dv: float,
+                      a_over_j: float, distance: float, steps: int) -> float:
+    """Run the bisection of :func:`toas_planner.planner.boundary_scan.max_reachable_speed`.
+
+    From its upper bracket ``hi``: ``hi`` when that is reachable within
+    ``distance``, else ``steps`` halvings of ``[v0, hi]``, stopping early
+    once the midpoint no longer moves (no later step could change the lower
+    end then).
+    """
+    if _change_distance(v0, hi, a_max, j_max, short_dv, a_over_j) <= distance:
+        return hi
+    lo = v0
+    for _ in range(steps):
+        mid = 0.5 * (lo + hi)
+        lo_was, hi_was = lo, hi
+        if _change_distance(v0, mid, a_max, j_max, short_dv, a_over_j) <= distance:
+            lo = mid
+        else:
+            hi = mid
+        if mid == lo_was or mid == hi_was:
+            break
+    return lo
+
+
+@_jit
+def envelope_cap_loop(s_b: float, s: np.ndarray, v_lim: np.ndarray, a_max: float,
+                      j_max: float, short_dv: float, a_over_j: float, steps: int) -> float:
+    """Return ``min_k`` of the highest speed at ``s_b`` that still reaches ``v_lim[k]``.
+
+    The bisection of :func:`toas_planner.planner.boundary_scan.envelope_cap_numpy`
+    per sample, operation for operation (:func:`_change_distance` from the
+    limit to the midpoint). Two exits that cannot change the minimum: a
+    sample is skipped when its limit (the bisection's lower end, which only
+    rises) is not below the minimum so far, and its bisection stops once the
+    lower end reaches that minimum or the midpoint no longer moves (then no
+    later step changes the lower end). NaN propagates as in ``numpy.min``.
+    """
+    best = np.inf
+    for k in range(s.shape[0]):
+        v1 = v_lim[k]
+        if v1 >= best:
+            continue
+        d = abs(s[k] - s_b)
+        lo = v1
+        hi = np.sqrt(v1 * v1 + 2.0 * a_max * d) + 1e-12
+        for _ in range(steps):
+            mid = 0.5 * (lo + hi)
+            lo_was, hi_was = lo, hi
+            if _change_distance(v1, mid, a_max, j_max, short_dv, a_over_j) <= d:
+                lo = mid
+            else:
+                hi = mid
+            if mid == lo_was or mid == hi_was or lo >= best:
+                break
+        if lo != lo:
+            return lo
+        if lo < best:
+            best = lo
+    return best
+
+
+def warm_up() -> None:
     """Load (or compile) the loops with the argument types the planner passes."""
     table = np.zeros((1, 6))
     table.setflags(write=False)  # the planner's tables are read-only
@@ -550,9 +695,12 @@ def warm_up():
                   np.zeros(1, dtype=np.intp), one, True, 0.0, nodes, nodes, 0.0, 0.0, True, 0.0,
                   0.0, 1.0, 2, table, 1, 1.0, np.zeros(0, dtype=np.intp), status)
     dense_bad_loop(np.zeros(7), np.zeros(7), 0.0, one, True, 0.0, nodes, nodes, 0.0, True,
-                   0.0, 0.0, 1.0, 2, table, 1, False, np.zeros(1, dtype=bool))
+                   0.0, 0.0, 1.0, 2, table, 1, False, np.zeros(1, dtype=bool), 0)
     skewed_top_loop(False, 0.0, 0.0, 1.0, one, one, np.ones((1, 6)), 1, np.empty(1))
     fit_type1_loop(np.ones((1, 7)), one, one, 1.0, 0.0, 0.0, np.empty(1), np.empty(1),
                    np.empty(1))
     peak_speed_loop(1.0, 0.0, 0.0, 1.0, one + 1.0, one + 1.0, one + 1.0, one + 1.0, np.empty(1),
                     np.empty(1, dtype=np.int8))
+    envelope_cap_loop(0.0, one, one, 1.0, 1.0, 1.0, 1.0, 1)
+    reach_bisect_loop(0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1)
+    rate_table_loop(np.zeros((2, 1)), np.zeros((2, 1)), one + 1.0, one + 1.0, np.empty((1, 6)))

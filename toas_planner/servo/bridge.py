@@ -45,7 +45,6 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -134,7 +133,7 @@ class BridgeConfig:
         commanded position).
     """
 
-    joint_names: tuple
+    joint_names: tuple[str, ...]
     position_min_rad: np.ndarray
     position_max_rad: np.ndarray
     initial_position_rad: np.ndarray
@@ -296,10 +295,10 @@ class BridgeSnapshot:
 
     cycle: int
     time_s: float
-    joint_names: tuple
+    joint_names: tuple[str, ...]
     position_rad: np.ndarray
     velocity_rad_s: np.ndarray
-    drives: tuple
+    drives: tuple[DriveDiagnostics, ...]
     commands_received: int
     commands_applied: int
     commands_rejected: int
@@ -752,7 +751,7 @@ class ServoBridge:
         with self._lock:
             return self._cycle * self.config.drive.servo_period_s
 
-    def drain_samples(self) -> list[tuple[Any, ...]]:
+    def drain_samples(self) -> list[tuple[float, np.ndarray, np.ndarray]]:
         """Return and forget the kept joint states (see ``sample_every_cycles``).
 
         Returns
