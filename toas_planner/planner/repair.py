@@ -14,7 +14,12 @@ violation is repaired locally:
   bound of that segment so ``q' sdd`` fits the remaining headroom.
 
 Then the affected segments are rescheduled (all segments are, in order, so
-the chained speeds stay consistent). The loop is bounded; if it runs out,
+the chained speeds stay consistent). A segment that cannot be planned at
+all gets one of its boundary speeds lowered: by default its higher end by
+:data:`BOUNDARY_BACKOFF` per iteration (BLA, TSS, toas_paper); with
+``local_backoff`` (TOAS) a local search picks the end and the factor
+(:func:`_search_backoff`), and the chain is continued to fix every later
+unplannable segment in the same iteration. The loop is bounded; if it runs out,
 or a segment cannot be planned at all, the result is unsuccessful with a
 message naming the arc length and the joint -- a violating trajectory is
 never returned as a success.
@@ -22,19 +27,28 @@ never returned as a success.
 
 import time
 from dataclasses import dataclass, field
-from typing import Optional
+from typing import TYPE_CHECKING, Callable, Optional
 
 import numpy as np
 
 from toas_planner import tolerances
 from toas_planner.kinematics.joint_limits import JointLimits
 from toas_planner.kinematics.joint_path import JointPath
+from toas_planner.planner.boundary_scan import max_reachable_speed, scan_boundary_speeds
 from toas_planner.planner.joint_samples import JointSamples, map_to_joints
 from toas_planner.planner.sampling import PathMotion, sample_segments
+from toas_planner.planner.schedule import _SPEED_SLACK as _CHAIN_SLACK
 from toas_planner.planner.schedule import Schedule, chain_segments
 from toas_planner.planner.velocity_limit import VelocityLimitCurve
-from toas_planner.planner.verify import VerificationReport, limit_ratios, verify_samples
+from toas_planner.planner.verify import (
+    VerificationReport, Violation, limit_ratios, verify_samples)
 from toas_planner.scurve.tables import InterpolatedSpeedLimit
+
+if TYPE_CHECKING:  # scheduler imports this module
+    from toas_planner.planner.scheduler import SegmentPlanner, SpeedLimitFn
+
+    #: ``plan_factory(v_lim_fn, boundaries_s) -> plan_segment``.
+    PlanFactory = Callable[[SpeedLimitFn, np.ndarray], SegmentPlanner]
 
 #: Fraction below the exact repair target, so one step usually suffices.
 REPAIR_MARGIN = 0.01
@@ -137,10 +151,11 @@ class ScheduledMotion:
     v_lim: Optional[np.ndarray] = None
     failed_s: Optional[float] = None
     failed_joint: Optional[str] = None
-    timings: dict = field(default_factory=dict)
+    timings: dict[str, float] = field(default_factory=dict)
 
 
-def _boundary_requests(problem, v_lim):
+def _boundary_requests(problem: ScheduleProblem, v_lim: np.ndarray) -> np.ndarray:
+    """Return (M+1,) the requested boundary speeds under the limit ``v_lim`` (m/s)."""
     s = problem.vlc.s
     b = problem.boundaries_s
     req = np.empty(b.size)
@@ -153,7 +168,7 @@ def _boundary_requests(problem, v_lim):
     return req if problem.boundary_caps is None else np.minimum(req, problem.boundary_caps)
 
 
-def _cap_half_width(vlc_s, s_k, v_k):
+def _cap_half_width(vlc_s: np.ndarray, s_k: float, v_k: float) -> float:
     """Return the half width (m) of a speed cap at ``s_k`` for a violation at ``v_k`` (m/s)."""
     k = int(np.clip(np.searchsorted(vlc_s, s_k), 1, vlc_s.size - 1))
     bracket = max(s_k - vlc_s[k - 1], vlc_s[k] - s_k)
@@ -171,13 +186,14 @@ class _SpeedCaps:
     reschedule then failed).
     """
 
-    def __init__(self, vlc_s, boundaries_s):
+    def __init__(self, vlc_s: np.ndarray, boundaries_s: np.ndarray) -> None:
+        """Start without caps on the grid ``vlc_s`` (m) and at ``boundaries_s`` (m)."""
         self.s = vlc_s
         self.grid = np.full(vlc_s.size, np.inf)
         self.interior = np.asarray(boundaries_s, dtype=float)[1:-1]
         self.boundary = np.full(self.interior.size + 2, np.inf)
 
-    def apply(self, s_k, v_cap, v_k):
+    def apply(self, s_k: float, v_cap: float, v_k: float) -> None:
         """Cap the speed at ``v_cap`` (m/s) around ``s_k`` (m), violating speed ``v_k``."""
         half = _cap_half_width(self.s, s_k, v_k)
         at = np.flatnonzero(np.abs(self.interior - s_k) <= half)
@@ -188,7 +204,9 @@ class _SpeedCaps:
         self.grid[near] = np.minimum(self.grid[near], v_cap)
 
 
-def schedule_and_repair(problem, plan_factory, max_iterations, require_feasible=True):
+def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
+                        max_iterations: int, require_feasible: bool = True,
+                        local_backoff: bool = False) -> ScheduledMotion:
     """Run schedule -> 5 ms samples -> verification, repairing violations.
 
     Parameters
@@ -203,6 +221,10 @@ def schedule_and_repair(problem, plan_factory, max_iterations, require_feasible=
         Repairs allowed after the first schedule (0: verify only).
     require_feasible : bool, optional
         False runs exactly one pass and reports its violations (TSS).
+    local_backoff : bool, optional
+        Where a segment cannot be planned, search which of its ends to
+        lower and by how much (:func:`_search_backoff`) instead of lowering
+        its higher end by :data:`BOUNDARY_BACKOFF` per iteration.
 
     Returns
     -------
@@ -215,19 +237,29 @@ def schedule_and_repair(problem, plan_factory, max_iterations, require_feasible=
     a_dec = np.full(m, problem.a_max)
     caps = _SpeedCaps(vlc.s, problem.boundaries_s)
     backoff = np.ones(m + 1)
+    # Upper bounds of boundary speeds found by the local back-off search.
+    ceiling = np.full(m + 1, np.inf)
     qdd_lim = np.asarray(problem.limits.acceleration, dtype=float)
     names = tuple(problem.limits.names)
     last = None
     for iteration in range(max_iterations + 1):
         v_lim = np.minimum(vlc.v_lim, caps.grid)
         v_lim_fn = InterpolatedSpeedLimit(vlc.s, v_lim)
-        request = np.minimum(_boundary_requests(problem, v_lim) * backoff, caps.boundary)
+        request = np.minimum(np.minimum(_boundary_requests(problem, v_lim) * backoff,
+                                        caps.boundary), ceiling)
         request[0], request[-1] = problem.v_start, problem.v_end
         t0 = time.perf_counter()
         plan_segment = plan_factory(v_lim_fn, problem.boundaries_s)
         schedule = chain_segments(problem.boundaries_s, request, plan_segment, a_acc, a_dec,
                                   problem.j_max)
         timings["woa"] += time.perf_counter() - t0
+        if not schedule.ok and local_backoff and require_feasible and iteration < max_iterations:
+            t0 = time.perf_counter()
+            fixed = _search_backoffs(problem, schedule, request, v_lim, plan_segment, ceiling,
+                                     a_acc, a_dec)
+            timings["woa"] += time.perf_counter() - t0
+            if fixed:
+                continue
         if not schedule.ok:
             i = schedule.failed_segment
             # Lower the higher end of the failing segment (never the path's ends).
@@ -259,30 +291,40 @@ def schedule_and_repair(problem, plan_factory, max_iterations, require_feasible=
         if report.ok or not require_feasible:
             if not report.ok:
                 first = report.first_violation
+                assert first is not None  # a report that is not ok has one
                 last = _with_failure(last, False, first.describe(), first)
             return last
         if report.n_position_violations:
             first = report.first_violation
+            assert first is not None
             return _with_failure(last, False, "joint position limit on the path itself: "
                                  + first.describe(), first)
         if iteration == max_iterations:
             break
         _repair(problem, motion, joints, caps, a_acc, a_dec, qdd_lim)
+    assert last is not None and last.report is not None  # the loop verified a schedule
     first = last.report.worst_violation
+    assert first is not None
     return _with_failure(last, False, (f"no feasible trajectory after {max_iterations} repair "
                                        f"iterations; worst remaining: {first.describe()}"),
                          first, names)
 
 
-def _with_failure(result, ok, message, violation, names=None):
+def _with_failure(result: ScheduledMotion, ok: bool, message: str, violation: Violation,
+                  names: Optional[tuple[str, ...]] = None) -> ScheduledMotion:
     return ScheduledMotion(ok, message, result.schedule, result.motion, result.joints,
                            result.report, result.repair_iterations, result.v_lim_s,
                            result.v_lim, violation.s_m, violation.joint_name, result.timings)
 
 
-def _repair(problem, motion, joints, caps, a_acc, a_dec, qdd_lim):
+def _repair(problem: ScheduleProblem, motion: PathMotion, joints: JointSamples,
+            caps: _SpeedCaps, a_acc: np.ndarray, a_dec: np.ndarray,
+            qdd_lim: np.ndarray) -> None:
+    """Cap speeds and lower segment accelerations where the samples violate a limit."""
     ratios = limit_ratios(joints.q, problem.ts, problem.limits, joints.qd, joints.qdd)
     tol = tolerances.LIMIT_RELATIVE
+    # Both analytic arrays exist: qd and qdd were passed.
+    assert ratios.analytic_velocity is not None and ratios.analytic_acceleration is not None
     # Velocity: row k is the step k-1 -> k; cap the speed over both samples.
     for k, j in np.argwhere(ratios.velocity > 1.0 + tol):
         r = ratios.velocity[k, j]
@@ -292,7 +334,7 @@ def _repair(problem, motion, joints, caps, a_acc, a_dec, qdd_lim):
     for k, j in np.argwhere(ratios.analytic_velocity > 1.0 + tol):
         r = ratios.analytic_velocity[k, j]
         caps.apply(motion.s[k], motion.sd[k] * (1.0 - REPAIR_MARGIN) / r, motion.sd[k])
-    accel_factor = {}
+    accel_factor: dict[tuple[int, bool], float] = {}
     # Finite-difference and analytic accelerations are both attributed to
     # the sample itself and split into the same two terms.
     acc_ratio = np.maximum(ratios.acceleration, ratios.analytic_acceleration)
@@ -308,7 +350,7 @@ def _repair(problem, motion, joints, caps, a_acc, a_dec, qdd_lim):
             room = qdd_lim[j] * (1.0 - REPAIR_MARGIN) - term_v
             factor = room / term_a if room > 0.0 else MIN_ACCEL_FACTOR
             factor = float(np.clip(factor, MIN_ACCEL_FACTOR, 1.0 - REPAIR_MARGIN))
-            key = (seg, motion.sdd[k] > 0.0)
+            key = (seg, bool(motion.sdd[k] > 0.0))
             accel_factor[key] = min(accel_factor.get(key, 1.0), factor)
             if room <= 0.0:  # the speed term alone is over: slow down too
                 caps.apply(motion.s[k], motion.sd[k] * np.sqrt((1.0 - REPAIR_MARGIN) / r),
@@ -320,3 +362,156 @@ def _repair(problem, motion, joints, caps, a_acc, a_dec, qdd_lim):
             a_acc[seg] = min(a_acc[seg], factor * max(float(sdd.max()), 1e-12))
         else:
             a_dec[seg] = min(a_dec[seg], factor * max(float(-sdd.min()), 1e-12))
+
+
+def _search_backoffs(problem: ScheduleProblem, schedule: Schedule, request: np.ndarray,
+                     v_lim: np.ndarray, plan_segment: "SegmentPlanner", ceiling: np.ndarray,
+                     a_acc: np.ndarray, a_dec: np.ndarray) -> bool:
+    """Fix the segment that could not be planned, and every later one that cannot be either.
+
+    The failed segment ``i`` gets :func:`_search_backoff`; then the chain
+    is continued as :func:`~toas_planner.planner.schedule.chain_segments`
+    would continue it (after the boundary scans of the lowered requests),
+    and each later segment that cannot be planned is fixed the same way --
+    so one repair iteration fixes every unplannable segment it can see,
+    as one verification pass caps every violation. The searches are
+    memoised, so the next schedule reuses these plans.
+
+    Returns
+    -------
+    bool
+        True when ``ceiling`` was lowered at least once.
+    """
+    i = schedule.failed_segment
+    if i is None or schedule.segments is None:
+        return False
+    v_b = schedule.boundary_v
+    v0 = float(schedule.segments[-1].v_end) if i > 0 and schedule.segments else float(v_b[i])
+    if not _search_backoff(problem, i, min(v0, float(v_b[i])), float(v_b[i + 1]), v_lim,
+                           plan_segment, ceiling, a_acc, a_dec):
+        return False
+    lengths = np.diff(problem.boundaries_s)
+    m = lengths.size
+    v_prev = None
+    for k in range(i + 1, m):
+        if v_prev is None:  # a ceiling changed: rescan as the next schedule will
+            scan = scan_boundary_speeds(np.minimum(request, ceiling), lengths, a_acc, a_dec,
+                                        problem.j_max)
+            if scan.start_lowered or scan.end_lowered:
+                break
+            v_b = scan.v
+            v_prev = float(v_b[k])
+        v_start = min(v_prev, float(v_b[k]) * (1.0 + _CHAIN_SLACK))
+        result = plan_segment(k, float(lengths[k]), v_start, float(v_b[k + 1]),
+                              float(a_acc[k]), float(a_dec[k]))
+        if result.ok:
+            assert result.profile is not None  # an ok result has its profile
+            v_prev = float(result.profile.v_end)
+            continue
+        if not _search_backoff(problem, k, min(v_start, float(v_b[k])), float(v_b[k + 1]),
+                               v_lim, plan_segment, ceiling, a_acc, a_dec):
+            break
+        v_prev = None
+    return True
+
+
+#: Factors the local back-off search tries on a boundary speed, in order
+#: (relative to the highest speed that can pass the segment's lowest limit).
+BACKOFF_LADDER = (0.95, 0.8, 0.5)
+
+#: Bisection steps between the last failing and the first feasible factor.
+BACKOFF_BISECTIONS = 2
+
+
+def _search_backoff(problem: ScheduleProblem, i: int, v0: float, v1: float, v_lim: np.ndarray,
+                    plan_segment: "SegmentPlanner", ceiling: np.ndarray, a_acc: np.ndarray,
+                    a_dec: np.ndarray) -> bool:
+    """Lower one end of segment ``i`` that could not be planned, by a local search.
+
+    The segment is planned on its own (the searches are memoised, so the
+    next schedule reuses the winning plan) with one of its interior ends
+    lowered, the other brought within a jerk-limited speed change of it as
+    the boundary scans would. Down the factors of :data:`BACKOFF_LADDER`,
+    both ends are tried at each factor (the end nearer its own speed limit
+    first); the first feasible one is refined by :data:`BACKOFF_BISECTIONS`
+    bisection steps and gets ``ceiling`` lowered. Where the limit dips
+    inside the segment below both ends, a single-peak profile needs one end
+    at or below the dip: the factors then apply to the dip's speed, and the
+    end nearer the dip is tried first (less distance to cross under it).
+
+    Measured on the path suite (random_18): a segment ending at a VLC
+    minimum at 0.97 of the limit could not be planned from any start
+    speed, and lowering its (higher) start by 0.8 per iteration took seven
+    iterations and a boundary at 0.016 m/s where the optimum passes at
+    0.07 m/s; lowering its end by 7 % plans it.
+
+    Parameters
+    ----------
+    problem : ScheduleProblem
+    i : int
+        The segment.
+    v0, v1 : float
+        Its start and end speed in the schedule that failed (m/s).
+    v_lim : numpy.ndarray
+        (N,) the speed limit that schedule used, on ``problem.vlc.s`` (m/s).
+    plan_segment : callable
+        As for :func:`~toas_planner.planner.schedule.chain_segments`.
+    ceiling : numpy.ndarray
+        (M+1,) upper bounds of the boundary speeds (m/s), lowered in place.
+    a_acc, a_dec : numpy.ndarray
+        (M,) the segments' acceleration bounds (m/s^2).
+
+    Returns
+    -------
+    bool
+        True when ``ceiling`` was lowered (a fix was found).
+    """
+    m = problem.boundaries_s.size - 1
+    b = problem.boundaries_s
+    length = float(b[i + 1] - b[i])
+    ends = [e for e in (i, i + 1) if 0 < e < m]
+    if not ends:
+        return False
+    s = problem.vlc.s
+    speed = {i: v0, i + 1: v1}
+    inside = np.flatnonzero((s > b[i]) & (s < b[i + 1]))
+    top = {e: speed[e] for e in ends}
+    dip = inside.size and float(np.min(v_lim[inside])) < min(v0, v1)
+    if dip:
+        k = inside[int(np.argmin(v_lim[inside]))]
+        top = {e: float(v_lim[k]) for e in ends}
+        ends.sort(key=lambda e: abs(float(b[e]) - float(s[k])))
+    else:
+        ends.sort(key=lambda e: -speed[e] / max(float(np.interp(b[e], s, v_lim)), 1e-12))
+    j_max = problem.j_max
+
+    def plannable(e: Optional[int], f: float) -> bool:
+        if e is None:  # both ends
+            v = f * min(top.values())
+            return plan_segment(i, length, min(v0, v), min(v1, v), float(a_acc[i]),
+                                float(a_dec[i])).ok
+        v = f * top[e]
+        if e == i:
+            hi = min(v1, max_reachable_speed(v, length, a_acc[i], j_max))
+            return plan_segment(i, length, v, hi, float(a_acc[i]), float(a_dec[i])).ok
+        lo = min(v0, max_reachable_speed(v, length, a_dec[i], j_max))
+        return plan_segment(i, length, lo, v, float(a_acc[i]), float(a_dec[i])).ok
+
+    # Under a dip, last both ends at once (when lowering either alone does not do).
+    options = ends + [None] if dip and len(ends) == 2 else ends
+    fail = 1.0
+    for f in BACKOFF_LADDER:
+        found = next((e for e in options if plannable(e, f)), -1)
+        if found == -1:
+            fail = f
+            continue
+        for _ in range(BACKOFF_BISECTIONS):
+            mid = 0.5 * (fail + f)
+            if plannable(found, mid):
+                f = mid
+            else:
+                fail = mid
+        for e in ends if found is None else [found]:
+            ceiling[e] = min(ceiling[e], f * (min(top.values()) if found is None else top[e]))
+        return True
+    return False

@@ -11,13 +11,16 @@ naming the segment and its arc length, never raised.
 """
 
 from dataclasses import dataclass
-from typing import Optional
+from typing import TYPE_CHECKING, Optional
 
 import numpy as np
 
 from toas_planner.planner.boundary_scan import scan_boundary_speeds
 from toas_planner.scurve.profile import SCurveProfile
 from toas_planner.scurve.profile_type import ProfileType
+
+if TYPE_CHECKING:  # scheduler imports this module (through repair)
+    from toas_planner.planner.scheduler import SegmentPlanner
 
 #: Relative slack when comparing a chained start speed with a boundary speed.
 _SPEED_SLACK = 1e-9
@@ -55,14 +58,16 @@ class SegmentPlan:
     a_dec_max: float
 
     @property
-    def v_end(self):
+    def v_end(self) -> float:
         """Speed actually reached at the end (m/s)."""
-        return self.profile.v_end
+        assert self.profile is not None  # a planned segment has its profile
+        return float(self.profile.v_end)
 
     @property
-    def duration(self):
+    def duration(self) -> float:
         """Segment duration (s)."""
-        return self.profile.duration
+        assert self.profile is not None
+        return float(self.profile.duration)
 
 
 @dataclass(frozen=True)
@@ -85,28 +90,30 @@ class Schedule:
 
     ok: bool
     message: str
-    segments: tuple
+    segments: tuple[SegmentPlan, ...]
     boundary_v: np.ndarray
     failed_segment: Optional[int] = None
     failed_s: Optional[float] = None
 
     @property
-    def duration(self):
+    def duration(self) -> float:
         """Sum of the segment durations (s)."""
         return float(sum(seg.duration for seg in self.segments))
 
     @property
-    def profiles(self):
-        """The segment profiles, in order."""
+    def profiles(self) -> list[Optional[SCurveProfile]]:
+        """The segment profiles, in order (none is None when ``ok``)."""
         return [seg.profile for seg in self.segments]
 
     @property
-    def s_start(self):
+    def s_start(self) -> np.ndarray:
         """(M,) arc length of each segment start (m)."""
         return np.array([seg.s_start for seg in self.segments])
 
 
-def chain_segments(boundaries_s, v_request, plan_segment, a_acc, a_dec, j_max):
+def chain_segments(boundaries_s: np.ndarray, v_request: np.ndarray,
+                   plan_segment: "SegmentPlanner", a_acc: "float | np.ndarray",
+                   a_dec: "float | np.ndarray", j_max: float) -> Schedule:
     """Plan all segments in order, chaining the reached speeds.
 
     Parameters
@@ -119,8 +126,9 @@ def chain_segments(boundaries_s, v_request, plan_segment, a_acc, a_dec, j_max):
     plan_segment : callable
         ``plan_segment(i, length, v_start, v_end, a_acc_i, a_dec_i) ->
         SCurveResult``.
-    a_acc, a_dec : numpy.ndarray
-        (M,) acceleration / deceleration bounds per segment (m/s^2).
+    a_acc, a_dec : float or numpy.ndarray
+        (M,) acceleration / deceleration bounds per segment (m/s^2), or one
+        for all.
     j_max : float
         Jerk bound (m/s^3).
 
@@ -144,7 +152,7 @@ def chain_segments(boundaries_s, v_request, plan_segment, a_acc, a_dec, j_max):
         return Schedule(False, (f"end speed {v_request[-1]:.6g} m/s cannot be reached: at most "
                                 f"{v_b[-1]:.6g} m/s at s = {boundaries_s[-1]:.4f} m"),
                         (), v_b, m - 1, float(boundaries_s[-2]))
-    segments = []
+    segments: list[SegmentPlan] = []
     v_start = float(v_b[0])
     for i in range(m):
         # A relaxed previous segment may have ended slower; never faster.
@@ -160,7 +168,8 @@ def chain_segments(boundaries_s, v_request, plan_segment, a_acc, a_dec, j_max):
         segments.append(SegmentPlan(i, float(boundaries_s[i]), float(lengths[i]), v_start,
                                     v_end, result.profile, result.profile_type,
                                     float(a_acc[i]), float(a_dec[i])))
-        v_start = result.profile.v_end
+        assert result.profile is not None  # an ok result has its profile
+        v_start = float(result.profile.v_end)
     if m and abs(segments[-1].v_end - v_request[-1]) > 1e-6 * v_request[-1] + 1e-9:
         return Schedule(False, (f"last segment ends at {segments[-1].v_end:.6g} m/s, not at the "
                                 f"requested end speed {v_request[-1]:.6g} m/s"),

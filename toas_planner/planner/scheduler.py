@@ -20,7 +20,7 @@ Two bases cover the methods so far:
 import abc
 import time
 from dataclasses import dataclass, field
-from typing import Callable, Mapping, Optional, Protocol
+from typing import Any, Callable, Mapping, Optional, Protocol
 
 import numpy as np
 
@@ -245,9 +245,14 @@ class SegmentScheduler(Scheduler):
     boundary_scale : float
         Boundary speeds are this fraction of the VLC (<= 1; headroom for the
         segments' own accelerations, see :data:`BOUNDARY_SCALE`).
+    local_backoff : bool
+        Where a segment cannot be planned, search which of its boundary
+        speeds to lower and by how much (see
+        :func:`~toas_planner.planner.repair.schedule_and_repair`).
     """
 
     boundary_scale: float = 1.0
+    local_backoff: bool = False
 
     @abc.abstractmethod
     def segment_planner(self, problem: SchedulingProblem) -> SegmentPlannerFactory:
@@ -304,14 +309,16 @@ class SegmentScheduler(Scheduler):
             ee.j_max, problem.ts, boundary_scale=self.boundary_scale, boundary_caps=caps)
         outcome = schedule_and_repair(sched_problem, factory,
                                       problem.max_repair_iterations if strict else 0,
-                                      require_feasible=strict)
+                                      require_feasible=strict,
+                                      local_backoff=self.local_backoff)
         times = {"segmentation": segmentation_s,
                  "woa": outcome.timings.get("woa", 0.0),
                  "output": outcome.timings.get("output", 0.0)}
-        common = dict(segments=boundaries.size - 1, boundaries_s=_frozen(boundaries),
-                      repair_iterations=outcome.repair_iterations,
-                      v_lim_used=None if outcome.v_lim is None else _frozen(outcome.v_lim),
-                      failed_s=outcome.failed_s, stage_times=times)
+        common: dict[str, Any] = dict(
+            segments=boundaries.size - 1, boundaries_s=_frozen(boundaries),
+            repair_iterations=outcome.repair_iterations,
+            v_lim_used=None if outcome.v_lim is None else _frozen(outcome.v_lim),
+            failed_s=outcome.failed_s, stage_times=times)
         if outcome.motion is None:
             return MethodOutcome(False, outcome.message, **common)
         return MethodOutcome(bool(outcome.ok), "" if outcome.ok else outcome.message,

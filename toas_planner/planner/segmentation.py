@@ -12,6 +12,7 @@ simulation.
 """
 
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
@@ -43,8 +44,8 @@ class SegmentationOptions:
     min_segment_m: float = 0.02
     grid_m: float = 5e-4
 
-    def __post_init__(self):
-        """Validate the fields and freeze the arrays."""
+    def __post_init__(self) -> None:
+        """Validate the fields."""
         for name in ("min_prominence_ratio", "smoothing_m", "min_segment_m", "grid_m"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0.0):
@@ -68,7 +69,7 @@ class Segmentation:
     boundaries_s: np.ndarray
     critical_v: np.ndarray
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         """Validate the fields and freeze the arrays."""
         b = np.array(self.boundaries_s, dtype=float)
         v = np.array(self.critical_v, dtype=float)
@@ -82,17 +83,19 @@ class Segmentation:
         object.__setattr__(self, "critical_v", v)
 
     @property
-    def count(self):
+    def count(self) -> int:
         """Number of segments ``M``."""
         return self.boundaries_s.size - 1
 
     @property
-    def lengths(self):
+    def lengths(self) -> np.ndarray:
         """(M,) segment arc lengths (m)."""
         return np.diff(self.boundaries_s)
 
 
-def critical_points(s, v_lim, options=None):
+def critical_points(s: np.ndarray, v_lim: np.ndarray,
+                    options: Optional[SegmentationOptions] = None
+                    ) -> tuple[np.ndarray, np.ndarray]:
     """Return the ripple-robust local minima of a VLC.
 
     Parameters
@@ -133,7 +136,8 @@ def critical_points(s, v_lim, options=None):
         (s[-1] - grid[peaks] >= options.min_segment_m)
     peaks = peaks[keep]
     half = max(options.smoothing_m, ds)
-    s_crit, v_crit = [], []
+    s_crit: list[float] = []
+    v_crit: list[float] = []
     for p in peaks:
         # Snap to the raw minimum: smoothing shifts a narrow, skewed dip (the
         # butterfly's near-cusps are < 1 mm wide), and a dip left inside a
@@ -150,7 +154,8 @@ def critical_points(s, v_lim, options=None):
     return np.array(s_crit), np.array(v_crit)
 
 
-def segment(s, v_lim, options=None):
+def segment(s: np.ndarray, v_lim: np.ndarray,
+            options: Optional[SegmentationOptions] = None) -> Segmentation:
     """Split ``[s[0], s[-1]]`` at the critical points of a VLC.
 
     Parameters
@@ -175,7 +180,8 @@ def segment(s, v_lim, options=None):
 DEEP_DIP_RATIO = 0.5
 
 
-def _add_deep_dips(s, v_lim, s_crit, v_crit):
+def _add_deep_dips(s: np.ndarray, v_lim: np.ndarray, s_crit: np.ndarray,
+                   v_crit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Split segments whose raw VLC dips far below both boundary limits.
 
     A dip narrower than the resampling grid (a near-cusp a fraction of a
@@ -185,11 +191,12 @@ def _add_deep_dips(s, v_lim, s_crit, v_crit):
     segment made TOAS fail). Each such dip becomes a boundary, deepest
     first, until none is left.
     """
-    s_crit, v_crit = list(map(float, s_crit)), list(map(float, v_crit))
+    at_s = [float(x) for x in s_crit]
+    at_v = [float(x) for x in v_crit]
     for _ in range(s.size):
-        bounds = [float(s[0])] + s_crit + [float(s[-1])]
-        v_bounds = [float(v_lim[0])] + v_crit + [float(v_lim[-1])]
-        worst = None
+        bounds = [float(s[0])] + at_s + [float(s[-1])]
+        v_bounds = [float(v_lim[0])] + at_v + [float(v_lim[-1])]
+        worst: Optional[int] = None
         for i in range(len(bounds) - 1):
             inside = np.flatnonzero((s > bounds[i]) & (s < bounds[i + 1]))
             if inside.size == 0:
@@ -197,16 +204,17 @@ def _add_deep_dips(s, v_lim, s_crit, v_crit):
             k = inside[np.argmin(v_lim[inside])]
             if v_lim[k] < DEEP_DIP_RATIO * min(v_bounds[i], v_bounds[i + 1]):
                 if worst is None or v_lim[k] < v_lim[worst]:
-                    worst = k
+                    worst = int(k)
         if worst is None:
             break
-        at = int(np.searchsorted(s_crit, s[worst]))
-        s_crit.insert(at, float(s[worst]))
-        v_crit.insert(at, float(v_lim[worst]))
-    return np.array(s_crit), np.array(v_crit)
+        at = int(np.searchsorted(at_s, s[worst]))
+        at_s.insert(at, float(s[worst]))
+        at_v.insert(at, float(v_lim[worst]))
+    return np.array(at_s), np.array(at_v)
 
 
-def subdivide(s, v_lim, boundaries_s, ratio, a_max, j_max):
+def subdivide(s: np.ndarray, v_lim: np.ndarray, boundaries_s: np.ndarray, ratio: float,
+              a_max: float, j_max: float) -> np.ndarray:
     """Split every segment where its speed limit changes by more than ``ratio``.
 
     One seven-phase S-curve per segment has a single speed peak and one

@@ -35,13 +35,14 @@ from toas_planner.planner.boundary_scan import (
     envelope_cap, max_reachable_speed, speed_change_distance)
 from toas_planner.planner.joint_constraint import JointRateConstraint
 from toas_planner.planner.scheduler import (
-    BOUNDARY_SCALE, MethodOutcome, SchedulingProblem, SegmentPlannerFactory, SegmentScheduler)
+    BOUNDARY_SCALE, MethodOutcome, SchedulingProblem, SegmentPlanner, SegmentPlannerFactory,
+    SegmentResult, SegmentScheduler, SpeedLimitFn)
 from toas_planner.planner.segmentation import subdivide
 from toas_planner import tolerances
 from toas_planner.scurve import SegmentLimits, plan_asymmetric
 from toas_planner.scurve.profile_type import ProfileType, classify
 from toas_planner.scurve.result import SCurveResult, SCurveStatus
-from toas_planner.scurve.options import load_options
+from toas_planner.scurve.options import AsymmetricOptions, load_options
 from toas_planner.scurve.tables import InterpolatedSpeedLimit
 
 #: Samples of the speed limit per segment that key the reuse of a segment's
@@ -58,18 +59,22 @@ _START_SLACK = 1e-9
 class SegmentChoice:
     """Counts of which planner produced each TOAS segment (mutable tally)."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.woa = 0
         self.fallback = 0
         self.woa_failed = 0
 
-    def as_dict(self):
+    def as_dict(self) -> dict[str, int]:
         """Return the tally as a dict."""
         return {"woa": self.woa, "fallback": self.fallback, "woa_failed": self.woa_failed}
 
 
-def woa_segment_planner(j_max, options=None, seed=0, tally=None, fallback=True,
-                        constraint=None, fallback_always=False):
+def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = None,
+                        seed: int = 0, tally: Optional[SegmentChoice] = None,
+                        fallback: bool = True,
+                        constraint: Optional[JointRateConstraint] = None,
+                        fallback_always: bool = False
+                        ) -> Callable[[SpeedLimitFn, np.ndarray], SegmentPlanner]:
     """Return the ``plan_factory`` of TOAS for :func:`schedule_and_repair`.
 
     Parameters
@@ -110,10 +115,11 @@ def woa_segment_planner(j_max, options=None, seed=0, tally=None, fallback=True,
     # Repairs reschedule every segment but change the inputs of only a few;
     # a segment's search is a pure function of its inputs (its rng is seeded
     # by [seed, i]), so an unchanged segment reuses its earlier result.
-    memo = {}
+    memo: dict[tuple[Any, ...], SegmentResult] = {}
 
-    def factory(v_lim_fn, boundaries_s):
-        def plan_segment(i, length, v_start, v_end, a_acc, a_dec):
+    def factory(v_lim_fn: SpeedLimitFn, boundaries_s: np.ndarray) -> SegmentPlanner:
+        def plan_segment(i: int, length: float, v_start: float, v_end: float, a_acc: float,
+                         a_dec: float) -> SegmentResult:
             s0 = boundaries_s[i]
             x = np.linspace(0.0, length, _MEMO_SAMPLES)
             v_here = v_lim_fn(s0 + x)
@@ -123,7 +129,8 @@ def woa_segment_planner(j_max, options=None, seed=0, tally=None, fallback=True,
                 memo[key] = _plan(i, s0, length, v_start, v_end, a_acc, a_dec, v_here)
             return memo[key]
 
-        def _plan(i, s0, length, v_start, v_end, a_acc, a_dec, v_here):
+        def _plan(i: int, s0: float, length: float, v_start: float, v_end: float,
+                  a_acc: float, a_dec: float, v_here: np.ndarray) -> SegmentResult:
             # The chain may hand over a start speed up to 1e-9 (relative) above
             # the boundary speed the scan made brakeable within this segment;
             # where the scan's bound is tight (short segments, a small jerk)
@@ -137,7 +144,7 @@ def woa_segment_planner(j_max, options=None, seed=0, tally=None, fallback=True,
                 # The same numbers, in a form the sampled check can compile.
                 v_lim = v_lim_fn.shifted(s0)
             else:
-                def v_lim(dist):
+                def v_lim(dist: np.ndarray) -> np.ndarray:
                     return v_lim_fn(s0 + np.asarray(dist, dtype=float))
 
             dip = _dip_below_both_ends(length, v_start, v_end, v_cap, a_acc, a_dec, j_max,
@@ -158,7 +165,10 @@ def woa_segment_planner(j_max, options=None, seed=0, tally=None, fallback=True,
                 v_lim_fn, boundaries_s)(i, length, v_start, v_end, a_acc, a_dec)
             if not woa.ok:
                 tally.woa_failed += 1
-            if other.ok and (not woa.ok or other.profile.duration < woa.profile.duration):
+            # (An ok result has its profile: the None tests only narrow the types.)
+            if other.ok and other.profile is not None and (
+                    not woa.ok or woa.profile is None
+                    or other.profile.duration < woa.profile.duration):
                 tally.fallback += 1
                 return other
             tally.woa += int(woa.ok)
@@ -167,8 +177,9 @@ def woa_segment_planner(j_max, options=None, seed=0, tally=None, fallback=True,
     return factory
 
 
-def _dip_below_both_ends(length, v_start, v_end, v_cap, a_acc, a_dec, j_max, v_here,
-                         type_rule):
+def _dip_below_both_ends(length: float, v_start: float, v_end: float, v_cap: float,
+                         a_acc: float, a_dec: float, j_max: float, v_here: np.ndarray,
+                         type_rule: str) -> Optional[tuple[ProfileType, float]]:
     """Return ``(type, dip)`` when the segment is infeasible for certain, else None.
 
     Every profile the segment searches can return is unimodal in speed (an
@@ -217,7 +228,7 @@ class ToasPaperScheduler(SegmentScheduler):
                                    constraint=constraint)
 
 
-def _joint_constraint(problem):
+def _joint_constraint(problem: SchedulingProblem) -> JointRateConstraint:
     """Return the joint-rate constraint of the problem's q(s) and joint limits."""
     return JointRateConstraint(problem.joint_path, problem.limits.velocity,
                                problem.limits.acceleration)
@@ -240,6 +251,7 @@ class ToasScheduler(ToasPaperScheduler):
 
     name = "toas"
     label = "TOAS"
+    local_backoff = True
     description = ("WOA asymmetric S-curves per VLC segment (and per sub-segment where the "
                    "limit changes), joint limits searched directly")
 
@@ -506,11 +518,14 @@ def _delegating_factory(critical: np.ndarray, boundaries: np.ndarray,
     return factory
 
 
-def _duration(outcome):
+def _duration(outcome: MethodOutcome) -> float:
+    """Return the duration (s) of a successful outcome's motion."""
+    assert outcome.motion is not None  # only outcomes with a motion are compared
     return float(outcome.motion.t[-1])
 
 
-def _envelope_cap(s_b, s, v_lim, a_max, j_max):
+def _envelope_cap(s_b: float, s: np.ndarray, v_lim: np.ndarray, a_max: float,
+                  j_max: float) -> float:
     """Return the highest speed at ``s_b`` from which the limit is never crossed.
 
     :func:`~toas_planner.planner.boundary_scan.envelope_cap` (a compiled
