@@ -341,7 +341,7 @@ def _profile_state(time: float, J: np.ndarray, tau: np.ndarray, xb: np.ndarray,
 def speed_check_loop(T: np.ndarray, J: np.ndarray, v_start: float, times: np.ndarray,
                      s0: float, v_off: float, xp: np.ndarray, fp: np.ndarray, v_max: float,
                      rel: float, slack: float) -> Tuple[int, float]:
-    """BLA's speed check of one profile: ``v <= min(v_lim(s0 + x), v_max) rel + slack``.
+    """Run the BLA speed check of one profile: ``v <= min(v_lim(s0 + x), v_max) rel + slack``.
 
     :func:`toas_planner.planner.bla._under_limit`'s first test at every time,
     with ``v_lim(y) = numpy.interp(v_off + y, xp, fp)`` (``v_off`` 0: no
@@ -372,7 +372,7 @@ def speed_check_loop(T: np.ndarray, J: np.ndarray, v_start: float, times: np.nda
 def rate_check_loop(T: np.ndarray, J: np.ndarray, v_start: float, times: np.ndarray,
                     s0: float, s_lo: float, h: float, count: int, table: np.ndarray, n: int,
                     bound: float) -> int:
-    """BLA's joint check of one profile: the rate table's ratio at ``s0 + x`` <= ``bound``.
+    """Run the BLA joint check of one profile: the rate table's ratio at ``s0 + x`` <= ``bound``.
 
     Returns 1 when every sample passes, 0 at the first that does not, -1 at
     a non-finite state (the numpy check decides then).
