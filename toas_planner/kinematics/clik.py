@@ -29,7 +29,7 @@ its residual, never raised.
 
 import enum
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Optional, Tuple
+from typing import TYPE_CHECKING, Optional, Protocol, Tuple
 
 import numpy as np
 import pinocchio as pin
@@ -44,10 +44,21 @@ if TYPE_CHECKING:
     from toas_planner.kinematics.robot import RobotModel
 
 __all__ = [
-    "ClikStatus", "ClikOptions", "ClikResult", "IkSolution", "TrackState", "track_path",
-    "track_path_resumable", "solve_pose",
+    "ArcLengthCurve", "ClikStatus", "ClikOptions", "ClikResult", "IkSolution", "TrackState",
+    "track_path", "track_path_resumable", "solve_pose",
     "optimal_configuration", "pose_error", "default_tool_rotation",
 ]
+
+
+class ArcLengthCurve(Protocol):
+    """What CLIK tracks: a path parametrised by arc length (e.g. ``ArcLengthPath``)."""
+
+    @property
+    def length(self) -> float:
+        """Arc length of the whole path (m)."""
+
+    def path(self, s: ArrayLike, order: int = 0) -> np.ndarray:
+        """Return (N, 3): positions (m), unit tangents or curvature vectors (1/m) at ``s``."""
 
 
 class ClikStatus(enum.Enum):
@@ -337,7 +348,7 @@ def _freeze(result: ClikResult) -> ClikResult:
     return result
 
 
-def _check_samples(s: ArrayLike, path: Any) -> np.ndarray:
+def _check_samples(s: ArrayLike, path: ArcLengthCurve) -> np.ndarray:
     s = np.asarray(s, dtype=float)
     if s.ndim != 1 or s.size == 0:
         raise ValueError(f"s must be a non-empty 1-D array, got shape {s.shape}")
@@ -409,15 +420,16 @@ class TrackState:
         return int(first[0]) if first.size else m
 
 
-def track_path(robot: "RobotModel", path: Any, s: ArrayLike, R_target: Optional[ArrayLike] = None,
-               q_start: Optional[ArrayLike] = None, limits: Optional["JointLimits"] = None,
+def track_path(robot: "RobotModel", path: ArcLengthCurve, s: ArrayLike,
+               R_target: Optional[ArrayLike] = None, q_start: Optional[ArrayLike] = None,
+               limits: Optional["JointLimits"] = None,
                options: Optional[ClikOptions] = None) -> ClikResult:
     """Joint configurations along a path at the given arc lengths.
 
     Parameters
     ----------
     robot : toas_planner.kinematics.robot.RobotModel
-    path : object
+    path : ArcLengthCurve
         Arc-length parametrised path: ``path.path(s, order)`` -> (N, 3)
         position (m), unit tangent, curvature vector (1/m); ``path.length``.
     s : array_like
@@ -442,7 +454,7 @@ def track_path(robot: "RobotModel", path: Any, s: ArrayLike, R_target: Optional[
     return track_path_resumable(robot, path, s, R_target, q_start, limits, options)[0]
 
 
-def track_path_resumable(robot: "RobotModel", path: Any, s: ArrayLike,
+def track_path_resumable(robot: "RobotModel", path: ArcLengthCurve, s: ArrayLike,
                          R_target: Optional[ArrayLike] = None,
                          q_start: Optional[ArrayLike] = None,
                          limits: Optional["JointLimits"] = None,

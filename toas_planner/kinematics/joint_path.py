@@ -14,15 +14,15 @@ the chain rule::
 """
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, List, Optional, Tuple
+from typing import TYPE_CHECKING, List, Optional, Tuple
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from toas_planner import tolerances
-from toas_planner.kinematics.clik import (ClikOptions, ClikResult, ClikStatus, TrackState,
-                                          track_path_resumable)
+from toas_planner.kinematics.clik import (ArcLengthCurve, ClikOptions, ClikResult, ClikStatus,
+                                          TrackState, track_path_resumable)
 from toas_planner.kinematics.robot import default_tool_rotation
 from toas_planner.scurve.tables import HAVE_NUMBA
 
@@ -166,10 +166,10 @@ class JointPath:
         return cls(result.s, result.q, result.dq_ds, result.d2q_ds2)
 
     @classmethod
-    def from_path(cls, robot: "RobotModel", path: Any, R_target: Optional[ArrayLike] = None,
-                  spacing: float = 1e-3, q_start: Optional[ArrayLike] = None,
-                  limits: Optional["JointLimits"] = None, options: Optional[ClikOptions] = None,
-                  refine_tol: Optional[float] = None,
+    def from_path(cls, robot: "RobotModel", path: ArcLengthCurve,
+                  R_target: Optional[ArrayLike] = None, spacing: float = 1e-3,
+                  q_start: Optional[ArrayLike] = None, limits: Optional["JointLimits"] = None,
+                  options: Optional[ClikOptions] = None, refine_tol: Optional[float] = None,
                   min_spacing: float = 1e-9) -> "JointPathResult":
         """Track a whole path by CLIK and interpolate it, refining where needed.
 
@@ -185,7 +185,7 @@ class JointPath:
         Parameters
         ----------
         robot : toas_planner.kinematics.robot.RobotModel
-        path : object
+        path : ArcLengthCurve
             ``path.path(s, order)`` and ``path.length`` as for
             :func:`toas_planner.kinematics.clik.track_path`.
         R_target : array_like, optional

@@ -74,9 +74,8 @@ SegmentPlanner = Callable[[int, float, float, float, float, float], SegmentResul
 SpeedLimitFn = Callable[[np.ndarray], np.ndarray]
 #: ``plan_factory(v_lim_fn, boundaries_s) -> plan_segment`` as
 #: :func:`toas_planner.planner.repair.schedule_and_repair` takes it;
-#: ``boundaries_s`` (M+1,) in m. (The precise form is
-#: ``Callable[[SpeedLimitFn, np.ndarray], SegmentPlanner]``.)
-SegmentPlannerFactory = Callable[..., Callable]
+#: ``boundaries_s`` (M+1,) in m.
+SegmentPlannerFactory = Callable[[SpeedLimitFn, np.ndarray], SegmentPlanner]
 
 #: TOAS and BLA ask for at most this fraction of the VLC at segment
 #: boundaries, so a segment can accelerate away from a VLC minimum within the

@@ -34,6 +34,7 @@ from toas_planner.planner.bla import bla_segment_planner
 from toas_planner.planner.boundary_scan import (
     envelope_cap, max_reachable_speed, speed_change_distance)
 from toas_planner.planner.joint_constraint import JointRateConstraint
+from toas_planner.planner.sampling import PathMotion
 from toas_planner.planner.scheduler import (
     BOUNDARY_SCALE, MethodOutcome, SchedulingProblem, SegmentPlanner, SegmentPlannerFactory,
     SegmentResult, SegmentScheduler, SpeedLimitFn)
@@ -140,6 +141,7 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
                 v_start = v_brake
             v_cap = max(float(np.max(v_here)), v_start, v_end)
 
+            v_lim: SpeedLimitFn
             if isinstance(v_lim_fn, InterpolatedSpeedLimit):
                 # The same numbers, in a form the sampled check can compile.
                 v_lim = v_lim_fn.shifted(s0)
@@ -278,7 +280,7 @@ class ToasScheduler(ToasPaperScheduler):
         f_split = self.segment_planner(problem, constraint)
         split = self.schedule_on(problem, boundaries, caps, 0.0, f_split)
         outcomes = [paper, split]
-        if paper.ok and split.ok:
+        if paper.ok and split.ok and paper.motion is not None and split.motion is not None:
             mixed = _mixed_boundaries(critical, boundaries, caps, paper.motion, split.motion)
             if mixed is not None:
                 outcomes.append(self.schedule_on(
@@ -291,7 +293,7 @@ class ToasScheduler(ToasPaperScheduler):
                  for o in outcomes for k in o.stage_times}
         return dataclasses.replace(best, stage_times=times)
 
-    def boundaries(self, problem: SchedulingProblem) -> tuple:
+    def boundaries(self, problem: SchedulingProblem) -> tuple[np.ndarray, np.ndarray]:
         """Return the VLC's critical points plus the splits of :func:`subdivide`.
 
         An added boundary is not at a minimum of the limit, so its speed is
@@ -474,7 +476,8 @@ _MOVE_TRIES = 24
 
 
 def _mixed_boundaries(critical: np.ndarray, boundaries: np.ndarray, caps: np.ndarray,
-                      paper: Any, split: Any) -> Optional[tuple]:
+                      paper: PathMotion, split: PathMotion
+                      ) -> Optional[tuple[np.ndarray, np.ndarray]]:
     """Return ``(boundaries, caps)`` of the faster schedule per stretch between minima.
 
     ``paper`` and ``split`` are the two schedules' motions; ``critical``
@@ -502,12 +505,12 @@ def _delegating_factory(critical: np.ndarray, boundaries: np.ndarray,
     under that schedule's index, so with the same seed and, where the
     inputs are unchanged, from its memo.
     """
-    def factory(v_lim_fn: Callable, boundaries_s: np.ndarray) -> Callable:
+    def factory(v_lim_fn: SpeedLimitFn, boundaries_s: np.ndarray) -> SegmentPlanner:
         by_paper = f_paper(v_lim_fn, critical)
         by_split = f_split(v_lim_fn, boundaries)
 
         def plan_segment(i: int, length: float, v_start: float, v_end: float, a_acc: float,
-                         a_dec: float) -> SCurveResult:
+                         a_dec: float) -> SegmentResult:
             j = int(np.searchsorted(critical, boundaries_s[i]))
             if (j + 1 < critical.size and critical[j] == boundaries_s[i]
                     and critical[j + 1] == boundaries_s[i + 1]):

@@ -17,15 +17,17 @@ numpy path runs.
 """
 
 import importlib.util
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 #: True when numba is installed (the compiled checks can run).
 HAVE_NUMBA = importlib.util.find_spec("numba") is not None
 
 
-def _read_only(array):
+def _read_only(array: npt.ArrayLike) -> np.ndarray:
     view = np.ascontiguousarray(array, dtype=float).view()
     view.setflags(write=False)
     return view
@@ -50,7 +52,7 @@ class InterpolatedSpeedLimit:
     and contiguous); the caller must not change them afterwards.
     """
 
-    def __init__(self, s, v, offset=0.0):
+    def __init__(self, s: npt.ArrayLike, v: npt.ArrayLike, offset: float = 0.0) -> None:
         s, v = _read_only(s), _read_only(v)
         if s.ndim != 1 or s.shape != v.shape or s.size < 1:
             raise ValueError(f"s and v must be (K,) arrays of one shape, got {s.shape}, "
@@ -62,13 +64,13 @@ class InterpolatedSpeedLimit:
         # equals numpy's search only on strictly increasing nodes.
         self.strictly_increasing = bool(np.all(s[1:] > s[:-1]))
 
-    def __call__(self, x):
+    def __call__(self, x: float | np.ndarray) -> np.ndarray:
         """Return the limit (m/s) at ``x`` (m, any shape), same shape."""
         if self.offset == 0.0:
             return np.interp(x, self.s, self.v)
         return np.interp(self.offset + np.asarray(x, dtype=float), self.s, self.v)
 
-    def shifted(self, s0):
+    def shifted(self, s0: float) -> "InterpolatedSpeedLimit":
         """Return the same limit of ``x`` measured from ``s0`` (m) (``offset + s0``)."""
         out = InterpolatedSpeedLimit.__new__(InterpolatedSpeedLimit)
         out.s, out.v, out.strictly_increasing = self.s, self.v, self.strictly_increasing
@@ -122,12 +124,13 @@ class ShiftedRateConstraint:
         (False: always call ``ratio``).
     """
 
-    def __init__(self, ratio, table, offset, compiled):
+    def __init__(self, ratio: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
+                 table: RateTable, offset: float, compiled: bool) -> None:
         self.ratio = ratio
         self.table = table
         self.offset = float(offset)
         self.compiled = bool(compiled)
 
-    def __call__(self, x, v, a):
+    def __call__(self, x: npt.ArrayLike, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """Return the ratio at (offset + x, v, a), the shape of ``x``."""
         return self.ratio(self.offset + np.asarray(x, dtype=float), v, a)
