@@ -9,6 +9,7 @@ kinematics of the recorded commands. Nothing here depends on wall-clock
 margins: every wait is for a condition, with a deadline of tens of seconds.
 """
 
+import functools
 import math
 
 import numpy as np
@@ -47,10 +48,8 @@ def bags(module_launch_node, tmp_path_factory):
     return bag_dir
 
 
-@pytest.fixture
-def bus(bags, ros_node):
-    """Return (watcher, action client) with every drive Operation Enabled."""
-    watcher = Watcher(ros_node)
+def ready_drives(watcher):
+    """Reset a fault and enable the drives; wait until every one is Operation Enabled."""
     assert watcher.wait_drives(lambda s, v: True, timeout=30)
     if any(v["state"] == "Fault" for _, v in watcher.drives().values()):
         assert watcher.trigger("reset_fault").success
@@ -58,6 +57,13 @@ def bus(bags, ros_node):
         reply = watcher.trigger("enable")
         assert reply.success, reply.message
     assert watcher.wait_drives(lambda s, v: v["state"] == "Operation Enabled", timeout=30)
+
+
+@pytest.fixture
+def bus(bags, ros_node):
+    """Return (watcher, action client) with every drive Operation Enabled."""
+    watcher = Watcher(ros_node)
+    ready_drives(watcher)
     client = ifc.action_client(ros_node, ifn.EXECUTE_PATH)
     assert client.wait_for_server(timeout_sec=30)
     return watcher, client
@@ -93,6 +99,10 @@ class GoalRun:
         """Return (goal status, result) once the result arrived."""
         assert spin_until(self.node, self._result.done, timeout), "no result in time"
         response = self._result.result()
+        if response.result.bag:
+            # Before any assertion on the outcome: a drive fault after missed
+            # frames (HostStalled) also ends the goal aborted.
+            no_drive_fault(bag_rows(response.result))
         return response.status, response.result
 
 
@@ -118,15 +128,57 @@ def fd_ratios(q, limits):
             float(np.max(np.abs(qdd) / np.asarray(limits.acceleration))), inside)
 
 
-def no_drive_fault(rows):
+#: Runs of one test when the host stalls the stream (see HostStalled).
+HOST_STALL_ATTEMPTS = 3
+
+
+class HostStalled(Exception):
+    """The host held the planner's stream past the bridge's late window.
+
+    The bridge then drops those commands as missed frames, the drives
+    extrapolate and fault on the step back, as CSP drives do: the run tests
+    the host, not the planner, and is repeated (see ``repeat_if_host_stalled``).
+    """
+
+
+def _drive_values(rows):
     for topic, _, _, msg in rows:
         if topic == "/diagnostics":
             for status in msg.status:
                 if status.name.startswith("servo_bridge: "):
-                    values = {kv.key: kv.value for kv in status.values}
-                    if values.get("fault_active") == "true":
-                        return False
-    return True
+                    yield {kv.key: kv.value for kv in status.values}
+
+
+def late_commands(rows):
+    """Commands the bridge dropped as late (missed frames) while the bag recorded."""
+    late = [int(v["commands_late"]) for v in _drive_values(rows) if "commands_late" in v]
+    return max(late) - min(late) if late else 0
+
+
+def no_drive_fault(rows):
+    """Return True when no drive faulted; raise HostStalled when late commands caused it."""
+    if not any(v.get("fault_active") == "true" for v in _drive_values(rows)):
+        return True
+    late = late_commands(rows)
+    if late:
+        raise HostStalled(f"a drive faulted after the bridge dropped {late} commands sent "
+                          f"after its late window")
+    return False
+
+
+def repeat_if_host_stalled(test):
+    """Run ``test(bus, ros_node, ...)`` again, drives re-enabled, when it raises HostStalled."""
+    @functools.wraps(test)
+    def run(bus, ros_node, *args, **kwargs):
+        for attempt in range(1, HOST_STALL_ATTEMPTS + 1):
+            try:
+                return test(bus, ros_node, *args, **kwargs)
+            except HostStalled as exc:
+                print(f"\nrun {attempt} of {HOST_STALL_ATTEMPTS}: {exc}")
+                if attempt == HOST_STALL_ATTEMPTS:
+                    pytest.fail(f"the host stalled the stream in all {attempt} runs: {exc}")
+                ready_drives(bus[0])
+    return run
 
 
 def test_invalid_goal_is_aborted_with_the_field_named(bus, ros_node):
@@ -153,6 +205,7 @@ def test_invalid_goal_is_aborted_with_the_field_named(bus, ros_node):
     assert not response.success and "request.a_max" in response.message, response.message
 
 
+@repeat_if_host_stalled
 def test_valid_goal_feedback_is_monotone_and_it_succeeds_with_figures(bus, ros_node):
     watcher, client = bus
     run = GoalRun(ros_node, client, diamond_goal())
@@ -189,6 +242,7 @@ def test_valid_goal_feedback_is_monotone_and_it_succeeds_with_figures(bus, ros_n
     assert measured and max(measured) <= result.max_path_deviation + 1e-3
 
 
+@repeat_if_host_stalled
 def test_cancel_mid_run_stops_along_the_path_and_drives_stay_enabled(bus, ros_node):
     watcher, client = bus
     canceled = []
@@ -218,6 +272,7 @@ def test_cancel_mid_run_stops_along_the_path_and_drives_stay_enabled(bus, ros_no
                                and v["fault_active"] == "false", timeout=30)
 
 
+@repeat_if_host_stalled
 def test_speed_override_one_to_03_to_one_holds_the_limits_and_rejects_a_second_goal(
         bus, ros_node):
     watcher, client = bus
@@ -258,6 +313,7 @@ def test_speed_override_one_to_03_to_one_holds_the_limits_and_rejects_a_second_g
     assert no_drive_fault(rows)
 
 
+@repeat_if_host_stalled
 def test_per_request_v_max_caps_the_tool_speed(bus, ros_node):
     watcher, client = bus
     v_max = 0.1  # the simulation set's is 0.2062 m/s
