@@ -47,7 +47,7 @@ MYPY_CACHE = REPO_ROOT / ".mypy_cache"
 
 
 def test_mypy_library():
-    # setup.cfg's [mypy] sections: the modules that must annotate every function.
+    # setup.cfg's [mypy] section: every function of the library is annotated.
     # Annotated code is checked; rclpy and other untyped wheels are Any.
     code, output = _run("mypy", "--config-file", "setup.cfg", "--ignore-missing-imports",
                         "--no-error-summary",
