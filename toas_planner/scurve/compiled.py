@@ -703,7 +703,20 @@ def reach_bisect_loop(v0: float, hi: float, a_max: float, j_max: float, short_dv
     """
     if _change_distance(v0, hi, a_max, j_max, short_dv, a_over_j) <= distance:
         return hi
-    lo = v0
+    return _reach_bisect(v0, v0, hi, a_max, j_max, short_dv, a_over_j, distance, steps,
+                         np.inf)
+
+
+@_jit
+def _reach_bisect(v0: float, lo: float, hi: float, a_max: float, j_max: float,
+                  short_dv: float, a_over_j: float, distance: float, steps: int,
+                  stop_at: float) -> float:
+    """Bisect ``[lo, hi]`` for the highest speed reached from ``v0`` within ``distance``.
+
+    ``steps`` halvings at most; they stop once the midpoint no longer moves
+    (no later step could change the lower end) or the lower end reaches
+    ``stop_at`` (``inf``: never). Returns the lower end.
+    """
     for _ in range(steps):
         mid = 0.5 * (lo + hi)
         lo_was, hi_was = lo, hi
@@ -711,7 +724,7 @@ def reach_bisect_loop(v0: float, hi: float, a_max: float, j_max: float, short_dv
             lo = mid
         else:
             hi = mid
-        if mid == lo_was or mid == hi_was:
+        if mid == lo_was or mid == hi_was or lo >= stop_at:
             break
     return lo
 
@@ -754,17 +767,8 @@ def envelope_cap_loop(s_b: float, s: np.ndarray, v_lim: np.ndarray, a_max: float
         if v1 >= best:
             continue
         d = abs(s[k] - s_b)
-        lo = v1
-        hi = np.sqrt(v1 * v1 + 2.0 * a_max * d) + 1e-12
-        for _ in range(steps):
-            mid = 0.5 * (lo + hi)
-            lo_was, hi_was = lo, hi
-            if _change_distance(v1, mid, a_max, j_max, short_dv, a_over_j) <= d:
-                lo = mid
-            else:
-                hi = mid
-            if mid == lo_was or mid == hi_was or lo >= best:
-                break
+        lo = _reach_bisect(v1, v1, np.sqrt(v1 * v1 + 2.0 * a_max * d) + 1e-12, a_max, j_max,
+                           short_dv, a_over_j, d, steps, best)
         if lo != lo:
             return lo
         if lo < best:
