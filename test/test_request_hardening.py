@@ -234,3 +234,26 @@ def test_per_request_limits_lower_the_configured_ones(config):
     # The start speed is checked against the request's own v_max.
     with pytest.raises(ValueError, match="request.start_velocity"):
         config.request_inputs(diamond(v_max=0.1, start_velocity=0.15), LIMIT_SETS)
+
+
+def test_the_default_orientation_is_the_cores_exact_matrix_and_others_are_kept():
+    """A request for the default orientation plans what plan() does by default.
+
+    The quaternion's matrix has 2.2e-16 round-off against the core's exact
+    default, and the TOAS back-off search may decide differently on it
+    (near_cusp_00 moved by 1.5e-4 rad at the same duration).
+    """
+    import math
+
+    from toas_planner.kinematics.link_transforms import rotation_from_xyzw
+    from toas_planner.kinematics.robot import default_tool_rotation
+
+    half = math.sqrt(0.5)
+    assert np.any(rotation_from_xyzw(0.0, half, 0.0, half) != default_tool_rotation())
+    for values in ({}, {"default_orientation": [0.0, half, 0.0, half]},
+                   {"default_orientation": [0.0, -half, 0.0, -half]}):  # the same rotation
+        config = PlannerNodeConfig.from_parameters(values)
+        np.testing.assert_array_equal(config.default_rotation, default_tool_rotation())
+    tilted = [0.0, math.sin(0.4), 0.0, math.cos(0.4)]
+    config = PlannerNodeConfig.from_parameters({"default_orientation": tilted})
+    np.testing.assert_array_equal(config.default_rotation, rotation_from_xyzw(*tilted))

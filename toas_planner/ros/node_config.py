@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any, Optional, TypedDict
 import numpy as np
 from geometry_msgs.msg import Quaternion
 
+from toas_planner.kinematics.robot import default_tool_rotation
 from toas_planner.path.bounds import PathBounds, echo
 from toas_planner.path.nurbs import NurbsCurve
 from toas_planner.planner.methods import executable_method_names, method_names
@@ -307,6 +308,11 @@ class PlannerNodeConfig:
         rotation = conversions.rotation_from_quaternion(quaternion, "default_orientation")
         if rotation is None:
             raise ValueError("default_orientation: must not be all zero")
+        if np.allclose(rotation, default_tool_rotation(), rtol=0.0, atol=1e-12):
+            # The package default, exactly as plan() uses it: the quaternion's
+            # matrix carries 2e-16 round-off, and the plan of a request that
+            # asks for the default must be the one the core computes.
+            rotation = default_tool_rotation()
         home = v["home_configuration"]
         home = None if home is None or len(home) == 0 else np.asarray(home, dtype=float)
         if home is not None:
