@@ -449,7 +449,10 @@ NODE_WRITER = textwrap.dedent("""
 
 
 def _written_indices(log):
-    return [int(line.split()[1]) for line in log.splitlines() if line.startswith("wrote ")]
+    # Only whole lines: the child may be half-way through writing the last
+    # one when the log is read (a stress round read "wrote" without its number).
+    lines = log.split("\n")[:-1]
+    return [int(line.split()[1]) for line in lines if line.startswith("wrote ")]
 
 
 def _run_until_signalled(tmp_path, ros_env, code, args, signum, min_written):
