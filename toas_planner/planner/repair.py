@@ -27,7 +27,7 @@ never returned as a success.
 
 import time
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Callable, Optional
+from typing import TYPE_CHECKING, Optional
 
 import numpy as np
 
@@ -45,10 +45,8 @@ from toas_planner.planner.verify import (
 from toas_planner.scurve.tables import InterpolatedSpeedLimit
 
 if TYPE_CHECKING:  # scheduler imports this module
-    from toas_planner.planner.scheduler import SegmentPlanner, SpeedLimitFn
-
-    #: ``plan_factory(v_lim_fn, boundaries_s) -> plan_segment``.
-    PlanFactory = Callable[[SpeedLimitFn, np.ndarray], SegmentPlanner]
+    from toas_planner.planner.scheduler import SegmentPlanner
+    from toas_planner.planner.scheduler import SegmentPlannerFactory as PlanFactory
 
 #: Fraction below the exact repair target, so one step usually suffices.
 REPAIR_MARGIN = 0.01
