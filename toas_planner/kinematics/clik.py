@@ -44,8 +44,8 @@ if TYPE_CHECKING:
     from toas_planner.kinematics.robot import RobotModel
 
 __all__ = [
-    "ArcLengthCurve", "ClikStatus", "ClikOptions", "ClikResult", "IkSolution", "TrackState",
-    "track_path", "track_path_resumable", "solve_pose",
+    "ArcLengthCurve", "ClikStatus", "ClikOptions", "ClikOutcome", "ClikResult", "IkSolution",
+    "TrackState", "track_path", "track_path_resumable", "solve_pose",
     "optimal_configuration", "pose_error", "default_tool_rotation",
 ]
 
@@ -127,13 +127,25 @@ class ClikOptions:
                 raise ValueError(f"{name} must be an integer >= 1, got {value}")
 
 
+class ClikOutcome:
+    """Base of the results that carry a :class:`ClikStatus` (each declares the field)."""
+
+    status: ClikStatus
+
+    @property
+    def ok(self) -> bool:
+        """bool: True when ``status`` is :attr:`ClikStatus.SUCCESS`."""
+        return self.status is ClikStatus.SUCCESS
+
+
 @dataclass(frozen=True, eq=False)
-class ClikResult:
+class ClikResult(ClikOutcome):
     """Joint samples along a path, or why they stop.
 
     Attributes
     ----------
     status : ClikStatus
+        ``SUCCESS`` (``ok``) when every sample converged.
     s : numpy.ndarray
         (N,) arc lengths of the converged samples (m); on failure the
         converged prefix only.
@@ -165,19 +177,15 @@ class ClikResult:
     message: str
     iterations: int
 
-    @property
-    def ok(self) -> bool:
-        """bool: True when every sample converged."""
-        return self.status is ClikStatus.SUCCESS
-
 
 @dataclass(frozen=True, eq=False)
-class IkSolution:
+class IkSolution(ClikOutcome):
     """One pose solved by :func:`solve_pose` or :func:`optimal_configuration`.
 
     Attributes
     ----------
     status : ClikStatus
+        ``SUCCESS`` (``ok``) when the pose was reached inside the joint limits.
     q : numpy.ndarray
         (9,) best configuration found (rad); valid only if ``ok``.
     residual : float
@@ -191,11 +199,6 @@ class IkSolution:
     residual: float
     iterations: int
     message: str
-
-    @property
-    def ok(self) -> bool:
-        """bool: True when the pose was reached inside the joint limits."""
-        return self.status is ClikStatus.SUCCESS
 
 
 def pose_error(R: np.ndarray, p: np.ndarray, R_target: np.ndarray,

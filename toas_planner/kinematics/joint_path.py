@@ -21,8 +21,8 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from toas_planner import tolerances
-from toas_planner.kinematics.clik import (ArcLengthCurve, ClikOptions, ClikResult, ClikStatus,
-                                          TrackState, track_path_resumable)
+from toas_planner.kinematics.clik import (ArcLengthCurve, ClikOptions, ClikOutcome, ClikResult,
+                                          ClikStatus, TrackState, track_path_resumable)
 from toas_planner.kinematics.robot import default_tool_rotation
 from toas_planner.scurve.tables import HAVE_NUMBA
 
@@ -330,12 +330,13 @@ class JointPath:
 
 
 @dataclass(frozen=True, eq=False)
-class JointPathResult:
+class JointPathResult(ClikOutcome):
     """Result of :meth:`JointPath.from_path`.
 
     Attributes
     ----------
     status : toas_planner.kinematics.clik.ClikStatus
+        ``SUCCESS`` (``ok``) when the whole path was tracked.
     joint_path : JointPath or None
         The interpolated path when ``ok``.
     clik : toas_planner.kinematics.clik.ClikResult
@@ -347,8 +348,3 @@ class JointPathResult:
     joint_path: Optional[JointPath]
     clik: ClikResult
     message: str
-
-    @property
-    def ok(self) -> bool:
-        """bool: True when the whole path was tracked."""
-        return self.status is ClikStatus.SUCCESS

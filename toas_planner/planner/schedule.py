@@ -42,6 +42,7 @@ class SegmentPlan:
     v_end_requested : float
         End speed the scans asked for (m/s).
     profile : SCurveProfile
+        Its speed profile (a segment is only kept once it is planned).
     profile_type : ProfileType or None
     a_acc_max, a_dec_max : float
         Acceleration bounds it was planned with (m/s^2).
@@ -52,7 +53,7 @@ class SegmentPlan:
     length: float
     v_start: float
     v_end_requested: float
-    profile: Optional[SCurveProfile]
+    profile: SCurveProfile
     profile_type: Optional[ProfileType]
     a_acc_max: float
     a_dec_max: float
@@ -60,13 +61,11 @@ class SegmentPlan:
     @property
     def v_end(self) -> float:
         """Speed actually reached at the end (m/s)."""
-        assert self.profile is not None  # a planned segment has its profile
         return float(self.profile.v_end)
 
     @property
     def duration(self) -> float:
         """Segment duration (s)."""
-        assert self.profile is not None
         return float(self.profile.duration)
 
 
@@ -101,8 +100,8 @@ class Schedule:
         return float(sum(seg.duration for seg in self.segments))
 
     @property
-    def profiles(self) -> list[Optional[SCurveProfile]]:
-        """The segment profiles, in order (none is None when ``ok``)."""
+    def profiles(self) -> list[SCurveProfile]:
+        """The segment profiles, in order."""
         return [seg.profile for seg in self.segments]
 
     @property
@@ -165,11 +164,12 @@ def chain_segments(boundaries_s: np.ndarray, v_request: np.ndarray,
                                     f"{boundaries_s[i + 1]:.4f} m, v {v_start:.6g} -> "
                                     f"{v_end:.6g} m/s): {result.message or result.status}"),
                             tuple(segments), v_b, i, float(boundaries_s[i]))
+        profile = result.profile
+        assert profile is not None  # SegmentResult: an ok result has its profile
         segments.append(SegmentPlan(i, float(boundaries_s[i]), float(lengths[i]), v_start,
-                                    v_end, result.profile, result.profile_type,
+                                    v_end, profile, result.profile_type,
                                     float(a_acc[i]), float(a_dec[i])))
-        assert result.profile is not None  # an ok result has its profile
-        v_start = float(result.profile.v_end)
+        v_start = float(profile.v_end)
     if m and abs(segments[-1].v_end - v_request[-1]) > 1e-6 * v_request[-1] + 1e-9:
         return Schedule(False, (f"last segment ends at {segments[-1].v_end:.6g} m/s, not at the "
                                 f"requested end speed {v_request[-1]:.6g} m/s"),

@@ -159,10 +159,30 @@ def scaling_rate(dq: np.ndarray, d2q: np.ndarray, qd_lim: np.ndarray,
     with np.errstate(divide="ignore"):
         g_vel = qd_lim / np.abs(dq)
         g_acc = np.sqrt(qdd_lim / np.abs(d2q))
-    per_joint = np.minimum(g_vel, g_acc)
+    return _binding_bound(g_vel, g_acc)
+
+
+def _binding_bound(vel: np.ndarray, acc: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per sample, the bound the joints impose and the joint that imposes it.
+
+    Parameters
+    ----------
+    vel, acc : numpy.ndarray
+        (K, n) the bound of each joint's velocity and acceleration limit
+        (same units, e.g. 1/s or m/s).
+
+    Returns
+    -------
+    bound, vel_min, acc_min : numpy.ndarray
+        (K,) ``min_i min(vel_i, acc_i)``, ``min_i vel_i`` and ``min_i acc_i``.
+    joint : numpy.ndarray
+        (K,) int index of the joint that attains ``bound``.
+    """
+    per_joint = np.minimum(vel, acc)
     joint = np.argmin(per_joint, axis=1)
-    gamma = per_joint[np.arange(per_joint.shape[0]), joint]
-    return gamma, g_vel.min(axis=1), g_acc.min(axis=1), joint
+    bound = per_joint[np.arange(per_joint.shape[0]), joint]
+    return bound, vel.min(axis=1), acc.min(axis=1), joint
 
 
 def trial_vlc(s: np.ndarray, v_trial: np.ndarray, q_trial: np.ndarray, ts: float,
@@ -278,9 +298,7 @@ def geometric_vlc(s: np.ndarray, q_prime: np.ndarray, q_second: np.ndarray, qd_l
         v_acc_j = np.sqrt(headroom / np.abs(q_second))
     # No headroom: sdd_bound alone saturates the joint, even at rest.
     v_acc_j = np.where(headroom <= 0.0, 0.0, v_acc_j)
-    per_joint = np.minimum(v_vel_j, v_acc_j)
-    joint = np.argmin(per_joint, axis=1)
-    v_lim = np.minimum(per_joint[np.arange(s.size), joint], VLC_CEILING_MPS)
-    return VelocityLimitCurve(s, v_lim, np.minimum(v_vel_j.min(axis=1), VLC_CEILING_MPS),
-                              np.minimum(v_acc_j.min(axis=1), VLC_CEILING_MPS), joint,
-                              "geometric")
+    v_lim, v_vel, v_acc, joint = _binding_bound(v_vel_j, v_acc_j)
+    return VelocityLimitCurve(s, np.minimum(v_lim, VLC_CEILING_MPS),
+                              np.minimum(v_vel, VLC_CEILING_MPS),
+                              np.minimum(v_acc, VLC_CEILING_MPS), joint, "geometric")
