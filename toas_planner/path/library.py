@@ -127,42 +127,8 @@ def curve_from_mapping(data: dict[str, Any]) -> NurbsCurve:
                       weights=np.asarray(weights))
 
 
-def load_curve_file(path: str | os.PathLike[str]) -> NurbsCurve:
-    """Read and validate one YAML path file.
-
-    Parameters
-    ----------
-    path : str or os.PathLike
-        The YAML file.
-
-    Returns
-    -------
-    NurbsCurve
-
-    Raises
-    ------
-    ValueError
-        ``"<file>: <field> ..."`` for invalid YAML or a malformed field.
-    FileNotFoundError
-        If the file does not exist.
-    """
-    path = Path(path)
-    text = path.read_text(encoding="utf-8")
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        problem = getattr(exc, "problem", None) or type(exc).__name__
-        raise ValueError(f"{path}: invalid YAML{where}: {problem}") from None
-    try:
-        return curve_from_mapping(data)
-    except ValueError as exc:
-        raise ValueError(f"{path}: {exc}") from None
-
-
 def load_curve(name_or_file: str | os.PathLike[str]) -> NurbsCurve:
-    """Return the NURBS curve of a built-in path name or of a YAML file.
+    """Read and validate the NURBS curve of a built-in path name or of a YAML file.
 
     Parameters
     ----------
@@ -176,8 +142,20 @@ def load_curve(name_or_file: str | os.PathLike[str]) -> NurbsCurve:
     Raises
     ------
     ValueError
-        Naming the file and field when the file is malformed.
+        ``"<file>: <field> ..."`` for invalid YAML or a malformed field.
     FileNotFoundError
         If ``name_or_file`` is neither a built-in name nor a file.
     """
-    return load_curve_file(resolve_path_file(name_or_file))
+    path = resolve_path_file(name_or_file)
+    text = path.read_text(encoding="utf-8")
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        problem = getattr(exc, "problem", None) or type(exc).__name__
+        raise ValueError(f"{path}: invalid YAML{where}: {problem}") from None
+    try:
+        return curve_from_mapping(data)
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None
