@@ -11,10 +11,10 @@ import pytest
 from geometry_msgs.msg import Point, Quaternion
 from hypothesis import HealthCheck, given, seed, settings
 from hypothesis import strategies as st
+from bad_requests import diamond, issue_cases
 from ros_testing import call_service, spin_until
 from std_srvs.srv import Trigger
 from toas_planner.path.nurbs import NurbsCurve
-from toas_planner.path.library import load_curve
 from toas_planner.ros.conversions import plan_request
 from toas_planner_interfaces.srv import PlanTrajectory
 
@@ -26,13 +26,6 @@ REPLY_DEADLINE_S = 120.0
 #: The node's planning_timeout (s) while fuzzing: it bounds each of the 300
 #: replies, and a timeout is one of the answers the fuzz accepts.
 FUZZ_PLANNING_TIMEOUT_S = 5.0
-
-
-def diamond(method="bla", **overrides):
-    request = plan_request(load_curve("diamond"), method)
-    for name, value in overrides.items():
-        setattr(request, name, value)
-    return request
 
 
 def long_zigzag(n_points=1000):
@@ -66,53 +59,10 @@ def timed_call(node, client, request, timeout=REPLY_DEADLINE_S):
     return response, time.monotonic() - begin
 
 
-def _scaled(request, factor, index=None):
-    for i, p in enumerate(request.control_points):
-        if index is None or i == index:
-            p.x *= factor
-    return request
-
-
-def _issue_battery():
-    """(name, request, text the reply must contain) for every case of issue 12."""
-    base = diamond()
-    n_w = len(base.weights)
-    out_and_back = diamond(control_points=[Point(x=0.7, y=0.0, z=1.0),
-                                           Point(x=0.7, y=0.1, z=1.0),
-                                           Point(x=0.7, y=0.2, z=1.0),
-                                           Point(x=0.7, y=0.1, z=1.0),
-                                           Point(x=0.7, y=0.0, z=1.0)],
-                           knots=[0.0, 0.0, 0.0, 0.5, 0.5, 1.0, 1.0, 1.0],
-                           weights=[1.0] * 5, degree=2)
-    duplicated = diamond()
-    duplicated.control_points[1] = Point(x=duplicated.control_points[0].x,
-                                         y=duplicated.control_points[0].y,
-                                         z=duplicated.control_points[0].z)
-    tiny = diamond(control_points=[Point(x=0.7 + 1e-9 * (p.x - 0.7), y=1e-9 * p.y,
-                                         z=1.0 + 1e-9 * (p.z - 1.0))
-                                   for p in base.control_points])
-    return [
-        ("knots x 1e-300", diamond(knots=[k * 1e-300 for k in base.knots]), "request.knots"),
-        ("knots x 1e300", diamond(knots=[k * 1e300 for k in base.knots]), "request.knots"),
-        ("control_points[1].x = 1e300", _scaled(diamond(), 1e300, 1),
-         "request.control_points[1]"),
-        ("all control points x 1e300", _scaled(diamond(), 1e300), "request.control_points[0]"),
-        ("weights 1e-300", diamond(weights=[1e-300] * n_w), None),
-        ("weights alternating 1e-200/1e200",
-         diamond(weights=[1e-200 if i % 2 else 1e200 for i in range(n_w)]), "request.weights"),
-        ("1e-9 m path", tiny, "min_path_length"),
-        ("out-and-back cusp", out_and_back, None),
-        ("duplicated first control point", duplicated, None),
-        ("start_velocity 1.0", diamond(start_velocity=1.0), "request.start_velocity"),
-        ("start_velocity 1e6", diamond(start_velocity=1e6), "request.start_velocity"),
-        ("method of 100000 characters", diamond(method="m" * 100_000), "request.method"),
-    ]
-
-
 def test_every_case_of_the_issue_is_answered_with_a_reason(planner, ros_node):
     client = ros_node.create_client(PlanTrajectory, PLAN)
     rows = []
-    for name, request, expected in _issue_battery():
+    for name, request, expected in issue_cases():
         response, elapsed = timed_call(ros_node, client, request)
         rows.append((name, elapsed, response.success, response.message[:110]))
         assert "internal error" not in response.message, (name, response.message)
@@ -120,7 +70,7 @@ def test_every_case_of_the_issue_is_answered_with_a_reason(planner, ros_node):
         if expected is not None:
             assert not response.success, name
             assert expected in response.message, (name, response.message)
-        elif name == "weights 1e-300":
+        elif name == "weights_1e-300":
             # Uniform weights: a plain B-spline on the diamond's control points.
             assert response.success, response.message
         else:

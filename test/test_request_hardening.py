@@ -10,6 +10,7 @@ import resource
 
 import numpy as np
 import pytest
+from bad_requests import diamond, issue_cases
 from toas_planner.path.arc_length import MAX_PIECES, ArcLengthPath, adaptive_simpson
 from toas_planner.path.nurbs import NurbsCurve
 from toas_planner.path.bounds import PathBounds, check_path_arrays, echo
@@ -25,52 +26,13 @@ def config():
     return PlannerNodeConfig.from_parameters({})
 
 
-def diamond(**overrides):
-    request = plan_request(load_curve("diamond"), "bla")
-    for name, value in overrides.items():
-        setattr(request, name, value)
-    return request
-
-
-def _scaled_points(request, index=None, factor=1e300):
-    for i, p in enumerate(request.control_points):
-        if index is None or i == index:
-            p.x *= factor
-    return request
-
-
-def _issue_cases():
-    """(name, request, text the message must contain) of the issue's battery."""
-    base = diamond()
-    n_w = len(base.weights)
-    return [
-        ("knots_times_1e-300", diamond(knots=[k * 1e-300 for k in base.knots]),
-         "request.knots"),
-        ("knots_times_1e300", diamond(knots=[k * 1e300 for k in base.knots]),
-         "request.knots"),
-        ("control_point_1_x_1e300", _scaled_points(diamond(), 1), "request.control_points[1]"),
-        ("all_control_points_x_1e300", _scaled_points(diamond()), "request.control_points[0]"),
-        ("weights_1e-300", diamond(weights=[1e-300] * n_w), None),
-        ("weights_alternating_1e-200_1e200",
-         diamond(weights=[1e-200 if i % 2 else 1e200 for i in range(n_w)]), "request.weights"),
-        ("path_1e-9_m",
-         diamond(control_points=[type(p)(x=0.7 + 1e-9 * (p.x - 0.7), y=1e-9 * p.y,
-                                         z=1.0 + 1e-9 * (p.z - 1.0))
-                                 for p in base.control_points]),
-         "min_path_length"),
-        ("start_velocity_1", diamond(start_velocity=1.0), "request.start_velocity"),
-        ("start_velocity_1e6", diamond(start_velocity=1e6), "request.start_velocity"),
-        ("end_velocity_1", diamond(end_velocity=1.0), "request.end_velocity"),
-        ("degree_above_max", diamond(degree=12), "request.degree"),
-    ]
-
-
-@pytest.mark.parametrize("name,request_,expected", _issue_cases(),
-                         ids=[c[0] for c in _issue_cases()])
+@pytest.mark.parametrize("name,request_,expected", issue_cases(),
+                         ids=[c[0] for c in issue_cases()])
 def test_issue_case_is_refused_with_its_field_named(config, name, request_, expected):
-    if name == "weights_1e-300":
-        # Uniformly scaled weights describe the same curve: it must be
-        # accepted (and so must not blow up later, see the core test below).
+    if expected is None:
+        # Uniformly scaled weights describe the same curve, a cusp or a
+        # repeated point is the planner's to handle: accepted here (and
+        # must not blow up later, see the core test below and the node's).
         inputs = config.request_inputs(request_, LIMIT_SETS)
         assert inputs["curve"].n_control_points == len(request_.control_points)
         return
