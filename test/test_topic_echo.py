@@ -25,15 +25,16 @@ PUBLISHER = textwrap.dedent("""
     from toas_planner.runtime.dds_env import apply_loopback_env
     apply_loopback_env()
     import rclpy
-    from rclpy.executors import ExternalShutdownException
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
+    from toas_planner.ros.node_main import run_node
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
     topic, mode = sys.argv[1], sys.argv[2]
-    rclpy.init()
-    node = rclpy.create_node("echo_test_publisher")
-    try:
+
+
+    def make_node():
+        node = rclpy.create_node("echo_test_publisher")
         if mode == "latched":
             qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -60,12 +61,10 @@ PUBLISHER = textwrap.dedent("""
                 count[0] = i + 1
 
             node.create_timer(0.05, tick)
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+        return node
+
+
+    sys.exit(run_node("echo_test_publisher", make_node))
 """)
 
 

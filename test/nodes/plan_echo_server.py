@@ -13,7 +13,7 @@ from toas_planner.runtime.dds_env import apply_loopback_env
 apply_loopback_env()
 
 import rclpy  # noqa: E402
-from rclpy.executors import ExternalShutdownException  # noqa: E402
+from toas_planner.ros.node_main import run_node  # noqa: E402
 from toas_planner_interfaces.srv import PlanTrajectory  # noqa: E402
 from trajectory_msgs.msg import JointTrajectoryPoint  # noqa: E402
 
@@ -46,16 +46,12 @@ def reflect(request, response):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = rclpy.create_node("plan_echo_server")
-    try:
+    def make_node():
+        node = rclpy.create_node("plan_echo_server")
         node.create_service(PlanTrajectory, "/toas_planner/plan", reflect)
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+        return node
+
+    return run_node("plan_echo_server", make_node, args=args)
 
 
 if __name__ == "__main__":

@@ -33,6 +33,7 @@ from types import ModuleType
 from typing import TYPE_CHECKING, cast
 
 from toas_planner.runtime.dds_env import apply_loopback_env
+from toas_planner.ros.node_main import run_node
 
 if TYPE_CHECKING:  # rclpy after the loopback DDS environment; foxglove-sdk is optional
     from foxglove import Channel
@@ -257,27 +258,9 @@ def _make_node_class() -> "type[LiveViewNodeType]":
 
 def main(args: list[str] | None = None) -> int:
     """Run the ``toas_live`` node until SIGINT/SIGTERM; return an exit code."""
-    apply_loopback_env()
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-
-    rclpy.init(args=args)
-    node = None
-    try:
-        try:
-            node = _make_node_class()()
-        except Exception as exc:  # noqa: BLE001 - a missing SDK, a bad port, a port in use
-            sys.stderr.write(f"toas_live: cannot start: {exc}\n")
-            return 2
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.stop_server()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    # A missing SDK, a bad port, a port in use: one line and exit code 2.
+    return run_node("toas_live", lambda: _make_node_class()(),
+                    stop=lambda node: node.stop_server(), refused=(Exception,), args=args)
 
 
 if __name__ == "__main__":

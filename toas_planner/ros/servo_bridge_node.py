@@ -39,7 +39,6 @@ Parameters come from ``config/servo_bridge.yaml``;
 an invalid one stops the node at start-up with a message naming it.
 """
 
-import gc
 import math
 import sys
 import time
@@ -47,7 +46,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, cast
 
-from toas_planner.runtime import dds_env
+from toas_planner.ros.node_main import run_node
 
 if TYPE_CHECKING:  # rclpy is imported after the loopback DDS environment is applied
     import os
@@ -614,31 +613,11 @@ def _make_node_class() -> "type[ServoBridgeNodeType]":
 
 def main(args: list[str] | None = None) -> int:
     """Run the ``servo_bridge`` node until SIGINT/SIGTERM; return an exit code."""
-    dds_env.apply_loopback_env()
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-
-    rclpy.init(args=args)
-    node = None
-    try:
-        try:
-            node = _make_node_class()()
-        except ParameterError as exc:
-            sys.stderr.write(f"servo_bridge: invalid parameter: {exc}\n")
-            return 2
-        # Everything loaded so far lives for the whole run: keep it out of
-        # the collector, so a full collection does not stall the 1 kHz cycle.
-        gc.freeze()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.stop_threads()
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    # Everything loaded at start-up lives for the whole run (freeze_gc): a
+    # full collection must not stall the 1 kHz cycle walking it.
+    return run_node("servo_bridge", lambda: _make_node_class()(),
+                    stop=lambda node: node.stop_threads(), refused=(ParameterError,),
+                    refused_as="invalid parameter", freeze_gc=True, args=args)
 
 
 if __name__ == "__main__":
