@@ -51,7 +51,7 @@ import numpy.typing as npt
 
 from toas_planner.servo import cia402
 from toas_planner.servo.cia402 import Cia402Drive, Cia402State
-from toas_planner.servo.drive_model import DriveMode, DriveModel, DriveParameters
+from toas_planner.servo.drive_model import DriveMode, DriveModel, DriveParameters, joint_vector
 
 _S = Cia402State
 
@@ -63,17 +63,6 @@ class FaultCode(enum.Enum):
     COMMAND_WATCHDOG = "command watchdog"
     FOLLOWING_ERROR = "following error"
     POSITION_LIMIT = "command outside position limits"
-
-
-def _vector(values: npt.ArrayLike, name: str, n: int) -> np.ndarray:
-    arr = np.array(values, dtype=float).reshape(-1)
-    if arr.shape != (n,):
-        raise ValueError(f"{name} must have {n} entries (one per joint), got {arr.shape[0]}")
-    for i, value in enumerate(arr):
-        if not math.isfinite(value):
-            raise ValueError(f"{name}[{i}] must be finite, got {value}")
-    arr.setflags(write=False)
-    return arr
 
 
 #: Values of ``BridgeConfig.clock``.
@@ -162,9 +151,9 @@ class BridgeConfig:
             raise ValueError(f"drive must be a DriveParameters, got {type(self.drive).__name__}")
         if self.drive.n_joints != n:
             raise ValueError(f"drive has {self.drive.n_joints} joints, joint_names has {n}")
-        qmin = _vector(self.position_min_rad, "position_min_rad", n)
-        qmax = _vector(self.position_max_rad, "position_max_rad", n)
-        q0 = _vector(self.initial_position_rad, "initial_position_rad", n)
+        qmin = joint_vector(self.position_min_rad, "position_min_rad", n)
+        qmax = joint_vector(self.position_max_rad, "position_max_rad", n)
+        q0 = joint_vector(self.initial_position_rad, "initial_position_rad", n)
         for i in range(n):
             if not qmin[i] < qmax[i]:
                 raise ValueError(f"position_min_rad[{i}] must be < position_max_rad[{i}], "

@@ -43,10 +43,31 @@ import numpy.typing as npt
 PAPER_VELOCITY_BANDWIDTH_HZ = 18.0
 
 
-def _readonly(values: npt.ArrayLike, name: str, n: int | None = None) -> np.ndarray:
+def joint_vector(values: npt.ArrayLike, name: str, n: int | None = None) -> np.ndarray:
+    """Return one finite value per joint as a read-only float array.
+
+    Parameters
+    ----------
+    values : array_like
+        Flattened to shape (n,).
+    name : str
+        The field, named in the error.
+    n : int, optional
+        The number of joints; None accepts any length.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (n,), a copy with ``writeable`` False.
+
+    Raises
+    ------
+    ValueError
+        ``"<name> must have <n> entries ..."`` or ``"<name>[i] must be finite ..."``.
+    """
     arr = np.array(values, dtype=float).reshape(-1)
     if n is not None and arr.shape != (n,):
-        raise ValueError(f"{name} must have {n} entries, got {arr.shape[0]}")
+        raise ValueError(f"{name} must have {n} entries (one per joint), got {arr.shape[0]}")
     for i, value in enumerate(arr):
         if not math.isfinite(value):
             raise ValueError(f"{name}[{i}] must be finite, got {value}")
@@ -101,11 +122,11 @@ class DriveParameters:
     n_joints: int = field(init=False)
 
     def __post_init__(self) -> None:
-        vmax = _readonly(self.velocity_limit_rad_s, "velocity_limit_rad_s")
+        vmax = joint_vector(self.velocity_limit_rad_s, "velocity_limit_rad_s")
         n = vmax.shape[0]
         if n == 0:
             raise ValueError("velocity_limit_rad_s must have at least one entry")
-        amax = _readonly(self.acceleration_limit_rad_s2, "acceleration_limit_rad_s2", n)
+        amax = joint_vector(self.acceleration_limit_rad_s2, "acceleration_limit_rad_s2", n)
         for name, arr in (("velocity_limit_rad_s", vmax), ("acceleration_limit_rad_s2", amax)):
             for i, value in enumerate(arr):
                 if not value > 0.0:
@@ -302,7 +323,7 @@ class DriveModel:
             raise ValueError("parameters must be a DriveParameters, "
                              f"got {type(parameters).__name__}")
         self.parameters = parameters
-        q0 = _readonly(initial_position_rad, "initial_position_rad", parameters.n_joints)
+        q0 = joint_vector(initial_position_rad, "initial_position_rad", parameters.n_joints)
         self._alpha = math.exp(-parameters.velocity_bandwidth_rad_s * parameters.servo_period_s)
         self._interpolator = SetpointInterpolator(
             q0, parameters.command_period_s, parameters.servo_period_s, extrapolate)
@@ -395,4 +416,4 @@ def _sample(q: np.ndarray, v: np.ndarray, a: np.ndarray, p_d: np.ndarray, v_d: n
 
 
 __all__ = ["DriveMode", "DriveModel", "DriveParameters", "DriveSample",
-           "SetpointInterpolator", "PAPER_VELOCITY_BANDWIDTH_HZ"]
+           "SetpointInterpolator", "PAPER_VELOCITY_BANDWIDTH_HZ", "joint_vector"]
