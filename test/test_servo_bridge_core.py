@@ -1,28 +1,18 @@
 """The servo bridge core, clocked cycle by cycle in simulated time."""
 
-import math
-
 import numpy as np
 import pytest
+from bridge_setup import AMAX, HOME, N, NAMES, QLIM, VMAX, bridge_config
 
 from toas_planner.servo.bridge import BridgeConfig, FaultCode, PeriodicRunner, ServoBridge
 from toas_planner.servo.cia402 import Cia402State, decode_state
 from toas_planner.servo.drive_model import DriveParameters
 
 S = Cia402State
-N = 9
-NAMES = tuple(f"joint{i + 1}" for i in range(N))
-QLIM = np.array([math.pi, math.pi / 2] * 4 + [math.pi])
-VMAX = np.array([0.8, 0.8, 0.9, 0.9, 0.9, 0.9, 1.0, 1.0, 1.0])
-AMAX = np.array([2.0, 2.0, 3.0, 3.0, 3.0, 3.0, 5.0, 5.0, 5.0])
-HOME = np.linspace(-0.3, 0.3, N)
 
 
 def make_bridge(**kwargs):
-    cfg = dict(joint_names=NAMES, position_min_rad=-QLIM, position_max_rad=QLIM,
-               initial_position_rad=HOME, drive=DriveParameters(VMAX, AMAX))
-    cfg.update(kwargs)
-    return ServoBridge(BridgeConfig(**cfg))
+    return ServoBridge(bridge_config(**kwargs))
 
 
 def enable(bridge):

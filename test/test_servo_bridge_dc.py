@@ -7,29 +7,18 @@ for bit, against the queue path stepped by hand (the naive reference) and
 against the closed-form lag of the loops. Missed frames are injected.
 """
 
-import math
-
 import numpy as np
 import pytest
+from bridge_setup import HOME, N, VMAX, bridge_config
 
-from toas_planner.servo.bridge import BridgeConfig, FaultCode, ServoBridge
-from toas_planner.servo.drive_model import DriveParameters
+from toas_planner.servo.bridge import FaultCode, ServoBridge
 
-N = 9
-NAMES = tuple(f"joint{i + 1}" for i in range(N))
-QLIM = np.array([math.pi, math.pi / 2] * 4 + [math.pi])
-VMAX = np.array([0.8, 0.8, 0.9, 0.9, 0.9, 0.9, 1.0, 1.0, 1.0])
-AMAX = np.array([2.0, 2.0, 3.0, 3.0, 3.0, 3.0, 5.0, 5.0, 5.0])
-HOME = np.linspace(-0.3, 0.3, N)
 DT = 0.001
 PERIOD = 0.005
 
 
 def make_bridge(**kwargs):
-    cfg = dict(joint_names=NAMES, position_min_rad=-QLIM, position_max_rad=QLIM,
-               initial_position_rad=HOME, drive=DriveParameters(VMAX, AMAX))
-    cfg.update(kwargs)
-    return ServoBridge(BridgeConfig(**cfg), sample_every_cycles=1)
+    return ServoBridge(bridge_config(**kwargs), sample_every_cycles=1)
 
 
 def enabled_bridge(**kwargs):
