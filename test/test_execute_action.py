@@ -166,18 +166,29 @@ def no_drive_fault(rows):
     return False
 
 
+def run_repeating_if_host_stalled(watcher, attempt_once):
+    """Return ``attempt_once()``; run it again, drives re-enabled, when it raises HostStalled.
+
+    At most ``HOST_STALL_ATTEMPTS`` runs; the test fails when the host stalled
+    the stream in every one of them.
+    """
+    for attempt in range(1, HOST_STALL_ATTEMPTS + 1):
+        try:
+            return attempt_once()
+        except HostStalled as exc:
+            print(f"\nrun {attempt} of {HOST_STALL_ATTEMPTS}: {exc}")
+            if attempt == HOST_STALL_ATTEMPTS:
+                pytest.fail(f"the host stalled the stream in all {attempt} runs: {exc}")
+            ready_drives(watcher)
+    raise AssertionError("unreachable: the last attempt returns or fails")
+
+
 def repeat_if_host_stalled(test):
     """Run ``test(bus, ros_node, ...)`` again, drives re-enabled, when it raises HostStalled."""
     @functools.wraps(test)
     def run(bus, ros_node, *args, **kwargs):
-        for attempt in range(1, HOST_STALL_ATTEMPTS + 1):
-            try:
-                return test(bus, ros_node, *args, **kwargs)
-            except HostStalled as exc:
-                print(f"\nrun {attempt} of {HOST_STALL_ATTEMPTS}: {exc}")
-                if attempt == HOST_STALL_ATTEMPTS:
-                    pytest.fail(f"the host stalled the stream in all {attempt} runs: {exc}")
-                ready_drives(bus[0])
+        return run_repeating_if_host_stalled(
+            bus[0], lambda: test(bus, ros_node, *args, **kwargs))
     return run
 
 

@@ -4,14 +4,17 @@ Its own node pair (the parameter is read at start-up; ``reject`` is tested
 in test_execute_action.py). Judged from the results and both bags: the
 replaced goal comes to rest along its path within the joint limits and is
 aborted ``preempted``; the new one starts from where the arm stopped (the
-approach move from the measured pose) and succeeds; no drive faults.
+approach move from the measured pose) and succeeds; no drive faults. A run
+the host spoiled (a drive fault after the bridge dropped late commands, see
+``HostStalled``) is repeated, as in test_execute_action.py.
 """
 
 import numpy as np
 from action_msgs.msg import GoalStatus
 from ros_testing import spin_until
-from test_execute_action import (SEND_GOAL, GoalRun, Result, bag_rows, commands_of,
-                                 diamond_goal, fd_ratios, no_drive_fault, REL)
+from test_execute_action import (SEND_GOAL, GoalRun, HostStalled, Result, bag_rows,
+                                 commands_of, diamond_goal, fd_ratios, no_drive_fault,
+                                 run_repeating_if_host_stalled, REL)
 from test_system import (BRIDGE, BRIDGE_ARGS, BRIDGE_SERVICES, PLAN, PLANNER, PLANNER_PARAMS,
                          Watcher)
 from toas_planner import interface_names as ifn
@@ -32,6 +35,20 @@ def test_replace_stops_the_running_goal_and_the_new_one_starts_from_the_arm(
     assert watcher.wait_drives(lambda s, v: v["state"] == "Operation Enabled", timeout=30)
     client = ifc.action_client(ros_node, ifn.EXECUTE_PATH)
     assert client.wait_for_server(timeout_sec=30)
+    run_repeating_if_host_stalled(watcher, lambda: _replace_once(ros_node, client))
+
+
+def _wait_out(ros_node, second):
+    """Wait for the replacing goal's result, if it was sent."""
+    if second:
+        assert spin_until(ros_node, second[0][1].done, 60)
+        handle = second[0][1].result()
+        if handle.accepted:
+            assert spin_until(ros_node, handle.get_result_async().done, 300)
+
+
+def _replace_once(ros_node, client):
+    """Run the replace scenario once (raises HostStalled when the host spoiled it)."""
     second = []
 
     def replace_at_25_percent(run, feedback):
@@ -40,7 +57,11 @@ def test_replace_stops_the_running_goal_and_the_new_one_starts_from_the_arm(
                 diamond_goal(), feedback_callback=lambda m: None)))
 
     first = GoalRun(ros_node, client, diamond_goal(), on_feedback=replace_at_25_percent)
-    status, result = first.wait()
+    try:
+        status, result = first.wait()
+    except HostStalled:
+        _wait_out(ros_node, second)  # the next run starts with no goal running
+        raise
     assert second, "the first goal ended before 25 % feedback"
     replaced_at, sent = second[0]
     assert status == GoalStatus.STATUS_ABORTED, result.message
@@ -53,6 +74,8 @@ def test_replace_stops_the_running_goal_and_the_new_one_starts_from_the_arm(
     done = handle.get_result_async()
     assert spin_until(ros_node, done.done, 300)
     new = done.result()
+    if new.result.bag:
+        no_drive_fault(bag_rows(new.result))  # HostStalled before judging the outcome
     assert new.status == GoalStatus.STATUS_SUCCEEDED, new.result.message
     rows_first, rows_new = bag_rows(result), bag_rows(new.result)
     q_first, qd_first = commands_of(rows_first)
