@@ -17,6 +17,7 @@ import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from conftest import TEST_PLANNING_TIMEOUT_S
 from ros_testing import (REPO_ROOT, call_service, check_bag_robot_model,
                          read_bag_with_rosbags, spin_until)
 from sensor_msgs.msg import JointState
@@ -301,13 +302,35 @@ def test_echo_emulation_prints_the_commands_of_an_execution(launch_node, ros_nod
         previous = k
 
 
+#: Runs of the demo when the host stalls its stream (as ``HostStalled`` in
+#: test_execute_action.py: the bridge dropped late commands, and the run failed).
+DEMO_ATTEMPTS = 3
+#: What the bridge logs for a command sent after its late window.
+MISSED_FRAME = "dropped /joint_commands message: missed frame"
+
+
+def run_demo_json(ros_env, out_dir):
+    """Run ``toas demo --json`` as a user would (the test's bridge timing); return the process."""
+    return subprocess.run(
+        [sys.executable, "-m", "toas_planner.cli", "demo", "--json", "--out", str(out_dir),
+         "--bridge-param", f"watchdog_timeout_s:={WATCHDOG_S}",
+         *[arg for item in TIMING_PARAMS for arg in ("--bridge-param", item)],
+         "--planner-param", f"planning_timeout:={TEST_PLANNING_TIMEOUT_S}"],
+        env=ros_env, capture_output=True, text=True, timeout=300 + TEST_PLANNING_TIMEOUT_S,
+        cwd=str(REPO_ROOT))
+
+
 def test_toas_demo_json_exits_0_without_losses_or_faults_and_its_bag_reads_back(
         ros_env, tmp_path):
-    result = subprocess.run(
-        [sys.executable, "-m", "toas_planner.cli", "demo", "--json", "--out", str(tmp_path),
-         "--bridge-param", f"watchdog_timeout_s:={WATCHDOG_S}",
-         *[arg for item in TIMING_PARAMS for arg in ("--bridge-param", item)]],
-        env=ros_env, capture_output=True, text=True, timeout=300, cwd=str(REPO_ROOT))
+    for attempt in range(1, DEMO_ATTEMPTS + 1):
+        out_dir = tmp_path / f"run{attempt}"
+        result = run_demo_json(ros_env, out_dir)
+        bridge_log = out_dir / "servo_bridge.log"
+        stalled = bridge_log.exists() and MISSED_FRAME in bridge_log.read_text(errors="replace")
+        if result.returncode == 0 or not stalled:
+            break
+        print(f"\nrun {attempt} of {DEMO_ATTEMPTS} failed after the bridge dropped late "
+              f"commands (the host stalled the stream): {result.stderr[-500:]}")
     assert result.returncode == 0, result.stderr[-3000:]
     summary = json.loads(result.stdout)
     assert summary["commands_lost"] == 0

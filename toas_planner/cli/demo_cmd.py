@@ -25,15 +25,19 @@ def register(subparsers: Subparsers) -> None:
     parser.add_argument("--bridge-param", action="append", default=[], metavar="NAME:=VALUE",
                         help="override a servo_bridge parameter of config/servo_bridge.yaml "
                              "(repeatable), e.g. watchdog_timeout_s:=2.0")
+    parser.add_argument("--planner-param", action="append", default=[], metavar="NAME:=VALUE",
+                        help="override a planner_node parameter of config/toas_planner.yaml "
+                             "(repeatable), e.g. planning_timeout:=30.0")
     parser.set_defaults(handler=run)
 
 
-def _bridge_params(items: Iterable[str]) -> list[str]:
-    """Check ``NAME:=VALUE`` overrides; raise CliError naming a malformed one."""
+def _node_params(option: str, items: Iterable[str]) -> list[str]:
+    """Check ``NAME:=VALUE`` overrides; raise CliError naming ``option`` and a malformed one."""
     for item in items:
         name, sep, value = item.partition(":=")
-        if not sep or not name or not value or not name.replace("_", "").isalnum():
-            raise CliError(f"--bridge-param must be NAME:=VALUE, got {item!r}")
+        bare = name.replace("_", "").replace(".", "")
+        if not sep or not name or not value or not bare.isalnum():
+            raise CliError(f"{option} must be NAME:=VALUE, got {item!r}")
     return list(items)
 
 
@@ -77,7 +81,8 @@ def run(args: argparse.Namespace) -> dict[str, Any] | None:
     try:
         summary = run_demo(args.path, args.limits, args.method, args.out,
                            log=lambda line: print(line, file=sys.stderr, flush=True),
-                           bridge_params=_bridge_params(args.bridge_param),
+                           bridge_params=_node_params("--bridge-param", args.bridge_param),
+                           planner_params=_node_params("--planner-param", args.planner_param),
                            analyse_bag=tracking_from_bag)
     except DemoError as exc:
         raise CliError(str(exc).replace("\n", " | ")) from None

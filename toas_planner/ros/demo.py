@@ -114,6 +114,7 @@ def _stamp_s(stamp: Time | Duration) -> float:
 def run_demo(path: str = "diamond", limits: str = "simulation", method: str = "toas",
              out_dir: str | os.PathLike[str] | None = None,
              log: Callable[[str], object] = print, bridge_params: Sequence[str] = (),
+             planner_params: Sequence[str] = (),
              analyse_bag: BagAnalysis | None = None) -> dict[str, Any]:
     """Run the demo and return its summary.
 
@@ -131,6 +132,8 @@ def run_demo(path: str = "diamond", limits: str = "simulation", method: str = "t
         Progress lines (to stderr in the CLI).
     bridge_params : sequence of str
         ``NAME:=VALUE`` overrides of the bridge's parameters (``-p``).
+    planner_params : sequence of str
+        ``NAME:=VALUE`` overrides of the planner node's parameters (``-p``).
     analyse_bag : callable, optional
         ``analyse_bag(bag_dir, first_command, t_plan, q_plan, curve) -> dict`` of
         figures measured in the closed bag (the CLI passes
@@ -169,7 +172,9 @@ def run_demo(path: str = "diamond", limits: str = "simulation", method: str = "t
         processes.append(ManagedProcess("planner_node", [
             sys.executable, "-m", "toas_planner.ros.planner_node", "--ros-args",
             "--params-file", str(config_path("toas_planner.yaml")),
-            "-p", f"bag_directory:={bag_dir}"], env, out_dir / "planner_node.log"))
+            "-p", f"bag_directory:={bag_dir}",
+            *[arg for item in planner_params for arg in ("-p", item)]], env,
+            out_dir / "planner_node.log"))
         monitor = _Monitor(node)
         enable = ifc.client(node, ifn.ENABLE)
         plan = ifc.client(node, ifn.PLAN)
