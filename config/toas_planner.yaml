@@ -20,7 +20,7 @@ toas_planner:
     woa:
       agents: 0                   # 0 = config/woa.yaml default
       iterations: 0               # 0 = config/woa.yaml default
-      seed: 7                     # used when a request leaves `seed` at 0
+      seed: 0                     # for a request whose `seed` is 0 (0: as `toas plan`)
     sample_period: 0.005          # Ts (s): one trajectory point, one command
     # Tool orientation used when a request's quaternion is all zero
     # [x, y, z, w]: tool z-axis along +x (rotation of +90 deg about y).

@@ -135,3 +135,26 @@ def test_every_node_parameter_has_a_description():
                if not PARAMETER_DESCRIPTIONS.get(name, ("",))[0]]
     assert not missing, (f"describe {missing} in node_config.PARAMETER_DESCRIPTIONS "
                          "(ros2 param describe shows it)")
+
+
+def test_a_request_without_a_seed_plans_with_the_cores_seed_as_toas_plan_does():
+    import dataclasses
+
+    import yaml
+    from ros_testing import REPO_ROOT
+    from toas_planner.planner.api import PlanRequest
+
+    shipped = yaml.safe_load((REPO_ROOT / "config" / "toas_planner.yaml").read_text())
+    woa_seed = shipped["toas_planner"]["ros__parameters"]["woa"]["seed"]
+    core_seed = {f.name: f.default for f in dataclasses.fields(PlanRequest)}["seed"]
+    assert woa_seed == PlannerNodeConfig.parameter_defaults()["woa.seed"] == core_seed
+    config = PlannerNodeConfig.from_parameters({"woa.seed": woa_seed})
+    request = conversions.plan_request(load_curve("diamond"), "toas")
+    assert request.seed == 0
+    assert config.request_inputs(request, ("simulation",))["seed"] == core_seed
+    request.seed = 5  # a request's own seed wins
+    assert config.request_inputs(request, ("simulation",))["seed"] == 5
+    # A configured seed serves requests that leave theirs at 0.
+    configured = PlannerNodeConfig.from_parameters({"woa.seed": 7})
+    request.seed = 0
+    assert configured.request_inputs(request, ("simulation",))["seed"] == 7

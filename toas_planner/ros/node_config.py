@@ -41,7 +41,7 @@ _DEFAULTS = {
     "cap_at_v_max": False,
     "woa.agents": 0,
     "woa.iterations": 0,
-    "woa.seed": 7,
+    "woa.seed": 0,
     "sample_period": 0.005,
     "default_orientation": [0.0, math.sqrt(0.5), 0.0, math.sqrt(0.5)],
     "home_configuration": [],
@@ -93,7 +93,8 @@ PARAMETER_DESCRIPTIONS = {
     "cap_at_v_max": ("keep the end-effector v_max as a hard cap for TOAS too", None),
     "woa.agents": ("whale optimiser population; 0 = config/woa.yaml", (0, 10000)),
     "woa.iterations": ("whale optimiser iterations; 0 = config/woa.yaml", (0, 10000)),
-    "woa.seed": ("seed of a request whose `seed` is 0", (0, 2**31 - 1)),
+    "woa.seed": ("seed of a request whose `seed` is 0 (default 0: as `toas plan`)",
+                 (0, 2**31 - 1)),
     "sample_period": ("Ts (s): one trajectory point and one command per period",
                       (1e-4, 0.1)),
     "default_orientation": ("tool orientation [x, y, z, w] of a request whose quaternion "
