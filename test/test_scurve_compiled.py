@@ -119,7 +119,7 @@ def test_compiled_bounds_equal_the_numpy_ones(kind, v_start, v_end):
         plan = SamplePlan.uniform([8] * 7)
         got = candidates.feasible_candidates(problem, cands, plan, 0.003, 0.01)
         want = candidates.feasible_candidates(_untabulated(problem), cands, plan, 0.003, 0.01)
-    assert candidates._tabulated_limits(problem) is not None
+    assert candidates.tabulated_limits(problem) is not None
     assert np.array_equal(got, want)
     assert 0 < int(want.sum()) < want.size
 
@@ -170,7 +170,7 @@ def test_compiled_dense_check_equals_the_numpy_one():
         want = candidates._numpy_violations(problem, T, J, times)
         got = candidates.velocity_violations(problem, T, J, times)
         assert np.array_equal(got, want)
-        speed, rate = candidates._tabulated_limits(problem)
+        speed, rate = candidates.tabulated_limits(problem)
         mask = np.zeros(times.size, dtype=bool)
         assert compiled.dense_bad_loop(T, J, problem.v_start, times, *speed, *rate, False,
                                        mask), "finite states: the compiled loop decides"
@@ -190,6 +190,52 @@ def test_compiled_dense_check_equals_the_numpy_one():
                 assert hit[0] == expect
         seen.add(want.size > 0)
     assert seen == {True, False}, "both passing and failing profiles must be compared"
+
+
+def test_first_only_dense_check_forms_the_numpy_sample_times(monkeypatch):
+    # The search's dense check of a ranked candidate (first violation only)
+    # forms its sample times inside the compiled loop; the numpy path builds
+    # them as arrays. Same times, same scan from the hint: the same answer.
+    from toas_planner.scurve import asymmetric
+    from toas_planner.scurve.options import load_options
+
+    problem = _problem()
+    options = load_options()
+    rng = np.random.default_rng(23)
+    T = rng.uniform(0.0, 0.6, (60, 7)) * rng.choice([0.05, 0.3, 1.0], (60, 1))
+    T[::7, 3] = 0.0
+    T[3::11, [1, 5]] = 0.0
+    cands = fit_candidates(problem, T)
+    captured = []
+    reference = candidates.velocity_violations
+
+    def capture(problem, durations, jerks, times, first_only=False, start=0):
+        captured.append(np.array(times))
+        return reference(problem, durations, jerks, times, first_only, start)
+
+    monkeypatch.setattr(asymmetric, "velocity_violations", capture)
+    outcomes = set()
+    for r in range(T.shape[0]):
+        if not (np.all(np.isfinite(cands.durations[r])) and np.isfinite(cands.a_acc[r])
+                and np.isfinite(cands.a_dec[r])):
+            continue
+        captured.clear()
+        every = asymmetric._dense_violations(problem, cands, options, row=r)  # numpy times
+        times = captured[0]
+        bad = np.isin(times, every)
+        total = float(cands.durations[r].sum())
+        n = times.size - 7 * options.verify_per_phase
+        for hint in (0.0, 0.37, 0.999, 1.0):
+            got = asymmetric._first_dense_violation(problem, cands, r, total, options, hint)
+            assert got is not None, "finite candidates: the compiled loop decides"
+            assert got.size == min(every.size, 1)
+            if every.size:
+                start = min(int(round(hint * (n - 1))), times.size - 1)
+                later = np.flatnonzero(bad & (np.arange(times.size) >= start))
+                want = times[later[0]] if later.size else times[np.flatnonzero(bad)[0]]
+                assert got[0] == want, (r, hint)
+        outcomes.add(every.size > 0)
+    assert outcomes == {True, False}, "both passing and failing candidates must be compared"
 
 
 @pytest.mark.parametrize("kind,v_start,v_end", [(ProfileType.TYPE_1, 0.02, 0.1),

@@ -32,7 +32,7 @@ import numpy.typing as npt
 
 from toas_planner.scurve.candidates import (Candidates, SamplePlan, SegmentProblem,
                                             feasible_candidates, fit_candidates,
-                                            velocity_violations)
+                                            tabulated_limits, velocity_violations)
 from toas_planner.scurve import tables
 from toas_planner.scurve.limits import SegmentLimits, check_segment_request
 from toas_planner.scurve.options import AsymmetricOptions, load_options
@@ -395,15 +395,25 @@ def _polish(x: np.ndarray, evaluator: _Evaluator, lower: np.ndarray, upper: np.n
 
 def _dense_violations(problem: SegmentProblem, cands: Candidates, options: AsymmetricOptions,
                       first_only: bool = False,
-                      evaluator: _Evaluator | None = None) -> np.ndarray:
-    """Violating times of one fitted candidate at the verification spacing.
+                      evaluator: _Evaluator | None = None, row: int = 0) -> np.ndarray:
+    """Violating times of one fitted candidate (row ``row``) at the verification spacing.
 
     ``first_only``: at most one (enough to reject the candidate), searched
     from ``evaluator.dense_hint`` on when an evaluator is given (which is
     then moved to the violation found).
     """
-    T = cands.durations[0]
+    T = cands.durations[row]
     total = float(T.sum())
+    if first_only and evaluator is not None:
+        found = _first_dense_violation(problem, cands, row, total, options,
+                                       evaluator.dense_hint)
+        if found is not None:
+            if len(found) and total > 0.0:
+                evaluator.dense_hint = min(max(float(found[0]) / total, 0.0), 1.0)
+            return found
+    if row:
+        cands = Candidates(cands.durations[row:row + 1], cands.a_acc[row:row + 1],
+                           cands.a_dec[row:row + 1], cands.v_end[row:row + 1])
     # Dense in time and in distance: at most verify_dx apart along the path,
     # since a path constraint may have features as narrow as its own grid.
     # The peak speed of the S-curve is at a block boundary (a = 0 there).
@@ -426,6 +436,33 @@ def _dense_violations(problem: SegmentProblem, cands: Candidates, options: Asymm
     return bad
 
 
+def _first_dense_violation(problem: SegmentProblem, cands: Candidates, row: int, total: float,
+                           options: AsymmetricOptions, hint: float) -> np.ndarray | None:
+    """:func:`_dense_violations` with ``first_only`` in one compiled loop, or None.
+
+    Its sample times are formed inside the loop
+    (:func:`~toas_planner.scurve.compiled.dense_first_loop`): in a search
+    that finds no profile, every ranked candidate of the last round is
+    checked densely, and building each one's ~10^4 sample times in numpy
+    was most of that check (random_17 of the path suite: 1078 checks, 0.40
+    of 1.45 s CPU in its 21 failed searches). None where the limits are not
+    tabulated or a value is not finite (the numpy path decides then).
+    """
+    args = tabulated_limits(problem)
+    if args is None:
+        return None
+    from toas_planner.scurve import compiled
+
+    speed, rate = args
+    status, t_bad = compiled.dense_first_loop(
+        cands.durations, cands.a_acc, cands.a_dec, int(row), float(problem.v_start), total,
+        float(options.verify_dt), float(options.verify_dx), int(options.verify_per_phase),
+        float(_MAX_VERIFY_SAMPLES), float(hint), *speed, *rate)
+    if status < 0:
+        return None
+    return np.array([t_bad]) if status else np.zeros(0)
+
+
 def _verified_seed_duration(problem: SegmentProblem, seeds: np.ndarray, evaluator: _Evaluator,
                             options: AsymmetricOptions) -> float | None:
     """Duration (s) of the best seed that also passes the dense check, or None."""
@@ -437,10 +474,10 @@ def _verified_seed_duration(problem: SegmentProblem, seeds: np.ndarray, evaluato
     return None
 
 
-def _profile(problem: SegmentProblem, cands: Candidates) -> SCurveProfile:
-    T = cands.durations[0]
-    return SCurveProfile.from_accelerations(np.maximum(T, 0.0), float(cands.a_acc[0]),
-                                            float(cands.a_dec[0]), problem.v_start)
+def _profile(problem: SegmentProblem, cands: Candidates, row: int = 0) -> SCurveProfile:
+    T = cands.durations[row]
+    return SCurveProfile.from_accelerations(np.maximum(T, 0.0), float(cands.a_acc[row]),
+                                            float(cands.a_dec[row]), problem.v_start)
 
 
 def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimits,
@@ -512,24 +549,30 @@ def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimit
                 ranked.append(best)
         ranked.extend(seeds)
         refined = False
-        for x in ranked:
-            cands, ok = evaluator.fit(np.asarray(x, dtype=float)[None, :])
-            if not ok[0]:
+        # The ranked candidates fitted and tested as one population (each
+        # row's outcome is its own); counted as if one at a time, up to the
+        # one the loop stops at.
+        count = evaluator.count
+        if ranked:
+            cands, ok = evaluator.fit(np.array(ranked, dtype=float))
+        for r in range(len(ranked)):
+            evaluator.count = count + r + 1
+            if not ok[r]:
                 continue
             # The violating times are needed only to refine the sample plan.
             bad = _dense_violations(problem, cands, options,
                                     first_only=attempt >= options.refinements,
-                                    evaluator=evaluator) \
+                                    evaluator=evaluator, row=r) \
                 if limits.constrained else ()
             if len(bad) == 0:
-                return SCurveResult(SCurveStatus.SUCCESS, _profile(problem, cands), kind, "",
+                return SCurveResult(SCurveStatus.SUCCESS, _profile(problem, cands, r), kind, "",
                                     _verified_seed_duration(problem, seeds, evaluator, options)
                                     if options.report_seed_duration else None,
                                     evaluator.count)
             if attempt < options.refinements:
                 # The coarse sample plan missed this violation: check there from
                 # now on and search again.
-                evaluator.add_samples(cands.durations[0], bad[:: max(1, len(bad) // 8)])
+                evaluator.add_samples(cands.durations[r], bad[:: max(1, len(bad) // 8)])
                 refined = True
                 break
         if not refined:

@@ -305,7 +305,7 @@ def _last_of_groups(ok: np.ndarray, groups: ArrayLike) -> np.ndarray:
     return ok & last
 
 
-def _tabulated_limits(problem: SegmentProblem) -> Optional[Tuple[tuple, tuple]]:
+def tabulated_limits(problem: SegmentProblem) -> Optional[Tuple[tuple, tuple]]:
     """Compiled-loop arguments of the problem's v_lim and path constraint, or None.
 
     None when numba is missing or a limit is not in a tabulated form
@@ -335,11 +335,11 @@ def _compiled_status(problem: SegmentProblem, candidates: Candidates, plan: Samp
                      bounds: Optional[Tuple[float, ...]] = None) -> Optional[np.ndarray]:
     """Status per candidate from the compiled loop (1, 0, -1 undecided), or None.
 
-    None when :func:`_tabulated_limits` is None. ``bounds``
+    None when :func:`tabulated_limits` is None. ``bounds``
     (:func:`_bound_values`): also the cheap checks of
     :func:`feasible_candidates`, first.
     """
-    args = _tabulated_limits(problem)
+    args = tabulated_limits(problem)
     if args is None:
         return None
     from toas_planner.scurve import compiled
@@ -420,7 +420,7 @@ def velocity_violations(problem: SegmentProblem, profile_durations: np.ndarray,
         The violating sample times: v(t) > v_lim(x(t)) or path constraint > 1.
     """
     t = np.asarray(times, dtype=float)
-    args = _tabulated_limits(problem)
+    args = tabulated_limits(problem)
     if args is not None:
         from toas_planner.scurve import compiled
 
