@@ -390,6 +390,21 @@ def rate_check_loop(T: np.ndarray, J: np.ndarray, v_start: float, times: np.ndar
 
 
 @_jit
+def _dense_hit(x: float, v: float, a: float, guess: int, has_v_lim: bool, v_off: float,
+               xp: np.ndarray, fp: np.ndarray, limit: float, has_rate: bool, r_off: float,
+               s_lo: float, h: float, count: int, table: np.ndarray,
+               n: int) -> Tuple[bool, int]:
+    """Return ``(hit, guess)``: the state breaks ``v_lim * limit`` or the rate table's ``limit``."""
+    hit = False
+    if has_v_lim:
+        v_lim, guess = _interp(v_off + x, xp, fp, guess)
+        hit = v > v_lim * limit
+    if has_rate and not hit:
+        hit = _rate_ratio(r_off + x, v, a, s_lo, h, count, table, n) > limit
+    return hit, guess
+
+
+@_jit
 def dense_bad_loop(T: np.ndarray, J: np.ndarray, v_start: float, times: np.ndarray,
                    has_v_lim: bool, v_off: float, xp: np.ndarray, fp: np.ndarray, tol: float,
                    has_rate: bool, r_off: float, s_lo: float, h: float, count: int,
@@ -418,12 +433,8 @@ def dense_bad_loop(T: np.ndarray, J: np.ndarray, v_start: float, times: np.ndarr
         x, v, a = _profile_state(times[q], J, tau, xb, vb, ab)
         if not (np.isfinite(x) and np.isfinite(v) and np.isfinite(a)):
             return False
-        hit = False
-        if has_v_lim:
-            v_lim, guess = _interp(v_off + x, xp, fp, guess)
-            hit = v > v_lim * limit
-        if has_rate and not hit:
-            hit = _rate_ratio(r_off + x, v, a, s_lo, h, count, table, n) > limit
+        hit, guess = _dense_hit(x, v, a, guess, has_v_lim, v_off, xp, fp, limit, has_rate,
+                                r_off, s_lo, h, count, table, n)
         if hit:
             bad[q] = True
             if first_only:
@@ -438,7 +449,7 @@ def dense_first_loop(T2: np.ndarray, A: np.ndarray, D: np.ndarray, c: int, v_sta
                      xp: np.ndarray, fp: np.ndarray, tol: float, has_rate: bool, r_off: float,
                      s_lo: float, h: float, count: int, table: np.ndarray,
                      n: int) -> Tuple[int, float]:
-    """The first-violation dense check of candidate ``c``, its sample times formed in the loop.
+    """Run the first-violation dense check of candidate ``c``, its sample times formed inside.
 
     ``asymmetric._dense_violations`` with ``first_only`` followed by
     :func:`dense_bad_loop`, operation for operation, without the arrays
@@ -504,12 +515,8 @@ def dense_first_loop(T2: np.ndarray, A: np.ndarray, D: np.ndarray, c: int, v_sta
         x, v, a = _profile_state(t, J, tau, xb, vb, ab)
         if not (np.isfinite(x) and np.isfinite(v) and np.isfinite(a)):
             return -1, 0.0
-        hit = False
-        if has_v_lim:
-            v_lim, guess = _interp(v_off + x, xp, fp, guess)
-            hit = v > v_lim * limit
-        if has_rate and not hit:
-            hit = _rate_ratio(r_off + x, v, a, s_lo, h, count, table, n) > limit
+        hit, guess = _dense_hit(x, v, a, guess, has_v_lim, v_off, xp, fp, limit, has_rate,
+                                r_off, s_lo, h, count, table, n)
         if hit:
             return 1, t
     return 0, 0.0
