@@ -192,6 +192,33 @@ def test_compiled_dense_check_equals_the_numpy_one():
     assert seen == {True, False}, "both passing and failing profiles must be compared"
 
 
+@pytest.mark.parametrize("v_start,v_end", [(0.05, 0.1), (0.0, 0.0), (0.3, 0.02)])
+def test_compiled_type1_families_equal_the_numpy_ones(v_start, v_end, monkeypatch):
+    from toas_planner.scurve import time_optimal
+
+    problem = _problem(ProfileType.TYPE_1, v_start, v_end)
+    rng = np.random.default_rng(37)
+    m = 4000
+    # Peak speeds below, inside and beyond what fits into L; block limits
+    # scaled as the seed grid scales them, with saturated and unsaturated blocks.
+    p = rng.uniform(0.0, 1.2, m)
+    p[::13] = max(v_start, v_end)
+    scale = rng.choice([1.0, 0.25, 0.06, 0.015, 0.003], (m, 2))
+    lim = problem.limits
+    args = (scale[:, 0] * lim.j_max, scale[:, 1] * lim.j_max, scale[:, 0] * lim.a_acc_max,
+            scale[:, 1] * lim.a_dec_max)
+    got = time_optimal.family_durations(problem, p, *args)
+    monkeypatch.setattr(time_optimal, "_NUMPY_ONLY", True)
+    want = time_optimal.family_durations(problem, p, *args)
+    assert np.array_equal(got, want, equal_nan=True)
+    assert np.isnan(want[:, 3]).any() and np.isfinite(want[:, 3]).any()
+    # Scalar block limits broadcast as numpy broadcasts them.
+    want = time_optimal.family_durations(problem, p, lim.j_max, 0.5 * lim.j_max)
+    monkeypatch.setattr(time_optimal, "_NUMPY_ONLY", False)
+    got = time_optimal.family_durations(problem, p, lim.j_max, 0.5 * lim.j_max)
+    assert np.array_equal(got, want, equal_nan=True)
+
+
 def test_first_only_dense_check_forms_the_numpy_sample_times(monkeypatch):
     # The search's dense check of a ranked candidate (first violation only)
     # forms its sample times inside the compiled loop; the numpy path builds

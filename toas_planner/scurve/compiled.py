@@ -19,6 +19,8 @@ same order, so results are equal bit for bit (tested):
   :func:`toas_planner.planner.bla._under_limit`.
 * :func:`fit_type1_loop` -- :func:`toas_planner.scurve.candidates.fit_candidates`
   of Type 1.
+* :func:`family_type1_loop` -- :func:`toas_planner.scurve.time_optimal.family_durations`
+  of Type 1.
 * :func:`skewed_top_loop` -- the bisection of
   :func:`toas_planner.scurve.time_optimal.skewed_speed_range`.
 * :func:`peak_speed_loop` -- :func:`toas_planner.scurve.transitions.max_peak_velocity`
@@ -523,6 +525,43 @@ def dense_first_loop(T2: np.ndarray, A: np.ndarray, D: np.ndarray, c: int, v_sta
 
 
 @_jit
+def _fastest_phases(dv: float, a_max: float, j_max: float) -> Tuple[float, float]:
+    """``transitions.transition_phases`` of one speed change, operation for operation."""
+    if dv < 0.0:  # numpy.maximum(dv, 0): NaN and -0.0 stay
+        dv = 0.0
+    if dv * j_max > a_max * a_max:
+        return a_max / j_max, dv / a_max - a_max / j_max
+    return np.sqrt(dv / j_max), 0.0
+
+
+@_jit
+def family_type1_loop(length: float, vs: float, ve: float, p: np.ndarray, j_acc: np.ndarray,
+                      j_dec: np.ndarray, a_acc: np.ndarray, a_dec: np.ndarray,
+                      out: np.ndarray) -> None:
+    """``time_optimal.family_durations`` of Type 1 (same operations) into ``out`` (M, 7).
+
+    ``p`` (M,) peak speeds (m/s) and the block limits (M,) of each row.
+    """
+    for m in range(p.shape[0]):
+        vp = p[m]
+        aa, ad, ja, jd = a_acc[m], a_dec[m], j_acc[m], j_dec[m]
+        t1, t2 = _fastest_phases(vp - vs, aa, ja)
+        t5, t6 = _fastest_phases(vp - ve, ad, jd)
+        # transitions.block_distance of each block (_block_distance: the same operations).
+        gap = length - (_block_distance(vs, vp, aa, ja) + _block_distance(vp, ve, ad, jd))
+        out[m, 0] = t1
+        out[m, 1] = t2
+        out[m, 2] = t1
+        # numpy.maximum(gap, 0) / v_peak (NaN propagates), NaN where the blocks overrun L.
+        out[m, 3] = (gap if gap >= 0.0 or np.isnan(gap) else 0.0) / vp
+        if gap < -1e-12 * length:
+            out[m, 3] = np.nan
+        out[m, 4] = t5
+        out[m, 5] = t6
+        out[m, 6] = t5
+
+
+@_jit
 def _skewed_phases(dv: float, a_max: float, j_outer: float,
                    j_inner: float) -> Tuple[float, float, float]:
     """``time_optimal._skewed_phases`` of one block (same operations)."""
@@ -891,6 +930,8 @@ def warm_up() -> None:
     skewed_top_loop(False, 0.0, 0.0, 1.0, one, one, np.ones((1, 6)), 1, np.empty(1))
     fit_type1_loop(np.ones((1, 7)), one, one, 1.0, 0.0, 0.0, np.empty(1), np.empty(1),
                    np.empty(1))
+    family_type1_loop(1.0, 0.0, 0.0, one + 0.5, one + 1.0, one + 1.0, one + 1.0, one + 1.0,
+                      np.empty((1, 7)))
     peak_speed_loop(1.0, 0.0, 0.0, 1.0, one + 1.0, one + 1.0, one + 1.0, one + 1.0, np.empty(1),
                     np.empty(1, dtype=np.int8))
     envelope_cap_loop(0.0, one, one, 1.0, 1.0, 1.0, 1.0, 1)

@@ -103,6 +103,15 @@ def family_durations(problem: "SegmentProblem", p: npt.ArrayLike, j_acc: float |
         T = np.zeros((p.size, 7))
         T[:, 3] = L / vs
         return T
+    if kind is ProfileType.TYPE_1 and tables.HAVE_NUMBA and not _NUMPY_ONLY:
+        from toas_planner.scurve import compiled
+
+        # One compiled loop (the seed grid asks for ~10^3 families a plan).
+        T = np.empty((p.size, 7))
+        compiled.family_type1_loop(float(L), float(vs), float(ve), p, _rows(j_acc, p.shape),
+                                   _rows(j_dec, p.shape), _rows(a_acc, p.shape),
+                                   _rows(a_dec, p.shape), T)
+        return T
     v_end: float | np.ndarray
     if kind is ProfileType.TYPE_1:
         v_peak, v_end = p, ve
@@ -116,6 +125,14 @@ def family_durations(problem: "SegmentProblem", p: npt.ArrayLike, j_acc: float |
                    + block_distance(v_peak, v_end, a_dec, j_dec))
     T[gap < -1e-12 * L, 3] = np.nan
     return T
+
+
+def _rows(x: float | np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """Return ``x`` as a contiguous float array of ``shape`` (numpy's broadcast of a scalar)."""
+    if (isinstance(x, np.ndarray) and x.shape == shape and x.dtype == np.float64
+            and x.flags.c_contiguous):
+        return x
+    return np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=float), shape))
 
 
 def time_optimal_durations(problem: "SegmentProblem", a_acc: float | None = None,
