@@ -219,10 +219,10 @@ def test_compiled_type1_families_equal_the_numpy_ones(v_start, v_end, monkeypatc
     assert np.array_equal(got, want, equal_nan=True)
 
 
-def test_first_only_dense_check_forms_the_numpy_sample_times(monkeypatch):
-    # The search's dense check of a ranked candidate (first violation only)
-    # forms its sample times inside the compiled loop; the numpy path builds
-    # them as arrays. Same times, same scan from the hint: the same answer.
+def test_dense_check_forms_the_numpy_sample_times(monkeypatch):
+    # The search's dense check of a candidate forms its sample times inside
+    # the compiled loop; the numpy path builds them as arrays. Same times,
+    # same scan (from the hint, for the first violation only): the same answer.
     from toas_planner.scurve import asymmetric
     from toas_planner.scurve.options import load_options
 
@@ -235,6 +235,7 @@ def test_first_only_dense_check_forms_the_numpy_sample_times(monkeypatch):
     cands = fit_candidates(problem, T)
     captured = []
     reference = candidates.velocity_violations
+    compiled_check = asymmetric._compiled_dense_violations
 
     def capture(problem, durations, jerks, times, first_only=False, start=0):
         captured.append(np.array(times))
@@ -247,14 +248,20 @@ def test_first_only_dense_check_forms_the_numpy_sample_times(monkeypatch):
                 and np.isfinite(cands.a_dec[r])):
             continue
         captured.clear()
-        every = asymmetric._dense_violations(problem, cands, options, row=r)  # numpy times
+        with monkeypatch.context() as numpy_path:  # the times built as numpy arrays
+            numpy_path.setattr(asymmetric, "_compiled_dense_violations", lambda *a: None)
+            every = asymmetric._dense_violations(problem, cands, options, row=r)
         times = captured[0]
         bad = np.isin(times, every)
         total = float(cands.durations[r].sum())
+        got = compiled_check(problem, cands, r, total, options, False, 0.0)
+        assert got is not None, "finite candidates: the compiled loop decides"
+        assert np.array_equal(got, every), r
+        assert np.array_equal(asymmetric._dense_violations(problem, cands, options, row=r),
+                              every)
         n = times.size - 7 * options.verify_per_phase
         for hint in (0.0, 0.37, 0.999, 1.0):
-            got = asymmetric._first_dense_violation(problem, cands, r, total, options, hint)
-            assert got is not None, "finite candidates: the compiled loop decides"
+            got = compiled_check(problem, cands, r, total, options, True, hint)
             assert got.size == min(every.size, 1)
             if every.size:
                 start = min(int(round(hint * (n - 1))), times.size - 1)

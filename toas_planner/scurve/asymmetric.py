@@ -404,13 +404,13 @@ def _dense_violations(problem: SegmentProblem, cands: Candidates, options: Asymm
     """
     T = cands.durations[row]
     total = float(T.sum())
-    if first_only and evaluator is not None:
-        found = _first_dense_violation(problem, cands, row, total, options,
-                                       evaluator.dense_hint)
-        if found is not None:
-            if len(found) and total > 0.0:
-                evaluator.dense_hint = min(max(float(found[0]) / total, 0.0), 1.0)
-            return found
+    hint = evaluator if first_only else None
+    found = _compiled_dense_violations(problem, cands, row, total, options, first_only,
+                                       0.0 if hint is None else hint.dense_hint)
+    if found is not None:
+        if hint is not None and len(found) and total > 0.0:
+            hint.dense_hint = min(max(float(found[0]) / total, 0.0), 1.0)
+        return found
     if row:
         cands = Candidates(cands.durations[row:row + 1], cands.a_acc[row:row + 1],
                            cands.a_dec[row:row + 1], cands.v_end[row:row + 1])
@@ -428,7 +428,6 @@ def _dense_violations(problem: SegmentProblem, cands: Candidates, options: Asymm
     per_phase = tau[:7, None] + T[:, None] * (np.arange(options.verify_per_phase)
                                               / options.verify_per_phase)[None, :]
     times = np.concatenate([np.linspace(0.0, total, n), per_phase.reshape(-1)])
-    hint = evaluator if first_only else None
     start = 0 if hint is None else int(round(hint.dense_hint * (n - 1)))
     bad = velocity_violations(problem, T, cands.jerks[0], times, first_only, start)
     if hint is not None and len(bad) and total > 0.0:
@@ -436,17 +435,18 @@ def _dense_violations(problem: SegmentProblem, cands: Candidates, options: Asymm
     return bad
 
 
-def _first_dense_violation(problem: SegmentProblem, cands: Candidates, row: int, total: float,
-                           options: AsymmetricOptions, hint: float) -> np.ndarray | None:
-    """:func:`_dense_violations` with ``first_only`` in one compiled loop, or None.
+def _compiled_dense_violations(problem: SegmentProblem, cands: Candidates, row: int,
+                               total: float, options: AsymmetricOptions, first_only: bool,
+                               hint: float) -> np.ndarray | None:
+    """:func:`_dense_violations` in one compiled loop, or None.
 
     Its sample times are formed inside the loop
-    (:func:`~toas_planner.scurve.compiled.dense_first_loop`): in a search
-    that finds no profile, every ranked candidate of the last round is
-    checked densely, and building each one's ~10^4 sample times in numpy
-    was most of that check (random_17 of the path suite: 1078 checks, 0.40
-    of 1.45 s CPU in its 21 failed searches). None where the limits are not
-    tabulated or a value is not finite (the numpy path decides then).
+    (:func:`~toas_planner.scurve.compiled.dense_scan_loop`): building a
+    check's ~10^4 sample times in numpy was most of its cost, and a search
+    that finds no profile checks every ranked candidate of its last round
+    densely (random_17 of the path suite: 1078 checks, 0.40 of 1.45 s CPU
+    in its 21 failed searches). None where the limits are not tabulated or
+    a value is not finite (the numpy path decides then).
     """
     args = tabulated_limits(problem)
     if args is None:
@@ -454,13 +454,13 @@ def _first_dense_violation(problem: SegmentProblem, cands: Candidates, row: int,
     from toas_planner.scurve import compiled
 
     speed, rate = args
-    status, t_bad = compiled.dense_first_loop(
+    per_phase = int(options.verify_per_phase)
+    bad = np.empty(1 if first_only else _MAX_VERIFY_SAMPLES + 7 * per_phase)
+    found = compiled.dense_scan_loop(
         cands.durations, cands.a_acc, cands.a_dec, int(row), float(problem.v_start), total,
-        float(options.verify_dt), float(options.verify_dx), int(options.verify_per_phase),
-        float(_MAX_VERIFY_SAMPLES), float(hint), *speed, *rate)
-    if status < 0:
-        return None
-    return np.array([t_bad]) if status else np.zeros(0)
+        float(options.verify_dt), float(options.verify_dx), per_phase,
+        float(_MAX_VERIFY_SAMPLES), float(hint), bool(first_only), bad, *speed, *rate)
+    return None if found < 0 else bad[:found].copy()
 
 
 def _verified_seed_duration(problem: SegmentProblem, seeds: np.ndarray, evaluator: _Evaluator,

@@ -13,8 +13,8 @@ same order, so results are equal bit for bit (tested):
   by ``numpy.interp`` and the rate table, per candidate, with an exit at
   its first violation.
 * :func:`dense_bad_loop` -- :func:`toas_planner.scurve.candidates.velocity_violations`;
-  :func:`dense_first_loop` -- the same with its first-only exit and its sample
-  times formed in the loop (the dense check of ``asymmetric._dense_violations``).
+  :func:`dense_scan_loop` -- the same with its sample times formed in the loop
+  (the dense check of ``asymmetric._dense_violations``).
 * :func:`speed_check_loop`, :func:`rate_check_loop` -- the two sampled tests of
   :func:`toas_planner.planner.bla._under_limit`.
 * :func:`fit_type1_loop` -- :func:`toas_planner.scurve.candidates.fit_candidates`
@@ -445,28 +445,29 @@ def dense_bad_loop(T: np.ndarray, J: np.ndarray, v_start: float, times: np.ndarr
 
 
 @_jit
-def dense_first_loop(T2: np.ndarray, A: np.ndarray, D: np.ndarray, c: int, v_start: float,
-                     total: float, verify_dt: float, verify_dx: float, per_phase: int,
-                     max_samples: float, hint: float, has_v_lim: bool, v_off: float,
-                     xp: np.ndarray, fp: np.ndarray, tol: float, has_rate: bool, r_off: float,
-                     s_lo: float, h: float, count: int, table: np.ndarray,
-                     n: int) -> Tuple[int, float]:
-    """Run the first-violation dense check of candidate ``c``, its sample times formed inside.
+def dense_scan_loop(T2: np.ndarray, A: np.ndarray, D: np.ndarray, c: int, v_start: float,
+                    total: float, verify_dt: float, verify_dx: float, per_phase: int,
+                    max_samples: float, hint: float, first_only: bool, bad: np.ndarray,
+                    has_v_lim: bool, v_off: float, xp: np.ndarray, fp: np.ndarray, tol: float,
+                    has_rate: bool, r_off: float, s_lo: float, h: float, count: int,
+                    table: np.ndarray, n: int) -> int:
+    """Run the dense check of candidate ``c``, its sample times formed inside.
 
-    ``asymmetric._dense_violations`` with ``first_only`` followed by
-    :func:`dense_bad_loop`, operation for operation, without the arrays
-    of sample times: the speed at the profile's knots (as ``evaluate_batch``
-    at the cumulative durations) gives their count ``m``; the times are
+    ``asymmetric._dense_violations`` followed by :func:`dense_bad_loop`,
+    operation for operation, without the arrays of sample times: the
+    speed at the profile's knots (as ``evaluate_batch`` at the cumulative
+    durations) gives their count ``m``; the times are
     ``numpy.linspace(0, total, m)`` (``k * (total / (m - 1))``, the last
     one ``total``) followed by ``per_phase`` points of every phase
-    (``tau_k + T_k (i / per_phase)``), scanned from
-    ``rint(hint (m - 1))`` on, wrapping around.
+    (``tau_k + T_k (i / per_phase)``). With ``first_only`` they are scanned
+    from ``rint(hint (m - 1))`` on, wrapping around, up to the first
+    violation; else all of them, in order.
 
     ``T2`` (N, 7), ``A``, ``D`` (N,): the fitted candidates; ``total`` the
-    candidate's duration as ``numpy.sum`` forms it (s). Returns ``(1, t)``
-    at the first violating time ``t`` met, ``(0, 0)`` when there is none,
-    ``(-1, 0)`` where a non-finite value leaves the case to the numpy
-    reference.
+    candidate's duration as ``numpy.sum`` forms it (s). The violating
+    times go to ``bad`` (as many as ``max_samples + 7 per_phase``), in
+    the order met; returns their count, or -1 where a non-finite value
+    leaves the case to the numpy reference.
     """
     J = np.empty(7)
     _jerks(T2, A, D, c, J)
@@ -476,25 +477,27 @@ def dense_first_loop(T2: np.ndarray, A: np.ndarray, D: np.ndarray, c: int, v_sta
     for k in range(8):
         x, v, a = _profile_state(tau[k], J, tau, xb, vb, ab)
         if not np.isfinite(v):
-            return -1, 0.0
+            return -1
         if v > v_peak:
             v_peak = v
     if not np.isfinite(total):
-        return -1, 0.0
+        return -1
     per_time = total / verify_dt
     per_space = total * v_peak / verify_dx
     # int(min(ceil(max(per_time, per_space)) + 1, max_samples)), as Python does it.
     most = per_space if per_space > per_time else per_time
     if not np.isfinite(most):
-        return -1, 0.0
+        return -1
     m_f = np.ceil(most) + 1.0
     if max_samples < m_f:
         m_f = max_samples
     m = int(m_f)
     step = total / (m - 1) if m > 1 else 0.0
     count_times = m + 7 * per_phase
-    first = int(np.rint(hint * (m - 1)))
-    first = min(max(first, 0), count_times - 1)
+    first = 0
+    if first_only:
+        first = min(max(int(np.rint(hint * (m - 1))), 0), count_times - 1)
+    found = 0
     guess = 0
     limit = 1.0 + tol
     for k_step in range(count_times):
@@ -516,12 +519,15 @@ def dense_first_loop(T2: np.ndarray, A: np.ndarray, D: np.ndarray, c: int, v_sta
             t = tau[k] + T[k] * ((r - k * per_phase) / per_phase)
         x, v, a = _profile_state(t, J, tau, xb, vb, ab)
         if not (np.isfinite(x) and np.isfinite(v) and np.isfinite(a)):
-            return -1, 0.0
+            return -1
         hit, guess = _dense_hit(x, v, a, guess, has_v_lim, v_off, xp, fp, limit, has_rate,
                                 r_off, s_lo, h, count, table, n)
         if hit:
-            return 1, t
-    return 0, 0.0
+            bad[found] = t
+            found += 1
+            if first_only:
+                return found
+    return found
 
 
 @_jit
@@ -923,8 +929,8 @@ def warm_up() -> None:
                   0.0, 1.0, 2, table, 1, 1.0, np.zeros(0, dtype=np.intp), status)
     dense_bad_loop(np.zeros(7), np.zeros(7), 0.0, one, True, 0.0, nodes, nodes, 0.0, True,
                    0.0, 0.0, 1.0, 2, table, 1, False, np.zeros(1, dtype=bool), 0)
-    dense_first_loop(np.ones((1, 7)), one, one, 0, 0.0, 7.0, 1e-3, 1e-5, 2, 10.0, 0.0, True,
-                     0.0, nodes, nodes, 0.0, True, 0.0, 0.0, 1.0, 2, table, 1)
+    dense_scan_loop(np.ones((1, 7)), one, one, 0, 0.0, 7.0, 1e-3, 1e-5, 2, 10.0, 0.0, True,
+                    np.empty(24), True, 0.0, nodes, nodes, 0.0, True, 0.0, 0.0, 1.0, 2, table, 1)
     speed_check_loop(np.zeros(7), np.zeros(7), 0.0, one, 0.0, 0.0, nodes, nodes, 1.0, 1.0, 0.0)
     rate_check_loop(np.zeros(7), np.zeros(7), 0.0, one, 0.0, 0.0, 1.0, 2, table, 1, 1.0)
     skewed_top_loop(False, 0.0, 0.0, 1.0, one, one, np.ones((1, 6)), 1, np.empty(1))
