@@ -6,6 +6,7 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from toas_planner import tolerances
+from toas_planner.benchmarks.scurve_vs_ruckig import ruckig_profile
 from toas_planner.scurve import (ProfileType, SCurveStatus, SegmentLimits, plan_asymmetric,
                                  plan_symmetric)
 from toas_planner.scurve.woa import WoaStatus, maximize_woa
@@ -126,7 +127,7 @@ def test_infeasible_velocity_limit_is_a_status():
 
 
 def test_ruckig_time_equals_on_constant_limits():
-    ruckig = pytest.importorskip("ruckig")
+    pytest.importorskip("ruckig")
     rng = np.random.default_rng(11)
     compared = 0
     for _ in range(40):
@@ -138,19 +139,12 @@ def test_ruckig_time_equals_on_constant_limits():
         res = plan_asymmetric(L, vs, ve, SegmentLimits(v_max, a_acc, a_dec, j))
         if not res.ok or res.profile_type is not ProfileType.TYPE_1:
             continue
-        inp = ruckig.InputParameter(1)
-        inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [vs], [0.0]
-        inp.target_position, inp.target_velocity, inp.target_acceleration = [L], [ve], [0.0]
-        inp.max_velocity, inp.max_acceleration, inp.max_jerk = [v_max], [a_acc], [j]
-        inp.min_acceleration = [-a_dec]
-        traj = ruckig.Trajectory(1)
-        assert ruckig.Ruckig(1).calculate(inp, traj) == ruckig.Result.Working
-        t = np.linspace(0, traj.duration, 400)
-        vel = np.array([traj.at_time(ti)[1][0] for ti in t])
-        if vel.min() < -1e-9:
+        t_ruckig, v_min = ruckig_profile(L, vs, ve, v_max, a_acc, a_dec, j, samples=400)
+        assert t_ruckig is not None, "Ruckig found no trajectory"
+        if v_min < -1e-9:
             continue
         compared += 1
-        assert res.profile.duration == pytest.approx(traj.duration, rel=1e-6)
+        assert res.profile.duration == pytest.approx(t_ruckig, rel=1e-6)
     assert compared >= 15
 
 

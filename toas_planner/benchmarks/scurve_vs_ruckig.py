@@ -31,8 +31,35 @@ N_VLIM = 60
 SEED = 20261212
 
 
-def _ruckig_profile(L: float, vs: float, ve: float, v_max: float, a_acc: float, a_dec: float,
-                    j_max: float) -> tuple[float | None, float]:
+def ruckig_profile(L: float, vs: float, ve: float, v_max: float, a_acc: float, a_dec: float,
+                   j_max: float, samples: int = 1001) -> tuple[float | None, float]:
+    """Return Ruckig's time-optimal duration of one rest-acceleration segment.
+
+    The reference the S-curve engine is compared with: Ruckig solves the
+    same single-axis problem (from ``vs`` to ``ve`` over ``L`` at zero
+    acceleration at both ends) with constant limits.
+
+    Parameters
+    ----------
+    L : float
+        Segment length (m), > 0.
+    vs, ve : float
+        Start and end speeds (m/s).
+    v_max, a_acc, a_dec, j_max : float
+        Speed, acceleration, deceleration and jerk limits (m/s, m/s^2,
+        m/s^2, m/s^3), > 0.
+    samples : int
+        Points of Ruckig's trajectory at which its lowest speed is read.
+
+    Returns
+    -------
+    duration : float or None
+        Ruckig's duration (s); None when it reports no solution.
+    v_min : float
+        The lowest speed over ``samples`` points (m/s; < 0 where Ruckig's
+        optimum moves backwards, which an S-curve along a path cannot), nan
+        without a solution.
+    """
     import ruckig
 
     inp = ruckig.InputParameter(1)
@@ -43,7 +70,7 @@ def _ruckig_profile(L: float, vs: float, ve: float, v_max: float, a_acc: float, 
     traj = ruckig.Trajectory(1)
     if ruckig.Ruckig(1).calculate(inp, traj) != ruckig.Result.Working:
         return None, np.nan
-    t = np.linspace(0.0, traj.duration, 1001)
+    t = np.linspace(0.0, traj.duration, samples)
     v_min = min(traj.at_time(float(ti))[1][0] for ti in t)
     return traj.duration, v_min
 
@@ -57,7 +84,7 @@ def _constant_limits(rng: np.random.Generator) -> dict[str, Any]:
         j_max = rng.uniform(0.5, 30.0)
         L = float(np.exp(rng.uniform(np.log(0.005), np.log(3.0))))
         vs, ve = rng.uniform(0.0, v_max, 2)
-        t_ref, v_min = _ruckig_profile(L, vs, ve, v_max, a_acc, a_dec, j_max)
+        t_ref, v_min = ruckig_profile(L, vs, ve, v_max, a_acc, a_dec, j_max)
         if t_ref is None or v_min < -1e-9:
             skipped_backwards += 1
             continue
