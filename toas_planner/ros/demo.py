@@ -32,11 +32,10 @@ from toas_planner.path.library import load_curve  # noqa: E402
 from toas_planner.runtime.processes import ManagedProcess  # noqa: E402
 from toas_planner.resources import config_path  # noqa: E402
 from toas_planner.ros import interfaces as ifc  # noqa: E402
-from toas_planner.ros.execute_client import (ExecuteError, execute_path, spin_until,  # noqa: E402
-                                             make_goal)
+from toas_planner.ros.client_tools import (DiagnosticsWatch, call_service,  # noqa: E402
+                                           spin_until)
+from toas_planner.ros.execute_client import ExecuteError, execute_path, make_goal  # noqa: E402
 from builtin_interfaces.msg import Duration, Time  # noqa: E402
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from rclpy.client import Client  # noqa: E402
 from rclpy.executors import Executor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
@@ -67,44 +66,25 @@ class DemoError(Exception):
 PROGRESS_STEP = 0.1
 
 
-class _Monitor:
-    """Collects what the demo watches on the bus."""
+class _Monitor(DiagnosticsWatch):
+    """Collects what the demo watches on the bus (the diagnostics, see the base)."""
 
     def __init__(self, node: Node) -> None:
+        super().__init__(node)
         self.commands: list[JointState] = []
         self.states: list[JointState] = []
-        self.planner_status: dict[str, str] | None = None
-        # status name -> (status message, its key/values)
-        self.drives: dict[str, tuple[str, dict[str, str]]] = {}
         self.planned: JointTrajectory | None = None
         ifc.subscription(node, ifn.PLANNED_TRAJECTORY, self._on_planned)
         ifc.subscription(node, ifn.JOINT_COMMANDS, self.commands.append, depth=MONITOR_DEPTH)
         ifc.subscription(node, ifn.JOINT_STATES, self.states.append, depth=MONITOR_DEPTH)
-        ifc.subscription(node, ifn.DIAGNOSTICS, self._on_diagnostics)
 
     def _on_planned(self, msg: JointTrajectory) -> None:
         self.planned = msg
-
-    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
-        for status in msg.status:
-            values = {kv.key: kv.value for kv in status.values}
-            if status.name.startswith("toas_planner"):
-                self.planner_status = values
-            elif status.name.startswith("servo_bridge"):
-                self.drives[status.name] = (status.message, values)
 
 
 def _spin_until(executor: Executor, predicate: Callable[[], bool], timeout: float,
                 what: str) -> None:
     spin_until(executor, predicate, timeout, what, error=DemoError)
-
-
-def _call(executor: Executor, client: Client, request: Any, timeout: float, what: str) -> Any:
-    if not client.wait_for_service(timeout_sec=STARTUP_TIMEOUT_S):
-        raise DemoError(f"{client.srv_name} not available ({what})")
-    future = client.call_async(request)
-    _spin_until(executor, future.done, timeout, what)
-    return future.result()
 
 
 def _stamp_s(stamp: Time | Duration) -> float:
@@ -187,12 +167,13 @@ def run_demo(path: str = "diamond", limits: str = "simulation", method: str = "t
                 if time.monotonic() > deadline:
                     raise DemoError(f"{client.srv_name} not available after "
                                     f"{STARTUP_TIMEOUT_S:.0f} s")
-        enabled = _call(executor, enable, Trigger.Request(), 30.0, "enabling the drives")
+        enabled = call_service(executor, enable, Trigger.Request(), 30.0, "enabling the drives",
+                               DemoError, service_timeout=STARTUP_TIMEOUT_S)
         if not enabled.success:
             raise DemoError(f"servo_bridge refused to enable: {enabled.message}")
         log(f"demo: drives enabled; planning {path} ({method}, {limits} limits)")
         _spin_until(executor, lambda: len(monitor.drives) > 0, 10.0, "bridge diagnostics")
-        received_before = _commands_received(monitor)
+        received_before = monitor.commands_received()
         log(f"demo: sending {ifn.EXECUTE_PATH.name} goal (planning inside the goal)")
         shown = [-1]
 
@@ -230,9 +211,8 @@ def run_demo(path: str = "diamond", limits: str = "simulation", method: str = "t
                                 planning_time=result.planning_time, segments=result.segments,
                                 path_length=result.path_length, trajectory=monitor.planned)
         status = dict(monitor.planner_status or {})  # (set: waited for above)
-        received = _commands_received(monitor) - received_before
-        faults = {name: msg for name, (msg, values) in monitor.drives.items()
-                  if values.get("fault_active") == "true"}
+        received = monitor.commands_received() - received_before
+        faults = monitor.faults()
         summary = _summary(response, status, received, monitor, curve, faults, out_dir,
                            analyse_bag)
         if summary.get("commands_late"):
@@ -263,11 +243,6 @@ class _PlanFigures:
         self.segments = segments
         self.path_length = path_length
         self.trajectory = trajectory
-
-
-def _commands_received(monitor: _Monitor) -> int:
-    counts = [int(values.get("commands_received", 0)) for _, values in monitor.drives.values()]
-    return max(counts) if counts else 0
 
 
 def _summary(response: _PlanFigures, status: dict[str, str], received: int, monitor: _Monitor,

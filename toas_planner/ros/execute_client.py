@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 
 from toas_planner import interface_names as ifn
 from toas_planner.ros import interfaces as ifc
+from toas_planner.ros.client_tools import spin_until
 from toas_planner.path.nurbs import NurbsCurve
 from toas_planner.ros.conversions import plan_request
 
@@ -62,16 +63,6 @@ def make_goal(curve: NurbsCurve, method: str = "toas", limits: str = "",
     return goal
 
 
-def spin_until(executor: "Executor", predicate: Callable[[], bool], timeout: float, what: str,
-               error: type[Exception] | None = None) -> None:
-    """Spin until ``predicate()`` holds; after ``timeout`` s raise ``error`` (ExecuteError)."""
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > deadline:
-            raise (error or ExecuteError)(f"timed out after {timeout:.0f} s waiting for {what}")
-        executor.spin_once(timeout_sec=0.05)
-
-
 def execute_path(node: "Node", executor: "Executor", goal: "ExecutePath.Goal",
                  on_feedback: "Callable[[ExecutePath.Feedback], object] | None" = None,
                  timeout: float = 600.0, server_timeout: float = 60.0,
@@ -114,7 +105,7 @@ def execute_path(node: "Node", executor: "Executor", goal: "ExecutePath.Goal",
             on_feedback(message.feedback)
 
     sent = client.send_goal_async(goal, feedback_callback=feedback)
-    spin_until(executor, sent.done, server_timeout, "the goal's acceptance")
+    spin_until(executor, sent.done, server_timeout, "the goal's acceptance", ExecuteError)
     handle = sent.result()
     if not handle.accepted:
         return ExecuteOutcome(result=None, feedback=tuple(received), status="REJECTED",

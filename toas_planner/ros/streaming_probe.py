@@ -34,7 +34,6 @@ from toas_planner.runtime.dds_env import apply_loopback_env
 apply_loopback_env()
 
 import rclpy  # noqa: E402
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from rclpy.client import Client  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
@@ -43,6 +42,8 @@ from std_srvs.srv import Trigger  # noqa: E402
 from toas_planner import interface_names as ifn  # noqa: E402
 from toas_planner.path.library import load_curve  # noqa: E402
 from toas_planner.ros import interfaces as ifc  # noqa: E402
+from toas_planner.ros.client_tools import (DiagnosticsWatch, call_service,  # noqa: E402
+                                           spin_until)
 from toas_planner.ros.conversions import plan_request  # noqa: E402
 
 
@@ -50,17 +51,15 @@ class ProbeError(Exception):
     """A step of the probe failed; the message says which."""
 
 
-class _Probe:
-    """The probe's node, executor and what it saw on the bus."""
+class _Probe(DiagnosticsWatch):
+    """The probe's node, executor and what it saw on the bus (diagnostics: the base)."""
 
     def __init__(self, node: Node) -> None:
+        super().__init__(node)
         self.node = node
         self.stamp_ns: list[int] = []
         self.arrival_ns: list[int] = []
-        self.planner_status: dict[str, str] | None = None
-        self.drives: dict[str, dict[str, str]] = {}  # status name -> its key/values
         ifc.subscription(node, ifn.JOINT_COMMANDS, self._on_command)
-        ifc.subscription(node, ifn.DIAGNOSTICS, self._on_diagnostics)
         self.executor = rclpy.executors.SingleThreadedExecutor()
         self.executor.add_node(node)
 
@@ -69,34 +68,13 @@ class _Probe:
         self.arrival_ns.append(time.time_ns())
         self.stamp_ns.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
 
-    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
-        for status in msg.status:
-            values = {kv.key: kv.value for kv in status.values}
-            if status.name.startswith("toas_planner"):
-                self.planner_status = values
-            elif status.name.startswith("servo_bridge"):
-                self.drives[status.name] = values
-
     def spin_until(self, predicate: Callable[[], bool], timeout: float, what: str) -> None:
         """Spin until ``predicate()`` holds; raise ProbeError after ``timeout`` s."""
-        deadline = time.monotonic() + timeout
-        while not predicate():
-            if time.monotonic() > deadline:
-                raise ProbeError(f"timed out after {timeout:.0f} s waiting for {what}")
-            self.executor.spin_once(timeout_sec=0.05)
+        spin_until(self.executor, predicate, timeout, what, ProbeError)
 
     def call(self, client: Client, request: Any, timeout: float, what: str) -> Any:
         """Call a service and return its response (ProbeError after ``timeout`` s)."""
-        if not client.wait_for_service(timeout_sec=timeout):
-            raise ProbeError(f"{client.srv_name} not available ({what})")
-        future = client.call_async(request)
-        self.spin_until(future.done, timeout, what)
-        return future.result()
-
-    def bridge_received(self) -> int:
-        """Return the most commands any drive counted as received."""
-        counts = [int(v.get("commands_received", 0)) for v in self.drives.values()]
-        return max(counts) if counts else 0
+        return call_service(self.executor, client, request, timeout, what, ProbeError)
 
 
 def run_probe(path: str, method: str, limits: str,
@@ -137,7 +115,7 @@ def run_probe(path: str, method: str, limits: str,
         # The planner must see this probe's subscription before it streams.
         probe.spin_until(lambda: node.count_publishers(ifn.JOINT_COMMANDS.name) > 0, 30.0,
                          "the /joint_commands publisher")
-        received_before = probe.bridge_received()
+        received_before = probe.commands_received()
         request = plan_request(load_curve(path), method, limits, execute=True)
         response = probe.call(plan, request, 600.0, "planning")
         if not response.success:
@@ -152,12 +130,11 @@ def run_probe(path: str, method: str, limits: str,
         probe.spin_until(finished, response.duration + 60.0, "the end of the execution")
         settle_end = time.monotonic() + 1.0
         probe.spin_until(lambda: time.monotonic() > settle_end, 5.0, "settling")
-        faults = sorted(name for name, values in probe.drives.items()
-                        if values.get("fault_active") == "true")
+        faults = sorted(probe.faults())
         return {"planned": planned, "duration_s": response.duration,
                 "planning_time_s": response.planning_time,
                 "planner_status": dict(probe.planner_status or {}),
-                "bridge_commands_received": probe.bridge_received() - received_before,
+                "bridge_commands_received": probe.commands_received() - received_before,
                 "bridge_faults": faults,
                 "stamp_ns": probe.stamp_ns, "arrival_ns": probe.arrival_ns}
     finally:

@@ -1,0 +1,122 @@
+"""What the programs that drive the nodes share: wait by spinning, call, read diagnostics.
+
+``toas demo``, ``toas execute`` (:mod:`toas_planner.ros.execute_client`) and the
+streaming benchmark's probe each spin their own node on their own executor;
+every wait here is a condition with a deadline, and a missed deadline raises
+the caller's error type naming what was awaited.
+"""
+
+import time
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+from toas_planner import interface_names as ifn
+from toas_planner.ros import interfaces as ifc
+
+if TYPE_CHECKING:  # rclpy is imported after the loopback DDS environment is applied
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.client import Client
+    from rclpy.executors import Executor
+    from rclpy.node import Node
+
+
+def spin_until(executor: "Executor", predicate: Callable[[], bool], timeout: float, what: str,
+               error: type[Exception] = TimeoutError) -> None:
+    """Spin ``executor`` until ``predicate()`` holds.
+
+    Parameters
+    ----------
+    executor : rclpy.executors.Executor
+        The executor of the caller's node.
+    predicate : callable
+        ``predicate() -> bool``, checked between spins.
+    timeout : float
+        Deadline (s).
+    what : str
+        What is awaited, for the error message.
+    error : type of Exception
+        Raised when the deadline passes.
+    """
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise error(f"timed out after {timeout:.0f} s waiting for {what}")
+        executor.spin_once(timeout_sec=0.05)
+
+
+def call_service(executor: "Executor", client: "Client", request: Any, timeout: float,
+                 what: str, error: type[Exception] = TimeoutError,
+                 service_timeout: float | None = None) -> Any:
+    """Call a service and return its response, spinning ``executor`` meanwhile.
+
+    Parameters
+    ----------
+    executor : rclpy.executors.Executor
+        The executor of the client's node.
+    client : rclpy.client.Client
+        The service client.
+    request : Any
+        The request message.
+    timeout : float
+        Deadline for the response (s).
+    what : str
+        What the call is for, for the error message.
+    error : type of Exception
+        Raised when the service is not there or the response is late.
+    service_timeout : float, optional
+        Longest wait for the service to appear (s); default ``timeout``.
+
+    Returns
+    -------
+    Any
+        The response message.
+    """
+    wait_s = timeout if service_timeout is None else service_timeout
+    if not client.wait_for_service(timeout_sec=wait_s):
+        raise error(f"{client.srv_name} not available ({what})")
+    future = client.call_async(request)
+    spin_until(executor, future.done, timeout, what, error)
+    return future.result()
+
+
+class DiagnosticsWatch:
+    """The last ``/diagnostics`` of the planner and of each drive of the servo bridge.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node the subscription is created on (its executor delivers).
+
+    Attributes
+    ----------
+    planner_status : dict or None
+        Key/values of the planner's last status; None before the first.
+    drives : dict
+        Status name -> (status message, its key/values) of each drive.
+    """
+
+    def __init__(self, node: "Node") -> None:
+        self.planner_status: dict[str, str] | None = None
+        self.drives: dict[str, tuple[str, dict[str, str]]] = {}
+        ifc.subscription(node, ifn.DIAGNOSTICS, self._on_diagnostics)
+
+    def _on_diagnostics(self, msg: "DiagnosticArray") -> None:
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if status.name.startswith("toas_planner"):
+                self.planner_status = values
+            elif status.name.startswith("servo_bridge"):
+                self.drives[status.name] = (status.message, values)
+
+    def commands_received(self) -> int:
+        """Return the most commands any drive counted as received (0 before any status)."""
+        counts = [int(values.get("commands_received", 0)) for _, values in self.drives.values()]
+        return max(counts) if counts else 0
+
+    def faults(self) -> dict[str, str]:
+        """Return status name -> message of every drive that shows an active fault."""
+        return {name: message for name, (message, values) in self.drives.items()
+                if values.get("fault_active") == "true"}
+
+
+__all__ = ["spin_until", "call_service", "DiagnosticsWatch"]
