@@ -394,7 +394,7 @@ def _dense_hit(x: float, v: float, a: float, guess: int, has_v_lim: bool, v_off:
                xp: np.ndarray, fp: np.ndarray, limit: float, has_rate: bool, r_off: float,
                s_lo: float, h: float, count: int, table: np.ndarray,
                n: int) -> Tuple[bool, int]:
-    """Return ``(hit, guess)``: the state breaks ``v_lim * limit`` or the rate table's ``limit``."""
+    """Return ``(hit, guess)``: the state breaks ``v_lim * limit`` or the rate table's limit."""
     hit = False
     if has_v_lim:
         v_lim, guess = _interp(v_off + x, xp, fp, guess)
