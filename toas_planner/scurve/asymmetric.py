@@ -549,14 +549,17 @@ def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimit
                 ranked.append(best)
         ranked.extend(seeds)
         refined = False
-        # The ranked candidates fitted and tested as one population (each
-        # row's outcome is its own); counted as if one at a time, up to the
-        # one the loop stops at.
+        # The first ranked candidate alone (it usually passes), the others
+        # as one population (each row's outcome is its own: in a search
+        # that finds no profile, every one is tested); counted as if one at
+        # a time, up to the one the loop stops at.
         count = evaluator.count
-        if ranked:
-            cands, ok = evaluator.fit(np.array(ranked, dtype=float))
-        for r in range(len(ranked)):
-            evaluator.count = count + r + 1
+        for k in range(len(ranked)):
+            if k < 2:
+                part = ranked[:1] if k == 0 else ranked[1:]
+                cands, ok = evaluator.fit(np.array(part, dtype=float))
+            r = k - (k > 0)
+            evaluator.count = count + k + 1
             if not ok[r]:
                 continue
             # The violating times are needed only to refine the sample plan.
