@@ -177,3 +177,98 @@ def test_the_following_check_judges_a_joint_state_by_its_stamp_not_by_its_arriva
     # Before the first command's stamp (at rest before the stream): command 0.
     assert check(-50, sent_q[0]) == ""
     assert "joint1" in check(-50, [0.7, 0.0])
+
+
+def _publish_enabled_drives(ros_node):
+    """Report every drive Operation Enabled on /diagnostics at 10 Hz while ``ros_node`` spins.
+
+    A bridge whose diagnostics arrive but whose /joint_states do not: the
+    planner then lacks only the measured joints.
+    """
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from toas_planner import interface_names as ifn
+    from toas_planner.ros import interfaces as ifc
+    from toas_planner.ros.planner_node import DRIVE_STATUS_PREFIX
+
+    publisher = ifc.publisher(ros_node, ifn.DIAGNOSTICS)
+    msg = DiagnosticArray(status=[
+        DiagnosticStatus(name=f"{DRIVE_STATUS_PREFIX}joint{i}",
+                         values=[KeyValue(key="state", value="Operation Enabled")])
+        for i in range(1, 10)])
+    return ros_node.create_timer(0.1, lambda: publisher.publish(msg))
+
+
+def test_execute_without_measured_joints_is_refused_and_nothing_is_streamed(
+        launch_node, ros_node, tmp_path):
+    """With drive feedback required, no /joint_states: no execution, not one without approach."""
+    from action_msgs.msg import GoalStatus
+    from test_execute_action import SEND_GOAL, GoalRun, Result, diamond_goal
+    from toas_planner import interface_names as ifn
+    from toas_planner.ros import interfaces as ifc
+
+    launch_node(PLANNER, "--ros-args", "--params-file", str(PLANNER_PARAMS),
+                "-p", f"bag_directory:={tmp_path / 'bags'}", wait_services=[PLAN, SEND_GOAL])
+    watcher = Watcher(ros_node)
+    # No bridge at all: both parts of the feedback are missing, each named.
+    response = call_service(ros_node, watcher.plan, diamond_request("bla"), timeout=120)
+    print(f"\nno bridge: {response.message}")
+    assert not response.success
+    assert response.message.startswith("drives not enabled (joint1: no report"), \
+        response.message
+    assert "no /joint_states received" in response.message
+    # Drives reported enabled, joint states absent: refused for the joints alone.
+    _publish_enabled_drives(ros_node)
+    assert watcher.wait_drives(in_state("Operation Enabled"), timeout=30)
+    response = call_service(ros_node, watcher.plan, diamond_request("bla"), timeout=120)
+    print(f"no /joint_states: {response.message}")
+    assert not response.success
+    assert response.message.startswith("no /joint_states received; is the servo bridge "
+                                       "running?"), response.message
+    client = ifc.action_client(ros_node, ifn.EXECUTE_PATH)
+    assert client.wait_for_server(timeout_sec=30)
+    run = GoalRun(ros_node, client, diamond_goal())
+    assert run.handle.accepted
+    status, result = run.wait()
+    print(f"execute_path: {result.message}")
+    assert status == GoalStatus.STATUS_ABORTED and result.status == Result.STATUS_ABORTED
+    assert result.message.startswith("not executed: no /joint_states received"), result.message
+    assert not run.feedback and result.bag == ""
+    assert watcher.commands == []
+    assert not (tmp_path / "bags").exists() or not any((tmp_path / "bags").iterdir())
+
+
+def test_open_loop_execute_without_joint_states_says_it_has_no_approach(
+        launch_node, ros_node, tmp_path):
+    """require_drive_feedback false, no bridge: streamed from the first sample, and said so."""
+    from action_msgs.msg import GoalStatus
+    from test_execute_action import SEND_GOAL, GoalRun, Result, diamond_goal
+    from toas_planner import interface_names as ifn
+    from toas_planner.ros import interfaces as ifc
+
+    launch_node(PLANNER, "--ros-args", "--params-file", str(PLANNER_PARAMS),
+                "-p", f"bag_directory:={tmp_path / 'bags'}",
+                "-p", "require_drive_feedback:=false", wait_services=[PLAN, SEND_GOAL])
+    watcher = Watcher(ros_node)
+    response = call_service(ros_node, watcher.plan, diamond_request("bla"), timeout=120)
+    print(f"\n~/plan: {response.message}")
+    assert response.success, response.message
+    assert "; executing (no approach move: no /joint_states received" in response.message
+    assert spin_until(ros_node, lambda: len(watcher.commands) > 0, 60)
+
+    def idle():
+        entry = watcher.status.get(STREAMER)
+        return entry is not None and entry[1].get("busy") == "false" and "sent" in entry[1]
+
+    assert spin_until(ros_node, idle, 120), watcher.status.get(STREAMER)
+    values = watcher.status[STREAMER][1]
+    assert values["no_approach"].startswith("no approach move: no /joint_states received")
+    # The stream was the trajectory's own samples, none of an approach move.
+    assert values["samples"] == values["planned"] == str(len(response.trajectory.points))
+    assert values["approach_s"] == "0.0"
+    client = ifc.action_client(ros_node, ifn.EXECUTE_PATH)
+    assert client.wait_for_server(timeout_sec=30)
+    status, result = GoalRun(ros_node, client, diamond_goal()).wait()
+    print(f"execute_path: {result.message}")
+    assert status == GoalStatus.STATUS_SUCCEEDED and result.status == Result.STATUS_SUCCEEDED
+    assert "+ approach 0.000 s" in result.message
+    assert "; no approach move: no /joint_states received" in result.message

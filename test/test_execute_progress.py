@@ -34,3 +34,19 @@ def test_a_measurement_still_on_the_approach_is_not_judged_against_the_path():
     # Without a stamp the command's sample decides, as before.
     assert progress.progress(k, k * TS, 1.0, q_off, q_off, 1.0).path_deviation == expected
     assert math.isnan(progress.progress(10, 10 * TS, 1.0, q_off, q_off, 1.0).path_deviation)
+
+
+def test_the_outcome_of_a_run_with_no_joint_states_measured_has_only_the_commands():
+    """Open loop without a bridge: no measurement, and the outcome says so (NaN, 0 samples)."""
+    robot, progress = _progress(n_approach=0)
+    k = np.arange(100)
+    q = np.tile(robot.home_configuration(), (k.size, 1))
+    # What execute_action hands over when run["measured"] stayed empty.
+    measured = []
+    outcome = progress.outcome(k * TS, q, k * TS, np.array([t for t, _ in measured]),
+                               np.array([q for _, q in measured]))
+    assert outcome.samples == 0
+    assert outcome.execution_time == 99 * TS
+    assert outcome.arc_length == progress.arc_length_at(99 * TS)
+    assert math.isnan(outcome.max_path_deviation) and math.isnan(outcome.max_tracking_error)
+    assert math.isnan(outcome.final_distance_to_end)

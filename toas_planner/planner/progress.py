@@ -211,9 +211,10 @@ class PathProgress:
         arc = self.arc_length_at(float(command_tau[-1])) if command_tau.size else 0.0
         duration = float(command_t[-1] - command_t[0]) if command_t.size else 0.0
         measured_t = np.asarray(measured_t, dtype=float).reshape(-1)
-        measured_q = np.asarray(measured_q, dtype=float).reshape(len(measured_t), -1)
         if command_t.size < 2 or measured_t.size == 0:
+            # Nothing measured (open loop, no bridge): (0, n) has no shape to infer.
             return Outcome(arc, duration, float("nan"), float("nan"), float("nan"), 0)
+        measured_q = np.asarray(measured_q, dtype=float).reshape(len(measured_t), -1)
         error = tracking_error(self.robot, measured_t, measured_q, command_t, command_q,
                                self.path_points)
         # The path deviation counts from the first command on the path (the

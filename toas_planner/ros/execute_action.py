@@ -261,24 +261,25 @@ class ExecutePathServer:
                        bag=node.execution_bag, **planning)
         failure = run.get("failure") or (report.error if report is not None else "")
         where = (f"at s = {outcome.arc_length:.4f} m of {progress.path_length:.4f} m")
-        if failure:
-            return self._finish(goal_handle, Result.STATUS_ABORTED,
-                                f"aborted: {failure} ({where})", **figures)
         if not reason and run["stop_message"]:
             # Stopped by ~/stop or a signal to the node, not by this goal's client.
             reason, status = "aborted: stopped by ~/stop", Result.STATUS_ABORTED
-        if reason:
+        if failure:
+            status, message = Result.STATUS_ABORTED, f"aborted: {failure} ({where})"
+        elif reason:
             message = f"{reason}: came to rest {where}; {run['stop_message']}"
-            return self._finish(goal_handle, status, message, **figures)
-        if outcome.samples and outcome.final_distance_to_end > goal_tol:
-            return self._finish(goal_handle, Result.STATUS_ABORTED,
-                                f"goal_tolerance: the tool ended "
-                                f"{outcome.final_distance_to_end:.4f} m from the path's end "
-                                f"(tolerance {goal_tol:g} m)", **figures)
-        measured_note = "" if outcome.samples else " (no /joint_states measured)"
-        approach = run["n_approach"] * node.config.sample_period
-        return self._finish(
-            goal_handle, Result.STATUS_SUCCEEDED,
-            f"succeeded: {progress.path_length:.4f} m in {outcome.execution_time:.3f} s "
-            f"(planned {planned:.3f} s + approach {approach:.3f} s), max path deviation "
-            f"{outcome.max_path_deviation:.3e} m{measured_note}", **figures)
+        elif outcome.samples and outcome.final_distance_to_end > goal_tol:
+            status, message = Result.STATUS_ABORTED, (
+                f"goal_tolerance: the tool ended {outcome.final_distance_to_end:.4f} m from "
+                f"the path's end (tolerance {goal_tol:g} m)")
+        else:
+            measured_note = "" if outcome.samples else " (no /joint_states measured)"
+            approach = run["n_approach"] * node.config.sample_period
+            message = (f"succeeded: {progress.path_length:.4f} m in "
+                       f"{outcome.execution_time:.3f} s (planned {planned:.3f} s + approach "
+                       f"{approach:.3f} s), max path deviation "
+                       f"{outcome.max_path_deviation:.3e} m{measured_note}")
+        if run["no_approach"]:
+            # Open loop without a measured pose: the start was a step, whatever the outcome.
+            message += f"; {run['no_approach']}"
+        return self._finish(goal_handle, status, message, **figures)

@@ -100,9 +100,14 @@ if TYPE_CHECKING:
 
 #: Drive diagnostics (servo bridge, 10 Hz) older than this count as missing (s).
 DRIVE_STATE_MAX_AGE_S = 2.0
-#: Longest an execute waits for the drives to report Operation Enabled (s):
-#: an enable just requested takes a few servo cycles and one diagnostics period.
-DRIVES_ENABLED_WAIT_S = 3.0
+#: Longest an execute that requires drive feedback waits for it (s): every
+#: drive reporting Operation Enabled (an enable just requested takes a few
+#: servo cycles and one 10 Hz diagnostics period) and a /joint_states younger
+#: than ``feedback_timeout`` (200 Hz). A healthy bridge ends the wait at its
+#: next message; the bound only delays the refusal of a missing or disabled
+#: one, so it is generous, for a host loaded enough to hold the bridge or the
+#: poller back for seconds.
+FEEDBACK_WAIT_S = 5.0
 #: History depth of the /joint_commands writer (5 s at 200 Hz).
 COMMAND_WRITER_DEPTH = 1000
 #: Commands a measured pose is compared with: those due in this many s up to its stamp.
@@ -111,7 +116,8 @@ FEEDBACK_WINDOW_S = 2.0
 DRIVE_STATUS_PREFIX = "servo_bridge: "
 #: The arm counts as at a trajectory's start within this (rad, every joint).
 APPROACH_TOLERANCE_RAD = 1e-3
-#: Seconds an execute waits for a first /joint_states (there may be no bridge).
+#: Seconds an open-loop execute (``require_drive_feedback`` false: there may
+#: be no bridge) waits for a /joint_states to approach the start from.
 JOINT_STATE_WAIT_S = 1.0
 #: Seconds between two takes of /joint_states and /diagnostics while no
 #: command streams (while one does, the streaming thread takes them).
@@ -141,7 +147,9 @@ class StreamRun(TypedDict):
     (N,) arc length (m, 0 during the approach). ``stamps`` holds (stamp ns,
     sent ns) per command sent, ``sent_q``/``sent_qd`` (n,) each and
     ``sent_tau`` (s, the warped clock) what was sent, ``measured``
-    (stamp s, (n,) rad) the joint states received. ``stop_s`` is where a
+    (stamp s, (n,) rad) the joint states received. ``no_approach`` says why
+    an open-loop run starts without the approach move ('' otherwise; with
+    ``n_approach`` 0 the arm stood at the start). ``stop_s`` is where a
     controlled stop comes to rest (m); ``report`` is set when the stream ends.
     """
 
@@ -156,6 +164,7 @@ class StreamRun(TypedDict):
     sent_tau: list[float]
     measured: list[tuple[float, np.ndarray]]
     n_approach: int
+    no_approach: str
     stamp0_ns: int
     trajectory: Trajectory
     curve: NurbsCurve | None
@@ -177,6 +186,7 @@ class ExecutionStatus(TypedDict):
     bag: str
     started: float
     report: StreamReport | None
+    no_approach: NotRequired[str]
     stop: NotRequired[str]
     failure: NotRequired[str]
     bag_status: NotRequired[str]
@@ -280,8 +290,8 @@ class PlannerNode(Node):
         self._pub_commands = ifc.publisher(self, ifn.JOINT_COMMANDS,
                                            depth=COMMAND_WRITER_DEPTH)
         self._pub_diagnostics = ifc.publisher(self, ifn.DIAGNOSTICS)
-        self._measured_q: np.ndarray | None = None
-        # (_measured_q, header stamp ns of the joint state it came from).
+        # (positions (n,) rad, header stamp ns) of the last joint state: one
+        # attribute, so a reader on another thread gets a matching pair.
         self._measured: tuple[np.ndarray | None, int] = (None, 0)
         self._measured_at = -math.inf
         # joint -> (CiA 402 state, monotonic time seen)
@@ -289,7 +299,9 @@ class PlannerNode(Node):
         # The drives' feedback is taken, not called back: no executor wakes
         # for the 200 Hz /joint_states (see toas_planner.ros.polled); the
         # streaming thread takes it after each send, a poller otherwise.
-        self._feedback_lock = threading.Lock()
+        # Held while one of them takes; the poller notifies an execute
+        # waiting for the feedback (_wait_feedback) after each take.
+        self._feedback_lock = threading.Condition(threading.Lock())
         # (names as received, their index of each joint)
         self._state_names: tuple[list[str], np.ndarray] | None = None
         self._state_sub = polled_subscription(
@@ -519,6 +531,8 @@ class PlannerNode(Node):
                 response.message = why
             else:
                 response.message += "; executing"
+                if run is not None and run["no_approach"]:
+                    response.message += f" ({run['no_approach']})"
                 if job is not None:
                     job.run = run
 
@@ -744,7 +758,12 @@ class PlannerNode(Node):
             time.sleep(FEEDBACK_POLL_S)
 
     def _take_feedback(self, block: bool = True) -> None:
-        """Handle the /joint_states and /diagnostics waiting; skip if another thread is at it."""
+        """Handle the /joint_states and /diagnostics waiting; skip if another thread is at it.
+
+        A blocking take (the poller's, or a waiting execute's) also wakes
+        :meth:`_wait_feedback`; the streaming thread's non-blocking one does
+        not, as nothing waits while commands stream.
+        """
         if not self._feedback_lock.acquire(blocking=block):
             return
         try:
@@ -752,6 +771,8 @@ class PlannerNode(Node):
                 self._on_joint_state(msg)
             for msg, _ in take(self._diagnostics_sub):
                 self._on_diagnostics(msg)
+            if block:
+                self._feedback_lock.notify_all()
         except RCLError:  # the context is shutting down
             pass
         finally:
@@ -768,17 +789,16 @@ class PlannerNode(Node):
                 return
             names = self._state_names = (list(msg.name), np.array(
                 [by_name[name] for name in self.joint_names]))
-        self._measured_q = np.frombuffer(msg.position, dtype=float)[names[1]]
+        q = np.frombuffer(msg.position, dtype=float)[names[1]]
         stamp = msg.header.stamp
-        # One attribute: a reader on another thread gets a matching pair.
-        self._measured = (self._measured_q, stamp.sec * 1_000_000_000 + stamp.nanosec)
+        self._measured = (q, stamp.sec * 1_000_000_000 + stamp.nanosec)
         self._measured_at = time.monotonic()
         run = self._run
         # Kept for the goal's result (tracking error, path deviation),
         # bounded by the run's own length plus its settle time.
         if run is not None and not run["closed"].is_set() and \
                 len(run["measured"]) < 2 * len(run["sent_q"]) + 10000:
-            run["measured"].append((stamp.sec + 1e-9 * stamp.nanosec, self._measured_q))
+            run["measured"].append((stamp.sec + 1e-9 * stamp.nanosec, q))
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         """Keep each drive's last reported CiA 402 state (the bridge's diagnostics)."""
@@ -793,31 +813,61 @@ class PlannerNode(Node):
         now = time.monotonic()
         bad = []
         for name in self.joint_names:
-            state, seen = self._drive_states.get(name, ("no report", -math.inf))
+            state, seen = self._drive_states.get(name, ("no report", now))
             if now - seen > DRIVE_STATE_MAX_AGE_S:
                 state = "no recent report"
             if state != "Operation Enabled":
                 bad.append(f"{name}: {state}")
         return ", ".join(bad)
 
-    def _wait_drives_enabled(self) -> str:
-        """Wait (bounded) for the drives to report Operation Enabled; return why not, or ''."""
-        deadline = time.monotonic() + DRIVES_ENABLED_WAIT_S
-        while True:
-            why = self._drives_not_enabled()
-            if not why or time.monotonic() >= deadline:
-                return why
-            time.sleep(0.02)  # the diagnostics arrive on an executor thread
+    def _feedback_missing(self, drives: bool) -> str:
+        """Return what an execute lacks of the drives' feedback, or '' when nothing.
+
+        Parameters
+        ----------
+        drives : bool
+            Whether every drive must report Operation Enabled (on
+            ``/diagnostics``, within ``DRIVE_STATE_MAX_AGE_S``); a joint state
+            received within ``feedback_timeout`` is needed either way, as
+            the streaming thread judges the feedback from its first command.
+        """
+        missing = []
+        if drives:
+            not_enabled = self._drives_not_enabled()
+            if not_enabled:
+                missing.append(f"drives not enabled ({not_enabled})")
+        age = time.monotonic() - self._measured_at
+        if self._measured[0] is None:
+            missing.append("no /joint_states received")
+        elif age > self.config.feedback_timeout:
+            missing.append(f"no /joint_states for {age:.3f} s (feedback_timeout = "
+                           f"{self.config.feedback_timeout:g} s)")
+        return "; ".join(missing)
+
+    def _wait_feedback(self, drives: bool, timeout: float) -> str:
+        """Wait (at most ``timeout`` s) until :meth:`_feedback_missing` is ''; return it.
+
+        Woken by each take of the poller, not by polling the clock. Before a
+        refusal the queued feedback is taken here as well, so a poller held
+        back by a loaded host does not make a healthy bridge look absent.
+        """
+        deadline = time.monotonic() + timeout
+        with self._feedback_lock:
+            while True:
+                missing = self._feedback_missing(drives)
+                remaining = deadline - time.monotonic()
+                if not missing or remaining <= 0.0:
+                    break
+                self._feedback_lock.wait(remaining)
+        if missing:
+            self._take_feedback()
+            missing = self._feedback_missing(drives)
+        return missing
 
     def _approach(self, q_start: np.ndarray, limits: JointLimits) -> ApproachMotion | None:
-        """Return the approach move to ``q_start`` from the measured joints, or None."""
-        deadline = time.monotonic() + JOINT_STATE_WAIT_S
-        while self._measured_q is None and time.monotonic() < deadline:
-            time.sleep(0.01)  # the subscription runs on another executor thread
-        measured = self._measured_q
-        if measured is None:
-            self.get_logger().warning("no /joint_states seen: streaming without an approach")
-            return None
+        """Return the move to ``q_start`` from the last measured joints (None: none needed)."""
+        measured, _ = self._measured
+        assert measured is not None  # _wait_feedback found a joint state
         if np.max(np.abs(measured - q_start)) <= APPROACH_TOLERANCE_RAD:
             return None
         return approach_motion(measured, q_start, limits.velocity, limits.acceleration,
@@ -831,14 +881,23 @@ class PlannerNode(Node):
             if self._streamer.busy:
                 return False, "busy: an execution is running; call ~/stop or wait for it", None
             # Streaming to drives that cannot follow moves nothing (and a lost
-            # enable went unnoticed before): refuse unless they report enabled.
+            # enable went unnoticed before), and without a measured pose the
+            # first command would be a step from wherever the arm stands to
+            # the trajectory's start: refuse unless both are there.
             feedback = self.config.require_drive_feedback
-            if feedback:
-                why = self._wait_drives_enabled()
-                if why:
-                    return False, (f"drives not enabled ({why}); call /servo_bridge/enable "
-                                   "(or set require_drive_feedback false to stream "
-                                   "open-loop)"), None
+            missing = self._wait_feedback(feedback, FEEDBACK_WAIT_S if feedback
+                                          else JOINT_STATE_WAIT_S)
+            if feedback and missing:
+                hint = ("is the servo bridge running?" if "/joint_states" in missing
+                        else "call /servo_bridge/enable")
+                return False, (f"{missing}; {hint} (or set require_drive_feedback false "
+                               f"to stream open-loop)"), None
+            no_approach = ""
+            if missing:
+                no_approach = (f"no approach move: {missing} within {JOINT_STATE_WAIT_S:g} s, "
+                               f"so the stream starts at the trajectory's first sample "
+                               f"wherever the arm stands (require_drive_feedback is false)")
+                self.get_logger().warning(no_approach)
             self._close_bag()
             try:
                 opened = self._open_bag(method)
@@ -854,7 +913,7 @@ class PlannerNode(Node):
             q = np.asarray(traj.q, dtype=float)
             qd = np.asarray(traj.qd, dtype=float)
             s_all = np.asarray(traj.s, dtype=float)
-            approach = self._approach(q[0], limits)
+            approach = None if missing else self._approach(q[0], limits)
             n_approach = 0
             if approach is not None:
                 n_approach = len(approach.q) - 1
@@ -885,7 +944,8 @@ class PlannerNode(Node):
             run: StreamRun = {
                 "q": q, "qd": qd, "s": s_all, "limits": limits, "stamps": sent_stamps_ns,
                 "warp": warp, "sent_q": sent_q, "sent_qd": sent_qd, "sent_tau": sent_tau,
-                "measured": [], "n_approach": n_approach, "stamp0_ns": stamp0_ns,
+                "measured": [], "n_approach": n_approach, "no_approach": no_approach,
+                "stamp0_ns": stamp0_ns,
                 "trajectory": traj, "curve": curve, "stop_message": "", "stop_s": None,
                 "failure": "", "done": threading.Event(), "closed": threading.Event()}
             streamer = self._streamer
@@ -938,6 +998,8 @@ class PlannerNode(Node):
                                "command_lead_s": self.config.command_lead,
                                "bag": str(self._bag.path) if self._bag else "",
                                "started": time.time(), "report": None}
+            if no_approach:
+                self._execution["no_approach"] = no_approach
             self._pending_commands = (self._bag, names, run, sent_stamps_ns)
             self._run = run
             self._streamer.start(warp.max_samples(), send, on_done=self._on_execution_done,
