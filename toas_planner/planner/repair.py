@@ -34,6 +34,7 @@ import numpy as np
 from toas_planner import tolerances
 from toas_planner.kinematics.joint_limits import JointLimits
 from toas_planner.kinematics.joint_path import JointPath
+from toas_planner.planner.boundary_raise import raise_boundary_speeds
 from toas_planner.planner.boundary_scan import max_reachable_speed, scan_boundary_speeds
 from toas_planner.planner.joint_samples import JointSamples, map_to_joints
 from toas_planner.planner.sampling import PathMotion, sample_segments
@@ -204,7 +205,8 @@ class _SpeedCaps:
 
 def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
                         max_iterations: int, require_feasible: bool = True,
-                        local_backoff: bool = False) -> ScheduledMotion:
+                        local_backoff: bool = False,
+                        raise_boundaries: bool = False) -> ScheduledMotion:
     """Run schedule -> 5 ms samples -> verification, repairing violations.
 
     Parameters
@@ -223,6 +225,11 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
         Where a segment cannot be planned, search which of its ends to
         lower and by how much (:func:`_search_backoff`) instead of lowering
         its higher end by :data:`BOUNDARY_BACKOFF` per iteration.
+    raise_boundaries : bool, optional
+        Once a schedule is feasible, raise the boundary speeds it left below
+        their requests where that is faster
+        (:func:`~toas_planner.planner.boundary_raise.raise_boundary_speeds`),
+        keeping the raised schedule only if its samples pass verification.
 
     Returns
     -------
@@ -286,6 +293,9 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
         timings["output"] += time.perf_counter() - t0
         last = ScheduledMotion(report.ok or not require_feasible, "", schedule, motion, joints,
                                report, iteration, vlc.s, v_lim, timings=timings)
+        if report.ok and require_feasible and raise_boundaries:
+            target = np.minimum(_boundary_requests(problem, v_lim), caps.boundary)
+            last = _raised(problem, last, target, plan_segment, timings)
         if report.ok or not require_feasible:
             if not report.ok:
                 first = report.first_violation
@@ -306,6 +316,31 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
     return _with_failure(last, False, (f"no feasible trajectory after {max_iterations} repair "
                                        f"iterations; worst remaining: {first.describe()}"),
                          first, names)
+
+
+def _raised(problem: ScheduleProblem, result: ScheduledMotion, target: np.ndarray,
+            plan_segment: "SegmentPlanner", timings: dict[str, float]) -> ScheduledMotion:
+    """Return ``result`` with its low boundary speeds raised, if that verifies; else ``result``."""
+    assert result.schedule is not None and result.motion is not None  # a verified schedule
+    target = target.copy()
+    target[0], target[-1] = problem.v_start, problem.v_end
+    t0 = time.perf_counter()
+    schedule = raise_boundary_speeds(result.schedule, target, plan_segment, problem.j_max)
+    t1 = time.perf_counter()
+    timings["woa"] += t1 - t0
+    if schedule is result.schedule:
+        return result
+    motion = sample_segments(schedule.profiles, schedule.s_start, problem.path_length,
+                             problem.ts)
+    joints = map_to_joints(problem.joint_path, motion.s, motion.sd, motion.sdd)
+    report = verify_samples(joints.q, problem.ts, problem.limits, s=motion.s, qd=joints.qd,
+                            qdd=joints.qdd)
+    timings["output"] += time.perf_counter() - t1
+    # The sampled duration decides (the continuous one fell, but samples are whole periods).
+    if not report.ok or motion.duration > result.motion.duration:
+        return result
+    return ScheduledMotion(True, "", schedule, motion, joints, report, result.repair_iterations,
+                           result.v_lim_s, result.v_lim, timings=timings)
 
 
 def _with_failure(result: ScheduledMotion, ok: bool, message: str, violation: Violation,

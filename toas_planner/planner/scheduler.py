@@ -248,10 +248,15 @@ class SegmentScheduler(Scheduler):
         Where a segment cannot be planned, search which of its boundary
         speeds to lower and by how much (see
         :func:`~toas_planner.planner.repair.schedule_and_repair`).
+    raise_boundaries : bool
+        Once feasible, raise the boundary speeds the repairs left below
+        their requests where that is faster (see
+        :func:`~toas_planner.planner.boundary_raise.raise_boundary_speeds`).
     """
 
     boundary_scale: float = 1.0
     local_backoff: bool = False
+    raise_boundaries: bool = False
 
     @abc.abstractmethod
     def segment_planner(self, problem: SchedulingProblem) -> SegmentPlannerFactory:
@@ -309,7 +314,8 @@ class SegmentScheduler(Scheduler):
         outcome = schedule_and_repair(sched_problem, factory,
                                       problem.max_repair_iterations if strict else 0,
                                       require_feasible=strict,
-                                      local_backoff=self.local_backoff)
+                                      local_backoff=self.local_backoff,
+                                      raise_boundaries=self.raise_boundaries)
         times = {"segmentation": segmentation_s,
                  "woa": outcome.timings.get("woa", 0.0),
                  "output": outcome.timings.get("output", 0.0)}

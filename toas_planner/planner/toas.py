@@ -254,6 +254,7 @@ class ToasScheduler(ToasPaperScheduler):
     name = "toas"
     label = "TOAS"
     local_backoff = True
+    raise_boundaries = True
     description = ("WOA asymmetric S-curves per VLC segment (and per sub-segment where the "
                    "limit changes), joint limits searched directly")
 

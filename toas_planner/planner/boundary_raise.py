@@ -1,0 +1,128 @@
+"""Raise boundary speeds that a schedule left below their request, where that is faster.
+
+The repair loop only ever lowers: a segment that could not be planned
+gets one of its boundary speeds backed off (by a coarse search, see
+:func:`toas_planner.planner.repair._search_backoff`), and a violation next to
+a boundary caps that boundary's speed. Once the whole chain is feasible,
+several of those boundaries sit far below their requested speed (0.97 of
+the limit there). Measured on the path suite against the jerk-limited
+optimum: on the worst paths (random_14, random_16, random_10) half or more
+of TOAS's time over the optimum was in the segments next to a boundary
+TOAS crossed 10 % or more slower than the optimum (random_14: one
+29 mm segment left at 0.086 m/s where the optimum passes at 0.175 m/s, and
+planned alone its end is feasible up to 0.15 m/s).
+
+:func:`raise_boundary_speeds` walks the interior boundaries of a feasible
+schedule once, left to right; at each one below its request it replans the
+two segments on either side with the boundary raised (the request first,
+then bisection towards the present speed), keeping both neighbours' outer
+speeds, and keeps the raise when both plan and their time falls. The
+caller verifies the result at the 5 ms samples and keeps the original if it
+breaks a limit.
+"""
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from toas_planner.planner.boundary_scan import max_reachable_speed
+from toas_planner.planner.schedule import Schedule, SegmentPlan
+
+if TYPE_CHECKING:  # scheduler imports repair, which imports this module
+    from toas_planner.planner.scheduler import SegmentPlanner
+
+#: A boundary is raised only when its speed is below this fraction of its request.
+RAISE_BELOW = 0.98
+
+#: Bisection steps between the present speed and the request when the request fails.
+RAISE_BISECTIONS = 2
+
+#: Smallest time gain (s) of a pair of segments that counts as faster.
+_MIN_GAIN_S = 1e-6
+
+#: Relative tolerance on a replanned segment reaching the unchanged speed at its far end.
+_END_MATCH = 1e-9
+
+
+def raise_boundary_speeds(schedule: Schedule, request: np.ndarray,
+                          plan_segment: "SegmentPlanner", j_max: float) -> Schedule:
+    """Return ``schedule`` with interior boundary speeds raised towards ``request``.
+
+    Parameters
+    ----------
+    schedule : Schedule
+        A successful schedule (every segment planned).
+    request : numpy.ndarray
+        (M+1,) the highest speed each boundary may have (m/s): the
+        requests before any back-off, under the repaired limit and the
+        repairs' boundary caps.
+    plan_segment : callable
+        The planner the schedule was built with, as for
+        :func:`~toas_planner.planner.schedule.chain_segments`.
+    j_max : float
+        Jerk bound (m/s^3).
+
+    Returns
+    -------
+    Schedule
+        The same object when nothing was raised; else a new schedule whose
+        segments chain (each starts at the speed the previous one reached)
+        and whose duration is smaller. Its samples are not verified here.
+    """
+    if not schedule.ok or len(schedule.segments) < 2:
+        return schedule
+    segs = list(schedule.segments)
+    changed = False
+    for k in range(1, len(segs)):
+        left, right = segs[k - 1], segs[k]
+        v_now = right.v_start
+        v_far = right.v_end
+        top = min(float(request[k]),
+                  max_reachable_speed(left.v_start, left.length, left.a_acc_max, j_max),
+                  max_reachable_speed(max(v_far, 0.0), right.length, right.a_dec_max, j_max))
+        if not v_now < RAISE_BELOW * top or not top > 0.0:
+            continue
+        best = None
+        trial, lo = top, v_now
+        for _ in range(RAISE_BISECTIONS + 1):
+            pair = _replan_pair(left, right, trial, v_far, plan_segment)
+            # A real gain, not rounding (a relaxed replan may come back the same).
+            if pair is not None and pair[0].duration + pair[1].duration < (
+                    left.duration + right.duration - _MIN_GAIN_S):
+                best, lo = pair, trial
+                if trial == top:
+                    break
+            else:
+                top = trial
+            trial = 0.5 * (lo + top)
+        if best is not None:
+            segs[k - 1], segs[k] = best
+            changed = True
+    if not changed:
+        return schedule
+    boundary_v = np.array([seg.v_start for seg in segs] + [segs[-1].v_end])
+    return Schedule(True, "", tuple(segs), boundary_v)
+
+
+def _replan_pair(left: SegmentPlan, right: SegmentPlan, v_mid: float, v_far: float,
+                 plan_segment: "SegmentPlanner") -> "tuple[SegmentPlan, SegmentPlan] | None":
+    """Return the two segments replanned through ``v_mid`` (m/s), or None if either fails.
+
+    ``left`` keeps its start speed and ``right`` must still end at ``v_far``
+    as it did before, ``v_far`` (so the rest of the chain is unchanged).
+    """
+    a = plan_segment(left.index, left.length, left.v_start, v_mid, left.a_acc_max,
+                     left.a_dec_max)
+    if not a.ok or a.profile is None:
+        return None
+    v_join = max(min(float(a.profile.v_end), v_mid), 0.0)
+    # The far end is asked for as the chain asked for it; it must come out as it did.
+    b = plan_segment(right.index, right.length, v_join, right.v_end_requested,
+                     right.a_acc_max, right.a_dec_max)
+    if not b.ok or b.profile is None or abs(float(b.profile.v_end) - v_far) > (
+            _END_MATCH * max(abs(v_far), 1e-12) + 1e-12):
+        return None
+    return (SegmentPlan(left.index, left.s_start, left.length, left.v_start, v_mid, a.profile,
+                        a.profile_type, left.a_acc_max, left.a_dec_max),
+            SegmentPlan(right.index, right.s_start, right.length, v_join, v_far, b.profile,
+                        b.profile_type, right.a_acc_max, right.a_dec_max))
