@@ -37,6 +37,9 @@ RAISE_BELOW = 0.98
 #: Bisection steps between the present speed and the request when the request fails.
 RAISE_BISECTIONS = 2
 
+#: Passes over the boundaries at most (a raise can make room for its neighbours').
+RAISE_PASSES = 3
+
 #: Smallest time gain (s) of a pair of segments that counts as faster.
 _MIN_GAIN_S = 1e-6
 
@@ -73,6 +76,21 @@ def raise_boundary_speeds(schedule: Schedule, request: np.ndarray,
         return schedule
     segs = list(schedule.segments)
     changed = False
+    for _ in range(RAISE_PASSES):
+        raised = _raise_pass(segs, request, plan_segment, j_max)
+        changed = changed or raised
+        if not raised:
+            break
+    if not changed:
+        return schedule
+    boundary_v = np.array([seg.v_start for seg in segs] + [segs[-1].v_end])
+    return Schedule(True, "", tuple(segs), boundary_v)
+
+
+def _raise_pass(segs: list[SegmentPlan], request: np.ndarray, plan_segment: "SegmentPlanner",
+                j_max: float) -> bool:
+    """Raise the boundaries of ``segs`` once, left to right, in place; True if any rose."""
+    changed = False
     for k in range(1, len(segs)):
         left, right = segs[k - 1], segs[k]
         v_now = right.v_start
@@ -98,10 +116,7 @@ def raise_boundary_speeds(schedule: Schedule, request: np.ndarray,
         if best is not None:
             segs[k - 1], segs[k] = best
             changed = True
-    if not changed:
-        return schedule
-    boundary_v = np.array([seg.v_start for seg in segs] + [segs[-1].v_end])
-    return Schedule(True, "", tuple(segs), boundary_v)
+    return changed
 
 
 def _replan_pair(left: SegmentPlan, right: SegmentPlan, v_mid: float, v_far: float,
@@ -116,9 +131,11 @@ def _replan_pair(left: SegmentPlan, right: SegmentPlan, v_mid: float, v_far: flo
     if not a.ok or a.profile is None:
         return None
     v_join = max(min(float(a.profile.v_end), v_mid), 0.0)
-    # The far end is asked for as the chain asked for it; it must come out as it did.
-    b = plan_segment(right.index, right.length, v_join, right.v_end_requested,
-                     right.a_acc_max, right.a_dec_max)
+    # The far end is asked for at the speed the chain reached there (a relaxed
+    # Type 2.x segment ends below its request, and from a higher start it
+    # would end elsewhere), and must come out at it.
+    b = plan_segment(right.index, right.length, v_join, max(v_far, 0.0), right.a_acc_max,
+                     right.a_dec_max)
     if not b.ok or b.profile is None or abs(float(b.profile.v_end) - v_far) > (
             _END_MATCH * max(abs(v_far), 1e-12) + 1e-12):
         return None
