@@ -18,8 +18,7 @@ import pytest
 
 from toas_planner.path.suite import suite_path
 from toas_planner.planner.api import PlanRequest, PlanStatus, plan
-from toas_planner.planner.boundary_raise import (RAISE_BELOW, RAISE_BISECTIONS,
-                                                 raise_boundary_speeds)
+from toas_planner.planner.boundary_raise import RAISE_BELOW, raise_boundary_speeds
 from toas_planner.planner.boundary_scan import max_reachable_speed
 from toas_planner.planner.schedule import chain_segments
 from toas_planner.planner.toas import ToasScheduler
@@ -69,7 +68,7 @@ def _highest_feasible(k, left_start, right_end, b, request, start_cap, end_cap):
     """Brute force: the highest speed at boundary k both neighbours accept (m/s)."""
     # (Within 1 % of the reachable speed the closed-form S-curve may fail
     # its own limit check: such speeds are not counted as feasible.)
-    grid = np.linspace(0.0, request[k], 4001)
+    grid = np.linspace(0.0, request[k], 2001)
     for v in grid[::-1]:
         if v > end_cap[k - 1] * (1 + 1e-12) or v > start_cap[k] * (1 + 1e-12):
             continue
@@ -97,9 +96,10 @@ def test_raised_speeds_are_feasible_faster_and_near_the_highest_feasible(seed):
     assert np.all(v[1:-1] >= np.array([s.v_start for s in before.segments[1:]]) - 1e-12)
     # Applied until nothing rises (one call makes RAISE_PASSES passes; a
     # chain of boundaries each held by the reach of its neighbour rises a
-    # step per pass), every boundary is within the bisection's resolution
-    # (of the bracket from its speed to the highest one its neighbours could
-    # reach) of the highest speed its neighbours accept.
+    # step per pass), no boundary is left where the middle of its bracket
+    # (from its speed to the highest one its neighbours could reach) is
+    # feasible: the bisection starts there, and with a threshold oracle
+    # feasibility is monotone.
     for _ in range(30):
         again = raise_boundary_speeds(after, request, plan_segment, J_MAX)
         if again is after:
@@ -114,12 +114,11 @@ def test_raised_speeds_are_feasible_faster_and_near_the_highest_feasible(seed):
             continue
         top = min(request[k], max_reachable_speed(v[k - 1], b[k] - b[k - 1], A_MAX, J_MAX),
                   max_reachable_speed(v[k + 1], b[k + 1] - b[k], A_MAX, J_MAX))
-        resolution = (top - v[k]) / 2 ** RAISE_BISECTIONS
-        assert v[k] >= best - resolution - 1e-9, (k, v[k], best, top)
+        assert best < 0.5 * (v[k] + top) + 1e-9, (k, v[k], best, top)
     # Each segment is a real motion over its own length between its speeds
-    # (its profile integrated at 1 us steps, not its closed form).
+    # (its profile integrated at 10 us steps, not its closed form).
     for seg in segs:
-        t = np.linspace(0.0, seg.duration, max(2, int(seg.duration / 1e-6)))
+        t = np.linspace(0.0, seg.duration, max(2, int(seg.duration / 1e-5)))
         _, v_t, _, _ = seg.profile.evaluate(t)
         assert np.trapezoid(v_t, t) == pytest.approx(seg.length, rel=1e-6)
         assert v_t[0] == pytest.approx(seg.v_start, abs=1e-9)

@@ -13,12 +13,19 @@ TOAS crossed 10 % or more slower than the optimum (random_14: one
 planned alone its end is feasible up to 0.15 m/s).
 
 :func:`raise_boundary_speeds` walks the interior boundaries of a feasible
-schedule once, left to right; at each one below its request it replans the
-two segments on either side with the boundary raised (the request first,
-then bisection towards the present speed), keeping both neighbours' outer
-speeds, and keeps the raise when both plan and their time falls. The
-caller verifies the result at the 5 ms samples and keeps the original if it
-breaks a limit.
+schedule left to right (up to :data:`RAISE_PASSES` times, as a raise can
+make room for its neighbour's); at each one below its request it replans
+the two segments on either side with the boundary raised, keeping the
+left one's start and the right one's end speed, and keeps the raise when
+both plan and their time falls. The speed is bisected from the middle of
+[present speed, the highest the neighbours can reach or brake from, at
+most the request] (:data:`RAISE_PROBES` searches at most; where the
+middle fails, nothing is raised: a failed search costs far more than a
+successful one). The
+segment planner is the schedule's own (memoised, seeded per segment), so
+the result is deterministic. The caller verifies the raised schedule at
+the 5 ms samples and keeps the original if it breaks a limit or is not
+shorter.
 """
 
 from typing import TYPE_CHECKING
@@ -34,8 +41,8 @@ if TYPE_CHECKING:  # scheduler imports repair, which imports this module
 #: A boundary is raised only when its speed is below this fraction of its request.
 RAISE_BELOW = 0.98
 
-#: Bisection steps between the present speed and the request when the request fails.
-RAISE_BISECTIONS = 2
+#: Speeds tried per boundary and pass at most (bisection steps).
+RAISE_PROBES = 3
 
 #: Passes over the boundaries at most (a raise can make room for its neighbours').
 RAISE_PASSES = 3
@@ -100,19 +107,25 @@ def _raise_pass(segs: list[SegmentPlan], request: np.ndarray, plan_segment: "Seg
                   max_reachable_speed(max(v_far, 0.0), right.length, right.a_dec_max, j_max))
         if not v_now < RAISE_BELOW * top or not top > 0.0:
             continue
+        # Bisection from the middle of [v_now, top]: a failed search costs
+        # far more than a successful one (measured on the path suite: about
+        # 0.1 s against 0.005 s), so where the middle fails the lower half,
+        # worth less than half the raise, is not searched. (Trying the top
+        # first, then bisecting down, gained 0.001-0.007 of the optimum on
+        # four paths for 2-7 times the CPU of the raise.)
         best = None
-        trial, lo = top, v_now
-        for _ in range(RAISE_BISECTIONS + 1):
+        lo, hi = v_now, top
+        for _ in range(RAISE_PROBES):
+            trial = 0.5 * (lo + hi)
             pair = _replan_pair(left, right, trial, v_far, plan_segment)
             # A real gain, not rounding (a relaxed replan may come back the same).
             if pair is not None and pair[0].duration + pair[1].duration < (
                     left.duration + right.duration - _MIN_GAIN_S):
                 best, lo = pair, trial
-                if trial == top:
-                    break
+            elif best is None:
+                break
             else:
-                top = trial
-            trial = 0.5 * (lo + top)
+                hi = trial
         if best is not None:
             segs[k - 1], segs[k] = best
             changed = True
@@ -123,8 +136,8 @@ def _replan_pair(left: SegmentPlan, right: SegmentPlan, v_mid: float, v_far: flo
                  plan_segment: "SegmentPlanner") -> "tuple[SegmentPlan, SegmentPlan] | None":
     """Return the two segments replanned through ``v_mid`` (m/s), or None if either fails.
 
-    ``left`` keeps its start speed and ``right`` must still end at ``v_far``
-    as it did before, ``v_far`` (so the rest of the chain is unchanged).
+    ``left`` keeps its start speed and ``right`` must still end at ``v_far``,
+    as it did before (so the rest of the chain is unchanged).
     """
     a = plan_segment(left.index, left.length, left.v_start, v_mid, left.a_acc_max,
                      left.a_dec_max)
