@@ -32,7 +32,7 @@ import numpy.typing as npt
 
 from toas_planner.scurve.candidates import (Candidates, SamplePlan, SegmentProblem,
                                             feasible_candidates, fit_candidates,
-                                            velocity_violations)
+                                            tabulated_limits, velocity_violations)
 from toas_planner.scurve import tables
 from toas_planner.scurve.limits import SegmentLimits, check_segment_request
 from toas_planner.scurve.options import AsymmetricOptions, load_options
@@ -395,15 +395,25 @@ def _polish(x: np.ndarray, evaluator: _Evaluator, lower: np.ndarray, upper: np.n
 
 def _dense_violations(problem: SegmentProblem, cands: Candidates, options: AsymmetricOptions,
                       first_only: bool = False,
-                      evaluator: _Evaluator | None = None) -> np.ndarray:
-    """Violating times of one fitted candidate at the verification spacing.
+                      evaluator: _Evaluator | None = None, row: int = 0) -> np.ndarray:
+    """Violating times of one fitted candidate (row ``row``) at the verification spacing.
 
     ``first_only``: at most one (enough to reject the candidate), searched
     from ``evaluator.dense_hint`` on when an evaluator is given (which is
     then moved to the violation found).
     """
-    T = cands.durations[0]
+    T = cands.durations[row]
     total = float(T.sum())
+    hint = evaluator if first_only else None
+    found = _compiled_dense_violations(problem, cands, row, total, options, first_only,
+                                       0.0 if hint is None else hint.dense_hint)
+    if found is not None:
+        if hint is not None and len(found) and total > 0.0:
+            hint.dense_hint = min(max(float(found[0]) / total, 0.0), 1.0)
+        return found
+    if row:
+        cands = Candidates(cands.durations[row:row + 1], cands.a_acc[row:row + 1],
+                           cands.a_dec[row:row + 1], cands.v_end[row:row + 1])
     # Dense in time and in distance: at most verify_dx apart along the path,
     # since a path constraint may have features as narrow as its own grid.
     # The peak speed of the S-curve is at a block boundary (a = 0 there).
@@ -418,12 +428,39 @@ def _dense_violations(problem: SegmentProblem, cands: Candidates, options: Asymm
     per_phase = tau[:7, None] + T[:, None] * (np.arange(options.verify_per_phase)
                                               / options.verify_per_phase)[None, :]
     times = np.concatenate([np.linspace(0.0, total, n), per_phase.reshape(-1)])
-    hint = evaluator if first_only else None
     start = 0 if hint is None else int(round(hint.dense_hint * (n - 1)))
     bad = velocity_violations(problem, T, cands.jerks[0], times, first_only, start)
     if hint is not None and len(bad) and total > 0.0:
         hint.dense_hint = min(max(float(bad[0]) / total, 0.0), 1.0)
     return bad
+
+
+def _compiled_dense_violations(problem: SegmentProblem, cands: Candidates, row: int,
+                               total: float, options: AsymmetricOptions, first_only: bool,
+                               hint: float) -> np.ndarray | None:
+    """:func:`_dense_violations` in one compiled loop, or None.
+
+    Its sample times are formed inside the loop
+    (:func:`~toas_planner.scurve.compiled.dense_scan_loop`): building a
+    check's ~10^4 sample times in numpy was most of its cost, and a search
+    that finds no profile checks every ranked candidate of its last round
+    densely (random_17 of the path suite: 1078 checks, 0.40 of 1.45 s CPU
+    in its 21 failed searches). None where the limits are not tabulated or
+    a value is not finite (the numpy path decides then).
+    """
+    args = tabulated_limits(problem)
+    if args is None:
+        return None
+    from toas_planner.scurve import compiled
+
+    speed, rate = args
+    per_phase = int(options.verify_per_phase)
+    bad = np.empty(1 if first_only else _MAX_VERIFY_SAMPLES + 7 * per_phase)
+    found = compiled.dense_scan_loop(
+        cands.durations, cands.a_acc, cands.a_dec, int(row), float(problem.v_start), total,
+        float(options.verify_dt), float(options.verify_dx), per_phase,
+        float(_MAX_VERIFY_SAMPLES), float(hint), bool(first_only), bad, *speed, *rate)
+    return None if found < 0 else bad[:found].copy()
 
 
 def _verified_seed_duration(problem: SegmentProblem, seeds: np.ndarray, evaluator: _Evaluator,
@@ -437,10 +474,10 @@ def _verified_seed_duration(problem: SegmentProblem, seeds: np.ndarray, evaluato
     return None
 
 
-def _profile(problem: SegmentProblem, cands: Candidates) -> SCurveProfile:
-    T = cands.durations[0]
-    return SCurveProfile.from_accelerations(np.maximum(T, 0.0), float(cands.a_acc[0]),
-                                            float(cands.a_dec[0]), problem.v_start)
+def _profile(problem: SegmentProblem, cands: Candidates, row: int = 0) -> SCurveProfile:
+    T = cands.durations[row]
+    return SCurveProfile.from_accelerations(np.maximum(T, 0.0), float(cands.a_acc[row]),
+                                            float(cands.a_dec[row]), problem.v_start)
 
 
 def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimits,
@@ -512,24 +549,30 @@ def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimit
                 ranked.append(best)
         ranked.extend(seeds)
         refined = False
-        for x in ranked:
-            cands, ok = evaluator.fit(np.asarray(x, dtype=float)[None, :])
-            if not ok[0]:
+        # The ranked candidates fitted and tested as one population (each
+        # row's outcome is its own); counted as if one at a time, up to the
+        # one the loop stops at.
+        count = evaluator.count
+        if ranked:
+            cands, ok = evaluator.fit(np.array(ranked, dtype=float))
+        for r in range(len(ranked)):
+            evaluator.count = count + r + 1
+            if not ok[r]:
                 continue
             # The violating times are needed only to refine the sample plan.
             bad = _dense_violations(problem, cands, options,
                                     first_only=attempt >= options.refinements,
-                                    evaluator=evaluator) \
+                                    evaluator=evaluator, row=r) \
                 if limits.constrained else ()
             if len(bad) == 0:
-                return SCurveResult(SCurveStatus.SUCCESS, _profile(problem, cands), kind, "",
+                return SCurveResult(SCurveStatus.SUCCESS, _profile(problem, cands, r), kind, "",
                                     _verified_seed_duration(problem, seeds, evaluator, options)
                                     if options.report_seed_duration else None,
                                     evaluator.count)
             if attempt < options.refinements:
                 # The coarse sample plan missed this violation: check there from
                 # now on and search again.
-                evaluator.add_samples(cands.durations[0], bad[:: max(1, len(bad) // 8)])
+                evaluator.add_samples(cands.durations[r], bad[:: max(1, len(bad) // 8)])
                 refined = True
                 break
         if not refined:

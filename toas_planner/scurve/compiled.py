@@ -12,10 +12,14 @@ same order, so results are equal bit for bit (tested):
   :func:`~toas_planner.scurve.profile.evaluate_in_phases`, the speed limit
   by ``numpy.interp`` and the rate table, per candidate, with an exit at
   its first violation.
-* :func:`dense_bad_loop` -- :func:`toas_planner.scurve.candidates.velocity_violations`.
+* :func:`dense_bad_loop` -- :func:`toas_planner.scurve.candidates.velocity_violations`;
+  :func:`dense_scan_loop` -- the same with its sample times formed in the loop
+  (the dense check of ``asymmetric._dense_violations``).
 * :func:`speed_check_loop`, :func:`rate_check_loop` -- the two sampled tests of
   :func:`toas_planner.planner.bla._under_limit`.
 * :func:`fit_type1_loop` -- :func:`toas_planner.scurve.candidates.fit_candidates`
+  of Type 1.
+* :func:`family_type1_loop` -- :func:`toas_planner.scurve.time_optimal.family_durations`
   of Type 1.
 * :func:`skewed_top_loop` -- the bisection of
   :func:`toas_planner.scurve.time_optimal.skewed_speed_range`.
@@ -388,6 +392,21 @@ def rate_check_loop(T: np.ndarray, J: np.ndarray, v_start: float, times: np.ndar
 
 
 @_jit
+def _dense_hit(x: float, v: float, a: float, guess: int, has_v_lim: bool, v_off: float,
+               xp: np.ndarray, fp: np.ndarray, limit: float, has_rate: bool, r_off: float,
+               s_lo: float, h: float, count: int, table: np.ndarray,
+               n: int) -> Tuple[bool, int]:
+    """Return ``(hit, guess)``: the state breaks ``v_lim * limit`` or the rate table's limit."""
+    hit = False
+    if has_v_lim:
+        v_lim, guess = _interp(v_off + x, xp, fp, guess)
+        hit = v > v_lim * limit
+    if has_rate and not hit:
+        hit = _rate_ratio(r_off + x, v, a, s_lo, h, count, table, n) > limit
+    return hit, guess
+
+
+@_jit
 def dense_bad_loop(T: np.ndarray, J: np.ndarray, v_start: float, times: np.ndarray,
                    has_v_lim: bool, v_off: float, xp: np.ndarray, fp: np.ndarray, tol: float,
                    has_rate: bool, r_off: float, s_lo: float, h: float, count: int,
@@ -416,17 +435,136 @@ def dense_bad_loop(T: np.ndarray, J: np.ndarray, v_start: float, times: np.ndarr
         x, v, a = _profile_state(times[q], J, tau, xb, vb, ab)
         if not (np.isfinite(x) and np.isfinite(v) and np.isfinite(a)):
             return False
-        hit = False
-        if has_v_lim:
-            v_lim, guess = _interp(v_off + x, xp, fp, guess)
-            hit = v > v_lim * limit
-        if has_rate and not hit:
-            hit = _rate_ratio(r_off + x, v, a, s_lo, h, count, table, n) > limit
+        hit, guess = _dense_hit(x, v, a, guess, has_v_lim, v_off, xp, fp, limit, has_rate,
+                                r_off, s_lo, h, count, table, n)
         if hit:
             bad[q] = True
             if first_only:
                 return True
     return True
+
+
+@_jit
+def dense_scan_loop(T2: np.ndarray, A: np.ndarray, D: np.ndarray, c: int, v_start: float,
+                    total: float, verify_dt: float, verify_dx: float, per_phase: int,
+                    max_samples: float, hint: float, first_only: bool, bad: np.ndarray,
+                    has_v_lim: bool, v_off: float, xp: np.ndarray, fp: np.ndarray, tol: float,
+                    has_rate: bool, r_off: float, s_lo: float, h: float, count: int,
+                    table: np.ndarray, n: int) -> int:
+    """Run the dense check of candidate ``c``, its sample times formed inside.
+
+    ``asymmetric._dense_violations`` followed by :func:`dense_bad_loop`,
+    operation for operation, without the arrays of sample times: the
+    speed at the profile's knots (as ``evaluate_batch`` at the cumulative
+    durations) gives their count ``m``; the times are
+    ``numpy.linspace(0, total, m)`` (``k * (total / (m - 1))``, the last
+    one ``total``) followed by ``per_phase`` points of every phase
+    (``tau_k + T_k (i / per_phase)``). With ``first_only`` they are scanned
+    from ``rint(hint (m - 1))`` on, wrapping around, up to the first
+    violation; else all of them, in order.
+
+    ``T2`` (N, 7), ``A``, ``D`` (N,): the fitted candidates; ``total`` the
+    candidate's duration as ``numpy.sum`` forms it (s). The violating
+    times go to ``bad`` (as many as ``max_samples + 7 per_phase``), in
+    the order met; returns their count, or -1 where a non-finite value
+    leaves the case to the numpy reference.
+    """
+    J = np.empty(7)
+    _jerks(T2, A, D, c, J)
+    T = T2[c]
+    tau, xb, vb, ab = _profile_knots(T, J, v_start)
+    v_peak = -np.inf
+    for k in range(8):
+        x, v, a = _profile_state(tau[k], J, tau, xb, vb, ab)
+        if not np.isfinite(v):
+            return -1
+        if v > v_peak:
+            v_peak = v
+    if not np.isfinite(total):
+        return -1
+    per_time = total / verify_dt
+    per_space = total * v_peak / verify_dx
+    # int(min(ceil(max(per_time, per_space)) + 1, max_samples)), as Python does it.
+    most = per_space if per_space > per_time else per_time
+    if not np.isfinite(most):
+        return -1
+    m_f = np.ceil(most) + 1.0
+    if max_samples < m_f:
+        m_f = max_samples
+    m = int(m_f)
+    step = total / (m - 1) if m > 1 else 0.0
+    count_times = m + 7 * per_phase
+    first = 0
+    if first_only:
+        first = min(max(int(np.rint(hint * (m - 1))), 0), count_times - 1)
+    found = 0
+    guess = 0
+    limit = 1.0 + tol
+    for k_step in range(count_times):
+        q = first + k_step
+        if q >= count_times:
+            q -= count_times
+        if q < m:
+            if q == m - 1 and m > 1:
+                t = total
+            elif m <= 1:
+                t = 0.0 * total + 0.0
+            elif step == 0.0:
+                t = (q / (m - 1)) * total + 0.0
+            else:
+                t = q * step + 0.0
+        else:
+            r = q - m
+            k = r // per_phase
+            t = tau[k] + T[k] * ((r - k * per_phase) / per_phase)
+        x, v, a = _profile_state(t, J, tau, xb, vb, ab)
+        if not (np.isfinite(x) and np.isfinite(v) and np.isfinite(a)):
+            return -1
+        hit, guess = _dense_hit(x, v, a, guess, has_v_lim, v_off, xp, fp, limit, has_rate,
+                                r_off, s_lo, h, count, table, n)
+        if hit:
+            bad[found] = t
+            found += 1
+            if first_only:
+                return found
+    return found
+
+
+@_jit
+def _fastest_phases(dv: float, a_max: float, j_max: float) -> Tuple[float, float]:
+    """``transitions.transition_phases`` of one speed change, operation for operation."""
+    if dv < 0.0:  # numpy.maximum(dv, 0): NaN and -0.0 stay
+        dv = 0.0
+    if dv * j_max > a_max * a_max:
+        return a_max / j_max, dv / a_max - a_max / j_max
+    return np.sqrt(dv / j_max), 0.0
+
+
+@_jit
+def family_type1_loop(length: float, vs: float, ve: float, p: np.ndarray, j_acc: np.ndarray,
+                      j_dec: np.ndarray, a_acc: np.ndarray, a_dec: np.ndarray,
+                      out: np.ndarray) -> None:
+    """``time_optimal.family_durations`` of Type 1 (same operations) into ``out`` (M, 7).
+
+    ``p`` (M,) peak speeds (m/s) and the block limits (M,) of each row.
+    """
+    for m in range(p.shape[0]):
+        vp = p[m]
+        aa, ad, ja, jd = a_acc[m], a_dec[m], j_acc[m], j_dec[m]
+        t1, t2 = _fastest_phases(vp - vs, aa, ja)
+        t5, t6 = _fastest_phases(vp - ve, ad, jd)
+        # transitions.block_distance of each block (_block_distance: the same operations).
+        gap = length - (_block_distance(vs, vp, aa, ja) + _block_distance(vp, ve, ad, jd))
+        out[m, 0] = t1
+        out[m, 1] = t2
+        out[m, 2] = t1
+        # numpy.maximum(gap, 0) / v_peak (NaN propagates), NaN where the blocks overrun L.
+        out[m, 3] = (gap if gap >= 0.0 or np.isnan(gap) else 0.0) / vp
+        if gap < -1e-12 * length:
+            out[m, 3] = np.nan
+        out[m, 4] = t5
+        out[m, 5] = t6
+        out[m, 6] = t5
 
 
 @_jit
@@ -791,11 +929,15 @@ def warm_up() -> None:
                   0.0, 1.0, 2, table, 1, 1.0, np.zeros(0, dtype=np.intp), status)
     dense_bad_loop(np.zeros(7), np.zeros(7), 0.0, one, True, 0.0, nodes, nodes, 0.0, True,
                    0.0, 0.0, 1.0, 2, table, 1, False, np.zeros(1, dtype=bool), 0)
+    dense_scan_loop(np.ones((1, 7)), one, one, 0, 0.0, 7.0, 1e-3, 1e-5, 2, 10.0, 0.0, True,
+                    np.empty(24), True, 0.0, nodes, nodes, 0.0, True, 0.0, 0.0, 1.0, 2, table, 1)
     speed_check_loop(np.zeros(7), np.zeros(7), 0.0, one, 0.0, 0.0, nodes, nodes, 1.0, 1.0, 0.0)
     rate_check_loop(np.zeros(7), np.zeros(7), 0.0, one, 0.0, 0.0, 1.0, 2, table, 1, 1.0)
     skewed_top_loop(False, 0.0, 0.0, 1.0, one, one, np.ones((1, 6)), 1, np.empty(1))
     fit_type1_loop(np.ones((1, 7)), one, one, 1.0, 0.0, 0.0, np.empty(1), np.empty(1),
                    np.empty(1))
+    family_type1_loop(1.0, 0.0, 0.0, one + 0.5, one + 1.0, one + 1.0, one + 1.0, one + 1.0,
+                      np.empty((1, 7)))
     peak_speed_loop(1.0, 0.0, 0.0, 1.0, one + 1.0, one + 1.0, one + 1.0, one + 1.0, np.empty(1),
                     np.empty(1, dtype=np.int8))
     envelope_cap_loop(0.0, one, one, 1.0, 1.0, 1.0, 1.0, 1)
