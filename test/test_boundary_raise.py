@@ -55,8 +55,8 @@ def _case(seed):
         limit_out = request * rng.uniform(0.3, 1.3, m + 1)
         end_cap = np.concatenate([limit_in[1:m], [np.inf]])
         start_cap = np.concatenate([[np.inf], limit_out[1:m]])
-        low = np.minimum(request, np.minimum(limit_in, limit_out)) * rng.uniform(0.2, 1.0,
-                                                                                  m + 1)
+        below = rng.uniform(0.2, 1.0, m + 1)
+        low = np.minimum(request, np.minimum(limit_in, limit_out)) * below
         low[0] = low[-1] = 0.0
         plan_segment, _ = _oracle(start_cap, end_cap)
         before = chain_segments(b, low, plan_segment, A_MAX, A_MAX, J_MAX)

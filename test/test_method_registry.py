@@ -125,8 +125,10 @@ def _digest(result):
 #: TOAS both (diamond 6.150 -> 6.120 s, butterfly 58.970 -> 56.915 s) when its split
 #: schedule began to split at narrow dips, to move (or drop) splits where a speed change,
 #: not the limit, binds, and TOAS to also plan the mix of the faster schedule per stretch.
+#: TOAS diamond (6.120 -> 6.110 s) when TOAS began to raise the boundary speeds a feasible
+#: schedule left below their requests (the butterfly is unchanged).
 TRAJECTORY_HASHES = {
-    ("diamond", "simulation", "toas"): "aabed885d04258f6",
+    ("diamond", "simulation", "toas"): "2c5a1b37f4074c07",
     ("diamond", "simulation", "toas_paper"): "74b2c7f4459a1f7d",
     ("diamond", "simulation", "bla"): "a2676350e476e7f5",
     ("diamond", "simulation", "tss"): "743ea5fafe29a1b7",
