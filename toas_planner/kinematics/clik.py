@@ -45,7 +45,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "ArcLengthCurve", "ClikStatus", "ClikOptions", "ClikOutcome", "ClikResult", "IkSolution",
-    "TrackState", "track_path", "track_path_resumable", "solve_pose",
+    "TrackState", "track_path", "track_path_resumable", "solve_pose", "increasing_steps",
     "optimal_configuration", "pose_error", "default_tool_rotation",
 ]
 
@@ -351,6 +351,27 @@ def _freeze(result: ClikResult) -> ClikResult:
     return result
 
 
+def increasing_steps(s: np.ndarray) -> np.ndarray:
+    """Return the steps of ``s``; ValueError naming the first sample that does not increase.
+
+    Parameters
+    ----------
+    s : numpy.ndarray
+        (N,) arc lengths (m), to be strictly increasing.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N-1,) ``numpy.diff(s)`` (m), all > 0.
+    """
+    steps = np.diff(s)
+    if np.any(steps <= 0):
+        bad = int(np.flatnonzero(steps <= 0)[0]) + 1
+        raise ValueError(f"s must be strictly increasing: s[{bad}] = {s[bad]} "
+                         f"<= s[{bad - 1}] = {s[bad - 1]}")
+    return steps
+
+
 def _check_samples(s: ArrayLike, path: ArcLengthCurve) -> np.ndarray:
     s = np.asarray(s, dtype=float)
     if s.ndim != 1 or s.size == 0:
@@ -358,11 +379,7 @@ def _check_samples(s: ArrayLike, path: ArcLengthCurve) -> np.ndarray:
     if not np.all(np.isfinite(s)):
         bad = int(np.flatnonzero(~np.isfinite(s))[0])
         raise ValueError(f"s[{bad}] must be finite, got {s[bad]}")
-    steps = np.diff(s)
-    if np.any(steps <= 0):
-        bad = int(np.flatnonzero(steps <= 0)[0]) + 1
-        raise ValueError(f"s must be strictly increasing: s[{bad}] = {s[bad]} "
-                         f"<= s[{bad - 1}] = {s[bad - 1]}")
+    increasing_steps(s)
     length = float(path.length)
     slack = tolerances.ARC_LENGTH_M
     if s[0] < -slack or s[-1] > length + slack:

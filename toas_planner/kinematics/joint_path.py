@@ -22,7 +22,8 @@ from numpy.typing import ArrayLike
 
 from toas_planner import tolerances
 from toas_planner.kinematics.clik import (ArcLengthCurve, ClikOptions, ClikOutcome, ClikResult,
-                                          ClikStatus, TrackState, track_path_resumable)
+                                          ClikStatus, TrackState, increasing_steps,
+                                          track_path_resumable)
 from toas_planner.kinematics.robot import default_tool_rotation
 from toas_planner.scurve.tables import HAVE_NUMBA
 
@@ -111,11 +112,7 @@ class JointPath:
         s = _array(s, "s", ())
         if s.size < 2:
             raise ValueError(f"s must hold at least 2 nodes, got {s.size}")
-        steps = np.diff(s)
-        if np.any(steps <= 0):
-            bad = int(np.flatnonzero(steps <= 0)[0]) + 1
-            raise ValueError(f"s must be strictly increasing: s[{bad}] = {s[bad]} "
-                             f"<= s[{bad - 1}] = {s[bad - 1]}")
+        steps = increasing_steps(s)
         if np.ndim(q) != 2:
             raise ValueError(f"q must have shape (N, n), got {np.shape(q)}")
         n = np.shape(q)[1]
