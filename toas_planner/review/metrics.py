@@ -165,6 +165,24 @@ def differentiate(t: np.ndarray, values: np.ndarray) -> np.ndarray:
     return np.gradient(values, t, axis=0)
 
 
+def uniform_grid(t: np.ndarray, period_s: float) -> np.ndarray:
+    """Return ``t[0] + k period_s`` for every k that stays within ``t[-1]``.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        (M,) increasing times (s), M >= 1.
+    period_s : float
+        Grid spacing (s), > 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        (K,) grid times (s), K >= 1.
+    """
+    return t[0] + period_s * np.arange(int(np.floor((t[-1] - t[0]) / period_s)) + 1)
+
+
 def resampled_derivative(t: np.ndarray, values: np.ndarray,
                          period_s: float) -> tuple[np.ndarray, np.ndarray]:
     """Differentiate irregularly stamped samples on a uniform grid.
@@ -193,7 +211,7 @@ def resampled_derivative(t: np.ndarray, values: np.ndarray,
     values = np.asarray(values, dtype=float)
     if t.size < 2:
         return t.copy(), np.zeros_like(values)
-    grid = t[0] + period_s * np.arange(int(np.floor((t[-1] - t[0]) / period_s)) + 1)
+    grid = uniform_grid(t, period_s)
     resampled = np.column_stack([np.interp(grid, t, values[:, j])
                                  for j in range(values.shape[1])])
     return grid, differentiate(grid, resampled)
@@ -230,7 +248,7 @@ def windowed_speed(t: np.ndarray, distance: np.ndarray, period_s: float,
     distance = np.asarray(distance, dtype=float)
     if t.size < 2:
         return distance.copy(), np.zeros_like(distance)
-    grid = t[0] + period_s * np.arange(int(np.floor((t[-1] - t[0]) / period_s)) + 1)
+    grid = uniform_grid(t, period_s)
     d = np.interp(grid, t, distance)
     half = max(int(round(window_s / (2.0 * period_s))), 1)
     lo = np.clip(np.arange(d.size) - half, 0, d.size - 1)
