@@ -17,6 +17,7 @@ from typing import Optional
 import numpy as np
 import numpy.typing as npt
 
+from toas_planner.arrays import readonly
 from toas_planner.kinematics.joint_limits import JointLimits
 from toas_planner.kinematics.joint_path import JointPath
 
@@ -145,12 +146,8 @@ def plan_toppra(joint_path: JointPath, length: float, limits: JointLimits, a_max
     sd = np.asarray(traj(tc, 1))[:, n]
     sdd = np.asarray(traj(tc, 2))[:, n]
     sdd[t > duration] = 0.0
-    arrays = []
-    for array in (t, s, sd, sdd, np.zeros(t.size, dtype=int), np.array([0.0, duration])):
-        array = np.array(array)
-        array.setflags(write=False)
-        arrays.append(array)
-    motion = PathMotion(arrays[0], arrays[1], arrays[2], arrays[3], arrays[4], arrays[5],
+    motion = PathMotion(readonly(t), readonly(s), readonly(sd), readonly(sdd),
+                        readonly(np.zeros(t.size), dtype=int), readonly([0.0, duration]),
                         float(ts))
     return ToppraResult(True, "", motion, duration, n_grid)
 
