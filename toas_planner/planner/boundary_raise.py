@@ -1,0 +1,158 @@
+"""Raise boundary speeds that a schedule left below their request, where that is faster.
+
+The repair loop only ever lowers: a segment that could not be planned
+gets one of its boundary speeds backed off (by a coarse search, see
+:func:`toas_planner.planner.repair._search_backoff`), and a violation next to
+a boundary caps that boundary's speed. Once the whole chain is feasible,
+several of those boundaries sit far below their requested speed (0.97 of
+the limit there). Measured on the path suite against the jerk-limited
+optimum: on the worst paths (random_14, random_16, random_10) half or more
+of TOAS's time over the optimum was in the segments next to a boundary
+TOAS crossed 10 % or more slower than the optimum (random_14: one
+29 mm segment left at 0.086 m/s where the optimum passes at 0.175 m/s, and
+planned alone its end is feasible up to 0.15 m/s).
+
+:func:`raise_boundary_speeds` walks the interior boundaries of a feasible
+schedule left to right (up to :data:`RAISE_PASSES` times, as a raise can
+make room for its neighbour's); at each one below its request it replans
+the two segments on either side with the boundary raised, keeping the
+left one's start and the right one's end speed, and keeps the raise when
+both plan and their time falls. The speed is bisected from the middle of
+[present speed, the highest the neighbours can reach or brake from, at
+most the request] (:data:`RAISE_PROBES` searches at most; where the
+middle fails, nothing is raised: a failed search costs far more than a
+successful one). The
+segment planner is the schedule's own (memoised, seeded per segment), so
+the result is deterministic. The caller verifies the raised schedule at
+the 5 ms samples and keeps the original if it breaks a limit or is not
+shorter.
+"""
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from toas_planner.planner.boundary_scan import max_reachable_speed
+from toas_planner.planner.schedule import Schedule, SegmentPlan
+
+if TYPE_CHECKING:  # scheduler imports repair, which imports this module
+    from toas_planner.planner.scheduler import SegmentPlanner
+
+#: A boundary is raised only when its speed is below this fraction of its request.
+RAISE_BELOW = 0.98
+
+#: Speeds tried per boundary and pass at most (bisection steps).
+RAISE_PROBES = 3
+
+#: Passes over the boundaries at most (a raise can make room for its neighbours').
+RAISE_PASSES = 3
+
+#: Smallest time gain (s) of a pair of segments that counts as faster.
+_MIN_GAIN_S = 1e-6
+
+#: Relative tolerance on a replanned segment reaching the unchanged speed at its far end.
+_END_MATCH = 1e-9
+
+
+def raise_boundary_speeds(schedule: Schedule, request: np.ndarray,
+                          plan_segment: "SegmentPlanner", j_max: float) -> Schedule:
+    """Return ``schedule`` with interior boundary speeds raised towards ``request``.
+
+    Parameters
+    ----------
+    schedule : Schedule
+        A successful schedule (every segment planned).
+    request : numpy.ndarray
+        (M+1,) the highest speed each boundary may have (m/s): the
+        requests before any back-off, under the repaired limit and the
+        repairs' boundary caps.
+    plan_segment : callable
+        The planner the schedule was built with, as for
+        :func:`~toas_planner.planner.schedule.chain_segments`.
+    j_max : float
+        Jerk bound (m/s^3).
+
+    Returns
+    -------
+    Schedule
+        The same object when nothing was raised; else a new schedule whose
+        segments chain (each starts at the speed the previous one reached)
+        and whose duration is smaller. Its samples are not verified here.
+    """
+    if not schedule.ok or len(schedule.segments) < 2:
+        return schedule
+    segs = list(schedule.segments)
+    changed = False
+    for _ in range(RAISE_PASSES):
+        raised = _raise_pass(segs, request, plan_segment, j_max)
+        changed = changed or raised
+        if not raised:
+            break
+    if not changed:
+        return schedule
+    boundary_v = np.array([seg.v_start for seg in segs] + [segs[-1].v_end])
+    return Schedule(True, "", tuple(segs), boundary_v)
+
+
+def _raise_pass(segs: list[SegmentPlan], request: np.ndarray, plan_segment: "SegmentPlanner",
+                j_max: float) -> bool:
+    """Raise the boundaries of ``segs`` once, left to right, in place; True if any rose."""
+    changed = False
+    for k in range(1, len(segs)):
+        left, right = segs[k - 1], segs[k]
+        v_now = right.v_start
+        v_far = right.v_end
+        top = min(float(request[k]),
+                  max_reachable_speed(left.v_start, left.length, left.a_acc_max, j_max),
+                  max_reachable_speed(max(v_far, 0.0), right.length, right.a_dec_max, j_max))
+        if not v_now < RAISE_BELOW * top or not top > 0.0:
+            continue
+        # Bisection from the middle of [v_now, top]: a failed search costs
+        # far more than a successful one (measured on the path suite: about
+        # 0.1 s against 0.005 s), so where the middle fails the lower half,
+        # worth less than half the raise, is not searched. (Trying the top
+        # first, then bisecting down, gained 0.001-0.007 of the optimum on
+        # four paths for 2-7 times the CPU of the raise.)
+        best = None
+        lo, hi = v_now, top
+        for _ in range(RAISE_PROBES):
+            trial = 0.5 * (lo + hi)
+            pair = _replan_pair(left, right, trial, v_far, plan_segment)
+            # A real gain, not rounding (a relaxed replan may come back the same).
+            if pair is not None and pair[0].duration + pair[1].duration < (
+                    left.duration + right.duration - _MIN_GAIN_S):
+                best, lo = pair, trial
+            elif best is None:
+                break
+            else:
+                hi = trial
+        if best is not None:
+            segs[k - 1], segs[k] = best
+            changed = True
+    return changed
+
+
+def _replan_pair(left: SegmentPlan, right: SegmentPlan, v_mid: float, v_far: float,
+                 plan_segment: "SegmentPlanner") -> "tuple[SegmentPlan, SegmentPlan] | None":
+    """Return the two segments replanned through ``v_mid`` (m/s), or None if either fails.
+
+    ``left`` keeps its start speed and ``right`` must still end at ``v_far``,
+    as it did before (so the rest of the chain is unchanged).
+    """
+    a = plan_segment(left.index, left.length, left.v_start, v_mid, left.a_acc_max,
+                     left.a_dec_max)
+    if not a.ok or a.profile is None:
+        return None
+    v_join = max(min(float(a.profile.v_end), v_mid), 0.0)
+    # The far end is asked for at the speed the chain reached there (a relaxed
+    # Type 2.x segment ends below its request, and from a higher start it
+    # would end elsewhere), and must come out at it.
+    b = plan_segment(right.index, right.length, v_join, max(v_far, 0.0), right.a_acc_max,
+                     right.a_dec_max)
+    if not b.ok or b.profile is None or abs(float(b.profile.v_end) - v_far) > (
+            _END_MATCH * max(abs(v_far), 1e-12) + 1e-12):
+        return None
+    return (SegmentPlan(left.index, left.s_start, left.length, left.v_start, v_mid, a.profile,
+                        a.profile_type, left.a_acc_max, left.a_dec_max),
+            SegmentPlan(right.index, right.s_start, right.length, v_join, v_far, b.profile,
+                        b.profile_type, right.a_acc_max, right.a_dec_max))
