@@ -126,13 +126,15 @@ def _digest(result):
 #: schedule began to split at narrow dips, to move (or drop) splits where a speed change,
 #: not the limit, binds, and TOAS to also plan the mix of the faster schedule per stretch.
 #: TOAS diamond (6.120 -> 6.110 s) when TOAS began to raise the boundary speeds a feasible
-#: schedule left below their requests (the butterfly is unchanged).
+#: schedule left below their requests (the butterfly is unchanged). TOAS both (diamond
+#: 6.110 s, the same duration, other speeds; butterfly 56.915 -> 56.670 s) when TOAS began to
+#: ask for 0.98 of the VLC at its boundaries instead of 0.97 (BLA and toas_paper keep 0.97).
 TRAJECTORY_HASHES = {
-    ("diamond", "simulation", "toas"): "2c5a1b37f4074c07",
+    ("diamond", "simulation", "toas"): "cd64e0d8d9a82ff5",
     ("diamond", "simulation", "toas_paper"): "74b2c7f4459a1f7d",
     ("diamond", "simulation", "bla"): "a2676350e476e7f5",
     ("diamond", "simulation", "tss"): "743ea5fafe29a1b7",
-    ("butterfly", "experiment", "toas"): "5f87e3ba6fe467ee",
+    ("butterfly", "experiment", "toas"): "1b285ce40cbba2bb",
     ("butterfly", "experiment", "toas_paper"): "a4ce495b3f08259d",
 }
 

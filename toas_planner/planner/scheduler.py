@@ -77,11 +77,12 @@ SpeedLimitFn = Callable[[np.ndarray], np.ndarray]
 #: ``boundaries_s`` (M+1,) in m.
 SegmentPlannerFactory = Callable[[SpeedLimitFn, np.ndarray], SegmentPlanner]
 
-#: TOAS and BLA ask for at most this fraction of the VLC at segment
+#: BLA and ``toas_paper`` ask for at most this fraction of the VLC at segment
 #: boundaries, so a segment can accelerate away from a VLC minimum within the
 #: joint limits (there the ``q'' sd^2`` term alone may use the whole limit,
 #: leaving nothing for ``q' sdd``). Measured: BLA on the butterfly 140.8 s
-#: with 26 repairs at 1.0, 105.0 s with none at 0.97.
+#: with 26 repairs at 1.0, 105.0 s with none at 0.97. TOAS asks for 0.98
+#: (:data:`toas_planner.planner.toas.TOAS_BOUNDARY_SCALE`).
 BOUNDARY_SCALE = 0.97
 
 

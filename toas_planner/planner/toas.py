@@ -202,6 +202,19 @@ def _dip_below_both_ends(length: float, v_start: float, v_end: float, v_cap: flo
     return None if kind is ProfileType.TYPE_2_2 else (kind, dip)
 
 
+#: TOAS asks for this fraction of the VLC at segment boundaries (BLA and
+#: ``toas_paper`` for :data:`~toas_planner.planner.scheduler.BOUNDARY_SCALE`,
+#: 0.97). TOAS searches the joint constraint directly, backs off a segment it
+#: cannot plan by a local search and raises the boundaries left low, so it
+#: can ask for more of the limit than BLA. Measured on the 31-path subset of
+#: the path suite (``plan()`` per path, the scales alternated in one
+#: process): toas/optimal median 1.0477 (0.97), 1.0464 (0.975), 1.0441
+#: (0.98), 1.0416 (0.985), 1.0410 (0.99); worst 1.1197, 1.1083, 1.1053,
+#: 1.1342, 1.1443; planning CPU sum +2 %, +12 %, +24 %, +40 % over 0.97
+#: (more segments need a back-off). 0.98 is the largest with the worst
+#: path no worse and the CPU within +15 %.
+TOAS_BOUNDARY_SCALE = 0.98
+
 #: TOAS splits a segment where its speed limit has changed by this ratio
 #: (measured on four suite paths, seeded: 0.025, 0.05 and 0.1 gave durations
 #: within 2 % of each other; 0.1 makes the fewest segments).
@@ -253,6 +266,7 @@ class ToasScheduler(ToasPaperScheduler):
 
     name = "toas"
     label = "TOAS"
+    boundary_scale = TOAS_BOUNDARY_SCALE
     local_backoff = True
     raise_boundaries = True
     description = ("WOA asymmetric S-curves per VLC segment (and per sub-segment where the "
@@ -300,7 +314,7 @@ class ToasScheduler(ToasPaperScheduler):
         An added boundary is not at a minimum of the limit, so its speed is
         also capped by the limit's jerk-limited envelope over both
         neighbouring segments (:func:`_envelope_cap`): a profile leaving it
-        at 0.97 of the limit right there could not brake under a steeply
+        at 0.97-0.98 of the limit right there could not brake under a steeply
         falling limit (the searches failed, and the back-off lost more than
         the split won).
         """
