@@ -327,7 +327,12 @@ def plan_stop(q: np.ndarray, qd: np.ndarray, ts: float, limits: JointLimits, k_f
     finish_time = (n_samples - 1 - k_from) * ts
 
     def finish() -> StopProfile:
-        return StopProfile(start=k_from, q=q[k_from:].copy(), qd=qd[k_from:].copy(),
+        # The trajectory ends at rest, but its last rate is q' times a path
+        # speed that reaches 0 only to rounding (measured: 1e-16 rad/s at the
+        # end of a TOAS diamond plan); a stop ends exactly at rest.
+        tail = qd[k_from:].copy()
+        tail[-1] = 0.0
+        return StopProfile(start=k_from, q=q[k_from:].copy(), qd=tail,
                            tau=ts * np.arange(k_from, n_samples), deceleration=0.0,
                            finishes=True, ts=ts)
 
