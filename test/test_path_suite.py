@@ -191,8 +191,12 @@ def test_subset_rests_at_every_corner_and_cusp(planned):
         traj = r.trajectory
         assert len(traj.rest_points_s) == n_split, (path.name, method)
         for s_rest in traj.rest_points_s:
-            k = int(np.argmin(np.abs(traj.s - s_rest)))
-            assert traj.s[k] == pytest.approx(s_rest, abs=1e-9), (path.name, method)
+            # The samples at the rest point: a piece's last sample that falls
+            # microseconds before its end is there too, to 1e-17 m (long_01:
+            # 10 us before, at 5.6e-12 m/s); the piece ends on the next one.
+            at = np.flatnonzero(np.abs(traj.s - s_rest) <= 1e-9)
+            assert at.size, (path.name, method)
+            k = int(at[np.argmin(np.abs(traj.sd[at]))])
             assert abs(traj.sd[k]) <= 1e-9 and abs(traj.sdd[k]) <= 1e-6, (path.name, method)
 
 
