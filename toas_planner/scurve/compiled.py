@@ -68,6 +68,33 @@ def _rate_ratio(s: float, v: float, a: float, s_lo: float, h: float, count: int,
 
 
 @_jit
+def _rate_exceeds(s: float, v: float, a: float, s_lo: float, h: float, count: int,
+                  table: np.ndarray, n: int, bound: float) -> bool:
+    """Return ``not _rate_ratio(s, v, a, ...) <= bound``, stopping at the first term over it.
+
+    The ratio is NaN exactly when one of its terms is and else their
+    largest, so it is not <= ``bound`` exactly when some term is NaN or
+    above ``bound``: the same terms, formed the same way, in the same
+    cell, tested one by one.
+    """
+    m = 2 * n + 1
+    u = (s - s_lo) / h
+    u = min(max(u, 0.0), count - 1.0)
+    i = min(int(u), count - 2)
+    w = u - i
+    v2 = v * v
+    best = abs(v) * (table[i, 2 * n] + w * table[i, m + 2 * n])
+    if not best <= bound:
+        return True
+    for j in range(n):
+        p = table[i, j] + w * table[i, m + j]
+        q = table[i, n + j] + w * table[i, m + n + j]
+        if not abs(p * a + q * v2) <= bound:
+            return True
+    return False
+
+
+@_jit
 def rate_table_loop(q1: np.ndarray, q2: np.ndarray, qd_lim: np.ndarray, qdd_lim: np.ndarray,
                     table: np.ndarray) -> None:
     """Fill the (count - 1, 2 (2 n + 1)) rate table from q' and q'' on its grid.
@@ -203,6 +230,45 @@ def _bounds_ok(T: np.ndarray, A: np.ndarray, D: np.ndarray, V: np.ndarray, c: in
     return v_end <= v_end_hi
 
 
+#: Samples at which recent candidates failed, tried first by :func:`feasible_loop`.
+_RECENT_FAILURES = 16
+#: :func:`feasible_loop` tries every this many-th sample first.
+_SAMPLE_STRIDE = 4
+
+
+@_jit
+def _sample_order(count: int) -> np.ndarray:
+    """Return 0 .. count - 1, every ``_SAMPLE_STRIDE``-th first: 0, 4, 8, .., 1, 5, ..."""
+    order = np.empty(count, dtype=np.intp)
+    k = 0
+    for offset in range(_SAMPLE_STRIDE):
+        for q in range(offset, count, _SAMPLE_STRIDE):
+            order[k] = q
+            k += 1
+    return order
+
+
+@_jit
+def _move_to_front(recent: np.ndarray, n_recent: int, q: int) -> int:
+    """Put sample ``q`` first in ``recent[:n_recent]`` (dropping the oldest when full).
+
+    Returns the new count.
+    """
+    at = n_recent
+    for k in range(n_recent):
+        if recent[k] == q:
+            at = k
+            break
+    if at == n_recent:
+        if n_recent < recent.shape[0]:
+            n_recent += 1
+        at = n_recent - 1
+    for k in range(at, 0, -1):
+        recent[k] = recent[k - 1]
+    recent[0] = q
+    return n_recent
+
+
 @_jit
 def feasible_loop(T: np.ndarray, A: np.ndarray, D: np.ndarray, V: np.ndarray,
                   check_bounds: bool, bounds: Tuple[float, ...], v_start: float,
@@ -233,10 +299,23 @@ def feasible_loop(T: np.ndarray, A: np.ndarray, D: np.ndarray, V: np.ndarray,
     ab = np.empty(8)
     J = np.empty(7)
     count_samples = phase.shape[0]
-    start = 0
+    # The order the samples are tried in (the outcome of a candidate does not
+    # depend on it: it fails at any violating sample, and is undecided only
+    # if no sample violates): first the samples at which the last candidates
+    # failed, most recent first (neighbours in a population fail at the same
+    # places), then every sample, every _SAMPLE_STRIDE-th first, so that a
+    # violation spanning a few neighbouring samples is met early.
+    order = _sample_order(count_samples)
+    recent = np.empty(_RECENT_FAILURES, dtype=np.intp)
+    n_recent = 0
     grouped = group.shape[0] > 0
     found = -1
     found_group = 0
+    # The interval of the speed limit's last sample: the next candidate's
+    # search starts there (its samples start where the last one failed, so
+    # usually in the same interval; the interpolated value does not depend
+    # on where the search starts, see _interp).
+    guess = 0
     for c_step in range(T.shape[0]):
         c = T.shape[0] - 1 - c_step if grouped else c_step
         if grouped and found >= 0 and group[c] == found_group:
@@ -256,14 +335,9 @@ def feasible_loop(T: np.ndarray, A: np.ndarray, D: np.ndarray, V: np.ndarray,
             vb[k + 1] = vb[k] + dt * (ab[k] + 0.5 * j * dt)
             xb[k + 1] = xb[k] + dt * (vb[k] + dt * (0.5 * ab[k] + j * dt / 6.0))
         status = 1
-        guess = 0
-        for step in range(count_samples):
-            # From the sample where the last candidate failed: neighbours in
-            # a population tend to fail at the same place. The order of the
-            # samples does not change a candidate's outcome.
-            q = start + step
-            if q >= count_samples:
-                q -= count_samples
+        failed_at = -1
+        for step in range(n_recent + count_samples):
+            q = recent[step] if step < n_recent else order[step - n_recent]
             k = phase[q]
             dt = T[c, k] * frac[q]
             j = J[k]
@@ -281,15 +355,14 @@ def feasible_loop(T: np.ndarray, A: np.ndarray, D: np.ndarray, V: np.ndarray,
                 if margin > 0.0:
                     bound = bound - margin * min(abs(v - v_start), abs(v - v_end))
                 if not v <= bound:
-                    status = 0
-                    start = q
+                    failed_at = q
                     break
-            if has_rate:
-                r = _rate_ratio(r_off + x, v, a, s_lo, h, count, table, n)
-                if not r <= r_bound:
-                    status = 0
-                    start = q
-                    break
+            if has_rate and _rate_exceeds(r_off + x, v, a, s_lo, h, count, table, n, r_bound):
+                failed_at = q
+                break
+        if failed_at >= 0:
+            status = 0
+            n_recent = _move_to_front(recent, n_recent, failed_at)
         out[c] = status
         if grouped and status == 1:
             found = c
