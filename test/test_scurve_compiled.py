@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from toas_planner.planner.joint_constraint import JointRateConstraint
-from toas_planner.scurve import SegmentLimits, candidates, compiled, tables
+from toas_planner.scurve import SegmentLimits, asymmetric, candidates, compiled, tables
 from toas_planner.scurve.candidates import (SamplePlan, SegmentProblem, fit_candidates,
                                             velocity_limit_ok)
 from toas_planner.scurve.profile_type import ProfileType
@@ -153,6 +153,64 @@ def test_grouped_check_keeps_each_groups_last_feasible_candidate():
                                          lambda x, v, a: lim.path_constraint(x, v, a)))
     assert np.array_equal(candidates.feasible_candidates(plain, cands, plan, 0.003, 0.01,
                                                          groups), want)
+
+
+@pytest.mark.parametrize("v_start,v_end", [(0.05, 0.1), (0.0, 0.0), (0.05, 0.6)])
+def test_search_evaluator_fits_and_checks_as_the_candidate_functions(v_start, v_end):
+    # The search's own compiled path (arguments formed once per search) gives
+    # what fit_candidates and feasible_candidates give, with and without
+    # groups, before and after the sample plan grows; v_end = v_max forces
+    # the deceleration block's durations to zero.
+    problem = _problem(ProfileType.TYPE_1, v_start, v_end)
+    evaluator = asymmetric._Evaluator(problem, np.ones(7), [16, 8, 16, 32, 16, 8, 16],
+                                      0.003, 0.01)
+    assert evaluator._fixed is not None, "Type 1 under tabulated limits"
+    rng = np.random.default_rng(23)
+    T = rng.uniform(0.0, 1.0, (600, 7)) * rng.choice([0.1, 0.5, 1.0, 2.0], (600, 1))
+    T[::53, 1] = 1e300  # overflows: non-finite fits and states
+    groups = np.repeat(np.arange(50), 12)
+    for refine in (False, True):
+        if refine:
+            evaluator.add_samples(T[1], [0.05, 0.4, 1.1])
+        for grouping in (None, groups):
+            with np.errstate(all="ignore"):
+                want_cands = fit_candidates(problem, T)
+                want = candidates.feasible_candidates(problem, want_cands, evaluator.plan,
+                                                      0.003, 0.01, grouping)
+            got_cands, got = evaluator.fit(T, grouping)
+            assert np.array_equal(got, want)
+            for name in ("durations", "a_acc", "a_dec", "v_end"):
+                assert np.array_equal(getattr(got_cands, name), getattr(want_cands, name),
+                                      equal_nan=True), name
+            if v_end < problem.limits.v_max:  # (no profile can end at v_max under v_lim)
+                assert 0 < int(want.sum()) < want.size
+            else:
+                assert not np.any(got_cands.durations[:, 4:])
+
+
+def test_search_evaluator_leaves_undecided_rows_to_the_numpy_check(monkeypatch):
+    problem = _problem()
+    evaluator = asymmetric._Evaluator(problem, np.ones(7), [16, 8, 16, 32, 16, 8, 16],
+                                      0.003, 0.01)
+    rng = np.random.default_rng(29)
+    T = rng.uniform(0.0, 1.0, (120, 7)) * rng.choice([0.2, 0.6, 1.5], (120, 1))
+    loop = compiled.feasible_loop
+    marked = {}
+
+    def undecided_every_fifth(*args):
+        loop(*args)
+        status = args[-1]
+        status[::5] = -1  # as if a state were not finite there
+        marked["status"] = status.copy()
+        return int(np.count_nonzero(status < 0))
+
+    monkeypatch.setattr(compiled, "feasible_loop", undecided_every_fifth)
+    cands, got = evaluator.fit(T)
+    want = candidates.settle_status(problem, cands, marked["status"], evaluator.plan, 0.003,
+                                    0.01, None)
+    assert np.array_equal(got, want)
+    full = candidates._numpy_velocity_limit_ok(problem, cands, evaluator.plan, 0.003, 0.01)
+    assert np.array_equal(got[::5], full[::5]) and 0 < int(full[::5].sum()) < full[::5].size
 
 
 def test_compiled_dense_check_equals_the_numpy_one():

@@ -31,8 +31,9 @@ import numpy as np
 import numpy.typing as npt
 
 from toas_planner.scurve.candidates import (Candidates, SamplePlan, SegmentProblem,
-                                            feasible_candidates, fit_candidates,
-                                            tabulated_limits, velocity_violations)
+                                            bound_values, feasible_candidates, fit_candidates,
+                                            settle_status, tabulated_limits,
+                                            velocity_violations)
 from toas_planner.scurve import tables
 from toas_planner.scurve.limits import SegmentLimits, check_segment_request
 from toas_planner.scurve.options import AsymmetricOptions, load_options
@@ -76,6 +77,11 @@ class _Evaluator:
         #: candidates of a search tend to break at the same place; on the
         #: suite's random_18 the first violation was at ~96 % of the scan).
         self.dense_hint = 0.0
+        #: Arguments of :meth:`_fit_compiled` that do not change within a search
+        #: (None: the general path of :meth:`fit`); the sample plan's arrays are
+        #: formed again when the plan grows.
+        self._fixed = _compiled_fit_arguments(problem)
+        self._plan_arrays: tuple[np.ndarray, np.ndarray] | None = None
 
     def add_samples(self, durations: np.ndarray, bad_times: npt.ArrayLike) -> None:
         """Add the phase positions of violating times to the sample plan.
@@ -94,6 +100,7 @@ class _Evaluator:
         f = (np.asarray(bad_times)[keep] - tau[k]) / durations[k]
         self.plan = self.plan.with_samples(np.repeat(k, 3),
                                            (f[:, None] + [-0.01, 0.0, 0.01]).reshape(-1))
+        self._plan_arrays = None
 
     def fit(self, X: np.ndarray,
             groups: np.ndarray | None = None) -> tuple[Candidates, np.ndarray]:
@@ -116,11 +123,56 @@ class _Evaluator:
         # Far-out WOA moves may overflow; such candidates come out non-finite
         # and are rejected by the feasibility test.
         with np.errstate(all="ignore"):
-            cands = fit_candidates(self.problem, X)
-            ok = feasible_candidates(self.problem, cands, self.plan, self.margin,
-                                     self.constraint_margin, groups)
+            if self._fixed is not None:
+                cands, ok = self._fit_compiled(X, groups)
+            else:
+                cands = fit_candidates(self.problem, X)
+                ok = feasible_candidates(self.problem, cands, self.plan, self.margin,
+                                         self.constraint_margin, groups)
         self.count += cands.durations.shape[0]
         return cands, ok
+
+    def _fit_compiled(self, X: np.ndarray,
+                      groups: np.ndarray | None) -> tuple[Candidates, np.ndarray]:
+        """:meth:`fit` of Type 1 under tabulated limits: the same two compiled loops.
+
+        ``fit_candidates`` and ``feasible_candidates`` call
+        ``compiled.fit_type1_loop`` and ``compiled.feasible_loop`` with these
+        arguments, formed as they form them; here those of the search are
+        formed once (a search makes ~30 calls, most of them on 12 rows, where
+        forming them again was most of a call's cost).
+        """
+        from toas_planner.scurve import compiled
+
+        assert self._fixed is not None
+        zero, length, v_start, v_end, bounds, speed, rate = self._fixed
+        if self._plan_arrays is None:
+            self._plan_arrays = (np.ascontiguousarray(self.plan.phase, dtype=np.intp),
+                                 np.ascontiguousarray(self.plan.fraction, dtype=float))
+        phase, fraction = self._plan_arrays
+        T = np.array(X, dtype=float, ndmin=2)
+        if zero.size:
+            T[:, zero] = 0.0
+        n = T.shape[0]
+        total = T.sum(axis=1)
+        threshold = 1e-14 * np.maximum(total, 1e-300) ** 3
+        a_acc, a_dec, v_fit = np.empty(n), np.empty(n), np.empty(n)
+        compiled.fit_type1_loop(T, total, threshold, length, v_start, v_end, a_acc, a_dec,
+                                v_fit)
+        cands = Candidates(T, a_acc, a_dec, v_fit)
+        status = np.empty(n, dtype=np.int8)
+        undecided = compiled.feasible_loop(
+            T, a_acc, a_dec, v_fit, True, bounds, v_start, v_end, phase, fraction, *speed,
+            float(self.margin), *rate, 1.0 - self.constraint_margin,
+            _NO_GROUPS if groups is None else np.ascontiguousarray(groups, dtype=np.intp),
+            status)
+        if undecided:
+            # Undecided rows: the numpy check settles them, as feasible_candidates does.
+            return cands, settle_status(self.problem, cands, status, self.plan, self.margin,
+                                        self.constraint_margin, groups)
+        # With groups the compiled loop already keeps only each group's last
+        # feasible row (it checks a group from its end and stops there).
+        return cands, status == 1
 
     def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return the fitness (1 / weighted duration, -inf if infeasible) and feasibility."""
@@ -129,6 +181,33 @@ class _Evaluator:
             cost = cands.durations @ self.weights
             fitness = np.where(ok & (cost > 0), 1.0 / cost, -np.inf)
         return fitness, ok
+
+
+#: An empty group array (no groups) of the compiled population check.
+_NO_GROUPS = np.zeros(0, dtype=np.intp)
+
+
+def _compiled_fit_arguments(problem: SegmentProblem) -> tuple | None:
+    """Return the per-search arguments of ``_Evaluator._fit_compiled``, or None.
+
+    None unless the segment is Type 1 (the only type ``fit_candidates``
+    fits in a compiled loop) under a speed limit or a path constraint in
+    tabulated form (:func:`~toas_planner.scurve.candidates.tabulated_limits`)
+    with numba installed.
+    """
+    from toas_planner.scurve import candidates
+
+    if (problem.profile_type is not ProfileType.TYPE_1 or not problem.limits.constrained
+            or not tables.HAVE_NUMBA or candidates._NUMPY_ONLY):
+        return None
+    args = tabulated_limits(problem)
+    if args is None:
+        return None
+    speed, rate = args
+    # The columns the type forces to zero (an index array: the same assignment
+    # as fit_candidates' boolean mask, empty for most segments).
+    return (np.flatnonzero(problem.zero_mask()), float(problem.length), float(problem.v_start),
+            float(problem.v_end), bound_values(problem), speed, rate)
 
 
 def _seed_population(problem: SegmentProblem, options: AsymmetricOptions,

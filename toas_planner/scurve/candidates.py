@@ -276,12 +276,12 @@ def velocity_limit_ok(problem: SegmentProblem, candidates: Candidates, plan: Sam
     if status is None:
         ok = _numpy_velocity_limit_ok(problem, candidates, plan, margin, constraint_margin)
         return ok if groups is None else _last_of_groups(ok, groups)
-    return _settle(problem, candidates, status, plan, margin, constraint_margin, groups)
+    return settle_status(problem, candidates, status, plan, margin, constraint_margin, groups)
 
 
-def _settle(problem: SegmentProblem, candidates: Candidates, status: np.ndarray,
-            plan: SamplePlan, margin: float, constraint_margin: float,
-            groups: Optional[np.ndarray]) -> np.ndarray:
+def settle_status(problem: SegmentProblem, candidates: Candidates, status: np.ndarray,
+                  plan: SamplePlan, margin: float, constraint_margin: float,
+                  groups: Optional[np.ndarray]) -> np.ndarray:
     """Feasibility from the compiled status; the numpy check settles the undecided ones."""
     ok = status == 1
     undecided = np.flatnonzero(status < 0)
@@ -336,7 +336,7 @@ def _compiled_status(problem: SegmentProblem, candidates: Candidates, plan: Samp
     """Status per candidate from the compiled loop (1, 0, -1 undecided), or None.
 
     None when :func:`tabulated_limits` is None. ``bounds``
-    (:func:`_bound_values`): also the cheap checks of
+    (:func:`bound_values`): also the cheap checks of
     :func:`feasible_candidates`, first.
     """
     args = tabulated_limits(problem)
@@ -359,7 +359,7 @@ def _compiled_status(problem: SegmentProblem, candidates: Candidates, plan: Samp
     return status
 
 
-def _bound_values(problem: SegmentProblem) -> Tuple[float, ...]:
+def bound_values(problem: SegmentProblem) -> Tuple[float, ...]:
     """Return the scalar bounds of :func:`feasible_candidates`, formed as it forms them."""
     lim = problem.limits
     return (float(-_TOL * lim.a_acc_max), float(-_TOL * lim.a_dec_max),
@@ -482,9 +482,10 @@ def feasible_candidates(problem: SegmentProblem, candidates: Candidates,
     if lim.constrained and plan is not None:
         # The whole test in one compiled loop where the limits allow it.
         status = _compiled_status(problem, candidates, plan, margin, constraint_margin, groups,
-                                  _bound_values(problem))
+                                  bound_values(problem))
         if status is not None:  # undecided ones passed the bounds, not the samples
-            return _settle(problem, candidates, status, plan, margin, constraint_margin, groups)
+            return settle_status(problem, candidates, status, plan, margin, constraint_margin,
+                                 groups)
     T = candidates.durations
     A = candidates.a_acc
     D = candidates.a_dec

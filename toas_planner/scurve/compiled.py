@@ -276,8 +276,8 @@ def feasible_loop(T: np.ndarray, A: np.ndarray, D: np.ndarray, V: np.ndarray,
                   v_off: float, xp: np.ndarray, fp: np.ndarray, tol: float, margin: float,
                   has_rate: bool, r_off: float, s_lo: float, h: float, count: int,
                   table: np.ndarray, n: int, r_bound: float, group: np.ndarray,
-                  out: np.ndarray) -> None:
-    """Feasibility of every candidate: 1 feasible, 0 not, -1 undecided.
+                  out: np.ndarray) -> int:
+    """Feasibility of every candidate: 1 feasible, 0 not, -1 undecided; returns the -1 count.
 
     ``T`` (N, 7) durations, ``A``, ``D``, ``V`` (N,) block accelerations
     and end speeds. With ``check_bounds`` the cheap checks of
@@ -316,6 +316,7 @@ def feasible_loop(T: np.ndarray, A: np.ndarray, D: np.ndarray, V: np.ndarray,
     # usually in the same interval; the interpolated value does not depend
     # on where the search starts, see _interp).
     guess = 0
+    undecided = 0
     for c_step in range(T.shape[0]):
         c = T.shape[0] - 1 - c_step if grouped else c_step
         if grouped and found >= 0 and group[c] == found_group:
@@ -364,9 +365,12 @@ def feasible_loop(T: np.ndarray, A: np.ndarray, D: np.ndarray, V: np.ndarray,
             status = 0
             n_recent = _move_to_front(recent, n_recent, failed_at)
         out[c] = status
+        if status < 0:
+            undecided += 1
         if grouped and status == 1:
             found = c
             found_group = group[c]
+    return undecided
 
 
 @_jit
