@@ -139,3 +139,26 @@ def test_single_block_solves_match_printed_eq11_and_sign_corrected_eq13():
         p = SCurveProfile.from_accelerations(Tk, 0.0, a_dec[k], vs)
         assert p.length == pytest.approx(L, rel=1e-12)
         assert p.v_end == pytest.approx(v_end[k], rel=1e-12)
+
+
+def test_one_profile_boundary_states_equal_the_batch_ones_bit_for_bit():
+    # boundary_states of a single profile runs in Python floats; its values
+    # are the numpy loop's (row 0 of a two-row batch), non-finite ones too.
+    from toas_planner.scurve.profile import boundary_states
+
+    rng = np.random.default_rng(3)
+    for i in range(3000):
+        T = rng.uniform(0.0, 2.0, (1, 7)) * rng.choice([1e-6, 1e-3, 1.0, 10.0, 1e3], (1, 7))
+        J = rng.normal(0.0, 10.0, (1, 7))
+        if i % 97 == 0:
+            T[0, i % 7] = np.inf
+        if i % 89 == 0:
+            J[0, i % 7] = np.nan
+        v_start = float(rng.uniform(0.0, 1.0))
+        with np.errstate(invalid="ignore"):
+            one = boundary_states(T, J, v_start)
+            two = boundary_states(np.repeat(T, 2, axis=0), np.repeat(J, 2, axis=0),
+                                  np.array([v_start, v_start]))
+        for got, want in zip(one, two):
+            assert got.shape == (1, 8)
+            assert np.array_equal(got[0], want[0], equal_nan=True)

@@ -232,20 +232,6 @@ def _bounds_ok(T: np.ndarray, A: np.ndarray, D: np.ndarray, V: np.ndarray, c: in
 
 #: Samples at which recent candidates failed, tried first by :func:`feasible_loop`.
 _RECENT_FAILURES = 16
-#: :func:`feasible_loop` tries every this many-th sample first.
-_SAMPLE_STRIDE = 4
-
-
-@_jit
-def _sample_order(count: int) -> np.ndarray:
-    """Return 0 .. count - 1, every ``_SAMPLE_STRIDE``-th first: 0, 4, 8, .., 1, 5, ..."""
-    order = np.empty(count, dtype=np.intp)
-    k = 0
-    for offset in range(_SAMPLE_STRIDE):
-        for q in range(offset, count, _SAMPLE_STRIDE):
-            order[k] = q
-            k += 1
-    return order
 
 
 @_jit
@@ -284,7 +270,8 @@ def feasible_loop(T: np.ndarray, A: np.ndarray, D: np.ndarray, V: np.ndarray,
     ``feasible_candidates`` come first (:func:`_bounds_ok`). Then the
     samples at ``frac[k]`` of phase ``phase[k]``: a candidate fails at a
     sample with ``v > v_lim (1 + tol) - margin d(v)`` or ``ratio > r_bound``;
-    the check stops there, and the next candidate starts at that sample.
+    the check stops there, and the next candidates try that sample first
+    (with the last 16 such samples, most recent first).
 
     ``group`` (N,) int, non-decreasing, or empty: candidates of one group
     where only the last feasible one is wanted (a grid search). They are
@@ -303,11 +290,12 @@ def feasible_loop(T: np.ndarray, A: np.ndarray, D: np.ndarray, V: np.ndarray,
     # depend on it: it fails at any violating sample, and is undecided only
     # if no sample violates): first the samples at which the last candidates
     # failed, most recent first (neighbours in a population fail at the same
-    # places), then every sample, every _SAMPLE_STRIDE-th first, so that a
-    # violation spanning a few neighbouring samples is met early.
-    order = _sample_order(count_samples)
+    # few places: the suite's skewed seed grids, 9000 candidates, needed
+    # about half the samples), then the others in order. ``tried[q] == c``:
+    # sample q was one of candidate c's first ones.
     recent = np.empty(_RECENT_FAILURES, dtype=np.intp)
     n_recent = 0
+    tried = np.full(count_samples, -1, dtype=np.intp)
     grouped = group.shape[0] > 0
     found = -1
     found_group = 0
@@ -338,7 +326,13 @@ def feasible_loop(T: np.ndarray, A: np.ndarray, D: np.ndarray, V: np.ndarray,
         status = 1
         failed_at = -1
         for step in range(n_recent + count_samples):
-            q = recent[step] if step < n_recent else order[step - n_recent]
+            if step < n_recent:
+                q = recent[step]
+                tried[q] = c
+            else:
+                q = step - n_recent
+                if tried[q] == c:
+                    continue
             k = phase[q]
             dt = T[c, k] * frac[q]
             j = J[k]

@@ -42,6 +42,9 @@ def boundary_states(durations: npt.ArrayLike, jerks: npt.ArrayLike, v_start: flo
     durations = np.asarray(durations, dtype=float)
     jerks = np.asarray(jerks, dtype=float)
     n = durations.shape[0]
+    if n == 1 and np.size(v_start) == 1:
+        return _one_profile_states(durations[0], jerks[0],
+                                   float(np.asarray(v_start, dtype=float).reshape(-1)[0]))
     tau = np.zeros((n, 8))
     x = np.zeros((n, 8))
     v = np.zeros((n, 8))
@@ -55,6 +58,29 @@ def boundary_states(durations: npt.ArrayLike, jerks: npt.ArrayLike, v_start: flo
         v[:, k + 1] = v[:, k] + dt * (a[:, k] + 0.5 * j * dt)
         x[:, k + 1] = x[:, k] + dt * (v[:, k] + dt * (0.5 * a[:, k] + j * dt / 6.0))
     return tau, x, v, a
+
+
+def _one_profile_states(durations: np.ndarray, jerks: np.ndarray, v_start: float
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`boundary_states` of one profile in Python floats (the same operations).
+
+    A profile object, the fallback's and TSS's searches build one per
+    candidate: the numpy loop's ~100 operations on length-1 arrays cost
+    ~80 us there, these ~10 us; IEEE doubles either way, so the values are
+    the same bit for bit.
+    """
+    T = [float(t) for t in durations]
+    J = [float(j) for j in jerks]
+    tau, x, v, a = [0.0] * 8, [0.0] * 8, [0.0] * 8, [0.0] * 8
+    v[0] = v_start
+    for k in range(7):
+        dt = T[k]
+        j = J[k]
+        tau[k + 1] = tau[k] + dt
+        a[k + 1] = a[k] + j * dt
+        v[k + 1] = v[k] + dt * (a[k] + 0.5 * j * dt)
+        x[k + 1] = x[k] + dt * (v[k] + dt * (0.5 * a[k] + j * dt / 6.0))
+    return np.array([tau]), np.array([x]), np.array([v]), np.array([a])
 
 
 def evaluate_batch(durations: npt.ArrayLike, jerks: npt.ArrayLike,
