@@ -20,8 +20,8 @@ left one's start and the right one's end speed, and keeps the raise when
 both plan and their time falls. The speed is bisected from the middle of
 [present speed, the highest the neighbours can reach or brake from, at
 most the request] (:data:`RAISE_PROBES` searches at most; where the
-middle fails, nothing is raised: a failed search costs far more than a
-successful one). The
+middle fails, nothing is raised: the lower half is worth less than half
+the raise, and every probe costs a search or two). The
 segment planner is the schedule's own (memoised, seeded per segment), so
 the result is deterministic. The caller verifies the raised schedule at
 the 5 ms samples and keeps the original if it breaks a limit or is not
@@ -107,12 +107,13 @@ def _raise_pass(segs: list[SegmentPlan], request: np.ndarray, plan_segment: "Seg
                   max_reachable_speed(max(v_far, 0.0), right.length, right.a_dec_max, j_max))
         if not v_now < RAISE_BELOW * top or not top > 0.0:
             continue
-        # Bisection from the middle of [v_now, top]: a failed search costs
-        # far more than a successful one (measured on the path suite: about
-        # 0.1 s against 0.005 s), so where the middle fails the lower half,
-        # worth less than half the raise, is not searched. (Trying the top
-        # first, then bisecting down, gained 0.001-0.007 of the optimum on
-        # four paths for 2-7 times the CPU of the raise.)
+        # Bisection from the middle of [v_now, top]; where the middle fails
+        # the lower half, worth less than half the raise, is not searched.
+        # A raise probe costs about the same failed or not (12.2 against
+        # 12.3 ms CPU on average, the suite subset): what the raise costs is
+        # the number of probes. (Trying the top first, then bisecting down,
+        # gained 0.001-0.007 of the optimum on four paths for 2-7 times the
+        # CPU of the raise.)
         best = None
         lo, hi = v_now, top
         for _ in range(RAISE_PROBES):
