@@ -47,14 +47,20 @@ _jit: Any = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
 @_jit
+def _rate_cell(s: float, s_lo: float, h: float, count: int) -> Tuple[int, float]:
+    """Return the rate table's cell ``i`` holding arc length ``s`` and the weight ``w`` in it."""
+    u = (s - s_lo) / h
+    u = min(max(u, 0.0), count - 1.0)
+    i = min(int(u), count - 2)
+    return i, u - i
+
+
+@_jit
 def _rate_ratio(s: float, v: float, a: float, s_lo: float, h: float, count: int,
                 table: np.ndarray, n: int) -> float:
     """One sample of the rate table's ratio (the order of ``_numpy_ratio``)."""
     m = 2 * n + 1
-    u = (s - s_lo) / h
-    u = min(max(u, 0.0), count - 1.0)
-    i = min(int(u), count - 2)
-    w = u - i
+    i, w = _rate_cell(s, s_lo, h, count)
     v2 = v * v
     best = abs(v) * (table[i, 2 * n] + w * table[i, m + 2 * n])
     worst_acc = -1.0
@@ -78,10 +84,7 @@ def _rate_exceeds(s: float, v: float, a: float, s_lo: float, h: float, count: in
     cell, tested one by one.
     """
     m = 2 * n + 1
-    u = (s - s_lo) / h
-    u = min(max(u, 0.0), count - 1.0)
-    i = min(int(u), count - 2)
-    w = u - i
+    i, w = _rate_cell(s, s_lo, h, count)
     v2 = v * v
     best = abs(v) * (table[i, 2 * n] + w * table[i, m + 2 * n])
     if not best <= bound:
@@ -368,8 +371,8 @@ def feasible_loop(T: np.ndarray, A: np.ndarray, D: np.ndarray, V: np.ndarray,
 
 
 @_jit
-def _profile_knots(T: np.ndarray, J: np.ndarray, v_start: float
-                   ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def profile_knots(T: np.ndarray, J: np.ndarray, v_start: float
+                  ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Return ``boundary_states`` of one profile, operation for operation: tau, x, v, a (8,)."""
     tau = np.empty(8)
     xb = np.empty(8)
@@ -424,7 +427,7 @@ def speed_check_loop(T: np.ndarray, J: np.ndarray, v_start: float, times: np.nda
     (``v_peak`` their largest speed, as ``numpy.max``), 0 at the first that
     does not, -1 at a non-finite state (the numpy check decides then).
     """
-    tau, xb, vb, ab = _profile_knots(T, J, v_start)
+    tau, xb, vb, ab = profile_knots(T, J, v_start)
     guess = 0
     v_peak = -np.inf
     for q in range(times.shape[0]):
@@ -452,7 +455,7 @@ def rate_check_loop(T: np.ndarray, J: np.ndarray, v_start: float, times: np.ndar
     Returns 1 when every sample passes, 0 at the first that does not, -1 at
     a non-finite state (the numpy check decides then).
     """
-    tau, xb, vb, ab = _profile_knots(T, J, v_start)
+    tau, xb, vb, ab = profile_knots(T, J, v_start)
     for q in range(times.shape[0]):
         x, v, a = _profile_state(times[q], J, tau, xb, vb, ab)
         if not (np.isfinite(x) and np.isfinite(v) and np.isfinite(a)):
@@ -494,7 +497,7 @@ def dense_bad_loop(T: np.ndarray, J: np.ndarray, v_start: float, times: np.ndarr
     outcome is the same). Returns False (``bad`` incomplete) at a
     non-finite state, which the numpy check defines.
     """
-    tau, xb, vb, ab = _profile_knots(T, J, v_start)
+    tau, xb, vb, ab = profile_knots(T, J, v_start)
     guess = 0
     limit = 1.0 + tol
     count_times = times.shape[0]
@@ -543,7 +546,7 @@ def dense_scan_loop(T2: np.ndarray, A: np.ndarray, D: np.ndarray, c: int, v_star
     J = np.empty(7)
     _jerks(T2, A, D, c, J)
     T = T2[c]
-    tau, xb, vb, ab = _profile_knots(T, J, v_start)
+    tau, xb, vb, ab = profile_knots(T, J, v_start)
     v_peak = -np.inf
     for k in range(8):
         x, v, a = _profile_state(tau[k], J, tau, xb, vb, ab)

@@ -62,25 +62,18 @@ def boundary_states(durations: npt.ArrayLike, jerks: npt.ArrayLike, v_start: flo
 
 def _one_profile_states(durations: np.ndarray, jerks: np.ndarray, v_start: float
                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`boundary_states` of one profile in Python floats (the same operations).
+    """:func:`boundary_states` of one profile, by the compiled loop (the same operations).
 
     A profile object, the fallback's and TSS's searches build one per
     candidate: the numpy loop's ~100 operations on length-1 arrays cost
-    ~80 us there, these ~10 us; IEEE doubles either way, so the values are
-    the same bit for bit.
+    ~80 us there; IEEE doubles either way, so the values are the same bit
+    for bit. Imported here, not at the top: this module stays usable
+    without loading numba.
     """
-    T = [float(t) for t in durations]
-    J = [float(j) for j in jerks]
-    tau, x, v, a = [0.0] * 8, [0.0] * 8, [0.0] * 8, [0.0] * 8
-    v[0] = v_start
-    for k in range(7):
-        dt = T[k]
-        j = J[k]
-        tau[k + 1] = tau[k] + dt
-        a[k + 1] = a[k] + j * dt
-        v[k + 1] = v[k] + dt * (a[k] + 0.5 * j * dt)
-        x[k + 1] = x[k] + dt * (v[k] + dt * (0.5 * a[k] + j * dt / 6.0))
-    return np.array([tau]), np.array([x]), np.array([v]), np.array([a])
+    from toas_planner.scurve.compiled import profile_knots
+    tau, x, v, a = profile_knots(np.ascontiguousarray(durations, dtype=float),
+                                 np.ascontiguousarray(jerks, dtype=float), float(v_start))
+    return tau[None, :], x[None, :], v[None, :], a[None, :]
 
 
 def evaluate_batch(durations: npt.ArrayLike, jerks: npt.ArrayLike,
