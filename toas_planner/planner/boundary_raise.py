@@ -4,8 +4,8 @@ The repair loop only ever lowers: a segment that could not be planned
 gets one of its boundary speeds backed off (by a coarse search, see
 :func:`toas_planner.planner.repair._search_backoff`), and a violation next to
 a boundary caps that boundary's speed. Once the whole chain is feasible,
-several of those boundaries sit far below their requested speed (0.97 of
-the limit there). Measured on the path suite against the jerk-limited
+several of those boundaries sit far below their requested speed (0.98 of
+the limit there for TOAS). Measured on the path suite against the jerk-limited
 optimum: on the worst paths (random_14, random_16, random_10) half or more
 of TOAS's time over the optimum was in the segments next to a boundary
 TOAS crossed 10 % or more slower than the optimum (random_14: one

@@ -285,11 +285,7 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
             backoff[target] *= BOUNDARY_BACKOFF
             continue
         t0 = time.perf_counter()
-        motion = sample_segments(schedule.profiles, schedule.s_start, problem.path_length,
-                                 problem.ts)
-        joints = map_to_joints(problem.joint_path, motion.s, motion.sd, motion.sdd)
-        report = verify_samples(joints.q, problem.ts, problem.limits, s=motion.s,
-                                qd=joints.qd, qdd=joints.qdd)
+        motion, joints, report = _sampled(problem, schedule)
         timings["output"] += time.perf_counter() - t0
         last = ScheduledMotion(report.ok or not require_feasible, "", schedule, motion, joints,
                                report, iteration, vlc.s, v_lim, timings=timings)
@@ -318,6 +314,17 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
                          first, names)
 
 
+def _sampled(problem: ScheduleProblem, schedule: Schedule
+             ) -> tuple[PathMotion, JointSamples, VerificationReport]:
+    """Return a feasible-so-far schedule's 5 ms samples, their joints and their verification."""
+    motion = sample_segments(schedule.profiles, schedule.s_start, problem.path_length,
+                             problem.ts)
+    joints = map_to_joints(problem.joint_path, motion.s, motion.sd, motion.sdd)
+    report = verify_samples(joints.q, problem.ts, problem.limits, s=motion.s, qd=joints.qd,
+                            qdd=joints.qdd)
+    return motion, joints, report
+
+
 def _raised(problem: ScheduleProblem, result: ScheduledMotion, target: np.ndarray,
             plan_segment: "SegmentPlanner", timings: dict[str, float]) -> ScheduledMotion:
     """Return ``result`` with its low boundary speeds raised, if that verifies; else ``result``."""
@@ -330,11 +337,7 @@ def _raised(problem: ScheduleProblem, result: ScheduledMotion, target: np.ndarra
     timings["woa"] += t1 - t0
     if schedule is result.schedule:
         return result
-    motion = sample_segments(schedule.profiles, schedule.s_start, problem.path_length,
-                             problem.ts)
-    joints = map_to_joints(problem.joint_path, motion.s, motion.sd, motion.sdd)
-    report = verify_samples(joints.q, problem.ts, problem.limits, s=motion.s, qd=joints.qd,
-                            qdd=joints.qdd)
+    motion, joints, report = _sampled(problem, schedule)
     timings["output"] += time.perf_counter() - t1
     # The sampled duration decides (the continuous one fell, but samples are whole periods).
     if not report.ok or motion.duration > result.motion.duration:
