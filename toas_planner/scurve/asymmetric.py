@@ -484,12 +484,23 @@ def _dense_violations(problem: SegmentProblem, cands: Candidates, options: Asymm
     T = cands.durations[row]
     total = float(T.sum())
     hint = evaluator if first_only else None
-    found = _compiled_dense_violations(problem, cands, row, total, options, first_only,
-                                       0.0 if hint is None else hint.dense_hint)
-    if found is not None:
-        if hint is not None and len(found) and total > 0.0:
-            hint.dense_hint = min(max(float(found[0]) / total, 0.0), 1.0)
-        return found
+    bad = _compiled_dense_violations(problem, cands, row, total, options, first_only,
+                                     0.0 if hint is None else hint.dense_hint)
+    if bad is None:
+        bad = _numpy_dense_violations(problem, cands, row, T, total, options, first_only,
+                                      None if hint is None else hint.dense_hint)
+    if hint is not None and len(bad) and total > 0.0:
+        hint.dense_hint = min(max(float(bad[0]) / total, 0.0), 1.0)
+    return bad
+
+
+def _numpy_dense_violations(problem: SegmentProblem, cands: Candidates, row: int,
+                            T: np.ndarray, total: float, options: AsymmetricOptions,
+                            first_only: bool, hint: float | None) -> np.ndarray:
+    """:func:`_dense_violations` in numpy (where the compiled loop cannot decide).
+
+    ``hint`` is the fraction of the duration to search from (first_only).
+    """
     if row:
         cands = Candidates(cands.durations[row:row + 1], cands.a_acc[row:row + 1],
                            cands.a_dec[row:row + 1], cands.v_end[row:row + 1])
@@ -503,15 +514,11 @@ def _dense_violations(problem: SegmentProblem, cands: Candidates, options: Asymm
     per_space = total * float(np.max(v_knots)) / options.verify_dx
     # Capped so that an absurdly long candidate cannot stall the check.
     n = int(min(np.ceil(max(per_time, per_space)) + 1, _MAX_VERIFY_SAMPLES))
-    tau = np.concatenate([[0.0], np.cumsum(T)])
     per_phase = tau[:7, None] + T[:, None] * (np.arange(options.verify_per_phase)
                                               / options.verify_per_phase)[None, :]
     times = np.concatenate([np.linspace(0.0, total, n), per_phase.reshape(-1)])
-    start = 0 if hint is None else int(round(hint.dense_hint * (n - 1)))
-    bad = velocity_violations(problem, T, cands.jerks[0], times, first_only, start)
-    if hint is not None and len(bad) and total > 0.0:
-        hint.dense_hint = min(max(float(bad[0]) / total, 0.0), 1.0)
-    return bad
+    start = 0 if hint is None else int(round(hint * (n - 1)))
+    return velocity_violations(problem, T, cands.jerks[0], times, first_only, start)
 
 
 def _compiled_dense_violations(problem: SegmentProblem, cands: Candidates, row: int,

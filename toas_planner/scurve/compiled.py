@@ -460,7 +460,7 @@ def rate_check_loop(T: np.ndarray, J: np.ndarray, v_start: float, times: np.ndar
         x, v, a = _profile_state(times[q], J, tau, xb, vb, ab)
         if not (np.isfinite(x) and np.isfinite(v) and np.isfinite(a)):
             return -1
-        if not _rate_ratio(s0 + x, v, a, s_lo, h, count, table, n) <= bound:
+        if _rate_exceeds(s0 + x, v, a, s_lo, h, count, table, n, bound):
             return 0
     return 1
 
@@ -719,13 +719,7 @@ def skewed_top_loop(end_is_peak: bool, vs: float, ve: float, length: float, lo: 
 @_jit
 def _block_distance(v0: float, v1: float, a_max: float, j_max: float) -> float:
     """``transitions._block_distance_float`` (same operations)."""
-    dv = abs(v1 - v0)
-    if dv * j_max > a_max * a_max:
-        t1 = a_max / j_max
-        t2 = dv / a_max - a_max / j_max
-    else:
-        t1 = np.sqrt(dv / j_max)
-        t2 = 0.0
+    t1, t2 = _fastest_phases(abs(v1 - v0), a_max, j_max)  # abs: the clamp never acts
     return 0.5 * (v0 + v1) * (2.0 * t1 + t2)
 
 

@@ -15,6 +15,8 @@ from typing import Literal, overload
 import numpy as np
 import numpy.typing as npt
 
+from toas_planner.scurve.tables import HAVE_NUMBA
+
 #: Relative tolerance on the acceleration returning to zero at the end of
 #: the acceleration and deceleration blocks (rounding of J*T products).
 _BLOCK_CLOSURE_RELATIVE = 1e-9
@@ -42,7 +44,7 @@ def boundary_states(durations: npt.ArrayLike, jerks: npt.ArrayLike, v_start: flo
     durations = np.asarray(durations, dtype=float)
     jerks = np.asarray(jerks, dtype=float)
     n = durations.shape[0]
-    if n == 1 and np.size(v_start) == 1:
+    if n == 1 and np.size(v_start) == 1 and HAVE_NUMBA:
         return _one_profile_states(durations[0], jerks[0],
                                    float(np.asarray(v_start, dtype=float).reshape(-1)[0]))
     tau = np.zeros((n, 8))
