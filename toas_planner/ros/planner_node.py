@@ -245,6 +245,15 @@ class _PlanJob:
         self.inputs: RequestInputs | None = None
 
 
+def _joint_states_stale(measured_at: float, feedback_timeout: float) -> str:
+    """Return 'no /joint_states for ... s' when the last (``time.monotonic()`` s) is too old."""
+    age = time.monotonic() - measured_at
+    if age > feedback_timeout:
+        return (f"no /joint_states for {age:.3f} s (feedback_timeout = "
+                f"{feedback_timeout:g} s)")
+    return ""
+
+
 class PlannerNode(Node):
     """The ``toas_planner`` node; see the module docstring.
 
@@ -836,12 +845,10 @@ class PlannerNode(Node):
             not_enabled = self._drives_not_enabled()
             if not_enabled:
                 missing.append(f"drives not enabled ({not_enabled})")
-        age = time.monotonic() - self._measured_at
         if self._measured[0] is None:
             missing.append("no /joint_states received")
-        elif age > self.config.feedback_timeout:
-            missing.append(f"no /joint_states for {age:.3f} s (feedback_timeout = "
-                           f"{self.config.feedback_timeout:g} s)")
+        elif stale := _joint_states_stale(self._measured_at, self.config.feedback_timeout):
+            missing.append(stale)
         return "; ".join(missing)
 
     def _wait_feedback(self, drives: bool, timeout: float) -> str:
@@ -1017,10 +1024,9 @@ class PlannerNode(Node):
         stamp0_ns : int
             Stamp of command 0 (ns).
         """
-        age = time.monotonic() - self._measured_at
-        if age > self.config.feedback_timeout:
-            return (f"feedback lost: no /joint_states for {age:.3f} s (feedback_timeout = "
-                    f"{self.config.feedback_timeout:g} s)")
+        stale = _joint_states_stale(self._measured_at, self.config.feedback_timeout)
+        if stale:
+            return f"feedback lost: {stale}"
         not_enabled = self._drives_not_enabled()
         if not_enabled:
             return f"drives left Operation Enabled: {not_enabled}"

@@ -39,6 +39,8 @@ from typing import Optional
 import numpy as np
 import numpy.typing as npt
 
+from toas_planner.arrays import readonly
+
 #: Velocity-loop bandwidth of the paper's robot (Section 5), Hz.
 PAPER_VELOCITY_BANDWIDTH_HZ = 18.0
 
@@ -65,13 +67,12 @@ def joint_vector(values: npt.ArrayLike, name: str, n: int | None = None) -> np.n
     ValueError
         ``"<name> must have <n> entries ..."`` or ``"<name>[i] must be finite ..."``.
     """
-    arr = np.array(values, dtype=float).reshape(-1)
+    arr = readonly(values).reshape(-1)
     if n is not None and arr.shape != (n,):
         raise ValueError(f"{name} must have {n} entries (one per joint), got {arr.shape[0]}")
     for i, value in enumerate(arr):
         if not math.isfinite(value):
             raise ValueError(f"{name}[{i}] must be finite, got {value}")
-    arr.setflags(write=False)
     return arr
 
 
