@@ -27,7 +27,7 @@ never returned as a success.
 
 import time
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Optional
+from typing import TYPE_CHECKING, Callable, Optional
 
 import numpy as np
 
@@ -451,6 +451,24 @@ def _search_backoffs(problem: ScheduleProblem, schedule: Schedule, request: np.n
     return True
 
 
+def _plannable(plan_segment: "SegmentPlanner"
+               ) -> Callable[[int, float, float, float, float, float], bool]:
+    """Return ``plannable(i, L, v_start, v_end, a_acc, a_dec) -> bool`` of a segment planner.
+
+    The planner's own cheaper answer where it has one (TOAS:
+    :class:`~toas_planner.planner.toas.SegmentSearch`), else whether its
+    plan succeeds.
+    """
+    own = getattr(plan_segment, "plannable", None)
+    if own is not None:
+        return own
+
+    def plannable(i: int, length: float, v_start: float, v_end: float, a_acc: float,
+                  a_dec: float) -> bool:
+        return plan_segment(i, length, v_start, v_end, a_acc, a_dec).ok
+    return plannable
+
+
 #: Factors the local back-off search tries on a boundary speed, in order
 #: (relative to the highest speed that can pass the segment's lowest limit).
 BACKOFF_LADDER = (0.95, 0.8, 0.5)
@@ -464,10 +482,12 @@ def _search_backoff(problem: ScheduleProblem, i: int, v0: float, v1: float, v_li
                     a_dec: np.ndarray) -> bool:
     """Lower one end of segment ``i`` that could not be planned, by a local search.
 
-    The segment is planned on its own (the searches are memoised, so the
-    next schedule reuses the winning plan) with one of its interior ends
+    The segment is tried on its own with one of its interior ends
     lowered, the other brought within a jerk-limited speed change of it as
-    the boundary scans would. Down the factors of :data:`BACKOFF_LADDER`,
+    the boundary scans would; a try asks only whether it can be planned
+    (:func:`_plannable`: for TOAS the seeds and the fallback, not the WOA,
+    :class:`~toas_planner.planner.toas.SegmentSearch`), and the next
+    schedule plans the segment at the speeds found. Down the factors of :data:`BACKOFF_LADDER`,
     both ends are tried at each factor (the end nearer its own speed limit
     first); the first feasible one is refined by :data:`BACKOFF_BISECTIONS`
     bisection steps and gets ``ceiling`` lowered. Where the limit dips
@@ -520,18 +540,18 @@ def _search_backoff(problem: ScheduleProblem, i: int, v0: float, v1: float, v_li
     else:
         ends.sort(key=lambda e: -speed[e] / max(float(np.interp(b[e], s, v_lim)), 1e-12))
     j_max = problem.j_max
+    ask = _plannable(plan_segment)
 
     def plannable(e: Optional[int], f: float) -> bool:
         if e is None:  # both ends
             v = f * min(top.values())
-            return plan_segment(i, length, min(v0, v), min(v1, v), float(a_acc[i]),
-                                float(a_dec[i])).ok
+            return ask(i, length, min(v0, v), min(v1, v), float(a_acc[i]), float(a_dec[i]))
         v = f * top[e]
         if e == i:
             hi = min(v1, max_reachable_speed(v, length, a_acc[i], j_max))
-            return plan_segment(i, length, v, hi, float(a_acc[i]), float(a_dec[i])).ok
+            return ask(i, length, v, hi, float(a_acc[i]), float(a_dec[i]))
         lo = min(v0, max_reachable_speed(v, length, a_dec[i], j_max))
-        return plan_segment(i, length, lo, v, float(a_acc[i]), float(a_dec[i])).ok
+        return ask(i, length, lo, v, float(a_acc[i]), float(a_dec[i]))
 
     # Under a dip, last both ends at once (when lowering either alone does not do).
     options = ends + [None] if dip and len(ends) == 2 else ends

@@ -41,6 +41,7 @@ from toas_planner.planner.scheduler import (
 from toas_planner.planner.segmentation import subdivide
 from toas_planner import tolerances
 from toas_planner.scurve import SegmentLimits, plan_asymmetric
+from toas_planner.scurve.asymmetric import seed_plannable
 from toas_planner.scurve.profile_type import ProfileType, classify
 from toas_planner.scurve.result import SCurveResult, SCurveStatus
 from toas_planner.scurve.options import AsymmetricOptions, load_options
@@ -68,6 +69,40 @@ class SegmentChoice:
     def as_dict(self) -> dict[str, int]:
         """Return the tally as a dict."""
         return {"woa": self.woa, "fallback": self.fallback, "woa_failed": self.woa_failed}
+
+
+#: ``plannable(i, L, v_start, v_end, a_acc, a_dec) -> bool``, arguments as a
+#: :data:`~toas_planner.planner.scheduler.SegmentPlanner`'s.
+Plannable = Callable[[int, float, float, float, float, float], bool]
+
+
+class SegmentSearch:
+    """A TOAS ``plan_segment`` that can also answer "is this plannable?" more cheaply.
+
+    Calling it plans the segment (a
+    :data:`~toas_planner.planner.scheduler.SegmentPlanner`); :attr:`plannable`
+    answers whether it could be planned at those speeds, from the memo when
+    it was, else from the search's seeds and the fallback only
+    (:func:`~toas_planner.scurve.asymmetric.seed_plannable`), without the WOA.
+    The local back-off search (:func:`toas_planner.planner.repair._search_backoff`)
+    asks only that question of each speed it tries.
+
+    Parameters
+    ----------
+    plan : callable
+        The ``plan_segment``.
+    plannable : callable
+        ``plannable(i, L, v_start, v_end, a_acc, a_dec) -> bool``.
+    """
+
+    def __init__(self, plan: SegmentPlanner, plannable: Plannable) -> None:
+        self._plan = plan
+        self.plannable = plannable
+
+    def __call__(self, i: int, length: float, v_start: float, v_end: float, a_acc: float,
+                 a_dec: float) -> SegmentResult:
+        """Plan segment ``i`` (see :data:`~toas_planner.planner.scheduler.SegmentPlanner`)."""
+        return self._plan(i, length, v_start, v_end, a_acc, a_dec)
 
 
 def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = None,
@@ -117,21 +152,39 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
     # a segment's search is a pure function of its inputs (its rng is seeded
     # by [seed, i]), so an unchanged segment reuses its earlier result.
     memo: dict[tuple[Any, ...], SegmentResult] = {}
+    # The answers of SegmentSearch.plannable (the same keys) where no plan was memoised.
+    probed: dict[tuple[Any, ...], bool] = {}
 
     def factory(v_lim_fn: SpeedLimitFn, boundaries_s: np.ndarray) -> SegmentPlanner:
+        def key_of(i: int, length: float, v_start: float, v_end: float, a_acc: float,
+                   a_dec: float) -> tuple[tuple[Any, ...], np.ndarray]:
+            x = np.linspace(0.0, length, _MEMO_SAMPLES)
+            v_here = v_lim_fn(boundaries_s[i] + x)
+            return (int(i), float(boundaries_s[i]), float(length), float(v_start), float(v_end),
+                    float(a_acc), float(a_dec), np.asarray(v_here, dtype=float).tobytes()), v_here
+
         def plan_segment(i: int, length: float, v_start: float, v_end: float, a_acc: float,
                          a_dec: float) -> SegmentResult:
-            s0 = boundaries_s[i]
-            x = np.linspace(0.0, length, _MEMO_SAMPLES)
-            v_here = v_lim_fn(s0 + x)
-            key = (int(i), float(s0), float(length), float(v_start), float(v_end),
-                   float(a_acc), float(a_dec), np.asarray(v_here, dtype=float).tobytes())
+            key, v_here = key_of(i, length, v_start, v_end, a_acc, a_dec)
             if key not in memo:
-                memo[key] = _plan(i, s0, length, v_start, v_end, a_acc, a_dec, v_here)
+                memo[key] = _plan(i, boundaries_s[i], length, v_start, v_end, a_acc, a_dec,
+                                  v_here)
             return memo[key]
 
-        def _plan(i: int, s0: float, length: float, v_start: float, v_end: float,
-                  a_acc: float, a_dec: float, v_here: np.ndarray) -> SegmentResult:
+        def plannable(i: int, length: float, v_start: float, v_end: float, a_acc: float,
+                      a_dec: float) -> bool:
+            key, v_here = key_of(i, length, v_start, v_end, a_acc, a_dec)
+            if key in memo:
+                return memo[key].ok
+            if key not in probed:
+                probed[key] = _plannable(i, boundaries_s[i], length, v_start, v_end, a_acc,
+                                         a_dec, v_here)
+            return probed[key]
+
+        def _limits(s0: float, length: float, v_start: float, v_end: float, a_acc: float,
+                    a_dec: float, v_here: np.ndarray
+                    ) -> tuple[float, Optional[SCurveResult], SegmentLimits]:
+            """Return the start speed, the certain failure of a dip (or None), the limits."""
             # The chain may hand over a start speed up to 1e-9 (relative) above
             # the boundary speed the scan made brakeable within this segment;
             # where the scan's bound is tight (short segments, a small jerk)
@@ -151,20 +204,41 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
 
             dip = _dip_below_both_ends(length, v_start, v_end, v_cap, a_acc, a_dec, j_max,
                                        v_here, options.type_rule)
-            if dip is not None:
-                tally.woa_failed += 1
-                return SCurveResult(SCurveStatus.VELOCITY_LIMIT_INFEASIBLE, None, dip[0], (
+            failed = None if dip is None else SCurveResult(
+                SCurveStatus.VELOCITY_LIMIT_INFEASIBLE, None, dip[0], (
                     f"v_lim dips to {dip[1]:.6g} m/s inside the segment, below both "
                     f"boundary speeds ({v_start:.6g}, {v_end:.6g} m/s)"))
             seg_constraint = None if constraint is None else constraint.shifted(s0)
-            limits = SegmentLimits(v_cap, a_acc, a_dec, j_max, v_lim, seg_constraint)
+            return v_start, failed, SegmentLimits(v_cap, a_acc, a_dec, j_max, v_lim,
+                                                  seg_constraint)
+
+        def _fallback(i: int, length: float, v_start: float, v_end: float, a_acc: float,
+                      a_dec: float, v_cap: float) -> SegmentResult:
+            return bla_segment_planner(v_cap, j_max, constraint=constraint)(
+                v_lim_fn, boundaries_s)(i, length, v_start, v_end, a_acc, a_dec)
+
+        def _plannable(i: int, s0: float, length: float, v_start: float, v_end: float,
+                       a_acc: float, a_dec: float, v_here: np.ndarray) -> bool:
+            v_start, failed, limits = _limits(s0, length, v_start, v_end, a_acc, a_dec, v_here)
+            if failed is not None:
+                return False
+            if seed_plannable(length, v_start, v_end, limits, options):
+                return True
+            return fallback and _fallback(i, length, v_start, v_end, a_acc, a_dec,
+                                          limits.v_max).ok
+
+        def _plan(i: int, s0: float, length: float, v_start: float, v_end: float,
+                  a_acc: float, a_dec: float, v_here: np.ndarray) -> SegmentResult:
+            v_start, failed, limits = _limits(s0, length, v_start, v_end, a_acc, a_dec, v_here)
+            if failed is not None:
+                tally.woa_failed += 1
+                return failed
             woa = plan_asymmetric(length, v_start, v_end, limits, options,
                                   np.random.default_rng([int(seed), int(i)]))
             if not fallback or (woa.ok and not fallback_always):
                 tally.woa += int(woa.ok)
                 return woa
-            other = bla_segment_planner(v_cap, j_max, constraint=constraint)(
-                v_lim_fn, boundaries_s)(i, length, v_start, v_end, a_acc, a_dec)
+            other = _fallback(i, length, v_start, v_end, a_acc, a_dec, limits.v_max)
             if not woa.ok:
                 tally.woa_failed += 1
             # (An ok result has its profile: the None tests only narrow the types.)
@@ -175,7 +249,7 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
                 return other
             tally.woa += int(woa.ok)
             return woa
-        return plan_segment
+        return SegmentSearch(plan_segment, plannable)
     return factory
 
 
@@ -524,15 +598,25 @@ def _delegating_factory(critical: np.ndarray, boundaries: np.ndarray,
         by_paper = f_paper(v_lim_fn, critical)
         by_split = f_split(v_lim_fn, boundaries)
 
-        def plan_segment(i: int, length: float, v_start: float, v_end: float, a_acc: float,
-                         a_dec: float) -> SegmentResult:
+        def delegate(i: int) -> tuple[SegmentPlanner, int]:
             j = int(np.searchsorted(critical, boundaries_s[i]))
             if (j + 1 < critical.size and critical[j] == boundaries_s[i]
                     and critical[j + 1] == boundaries_s[i + 1]):
-                return by_paper(j, length, v_start, v_end, a_acc, a_dec)
-            j = int(np.searchsorted(boundaries, boundaries_s[i]))
-            return by_split(j, length, v_start, v_end, a_acc, a_dec)
-        return plan_segment
+                return by_paper, j
+            return by_split, int(np.searchsorted(boundaries, boundaries_s[i]))
+
+        def plan_segment(i: int, length: float, v_start: float, v_end: float, a_acc: float,
+                         a_dec: float) -> SegmentResult:
+            planner, j = delegate(i)
+            return planner(j, length, v_start, v_end, a_acc, a_dec)
+
+        def plannable(i: int, length: float, v_start: float, v_end: float, a_acc: float,
+                      a_dec: float) -> bool:
+            planner, j = delegate(i)
+            if isinstance(planner, SegmentSearch):
+                return planner.plannable(j, length, v_start, v_end, a_acc, a_dec)
+            return planner(j, length, v_start, v_end, a_acc, a_dec).ok
+        return SegmentSearch(plan_segment, plannable)
     return factory
 
 
