@@ -129,13 +129,16 @@ def _digest(result):
 #: schedule left below their requests (the butterfly is unchanged). TOAS both (diamond
 #: 6.110 s, the same duration, other speeds; butterfly 56.915 -> 56.670 s) when TOAS began to
 #: ask for 0.98 of the VLC at its boundaries instead of 0.97 (BLA and toas_paper keep 0.97).
+#: All six (the same durations; joint paths within 3e-15 rad of the former at the nodes) when
+#: the CLIK began to track serial chains in its compiled loop (its own kinematics, not
+#: Pinocchio's operations).
 TRAJECTORY_HASHES = {
-    ("diamond", "simulation", "toas"): "cd64e0d8d9a82ff5",
-    ("diamond", "simulation", "toas_paper"): "74b2c7f4459a1f7d",
-    ("diamond", "simulation", "bla"): "a2676350e476e7f5",
-    ("diamond", "simulation", "tss"): "743ea5fafe29a1b7",
-    ("butterfly", "experiment", "toas"): "1b285ce40cbba2bb",
-    ("butterfly", "experiment", "toas_paper"): "a4ce495b3f08259d",
+    ("diamond", "simulation", "toas"): "9eb5b4ebcbb6a12a",
+    ("diamond", "simulation", "toas_paper"): "6cd3b416cd8dae0a",
+    ("diamond", "simulation", "bla"): "c7ff350febb300a8",
+    ("diamond", "simulation", "tss"): "2de78e253cd88cbe",
+    ("butterfly", "experiment", "toas"): "ebbe211e19b3e388",
+    ("butterfly", "experiment", "toas_paper"): "6c9274066b7c4d8c",
 }
 
 

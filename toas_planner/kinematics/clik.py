@@ -29,7 +29,7 @@ its residual, never raised.
 
 import enum
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Optional, Protocol, Tuple
+from typing import TYPE_CHECKING, Callable, Optional, Protocol, Tuple
 
 import numpy as np
 import pinocchio as pin
@@ -38,6 +38,7 @@ from scipy.linalg import lapack
 
 from toas_planner import tolerances
 from toas_planner.kinematics.robot import default_tool_rotation
+from toas_planner.scurve.tables import HAVE_NUMBA
 
 if TYPE_CHECKING:
     from toas_planner.kinematics.joint_limits import JointLimits
@@ -474,6 +475,43 @@ def track_path(robot: "RobotModel", path: ArcLengthCurve, s: ArrayLike,
     return track_path_resumable(robot, path, s, R_target, q_start, limits, options)[0]
 
 
+#: Tests set this to track with the Pinocchio loop alone (the compiled loop's reference).
+_PINOCCHIO_ONLY = False
+
+#: ``tracker(k, total) -> (k_next, total)``: see :func:`_compiled_tracker`.
+Tracker = Callable[[int, int], Tuple[int, int]]
+
+
+def _compiled_tracker(robot: "RobotModel", kin: "_Kinematics", s: np.ndarray,
+                      positions: np.ndarray, xi: np.ndarray, xi_s: np.ndarray,
+                      q_out: np.ndarray, dq_out: np.ndarray, ddq_out: np.ndarray,
+                      res_out: np.ndarray, iters_out: np.ndarray) -> Optional[Tracker]:
+    """Return the compiled loop over these samples, or None (no numba, or not a serial chain).
+
+    ``tracker(k, total)`` tracks samples ``k, k + 1, ...`` from sample
+    ``k - 1`` into the ``*_out`` rows and returns the first sample it did not
+    take and the running Newton step count
+    (:func:`toas_planner.kinematics.compiled_clik.track_loop`).
+    """
+    chain = robot.serial_chain
+    if chain is None or _PINOCCHIO_ONLY or not HAVE_NUMBA:
+        return None
+    from toas_planner.kinematics import compiled_clik
+
+    fixed = compiled_clik.chain_arguments(chain)
+    R_target = np.ascontiguousarray(kin.R_target, dtype=float)
+    opts = kin.options
+
+    def tracker(k: int, total: int) -> Tuple[int, int]:
+        k_next, total = compiled_clik.track_loop(
+            *fixed, R_target, kin.centre, kin.gain_weight, s, positions, xi, xi_s, int(k),
+            float(opts.tolerance), int(opts.max_corrector_iterations),
+            float(opts.max_joint_jump_rad), float(opts.max_dq_ds), q_out, dq_out, ddq_out,
+            res_out, iters_out, int(total))
+        return int(k_next), int(total)
+    return tracker
+
+
 def track_path_resumable(robot: "RobotModel", path: ArcLengthCurve, s: ArrayLike,
                          R_target: Optional[ArrayLike] = None,
                          q_start: Optional[ArrayLike] = None,
@@ -583,7 +621,20 @@ def track_path_resumable(robot: "RobotModel", path: ArcLengthCurve, s: ArrayLike
         total_iterations += its
         q_pred = q_start
         dq = ddq = None  # set at sample 0, then predict every later sample
-    for k in range(shared, n):
+    compiled = _compiled_tracker(robot, kin, s, positions, xi, xi_s, q_out, dq_out, ddq_out,
+                                 res_out, iters_out)
+    k = shared
+    while k < n:
+        if k > 0 and compiled is not None:
+            # The compiled loop takes the samples that go as expected and
+            # stops at the first that does not: this loop takes that one.
+            k_next, total_iterations = compiled(k, total_iterations)
+            if k_next > k:
+                q = q_out[k_next - 1].copy()
+                dq, ddq = dq_out[k_next - 1].copy(), ddq_out[k_next - 1].copy()
+                k = k_next
+                if k == n:
+                    break
         if k > 0:
             h = s[k] - s[k - 1]
             q_pred = q + h * dq + (0.5 * h * h) * ddq
@@ -631,6 +682,7 @@ def track_path_resumable(robot: "RobotModel", path: ArcLengthCurve, s: ArrayLike
         ddq_out[k] = ddq
         res_out[k] = residual
         iters_out[k] = total_iterations
+        k += 1
     j = outside_limits(n)
     if j is not None:
         return limit_failure(j)

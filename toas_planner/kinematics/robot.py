@@ -12,12 +12,13 @@ axes.
 """
 
 import os
-from typing import Any
+from typing import Any, Optional
 
 import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
+from toas_planner.kinematics.serial_chain import SerialChain, serial_chain
 from toas_planner.resources import urdf_path
 
 #: Number of joints of the arm.
@@ -97,6 +98,7 @@ class RobotModel:
         self._tool_frame = tool_frame
         self._frame_id = model.getFrameId(tool_frame)
         self._source = str(source)
+        self._chain = serial_chain(model, self._frame_id)
         self._joint_names = tuple(model.names[i] for i in range(1, model.njoints))
         lower = np.array(model.lowerPositionLimit, dtype=float)
         upper = np.array(model.upperPositionLimit, dtype=float)
@@ -132,6 +134,16 @@ class RobotModel:
     def pinocchio_model(self) -> Any:
         """pinocchio.Model: the underlying model (do not modify)."""
         return self._model
+
+    @property
+    def serial_chain(self) -> Optional[SerialChain]:
+        """The joints to the tool frame as arrays (SerialChain), or None if not a serial chain.
+
+        What the compiled CLIK loop tracks with
+        (:mod:`toas_planner.kinematics.compiled_clik`); None for a model it
+        does not cover (:func:`~toas_planner.kinematics.serial_chain.serial_chain`).
+        """
+        return self._chain
 
     @property
     def tool_frame(self) -> str:

@@ -52,10 +52,12 @@ def warm_up() -> None:
     if not HAVE_NUMBA:
         return
     from toas_planner.kinematics import compiled as joint_path_loops
+    from toas_planner.kinematics import compiled_clik
     from toas_planner.scurve import compiled
 
     compiled.warm_up()
     joint_path_loops.warm_up()
+    compiled_clik.warm_up()
 
 
 #: Default spacing of the tabulation grid (m).
