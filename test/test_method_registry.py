@@ -131,14 +131,16 @@ def _digest(result):
 #: ask for 0.98 of the VLC at its boundaries instead of 0.97 (BLA and toas_paper keep 0.97).
 #: All six (the same durations; joint paths within 3e-15 rad of the former at the nodes) when
 #: the CLIK began to track serial chains in its compiled loop (its own kinematics, not
-#: Pinocchio's operations).
+#: Pinocchio's operations). TOAS both and toas_paper butterfly (the same durations) when the
+#: segment search's fitness began to sum each candidate's weighted durations in order (as the
+#: compiled WOA does) instead of by a matrix product.
 TRAJECTORY_HASHES = {
-    ("diamond", "simulation", "toas"): "9eb5b4ebcbb6a12a",
+    ("diamond", "simulation", "toas"): "fa59e0f5acc85fb4",
     ("diamond", "simulation", "toas_paper"): "6cd3b416cd8dae0a",
     ("diamond", "simulation", "bla"): "c7ff350febb300a8",
     ("diamond", "simulation", "tss"): "2de78e253cd88cbe",
-    ("butterfly", "experiment", "toas"): "ebbe211e19b3e388",
-    ("butterfly", "experiment", "toas_paper"): "6c9274066b7c4d8c",
+    ("butterfly", "experiment", "toas"): "57f93aa418178271",
+    ("butterfly", "experiment", "toas_paper"): "bc12e75de5bb23e4",
 }
 
 

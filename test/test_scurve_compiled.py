@@ -405,3 +405,92 @@ def test_compiled_type1_fit_equals_the_numpy_one(v_start, v_end, monkeypatch):
     for name in ("durations", "a_acc", "a_dec", "v_end"):
         assert np.array_equal(getattr(got, name), getattr(want, name), equal_nan=True), name
     assert np.isnan(want.a_acc).any() and np.isfinite(want.a_acc).any()
+
+
+def _woa_case(seed, v_start, v_end):
+    problem = _problem(ProfileType.TYPE_1, v_start, v_end)
+    evaluator = asymmetric._Evaluator(problem, np.ones(7), [16, 8, 16, 32, 16, 8, 16],
+                                      0.003, 0.01)
+    assert evaluator._fixed is not None, "Type 1 under tabulated limits"
+    rng = np.random.default_rng(seed)
+    upper = rng.uniform(0.2, 1.5, 7)
+    # Seeds that may be feasible (a scaled-down profile), the rest uniform in the box.
+    pop = rng.uniform(0.0, 1.0, (12, 7)) * upper
+    return problem, evaluator, pop, np.zeros(7), upper
+
+
+@pytest.mark.parametrize("seed,v_start,v_end", [(1, 0.05, 0.1), (2, 0.0, 0.0), (3, 0.2, 0.05),
+                                                (4, 0.05, 0.1), (5, 0.0, 0.3)])
+def test_compiled_woa_equals_maximize_woa(seed, v_start, v_end):
+    # The same random numbers, moves and fits: the same best agent bit for bit,
+    # the same counts, and the generator left in the same state.
+    from toas_planner.scurve.options import AsymmetricOptions
+    from toas_planner.scurve.woa import maximize_woa
+
+    options = AsymmetricOptions()
+    problem, evaluator, pop, lower, upper = _woa_case(seed, v_start, v_end)
+    rng_a, rng_b = np.random.default_rng([seed, 7]), np.random.default_rng([seed, 7])
+    want = maximize_woa(evaluator, pop, lower, upper, options.iterations, rng_a,
+                        options.spiral_b, options.spiral_l_range)
+    count = evaluator.count
+    got = evaluator.woa(pop, lower, upper, options, rng_b)
+    assert got.status is want.status
+    assert (got.best_x is None) == (want.best_x is None)
+    if want.best_x is not None:
+        assert np.array_equal(got.best_x, want.best_x) and got.best_fitness == want.best_fitness
+    assert (got.evaluations, got.accepted) == (want.evaluations, want.accepted)
+    assert evaluator.count - count == count  # one WOA's evaluations each
+    assert rng_a.random() == rng_b.random()
+
+
+def test_compiled_woa_moves_agents_and_finds_a_better_profile():
+    # Not a vacuous equality: the search accepts moves and improves on its best seed.
+    from toas_planner.scurve.options import AsymmetricOptions
+
+    problem, evaluator, pop, lower, upper = _woa_case(1, 0.05, 0.1)
+    fitness, ok = evaluator(np.clip(pop, lower, upper))
+    got = evaluator.woa(pop, lower, upper, AsymmetricOptions(), np.random.default_rng(8))
+    assert got.accepted > 0 and got.best_fitness > np.max(np.where(ok, fitness, -np.inf))
+
+
+def test_compiled_woa_hands_an_undecided_sweep_to_maximize_woa(monkeypatch):
+    # Where the compiled check leaves a candidate undecided, the Python WOA runs
+    # from the same random state (and its numpy check settles the candidate).
+    from toas_planner.scurve.options import AsymmetricOptions
+    from toas_planner.scurve.woa import maximize_woa
+
+    options = AsymmetricOptions()
+    problem, evaluator, pop, lower, upper = _woa_case(2, 0.05, 0.1)
+    want = maximize_woa(evaluator, pop, lower, upper, options.iterations,
+                        np.random.default_rng(9), options.spiral_b, options.spiral_l_range)
+    calls = []
+
+    def undecided(*args):
+        calls.append(1)
+        return 1, -np.inf, 0
+
+    monkeypatch.setattr(compiled, "woa_type1_loop", undecided)
+    rng = np.random.default_rng(9)
+    count = evaluator.count
+    got = evaluator.woa(pop, lower, upper, options, rng)
+    assert calls and np.array_equal(got.best_x, want.best_x)
+    assert evaluator.count - count == want.evaluations
+    rng_ref = np.random.default_rng(9)
+    maximize_woa(evaluator, pop, lower, upper, options.iterations, rng_ref, options.spiral_b,
+                 options.spiral_l_range)
+    assert rng_ref.random() == rng.random()
+
+
+def test_sweep_draws_are_the_per_sweep_stream():
+    from toas_planner.scurve.woa import sweep_draws
+
+    for low, high in ((0.0, 1.0), (-1.0, 1.0), (0.25, 0.75)):
+        a, b = np.random.default_rng(11), np.random.default_rng(11)
+        draws = sweep_draws(a, 12, 4, (low, high))
+        for k in range(4):
+            for want, got in ((b.random(12), draws.r1[k]), (b.random(12), draws.r2[k]),
+                              (b.random(12), draws.p[k]), (b.uniform(low, high, 12),
+                                                           draws.ell[k]),
+                              (b.integers(0, 12, 12), draws.partner[k])):
+                assert np.array_equal(got, want)
+        assert a.random() == b.random()

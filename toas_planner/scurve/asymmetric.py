@@ -43,7 +43,7 @@ from toas_planner.scurve.result import SCurveResult, SCurveStatus
 from toas_planner.scurve.time_optimal import (family_durations, skewed_family_durations,
                                               skewed_speed_range, speed_range)
 from toas_planner.scurve.transitions import block_distance
-from toas_planner.scurve.woa import WoaStatus, maximize_woa
+from toas_planner.scurve.woa import WoaResult, WoaStatus, maximize_woa, sweep_draws
 
 
 #: Upper bound of the uniform verification samples of one candidate.
@@ -174,11 +174,64 @@ class _Evaluator:
         # feasible row (it checks a group from its end and stops there).
         return cands, status == 1
 
+    def woa(self, initial: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+            options: AsymmetricOptions, rng: np.random.Generator) -> WoaResult:
+        """:func:`~toas_planner.scurve.woa.maximize_woa` of this fitness.
+
+        Where the fit is compiled (:meth:`_fit_compiled`), the sweeps run
+        in one compiled loop (``compiled.woa_type1_loop``: the same
+        random numbers, moves and fits, so the same result); if a
+        candidate there needs the numpy check, the search runs
+        :func:`maximize_woa` instead, from the same random state.
+        """
+        if self._fixed is None:
+            return maximize_woa(self, initial, lower, upper, options.iterations, rng,
+                                options.spiral_b, options.spiral_l_range)
+        from toas_planner.scurve import compiled
+
+        state, count = rng.bit_generator.state, self.count
+        lower = np.asarray(lower, dtype=float)
+        upper = np.asarray(upper, dtype=float)
+        X = np.clip(np.array(initial, dtype=float, ndmin=2), lower, upper)
+        n = X.shape[0]
+        fitness, feasible = self(X)
+        fitness = np.where(feasible, fitness, -np.inf)
+        best = int(np.argmax(fitness))
+        best_x = X[best].copy()
+        draws = sweep_draws(rng, n, options.iterations, options.spiral_l_range)
+        # exp and cos by numpy, as maximize_woa forms them (elementwise).
+        spiral_exp = np.exp(options.spiral_b * draws.ell)
+        spiral_cos = np.cos(2.0 * np.pi * draws.ell)
+        zero, length, v_start, v_end, bounds, speed, rate = self._fixed
+        if self._plan_arrays is None:
+            self._plan_arrays = (np.ascontiguousarray(self.plan.phase, dtype=np.intp),
+                                 np.ascontiguousarray(self.plan.fraction, dtype=float))
+        phase, fraction = self._plan_arrays
+        code, best_fit, accepted = compiled.woa_type1_loop(
+            X, fitness, best_x, float(fitness[best]), lower, upper, draws.r1, draws.r2,
+            draws.p, spiral_exp, spiral_cos, np.ascontiguousarray(draws.partner, dtype=np.intp),
+            self.weights, zero, length, v_start, v_end, bounds, phase, fraction, *speed,
+            float(self.margin), *rate, 1.0 - self.constraint_margin)
+        if code:
+            rng.bit_generator.state = state
+            self.count = count
+            return maximize_woa(self, initial, lower, upper, options.iterations, rng,
+                                options.spiral_b, options.spiral_l_range)
+        self.count += n * options.iterations
+        evaluations = n * (options.iterations + 1)
+        if not np.isfinite(best_fit):
+            return WoaResult(WoaStatus.NO_FEASIBLE_AGENT, None, -np.inf, evaluations,
+                             int(accepted))
+        best_x.setflags(write=False)
+        return WoaResult(WoaStatus.SUCCESS, best_x, float(best_fit), evaluations, int(accepted))
+
     def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return the fitness (1 / weighted duration, -inf if infeasible) and feasibility."""
         cands, ok = self.fit(X)
         with np.errstate(divide="ignore", invalid="ignore"):
-            cost = cands.durations @ self.weights
+            # A sum along each row, in order (as the compiled WOA forms it; a
+            # matrix product's BLAS kernel may add in another order).
+            cost = (cands.durations * self.weights).sum(axis=1)
             fitness = np.where(ok & (cost > 0), 1.0 / cost, -np.inf)
         return fitness, ok
 
@@ -627,8 +680,7 @@ def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimit
         ranked = []
         if np.any(upper > lower):
             pop = _initial_population(seeds, lower, upper, options, rng)
-            woa = maximize_woa(evaluator, pop, lower, upper, options.iterations, rng,
-                               options.spiral_b, options.spiral_l_range)
+            woa = evaluator.woa(pop, lower, upper, options, rng)
             if woa.status is WoaStatus.SUCCESS:
                 best = np.array(woa.best_x)
                 ranked.append(_polish(best, evaluator, lower, upper, options))

@@ -21,6 +21,8 @@ same order, so results are equal bit for bit (tested):
   of Type 1.
 * :func:`family_type1_loop` -- :func:`toas_planner.scurve.time_optimal.family_durations`
   of Type 1.
+* :func:`woa_type1_loop` -- the sweeps of :func:`toas_planner.scurve.woa.maximize_woa`
+  with the fitness of the Type 1 segment search (the two loops above).
 * :func:`skewed_top_loop` -- the bisection of
   :func:`toas_planner.scurve.time_optimal.skewed_speed_range`.
 * :func:`peak_speed_loop` -- :func:`toas_planner.scurve.transitions.max_peak_velocity`
@@ -883,6 +885,108 @@ def fit_type1_loop(T: np.ndarray, total: np.ndarray, threshold: np.ndarray, leng
 
 
 @_jit
+def woa_type1_loop(X: np.ndarray, fitness: np.ndarray, best_x: np.ndarray, best_fit: float,
+                   lower: np.ndarray, upper: np.ndarray, r1: np.ndarray, r2: np.ndarray,
+                   p: np.ndarray, spiral_exp: np.ndarray, spiral_cos: np.ndarray,
+                   partner: np.ndarray, weights: np.ndarray, zero: np.ndarray, length: float,
+                   vs: float, ve: float, bounds: Tuple[float, ...], phase: np.ndarray,
+                   frac: np.ndarray, has_v_lim: bool, v_off: float, xp: np.ndarray,
+                   fp: np.ndarray, tol: float, margin: float, has_rate: bool, r_off: float,
+                   s_lo: float, h: float, count: int, table: np.ndarray, n_table: int,
+                   r_bound: float) -> Tuple[int, float, int]:
+    """Run the sweeps of ``woa.maximize_woa`` with the Type 1 fitness of ``_Evaluator``.
+
+    ``X`` (N, 7) the clipped population and ``fitness`` (N,) its fitness
+    (-inf where infeasible), ``best_x`` (7,) and ``best_fit`` the best agent,
+    all updated in place. The random numbers of sweep ``k`` are row ``k`` of
+    ``r1``, ``r2``, ``p`` (uniform), ``spiral_exp`` = exp(b l) and
+    ``spiral_cos`` = cos(2 pi l) (formed by numpy) and ``partner`` (int),
+    each (iterations, N). A sweep's candidates are fitted and checked as
+    ``_Evaluator._fit_compiled`` does (``fit_type1_loop``, ``feasible_loop``
+    with the search's other arguments) and their fitness is 1 / (T @
+    weights) where feasible and positive.
+
+    Returns
+    -------
+    status : int
+        0 done; 1 a candidate of sweep ``swept`` was left undecided by
+        ``feasible_loop`` (the numpy check must settle it: the caller runs
+        the Python WOA instead, from the same random state).
+    best_fit : float
+    accepted : int
+        Moves accepted.
+    """
+    n = X.shape[0]
+    dim = X.shape[1]
+    iterations = r1.shape[0]
+    cand = np.empty((n, dim))
+    T = np.empty((n, dim))
+    total = np.empty(n)
+    threshold = np.empty(n)
+    a_acc = np.empty(n)
+    a_dec = np.empty(n)
+    v_fit = np.empty(n)
+    status = np.empty(n, dtype=np.int8)
+    no_groups = np.zeros(0, dtype=np.intp)
+    accepted = 0
+    for sweep in range(iterations):
+        a = 2.0 - 2.0 * sweep / iterations
+        for i in range(n):
+            coef_a = 2.0 * a * r1[sweep, i] - a
+            coef_c = 2.0 * r2[sweep, i]
+            k = partner[sweep, i]
+            for j in range(dim):
+                x = X[i, j]
+                if p[sweep, i] < 0.5:
+                    if abs(coef_a) < 1.0:
+                        y = best_x[j] - coef_a * abs(coef_c * best_x[j] - x)
+                    else:
+                        y = X[k, j] - coef_a * abs(coef_c * X[k, j] - x)
+                else:
+                    y = abs(best_x[j] - x) * spiral_exp[sweep, i] * spiral_cos[sweep, i] \
+                        + best_x[j]
+                # numpy.clip: maximum, then minimum (NaN passes through).
+                if y < lower[j]:
+                    y = lower[j]
+                if y > upper[j]:
+                    y = upper[j]
+                cand[i, j] = y
+        for i in range(n):
+            acc = 0.0
+            for j in range(dim):
+                T[i, j] = cand[i, j]
+            for j in zero:
+                T[i, j] = 0.0
+            for j in range(dim):
+                acc += T[i, j]
+            total[i] = acc
+            threshold[i] = 1e-14 * max(acc, 1e-300) ** 3.0
+        fit_type1_loop(T, total, threshold, length, vs, ve, a_acc, a_dec, v_fit)
+        undecided = feasible_loop(T, a_acc, a_dec, v_fit, True, bounds, vs, ve, phase, frac,
+                                  has_v_lim, v_off, xp, fp, tol, margin, has_rate, r_off, s_lo,
+                                  h, count, table, n_table, r_bound, no_groups, status)
+        if undecided:
+            return 1, best_fit, accepted
+        top = 0
+        for i in range(n):
+            if status[i] == 1:
+                accepted += 1
+                cost = 0.0
+                for j in range(dim):
+                    cost += T[i, j] * weights[j]
+                fitness[i] = 1.0 / cost if cost > 0.0 else -np.inf
+                for j in range(dim):
+                    X[i, j] = cand[i, j]
+            if fitness[i] > fitness[top]:
+                top = i
+        if fitness[top] > best_fit:
+            best_fit = fitness[top]
+            for j in range(dim):
+                best_x[j] = X[top, j]
+    return 0, best_fit, accepted
+
+
+@_jit
 def _change_distance(v0: float, v1: float, a_max: float, j_max: float, short_dv: float,
                      a_over_j: float) -> float:
     """``speed_change_distance(v0, v1, a_max, j_max)`` of the planner's boundary scans.
@@ -1010,4 +1114,10 @@ def warm_up() -> None:
                     np.empty(1, dtype=np.int8))
     envelope_cap_loop(0.0, one, one, 1.0, 1.0, 1.0, 1.0, 1)
     reach_bisect_loop(0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1)
+    rows = np.zeros((1, 1))
+    woa_type1_loop(np.ones((1, 7)), one, np.ones(7), 0.0, np.zeros(7), np.ones(7), rows, rows,
+                   rows, rows, rows, np.zeros((1, 1), dtype=np.intp), np.ones(7),
+                   np.zeros(0, dtype=np.intp), 1.0, 0.0, 0.0, (0.0,) * 11,
+                   np.zeros(1, dtype=np.intp), one, True, 0.0, nodes, nodes, 0.0, 0.0, True, 0.0,
+                   0.0, 1.0, 2, table, 1, 1.0)
     rate_table_loop(np.zeros((2, 1)), np.zeros((2, 1)), one + 1.0, one + 1.0, np.empty((1, 6)))

@@ -50,6 +50,49 @@ class WoaResult:
     accepted: int
 
 
+@dataclass(frozen=True)
+class SweepDraws:
+    """The random numbers of every sweep of :func:`maximize_woa`, (iterations, N) each.
+
+    Attributes
+    ----------
+    r1, r2 : ndarray
+        Uniform [0, 1) of the coefficients A and C (Eq. 19-20).
+    p : ndarray
+        Uniform [0, 1): encircle / search (< 0.5) or spiral.
+    ell : ndarray
+        The spiral parameter l, uniform in ``spiral_l_range``.
+    partner : ndarray of int
+        The random agent of the search move.
+    """
+
+    r1: np.ndarray
+    r2: np.ndarray
+    p: np.ndarray
+    ell: np.ndarray
+    partner: np.ndarray
+
+
+def sweep_draws(rng: np.random.Generator, n: int, iterations: int,
+                spiral_l_range: tuple[float, float]) -> SweepDraws:
+    """Draw the random numbers of ``iterations`` sweeps over ``n`` agents, in sweep order.
+
+    Per sweep r1, r2, p, l and the partners, as one sweep uses them: the
+    stream, and so a seeded run, does not depend on drawing them all first.
+    """
+    low, high = float(spiral_l_range[0]), float(spiral_l_range[1])
+    uniform = np.empty((iterations, 4 * n))
+    partner = np.empty((iterations, n), dtype=np.int64)
+    for sweep in range(iterations):
+        # rng.random(n) three times and rng.uniform(low, high, n) are 4 n
+        # consecutive doubles of the stream (uniform is low + (high - low) u).
+        uniform[sweep] = rng.random(4 * n)
+        partner[sweep] = rng.integers(0, n, n)
+    ell = low + (high - low) * uniform[:, 3 * n:]
+    r1, r2, p = (np.ascontiguousarray(uniform[:, k * n:(k + 1) * n]) for k in range(3))
+    return SweepDraws(r1, r2, p, ell, partner)
+
+
 def maximize_woa(evaluate: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
                  initial: np.ndarray, lower: np.ndarray, upper: np.ndarray, iterations: int,
                  rng: np.random.Generator, spiral_b: float = 1.0,
@@ -90,16 +133,14 @@ def maximize_woa(evaluate: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
     best = int(np.argmax(fitness))
     best_x = X[best].copy()
     best_fit = float(fitness[best])
+    draws = sweep_draws(rng, n, iterations, spiral_l_range)
     for sweep in range(iterations):
         a = 2.0 - 2.0 * sweep / iterations  # decreases linearly from 2 to 0
-        r1 = rng.random(n)
-        r2 = rng.random(n)
+        r1, r2, p = draws.r1[sweep], draws.r2[sweep], draws.p[sweep]
         coef_a = (2.0 * a * r1 - a)[:, None]  # Eq. 19
         coef_c = (2.0 * r2)[:, None]  # Eq. 20
-        p = rng.random(n)
-        ell = rng.uniform(spiral_l_range[0], spiral_l_range[1], n)[:, None]
-        partner = rng.integers(0, n, n)
-        x_rand = X[partner]
+        ell = draws.ell[sweep][:, None]
+        x_rand = X[draws.partner[sweep]]
         encircle = best_x - coef_a * np.abs(coef_c * best_x - X)  # Eq. 17-18
         search = x_rand - coef_a * np.abs(coef_c * x_rand - X)  # Eq. 22-23
         spiral = (np.abs(best_x - X) * np.exp(spiral_b * ell) * np.cos(2.0 * np.pi * ell)
