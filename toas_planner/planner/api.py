@@ -43,7 +43,7 @@ from toas_planner.path.nurbs import NurbsCurve
 from toas_planner.planner.methods import METHODS, method_names
 from toas_planner.planner.pieces import plan_pieces, split_request
 from toas_planner.planner.planner_config import (
-    VLC_KINDS, EndEffectorLimits, load_planner_defaults)
+    VLC_KINDS, EndEffectorLimits, PlannerDefaults, load_planner_defaults)
 from toas_planner.planner.scheduler import BOUNDARY_SCALE, SchedulingProblem  # noqa: F401
 from toas_planner.planner.segmentation import SegmentationOptions
 from toas_planner.planner.trial_profile import Eq28Drift, plan_trial
@@ -438,6 +438,14 @@ def _joint_limits(set_name: str) -> JointLimits:
     return load_joint_limits(set_name, _robot())
 
 
+@functools.lru_cache(maxsize=1)
+def _defaults() -> PlannerDefaults:
+    # config/planner.yaml is read once per process, like the robot and the
+    # limit sets above (parsing it took 1.3 ms of every plan, of every piece
+    # of a path split at corners).
+    return load_planner_defaults()
+
+
 class _Stages:
     def __init__(self) -> None:
         self.times = {name: 0.0 for name in ("ik", "tmp", "vlc", "segmentation", "woa",
@@ -480,7 +488,7 @@ def _plan_one(request: PlanRequest) -> PlanResult:
     """Plan along a path that has a tangent everywhere (see :func:`plan`)."""
     t_begin = time.perf_counter()
     stages = _Stages()
-    defaults = load_planner_defaults()
+    defaults = _defaults()
     robot = request.robot if request.robot is not None else _robot()
     if isinstance(request.limits, JointLimits):
         limits = request.limits
