@@ -494,3 +494,56 @@ def test_sweep_draws_are_the_per_sweep_stream():
                               (b.integers(0, 12, 12), draws.partner[k])):
                 assert np.array_equal(got, want)
         assert a.random() == b.random()
+
+
+def _naive_seeds(problem, options, evaluator, scales, skewed):
+    """The seed grid bisection as first written: every pair in every round."""
+    keep, lo, hi, durations = asymmetric._family(problem, scales, skewed)
+    rows = [scales[k] for k in keep]
+    every = np.arange(len(rows))
+    g = options.seed_grid
+    frac = np.linspace(0.0, 1.0, g)
+    best_t = [None] * len(rows)
+    for _ in range(options.seed_rounds):
+        p = lo[:, None] + (hi - lo)[:, None] * frac[None, :]
+        cands, ok = evaluator.fit(durations(p.reshape(-1), np.repeat(every, g)),
+                                  groups=np.repeat(every, g))
+        ok = ok.reshape(len(rows), g)
+        has = ok.any(axis=1)
+        k = g - 1 - np.argmax(ok[:, ::-1], axis=1)
+        for r in np.flatnonzero(has):
+            best_t[r] = cands.durations[r * g + k[r]]
+        lo, hi = (np.where(has, p[every, k], lo),
+                  np.where(has, p[every, np.minimum(k + 1, g - 1)], lo))
+        if np.all(hi <= lo):
+            break
+    seeds = np.array([t for t in best_t if t is not None]).reshape(-1, 7)
+    pairs = [r for r, t in zip(rows, best_t) if t is not None]
+    order = np.argsort(seeds @ evaluator.weights, kind="stable")
+    return seeds[order], [pairs[k] for k in order]
+
+
+@pytest.mark.parametrize("v_start,v_end,skewed", [(0.05, 0.1, False), (0.0, 0.0, False),
+                                                  (0.3, 0.02, False), (0.02, 0.1, True),
+                                                  (0.0, 0.05, True)])
+def test_seed_bisection_skips_closed_pairs_with_the_same_seeds(v_start, v_end, skewed):
+    # A pair whose bracket closed (no feasible grid point, or its top one) is not
+    # evaluated again: the same seeds and pairs as evaluating every pair every
+    # round, for fewer evaluations.
+    from toas_planner.scurve.options import AsymmetricOptions
+
+    options = AsymmetricOptions()
+    problem = _problem(ProfileType.TYPE_1, v_start, v_end)
+    scales = ([(a, b) for a in options.seed_skewed_scales[::3]
+               for b in options.seed_skewed_scales[::3]] if skewed else
+              [(a, b) for a in options.seed_jerk_scales_fine for b in options.seed_jerk_scales])
+    evaluators = [asymmetric._Evaluator(problem, np.ones(7), options.samples_per_phase,
+                                        options.v_lim_margin, options.constraint_margin)
+                  for _ in range(2)]
+    want = _naive_seeds(problem, options, evaluators[0], scales, skewed)
+    got = asymmetric._seeds_for_scales(problem, options, evaluators[1], scales, skewed)
+    assert np.array_equal(got[0], want[0]) and got[1] == want[1]
+    assert 0 < len(got[1]) < len(scales)  # some pairs find a seed, some close without one
+    assert evaluators[1].count <= evaluators[0].count
+    if skewed:  # skewed pairs without a member that fits close in the first round
+        assert evaluators[1].count < evaluators[0].count

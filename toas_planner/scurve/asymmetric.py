@@ -354,7 +354,7 @@ def _family(problem: SegmentProblem, scales: Sequence[tuple[float, float]],
         shapes = np.stack([s_acc * lim.j_max, one * lim.j_max, one * lim.a_acc_max,
                            one * lim.j_max, s_dec * lim.j_max, one * lim.a_dec_max], axis=1)
         lo, hi = skewed_speed_range(problem, shapes)
-        keep = [k for k in range(len(scales)) if np.isfinite(hi[k])]
+        keep = np.flatnonzero(np.isfinite(hi)).tolist()
         shapes = shapes[keep]
 
         def durations(p: np.ndarray, rows: np.ndarray) -> np.ndarray:
@@ -449,25 +449,35 @@ def _seeds_for_scales(problem: SegmentProblem, options: AsymmetricOptions,
         # Grid bisection on the speed parameter, all jerk scales at once.
         g = options.seed_grid
         frac = np.linspace(0.0, 1.0, g)
-        best_t = [None] * len(rows)
+        best = np.empty((len(rows), 7))
+        have = np.zeros(len(rows), dtype=bool)
+        lo, hi = lo.copy(), hi.copy()  # (the search's cached families stay as they are)
+        active = every
         for _ in range(options.seed_rounds):
-            p = lo[:, None] + (hi - lo)[:, None] * frac[None, :]
+            m = active.size
+            p = lo[active, None] + (hi[active] - lo[active])[:, None] * frac[None, :]
             # Only the largest feasible grid point of each pair is used.
-            cands, ok = evaluator.fit(durations(p.reshape(-1), np.repeat(every, g)),
-                                      groups=np.repeat(every, g))
-            ok = ok.reshape(len(rows), g)
+            cands, ok = evaluator.fit(durations(p.reshape(-1), np.repeat(active, g)),
+                                      groups=np.repeat(np.arange(m), g))
+            ok = ok.reshape(m, g)
             # Per pair: the largest feasible grid point k brackets the next
             # round [p_k, p_k+1]; a pair with none closes (hi = lo).
             has = ok.any(axis=1)
             k = g - 1 - np.argmax(ok[:, ::-1], axis=1)
-            for r in np.flatnonzero(has):
-                best_t[r] = cands.durations[r * g + k[r]]
-            lo, hi = (np.where(has, p[every, k], lo),
-                      np.where(has, p[every, np.minimum(k + 1, g - 1)], lo))
-            if np.all(hi <= lo):
+            kept = np.flatnonzero(has)
+            best[active[kept]] = cands.durations[kept * g + k[kept]]
+            have[active[kept]] = True
+            rows_m = np.arange(m)
+            lo[active], hi[active] = (np.where(has, p[rows_m, k], lo[active]),
+                                      np.where(has, p[rows_m, np.minimum(k + 1, g - 1)],
+                                               lo[active]))
+            # A closed pair (hi = lo) is done: its grid would be lo ten times,
+            # whose outcome this round knows (its seed stays what it is).
+            active = np.flatnonzero(hi > lo)
+            if active.size == 0:
                 break
-        found.append(np.array([t for t in best_t if t is not None]).reshape(-1, 7))
-        pair_of = [r for r, t in zip(rows, best_t) if t is not None]
+        found.append(best[have])
+        pair_of = [rows[r] for r in np.flatnonzero(have)]
     seeds = np.concatenate(found, axis=0)
     if not seeds.shape[0]:
         return seeds, []
