@@ -498,7 +498,7 @@ def test_sweep_draws_are_the_per_sweep_stream():
 
 def _naive_seeds(problem, options, evaluator, scales, skewed):
     """The seed grid bisection as first written: every pair in every round."""
-    keep, lo, hi, durations = asymmetric._family(problem, scales, skewed)
+    keep, lo, hi, durations, _ = asymmetric._family(problem, scales, skewed)
     rows = [scales[k] for k in keep]
     every = np.arange(len(rows))
     g = options.seed_grid
@@ -547,3 +547,21 @@ def test_seed_bisection_skips_closed_pairs_with_the_same_seeds(v_start, v_end, s
     assert evaluators[1].count <= evaluators[0].count
     if skewed:  # skewed pairs without a member that fits close in the first round
         assert evaluators[1].count < evaluators[0].count
+
+
+def test_compiled_seed_grid_hands_an_undecided_round_to_the_python_bisection(monkeypatch):
+    from toas_planner.scurve.options import AsymmetricOptions
+
+    options = AsymmetricOptions()
+    problem = _problem(ProfileType.TYPE_1, 0.05, 0.1)
+    scales = [(a, b) for a in options.seed_jerk_scales for b in options.seed_jerk_scales]
+    make = lambda: asymmetric._Evaluator(problem, np.ones(7), options.samples_per_phase,  # noqa
+                                         options.v_lim_margin, options.constraint_margin)
+    compiled_ev, python_ev = make(), make()
+    want = asymmetric._seeds_for_scales(problem, options, compiled_ev, scales)
+    monkeypatch.setattr(compiled, "seed_grid_type1_loop", lambda *args: (1, 10**6))
+    got = asymmetric._seeds_for_scales(problem, options, python_ev, scales)
+    assert np.array_equal(got[0], want[0]) and got[1] == want[1] and len(got[1]) > 0
+    # The Python bisection counts the closed pairs' evaluations too; the declined
+    # compiled call counts none.
+    assert compiled_ev.count <= python_ev.count < 10**6

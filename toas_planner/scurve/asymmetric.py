@@ -34,7 +34,7 @@ from toas_planner.scurve.candidates import (Candidates, SamplePlan, SegmentProbl
                                             bound_values, feasible_candidates, fit_candidates,
                                             settle_status, tabulated_limits,
                                             velocity_violations)
-from toas_planner.scurve import tables
+from toas_planner.scurve import tables, time_optimal
 from toas_planner.scurve.limits import SegmentLimits, check_segment_request
 from toas_planner.scurve.options import AsymmetricOptions, load_options
 from toas_planner.scurve.profile import SCurveProfile, evaluate_batch
@@ -53,8 +53,10 @@ _MAX_VERIFY_SAMPLES = 200_000
 #: parameters ``p`` (M,) (m/s) of the families ``rows`` (M,).
 FamilyDurations = Callable[[np.ndarray, np.ndarray], np.ndarray]
 #: What :func:`_family` returns: kept pair indices, their speed ranges lo, hi
-#: (m/s) and the duration function.
-Family = tuple[list[int], np.ndarray, np.ndarray, FamilyDurations]
+#: (m/s), the duration function and, for the symmetric families, the kept
+#: pairs' block limits (j_acc, j_dec, a_acc, a_dec), each (K,).
+Family = tuple[list[int], np.ndarray, np.ndarray, FamilyDurations,
+               tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None]
 
 
 class _Evaluator:
@@ -359,7 +361,7 @@ def _family(problem: SegmentProblem, scales: Sequence[tuple[float, float]],
 
         def durations(p: np.ndarray, rows: np.ndarray) -> np.ndarray:
             return skewed_family_durations(problem, p, shapes[rows])
-        return keep, lo[keep], hi[keep], durations
+        return keep, lo[keep], hi[keep], durations, None
     kept: list[int] = []
     lows: list[float] = []
     highs: list[float] = []
@@ -381,7 +383,9 @@ def _family(problem: SegmentProblem, scales: Sequence[tuple[float, float]],
         return family_durations(problem, p, sa_kept[rows] * lim.j_max,
                                 sd_kept[rows] * lim.j_max, sa_kept[rows] * lim.a_acc_max,
                                 sd_kept[rows] * lim.a_dec_max)
-    return kept, np.array(lows), np.array(highs), symmetric_durations
+    block = (sa_kept * lim.j_max, sd_kept * lim.j_max, sa_kept * lim.a_acc_max,
+             sd_kept * lim.a_dec_max)
+    return kept, np.array(lows), np.array(highs), symmetric_durations, block
 
 
 def _peak_speeds(problem: SegmentProblem, s_acc: np.ndarray,
@@ -435,13 +439,19 @@ def _seeds_for_scales(problem: SegmentProblem, options: AsymmetricOptions,
     key = (tuple(scales), bool(skewed))
     if key not in evaluator.families:
         evaluator.families[key] = _family(problem, scales, skewed)
-    keep, lo, hi, durations = evaluator.families[key]
+    keep, lo, hi, durations, block = evaluator.families[key]
     if not keep:
         return np.zeros((0, 7)), []
     rows = [scales[k] for k in keep]
     every = np.arange(len(rows))
     found = []
-    if not lim.constrained:
+    compiled_grid = (lim.constrained and block is not None
+                     and _compiled_seed_grid(evaluator, options, lo, hi, block))
+    if compiled_grid:
+        best, have = compiled_grid
+        found.append(best[have])
+        pair_of = [rows[r] for r in np.flatnonzero(have)]
+    elif not lim.constrained:
         cands, ok = evaluator.fit(durations(hi, every))
         found.append(cands.durations[ok])
         pair_of = [r for r, good in zip(rows, ok) if good]
@@ -483,6 +493,48 @@ def _seeds_for_scales(problem: SegmentProblem, options: AsymmetricOptions,
         return seeds, []
     order = np.argsort(seeds @ evaluator.weights, kind="stable")
     return seeds[order], [pair_of[k] for k in order]
+
+
+def _compiled_seed_grid(evaluator: _Evaluator, options: AsymmetricOptions, lo: np.ndarray,
+                        hi: np.ndarray,
+                        block: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+                        ) -> tuple[np.ndarray, np.ndarray] | None:
+    """Run the grid bisection of :func:`_seeds_for_scales` in one compiled loop, or None.
+
+    ``compiled.seed_grid_type1_loop``: the same grids, family members, fits
+    and checks, so the same seeds. None where the fit is not compiled (see
+    :meth:`_Evaluator._fit_compiled`) or the family durations are not, and
+    where a candidate needs the numpy check (the caller then bisects as
+    before; the evaluation count is restored).
+
+    Returns
+    -------
+    best : ndarray, shape (K, 7)
+        The seed of each pair where ``have``.
+    have : ndarray of bool, shape (K,)
+    """
+    if evaluator._fixed is None or time_optimal._NUMPY_ONLY:
+        return None
+    from toas_planner.scurve import compiled
+
+    zero, length, v_start, v_end, bounds, speed, rate = evaluator._fixed
+    if evaluator._plan_arrays is None:
+        evaluator._plan_arrays = (np.ascontiguousarray(evaluator.plan.phase, dtype=np.intp),
+                                  np.ascontiguousarray(evaluator.plan.fraction, dtype=float))
+    phase, fraction = evaluator._plan_arrays
+    n = lo.size
+    best = np.empty((n, 7))
+    have = np.zeros(n, dtype=bool)
+    j_acc, j_dec, a_acc, a_dec = (np.ascontiguousarray(x, dtype=float) for x in block)
+    code, evaluations = compiled.seed_grid_type1_loop(
+        np.array(lo, dtype=float), np.array(hi, dtype=float),
+        np.linspace(0.0, 1.0, options.seed_grid), int(options.seed_rounds), j_acc, j_dec,
+        a_acc, a_dec, zero, length, v_start, v_end, bounds, phase, fraction, *speed,
+        float(evaluator.margin), *rate, 1.0 - evaluator.constraint_margin, best, have)
+    if code:
+        return None
+    evaluator.count += int(evaluations)
+    return best, have
 
 
 def _bounds(problem: SegmentProblem, seeds: np.ndarray, weights: np.ndarray,

@@ -21,6 +21,8 @@ same order, so results are equal bit for bit (tested):
   of Type 1.
 * :func:`family_type1_loop` -- :func:`toas_planner.scurve.time_optimal.family_durations`
   of Type 1.
+* :func:`seed_grid_type1_loop` -- the seed grid bisection of the segment search for
+  Type 1 families (the fit and check loops above).
 * :func:`woa_type1_loop` -- the sweeps of :func:`toas_planner.scurve.woa.maximize_woa`
   with the fitness of the Type 1 segment search (the two loops above).
 * :func:`skewed_top_loop` -- the bisection of
@@ -885,6 +887,108 @@ def fit_type1_loop(T: np.ndarray, total: np.ndarray, threshold: np.ndarray, leng
 
 
 @_jit
+def seed_grid_type1_loop(lo: np.ndarray, hi: np.ndarray, frac: np.ndarray, rounds: int,
+                         j_acc: np.ndarray, j_dec: np.ndarray, a_acc: np.ndarray,
+                         a_dec: np.ndarray, zero: np.ndarray, length: float, vs: float,
+                         ve: float, bounds: Tuple[float, ...], phase: np.ndarray,
+                         fraction: np.ndarray, has_v_lim: bool, v_off: float, xp: np.ndarray,
+                         fp: np.ndarray, tol: float, margin: float, has_rate: bool,
+                         r_off: float, s_lo: float, h: float, count: int, table: np.ndarray,
+                         n_table: int, r_bound: float, best: np.ndarray,
+                         have: np.ndarray) -> Tuple[int, int]:
+    """Run the seed grid bisection of ``asymmetric._seeds_for_scales`` for Type 1 families.
+
+    Rows are scale pairs: ``lo``, ``hi`` (R,) their speed-parameter ranges
+    (m/s; updated in place), ``j_acc`` ... ``a_dec`` (R,) their block limits.
+    Per round, the pairs still open get the grid ``lo + (hi - lo) * frac``
+    (``frac`` (g,)), their family members (:func:`family_type1_loop`), fitted
+    and checked as ``_Evaluator._fit_compiled`` does with each pair a group
+    (:func:`fit_type1_loop`, :func:`feasible_loop`); the largest feasible
+    point of a pair is its seed (``best`` (R, 7), ``have`` (R,)) and brackets
+    the next round, a pair without one closes. At most ``rounds`` rounds.
+
+    Returns
+    -------
+    status : int
+        0 done; 1 a candidate was left undecided by ``feasible_loop`` (the
+        numpy check must settle it: the caller runs the Python bisection).
+    evaluations : int
+        Candidates fitted.
+    """
+    n_rows = lo.shape[0]
+    g = frac.shape[0]
+    active = np.arange(n_rows)
+    n_active = n_rows
+    evaluations = 0
+    for _ in range(rounds):
+        size = n_active * g
+        P = np.empty(size)
+        ja = np.empty(size)
+        jd = np.empty(size)
+        aa = np.empty(size)
+        ad = np.empty(size)
+        groups = np.empty(size, dtype=np.intp)
+        for r in range(n_active):
+            row = active[r]
+            span = hi[row] - lo[row]
+            for k in range(g):
+                i = r * g + k
+                P[i] = lo[row] + span * frac[k]
+                ja[i] = j_acc[row]
+                jd[i] = j_dec[row]
+                aa[i] = a_acc[row]
+                ad[i] = a_dec[row]
+                groups[i] = r
+        T = np.empty((size, 7))
+        family_type1_loop(length, vs, ve, P, ja, jd, aa, ad, T)
+        total = np.empty(size)
+        threshold = np.empty(size)
+        for i in range(size):
+            for j in zero:
+                T[i, j] = 0.0
+            acc = 0.0
+            for j in range(7):
+                acc += T[i, j]
+            total[i] = acc
+            threshold[i] = 1e-14 * max(acc, 1e-300) ** 3.0
+        fit_a = np.empty(size)
+        fit_d = np.empty(size)
+        fit_v = np.empty(size)
+        fit_type1_loop(T, total, threshold, length, vs, ve, fit_a, fit_d, fit_v)
+        status = np.empty(size, dtype=np.int8)
+        undecided = feasible_loop(T, fit_a, fit_d, fit_v, True, bounds, vs, ve, phase,
+                                  fraction, has_v_lim, v_off, xp, fp, tol, margin, has_rate,
+                                  r_off, s_lo, h, count, table, n_table, r_bound, groups,
+                                  status)
+        evaluations += size
+        if undecided:
+            return 1, evaluations
+        still = 0
+        for r in range(n_active):
+            row = active[r]
+            top = -1
+            for k in range(g - 1, -1, -1):
+                if status[r * g + k] == 1:
+                    top = k
+                    break
+            if top >= 0:
+                for j in range(7):
+                    best[row, j] = T[r * g + top, j]
+                have[row] = True
+                lo[row] = P[r * g + top]
+                hi[row] = P[r * g + min(top + 1, g - 1)]
+            else:
+                hi[row] = lo[row]
+            if hi[row] > lo[row]:
+                active[still] = row
+                still += 1
+        n_active = still
+        if n_active == 0:
+            break
+    return 0, evaluations
+
+
+@_jit
 def woa_type1_loop(X: np.ndarray, fitness: np.ndarray, best_x: np.ndarray, best_fit: float,
                    lower: np.ndarray, upper: np.ndarray, r1: np.ndarray, r2: np.ndarray,
                    p: np.ndarray, spiral_exp: np.ndarray, spiral_cos: np.ndarray,
@@ -1114,6 +1218,11 @@ def warm_up() -> None:
                     np.empty(1, dtype=np.int8))
     envelope_cap_loop(0.0, one, one, 1.0, 1.0, 1.0, 1.0, 1)
     reach_bisect_loop(0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1)
+    seed_grid_type1_loop(one + 0.0, one + 1.0, np.linspace(0.0, 1.0, 2), 1, one + 1.0,
+                         one + 1.0, one + 1.0, one + 1.0, np.zeros(0, dtype=np.intp), 1.0, 0.0,
+                         0.0, (0.0,) * 11, np.zeros(1, dtype=np.intp), one, True, 0.0, nodes,
+                         nodes, 0.0, 0.0, True, 0.0, 0.0, 1.0, 2, table, 1, 1.0,
+                         np.empty((1, 7)), np.zeros(1, dtype=bool))
     rows = np.zeros((1, 1))
     woa_type1_loop(np.ones((1, 7)), one, np.ones(7), 0.0, np.zeros(7), np.ones(7), rows, rows,
                    rows, rows, rows, np.zeros((1, 1), dtype=np.intp), np.ones(7),
