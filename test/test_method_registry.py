@@ -129,8 +129,11 @@ def _digest(result):
 #: schedule left below their requests (the butterfly is unchanged). TOAS both (diamond
 #: 6.110 s, the same duration, other speeds; butterfly 56.915 -> 56.670 s) when TOAS began to
 #: ask for 0.98 of the VLC at its boundaries instead of 0.97 (BLA and toas_paper keep 0.97).
+#: TOAS diamond (6.110 -> 6.120 s) when the raise began to skip boundaries already at 0.9 of
+#: their top speed (was 0.98) and the split schedule to plan the stretches it leaves whole
+#: with the paper's planner (the butterfly is unchanged).
 TRAJECTORY_HASHES = {
-    ("diamond", "simulation", "toas"): "cd64e0d8d9a82ff5",
+    ("diamond", "simulation", "toas"): "613f639c0be58032",
     ("diamond", "simulation", "toas_paper"): "74b2c7f4459a1f7d",
     ("diamond", "simulation", "bla"): "a2676350e476e7f5",
     ("diamond", "simulation", "tss"): "743ea5fafe29a1b7",

@@ -14,8 +14,8 @@ import pytest
 from toas_planner.path.suite import suite_path
 from toas_planner.planner.api import PlanRequest, PlanStatus, plan
 from toas_planner.planner.boundary_scan import speed_change_distance
-from toas_planner.planner.toas import (ENVELOPE_DROP, _drop_envelope_bound, _mixed_boundaries,
-                                       _unimodal_time, split_at_dips)
+from toas_planner.planner.toas import (ENVELOPE_DROP, _delegating_factory, _drop_envelope_bound,
+                                       _mixed_boundaries, _unimodal_time, split_at_dips)
 
 
 def _smooth_limit(rng, n=1500):
@@ -118,6 +118,35 @@ def test_the_mix_takes_the_faster_schedule_between_every_two_minima():
     assert _mixed_boundaries(critical, split_b, caps, paper, paper) is None
     faster = SimpleNamespace(s=s, t=np.interp(s, critical, [0.0, 1.0, 1.5, 2.0]))
     assert _mixed_boundaries(critical, split_b, caps, paper, faster) is None
+
+
+def test_a_stretch_left_whole_is_planned_as_the_papers_segment():
+    # The split and mixed schedules plan a segment between two consecutive
+    # minima with the paper's planner under its paper index (its seed and
+    # memo), every other segment with the split planner under its split index.
+    critical = np.array([0.0, 1.0, 2.0, 3.0])
+    split_b = np.array([0.0, 0.5, 1.0, 2.0, 2.5, 3.0])
+    calls = []
+
+    def recording(label, own):
+        def factory(v_lim_fn, boundaries_s):
+            assert np.array_equal(boundaries_s, own)  # each planner keeps its own indices
+
+            def plan_segment(i, length, v_start, v_end, a_acc, a_dec):
+                calls.append((label, i, length))
+                return label
+            return plan_segment
+        return factory
+
+    factory = _delegating_factory(critical, split_b, recording("paper", critical),
+                                  recording("split", split_b))
+    for b in (split_b, np.array([0.0, 1.0, 2.0, 2.5, 3.0])):  # the split and a mix
+        plan_segment = factory(None, b)
+        for i in range(b.size - 1):
+            plan_segment(i, b[i + 1] - b[i], 0.1, 0.1, 1.0, 1.0)
+    assert calls == [("split", 0, 0.5), ("split", 1, 0.5), ("paper", 1, 1.0), ("split", 3, 0.5),
+                     ("split", 4, 0.5),
+                     ("paper", 0, 1.0), ("paper", 1, 1.0), ("split", 3, 0.5), ("split", 4, 0.5)]
 
 
 @pytest.mark.parametrize("name", ["cusp_02", "random_08"])

@@ -38,8 +38,13 @@ from toas_planner.planner.schedule import Schedule, SegmentPlan
 if TYPE_CHECKING:  # scheduler imports repair, which imports this module
     from toas_planner.planner.scheduler import SegmentPlanner
 
-#: A boundary is raised only when its speed is below this fraction of its request.
-RAISE_BELOW = 0.98
+#: A boundary is raised only when its speed is below this fraction of the
+#: highest it may have (its request, and what its neighbours can reach).
+#: Measured on the path suite (main ca2a3ee, 699 raise attempts at 0.98):
+#: the 436 boundaries between 0.9 and 0.98 of it took 3.36 s of the raise's
+#: 6.47 s CPU, 66 of them were raised, and they shortened their pairs of
+#: segments by 0.46 s in all (the other 263 by 11.0 s).
+RAISE_BELOW = 0.9
 
 #: Speeds tried per boundary and pass at most (bisection steps).
 RAISE_PROBES = 3

@@ -293,14 +293,18 @@ class ToasScheduler(ToasPaperScheduler):
         if boundaries.size == critical.size:  # nothing split: the same schedule
             return paper
         f_split = self.segment_planner(problem, constraint)
-        split = self.schedule_on(problem, boundaries, caps, 0.0, f_split)
+        # A stretch between two minima that the split left whole is the
+        # paper's segment again: planned by the paper's planner, so with its
+        # seed and, where the speeds are the same, from its memo (the split
+        # schedule's CPU -15 % on the suite subset).
+        by_stretch = _delegating_factory(critical, boundaries, f_paper, f_split)
+        split = self.schedule_on(problem, boundaries, caps, 0.0, by_stretch)
         outcomes = [paper, split]
         if paper.ok and split.ok and paper.motion is not None and split.motion is not None:
             mixed = _mixed_boundaries(critical, boundaries, caps, paper.motion, split.motion)
             if mixed is not None:
-                outcomes.append(self.schedule_on(
-                    problem, mixed[0], mixed[1], 0.0,
-                    _delegating_factory(critical, boundaries, f_paper, f_split)))
+                outcomes.append(self.schedule_on(problem, mixed[0], mixed[1], 0.0,
+                                                 by_stretch))
         feasible = [o for o in outcomes if o.ok]
         # min() keeps the first of equal durations: the paper's, then the split one.
         best = min(feasible, key=_duration) if feasible else paper
@@ -518,7 +522,8 @@ def _delegating_factory(critical: np.ndarray, boundaries: np.ndarray,
     A mixed segment is one of the paper's (between two of ``critical``) or
     one of the split schedule's; it is planned by that schedule's planner
     under that schedule's index, so with the same seed and, where the
-    inputs are unchanged, from its memo.
+    inputs are unchanged, from its memo. The split schedule is planned by
+    it too: a stretch between minima it left whole is the paper's segment.
     """
     def factory(v_lim_fn: SpeedLimitFn, boundaries_s: np.ndarray) -> SegmentPlanner:
         by_paper = f_paper(v_lim_fn, critical)
