@@ -405,3 +405,163 @@ def test_compiled_type1_fit_equals_the_numpy_one(v_start, v_end, monkeypatch):
     for name in ("durations", "a_acc", "a_dec", "v_end"):
         assert np.array_equal(getattr(got, name), getattr(want, name), equal_nan=True), name
     assert np.isnan(want.a_acc).any() and np.isfinite(want.a_acc).any()
+
+
+def _woa_case(seed, v_start, v_end):
+    problem = _problem(ProfileType.TYPE_1, v_start, v_end)
+    evaluator = asymmetric._Evaluator(problem, np.ones(7), [16, 8, 16, 32, 16, 8, 16],
+                                      0.003, 0.01)
+    assert evaluator._fixed is not None, "Type 1 under tabulated limits"
+    rng = np.random.default_rng(seed)
+    upper = rng.uniform(0.2, 1.5, 7)
+    # Seeds that may be feasible (a scaled-down profile), the rest uniform in the box.
+    pop = rng.uniform(0.0, 1.0, (12, 7)) * upper
+    return problem, evaluator, pop, np.zeros(7), upper
+
+
+@pytest.mark.parametrize("seed,v_start,v_end", [(1, 0.05, 0.1), (2, 0.0, 0.0), (3, 0.2, 0.05),
+                                                (4, 0.05, 0.1), (5, 0.0, 0.3)])
+def test_compiled_woa_equals_maximize_woa(seed, v_start, v_end):
+    # The same random numbers, moves and fits: the same best agent bit for bit,
+    # the same counts, and the generator left in the same state.
+    from toas_planner.scurve.options import AsymmetricOptions
+    from toas_planner.scurve.woa import maximize_woa
+
+    options = AsymmetricOptions()
+    problem, evaluator, pop, lower, upper = _woa_case(seed, v_start, v_end)
+    rng_a, rng_b = np.random.default_rng([seed, 7]), np.random.default_rng([seed, 7])
+    want = maximize_woa(evaluator, pop, lower, upper, options.iterations, rng_a,
+                        options.spiral_b, options.spiral_l_range)
+    count = evaluator.count
+    got = evaluator.woa(pop, lower, upper, options, rng_b)
+    assert got.status is want.status
+    assert (got.best_x is None) == (want.best_x is None)
+    if want.best_x is not None:
+        assert np.array_equal(got.best_x, want.best_x) and got.best_fitness == want.best_fitness
+    assert (got.evaluations, got.accepted) == (want.evaluations, want.accepted)
+    assert evaluator.count - count == count  # one WOA's evaluations each
+    assert rng_a.random() == rng_b.random()
+
+
+def test_compiled_woa_moves_agents_and_finds_a_better_profile():
+    # Not a vacuous equality: the search accepts moves and improves on its best seed.
+    from toas_planner.scurve.options import AsymmetricOptions
+
+    problem, evaluator, pop, lower, upper = _woa_case(1, 0.05, 0.1)
+    fitness, ok = evaluator(np.clip(pop, lower, upper))
+    got = evaluator.woa(pop, lower, upper, AsymmetricOptions(), np.random.default_rng(8))
+    assert got.accepted > 0 and got.best_fitness > np.max(np.where(ok, fitness, -np.inf))
+
+
+def test_compiled_woa_hands_an_undecided_sweep_to_maximize_woa(monkeypatch):
+    # Where the compiled check leaves a candidate undecided, the Python WOA runs
+    # from the same random state (and its numpy check settles the candidate).
+    from toas_planner.scurve.options import AsymmetricOptions
+    from toas_planner.scurve.woa import maximize_woa
+
+    options = AsymmetricOptions()
+    problem, evaluator, pop, lower, upper = _woa_case(2, 0.05, 0.1)
+    want = maximize_woa(evaluator, pop, lower, upper, options.iterations,
+                        np.random.default_rng(9), options.spiral_b, options.spiral_l_range)
+    calls = []
+
+    def undecided(*args):
+        calls.append(1)
+        return 1, -np.inf, 0
+
+    monkeypatch.setattr(compiled, "woa_type1_loop", undecided)
+    rng = np.random.default_rng(9)
+    count = evaluator.count
+    got = evaluator.woa(pop, lower, upper, options, rng)
+    assert calls and np.array_equal(got.best_x, want.best_x)
+    assert evaluator.count - count == want.evaluations
+    rng_ref = np.random.default_rng(9)
+    maximize_woa(evaluator, pop, lower, upper, options.iterations, rng_ref, options.spiral_b,
+                 options.spiral_l_range)
+    assert rng_ref.random() == rng.random()
+
+
+def test_sweep_draws_are_the_per_sweep_stream():
+    from toas_planner.scurve.woa import sweep_draws
+
+    for low, high in ((0.0, 1.0), (-1.0, 1.0), (0.25, 0.75)):
+        a, b = np.random.default_rng(11), np.random.default_rng(11)
+        draws = sweep_draws(a, 12, 4, (low, high))
+        for k in range(4):
+            for want, got in ((b.random(12), draws.r1[k]), (b.random(12), draws.r2[k]),
+                              (b.random(12), draws.p[k]), (b.uniform(low, high, 12),
+                                                           draws.ell[k]),
+                              (b.integers(0, 12, 12), draws.partner[k])):
+                assert np.array_equal(got, want)
+        assert a.random() == b.random()
+
+
+def _naive_seeds(problem, options, evaluator, scales, skewed):
+    """The seed grid bisection as first written: every pair in every round."""
+    keep, lo, hi, durations, _ = asymmetric._family(problem, scales, skewed)
+    rows = [scales[k] for k in keep]
+    every = np.arange(len(rows))
+    g = options.seed_grid
+    frac = np.linspace(0.0, 1.0, g)
+    best_t = [None] * len(rows)
+    for _ in range(options.seed_rounds):
+        p = lo[:, None] + (hi - lo)[:, None] * frac[None, :]
+        cands, ok = evaluator.fit(durations(p.reshape(-1), np.repeat(every, g)),
+                                  groups=np.repeat(every, g))
+        ok = ok.reshape(len(rows), g)
+        has = ok.any(axis=1)
+        k = g - 1 - np.argmax(ok[:, ::-1], axis=1)
+        for r in np.flatnonzero(has):
+            best_t[r] = cands.durations[r * g + k[r]]
+        lo, hi = (np.where(has, p[every, k], lo),
+                  np.where(has, p[every, np.minimum(k + 1, g - 1)], lo))
+        if np.all(hi <= lo):
+            break
+    seeds = np.array([t for t in best_t if t is not None]).reshape(-1, 7)
+    pairs = [r for r, t in zip(rows, best_t) if t is not None]
+    order = np.argsort(seeds @ evaluator.weights, kind="stable")
+    return seeds[order], [pairs[k] for k in order]
+
+
+@pytest.mark.parametrize("v_start,v_end,skewed", [(0.05, 0.1, False), (0.0, 0.0, False),
+                                                  (0.3, 0.02, False), (0.02, 0.1, True),
+                                                  (0.0, 0.05, True)])
+def test_seed_bisection_skips_closed_pairs_with_the_same_seeds(v_start, v_end, skewed):
+    # A pair whose bracket closed (no feasible grid point, or its top one) is not
+    # evaluated again: the same seeds and pairs as evaluating every pair every
+    # round, for fewer evaluations.
+    from toas_planner.scurve.options import AsymmetricOptions
+
+    options = AsymmetricOptions()
+    problem = _problem(ProfileType.TYPE_1, v_start, v_end)
+    scales = ([(a, b) for a in options.seed_skewed_scales[::3]
+               for b in options.seed_skewed_scales[::3]] if skewed else
+              [(a, b) for a in options.seed_jerk_scales_fine for b in options.seed_jerk_scales])
+    evaluators = [asymmetric._Evaluator(problem, np.ones(7), options.samples_per_phase,
+                                        options.v_lim_margin, options.constraint_margin)
+                  for _ in range(2)]
+    want = _naive_seeds(problem, options, evaluators[0], scales, skewed)
+    got = asymmetric._seeds_for_scales(problem, options, evaluators[1], scales, skewed)
+    assert np.array_equal(got[0], want[0]) and got[1] == want[1]
+    assert 0 < len(got[1]) < len(scales)  # some pairs find a seed, some close without one
+    assert evaluators[1].count <= evaluators[0].count
+    if skewed:  # skewed pairs without a member that fits close in the first round
+        assert evaluators[1].count < evaluators[0].count
+
+
+def test_compiled_seed_grid_hands_an_undecided_round_to_the_python_bisection(monkeypatch):
+    from toas_planner.scurve.options import AsymmetricOptions
+
+    options = AsymmetricOptions()
+    problem = _problem(ProfileType.TYPE_1, 0.05, 0.1)
+    scales = [(a, b) for a in options.seed_jerk_scales for b in options.seed_jerk_scales]
+    make = lambda: asymmetric._Evaluator(problem, np.ones(7), options.samples_per_phase,  # noqa
+                                         options.v_lim_margin, options.constraint_margin)
+    compiled_ev, python_ev = make(), make()
+    want = asymmetric._seeds_for_scales(problem, options, compiled_ev, scales)
+    monkeypatch.setattr(compiled, "seed_grid_type1_loop", lambda *args: (1, 10**6))
+    got = asymmetric._seeds_for_scales(problem, options, python_ev, scales)
+    assert np.array_equal(got[0], want[0]) and got[1] == want[1] and len(got[1]) > 0
+    # The Python bisection counts the closed pairs' evaluations too; the declined
+    # compiled call counts none.
+    assert compiled_ev.count <= python_ev.count < 10**6

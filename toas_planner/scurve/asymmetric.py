@@ -34,7 +34,7 @@ from toas_planner.scurve.candidates import (Candidates, SamplePlan, SegmentProbl
                                             bound_values, feasible_candidates, fit_candidates,
                                             settle_status, tabulated_limits,
                                             velocity_violations)
-from toas_planner.scurve import tables
+from toas_planner.scurve import tables, time_optimal
 from toas_planner.scurve.limits import SegmentLimits, check_segment_request
 from toas_planner.scurve.options import AsymmetricOptions, load_options
 from toas_planner.scurve.profile import SCurveProfile, evaluate_batch
@@ -43,7 +43,7 @@ from toas_planner.scurve.result import SCurveResult, SCurveStatus
 from toas_planner.scurve.time_optimal import (family_durations, skewed_family_durations,
                                               skewed_speed_range, speed_range)
 from toas_planner.scurve.transitions import block_distance
-from toas_planner.scurve.woa import WoaStatus, maximize_woa
+from toas_planner.scurve.woa import WoaResult, WoaStatus, maximize_woa, sweep_draws
 
 
 #: Upper bound of the uniform verification samples of one candidate.
@@ -53,8 +53,10 @@ _MAX_VERIFY_SAMPLES = 200_000
 #: parameters ``p`` (M,) (m/s) of the families ``rows`` (M,).
 FamilyDurations = Callable[[np.ndarray, np.ndarray], np.ndarray]
 #: What :func:`_family` returns: kept pair indices, their speed ranges lo, hi
-#: (m/s) and the duration function.
-Family = tuple[list[int], np.ndarray, np.ndarray, FamilyDurations]
+#: (m/s), the duration function and, for the symmetric families, the kept
+#: pairs' block limits (j_acc, j_dec, a_acc, a_dec), each (K,).
+Family = tuple[list[int], np.ndarray, np.ndarray, FamilyDurations,
+               tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None]
 
 
 class _Evaluator:
@@ -174,11 +176,64 @@ class _Evaluator:
         # feasible row (it checks a group from its end and stops there).
         return cands, status == 1
 
+    def woa(self, initial: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+            options: AsymmetricOptions, rng: np.random.Generator) -> WoaResult:
+        """:func:`~toas_planner.scurve.woa.maximize_woa` of this fitness.
+
+        Where the fit is compiled (:meth:`_fit_compiled`), the sweeps run
+        in one compiled loop (``compiled.woa_type1_loop``: the same
+        random numbers, moves and fits, so the same result); if a
+        candidate there needs the numpy check, the search runs
+        :func:`maximize_woa` instead, from the same random state.
+        """
+        if self._fixed is None:
+            return maximize_woa(self, initial, lower, upper, options.iterations, rng,
+                                options.spiral_b, options.spiral_l_range)
+        from toas_planner.scurve import compiled
+
+        state, count = rng.bit_generator.state, self.count
+        lower = np.asarray(lower, dtype=float)
+        upper = np.asarray(upper, dtype=float)
+        X = np.clip(np.array(initial, dtype=float, ndmin=2), lower, upper)
+        n = X.shape[0]
+        fitness, feasible = self(X)
+        fitness = np.where(feasible, fitness, -np.inf)
+        best = int(np.argmax(fitness))
+        best_x = X[best].copy()
+        draws = sweep_draws(rng, n, options.iterations, options.spiral_l_range)
+        # exp and cos by numpy, as maximize_woa forms them (elementwise).
+        spiral_exp = np.exp(options.spiral_b * draws.ell)
+        spiral_cos = np.cos(2.0 * np.pi * draws.ell)
+        zero, length, v_start, v_end, bounds, speed, rate = self._fixed
+        if self._plan_arrays is None:
+            self._plan_arrays = (np.ascontiguousarray(self.plan.phase, dtype=np.intp),
+                                 np.ascontiguousarray(self.plan.fraction, dtype=float))
+        phase, fraction = self._plan_arrays
+        code, best_fit, accepted = compiled.woa_type1_loop(
+            X, fitness, best_x, float(fitness[best]), lower, upper, draws.r1, draws.r2,
+            draws.p, spiral_exp, spiral_cos, np.ascontiguousarray(draws.partner, dtype=np.intp),
+            self.weights, zero, length, v_start, v_end, bounds, phase, fraction, *speed,
+            float(self.margin), *rate, 1.0 - self.constraint_margin)
+        if code:
+            rng.bit_generator.state = state
+            self.count = count
+            return maximize_woa(self, initial, lower, upper, options.iterations, rng,
+                                options.spiral_b, options.spiral_l_range)
+        self.count += n * options.iterations
+        evaluations = n * (options.iterations + 1)
+        if not np.isfinite(best_fit):
+            return WoaResult(WoaStatus.NO_FEASIBLE_AGENT, None, -np.inf, evaluations,
+                             int(accepted))
+        best_x.setflags(write=False)
+        return WoaResult(WoaStatus.SUCCESS, best_x, float(best_fit), evaluations, int(accepted))
+
     def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return the fitness (1 / weighted duration, -inf if infeasible) and feasibility."""
         cands, ok = self.fit(X)
         with np.errstate(divide="ignore", invalid="ignore"):
-            cost = cands.durations @ self.weights
+            # A sum along each row, in order (as the compiled WOA forms it; a
+            # matrix product's BLAS kernel may add in another order).
+            cost = (cands.durations * self.weights).sum(axis=1)
             fitness = np.where(ok & (cost > 0), 1.0 / cost, -np.inf)
         return fitness, ok
 
@@ -301,12 +356,12 @@ def _family(problem: SegmentProblem, scales: Sequence[tuple[float, float]],
         shapes = np.stack([s_acc * lim.j_max, one * lim.j_max, one * lim.a_acc_max,
                            one * lim.j_max, s_dec * lim.j_max, one * lim.a_dec_max], axis=1)
         lo, hi = skewed_speed_range(problem, shapes)
-        keep = [k for k in range(len(scales)) if np.isfinite(hi[k])]
+        keep = np.flatnonzero(np.isfinite(hi)).tolist()
         shapes = shapes[keep]
 
         def durations(p: np.ndarray, rows: np.ndarray) -> np.ndarray:
             return skewed_family_durations(problem, p, shapes[rows])
-        return keep, lo[keep], hi[keep], durations
+        return keep, lo[keep], hi[keep], durations, None
     kept: list[int] = []
     lows: list[float] = []
     highs: list[float] = []
@@ -328,7 +383,9 @@ def _family(problem: SegmentProblem, scales: Sequence[tuple[float, float]],
         return family_durations(problem, p, sa_kept[rows] * lim.j_max,
                                 sd_kept[rows] * lim.j_max, sa_kept[rows] * lim.a_acc_max,
                                 sd_kept[rows] * lim.a_dec_max)
-    return kept, np.array(lows), np.array(highs), symmetric_durations
+    block = (sa_kept * lim.j_max, sd_kept * lim.j_max, sa_kept * lim.a_acc_max,
+             sd_kept * lim.a_dec_max)
+    return kept, np.array(lows), np.array(highs), symmetric_durations, block
 
 
 def _peak_speeds(problem: SegmentProblem, s_acc: np.ndarray,
@@ -382,13 +439,19 @@ def _seeds_for_scales(problem: SegmentProblem, options: AsymmetricOptions,
     key = (tuple(scales), bool(skewed))
     if key not in evaluator.families:
         evaluator.families[key] = _family(problem, scales, skewed)
-    keep, lo, hi, durations = evaluator.families[key]
+    keep, lo, hi, durations, block = evaluator.families[key]
     if not keep:
         return np.zeros((0, 7)), []
     rows = [scales[k] for k in keep]
     every = np.arange(len(rows))
     found = []
-    if not lim.constrained:
+    compiled_grid = (lim.constrained and block is not None
+                     and _compiled_seed_grid(evaluator, options, lo, hi, block))
+    if compiled_grid:
+        best, have = compiled_grid
+        found.append(best[have])
+        pair_of = [rows[r] for r in np.flatnonzero(have)]
+    elif not lim.constrained:
         cands, ok = evaluator.fit(durations(hi, every))
         found.append(cands.durations[ok])
         pair_of = [r for r, good in zip(rows, ok) if good]
@@ -396,30 +459,82 @@ def _seeds_for_scales(problem: SegmentProblem, options: AsymmetricOptions,
         # Grid bisection on the speed parameter, all jerk scales at once.
         g = options.seed_grid
         frac = np.linspace(0.0, 1.0, g)
-        best_t = [None] * len(rows)
+        best = np.empty((len(rows), 7))
+        have = np.zeros(len(rows), dtype=bool)
+        lo, hi = lo.copy(), hi.copy()  # (the search's cached families stay as they are)
+        active = every
         for _ in range(options.seed_rounds):
-            p = lo[:, None] + (hi - lo)[:, None] * frac[None, :]
+            m = active.size
+            p = lo[active, None] + (hi[active] - lo[active])[:, None] * frac[None, :]
             # Only the largest feasible grid point of each pair is used.
-            cands, ok = evaluator.fit(durations(p.reshape(-1), np.repeat(every, g)),
-                                      groups=np.repeat(every, g))
-            ok = ok.reshape(len(rows), g)
+            cands, ok = evaluator.fit(durations(p.reshape(-1), np.repeat(active, g)),
+                                      groups=np.repeat(np.arange(m), g))
+            ok = ok.reshape(m, g)
             # Per pair: the largest feasible grid point k brackets the next
             # round [p_k, p_k+1]; a pair with none closes (hi = lo).
             has = ok.any(axis=1)
             k = g - 1 - np.argmax(ok[:, ::-1], axis=1)
-            for r in np.flatnonzero(has):
-                best_t[r] = cands.durations[r * g + k[r]]
-            lo, hi = (np.where(has, p[every, k], lo),
-                      np.where(has, p[every, np.minimum(k + 1, g - 1)], lo))
-            if np.all(hi <= lo):
+            kept = np.flatnonzero(has)
+            best[active[kept]] = cands.durations[kept * g + k[kept]]
+            have[active[kept]] = True
+            rows_m = np.arange(m)
+            lo[active], hi[active] = (np.where(has, p[rows_m, k], lo[active]),
+                                      np.where(has, p[rows_m, np.minimum(k + 1, g - 1)],
+                                               lo[active]))
+            # A closed pair (hi = lo) is done: its grid would be lo ten times,
+            # whose outcome this round knows (its seed stays what it is).
+            active = np.flatnonzero(hi > lo)
+            if active.size == 0:
                 break
-        found.append(np.array([t for t in best_t if t is not None]).reshape(-1, 7))
-        pair_of = [r for r, t in zip(rows, best_t) if t is not None]
+        found.append(best[have])
+        pair_of = [rows[r] for r in np.flatnonzero(have)]
     seeds = np.concatenate(found, axis=0)
     if not seeds.shape[0]:
         return seeds, []
     order = np.argsort(seeds @ evaluator.weights, kind="stable")
     return seeds[order], [pair_of[k] for k in order]
+
+
+def _compiled_seed_grid(evaluator: _Evaluator, options: AsymmetricOptions, lo: np.ndarray,
+                        hi: np.ndarray,
+                        block: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+                        ) -> tuple[np.ndarray, np.ndarray] | None:
+    """Run the grid bisection of :func:`_seeds_for_scales` in one compiled loop, or None.
+
+    ``compiled.seed_grid_type1_loop``: the same grids, family members, fits
+    and checks, so the same seeds. None where the fit is not compiled (see
+    :meth:`_Evaluator._fit_compiled`) or the family durations are not, and
+    where a candidate needs the numpy check (the caller then bisects as
+    before; the evaluation count is restored).
+
+    Returns
+    -------
+    best : ndarray, shape (K, 7)
+        The seed of each pair where ``have``.
+    have : ndarray of bool, shape (K,)
+    """
+    if evaluator._fixed is None or time_optimal._NUMPY_ONLY:
+        return None
+    from toas_planner.scurve import compiled
+
+    zero, length, v_start, v_end, bounds, speed, rate = evaluator._fixed
+    if evaluator._plan_arrays is None:
+        evaluator._plan_arrays = (np.ascontiguousarray(evaluator.plan.phase, dtype=np.intp),
+                                  np.ascontiguousarray(evaluator.plan.fraction, dtype=float))
+    phase, fraction = evaluator._plan_arrays
+    n = lo.size
+    best = np.empty((n, 7))
+    have = np.zeros(n, dtype=bool)
+    j_acc, j_dec, a_acc, a_dec = (np.ascontiguousarray(x, dtype=float) for x in block)
+    code, evaluations = compiled.seed_grid_type1_loop(
+        np.array(lo, dtype=float), np.array(hi, dtype=float),
+        np.linspace(0.0, 1.0, options.seed_grid), int(options.seed_rounds), j_acc, j_dec,
+        a_acc, a_dec, zero, length, v_start, v_end, bounds, phase, fraction, *speed,
+        float(evaluator.margin), *rate, 1.0 - evaluator.constraint_margin, best, have)
+    if code:
+        return None
+    evaluator.count += int(evaluations)
+    return best, have
 
 
 def _bounds(problem: SegmentProblem, seeds: np.ndarray, weights: np.ndarray,
@@ -627,8 +742,7 @@ def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimit
         ranked = []
         if np.any(upper > lower):
             pop = _initial_population(seeds, lower, upper, options, rng)
-            woa = maximize_woa(evaluator, pop, lower, upper, options.iterations, rng,
-                               options.spiral_b, options.spiral_l_range)
+            woa = evaluator.woa(pop, lower, upper, options, rng)
             if woa.status is WoaStatus.SUCCESS:
                 best = np.array(woa.best_x)
                 ranked.append(_polish(best, evaluator, lower, upper, options))
