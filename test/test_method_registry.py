@@ -134,8 +134,11 @@ def _digest(result):
 #: Pinocchio's operations). TOAS both and toas_paper butterfly (the same durations) when the
 #: segment search's fitness began to sum each candidate's weighted durations in order (as the
 #: compiled WOA does) instead of by a matrix product.
+#: TOAS diamond (6.110 -> 6.120 s) when the raise began to skip boundaries already at 0.9 of
+#: their top speed (was 0.98) and the split schedule to plan the stretches it leaves whole
+#: with the paper's planner (the butterfly is unchanged).
 TRAJECTORY_HASHES = {
-    ("diamond", "simulation", "toas"): "fa59e0f5acc85fb4",
+    ("diamond", "simulation", "toas"): "b43a0a565d44f815",
     ("diamond", "simulation", "toas_paper"): "6cd3b416cd8dae0a",
     ("diamond", "simulation", "bla"): "c7ff350febb300a8",
     ("diamond", "simulation", "tss"): "2de78e253cd88cbe",
