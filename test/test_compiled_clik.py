@@ -206,6 +206,10 @@ def test_failures_are_the_pinocchio_loops(robot, monkeypatch):
         assert not reference.ok
         assert compiled.status is reference.status
         assert compiled.failed_s == reference.failed_s
+        assert compiled.iterations == reference.iterations
         assert compiled.q.shape == reference.q.shape
         np.testing.assert_allclose(compiled.q, reference.q, rtol=0, atol=1e-9)
+        # The same kind of failure at the same place; the residual of an
+        # unreachable pose may differ (the damped solve that does not converge
+        # magnifies the 1e-15 differences of its start).
         assert compiled.message.split(":")[0] == reference.message.split(":")[0]

@@ -523,16 +523,20 @@ def _naive_seeds(problem, options, evaluator, scales, skewed):
     return seeds[order], [pairs[k] for k in order]
 
 
+@pytest.mark.parametrize("python_grid", [False, True], ids=["compiled", "python"])
 @pytest.mark.parametrize("v_start,v_end,skewed", [(0.05, 0.1, False), (0.0, 0.0, False),
                                                   (0.3, 0.02, False), (0.02, 0.1, True),
                                                   (0.0, 0.05, True)])
-def test_seed_bisection_skips_closed_pairs_with_the_same_seeds(v_start, v_end, skewed):
+def test_seed_bisection_skips_closed_pairs_with_the_same_seeds(v_start, v_end, skewed,
+                                                               python_grid, monkeypatch):
     # A pair whose bracket closed (no feasible grid point, or its top one) is not
     # evaluated again: the same seeds and pairs as evaluating every pair every
     # round, for fewer evaluations.
     from toas_planner.scurve.options import AsymmetricOptions
 
     options = AsymmetricOptions()
+    if python_grid:  # the Python bisection (where the compiled grid does not apply)
+        monkeypatch.setattr(asymmetric, "_compiled_seed_grid", lambda *args: None)
     problem = _problem(ProfileType.TYPE_1, v_start, v_end)
     scales = ([(a, b) for a in options.seed_skewed_scales[::3]
                for b in options.seed_skewed_scales[::3]] if skewed else
@@ -562,6 +566,5 @@ def test_compiled_seed_grid_hands_an_undecided_round_to_the_python_bisection(mon
     monkeypatch.setattr(compiled, "seed_grid_type1_loop", lambda *args: (1, 10**6))
     got = asymmetric._seeds_for_scales(problem, options, python_ev, scales)
     assert np.array_equal(got[0], want[0]) and got[1] == want[1] and len(got[1]) > 0
-    # The Python bisection counts the closed pairs' evaluations too; the declined
-    # compiled call counts none.
-    assert compiled_ev.count <= python_ev.count < 10**6
+    # The declined compiled call counts none of its evaluations.
+    assert compiled_ev.count == python_ev.count

@@ -653,6 +653,10 @@ def track_path_resumable(robot: "RobotModel", path: ArcLengthCurve, s: ArrayLike
             if not converged:
                 q, residual, its, converged = kin.damped_solve(q_pred, positions[k])
                 total_iterations += its
+                if converged:
+                    # The derivatives below need J at the solved q (J is the
+                    # last corrector iterate's until here).
+                    J = kin.evaluate(q, positions[k])[0]
             if converged:
                 jump = float(np.abs(q - q_pred).max())
                 if jump > options.max_joint_jump_rad:

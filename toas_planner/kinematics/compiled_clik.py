@@ -401,15 +401,15 @@ def track_loop(kinds: np.ndarray, axes: np.ndarray, placement_rotation: np.ndarr
                 acc -= dJ[r, j] * dq[j] + J[r, j] * g[j]
             rhs[r] = acc
         solve_factored(L, rhs, err)
-        speed = 0.0
         for j in range(nj):
             acc = g[j]
             for r in range(6):
                 acc += J[r, j] * err[r]
             ddq[j] = acc
-            speed = max(speed, abs(dq[j]))
-        if not (np.isfinite(speed) and speed <= max_dq_ds):
-            return k, total
+            # Not max(): it would pass over a NaN, which the Pinocchio loop
+            # reports as a singularity.
+            if not abs(dq[j]) <= max_dq_ds:
+                return k, total
         total += steps
         for j in range(nj):
             q_out[k, j] = q[j]

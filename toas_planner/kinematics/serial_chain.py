@@ -66,7 +66,10 @@ class SerialChain:
                   "placement_translation": (n, 3), "tool_rotation": (3, 3),
                   "tool_translation": (3,)}
         for name, shape in shapes.items():
-            value = np.array(getattr(self, name), dtype=np.int64 if name == "kinds" else float)
+            # C order: Pinocchio's matrices come column-major, and the compiled
+            # loop is compiled (and warmed up) for C-ordered arrays.
+            value = np.array(getattr(self, name), dtype=np.int64 if name == "kinds" else float,
+                             order="C")
             if value.shape != shape or not np.all(np.isfinite(value)):
                 raise ValueError(f"{name} must be a finite array of shape {shape}, "
                                  f"got shape {value.shape}")

@@ -158,7 +158,8 @@ class _Evaluator:
             T[:, zero] = 0.0
         n = T.shape[0]
         total = T.sum(axis=1)
-        threshold = 1e-14 * np.maximum(total, 1e-300) ** 3
+        largest = np.maximum(total, 1e-300)
+        threshold = 1e-14 * (largest * largest * largest)
         a_acc, a_dec, v_fit = np.empty(n), np.empty(n), np.empty(n)
         compiled.fit_type1_loop(T, total, threshold, length, v_start, v_end, a_acc, a_dec,
                                 v_fit)

@@ -155,7 +155,10 @@ def fit_candidates(problem: SegmentProblem, durations: ArrayLike) -> "Candidates
         # One compiled loop; the sum and the power are numpy's (their
         # rounding is numpy's reduction and pow), the rest per candidate.
         total = T.sum(axis=1)
-        threshold = 1e-14 * np.maximum(total, 1e-300) ** 3
+        largest = np.maximum(total, 1e-300)
+        # A cube by products: the compiled loops form it the same way (numpy's
+        # SIMD power and libm's pow differ in the last bit for ~4 % of inputs).
+        threshold = 1e-14 * (largest * largest * largest)
         a_acc, a_dec, v_end = np.empty(n), np.empty(n), np.empty(n)
         compiled.fit_type1_loop(T, total, threshold, float(L), float(vs), float(ve), a_acc,
                                 a_dec, v_end)

@@ -839,7 +839,7 @@ def fit_type1_loop(T: np.ndarray, total: np.ndarray, threshold: np.ndarray, leng
 
     ``T`` (N, 7) durations after the type's zeroing; ``total`` (N,) their
     sums and ``threshold`` (N,) ``1e-14 max(total, 1e-300)^3`` (numpy's
-    reduction and power, formed by the caller); outputs (N,).
+    reduction, the cube as two products, formed by the caller); outputs (N,).
     """
     t4_cruise = length / vs if vs > 0.0 else np.inf
     for c in range(T.shape[0]):
@@ -950,7 +950,8 @@ def seed_grid_type1_loop(lo: np.ndarray, hi: np.ndarray, frac: np.ndarray, round
             for j in range(7):
                 acc += T[i, j]
             total[i] = acc
-            threshold[i] = 1e-14 * max(acc, 1e-300) ** 3.0
+            largest = max(acc, 1e-300)
+            threshold[i] = 1e-14 * (largest * largest * largest)
         fit_a = np.empty(size)
         fit_d = np.empty(size)
         fit_v = np.empty(size)
@@ -1064,7 +1065,8 @@ def woa_type1_loop(X: np.ndarray, fitness: np.ndarray, best_x: np.ndarray, best_
             for j in range(dim):
                 acc += T[i, j]
             total[i] = acc
-            threshold[i] = 1e-14 * max(acc, 1e-300) ** 3.0
+            largest = max(acc, 1e-300)
+            threshold[i] = 1e-14 * (largest * largest * largest)
         fit_type1_loop(T, total, threshold, length, vs, ve, a_acc, a_dec, v_fit)
         undecided = feasible_loop(T, a_acc, a_dec, v_fit, True, bounds, vs, ve, phase, frac,
                                   has_v_lim, v_off, xp, fp, tol, margin, has_rate, r_off, s_lo,
@@ -1218,6 +1220,9 @@ def warm_up() -> None:
                     np.empty(1, dtype=np.int8))
     envelope_cap_loop(0.0, one, one, 1.0, 1.0, 1.0, 1.0, 1)
     reach_bisect_loop(0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1)
+    knots = np.ones(7)
+    knots.setflags(write=False)  # a profile's own arrays are read-only
+    profile_knots(knots, knots, 0.0)
     seed_grid_type1_loop(one + 0.0, one + 1.0, np.linspace(0.0, 1.0, 2), 1, one + 1.0,
                          one + 1.0, one + 1.0, one + 1.0, np.zeros(0, dtype=np.intp), 1.0, 0.0,
                          0.0, (0.0,) * 11, np.zeros(1, dtype=np.intp), one, True, 0.0, nodes,

@@ -89,7 +89,8 @@ def solve_type1(durations: np.ndarray, length: float, v_start: float, v_end: flo
     det = m11 * m22 - m12 * m21
     # An empty block makes det exactly 0 (A_T = P_acc = 0 or C_T = P_dec = 0);
     # scale-free guard: det has units s^3.
-    singular = np.abs(det) <= 1e-14 * np.maximum(c["total"], 1e-300) ** 3
+    largest = np.maximum(c["total"], 1e-300)
+    singular = np.abs(det) <= 1e-14 * (largest * largest * largest)
     with np.errstate(divide="ignore", invalid="ignore"):
         safe = np.where(singular, 1.0, det)
         a_acc = np.where(singular, np.nan, (r1 * m22 - m12 * r2) / safe)

@@ -132,7 +132,9 @@ def _rows(x: float | np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
     if (isinstance(x, np.ndarray) and x.shape == shape and x.dtype == np.float64
             and x.flags.c_contiguous):
         return x
-    return np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=float), shape))
+    # A copy: a broadcast view is read-only, and the compiled loop would be
+    # compiled again for read-only arrays (outside its warm-up).
+    return np.array(np.broadcast_to(np.asarray(x, dtype=float), shape))
 
 
 def time_optimal_durations(problem: "SegmentProblem", a_acc: float | None = None,
