@@ -1,4 +1,4 @@
-"""The compiled loops' warm-up covers the argument types a plan passes (checked in a fresh process)."""
+"""The compiled loops' warm-up covers the argument types a plan passes (a fresh process)."""
 
 import json
 import subprocess
