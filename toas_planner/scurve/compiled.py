@@ -887,6 +887,39 @@ def fit_type1_loop(T: np.ndarray, total: np.ndarray, threshold: np.ndarray, leng
 
 
 @_jit
+def _fit_population(T: np.ndarray, zero: np.ndarray, length: float, vs: float, ve: float,
+                    bounds: Tuple[float, ...], phase: np.ndarray, fraction: np.ndarray,
+                    has_v_lim: bool, v_off: float, xp: np.ndarray, fp: np.ndarray, tol: float,
+                    margin: float, has_rate: bool, r_off: float, s_lo: float, h: float,
+                    count: int, table: np.ndarray, n_table: int, r_bound: float,
+                    groups: np.ndarray, a_acc: np.ndarray, a_dec: np.ndarray,
+                    v_fit: np.ndarray, status: np.ndarray) -> int:
+    """Fit and check the candidates ``T`` (N, 7) in place as ``_Evaluator._fit_compiled`` does.
+
+    The type's zero columns, each row's sum and degeneracy threshold,
+    :func:`fit_type1_loop` (``a_acc``, ``a_dec``, ``v_fit`` (N,) filled, T4
+    repaired) and :func:`feasible_loop` (``status`` (N,)); returns its count
+    of undecided rows.
+    """
+    n = T.shape[0]
+    total = np.empty(n)
+    threshold = np.empty(n)
+    for i in range(n):
+        for j in zero:
+            T[i, j] = 0.0
+        acc = 0.0
+        for j in range(7):
+            acc += T[i, j]
+        total[i] = acc
+        largest = max(acc, 1e-300)
+        threshold[i] = 1e-14 * (largest * largest * largest)
+    fit_type1_loop(T, total, threshold, length, vs, ve, a_acc, a_dec, v_fit)
+    return feasible_loop(T, a_acc, a_dec, v_fit, True, bounds, vs, ve, phase, fraction,
+                         has_v_lim, v_off, xp, fp, tol, margin, has_rate, r_off, s_lo, h,
+                         count, table, n_table, r_bound, groups, status)
+
+
+@_jit
 def seed_grid_type1_loop(lo: np.ndarray, hi: np.ndarray, frac: np.ndarray, rounds: int,
                          j_acc: np.ndarray, j_dec: np.ndarray, a_acc: np.ndarray,
                          a_dec: np.ndarray, zero: np.ndarray, length: float, vs: float,
@@ -941,26 +974,11 @@ def seed_grid_type1_loop(lo: np.ndarray, hi: np.ndarray, frac: np.ndarray, round
                 groups[i] = r
         T = np.empty((size, 7))
         family_type1_loop(length, vs, ve, P, ja, jd, aa, ad, T)
-        total = np.empty(size)
-        threshold = np.empty(size)
-        for i in range(size):
-            for j in zero:
-                T[i, j] = 0.0
-            acc = 0.0
-            for j in range(7):
-                acc += T[i, j]
-            total[i] = acc
-            largest = max(acc, 1e-300)
-            threshold[i] = 1e-14 * (largest * largest * largest)
-        fit_a = np.empty(size)
-        fit_d = np.empty(size)
-        fit_v = np.empty(size)
-        fit_type1_loop(T, total, threshold, length, vs, ve, fit_a, fit_d, fit_v)
         status = np.empty(size, dtype=np.int8)
-        undecided = feasible_loop(T, fit_a, fit_d, fit_v, True, bounds, vs, ve, phase,
-                                  fraction, has_v_lim, v_off, xp, fp, tol, margin, has_rate,
-                                  r_off, s_lo, h, count, table, n_table, r_bound, groups,
-                                  status)
+        undecided = _fit_population(T, zero, length, vs, ve, bounds, phase, fraction,
+                                    has_v_lim, v_off, xp, fp, tol, margin, has_rate, r_off,
+                                    s_lo, h, count, table, n_table, r_bound, groups,
+                                    np.empty(size), np.empty(size), np.empty(size), status)
         evaluations += size
         if undecided:
             return 1, evaluations
@@ -1026,8 +1044,6 @@ def woa_type1_loop(X: np.ndarray, fitness: np.ndarray, best_x: np.ndarray, best_
     iterations = r1.shape[0]
     cand = np.empty((n, dim))
     T = np.empty((n, dim))
-    total = np.empty(n)
-    threshold = np.empty(n)
     a_acc = np.empty(n)
     a_dec = np.empty(n)
     v_fit = np.empty(n)
@@ -1057,20 +1073,12 @@ def woa_type1_loop(X: np.ndarray, fitness: np.ndarray, best_x: np.ndarray, best_
                     y = upper[j]
                 cand[i, j] = y
         for i in range(n):
-            acc = 0.0
             for j in range(dim):
                 T[i, j] = cand[i, j]
-            for j in zero:
-                T[i, j] = 0.0
-            for j in range(dim):
-                acc += T[i, j]
-            total[i] = acc
-            largest = max(acc, 1e-300)
-            threshold[i] = 1e-14 * (largest * largest * largest)
-        fit_type1_loop(T, total, threshold, length, vs, ve, a_acc, a_dec, v_fit)
-        undecided = feasible_loop(T, a_acc, a_dec, v_fit, True, bounds, vs, ve, phase, frac,
-                                  has_v_lim, v_off, xp, fp, tol, margin, has_rate, r_off, s_lo,
-                                  h, count, table, n_table, r_bound, no_groups, status)
+        undecided = _fit_population(T, zero, length, vs, ve, bounds, phase, frac, has_v_lim,
+                                    v_off, xp, fp, tol, margin, has_rate, r_off, s_lo, h,
+                                    count, table, n_table, r_bound, no_groups, a_acc, a_dec,
+                                    v_fit, status)
         if undecided:
             return 1, best_fit, accepted
         top = 0
