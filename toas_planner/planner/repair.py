@@ -451,8 +451,12 @@ def _search_backoffs(problem: ScheduleProblem, schedule: Schedule, request: np.n
     return True
 
 
-def _plannable(plan_segment: "SegmentPlanner"
-               ) -> Callable[[int, float, float, float, float, float], bool]:
+#: ``plannable(i, L, v_start, v_end, a_acc, a_dec) -> bool``, arguments as a
+#: :data:`~toas_planner.planner.scheduler.SegmentPlanner`'s.
+Plannable = Callable[[int, float, float, float, float, float], bool]
+
+
+def plannable_of(plan_segment: "SegmentPlanner") -> Plannable:
     """Return ``plannable(i, L, v_start, v_end, a_acc, a_dec) -> bool`` of a segment planner.
 
     The planner's own cheaper answer where it has one (TOAS:
@@ -485,7 +489,7 @@ def _search_backoff(problem: ScheduleProblem, i: int, v0: float, v1: float, v_li
     The segment is tried on its own with one of its interior ends
     lowered, the other brought within a jerk-limited speed change of it as
     the boundary scans would; a try asks only whether it can be planned
-    (:func:`_plannable`: for TOAS the seeds and the fallback, not the WOA,
+    (:func:`plannable_of`: for TOAS the seeds and the fallback, not the WOA,
     :class:`~toas_planner.planner.toas.SegmentSearch`), and the next
     schedule plans the segment at the speeds found. Down the factors of :data:`BACKOFF_LADDER`,
     both ends are tried at each factor (the end nearer its own speed limit
@@ -540,7 +544,7 @@ def _search_backoff(problem: ScheduleProblem, i: int, v0: float, v1: float, v_li
     else:
         ends.sort(key=lambda e: -speed[e] / max(float(np.interp(b[e], s, v_lim)), 1e-12))
     j_max = problem.j_max
-    ask = _plannable(plan_segment)
+    ask = plannable_of(plan_segment)
 
     def plannable(e: Optional[int], f: float) -> bool:
         if e is None:  # both ends

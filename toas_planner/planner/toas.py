@@ -34,6 +34,7 @@ from toas_planner.planner.bla import bla_segment_planner
 from toas_planner.planner.boundary_scan import (
     envelope_cap, max_reachable_speed, speed_change_distance)
 from toas_planner.planner.joint_constraint import JointRateConstraint
+from toas_planner.planner.repair import Plannable, plannable_of
 from toas_planner.planner.sampling import PathMotion
 from toas_planner.planner.scheduler import (
     BOUNDARY_SCALE, MethodOutcome, SchedulingProblem, SegmentPlanner, SegmentPlannerFactory,
@@ -69,11 +70,6 @@ class SegmentChoice:
     def as_dict(self) -> dict[str, int]:
         """Return the tally as a dict."""
         return {"woa": self.woa, "fallback": self.fallback, "woa_failed": self.woa_failed}
-
-
-#: ``plannable(i, L, v_start, v_end, a_acc, a_dec) -> bool``, arguments as a
-#: :data:`~toas_planner.planner.scheduler.SegmentPlanner`'s.
-Plannable = Callable[[int, float, float, float, float, float], bool]
 
 
 class SegmentSearch:
@@ -618,9 +614,7 @@ def _delegating_factory(critical: np.ndarray, boundaries: np.ndarray,
         def plannable(i: int, length: float, v_start: float, v_end: float, a_acc: float,
                       a_dec: float) -> bool:
             planner, j = delegate(i)
-            if isinstance(planner, SegmentSearch):
-                return planner.plannable(j, length, v_start, v_end, a_acc, a_dec)
-            return planner(j, length, v_start, v_end, a_acc, a_dec).ok
+            return plannable_of(planner)(j, length, v_start, v_end, a_acc, a_dec)
         return SegmentSearch(plan_segment, plannable)
     return factory
 

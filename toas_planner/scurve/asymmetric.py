@@ -149,10 +149,7 @@ class _Evaluator:
 
         assert self._fixed is not None
         zero, length, v_start, v_end, bounds, speed, rate = self._fixed
-        if self._plan_arrays is None:
-            self._plan_arrays = (np.ascontiguousarray(self.plan.phase, dtype=np.intp),
-                                 np.ascontiguousarray(self.plan.fraction, dtype=float))
-        phase, fraction = self._plan_arrays
+        phase, fraction = self._sample_plan_arrays()
         T = np.array(X, dtype=float, ndmin=2)
         if zero.size:
             T[:, zero] = 0.0
@@ -207,10 +204,7 @@ class _Evaluator:
         spiral_exp = np.exp(options.spiral_b * draws.ell)
         spiral_cos = np.cos(2.0 * np.pi * draws.ell)
         zero, length, v_start, v_end, bounds, speed, rate = self._fixed
-        if self._plan_arrays is None:
-            self._plan_arrays = (np.ascontiguousarray(self.plan.phase, dtype=np.intp),
-                                 np.ascontiguousarray(self.plan.fraction, dtype=float))
-        phase, fraction = self._plan_arrays
+        phase, fraction = self._sample_plan_arrays()
         code, best_fit, accepted = compiled.woa_type1_loop(
             X, fitness, best_x, float(fitness[best]), lower, upper, draws.r1, draws.r2,
             draws.p, spiral_exp, spiral_cos, np.ascontiguousarray(draws.partner, dtype=np.intp),
@@ -228,6 +222,13 @@ class _Evaluator:
                              int(accepted))
         best_x.setflags(write=False)
         return WoaResult(WoaStatus.SUCCESS, best_x, float(best_fit), evaluations, int(accepted))
+
+    def _sample_plan_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """Return the sample plan's (phase, fraction) arrays as the compiled loops take them."""
+        if self._plan_arrays is None:
+            self._plan_arrays = (np.ascontiguousarray(self.plan.phase, dtype=np.intp),
+                                 np.ascontiguousarray(self.plan.fraction, dtype=float))
+        return self._plan_arrays
 
     def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return the fitness (1 / weighted duration, -inf if infeasible) and feasibility."""
@@ -520,10 +521,7 @@ def _compiled_seed_grid(evaluator: _Evaluator, options: AsymmetricOptions, lo: n
     from toas_planner.scurve import compiled
 
     zero, length, v_start, v_end, bounds, speed, rate = evaluator._fixed
-    if evaluator._plan_arrays is None:
-        evaluator._plan_arrays = (np.ascontiguousarray(evaluator.plan.phase, dtype=np.intp),
-                                  np.ascontiguousarray(evaluator.plan.fraction, dtype=float))
-    phase, fraction = evaluator._plan_arrays
+    phase, fraction = evaluator._sample_plan_arrays()
     n = lo.size
     best = np.empty((n, 7))
     have = np.zeros(n, dtype=bool)
@@ -683,6 +681,33 @@ def _profile(problem: SegmentProblem, cands: Candidates, row: int = 0) -> SCurve
                                             float(cands.a_dec[row]), problem.v_start)
 
 
+def _segment_search(L: float, v_start: float, v_end: float, limits: SegmentLimits,
+                    options: AsymmetricOptions
+                    ) -> tuple[SegmentProblem, _Evaluator] | SCurveResult:
+    """Validate a segment request; return its problem and evaluator, or a certain failure.
+
+    The failure: a relaxed Type 2.2 segment that cannot brake from
+    ``v_start`` to ``v_end`` within ``L`` (UNREACHABLE_END_VELOCITY).
+    ValueError for an invalid request, naming the field.
+    """
+    if not isinstance(limits, SegmentLimits):
+        raise ValueError(f"limits must be a SegmentLimits, got {type(limits).__name__}")
+    if not isinstance(options, AsymmetricOptions):
+        raise ValueError(f"options must be an AsymmetricOptions, got {type(options).__name__}")
+    L, vs, ve = check_segment_request(L, v_start, v_end, limits.v_max)
+    kind = classify(L, vs, ve, limits.v_max, limits.a_acc_max, limits.j_max,
+                    a_dec_max=limits.a_dec_max, rule=options.type_rule)
+    if kind is ProfileType.TYPE_2_2 and float(
+            block_distance(vs, ve, limits.a_dec_max, limits.j_max)) > L:
+        return SCurveResult(SCurveStatus.UNREACHABLE_END_VELOCITY, None, kind,
+                            f"cannot brake from v_start={vs} m/s to v_end={ve} m/s within "
+                            f"L={L} m")
+    problem = SegmentProblem(kind, L, vs, ve, limits)
+    evaluator = _Evaluator(problem, np.asarray(options.weights), options.samples_per_phase,
+                           options.v_lim_margin, options.constraint_margin)
+    return problem, evaluator
+
+
 def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimits,
                     options: AsymmetricOptions | None = None,
                     rng: np.random.Generator | None = None) -> SCurveResult:
@@ -719,24 +744,14 @@ def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimit
     ValueError
         For invalid L, speeds, limits or options (the field is named).
     """
-    if not isinstance(limits, SegmentLimits):
-        raise ValueError(f"limits must be a SegmentLimits, got {type(limits).__name__}")
     options = load_options() if options is None else options
-    if not isinstance(options, AsymmetricOptions):
-        raise ValueError(f"options must be an AsymmetricOptions, got {type(options).__name__}")
-    L, vs, ve = check_segment_request(L, v_start, v_end, limits.v_max)
-    kind = classify(L, vs, ve, limits.v_max, limits.a_acc_max, limits.j_max,
-                    a_dec_max=limits.a_dec_max, rule=options.type_rule)
-    if kind is ProfileType.TYPE_2_2 and float(
-            block_distance(vs, ve, limits.a_dec_max, limits.j_max)) > L:
-        return SCurveResult(SCurveStatus.UNREACHABLE_END_VELOCITY, None, kind,
-                            f"cannot brake from v_start={vs} m/s to v_end={ve} m/s within "
-                            f"L={L} m")
+    search = _segment_search(L, v_start, v_end, limits, options)
+    if isinstance(search, SCurveResult):
+        return search
+    problem, evaluator = search
+    L, vs, kind = problem.length, problem.v_start, problem.profile_type
+    weights = evaluator.weights
     rng = np.random.default_rng(options.seed) if rng is None else rng
-    problem = SegmentProblem(kind, L, vs, ve, limits)
-    weights = np.asarray(options.weights)
-    evaluator = _Evaluator(problem, weights, options.samples_per_phase, options.v_lim_margin,
-                           options.constraint_margin)
     seed_duration = None
     for attempt in range(options.refinements + 1):
         seeds = _seed_population(problem, options, evaluator)
@@ -837,17 +852,14 @@ def seed_plannable(L: float, v_start: float, v_end: float, limits: SegmentLimits
     ValueError
         For invalid L, speeds or limits (as :func:`plan_asymmetric`).
     """
-    options = dataclasses.replace(load_options() if options is None else options,
-                                  seed_rounds=PROBE_SEED_ROUNDS, seed_refine_rounds=0)
-    L, vs, ve = check_segment_request(L, v_start, v_end, limits.v_max)
-    kind = classify(L, vs, ve, limits.v_max, limits.a_acc_max, limits.j_max,
-                    a_dec_max=limits.a_dec_max, rule=options.type_rule)
-    if kind is ProfileType.TYPE_2_2 and float(
-            block_distance(vs, ve, limits.a_dec_max, limits.j_max)) > L:
+    options = load_options() if options is None else options
+    if not isinstance(options, AsymmetricOptions):
+        raise ValueError(f"options must be an AsymmetricOptions, got {type(options).__name__}")
+    options = dataclasses.replace(options, seed_rounds=PROBE_SEED_ROUNDS, seed_refine_rounds=0)
+    search = _segment_search(L, v_start, v_end, limits, options)
+    if isinstance(search, SCurveResult):
         return False
-    problem = SegmentProblem(kind, L, vs, ve, limits)
-    evaluator = _Evaluator(problem, np.asarray(options.weights), options.samples_per_phase,
-                           options.v_lim_margin, options.constraint_margin)
+    problem, evaluator = search
     for attempt in range(options.refinements + 1):
         refined = False
         for x in _seed_population(problem, options, evaluator):
