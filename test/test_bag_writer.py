@@ -8,6 +8,7 @@ decoding) must agree.
 """
 
 import dataclasses
+import re
 import signal
 import sys
 import textwrap
@@ -389,7 +390,7 @@ PLAIN_WRITER = textwrap.dedent("""
         while not writer.close_requested:
             writer.write("/counter", Float64MultiArray(data=[float(i), 0.5 * i]),
                          1_000_000_000 + 1000 * i)
-            print("wrote", i, flush=True)
+            print(f"wrote {i}", flush=True)
             i += 1
             time.sleep(0.002)
     print("closed", flush=True)
@@ -430,7 +431,9 @@ NODE_WRITER = textwrap.dedent("""
             cmd_pub.publish(cmd)
             recorder.record(prefix + "/cmd", cmd)
             recorder.poll()  # the subscribed copies that arrived so far
-            print("wrote", i, flush=True)
+            # One string, one write: print("wrote", i) writes its parts one
+            # by one, and SIGINT's KeyboardInterrupt can land between them.
+            print(f"wrote {i}", flush=True)
             count[0] = i + 1
 
         node.create_timer(0.005, tick)
@@ -448,11 +451,23 @@ NODE_WRITER = textwrap.dedent("""
 """)
 
 
+_WROTE_LINE = re.compile(r"wrote (\d+)")
+
+
 def _written_indices(log):
     # Only whole lines: the child may be half-way through writing the last
-    # one when the log is read (a stress round read "wrote" without its number).
+    # one when the log is read (a stress round read "wrote" without its number),
+    # and a print cut short by SIGINT leaves a line such as "wrote closed" (a
+    # CI run saw it): such a line is not a print, its record counts as extra.
     lines = log.split("\n")[:-1]
-    return [int(line.split()[1]) for line in lines if line.startswith("wrote ")]
+    return [int(m.group(1)) for m in map(_WROTE_LINE.fullmatch, lines) if m]
+
+
+def test_written_indices_reads_only_whole_print_lines():
+    # A CI run's SIGINT cut a print after "wrote " and the child then printed
+    # "closed"; a last line may also be read before its newline.
+    assert _written_indices("wrote 0\nwrote 1\nwrote closed\nwrote 2") == [0, 1]
+    assert _written_indices("wrote 7closed\n") == []
 
 
 def _run_until_signalled(tmp_path, ros_env, code, args, signum, min_written):
