@@ -358,6 +358,68 @@ def test_compiled_skewed_bisection_equals_the_numpy_one(kind, v_start, v_end, mo
         assert "none" in outcomes
 
 
+@pytest.mark.parametrize("v_start,v_end", [(0.02, 0.1), (0.0, 0.0), (0.3, 0.02)])
+def test_compiled_skewed_families_equal_the_numpy_ones(v_start, v_end):
+    from toas_planner.scurve import time_optimal
+
+    rng = np.random.default_rng(41)
+    fits = set()
+    for length in (0.002, 0.05, 0.4, 3.0):
+        problem = _problem(ProfileType.TYPE_1, v_start, v_end, length=length)
+        lim = problem.limits
+        m = 2000
+        # Peak speeds below, at, inside and beyond what fits into L; gentle to
+        # hard outer jerks, saturated and unsaturated blocks.
+        p = rng.uniform(0.0, 1.2, m)
+        p[::11] = max(v_start, v_end)
+        s1, s7 = rng.choice(np.geomspace(1.0, 0.003, 30), (2, m))
+        one = np.ones(m)
+        shapes = np.stack([s1 * lim.j_max, one * lim.j_max, one * lim.a_acc_max,
+                           one * lim.j_max, s7 * lim.j_max, one * lim.a_dec_max], axis=1)
+        rows = rng.permutation(m)
+        want = time_optimal.skewed_family_durations(problem, p, shapes[rows])
+        got = np.empty((m, 7))
+        compiled.family_skewed_type1_loop(float(length), v_start, v_end, p, shapes, rows, got)
+        assert np.array_equal(got, want, equal_nan=True)
+        fits |= set(np.isnan(want[:, 3]).tolist())
+    assert fits == {True, False}, "members that fit and that do not must be compared"
+
+
+@pytest.mark.parametrize("v_start,v_end", [(0.02, 0.1), (0.0, 0.05)])
+def test_skewed_seed_grid_is_compiled_with_the_python_seeds(v_start, v_end, monkeypatch):
+    # The skewed families' grid bisection runs in the compiled loop (as the
+    # symmetric one) and finds the seeds of the Python bisection, with the same
+    # evaluation count; a declined (undecided) compiled call leaves it to Python.
+    from toas_planner.scurve.options import AsymmetricOptions
+
+    options = AsymmetricOptions()
+    problem = _problem(ProfileType.TYPE_1, v_start, v_end)
+    scales = [(a, b) for a in options.seed_skewed_scales[::2]
+              for b in options.seed_skewed_scales[::2]]
+    make = lambda: asymmetric._Evaluator(problem, np.ones(7), options.samples_per_phase,  # noqa
+                                         options.v_lim_margin, options.constraint_margin)
+    calls = []
+    loop = compiled.seed_grid_type1_loop
+
+    def counted(*args):
+        calls.append(args[4])  # the skewed flag
+        return loop(*args)
+    monkeypatch.setattr(compiled, "seed_grid_type1_loop", counted)
+    compiled_ev, python_ev, declined_ev = make(), make(), make()
+    got = asymmetric._seeds_for_scales(problem, options, compiled_ev, scales, skewed=True)
+    assert calls == [True]
+    with monkeypatch.context() as m:
+        m.setattr(asymmetric, "_compiled_seed_grid", lambda *args: None)
+        want = asymmetric._seeds_for_scales(problem, options, python_ev, scales, skewed=True)
+    assert np.array_equal(got[0], want[0]) and got[1] == want[1] and len(got[1]) > 0
+    assert compiled_ev.count == python_ev.count
+    monkeypatch.setattr(compiled, "seed_grid_type1_loop", lambda *args: (1, 10**6))
+    declined = asymmetric._seeds_for_scales(problem, options, declined_ev, scales,
+                                            skewed=True)
+    assert np.array_equal(declined[0], want[0]) and declined[1] == want[1]
+    assert declined_ev.count == python_ev.count
+
+
 def test_compiled_peak_speed_equals_max_peak_velocity():
     from toas_planner.scurve.transitions import max_peak_velocity
 

@@ -54,10 +54,11 @@ _MAX_VERIFY_SAMPLES = 200_000
 #: parameters ``p`` (M,) (m/s) of the families ``rows`` (M,).
 FamilyDurations = Callable[[np.ndarray, np.ndarray], np.ndarray]
 #: What :func:`_family` returns: kept pair indices, their speed ranges lo, hi
-#: (m/s), the duration function and, for the symmetric families, the kept
-#: pairs' block limits (j_acc, j_dec, a_acc, a_dec), each (K,).
-Family = tuple[list[int], np.ndarray, np.ndarray, FamilyDurations,
-               tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None]
+#: (m/s), the duration function and the kept pairs' block limits as
+#: ``compiled.seed_grid_type1_loop`` takes them: (K, 4) j_acc, j_dec, a_acc,
+#: a_dec of the symmetric families, (K, 6) J1, J3, a_acc, J5, J7, a_dec of the
+#: skewed ones.
+Family = tuple[list[int], np.ndarray, np.ndarray, FamilyDurations, np.ndarray]
 
 
 class _Evaluator:
@@ -364,7 +365,7 @@ def _family(problem: SegmentProblem, scales: Sequence[tuple[float, float]],
 
         def durations(p: np.ndarray, rows: np.ndarray) -> np.ndarray:
             return skewed_family_durations(problem, p, shapes[rows])
-        return keep, lo[keep], hi[keep], durations, None
+        return keep, lo[keep], hi[keep], durations, np.ascontiguousarray(shapes)
     kept: list[int] = []
     lows: list[float] = []
     highs: list[float] = []
@@ -386,8 +387,8 @@ def _family(problem: SegmentProblem, scales: Sequence[tuple[float, float]],
         return family_durations(problem, p, sa_kept[rows] * lim.j_max,
                                 sd_kept[rows] * lim.j_max, sa_kept[rows] * lim.a_acc_max,
                                 sd_kept[rows] * lim.a_dec_max)
-    block = (sa_kept * lim.j_max, sd_kept * lim.j_max, sa_kept * lim.a_acc_max,
-             sd_kept * lim.a_dec_max)
+    block = np.stack([sa_kept * lim.j_max, sd_kept * lim.j_max, sa_kept * lim.a_acc_max,
+                      sd_kept * lim.a_dec_max], axis=1).reshape(-1, 4)
     return kept, np.array(lows), np.array(highs), symmetric_durations, block
 
 
@@ -448,8 +449,8 @@ def _seeds_for_scales(problem: SegmentProblem, options: AsymmetricOptions,
     rows = [scales[k] for k in keep]
     every = np.arange(len(rows))
     found = []
-    compiled_grid = (lim.constrained and block is not None
-                     and _compiled_seed_grid(evaluator, options, lo, hi, block))
+    compiled_grid = lim.constrained and _compiled_seed_grid(evaluator, options, lo, hi,
+                                                            block, skewed)
     if compiled_grid:
         best, have = compiled_grid
         found.append(best[have])
@@ -499,16 +500,16 @@ def _seeds_for_scales(problem: SegmentProblem, options: AsymmetricOptions,
 
 
 def _compiled_seed_grid(evaluator: _Evaluator, options: AsymmetricOptions, lo: np.ndarray,
-                        hi: np.ndarray,
-                        block: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+                        hi: np.ndarray, block: np.ndarray, skewed: bool = False
                         ) -> tuple[np.ndarray, np.ndarray] | None:
     """Run the grid bisection of :func:`_seeds_for_scales` in one compiled loop, or None.
 
-    ``compiled.seed_grid_type1_loop``: the same grids, family members, fits
-    and checks, so the same seeds. None where the fit is not compiled (see
-    :meth:`_Evaluator._fit_compiled`) or the family durations are not, and
-    where a candidate needs the numpy check (the caller then bisects as
-    before; the evaluation count is restored).
+    ``compiled.seed_grid_type1_loop``: the same grids, family members
+    (symmetric, or with ``skewed`` the skewed ones; ``block`` as in
+    :data:`Family`), fits and checks, so the same seeds. None where the fit
+    is not compiled (see :meth:`_Evaluator._fit_compiled`) or the family
+    durations are not, and where a candidate needs the numpy check (the
+    caller then bisects as before; the evaluation count is restored).
 
     Returns
     -------
@@ -525,11 +526,11 @@ def _compiled_seed_grid(evaluator: _Evaluator, options: AsymmetricOptions, lo: n
     n = lo.size
     best = np.empty((n, 7))
     have = np.zeros(n, dtype=bool)
-    j_acc, j_dec, a_acc, a_dec = (np.ascontiguousarray(x, dtype=float) for x in block)
     code, evaluations = compiled.seed_grid_type1_loop(
         np.array(lo, dtype=float), np.array(hi, dtype=float),
-        np.linspace(0.0, 1.0, options.seed_grid), int(options.seed_rounds), j_acc, j_dec,
-        a_acc, a_dec, zero, length, v_start, v_end, bounds, phase, fraction, *speed,
+        np.linspace(0.0, 1.0, options.seed_grid), int(options.seed_rounds), bool(skewed),
+        np.ascontiguousarray(block, dtype=float), zero, length, v_start, v_end, bounds,
+        phase, fraction, *speed,
         float(evaluator.margin), *rate, 1.0 - evaluator.constraint_margin, best, have)
     if code:
         return None

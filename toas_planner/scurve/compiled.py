@@ -21,8 +21,10 @@ same order, so results are equal bit for bit (tested):
   of Type 1.
 * :func:`family_type1_loop` -- :func:`toas_planner.scurve.time_optimal.family_durations`
   of Type 1.
+* :func:`family_skewed_type1_loop` --
+  :func:`toas_planner.scurve.time_optimal.skewed_family_durations` of Type 1.
 * :func:`seed_grid_type1_loop` -- the seed grid bisection of the segment search for
-  Type 1 families (the fit and check loops above).
+  Type 1 families, symmetric or skewed (the fit and check loops above).
 * :func:`woa_type1_loop` -- the sweeps of :func:`toas_planner.scurve.woa.maximize_woa`
   with the fitness of the Type 1 segment search (the two loops above).
 * :func:`skewed_top_loop` -- the bisection of
@@ -688,6 +690,36 @@ def _skewed_distance(vs: float, v_peak: float, v_end: float, j1: float, j3: floa
 
 
 @_jit
+def family_skewed_type1_loop(length: float, vs: float, ve: float, p: np.ndarray,
+                             shapes: np.ndarray, rows: np.ndarray, out: np.ndarray) -> None:
+    """``time_optimal.skewed_family_durations`` of Type 1 (same operations) into ``out`` (M, 7).
+
+    ``p`` (M,) peak speeds (m/s); member ``m`` has the block limits
+    ``shapes[rows[m]]`` (J1, J3, a_acc, J5, J7, a_dec, as
+    :func:`skewed_top_loop` takes them).
+    """
+    for m in range(p.shape[0]):
+        s = rows[m]
+        j1, j3, a_acc, j5, j7, a_dec = (shapes[s, 0], shapes[s, 1], shapes[s, 2],
+                                        shapes[s, 3], shapes[s, 4], shapes[s, 5])
+        vp = p[m]
+        t1, t2, t3 = _skewed_phases(vp - vs, a_acc, j1, j3)
+        t7, t6, t5 = _skewed_phases(vp - ve, a_dec, j7, j5)
+        gap = length - _skewed_distance(vs, vp, ve, j1, j3, a_acc, j5, j7, a_dec)
+        out[m, 0] = t1
+        out[m, 1] = t2
+        out[m, 2] = t3
+        # numpy.where(gap >= -1e-12 L, numpy.maximum(gap, 0) / v_peak, NaN)
+        if gap >= -1e-12 * length:
+            out[m, 3] = (gap if gap >= 0.0 else 0.0) / vp
+        else:
+            out[m, 3] = np.nan
+        out[m, 4] = t5
+        out[m, 5] = t6
+        out[m, 6] = t7
+
+
+@_jit
 def skewed_top_loop(end_is_peak: bool, vs: float, ve: float, length: float, lo: np.ndarray,
                     hi: np.ndarray, shapes: np.ndarray, iterations: int,
                     out: np.ndarray) -> None:
@@ -921,8 +953,8 @@ def _fit_population(T: np.ndarray, zero: np.ndarray, length: float, vs: float, v
 
 @_jit
 def seed_grid_type1_loop(lo: np.ndarray, hi: np.ndarray, frac: np.ndarray, rounds: int,
-                         j_acc: np.ndarray, j_dec: np.ndarray, a_acc: np.ndarray,
-                         a_dec: np.ndarray, zero: np.ndarray, length: float, vs: float,
+                         skewed: bool, shapes: np.ndarray, zero: np.ndarray, length: float,
+                         vs: float,
                          ve: float, bounds: Tuple[float, ...], phase: np.ndarray,
                          fraction: np.ndarray, has_v_lim: bool, v_off: float, xp: np.ndarray,
                          fp: np.ndarray, tol: float, margin: float, has_rate: bool,
@@ -932,9 +964,13 @@ def seed_grid_type1_loop(lo: np.ndarray, hi: np.ndarray, frac: np.ndarray, round
     """Run the seed grid bisection of ``asymmetric._seeds_for_scales`` for Type 1 families.
 
     Rows are scale pairs: ``lo``, ``hi`` (R,) their speed-parameter ranges
-    (m/s; updated in place), ``j_acc`` ... ``a_dec`` (R,) their block limits.
+    (m/s; updated in place), ``shapes`` their block limits: (R, 4) j_acc,
+    j_dec (m/s^3), a_acc, a_dec (m/s^2) of the symmetric families, or with
+    ``skewed`` (R, 6) J1, J3, a_acc, J5, J7, a_dec of the skewed ones (as
+    ``time_optimal.skewed_speed_range`` takes them).
     Per round, the pairs still open get the grid ``lo + (hi - lo) * frac``
-    (``frac`` (g,)), their family members (:func:`family_type1_loop`), fitted
+    (``frac`` (g,)), their family members (:func:`family_type1_loop` or
+    :func:`family_skewed_type1_loop`), fitted
     and checked as ``_Evaluator._fit_compiled`` does with each pair a group
     (:func:`fit_type1_loop`, :func:`feasible_loop`); the largest feasible
     point of a pair is its seed (``best`` (R, 7), ``have`` (R,)) and brackets
@@ -956,10 +992,7 @@ def seed_grid_type1_loop(lo: np.ndarray, hi: np.ndarray, frac: np.ndarray, round
     for _ in range(rounds):
         size = n_active * g
         P = np.empty(size)
-        ja = np.empty(size)
-        jd = np.empty(size)
-        aa = np.empty(size)
-        ad = np.empty(size)
+        src = np.empty(size, dtype=np.intp)
         groups = np.empty(size, dtype=np.intp)
         for r in range(n_active):
             row = active[r]
@@ -967,13 +1000,22 @@ def seed_grid_type1_loop(lo: np.ndarray, hi: np.ndarray, frac: np.ndarray, round
             for k in range(g):
                 i = r * g + k
                 P[i] = lo[row] + span * frac[k]
-                ja[i] = j_acc[row]
-                jd[i] = j_dec[row]
-                aa[i] = a_acc[row]
-                ad[i] = a_dec[row]
+                src[i] = row
                 groups[i] = r
         T = np.empty((size, 7))
-        family_type1_loop(length, vs, ve, P, ja, jd, aa, ad, T)
+        if skewed:
+            family_skewed_type1_loop(length, vs, ve, P, shapes, src, T)
+        else:
+            ja = np.empty(size)
+            jd = np.empty(size)
+            aa = np.empty(size)
+            ad = np.empty(size)
+            for i in range(size):
+                ja[i] = shapes[src[i], 0]
+                jd[i] = shapes[src[i], 1]
+                aa[i] = shapes[src[i], 2]
+                ad[i] = shapes[src[i], 3]
+            family_type1_loop(length, vs, ve, P, ja, jd, aa, ad, T)
         status = np.empty(size, dtype=np.int8)
         undecided = _fit_population(T, zero, length, vs, ve, bounds, phase, fraction,
                                     has_v_lim, v_off, xp, fp, tol, margin, has_rate, r_off,
@@ -1231,11 +1273,12 @@ def warm_up() -> None:
     knots = np.ones(7)
     knots.setflags(write=False)  # a profile's own arrays are read-only
     profile_knots(knots, knots, 0.0)
-    seed_grid_type1_loop(one + 0.0, one + 1.0, np.linspace(0.0, 1.0, 2), 1, one + 1.0,
-                         one + 1.0, one + 1.0, one + 1.0, np.zeros(0, dtype=np.intp), 1.0, 0.0,
-                         0.0, (0.0,) * 11, np.zeros(1, dtype=np.intp), one, True, 0.0, nodes,
-                         nodes, 0.0, 0.0, True, 0.0, 0.0, 1.0, 2, table, 1, 1.0,
-                         np.empty((1, 7)), np.zeros(1, dtype=bool))
+    for skewed, width in ((False, 4), (True, 6)):  # one compiled form for both
+        seed_grid_type1_loop(one + 0.0, one + 1.0, np.linspace(0.0, 1.0, 2), 1, skewed,
+                             np.ones((1, width)), np.zeros(0, dtype=np.intp), 1.0, 0.0,
+                             0.0, (0.0,) * 11, np.zeros(1, dtype=np.intp), one, True, 0.0,
+                             nodes, nodes, 0.0, 0.0, True, 0.0, 0.0, 1.0, 2, table, 1, 1.0,
+                             np.empty((1, 7)), np.zeros(1, dtype=bool))
     rows = np.zeros((1, 1))
     woa_type1_loop(np.ones((1, 7)), one, np.ones(7), 0.0, np.zeros(7), np.ones(7), rows, rows,
                    rows, rows, rows, np.zeros((1, 1), dtype=np.intp), np.ones(7),
