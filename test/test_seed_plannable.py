@@ -73,12 +73,12 @@ def test_a_planned_segment_answers_from_its_plan_and_a_probed_one_is_asked_once(
     planner = woa_segment_planner(10.0)(_dip_limit(0.25), np.array([0.0, 0.5]))
     assert isinstance(planner, SegmentSearch)
     calls = []
-    real = toas.seed_plannable
+    real = toas.probe_seeds
 
     def counting(*args, **kwargs):
         calls.append(args[:3])
         return real(*args, **kwargs)
-    monkeypatch.setattr(toas, "seed_plannable", counting)
+    monkeypatch.setattr(toas, "probe_seeds", counting)
     result = planner(0, 0.5, 0.2, 0.2, 1.0, 1.0)
     assert result.ok
     assert planner.plannable(0, 0.5, 0.2, 0.2, 1.0, 1.0) and not calls
@@ -140,3 +140,86 @@ def test_the_mixed_schedule_asks_the_planner_of_the_segment():
     assert mixed.plannable(0, 0.25, 0.1, 0.1, 1.0, 1.0)
     assert mixed.plannable(2, 0.5, 0.1, 0.1, 1.0, 1.0)
     assert asked == [("split", 0), ("paper", 1)]
+
+
+def _same_result(a, b):
+    if a.status != b.status or a.ok != b.ok:
+        return False
+    if a.profile is None or b.profile is None:
+        return a.profile is None and b.profile is None
+    return (np.array_equal(a.profile.durations, b.profile.durations)
+            and np.array_equal(a.profile.jerks, b.profile.jerks))
+
+
+@pytest.mark.parametrize("limits", ["joints", "dip"])
+def test_a_seedless_probe_lets_the_search_skip_its_first_seed_search_with_the_same_result(
+        limits):
+    from toas_planner.scurve import asymmetric
+    from toas_planner.scurve.options import load_options
+
+    lim = _limits() if limits == "joints" else SegmentLimits(10.0, 1.0, 1.0, 10.0,
+                                                             v_lim=_dip_limit(0.25))
+    length = LENGTH if limits == "joints" else 0.5
+    options = load_options()
+    seen = set()
+    for vs in SPEEDS:
+        for ve in SPEEDS:
+            probe = asymmetric.probe_seeds(length, vs, ve, lim, options)
+            assert probe.plannable == seed_plannable(length, vs, ve, lim, options)
+            assert not (probe.plannable and probe.seedless)
+            seen.add(probe.seedless)
+            if not probe.seedless:
+                continue
+            # The full search's seed grids find no seed either.
+            search = asymmetric._segment_search(length, vs, ve, lim, options)
+            problem, evaluator = search
+            assert asymmetric._seed_population(problem, options, evaluator).shape[0] == 0
+            want = plan_asymmetric(length, vs, ve, lim, options, np.random.default_rng(3))
+            got = plan_asymmetric(length, vs, ve, lim, options, np.random.default_rng(3),
+                                  seedless=True)
+            assert _same_result(got, want), (vs, ve)
+    assert seen == {True, False}
+
+
+def test_a_probed_request_plans_its_fallback_once_and_the_same_as_an_unprobed_one(monkeypatch):
+    # From rest to 0.45 m/s under the joint constraint: the probe finds no seed
+    # and asks the fallback; the plan of the same request then skips its first
+    # seed search and takes the fallback's result from the probe.
+    made = []
+    real_bla = toas.bla_segment_planner
+
+    def counting_bla(*args, **kwargs):
+        factory = real_bla(*args, **kwargs)
+
+        def counted(*fargs):
+            plan = factory(*fargs)
+
+            def plan_segment(*pargs):
+                made.append(pargs)
+                return plan(*pargs)
+            return plan_segment
+        return counted
+    monkeypatch.setattr(toas, "bla_segment_planner", counting_bla)
+    flags = []
+    real_plan = toas.plan_asymmetric
+
+    def recording_plan(*args, seedless=False):
+        flags.append(seedless)
+        return real_plan(*args, seedless=seedless)
+    monkeypatch.setattr(toas, "plan_asymmetric", recording_plan)
+    con = JointRateConstraint(sine_joint_path(0.4, 401), QD, QDD)
+    bounds = np.array([S0, S0 + LENGTH])
+    request = (0, LENGTH, 0.0, 0.45, 3.0, 3.0)
+
+    def v_lim(s):
+        return np.ones_like(np.asarray(s, dtype=float))
+    probed = woa_segment_planner(30.0, constraint=con)(v_lim, bounds)
+    answer = probed.plannable(*request)
+    assert answer and len(made) == 1 and not flags  # seedless: the fallback answered
+    got = probed(*request)
+    assert flags == [True] and len(made) == 1
+    assert got.ok == answer
+    want = woa_segment_planner(30.0, constraint=con)(v_lim, bounds)(*request)
+    assert flags == [True, False]
+    assert got.ok == want.ok and got.profile is not None and want.profile is not None
+    assert np.array_equal(got.profile.durations, want.profile.durations)

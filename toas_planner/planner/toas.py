@@ -42,7 +42,7 @@ from toas_planner.planner.scheduler import (
 from toas_planner.planner.segmentation import subdivide
 from toas_planner import tolerances
 from toas_planner.scurve import SegmentLimits, plan_asymmetric
-from toas_planner.scurve.asymmetric import seed_plannable
+from toas_planner.scurve.asymmetric import probe_seeds
 from toas_planner.scurve.profile_type import ProfileType, classify
 from toas_planner.scurve.result import SCurveResult, SCurveStatus
 from toas_planner.scurve.options import AsymmetricOptions, load_options
@@ -79,7 +79,7 @@ class SegmentSearch:
     :data:`~toas_planner.planner.scheduler.SegmentPlanner`); :attr:`plannable`
     answers whether it could be planned at those speeds, from the memo when
     it was, else from the search's seeds and the fallback only
-    (:func:`~toas_planner.scurve.asymmetric.seed_plannable`), without the WOA.
+    (:func:`~toas_planner.scurve.asymmetric.probe_seeds`), without the WOA.
     The local back-off search (:func:`toas_planner.planner.repair._search_backoff`)
     asks only that question of each speed it tries.
 
@@ -150,6 +150,10 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
     memo: dict[tuple[Any, ...], SegmentResult] = {}
     # The answers of SegmentSearch.plannable (the same keys) where no plan was memoised.
     probed: dict[tuple[Any, ...], bool] = {}
+    # Keys whose probe found no seed at all (plan_asymmetric's `seedless`), and
+    # the fallback's results (asked by a probe and again by the plan after it).
+    seedless: set[tuple[Any, ...]] = set()
+    fallbacks: dict[tuple[Any, ...], SegmentResult] = {}
 
     def factory(v_lim_fn: SpeedLimitFn, boundaries_s: np.ndarray) -> SegmentPlanner:
         def key_of(i: int, length: float, v_start: float, v_end: float, a_acc: float,
@@ -163,8 +167,8 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
                          a_dec: float) -> SegmentResult:
             key, v_here = key_of(i, length, v_start, v_end, a_acc, a_dec)
             if key not in memo:
-                memo[key] = _plan(i, boundaries_s[i], length, v_start, v_end, a_acc, a_dec,
-                                  v_here)
+                memo[key] = _plan(key, i, boundaries_s[i], length, v_start, v_end, a_acc,
+                                  a_dec, v_here)
             return memo[key]
 
         def plannable(i: int, length: float, v_start: float, v_end: float, a_acc: float,
@@ -173,8 +177,8 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
             if key in memo:
                 return memo[key].ok
             if key not in probed:
-                probed[key] = _plannable(i, boundaries_s[i], length, v_start, v_end, a_acc,
-                                         a_dec, v_here)
+                probed[key] = _plannable(key, i, boundaries_s[i], length, v_start, v_end,
+                                         a_acc, a_dec, v_here)
             return probed[key]
 
         def _limits(s0: float, length: float, v_start: float, v_end: float, a_acc: float,
@@ -208,33 +212,45 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
             return v_start, failed, SegmentLimits(v_cap, a_acc, a_dec, j_max, v_lim,
                                                   seg_constraint)
 
-        def _fallback(i: int, length: float, v_start: float, v_end: float, a_acc: float,
-                      a_dec: float, v_cap: float) -> SegmentResult:
-            return bla_segment_planner(v_cap, j_max, constraint=constraint)(
-                v_lim_fn, boundaries_s)(i, length, v_start, v_end, a_acc, a_dec)
+        def _fallback(key: tuple[Any, ...], i: int, length: float, v_start: float,
+                      v_end: float, a_acc: float, a_dec: float, v_cap: float) -> SegmentResult:
+            # Deterministic and a function of the key, as the search (a probe
+            # that found no seed asks for it, and the plan of those speeds again).
+            if key not in fallbacks:
+                fallbacks[key] = bla_segment_planner(v_cap, j_max, constraint=constraint)(
+                    v_lim_fn, boundaries_s)(i, length, v_start, v_end, a_acc, a_dec)
+            return fallbacks[key]
 
-        def _plannable(i: int, s0: float, length: float, v_start: float, v_end: float,
-                       a_acc: float, a_dec: float, v_here: np.ndarray) -> bool:
+        def _plannable(key: tuple[Any, ...], i: int, s0: float, length: float,
+                       v_start: float, v_end: float, a_acc: float, a_dec: float,
+                       v_here: np.ndarray) -> bool:
             v_start, failed, limits = _limits(s0, length, v_start, v_end, a_acc, a_dec, v_here)
             if failed is not None:
                 return False
-            if seed_plannable(length, v_start, v_end, limits, options):
+            probe = probe_seeds(length, v_start, v_end, limits, options)
+            if probe.plannable:
                 return True
-            return fallback and _fallback(i, length, v_start, v_end, a_acc, a_dec,
+            if probe.seedless:
+                seedless.add(key)
+            return fallback and _fallback(key, i, length, v_start, v_end, a_acc, a_dec,
                                           limits.v_max).ok
 
-        def _plan(i: int, s0: float, length: float, v_start: float, v_end: float,
-                  a_acc: float, a_dec: float, v_here: np.ndarray) -> SegmentResult:
+        def _plan(key: tuple[Any, ...], i: int, s0: float, length: float, v_start: float,
+                  v_end: float, a_acc: float, a_dec: float,
+                  v_here: np.ndarray) -> SegmentResult:
             v_start, failed, limits = _limits(s0, length, v_start, v_end, a_acc, a_dec, v_here)
             if failed is not None:
                 tally.woa_failed += 1
                 return failed
+            # Where this request's probe found no seed, the search's first seed
+            # search would find none either: skipped (the same result).
             woa = plan_asymmetric(length, v_start, v_end, limits, options,
-                                  np.random.default_rng([int(seed), int(i)]))
+                                  np.random.default_rng([int(seed), int(i)]),
+                                  seedless=key in seedless)
             if not fallback or (woa.ok and not fallback_always):
                 tally.woa += int(woa.ok)
                 return woa
-            other = _fallback(i, length, v_start, v_end, a_acc, a_dec, limits.v_max)
+            other = _fallback(key, i, length, v_start, v_end, a_acc, a_dec, limits.v_max)
             if not woa.ok:
                 tally.woa_failed += 1
             # (An ok result has its profile: the None tests only narrow the types.)

@@ -366,21 +366,24 @@ def _family(problem: SegmentProblem, scales: Sequence[tuple[float, float]],
         def durations(p: np.ndarray, rows: np.ndarray) -> np.ndarray:
             return skewed_family_durations(problem, p, shapes[rows])
         return keep, lo[keep], hi[keep], durations, np.ascontiguousarray(shapes)
-    kept: list[int] = []
-    lows: list[float] = []
-    highs: list[float] = []
+    n = len(scales)
+    lows, highs = np.empty(n), np.empty(n)
     peaks = _peak_speeds(problem, s_acc, s_dec)
-    for k, (sa, sd) in enumerate(scales):
-        if peaks is not None and peaks[1][k] >= 0:  # the compiled max_peak_velocity
-            span = (max(problem.v_start, problem.v_end), float(peaks[0][k])) \
-                if peaks[1][k] == 1 else None
-        else:
-            span = speed_range(problem, lim.j_max * sa, lim.j_max * sd,
-                               a_acc=lim.a_acc_max * sa, a_dec=lim.a_dec_max * sd)
+    if peaks is None:
+        have, ask = np.zeros(n, dtype=bool), list(range(n))
+    else:  # the compiled max_peak_velocity; speed_range where it cannot decide
+        have = peaks[1] == 1
+        lows[have] = max(problem.v_start, problem.v_end)
+        highs[have] = peaks[0][have]
+        ask = np.flatnonzero(peaks[1] < 0).tolist()
+    for k in ask:
+        sa, sd = scales[k]
+        span = speed_range(problem, lim.j_max * sa, lim.j_max * sd,
+                           a_acc=lim.a_acc_max * sa, a_dec=lim.a_dec_max * sd)
         if span is not None:
-            kept.append(k)
-            lows.append(span[0])
-            highs.append(span[1])
+            have[k] = True
+            lows[k], highs[k] = span
+    kept = np.flatnonzero(have).tolist()
     sa_kept, sd_kept = s_acc[kept], s_dec[kept]
 
     def symmetric_durations(p: np.ndarray, rows: np.ndarray) -> np.ndarray:
@@ -389,7 +392,7 @@ def _family(problem: SegmentProblem, scales: Sequence[tuple[float, float]],
                                 sd_kept[rows] * lim.a_dec_max)
     block = np.stack([sa_kept * lim.j_max, sd_kept * lim.j_max, sa_kept * lim.a_acc_max,
                       sd_kept * lim.a_dec_max], axis=1).reshape(-1, 4)
-    return kept, np.array(lows), np.array(highs), symmetric_durations, block
+    return kept, lows[kept], highs[kept], symmetric_durations, block
 
 
 def _peak_speeds(problem: SegmentProblem, s_acc: np.ndarray,
@@ -711,7 +714,8 @@ def _segment_search(L: float, v_start: float, v_end: float, limits: SegmentLimit
 
 def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimits,
                     options: AsymmetricOptions | None = None,
-                    rng: np.random.Generator | None = None) -> SCurveResult:
+                    rng: np.random.Generator | None = None, *,
+                    seedless: bool = False) -> SCurveResult:
     """Plan the time-optimal asymmetric S-curve of one segment.
 
     Parameters
@@ -731,6 +735,12 @@ def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimit
     rng : numpy.random.Generator, optional
         Random source of the WOA; defaults to
         ``numpy.random.default_rng(options.seed)`` so a call is reproducible.
+    seedless : bool, optional
+        The caller knows that the seed grids find no seed for this request
+        on the first sample plan (:attr:`SeedProbe.seedless` of
+        :func:`probe_seeds` with the same request and options): the first
+        seed search is skipped, its result being empty. The result is the
+        same (the seed search draws nothing from ``rng``).
 
     Returns
     -------
@@ -755,7 +765,8 @@ def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimit
     rng = np.random.default_rng(options.seed) if rng is None else rng
     seed_duration = None
     for attempt in range(options.refinements + 1):
-        seeds = _seed_population(problem, options, evaluator)
+        seeds = np.zeros((0, 7)) if seedless and attempt == 0 else \
+            _seed_population(problem, options, evaluator)
         lower, upper = _bounds(problem, seeds, weights, options)
         ranked = []
         if np.any(upper > lower):
@@ -810,6 +821,26 @@ def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimit
 PROBE_SEED_ROUNDS = 1
 
 
+@dataclasses.dataclass(frozen=True)
+class SeedProbe:
+    """What :func:`probe_seeds` found for one segment request.
+
+    Attributes
+    ----------
+    plannable : bool
+        A seed profile satisfies every limit densely (see :func:`seed_plannable`).
+    seedless : bool
+        The seed grids found no seed at all on the first (uniform) sample
+        plan. Then those of :func:`plan_asymmetric` find none there either
+        (one bisection round decides: a scale pair without a feasible grid
+        point closes in its first round, and without a seed nothing is
+        refined), so its first seed search can be skipped (``seedless``).
+    """
+
+    plannable: bool
+    seedless: bool
+
+
 def seed_plannable(L: float, v_start: float, v_end: float, limits: SegmentLimits,
                    options: AsymmetricOptions | None = None) -> bool:
     """Return True when a seed of :func:`plan_asymmetric`'s search passes its dense check.
@@ -853,31 +884,49 @@ def seed_plannable(L: float, v_start: float, v_end: float, limits: SegmentLimits
     ValueError
         For invalid L, speeds or limits (as :func:`plan_asymmetric`).
     """
+    return probe_seeds(L, v_start, v_end, limits, options).plannable
+
+
+def probe_seeds(L: float, v_start: float, v_end: float, limits: SegmentLimits,
+                options: AsymmetricOptions | None = None) -> SeedProbe:
+    """:func:`seed_plannable`, also telling whether the seed grids found no seed at all.
+
+    Parameters and errors as for :func:`seed_plannable`.
+
+    Returns
+    -------
+    SeedProbe
+        ``plannable`` (the answer of :func:`seed_plannable`) and
+        ``seedless`` (for :func:`plan_asymmetric` of the same request).
+    """
     options = load_options() if options is None else options
     if not isinstance(options, AsymmetricOptions):
         raise ValueError(f"options must be an AsymmetricOptions, got {type(options).__name__}")
     options = dataclasses.replace(options, seed_rounds=PROBE_SEED_ROUNDS, seed_refine_rounds=0)
     search = _segment_search(L, v_start, v_end, limits, options)
     if isinstance(search, SCurveResult):
-        return False
+        return SeedProbe(False, False)
     problem, evaluator = search
     for attempt in range(options.refinements + 1):
         refined = False
-        for x in _seed_population(problem, options, evaluator):
+        seeds = _seed_population(problem, options, evaluator)
+        if attempt == 0 and seeds.shape[0] == 0:
+            return SeedProbe(False, True)
+        for x in seeds:
             cands, ok = evaluator.fit(np.asarray(x, dtype=float)[None, :])
             if not ok[0]:
                 continue
             if not limits.constrained:
-                return True
+                return SeedProbe(True, False)
             bad = _dense_violations(problem, cands, options,
                                     first_only=attempt >= options.refinements,
                                     evaluator=evaluator)
             if len(bad) == 0:
-                return True
+                return SeedProbe(True, False)
             if attempt < options.refinements:
                 evaluator.add_samples(cands.durations[0], bad[:: max(1, len(bad) // 8)])
                 refined = True
                 break
         if not refined:
             break
-    return False
+    return SeedProbe(False, False)

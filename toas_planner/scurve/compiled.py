@@ -744,6 +744,10 @@ def skewed_top_loop(end_is_peak: bool, vs: float, ve: float, length: float, lo: 
         a, b = lo[m], top
         for _ in range(iterations):
             mid = 0.5 * (a + b)
+            if mid == a or mid == b:
+                # a and b are neighbouring floats: every further step would
+                # test a (which fits) or b (which does not) and keep both.
+                break
             end = mid if end_is_peak else ve
             if _skewed_distance(vs, mid, end, j1, j3, a_acc, j5, j7, a_dec) <= length:
                 a = mid
