@@ -420,6 +420,41 @@ def test_skewed_seed_grid_is_compiled_with_the_python_seeds(v_start, v_end, monk
     assert declined_ev.count == python_ev.count
 
 
+@pytest.mark.parametrize("v_start,v_end", [(0.05, 0.1), (0.0, 0.0), (0.3, 0.02)])
+def test_compiled_polish_equals_the_python_one(v_start, v_end, monkeypatch):
+    from toas_planner.scurve.options import AsymmetricOptions
+
+    options = AsymmetricOptions()
+    problem = _problem(ProfileType.TYPE_1, v_start, v_end)
+    make = lambda: asymmetric._Evaluator(problem, np.ones(7), options.samples_per_phase,  # noqa
+                                         options.v_lim_margin, options.constraint_margin)
+    seeds = asymmetric._seed_population(problem, options, make())
+    assert seeds.shape[0] > 0
+    lower, upper = asymmetric._bounds(problem, seeds, np.ones(7), options)
+    rng = np.random.default_rng(17)
+    # Seeds (feasible) and log-perturbed seeds (feasible or not).
+    starts = list(seeds[:4]) + list(seeds[rng.integers(0, seeds.shape[0], 12)]
+                                    * np.exp(rng.uniform(-0.2, 0.2, (12, 7))))
+    moved = 0
+    for x in starts:
+        compiled_ev, python_ev = make(), make()
+        got = asymmetric._polish(np.array(x), compiled_ev, lower, upper, options)
+        with monkeypatch.context() as m:
+            m.setattr(asymmetric, "_compiled_polish", lambda *args: None)
+            want = asymmetric._polish(np.array(x), python_ev, lower, upper, options)
+        assert np.array_equal(got, want)
+        assert compiled_ev.count == python_ev.count
+        moved += not np.array_equal(want, x)
+    assert moved > 0, "some polish must shorten its start"
+    # A declined (undecided) compiled call: the Python polish, its count only.
+    monkeypatch.setattr(compiled, "polish_type1_loop", lambda *args: (1, 99))
+    declined_ev, python_ev = make(), make()
+    got = asymmetric._polish(np.array(starts[0]), declined_ev, lower, upper, options)
+    monkeypatch.setattr(asymmetric, "_compiled_polish", lambda *args: None)
+    want = asymmetric._polish(np.array(starts[0]), python_ev, lower, upper, options)
+    assert np.array_equal(got, want) and declined_ev.count == python_ev.count
+
+
 def test_compiled_peak_speed_equals_max_peak_velocity():
     from toas_planner.scurve.transitions import max_peak_velocity
 

@@ -575,6 +575,9 @@ def _polish(x: np.ndarray, evaluator: _Evaluator, lower: np.ndarray, upper: np.n
     if free.size == 0 or options.polish_sweeps == 0:
         return x
     steps = 0.5 ** np.arange(1, options.polish_factors + 1)
+    polished = _compiled_polish(x, evaluator, free, steps, options.polish_sweeps)
+    if polished is not None:
+        return polished
     fit_x, _ = evaluator(x[None, :])
     best_fit = fit_x[0]
     for _ in range(options.polish_sweeps):
@@ -589,6 +592,34 @@ def _polish(x: np.ndarray, evaluator: _Evaluator, lower: np.ndarray, upper: np.n
         best_fit = fitness[top]
         x = trials[top]
     return x
+
+
+def _compiled_polish(x: np.ndarray, evaluator: _Evaluator, free: np.ndarray,
+                     steps: np.ndarray, sweeps: int) -> np.ndarray | None:
+    """:func:`_polish` in one compiled loop (``compiled.polish_type1_loop``), or None.
+
+    The same trials, fits, checks and fitness, so the same result and
+    evaluation count. None where the fit is not compiled (see
+    :meth:`_Evaluator._fit_compiled`), without trials, or where a candidate
+    needs the numpy check (the caller then polishes as before; the count
+    is restored).
+    """
+    if evaluator._fixed is None or steps.size == 0:
+        return None
+    from toas_planner.scurve import compiled
+
+    zero, length, v_start, v_end, bounds, speed, rate = evaluator._fixed
+    phase, fraction = evaluator._sample_plan_arrays()
+    out = np.array(x, dtype=float)
+    code, evaluations = compiled.polish_type1_loop(
+        out, np.ascontiguousarray(free, dtype=np.intp), np.ascontiguousarray(steps, dtype=float),
+        int(sweeps), np.ascontiguousarray(evaluator.weights, dtype=float), zero, length,
+        v_start, v_end, bounds, phase, fraction, *speed, float(evaluator.margin), *rate,
+        1.0 - evaluator.constraint_margin)
+    if code:
+        return None
+    evaluator.count += int(evaluations)
+    return out
 
 
 def _dense_violations(problem: SegmentProblem, cands: Candidates, options: AsymmetricOptions,

@@ -27,6 +27,8 @@ same order, so results are equal bit for bit (tested):
   Type 1 families, symmetric or skewed (the fit and check loops above).
 * :func:`woa_type1_loop` -- the sweeps of :func:`toas_planner.scurve.woa.maximize_woa`
   with the fitness of the Type 1 segment search (the two loops above).
+* :func:`polish_type1_loop` -- the polish (``asymmetric._polish``) of the Type 1
+  segment search (the fit and check loops above).
 * :func:`skewed_top_loop` -- the bisection of
   :func:`toas_planner.scurve.time_optimal.skewed_speed_range`.
 * :func:`peak_speed_loop` -- :func:`toas_planner.scurve.transitions.max_peak_velocity`
@@ -1147,6 +1149,100 @@ def woa_type1_loop(X: np.ndarray, fitness: np.ndarray, best_x: np.ndarray, best_
 
 
 @_jit
+def polish_type1_loop(x: np.ndarray, free: np.ndarray, steps: np.ndarray, sweeps: int,
+                      weights: np.ndarray, zero: np.ndarray, length: float, vs: float,
+                      ve: float, bounds: Tuple[float, ...], phase: np.ndarray,
+                      frac: np.ndarray, has_v_lim: bool, v_off: float, xp: np.ndarray,
+                      fp: np.ndarray, tol: float, margin: float, has_rate: bool, r_off: float,
+                      s_lo: float, h: float, count: int, table: np.ndarray, n_table: int,
+                      r_bound: float) -> Tuple[int, int]:
+    """Run ``asymmetric._polish`` with the Type 1 fitness of ``_Evaluator``, in place on ``x``.
+
+    ``x`` (7,) the durations to polish (s), ``free`` (F,) the columns that
+    may shrink, ``steps`` (S,) the shrink fractions: per sweep (at most
+    ``sweeps``) the trials are ``x`` with one free column times ``1 -
+    step`` (column-major over ``free``, then ``steps``), fitted and checked
+    as :func:`woa_type1_loop` does; the first trial of the largest fitness
+    replaces ``x`` while it beats the best so far, else the polish ends.
+
+    Returns
+    -------
+    status : int
+        0 done; 1 a candidate was left undecided by ``feasible_loop`` (the
+        caller polishes in Python instead, from the ``x`` it passed, which
+        is then unchanged).
+    evaluations : int
+        Candidates fitted (``x`` itself included).
+    """
+    dim = x.shape[0]
+    n = free.shape[0] * steps.shape[0]
+    no_groups = np.zeros(0, dtype=np.intp)
+    start = x.copy()
+    # The fitness of x itself.
+    one = np.empty((1, dim))
+    for j in range(dim):
+        one[0, j] = x[j]
+    status = np.empty(1, dtype=np.int8)
+    undecided = _fit_population(one, zero, length, vs, ve, bounds, phase, frac, has_v_lim,
+                                v_off, xp, fp, tol, margin, has_rate, r_off, s_lo, h, count,
+                                table, n_table, r_bound, no_groups, np.empty(1), np.empty(1),
+                                np.empty(1), status)
+    if undecided:
+        return 1, 1
+    best_fit = _fitness(one, 0, status, weights)
+    evaluations = 1
+    trials = np.empty((n, dim))
+    T = np.empty((n, dim))
+    a_acc = np.empty(n)
+    a_dec = np.empty(n)
+    v_fit = np.empty(n)
+    status = np.empty(n, dtype=np.int8)
+    for _ in range(sweeps):
+        for f in range(free.shape[0]):
+            for k in range(steps.shape[0]):
+                i = f * steps.shape[0] + k
+                for j in range(dim):
+                    trials[i, j] = x[j]
+                trials[i, free[f]] *= 1.0 - steps[k]
+        for i in range(n):
+            for j in range(dim):
+                T[i, j] = trials[i, j]
+        undecided = _fit_population(T, zero, length, vs, ve, bounds, phase, frac, has_v_lim,
+                                    v_off, xp, fp, tol, margin, has_rate, r_off, s_lo, h,
+                                    count, table, n_table, r_bound, no_groups, a_acc, a_dec,
+                                    v_fit, status)
+        evaluations += n
+        if undecided:
+            for j in range(dim):
+                x[j] = start[j]
+            return 1, evaluations
+        # numpy.argmax: the first of the largest (no fitness is NaN).
+        top = 0
+        top_fit = _fitness(T, 0, status, weights)
+        for i in range(1, n):
+            fit = _fitness(T, i, status, weights)
+            if fit > top_fit:
+                top, top_fit = i, fit
+        if not top_fit > best_fit:
+            break
+        best_fit = top_fit
+        for j in range(dim):
+            x[j] = trials[top, j]
+    return 0, evaluations
+
+
+@_jit
+def _fitness(T: np.ndarray, i: int, status: np.ndarray, weights: np.ndarray) -> float:
+    """``_Evaluator.__call__``'s fitness of fitted row ``i``: 1 / weighted duration, or -inf."""
+    if status[i] != 1:
+        return -np.inf
+    cost = 0.0
+    for j in range(T.shape[1]):
+        cost += T[i, j] * weights[j]
+    return 1.0 / cost if cost > 0.0 else -np.inf
+
+
+@_jit
 def _change_distance(v0: float, v1: float, a_max: float, j_max: float, short_dv: float,
                      a_over_j: float) -> float:
     """``speed_change_distance(v0, v1, a_max, j_max)`` of the planner's boundary scans.
@@ -1289,4 +1385,8 @@ def warm_up() -> None:
                    np.zeros(0, dtype=np.intp), 1.0, 0.0, 0.0, (0.0,) * 11,
                    np.zeros(1, dtype=np.intp), one, True, 0.0, nodes, nodes, 0.0, 0.0, True, 0.0,
                    0.0, 1.0, 2, table, 1, 1.0)
+    polish_type1_loop(np.ones(7), np.zeros(1, dtype=np.intp), one + 0.5, 1, np.ones(7),
+                      np.zeros(0, dtype=np.intp), 1.0, 0.0, 0.0, (0.0,) * 11,
+                      np.zeros(1, dtype=np.intp), one, True, 0.0, nodes, nodes, 0.0, 0.0, True,
+                      0.0, 0.0, 1.0, 2, table, 1, 1.0)
     rate_table_loop(np.zeros((2, 1)), np.zeros((2, 1)), one + 1.0, one + 1.0, np.empty((1, 6)))
