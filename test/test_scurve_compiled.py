@@ -455,6 +455,32 @@ def test_compiled_polish_equals_the_python_one(v_start, v_end, monkeypatch):
     assert np.array_equal(got, want) and declined_ev.count == python_ev.count
 
 
+def test_compiled_speed_range_equals_the_scipy_one(monkeypatch):
+    # speed_range of Type 1 (what the symmetric baseline and the seed families
+    # ask) through the compiled peak speed, against max_peak_velocity.
+    from toas_planner.scurve import time_optimal
+
+    rng = np.random.default_rng(31)
+    kinds = set()
+    for _ in range(400):
+        length = float(rng.choice([1e-3, 0.01, 0.05, 0.2, 1.0]) * rng.uniform(0.5, 1.5))
+        vs, ve = (float(v) for v in rng.uniform(0.0, 0.4, 2) * rng.integers(0, 2, 2))
+        lim = SegmentLimits(max(vs, ve) + float(rng.uniform(0.0, 0.6)), 2.0, 2.0, 20.0)
+        problem = SegmentProblem(ProfileType.TYPE_1, length, vs, ve, lim)
+        sa, sd = rng.choice([1.0, 0.25, 0.06, 0.015], 2)
+        args = (lim.j_max * sa, lim.j_max * sd)
+        kwargs = dict(a_acc=lim.a_acc_max * sa, a_dec=lim.a_dec_max * sd)
+        if rng.random() < 0.3:
+            kwargs["v_cap"] = lim.v_max * 0.5 + 0.5 * max(vs, ve)
+        got = time_optimal.speed_range(problem, *args, **kwargs)
+        monkeypatch.setattr(time_optimal, "_NUMPY_ONLY", True)
+        want = time_optimal.speed_range(problem, *args, **kwargs)
+        monkeypatch.setattr(time_optimal, "_NUMPY_ONLY", False)
+        assert got == want, (length, vs, ve, sa, sd)
+        kinds.add("none" if want is None else "range")
+    assert kinds == {"none", "range"}
+
+
 def test_compiled_peak_speed_equals_max_peak_velocity():
     from toas_planner.scurve.transitions import max_peak_velocity
 

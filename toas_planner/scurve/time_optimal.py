@@ -60,6 +60,18 @@ def speed_range(problem: "SegmentProblem", j_acc: float, j_dec: float,
     cap = lim.v_max if v_cap is None else v_cap
     kind = problem.profile_type
     if kind is ProfileType.TYPE_1:
+        if tables.HAVE_NUMBA and not _NUMPY_ONLY:
+            from toas_planner.scurve import compiled
+
+            # max_peak_velocity's operations in one compiled call (the symmetric
+            # baseline asks for ~10^3 a plan); scipy where it cannot decide.
+            top_c, state = np.empty(1), np.empty(1, dtype=np.int8)
+            compiled.peak_speed_loop(float(L), float(vs), float(ve), float(cap),
+                                     np.array([float(a_acc)]), np.array([float(a_dec)]),
+                                     np.array([float(j_acc)]), np.array([float(j_dec)]),
+                                     top_c, state)
+            if state[0] >= 0:
+                return (max(vs, ve), float(top_c[0])) if state[0] == 1 else None
         top = max_peak_velocity(L, vs, ve, cap, a_acc, a_dec, j_acc, j_dec)
         return None if top is None else (max(vs, ve), top)
     if kind is ProfileType.TYPE_2_1:
