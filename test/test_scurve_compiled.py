@@ -691,3 +691,14 @@ def test_compiled_seed_grid_hands_an_undecided_round_to_the_python_bisection(mon
     assert np.array_equal(got[0], want[0]) and got[1] == want[1] and len(got[1]) > 0
     # The declined compiled call counts none of its evaluations.
     assert compiled_ev.count == python_ev.count
+
+
+def test_the_seed_grids_pairs_and_fractions_are_formed_once_as_before():
+    from toas_planner.scurve.options import AsymmetricOptions
+
+    skew = AsymmetricOptions().seed_skewed_scales
+    pairs = asymmetric._grid_pairs(tuple(skew))
+    assert pairs == tuple((a, b) for a in skew for b in skew)  # outer: the first scale
+    assert asymmetric._grid_pairs(tuple(skew)) is pairs
+    frac = asymmetric._grid_fractions(10)
+    assert np.array_equal(frac, np.linspace(0.0, 1.0, 10)) and frac.flags.writeable

@@ -26,6 +26,7 @@ that makes it exact and fast:
 """
 
 import dataclasses
+import functools
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -289,12 +290,11 @@ def _seed_population(problem: SegmentProblem, options: AsymmetricOptions,
     if not problem.limits.constrained:
         return _seeds_for_scales(problem, options, evaluator, [(1.0, 1.0)])[0]
     coarse = options.seed_jerk_scales
-    seeds, pairs = _seeds_for_scales(problem, options, evaluator,
-                                     [(sa, sd) for sa in coarse for sd in coarse])
+    seeds, pairs = _seeds_for_scales(problem, options, evaluator, _grid_pairs(tuple(coarse)))
     step = max(coarse) / min(coarse) if len(coarse) > 1 else 2.0
     step = step ** (1.0 / max(len(coarse) - 1, 1))
     fine = options.seed_jerk_scales_fine
-    fine_pairs = [(sa, sd) for sa in fine for sd in fine]
+    fine_pairs = _grid_pairs(tuple(fine))
     skewed = False
     if seeds.shape[0] == 0:
         seeds, pairs = _seeds_for_scales(problem, options, evaluator, fine_pairs)
@@ -303,8 +303,8 @@ def _seed_population(problem: SegmentProblem, options: AsymmetricOptions,
     if seeds.shape[0] == 0 and problem.profile_type is not ProfileType.TYPE_2_3:
         skewed = True
         skew = options.seed_skewed_scales
-        seeds, pairs = _seeds_for_scales(problem, options, evaluator,
-                                         [(s1, s7) for s1 in skew for s7 in skew], skewed=True)
+        seeds, pairs = _seeds_for_scales(problem, options, evaluator, _grid_pairs(tuple(skew)),
+                                         skewed=True)
         step = max(skew) / min(skew) if len(skew) > 1 else 2.0
         step = step ** (1.0 / max(len(skew) - 1, 1))
     found, tried = [seeds], set(pairs)
@@ -327,6 +327,15 @@ def _seed_population(problem: SegmentProblem, options: AsymmetricOptions,
     if seeds.shape[0]:
         seeds = seeds[np.argsort(seeds @ evaluator.weights, kind="stable")]
     return seeds
+
+
+@functools.lru_cache(maxsize=64)
+def _grid_pairs(scales: tuple[float, ...]) -> tuple[tuple[float, float], ...]:
+    """Return every scale pair ``(a, b)`` of ``scales``, ``a`` the outer one.
+
+    Formed once per grid (a search asks for the skewed grid's 900 pairs).
+    """
+    return tuple((a, b) for a in scales for b in scales)
 
 
 def _family(problem: SegmentProblem, scales: Sequence[tuple[float, float]],
@@ -531,7 +540,7 @@ def _compiled_seed_grid(evaluator: _Evaluator, options: AsymmetricOptions, lo: n
     have = np.zeros(n, dtype=bool)
     code, evaluations = compiled.seed_grid_type1_loop(
         np.array(lo, dtype=float), np.array(hi, dtype=float),
-        np.linspace(0.0, 1.0, options.seed_grid), int(options.seed_rounds), bool(skewed),
+        _grid_fractions(int(options.seed_grid)), int(options.seed_rounds), bool(skewed),
         np.ascontiguousarray(block, dtype=float), zero, length, v_start, v_end, bounds,
         phase, fraction, *speed,
         float(evaluator.margin), *rate, 1.0 - evaluator.constraint_margin, best, have)
@@ -539,6 +548,16 @@ def _compiled_seed_grid(evaluator: _Evaluator, options: AsymmetricOptions, lo: n
         return None
     evaluator.count += int(evaluations)
     return best, have
+
+
+@functools.lru_cache(maxsize=8)
+def _grid_fractions(points: int) -> np.ndarray:
+    """Return ``numpy.linspace(0, 1, points)`` (the seed grid's fractions; not to be written).
+
+    Writable, as the compiled loops were compiled for (a read-only array is
+    another argument type to numba).
+    """
+    return np.linspace(0.0, 1.0, points)
 
 
 def _bounds(problem: SegmentProblem, seeds: np.ndarray, weights: np.ndarray,
