@@ -362,8 +362,8 @@ def _family(problem: SegmentProblem, scales: Sequence[tuple[float, float]],
         kept pairs ``rows`` (indices into ``keep``).
     """
     lim = problem.limits
-    s_acc = np.array([sa for sa, _ in scales], dtype=float)
-    s_dec = np.array([sd for _, sd in scales], dtype=float)
+    pairs = np.array(scales, dtype=float).reshape(-1, 2)
+    s_acc, s_dec = np.ascontiguousarray(pairs[:, 0]), np.ascontiguousarray(pairs[:, 1])
     if skewed:
         one = np.ones_like(s_acc)
         shapes = np.stack([s_acc * lim.j_max, one * lim.j_max, one * lim.a_acc_max,
@@ -420,13 +420,11 @@ def _peak_speeds(problem: SegmentProblem, s_acc: np.ndarray,
     lim = problem.limits
     top = np.empty(s_acc.size)
     state = np.empty(s_acc.size, dtype=np.int8)
-    # The block limits formed as speed_range's callers form them.
+    # The block limits formed as speed_range's callers form them (one product each).
     compiled.peak_speed_loop(float(problem.length), float(problem.v_start),
-                             float(problem.v_end), float(lim.v_max),
-                             np.array([lim.a_acc_max * s for s in s_acc]),
-                             np.array([lim.a_dec_max * s for s in s_dec]),
-                             np.array([lim.j_max * s for s in s_acc]),
-                             np.array([lim.j_max * s for s in s_dec]), top, state)
+                             float(problem.v_end), float(lim.v_max), lim.a_acc_max * s_acc,
+                             lim.a_dec_max * s_dec, lim.j_max * s_acc, lim.j_max * s_dec,
+                             top, state)
     return top, state
 
 
