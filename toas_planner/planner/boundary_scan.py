@@ -16,6 +16,7 @@ scan lowers it to what can be reached from the previous one.
 """
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -254,3 +255,125 @@ def scan_boundary_speeds(v_requested: np.ndarray, lengths: np.ndarray, a_acc: fl
         v[i + 1] = min(v[i + 1], max_reachable_speed(v[i], lengths[i], a_acc[i], j_max[i]))
     v.setflags(write=False)
     return BoundaryScan(v, bool(v[0] < v_start), bool(v[-1] < v_end))
+
+
+#: Scales of the end-effector deceleration and jerk of the braking blocks
+#: :func:`approach_speed` tries (both scaled, as the segment searches' seeds
+#: scale a block: ``config/woa.yaml`` ``seed_jerk_scales``).
+APPROACH_SCALES = tuple(round(1.0 - 0.05 * k, 2) for k in range(15))
+
+#: Samples per jerk ramp and on the plateau of a braking block.
+_APPROACH_SAMPLES = (24, 16, 24)
+
+#: Bisection steps of :func:`approach_speed` (relative resolution ~ 2**-12).
+_APPROACH_STEPS = 12
+
+
+def braking_block(v0: ArrayLike, v1: float, a_max: ArrayLike, j_max: ArrayLike,
+                  samples: tuple[int, int, int] = _APPROACH_SAMPLES
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return samples of jerk-limited braking blocks ``v0 -> v1`` (``v0 >= v1``).
+
+    The block of the boundary scans (:func:`speed_change_distance`): jerk
+    ``-j_max`` up to the peak deceleration (``a_max``, or less where the
+    speed change is too small to reach it), a plateau, jerk ``+j_max`` back
+    to zero; zero acceleration at both ends.
+
+    Parameters
+    ----------
+    v0 : float or array_like
+        (F,) start speeds (m/s), ``>= v1``.
+    v1 : float
+        End speed (m/s), >= 0.
+    a_max, j_max : float or array_like
+        (F,) peak decelerations (m/s^2) and jerks (m/s^3), > 0.
+    samples : tuple of int, optional
+        Samples on the first ramp, the plateau and the second ramp (each
+        phase's both ends included).
+
+    Returns
+    -------
+    x, v, a : numpy.ndarray
+        (F, K) distance from each block's start (m), speed (m/s) and path
+        acceleration (m/s^2, <= 0); ``x[:, -1]`` are the blocks' lengths.
+    """
+    v0, a_max, j_max = (np.atleast_1d(np.asarray(x, dtype=float)) for x in (v0, a_max, j_max))
+    dv = np.maximum(v0 - float(v1), 0.0)
+    a_pk = np.where(dv > a_max ** 2 / j_max, a_max, np.sqrt(dv * j_max))
+    t_ramp = (a_pk / j_max)[:, None]
+    t_flat = np.where(a_pk > 0.0, dv / np.maximum(a_pk, 1e-300) - t_ramp[:, 0], 0.0)
+    u = [np.linspace(0.0, 1.0, k)[None, :] for k in samples]
+    t1, t2, t3 = t_ramp * u[0], np.maximum(t_flat, 0.0)[:, None] * u[1], t_ramp * u[2]
+    v0c, a_c, j_c = v0[:, None], a_pk[:, None], j_max[:, None]
+    x1 = v0c * t1 - j_c * t1 ** 3 / 6.0
+    v1s = v0c - 0.5 * j_c * t1 ** 2
+    va, xa = v1s[:, -1:], x1[:, -1:]
+    x2 = xa + va * t2 - 0.5 * a_c * t2 ** 2
+    v2s = va - a_c * t2
+    vb, xb = v2s[:, -1:], x2[:, -1:]
+    x3 = xb + vb * t3 - 0.5 * a_c * t3 ** 2 + j_c * t3 ** 3 / 6.0
+    v3s = vb - a_c * t3 + 0.5 * j_c * t3 ** 2
+    x = np.concatenate((x1, x2, x3), axis=1)
+    v = np.maximum(np.concatenate((v1s, v2s, v3s), axis=1), 0.0)
+    a = np.concatenate((-j_c * t1, np.broadcast_to(-a_c, t2.shape), -a_c + j_c * t3), axis=1)
+    return x, v, a
+
+
+def approach_speed(s_end: float, v_end: float, length: float, a_max: float, j_max: float,
+                   ratio: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
+                   limit: float = 1.0) -> float:
+    """Return the highest speed from which one braking block reaches ``v_end`` at ``s_end``.
+
+    The boundary scans give a segment the end-effector deceleration; near
+    a stop the joints may allow less (at ``sd -> 0`` the joint acceleration
+    is ``q' sdd`` alone, and on the way down ``q'' sd^2`` adds to it). Here
+    the braking blocks of :func:`braking_block` placed to end at ``s_end``
+    (peak deceleration and jerk :data:`APPROACH_SCALES` of ``a_max`` and
+    ``j_max``, at most ``length`` long) are checked against the joint
+    constraint ``ratio(s, sd, sdd) <= limit`` at their samples, the start
+    speed of each bisected (all scales at once); the highest one is
+    returned. A sufficient condition for one family of profiles, not a
+    search: a segment search may find more, or (at an exact edge) less.
+
+    Parameters
+    ----------
+    s_end : float
+        Where the block ends (m).
+    v_end : float
+        Speed there (m/s), >= 0.
+    length : float
+        Longest block (m), > 0: the segment's length.
+    a_max, j_max : float
+        End-effector deceleration (m/s^2) and jerk (m/s^3) bounds, > 0.
+    ratio : callable
+        ``ratio(s, sd, sdd) -> (K,)`` largest joint-limit ratio at (K,)
+        samples (m, m/s, m/s^2), e.g.
+        :func:`toas_planner.planner.repair.joint_ratio`.
+    limit : float, optional
+        Largest admissible ratio (<= 1: the searches' own margin).
+
+    Returns
+    -------
+    float
+        Start speed (m/s), ``>= v_end``; ``v_end`` when no block fits.
+    """
+    f = np.asarray(APPROACH_SCALES, dtype=float)
+    a, j = f * a_max, f * j_max
+    lo = np.full(f.size, float(v_end))
+    hi = np.array([max_reachable_speed(v_end, length, ai, ji) for ai, ji in zip(a, j)])
+
+    def fits(v0: np.ndarray) -> np.ndarray:
+        x, v, acc = braking_block(v0, v_end, a, j)
+        r = ratio((s_end - x[:, -1:] + x).ravel(), v.ravel(), acc.ravel())
+        return np.all(r.reshape(x.shape) <= limit, axis=1)
+
+    ok = fits(hi)
+    if ok[0]:  # the end-effector block fits: nothing is faster (hi falls with the scale)
+        return float(hi[0])
+    lo[ok] = hi[ok]
+    for _ in range(_APPROACH_STEPS):
+        mid = np.where(ok, hi, 0.5 * (lo + hi))
+        good = fits(mid)
+        lo = np.where(good, mid, lo)
+        hi = np.where(good, hi, mid)
+    return float(np.max(lo))

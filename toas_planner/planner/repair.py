@@ -19,7 +19,11 @@ all gets one of its boundary speeds lowered: by default its higher end by
 :data:`BOUNDARY_BACKOFF` per iteration (BLA, TSS, toas_paper); with
 ``local_backoff`` (TOAS) a local search picks the end and the factor
 (:func:`_search_backoff`), and the chain is continued to fix every later
-unplannable segment in the same iteration. The loop is bounded; if it runs out,
+unplannable segment in the same iteration. With ``approach_end`` (TOAS) the
+speed before the path's end is capped before the first schedule at what the
+joints let one braking block take down to the end speed
+(:func:`end_approach_caps`), where the scans' end-effector deceleration would
+need such a back-off. The loop is bounded; if it runs out,
 or a segment cannot be planned at all, the result is unsuccessful with a
 message naming the arc length and the joint -- a violating trajectory is
 never returned as a success.
@@ -35,7 +39,8 @@ from toas_planner import tolerances
 from toas_planner.kinematics.joint_limits import JointLimits
 from toas_planner.kinematics.joint_path import JointPath
 from toas_planner.planner.boundary_raise import raise_boundary_speeds
-from toas_planner.planner.boundary_scan import max_reachable_speed, scan_boundary_speeds
+from toas_planner.planner.boundary_scan import (
+    approach_speed, max_reachable_speed, scan_boundary_speeds)
 from toas_planner.planner.joint_samples import JointSamples, map_to_joints
 from toas_planner.planner.sampling import PathMotion, sample_segments
 from toas_planner.planner.schedule import _SPEED_SLACK as _CHAIN_SLACK
@@ -66,6 +71,11 @@ BOUNDARY_BACKOFF = 0.8
 
 #: Smallest factor one repair step applies to a segment's acceleration bound.
 MIN_ACCEL_FACTOR = 0.2
+
+#: Headroom below the joint limits of the braking block that caps the speed
+#: before a path's end (``approach_end``; the segment searches keep their
+#: samples 0.01 below the limits, ``config/woa.yaml`` ``constraint_margin``).
+APPROACH_MARGIN = 0.02
 
 
 @dataclass(frozen=True)
@@ -206,7 +216,8 @@ class _SpeedCaps:
 def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
                         max_iterations: int, require_feasible: bool = True,
                         local_backoff: bool = False,
-                        raise_boundaries: bool = False) -> ScheduledMotion:
+                        raise_boundaries: bool = False,
+                        approach_end: bool = False) -> ScheduledMotion:
     """Run schedule -> 5 ms samples -> verification, repairing violations.
 
     Parameters
@@ -230,6 +241,11 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
         their requests where that is faster
         (:func:`~toas_planner.planner.boundary_raise.raise_boundary_speeds`),
         keeping the raised schedule only if its samples pass verification.
+    approach_end : bool, optional
+        Cap the speed at the last interior boundary at what one braking
+        block can take down to ``v_end`` within the last segment under the
+        joint limits (:func:`end_approach_caps`), instead of what the
+        end-effector deceleration of the boundary scans allows.
 
     Returns
     -------
@@ -241,6 +257,7 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
     a_acc = np.full(m, problem.a_max)
     a_dec = np.full(m, problem.a_max)
     caps = _SpeedCaps(vlc.s, problem.boundaries_s)
+    approach = end_approach_caps(problem) if approach_end else np.full(m + 1, np.inf)
     backoff = np.ones(m + 1)
     # Upper bounds of boundary speeds found by the local back-off search.
     ceiling = np.full(m + 1, np.inf)
@@ -251,7 +268,7 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
         v_lim = np.minimum(vlc.v_lim, caps.grid)
         v_lim_fn = InterpolatedSpeedLimit(vlc.s, v_lim)
         request = np.minimum(np.minimum(_boundary_requests(problem, v_lim) * backoff,
-                                        caps.boundary), ceiling)
+                                        np.minimum(caps.boundary, approach)), ceiling)
         request[0], request[-1] = problem.v_start, problem.v_end
         t0 = time.perf_counter()
         plan_segment = plan_factory(v_lim_fn, problem.boundaries_s)
@@ -290,7 +307,8 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
         last = ScheduledMotion(report.ok or not require_feasible, "", schedule, motion, joints,
                                report, iteration, vlc.s, v_lim, timings=timings)
         if report.ok and require_feasible and raise_boundaries:
-            target = np.minimum(_boundary_requests(problem, v_lim), caps.boundary)
+            target = np.minimum(_boundary_requests(problem, v_lim),
+                                np.minimum(caps.boundary, approach))
             last = _raised(problem, last, target, plan_segment, timings)
         if report.ok or not require_feasible:
             if not report.ok:
@@ -312,6 +330,55 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
     return _with_failure(last, False, (f"no feasible trajectory after {max_iterations} repair "
                                        f"iterations; worst remaining: {first.describe()}"),
                          first, names)
+
+
+def joint_ratio(joint_path: JointPath, limits: JointLimits
+                ) -> Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
+    """Return ``ratio(s, sd, sdd) -> (K,)``, the largest joint-limit ratio at (K,) samples.
+
+    ``max_i max(|q_i' sd| / qd_lim_i, |q_i' sdd + q_i'' sd^2| / qdd_lim_i)``
+    from ``joint_path`` itself (no table: for the few samples of
+    :func:`end_approach_caps`).
+    """
+    qd_lim = np.asarray(limits.velocity, dtype=float)
+    qdd_lim = np.asarray(limits.acceleration, dtype=float)
+    lo, hi = float(joint_path.s_nodes[0]), float(joint_path.s_nodes[-1])
+
+    def ratio(s: np.ndarray, sd: np.ndarray, sdd: np.ndarray) -> np.ndarray:
+        s = np.clip(np.asarray(s, dtype=float), lo, hi)
+        sd = np.asarray(sd, dtype=float)[:, None]
+        q1 = joint_path.q(s, 1)
+        acc = np.abs(q1 * np.asarray(sdd, dtype=float)[:, None]
+                     + joint_path.q(s, 2) * sd ** 2) / qdd_lim
+        return np.maximum(np.abs(q1 * sd) / qd_lim, acc).max(axis=1)
+    return ratio
+
+
+def end_approach_caps(problem: ScheduleProblem) -> np.ndarray:
+    """Return (M+1,) caps of the boundary speeds from the braking before the path's end (m/s).
+
+    The boundary scans let the last segment brake to ``v_end`` at the
+    end-effector deceleration ``a_max``; at low speed the joints may allow
+    less (``q' sdd`` alone near a stop). Measured on the path suite
+    (polyline_06, which rests at each of its 20 corners): five of its
+    pieces' last segments, 2.8-3.6 cm braking to rest from 0.18-0.22 m/s,
+    could not be planned at the scanned speed, each costing a back-off
+    iteration. Here
+    the last interior boundary is capped at
+    :func:`~toas_planner.planner.boundary_scan.approach_speed` (braking
+    blocks under the joint limits, :data:`APPROACH_MARGIN` below them);
+    every other entry is inf, and so is every entry with a single segment
+    (its start is the path's start speed).
+    """
+    b = problem.boundaries_s
+    m = b.size - 1
+    caps = np.full(m + 1, np.inf)
+    if m < 2:
+        return caps
+    ratio = joint_ratio(problem.joint_path, problem.limits)
+    caps[m - 1] = approach_speed(float(b[m]), float(problem.v_end), float(b[m] - b[m - 1]),
+                                 problem.a_max, problem.j_max, ratio, 1.0 - APPROACH_MARGIN)
+    return caps
 
 
 def _sampled(problem: ScheduleProblem, schedule: Schedule

@@ -253,11 +253,16 @@ class SegmentScheduler(Scheduler):
         Once feasible, raise the boundary speeds the repairs left below
         their requests where that is faster (see
         :func:`~toas_planner.planner.boundary_raise.raise_boundary_speeds`).
+    approach_end : bool
+        Cap the speed before the path's end at what the joints let one
+        braking block take down to the end speed (see
+        :func:`~toas_planner.planner.repair.end_approach_caps`).
     """
 
     boundary_scale: float = 1.0
     local_backoff: bool = False
     raise_boundaries: bool = False
+    approach_end: bool = False
 
     @abc.abstractmethod
     def segment_planner(self, problem: SchedulingProblem) -> SegmentPlannerFactory:
@@ -316,7 +321,8 @@ class SegmentScheduler(Scheduler):
                                       problem.max_repair_iterations if strict else 0,
                                       require_feasible=strict,
                                       local_backoff=self.local_backoff,
-                                      raise_boundaries=self.raise_boundaries)
+                                      raise_boundaries=self.raise_boundaries,
+                                      approach_end=self.approach_end)
         times = {"segmentation": segmentation_s,
                  "woa": outcome.timings.get("woa", 0.0),
                  "output": outcome.timings.get("output", 0.0)}

@@ -339,6 +339,7 @@ class ToasScheduler(ToasPaperScheduler):
     boundary_scale = TOAS_BOUNDARY_SCALE
     local_backoff = True
     raise_boundaries = True
+    approach_end = True
     description = ("WOA asymmetric S-curves per VLC segment (and per sub-segment where the "
                    "limit changes), joint limits searched directly")
 
