@@ -510,6 +510,46 @@ def test_compiled_peak_speed_equals_max_peak_velocity():
     assert kinds == {"none", "cap", "root"}
 
 
+#: Found by drawing limits and speeds that are not short binary fractions: the
+#: quadratic root of max_peak_velocity, where a square formed as ``x ** 2``
+#: (libm's pow, not always correctly rounded) and as ``x * x`` differ in the
+#: last bit (of v_start, v_end and v_start).
+_SQUARE_EDGES = [
+    (1.8322049129374758, 0.6742673262576934, 0.36205692439994985, 3.3851892000806347,
+     1.4575522528028848, 2.9701306903471547, 13.016761973581108, 10.088774741318737),
+    (1.799366295173545, 0.5171253447564108, 0.6470415207761188, 3.5786672364419525,
+     1.0309370452270137, 1.0869653235743493, 13.740072891118034, 15.153976434261061),
+    (0.6510588779415262, 0.8175101137429948, 0.0823515481653414, 1.4876465748817043,
+     0.9035582330770953, 2.155160773030897, 17.725444396420258, 18.899487209486182),
+]
+
+
+@pytest.mark.parametrize("case", range(len(_SQUARE_EDGES) + 1))
+def test_compiled_peak_speed_equals_max_peak_velocity_for_any_floats(case):
+    # The limits above are products of short binary fractions, whose squares
+    # are exact either way; these are not. Case 0-2: known edges; 3: a draw.
+    from toas_planner.scurve.transitions import max_peak_velocity
+
+    if case < len(_SQUARE_EDGES):
+        draws = [_SQUARE_EDGES[case]]
+    else:
+        rng = np.random.default_rng(43)
+        draws = [(float(rng.uniform(0.05, 2.0)), vs, ve,
+                  max(vs, ve) + float(rng.uniform(0.5, 3.0)),
+                  *(float(x) for x in rng.uniform(0.2, 3.0, 2)),
+                  *(float(x) for x in rng.uniform(1.0, 20.0, 2)))
+                 for vs, ve in rng.uniform(0.0, 1.0, (3000, 2)).tolist()]
+    for length, vs, ve, cap, aa, ad, ja, jd in draws:
+        top, state = np.empty(1), np.empty(1, dtype=np.int8)
+        compiled.peak_speed_loop(length, vs, ve, cap, np.array([aa]), np.array([ad]),
+                                 np.array([ja]), np.array([jd]), top, state)
+        want = max_peak_velocity(length, vs, ve, cap, aa, ad, ja, jd)
+        if state[0] < 0:
+            continue
+        got = None if state[0] == 0 else float(top[0])
+        assert got == want, (length, vs, ve, cap, aa, ad, ja, jd)
+
+
 @pytest.mark.parametrize("v_start,v_end", [(0.05, 0.1), (0.0, 0.0), (0.2, 0.2), (0.3, 0.0)])
 def test_compiled_type1_fit_equals_the_numpy_one(v_start, v_end, monkeypatch):
     problem = _problem(ProfileType.TYPE_1, v_start, v_end)

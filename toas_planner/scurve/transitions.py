@@ -100,15 +100,17 @@ def max_peak_velocity(length: float, v_start: float, v_end: float, v_cap: float,
     if distance(float(v_low)) > length:
         return None
     # Both blocks acceleration-saturated: distance is quadratic in v_peak.
+    # Squares as products: ``x ** 2`` is libm's pow, which is not always
+    # correctly rounded (and compiled.peak_speed_loop forms x * x).
     qa = 0.5 / a_acc + 0.5 / a_dec
     qb = 0.5 * a_acc / j_acc + 0.5 * a_dec / j_dec
-    qc = (-v_start ** 2 / (2 * a_acc) + v_start * a_acc / (2 * j_acc)
-          - v_end ** 2 / (2 * a_dec) + v_end * a_dec / (2 * j_dec) - length)
+    qc = (-(v_start * v_start) / (2 * a_acc) + v_start * a_acc / (2 * j_acc)
+          - (v_end * v_end) / (2 * a_dec) + v_end * a_dec / (2 * j_dec) - length)
     disc = qb * qb - 4 * qa * qc
     if disc >= 0.0:
         vp = (-qb + np.sqrt(disc)) / (2 * qa)
-        if (v_low <= vp <= v_cap and (vp - v_start) * j_acc >= a_acc ** 2
-                and (vp - v_end) * j_dec >= a_dec ** 2):
+        if (v_low <= vp <= v_cap and (vp - v_start) * j_acc >= a_acc * a_acc
+                and (vp - v_end) * j_dec >= a_dec * a_dec):
             return float(vp)
     # Otherwise distance is monotone in v_peak: bracketing root search.
     return float(brentq(lambda vp: distance(vp) - length, v_low, v_cap,
