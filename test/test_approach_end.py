@@ -78,6 +78,16 @@ def test_the_last_boundary_is_capped_at_the_joints_deceleration():
     assert caps[1] == pytest.approx(best, rel=1e-3)
 
 
+def test_a_path_ending_at_speed_is_capped_between_its_end_speed_and_the_scans():
+    # As above, braking to 0.1 m/s instead of to rest.
+    problem = _problem([0.0, 0.2, 0.25], a_max=1.0, j_max=10.0, v_end=0.1)
+    caps = end_approach_caps(problem)
+    assert np.isinf(caps[0]) and np.isinf(caps[2])
+    f = max(f for f in APPROACH_SCALES if f * 1.0 <= 0.98 * 0.5)
+    assert 0.1 < caps[1] < max_reachable_speed(0.1, 0.05, 1.0, 10.0)
+    assert caps[1] == pytest.approx(max_reachable_speed(0.1, 0.05, f, f * 10.0), rel=1e-3)
+
+
 def test_nothing_is_capped_where_the_end_effector_deceleration_fits():
     problem = _problem([0.0, 0.2, 0.25], a_max=0.3, j_max=10.0)
     caps = end_approach_caps(problem)

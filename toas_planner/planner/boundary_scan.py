@@ -332,8 +332,10 @@ def approach_speed(s_end: float, v_end: float, length: float, a_max: float, j_ma
     ``j_max``, at most ``length`` long) are checked against the joint
     constraint ``ratio(s, sd, sdd) <= limit`` at their samples, the start
     speed of each bisected (all scales at once); the highest one is
-    returned. A sufficient condition for one family of profiles, not a
-    search: a segment search may find more, or (at an exact edge) less.
+    returned. Only the block is checked (not a cruise before it), and the
+    bisection takes the fits of a block as falling with its start speed: a
+    cap from one family of profiles, not a search: a segment search may
+    find more, or less.
 
     Parameters
     ----------

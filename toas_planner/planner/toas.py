@@ -243,7 +243,7 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
                 tally.woa_failed += 1
                 return failed
             # Where this request's probe found no seed, the search's first seed
-            # search would find none either: skipped (the same result).
+            # search would find none either: skipped (the same profile).
             woa = plan_asymmetric(length, v_start, v_end, limits, options,
                                   np.random.default_rng([int(seed), int(i)]),
                                   seedless=key in seedless)

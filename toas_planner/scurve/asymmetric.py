@@ -787,8 +787,9 @@ def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimit
         The caller knows that the seed grids find no seed for this request
         on the first sample plan (:attr:`SeedProbe.seedless` of
         :func:`probe_seeds` with the same request and options): the first
-        seed search is skipped, its result being empty. The result is the
-        same (the seed search draws nothing from ``rng``).
+        seed search is skipped, its result being empty. The status and
+        profile are the same (the seed search draws nothing from ``rng``);
+        ``evaluations`` leaves out the skipped search's candidates.
 
     Returns
     -------
