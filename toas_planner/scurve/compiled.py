@@ -1133,10 +1133,7 @@ def woa_type1_loop(X: np.ndarray, fitness: np.ndarray, best_x: np.ndarray, best_
         for i in range(n):
             if status[i] == 1:
                 accepted += 1
-                cost = 0.0
-                for j in range(dim):
-                    cost += T[i, j] * weights[j]
-                fitness[i] = 1.0 / cost if cost > 0.0 else -np.inf
+                fitness[i] = _fitness(T, i, status, weights)
                 for j in range(dim):
                     X[i, j] = cand[i, j]
             if fitness[i] > fitness[top]:
