@@ -402,12 +402,13 @@ def test_skewed_seed_grid_is_compiled_with_the_python_seeds(v_start, v_end, monk
     loop = compiled.seed_grid_type1_loop
 
     def counted(*args):
-        calls.append(args[4])  # the skewed flag
-        return loop(*args)
+        code, evaluations = loop(*args)
+        calls.append((args[4], code))  # the skewed flag; 0: not declined
+        return code, evaluations
     monkeypatch.setattr(compiled, "seed_grid_type1_loop", counted)
     compiled_ev, python_ev, declined_ev = make(), make(), make()
     got = asymmetric._seeds_for_scales(problem, options, compiled_ev, scales, skewed=True)
-    assert calls == [True]
+    assert calls == [(True, 0)]
     with monkeypatch.context() as m:
         m.setattr(asymmetric, "_compiled_seed_grid", lambda *args: None)
         want = asymmetric._seeds_for_scales(problem, options, python_ev, scales, skewed=True)
@@ -435,10 +436,19 @@ def test_compiled_polish_equals_the_python_one(v_start, v_end, monkeypatch):
     # Seeds (feasible) and log-perturbed seeds (feasible or not).
     starts = list(seeds[:4]) + list(seeds[rng.integers(0, seeds.shape[0], 12)]
                                     * np.exp(rng.uniform(-0.2, 0.2, (12, 7))))
+    codes = []
+    loop = compiled.polish_type1_loop
+
+    def recorded(*args):
+        code, evaluations = loop(*args)
+        codes.append(code)
+        return code, evaluations
     moved = 0
     for x in starts:
         compiled_ev, python_ev = make(), make()
-        got = asymmetric._polish(np.array(x), compiled_ev, lower, upper, options)
+        with monkeypatch.context() as m:
+            m.setattr(compiled, "polish_type1_loop", recorded)
+            got = asymmetric._polish(np.array(x), compiled_ev, lower, upper, options)
         with monkeypatch.context() as m:
             m.setattr(asymmetric, "_compiled_polish", lambda *args: None)
             want = asymmetric._polish(np.array(x), python_ev, lower, upper, options)
@@ -446,6 +456,7 @@ def test_compiled_polish_equals_the_python_one(v_start, v_end, monkeypatch):
         assert compiled_ev.count == python_ev.count
         moved += not np.array_equal(want, x)
     assert moved > 0, "some polish must shorten its start"
+    assert 0 in codes, "the compiled loop itself must have polished (not only declined)"
     # A declined (undecided) compiled call: the Python polish, its count only.
     monkeypatch.setattr(compiled, "polish_type1_loop", lambda *args: (1, 99))
     declined_ev, python_ev = make(), make()
