@@ -28,6 +28,7 @@ that makes it exact and fast:
 import dataclasses
 import functools
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -205,13 +206,10 @@ class _Evaluator:
         # exp and cos by numpy, as maximize_woa forms them (elementwise).
         spiral_exp = np.exp(options.spiral_b * draws.ell)
         spiral_cos = np.cos(2.0 * np.pi * draws.ell)
-        zero, length, v_start, v_end, bounds, speed, rate = self._fixed
-        phase, fraction = self._sample_plan_arrays()
         code, best_fit, accepted = compiled.woa_type1_loop(
             X, fitness, best_x, float(fitness[best]), lower, upper, draws.r1, draws.r2,
             draws.p, spiral_exp, spiral_cos, np.ascontiguousarray(draws.partner, dtype=np.intp),
-            self.weights, zero, length, v_start, v_end, bounds, phase, fraction, *speed,
-            float(self.margin), *rate, 1.0 - self.constraint_margin)
+            self.weights, *self._population_arguments())
         if code:
             rng.bit_generator.state = state
             self.count = count
@@ -224,6 +222,21 @@ class _Evaluator:
                              int(accepted))
         best_x.setflags(write=False)
         return WoaResult(WoaStatus.SUCCESS, best_x, float(best_fit), evaluations, int(accepted))
+
+    def _population_arguments(self) -> tuple[Any, ...]:
+        """Return the arguments the compiled population loops share, in their order.
+
+        ``zero, length, v_start, v_end, bounds, phase, fraction``, the speed
+        limit's arrays, the margin, the rate table's arrays and the
+        constraint's bound: what ``compiled._fit_population`` takes after the
+        population (the WOA, seed grid and polish loops pass them on).
+        Only where the fit is compiled (``_fixed`` is not None).
+        """
+        assert self._fixed is not None
+        zero, length, v_start, v_end, bounds, speed, rate = self._fixed
+        phase, fraction = self._sample_plan_arrays()
+        return (zero, length, v_start, v_end, bounds, phase, fraction, *speed,
+                float(self.margin), *rate, 1.0 - self.constraint_margin)
 
     def _sample_plan_arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """Return the sample plan's (phase, fraction) arrays as the compiled loops take them."""
@@ -415,17 +428,11 @@ def _peak_speeds(problem: SegmentProblem, s_acc: np.ndarray,
     """
     if problem.profile_type is not ProfileType.TYPE_1 or not tables.HAVE_NUMBA:
         return None
-    from toas_planner.scurve import compiled
-
     lim = problem.limits
-    top = np.empty(s_acc.size)
-    state = np.empty(s_acc.size, dtype=np.int8)
     # The block limits formed as speed_range's callers form them (one product each).
-    compiled.peak_speed_loop(float(problem.length), float(problem.v_start),
-                             float(problem.v_end), float(lim.v_max), lim.a_acc_max * s_acc,
-                             lim.a_dec_max * s_dec, lim.j_max * s_acc, lim.j_max * s_dec,
-                             top, state)
-    return top, state
+    return time_optimal.type1_peak_speeds(problem, lim.v_max, lim.a_acc_max * s_acc,
+                                          lim.a_dec_max * s_dec, lim.j_max * s_acc,
+                                          lim.j_max * s_dec)
 
 
 def _seeds_for_scales(problem: SegmentProblem, options: AsymmetricOptions,
@@ -531,17 +538,14 @@ def _compiled_seed_grid(evaluator: _Evaluator, options: AsymmetricOptions, lo: n
         return None
     from toas_planner.scurve import compiled
 
-    zero, length, v_start, v_end, bounds, speed, rate = evaluator._fixed
-    phase, fraction = evaluator._sample_plan_arrays()
     n = lo.size
     best = np.empty((n, 7))
     have = np.zeros(n, dtype=bool)
     code, evaluations = compiled.seed_grid_type1_loop(
         np.array(lo, dtype=float), np.array(hi, dtype=float),
         _grid_fractions(int(options.seed_grid)), int(options.seed_rounds), bool(skewed),
-        np.ascontiguousarray(block, dtype=float), zero, length, v_start, v_end, bounds,
-        phase, fraction, *speed,
-        float(evaluator.margin), *rate, 1.0 - evaluator.constraint_margin, best, have)
+        np.ascontiguousarray(block, dtype=float), *evaluator._population_arguments(), best,
+        have)
     if code:
         return None
     evaluator.count += int(evaluations)
@@ -625,14 +629,11 @@ def _compiled_polish(x: np.ndarray, evaluator: _Evaluator, free: np.ndarray,
         return None
     from toas_planner.scurve import compiled
 
-    zero, length, v_start, v_end, bounds, speed, rate = evaluator._fixed
-    phase, fraction = evaluator._sample_plan_arrays()
     out = np.array(x, dtype=float)
     code, evaluations = compiled.polish_type1_loop(
         out, np.ascontiguousarray(free, dtype=np.intp), np.ascontiguousarray(steps, dtype=float),
-        int(sweeps), np.ascontiguousarray(evaluator.weights, dtype=float), zero, length,
-        v_start, v_end, bounds, phase, fraction, *speed, float(evaluator.margin), *rate,
-        1.0 - evaluator.constraint_margin)
+        int(sweeps), np.ascontiguousarray(evaluator.weights, dtype=float),
+        *evaluator._population_arguments())
     if code:
         return None
     evaluator.count += int(evaluations)

@@ -61,15 +61,11 @@ def speed_range(problem: "SegmentProblem", j_acc: float, j_dec: float,
     kind = problem.profile_type
     if kind is ProfileType.TYPE_1:
         if tables.HAVE_NUMBA and not _NUMPY_ONLY:
-            from toas_planner.scurve import compiled
-
             # max_peak_velocity's operations in one compiled call (the symmetric
             # baseline asks for ~10^3 a plan); scipy where it cannot decide.
-            top_c, state = np.empty(1), np.empty(1, dtype=np.int8)
-            compiled.peak_speed_loop(float(L), float(vs), float(ve), float(cap),
-                                     np.array([float(a_acc)]), np.array([float(a_dec)]),
-                                     np.array([float(j_acc)]), np.array([float(j_dec)]),
-                                     top_c, state)
+            top_c, state = type1_peak_speeds(
+                problem, cap, np.array([float(a_acc)]), np.array([float(a_dec)]),
+                np.array([float(j_acc)]), np.array([float(j_dec)]))
             if state[0] >= 0:
                 return (max(vs, ve), float(top_c[0])) if state[0] == 1 else None
         top = max_peak_velocity(L, vs, ve, cap, a_acc, a_dec, j_acc, j_dec)
@@ -137,6 +133,38 @@ def family_durations(problem: "SegmentProblem", p: npt.ArrayLike, j_acc: float |
                    + block_distance(v_peak, v_end, a_dec, j_dec))
     T[gap < -1e-12 * L, 3] = np.nan
     return T
+
+
+def type1_peak_speeds(problem: "SegmentProblem", v_cap: float, a_acc: np.ndarray,
+                      a_dec: np.ndarray, j_acc: np.ndarray, j_dec: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """Return the peak speeds of Type 1 block pairs (``compiled.peak_speed_loop``; needs numba).
+
+    Parameters
+    ----------
+    problem : SegmentProblem
+        Its length (m) and end speeds (m/s).
+    v_cap : float
+        Speed cap (m/s).
+    a_acc, a_dec, j_acc, j_dec : numpy.ndarray
+        (K,) block accelerations (m/s^2) and jerks (m/s^3) of each pair.
+
+    Returns
+    -------
+    top : numpy.ndarray
+        (K,) the peak speed (m/s) where ``state`` is 1.
+    state : numpy.ndarray
+        (K,) int8: 1 where the speed range is ``(max(v_start, v_end), top)``,
+        0 where no profile fits, -1 where :func:`max_peak_velocity` must decide.
+    """
+    from toas_planner.scurve import compiled
+
+    top = np.empty(a_acc.size)
+    state = np.empty(a_acc.size, dtype=np.int8)
+    compiled.peak_speed_loop(float(problem.length), float(problem.v_start),
+                             float(problem.v_end), float(v_cap), a_acc, a_dec, j_acc, j_dec,
+                             top, state)
+    return top, state
 
 
 def _rows(x: float | np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
