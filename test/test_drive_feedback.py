@@ -272,3 +272,29 @@ def test_open_loop_execute_without_joint_states_says_it_has_no_approach(
     assert status == GoalStatus.STATUS_SUCCEEDED and result.status == Result.STATUS_SUCCEEDED
     assert "+ approach 0.000 s" in result.message
     assert "; no approach move: no /joint_states received" in result.message
+
+
+def test_diagnostic_status_reads_a_snapshot_of_an_execution_other_threads_write():
+    """The status timer must not iterate the execution dict the streaming threads add to."""
+    from types import SimpleNamespace
+
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    from toas_planner.ros.planner_node import PlannerNode
+
+    class WrittenWhileRead(dict):
+        # Iterating it adds a key per item, as the stopping and bag threads
+        # did while a CI run's timer iterated: the dict changes size mid-loop.
+        def items(self):
+            for key, value in list(dict.items(self)):
+                self[f"{key}_late"] = "x"
+                yield key, value
+
+    execution = WrittenWhileRead(method="bla", samples=1716, stop="SIGTERM: stopping")
+    node = SimpleNamespace(_execution=execution, _streamer=SimpleNamespace(busy=True))
+    status = PlannerNode._diagnostic_status(node)
+    values = {kv.key: kv.value for kv in status.values}
+    assert values == {"busy": "true", "method": "bla", "samples": "1716",
+                      "stop": "SIGTERM: stopping"}
+    assert status.level == DiagnosticStatus.OK and status.message == "executing"
+    assert dict(execution) == {"method": "bla", "samples": 1716, "stop": "SIGTERM: stopping"}

@@ -710,6 +710,13 @@ class PlannerNode(Node):
         status = DiagnosticStatus(name="toas_planner: command streamer",
                                   hardware_id="toas_planner")
         execution = self._execution
+        if execution is not None:
+            # A snapshot: the streaming, stopping and bag threads add keys
+            # while this timer runs, and iterating the live dict raised
+            # "dictionary changed size during iteration" (a CI run: the node
+            # died after a SIGTERM stop). dict.copy is one C call, so it
+            # holds the interpreter lock throughout.
+            execution = execution.copy()
         busy = self._streamer.busy
         values = {"busy": str(busy).lower()}
         if execution is not None:
