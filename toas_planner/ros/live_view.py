@@ -146,6 +146,7 @@ def _make_node_class() -> "type[LiveViewNodeType]":
 
     from toas_planner.kinematics.robot import RobotModel
     from toas_planner.bags.message_definitions import message_class, message_definition_text
+    from toas_planner.ros.callback_guard import CallbackGuard
 
     latched_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                              reliability=ReliabilityPolicy.RELIABLE,
@@ -167,7 +168,8 @@ def _make_node_class() -> "type[LiveViewNodeType]":
             if not isinstance(every, int) or every < 1:
                 raise ValueError(f"tool_speed_every must be an integer >= 1, got {every!r}")
             self._every = every
-            self._context = foxglove.Context()
+            # Not self._context: that is rclpy's Node attribute (node.context).
+            self._foxglove_context = foxglove.Context()
             self._lock = threading.Lock()
             # topic -> (payload, log_time_ns) of the last message
             self._latched: dict[str, tuple[bytes, int]] = {}
@@ -178,20 +180,24 @@ def _make_node_class() -> "type[LiveViewNodeType]":
                     name=type_name, encoding="ros2msg",
                     data=message_definition_text(type_name).encode("utf-8"))
                 channel = foxglove.Channel(topic, schema=schema, message_encoding="cdr",
-                                           context=self._context)
+                                           context=self._foxglove_context)
                 self._channels[topic] = channel
             self._speed_channel = foxglove.Channel(TOOL_SPEED_TOPIC, schema=TOOL_SPEED_SCHEMA,
-                                                   context=self._context)
+                                                   context=self._foxglove_context)
             self._server = foxglove.start_server(name="toas_planner live view", host=HOST,
-                                                 port=port, context=self._context,
+                                                 port=port, context=self._foxglove_context,
                                                  server_listener=_Listener(self))
             self.port = self._server.port
             self._tool_speed = ToolSpeed(RobotModel.from_urdf())
             self._last_planned: bytes | None = None  # CDR of the last /joint_commands
             self._states_seen = 0
+            # A forwarder that raises is logged (throttled) and counted; the
+            # node goes on (rclpy would end it).
+            self.guard = CallbackGuard.for_node(self)
             for topic, type_name, latched in FORWARDED:
                 self.create_subscription(
-                    message_class(type_name), topic, self._forwarder(topic, latched),
+                    message_class(type_name), topic,
+                    self.guard.wrap(topic, self._forwarder(topic, latched)),
                     latched_qos if latched else stream_qos, raw=True)
             self._deserialize = deserialize_message
             self._joint_state = JointState

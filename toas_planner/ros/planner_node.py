@@ -30,7 +30,11 @@ Interfaces (declared in :mod:`toas_planner.interface_names`; docs/interfaces.md)
     200 Hz commands while executing, from a dedicated thread with absolute
     deadlines.
 ``/diagnostics``
-    The streamer's state after each execution and at 1 Hz.
+    The streamer's state after each execution and at 1 Hz, with
+    ``callback_errors`` (exceptions the node's timer, subscription and
+    service callbacks raised, each logged with its traceback, at most once
+    per 10 s per callback, and survived: :mod:`toas_planner.ros.callback_guard`)
+    and ``last_callback_error``.
 """
 
 import array
@@ -80,6 +84,7 @@ from toas_planner.resources import urdf_path  # noqa: E402
 from toas_planner.kinematics.robot import RobotModel  # noqa: E402
 from toas_planner import interface_names as ifn  # noqa: E402
 from toas_planner.ros import conversions, robot_topics  # noqa: E402
+from toas_planner.ros.callback_guard import CallbackGuard  # noqa: E402
 from toas_planner.ros.execute_action import ExecutePathServer  # noqa: E402
 from toas_planner.ros import interfaces as ifc  # noqa: E402
 from toas_planner.ros.polled import polled_subscription, take  # noqa: E402
@@ -329,7 +334,11 @@ class PlannerNode(Node):
         self._deferred: dict[int, _PlanJob] = {}  # id(response) -> job until its header is known
         self._pending_jobs = 0  # queued, waiting for the header, or planning
         self._closing = False
-        self._plan_service = ifc.service(
+        # Every timer, subscription and service callback is guarded: one that
+        # raises is logged (throttled) and counted (callback_errors in
+        # /diagnostics), and the executor goes on instead of ending the node.
+        self._guard = CallbackGuard.for_node(self)
+        self._plan_service = self._guard.service(
             self, ifn.PLAN, self._on_plan,
             qos_profile=_service_qos(self.config.plan_queue_depth),
             callback_group=self._plan_group)
@@ -343,13 +352,14 @@ class PlannerNode(Node):
         self._planning_thread = threading.Thread(target=self._planning_loop,
                                                  name="toas_planning", daemon=True)
         self._planning_thread.start()
-        ifc.service(self, ifn.STOP, self._on_stop, callback_group=self._other_group)
-        ifc.subscription(self, ifn.SPEED_SCALE, self._on_speed_scale,
-                         callback_group=self._other_group)
-        ifc.service(self, ifn.HALT, self._on_halt, callback_group=self._other_group)
+        self._guard.service(self, ifn.STOP, self._on_stop, callback_group=self._other_group)
+        self._guard.subscription(self, ifn.SPEED_SCALE, self._on_speed_scale,
+                                 callback_group=self._other_group)
+        self._guard.service(self, ifn.HALT, self._on_halt, callback_group=self._other_group)
         self._run: StreamRun | None = None  # the streaming run: arrays, limits, stop profile
         self._stop_lock = threading.Lock()
-        self.create_timer(1.0, self._publish_diagnostics, callback_group=self._other_group)
+        self._guard.timer(self, 1.0, self._publish_diagnostics, "diagnostics timer",
+                          callback_group=self._other_group)
         self._streamer = PeriodicStreamer(self.config.sample_period,
                                           realtime_priority=STREAM_PRIORITY)
         self._feedback_thread = threading.Thread(target=self._feedback_loop,
@@ -718,7 +728,7 @@ class PlannerNode(Node):
             # holds the interpreter lock throughout.
             execution = execution.copy()
         busy = self._streamer.busy
-        values = {"busy": str(busy).lower()}
+        values = {"busy": str(busy).lower(), **dict(self._guard.diagnostic_values())}
         if execution is not None:
             values.update({k: str(v) for k, v in execution.items() if k != "report"})
             report = execution.get("report")

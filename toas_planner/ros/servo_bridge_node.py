@@ -13,7 +13,9 @@ cyclic synchronous position mode) for the rest of the system:
   same stamp; ``/robot_description`` and ``/tf_static`` once, latched; off
   with ``publish_tf: false``; ``tf_rate_hz`` sets how often, on every n-th
   joint state) and ``/diagnostics``
-  (diagnostic_msgs/DiagnosticArray, one status per drive) at 10 Hz;
+  (diagnostic_msgs/DiagnosticArray, one status per drive) at 10 Hz, each
+  status with the node's ``callback_errors`` (exceptions its callbacks
+  raised, logged and survived: :mod:`toas_planner.ros.callback_guard`);
 * services ``~/enable``, ``~/disable``, ``~/reset_fault`` (std_srvs/Trigger),
   each answering once the drives got there or with the reason they did not.
 
@@ -43,7 +45,7 @@ import math
 import sys
 import time
 import xml.etree.ElementTree as ET
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any, cast
 
 from toas_planner.ros.node_main import run_node
@@ -251,7 +253,8 @@ def _state_level(drive: "DriveDiagnostics") -> bytes:
 
 def diagnostics_message(snapshot: "BridgeSnapshot", stamp: "Time",
                         runner_stats: "RunnerStats | None" = None,
-                        origin_ns: int = 0) -> "DiagnosticArray":
+                        origin_ns: int = 0,
+                        node_values: "Sequence[tuple[str, str]]" = ()) -> "DiagnosticArray":
     """Build the ``/diagnostics`` message of a bridge snapshot.
 
     Parameters
@@ -263,6 +266,9 @@ def diagnostics_message(snapshot: "BridgeSnapshot", stamp: "Time",
     origin_ns : int
         System time (ns) of servo time 0, to turn stream stamps back into
         ROS time.
+    node_values : sequence of (str, str)
+        The node's own ``(key, value)`` pairs, appended to every status
+        (the callback guard's ``callback_errors``, ``last_callback_error``).
 
     Returns
     -------
@@ -276,7 +282,8 @@ def diagnostics_message(snapshot: "BridgeSnapshot", stamp: "Time",
         ``commands_skipped``, ``commands_late`` (missed frames),
         ``stream_start_ns`` (stamp of the current stream's first command, 0
         before any), ``stream_commands_applied``, ``stream_commands_late``,
-        ``servo_cycle``, ``servo_time_ns`` (servo time reached, ROS time).
+        ``servo_cycle``, ``servo_time_ns`` (servo time reached, ROS time),
+        then ``runner_stats``' and ``node_values``.
     """
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
@@ -317,6 +324,7 @@ def diagnostics_message(snapshot: "BridgeSnapshot", stamp: "Time",
         if runner_stats is not None:
             values.append(("servo_late_cycles", str(runner_stats.late_cycles)))
             values.append(("servo_max_lateness_s", repr(runner_stats.max_lateness_s)))
+        values.extend(node_values)
         status.values = [KeyValue(key=k, value=v) for k, v in values]
         msg.status.append(status)
     return msg
@@ -347,6 +355,7 @@ def _make_node_class() -> "type[ServoBridgeNodeType]":
 
     from toas_planner import interface_names as ifn
     from toas_planner.ros import interfaces as ifc
+    from toas_planner.ros.callback_guard import CallbackGuard
     from toas_planner.ros.robot_topics import RobotStatePublisher
     from toas_planner.servo.bridge import PeriodicRunner, ServoBridge
 
@@ -376,6 +385,12 @@ def _make_node_class() -> "type[ServoBridgeNodeType]":
             self._diag_pub = ifc.publisher(self, ifn.DIAGNOSTICS)
             # Same policies as the 200 Hz publishers (reliable, volatile), a
             # deeper queue: 0.5 s of commands survive a stalled executor.
+            # Every timer, subscription and service callback is guarded: one
+            # that raises is logged (throttled) and counted (callback_errors
+            # in /diagnostics), and the node goes on instead of ending.
+            self._guard = CallbackGuard.for_node(self)
+            # dc: the servo thread calls it (an exception would end that thread).
+            self._guarded_command = self._guard.wrap(ifn.JOINT_COMMANDS.name, self._on_command)
             self._command_node: Node | None = None
             if self._dc:
                 # dc: the servo thread takes the commands from the DDS reader
@@ -389,16 +404,18 @@ def _make_node_class() -> "type[ServoBridgeNodeType]":
                 # commands for good.
                 self._command_node = Node("servo_bridge_commands", context=self.context)
                 self._command_sub = ifc.subscription(self._command_node, ifn.JOINT_COMMANDS,
-                                                     self._on_command, depth=DC_COMMAND_DEPTH)
+                                                     self._guarded_command,
+                                                     depth=DC_COMMAND_DEPTH)
             else:
-                ifc.subscription(self, ifn.JOINT_COMMANDS, self._on_command,
+                ifc.subscription(self, ifn.JOINT_COMMANDS, self._guarded_command,
                                  depth=COMMAND_QUEUE_DEPTH)
-            ifc.subscription(self, ifn.FORWARD_COMMANDS, self._on_forward_command,
-                             depth=COMMAND_QUEUE_DEPTH)
-            ifc.service(self, ifn.ENABLE, self._on_enable)
-            ifc.service(self, ifn.DISABLE, self._on_disable)
-            ifc.service(self, ifn.RESET_FAULT, self._on_reset_fault)
-            self.create_timer(1.0 / settings["diagnostics_rate_hz"], self._publish_diagnostics)
+            self._guard.subscription(self, ifn.FORWARD_COMMANDS, self._on_forward_command,
+                                     depth=COMMAND_QUEUE_DEPTH)
+            self._guard.service(self, ifn.ENABLE, self._on_enable)
+            self._guard.service(self, ifn.DISABLE, self._on_disable)
+            self._guard.service(self, ifn.RESET_FAULT, self._on_reset_fault)
+            self._guard.timer(self, 1.0 / settings["diagnostics_rate_hz"],
+                              self._publish_diagnostics, "diagnostics timer")
             # /robot_description, /tf_static once; /tf from each joint state.
             self._robot_state: RobotStatePublisher | None = None
             if settings["publish_tf"]:
@@ -451,7 +468,7 @@ def _make_node_class() -> "type[ServoBridgeNodeType]":
                     taken = sub.handle.take_message(sub.msg_type, sub.raw)
                 if taken is None:
                     break
-                self._on_command(*taken)
+                self._guarded_command(*taken)
             # Cycles up to dc_buffer_s behind the system clock: commands sent
             # on time have arrived by then, even if this process stalled.
             self.bridge.run_until(self._servo_time_s(time.time_ns()) - self._dc_buffer_s)
@@ -551,7 +568,8 @@ def _make_node_class() -> "type[ServoBridgeNodeType]":
         def _publish_diagnostics(self) -> None:
             msg = diagnostics_message(self.bridge.snapshot(),
                                       self.get_clock().now().to_msg(), self.servo.stats,
-                                      origin_ns=self._origin_ns)
+                                      origin_ns=self._origin_ns,
+                                      node_values=self._guard.diagnostic_values())
             self._diag_pub.publish(msg)
             if self.servo.error is not None:
                 self.get_logger().error(f"servo thread stopped: {self.servo.error!r}")
