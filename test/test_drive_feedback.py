@@ -290,11 +290,14 @@ def test_diagnostic_status_reads_a_snapshot_of_an_execution_other_threads_write(
                 self[f"{key}_late"] = "x"
                 yield key, value
 
+    from toas_planner.ros.callback_guard import CallbackGuard
+
     execution = WrittenWhileRead(method="bla", samples=1716, stop="SIGTERM: stopping")
-    node = SimpleNamespace(_execution=execution, _streamer=SimpleNamespace(busy=True))
+    node = SimpleNamespace(_execution=execution, _streamer=SimpleNamespace(busy=True),
+                           _guard=CallbackGuard(SimpleNamespace(error=print)))
     status = PlannerNode._diagnostic_status(node)
     values = {kv.key: kv.value for kv in status.values}
-    assert values == {"busy": "true", "method": "bla", "samples": "1716",
-                      "stop": "SIGTERM: stopping"}
+    assert values == {"busy": "true", "callback_errors": "0", "last_callback_error": "",
+                      "method": "bla", "samples": "1716", "stop": "SIGTERM: stopping"}
     assert status.level == DiagnosticStatus.OK and status.message == "executing"
     assert dict(execution) == {"method": "bla", "samples": 1716, "stop": "SIGTERM: stopping"}
