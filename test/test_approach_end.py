@@ -121,3 +121,76 @@ def test_pieces_braking_to_rest_at_corners_plan_with_at_most_three_repairs():
     assert result.diagnostics.repair_iterations <= 3
     assert result.diagnostics.violations == 0
     assert result.trajectory.duration <= 17.070 + 1e-9
+
+
+class _WavyPath:
+    """q_k(s) = c_k sin(w_k s + p_k): q' and q'' change along the braking block."""
+
+    def __init__(self, c, w, p, length):
+        self.c, self.w, self.p = (np.asarray(x, dtype=float) for x in (c, w, p))
+        self.s_nodes = np.array([0.0, length])
+
+    def q(self, s, order=0):
+        u = np.atleast_1d(np.asarray(s, dtype=float))[:, None] * self.w + self.p
+        if order == 0:
+            return self.c * np.sin(u)
+        if order == 1:
+            return self.c * self.w * np.cos(u)
+        return -self.c * self.w ** 2 * np.sin(u)
+
+
+def _every_scale_approach_speed(s_end, v_end, length, a_max, j_max, ratio, limit):
+    """approach_speed as first written: every scale bisected in all 12 steps."""
+    f = np.asarray(APPROACH_SCALES, dtype=float)
+    a, j = f * a_max, f * j_max
+    lo = np.full(f.size, float(v_end))
+    hi = np.array([max_reachable_speed(v_end, length, ai, ji) for ai, ji in zip(a, j)])
+
+    def fits(v0):
+        x, v, acc = braking_block(v0, v_end, a, j)
+        r = ratio((s_end - x[:, -1:] + x).ravel(), v.ravel(), acc.ravel())
+        return np.all(r.reshape(x.shape) <= limit, axis=1)
+
+    ok = fits(hi)
+    if ok[0]:
+        return float(hi[0])
+    lo[ok] = hi[ok]
+    for _ in range(12):
+        mid = np.where(ok, hi, 0.5 * (lo + hi))
+        good = fits(mid)
+        lo = np.where(good, mid, lo)
+        hi = np.where(good, hi, mid)
+    return float(np.max(lo))
+
+
+def test_the_approach_speed_is_that_of_bisecting_every_scale():
+    # The bisection drops the scales that can no longer give the largest
+    # speed; the answer must be the same number (seeded random problems).
+    rng = np.random.default_rng(11)
+    same = 0
+    for _ in range(60):
+        path = _WavyPath(rng.uniform(0.2, 2.0, 3), rng.uniform(1.0, 40.0, 3),
+                         rng.uniform(0.0, 6.3, 3), 1.0)
+        limits = SimpleNamespace(velocity=rng.uniform(0.5, 3.0, 3),
+                                 acceleration=rng.uniform(0.5, 6.0, 3))
+        ratio = joint_ratio(path, limits)
+        args = (float(rng.uniform(0.3, 1.0)), float(rng.choice([0.0, rng.uniform(0.0, 0.1)])),
+                float(rng.uniform(0.01, 0.2)), float(rng.uniform(0.3, 3.0)),
+                float(rng.uniform(2.0, 60.0)), ratio, 0.98)
+        got = approach_speed(*args)
+        assert got == _every_scale_approach_speed(*args)
+        same += got > args[1]
+    assert same > 20  # most cases found a block above the end speed
+
+
+def test_the_memo_of_the_caps_gives_the_same_caps_and_is_asked_first():
+    problem = _problem([0.0, 0.2, 0.25], a_max=1.0, j_max=10.0, v_end=0.1)
+    memo: dict = {}
+    caps = end_approach_caps(problem, memo)
+    assert np.array_equal(caps, end_approach_caps(problem))
+    assert list(memo.values()) == [caps[1]]
+    # Another problem ending in the same segment reads the memo.
+    key = next(iter(memo))
+    memo[key] = 0.123
+    assert end_approach_caps(_problem([0.0, 0.1, 0.2, 0.25], 1.0, 10.0, 0.1), memo)[2] == 0.123
+    assert end_approach_caps(_problem([0.0, 0.21, 0.25], 1.0, 10.0, 0.1), memo)[1] != 0.123

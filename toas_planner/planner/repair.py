@@ -217,7 +217,9 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
                         max_iterations: int, require_feasible: bool = True,
                         local_backoff: bool = False,
                         raise_boundaries: bool = False,
-                        approach_end: bool = False) -> ScheduledMotion:
+                        approach_end: bool = False,
+                        approach_memo: Optional[dict[tuple[float, ...], float]] = None
+                        ) -> ScheduledMotion:
     """Run schedule -> 5 ms samples -> verification, repairing violations.
 
     Parameters
@@ -246,6 +248,9 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
         block can take down to ``v_end`` within the last segment under the
         joint limits (:func:`end_approach_caps`), instead of what the
         end-effector deceleration of the boundary scans allows.
+    approach_memo : dict, optional
+        For ``approach_end``: the caps already found for this problem's
+        joint path and limits (see :func:`end_approach_caps`), filled in.
 
     Returns
     -------
@@ -257,7 +262,8 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
     a_acc = np.full(m, problem.a_max)
     a_dec = np.full(m, problem.a_max)
     caps = _SpeedCaps(vlc.s, problem.boundaries_s)
-    approach = end_approach_caps(problem) if approach_end else np.full(m + 1, np.inf)
+    approach = (end_approach_caps(problem, approach_memo) if approach_end
+                else np.full(m + 1, np.inf))
     backoff = np.ones(m + 1)
     # Upper bounds of boundary speeds found by the local back-off search.
     ceiling = np.full(m + 1, np.inf)
@@ -354,7 +360,8 @@ def joint_ratio(joint_path: JointPath, limits: JointLimits
     return ratio
 
 
-def end_approach_caps(problem: ScheduleProblem) -> np.ndarray:
+def end_approach_caps(problem: ScheduleProblem,
+                      memo: Optional[dict[tuple[float, ...], float]] = None) -> np.ndarray:
     """Return (M+1,) caps of the boundary speeds from the braking before the path's end (m/s).
 
     The boundary scans let the last segment brake to ``v_end`` at the
@@ -369,15 +376,27 @@ def end_approach_caps(problem: ScheduleProblem) -> np.ndarray:
     blocks under the joint limits, :data:`APPROACH_MARGIN` below them);
     every other entry is inf, and so is every entry with a single segment
     (its start is the path's start speed).
+
+    ``memo`` (optional) keeps the cap per last segment, end speed and
+    end-effector limits for problems on the same joint path and joint
+    limits: TOAS's three schedules of one path often end in the same
+    segment (the cap was ~3 % of a plan's CPU, asked once per schedule).
     """
     b = problem.boundaries_s
     m = b.size - 1
     caps = np.full(m + 1, np.inf)
     if m < 2:
         return caps
-    ratio = joint_ratio(problem.joint_path, problem.limits)
-    caps[m - 1] = approach_speed(float(b[m]), float(problem.v_end), float(b[m] - b[m - 1]),
-                                 problem.a_max, problem.j_max, ratio, 1.0 - APPROACH_MARGIN)
+    key = (float(b[m]), float(problem.v_end), float(b[m] - b[m - 1]), float(problem.a_max),
+           float(problem.j_max))
+    if memo is None or key not in memo:
+        ratio = joint_ratio(problem.joint_path, problem.limits)
+        cap = approach_speed(*key, ratio, 1.0 - APPROACH_MARGIN)
+        if memo is None:
+            caps[m - 1] = cap
+            return caps
+        memo[key] = cap
+    caps[m - 1] = memo[key]
     return caps
 
 

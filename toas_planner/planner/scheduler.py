@@ -295,7 +295,9 @@ class SegmentScheduler(Scheduler):
     def schedule_on(self, problem: SchedulingProblem, boundaries: np.ndarray,
                     caps: Optional[np.ndarray] = None,
                     segmentation_s: float = 0.0,
-                    factory: Optional[SegmentPlannerFactory] = None) -> MethodOutcome:
+                    factory: Optional[SegmentPlannerFactory] = None,
+                    approach_memo: Optional[dict[tuple[float, ...], float]] = None
+                    ) -> MethodOutcome:
         """Schedule, sample, verify and (if feasible by construction) repair on given segments.
 
         Parameters
@@ -309,6 +311,10 @@ class SegmentScheduler(Scheduler):
             Seconds spent finding the boundaries (reported as a stage time).
         factory : SegmentPlannerFactory, optional
             The per-segment planner; defaults to :meth:`segment_planner`.
+        approach_memo : dict, optional
+            Shared by schedules of the same problem: the caps before the
+            path's end already found (see
+            :func:`~toas_planner.planner.repair.end_approach_caps`).
         """
         factory = self.segment_planner(problem) if factory is None else factory
         strict = self.feasible_by_construction
@@ -322,7 +328,8 @@ class SegmentScheduler(Scheduler):
                                       require_feasible=strict,
                                       local_backoff=self.local_backoff,
                                       raise_boundaries=self.raise_boundaries,
-                                      approach_end=self.approach_end)
+                                      approach_end=self.approach_end,
+                                      approach_memo=approach_memo)
         times = {"segmentation": segmentation_s,
                  "woa": outcome.timings.get("woa", 0.0),
                  "output": outcome.timings.get("output", 0.0)}

@@ -376,7 +376,9 @@ class ToasScheduler(ToasPaperScheduler):
         # problem only, and building it was ~0.2 s of a diamond plan.
         constraint = _joint_constraint(problem)
         f_paper = self.segment_planner(problem, constraint)
-        paper = self.schedule_on(problem, critical, None, t1 - t0, f_paper)
+        # The cap before the path's end, per last segment (the same for most).
+        approach: dict[tuple[float, ...], float] = {}
+        paper = self.schedule_on(problem, critical, None, t1 - t0, f_paper, approach)
         if boundaries.size == critical.size:  # nothing split: the same schedule
             return paper
         f_split = self.segment_planner(problem, constraint)
@@ -385,13 +387,13 @@ class ToasScheduler(ToasPaperScheduler):
         # seed and, where the speeds are the same, from its memo (the split
         # schedule's CPU -15 % on the suite subset).
         by_stretch = _delegating_factory(critical, boundaries, f_paper, f_split)
-        split = self.schedule_on(problem, boundaries, caps, 0.0, by_stretch)
+        split = self.schedule_on(problem, boundaries, caps, 0.0, by_stretch, approach)
         outcomes = [paper, split]
         if paper.ok and split.ok and paper.motion is not None and split.motion is not None:
             mixed = _mixed_boundaries(critical, boundaries, caps, paper.motion, split.motion)
             if mixed is not None:
                 outcomes.append(self.schedule_on(problem, mixed[0], mixed[1], 0.0,
-                                                 by_stretch))
+                                                 by_stretch, approach))
         feasible = [o for o in outcomes if o.ok]
         # min() keeps the first of equal durations: the paper's, then the split one.
         best = min(feasible, key=_duration) if feasible else paper
