@@ -48,9 +48,10 @@ from toas_planner.scurve.result import SCurveResult, SCurveStatus
 from toas_planner.scurve.options import AsymmetricOptions, load_options
 from toas_planner.scurve.tables import InterpolatedSpeedLimit
 
-#: Samples of the speed limit per segment that key the reuse of a segment's
-#: result (denser than the repair's narrowest speed cap, 2 x 2 mm, on any
-#: segment shorter than ~1 m).
+#: Samples of the speed limit per segment that set its speed cap and its dip
+#: test (``v_here``), and key the reuse of a segment's result where the limit
+#: is not an :class:`InterpolatedSpeedLimit` (whose key is exact, see
+#: :func:`_limit_key`).
 _MEMO_SAMPLES = 1025
 
 #: Relative excess of a chained start speed over the brakeable one that is
@@ -156,29 +157,35 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
     fallbacks: dict[tuple[Any, ...], SegmentResult] = {}
 
     def factory(v_lim_fn: SpeedLimitFn, boundaries_s: np.ndarray) -> SegmentPlanner:
-        def key_of(i: int, length: float, v_start: float, v_end: float, a_acc: float,
-                   a_dec: float) -> tuple[tuple[Any, ...], np.ndarray]:
+        def v_here_of(i: int, length: float) -> np.ndarray:
             x = np.linspace(0.0, length, _MEMO_SAMPLES)
-            v_here = v_lim_fn(boundaries_s[i] + x)
-            return (int(i), float(boundaries_s[i]), float(length), float(v_start), float(v_end),
-                    float(a_acc), float(a_dec), np.asarray(v_here, dtype=float).tobytes()), v_here
+            return np.asarray(v_lim_fn(boundaries_s[i] + x), dtype=float)
+
+        def key_of(i: int, length: float, v_start: float, v_end: float, a_acc: float,
+                   a_dec: float) -> tuple[Any, ...]:
+            s0 = float(boundaries_s[i])
+            limit = (_limit_key(v_lim_fn, s0, float(length))
+                     if isinstance(v_lim_fn, InterpolatedSpeedLimit)
+                     else v_here_of(i, length).tobytes())
+            return (int(i), s0, float(length), float(v_start), float(v_end), float(a_acc),
+                    float(a_dec), limit)
 
         def plan_segment(i: int, length: float, v_start: float, v_end: float, a_acc: float,
                          a_dec: float) -> SegmentResult:
-            key, v_here = key_of(i, length, v_start, v_end, a_acc, a_dec)
+            key = key_of(i, length, v_start, v_end, a_acc, a_dec)
             if key not in memo:
                 memo[key] = _plan(key, i, boundaries_s[i], length, v_start, v_end, a_acc,
-                                  a_dec, v_here)
+                                  a_dec, v_here_of(i, length))
             return memo[key]
 
         def plannable(i: int, length: float, v_start: float, v_end: float, a_acc: float,
                       a_dec: float) -> bool:
-            key, v_here = key_of(i, length, v_start, v_end, a_acc, a_dec)
+            key = key_of(i, length, v_start, v_end, a_acc, a_dec)
             if key in memo:
                 return memo[key].ok
             if key not in probed:
                 probed[key] = _plannable(key, i, boundaries_s[i], length, v_start, v_end,
-                                         a_acc, a_dec, v_here)
+                                         a_acc, a_dec, v_here_of(i, length))
             return probed[key]
 
         def _limits(s0: float, length: float, v_start: float, v_end: float, a_acc: float,
@@ -263,6 +270,33 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
             return woa
         return SegmentSearch(plan_segment, plannable)
     return factory
+
+
+def _limit_key(limit: InterpolatedSpeedLimit, s0: float, length: float) -> tuple[Any, ...]:
+    """Return what fixes ``limit`` on the segment ``[s0, s0 + length]`` exactly.
+
+    The limit is linear between its nodes, so on the segment it is fixed by
+    the nodes inside and the two that bracket it (the last at or before the
+    start, the first at or after the end; the first or last node where the
+    segment reaches beyond them, as ``numpy.interp`` holds the end values).
+    The bracketing nodes rather than the end values: ``numpy.interp`` and the
+    compiled interpolation compute a value from the two nodes of its
+    interval, so equal keys give every evaluation on the segment (``v_here``,
+    the sampled checks) bit for bit. The 1025 samples that keyed a segment
+    before could agree for two limits that differ between them (a cap
+    between two samples on a segment over ~1 m).
+
+    Returns
+    -------
+    tuple
+        ``(offset, s nodes (bytes), v nodes (bytes))``.
+    """
+    s, v = limit.s, limit.v
+    a = limit.offset + s0
+    b = limit.offset + (s0 + length)
+    lo = max(int(np.searchsorted(s, a, "right")) - 1, 0)
+    hi = min(int(np.searchsorted(s, b, "left")), s.size - 1)
+    return limit.offset, s[lo:hi + 1].tobytes(), v[lo:hi + 1].tobytes()
 
 
 def _dip_below_both_ends(length: float, v_start: float, v_end: float, v_cap: float,
