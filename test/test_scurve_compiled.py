@@ -752,4 +752,9 @@ def test_the_seed_grids_pairs_and_fractions_are_formed_once_as_before():
     assert pairs == tuple((a, b) for a in skew for b in skew)  # outer: the first scale
     assert asymmetric._grid_pairs(tuple(skew)) is pairs
     frac = asymmetric._grid_fractions(10)
-    assert np.array_equal(frac, np.linspace(0.0, 1.0, 10)) and frac.flags.writeable
+    assert np.array_equal(frac, np.linspace(0.0, 1.0, 10))
+    # One array shared by every search: read-only, so no caller can change the others'.
+    assert asymmetric._grid_fractions(10) is frac and not frac.flags.writeable
+    with pytest.raises(ValueError, match="read-only"):
+        frac[1] = 0.5
+    assert np.array_equal(asymmetric._grid_fractions(10), np.linspace(0.0, 1.0, 10))

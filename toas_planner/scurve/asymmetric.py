@@ -554,12 +554,14 @@ def _compiled_seed_grid(evaluator: _Evaluator, options: AsymmetricOptions, lo: n
 
 @functools.lru_cache(maxsize=8)
 def _grid_fractions(points: int) -> np.ndarray:
-    """Return ``numpy.linspace(0, 1, points)`` (the seed grid's fractions; not to be written).
+    """Return ``numpy.linspace(0, 1, points)``, shape (points,): the seed grid's fractions.
 
-    Writable, as the compiled loops were compiled for (a read-only array is
-    another argument type to numba).
+    One cached array shared by every search, so read-only (a write raises);
+    ``compiled.warm_up`` compiles the seed grid loop for a read-only one.
     """
-    return np.linspace(0.0, 1.0, points)
+    frac = np.linspace(0.0, 1.0, points)
+    frac.setflags(write=False)
+    return frac
 
 
 def _bounds(problem: SegmentProblem, seeds: np.ndarray, weights: np.ndarray,

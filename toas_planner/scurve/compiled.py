@@ -1370,8 +1370,10 @@ def warm_up() -> None:
     knots = np.ones(7)
     knots.setflags(write=False)  # a profile's own arrays are read-only
     profile_knots(knots, knots, 0.0)
+    frac = np.linspace(0.0, 1.0, 2)
+    frac.setflags(write=False)  # asymmetric._grid_fractions is read-only
     for skewed, width in ((False, 4), (True, 6)):  # one compiled form for both
-        seed_grid_type1_loop(one + 0.0, one + 1.0, np.linspace(0.0, 1.0, 2), 1, skewed,
+        seed_grid_type1_loop(one + 0.0, one + 1.0, frac, 1, skewed,
                              np.ones((1, width)), np.zeros(0, dtype=np.intp), 1.0, 0.0,
                              0.0, (0.0,) * 11, np.zeros(1, dtype=np.intp), one, True, 0.0,
                              nodes, nodes, 0.0, 0.0, True, 0.0, 0.0, 1.0, 2, table, 1, 1.0,
