@@ -561,6 +561,50 @@ def test_compiled_peak_speed_equals_max_peak_velocity_for_any_floats(case):
         assert got == want, (length, vs, ve, cap, aa, ad, ja, jd)
 
 
+def test_compiled_peak_speed_equals_max_peak_velocity_at_zero_acceleration():
+    # A block of zero acceleration never changes the speed: its distance is
+    # infinite (the compiled loop's numpy divisions), so a profile fits only
+    # where that block has nothing to do. The Python reference divided by
+    # zero (ZeroDivisionError); it now divides as the loop does, no warning.
+    import warnings
+
+    from toas_planner.scurve.transitions import max_peak_velocity
+
+    cases = [(length, vs, ve, 1.0, aa, ad, 10.0, 10.0)
+             for length in (0.0, 0.01, 1.0)
+             for vs, ve in ((0.0, 0.0), (0.2, 0.2), (0.0, 0.3), (0.3, 0.1), (0.5, 0.5))
+             for aa, ad in ((0.0, 0.0), (0.0, 2.0), (2.0, 0.0), (-0.0, 2.0))]
+    answers = set()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for length, vs, ve, cap, aa, ad, ja, jd in cases:
+            top, state = np.empty(1), np.empty(1, dtype=np.int8)
+            compiled.peak_speed_loop(length, vs, ve, cap, np.array([aa]), np.array([ad]),
+                                     np.array([ja]), np.array([jd]), top, state)
+            assert state[0] >= 0  # the loop decides every one itself
+            got = None if state[0] == 0 else float(top[0])
+            want = max_peak_velocity(length, vs, ve, cap, aa, ad, ja, jd)
+            assert got == want, (length, vs, ve, aa, ad, got, want)
+            answers.add(got)
+    # Both kinds occur: none fits (a speed change a zero-acceleration block
+    # would have to make), and the end speed (the other block makes it).
+    assert None in answers and {0.0, 0.2, 0.3, 0.5} <= answers
+
+
+def test_the_peak_speed_references_divide_by_zero_as_numpy():
+    from toas_planner.scurve import transitions
+
+    inf = float("inf")
+    with np.errstate(all="ignore"):
+        for x, y in ((1.0, 0.0), (-1.0, 0.0), (1.0, -0.0), (0.0, 0.0), (float("nan"), 0.0),
+                     (3.0, 2.0), (inf, 0.0)):
+            want = float(np.float64(x) / np.float64(y))
+            got = transitions._quotient(x, y)
+            assert got == want or (got != got and want != want), (x, y, got, want)
+    assert transitions._block_distance_float(0.0, 0.3, 0.0, 10.0) == inf
+    assert transitions._block_distance_float(0.2, 0.2, 0.0, 10.0) == 0.0
+
+
 @pytest.mark.parametrize("v_start,v_end", [(0.05, 0.1), (0.0, 0.0), (0.2, 0.2), (0.3, 0.0)])
 def test_compiled_type1_fit_equals_the_numpy_one(v_start, v_end, monkeypatch):
     problem = _problem(ProfileType.TYPE_1, v_start, v_end)

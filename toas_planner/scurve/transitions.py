@@ -101,14 +101,17 @@ def max_peak_velocity(length: float, v_start: float, v_end: float, v_cap: float,
         return None
     # Both blocks acceleration-saturated: distance is quadratic in v_peak.
     # Squares as products: ``x ** 2`` is libm's pow, which is not always
-    # correctly rounded (and compiled.peak_speed_loop forms x * x).
-    qa = 0.5 / a_acc + 0.5 / a_dec
-    qb = 0.5 * a_acc / j_acc + 0.5 * a_dec / j_dec
-    qc = (-(v_start * v_start) / (2 * a_acc) + v_start * a_acc / (2 * j_acc)
-          - (v_end * v_end) / (2 * a_dec) + v_end * a_dec / (2 * j_dec) - length)
-    disc = qb * qb - 4 * qa * qc
+    # correctly rounded (and compiled.peak_speed_loop forms x * x). Divisions
+    # as the compiled loop's (numpy's): by zero an infinity or NaN, not an
+    # exception (a zero acceleration: that block's speed change never ends).
+    L = float(length)
+    qa = _quotient(0.5, aa) + _quotient(0.5, ad)
+    qb = _quotient(0.5 * aa, ja) + _quotient(0.5 * ad, jd)
+    qc = (_quotient(-(vs * vs), 2.0 * aa) + _quotient(vs * aa, 2.0 * ja)
+          - _quotient(ve * ve, 2.0 * ad) + _quotient(ve * ad, 2.0 * jd) - L)
+    disc = qb * qb - 4.0 * qa * qc
     if disc >= 0.0:
-        vp = (-qb + np.sqrt(disc)) / (2 * qa)
+        vp = _quotient(-qb + math.sqrt(disc), 2.0 * qa)
         if (v_low <= vp <= v_cap and (vp - v_start) * j_acc >= a_acc * a_acc
                 and (vp - v_end) * j_dec >= a_dec * a_dec):
             return float(vp)
@@ -118,13 +121,27 @@ def max_peak_velocity(length: float, v_start: float, v_end: float, v_cap: float,
 
 
 def _block_distance_float(v0: float, v1: float, a_max: float, j_max: float) -> float:
-    """:func:`block_distance` of Python floats, operation for operation (same bits)."""
+    """:func:`block_distance` of Python floats, operation for operation (same bits).
+
+    A division by zero gives numpy's infinity or NaN (as the compiled
+    ``_block_distance``), not an exception.
+    """
     dv = abs(v1 - v0)
     if dv * j_max > a_max * a_max:
-        t1, t2 = a_max / j_max, dv / a_max - a_max / j_max
+        t1 = a_max / j_max if j_max else _quotient(a_max, j_max)
+        t2 = (dv / a_max if a_max else _quotient(dv, a_max)) - t1
     else:
-        t1, t2 = math.sqrt(dv / j_max), 0.0
+        t1, t2 = math.sqrt(dv / j_max if j_max else _quotient(dv, j_max)), 0.0
     return 0.5 * (v0 + v1) * (2.0 * t1 + t2)
+
+
+def _quotient(x: float, y: float) -> float:
+    """Return ``x / y`` as numpy divides floats: by zero +-inf (0 or NaN: NaN), no warning."""
+    if y != 0.0:  # (a NaN y too)
+        return x / y
+    if x != x or x == 0.0:
+        return math.nan
+    return math.copysign(math.inf, x) * math.copysign(1.0, y)
 
 
 def cruise_profile_durations(length: float, v_start: float, v_end: float | np.ndarray,
