@@ -72,7 +72,7 @@ def test_errors_are_counted_and_logged_once_per_period_per_callback():
     assert "error 7 of it, 5 more since the last one logged" in log.messages[2]
     assert guard.counts() == {"timer": 7, "other": 1}
     assert dict(guard.diagnostic_values()) == {
-        "callback_errors": "8",
+        "callback_errors": "8", "callback_error_counts": "timer: 7; other: 1",
         "last_callback_error": "timer: ZeroDivisionError: division by zero in a callback"}
 
 
@@ -128,7 +128,7 @@ def test_exit_requests_and_a_shut_down_context_pass_through():
 _REGISTRATIONS = {"create_timer": 1, "create_subscription": 2, "create_service": 2,
                   "subscription": 2, "service": 2, "timer": 2}
 #: The node modules: every callback an executor runs goes through a guard.
-NODE_MODULES = ("planner_node.py", "servo_bridge_node.py", "live_view.py")
+NODE_MODULES = ("planner_node.py", "servo_bridge_node.py", "live_view.py", "execute_action.py")
 
 
 @pytest.mark.parametrize("module", NODE_MODULES)
@@ -140,9 +140,17 @@ def test_every_timer_subscription_and_service_callback_of_a_node_is_guarded(modu
         if not (isinstance(call, ast.Call) and isinstance(call.func, ast.Attribute)):
             continue
         name, owner = call.func.attr, ast.unparse(call.func.value)
+        if name == "action_server":  # rclpy catches what its execute callback raises
+            for keyword in call.keywords:
+                if keyword.arg in ("goal_callback", "cancel_callback"):
+                    value = keyword.value
+                    assert isinstance(value, ast.Call) and ast.unparse(value.func).endswith(
+                        "guard.wrap"), f"{module}:{call.lineno}: unguarded {keyword.arg}"
+                    seen.append(keyword.arg)
+            continue
         if name not in _REGISTRATIONS:
             continue
-        if owner.endswith("_guard") or owner.endswith(".guard"):
+        if owner.rsplit(".", 1)[-1].endswith("guard"):
             seen.append(name)  # the guard's own registration wraps the callback
             continue
         index = _REGISTRATIONS[name]
@@ -333,8 +341,15 @@ def _publish_until(ros_node, publish, predicate, timeout=DEADLINE_S, every_s=0.5
     return spin_until(ros_node, check, timeout)
 
 
-def test_the_planner_node_survives_its_raising_timer_and_subscription(launch_node, ros_node,
-                                                                      tmp_path):
+def _counts(seen):
+    """Return the latest ``callback_error_counts`` as {callback: n}."""
+    text = seen[-1].get("callback_error_counts", "") if seen else ""
+    return {name: int(n) for name, n in (item.rsplit(": ", 1) for item in text.split("; ")
+                                         if item)}
+
+
+def test_the_planner_node_survives_its_raising_timer_subscription_and_poller(launch_node,
+                                                                             ros_node):
     from std_msgs.msg import Float64
     from std_srvs.srv import Trigger
 
@@ -347,23 +362,28 @@ def test_the_planner_node_survives_its_raising_timer_and_subscription(launch_nod
                           name="faulty_planner", wait_services=[ifn.PLAN.name, ifn.STOP.name],
                           timeout=120)
     # The first diagnostics tick raised; the next ones publish and count it.
-    assert spin_until(ros_node, lambda: _errors(seen) >= 1 or not planner.alive(),
-                      DEADLINE_S)
-    assert planner.alive() and _errors(seen) >= 1, planner.log()
-    assert seen[-1]["last_callback_error"] == f"diagnostics timer: RuntimeError: {FAULT}"
+    # The poller's handler of the node's own /diagnostics raised on the first
+    # and third message: its second error is counted only if it survived.
+    assert spin_until(ros_node, lambda: _counts(seen).get("feedback poller", 0) >= 2
+                      or not planner.alive(), DEADLINE_S)
+    assert planner.alive(), planner.log()
+    assert _counts(seen) == {"diagnostics timer": 1, "feedback poller": 2}, seen[-1]
+    assert _errors(seen) == 3
+    assert seen[-1]["last_callback_error"] == f"feedback poller: RuntimeError: {FAULT}"
     pub = ifc.publisher(ros_node, ifn.SPEED_SCALE)
     assert _publish_until(ros_node, lambda: pub.publish(Float64(data=POISON)),
-                          lambda: _errors(seen) >= 3 or not planner.alive())
-    assert planner.alive() and _errors(seen) >= 3, planner.log()
+                          lambda: _errors(seen) >= 5 or not planner.alive())
+    assert planner.alive() and _counts(seen)[ifn.SPEED_SCALE.name] >= 2, planner.log()
     assert seen[-1]["last_callback_error"] == f"{ifn.SPEED_SCALE.name}: RuntimeError: {FAULT}"
     assert planner.alive(), planner.log()
     stop = call_service(ros_node, ifc.client(ros_node, ifn.STOP), Trigger.Request(),
                         timeout=DEADLINE_S, resend_after=5.0)
     assert (stop.success, stop.message) == (False, "nothing to stop")
-    # One traceback per callback: two in the log for three or more errors.
+    # One traceback per callback: three in the log for five or more errors.
     log = planner.log()
-    assert log.count(f"RuntimeError: {FAULT}") == 2, log
+    assert log.count(f"RuntimeError: {FAULT}") == 3, log
     assert log.count("callback diagnostics timer raised (error 1 of it;") == 1, log
+    assert log.count("callback feedback poller raised (error 1 of it;") == 1, log
     assert log.count(f"callback {ifn.SPEED_SCALE.name} raised (error 1 of it;") == 1, log
     assert planner.alive(), planner.log()
 
@@ -397,3 +417,40 @@ def test_the_servo_bridge_survives_a_raising_subscription(launch_node, ros_node)
     log = bridge.log()
     assert log.count(f"RuntimeError: {FAULT}") == 1, log
     assert bridge.alive(), bridge.log()
+
+
+def test_the_bridge_logs_the_end_of_each_of_its_threads_once(monkeypatch):
+    from types import SimpleNamespace
+
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from toas_planner.ros import servo_bridge_node
+
+    node_class = servo_bridge_node._make_node_class()
+    monkeypatch.setattr(servo_bridge_node, "diagnostics_message",
+                        lambda *args, **kwargs: DiagnosticArray())
+
+    def failed(text):
+        try:
+            raise RuntimeError(text)
+        except RuntimeError as exc:
+            return exc
+
+    log, published = ListLogger(), []
+    node = SimpleNamespace(
+        bridge=SimpleNamespace(snapshot=lambda: None),
+        get_clock=lambda: SimpleNamespace(now=lambda: SimpleNamespace(to_msg=lambda: None)),
+        servo=SimpleNamespace(stats=None, error=failed("servo step failed")),
+        state_publisher=SimpleNamespace(error=None), _origin_ns=0,
+        _diag_pub=SimpleNamespace(publish=published.append), get_logger=lambda: log,
+        _guard=CallbackGuard(log), _reported_runners=set())
+    for _ in range(3):  # the 10 Hz diagnostics timer
+        node_class._publish_diagnostics(node)
+    assert len(published) == 3 and len(log.messages) == 1
+    assert log.messages[0].startswith("servo thread stopped: RuntimeError('servo step failed')")
+    assert "Traceback" in log.messages[0]
+    node.state_publisher.error = failed("publish failed")
+    for _ in range(3):
+        node_class._publish_diagnostics(node)
+    assert len(log.messages) == 2
+    assert log.messages[1].startswith("joint state publisher thread stopped: RuntimeError(")

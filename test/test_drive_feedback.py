@@ -294,10 +294,11 @@ def test_diagnostic_status_reads_a_snapshot_of_an_execution_other_threads_write(
 
     execution = WrittenWhileRead(method="bla", samples=1716, stop="SIGTERM: stopping")
     node = SimpleNamespace(_execution=execution, _streamer=SimpleNamespace(busy=True),
-                           _guard=CallbackGuard(SimpleNamespace(error=print)))
+                           callback_guard=CallbackGuard(SimpleNamespace(error=print)))
     status = PlannerNode._diagnostic_status(node)
     values = {kv.key: kv.value for kv in status.values}
-    assert values == {"busy": "true", "callback_errors": "0", "last_callback_error": "",
+    assert values == {"busy": "true", "callback_errors": "0", "callback_error_counts": "",
+                      "last_callback_error": "",
                       "method": "bla", "samples": "1716", "stop": "SIGTERM: stopping"}
     assert status.level == DiagnosticStatus.OK and status.message == "executing"
     assert dict(execution) == {"method": "bla", "samples": 1716, "stop": "SIGTERM: stopping"}

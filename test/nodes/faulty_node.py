@@ -2,7 +2,9 @@
 
 ``faulty_node.py planner|bridge [--ros-args ...]`` runs the real node with:
 
-- ``planner``: its 1 Hz diagnostics timer raising on its first call, and the
+- ``planner``: its 1 Hz diagnostics timer raising on its first call, the
+  feedback poller's /diagnostics handler on its first and third (the
+  planner takes its own diagnostics too), and the
   ``/toas_planner/speed_scale`` subscription raising for the value
   :data:`POISON`;
 - ``bridge``: the ``/forward_position_controller/commands`` subscription
@@ -48,8 +50,18 @@ def _planner(args):
             raise RuntimeError(FAULT)
         return status(self)
 
+    on_diagnostics = planner_node.PlannerNode._on_diagnostics
+    handled = []
+
+    def first_and_third_raise(self, msg):
+        handled.append(None)
+        if len(handled) in (1, 3):
+            raise RuntimeError(FAULT)
+        return on_diagnostics(self, msg)
+
     planner_node.check_speed_scale = poisoned_check
     planner_node.PlannerNode._diagnostic_status = first_call_raises
+    planner_node.PlannerNode._on_diagnostics = first_and_third_raise
     return planner_node.main(args)
 
 

@@ -96,9 +96,16 @@ class CallbackGuard:
             return dict(self._counts)
 
     def diagnostic_values(self) -> list[tuple[str, str]]:
-        """Return ``[("callback_errors", n), ("last_callback_error", "name: Type: text")]``."""
+        """Return the diagnostics' ``(key, value)`` pairs of the errors caught so far.
+
+        ``callback_errors`` (the total), ``callback_error_counts``
+        (``"name: n; name: n"``, by callback) and ``last_callback_error``
+        (``"name: Type: text"``; both '' before any).
+        """
         with self._lock:
             return [("callback_errors", str(sum(self._counts.values()))),
+                    ("callback_error_counts",
+                     "; ".join(f"{name}: {n}" for name, n in self._counts.items())),
                     ("last_callback_error", self.last_error)]
 
     def record(self, name: str, exc: BaseException) -> None:

@@ -77,10 +77,16 @@ class ExecutePathServer:
         self._lock = threading.Lock()
         self._active: _Goal | None = None  # the _Goal that streams or will stream next
         self._in_flight = 0  # accepted goals whose execute callback has not returned
-        self.server = ifc.action_server(node, ifn.EXECUTE_PATH, self._execute,
-                                        goal_callback=self._on_goal,
-                                        cancel_callback=self._on_cancel,
-                                        callback_group=callback_group)
+        # The goal and cancel callbacks guarded as the node's others: one that
+        # raised would end the node; guarded, it returns None, which rclpy
+        # takes as a rejection. (rclpy catches what the execute callback
+        # raises itself, and _execute turns it into an aborted result.)
+        guard = node.callback_guard
+        self.server = ifc.action_server(
+            node, ifn.EXECUTE_PATH, self._execute,
+            goal_callback=guard.wrap(f"{ifn.EXECUTE_PATH.name} goal", self._on_goal),
+            cancel_callback=guard.wrap(f"{ifn.EXECUTE_PATH.name} cancel", self._on_cancel),
+            callback_group=callback_group)
 
     def destroy(self) -> None:
         """Destroy the action server (before the node: rclpy's destroy_node leaves it)."""

@@ -34,7 +34,8 @@ Interfaces (declared in :mod:`toas_planner.interface_names`; docs/interfaces.md)
     ``callback_errors`` (exceptions the node's timer, subscription and
     service callbacks raised, each logged with its traceback, at most once
     per 10 s per callback, and survived: :mod:`toas_planner.ros.callback_guard`)
-    and ``last_callback_error``.
+    ``callback_error_counts`` (by callback) and ``last_callback_error``;
+    the feedback poller thread is guarded the same way.
 """
 
 import array
@@ -337,8 +338,8 @@ class PlannerNode(Node):
         # Every timer, subscription and service callback is guarded: one that
         # raises is logged (throttled) and counted (callback_errors in
         # /diagnostics), and the executor goes on instead of ending the node.
-        self._guard = CallbackGuard.for_node(self)
-        self._plan_service = self._guard.service(
+        self.callback_guard = guard = CallbackGuard.for_node(self)
+        self._plan_service = guard.service(
             self, ifn.PLAN, self._on_plan,
             qos_profile=_service_qos(self.config.plan_queue_depth),
             callback_group=self._plan_group)
@@ -352,14 +353,14 @@ class PlannerNode(Node):
         self._planning_thread = threading.Thread(target=self._planning_loop,
                                                  name="toas_planning", daemon=True)
         self._planning_thread.start()
-        self._guard.service(self, ifn.STOP, self._on_stop, callback_group=self._other_group)
-        self._guard.subscription(self, ifn.SPEED_SCALE, self._on_speed_scale,
-                                 callback_group=self._other_group)
-        self._guard.service(self, ifn.HALT, self._on_halt, callback_group=self._other_group)
+        guard.service(self, ifn.STOP, self._on_stop, callback_group=self._other_group)
+        guard.subscription(self, ifn.SPEED_SCALE, self._on_speed_scale,
+                           callback_group=self._other_group)
+        guard.service(self, ifn.HALT, self._on_halt, callback_group=self._other_group)
         self._run: StreamRun | None = None  # the streaming run: arrays, limits, stop profile
         self._stop_lock = threading.Lock()
-        self._guard.timer(self, 1.0, self._publish_diagnostics, "diagnostics timer",
-                          callback_group=self._other_group)
+        guard.timer(self, 1.0, self._publish_diagnostics, "diagnostics timer",
+                    callback_group=self._other_group)
         self._streamer = PeriodicStreamer(self.config.sample_period,
                                           realtime_priority=STREAM_PRIORITY)
         self._feedback_thread = threading.Thread(target=self._feedback_loop,
@@ -728,7 +729,7 @@ class PlannerNode(Node):
             # holds the interpreter lock throughout.
             execution = execution.copy()
         busy = self._streamer.busy
-        values = {"busy": str(busy).lower(), **dict(self._guard.diagnostic_values())}
+        values = {"busy": str(busy).lower(), **dict(self.callback_guard.diagnostic_values())}
         if execution is not None:
             values.update({k: str(v) for k, v in execution.items() if k != "report"})
             report = execution.get("report")
@@ -778,9 +779,13 @@ class PlannerNode(Node):
 
     def _feedback_loop(self) -> None:
         """Take the drives' feedback while no command streams (the streaming thread does then)."""
+        # Guarded as the executor's callbacks are: a message the handlers
+        # raise on must not end this thread (every later execute that needs
+        # the drives' feedback would wait for it in vain and be refused).
+        take = self.callback_guard.wrap("feedback poller", self._take_feedback)
         while not self._closing:
             if not self._streamer.busy:
-                self._take_feedback()
+                take()
             time.sleep(FEEDBACK_POLL_S)
 
     def _take_feedback(self, block: bool = True) -> None:

@@ -44,6 +44,7 @@ an invalid one stops the node at start-up with a message naming it.
 import math
 import sys
 import time
+import traceback
 import xml.etree.ElementTree as ET
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any, cast
@@ -268,7 +269,8 @@ def diagnostics_message(snapshot: "BridgeSnapshot", stamp: "Time",
         ROS time.
     node_values : sequence of (str, str)
         The node's own ``(key, value)`` pairs, appended to every status
-        (the callback guard's ``callback_errors``, ``last_callback_error``).
+        (the callback guard's ``callback_errors``, ``callback_error_counts``,
+        ``last_callback_error``).
 
     Returns
     -------
@@ -427,6 +429,7 @@ def _make_node_class() -> "type[ServoBridgeNodeType]":
                 except ValueError as exc:
                     raise ParameterError(str(exc)) from exc
             self._bad_command_logged = 0
+            self._reported_runners: set[str] = set()  # threads whose end was logged
             # Simulated time keeps pace with the wall clock: after a stall of
             # the (non-real-time) servo thread the missed cycles are run, up to
             # 1 s of them, so queued commands are replayed at the servo rate
@@ -571,8 +574,16 @@ def _make_node_class() -> "type[ServoBridgeNodeType]":
                                       origin_ns=self._origin_ns,
                                       node_values=self._guard.diagnostic_values())
             self._diag_pub.publish(msg)
-            if self.servo.error is not None:
-                self.get_logger().error(f"servo thread stopped: {self.servo.error!r}")
+            # Once per thread (this timer runs at 10 Hz, the error stays).
+            for what, runner in (("servo", self.servo),
+                                 ("joint state publisher", self.state_publisher)):
+                if runner.error is not None and what not in self._reported_runners:
+                    self._reported_runners.add(what)
+                    error = runner.error
+                    self.get_logger().error(
+                        f"{what} thread stopped: {error!r}\n" + "".join(
+                            traceback.format_exception(type(error), error,
+                                                       error.__traceback__)).rstrip())
 
         def _wait(self, predicate: "Callable[[BridgeSnapshot], bool]"
                   ) -> "tuple[bool, BridgeSnapshot]":
