@@ -137,12 +137,15 @@ def _digest(result):
 #: TOAS diamond (6.110 -> 6.120 s) when the raise began to skip boundaries already at 0.9 of
 #: their top speed (was 0.98) and the split schedule to plan the stretches it leaves whole
 #: with the paper's planner (the butterfly is unchanged).
+#: TOAS both (the same durations, 6.120 and 56.670 s) when a TOAS segment that reached its
+#: requested end speed up to rounding (1e-12 relative) began to hand the requested speed to
+#: the next instead of its profile's last bits (schedule.handover_speed).
 TRAJECTORY_HASHES = {
-    ("diamond", "simulation", "toas"): "b43a0a565d44f815",
+    ("diamond", "simulation", "toas"): "ddb4d5407479ab99",
     ("diamond", "simulation", "toas_paper"): "6cd3b416cd8dae0a",
     ("diamond", "simulation", "bla"): "c7ff350febb300a8",
     ("diamond", "simulation", "tss"): "2de78e253cd88cbe",
-    ("butterfly", "experiment", "toas"): "57f93aa418178271",
+    ("butterfly", "experiment", "toas"): "311febfcf2d1e54e",
     ("butterfly", "experiment", "toas_paper"): "bc12e75de5bb23e4",
 }
 

@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from toas_planner.planner.boundary_scan import max_reachable_speed
-from toas_planner.planner.schedule import Schedule, SegmentPlan
+from toas_planner.planner.schedule import Schedule, SegmentPlan, handover_speed
 
 if TYPE_CHECKING:  # scheduler imports repair, which imports this module
     from toas_planner.planner.scheduler import SegmentPlanner
@@ -60,7 +60,8 @@ _END_MATCH = 1e-9
 
 
 def raise_boundary_speeds(schedule: Schedule, request: np.ndarray,
-                          plan_segment: "SegmentPlanner", j_max: float) -> Schedule:
+                          plan_segment: "SegmentPlanner", j_max: float,
+                          exact_handover: bool = True) -> Schedule:
     """Return ``schedule`` with interior boundary speeds raised towards ``request``.
 
     Parameters
@@ -76,6 +77,10 @@ def raise_boundary_speeds(schedule: Schedule, request: np.ndarray,
         :func:`~toas_planner.planner.schedule.chain_segments`.
     j_max : float
         Jerk bound (m/s^3).
+    exact_handover : bool, optional
+        False: a replanned left segment that reaches the raised speed up to
+        rounding hands that speed to the right one
+        (:func:`~toas_planner.planner.schedule.handover_speed`).
 
     Returns
     -------
@@ -89,7 +94,7 @@ def raise_boundary_speeds(schedule: Schedule, request: np.ndarray,
     segs = list(schedule.segments)
     changed = False
     for _ in range(RAISE_PASSES):
-        raised = _raise_pass(segs, request, plan_segment, j_max)
+        raised = _raise_pass(segs, request, plan_segment, j_max, exact_handover)
         changed = changed or raised
         if not raised:
             break
@@ -100,7 +105,7 @@ def raise_boundary_speeds(schedule: Schedule, request: np.ndarray,
 
 
 def _raise_pass(segs: list[SegmentPlan], request: np.ndarray, plan_segment: "SegmentPlanner",
-                j_max: float) -> bool:
+                j_max: float, exact_handover: bool = True) -> bool:
     """Raise the boundaries of ``segs`` once, left to right, in place; True if any rose."""
     changed = False
     for k in range(1, len(segs)):
@@ -123,7 +128,7 @@ def _raise_pass(segs: list[SegmentPlan], request: np.ndarray, plan_segment: "Seg
         lo, hi = v_now, top
         for _ in range(RAISE_PROBES):
             trial = 0.5 * (lo + hi)
-            pair = _replan_pair(left, right, trial, v_far, plan_segment)
+            pair = _replan_pair(left, right, trial, v_far, plan_segment, exact_handover)
             # A real gain, not rounding (a relaxed replan may come back the same).
             if pair is not None and pair[0].duration + pair[1].duration < (
                     left.duration + right.duration - _MIN_GAIN_S):
@@ -139,7 +144,8 @@ def _raise_pass(segs: list[SegmentPlan], request: np.ndarray, plan_segment: "Seg
 
 
 def _replan_pair(left: SegmentPlan, right: SegmentPlan, v_mid: float, v_far: float,
-                 plan_segment: "SegmentPlanner") -> "tuple[SegmentPlan, SegmentPlan] | None":
+                 plan_segment: "SegmentPlanner",
+                 exact_handover: bool = True) -> "tuple[SegmentPlan, SegmentPlan] | None":
     """Return the two segments replanned through ``v_mid`` (m/s), or None if either fails.
 
     ``left`` keeps its start speed and ``right`` must still end at ``v_far``,
@@ -149,7 +155,7 @@ def _replan_pair(left: SegmentPlan, right: SegmentPlan, v_mid: float, v_far: flo
                      left.a_dec_max)
     if not a.ok or a.profile is None:
         return None
-    v_join = max(min(float(a.profile.v_end), v_mid), 0.0)
+    v_join = max(min(handover_speed(a.profile, v_mid, exact_handover), v_mid), 0.0)
     # The far end is asked for at the speed the chain reached there (a relaxed
     # Type 2.x segment ends below its request, and from a higher start it
     # would end elsewhere), and must come out at it.

@@ -44,7 +44,7 @@ from toas_planner.planner.boundary_scan import (
 from toas_planner.planner.joint_samples import JointSamples, map_to_joints
 from toas_planner.planner.sampling import PathMotion, sample_segments
 from toas_planner.planner.schedule import _SPEED_SLACK as _CHAIN_SLACK
-from toas_planner.planner.schedule import Schedule, chain_segments
+from toas_planner.planner.schedule import Schedule, chain_segments, handover_speed
 from toas_planner.planner.velocity_limit import VelocityLimitCurve
 from toas_planner.planner.verify import (
     VerificationReport, Violation, limit_ratios, verify_samples)
@@ -218,8 +218,8 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
                         local_backoff: bool = False,
                         raise_boundaries: bool = False,
                         approach_end: bool = False,
-                        approach_memo: Optional[dict[tuple[float, ...], float]] = None
-                        ) -> ScheduledMotion:
+                        approach_memo: Optional[dict[tuple[float, ...], float]] = None,
+                        exact_handover: bool = True) -> ScheduledMotion:
     """Run schedule -> 5 ms samples -> verification, repairing violations.
 
     Parameters
@@ -251,6 +251,11 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
     approach_memo : dict, optional
         For ``approach_end``: the caps already found for this problem's
         joint path and limits (see :func:`end_approach_caps`), filled in.
+    exact_handover : bool, optional
+        False: a segment that reached its requested end speed up to
+        rounding hands the requested speed to the next, in the chain, the
+        back-off search's continuation and the boundary raise
+        (:func:`~toas_planner.planner.schedule.handover_speed`).
 
     Returns
     -------
@@ -279,12 +284,12 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
         t0 = time.perf_counter()
         plan_segment = plan_factory(v_lim_fn, problem.boundaries_s)
         schedule = chain_segments(problem.boundaries_s, request, plan_segment, a_acc, a_dec,
-                                  problem.j_max)
+                                  problem.j_max, exact_handover)
         timings["woa"] += time.perf_counter() - t0
         if not schedule.ok and local_backoff and require_feasible and iteration < max_iterations:
             t0 = time.perf_counter()
             fixed = _search_backoffs(problem, schedule, request, v_lim, plan_segment, ceiling,
-                                     a_acc, a_dec)
+                                     a_acc, a_dec, exact_handover)
             timings["woa"] += time.perf_counter() - t0
             if fixed:
                 continue
@@ -315,7 +320,7 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
         if report.ok and require_feasible and raise_boundaries:
             target = np.minimum(_boundary_requests(problem, v_lim),
                                 np.minimum(caps.boundary, approach))
-            last = _raised(problem, last, target, plan_segment, timings)
+            last = _raised(problem, last, target, plan_segment, timings, exact_handover)
         if report.ok or not require_feasible:
             if not report.ok:
                 first = report.first_violation
@@ -412,13 +417,15 @@ def _sampled(problem: ScheduleProblem, schedule: Schedule
 
 
 def _raised(problem: ScheduleProblem, result: ScheduledMotion, target: np.ndarray,
-            plan_segment: "SegmentPlanner", timings: dict[str, float]) -> ScheduledMotion:
+            plan_segment: "SegmentPlanner", timings: dict[str, float],
+            exact_handover: bool = True) -> ScheduledMotion:
     """Return ``result`` with its low boundary speeds raised, if that verifies; else ``result``."""
     assert result.schedule is not None and result.motion is not None  # a verified schedule
     target = target.copy()
     target[0], target[-1] = problem.v_start, problem.v_end
     t0 = time.perf_counter()
-    schedule = raise_boundary_speeds(result.schedule, target, plan_segment, problem.j_max)
+    schedule = raise_boundary_speeds(result.schedule, target, plan_segment, problem.j_max,
+                                     exact_handover)
     t1 = time.perf_counter()
     timings["woa"] += t1 - t0
     if schedule is result.schedule:
@@ -488,7 +495,7 @@ def _repair(problem: ScheduleProblem, motion: PathMotion, joints: JointSamples,
 
 def _search_backoffs(problem: ScheduleProblem, schedule: Schedule, request: np.ndarray,
                      v_lim: np.ndarray, plan_segment: "SegmentPlanner", ceiling: np.ndarray,
-                     a_acc: np.ndarray, a_dec: np.ndarray) -> bool:
+                     a_acc: np.ndarray, a_dec: np.ndarray, exact_handover: bool = True) -> bool:
     """Fix the segment that could not be planned, and every later one that cannot be either.
 
     The failed segment ``i`` gets :func:`_search_backoff`; then the chain
@@ -497,7 +504,8 @@ def _search_backoffs(problem: ScheduleProblem, schedule: Schedule, request: np.n
     and each later segment that cannot be planned is fixed the same way --
     so one repair iteration fixes every unplannable segment it can see,
     as one verification pass caps every violation. The searches are
-    memoised, so the next schedule reuses these plans.
+    memoised, so the next schedule reuses these plans (``exact_handover``
+    as for :func:`~toas_planner.planner.schedule.chain_segments`).
 
     Returns
     -------
@@ -528,7 +536,7 @@ def _search_backoffs(problem: ScheduleProblem, schedule: Schedule, request: np.n
                               float(a_acc[k]), float(a_dec[k]))
         if result.ok:
             assert result.profile is not None  # an ok result has its profile
-            v_prev = float(result.profile.v_end)
+            v_prev = handover_speed(result.profile, float(v_b[k + 1]), exact_handover)
             continue
         if not _search_backoff(problem, k, min(v_start, float(v_b[k])), float(v_b[k + 1]),
                                v_lim, plan_segment, ceiling, a_acc, a_dec):

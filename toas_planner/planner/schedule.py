@@ -4,7 +4,9 @@ Boundary speeds are first made consistent by the look-ahead scans
 (:func:`toas_planner.planner.boundary_scan.scan_boundary_speeds`); then the segments
 are planned in order, each starting at the speed the previous one *actually*
 reached (a relaxed Type 2.1/2.2 segment may end below its requested end
-speed). The segment planner itself is a parameter, so TOAS (WOA under the
+speed; with ``exact_handover=False``, TOAS, a segment that reached its
+request up to rounding hands over the requested speed, see
+:func:`handover_speed`). The segment planner itself is a parameter, so TOAS (WOA under the
 VLC), TSS (symmetric, end-effector limits) and BLA share this chaining.
 A segment planner failure is returned as an unsuccessful :class:`Schedule`
 naming the segment and its arc length, never raised.
@@ -24,6 +26,33 @@ if TYPE_CHECKING:  # scheduler imports this module (through repair)
 
 #: Relative slack when comparing a chained start speed with a boundary speed.
 _SPEED_SLACK = 1e-9
+
+
+#: A profile that ends within this of its requested end speed (relative:
+#: rounding; measured on the path suite's TOAS plans at most 9e-14) hands
+#: over the requested speed itself (:func:`handover_speed`).
+HANDOVER_RELATIVE = 1e-12
+
+
+def handover_speed(profile: SCurveProfile, v_end: float, exact: bool = True) -> float:
+    """Return the speed (m/s) a segment hands to the next: its profile's end speed.
+
+    With ``exact=False``, where that is ``v_end`` (m/s, the end speed the
+    segment was asked for) up to :data:`HANDOVER_RELATIVE`, ``v_end``
+    itself: the next segment's request then does not depend on the last
+    bits of this one's profile. (The segment searches are memoised on their
+    exact inputs; with the profile's bits handed on, a segment replanned
+    after a repair, in a back-off or in a raise gave its successor a start
+    speed with other last bits, and the successor was searched again: of
+    the 3687 TOAS segment searches over the path suite, 493 were of a
+    segment already searched with a start speed within 1e-9 of it, 6 with
+    this handover.) A relaxed segment that ended below its request hands
+    over its own end speed either way.
+    """
+    v = float(profile.v_end)
+    if not exact and abs(v - v_end) <= HANDOVER_RELATIVE * v_end:
+        return float(v_end)
+    return v
 
 
 @dataclass(frozen=True)
@@ -112,7 +141,8 @@ class Schedule:
 
 def chain_segments(boundaries_s: np.ndarray, v_request: np.ndarray,
                    plan_segment: "SegmentPlanner", a_acc: "float | np.ndarray",
-                   a_dec: "float | np.ndarray", j_max: float) -> Schedule:
+                   a_dec: "float | np.ndarray", j_max: float,
+                   exact_handover: bool = True) -> Schedule:
     """Plan all segments in order, chaining the reached speeds.
 
     Parameters
@@ -130,6 +160,9 @@ def chain_segments(boundaries_s: np.ndarray, v_request: np.ndarray,
         for all.
     j_max : float
         Jerk bound (m/s^3).
+    exact_handover : bool, optional
+        False: a segment that reached its requested end speed up to
+        rounding hands over the requested speed (:func:`handover_speed`).
 
     Returns
     -------
@@ -169,7 +202,7 @@ def chain_segments(boundaries_s: np.ndarray, v_request: np.ndarray,
         segments.append(SegmentPlan(i, float(boundaries_s[i]), float(lengths[i]), v_start,
                                     v_end, profile, result.profile_type,
                                     float(a_acc[i]), float(a_dec[i])))
-        v_start = float(profile.v_end)
+        v_start = handover_speed(profile, v_end, exact_handover)
     if m and abs(segments[-1].v_end - v_request[-1]) > 1e-6 * v_request[-1] + 1e-9:
         return Schedule(False, (f"last segment ends at {segments[-1].v_end:.6g} m/s, not at the "
                                 f"requested end speed {v_request[-1]:.6g} m/s"),

@@ -257,12 +257,17 @@ class SegmentScheduler(Scheduler):
         Cap the speed before the path's end at what the joints let one
         braking block take down to the end speed (see
         :func:`~toas_planner.planner.repair.end_approach_caps`).
+    exact_handover : bool
+        False: a segment that reached its requested end speed up to
+        rounding hands the requested speed to the next (see
+        :func:`~toas_planner.planner.schedule.handover_speed`).
     """
 
     boundary_scale: float = 1.0
     local_backoff: bool = False
     raise_boundaries: bool = False
     approach_end: bool = False
+    exact_handover: bool = True
 
     @abc.abstractmethod
     def segment_planner(self, problem: SchedulingProblem) -> SegmentPlannerFactory:
@@ -329,7 +334,8 @@ class SegmentScheduler(Scheduler):
                                       local_backoff=self.local_backoff,
                                       raise_boundaries=self.raise_boundaries,
                                       approach_end=self.approach_end,
-                                      approach_memo=approach_memo)
+                                      approach_memo=approach_memo,
+                                      exact_handover=self.exact_handover)
         times = {"segmentation": segmentation_s,
                  "woa": outcome.timings.get("woa", 0.0),
                  "output": outcome.timings.get("output", 0.0)}

@@ -356,6 +356,7 @@ class ToasScheduler(ToasPaperScheduler):
     local_backoff = True
     raise_boundaries = True
     approach_end = True
+    exact_handover = False
     description = ("WOA asymmetric S-curves per VLC segment (and per sub-segment where the "
                    "limit changes), joint limits searched directly")
 
