@@ -214,7 +214,8 @@ class BoundaryScan:
 
 
 def scan_boundary_speeds(v_requested: np.ndarray, lengths: np.ndarray, a_acc: float | np.ndarray,
-                         a_dec: float | np.ndarray, j_max: float | np.ndarray) -> BoundaryScan:
+                         a_dec: float | np.ndarray, j_max: float | np.ndarray,
+                         compiled: bool = True) -> BoundaryScan:
     """Make boundary speeds reachable: backward scan, then forward scan.
 
     Parameters
@@ -228,6 +229,10 @@ def scan_boundary_speeds(v_requested: np.ndarray, lengths: np.ndarray, a_acc: fl
         Acceleration / deceleration bounds per segment (m/s^2), > 0.
     j_max : float or numpy.ndarray
         Jerk bound per segment (m/s^3), > 0.
+    compiled : bool, optional
+        Run both scans as one compiled loop when numba is installed (False:
+        the Python loops over :func:`max_reachable_speed`; both give the
+        same bits).
 
     Returns
     -------
@@ -249,12 +254,35 @@ def scan_boundary_speeds(v_requested: np.ndarray, lengths: np.ndarray, a_acc: fl
     a_dec = np.broadcast_to(np.asarray(a_dec, dtype=float), (m,))
     j_max = np.broadcast_to(np.asarray(j_max, dtype=float), (m,))
     v_start, v_end = v[0], v[-1]
-    for i in range(m - 1, -1, -1):
-        v[i] = min(v[i], max_reachable_speed(v[i + 1], lengths[i], a_dec[i], j_max[i]))
-    for i in range(m):
-        v[i + 1] = min(v[i + 1], max_reachable_speed(v[i], lengths[i], a_acc[i], j_max[i]))
+    if HAVE_NUMBA and compiled:
+        _compiled_scan(v, lengths, a_acc, a_dec, j_max)
+    else:
+        for i in range(m - 1, -1, -1):
+            v[i] = min(v[i], max_reachable_speed(v[i + 1], lengths[i], a_dec[i], j_max[i]))
+        for i in range(m):
+            v[i + 1] = min(v[i + 1], max_reachable_speed(v[i], lengths[i], a_acc[i], j_max[i]))
     v.setflags(write=False)
     return BoundaryScan(v, bool(v[0] < v_start), bool(v[-1] < v_end))
+
+
+def _compiled_scan(v: np.ndarray, lengths: np.ndarray, a_acc: np.ndarray, a_dec: np.ndarray,
+                   j_max: np.ndarray) -> None:
+    """Run both scans on ``v`` in place as ``compiled.scan_loop`` (bit for bit the loops).
+
+    The bisection's ``a ** 2 / j`` and ``a / j`` are formed here in Python
+    floats, as :func:`max_reachable_speed` forms them (a power is not left
+    to the compiler).
+    """
+    from toas_planner.scurve import compiled as loops
+
+    jf = [float(x) for x in j_max]
+    acc = [float(x) for x in a_acc]
+    dec = [float(x) for x in a_dec]
+    loops.scan_loop(v, np.ascontiguousarray(lengths, dtype=float), np.array(acc), np.array(dec),
+                    np.array(jf), np.array([a ** 2 / j for a, j in zip(acc, jf)]),
+                    np.array([a ** 2 / j for a, j in zip(dec, jf)]),
+                    np.array([a / j for a, j in zip(acc, jf)]),
+                    np.array([a / j for a, j in zip(dec, jf)]), _BISECTION_STEPS)
 
 
 #: Scales of the end-effector deceleration and jerk of the braking blocks

@@ -18,7 +18,7 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 from scipy.signal import find_peaks
 
-from toas_planner.planner.boundary_scan import speed_change_distance
+from toas_planner.planner.boundary_scan import _speed_change_distance_float
 
 
 @dataclass(frozen=True)
@@ -255,17 +255,20 @@ def subdivide(s: np.ndarray, v_lim: np.ndarray, boundaries_s: np.ndarray, ratio:
     if not (ratio > 0.0 and a_max > 0.0 and j_max > 0.0):
         raise ValueError(f"ratio, a_max and j_max must be > 0, got {ratio}, {a_max}, {j_max}")
     out = [float(boundaries_s[0])]
+    # Python floats (the same values and operations as numpy scalars).
+    s_list, v_list = s.tolist(), v_lim.tolist()
     for a, c in zip(boundaries_s[:-1], boundaries_s[1:]):
         last = float(a)
         lo = hi = float(np.interp(a, s, v_lim))
-        for k in np.flatnonzero((s > a) & (s < c)):
-            v = float(v_lim[k])
+        for k in np.flatnonzero((s > a) & (s < c)).tolist():
+            v = v_list[k]
             lo, hi = min(lo, v), max(hi, v)
             fell = v * (1.0 + ratio) < hi
             ref = hi if fell else lo
             if ((fell or v > (1.0 + ratio) * lo)
-                    and s[k] - last >= speed_change_distance(ref, v, a_max, j_max)):
-                last = float(s[k])
+                    and s_list[k] - last >= _speed_change_distance_float(ref, v, a_max,
+                                                                          j_max)):
+                last = s_list[k]
                 out.append(last)
                 lo = hi = v
         out.append(float(c))

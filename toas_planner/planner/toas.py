@@ -572,6 +572,34 @@ def split_at_dips(s: np.ndarray, v_lim: np.ndarray, boundaries_s: np.ndarray, ga
 ENVELOPE_DROP = 0.95
 
 
+def near_samples(s: np.ndarray, v: np.ndarray, x: float, reach: float,
+                 ordered: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Return the samples with ``|s - x| <= reach``, in order: ``s[mask], v[mask]``.
+
+    Parameters
+    ----------
+    s, v : numpy.ndarray
+        (N,) sample positions (m) and values.
+    x, reach : float
+        Centre and half-width (m).
+    ordered : bool
+        ``s`` is non-decreasing: the mask is then formed only on the window
+        that bisection finds twice as wide as ``reach`` on each side (the
+        same samples: none outside it is within reach).
+
+    Returns
+    -------
+    s_near, v_near : numpy.ndarray
+        (K,) the selected samples.
+    """
+    if ordered:
+        lo = int(np.searchsorted(s, x - 2.0 * reach, side="left"))
+        hi = int(np.searchsorted(s, x + 2.0 * reach, side="right"))
+        s, v = s[lo:hi], v[lo:hi]
+    near = np.abs(s - x) <= reach
+    return s[near], v[near]
+
+
 def _drop_envelope_bound(b: np.ndarray, keep: np.ndarray, s: np.ndarray, v_lim: np.ndarray,
                          v_start: float, v_end: float, a_max: float,
                          j_max: float) -> np.ndarray:
@@ -593,9 +621,11 @@ def _drop_envelope_bound(b: np.ndarray, keep: np.ndarray, s: np.ndarray, v_lim: 
     # No speed change from v_top needs more distance than this.
     reach = float(speed_change_distance(0.0, v_top, a_max, j_max)) + 1e-9
 
+    ordered = bool(np.all(s_all[1:] >= s_all[:-1]))
+
     def binds(x: float) -> bool:
-        near = np.abs(s_all - x) <= reach
-        env = _envelope_cap(x, s_all[near], v_all[near], a_max, j_max)
+        s_near, v_near = near_samples(s_all, v_all, x, reach, ordered)
+        env = _envelope_cap(x, s_near, v_near, a_max, j_max)
         return env >= ENVELOPE_DROP * float(np.interp(x, s, v_lim))
 
     out = []

@@ -13,7 +13,7 @@ TMP's samples lie exactly at ``s_k = x(k Ts)``. :func:`eq28_drift` reports
 how far the uncorrected update would have drifted.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Optional
 
 import numpy as np
@@ -58,17 +58,32 @@ class TrialProfile:
     motion : PathMotion or None
         Its samples every ``ts``: ``t``, ``s``, ``sd``, ``sdd``.
     u : numpy.ndarray or None
-        (N,) corrected curve parameter of each sample.
+        (N,) corrected curve parameter of each sample (read-only), inverted
+        from the path on first access (a plan never asks for it) unless
+        given.
     drift : Eq28Drift or None
         Only when requested.
+    path : ArcLengthPath or None
+        The path ``u`` is inverted from when it is not given.
     """
 
     ok: bool
     message: str
     profile: Optional[SCurveProfile] = None
     motion: Optional[PathMotion] = None
-    u: Optional[np.ndarray] = None
+    _u: Optional[np.ndarray] = field(default=None, repr=False)
     drift: Optional[Eq28Drift] = None
+    path: Optional[ArcLengthPath] = field(default=None, repr=False, compare=False)
+
+    @property
+    def u(self) -> Optional[np.ndarray]:
+        """numpy.ndarray or None: (N,) curve parameter of each sample."""
+        if self._u is None and self.path is not None and self.motion is not None:
+            u = np.asarray(self.path.u_of_s(self.motion.s))
+            u.setflags(write=False)
+            # Frozen: cache the inversion once (its value is a function of the fields).
+            object.__setattr__(self, "_u", u)
+        return self._u
 
 
 def eq28_drift(path: ArcLengthPath, motion: PathMotion, u_corrected: np.ndarray) -> Eq28Drift:
@@ -132,7 +147,9 @@ def plan_trial(path: ArcLengthPath, v_start: float, v_end: float, ee_limits: End
     if not result.ok:
         return TrialProfile(False, f"trial profile: {result.message}")
     motion = sample_segments([result.profile], np.zeros(1), path.length, ts)
+    if not report_drift:
+        # u is inverted when first asked for (a plan does not ask).
+        return TrialProfile(True, "", result.profile, motion, path=path)
     u = np.asarray(path.u_of_s(motion.s))
     u.setflags(write=False)
-    drift = eq28_drift(path, motion, u) if report_drift else None
-    return TrialProfile(True, "", result.profile, motion, u, drift)
+    return TrialProfile(True, "", result.profile, motion, u, eq28_drift(path, motion, u), path)

@@ -1293,6 +1293,45 @@ def _reach_bisect(v0: float, lo: float, hi: float, a_max: float, j_max: float,
 
 
 @_jit
+def scan_loop(v: np.ndarray, lengths: np.ndarray, a_acc: np.ndarray, a_dec: np.ndarray,
+              j_max: np.ndarray, short_acc: np.ndarray, short_dec: np.ndarray,
+              a_over_j_acc: np.ndarray, a_over_j_dec: np.ndarray, steps: int) -> None:
+    """Run the backward and forward scans of ``scan_boundary_speeds`` on ``v`` in place.
+
+    ``v`` (M+1,) boundary speeds, ``lengths`` (M,) segment lengths; per
+    segment the bounds, ``short_*`` their ``a ** 2 / j`` and ``a_over_j_*``
+    their ``a / j`` (formed by the caller). Each boundary speed becomes the
+    smaller of itself and ``max_reachable_speed`` from its neighbour, as
+    the Python loops do it, operation for operation.
+    """
+    m = lengths.shape[0]
+    for i in range(m - 1, -1, -1):
+        r = _reach_speed(v[i + 1], lengths[i], a_dec[i], j_max[i], short_dec[i],
+                         a_over_j_dec[i], steps)
+        if r < v[i]:
+            v[i] = r
+    for i in range(m):
+        r = _reach_speed(v[i], lengths[i], a_acc[i], j_max[i], short_acc[i],
+                         a_over_j_acc[i], steps)
+        if r < v[i + 1]:
+            v[i + 1] = r
+
+
+@_jit
+def _reach_speed(v0: float, distance: float, a_max: float, j_max: float, short_dv: float,
+                 a_over_j: float, steps: int) -> float:
+    """``max_reachable_speed(v0, distance, a_max, j_max)`` without a cap (v_cap = inf)."""
+    if v0 >= np.inf:
+        return v0
+    top = np.sqrt(v0 * v0 + 2.0 * a_max * distance) + 1e-12
+    # min(inf, top) as Python's min: top only when it is smaller.
+    hi = np.inf
+    if top < hi:
+        hi = top
+    return reach_bisect_loop(v0, hi, a_max, j_max, short_dv, a_over_j, distance, steps)
+
+
+@_jit
 def envelope_cap_loop(s_b: float, s: np.ndarray, v_lim: np.ndarray, a_max: float,
                       j_max: float, short_dv: float, a_over_j: float, steps: int) -> float:
     """Return ``min_k`` of the highest speed at ``s_b`` that still reaches ``v_lim[k]``.
@@ -1367,6 +1406,7 @@ def warm_up() -> None:
                     np.empty(1, dtype=np.int8))
     envelope_cap_loop(0.0, one, one, 1.0, 1.0, 1.0, 1.0, 1)
     reach_bisect_loop(0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1)
+    scan_loop(np.zeros(2), one, one, one, one, one, one, one, one, 1)
     knots = np.ones(7)
     knots.setflags(write=False)  # a profile's own arrays are read-only
     profile_knots(knots, knots, 0.0)
