@@ -13,6 +13,7 @@ from toas_planner.path.library import load_curve
 from toas_planner.planner import boundary_scan
 from toas_planner.planner.boundary_scan import scan_boundary_speeds, speed_change_distance
 from toas_planner.planner.planner_config import EndEffectorLimits
+from toas_planner.planner.repair import window_min
 from toas_planner.planner.segmentation import subdivide
 from toas_planner.planner.toas import near_samples
 from toas_planner.planner.trial_profile import plan_trial
@@ -119,3 +120,18 @@ def test_scan_without_numba_path_is_the_max_reachable_speed_loop():
     for i in range(3):
         w[i + 1] = min(w[i + 1], boundary_scan.max_reachable_speed(w[i], lengths[i], 1.0, 10.0))
     assert scan.v.tobytes() == w.tobytes()
+
+
+def test_window_min_equals_the_masked_minimum():
+    rng = np.random.default_rng(8)
+    for _ in range(300):
+        s = np.sort(rng.uniform(0.0, 2.0, int(rng.integers(1, 300))))
+        if rng.random() < 0.3:
+            s = np.repeat(s, 2)  # ties
+        v = rng.random(s.size)
+        x = float(rng.choice(s)) if rng.random() < 0.5 else float(rng.uniform(-0.2, 2.2))
+        w = float(rng.choice([0.0, np.exp(rng.normal(-4.0, 2.0))]))
+        near = (s >= x - w) & (s <= x + w)
+        want = float(v[near].min()) if near.any() else np.inf
+        for ordered in (True, False):
+            assert window_min(s, v, x, w, ordered) == want

@@ -163,6 +163,33 @@ class ScheduledMotion:
     timings: dict[str, float] = field(default_factory=dict)
 
 
+def window_min(s: np.ndarray, v: np.ndarray, x: float, w: float, ordered: bool) -> float:
+    """Return the smallest ``v`` where ``x - w <= s <= x + w``, inf where there is none.
+
+    Parameters
+    ----------
+    s, v : numpy.ndarray
+        (N,) grid (m) and values (m/s).
+    x, w : float
+        Centre and half-width of the window (m).
+    ordered : bool
+        ``s`` is non-decreasing: the window's samples are then a slice found
+        by two bisections (the same samples as the mask over the grid).
+
+    Returns
+    -------
+    float
+        The minimum (m/s).
+    """
+    if ordered:
+        lo = int(np.searchsorted(s, x - w, side="left"))
+        hi = int(np.searchsorted(s, x + w, side="right"))
+        window = v[lo:hi]
+    else:
+        window = v[(s >= x - w) & (s <= x + w)]
+    return float(window.min()) if window.size else np.inf
+
+
 def _boundary_requests(problem: ScheduleProblem, v_lim: np.ndarray) -> np.ndarray:
     """Return (M+1,) the requested boundary speeds under the limit ``v_lim`` (m/s)."""
     s = problem.vlc.s
@@ -170,10 +197,10 @@ def _boundary_requests(problem: ScheduleProblem, v_lim: np.ndarray) -> np.ndarra
     req = np.empty(b.size)
     req[0], req[-1] = problem.v_start, problem.v_end
     w = problem.boundary_window_m
+    ordered = bool(np.all(s[1:] >= s[:-1]))
     for i in range(1, b.size - 1):
-        near = (s >= b[i] - w) & (s <= b[i] + w)
         req[i] = problem.boundary_scale * min(float(np.interp(b[i], s, v_lim)),
-                                              float(v_lim[near].min()) if near.any() else np.inf)
+                                              window_min(s, v_lim, b[i], w, ordered))
     return req if problem.boundary_caps is None else np.minimum(req, problem.boundary_caps)
 
 
