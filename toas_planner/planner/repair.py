@@ -163,6 +163,12 @@ class ScheduledMotion:
     timings: dict[str, float] = field(default_factory=dict)
 
 
+#: Grid size from which :func:`window_min` and ``toas.near_samples``'s callers
+#: bisect for their window (below it one mask over the grid is as fast:
+#: measured on the suite's VLCs of 600-2000 and 6600-20700 samples).
+WINDOW_MIN_SAMPLES = 4096
+
+
 def window_min(s: np.ndarray, v: np.ndarray, x: float, w: float, ordered: bool) -> float:
     """Return the smallest ``v`` where ``x - w <= s <= x + w``, inf where there is none.
 
@@ -197,7 +203,8 @@ def _boundary_requests(problem: ScheduleProblem, v_lim: np.ndarray) -> np.ndarra
     req = np.empty(b.size)
     req[0], req[-1] = problem.v_start, problem.v_end
     w = problem.boundary_window_m
-    ordered = bool(np.all(s[1:] >= s[:-1]))
+    # (Bisection pays from a few thousand samples: long paths' VLCs.)
+    ordered = s.size > WINDOW_MIN_SAMPLES and bool(np.all(s[1:] >= s[:-1]))
     for i in range(1, b.size - 1):
         req[i] = problem.boundary_scale * min(float(np.interp(b[i], s, v_lim)),
                                               window_min(s, v_lim, b[i], w, ordered))

@@ -34,7 +34,7 @@ from toas_planner.planner.bla import bla_segment_planner
 from toas_planner.planner.boundary_scan import (
     envelope_cap, max_reachable_speed, speed_change_distance)
 from toas_planner.planner.joint_constraint import JointRateConstraint
-from toas_planner.planner.repair import Plannable, plannable_of
+from toas_planner.planner.repair import WINDOW_MIN_SAMPLES, Plannable, plannable_of
 from toas_planner.planner.sampling import PathMotion
 from toas_planner.planner.scheduler import (
     BOUNDARY_SCALE, MethodOutcome, SchedulingProblem, SegmentPlanner, SegmentPlannerFactory,
@@ -621,7 +621,8 @@ def _drop_envelope_bound(b: np.ndarray, keep: np.ndarray, s: np.ndarray, v_lim: 
     # No speed change from v_top needs more distance than this.
     reach = float(speed_change_distance(0.0, v_top, a_max, j_max)) + 1e-9
 
-    ordered = bool(np.all(s_all[1:] >= s_all[:-1]))
+    # (Bisection pays from a few thousand samples: long paths' VLCs.)
+    ordered = s_all.size > WINDOW_MIN_SAMPLES and bool(np.all(s_all[1:] >= s_all[:-1]))
 
     def binds(x: float) -> bool:
         s_near, v_near = near_samples(s_all, v_all, x, reach, ordered)
