@@ -44,7 +44,7 @@ from toas_planner.planner.boundary_scan import (
 from toas_planner.planner.joint_samples import JointSamples, map_to_joints
 from toas_planner.planner.sampling import PathMotion, sample_segments
 from toas_planner.planner.schedule import _SPEED_SLACK as _CHAIN_SLACK
-from toas_planner.planner.schedule import Schedule, chain_segments
+from toas_planner.planner.schedule import Schedule, chain_segments, handover_speed
 from toas_planner.planner.velocity_limit import VelocityLimitCurve
 from toas_planner.planner.verify import (
     VerificationReport, Violation, limit_ratios, verify_samples)
@@ -217,7 +217,9 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
                         max_iterations: int, require_feasible: bool = True,
                         local_backoff: bool = False,
                         raise_boundaries: bool = False,
-                        approach_end: bool = False) -> ScheduledMotion:
+                        approach_end: bool = False,
+                        approach_memo: Optional[dict[tuple[float, ...], float]] = None,
+                        exact_handover: bool = True) -> ScheduledMotion:
     """Run schedule -> 5 ms samples -> verification, repairing violations.
 
     Parameters
@@ -246,6 +248,14 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
         block can take down to ``v_end`` within the last segment under the
         joint limits (:func:`end_approach_caps`), instead of what the
         end-effector deceleration of the boundary scans allows.
+    approach_memo : dict, optional
+        For ``approach_end``: the caps already found for this problem's
+        joint path and limits (see :func:`end_approach_caps`), filled in.
+    exact_handover : bool, optional
+        False: a segment that reached its requested end speed up to
+        rounding hands the requested speed to the next, in the chain, the
+        back-off search's continuation and the boundary raise
+        (:func:`~toas_planner.planner.schedule.handover_speed`).
 
     Returns
     -------
@@ -257,7 +267,8 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
     a_acc = np.full(m, problem.a_max)
     a_dec = np.full(m, problem.a_max)
     caps = _SpeedCaps(vlc.s, problem.boundaries_s)
-    approach = end_approach_caps(problem) if approach_end else np.full(m + 1, np.inf)
+    approach = (end_approach_caps(problem, approach_memo) if approach_end
+                else np.full(m + 1, np.inf))
     backoff = np.ones(m + 1)
     # Upper bounds of boundary speeds found by the local back-off search.
     ceiling = np.full(m + 1, np.inf)
@@ -273,12 +284,12 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
         t0 = time.perf_counter()
         plan_segment = plan_factory(v_lim_fn, problem.boundaries_s)
         schedule = chain_segments(problem.boundaries_s, request, plan_segment, a_acc, a_dec,
-                                  problem.j_max)
+                                  problem.j_max, exact_handover)
         timings["woa"] += time.perf_counter() - t0
         if not schedule.ok and local_backoff and require_feasible and iteration < max_iterations:
             t0 = time.perf_counter()
             fixed = _search_backoffs(problem, schedule, request, v_lim, plan_segment, ceiling,
-                                     a_acc, a_dec)
+                                     a_acc, a_dec, exact_handover)
             timings["woa"] += time.perf_counter() - t0
             if fixed:
                 continue
@@ -309,7 +320,7 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
         if report.ok and require_feasible and raise_boundaries:
             target = np.minimum(_boundary_requests(problem, v_lim),
                                 np.minimum(caps.boundary, approach))
-            last = _raised(problem, last, target, plan_segment, timings)
+            last = _raised(problem, last, target, plan_segment, timings, exact_handover)
         if report.ok or not require_feasible:
             if not report.ok:
                 first = report.first_violation
@@ -354,7 +365,8 @@ def joint_ratio(joint_path: JointPath, limits: JointLimits
     return ratio
 
 
-def end_approach_caps(problem: ScheduleProblem) -> np.ndarray:
+def end_approach_caps(problem: ScheduleProblem,
+                      memo: Optional[dict[tuple[float, ...], float]] = None) -> np.ndarray:
     """Return (M+1,) caps of the boundary speeds from the braking before the path's end (m/s).
 
     The boundary scans let the last segment brake to ``v_end`` at the
@@ -369,15 +381,27 @@ def end_approach_caps(problem: ScheduleProblem) -> np.ndarray:
     blocks under the joint limits, :data:`APPROACH_MARGIN` below them);
     every other entry is inf, and so is every entry with a single segment
     (its start is the path's start speed).
+
+    ``memo`` (optional) keeps the cap per last segment, end speed and
+    end-effector limits for problems on the same joint path and joint
+    limits: TOAS's three schedules of one path often end in the same
+    segment (the cap was ~3 % of a plan's CPU, asked once per schedule).
     """
     b = problem.boundaries_s
     m = b.size - 1
     caps = np.full(m + 1, np.inf)
     if m < 2:
         return caps
-    ratio = joint_ratio(problem.joint_path, problem.limits)
-    caps[m - 1] = approach_speed(float(b[m]), float(problem.v_end), float(b[m] - b[m - 1]),
-                                 problem.a_max, problem.j_max, ratio, 1.0 - APPROACH_MARGIN)
+    key = (float(b[m]), float(problem.v_end), float(b[m] - b[m - 1]), float(problem.a_max),
+           float(problem.j_max))
+    if memo is None or key not in memo:
+        ratio = joint_ratio(problem.joint_path, problem.limits)
+        cap = approach_speed(*key, ratio, 1.0 - APPROACH_MARGIN)
+        if memo is None:
+            caps[m - 1] = cap
+            return caps
+        memo[key] = cap
+    caps[m - 1] = memo[key]
     return caps
 
 
@@ -393,13 +417,15 @@ def _sampled(problem: ScheduleProblem, schedule: Schedule
 
 
 def _raised(problem: ScheduleProblem, result: ScheduledMotion, target: np.ndarray,
-            plan_segment: "SegmentPlanner", timings: dict[str, float]) -> ScheduledMotion:
+            plan_segment: "SegmentPlanner", timings: dict[str, float],
+            exact_handover: bool = True) -> ScheduledMotion:
     """Return ``result`` with its low boundary speeds raised, if that verifies; else ``result``."""
     assert result.schedule is not None and result.motion is not None  # a verified schedule
     target = target.copy()
     target[0], target[-1] = problem.v_start, problem.v_end
     t0 = time.perf_counter()
-    schedule = raise_boundary_speeds(result.schedule, target, plan_segment, problem.j_max)
+    schedule = raise_boundary_speeds(result.schedule, target, plan_segment, problem.j_max,
+                                     exact_handover)
     t1 = time.perf_counter()
     timings["woa"] += t1 - t0
     if schedule is result.schedule:
@@ -469,7 +495,7 @@ def _repair(problem: ScheduleProblem, motion: PathMotion, joints: JointSamples,
 
 def _search_backoffs(problem: ScheduleProblem, schedule: Schedule, request: np.ndarray,
                      v_lim: np.ndarray, plan_segment: "SegmentPlanner", ceiling: np.ndarray,
-                     a_acc: np.ndarray, a_dec: np.ndarray) -> bool:
+                     a_acc: np.ndarray, a_dec: np.ndarray, exact_handover: bool = True) -> bool:
     """Fix the segment that could not be planned, and every later one that cannot be either.
 
     The failed segment ``i`` gets :func:`_search_backoff`; then the chain
@@ -478,7 +504,8 @@ def _search_backoffs(problem: ScheduleProblem, schedule: Schedule, request: np.n
     and each later segment that cannot be planned is fixed the same way --
     so one repair iteration fixes every unplannable segment it can see,
     as one verification pass caps every violation. The searches are
-    memoised, so the next schedule reuses these plans.
+    memoised, so the next schedule reuses these plans (``exact_handover``
+    as for :func:`~toas_planner.planner.schedule.chain_segments`).
 
     Returns
     -------
@@ -509,7 +536,7 @@ def _search_backoffs(problem: ScheduleProblem, schedule: Schedule, request: np.n
                               float(a_acc[k]), float(a_dec[k]))
         if result.ok:
             assert result.profile is not None  # an ok result has its profile
-            v_prev = float(result.profile.v_end)
+            v_prev = handover_speed(result.profile, float(v_b[k + 1]), exact_handover)
             continue
         if not _search_backoff(problem, k, min(v_start, float(v_b[k])), float(v_b[k + 1]),
                                v_lim, plan_segment, ceiling, a_acc, a_dec):

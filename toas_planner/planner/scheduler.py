@@ -257,12 +257,17 @@ class SegmentScheduler(Scheduler):
         Cap the speed before the path's end at what the joints let one
         braking block take down to the end speed (see
         :func:`~toas_planner.planner.repair.end_approach_caps`).
+    exact_handover : bool
+        False: a segment that reached its requested end speed up to
+        rounding hands the requested speed to the next (see
+        :func:`~toas_planner.planner.schedule.handover_speed`).
     """
 
     boundary_scale: float = 1.0
     local_backoff: bool = False
     raise_boundaries: bool = False
     approach_end: bool = False
+    exact_handover: bool = True
 
     @abc.abstractmethod
     def segment_planner(self, problem: SchedulingProblem) -> SegmentPlannerFactory:
@@ -295,7 +300,9 @@ class SegmentScheduler(Scheduler):
     def schedule_on(self, problem: SchedulingProblem, boundaries: np.ndarray,
                     caps: Optional[np.ndarray] = None,
                     segmentation_s: float = 0.0,
-                    factory: Optional[SegmentPlannerFactory] = None) -> MethodOutcome:
+                    factory: Optional[SegmentPlannerFactory] = None,
+                    approach_memo: Optional[dict[tuple[float, ...], float]] = None
+                    ) -> MethodOutcome:
         """Schedule, sample, verify and (if feasible by construction) repair on given segments.
 
         Parameters
@@ -309,6 +316,10 @@ class SegmentScheduler(Scheduler):
             Seconds spent finding the boundaries (reported as a stage time).
         factory : SegmentPlannerFactory, optional
             The per-segment planner; defaults to :meth:`segment_planner`.
+        approach_memo : dict, optional
+            Shared by schedules of the same problem: the caps before the
+            path's end already found (see
+            :func:`~toas_planner.planner.repair.end_approach_caps`).
         """
         factory = self.segment_planner(problem) if factory is None else factory
         strict = self.feasible_by_construction
@@ -322,7 +333,9 @@ class SegmentScheduler(Scheduler):
                                       require_feasible=strict,
                                       local_backoff=self.local_backoff,
                                       raise_boundaries=self.raise_boundaries,
-                                      approach_end=self.approach_end)
+                                      approach_end=self.approach_end,
+                                      approach_memo=approach_memo,
+                                      exact_handover=self.exact_handover)
         times = {"segmentation": segmentation_s,
                  "woa": outcome.timings.get("woa", 0.0),
                  "output": outcome.timings.get("output", 0.0)}
