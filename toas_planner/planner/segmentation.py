@@ -265,9 +265,9 @@ def subdivide(s: np.ndarray, v_lim: np.ndarray, boundaries_s: np.ndarray, ratio:
             lo, hi = min(lo, v), max(hi, v)
             fell = v * (1.0 + ratio) < hi
             ref = hi if fell else lo
-            if ((fell or v > (1.0 + ratio) * lo)
-                    and s_list[k] - last >= _speed_change_distance_float(ref, v, a_max,
-                                                                          j_max)):
+            if not (fell or v > (1.0 + ratio) * lo):
+                continue
+            if s_list[k] - last >= _speed_change_distance_float(ref, v, a_max, j_max):
                 last = s_list[k]
                 out.append(last)
                 lo = hi = v
