@@ -13,7 +13,7 @@ import pytest
 
 from toas_planner.path.suite import suite_path
 from toas_planner.planner.api import PlanRequest, PlanStatus, plan
-from toas_planner.planner.repair import CAP_HALF_WIDTH_S, _SpeedCaps
+from toas_planner.planner.repair import CAP_HALF_WIDTH_S, REPAIR_MARGIN, _SpeedCaps
 from toas_planner.planner.segmentation import subdivide
 from toas_planner.planner.boundary_scan import speed_change_distance
 
@@ -94,3 +94,53 @@ def test_subdivide_keeps_the_boundaries_and_splits_only_where_the_limit_changed(
         assert piece.max() > (1 + ratio) * v_here or v_here > (1 + ratio) * piece.min()
         ref = piece.max() if piece.max() > (1 + ratio) * v_here else piece.min()
         assert right - left >= speed_change_distance(ref, v_here, a_max, j_max)
+
+
+def _boundary_case():
+    s = np.linspace(0.0, 0.5, 501)
+    boundaries = np.array([0.0, 0.2, 0.35, 0.5])
+    return _SpeedCaps(s, boundaries)
+
+
+def test_a_boundary_capped_by_a_later_pass_gets_the_extra_margin_once_per_pass():
+    caps = _boundary_case()
+    # First pass: two violations at the same boundary; the cap is the lower
+    # one, with no extra margin (the boundary had not been capped before).
+    caps.apply(0.2, 0.10, 0.11)
+    caps.apply(0.2 + 1e-4, 0.09, 0.11)
+    caps.end_pass()
+    assert caps.boundary[1] == 0.09
+    assert caps.boundary_passes.tolist() == [0, 1, 0, 0]
+    # Second pass: the speed-term cap 0.088 is lowered by one more margin.
+    caps.apply(0.2, 0.088, 0.09)
+    caps.apply(0.2, 0.0885, 0.09)
+    caps.end_pass()
+    assert caps.boundary[1] == pytest.approx(0.088 * (1.0 - REPAIR_MARGIN))
+    # Third pass: two margins; the other boundary's first cap has none.
+    caps.apply(0.2, 0.087, 0.088)
+    caps.apply(0.35, 0.2, 0.21)
+    caps.end_pass()
+    assert caps.boundary[1] == pytest.approx(0.087 * (1.0 - REPAIR_MARGIN) ** 2)
+    assert caps.boundary[2] == 0.2
+    assert caps.boundary_passes.tolist() == [0, 3, 1, 0]
+
+
+def test_caps_on_the_grid_get_no_extra_margin():
+    caps = _boundary_case()
+    for _ in range(3):
+        caps.apply(0.1, 0.05, 0.06)
+        caps.end_pass()
+    assert np.nanmin(caps.grid) == 0.05
+    assert np.all(caps.boundary_passes == 0)
+
+
+@pytest.mark.integration
+def test_a_boundary_whose_cap_crept_over_four_passes_needs_at_most_three_repairs():
+    # generate_suite(seed=7) near_cusp_00: one boundary next to the near-cusp
+    # was capped by four verification passes (violation 1.058 -> 1.032 ->
+    # 1.0085 -> 1.0005), 5 repair iterations in all.
+    path = suite_path("near_cusp_00", seed=7)
+    r = plan(PlanRequest(curve=path.curve, method="toas", limits=path.limits))
+    assert r.status is PlanStatus.SUCCESS, r.message
+    assert r.diagnostics.violations == 0
+    assert r.diagnostics.repair_iterations <= 3

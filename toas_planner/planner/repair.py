@@ -201,16 +201,39 @@ class _SpeedCaps:
         self.grid = np.full(vlc_s.size, np.inf)
         self.interior = np.asarray(boundaries_s, dtype=float)[1:-1]
         self.boundary = np.full(self.interior.size + 2, np.inf)
+        # Verification passes that capped each boundary so far, and the
+        # boundaries the present pass caps (see apply and end_pass).
+        self.boundary_passes = np.zeros(self.boundary.size, dtype=int)
+        self._capped_now: set[int] = set()
 
     def apply(self, s_k: float, v_cap: float, v_k: float) -> None:
-        """Cap the speed at ``v_cap`` (m/s) around ``s_k`` (m), violating speed ``v_k``."""
+        """Cap the speed at ``v_cap`` (m/s) around ``s_k`` (m), violating speed ``v_k``.
+
+        A boundary that an earlier pass capped already gets ``v_cap`` times
+        ``(1 - REPAIR_MARGIN) ** passes``: lowering a boundary speed makes
+        the braking into it harder (the ``q' s̈`` term grows as the ``q'' ṡ^2``
+        term the cap is computed from falls), so a cap from the speed term
+        alone undershoots and, without the extra margin, crept down over
+        several passes (measured: ``generate_suite(seed=7)`` near_cusp_00, one
+        boundary capped four times, the violation 1.058 -> 1.032 -> 1.0085 ->
+        1.0005).
+        """
         half = _cap_half_width(self.s, s_k, v_k)
         at = np.flatnonzero(np.abs(self.interior - s_k) <= half)
         if at.size:
-            self.boundary[at + 1] = np.minimum(self.boundary[at + 1], v_cap)
+            idx = at + 1
+            extra = (1.0 - REPAIR_MARGIN) ** self.boundary_passes[idx]
+            self.boundary[idx] = np.minimum(self.boundary[idx], v_cap * extra)
+            self._capped_now.update(int(i) for i in idx)
             return
         near = np.abs(self.s - s_k) <= half
         self.grid[near] = np.minimum(self.grid[near], v_cap)
+
+    def end_pass(self) -> None:
+        """Count the boundaries capped since the last call as capped by one more pass."""
+        for i in self._capped_now:
+            self.boundary_passes[i] += 1
+        self._capped_now.clear()
 
 
 def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
@@ -491,6 +514,7 @@ def _repair(problem: ScheduleProblem, motion: PathMotion, joints: JointSamples,
             a_acc[seg] = min(a_acc[seg], factor * max(float(sdd.max()), 1e-12))
         else:
             a_dec[seg] = min(a_dec[seg], factor * max(float(-sdd.min()), 1e-12))
+    caps.end_pass()
 
 
 def _search_backoffs(problem: ScheduleProblem, schedule: Schedule, request: np.ndarray,
