@@ -47,8 +47,10 @@ def test_the_key_holds_the_bracketing_nodes_where_the_segment_has_none_inside():
     assert offset == 0.0
     np.testing.assert_array_equal(np.frombuffer(s), [1.0, 2.0])
     np.testing.assert_array_equal(np.frombuffer(v), [2.0, 3.0])
-    # On nodes: the end nodes themselves; beyond the nodes: the held end value's node.
-    np.testing.assert_array_equal(np.frombuffer(toas._limit_key(limit, 1.0, 1.0)[1]), [1.0, 2.0])
+    # On nodes: the nodes on either side too (a rounding past an end is
+    # interpolated from them); beyond the nodes: the held end value's node.
+    np.testing.assert_array_equal(np.frombuffer(toas._limit_key(limit, 1.0, 1.0)[1]),
+                                  [0.0, 1.0, 2.0, 3.0])
     np.testing.assert_array_equal(np.frombuffer(toas._limit_key(limit, 3.5, 1.0)[1]), [3.0])
     # A shifted limit: the same nodes, its offset in the key.
     shifted = limit.shifted(1.0)
@@ -64,3 +66,24 @@ def test_a_segment_planned_under_one_limit_is_not_reused_under_another():
     assert factory(InterpolatedSpeedLimit(plain.s, plain.v), boundaries)(*args) is first
     # The key before: the dipped limit got the plain limit's result object.
     assert factory(dipped, boundaries)(*args) is not first
+
+
+def test_equal_keys_give_equal_limits_a_rounding_beyond_a_segment_on_nodes():
+    # The segments TOAS plans start and end on the limit's nodes (the VLC
+    # grid), and a profile's positions reach its segment's ends only up to
+    # rounding (on the paper paths 55 chained segment profiles ended up to
+    # 5.6e-17 m beyond their segment): there the limit is interpolated from
+    # the node on the far side of the end, which the key must hold too.
+    s = np.linspace(0.0, 1.0, 11)
+    base = np.linspace(1.0, 2.0, 11)
+    s0, length = float(s[3]), float(s[7] - s[3])
+    a, b = s0, s0 + length
+    assert a in s and b in s  # the premise: the segment's ends are nodes
+    probes = np.array([np.nextafter(a, -np.inf), a, b, np.nextafter(b, np.inf)])
+    for changed in range(s.size):
+        v = base.copy()
+        v[changed] = 0.5
+        one, other = InterpolatedSpeedLimit(s, base), InterpolatedSpeedLimit(s, v)
+        if toas._limit_key(one, s0, length) == toas._limit_key(other, s0, length):
+            np.testing.assert_array_equal(one(probes), other(probes),
+                                          err_msg=f"node {changed} changed, keys equal")

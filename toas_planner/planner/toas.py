@@ -276,15 +276,18 @@ def _limit_key(limit: InterpolatedSpeedLimit, s0: float, length: float) -> tuple
     """Return what fixes ``limit`` on the segment ``[s0, s0 + length]`` exactly.
 
     The limit is linear between its nodes, so on the segment it is fixed by
-    the nodes inside and the two that bracket it (the last at or before the
-    start, the first at or after the end; the first or last node where the
+    the nodes inside and the two that bracket it strictly (the last before
+    the start, the first after the end; the first or last node where the
     segment reaches beyond them, as ``numpy.interp`` holds the end values).
     The bracketing nodes rather than the end values: ``numpy.interp`` and the
     compiled interpolation compute a value from the two nodes of its
     interval, so equal keys give every evaluation on the segment (``v_here``,
-    the sampled checks) bit for bit. The 1025 samples that keyed a segment
-    before could agree for two limits that differ between them (a cap
-    between two samples on a segment over ~1 m).
+    the sampled checks) bit for bit. Strictly: TOAS's segments start and end
+    on the limit's nodes, and a profile reaches its segment's end only up to
+    rounding (up to ~6e-17 m beyond it), which is in the interval after that
+    node. The 1025 samples that keyed a segment before could agree for two
+    limits that differ between them (a cap between two samples on a segment
+    over ~1 m).
 
     Returns
     -------
@@ -294,8 +297,8 @@ def _limit_key(limit: InterpolatedSpeedLimit, s0: float, length: float) -> tuple
     s, v = limit.s, limit.v
     a = limit.offset + s0
     b = limit.offset + (s0 + length)
-    lo = max(int(np.searchsorted(s, a, "right")) - 1, 0)
-    hi = min(int(np.searchsorted(s, b, "left")), s.size - 1)
+    lo = max(int(np.searchsorted(s, a, "left")) - 1, 0)
+    hi = min(int(np.searchsorted(s, b, "right")), s.size - 1)
     return limit.offset, s[lo:hi + 1].tobytes(), v[lo:hi + 1].tobytes()
 
 
