@@ -203,8 +203,9 @@ def _boundary_requests(problem: ScheduleProblem, v_lim: np.ndarray) -> np.ndarra
     req = np.empty(b.size)
     req[0], req[-1] = problem.v_start, problem.v_end
     w = problem.boundary_window_m
-    # (Bisection pays from a few thousand samples: long paths' VLCs.)
-    ordered = s.size > WINDOW_MIN_SAMPLES and bool(np.all(s[1:] >= s[:-1]))
+    # Bisection pays from a few thousand samples (long paths' VLCs); a
+    # VelocityLimitCurve's s is strictly increasing (checked when it is built).
+    ordered = s.size > WINDOW_MIN_SAMPLES
     for i in range(1, b.size - 1):
         req[i] = problem.boundary_scale * min(float(np.interp(b[i], s, v_lim)),
                                               window_min(s, v_lim, b[i], w, ordered))
@@ -451,13 +452,10 @@ def end_approach_caps(problem: ScheduleProblem,
         return caps
     key = (float(b[m]), float(problem.v_end), float(b[m] - b[m - 1]), float(problem.a_max),
            float(problem.j_max))
-    if memo is None or key not in memo:
-        ratio = joint_ratio(problem.joint_path, problem.limits)
-        cap = approach_speed(*key, ratio, 1.0 - APPROACH_MARGIN)
-        if memo is None:
-            caps[m - 1] = cap
-            return caps
-        memo[key] = cap
+    memo = {} if memo is None else memo
+    if key not in memo:
+        memo[key] = approach_speed(*key, joint_ratio(problem.joint_path, problem.limits),
+                                   1.0 - APPROACH_MARGIN)
     caps[m - 1] = memo[key]
     return caps
 
