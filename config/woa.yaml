@@ -3,13 +3,26 @@
 # Loaded by toas_planner.scurve.options.load_options(); every key is optional
 # and falls back to the AsymmetricOptions default of the same value.
 
-# Swarm size N_s (>= 2) and iteration count N_iter (>= 1) of Algorithm 1.
+# Swarm size N_s (>= 2) and iteration count N_iter (>= 0) of Algorithm 1.
 # The seeds (bisected fastest-block family) and the polish do most of the
 # work: measured on the planner (toas compare, seed 0), N_s = 20 / N_iter = 40
 # gave diamond 8.640 s / butterfly 62.700 s, N_s = 12 / N_iter = 10 gave
 # 8.720 s / 62.935 s (+0.9 % / +0.4 %) in about half the WOA time.
+# N_iter applies to a search whose seed grids found no feasible seed: there
+# the swarm's own population is the only way to a profile
+# (test_seed_plannable has such a segment).
 population_size: 12
 iterations: 10
+# WOA iterations of a search whose seed grids did find a seed; 0: no WOA
+# there, the polish starts from the best seed. Measured on the path suite
+# (62 plannable paths, seed 20261214; every segment search of the TOAS plans
+# also run with the other options, same inputs): with 10 iterations the WOA's
+# best beat the best seed in 110 of 2750 successful searches (mean 0.085 %),
+# and its polished result was better than the polished best seed in 16 of
+# the 3153 searches by > 0.1 %, worse in 57; the durations summed over all
+# searches 0.66 s shorter without it, the searches' CPU 15 % lower; per path
+# 4 of the 62 trajectories shorter by > 0.2 %, none longer.
+seeded_iterations: 0
 
 # Logarithmic-spiral shape constant b of Eq. 21, and the range of the
 # spiral parameter l (the paper states l in [0, 1]; Mirjalili's original
@@ -86,13 +99,26 @@ seed_grid: 10
 # is the ratio between neighbouring grid scales (shrinking fourfold per
 # round). Under the joint constraint the fastest block acceleration usually
 # lies between two grid values: diamond TOAS 8.72 s -> 8.23 s (k = 100 CLIK).
+# On the path suite (as above) the rounds changed the best seed in 1540 of
+# 2750 successful searches (round 1 by 1.26 % on average, round 2 by 0.42 %);
+# 1 round instead of 2: 26 of 62 paths longer by > 0.2 % (cusp_00 +7.8 %);
+# 3 rounds: 19 paths shorter by > 0.2 %, none longer, for ~10 % more search
+# CPU (not taken: this budget round traded for CPU). seed_rounds 2 instead of
+# 3, seed_grid 6 or 8 instead of 10: 2-5 % less search CPU, 37-97 searches
+# worse by > 0.1 % (seed_rounds 2 and seed_grid 6: 3 and 4 paths longer by
+# > 0.2 %).
 seed_refine_rounds: 2
 seed_rounds: 3
 
-# Deterministic polish after WOA: polish_sweeps sweeps, each trying
-# polish_factors shrink factors on every free duration at once.
+# Deterministic polish after the WOA (or of the best seed): polish_sweeps
+# sweeps, each trying polish_factors shrink factors 0.5^1 .. 0.5^n on every
+# free duration at once. Measured as above (no WOA with a seed): 8 factors
+# instead of 12 changed the searches' summed durations by +0.03 s of ~3000 s
+# (17 instead of 16 searches worse by > 0.1 %) for 4 % less search CPU.
+# With the WOA after every seed (before): 1 sweep instead of 3 made 18
+# searches worse, 6 better; no polish made 4 paths longer by > 0.2 %.
 polish_sweeps: 3
-polish_factors: 12
+polish_factors: 8
 
 # Type rule for classify(): "reachable" (exact end speed whenever an
 # accelerate-brake profile can meet it; never slower) or "paper"

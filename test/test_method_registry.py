@@ -140,13 +140,18 @@ def _digest(result):
 #: TOAS both (the same durations, 6.120 and 56.670 s) when a TOAS segment that reached its
 #: requested end speed up to rounding (1e-12 relative) began to hand the requested speed to
 #: the next instead of its profile's last bits (schedule.handover_speed).
+#: TOAS and toas_paper (diamond TOAS 6.120 -> 6.115 s, butterfly toas_paper 61.120 ->
+#: 61.095 s, the others' durations unchanged) when a segment search whose seed grids found a
+#: seed stopped running the WOA (config/woa.yaml seeded_iterations 0; the polish starts from
+#: the best seed) and the polish took 8 shrink factors instead of 12 (with
+#: seeded_iterations 10 and polish_factors 12 the four hashes before are reproduced).
 TRAJECTORY_HASHES = {
-    ("diamond", "simulation", "toas"): "ddb4d5407479ab99",
-    ("diamond", "simulation", "toas_paper"): "6cd3b416cd8dae0a",
+    ("diamond", "simulation", "toas"): "9fbb59d4a866c5bb",
+    ("diamond", "simulation", "toas_paper"): "00cf9f154389d5d9",
     ("diamond", "simulation", "bla"): "c7ff350febb300a8",
     ("diamond", "simulation", "tss"): "2de78e253cd88cbe",
-    ("butterfly", "experiment", "toas"): "311febfcf2d1e54e",
-    ("butterfly", "experiment", "toas_paper"): "bc12e75de5bb23e4",
+    ("butterfly", "experiment", "toas"): "9120d334c4939d6d",
+    ("butterfly", "experiment", "toas_paper"): "a712c89add2bb783",
 }
 
 

@@ -116,8 +116,33 @@ def test_velocity_limit_gain_over_seed_and_reproducible():
     r2 = plan_asymmetric(1.383, 0.0, 0.0, lim, rng=np.random.default_rng(5))
     assert r1.ok
     np.testing.assert_array_equal(r1.profile.durations, r2.profile.durations)
-    # WOA + polish beat the best deterministic seed on this v_lim.
+    # The polish (from the best seed: with a seed the WOA does not run by
+    # default, options.seeded_iterations = 0) beats the best deterministic seed.
     assert r1.profile.duration < r1.seed_duration * (1 - 1e-3)
+
+
+def test_with_a_seed_the_woa_runs_only_for_seeded_iterations():
+    from dataclasses import replace
+
+    from toas_planner.scurve import load_options
+
+    v_lim = _tent(0.0, 0.0, 0.508, 1.383)
+    lim = SegmentLimits(1.0, 1.0, 0.8, 5.0, v_lim=v_lim)
+    options = load_options()
+    assert options.seeded_iterations == 0
+    rng = np.random.default_rng(5)
+    state = rng.bit_generator.state
+    skipped = plan_asymmetric(1.383, 0.0, 0.0, lim, options, rng)
+    # No WOA: its population and sweeps are the search's only random draws.
+    assert rng.bit_generator.state == state
+    assert skipped.ok and skipped.profile.duration <= skipped.seed_duration
+    rng = np.random.default_rng(5)
+    woa = plan_asymmetric(1.383, 0.0, 0.0, lim,
+                          replace(options, seeded_iterations=options.iterations), rng)
+    assert rng.bit_generator.state != state
+    assert woa.ok and woa.profile.duration <= woa.seed_duration
+    # The WOA's population, sweeps and polish evaluate more candidates.
+    assert woa.evaluations > skipped.evaluations
 
 
 def test_infeasible_velocity_limit_is_a_status():

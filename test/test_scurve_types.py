@@ -128,6 +128,7 @@ def test_classify_rules():
     (lambda: classify(1.0, 0.0, 0.0, 0.5, 1.0, 5.0, rule="x"), "rule"),
     (lambda: AsymmetricOptions(weights=(1, 1, 1, -1, 1, 1, 1)), r"weights\[3\]"),
     (lambda: AsymmetricOptions(population_size=1), "population_size"),
+    (lambda: AsymmetricOptions(seeded_iterations=-1), "seeded_iterations"),
 ])
 def test_invalid_input_names_the_field(call, field):
     with pytest.raises(ValueError, match=field):

@@ -14,8 +14,12 @@ that makes it exact and fast:
    v_lim rising from a near-stop needs.
    Every feasible seed joins the initial population, so the result is never
    worse than the best seed.
-2. WOA (Eq. 17-25) over the seven durations, box [0, sum(theta T_seed)/theta_j].
-3. A deterministic polish: repeated batched shrink trials of each duration.
+2. WOA (Eq. 17-25) over the seven durations, box [0, sum(theta T_seed)/theta_j],
+   where the seed grids found no seed (``iterations``); with a seed only
+   for ``seeded_iterations`` (default 0: no WOA, measured on the path
+   suite in ``config/woa.yaml``).
+3. A deterministic polish (of the WOA's best, or of the best seed):
+   repeated batched shrink trials of each duration.
 4. The returned profile is re-checked against v_lim every ``verify_dt``, at
    most ``verify_dx`` apart along the path, and
    at ``verify_per_phase`` points of every phase. The first candidate (polished,
@@ -179,8 +183,11 @@ class _Evaluator:
         return cands, status == 1
 
     def woa(self, initial: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-            options: AsymmetricOptions, rng: np.random.Generator) -> WoaResult:
+            options: AsymmetricOptions, rng: np.random.Generator,
+            iterations: int | None = None) -> WoaResult:
         """:func:`~toas_planner.scurve.woa.maximize_woa` of this fitness.
+
+        ``iterations`` sweeps (default ``options.iterations``).
 
         Where the fit is compiled (:meth:`_fit_compiled`), the sweeps run
         in one compiled loop (``compiled.woa_type1_loop``: the same
@@ -188,8 +195,9 @@ class _Evaluator:
         candidate there needs the numpy check, the search runs
         :func:`maximize_woa` instead, from the same random state.
         """
+        iterations = options.iterations if iterations is None else int(iterations)
         if self._fixed is None:
-            return maximize_woa(self, initial, lower, upper, options.iterations, rng,
+            return maximize_woa(self, initial, lower, upper, iterations, rng,
                                 options.spiral_b, options.spiral_l_range)
         from toas_planner.scurve import compiled
 
@@ -202,7 +210,7 @@ class _Evaluator:
         fitness = np.where(feasible, fitness, -np.inf)
         best = int(np.argmax(fitness))
         best_x = X[best].copy()
-        draws = sweep_draws(rng, n, options.iterations, options.spiral_l_range)
+        draws = sweep_draws(rng, n, iterations, options.spiral_l_range)
         # exp and cos by numpy, as maximize_woa forms them (elementwise).
         spiral_exp = np.exp(options.spiral_b * draws.ell)
         spiral_cos = np.cos(2.0 * np.pi * draws.ell)
@@ -213,10 +221,10 @@ class _Evaluator:
         if code:
             rng.bit_generator.state = state
             self.count = count
-            return maximize_woa(self, initial, lower, upper, options.iterations, rng,
+            return maximize_woa(self, initial, lower, upper, iterations, rng,
                                 options.spiral_b, options.spiral_l_range)
-        self.count += n * options.iterations
-        evaluations = n * (options.iterations + 1)
+        self.count += n * iterations
+        evaluations = n * (iterations + 1)
         if not np.isfinite(best_fit):
             return WoaResult(WoaStatus.NO_FEASIBLE_AGENT, None, -np.inf, evaluations,
                              int(accepted))
@@ -821,9 +829,15 @@ def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimit
             _seed_population(problem, options, evaluator)
         lower, upper = _bounds(problem, seeds, weights, options)
         ranked = []
-        if np.any(upper > lower):
+        if np.any(upper > lower) and seeds.shape[0] and options.seeded_iterations == 0:
+            # A seed was found and the WOA does not run then: the polish
+            # starts from the best seed (see config/woa.yaml).
+            ranked.append(_polish(np.array(seeds[0]), evaluator, lower, upper, options))
+        elif np.any(upper > lower):
             pop = _initial_population(seeds, lower, upper, options, rng)
-            woa = evaluator.woa(pop, lower, upper, options, rng)
+            woa = evaluator.woa(pop, lower, upper, options, rng,
+                                options.seeded_iterations if seeds.shape[0]
+                                else options.iterations)
             if woa.status is WoaStatus.SUCCESS:
                 best = np.array(woa.best_x)
                 ranked.append(_polish(best, evaluator, lower, upper, options))

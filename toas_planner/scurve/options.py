@@ -23,6 +23,7 @@ class AsymmetricOptions:
 
     population_size: int = 12
     iterations: int = 10
+    seeded_iterations: int = 0
     spiral_b: float = 1.0
     spiral_l_range: tuple[float, float] = (0.0, 1.0)
     weights: tuple[float, ...] = (1.0,) * 7
@@ -47,14 +48,15 @@ class AsymmetricOptions:
     seed_grid: int = 10
     seed_rounds: int = 3
     polish_sweeps: int = 3
-    polish_factors: int = 12
+    polish_factors: int = 8
     type_rule: str = "reachable"
     seed: int = 0
     report_seed_duration: bool = True
 
     def __post_init__(self) -> None:
         """Validate every field (ValueError names it)."""
-        for name, low in (("population_size", 2), ("iterations", 0), ("verify_per_phase", 1),
+        for name, low in (("population_size", 2), ("iterations", 0), ("seeded_iterations", 0),
+                          ("verify_per_phase", 1),
                           ("refinements", 0), ("seed_grid", 2), ("seed_refine_rounds", 0),
                           ("seed_rounds", 1),
                           ("polish_sweeps", 0), ("polish_factors", 1), ("seed", 0)):
