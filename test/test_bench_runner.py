@@ -7,6 +7,7 @@ import pytest
 from toas_planner.benchmarks import BENCHMARKS
 from toas_planner.benchmarks.runner import (README_END, README_START, machine_info,
                                             update_readme)
+from toas_planner.numerics import numerics_fingerprint
 
 
 def test_every_registered_benchmark_has_the_documented_interface():
@@ -39,6 +40,7 @@ def test_update_readme_without_markers_is_an_error(tmp_path):
 def test_machine_info_states_cores_and_cpu():
     info = machine_info()
     assert info["cores"] >= 1 and info["cpu_model"]
+    assert info["numerics"] == numerics_fingerprint()
 
 
 @pytest.mark.system

@@ -18,7 +18,7 @@ PACKAGE_DIR = Path(__file__).resolve().parent.parent / "toas_planner"
 
 #: Rank of each sub-package; top-level modules are shared foundations (rank 0).
 RANKS = {
-    "resources": 0, "tolerances": 0, "interface_names": 0, "arrays": 0,
+    "resources": 0, "tolerances": 0, "interface_names": 0, "arrays": 0, "numerics": 0,
     "runtime": 1,
     "path": 2, "scurve": 2, "bags": 2,
     "kinematics": 3, "servo": 3,

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from plan_cache import cached_plan
+from toas_planner.numerics import numerics_fingerprint, numerics_platform
 from toas_planner.path.library import load_curve
 from toas_planner.planner import api
 from toas_planner.planner.api import PlanRequest, PlanStatus, plan
@@ -150,8 +151,57 @@ TRAJECTORY_HASHES = {
 }
 
 
+#: ``toas_planner.numerics.numerics_fingerprint()`` of the machine the hashes above were
+#: recorded on (x86_64 with AVX-512, numpy 2.4.6, the versions of requirements.txt). Where
+#: the numerics differ (another CPU's SIMD kernels, other library versions) the bytes of a
+#: plan may differ in their last bits and the hashes cannot be compared; what the plans
+#: must still be is checked by test_default_plans_keep_their_samples_and_segments. Seen:
+#: with numpy's AVX-512 kernels switched off (NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL
+#: AVX512_SPR", an AVX2 machine's choice) the TOAS butterfly's hash differs, its samples,
+#: segments and violations do not.
+HASHES_RECORDED_ON = "4c9f88b651cfc083"
+
+#: (sample count, segments, violations) of the same plans: the same on every machine.
+TRAJECTORY_SHAPES = {
+    ("diamond", "simulation", "toas"): (1225, 13, 0),
+    ("diamond", "simulation", "toas_paper"): (1231, 6, 0),
+    ("diamond", "simulation", "bla"): (1716, 6, 0),
+    ("diamond", "simulation", "tss"): (1478, 6, 329),
+    ("butterfly", "experiment", "toas"): (11335, 77, 0),
+    ("butterfly", "experiment", "toas_paper"): (12225, 17, 0),
+}
+
+
+def _numerics_differ():
+    """Why the pinned bytes cannot be compared here, or None when they can."""
+    here = numerics_fingerprint()
+    if here == HASHES_RECORDED_ON:
+        return None
+    info = numerics_platform()
+    return (f"trajectory hashes were recorded on numerics fingerprint {HASHES_RECORDED_ON}; "
+            f"this machine is {here} ({info['machine']}, numpy {info['versions']['numpy']}, "
+            f"SIMD {' '.join(info['cpu_features']) or 'baseline'}): its kernels may differ in "
+            f"the last bits; samples and segments are checked instead")
+
+
 @pytest.mark.integration
 @pytest.mark.parametrize("path,limits,method", sorted(TRAJECTORY_HASHES))
 def test_default_plans_are_unchanged_bit_for_bit(path, limits, method):
+    reason = _numerics_differ()
+    if reason is not None:
+        pytest.skip(reason)
     result = cached_plan(path, method, limits)  # the default request, as plan() returns it
     assert _digest(result) == TRAJECTORY_HASHES[(path, limits, method)]
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize("path,limits,method", sorted(TRAJECTORY_SHAPES))
+def test_default_plans_keep_their_samples_and_segments(path, limits, method):
+    result = cached_plan(path, method, limits)
+    diag = result.diagnostics
+    shape = (result.trajectory.n_samples, diag.segments, diag.violations)
+    assert shape == TRAJECTORY_SHAPES[(path, limits, method)]
+
+
+def test_the_pinned_cases_are_the_same_in_both_tables():
+    assert set(TRAJECTORY_SHAPES) == set(TRAJECTORY_HASHES)

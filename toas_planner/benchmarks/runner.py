@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from toas_planner.benchmarks import BENCHMARKS
+from toas_planner.numerics import numerics_fingerprint
 
 
 def machine_info() -> dict[str, Any]:
@@ -20,7 +21,9 @@ def machine_info() -> dict[str, Any]:
     Returns
     -------
     dict
-        ``cores`` (usable CPUs), ``cpu_model``, ``python``, ``platform``.
+        ``cores`` (usable CPUs), ``cpu_model``, ``python``, ``platform``,
+        ``numerics`` (:func:`toas_planner.numerics.numerics_fingerprint`: the
+        machines whose plans are the same bit for bit share it).
     """
     model = platform.processor() or platform.machine()
     try:
@@ -33,7 +36,7 @@ def machine_info() -> dict[str, Any]:
     return {"cores": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
             else os.cpu_count(),
             "cpu_model": model, "python": platform.python_version(),
-            "platform": platform.platform()}
+            "platform": platform.platform(), "numerics": numerics_fingerprint()}
 
 
 def run_benchmarks(names: Sequence[str] | None = None, log: TextIO = sys.stderr,
@@ -80,7 +83,8 @@ def markdown_report(report: dict[str, Any]) -> str:
     """Return the markdown report of :func:`run_benchmarks` output."""
     machine = report["machine"]
     lines = [f"Measured {report['date']} on {machine['cores']} cores "
-             f"({machine['cpu_model']}), Python {machine['python']}. Timings are "
+             f"({machine['cpu_model']}), Python {machine['python']}, numerics "
+             f"fingerprint {machine.get('numerics', 'unknown')}. Timings are "
              "medians of repeats in one run.", ""]
     for name, entry in report["benchmarks"].items():
         module = importlib.import_module(f"toas_planner.benchmarks.{name}")
