@@ -157,8 +157,8 @@ TRAJECTORY_HASHES = {
 #: plan may differ in their last bits and the hashes cannot be compared; what the plans
 #: must still be is checked by test_default_plans_keep_their_samples_and_segments. Seen:
 #: with numpy's AVX-512 kernels switched off (NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL
-#: AVX512_SPR", an AVX2 machine's choice) the TOAS butterfly's hash differs, its samples,
-#: segments and violations do not.
+#: AVX512_SPR", an AVX2 machine's choice) all six hashes differ, their sample, segment and
+#: violation counts do not.
 HASHES_RECORDED_ON = "4c9f88b651cfc083"
 
 #: (sample count, segments, violations) of the same plans: the same on every machine.

@@ -27,8 +27,11 @@ CASES = (("diamond", "simulation"), ("butterfly", "experiment"))
 REPEATED = ("toas", "toas_paper", "bla")
 ONCE = ("optimal", "toppra")
 
-#: Repeats per repeated method; the medians are reported.
-REPEATS = 3
+#: Repeats per repeated method; the medians are reported. Five, not three: the
+#: CPU of one TOAS plan of a paper path moved by +-20 % between runs of three here
+#: (a 2-core virtual machine), and a median of five is steadier for the same
+#: few seconds.
+REPEATS = 5
 
 STAGES = ("ik", "tmp", "vlc", "segmentation", "woa", "output")
 
