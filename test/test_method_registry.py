@@ -167,13 +167,15 @@ TRAJECTORY_HASHES = {
 HASHES_RECORDED_ON = "4c9f88b651cfc083"
 
 #: (sample count, segments, violations) of the same plans: the same on every machine.
+#: (diamond TOAS 1225 -> 1224 and butterfly toas_paper 12225 -> 12220 samples with the
+#: budget of seeded_iterations 0 / polish_factors 8, see TRAJECTORY_HASHES.)
 TRAJECTORY_SHAPES = {
-    ("diamond", "simulation", "toas"): (1225, 13, 0),
+    ("diamond", "simulation", "toas"): (1224, 13, 0),
     ("diamond", "simulation", "toas_paper"): (1231, 6, 0),
     ("diamond", "simulation", "bla"): (1716, 6, 0),
     ("diamond", "simulation", "tss"): (1478, 6, 329),
     ("butterfly", "experiment", "toas"): (11335, 77, 0),
-    ("butterfly", "experiment", "toas_paper"): (12225, 17, 0),
+    ("butterfly", "experiment", "toas_paper"): (12220, 17, 0),
 }
 
 
