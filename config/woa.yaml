@@ -21,7 +21,7 @@ iterations: 10
 # and its polished result was better than the polished best seed in 16 of
 # the 3153 searches by > 0.1 %, worse in 57; the durations summed over all
 # searches 0.66 s shorter without it, the searches' CPU 15 % lower; per path
-# 4 of the 62 trajectories shorter by > 0.2 %, none longer.
+# 4 of the 62 trajectories shorter by > 0.2 %, none longer by as much.
 seeded_iterations: 0
 
 # Logarithmic-spiral shape constant b of Eq. 21, and the range of the
