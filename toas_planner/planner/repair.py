@@ -45,6 +45,7 @@ from toas_planner.planner.joint_samples import JointSamples, map_to_joints
 from toas_planner.planner.sampling import PathMotion, sample_segments
 from toas_planner.planner.schedule import _SPEED_SLACK as _CHAIN_SLACK
 from toas_planner.planner.schedule import Schedule, chain_segments, handover_speed
+from toas_planner.planner.segmentation import WINDOW_MIN_SAMPLES, open_window
 from toas_planner.planner.velocity_limit import VelocityLimitCurve
 from toas_planner.planner.verify import (
     VerificationReport, Violation, limit_ratios, verify_samples)
@@ -163,10 +164,6 @@ class ScheduledMotion:
     timings: dict[str, float] = field(default_factory=dict)
 
 
-#: Grid size from which :func:`window_min` and ``toas.near_samples``'s callers
-#: bisect for their window (below it one mask over the grid is as fast:
-#: measured on the suite's VLCs of 600-2000 and 6600-20700 samples).
-WINDOW_MIN_SAMPLES = 4096
 
 
 def window_min(s: np.ndarray, v: np.ndarray, x: float, w: float, ordered: bool) -> float:
@@ -684,7 +681,8 @@ def _search_backoff(problem: ScheduleProblem, i: int, v0: float, v1: float, v_li
         return False
     s = problem.vlc.s
     speed = {i: v0, i + 1: v1}
-    inside = np.flatnonzero((s > b[i]) & (s < b[i + 1]))
+    # (A VelocityLimitCurve's s is strictly increasing, checked when it is built.)
+    inside = open_window(s, b[i], b[i + 1], s.size > WINDOW_MIN_SAMPLES)
     top = {e: speed[e] for e in ends}
     dip = inside.size and float(np.min(v_lim[inside])) < min(v0, v1)
     if dip:

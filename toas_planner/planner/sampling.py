@@ -101,8 +101,11 @@ def sample_segments(profiles: Sequence[Any], s_start: np.ndarray, length: float,
     s = np.empty_like(t)
     sd = np.empty_like(t)
     sdd = np.empty_like(t)
+    # seg is non-decreasing (t is increasing): segment i's samples are one
+    # run of indices, found by bisection (the indices of seg == i).
+    ends = np.searchsorted(seg, np.arange(len(profiles) + 1), side="left")
     for i, profile in enumerate(profiles):
-        idx = np.flatnonzero(seg == i)
+        idx = np.arange(ends[i], ends[i + 1])
         if idx.size == 0:
             continue
         x, v, a, _ = profile.evaluate(t[idx] - starts[i])

@@ -20,6 +20,84 @@ from scipy.signal import find_peaks
 
 from toas_planner.planner.boundary_scan import _speed_change_distance_float
 
+#: Grid size from which the windows of a sorted grid (:func:`open_window`,
+#: :func:`closed_window`, and :func:`toas_planner.planner.repair.window_min`)
+#: are found by bisection instead of a mask over the whole grid (below it
+#: one mask is as fast: measured on the suite's VLCs of 600-2000 and
+#: 6600-20700 samples).
+WINDOW_MIN_SAMPLES = 4096
+
+
+def bisectable(s: np.ndarray) -> bool:
+    """Return whether windows of ``s`` are taken by bisection (see :data:`WINDOW_MIN_SAMPLES`).
+
+    Parameters
+    ----------
+    s : numpy.ndarray
+        (N,) grid (m).
+
+    Returns
+    -------
+    bool
+        True when ``N > WINDOW_MIN_SAMPLES`` and ``s`` is non-decreasing (no NaN).
+    """
+    return s.size > WINDOW_MIN_SAMPLES and bool(np.all(s[1:] >= s[:-1]))
+
+
+def open_window(s: np.ndarray, a: float, c: float, ordered: bool) -> np.ndarray:
+    """Return the indices ``k`` with ``a < s[k] < c``, increasing.
+
+    ``np.flatnonzero((s > a) & (s < c))``; with ``ordered`` (``s``
+    non-decreasing, see :func:`bisectable`) the same indices from two
+    bisections, without a mask over the whole grid.
+
+    Parameters
+    ----------
+    s : numpy.ndarray
+        (N,) grid (m).
+    a, c : float
+        Open interval (m).
+    ordered : bool
+        ``s`` is non-decreasing.
+
+    Returns
+    -------
+    numpy.ndarray
+        (K,) int indices.
+    """
+    if ordered and a == a and c == c:  # (a NaN bound selects nothing: the mask's way)
+        lo = int(np.searchsorted(s, a, side="right"))
+        hi = int(np.searchsorted(s, c, side="left"))
+        return np.arange(lo, max(lo, hi))
+    return np.flatnonzero((s > a) & (s < c))
+
+
+def closed_window(s: np.ndarray, a: float, c: float, ordered: bool) -> np.ndarray:
+    """Return the indices ``k`` with ``a <= s[k] <= c``, increasing.
+
+    ``np.flatnonzero((s >= a) & (s <= c))``; with ``ordered`` (``s``
+    non-decreasing) from two bisections, as :func:`open_window`.
+
+    Parameters
+    ----------
+    s : numpy.ndarray
+        (N,) grid (m).
+    a, c : float
+        Closed interval (m).
+    ordered : bool
+        ``s`` is non-decreasing.
+
+    Returns
+    -------
+    numpy.ndarray
+        (K,) int indices.
+    """
+    if ordered and a == a and c == c:
+        lo = int(np.searchsorted(s, a, side="left"))
+        hi = int(np.searchsorted(s, c, side="right"))
+        return np.arange(lo, max(lo, hi))
+    return np.flatnonzero((s >= a) & (s <= c))
+
 
 @dataclass(frozen=True)
 class SegmentationOptions:
@@ -138,12 +216,13 @@ def critical_points(s: np.ndarray, v_lim: np.ndarray,
     half = max(options.smoothing_m, ds)
     s_crit: list[float] = []
     v_crit: list[float] = []
+    ordered = bisectable(s)
     for p in peaks:
         # Snap to the raw minimum: smoothing shifts a narrow, skewed dip (the
         # butterfly's near-cusps are < 1 mm wide), and a dip left inside a
         # segment, below both its boundary speeds, is what a single-peak
         # S-curve cannot follow.
-        near = np.flatnonzero((s >= grid[p] - half) & (s <= grid[p] + half))
+        near = closed_window(s, grid[p] - half, grid[p] + half, ordered)
         if near.size == 0:
             s_crit.append(float(grid[p]))
             v_crit.append(float(np.interp(grid[p], s, v_lim)))
@@ -193,12 +272,13 @@ def _add_deep_dips(s: np.ndarray, v_lim: np.ndarray, s_crit: np.ndarray,
     """
     at_s = [float(x) for x in s_crit]
     at_v = [float(x) for x in v_crit]
+    ordered = bisectable(s)
     for _ in range(s.size):
         bounds = [float(s[0])] + at_s + [float(s[-1])]
         v_bounds = [float(v_lim[0])] + at_v + [float(v_lim[-1])]
         worst: Optional[int] = None
         for i in range(len(bounds) - 1):
-            inside = np.flatnonzero((s > bounds[i]) & (s < bounds[i + 1]))
+            inside = open_window(s, bounds[i], bounds[i + 1], ordered)
             if inside.size == 0:
                 continue
             k = inside[np.argmin(v_lim[inside])]
@@ -257,10 +337,11 @@ def subdivide(s: np.ndarray, v_lim: np.ndarray, boundaries_s: np.ndarray, ratio:
     out = [float(boundaries_s[0])]
     # Python floats (the same values and operations as numpy scalars).
     s_list, v_list = s.tolist(), v_lim.tolist()
+    ordered = bisectable(s)
     for a, c in zip(boundaries_s[:-1], boundaries_s[1:]):
         last = float(a)
         lo = hi = float(np.interp(a, s, v_lim))
-        for k in np.flatnonzero((s > a) & (s < c)).tolist():
+        for k in open_window(s, a, c, ordered).tolist():
             v = v_list[k]
             lo, hi = min(lo, v), max(hi, v)
             fell = v * (1.0 + ratio) < hi

@@ -34,12 +34,13 @@ from toas_planner.planner.bla import bla_segment_planner
 from toas_planner.planner.boundary_scan import (
     envelope_cap, max_reachable_speed, speed_change_distance)
 from toas_planner.planner.joint_constraint import JointRateConstraint
-from toas_planner.planner.repair import WINDOW_MIN_SAMPLES, Plannable, plannable_of
+from toas_planner.planner.repair import Plannable, plannable_of
 from toas_planner.planner.sampling import PathMotion
 from toas_planner.planner.scheduler import (
     BOUNDARY_SCALE, MethodOutcome, SchedulingProblem, SegmentPlanner, SegmentPlannerFactory,
     SegmentResult, SegmentScheduler, SpeedLimitFn)
-from toas_planner.planner.segmentation import subdivide
+from toas_planner.planner.segmentation import (
+    WINDOW_MIN_SAMPLES, bisectable, closed_window, open_window, subdivide)
 from toas_planner import tolerances
 from toas_planner.scurve import SegmentLimits, plan_asymmetric
 from toas_planner.scurve.asymmetric import probe_seeds
@@ -161,13 +162,22 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
             x = np.linspace(0.0, length, _MEMO_SAMPLES)
             return np.asarray(v_lim_fn(boundaries_s[i] + x), dtype=float)
 
+        # The limit's part of the keys per (segment, length): this factory's
+        # limit and boundaries are fixed, so it is the same for every speed
+        # and acceleration asked of that segment (built once instead of per
+        # call: the chains, probes and raises ask each segment many times).
+        limit_keys: dict[tuple[int, float], tuple[float, Any]] = {}
+
         def key_of(i: int, length: float, v_start: float, v_end: float, a_acc: float,
                    a_dec: float) -> tuple[Any, ...]:
-            s0 = float(boundaries_s[i])
-            limit = (_limit_key(v_lim_fn, s0, float(length))
-                     if isinstance(v_lim_fn, InterpolatedSpeedLimit)
-                     else v_here_of(i, length).tobytes())
-            return (int(i), s0, float(length), float(v_start), float(v_end), float(a_acc),
+            where = (int(i), float(length))
+            if where not in limit_keys:
+                s0 = float(boundaries_s[i])
+                limit_keys[where] = (s0, _limit_key(v_lim_fn, s0, float(length))
+                                     if isinstance(v_lim_fn, InterpolatedSpeedLimit)
+                                     else v_here_of(i, length).tobytes())
+            s0, limit = limit_keys[where]
+            return (where[0], s0, where[1], float(v_start), float(v_end), float(a_acc),
                     float(a_dec), limit)
 
         def plan_segment(i: int, length: float, v_start: float, v_end: float, a_acc: float,
@@ -459,8 +469,10 @@ class ToasScheduler(ToasPaperScheduler):
         caps = np.full(b.size, np.inf)
         added = ~np.isin(b, critical)
         scale = self.boundary_scale
+        # (A VelocityLimitCurve's s is strictly increasing, checked when it is built.)
+        ordered = vlc.s.size > WINDOW_MIN_SAMPLES
         for i in np.flatnonzero(added):
-            near = (vlc.s >= b[i - 1]) & (vlc.s <= b[i + 1])
+            near = closed_window(vlc.s, b[i - 1], b[i + 1], ordered)
             caps[i] = scale * _envelope_cap(b[i], vlc.s[near], vlc.v_lim[near], ee.a_max,
                                             ee.j_max)
         # A single-peak profile never goes below the lower of its end speeds,
@@ -471,7 +483,7 @@ class ToasScheduler(ToasPaperScheduler):
         # on a 94 mm segment).
         v_at = np.minimum(caps, scale * np.interp(b, vlc.s, vlc.v_lim))
         for k in range(b.size - 1):
-            inside = (vlc.s >= b[k]) & (vlc.s <= b[k + 1])
+            inside = closed_window(vlc.s, b[k], b[k + 1], ordered)
             low = scale * float(np.min(vlc.v_lim[inside], initial=np.inf))
             ends = [e for e in (k, k + 1) if added[e]]
             if not ends or min(v_at[k], v_at[k + 1]) <= low:
@@ -538,9 +550,10 @@ def split_at_dips(s: np.ndarray, v_lim: np.ndarray, boundaries_s: np.ndarray, ga
     v = np.asarray(v_lim, dtype=float)
     todo: list = [(float(a), float(c), None) for a, c in zip(boundaries_s[:-1], boundaries_s[1:])]
     out = [float(boundaries_s[0])]
+    ordered = bisectable(s)
     while todo:
         a, c, threshold = todo.pop(0)
-        inside = np.flatnonzero((s > a) & (s < c))
+        inside = open_window(s, a, c, ordered)
         if inside.size < 3:
             out.append(c)
             continue
@@ -625,19 +638,27 @@ def _drop_envelope_bound(b: np.ndarray, keep: np.ndarray, s: np.ndarray, v_lim: 
     reach = float(speed_change_distance(0.0, v_top, a_max, j_max)) + 1e-9
 
     # (Bisection pays from a few thousand samples: long paths' VLCs.)
-    ordered = s_all.size > WINDOW_MIN_SAMPLES and bool(np.all(s_all[1:] >= s_all[:-1]))
+    ordered = bisectable(s_all)
+    grid_ordered = bisectable(s)
+
+    # The answers by position: a pure function of x here, and the positions
+    # tried for one boundary are often tried again for the next.
+    answers: dict[float, bool] = {}
 
     def binds(x: float) -> bool:
-        s_near, v_near = near_samples(s_all, v_all, x, reach, ordered)
-        env = _envelope_cap(x, s_near, v_near, a_max, j_max)
-        return env >= ENVELOPE_DROP * float(np.interp(x, s, v_lim))
+        x = float(x)
+        if x not in answers:
+            s_near, v_near = near_samples(s_all, v_all, x, reach, ordered)
+            env = _envelope_cap(x, s_near, v_near, a_max, j_max)
+            answers[x] = env >= ENVELOPE_DROP * float(np.interp(x, s, v_lim))
+        return answers[x]
 
     out = []
     for i, x in enumerate(b):
         if x in keep or x <= s[0] or x >= s[-1] or binds(x):
             out.append(float(x))
             continue
-        between = s[(s > out[-1]) & (s < b[i + 1])]
+        between = s[open_window(s, out[-1], b[i + 1], grid_ordered)]
         order = between[np.argsort(np.abs(between - x), kind="stable")]
         # A bounded number of tries, nearest first (each is a bisection
         # over the samples within reach).
@@ -686,13 +707,18 @@ def _delegating_factory(critical: np.ndarray, boundaries: np.ndarray,
     def factory(v_lim_fn: SpeedLimitFn, boundaries_s: np.ndarray) -> SegmentPlanner:
         by_paper = f_paper(v_lim_fn, critical)
         by_split = f_split(v_lim_fn, boundaries)
+        # Per segment (this factory's boundaries are fixed): found once.
+        delegates: dict[int, tuple[SegmentPlanner, int]] = {}
 
         def delegate(i: int) -> tuple[SegmentPlanner, int]:
-            j = int(np.searchsorted(critical, boundaries_s[i]))
-            if (j + 1 < critical.size and critical[j] == boundaries_s[i]
-                    and critical[j + 1] == boundaries_s[i + 1]):
-                return by_paper, j
-            return by_split, int(np.searchsorted(boundaries, boundaries_s[i]))
+            if i not in delegates:
+                j = int(np.searchsorted(critical, boundaries_s[i]))
+                if (j + 1 < critical.size and critical[j] == boundaries_s[i]
+                        and critical[j + 1] == boundaries_s[i + 1]):
+                    delegates[i] = by_paper, j
+                else:
+                    delegates[i] = by_split, int(np.searchsorted(boundaries, boundaries_s[i]))
+            return delegates[i]
 
         def plan_segment(i: int, length: float, v_start: float, v_end: float, a_acc: float,
                          a_dec: float) -> SegmentResult:

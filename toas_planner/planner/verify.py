@@ -360,9 +360,10 @@ def verify_samples(q: npt.ArrayLike, ts: float, limits: "JointLimits",
     first_key: tuple[int | np.integer[Any], int] | None = None  # (sample from argwhere, check)
     worst_ratio: float | None = None
     for order, (quantity, source, mask, ratio, value) in enumerate(checks):
-        hits = np.argwhere(mask)
-        if hits.size == 0:
+        # (Most schedules verify clean: any() is far cheaper than argwhere's indices.)
+        if not mask.any():
             continue
+        hits = np.argwhere(mask)
         k, j = hits[0]  # argwhere is row-major: earliest sample, lowest joint
         if first_key is None or (k, order) < first_key:
             first_key, first = (k, order), violation(quantity, k, j, source, ratio, value)
