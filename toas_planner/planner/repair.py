@@ -164,8 +164,6 @@ class ScheduledMotion:
     timings: dict[str, float] = field(default_factory=dict)
 
 
-
-
 def window_min(s: np.ndarray, v: np.ndarray, x: float, w: float, ordered: bool) -> float:
     """Return the smallest ``v`` where ``x - w <= s <= x + w``, inf where there is none.
 
