@@ -187,3 +187,72 @@ def test_the_mix_delegates_each_segment_to_the_same_planner_and_index():
         for i in range(3):
             plan(i, 0.1, 0.0, 0.0, 1.0, 1.0)
     assert asked == [("split", 0, 0.0), ("split", 1, 0.25), ("paper", 1, 0.5)] * 2
+
+
+def _random_joint_path(rng, n_nodes, n):
+    from toas_planner.kinematics.joint_path import JointPath
+
+    s = np.cumsum(np.concatenate([[rng.uniform(-0.1, 0.1)],
+                                  np.exp(rng.normal(-7.0, 1.0, n_nodes - 1))]))
+    scale = 10.0 ** rng.uniform(-2, 2)
+    return JointPath(s, rng.normal(size=(n_nodes, n)), scale * rng.normal(size=(n_nodes, n)),
+                     scale ** 2 * rng.normal(size=(n_nodes, n)))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_rate_table_from_the_path_equals_both_earlier_constructions(seed):
+    from toas_planner.kinematics import compiled as path_loops
+    from toas_planner.planner.joint_constraint import HAVE_NUMBA, JointRateConstraint, _numpy_table
+    from toas_planner.scurve import compiled
+
+    assert HAVE_NUMBA, "numba is a pinned dependency"
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 10))
+    jp = _random_joint_path(rng, int(rng.integers(2, 400)), n)
+    qd, qdd = rng.uniform(0.1, 5.0, n), rng.uniform(0.1, 5.0, n)
+    lo, hi = float(jp.s_nodes[0]), float(jp.s_nodes[-1])
+    grids = [np.linspace(lo, hi, int(rng.integers(2, 5000))),
+             np.sort(np.concatenate([rng.uniform(lo, hi, 300), jp.s_nodes])),  # on nodes
+             rng.uniform(lo, hi, 500),  # unsorted: every interval by bisection
+             np.repeat(np.linspace(lo, hi, 50), 3)]  # ties
+    for grid in grids:
+        got = np.empty((grid.size - 1, 2 * (2 * n + 1)))
+        path_loops.rate_table_path_loop(jp.s_nodes, jp.coefficients(1), jp.coefficients(2),
+                                        grid, qd, qdd, got)
+        numpy_q = [jp._numpy_q(grid, order, False) for order in (1, 2)]
+        assert got.tobytes() == _numpy_table(*numpy_q, qd, qdd).tobytes()
+        before = np.empty_like(got)
+        compiled.rate_table_loop(jp.q(grid, 1), jp.q(grid, 2), qd, qdd, before)
+        assert got.tobytes() == before.tobytes()
+    # And as the constraint builds it (compiled: the fused loop; else numpy).
+    fast = JointRateConstraint(jp, qd, qdd, spacing=1e-4)
+    slow = JointRateConstraint(jp, qd, qdd, spacing=1e-4, compiled=False)
+    assert fast.rate_table.table.tobytes() == slow.rate_table.table.tobytes()
+
+
+def test_joint_path_coefficients_are_what_q_evaluates():
+    rng = np.random.default_rng(9)
+    jp = _random_joint_path(rng, 20, 3)
+    x = float(jp.s_nodes[4] + 0.3 * (jp.s_nodes[5] - jp.s_nodes[4]))
+    for order in range(4):
+        c = jp.coefficients(order)
+        assert c.shape == (19, 6 - order, 3) and not c.flags.writeable
+        sigma = x - jp.s_nodes[4]
+        want = c[4, -1].copy()
+        for j in range(c.shape[1] - 2, -1, -1):
+            want = want * sigma + c[4, j]
+        assert want.tobytes() == jp.q(x, order).tobytes()
+    with pytest.raises(ValueError):
+        jp.coefficients(4)
+
+
+def test_joint_path_q_finds_each_interval_as_the_bisection_in_any_query_order():
+    rng = np.random.default_rng(12)
+    for _ in range(20):
+        jp = _random_joint_path(rng, int(rng.integers(2, 200)), 4)
+        lo, hi = float(jp.s_nodes[0]), float(jp.s_nodes[-1])
+        queries = np.concatenate([np.sort(rng.uniform(lo, hi, 200)), jp.s_nodes,
+                                  jp.s_nodes[::-1], rng.uniform(lo, hi, 100), [lo, hi, hi, lo]])
+        for order in range(4):
+            assert jp.q(queries, order).tobytes() == jp._numpy_q(queries, order,
+                                                                  False).tobytes()

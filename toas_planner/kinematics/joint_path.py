@@ -272,6 +272,25 @@ class JointPath:
         """int: number of joints n."""
         return self._q.shape[1]
 
+    def coefficients(self, order: int) -> np.ndarray:
+        """Return the power-basis coefficients of the ``order``-th derivative.
+
+        Parameters
+        ----------
+        order : int
+            0, 1, 2 or 3, as for :meth:`q`.
+
+        Returns
+        -------
+        numpy.ndarray
+            (N - 1, 6 - order, n) read-only: per interval ``[s_k, s_k+1]``
+            the coefficients of ``sigma = s - s_k``, lowest power first
+            (:meth:`q` evaluates them by Horner's scheme).
+        """
+        if order not in (0, 1, 2, 3):
+            raise ValueError(f"order must be 0, 1, 2 or 3, got {order}")
+        return self._coefs[order]
+
     def q(self, s: ArrayLike, order: int = 0) -> np.ndarray:
         """Evaluate the joint path or a derivative w.r.t. arc length.
 

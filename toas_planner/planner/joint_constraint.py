@@ -130,8 +130,6 @@ class JointRateConstraint:
         s_lo, s_hi = float(joint_path.s_nodes[0]), float(joint_path.s_nodes[-1])
         count = max(2, int(np.ceil((s_hi - s_lo) / spacing)) + 1)
         grid = np.linspace(s_lo, s_hi, count)
-        q1 = joint_path.q(grid, 1)
-        q2 = joint_path.q(grid, 2)
         self._s_lo = s_lo
         self._h = (s_hi - s_lo) / (count - 1)
         #: True when calls run the compiled loop.
@@ -143,15 +141,26 @@ class JointRateConstraint:
         self._n = n
         # One row per grid interval: [P (n), Q (n), vel | dP (n), dQ (n), dvel]
         # with P = q'/qdd_lim, Q = q''/qdd_lim, so one gather serves all.
-        if self.compiled:
+        if self.compiled and isinstance(joint_path, JointPath):
+            from toas_planner.kinematics import compiled as path_loops
+
+            # q' and q'' on the grid and the table's divisions and subtractions
+            # in one pass, without the two (count, n) arrays (tested bit for
+            # bit against both forms below: long paths' grids have ~3e5 nodes).
+            table = np.empty((count - 1, 2 * (2 * n + 1)))
+            # (Copies: one compiled signature for read-only limit arrays too.)
+            path_loops.rate_table_path_loop(
+                joint_path.s_nodes, joint_path.coefficients(1), joint_path.coefficients(2),
+                grid, np.array(qd_lim), np.array(qdd_lim), table)
+        elif self.compiled:
             from toas_planner.scurve import compiled as loops
 
             # The same divisions and subtractions in one pass (tested bit for bit).
             table = np.empty((count - 1, 2 * (2 * n + 1)))
-            # (Copies: one compiled signature for read-only limit arrays too.)
-            loops.rate_table_loop(q1, q2, np.array(qd_lim), np.array(qdd_lim), table)
+            loops.rate_table_loop(joint_path.q(grid, 1), joint_path.q(grid, 2),
+                                  np.array(qd_lim), np.array(qdd_lim), table)
         else:
-            table = _numpy_table(q1, q2, qd_lim, qdd_lim)
+            table = _numpy_table(joint_path.q(grid, 1), joint_path.q(grid, 2), qd_lim, qdd_lim)
         self._table = table
         self._table.setflags(write=False)
         #: The tables as the segment searches' compiled check reads them.
