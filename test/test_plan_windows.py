@@ -141,10 +141,22 @@ def test_sampled_segments_take_the_samples_of_the_mask():
         assert motion.sdd.tobytes() == sdd.tobytes()
 
 
+class _CountingLimit(InterpolatedSpeedLimit):
+    """The limit, counting the calls with the memo's sample count (the segment's ``v_here``)."""
+
+    samples = 0
+
+    def __call__(self, x):
+        if np.size(x) == toas._MEMO_SAMPLES:
+            type(self).samples += 1
+        return super().__call__(x)
+
+
 def test_segment_keys_are_kept_per_segment_and_length():
     # The memo's keys of one factory: the limit's part is built once per
-    # (segment, length), and differs where the length does.
-    limit = InterpolatedSpeedLimit(np.linspace(0.0, 1.0, 101), np.linspace(1.0, 2.0, 101))
+    # (segment, length), and differs where the length does; so are the
+    # limit's samples that set the segment's cap.
+    limit = _CountingLimit(np.linspace(0.0, 1.0, 101), np.linspace(1.0, 2.0, 101))
     calls = []
     real = toas._limit_key
 
@@ -166,6 +178,7 @@ def test_segment_keys_are_kept_per_segment_and_length():
     assert again is first and other is not first
     assert isinstance(shorter, bool)
     assert calls == [(0.0, 0.3), (0.0, 0.2)]
+    assert _CountingLimit.samples == 2
 
 
 def test_the_mix_delegates_each_segment_to_the_same_planner_and_index():

@@ -158,9 +158,18 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
     fallbacks: dict[tuple[Any, ...], SegmentResult] = {}
 
     def factory(v_lim_fn: SpeedLimitFn, boundaries_s: np.ndarray) -> SegmentPlanner:
+        # The limit's samples per (segment, length), as the keys below: the
+        # probes and raises search one segment at many speeds.
+        v_heres: dict[tuple[int, float], np.ndarray] = {}
+
         def v_here_of(i: int, length: float) -> np.ndarray:
-            x = np.linspace(0.0, length, _MEMO_SAMPLES)
-            return np.asarray(v_lim_fn(boundaries_s[i] + x), dtype=float)
+            where = (int(i), float(length))
+            if where not in v_heres:
+                x = np.linspace(0.0, length, _MEMO_SAMPLES)
+                v_here = np.array(v_lim_fn(boundaries_s[i] + x), dtype=float)
+                v_here.setflags(write=False)
+                v_heres[where] = v_here
+            return v_heres[where]
 
         # The limit's part of the keys per (segment, length): this factory's
         # limit and boundaries are fixed, so it is the same for every speed
