@@ -267,5 +267,5 @@ def test_joint_path_q_finds_each_interval_as_the_bisection_in_any_query_order():
         queries = np.concatenate([np.sort(rng.uniform(lo, hi, 200)), jp.s_nodes,
                                   jp.s_nodes[::-1], rng.uniform(lo, hi, 100), [lo, hi, hi, lo]])
         for order in range(4):
-            assert jp.q(queries, order).tobytes() == jp._numpy_q(queries, order,
-                                                                  False).tobytes()
+            want = jp._numpy_q(queries, order, False)
+            assert jp.q(queries, order).tobytes() == want.tobytes()
