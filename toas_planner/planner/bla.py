@@ -19,7 +19,7 @@ from toas_planner.planner.scheduler import (
 from toas_planner.planner.velocity_limit import VelocityLimitCurve
 from toas_planner.scurve.profile import SCurveProfile
 from toas_planner.scurve.profile_type import ProfileType
-from toas_planner.scurve.result import SCurveResult
+from toas_planner.scurve.symmetric import SymmetricCandidate, plan_symmetric_candidate
 from toas_planner.scurve.tables import HAVE_NUMBA, InterpolatedSpeedLimit
 
 
@@ -80,12 +80,14 @@ def _compiled_speed(v_lim_fn: SpeedLimitFn, v_max: float) -> tuple | None:
     return (v_lim_fn.offset, v_lim_fn.s, v_lim_fn.v, float(v_max))
 
 
-def _under_limit(profile: SCurveProfile, s0: float,
+def _under_limit(profile: SCurveProfile | SymmetricCandidate, s0: float,
                  v_ref_fn: Callable[[np.ndarray], np.ndarray], samples: int,
                  constraint: JointRateConstraint | None = None, dense: bool = True,
                  speed: tuple | None = None) -> bool:
     """Return whether the sampled profile stays under ``v_ref`` and the joint limits.
 
+    ``profile``: a profile or a :class:`SymmetricCandidate` (its arrays and
+    duration, the profile object built only where numpy evaluates it).
     ``speed`` (:func:`_compiled_speed` of the limit behind ``v_ref_fn``):
     run both tests in compiled loops, sample by sample the numpy tests of
     :func:`_under_limit_numpy` (the same outcome, tested; a non-finite state
@@ -119,7 +121,8 @@ def _under_limit(profile: SCurveProfile, s0: float,
     return bool(np.all(constraint(s0 + x, v, a) <= bound))
 
 
-def _constraint_samples(profile: SCurveProfile, t: np.ndarray, v_peak: float, samples: int,
+def _constraint_samples(profile: SCurveProfile | SymmetricCandidate, t: np.ndarray,
+                        v_peak: float, samples: int,
                         constraint: JointRateConstraint, dense: bool) -> tuple[np.ndarray, float]:
     """Return the times (s) and the ratio bound of :func:`_under_limit`'s joint check.
 
@@ -143,7 +146,7 @@ def _constraint_samples(profile: SCurveProfile, t: np.ndarray, v_peak: float, sa
             1.0 - 0.2 * CONSTRAINT_MARGIN)
 
 
-def _under_limit_numpy(profile: SCurveProfile, s0: float,
+def _under_limit_numpy(profile: SCurveProfile | SymmetricCandidate, s0: float,
                        v_ref_fn: Callable[[np.ndarray], np.ndarray], samples: int,
                        constraint: JointRateConstraint | None = None,
                        dense: bool = True) -> bool:
@@ -193,8 +196,6 @@ def bla_segment_planner(v_max: float, j_max: float, samples: int = 400, bisectio
     callable
         ``factory(v_lim_fn, boundaries_s) -> plan_segment``.
     """
-    from toas_planner.scurve import plan_symmetric
-
     def factory(v_lim_fn: SpeedLimitFn, boundaries_s: np.ndarray) -> SegmentPlanner:
         def v_ref_fn(s: np.ndarray) -> np.ndarray:
             return np.minimum(v_lim_fn(s), v_max)
@@ -218,14 +219,15 @@ def bla_segment_planner(v_max: float, j_max: float, samples: int = 400, bisectio
             vs, ve = min(v_start, v_max), min(v_end, v_max)
             lo = max(vs, ve)
 
-            def attempt(cruise: float, dense: bool) -> SCurveResult | None:
-                res = plan_symmetric(length, vs, ve, max(cruise, 1e-9), a, j_max)
-                if res.ok and res.profile is not None and _under_limit(
-                        res.profile, s0, v_ref_fn, samples, constraint, dense, speed):
+            def attempt(cruise: float, dense: bool) -> SymmetricCandidate | None:
+                # plan_symmetric's plan; its profile object is built only for the one kept.
+                res = plan_symmetric_candidate(length, vs, ve, max(cruise, 1e-9), a, j_max)
+                if isinstance(res, SymmetricCandidate) and _under_limit(
+                        res, s0, v_ref_fn, samples, constraint, dense, speed):
                     return res
                 return None
 
-            def bisect(dense: bool, hi: float) -> tuple[SCurveResult | None, float]:
+            def bisect(dense: bool, hi: float) -> tuple[SymmetricCandidate | None, float]:
                 # The largest cruise speed in [lo, hi] that passes (None: not even lo).
                 best = attempt(hi, dense)
                 if best is not None:
@@ -248,17 +250,15 @@ def bla_segment_planner(v_max: float, j_max: float, samples: int = 400, bisectio
             # result densely along the path (see _under_limit); only if that
             # fails -- rarely -- bisect again below it with dense checks.
             best, cruise = bisect(False, v_max)
-            # (best.profile is never None here: attempt returns only results that are ok.)
-            if best is not None and best.profile is not None and constraint is not None \
-                    and not _under_limit(best.profile, s0, v_ref_fn, samples, constraint, True,
-                                         speed):
+            if best is not None and constraint is not None \
+                    and not _under_limit(best, s0, v_ref_fn, samples, constraint, True, speed):
                 best, cruise = bisect(True, cruise)
             if best is None:
                 return BlaSegmentResult(False, None, None, (
                     f"even cruising at {lo:.6g} m/s exceeds min(v_max, VLC)"
                     + (" or the joint limits" if constraint is not None else "")
                     + f" in the segment (a = {a:.6g} m/s^2)"))
-            return BlaSegmentResult(True, best.profile, best.profile_type, "", cruise)
+            return BlaSegmentResult(True, best.profile(), best.profile_type, "", cruise)
         return plan_segment
     return factory
 

@@ -8,14 +8,147 @@ the direct transition v_s -> v_e does not fit, the end speed is relaxed
 (Type 2.1) or the request is reported unreachable (Type 2.2).
 """
 
-import numpy as np
+import math
 
-from toas_planner.scurve.candidates import SegmentProblem, feasible_candidates, fit_candidates
+import numpy as np
+import numpy.typing as npt
+
+from toas_planner.scurve.candidates import _END_TOL, _TOL, SegmentProblem, fit_candidates
 from toas_planner.scurve.limits import SegmentLimits, check_segment_request
-from toas_planner.scurve.profile import SCurveProfile
-from toas_planner.scurve.profile_type import classify
+from toas_planner.scurve.profile import _BLOCK_CLOSURE_RELATIVE, SCurveProfile
+from toas_planner.scurve.profile_type import ProfileType, classify
 from toas_planner.scurve.result import SCurveResult, SCurveStatus
 from toas_planner.scurve.time_optimal import time_optimal_durations
+
+
+class SymmetricCandidate:
+    """A successful TSS plan before its :class:`SCurveProfile` is built.
+
+    The fallback's bisection plans ~10 symmetric profiles per segment and
+    keeps at most one; building a profile object for each of them (its
+    validation and boundary states) was about 40 % of
+    :func:`plan_symmetric`. This holds what the sampled check needs:
+    the same durations, jerks and duration as the profile's, bit for bit
+    (tested).
+
+    Attributes
+    ----------
+    profile_type : ProfileType
+        The type that was planned.
+    durations, jerks : ndarray, shape (7,)
+        Phase durations (s) and signed jerks (m/s^3), as
+        :meth:`SCurveProfile.from_accelerations` forms them.
+    v_start : float
+        Start speed (m/s).
+    duration : float
+        Total time (s), summed phase by phase as the profile sums it.
+    """
+
+    __slots__ = ("profile_type", "durations", "jerks", "v_start", "duration", "_a_acc",
+                 "_a_dec", "_profile")
+
+    def __init__(self, kind: ProfileType, durations: np.ndarray, a_acc: float, a_dec: float,
+                 v_start: float) -> None:
+        self.profile_type = kind
+        self.durations = durations
+        self.v_start = v_start
+        self._a_acc = a_acc
+        self._a_dec = a_dec
+        self._profile: SCurveProfile | None = None
+        T = durations.tolist()
+        # jerks_from_accelerations' operations on floats (sign * magnitude / T).
+        jerks = [0.0] * 7
+        for k, magnitude, sign in ((0, a_acc, 1.0), (2, a_acc, -1.0), (4, a_dec, -1.0),
+                                   (6, a_dec, 1.0)):
+            if T[k] > 0.0:
+                jerks[k] = sign * magnitude / T[k]
+        self.jerks = np.array(jerks)
+        total = 0.0
+        for t in T:  # boundary_states' tau: tau[k + 1] = tau[k] + T[k]
+            total += t
+        self.duration = total
+        for first, last in ((0, 2), (4, 6)):
+            rise, fall = jerks[first] * T[first], jerks[last] * T[last]
+            if abs(rise + fall) > _BLOCK_CLOSURE_RELATIVE * max(abs(rise), abs(fall)):
+                self.profile()  # raises as the profile's own validation does
+
+    def profile(self) -> SCurveProfile:
+        """Return the profile (built once, the one :func:`plan_symmetric` returns)."""
+        if self._profile is None:
+            self._profile = SCurveProfile.from_accelerations(self.durations, self._a_acc,
+                                                             self._a_dec, self.v_start)
+        return self._profile
+
+    def evaluate(self, t: npt.ArrayLike) -> tuple[np.ndarray, ...]:
+        """Return :meth:`SCurveProfile.evaluate` of the profile at times ``t`` (s)."""
+        return self.profile().evaluate(t)
+
+    def result(self) -> SCurveResult:
+        """Return the :class:`SCurveResult` of :func:`plan_symmetric`."""
+        profile = self.profile()
+        return SCurveResult(SCurveStatus.SUCCESS, profile, self.profile_type, "",
+                            profile.duration, 1)
+
+
+def _closed_form_ok(problem: SegmentProblem, T: np.ndarray, a_acc: float, a_dec: float,
+                    v_end: float) -> bool:
+    """Return :func:`feasible_candidates` of one unconstrained candidate, on floats.
+
+    The same comparisons of the same IEEE products and sums, without the
+    ~20 numpy operations on length-1 arrays (tested against it).
+    """
+    lim = problem.limits
+    t = T.tolist()
+    if not all(math.isfinite(x) and x >= 0.0 for x in t):
+        return False
+    if not (math.isfinite(a_acc) and math.isfinite(a_dec) and math.isfinite(v_end)):
+        return False
+    if not (a_acc >= -_TOL * lim.a_acc_max and a_dec >= -_TOL * lim.a_dec_max
+            and a_acc <= lim.a_acc_max * (1.0 + _TOL) and a_dec <= lim.a_dec_max * (1.0 + _TOL)):
+        return False
+    jt = lim.j_max * (1.0 + _TOL)
+    if not (a_acc <= jt * t[0] and a_acc <= jt * t[2] and a_dec <= jt * t[4]
+            and a_dec <= jt * t[6]):
+        return False
+    v_peak = problem.v_start + 0.5 * a_acc * (t[0] + 2.0 * t[1] + t[2])
+    if not (v_peak <= lim.v_max * (1.0 + _TOL) and v_end >= -_TOL * lim.v_max):
+        return False
+    if problem.profile_type is ProfileType.TYPE_1:
+        return abs(v_end - problem.v_end) <= _END_TOL * lim.v_max
+    return v_end <= problem.v_end * (1.0 + _END_TOL)
+
+
+def plan_symmetric_candidate(L: float, v_start: float, v_end: float, v_max: float,
+                             a_max: float, j_max: float, rule: str = "reachable"
+                             ) -> "SymmetricCandidate | SCurveResult":
+    """Plan the symmetric S-curve of one segment; a success without its profile object.
+
+    Parameters are those of :func:`plan_symmetric`.
+
+    Returns
+    -------
+    SymmetricCandidate or SCurveResult
+        The candidate on success (``.result()`` is :func:`plan_symmetric`'s
+        result), else the failed result :func:`plan_symmetric` returns.
+    """
+    limits = SegmentLimits(v_max, a_max, a_max, j_max)
+    L, vs, ve = check_segment_request(L, v_start, v_end, limits.v_max)
+    kind = classify(L, vs, ve, limits.v_max, limits.a_acc_max, limits.j_max, rule=rule)
+    problem = SegmentProblem(kind, L, vs, ve, limits)
+    T = time_optimal_durations(problem)
+    if T is None:
+        return SCurveResult(SCurveStatus.UNREACHABLE_END_VELOCITY, None, kind,
+                            f"cannot brake from v_start={vs} m/s to v_end={ve} m/s within "
+                            f"L={L} m")
+    cands = fit_candidates(problem, T[None, :])
+    a_acc, a_dec = float(cands.a_acc[0]), float(cands.a_dec[0])
+    if not _closed_form_ok(problem, cands.durations[0], a_acc, a_dec,
+                           float(cands.v_end[0])):  # pragma: no cover - report, do not raise
+        return SCurveResult(SCurveStatus.VELOCITY_LIMIT_INFEASIBLE, None, kind,
+                            "closed-form TSS profile failed the limit check", float(T.sum()), 1)
+    # (Finite and >= 0 after the check: the copy is what the profile's _vector7 would store.)
+    durations = np.array(np.maximum(cands.durations[0], 0.0), dtype=float).reshape(-1)
+    return SymmetricCandidate(kind, durations, a_acc, a_dec, vs)
 
 
 def plan_symmetric(L: float, v_start: float, v_end: float, v_max: float, a_max: float,
@@ -39,20 +172,5 @@ def plan_symmetric(L: float, v_start: float, v_end: float, v_max: float, a_max: 
     SCurveResult
         SUCCESS with the profile, or UNREACHABLE_END_VELOCITY.
     """
-    limits = SegmentLimits(v_max, a_max, a_max, j_max)
-    L, vs, ve = check_segment_request(L, v_start, v_end, limits.v_max)
-    kind = classify(L, vs, ve, limits.v_max, limits.a_acc_max, limits.j_max, rule=rule)
-    problem = SegmentProblem(kind, L, vs, ve, limits)
-    T = time_optimal_durations(problem)
-    if T is None:
-        return SCurveResult(SCurveStatus.UNREACHABLE_END_VELOCITY, None, kind,
-                            f"cannot brake from v_start={vs} m/s to v_end={ve} m/s within "
-                            f"L={L} m")
-    cands = fit_candidates(problem, T[None, :])
-    ok = feasible_candidates(problem, cands)
-    if not ok[0]:  # pragma: no cover - closed form violates a limit: report, do not raise
-        return SCurveResult(SCurveStatus.VELOCITY_LIMIT_INFEASIBLE, None, kind,
-                            "closed-form TSS profile failed the limit check", float(T.sum()), 1)
-    profile = SCurveProfile.from_accelerations(np.maximum(cands.durations[0], 0.0),
-                                               float(cands.a_acc[0]), float(cands.a_dec[0]), vs)
-    return SCurveResult(SCurveStatus.SUCCESS, profile, kind, "", profile.duration, 1)
+    planned = plan_symmetric_candidate(L, v_start, v_end, v_max, a_max, j_max, rule)
+    return planned.result() if isinstance(planned, SymmetricCandidate) else planned
