@@ -146,13 +146,16 @@ def _digest(result):
 #: seed stopped running the WOA (config/woa.yaml seeded_iterations 0; the polish starts from
 #: the best seed) and the polish took 8 shrink factors instead of 12 (with
 #: seeded_iterations 10 and polish_factors 12 the four hashes before are reproduced).
+#: toas_paper both (diamond 6.150 s, butterfly 61.095 -> 61.125 s) when the paper variant
+#: went back to running the WOA in every search, after a seed too, as Algorithm 1 does
+#: (ToasPaperScheduler.woa_after_seeds; its polish keeps the 8 factors).
 TRAJECTORY_HASHES = {
     ("diamond", "simulation", "toas"): "9fbb59d4a866c5bb",
-    ("diamond", "simulation", "toas_paper"): "00cf9f154389d5d9",
+    ("diamond", "simulation", "toas_paper"): "00434bd0045fa68d",
     ("diamond", "simulation", "bla"): "c7ff350febb300a8",
     ("diamond", "simulation", "tss"): "2de78e253cd88cbe",
     ("butterfly", "experiment", "toas"): "9120d334c4939d6d",
-    ("butterfly", "experiment", "toas_paper"): "a712c89add2bb783",
+    ("butterfly", "experiment", "toas_paper"): "25bbe9c4388fa05f",
 }
 
 
@@ -168,14 +171,15 @@ HASHES_RECORDED_ON = "4c9f88b651cfc083"
 
 #: (sample count, segments, violations) of the same plans: the same on every machine.
 #: (diamond TOAS 1225 -> 1224 and butterfly toas_paper 12225 -> 12220 samples with the
-#: budget of seeded_iterations 0 / polish_factors 8, see TRAJECTORY_HASHES.)
+#: budget of seeded_iterations 0 / polish_factors 8, toas_paper 12220 -> 12226 when it ran
+#: the WOA after a seed again, see TRAJECTORY_HASHES.)
 TRAJECTORY_SHAPES = {
     ("diamond", "simulation", "toas"): (1224, 13, 0),
     ("diamond", "simulation", "toas_paper"): (1231, 6, 0),
     ("diamond", "simulation", "bla"): (1716, 6, 0),
     ("diamond", "simulation", "tss"): (1478, 6, 329),
     ("butterfly", "experiment", "toas"): (11335, 77, 0),
-    ("butterfly", "experiment", "toas_paper"): (12220, 17, 0),
+    ("butterfly", "experiment", "toas_paper"): (12226, 17, 0),
 }
 
 

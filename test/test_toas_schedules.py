@@ -157,3 +157,27 @@ def test_toas_is_never_slower_than_the_paper_schedule_and_within_the_limits(name
     assert toas.status is PlanStatus.SUCCESS, toas.message
     assert toas.diagnostics.violations == 0
     assert toas.trajectory.duration <= paper.trajectory.duration
+
+
+@pytest.mark.parametrize("method,after_seeds", [("toas_paper", True), ("toas", False)])
+def test_the_paper_variant_runs_the_woa_after_a_seed_and_toas_does_not(monkeypatch, method,
+                                                                       after_seeds):
+    from toas_planner.planner import toas
+    from toas_planner.scurve.options import load_options
+
+    seen = []
+    real = toas.woa_segment_planner
+
+    def spy(j_max, options=None, *args, **kwargs):
+        seen.append(options)
+        return real(j_max, options, *args, **kwargs)
+    monkeypatch.setattr(toas, "woa_segment_planner", spy)
+    path = suite_path("cusp_02")
+    result = plan(PlanRequest(curve=path.curve, method=method, limits=path.limits))
+    assert result.status is PlanStatus.SUCCESS, result.message
+    defaults = load_options()
+    assert seen and defaults.seeded_iterations == 0 < defaults.iterations
+    for options in seen:
+        expected = defaults.iterations if after_seeds else defaults.seeded_iterations
+        assert options.seeded_iterations == expected
+        assert options.iterations == defaults.iterations

@@ -371,6 +371,13 @@ class ToasPaperScheduler(SegmentScheduler):
     feasible_by_construction = True
     description = "TOAS with the paper's segments (VLC minima only), for the reproduction"
     boundary_scale = BOUNDARY_SCALE
+    #: Run the WOA in every segment search, also after a feasible seed (the
+    #: paper's Algorithm 1 optimises every segment with it): the search's
+    #: ``seeded_iterations`` is set to its ``iterations``. TOAS does not (its
+    #: ``seeded_iterations``, 0 by default: measured on the path suite, the
+    #: WOA beat the polished best seed in 16 of 3153 searches by more than
+    #: 0.1 % and lost in 57).
+    woa_after_seeds = True
 
     def segment_planner(self, problem: SchedulingProblem,
                         constraint: Optional[JointRateConstraint] = None
@@ -378,10 +385,14 @@ class ToasPaperScheduler(SegmentScheduler):
         """Return the WOA per segment, under the joint-rate constraint of q(s).
 
         ``constraint`` (the problem's, see :func:`_joint_constraint`) is
-        built when not given.
+        built when not given. The search options are the problem's (or
+        ``config/woa.yaml``), with :attr:`woa_after_seeds` applied.
         """
         constraint = _joint_constraint(problem) if constraint is None else constraint
-        return woa_segment_planner(problem.ee_limits.j_max, problem.woa_options, problem.seed,
+        options = load_options() if problem.woa_options is None else problem.woa_options
+        if self.woa_after_seeds:
+            options = dataclasses.replace(options, seeded_iterations=options.iterations)
+        return woa_segment_planner(problem.ee_limits.j_max, options, problem.seed,
                                    constraint=constraint)
 
 
@@ -413,6 +424,7 @@ class ToasScheduler(ToasPaperScheduler):
     raise_boundaries = True
     approach_end = True
     exact_handover = False
+    woa_after_seeds = False
     description = ("WOA asymmetric S-curves per VLC segment (and per sub-segment where the "
                    "limit changes), joint limits searched directly")
 
