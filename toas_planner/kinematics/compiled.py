@@ -19,6 +19,8 @@ from typing import Any
 import numba
 import numpy as np
 
+from toas_planner.scurve.compiled import rate_table_row
+
 #: IEEE arithmetic as numpy does it (no ZeroDivisionError, no fast-math).
 _jit: Any = numba.njit(cache=True, nogil=True, error_model="numpy")
 
@@ -142,21 +144,7 @@ def rate_table_path_loop(nodes: np.ndarray, coefs1: np.ndarray, coefs2: np.ndarr
                 acc = acc * sigma
                 acc = acc + coefs2[i, j, c]
             q2[c] = acc
-        best = abs(q1[0]) / qd_lim[0]
-        for j in range(n):
-            here[j] = q1[j] / qdd_lim[j]
-            here[n + j] = q2[j] / qdd_lim[j]
-            if j > 0:
-                r = abs(q1[j]) / qd_lim[j]
-                if r > best or r != r:
-                    best = r
-        here[2 * n] = best
-        if k > 0:
-            for j in range(m):
-                table[k - 1, j] = prev[j]
-                table[k - 1, m + j] = here[j] - prev[j]
-        for j in range(m):
-            prev[j] = here[j]
+        rate_table_row(q1, q2, qd_lim, qdd_lim, k, prev, here, table)
 
 
 def warm_up() -> None:

@@ -65,38 +65,26 @@ def open_window(s: np.ndarray, a: float, c: float, ordered: bool) -> np.ndarray:
     numpy.ndarray
         (K,) int indices.
     """
-    if ordered and a == a and c == c:  # (a NaN bound selects nothing: the mask's way)
-        lo = int(np.searchsorted(s, a, side="right"))
-        hi = int(np.searchsorted(s, c, side="left"))
-        return np.arange(lo, max(lo, hi))
-    return np.flatnonzero((s > a) & (s < c))
+    return _window(s, a, c, ordered, closed=False)
 
 
 def closed_window(s: np.ndarray, a: float, c: float, ordered: bool) -> np.ndarray:
     """Return the indices ``k`` with ``a <= s[k] <= c``, increasing.
 
-    ``np.flatnonzero((s >= a) & (s <= c))``; with ``ordered`` (``s``
-    non-decreasing) from two bisections, as :func:`open_window`.
-
-    Parameters
-    ----------
-    s : numpy.ndarray
-        (N,) grid (m).
-    a, c : float
-        Closed interval (m).
-    ordered : bool
-        ``s`` is non-decreasing.
-
-    Returns
-    -------
-    numpy.ndarray
-        (K,) int indices.
+    ``np.flatnonzero((s >= a) & (s <= c))``, found as :func:`open_window`
+    finds its indices (same parameters and return, the interval closed).
     """
-    if ordered and a == a and c == c:
-        lo = int(np.searchsorted(s, a, side="left"))
-        hi = int(np.searchsorted(s, c, side="right"))
+    return _window(s, a, c, ordered, closed=True)
+
+
+def _window(s: np.ndarray, a: float, c: float, ordered: bool, closed: bool) -> np.ndarray:
+    """Indices of ``s`` in the interval from ``a`` to ``c``, open or ``closed``."""
+    if ordered and a == a and c == c:  # (a NaN bound selects nothing: the mask's way)
+        lo = int(np.searchsorted(s, a, side="left" if closed else "right"))
+        hi = int(np.searchsorted(s, c, side="right" if closed else "left"))
         return np.arange(lo, max(lo, hi))
-    return np.flatnonzero((s >= a) & (s <= c))
+    inside = (s >= a) & (s <= c) if closed else (s > a) & (s < c)
+    return np.flatnonzero(inside)
 
 
 @dataclass(frozen=True)

@@ -115,26 +115,41 @@ def rate_table_loop(q1: np.ndarray, q2: np.ndarray, qd_lim: np.ndarray, qdd_lim:
     max_j |q1_j| / qd_lim_j`` (NaN propagates, as in ``numpy.max``): the
     divisions and subtractions of the numpy construction, one per entry.
     """
-    n = q1.shape[1]
-    m = 2 * n + 1
+    m = 2 * q1.shape[1] + 1
     prev = np.empty(m)
     here = np.empty(m)
     for k in range(q1.shape[0]):
-        best = abs(q1[k, 0]) / qd_lim[0]
-        for j in range(n):
-            here[j] = q1[k, j] / qdd_lim[j]
-            here[n + j] = q2[k, j] / qdd_lim[j]
-            if j > 0:
-                r = abs(q1[k, j]) / qd_lim[j]
-                if r > best or r != r:
-                    best = r
-        here[2 * n] = best
-        if k > 0:
-            for j in range(m):
-                table[k - 1, j] = prev[j]
-                table[k - 1, m + j] = here[j] - prev[j]
+        rate_table_row(q1[k], q2[k], qd_lim, qdd_lim, k, prev, here, table)
+
+
+@_jit
+def rate_table_row(q1: np.ndarray, q2: np.ndarray, qd_lim: np.ndarray, qdd_lim: np.ndarray,
+                   k: int, prev: np.ndarray, here: np.ndarray, table: np.ndarray) -> None:
+    """Put node ``k``'s values into the rate table (one step of :func:`rate_table_loop`).
+
+    ``q1``, ``q2`` (n,): q' (rad/m) and q'' (rad/m^2) at node ``k``;
+    ``here`` (2 n + 1,) gets ``[P, Q, c]`` there; for ``k > 0`` row
+    ``k - 1`` of ``table`` gets node ``k - 1``'s values (``prev``) and the
+    increments to node ``k``; then ``prev`` is ``here``. Every loop that
+    builds the table takes its rows from here, so they are one construction.
+    """
+    n = q1.shape[0]
+    m = 2 * n + 1
+    best = abs(q1[0]) / qd_lim[0]
+    for j in range(n):
+        here[j] = q1[j] / qdd_lim[j]
+        here[n + j] = q2[j] / qdd_lim[j]
+        if j > 0:
+            r = abs(q1[j]) / qd_lim[j]
+            if r > best or r != r:
+                best = r
+    here[2 * n] = best
+    if k > 0:
         for j in range(m):
-            prev[j] = here[j]
+            table[k - 1, j] = prev[j]
+            table[k - 1, m + j] = here[j] - prev[j]
+    for j in range(m):
+        prev[j] = here[j]
 
 
 @_jit
