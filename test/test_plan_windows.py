@@ -269,3 +269,23 @@ def test_joint_path_q_finds_each_interval_as_the_bisection_in_any_query_order():
         for order in range(4):
             want = jp._numpy_q(queries, order, False)
             assert jp.q(queries, order).tobytes() == want.tobytes()
+
+
+def test_a_vlc_or_segmentation_with_a_nan_position_is_rejected():
+    # ToasScheduler.boundaries and repair._search_backoff bisect a VLC's s
+    # on long grids without checking it again ("strictly increasing, checked
+    # when it is built"); a NaN passed the check (NaN <= 0 is False), and
+    # bisection and mask then take different windows.
+    from toas_planner.planner.velocity_limit import VelocityLimitCurve
+
+    n = WINDOW_MIN_SAMPLES + 10
+    s = np.linspace(0.0, 1.0, n)
+    s[n // 2] = np.nan
+    v = np.ones(n)
+    with pytest.raises(ValueError, match="strictly increasing"):
+        VelocityLimitCurve(s, v, v, v, np.zeros(n, dtype=int), "geometric")
+    with pytest.raises(ValueError, match="strictly increasing"):
+        segmentation.Segmentation(np.array([0.0, np.nan, 1.0]), np.array([1.0]))
+    # What the check let through: the windows the bisection takes differ.
+    a, c = 0.2, 0.8
+    assert open_window(s, a, c, True).size != np.flatnonzero((s > a) & (s < c)).size

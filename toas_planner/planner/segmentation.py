@@ -151,7 +151,7 @@ class Segmentation:
         """Validate the fields and freeze the arrays."""
         b = np.array(self.boundaries_s, dtype=float)
         v = np.array(self.critical_v, dtype=float)
-        if b.ndim != 1 or b.size < 2 or np.any(np.diff(b) <= 0.0):
+        if b.ndim != 1 or b.size < 2 or not np.all(np.diff(b) > 0.0):  # (NaN fails)
             raise ValueError("boundaries_s must be strictly increasing with >= 2 entries")
         if v.shape != (b.size - 2,):
             raise ValueError(f"critical_v must have shape ({b.size - 2},), got {v.shape}")

@@ -64,7 +64,9 @@ class VelocityLimitCurve:
         v_lim = _readonly(self.v_lim)
         if s.ndim != 1 or s.size < 2:
             raise ValueError(f"s must be 1-D with >= 2 samples, got shape {s.shape}")
-        if np.any(np.diff(s) <= 0.0):
+        # (not all > 0 rather than any <= 0: a NaN fails it; windows of s are
+        # bisected on long grids, trusting this check.)
+        if not np.all(np.diff(s) > 0.0):
             raise ValueError("s must be strictly increasing")
         for name in ("v_lim", "velocity_bound", "acceleration_bound", "limiting_joint"):
             value = np.asarray(getattr(self, name))
