@@ -18,6 +18,8 @@ toas_planner:
     # speed-up comes from); true keeps v_max as a hard cap.
     cap_at_v_max: false
     woa:
+      # Whale optimiser of a segment search whose seed grids found no
+      # feasible seed (with a seed: config/woa.yaml's seeded_iterations).
       agents: 0                   # 0 = config/woa.yaml default
       iterations: 0               # 0 = config/woa.yaml default
       seed: 0                     # for a request whose `seed` is 0 (0: as `toas plan`)

@@ -158,3 +158,20 @@ def test_a_request_without_a_seed_plans_with_the_cores_seed_as_toas_plan_does():
     configured = PlannerNodeConfig.from_parameters({"woa.seed": 7})
     request.seed = 0
     assert configured.request_inputs(request, ("simulation",))["seed"] == 7
+
+
+def test_the_woa_parameters_say_they_apply_where_no_seed_is_feasible():
+    # With a feasible seed a segment search runs config/woa.yaml's
+    # seeded_iterations (0: no WOA), whatever woa.iterations says; the
+    # descriptions `ros2 param describe` shows must say so.
+    from toas_planner.ros.node_config import PARAMETER_DESCRIPTIONS
+    from toas_planner.scurve import load_options
+
+    defaults = load_options()
+    options = PlannerNodeConfig.from_parameters(
+        {"woa.agents": 30, "woa.iterations": 40}).woa_options(defaults)
+    assert (options.population_size, options.iterations) == (30, 40)
+    assert options.seeded_iterations == defaults.seeded_iterations == 0
+    for name in ("woa.agents", "woa.iterations"):
+        text = PARAMETER_DESCRIPTIONS[name][0]
+        assert "no feasible seed" in text and "seeded_iterations" in text, name
