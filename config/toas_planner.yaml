@@ -18,8 +18,9 @@ toas_planner:
     # speed-up comes from); true keeps v_max as a hard cap.
     cap_at_v_max: false
     woa:
-      # Whale optimiser of a segment search whose seed grids found no
-      # feasible seed (with a seed: config/woa.yaml's seeded_iterations).
+      # Whale optimiser of every toas_paper segment search, and of a toas one
+      # whose seed grids found no feasible seed (after a seed toas runs
+      # config/woa.yaml's seeded_iterations, default 0: no WOA).
       agents: 0                   # 0 = config/woa.yaml default
       iterations: 0               # 0 = config/woa.yaml default
       seed: 0                     # for a request whose `seed` is 0 (0: as `toas plan`)

@@ -161,9 +161,10 @@ def test_a_request_without_a_seed_plans_with_the_cores_seed_as_toas_plan_does():
 
 
 def test_the_woa_parameters_say_they_apply_where_no_seed_is_feasible():
-    # With a feasible seed a segment search runs config/woa.yaml's
-    # seeded_iterations (0: no WOA), whatever woa.iterations says; the
-    # descriptions `ros2 param describe` shows must say so.
+    # With a feasible seed a toas segment search runs config/woa.yaml's
+    # seeded_iterations (0: no WOA), whatever woa.iterations says (toas_paper
+    # runs woa.iterations in every search); the description `ros2 param
+    # describe` shows must say so.
     from toas_planner.ros.node_config import PARAMETER_DESCRIPTIONS
     from toas_planner.scurve import load_options
 
@@ -172,6 +173,7 @@ def test_the_woa_parameters_say_they_apply_where_no_seed_is_feasible():
         {"woa.agents": 30, "woa.iterations": 40}).woa_options(defaults)
     assert (options.population_size, options.iterations) == (30, 40)
     assert options.seeded_iterations == defaults.seeded_iterations == 0
-    for name in ("woa.agents", "woa.iterations"):
-        text = PARAMETER_DESCRIPTIONS[name][0]
-        assert "no feasible seed" in text and "seeded_iterations" in text, name
+    text = PARAMETER_DESCRIPTIONS["woa.iterations"][0]
+    assert "no feasible seed" in text and "seeded_iterations" in text
+    assert "every segment search of toas_paper" in text
+    assert "woa.iterations" in PARAMETER_DESCRIPTIONS["woa.agents"][0]

@@ -91,12 +91,12 @@ PARAMETER_DESCRIPTIONS = {
     "joint_limits_file": ("named joint-limit sets; empty = config/joint_limits.yaml", None),
     "default_limits": ("joint-limit set of a request whose `limits` is empty", None),
     "cap_at_v_max": ("keep the end-effector v_max as a hard cap for TOAS too", None),
-    "woa.agents": ("whale optimiser population, for the segment searches whose seed grids "
-                   "found no feasible seed (with a seed the WOA runs config/woa.yaml's "
-                   "seeded_iterations, default 0: none); 0 = config/woa.yaml", (0, 10000)),
-    "woa.iterations": ("whale optimiser iterations of a segment search whose seed grids "
-                       "found no feasible seed (with a seed: config/woa.yaml's "
-                       "seeded_iterations, default 0); 0 = config/woa.yaml", (0, 10000)),
+    "woa.agents": ("whale optimiser population, where the WOA runs (see woa.iterations); "
+                   "0 = config/woa.yaml", (0, 10000)),
+    "woa.iterations": ("whale optimiser iterations: in every segment search of toas_paper; "
+                       "in toas only where the seed grids found no feasible seed (after a seed "
+                       "toas runs config/woa.yaml's seeded_iterations, default 0: none); "
+                       "0 = config/woa.yaml", (0, 10000)),
     "woa.seed": ("seed of a request whose `seed` is 0 (default 0: as `toas plan`)",
                  (0, 2**31 - 1)),
     "sample_period": ("Ts (s): one trajectory point and one command per period",
