@@ -78,7 +78,7 @@ def closed_window(s: np.ndarray, a: float, c: float, ordered: bool) -> np.ndarra
 
 
 def _window(s: np.ndarray, a: float, c: float, ordered: bool, closed: bool) -> np.ndarray:
-    """Indices of ``s`` in the interval from ``a`` to ``c``, open or ``closed``."""
+    """Return the indices of ``s`` in the interval from ``a`` to ``c``, open or ``closed``."""
     if ordered and a == a and c == c:  # (a NaN bound selects nothing: the mask's way)
         lo = int(np.searchsorted(s, a, side="left" if closed else "right"))
         hi = int(np.searchsorted(s, c, side="right" if closed else "left"))
