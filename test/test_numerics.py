@@ -24,8 +24,12 @@ def test_platform_names_the_kernels_numpy_uses_here():
 
 def test_fingerprint_is_sixteen_hex_digits_of_the_platform():
     fp = numerics_fingerprint()
-    assert len(fp) == 16 and int(fp, 16) >= 0
+    assert len(fp) == 16 and set(fp) <= set("0123456789abcdef")
     assert numerics_fingerprint() == fp
+    # Of the platform: its digest, so machines that differ in any entry differ here.
+    import hashlib
+    text = json.dumps(numerics_platform(), sort_keys=True)
+    assert fp == hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 @pytest.mark.system

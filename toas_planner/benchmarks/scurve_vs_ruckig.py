@@ -11,9 +11,11 @@ Ruckig time (TSS uses the smaller of the two acceleration limits).
 
 Part 2 (varying v_lim): tent-shaped velocity-limit curves with V-shaped
 minima at the segment ends, as at the corners of a path. No reference
-optimum exists, so the gain of WOA + polish over its best deterministic seed
-(the best seed that passes the dense final check) is reported, with the
-wall time per segment.
+optimum exists, so the gain of the search (the polish; the WOA only where
+no seed is feasible, ``config/woa.yaml`` ``seeded_iterations``) over its best
+deterministic seed (the best seed that passes the dense final check) is
+reported, with the wall time per segment. "WOA" in the figures' names is
+:func:`~toas_planner.scurve.plan_asymmetric` as a whole.
 """
 
 import time

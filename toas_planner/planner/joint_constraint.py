@@ -12,7 +12,7 @@ condition; the segment scheduler gets this whole constraint
 (:attr:`toas_planner.scurve.SegmentLimits.path_constraint`) so that its
 profiles are feasible by construction, not after repair.
 
-For speed (the WOA evaluates it at ~10^5 points per segment) ``q'/qdd_lim``,
+For speed (a segment search evaluates it at ~10^5 points) ``q'/qdd_lim``,
 ``q''/qdd_lim`` and ``max_i |q_i'|/qd_lim_i`` are tabulated on a uniform
 arc-length grid and interpolated linearly; the grid is fine (default 25 um)
 against the joint path's features (the butterfly's near-cusps have radii of

@@ -14,9 +14,10 @@ the search also enforces the joint limits themselves on (s, sd, sdd) -- the
 ``q' sdd`` term included, which no speed limit can hold -- so segment
 profiles are feasible by construction and the repair loop is a rare fix-up.
 
-The WOA is a stochastic search over seven durations with its constraints
-checked on samples; against a limit that rises and falls steeply inside a
-segment it sometimes finds no candidate. Such a segment is then planned by
+The search (the best of bisected seed families, polished; the WOA over
+seven durations where no seed is feasible, and in ``toas_paper`` after a
+seed too) checks its constraints on samples; against a limit that rises and
+falls steeply inside a segment it sometimes finds no candidate. Such a segment is then planned by
 the deterministic fallback of
 :func:`toas_planner.planner.bla.bla_segment_planner` (a symmetric S-curve
 whose cruise speed is bisected under the same limits, here not capped at
@@ -124,7 +125,7 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
     tally : SegmentChoice, optional
         Receives which planner won each segment.
     fallback : bool, optional
-        Plan the deterministic fallback where the WOA finds no profile.
+        Plan the deterministic fallback where the search finds no profile.
     constraint : JointRateConstraint, optional
         The joint limits as a constraint on (s, sd, sdd); when given, every
         segment profile is searched under it (feasible by construction),

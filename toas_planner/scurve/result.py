@@ -38,7 +38,8 @@ class SCurveResult:
     seed_duration : float or None
         Duration (s) of the best deterministic seed profile (of the search
         round that succeeded) that also passes the dense final check, before
-        WOA; the gain of the optimiser is ``seed_duration - profile.duration``.
+        the polish (and the WOA, where it runs); the search's gain over its
+        seeds is ``seed_duration - profile.duration``.
         None also when ``options.report_seed_duration`` is False.
     evaluations : int
         Number of candidate profiles evaluated.
