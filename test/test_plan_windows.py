@@ -157,6 +157,7 @@ def test_segment_keys_are_kept_per_segment_and_length():
     # (segment, length), and differs where the length does; so are the
     # limit's samples that set the segment's cap.
     limit = _CountingLimit(np.linspace(0.0, 1.0, 101), np.linspace(1.0, 2.0, 101))
+    _CountingLimit.samples = 0  # (a class counter: this test's own count, also when rerun)
     calls = []
     real = toas._limit_key
 

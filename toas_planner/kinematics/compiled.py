@@ -70,7 +70,10 @@ def horner_loop(nodes: np.ndarray, coefs: np.ndarray, s: np.ndarray,
     clipped to ``[0, M - 2]``: the last node at or before ``s``; each query
     first tries the previous one's interval and the next
     (:func:`_first_node_above`: the same interval, found without a
-    bisection for increasing queries).
+    bisection for increasing queries). A NaN query takes interval 0 (numpy:
+    the last); its values are NaN either way where ``d >= 2`` (every
+    :class:`~toas_planner.kinematics.joint_path.JointPath` order, whose
+    :meth:`~toas_planner.kinematics.joint_path.JointPath.q` rejects NaN).
     """
     m = nodes.shape[0]
     d = coefs.shape[1]

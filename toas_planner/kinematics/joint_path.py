@@ -284,8 +284,9 @@ class JointPath:
         -------
         numpy.ndarray
             (N - 1, 6 - order, n) read-only: per interval ``[s_k, s_k+1]``
-            the coefficients of ``sigma = s - s_k``, lowest power first
-            (:meth:`q` evaluates them by Horner's scheme).
+            the coefficients of ``sigma = s - s_k`` (m), lowest power first,
+            the one of ``sigma^j`` in rad/m^(order + j) (:meth:`q` evaluates
+            them by Horner's scheme).
         """
         if order not in (0, 1, 2, 3):
             raise ValueError(f"order must be 0, 1, 2 or 3, got {order}")
