@@ -290,3 +290,24 @@ def test_a_vlc_or_segmentation_with_a_nan_position_is_rejected():
     # What the check let through: the windows the bisection takes differ.
     a, c = 0.2, 0.8
     assert open_window(s, a, c, True).size != np.flatnonzero((s > a) & (s < c)).size
+
+
+@pytest.mark.parametrize("module_name", ["toas_planner.kinematics.compiled",
+                                         "toas_planner.kinematics.compiled_clik",
+                                         "toas_planner.scurve.compiled"])
+def test_compiled_loops_call_no_jitted_function_of_another_file(module_name):
+    # numba's on-disk cache (cache=True) keys a compiled function on its own
+    # source file only: a jitted function of another file that it calls is
+    # compiled into it, and an edit there is not seen (its cached copy keeps
+    # the old code until its own file changes; numba's documented cache
+    # limitation, seen here with numba 0.68). So a compiled module calls
+    # only the jitted functions it defines itself.
+    import importlib
+
+    from numba.core.registry import CPUDispatcher
+
+    module = importlib.import_module(module_name)
+    foreign = sorted(name for name, value in vars(module).items()
+                     if isinstance(value, CPUDispatcher)
+                     and value.py_func.__module__ != module_name)
+    assert not foreign, f"{module_name} uses jitted functions of other files: {foreign}"

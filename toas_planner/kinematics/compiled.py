@@ -19,8 +19,6 @@ from typing import Any
 import numba
 import numpy as np
 
-from toas_planner.scurve.compiled import rate_table_row
-
 #: IEEE arithmetic as numpy does it (no ZeroDivisionError, no fast-math).
 _jit: Any = numba.njit(cache=True, nogil=True, error_model="numpy")
 
@@ -147,7 +145,27 @@ def rate_table_path_loop(nodes: np.ndarray, coefs1: np.ndarray, coefs2: np.ndarr
                 acc = acc * sigma
                 acc = acc + coefs2[i, j, c]
             q2[c] = acc
-        rate_table_row(q1, q2, qd_lim, qdd_lim, k, prev, here, table)
+        # scurve.compiled.rate_table_row's operations, written out here: a
+        # jitted function of another file is compiled into this one, and
+        # numba's on-disk cache does not see it change (the cache keys a
+        # function on its own file only; see
+        # test_compiled_loops_call_no_jitted_function_of_another_file). The
+        # two are compared bit for bit in test_plan_windows.
+        best = abs(q1[0]) / qd_lim[0]
+        for j in range(n):
+            here[j] = q1[j] / qdd_lim[j]
+            here[n + j] = q2[j] / qdd_lim[j]
+            if j > 0:
+                r = abs(q1[j]) / qd_lim[j]
+                if r > best or r != r:
+                    best = r
+        here[2 * n] = best
+        if k > 0:
+            for j in range(m):
+                table[k - 1, j] = prev[j]
+                table[k - 1, m + j] = here[j] - prev[j]
+        for j in range(m):
+            prev[j] = here[j]
 
 
 def warm_up() -> None:

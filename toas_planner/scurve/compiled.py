@@ -130,8 +130,11 @@ def rate_table_row(q1: np.ndarray, q2: np.ndarray, qd_lim: np.ndarray, qdd_lim: 
     ``q1``, ``q2`` (n,): q' (rad/m) and q'' (rad/m^2) at node ``k``;
     ``here`` (2 n + 1,) gets ``[P, Q, c]`` there; for ``k > 0`` row
     ``k - 1`` of ``table`` gets node ``k - 1``'s values (``prev``) and the
-    increments to node ``k``; then ``prev`` is ``here``. Every loop that
-    builds the table takes its rows from here, so they are one construction.
+    increments to node ``k``; then ``prev`` is ``here``. The loops of this
+    file that build the table take their rows from here;
+    ``kinematics.compiled.rate_table_path_loop`` writes the same operations
+    out (numba's cache does not follow a jitted call into another file),
+    compared with these bit for bit in ``test/test_plan_windows.py``.
     """
     n = q1.shape[0]
     m = 2 * n + 1
