@@ -175,3 +175,43 @@ def test_random_18_needs_at_most_three_repairs_and_stays_within_the_limits():
     assert result.diagnostics.repair_iterations <= 3
     assert result.diagnostics.violations == 0
     assert result.trajectory.duration < 6.105
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_without_a_dip_both_ends_go_down_together_only_where_neither_alone_plans_it(seed):
+    # A short segment braking hard (as one of generate_suite(seed=3) random_18's): it
+    # plans only with a lower start AND a lower end; each end alone fails at every factor.
+    rng = np.random.default_rng([20261218, seed])
+    s, v_lim, b, i, v0, v1 = _case(rng)
+    f0, f1 = (float(x) for x in rng.uniform(BACKOFF_LADDER[-1] + 0.02, 0.97, 2))
+
+    def feasible(v_start, v_end):
+        return v_start <= f0 * v0 * (1 + 1e-12) and v_end <= f1 * v1 * (1 + 1e-12)
+    plan_segment, calls = _oracle(feasible)
+    ceiling = np.full(b.size, np.inf)
+    a = np.full(b.size - 1, A_MAX)
+    assert _search_backoff(_problem(b, s, v_lim), i, v0, v1, v_lim, plan_segment, ceiling, a, a)
+    # Both ends lowered by one factor, feasible, within the search's resolution of the
+    # highest common factor that is (the lower of the two thresholds).
+    f = ceiling[i] / v0
+    assert ceiling[i + 1] / v1 == pytest.approx(f, rel=1e-12)
+    assert feasible(ceiling[i], ceiling[i + 1])
+    assert min(f0, f1) - _resolution() - 1e-9 <= f <= min(f0, f1) + 1e-9
+    assert np.isinf(ceiling[0]) and np.isinf(ceiling[-1])
+    # The single ends were each tried at every factor first.
+    assert len(calls) <= 3 * len(BACKOFF_LADDER) + BACKOFF_BISECTIONS
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_where_one_end_alone_plans_it_the_other_keeps_its_speed(seed):
+    rng = np.random.default_rng([20261219, seed])
+    s, v_lim, b, i, v0, v1 = _case(rng)
+    threshold = float(rng.uniform(BACKOFF_LADDER[-1] + 0.01, 0.99))
+
+    def feasible(v_start, v_end):  # the end alone, or both: one end suffices
+        return v_end <= threshold * v1 * (1.0 + 1e-12)
+    plan_segment, _ = _oracle(feasible)
+    ceiling = np.full(b.size, np.inf)
+    a = np.full(b.size - 1, A_MAX)
+    assert _search_backoff(_problem(b, s, v_lim), i, v0, v1, v_lim, plan_segment, ceiling, a, a)
+    assert np.isinf(ceiling[i]) and np.isfinite(ceiling[i + 1])

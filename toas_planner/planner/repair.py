@@ -643,6 +643,9 @@ def _search_backoff(problem: ScheduleProblem, i: int, v0: float, v1: float, v_li
     inside the segment below both ends, a single-peak profile needs one end
     at or below the dip: the factors then apply to the dip's speed, and the
     end nearer the dip is tried first (less distance to cross under it).
+    Where neither end alone can be lowered far enough at any factor, both
+    are lowered together, each by the same factor (a short segment braking
+    hard may need a lower start and a lower end).
 
     Measured on the path suite (random_18): a segment ending at a VLC
     minimum at 0.97 of the limit could not be planned from any start
@@ -693,9 +696,9 @@ def _search_backoff(problem: ScheduleProblem, i: int, v0: float, v1: float, v_li
     ask = plannable_of(plan_segment)
 
     def plannable(e: Optional[int], f: float) -> bool:
-        if e is None:  # both ends
-            v = f * min(top.values())
-            return ask(i, length, min(v0, v), min(v1, v), float(a_acc[i]), float(a_dec[i]))
+        if e is None:  # both ends, each at f of its top (under a dip: both the dip's)
+            return ask(i, length, min(v0, f * top[i]), min(v1, f * top[i + 1]),
+                       float(a_acc[i]), float(a_dec[i]))
         v = f * top[e]
         if e == i:
             hi = min(v1, max_reachable_speed(v, length, a_acc[i], j_max))
@@ -703,21 +706,30 @@ def _search_backoff(problem: ScheduleProblem, i: int, v0: float, v1: float, v_li
         lo = min(v0, max_reachable_speed(v, length, a_dec[i], j_max))
         return ask(i, length, lo, v, float(a_acc[i]), float(a_dec[i]))
 
+    def ladder(options: list[Optional[int]]) -> bool:
+        fail = 1.0
+        for f in BACKOFF_LADDER:
+            found = next((e for e in options if plannable(e, f)), -1)
+            if found == -1:
+                fail = f
+                continue
+            for _ in range(BACKOFF_BISECTIONS):
+                mid = 0.5 * (fail + f)
+                if plannable(found, mid):
+                    f = mid
+                else:
+                    fail = mid
+            for e in ends if found is None else [found]:
+                ceiling[e] = min(ceiling[e], f * top[e])
+            return True
+        return False
+
     # Under a dip, last both ends at once (when lowering either alone does not do).
-    options = ends + [None] if dip and len(ends) == 2 else ends
-    fail = 1.0
-    for f in BACKOFF_LADDER:
-        found = next((e for e in options if plannable(e, f)), -1)
-        if found == -1:
-            fail = f
-            continue
-        for _ in range(BACKOFF_BISECTIONS):
-            mid = 0.5 * (fail + f)
-            if plannable(found, mid):
-                f = mid
-            else:
-                fail = mid
-        for e in ends if found is None else [found]:
-            ceiling[e] = min(ceiling[e], f * (min(top.values()) if found is None else top[e]))
+    single: list[Optional[int]] = list(ends)
+    both: list[Optional[int]] = [None] if len(ends) == 2 else []
+    if ladder(single + both if dip else single):
         return True
-    return False
+    # Without a dip, both ends lowered together (each by the factor) only where
+    # no single end does at any factor, so a segment one end can fix keeps its
+    # other end's speed.
+    return bool(both) and not dip and ladder(both)
