@@ -14,7 +14,9 @@
 population_size: 12
 iterations: 10
 # WOA iterations of a search whose seed grids did find a seed; 0: no WOA
-# there, the polish starts from the best seed. Measured on the path suite
+# there, the polish starts from the best seed (toas_paper sets it to N_iter,
+# as Algorithm 1 runs the WOA in every search:
+# ToasPaperScheduler.woa_after_seeds). Measured on the path suite
 # (62 plannable paths, seed 20261214; every segment search of the TOAS plans
 # also run with the other options, same inputs): with 10 iterations the WOA's
 # best beat the best seed in 110 of 2750 successful searches (mean 0.085 %),

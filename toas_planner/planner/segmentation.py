@@ -20,9 +20,9 @@ from scipy.signal import find_peaks
 
 from toas_planner.planner.boundary_scan import _speed_change_distance_float
 
-#: Grid size from which the windows of a sorted grid (:func:`open_window`,
+#: Grid size above which the windows of a sorted grid (:func:`open_window`,
 #: :func:`closed_window`, and :func:`toas_planner.planner.repair.window_min`)
-#: are found by bisection instead of a mask over the whole grid (below it
+#: are found by bisection instead of a mask over the whole grid (up to it
 #: one mask is as fast: measured on the suite's VLCs of 600-2000 and
 #: 6600-20700 samples).
 WINDOW_MIN_SAMPLES = 4096
