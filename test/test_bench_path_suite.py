@@ -71,3 +71,17 @@ def test_worker_processes_give_the_same_plans_as_one_process():
         assert a["status"] == b["status"] == "success"
         assert a["duration_s"] == b["duration_s"] and a["violations"] == b["violations"] == 0
         assert b["planning_cpu_s"] > 0
+
+
+def test_most_repairs_of_one_piece_is_reported_beside_the_sum_over_pieces():
+    a = _entry(repairs=5)
+    a["max_piece_repair_iterations"] = 2  # a polyline: five repairs over its pieces
+    b = _entry(repairs=3)
+    b["max_piece_repair_iterations"] = 3
+    paths = {"a": _path(0.5, toas=a, optimal=_entry()), "b": _path(0.4, toas=b, optimal=_entry())}
+    s = path_suite.summarize(paths, methods=("toas", "optimal"))
+    toas = s["methods"]["toas"]
+    assert (toas["max_repairs"], toas["max_repairs_path"]) == (5, "a")
+    assert (toas["max_piece_repairs"], toas["max_piece_repairs_path"]) == (3, "b")
+    lines = path_suite.markdown({"seed": 1, "jobs": 1, "paths": paths, "summary": s})
+    assert any("| 5 (a); one piece 3 (b) |" in line for line in lines)

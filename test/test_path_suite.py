@@ -183,6 +183,17 @@ def test_subset_toas_is_never_slower_than_bla(planned):
 
 
 @pytest.mark.integration
+def test_subset_reports_the_repairs_of_its_worst_piece_beside_their_sum(planned):
+    path, results = planned
+    for method, r in results.items():
+        d = r.diagnostics
+        if len(r.trajectory.rest_points_s):  # planned in pieces: the sum over them
+            assert 0 <= d.max_piece_repair_iterations <= d.repair_iterations, (path.name, method)
+        else:
+            assert d.max_piece_repair_iterations == d.repair_iterations, (path.name, method)
+
+
+@pytest.mark.integration
 def test_subset_rests_at_every_corner_and_cusp(planned):
     path, results = planned
     n_split = len([sp for sp in find_split_points(path.curve)

@@ -78,6 +78,7 @@ def _run_one(path: SuitePath, method: str) -> Entry:
             "planning_time_s": diag.planning_time,
             "planning_cpu_s": cpu,
             "repair_iterations": int(diag.repair_iterations),
+            "max_piece_repair_iterations": int(diag.max_piece_repair_iterations),
             "segments": int(diag.segments),
             "rest_points": int(len(traj.rest_points_s)),
             "message": result.message[:300]}
@@ -230,7 +231,8 @@ def summarize(paths: dict[str, dict[str, Any]],
     dict
         ``paths``, ``plannable``, ``methods`` (per method: passed, of,
         success_rate, failed, wall and CPU planning time p50/p99 (s), CPU
-        seconds per metre on short and long paths, most repairs),
+        seconds per metre on short and long paths, most repairs: summed over
+        a path's pieces, and of one plan, ``max_piece_repairs``),
         ``toas_over_optimal`` (median, p90, worst, best, worst_paths),
         ``toas_faster_than_optimal`` and ``toas_slower_than_bla`` (names).
     """
@@ -245,6 +247,10 @@ def summarize(paths: dict[str, dict[str, Any]],
         cpu = [e[method]["planning_cpu_s"] for e in entries]
         repairs = [(e[method].get("repair_iterations") or 0, name) for name, e in paths.items()
                    if method in e and e["expect"] == "plan"]
+        # One plan's iterations (a path cut at corners is planned piece by piece).
+        piece_repairs = [(e[method].get("max_piece_repair_iterations",
+                                        e[method].get("repair_iterations")) or 0, name)
+                         for name, e in paths.items() if method in e and e["expect"] == "plan"]
         short = _seconds_per_metre(
             paths, method, lambda e: SHORT_PATH_M[0] <= e["length_m"] < SHORT_PATH_M[1])
         long = _seconds_per_metre(paths, method, lambda e: e["length_m"] >= LONG_PATH_M)
@@ -260,7 +266,9 @@ def summarize(paths: dict[str, dict[str, Any]],
             "cpu_s_per_m_short": short[0], "short_paths": short[1],
             "cpu_s_per_m_long": long[0], "long_paths": long[1],
             "max_repairs": max(repairs)[0] if repairs else None,
-            "max_repairs_path": max(repairs)[1] if repairs else None}
+            "max_repairs_path": max(repairs)[1] if repairs else None,
+            "max_piece_repairs": max(piece_repairs)[0] if piece_repairs else None,
+            "max_piece_repairs_path": max(piece_repairs)[1] if piece_repairs else None}
     ratios = sorted(((e["toas_over_optimal"], name) for name, e in paths.items()
                      if e.get("toas_over_optimal") is not None), reverse=True)
     values = [r for r, _ in ratios]
@@ -289,7 +297,8 @@ def markdown(result: dict[str, Any]) -> list[str]:
              f"the rest marked unreachable and expected to fail as such); "
              f"{result.get('jobs', 1)} worker process(es).", "",
              "| method | passed | success rate | CPU p50 (s) | CPU p99 (s) | wall p50 (s) "
-             "| wall p99 (s) | CPU s/m, paths 0.1-1 m | CPU s/m, paths >= 5 m | most repairs "
+             "| wall p99 (s) | CPU s/m, paths 0.1-1 m | CPU s/m, paths >= 5 m "
+             "| most repairs (sum over pieces) "
              "| failed |",
              "|---" * 11 + "|"]
     for method, m in s["methods"].items():
@@ -297,6 +306,9 @@ def markdown(result: dict[str, Any]) -> list[str]:
         repairs = ("-" if m["max_repairs"] is None
                    else f"{m['max_repairs']} ({m['max_repairs_path']})" if m["max_repairs"]
                    else "0")
+        if m.get("max_piece_repairs") is not None and m["max_piece_repairs"] != m["max_repairs"]:
+            repairs += (f"; one piece {m['max_piece_repairs']} "
+                        f"({m['max_piece_repairs_path']})")
         lines.append(f"| {method} | {m['passed']}/{m['of']} | {100 * m['success_rate']:.1f} % "
                      f"| {fmt(m['planning_cpu_p50_s'], 2)} | {fmt(m['planning_cpu_p99_s'], 2)} "
                      f"| {fmt(m['planning_time_p50_s'], 2)} | {fmt(m['planning_time_p99_s'], 2)} "

@@ -310,6 +310,11 @@ class PlanDiagnostics:
     vlc_kind : str
         ``"trial"`` or ``"geometric"``.
     repair_iterations : int
+        Repair iterations of the plan; for a path planned in pieces (cut at
+        corners and cusps) the sum over its pieces.
+    max_piece_repair_iterations : int
+        The most repair iterations one plan needed: of the one piece, or of
+        the piece that needed the most.
     eq28_drift : Eq28Drift or None
     failed_s : float or None
         Where a failure happened (m).
@@ -327,6 +332,7 @@ class PlanDiagnostics:
     vlc_used: np.ndarray = field(default_factory=_empty)
     vlc_kind: str = ""
     repair_iterations: int = 0
+    max_piece_repair_iterations: int = 0
     eq28_drift: Optional[Eq28Drift] = None
     failed_s: Optional[float] = None
     failed_joint: Optional[str] = None
@@ -401,6 +407,7 @@ class PlanResult:
             diag.max_acceleration_ratio,
             "violations": None if diag.verification is None else int(diag.violations),
             "repair_iterations": int(diag.repair_iterations),
+            "max_piece_repair_iterations": int(diag.max_piece_repair_iterations),
             "message": self.message,
         }
 
@@ -575,7 +582,8 @@ def _plan_one(request: PlanRequest) -> PlanResult:
     for name, seconds in outcome.stage_times.items():
         stages.times[name] += seconds
     fields = dict(segments=outcome.segments, segment_boundaries_s=outcome.boundaries_s,
-                  repair_iterations=outcome.repair_iterations, failed_s=outcome.failed_s,
+                  repair_iterations=outcome.repair_iterations,
+                  max_piece_repair_iterations=outcome.repair_iterations, failed_s=outcome.failed_s,
                   vlc_used=vlc.v_lim if outcome.v_lim_used is None else outcome.v_lim_used,
                   **vlc_fields)
     if outcome.motion is None:

@@ -169,6 +169,8 @@ def _chain(results: "list[PlanResult]", offsets: list[float], pieces: "tuple[Cur
         vlc_s=_frozen(np.concatenate(vlc_s)), vlc_v=_frozen(np.concatenate(vlc_v)),
         vlc_used=_frozen(np.concatenate(vlc_used)), vlc_kind=first.diagnostics.vlc_kind,
         repair_iterations=int(sum(r.diagnostics.repair_iterations for r in results)),
+        max_piece_repair_iterations=int(max(r.diagnostics.max_piece_repair_iterations
+                                            for r in results)),
         failed_s=None if report.ok or first_violation is None else first_violation.s_m,
         failed_joint=None if report.ok or first_violation is None
         else first_violation.joint_name,
