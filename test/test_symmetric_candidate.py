@@ -1,4 +1,4 @@
-"""The symmetric planner's candidate path against the reference (full feasibility check, profile)."""
+"""The symmetric planner's candidate path against the old path (population check, profile)."""
 
 import numpy as np
 import pytest
@@ -40,8 +40,8 @@ def test_candidate_path_equals_the_reference_bit_for_bit(seed):
     kinds = set()
     for _ in range(400):
         v_max = float(rng.uniform(0.05, 2.0))
-        vs, ve = (float(x) for x in rng.uniform(0.0, v_max, 2) * rng.choice([0.0, 1.0], 2,
-                                                                             p=[0.2, 0.8]))
+        stop = rng.choice([0.0, 1.0], 2, p=[0.2, 0.8])
+        vs, ve = (float(x) for x in rng.uniform(0.0, v_max, 2) * stop)
         L = float(10.0 ** rng.uniform(-4.0, 0.5))
         cruise = float(rng.uniform(max(vs, ve), v_max)) if rng.uniform() < 0.7 else v_max
         a_max, j_max = float(10.0 ** rng.uniform(-1, 1)), float(10.0 ** rng.uniform(0, 2.5))
