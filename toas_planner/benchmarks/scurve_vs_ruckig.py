@@ -181,18 +181,19 @@ def markdown(result: dict[str, Any]) -> list[str]:
         f"| constant limits: problems compared (skipped: Ruckig v<0 "
         f"{c['skipped_ruckig_backwards']}, relaxed end speed "
         f"{c['skipped_relaxed_end_speed']}) | {c['problems']} |",
-        f"| WOA / Ruckig time, median | {c['woa_over_ruckig_median']:.6f} |",
-        f"| WOA / Ruckig time, worst | {c['woa_over_ruckig_worst']:.6f} |",
-        f"| WOA / Ruckig time, best | {c['woa_over_ruckig_best']:.6f} |",
+        f"| search / Ruckig time, median | {c['woa_over_ruckig_median']:.6f} |",
+        f"| search / Ruckig time, worst | {c['woa_over_ruckig_worst']:.6f} |",
+        f"| search / Ruckig time, best | {c['woa_over_ruckig_best']:.6f} |",
         f"| TSS / Ruckig time, median (TSS cannot meet v_e: {c['tss_unreachable']}) | "
         f"{c['tss_over_ruckig_median']:.4f} |",
         f"| TSS / Ruckig time, worst | {c['tss_over_ruckig_worst']:.4f} |",
-        f"| WOA wall time per segment, median / p90 (ms) | {c['woa_wall_ms_median']:.1f} / "
+        f"| search wall time per segment, median / p90 (ms) | {c['woa_wall_ms_median']:.1f} / "
         f"{c['woa_wall_ms_p90']:.1f} |",
-        f"| problems where WOA improved on its seed | {c['woa_improved_on_seed']} |",
+        f"| problems where the search (polish; WOA without a seed) improved on its seed | "
+        f"{c['woa_improved_on_seed']} |",
         f"| varying v_lim: problems (failures; no densely verified seed) | {v['problems']} "
         f"({v['failures']}; {v.get('no_verified_seed', 0)}) |",
-        f"| varying v_lim: WOA / seed time, median / best | {v['woa_over_seed_median']:.4f} / "
+        f"| varying v_lim: search / seed time, median / best | {v['woa_over_seed_median']:.4f} / "
         f"{v['woa_over_seed_best']:.4f} |",
         f"| varying v_lim: fraction improved on seed | {v['improved_fraction']:.2f} |",
         f"| varying v_lim: wall time per segment, median / p90 (ms) | "
