@@ -45,7 +45,7 @@ from toas_planner.planner.joint_samples import JointSamples, map_to_joints
 from toas_planner.planner.sampling import PathMotion, sample_segments
 from toas_planner.planner.schedule import _SPEED_SLACK as _CHAIN_SLACK
 from toas_planner.planner.schedule import Schedule, chain_segments, handover_speed
-from toas_planner.planner.segmentation import WINDOW_MIN_SAMPLES, open_window
+from toas_planner.planner.segmentation import bisectable, closed_window, open_window
 from toas_planner.planner.velocity_limit import VelocityLimitCurve
 from toas_planner.planner.verify import (
     VerificationReport, Violation, limit_ratios, verify_samples)
@@ -174,20 +174,16 @@ def window_min(s: np.ndarray, v: np.ndarray, x: float, w: float, ordered: bool) 
     x, w : float
         Centre and half-width of the window (m).
     ordered : bool
-        ``s`` is non-decreasing: the window's samples are then a slice found
-        by two bisections (the same samples as the mask over the grid).
+        ``s`` is non-decreasing: the window is found by bisection
+        (:func:`~toas_planner.planner.segmentation.closed_window`, the same
+        samples as the mask over the grid).
 
     Returns
     -------
     float
         The minimum (m/s).
     """
-    if ordered:
-        lo = int(np.searchsorted(s, x - w, side="left"))
-        hi = int(np.searchsorted(s, x + w, side="right"))
-        window = v[lo:hi]
-    else:
-        window = v[(s >= x - w) & (s <= x + w)]
+    window = v[closed_window(s, x - w, x + w, ordered)]
     return float(window.min()) if window.size else np.inf
 
 
@@ -198,9 +194,7 @@ def _boundary_requests(problem: ScheduleProblem, v_lim: np.ndarray) -> np.ndarra
     req = np.empty(b.size)
     req[0], req[-1] = problem.v_start, problem.v_end
     w = problem.boundary_window_m
-    # Bisection pays from a few thousand samples (long paths' VLCs); a
-    # VelocityLimitCurve's s is strictly increasing (checked when it is built).
-    ordered = s.size > WINDOW_MIN_SAMPLES
+    ordered = bisectable(s)
     for i in range(1, b.size - 1):
         req[i] = problem.boundary_scale * min(float(np.interp(b[i], s, v_lim)),
                                               window_min(s, v_lim, b[i], w, ordered))
@@ -682,8 +676,7 @@ def _search_backoff(problem: ScheduleProblem, i: int, v0: float, v1: float, v_li
         return False
     s = problem.vlc.s
     speed = {i: v0, i + 1: v1}
-    # (A VelocityLimitCurve's s is strictly increasing, checked when it is built.)
-    inside = open_window(s, b[i], b[i + 1], s.size > WINDOW_MIN_SAMPLES)
+    inside = open_window(s, b[i], b[i + 1], bisectable(s))
     top = {e: speed[e] for e in ends}
     dip = inside.size and float(np.min(v_lim[inside])) < min(v0, v1)
     if dip:

@@ -40,8 +40,7 @@ from toas_planner.planner.sampling import PathMotion
 from toas_planner.planner.scheduler import (
     BOUNDARY_SCALE, MethodOutcome, SchedulingProblem, SegmentPlanner, SegmentPlannerFactory,
     SegmentResult, SegmentScheduler, SpeedLimitFn)
-from toas_planner.planner.segmentation import (
-    WINDOW_MIN_SAMPLES, bisectable, closed_window, open_window, subdivide)
+from toas_planner.planner.segmentation import bisectable, closed_window, open_window, subdivide
 from toas_planner import tolerances
 from toas_planner.scurve import SegmentLimits, plan_asymmetric
 from toas_planner.scurve.asymmetric import probe_seeds
@@ -491,8 +490,7 @@ class ToasScheduler(ToasPaperScheduler):
         caps = np.full(b.size, np.inf)
         added = ~np.isin(b, critical)
         scale = self.boundary_scale
-        # (A VelocityLimitCurve's s is strictly increasing, checked when it is built.)
-        ordered = vlc.s.size > WINDOW_MIN_SAMPLES
+        ordered = bisectable(vlc.s)
         for i in np.flatnonzero(added):
             near = closed_window(vlc.s, b[i - 1], b[i + 1], ordered)
             caps[i] = scale * _envelope_cap(b[i], vlc.s[near], vlc.v_lim[near], ee.a_max,
