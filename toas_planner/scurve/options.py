@@ -34,7 +34,7 @@ class AsymmetricOptions:
     v_lim_margin: float = 0.003
     constraint_margin: float = 0.01
     verify_dt: float = 1e-3
-    verify_dx: float = 1e-5
+    verify_dx: float = 2.5e-5
     verify_per_phase: int = 64
     refinements: int = 3
     seed_jerk_scales: tuple[float, ...] = (1.0, 0.25, 0.06, 0.015)
