@@ -29,7 +29,7 @@ from toas_planner.kinematics.joint_limits import JointLimits
 from toas_planner.kinematics.joint_path import JointPath
 from toas_planner.planner.joint_samples import JointSamples, map_to_joints
 from toas_planner.planner.planner_config import EndEffectorLimits
-from toas_planner.planner.repair import ScheduleProblem, schedule_and_repair
+from toas_planner.planner.repair import ScheduledMotion, ScheduleProblem, schedule_and_repair
 from toas_planner.planner.sampling import PathMotion
 from toas_planner.planner.segmentation import SegmentationOptions, segment
 from toas_planner.planner.trial_profile import TrialProfile
@@ -163,6 +163,10 @@ class MethodOutcome:
     stage_times : Mapping[str, float]
         Seconds per planner stage this method spent (``segmentation``,
         ``woa``, ``output``).
+    raise_pending : callable or None
+        Of a segment schedule planned with ``defer_raise`` (see
+        :meth:`SegmentScheduler.schedule_on`): ``raise_pending()`` returns
+        this outcome with its boundary speeds raised; None otherwise.
     """
 
     ok: bool
@@ -177,6 +181,7 @@ class MethodOutcome:
     failed_s: Optional[float] = None
     failed_joint: Optional[str] = None
     stage_times: Mapping[str, float] = field(default_factory=dict)
+    raise_pending: Optional[Callable[[], "MethodOutcome"]] = field(default=None, compare=False)
 
 
 class Scheduler(abc.ABC):
@@ -301,8 +306,8 @@ class SegmentScheduler(Scheduler):
                     caps: Optional[np.ndarray] = None,
                     segmentation_s: float = 0.0,
                     factory: Optional[SegmentPlannerFactory] = None,
-                    approach_memo: Optional[dict[tuple[float, ...], float]] = None
-                    ) -> MethodOutcome:
+                    approach_memo: Optional[dict[tuple[float, ...], float]] = None,
+                    defer_raise: bool = False) -> MethodOutcome:
         """Schedule, sample, verify and (if feasible by construction) repair on given segments.
 
         Parameters
@@ -320,6 +325,10 @@ class SegmentScheduler(Scheduler):
             Shared by schedules of the same problem: the caps before the
             path's end already found (see
             :func:`~toas_planner.planner.repair.end_approach_caps`).
+        defer_raise : bool, optional
+            With :attr:`raise_boundaries`: the outcome is not raised here but
+            has :attr:`MethodOutcome.raise_pending`, which raises it when called
+            (see :func:`~toas_planner.planner.repair.schedule_and_repair`).
         """
         factory = self.segment_planner(problem) if factory is None else factory
         strict = self.feasible_by_construction
@@ -335,17 +344,31 @@ class SegmentScheduler(Scheduler):
                                       raise_boundaries=self.raise_boundaries,
                                       approach_end=self.approach_end,
                                       approach_memo=approach_memo,
-                                      exact_handover=self.exact_handover)
-        times = {"segmentation": segmentation_s,
-                 "woa": outcome.timings.get("woa", 0.0),
-                 "output": outcome.timings.get("output", 0.0)}
-        common: dict[str, Any] = dict(
-            segments=boundaries.size - 1, boundaries_s=_frozen(boundaries),
-            repair_iterations=outcome.repair_iterations,
-            v_lim_used=None if outcome.v_lim is None else _frozen(outcome.v_lim),
-            failed_s=outcome.failed_s, stage_times=times)
-        if outcome.motion is None:
-            return MethodOutcome(False, outcome.message, **common)
-        return MethodOutcome(bool(outcome.ok), "" if outcome.ok else outcome.message,
-                             outcome.motion, outcome.joints, outcome.report,
-                             failed_joint=outcome.failed_joint, **common)
+                                      exact_handover=self.exact_handover,
+                                      defer_raise=defer_raise)
+        return _method_outcome(outcome, boundaries, segmentation_s)
+
+
+def _method_outcome(outcome: ScheduledMotion, boundaries: np.ndarray,
+                    segmentation_s: float) -> MethodOutcome:
+    """Return the :class:`MethodOutcome` of one :func:`schedule_and_repair` on ``boundaries``.
+
+    ``boundaries`` (M+1,) (m); ``segmentation_s`` the seconds spent finding them.
+    """
+    times = {"segmentation": segmentation_s,
+             "woa": outcome.timings.get("woa", 0.0),
+             "output": outcome.timings.get("output", 0.0)}
+    common: dict[str, Any] = dict(
+        segments=boundaries.size - 1, boundaries_s=_frozen(boundaries),
+        repair_iterations=outcome.repair_iterations,
+        v_lim_used=None if outcome.v_lim is None else _frozen(outcome.v_lim),
+        failed_s=outcome.failed_s, stage_times=times)
+    if outcome.motion is None:
+        return MethodOutcome(False, outcome.message, **common)
+    pending = outcome.raise_pending
+    raise_pending = None if pending is None else (
+        lambda: _method_outcome(pending(), boundaries, segmentation_s))
+    return MethodOutcome(bool(outcome.ok), "" if outcome.ok else outcome.message,
+                         outcome.motion, outcome.joints, outcome.report,
+                         failed_joint=outcome.failed_joint, raise_pending=raise_pending,
+                         **common)

@@ -447,8 +447,14 @@ class ToasScheduler(ToasPaperScheduler):
         f_paper = self.segment_planner(problem, constraint)
         # The cap before the path's end, per last segment (the same for most).
         approach: dict[tuple[float, ...], float] = {}
-        paper = self.schedule_on(problem, critical, None, t1 - t0, f_paper, approach)
-        if boundaries.size == critical.size:  # nothing split: the same schedule
+        # Where a split schedule follows, the paper's is raised only if it is
+        # the one returned (raise_pending): measured on the path suite, its
+        # raise changed no returned trajectory's duration (the mix is chosen
+        # between minima from it unraised), and it was ~a third of the raise.
+        split_follows = boundaries.size != critical.size
+        paper = self.schedule_on(problem, critical, None, t1 - t0, f_paper, approach,
+                                 defer_raise=split_follows)
+        if not split_follows:  # nothing split: the same schedule
             return paper
         f_split = self.segment_planner(problem, constraint)
         # A stretch between two minima that the split left whole is the
@@ -466,6 +472,8 @@ class ToasScheduler(ToasPaperScheduler):
         feasible = [o for o in outcomes if o.ok]
         # min() keeps the first of equal durations: the paper's, then the split one.
         best = min(feasible, key=_duration) if feasible else paper
+        if best is paper and paper.raise_pending is not None:
+            best = outcomes[0] = paper.raise_pending()
         times = {k: sum(o.stage_times.get(k, 0.0) for o in outcomes)
                  for o in outcomes for k in o.stage_times}
         return dataclasses.replace(best, stage_times=times)
