@@ -60,6 +60,14 @@ _MEMO_SAMPLES = 1025
 #: :mod:`toas_planner.planner.schedule`).
 _START_SLACK = 1e-9
 
+#: Bisection steps of the fallback's cruise speed (the BLA baseline's own:
+#: 30). 15 steps leave it within 2**-15 of ``[max(v_start, v_end), v_cap]``
+#: below the highest that passes (~3e-5 of the segment's speed cap).
+#: Measured on the path suite (62 plannable paths, seed 20261214; 689
+#: fallback plans, 232 of them feasible): no TOAS duration changed with 15
+#: or with 10 steps.
+FALLBACK_BISECTIONS = 15
+
 
 class SegmentChoice:
     """Counts of which planner produced each TOAS segment (mutable tally)."""
@@ -243,7 +251,8 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
             # Deterministic and a function of the key, as the search (a probe
             # that found no seed asks for it, and the plan of those speeds again).
             if key not in fallbacks:
-                fallbacks[key] = bla_segment_planner(v_cap, j_max, constraint=constraint)(
+                fallbacks[key] = bla_segment_planner(
+                    v_cap, j_max, bisection_steps=FALLBACK_BISECTIONS, constraint=constraint)(
                     v_lim_fn, boundaries_s)(i, length, v_start, v_end, a_acc, a_dec)
             return fallbacks[key]
 
