@@ -68,6 +68,16 @@ _START_SLACK = 1e-9
 #: or with 10 steps.
 FALLBACK_BISECTIONS = 15
 
+#: Sample-plan refinements of the "is this plannable?" probes of the local
+#: back-off search (:class:`SegmentSearch`; the searches' own:
+#: ``config/woa.yaml`` ``refinements``, 3). With none, a probe whose seeds
+#: pass the search's sample plan but fail its dense check answers "no" at
+#: once instead of refining the sample plan and searching the seeds again
+#: (such a probe cost ~13 ms CPU, four times one that finds a seed). Measured
+#: on the path suite (62 plannable paths, seed 20261214; ~620 probes): no
+#: TOAS duration changed with 0 or with 1 refinement.
+PROBE_REFINEMENTS = 0
+
 
 class SegmentChoice:
     """Counts of which planner produced each TOAS segment (mutable tally)."""
@@ -89,7 +99,8 @@ class SegmentSearch:
     :data:`~toas_planner.planner.scheduler.SegmentPlanner`); :attr:`plannable`
     answers whether it could be planned at those speeds, from the memo when
     it was, else from the search's seeds and the fallback only
-    (:func:`~toas_planner.scurve.asymmetric.probe_seeds`), without the WOA.
+    (:func:`~toas_planner.scurve.asymmetric.probe_seeds`, with
+    :data:`PROBE_REFINEMENTS` sample-plan refinements), without the WOA.
     The local back-off search (:func:`toas_planner.planner.repair._search_backoff`)
     asks only that question of each speed it tries.
 
@@ -154,6 +165,8 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
     # of the best seed is skipped (the trajectory does not depend on it).
     options = dataclasses.replace(load_options() if options is None else options,
                                   report_seed_duration=False)
+    probe_options = dataclasses.replace(
+        options, refinements=min(PROBE_REFINEMENTS, options.refinements))
     # Repairs reschedule every segment but change the inputs of only a few;
     # a segment's search is a pure function of its inputs (its rng is seeded
     # by [seed, i]), so an unchanged segment reuses its earlier result.
@@ -262,7 +275,7 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
             v_start, failed, limits = _limits(s0, length, v_start, v_end, a_acc, a_dec, v_here)
             if failed is not None:
                 return False
-            probe = probe_seeds(length, v_start, v_end, limits, options)
+            probe = probe_seeds(length, v_start, v_end, limits, probe_options)
             if probe.plannable:
                 return True
             if probe.seedless:
