@@ -66,7 +66,7 @@ constraint_margin: 0.01
 verify_dt: 0.001
 # ... and at most verify_dx (m) apart along the path: the planner's joint
 # constraint is tabulated every 25 um, linear between its nodes, and has peaks
-# one cell wide; one sample per cell finds them (10 um cost 45 % more dense
+# one cell wide; one sample per cell finds them (10 um cost 1.8x the dense
 # checking for the same durations on the path suite but one).
 verify_dx: 2.5e-5
 verify_per_phase: 64
