@@ -30,6 +30,7 @@ import numpy as np
 import numpy.typing as npt
 
 from toas_planner import tolerances
+from toas_planner.scurve.tables import HAVE_NUMBA
 
 if TYPE_CHECKING:
     from toas_planner.kinematics.joint_limits import JointLimits
@@ -281,6 +282,58 @@ def limit_ratios(q: npt.ArrayLike, ts: float, limits: "JointLimits",
                        None if qdd_a is None else np.abs(qdd_a) / lim["acceleration"])
 
 
+def _clean_report(q: npt.ArrayLike, ts: float, limits: "JointLimits",
+                  s: npt.ArrayLike | None, rel_tol: float, qd: npt.ArrayLike | None,
+                  qdd: npt.ArrayLike | None) -> "VerificationReport | None":
+    """Return :func:`verify_samples`'s report where nothing is exceeded, else None.
+
+    One compiled pass (:func:`~toas_planner.planner.compiled_verify.clean_maxima_loop`)
+    instead of the per-sample arrays; None without numba, for inputs the
+    numpy path must refuse or describe (not finite, wrong shapes), and
+    wherever a limit is exceeded (the numpy path then names the violations).
+    """
+    if not HAVE_NUMBA:
+        return None
+    q_arr = np.asarray(q, dtype=float)
+    if q_arr.ndim != 2 or q_arr.shape[0] < 1 or not ts > 0.0 or (qd is None) != (qdd is None):
+        return None
+    analytic = qd is not None
+    qd_arr = np.asarray(qd if analytic else q_arr, dtype=float)
+    qdd_arr = np.asarray(qdd if analytic else q_arr, dtype=float)
+    if qd_arr.shape != q_arr.shape or qdd_arr.shape != q_arr.shape:
+        return None
+    if s is not None and np.shape(s) != (q_arr.shape[0],):
+        return None
+    n_joints = q_arr.shape[1]
+    lim = _limit_arrays(limits, n_joints)
+    lower, upper = lim["position_lower"], lim["position_upper"]
+    # The operands exactly as limit_ratios and verify_samples form them.
+    mid = 0.5 * (lower + upper)
+    half = np.maximum(0.5 * (upper - lower), np.finfo(float).tiny)
+    bounds = np.maximum(np.abs(lower), np.abs(upper))
+    position_tol = rel_tol * np.maximum(1.0, bounds)
+    from toas_planner.planner import compiled_verify
+
+    out = np.empty(3)
+    vel_pj, acc_pj = np.empty(n_joints), np.empty(n_joints)
+    if not compiled_verify.clean_maxima_loop(
+            np.ascontiguousarray(q_arr), np.ascontiguousarray(qd_arr),
+            np.ascontiguousarray(qdd_arr), analytic, lower, upper, mid, half, position_tol,
+            lim["velocity"], lim["acceleration"], float(ts), float(ts ** 2),
+            float(1.0 + rel_tol), out, vel_pj, acc_pj):
+        return None
+    vel_pj.setflags(write=False)
+    acc_pj.setflags(write=False)
+    return VerificationReport(
+        max_position_ratio=float(out[0]), max_velocity_ratio=float(vel_pj.max()),
+        max_acceleration_ratio=float(acc_pj.max()), velocity_ratio_per_joint=vel_pj,
+        acceleration_ratio_per_joint=acc_pj, n_position_violations=0,
+        n_velocity_violations=0, n_acceleration_violations=0, first_violation=None,
+        worst_violation=None, rel_tol=float(rel_tol), n_samples=int(q_arr.shape[0]),
+        max_analytic_velocity_ratio=float(out[1]) if analytic else float("nan"),
+        max_analytic_acceleration_ratio=float(out[2]) if analytic else float("nan"))
+
+
 def verify_samples(q: npt.ArrayLike, ts: float, limits: "JointLimits",
                    s: npt.ArrayLike | None = None, t0: float = 0.0,
                    rel_tol: float = tolerances.LIMIT_RELATIVE, qd: npt.ArrayLike | None = None,
@@ -310,6 +363,9 @@ def verify_samples(q: npt.ArrayLike, ts: float, limits: "JointLimits",
     -------
     VerificationReport
     """
+    clean = _clean_report(q, ts, limits, s, rel_tol, qd, qdd)
+    if clean is not None:
+        return clean
     ratios = limit_ratios(q, ts, limits, qd, qdd)
     q = np.asarray(q, dtype=float)
     n_samples, n_joints = q.shape
