@@ -15,6 +15,8 @@ from typing import Any
 import numpy as np
 
 from toas_planner.arrays import readonly as _readonly
+from toas_planner.scurve.profile import SCurveProfile
+from toas_planner.scurve.tables import HAVE_NUMBA
 
 #: Samples within this fraction of Ts of the continuous end count as on it.
 _END_SLACK = 1e-9
@@ -104,14 +106,26 @@ def sample_segments(profiles: Sequence[Any], s_start: np.ndarray, length: float,
     # seg is non-decreasing (t is increasing): segment i's samples are one
     # run of indices, found by bisection (the indices of seg == i).
     ends = np.searchsorted(seg, np.arange(len(profiles) + 1), side="left")
-    for i, profile in enumerate(profiles):
-        idx = np.arange(ends[i], ends[i + 1])
-        if idx.size == 0:
-            continue
-        x, v, a, _ = profile.evaluate(t[idx] - starts[i])
-        s[idx] = s_start[i] + np.asarray(x, dtype=float)
-        sd[idx] = v
-        sdd[idx] = a
+    if HAVE_NUMBA and all(type(p) is SCurveProfile for p in profiles):
+        # One compiled pass over every segment's samples, the operations of
+        # SCurveProfile.evaluate (numpy per segment was ~4 ms of each of the
+        # five verifications of a butterfly plan's 77 segments).
+        from toas_planner.scurve import compiled
+
+        compiled.sample_chain_loop(
+            np.array([p.durations for p in profiles], dtype=float),
+            np.array([p.jerks for p in profiles], dtype=float),
+            np.array([p.v_start for p in profiles], dtype=float), starts, s_start, t,
+            ends.astype(np.intp), s, sd, sdd)
+    else:
+        for i, profile in enumerate(profiles):
+            idx = np.arange(ends[i], ends[i + 1])
+            if idx.size == 0:
+                continue
+            x, v, a, _ = profile.evaluate(t[idx] - starts[i])
+            s[idx] = s_start[i] + np.asarray(x, dtype=float)
+            sd[idx] = v
+            sdd[idx] = a
     # Past the continuous end the motion holds the end state (a = 0).
     after = t > total
     sdd[after] = 0.0

@@ -442,6 +442,30 @@ def _profile_state(time: float, J: np.ndarray, tau: np.ndarray, xb: np.ndarray,
 
 
 @_jit
+def sample_chain_loop(T: np.ndarray, J: np.ndarray, v_start: np.ndarray, starts: np.ndarray,
+                      s_start: np.ndarray, t: np.ndarray, ends: np.ndarray, s: np.ndarray,
+                      sd: np.ndarray, sdd: np.ndarray) -> None:
+    """Fill the samples of a chain of profiles as ``sampling.sample_segments`` does per profile.
+
+    ``T``, ``J`` (M, 7) and ``v_start`` (M,) the profiles, ``starts``
+    (M + 1,) their start times (s), ``s_start`` (M,) their start arc lengths
+    (m); ``t`` (K,) the sample times and ``ends`` (M + 1,) where each
+    profile's run of samples begins. Per sample of profile ``i``:
+    ``SCurveProfile.evaluate(t - starts[i])`` (:func:`profile_knots`,
+    :func:`_profile_state`, the same operations), ``s = s_start[i] + x``.
+    """
+    for i in range(T.shape[0]):
+        if ends[i + 1] <= ends[i]:
+            continue
+        tau, xb, vb, ab = profile_knots(T[i], J[i], v_start[i])
+        for q in range(ends[i], ends[i + 1]):
+            x, v, a = _profile_state(t[q] - starts[i], J[i], tau, xb, vb, ab)
+            s[q] = s_start[i] + x
+            sd[q] = v
+            sdd[q] = a
+
+
+@_jit
 def speed_check_loop(T: np.ndarray, J: np.ndarray, v_start: float, times: np.ndarray,
                      s0: float, v_off: float, xp: np.ndarray, fp: np.ndarray, v_max: float,
                      rel: float, slack: float) -> Tuple[int, float]:
