@@ -60,8 +60,8 @@ _MEMO_SAMPLES = 1025
 #: :mod:`toas_planner.planner.schedule`).
 _START_SLACK = 1e-9
 
-#: Bisection steps of the fallback's cruise speed (the BLA baseline's own:
-#: 30). 15 steps leave it within 2**-15 of ``[max(v_start, v_end), v_cap]``
+#: Bisection steps of TOAS's fallback cruise speed (the BLA baseline's and
+#: ``toas_paper``'s: 30). 15 steps leave it within 2**-15 of ``[max(v_start, v_end), v_cap]``
 #: below the highest that passes (~3e-5 of the segment's speed cap).
 #: Measured on the path suite (62 plannable paths, seed 20261214; 689
 #: fallback plans, 232 of them feasible): no TOAS duration changed with 15
@@ -126,7 +126,8 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
                         seed: int = 0, tally: Optional[SegmentChoice] = None,
                         fallback: bool = True,
                         constraint: Optional[JointRateConstraint] = None,
-                        fallback_always: bool = False
+                        fallback_always: bool = False,
+                        fallback_bisections: int = 30
                         ) -> Callable[[SpeedLimitFn, np.ndarray], SegmentPlanner]:
     """Return the ``plan_factory`` of TOAS for :func:`schedule_and_repair`.
 
@@ -153,6 +154,9 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
         Measured (seed 0): it won 7 of 28 butterfly segment plans but
         shortened the trajectory by 0.5 % (61.42 -> 61.09 s) for 40 % more
         planning time, and never won on the diamond; so off by default.
+    fallback_bisections : int, optional
+        Bisection steps of the fallback's cruise speed (the BLA baseline's
+        30 by default; TOAS: :data:`FALLBACK_BISECTIONS`).
 
     Returns
     -------
@@ -265,7 +269,7 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
             # that found no seed asks for it, and the plan of those speeds again).
             if key not in fallbacks:
                 fallbacks[key] = bla_segment_planner(
-                    v_cap, j_max, bisection_steps=FALLBACK_BISECTIONS, constraint=constraint)(
+                    v_cap, j_max, bisection_steps=fallback_bisections, constraint=constraint)(
                     v_lim_fn, boundaries_s)(i, length, v_start, v_end, a_acc, a_dec)
             return fallbacks[key]
 
@@ -400,6 +404,8 @@ class ToasPaperScheduler(SegmentScheduler):
     #: WOA beat the polished best seed in 16 of 3153 searches by more than
     #: 0.1 % and lost in 57).
     woa_after_seeds = True
+    #: Bisection steps of the fallback's cruise speed (see :func:`woa_segment_planner`).
+    fallback_bisections = 30
 
     def segment_planner(self, problem: SchedulingProblem,
                         constraint: Optional[JointRateConstraint] = None
@@ -415,7 +421,8 @@ class ToasPaperScheduler(SegmentScheduler):
         if self.woa_after_seeds:
             options = dataclasses.replace(options, seeded_iterations=options.iterations)
         return woa_segment_planner(problem.ee_limits.j_max, options, problem.seed,
-                                   constraint=constraint)
+                                   constraint=constraint,
+                                   fallback_bisections=self.fallback_bisections)
 
 
 def _joint_constraint(problem: SchedulingProblem) -> JointRateConstraint:
@@ -447,6 +454,7 @@ class ToasScheduler(ToasPaperScheduler):
     approach_end = True
     exact_handover = False
     woa_after_seeds = False
+    fallback_bisections = FALLBACK_BISECTIONS
     description = ("WOA asymmetric S-curves per VLC segment (and per sub-segment where the "
                    "limit changes), joint limits searched directly")
 
