@@ -802,3 +802,104 @@ def test_the_seed_grids_pairs_and_fractions_are_formed_once_as_before():
     with pytest.raises(ValueError, match="read-only"):
         frac[1] = 0.5
     assert np.array_equal(asymmetric._grid_fractions(10), np.linspace(0.0, 1.0, 10))
+
+
+def test_rate_term_tests_equal_the_ratios_comparisons():
+    # _rate_exceeds (not ratio <= bound) and _rate_over (ratio > limit) combine
+    # their joint terms without a branch per joint: the same answers as the
+    # ratio's own comparison, on seeded tables with terms at, around, over the
+    # bound, infinite and NaN, and on the joint path's own table.
+    rng = np.random.default_rng(23)
+    answers = set()
+    for trial in range(300):
+        n = int(rng.integers(1, 10))
+        count = int(rng.integers(2, 40))
+        table = rng.uniform(-1.0, 1.0, (count - 1, 2 * (2 * n + 1))) * rng.choice([0.1, 1.0, 3.0])
+        if trial % 3 == 0:
+            table.flat[rng.integers(0, table.size, 3)] = rng.choice([np.nan, np.inf, -np.inf],
+                                                                    3)
+        s_lo, h = float(rng.uniform(-1.0, 1.0)), float(rng.uniform(1e-3, 0.1))
+        for _ in range(40):
+            s = s_lo + float(rng.uniform(-0.1, 1.1)) * h * (count - 1)
+            v, a = float(rng.uniform(-1.5, 1.5)), float(rng.uniform(-3.0, 3.0))
+            ratio = compiled._rate_ratio(s, v, a, s_lo, h, count, table, n)
+            # Bounds at the ratio itself and its neighbours, and arbitrary ones.
+            for bound in (ratio, np.nextafter(ratio, np.inf), np.nextafter(ratio, -np.inf),
+                          float(rng.uniform(0.0, 2.0)), 1.0):
+                if np.isnan(bound):
+                    bound = 1.0
+                exceeds = compiled._rate_exceeds(s, v, a, s_lo, h, count, table, n, bound)
+                over = compiled._rate_over(s, v, a, s_lo, h, count, table, n, bound)
+                assert exceeds == (not ratio <= bound), (trial, s, v, a, bound)
+                assert over == (ratio > bound), (trial, s, v, a, bound)
+                answers.add((exceeds, over, bool(np.isnan(ratio))))
+    assert answers == {(True, True, False), (False, False, False), (True, False, True)}
+    tab = JointRateConstraint(_joint_path(), QD, QDD).rate_table
+    for s, v, a in rng.uniform([0.0, 0.0, -3.0], [0.6, 0.6, 3.0], (2000, 3)):
+        ratio = compiled._rate_ratio(s, v, a, tab.s_lo, tab.h, tab.count, tab.table, tab.n)
+        for bound in (ratio, np.nextafter(ratio, -np.inf), 1.0):
+            assert compiled._rate_exceeds(s, v, a, tab.s_lo, tab.h, tab.count, tab.table,
+                                          tab.n, bound) == (not ratio <= bound)
+            assert compiled._rate_over(s, v, a, tab.s_lo, tab.h, tab.count, tab.table, tab.n,
+                                       bound) == (ratio > bound)
+
+
+def test_the_grids_scale_arrays_and_the_uniform_plan_are_formed_once_as_before():
+    from toas_planner.scurve.options import AsymmetricOptions
+
+    options = AsymmetricOptions()
+    for scales in (options.seed_jerk_scales, options.seed_jerk_scales_fine,
+                   options.seed_skewed_scales):
+        grid = tuple(scales)
+        s_acc, s_dec = asymmetric._grid_scales(grid)
+        pairs = np.array(asymmetric._grid_pairs(grid), dtype=float)
+        assert np.array_equal(s_acc, pairs[:, 0]) and np.array_equal(s_dec, pairs[:, 1])
+        assert asymmetric._grid_scales(grid)[0] is s_acc
+        assert not s_acc.flags.writeable and not s_dec.flags.writeable
+    per_phase = tuple(options.samples_per_phase)
+    want = SamplePlan.uniform(per_phase)
+    first, second = asymmetric._uniform_plan(per_phase), asymmetric._uniform_plan(per_phase)
+    for plan in (first, second):
+        assert np.array_equal(plan.phase, want.phase) and plan.phase.dtype == want.phase.dtype
+        assert np.array_equal(plan.fraction, want.fraction)
+        # Writable copies (a plan of one search never shares the other's arrays).
+        assert plan.phase.flags.writeable and plan.fraction.flags.writeable
+    assert not np.shares_memory(first.fraction, second.fraction)
+    first.fraction[0] = 0.5
+    assert np.array_equal(asymmetric._uniform_plan(per_phase).fraction, want.fraction)
+
+
+@pytest.mark.parametrize("v_start,v_end", [(0.05, 0.1), (0.0, 0.0), (0.3, 0.02), (0.0, 0.05)])
+def test_seeds_of_a_grid_equal_those_of_its_pairs(v_start, v_end):
+    # _seeds_for_scales given the grid (its family cache key and the pairs'
+    # arrays formed once): the same seeds, pairs and evaluation count as given
+    # the pairs alone, on the coarse, fine and skewed grids, and each grid's
+    # families formed once per search.
+    from toas_planner.scurve.options import AsymmetricOptions
+
+    options = AsymmetricOptions()
+    problem = _problem(ProfileType.TYPE_1, v_start, v_end)
+    make = lambda: asymmetric._Evaluator(problem, np.ones(7), options.samples_per_phase,  # noqa
+                                         options.v_lim_margin, options.constraint_margin)
+    found = 0
+    for scales, skewed in ((options.seed_jerk_scales, False),
+                           (options.seed_jerk_scales_fine, False),
+                           (options.seed_skewed_scales, True)):
+        grid = tuple(scales)
+        pairs = asymmetric._grid_pairs(grid)
+        by_grid, by_pairs = make(), make()
+        for _ in range(2):  # the second call takes the cached families
+            got = asymmetric._seeds_for_scales(problem, options, by_grid, pairs, skewed,
+                                               grid=grid)
+            want = asymmetric._seeds_for_scales(problem, options, by_pairs, list(pairs),
+                                                skewed)
+            assert np.array_equal(got[0], want[0]) and got[1] == want[1]
+            assert by_grid.count == by_pairs.count
+        assert list(by_grid.families) == [(grid, skewed, "grid")]
+        fam_grid, fam_pairs = by_grid.families[(grid, skewed, "grid")], \
+            by_pairs.families[(tuple(pairs), skewed)]
+        assert fam_grid[0] == fam_pairs[0]
+        for a, b in zip(fam_grid[1:3] + fam_grid[4:], fam_pairs[1:3] + fam_pairs[4:]):
+            assert np.array_equal(a, b)
+        found += len(got[1])
+    assert found > 0

@@ -76,12 +76,13 @@ class _Evaluator:
         self.problem = problem
         self.weights = np.asarray(weights, dtype=float)
         # Grown by the verification step where a denser check found a violation.
-        self.plan = SamplePlan.uniform(samples_per_phase)
+        self.plan = _uniform_plan(tuple(int(c) for c in samples_per_phase))
         self.margin = margin
         self.constraint_margin = constraint_margin
         self.count = 0
-        #: Seed families by (scale pairs, skewed), see :func:`_seeds_for_scales`.
-        self.families: dict[tuple[tuple[tuple[float, float], ...], bool], Family] = {}
+        #: Seed families by (scale pairs, skewed) or (grid scales, skewed,
+        #: "grid"), see :func:`_seeds_for_scales`.
+        self.families: dict[tuple[Any, ...], Family] = {}
         #: Where (fraction of its duration) the last rejected candidate broke
         #: the dense check: the next one's check starts there (the ranked
         #: candidates of a search tend to break at the same place; on the
@@ -268,6 +269,26 @@ class _Evaluator:
 _NO_GROUPS = np.zeros(0, dtype=np.intp)
 
 
+@functools.lru_cache(maxsize=8)
+def _uniform_plan_arrays(per_phase: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Return the (phase, fraction) arrays of ``SamplePlan.uniform(per_phase)``, read-only."""
+    plan = SamplePlan.uniform(per_phase)
+    plan.phase.setflags(write=False)
+    plan.fraction.setflags(write=False)
+    return plan.phase, plan.fraction
+
+
+def _uniform_plan(per_phase: tuple[int, ...]) -> SamplePlan:
+    """Return ``SamplePlan.uniform(per_phase)``, its arrays copied from one formed once.
+
+    Every search starts from this plan (~0.1 ms to form); the copies are
+    writable, as the plan's own arrays, and the compiled loops are compiled
+    for writable arrays.
+    """
+    phase, fraction = _uniform_plan_arrays(per_phase)
+    return SamplePlan(phase.copy(), fraction.copy())
+
+
 def _compiled_fit_arguments(problem: SegmentProblem) -> tuple | None:
     """Return the per-search arguments of ``_Evaluator._fit_compiled``, or None.
 
@@ -310,22 +331,23 @@ def _seed_population(problem: SegmentProblem, options: AsymmetricOptions,
     """
     if not problem.limits.constrained:
         return _seeds_for_scales(problem, options, evaluator, [(1.0, 1.0)])[0]
-    coarse = options.seed_jerk_scales
-    seeds, pairs = _seeds_for_scales(problem, options, evaluator, _grid_pairs(tuple(coarse)))
+    coarse = tuple(options.seed_jerk_scales)
+    seeds, pairs = _seeds_for_scales(problem, options, evaluator, _grid_pairs(coarse),
+                                     grid=coarse)
     step = max(coarse) / min(coarse) if len(coarse) > 1 else 2.0
     step = step ** (1.0 / max(len(coarse) - 1, 1))
-    fine = options.seed_jerk_scales_fine
-    fine_pairs = _grid_pairs(tuple(fine))
+    fine = tuple(options.seed_jerk_scales_fine)
     skewed = False
     if seeds.shape[0] == 0:
-        seeds, pairs = _seeds_for_scales(problem, options, evaluator, fine_pairs)
+        seeds, pairs = _seeds_for_scales(problem, options, evaluator, _grid_pairs(fine),
+                                         grid=fine)
         step = max(fine) / min(fine) if len(fine) > 1 else 2.0
         step = step ** (1.0 / max(len(fine) - 1, 1))
     if seeds.shape[0] == 0 and problem.profile_type is not ProfileType.TYPE_2_3:
         skewed = True
-        skew = options.seed_skewed_scales
-        seeds, pairs = _seeds_for_scales(problem, options, evaluator, _grid_pairs(tuple(skew)),
-                                         skewed=True)
+        skew = tuple(options.seed_skewed_scales)
+        seeds, pairs = _seeds_for_scales(problem, options, evaluator, _grid_pairs(skew),
+                                         skewed=True, grid=skew)
         step = max(skew) / min(skew) if len(skew) > 1 else 2.0
         step = step ** (1.0 / max(len(skew) - 1, 1))
     found, tried = [seeds], set(pairs)
@@ -359,8 +381,23 @@ def _grid_pairs(scales: tuple[float, ...]) -> tuple[tuple[float, float], ...]:
     return tuple((a, b) for a in scales for b in scales)
 
 
+@functools.lru_cache(maxsize=64)
+def _grid_scales(scales: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Return the outer and inner scale of every pair of :func:`_grid_pairs`, shape (P,) each.
+
+    ``numpy.array(_grid_pairs(scales))``'s two columns, formed once per grid
+    (converting the skewed grid's 900 pairs took ~0.1 ms a search);
+    read-only, as they are shared.
+    """
+    pairs = np.array(_grid_pairs(scales), dtype=float).reshape(-1, 2)
+    s_acc, s_dec = np.ascontiguousarray(pairs[:, 0]), np.ascontiguousarray(pairs[:, 1])
+    s_acc.setflags(write=False)
+    s_dec.setflags(write=False)
+    return s_acc, s_dec
+
+
 def _family(problem: SegmentProblem, scales: Sequence[tuple[float, float]],
-            skewed: bool) -> Family:
+            skewed: bool, split: tuple[np.ndarray, np.ndarray] | None = None) -> Family:
     """Speed ranges and a duration function of the seed families of scale pairs.
 
     Symmetric families (``skewed`` False) scale each block's jerk AND
@@ -371,6 +408,10 @@ def _family(problem: SegmentProblem, scales: Sequence[tuple[float, float]],
     near-stop along a v_lim that rises with x the acceleration may only grow
     as slowly as v itself, but the block must then end hard, before the
     speed overshoots the boundary speed's neighbourhood of v_lim.
+
+    ``split``: the pairs' two scales as arrays, (P,) each, where the caller
+    has them (:func:`_grid_scales`); they are formed from ``scales``
+    otherwise.
 
     Returns
     -------
@@ -383,8 +424,11 @@ def _family(problem: SegmentProblem, scales: Sequence[tuple[float, float]],
         kept pairs ``rows`` (indices into ``keep``).
     """
     lim = problem.limits
-    pairs = np.array(scales, dtype=float).reshape(-1, 2)
-    s_acc, s_dec = np.ascontiguousarray(pairs[:, 0]), np.ascontiguousarray(pairs[:, 1])
+    if split is None:
+        pairs = np.array(scales, dtype=float).reshape(-1, 2)
+        s_acc, s_dec = np.ascontiguousarray(pairs[:, 0]), np.ascontiguousarray(pairs[:, 1])
+    else:
+        s_acc, s_dec = split
     if skewed:
         one = np.ones_like(s_acc)
         shapes = np.stack([s_acc * lim.j_max, one * lim.j_max, one * lim.a_acc_max,
@@ -445,7 +489,8 @@ def _peak_speeds(problem: SegmentProblem, s_acc: np.ndarray,
 
 def _seeds_for_scales(problem: SegmentProblem, options: AsymmetricOptions,
                       evaluator: _Evaluator, scales: Sequence[tuple[float, float]],
-                      skewed: bool = False) -> tuple[np.ndarray, list[tuple[float, float]]]:
+                      skewed: bool = False, grid: tuple[float, ...] | None = None
+                      ) -> tuple[np.ndarray, list[tuple[float, float]]]:
     """Best feasible family member per (acc, dec) scale pair.
 
     Parameters
@@ -454,6 +499,11 @@ def _seeds_for_scales(problem: SegmentProblem, options: AsymmetricOptions,
         Scale pairs (acceleration block, deceleration block).
     skewed : bool
         Which family the scales shape (see :func:`_family`).
+    grid : tuple of float, optional
+        The scales whose :func:`_grid_pairs` ``scales`` are: the family
+        cache's key then (hashing the skewed grid's 900 pairs on every call
+        was a measurable part of a search) and the pairs' arrays are formed
+        once (:func:`_grid_scales`).
 
     Returns
     -------
@@ -465,22 +515,29 @@ def _seeds_for_scales(problem: SegmentProblem, options: AsymmetricOptions,
     lim = problem.limits
     # The families depend on the problem only, not on the sample plan, so a
     # refinement's repeated seed search reuses them.
-    key = (tuple(scales), bool(skewed))
-    if key not in evaluator.families:
-        evaluator.families[key] = _family(problem, scales, skewed)
-    keep, lo, hi, durations, block = evaluator.families[key]
+    key: tuple[Any, ...] = (tuple(scales), bool(skewed)) if grid is None else \
+        (grid, bool(skewed), "grid")
+    family = evaluator.families.get(key)
+    if family is None:
+        family = _family(problem, scales, skewed, None if grid is None else _grid_scales(grid))
+        evaluator.families[key] = family
+    keep, lo, hi, durations, block = family
     if not keep:
         return np.zeros((0, 7)), []
-    rows = [scales[k] for k in keep]
-    every = np.arange(len(rows))
-    found = []
     compiled_grid = lim.constrained and _compiled_seed_grid(evaluator, options, lo, hi,
                                                             block, skewed)
     if compiled_grid:
         best, have = compiled_grid
-        found.append(best[have])
-        pair_of = [rows[r] for r in np.flatnonzero(have)]
-    elif not lim.constrained:
+        seeds = best[have]
+        if not seeds.shape[0]:
+            return seeds, []
+        order = np.argsort(seeds @ evaluator.weights, kind="stable")
+        found_rows = np.flatnonzero(have)
+        return seeds[order], [scales[keep[found_rows[k]]] for k in order]
+    rows = [scales[k] for k in keep]
+    every = np.arange(len(rows))
+    found = []
+    if not lim.constrained:
         cands, ok = evaluator.fit(durations(hi, every))
         found.append(cands.durations[ok])
         pair_of = [r for r, good in zip(rows, ok) if good]

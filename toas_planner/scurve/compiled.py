@@ -84,12 +84,15 @@ def _rate_ratio(s: float, v: float, a: float, s_lo: float, h: float, count: int,
 @_jit
 def _rate_exceeds(s: float, v: float, a: float, s_lo: float, h: float, count: int,
                   table: np.ndarray, n: int, bound: float) -> bool:
-    """Return ``not _rate_ratio(s, v, a, ...) <= bound``, stopping at the first term over it.
+    """Return ``not _rate_ratio(s, v, a, ...) <= bound``.
 
     The ratio is NaN exactly when one of its terms is and else their
     largest, so it is not <= ``bound`` exactly when some term is NaN or
     above ``bound``: the same terms, formed the same way, in the same
-    cell, tested one by one.
+    cell. The velocity term is tested first (a sample over it needs no
+    other); the joint terms are then all formed and their tests combined
+    without a branch per joint (the loop is vectorised; a feasible sample,
+    most of a feasible candidate's check, needs every term anyway).
     """
     m = 2 * n + 1
     i, w = _rate_cell(s, s_lo, h, count)
@@ -97,12 +100,38 @@ def _rate_exceeds(s: float, v: float, a: float, s_lo: float, h: float, count: in
     best = abs(v) * (table[i, 2 * n] + w * table[i, m + 2 * n])
     if not best <= bound:
         return True
+    ok = True
     for j in range(n):
         p = table[i, j] + w * table[i, m + j]
         q = table[i, n + j] + w * table[i, m + n + j]
-        if not abs(p * a + q * v2) <= bound:
-            return True
-    return False
+        ok &= abs(p * a + q * v2) <= bound
+    return not ok
+
+
+@_jit
+def _rate_over(s: float, v: float, a: float, s_lo: float, h: float, count: int,
+               table: np.ndarray, n: int, limit: float) -> bool:
+    """Return ``_rate_ratio(s, v, a, ...) > limit``.
+
+    The ratio is NaN (never above ``limit``) exactly when one of its terms
+    is, and else their largest: it is above ``limit`` exactly when no term
+    is NaN and some term is above it. The same terms as
+    :func:`_rate_ratio`, formed the same way, their tests combined without
+    a branch per joint.
+    """
+    m = 2 * n + 1
+    i, w = _rate_cell(s, s_lo, h, count)
+    v2 = v * v
+    best = abs(v) * (table[i, 2 * n] + w * table[i, m + 2 * n])
+    over = best > limit
+    nan = best != best
+    for j in range(n):
+        p = table[i, j] + w * table[i, m + j]
+        q = table[i, n + j] + w * table[i, m + n + j]
+        r = abs(p * a + q * v2)
+        over |= r > limit
+        nan |= r != r
+    return over and not nan
 
 
 @_jit
@@ -502,7 +531,7 @@ def _dense_hit(x: float, v: float, a: float, guess: int, has_v_lim: bool, v_off:
         v_lim, guess = _interp(v_off + x, xp, fp, guess)
         hit = v > v_lim * limit
     if has_rate and not hit:
-        hit = _rate_ratio(r_off + x, v, a, s_lo, h, count, table, n) > limit
+        hit = _rate_over(r_off + x, v, a, s_lo, h, count, table, n, limit)
     return hit, guess
 
 
