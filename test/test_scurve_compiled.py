@@ -903,3 +903,44 @@ def test_seeds_of_a_grid_equal_those_of_its_pairs(v_start, v_end):
             assert np.array_equal(a, b)
         found += len(got[1])
     assert found > 0
+
+
+@pytest.mark.parametrize("kind,v_start,v_end", [(ProfileType.TYPE_2_1, 0.05, 0.5),
+                                                (ProfileType.TYPE_2_1, 0.0, 0.3),
+                                                (ProfileType.TYPE_2_2, 0.5, 0.05),
+                                                (ProfileType.TYPE_2_2, 0.3, 0.0)])
+def test_families_ask_speed_range_once_per_block_scale_with_the_same_ranges(
+        kind, v_start, v_end, monkeypatch):
+    # Type 2.1's speed range depends on the acceleration block alone, 2.2's on
+    # the deceleration block alone: _family asks once per scale of that block,
+    # and its families are those of asking every pair.
+    from toas_planner.scurve import time_optimal
+    from toas_planner.scurve.options import AsymmetricOptions
+
+    options = AsymmetricOptions()
+    for length in (0.4, 0.02, 0.002):
+        problem = _problem(kind, v_start, v_end, length=length)
+        lim = problem.limits
+        fine = tuple(options.seed_jerk_scales_fine)
+        pairs = asymmetric._grid_pairs(fine)
+        asked = []
+        real = time_optimal.speed_range
+
+        def counted(*args, **kwargs):
+            asked.append(1)
+            return real(*args, **kwargs)
+        monkeypatch.setattr(asymmetric, "speed_range", counted)
+        keep, lo, hi, durations, block = asymmetric._family(problem, pairs, False)
+        assert len(asked) == len(fine)
+        want = [real(problem, lim.j_max * a, lim.j_max * b, a_acc=lim.a_acc_max * a,
+                     a_dec=lim.a_dec_max * b) for a, b in pairs]
+        assert keep == [k for k, span in enumerate(want) if span is not None]
+        assert lo.tolist() == [want[k][0] for k in keep]
+        assert hi.tolist() == [want[k][1] for k in keep]
+        rows = np.arange(len(keep))
+        if keep:
+            p = lo + 0.5 * (hi - lo)
+            sa, sd = np.array(pairs)[keep].T
+            ref = time_optimal.family_durations(problem, p, sa * lim.j_max, sd * lim.j_max,
+                                                sa * lim.a_acc_max, sd * lim.a_dec_max)
+            assert np.array_equal(durations(p, rows), ref, equal_nan=True)

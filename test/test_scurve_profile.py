@@ -162,3 +162,27 @@ def test_one_profile_boundary_states_equal_the_batch_ones_bit_for_bit():
         for got, want in zip(one, two):
             assert got.shape == (1, 8)
             assert np.array_equal(got[0], want[0], equal_nan=True)
+
+
+def test_one_profile_jerks_equal_the_batch_formula_bit_for_bit():
+    # from_accelerations forms one profile's jerks in scalar arithmetic: the
+    # same bits as jerks_from_accelerations, zero (and -0.0) durations included.
+    from toas_planner.scurve import profile
+
+    rng = np.random.default_rng(31)
+    T = rng.uniform(0.0, 2.0, (4000, 7)) * rng.choice([1e-6, 1e-3, 1.0, 10.0], (4000, 1))
+    T[rng.random((4000, 7)) < 0.2] = 0.0
+    T[rng.random((4000, 7)) < 0.02] = -0.0
+    a_acc = rng.uniform(0.0, 5.0, 4000) * rng.choice([0.0, 1e-9, 1.0], 4000)
+    a_dec = rng.uniform(0.0, 5.0, 4000)
+    want = profile.jerks_from_accelerations(T, a_acc, a_dec)
+    for k in range(T.shape[0]):
+        got = profile._one_profile_jerks(T[k], float(a_acc[k]), float(a_dec[k]))
+        assert got.tobytes() == want[k].tobytes(), k
+    # The profile built from them: the same arrays as from the batch jerks.
+    T1 = np.array([0.1, 0.2, 0.1, 0.5, 0.05, 0.0, 0.05])
+    prof = SCurveProfile.from_accelerations(T1, 1.5, 0.7, 0.2)
+    ref = SCurveProfile(T1, profile.jerks_from_accelerations(T1[None, :], np.array([1.5]),
+                                                             np.array([0.7]))[0], 0.2)
+    assert prof.jerks.tobytes() == ref.jerks.tobytes()
+    assert prof.boundary_times.tobytes() == ref.boundary_times.tobytes()

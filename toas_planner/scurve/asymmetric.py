@@ -450,10 +450,19 @@ def _family(problem: SegmentProblem, scales: Sequence[tuple[float, float]],
         lows[have] = max(problem.v_start, problem.v_end)
         highs[have] = peaks[0][have]
         ask = np.flatnonzero(peaks[1] < 0).tolist()
+    # speed_range of Type 2.1 depends on the acceleration block alone, of
+    # Type 2.2 on the deceleration block alone: a grid asks it once per
+    # scale there (a 14 x 14 grid 14 times, not 196; each a root search).
+    kind = problem.profile_type
+    spans: dict[tuple[float, ...], tuple[float, float] | None] = {}
     for k in ask:
         sa, sd = scales[k]
-        span = speed_range(problem, lim.j_max * sa, lim.j_max * sd,
-                           a_acc=lim.a_acc_max * sa, a_dec=lim.a_dec_max * sd)
+        key = (sa,) if kind is ProfileType.TYPE_2_1 else \
+            (sd,) if kind is ProfileType.TYPE_2_2 else (sa, sd)
+        if key not in spans:
+            spans[key] = speed_range(problem, lim.j_max * sa, lim.j_max * sd,
+                                     a_acc=lim.a_acc_max * sa, a_dec=lim.a_dec_max * sd)
+        span = spans[key]
         if span is not None:
             have[k] = True
             lows[k], highs[k] = span

@@ -198,6 +198,23 @@ def jerks_from_accelerations(durations: npt.ArrayLike, a_acc: np.ndarray,
     return jerks
 
 
+def _one_profile_jerks(durations: np.ndarray, a_acc: float, a_dec: float) -> np.ndarray:
+    """:func:`jerks_from_accelerations` of one profile in scalar arithmetic (the same bits).
+
+    ``durations`` (7,) finite (s); returns the jerks (7,) (m/s^3). The same
+    operations on IEEE doubles as the numpy version (``sign * magnitude /
+    T_k`` where ``T_k > 0``, else 0), without its ~20 small-array calls
+    (every segment search builds its profile this way).
+    """
+    jerks = np.zeros(7)
+    for k, magnitude, sign in ((0, a_acc, 1.0), (2, a_acc, -1.0), (4, a_dec, -1.0),
+                               (6, a_dec, 1.0)):
+        tk = float(durations[k])
+        if tk > 0.0:
+            jerks[k] = sign * magnitude / tk
+    return jerks
+
+
 def _vector7(name: str, value: npt.ArrayLike) -> np.ndarray:
     arr = np.array(value, dtype=float).reshape(-1)
     if arr.shape != (7,):
@@ -293,9 +310,7 @@ class SCurveProfile:
         SCurveProfile
         """
         durations = _vector7("durations", durations)
-        jerks = jerks_from_accelerations(durations[None, :], np.array([float(a_acc)]),
-                                         np.array([float(a_dec)]))[0]
-        return cls(durations, jerks, v_start)
+        return cls(durations, _one_profile_jerks(durations, float(a_acc), float(a_dec)), v_start)
 
     @property
     def boundary_times(self) -> np.ndarray:
