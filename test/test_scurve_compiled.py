@@ -944,3 +944,26 @@ def test_families_ask_speed_range_once_per_block_scale_with_the_same_ranges(
             ref = time_optimal.family_durations(problem, p, sa * lim.j_max, sd * lim.j_max,
                                                 sa * lim.a_acc_max, sd * lim.a_dec_max)
             assert np.array_equal(durations(p, rows), ref, equal_nan=True)
+
+
+def test_interpolation_finds_far_intervals_as_numpy_interp():
+    # _interp grows a bracket from its guess (8, 24, 56, ... nodes) before
+    # bisecting: the same values as numpy.interp for jumps of every length, up
+    # and down, on long uneven grids (a guess at every node of one of them).
+    rng = np.random.default_rng(41)
+    for size in (2, 3, 9, 10, 17, 700, 5000):
+        xp = np.cumsum(rng.uniform(1e-5, 1e-3, size) * rng.choice([0.1, 1.0, 10.0], size))
+        fp = rng.uniform(0.0, 1.0, size)
+        x = np.concatenate([rng.uniform(xp[0] - 1e-3, xp[-1] + 1e-3, 3000), xp,
+                            np.nextafter(xp, np.inf), np.nextafter(xp, -np.inf)])
+        want = np.interp(x, xp, fp)
+        guesses = rng.integers(-2, size + 2, x.size)
+        for k in range(x.size):
+            got, interval = compiled._interp(x[k], xp, fp, int(guesses[k]))
+            assert got == want[k], (size, k)
+            if xp[0] <= x[k] < xp[-1]:
+                assert xp[interval] <= x[k] < xp[interval + 1]
+        if size == 700:
+            for guess in range(size):
+                for k in rng.integers(0, x.size, 20):
+                    assert compiled._interp(x[k], xp, fp, guess)[0] == want[k]
