@@ -26,6 +26,18 @@ import numpy as np
 _jit: Any = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
+def read_only(array: np.ndarray) -> np.ndarray:
+    """Return a C-contiguous float64 read-only view (a copy where needed).
+
+    Every array argument of :func:`clean_maxima_loop` is passed this way, so
+    that one compiled signature (the one :func:`warm_up` loads) serves
+    callers whose arrays are writable or not.
+    """
+    view = np.ascontiguousarray(array, dtype=float).view()
+    view.setflags(write=False)
+    return view
+
+
 @_jit
 def clean_maxima_loop(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, analytic: bool,
                       lower: np.ndarray, upper: np.ndarray, mid: np.ndarray,
@@ -114,3 +126,11 @@ def clean_maxima_loop(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, analytic: 
     out[1] = an_v
     out[2] = an_a
     return True
+
+
+def warm_up() -> None:
+    """Load (or compile) :func:`clean_maxima_loop` with the argument types the verifier passes."""
+    one = read_only(np.ones(1))
+    rows = read_only(np.zeros((1, 1)))
+    clean_maxima_loop(rows, rows, rows, True, one, one, one, one, one, one, one, 0.005,
+                      2.5e-5, 1.0, np.empty(3), np.empty(1), np.empty(1))

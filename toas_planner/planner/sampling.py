@@ -109,14 +109,15 @@ def sample_segments(profiles: Sequence[Any], s_start: np.ndarray, length: float,
     if HAVE_NUMBA and all(type(p) is SCurveProfile for p in profiles):
         # One compiled pass over every segment's samples, the operations of
         # SCurveProfile.evaluate (numpy per segment was ~4 ms of each of the
-        # five verifications of a butterfly plan's 77 segments).
+        # five verifications of a butterfly plan's 77 segments). Fresh
+        # writable arrays throughout: the one signature the warm-up compiles.
         from toas_planner.scurve import compiled
 
         compiled.sample_chain_loop(
             np.array([p.durations for p in profiles], dtype=float),
             np.array([p.jerks for p in profiles], dtype=float),
-            np.array([p.v_start for p in profiles], dtype=float), starts, s_start, t,
-            ends.astype(np.intp), s, sd, sdd)
+            np.array([p.v_start for p in profiles], dtype=float), starts,
+            np.array(s_start, dtype=float), t, ends.astype(np.intp), s, sd, sdd)
     else:
         for i, profile in enumerate(profiles):
             idx = np.arange(ends[i], ends[i + 1])

@@ -316,11 +316,11 @@ def _clean_report(q: npt.ArrayLike, ts: float, limits: "JointLimits",
 
     out = np.empty(3)
     vel_pj, acc_pj = np.empty(n_joints), np.empty(n_joints)
+    ro = compiled_verify.read_only
     if not compiled_verify.clean_maxima_loop(
-            np.ascontiguousarray(q_arr), np.ascontiguousarray(qd_arr),
-            np.ascontiguousarray(qdd_arr), analytic, lower, upper, mid, half, position_tol,
-            lim["velocity"], lim["acceleration"], float(ts), float(ts ** 2),
-            float(1.0 + rel_tol), out, vel_pj, acc_pj):
+            ro(q_arr), ro(qd_arr), ro(qdd_arr), analytic, ro(lower), ro(upper), ro(mid),
+            ro(half), ro(position_tol), ro(lim["velocity"]), ro(lim["acceleration"]),
+            float(ts), float(ts ** 2), float(1.0 + rel_tol), out, vel_pj, acc_pj):
         return None
     vel_pj.setflags(write=False)
     acc_pj.setflags(write=False)

@@ -1452,6 +1452,9 @@ def warm_up() -> None:
     knots = np.ones(7)
     knots.setflags(write=False)  # a profile's own arrays are read-only
     profile_knots(knots, knots, 0.0)
+    sample_chain_loop(np.ones((1, 7)), np.ones((1, 7)), np.zeros(1), np.zeros(2), np.zeros(1),
+                      np.zeros(1), np.zeros(2, dtype=np.intp), np.empty(1), np.empty(1),
+                      np.empty(1))
     frac = np.linspace(0.0, 1.0, 2)
     frac.setflags(write=False)  # asymmetric._grid_fractions is read-only
     for skewed, width in ((False, 4), (True, 6)):  # one compiled form for both
