@@ -84,12 +84,15 @@ def _rate_ratio(s: float, v: float, a: float, s_lo: float, h: float, count: int,
 @_jit
 def _rate_exceeds(s: float, v: float, a: float, s_lo: float, h: float, count: int,
                   table: np.ndarray, n: int, bound: float) -> bool:
-    """Return ``not _rate_ratio(s, v, a, ...) <= bound``, stopping at the first term over it.
+    """Return ``not _rate_ratio(s, v, a, ...) <= bound``.
 
     The ratio is NaN exactly when one of its terms is and else their
     largest, so it is not <= ``bound`` exactly when some term is NaN or
     above ``bound``: the same terms, formed the same way, in the same
-    cell, tested one by one.
+    cell. The velocity term is tested first (a sample over it needs no
+    other); the joint terms are then all formed and their tests combined
+    without a branch per joint (the loop is vectorised; a feasible sample,
+    most of a feasible candidate's check, needs every term anyway).
     """
     m = 2 * n + 1
     i, w = _rate_cell(s, s_lo, h, count)
@@ -97,12 +100,38 @@ def _rate_exceeds(s: float, v: float, a: float, s_lo: float, h: float, count: in
     best = abs(v) * (table[i, 2 * n] + w * table[i, m + 2 * n])
     if not best <= bound:
         return True
+    ok = True
     for j in range(n):
         p = table[i, j] + w * table[i, m + j]
         q = table[i, n + j] + w * table[i, m + n + j]
-        if not abs(p * a + q * v2) <= bound:
-            return True
-    return False
+        ok &= abs(p * a + q * v2) <= bound
+    return not ok
+
+
+@_jit
+def _rate_over(s: float, v: float, a: float, s_lo: float, h: float, count: int,
+               table: np.ndarray, n: int, limit: float) -> bool:
+    """Return ``_rate_ratio(s, v, a, ...) > limit``.
+
+    The ratio is NaN (never above ``limit``) exactly when one of its terms
+    is, and else their largest: it is above ``limit`` exactly when no term
+    is NaN and some term is above it. The same terms as
+    :func:`_rate_ratio`, formed the same way, their tests combined without
+    a branch per joint.
+    """
+    m = 2 * n + 1
+    i, w = _rate_cell(s, s_lo, h, count)
+    v2 = v * v
+    best = abs(v) * (table[i, 2 * n] + w * table[i, m + 2 * n])
+    over = best > limit
+    nan = best != best
+    for j in range(n):
+        p = table[i, j] + w * table[i, m + j]
+        q = table[i, n + j] + w * table[i, m + n + j]
+        r = abs(p * a + q * v2)
+        over |= r > limit
+        nan |= r != r
+    return over and not nan
 
 
 @_jit
@@ -176,6 +205,39 @@ def _bisect(x: float, xp: np.ndarray, lo: int, hi: int) -> int:
 
 
 @_jit
+def _bracket_above(x: float, xp: np.ndarray, a: int) -> Tuple[int, int]:
+    """Return ``(a', b)`` with ``xp[a'] <= x < xp[b]``, given ``xp[a] <= x < xp[-1]``.
+
+    ``b`` is ``a`` plus 8, 24, 56, ... nodes (at most the last node), the
+    first such node above ``x``; ``a'`` the one before it.
+    """
+    last = xp.shape[0] - 1
+    width = 8
+    b = a + width
+    while b < last and xp[b] <= x:
+        a = b
+        width *= 2
+        b = a + width
+    return a, min(b, last)
+
+
+@_jit
+def _bracket_below(x: float, xp: np.ndarray, b: int) -> Tuple[int, int]:
+    """Return ``(a, b')`` with ``xp[a] <= x < xp[b']``, given ``xp[0] <= x < xp[b]``.
+
+    The mirror of :func:`_bracket_above` (a NaN ``x`` is above no node: the
+    bracket grows to the first node, as bisecting from it would find).
+    """
+    width = 8
+    a = b - width
+    while a > 0 and not xp[a] <= x:
+        b = a
+        width *= 2
+        a = b - width
+    return max(a, 0), b
+
+
+@_jit
 def _interp(x: float, xp: np.ndarray, fp: np.ndarray, guess: int) -> Tuple[float, int]:
     """``numpy.interp(x, xp, fp)`` of one finite ``x`` on strictly increasing ``xp``.
 
@@ -192,7 +254,11 @@ def _interp(x: float, xp: np.ndarray, fp: np.ndarray, guess: int) -> Tuple[float
     if x >= xp[k - 1]:
         return fp[k - 1], k - 2 if k > 1 else 0
     # Find lo with xp[lo] <= x < xp[lo + 1]: a few steps from the guess,
-    # else bisection.
+    # else a bracket grown from the guess in doubling steps, then bisected
+    # (on strictly increasing nodes one interval holds x, whichever bracket
+    # is bisected; bisecting all nodes beyond the guess was most of a
+    # feasibility check's cost where samples are far apart: the seed grids
+    # of the path suite, -17 % CPU in their loop).
     lo = min(max(guess, 0), k - 2)
     if xp[lo] <= x:
         steps = 0
@@ -200,9 +266,11 @@ def _interp(x: float, xp: np.ndarray, fp: np.ndarray, guess: int) -> Tuple[float
             lo += 1
             steps += 1
         if xp[lo + 1] <= x:
-            lo = _bisect(x, xp, lo + 1, k - 1)
+            a, b = _bracket_above(x, xp, lo + 1)
+            lo = _bisect(x, xp, a, b)
     else:
-        lo = _bisect(x, xp, 0, lo)
+        a, b = _bracket_below(x, xp, lo)
+        lo = _bisect(x, xp, a, b)
     if xp[lo] == x:
         return fp[lo], lo
     slope = (fp[lo + 1] - fp[lo]) / (xp[lo + 1] - xp[lo])
@@ -526,7 +594,7 @@ def _dense_hit(x: float, v: float, a: float, guess: int, has_v_lim: bool, v_off:
         v_lim, guess = _interp(v_off + x, xp, fp, guess)
         hit = v > v_lim * limit
     if has_rate and not hit:
-        hit = _rate_ratio(r_off + x, v, a, s_lo, h, count, table, n) > limit
+        hit = _rate_over(r_off + x, v, a, s_lo, h, count, table, n, limit)
     return hit, guess
 
 
@@ -1452,6 +1520,9 @@ def warm_up() -> None:
     knots = np.ones(7)
     knots.setflags(write=False)  # a profile's own arrays are read-only
     profile_knots(knots, knots, 0.0)
+    sample_chain_loop(np.ones((1, 7)), np.ones((1, 7)), np.zeros(1), np.zeros(2), np.zeros(1),
+                      np.zeros(1), np.zeros(2, dtype=np.intp), np.empty(1), np.empty(1),
+                      np.empty(1))
     frac = np.linspace(0.0, 1.0, 2)
     frac.setflags(write=False)  # asymmetric._grid_fractions is read-only
     for skewed, width in ((False, 4), (True, 6)):  # one compiled form for both
