@@ -22,20 +22,10 @@ from typing import Any
 import numba
 import numpy as np
 
+from toas_planner.arrays import readonly_view
+
 #: IEEE arithmetic as numpy does it (no ZeroDivisionError, no fast-math).
 _jit: Any = numba.njit(cache=True, nogil=True, error_model="numpy")
-
-
-def read_only(array: np.ndarray) -> np.ndarray:
-    """Return a C-contiguous float64 read-only view (a copy where needed).
-
-    Every array argument of :func:`clean_maxima_loop` is passed this way, so
-    that one compiled signature (the one :func:`warm_up` loads) serves
-    callers whose arrays are writable or not.
-    """
-    view = np.ascontiguousarray(array, dtype=float).view()
-    view.setflags(write=False)
-    return view
 
 
 @_jit
@@ -130,7 +120,7 @@ def clean_maxima_loop(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, analytic: 
 
 def warm_up() -> None:
     """Load (or compile) :func:`clean_maxima_loop` with the argument types the verifier passes."""
-    one = read_only(np.ones(1))
-    rows = read_only(np.zeros((1, 1)))
+    one = readonly_view(np.ones(1))
+    rows = readonly_view(np.zeros((1, 1)))
     clean_maxima_loop(rows, rows, rows, True, one, one, one, one, one, one, one, 0.005,
                       2.5e-5, 1.0, np.empty(3), np.empty(1), np.empty(1))

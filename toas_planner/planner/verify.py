@@ -30,6 +30,7 @@ import numpy as np
 import numpy.typing as npt
 
 from toas_planner import tolerances
+from toas_planner.arrays import readonly_view
 from toas_planner.scurve.tables import HAVE_NUMBA
 
 if TYPE_CHECKING:
@@ -316,7 +317,8 @@ def _clean_report(q: npt.ArrayLike, ts: float, limits: "JointLimits",
 
     out = np.empty(3)
     vel_pj, acc_pj = np.empty(n_joints), np.empty(n_joints)
-    ro = compiled_verify.read_only
+    # Read-only views throughout: the one signature compiled_verify.warm_up loads.
+    ro = readonly_view
     if not compiled_verify.clean_maxima_loop(
             ro(q_arr), ro(qd_arr), ro(qdd_arr), analytic, ro(lower), ro(upper), ro(mid),
             ro(half), ro(position_tol), ro(lim["velocity"]), ro(lim["acceleration"]),

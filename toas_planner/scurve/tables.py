@@ -23,14 +23,10 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from toas_planner.arrays import readonly_view
+
 #: True when numba is installed (the compiled checks can run).
 HAVE_NUMBA = importlib.util.find_spec("numba") is not None
-
-
-def _read_only(array: npt.ArrayLike) -> np.ndarray:
-    view = np.ascontiguousarray(array, dtype=float).view()
-    view.setflags(write=False)
-    return view
 
 
 class InterpolatedSpeedLimit:
@@ -53,7 +49,7 @@ class InterpolatedSpeedLimit:
     """
 
     def __init__(self, s: npt.ArrayLike, v: npt.ArrayLike, offset: float = 0.0) -> None:
-        s, v = _read_only(s), _read_only(v)
+        s, v = readonly_view(s), readonly_view(v)
         if s.ndim != 1 or s.shape != v.shape or s.size < 1:
             raise ValueError(f"s and v must be (K,) arrays of one shape, got {s.shape}, "
                              f"{v.shape}")
