@@ -397,8 +397,120 @@ def _grid_scales(scales: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _family(problem: SegmentProblem, scales: Sequence[tuple[float, float]],
-            skewed: bool, split: tuple[np.ndarray, np.ndarray] | None = None) -> Family:
+            skewed: bool, split: tuple[np.ndarray, np.ndarray] | None = None,
+            grid: tuple[float, ...] | None = None) -> Family:
     """Speed ranges and a duration function of the seed families of scale pairs.
+
+    Symmetric families (``skewed`` False) scale each block's jerk AND
+    acceleration limit by its factor: a slowly rising v_lim needs a gentle
+    block, not just a softer jerk. Skewed families scale only the jerk next
+    to the boundary speed (J1 of the acceleration block, J7 of the
+    deceleration block) and keep J3, J5 and the acceleration limits: from a
+    near-stop along a v_lim that rises with x the acceleration may only grow
+    as slowly as v itself, but the block must then end hard, before the
+    speed overshoots the boundary speed's neighbourhood of v_lim.
+
+    ``split``: the pairs' two scales as arrays, (P,) each, where the caller
+    has them (:func:`_grid_scales`); they are formed from ``scales``
+    otherwise. ``grid``: the scales whose :func:`_grid_pairs` ``scales``
+    are; the pairs' block limits are then formed once per grid and limits
+    (:func:`_grid_block_limits`: a path's segments share their limits, and
+    forming them was most of this function's cost), not per search.
+
+    The same families as :func:`_family_reference` (the same products,
+    speed ranges and kept pairs; tested): the block limits of every pair
+    are formed first and the kept pairs' rows taken from them, where the
+    reference formed them from the kept pairs' scales.
+
+    Returns
+    -------
+    keep : list of int
+        Indices of the pairs with a family member that fits into L.
+    lo, hi : ndarray, shape (len(keep),)
+        Speed-parameter range (m/s).
+    durations : callable
+        ``durations(p, rows)`` -> (M, 7) for speed parameters ``p`` of the
+        kept pairs ``rows`` (indices into ``keep``).
+    block : ndarray, shape (len(keep), 4) or (len(keep), 6)
+        The kept pairs' block limits (see :data:`Family`).
+    """
+    lim = problem.limits
+    if grid is not None:
+        limits = _grid_block_limits(grid, bool(skewed), lim.j_max, lim.a_acc_max, lim.a_dec_max)
+    else:
+        if split is None:
+            pairs = np.array(scales, dtype=float).reshape(-1, 2)
+            split = (np.ascontiguousarray(pairs[:, 0]), np.ascontiguousarray(pairs[:, 1]))
+        limits = _block_limits(split[0], split[1], bool(skewed), lim.j_max, lim.a_acc_max,
+                               lim.a_dec_max)
+    every, columns = limits
+    if skewed:
+        lo, hi = skewed_speed_range(problem, every)
+        rows = np.flatnonzero(np.isfinite(hi))
+        shapes = every[rows]
+
+        def durations(p: np.ndarray, rows: np.ndarray) -> np.ndarray:
+            return skewed_family_durations(problem, p, shapes[rows])
+        return rows.tolist(), lo[rows], hi[rows], durations, shapes
+    j_acc, j_dec, a_acc, a_dec = columns
+    peaks = None if problem.profile_type is not ProfileType.TYPE_1 or not tables.HAVE_NUMBA \
+        else time_optimal.type1_peak_speeds(problem, lim.v_max, a_acc, a_dec, j_acc, j_dec)
+    if peaks is None or np.any(peaks[1] < 0):
+        # speed_range decides some pair (or every pair): the reference's loop.
+        s_acc, s_dec = _grid_scales(grid) if grid is not None else split
+        return _family_reference(problem, scales, False, (s_acc, s_dec))
+    top, state = peaks
+    rows = np.flatnonzero(state == 1)
+    block = every[rows]
+
+    def symmetric_durations(p: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        return family_durations(problem, p, block[rows, 0], block[rows, 1], block[rows, 2],
+                                block[rows, 3])
+    return (rows.tolist(), np.full(rows.size, max(problem.v_start, problem.v_end)), top[rows],
+            symmetric_durations, block)
+
+
+#: What :func:`_block_limits` returns: every pair's block limits (P, 4) or
+#: (P, 6) as in :data:`Family`, and for the symmetric families also their
+#: four columns j_acc, j_dec, a_acc, a_dec (P,) each, contiguous (the
+#: compiled peak-speed loop takes them).
+BlockLimits = tuple[np.ndarray, tuple[np.ndarray, ...]]
+
+
+def _block_limits(s_acc: np.ndarray, s_dec: np.ndarray, skewed: bool, j_max: float,
+                  a_acc_max: float, a_dec_max: float) -> BlockLimits:
+    """Return the block limits of the scale pairs ``(s_acc, s_dec)`` (P,) each.
+
+    The products of :func:`_family_reference` (each limit times its scale):
+    symmetric (P, 4) j_acc, j_dec (m/s^3), a_acc, a_dec (m/s^2); skewed
+    (P, 6) J1, J3, a_acc, J5, J7, a_dec (the scales on J1 and J7 only).
+    """
+    if skewed:
+        one = np.ones_like(s_acc)
+        every = np.stack([s_acc * j_max, one * j_max, one * a_acc_max, one * j_max,
+                          s_dec * j_max, one * a_dec_max], axis=1)
+        return every, ()
+    columns = (s_acc * j_max, s_dec * j_max, s_acc * a_acc_max, s_dec * a_dec_max)
+    return np.stack(columns, axis=1), columns
+
+
+@functools.lru_cache(maxsize=64)
+def _grid_block_limits(scales: tuple[float, ...], skewed: bool, j_max: float,
+                       a_acc_max: float, a_dec_max: float) -> BlockLimits:
+    """:func:`_block_limits` of every pair of :func:`_grid_pairs`, formed once per grid and limits.
+
+    Shared by every search with these limits, so never written (they stay
+    writable: the compiled loops are compiled for writable arrays, and
+    :func:`_family` passes copies of their rows on, the peak-speed loop
+    only reads its columns).
+    """
+    s_acc, s_dec = _grid_scales(scales)
+    return _block_limits(s_acc, s_dec, skewed, j_max, a_acc_max, a_dec_max)
+
+
+def _family_reference(problem: SegmentProblem, scales: Sequence[tuple[float, float]],
+            skewed: bool, split: tuple[np.ndarray, np.ndarray] | None = None) -> Family:
+    """:func:`_family` as it was formed before its lean path (the tests' reference).
 
     Symmetric families (``skewed`` False) scale each block's jerk AND
     acceleration limit by its factor: a slowly rising v_lim needs a gentle
@@ -528,7 +640,7 @@ def _seeds_for_scales(problem: SegmentProblem, options: AsymmetricOptions,
         (grid, bool(skewed), "grid")
     family = evaluator.families.get(key)
     if family is None:
-        family = _family(problem, scales, skewed, None if grid is None else _grid_scales(grid))
+        family = _family(problem, scales, skewed, grid=grid)
         evaluator.families[key] = family
     keep, lo, hi, durations, block = family
     if not keep:

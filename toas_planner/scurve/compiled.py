@@ -23,6 +23,8 @@ same order, so results are equal bit for bit (tested):
   of Type 1.
 * :func:`family_skewed_type1_loop` --
   :func:`toas_planner.scurve.time_optimal.skewed_family_durations` of Type 1.
+* :func:`symmetric_type1_loop` -- :func:`toas_planner.scurve.symmetric.plan_symmetric_candidate`
+  of Type 1 (the time-optimal member and its fit; the loops above).
 * :func:`seed_grid_type1_loop` -- the seed grid bisection of the segment search for
   Type 1 families, symmetric or skewed (the fit and check loops above).
 * :func:`woa_type1_loop` -- the sweeps of :func:`toas_planner.scurve.woa.maximize_woa`
@@ -1035,6 +1037,64 @@ def fit_type1_loop(T: np.ndarray, total: np.ndarray, threshold: np.ndarray, leng
 
 
 @_jit
+def symmetric_type1_loop(length: float, vs: float, ve: float, v_max: float, a_max: float,
+                         j_max: float, out: np.ndarray) -> int:
+    """``symmetric.plan_symmetric_candidate``'s Type 1 plan in one call (same operations).
+
+    ``time_optimal.time_optimal_durations`` (its speed range by
+    :func:`peak_speed_loop`, the member by :func:`family_type1_loop`, each
+    on one block-limit set, both blocks ``a_max``, ``j_max``) and
+    ``candidates.fit_candidates`` of that member (the type's zero columns,
+    the sum in order, :func:`fit_type1_loop`), as ``_fit_population``
+    forms them. ``out`` (17,): the fitted durations (7), a_acc, a_dec,
+    v_end, then the member's durations before the fit (7).
+
+    Returns
+    -------
+    int
+        1 planned; 0 no member fits into ``length`` (the speed range is
+        None); -1 the speed range is left to scipy (the caller plans it).
+    """
+    a = np.empty(1)
+    a[0] = a_max
+    j = np.empty(1)
+    j[0] = j_max
+    top = np.empty(1)
+    state = np.empty(1, dtype=np.int8)
+    peak_speed_loop(length, vs, ve, v_max, a, a, j, j, top, state)
+    if state[0] != 1:
+        return int(state[0])
+    T = np.empty((1, 7))
+    family_type1_loop(length, vs, ve, top, j, j, a, a, T)
+    for k in range(7):
+        out[10 + k] = T[0, k]
+    if ve >= v_max:  # SegmentProblem.zero_mask of Type 1
+        for k in range(4, 7):
+            T[0, k] = 0.0
+    if vs >= v_max:
+        for k in range(3):
+            T[0, k] = 0.0
+    total = np.empty(1)
+    threshold = np.empty(1)
+    acc = 0.0
+    for k in range(7):
+        acc += T[0, k]
+    total[0] = acc
+    largest = max(acc, 1e-300)
+    threshold[0] = 1e-14 * (largest * largest * largest)
+    a_acc = np.empty(1)
+    a_dec = np.empty(1)
+    v_end = np.empty(1)
+    fit_type1_loop(T, total, threshold, length, vs, ve, a_acc, a_dec, v_end)
+    for k in range(7):
+        out[k] = T[0, k]
+    out[7] = a_acc[0]
+    out[8] = a_dec[0]
+    out[9] = v_end[0]
+    return 1
+
+
+@_jit
 def _fit_population(T: np.ndarray, zero: np.ndarray, length: float, vs: float, ve: float,
                     bounds: Tuple[float, ...], phase: np.ndarray, fraction: np.ndarray,
                     has_v_lim: bool, v_off: float, xp: np.ndarray, fp: np.ndarray, tol: float,
@@ -1514,6 +1574,7 @@ def warm_up() -> None:
                       np.empty((1, 7)))
     peak_speed_loop(1.0, 0.0, 0.0, 1.0, one + 1.0, one + 1.0, one + 1.0, one + 1.0, np.empty(1),
                     np.empty(1, dtype=np.int8))
+    symmetric_type1_loop(1.0, 0.0, 0.0, 1.0, 1.0, 1.0, np.empty(17))
     envelope_cap_loop(0.0, one, one, 1.0, 1.0, 1.0, 1.0, 1)
     reach_bisect_loop(0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1)
     scan_loop(np.zeros(2), one, one, one, one, one, one, one, one, 1)

@@ -5,7 +5,7 @@ import math
 from typing import Any
 
 from toas_planner.scurve.limits import check_segment_request
-from toas_planner.scurve.transitions import block_distance
+from toas_planner.scurve.transitions import _block_distance_float, block_distance
 
 #: Classification rules accepted by :func:`classify`.
 RULES = ("paper", "reachable")
@@ -110,8 +110,10 @@ def classify(L: float, vs: float, ve: float, v_max: float, a_max: float, j_max: 
         return ProfileType.TYPE_2_3 if vs > 0.0 else ProfileType.TYPE_1
     if vs == ve:
         return ProfileType.TYPE_1
+    # block_distance's operations on floats (the same bits; the symmetric
+    # fallback classifies ~20 requests a segment).
     if vs < ve:
-        direct = float(block_distance(vs, ve, a_max, j_max))
+        direct = _block_distance_float(vs, ve, a_max, j_max)
         return ProfileType.TYPE_1 if L >= direct else ProfileType.TYPE_2_1
-    direct = float(block_distance(vs, ve, a_dec, j_max))
+    direct = _block_distance_float(vs, ve, a_dec, j_max)
     return ProfileType.TYPE_1 if L >= direct else ProfileType.TYPE_2_2

@@ -135,20 +135,59 @@ def plan_symmetric_candidate(L: float, v_start: float, v_end: float, v_max: floa
     L, vs, ve = check_segment_request(L, v_start, v_end, limits.v_max)
     kind = classify(L, vs, ve, limits.v_max, limits.a_acc_max, limits.j_max, rule=rule)
     problem = SegmentProblem(kind, L, vs, ve, limits)
-    T = time_optimal_durations(problem)
+    planned = _compiled_type1(problem) if kind is ProfileType.TYPE_1 else None
+    if planned is None:
+        T = time_optimal_durations(problem)
+        if T is not None:
+            cands = fit_candidates(problem, T[None, :])
+            fitted, a_acc, a_dec, v_fit = (cands.durations[0], float(cands.a_acc[0]),
+                                           float(cands.a_dec[0]), float(cands.v_end[0]))
+    else:
+        T = planned[1]
+        if T is not None:
+            out = planned[0]
+            fitted, a_acc, a_dec, v_fit = out[:7], float(out[7]), float(out[8]), float(out[9])
     if T is None:
         return SCurveResult(SCurveStatus.UNREACHABLE_END_VELOCITY, None, kind,
                             f"cannot brake from v_start={vs} m/s to v_end={ve} m/s within "
                             f"L={L} m")
-    cands = fit_candidates(problem, T[None, :])
-    a_acc, a_dec = float(cands.a_acc[0]), float(cands.a_dec[0])
-    if not _closed_form_ok(problem, cands.durations[0], a_acc, a_dec,
-                           float(cands.v_end[0])):  # pragma: no cover - report, do not raise
+    if not _closed_form_ok(problem, fitted, a_acc, a_dec,
+                           v_fit):  # pragma: no cover - report, do not raise
         return SCurveResult(SCurveStatus.VELOCITY_LIMIT_INFEASIBLE, None, kind,
                             "closed-form TSS profile failed the limit check", float(T.sum()), 1)
     # (Finite and >= 0 after the check: the copy is what the profile's _vector7 would store.)
-    durations = np.array(np.maximum(cands.durations[0], 0.0), dtype=float).reshape(-1)
+    durations = np.array(np.maximum(fitted, 0.0), dtype=float).reshape(-1)
     return SymmetricCandidate(kind, durations, a_acc, a_dec, vs)
+
+
+def _compiled_type1(problem: SegmentProblem
+                    ) -> tuple[np.ndarray, np.ndarray | None] | None:
+    """The Type 1 plan of :func:`plan_symmetric_candidate` in one compiled call, or None.
+
+    ``compiled.symmetric_type1_loop``: the operations of
+    :func:`~toas_planner.scurve.time_optimal.time_optimal_durations` and
+    :func:`~toas_planner.scurve.candidates.fit_candidates` on one profile
+    (the fallback's bisections plan ~20 a segment, and those two calls'
+    small arrays were most of a plan's cost). Returns ``(out, T)``: the
+    loop's output (17,) (fitted durations, a_acc, a_dec, v_end) and the
+    member's durations (7,), None where no member fits; None where numba
+    is missing, a numpy reference is forced, or scipy decides the speed
+    range (the caller then plans it in numpy).
+    """
+    from toas_planner.scurve import candidates, tables, time_optimal
+
+    if not tables.HAVE_NUMBA or time_optimal._NUMPY_ONLY or candidates._NUMPY_ONLY:
+        return None
+    from toas_planner.scurve import compiled
+
+    lim = problem.limits
+    out = np.empty(17)
+    state = compiled.symmetric_type1_loop(float(problem.length), float(problem.v_start),
+                                          float(problem.v_end), float(lim.v_max),
+                                          float(lim.a_acc_max), float(lim.j_max), out)
+    if state < 0:
+        return None
+    return out, (out[10:] if state == 1 else None)
 
 
 def plan_symmetric(L: float, v_start: float, v_end: float, v_max: float, a_max: float,

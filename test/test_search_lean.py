@@ -1,0 +1,179 @@
+"""The segment search's lean paths (session 13) against their references, bit for bit."""
+
+import numpy as np
+import pytest
+
+from toas_planner.scurve import SegmentLimits, asymmetric
+from toas_planner.scurve.candidates import SegmentProblem
+from toas_planner.scurve.options import AsymmetricOptions
+from toas_planner.scurve.profile_type import ProfileType
+
+
+def _same(a, b):
+    return np.array_equal(np.asarray(a), np.asarray(b), equal_nan=True)
+
+
+def _random_problems(seed, count):
+    """Type 1, 2.1 and 2.2 problems of random lengths, speeds and limits (no v_lim)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < count:
+        v_max = float(rng.uniform(0.05, 1.0))
+        a_acc, a_dec = (float(x) for x in rng.uniform(0.05, 3.0, 2))
+        j_max = float(rng.uniform(0.1, 30.0))
+        length = float(10.0 ** rng.uniform(-4.0, 0.5))
+        vs, ve = (float(x) for x in rng.choice([0.0, 1.0], 2) * rng.uniform(0.0, v_max, 2))
+        kind = ProfileType(rng.choice([k.value for k in (ProfileType.TYPE_1,
+                                                         ProfileType.TYPE_2_1,
+                                                         ProfileType.TYPE_2_2)]))
+        if kind is ProfileType.TYPE_2_1 and not vs < ve or \
+                kind is ProfileType.TYPE_2_2 and not vs > ve:
+            kind = ProfileType.TYPE_1
+        lim = SegmentLimits(v_max, a_acc, a_dec, j_max)
+        out.append(SegmentProblem(kind, length, vs, ve, lim))
+    return out
+
+
+def _check_family(problem, pairs, skewed, grid):
+    want = asymmetric._family_reference(problem, pairs, skewed)
+    for got in (asymmetric._family(problem, pairs, skewed),
+                asymmetric._family(problem, pairs, skewed, grid=grid)):
+        assert got[0] == want[0]
+        assert _same(got[1], want[1]) and _same(got[2], want[2])
+        assert _same(got[4], want[4]) and got[4].flags.c_contiguous
+        if want[0]:
+            rows = np.arange(len(want[0]))
+            for t in (0.0, 0.37, 1.0):
+                p = want[1] + t * (want[2] - want[1])
+                assert _same(got[3](p, rows), want[3](p, rows))
+            back = rows[::-1].copy()
+            assert _same(got[3](want[2][back], back), want[3](want[2][back], back))
+    return len(want[0])
+
+
+@pytest.mark.parametrize("skewed", [False, True], ids=["symmetric", "skewed"])
+def test_lean_families_equal_the_reference(skewed):
+    # The block limits of every pair formed first (once per grid and limits)
+    # and the kept pairs' rows taken from them: the same kept pairs, speed
+    # ranges, block limits and member durations as the reference, on random
+    # problems of every type the search plans, coarse, fine and skewed grids.
+    options = AsymmetricOptions()
+    grids = [tuple(options.seed_skewed_scales)] if skewed else \
+        [tuple(options.seed_jerk_scales), tuple(options.seed_jerk_scales_fine)]
+    kept = 0
+    for problem in _random_problems(7 + skewed, 60):
+        for grid in grids:
+            pairs = asymmetric._grid_pairs(grid)
+            kept += _check_family(problem, pairs, skewed, grid)
+    assert kept > 0
+
+
+def test_lean_families_of_trial_pairs_equal_the_reference():
+    # The refinement's trial pairs (no grid): the same families too, an empty
+    # list included.
+    rng = np.random.default_rng(3)
+    for problem in _random_problems(11, 40):
+        for skewed in (False, True):
+            pairs = [(float(a), float(b)) for a, b in rng.uniform(0.003, 1.0, (7, 2))]
+            _check_family(problem, pairs, skewed, None)
+            _check_family(problem, [], skewed, None)
+
+
+def test_grid_block_limits_are_formed_once_and_left_unwritten():
+    options = AsymmetricOptions()
+    grid = tuple(options.seed_jerk_scales_fine)
+    first = asymmetric._grid_block_limits(grid, False, 10.0, 1.0, 2.0)
+    assert asymmetric._grid_block_limits(grid, False, 10.0, 1.0, 2.0) is first
+    every, columns = first
+    s_acc, s_dec = asymmetric._grid_scales(grid)
+    assert _same(every, np.stack([s_acc * 10.0, s_dec * 10.0, s_acc * 1.0, s_dec * 2.0], 1))
+    assert all(c.flags.c_contiguous and c.flags.writeable for c in columns)
+    before = [every.copy()] + [c.copy() for c in columns]
+    problem = SegmentProblem(ProfileType.TYPE_1, 0.3, 0.05, 0.1, SegmentLimits(0.5, 1.0, 2.0,
+                                                                               10.0))
+    family = asymmetric._family(problem, asymmetric._grid_pairs(grid), False, grid=grid)
+    family[4][:] = -1.0  # the caller's rows are its own
+    assert all(_same(a, b) for a, b in zip(before, [every] + list(columns)))
+
+
+def _symmetric_requests(seed, count):
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        v_max = float(rng.uniform(0.01, 1.0))
+        a_max = float(10.0 ** rng.uniform(-2.0, 0.7))
+        j_max = float(10.0 ** rng.uniform(-1.0, 1.7))
+        length = float(10.0 ** rng.uniform(-5.0, 0.7))
+        # Speeds at zero, at v_max and between (the type's zero columns).
+        vs, ve = (float(rng.choice([0.0, v_max, rng.uniform(0.0, v_max)])) for _ in range(2))
+        yield length, vs, ve, v_max, a_max, j_max
+
+
+def test_compiled_symmetric_candidate_equals_the_numpy_plan(monkeypatch):
+    # plan_symmetric_candidate's Type 1 plan in one compiled call: the same
+    # candidate (durations, jerks, duration, accelerations) or the same failure
+    # as the numpy plan (time_optimal_durations and fit_candidates), on random
+    # requests of every type.
+    from toas_planner.scurve import symmetric
+
+    requests = list(_symmetric_requests(5, 3000))
+    fast = [symmetric.plan_symmetric_candidate(*r) for r in requests]
+    asked = []
+    real = symmetric._compiled_type1
+
+    def counted(problem):
+        got = real(problem)
+        asked.append(got is not None)
+        return None
+    monkeypatch.setattr(symmetric, "_compiled_type1", counted)
+    slow = [symmetric.plan_symmetric_candidate(*r) for r in requests]
+    assert sum(asked) > 1000  # most requests are Type 1 and compiled
+    planned = 0
+    for a, b in zip(fast, slow):
+        assert type(a) is type(b)
+        if isinstance(a, symmetric.SymmetricCandidate):
+            planned += 1
+            assert a.profile_type is b.profile_type
+            assert _same(a.durations, b.durations) and _same(a.jerks, b.jerks)
+            assert a.duration == b.duration and a.v_start == b.v_start
+            assert (a._a_acc, a._a_dec) == (b._a_acc, b._a_dec)
+            assert _same(a.profile().boundary_times, b.profile().boundary_times)
+        else:
+            assert (a.status, a.message) == (b.status, b.message)
+            assert _same(np.nan if a.seed_duration is None else a.seed_duration,
+                         np.nan if b.seed_duration is None else b.seed_duration)
+    assert planned > 1000
+
+
+def test_compiled_symmetric_plan_leaves_scipy_cases_to_numpy(monkeypatch):
+    # Where the compiled peak-speed search leaves the range to scipy (state
+    # -1), _compiled_type1 returns None and the numpy plan runs.
+    from toas_planner.scurve import compiled, symmetric
+
+    monkeypatch.setattr(compiled, "symmetric_type1_loop", lambda *args: -1)
+    problem = SegmentProblem(ProfileType.TYPE_1, 0.3, 0.0, 0.0, SegmentLimits(0.5, 1.0, 1.0,
+                                                                              10.0))
+    assert symmetric._compiled_type1(problem) is None
+    assert isinstance(symmetric.plan_symmetric_candidate(0.3, 0.0, 0.0, 0.5, 1.0, 10.0),
+                      symmetric.SymmetricCandidate)
+
+
+def test_float_block_distance_equals_numpy_and_classify_keeps_its_types():
+    # classify's "reachable" rule measures the direct transition with
+    # _block_distance_float: block_distance's value bit for bit (finite
+    # speeds, positive limits), so the same types.
+    from toas_planner.scurve import profile_type, transitions
+
+    rng = np.random.default_rng(13)
+    for _ in range(20000):
+        v0, v1 = (float(x) for x in rng.uniform(0.0, 2.0, 2) * rng.choice([0.0, 1.0], 2))
+        a, j = float(10.0 ** rng.uniform(-2, 1)), float(10.0 ** rng.uniform(-1, 2))
+        assert transitions._block_distance_float(v0, v1, a, j) == \
+            float(transitions.block_distance(v0, v1, a, j))
+    for length, vs, ve, v_max, a_max, j_max in _symmetric_requests(17, 3000):
+        want = profile_type.ProfileType.TYPE_1
+        if vs != ve:
+            direct = float(transitions.block_distance(vs, ve, a_max, j_max))
+            if length < direct:
+                want = ProfileType.TYPE_2_1 if vs < ve else ProfileType.TYPE_2_2
+        assert profile_type.classify(length, vs, ve, v_max, a_max, j_max,
+                                     rule="reachable") is want
