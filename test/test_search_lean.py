@@ -177,3 +177,67 @@ def test_float_block_distance_equals_numpy_and_classify_keeps_its_types():
                 want = ProfileType.TYPE_2_1 if vs < ve else ProfileType.TYPE_2_2
         assert profile_type.classify(length, vs, ve, v_max, a_max, j_max,
                                      rule="reachable") is want
+
+
+def test_probe_options_are_formed_once_per_options_object():
+    import dataclasses
+
+    options = AsymmetricOptions()
+    probe = asymmetric._probe_options(options)
+    assert probe == dataclasses.replace(options, seed_rounds=asymmetric.PROBE_SEED_ROUNDS,
+                                        seed_refine_rounds=0)
+    assert asymmetric._probe_options(options) is probe
+    other = dataclasses.replace(options, seed_grid=12)
+    assert asymmetric._probe_options(other).seed_grid == 12
+    assert asymmetric._probe_options(options) is probe
+    for k in range(40):  # the table stays small, and a dropped entry is formed again
+        asymmetric._probe_options(dataclasses.replace(options, seed=k))
+    assert len(asymmetric._PROBE_OPTIONS) <= 16
+    assert asymmetric._probe_options(options) == probe
+
+
+def test_type_2_2_speed_range_on_floats_equals_numpy():
+    # speed_range of Type 2.2 compares the direct braking distance (on floats,
+    # _block_distance_float) with L: the same answer as block_distance's.
+    from toas_planner.scurve import time_optimal, transitions
+
+    seen = set()
+    for length, vs, ve, v_max, a_max, j_max in _symmetric_requests(23, 3000):
+        if not vs > ve:
+            continue
+        problem = SegmentProblem(ProfileType.TYPE_2_2, length, vs, ve,
+                                 SegmentLimits(v_max, a_max, a_max, j_max))
+        fits = float(transitions.block_distance(vs, ve, a_max, j_max)) <= length
+        got = time_optimal.speed_range(problem, j_max, j_max)
+        assert got == ((0.0, ve) if fits else None)
+        seen.add(fits)
+    assert seen == {True, False}
+
+
+def test_population_arguments_follow_the_sample_plan():
+    # Formed once per sample plan: the same tuple until the plan grows, then
+    # the grown plan's arrays (as the compiled loops must see them).
+    from toas_planner.planner.joint_constraint import JointRateConstraint
+    from toas_planner.scurve import tables
+
+    from sine_joint_path import sine_joint_path
+
+    jp = sine_joint_path(0.6, 601)
+    con = JointRateConstraint(jp, np.array([1.0, 2.0, 0.5]), np.array([2.0, 1.0, 4.0]))
+    s = np.linspace(0.0, jp.length, 1201)
+    v_lim = tables.InterpolatedSpeedLimit(s, 0.3 + 0.2 * np.sin(9.0 * s))
+    lim = SegmentLimits(0.6, 2.0, 2.0, 20.0, v_lim.shifted(0.1), con.shifted(0.1))
+    options = AsymmetricOptions()
+    search = asymmetric._segment_search(0.4, 0.05, 0.1, lim, options)
+    problem, evaluator = search
+    first = evaluator._population_arguments()
+    assert evaluator._population_arguments() is first
+    assert _same(first[5], evaluator.plan.phase) and _same(first[6], evaluator.plan.fraction)
+    T = np.array([0.1, 0.05, 0.1, 0.5, 0.1, 0.05, 0.1])
+    evaluator.add_samples(T, np.array([0.12, 0.6]))
+    grown = evaluator._population_arguments()
+    assert grown is not first and grown[5].size > first[5].size
+    assert _same(grown[5], evaluator.plan.phase) and _same(grown[6], evaluator.plan.fraction)
+    for k, (a, b) in enumerate(zip(first, grown)):
+        if k not in (5, 6):
+            assert a is b if isinstance(a, np.ndarray) else a == b

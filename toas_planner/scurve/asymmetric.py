@@ -93,6 +93,8 @@ class _Evaluator:
         #: formed again when the plan grows.
         self._fixed = _compiled_fit_arguments(problem)
         self._plan_arrays: tuple[np.ndarray, np.ndarray] | None = None
+        #: :meth:`_population_arguments` of the current sample plan (None: form them).
+        self._population_args: tuple[Any, ...] | None = None
 
     def add_samples(self, durations: np.ndarray, bad_times: npt.ArrayLike) -> None:
         """Add the phase positions of violating times to the sample plan.
@@ -112,6 +114,7 @@ class _Evaluator:
         self.plan = self.plan.with_samples(np.repeat(k, 3),
                                            (f[:, None] + [-0.01, 0.0, 0.01]).reshape(-1))
         self._plan_arrays = None
+        self._population_args = None
 
     def fit(self, X: np.ndarray,
             groups: np.ndarray | None = None) -> tuple[Candidates, np.ndarray]:
@@ -242,10 +245,14 @@ class _Evaluator:
         Only where the fit is compiled (``_fixed`` is not None).
         """
         assert self._fixed is not None
-        zero, length, v_start, v_end, bounds, speed, rate = self._fixed
-        phase, fraction = self._sample_plan_arrays()
-        return (zero, length, v_start, v_end, bounds, phase, fraction, *speed,
-                float(self.margin), *rate, 1.0 - self.constraint_margin)
+        if self._population_args is None or self._plan_arrays is None:
+            # Formed once per sample plan (the seed grids of a search ask ~5 times).
+            zero, length, v_start, v_end, bounds, speed, rate = self._fixed
+            phase, fraction = self._sample_plan_arrays()
+            self._population_args = (zero, length, v_start, v_end, bounds, phase, fraction,
+                                     *speed, float(self.margin), *rate,
+                                     1.0 - self.constraint_margin)
+        return self._population_args
 
     def _sample_plan_arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """Return the sample plan's (phase, fraction) arrays as the compiled loops take them."""
@@ -1146,7 +1153,7 @@ def probe_seeds(L: float, v_start: float, v_end: float, limits: SegmentLimits,
     options = load_options() if options is None else options
     if not isinstance(options, AsymmetricOptions):
         raise ValueError(f"options must be an AsymmetricOptions, got {type(options).__name__}")
-    options = dataclasses.replace(options, seed_rounds=PROBE_SEED_ROUNDS, seed_refine_rounds=0)
+    options = _probe_options(options)
     search = _segment_search(L, v_start, v_end, limits, options)
     if isinstance(search, SCurveResult):
         return SeedProbe(False, False)
@@ -1174,3 +1181,24 @@ def probe_seeds(L: float, v_start: float, v_end: float, limits: SegmentLimits,
         if not refined:
             break
     return SeedProbe(False, False)
+
+
+#: The probes' options per search options: ``id(options) -> (options, probe options)``.
+_PROBE_OPTIONS: dict[int, tuple[AsymmetricOptions, AsymmetricOptions]] = {}
+
+
+def _probe_options(options: AsymmetricOptions) -> AsymmetricOptions:
+    """Return ``options`` with :data:`PROBE_SEED_ROUNDS` seed rounds and no seed refinement.
+
+    Formed once per options object (``dataclasses.replace`` validates every
+    field again, ~0.2 ms, and a plan probes ~10^2 times with one options
+    object); the entry holds ``options``, so its id stays its own.
+    """
+    hit = _PROBE_OPTIONS.get(id(options))
+    if hit is not None and hit[0] is options:
+        return hit[1]
+    probe = dataclasses.replace(options, seed_rounds=PROBE_SEED_ROUNDS, seed_refine_rounds=0)
+    if len(_PROBE_OPTIONS) >= 16:
+        _PROBE_OPTIONS.clear()
+    _PROBE_OPTIONS[id(options)] = (options, probe)
+    return probe

@@ -15,8 +15,9 @@ import numpy.typing as npt
 from toas_planner.scurve import tables
 from toas_planner.scurve.jerk_solve import block_coefficients
 from toas_planner.scurve.profile_type import ProfileType
-from toas_planner.scurve.transitions import (block_distance, cruise_profile_durations,
-                                             max_end_velocity, max_peak_velocity)
+from toas_planner.scurve.transitions import (_block_distance_float, block_distance,
+                                             cruise_profile_durations, max_end_velocity,
+                                             max_peak_velocity)
 
 if TYPE_CHECKING:  # candidates imports this module
     from toas_planner.scurve.candidates import SegmentProblem
@@ -74,7 +75,10 @@ def speed_range(problem: "SegmentProblem", j_acc: float, j_dec: float,
         top = max_end_velocity(L, vs, min(ve, cap), a_acc, j_acc)
         return (vs, top)
     if kind is ProfileType.TYPE_2_2:
-        if float(block_distance(vs, ve, a_dec, j_dec)) > L:
+        # block_distance on floats (the same bits): the symmetric fallback asks
+        # this of every Type 2.2 request, which classify made 2.2 for being
+        # shorter than this very distance.
+        if _block_distance_float(float(vs), float(ve), float(a_dec), float(j_dec)) > L:
             return None
         return (0.0, ve)
     return (vs, vs)
