@@ -464,8 +464,8 @@ def _family(problem: SegmentProblem, scales: Sequence[tuple[float, float]],
         else time_optimal.type1_peak_speeds(problem, lim.v_max, a_acc, a_dec, j_acc, j_dec)
     if peaks is None or np.any(peaks[1] < 0):
         # speed_range decides some pair (or every pair): the reference's loop.
-        s_acc, s_dec = _grid_scales(grid) if grid is not None else split
-        return _family_reference(problem, scales, False, (s_acc, s_dec))
+        return _family_reference(problem, scales, False,
+                                 _grid_scales(grid) if grid is not None else split)
     top, state = peaks
     rows = np.flatnonzero(state == 1)
     block = every[rows]
@@ -516,7 +516,8 @@ def _grid_block_limits(scales: tuple[float, ...], skewed: bool, j_max: float,
 
 
 def _family_reference(problem: SegmentProblem, scales: Sequence[tuple[float, float]],
-            skewed: bool, split: tuple[np.ndarray, np.ndarray] | None = None) -> Family:
+                      skewed: bool,
+                      split: tuple[np.ndarray, np.ndarray] | None = None) -> Family:
     """:func:`_family` as it was formed before its lean path (the tests' reference).
 
     Symmetric families (``skewed`` False) scale each block's jerk AND

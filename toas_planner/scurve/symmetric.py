@@ -162,7 +162,7 @@ def plan_symmetric_candidate(L: float, v_start: float, v_end: float, v_max: floa
 
 def _compiled_type1(problem: SegmentProblem
                     ) -> tuple[np.ndarray, np.ndarray | None] | None:
-    """The Type 1 plan of :func:`plan_symmetric_candidate` in one compiled call, or None.
+    """Plan :func:`plan_symmetric_candidate`'s Type 1 profile in one compiled call, or None.
 
     ``compiled.symmetric_type1_loop``: the operations of
     :func:`~toas_planner.scurve.time_optimal.time_optimal_durations` and
