@@ -51,26 +51,59 @@ def test_summary_counts_ratios_repairs_and_slower_than_bla_from_the_entries():
     assert any("TOAS slower than BLA on 1 path(s) (b)" in line for line in lines)
 
 
+def test_timing_pass_medians_replace_the_first_pass_times_and_a_changed_trajectory_is_listed():
+    first = _entry(cpu=0.5)
+    first["trajectory_sha256"] = "aa"
+    runs = [dict(_entry(cpu=c), trajectory_sha256="aa") for c in (0.3, 0.1, 0.2)]
+    path_suite._apply_timing(first, runs)
+    assert first["planning_cpu_s"] == 0.2 and first["side_by_side_cpu_s"] == 0.5
+    assert first["timing_cpu_s"] == [0.3, 0.1, 0.2] and first["deterministic"] is True
+    other = _entry(cpu=0.5)
+    other["trajectory_sha256"] = "aa"
+    path_suite._apply_timing(other, [dict(_entry(cpu=0.4), trajectory_sha256="bb")])
+    assert other["deterministic"] is False
+    paths = {"a": _path(0.5, toas=first, optimal=_entry()),
+             "b": _path(0.4, toas=other, optimal=_entry())}
+    s = path_suite.summarize(paths, methods=("toas", "optimal"))
+    assert s["nondeterministic"] == ["b/toas"]
+    toas = s["methods"]["toas"]
+    assert toas["planning_cpu_p50_s"] == pytest.approx(0.3)  # medians 0.2 and 0.4
+    assert toas["side_by_side_cpu_p50_s"] == pytest.approx(0.5)
+    assert "side_by_side_cpu_p50_s" not in s["methods"]["optimal"]
+    lines = path_suite.markdown({"seed": 1, "jobs": 2, "timing_repeats": 3, "paths": paths,
+                                 "summary": s})
+    assert "medians of 3 plans one at a time" in lines[0]
+    assert "0.50/0.50 s (toas)" in lines[0] and "OTHER TRAJECTORY on repeat: b/toas" in lines[0]
+
+
 def test_bad_jobs_and_methods_are_refused_by_name():
     with pytest.raises(ValueError, match="jobs"):
         path_suite.run(names=["tiny_03"], jobs=0, log=None)
     with pytest.raises(ValueError, match="methods"):
         path_suite.run(names=["tiny_03"], methods=("nosuch",), log=None)
+    with pytest.raises(ValueError, match="timing_repeats"):
+        path_suite.run(names=["tiny_03"], timing_repeats=-1, log=None)
 
 
 @pytest.mark.system  # spawns worker processes
 def test_worker_processes_give_the_same_plans_as_one_process():
     # Spawned workers regenerate the seeded suite; statuses and durations must
     # not depend on where a plan ran.
+    # The timing pass (two) plans each again in a third, spawned process.
     kwargs = dict(names=["tiny_03", "line_00"], methods=("bla",), log=None)
-    one = path_suite.run(jobs=1, **kwargs)
-    two = path_suite.run(jobs=2, **kwargs)
-    assert two["jobs"] == 2
+    one = path_suite.run(jobs=1, timing_repeats=0, **kwargs)
+    two = path_suite.run(jobs=2, timing_repeats=2, **kwargs)
+    assert two["jobs"] == 2 and two["timing_repeats"] == 2
     for name in ("tiny_03", "line_00"):
         a, b = one["paths"][name]["bla"], two["paths"][name]["bla"]
         assert a["status"] == b["status"] == "success"
         assert a["duration_s"] == b["duration_s"] and a["violations"] == b["violations"] == 0
-        assert b["planning_cpu_s"] > 0
+        assert a["trajectory_sha256"] == b["trajectory_sha256"]
+        assert "timing_cpu_s" not in a and len(b["timing_cpu_s"]) == 2
+        assert b["deterministic"] is True and b["side_by_side_cpu_s"] > 0
+        assert b["planning_cpu_s"] == pytest.approx(sum(b["timing_cpu_s"]) / 2)
+    assert two["summary"]["nondeterministic"] == []
+    assert "side_by_side_cpu_p50_s" in two["summary"]["methods"]["bla"]
 
 
 def test_most_repairs_of_one_piece_is_reported_beside_the_sum_over_pieces():

@@ -12,11 +12,21 @@ The (path, method) plans are independent, so ``jobs`` worker processes
 plan them side by side (``toas bench --jobs N``). Each plan's CPU time
 (``time.process_time`` in its worker, the whole ``plan()`` with IK) is
 reported beside its wall time: on a machine shared with other work the
-wall time measures the host as much as the planner, the CPU time much
-less so.
+wall time measures the host as much as the planner, the CPU time less so
+-- but not by much less. Planned side by side with another worker on the
+2-core machine here, a TOAS plan's CPU time was 1.23 times (median over
+the suite's paths; 0.6-2.2 times) its CPU time planned alone. So the
+planning times of the timed methods (:data:`TIMED_METHODS`) are measured
+in a second pass, one plan at a time in one worker process, every path
+:data:`TIMING_REPEATS` times in turn (medians): that pass's CPU is the
+``planning_cpu_s`` of the table, the first pass's is kept beside it as
+``side_by_side_cpu_s``. Every repeat must return the first pass's
+trajectory bit for bit (``trajectory_sha256``); any that does not is
+listed as ``nondeterministic`` in the summary.
 """
 
 import concurrent.futures
+import hashlib
 import multiprocessing
 import resource
 import sys
@@ -28,7 +38,7 @@ from typing import Any, TextIO
 import numpy as np
 
 from toas_planner.path.suite import DEFAULT_SEED, SuitePath, generate_suite
-from toas_planner.planner.api import PlanRequest, plan
+from toas_planner.planner.api import PlanRequest, PlanResult, plan
 
 TITLE = "Path suite: every method on generated paths, TOAS against the jerk-limited optimum"
 
@@ -55,6 +65,18 @@ LONG_PATH_M = 5.0
 WARM_UP_PATH = "line_00"
 
 
+#: Methods whose planning time the table reports from the timing pass (one
+#: plan at a time, medians of :data:`TIMING_REPEATS`); the others' (the
+#: optimum: minutes per path; TOPP-RA: a comparison) from the first pass.
+TIMED_METHODS = ("toas", "bla")
+
+#: Plans of every (path, timed method) in the timing pass. Three: the CPU of
+#: one plan moved by up to +-20 % between runs here (a 2-core virtual
+#: machine); paths are taken in turn, so a slow stretch of the host spreads
+#: over many paths instead of one path's repeats.
+TIMING_REPEATS = 3
+
+
 #: One plan's figures (:func:`_run_one`): status, duration_s, violations,
 #: planning_time_s, planning_cpu_s, ... (JSON-serialisable).
 Entry = dict[str, Any]
@@ -73,6 +95,7 @@ def _run_one(path: SuitePath, method: str) -> Entry:
     cpu = time.process_time() - cpu_start
     traj, diag = result.trajectory, result.diagnostics
     return {"status": result.status.value,
+            "trajectory_sha256": _trajectory_digest(result),
             "duration_s": traj.duration if traj.n_samples else None,
             "violations": None if diag.verification is None else int(diag.violations),
             "planning_time_s": diag.planning_time,
@@ -82,6 +105,16 @@ def _run_one(path: SuitePath, method: str) -> Entry:
             "segments": int(diag.segments),
             "rest_points": int(len(traj.rest_points_s)),
             "message": result.message[:300]}
+
+
+def _trajectory_digest(result: PlanResult) -> str:
+    """Return the sha256 of a plan's samples (t, s, sd, sdd, q, qd, qdd) and boundaries."""
+    h = hashlib.sha256()
+    traj, diag = result.trajectory, result.diagnostics
+    for a in (traj.t, traj.s, traj.sd, traj.sdd, traj.q, traj.qd, traj.qdd,
+              diag.segment_boundaries_s):
+        h.update(np.ascontiguousarray(a, dtype=float).tobytes())
+    return h.hexdigest()
 
 
 def _warm_up(seed: int) -> None:
@@ -115,9 +148,51 @@ def _percentile(values: Sequence[float], q: float) -> float | None:
     return float(np.percentile(values, q)) if values else None
 
 
+def _timing_pass(seed: int, tasks: Sequence[tuple[str, str]], repeats: int
+                 ) -> dict[tuple[str, str], list[Entry]]:
+    """Plan every task ``repeats`` times, one plan at a time, in one worker process.
+
+    The worker is spawned (a fresh interpreter, warmed up as the first
+    pass's), so neither the first pass's workers nor this process's heap
+    run beside or under it. Repeat ``r`` of every task before repeat
+    ``r + 1`` of any.
+    """
+    runs: dict[tuple[str, str], list[Entry]] = {task: [] for task in tasks}
+    context = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(
+            1, mp_context=context, initializer=_start_worker, initargs=(seed,)) as pool:
+        for _ in range(repeats):
+            for task in tasks:
+                try:
+                    entry = pool.submit(_run_by_name, seed, *task).result()
+                except Exception as exc:  # a worker that died: reported, never hidden
+                    entry = {"status": "error", "planning_time_s": float("nan"),
+                             "planning_cpu_s": float("nan"),
+                             "message": f"worker: {type(exc).__name__}: {exc}"[:300]}
+                runs[task].append(entry)
+    return runs
+
+
+def _apply_timing(entry: Entry, runs: Sequence[Entry]) -> None:
+    """Give ``entry`` (the first pass's) the timing pass's medians, keeping its own CPU beside.
+
+    A repeat whose trajectory or status differs from the first pass's
+    marks the entry ``deterministic: False`` (the summary lists it).
+    """
+    entry["side_by_side_cpu_s"] = entry["planning_cpu_s"]
+    entry["side_by_side_time_s"] = entry["planning_time_s"]
+    entry["timing_cpu_s"] = [r["planning_cpu_s"] for r in runs]
+    entry["planning_cpu_s"] = float(np.median(entry["timing_cpu_s"]))
+    entry["planning_time_s"] = float(np.median([r["planning_time_s"] for r in runs]))
+    entry["deterministic"] = all(
+        r["status"] == entry["status"]
+        and r.get("trajectory_sha256") == entry.get("trajectory_sha256") for r in runs)
+
+
 def run(seed: int = DEFAULT_SEED, names: Collection[str] | None = None,
         log: TextIO | None = sys.stderr, jobs: int = 1,
-        methods: Sequence[str] = METHODS) -> dict[str, Any]:
+        methods: Sequence[str] = METHODS,
+        timing_repeats: int = TIMING_REPEATS) -> dict[str, Any]:
     """Plan every suite path with every method.
 
     Parameters
@@ -135,19 +210,28 @@ def run(seed: int = DEFAULT_SEED, names: Collection[str] | None = None,
     methods : sequence of str, optional
         Methods to run (default :data:`METHODS`); ratios need toas,
         optimal and TOPP-RA.
+    timing_repeats : int, optional
+        Plans of every path with each of :data:`TIMED_METHODS` in the
+        timing pass (one at a time, one worker process; the medians are
+        the reported planning times). 0: no timing pass, the first pass's
+        times are reported.
 
     Returns
     -------
     dict
-        ``seed``, ``jobs``, ``methods``, ``paths`` (name -> kind, limits,
-        expect, length, and per method the :func:`_run_one` entry) and
-        ``summary``.
+        ``seed``, ``jobs``, ``timing_repeats``, ``methods``, ``paths``
+        (name -> kind, limits, expect, length, and per method the
+        :func:`_run_one` entry, with the timing pass's figures where
+        timed) and ``summary``.
     """
     from toas_planner.path.arc_length import ArcLengthPath
     from toas_planner.path.split import split_curve
 
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"jobs must be an integer >= 1, got {jobs!r}")
+    if (isinstance(timing_repeats, bool) or not isinstance(timing_repeats, int)
+            or timing_repeats < 0):
+        raise ValueError(f"timing_repeats must be an integer >= 0, got {timing_repeats!r}")
     methods = tuple(methods)
     unknown = sorted(set(methods) - set(METHODS))
     if not methods or unknown:
@@ -191,6 +275,15 @@ def run(seed: int = DEFAULT_SEED, names: Collection[str] | None = None,
                              "planning_time_s": float("nan"), "planning_cpu_s": float("nan"),
                              "message": f"worker: {type(exc).__name__}: {exc}"[:300]}
                 record(name, method, entry)
+    timed = [(p.name, m) for p in suite for m in methods if m in TIMED_METHODS]
+    if timing_repeats and timed:
+        for (name, method), runs in _timing_pass(seed, timed, timing_repeats).items():
+            _apply_timing(paths[name][method], runs)
+            if log is not None:
+                cpu = paths[name][method]["timing_cpu_s"]
+                log.write(f"path_suite: timing {name} {method}: cpu "
+                          + " ".join(f"{c:.3f}" for c in cpu) + " s\n")
+                log.flush()
     for name, entry in paths.items():
         ok = entry["expect"] == "plan"
 
@@ -203,8 +296,8 @@ def run(seed: int = DEFAULT_SEED, names: Collection[str] | None = None,
                                       else None)
         entry["optimal_over_toppra"] = (opt / topp if ok and opt and topp
                                         and entry["optimal"]["passed"] else None)
-    return {"seed": seed, "jobs": jobs, "methods": list(methods), "paths": paths,
-            "summary": summarize(paths, methods)}
+    return {"seed": seed, "jobs": jobs, "timing_repeats": timing_repeats,
+            "methods": list(methods), "paths": paths, "summary": summarize(paths, methods)}
 
 
 def _seconds_per_metre(paths: dict[str, dict[str, Any]], method: str,
@@ -234,7 +327,11 @@ def summarize(paths: dict[str, dict[str, Any]],
         seconds per metre on short and long paths, most repairs: summed over
         a path's pieces, and of one plan, ``max_piece_repairs``),
         ``toas_over_optimal`` (median, p90, worst, best, worst_paths),
-        ``toas_faster_than_optimal`` and ``toas_slower_than_bla`` (names).
+        ``toas_faster_than_optimal`` and ``toas_slower_than_bla`` (names),
+        ``nondeterministic`` ("path/method" whose timing pass returned
+        another trajectory or status than the first pass). Methods timed
+        in a timing pass also have the first pass's CPU p50/p99,
+        ``side_by_side_cpu_p50_s`` / ``side_by_side_cpu_p99_s``.
     """
     summary: dict[str, Any] = {
         "paths": len(paths),
@@ -254,6 +351,8 @@ def summarize(paths: dict[str, dict[str, Any]],
         short = _seconds_per_metre(
             paths, method, lambda e: SHORT_PATH_M[0] <= e["length_m"] < SHORT_PATH_M[1])
         long = _seconds_per_metre(paths, method, lambda e: e["length_m"] >= LONG_PATH_M)
+        side = [e[method]["side_by_side_cpu_s"] for e in entries
+                if "side_by_side_cpu_s" in e[method]]
         summary["methods"][method] = {
             "passed": int(sum(passed)), "of": len(passed),
             "success_rate": float(np.mean(passed)) if passed else None,
@@ -269,6 +368,10 @@ def summarize(paths: dict[str, dict[str, Any]],
             "max_repairs_path": max(repairs)[1] if repairs else None,
             "max_piece_repairs": max(piece_repairs)[0] if piece_repairs else None,
             "max_piece_repairs_path": max(piece_repairs)[1] if piece_repairs else None}
+        if side:
+            summary["methods"][method].update(
+                side_by_side_cpu_p50_s=_percentile(side, 50),
+                side_by_side_cpu_p99_s=_percentile(side, 99))
     ratios = sorted(((e["toas_over_optimal"], name) for name, e in paths.items()
                      if e.get("toas_over_optimal") is not None), reverse=True)
     values = [r for r, _ in ratios]
@@ -283,6 +386,9 @@ def summarize(paths: dict[str, dict[str, Any]],
         name for name, e in paths.items()
         if "toas" in e and "bla" in e and e["toas"]["passed"] and e["bla"]["passed"]
         and e["expect"] == "plan" and e["toas"]["duration_s"] > e["bla"]["duration_s"])
+    summary["nondeterministic"] = sorted(
+        f"{name}/{method}" for name, e in paths.items() for method in methods
+        if method in e and e[method].get("deterministic") is False)
     return summary
 
 
@@ -293,9 +399,20 @@ def markdown(result: dict[str, Any]) -> list[str]:
     def fmt(value: float | None, digits: int = 3) -> str:
         return "-" if value is None else f"{value:.{digits}f}"
 
+    repeats = result.get("timing_repeats", 0)
+    side = {m: v for m, v in s["methods"].items() if "side_by_side_cpu_p50_s" in v}
+    timing = (f" Planning times of {', '.join(side)}: medians of {repeats} plans one at a "
+              f"time in one worker process; in the {result.get('jobs', 1)}-worker pass "
+              "beside the other plans their CPU p50/p99 was "
+              + ", ".join(f"{fmt(v['side_by_side_cpu_p50_s'], 2)}/"
+                          f"{fmt(v['side_by_side_cpu_p99_s'], 2)} s ({m})"
+                          for m, v in side.items())
+              + ("; every repeat returned the same trajectory." if not s.get("nondeterministic")
+                 else f"; OTHER TRAJECTORY on repeat: {', '.join(s['nondeterministic'][:8])}.")
+              if side else "")
     lines = [f"Suite seed {result['seed']}: {s['paths']} paths ({s['plannable']} plannable, "
              f"the rest marked unreachable and expected to fail as such); "
-             f"{result.get('jobs', 1)} worker process(es).", "",
+             f"{result.get('jobs', 1)} worker process(es).{timing}", "",
              "| method | passed | success rate | CPU p50 (s) | CPU p99 (s) | wall p50 (s) "
              "| wall p99 (s) | CPU s/m, paths 0.1-1 m | CPU s/m, paths >= 5 m "
              "| most repairs (sum over pieces) "
