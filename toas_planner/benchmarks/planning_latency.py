@@ -8,8 +8,18 @@ comparison only (TOPP-RA). Every duration is divided by the optimum's.
 TOPP-RA's own 5 ms violations are reported beside it, because where its
 grid misses a sharp feature (the butterfly's near-cusps) its duration is
 not a valid bound.
+
+Everything is planned in one fresh worker process (spawned), as the
+planning service plans in its own worker
+(:class:`toas_planner.planner.worker.PlanWorker`): not in the process that
+ran the other benchmarks before it. Measured here with the helpers of
+those benchmarks run first in the same process, the diamond's TOAS CPU
+(median of five) was 0.274 and 0.286 s against 0.212 and 0.247 s in a
+fresh process (two runs each, a loaded 2-core machine).
 """
 
+import concurrent.futures
+import multiprocessing
 import statistics
 import time
 from typing import Any
@@ -43,7 +53,7 @@ def _timed(curve: NurbsCurve, method: str, limits: str) -> tuple[PlanResult, flo
 
 
 def run() -> dict[str, Any]:
-    """Plan every case with every method; return durations, medians and stage times.
+    """Plan every case with every method in a fresh worker process (see the module's text).
 
     Returns
     -------
@@ -51,6 +61,13 @@ def run() -> dict[str, Any]:
         Path name -> ``{"limits", "methods": {method: figures}}``; durations
         and times in s, ratios dimensionless (JSON-serialisable).
     """
+    context = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(1, mp_context=context) as pool:
+        return pool.submit(measure).result()
+
+
+def measure() -> dict[str, Any]:
+    """Plan every case with every method in this process; return :func:`run`'s result."""
     out: dict[str, Any] = {}
     for name, limits in CASES:
         curve = load_curve(name)
