@@ -194,7 +194,9 @@ def test_search_evaluator_leaves_undecided_rows_to_the_numpy_check(monkeypatch):
                                       0.003, 0.01)
     rng = np.random.default_rng(29)
     T = rng.uniform(0.0, 1.0, (120, 7)) * rng.choice([0.2, 0.6, 1.5], (120, 1))
-    loop = compiled.feasible_loop
+    # The evaluator fits and checks in one compiled call (fit_type1_loop and
+    # feasible_loop inside compiled._fit_population).
+    loop = compiled._fit_population
     marked = {}
 
     def undecided_every_fifth(*args):
@@ -204,7 +206,7 @@ def test_search_evaluator_leaves_undecided_rows_to_the_numpy_check(monkeypatch):
         marked["status"] = status.copy()
         return int(np.count_nonzero(status < 0))
 
-    monkeypatch.setattr(compiled, "feasible_loop", undecided_every_fifth)
+    monkeypatch.setattr(compiled, "_fit_population", undecided_every_fifth)
     cands, got = evaluator.fit(T)
     want = candidates.settle_status(problem, cands, marked["status"], evaluator.plan, 0.003,
                                     0.01, None)

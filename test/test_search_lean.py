@@ -241,3 +241,61 @@ def test_population_arguments_follow_the_sample_plan():
     for k, (a, b) in enumerate(zip(first, grown)):
         if k not in (5, 6):
             assert a is b if isinstance(a, np.ndarray) else a == b
+
+
+def test_max_end_velocity_on_floats_equals_its_numpy_root_search():
+    # max_end_velocity's root search measures the block on floats: the same
+    # end speed as the search on numpy's block_distance.
+    from scipy.optimize import brentq
+
+    from toas_planner.scurve import transitions
+
+    rng = np.random.default_rng(29)
+    for _ in range(400):
+        a, j = float(10.0 ** rng.uniform(-2, 1)), float(10.0 ** rng.uniform(-1, 2))
+        vs = float(rng.uniform(0.0, 0.5)) * float(rng.choice([0.0, 1.0]))
+        cap = vs + float(rng.uniform(1e-3, 1.0))
+        length = float(10.0 ** rng.uniform(-5, 0))
+
+        def gap(v1):
+            return float(transitions.block_distance(vs, v1, a, j)) - length
+        want = cap if gap(cap) <= 0.0 else float(brentq(gap, vs, cap, xtol=1e-15 * cap,
+                                                        rtol=1e-15, maxiter=200))
+        assert transitions.max_end_velocity(length, vs, cap, a, j) == want
+
+
+def test_evaluator_fit_in_one_call_equals_fit_and_check():
+    # _Evaluator.fit of Type 1 under tabulated limits (compiled._fit_population)
+    # against fit_candidates and feasible_candidates, with and without groups,
+    # on perturbed candidates (seeded).
+    from toas_planner.planner.joint_constraint import JointRateConstraint
+    from toas_planner.scurve import candidates, tables
+
+    from sine_joint_path import sine_joint_path
+
+    jp = sine_joint_path(0.6, 601)
+    con = JointRateConstraint(jp, np.array([1.0, 2.0, 0.5]), np.array([2.0, 1.0, 4.0]))
+    s = np.linspace(0.0, jp.length, 1201)
+    v_lim = tables.InterpolatedSpeedLimit(s, 0.3 + 0.2 * np.sin(9.0 * s))
+    rng = np.random.default_rng(31)
+    seen = set()
+    for v_start, v_end, v_max in ((0.05, 0.1, 0.6), (0.0, 0.0, 0.6), (0.2, 0.6, 0.6)):
+        lim = SegmentLimits(v_max, 2.0, 2.0, 20.0, v_lim.shifted(0.1), con.shifted(0.1))
+        problem, evaluator = asymmetric._segment_search(0.4, v_start, v_end, lim,
+                                                        AsymmetricOptions())
+        assert evaluator._fixed is not None
+        evaluator.add_samples(np.full(7, 0.1), np.array([0.15, 0.33]))
+        T = rng.uniform(0.0, 0.6, (400, 7)) * rng.choice([0.1, 0.5, 1.0, 2.0], (400, 1))
+        T[::7, rng.integers(0, 7)] = 0.0
+        groups = np.repeat(np.arange(40), 10)
+        for g in (None, groups):
+            cands, ok = evaluator.fit(T, g)
+            want = candidates.fit_candidates(problem, T)
+            for a, b in zip((cands.durations, cands.a_acc, cands.a_dec, cands.v_end),
+                            (want.durations, want.a_acc, want.a_dec, want.v_end)):
+                assert _same(a, b)
+            assert np.array_equal(ok, candidates.feasible_candidates(
+                problem, want, evaluator.plan, evaluator.margin, evaluator.constraint_margin,
+                g))
+            seen.update(ok.tolist())
+    assert seen == {True, False}

@@ -158,26 +158,19 @@ class _Evaluator:
         """
         from toas_planner.scurve import compiled
 
-        assert self._fixed is not None
-        zero, length, v_start, v_end, bounds, speed, rate = self._fixed
-        phase, fraction = self._sample_plan_arrays()
         T = np.array(X, dtype=float, ndmin=2)
-        if zero.size:
-            T[:, zero] = 0.0
         n = T.shape[0]
-        total = T.sum(axis=1)
-        largest = np.maximum(total, 1e-300)
-        threshold = 1e-14 * (largest * largest * largest)
         a_acc, a_dec, v_fit = np.empty(n), np.empty(n), np.empty(n)
-        compiled.fit_type1_loop(T, total, threshold, length, v_start, v_end, a_acc, a_dec,
-                                v_fit)
-        cands = Candidates(T, a_acc, a_dec, v_fit)
         status = np.empty(n, dtype=np.int8)
-        undecided = compiled.feasible_loop(
-            T, a_acc, a_dec, v_fit, True, bounds, v_start, v_end, phase, fraction, *speed,
-            float(self.margin), *rate, 1.0 - self.constraint_margin,
+        # The type's zero columns, the sums in order (numpy's T.sum(axis=1) of
+        # 7 columns), fit_type1_loop and feasible_loop in one call
+        # (compiled._fit_population, as the seed grids use it): forming the
+        # sums and thresholds in numpy was about half of a call's cost.
+        undecided = compiled._fit_population(
+            T, *self._population_arguments(),
             _NO_GROUPS if groups is None else np.ascontiguousarray(groups, dtype=np.intp),
-            status)
+            a_acc, a_dec, v_fit, status)
+        cands = Candidates(T, a_acc, a_dec, v_fit)
         if undecided:
             # Undecided rows: the numpy check settles them, as feasible_candidates does.
             return cands, settle_status(self.problem, cands, status, self.plan, self.margin,

@@ -1584,6 +1584,10 @@ def warm_up() -> None:
     sample_chain_loop(np.ones((1, 7)), np.ones((1, 7)), np.zeros(1), np.zeros(2), np.zeros(1),
                       np.zeros(1), np.zeros(2, dtype=np.intp), np.empty(1), np.empty(1),
                       np.empty(1))
+    _fit_population(np.ones((1, 7)), np.zeros(0, dtype=np.intp), 1.0, 0.0, 0.0, (0.0,) * 11,
+                    np.zeros(1, dtype=np.intp), one, True, 0.0, nodes, nodes, 0.0, 0.0, True, 0.0,
+                    0.0, 1.0, 2, table, 1, 1.0, np.zeros(0, dtype=np.intp), np.empty(1),
+                    np.empty(1), np.empty(1), np.empty(1, dtype=np.int8))
     frac = np.linspace(0.0, 1.0, 2)
     frac.setflags(write=False)  # asymmetric._grid_fractions is read-only
     for skewed, width in ((False, 4), (True, 6)):  # one compiled form for both

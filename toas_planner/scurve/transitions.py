@@ -198,8 +198,11 @@ def max_end_velocity(length: float, v_start: float, v_end_cap: float, a_acc: flo
         The end speed (m/s): ``v_end_cap`` if reachable within L, else the
         speed at which the fastest block is exactly L long.
     """
+    vs, aa, ja = float(v_start), float(a_acc), float(j_acc)
+
     def gap(v1: float) -> float:
-        return float(block_distance(v_start, v1, a_acc, j_acc)) - length
+        # block_distance on floats (the same bits; brentq asks ~10 times).
+        return _block_distance_float(vs, float(v1), aa, ja) - length
 
     if gap(v_end_cap) <= 0.0:
         return float(v_end_cap)
