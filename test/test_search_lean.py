@@ -299,3 +299,70 @@ def test_evaluator_fit_in_one_call_equals_fit_and_check():
                 g))
             seen.update(ok.tolist())
     assert seen == {True, False}
+
+
+def _tabulated_problem(v_start, v_end, length, v_max=0.6):
+    from toas_planner.planner.joint_constraint import JointRateConstraint
+    from toas_planner.scurve import tables
+
+    from sine_joint_path import sine_joint_path
+
+    jp = sine_joint_path(0.6, 601)
+    con = JointRateConstraint(jp, np.array([1.0, 2.0, 0.5]), np.array([2.0, 1.0, 4.0]))
+    s = np.linspace(0.0, jp.length, 1201)
+    v_lim = tables.InterpolatedSpeedLimit(s, 0.3 + 0.2 * np.sin(9.0 * s))
+    lim = SegmentLimits(v_max, 2.0, 2.0, 20.0, v_lim.shifted(0.1), con.shifted(0.1))
+    return SegmentProblem(ProfileType.TYPE_1, length, v_start, v_end, lim)
+
+
+def test_polish_checking_only_its_best_trials_equals_the_python_polish(monkeypatch):
+    # The compiled polish checks a sweep's trials in falling fitness up to the
+    # first feasible one (not all of them): the same polished durations and
+    # evaluation count as the Python polish (which checks every trial), from
+    # seeds (their T1 = T3 make ties of fitness) and perturbed seeds, on
+    # several segments, uniform and grown sample plans, two weightings.
+    from toas_planner.scurve import compiled
+
+    options = AsymmetricOptions()
+    rng = np.random.default_rng(37)
+    codes = []
+    loop = compiled.polish_type1_loop
+
+    def recorded(*args):
+        out = loop(*args)
+        codes.append(out[0])
+        return out
+    moved = 0
+    for v_start, v_end, length in ((0.05, 0.1, 0.4), (0.0, 0.0, 0.05), (0.3, 0.02, 0.2),
+                                   (0.1, 0.25, 0.01)):
+        problem = _tabulated_problem(v_start, v_end, length)
+        for weights in (np.ones(7), rng.uniform(0.5, 2.0, 7)):
+            def make(grown):
+                ev = asymmetric._Evaluator(problem, weights, options.samples_per_phase,
+                                           options.v_lim_margin, options.constraint_margin)
+                if grown:
+                    ev.add_samples(np.full(7, length / 7.0), rng.uniform(0.0, length, 3))
+                return ev
+            seeds = asymmetric._seed_population(problem, options, make(False))
+            if not seeds.shape[0]:
+                continue
+            lower, upper = asymmetric._bounds(problem, seeds, weights, options)
+            picks = seeds[rng.integers(0, seeds.shape[0], 6)]
+            starts = list(seeds[:3]) + list(picks * np.exp(rng.uniform(-0.2, 0.2, (6, 7))))
+            for x in starts:
+                grown = bool(rng.integers(0, 2))
+                state = rng.bit_generator.state
+                compiled_ev = make(grown)
+                rng.bit_generator.state = state
+                python_ev = make(grown)
+                with monkeypatch.context() as m:
+                    m.setattr(compiled, "polish_type1_loop", recorded)
+                    got = asymmetric._polish(np.array(x), compiled_ev, lower, upper, options)
+                with monkeypatch.context() as m:
+                    m.setattr(asymmetric, "_compiled_polish", lambda *args: None)
+                    want = asymmetric._polish(np.array(x), python_ev, lower, upper, options)
+                assert np.array_equal(got, want)
+                assert compiled_ev.count == python_ev.count
+                moved += not np.array_equal(want, x)
+    assert moved > 10
+    assert codes.count(0) > 10

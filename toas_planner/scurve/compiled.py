@@ -1331,6 +1331,10 @@ def polish_type1_loop(x: np.ndarray, free: np.ndarray, steps: np.ndarray, sweeps
     step`` (column-major over ``free``, then ``steps``), fitted and checked
     as :func:`woa_type1_loop` does; the first trial of the largest fitness
     replaces ``x`` while it beats the best so far, else the polish ends.
+    Only the trials whose fitness (if feasible) beats the best so far are
+    checked, in falling fitness, up to the first feasible one: the same
+    trial as checking all (numpy's argmax takes the first of the largest),
+    for the checks of one feasible trial instead of all of them.
 
     Returns
     -------
@@ -1363,7 +1367,11 @@ def polish_type1_loop(x: np.ndarray, free: np.ndarray, steps: np.ndarray, sweeps
     a_acc = np.empty(n)
     a_dec = np.empty(n)
     v_fit = np.empty(n)
-    status = np.empty(n, dtype=np.int8)
+    total = np.empty(n)
+    threshold = np.empty(n)
+    feasible = np.ones(n, dtype=np.int8)
+    raw = np.empty(n)
+    order = np.empty(n, dtype=np.intp)
     for _ in range(sweeps):
         for f in range(free.shape[0]):
             for k in range(steps.shape[0]):
@@ -1374,25 +1382,71 @@ def polish_type1_loop(x: np.ndarray, free: np.ndarray, steps: np.ndarray, sweeps
         for i in range(n):
             for j in range(dim):
                 T[i, j] = trials[i, j]
-        undecided = _fit_population(T, zero, length, vs, ve, bounds, phase, frac, has_v_lim,
-                                    v_off, xp, fp, tol, margin, has_rate, r_off, s_lo, h,
-                                    count, table, n_table, r_bound, no_groups, a_acc, a_dec,
-                                    v_fit, status)
+        # _fit_population's fit of every trial (its zero columns, sums, thresholds).
+        for i in range(n):
+            for j in zero:
+                T[i, j] = 0.0
+            acc = 0.0
+            for j in range(dim):
+                acc += T[i, j]
+            total[i] = acc
+            largest = max(acc, 1e-300)
+            threshold[i] = 1e-14 * (largest * largest * largest)
+        fit_type1_loop(T, total, threshold, length, vs, ve, a_acc, a_dec, v_fit)
         evaluations += n
+        # The new x is the first trial of the largest fitness among the
+        # feasible ones (numpy.argmax), if that beats best_fit. A trial's
+        # fitness if feasible is known before its check: the trials above
+        # best_fit are checked in falling fitness (ties in index order) up
+        # to the first feasible one, which is that trial; the others' checks
+        # (most of a sweep's samples: every sample of each feasible trial)
+        # cannot change it.
+        above = 0
+        for i in range(n):
+            raw[i] = _fitness(T, i, feasible, weights)
+            if raw[i] > best_fit:
+                order[above] = i
+                above += 1
+        if above == 0:
+            break
+        for r in range(1, above):  # insertion sort, stable: falling fitness
+            i = order[r]
+            q = r
+            while q > 0 and raw[order[q - 1]] < raw[i]:
+                order[q] = order[q - 1]
+                q -= 1
+            order[q] = i
+        # One group, the first to check last (feasible_loop checks a group from
+        # its end and stops at its first feasible row).
+        T_c = np.empty((above, dim))
+        a_c = np.empty(above)
+        d_c = np.empty(above)
+        v_c = np.empty(above)
+        for r in range(above):
+            i = order[r]
+            c = above - 1 - r
+            for j in range(dim):
+                T_c[c, j] = T[i, j]
+            a_c[c] = a_acc[i]
+            d_c[c] = a_dec[i]
+            v_c[c] = v_fit[i]
+        status = np.empty(above, dtype=np.int8)
+        undecided = feasible_loop(T_c, a_c, d_c, v_c, True, bounds, vs, ve, phase, frac,
+                                  has_v_lim, v_off, xp, fp, tol, margin, has_rate, r_off,
+                                  s_lo, h, count, table, n_table, r_bound,
+                                  np.zeros(above, dtype=np.intp), status)
         if undecided:
             for j in range(dim):
                 x[j] = start[j]
             return 1, evaluations
-        # numpy.argmax: the first of the largest (no fitness is NaN).
-        top = 0
-        top_fit = _fitness(T, 0, status, weights)
-        for i in range(1, n):
-            fit = _fitness(T, i, status, weights)
-            if fit > top_fit:
-                top, top_fit = i, fit
-        if not top_fit > best_fit:
+        top = -1
+        for c in range(above - 1, -1, -1):
+            if status[c] == 1:
+                top = order[above - 1 - c]
+                break
+        if top < 0:
             break
-        best_fit = top_fit
+        best_fit = raw[top]
         for j in range(dim):
             x[j] = trials[top, j]
     return 0, evaluations
