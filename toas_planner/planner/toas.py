@@ -127,7 +127,8 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
                         fallback: bool = True,
                         constraint: Optional[JointRateConstraint] = None,
                         fallback_always: bool = False,
-                        fallback_bisections: int = 30
+                        fallback_bisections: int = 30,
+                        retry_low_peaks: bool = False
                         ) -> Callable[[SpeedLimitFn, np.ndarray], SegmentPlanner]:
     """Return the ``plan_factory`` of TOAS for :func:`schedule_and_repair`.
 
@@ -157,6 +158,10 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
     fallback_bisections : int, optional
         Bisection steps of the fallback's cruise speed (the BLA baseline's
         30 by default; TOAS: :data:`FALLBACK_BISECTIONS`).
+    retry_low_peaks : bool, optional
+        Search a segment again with lower block bounds where its profile
+        peaks far below what its limit and length allow
+        (:func:`_low_peak_retried`; TOAS, not ``toas_paper``).
 
     Returns
     -------
@@ -299,6 +304,9 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
             woa = plan_asymmetric(length, v_start, v_end, limits, options,
                                   np.random.default_rng([int(seed), int(i)]),
                                   seedless=key in seedless)
+            if retry_low_peaks:
+                woa = _low_peak_retried(woa, length, v_start, v_end, limits, options,
+                                        (int(seed), int(i)), float(np.min(v_here)))
             if not fallback or (woa.ok and not fallback_always):
                 tally.woa += int(woa.ok)
                 return woa
@@ -315,6 +323,58 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
             return woa
         return SegmentSearch(plan_segment, plannable)
     return factory
+
+
+#: A segment search whose profile peaks below this fraction of the highest
+#: speed the segment allows (:func:`_low_peak_retried`) is searched again.
+RETRY_PEAK_FRACTION = 0.85
+
+#: The factors that search applies to one block's acceleration bound at a
+#: time (deceleration block first), each a search of its own.
+RETRY_BOUND_FACTORS = (0.9, 0.8, 0.6)
+
+
+def _low_peak_retried(result: SCurveResult, length: float, v_start: float, v_end: float,
+                      limits: SegmentLimits, options: AsymmetricOptions,
+                      seed: tuple[int, int], v_low: float) -> SCurveResult:
+    """Return the fastest of ``result`` and searches with one block's bound lowered.
+
+    Only where the segment starts or ends at rest and ``result``'s profile
+    peaks below :data:`RETRY_PEAK_FRACTION` of the highest speed the
+    segment allows: its lowest limit ``v_low`` (m/s, of the samples the
+    memo keys on), ``limits.v_max`` and what the jerk-limited blocks can
+    reach from either end within its length (m). Near a stop the joint
+    acceleration is ``q' s̈`` alone, and where the joints allow less path
+    acceleration there than the block's bound, every seed that reaches the
+    bound fails: the seed families scale a block's jerk and plateau
+    together from the block's full bound, so the search keeps a profile
+    with a low peak (a hold-out path, ``generate_suite(seed=11)``
+    polyline_00: a 6.2 cm piece rest to rest under a 0.27 m/s limit peaked
+    at 0.084 m/s and took 0.922 s, BLA 0.920 s, the optimum 0.62 s; with the
+    deceleration bound at 0.9 of its own the same search peaks at 0.19 m/s).
+    Every try is a whole search under the lowered bound, which is within
+    the segment's own, so its profile is feasible for the segment; each has
+    its own seeded generator (``seed`` + the try's number), so the result is
+    deterministic.
+    """
+    if not result.ok or result.profile is None or min(v_start, v_end) > 0.0:
+        return result
+    top = min(v_low, limits.v_max,
+              max_reachable_speed(v_start, length, limits.a_acc_max, limits.j_max),
+              max_reachable_speed(v_end, length, limits.a_dec_max, limits.j_max))
+    if not result.profile.v_peak < RETRY_PEAK_FRACTION * top:
+        return result
+    best = result
+    tries = ((factor, bound) for factor in RETRY_BOUND_FACTORS
+             for bound in ("a_dec_max", "a_acc_max"))
+    for k, (factor, bound) in enumerate(tries, start=1):
+        lowered = dataclasses.replace(limits, **{bound: factor * getattr(limits, bound)})
+        other = plan_asymmetric(length, v_start, v_end, lowered, options,
+                                np.random.default_rng([*seed, k]))
+        if (other.ok and other.profile is not None and best.profile is not None
+                and other.profile.duration < best.profile.duration):
+            best = other
+    return best
 
 
 def _limit_key(limit: InterpolatedSpeedLimit, s0: float, length: float) -> tuple[Any, ...]:
@@ -406,6 +466,9 @@ class ToasPaperScheduler(SegmentScheduler):
     woa_after_seeds = True
     #: Bisection steps of the fallback's cruise speed (see :func:`woa_segment_planner`).
     fallback_bisections = 30
+    #: Search again, with lower block bounds, segments whose profile peaks far
+    #: below what they allow (see :func:`woa_segment_planner`); not the paper's.
+    retry_low_peaks = False
 
     def segment_planner(self, problem: SchedulingProblem,
                         constraint: Optional[JointRateConstraint] = None
@@ -422,7 +485,8 @@ class ToasPaperScheduler(SegmentScheduler):
             options = dataclasses.replace(options, seeded_iterations=options.iterations)
         return woa_segment_planner(problem.ee_limits.j_max, options, problem.seed,
                                    constraint=constraint,
-                                   fallback_bisections=self.fallback_bisections)
+                                   fallback_bisections=self.fallback_bisections,
+                                   retry_low_peaks=self.retry_low_peaks)
 
 
 def _joint_constraint(problem: SchedulingProblem) -> JointRateConstraint:
@@ -455,6 +519,7 @@ class ToasScheduler(ToasPaperScheduler):
     exact_handover = False
     woa_after_seeds = False
     fallback_bisections = FALLBACK_BISECTIONS
+    retry_low_peaks = True
     description = ("WOA asymmetric S-curves per VLC segment (and per sub-segment where the "
                    "limit changes), joint limits searched directly")
 
