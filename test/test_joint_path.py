@@ -247,3 +247,79 @@ def test_refinement_resumes_the_ik_and_gets_the_ik_of_its_final_nodes(robot):
     bumped = state.inputs.copy()
     bumped[17, 0] = np.nextafter(bumped[17, 0], 1.0)
     assert state.common_prefix((robot, None, None, None, None), s, bumped) == 17
+
+
+def test_path_samples_are_pointwise_and_reused_bit_for_bit():
+    from toas_planner.kinematics.clik import rows_by_value
+    from toas_planner.path.suite import generate_suite
+
+    curves = [load_curve("butterfly")] + [e.curve for e in generate_suite(seed=20261214)[2:12]]
+    rng = np.random.default_rng(11)
+    for curve in curves:
+        path = ArcLengthPath(curve)
+        s = np.unique(rng.uniform(0.0, path.length, 400))
+        every = np.concatenate(path.path_orders(s), axis=1)
+        # Any subset (one point too) gives the same rows as the whole call.
+        for pick in (rng.choice(s.size, 37, replace=False), np.array([5])):
+            pick.sort()
+            part = np.concatenate(path.path_orders(s[pick]), axis=1)
+            assert np.array_equal(part.view(np.int64), every[pick].view(np.int64))
+        assert np.array_equal(path.path(s[::7], 0), every[::7, :3])
+        # Rows at known arc lengths copied, the others evaluated.
+        calls = []
+
+        def evaluate(x):
+            calls.append(x.size)
+            return np.concatenate(path.path_orders(x), axis=1)
+        known = s[::3]
+        new = np.union1d(s, 0.5 * (s[:-1] + s[1:])[::5])
+        rows = rows_by_value(new, known, every[::3], evaluate)
+        assert np.array_equal(rows.view(np.int64), evaluate(new).view(np.int64))
+        assert calls[0] == new.size - known.size
+    assert rows_by_value(s, None, None, lambda x: x[:, None] * 2.0).shape == (s.size, 1)
+    # -0.0 is not taken for 0.0.
+    out = rows_by_value(np.array([-0.0, 1.0]), np.array([0.0, 1.0]),
+                        np.array([[7.0], [8.0]]), lambda x: np.full((x.size, 1), 9.0))
+    assert out.ravel().tolist() == [9.0, 8.0]
+
+
+@pytest.mark.parametrize("name", ["butterfly", "random_18", "near_cusp_02", "long_02"])
+def test_midpoint_errors_equal_task_errors_of_every_pass(robot, monkeypatch, name):
+    from toas_planner.kinematics import joint_path as jp_module
+    from toas_planner.path.suite import generate_suite
+
+    curve = (load_curve(name) if name == "butterfly" else
+             {e.name: e.curve for e in generate_suite(seed=20261214)}[name])
+    if name == "near_cusp_02":
+        from toas_planner.path.split import split_curve
+        curve = split_curve(curve)[0].curve
+    path = ArcLengthPath(curve)
+    original = jp_module._MidpointErrors.errors
+    passes = []
+
+    def checked(self, robot_, data, joint_path, mid, R):
+        pos, rot = original(self, robot_, data, joint_path, mid, R)
+        ref_pos, ref_rot = task_errors(robot_, data, joint_path.q(mid), path.path(mid, 0), R)
+        assert np.array_equal(pos.view(np.int64), ref_pos.view(np.int64))
+        assert np.array_equal(rot.view(np.int64), ref_rot.view(np.int64))
+        passes.append(mid.size)
+        return pos, rot
+    monkeypatch.setattr(jp_module._MidpointErrors, "errors", checked)
+    result = JointPath.from_path(robot, path, spacing=1e-3)
+    assert result.ok
+    assert len(passes) >= 2  # refined at least once: the reuse was exercised
+
+
+def test_task_errors_are_per_sample(robot):
+    path = ArcLengthPath(load_curve("diamond"))
+    result = JointPath.from_path(robot, path, spacing=1e-3)
+    rng = np.random.default_rng(3)
+    s = np.sort(rng.uniform(0.0, path.length, 300))
+    q = result.joint_path.q(s)
+    target = path.path(s, 0) + rng.normal(0.0, 1e-6, (s.size, 3))
+    data = robot.make_data()
+    R = default_tool_rotation()
+    pos, rot = task_errors(robot, data, q, target, R)
+    for lo, hi in ((0, 1), (10, 11), (17, 300), (0, 150), (299, 300)):
+        p, r = task_errors(robot, data, q[lo:hi], target[lo:hi], R)
+        assert np.array_equal(p, pos[lo:hi]) and np.array_equal(r, rot[lo:hi])

@@ -38,6 +38,7 @@ from scipy.linalg import lapack
 
 from toas_planner import tolerances
 from toas_planner.kinematics.robot import default_tool_rotation
+from toas_planner.path.arc_length import ArcLengthPath
 from toas_planner.scurve.tables import HAVE_NUMBA
 
 if TYPE_CHECKING:
@@ -417,6 +418,11 @@ class TrackState:
         (N,) Newton steps taken up to and including each sample.
     done : int
         Number of samples computed (all of them unless the run failed).
+    path : object, optional
+        The path the run tracked (compared by identity): a later run on the
+        same :class:`~toas_planner.path.arc_length.ArcLengthPath` takes the
+        path samples at arc lengths this run had from ``inputs``
+        (:func:`rows_by_value`).
     """
 
     key: tuple
@@ -428,6 +434,7 @@ class TrackState:
     residual: np.ndarray
     iterations: np.ndarray
     done: int
+    path: object = None
 
     def common_prefix(self, key: tuple, s: np.ndarray, inputs: np.ndarray) -> int:
         """Return how many leading samples a run with these inputs shares with this one."""
@@ -439,6 +446,68 @@ class TrackState:
         differs |= np.any(inputs[:m].view(np.int64) != self.inputs[:m].view(np.int64), axis=1)
         first = np.flatnonzero(differs)
         return int(first[0]) if first.size else m
+
+
+def rows_by_value(s: np.ndarray, known_s: Optional[np.ndarray], known_rows: Optional[np.ndarray],
+                  evaluate: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+    """Return ``evaluate(s)``, its rows at arc lengths already evaluated copied from earlier.
+
+    For a pointwise ``evaluate`` (each row depends on its own ``s[k]``
+    only, bit for bit, whatever else the call holds: an
+    :class:`~toas_planner.path.arc_length.ArcLengthPath`'s evaluations) the
+    result equals ``evaluate(s)`` bit for bit; only the arc lengths whose
+    bits are not in ``known_s`` are evaluated (the refinements of
+    :meth:`JointPath.from_path <toas_planner.kinematics.joint_path.JointPath.from_path>`
+    add a few nodes to thousands).
+
+    Parameters
+    ----------
+    s : numpy.ndarray
+        (N,) arc lengths (m).
+    known_s : numpy.ndarray or None
+        (K,) strictly increasing arc lengths evaluated before (m); None:
+        none.
+    known_rows : numpy.ndarray or None
+        (K, d) ``evaluate(known_s)``.
+    evaluate : callable
+        ``evaluate(x) -> (len(x), d)``, pointwise.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, d).
+    """
+    if known_s is None or known_rows is None or known_s.size == 0:
+        return evaluate(s)
+    idx = np.minimum(np.searchsorted(known_s, s), known_s.size - 1)
+    # Bit patterns, not values: -0.0 and 0.0 are evaluated apart.
+    found = known_s[idx].view(np.int64) == s.view(np.int64)
+    if found.all():
+        return known_rows[idx].copy()
+    rows = np.empty((s.size,) + known_rows.shape[1:])
+    rows[found] = known_rows[idx[found]]
+    rows[~found] = evaluate(s[~found])
+    return rows
+
+
+def _path_inputs(path: ArcLengthCurve, s: np.ndarray,
+                 resume: Optional[TrackState]) -> np.ndarray:
+    """Return (N, 9) position (m), tangent and curvature (1/m) of ``path`` at ``s``.
+
+    From an earlier run's inputs where ``resume`` tracked the same
+    :class:`~toas_planner.path.arc_length.ArcLengthPath` (pointwise; the same
+    numbers, see :func:`rows_by_value`).
+    """
+    def evaluate(x: np.ndarray) -> np.ndarray:
+        # One arc-length inversion for the three orders where the path offers it
+        # (ArcLengthPath.path_orders: the same numbers as three path() calls).
+        orders = getattr(path, "path_orders", None)
+        p0, p1, p2 = orders(x) if orders is not None else (path.path(x, k) for k in range(3))
+        return np.concatenate([np.asarray(p, dtype=float).reshape(-1, 3)
+                               for p in (p0, p1, p2)], axis=1)
+    if resume is None or resume.path is not path or not isinstance(path, ArcLengthPath):
+        return evaluate(s)
+    return rows_by_value(s, resume.s, resume.inputs, evaluate)
 
 
 def track_path(robot: "RobotModel", path: ArcLengthCurve, s: ArrayLike,
@@ -548,15 +617,12 @@ def track_path_resumable(robot: "RobotModel", path: ArcLengthCurve, s: ArrayLike
     q_start = robot.check_configuration(q_start, "q_start")
     kin = _Kinematics(robot, R_target, limits, options)
 
-    # One arc-length inversion for the three orders where the path offers it
-    # (ArcLengthPath.path_orders: the same numbers as three path() calls).
-    orders = getattr(path, "path_orders", None)
-    p0, p1, p2 = orders(s) if orders is not None else (path.path(s, k) for k in range(3))
-    positions = np.asarray(p0, dtype=float).reshape(-1, 3)
+    inputs = _path_inputs(path, s, resume)
+    positions = np.ascontiguousarray(inputs[:, :3])
     xi = np.zeros((s.size, 6))
     xi_s = np.zeros((s.size, 6))
-    xi[:, :3] = np.asarray(p1, dtype=float).reshape(-1, 3)
-    xi_s[:, :3] = np.asarray(p2, dtype=float).reshape(-1, 3)
+    xi[:, :3] = inputs[:, 3:6]
+    xi_s[:, :3] = inputs[:, 6:]
     if not (np.all(np.isfinite(positions)) and np.all(np.isfinite(xi))
             and np.all(np.isfinite(xi_s))):
         raise ValueError("path returned non-finite values for the given s")
@@ -567,7 +633,6 @@ def track_path_resumable(robot: "RobotModel", path: ArcLengthCurve, s: ArrayLike
     ddq_out = np.empty((n, 9))
     res_out = np.empty(n)
     iters_out = np.zeros(n, dtype=np.int64)
-    inputs = np.concatenate([positions, xi[:, :3], xi_s[:, :3]], axis=1)
     shared = 0 if resume is None else resume.common_prefix(key, s, inputs)
     tol = options.tolerance
     max_corr = options.max_corrector_iterations
@@ -596,7 +661,8 @@ def track_path_resumable(robot: "RobotModel", path: ArcLengthCurve, s: ArrayLike
                         f"({kin.lower[i]:.6f}, {kin.upper[i]:.6f})")
 
     def state(done: int) -> TrackState:
-        return TrackState(key, s, inputs, q_out, dq_out, ddq_out, res_out, iters_out, done)
+        return TrackState(key, s, inputs, q_out, dq_out, ddq_out, res_out, iters_out, done,
+                          path)
 
     def _failure(k: int, status: ClikStatus, residual: float,
                  message: str) -> Tuple[ClikResult, TrackState]:

@@ -23,8 +23,9 @@ from numpy.typing import ArrayLike
 from toas_planner import tolerances
 from toas_planner.kinematics.clik import (ArcLengthCurve, ClikOptions, ClikOutcome, ClikResult,
                                           ClikStatus, TrackState, increasing_steps,
-                                          track_path_resumable)
+                                          rows_by_value, track_path_resumable)
 from toas_planner.kinematics.robot import default_tool_rotation
+from toas_planner.path.arc_length import ArcLengthPath
 from toas_planner.scurve.tables import HAVE_NUMBA
 
 if TYPE_CHECKING:
@@ -218,6 +219,10 @@ class JointPath:
         R = default_tool_rotation() if R_target is None else np.asarray(R_target, dtype=float)
         data = robot.make_data()
         state: Optional[TrackState] = None
+        # The previous pass's nodes, midpoints, their targets and errors:
+        # refinements add a few nodes to thousands and re-track from the
+        # first, so most of them are the same (see _MidpointErrors).
+        previous = _MidpointErrors(path)
         while True:
             # Each refinement re-tracks from the first node it added: the
             # samples before it are the previous run's (bit for bit the same).
@@ -236,7 +241,7 @@ class JointPath:
                 return JointPathResult(clik.status, None, clik, clik.message)
             joint_path = cls.from_clik(clik)
             mid = 0.5 * (s[:-1] + s[1:])
-            pos_err, rot_err = task_errors(robot, data, joint_path.q(mid), path.path(mid, 0), R)
+            pos_err, rot_err = previous.errors(robot, data, joint_path, mid, R)
             bad = np.flatnonzero((pos_err > refine_tol) | (rot_err > refine_tol))
             if bad.size == 0:
                 return JointPathResult(ClikStatus.SUCCESS, joint_path, clik,
@@ -344,6 +349,86 @@ class JointPath:
             out *= sigma
             out += coef[:, j]
         return out[0] if scalar else out
+
+
+class _MidpointErrors:
+    """The midpoint task errors of :meth:`JointPath.from_path`'s passes, each from the last.
+
+    ``errors(...)`` of a pass equals, bit for bit,
+    ``task_errors(robot, data, joint_path.q(mid), path.path(mid, 0), R)``
+    (tested): the targets ``path.path(mid, 0)`` of midpoints the previous
+    pass had are its own (an
+    :class:`~toas_planner.path.arc_length.ArcLengthPath` evaluates every
+    point on its own, :func:`~toas_planner.kinematics.clik.rows_by_value`),
+    and the errors of the leading intervals whose both nodes are the
+    previous pass's, bit for bit (a re-track copies the samples before the
+    first new node), are the previous errors: FK of the same configuration
+    against the same target, one sample at a time.
+    """
+
+    def __init__(self, path: ArcLengthCurve) -> None:
+        """Start without a previous pass along ``path``."""
+        self._path = path
+        self._reuse = isinstance(path, ArcLengthPath)
+        self._joint_path: Optional[JointPath] = None
+        self._mid: Optional[np.ndarray] = None
+        self._targets: Optional[np.ndarray] = None
+        self._pos: Optional[np.ndarray] = None
+        self._rot: Optional[np.ndarray] = None
+
+    def errors(self, robot: "RobotModel", data: "RobotData", joint_path: JointPath,
+               mid: np.ndarray, R_target: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+        """Return :func:`task_errors` of ``joint_path`` at the midpoints ``mid`` (m).
+
+        Parameters
+        ----------
+        robot, data
+            As :func:`task_errors`.
+        joint_path : JointPath
+            This pass's joint path.
+        mid : numpy.ndarray
+            (N - 1,) the midpoints of its node intervals (m).
+        R_target : numpy.ndarray
+            (3, 3) target tool orientation.
+
+        Returns
+        -------
+        position_error, orientation_error : numpy.ndarray
+            (N - 1,) as :func:`task_errors`.
+        """
+        def positions(x: np.ndarray) -> np.ndarray:
+            return np.asarray(self._path.path(x, 0), dtype=float).reshape(-1, 3)
+        if not self._reuse:
+            targets = positions(mid)
+            keep = 0
+        else:
+            targets = rows_by_value(mid, self._mid, self._targets, positions)
+            keep = self._shared_intervals(joint_path)
+        pos_err = np.empty(mid.size)
+        rot_err = np.empty(mid.size)
+        if keep:
+            assert self._pos is not None and self._rot is not None  # kept from a pass
+            pos_err[:keep], rot_err[:keep] = self._pos[:keep], self._rot[:keep]
+        if keep < mid.size:
+            pos_err[keep:], rot_err[keep:] = task_errors(
+                robot, data, joint_path.q(mid[keep:]), targets[keep:], R_target)
+        self._joint_path, self._mid, self._targets = joint_path, mid, targets
+        self._pos, self._rot = pos_err, rot_err
+        return pos_err, rot_err
+
+    def _shared_intervals(self, joint_path: JointPath) -> int:
+        """Return how many leading intervals have both nodes the previous pass's, bit for bit."""
+        old = self._joint_path
+        if old is None:
+            return 0
+        m = min(old.s_nodes.size, joint_path.s_nodes.size)
+        differs = old.s_nodes[:m].view(np.int64) != joint_path.s_nodes[:m].view(np.int64)
+        for a, b in ((old._q, joint_path._q), (old._dq, joint_path._dq),
+                     (old._ddq, joint_path._ddq)):
+            differs |= np.any(a[:m].view(np.int64) != b[:m].view(np.int64), axis=1)
+        first = np.flatnonzero(differs)
+        same_nodes = int(first[0]) if first.size else m
+        return max(0, same_nodes - 1)
 
 
 @dataclass(frozen=True, eq=False)

@@ -53,13 +53,14 @@ def warm_up() -> None:
         return
     from toas_planner.kinematics import compiled as joint_path_loops
     from toas_planner.kinematics import compiled_clik
-    from toas_planner.planner import compiled_verify
+    from toas_planner.planner import compiled_setup, compiled_verify
     from toas_planner.scurve import compiled
 
     compiled.warm_up()
     joint_path_loops.warm_up()
     compiled_clik.warm_up()
     compiled_verify.warm_up()
+    compiled_setup.warm_up()
 
 
 #: Default spacing of the tabulation grid (m).

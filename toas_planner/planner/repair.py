@@ -195,17 +195,66 @@ def window_min(s: np.ndarray, v: np.ndarray, x: float, w: float, ordered: bool) 
     return float(window.min()) if window.size else np.inf
 
 
+#: Most samples :func:`window_mins` gathers at once (windows times the widest).
+_WINDOW_GATHER = 1 << 20
+
+
+def window_mins(s: np.ndarray, v: np.ndarray, x: np.ndarray, w: float) -> np.ndarray:
+    """Return :func:`window_min` of every ``x``, in one pass over a sorted grid.
+
+    Equal to ``[window_min(s, v, xi, w, bisectable(s)) for xi in x]`` (tested):
+    on a non-decreasing grid without NaN the window of ``x - w <= s <= x + w``
+    is the same samples by bisection as by the mask, and a minimum is
+    exact whatever the order; any other grid takes :func:`window_min` per
+    point.
+
+    Parameters
+    ----------
+    s, v : numpy.ndarray
+        (N,) grid (m) and values (m/s).
+    x : numpy.ndarray
+        (K,) window centres (m).
+    w : float
+        Half-width of the windows (m).
+
+    Returns
+    -------
+    numpy.ndarray
+        (K,) the minima (m/s), inf where a window holds no sample.
+    """
+    x = np.asarray(x, dtype=float)
+    sorted_grid = s.size > 0 and bool(np.all(s[1:] >= s[:-1]))
+    if not sorted_grid or not np.all(x == x):
+        ordered = bisectable(s)
+        return np.array([window_min(s, v, float(xi), w, ordered) for xi in x])
+    lo = np.searchsorted(s, x - w, side="left")
+    hi = np.maximum(lo, np.searchsorted(s, x + w, side="right"))
+    width = int(np.max(hi - lo, initial=0))
+    if width * x.size > _WINDOW_GATHER:
+        return np.array([float(v[a:c].min()) if c > a else np.inf for a, c in zip(lo, hi)])
+    idx = lo[:, None] + np.arange(width)[None, :]
+    inside = idx < hi[:, None]
+    gathered = np.where(inside, v[np.minimum(idx, s.size - 1)], np.inf)
+    return gathered.min(axis=1, initial=np.inf)
+
+
 def _boundary_requests(problem: ScheduleProblem, v_lim: np.ndarray) -> np.ndarray:
-    """Return (M+1,) the requested boundary speeds under the limit ``v_lim`` (m/s)."""
+    """Return (M+1,) the requested boundary speeds under the limit ``v_lim`` (m/s).
+
+    Per interior boundary ``scale * min(v_lim there, window_min around it)``,
+    formed for all of them at once (the same numbers: ``np.interp`` of each
+    point is the scalar one's, :func:`window_mins` the minima of
+    :func:`window_min`, and ``where(b < a, b, a)`` is Python's ``min(a, b)``).
+    """
     s = problem.vlc.s
     b = problem.boundaries_s
     req = np.empty(b.size)
     req[0], req[-1] = problem.v_start, problem.v_end
-    w = problem.boundary_window_m
-    ordered = bisectable(s)
-    for i in range(1, b.size - 1):
-        req[i] = problem.boundary_scale * min(float(np.interp(b[i], s, v_lim)),
-                                              window_min(s, v_lim, b[i], w, ordered))
+    inner = np.asarray(b[1:-1], dtype=float)
+    if inner.size:
+        at = np.interp(inner, s, v_lim)
+        low = window_mins(s, v_lim, inner, problem.boundary_window_m)
+        req[1:-1] = problem.boundary_scale * np.where(low < at, low, at)
     return req if problem.boundary_caps is None else np.minimum(req, problem.boundary_caps)
 
 

@@ -19,6 +19,7 @@ from scipy.ndimage import gaussian_filter1d
 from scipy.signal import find_peaks
 
 from toas_planner.planner.boundary_scan import _speed_change_distance_float
+from toas_planner.scurve.tables import HAVE_NUMBA
 
 #: Grid size above which the windows of a sorted grid (:func:`open_window`,
 #: :func:`closed_window`, and :func:`toas_planner.planner.repair.window_min`)
@@ -322,6 +323,19 @@ def subdivide(s: np.ndarray, v_lim: np.ndarray, boundaries_s: np.ndarray, ratio:
     boundaries_s = np.asarray(boundaries_s, dtype=float)
     if not (ratio > 0.0 and a_max > 0.0 and j_max > 0.0):
         raise ValueError(f"ratio, a_max and j_max must be > 0, got {ratio}, {a_max}, {j_max}")
+    if (HAVE_NUMBA and s.size and v_lim.shape == s.shape and bool(np.all(s[1:] >= s[:-1]))
+            and bool(np.all(boundaries_s == boundaries_s))):
+        from toas_planner.planner import compiled_setup
+
+        # The walk below, compiled (bit for bit; 0.2 s of the suite's plans
+        # in Python): on a sorted grid the open windows are bisected.
+        return compiled_setup.subdivide(s, v_lim, boundaries_s, ratio, a_max, j_max)
+    return _subdivide_python(s, v_lim, boundaries_s, ratio, a_max, j_max)
+
+
+def _subdivide_python(s: np.ndarray, v_lim: np.ndarray, boundaries_s: np.ndarray, ratio: float,
+                      a_max: float, j_max: float) -> np.ndarray:
+    """:func:`subdivide` in Python: the reference of the compiled walk."""
     out = [float(boundaries_s[0])]
     # Python floats (the same values and operations as numpy scalars).
     s_list, v_list = s.tolist(), v_lim.tolist()

@@ -469,7 +469,9 @@ class ToasScheduler(ToasPaperScheduler):
         """
         t0 = time.perf_counter()
         critical, _ = ToasPaperScheduler.boundaries(self, problem)
-        boundaries, caps = self.boundaries(problem)
+        # The critical points once (segmenting the VLC again for the split
+        # boundaries was ~1 % of a plan's CPU).
+        boundaries, caps = self.split_boundaries(problem, critical)
         t1 = time.perf_counter()
         # One tabulated constraint for every schedule: it depends on the
         # problem only, and building it was ~0.2 s of a diamond plan.
@@ -518,9 +520,28 @@ class ToasScheduler(ToasPaperScheduler):
         falling limit (the searches failed, and the back-off lost more than
         the split won).
         """
+        critical, _ = super().boundaries(problem)
+        return self.split_boundaries(problem, critical)
+
+    def split_boundaries(self, problem: SchedulingProblem,
+                         critical: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return :meth:`boundaries` from the paper's boundaries ``critical`` (m).
+
+        Parameters
+        ----------
+        problem : SchedulingProblem
+        critical : numpy.ndarray
+            (M+1,) the VLC's critical points,
+            ``ToasPaperScheduler.boundaries(self, problem)[0]`` (m).
+
+        Returns
+        -------
+        boundaries_s, caps : numpy.ndarray
+            (M'+1,) the boundaries (m) and the caps of their speeds (m/s,
+            inf where none), as :meth:`boundaries` returns them.
+        """
         ee = problem.ee_limits
         vlc = problem.vlc
-        critical, _ = super().boundaries(problem)
         b = subdivide(vlc.s, vlc.v_lim, critical, SUBDIVIDE_RATIO, ee.a_max, ee.j_max)
         b = split_at_dips(vlc.s, vlc.v_lim, b, DIP_SPLIT_GAIN, SUBDIVIDE_RATIO)
         b = _drop_envelope_bound(b, critical, vlc.s, vlc.v_lim, problem.v_start, problem.v_end,

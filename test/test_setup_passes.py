@@ -1,0 +1,148 @@
+"""Set-up passes of a TOAS plan formed at once: the same numbers as the loops they replace."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from toas_planner.planner import repair
+from toas_planner.planner.segmentation import bisectable
+
+
+def _reference_requests(problem, v_lim):
+    """_boundary_requests as one loop over the boundaries (its earlier form)."""
+    s, b = problem.vlc.s, problem.boundaries_s
+    req = np.empty(b.size)
+    req[0], req[-1] = problem.v_start, problem.v_end
+    ordered = bisectable(s)
+    for i in range(1, b.size - 1):
+        req[i] = problem.boundary_scale * min(
+            float(np.interp(b[i], s, v_lim)),
+            repair.window_min(s, v_lim, b[i], problem.boundary_window_m, ordered))
+    return req if problem.boundary_caps is None else np.minimum(req, problem.boundary_caps)
+
+
+def _grid(rng, n):
+    s = np.union1d(np.linspace(0.0, 1.0, n), np.sort(rng.uniform(0.0, 1.0, n // 3)))
+    v = 0.05 + 0.3 * np.abs(np.sin(7.0 * s + rng.uniform(0, 3))) + rng.uniform(0, 0.01, s.size)
+    return s, v
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("n", [40, 2000, 9000])
+def test_window_mins_equal_window_min_per_point(seed, n):
+    rng = np.random.default_rng(seed)
+    s, v = _grid(rng, n)
+    x = np.concatenate([rng.uniform(-0.01, 1.01, 50), s[rng.choice(s.size, 20)], [0.0, 1.0]])
+    for w in (0.0, 1e-4, 3e-3, 0.2):
+        got = repair.window_mins(s, v, x, w)
+        ref = [repair.window_min(s, v, xi, w, bisectable(s)) for xi in x]
+        assert np.array_equal(got, np.array(ref))
+    # An unsorted grid and a NaN centre take the per-point function.
+    shuffled = rng.permutation(s.size)
+    got = repair.window_mins(s[shuffled], v[shuffled], x, 3e-3)
+    assert np.array_equal(got, [repair.window_min(s[shuffled], v[shuffled], xi, 3e-3, False)
+                                for xi in x])
+    with_nan = np.append(x, np.nan)
+    assert np.array_equal(repair.window_mins(s, v, with_nan, 3e-3)[:-1],
+                          repair.window_mins(s, v, x, 3e-3))
+    assert repair.window_mins(s, v, with_nan, 3e-3)[-1] == np.inf
+
+
+def test_window_mins_of_wide_windows_loop_over_slices(monkeypatch):
+    rng = np.random.default_rng(4)
+    s, v = _grid(rng, 3000)
+    x = rng.uniform(0.0, 1.0, 30)
+    full = repair.window_mins(s, v, x, 0.05)
+    monkeypatch.setattr(repair, "_WINDOW_GATHER", 10)
+    assert np.array_equal(repair.window_mins(s, v, x, 0.05), full)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_boundary_requests_equal_the_loop(seed):
+    rng = np.random.default_rng(100 + seed)
+    s, v = _grid(rng, int(rng.choice([300, 5000, 12000])))
+    b = np.concatenate([[0.0], np.sort(rng.uniform(0.0, 1.0, int(rng.integers(0, 60)))),
+                        [1.0]])
+    caps = None if seed % 2 else np.where(rng.uniform(size=b.size) < 0.3, 0.1, np.inf)
+    problem = SimpleNamespace(vlc=SimpleNamespace(s=s), boundaries_s=b, v_start=0.0,
+                              v_end=0.01 * seed, boundary_window_m=3e-3,
+                              boundary_scale=0.98, boundary_caps=caps)
+    for v_lim in (v, np.minimum(v, rng.uniform(0.04, 0.4, v.size))):
+        assert np.array_equal(repair._boundary_requests(problem, v_lim),
+                              _reference_requests(problem, v_lim))
+
+
+def _vlc_like(rng, n):
+    s = np.cumsum(rng.uniform(1e-4, 1e-3, n))
+    s -= s[0]
+    v = 0.02 + np.abs(np.cumsum(rng.normal(0.0, 0.004, n))) + rng.uniform(0, 1e-3, n)
+    v[rng.choice(n, n // 50)] *= rng.uniform(0.2, 0.9, n // 50)  # narrow dips
+    return s, v
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_compiled_subdivide_equals_the_python_walk(seed):
+    from toas_planner.planner import segmentation
+    from toas_planner.scurve.tables import HAVE_NUMBA
+
+    if not HAVE_NUMBA:
+        pytest.skip("numba is not installed")
+    rng = np.random.default_rng(200 + seed)
+    s, v = _vlc_like(rng, [50, 3000, 15000][seed % 3])
+    inner = np.sort(rng.choice(s[1:-1], int(rng.integers(0, 12)), replace=False))
+    for bounds in (np.array([s[0], s[-1]]), np.concatenate([[s[0]], inner, [s[-1]]]),
+                   np.concatenate([[s[0]], 0.5 * (inner + np.roll(inner, -1))[:-1], [s[-1]]])):
+        for ratio, a_max, j_max in ((0.1, 1.0, 10.0), (0.03, 0.3, 2.0), (0.5, 5.0, 100.0)):
+            got = segmentation.subdivide(s, v, bounds, ratio, a_max, j_max)
+            ref = segmentation._subdivide_python(s, v, bounds, ratio, a_max, j_max)
+            assert got.dtype == ref.dtype and np.array_equal(got, ref)
+    # An unsorted grid (or a NaN boundary) takes the Python walk.
+    swapped = s.copy()
+    swapped[[3, 4]] = swapped[[4, 3]]
+    assert np.array_equal(segmentation.subdivide(swapped, v, np.array([s[0], s[-1]]), 0.1, 1, 10),
+                          segmentation._subdivide_python(swapped, v, np.array([s[0], s[-1]]),
+                                                         0.1, 1, 10))
+
+
+def test_compiled_subdivide_on_the_suites_limits():
+    from toas_planner.path.library import load_curve
+    from toas_planner.path.suite import generate_suite
+    from toas_planner.planner import segmentation
+    from toas_planner.planner.api import PlanRequest, plan
+
+    suite = {p.name: p for p in generate_suite(seed=20261214)}
+    cases = [(load_curve("diamond"), "simulation")] + [
+        (suite[n].curve, suite[n].limits) for n in ("random_08", "circle_02", "line_01")]
+    for curve, limits in cases:
+        result = plan(PlanRequest(curve=curve, limits=limits, method="tss"))
+        s, v = result.diagnostics.vlc_s, result.diagnostics.vlc_v
+        critical = segmentation.segment(s, v).boundaries_s
+        for ratio in (0.1, 0.05):
+            assert np.array_equal(segmentation.subdivide(s, v, critical, ratio, 1.0, 10.0),
+                                  segmentation._subdivide_python(s, v, critical, ratio, 1.0,
+                                                                 10.0))
+
+
+def test_split_boundaries_are_the_boundaries(monkeypatch):
+    # schedule() segments the VLC once and splits from those critical points.
+    from toas_planner.path.suite import suite_path
+    from toas_planner.planner.api import PlanRequest, plan
+    from toas_planner.planner.toas import ToasPaperScheduler, ToasScheduler
+
+    seen = []
+    schedule = ToasScheduler.schedule
+
+    def recording(self, problem):
+        seen.append(problem)
+        return schedule(self, problem)
+    monkeypatch.setattr(ToasScheduler, "schedule", recording)
+    case = suite_path("random_14")
+    assert plan(PlanRequest(curve=case.curve, method="toas", limits=case.limits)).ok
+    monkeypatch.undo()
+    toas = ToasScheduler()
+    critical, _ = ToasPaperScheduler.boundaries(toas, seen[0])
+    b, caps = toas.boundaries(seen[0])
+    b2, caps2 = toas.split_boundaries(seen[0], critical)
+    assert b.size > critical.size
+    assert np.array_equal(b, b2) and np.array_equal(caps, caps2)
