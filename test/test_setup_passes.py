@@ -146,3 +146,66 @@ def test_split_boundaries_are_the_boundaries(monkeypatch):
     b2, caps2 = toas.split_boundaries(seen[0], critical)
     assert b.size > critical.size
     assert np.array_equal(b, b2) and np.array_equal(caps, caps2)
+
+
+@pytest.fixture(scope="module")
+def joint_path_and_limits():
+    from toas_planner.kinematics.joint_limits import load_joint_limits
+    from toas_planner.kinematics.joint_path import JointPath
+    from toas_planner.kinematics.robot import RobotModel
+    from toas_planner.path.arc_length import ArcLengthPath
+    from toas_planner.path.library import load_curve
+
+    robot = RobotModel.from_urdf()
+    path = ArcLengthPath(load_curve("diamond"))
+    result = JointPath.from_path(robot, path, spacing=1e-3)
+    assert result.ok
+    return result.joint_path, load_joint_limits("simulation", robot)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_compiled_rows_fit_equals_the_joint_ratios(joint_path_and_limits, seed):
+    jp, limits = joint_path_and_limits
+    fit = repair.joint_rows_fit(jp, limits)
+    if fit is None:
+        pytest.skip("numba is not installed")
+    ratio = repair.joint_ratio(jp, limits)
+    rng = np.random.default_rng(300 + seed)
+    rows, k = 15, 64
+    s = rng.uniform(-0.01, jp.s_nodes[-1] + 0.01, (rows, k))  # clipped at both ends
+    sd = rng.uniform(0.0, 0.3, (rows, k)) * rng.uniform(0.0, 1.0, (rows, 1))
+    sdd = rng.normal(0.0, 1.0, (rows, k)) * rng.uniform(0.0, 1.0, (rows, 1))
+    r = ratio(s.ravel(), sd.ravel(), sdd.ravel()).reshape(rows, k)
+    for limit in (0.5, 0.98, float(np.median(r.max(axis=1))), float(r.max())):
+        ref = np.all(r <= limit, axis=1)
+        assert np.array_equal(fit(s, sd, sdd, limit), ref)
+    # A NaN takes the numpy ratios: a NaN speed fails its row, a NaN arc
+    # length is refused by the joint path.
+    sd[3, 5] = np.nan
+    r = ratio(s.ravel(), sd.ravel(), sdd.ravel()).reshape(rows, k)
+    ref = np.all(r <= float(np.nanmax(r)), axis=1)
+    assert not ref[3] and np.array_equal(fit(s, sd, sdd, float(np.nanmax(r))), ref)
+    s[2, 0] = np.nan
+    with pytest.raises(ValueError):
+        fit(s, sd, sdd, 0.98)
+
+
+def test_approach_speed_with_the_compiled_rows_fit_is_the_same(joint_path_and_limits):
+    from toas_planner.planner.boundary_scan import approach_speed
+
+    jp, limits = joint_path_and_limits
+    fit = repair.joint_rows_fit(jp, limits)
+    if fit is None:
+        pytest.skip("numba is not installed")
+    ratio = repair.joint_ratio(jp, limits)
+    rng = np.random.default_rng(8)
+    raised = 0
+    for _ in range(40):
+        s_end = float(rng.uniform(0.05, jp.s_nodes[-1]))
+        args = (s_end, float(rng.choice([0.0, rng.uniform(0.0, 0.05)])),
+                float(rng.uniform(0.005, 0.05)), float(rng.uniform(0.3, 3.0)),
+                float(rng.uniform(2.0, 60.0)), ratio, 0.98)
+        got = approach_speed(*args, rows_fit=fit)
+        assert got == approach_speed(*args)
+        raised += got > args[1]
+    assert raised > 10

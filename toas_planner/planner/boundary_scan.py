@@ -15,9 +15,11 @@ to what can still be decelerated to the next one within the segment, a forward
 scan lowers it to what can be reached from the previous one.
 """
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -297,6 +299,17 @@ _APPROACH_SAMPLES = (24, 16, 24)
 _APPROACH_STEPS = 12
 
 
+@functools.lru_cache(maxsize=8)
+def _unit_grids(samples: tuple[int, ...]) -> tuple[np.ndarray, ...]:
+    """Return ``np.linspace(0, 1, k)[None, :]`` per ``k`` of ``samples``, read-only (formed once)."""
+    grids = []
+    for k in samples:
+        grid = np.linspace(0.0, 1.0, k)[None, :]
+        grid.setflags(write=False)
+        grids.append(grid)
+    return tuple(grids)
+
+
 def braking_block(v0: ArrayLike, v1: float, a_max: ArrayLike, j_max: ArrayLike,
                   samples: tuple[int, int, int] = _APPROACH_SAMPLES
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -330,7 +343,7 @@ def braking_block(v0: ArrayLike, v1: float, a_max: ArrayLike, j_max: ArrayLike,
     a_pk = np.where(dv > a_max ** 2 / j_max, a_max, np.sqrt(dv * j_max))
     t_ramp = (a_pk / j_max)[:, None]
     t_flat = np.where(a_pk > 0.0, dv / np.maximum(a_pk, 1e-300) - t_ramp[:, 0], 0.0)
-    u = [np.linspace(0.0, 1.0, k)[None, :] for k in samples]
+    u = _unit_grids(tuple(samples))
     t1, t2, t3 = t_ramp * u[0], np.maximum(t_flat, 0.0)[:, None] * u[1], t_ramp * u[2]
     v0c, a_c, j_c = v0[:, None], a_pk[:, None], j_max[:, None]
     x1 = v0c * t1 - j_c * t1 ** 3 / 6.0
@@ -349,7 +362,9 @@ def braking_block(v0: ArrayLike, v1: float, a_max: ArrayLike, j_max: ArrayLike,
 
 def approach_speed(s_end: float, v_end: float, length: float, a_max: float, j_max: float,
                    ratio: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
-                   limit: float = 1.0) -> float:
+                   limit: float = 1.0,
+                   rows_fit: Optional[Callable[[np.ndarray, np.ndarray, np.ndarray, float],
+                                               np.ndarray]] = None) -> float:
     """Return the highest speed from which one braking block reaches ``v_end`` at ``s_end``.
 
     The boundary scans give a segment the end-effector deceleration; near
@@ -381,6 +396,11 @@ def approach_speed(s_end: float, v_end: float, length: float, a_max: float, j_ma
         :func:`toas_planner.planner.repair.joint_ratio`.
     limit : float, optional
         Largest admissible ratio (<= 1: the searches' own margin).
+    rows_fit : callable, optional
+        ``rows_fit(s, sd, sdd, limit) -> (R,)`` bool of (R, K) samples, equal
+        to ``np.all(ratio(...).reshape(R, K) <= limit, axis=1)``
+        (:func:`toas_planner.planner.repair.joint_rows_fit`, compiled);
+        default: that expression.
 
     Returns
     -------
@@ -394,7 +414,10 @@ def approach_speed(s_end: float, v_end: float, length: float, a_max: float, j_ma
 
     def fits(v0: np.ndarray, rows: slice | np.ndarray = slice(None)) -> np.ndarray:
         x, v, acc = braking_block(v0, v_end, a[rows], j[rows])
-        r = ratio((s_end - x[:, -1:] + x).ravel(), v.ravel(), acc.ravel())
+        s = s_end - x[:, -1:] + x
+        if rows_fit is not None:
+            return rows_fit(s, v, acc, limit)
+        r = ratio(s.ravel(), v.ravel(), acc.ravel())
         return np.all(r.reshape(x.shape) <= limit, axis=1)
 
     ok = fits(hi)

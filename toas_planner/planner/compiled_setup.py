@@ -1,4 +1,4 @@
-"""Compiled (numba) set-up passes of a TOAS plan over the velocity-limit curve.
+"""Compiled (numba) set-up passes of a TOAS plan.
 
 :func:`toas_planner.planner.segmentation.subdivide` walks every sample of
 the VLC in Python (6 600-20 700 samples on the suite's long paths, once per
@@ -7,7 +7,11 @@ floating-point operations in the same order (the comparisons, ``min`` and
 ``max`` as Python takes them, the jerk-limited distance of
 :func:`toas_planner.planner.boundary_scan.speed_change_distance` with
 ``a_max ** 2 / j_max`` and ``a_max / j_max`` formed by the caller as
-Python forms them), so its boundaries are equal bit for bit (tested).
+Python forms them), so its boundaries are equal bit for bit (tested). :func:`rows_within_loop`
+is the joint-limit check of the braking blocks of
+:func:`toas_planner.planner.boundary_scan.approach_speed` (up to 15 x 64
+samples, ~14 times per call; a tenth of a plan of a path with many pieces,
+the suite's long_01), without the (K, n) arrays between its steps.
 
 numba is a pinned dependency; import this module only where it is installed
 (:data:`toas_planner.scurve.tables.HAVE_NUMBA`). It calls only the jitted
@@ -118,10 +122,114 @@ def subdivide(s: np.ndarray, v_lim: np.ndarray, boundaries_s: np.ndarray, ratio:
     return out[:n].copy()
 
 
+
+
+@_jit
+def _first_node_above(nodes: np.ndarray, x: float, guess: int) -> int:  # pragma: no cover
+    """Return the index of the first node > ``x`` (numpy's ``searchsorted(side="right")``).
+
+    :func:`toas_planner.kinematics.compiled._first_node_above`, written out
+    here (a compiled loop calls only the jitted functions of its own file):
+    ``guess`` and the node after it are checked first, else the index is
+    bisected; the index is the same either way.
+    """
+    m = nodes.shape[0]
+    if (guess == 0 or nodes[guess - 1] <= x) and (guess == m or nodes[guess] > x):
+        return guess
+    if guess < m and nodes[guess] <= x and (guess + 1 == m or nodes[guess + 1] > x):
+        return guess + 1
+    lo, hi = 0, m
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if nodes[mid] <= x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@_jit
+def rows_within_loop(nodes: np.ndarray, coefs1: np.ndarray, coefs2: np.ndarray, s_lo: float,
+                     s_hi: float, s: np.ndarray, sd: np.ndarray, sdd: np.ndarray,
+                     qd_lim: np.ndarray, qdd_lim: np.ndarray, limit: float,
+                     out: np.ndarray) -> None:  # pragma: no cover - compiled
+    """Set ``out[r]``: every sample of row ``r`` within ``limit`` of the joint limits.
+
+    The joint ratios of :func:`toas_planner.planner.repair.joint_ratio`
+    (``|q' sd| / qd_lim`` and ``|q' sdd + q'' sd^2| / qdd_lim`` per joint,
+    ``s`` clipped to ``[s_lo, s_hi]``, q' and q'' by Horner's scheme as
+    :func:`toas_planner.kinematics.compiled.horner_loop` evaluates them: the
+    same operations in the same order), a row stopping at its first sample
+    and joint not ``<= limit`` (NaN included): ``np.all(ratio <= limit,
+    axis=1)`` of the (R, K) ratios.
+
+    Parameters
+    ----------
+    nodes : numpy.ndarray
+        (M,) the joint path's strictly increasing nodes (m).
+    coefs1, coefs2 : numpy.ndarray
+        (M - 1, d, n) power-basis coefficients of q' (rad/m) and q''
+        (rad/m^2) per interval.
+    s_lo, s_hi : float
+        The joint path's first and last node (m).
+    s, sd, sdd : numpy.ndarray
+        (R, K) finite samples: arc length (m), speed (m/s), acceleration (m/s^2).
+    qd_lim, qdd_lim : numpy.ndarray
+        (n,) joint velocity (rad/s) and acceleration (rad/s^2) limits.
+    limit : float
+        Largest admissible ratio.
+    out : numpy.ndarray
+        (R,) bool, filled in place.
+    """
+    m_nodes = nodes.shape[0]
+    d1 = coefs1.shape[1]
+    d2 = coefs2.shape[1]
+    n = coefs1.shape[2]
+    guess = 0
+    for r in range(s.shape[0]):
+        ok = True
+        for k in range(s.shape[1]):
+            x = s[r, k]
+            # np.clip(x, s_lo, s_hi): maximum(minimum(x, s_hi), s_lo).
+            if x > s_hi:
+                x = s_hi
+            if x < s_lo:
+                x = s_lo
+            guess = _first_node_above(nodes, x, guess)
+            i = min(max(guess - 1, 0), m_nodes - 2)
+            sigma = x - nodes[i]
+            v = sd[r, k]
+            acc_path = sdd[r, k]
+            v2 = v * v
+            for c in range(n):
+                q1 = coefs1[i, d1 - 1, c]
+                for j in range(d1 - 2, -1, -1):
+                    q1 = q1 * sigma
+                    q1 = q1 + coefs1[i, j, c]
+                q2 = coefs2[i, d2 - 1, c]
+                for j in range(d2 - 2, -1, -1):
+                    q2 = q2 * sigma
+                    q2 = q2 + coefs2[i, j, c]
+                vel = abs(q1 * v) / qd_lim[c]
+                acc = abs(q1 * acc_path + q2 * v2) / qdd_lim[c]
+                if not (vel <= limit and acc <= limit):
+                    ok = False
+                    break
+            if not ok:
+                break
+        out[r] = ok
+
+
 def warm_up() -> None:
-    """Load (or compile) :func:`subdivide_loop` with the argument types a plan passes."""
+    """Load (or compile) the loops with the argument types a plan passes."""
     grid = readonly_view(np.array([0.0, 0.5, 1.0]))
     ends = readonly_view(np.array([0.0, 1.0]))
     index = np.zeros(1, dtype=np.int64)
     subdivide_loop(grid, grid, ends, ends, index, index, 1.1, 1.0, 10.0, 0.1, 0.1,
                    np.empty(5))
+    nodes = readonly_view(np.array([0.0, 1.0]))
+    coefs = readonly_view(np.zeros((1, 2, 1)))
+    rows = readonly_view(np.zeros((1, 2)))
+    one = readonly_view(np.ones(1))
+    rows_within_loop(nodes, coefs, coefs, 0.0, 1.0, rows, rows, rows, one, one, 1.0,
+                     np.empty(1, dtype=np.bool_))

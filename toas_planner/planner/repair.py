@@ -37,6 +37,7 @@ from typing import TYPE_CHECKING, Callable, Optional
 import numpy as np
 
 from toas_planner import tolerances
+from toas_planner.arrays import readonly_view
 from toas_planner.kinematics.joint_limits import JointLimits
 from toas_planner.kinematics.joint_path import JointPath
 from toas_planner.planner.boundary_raise import raise_boundary_speeds
@@ -50,7 +51,7 @@ from toas_planner.planner.segmentation import bisectable, closed_window, open_wi
 from toas_planner.planner.velocity_limit import VelocityLimitCurve
 from toas_planner.planner.verify import (
     VerificationReport, Violation, limit_ratios, verify_samples)
-from toas_planner.scurve.tables import InterpolatedSpeedLimit
+from toas_planner.scurve.tables import HAVE_NUMBA, InterpolatedSpeedLimit
 
 if TYPE_CHECKING:  # scheduler imports this module
     from toas_planner.planner.scheduler import SegmentPlanner
@@ -479,6 +480,45 @@ def joint_ratio(joint_path: JointPath, limits: JointLimits
     return ratio
 
 
+RowsFit = Callable[[np.ndarray, np.ndarray, np.ndarray, float], np.ndarray]
+
+
+def joint_rows_fit(joint_path: JointPath, limits: JointLimits) -> Optional[RowsFit]:
+    """Return ``fit(s, sd, sdd, limit) -> (R,)``: every sample of a row within the limits.
+
+    ``np.all(joint_ratio(joint_path, limits)(s.ravel(), sd.ravel(),
+    sdd.ravel()).reshape(s.shape) <= limit, axis=1)`` of (R, K) samples, by
+    a compiled loop that stops a row at its first sample over the limit
+    (:func:`toas_planner.planner.compiled_setup.rows_within_loop`, the same
+    ratios bit for bit: tested); samples that are not all finite take
+    :func:`joint_ratio`. None without numba or for a joint path that is
+    not a :class:`~toas_planner.kinematics.joint_path.JointPath`.
+    """
+    if not HAVE_NUMBA or not isinstance(joint_path, JointPath):
+        return None
+    from toas_planner.planner import compiled_setup
+
+    ratio = joint_ratio(joint_path, limits)
+    qd_lim = readonly_view(np.asarray(limits.velocity, dtype=float))
+    qdd_lim = readonly_view(np.asarray(limits.acceleration, dtype=float))
+    nodes = joint_path.s_nodes
+    coefs1, coefs2 = joint_path.coefficients(1), joint_path.coefficients(2)
+    lo, hi = float(nodes[0]), float(nodes[-1])
+
+    def fit(s: np.ndarray, sd: np.ndarray, sdd: np.ndarray, limit: float) -> np.ndarray:
+        s, sd, sdd = (readonly_view(x) for x in (s, sd, sdd))
+        if not (s.ndim == 2 and s.shape == sd.shape == sdd.shape
+                and np.all(np.isfinite(s)) and np.all(np.isfinite(sd))
+                and np.all(np.isfinite(sdd))):
+            r = ratio(s.ravel(), sd.ravel(), sdd.ravel())
+            return np.all(r.reshape(s.shape) <= limit, axis=1)
+        out = np.empty(s.shape[0], dtype=bool)
+        compiled_setup.rows_within_loop(readonly_view(nodes), coefs1, coefs2, lo, hi, s, sd,
+                                        sdd, qd_lim, qdd_lim, float(limit), out)
+        return out
+    return fit
+
+
 def end_approach_caps(problem: ScheduleProblem,
                       memo: Optional[dict[tuple[float, ...], float]] = None) -> np.ndarray:
     """Return (M+1,) caps of the boundary speeds from the braking before the path's end (m/s).
@@ -511,7 +551,8 @@ def end_approach_caps(problem: ScheduleProblem,
     memo = {} if memo is None else memo
     if key not in memo:
         memo[key] = approach_speed(*key, joint_ratio(problem.joint_path, problem.limits),
-                                   1.0 - APPROACH_MARGIN)
+                                   1.0 - APPROACH_MARGIN,
+                                   rows_fit=joint_rows_fit(problem.joint_path, problem.limits))
     caps[m - 1] = memo[key]
     return caps
 
