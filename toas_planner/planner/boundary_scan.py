@@ -301,7 +301,7 @@ _APPROACH_STEPS = 12
 
 @functools.lru_cache(maxsize=8)
 def _unit_grids(samples: tuple[int, ...]) -> tuple[np.ndarray, ...]:
-    """Return ``np.linspace(0, 1, k)[None, :]`` per ``k`` of ``samples``, read-only (formed once)."""
+    """Return ``np.linspace(0, 1, k)[None, :]`` per ``k`` of ``samples``, read-only (once)."""
     grids = []
     for k in samples:
         grid = np.linspace(0.0, 1.0, k)[None, :]

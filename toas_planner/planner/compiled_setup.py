@@ -122,8 +122,6 @@ def subdivide(s: np.ndarray, v_lim: np.ndarray, boundaries_s: np.ndarray, ratio:
     return out[:n].copy()
 
 
-
-
 @_jit
 def _first_node_above(nodes: np.ndarray, x: float, guess: int) -> int:  # pragma: no cover
     """Return the index of the first node > ``x`` (numpy's ``searchsorted(side="right")``).
