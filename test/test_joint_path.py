@@ -283,7 +283,8 @@ def test_path_samples_are_pointwise_and_reused_bit_for_bit():
     assert out.ravel().tolist() == [9.0, 8.0]
 
 
-@pytest.mark.parametrize("name", ["butterfly", "random_18", "near_cusp_02", "long_02"])
+@pytest.mark.parametrize("name", ["butterfly", "random_18", "near_cusp_02",
+                                  pytest.param("long_02", marks=pytest.mark.integration)])
 def test_midpoint_errors_equal_task_errors_of_every_pass(robot, monkeypatch, name):
     from toas_planner.kinematics import joint_path as jp_module
     from toas_planner.path.suite import generate_suite

@@ -105,6 +105,7 @@ def test_compiled_subdivide_equals_the_python_walk(seed):
                                                          0.1, 1, 10))
 
 
+@pytest.mark.integration
 def test_compiled_subdivide_on_the_suites_limits():
     from toas_planner.path.library import load_curve
     from toas_planner.path.suite import generate_suite
@@ -124,6 +125,7 @@ def test_compiled_subdivide_on_the_suites_limits():
                                                                  10.0))
 
 
+@pytest.mark.integration
 def test_split_boundaries_are_the_boundaries(monkeypatch):
     # schedule() segments the VLC once and splits from those critical points.
     from toas_planner.path.suite import suite_path
