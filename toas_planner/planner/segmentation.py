@@ -323,12 +323,14 @@ def subdivide(s: np.ndarray, v_lim: np.ndarray, boundaries_s: np.ndarray, ratio:
     boundaries_s = np.asarray(boundaries_s, dtype=float)
     if not (ratio > 0.0 and a_max > 0.0 and j_max > 0.0):
         raise ValueError(f"ratio, a_max and j_max must be > 0, got {ratio}, {a_max}, {j_max}")
-    if (HAVE_NUMBA and s.size and v_lim.shape == s.shape and bool(np.all(s[1:] >= s[:-1]))
+    if (HAVE_NUMBA and s.ndim == 1 and s.size and boundaries_s.ndim == 1 and boundaries_s.size
+            and v_lim.shape == s.shape and bool(np.all(s[1:] >= s[:-1]))
             and bool(np.all(boundaries_s == boundaries_s))):
         from toas_planner.planner import compiled_setup
 
-        # The walk below, compiled (bit for bit; 0.2 s of the suite's plans
-        # in Python): on a sorted grid the open windows are bisected.
+        # The walk below, compiled (bit for bit; in Python 0.47 s of the
+        # suite's plans in cProfile): on a sorted grid without NaN the open
+        # windows are the bisected ones.
         return compiled_setup.subdivide(s, v_lim, boundaries_s, ratio, a_max, j_max)
     return _subdivide_python(s, v_lim, boundaries_s, ratio, a_max, j_max)
 
