@@ -37,6 +37,7 @@ from typing import TYPE_CHECKING, Callable, Optional
 import numpy as np
 
 from toas_planner import tolerances
+from toas_planner.arrays import readonly_view
 from toas_planner.kinematics.joint_limits import JointLimits
 from toas_planner.kinematics.joint_path import JointPath
 from toas_planner.planner.boundary_raise import raise_boundary_speeds
@@ -50,7 +51,7 @@ from toas_planner.planner.segmentation import bisectable, closed_window, open_wi
 from toas_planner.planner.velocity_limit import VelocityLimitCurve
 from toas_planner.planner.verify import (
     VerificationReport, Violation, limit_ratios, verify_samples)
-from toas_planner.scurve.tables import InterpolatedSpeedLimit
+from toas_planner.scurve.tables import HAVE_NUMBA, InterpolatedSpeedLimit
 
 if TYPE_CHECKING:  # scheduler imports this module
     from toas_planner.planner.scheduler import SegmentPlanner
@@ -195,17 +196,66 @@ def window_min(s: np.ndarray, v: np.ndarray, x: float, w: float, ordered: bool) 
     return float(window.min()) if window.size else np.inf
 
 
+#: Most samples :func:`window_mins` gathers at once (windows times the widest).
+_WINDOW_GATHER = 1 << 20
+
+
+def window_mins(s: np.ndarray, v: np.ndarray, x: np.ndarray, w: float) -> np.ndarray:
+    """Return :func:`window_min` of every ``x``, in one pass over a sorted grid.
+
+    Equal to ``[window_min(s, v, xi, w, bisectable(s)) for xi in x]`` (tested):
+    on a non-decreasing grid without NaN the window of ``x - w <= s <= x + w``
+    is the same samples by bisection as by the mask, and a minimum is
+    exact whatever the order; any other grid takes :func:`window_min` per
+    point.
+
+    Parameters
+    ----------
+    s, v : numpy.ndarray
+        (N,) grid (m) and values (m/s).
+    x : numpy.ndarray
+        (K,) window centres (m).
+    w : float
+        Half-width of the windows (m).
+
+    Returns
+    -------
+    numpy.ndarray
+        (K,) the minima (m/s), inf where a window holds no sample.
+    """
+    x = np.asarray(x, dtype=float)
+    sorted_grid = s.size > 0 and bool(np.all(s[1:] >= s[:-1]))
+    if not sorted_grid or not np.all(x == x):
+        ordered = bisectable(s)
+        return np.array([window_min(s, v, float(xi), w, ordered) for xi in x])
+    lo = np.searchsorted(s, x - w, side="left")
+    hi = np.maximum(lo, np.searchsorted(s, x + w, side="right"))
+    width = int(np.max(hi - lo, initial=0))
+    if width * x.size > _WINDOW_GATHER:
+        return np.array([float(v[a:c].min()) if c > a else np.inf for a, c in zip(lo, hi)])
+    idx = lo[:, None] + np.arange(width)[None, :]
+    inside = idx < hi[:, None]
+    gathered = np.where(inside, v[np.minimum(idx, s.size - 1)], np.inf)
+    return gathered.min(axis=1, initial=np.inf)
+
+
 def _boundary_requests(problem: ScheduleProblem, v_lim: np.ndarray) -> np.ndarray:
-    """Return (M+1,) the requested boundary speeds under the limit ``v_lim`` (m/s)."""
+    """Return (M+1,) the requested boundary speeds under the limit ``v_lim`` (m/s).
+
+    Per interior boundary ``scale * min(v_lim there, window_min around it)``,
+    formed for all of them at once (the same numbers: ``np.interp`` of each
+    point is the scalar one's, :func:`window_mins` the minima of
+    :func:`window_min`, and ``where(b < a, b, a)`` is Python's ``min(a, b)``).
+    """
     s = problem.vlc.s
     b = problem.boundaries_s
     req = np.empty(b.size)
     req[0], req[-1] = problem.v_start, problem.v_end
-    w = problem.boundary_window_m
-    ordered = bisectable(s)
-    for i in range(1, b.size - 1):
-        req[i] = problem.boundary_scale * min(float(np.interp(b[i], s, v_lim)),
-                                              window_min(s, v_lim, b[i], w, ordered))
+    inner = np.asarray(b[1:-1], dtype=float)
+    if inner.size:
+        at = np.interp(inner, s, v_lim)
+        low = window_mins(s, v_lim, inner, problem.boundary_window_m)
+        req[1:-1] = problem.boundary_scale * np.where(low < at, low, at)
     return req if problem.boundary_caps is None else np.minimum(req, problem.boundary_caps)
 
 
@@ -430,6 +480,45 @@ def joint_ratio(joint_path: JointPath, limits: JointLimits
     return ratio
 
 
+RowsFit = Callable[[np.ndarray, np.ndarray, np.ndarray, float], np.ndarray]
+
+
+def joint_rows_fit(joint_path: JointPath, limits: JointLimits) -> Optional[RowsFit]:
+    """Return ``fit(s, sd, sdd, limit) -> (R,)``: every sample of a row within the limits.
+
+    ``np.all(joint_ratio(joint_path, limits)(s.ravel(), sd.ravel(),
+    sdd.ravel()).reshape(s.shape) <= limit, axis=1)`` of (R, K) samples, by
+    a compiled loop that stops a row at its first sample over the limit
+    (:func:`toas_planner.planner.compiled_setup.rows_within_loop`, the same
+    ratios bit for bit: tested); samples that are not all finite take
+    :func:`joint_ratio`. None without numba or for a joint path that is
+    not a :class:`~toas_planner.kinematics.joint_path.JointPath`.
+    """
+    if not HAVE_NUMBA or not isinstance(joint_path, JointPath):
+        return None
+    from toas_planner.planner import compiled_setup
+
+    ratio = joint_ratio(joint_path, limits)
+    qd_lim = readonly_view(np.asarray(limits.velocity, dtype=float))
+    qdd_lim = readonly_view(np.asarray(limits.acceleration, dtype=float))
+    nodes = joint_path.s_nodes
+    coefs1, coefs2 = joint_path.coefficients(1), joint_path.coefficients(2)
+    lo, hi = float(nodes[0]), float(nodes[-1])
+
+    def fit(s: np.ndarray, sd: np.ndarray, sdd: np.ndarray, limit: float) -> np.ndarray:
+        s, sd, sdd = (readonly_view(x) for x in (s, sd, sdd))
+        if not (s.ndim == 2 and s.shape == sd.shape == sdd.shape
+                and np.all(np.isfinite(s)) and np.all(np.isfinite(sd))
+                and np.all(np.isfinite(sdd))):
+            r = ratio(s.ravel(), sd.ravel(), sdd.ravel())
+            return np.all(r.reshape(s.shape) <= limit, axis=1)
+        out = np.empty(s.shape[0], dtype=bool)
+        compiled_setup.rows_within_loop(readonly_view(nodes), coefs1, coefs2, lo, hi, s, sd,
+                                        sdd, qd_lim, qdd_lim, float(limit), out)
+        return out
+    return fit
+
+
 def end_approach_caps(problem: ScheduleProblem,
                       memo: Optional[dict[tuple[float, ...], float]] = None) -> np.ndarray:
     """Return (M+1,) caps of the boundary speeds from the braking before the path's end (m/s).
@@ -462,7 +551,8 @@ def end_approach_caps(problem: ScheduleProblem,
     memo = {} if memo is None else memo
     if key not in memo:
         memo[key] = approach_speed(*key, joint_ratio(problem.joint_path, problem.limits),
-                                   1.0 - APPROACH_MARGIN)
+                                   1.0 - APPROACH_MARGIN,
+                                   rows_fit=joint_rows_fit(problem.joint_path, problem.limits))
     caps[m - 1] = memo[key]
     return caps
 

@@ -1,0 +1,233 @@
+"""Compiled (numba) set-up passes of a TOAS plan.
+
+:func:`toas_planner.planner.segmentation.subdivide` walks every sample of
+the VLC in Python (6 600-20 700 samples on the suite's long paths, once per
+plan and piece). :func:`subdivide_loop` is that walk with the same
+floating-point operations in the same order (the comparisons, ``min`` and
+``max`` as Python takes them, the jerk-limited distance of
+:func:`toas_planner.planner.boundary_scan.speed_change_distance` with
+``a_max ** 2 / j_max`` and ``a_max / j_max`` formed by the caller as
+Python forms them), so its boundaries are equal bit for bit (tested). :func:`rows_within_loop`
+is the joint-limit check of the braking blocks of
+:func:`toas_planner.planner.boundary_scan.approach_speed` (up to 15 x 64
+samples, ~14 times per call; a tenth of a plan of a path with many pieces,
+the suite's long_01), without the (K, n) arrays between its steps.
+
+numba is a pinned dependency; import this module only where it is installed
+(:data:`toas_planner.scurve.tables.HAVE_NUMBA`). It calls only the jitted
+functions it defines (numba's on-disk cache keys a function on its own file).
+"""
+
+import math
+from typing import Any
+
+import numba
+import numpy as np
+
+from toas_planner.arrays import readonly_view
+
+#: IEEE arithmetic as numpy does it (no ZeroDivisionError, no fast-math).
+_jit: Any = numba.njit(cache=True, nogil=True, error_model="numpy")
+
+
+@_jit
+def subdivide_loop(s: np.ndarray, v_lim: np.ndarray, bounds: np.ndarray, v_bounds: np.ndarray,
+                   first: np.ndarray, stop: np.ndarray, grow: float, a_max: float,
+                   j_max: float, short_dv: float, a_over_j: float,
+                   out: np.ndarray) -> int:  # pragma: no cover - compiled
+    """Fill ``out`` with the boundaries of ``subdivide``; return how many.
+
+    Parameters
+    ----------
+    s, v_lim : numpy.ndarray
+        (N,) the speed limit on a non-decreasing arc-length grid (m, m/s).
+    bounds : numpy.ndarray
+        (M+1,) the boundaries to keep (m), increasing, none NaN.
+    v_bounds : numpy.ndarray
+        (M+1,) ``np.interp(bounds, s, v_lim)`` (m/s).
+    first, stop : numpy.ndarray
+        (M,) int: the samples strictly inside segment ``i`` are
+        ``first[i] <= k < stop[i]``.
+    grow : float
+        ``1.0 + ratio``.
+    a_max, j_max : float
+        Path acceleration (m/s^2) and jerk (m/s^3) bounds.
+    short_dv, a_over_j : float
+        ``a_max ** 2 / j_max`` (m/s) and ``a_max / j_max`` (s), as Python forms them.
+    out : numpy.ndarray
+        (N + M + 1,) filled in place with the boundaries (m).
+    """
+    n = 0
+    out[n] = bounds[0]
+    n += 1
+    for i in range(bounds.shape[0] - 1):
+        last = bounds[i]
+        lo = v_bounds[i]
+        hi = lo
+        for k in range(first[i], stop[i]):
+            v = v_lim[k]
+            # Python's min(lo, v) and max(hi, v): the first unless the second is beyond it.
+            if v < lo:
+                lo = v
+            if v > hi:
+                hi = v
+            fell = v * grow < hi
+            ref = hi if fell else lo
+            if not (fell or v > grow * lo):
+                continue
+            # boundary_scan._speed_change_distance_float(ref, v, a_max, j_max)
+            dv = abs(v - ref)
+            if dv <= short_dv:
+                dist = (ref + v) * math.sqrt(dv / j_max)
+            else:
+                dist = 0.5 * (ref + v) * (dv / a_max + a_over_j)
+            if s[k] - last >= dist:
+                last = s[k]
+                out[n] = last
+                n += 1
+                lo = v
+                hi = v
+        out[n] = bounds[i + 1]
+        n += 1
+    return n
+
+
+def subdivide(s: np.ndarray, v_lim: np.ndarray, boundaries_s: np.ndarray, ratio: float,
+              a_max: float, j_max: float) -> np.ndarray:
+    """Return :func:`~toas_planner.planner.segmentation.subdivide` by :func:`subdivide_loop`.
+
+    Parameters
+    ----------
+    s, v_lim : numpy.ndarray
+        (N,) float, ``s`` non-decreasing without NaN (m, m/s).
+    boundaries_s : numpy.ndarray
+        (M+1,) float, increasing, none NaN (m).
+    ratio, a_max, j_max : float
+        As the Python function's (validated by it).
+
+    Returns
+    -------
+    numpy.ndarray
+        (M'+1,) the boundaries (m).
+    """
+    bounds = readonly_view(boundaries_s)
+    first = np.searchsorted(s, bounds[:-1], side="right")
+    stop = np.maximum(first, np.searchsorted(s, bounds[1:], side="left"))
+    v_bounds = readonly_view(np.interp(bounds, s, v_lim))
+    out = np.empty(s.size + bounds.size)
+    af, jf = float(a_max), float(j_max)
+    n = subdivide_loop(readonly_view(s), readonly_view(v_lim), bounds, v_bounds,
+                       first.astype(np.int64), stop.astype(np.int64), 1.0 + float(ratio), af,
+                       jf, af ** 2 / jf, af / jf, out)
+    return out[:n].copy()
+
+
+@_jit
+def _first_node_above(nodes: np.ndarray, x: float, guess: int) -> int:  # pragma: no cover
+    """Return the index of the first node > ``x`` (numpy's ``searchsorted(side="right")``).
+
+    :func:`toas_planner.kinematics.compiled._first_node_above`, written out
+    here (a compiled loop calls only the jitted functions of its own file):
+    ``guess`` and the node after it are checked first, else the index is
+    bisected; the index is the same either way.
+    """
+    m = nodes.shape[0]
+    if (guess == 0 or nodes[guess - 1] <= x) and (guess == m or nodes[guess] > x):
+        return guess
+    if guess < m and nodes[guess] <= x and (guess + 1 == m or nodes[guess + 1] > x):
+        return guess + 1
+    lo, hi = 0, m
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if nodes[mid] <= x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@_jit
+def rows_within_loop(nodes: np.ndarray, coefs1: np.ndarray, coefs2: np.ndarray, s_lo: float,
+                     s_hi: float, s: np.ndarray, sd: np.ndarray, sdd: np.ndarray,
+                     qd_lim: np.ndarray, qdd_lim: np.ndarray, limit: float,
+                     out: np.ndarray) -> None:  # pragma: no cover - compiled
+    """Set ``out[r]``: every sample of row ``r`` within ``limit`` of the joint limits.
+
+    The joint ratios of :func:`toas_planner.planner.repair.joint_ratio`
+    (``|q' sd| / qd_lim`` and ``|q' sdd + q'' sd^2| / qdd_lim`` per joint,
+    ``s`` clipped to ``[s_lo, s_hi]``, q' and q'' by Horner's scheme as
+    :func:`toas_planner.kinematics.compiled.horner_loop` evaluates them: the
+    same operations in the same order), a row stopping at its first sample
+    and joint not ``<= limit`` (NaN included): ``np.all(ratio <= limit,
+    axis=1)`` of the (R, K) ratios.
+
+    Parameters
+    ----------
+    nodes : numpy.ndarray
+        (M,) the joint path's strictly increasing nodes (m).
+    coefs1, coefs2 : numpy.ndarray
+        (M - 1, d, n) power-basis coefficients of q' (rad/m) and q''
+        (rad/m^2) per interval.
+    s_lo, s_hi : float
+        The joint path's first and last node (m).
+    s, sd, sdd : numpy.ndarray
+        (R, K) finite samples: arc length (m), speed (m/s), acceleration (m/s^2).
+    qd_lim, qdd_lim : numpy.ndarray
+        (n,) joint velocity (rad/s) and acceleration (rad/s^2) limits.
+    limit : float
+        Largest admissible ratio.
+    out : numpy.ndarray
+        (R,) bool, filled in place.
+    """
+    m_nodes = nodes.shape[0]
+    d1 = coefs1.shape[1]
+    d2 = coefs2.shape[1]
+    n = coefs1.shape[2]
+    guess = 0
+    for r in range(s.shape[0]):
+        ok = True
+        for k in range(s.shape[1]):
+            x = s[r, k]
+            # np.clip(x, s_lo, s_hi): maximum(minimum(x, s_hi), s_lo).
+            if x > s_hi:
+                x = s_hi
+            if x < s_lo:
+                x = s_lo
+            guess = _first_node_above(nodes, x, guess)
+            i = min(max(guess - 1, 0), m_nodes - 2)
+            sigma = x - nodes[i]
+            v = sd[r, k]
+            acc_path = sdd[r, k]
+            v2 = v * v
+            for c in range(n):
+                q1 = coefs1[i, d1 - 1, c]
+                for j in range(d1 - 2, -1, -1):
+                    q1 = q1 * sigma
+                    q1 = q1 + coefs1[i, j, c]
+                q2 = coefs2[i, d2 - 1, c]
+                for j in range(d2 - 2, -1, -1):
+                    q2 = q2 * sigma
+                    q2 = q2 + coefs2[i, j, c]
+                vel = abs(q1 * v) / qd_lim[c]
+                acc = abs(q1 * acc_path + q2 * v2) / qdd_lim[c]
+                if not (vel <= limit and acc <= limit):
+                    ok = False
+                    break
+            if not ok:
+                break
+        out[r] = ok
+
+
+def warm_up() -> None:
+    """Load (or compile) the loops with the argument types a plan passes."""
+    grid = readonly_view(np.array([0.0, 0.5, 1.0]))
+    ends = readonly_view(np.array([0.0, 1.0]))
+    index = np.zeros(1, dtype=np.int64)
+    subdivide_loop(grid, grid, ends, ends, index, index, 1.1, 1.0, 10.0, 0.1, 0.1,
+                   np.empty(5))
+    nodes = readonly_view(np.array([0.0, 1.0]))
+    coefs = readonly_view(np.zeros((1, 2, 1)))
+    rows = readonly_view(np.zeros((1, 2)))
+    one = readonly_view(np.ones(1))
+    rows_within_loop(nodes, coefs, coefs, 0.0, 1.0, rows, rows, rows, one, one, 1.0,
+                     np.empty(1, dtype=np.bool_))
