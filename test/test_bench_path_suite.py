@@ -62,6 +62,14 @@ def test_timing_pass_medians_replace_the_first_pass_times_and_a_changed_trajecto
     other["trajectory_sha256"] = "aa"
     path_suite._apply_timing(other, [dict(_entry(cpu=0.4), trajectory_sha256="bb")])
     assert other["deterministic"] is False
+    # A worker that died in one repeat: the medians of the others, listed apart.
+    died = _entry(cpu=0.5)
+    died["trajectory_sha256"] = "aa"
+    dead = {"status": "error", "planning_time_s": float("nan"), "planning_cpu_s": float("nan"),
+            "message": "worker: BrokenProcessPool: gone"}
+    path_suite._apply_timing(died, [dict(_entry(cpu=0.3), trajectory_sha256="aa"), dead])
+    assert died["planning_cpu_s"] == 0.3 and died["deterministic"] is True
+    assert died["timing_errors"] == ["worker: BrokenProcessPool: gone"]
     paths = {"a": _path(0.5, toas=first, optimal=_entry()),
              "b": _path(0.4, toas=other, optimal=_entry())}
     s = path_suite.summarize(paths, methods=("toas", "optimal"))

@@ -276,6 +276,13 @@ def test_path_samples_are_pointwise_and_reused_bit_for_bit():
         rows = rows_by_value(new, known, every[::3], evaluate)
         assert np.array_equal(rows.view(np.int64), evaluate(new).view(np.int64))
         assert calls[0] == new.size - known.size
+    # Large batches (above BLAS's threading thresholds) and odd offsets too.
+    path = ArcLengthPath(curves[0])
+    big = np.unique(rng.uniform(0.0, path.length, 4096))
+    every = np.concatenate(path.path_orders(big), axis=1)
+    for part in (slice(1, None, 3), slice(3, 2051), slice(big.size - 1, None)):
+        rows = np.concatenate(path.path_orders(big[part]), axis=1)
+        assert np.array_equal(rows.view(np.int64), every[part].view(np.int64))
     assert rows_by_value(s, None, None, lambda x: x[:, None] * 2.0).shape == (s.size, 1)
     # -0.0 is not taken for 0.0.
     out = rows_by_value(np.array([-0.0, 1.0]), np.array([0.0, 1.0]),

@@ -126,28 +126,30 @@ def test_compiled_subdivide_on_the_suites_limits():
 
 
 @pytest.mark.integration
-def test_split_boundaries_are_the_boundaries(monkeypatch):
-    # schedule() segments the VLC once and splits from those critical points.
+def test_schedule_plans_on_the_boundaries_that_boundaries_returns(monkeypatch):
+    # schedule() segments the VLC once and splits from those critical points:
+    # the schedules it plans must be on exactly what boundaries() returns.
     from toas_planner.path.suite import suite_path
     from toas_planner.planner.api import PlanRequest, plan
     from toas_planner.planner.toas import ToasPaperScheduler, ToasScheduler
 
     seen = []
-    schedule = ToasScheduler.schedule
+    schedule_on = ToasScheduler.schedule_on
 
-    def recording(self, problem):
-        seen.append(problem)
-        return schedule(self, problem)
-    monkeypatch.setattr(ToasScheduler, "schedule", recording)
+    def recording(self, problem, boundaries, caps, *args, **kwargs):
+        seen.append((problem, np.array(boundaries), None if caps is None else np.array(caps)))
+        return schedule_on(self, problem, boundaries, caps, *args, **kwargs)
+    monkeypatch.setattr(ToasScheduler, "schedule_on", recording)
     case = suite_path("random_14")
     assert plan(PlanRequest(curve=case.curve, method="toas", limits=case.limits)).ok
     monkeypatch.undo()
+    problem = seen[0][0]
     toas = ToasScheduler()
-    critical, _ = ToasPaperScheduler.boundaries(toas, seen[0])
-    b, caps = toas.boundaries(seen[0])
-    b2, caps2 = toas.split_boundaries(seen[0], critical)
+    critical, _ = ToasPaperScheduler.boundaries(toas, problem)
+    b, caps = toas.boundaries(problem)
     assert b.size > critical.size
-    assert np.array_equal(b, b2) and np.array_equal(caps, caps2)
+    assert np.array_equal(seen[0][1], critical) and seen[0][2] is None  # the paper's schedule
+    assert np.array_equal(seen[1][1], b) and np.array_equal(seen[1][2], caps)  # the split one
 
 
 @pytest.fixture(scope="module")

@@ -176,17 +176,23 @@ def _timing_pass(seed: int, tasks: Sequence[tuple[str, str]], repeats: int
 def _apply_timing(entry: Entry, runs: Sequence[Entry]) -> None:
     """Give ``entry`` (the first pass's) the timing pass's medians, keeping its own CPU beside.
 
-    A repeat whose trajectory or status differs from the first pass's
-    marks the entry ``deterministic: False`` (the summary lists it).
+    The medians are over the repeats that ran (a worker that died gives an
+    ``error`` repeat, kept in ``timing_errors``); where none ran, the first
+    pass's times stay. A repeat that ran and returned another trajectory or
+    status than the first pass marks the entry ``deterministic: False``
+    (the summary lists it).
     """
+    ran = [r for r in runs if not str(r.get("message", "")).startswith("worker:")]
+    entry["timing_errors"] = [r["message"] for r in runs if r not in ran]
     entry["side_by_side_cpu_s"] = entry["planning_cpu_s"]
     entry["side_by_side_time_s"] = entry["planning_time_s"]
-    entry["timing_cpu_s"] = [r["planning_cpu_s"] for r in runs]
-    entry["planning_cpu_s"] = float(np.median(entry["timing_cpu_s"]))
-    entry["planning_time_s"] = float(np.median([r["planning_time_s"] for r in runs]))
+    entry["timing_cpu_s"] = [r["planning_cpu_s"] for r in ran]
+    if ran:
+        entry["planning_cpu_s"] = float(np.median(entry["timing_cpu_s"]))
+        entry["planning_time_s"] = float(np.median([r["planning_time_s"] for r in ran]))
     entry["deterministic"] = all(
         r["status"] == entry["status"]
-        and r.get("trajectory_sha256") == entry.get("trajectory_sha256") for r in runs)
+        and r.get("trajectory_sha256") == entry.get("trajectory_sha256") for r in ran)
 
 
 def run(seed: int = DEFAULT_SEED, names: Collection[str] | None = None,

@@ -458,7 +458,12 @@ def rows_by_value(s: np.ndarray, known_s: Optional[np.ndarray], known_rows: Opti
     result equals ``evaluate(s)`` bit for bit; only the arc lengths whose
     bits are not in ``known_s`` are evaluated (the refinements of
     :meth:`JointPath.from_path <toas_planner.kinematics.joint_path.JointPath.from_path>`
-    add a few nodes to thousands).
+    add a few nodes to thousands). (Pointwise as computed: the arc-length
+    inversion's Gauss-Legendre sums are a matrix-vector product, ``values @
+    weights``, whose rows numpy's BLAS computes independently of the other
+    rows on the machines here, tested on 4096 rows; a BLAS that split a
+    product's rows differently by batch size would break that, not the
+    determinism of a request, which evaluates the same batches every time.)
 
     Parameters
     ----------

@@ -188,7 +188,7 @@ def rows_within_loop(nodes: np.ndarray, coefs1: np.ndarray, coefs2: np.ndarray, 
         ok = True
         for k in range(s.shape[1]):
             x = s[r, k]
-            # np.clip(x, s_lo, s_hi): maximum(minimum(x, s_hi), s_lo).
+            # The same as np.clip(x, s_lo, s_hi) for s_lo <= s_hi and a finite x.
             if x > s_hi:
                 x = s_hi
             if x < s_lo:

@@ -480,6 +480,8 @@ def joint_ratio(joint_path: JointPath, limits: JointLimits
     return ratio
 
 
+#: ``fit(s, sd, sdd, limit) -> (R,)`` of (R, K) samples (m, m/s, m/s^2): True
+#: where every sample of a row has its largest joint-limit ratio <= ``limit``.
 RowsFit = Callable[[np.ndarray, np.ndarray, np.ndarray, float], np.ndarray]
 
 
@@ -491,8 +493,23 @@ def joint_rows_fit(joint_path: JointPath, limits: JointLimits) -> Optional[RowsF
     a compiled loop that stops a row at its first sample over the limit
     (:func:`toas_planner.planner.compiled_setup.rows_within_loop`, the same
     ratios bit for bit: tested); samples that are not all finite take
-    :func:`joint_ratio`. None without numba or for a joint path that is
-    not a :class:`~toas_planner.kinematics.joint_path.JointPath`.
+    :func:`joint_ratio`.
+
+    Parameters
+    ----------
+    joint_path : JointPath
+        q(s) of the plan.
+    limits : JointLimits
+        Its joint velocity (rad/s) and acceleration (rad/s^2) limits.
+
+    Returns
+    -------
+    RowsFit or None
+        None without numba, for a joint path that is not a
+        :class:`~toas_planner.kinematics.joint_path.JointPath`, or where the
+        limits do not have one entry per joint of ``joint_path`` (the
+        compiled loop reads one limit per joint column; :func:`joint_ratio`
+        raises on such a mismatch, so callers fall back to it).
     """
     if not HAVE_NUMBA or not isinstance(joint_path, JointPath):
         return None
@@ -503,6 +520,9 @@ def joint_rows_fit(joint_path: JointPath, limits: JointLimits) -> Optional[RowsF
     qdd_lim = readonly_view(np.asarray(limits.acceleration, dtype=float))
     nodes = joint_path.s_nodes
     coefs1, coefs2 = joint_path.coefficients(1), joint_path.coefficients(2)
+    if not (qd_lim.ndim == qdd_lim.ndim == 1
+            and qd_lim.size == qdd_lim.size == coefs1.shape[-1] == coefs2.shape[-1]):
+        return None
     lo, hi = float(nodes[0]), float(nodes[-1])
 
     def fit(s: np.ndarray, sd: np.ndarray, sdd: np.ndarray, limit: float) -> np.ndarray:

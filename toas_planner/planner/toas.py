@@ -355,7 +355,33 @@ def _low_peak_retried(result: SCurveResult, length: float, v_start: float, v_end
     Every try is a whole search under the lowered bound, which is within
     the segment's own, so its profile is feasible for the segment; each has
     its own seeded generator (``seed`` + the try's number), so the result is
-    deterministic.
+    deterministic. (Each end's reachable speed is taken over the whole
+    length, so a segment from rest to rest, which must also brake within
+    it, cannot peak above about 0.63-0.74 of ``top``: such segments are
+    searched again unless their limit is lower than that; measured on the
+    path suite, 35 of 3103 searches.)
+
+    Parameters
+    ----------
+    result : SCurveResult
+        The segment's search under ``limits``.
+    length : float
+        Segment length (m).
+    v_start, v_end : float
+        Boundary speeds (m/s).
+    limits : SegmentLimits
+        The segment's limits (the lowered ones are derived from them).
+    options : AsymmetricOptions
+        The search's options.
+    seed : tuple of int
+        ``(plan seed, segment index)``; try ``k`` uses ``default_rng([*seed, k])``.
+    v_low : float
+        The segment's lowest speed limit (m/s).
+
+    Returns
+    -------
+    SCurveResult
+        ``result`` itself, or the fastest try when one is faster.
     """
     if not result.ok or result.profile is None or min(v_start, v_end) > 0.0:
         return result
@@ -592,9 +618,14 @@ class ToasScheduler(ToasPaperScheduler):
                          critical: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return :meth:`boundaries` from the paper's boundaries ``critical`` (m).
 
+        :meth:`schedule` calls this directly with the critical points it
+        has already found (the VLC segmented once per plan), so a subclass
+        that changes the split overrides this, not :meth:`boundaries`.
+
         Parameters
         ----------
         problem : SchedulingProblem
+            The plan's problem (its VLC and end-effector limits are used).
         critical : numpy.ndarray
             (M+1,) the VLC's critical points,
             ``ToasPaperScheduler.boundaries(self, problem)[0]`` (m).
