@@ -41,8 +41,9 @@ def test_the_retry_is_never_slower_is_deterministic_and_keeps_the_segment_limits
     options = load_options()
     first = plan_asymmetric(length, 0.0, 0.0, limits, options, np.random.default_rng([5, 1]))
     assert first.ok
-    out = toas._low_peak_retried(first, length, 0.0, 0.0, limits, options, (5, 1), 0.3)
-    again = toas._low_peak_retried(first, length, 0.0, 0.0, limits, options, (5, 1), 0.3)
+    v_here = np.array([0.3])
+    out = toas._low_peak_retried(first, length, 0.0, 0.0, limits, options, (5, 1), v_here)
+    again = toas._low_peak_retried(first, length, 0.0, 0.0, limits, options, (5, 1), v_here)
     assert out.ok and out.profile is not None and first.profile is not None
     # Braking near the stop is bounded below 1.0 m/s^2: the search under the
     # full bound peaks low, and one with a lower bound is faster by > 4 %
@@ -66,12 +67,12 @@ def test_no_retry_where_neither_end_is_at_rest_or_the_peak_is_high():
     assert moving.ok
     # Not at rest: returned as it is, whatever its peak.
     assert toas._low_peak_retried(moving, length, 0.05, 0.05, limits, options, (5, 2),
-                                  0.3) is moving
+                                  np.array([0.3])) is moving
     rest = plan_asymmetric(length, 0.0, 0.0, limits, options, np.random.default_rng([5, 3]))
     assert rest.ok and rest.profile is not None
     # A limit at the peak itself: the peak is not low, nothing is searched again.
     assert toas._low_peak_retried(rest, length, 0.0, 0.0, limits, options, (5, 3),
-                                  rest.profile.v_peak) is rest
+                                  np.array([rest.profile.v_peak])) is rest
 
 
 @pytest.mark.integration

@@ -306,7 +306,7 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
                                   seedless=key in seedless)
             if retry_low_peaks:
                 woa = _low_peak_retried(woa, length, v_start, v_end, limits, options,
-                                        (int(seed), int(i)), float(np.min(v_here)))
+                                        (int(seed), int(i)), v_here)
             if not fallback or (woa.ok and not fallback_always):
                 tally.woa += int(woa.ok)
                 return woa
@@ -336,12 +336,12 @@ RETRY_BOUND_FACTORS = (0.9, 0.8, 0.6)
 
 def _low_peak_retried(result: SCurveResult, length: float, v_start: float, v_end: float,
                       limits: SegmentLimits, options: AsymmetricOptions,
-                      seed: tuple[int, int], v_low: float) -> SCurveResult:
+                      seed: tuple[int, int], v_here: np.ndarray) -> SCurveResult:
     """Return the fastest of ``result`` and searches with one block's bound lowered.
 
     Only where the segment starts or ends at rest and ``result``'s profile
     peaks below :data:`RETRY_PEAK_FRACTION` of the highest speed the
-    segment allows: its lowest limit ``v_low`` (m/s, of the samples the
+    segment allows: its lowest limit (the least of ``v_here``, the samples the
     memo keys on), ``limits.v_max`` and what the jerk-limited blocks can
     reach from either end within its length (m). Near a stop the joint
     acceleration is ``q' s̈`` alone, and where the joints allow less path
@@ -375,8 +375,9 @@ def _low_peak_retried(result: SCurveResult, length: float, v_start: float, v_end
         The search's options.
     seed : tuple of int
         ``(plan seed, segment index)``; try ``k`` uses ``default_rng([*seed, k])``.
-    v_low : float
-        The segment's lowest speed limit (m/s).
+    v_here : numpy.ndarray
+        (K,) the segment's speed limit at the samples the memo keys on (m/s);
+        its least value is taken only for a segment at rest.
 
     Returns
     -------
@@ -385,7 +386,7 @@ def _low_peak_retried(result: SCurveResult, length: float, v_start: float, v_end
     """
     if not result.ok or result.profile is None or min(v_start, v_end) > 0.0:
         return result
-    top = min(v_low, limits.v_max,
+    top = min(float(np.min(v_here)), limits.v_max,
               max_reachable_speed(v_start, length, limits.a_acc_max, limits.j_max),
               max_reachable_speed(v_end, length, limits.a_dec_max, limits.j_max))
     if not result.profile.v_peak < RETRY_PEAK_FRACTION * top:

@@ -513,28 +513,9 @@ def _family_reference(problem: SegmentProblem, scales: Sequence[tuple[float, flo
                       split: tuple[np.ndarray, np.ndarray] | None = None) -> Family:
     """:func:`_family` as it was formed before its lean path (the tests' reference).
 
-    Symmetric families (``skewed`` False) scale each block's jerk AND
-    acceleration limit by its factor: a slowly rising v_lim needs a gentle
-    block, not just a softer jerk. Skewed families scale only the jerk next
-    to the boundary speed (J1 of the acceleration block, J7 of the
-    deceleration block) and keep J3, J5 and the acceleration limits: from a
-    near-stop along a v_lim that rises with x the acceleration may only grow
-    as slowly as v itself, but the block must then end hard, before the
-    speed overshoots the boundary speed's neighbourhood of v_lim.
-
-    ``split``: the pairs' two scales as arrays, (P,) each, where the caller
-    has them (:func:`_grid_scales`); they are formed from ``scales``
-    otherwise.
-
-    Returns
-    -------
-    keep : list of int
-        Indices of the pairs with a family member that fits into L.
-    lo, hi : ndarray, shape (len(keep),)
-        Speed-parameter range (m/s).
-    durations : callable
-        ``durations(p, rows)`` -> (M, 7) for speed parameters ``p`` of the
-        kept pairs ``rows`` (indices into ``keep``).
+    The same families, parameters (without ``grid``) and results as
+    :func:`_family` (see it for the families and what it returns); here
+    every pair's block limits and speed range are formed from its scales.
     """
     lim = problem.limits
     if split is None:
