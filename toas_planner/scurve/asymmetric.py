@@ -83,6 +83,9 @@ class _Evaluator:
         #: Seed families by (scale pairs, skewed) or (grid scales, skewed,
         #: "grid"), see :func:`_seeds_for_scales`.
         self.families: dict[tuple[Any, ...], Family] = {}
+        #: The families and journal of :func:`_compiled_seed_population`
+        #: (``compiled.seed_population_type1_loop``; None: not yet asked).
+        self.seed_state: tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]] | None = None
         #: Where (fraction of its duration) the last rejected candidate broke
         #: the dense check: the next one's check starts there (the ranked
         #: candidates of a search tend to break at the same place; on the
@@ -331,6 +334,19 @@ def _seed_population(problem: SegmentProblem, options: AsymmetricOptions,
     """
     if not problem.limits.constrained:
         return _seeds_for_scales(problem, options, evaluator, [(1.0, 1.0)])[0]
+    seeds = _compiled_seed_population(problem, options, evaluator)
+    if seeds is not None:
+        return seeds
+    return _seed_population_python(problem, options, evaluator)
+
+
+def _seed_population_python(problem: SegmentProblem, options: AsymmetricOptions,
+                            evaluator: _Evaluator) -> np.ndarray:
+    """:func:`_seed_population` of a constrained segment in Python (the reference).
+
+    Where :func:`_compiled_seed_population` cannot decide, and the tests'
+    reference of it.
+    """
     coarse = tuple(options.seed_jerk_scales)
     seeds, pairs = _seeds_for_scales(problem, options, evaluator, _grid_pairs(coarse),
                                      grid=coarse)
@@ -370,6 +386,108 @@ def _seed_population(problem: SegmentProblem, options: AsymmetricOptions,
     if seeds.shape[0]:
         seeds = seeds[np.argsort(seeds @ evaluator.weights, kind="stable")]
     return seeds
+
+
+def _compiled_seed_population(problem: SegmentProblem, options: AsymmetricOptions,
+                              evaluator: _Evaluator) -> np.ndarray | None:
+    """:func:`_seed_population` of a constrained Type 1 segment in one compiled call, or None.
+
+    ``compiled.seed_population_type1_loop``: the same grids, families, seed
+    grids, refinement rounds and orders as :func:`_seed_population_python`,
+    so the same seeds in the same order and the same evaluation count;
+    here the final order is numpy's, as there. None where the fit is not
+    compiled (see :meth:`_Evaluator._fit_compiled`), and where the loop
+    cannot decide (a candidate needs the numpy check, a peak speed needs
+    scipy, or two seeds' weighted sums are too close to order without
+    numpy's own sums): the caller then searches in Python, from scratch
+    (the loop changed nothing but the search's cached families, which
+    depend on the segment alone).
+    """
+    if evaluator._fixed is None or time_optimal._NUMPY_ONLY:
+        return None
+    from toas_planner.scurve import compiled
+
+    lim = problem.limits
+    coarse = tuple(options.seed_jerk_scales)
+    fine = tuple(options.seed_jerk_scales_fine)
+    skew = tuple(options.seed_skewed_scales)
+    rounds = int(options.seed_refine_rounds)
+    if evaluator.seed_state is None:
+        largest = max(len(coarse), len(fine), len(skew)) ** 2
+        calls = 3 + rounds
+        evaluator.seed_state = (
+            (np.empty((3, largest)), np.empty((3, largest), dtype=np.int8),
+             np.zeros(3, dtype=bool)),
+            (np.zeros(3, dtype=np.intp), np.empty(calls, dtype=np.intp),
+             np.empty(calls, dtype=np.intp), np.empty(calls, dtype=np.intp),
+             np.empty((len(coarse) ** 2 + len(fine) ** 2 + len(skew) ** 2 + 14 * rounds, 7)),
+             np.empty(len(coarse) ** 2 + len(fine) ** 2 + len(skew) ** 2 + 14 * rounds,
+                      dtype=np.intp)))
+    families, journal = evaluator.seed_state
+    journal[0][:] = 0  # nothing kept from an earlier sample plan
+    weights = np.ascontiguousarray(evaluator.weights, dtype=float)
+    answers = _NO_ANSWERS
+    while True:
+        code, evaluations, out, i, j = compiled.seed_population_type1_loop(
+            _seed_grids(coarse, fine, skew), _refine_factors(coarse, fine, skew, rounds),
+            rounds, float(max(problem.v_start, problem.v_end)), float(lim.v_max),
+            float(lim.j_max), float(lim.a_acc_max), float(lim.a_dec_max),
+            _grid_fractions(int(options.seed_grid)), int(options.seed_rounds), weights,
+            answers, families, journal, *evaluator._population_arguments())
+        # The loop's questions on seeds too close to order, answered by
+        # numpy's sums as the Python search forms them (each on arrays of
+        # its own, as there).
+        if code == 4:
+            answer = np.argsort(np.array(out[i:i + j]) @ evaluator.weights, kind="stable")
+        elif code == 5:
+            answer = np.array([np.array(out[i]) @ evaluator.weights
+                               < np.array(out[j]) @ evaluator.weights])
+        else:
+            break
+        answers = np.concatenate([answers, answer.astype(np.intp)])
+        journal[0][0] = 0  # the calls kept are taken from the journal
+    if code:
+        return None
+    evaluator.count += int(evaluations)
+    seeds = out[:i]
+    if seeds.shape[0]:
+        seeds = seeds[np.argsort(seeds @ evaluator.weights, kind="stable")]
+    return seeds
+
+
+#: No answers yet (:func:`_compiled_seed_population`).
+_NO_ANSWERS = np.zeros(0, dtype=np.intp)
+
+
+@functools.lru_cache(maxsize=16)
+def _seed_grids(coarse: tuple[float, ...], fine: tuple[float, ...],
+                skew: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return the three seed grids' scales as arrays, (G,) each, read-only (shared)."""
+    grids = tuple(np.array(grid, dtype=float) for grid in (coarse, fine, skew))
+    for grid in grids:
+        grid.setflags(write=False)
+    return grids[0], grids[1], grids[2]
+
+
+@functools.lru_cache(maxsize=16)
+def _refine_factors(coarse: tuple[float, ...], fine: tuple[float, ...], skew: tuple[float, ...],
+                    rounds: int) -> np.ndarray:
+    """Return the refinement rounds' scale factors after each grid, shape (3, rounds, 7).
+
+    ``[g, r]`` the factors of round ``r`` after grid ``g`` (coarse, fine,
+    skewed) searched last, formed as :func:`_seed_population_python` forms
+    them (the step between neighbouring scales, its fourth root each
+    round); read-only (shared).
+    """
+    out = np.empty((3, rounds, 7))
+    for g, grid in enumerate((coarse, fine, skew)):
+        step = max(grid) / min(grid) if len(grid) > 1 else 2.0
+        step = step ** (1.0 / max(len(grid) - 1, 1))
+        for r in range(rounds):
+            out[g, r] = step ** (np.arange(-3, 4) / 4.0)
+            step = step ** 0.25
+    out.setflags(write=False)
+    return out
 
 
 @functools.lru_cache(maxsize=64)

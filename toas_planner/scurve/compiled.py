@@ -27,6 +27,9 @@ same order, so results are equal bit for bit (tested):
   of Type 1 (the time-optimal member and its fit; the loops above).
 * :func:`seed_grid_type1_loop` -- the seed grid bisection of the segment search for
   Type 1 families, symmetric or skewed (the fit and check loops above).
+* :func:`seed_population_type1_loop` -- the seed search of a constrained Type 1
+  segment (``asymmetric._seed_population``: its grids, families, refinement
+  rounds and orders; the loops above).
 * :func:`woa_type1_loop` -- the sweeps of :func:`toas_planner.scurve.woa.maximize_woa`
   with the fitness of the Type 1 segment search (the two loops above).
 * :func:`polish_type1_loop` -- the polish (``asymmetric._polish``) of the Type 1
@@ -1225,6 +1228,391 @@ def seed_grid_type1_loop(lo: np.ndarray, hi: np.ndarray, frac: np.ndarray, round
     return 0, evaluations
 
 
+#: Relative bound (of the sum of the terms' magnitudes) on the difference
+#: between two roundings of a 7-term weighted sum in any order, with or
+#: without fused multiply-adds: 2 gamma_7 ~ 1.6e-15 (see
+#: :func:`seed_population_type1_loop`).
+_COST_SLACK = 2e-15
+
+
+@_jit
+def _seed_cost(T: np.ndarray, i: int, weights: np.ndarray) -> Tuple[float, float]:
+    """Return row ``i``'s weighted sum ``T[i] @ weights`` (in order) and its rounding slack."""
+    cost = 0.0
+    size = 0.0
+    for j in range(T.shape[1]):
+        term = T[i, j] * weights[j]
+        cost += term
+        size += abs(term)
+    return cost, _COST_SLACK * size
+
+
+@_jit
+def _same_row(T: np.ndarray, i: int, j: int) -> bool:
+    """Return True where rows ``i`` and ``j`` of ``T`` are equal."""
+    for c in range(T.shape[1]):
+        if not T[i, c] == T[j, c]:
+            return False
+    return True
+
+
+@_jit
+def _pair_families(sa: np.ndarray, sd: np.ndarray, n: int, skewed: bool, v_low: float,
+                   v_max: float, j_max: float, a_acc_max: float, a_dec_max: float,
+                   length: float, vs: float, ve: float, top: np.ndarray,
+                   state: np.ndarray) -> int:
+    """``asymmetric._family``'s speed ranges of the scale pairs ``(sa[k], sd[k])``, k < n.
+
+    The same block limits (each limit times its scale; the skewed
+    families' J3, J5 and acceleration limits unscaled) and the same loops:
+    :func:`peak_speed_loop` (symmetric) or :func:`skewed_top_loop` with 60
+    iterations (skewed, as ``time_optimal.skewed_speed_range``). ``top[k]``
+    the range's top (m/s), ``state[k]`` 1 where the pair is kept (its range
+    ``(v_low, top[k])``), else 0. Returns -1 where a symmetric pair's peak
+    speed is left to scipy (``_family`` then asks ``_family_reference``),
+    else 0.
+    """
+    if skewed:
+        shapes = np.empty((n, 6))
+        lo = np.empty(n)
+        hi = np.empty(n)
+        for k in range(n):
+            shapes[k, 0] = sa[k] * j_max
+            shapes[k, 1] = j_max
+            shapes[k, 2] = a_acc_max
+            shapes[k, 3] = j_max
+            shapes[k, 4] = sd[k] * j_max
+            shapes[k, 5] = a_dec_max
+            lo[k] = v_low
+            hi[k] = v_max
+        skewed_top_loop(False, vs, ve, length, lo, hi, shapes, 60, top)
+        for k in range(n):
+            state[k] = 1 if np.isfinite(top[k]) else 0
+        return 0
+    ja = np.empty(n)
+    jd = np.empty(n)
+    aa = np.empty(n)
+    ad = np.empty(n)
+    for k in range(n):
+        ja[k] = sa[k] * j_max
+        jd[k] = sd[k] * j_max
+        aa[k] = sa[k] * a_acc_max
+        ad[k] = sd[k] * a_dec_max
+    peak_speed_loop(length, vs, ve, v_max, aa, ad, ja, jd, top[:n], state[:n])
+    for k in range(n):
+        if state[k] < 0:
+            return -1
+    return 0
+
+
+@_jit
+def _pair_seeds(sa: np.ndarray, sd: np.ndarray, n: int, skewed: bool, top: np.ndarray,
+                state: np.ndarray, v_low: float, j_max: float, a_acc_max: float,
+                a_dec_max: float, frac: np.ndarray, rounds: int, weights: np.ndarray,
+                answers: np.ndarray, asked: np.ndarray,
+                journal: Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                               np.ndarray],
+                zero: np.ndarray, length: float, vs: float, ve: float,
+                bounds: Tuple[float, ...], phase: np.ndarray, fraction: np.ndarray,
+                has_v_lim: bool, v_off: float, xp: np.ndarray, fp: np.ndarray, tol: float,
+                margin: float, has_rate: bool, r_off: float, s_lo: float, h: float,
+                count: int, table: np.ndarray, n_table: int, r_bound: float,
+                out: np.ndarray, out_a: np.ndarray, out_b: np.ndarray,
+                at: int) -> Tuple[int, int, int]:
+    """``asymmetric._seeds_for_scales`` of the pairs ``(sa[k], sd[k])`` with their families.
+
+    ``top``, ``state`` as :func:`_pair_families` leaves them. The kept
+    pairs' grid bisection (:func:`seed_grid_type1_loop`, as
+    ``asymmetric._compiled_seed_grid`` calls it); their seeds best first
+    (the stable order of their weighted sums) into ``out[at:]``, their
+    pairs into ``out_a``, ``out_b``. Where the sums cannot tell the order
+    (see :func:`seed_population_type1_loop`) it is the caller's answer,
+    ``answers[asked[0]:]`` (``asked[0]`` moves past it).
+
+    ``journal`` keeps each call's seeds between the calls of
+    :func:`seed_population_type1_loop` that answer its questions (which
+    repeat the same calls): ``counts`` (3,) the calls so far, the calls
+    kept and the rows kept; per call (C,) its seed count, evaluations and
+    first row; the seeds (R, 7) in the pairs' order and their pair indices
+    (R,). A call already kept is taken from it.
+
+    Returns
+    -------
+    status : int
+        0 done; 1 a candidate was left undecided by ``feasible_loop``; 4 a
+        question without its answer: numpy's order of the seeds
+        ``out[at:at + found]`` (in their pairs' order).
+    evaluations : int
+        Candidates fitted.
+    found : int
+        Seeds written.
+    """
+    counts, j_found, j_eval, j_start, j_seeds, j_index = journal
+    call = counts[0]
+    counts[0] += 1
+    if call < counts[1]:
+        found, evaluations, start = j_found[call], j_eval[call], j_start[call]
+    else:
+        kept = 0
+        for k in range(n):
+            if state[k] == 1:
+                kept += 1
+        rows = np.empty(kept, dtype=np.intp)
+        lo = np.empty(kept)
+        hi = np.empty(kept)
+        block = np.empty((kept, 6 if skewed else 4))
+        r = 0
+        for k in range(n):
+            if state[k] != 1:
+                continue
+            rows[r] = k
+            lo[r] = v_low
+            hi[r] = top[k]
+            if skewed:
+                block[r, 0] = sa[k] * j_max
+                block[r, 1] = j_max
+                block[r, 2] = a_acc_max
+                block[r, 3] = j_max
+                block[r, 4] = sd[k] * j_max
+                block[r, 5] = a_dec_max
+            else:
+                block[r, 0] = sa[k] * j_max
+                block[r, 1] = sd[k] * j_max
+                block[r, 2] = sa[k] * a_acc_max
+                block[r, 3] = sd[k] * a_dec_max
+            r += 1
+        evaluations = 0
+        best = np.empty((kept, 7))
+        have = np.zeros(kept, dtype=np.bool_)
+        if kept:
+            code, evaluations = seed_grid_type1_loop(
+                lo, hi, frac, rounds, skewed, block, zero, length, vs, ve, bounds, phase,
+                fraction, has_v_lim, v_off, xp, fp, tol, margin, has_rate, r_off, s_lo, h,
+                count, table, n_table, r_bound, best, have)
+            if code:
+                return 1, evaluations, 0
+        start = counts[2]
+        found = 0
+        for r in range(kept):
+            if have[r]:
+                for c in range(7):
+                    j_seeds[start + found, c] = best[r, c]
+                j_index[start + found] = rows[r]
+                found += 1
+        j_found[call], j_eval[call], j_start[call] = found, evaluations, start
+        counts[1] = call + 1
+        counts[2] = start + found
+    if found == 0:
+        return 0, evaluations, 0
+    cost = np.empty(found)
+    slack = np.empty(found)
+    for f in range(found):
+        cost[f], slack[f] = _seed_cost(j_seeds, start + f, weights)
+    order = np.argsort(cost, kind="mergesort")
+    ask = False
+    lead = 1  # the seeds equal to the first whose order the sums cannot tell
+    for q in range(found - 1):
+        i, j = order[q], order[q + 1]
+        if cost[i] + slack[i] < cost[j] - slack[j]:
+            continue
+        # Too close to tell. The same seed twice is the same whatever the
+        # order, except first (its pair is the refinement's centre).
+        if not _same_row(j_seeds, start + i, start + j):
+            ask = True
+        elif q + 1 == lead:
+            lead += 1
+    if ask or lead > 1:
+        if asked[0] + found > answers.shape[0]:
+            for q in range(found):
+                for c in range(7):
+                    out[at + q, c] = j_seeds[start + q, c]
+            return 4, evaluations, found
+        for q in range(found):
+            order[q] = answers[asked[0] + q]
+        asked[0] += found
+    for q in range(found):
+        i = order[q]
+        for c in range(7):
+            out[at + q, c] = j_seeds[start + i, c]
+        out_a[at + q] = sa[j_index[start + i]]
+        out_b[at + q] = sd[j_index[start + i]]
+    return 0, evaluations, found
+
+
+@_jit
+def seed_population_type1_loop(grids: Tuple[np.ndarray, np.ndarray, np.ndarray],
+                               factors: np.ndarray, refine_rounds: int, v_low: float,
+                               v_max: float, j_max: float, a_acc_max: float,
+                               a_dec_max: float, frac: np.ndarray, rounds: int,
+                               weights: np.ndarray, answers: np.ndarray,
+                               families: Tuple[np.ndarray, np.ndarray, np.ndarray],
+                               journal: Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                              np.ndarray, np.ndarray],
+                               zero: np.ndarray, length: float, vs: float, ve: float,
+                               bounds: Tuple[float, ...], phase: np.ndarray,
+                               fraction: np.ndarray, has_v_lim: bool, v_off: float,
+                               xp: np.ndarray, fp: np.ndarray, tol: float, margin: float,
+                               has_rate: bool, r_off: float, s_lo: float, h: float,
+                               count: int, table: np.ndarray, n_table: int,
+                               r_bound: float) -> Tuple[int, int, np.ndarray, int, int]:
+    """``asymmetric._seed_population`` of a constrained Type 1 segment in one call.
+
+    The grids (``grids``: the coarse, fine and skewed scales, (G,) each;
+    every pair ``(a, b)`` of a grid, ``a`` the outer one), each only where
+    the one before gave no seed, the skewed one only after the fine one;
+    then ``refine_rounds`` rounds around the best pair, ``factors[g, r]``
+    (7,) the round's factors after grid ``g`` (formed by the caller as the
+    Python search forms them); the same families (:func:`_pair_families`),
+    seed grids and orders (:func:`_pair_seeds`) as the Python search.
+    ``families``: the grids' tops and states (3, P) and which are formed
+    (3,), kept between the calls of one search (they depend on the
+    segment alone); ``journal`` as :func:`_pair_seeds` takes it.
+
+    The seeds of each grid or round are ordered as numpy orders them by
+    ``seeds @ weights`` (a BLAS kernel, whose order of additions is its
+    own): the sums are formed in order here with a bound on how far any
+    two roundings of a sum can differ (:data:`_COST_SLACK` times the terms'
+    magnitudes). Where two seeds are closer than that (other than equal
+    seeds behind the first), and where the first seed of a round and the
+    best so far are, the order is a question to the caller: ``answers``
+    holds the answers so far, in the order asked; a question beyond them
+    returns status 4 or 5, and the caller calls again with its answer
+    added (the calls kept in ``journal`` are not repeated). The caller
+    sorts the result as the Python search does (numpy).
+
+    Returns
+    -------
+    status : int
+        0 done; 1 a candidate was left undecided by ``feasible_loop``, 2 a
+        peak speed is left to scipy (the caller runs the Python search); 4
+        numpy's (stable) order of the seeds ``out[i:i + j]`` is asked (``j``
+        answers); 5 whether ``out[i] @ weights < out[j] @ weights`` in numpy
+        (one answer, 0 or 1).
+    evaluations : int
+        Candidates fitted.
+    out : ndarray, shape (C, 7)
+        The seeds, in the order the Python search concatenates them, in
+        ``out[:i]`` (status 0).
+    i, j : int
+        As above.
+    """
+    family_top, family_state, family_done = families
+    largest = 0
+    for g in range(3):
+        size = grids[g].shape[0] * grids[g].shape[0]
+        if size > largest:
+            largest = size
+    width = 2 * factors.shape[2]
+    capacity = largest + width * refine_rounds
+    out = np.empty((capacity, 7))
+    out_a = np.empty(capacity)
+    out_b = np.empty(capacity)
+    asked = np.zeros(1, dtype=np.intp)
+    evaluations = 0
+    found = 0
+    last = 0
+    for g in range(3):
+        last = g
+        scales = grids[g]
+        m = scales.shape[0]
+        n = m * m
+        sa = np.empty(n)
+        sd = np.empty(n)
+        for a in range(m):
+            for b in range(m):
+                sa[a * m + b] = scales[a]
+                sd[a * m + b] = scales[b]
+        skewed = g == 2
+        if not family_done[g]:
+            code = _pair_families(sa, sd, n, skewed, v_low, v_max, j_max, a_acc_max,
+                                  a_dec_max, length, vs, ve, family_top[g], family_state[g])
+            if code < 0:
+                return 2, evaluations, out, 0, 0
+            family_done[g] = True
+        code, done, found = _pair_seeds(
+            sa, sd, n, skewed, family_top[g], family_state[g], v_low, j_max, a_acc_max,
+            a_dec_max, frac, rounds, weights, answers, asked, journal, zero, length, vs, ve,
+            bounds, phase, fraction, has_v_lim, v_off, xp, fp, tol, margin, has_rate, r_off,
+            s_lo, h, count, table, n_table, r_bound, out, out_a, out_b, 0)
+        evaluations += done
+        if code:
+            return code, evaluations, out, 0, found
+        if found:
+            break
+    skewed = last == 2
+    total = found
+    # The pairs tried: the seeds' pairs of the grid, then every trial.
+    tried_a = np.empty(found + width * refine_rounds)
+    tried_b = np.empty(found + width * refine_rounds)
+    n_tried = found
+    for q in range(found):
+        tried_a[q] = out_a[q]
+        tried_b[q] = out_b[q]
+    best = 0  # the row of the best seed so far (its pair is the centre)
+    sa = np.empty(width)
+    sd = np.empty(width)
+    top = np.empty(width)
+    state = np.empty(width, dtype=np.int8)
+    for r in range(refine_rounds):
+        if found == 0:
+            break
+        sa0, sd0 = out_a[best], out_b[best]
+        n = 0
+        for half in range(2):
+            for k in range(factors.shape[2]):
+                # (min(1.0, sa0 * f), sd0), then (sa0, min(1.0, sd0 * f)); the
+                # new ones (by value, as a set of pairs tells them) in order.
+                f = factors[last, r, k]
+                if half == 0:
+                    pa = sa0 * f
+                    pa, pb = (pa if pa < 1.0 else 1.0), sd0
+                else:
+                    pb = sd0 * f
+                    pa, pb = sa0, (pb if pb < 1.0 else 1.0)
+                fresh = True
+                for q in range(n):
+                    if sa[q] == pa and sd[q] == pb:
+                        fresh = False
+                for q in range(n_tried):
+                    if tried_a[q] == pa and tried_b[q] == pb:
+                        fresh = False
+                if fresh:
+                    sa[n] = pa
+                    sd[n] = pb
+                    n += 1
+        for q in range(n):
+            tried_a[n_tried] = sa[q]
+            tried_b[n_tried] = sd[q]
+            n_tried += 1
+        more = 0
+        if n:
+            code = _pair_families(sa, sd, n, skewed, v_low, v_max, j_max, a_acc_max,
+                                  a_dec_max, length, vs, ve, top, state)
+            if code < 0:
+                return 2, evaluations, out, 0, 0
+            code, done, more = _pair_seeds(
+                sa, sd, n, skewed, top, state, v_low, j_max, a_acc_max, a_dec_max, frac,
+                rounds, weights, answers, asked, journal, zero, length, vs, ve, bounds, phase,
+                fraction, has_v_lim, v_off, xp, fp, tol, margin, has_rate, r_off, s_lo, h,
+                count, table, n_table, r_bound, out, out_a, out_b, total)
+            evaluations += done
+            if code:
+                return code, evaluations, out, total, more
+        if more:
+            new, new_slack = _seed_cost(out, total, weights)
+            old, old_slack = _seed_cost(out, best, weights)
+            if new + new_slack < old - old_slack:
+                best = total
+            elif not new - new_slack > old + old_slack:
+                if asked[0] >= answers.shape[0]:
+                    return 5, evaluations, out, total, best
+                if answers[asked[0]]:
+                    best = total
+                asked[0] += 1
+        total += more
+    return 0, evaluations, out, total, 0
+
+
 @_jit
 def woa_type1_loop(X: np.ndarray, fitness: np.ndarray, best_x: np.ndarray, best_fit: float,
                    lower: np.ndarray, upper: np.ndarray, r1: np.ndarray, r2: np.ndarray,
@@ -1650,6 +2038,18 @@ def warm_up() -> None:
                              0.0, (0.0,) * 11, np.zeros(1, dtype=np.intp), one, True, 0.0,
                              nodes, nodes, 0.0, 0.0, True, 0.0, 0.0, 1.0, 2, table, 1, 1.0,
                              np.empty((1, 7)), np.zeros(1, dtype=bool))
+    grid = np.ones(1)
+    grid.setflags(write=False)  # asymmetric._seed_grids and _refine_factors are read-only
+    factors = np.ones((3, 1, 7))
+    factors.setflags(write=False)
+    seed_population_type1_loop(
+        (grid, grid, grid), factors, 1, 0.0, 1.0, 1.0, 1.0, 1.0, frac, 1, np.ones(7),
+        np.zeros(0, dtype=np.intp),
+        (np.empty((3, 1)), np.empty((3, 1), dtype=np.int8), np.zeros(3, dtype=bool)),
+        (np.zeros(3, dtype=np.intp), np.empty(4, dtype=np.intp), np.empty(4, dtype=np.intp),
+         np.empty(4, dtype=np.intp), np.empty((17, 7)), np.empty(17, dtype=np.intp)),
+        np.zeros(0, dtype=np.intp), 1.0, 0.0, 0.0, (0.0,) * 11, np.zeros(1, dtype=np.intp), one,
+        True, 0.0, nodes, nodes, 0.0, 0.0, True, 0.0, 0.0, 1.0, 2, table, 1, 1.0)
     rows = np.zeros((1, 1))
     woa_type1_loop(np.ones((1, 7)), one, np.ones(7), 0.0, np.zeros(7), np.ones(7), rows, rows,
                    rows, rows, rows, np.zeros((1, 1), dtype=np.intp), np.ones(7),
