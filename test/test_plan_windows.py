@@ -295,6 +295,7 @@ def test_a_vlc_or_segmentation_with_a_nan_position_is_rejected():
 @pytest.mark.parametrize("module_name", ["toas_planner.kinematics.compiled",
                                          "toas_planner.kinematics.compiled_clik",
                                          "toas_planner.planner.compiled_setup",
+                                         "toas_planner.path.compiled_nurbs",
                                          "toas_planner.scurve.compiled"])
 def test_compiled_loops_call_no_jitted_function_of_another_file(module_name):
     # numba's on-disk cache (cache=True) keys a compiled function on its own

@@ -13,6 +13,7 @@ pytestmark = pytest.mark.skipif(not HAVE_NUMBA, reason="numba is not installed")
 _SCRIPT = r"""
 import json
 from toas_planner.kinematics import compiled as joint_path_loops, compiled_clik
+from toas_planner.path import compiled_nurbs
 from toas_planner.planner import compiled_setup, compiled_verify
 from toas_planner.planner.api import PlanRequest, plan
 from toas_planner.planner.joint_constraint import warm_up
@@ -21,7 +22,8 @@ from toas_planner.path.suite import generate_suite
 from toas_planner.scurve import compiled
 
 warm_up()
-modules = (compiled, joint_path_loops, compiled_clik, compiled_verify, compiled_setup)
+modules = (compiled, joint_path_loops, compiled_clik, compiled_verify, compiled_setup,
+           compiled_nurbs)
 def signatures():
     return {f"{m.__name__}.{name}": len(getattr(m, name).signatures)
             for m in modules for name in dir(m)
@@ -53,3 +55,4 @@ def test_a_plan_after_the_warm_up_compiles_nothing_new():
     assert counts["before"]["toas_planner.planner.compiled_verify.clean_maxima_loop"] >= 1
     assert counts["before"]["toas_planner.planner.compiled_setup.subdivide_loop"] >= 1
     assert counts["before"]["toas_planner.scurve.compiled.sample_chain_loop"] >= 1
+    assert counts["before"]["toas_planner.path.compiled_nurbs.speed_terms_loop"] >= 1

@@ -7,6 +7,7 @@ the quotient rule. :class:`scipy.interpolate.BSpline` evaluates the
 non-rational part.
 """
 
+import importlib.util
 import numbers
 from dataclasses import dataclass, field
 
@@ -15,9 +16,18 @@ import numpy.typing as npt
 from scipy.interpolate import BSpline
 
 from toas_planner.arrays import readonly as _readonly
+from toas_planner.arrays import readonly_view
 
 #: Highest derivative order :meth:`NurbsCurve.evaluate` provides.
 MAX_ORDER = 2
+
+#: numba is a pinned dependency (imported on first use); without it
+#: :meth:`NurbsCurve.speed` evaluates by scipy alone, as it does with
+#: :data:`_NUMPY_ONLY` set (the tests' reference).
+HAVE_NUMBA = importlib.util.find_spec("numba") is not None
+
+#: True: :meth:`NurbsCurve.speed` takes the scipy path even with numba.
+_NUMPY_ONLY = False
 
 
 def _first_bad_index(mask: np.ndarray) -> int | tuple[int, ...]:
@@ -73,6 +83,7 @@ class NurbsCurve:
     control_points: np.ndarray
     weights: np.ndarray
     _homogeneous: BSpline = field(init=False, repr=False, compare=False)
+    _spline_arrays: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         """Validate every field and store read-only copies."""
@@ -157,8 +168,11 @@ class NurbsCurve:
         # 1e-300 made |C'| = 0/0).
         scaled = weights / weights.max()
         coefficients = np.hstack([points * scaled[:, None], scaled[:, None]])
-        object.__setattr__(
-            self, "_homogeneous", BSpline(knots, coefficients, degree, extrapolate=True))
+        spline = BSpline(knots, coefficients, degree, extrapolate=True)
+        object.__setattr__(self, "_homogeneous", spline)
+        # The spline's own knots and coefficients, as the compiled speed reads them.
+        object.__setattr__(self, "_spline_arrays",
+                           (readonly_view(spline.t), readonly_view(spline.c)))
 
     # ------------------------------------------------------------------
     @property
@@ -280,15 +294,26 @@ class NurbsCurve:
 
         The arc-length integrals call this on many points at once, so it
         forms C' = (A' W - A W') / W^2 directly rather than via
-        :meth:`derivatives`.
+        :meth:`derivatives`; with numba ``A' W - A W'`` and ``W^2`` in one
+        compiled pass per point
+        (:func:`toas_planner.path.compiled_nurbs.speed_terms_loop`: scipy's
+        two evaluations and the products here, bit for bit).
         """
         u = self._parameter(u)
         flat = np.atleast_1d(u)
-        h0 = self._homogeneous(flat)
-        h1 = self._homogeneous(flat, nu=1)
-        w0 = h0[:, 3:]
-        numerator = h1[:, :3] * w0 - h0[:, :3] * h1[:, 3:]
-        speed = np.sqrt(np.einsum("ij,ij->i", numerator, numerator)) / (w0[:, 0] * w0[:, 0])
+        if HAVE_NUMBA and not _NUMPY_ONLY:
+            from toas_planner.path import compiled_nurbs
+
+            knots, coefficients = self._spline_arrays
+            numerator, w_squared = compiled_nurbs.speed_terms(knots, coefficients, self.degree,
+                                                              readonly_view(flat))
+        else:
+            h0 = self._homogeneous(flat)
+            h1 = self._homogeneous(flat, nu=1)
+            w0 = h0[:, 3:]
+            numerator = h1[:, :3] * w0 - h0[:, :3] * h1[:, 3:]
+            w_squared = w0[:, 0] * w0[:, 0]
+        speed = np.sqrt(np.einsum("ij,ij->i", numerator, numerator)) / w_squared
         return speed[0] if u.ndim == 0 else speed
 
     def unit_tangent(self, u: npt.ArrayLike) -> np.ndarray:

@@ -53,6 +53,7 @@ def warm_up() -> None:
         return
     from toas_planner.kinematics import compiled as joint_path_loops
     from toas_planner.kinematics import compiled_clik
+    from toas_planner.path import compiled_nurbs
     from toas_planner.planner import compiled_setup, compiled_verify
     from toas_planner.scurve import compiled
 
@@ -61,6 +62,7 @@ def warm_up() -> None:
     compiled_clik.warm_up()
     compiled_verify.warm_up()
     compiled_setup.warm_up()
+    compiled_nurbs.warm_up()
 
 
 #: Default spacing of the tabulation grid (m).
