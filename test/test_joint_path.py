@@ -331,3 +331,46 @@ def test_task_errors_are_per_sample(robot):
     for lo, hi in ((0, 1), (10, 11), (17, 300), (0, 150), (299, 300)):
         p, r = task_errors(robot, data, q[lo:hi], target[lo:hi], R)
         assert np.array_equal(p, pos[lo:hi]) and np.array_equal(r, rot[lo:hi])
+
+
+def _eager_coefficients(s, q, dq, ddq):
+    """The four orders' coefficients as JointPath formed them at construction (reference)."""
+    h = np.diff(s)[:, None]
+    delta0 = q[1:] - (q[:-1] + h * dq[:-1] + 0.5 * h * h * ddq[:-1])
+    delta1 = dq[1:] - (dq[:-1] + h * ddq[:-1])
+    delta2 = ddq[1:] - ddq[:-1]
+    coef = np.empty((s.size - 1, 6, q.shape[1]))
+    coef[:, 0] = q[:-1]
+    coef[:, 1] = dq[:-1]
+    coef[:, 2] = 0.5 * ddq[:-1]
+    coef[:, 3] = (20 * delta0 - 8 * h * delta1 + h * h * delta2) / (2 * h ** 3)
+    coef[:, 4] = (-30 * delta0 + 14 * h * delta1 - 2 * h * h * delta2) / (2 * h ** 4)
+    coef[:, 5] = (12 * delta0 - 6 * h * delta1 + h * h * delta2) / (2 * h ** 5)
+    powers = np.arange(6, dtype=float)
+    out = []
+    for order in range(4):
+        factor = np.ones(6 - order)
+        for j in range(order):
+            factor *= powers[order:] - j
+        out.append(np.ascontiguousarray(coef[:, order:] * factor[None, :, None]))
+    return out
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_coefficients_formed_on_first_use_equal_the_eager_ones(seed):
+    # Each order's coefficients are formed when first asked for (q or
+    # coefficients), in any order of asking: the same arrays, bit for bit.
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(2, 300))
+    s = np.cumsum(rng.uniform(1e-4, 2e-3, n))
+    q, dq, ddq = (rng.normal(size=(n, 9)) for _ in range(3))
+    ref = _eager_coefficients(s, q, dq, ddq)
+    jp = JointPath(s, q, dq, ddq)
+    x = rng.uniform(s[0], s[-1], 50)
+    for order in rng.permutation(4):
+        if rng.random() < 0.5:
+            values = jp.q(x, int(order))
+            assert np.array_equal(values, JointPath(s, q, dq, ddq)._numpy_q(x, int(order), False))
+        got = jp.coefficients(int(order))
+        assert got.tobytes() == ref[order].tobytes() and not got.flags.writeable
+        assert jp.coefficients(int(order)) is got

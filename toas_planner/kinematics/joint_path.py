@@ -136,15 +136,12 @@ class JointPath:
         coef[:, 3] = (20 * delta0 - 8 * h * delta1 + h * h * delta2) / (2 * h ** 3)
         coef[:, 4] = (-30 * delta0 + 14 * h * delta1 - 2 * h * h * delta2) / (2 * h ** 4)
         coef[:, 5] = (12 * delta0 - 6 * h * delta1 + h * h * delta2) / (2 * h ** 5)
-        powers = np.arange(6, dtype=float)
-        self._coefs: List[np.ndarray] = []
-        for order in range(4):
-            factor = np.ones(6 - order)
-            for j in range(order):
-                factor *= powers[order:] - j
-            c = np.ascontiguousarray(coef[:, order:] * factor[None, :, None])
-            c.setflags(write=False)
-            self._coefs.append(c)
+        # Each order's coefficients are formed on first use (the same
+        # operations whenever they run): the refinement passes of
+        # from_path discard all but the last joint path after evaluating
+        # q(s) alone, and no planning stage asks for order 3.
+        self._base = coef
+        self._coefs: List[Optional[np.ndarray]] = [None] * 4
         for arr in (s, q, dq, ddq):
             arr.setflags(write=False)
         self._s, self._q, self._dq, self._ddq = s, q, dq, ddq
@@ -295,7 +292,23 @@ class JointPath:
         """
         if order not in (0, 1, 2, 3):
             raise ValueError(f"order must be 0, 1, 2 or 3, got {order}")
-        return self._coefs[order]
+        return self._coefficients(order)
+
+    def _coefficients(self, order: int) -> np.ndarray:
+        """Return :meth:`coefficients` of ``order``, formed on the first call.
+
+        A race of two threads forms the same array twice (one is kept).
+        """
+        c = self._coefs[order]
+        if c is None:
+            powers = np.arange(6, dtype=float)
+            factor = np.ones(6 - order)
+            for j in range(order):
+                factor *= powers[order:] - j
+            c = np.ascontiguousarray(self._base[:, order:] * factor[None, :, None])
+            c.setflags(write=False)
+            self._coefs[order] = c
+        return c
 
     def q(self, s: ArrayLike, order: int = 0) -> np.ndarray:
         """Evaluate the joint path or a derivative w.r.t. arc length.
@@ -333,7 +346,7 @@ class JointPath:
             # (N, 6, n) gather (tested bit for bit); s copied so that one
             # compiled signature serves read-only and strided queries alike.
             out = np.empty((s_arr.size, self._q.shape[1]))
-            compiled.horner_loop(self._s, self._coefs[order], np.array(s_arr, dtype=float),
+            compiled.horner_loop(self._s, self._coefficients(order), np.array(s_arr, dtype=float),
                                  out)
             return out[0] if scalar else out
         return self._numpy_q(s_arr, order, scalar)
@@ -343,7 +356,7 @@ class JointPath:
         idx = np.searchsorted(self._s, s_arr, side="right") - 1
         np.clip(idx, 0, self._s.size - 2, out=idx)
         sigma = (s_arr - self._s[idx])[:, None]
-        coef = self._coefs[order][idx]
+        coef = self._coefficients(order)[idx]
         out = coef[:, -1].copy()
         for j in range(coef.shape[1] - 2, -1, -1):
             out *= sigma
