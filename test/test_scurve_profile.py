@@ -1,5 +1,7 @@
 """SCurveProfile evaluation and the jerk solve against independent references."""
 
+import re
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -186,3 +188,41 @@ def test_one_profile_jerks_equal_the_batch_formula_bit_for_bit():
                                                              np.array([0.7]))[0], 0.2)
     assert prof.jerks.tobytes() == ref.jerks.tobytes()
     assert prof.boundary_times.tobytes() == ref.boundary_times.tobytes()
+
+
+def test_profiles_checked_on_floats_equal_the_constructors(monkeypatch):
+    # from_accelerations checks a profile on floats and integrates its
+    # boundaries in the compiled loop: every field the same bits as the
+    # constructor's, read-only; where a check fails the constructor raises
+    # its own error (negative, non-finite and unclosed blocks, v_start).
+    from toas_planner.scurve import profile
+
+    rng = np.random.default_rng(43)
+    names = ("durations", "jerks", "_tau", "_x", "_v", "_a")
+    built = raised = 0
+    for i in range(3000):
+        T = rng.uniform(0.0, 2.0, 7) * rng.choice([1e-9, 1e-3, 1.0, 10.0, 1e3], 7)
+        T[rng.random(7) < 0.2] = rng.choice([0.0, -0.0])
+        a_acc, a_dec = (float(x) * rng.choice([0.0, 1.0, 1e300]) for x in rng.uniform(0, 5, 2))
+        v_start = float(rng.choice([0.0, -0.0, rng.uniform(0.0, 1.0)]))
+        if i % 50 == 0:
+            T[i % 7] = rng.choice([-1e-12, np.inf, np.nan])
+        if i % 70 == 0:
+            v_start = float(rng.choice([-1e-9, np.inf, np.nan]))
+        with monkeypatch.context() as m:
+            m.setattr(profile, "_checked_profile", lambda *args: None)
+            try:
+                want = SCurveProfile.from_accelerations(T, a_acc, a_dec, v_start)
+            except ValueError as error:
+                with pytest.raises(ValueError, match=re.escape(str(error))):
+                    SCurveProfile.from_accelerations(T, a_acc, a_dec, v_start)
+                raised += 1
+                continue
+        got = SCurveProfile.from_accelerations(T, a_acc, a_dec, v_start)
+        built += 1
+        for name in names:
+            a, b = getattr(got, name), getattr(want, name)
+            assert a.tobytes() == b.tobytes() and a.shape == b.shape and not a.flags.writeable
+        assert got.v_start == want.v_start and type(got.v_start) is float
+        assert np.signbit(got.v_start) == np.signbit(want.v_start)
+    assert built > 1000 and raised > 100

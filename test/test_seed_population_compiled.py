@@ -176,3 +176,43 @@ def test_refinement_factors_are_formed_as_the_python_search_forms_them():
     arrays = asymmetric._seed_grids(*grids)
     assert all(not a.flags.writeable for a in arrays)
     assert [a.tolist() for a in arrays] == [list(g) for g in grids]
+
+
+@pytest.mark.parametrize("rounds", [3, 4])
+def test_seed_grids_of_random_segments_equal_the_python_bisection(rounds, monkeypatch):
+    # The compiled seed grid (which the one-call seed search runs) against
+    # the Python bisection: the same seeds, pairs and evaluation counts on
+    # the coarse, fine and skewed grids of random segments, uniform and grown
+    # sample plans, three and four rounds.
+    options = AsymmetricOptions(seed_rounds=rounds)
+    rng = np.random.default_rng(59 + rounds)
+    grids = [(tuple(options.seed_jerk_scales), False),
+             (tuple(options.seed_jerk_scales_fine), False),
+             (tuple(options.seed_skewed_scales), True)]
+    codes = collections.Counter()
+    loop = compiled.seed_grid_type1_loop
+
+    def recorded(*args):
+        out = loop(*args)
+        codes[out[0]] += 1
+        return out
+    monkeypatch.setattr(compiled, "seed_grid_type1_loop", recorded)
+    found = 0
+    for problem in _problems(71 + rounds, 25):
+        grown = bool(rng.integers(0, 2))
+        for grid, skewed in grids:
+            state = rng.bit_generator.state
+            compiled_ev = _evaluator(problem, options, np.ones(7), grown, rng)
+            rng.bit_generator.state = state
+            python_ev = _evaluator(problem, options, np.ones(7), grown, rng)
+            pairs = asymmetric._grid_pairs(grid)
+            got = asymmetric._seeds_for_scales(problem, options, compiled_ev, pairs, skewed,
+                                               grid)
+            with monkeypatch.context() as m:
+                m.setattr(asymmetric, "_compiled_seed_grid", lambda *args: None)
+                want = asymmetric._seeds_for_scales(problem, options, python_ev, pairs,
+                                                    skewed, grid)
+            assert np.array_equal(got[0], want[0]) and got[1] == want[1]
+            assert compiled_ev.count == python_ev.count
+            found += len(want[1])
+    assert found > 200 and codes[0] > 30 and set(codes) == {0}

@@ -215,6 +215,52 @@ def _one_profile_jerks(durations: np.ndarray, a_acc: float, a_dec: float) -> np.
     return jerks
 
 
+def _checked_profile(cls: type["SCurveProfile"], durations: np.ndarray, jerks: np.ndarray,
+                     v_start: float) -> "SCurveProfile | None":
+    """Return ``cls(durations, jerks, v_start)`` formed without its numpy checks, or None.
+
+    ``durations``, ``jerks`` (7,) float arrays of the caller's own (stored,
+    read-only). ``SCurveProfile.__post_init__``'s checks on floats (the
+    same IEEE products and comparisons) and its boundary states by the
+    compiled loop, as it forms them; None where a check fails or numba is
+    missing (the constructor then raises, or integrates, as before). Every
+    segment search builds its profile here (~30 us fewer than the
+    constructor's small-array checks).
+    """
+    if not HAVE_NUMBA:
+        return None
+    d = durations.tolist()
+    j = jerks.tolist()
+    for x in d:
+        if not (math.isfinite(x) and x >= 0.0):
+            return None
+    for x in j:
+        if not math.isfinite(x):
+            return None
+    if j[1] != 0.0 or j[3] != 0.0 or j[5] != 0.0:
+        return None
+    v = float(v_start)
+    if not math.isfinite(v) or v < 0.0:
+        return None
+    for first, last in ((0, 2), (4, 6)):
+        rise = j[first] * d[first]
+        fall = j[last] * d[last]
+        if abs(rise + fall) > _BLOCK_CLOSURE_RELATIVE * max(abs(rise), abs(fall)):
+            return None
+    from toas_planner.scurve.compiled import profile_knots
+
+    durations.setflags(write=False)
+    jerks.setflags(write=False)
+    profile = object.__new__(cls)
+    object.__setattr__(profile, "durations", durations)
+    object.__setattr__(profile, "jerks", jerks)
+    object.__setattr__(profile, "v_start", v)
+    for name, arr in zip(("_tau", "_x", "_v", "_a"), profile_knots(durations, jerks, v)):
+        arr.setflags(write=False)
+        object.__setattr__(profile, name, arr)
+    return profile
+
+
 def _vector7(name: str, value: npt.ArrayLike) -> np.ndarray:
     arr = np.array(value, dtype=float).reshape(-1)
     if arr.shape != (7,):
@@ -310,7 +356,9 @@ class SCurveProfile:
         SCurveProfile
         """
         durations = _vector7("durations", durations)
-        return cls(durations, _one_profile_jerks(durations, float(a_acc), float(a_dec)), v_start)
+        jerks = _one_profile_jerks(durations, float(a_acc), float(a_dec))
+        profile = _checked_profile(cls, durations, jerks, v_start)
+        return cls(durations, jerks, v_start) if profile is None else profile
 
     @property
     def boundary_times(self) -> np.ndarray:
