@@ -114,11 +114,12 @@ def test_compiled_seed_population_equals_the_python_search(monkeypatch):
 
 def test_compiled_seed_population_leaves_undecided_searches_to_python(monkeypatch):
     # A candidate the compiled check cannot decide (1), a peak speed for scipy
-    # (2) and an order the sums cannot tell (3): the Python search runs, from
+    # (2), an order the sums cannot tell (3) and a call that keeps asking (4,
+    # beyond the questions a search can have): the Python search runs, from
     # scratch, with the same seeds and count as without the compiled call.
     options = AsymmetricOptions()
     rng = np.random.default_rng(5)
-    for code in (1, 2, 3):
+    for code in (1, 2, 3, 4):
         for problem in _problems(17 + code, 4):
             compiled_ev = _evaluator(problem, options, np.ones(7), False, rng)
             python_ev = _evaluator(problem, options, np.ones(7), False, rng)

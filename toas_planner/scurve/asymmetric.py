@@ -427,7 +427,10 @@ def _compiled_seed_population(problem: SegmentProblem, options: AsymmetricOption
     journal[0][:] = 0  # nothing kept from an earlier sample plan
     weights = np.ascontiguousarray(evaluator.weights, dtype=float)
     answers = _NO_ANSWERS
-    while True:
+    # A call asks at most once per grid and round and twice per round (its
+    # order, the comparison): beyond that something is amiss, and the Python
+    # search decides.
+    for _ in range(4 + 3 * rounds):
         code, evaluations, out, i, j = compiled.seed_population_type1_loop(
             _seed_grids(coarse, fine, skew), _refine_factors(coarse, fine, skew, rounds),
             rounds, float(max(problem.v_start, problem.v_end)), float(lim.v_max),
