@@ -213,3 +213,56 @@ def test_approach_speed_with_the_compiled_rows_fit_is_the_same(joint_path_and_li
         assert got == approach_speed(*args)
         raised += got > args[1]
     assert raised > 10
+
+
+def _envelope_limit(rng, n, v_start, v_end):
+    """A limit on a sorted grid with the path's end speeds beside its ends (as s_all, v_all)."""
+    s = np.sort(rng.uniform(0.0, 1.0, n))
+    v = 0.02 + 0.4 * rng.random(n) * (1.0 + np.sin(rng.uniform(5, 60) * s))
+    return np.concatenate([[s[0]], s, [s[-1]]]), np.concatenate([[v_start], v, [v_end]])
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_compiled_envelope_test_answers_as_the_envelope_cap(seed):
+    from toas_planner.planner import toas
+    from toas_planner.planner.boundary_scan import speed_change_distance
+    from toas_planner.scurve.tables import HAVE_NUMBA
+
+    assert HAVE_NUMBA, "numba is a pinned dependency"
+    rng = np.random.default_rng(seed)
+    s, v = _envelope_limit(rng, int(rng.integers(2, 6000)), 0.0, float(rng.uniform(0, 0.1)))
+    for a_max, j_max in ((2.0, 20.0), (0.5, 100.0), (3.0, 1.0)):
+        reach = float(speed_change_distance(0.0, float(v.max()), a_max, j_max)) + 1e-9
+        for scale in (1.0, 0.05, 1e-3):
+            test = toas._compiled_binds(s, v, reach * scale, a_max, j_max)
+            assert test is not None
+            xs = np.concatenate([rng.uniform(-0.05, 1.05, 12), s[rng.choice(s.size, 12)],
+                                 s[[0, -1]]])
+            for x in xs:
+                s_near, v_near = toas.near_samples(s, v, float(x), reach * scale,
+                                                   bisectable(s))
+                env = toas._envelope_cap(float(x), s_near, v_near, a_max, j_max)
+                for floor in (env, np.nextafter(env, 0.0), np.nextafter(env, np.inf),
+                              0.95 * env, 1.05 * env, float(rng.uniform(0.0, 0.5)), 0.0,
+                              np.inf, np.nan):
+                    assert test(float(x), float(floor)) == bool(env >= floor), (x, floor)
+    # Unsorted samples take the reference.
+    assert toas._compiled_binds(s[::-1], v, 0.1, 2.0, 20.0) is None
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_dropped_envelope_bounds_equal_the_reference(seed, monkeypatch):
+    from toas_planner.planner import toas
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(50, 9000))
+    s = np.linspace(0.0, float(rng.uniform(0.3, 5.0)), n)
+    v = 0.03 + 0.3 * np.abs(np.sin(rng.uniform(3, 40) * s + rng.uniform(0, 3)))
+    keep = np.unique(np.concatenate([s[[0, -1]], rng.choice(s, 4)]))
+    b = np.unique(np.concatenate([keep, rng.choice(s, int(rng.integers(5, 80)))]))
+    for a_max, j_max in ((2.0, 20.0), (0.5, 5.0)):
+        got = toas._drop_envelope_bound(b, keep, s, v, 0.0, 0.0, a_max, j_max)
+        monkeypatch.setattr(toas, "_COMPILED_BINDS", False)
+        want = toas._drop_envelope_bound(b, keep, s, v, 0.0, 0.0, a_max, j_max)
+        monkeypatch.setattr(toas, "_COMPILED_BINDS", True)
+        assert np.array_equal(got, want)

@@ -12,6 +12,9 @@ is the joint-limit check of the braking blocks of
 :func:`toas_planner.planner.boundary_scan.approach_speed` (up to 15 x 64
 samples, ~14 times per call; a tenth of a plan of a path with many pieces,
 the suite's long_01), without the (K, n) arrays between its steps.
+:func:`envelope_binds_loop` answers the envelope test of the split
+boundaries (:func:`toas_planner.planner.toas._drop_envelope_bound`, some
+700 tests on a long path) without forming the envelope cap itself.
 
 numba is a pinned dependency; import this module only where it is installed
 (:data:`toas_planner.scurve.tables.HAVE_NUMBA`). It calls only the jitted
@@ -218,6 +221,110 @@ def rows_within_loop(nodes: np.ndarray, coefs1: np.ndarray, coefs2: np.ndarray, 
         out[r] = ok
 
 
+@_jit
+def _change_distance(v0: float, v1: float, a_max: float, j_max: float, short_dv: float,
+                     a_over_j: float) -> float:  # pragma: no cover - compiled
+    """``speed_change_distance(v0, v1, a_max, j_max)`` on floats.
+
+    :func:`toas_planner.scurve.compiled._change_distance`, written out here
+    (a compiled loop calls only the jitted functions of its own file);
+    ``short_dv`` and ``a_over_j`` are ``a_max ** 2 / j_max`` and ``a_max /
+    j_max`` as the caller forms them.
+    """
+    dv = abs(v1 - v0)
+    if dv <= short_dv:
+        return (v0 + v1) * np.sqrt(dv / j_max)
+    return 0.5 * (v0 + v1) * (dv / a_max + a_over_j)
+
+
+@_jit
+def _reach_bisect(v0: float, lo: float, hi: float, a_max: float, j_max: float,
+                  short_dv: float, a_over_j: float, distance: float, steps: int,
+                  stop_at: float) -> float:  # pragma: no cover - compiled
+    """:func:`toas_planner.scurve.compiled._reach_bisect`, written out here.
+
+    ``steps`` halvings of ``[lo, hi]`` at most, stopping once the midpoint
+    no longer moves or the lower end reaches ``stop_at``; returns the lower
+    end.
+    """
+    for _ in range(steps):
+        mid = 0.5 * (lo + hi)
+        lo_was, hi_was = lo, hi
+        if _change_distance(v0, mid, a_max, j_max, short_dv, a_over_j) <= distance:
+            lo = mid
+        else:
+            hi = mid
+        if mid == lo_was or mid == hi_was or lo >= stop_at:
+            break
+    return lo
+
+
+@_jit
+def envelope_binds_loop(x: float, s: np.ndarray, v: np.ndarray, reach: float, a_max: float,
+                        j_max: float, short_dv: float, a_over_j: float, steps: int,
+                        floor: float) -> bool:  # pragma: no cover - compiled
+    """Return whether the envelope cap at ``x`` of the samples within ``reach`` is ``>= floor``.
+
+    ``envelope_cap(x, s[near], v[near], a_max, j_max) >= floor`` with
+    ``near = |s - x| <= reach`` (the test of
+    :func:`toas_planner.planner.toas._drop_envelope_bound`), without the cap
+    itself. The cap is the least over the samples of a bisection from the
+    sample's limit (``toas_planner.scurve.compiled.envelope_cap_loop``, its
+    operations); here a sample whose limit is not below ``floor`` is skipped
+    (its bisection only rises from there), every other bisection stops once
+    its lower end reaches ``floor`` (one that ends below it never does: its
+    lower end only rises to its result), and the first result below
+    ``floor`` (or NaN, which the comparison fails) answers False. On a
+    non-decreasing ``s`` the samples within reach are one run, found from
+    ``x`` outwards (``|s - x|`` does not fall away from ``x``).
+
+    Parameters
+    ----------
+    x : float
+        Where the cap is taken (m).
+    s, v : numpy.ndarray
+        (N,) non-decreasing sample positions (m) and their limits (m/s).
+    reach : float
+        Half-width of the samples taken (m).
+    a_max, j_max : float
+        Acceleration (m/s^2) and jerk (m/s^3) bounds.
+    short_dv, a_over_j : float
+        ``a_max ** 2 / j_max`` and ``a_max / j_max`` as the caller forms them.
+    steps : int
+        Bisection steps.
+    floor : float
+        The bound the cap is compared with (m/s), not NaN.
+    """
+    count = s.shape[0]
+    lo_i, hi_i = 0, count
+    while lo_i < hi_i:
+        mid_i = (lo_i + hi_i) >> 1
+        if s[mid_i] < x:
+            lo_i = mid_i + 1
+        else:
+            hi_i = mid_i
+    left, right = lo_i - 1, lo_i
+    while True:
+        take_left = left >= 0 and abs(s[left] - x) <= reach
+        take_right = right < count and abs(s[right] - x) <= reach
+        if take_left:
+            k = left
+            left -= 1
+        elif take_right:
+            k = right
+            right += 1
+        else:
+            return True
+        v1 = v[k]
+        if v1 >= floor:
+            continue
+        d = abs(s[k] - x)
+        lo = _reach_bisect(v1, v1, np.sqrt(v1 * v1 + 2.0 * a_max * d) + 1e-12, a_max, j_max,
+                           short_dv, a_over_j, d, steps, floor)
+        if not lo >= floor:
+            return False
+
+
 def warm_up() -> None:
     """Load (or compile) the loops with the argument types a plan passes."""
     grid = readonly_view(np.array([0.0, 0.5, 1.0]))
@@ -231,3 +338,4 @@ def warm_up() -> None:
     one = readonly_view(np.ones(1))
     rows_within_loop(nodes, coefs, coefs, 0.0, 1.0, rows, rows, rows, one, one, 1.0,
                      np.empty(1, dtype=np.bool_))
+    envelope_binds_loop(0.5, grid, grid, 1.0, 1.0, 10.0, 0.1, 0.1, 60, 0.1)

@@ -42,12 +42,13 @@ from toas_planner.planner.scheduler import (
     SegmentResult, SegmentScheduler, SpeedLimitFn)
 from toas_planner.planner.segmentation import bisectable, closed_window, open_window, subdivide
 from toas_planner import tolerances
+from toas_planner.arrays import readonly_view
 from toas_planner.scurve import SegmentLimits, plan_asymmetric
 from toas_planner.scurve.asymmetric import probe_seeds
 from toas_planner.scurve.profile_type import ProfileType, classify
 from toas_planner.scurve.result import SCurveResult, SCurveStatus
 from toas_planner.scurve.options import AsymmetricOptions, load_options
-from toas_planner.scurve.tables import InterpolatedSpeedLimit
+from toas_planner.scurve.tables import HAVE_NUMBA, InterpolatedSpeedLimit
 
 #: Samples of the speed limit per segment that set its speed cap and its dip
 #: test (``v_here``), and key the reuse of a segment's result where the limit
@@ -820,13 +821,20 @@ def _drop_envelope_bound(b: np.ndarray, keep: np.ndarray, s: np.ndarray, v_lim: 
     # The answers by position: a pure function of x here, and the positions
     # tried for one boundary are often tried again for the next.
     answers: dict[float, bool] = {}
+    # The compiled test (the same answers: compiled_setup.envelope_binds_loop)
+    # where the samples are sorted; the grid's are, and so are the path's end
+    # speeds beside them.
+    test = _compiled_binds(s_all, v_all, reach, a_max, j_max)
 
     def binds(x: float) -> bool:
         x = float(x)
         if x not in answers:
-            s_near, v_near = near_samples(s_all, v_all, x, reach, ordered)
-            env = _envelope_cap(x, s_near, v_near, a_max, j_max)
-            answers[x] = env >= ENVELOPE_DROP * float(np.interp(x, s, v_lim))
+            floor = ENVELOPE_DROP * float(np.interp(x, s, v_lim))
+            if test is not None:
+                answers[x] = test(x, floor)
+            else:
+                s_near, v_near = near_samples(s_all, v_all, x, reach, ordered)
+                answers[x] = _envelope_cap(x, s_near, v_near, a_max, j_max) >= floor
         return answers[x]
 
     out = []
@@ -847,6 +855,37 @@ def _drop_envelope_bound(b: np.ndarray, keep: np.ndarray, s: np.ndarray, v_lim: 
 
 #: Most positions tried for a boundary :func:`_drop_envelope_bound` moves.
 _MOVE_TRIES = 24
+
+#: False: :func:`_drop_envelope_bound` forms every envelope cap (the tests' reference).
+_COMPILED_BINDS = True
+
+
+def _compiled_binds(s: np.ndarray, v: np.ndarray, reach: float, a_max: float, j_max: float
+                    ) -> Optional[Callable[[float, float], bool]]:
+    """Return ``test(x, floor)``: whether the envelope cap at ``x`` is ``>= floor``.
+
+    ``_envelope_cap(x, *near_samples(s, v, x, reach, ...), a_max, j_max) >=
+    floor`` (the same answer, tested) by
+    :func:`toas_planner.planner.compiled_setup.envelope_binds_loop`; None
+    where numba is missing or ``s`` is not non-decreasing.
+    """
+    if not (_COMPILED_BINDS and HAVE_NUMBA and s.size and bool(np.all(s[1:] >= s[:-1]))):
+        return None
+    from toas_planner.planner import compiled_setup
+    from toas_planner.planner.boundary_scan import _BISECTION_STEPS
+
+    s_c, v_c = readonly_view(s), readonly_view(v)
+    # Formed as envelope_cap forms them, from the same objects.
+    short_dv = a_max ** 2 / j_max
+    a_over_j = a_max / j_max
+    args = (float(reach), float(a_max), float(j_max), float(short_dv), float(a_over_j),
+            _BISECTION_STEPS)
+
+    def test(x: float, floor: float) -> bool:
+        if floor != floor:  # NaN: the comparison fails
+            return False
+        return bool(compiled_setup.envelope_binds_loop(x, s_c, v_c, *args, float(floor)))
+    return test
 
 
 def _mixed_boundaries(critical: np.ndarray, boundaries: np.ndarray, caps: np.ndarray,
