@@ -266,3 +266,42 @@ def test_dropped_envelope_bounds_equal_the_reference(seed, monkeypatch):
         want = toas._drop_envelope_bound(b, keep, s, v, 0.0, 0.0, a_max, j_max)
         monkeypatch.setattr(toas, "_COMPILED_BINDS", True)
         assert np.array_equal(got, want)
+
+
+def test_compiled_pairwise_sum_is_numpys():
+    from toas_planner.planner import compiled_setup
+
+    rng = np.random.default_rng(11)
+    sizes = list(range(0, 600)) + [int(n) for n in rng.integers(600, 30000, 60)]
+    for n in sizes:
+        x = rng.normal(size=n) * rng.uniform(1e-3, 1e3, n)
+        assert compiled_setup._pairwise_sum(x, 0, n) == np.sum(x), n
+        if n > 3:  # and of a slice, as the loop sums its scratch
+            assert compiled_setup._pairwise_sum(x, 2, n - 3) == np.sum(x[2:n - 1]), n
+
+
+def _dipping_limit(rng, n):
+    s = np.union1d(np.linspace(0.0, float(rng.uniform(0.2, 6.0)), n),
+                   np.sort(rng.uniform(0.0, 0.2, n // 5)))
+    v = 0.05 + 0.3 * np.abs(np.sin(rng.uniform(2, 30) * s + rng.uniform(0, 3)))
+    dips = rng.choice(s.size, max(1, n // 40))
+    v[dips] *= rng.uniform(0.1, 0.9, dips.size)  # narrow deep dips
+    v[rng.choice(s.size, 3)] = 1e-14  # limits below the 1e-12 floor
+    return s, v
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_compiled_split_at_dips_equals_the_python_walk(seed, monkeypatch):
+    from toas_planner.planner import toas
+
+    rng = np.random.default_rng(seed)
+    s, v = _dipping_limit(rng, int(rng.integers(20, 12000)))
+    b = np.unique(np.concatenate([s[[0, -1]], rng.uniform(s[0], s[-1], int(rng.integers(1, 40))),
+                                  rng.choice(s, 5)]))
+    for gain, depth in ((0.02, 0.1), (0.005, 0.02), (0.2, 0.5)):
+        got = toas.split_at_dips(s, v, b, gain, depth)
+        monkeypatch.setattr(toas, "_COMPILED_DIPS", False)
+        want = toas.split_at_dips(s, v, b, gain, depth)
+        monkeypatch.setattr(toas, "_COMPILED_DIPS", True)
+        assert got.tobytes() == want.tobytes()
+        assert got.size > b.size or gain == 0.2  # the small gains split

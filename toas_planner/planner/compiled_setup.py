@@ -325,6 +325,229 @@ def envelope_binds_loop(x: float, s: np.ndarray, v: np.ndarray, reach: float, a_
             return False
 
 
+@_jit
+def _block_sum(a: np.ndarray, lo: int, n: int) -> float:  # pragma: no cover - compiled
+    """Return numpy's pairwise sum of a block of at most 128 terms ``a[lo:lo + n]``.
+
+    Below 8 terms in order from 0.0; else in eight running sums combined as
+    ``((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))``, the rest added in
+    order.
+    """
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += a[lo + i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = 8
+    stop = n - n % 8
+    while i < stop:
+        r0 += a[lo + i]
+        r1 += a[lo + i + 1]
+        r2 += a[lo + i + 2]
+        r3 += a[lo + i + 3]
+        r4 += a[lo + i + 4]
+        r5 += a[lo + i + 5]
+        r6 += a[lo + i + 6]
+        r7 += a[lo + i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+@_jit
+def _pairwise_sum(a: np.ndarray, lo: int, n: int) -> float:  # pragma: no cover - compiled
+    """Return numpy's sum of ``a[lo:lo + n]`` (a contiguous float64 array), bit for bit.
+
+    numpy's pairwise summation of an add reduction: blocks of at most 128
+    terms by :func:`_block_sum`; a longer run is split in two (the first
+    part a multiple of 8, about half) and the two sums added, left plus
+    right (tested against ``np.sum`` on seeded arrays of every size up to
+    600 and larger ones). The halving runs on an explicit stack: numba's
+    on-disk cache does not load a recursive function safely.
+    """
+    if n <= 128:
+        return _block_sum(a, lo, n)
+    f_lo = np.empty(64, dtype=np.int64)
+    f_n = np.empty(64, dtype=np.int64)
+    f_state = np.empty(64, dtype=np.int64)
+    f_left = np.empty(64)
+    f_lo[0], f_n[0], f_state[0] = lo, n, 0
+    sp = 1
+    result = 0.0
+    while sp > 0:
+        t = sp - 1
+        nn = f_n[t]
+        if nn <= 128:
+            result = _block_sum(a, f_lo[t], nn)
+            sp -= 1
+            continue
+        n2 = nn // 2
+        n2 -= n2 % 8
+        if f_state[t] == 0:  # the left part first
+            f_state[t] = 1
+            f_lo[sp], f_n[sp], f_state[sp] = f_lo[t], n2, 0
+            sp += 1
+        elif f_state[t] == 1:  # its sum kept, then the right part
+            f_left[t] = result
+            f_state[t] = 2
+            f_lo[sp], f_n[sp], f_state[sp] = f_lo[t] + n2, nn - n2, 0
+            sp += 1
+        else:
+            result = f_left[t] + result
+            sp -= 1
+    return result
+
+
+@_jit
+def _unimodal_time(s: np.ndarray, v: np.ndarray, lo: int, hi: int,
+                   terms: np.ndarray) -> float:  # pragma: no cover - compiled
+    """``toas._unimodal_time(s[lo:hi], v[lo:hi])``, its operations in its order.
+
+    The peak at the first largest ``v``; the running minima towards it from
+    either end; ``0.5 * (inv[k + 1] + inv[k]) * (s[k + 1] - s[k])`` with
+    ``inv = 1 / max(u, 1e-12)``; numpy's sum of those (``terms`` is scratch
+    of at least ``hi - lo - 1``). ``v`` holds no NaN.
+    """
+    p = lo
+    for k in range(lo + 1, hi):
+        if v[k] > v[p]:
+            p = k
+    # u[k] for k <= p: min(v[k..p]); for k >= p: min(v[p..k]); inv as it goes.
+    run = v[p]
+    inv_next = 1.0 / (run if run > 1e-12 else 1e-12)
+    for k in range(p - 1, lo - 1, -1):
+        if v[k] < run:
+            run = v[k]
+        inv_k = 1.0 / (run if run > 1e-12 else 1e-12)
+        terms[k - lo] = 0.5 * (inv_next + inv_k) * (s[k + 1] - s[k])
+        inv_next = inv_k
+    run = v[p]
+    inv_prev = 1.0 / (run if run > 1e-12 else 1e-12)
+    for k in range(p + 1, hi):
+        if v[k] < run:
+            run = v[k]
+        inv_k = 1.0 / (run if run > 1e-12 else 1e-12)
+        terms[k - 1 - lo] = 0.5 * (inv_k + inv_prev) * (s[k] - s[k - 1])
+        inv_prev = inv_k
+    return _pairwise_sum(terms, 0, hi - lo - 1)
+
+
+@_jit
+def split_at_dips_loop(s: np.ndarray, v: np.ndarray, bounds: np.ndarray,
+                       v_bounds: np.ndarray, gain: float, rise: float,
+                       out: np.ndarray) -> int:  # pragma: no cover - compiled
+    """Fill ``out`` with the boundaries of ``toas.split_at_dips``; return how many.
+
+    The Python function's segments in its order (a split segment's left
+    part first), each with its samples strictly inside, its envelope times
+    (:func:`_unimodal_time`) and its candidates (local minima the limit
+    rises from by ``rise`` on both sides), the first largest gain above the
+    threshold splitting it. A segment end's limit is ``v_bounds`` for the
+    given boundaries and the sample's own for a split (``np.interp`` at a
+    node is the node's value).
+
+    Parameters
+    ----------
+    s, v : numpy.ndarray
+        (N,) the limit on an increasing grid (m, m/s), no NaN.
+    bounds, v_bounds : numpy.ndarray
+        (M+1,) the boundaries to keep (m), increasing, and
+        ``np.interp(bounds, s, v)`` (m/s).
+    gain : float
+        Smallest relative gain that splits.
+    rise : float
+        ``1.0 + depth``.
+    out : numpy.ndarray
+        (N + M + 1,) filled in place with the boundaries (m).
+    """
+    n_s = s.shape[0]
+    ss = np.empty(n_s + 2)
+    vv = np.empty(n_s + 2)
+    terms = np.empty(n_s + 2)
+    left = np.empty(n_s + 2)
+    right = np.empty(n_s + 2)
+    # The segments still to do, the next on top: (a, v(a), c, v(c), threshold).
+    todo = np.empty((n_s + bounds.shape[0] + 2, 5))
+    top = 0
+    for i in range(bounds.shape[0] - 2, -1, -1):
+        todo[top, 0], todo[top, 1] = bounds[i], v_bounds[i]
+        todo[top, 2], todo[top, 3] = bounds[i + 1], v_bounds[i + 1]
+        todo[top, 4] = np.nan  # no threshold yet
+        top += 1
+    n = 0
+    out[n] = bounds[0]
+    n += 1
+    while top > 0:
+        top -= 1
+        a, va, c, vc, threshold = (todo[top, 0], todo[top, 1], todo[top, 2], todo[top, 3],
+                                   todo[top, 4])
+        # The samples with a < s < c.
+        lo_i, hi_i = 0, n_s
+        while lo_i < hi_i:
+            mid = (lo_i + hi_i) >> 1
+            if s[mid] <= a:
+                lo_i = mid + 1
+            else:
+                hi_i = mid
+        first = lo_i
+        lo_i, hi_i = first, n_s
+        while lo_i < hi_i:
+            mid = (lo_i + hi_i) >> 1
+            if s[mid] < c:
+                lo_i = mid + 1
+            else:
+                hi_i = mid
+        count = lo_i - first
+        if count < 3:
+            out[n] = c
+            n += 1
+            continue
+        m = count + 2
+        ss[0], vv[0] = a, va
+        for k in range(count):
+            ss[k + 1] = s[first + k]
+            vv[k + 1] = v[first + k]
+        ss[m - 1], vv[m - 1] = c, vc
+        whole = _unimodal_time(ss, vv, 0, m, terms)
+        if threshold != threshold:
+            threshold = gain * whole
+        left[0] = vv[0]
+        for k in range(1, m):
+            left[k] = vv[k] if vv[k] > left[k - 1] else left[k - 1]
+        right[m - 1] = vv[m - 1]
+        for k in range(m - 2, -1, -1):
+            right[k] = vv[k] if vv[k] > right[k + 1] else right[k + 1]
+        best = -1
+        best_gain = threshold
+        for k in range(1, m - 1):
+            if not (vv[k] <= vv[k - 1] and vv[k] <= vv[k + 1]):
+                continue
+            rises = rise * vv[k]
+            if not (left[k] > rises and right[k] > rises):
+                continue
+            split = (_unimodal_time(ss, vv, 0, k + 1, terms)
+                     + _unimodal_time(ss, vv, k, m, terms))
+            if whole - split > best_gain:
+                best, best_gain = k, whole - split
+        if best < 0:
+            out[n] = c
+            n += 1
+            continue
+        # The right part below the left one: the left is done first.
+        todo[top, 0], todo[top, 1], todo[top, 2], todo[top, 3] = ss[best], vv[best], c, vc
+        todo[top, 4] = threshold
+        todo[top + 1, 0], todo[top + 1, 1] = a, va
+        todo[top + 1, 2], todo[top + 1, 3] = ss[best], vv[best]
+        todo[top + 1, 4] = threshold
+        top += 2
+    return n
+
+
 def warm_up() -> None:
     """Load (or compile) the loops with the argument types a plan passes."""
     grid = readonly_view(np.array([0.0, 0.5, 1.0]))
@@ -339,3 +562,4 @@ def warm_up() -> None:
     rows_within_loop(nodes, coefs, coefs, 0.0, 1.0, rows, rows, rows, one, one, 1.0,
                      np.empty(1, dtype=np.bool_))
     envelope_binds_loop(0.5, grid, grid, 1.0, 1.0, 10.0, 0.1, 0.1, 60, 0.1)
+    split_at_dips_loop(grid, grid, ends, ends, 0.02, 1.1, np.empty(5))

@@ -722,9 +722,28 @@ def split_at_dips(s: np.ndarray, v_lim: np.ndarray, boundaries_s: np.ndarray, ga
     -------
     numpy.ndarray
         (M'+1,) the boundaries, every one of ``boundaries_s`` among them (m).
+
+    Notes
+    -----
+    With numba, on a sorted grid without NaN, the walk runs in one compiled
+    loop (:func:`toas_planner.planner.compiled_setup.split_at_dips_loop`:
+    the same operations, numpy's pairwise sums; the same boundaries bit for
+    bit, tested).
     """
     s = np.asarray(s, dtype=float)
     v = np.asarray(v_lim, dtype=float)
+    bounds = np.asarray(boundaries_s, dtype=float)
+    if (_COMPILED_DIPS and HAVE_NUMBA and s.ndim == 1 and s.size == v.size and bounds.size
+            and bool(np.all(s[1:] >= s[:-1])) and not np.isnan(v).any()
+            and bool(np.all(bounds[1:] > bounds[:-1]))):
+        from toas_planner.planner import compiled_setup
+
+        # The same boundaries (tested): the walk below in one compiled loop.
+        out_c = np.empty(s.size + bounds.size + 1)
+        count = compiled_setup.split_at_dips_loop(
+            readonly_view(s), readonly_view(v), readonly_view(bounds),
+            readonly_view(np.interp(bounds, s, v)), float(gain), float(1.0 + depth), out_c)
+        return out_c[:count].copy()
     todo: list = [(float(a), float(c), None) for a, c in zip(boundaries_s[:-1], boundaries_s[1:])]
     out = [float(boundaries_s[0])]
     ordered = bisectable(s)
@@ -757,6 +776,10 @@ def split_at_dips(s: np.ndarray, v_lim: np.ndarray, boundaries_s: np.ndarray, ga
             continue
         todo[:0] = [(a, float(ss[best]), threshold), (float(ss[best]), c, threshold)]
     return np.array(out)
+
+
+#: False: :func:`split_at_dips` walks its segments in Python (the tests' reference).
+_COMPILED_DIPS = True
 
 
 #: An added boundary is dropped where the jerk-limited envelope of the limit
