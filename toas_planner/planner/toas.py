@@ -42,12 +42,13 @@ from toas_planner.planner.scheduler import (
     SegmentResult, SegmentScheduler, SpeedLimitFn)
 from toas_planner.planner.segmentation import bisectable, closed_window, open_window, subdivide
 from toas_planner import tolerances
+from toas_planner.arrays import readonly_view
 from toas_planner.scurve import SegmentLimits, plan_asymmetric
 from toas_planner.scurve.asymmetric import probe_seeds
 from toas_planner.scurve.profile_type import ProfileType, classify
 from toas_planner.scurve.result import SCurveResult, SCurveStatus
 from toas_planner.scurve.options import AsymmetricOptions, load_options
-from toas_planner.scurve.tables import InterpolatedSpeedLimit
+from toas_planner.scurve.tables import HAVE_NUMBA, InterpolatedSpeedLimit
 
 #: Samples of the speed limit per segment that set its speed cap and its dip
 #: test (``v_here``), and key the reuse of a segment's result where the limit
@@ -721,9 +722,28 @@ def split_at_dips(s: np.ndarray, v_lim: np.ndarray, boundaries_s: np.ndarray, ga
     -------
     numpy.ndarray
         (M'+1,) the boundaries, every one of ``boundaries_s`` among them (m).
+
+    Notes
+    -----
+    With numba, on a sorted grid without NaN, the walk runs in one compiled
+    loop (:func:`toas_planner.planner.compiled_setup.split_at_dips_loop`:
+    the same operations, numpy's pairwise sums; the same boundaries bit for
+    bit, tested).
     """
     s = np.asarray(s, dtype=float)
     v = np.asarray(v_lim, dtype=float)
+    bounds = np.asarray(boundaries_s, dtype=float)
+    if (_COMPILED_DIPS and HAVE_NUMBA and s.ndim == 1 and s.size == v.size and bounds.size
+            and bool(np.all(s[1:] >= s[:-1])) and not np.isnan(v).any()
+            and bool(np.all(bounds[1:] > bounds[:-1]))):
+        from toas_planner.planner import compiled_setup
+
+        # The same boundaries (tested): the walk below in one compiled loop.
+        out_c = np.empty(s.size + bounds.size + 1)
+        count = compiled_setup.split_at_dips_loop(
+            readonly_view(s), readonly_view(v), readonly_view(bounds),
+            readonly_view(np.interp(bounds, s, v)), float(gain), float(1.0 + depth), out_c)
+        return out_c[:count].copy()
     todo: list = [(float(a), float(c), None) for a, c in zip(boundaries_s[:-1], boundaries_s[1:])]
     out = [float(boundaries_s[0])]
     ordered = bisectable(s)
@@ -756,6 +776,10 @@ def split_at_dips(s: np.ndarray, v_lim: np.ndarray, boundaries_s: np.ndarray, ga
             continue
         todo[:0] = [(a, float(ss[best]), threshold), (float(ss[best]), c, threshold)]
     return np.array(out)
+
+
+#: False: :func:`split_at_dips` walks its segments in Python (the tests' reference).
+_COMPILED_DIPS = True
 
 
 #: An added boundary is dropped where the jerk-limited envelope of the limit
@@ -820,13 +844,20 @@ def _drop_envelope_bound(b: np.ndarray, keep: np.ndarray, s: np.ndarray, v_lim: 
     # The answers by position: a pure function of x here, and the positions
     # tried for one boundary are often tried again for the next.
     answers: dict[float, bool] = {}
+    # The compiled test (the same answers: compiled_setup.envelope_binds_loop)
+    # where the samples are sorted; the grid's are, and so are the path's end
+    # speeds beside them.
+    test = _compiled_binds(s_all, v_all, reach, a_max, j_max)
 
     def binds(x: float) -> bool:
         x = float(x)
         if x not in answers:
-            s_near, v_near = near_samples(s_all, v_all, x, reach, ordered)
-            env = _envelope_cap(x, s_near, v_near, a_max, j_max)
-            answers[x] = env >= ENVELOPE_DROP * float(np.interp(x, s, v_lim))
+            floor = ENVELOPE_DROP * float(np.interp(x, s, v_lim))
+            if test is not None:
+                answers[x] = test(x, floor)
+            else:
+                s_near, v_near = near_samples(s_all, v_all, x, reach, ordered)
+                answers[x] = _envelope_cap(x, s_near, v_near, a_max, j_max) >= floor
         return answers[x]
 
     out = []
@@ -847,6 +878,37 @@ def _drop_envelope_bound(b: np.ndarray, keep: np.ndarray, s: np.ndarray, v_lim: 
 
 #: Most positions tried for a boundary :func:`_drop_envelope_bound` moves.
 _MOVE_TRIES = 24
+
+#: False: :func:`_drop_envelope_bound` forms every envelope cap (the tests' reference).
+_COMPILED_BINDS = True
+
+
+def _compiled_binds(s: np.ndarray, v: np.ndarray, reach: float, a_max: float, j_max: float
+                    ) -> Optional[Callable[[float, float], bool]]:
+    """Return ``test(x, floor)``: whether the envelope cap at ``x`` is ``>= floor``.
+
+    ``_envelope_cap(x, *near_samples(s, v, x, reach, ...), a_max, j_max) >=
+    floor`` (the same answer, tested) by
+    :func:`toas_planner.planner.compiled_setup.envelope_binds_loop`; None
+    where numba is missing or ``s`` is not non-decreasing.
+    """
+    if not (_COMPILED_BINDS and HAVE_NUMBA and s.size and bool(np.all(s[1:] >= s[:-1]))):
+        return None
+    from toas_planner.planner import compiled_setup
+    from toas_planner.planner.boundary_scan import _BISECTION_STEPS
+
+    s_c, v_c = readonly_view(s), readonly_view(v)
+    # Formed as envelope_cap forms them, from the same objects.
+    short_dv = a_max ** 2 / j_max
+    a_over_j = a_max / j_max
+    args = (float(reach), float(a_max), float(j_max), float(short_dv), float(a_over_j),
+            _BISECTION_STEPS)
+
+    def test(x: float, floor: float) -> bool:
+        if floor != floor:  # NaN: the comparison fails
+            return False
+        return bool(compiled_setup.envelope_binds_loop(x, s_c, v_c, *args, float(floor)))
+    return test
 
 
 def _mixed_boundaries(critical: np.ndarray, boundaries: np.ndarray, caps: np.ndarray,
