@@ -1,5 +1,7 @@
 """The compiled NURBS speed: scipy's B-spline evaluations and the speed formula, bit for bit."""
 
+import pickle
+
 import numpy as np
 import pytest
 
@@ -68,3 +70,17 @@ def test_arc_length_table_is_the_scipy_one(name, monkeypatch):
     for field in ("_u_nodes", "_s_nodes", "_speed_start", "_speed_end", "_gl_scale"):
         assert np.array_equal(getattr(path, field), getattr(ref, field)), field
     assert np.array_equal(path.u_of_s(s), ref_u)
+
+
+def test_an_unpickled_curve_needs_no_new_compilation():
+    # A planning worker warms up, then unpickles each request's curve, whose
+    # arrays come back writable: speed() must still match the warmed-up signature.
+    from toas_planner.path import compiled_nurbs
+
+    compiled_nurbs.warm_up()
+    before = len(compiled_nurbs.speed_terms_loop.signatures)
+    curve = pickle.loads(pickle.dumps(load_curve("diamond")))
+    assert any(a.flags.writeable for a in curve._spline_arrays)  # what pickling does
+    speed = curve.speed(np.linspace(*curve.domain, 7))
+    assert len(compiled_nurbs.speed_terms_loop.signatures) == before
+    assert np.array_equal(speed, load_curve("diamond").speed(np.linspace(*curve.domain, 7)))

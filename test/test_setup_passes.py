@@ -305,3 +305,23 @@ def test_compiled_split_at_dips_equals_the_python_walk(seed, monkeypatch):
         monkeypatch.setattr(toas, "_COMPILED_DIPS", True)
         assert got.tobytes() == want.tobytes()
         assert got.size > b.size or gain == 0.2  # the small gains split
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_split_at_dips_on_repeated_or_empty_grids_is_the_python_walk(seed, monkeypatch):
+    # The compiled loop assumes a strictly increasing grid: elsewhere the
+    # Python walk decides (at a repeated s its np.interp takes the last sample).
+    from toas_planner.planner import toas
+
+    rng = np.random.default_rng(100 + seed)
+    s, v = _dipping_limit(rng, int(rng.integers(200, 3000)))
+    twice = rng.choice(s.size - 2, s.size // 10, replace=False) + 1
+    s_rep = np.sort(np.concatenate([s, s[twice]]))
+    v_rep = np.interp(s_rep, s, v) * rng.uniform(0.5, 1.0, s_rep.size)
+    b = np.unique(np.concatenate([s[[0, -1]], rng.uniform(s[0], s[-1], 6)]))
+    for grid, limit in ((s_rep, v_rep), (np.empty(0), np.empty(0))):
+        got = toas.split_at_dips(grid, limit, b, 0.005, 0.02)
+        monkeypatch.setattr(toas, "_COMPILED_DIPS", False)
+        want = toas.split_at_dips(grid, limit, b, 0.005, 0.02)
+        monkeypatch.setattr(toas, "_COMPILED_DIPS", True)
+        assert got.tobytes() == want.tobytes()

@@ -11,9 +11,11 @@ each, with the operations of scipy's ``_deBoor_D`` and ``evaluate_spline`` in
 the same order (the interval search, the in-place recursion, the linear
 combinations summed from 0.0), and from them the speed formula's elementwise
 terms, so they are scipy's and numpy's numbers bit for bit (tested on seeded
-random curves and points). The squared norm stays in numpy: its ``einsum``
-sums with the CPU's vector instructions, in an order that depends on the
-machine.
+random curves and points, with this machine's x86-64 scipy wheel; a scipy
+built to fuse multiply-adds, as compilers may on other architectures,
+could differ in the last bit, which the test would show). The squared
+norm stays in numpy: its ``einsum`` sums with the CPU's vector
+instructions, in an order that depends on the machine.
 
 numba is a pinned dependency; import this module only where it is installed
 (:data:`toas_planner.path.nurbs.HAVE_NUMBA`). It calls only the jitted

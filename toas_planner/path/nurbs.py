@@ -304,7 +304,10 @@ class NurbsCurve:
         if HAVE_NUMBA and not _NUMPY_ONLY:
             from toas_planner.path import compiled_nurbs
 
-            knots, coefficients = self._spline_arrays
+            # Read-only views at every call, not only when built: a curve
+            # unpickled in a planning worker has writable copies, and numba
+            # would compile the loop again for them inside a request.
+            knots, coefficients = (readonly_view(a) for a in self._spline_arrays)
             numerator, w_squared = compiled_nurbs.speed_terms(knots, coefficients, self.degree,
                                                               readonly_view(flat))
         else:

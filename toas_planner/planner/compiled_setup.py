@@ -15,6 +15,9 @@ the suite's long_01), without the (K, n) arrays between its steps.
 :func:`envelope_binds_loop` answers the envelope test of the split
 boundaries (:func:`toas_planner.planner.toas._drop_envelope_bound`, some
 700 tests on a long path) without forming the envelope cap itself.
+:func:`split_at_dips_loop` is the walk of
+:func:`toas_planner.planner.toas.split_at_dips` (its single-peak envelope
+times summed as numpy sums, :func:`_pairwise_sum`).
 
 numba is a pinned dependency; import this module only where it is installed
 (:data:`toas_planner.scurve.tables.HAVE_NUMBA`). It calls only the jitted
@@ -59,6 +62,11 @@ def subdivide_loop(s: np.ndarray, v_lim: np.ndarray, bounds: np.ndarray, v_bound
         ``a_max ** 2 / j_max`` (m/s) and ``a_max / j_max`` (s), as Python forms them.
     out : numpy.ndarray
         (N + M + 1,) filled in place with the boundaries (m).
+
+    Returns
+    -------
+    int
+        How many of ``out``'s leading entries are the boundaries, increasing.
     """
     n = 0
     out[n] = bounds[0]
@@ -294,6 +302,11 @@ def envelope_binds_loop(x: float, s: np.ndarray, v: np.ndarray, reach: float, a_
         Bisection steps.
     floor : float
         The bound the cap is compared with (m/s), not NaN.
+
+    Returns
+    -------
+    bool
+        True where the cap is at least ``floor``.
     """
     count = s.shape[0]
     lo_i, hi_i = 0, count
@@ -454,7 +467,7 @@ def split_at_dips_loop(s: np.ndarray, v: np.ndarray, bounds: np.ndarray,
     Parameters
     ----------
     s, v : numpy.ndarray
-        (N,) the limit on an increasing grid (m, m/s), no NaN.
+        (N,) the limit on a strictly increasing grid (m, m/s), no NaN.
     bounds, v_bounds : numpy.ndarray
         (M+1,) the boundaries to keep (m), increasing, and
         ``np.interp(bounds, s, v)`` (m/s).
@@ -464,6 +477,11 @@ def split_at_dips_loop(s: np.ndarray, v: np.ndarray, bounds: np.ndarray,
         ``1.0 + depth``.
     out : numpy.ndarray
         (N + M + 1,) filled in place with the boundaries (m).
+
+    Returns
+    -------
+    int
+        How many of ``out``'s leading entries are the boundaries, increasing.
     """
     n_s = s.shape[0]
     ss = np.empty(n_s + 2)

@@ -725,16 +725,20 @@ def split_at_dips(s: np.ndarray, v_lim: np.ndarray, boundaries_s: np.ndarray, ga
 
     Notes
     -----
-    With numba, on a sorted grid without NaN, the walk runs in one compiled
-    loop (:func:`toas_planner.planner.compiled_setup.split_at_dips_loop`:
-    the same operations, numpy's pairwise sums; the same boundaries bit for
-    bit, tested).
+    With numba, on a strictly increasing grid without NaN (the VLC's), the
+    walk runs in one compiled loop
+    (:func:`toas_planner.planner.compiled_setup.split_at_dips_loop`: the
+    same operations, numpy's pairwise sums; the same boundaries bit for bit,
+    tested).
     """
     s = np.asarray(s, dtype=float)
     v = np.asarray(v_lim, dtype=float)
     bounds = np.asarray(boundaries_s, dtype=float)
-    if (_COMPILED_DIPS and HAVE_NUMBA and s.ndim == 1 and s.size == v.size and bounds.size
-            and bool(np.all(s[1:] >= s[:-1])) and not np.isnan(v).any()
+    # Strictly increasing: at a repeated s the walk's np.interp takes the last
+    # of the equal samples, the loop the sample itself.
+    if (_COMPILED_DIPS and HAVE_NUMBA and s.ndim == 1 and v.ndim == 1 and s.size
+            and s.size == v.size and bounds.size
+            and bool(np.all(s[1:] > s[:-1])) and not np.isnan(v).any()
             and bool(np.all(bounds[1:] > bounds[:-1]))):
         from toas_planner.planner import compiled_setup
 

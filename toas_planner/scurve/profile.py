@@ -224,8 +224,8 @@ def _checked_profile(cls: type["SCurveProfile"], durations: np.ndarray, jerks: n
     same IEEE products and comparisons) and its boundary states by the
     compiled loop, as it forms them; None where a check fails or numba is
     missing (the constructor then raises, or integrates, as before). Every
-    segment search builds its profile here (~30 us fewer than the
-    constructor's small-array checks).
+    segment search builds its profile here (measured 24 -> 13 us a
+    profile against the constructor's small-array checks).
     """
     if not HAVE_NUMBA:
         return None
