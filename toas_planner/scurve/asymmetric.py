@@ -86,6 +86,9 @@ class _Evaluator:
         #: The families and journal of :func:`_compiled_seed_population`
         #: (``compiled.seed_population_type1_loop``; None: not yet asked).
         self.seed_state: tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]] | None = None
+        #: The last seed search closed a pair by its bound (``_seed_population``'s
+        #: ``prune``): only its first seed is that of the unbounded search.
+        self.pruned = False
         #: Where (fraction of its duration) the last rejected candidate broke
         #: the dense check: the next one's check starts there (the ranked
         #: candidates of a search tend to break at the same place; on the
@@ -316,7 +319,7 @@ def _compiled_fit_arguments(problem: SegmentProblem) -> tuple | None:
 
 
 def _seed_population(problem: SegmentProblem, options: AsymmetricOptions,
-                     evaluator: _Evaluator) -> np.ndarray:
+                     evaluator: _Evaluator, prune: bool = False) -> np.ndarray:
     """Feasible seed durations (M, 7), best first (may be empty).
 
     Under a v_lim or a path constraint the coarse scale grid is tried first;
@@ -331,10 +334,17 @@ def _seed_population(problem: SegmentProblem, options: AsymmetricOptions,
     between two grid values. If neither grid yields a seed, the skewed
     family (``seed_skewed_scales`` for J1 and J7, see :func:`_family`) is
     searched and refined the same way.
+
+    ``prune``: where the search is compiled, its seed grids are bounded
+    by the best seed so far (branch and bound, see
+    ``compiled.seed_population_type1_loop``): ``seeds[0]`` is the same bit
+    for bit, the others may be slower; ``evaluator.pruned`` then tells
+    whether any pair was closed by the bound (False: the same seeds).
     """
+    evaluator.pruned = False
     if not problem.limits.constrained:
         return _seeds_for_scales(problem, options, evaluator, [(1.0, 1.0)])[0]
-    seeds = _compiled_seed_population(problem, options, evaluator)
+    seeds = _compiled_seed_population(problem, options, evaluator, prune)
     if seeds is not None:
         return seeds
     return _seed_population_python(problem, options, evaluator)
@@ -389,7 +399,8 @@ def _seed_population_python(problem: SegmentProblem, options: AsymmetricOptions,
 
 
 def _compiled_seed_population(problem: SegmentProblem, options: AsymmetricOptions,
-                              evaluator: _Evaluator) -> np.ndarray | None:
+                              evaluator: _Evaluator, prune: bool = False
+                              ) -> np.ndarray | None:
     """:func:`_seed_population` of a constrained Type 1 segment in one compiled call, or None.
 
     ``compiled.seed_population_type1_loop``: the same grids, families, seed
@@ -418,7 +429,7 @@ def _compiled_seed_population(problem: SegmentProblem, options: AsymmetricOption
         evaluator.seed_state = (
             (np.empty((3, largest)), np.empty((3, largest), dtype=np.int8),
              np.zeros(3, dtype=bool)),
-            (np.zeros(3, dtype=np.intp), np.empty(calls, dtype=np.intp),
+            (np.zeros(4, dtype=np.intp), np.empty(calls, dtype=np.intp),
              np.empty(calls, dtype=np.intp), np.empty(calls, dtype=np.intp),
              np.empty((len(coarse) ** 2 + len(fine) ** 2 + len(skew) ** 2 + 14 * rounds, 7)),
              np.empty(len(coarse) ** 2 + len(fine) ** 2 + len(skew) ** 2 + 14 * rounds,
@@ -426,6 +437,9 @@ def _compiled_seed_population(problem: SegmentProblem, options: AsymmetricOption
     families, journal = evaluator.seed_state
     journal[0][:] = 0  # nothing kept from an earlier sample plan
     weights = np.ascontiguousarray(evaluator.weights, dtype=float)
+    # The bound needs weighted sums that fall with a family's speed
+    # parameter: durations do, other weightings need not.
+    prune = bool(prune) and bool(np.all(weights == weights[0])) and weights[0] > 0.0
     answers = _NO_ANSWERS
     # A call asks at most once per grid and round and twice per round (its
     # order, the comparison): beyond that something is amiss, and the Python
@@ -436,7 +450,7 @@ def _compiled_seed_population(problem: SegmentProblem, options: AsymmetricOption
             rounds, float(max(problem.v_start, problem.v_end)), float(lim.v_max),
             float(lim.j_max), float(lim.a_acc_max), float(lim.a_dec_max),
             _grid_fractions(int(options.seed_grid)), int(options.seed_rounds), weights,
-            answers, families, journal, *evaluator._population_arguments())
+            prune, answers, families, journal, *evaluator._population_arguments())
         # The loop's questions on seeds too close to order, answered by
         # numpy's sums as the Python search forms them (each on arrays of
         # its own, as there).
@@ -452,6 +466,7 @@ def _compiled_seed_population(problem: SegmentProblem, options: AsymmetricOption
     if code:
         return None
     evaluator.count += int(evaluations)
+    evaluator.pruned = bool(journal[0][3])
     seeds = out[:i]
     if seeds.shape[0]:
         seeds = seeds[np.argsort(seeds @ evaluator.weights, kind="stable")]
@@ -1105,9 +1120,15 @@ def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimit
     weights = evaluator.weights
     rng = np.random.default_rng(options.seed) if rng is None else rng
     seed_duration = None
+    # Without the WOA after seeds and without the seed duration's report
+    # only the best seed is read unless every candidate before it fails:
+    # the seed grids are bounded by the best seed so far (the same best
+    # seed), and the unbounded seeds are formed where the rest is read.
+    prune = options.seeded_iterations == 0 and not options.report_seed_duration
     for attempt in range(options.refinements + 1):
         seeds = np.zeros((0, 7)) if seedless and attempt == 0 else \
-            _seed_population(problem, options, evaluator)
+            _seed_population(problem, options, evaluator, prune)
+        partial = prune and evaluator.pruned
         lower, upper = _bounds(problem, seeds, weights, options)
         ranked = []
         if np.any(upper > lower) and seeds.shape[0] and options.seeded_iterations == 0:
@@ -1130,11 +1151,27 @@ def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimit
         # that finds no profile, every one is tested); counted as if one at
         # a time, up to the one the loop stops at.
         count = evaluator.count
-        for k in range(len(ranked)):
-            if k < 2:
-                part = ranked[:1] if k == 0 else ranked[1:]
-                cands, ok = evaluator.fit(np.array(part, dtype=float))
-            r = k - (k > 0)
+        # Where the seeds after the best one (ranked[rest:]) are bounded ones,
+        # the best seed is fitted alone and the rest is formed unbounded when
+        # it is read (a row's fit and check are its own).
+        rest = len(ranked) - seeds.shape[0] + 1 if partial else -1
+        k, start = -1, 0
+        while True:
+            k += 1
+            if k == rest:
+                # The unbounded search, on the same sample plan: the same
+                # best seed first (the bounded one may have fewer seeds).
+                before = evaluator.count
+                seeds = _seed_population(problem, options, evaluator)
+                count += evaluator.count - before
+                ranked[rest:] = list(seeds[1:])
+            if k >= len(ranked):
+                break
+            if k < 2 or k == rest:
+                start = k
+                cands, ok = evaluator.fit(np.array(
+                    ranked[k:k + 1] if k == 0 or rest == k + 1 else ranked[k:], dtype=float))
+            r = k - start
             evaluator.count = count + k + 1
             if not ok[r]:
                 continue

@@ -383,6 +383,34 @@ def feasible_loop(T: np.ndarray, A: np.ndarray, D: np.ndarray, V: np.ndarray,
     A candidate with a non-finite state at some sample and no violation is
     left undecided (-1) for the numpy check, which defines that case.
     """
+    return _feasible_core(T, A, D, V, check_bounds, bounds, v_start, v_end, phase, frac,
+                          has_v_lim, v_off, xp, fp, tol, margin, has_rate, r_off, s_lo, h,
+                          count, table, n, r_bound, group, np.zeros(0, dtype=np.intp),
+                          np.zeros((0, 2)), np.zeros(0), out)
+
+
+@_jit
+def _feasible_core(T: np.ndarray, A: np.ndarray, D: np.ndarray, V: np.ndarray,
+                   check_bounds: bool, bounds: Tuple[float, ...], v_start: float,
+                   v_end: float, phase: np.ndarray, frac: np.ndarray, has_v_lim: bool,
+                   v_off: float, xp: np.ndarray, fp: np.ndarray, tol: float, margin: float,
+                   has_rate: bool, r_off: float, s_lo: float, h: float, count: int,
+                   table: np.ndarray, n: int, r_bound: float, group: np.ndarray,
+                   order: np.ndarray, cost: np.ndarray, best: np.ndarray,
+                   out: np.ndarray) -> int:
+    """:func:`feasible_loop`, optionally in another order and bounded by a cost.
+
+    ``order`` (N,) or empty: the rows in the order they are taken,
+    ``order[0]`` first (each group's rows together, its last row first;
+    empty: as :func:`feasible_loop`). ``cost`` (N, 2) or empty: per row a
+    lower bound of the weighted sums it can lead to and its own weighted
+    sum; a row whose bound exceeds ``best[0]`` by more than
+    :data:`PRUNE_MARGIN` (relative) is not checked (status 0, counted in
+    ``best[1]``) and a feasible row lowers ``best[0]`` to its own sum. A
+    row's status is its own otherwise, whatever the order.
+    """
+    bounded = cost.shape[0] > 0
+    ordered = order.shape[0] > 0
     xb = np.empty(8)
     vb = np.empty(8)
     ab = np.empty(8)
@@ -409,8 +437,14 @@ def feasible_loop(T: np.ndarray, A: np.ndarray, D: np.ndarray, V: np.ndarray,
     undecided = 0
     for c_step in range(T.shape[0]):
         c = T.shape[0] - 1 - c_step if grouped else c_step
+        if ordered:
+            c = order[c_step]
         if grouped and found >= 0 and group[c] == found_group:
             out[c] = 0
+            continue
+        if bounded and cost[c, 0] > best[0] + PRUNE_MARGIN * abs(best[0]):
+            out[c] = 0
+            best[1] += 1.0
             continue
         if check_bounds and not _bounds_ok(T, A, D, V, c, v_start, bounds):
             out[c] = 0
@@ -466,6 +500,8 @@ def feasible_loop(T: np.ndarray, A: np.ndarray, D: np.ndarray, V: np.ndarray,
         if grouped and status == 1:
             found = c
             found_group = group[c]
+        if bounded and status == 1 and cost[c, 1] < best[0]:
+            best[0] = cost[c, 1]
     return undecided
 
 
@@ -1163,12 +1199,75 @@ def seed_grid_type1_loop(lo: np.ndarray, hi: np.ndarray, frac: np.ndarray, round
     evaluations : int
         Candidates fitted.
     """
+    code, evaluations, _ = _bounded_seed_grid(
+        lo, hi, frac, rounds, skewed, shapes, False, np.inf, frac, zero, length, vs, ve, bounds,
+        phase, fraction, has_v_lim, v_off, xp, fp, tol, margin, has_rate, r_off, s_lo, h,
+        count, table, n_table, r_bound, best, have)
+    return code, evaluations
+
+
+#: Relative margin of the seed grids' branch and bound
+#: (:func:`_bounded_seed_grid`): a pair is left where its bracket's top is
+#: slower than the best seed by more than this (far above the rounding of
+#: a 7-term sum, ~1e-15, and the largest rise of a family's weighted
+#: duration between neighbouring grid points measured on the path suite,
+#: below 1e-12 relative).
+PRUNE_MARGIN = 1e-9
+
+
+@_jit
+def _row_cost(T: np.ndarray, i: int, weights: np.ndarray) -> float:
+    """Return ``T[i] @ weights``, summed in order."""
+    cost = 0.0
+    for j in range(T.shape[1]):
+        cost += T[i, j] * weights[j]
+    return cost
+
+
+@_jit
+def _bounded_seed_grid(lo: np.ndarray, hi: np.ndarray, frac: np.ndarray, rounds: int,
+                       skewed: bool, shapes: np.ndarray, prune: bool, bound: float,
+                       weights: np.ndarray, zero: np.ndarray, length: float, vs: float, ve: float,
+                       bounds: Tuple[float, ...], phase: np.ndarray, fraction: np.ndarray,
+                       has_v_lim: bool, v_off: float, xp: np.ndarray, fp: np.ndarray,
+                       tol: float, margin: float, has_rate: bool, r_off: float, s_lo: float,
+                       h: float, count: int, table: np.ndarray, n_table: int, r_bound: float,
+                       best: np.ndarray, have: np.ndarray) -> Tuple[int, int, int]:
+    """:func:`seed_grid_type1_loop` with a branch and bound on the seeds' weighted sums.
+
+    With ``prune`` (else this is :func:`seed_grid_type1_loop`), ``bound``
+    is the weighted sum (``T @ weights``, ``weights`` (7,), all equal) of
+    the best seed known before the call (inf: none), lowered by every seed
+    found. A family's duration falls with its speed parameter, so a seed
+    bisected from a grid point lies between its member and the member
+    above it. Each round checks the pairs fastest top member first
+    (:func:`_bounded_population`) and skips a member whose member above
+    is slower than the bound by more than :data:`PRUNE_MARGIN` (relative);
+    after a round, a pair still open whose bracket's top (the member above
+    its seed) is that slow is closed, its seed kept as it is. So the best
+    seed, its pair and every seed at least as fast are those of the
+    unbounded bisection, bit for bit; other pairs' seeds may be less
+    bisected (slower) or missing, and a grid finds a seed exactly where
+    the unbounded one does while the bound is inf.
+
+    Returns
+    -------
+    status, evaluations : int
+        As :func:`seed_grid_type1_loop`.
+    pruned : int
+        Pairs closed and members skipped by the bound.
+    """
     n_rows = lo.shape[0]
     g = frac.shape[0]
     active = np.arange(n_rows)
     n_active = n_rows
     evaluations = 0
-    for _ in range(rounds):
+    pruned = 0
+    above = np.empty(n_rows)
+    best_cost = np.empty(2)  # the bound and the rows it skipped
+    best_cost[0] = bound
+    best_cost[1] = 0.0
+    for round_ in range(rounds):
         size = n_active * g
         P = np.empty(size)
         src = np.empty(size, dtype=np.intp)
@@ -1196,13 +1295,19 @@ def seed_grid_type1_loop(lo: np.ndarray, hi: np.ndarray, frac: np.ndarray, round
                 ad[i] = shapes[src[i], 3]
             family_type1_loop(length, vs, ve, P, ja, jd, aa, ad, T)
         status = np.empty(size, dtype=np.int8)
-        undecided = _fit_population(T, zero, length, vs, ve, bounds, phase, fraction,
-                                    has_v_lim, v_off, xp, fp, tol, margin, has_rate, r_off,
-                                    s_lo, h, count, table, n_table, r_bound, groups,
-                                    np.empty(size), np.empty(size), np.empty(size), status)
+        if prune:
+            undecided = _bounded_population(T, zero, length, vs, ve, bounds, phase, fraction,
+                                            has_v_lim, v_off, xp, fp, tol, margin, has_rate,
+                                            r_off, s_lo, h, count, table, n_table, r_bound,
+                                            groups, g, weights, best_cost, status)
+        else:
+            undecided = _fit_population(T, zero, length, vs, ve, bounds, phase, fraction,
+                                        has_v_lim, v_off, xp, fp, tol, margin, has_rate, r_off,
+                                        s_lo, h, count, table, n_table, r_bound, groups,
+                                        np.empty(size), np.empty(size), np.empty(size), status)
         evaluations += size
         if undecided:
-            return 1, evaluations
+            return 1, evaluations, pruned
         still = 0
         for r in range(n_active):
             row = active[r]
@@ -1217,15 +1322,88 @@ def seed_grid_type1_loop(lo: np.ndarray, hi: np.ndarray, frac: np.ndarray, round
                 have[row] = True
                 lo[row] = P[r * g + top]
                 hi[row] = P[r * g + min(top + 1, g - 1)]
+                if prune:
+                    above[row] = _row_cost(T, r * g + min(top + 1, g - 1), weights)
             else:
                 hi[row] = lo[row]
             if hi[row] > lo[row]:
                 active[still] = row
                 still += 1
+        if prune and round_ + 1 < rounds:
+            # The bound: pairs whose bracket cannot hold a seed as fast as
+            # the best one close (NaN sums never do).
+            kept = 0
+            bound = best_cost[0]
+            for q in range(still):
+                row = active[q]
+                if above[row] > bound + PRUNE_MARGIN * abs(bound):
+                    pruned += 1
+                else:
+                    active[kept] = row
+                    kept += 1
+            still = kept
         n_active = still
         if n_active == 0:
             break
-    return 0, evaluations
+    return 0, evaluations, pruned + int(best_cost[1])
+
+
+@_jit
+def _bounded_population(T: np.ndarray, zero: np.ndarray, length: float, vs: float, ve: float,
+                        bounds: Tuple[float, ...], phase: np.ndarray, fraction: np.ndarray,
+                        has_v_lim: bool, v_off: float, xp: np.ndarray, fp: np.ndarray,
+                        tol: float, margin: float, has_rate: bool, r_off: float, s_lo: float,
+                        h: float, count: int, table: np.ndarray, n_table: int,
+                        r_bound: float, groups: np.ndarray, g: int, weights: np.ndarray,
+                        best: np.ndarray, status: np.ndarray) -> int:
+    """:func:`_fit_population` of a seed grid's round, bounded by the best seed's cost.
+
+    ``T`` (N, 7), N = P g: P pairs' g members each (group ``groups``). The
+    same fits; the pairs are then checked fastest top member first (the
+    stable order of its weighted sum), each from its top member down, by
+    :func:`_feasible_core` with the rows' bounds (the weighted sum of the
+    member above) and sums and ``best`` (2,)
+    (the bound, and a count of the rows it skipped). Returns the count of
+    undecided rows.
+    """
+    n = T.shape[0]
+    total = np.empty(n)
+    threshold = np.empty(n)
+    for i in range(n):
+        for j in zero:
+            T[i, j] = 0.0
+        acc = 0.0
+        for j in range(7):
+            acc += T[i, j]
+        total[i] = acc
+        largest = max(acc, 1e-300)
+        threshold[i] = 1e-14 * (largest * largest * largest)
+    a_acc = np.empty(n)
+    a_dec = np.empty(n)
+    v_fit = np.empty(n)
+    fit_type1_loop(T, total, threshold, length, vs, ve, a_acc, a_dec, v_fit)
+    # Per row: the weighted sum of the member above it in its grid (a seed
+    # the row leads to lies between the two: the sums fall with the speed
+    # parameter), of the top member itself, and its own.
+    cost = np.empty((n, 2))
+    for i in range(n):
+        cost[i, 1] = _row_cost(T, i, weights)
+    m = n // g
+    key = np.empty(m)
+    for r in range(m):
+        for k in range(g):
+            cost[r * g + k, 0] = cost[r * g + min(k + 1, g - 1), 1]
+        key[r] = cost[r * g + g - 1, 1]
+    pairs = np.argsort(key, kind="mergesort")
+    order = np.empty(n, dtype=np.intp)
+    q = 0
+    for r in pairs:
+        for k in range(g - 1, -1, -1):
+            order[q] = r * g + k
+            q += 1
+    return _feasible_core(T, a_acc, a_dec, v_fit, True, bounds, vs, ve, phase, fraction,
+                          has_v_lim, v_off, xp, fp, tol, margin, has_rate, r_off, s_lo, h,
+                          count, table, n_table, r_bound, groups, order, cost, best, status)
 
 
 #: Relative bound (of the sum of the terms' magnitudes) on the difference
@@ -1309,7 +1487,7 @@ def _pair_families(sa: np.ndarray, sd: np.ndarray, n: int, skewed: bool, v_low: 
 def _pair_seeds(sa: np.ndarray, sd: np.ndarray, n: int, skewed: bool, top: np.ndarray,
                 state: np.ndarray, v_low: float, j_max: float, a_acc_max: float,
                 a_dec_max: float, frac: np.ndarray, rounds: int, weights: np.ndarray,
-                answers: np.ndarray, asked: np.ndarray,
+                prune: bool, bound: float, answers: np.ndarray, asked: np.ndarray,
                 journal: Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
                                np.ndarray],
                 zero: np.ndarray, length: float, vs: float, ve: float,
@@ -1329,12 +1507,18 @@ def _pair_seeds(sa: np.ndarray, sd: np.ndarray, n: int, skewed: bool, top: np.nd
     (see :func:`seed_population_type1_loop`) it is the caller's answer,
     ``answers[asked[0]:]`` (``asked[0]`` moves past it).
 
+    With ``prune``, the bisection is bounded by ``bound`` (the weighted
+    sum of the best seed so far, inf: none; :func:`_bounded_seed_grid`):
+    the first seed is that of the unbounded bisection, the others may not
+    be.
+
     ``journal`` keeps each call's seeds between the calls of
     :func:`seed_population_type1_loop` that answer its questions (which
-    repeat the same calls): ``counts`` (3,) the calls so far, the calls
-    kept and the rows kept; per call (C,) its seed count, evaluations and
-    first row; the seeds (R, 7) in the pairs' order and their pair indices
-    (R,). A call already kept is taken from it.
+    repeat the same calls): ``counts`` (4,) the calls so far, the calls
+    kept, the rows kept and the pairs or rows the bound closed or skipped;
+    per call (C,) its seed count, evaluations and first row; the seeds
+    (R, 7) in the pairs' order and their pair indices (R,). A call already
+    kept is taken from it.
 
     Returns
     -------
@@ -1385,12 +1569,13 @@ def _pair_seeds(sa: np.ndarray, sd: np.ndarray, n: int, skewed: bool, top: np.nd
         best = np.empty((kept, 7))
         have = np.zeros(kept, dtype=np.bool_)
         if kept:
-            code, evaluations = seed_grid_type1_loop(
-                lo, hi, frac, rounds, skewed, block, zero, length, vs, ve, bounds, phase,
-                fraction, has_v_lim, v_off, xp, fp, tol, margin, has_rate, r_off, s_lo, h,
-                count, table, n_table, r_bound, best, have)
+            code, evaluations, pruned = _bounded_seed_grid(
+                lo, hi, frac, rounds, skewed, block, prune, bound, weights, zero, length, vs,
+                ve, bounds, phase, fraction, has_v_lim, v_off, xp, fp, tol, margin, has_rate,
+                r_off, s_lo, h, count, table, n_table, r_bound, best, have)
             if code:
                 return 1, evaluations, 0
+            counts[3] += pruned
         start = counts[2]
         found = 0
         for r in range(kept):
@@ -1444,7 +1629,7 @@ def seed_population_type1_loop(grids: Tuple[np.ndarray, np.ndarray, np.ndarray],
                                factors: np.ndarray, refine_rounds: int, v_low: float,
                                v_max: float, j_max: float, a_acc_max: float,
                                a_dec_max: float, frac: np.ndarray, rounds: int,
-                               weights: np.ndarray, answers: np.ndarray,
+                               weights: np.ndarray, prune: bool, answers: np.ndarray,
                                families: Tuple[np.ndarray, np.ndarray, np.ndarray],
                                journal: Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
                                               np.ndarray, np.ndarray],
@@ -1467,6 +1652,14 @@ def seed_population_type1_loop(grids: Tuple[np.ndarray, np.ndarray, np.ndarray],
     ``families``: the grids' tops and states (3, P) and which are formed
     (3,), kept between the calls of one search (they depend on the
     segment alone); ``journal`` as :func:`_pair_seeds` takes it.
+
+    With ``prune`` the seed grids are bounded (:func:`_bounded_seed_grid`:
+    within a grid by its own seeds, in a refinement round also by the best
+    seed so far): the best seed, its pair and so the refinement's centres
+    are those of the unbounded search, bit for bit (the first seed of every
+    grid and round is, and every seed as fast as it), other seeds may be
+    slower (less bisected); ``journal[0][3]`` counts the pairs closed by
+    the bound (0: the same seeds as without it). The same seed count.
 
     The seeds of each grid or round are ordered as numpy orders them by
     ``seeds @ weights`` (a BLAS kernel, whose order of additions is its
@@ -1531,9 +1724,9 @@ def seed_population_type1_loop(grids: Tuple[np.ndarray, np.ndarray, np.ndarray],
             family_done[g] = True
         code, done, found = _pair_seeds(
             sa, sd, n, skewed, family_top[g], family_state[g], v_low, j_max, a_acc_max,
-            a_dec_max, frac, rounds, weights, answers, asked, journal, zero, length, vs, ve,
-            bounds, phase, fraction, has_v_lim, v_off, xp, fp, tol, margin, has_rate, r_off,
-            s_lo, h, count, table, n_table, r_bound, out, out_a, out_b, 0)
+            a_dec_max, frac, rounds, weights, prune, np.inf, answers, asked, journal, zero,
+            length, vs, ve, bounds, phase, fraction, has_v_lim, v_off, xp, fp, tol, margin,
+            has_rate, r_off, s_lo, h, count, table, n_table, r_bound, out, out_a, out_b, 0)
         evaluations += done
         if code:
             return code, evaluations, out, 0, found
@@ -1590,11 +1783,14 @@ def seed_population_type1_loop(grids: Tuple[np.ndarray, np.ndarray, np.ndarray],
                                   a_dec_max, length, vs, ve, top, state)
             if code < 0:
                 return 2, evaluations, out, 0, 0
+            bound = np.inf
+            if prune:
+                bound = _row_cost(out, best, weights)
             code, done, more = _pair_seeds(
                 sa, sd, n, skewed, top, state, v_low, j_max, a_acc_max, a_dec_max, frac,
-                rounds, weights, answers, asked, journal, zero, length, vs, ve, bounds, phase,
-                fraction, has_v_lim, v_off, xp, fp, tol, margin, has_rate, r_off, s_lo, h,
-                count, table, n_table, r_bound, out, out_a, out_b, total)
+                rounds, weights, prune, bound, answers, asked, journal, zero, length, vs, ve,
+                bounds, phase, fraction, has_v_lim, v_off, xp, fp, tol, margin, has_rate, r_off,
+                s_lo, h, count, table, n_table, r_bound, out, out_a, out_b, total)
             evaluations += done
             if code:
                 return code, evaluations, out, total, more
@@ -2043,10 +2239,10 @@ def warm_up() -> None:
     factors = np.ones((3, 1, 7))
     factors.setflags(write=False)
     seed_population_type1_loop(
-        (grid, grid, grid), factors, 1, 0.0, 1.0, 1.0, 1.0, 1.0, frac, 1, np.ones(7),
+        (grid, grid, grid), factors, 1, 0.0, 1.0, 1.0, 1.0, 1.0, frac, 1, np.ones(7), True,
         np.zeros(0, dtype=np.intp),
         (np.empty((3, 1)), np.empty((3, 1), dtype=np.int8), np.zeros(3, dtype=bool)),
-        (np.zeros(3, dtype=np.intp), np.empty(4, dtype=np.intp), np.empty(4, dtype=np.intp),
+        (np.zeros(4, dtype=np.intp), np.empty(4, dtype=np.intp), np.empty(4, dtype=np.intp),
          np.empty(4, dtype=np.intp), np.empty((17, 7)), np.empty(17, dtype=np.intp)),
         np.zeros(0, dtype=np.intp), 1.0, 0.0, 0.0, (0.0,) * 11, np.zeros(1, dtype=np.intp), one,
         True, 0.0, nodes, nodes, 0.0, 0.0, True, 0.0, 0.0, 1.0, 2, table, 1, 1.0)
