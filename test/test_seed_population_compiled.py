@@ -146,6 +146,9 @@ def test_seed_orders_too_close_to_tell_are_asked_of_numpy():
     other = seeds.copy()
     other[1, 3] = np.nextafter(other[1, 3], 1.0)
     assert not compiled._same_row(other, 0, 1)
+    signed = seeds.copy()
+    signed[1, 1] = -0.0  # equal under ==, another seed bit for bit
+    assert not compiled._same_row(signed, 0, 1)
     # The slack bounds any order of the additions (here: reversed, pairwise).
     rng = np.random.default_rng(2)
     for _ in range(2000):
@@ -217,3 +220,23 @@ def test_seed_grids_of_random_segments_equal_the_python_bisection(rounds, monkey
             assert compiled_ev.count == python_ev.count
             found += len(want[1])
     assert found > 200 and codes[0] > 30 and set(codes) == {0}
+
+
+def test_one_evaluator_asked_with_other_grids_sizes_its_state_again():
+    # The loop finds its cached families by grid index and does not check its
+    # arrays' bounds: an evaluator asked with other grids or rounds must not
+    # reuse the state sized and filled for the first ones.
+    small = AsymmetricOptions(seed_jerk_scales=(1.0, 0.25), seed_refine_rounds=1)
+    large = AsymmetricOptions()
+    for problem in _problems(5, 20):
+        ev = _evaluator(problem, small, np.ones(7), False, None)
+        first = asymmetric._compiled_seed_population(problem, small, ev)
+        got = asymmetric._compiled_seed_population(problem, large, ev)
+        reference = _evaluator(problem, large, np.ones(7), False, None)
+        want = asymmetric._seed_population_python(problem, large, reference)
+        assert first is not None and got is not None
+        assert got.tobytes() == want.tobytes()
+        assert ev.seed_state_key == (tuple(large.seed_jerk_scales),
+                                     tuple(large.seed_jerk_scales_fine),
+                                     tuple(large.seed_skewed_scales),
+                                     int(large.seed_refine_rounds))

@@ -86,6 +86,8 @@ class _Evaluator:
         #: The families and journal of :func:`_compiled_seed_population`
         #: (``compiled.seed_population_type1_loop``; None: not yet asked).
         self.seed_state: tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]] | None = None
+        #: The grids and refinement rounds ``seed_state`` was sized and filled for.
+        self.seed_state_key: tuple[Any, ...] | None = None
         #: The last seed search closed a pair by its bound (``_seed_population``'s
         #: ``prune``): only its first seed is that of the unbounded search.
         self.pruned = False
@@ -423,7 +425,11 @@ def _compiled_seed_population(problem: SegmentProblem, options: AsymmetricOption
     fine = tuple(options.seed_jerk_scales_fine)
     skew = tuple(options.seed_skewed_scales)
     rounds = int(options.seed_refine_rounds)
-    if evaluator.seed_state is None:
+    # The loop does not check its arrays' bounds and finds its cached families
+    # by grid index: other grids or rounds (other options) need new ones.
+    key = (coarse, fine, skew, rounds)
+    if evaluator.seed_state is None or evaluator.seed_state_key != key:
+        evaluator.seed_state_key = key
         largest = max(len(coarse), len(fine), len(skew)) ** 2
         calls = 3 + rounds
         evaluator.seed_state = (

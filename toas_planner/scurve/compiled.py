@@ -49,6 +49,7 @@ numba's on-disk cache keeps the compiled code between processes; the
 first call in a process loads it (:func:`warm_up`).
 """
 
+import math
 from typing import Any, Tuple
 
 import numba
@@ -1427,9 +1428,9 @@ def _seed_cost(T: np.ndarray, i: int, weights: np.ndarray) -> Tuple[float, float
 
 @_jit
 def _same_row(T: np.ndarray, i: int, j: int) -> bool:
-    """Return True where rows ``i`` and ``j`` of ``T`` are equal."""
+    """Return True where rows ``i`` and ``j`` of ``T`` are equal, the signs of zeros too."""
     for c in range(T.shape[1]):
-        if not T[i, c] == T[j, c]:
+        if not T[i, c] == T[j, c] or math.copysign(1.0, T[i, c]) != math.copysign(1.0, T[j, c]):
             return False
     return True
 
