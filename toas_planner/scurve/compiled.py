@@ -1135,6 +1135,29 @@ def symmetric_type1_loop(length: float, vs: float, ve: float, v_max: float, a_ma
 
 
 @_jit
+def _zeroed_sums(T: np.ndarray, zero: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """Zero the type's columns ``zero`` of ``T`` (N, 7) in place; return the rows' sums.
+
+    Each row's sum of durations (s) and its degeneracy threshold
+    ``1e-14 * max(sum, 1e-300) ** 3`` (s^3), (N,) each, as
+    ``_Evaluator._fit_compiled`` forms them for :func:`fit_type1_loop`.
+    """
+    n = T.shape[0]
+    total = np.empty(n)
+    threshold = np.empty(n)
+    for i in range(n):
+        for j in zero:
+            T[i, j] = 0.0
+        acc = 0.0
+        for j in range(7):
+            acc += T[i, j]
+        total[i] = acc
+        largest = max(acc, 1e-300)
+        threshold[i] = 1e-14 * (largest * largest * largest)
+    return total, threshold
+
+
+@_jit
 def _fit_population(T: np.ndarray, zero: np.ndarray, length: float, vs: float, ve: float,
                     bounds: Tuple[float, ...], phase: np.ndarray, fraction: np.ndarray,
                     has_v_lim: bool, v_off: float, xp: np.ndarray, fp: np.ndarray, tol: float,
@@ -1149,18 +1172,7 @@ def _fit_population(T: np.ndarray, zero: np.ndarray, length: float, vs: float, v
     repaired) and :func:`feasible_loop` (``status`` (N,)); returns its count
     of undecided rows.
     """
-    n = T.shape[0]
-    total = np.empty(n)
-    threshold = np.empty(n)
-    for i in range(n):
-        for j in zero:
-            T[i, j] = 0.0
-        acc = 0.0
-        for j in range(7):
-            acc += T[i, j]
-        total[i] = acc
-        largest = max(acc, 1e-300)
-        threshold[i] = 1e-14 * (largest * largest * largest)
+    total, threshold = _zeroed_sums(T, zero)
     fit_type1_loop(T, total, threshold, length, vs, ve, a_acc, a_dec, v_fit)
     return feasible_loop(T, a_acc, a_dec, v_fit, True, bounds, vs, ve, phase, fraction,
                          has_v_lim, v_off, xp, fp, tol, margin, has_rate, r_off, s_lo, h,
@@ -1368,17 +1380,7 @@ def _bounded_population(T: np.ndarray, zero: np.ndarray, length: float, vs: floa
     undecided rows.
     """
     n = T.shape[0]
-    total = np.empty(n)
-    threshold = np.empty(n)
-    for i in range(n):
-        for j in zero:
-            T[i, j] = 0.0
-        acc = 0.0
-        for j in range(7):
-            acc += T[i, j]
-        total[i] = acc
-        largest = max(acc, 1e-300)
-        threshold[i] = 1e-14 * (largest * largest * largest)
+    total, threshold = _zeroed_sums(T, zero)
     a_acc = np.empty(n)
     a_dec = np.empty(n)
     v_fit = np.empty(n)
