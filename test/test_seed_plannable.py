@@ -203,9 +203,9 @@ def test_a_probed_request_plans_its_fallback_once_and_the_same_as_an_unprobed_on
     flags = []
     real_plan = toas.plan_asymmetric
 
-    def recording_plan(*args, seedless=False):
+    def recording_plan(*args, seedless=False, **kwargs):
         flags.append(seedless)
-        return real_plan(*args, seedless=seedless)
+        return real_plan(*args, seedless=seedless, **kwargs)
     monkeypatch.setattr(toas, "plan_asymmetric", recording_plan)
     con = JointRateConstraint(sine_joint_path(0.4, 401), QD, QDD)
     bounds = np.array([S0, S0 + LENGTH])

@@ -30,6 +30,17 @@ from toas_planner.scurve.tables import HAVE_NUMBA
 _BISECTION_STEPS = 60
 
 
+@functools.lru_cache(maxsize=1)
+def _compiled_loops():  # type: ignore[no-untyped-def]
+    """Return :mod:`toas_planner.scurve.compiled`, imported once on first use.
+
+    Not at the top: this module stays usable without loading numba; cached,
+    as :func:`max_reachable_speed` is asked ~10^3 times a plan.
+    """
+    from toas_planner.scurve import compiled
+    return compiled
+
+
 def speed_change_distance(v0: float | np.ndarray, v1: float | np.ndarray,
                           a_max: float | np.ndarray,
                           j_max: float | np.ndarray) -> float | np.ndarray:
@@ -92,18 +103,19 @@ def max_reachable_speed(v0: float, distance: float, a_max: float, j_max: float,
     if v0 >= v_cap:
         return float(v0)
     # Upper bracket: with constant a_max alone, v1^2 <= v0^2 + 2 a d.
-    hi = min(v_cap, np.sqrt(v0 * v0 + 2.0 * a_max * distance) + 1e-12)
+    # (math.sqrt of a float >= 0: numpy's correctly rounded square root, the
+    # same bits without an array scalar; numpy's NaN where there is none.)
+    square = v0 * v0 + 2.0 * a_max * distance
+    hi = min(v_cap, (math.sqrt(square) if square >= 0.0 else np.sqrt(square)) + 1e-12)
     # The bisection runs on floats (_speed_change_distance_float, same bits
     # as speed_change_distance without its array overhead: 60 calls a scan).
     v0f, af, jf = float(v0), float(a_max), float(j_max)
     if HAVE_NUMBA:
-        from toas_planner.scurve import compiled
-
         # The same bisection compiled (tested bit for bit): the scans of a
         # long path (long_02 of the suite: 8000 calls, 490 000 distances)
         # took a tenth of its plan in this loop.
-        return float(compiled.reach_bisect_loop(v0f, float(hi), af, jf, af ** 2 / jf, af / jf,
-                                                float(distance), _BISECTION_STEPS))
+        return float(_compiled_loops().reach_bisect_loop(
+            v0f, float(hi), af, jf, af ** 2 / jf, af / jf, float(distance), _BISECTION_STEPS))
     return _max_reachable_speed_float(v0f, float(hi), af, jf, distance)
 
 

@@ -238,6 +238,15 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
                                          a_acc, a_dec, v_here_of(i, length))
             return probed[key]
 
+        # The limits of a segment's searches by (start, cap, a_acc, a_dec): this
+        # factory's limit, constraint and jerk are fixed, so they are a function
+        # of those (validated once, when first built; the probes and raises ask
+        # one segment at many speeds, most of them under the same cap). The
+        # parts are immutable, so sharing them changes nothing.
+        segment_limits: dict[tuple[float, float, float, float], SegmentLimits] = {}
+        # max and min of v_here per v_here object (fixed per segment and length).
+        v_here_range: dict[int, tuple[np.ndarray, float, float]] = {}
+
         def _limits(s0: float, length: float, v_start: float, v_end: float, a_acc: float,
                     a_dec: float, v_here: np.ndarray
                     ) -> tuple[float, Optional[SCurveResult], SegmentLimits]:
@@ -249,25 +258,32 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
             v_brake = max_reachable_speed(v_end, length, a_dec, j_max)
             if v_brake < v_start <= v_brake * (1.0 + _START_SLACK):
                 v_start = v_brake
-            v_cap = max(float(np.max(v_here)), v_start, v_end)
-
-            v_lim: SpeedLimitFn
-            if isinstance(v_lim_fn, InterpolatedSpeedLimit):
-                # The same numbers, in a form the sampled check can compile.
-                v_lim = v_lim_fn.shifted(s0)
-            else:
-                def v_lim(dist: np.ndarray) -> np.ndarray:
-                    return v_lim_fn(s0 + np.asarray(dist, dtype=float))
+            span = v_here_range.get(id(v_here))
+            if span is None or span[0] is not v_here:
+                span = v_here_range[id(v_here)] = (v_here, float(np.max(v_here)),
+                                                   float(np.min(v_here)))
+            v_cap = max(span[1], v_start, v_end)
 
             dip = _dip_below_both_ends(length, v_start, v_end, v_cap, a_acc, a_dec, j_max,
-                                       v_here, options.type_rule)
+                                       v_here, options.type_rule, span[2])
             failed = None if dip is None else SCurveResult(
                 SCurveStatus.VELOCITY_LIMIT_INFEASIBLE, None, dip[0], (
                     f"v_lim dips to {dip[1]:.6g} m/s inside the segment, below both "
                     f"boundary speeds ({v_start:.6g}, {v_end:.6g} m/s)"))
-            seg_constraint = None if constraint is None else constraint.shifted(s0)
-            return v_start, failed, SegmentLimits(v_cap, a_acc, a_dec, j_max, v_lim,
-                                                  seg_constraint)
+            where = (float(s0), v_cap, float(a_acc), float(a_dec))
+            limits = segment_limits.get(where)
+            if limits is None:
+                v_lim: SpeedLimitFn
+                if isinstance(v_lim_fn, InterpolatedSpeedLimit):
+                    # The same numbers, in a form the sampled check can compile.
+                    v_lim = v_lim_fn.shifted(s0)
+                else:
+                    def v_lim(dist: np.ndarray) -> np.ndarray:
+                        return v_lim_fn(s0 + np.asarray(dist, dtype=float))
+                seg_constraint = None if constraint is None else constraint.shifted(s0)
+                limits = segment_limits[where] = SegmentLimits(v_cap, a_acc, a_dec, j_max,
+                                                               v_lim, seg_constraint)
+            return v_start, failed, limits
 
         def _fallback(key: tuple[Any, ...], i: int, length: float, v_start: float,
                       v_end: float, a_acc: float, a_dec: float, v_cap: float) -> SegmentResult:
@@ -302,9 +318,9 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
                 return failed
             # Where this request's probe found no seed, the search's first seed
             # search would find none either: skipped (the same profile).
+            # The generator default_rng([seed, i]), formed only where the WOA runs.
             woa = plan_asymmetric(length, v_start, v_end, limits, options,
-                                  np.random.default_rng([int(seed), int(i)]),
-                                  seedless=key in seedless)
+                                  seedless=key in seedless, rng_seed=[int(seed), int(i)])
             if retry_low_peaks:
                 woa = _low_peak_retried(woa, length, v_start, v_end, limits, options,
                                         (int(seed), int(i)), v_here)
@@ -398,7 +414,7 @@ def _low_peak_retried(result: SCurveResult, length: float, v_start: float, v_end
     for k, (factor, bound) in enumerate(tries, start=1):
         lowered = dataclasses.replace(limits, **{bound: factor * getattr(limits, bound)})
         other = plan_asymmetric(length, v_start, v_end, lowered, options,
-                                np.random.default_rng([*seed, k]))
+                                rng_seed=[*seed, k])
         if (other.ok and other.profile is not None and best.profile is not None
                 and other.profile.duration < best.profile.duration):
             best = other
@@ -437,7 +453,8 @@ def _limit_key(limit: InterpolatedSpeedLimit, s0: float, length: float) -> tuple
 
 def _dip_below_both_ends(length: float, v_start: float, v_end: float, v_cap: float,
                          a_acc: float, a_dec: float, j_max: float, v_here: np.ndarray,
-                         type_rule: str) -> Optional[tuple[ProfileType, float]]:
+                         type_rule: str, dip: Optional[float] = None
+                         ) -> Optional[tuple[ProfileType, float]]:
     """Return ``(type, dip)`` when the segment is infeasible for certain, else None.
 
     Every profile the segment searches can return is unimodal in speed (an
@@ -448,9 +465,10 @@ def _dip_below_both_ends(length: float, v_start: float, v_end: float, v_cap: flo
     seeds, WOA, fallback) would fail after their full cost, which on
     generated paths was most of the planning time (random_10 of the path
     suite: 15 of 19 failed searches, ~0.35 s CPU each). Failing at once
-    gives the same schedule.
+    gives the same schedule. ``dip``: ``float(numpy.min(v_here))`` where
+    the caller has it.
     """
-    dip = float(np.min(v_here))
+    dip = float(np.min(v_here)) if dip is None else dip
     if min(v_start, v_end) <= dip * (1.0 + tolerances.PROFILE_LIMIT_RELATIVE):
         return None
     kind = classify(length, v_start, v_end, v_cap, a_acc, j_max, a_dec_max=a_dec,

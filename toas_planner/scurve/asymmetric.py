@@ -41,11 +41,12 @@ from toas_planner.scurve.candidates import (Candidates, SamplePlan, SegmentProbl
                                             bound_values, feasible_candidates, fit_candidates,
                                             settle_status, tabulated_limits,
                                             velocity_violations)
-from toas_planner.scurve import tables, time_optimal
+from toas_planner.scurve import candidates as candidates_module, tables, time_optimal
 from toas_planner.scurve.limits import SegmentLimits, check_segment_request
 from toas_planner.scurve.options import AsymmetricOptions, load_options
-from toas_planner.scurve.profile import SCurveProfile, evaluate_batch
-from toas_planner.scurve.profile_type import ProfileType, classify
+from toas_planner.scurve.profile import (SCurveProfile, _checked_profile, _one_profile_jerks,
+                                         evaluate_batch)
+from toas_planner.scurve.profile_type import ProfileType, classify_valid
 from toas_planner.scurve.result import SCurveResult, SCurveStatus
 from toas_planner.scurve.time_optimal import (family_durations, skewed_family_durations,
                                               skewed_speed_range, speed_range)
@@ -55,6 +56,24 @@ from toas_planner.scurve.woa import WoaResult, WoaStatus, maximize_woa, sweep_dr
 
 #: Upper bound of the uniform verification samples of one candidate.
 _MAX_VERIFY_SAMPLES = 200_000
+
+#: :mod:`toas_planner.scurve.compiled` once loaded (:func:`_compiled_module`).
+_COMPILED_MODULE: Any = None
+
+
+def _compiled_module() -> Any:
+    """Return :mod:`toas_planner.scurve.compiled`, imported on first use.
+
+    Not at the top: this module stays usable without loading numba. Kept
+    here after the first call (an import statement in each of a search's
+    ~10 calls into the module was a measurable part of its Python).
+    """
+    global _COMPILED_MODULE
+    if _COMPILED_MODULE is None:
+        from toas_planner.scurve import compiled
+        _COMPILED_MODULE = compiled
+    return _COMPILED_MODULE
+
 
 #: ``durations(p, rows)``: (M, 7) durations (s) of seed-family members at speed
 #: parameters ``p`` (M,) (m/s) of the families ``rows`` (M,).
@@ -76,7 +95,7 @@ class _Evaluator:
         self.problem = problem
         self.weights = np.asarray(weights, dtype=float)
         # Grown by the verification step where a denser check found a violation.
-        self.plan = _uniform_plan(tuple(int(c) for c in samples_per_phase))
+        self.plan = _uniform_plan(tuple(map(int, samples_per_phase)))
         self.margin = margin
         self.constraint_margin = constraint_margin
         self.count = 0
@@ -103,6 +122,19 @@ class _Evaluator:
         self._plan_arrays: tuple[np.ndarray, np.ndarray] | None = None
         #: :meth:`_population_arguments` of the current sample plan (None: form them).
         self._population_args: tuple[Any, ...] | None = None
+        #: :meth:`uniform_weights` (None: not yet asked).
+        self._uniform_weights: bool | None = None
+
+    def uniform_weights(self) -> bool:
+        """Return whether every weight equals the first and is > 0 (the seed bound's condition).
+
+        ``bool(numpy.all(w == w[0])) and w[0] > 0`` on the weights' floats
+        (the same comparisons), once per evaluator.
+        """
+        if self._uniform_weights is None:
+            w = self.weights.tolist()
+            self._uniform_weights = bool(all(x == w[0] for x in w) and w[0] > 0.0)
+        return self._uniform_weights
 
     def add_samples(self, durations: np.ndarray, bad_times: npt.ArrayLike) -> None:
         """Add the phase positions of violating times to the sample plan.
@@ -164,7 +196,7 @@ class _Evaluator:
         formed once (a search makes ~30 calls, most of them on 12 rows, where
         forming them again was most of a call's cost).
         """
-        from toas_planner.scurve import compiled
+        compiled = _COMPILED_MODULE or _compiled_module()
 
         T = np.array(X, dtype=float, ndmin=2)
         n = T.shape[0]
@@ -204,7 +236,7 @@ class _Evaluator:
         if self._fixed is None:
             return maximize_woa(self, initial, lower, upper, iterations, rng,
                                 options.spiral_b, options.spiral_l_range)
-        from toas_planner.scurve import compiled
+        compiled = _COMPILED_MODULE or _compiled_module()
 
         state, count = rng.bit_generator.state, self.count
         lower = np.asarray(lower, dtype=float)
@@ -305,10 +337,8 @@ def _compiled_fit_arguments(problem: SegmentProblem) -> tuple | None:
     tabulated form (:func:`~toas_planner.scurve.candidates.tabulated_limits`)
     with numba installed.
     """
-    from toas_planner.scurve import candidates
-
     if (problem.profile_type is not ProfileType.TYPE_1 or not problem.limits.constrained
-            or not tables.HAVE_NUMBA or candidates._NUMPY_ONLY):
+            or not tables.HAVE_NUMBA or candidates_module._NUMPY_ONLY):
         return None
     args = tabulated_limits(problem)
     if args is None:
@@ -316,8 +346,35 @@ def _compiled_fit_arguments(problem: SegmentProblem) -> tuple | None:
     speed, rate = args
     # The columns the type forces to zero (an index array: the same assignment
     # as fit_candidates' boolean mask, empty for most segments).
-    return (np.flatnonzero(problem.zero_mask()), float(problem.length), float(problem.v_start),
+    return (_zero_columns(problem), float(problem.length), float(problem.v_start),
             float(problem.v_end), bound_values(problem), speed, rate)
+
+
+#: ``(problem.zero_mask(), numpy.flatnonzero(problem.zero_mask()))`` by
+#: ``(type, v_start >= v_max, v_end >= v_max)``, which is all the mask depends
+#: on; shared by every search, so never written (the mask read-only; the index
+#: array writable, as the compiled loops are compiled for writable arrays).
+_ZERO_MASKS: dict[tuple[ProfileType, bool, bool], tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _zero_masks(problem: SegmentProblem) -> tuple[np.ndarray, np.ndarray]:
+    """Return ``problem.zero_mask()`` (read-only) and its ``numpy.flatnonzero`` (shared).
+
+    Formed once per case (every search formed both, a few us).
+    """
+    v_max = problem.limits.v_max
+    key = (problem.profile_type, problem.v_start >= v_max, problem.v_end >= v_max)
+    masks = _ZERO_MASKS.get(key)
+    if masks is None:
+        mask = problem.zero_mask()
+        mask.setflags(write=False)
+        masks = _ZERO_MASKS[key] = (mask, np.flatnonzero(mask))
+    return masks
+
+
+def _zero_columns(problem: SegmentProblem) -> np.ndarray:
+    """Return ``numpy.flatnonzero(problem.zero_mask())`` (intp, shared: never written)."""
+    return _zero_masks(problem)[1]
 
 
 def _seed_population(problem: SegmentProblem, options: AsymmetricOptions,
@@ -418,18 +475,16 @@ def _compiled_seed_population(problem: SegmentProblem, options: AsymmetricOption
     """
     if evaluator._fixed is None or time_optimal._NUMPY_ONLY:
         return None
-    from toas_planner.scurve import compiled
+    compiled = _COMPILED_MODULE or _compiled_module()
 
     lim = problem.limits
-    coarse = tuple(options.seed_jerk_scales)
-    fine = tuple(options.seed_jerk_scales_fine)
-    skew = tuple(options.seed_skewed_scales)
-    rounds = int(options.seed_refine_rounds)
+    fixed = _seed_search_constants(options)
+    key, rounds, grids, factors, fractions, seed_rounds = fixed
     # The loop does not check its arrays' bounds and finds its cached families
     # by grid index: other grids or rounds (other options) need new ones.
-    key = (coarse, fine, skew, rounds)
     if evaluator.seed_state is None or evaluator.seed_state_key != key:
         evaluator.seed_state_key = key
+        coarse, fine, skew = key[:3]
         largest = max(len(coarse), len(fine), len(skew)) ** 2
         calls = 3 + rounds
         evaluator.seed_state = (
@@ -445,18 +500,19 @@ def _compiled_seed_population(problem: SegmentProblem, options: AsymmetricOption
     weights = np.ascontiguousarray(evaluator.weights, dtype=float)
     # The bound needs weighted sums that fall with a family's speed
     # parameter: durations do, other weightings need not.
-    prune = bool(prune) and bool(np.all(weights == weights[0])) and weights[0] > 0.0
+    prune = bool(prune) and evaluator.uniform_weights()
     answers = _NO_ANSWERS
+    population = evaluator._population_arguments()
+    v_low = float(max(problem.v_start, problem.v_end))
     # A call asks at most once per grid and round and twice per round (its
     # order, the comparison): beyond that something is amiss, and the Python
     # search decides.
     for _ in range(4 + 3 * rounds):
         code, evaluations, out, i, j = compiled.seed_population_type1_loop(
-            _seed_grids(coarse, fine, skew), _refine_factors(coarse, fine, skew, rounds),
-            rounds, float(max(problem.v_start, problem.v_end)), float(lim.v_max),
+            grids, factors, rounds, v_low, float(lim.v_max),
             float(lim.j_max), float(lim.a_acc_max), float(lim.a_dec_max),
-            _grid_fractions(int(options.seed_grid)), int(options.seed_rounds), weights,
-            prune, answers, families, journal, *evaluator._population_arguments())
+            fractions, seed_rounds, weights,
+            prune, answers, families, journal, *population)
         # The loop's questions on seeds too close to order, answered by
         # numpy's sums as the Python search forms them (each on arrays of
         # its own, as there).
@@ -481,6 +537,36 @@ def _compiled_seed_population(problem: SegmentProblem, options: AsymmetricOption
 
 #: No answers yet (:func:`_compiled_seed_population`).
 _NO_ANSWERS = np.zeros(0, dtype=np.intp)
+
+#: :func:`_seed_search_constants` per options: ``id(options) -> (options, constants)``.
+_SEED_CONSTANTS: dict[int, tuple[AsymmetricOptions, tuple[Any, ...]]] = {}
+
+
+def _seed_search_constants(options: AsymmetricOptions) -> tuple[Any, ...]:
+    """Return what :func:`_compiled_seed_population` forms from ``options`` alone.
+
+    ``(key, rounds, grids, factors, fractions, seed_rounds)``: the seed
+    state's key ``(coarse, fine, skew, rounds)``, the refinement rounds,
+    :func:`_seed_grids`, :func:`_refine_factors`, :func:`_grid_fractions`
+    and ``seed_rounds`` as the loop takes them. Formed once per options
+    object (a plan searches ~10^2 times with one; hashing the three grids
+    for the cached arrays was a few us a search); the entry holds
+    ``options``, so its id stays its own.
+    """
+    hit = _SEED_CONSTANTS.get(id(options))
+    if hit is not None and hit[0] is options:
+        return hit[1]
+    coarse = tuple(options.seed_jerk_scales)
+    fine = tuple(options.seed_jerk_scales_fine)
+    skew = tuple(options.seed_skewed_scales)
+    rounds = int(options.seed_refine_rounds)
+    constants = ((coarse, fine, skew, rounds), rounds, _seed_grids(coarse, fine, skew),
+                 _refine_factors(coarse, fine, skew, rounds),
+                 _grid_fractions(int(options.seed_grid)), int(options.seed_rounds))
+    if len(_SEED_CONSTANTS) >= 16:
+        _SEED_CONSTANTS.clear()
+    _SEED_CONSTANTS[id(options)] = (options, constants)
+    return constants
 
 
 @functools.lru_cache(maxsize=16)
@@ -846,7 +932,7 @@ def _compiled_seed_grid(evaluator: _Evaluator, options: AsymmetricOptions, lo: n
     """
     if evaluator._fixed is None or time_optimal._NUMPY_ONLY:
         return None
-    from toas_planner.scurve import compiled
+    compiled = _COMPILED_MODULE or _compiled_module()
 
     n = lo.size
     best = np.empty((n, 7))
@@ -877,7 +963,7 @@ def _grid_fractions(points: int) -> np.ndarray:
 def _bounds(problem: SegmentProblem, seeds: np.ndarray, weights: np.ndarray,
             options: AsymmetricOptions) -> tuple[np.ndarray, np.ndarray]:
     """Box bounds (lower, upper) of the seven durations."""
-    zero = problem.zero_mask()
+    zero = _zero_masks(problem)[0]
     if seeds.shape[0]:
         budget = float(seeds[0] @ weights) * options.bound_factor
     else:
@@ -907,7 +993,7 @@ def _polish(x: np.ndarray, evaluator: _Evaluator, lower: np.ndarray, upper: np.n
     free = np.flatnonzero(upper > lower)
     if free.size == 0 or options.polish_sweeps == 0:
         return x
-    steps = 0.5 ** np.arange(1, options.polish_factors + 1)
+    steps = _polish_steps(options.polish_factors)
     polished = _compiled_polish(x, evaluator, free, steps, options.polish_sweeps)
     if polished is not None:
         return polished
@@ -927,6 +1013,15 @@ def _polish(x: np.ndarray, evaluator: _Evaluator, lower: np.ndarray, upper: np.n
     return x
 
 
+@functools.lru_cache(maxsize=8)
+def _polish_steps(factors: int) -> np.ndarray:
+    """Return ``0.5 ** numpy.arange(1, factors + 1)``, the polish's shrink steps (shared).
+
+    Never written (writable: the compiled polish is compiled for writable arrays).
+    """
+    return 0.5 ** np.arange(1, factors + 1)
+
+
 def _compiled_polish(x: np.ndarray, evaluator: _Evaluator, free: np.ndarray,
                      steps: np.ndarray, sweeps: int) -> np.ndarray | None:
     """:func:`_polish` in one compiled loop (``compiled.polish_type1_loop``), or None.
@@ -939,7 +1034,7 @@ def _compiled_polish(x: np.ndarray, evaluator: _Evaluator, free: np.ndarray,
     """
     if evaluator._fixed is None or steps.size == 0:
         return None
-    from toas_planner.scurve import compiled
+    compiled = _COMPILED_MODULE or _compiled_module()
 
     out = np.array(x, dtype=float)
     code, evaluations = compiled.polish_type1_loop(
@@ -965,7 +1060,8 @@ def _dense_violations(problem: SegmentProblem, cands: Candidates, options: Asymm
     total = float(T.sum())
     hint = evaluator if first_only else None
     bad = _compiled_dense_violations(problem, cands, row, total, options, first_only,
-                                     0.0 if hint is None else hint.dense_hint)
+                                     0.0 if hint is None else hint.dense_hint,
+                                     None if evaluator is None else evaluator._fixed)
     if bad is None:
         bad = _numpy_dense_violations(problem, cands, row, T, total, options, first_only,
                                       None if hint is None else hint.dense_hint)
@@ -1003,7 +1099,7 @@ def _numpy_dense_violations(problem: SegmentProblem, cands: Candidates, row: int
 
 def _compiled_dense_violations(problem: SegmentProblem, cands: Candidates, row: int,
                                total: float, options: AsymmetricOptions, first_only: bool,
-                               hint: float) -> np.ndarray | None:
+                               hint: float, fixed: tuple | None = None) -> np.ndarray | None:
     """:func:`_dense_violations` in one compiled loop, or None.
 
     Its sample times are formed inside the loop
@@ -1012,12 +1108,14 @@ def _compiled_dense_violations(problem: SegmentProblem, cands: Candidates, row: 
     that finds no profile checks every ranked candidate of its last round
     densely (random_17 of the path suite: 1078 checks, 0.40 of 1.45 s CPU
     in its 21 failed searches). None where the limits are not tabulated or
-    a value is not finite (the numpy path decides then).
+    a value is not finite (the numpy path decides then). ``fixed``: the
+    search's :func:`_compiled_fit_arguments` of ``problem`` where it has
+    them (its tabulated limits, formed by the same call).
     """
-    args = tabulated_limits(problem)
+    args = tabulated_limits(problem) if fixed is None else fixed[5:7]
     if args is None:
         return None
-    from toas_planner.scurve import compiled
+    compiled = _COMPILED_MODULE or _compiled_module()
 
     speed, rate = args
     per_phase = int(options.verify_per_phase)
@@ -1041,9 +1139,15 @@ def _verified_seed_duration(problem: SegmentProblem, seeds: np.ndarray, evaluato
 
 
 def _profile(problem: SegmentProblem, cands: Candidates, row: int = 0) -> SCurveProfile:
-    T = cands.durations[row]
-    return SCurveProfile.from_accelerations(np.maximum(T, 0.0), float(cands.a_acc[row]),
-                                            float(cands.a_dec[row]), problem.v_start)
+    T = np.maximum(cands.durations[row], 0.0)
+    a_acc, a_dec = float(cands.a_acc[row]), float(cands.a_dec[row])
+    # SCurveProfile.from_accelerations without its copy and shape check of the
+    # durations (a fresh (7,) float array here): the same jerks and checked
+    # profile; where a check fails, the constructor decides as there.
+    profile = _checked_profile(SCurveProfile, T, _one_profile_jerks(T, a_acc, a_dec),
+                               problem.v_start)
+    return SCurveProfile.from_accelerations(T, a_acc, a_dec, problem.v_start) \
+        if profile is None else profile
 
 
 def _segment_search(L: float, v_start: float, v_end: float, limits: SegmentLimits,
@@ -1060,8 +1164,10 @@ def _segment_search(L: float, v_start: float, v_end: float, limits: SegmentLimit
     if not isinstance(options, AsymmetricOptions):
         raise ValueError(f"options must be an AsymmetricOptions, got {type(options).__name__}")
     L, vs, ve = check_segment_request(L, v_start, v_end, limits.v_max)
-    kind = classify(L, vs, ve, limits.v_max, limits.a_acc_max, limits.j_max,
-                    a_dec_max=limits.a_dec_max, rule=options.type_rule)
+    # classify without checking again: the request was just checked, the
+    # limits when the SegmentLimits was built, the rule when the options were.
+    kind = classify_valid(L, vs, ve, limits.v_max, limits.a_acc_max, limits.j_max,
+                          limits.a_dec_max, options.type_rule)
     if kind is ProfileType.TYPE_2_2 and float(
             block_distance(vs, ve, limits.a_dec_max, limits.j_max)) > L:
         return SCurveResult(SCurveStatus.UNREACHABLE_END_VELOCITY, None, kind,
@@ -1076,7 +1182,8 @@ def _segment_search(L: float, v_start: float, v_end: float, limits: SegmentLimit
 def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimits,
                     options: AsymmetricOptions | None = None,
                     rng: np.random.Generator | None = None, *,
-                    seedless: bool = False) -> SCurveResult:
+                    seedless: bool = False,
+                    rng_seed: int | Sequence[int] | None = None) -> SCurveResult:
     """Plan the time-optimal asymmetric S-curve of one segment.
 
     Parameters
@@ -1095,7 +1202,8 @@ def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimit
         Search parameters; defaults from ``config/woa.yaml``.
     rng : numpy.random.Generator, optional
         Random source of the WOA; defaults to
-        ``numpy.random.default_rng(options.seed)`` so a call is reproducible.
+        ``numpy.random.default_rng(rng_seed)`` (``rng_seed`` defaults to
+        ``options.seed``) so a call is reproducible.
     seedless : bool, optional
         The caller knows that the seed grids find no seed for this request
         on the first sample plan (:attr:`SeedProbe.seedless` of
@@ -1103,6 +1211,11 @@ def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimit
         seed search is skipped, its result being empty. The status and
         profile are the same (the seed search draws nothing from ``rng``);
         ``evaluations`` leaves out the skipped search's candidates.
+    rng_seed : int or sequence of int, optional
+        Without ``rng``: the seed of its default generator, which is then
+        formed only where the WOA runs (the same draws as passing
+        ``numpy.random.default_rng(rng_seed)``; forming a generator costs
+        ~14 us, and most searches find a seed and run no WOA). Not with ``rng``.
 
     Returns
     -------
@@ -1124,7 +1237,10 @@ def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimit
     problem, evaluator = search
     L, vs, kind = problem.length, problem.v_start, problem.profile_type
     weights = evaluator.weights
-    rng = np.random.default_rng(options.seed) if rng is None else rng
+    if rng is not None and rng_seed is not None:
+        raise ValueError("give rng or rng_seed, not both")
+    if rng_seed is None:
+        rng_seed = options.seed
     seed_duration = None
     # Without the WOA after seeds and without the seed duration's report
     # only the best seed is read unless every candidate before it fails:
@@ -1142,6 +1258,8 @@ def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimit
             # starts from the best seed (see config/woa.yaml).
             ranked.append(_polish(np.array(seeds[0]), evaluator, lower, upper, options))
         elif np.any(upper > lower):
+            # The generator where it is first drawn from (nothing before draws).
+            rng = np.random.default_rng(rng_seed) if rng is None else rng
             pop = _initial_population(seeds, lower, upper, options, rng)
             woa = evaluator.woa(pop, lower, upper, options, rng,
                                 options.seeded_iterations if seeds.shape[0]

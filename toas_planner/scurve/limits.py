@@ -9,7 +9,9 @@ import numpy as np
 
 def _positive(name: str, value: Any) -> float:
     value = float(value)
-    if not math.isfinite(value) or value <= 0.0:
+    # One chained comparison: False for NaN, +-inf and <= 0 (what
+    # ``not isfinite(value) or value <= 0`` rejects), without a call.
+    if not 0.0 < value < math.inf:
         raise ValueError(f"{name} must be finite and > 0, got {value!r}")
     return value
 
@@ -52,8 +54,13 @@ class SegmentLimits:
 
     def __post_init__(self) -> None:
         """Validate and normalise every field (ValueError names it)."""
-        for name in ("v_max", "a_acc_max", "a_dec_max", "j_max"):
-            object.__setattr__(self, name, _positive(name, getattr(self, name)))
+        # The fields in order, unrolled (every segment search and fallback
+        # candidate builds limits; the loop's getattr calls were a third of it).
+        setattr_ = object.__setattr__
+        setattr_(self, "v_max", _positive("v_max", self.v_max))
+        setattr_(self, "a_acc_max", _positive("a_acc_max", self.a_acc_max))
+        setattr_(self, "a_dec_max", _positive("a_dec_max", self.a_dec_max))
+        setattr_(self, "j_max", _positive("j_max", self.j_max))
         if self.v_lim is not None and not callable(self.v_lim):
             raise ValueError(f"v_lim must be callable or None, got {type(self.v_lim).__name__}")
         if self.path_constraint is not None and not callable(self.path_constraint):
@@ -89,15 +96,20 @@ def check_segment_request(length: float, v_start: float, v_end: float,
     ValueError
         Naming the offending field.
     """
+    # Unrolled, in the order of the fields (the first bad one is named); the
+    # chained comparisons reject what ``not isfinite(x) or x <= 0`` (length)
+    # and ``not isfinite(x) or x < 0`` (speeds) reject: NaN, +-inf, the range.
     length = float(length)
-    if not math.isfinite(length) or length <= 0.0:
+    if not 0.0 < length < math.inf:
         raise ValueError(f"L must be finite and > 0, got {length!r}")
-    out = [length]
-    for name, value in (("v_start", v_start), ("v_end", v_end)):
-        value = float(value)
-        if not math.isfinite(value) or value < 0.0:
-            raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
-        if value > v_max:
-            raise ValueError(f"{name} must be <= v_max = {v_max!r}, got {value!r}")
-        out.append(value)
-    return tuple(out)
+    vs = float(v_start)
+    if not 0.0 <= vs < math.inf:
+        raise ValueError(f"v_start must be finite and >= 0, got {vs!r}")
+    if vs > v_max:
+        raise ValueError(f"v_start must be <= v_max = {v_max!r}, got {vs!r}")
+    ve = float(v_end)
+    if not 0.0 <= ve < math.inf:
+        raise ValueError(f"v_end must be finite and >= 0, got {ve!r}")
+    if ve > v_max:
+        raise ValueError(f"v_end must be <= v_max = {v_max!r}, got {ve!r}")
+    return length, vs, ve

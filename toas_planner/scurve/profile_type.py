@@ -26,7 +26,7 @@ class ProfileType(enum.Enum):
 
 def _positive(name: str, value: Any) -> float:
     value = float(value)
-    if not math.isfinite(value) or value <= 0.0:
+    if not 0.0 < value < math.inf:  # NaN, +-inf or <= 0
         raise ValueError(f"{name} must be finite and > 0, got {value!r}")
     return value
 
@@ -63,6 +63,12 @@ def reference_length(vs: float, ve: float, v_max: float, a_max: float, j_max: fl
     j_max = _positive("j_max", j_max)
     a_dec = a_max if a_dec_max is None else _positive("a_dec_max", a_dec_max)
     check_segment_request(1.0, vs, ve, v_max)
+    return _reference_length(vs, ve, v_max, a_max, j_max, a_dec)
+
+
+def _reference_length(vs: float, ve: float, v_max: float, a_max: float, j_max: float,
+                      a_dec: float) -> float:
+    """:func:`reference_length` of arguments it has already validated (m)."""
     return float(block_distance(vs, v_max, a_max, j_max) + block_distance(v_max, ve, a_dec, j_max))
 
 
@@ -100,8 +106,35 @@ def classify(L: float, vs: float, ve: float, v_max: float, a_max: float, j_max: 
     j_max = _positive("j_max", j_max)
     a_dec = a_max if a_dec_max is None else _positive("a_dec_max", a_dec_max)
     L, vs, ve = check_segment_request(L, vs, ve, v_max)
+    return classify_valid(L, vs, ve, v_max, a_max, j_max, a_dec, rule)
+
+
+def classify_valid(L: float, vs: float, ve: float, v_max: float, a_max: float, j_max: float,
+                   a_dec: float, rule: str) -> ProfileType:
+    """:func:`classify` of arguments that are already valid, without checking them again.
+
+    For callers whose floats passed :func:`classify`'s checks already:
+    ``L``, ``vs``, ``ve`` from :func:`check_segment_request` with this
+    ``v_max``, the limits from a
+    :class:`~toas_planner.scurve.limits.SegmentLimits` (validated when it
+    was built), ``rule`` from an ``AsymmetricOptions`` (one of
+    :data:`RULES`). The same arithmetic as :func:`classify`, so the same type.
+
+    Parameters
+    ----------
+    L, vs, ve : float
+        Segment length (m) and boundary speeds (m/s), valid floats.
+    v_max, a_max, j_max, a_dec : float
+        Speed (m/s), acceleration and deceleration (m/s^2) and jerk
+        (m/s^3) limits, finite and > 0.
+    rule : {"paper", "reachable"}
+
+    Returns
+    -------
+    ProfileType
+    """
     if rule == "paper":
-        if L >= reference_length(vs, ve, v_max, a_max, j_max, a_dec):
+        if L >= _reference_length(vs, ve, v_max, a_max, j_max, a_dec):
             return ProfileType.TYPE_1
         if vs < ve:
             return ProfileType.TYPE_2_1

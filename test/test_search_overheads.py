@@ -1,0 +1,121 @@
+"""The segment search's lean paths give what the checked ones give.
+
+The search skips checks of what it has already checked (classification of
+validated limits, a profile from its own fitted durations, limits built once
+per segment), forms its random generator only where the WOA draws from it
+and takes a square root by ``math``: each is tested here against the path
+it replaces, on seeded random inputs and on the edge cases.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from toas_planner.planner import boundary_scan
+from toas_planner.planner.boundary_scan import max_reachable_speed
+from toas_planner.scurve import SegmentLimits, plan_asymmetric
+from toas_planner.scurve import asymmetric
+from toas_planner.scurve.limits import check_segment_request
+from toas_planner.scurve.options import load_options
+from toas_planner.scurve.profile import SCurveProfile
+from toas_planner.scurve.profile_type import RULES, classify, classify_valid, reference_length
+from toas_planner.scurve.tables import InterpolatedSpeedLimit
+
+BAD = (math.nan, math.inf, -math.inf, 0.0, -1.0)
+
+
+def test_classify_valid_is_classify_on_valid_floats():
+    rng = np.random.default_rng(20261216)
+    for _ in range(4000):
+        v_max, a_max, a_dec, j_max = rng.uniform(0.05, 3.0, 4)
+        vs, ve = rng.uniform(0.0, v_max, 2) * rng.choice([0.0, 1.0], 2, p=[0.1, 0.9])
+        if rng.random() < 0.1:
+            ve = vs
+        length = float(rng.choice([1e-4, 1e-2, 0.1, 1.0])) * rng.uniform(0.1, 10.0)
+        for rule in RULES:
+            assert classify_valid(length, vs, ve, v_max, a_max, j_max, a_dec, rule) is \
+                classify(length, vs, ve, v_max, a_max, j_max, a_dec_max=a_dec, rule=rule)
+
+
+@pytest.mark.parametrize("bad", BAD)
+def test_the_checks_still_name_the_field(bad):
+    fields = ("v_max", "a_acc_max", "a_dec_max", "j_max")
+    for k, name in enumerate(fields):
+        values = [1.0] * 4
+        values[k] = bad
+        with pytest.raises(ValueError, match=name):
+            SegmentLimits(*values)
+    with pytest.raises(ValueError, match="L must"):
+        check_segment_request(bad, 0.1, 0.1, 1.0)
+    with pytest.raises(ValueError, match="a_max"):
+        classify(1.0, 0.1, 0.1, 1.0, bad, 1.0)
+    with pytest.raises(ValueError, match="j_max"):
+        reference_length(0.1, 0.1, 1.0, 1.0, bad)
+    if bad != 0.0:  # a speed may be 0
+        with pytest.raises(ValueError, match="v_start"):
+            check_segment_request(1.0, bad, 0.1, 1.0)
+        with pytest.raises(ValueError, match="v_end"):
+            check_segment_request(1.0, 0.1, bad, 1.0)
+    with pytest.raises(ValueError, match="v_end must be <= v_max"):
+        check_segment_request(1.0, 0.1, 2.0, 1.0)
+    assert check_segment_request(2, 0, -0.0, 1.0) == (2.0, 0.0, -0.0)
+
+
+def test_a_generator_by_its_seed_gives_the_same_search():
+    # A falling limit from rest: some requests run the WOA (no seed), some do not.
+    s = np.linspace(0.0, 0.4, 81)
+    options = load_options()
+    for v_top, v_end in ((0.6, 0.0), (0.3, 0.2), (0.05, 0.05)):
+        v = v_top * (1.0 - 0.8 * np.sin(np.pi * s / 0.4) ** 2) + 0.01
+        limits = SegmentLimits(1.0, 3.0, 3.0, 30.0, InterpolatedSpeedLimit(s, v))
+        for seedless in (False, True):
+            a = plan_asymmetric(0.3, 0.0, min(v_end, float(v[-20])), limits, options,
+                                np.random.default_rng([3, 7]), seedless=seedless)
+            b = plan_asymmetric(0.3, 0.0, min(v_end, float(v[-20])), limits, options,
+                                seedless=seedless, rng_seed=[3, 7])
+            assert a.status is b.status and a.evaluations == b.evaluations
+            if a.profile is not None:
+                assert a.profile.durations.tobytes() == b.profile.durations.tobytes()
+    with pytest.raises(ValueError, match="rng_seed"):
+        plan_asymmetric(0.3, 0.0, 0.0, limits, options, np.random.default_rng(1), rng_seed=1)
+
+
+def test_the_search_profile_is_that_of_from_accelerations():
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        keep = rng.choice([0.0, 1.0], 7, p=[0.2, 0.8])
+        keep[2], keep[6] = keep[0], keep[4]  # a block's jerk phases together
+        T = rng.uniform(0.0, 0.3, (1, 7)) * keep
+        T[0, 1] = -0.0 if rng.random() < 0.2 else T[0, 1]
+        a_acc, a_dec = rng.uniform(0.1, 3.0, 2)
+        cands = asymmetric.Candidates(T, np.array([a_acc]), np.array([a_dec]), np.zeros(1))
+        problem = asymmetric.SegmentProblem(asymmetric.ProfileType.TYPE_1, 1.0, 0.1, 0.1,
+                                            SegmentLimits(1.0, 3.0, 3.0, 30.0))
+        got = asymmetric._profile(problem, cands)
+        want = SCurveProfile.from_accelerations(np.maximum(T[0], 0.0), a_acc, a_dec, 0.1)
+        for name in ("durations", "jerks", "_tau", "_x", "_v", "_a"):
+            assert getattr(got, name).tobytes() == getattr(want, name).tobytes()
+            assert not getattr(got, name).flags.writeable
+        assert got.v_start == want.v_start
+    # Where a check fails, the constructor's error as from_accelerations raises it.
+    T = np.array([[0.0, 0.1, 0.2, 0.1, 0.1, 0.1, 0.1]])
+    cands = asymmetric.Candidates(T, np.array([1.0]), np.array([1.0]), np.zeros(1))
+    with pytest.raises(ValueError, match="must cancel"):
+        asymmetric._profile(problem, cands)
+
+
+def test_max_reachable_speed_bracket_by_math_sqrt_is_numpys():
+    rng = np.random.default_rng(11)
+    for _ in range(3000):
+        v0, d, a, j = rng.uniform(0.0, 2.0), rng.uniform(0.0, 0.5), *rng.uniform(0.1, 20.0, 2)
+        square = v0 * v0 + 2.0 * a * d
+        assert (math.sqrt(square) + 1e-12) == float(np.sqrt(square) + 1e-12)
+        got = max_reachable_speed(v0, d, a, j)
+        hi = min(np.inf, np.sqrt(v0 * v0 + 2.0 * a * d) + 1e-12)
+        ref = boundary_scan._max_reachable_speed_float(float(v0), float(hi), float(a), float(j),
+                                                       d)
+        assert got == ref
+    with np.errstate(invalid="ignore"):
+        assert math.isnan(max_reachable_speed(0.0, -1.0, 1.0, 1.0)) or \
+            max_reachable_speed(0.0, -1.0, 1.0, 1.0) >= 0.0
