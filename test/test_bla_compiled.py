@@ -49,3 +49,145 @@ def test_an_untabulated_limit_takes_the_numpy_check():
     assert bla._compiled_speed(lambda x: np.ones_like(x), 1.0) is None
     s = np.array([0.0, 0.1, 0.1, 0.2])  # not strictly increasing
     assert bla._compiled_speed(InterpolatedSpeedLimit(s, np.ones(4)), 1.0) is None
+
+
+def _same(a, b):
+    """Equal bit for bit (floats and arrays of them)."""
+    return np.array_equal(np.asarray(a, dtype=float).view(np.int64),
+                          np.asarray(b, dtype=float).view(np.int64))
+
+
+def _candidate_inputs(rng):
+    """A random request of the fallback's candidates, with the type edges often hit."""
+    v_max = float(rng.uniform(0.05, 2.0))
+    stop = rng.choice([0.0, 1.0], 2, p=[0.2, 0.8])
+    vs, ve = (float(x) for x in rng.uniform(0.0, v_max, 2) * stop)
+    a, j = float(10.0 ** rng.uniform(-1, 1)), float(10.0 ** rng.uniform(0, 2.5))
+    edge = rng.integers(8)
+    if edge == 0:
+        ve = vs  # vs = ve: Type 1 under the "reachable" rule
+    elif edge == 1:
+        vs = v_max  # the acceleration block zeroed
+    elif edge == 2:
+        ve = v_max  # the braking block zeroed
+    L = float(10.0 ** rng.uniform(-4.0, 0.5))
+    if vs != ve and edge >= 5:
+        # L at the direct transition's length and a step either side: the Type 1 /
+        # Type 2.1 / 2.2 boundary of classify.
+        from toas_planner.scurve.transitions import _block_distance_float
+        L = _block_distance_float(vs, ve, a, j)
+        L = float(np.nextafter(L, (0.0, L, np.inf)[edge - 5])) if L > 0.0 else 1e-6
+    return L, vs, ve, v_max, a, j
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_compiled_candidate_equals_plan_symmetric_candidate_bit_for_bit(seed):
+    from toas_planner.planner import compiled_bla
+    from toas_planner.scurve import symmetric
+    from toas_planner.scurve.candidates import _END_TOL, _TOL
+
+    rng = np.random.default_rng(seed)
+    seen = set()
+    T = np.empty(7)
+    for _ in range(1500):
+        L, vs, ve, v_max, a, j = _candidate_inputs(rng)
+        want = symmetric.plan_symmetric_candidate(L, vs, ve, v_max, a, j)
+        status, kind, a_acc, a_dec = compiled_bla._candidate(L, vs, ve, v_max, a, j, _TOL,
+                                                             _END_TOL, T)
+        assert status >= 0, "left to Python without a reason"
+        ok = isinstance(want, symmetric.SymmetricCandidate)
+        assert bool(status) is ok
+        seen.add((str(want.profile_type), ok))
+        if ok:
+            assert bla._KINDS[kind] is want.profile_type
+            assert _same(np.maximum(T, 0.0), want.durations)
+            assert _same(a_acc, want._a_acc) and _same(a_dec, want._a_dec)
+    assert seen >= {("ProfileType.TYPE_1", True), ("ProfileType.TYPE_2_1", True),
+                    ("ProfileType.TYPE_2_2", False)}
+
+
+def test_compiled_sample_times_equal_numpy_linspace():
+    from toas_planner.planner import compiled_bla
+
+    rng = np.random.default_rng(3)
+    stops = [0.0, 5e-324, 1e-310, *rng.uniform(0.0, 3.0, 20), *(10.0 ** rng.uniform(-8, 2, 20))]
+    for stop in stops:
+        for num in (2, 3, 400, 1237):
+            want = np.linspace(0.0, stop, num)
+            step = stop / (num - 1)
+            got = [compiled_bla._linspace_at(q, num, stop, step) for q in range(num)]
+            assert _same(got, want), (stop, num)
+
+
+def _segment_cases(seed, n):
+    """Random BLA segments on a sine joint path under a wavy speed limit."""
+    rng = np.random.default_rng(seed)
+    jp = sine_joint_path(0.8, 801)
+    scale = rng.uniform(0.3, 3.0, 2)
+    constraint = JointRateConstraint(jp, np.array([1.0, 2.0, 0.5]) * scale[0],
+                                     np.array([2.0, 1.0, 4.0]) * scale[1])
+    s = np.linspace(0.0, 0.8, 1601)
+    v_lim = InterpolatedSpeedLimit(s, 0.25 + 0.15 * np.sin(rng.uniform(5, 15) * s))
+    for _ in range(n):
+        inner = np.sort(rng.uniform(0.0, 0.8, 2))
+        bounds = np.array([0.0, inner[0], inner[1], 0.8])
+        i = int(rng.integers(0, 3))
+        length = float(bounds[i + 1] - bounds[i])
+        v_max, j_max = float(rng.uniform(0.1, 0.6)), float(10.0 ** rng.uniform(0, 2))
+        stop = rng.choice([0.0, 1.0], 2, p=[0.2, 0.8])
+        vs, ve = (float(x) for x in rng.uniform(0.0, 0.3, 2) * stop)
+        a_acc, a_dec = (float(x) for x in 10.0 ** rng.uniform(-1, 1, 2))
+        con = constraint if rng.uniform() < 0.8 else None
+        steps = int(rng.choice([6, 30]))
+        if length > 0.0:
+            yield (bla.bla_segment_planner(v_max, j_max, bisection_steps=steps, constraint=con),
+                   v_lim, bounds, (i, length, vs, ve, a_acc, a_dec))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_compiled_segment_plan_equals_the_python_plan_bit_for_bit(seed, monkeypatch):
+    from toas_planner.planner import compiled_bla
+
+    paths = set()
+    loop = compiled_bla.bla_plan_loop
+
+    def spied(*args):
+        status = loop(*args)
+        out = args[-1]
+        # (kept at a halved acceleration, after the dense bisection, its type) or a failure.
+        paths.add((status, out[1] > 0, out[2] == 1.0, out[3]) if status == 1 else (status,))
+        return status
+
+    monkeypatch.setattr(compiled_bla, "bla_plan_loop", spied)
+    for factory, v_lim, bounds, request in _segment_cases(seed, 250):
+        monkeypatch.setattr(bla, "_COMPILED_PLAN", False)
+        want = factory(v_lim, bounds)(*request)
+        monkeypatch.setattr(bla, "_COMPILED_PLAN", True)
+        got = factory(v_lim, bounds)(*request)
+        assert (got.ok, got.message, got.profile_type) == (want.ok, want.message,
+                                                           want.profile_type)
+        assert _same(got.cruise_v, want.cruise_v)
+        if want.ok:
+            for name in ("durations", "jerks", "boundary_times", "v_start"):
+                assert _same(getattr(got.profile, name), getattr(want.profile, name)), name
+    assert (-1,) not in paths, "left to Python without a reason"
+    kinds = {p[3] for p in paths if p[0] == 1}
+    assert (0,) in paths and kinds == {compiled_bla.TYPE_1, compiled_bla.TYPE_2_1}
+    assert any(p[0] == 1 and p[1] for p in paths), "no plan kept at a halved acceleration"
+    if seed in (0, 1):  # (the dense bisection is rare: these seeds have some)
+        assert any(p[0] == 1 and p[2] for p in paths), "no dense bisection"
+
+
+def test_the_compiled_plan_leaves_what_it_cannot_answer_to_python(monkeypatch):
+    factory, v_lim, bounds, (i, length, vs, ve, a_acc, a_dec) = next(_segment_cases(0, 1))
+    # A non-finite acceleration: Python raises as it did (SegmentLimits' ValueError).
+    for compiled in (False, True):
+        monkeypatch.setattr(bla, "_COMPILED_PLAN", compiled)
+        with pytest.raises(ValueError, match="a_acc_max"):
+            factory(v_lim, bounds)(i, length, vs, ve, np.inf, np.inf)
+    # A speed limit that is not tabulated, or a constraint that is not compiled: no loop.
+    assert bla._compiled_plan_arguments(None, None, 1.0, 1.0, 400) is None
+    speed = bla._compiled_speed(v_lim, 1.0)
+    assert bla._compiled_plan_arguments(speed, lambda s, v, a: v, 1.0, 1.0, 400) is None
+    assert bla._compiled_plan_arguments(speed, None, np.inf, 1.0, 400) is None
+    assert bla._compiled_plan_arguments(speed, None, 1.0, 1.0, 400) is not None

@@ -14,7 +14,7 @@ _SCRIPT = r"""
 import json
 from toas_planner.kinematics import compiled as joint_path_loops, compiled_clik
 from toas_planner.path import compiled_nurbs
-from toas_planner.planner import compiled_setup, compiled_verify
+from toas_planner.planner import compiled_bla, compiled_setup, compiled_verify
 from toas_planner.planner.api import PlanRequest, plan
 from toas_planner.planner.joint_constraint import warm_up
 from toas_planner.path.library import load_curve
@@ -23,7 +23,7 @@ from toas_planner.scurve import compiled
 
 warm_up()
 modules = (compiled, joint_path_loops, compiled_clik, compiled_verify, compiled_setup,
-           compiled_nurbs)
+           compiled_nurbs, compiled_bla)
 def signatures():
     return {f"{m.__name__}.{name}": len(getattr(m, name).signatures)
             for m in modules for name in dir(m)
@@ -56,3 +56,4 @@ def test_a_plan_after_the_warm_up_compiles_nothing_new():
     assert counts["before"]["toas_planner.planner.compiled_setup.subdivide_loop"] >= 1
     assert counts["before"]["toas_planner.scurve.compiled.sample_chain_loop"] >= 1
     assert counts["before"]["toas_planner.path.compiled_nurbs.speed_terms_loop"] >= 1
+    assert counts["before"]["toas_planner.planner.compiled_bla.bla_plan_loop"] >= 1

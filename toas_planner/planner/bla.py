@@ -6,6 +6,7 @@ symmetric S-curve whose cruise speed is only ever scaled *down* to
 scans of :mod:`toas_planner.planner.boundary_scan`.
 """
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Optional
@@ -19,6 +20,8 @@ from toas_planner.planner.scheduler import (
 from toas_planner.planner.velocity_limit import VelocityLimitCurve
 from toas_planner.scurve.profile import SCurveProfile
 from toas_planner.scurve.profile_type import ProfileType
+from toas_planner.scurve.candidates import _END_TOL, _TOL
+from toas_planner.scurve.profile import _BLOCK_CLOSURE_RELATIVE
 from toas_planner.scurve.symmetric import SymmetricCandidate, plan_symmetric_candidate
 from toas_planner.scurve.tables import HAVE_NUMBA, InterpolatedSpeedLimit
 
@@ -61,6 +64,10 @@ CONSTRAINT_SPACING_M = 2.5e-5
 #: Upper bound of the samples of one joint-constraint check.
 _MAX_CONSTRAINT_SAMPLES = 400_000
 
+
+#: The rate table of no joint constraint (read-only: the compiled plan's argument types).
+_NO_TABLE = np.zeros((1, 6))
+_NO_TABLE.setflags(write=False)
 
 #: ``v <= v_ref rel + slack`` is the speed test of :func:`_under_limit`.
 _SPEED_REL = 1.0 + 1e-9
@@ -201,12 +208,19 @@ def bla_segment_planner(v_max: float, j_max: float, samples: int = 400, bisectio
             return np.minimum(v_lim_fn(s), v_max)
 
         speed = _compiled_speed(v_lim_fn, v_max)
+        compiled_plan = _compiled_plan_arguments(speed, constraint, v_max, j_max, samples)
 
         def plan_segment(i: int, length: float, v_start: float, v_end: float, a_acc: float,
                          a_dec: float) -> BlaSegmentResult:
             a = min(a_acc, a_dec)
             # Only a joint constraint (q' sdd) can make a gentler block help.
             halvings = acceleration_halvings if constraint is not None else 0
+            if compiled_plan is not None:
+                planned = _compiled_plan(compiled_plan, float(boundaries_s[i]), length, v_start,
+                                         v_end, a, halvings, v_max, bisection_steps, samples,
+                                         constraint is not None)
+                if planned is not None:
+                    return planned
             for k in range(halvings + 1):
                 result = _plan_at(i, length, v_start, v_end, a * 0.5 ** k)
                 if result.ok:
@@ -254,13 +268,94 @@ def bla_segment_planner(v_max: float, j_max: float, samples: int = 400, bisectio
                     and not _under_limit(best, s0, v_ref_fn, samples, constraint, True, speed):
                 best, cruise = bisect(True, cruise)
             if best is None:
-                return BlaSegmentResult(False, None, None, (
-                    f"even cruising at {lo:.6g} m/s exceeds min(v_max, VLC)"
-                    + (" or the joint limits" if constraint is not None else "")
-                    + f" in the segment (a = {a:.6g} m/s^2)"))
+                return _failed(lo, a, constraint is not None)
             return BlaSegmentResult(True, best.profile(), best.profile_type, "", cruise)
         return plan_segment
     return factory
+
+
+def _failed(lo: float, a: float, constrained: bool) -> BlaSegmentResult:
+    """Return the failed result of a segment (``lo`` m/s the lowest cruise, ``a`` m/s^2)."""
+    return BlaSegmentResult(False, None, None, (
+        f"even cruising at {lo:.6g} m/s exceeds min(v_max, VLC)"
+        + (" or the joint limits" if constrained else "")
+        + f" in the segment (a = {a:.6g} m/s^2)"))
+
+
+#: Tests set this False to run the Python plan (the reference of the compiled one).
+_COMPILED_PLAN = True
+
+#: ``compiled_bla``'s profile types.
+_KINDS = {1: ProfileType.TYPE_1, 2: ProfileType.TYPE_2_1}
+
+
+def _compiled_plan_arguments(speed: tuple | None, constraint: JointRateConstraint | None,
+                             v_max: float, j_max: float, samples: int) -> tuple | None:
+    """Return the fixed arguments of ``compiled_bla.bla_plan_loop``, or None.
+
+    None (the Python plan runs) where the speed check is not compiled
+    (:func:`_compiled_speed`), the constraint is not a compiled
+    :class:`JointRateConstraint`, a limit is not finite and > 0, or the
+    numpy references of the symmetric candidate are forced.
+    """
+    from toas_planner.scurve import candidates, time_optimal
+
+    if not _COMPILED_PLAN or speed is None or time_optimal._NUMPY_ONLY \
+            or candidates._NUMPY_ONLY or int(samples) < 2:
+        return None
+    if not (math.isfinite(v_max) and v_max > 0.0 and math.isfinite(j_max) and j_max > 0.0):
+        return None
+    if constraint is None:
+        rate = (False, 0.0, 1.0, 2, _NO_TABLE, 1)
+        spacing = CONSTRAINT_SPACING_M
+    elif isinstance(constraint, JointRateConstraint) and constraint.compiled:
+        tab = constraint.rate_table
+        rate = (True, float(tab.s_lo), float(tab.h), int(tab.count), tab.table, int(tab.n))
+        spacing = getattr(constraint, "spacing", CONSTRAINT_SPACING_M)
+    else:
+        return None
+    v_off, xp, fp, v_cap = speed
+    # _constraint_samples' and _closed_form_ok's numbers, formed as they form them.
+    constants = (v_cap, _SPEED_REL, _SPEED_SLACK, float(j_max), _TOL,
+                 1.0 - CONSTRAINT_MARGIN, 1.0 - 0.2 * CONSTRAINT_MARGIN, spacing / 4.0,
+                 float(_MAX_CONSTRAINT_SAMPLES), _END_TOL, _BLOCK_CLOSURE_RELATIVE)
+    return float(v_off), xp, fp, rate, tuple(float(c) for c in constants)
+
+
+def _compiled_plan(arguments: tuple, s0: float, length: float, v_start: float, v_end: float,
+                   a: float, halvings: int, v_max: float, bisection_steps: int, samples: int,
+                   constrained: bool) -> BlaSegmentResult | None:
+    """Plan one segment with ``compiled_bla.bla_plan_loop``; None where Python must.
+
+    The same result as the Python plan of ``bla_segment_planner`` (its
+    bisections, dense re-check and halvings; tested), the profile object
+    built for the kept candidate only. None where an input is not a finite
+    float or the loop leaves the plan to Python (it would raise, ask scipy
+    or evaluate in numpy).
+    """
+    from toas_planner.planner import compiled_bla
+
+    vs, ve = min(v_start, v_max), min(v_end, v_max)
+    lo = max(vs, ve)
+    floor = lo if lo > 0.0 else min(v_max, 1e-3 * v_max)
+    accelerations = [a * 0.5 ** k for k in range(halvings + 1)]
+    values = (length, vs, ve, lo, floor, s0, *accelerations)
+    if not all(isinstance(x, float) and math.isfinite(x) for x in values):
+        return None
+    v_off, xp, fp, rate, constants = arguments
+    out = np.empty(compiled_bla.OUT_SIZE)
+    status = compiled_bla.bla_plan_loop(length, vs, ve, lo, floor, np.array(accelerations),
+                                        int(bisection_steps), int(samples), s0, v_off, xp, fp,
+                                        rate, constants, out)
+    if status < 0:
+        return None
+    if status == 0:
+        return _failed(lo, accelerations[-1], constrained)
+    kind = _KINDS[int(out[3])]
+    # plan_symmetric_candidate's candidate of the kept attempt (its durations as it forms them).
+    durations = np.array(np.maximum(out[6:13], 0.0), dtype=float).reshape(-1)
+    best = SymmetricCandidate(kind, durations, float(out[4]), float(out[5]), float(vs))
+    return BlaSegmentResult(True, best.profile(), best.profile_type, "", float(out[0]))
 
 
 class BlaScheduler(SegmentScheduler):

@@ -54,7 +54,7 @@ def warm_up() -> None:
     from toas_planner.kinematics import compiled as joint_path_loops
     from toas_planner.kinematics import compiled_clik
     from toas_planner.path import compiled_nurbs
-    from toas_planner.planner import compiled_setup, compiled_verify
+    from toas_planner.planner import compiled_bla, compiled_setup, compiled_verify
     from toas_planner.scurve import compiled
 
     compiled.warm_up()
@@ -63,6 +63,7 @@ def warm_up() -> None:
     compiled_verify.warm_up()
     compiled_setup.warm_up()
     compiled_nurbs.warm_up()
+    compiled_bla.warm_up()
 
 
 #: Default spacing of the tabulation grid (m).
