@@ -119,3 +119,54 @@ def test_max_reachable_speed_bracket_by_math_sqrt_is_numpys():
     with np.errstate(invalid="ignore"):
         assert math.isnan(max_reachable_speed(0.0, -1.0, 1.0, 1.0)) or \
             max_reachable_speed(0.0, -1.0, 1.0, 1.0) >= 0.0
+
+
+def test_the_compiled_scan_with_squares_per_distinct_bound_is_the_reference():
+    # Repaired segments lower their own bounds: a few distinct values, or many.
+    rng = np.random.default_rng(21)
+    for trial in range(300):
+        m = int(rng.integers(1, 80))
+        v = rng.uniform(0.0, 1.5, m + 1)
+        lengths = rng.uniform(1e-3, 0.4, m)
+        many = trial % 3 == 0
+        a_acc = rng.choice([2.0, 1.7, 0.31], m) * (rng.uniform(0.5, 1.5, m) if many else 1.0)
+        a_dec = rng.choice([2.0, 1.1], m)
+        j_max = rng.uniform(1.0, 30.0, m) if trial % 2 else 20.0
+        fast = boundary_scan.scan_boundary_speeds(v, lengths, a_acc, a_dec, j_max).v
+        ref = boundary_scan.scan_boundary_speeds(v, lengths, a_acc, a_dec, j_max,
+                                                 compiled=False).v
+        assert fast.tobytes() == ref.tobytes()
+    squares = boundary_scan._python_squares(np.array([3.0, -0.0, 0.1, 3.0, 0.0, 1e-160]))
+    assert squares.tolist() == [a ** 2 for a in (3.0, -0.0, 0.1, 3.0, 0.0, 1e-160)]
+    # A zero jerk fails as the per-segment Python quotients do.
+    for compiled in (True, False):
+        with pytest.raises(ZeroDivisionError):
+            boundary_scan.scan_boundary_speeds(np.ones(3), np.ones(2), 1.0, 1.0, 0.0,
+                                               compiled=compiled)
+
+
+@pytest.mark.parametrize("bad", (math.nan, math.inf, -math.inf, -1e-300, -0.0, 0.0))
+def test_checked_profile_rejects_what_its_checks_rejected(bad):
+    from toas_planner.scurve.profile import _checked_profile
+
+    def make(k_d=None, k_j=None, v=0.1):
+        d = np.array([0.1, 0.0, 0.1, 0.2, 0.1, 0.0, 0.1])
+        j = np.array([2.0, 0.0, -2.0, 0.0, -3.0, 0.0, 3.0])
+        if k_d is not None:
+            d[k_d] = bad
+        if k_j is not None:
+            j[k_j] = bad
+        return d, j, v
+    finite_nonneg = math.isfinite(bad) and bad >= 0.0
+    for k in range(7):
+        d, j, v = make(k_d=k)
+        got = _checked_profile(SCurveProfile, d, j, v)
+        if not finite_nonneg:
+            assert got is None
+    for k in (0, 2, 4, 6):
+        d, j, v = make(k_j=k)
+        got = _checked_profile(SCurveProfile, d, j, v)
+        if not math.isfinite(bad):
+            assert got is None
+    d, j, _ = make()
+    assert (_checked_profile(SCurveProfile, d, j, bad) is None) == (not finite_nonneg)

@@ -30,15 +30,22 @@ from toas_planner.scurve.tables import HAVE_NUMBA
 _BISECTION_STEPS = 60
 
 
-@functools.lru_cache(maxsize=1)
-def _compiled_loops():  # type: ignore[no-untyped-def]
-    """Return :mod:`toas_planner.scurve.compiled`, imported once on first use.
+#: ``compiled.reach_bisect_loop`` once loaded (:func:`_reach_bisect`).
+_REACH_BISECT: Optional[Callable[..., float]] = None
 
-    Not at the top: this module stays usable without loading numba; cached,
-    as :func:`max_reachable_speed` is asked ~10^3 times a plan.
+
+def _reach_bisect() -> Callable[..., float]:
+    """Return ``toas_planner.scurve.compiled.reach_bisect_loop``, imported once.
+
+    Not at the top: this module stays usable without loading numba; kept
+    after the first call, as :func:`max_reachable_speed` is asked ~10^3
+    times a plan.
     """
-    from toas_planner.scurve import compiled
-    return compiled
+    global _REACH_BISECT
+    if _REACH_BISECT is None:
+        from toas_planner.scurve import compiled
+        _REACH_BISECT = compiled.reach_bisect_loop
+    return _REACH_BISECT
 
 
 def speed_change_distance(v0: float | np.ndarray, v1: float | np.ndarray,
@@ -100,23 +107,25 @@ def max_reachable_speed(v0: float, distance: float, a_max: float, j_max: float,
     float
         ``v1`` (m/s), ``v0 <= v1 <= max(v0, v_cap)``.
     """
-    if v0 >= v_cap:
-        return float(v0)
+    # Python floats first: the same IEEE operations as on the callers' numpy
+    # scalars, without numpy's scalar arithmetic (~10^3 calls a plan).
+    v0f, af, jf, df = float(v0), float(a_max), float(j_max), float(distance)
+    if v0f >= v_cap:
+        return v0f
     # Upper bracket: with constant a_max alone, v1^2 <= v0^2 + 2 a d.
     # (math.sqrt of a float >= 0: numpy's correctly rounded square root, the
     # same bits without an array scalar; numpy's NaN where there is none.)
-    square = v0 * v0 + 2.0 * a_max * distance
-    hi = min(v_cap, (math.sqrt(square) if square >= 0.0 else np.sqrt(square)) + 1e-12)
+    square = v0f * v0f + 2.0 * af * df
+    hi = float(min(v_cap, (math.sqrt(square) if square >= 0.0 else np.sqrt(square)) + 1e-12))
     # The bisection runs on floats (_speed_change_distance_float, same bits
     # as speed_change_distance without its array overhead: 60 calls a scan).
-    v0f, af, jf = float(v0), float(a_max), float(j_max)
     if HAVE_NUMBA:
         # The same bisection compiled (tested bit for bit): the scans of a
         # long path (long_02 of the suite: 8000 calls, 490 000 distances)
         # took a tenth of its plan in this loop.
-        return float(_compiled_loops().reach_bisect_loop(
-            v0f, float(hi), af, jf, af ** 2 / jf, af / jf, float(distance), _BISECTION_STEPS))
-    return _max_reachable_speed_float(v0f, float(hi), af, jf, distance)
+        bisect = _REACH_BISECT or _reach_bisect()
+        return float(bisect(v0f, hi, af, jf, af ** 2 / jf, af / jf, df, _BISECTION_STEPS))
+    return _max_reachable_speed_float(v0f, hi, af, jf, df)
 
 
 def _max_reachable_speed_float(v0f: float, hi: float, af: float, jf: float,
@@ -289,6 +298,17 @@ def _compiled_scan(v: np.ndarray, lengths: np.ndarray, a_acc: np.ndarray, a_dec:
     """
     from toas_planner.scurve import compiled as loops
 
+    acc_c, dec_c, j_c = (np.array(x, dtype=float) for x in (a_acc, a_dec, j_max))
+    if bool(np.all(np.isfinite(acc_c)) and np.all(np.isfinite(dec_c))
+            and np.all(j_c > 0.0) and np.all(np.isfinite(j_c))):
+        # The same numbers without a Python loop over the segments: the
+        # squares by Python's ``**`` once per distinct bound (libm's pow, as
+        # above; a path's segments share a few), the quotients elementwise
+        # (IEEE division either way).
+        loops.scan_loop(v, np.ascontiguousarray(lengths, dtype=float), acc_c, dec_c, j_c,
+                        _python_squares(acc_c) / j_c, _python_squares(dec_c) / j_c,
+                        acc_c / j_c, dec_c / j_c, _BISECTION_STEPS)
+        return
     jf = [float(x) for x in j_max]
     acc = [float(x) for x in a_acc]
     dec = [float(x) for x in a_dec]
@@ -297,6 +317,16 @@ def _compiled_scan(v: np.ndarray, lengths: np.ndarray, a_acc: np.ndarray, a_dec:
                     np.array([a ** 2 / j for a, j in zip(dec, jf)]),
                     np.array([a / j for a, j in zip(acc, jf)]),
                     np.array([a / j for a, j in zip(dec, jf)]), _BISECTION_STEPS)
+
+
+def _python_squares(x: np.ndarray) -> np.ndarray:
+    """Return ``[float(a) ** 2 for a in x]`` as an array, (M,) of finite (M,) ``x``.
+
+    Python's power (libm's ``pow``, not always the correctly rounded product
+    ``a * a`` numpy may form), taken once per distinct value.
+    """
+    values, where = np.unique(x, return_inverse=True)
+    return np.array([a ** 2 for a in values.tolist()], dtype=float)[where.reshape(-1)]
 
 
 #: Scales of the end-effector deceleration and jerk of the braking blocks

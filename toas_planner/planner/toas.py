@@ -446,8 +446,10 @@ def _limit_key(limit: InterpolatedSpeedLimit, s0: float, length: float) -> tuple
     s, v = limit.s, limit.v
     a = limit.offset + s0
     b = limit.offset + (s0 + length)
-    lo = max(int(np.searchsorted(s, a, "left")) - 1, 0)
-    hi = min(int(np.searchsorted(s, b, "right")), s.size - 1)
+    # The array's own searchsorted: numpy.searchsorted's, without its two
+    # Python layers (a repair round keys every segment again).
+    lo = max(int(s.searchsorted(a, "left")) - 1, 0)
+    hi = min(int(s.searchsorted(b, "right")), s.size - 1)
     return limit.offset, s[lo:hi + 1].tobytes(), v[lo:hi + 1].tobytes()
 
 
@@ -964,21 +966,26 @@ def _delegating_factory(critical: np.ndarray, boundaries: np.ndarray,
     inputs are unchanged, from its memo. The split schedule is planned by
     it too: a stretch between minima it left whole is the paper's segment.
     """
+    # Per boundaries and segment: (the paper's?, its index there). A function
+    # of the boundaries alone, so found once for every repair round of a
+    # schedule (each round asks a new factory), not once per factory.
+    found: dict[bytes, dict[int, tuple[bool, int]]] = {}
+
     def factory(v_lim_fn: SpeedLimitFn, boundaries_s: np.ndarray) -> SegmentPlanner:
         by_paper = f_paper(v_lim_fn, critical)
         by_split = f_split(v_lim_fn, boundaries)
-        # Per segment (this factory's boundaries are fixed): found once.
-        delegates: dict[int, tuple[SegmentPlanner, int]] = {}
+        where = found.setdefault(np.asarray(boundaries_s, dtype=float).tobytes(), {})
 
         def delegate(i: int) -> tuple[SegmentPlanner, int]:
-            if i not in delegates:
+            hit = where.get(i)
+            if hit is None:
                 j = int(np.searchsorted(critical, boundaries_s[i]))
                 if (j + 1 < critical.size and critical[j] == boundaries_s[i]
                         and critical[j + 1] == boundaries_s[i + 1]):
-                    delegates[i] = by_paper, j
+                    hit = where[i] = (True, j)
                 else:
-                    delegates[i] = by_split, int(np.searchsorted(boundaries, boundaries_s[i]))
-            return delegates[i]
+                    hit = where[i] = (False, int(np.searchsorted(boundaries, boundaries_s[i])))
+            return (by_paper if hit[0] else by_split), hit[1]
 
         def plan_segment(i: int, length: float, v_start: float, v_end: float, a_acc: float,
                          a_dec: float) -> SegmentResult:

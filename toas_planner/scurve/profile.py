@@ -231,16 +231,18 @@ def _checked_profile(cls: type["SCurveProfile"], durations: np.ndarray, jerks: n
         return None
     d = durations.tolist()
     j = jerks.tolist()
+    # Chained comparisons, False for NaN and +-inf: ``isfinite(x) and x >= 0``
+    # and ``isfinite(x)`` without a call per entry.
     for x in d:
-        if not (math.isfinite(x) and x >= 0.0):
+        if not 0.0 <= x < math.inf:
             return None
     for x in j:
-        if not math.isfinite(x):
+        if not -math.inf < x < math.inf:
             return None
     if j[1] != 0.0 or j[3] != 0.0 or j[5] != 0.0:
         return None
     v = float(v_start)
-    if not math.isfinite(v) or v < 0.0:
+    if not 0.0 <= v < math.inf:
         return None
     for first, last in ((0, 2), (4, 6)):
         rise = j[first] * d[first]
