@@ -191,3 +191,83 @@ def test_the_compiled_plan_leaves_what_it_cannot_answer_to_python(monkeypatch):
     assert bla._compiled_plan_arguments(speed, lambda s, v, a: v, 1.0, 1.0, 400) is None
     assert bla._compiled_plan_arguments(speed, None, np.inf, 1.0, 400) is None
     assert bla._compiled_plan_arguments(speed, None, 1.0, 1.0, 400) is not None
+
+
+def _dense_cases(seed, n):
+    """Random symmetric profiles on a sine joint path: (profile, s0, constraint, rate, num)."""
+    from toas_planner.scurve import symmetric
+
+    rng = np.random.default_rng(seed)
+    jp = sine_joint_path(0.8, 801)
+    for _ in range(n):
+        scale = rng.uniform(0.3, 3.0, 2)
+        con = JointRateConstraint(jp, np.array([1.0, 2.0, 0.5]) * scale[0],
+                                  np.array([2.0, 1.0, 4.0]) * scale[1])
+        L = float(rng.uniform(0.005, 0.5))
+        vs, ve = (float(x) for x in rng.uniform(0.0, 0.2, 2) * rng.choice([0.0, 1.0], 2))
+        cand = symmetric.plan_symmetric_candidate(L, vs, ve, float(rng.uniform(0.2, 0.6)),
+                                                  float(10.0 ** rng.uniform(-1, 1)),
+                                                  float(10.0 ** rng.uniform(0, 2)))
+        if not isinstance(cand, symmetric.SymmetricCandidate):
+            continue
+        tab = con.rate_table
+        rate = (True, float(tab.s_lo), float(tab.h), int(tab.count), tab.table, int(tab.n))
+        yield (cand, float(rng.uniform(0.0, 0.8 - L)), con, rate,
+               int(rng.choice([401, 4000, 20000])))
+
+
+def _knots(cand):
+    from toas_planner.planner import compiled_bla
+
+    T, J = np.array(cand.durations), np.array(cand.jerks)
+    tau, xb, vb, ab = (np.empty(8) for _ in range(4))
+    compiled_bla._profile_knots(T, J, float(cand.v_start), tau, xb, vb, ab)
+    return J, tau, xb, vb, ab
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_a_block_passed_by_its_bound_has_every_sample_below_it(seed):
+    from toas_planner.planner import compiled_bla
+
+    passed = failed = 0
+    for cand, s0, con, rate, num in _dense_cases(seed, 40):
+        J, tau, xb, vb, ab = _knots(cand)
+        t = np.linspace(0.0, cand.duration, num)
+        x, v, a, _ = cand.evaluate(t)
+        ratio = con(s0 + x, v, a)
+        step = cand.duration / (num - 1)
+        for q0 in range(0, num, compiled_bla._BLOCK):
+            q1 = min(q0 + compiled_bla._BLOCK, num)
+            top = float(np.max(ratio[q0:q1]))
+            # Bounds just at, just above and well above the block's largest ratio.
+            for bound in (top, float(np.nextafter(top, np.inf)), top * (1.0 + 1e-9),
+                          top * (1.0 + 1e-6), top * 1.01, top * 1.5):
+                below = compiled_bla._block_below(q0, q1, num, cand.duration, step, J, tau,
+                                                  xb, vb, ab, s0, rate, bound)
+                if below:
+                    assert top < bound
+                passed += below
+                failed += not below
+    assert passed > 1000 and failed > 1000, (passed, failed)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_dense_check_by_blocks_equals_the_check_of_every_sample(seed):
+    from toas_planner.planner import compiled_bla
+
+    outcomes = set()
+    for cand, s0, con, rate, num in _dense_cases(10 + seed, 40):
+        J, tau, xb, vb, ab = _knots(cand)
+        t = np.linspace(0.0, cand.duration, num)
+        x, v, a, _ = cand.evaluate(t)
+        top = float(np.max(con(s0 + x, v, a)))
+        step = cand.duration / (num - 1)
+        for bound in (top * (1.0 - 1e-9), float(np.nextafter(top, -np.inf)), top,
+                      top * (1.0 + 1e-12), top * (1.0 + 1e-6), top * 1.01, 0.999):
+            want = compiled_bla._rate_samples(0, num, num, cand.duration, step, J, tau, xb,
+                                              vb, ab, s0, rate, bound)
+            got = compiled_bla._dense_rate_check(num, cand.duration, step, J, tau, xb, vb,
+                                                 ab, s0, rate, bound)
+            assert got == want
+            outcomes.add(want)
+    assert outcomes == {0, 1}

@@ -535,14 +535,180 @@ def _under_limit(T: np.ndarray, a_acc: float, a_dec: float, vs: float, dense: bo
         num = max(int(n_dense), samples)
         bound = fine
     step = duration / (num - 1)
-    # compiled.rate_check_loop.
-    for q in range(num):
+    if not dense:
+        return _rate_samples(0, num, num, duration, step, J, tau, xb, vb, ab, s0, rate, bound)
+    return _dense_rate_check(num, duration, step, J, tau, xb, vb, ab, s0, rate, bound)
+
+
+@_jit
+def _dense_rate_check(num: int, duration: float, step: float, J: np.ndarray, tau: np.ndarray,
+                      xb: np.ndarray, vb: np.ndarray, ab: np.ndarray, s0: float,
+                      rate: Tuple[bool, float, float, int, np.ndarray, int],
+                      bound: float) -> int:
+    """:func:`_rate_samples` of all ``num`` samples, blocks of them passed by a bound.
+
+    The dense check (~10^4 samples a segment, most of a BLA plan's checks):
+    a block of samples whose every ratio is provably below ``bound``
+    (:func:`_block_below`) passes without its samples being formed; the
+    others are checked sample by sample. A block passes only where each of
+    its samples would, so the outcome (which the first failing or
+    non-finite sample decides) is the same (tested).
+    """
+    q0 = 0
+    while q0 < num:
+        q1 = min(q0 + _BLOCK, num)
+        if not _block_below(q0, q1, num, duration, step, J, tau, xb, vb, ab, s0, rate,
+                            bound):
+            status = _rate_samples(q0, q1, num, duration, step, J, tau, xb, vb, ab, s0, rate,
+                                   bound)
+            if status != 1:
+                return status
+        q0 = q1
+    return 1
+
+
+#: Samples of one block of the dense joint check (:func:`_block_below`).
+_BLOCK = 64
+
+#: Relative padding of a block's bounds: far above the rounding of the
+#: samples' own operations (a few units in the last place, ~1e-16).
+_PAD = 1e-12
+
+#: Relative margin of a block's ratio bound below the check's bound.
+_MARGIN = 1e-9
+
+
+@_jit
+def _rate_samples(q0: int, q1: int, num: int, duration: float, step: float, J: np.ndarray,
+                  tau: np.ndarray, xb: np.ndarray, vb: np.ndarray, ab: np.ndarray, s0: float,
+                  rate: Tuple[bool, float, float, int, np.ndarray, int], bound: float) -> int:
+    """``compiled.rate_check_loop`` on samples ``q0 .. q1 - 1`` of ``num`` (1 pass, 0, -1)."""
+    _, s_lo, h, count, table, n = rate
+    for q in range(q0, q1):
         x, v, a = _profile_state(_linspace_at(q, num, duration, step), J, tau, xb, vb, ab)
         if not (np.isfinite(x) and np.isfinite(v) and np.isfinite(a)):
             return -1
         if _rate_exceeds(s0 + x, v, a, s_lo, h, count, table, n, bound):
             return 0
     return 1
+
+
+@_jit
+def _phase(t: float, tau: np.ndarray) -> int:
+    """Return the phase :func:`_profile_state` evaluates at the clipped time ``t``."""
+    k = 0
+    for m in range(1, 7):
+        if t >= tau[m]:
+            k += 1
+    return k
+
+
+@_jit
+def _cell(s: float, s_lo: float, h: float, count: int) -> int:
+    """Return the rate table's cell of arc length ``s`` as ``_rate_exceeds`` finds it."""
+    u = (s - s_lo) / h
+    u = min(max(u, 0.0), count - 1.0)
+    return min(int(u), count - 2)
+
+
+@_jit
+def _block_below(q0: int, q1: int, num: int, duration: float, step: float, J: np.ndarray,
+                 tau: np.ndarray, xb: np.ndarray, vb: np.ndarray, ab: np.ndarray, s0: float,
+                 rate: Tuple[bool, float, float, int, np.ndarray, int], bound: float) -> bool:
+    """Return True where every sample ``q0 .. q1 - 1`` provably has a ratio below ``bound``.
+
+    The samples lie in one phase (else False): their times, phase offsets
+    ``d`` and so their ``a`` (linear in ``d``) and ``v`` (quadratic: the
+    ends and the vertex) are bounded by the block's ends, padded by
+    :data:`_PAD` of the terms' magnitudes for the rounding of each sample's
+    own operations; with ``v > 0`` the position grows, so the samples' arc
+    lengths, and so their cells (``_rate_exceeds`` forms a cell monotonically
+    from ``s``), lie between the ends'. Over those cells every tabulated
+    term lies between its node values; the ratio's terms are bounded by
+    interval products, and the block passes only if each bound, with a
+    margin :data:`_MARGIN` of the terms' magnitudes (the lerps' and
+    products' rounding), is below ``bound``. False (check every sample)
+    wherever a value is not finite or the bound is not met.
+    """
+    _, s_lo, h, count, table, n = rate
+    ta = min(max(_linspace_at(q0, num, duration, step), 0.0), tau[7])
+    tb = min(max(_linspace_at(q1 - 1, num, duration, step), 0.0), tau[7])
+    k = _phase(ta, tau)
+    if _phase(tb, tau) != k:
+        return False
+    jk, a0, v0, x0 = J[k], ab[k], vb[k], xb[k]
+    d0 = ta - tau[k]
+    d1 = tb - tau[k]
+    va = v0 + d0 * (a0 + 0.5 * jk * d0)
+    vz = v0 + d1 * (a0 + 0.5 * jk * d1)
+    xa = x0 + d0 * (v0 + d0 * (0.5 * a0 + jk * d0 / 6.0))
+    xz = x0 + d1 * (v0 + d1 * (0.5 * a0 + jk * d1 / 6.0))
+    v_lo = min(va, vz)
+    v_hi = max(va, vz)
+    if jk != 0.0:
+        d_top = -a0 / jk
+        if d0 < d_top and d_top < d1:
+            v_top = v0 + d_top * (a0 + 0.5 * jk * d_top)
+            v_lo = min(v_lo, v_top)
+            v_hi = max(v_hi, v_top)
+    dm = max(abs(d0), abs(d1))
+    pad_v = _PAD * (abs(v0) + abs(a0) * dm + abs(jk) * dm * dm)
+    pad_a = _PAD * (abs(a0) + abs(jk) * dm)
+    pad_x = _PAD * (abs(x0) + abs(v0) * dm + abs(a0) * dm * dm + abs(jk) * dm * dm * dm)
+    v_lo -= pad_v
+    v_hi += pad_v
+    a_lo = min(a0 + jk * d0, a0 + jk * d1) - pad_a
+    a_hi = max(a0 + jk * d0, a0 + jk * d1) + pad_a
+    s_a = s0 + (xa - pad_x)
+    s_z = s0 + (xz + pad_x)
+    if not (v_lo > 0.0 and np.isfinite(v_hi) and np.isfinite(a_lo) and np.isfinite(a_hi)
+            and np.isfinite(s_a) and np.isfinite(s_z)):
+        return False
+    i_a = _cell(s_a, s_lo, h, count)
+    i_z = _cell(s_z, s_lo, h, count)
+    w_lo = v_lo * v_lo
+    w_hi = v_hi * v_hi
+    m = 2 * n + 1
+    # The velocity term |v| c: c between its node values over the cells.
+    c_abs = 0.0
+    for i in range(i_a, i_z + 1):
+        c = table[i, 2 * n]
+        c_end = c + table[i, m + 2 * n]
+        if not (np.isfinite(c) and np.isfinite(c_end)):
+            return False  # (max would drop a NaN)
+        c_abs = max(c_abs, abs(c), abs(c_end))
+    if not v_hi * c_abs * (1.0 + _MARGIN) < bound:
+        return False
+    for jj in range(n):
+        p_lo = np.inf
+        p_hi = -np.inf
+        q_lo = np.inf
+        q_hi = -np.inf
+        for i in range(i_a, i_z + 1):
+            p = table[i, jj]
+            p_end = p + table[i, m + jj]
+            q = table[i, n + jj]
+            q_end = q + table[i, m + n + jj]
+            if not (np.isfinite(p_end) and np.isfinite(q_end)):
+                return False  # (so are p and q)
+            p_lo = min(p_lo, p, p_end)
+            p_hi = max(p_hi, p, p_end)
+            q_lo = min(q_lo, q, q_end)
+            q_hi = max(q_hi, q, q_end)
+        # Interval products p a and q v^2 (v^2 > 0), their sum's largest magnitude.
+        pa_lo = min(p_lo * a_lo, p_lo * a_hi, p_hi * a_lo, p_hi * a_hi)
+        pa_hi = max(p_lo * a_lo, p_lo * a_hi, p_hi * a_lo, p_hi * a_hi)
+        qw_lo = min(q_lo * w_lo, q_lo * w_hi)
+        qw_hi = max(q_hi * w_lo, q_hi * w_hi)
+        low, high = pa_lo + qw_lo, pa_hi + qw_hi
+        if not (np.isfinite(low) and np.isfinite(high)):
+            return False
+        top = max(abs(low), abs(high))
+        size = max(abs(p_lo), abs(p_hi)) * max(abs(a_lo), abs(a_hi)) \
+            + max(abs(q_lo), abs(q_hi)) * w_hi
+        if not top + _MARGIN * size < bound:
+            return False
+    return True
 
 
 @_jit
