@@ -14,7 +14,9 @@ same order, so results are equal bit for bit (tested):
   its first violation.
 * :func:`dense_bad_loop` -- :func:`toas_planner.scurve.candidates.velocity_violations`;
   :func:`dense_scan_loop` -- the same with its sample times formed in the loop
-  (the dense check of ``asymmetric._dense_violations``).
+  (the dense check of ``asymmetric._dense_violations``); blocks of samples
+  that a bound shows free of violations are passed unformed (the same
+  violating times in the same order; ``DENSE_BLOCK = 0``: every sample).
 * :func:`speed_check_loop`, :func:`rate_check_loop` -- the two sampled tests of
   :func:`toas_planner.planner.bla._under_limit`.
 * :func:`fit_type1_loop` -- :func:`toas_planner.scurve.candidates.fit_candidates`
@@ -50,6 +52,7 @@ first call in a process loads it (:func:`warm_up`).
 """
 
 import math
+import weakref
 from typing import Any, Tuple
 
 import numba
@@ -678,13 +681,309 @@ def dense_bad_loop(T: np.ndarray, J: np.ndarray, v_start: float, times: np.ndarr
     return True
 
 
+#: Samples of one block of the dense check that a bound may pass unformed
+#: (:func:`_dense_block_clear`; a block not passed is tried in quarters);
+#: 0 or 1: every sample is formed and checked (the reference scan, sample
+#: by sample). 64 and quarters: the diamond's 51 dense checks 2.1 ms (32:
+#: 2.5 ms; 32 without quarters 2.9 ms; every sample 19 ms).
+DENSE_BLOCK = 64
+
+#: Relative padding of a block's bounds: far above the rounding of the
+#: samples' own operations (a few units in the last place, ~1e-16).
+_DENSE_PAD = 1e-12
+
+#: Relative margin of a block's ratio and speed-limit bounds (the lerps'
+#: and products' rounding).
+_DENSE_MARGIN = 1e-9
+
+#: Rate-table cells per row of :func:`table_groups_loop` (a block of the
+#: dense check meets about as many cells as it has samples: bounding it
+#: cell by cell cost as much as forming its samples).
+_CELL_GROUP = 16
+
+#: Recent rate tables and their group bounds (:func:`_table_groups`): a
+#: plan checks all its segments against one table.
+_GROUPS_CACHE: list = []
+
+
 @_jit
+def table_groups_loop(table: np.ndarray, n: int, groups: np.ndarray) -> None:
+    """Fill the bounds of every :data:`_CELL_GROUP` rate-table cells (rows of ``table``).
+
+    ``groups`` (ceil(rows / group), 4 n + 1): per joint ``j`` the least and
+    largest ``P_j`` and ``Q_j`` at the cells' two nodes (a row's values and
+    their sums with its increments, formed as the ratio's lerps form them
+    at w = 0 and w = 1; a lerp lies between them up to its rounding), then
+    the largest ``|c|``; all NaN where a row of the group holds a value
+    that is not finite. One pass over the rows in order (the table, ~10^4-
+    10^5 rows, is formed once per plan: ~1.4 ms on the diamond's).
+    """
+    rows = table.shape[0]
+    m = 2 * n + 1
+    count_groups = groups.shape[0]
+    for g in range(count_groups):
+        for j in range(n):
+            groups[g, 4 * j] = np.inf
+            groups[g, 4 * j + 1] = -np.inf
+            groups[g, 4 * j + 2] = np.inf
+            groups[g, 4 * j + 3] = -np.inf
+        groups[g, 4 * n] = 0.0
+    bad = np.zeros(count_groups, dtype=np.bool_)
+    for i in range(rows):
+        g = i // _CELL_GROUP
+        finite = True
+        for j in range(2 * m):
+            finite &= np.isfinite(table[i, j])
+        if not finite:
+            bad[g] = True
+            continue
+        for j in range(n):
+            p = table[i, j]
+            p_end = p + table[i, m + j]
+            q = table[i, n + j]
+            q_end = q + table[i, m + n + j]
+            groups[g, 4 * j] = min(groups[g, 4 * j], min(p, p_end))
+            groups[g, 4 * j + 1] = max(groups[g, 4 * j + 1], max(p, p_end))
+            groups[g, 4 * j + 2] = min(groups[g, 4 * j + 2], min(q, q_end))
+            groups[g, 4 * j + 3] = max(groups[g, 4 * j + 3], max(q, q_end))
+        c = table[i, 2 * n]
+        c_end = c + table[i, m + 2 * n]
+        groups[g, 4 * n] = max(groups[g, 4 * n], max(abs(c), abs(c_end)))
+    for g in range(count_groups):
+        if bad[g]:
+            for j in range(4 * n + 1):
+                groups[g, j] = np.nan
+
+
+def _table_groups(table: np.ndarray, n: int) -> np.ndarray:
+    """Return :func:`table_groups_loop`'s bounds of ``table``, kept for its next checks.
+
+    Kept (by a weak reference, the last four tables) only for a read-only
+    table, whose values cannot change between checks.
+    """
+    for ref, width, groups in _GROUPS_CACHE:
+        if ref() is table and width == n:
+            return groups
+    groups = np.empty((-(-table.shape[0] // _CELL_GROUP), 4 * n + 1))
+    table_groups_loop(table, n, groups)
+    if not table.flags.writeable:
+        _GROUPS_CACHE.insert(0, (weakref.ref(table), n, groups))
+        del _GROUPS_CACHE[4:]
+    return groups
+
+
+@_jit
+def _dense_time(q: int, m: int, step: float, total: float, tau: np.ndarray, T: np.ndarray,
+                per_phase: int) -> float:
+    """Sample time ``q`` of :func:`dense_scan_loop` (s): ``numpy.linspace`` then the phase points."""
+    if q < m:
+        if q == m - 1 and m > 1:
+            return total
+        if m <= 1:
+            return 0.0 * total + 0.0
+        if step == 0.0:
+            return (q / (m - 1)) * total + 0.0
+        return q * step + 0.0
+    r = q - m
+    k = r // per_phase
+    return tau[k] + T[k] * ((r - k * per_phase) / per_phase)
+
+
+@_jit
+def _phase_of(t: float, tau: np.ndarray) -> int:
+    """Return the phase :func:`_profile_state` evaluates at the clipped time ``t``."""
+    k = 0
+    for m in range(1, 7):
+        if t >= tau[m]:
+            k += 1
+    return k
+
+
+@_jit
+def _speed_limit_floor(y_a: float, y_z: float, xp: np.ndarray, fp: np.ndarray,
+                       guess: int) -> Tuple[float, int]:
+    """Return a value at or below :func:`_interp` of every ``y`` in ``[y_a, y_z]``, and a guess.
+
+    The interpolant is piecewise linear (constant beyond the end nodes):
+    over the range its least value is at an end or at a node inside. The
+    ends' values are :func:`_interp`'s, the nodes' their ``fp``; the
+    least, less :data:`_DENSE_MARGIN` of the largest ``|fp|`` of the
+    intervals met (far above the rounding of a lerp: a few units in the
+    last place of its nodes' values). NaN where a value or slope met is not
+    finite.
+    """
+    k = xp.shape[0]
+    low, lo_a = _interp(y_a, xp, fp, guess)
+    high, lo_z = _interp(y_z, xp, fp, lo_a)
+    if high < low:
+        low = high
+    scale = 0.0
+    last = min(lo_z + 1, k - 1)
+    for j in range(lo_a, last + 1):
+        f = fp[j]
+        if not np.isfinite(f):
+            return np.nan, lo_z
+        if j < last and not np.isfinite((fp[j + 1] - f) / (xp[j + 1] - xp[j])):
+            return np.nan, lo_z  # (a lerp of it could be infinite or NaN)
+        if j > lo_a and j <= lo_z and f < low:
+            low = f  # a node inside the range (xp[lo_a] <= y_a < xp[lo_a + 1])
+        scale = max(scale, abs(f))
+    if not np.isfinite(low):
+        return np.nan, lo_z
+    return low - _DENSE_MARGIN * scale, lo_z
+
+
+@_jit
+def _dense_block_clear(ta: float, tb: float, J: np.ndarray, tau: np.ndarray, xb: np.ndarray,
+                       vb: np.ndarray, ab: np.ndarray, guess: int, has_v_lim: bool,
+                       v_off: float, xp: np.ndarray, fp: np.ndarray, limit: float,
+                       has_rate: bool, r_off: float, s_lo: float, h: float, count: int,
+                       n: int, groups: np.ndarray) -> Tuple[bool, int]:
+    """Return ``(clear, guess)``: True where no sample at times in ``[ta, tb]`` can be a hit.
+
+    A hit of :func:`_dense_hit`: ``v > v_lim limit`` or a rate-table term
+    above ``limit``. The state bounds and the rate part are a copy of
+    ``compiled_bla._block_below`` (numba's cache does not follow a jitted
+    call into another file), its cells' bounds read from their groups',
+    with the speed-limit test added. The times (clipped as
+    :func:`_profile_state` clips them) lie in one phase (else False): their
+    phase offsets ``d`` and so their ``a`` (linear in ``d``) and ``v``
+    (quadratic: the ends and the vertex) are bounded by the block's ends,
+    padded by :data:`_DENSE_PAD` of the terms' magnitudes for the rounding
+    of each sample's own operations; with ``v > 0`` the position grows, so
+    the samples' positions (padded), their shifted arc lengths (a rounded
+    sum grows with its term) and so their rate-table cells and speed-limit
+    intervals lie between the ends'. The speed test is cleared where the
+    largest speed is below the speed limit's floor over the range
+    (:func:`_speed_limit_floor`) times ``limit`` (a rounded product grows
+    with its factor); the rate test where, over the cells met (their
+    groups' bounds ``groups``, :func:`table_groups_loop`), interval
+    products bound every term below ``limit`` with a margin
+    :data:`_DENSE_MARGIN` of their magnitudes. False (check every sample)
+    wherever a value is not finite or a bound is not met.
+    """
+    ta = min(max(ta, 0.0), tau[7])
+    tb = min(max(tb, 0.0), tau[7])
+    if tb < ta:  # (times fall where their step or phase is negative)
+        ta, tb = tb, ta
+    k = _phase_of(ta, tau)
+    if _phase_of(tb, tau) != k:
+        return False, guess
+    jk, a0, v0, x0 = J[k], ab[k], vb[k], xb[k]
+    d0 = ta - tau[k]
+    d1 = tb - tau[k]
+    va = v0 + d0 * (a0 + 0.5 * jk * d0)
+    vz = v0 + d1 * (a0 + 0.5 * jk * d1)
+    xa = x0 + d0 * (v0 + d0 * (0.5 * a0 + jk * d0 / 6.0))
+    xz = x0 + d1 * (v0 + d1 * (0.5 * a0 + jk * d1 / 6.0))
+    v_lo = min(va, vz)
+    v_hi = max(va, vz)
+    if jk != 0.0:
+        d_top = -a0 / jk
+        if d0 < d_top and d_top < d1:
+            v_top = v0 + d_top * (a0 + 0.5 * jk * d_top)
+            v_lo = min(v_lo, v_top)
+            v_hi = max(v_hi, v_top)
+    dm = max(abs(d0), abs(d1))
+    pad_v = _DENSE_PAD * (abs(v0) + abs(a0) * dm + abs(jk) * dm * dm)
+    pad_a = _DENSE_PAD * (abs(a0) + abs(jk) * dm)
+    pad_x = _DENSE_PAD * (abs(x0) + abs(v0) * dm + abs(a0) * dm * dm + abs(jk) * dm * dm * dm)
+    v_lo -= pad_v
+    v_hi += pad_v
+    a_lo = min(a0 + jk * d0, a0 + jk * d1) - pad_a
+    a_hi = max(a0 + jk * d0, a0 + jk * d1) + pad_a
+    x_lo = xa - pad_x
+    x_hi = xz + pad_x
+    if not (v_lo > 0.0 and np.isfinite(v_hi) and np.isfinite(a_lo) and np.isfinite(a_hi)
+            and np.isfinite(x_lo) and np.isfinite(x_hi)):
+        return False, guess
+    if has_v_lim:
+        if xp.shape[0] < 2:
+            return False, guess
+        floor, guess = _speed_limit_floor(v_off + x_lo, v_off + x_hi, xp, fp, guess)
+        if not v_hi < floor * limit:
+            return False, guess
+    if not has_rate:
+        return True, guess
+    s_a = r_off + x_lo
+    s_z = r_off + x_hi
+    if not (np.isfinite(s_a) and np.isfinite(s_z)):
+        return False, guess
+    i_a, _ = _rate_cell(s_a, s_lo, h, count)
+    i_z, _ = _rate_cell(s_z, s_lo, h, count)
+    if not (h > 0.0 and i_a <= i_z):
+        return False, guess  # (the cells grow with s on a grid of positive step)
+    g_a = i_a // _CELL_GROUP
+    g_z = i_z // _CELL_GROUP
+    w_lo = v_lo * v_lo
+    w_hi = v_hi * v_hi
+    # The velocity term |v| c: c between its node values over the cells.
+    c_abs = 0.0
+    for g in range(g_a, g_z + 1):
+        c = groups[g, 4 * n]
+        if not np.isfinite(c):
+            return False, guess  # (max would drop a NaN)
+        c_abs = max(c_abs, c)
+    if not v_hi * c_abs * (1.0 + _DENSE_MARGIN) < limit:
+        return False, guess
+    for jj in range(n):
+        p_lo = np.inf
+        p_hi = -np.inf
+        q_lo = np.inf
+        q_hi = -np.inf
+        for g in range(g_a, g_z + 1):
+            if not np.isfinite(groups[g, 4 * jj]):
+                return False, guess  # (so are the group's other bounds)
+            p_lo = min(p_lo, groups[g, 4 * jj])
+            p_hi = max(p_hi, groups[g, 4 * jj + 1])
+            q_lo = min(q_lo, groups[g, 4 * jj + 2])
+            q_hi = max(q_hi, groups[g, 4 * jj + 3])
+        # Interval products p a and q v^2 (v^2 > 0), their sum's largest magnitude.
+        pa_lo = min(p_lo * a_lo, p_lo * a_hi, p_hi * a_lo, p_hi * a_hi)
+        pa_hi = max(p_lo * a_lo, p_lo * a_hi, p_hi * a_lo, p_hi * a_hi)
+        qw_lo = min(q_lo * w_lo, q_lo * w_hi)
+        qw_hi = max(q_hi * w_lo, q_hi * w_hi)
+        low, high = pa_lo + qw_lo, pa_hi + qw_hi
+        if not (np.isfinite(low) and np.isfinite(high)):
+            return False, guess
+        top = max(abs(low), abs(high))
+        size = max(abs(p_lo), abs(p_hi)) * max(abs(a_lo), abs(a_hi)) \
+            + max(abs(q_lo), abs(q_hi)) * w_hi
+        if not top + _DENSE_MARGIN * size < limit:
+            return False, guess
+    return True, guess
+
+
 def dense_scan_loop(T2: np.ndarray, A: np.ndarray, D: np.ndarray, c: int, v_start: float,
                     total: float, verify_dt: float, verify_dx: float, per_phase: int,
                     max_samples: float, hint: float, first_only: bool, bad: np.ndarray,
                     has_v_lim: bool, v_off: float, xp: np.ndarray, fp: np.ndarray, tol: float,
                     has_rate: bool, r_off: float, s_lo: float, h: float, count: int,
                     table: np.ndarray, n: int) -> int:
+    """:func:`dense_scan_blocks_loop` with runs of :data:`DENSE_BLOCK` samples.
+
+    The rate table's group bounds (:func:`_table_groups`) are formed once
+    per table. ``DENSE_BLOCK`` 0: the reference scan, every sample formed.
+    """
+    block = DENSE_BLOCK
+    groups = _table_groups(table, n) if block > 1 and has_rate else _NO_CELL_GROUPS
+    return dense_scan_blocks_loop(T2, A, D, c, v_start, total, verify_dt, verify_dx, per_phase,
+                                  max_samples, hint, first_only, bad, has_v_lim, v_off, xp, fp,
+                                  tol, has_rate, r_off, s_lo, h, count, table, n, block, groups)
+
+
+#: The group bounds passed where no rate table is checked by blocks.
+_NO_CELL_GROUPS = np.full((1, 1), np.nan)
+
+
+@_jit
+def dense_scan_blocks_loop(T2: np.ndarray, A: np.ndarray, D: np.ndarray, c: int,
+                           v_start: float, total: float, verify_dt: float, verify_dx: float,
+                           per_phase: int, max_samples: float, hint: float, first_only: bool,
+                           bad: np.ndarray, has_v_lim: bool, v_off: float, xp: np.ndarray,
+                           fp: np.ndarray, tol: float, has_rate: bool, r_off: float,
+                           s_lo: float, h: float, count: int, table: np.ndarray, n: int,
+                           block: int, groups: np.ndarray) -> int:
     """Run the dense check of candidate ``c``, its sample times formed inside.
 
     ``asymmetric._dense_violations`` followed by :func:`dense_bad_loop`,
@@ -697,11 +996,23 @@ def dense_scan_loop(T2: np.ndarray, A: np.ndarray, D: np.ndarray, c: int, v_star
     from ``rint(hint (m - 1))`` on, wrapping around, up to the first
     violation; else all of them, in order.
 
+    Runs of up to ``block`` samples met in the scan (consecutive times of
+    one part: the linspace less its last time, or one phase's points) that
+    :func:`_dense_block_clear` shows free of violations are passed without
+    being formed, a run not passed is tried again in runs of ``block // 4``,
+    and every other sample is formed and checked as in the
+    sample-by-sample scan (``block`` 0 or 1, the reference). A run passes
+    only where none of its samples is a violation or non-finite, so the
+    violating times and their order are the same (tested): a feasible
+    candidate's ~10^4 samples were ~13 % of a TOAS plan's CPU (diamond).
+
     ``T2`` (N, 7), ``A``, ``D`` (N,): the fitted candidates; ``total`` the
     candidate's duration as ``numpy.sum`` forms it (s). The violating
     times go to ``bad`` (as many as ``max_samples + 7 per_phase``), in
     the order met; returns their count, or -1 where a non-finite value
-    leaves the case to the numpy reference.
+    leaves the case to the numpy reference. ``groups``: the rate table's
+    :func:`table_groups_loop` bounds (read where ``has_rate`` and
+    ``block`` > 1).
     """
     J = np.empty(7)
     _jerks(T2, A, D, c, J)
@@ -734,23 +1045,53 @@ def dense_scan_loop(T2: np.ndarray, A: np.ndarray, D: np.ndarray, c: int, v_star
     found = 0
     guess = 0
     limit = 1.0 + tol
-    for k_step in range(count_times):
+    # Blocks only where the profile's knots and jerks are finite (a block's
+    # bounds then are, or it is not passed) and the times are spaced.
+    blocks = block > 1 and m > 2 and per_phase > 0 and np.isfinite(step)
+    for k in range(8):
+        blocks = blocks and np.isfinite(tau[k]) and np.isfinite(xb[k]) \
+            and np.isfinite(vb[k]) and np.isfinite(ab[k])
+    for k in range(7):
+        blocks = blocks and np.isfinite(J[k])
+    # A block not passed is tried again in quarters (the samples near a
+    # binding limit are usually a few of its own); a quarter not passed is
+    # checked sample by sample.
+    quarter = block // 4
+    split_until = 0  # scan steps before it lie in a block not passed
+    plain_until = 0  # scan steps before it are checked one by one
+    k_step = 0
+    while k_step < count_times:
         q = first + k_step
         if q >= count_times:
             q -= count_times
-        if q < m:
-            if q == m - 1 and m > 1:
-                t = total
-            elif m <= 1:
-                t = 0.0 * total + 0.0
-            elif step == 0.0:
-                t = (q / (m - 1)) * total + 0.0
+        if blocks and k_step >= plain_until:
+            size = block if k_step >= split_until else quarter
+            # The run from q: to the block's size, its part's end and the scan's
+            # (and a quarter to its block's end).
+            if q < m:
+                end = m - 1
             else:
-                t = q * step + 0.0
-        else:
-            r = q - m
-            k = r // per_phase
-            t = tau[k] + T[k] * ((r - k * per_phase) / per_phase)
+                end = m + ((q - m) // per_phase + 1) * per_phase
+            if q < first and first < end:
+                end = first
+            if k_step < split_until and q + (split_until - k_step) < end:
+                end = q + (split_until - k_step)
+            if q + size < end:
+                end = q + size
+            if end - q >= 2:
+                clear, guess = _dense_block_clear(
+                    _dense_time(q, m, step, total, tau, T, per_phase),
+                    _dense_time(end - 1, m, step, total, tau, T, per_phase), J, tau, xb, vb,
+                    ab, guess, has_v_lim, v_off, xp, fp, limit, has_rate, r_off, s_lo, h,
+                    count, n, groups)
+                if clear:
+                    k_step += end - q
+                    continue
+                if size == block and quarter >= 2:
+                    split_until = k_step + (end - q)
+                    continue
+                plain_until = k_step + (end - q)
+        t = _dense_time(q, m, step, total, tau, T, per_phase)
         x, v, a = _profile_state(t, J, tau, xb, vb, ab)
         if not (np.isfinite(x) and np.isfinite(v) and np.isfinite(a)):
             return -1
@@ -761,6 +1102,7 @@ def dense_scan_loop(T2: np.ndarray, A: np.ndarray, D: np.ndarray, c: int, v_star
             found += 1
             if first_only:
                 return found
+        k_step += 1
     return found
 
 
