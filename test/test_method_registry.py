@@ -149,30 +149,46 @@ def _digest(result):
 #: toas_paper both (diamond 6.150 s, butterfly 61.095 -> 61.125 s) when the paper variant
 #: went back to running the WOA in every search, after a seed too, as Algorithm 1 does
 #: (ToasPaperScheduler.woa_after_seeds; its polish keeps the 8 factors).
-TRAJECTORY_HASHES = {
-    ("diamond", "simulation", "toas"): "9fbb59d4a866c5bb",
-    ("diamond", "simulation", "toas_paper"): "00434bd0045fa68d",
-    ("diamond", "simulation", "bla"): "c7ff350febb300a8",
-    ("diamond", "simulation", "tss"): "2de78e253cd88cbe",
-    ("butterfly", "experiment", "toas"): "9120d334c4939d6d",
-    ("butterfly", "experiment", "toas_paper"): "25bbe9c4388fa05f",
+#:
+#: Per ``toas_planner.numerics.numerics_fingerprint()``: the hashes of the default plans
+#: recorded on a machine with those numerics. "4c9f88b651cfc083": x86_64 with AVX-512
+#: (an Intel Xeon here), numpy 2.4.6, the versions of requirements.txt.
+#: "2e7dbe2976c7fda4": x86_64 with FMA3/AVX2 (X86_V3) and no AVX-512 (an AMD EPYC here),
+#: the same versions; recorded from main 4937a86, whose every TOAS, toas_paper and BLA
+#: plan of the path suite (seeds 20261214 and 7) the later commits of that session
+#: reproduce bit for bit. Where the numerics differ (another CPU's SIMD kernels, other
+#: library versions) the bytes of a plan may differ in their last bits and the hashes
+#: cannot be compared; what the plans must still be is checked by
+#: test_default_plans_keep_their_samples_and_segments. Seen: with numpy's AVX-512 kernels
+#: switched off (NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL AVX512_SPR", an AVX2 machine's
+#: choice) all six hashes differ, their sample, segment and violation counts do not.
+HASHES_BY_FINGERPRINT = {
+    "4c9f88b651cfc083": {
+        ("diamond", "simulation", "toas"): "9fbb59d4a866c5bb",
+        ("diamond", "simulation", "toas_paper"): "00434bd0045fa68d",
+        ("diamond", "simulation", "bla"): "c7ff350febb300a8",
+        ("diamond", "simulation", "tss"): "2de78e253cd88cbe",
+        ("butterfly", "experiment", "toas"): "9120d334c4939d6d",
+        ("butterfly", "experiment", "toas_paper"): "25bbe9c4388fa05f",
+    },
+    "2e7dbe2976c7fda4": {
+        ("diamond", "simulation", "toas"): "b7c7bc48045852a4",
+        ("diamond", "simulation", "toas_paper"): "786e047218e0dd67",
+        ("diamond", "simulation", "bla"): "4a220ad191829e37",
+        ("diamond", "simulation", "tss"): "71f40207c4508d61",
+        ("butterfly", "experiment", "toas"): "a77824c875752c1d",
+        ("butterfly", "experiment", "toas_paper"): "f2ff0db2c4efd745",
+    },
 }
 
-
-#: ``toas_planner.numerics.numerics_fingerprint()`` of the machine the hashes above were
-#: recorded on (x86_64 with AVX-512, numpy 2.4.6, the versions of requirements.txt). Where
-#: the numerics differ (another CPU's SIMD kernels, other library versions) the bytes of a
-#: plan may differ in their last bits and the hashes cannot be compared; what the plans
-#: must still be is checked by test_default_plans_keep_their_samples_and_segments. Seen:
-#: with numpy's AVX-512 kernels switched off (NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL
-#: AVX512_SPR", an AVX2 machine's choice) all six hashes differ, their sample, segment and
-#: violation counts do not.
-HASHES_RECORDED_ON = "4c9f88b651cfc083"
+#: The pinned cases (the same in every fingerprint's table, see
+#: test_the_pinned_cases_are_the_same_in_every_table).
+TRAJECTORY_HASHES = HASHES_BY_FINGERPRINT["4c9f88b651cfc083"]
 
 #: (sample count, segments, violations) of the same plans: the same on every machine.
 #: (diamond TOAS 1225 -> 1224 and butterfly toas_paper 12225 -> 12220 samples with the
 #: budget of seeded_iterations 0 / polish_factors 8, toas_paper 12220 -> 12226 when it ran
-#: the WOA after a seed again, see TRAJECTORY_HASHES.)
+#: the WOA after a seed again, see HASHES_BY_FINGERPRINT.)
 TRAJECTORY_SHAPES = {
     ("diamond", "simulation", "toas"): (1224, 13, 0),
     ("diamond", "simulation", "toas_paper"): (1231, 6, 0),
@@ -186,10 +202,11 @@ TRAJECTORY_SHAPES = {
 def _numerics_differ():
     """Why the pinned bytes cannot be compared here, or None when they can."""
     here = numerics_fingerprint()
-    if here == HASHES_RECORDED_ON:
+    if here in HASHES_BY_FINGERPRINT:
         return None
     info = numerics_platform()
-    return (f"trajectory hashes were recorded on numerics fingerprint {HASHES_RECORDED_ON}; "
+    recorded = ", ".join(sorted(HASHES_BY_FINGERPRINT))
+    return (f"trajectory hashes were recorded on numerics fingerprints {recorded}; "
             f"this machine is {here} ({info['machine']}, numpy {info['versions']['numpy']}, "
             f"SIMD {' '.join(info['cpu_features']) or 'baseline'}): its kernels may differ in "
             f"the last bits; samples and segments are checked instead")
@@ -202,7 +219,7 @@ def test_default_plans_are_unchanged_bit_for_bit(path, limits, method):
     if reason is not None:
         pytest.skip(reason)
     result = cached_plan(path, method, limits)  # the default request, as plan() returns it
-    assert _digest(result) == TRAJECTORY_HASHES[(path, limits, method)]
+    assert _digest(result) == HASHES_BY_FINGERPRINT[numerics_fingerprint()][(path, limits, method)]
 
 
 @pytest.mark.integration
@@ -214,5 +231,6 @@ def test_default_plans_keep_their_samples_and_segments(path, limits, method):
     assert shape == TRAJECTORY_SHAPES[(path, limits, method)]
 
 
-def test_the_pinned_cases_are_the_same_in_both_tables():
-    assert set(TRAJECTORY_SHAPES) == set(TRAJECTORY_HASHES)
+def test_the_pinned_cases_are_the_same_in_every_table():
+    for fingerprint, hashes in HASHES_BY_FINGERPRINT.items():
+        assert set(hashes) == set(TRAJECTORY_SHAPES), fingerprint
