@@ -100,7 +100,7 @@ def _hints(rng, times, m_linspace):
 
 
 def _threshold(make, lo, hi, violating, steps=60):
-    """Bisect a limit scale between ``lo`` (violations) and ``hi`` (none): the last scale of each."""
+    """Bisect a limit scale between ``lo`` (violations) and ``hi`` (none): the last of each."""
     for _ in range(steps):
         mid = 0.5 * (lo + hi)
         if mid in (lo, hi):
@@ -160,7 +160,7 @@ def _notched(base, cands, row, times, rng):
     compiled._jerks(cands.durations, cands.a_acc, cands.a_dec, row, J)
     tau, xb, vb, ab = compiled.profile_knots(T, J, base.v_start)
     block = compiled.DENSE_BLOCK
-    limit = 1.0 + base_tol(base)
+    limit = 1.0 + _speed_tol(base)
     s, v = _speed_nodes(3.0)
     s_new, v_new = [s], [v]
     picked = []
@@ -188,7 +188,7 @@ def _notched(base, cands, row, times, rng):
     return _problem(base.v_start, base.v_end, (s_all[keep], v_all[keep]), rate_scale=50.0)
 
 
-def base_tol(problem):
+def _speed_tol(problem):
     speed, _ = _tabulated(problem)
     return speed[4]
 

@@ -775,7 +775,7 @@ def _table_groups(table: np.ndarray, n: int) -> np.ndarray:
 @_jit
 def _dense_time(q: int, m: int, step: float, total: float, tau: np.ndarray, T: np.ndarray,
                 per_phase: int) -> float:
-    """Sample time ``q`` of :func:`dense_scan_loop` (s): ``numpy.linspace`` then the phase points."""
+    """Sample time ``q`` of :func:`dense_scan_loop` (s): ``numpy.linspace``, then phase points."""
     if q < m:
         if q == m - 1 and m > 1:
             return total
