@@ -6,6 +6,7 @@ import pytest
 from toas_planner.planner import bla
 from toas_planner.planner.joint_constraint import JointRateConstraint
 from toas_planner.scurve import plan_symmetric
+from toas_planner.scurve.profile_type import ProfileType
 from toas_planner.scurve.tables import HAVE_NUMBA, InterpolatedSpeedLimit
 
 from sine_joint_path import sine_joint_path
@@ -185,6 +186,27 @@ def test_the_compiled_plan_leaves_what_it_cannot_answer_to_python(monkeypatch):
         monkeypatch.setattr(bla, "_COMPILED_PLAN", compiled)
         with pytest.raises(ValueError, match="a_acc_max"):
             factory(v_lim, bounds)(i, length, vs, ve, np.inf, np.inf)
+    # Inputs the loop itself declines (-1: Python would raise): the Python plan
+    # runs from the start and raises its own error, as without the loop.
+    from toas_planner.planner import compiled_bla
+
+    statuses = []
+
+    def spied(*args):
+        statuses.append(loop(*args))
+        return statuses[-1]
+
+    loop = compiled_bla.bla_plan_loop
+    monkeypatch.setattr(compiled_bla, "bla_plan_loop", spied)
+    for args, field in (((i, length, vs, ve, 0.0, 0.0), "a_acc_max"),
+                        ((i, 0.0, vs, ve, a_acc, a_dec), "L must"),
+                        ((i, length, vs, ve, -1.0, -1.0), "a_acc_max")):
+        for compiled in (False, True):
+            monkeypatch.setattr(bla, "_COMPILED_PLAN", compiled)
+            statuses.clear()
+            with pytest.raises(ValueError, match=field):
+                factory(v_lim, bounds)(*args)
+            assert statuses == ([-1] if compiled else [])
     # A speed limit that is not tabulated, or a constraint that is not compiled: no loop.
     assert bla._compiled_plan_arguments(None, None, 1.0, 1.0, 400) is None
     speed = bla._compiled_speed(v_lim, 1.0)
@@ -271,3 +293,29 @@ def test_the_dense_check_by_blocks_equals_the_check_of_every_sample(seed):
             assert got == want
             outcomes.add(want)
     assert outcomes == {0, 1}
+
+
+@pytest.mark.parametrize("field,value", [
+    ("v_max", 0.0), ("v_max", np.inf), ("v_max", "1"), ("j_max", -1.0), ("j_max", np.nan),
+    ("samples", 400.0), ("samples", 0), ("bisection_steps", 30.0), ("bisection_steps", -1),
+    ("acceleration_halvings", -1), ("acceleration_halvings", True)])
+def test_the_planner_names_a_bad_argument(field, value):
+    args = {"v_max": 0.4, "j_max": 10.0}
+    args[field] = value
+    with pytest.raises(ValueError, match=field):
+        bla.bla_segment_planner(**args)
+
+
+def test_a_float32_speed_limit_plans_as_its_float64_value():
+    # Both plans take v_max as a float64 (the compiled one always did).
+    factory, v_lim, bounds, request = next(_segment_cases(0, 1))
+    a = bla.bla_segment_planner(np.float32(0.4), 10.0)(v_lim, bounds)(*request)
+    b = bla.bla_segment_planner(float(np.float32(0.4)), 10.0)(v_lim, bounds)(*request)
+    assert a.ok == b.ok and a.cruise_v == b.cruise_v and type(a.cruise_v) is type(b.cruise_v)
+
+
+def test_the_profile_type_codes_agree():
+    from toas_planner.planner import compiled_bla
+
+    assert bla._KINDS == {compiled_bla.TYPE_1: ProfileType.TYPE_1,
+                          compiled_bla.TYPE_2_1: ProfileType.TYPE_2_1}

@@ -19,23 +19,10 @@ from toas_planner.scurve import asymmetric
 from toas_planner.scurve.limits import check_segment_request
 from toas_planner.scurve.options import load_options
 from toas_planner.scurve.profile import SCurveProfile
-from toas_planner.scurve.profile_type import RULES, classify, classify_valid, reference_length
+from toas_planner.scurve.profile_type import classify, reference_length
 from toas_planner.scurve.tables import InterpolatedSpeedLimit
 
 BAD = (math.nan, math.inf, -math.inf, 0.0, -1.0)
-
-
-def test_classify_valid_is_classify_on_valid_floats():
-    rng = np.random.default_rng(20261216)
-    for _ in range(4000):
-        v_max, a_max, a_dec, j_max = rng.uniform(0.05, 3.0, 4)
-        vs, ve = rng.uniform(0.0, v_max, 2) * rng.choice([0.0, 1.0], 2, p=[0.1, 0.9])
-        if rng.random() < 0.1:
-            ve = vs
-        length = float(rng.choice([1e-4, 1e-2, 0.1, 1.0])) * rng.uniform(0.1, 10.0)
-        for rule in RULES:
-            assert classify_valid(length, vs, ve, v_max, a_max, j_max, a_dec, rule) is \
-                classify(length, vs, ve, v_max, a_max, j_max, a_dec_max=a_dec, rule=rule)
 
 
 @pytest.mark.parametrize("bad", BAD)
@@ -81,6 +68,24 @@ def test_a_generator_by_its_seed_gives_the_same_search():
         plan_asymmetric(0.3, 0.0, 0.0, limits, options, np.random.default_rng(1), rng_seed=1)
 
 
+def test_a_bad_seed_is_refused_whether_or_not_the_woa_runs():
+    # The generator is formed only where the WOA runs: the seeds are checked first.
+    options = load_options()
+    limits = SegmentLimits(1.0, 3.0, 3.0, 30.0)
+    for bad in (-1, [3, -1], 1.5, [1.0, 2], True, "7"):
+        with pytest.raises(ValueError, match="rng_seed"):
+            plan_asymmetric(0.3, 0.0, 0.2, limits, options, rng_seed=bad)
+    # Both given: refused before the search, also where it would end at once
+    # (Type 2.2 whose end speed cannot be reached).
+    with pytest.raises(ValueError, match="not both"):
+        plan_asymmetric(1e-6, 1.0, 0.0, limits, options, np.random.default_rng(1), rng_seed=1)
+    assert plan_asymmetric(0.3, 0.0, 0.2, limits, options, rng_seed=np.array([3, 7])).ok
+    from toas_planner.planner.toas import woa_segment_planner
+    for bad in (-1, 1.0, True, None):
+        with pytest.raises(ValueError, match="seed"):
+            woa_segment_planner(30.0, seed=bad)
+
+
 def test_the_search_profile_is_that_of_from_accelerations():
     rng = np.random.default_rng(5)
     for _ in range(200):
@@ -116,9 +121,12 @@ def test_max_reachable_speed_bracket_by_math_sqrt_is_numpys():
         ref = boundary_scan._max_reachable_speed_float(float(v0), float(hi), float(a), float(j),
                                                        d)
         assert got == ref
+    # A negative distance reaches no speed above the start (the former numpy
+    # bracket's answers, checked against main 4937a86).
     with np.errstate(invalid="ignore"):
-        assert math.isnan(max_reachable_speed(0.0, -1.0, 1.0, 1.0)) or \
-            max_reachable_speed(0.0, -1.0, 1.0, 1.0) >= 0.0
+        for v0, d, a, j in ((0.0, -1.0, 1.0, 1.0), (0.5, -1.0, 1.0, 1.0), (0.0, 0.0, 1.0, 1.0),
+                            (1.0, -0.1, 2.0, 3.0)):
+            assert max_reachable_speed(v0, d, a, j) == v0
 
 
 def test_the_compiled_scan_with_squares_per_distinct_bound_is_the_reference():

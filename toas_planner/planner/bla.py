@@ -18,10 +18,9 @@ from toas_planner.planner.scheduler import (
     BOUNDARY_SCALE, SchedulingProblem, SegmentPlanner, SegmentPlannerFactory, SegmentScheduler,
     SpeedLimitFn)
 from toas_planner.planner.velocity_limit import VelocityLimitCurve
-from toas_planner.scurve.profile import SCurveProfile
-from toas_planner.scurve.profile_type import ProfileType
 from toas_planner.scurve.candidates import _END_TOL, _TOL
-from toas_planner.scurve.profile import _BLOCK_CLOSURE_RELATIVE
+from toas_planner.scurve.profile import _BLOCK_CLOSURE_RELATIVE, SCurveProfile
+from toas_planner.scurve.profile_type import ProfileType
 from toas_planner.scurve.symmetric import SymmetricCandidate, plan_symmetric_candidate
 from toas_planner.scurve.tables import HAVE_NUMBA, InterpolatedSpeedLimit
 
@@ -203,6 +202,13 @@ def bla_segment_planner(v_max: float, j_max: float, samples: int = 400, bisectio
     callable
         ``factory(v_lim_fn, boundaries_s) -> plan_segment``.
     """
+    # Checked once here (the compiled plan takes them as float64 and int; the
+    # Python plan's numpy would otherwise compute in a float32 v_max's type).
+    v_max, j_max = _positive_float("v_max", v_max), _positive_float("j_max", j_max)
+    samples = _count("samples", samples, 1)
+    bisection_steps = _count("bisection_steps", bisection_steps, 0)
+    acceleration_halvings = _count("acceleration_halvings", acceleration_halvings, 0)
+
     def factory(v_lim_fn: SpeedLimitFn, boundaries_s: np.ndarray) -> SegmentPlanner:
         def v_ref_fn(s: np.ndarray) -> np.ndarray:
             return np.minimum(v_lim_fn(s), v_max)
@@ -274,6 +280,23 @@ def bla_segment_planner(v_max: float, j_max: float, samples: int = 400, bisectio
     return factory
 
 
+def _positive_float(name: str, value: object) -> float:
+    """Return ``value`` as a float, or raise ValueError naming ``name`` unless finite and > 0."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+    x = float(value)
+    if not 0.0 < x < math.inf:
+        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+    return x
+
+
+def _count(name: str, value: object, least: int) -> int:
+    """Return ``value`` as an int; ValueError naming ``name`` unless an integer >= ``least``."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
+        raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
+    return int(value)
+
+
 def _failed(lo: float, a: float, constrained: bool) -> BlaSegmentResult:
     """Return the failed result of a segment (``lo`` m/s the lowest cruise, ``a`` m/s^2)."""
     return BlaSegmentResult(False, None, None, (
@@ -285,7 +308,9 @@ def _failed(lo: float, a: float, constrained: bool) -> BlaSegmentResult:
 #: Tests set this False to run the Python plan (the reference of the compiled one).
 _COMPILED_PLAN = True
 
-#: ``compiled_bla``'s profile types.
+#: ``compiled_bla``'s profile types by its codes (``compiled_bla.TYPE_1`` = 1 and
+#: ``compiled_bla.TYPE_2_1`` = 2; numbers here, so that this module does not import
+#: the compiled one where numba is missing; a test checks they agree).
 _KINDS = {1: ProfileType.TYPE_1, 2: ProfileType.TYPE_2_1}
 
 
@@ -296,7 +321,8 @@ def _compiled_plan_arguments(speed: tuple | None, constraint: JointRateConstrain
     None (the Python plan runs) where the speed check is not compiled
     (:func:`_compiled_speed`), the constraint is not a compiled
     :class:`JointRateConstraint`, a limit is not finite and > 0, or the
-    numpy references of the symmetric candidate are forced.
+    numpy references of the symmetric candidate are forced, or ``samples`` < 2 (the
+    loop forms at least the two ends' times).
     """
     from toas_planner.scurve import candidates, time_optimal
 

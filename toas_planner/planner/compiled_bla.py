@@ -50,14 +50,14 @@ TYPE_2_1 = 2
 #: Length of :func:`bla_plan_loop`'s ``out``.
 OUT_SIZE = 13
 
-#: Tolerances and limits of the plan, in this order (see :func:`bla_plan_loop`).
-_N_CONSTANTS = 11
-
 
 @_jit
 def _fastest_phases(dv: float, a_max: float, j_max: float) -> Tuple[float, float]:
     """``transitions.transition_phases`` of one speed change (copy of ``compiled``'s)."""
-    if dv < 0.0:  # numpy.maximum(dv, 0): NaN and -0.0 stay
+    # numpy.maximum(dv, 0), but for -0.0, which stays here (numpy: 0.0); a
+    # caller's difference is -0.0 only at a peak speed of -0.0, which no plan
+    # asks for. NaN stays in both.
+    if dv < 0.0:
         dv = 0.0
     if dv * j_max > a_max * a_max:
         return a_max / j_max, dv / a_max - a_max / j_max
@@ -540,6 +540,17 @@ def _under_limit(T: np.ndarray, a_acc: float, a_dec: float, vs: float, dense: bo
     return _dense_rate_check(num, duration, step, J, tau, xb, vb, ab, s0, rate, bound)
 
 
+#: Samples of one block of the dense joint check (:func:`_block_below`).
+_BLOCK = 64
+
+#: Relative padding of a block's bounds: far above the rounding of the
+#: samples' own operations (a few units in the last place, ~1e-16).
+_PAD = 1e-12
+
+#: Relative margin of a block's ratio bound below the check's bound.
+_MARGIN = 1e-9
+
+
 @_jit
 def _dense_rate_check(num: int, duration: float, step: float, J: np.ndarray, tau: np.ndarray,
                       xb: np.ndarray, vb: np.ndarray, ab: np.ndarray, s0: float,
@@ -565,17 +576,6 @@ def _dense_rate_check(num: int, duration: float, step: float, J: np.ndarray, tau
                 return status
         q0 = q1
     return 1
-
-
-#: Samples of one block of the dense joint check (:func:`_block_below`).
-_BLOCK = 64
-
-#: Relative padding of a block's bounds: far above the rounding of the
-#: samples' own operations (a few units in the last place, ~1e-16).
-_PAD = 1e-12
-
-#: Relative margin of a block's ratio bound below the check's bound.
-_MARGIN = 1e-9
 
 
 @_jit

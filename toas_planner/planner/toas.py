@@ -170,6 +170,10 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
         ``factory(v_lim_fn, boundaries_s) -> plan_segment(i, L, v_start, v_end,
         a_acc, a_dec)``.
     """
+    # Checked here: each search forms its generator from [seed, i] only where
+    # the WOA runs, so a bad seed would otherwise pass on most requests.
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
     tally = SegmentChoice() if tally is None else tally
     # The planner never reads SCurveResult.seed_duration; its dense check
     # of the best seed is skipped (the trajectory does not depend on it).

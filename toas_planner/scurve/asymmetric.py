@@ -1179,6 +1179,23 @@ def _segment_search(L: float, v_start: float, v_end: float, limits: SegmentLimit
     return problem, evaluator
 
 
+def _check_rng_seed(rng_seed: Any) -> None:
+    """Raise ValueError unless ``rng_seed`` is an integer >= 0 or a sequence of them.
+
+    What ``numpy.random.default_rng`` accepts of these types, checked at
+    once (the generator is formed only where the WOA runs).
+    """
+    items: Sequence[Any]
+    if isinstance(rng_seed, np.ndarray):
+        items = rng_seed.ravel().tolist()
+    else:
+        items = rng_seed if isinstance(rng_seed, (list, tuple)) else (rng_seed,)
+    for item in items:
+        if isinstance(item, bool) or not isinstance(item, (int, np.integer)) or item < 0:
+            raise ValueError(f"rng_seed must be an integer >= 0 or a sequence of them, "
+                             f"got {rng_seed!r}")
+
+
 def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimits,
                     options: AsymmetricOptions | None = None,
                     rng: np.random.Generator | None = None, *,
@@ -1231,14 +1248,19 @@ def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimit
         For invalid L, speeds, limits or options (the field is named).
     """
     options = load_options() if options is None else options
+    # Checked before anything returns: the generator itself is formed only
+    # where the WOA draws from it, so a bad seed would otherwise pass
+    # unnoticed on every request that needs no WOA.
+    if rng is not None and rng_seed is not None:
+        raise ValueError("give rng or rng_seed, not both")
+    if rng_seed is not None:
+        _check_rng_seed(rng_seed)
     search = _segment_search(L, v_start, v_end, limits, options)
     if isinstance(search, SCurveResult):
         return search
     problem, evaluator = search
     L, vs, kind = problem.length, problem.v_start, problem.profile_type
     weights = evaluator.weights
-    if rng is not None and rng_seed is not None:
-        raise ValueError("give rng or rng_seed, not both")
     if rng_seed is None:
         rng_seed = options.seed
     seed_duration = None
