@@ -306,8 +306,11 @@ def test_the_planner_names_a_bad_argument(field, value):
         bla.bla_segment_planner(**args)
 
 
-def test_a_float32_speed_limit_plans_as_its_float64_value():
-    # Both plans take v_max as a float64 (the compiled one always did).
+@pytest.mark.parametrize("compiled", [False, True])
+def test_a_float32_speed_limit_plans_as_its_float64_value(compiled, monkeypatch):
+    # Both plans take v_max as a float64 (the compiled one always did; the
+    # Python one bisected in a float32 v_max's type before).
+    monkeypatch.setattr(bla, "_COMPILED_PLAN", compiled)
     factory, v_lim, bounds, request = next(_segment_cases(0, 1))
     a = bla.bla_segment_planner(np.float32(0.4), 10.0)(v_lim, bounds)(*request)
     b = bla.bla_segment_planner(float(np.float32(0.4)), 10.0)(v_lim, bounds)(*request)

@@ -265,3 +265,123 @@ def test_non_finite_states_return_the_same():
         assert _scan(problem, cands, row, False, 0.0, 0) is None
         assert _scan(problem, cands, row, False, 0.0, compiled.DENSE_BLOCK) is None
         assert _scan(problem, cands, row, True, 0.5, compiled.DENSE_BLOCK) is None
+
+
+def _ro(a):
+    a = np.ascontiguousarray(a, dtype=float).copy()
+    a.setflags(write=False)
+    return a
+
+
+def _raw_scan(case, block, hint, first_only, table, n):
+    """``dense_scan_blocks_loop`` on a raw candidate: (count, violating times' bytes)."""
+    (T2, A, D, v0, total, vdt, vdx, pp, ms, xp, fp, tol, v_off, has_v, has_r, r_off, s_lo, h,
+     count) = case
+    bad = np.full(int(ms) + 7 * pp, np.nan)
+    groups = compiled._table_groups(table, n) if block > 1 and has_r else \
+        compiled._NO_CELL_GROUPS
+    found = compiled.dense_scan_blocks_loop(
+        T2, A, D, 0, v0, total, vdt, vdx, pp, ms, hint, first_only, bad, has_v, v_off, xp, fp,
+        tol, has_r, r_off, s_lo, h, count, table, n, block, groups)
+    return found, (bad[:found].tobytes() if found > 0 else b"")
+
+
+def _raw_case(rng):
+    """A random candidate (any durations, a deceleration of either sign: the acceleration
+    can change sign inside a phase, so the speed peaks inside a run), speed limit and rate
+    table (from the review of ef2f09a, whose fuzz found a missing vertex term that the
+    fitted candidates above never reach)."""
+    T = rng.uniform(0.01, 0.5, 7) * rng.choice([0.2, 1.0, 3.0])
+    T[rng.uniform(size=7) < 0.2] = 0.0
+    v0 = float(rng.choice([0.0, 1e-3, 0.05, 0.3, 1.0]))
+    A = float(rng.uniform(0.2, 3.0))
+    D = float(rng.uniform(0.2, 3.0)) * float(rng.choice([1, 1, -1]))
+    T2 = _ro(T[None, :])
+    total = float(np.sum(T2[0]))
+    vdt = total / int(rng.integers(50, 3000)) if total > 0 else 1e-3
+    vdx = float(rng.uniform(0.5, 50.0)) * vdt
+    pp = int(rng.choice([1, 2, 3, 7, 16, 17, 63, 64, 65, 100]))
+    ms = float(rng.choice([400000.0, float(rng.integers(3, 2000))]))
+    xp = np.unique(np.sort(rng.uniform(-1.0, 10.0, int(rng.choice([2, 3, 50, 2000])))))
+    if xp.size < 2:
+        xp = np.array([0.0, 1.0])
+    fp = rng.uniform(0.2, 2.0, xp.size) if rng.uniform() < 0.5 else \
+        1.0 + 0.5 * np.sin(rng.uniform(1, 40) * xp)
+    v_off = float(rng.choice([0.0, rng.uniform(-0.5, 0.5)]))
+    tol = float(rng.choice([0.0, 1e-9, 1e-6, 1e-3]))
+    n = int(rng.integers(1, 4))
+    cnt = int(rng.choice([2, 3, 17, 33, 400, 5000]))
+    s_lo = float(rng.uniform(-0.5, 0.5))
+    h = float(rng.uniform(0.5, 12.0)) / (cnt - 1)
+    mm = 2 * n + 1
+    nodes = rng.normal(size=(cnt, mm))
+    if rng.uniform() < 0.5:
+        xs = s_lo + h * np.arange(cnt)[:, None]
+        nodes = np.sin(xs * rng.uniform(1, 30, (1, mm)) + rng.uniform(0, 6, (1, mm))) * \
+            rng.uniform(0.1, 2, (1, mm))
+    nodes[:, 2 * n] = np.abs(nodes[:, 2 * n])
+    table = np.empty((cnt - 1, 2 * mm))
+    table[:, :mm] = nodes[:-1]
+    table[:, mm:] = nodes[1:] - nodes[:-1]
+    case = [T2, _ro([A]), _ro([D]), v0, total, vdt, vdx, pp, ms, _ro(xp), _ro(fp), tol, v_off,
+            bool(rng.uniform() < 0.8), bool(rng.uniform() < 0.8), float(rng.uniform(-0.5, 0.5)),
+            s_lo, h, cnt]
+    return case, _ro(table), n
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_raw_candidates_whose_speed_peaks_inside_a_phase_scan_the_same(seed):
+    # Speed limits scaled to bind at one sample (bisected on the reference's count),
+    # scanned whole and first-only from several hints, blocks against samples.
+    rng = np.random.default_rng(seed)
+    bound_cases = 0
+    for _ in range(60):
+        case, table, n = _raw_case(rng)
+        hints = [0.0, 1.0, float(rng.uniform()), 1.5, -0.2]
+        variants = [case]
+        if case[13] and _raw_scan(case, 0, 0.0, False, table, n)[0] >= 0:
+            fp0 = np.array(case[10])
+
+            def scaled(scale):
+                other = list(case)
+                other[10] = _ro(fp0 * scale)
+                return other
+
+            def breaks(scale):
+                return _raw_scan(scaled(scale), 0, 0.0, False, table, n)[0] > 0
+
+            lo, hi = 1e-6, 1e6
+            if breaks(lo) and not breaks(hi):
+                for _ in range(60):
+                    mid = np.sqrt(lo * hi) if hi / lo > 1.001 else 0.5 * (lo + hi)
+                    if mid in (lo, hi):
+                        break
+                    lo, hi = (mid, hi) if breaks(mid) else (lo, mid)
+                variants += [scaled(lo), scaled(hi)]
+                bound_cases += 1
+        for variant in variants:
+            want = _raw_scan(variant, 0, 0.0, False, table, n)
+            assert _raw_scan(variant, compiled.DENSE_BLOCK, 0.0, False, table, n) == want
+            for hint in hints:
+                assert _raw_scan(variant, compiled.DENSE_BLOCK, hint, True, table, n) == \
+                    _raw_scan(variant, 0, hint, True, table, n)
+    assert bound_cases >= 5
+
+
+def test_group_bounds_of_a_view_follow_its_base():
+    # A read-only view of a writable table can change under it: its bounds are
+    # not kept (an owned read-only table's are, as the planner's).
+    rng = np.random.default_rng(4)
+    n = 2
+    base = rng.normal(size=(40, 2 * (2 * n + 1)))
+    view = base.view()
+    view.setflags(write=False)
+    first = compiled._table_groups(view, n).copy()
+    base *= 1e4
+    again = compiled._table_groups(view, n)
+    fresh = np.empty_like(again)
+    compiled.table_groups_loop(np.array(base), n, fresh)
+    assert again.tobytes() == fresh.tobytes() and again.tobytes() != first.tobytes()
+    owned = np.array(base)
+    owned.setflags(write=False)
+    assert compiled._table_groups(owned, n) is compiled._table_groups(owned, n)

@@ -759,14 +759,17 @@ def _table_groups(table: np.ndarray, n: int) -> np.ndarray:
     """Return :func:`table_groups_loop`'s bounds of ``table``, kept for its next checks.
 
     Kept (by a weak reference, the last four tables) only for a read-only
-    table, whose values cannot change between checks.
+    table that owns its data (the planner's: ``JointRateConstraint`` forms
+    its table and sets it read-only for good). A read-only view of a
+    writable array can change under the view, so its bounds are formed
+    again on every check.
     """
     for ref, width, groups in _GROUPS_CACHE:
         if ref() is table and width == n:
             return groups
     groups = np.empty((-(-table.shape[0] // _CELL_GROUP), 4 * n + 1))
     table_groups_loop(table, n, groups)
-    if not table.flags.writeable:
+    if not table.flags.writeable and table.base is None:
         _GROUPS_CACHE.insert(0, (weakref.ref(table), n, groups))
         del _GROUPS_CACHE[4:]
     return groups
@@ -1046,8 +1049,11 @@ def dense_scan_blocks_loop(T2: np.ndarray, A: np.ndarray, D: np.ndarray, c: int,
     guess = 0
     limit = 1.0 + tol
     # Blocks only where the profile's knots and jerks are finite (a block's
-    # bounds then are, or it is not passed) and the times are spaced.
-    blocks = block > 1 and m > 2 and per_phase > 0 and np.isfinite(step)
+    # bounds then are, or it is not passed), the times are spaced and the
+    # limit's factor is positive (a bound times a negative factor is not
+    # monotone in the bound: with 1 + tol <= 0 and negative limit values a
+    # block could pass where a sample breaks).
+    blocks = block > 1 and m > 2 and per_phase > 0 and np.isfinite(step) and limit > 0.0
     for k in range(8):
         blocks = blocks and np.isfinite(tau[k]) and np.isfinite(xb[k]) \
             and np.isfinite(vb[k]) and np.isfinite(ab[k])
