@@ -8,7 +8,7 @@ import pytest
 from toas_planner.scurve import asymmetric, compiled, tables
 from toas_planner.scurve.options import AsymmetricOptions
 
-from test_seed_population_compiled import _evaluator, _problems
+from test_seed_population_compiled import _evaluator, _evaluator_pair, _problems
 
 pytestmark = pytest.mark.skipif(not tables.HAVE_NUMBA, reason="numba is not installed")
 
@@ -26,10 +26,7 @@ def test_bounded_seed_population_keeps_the_best_seed():
     for problem in _problems(29, 100):
         weights = np.ones(7) if rng.integers(0, 3) else rng.uniform(0.5, 2.0, 7)
         grown = bool(rng.integers(0, 2))
-        state = rng.bit_generator.state
-        bounded_ev = _evaluator(problem, options, weights, grown, rng)
-        rng.bit_generator.state = state
-        python_ev = _evaluator(problem, options, weights, grown, rng)
+        bounded_ev, python_ev = _evaluator_pair(problem, options, weights, grown, rng)
         for again in (False, True):
             got = asymmetric._seed_population(problem, options, bounded_ev, True)
             want = asymmetric._seed_population_python(problem, options, python_ev)

@@ -58,6 +58,14 @@ def _evaluator(problem, options, weights, grown, rng):
     return ev
 
 
+def _evaluator_pair(problem, options, weights, grown, rng):
+    """Two evaluators with the same sample plan (``rng`` drawn once for both)."""
+    state = rng.bit_generator.state
+    first = _evaluator(problem, options, weights, grown, rng)
+    rng.bit_generator.state = state
+    return first, _evaluator(problem, options, weights, grown, rng)
+
+
 def test_compiled_seed_population_equals_the_python_search(monkeypatch):
     # The coarse, fine and skewed grids, the refinement rounds and the orders
     # in one compiled call: the same seeds in the same order, and the same
@@ -87,10 +95,7 @@ def test_compiled_seed_population_equals_the_python_search(monkeypatch):
         for opts in (options, probe):
             weights = np.ones(7) if rng.integers(0, 3) else rng.uniform(0.5, 2.0, 7)
             grown = bool(rng.integers(0, 2))
-            state = rng.bit_generator.state
-            compiled_ev = _evaluator(problem, opts, weights, grown, rng)
-            rng.bit_generator.state = state
-            python_ev = _evaluator(problem, opts, weights, grown, rng)
+            compiled_ev, python_ev = _evaluator_pair(problem, opts, weights, grown, rng)
             for again in (False, True):
                 got = asymmetric._compiled_seed_population(problem, opts, compiled_ev)
                 with monkeypatch.context() as m:
@@ -205,10 +210,7 @@ def test_seed_grids_of_random_segments_equal_the_python_bisection(rounds, monkey
     for problem in _problems(71 + rounds, 25):
         grown = bool(rng.integers(0, 2))
         for grid, skewed in grids:
-            state = rng.bit_generator.state
-            compiled_ev = _evaluator(problem, options, np.ones(7), grown, rng)
-            rng.bit_generator.state = state
-            python_ev = _evaluator(problem, options, np.ones(7), grown, rng)
+            compiled_ev, python_ev = _evaluator_pair(problem, options, np.ones(7), grown, rng)
             pairs = asymmetric._grid_pairs(grid)
             got = asymmetric._seeds_for_scales(problem, options, compiled_ev, pairs, skewed,
                                                grid)
