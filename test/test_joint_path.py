@@ -1,6 +1,7 @@
 """JointPath: Hermite interpolation, FK between nodes, joint velocity/acceleration prediction."""
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from toas_planner import tolerances
@@ -9,6 +10,7 @@ from toas_planner.kinematics.clik import ClikStatus, track_path
 from toas_planner.kinematics.joint_path import JointPath, task_errors
 from toas_planner.path.library import BUILTIN_PATHS, load_curve
 from toas_planner.kinematics.robot import RobotModel, default_tool_rotation
+from toas_planner.scurve.tables import HAVE_NUMBA
 
 
 @pytest.fixture(scope="module")
@@ -304,18 +306,97 @@ def test_midpoint_errors_equal_task_errors_of_every_pass(robot, monkeypatch, nam
     path = ArcLengthPath(curve)
     original = jp_module._MidpointErrors.errors
     passes = []
+    tol = 0.01 * tolerances.PATH_POSITION_M  # from_path's default refine_tol
 
-    def checked(self, robot_, data, joint_path, mid, R):
-        pos, rot = original(self, robot_, data, joint_path, mid, R)
-        ref_pos, ref_rot = task_errors(robot_, data, joint_path.q(mid), path.path(mid, 0), R)
-        assert np.array_equal(pos.view(np.int64), ref_pos.view(np.int64))
-        assert np.array_equal(rot.view(np.int64), ref_rot.view(np.int64))
-        passes.append(mid.size)
+    def checked(self, robot_, data, joint_path, mid, R, exact_above):
+        assert exact_above == 0.5 * tol
+        pos, rot = original(self, robot_, data, joint_path, mid, R, exact_above)
+        q, target = joint_path.q(mid), path.path(mid, 0)
+        mine = jp_module._refinement_errors(robot_, data, q, target, R, exact_above)
+        ref_pos, ref_rot = task_errors(robot_, data, q, target, R)
+        assert np.array_equal(pos.view(np.int64), mine[0].view(np.int64))
+        assert np.array_equal(rot.view(np.int64), mine[1].view(np.int64))
+        # Pinocchio's bits wherever an error is above half the tolerance, so
+        # the same intervals refined; within 1e-12 of them elsewhere.
+        exact = (ref_pos > exact_above) | (ref_rot > exact_above)
+        assert np.array_equal(pos[exact].view(np.int64), ref_pos[exact].view(np.int64))
+        assert np.array_equal(rot[exact].view(np.int64), ref_rot[exact].view(np.int64))
+        np.testing.assert_allclose(pos, ref_pos, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(rot, ref_rot, rtol=0, atol=1e-12)
+        assert np.array_equal((pos > tol) | (rot > tol), (ref_pos > tol) | (ref_rot > tol))
+        passes.append(int(np.count_nonzero(exact)))
         return pos, rot
     monkeypatch.setattr(jp_module._MidpointErrors, "errors", checked)
     result = JointPath.from_path(robot, path, spacing=1e-3)
     assert result.ok
     assert len(passes) >= 2  # refined at least once: the reuse was exercised
+    assert max(passes) > 0  # some errors above half the tolerance: Pinocchio's rows
+
+
+@pytest.mark.parametrize("name", ["butterfly", "random_18"])
+def test_compiled_midpoint_errors_refine_as_pinocchio_does(robot, monkeypatch, name):
+    # The joint path of every refinement, bit for bit, with Pinocchio's FK
+    # of the midpoints and with the compiled kinematics (the reference's
+    # flag off and on).
+    from toas_planner.kinematics import joint_path as jp_module
+    from toas_planner.path.suite import generate_suite
+
+    curve = (load_curve(name) if name == "butterfly" else
+             {e.name: e.curve for e in generate_suite(seed=20261214)}[name])
+    path = ArcLengthPath(curve)
+    results = []
+    for compiled in (False, True):
+        monkeypatch.setattr(jp_module, "_COMPILED_TASK_ERRORS", compiled)
+        results.append(JointPath.from_path(robot, path, spacing=1e-3))
+    reference, mine = results
+    assert reference.ok and mine.ok and mine.message == reference.message
+    for a, b in ((reference.joint_path.s_nodes, mine.joint_path.s_nodes),
+                 (reference.joint_path.q_nodes, mine.joint_path.q_nodes),
+                 (reference.clik.dq_ds, mine.clik.dq_ds),
+                 (reference.clik.d2q_ds2, mine.clik.d2q_ds2)):
+        assert np.array_equal(a.view(np.int64), b.view(np.int64))
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="numba is not installed")
+def test_refinement_errors_are_pinocchios_above_the_threshold(robot):
+    from toas_planner.kinematics.joint_path import _refinement_errors
+
+    rng = np.random.default_rng(5)
+    data = robot.make_data()
+    R = default_tool_rotation()
+    q = rng.uniform(-2.0, 2.0, (400, 9))
+    # Targets near the tool: position errors from ~1e-16 to ~1e-6 m, straddling
+    # the thresholds (the orientation errors are those of random q: ~1 rad).
+    tool = np.empty((q.shape[0], 3))
+    for k in range(q.shape[0]):
+        pin.forwardKinematics(robot.pinocchio_model, data.pin_data, q[k])
+        tool[k] = pin.updateFramePlacement(robot.pinocchio_model, data.pin_data,
+                                           robot.tool_frame_id).translation
+    scale = 10.0 ** rng.uniform(-16.0, -6.0, (q.shape[0], 1))
+    target = tool + rng.normal(0.0, 1.0, (q.shape[0], 3)) * scale
+    ref_pos, ref_rot = task_errors(robot, data, q, target, R)
+    for threshold in (1e-9, 1e-7, 1.0, 10.0):
+        pos, rot = _refinement_errors(robot, data, q, target, R, threshold)
+        np.testing.assert_allclose(pos, ref_pos, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(rot, ref_rot, rtol=0, atol=1e-12)
+        exact = (ref_pos > threshold) | (ref_rot > threshold)
+        assert np.array_equal(pos[exact].view(np.int64), ref_pos[exact].view(np.int64))
+        assert np.array_equal(rot[exact].view(np.int64), ref_rot[exact].view(np.int64))
+        if threshold == 1e-9:
+            # Some position errors on either side of the threshold.
+            assert 0 < np.count_nonzero(ref_pos > threshold) < q.shape[0]
+    # Orientation errors below the thresholds too (targets at the tool's own
+    # orientation): all rows compiled but those of the position errors.
+    R_tool = np.empty((q.shape[0], 3, 3))
+    for k in range(q.shape[0]):
+        pin.forwardKinematics(robot.pinocchio_model, data.pin_data, q[k])
+        R_tool[k] = pin.updateFramePlacement(robot.pinocchio_model, data.pin_data,
+                                             robot.tool_frame_id).rotation
+    for k in range(0, q.shape[0], 40):
+        ref = task_errors(robot, data, q[k:k + 1], target[k:k + 1], R_tool[k])
+        mine = _refinement_errors(robot, data, q[k:k + 1], target[k:k + 1], R_tool[k], 1e-9)
+        assert ref[1][0] < 1e-12
+        np.testing.assert_allclose(mine, ref, rtol=0, atol=1e-12)
 
 
 def test_task_errors_are_per_sample(robot):

@@ -84,12 +84,13 @@ def horner_loop(nodes: np.ndarray, coefs: np.ndarray, s: np.ndarray,
         lo = _first_node_above(nodes, x, lo)
         i = min(max(lo - 1, 0), m - 2)
         sigma = x - nodes[i]
+        # Power by power for all joints at once (each joint's operations in
+        # its order; side by side, the compiler vectorises them).
         for c in range(n):
-            acc = coefs[i, d - 1, c]
-            for j in range(d - 2, -1, -1):
-                acc = acc * sigma
-                acc = acc + coefs[i, j, c]
-            out[k, c] = acc
+            out[k, c] = coefs[i, d - 1, c]
+        for j in range(d - 2, -1, -1):
+            for c in range(n):
+                out[k, c] = out[k, c] * sigma + coefs[i, j, c]
 
 
 @_jit
@@ -134,31 +135,33 @@ def rate_table_path_loop(nodes: np.ndarray, coefs1: np.ndarray, coefs2: np.ndarr
         lo = _first_node_above(nodes, x, lo)  # as in horner_loop
         i = min(max(lo - 1, 0), m_nodes - 2)
         sigma = x - nodes[i]
+        # Horner's steps for all joints at once, power by power (the same
+        # operations on each joint as horner_loop, in the same order; the
+        # joints side by side let the compiler vectorise them: the table took
+        # 6.2 ms of a diamond plan as one joint at a time, 3.9 ms so).
         for c in range(n):
-            acc = coefs1[i, d1 - 1, c]
-            for j in range(d1 - 2, -1, -1):
-                acc = acc * sigma
-                acc = acc + coefs1[i, j, c]
-            q1[c] = acc
-            acc = coefs2[i, d2 - 1, c]
-            for j in range(d2 - 2, -1, -1):
-                acc = acc * sigma
-                acc = acc + coefs2[i, j, c]
-            q2[c] = acc
+            q1[c] = coefs1[i, d1 - 1, c]
+            q2[c] = coefs2[i, d2 - 1, c]
+        for j in range(d1 - 2, -1, -1):
+            for c in range(n):
+                q1[c] = q1[c] * sigma + coefs1[i, j, c]
+        for j in range(d2 - 2, -1, -1):
+            for c in range(n):
+                q2[c] = q2[c] * sigma + coefs2[i, j, c]
         # scurve.compiled.rate_table_row's operations, written out here: a
         # jitted function of another file is compiled into this one, and
         # numba's on-disk cache does not see it change (the cache keys a
         # function on its own file only; see
         # test_compiled_loops_call_no_jitted_function_of_another_file). The
         # two are compared bit for bit in test_plan_windows.
-        best = abs(q1[0]) / qd_lim[0]
         for j in range(n):
             here[j] = q1[j] / qdd_lim[j]
             here[n + j] = q2[j] / qdd_lim[j]
-            if j > 0:
-                r = abs(q1[j]) / qd_lim[j]
-                if r > best or r != r:
-                    best = r
+        best = abs(q1[0]) / qd_lim[0]
+        for j in range(1, n):
+            r = abs(q1[j]) / qd_lim[j]
+            if r > best or r != r:
+                best = r
         here[2 * n] = best
         if k > 0:
             for j in range(m):

@@ -58,10 +58,33 @@ def forward(kinds: np.ndarray, axes: np.ndarray, placement_rotation: np.ndarray,
     p_tool : numpy.ndarray
         (3,) filled: its origin (m).
     """
+    forward_into(kinds, axes, placement_rotation, placement_translation, tool_rotation,
+                 tool_translation, q, axis_world, origin_world, R_tool, p_tool,
+                 np.empty((3, 3, 3)))
+
+
+@_jit
+def forward_into(kinds: np.ndarray, axes: np.ndarray, placement_rotation: np.ndarray,
+                 placement_translation: np.ndarray, tool_rotation: np.ndarray,
+                 tool_translation: np.ndarray, q: np.ndarray, axis_world: np.ndarray,
+                 origin_world: np.ndarray, R_tool: np.ndarray, p_tool: np.ndarray,
+                 work: np.ndarray) -> None:  # pragma: no cover - compiled
+    """:func:`forward` in the scratch space ``work`` (3, 3, 3), allocating nothing.
+
+    :func:`track_loop` runs the kinematics two or three times a sample: the
+    four small arrays a call allocated (and one per revolute joint) were
+    about half of its time. The arithmetic is the same, in the same order
+    (``p_tool`` holds the running origin until the tool offset is added).
+    """
     n = kinds.shape[0]
-    R = np.eye(3)
-    p = np.zeros(3)
-    Rn = np.empty((3, 3))
+    R = work[0]
+    Rn = work[1]
+    rot = work[2]
+    p = p_tool
+    for r in range(3):
+        p[r] = 0.0
+        for c in range(3):
+            R[r, c] = 1.0 if r == c else 0.0
     for j in range(n):
         # The joint frame at q = 0: parent * placement.
         for r in range(3):
@@ -87,9 +110,15 @@ def forward(kinds: np.ndarray, axes: np.ndarray, placement_rotation: np.ndarray,
             st = np.sin(q[j])
             a0, a1, a2 = axes[j, 0], axes[j, 1], axes[j, 2]
             vt = 1.0 - ct
-            rot = np.array([[ct + a0 * a0 * vt, a0 * a1 * vt - a2 * st, a0 * a2 * vt + a1 * st],
-                            [a1 * a0 * vt + a2 * st, ct + a1 * a1 * vt, a1 * a2 * vt - a0 * st],
-                            [a2 * a0 * vt - a1 * st, a2 * a1 * vt + a0 * st, ct + a2 * a2 * vt]])
+            rot[0, 0] = ct + a0 * a0 * vt
+            rot[0, 1] = a0 * a1 * vt - a2 * st
+            rot[0, 2] = a0 * a2 * vt + a1 * st
+            rot[1, 0] = a1 * a0 * vt + a2 * st
+            rot[1, 1] = ct + a1 * a1 * vt
+            rot[1, 2] = a1 * a2 * vt - a0 * st
+            rot[2, 0] = a2 * a0 * vt - a1 * st
+            rot[2, 1] = a2 * a1 * vt + a0 * st
+            rot[2, 2] = ct + a2 * a2 * vt
             for r in range(3):
                 for c in range(3):
                     acc = 0.0
@@ -153,15 +182,25 @@ def jacobian_rate(kinds: np.ndarray, axis_world: np.ndarray, origin_world: np.nd
     it; its origin and the tool origin move with their velocities (the
     earlier joints' columns applied to them).
     """
+    jacobian_rate_into(kinds, axis_world, origin_world, p_tool, J, dq, dJ, np.empty((3, 3)))
+
+
+@_jit
+def jacobian_rate_into(kinds: np.ndarray, axis_world: np.ndarray, origin_world: np.ndarray,
+                       p_tool: np.ndarray, J: np.ndarray, dq: np.ndarray, dJ: np.ndarray,
+                       work: np.ndarray) -> None:  # pragma: no cover - compiled
+    """:func:`jacobian_rate` in the scratch space ``work`` (3, 3), allocating nothing."""
     n = kinds.shape[0]
-    v_tool = np.zeros(3)
+    v_tool = work[0]
     for r in range(3):
         acc = 0.0
         for j in range(n):
             acc += J[r, j] * dq[j]
         v_tool[r] = acc
-    omega = np.zeros(3)      # angular velocity of the link before joint j
-    v_origin = np.zeros(3)   # velocity of joint j's origin
+    omega = work[1]      # angular velocity of the link before joint j
+    v_origin = work[2]   # velocity of joint j's origin
+    for r in range(3):
+        omega[r] = 0.0
     for j in range(n):
         a = axis_world[j]
         o = origin_world[j]
@@ -327,6 +366,8 @@ def track_loop(kinds: np.ndarray, axes: np.ndarray, placement_rotation: np.ndarr
     rot = np.empty(3)
     z = np.empty(nj)
     g = np.empty(nj)
+    fk_work = np.empty((3, 3, 3))
+    rate_work = np.empty((3, 3))
     q = q_out[k0 - 1].copy()
     dq = dq_out[k0 - 1].copy()
     ddq = ddq_out[k0 - 1].copy()
@@ -340,8 +381,8 @@ def track_loop(kinds: np.ndarray, axes: np.ndarray, placement_rotation: np.ndarr
         steps = 0
         residual = np.inf
         for _ in range(max_corrector + 1):
-            forward(kinds, axes, placement_rotation, placement_translation, tool_rotation,
-                    tool_translation, q, axis_world, origin_world, R_tool, p_tool)
+            forward_into(kinds, axes, placement_rotation, placement_translation, tool_rotation,
+                         tool_translation, q, axis_world, origin_world, R_tool, p_tool, fk_work)
             jacobian(kinds, axis_world, origin_world, p_tool, J)
             for r in range(3):
                 err[r] = positions[k, r] - p_tool[r]
@@ -353,7 +394,12 @@ def track_loop(kinds: np.ndarray, axes: np.ndarray, placement_rotation: np.ndarr
             if not log3(R_err, rot):
                 return k, total
             err[3], err[4], err[5] = rot[0], rot[1], rot[2]
-            residual = np.sqrt(np.sum(err * err))
+            # np.sum(err * err) without its temporary: numba's sum adds from 0.0
+            # in index order, as this loop does.
+            acc = 0.0
+            for r in range(6):
+                acc += err[r] * err[r]
+            residual = np.sqrt(acc)
             if residual <= tol:
                 converged = True
                 break
@@ -389,7 +435,7 @@ def track_loop(kinds: np.ndarray, axes: np.ndarray, placement_rotation: np.ndarr
             for r in range(6):
                 acc += J[r, j] * x[r]
             dq[j] = acc
-        jacobian_rate(kinds, axis_world, origin_world, p_tool, J, dq, dJ)
+        jacobian_rate_into(kinds, axis_world, origin_world, p_tool, J, dq, dJ, rate_work)
         for j in range(nj):
             acc = -gain_weight[j] * dq[j]
             for r in range(6):
@@ -420,6 +466,69 @@ def track_loop(kinds: np.ndarray, axes: np.ndarray, placement_rotation: np.ndarr
     return n, total
 
 
+@_jit
+def task_errors_loop(kinds: np.ndarray, axes: np.ndarray, placement_rotation: np.ndarray,
+                     placement_translation: np.ndarray, tool_rotation: np.ndarray,
+                     tool_translation: np.ndarray, q: np.ndarray, positions: np.ndarray,
+                     R_target: np.ndarray, pos_err: np.ndarray,
+                     rot_err: np.ndarray) -> None:  # pragma: no cover - compiled
+    """Tool position and orientation errors of configurations, by this file's kinematics.
+
+    The quantities of
+    :func:`toas_planner.kinematics.joint_path.task_errors` (there by
+    Pinocchio, one Python call per configuration): the distance of the tool
+    origin from its target and the rotation angle of ``R_target R^T``,
+    ``arctan2(|skew part|, clip((trace - 1) / 2, -1, 1))``. Not Pinocchio's
+    numbers bit for bit (another order of operations); tests compare them
+    to 1e-12.
+
+    Parameters
+    ----------
+    kinds, axes, placement_rotation, placement_translation, tool_rotation, tool_translation
+        The :class:`~toas_planner.kinematics.serial_chain.SerialChain` arrays.
+    q : numpy.ndarray
+        (N, n) joint positions (rad or m).
+    positions : numpy.ndarray
+        (N, 3) target tool positions (m).
+    R_target : numpy.ndarray
+        (3, 3) target tool orientation.
+    pos_err, rot_err : numpy.ndarray
+        (N,) filled: position error (m) and orientation error (rad).
+    """
+    nj = kinds.shape[0]
+    axis_world = np.empty((nj, 3))
+    origin_world = np.empty((nj, 3))
+    R_tool = np.empty((3, 3))
+    p_tool = np.empty(3)
+    work = np.empty((3, 3, 3))
+    rel = np.empty((3, 3))
+    for k in range(q.shape[0]):
+        forward_into(kinds, axes, placement_rotation, placement_translation, tool_rotation,
+                     tool_translation, q[k], axis_world, origin_world, R_tool, p_tool, work)
+        acc = 0.0
+        for r in range(3):
+            d = p_tool[r] - positions[k, r]
+            acc += d * d
+        pos_err[k] = np.sqrt(acc)
+        # R_target R_tool^T.
+        for r in range(3):
+            for c in range(3):
+                acc = 0.0
+                for m in range(3):
+                    acc += R_target[r, m] * R_tool[c, m]
+                rel[r, c] = acc
+        cos_angle = 0.5 * (rel[0, 0] + rel[1, 1] + rel[2, 2] - 1.0)
+        # np.clip's (a NaN stays NaN).
+        if cos_angle < -1.0:
+            cos_angle = -1.0
+        elif cos_angle > 1.0:
+            cos_angle = 1.0
+        w0 = 0.5 * (rel[2, 1] - rel[1, 2])
+        w1 = 0.5 * (rel[0, 2] - rel[2, 0])
+        w2 = 0.5 * (rel[1, 0] - rel[0, 1])
+        rot_err[k] = np.arctan2(np.sqrt(w0 * w0 + w1 * w1 + w2 * w2), cos_angle)
+
+
 def chain_arguments(chain: SerialChain) -> tuple[np.ndarray, ...]:
     """Return the chain's arrays in the order :func:`forward` and :func:`track_loop` take them."""
     return (chain.kinds, chain.axes, chain.placement_rotation, chain.placement_translation,
@@ -435,3 +544,5 @@ def warm_up() -> None:
     track_loop(*chain_arguments(chain), np.eye(3), np.zeros(1), np.ones(1),
                np.array([0.0, 1e-3]), np.zeros((2, 3)), rows, rows, 1, 1e-10, 1, 1.0, 1.0,
                out, out.copy(), out.copy(), np.zeros(2), np.zeros(2, dtype=np.int64), 0)
+    task_errors_loop(*chain_arguments(chain), np.zeros((2, 1)), np.zeros((2, 3)), np.eye(3),
+                     np.empty(2), np.empty(2))

@@ -82,6 +82,61 @@ def task_errors(robot: "RobotModel", data: "RobotData", q: ArrayLike, positions:
     return pos_err, rot_err
 
 
+#: Tests set this to False to find the midpoint errors by Pinocchio alone (the reference).
+_COMPILED_TASK_ERRORS = True
+
+
+def _refinement_errors(robot: "RobotModel", data: "RobotData", q: np.ndarray,
+                       positions: np.ndarray, R_target: np.ndarray,
+                       exact_above: float) -> Tuple[np.ndarray, np.ndarray]:
+    """:func:`task_errors` wherever either error is above ``exact_above``; close to it elsewhere.
+
+    FK by Pinocchio, one Python call per configuration, was a fifth of
+    :meth:`JointPath.from_path` on the diamond; the serial chain's compiled
+    kinematics
+    (:func:`toas_planner.kinematics.compiled_clik.task_errors_loop`) find
+    the errors of all configurations in one call, within 1e-12 of
+    Pinocchio's (tested), and the few rows where either is above
+    ``exact_above`` are found again by :func:`task_errors`, bit for bit.
+    With ``exact_above`` half the refinement tolerance, every error that is
+    compared with the tolerance and found above it is Pinocchio's, and one
+    found below it is below half of it by the compiled kinematics, so more
+    than 1e-12 below the tolerance by Pinocchio's: the intervals refined
+    are those that :func:`task_errors` would refine.
+
+    Parameters
+    ----------
+    robot, data, q, positions, R_target
+        As :func:`task_errors`.
+    exact_above : float
+        Errors (m or rad) above which the row is :func:`task_errors`'s.
+
+    Returns
+    -------
+    position_error, orientation_error : numpy.ndarray
+        (N,) as :func:`task_errors`.
+    """
+    chain = robot.serial_chain
+    if not (_COMPILED_TASK_ERRORS and HAVE_NUMBA and chain is not None):
+        return task_errors(robot, data, q, positions, R_target)
+    from toas_planner.kinematics import compiled_clik
+
+    def array(x: ArrayLike) -> np.ndarray:
+        # C-ordered and writable: the types the warm-up compiled for.
+        return np.require(np.asarray(x, dtype=float), requirements=["C", "W"])
+    q = array(q)
+    pos_err = np.empty(q.shape[0])
+    rot_err = np.empty(q.shape[0])
+    compiled_clik.task_errors_loop(*compiled_clik.chain_arguments(chain), q, array(positions),
+                                   array(R_target), pos_err, rot_err)
+    # Not ~(<=): a NaN error is Pinocchio's too.
+    again = np.flatnonzero(~((pos_err <= exact_above) & (rot_err <= exact_above)))
+    if again.size:
+        pos_err[again], rot_err[again] = task_errors(
+            robot, data, q[again], np.asarray(positions, dtype=float)[again], R_target)
+    return pos_err, rot_err
+
+
 def _array(value: ArrayLike, name: str, shape_tail: Tuple[int, ...]) -> np.ndarray:
     arr = np.array(value, dtype=float)
     if arr.ndim != 1 + len(shape_tail) or arr.shape[1:] != shape_tail:
@@ -238,7 +293,8 @@ class JointPath:
                 return JointPathResult(clik.status, None, clik, clik.message)
             joint_path = cls.from_clik(clik)
             mid = 0.5 * (s[:-1] + s[1:])
-            pos_err, rot_err = previous.errors(robot, data, joint_path, mid, R)
+            pos_err, rot_err = previous.errors(robot, data, joint_path, mid, R,
+                                               0.5 * refine_tol)
             bad = np.flatnonzero((pos_err > refine_tol) | (rot_err > refine_tol))
             if bad.size == 0:
                 return JointPathResult(ClikStatus.SUCCESS, joint_path, clik,
@@ -367,9 +423,10 @@ class JointPath:
 class _MidpointErrors:
     """The midpoint task errors of :meth:`JointPath.from_path`'s passes, each from the last.
 
-    ``errors(...)`` of a pass equals, bit for bit,
-    ``task_errors(robot, data, joint_path.q(mid), path.path(mid, 0), R)``
-    (tested): the targets ``path.path(mid, 0)`` of midpoints the previous
+    ``errors(..., exact_above)`` of a pass equals, bit for bit,
+    ``_refinement_errors(robot, data, joint_path.q(mid), path.path(mid, 0), R,
+    exact_above)`` (tested), and so ``task_errors`` wherever either error
+    is above ``exact_above``: the targets ``path.path(mid, 0)`` of midpoints the previous
     pass had are its own (an
     :class:`~toas_planner.path.arc_length.ArcLengthPath` evaluates every
     point on its own, :func:`~toas_planner.kinematics.clik.rows_by_value`),
@@ -390,8 +447,9 @@ class _MidpointErrors:
         self._rot: Optional[np.ndarray] = None
 
     def errors(self, robot: "RobotModel", data: "RobotData", joint_path: JointPath,
-               mid: np.ndarray, R_target: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
-        """Return :func:`task_errors` of ``joint_path`` at the midpoints ``mid`` (m).
+               mid: np.ndarray, R_target: np.ndarray,
+               exact_above: float) -> Tuple[np.ndarray, np.ndarray]:
+        """Return :func:`_refinement_errors` of ``joint_path`` at the midpoints ``mid`` (m).
 
         Parameters
         ----------
@@ -403,6 +461,8 @@ class _MidpointErrors:
             (N - 1,) the midpoints of its node intervals (m).
         R_target : numpy.ndarray
             (3, 3) target tool orientation.
+        exact_above : float
+            As :func:`_refinement_errors` (m and rad); the same in every pass.
 
         Returns
         -------
@@ -423,8 +483,8 @@ class _MidpointErrors:
             assert self._pos is not None and self._rot is not None  # kept from a pass
             pos_err[:keep], rot_err[:keep] = self._pos[:keep], self._rot[:keep]
         if keep < mid.size:
-            pos_err[keep:], rot_err[keep:] = task_errors(
-                robot, data, joint_path.q(mid[keep:]), targets[keep:], R_target)
+            pos_err[keep:], rot_err[keep:] = _refinement_errors(
+                robot, data, joint_path.q(mid[keep:]), targets[keep:], R_target, exact_above)
         self._joint_path, self._mid, self._targets = joint_path, mid, targets
         self._pos, self._rot = pos_err, rot_err
         return pos_err, rot_err
