@@ -133,7 +133,9 @@ class _Evaluator:
         """
         if self._uniform_weights is None:
             w = self.weights.tolist()
-            self._uniform_weights = bool(all(x == w[0] for x in w) and w[0] > 0.0)
+            # ``list.count`` compares by identity first, then ``==``: a NaN
+            # first weight counts itself, but fails ``> 0`` (the same answer).
+            self._uniform_weights = bool(w.count(w[0]) == len(w) and w[0] > 0.0)
         return self._uniform_weights
 
     def add_samples(self, durations: np.ndarray, bad_times: npt.ArrayLike) -> None:
@@ -477,42 +479,37 @@ def _compiled_seed_population(problem: SegmentProblem, options: AsymmetricOption
         return None
     compiled = _COMPILED_MODULE or _compiled_module()
 
-    lim = problem.limits
-    fixed = _seed_search_constants(options)
-    key, rounds, grids, factors, fractions, seed_rounds = fixed
+    key, head, sizes = _seed_search_constants(options)
     # The loop does not check its arrays' bounds and finds its cached families
     # by grid index: other grids or rounds (other options) need new ones.
-    if evaluator.seed_state is None or evaluator.seed_state_key != key:
+    state = evaluator.seed_state
+    if state is None or evaluator.seed_state_key != key:
         evaluator.seed_state_key = key
-        coarse, fine, skew = key[:3]
-        largest = max(len(coarse), len(fine), len(skew)) ** 2
-        calls = 3 + rounds
-        evaluator.seed_state = (
-            (np.empty((3, largest)), np.empty((3, largest), dtype=np.int8),
-             np.zeros(3, dtype=bool)),
-            (np.zeros(4, dtype=np.intp), np.empty(calls, dtype=np.intp),
-             np.empty(calls, dtype=np.intp), np.empty(calls, dtype=np.intp),
-             np.empty((len(coarse) ** 2 + len(fine) ** 2 + len(skew) ** 2 + 14 * rounds, 7)),
-             np.empty(len(coarse) ** 2 + len(fine) ** 2 + len(skew) ** 2 + 14 * rounds,
-                      dtype=np.intp)))
-    families, journal = evaluator.seed_state
-    journal[0][:] = 0  # nothing kept from an earlier sample plan
-    weights = np.ascontiguousarray(evaluator.weights, dtype=float)
+        state = evaluator.seed_state = _seed_state(sizes)
+    else:
+        state[1][0].fill(0)  # nothing kept from an earlier sample plan
+    families, journal = state
+    weights = evaluator.weights
+    if not weights.flags.c_contiguous:
+        weights = np.ascontiguousarray(weights)
     # The bound needs weighted sums that fall with a family's speed
     # parameter: durations do, other weightings need not.
     prune = bool(prune) and evaluator.uniform_weights()
-    answers = _NO_ANSWERS
+    grids, factors, rounds, fractions, seed_rounds = head
+    lim = problem.limits
+    # What the calls of this search share, formed once (the loop's limits
+    # as floats, as ``float`` forms them).
+    args = (grids, factors, rounds, float(max(problem.v_start, problem.v_end)),
+            float(lim.v_max), float(lim.j_max), float(lim.a_acc_max), float(lim.a_dec_max),
+            fractions, seed_rounds, weights, prune)
     population = evaluator._population_arguments()
-    v_low = float(max(problem.v_start, problem.v_end))
+    answers = _NO_ANSWERS
     # A call asks at most once per grid and round and twice per round (its
     # order, the comparison): beyond that something is amiss, and the Python
     # search decides.
     for _ in range(4 + 3 * rounds):
         code, evaluations, out, i, j = compiled.seed_population_type1_loop(
-            grids, factors, rounds, v_low, float(lim.v_max),
-            float(lim.j_max), float(lim.a_acc_max), float(lim.a_dec_max),
-            fractions, seed_rounds, weights,
-            prune, answers, families, journal, *population)
+            *args, answers, families, journal, *population)
         # The loop's questions on seeds too close to order, answered by
         # numpy's sums as the Python search forms them (each on arrays of
         # its own, as there).
@@ -530,9 +527,28 @@ def _compiled_seed_population(problem: SegmentProblem, options: AsymmetricOption
     evaluator.count += int(evaluations)
     evaluator.pruned = bool(journal[0][3])
     seeds = out[:i]
-    if seeds.shape[0]:
-        seeds = seeds[np.argsort(seeds @ evaluator.weights, kind="stable")]
+    if i:
+        # numpy's stable order of numpy's sums, as the Python search sorts
+        # (``take`` gathers the same rows as indexing, in half its time).
+        seeds = seeds.take((seeds @ evaluator.weights).argsort(kind="stable"), axis=0)
     return seeds
+
+
+def _seed_state(sizes: tuple[int, int, int]
+                ) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
+    """Return a fresh ``_Evaluator.seed_state``: the families and journal of the loop.
+
+    Sized by ``sizes`` (:func:`_seed_search_constants`): the largest
+    grid's pair count, the loop's calls of
+    ``_pair_seeds`` per search (3 grids + refinement rounds) and the
+    journal's seed rows (every grid's pairs + 14 per round).
+    """
+    largest, calls, rows = sizes
+    return ((np.empty((3, largest)), np.empty((3, largest), dtype=np.int8),
+             np.zeros(3, dtype=bool)),
+            (np.zeros(4, dtype=np.intp), np.empty(calls, dtype=np.intp),
+             np.empty(calls, dtype=np.intp), np.empty(calls, dtype=np.intp),
+             np.empty((rows, 7)), np.empty(rows, dtype=np.intp)))
 
 
 #: No answers yet (:func:`_compiled_seed_population`).
@@ -545,10 +561,11 @@ _SEED_CONSTANTS: dict[int, tuple[AsymmetricOptions, tuple[Any, ...]]] = {}
 def _seed_search_constants(options: AsymmetricOptions) -> tuple[Any, ...]:
     """Return what :func:`_compiled_seed_population` forms from ``options`` alone.
 
-    ``(key, rounds, grids, factors, fractions, seed_rounds)``: the seed
-    state's key ``(coarse, fine, skew, rounds)``, the refinement rounds,
-    :func:`_seed_grids`, :func:`_refine_factors`, :func:`_grid_fractions`
-    and ``seed_rounds`` as the loop takes them. Formed once per options
+    ``(key, head, sizes)``: the seed state's key ``(coarse, fine, skew,
+    rounds)``; ``head = (grids, factors, rounds, fractions, seed_rounds)``:
+    :func:`_seed_grids`, :func:`_refine_factors`, the refinement rounds,
+    :func:`_grid_fractions` and ``seed_rounds`` as the loop takes them;
+    ``sizes`` those of :func:`_seed_state`. Formed once per options
     object (a plan searches ~10^2 times with one; hashing the three grids
     for the cached arrays was a few us a search); the entry holds
     ``options``, so its id stays its own.
@@ -560,9 +577,11 @@ def _seed_search_constants(options: AsymmetricOptions) -> tuple[Any, ...]:
     fine = tuple(options.seed_jerk_scales_fine)
     skew = tuple(options.seed_skewed_scales)
     rounds = int(options.seed_refine_rounds)
-    constants = ((coarse, fine, skew, rounds), rounds, _seed_grids(coarse, fine, skew),
-                 _refine_factors(coarse, fine, skew, rounds),
-                 _grid_fractions(int(options.seed_grid)), int(options.seed_rounds))
+    head = (_seed_grids(coarse, fine, skew), _refine_factors(coarse, fine, skew, rounds),
+            rounds, _grid_fractions(int(options.seed_grid)), int(options.seed_rounds))
+    sizes = (max(len(coarse), len(fine), len(skew)) ** 2, 3 + rounds,
+             len(coarse) ** 2 + len(fine) ** 2 + len(skew) ** 2 + 14 * rounds)
+    constants = ((coarse, fine, skew, rounds), head, sizes)
     if len(_SEED_CONSTANTS) >= 16:
         _SEED_CONSTANTS.clear()
     _SEED_CONSTANTS[id(options)] = (options, constants)
