@@ -84,3 +84,26 @@ def test_an_unpickled_curve_needs_no_new_compilation():
     speed = curve.speed(np.linspace(*curve.domain, 7))
     assert len(compiled_nurbs.speed_terms_loop.signatures) == before
     assert np.array_equal(speed, load_curve("diamond").speed(np.linspace(*curve.domain, 7)))
+
+
+def test_compiled_speed_of_every_block_remainder_equals_scipy(monkeypatch):
+    # The loop takes the points in blocks: sizes around and below a block,
+    # sorted and not, on a curve with repeated knots (the recursion's skipped
+    # steps) and on the built-in degree-2 and degree-3 paths.
+    from toas_planner.path import compiled_nurbs
+
+    rng = np.random.default_rng(11)
+    curves = [load_curve("diamond"), load_curve("butterfly")]
+    while len(curves) < 5:
+        curve = _random_curve(rng)
+        if np.unique(curve.knots).size < curve.knots.size - 2 * (curve.degree + 1):
+            curves.append(curve)
+    block = compiled_nurbs._BLOCK
+    for curve in curves:
+        lo, hi = curve.domain
+        for size in list(range(1, 2 * block + 2)) + [5 * block - 1, 5 * block + 3]:
+            u = rng.uniform(lo, hi, size)
+            for points in (u, np.sort(u)):
+                got = curve.speed(points)
+                ref = _scipy_speed(curve, points, monkeypatch)
+                assert np.array_equal(got.view(np.int64), ref.view(np.int64))

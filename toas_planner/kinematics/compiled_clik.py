@@ -72,7 +72,7 @@ def forward_into(kinds: np.ndarray, axes: np.ndarray, placement_rotation: np.nda
     """:func:`forward` in the scratch space ``work`` (3, 3, 3), allocating nothing.
 
     :func:`track_loop` runs the kinematics two or three times a sample: the
-    four small arrays a call allocated (and one per revolute joint) were
+    three small arrays a call allocated (and one per revolute joint) were
     about half of its time. The arithmetic is the same, in the same order
     (``p_tool`` holds the running origin until the tool offset is added).
     """

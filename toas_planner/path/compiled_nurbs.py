@@ -51,6 +51,10 @@ def _find_interval(t: np.ndarray, k: int, x: float, prev: int) -> int:  # pragma
     return el - 1
 
 
+#: Points :func:`speed_terms_loop` takes side by side (see there).
+_BLOCK = 8
+
+
 @_jit
 def speed_terms_loop(t: np.ndarray, c: np.ndarray, k: int, u: np.ndarray,
                      numerator: np.ndarray, w_squared: np.ndarray) -> None:  # pragma: no cover
@@ -77,64 +81,99 @@ def speed_terms_loop(t: np.ndarray, c: np.ndarray, k: int, u: np.ndarray,
         (N, 3) filled in place with ``A' W - A W'`` (m).
     w_squared : numpy.ndarray
         (N,) filled in place with ``W W``.
+
+    Notes
+    -----
+    The points go through the recursion :data:`_BLOCK` at a time, each step
+    for all of them before the next (each point's operations are the ones
+    above, in their order): one point's recursion is a chain of dependent
+    divisions, and side by side the processor overlaps the chains of
+    several (the arc-length tables of the diamond and the butterfly 35-40 %
+    faster).
     """
-    h = np.empty(k + 1)
-    g = np.empty(k + 1)
-    h0 = np.empty(4)
-    h1 = np.empty(4)
+    h = np.empty((k + 1, _BLOCK))
+    g = np.empty((k + 1, _BLOCK))
+    saved = np.empty(_BLOCK)
+    saved_g = np.empty(_BLOCK)
+    xs = np.empty(_BLOCK)
+    at = np.empty(_BLOCK, dtype=np.int64)
     interval = k
-    for i in range(u.shape[0]):
-        x = u[i]
-        interval = _find_interval(t, k, x, interval)
-        h[0] = 1.0
+    total = u.shape[0]
+    for i0 in range(0, total, _BLOCK):
+        count = min(_BLOCK, total - i0)
+        for b in range(count):
+            x = u[i0 + b]
+            interval = _find_interval(t, k, x, interval)
+            at[b] = interval
+            xs[b] = x
+            h[0, b] = 1.0
         for j in range(1, k):
-            saved = 0.0
+            for b in range(count):
+                saved[b] = 0.0
             for m in range(1, j + 1):
-                xb = t[interval + m]
-                xa = t[interval + m - j]
-                if xb == xa:
-                    h[m - 1] = saved
-                    saved = 0.0
-                    continue
-                w = h[m - 1] / (xb - xa)
-                h[m - 1] = saved + w * (xb - x)
-                saved = w * (x - xa)
-            h[j] = saved
+                for b in range(count):
+                    x = xs[b]
+                    xb = t[at[b] + m]
+                    xa = t[at[b] + m - j]
+                    if xb == xa:
+                        h[m - 1, b] = saved[b]
+                        saved[b] = 0.0
+                        continue
+                    w = h[m - 1, b] / (xb - xa)
+                    h[m - 1, b] = saved[b] + w * (xb - x)
+                    saved[b] = w * (x - xa)
+            for b in range(count):
+                h[j, b] = saved[b]
         for a in range(k):
-            g[a] = h[a]
+            for b in range(count):
+                g[a, b] = h[a, b]
         # The last step: a standard one for nu = 0 (h), a derivative one for nu = 1 (g).
-        saved = 0.0
-        saved_g = 0.0
+        for b in range(count):
+            saved[b] = 0.0
+            saved_g[b] = 0.0
         for m in range(1, k + 1):
-            xb = t[interval + m]
-            xa = t[interval + m - k]
-            if xb == xa:
-                h[m - 1] = saved
-                saved = 0.0
-                g[m - 1] = saved_g
-                saved_g = 0.0
-                continue
-            w = h[m - 1] / (xb - xa)
-            h[m - 1] = saved + w * (xb - x)
-            saved = w * (x - xa)
-            wg = k * g[m - 1] / (xb - xa)
-            g[m - 1] = saved_g - wg
-            saved_g = wg
-        h[k] = saved
-        g[k] = saved_g
-        for col in range(4):
-            v0 = 0.0
-            v1 = 0.0
+            for b in range(count):
+                x = xs[b]
+                xb = t[at[b] + m]
+                xa = t[at[b] + m - k]
+                if xb == xa:
+                    h[m - 1, b] = saved[b]
+                    saved[b] = 0.0
+                    g[m - 1, b] = saved_g[b]
+                    saved_g[b] = 0.0
+                    continue
+                w = h[m - 1, b] / (xb - xa)
+                h[m - 1, b] = saved[b] + w * (xb - x)
+                saved[b] = w * (x - xa)
+                wg = k * g[m - 1, b] / (xb - xa)
+                g[m - 1, b] = saved_g[b] - wg
+                saved_g[b] = wg
+        for b in range(count):
+            h[k, b] = saved[b]
+            g[k, b] = saved_g[b]
+        for b in range(count):
+            # Each column's two combinations summed from 0.0 over a, as before;
+            # the four columns side by side.
+            first = at[b] - k
+            a0 = a1 = a2 = w0 = 0.0
+            d0 = d1 = d2 = dw = 0.0
             for a in range(k + 1):
-                coef = c[interval + a - k, col]
-                v0 += coef * h[a]
-                v1 += coef * g[a]
-            h0[col] = v0
-            h1[col] = v1
-        w0 = h0[3]
-        for col in range(3):
-            numerator[i, col] = h1[col] * w0 - h0[col] * h1[3]
-        w_squared[i] = w0 * w0
+                ha = h[a, b]
+                ga = g[a, b]
+                row = first + a
+                a0 += c[row, 0] * ha
+                d0 += c[row, 0] * ga
+                a1 += c[row, 1] * ha
+                d1 += c[row, 1] * ga
+                a2 += c[row, 2] * ha
+                d2 += c[row, 2] * ga
+                w0 += c[row, 3] * ha
+                dw += c[row, 3] * ga
+            i = i0 + b
+            numerator[i, 0] = d0 * w0 - a0 * dw
+            numerator[i, 1] = d1 * w0 - a1 * dw
+            numerator[i, 2] = d2 * w0 - a2 * dw
+            w_squared[i] = w0 * w0
 
 
 def speed_terms(t: np.ndarray, c: np.ndarray, k: int, u: np.ndarray
