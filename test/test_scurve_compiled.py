@@ -360,6 +360,40 @@ def test_compiled_skewed_bisection_equals_the_numpy_one(kind, v_start, v_end, mo
         assert "none" in outcomes
 
 
+@pytest.mark.parametrize("kind,v_start,v_end", [(ProfileType.TYPE_1, 0.02, 0.1),
+                                                (ProfileType.TYPE_2_1, 0.05, 0.5)])
+@pytest.mark.parametrize("count", [1, compiled.SKEWED_TOP_BLOCK - 1, compiled.SKEWED_TOP_BLOCK,
+                                   compiled.SKEWED_TOP_BLOCK + 1, 203])
+@pytest.mark.parametrize("iterations", [1, 7, 60])
+def test_skewed_bisection_by_blocks_equals_the_numpy_one(kind, v_start, v_end, count, iterations,
+                                                         monkeypatch):
+    # The compiled bisection takes its families a block at a time, side by
+    # side, and leaves a block once every bracket in it has closed: whatever
+    # the count (a short last block, a single family), the step budget (open
+    # brackets when it runs out) and where each family's top lies, the tops
+    # are the numpy bisection's, which takes every step for every family.
+    from toas_planner.scurve import time_optimal
+
+    rng = np.random.default_rng(1000 * count + iterations)
+    bisected = 0
+    for length in (0.01, 0.05, 0.4):
+        problem = _problem(kind, v_start, v_end, length=length)
+        lim = problem.limits
+        s1, s7, s3 = rng.uniform(0.003, 1.0, (3, count))
+        one = np.ones(count)
+        shapes = np.stack([s1 * lim.j_max, s3 * lim.j_max, one * lim.a_acc_max,
+                           one * lim.j_max, s7 * lim.j_max, one * lim.a_dec_max], axis=1)
+        lo, hi = time_optimal.skewed_speed_range(problem, shapes, iterations)
+        monkeypatch.setattr(time_optimal, "_NUMPY_ONLY", True)
+        want_lo, want_hi = time_optimal.skewed_speed_range(problem, shapes, iterations)
+        monkeypatch.setattr(time_optimal, "_NUMPY_ONLY", False)
+        assert np.array_equal(lo, want_lo)
+        assert np.array_equal(hi, want_hi, equal_nan=True)
+        top = lim.v_max if kind is ProfileType.TYPE_1 else min(v_end, lim.v_max)
+        bisected += int(np.sum(np.isfinite(hi) & (hi != top)))
+    assert bisected > 0, "bisected families must be compared"
+
+
 @pytest.mark.parametrize("v_start,v_end", [(0.02, 0.1), (0.0, 0.0), (0.3, 0.02)])
 def test_compiled_skewed_families_equal_the_numpy_ones(v_start, v_end):
     from toas_planner.scurve import time_optimal

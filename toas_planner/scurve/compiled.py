@@ -1221,6 +1221,71 @@ def family_skewed_type1_loop(length: float, vs: float, ve: float, p: np.ndarray,
         out[m, 6] = t7
 
 
+#: Families bisected side by side by :func:`skewed_top_loop` (the width of
+#: :func:`_skewed_bisect_block`'s loop).
+SKEWED_TOP_BLOCK = 16
+
+
+@_jit
+def _skewed_bisect_block(a: np.ndarray, b: np.ndarray, shapes: np.ndarray, end_is_peak: bool,
+                         vs: float, ve: float, length: float) -> None:
+    """One bisection step of :func:`skewed_top_loop` for each column of a block.
+
+    ``a``, ``b`` (B,) the brackets (m/s), updated in place; ``shapes``
+    (6, B) the families' block limits by column (J1, J3, a_acc, J5, J7,
+    a_dec). The test is ``_skewed_distance(vs, mid, end, ...) <= length``
+    with the operations of :func:`_skewed_distance` and
+    :func:`_skewed_phases` written out here, their conditionals as
+    selects: the columns are independent, and a loop body without calls or
+    branches is one LLVM vectorises (divisions and square roots, most of
+    the work, several columns per instruction; the scalar bisection of one
+    family after another was a third of the diamond's seed searches). The
+    same operations in the same order, so the same bits; the tests compare
+    the bisection with the numpy one.
+    """
+    for q in range(a.shape[0]):
+        mid = 0.5 * (a[q] + b[q])
+        end = mid if end_is_peak else ve
+        j1 = shapes[0, q]
+        j3 = shapes[1, q]
+        a_acc = shapes[2, q]
+        j5 = shapes[3, q]
+        j7 = shapes[4, q]
+        a_dec = shapes[5, q]
+        # _skewed_phases(mid - vs, a_acc, j1, j3)
+        dv = mid - vs
+        dv = max(dv, 0.0) if dv == dv else dv
+        k = 0.5 * (1.0 / j1 + 1.0 / j3)
+        acc = min(a_acc, np.sqrt(dv / k)) if dv == dv else dv
+        t_const = (dv - a_acc * a_acc * k) / a_acc if acc >= a_acc else 0.0
+        t_const = max(t_const, 0.0) if t_const == t_const else t_const
+        t1, t2, t3 = acc / j1, t_const, acc / j3
+        # _skewed_phases(mid - end, a_dec, j7, j5)
+        dv = mid - end
+        dv = max(dv, 0.0) if dv == dv else dv
+        k = 0.5 * (1.0 / j7 + 1.0 / j5)
+        dec = min(a_dec, np.sqrt(dv / k)) if dv == dv else dv
+        t_const = (dv - a_dec * a_dec * k) / a_dec if dec >= a_dec else 0.0
+        t_const = max(t_const, 0.0) if t_const == t_const else t_const
+        t7, t6, t5 = dec / j7, t_const, dec / j5
+        # The rest of _skewed_distance (_ramp_moment written out).
+        a_big = t1 + 2.0 * t2 + t3
+        c_big = t5 + 2.0 * t6 + t7
+        p_acc = t1 * t1 / 6.0 + 0.5 * t1 * t2 + 0.5 * t2 * t2 + (0.5 * t1 + t2) * t3 \
+            + t3 * t3 / 3.0
+        p_dec = t5 * t5 / 6.0 + 0.5 * t5 * t6 + 0.5 * t6 * t6 + (0.5 * t5 + t6) * t7 \
+            + t7 * t7 / 3.0
+        t_dec = t5 + t6 + t7
+        a_t = a_big if a_big > 0.0 else np.inf
+        c_t = c_big if c_big > 0.0 else np.inf
+        a_fit = 2.0 * (mid - vs) / a_t
+        d_fit = 2.0 * (mid - end) / c_t
+        distance = vs * (t1 + t2 + t3) + a_fit * p_acc + mid * t_dec - d_fit * p_dec
+        fits = distance <= length
+        a[q] = mid if fits else a[q]
+        b[q] = b[q] if fits else mid
+
+
 @_jit
 def skewed_top_loop(end_is_peak: bool, vs: float, ve: float, length: float, lo: np.ndarray,
                     hi: np.ndarray, shapes: np.ndarray, iterations: int,
@@ -1229,33 +1294,54 @@ def skewed_top_loop(end_is_peak: bool, vs: float, ve: float, length: float, lo: 
 
     ``end_is_peak``: Type 2.1 (the end speed is the parameter), else the
     end speed is ``ve``. ``out[m]`` gets the range's top (NaN: none fits).
+
+    The families whose top does not fit and whose bottom does are bisected
+    :data:`SKEWED_TOP_BLOCK` at a time, side by side
+    (:func:`_skewed_bisect_block`; a short last block repeats its last
+    family), as the numpy bisection bisects all at once: ``iterations``
+    steps, fewer where every bracket of the block has closed to
+    neighbouring floats (each further step would test ``a``, which fits,
+    or ``b``, which does not, and keep both: the same result).
     """
-    for m in range(shapes.shape[0]):
+    n = shapes.shape[0]
+    todo = np.empty(n, dtype=np.intp)
+    n_todo = 0
+    for m in range(n):
         j1, j3, a_acc, j5, j7, a_dec = (shapes[m, 0], shapes[m, 1], shapes[m, 2],
                                         shapes[m, 3], shapes[m, 4], shapes[m, 5])
         top = hi[m]
         end = top if end_is_peak else ve
-        top_fits = _skewed_distance(vs, top, end, j1, j3, a_acc, j5, j7, a_dec) <= length
-        if top_fits:
+        if _skewed_distance(vs, top, end, j1, j3, a_acc, j5, j7, a_dec) <= length:
             out[m] = top
             continue
         end = lo[m] if end_is_peak else ve
         if not _skewed_distance(vs, lo[m], end, j1, j3, a_acc, j5, j7, a_dec) <= length:
             out[m] = np.nan
             continue
-        a, b = lo[m], top
+        todo[n_todo] = m
+        n_todo += 1
+    width = SKEWED_TOP_BLOCK
+    a = np.empty(width)
+    b = np.empty(width)
+    block = np.empty((6, width))
+    for start in range(0, n_todo, width):
+        used = min(width, n_todo - start)
+        for q in range(width):
+            m = todo[start + min(q, used - 1)]
+            a[q] = lo[m]
+            b[q] = hi[m]
+            for c in range(6):
+                block[c, q] = shapes[m, c]
         for _ in range(iterations):
-            mid = 0.5 * (a + b)
-            if mid == a or mid == b:
-                # a and b are neighbouring floats: every further step would
-                # test a (which fits) or b (which does not) and keep both.
+            open_ = False
+            for q in range(width):
+                mid = 0.5 * (a[q] + b[q])
+                open_ |= not (mid == a[q] or mid == b[q])
+            if not open_:
                 break
-            end = mid if end_is_peak else ve
-            if _skewed_distance(vs, mid, end, j1, j3, a_acc, j5, j7, a_dec) <= length:
-                a = mid
-            else:
-                b = mid
-        out[m] = a
+            _skewed_bisect_block(a, b, block, end_is_peak, vs, ve, length)
+        for q in range(used):
+            out[todo[start + q]] = a[q]
 
 
 @_jit
