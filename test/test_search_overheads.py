@@ -153,6 +153,26 @@ def test_the_compiled_scan_with_squares_per_distinct_bound_is_the_reference():
                                                compiled=compiled)
 
 
+def test_the_scans_kept_bounds_are_those_of_the_bounds_asked():
+    # The bound arrays are kept by the bytes of the bounds: asking again (the
+    # same bounds, or the same numbers in another array) gives the reference,
+    # and so do bounds changed in place between two scans.
+    rng = np.random.default_rng(22)
+    m = 12
+    v = rng.uniform(0.0, 1.5, m + 1)
+    lengths = rng.uniform(1e-3, 0.4, m)
+    a_acc, a_dec = np.full(m, 2.0), np.full(m, 1.5)
+    for trial in range(6):
+        for bounds in ((a_acc, a_dec, 20.0), (a_acc.copy(), np.broadcast_to(a_dec, (m,)),
+                                              np.full(m, 20.0))):
+            fast = boundary_scan.scan_boundary_speeds(v, lengths, *bounds).v
+            ref = boundary_scan.scan_boundary_speeds(v, lengths, *bounds, compiled=False).v
+            assert fast.tobytes() == ref.tobytes()
+        a_acc[trial] *= 0.5  # a repair lowers one segment's bound
+    assert np.shares_memory(boundary_scan._per_segment(a_acc, m), a_acc)
+    assert boundary_scan._per_segment(2.0, m).tolist() == [2.0] * m
+
+
 @pytest.mark.parametrize("bad", (math.nan, math.inf, -math.inf, -1e-300, -0.0, 0.0))
 def test_checked_profile_rejects_what_its_checks_rejected(bad):
     from toas_planner.scurve.profile import _checked_profile

@@ -215,6 +215,66 @@ def test_approach_speed_with_the_compiled_rows_fit_is_the_same(joint_path_and_li
     assert raised > 10
 
 
+def test_compiled_braking_blocks_fit_as_the_rows_fit_of_their_numpy_samples(
+        joint_path_and_limits):
+    from toas_planner.planner.boundary_scan import _blocks_fit, braking_block
+
+    jp, limits = joint_path_and_limits
+    fit = repair.joint_rows_fit(jp, limits)
+    blocks = repair.joint_blocks_fit(jp, limits)
+    if fit is None or blocks is None:
+        pytest.skip("numba is not installed")
+    rng = np.random.default_rng(31)
+    answers = set()
+    for trial in range(200):
+        rows = int(rng.integers(1, 16))
+        v1 = float(rng.choice([0.0, rng.uniform(0.0, 0.1)]))
+        v0 = v1 + rng.uniform(0.0, 0.5, rows) * rng.choice([0.0, 1e-9, 1.0], rows,
+                                                               p=[0.1, 0.1, 0.8])
+        a = rng.uniform(0.05, 3.0, rows)
+        j = rng.uniform(1.0, 60.0, rows)
+        s_end = float(rng.uniform(0.0, jp.s_nodes[-1] + 0.01))
+        limit = float(rng.choice([0.5, 0.98, 1.0, 2.0]))
+        x, v, acc = braking_block(v0, v1, a, j)
+        ref = fit(s_end - x[:, -1:] + x, v, acc, limit)
+        got = _blocks_fit(blocks, v0, v1, a, j, s_end, limit)
+        assert got is not None and got.dtype == bool and np.array_equal(got, ref)
+        answers.update(ref.tolist())
+    assert answers == {True, False}
+    # A sample that is not finite: no answer (approach_speed then takes the numpy blocks).
+    assert _blocks_fit(blocks, np.array([0.2, np.nan]), 0.0, np.ones(2), np.full(2, 10.0),
+                       0.1, 0.98) is None
+    assert _blocks_fit(blocks, np.array([0.2]), np.nan, np.ones(1), np.full(1, 10.0), 0.1,
+                       0.98) is None
+    # An infinite bound: finite blocks (its ramp's peak is the square root's), the same answer.
+    v0, a, j = np.array([0.2, 0.3]), np.array([np.inf, 1.0]), np.array([10.0, 10.0])
+    x, v, acc = braking_block(v0, 0.0, a, j)
+    assert np.all(np.isfinite(x)) and np.array_equal(
+        _blocks_fit(blocks, v0, 0.0, a, j, 0.1, 0.98), fit(0.1 - x[:, -1:] + x, v, acc, 0.98))
+
+
+def test_approach_speed_with_the_compiled_blocks_is_the_same(joint_path_and_limits):
+    from toas_planner.planner.boundary_scan import approach_speed
+
+    jp, limits = joint_path_and_limits
+    fit = repair.joint_rows_fit(jp, limits)
+    blocks = repair.joint_blocks_fit(jp, limits)
+    if fit is None or blocks is None:
+        pytest.skip("numba is not installed")
+    ratio = repair.joint_ratio(jp, limits)
+    rng = np.random.default_rng(9)
+    raised = 0
+    for _ in range(40):
+        s_end = float(rng.uniform(0.05, jp.s_nodes[-1]))
+        args = (s_end, float(rng.choice([0.0, rng.uniform(0.0, 0.05)])),
+                float(rng.uniform(0.005, 0.05)), float(rng.uniform(0.3, 3.0)),
+                float(rng.uniform(2.0, 60.0)), ratio, 0.98)
+        got = approach_speed(*args, rows_fit=fit, blocks_fit=blocks)
+        assert got == approach_speed(*args) == approach_speed(*args, rows_fit=fit)
+        raised += got > args[1]
+    assert raised > 10
+
+
 def _envelope_limit(rng, n, v_start, v_end):
     """A limit on a sorted grid with the path's end speeds beside its ends (as s_all, v_all)."""
     s = np.sort(rng.uniform(0.0, 1.0, n))

@@ -269,13 +269,13 @@ def scan_boundary_speeds(v_requested: np.ndarray, lengths: np.ndarray, a_acc: fl
     m = lengths.size
     if v.shape != (m + 1,):
         raise ValueError(f"v_requested must have shape ({m + 1},), got {v.shape}")
-    if np.any(v < 0.0) or np.any(~np.isfinite(v)):
+    # (The arrays' own methods: the same tests without numpy's Python layers;
+    # a plan scans ~10 times.)
+    if (v < 0.0).any() or not np.isfinite(v).all():
         raise ValueError("v_requested must be finite and >= 0")
-    if np.any(~(lengths > 0.0)):
+    if not (lengths > 0.0).all():
         raise ValueError("lengths must be > 0")
-    a_acc = np.broadcast_to(np.asarray(a_acc, dtype=float), (m,))
-    a_dec = np.broadcast_to(np.asarray(a_dec, dtype=float), (m,))
-    j_max = np.broadcast_to(np.asarray(j_max, dtype=float), (m,))
+    a_acc, a_dec, j_max = (_per_segment(x, m) for x in (a_acc, a_dec, j_max))
     v_start, v_end = v[0], v[-1]
     if HAVE_NUMBA and compiled:
         _compiled_scan(v, lengths, a_acc, a_dec, j_max)
@@ -288,6 +288,16 @@ def scan_boundary_speeds(v_requested: np.ndarray, lengths: np.ndarray, a_acc: fl
     return BoundaryScan(v, bool(v[0] < v_start), bool(v[-1] < v_end))
 
 
+def _per_segment(x: float | np.ndarray, m: int) -> np.ndarray:
+    """Return ``np.broadcast_to(np.asarray(x, dtype=float), (m,))``; ``x`` itself where it is that.
+
+    (The scans only read it; ``broadcast_to`` was a third of a scan's cost.)
+    """
+    if type(x) is np.ndarray and x.shape == (m,) and x.dtype == np.float64:
+        return x
+    return np.broadcast_to(np.asarray(x, dtype=float), (m,))
+
+
 def _compiled_scan(v: np.ndarray, lengths: np.ndarray, a_acc: np.ndarray, a_dec: np.ndarray,
                    j_max: np.ndarray) -> None:
     """Run both scans on ``v`` in place as ``compiled.scan_loop`` (bit for bit the loops).
@@ -298,6 +308,28 @@ def _compiled_scan(v: np.ndarray, lengths: np.ndarray, a_acc: np.ndarray, a_dec:
     """
     from toas_planner.scurve import compiled as loops
 
+    loops.scan_loop(v, np.ascontiguousarray(lengths, dtype=float),
+                    *_scan_bounds(a_acc, a_dec, j_max), _BISECTION_STEPS)
+
+
+#: :func:`_scan_bounds` by the bytes of its three arrays (a pure function of
+#: them; a plan's scans share a few: its bounds change only where a repair
+#: lowers a segment's acceleration).
+_SCAN_BOUNDS: dict[tuple[bytes, bytes, bytes], tuple[np.ndarray, ...]] = {}
+
+
+def _scan_bounds(a_acc: np.ndarray, a_dec: np.ndarray, j_max: np.ndarray
+                 ) -> tuple[np.ndarray, ...]:
+    """Return the bound arrays of ``compiled.scan_loop`` after ``v`` and ``lengths``.
+
+    ``(a_acc, a_dec, j, a_acc ** 2 / j, a_dec ** 2 / j, a_acc / j, a_dec / j)``
+    per segment, (M,) each, formed once per distinct ``(a_acc, a_dec, j_max)``
+    (kept, never written: the same numbers as forming them again).
+    """
+    key = (a_acc.tobytes(), a_dec.tobytes(), j_max.tobytes())
+    hit = _SCAN_BOUNDS.get(key)
+    if hit is not None:
+        return hit
     acc_c, dec_c, j_c = (np.array(x, dtype=float) for x in (a_acc, a_dec, j_max))
     if bool(np.all(np.isfinite(acc_c)) and np.all(np.isfinite(dec_c))
             and np.all(j_c > 0.0) and np.all(np.isfinite(j_c))):
@@ -305,18 +337,21 @@ def _compiled_scan(v: np.ndarray, lengths: np.ndarray, a_acc: np.ndarray, a_dec:
         # squares by Python's ``**`` once per distinct bound (libm's pow, as
         # above; a path's segments share a few), the quotients elementwise
         # (IEEE division either way).
-        loops.scan_loop(v, np.ascontiguousarray(lengths, dtype=float), acc_c, dec_c, j_c,
-                        _python_squares(acc_c) / j_c, _python_squares(dec_c) / j_c,
-                        acc_c / j_c, dec_c / j_c, _BISECTION_STEPS)
-        return
-    jf = [float(x) for x in j_max]
-    acc = [float(x) for x in a_acc]
-    dec = [float(x) for x in a_dec]
-    loops.scan_loop(v, np.ascontiguousarray(lengths, dtype=float), np.array(acc), np.array(dec),
-                    np.array(jf), np.array([a ** 2 / j for a, j in zip(acc, jf)]),
-                    np.array([a ** 2 / j for a, j in zip(dec, jf)]),
-                    np.array([a / j for a, j in zip(acc, jf)]),
-                    np.array([a / j for a, j in zip(dec, jf)]), _BISECTION_STEPS)
+        hit = (acc_c, dec_c, j_c, _python_squares(acc_c) / j_c, _python_squares(dec_c) / j_c,
+               acc_c / j_c, dec_c / j_c)
+    else:
+        jf = [float(x) for x in j_max]
+        acc = [float(x) for x in a_acc]
+        dec = [float(x) for x in a_dec]
+        hit = (np.array(acc), np.array(dec), np.array(jf),
+               np.array([a ** 2 / j for a, j in zip(acc, jf)]),
+               np.array([a ** 2 / j for a, j in zip(dec, jf)]),
+               np.array([a / j for a, j in zip(acc, jf)]),
+               np.array([a / j for a, j in zip(dec, jf)]))
+    if len(_SCAN_BOUNDS) >= 64:
+        _SCAN_BOUNDS.clear()
+    _SCAN_BOUNDS[key] = hit
+    return hit
 
 
 def _python_squares(x: np.ndarray) -> np.ndarray:
@@ -402,11 +437,43 @@ def braking_block(v0: ArrayLike, v1: float, a_max: ArrayLike, j_max: ArrayLike,
     return x, v, a
 
 
+def _blocks_fit(blocks_fit: Callable[..., Optional[np.ndarray]], v0: np.ndarray, v1: float,
+                a_max: np.ndarray, j_max: np.ndarray, s_end: float, limit: float,
+                samples: tuple[int, int, int] = _APPROACH_SAMPLES) -> Optional[np.ndarray]:
+    """Return ``blocks_fit``'s answer for the braking blocks ``v0 -> v1`` ending at ``s_end``.
+
+    Each block's peak deceleration, ramp and plateau times and its ramps'
+    cubes ``t ** 3`` as :func:`braking_block` forms them (numpy's ``power``:
+    its kernel is chosen by the CPU, so the cubes are not left to the
+    compiled loop); the samples and their check are ``blocks_fit``'s
+    (:func:`toas_planner.planner.repair.joint_blocks_fit`). None where a
+    sample is not finite.
+
+    Parameters
+    ----------
+    v0, a_max, j_max : numpy.ndarray
+        (F,) start speeds (m/s), peak decelerations (m/s^2), jerks (m/s^3).
+    v1, s_end, limit : float
+        End speed (m/s), where the blocks end (m), the largest joint ratio.
+    """
+    dv = np.maximum(v0 - float(v1), 0.0)
+    a_pk = np.where(dv > a_max ** 2 / j_max, a_max, np.sqrt(dv * j_max))
+    t_ramp = a_pk / j_max
+    t_flat = np.maximum(np.where(a_pk > 0.0, dv / np.maximum(a_pk, 1e-300) - t_ramp, 0.0), 0.0)
+    u = _unit_grids(tuple(samples))
+    cube1 = (t_ramp[:, None] * u[0]) ** 3
+    # The two ramps share their grid by default (the same products, the same cubes).
+    cube3 = cube1 if samples[2] == samples[0] else (t_ramp[:, None] * u[2]) ** 3
+    return blocks_fit(s_end, v0, a_pk, t_ramp, t_flat, j_max, cube1, cube3, u[0][0], u[1][0],
+                      u[2][0], limit)
+
+
 def approach_speed(s_end: float, v_end: float, length: float, a_max: float, j_max: float,
                    ratio: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
                    limit: float = 1.0,
                    rows_fit: Optional[Callable[[np.ndarray, np.ndarray, np.ndarray, float],
-                                               np.ndarray]] = None) -> float:
+                                               np.ndarray]] = None,
+                   blocks_fit: Optional[Callable[..., Optional[np.ndarray]]] = None) -> float:
     """Return the highest speed from which one braking block reaches ``v_end`` at ``s_end``.
 
     The boundary scans give a segment the end-effector deceleration; near
@@ -443,6 +510,11 @@ def approach_speed(s_end: float, v_end: float, length: float, a_max: float, j_ma
         to ``np.all(ratio(...).reshape(R, K) <= limit, axis=1)``
         (:func:`toas_planner.planner.repair.joint_rows_fit`, compiled);
         default: that expression.
+    blocks_fit : callable, optional
+        The blocks' samples and ``rows_fit`` in one compiled loop
+        (:func:`toas_planner.planner.repair.joint_blocks_fit`, the same
+        answers: tested); where it answers None (a sample not finite), and
+        without it, the blocks are formed by :func:`braking_block`.
 
     Returns
     -------
@@ -455,6 +527,12 @@ def approach_speed(s_end: float, v_end: float, length: float, a_max: float, j_ma
     hi = np.array([max_reachable_speed(v_end, length, ai, ji) for ai, ji in zip(a, j)])
 
     def fits(v0: np.ndarray, rows: slice | np.ndarray = slice(None)) -> np.ndarray:
+        if blocks_fit is not None:
+            # ~20 numpy steps and the check's wrapper less per bisection step
+            # (the diamond's two calls were ~3 ms of its plan).
+            got = _blocks_fit(blocks_fit, v0, v_end, a[rows], j[rows], s_end, limit)
+            if got is not None:
+                return got
         x, v, acc = braking_block(v0, v_end, a[rows], j[rows])
         s = s_end - x[:, -1:] + x
         if rows_fit is not None:
@@ -473,7 +551,8 @@ def approach_speed(s_end: float, v_end: float, length: float, a_max: float, j_ma
     # 172 calls: 12097 blocks checked instead of at most 33540; with the
     # paper's paths (175 calls) CPU 0.60 -> 0.37 s, the same speeds.
     for _ in range(_APPROACH_STEPS):
-        rows = np.flatnonzero(~ok & (hi > np.max(lo)))
+        # (The arrays' own methods: numpy's functions add two Python layers a step.)
+        rows = (~ok & (hi > lo.max())).nonzero()[0]
         if rows.size == 0:
             break
         mid = 0.5 * (lo[rows] + hi[rows])

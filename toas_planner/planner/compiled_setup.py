@@ -11,7 +11,9 @@ Python forms them), so its boundaries are equal bit for bit (tested). :func:`row
 is the joint-limit check of the braking blocks of
 :func:`toas_planner.planner.boundary_scan.approach_speed` (up to 15 x 64
 samples, ~14 times per call; a tenth of a plan of a path with many pieces,
-the suite's long_01), without the (K, n) arrays between its steps.
+the suite's long_01), without the (K, n) arrays between its steps;
+:func:`braking_rows_within_loop` forms those blocks' samples too (but for
+their cubes) and checks them by it.
 :func:`envelope_binds_loop` answers the envelope test of the split
 boundaries (:func:`toas_planner.planner.toas._drop_envelope_bound`, some
 700 tests on a long path) without forming the envelope cap itself.
@@ -227,6 +229,88 @@ def rows_within_loop(nodes: np.ndarray, coefs1: np.ndarray, coefs2: np.ndarray, 
             if not ok:
                 break
         out[r] = ok
+
+
+@_jit
+def braking_rows_within_loop(v0: np.ndarray, a_pk: np.ndarray, t_ramp: np.ndarray,
+                             t_flat: np.ndarray, j: np.ndarray, cube1: np.ndarray,
+                             cube3: np.ndarray, u1: np.ndarray, u2: np.ndarray, u3: np.ndarray,
+                             s_end: float, nodes: np.ndarray, coefs1: np.ndarray,
+                             coefs2: np.ndarray, s_lo: float, s_hi: float, qd_lim: np.ndarray,
+                             qdd_lim: np.ndarray, limit: float,
+                             out: np.ndarray) -> bool:  # pragma: no cover - compiled
+    """Set ``out[r]``: braking block ``r`` ending at ``s_end`` within ``limit`` of the joints.
+
+    The samples of :func:`toas_planner.planner.boundary_scan.braking_block`
+    (the same operations in the same order; its cubes ``t ** 3`` of the
+    two ramps' sample times are numpy's, formed by the caller: numpy picks
+    its ``power`` kernel by the CPU), placed to end at ``s_end`` as
+    :func:`~toas_planner.planner.boundary_scan.approach_speed` places them,
+    then :func:`rows_within_loop` on them: the answer of ``rows_fit`` there.
+
+    Parameters
+    ----------
+    v0, a_pk, t_ramp, t_flat, j : numpy.ndarray
+        (R,) per block: start speed (m/s), peak deceleration (m/s^2), ramp
+        time (s), plateau time (s, ``np.maximum(., 0.0)`` taken) and jerk
+        (m/s^3), as ``braking_block`` forms them.
+    cube1, cube3 : numpy.ndarray
+        (R, K1), (R, K3) ``(t_ramp[:, None] * u1) ** 3`` and ``(t_ramp[:, None] * u3) ** 3``.
+    u1, u2, u3 : numpy.ndarray
+        (K1,), (K2,), (K3,) the unit grids of the two ramps and the plateau
+        (``np.linspace(0, 1, k)``).
+    s_end : float
+        Where every block ends (m).
+    nodes, coefs1, coefs2, s_lo, s_hi, qd_lim, qdd_lim, limit
+        As for :func:`rows_within_loop`.
+    out : numpy.ndarray
+        (R,) bool, filled in place.
+
+    Returns
+    -------
+    bool
+        False (``out`` not filled) where a sample is not finite: the caller
+        then checks the blocks by the numpy ratios, as ``rows_fit`` does.
+    """
+    rows = v0.shape[0]
+    k1, k2, k3 = u1.shape[0], u2.shape[0], u3.shape[0]
+    k = k1 + k2 + k3
+    x = np.empty((rows, k))
+    v = np.empty((rows, k))
+    a = np.empty((rows, k))
+    for r in range(rows):
+        v0c, a_c, j_c, t_r, t_f = v0[r], a_pk[r], j[r], t_ramp[r], t_flat[r]
+        half_j = 0.5 * j_c
+        half_a = 0.5 * a_c
+        neg_j = -j_c
+        neg_a = -a_c
+        for c in range(k1):
+            t1 = t_r * u1[c]
+            x[r, c] = v0c * t1 - j_c * cube1[r, c] / 6.0
+            v[r, c] = v0c - half_j * (t1 * t1)
+            a[r, c] = neg_j * t1
+        va, xa = v[r, k1 - 1], x[r, k1 - 1]
+        for c in range(k2):
+            t2 = t_f * u2[c]
+            x[r, k1 + c] = xa + va * t2 - half_a * (t2 * t2)
+            v[r, k1 + c] = va - a_c * t2
+            a[r, k1 + c] = neg_a
+        vb, xb = v[r, k1 + k2 - 1], x[r, k1 + k2 - 1]
+        for c in range(k3):
+            t3 = t_r * u3[c]
+            x[r, k1 + k2 + c] = xb + vb * t3 - half_a * (t3 * t3) + j_c * cube3[r, c] / 6.0
+            v[r, k1 + k2 + c] = vb - a_c * t3 + half_j * (t3 * t3)
+            a[r, k1 + k2 + c] = neg_a + j_c * t3
+        start = s_end - x[r, k - 1]
+        for c in range(k):
+            # np.maximum(v, 0.0): a NaN stays NaN.
+            if v[r, c] < 0.0:
+                v[r, c] = 0.0
+            x[r, c] = start + x[r, c]
+            if not (np.isfinite(x[r, c]) and np.isfinite(v[r, c]) and np.isfinite(a[r, c])):
+                return False
+    rows_within_loop(nodes, coefs1, coefs2, s_lo, s_hi, x, v, a, qd_lim, qdd_lim, limit, out)
+    return True
 
 
 @_jit
@@ -579,5 +663,10 @@ def warm_up() -> None:
     one = readonly_view(np.ones(1))
     rows_within_loop(nodes, coefs, coefs, 0.0, 1.0, rows, rows, rows, one, one, 1.0,
                      np.empty(1, dtype=np.bool_))
+    # The blocks' own arrays are formed per step (writable), the unit grids are shared.
+    block, cube = np.ones(1), np.zeros((1, 2))
+    braking_rows_within_loop(block, block, block, block, block, cube, cube, ends, ends, ends,
+                             1.0, nodes, coefs, coefs, 0.0, 1.0, one, one, 1.0,
+                             np.empty(1, dtype=np.bool_))
     envelope_binds_loop(0.5, grid, grid, 1.0, 1.0, 10.0, 0.1, 0.1, 60, 0.1)
     split_at_dips_loop(grid, grid, ends, ends, 0.02, 1.1, np.empty(5))

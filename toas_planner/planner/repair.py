@@ -389,7 +389,9 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
     for iteration in range(max_iterations + 1):
         v_lim = np.minimum(vlc.v_lim, caps.grid)
         v_lim_fn = InterpolatedSpeedLimit(vlc.s, v_lim)
-        request = np.minimum(np.minimum(_boundary_requests(problem, v_lim) * backoff,
+        # This limit's requests (never written): also the raise's target below.
+        requests = _boundary_requests(problem, v_lim)
+        request = np.minimum(np.minimum(requests * backoff,
                                         np.minimum(caps.boundary, approach)), ceiling)
         request[0], request[-1] = problem.v_start, problem.v_end
         t0 = time.perf_counter()
@@ -429,8 +431,7 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
         last = ScheduledMotion(report.ok or not require_feasible, "", schedule, motion, joints,
                                report, iteration, vlc.s, v_lim, timings=timings)
         if report.ok and require_feasible and raise_boundaries:
-            target = np.minimum(_boundary_requests(problem, v_lim),
-                                np.minimum(caps.boundary, approach))
+            target = np.minimum(requests, np.minimum(caps.boundary, approach))
             if defer_raise:
                 last = replace(last, raise_pending=functools.partial(
                     _raised, problem, last, target, plan_segment, timings, exact_handover))
@@ -511,19 +512,12 @@ def joint_rows_fit(joint_path: JointPath, limits: JointLimits) -> Optional[RowsF
         compiled loop reads one limit per joint column; :func:`joint_ratio`
         raises on such a mismatch, so callers fall back to it).
     """
-    if not HAVE_NUMBA or not isinstance(joint_path, JointPath):
+    arrays = _compiled_joint_arrays(joint_path, limits)
+    if arrays is None:
         return None
     from toas_planner.planner import compiled_setup
 
     ratio = joint_ratio(joint_path, limits)
-    qd_lim = readonly_view(np.asarray(limits.velocity, dtype=float))
-    qdd_lim = readonly_view(np.asarray(limits.acceleration, dtype=float))
-    nodes = joint_path.s_nodes
-    coefs1, coefs2 = joint_path.coefficients(1), joint_path.coefficients(2)
-    if not (qd_lim.ndim == qdd_lim.ndim == 1
-            and qd_lim.size == qdd_lim.size == coefs1.shape[-1] == coefs2.shape[-1]):
-        return None
-    lo, hi = float(nodes[0]), float(nodes[-1])
 
     def fit(s: np.ndarray, sd: np.ndarray, sdd: np.ndarray, limit: float) -> np.ndarray:
         s, sd, sdd = (readonly_view(x) for x in (s, sd, sdd))
@@ -533,10 +527,66 @@ def joint_rows_fit(joint_path: JointPath, limits: JointLimits) -> Optional[RowsF
             r = ratio(s.ravel(), sd.ravel(), sdd.ravel())
             return np.all(r.reshape(s.shape) <= limit, axis=1)
         out = np.empty(s.shape[0], dtype=bool)
-        compiled_setup.rows_within_loop(readonly_view(nodes), coefs1, coefs2, lo, hi, s, sd,
-                                        sdd, qd_lim, qdd_lim, float(limit), out)
+        compiled_setup.rows_within_loop(*arrays[:5], s, sd, sdd, *arrays[5:], float(limit),
+                                        out)
         return out
     return fit
+
+
+def _compiled_joint_arrays(joint_path: JointPath, limits: JointLimits) -> Optional[tuple]:
+    """Return ``(nodes, coefs1, coefs2, s_lo, s_hi, qd_lim, qdd_lim)`` of the compiled checks.
+
+    As :func:`toas_planner.planner.compiled_setup.rows_within_loop` takes
+    them; None where :func:`joint_rows_fit` is None.
+    """
+    if not HAVE_NUMBA or not isinstance(joint_path, JointPath):
+        return None
+    qd_lim = readonly_view(np.asarray(limits.velocity, dtype=float))
+    qdd_lim = readonly_view(np.asarray(limits.acceleration, dtype=float))
+    nodes = joint_path.s_nodes
+    coefs1, coefs2 = joint_path.coefficients(1), joint_path.coefficients(2)
+    if not (qd_lim.ndim == qdd_lim.ndim == 1
+            and qd_lim.size == qdd_lim.size == coefs1.shape[-1] == coefs2.shape[-1]):
+        return None
+    return (readonly_view(nodes), coefs1, coefs2, float(nodes[0]), float(nodes[-1]), qd_lim,
+            qdd_lim)
+
+
+#: :func:`joint_blocks_fit`'s callable (see there).
+BlocksFit = Callable[..., Optional[np.ndarray]]
+
+
+def joint_blocks_fit(joint_path: JointPath, limits: JointLimits) -> Optional[BlocksFit]:
+    """Return the ``blocks_fit`` of :func:`~toas_planner.planner.boundary_scan.approach_speed`.
+
+    ``blocks_fit(s_end, v0, a_pk, t_ramp, t_flat, j, cube1, cube3, u1, u2,
+    u3, limit) -> (R,) bool or None``: the samples of the braking blocks
+    (see :func:`toas_planner.planner.compiled_setup.braking_rows_within_loop`)
+    checked as :func:`joint_rows_fit` checks them, in one compiled loop
+    (the same samples and answers bit for bit: tested); None from it where
+    a sample is not finite (the caller then forms the samples in numpy).
+
+    Returns
+    -------
+    callable or None
+        None where :func:`joint_rows_fit` is None.
+    """
+    arrays = _compiled_joint_arrays(joint_path, limits)
+    if arrays is None:
+        return None
+    from toas_planner.planner import compiled_setup
+
+    def blocks_fit(s_end: float, v0: np.ndarray, a_pk: np.ndarray, t_ramp: np.ndarray,
+                   t_flat: np.ndarray, j: np.ndarray, cube1: np.ndarray, cube3: np.ndarray,
+                   u1: np.ndarray, u2: np.ndarray, u3: np.ndarray,
+                   limit: float) -> Optional[np.ndarray]:
+        out = np.empty(v0.shape[0], dtype=bool)
+        if not compiled_setup.braking_rows_within_loop(
+                v0, a_pk, t_ramp, t_flat, j, cube1, cube3, u1, u2, u3, float(s_end), *arrays,
+                float(limit), out):
+            return None
+        return out
+    return blocks_fit
 
 
 def end_approach_caps(problem: ScheduleProblem,
@@ -572,7 +622,9 @@ def end_approach_caps(problem: ScheduleProblem,
     if key not in memo:
         memo[key] = approach_speed(*key, joint_ratio(problem.joint_path, problem.limits),
                                    1.0 - APPROACH_MARGIN,
-                                   rows_fit=joint_rows_fit(problem.joint_path, problem.limits))
+                                   rows_fit=joint_rows_fit(problem.joint_path, problem.limits),
+                                   blocks_fit=joint_blocks_fit(problem.joint_path,
+                                                               problem.limits))
     caps[m - 1] = memo[key]
     return caps
 

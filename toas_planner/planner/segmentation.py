@@ -81,8 +81,10 @@ def closed_window(s: np.ndarray, a: float, c: float, ordered: bool) -> np.ndarra
 def _window(s: np.ndarray, a: float, c: float, ordered: bool, closed: bool) -> np.ndarray:
     """Return the indices of ``s`` in the interval from ``a`` to ``c``, open or ``closed``."""
     if ordered and a == a and c == c:  # (a NaN bound selects nothing: the mask's way)
-        lo = int(np.searchsorted(s, a, side="left" if closed else "right"))
-        hi = int(np.searchsorted(s, c, side="right" if closed else "left"))
+        # The array's own searchsorted: numpy.searchsorted's, without its two
+        # Python layers (a TOAS plan takes ~60 windows).
+        lo = int(s.searchsorted(a, side="left" if closed else "right"))
+        hi = int(s.searchsorted(c, side="right" if closed else "left"))
         return np.arange(lo, max(lo, hi))
     inside = (s >= a) & (s <= c) if closed else (s > a) & (s < c)
     return np.flatnonzero(inside)

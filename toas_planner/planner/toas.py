@@ -191,20 +191,35 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
     # the fallback's results (asked by a probe and again by the plan after it).
     seedless: set[tuple[Any, ...]] = set()
     fallbacks: dict[tuple[Any, ...], SegmentResult] = {}
+    # The limit's samples (v_here below) by (start, length, _limit_key) where
+    # the limit is an InterpolatedSpeedLimit: equal keys give the same
+    # samples bit for bit (see _limit_key), and the repairs' and schedules'
+    # factories ask the same segments under limits that differ elsewhere.
+    shared_v_heres: dict[tuple[float, float, Any], np.ndarray] = {}
 
     def factory(v_lim_fn: SpeedLimitFn, boundaries_s: np.ndarray) -> SegmentPlanner:
+        tabulated = isinstance(v_lim_fn, InterpolatedSpeedLimit)
         # The limit's samples per (segment, length), as the keys below: the
         # probes and raises search one segment at many speeds.
         v_heres: dict[tuple[int, float], np.ndarray] = {}
 
         def v_here_of(i: int, length: float) -> np.ndarray:
             where = (int(i), float(length))
-            if where not in v_heres:
-                x = np.linspace(0.0, length, _MEMO_SAMPLES)
-                v_here = np.array(v_lim_fn(boundaries_s[i] + x), dtype=float)
-                v_here.setflags(write=False)
+            v_here = v_heres.get(where)
+            if v_here is None:
+                shared = None
+                if tabulated:
+                    s0, limit = limit_of(where)
+                    shared = (s0, where[1], limit)
+                    v_here = shared_v_heres.get(shared)
+                if v_here is None:
+                    x = np.linspace(0.0, length, _MEMO_SAMPLES)
+                    v_here = np.array(v_lim_fn(boundaries_s[i] + x), dtype=float)
+                    v_here.setflags(write=False)
+                    if shared is not None:
+                        shared_v_heres[shared] = v_here
                 v_heres[where] = v_here
-            return v_heres[where]
+            return v_here
 
         # The limit's part of the keys per (segment, length): this factory's
         # limit and boundaries are fixed, so it is the same for every speed
@@ -212,15 +227,19 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
         # call: the chains, probes and raises ask each segment many times).
         limit_keys: dict[tuple[int, float], tuple[float, Any]] = {}
 
+        def limit_of(where: tuple[int, float]) -> tuple[float, Any]:
+            hit = limit_keys.get(where)
+            if hit is None:
+                s0 = float(boundaries_s[where[0]])
+                hit = limit_keys[where] = (s0, _limit_key(v_lim_fn, s0, where[1])
+                                           if tabulated
+                                           else v_here_of(*where).tobytes())
+            return hit
+
         def key_of(i: int, length: float, v_start: float, v_end: float, a_acc: float,
                    a_dec: float) -> tuple[Any, ...]:
             where = (int(i), float(length))
-            if where not in limit_keys:
-                s0 = float(boundaries_s[i])
-                limit_keys[where] = (s0, _limit_key(v_lim_fn, s0, float(length))
-                                     if isinstance(v_lim_fn, InterpolatedSpeedLimit)
-                                     else v_here_of(i, length).tobytes())
-            s0, limit = limit_keys[where]
+            s0, limit = limit_of(where)
             return (where[0], s0, where[1], float(v_start), float(v_end), float(a_acc),
                     float(a_dec), limit)
 
@@ -877,10 +896,12 @@ def _drop_envelope_bound(b: np.ndarray, keep: np.ndarray, s: np.ndarray, v_lim: 
     # speeds beside them.
     test = _compiled_binds(s_all, v_all, reach, a_max, j_max)
 
-    def binds(x: float) -> bool:
+    def binds(x: float, limit_x: float) -> bool:
+        # limit_x: np.interp(x, s, v_lim), formed for many x at once by the
+        # caller (each element is the scalar call's number).
         x = float(x)
         if x not in answers:
-            floor = ENVELOPE_DROP * float(np.interp(x, s, v_lim))
+            floor = ENVELOPE_DROP * float(limit_x)
             if test is not None:
                 answers[x] = test(x, floor)
             else:
@@ -888,17 +909,21 @@ def _drop_envelope_bound(b: np.ndarray, keep: np.ndarray, s: np.ndarray, v_lim: 
                 answers[x] = _envelope_cap(x, s_near, v_near, a_max, j_max) >= floor
         return answers[x]
 
+    limit_b = np.interp(b, s, v_lim)
+    # ``x in keep`` for every x at once (equality either way: a NaN is in neither).
+    kept = np.isin(b, keep)
     out = []
     for i, x in enumerate(b):
-        if x in keep or x <= s[0] or x >= s[-1] or binds(x):
+        if kept[i] or x <= s[0] or x >= s[-1] or binds(x, limit_b[i]):
             out.append(float(x))
             continue
         between = s[open_window(s, out[-1], b[i + 1], grid_ordered)]
         order = between[np.argsort(np.abs(between - x), kind="stable")]
         # A bounded number of tries, nearest first (each is a bisection
         # over the samples within reach).
-        for y in order[::max(1, order.size // _MOVE_TRIES)][:_MOVE_TRIES]:
-            if binds(y):
+        tries = order[::max(1, order.size // _MOVE_TRIES)][:_MOVE_TRIES]
+        for y, limit_y in zip(tries, np.interp(tries, s, v_lim)):
+            if binds(y, limit_y):
                 out.append(float(y))
                 break
     return np.array(out)
