@@ -60,6 +60,11 @@ _MAX_VERIFY_SAMPLES = 200_000
 #: :mod:`toas_planner.scurve.compiled` once loaded (:func:`_compiled_module`).
 _COMPILED_MODULE: Any = None
 
+#: Bisect the seed grids of constrained Type 2.1 segments (whose fit is not
+#: compiled: ``_Evaluator._fixed`` is None) in ``compiled.seed_grid_type21_loop``;
+#: tests set it False for the Python bisection (the reference).
+_COMPILED_TYPE21_GRID = True
+
 
 def _compiled_module() -> Any:
     """Return :mod:`toas_planner.scurve.compiled`, imported on first use.
@@ -124,6 +129,10 @@ class _Evaluator:
         self._population_args: tuple[Any, ...] | None = None
         #: :meth:`uniform_weights` (None: not yet asked).
         self._uniform_weights: bool | None = None
+        #: :func:`_type21_grid_arguments` of a Type 2.1 segment (None: another
+        #: type, or its seed grids are not compiled).
+        self._fixed21 = None if problem.profile_type is not ProfileType.TYPE_2_1 else \
+            _type21_grid_arguments(problem)
 
     def uniform_weights(self) -> bool:
         """Return whether every weight equals the first and is > 0 (the seed bound's condition).
@@ -700,8 +709,11 @@ def _family(problem: SegmentProblem, scales: Sequence[tuple[float, float]],
             return skewed_family_durations(problem, p, shapes[rows])
         return rows.tolist(), lo[rows], hi[rows], durations, shapes
     j_acc, j_dec, a_acc, a_dec = columns
-    peaks = None if problem.profile_type is not ProfileType.TYPE_1 or not tables.HAVE_NUMBA \
-        else time_optimal.type1_peak_speeds(problem, lim.v_max, a_acc, a_dec, j_acc, j_dec)
+    if problem.profile_type is ProfileType.TYPE_2_1:
+        peaks = _type21_end_speeds(problem, a_acc, j_acc)
+    else:
+        peaks = None if problem.profile_type is not ProfileType.TYPE_1 or not tables.HAVE_NUMBA \
+            else time_optimal.type1_peak_speeds(problem, lim.v_max, a_acc, a_dec, j_acc, j_dec)
     if peaks is None or np.any(peaks[1] < 0):
         # speed_range decides some pair (or every pair): the reference's loop.
         return _family_reference(problem, scales, False,
@@ -709,12 +721,40 @@ def _family(problem: SegmentProblem, scales: Sequence[tuple[float, float]],
     top, state = peaks
     rows = np.flatnonzero(state == 1)
     block = every[rows]
+    # (Type 2.1: speed_range's range is (v_start, top), every pair kept.)
+    low = problem.v_start if problem.profile_type is ProfileType.TYPE_2_1 else \
+        max(problem.v_start, problem.v_end)
 
     def symmetric_durations(p: np.ndarray, rows: np.ndarray) -> np.ndarray:
         return family_durations(problem, p, block[rows, 0], block[rows, 1], block[rows, 2],
                                 block[rows, 3])
-    return (rows.tolist(), np.full(rows.size, max(problem.v_start, problem.v_end)), top[rows],
-            symmetric_durations, block)
+    return rows.tolist(), np.full(rows.size, low), top[rows], symmetric_durations, block
+
+
+def _type21_end_speeds(problem: SegmentProblem, a_acc: np.ndarray,
+                       j_acc: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """``speed_range``'s tops of a Type 2.1 segment's pairs in one compiled loop, or None.
+
+    ``compiled.end_speed_loop``: ``max_end_velocity`` of each pair's
+    acceleration block (``a_acc`` (m/s^2), ``j_acc`` (m/s^3), (P,) each),
+    capped by ``min(v_end, v_max)``, as ``speed_range`` asks it (the same
+    operations and ``brentq`` steps). Returns ``(top, state)`` as
+    :func:`_peak_speeds` does (state 1, or -1 where scipy must decide);
+    None where :func:`_type21_grid_arguments` would be (the search's
+    numpy references) or ``_COMPILED_TYPE21_GRID`` is off.
+    """
+    if (not _COMPILED_TYPE21_GRID or not tables.HAVE_NUMBA or time_optimal._NUMPY_ONLY
+            or candidates_module._NUMPY_ONLY):
+        return None
+    compiled = _COMPILED_MODULE or _compiled_module()
+
+    top = np.empty(a_acc.size)
+    state = np.empty(a_acc.size, dtype=np.int8)
+    compiled.end_speed_loop(float(problem.length), float(problem.v_start),
+                            float(min(problem.v_end, problem.limits.v_max)),
+                            np.ascontiguousarray(a_acc, dtype=float),
+                            np.ascontiguousarray(j_acc, dtype=float), top, state)
+    return top, state
 
 
 #: What :func:`_block_limits` returns: every pair's block limits (P, 4) or
@@ -938,10 +978,12 @@ def _compiled_seed_grid(evaluator: _Evaluator, options: AsymmetricOptions, lo: n
 
     ``compiled.seed_grid_type1_loop``: the same grids, family members
     (symmetric, or with ``skewed`` the skewed ones; ``block`` as in
-    :data:`Family`), fits and checks, so the same seeds. None where the fit
-    is not compiled (see :meth:`_Evaluator._fit_compiled`) or the family
-    durations are not, and where a candidate needs the numpy check (the
-    caller then bisects as before; the evaluation count is restored).
+    :data:`Family`), fits and checks, so the same seeds. Where the fit is
+    not compiled (see :meth:`_Evaluator._fit_compiled`), the symmetric
+    families of a Type 2.1 segment (:func:`_compiled_seed_grid_type21`).
+    None where neither is compiled, and where a candidate needs the numpy
+    check (the caller then bisects as before; the evaluation count is
+    restored).
 
     Returns
     -------
@@ -949,7 +991,9 @@ def _compiled_seed_grid(evaluator: _Evaluator, options: AsymmetricOptions, lo: n
         The seed of each pair where ``have``.
     have : ndarray of bool, shape (K,)
     """
-    if evaluator._fixed is None or time_optimal._NUMPY_ONLY:
+    if evaluator._fixed is None:
+        return None if skewed else _compiled_seed_grid_type21(evaluator, options, lo, hi, block)
+    if time_optimal._NUMPY_ONLY:
         return None
     compiled = _COMPILED_MODULE or _compiled_module()
 
@@ -965,6 +1009,62 @@ def _compiled_seed_grid(evaluator: _Evaluator, options: AsymmetricOptions, lo: n
         return None
     evaluator.count += int(evaluations)
     return best, have
+
+
+def _compiled_seed_grid_type21(evaluator: _Evaluator, options: AsymmetricOptions,
+                               lo: np.ndarray, hi: np.ndarray, block: np.ndarray
+                               ) -> tuple[np.ndarray, np.ndarray] | None:
+    """:func:`_compiled_seed_grid` of a Type 2.1 segment's symmetric families, or None.
+
+    ``compiled.seed_grid_type21_loop``: the same grids, family members,
+    fits and checks as the Python bisection of :func:`_seeds_for_scales`
+    (``family_durations``, ``fit_candidates`` and ``feasible_candidates``
+    of Type 2.1), so the same seeds and evaluation count. None where
+    :func:`_type21_grid_arguments` is (another type, untabulated limits, no
+    numba, a reference flag) and where a candidate needs the numpy check.
+    ``block`` (K, 4) as in :data:`Family`.
+    """
+    fixed = evaluator._fixed21
+    if fixed is None or not _COMPILED_TYPE21_GRID:
+        return None
+    compiled = _COMPILED_MODULE or _compiled_module()
+
+    zero, length, v_start, v_end, bounds, speed, rate = fixed
+    phase, fraction = evaluator._sample_plan_arrays()
+    n = lo.size
+    best = np.empty((n, 7))
+    have = np.zeros(n, dtype=bool)
+    code, evaluations = compiled.seed_grid_type21_loop(
+        np.array(lo, dtype=float), np.array(hi, dtype=float),
+        _grid_fractions(int(options.seed_grid)), int(options.seed_rounds),
+        np.ascontiguousarray(block, dtype=float), zero, length, v_start, v_end, bounds, phase,
+        fraction, *speed, float(evaluator.margin), *rate, 1.0 - evaluator.constraint_margin,
+        best, have)
+    if code:
+        return None
+    evaluator.count += int(evaluations)
+    return best, have
+
+
+def _type21_grid_arguments(problem: SegmentProblem) -> tuple | None:
+    """Return the per-search arguments of ``compiled.seed_grid_type21_loop``, or None.
+
+    ``(zero, length, v_start, v_end, bounds, speed, rate)`` as
+    :func:`_compiled_fit_arguments` forms them, for a Type 2.1 segment
+    under a speed limit or a path constraint in tabulated form with numba
+    installed (where ``feasible_candidates`` checks in the compiled loop);
+    None otherwise, and where a test runs a numpy reference.
+    """
+    if (problem.profile_type is not ProfileType.TYPE_2_1 or not problem.limits.constrained
+            or not tables.HAVE_NUMBA or candidates_module._NUMPY_ONLY
+            or time_optimal._NUMPY_ONLY):
+        return None
+    args = tabulated_limits(problem)
+    if args is None:
+        return None
+    speed, rate = args
+    return (_zero_columns(problem), float(problem.length), float(problem.v_start),
+            float(problem.v_end), bound_values(problem), speed, rate)
 
 
 @functools.lru_cache(maxsize=8)

@@ -29,6 +29,11 @@ same order, so results are equal bit for bit (tested):
   of Type 1 (the time-optimal member and its fit; the loops above).
 * :func:`seed_grid_type1_loop` -- the seed grid bisection of the segment search for
   Type 1 families, symmetric or skewed (the fit and check loops above).
+* :func:`family_type21_loop`, :func:`fit_type21_loop` -- ``family_durations`` and
+  ``fit_candidates`` of Type 2.1; :func:`seed_grid_type21_loop` -- the seed grid
+  bisection of the segment search for its symmetric families;
+  :func:`end_speed_loop` -- :func:`toas_planner.scurve.transitions.max_end_velocity`
+  for many block limits (their speed ranges), with scipy's ``brentq`` steps.
 * :func:`seed_population_type1_loop` -- the seed search of a constrained Type 1
   segment (``asymmetric._seed_population``: its grids, families, refinement
   rounds and orders; the loops above).
@@ -2251,6 +2256,177 @@ def woa_type1_loop(X: np.ndarray, fitness: np.ndarray, best_x: np.ndarray, best_
 
 
 @_jit
+def family_type21_loop(length: float, vs: float, p: np.ndarray, j_acc: np.ndarray,
+                       j_dec: np.ndarray, a_acc: np.ndarray, a_dec: np.ndarray,
+                       out: np.ndarray) -> None:
+    """``time_optimal.family_durations`` of Type 2.1 (same operations) into ``out`` (M, 7).
+
+    Accelerate to ``p[m]`` (m/s) and cruise at it: :func:`family_type1_loop`
+    with the end speed the peak speed, row by row (the deceleration block
+    changes the speed by 0, as in ``cruise_profile_durations``); the block
+    limits (M,) of each row.
+    """
+    for m in range(p.shape[0]):
+        vp = p[m]
+        aa, ad, ja, jd = a_acc[m], a_dec[m], j_acc[m], j_dec[m]
+        t1, t2 = _fastest_phases(vp - vs, aa, ja)
+        t5, t6 = _fastest_phases(vp - vp, ad, jd)
+        gap = length - (_block_distance(vs, vp, aa, ja) + _block_distance(vp, vp, ad, jd))
+        out[m, 0] = t1
+        out[m, 1] = t2
+        out[m, 2] = t1
+        # numpy.maximum(gap, 0) / v_peak (NaN propagates), NaN where the block overruns L.
+        out[m, 3] = (gap if gap >= 0.0 or np.isnan(gap) else 0.0) / vp
+        if gap < -1e-12 * length:
+            out[m, 3] = np.nan
+        out[m, 4] = t5
+        out[m, 5] = t6
+        out[m, 6] = t5
+
+
+@_jit
+def fit_type21_loop(T: np.ndarray, total: np.ndarray, length: float, vs: float,
+                    a_acc: np.ndarray, a_dec: np.ndarray, v_end: np.ndarray) -> None:
+    """``candidates.fit_candidates`` of Type 2.1 (``jerk_solve.solve_acceleration_only``).
+
+    The same operations: ``T`` (N, 7) durations after the type's zeroing
+    (T5..T7 = 0), ``total`` (N,) their sums (numpy's reduction, formed by
+    the caller, :func:`_zeroed_sums`); ``a_acc`` from the distance
+    equation (NaN where the block is empty), ``a_dec`` 0 and ``v_end`` the
+    resulting end speed, (N,) each.
+    """
+    for c in range(T.shape[0]):
+        t1, t2, t3, t4 = T[c, 0], T[c, 1], T[c, 2], T[c, 3]
+        a_t = t1 + 2.0 * t2 + t3
+        denom = _ramp_moment(t1, t2, t3) + 0.5 * a_t * t4
+        acc = (length - vs * total[c]) / denom if denom > 0.0 else np.nan
+        a_acc[c] = acc
+        a_dec[c] = 0.0
+        v_end[c] = vs + 0.5 * acc * a_t
+
+
+@_jit
+def end_speed_loop(length: float, vs: float, cap: float, a_acc: np.ndarray,
+                   j_acc: np.ndarray, out: np.ndarray, state: np.ndarray) -> None:
+    """``transitions.max_end_velocity`` for every block-limit set (same operations).
+
+    ``a_acc``, ``j_acc`` (K,) the acceleration block's limits; ``out`` (K,)
+    the end speed (m/s) where ``state`` (K,) is 1, -1 where the Python
+    version must decide (where scipy's ``brentq`` would raise).
+    """
+    for m in range(a_acc.shape[0]):
+        aa, ja = a_acc[m], j_acc[m]
+        if _block_distance(vs, cap, aa, ja) - length <= 0.0:
+            out[m] = cap
+            state[m] = 1
+            continue
+        if not 1e-15 * cap > 0.0:  # scipy rejects the tolerance
+            state[m] = -1
+            continue
+        # _brent_peak's steps on _peak_gap with a deceleration block of
+        # infinite limits: its distance is 0 for every finite peak speed
+        # (no phase: dv * inf > inf * inf is False, sqrt(dv / inf) = 0), and
+        # x + 0.0 is x (the distance is never -0.0), so the gap is
+        # max_end_velocity's, bit for bit.
+        root, ok = _brent_peak(vs, cap, 1e-15 * cap, 1e-15, 200, vs, cap, aa, np.inf, ja,
+                               np.inf, length)
+        out[m] = root
+        state[m] = 1 if ok else -1
+
+
+@_jit
+def seed_grid_type21_loop(lo: np.ndarray, hi: np.ndarray, frac: np.ndarray, rounds: int,
+                          shapes: np.ndarray, zero: np.ndarray, length: float, vs: float,
+                          ve: float, bounds: Tuple[float, ...], phase: np.ndarray,
+                          fraction: np.ndarray, has_v_lim: bool, v_off: float,
+                          xp: np.ndarray, fp: np.ndarray, tol: float, margin: float,
+                          has_rate: bool, r_off: float, s_lo: float, h: float, count: int,
+                          table: np.ndarray, n_table: int, r_bound: float, best: np.ndarray,
+                          have: np.ndarray) -> Tuple[int, int]:
+    """Run the seed grid bisection of ``asymmetric._seeds_for_scales`` for Type 2.1 families.
+
+    :func:`seed_grid_type1_loop` (unbounded, symmetric families) with the
+    Type 2.1 family (:func:`family_type21_loop`) and fit
+    (:func:`fit_type21_loop`, as ``_Evaluator.fit`` forms it through
+    ``fit_candidates``), checked by :func:`feasible_loop` with the bounds
+    of ``candidates.feasible_candidates``, each pair a group. ``shapes``
+    (R, 4) j_acc, j_dec (m/s^3), a_acc, a_dec (m/s^2) of each pair;
+    ``lo``, ``hi`` (R,) their speed ranges (m/s; updated in place); seeds
+    into ``best`` (R, 7) where ``have`` (R,).
+
+    Returns
+    -------
+    status : int
+        0 done; 1 a candidate was left undecided by ``feasible_loop`` (the
+        numpy check must settle it: the caller runs the Python bisection).
+    evaluations : int
+        Candidates fitted.
+    """
+    n_rows = lo.shape[0]
+    g = frac.shape[0]
+    active = np.arange(n_rows)
+    n_active = n_rows
+    evaluations = 0
+    for _ in range(rounds):
+        size = n_active * g
+        P = np.empty(size)
+        groups = np.empty(size, dtype=np.intp)
+        ja = np.empty(size)
+        jd = np.empty(size)
+        aa = np.empty(size)
+        ad = np.empty(size)
+        for r in range(n_active):
+            row = active[r]
+            span = hi[row] - lo[row]
+            for k in range(g):
+                i = r * g + k
+                P[i] = lo[row] + span * frac[k]
+                groups[i] = r
+                ja[i] = shapes[row, 0]
+                jd[i] = shapes[row, 1]
+                aa[i] = shapes[row, 2]
+                ad[i] = shapes[row, 3]
+        T = np.empty((size, 7))
+        family_type21_loop(length, vs, P, ja, jd, aa, ad, T)
+        total, _ = _zeroed_sums(T, zero)
+        a_acc = np.empty(size)
+        a_dec = np.empty(size)
+        v_fit = np.empty(size)
+        fit_type21_loop(T, total, length, vs, a_acc, a_dec, v_fit)
+        status = np.empty(size, dtype=np.int8)
+        undecided = feasible_loop(T, a_acc, a_dec, v_fit, True, bounds, vs, ve, phase,
+                                  fraction, has_v_lim, v_off, xp, fp, tol, margin, has_rate,
+                                  r_off, s_lo, h, count, table, n_table, r_bound, groups,
+                                  status)
+        evaluations += size
+        if undecided:
+            return 1, evaluations
+        still = 0
+        for r in range(n_active):
+            row = active[r]
+            top = -1
+            for k in range(g - 1, -1, -1):
+                if status[r * g + k] == 1:
+                    top = k
+                    break
+            if top >= 0:
+                for j in range(7):
+                    best[row, j] = T[r * g + top, j]
+                have[row] = True
+                lo[row] = P[r * g + top]
+                hi[row] = P[r * g + min(top + 1, g - 1)]
+            else:
+                hi[row] = lo[row]
+            if hi[row] > lo[row]:
+                active[still] = row
+                still += 1
+        n_active = still
+        if n_active == 0:
+            break
+    return 0, evaluations
+
+
+@_jit
 def polish_type1_loop(x: np.ndarray, free: np.ndarray, steps: np.ndarray, sweeps: int,
                       weights: np.ndarray, zero: np.ndarray, length: float, vs: float,
                       ve: float, bounds: Tuple[float, ...], phase: np.ndarray,
@@ -2585,6 +2761,12 @@ def warm_up() -> None:
                              0.0, (0.0,) * 11, np.zeros(1, dtype=np.intp), one, True, 0.0,
                              nodes, nodes, 0.0, 0.0, True, 0.0, 0.0, 1.0, 2, table, 1, 1.0,
                              np.empty((1, 7)), np.zeros(1, dtype=bool))
+    end_speed_loop(1.0, 0.0, 1.0, one + 1.0, one + 1.0, np.empty(1), np.empty(1, dtype=np.int8))
+    seed_grid_type21_loop(one + 0.0, one + 1.0, frac, 1, np.ones((1, 4)),
+                          np.zeros(3, dtype=np.intp), 1.0, 0.0, 1.0, (0.0,) * 11,
+                          np.zeros(1, dtype=np.intp), one, True, 0.0, nodes, nodes, 0.0, 0.0,
+                          True, 0.0, 0.0, 1.0, 2, table, 1, 1.0, np.empty((1, 7)),
+                          np.zeros(1, dtype=bool))
     grid = np.ones(1)
     grid.setflags(write=False)  # asymmetric._seed_grids and _refine_factors are read-only
     factors = np.ones((3, 1, 7))
