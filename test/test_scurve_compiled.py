@@ -911,14 +911,17 @@ def test_seeds_of_a_grid_equal_those_of_its_pairs(v_start, v_end):
                                                 (ProfileType.TYPE_2_1, 0.0, 0.3),
                                                 (ProfileType.TYPE_2_2, 0.5, 0.05),
                                                 (ProfileType.TYPE_2_2, 0.3, 0.0)])
+@pytest.mark.parametrize("compiled_ranges", [False, True])
 def test_families_ask_speed_range_once_per_block_scale_with_the_same_ranges(
-        kind, v_start, v_end, monkeypatch):
+        kind, v_start, v_end, compiled_ranges, monkeypatch):
     # Type 2.1's speed range depends on the acceleration block alone, 2.2's on
     # the deceleration block alone: _family asks once per scale of that block,
-    # and its families are those of asking every pair.
+    # and its families are those of asking every pair. Type 2.1's compiled
+    # ranges (compiled.end_speed_loop) ask none, with the same families.
     from toas_planner.scurve import time_optimal
     from toas_planner.scurve.options import AsymmetricOptions
 
+    monkeypatch.setattr(asymmetric, "_COMPILED_TYPE21_GRID", compiled_ranges)
     options = AsymmetricOptions()
     for length in (0.4, 0.02, 0.002):
         problem = _problem(kind, v_start, v_end, length=length)
@@ -933,7 +936,8 @@ def test_families_ask_speed_range_once_per_block_scale_with_the_same_ranges(
             return real(*args, **kwargs)
         monkeypatch.setattr(asymmetric, "speed_range", counted)
         keep, lo, hi, durations, block = asymmetric._family(problem, pairs, False)
-        assert len(asked) == len(fine)
+        assert len(asked) == (0 if compiled_ranges and kind is ProfileType.TYPE_2_1
+                              else len(fine))
         want = [real(problem, lim.j_max * a, lim.j_max * b, a_acc=lim.a_acc_max * a,
                      a_dec=lim.a_dec_max * b) for a, b in pairs]
         assert keep == [k for k, span in enumerate(want) if span is not None]
