@@ -266,12 +266,18 @@ def test_arc_length_within_tolerance_outside_is_clamped():
 
 def test_path_orders_are_the_three_path_calls_bit_for_bit():
     from toas_planner.path.library import BUILTIN_PATHS, load_curve
+    from toas_planner.path.suite import generate_suite
 
-    for name in BUILTIN_PATHS:
-        path = ArcLengthPath(load_curve(name))
+    suite = {e.name: e.curve for e in generate_suite(seed=20261214)}
+    curves = [load_curve(name) for name in BUILTIN_PATHS]
+    curves += [suite["random_03"], suite["helix_01"]]
+    for i, curve in enumerate(curves):
+        path = ArcLengthPath(curve)
         s = np.linspace(0.0, path.length, 997)
         for got, order in zip(path.path_orders(s), range(3)):
-            assert np.array_equal(got, path.path(s, order)), (name, order)
+            # Bits: path_orders evaluates the curve once for the three orders.
+            want = path.path(s, order)
+            assert np.array_equal(got.view(np.int64), want.view(np.int64)), (i, order)
         scalar = path.path_orders(0.3 * path.length)
-        assert all(np.array_equal(a, path.path(0.3 * path.length, k))
+        assert all(a.shape == (3,) and np.array_equal(a, path.path(0.3 * path.length, k))
                    for k, a in enumerate(scalar))

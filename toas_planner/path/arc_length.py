@@ -365,9 +365,10 @@ class ArcLengthPath:
     def path_orders(self, s: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return :meth:`path` of orders 0, 1 and 2 at ``s``, inverting the arc length once.
 
-        The same numbers as three calls of :meth:`path` (the inversion of a
-        given ``s`` is deterministic; each order is then evaluated as
-        :meth:`path` does), for a caller that needs all three (the IK pass).
+        The same numbers as three calls of :meth:`path` (tested: the
+        inversion of a given ``s`` is deterministic, and the curve's
+        derivatives and each order are formed as :meth:`path` forms them),
+        for a caller that needs all three (the IK pass).
 
         Parameters
         ----------
@@ -379,20 +380,29 @@ class ArcLengthPath:
         position, tangent, curvature : numpy.ndarray
             Each shape (3,) for scalar ``s``, else (N, 3).
         """
-        u = self.u_of_s(s)
-        return self._path_at(u, 0), self._path_at(u, 1), self._path_at(u, 2)
+        # One evaluation of C, C', C'' for the three orders (derivatives(u, 2)
+        # forms C and C' as derivatives(u, 0) and (u, 1) do, and order 2 forms
+        # the tangent as order 1 does): half the B-spline evaluations.
+        position, tangent, curvature = self._orders_at(
+            self.curve.derivatives(self.u_of_s(s), 2), 2)
+        return position, tangent, curvature
 
     def _path_at(self, u: float | np.ndarray, order: int) -> np.ndarray:
         """Return :meth:`path` of ``order`` at curve parameter(s) ``u``."""
-        derivatives = self.curve.derivatives(u, order)
-        if order == 0:
-            return derivatives[0]
-        c1 = derivatives[1]
-        speed = np.linalg.norm(c1, axis=-1, keepdims=True)
-        tangent = c1 / speed
-        if order == 1:
-            return tangent
-        c2 = derivatives[2]
-        # d2p/ds2 = (C'' - (C'' . T) T) / |C'|^2: the normal part of C''.
-        along = np.sum(c2 * tangent, axis=-1, keepdims=True)
-        return (c2 - along * tangent) / speed ** 2
+        return self._orders_at(self.curve.derivatives(u, order), order)[order]
+
+    @staticmethod
+    def _orders_at(derivatives: tuple[np.ndarray, ...], order: int) -> tuple[np.ndarray, ...]:
+        """Return :meth:`path` of orders 0 to ``order`` from ``(C, C', ...)`` of the curve."""
+        out = [derivatives[0]]
+        if order >= 1:
+            c1 = derivatives[1]
+            speed = np.linalg.norm(c1, axis=-1, keepdims=True)
+            tangent = c1 / speed
+            out.append(tangent)
+            if order >= 2:
+                c2 = derivatives[2]
+                # d2p/ds2 = (C'' - (C'' . T) T) / |C'|^2: the normal part of C''.
+                along = np.sum(c2 * tangent, axis=-1, keepdims=True)
+                out.append((c2 - along * tangent) / speed ** 2)
+        return tuple(out)
