@@ -362,8 +362,8 @@ def test_compiled_skewed_bisection_equals_the_numpy_one(kind, v_start, v_end, mo
 
 @pytest.mark.parametrize("kind,v_start,v_end", [(ProfileType.TYPE_1, 0.02, 0.1),
                                                 (ProfileType.TYPE_2_1, 0.05, 0.5)])
-@pytest.mark.parametrize("count", [1, compiled.SKEWED_TOP_BLOCK - 1, compiled.SKEWED_TOP_BLOCK,
-                                   compiled.SKEWED_TOP_BLOCK + 1, 203])
+@pytest.mark.parametrize("count", [1, compiled.SKEWED_BLOCK - 1, compiled.SKEWED_BLOCK,
+                                   compiled.SKEWED_BLOCK + 1, 203])
 @pytest.mark.parametrize("iterations", [1, 7, 60])
 def test_skewed_bisection_by_blocks_equals_the_numpy_one(kind, v_start, v_end, count, iterations,
                                                          monkeypatch):
@@ -395,15 +395,17 @@ def test_skewed_bisection_by_blocks_equals_the_numpy_one(kind, v_start, v_end, c
 
 
 @pytest.mark.parametrize("v_start,v_end", [(0.02, 0.1), (0.0, 0.0), (0.3, 0.02)])
-def test_compiled_skewed_families_equal_the_numpy_ones(v_start, v_end):
+@pytest.mark.parametrize("m", [2000, 2003, compiled.SKEWED_BLOCK + 1])
+def test_compiled_skewed_families_equal_the_numpy_ones(v_start, v_end, m):
+    # The compiled members are formed a block at a time (m: whole blocks, a
+    # short last block).
     from toas_planner.scurve import time_optimal
 
-    rng = np.random.default_rng(41)
+    rng = np.random.default_rng(41 + m)
     fits = set()
     for length in (0.002, 0.05, 0.4, 3.0):
         problem = _problem(ProfileType.TYPE_1, v_start, v_end, length=length)
         lim = problem.limits
-        m = 2000
         # Peak speeds below, at, inside and beyond what fits into L; gentle to
         # hard outer jerks, saturated and unsaturated blocks.
         p = rng.uniform(0.0, 1.2, m)

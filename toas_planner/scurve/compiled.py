@@ -457,12 +457,9 @@ def _feasible_core(T: np.ndarray, A: np.ndarray, D: np.ndarray, V: np.ndarray,
         xb[0] = 0.0
         vb[0] = v_start
         ab[0] = 0.0
-        for k in range(7):  # boundary_states, operation for operation
-            dt = T[c, k]
-            j = J[k]
-            ab[k + 1] = ab[k] + j * dt
-            vb[k + 1] = vb[k] + dt * (ab[k] + 0.5 * j * dt)
-            xb[k + 1] = xb[k] + dt * (vb[k] + dt * (0.5 * ab[k] + j * dt / 6.0))
+        # The phases' start states are formed as far as a sample needs them
+        # (most candidates fail at the first sample tried, often an early one).
+        known = 0
         status = 1
         failed_at = -1
         for step in range(n_recent + count_samples):
@@ -474,6 +471,14 @@ def _feasible_core(T: np.ndarray, A: np.ndarray, D: np.ndarray, V: np.ndarray,
                 if tried[q] == c:
                     continue
             k = phase[q]
+            while known < k:  # boundary_states, operation for operation
+                dt = T[c, known]
+                j = J[known]
+                ab[known + 1] = ab[known] + j * dt
+                vb[known + 1] = vb[known] + dt * (ab[known] + 0.5 * j * dt)
+                xb[known + 1] = xb[known] + dt * (vb[known]
+                                                  + dt * (0.5 * ab[known] + j * dt / 6.0))
+                known += 1
             dt = T[c, k] * frac[q]
             j = J[k]
             a0 = ab[k]
@@ -1191,77 +1196,46 @@ def _skewed_distance(vs: float, v_peak: float, v_end: float, j1: float, j3: floa
     return vs * (t1 + t2 + t3) + a * p_acc + v_peak * t_dec - d * p_dec
 
 
-@_jit
-def family_skewed_type1_loop(length: float, vs: float, ve: float, p: np.ndarray,
-                             shapes: np.ndarray, rows: np.ndarray, out: np.ndarray) -> None:
-    """``time_optimal.skewed_family_durations`` of Type 1 (same operations) into ``out`` (M, 7).
-
-    ``p`` (M,) peak speeds (m/s); member ``m`` has the block limits
-    ``shapes[rows[m]]`` (J1, J3, a_acc, J5, J7, a_dec, as
-    :func:`skewed_top_loop` takes them).
-    """
-    for m in range(p.shape[0]):
-        s = rows[m]
-        j1, j3, a_acc, j5, j7, a_dec = (shapes[s, 0], shapes[s, 1], shapes[s, 2],
-                                        shapes[s, 3], shapes[s, 4], shapes[s, 5])
-        vp = p[m]
-        t1, t2, t3 = _skewed_phases(vp - vs, a_acc, j1, j3)
-        t7, t6, t5 = _skewed_phases(vp - ve, a_dec, j7, j5)
-        gap = length - _skewed_distance(vs, vp, ve, j1, j3, a_acc, j5, j7, a_dec)
-        out[m, 0] = t1
-        out[m, 1] = t2
-        out[m, 2] = t3
-        # numpy.where(gap >= -1e-12 L, numpy.maximum(gap, 0) / v_peak, NaN)
-        if gap >= -1e-12 * length:
-            out[m, 3] = (gap if gap >= 0.0 else 0.0) / vp
-        else:
-            out[m, 3] = np.nan
-        out[m, 4] = t5
-        out[m, 5] = t6
-        out[m, 6] = t7
-
-
-#: Families bisected side by side by :func:`skewed_top_loop` (the width of
-#: :func:`_skewed_bisect_block`'s loop).
-SKEWED_TOP_BLOCK = 16
+#: Columns of :func:`_skewed_columns` (families or members formed side by side
+#: by :func:`family_skewed_type1_loop` and :func:`skewed_top_loop`).
+SKEWED_BLOCK = 16
 
 
 @_jit
-def _skewed_bisect_block(a: np.ndarray, b: np.ndarray, shapes: np.ndarray, end_is_peak: bool,
-                         vs: float, ve: float, length: float) -> None:
-    """One bisection step of :func:`skewed_top_loop` for each column of a block.
+def _skewed_columns(vs: float, v_peak: np.ndarray, v_end: np.ndarray, shapes: np.ndarray,
+                    t: np.ndarray, distance: np.ndarray) -> None:
+    """:func:`_skewed_phases` of both blocks and :func:`_skewed_distance`, column by column.
 
-    ``a``, ``b`` (B,) the brackets (m/s), updated in place; ``shapes``
-    (6, B) the families' block limits by column (J1, J3, a_acc, J5, J7,
-    a_dec). The test is ``_skewed_distance(vs, mid, end, ...) <= length``
-    with the operations of :func:`_skewed_distance` and
-    :func:`_skewed_phases` written out here, their conditionals as
+    Column ``q``: peak and end speed ``v_peak[q]``, ``v_end[q]`` (m/s), block
+    limits ``shapes[:, q]`` (J1, J3, a_acc, J5, J7, a_dec); out: the phase
+    durations ``t[:, q]`` (7, s; row 3, the cruise, is left as it is) and
+    the blocks' distance ``distance[q]`` (m). The operations of the two
+    functions in their order, written out with their conditionals as
     selects: the columns are independent, and a loop body without calls or
-    branches is one LLVM vectorises (divisions and square roots, most of
-    the work, several columns per instruction; the scalar bisection of one
-    family after another was a third of the diamond's seed searches). The
-    same operations in the same order, so the same bits; the tests compare
-    the bisection with the numpy one.
+    branches is one LLVM vectorises (the divisions and square roots, most
+    of the work, several columns per instruction; one family after
+    another, the skewed families' bisection was a third of the diamond's
+    seed searches). The same bits as the scalar functions; the tests
+    compare with the numpy families and bisection.
     """
-    for q in range(a.shape[0]):
-        mid = 0.5 * (a[q] + b[q])
-        end = mid if end_is_peak else ve
+    for q in range(v_peak.shape[0]):
+        vp = v_peak[q]
         j1 = shapes[0, q]
         j3 = shapes[1, q]
         a_acc = shapes[2, q]
         j5 = shapes[3, q]
         j7 = shapes[4, q]
         a_dec = shapes[5, q]
-        # _skewed_phases(mid - vs, a_acc, j1, j3)
-        dv = mid - vs
+        # _skewed_phases(vp - vs, a_acc, j1, j3)
+        dv = vp - vs
         dv = max(dv, 0.0) if dv == dv else dv
         k = 0.5 * (1.0 / j1 + 1.0 / j3)
         acc = min(a_acc, np.sqrt(dv / k)) if dv == dv else dv
         t_const = (dv - a_acc * a_acc * k) / a_acc if acc >= a_acc else 0.0
         t_const = max(t_const, 0.0) if t_const == t_const else t_const
         t1, t2, t3 = acc / j1, t_const, acc / j3
-        # _skewed_phases(mid - end, a_dec, j7, j5)
-        dv = mid - end
+        # _skewed_phases(vp - v_end, a_dec, j7, j5)
+        dv = vp - v_end[q]
         dv = max(dv, 0.0) if dv == dv else dv
         k = 0.5 * (1.0 / j7 + 1.0 / j5)
         dec = min(a_dec, np.sqrt(dv / k)) if dv == dv else dv
@@ -1278,12 +1252,53 @@ def _skewed_bisect_block(a: np.ndarray, b: np.ndarray, shapes: np.ndarray, end_i
         t_dec = t5 + t6 + t7
         a_t = a_big if a_big > 0.0 else np.inf
         c_t = c_big if c_big > 0.0 else np.inf
-        a_fit = 2.0 * (mid - vs) / a_t
-        d_fit = 2.0 * (mid - end) / c_t
-        distance = vs * (t1 + t2 + t3) + a_fit * p_acc + mid * t_dec - d_fit * p_dec
-        fits = distance <= length
-        a[q] = mid if fits else a[q]
-        b[q] = b[q] if fits else mid
+        a_fit = 2.0 * (vp - vs) / a_t
+        d_fit = 2.0 * (vp - v_end[q]) / c_t
+        distance[q] = vs * (t1 + t2 + t3) + a_fit * p_acc + vp * t_dec - d_fit * p_dec
+        t[0, q] = t1
+        t[1, q] = t2
+        t[2, q] = t3
+        t[4, q] = t5
+        t[5, q] = t6
+        t[6, q] = t7
+
+
+@_jit
+def family_skewed_type1_loop(length: float, vs: float, ve: float, p: np.ndarray,
+                             shapes: np.ndarray, rows: np.ndarray, out: np.ndarray) -> None:
+    """``time_optimal.skewed_family_durations`` of Type 1 (same operations) into ``out`` (M, 7).
+
+    ``p`` (M,) peak speeds (m/s); member ``m`` has the block limits
+    ``shapes[rows[m]]`` (J1, J3, a_acc, J5, J7, a_dec, as
+    :func:`skewed_top_loop` takes them). Formed :data:`SKEWED_BLOCK`
+    members at a time by :func:`_skewed_columns` (a short last block
+    repeats its last member).
+    """
+    width = SKEWED_BLOCK
+    v_peak = np.empty(width)
+    v_end = np.full(width, ve)
+    block = np.empty((6, width))
+    t = np.zeros((7, width))
+    distance = np.empty(width)
+    n = p.shape[0]
+    for start in range(0, n, width):
+        used = min(width, n - start)
+        for q in range(width):
+            m = start + min(q, used - 1)
+            v_peak[q] = p[m]
+            for c in range(6):
+                block[c, q] = shapes[rows[m], c]
+        _skewed_columns(vs, v_peak, v_end, block, t, distance)
+        for q in range(used):
+            m = start + q
+            for c in range(7):
+                out[m, c] = t[c, q]
+            # numpy.where(gap >= -1e-12 L, numpy.maximum(gap, 0) / v_peak, NaN)
+            gap = length - distance[q]
+            if gap >= -1e-12 * length:
+                out[m, 3] = (gap if gap >= 0.0 else 0.0) / v_peak[q]
+            else:
+                out[m, 3] = np.nan
 
 
 @_jit
@@ -1296,9 +1311,9 @@ def skewed_top_loop(end_is_peak: bool, vs: float, ve: float, length: float, lo: 
     end speed is ``ve``. ``out[m]`` gets the range's top (NaN: none fits).
 
     The families whose top does not fit and whose bottom does are bisected
-    :data:`SKEWED_TOP_BLOCK` at a time, side by side
-    (:func:`_skewed_bisect_block`; a short last block repeats its last
-    family), as the numpy bisection bisects all at once: ``iterations``
+    :data:`SKEWED_BLOCK` at a time, side by side (:func:`_skewed_columns`;
+    a short last block repeats its last family), as the numpy bisection
+    bisects all at once: ``iterations``
     steps, fewer where every bracket of the block has closed to
     neighbouring floats (each further step would test ``a``, which fits,
     or ``b``, which does not, and keep both: the same result).
@@ -1320,10 +1335,14 @@ def skewed_top_loop(end_is_peak: bool, vs: float, ve: float, length: float, lo: 
             continue
         todo[n_todo] = m
         n_todo += 1
-    width = SKEWED_TOP_BLOCK
+    width = SKEWED_BLOCK
     a = np.empty(width)
     b = np.empty(width)
     block = np.empty((6, width))
+    mid = np.empty(width)
+    end = np.full(width, ve)
+    t = np.empty((7, width))
+    distance = np.empty(width)
     for start in range(0, n_todo, width):
         used = min(width, n_todo - start)
         for q in range(width):
@@ -1335,11 +1354,17 @@ def skewed_top_loop(end_is_peak: bool, vs: float, ve: float, length: float, lo: 
         for _ in range(iterations):
             open_ = False
             for q in range(width):
-                mid = 0.5 * (a[q] + b[q])
-                open_ |= not (mid == a[q] or mid == b[q])
+                mid[q] = 0.5 * (a[q] + b[q])
+                open_ |= not (mid[q] == a[q] or mid[q] == b[q])
+                if end_is_peak:
+                    end[q] = mid[q]
             if not open_:
                 break
-            _skewed_bisect_block(a, b, block, end_is_peak, vs, ve, length)
+            _skewed_columns(vs, mid, end, block, t, distance)
+            for q in range(width):
+                fits = distance[q] <= length
+                a[q] = mid[q] if fits else a[q]
+                b[q] = b[q] if fits else mid[q]
         for q in range(used):
             out[todo[start + q]] = a[q]
 
