@@ -198,3 +198,23 @@ def test_checked_profile_rejects_what_its_checks_rejected(bad):
             assert got is None
     d, j, _ = make()
     assert (_checked_profile(SCurveProfile, d, j, bad) is None) == (not finite_nonneg)
+
+
+def test_the_planners_options_are_formed_once_per_options_object(monkeypatch):
+    import dataclasses
+
+    from toas_planner.planner import toas
+    from toas_planner.scurve.options import AsymmetricOptions, load_options
+
+    for options in (load_options(), AsymmetricOptions(refinements=2, seed=3)):
+        search, probe = toas._planner_options(options)
+        assert search == dataclasses.replace(options, report_seed_duration=False)
+        assert probe == dataclasses.replace(search, refinements=min(toas.PROBE_REFINEMENTS,
+                                                                   options.refinements))
+        assert toas._planner_options(options)[0] is search  # kept
+        # Equal options in another object: equal results (a new entry).
+        again = dataclasses.replace(options)
+        assert toas._planner_options(again) == (search, probe)
+        monkeypatch.setattr(toas, "PROBE_REFINEMENTS", 1)
+        assert toas._planner_options(options)[1].refinements == min(1, options.refinements)
+        monkeypatch.undo()

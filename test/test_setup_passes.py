@@ -385,3 +385,27 @@ def test_split_at_dips_on_repeated_or_empty_grids_is_the_python_walk(seed, monke
         want = toas.split_at_dips(grid, limit, b, 0.005, 0.02)
         monkeypatch.setattr(toas, "_COMPILED_DIPS", True)
         assert got.tobytes() == want.tobytes()
+
+
+def test_the_binding_bound_by_columns_is_the_row_reduction(monkeypatch):
+    from toas_planner.planner import velocity_limit
+
+    rng = np.random.default_rng(41)
+    pool = [0.5, 1.0, 2.0, np.inf, 0.0, -0.0, 1e-300]
+    fast_paths = 0
+    for trial in range(600):
+        k, n = int(rng.integers(1, 40)), int(rng.integers(1, 10))
+        vel = rng.choice(pool, (k, n)) if trial % 2 else rng.random((k, n))
+        acc = rng.choice(pool[:5], (k, n)) if trial % 3 else rng.random((k, n))
+        if trial % 7 == 0:
+            vel[rng.random((k, n)) < 0.1] = np.nan
+        if trial % 5 == 0:
+            vel, acc = np.asfortranarray(vel), acc[:, ::-1]  # other layouts
+        monkeypatch.setattr(velocity_limit, "_COLUMNWISE_BOUND", True)
+        got = velocity_limit._binding_bound(vel, acc)
+        monkeypatch.setattr(velocity_limit, "_COLUMNWISE_BOUND", False)
+        ref = velocity_limit._binding_bound(vel, acc)
+        for x, y in zip(got, ref):
+            assert x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes()
+        fast_paths += not (np.isnan(vel).any() or np.signbit(vel).any() or np.signbit(acc).any())
+    assert fast_paths > 200

@@ -93,8 +93,11 @@ def raise_boundary_speeds(schedule: Schedule, request: np.ndarray,
         return schedule
     segs = list(schedule.segments)
     changed = False
+    # max_reachable_speed by (v0, distance, a_max) (a pure function of them at
+    # this j_max): the passes after the first ask mostly the same segments.
+    reach: dict[tuple[float, float, float], float] = {}
     for _ in range(RAISE_PASSES):
-        raised = _raise_pass(segs, request, plan_segment, j_max, exact_handover)
+        raised = _raise_pass(segs, request, plan_segment, j_max, exact_handover, reach)
         changed = changed or raised
         if not raised:
             break
@@ -105,16 +108,29 @@ def raise_boundary_speeds(schedule: Schedule, request: np.ndarray,
 
 
 def _raise_pass(segs: list[SegmentPlan], request: np.ndarray, plan_segment: "SegmentPlanner",
-                j_max: float, exact_handover: bool = True) -> bool:
-    """Raise the boundaries of ``segs`` once, left to right, in place; True if any rose."""
+                j_max: float, exact_handover: bool = True,
+                reach: "dict[tuple[float, float, float], float] | None" = None) -> bool:
+    """Raise the boundaries of ``segs`` once, left to right, in place; True if any rose.
+
+    ``reach``: :func:`max_reachable_speed` at ``j_max`` by ``(v0, distance,
+    a_max)`` as floats, filled in (the pass's own without it).
+    """
+    reach = {} if reach is None else reach
+
+    def reachable(v0: float, distance: float, a_max: float) -> float:
+        key = (float(v0), float(distance), float(a_max))
+        v = reach.get(key)
+        if v is None:
+            v = reach[key] = max_reachable_speed(*key, j_max)
+        return v
+
     changed = False
     for k in range(1, len(segs)):
         left, right = segs[k - 1], segs[k]
         v_now = right.v_start
         v_far = right.v_end
-        top = min(float(request[k]),
-                  max_reachable_speed(left.v_start, left.length, left.a_acc_max, j_max),
-                  max_reachable_speed(max(v_far, 0.0), right.length, right.a_dec_max, j_max))
+        top = min(float(request[k]), reachable(left.v_start, left.length, left.a_acc_max),
+                  reachable(max(v_far, 0.0), right.length, right.a_dec_max))
         if not v_now < RAISE_BELOW * top or not top > 0.0:
             continue
         # Bisection from the middle of [v_now, top]; where the middle fails

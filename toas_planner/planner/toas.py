@@ -175,12 +175,7 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
     tally = SegmentChoice() if tally is None else tally
-    # The planner never reads SCurveResult.seed_duration; its dense check
-    # of the best seed is skipped (the trajectory does not depend on it).
-    options = dataclasses.replace(load_options() if options is None else options,
-                                  report_seed_duration=False)
-    probe_options = dataclasses.replace(
-        options, refinements=min(PROBE_REFINEMENTS, options.refinements))
+    options, probe_options = _planner_options(load_options() if options is None else options)
     # Repairs reschedule every segment but change the inputs of only a few;
     # a segment's search is a pure function of its inputs (its rng is seeded
     # by [seed, i]), so an unchanged segment reuses its earlier result.
@@ -308,14 +303,22 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
                                                                v_lim, seg_constraint)
             return v_start, failed, limits
 
+        # The fallback's planner per speed cap under this factory's limit (the
+        # back-off probes ask one segment, so one cap, at many speeds; forming
+        # the planner checks its arguments and forms its compiled plan's).
+        fallback_planners: dict[float, SegmentPlanner] = {}
+
         def _fallback(key: tuple[Any, ...], i: int, length: float, v_start: float,
                       v_end: float, a_acc: float, a_dec: float, v_cap: float) -> SegmentResult:
             # Deterministic and a function of the key, as the search (a probe
             # that found no seed asks for it, and the plan of those speeds again).
             if key not in fallbacks:
-                fallbacks[key] = bla_segment_planner(
-                    v_cap, j_max, bisection_steps=fallback_bisections, constraint=constraint)(
-                    v_lim_fn, boundaries_s)(i, length, v_start, v_end, a_acc, a_dec)
+                planner = fallback_planners.get(v_cap)
+                if planner is None:
+                    planner = fallback_planners[v_cap] = bla_segment_planner(
+                        v_cap, j_max, bisection_steps=fallback_bisections,
+                        constraint=constraint)(v_lim_fn, boundaries_s)
+                fallbacks[key] = planner(i, length, v_start, v_end, a_acc, a_dec)
             return fallbacks[key]
 
         def _plannable(key: tuple[Any, ...], i: int, s0: float, length: float,
@@ -363,6 +366,34 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
             return woa
         return SegmentSearch(plan_segment, plannable)
     return factory
+
+
+#: :func:`_planner_options` per options: ``id(options) -> (options, its two)``.
+_PLANNER_OPTIONS: dict[int, tuple[AsymmetricOptions, int,
+                                  tuple[AsymmetricOptions, AsymmetricOptions]]] = {}
+
+
+def _planner_options(options: AsymmetricOptions
+                     ) -> tuple[AsymmetricOptions, AsymmetricOptions]:
+    """Return the searches' and the probes' options of :func:`woa_segment_planner`.
+
+    The planner never reads SCurveResult.seed_duration: its dense check of
+    the best seed is skipped (the trajectory does not depend on it); the
+    probes refine their sample plan :data:`PROBE_REFINEMENTS` times. Formed
+    once per options object (each ``dataclasses.replace`` validates every
+    field again, and a plan forms two planners; the same objects also keep
+    the searches' own per-options constants); the entry holds ``options``,
+    so its id stays its own.
+    """
+    hit = _PLANNER_OPTIONS.get(id(options))
+    if hit is not None and hit[0] is options and hit[1] == PROBE_REFINEMENTS:
+        return hit[2]
+    search = dataclasses.replace(options, report_seed_duration=False)
+    probe = dataclasses.replace(search, refinements=min(PROBE_REFINEMENTS, search.refinements))
+    if len(_PLANNER_OPTIONS) >= 16:
+        _PLANNER_OPTIONS.clear()
+    _PLANNER_OPTIONS[id(options)] = (options, PROBE_REFINEMENTS, (search, probe))
+    return search, probe
 
 
 #: A segment search whose profile peaks below this fraction of the highest
@@ -703,10 +734,12 @@ class ToasScheduler(ToasPaperScheduler):
         # on a 94 mm segment).
         v_at = np.minimum(caps, scale * np.interp(b, vlc.s, vlc.v_lim))
         for k in range(b.size - 1):
+            ends = [e for e in (k, k + 1) if added[e]]
+            if not ends:  # (the segment's lowest limit is asked only where an end may move)
+                continue
             inside = closed_window(vlc.s, b[k], b[k + 1], ordered)
             low = scale * float(np.min(vlc.v_lim[inside], initial=np.inf))
-            ends = [e for e in (k, k + 1) if added[e]]
-            if not ends or min(v_at[k], v_at[k + 1]) <= low:
+            if min(v_at[k], v_at[k + 1]) <= low:
                 continue
             lower = ends[int(np.argmin([v_at[e] for e in ends]))]
             caps[lower] = v_at[lower] = low

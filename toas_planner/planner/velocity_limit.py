@@ -181,10 +181,37 @@ def _binding_bound(vel: np.ndarray, acc: np.ndarray
     joint : numpy.ndarray
         (K,) int index of the joint that attains ``bound``.
     """
+    if (_COLUMNWISE_BOUND and vel.ndim == 2 and vel.shape == acc.shape and vel.shape[1] > 0
+            and vel.dtype == acc.dtype == np.float64):
+        # Joint by joint (elementwise minima across the n columns instead of
+        # reductions along K rows of n: ~2x faster on a VLC's arrays). Minima
+        # are exact and NaN propagates either way; the first index of the
+        # minimum by strict comparisons, as argmin takes it. Only where no
+        # sample holds a NaN (argmin takes the first NaN) and no entry has its
+        # sign bit set (a minimum of -0.0 and 0.0 may come out with either
+        # sign, by rows or by columns): the reference below decides there.
+        # (The VLC's bounds are quotients and roots of magnitudes.)
+        per_joint = np.minimum(vel, acc)
+        low = per_joint[:, 0].copy()
+        vel_min, acc_min = vel[:, 0].copy(), acc[:, 0].copy()
+        joint = np.zeros(low.size, dtype=np.intp)
+        for c in range(1, per_joint.shape[1]):
+            column = per_joint[:, c]
+            joint[column < low] = c
+            np.minimum(low, column, out=low)
+            np.minimum(vel_min, vel[:, c], out=vel_min)
+            np.minimum(acc_min, acc[:, c], out=acc_min)
+        if not (np.isnan(low).any() or np.signbit(vel).any() or np.signbit(acc).any()):
+            # The bound gathered at that joint, as below (the same entry).
+            return per_joint[np.arange(joint.size), joint], vel_min, acc_min, joint
     per_joint = np.minimum(vel, acc)
     joint = np.argmin(per_joint, axis=1)
     bound = per_joint[np.arange(per_joint.shape[0]), joint]
     return bound, vel.min(axis=1), acc.min(axis=1), joint
+
+
+#: False: :func:`_binding_bound` reduces along the rows (the tests' reference).
+_COLUMNWISE_BOUND = True
 
 
 def trial_vlc(s: np.ndarray, v_trial: np.ndarray, q_trial: np.ndarray, ts: float,
