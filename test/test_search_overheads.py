@@ -209,8 +209,8 @@ def test_the_planners_options_are_formed_once_per_options_object(monkeypatch):
     for options in (load_options(), AsymmetricOptions(refinements=2, seed=3)):
         search, probe = toas._planner_options(options)
         assert search == dataclasses.replace(options, report_seed_duration=False)
-        assert probe == dataclasses.replace(search, refinements=min(toas.PROBE_REFINEMENTS,
-                                                                   options.refinements))
+        refinements = min(toas.PROBE_REFINEMENTS, options.refinements)
+        assert probe == dataclasses.replace(search, refinements=refinements)
         assert toas._planner_options(options)[0] is search  # kept
         # Equal options in another object: equal results (a new entry).
         again = dataclasses.replace(options)

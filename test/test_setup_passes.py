@@ -230,7 +230,7 @@ def test_compiled_braking_blocks_fit_as_the_rows_fit_of_their_numpy_samples(
         rows = int(rng.integers(1, 16))
         v1 = float(rng.choice([0.0, rng.uniform(0.0, 0.1)]))
         v0 = v1 + rng.uniform(0.0, 0.5, rows) * rng.choice([0.0, 1e-9, 1.0], rows,
-                                                               p=[0.1, 0.1, 0.8])
+                                                           p=[0.1, 0.1, 0.8])
         a = rng.uniform(0.05, 3.0, rows)
         j = rng.uniform(1.0, 60.0, rows)
         s_end = float(rng.uniform(0.0, jp.s_nodes[-1] + 0.01))

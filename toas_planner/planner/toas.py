@@ -27,7 +27,7 @@ profile. :class:`SegmentChoice` counts how often each won.
 
 import dataclasses
 import time
-from typing import Any, Callable, Optional
+from typing import Any, Callable, Optional, cast
 
 import numpy as np
 
@@ -226,7 +226,9 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
             hit = limit_keys.get(where)
             if hit is None:
                 s0 = float(boundaries_s[where[0]])
-                hit = limit_keys[where] = (s0, _limit_key(v_lim_fn, s0, where[1])
+                # (tabulated: v_lim_fn is an InterpolatedSpeedLimit.)
+                hit = limit_keys[where] = (s0, _limit_key(cast(InterpolatedSpeedLimit, v_lim_fn),
+                                                          s0, where[1])
                                            if tabulated
                                            else v_here_of(*where).tobytes())
             return hit
