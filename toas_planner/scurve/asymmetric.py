@@ -61,8 +61,10 @@ _MAX_VERIFY_SAMPLES = 200_000
 _COMPILED_MODULE: Any = None
 
 #: Bisect the seed grids of constrained Type 2.1 segments (whose fit is not
-#: compiled: ``_Evaluator._fixed`` is None) in ``compiled.seed_grid_type21_loop``;
-#: tests set it False for the Python bisection (the reference).
+#: compiled: ``_Evaluator._fixed`` is None) in ``compiled.seed_grid_type21_loop``,
+#: and form every Type 2.1 family's speed range in ``compiled.end_speed_loop``
+#: (:func:`_type21_end_speeds`); tests set it False for the Python bisection
+#: and scipy's ranges (the references).
 _COMPILED_TYPE21_GRID = True
 
 
@@ -740,8 +742,11 @@ def _type21_end_speeds(problem: SegmentProblem, a_acc: np.ndarray,
     capped by ``min(v_end, v_max)``, as ``speed_range`` asks it (the same
     operations and ``brentq`` steps). Returns ``(top, state)`` as
     :func:`_peak_speeds` does (state 1, or -1 where scipy must decide);
-    None where :func:`_type21_grid_arguments` would be (the search's
-    numpy references) or ``_COMPILED_TYPE21_GRID`` is off.
+    None where ``_COMPILED_TYPE21_GRID`` is off, numba is missing or a
+    numpy reference is asked for (``_NUMPY_ONLY`` of ``time_optimal`` or
+    ``candidates``). Constrained or not, the speed limit tabulated or not:
+    the ranges depend on the segment's length and start speed, its end
+    speed's cap and the block limits alone.
     """
     if (not _COMPILED_TYPE21_GRID or not tables.HAVE_NUMBA or time_optimal._NUMPY_ONLY
             or candidates_module._NUMPY_ONLY):
