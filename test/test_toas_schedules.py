@@ -104,6 +104,25 @@ def test_only_boundaries_the_limit_binds_at_survive_the_envelope_drop(seed):
             assert x in out
 
 
+def test_boundaries_to_keep_survive_the_envelope_drop_where_the_limit_does_not_bind():
+    # The critical boundaries (the VLC's minima) are kept whatever the
+    # envelope: interior ones among the candidates, some of them where the
+    # limit does not bind (the drop would move or remove those otherwise).
+    unbound = 0
+    for seed in range(30):
+        rng = np.random.default_rng([20261216, seed])
+        s, v = _smooth_limit(rng, 600)
+        a_max, j_max = rng.uniform(0.05, 1.0), rng.uniform(0.5, 10.0)
+        candidates = np.concatenate([[0.0], np.sort(rng.choice(s[1:-1], 12, replace=False)),
+                                     [s[-1]]])
+        keep = np.concatenate([[0.0], candidates[1:-1][::3], [s[-1]]])
+        out = _drop_envelope_bound(candidates, keep, s, v, 0.0, 0.0, a_max, j_max)
+        assert set(keep) <= set(out)
+        alone = _drop_envelope_bound(candidates, keep[[0, -1]], s, v, 0.0, 0.0, a_max, j_max)
+        unbound += len(set(keep) - set(alone))
+    assert unbound > 0, "some kept boundaries must be ones the drop moves when not kept"
+
+
 def test_the_mix_takes_the_faster_schedule_between_every_two_minima():
     critical = np.array([0.0, 1.0, 2.0, 3.0])
     split_b = np.array([0.0, 0.5, 1.0, 1.3, 1.6, 2.0, 2.5, 3.0])
