@@ -161,14 +161,19 @@ def test_the_scans_kept_bounds_are_those_of_the_bounds_asked():
     m = 12
     v = rng.uniform(0.0, 1.5, m + 1)
     lengths = rng.uniform(1e-3, 0.4, m)
-    a_acc, a_dec = np.full(m, 2.0), np.full(m, 1.5)
-    for trial in range(6):
-        for bounds in ((a_acc, a_dec, 20.0), (a_acc.copy(), np.broadcast_to(a_dec, (m,)),
-                                              np.full(m, 20.0))):
+    a_acc, a_dec, j = np.full(m, 2.0), np.full(m, 1.5), np.full(m, 20.0)
+    answers = set()
+    for trial in range(12):
+        for bounds in ((a_acc, a_dec, j), (a_acc.copy(), np.broadcast_to(a_dec, (m,)),
+                                           j.copy())):
             fast = boundary_scan.scan_boundary_speeds(v, lengths, *bounds).v
             ref = boundary_scan.scan_boundary_speeds(v, lengths, *bounds, compiled=False).v
             assert fast.tobytes() == ref.tobytes()
-        a_acc[trial] *= 0.5  # a repair lowers one segment's bound
+        answers.add(fast.tobytes())
+        # A repair lowers one segment's bound; each of the three in turn (the
+        # others the same), so a key missing one of them serves stale arrays.
+        (a_acc, a_dec, j)[trial % 3][trial // 3] *= (0.5, 0.2, 0.1)[trial % 3]
+    assert len(answers) > 6, "the changed bounds must change the scans"
     assert np.shares_memory(boundary_scan._per_segment(a_acc, m), a_acc)
     assert boundary_scan._per_segment(2.0, m).tolist() == [2.0] * m
 
