@@ -162,3 +162,32 @@ def test_toas_on_a_suite_path_with_backed_off_boundaries_is_verified_and_faster(
     # plan() verified every 5 ms sample (finite differences and analytic rates).
     assert raised.diagnostics.verification is not None and raised.diagnostics.verification.ok
     assert raised.trajectory.duration < unraised.trajectory.duration - 0.1
+
+
+@pytest.mark.parametrize("a_acc,a_dec", [(0.5, 0.2), (0.2, 0.5), (0.5, 0.5)])
+def test_the_raise_passes_shared_reach_is_that_of_each_question(a_acc, a_dec, monkeypatch):
+    # The passes keep max_reachable_speed by (speed, length, bound): a
+    # segment asked as the right one of a pair (its end speed, its
+    # deceleration bound) and as the left one of the next (its start speed,
+    # its acceleration bound) with equal speeds and lengths asks two
+    # questions. Equal lengths and interior speeds make every such pair; the
+    # raised schedule is the one each question answered afresh gives.
+    from toas_planner.planner import boundary_raise
+
+    m = 5
+    b = np.linspace(0.0, 0.3, m + 1)
+    low = np.concatenate([[0.0], np.full(m - 1, 0.05), [0.0]])
+    request = np.concatenate([[0.0], np.full(m - 1, 0.4), [0.0]])
+    plan_segment, _ = _oracle(np.full(m, np.inf), np.full(m, np.inf))
+    before = chain_segments(b, low, plan_segment, a_acc, a_dec, J_MAX)
+    assert before.ok
+    shared = raise_boundary_speeds(before, request, plan_segment, J_MAX)
+    one_pass = boundary_raise._raise_pass
+
+    def fresh(segs, request, plan_segment, j_max, exact_handover=True, reach=None):
+        return one_pass(segs, request, plan_segment, j_max, exact_handover, None)
+    monkeypatch.setattr(boundary_raise, "_raise_pass", fresh)
+    alone = raise_boundary_speeds(before, request, plan_segment, J_MAX)
+    speeds = [[(s.v_start, s.v_end, s.duration) for s in x.segments] for x in (shared, alone)]
+    assert speeds[0] == speeds[1]
+    assert shared.duration < before.duration
