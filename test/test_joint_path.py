@@ -399,6 +399,39 @@ def test_refinement_errors_are_pinocchios_above_the_threshold(robot):
         np.testing.assert_allclose(mine, ref, rtol=0, atol=1e-12)
 
 
+@pytest.mark.parametrize("refine_tol", [5e-17, 3e-12, 1e-6])
+def test_a_tiny_refinement_tolerance_leaves_the_decisions_to_pinocchio(
+        robot, monkeypatch, refine_tol):
+    # The compiled errors are within 1e-12 of Pinocchio's: below a few 1e-12
+    # the refinement's threshold leaves no row to them that the tolerance
+    # could tell apart (an absurd tolerance, but a caller's to ask).
+    from toas_planner.kinematics import joint_path as jp_module
+
+    asked = []
+    original = jp_module._MidpointErrors.errors
+
+    def recorded(self, robot_, data, joint_path, mid, R, exact_above):
+        asked.append(exact_above)
+        return original(self, robot_, data, joint_path, mid, R, exact_above)
+    monkeypatch.setattr(jp_module._MidpointErrors, "errors", recorded)
+    path = ArcLengthPath(load_curve("diamond"))
+    JointPath.from_path(robot, path, spacing=1e-3, refine_tol=refine_tol, min_spacing=1e-5)
+    assert asked and all(a == min(0.5 * refine_tol, refine_tol - jp_module._EXACT_GAP)
+                         for a in asked)
+    assert all(refine_tol - a >= jp_module._EXACT_GAP for a in asked)
+    if refine_tol < 2.0 * jp_module._EXACT_GAP:
+        assert all(a < 0.5 * refine_tol for a in asked)
+    # Where the threshold is below every error (here: negative), every row is Pinocchio's.
+    rng = np.random.default_rng(9)
+    data = robot.make_data()
+    q = rng.uniform(-2.0, 2.0, (50, 9))
+    target = rng.uniform(-0.5, 0.5, (50, 3))
+    R = default_tool_rotation()
+    mine = jp_module._refinement_errors(robot, data, q, target, R, -1e-12)
+    ref = jp_module.task_errors(robot, data, q, target, R)
+    assert all(np.array_equal(a.view(np.int64), b.view(np.int64)) for a, b in zip(mine, ref))
+
+
 def test_task_errors_are_per_sample(robot):
     path = ArcLengthPath(load_curve("diamond"))
     result = JointPath.from_path(robot, path, spacing=1e-3)

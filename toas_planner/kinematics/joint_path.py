@@ -85,6 +85,12 @@ def task_errors(robot: "RobotModel", data: "RobotData", q: ArrayLike, positions:
 #: Tests set this to False to find the midpoint errors by Pinocchio alone (the reference).
 _COMPILED_TASK_ERRORS = True
 
+#: Least gap (m or rad) between the refinement tolerance and the errors the
+#: compiled kinematics may decide (:func:`_refinement_errors`): twice their
+#: 1e-12 agreement with Pinocchio's (a row below the tolerance by this much
+#: by the one is below it by the other).
+_EXACT_GAP = 2e-12
+
 
 def _refinement_errors(robot: "RobotModel", data: "RobotData", q: np.ndarray,
                        positions: np.ndarray, R_target: np.ndarray,
@@ -98,11 +104,12 @@ def _refinement_errors(robot: "RobotModel", data: "RobotData", q: np.ndarray,
     the errors of all configurations in one call, within 1e-12 of
     Pinocchio's (tested), and the few rows where either is above
     ``exact_above`` are found again by :func:`task_errors`, bit for bit.
-    With ``exact_above`` half the refinement tolerance, every error that is
-    compared with the tolerance and found above it is Pinocchio's, and one
-    found below it is below half of it by the compiled kinematics, so more
-    than 1e-12 below the tolerance by Pinocchio's: the intervals refined
-    are those that :func:`task_errors` would refine.
+    With ``exact_above`` half the refinement tolerance (at most the
+    tolerance less :data:`_EXACT_GAP`), every error that is compared with
+    the tolerance and found above it is Pinocchio's, and one found below it
+    is below ``exact_above`` by the compiled kinematics, so more than 1e-12
+    below the tolerance by Pinocchio's: the intervals refined are those
+    that :func:`task_errors` would refine.
 
     Parameters
     ----------
@@ -293,8 +300,10 @@ class JointPath:
                 return JointPathResult(clik.status, None, clik, clik.message)
             joint_path = cls.from_clik(clik)
             mid = 0.5 * (s[:-1] + s[1:])
+            # Below 2 * _EXACT_GAP the half tolerance would leave less than the
+            # compiled errors' 1e-12 to Pinocchio's: every row is Pinocchio's.
             pos_err, rot_err = previous.errors(robot, data, joint_path, mid, R,
-                                               0.5 * refine_tol)
+                                               min(0.5 * refine_tol, refine_tol - _EXACT_GAP))
             bad = np.flatnonzero((pos_err > refine_tol) | (rot_err > refine_tol))
             if bad.size == 0:
                 return JointPathResult(ClikStatus.SUCCESS, joint_path, clik,
