@@ -15,3 +15,33 @@ def sine_joint_path(length: float, nodes: int) -> JointPath:
     amp = np.array([0.5, 0.2, 0.1])
     return JointPath(s, amp * np.sin(k * s[:, None]), amp * k * np.cos(k * s[:, None]),
                      -amp * k * k * np.sin(k * s[:, None]))
+
+
+def random_segment_limits(rng: np.random.Generator, jp: JointPath, s: np.ndarray) -> tuple:
+    """Draw a segment of ``jp`` under a random joint-rate constraint and speed limit.
+
+    The seeded segment tests' draws, in their order: joint limits scaled
+    0.3-3x, a speed limit on ``s`` (m) of three sine bumps over a floor
+    (dips to near zero), block limits, a length of 3 mm to 0.3 m and its
+    start ``s0``. Returns ``(con, v_lim, a_acc, a_dec, j_max, length, s0,
+    ends, v_max)``: ``ends`` the limit at the segment's two ends (m/s),
+    ``v_max`` a speed cap drawn after them.
+    """
+    from toas_planner.planner.joint_constraint import JointRateConstraint
+    from toas_planner.scurve import tables
+
+    scale = rng.uniform(0.3, 3.0, 3)
+    con = JointRateConstraint(jp, np.array([1.0, 2.0, 0.5]) * scale,
+                              np.array([2.0, 1.0, 4.0]) * scale[::-1])
+    bumps = sum(rng.uniform(0.02, 0.2) * np.sin(rng.uniform(2.0, 30.0) * s
+                                                + rng.uniform(0.0, 6.3))
+                for _ in range(3))
+    floor = rng.choice([0.002, 0.02, 0.1])
+    v_lim = tables.InterpolatedSpeedLimit(s, np.maximum(0.25 + bumps, floor))
+    a_acc, a_dec = (float(x) for x in rng.uniform(0.3, 4.0, 2))
+    j_max = float(10.0 ** rng.uniform(0.5, 2.0))
+    length = float(10.0 ** rng.uniform(-2.5, -0.5))
+    s0 = float(rng.uniform(0.0, jp.length - length))
+    ends = v_lim(np.array([s0, s0 + length]))
+    v_max = float(rng.uniform(0.2, 0.6))
+    return con, v_lim, a_acc, a_dec, j_max, length, s0, ends, v_max

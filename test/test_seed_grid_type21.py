@@ -5,13 +5,12 @@ import collections
 import numpy as np
 import pytest
 
-from toas_planner.planner.joint_constraint import JointRateConstraint
 from toas_planner.scurve import SegmentLimits, asymmetric, compiled, tables, time_optimal
 from toas_planner.scurve.candidates import SegmentProblem, fit_candidates
 from toas_planner.scurve.options import AsymmetricOptions
 from toas_planner.scurve.profile_type import ProfileType
 
-from sine_joint_path import sine_joint_path
+from sine_joint_path import random_segment_limits, sine_joint_path
 from test_seed_population_compiled import _evaluator_pair
 
 pytestmark = pytest.mark.skipif(not tables.HAVE_NUMBA, reason="numba is not installed")
@@ -28,20 +27,8 @@ def _problems(seed, count, rate=True):
     s = np.linspace(0.0, jp.length, 1601)
     out = []
     for _ in range(count):
-        scale = rng.uniform(0.3, 3.0, 3)
-        con = JointRateConstraint(jp, np.array([1.0, 2.0, 0.5]) * scale,
-                                  np.array([2.0, 1.0, 4.0]) * scale[::-1])
-        bumps = sum(rng.uniform(0.02, 0.2) * np.sin(rng.uniform(2.0, 30.0) * s
-                                                    + rng.uniform(0.0, 6.3))
-                    for _ in range(3))
-        floor = rng.choice([0.002, 0.02, 0.1])
-        v_lim = tables.InterpolatedSpeedLimit(s, np.maximum(0.25 + bumps, floor))
-        a_acc, a_dec = (float(x) for x in rng.uniform(0.3, 4.0, 2))
-        j_max = float(10.0 ** rng.uniform(0.5, 2.0))
-        length = float(10.0 ** rng.uniform(-2.5, -0.5))
-        s0 = float(rng.uniform(0.0, jp.length - length))
-        ends = v_lim(np.array([s0, s0 + length]))
-        v_max = float(rng.uniform(0.2, 0.6))
+        con, v_lim, a_acc, a_dec, j_max, length, s0, ends, v_max = \
+            random_segment_limits(rng, jp, s)
         v_start = float(rng.choice([0.0, 0.0, rng.uniform(0.05, 0.6) * ends[0]]))
         v_end = float(min(v_max, rng.uniform(1.0, 3.0) * max(ends[1], v_start + 0.01)))
         lim = SegmentLimits(v_max, a_acc, a_dec, j_max, v_lim.shifted(s0),

@@ -353,6 +353,16 @@ def _compiled_fit_arguments(problem: SegmentProblem) -> tuple | None:
     if (problem.profile_type is not ProfileType.TYPE_1 or not problem.limits.constrained
             or not tables.HAVE_NUMBA or candidates_module._NUMPY_ONLY):
         return None
+    return _tabulated_arguments(problem)
+
+
+def _tabulated_arguments(problem: SegmentProblem) -> tuple | None:
+    """Return ``(zero, length, v_start, v_end, bounds, speed, rate)`` of a constrained segment.
+
+    What the compiled fit and check loops take of ``problem``; None where
+    its limits have no tabulated form
+    (:func:`~toas_planner.scurve.candidates.tabulated_limits`).
+    """
     args = tabulated_limits(problem)
     if args is None:
         return None
@@ -1064,12 +1074,7 @@ def _type21_grid_arguments(problem: SegmentProblem) -> tuple | None:
             or not tables.HAVE_NUMBA or candidates_module._NUMPY_ONLY
             or time_optimal._NUMPY_ONLY):
         return None
-    args = tabulated_limits(problem)
-    if args is None:
-        return None
-    speed, rate = args
-    return (_zero_columns(problem), float(problem.length), float(problem.v_start),
-            float(problem.v_end), bound_values(problem), speed, rate)
+    return _tabulated_arguments(problem)
 
 
 @functools.lru_cache(maxsize=8)

@@ -1141,22 +1141,31 @@ def family_type1_loop(length: float, vs: float, ve: float, p: np.ndarray, j_acc:
     ``p`` (M,) peak speeds (m/s) and the block limits (M,) of each row.
     """
     for m in range(p.shape[0]):
-        vp = p[m]
-        aa, ad, ja, jd = a_acc[m], a_dec[m], j_acc[m], j_dec[m]
-        t1, t2 = _fastest_phases(vp - vs, aa, ja)
-        t5, t6 = _fastest_phases(vp - ve, ad, jd)
-        # transitions.block_distance of each block (_block_distance: the same operations).
-        gap = length - (_block_distance(vs, vp, aa, ja) + _block_distance(vp, ve, ad, jd))
-        out[m, 0] = t1
-        out[m, 1] = t2
-        out[m, 2] = t1
-        # numpy.maximum(gap, 0) / v_peak (NaN propagates), NaN where the blocks overrun L.
-        out[m, 3] = (gap if gap >= 0.0 or np.isnan(gap) else 0.0) / vp
-        if gap < -1e-12 * length:
-            out[m, 3] = np.nan
-        out[m, 4] = t5
-        out[m, 5] = t6
-        out[m, 6] = t5
+        _family_row(length, vs, ve, p[m], a_acc[m], a_dec[m], j_acc[m], j_dec[m], out, m)
+
+
+@_jit
+def _family_row(length: float, vs: float, ve: float, vp: float, aa: float, ad: float,
+                ja: float, jd: float, out: np.ndarray, m: int) -> None:
+    """Row ``m`` of :func:`family_type1_loop` (Type 2.1's with ``ve = vp``) into ``out``.
+
+    Peak speed ``vp`` and end speed ``ve`` (m/s), the blocks' accelerations
+    ``aa``, ``ad`` (m/s^2) and jerks ``ja``, ``jd`` (m/s^3).
+    """
+    t1, t2 = _fastest_phases(vp - vs, aa, ja)
+    t5, t6 = _fastest_phases(vp - ve, ad, jd)
+    # transitions.block_distance of each block (_block_distance: the same operations).
+    gap = length - (_block_distance(vs, vp, aa, ja) + _block_distance(vp, ve, ad, jd))
+    out[m, 0] = t1
+    out[m, 1] = t2
+    out[m, 2] = t1
+    # numpy.maximum(gap, 0) / v_peak (NaN propagates), NaN where the blocks overrun L.
+    out[m, 3] = (gap if gap >= 0.0 or np.isnan(gap) else 0.0) / vp
+    if gap < -1e-12 * length:
+        out[m, 3] = np.nan
+    out[m, 4] = t5
+    out[m, 5] = t6
+    out[m, 6] = t5
 
 
 @_jit
@@ -2378,21 +2387,7 @@ def family_type21_loop(length: float, vs: float, p: np.ndarray, j_acc: np.ndarra
     limits (M,) of each row.
     """
     for m in range(p.shape[0]):
-        vp = p[m]
-        aa, ad, ja, jd = a_acc[m], a_dec[m], j_acc[m], j_dec[m]
-        t1, t2 = _fastest_phases(vp - vs, aa, ja)
-        t5, t6 = _fastest_phases(vp - vp, ad, jd)
-        gap = length - (_block_distance(vs, vp, aa, ja) + _block_distance(vp, vp, ad, jd))
-        out[m, 0] = t1
-        out[m, 1] = t2
-        out[m, 2] = t1
-        # numpy.maximum(gap, 0) / v_peak (NaN propagates), NaN where the block overruns L.
-        out[m, 3] = (gap if gap >= 0.0 or np.isnan(gap) else 0.0) / vp
-        if gap < -1e-12 * length:
-            out[m, 3] = np.nan
-        out[m, 4] = t5
-        out[m, 5] = t6
-        out[m, 6] = t5
+        _family_row(length, vs, p[m], p[m], a_acc[m], a_dec[m], j_acc[m], j_dec[m], out, m)
 
 
 @_jit
