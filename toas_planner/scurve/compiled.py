@@ -1711,6 +1711,43 @@ def _row_cost(T: np.ndarray, i: int, weights: np.ndarray) -> float:
 
 
 @_jit
+def _close_round(status: np.ndarray, T: np.ndarray, P: np.ndarray, active: np.ndarray,
+                 n_active: int, g: int, best: np.ndarray, have: np.ndarray, lo: np.ndarray,
+                 hi: np.ndarray, upper: np.ndarray) -> int:
+    """Take one round of a seed grid bisection: each open pair's seed and next bracket.
+
+    The pairs ``active[:n_active]``, ``g`` members each (rows ``r g`` to
+    ``r g + g - 1`` of ``T`` (N, 7), their speed parameters ``P`` (N,),
+    their check ``status`` (N,)): a pair's largest feasible member is its
+    seed (``best[row]``, ``have[row]``) and brackets the next round with the
+    member above it (``lo[row]``, ``hi[row]``; ``upper[row]`` that
+    member's row of ``T``); a pair without one closes. Returns how many
+    pairs stay open, first in ``active``, in order.
+    """
+    still = 0
+    for r in range(n_active):
+        row = active[r]
+        top = -1
+        for k in range(g - 1, -1, -1):
+            if status[r * g + k] == 1:
+                top = k
+                break
+        if top >= 0:
+            for j in range(7):
+                best[row, j] = T[r * g + top, j]
+            have[row] = True
+            lo[row] = P[r * g + top]
+            hi[row] = P[r * g + min(top + 1, g - 1)]
+            upper[row] = r * g + min(top + 1, g - 1)
+        else:
+            hi[row] = lo[row]
+        if hi[row] > lo[row]:
+            active[still] = row
+            still += 1
+    return still
+
+
+@_jit
 def _bounded_seed_grid(lo: np.ndarray, hi: np.ndarray, frac: np.ndarray, rounds: int,
                        skewed: bool, shapes: np.ndarray, prune: bool, bound: float,
                        weights: np.ndarray, zero: np.ndarray, length: float, vs: float, ve: float,
@@ -1749,7 +1786,7 @@ def _bounded_seed_grid(lo: np.ndarray, hi: np.ndarray, frac: np.ndarray, rounds:
     n_active = n_rows
     evaluations = 0
     pruned = 0
-    above = np.empty(n_rows)
+    upper = np.empty(n_rows, dtype=np.intp)
     best_cost = np.empty(2)  # the bound and the rows it skipped
     best_cost[0] = bound
     best_cost[1] = 0.0
@@ -1794,35 +1831,16 @@ def _bounded_seed_grid(lo: np.ndarray, hi: np.ndarray, frac: np.ndarray, rounds:
         evaluations += size
         if undecided:
             return 1, evaluations, pruned
-        still = 0
-        for r in range(n_active):
-            row = active[r]
-            top = -1
-            for k in range(g - 1, -1, -1):
-                if status[r * g + k] == 1:
-                    top = k
-                    break
-            if top >= 0:
-                for j in range(7):
-                    best[row, j] = T[r * g + top, j]
-                have[row] = True
-                lo[row] = P[r * g + top]
-                hi[row] = P[r * g + min(top + 1, g - 1)]
-                if prune:
-                    above[row] = _row_cost(T, r * g + min(top + 1, g - 1), weights)
-            else:
-                hi[row] = lo[row]
-            if hi[row] > lo[row]:
-                active[still] = row
-                still += 1
+        still = _close_round(status, T, P, active, n_active, g, best, have, lo, hi, upper)
         if prune and round_ + 1 < rounds:
             # The bound: pairs whose bracket cannot hold a seed as fast as
-            # the best one close (NaN sums never do).
+            # the best one close (NaN sums never do). Each pair still open
+            # has a seed and its bracket's top member (row upper[row]).
             kept = 0
             bound = best_cost[0]
             for q in range(still):
                 row = active[q]
-                if above[row] > bound + PRUNE_MARGIN * abs(bound):
+                if _row_cost(T, upper[row], weights) > bound + PRUNE_MARGIN * abs(bound):
                     pruned += 1
                 else:
                     active[kept] = row
@@ -2472,6 +2490,7 @@ def seed_grid_type21_loop(lo: np.ndarray, hi: np.ndarray, frac: np.ndarray, roun
     g = frac.shape[0]
     active = np.arange(n_rows)
     n_active = n_rows
+    upper = np.empty(n_rows, dtype=np.intp)  # (unused here: no bound)
     evaluations = 0
     for _ in range(rounds):
         size = n_active * g
@@ -2507,26 +2526,7 @@ def seed_grid_type21_loop(lo: np.ndarray, hi: np.ndarray, frac: np.ndarray, roun
         evaluations += size
         if undecided:
             return 1, evaluations
-        still = 0
-        for r in range(n_active):
-            row = active[r]
-            top = -1
-            for k in range(g - 1, -1, -1):
-                if status[r * g + k] == 1:
-                    top = k
-                    break
-            if top >= 0:
-                for j in range(7):
-                    best[row, j] = T[r * g + top, j]
-                have[row] = True
-                lo[row] = P[r * g + top]
-                hi[row] = P[r * g + min(top + 1, g - 1)]
-            else:
-                hi[row] = lo[row]
-            if hi[row] > lo[row]:
-                active[still] = row
-                still += 1
-        n_active = still
+        n_active = _close_round(status, T, P, active, n_active, g, best, have, lo, hi, upper)
         if n_active == 0:
             break
     return 0, evaluations
