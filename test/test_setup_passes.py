@@ -194,6 +194,14 @@ def test_compiled_rows_fit_equals_the_joint_ratios(joint_path_and_limits, seed):
         fit(s, sd, sdd, 0.98)
 
 
+def _approach_arguments(rng, jp, ratio):
+    """A random end approach on ``jp``: ``approach_speed``'s arguments (end at s_end, m)."""
+    s_end = float(rng.uniform(0.05, jp.s_nodes[-1]))
+    return (s_end, float(rng.choice([0.0, rng.uniform(0.0, 0.05)])),
+            float(rng.uniform(0.005, 0.05)), float(rng.uniform(0.3, 3.0)),
+            float(rng.uniform(2.0, 60.0)), ratio, 0.98)
+
+
 def test_approach_speed_with_the_compiled_rows_fit_is_the_same(joint_path_and_limits):
     from toas_planner.planner.boundary_scan import approach_speed
 
@@ -205,10 +213,7 @@ def test_approach_speed_with_the_compiled_rows_fit_is_the_same(joint_path_and_li
     rng = np.random.default_rng(8)
     raised = 0
     for _ in range(40):
-        s_end = float(rng.uniform(0.05, jp.s_nodes[-1]))
-        args = (s_end, float(rng.choice([0.0, rng.uniform(0.0, 0.05)])),
-                float(rng.uniform(0.005, 0.05)), float(rng.uniform(0.3, 3.0)),
-                float(rng.uniform(2.0, 60.0)), ratio, 0.98)
+        args = _approach_arguments(rng, jp, ratio)
         got = approach_speed(*args, rows_fit=fit)
         assert got == approach_speed(*args)
         raised += got > args[1]
@@ -265,10 +270,7 @@ def test_approach_speed_with_the_compiled_blocks_is_the_same(joint_path_and_limi
     rng = np.random.default_rng(9)
     raised = 0
     for _ in range(40):
-        s_end = float(rng.uniform(0.05, jp.s_nodes[-1]))
-        args = (s_end, float(rng.choice([0.0, rng.uniform(0.0, 0.05)])),
-                float(rng.uniform(0.005, 0.05)), float(rng.uniform(0.3, 3.0)),
-                float(rng.uniform(2.0, 60.0)), ratio, 0.98)
+        args = _approach_arguments(rng, jp, ratio)
         got = approach_speed(*args, rows_fit=fit, blocks_fit=blocks)
         assert got == approach_speed(*args) == approach_speed(*args, rows_fit=fit)
         raised += got > args[1]
