@@ -1169,18 +1169,6 @@ def _family_row(length: float, vs: float, ve: float, vp: float, aa: float, ad: f
 
 
 @_jit
-def _skewed_phases(dv: float, a_max: float, j_outer: float,
-                   j_inner: float) -> Tuple[float, float, float]:
-    """``time_optimal._skewed_phases`` of one block (same operations)."""
-    dv = max(dv, 0.0) if dv == dv else dv
-    k = 0.5 * (1.0 / j_outer + 1.0 / j_inner)
-    a = min(a_max, np.sqrt(dv / k)) if dv == dv else dv
-    t_const = (dv - a_max * a_max * k) / a_max if a >= a_max else 0.0
-    t_const = max(t_const, 0.0) if t_const == t_const else t_const
-    return a / j_outer, t_const, a / j_inner
-
-
-@_jit
 def _ramp_moment(t1: float, t2: float, t3: float) -> float:
     """Return the distance moment of a jerk-limited ramp with phases t1, t2, t3 (s^2).
 
@@ -1192,24 +1180,6 @@ def _ramp_moment(t1: float, t2: float, t3: float) -> float:
         + t3 * t3 / 3.0
 
 
-@_jit
-def _skewed_distance(vs: float, v_peak: float, v_end: float, j1: float, j3: float,
-                     a_acc: float, j5: float, j7: float, a_dec: float) -> float:
-    """Return the block distance of ``time_optimal._skewed_durations`` (same operations)."""
-    t1, t2, t3 = _skewed_phases(v_peak - vs, a_acc, j1, j3)
-    t7, t6, t5 = _skewed_phases(v_peak - v_end, a_dec, j7, j5)
-    a_big = t1 + 2.0 * t2 + t3
-    c_big = t5 + 2.0 * t6 + t7
-    p_acc = _ramp_moment(t1, t2, t3)
-    p_dec = _ramp_moment(t5, t6, t7)
-    t_dec = t5 + t6 + t7
-    a_t = a_big if a_big > 0.0 else np.inf
-    c_t = c_big if c_big > 0.0 else np.inf
-    a = 2.0 * (v_peak - vs) / a_t
-    d = 2.0 * (v_peak - v_end) / c_t
-    return vs * (t1 + t2 + t3) + a * p_acc + v_peak * t_dec - d * p_dec
-
-
 #: Columns of :func:`_skewed_columns` (families or members formed side by side
 #: by :func:`family_skewed_type1_loop` and :func:`skewed_top_loop`).
 SKEWED_BLOCK = 16
@@ -1218,19 +1188,19 @@ SKEWED_BLOCK = 16
 @_jit
 def _skewed_columns(vs: float, v_peak: np.ndarray, v_end: np.ndarray, shapes: np.ndarray,
                     t: np.ndarray, distance: np.ndarray) -> None:
-    """:func:`_skewed_phases` of both blocks and :func:`_skewed_distance`, column by column.
+    """``time_optimal._skewed_phases`` of both blocks and their distance, column by column.
 
     Column ``q``: peak and end speed ``v_peak[q]``, ``v_end[q]`` (m/s), block
     limits ``shapes[:, q]`` (J1, J3, a_acc, J5, J7, a_dec); out: the phase
     durations ``t[:, q]`` (7, s; row 3, the cruise, is left as it is) and
-    the blocks' distance ``distance[q]`` (m). The operations of the two
-    functions in their order, written out with their conditionals as
-    selects: the columns are independent, and a loop body without calls or
-    branches is one LLVM vectorises (the divisions and square roots, most
-    of the work, several columns per instruction; one family after
-    another, the skewed families' bisection was a third of the diamond's
-    seed searches). The same bits as the scalar functions; the tests
-    compare with the numpy families and bisection.
+    the blocks' distance ``distance[q]`` (m), as ``time_optimal._skewed_durations``
+    forms it. The numpy references' operations in their order, written out
+    with their conditionals as selects: the columns are independent, and a
+    loop body without calls or branches is one LLVM vectorises (the
+    divisions and square roots, most of the work, several columns per
+    instruction; one family after another, the skewed families' bisection
+    was a third of the diamond's seed searches). The same bits as the numpy
+    references; the tests compare with their families and bisection.
     """
     for q in range(v_peak.shape[0]):
         vp = v_peak[q]
@@ -1256,7 +1226,7 @@ def _skewed_columns(vs: float, v_peak: np.ndarray, v_end: np.ndarray, shapes: np
         t_const = (dv - a_dec * a_dec * k) / a_dec if dec >= a_dec else 0.0
         t_const = max(t_const, 0.0) if t_const == t_const else t_const
         t7, t6, t5 = dec / j7, t_const, dec / j5
-        # The rest of _skewed_distance (_ramp_moment written out).
+        # The blocks' distance (_ramp_moment written out).
         a_big = t1 + 2.0 * t2 + t3
         c_big = t5 + 2.0 * t6 + t7
         p_acc = t1 * t1 / 6.0 + 0.5 * t1 * t2 + 0.5 * t2 * t2 + (0.5 * t1 + t2) * t3 \
@@ -1333,22 +1303,6 @@ def skewed_top_loop(end_is_peak: bool, vs: float, ve: float, length: float, lo: 
     or ``b``, which does not, and keep both: the same result).
     """
     n = shapes.shape[0]
-    todo = np.empty(n, dtype=np.intp)
-    n_todo = 0
-    for m in range(n):
-        j1, j3, a_acc, j5, j7, a_dec = (shapes[m, 0], shapes[m, 1], shapes[m, 2],
-                                        shapes[m, 3], shapes[m, 4], shapes[m, 5])
-        top = hi[m]
-        end = top if end_is_peak else ve
-        if _skewed_distance(vs, top, end, j1, j3, a_acc, j5, j7, a_dec) <= length:
-            out[m] = top
-            continue
-        end = lo[m] if end_is_peak else ve
-        if not _skewed_distance(vs, lo[m], end, j1, j3, a_acc, j5, j7, a_dec) <= length:
-            out[m] = np.nan
-            continue
-        todo[n_todo] = m
-        n_todo += 1
     width = SKEWED_BLOCK
     a = np.empty(width)
     b = np.empty(width)
@@ -1357,6 +1311,35 @@ def skewed_top_loop(end_is_peak: bool, vs: float, ve: float, length: float, lo: 
     end = np.full(width, ve)
     t = np.empty((7, width))
     distance = np.empty(width)
+    top_fits = np.empty(width, dtype=np.bool_)
+    # Each family's top and bottom, tested by blocks too: the top fits (the
+    # range's top is the limit), the bottom does not (no member fits), or
+    # the family is bisected.
+    todo = np.empty(n, dtype=np.intp)
+    n_todo = 0
+    for start in range(0, n, width):
+        used = min(width, n - start)
+        for bottom in range(2):
+            for q in range(width):
+                m = start + min(q, used - 1)
+                for c in range(6):
+                    block[c, q] = shapes[m, c]
+                mid[q] = lo[m] if bottom else hi[m]
+                if end_is_peak:
+                    end[q] = mid[q]
+            _skewed_columns(vs, mid, end, block, t, distance)
+            for q in range(used):
+                m = start + q
+                fits = distance[q] <= length
+                if not bottom:
+                    top_fits[q] = fits
+                elif top_fits[q]:
+                    out[m] = hi[m]
+                elif not fits:
+                    out[m] = np.nan
+                else:
+                    todo[n_todo] = m
+                    n_todo += 1
     for start in range(0, n_todo, width):
         used = min(width, n_todo - start)
         for q in range(width):
