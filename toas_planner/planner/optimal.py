@@ -12,6 +12,15 @@ same joint path ``q(s)`` under the same constraints as TOAS,
 
 found by direct transcription and IPOPT (through CasADi).
 
+The same transcription also bounds what a *family* of motions can reach:
+:func:`plan_optimal`'s ``zero_acceleration_s`` imposes ``sdd = 0`` at given
+arc lengths and ``speed_caps`` an upper bound on ``sd`` there. With ``sdd = 0``
+at a segmented method's boundaries the optimum is the fastest motion that any
+chain of profiles resting their acceleration at those boundaries can give;
+with the method's own boundary speeds as caps as well, the fastest that any
+profile shape inside those segments can give (both are tabulated by
+:mod:`toas_planner.benchmarks.shape_gap`).
+
 Transcription (s-domain, nodes ``s_0 < ... < s_N`` fixed): variables are
 the speed ``x_k = sd(s_k)`` and acceleration ``a_k = sdd(s_k)`` at the
 nodes and the time ``h_k`` spent on each interval. Inside an interval the
@@ -38,7 +47,7 @@ bound TOPP-RA also computes.
 
 import time
 from dataclasses import dataclass
-from typing import Any, Optional
+from typing import Any, Optional, Sequence
 
 import numpy as np
 
@@ -135,7 +144,8 @@ class _Transcription:
     def __init__(self, s: np.ndarray, qp: np.ndarray, qpp: np.ndarray, vel: np.ndarray,
                  acc: np.ndarray, scale: np.ndarray, a_max: float, j_max: float | None,
                  v_cap: float | None, v_start: float, v_end: float,
-                 ipopt_options: dict[str, Any]) -> None:
+                 ipopt_options: dict[str, Any], zero_acceleration: np.ndarray,
+                 cap_nodes: np.ndarray, cap_speeds: np.ndarray) -> None:
         import casadi  # only this method needs it; keep the core import light
 
         self.s = s
@@ -152,6 +162,8 @@ class _Transcription:
         self.x_guess_max = np.minimum(x_max, x_acc)
         if v_cap is not None:
             x_max = np.minimum(x_max, v_cap)
+        # Caps at given nodes (speed_caps); the guess below stays under them too.
+        x_max[cap_nodes] = np.minimum(x_max[cap_nodes], cap_speeds)
         x_max = np.minimum(x_max, 1e3)
         self.x_max = x_max
         self.x_guess_max = np.minimum(self.x_guess_max, x_max)
@@ -189,6 +201,7 @@ class _Transcription:
         ubx_a = -lbx_a
         if j_max is not None:
             lbx_a[0] = ubx_a[0] = lbx_a[-1] = ubx_a[-1] = 0.0
+        lbx_a[zero_acceleration] = ubx_a[zero_acceleration] = 0.0
         self.lbx = np.concatenate([lbx_x, lbx_a, np.full(n - 1, _MIN_H)])
         self.ubx = np.concatenate([ubx_x, ubx_a, np.full(n - 1, np.inf)])
         self.lbg = np.concatenate(lbg)
@@ -261,7 +274,9 @@ def plan_optimal(joint_path: JointPath, length: float, limits: JointLimits, a_ma
                  v_start: float = 0.0, v_end: float = 0.0, v_cap: float | None = None,
                  grid_m: float = GRID_M, jerk_limited: bool = True, max_refinements: int = 8,
                  ipopt_options: dict[str, Any] | None = None,
-                 initial_scale: float = INITIAL_LIMIT_SCALE) -> OptimalResult:
+                 initial_scale: float = INITIAL_LIMIT_SCALE, *,
+                 zero_acceleration_s: Sequence[float] = (),
+                 speed_caps: Sequence[tuple[float, float]] = ()) -> OptimalResult:
     """Time-optimal (jerk-limited) parametrisation of a joint path.
 
     Parameters
@@ -296,10 +311,23 @@ def plan_optimal(joint_path: JointPath, length: float, limits: JointLimits, a_ma
     initial_scale : float, optional
         Fraction of the joint limits asked for at every node in the first
         solve (1 for a bound: see :func:`jerk_unlimited_bound`).
+    zero_acceleration_s : sequence of float, optional
+        Arc lengths (m), each inside (0, length), where ``sdd = 0`` is
+        imposed; each becomes a node (the bound of a chain of profiles that
+        rest their acceleration there).
+    speed_caps : sequence of (float, float), optional
+        ``(s, v)`` pairs: ``sd(s) <= v`` at arc length ``s`` (m, inside
+        (0, length)), ``v`` (m/s) >= 0; each ``s`` becomes a node.
 
     Returns
     -------
     OptimalResult
+
+    Raises
+    ------
+    ValueError
+        A bad argument, named (``zero_acceleration_s[k]``, ``speed_caps[k]``
+        ...).
     """
     for name, value in (("length", length), ("a_max", a_max), ("ts", ts), ("grid_m", grid_m)):
         if not (np.isfinite(value) and value > 0):
@@ -309,12 +337,15 @@ def plan_optimal(joint_path: JointPath, length: float, limits: JointLimits, a_ma
     options = {"print_level": 0, "sb": "yes", "tol": 1e-9, "acceptable_tol": 1e-6,
                "max_iter": 3000, "mu_strategy": "adaptive"}
     options.update(ipopt_options or {})
+    zero_s, cap_s, cap_v = _node_constraints(zero_acceleration_s, speed_caps, length)
+    points = np.union1d(zero_s, cap_s)
     vel = np.asarray(limits.velocity, dtype=float)
     acc = np.asarray(limits.acceleration, dtype=float)
     n_grid = max(int(np.ceil(length / grid_m)), MIN_INTERVALS) + 1
     nodes = np.union1d(np.linspace(0.0, length, n_grid),
                        np.clip(joint_path.s_nodes, 0.0, length))
-    nodes = _merge_close(nodes, 1e-3 * length / n_grid)
+    nodes = _with_points(_merge_close(nodes, 1e-3 * length / n_grid), points,
+                         1e-3 * length / n_grid)
     if not 0.0 < initial_scale <= 1.0:
         raise ValueError(f"initial_scale must be in (0, 1], got {initial_scale!r}")
     scale = np.full(nodes.size, float(initial_scale))
@@ -327,7 +358,8 @@ def plan_optimal(joint_path: JointPath, length: float, limits: JointLimits, a_ma
         qp = np.asarray(joint_path.q(nodes, 1), dtype=float)
         qpp = np.asarray(joint_path.q(nodes, 2), dtype=float)
         nlp = _Transcription(nodes, qp, qpp, vel, acc, scale, a_max,
-                             j_max if jerk_limited else None, v_cap, v_start, v_end, options)
+                             j_max if jerk_limited else None, v_cap, v_start, v_end, options,
+                             _node_index(nodes, zero_s), _node_index(nodes, cap_s), cap_v)
         if guess is None:
             qp_peak = np.maximum(np.abs(qp).max(axis=0), 1e-12)
             a_lim = 0.25 * min(a_max, float(np.min(acc / qp_peak)))
@@ -355,9 +387,60 @@ def plan_optimal(joint_path: JointPath, length: float, limits: JointLimits, a_ma
         message = (f"optimal: {report.n_violations} violations at the {ts * 1e3:g} ms samples "
                    f"after {refinement} refinements; first: "
                    f"{report.first_violation.describe()}")
-        nodes, scale = _refine(nodes, scale, motion, joints, ts, limits)
+        refined, scale = _refine(nodes, scale, motion, joints, ts, limits)
+        nodes = _with_points(refined, points, 1e-9)
+        scale = np.interp(nodes, refined, scale)
     return OptimalResult(False, message, motion, float(np.sum(h)), nodes.size,
                          max_refinements, status, solve_time)
+
+
+def _node_constraints(zero_acceleration_s: Sequence[float],
+                      speed_caps: Sequence[tuple[float, float]], length: float
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Validate the node constraints; return (zero-acceleration s, cap s, cap v), sorted."""
+    def inside(name: str, value: Any) -> float:
+        try:
+            x = float(value)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} must be a number, got {value!r}") from None
+        if not (np.isfinite(x) and 0.0 < x < length):
+            raise ValueError(f"{name} = {value!r} m must be inside (0, length = {length!r} m)")
+        return x
+
+    zero = [inside(f"zero_acceleration_s[{k}]", v) for k, v in enumerate(zero_acceleration_s)]
+    caps: dict[float, float] = {}
+    for k, pair in enumerate(speed_caps):
+        if np.ndim(pair) != 1 or np.size(pair) != 2:
+            raise ValueError(f"speed_caps[{k}] must be an (s, v) pair, got {pair!r}")
+        s_k = inside(f"speed_caps[{k}][0]", pair[0])
+        try:
+            v_k = float(pair[1])
+        except (TypeError, ValueError):
+            raise ValueError(f"speed_caps[{k}][1] must be a number, got {pair[1]!r}") from None
+        if not (np.isfinite(v_k) and v_k >= 0.0):
+            raise ValueError(f"speed_caps[{k}][1] = {pair[1]!r} m/s must be finite and >= 0")
+        caps[s_k] = min(v_k, caps.get(s_k, np.inf))
+    cap_s = np.array(sorted(caps), dtype=float)
+    return (np.unique(np.asarray(zero, dtype=float)), cap_s,
+            np.array([caps[x] for x in cap_s], dtype=float))
+
+
+def _with_points(nodes: np.ndarray, points: np.ndarray, min_gap: float) -> np.ndarray:
+    """Return ``nodes`` with every point as a node; nodes within ``min_gap`` of one are dropped."""
+    if points.size == 0:
+        return nodes
+    near = np.zeros(nodes.size, dtype=bool)
+    for p in points:
+        near |= np.abs(nodes - p) <= min_gap
+    near[0] = near[-1] = False  # the path's ends stay (points lie inside)
+    return np.union1d(nodes[~near], points)
+
+
+def _node_index(nodes: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Return the indices of ``points`` in ``nodes`` (each is a node: :func:`_with_points`)."""
+    idx = np.searchsorted(nodes, points)
+    assert np.array_equal(nodes[idx], points), "every constrained point is a node"
+    return idx
 
 
 def _merge_close(nodes: np.ndarray, min_gap: float) -> np.ndarray:
