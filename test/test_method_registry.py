@@ -199,13 +199,16 @@ TRAJECTORY_SHAPES = {
 }
 
 
-def _numerics_differ():
-    """Why the pinned bytes cannot be compared here, or None when they can."""
+def _numerics_differ(tables=HASHES_BY_FINGERPRINT):
+    """Why the pinned bytes of ``tables`` (keyed by fingerprint) cannot be compared here, or None.
+
+    test_suite_plans_pinned passes its own table.
+    """
     here = numerics_fingerprint()
-    if here in HASHES_BY_FINGERPRINT:
+    if here in tables:
         return None
     info = numerics_platform()
-    recorded = ", ".join(sorted(HASHES_BY_FINGERPRINT))
+    recorded = ", ".join(sorted(tables))
     return (f"trajectory hashes were recorded on numerics fingerprints {recorded}; "
             f"this machine is {here} ({info['machine']}, numpy {info['versions']['numpy']}, "
             f"SIMD {' '.join(info['cpu_features']) or 'baseline'}): its kernels may differ in "
