@@ -220,6 +220,25 @@ def test_approach_speed_with_the_compiled_rows_fit_is_the_same(joint_path_and_li
     assert raised > 10
 
 
+def _braking_blocks(rng, jp):
+    """Random braking blocks on ``jp``: ``(v0, v1, a, j, s_end, limit)`` as _blocks_fit takes them.
+
+    (R,) start speeds (m/s; some equal to the end speed, some 1e-9 of a speed
+    change above it), the end speed, (R,) peak decelerations (m/s^2) and
+    jerks (m/s^3), where the blocks end (m; up to 1 cm past the path's end)
+    and the joint-ratio limit.
+    """
+    rows = int(rng.integers(1, 16))
+    v1 = float(rng.choice([0.0, rng.uniform(0.0, 0.1)]))
+    v0 = v1 + rng.uniform(0.0, 0.5, rows) * rng.choice([0.0, 1e-9, 1.0], rows,
+                                                       p=[0.1, 0.1, 0.8])
+    a = rng.uniform(0.05, 3.0, rows)
+    j = rng.uniform(1.0, 60.0, rows)
+    s_end = float(rng.uniform(0.0, jp.s_nodes[-1] + 0.01))
+    limit = float(rng.choice([0.5, 0.98, 1.0, 2.0]))
+    return v0, v1, a, j, s_end, limit
+
+
 def test_compiled_braking_blocks_fit_as_the_rows_fit_of_their_numpy_samples(
         joint_path_and_limits):
     from toas_planner.planner.boundary_scan import _blocks_fit, braking_block
@@ -232,14 +251,7 @@ def test_compiled_braking_blocks_fit_as_the_rows_fit_of_their_numpy_samples(
     rng = np.random.default_rng(31)
     answers = set()
     for trial in range(200):
-        rows = int(rng.integers(1, 16))
-        v1 = float(rng.choice([0.0, rng.uniform(0.0, 0.1)]))
-        v0 = v1 + rng.uniform(0.0, 0.5, rows) * rng.choice([0.0, 1e-9, 1.0], rows,
-                                                           p=[0.1, 0.1, 0.8])
-        a = rng.uniform(0.05, 3.0, rows)
-        j = rng.uniform(1.0, 60.0, rows)
-        s_end = float(rng.uniform(0.0, jp.s_nodes[-1] + 0.01))
-        limit = float(rng.choice([0.5, 0.98, 1.0, 2.0]))
+        v0, v1, a, j, s_end, limit = _braking_blocks(rng, jp)
         x, v, acc = braking_block(v0, v1, a, j)
         ref = fit(s_end - x[:, -1:] + x, v, acc, limit)
         got = _blocks_fit(blocks, v0, v1, a, j, s_end, limit)
@@ -256,6 +268,127 @@ def test_compiled_braking_blocks_fit_as_the_rows_fit_of_their_numpy_samples(
     x, v, acc = braking_block(v0, 0.0, a, j)
     assert np.all(np.isfinite(x)) and np.array_equal(
         _blocks_fit(blocks, v0, 0.0, a, j, 0.1, 0.98), fit(0.1 - x[:, -1:] + x, v, acc, 0.98))
+
+
+#: Braking blocks at the edges, ``(v0, v1, a, j, s_end)`` as _blocks_fit takes them: no
+#: speed change (a block of length 0), a change of 1e-12 m/s (ramps of ~2e-7 s), an
+#: infinite peak deceleration (the ramps' peak is the square root's), a long plateau
+#: (a tiny deceleration and a large jerk), a fast start (ratios far over 1), and blocks
+#: ending at the path's start (placed before it: the joint path clips them) and 1 cm
+#: past its end. ``None`` for s_end: 0.6 of the path's length.
+_EDGE_BLOCKS = (
+    (np.array([0.0, 0.05, 0.2]), 0.0, np.array([1.0, 1.0, 1.0]), np.array([10.0, 10.0, 10.0]),
+     None),
+    (np.array([0.05, 0.05 + 1e-12, 0.05 + 1e-6]), 0.05, np.array([2.0, 2.0, 2.0]),
+     np.array([30.0, 30.0, 30.0]), None),
+    (np.array([0.2, 0.3, 1e-9]), 0.0, np.array([np.inf, np.inf, np.inf]),
+     np.array([10.0, 60.0, 1.0]), None),
+    (np.array([0.3, 0.1]), 0.0, np.array([1e-3, 0.01]), np.array([1e6, 1e4]), None),
+    (np.array([2.0, 5.0]), 0.5, np.array([3.0, 0.5]), np.array([60.0, 2.0]), None),
+    (np.array([0.2, 0.4]), 0.0, np.array([1.0, 2.0]), np.array([10.0, 20.0]), 0.0),
+    (np.array([0.2, 0.4]), 0.1, np.array([1.0, 2.0]), np.array([10.0, 20.0]), "end"),
+)
+
+
+def _edge_and_random_blocks(jp, seed, trials):
+    """The :data:`_EDGE_BLOCKS`, then ``trials`` of :func:`_braking_blocks` (without a limit)."""
+    for v0, v1, a, j, s_end in _EDGE_BLOCKS:
+        s_end = {None: 0.6 * jp.s_nodes[-1], "end": jp.s_nodes[-1] + 0.01}.get(s_end, s_end)
+        yield v0, v1, a, j, float(s_end)
+    rng = np.random.default_rng(seed)
+    for _ in range(trials):
+        yield _braking_blocks(rng, jp)[:5]
+
+
+def _blocks_arguments(v0, v1, a, j, s_end):
+    """The arguments _blocks_fit hands ``blocks_fit`` for these blocks (limit left out)."""
+    from toas_planner.planner.boundary_scan import _blocks_fit
+
+    seen = []
+    _blocks_fit(lambda *args: seen.append(args[:-1]), v0, v1, a, j, s_end, 1.0)
+    return seen[0]
+
+
+def test_compiled_braking_loop_forms_the_samples_of_braking_block_bit_for_bit(
+        joint_path_and_limits, monkeypatch):
+    # The loop's own code (its Python function: numba compiles the same
+    # operations without fastmath), its samples caught where it hands them to
+    # rows_within_loop, against braking_block's placed as approach_speed places them.
+    from toas_planner.planner import compiled_setup
+    from toas_planner.planner.boundary_scan import braking_block
+
+    jp, limits = joint_path_and_limits
+    arrays = repair._compiled_joint_arrays(jp, limits)
+    if arrays is None:
+        pytest.skip("numba is not installed")
+    caught = []
+    rows_within = compiled_setup.rows_within_loop
+
+    def catch(nodes, coefs1, coefs2, s_lo, s_hi, x, v, a, *rest):
+        caught.append((x.copy(), v.copy(), a.copy()))
+        return rows_within(nodes, coefs1, coefs2, s_lo, s_hi, x, v, a, *rest)
+
+    monkeypatch.setattr(compiled_setup, "rows_within_loop", catch)
+    loop = compiled_setup.braking_rows_within_loop.py_func
+    for v0, v1, a, j, s_end in _edge_and_random_blocks(jp, 32, 60):
+        s_end_arg, *args = _blocks_arguments(v0, v1, a, j, s_end)
+        out = np.empty(v0.size, dtype=bool)
+        caught.clear()
+        assert loop(*args, s_end_arg, *arrays, 0.98, out)
+        x, v, acc = braking_block(v0, v1, a, j)
+        ((got_x, got_v, got_a),) = caught
+        assert np.array_equal(got_x, s_end - x[:, -1:] + x)
+        assert np.array_equal(got_v, v) and np.array_equal(got_a, acc)
+
+
+def _least_passing_limit(passes):
+    """Return the least float ``limit >= 0`` with ``passes(limit)``, by bisecting its bits.
+
+    ``passes`` rises with ``limit`` and holds at inf; positive doubles order
+    as their bit patterns do, so 63 halvings find it exactly.
+    """
+    if passes(0.0):
+        return 0.0
+    lo, hi = 0, int(np.float64(np.inf).view(np.int64))  # fails at lo, passes at hi
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if passes(float(np.int64(mid).view(np.float64))):
+            hi = mid
+        else:
+            lo = mid
+    return float(np.int64(hi).view(np.float64))
+
+
+def test_compiled_braking_blocks_reach_the_largest_joint_ratio_of_numpys_samples(
+        joint_path_and_limits):
+    # The compiled loop's answers rise with the limit: the least limit a block
+    # passes is the largest joint ratio of its samples as the loop forms them,
+    # the same bits as joint_ratio's largest of braking_block's samples.
+    from toas_planner.planner.boundary_scan import braking_block
+
+    jp, limits = joint_path_and_limits
+    blocks = repair.joint_blocks_fit(jp, limits)
+    if blocks is None:
+        pytest.skip("numba is not installed")
+    ratio = repair.joint_ratio(jp, limits)
+    largest = []
+    for v0, v1, a, j, s_end in _edge_and_random_blocks(jp, 33, 30):
+        s_end_arg, *args = _blocks_arguments(v0, v1, a, j, s_end)
+        x, v, acc = braking_block(v0, v1, a, j)
+        ref = ratio((s_end - x[:, -1:] + x).ravel(), v.ravel(), acc.ravel()).reshape(x.shape)
+        for r in range(v0.size):
+            # Block r alone: its (1,) and (1, K) rows of the per-block arguments
+            # (v0, a_pk, t_ramp, t_flat, j, cube1, cube3), the unit grids as they are.
+            row = [arg[r:r + 1] for arg in args[:7]] + list(args[7:])
+
+            def passes(limit):
+                answer = blocks(s_end_arg, *row, limit)
+                assert answer is not None
+                return bool(answer[0])
+            got = _least_passing_limit(passes)
+            assert got == ref[r].max(), (v0[r], v1, a[r], j[r], s_end)
+            largest.append(got)
+    assert min(largest) == 0.0 and max(largest) > 1.0  # a block of no motion, one over
 
 
 def test_approach_speed_with_the_compiled_blocks_is_the_same(joint_path_and_limits):
