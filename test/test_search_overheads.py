@@ -174,6 +174,11 @@ def test_the_scans_kept_bounds_are_those_of_the_bounds_asked():
         # others the same), so a key missing one of them serves stale arrays.
         (a_acc, a_dec, j)[trial % 3][trial // 3] *= (0.5, 0.2, 0.1)[trial % 3]
     assert len(answers) > 6, "the changed bounds must change the scans"
+    # The kept arrays are shared by every later scan with those bounds: read-only.
+    kept = boundary_scan._scan_bounds(a_acc, a_dec, j)
+    assert len(kept) == 7 and not any(arr.flags.writeable for arr in kept)
+    with pytest.raises(ValueError):
+        kept[3][0] = 1.0
     assert np.shares_memory(boundary_scan._per_segment(a_acc, m), a_acc)
     assert boundary_scan._per_segment(2.0, m).tolist() == [2.0] * m
 

@@ -324,7 +324,7 @@ def _scan_bounds(a_acc: np.ndarray, a_dec: np.ndarray, j_max: np.ndarray
 
     ``(a_acc, a_dec, j, a_acc ** 2 / j, a_dec ** 2 / j, a_acc / j, a_dec / j)``
     per segment, (M,) each, formed once per distinct ``(a_acc, a_dec, j_max)``
-    (kept, never written: the same numbers as forming them again).
+    and kept read-only (the same numbers as forming them again).
     """
     key = (a_acc.tobytes(), a_dec.tobytes(), j_max.tobytes())
     hit = _SCAN_BOUNDS.get(key)
@@ -348,6 +348,9 @@ def _scan_bounds(a_acc: np.ndarray, a_dec: np.ndarray, j_max: np.ndarray
                np.array([a ** 2 / j for a, j in zip(dec, jf)]),
                np.array([a / j for a, j in zip(acc, jf)]),
                np.array([a / j for a, j in zip(dec, jf)]))
+    for arr in hit:
+        # Shared by every later scan with these bounds: a write would change them all.
+        arr.setflags(write=False)
     if len(_SCAN_BOUNDS) >= 64:
         _SCAN_BOUNDS.clear()
     _SCAN_BOUNDS[key] = hit

@@ -2831,7 +2831,9 @@ def warm_up() -> None:
     symmetric_type1_loop(1.0, 0.0, 0.0, 1.0, 1.0, 1.0, np.empty(17))
     envelope_cap_loop(0.0, one, one, 1.0, 1.0, 1.0, 1.0, 1)
     reach_bisect_loop(0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1)
-    scan_loop(np.zeros(2), one, one, one, one, one, one, one, one, 1)
+    bound = np.ones(1)
+    bound.setflags(write=False)  # boundary_scan keeps its bound arrays read-only
+    scan_loop(np.zeros(2), one, bound, bound, bound, bound, bound, bound, bound, 1)
     knots = np.ones(7)
     knots.setflags(write=False)  # a profile's own arrays are read-only
     profile_knots(knots, knots, 0.0)
