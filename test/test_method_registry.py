@@ -149,52 +149,49 @@ def _digest(result):
 #: toas_paper both (diamond 6.150 s, butterfly 61.095 -> 61.125 s) when the paper variant
 #: went back to running the WOA in every search, after a seed too, as Algorithm 1 does
 #: (ToasPaperScheduler.woa_after_seeds; its polish keeps the 8 factors).
+#: TOAS both (diamond 6.115 -> 6.090 s, butterfly 56.670 -> 56.640 s; toas_paper, BLA and
+#: TSS unchanged) when TOAS began to slope its returned schedule's plateaus where the
+#: joints allow (scurve.sloped, ToasScheduler.sloped).
 #:
 #: Per ``toas_planner.numerics.numerics_fingerprint()``: the hashes of the default plans
-#: recorded on a machine with those numerics. "4c9f88b651cfc083": x86_64 with AVX-512
-#: (an Intel Xeon here), numpy 2.4.6, the versions of requirements.txt.
-#: "2e7dbe2976c7fda4": x86_64 with FMA3/AVX2 (X86_V3) and no AVX-512 (an AMD EPYC here),
-#: the same versions; recorded from main 4937a86, whose every TOAS, toas_paper and BLA
-#: plan of the path suite (seeds 20261214 and 7) the later commits of that session
-#: reproduce bit for bit. Where the numerics differ (another CPU's SIMD kernels, other
-#: library versions) the bytes of a plan may differ in their last bits and the hashes
-#: cannot be compared; what the plans must still be is checked by
+#: recorded on a machine with those numerics. "2e7dbe2976c7fda4": x86_64 with FMA3/AVX2
+#: (X86_V3) and no AVX-512 (an AMD EPYC here), numpy 2.4.6, the versions of
+#: requirements.txt; the TOAS entries recorded in session 17 (sloped plateaus), the others
+#: from main 4937a86, whose every TOAS, toas_paper and BLA plan of the path suite (seeds
+#: 20261214 and 7) the later commits of that session reproduce bit for bit. The table of
+#: "4c9f88b651cfc083" (x86_64 with AVX-512, an Intel Xeon) was deleted when the TOAS
+#: plans changed, since it could not be recorded again on that machine: there the
+#: shapes below are checked, not the bytes. Where the numerics differ (another CPU's
+#: SIMD kernels, other library versions) the bytes of a plan may differ in their last
+#: bits and the hashes cannot be compared; what the plans must still be is checked by
 #: test_default_plans_keep_their_samples_and_segments. Seen: with numpy's AVX-512 kernels
 #: switched off (NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL AVX512_SPR", an AVX2 machine's
 #: choice) all six hashes differ, their sample, segment and violation counts do not.
 HASHES_BY_FINGERPRINT = {
-    "4c9f88b651cfc083": {
-        ("diamond", "simulation", "toas"): "9fbb59d4a866c5bb",
-        ("diamond", "simulation", "toas_paper"): "00434bd0045fa68d",
-        ("diamond", "simulation", "bla"): "c7ff350febb300a8",
-        ("diamond", "simulation", "tss"): "2de78e253cd88cbe",
-        ("butterfly", "experiment", "toas"): "9120d334c4939d6d",
-        ("butterfly", "experiment", "toas_paper"): "25bbe9c4388fa05f",
-    },
     "2e7dbe2976c7fda4": {
-        ("diamond", "simulation", "toas"): "b7c7bc48045852a4",
+        ("diamond", "simulation", "toas"): "9bf5b8b9b4bf8ec9",
         ("diamond", "simulation", "toas_paper"): "786e047218e0dd67",
         ("diamond", "simulation", "bla"): "4a220ad191829e37",
         ("diamond", "simulation", "tss"): "71f40207c4508d61",
-        ("butterfly", "experiment", "toas"): "a77824c875752c1d",
+        ("butterfly", "experiment", "toas"): "598a1718c5fa3df6",
         ("butterfly", "experiment", "toas_paper"): "f2ff0db2c4efd745",
     },
 }
 
 #: The pinned cases (the same in every fingerprint's table, see
 #: test_the_pinned_cases_are_the_same_in_every_table).
-TRAJECTORY_HASHES = HASHES_BY_FINGERPRINT["4c9f88b651cfc083"]
+TRAJECTORY_HASHES = HASHES_BY_FINGERPRINT["2e7dbe2976c7fda4"]
 
 #: (sample count, segments, violations) of the same plans: the same on every machine.
 #: (diamond TOAS 1225 -> 1224 and butterfly toas_paper 12225 -> 12220 samples with the
 #: budget of seeded_iterations 0 / polish_factors 8, toas_paper 12220 -> 12226 when it ran
 #: the WOA after a seed again, see HASHES_BY_FINGERPRINT.)
 TRAJECTORY_SHAPES = {
-    ("diamond", "simulation", "toas"): (1224, 13, 0),
+    ("diamond", "simulation", "toas"): (1219, 13, 0),
     ("diamond", "simulation", "toas_paper"): (1231, 6, 0),
     ("diamond", "simulation", "bla"): (1716, 6, 0),
     ("diamond", "simulation", "tss"): (1478, 6, 329),
-    ("butterfly", "experiment", "toas"): (11335, 77, 0),
+    ("butterfly", "experiment", "toas"): (11329, 77, 0),
     ("butterfly", "experiment", "toas_paper"): (12226, 17, 0),
 }
 

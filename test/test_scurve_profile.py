@@ -88,7 +88,9 @@ def test_properties_and_clamping():
 @pytest.mark.parametrize("kwargs, field", [
     (dict(durations=[0.1] * 6, jerks=[0.0] * 7, v_start=0.0), "durations"),
     (dict(durations=[-0.1] + [0.1] * 6, jerks=[0.0] * 7, v_start=0.0), "durations[0]"),
-    (dict(durations=[0.1] * 7, jerks=[1, 1, -1, 0, -1, 0, 1], v_start=0.0), "jerks[1]"),
+    (dict(durations=[0.1] * 7, jerks=[1, 0, -1, 1, -1, 0, 1], v_start=0.0), "jerks[3]"),
+    (dict(durations=[0.1] * 7, jerks=[1, 1, -1, 0, -1, 0, 1], v_start=0.0), "jerks[0]"),
+    (dict(durations=[0.1] * 7, jerks=[1, 0, -1, 0, -1, 1, 1], v_start=0.0), "jerks[4]"),
     (dict(durations=[0.1] * 7, jerks=[1, 0, -2, 0, -1, 0, 1], v_start=0.0), "jerks[0]"),
     (dict(durations=[0.1] * 7, jerks=[0.0] * 7, v_start=-1.0), "v_start"),
     (dict(durations=[0.1, np.nan] + [0.1] * 5, jerks=[0.0] * 7, v_start=0.0), "durations[1]"),

@@ -31,6 +31,7 @@ from toas_planner.planner.joint_samples import JointSamples, map_to_joints
 from toas_planner.planner.planner_config import EndEffectorLimits
 from toas_planner.planner.repair import ScheduledMotion, ScheduleProblem, schedule_and_repair
 from toas_planner.planner.sampling import PathMotion
+from toas_planner.planner.schedule import Schedule
 from toas_planner.planner.segmentation import SegmentationOptions, segment
 from toas_planner.planner.trial_profile import TrialProfile
 from toas_planner.planner.velocity_limit import VelocityLimitCurve
@@ -167,6 +168,10 @@ class MethodOutcome:
         Of a segment schedule planned with ``defer_raise`` (see
         :meth:`SegmentScheduler.schedule_on`): ``raise_pending()`` returns
         this outcome with its boundary speeds raised; None otherwise.
+    schedule : Schedule or None
+        Of a segment schedule: the chained segments ``motion`` samples.
+    v_lim_s : numpy.ndarray or None
+        Of a segment schedule: the arc lengths (m) of ``v_lim_used``'s grid.
     """
 
     ok: bool
@@ -182,6 +187,8 @@ class MethodOutcome:
     failed_joint: Optional[str] = None
     stage_times: Mapping[str, float] = field(default_factory=dict)
     raise_pending: Optional[Callable[[], "MethodOutcome"]] = field(default=None, compare=False)
+    schedule: Optional[Schedule] = field(default=None, compare=False, repr=False)
+    v_lim_s: Optional[np.ndarray] = field(default=None, compare=False, repr=False)
 
 
 class Scheduler(abc.ABC):
@@ -371,4 +378,6 @@ def _method_outcome(outcome: ScheduledMotion, boundaries: np.ndarray,
     return MethodOutcome(bool(outcome.ok), "" if outcome.ok else outcome.message,
                          outcome.motion, outcome.joints, outcome.report,
                          failed_joint=outcome.failed_joint, raise_pending=raise_pending,
+                         schedule=outcome.schedule,
+                         v_lim_s=None if outcome.v_lim_s is None else _frozen(outcome.v_lim_s),
                          **common)

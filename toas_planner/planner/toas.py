@@ -36,7 +36,9 @@ from toas_planner.planner.boundary_scan import (
     envelope_cap, max_reachable_speed, speed_change_distance)
 from toas_planner.planner.joint_constraint import JointRateConstraint
 from toas_planner.planner.repair import Plannable, plannable_of
-from toas_planner.planner.sampling import PathMotion
+from toas_planner.planner.joint_samples import map_to_joints
+from toas_planner.planner.sampling import PathMotion, sample_segments
+from toas_planner.planner.verify import verify_samples
 from toas_planner.planner.scheduler import (
     BOUNDARY_SCALE, MethodOutcome, SchedulingProblem, SegmentPlanner, SegmentPlannerFactory,
     SegmentResult, SegmentScheduler, SpeedLimitFn)
@@ -45,6 +47,7 @@ from toas_planner import tolerances
 from toas_planner.arrays import readonly_view
 from toas_planner.scurve import SegmentLimits, plan_asymmetric
 from toas_planner.scurve.asymmetric import probe_seeds
+from toas_planner.scurve.sloped import slope_plateaus
 from toas_planner.scurve.profile_type import ProfileType, classify
 from toas_planner.scurve.result import SCurveResult, SCurveStatus
 from toas_planner.scurve.options import AsymmetricOptions, load_options
@@ -573,6 +576,9 @@ class ToasPaperScheduler(SegmentScheduler):
     #: Search again, with lower block bounds, segments whose profile peaks far
     #: below what they allow (see :func:`woa_segment_planner`); not the paper's.
     retry_low_peaks = False
+    #: Slope the returned schedule's plateaus where the joints allow
+    #: (:meth:`sloped`); the paper's plateaus are flat.
+    slope_plateaus = False
 
     def segment_planner(self, problem: SchedulingProblem,
                         constraint: Optional[JointRateConstraint] = None
@@ -624,6 +630,7 @@ class ToasScheduler(ToasPaperScheduler):
     woa_after_seeds = False
     fallback_bisections = FALLBACK_BISECTIONS
     retry_low_peaks = True
+    slope_plateaus = True
     description = ("WOA asymmetric S-curves per VLC segment (and per sub-segment where the "
                    "limit changes), joint limits searched directly")
 
@@ -656,7 +663,7 @@ class ToasScheduler(ToasPaperScheduler):
         paper = self.schedule_on(problem, critical, None, t1 - t0, f_paper, approach,
                                  defer_raise=split_follows)
         if not split_follows:  # nothing split: the same schedule
-            return paper
+            return self.sloped(problem, paper, constraint)
         f_split = self.segment_planner(problem, constraint)
         # A stretch between two minima that the split left whole is the
         # paper's segment again: planned by the paper's planner, so with its
@@ -677,7 +684,57 @@ class ToasScheduler(ToasPaperScheduler):
             best = outcomes[0] = paper.raise_pending()
         times = {k: sum(o.stage_times.get(k, 0.0) for o in outcomes)
                  for o in outcomes for k in o.stage_times}
-        return dataclasses.replace(best, stage_times=times)
+        return self.sloped(problem, dataclasses.replace(best, stage_times=times), constraint)
+
+    def sloped(self, problem: SchedulingProblem, outcome: MethodOutcome,
+               constraint: JointRateConstraint) -> MethodOutcome:
+        """Return ``outcome`` with its segments' plateaus sloped, if that verifies and is faster.
+
+        Every segment of the feasible schedule keeps its boundary speeds,
+        peak and length; :func:`~toas_planner.scurve.sloped.slope_plateaus`
+        tilts its plateaus where that is faster and passes the search's
+        dense check under the schedule's own limit and the joint constraint.
+        The chain is then sampled and verified as every schedule is; the
+        sloped motion is returned only when it has no violation and is no
+        longer at the 5 ms samples, else ``outcome`` as it was. Measured on
+        the path suite (seed 20261214): see the README's thirteenth round.
+        """
+        schedule = outcome.schedule
+        if (not self.slope_plateaus or not outcome.ok or schedule is None
+                or outcome.motion is None or outcome.v_lim_s is None
+                or outcome.v_lim_used is None):
+            return outcome
+        t0 = time.perf_counter()
+        options = load_options() if problem.woa_options is None else problem.woa_options
+        v_lim_fn = InterpolatedSpeedLimit(outcome.v_lim_s, outcome.v_lim_used)
+        j_max = problem.ee_limits.j_max
+        segments = []
+        for seg in schedule.segments:
+            profile = seg.profile
+            v_cap = max(profile.v_peak, seg.v_start, profile.v_end)
+            if v_cap > 0.0:
+                limits = SegmentLimits(v_cap, seg.a_acc_max, seg.a_dec_max, j_max,
+                                       v_lim_fn.shifted(seg.s_start),
+                                       constraint.shifted(seg.s_start))
+                profile = slope_plateaus(profile, seg.length, limits, options)
+            segments.append(seg if profile is seg.profile
+                            else dataclasses.replace(seg, profile=profile))
+        t1 = time.perf_counter()
+        times = dict(outcome.stage_times)
+        times["woa"] = times.get("woa", 0.0) + t1 - t0
+        if all(new is old for new, old in zip(segments, schedule.segments)):
+            return dataclasses.replace(outcome, stage_times=times)
+        sloped = dataclasses.replace(schedule, segments=tuple(segments))
+        motion = sample_segments(sloped.profiles, sloped.s_start, problem.path_length,
+                                 problem.ts)
+        joints = map_to_joints(problem.joint_path, motion.s, motion.sd, motion.sdd)
+        report = verify_samples(joints.q, problem.ts, problem.limits, s=motion.s, qd=joints.qd,
+                                qdd=joints.qdd)
+        times["output"] = times.get("output", 0.0) + time.perf_counter() - t1
+        if not report.ok or motion.duration > outcome.motion.duration:
+            return dataclasses.replace(outcome, stage_times=times)
+        return dataclasses.replace(outcome, motion=motion, joints=joints, report=report,
+                                   schedule=sloped, stage_times=times)
 
     def boundaries(self, problem: SchedulingProblem) -> tuple[np.ndarray, np.ndarray]:
         """Return the VLC's critical points plus the splits of :func:`subdivide`.

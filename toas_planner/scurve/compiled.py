@@ -691,6 +691,79 @@ def dense_bad_loop(T: np.ndarray, J: np.ndarray, v_start: float, times: np.ndarr
     return True
 
 
+@_jit
+def first_passing_loop(Ts: np.ndarray, Js: np.ndarray, v_start: float, v_peak: float,
+                       below: float, verify_dt: float, verify_dx: float, per_phase: int,
+                       first_points: int, max_samples: float, has_v_lim: bool, v_off: float,
+                       xp: np.ndarray, fp: np.ndarray, tol: float, has_rate: bool,
+                       r_off: float, s_lo: float, h: float, count: int, table: np.ndarray,
+                       n: int, rate_limit: float) -> int:
+    """Return the first row of ``Ts``, ``Js`` (K, 7) that passes both checks, or -1.
+
+    ``scurve.sloped``'s candidate loop: rows in order, up to the first whose
+    duration (the sum of its durations, in order) is not below ``below``
+    (s); each is tested at ``first_points`` points of every phase, then at
+    the dense check's samples (``numpy.linspace(0, total, m)`` with
+    ``m = min(ceil(max(total / verify_dt, total v_peak / verify_dx)) + 1,
+    max_samples)``, then ``per_phase`` points of every phase), each state
+    against ``v_lim (1 + tol)`` as :func:`dense_bad_loop` does and against
+    the rate table's ``rate_limit``. A non-finite state fails the row. The
+    same times and tests as ``sloped._passes`` (its reference, tested).
+    """
+    for c in range(Ts.shape[0]):
+        T = Ts[c]
+        J = Js[c]
+        total = 0.0
+        for k in range(7):
+            total += T[k]
+        if not total < below:
+            return -1
+        tau, xb, vb, ab = profile_knots(T, J, v_start)
+        limit = 1.0 + tol
+        guess = 0
+        ok = True
+        for k in range(7):
+            for i in range(first_points):
+                t = tau[k] + T[k] * (i / first_points)
+                x, v, a = _profile_state(t, J, tau, xb, vb, ab)
+                if not (np.isfinite(x) and np.isfinite(v) and np.isfinite(a)):
+                    ok = False
+                    break
+                hit, guess = _dense_hit(x, v, a, guess, has_v_lim, v_off, xp, fp, limit,
+                                        False, r_off, s_lo, h, count, table, n)
+                if hit or (has_rate and _rate_over(r_off + x, v, a, s_lo, h, count, table, n,
+                                                   rate_limit)):
+                    ok = False
+                    break
+            if not ok:
+                break
+        if not ok:
+            continue
+        m = int(min(np.ceil(max(total / verify_dt, total * v_peak / verify_dx)) + 1,
+                    max_samples))
+        step = total / (m - 1) if m > 1 else 0.0
+        for q in range(m + 7 * per_phase):
+            if q < m:
+                t = total if (q == m - 1 and m > 1) else q * step + 0.0
+            else:
+                r = q - m
+                k = r // per_phase
+                t = tau[k] + T[k] * ((r - k * per_phase) / per_phase)
+            x, v, a = _profile_state(t, J, tau, xb, vb, ab)
+            if not (np.isfinite(x) and np.isfinite(v) and np.isfinite(a)):
+                ok = False
+                break
+            hit, guess = _dense_hit(x, v, a, guess, has_v_lim, v_off, xp, fp, limit,
+                                    False, r_off, s_lo, h, count, table, n)
+            if hit or (has_rate and _rate_over(r_off + x, v, a, s_lo, h, count, table, n,
+                                               rate_limit)):
+                ok = False
+                break
+        if ok:
+            return c
+    return -1
+
+
 #: Samples of one block of the dense check that a bound may pass unformed
 #: (:func:`_dense_block_clear`; a block not passed is tried in quarters);
 #: 0 or 1: every sample is formed and checked (the reference scan, sample
@@ -2834,6 +2907,9 @@ def warm_up() -> None:
     bound = np.ones(1)
     bound.setflags(write=False)  # boundary_scan keeps its bound arrays read-only
     scan_loop(np.zeros(2), one, bound, bound, bound, bound, bound, bound, bound, 1)
+    first_passing_loop(np.ones((1, 7)), np.zeros((1, 7)), 0.0, 1.0, 10.0, 1e-3, 1e-3, 2, 2,
+                       10.0, True, 0.0, nodes, nodes, 0.0, True, 0.0, 0.0, 1.0, 2, table, 1,
+                       1.0)
     knots = np.ones(7)
     knots.setflags(write=False)  # a profile's own arrays are read-only
     profile_knots(knots, knots, 0.0)

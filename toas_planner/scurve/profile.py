@@ -283,9 +283,11 @@ class SCurveProfile:
         Phase durations T1..T7 (s), each >= 0.
     jerks : array_like, shape (7,)
         Signed jerk of each phase (m/s^3) in the pattern
-        (+J1, 0, -J3, 0, -J5, 0, +J7); phases 2, 4, 6 must have zero jerk,
-        and the acceleration must return to zero after phases 3 and 7
-        (J1*T1 = J3*T3 and J5*T5 = J7*T7, Eq. 1-2).
+        (+J1, J2, -J3, 0, -J5, J6, +J7): the cruise (phase 4) has zero
+        jerk, and the acceleration must return to zero after phases 3 and 7
+        (J1*T1 + J2*T2 + J3*T3 = 0 and J5*T5 + J6*T6 + J7*T7 = 0). The
+        paper's profile (Eq. 1-2) has flat plateaus, J2 = J6 = 0; TOAS
+        also slopes them (:mod:`toas_planner.scurve.sloped`).
     v_start : float
         Path speed at t = 0 (m/s), >= 0.
 
@@ -311,22 +313,22 @@ class SCurveProfile:
         neg = np.flatnonzero(durations < 0.0)
         if neg.size:
             raise ValueError(f"durations[{neg[0]}] must be >= 0, got {durations[neg[0]]!r}")
-        for k in (1, 3, 5):
-            if jerks[k] != 0.0:
-                raise ValueError(f"jerks[{k}] must be 0 (constant-acceleration or cruise "
-                                 f"phase), got {jerks[k]!r}")
+        if jerks[3] != 0.0:
+            raise ValueError(f"jerks[3] must be 0 (the cruise phase), got {jerks[3]!r}")
         v_start = float(self.v_start)
         if not math.isfinite(v_start) or v_start < 0.0:
             raise ValueError(f"v_start must be finite and >= 0, got {self.v_start!r}")
         for first, last, block in ((0, 2, "acceleration"), (4, 6, "deceleration")):
             rise = jerks[first] * durations[first]
+            slope = jerks[first + 1] * durations[first + 1]
             fall = jerks[last] * durations[last]
-            scale = max(abs(rise), abs(fall))
-            if abs(rise + fall) > _BLOCK_CLOSURE_RELATIVE * scale:
+            scale = max(abs(rise), abs(slope), abs(fall))
+            if abs(rise + slope + fall) > _BLOCK_CLOSURE_RELATIVE * scale:
                 raise ValueError(
-                    f"jerks[{first}]*durations[{first}] and jerks[{last}]*durations[{last}] "
-                    f"must cancel so the {block} block ends at zero acceleration, got "
-                    f"{rise!r} and {fall!r}")
+                    f"jerks[{first}]*durations[{first}], jerks[{first + 1}]*durations"
+                    f"[{first + 1}] and jerks[{last}]*durations[{last}] must cancel so the "
+                    f"{block} block ends at zero acceleration, got {rise!r}, {slope!r} "
+                    f"and {fall!r}")
         durations.setflags(write=False)
         jerks.setflags(write=False)
         object.__setattr__(self, "durations", durations)
@@ -370,12 +372,12 @@ class SCurveProfile:
     @property
     def a_acc(self) -> float:
         """float: peak acceleration of the acceleration block (m/s^2)."""
-        return float(self._a[1])
+        return float(max(self._a[1], self._a[2]))
 
     @property
     def a_dec(self) -> float:
         """float: peak deceleration magnitude of the deceleration block (m/s^2)."""
-        return float(-self._a[5])
+        return float(-min(self._a[5], self._a[6]))
 
     @property
     def v_peak(self) -> float:
