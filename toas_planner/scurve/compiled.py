@@ -692,6 +692,28 @@ def dense_bad_loop(T: np.ndarray, J: np.ndarray, v_start: float, times: np.ndarr
 
 
 @_jit
+def _sloped_state_fails(t: float, J: np.ndarray, tau: np.ndarray, xb: np.ndarray,
+                        vb: np.ndarray, ab: np.ndarray, guess: int, has_v_lim: bool,
+                        v_off: float, xp: np.ndarray, fp: np.ndarray, limit: float,
+                        has_rate: bool, r_off: float, s_lo: float, h: float, count: int,
+                        table: np.ndarray, n: int, rate_limit: float) -> Tuple[bool, int]:
+    """Return ``(fails, guess)`` of :func:`first_passing_loop`'s state at time ``t`` (s).
+
+    Fails where a value is not finite, ``v > v_lim * limit`` or the rate
+    table's ratio exceeds ``rate_limit``.
+    """
+    x, v, a = _profile_state(t, J, tau, xb, vb, ab)
+    if not (np.isfinite(x) and np.isfinite(v) and np.isfinite(a)):
+        return True, guess
+    hit, guess = _dense_hit(x, v, a, guess, has_v_lim, v_off, xp, fp, limit, False, r_off,
+                            s_lo, h, count, table, n)
+    if hit:
+        return True, guess
+    return has_rate and _rate_over(r_off + x, v, a, s_lo, h, count, table, n,
+                                   rate_limit), guess
+
+
+@_jit
 def first_passing_loop(Ts: np.ndarray, Js: np.ndarray, v_start: float, v_peak: float,
                        below: float, verify_dt: float, verify_dx: float, per_phase: int,
                        first_points: int, max_samples: float, has_v_lim: bool, v_off: float,
@@ -707,9 +729,11 @@ def first_passing_loop(Ts: np.ndarray, Js: np.ndarray, v_start: float, v_peak: f
     ``m = min(ceil(max(total / verify_dt, total v_peak / verify_dx)) + 1,
     max_samples)``, then ``per_phase`` points of every phase), each state
     against ``v_lim (1 + tol)`` as :func:`dense_bad_loop` does and against
-    the rate table's ``rate_limit``. A non-finite state fails the row. The
-    same times and tests as ``sloped._passes`` (its reference, tested).
+    the rate table's ``rate_limit`` (:func:`_sloped_state_fails`). A
+    non-finite state fails the row. The same times and tests as
+    ``sloped._passes`` (its reference, tested).
     """
+    limit = 1.0 + tol
     for c in range(Ts.shape[0]):
         T = Ts[c]
         J = Js[c]
@@ -719,25 +743,17 @@ def first_passing_loop(Ts: np.ndarray, Js: np.ndarray, v_start: float, v_peak: f
         if not total < below:
             return -1
         tau, xb, vb, ab = profile_knots(T, J, v_start)
-        limit = 1.0 + tol
         guess = 0
-        ok = True
-        for k in range(7):
-            for i in range(first_points):
-                t = tau[k] + T[k] * (i / first_points)
-                x, v, a = _profile_state(t, J, tau, xb, vb, ab)
-                if not (np.isfinite(x) and np.isfinite(v) and np.isfinite(a)):
-                    ok = False
-                    break
-                hit, guess = _dense_hit(x, v, a, guess, has_v_lim, v_off, xp, fp, limit,
-                                        False, r_off, s_lo, h, count, table, n)
-                if hit or (has_rate and _rate_over(r_off + x, v, a, s_lo, h, count, table, n,
-                                                   rate_limit)):
-                    ok = False
-                    break
-            if not ok:
+        fails = False
+        for q in range(7 * first_points):
+            k = q // first_points
+            t = tau[k] + T[k] * ((q - k * first_points) / first_points)
+            fails, guess = _sloped_state_fails(t, J, tau, xb, vb, ab, guess, has_v_lim, v_off,
+                                               xp, fp, limit, has_rate, r_off, s_lo, h,
+                                               count, table, n, rate_limit)
+            if fails:
                 break
-        if not ok:
+        if fails:
             continue
         m = int(min(np.ceil(max(total / verify_dt, total * v_peak / verify_dx)) + 1,
                     max_samples))
@@ -749,17 +765,12 @@ def first_passing_loop(Ts: np.ndarray, Js: np.ndarray, v_start: float, v_peak: f
                 r = q - m
                 k = r // per_phase
                 t = tau[k] + T[k] * ((r - k * per_phase) / per_phase)
-            x, v, a = _profile_state(t, J, tau, xb, vb, ab)
-            if not (np.isfinite(x) and np.isfinite(v) and np.isfinite(a)):
-                ok = False
+            fails, guess = _sloped_state_fails(t, J, tau, xb, vb, ab, guess, has_v_lim, v_off,
+                                               xp, fp, limit, has_rate, r_off, s_lo, h,
+                                               count, table, n, rate_limit)
+            if fails:
                 break
-            hit, guess = _dense_hit(x, v, a, guess, has_v_lim, v_off, xp, fp, limit,
-                                    False, r_off, s_lo, h, count, table, n)
-            if hit or (has_rate and _rate_over(r_off + x, v, a, s_lo, h, count, table, n,
-                                               rate_limit)):
-                ok = False
-                break
-        if ok:
+        if not fails:
             return c
     return -1
 
