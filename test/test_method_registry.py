@@ -149,7 +149,7 @@ def _digest(result):
 #: toas_paper both (diamond 6.150 s, butterfly 61.095 -> 61.125 s) when the paper variant
 #: went back to running the WOA in every search, after a seed too, as Algorithm 1 does
 #: (ToasPaperScheduler.woa_after_seeds; its polish keeps the 8 factors).
-#: TOAS both (diamond 6.115 -> 6.090 s, butterfly 56.670 -> 56.640 s; toas_paper, BLA and
+#: TOAS both (diamond 6.115 -> 6.055 s, butterfly 56.670 -> 56.640 s; toas_paper, BLA and
 #: TSS unchanged) when TOAS began to slope its returned schedule's plateaus where the
 #: joints allow (scurve.sloped, ToasScheduler.sloped).
 #:
@@ -169,11 +169,11 @@ def _digest(result):
 #: choice) all six hashes differ, their sample, segment and violation counts do not.
 HASHES_BY_FINGERPRINT = {
     "2e7dbe2976c7fda4": {
-        ("diamond", "simulation", "toas"): "9bf5b8b9b4bf8ec9",
+        ("diamond", "simulation", "toas"): "8667888a91fbeae0",
         ("diamond", "simulation", "toas_paper"): "786e047218e0dd67",
         ("diamond", "simulation", "bla"): "4a220ad191829e37",
         ("diamond", "simulation", "tss"): "71f40207c4508d61",
-        ("butterfly", "experiment", "toas"): "598a1718c5fa3df6",
+        ("butterfly", "experiment", "toas"): "0589a13d27743558",
         ("butterfly", "experiment", "toas_paper"): "f2ff0db2c4efd745",
     },
 }
@@ -187,7 +187,7 @@ TRAJECTORY_HASHES = HASHES_BY_FINGERPRINT["2e7dbe2976c7fda4"]
 #: budget of seeded_iterations 0 / polish_factors 8, toas_paper 12220 -> 12226 when it ran
 #: the WOA after a seed again, see HASHES_BY_FINGERPRINT.)
 TRAJECTORY_SHAPES = {
-    ("diamond", "simulation", "toas"): (1219, 13, 0),
+    ("diamond", "simulation", "toas"): (1212, 13, 0),
     ("diamond", "simulation", "toas_paper"): (1231, 6, 0),
     ("diamond", "simulation", "bla"): (1716, 6, 0),
     ("diamond", "simulation", "tss"): (1478, 6, 329),

@@ -103,6 +103,9 @@ def test_a_speed_cap_holds_at_its_point_and_only_slows_the_motion():
     (dict(speed_caps=[(0.2, -0.1)]), "speed_caps[0][1]"),
     (dict(speed_caps=[(0.2, float("inf"))]), "speed_caps[0][1]"),
     (dict(speed_caps=[(0.2, "fast")]), "speed_caps[0][1]"),
+    (dict(zero_acceleration_s=0.3), "zero_acceleration_s must be a sequence"),
+    (dict(speed_caps=(0.2, 0.1)), "speed_caps[0]"),
+    (dict(speed_caps="fast"), "speed_caps must be a sequence"),
 ])
 def test_bad_node_constraints_are_named(kwargs, field):
     # Validated before any solve: a stand-in joint path is never evaluated.

@@ -88,14 +88,28 @@ def test_the_compiled_candidate_loop_is_the_numpy_reference(cases, monkeypatch):
         assert got.jerks.tobytes() == want.jerks.tobytes()
 
 
-def test_profiles_without_a_cruise_are_left_alone(cases):
+def test_a_profile_that_peaks_is_sloped_into_one_with_a_cruise(cases):
+    # No cruise: the sloped blocks keep the peak speed and leave a cruise.
     rows, options = cases
-    profile, length, limits, con, s0 = rows[0]
-    # No cruise: the peak would have to move.
-    T = np.array(profile.durations)
-    no_cruise = SCurveProfile(np.where(np.arange(7) == 3, 0.0, T), profile.jerks,
-                              profile.v_start)
-    assert sloped.slope_plateaus(no_cruise, no_cruise.length, limits, options) is no_cruise
+    seen = 0
+    for profile, length, limits, con, s0 in rows:
+        T = np.array(profile.durations)
+        if T[3] <= 0.0:
+            continue
+        # The same segment ends, peak and blocks, with the cruise's distance
+        # taken out of the segment.
+        peaked = SCurveProfile(np.where(np.arange(7) == 3, 0.0, T), profile.jerks,
+                               profile.v_start)
+        out = sloped.slope_plateaus(peaked, peaked.length, limits, options)
+        if out is peaked:
+            continue
+        seen += 1
+        assert out.durations[3] > 0.0
+        assert out.v_peak == pytest.approx(peaked.v_peak, rel=1e-9)
+        assert out.length == pytest.approx(peaked.length, rel=1e-12)
+        assert out.v_end == pytest.approx(peaked.v_end, rel=1e-12, abs=1e-12)
+        assert out.duration < peaked.duration
+    assert seen >= 5, seen
 
 
 def test_untabulated_limits_are_checked_in_numpy_with_the_same_outcome(cases):
@@ -174,3 +188,103 @@ def test_the_dense_samples_find_a_notch_the_first_test_misses():
         options.verify_dx, options.verify_per_phase, points, 200_000.0, *args[0], *args[1],
         rate_limit)
     assert found == 0
+
+
+def test_the_headroom_holds_at_the_checks_own_samples(cases):
+    # The polish holds the constraint at 1 - constraint_margin (the search's
+    # headroom), not at 1: checked at the dense check's own sample times.
+    rows, options = cases
+    limit = (1.0 - options.constraint_margin) * (1.0 + 1e-9)
+    for profile, length, limits, con, s0 in rows:
+        out = sloped.slope_plateaus(profile, length, limits, options)
+        if out is profile:
+            continue
+        T = np.asarray(out.durations)
+        n = int(min(np.ceil(max(out.duration / options.verify_dt,
+                                out.duration * out.v_peak / options.verify_dx)) + 1, 200_000))
+        t = np.linspace(0.0, out.duration, n)
+        x, v, a, _ = out.evaluate(t)
+        assert con(s0 + x, v, a).max() <= limit
+        assert out.duration < profile.duration - sloped.MIN_GAIN * max(profile.duration, 1.0)
+        assert T[3] >= 0.0
+
+
+def test_every_candidate_is_decided_as_the_numpy_reference_decides(cases):
+    # Per candidate (not only the profile kept): the compiled loop on one row
+    # against _passes' first and dense tests, for both blocks of ten segments,
+    # and with the rate limit at the candidate's own largest ratio and just under.
+    from toas_planner.scurve import compiled
+    from toas_planner.scurve.candidates import SegmentProblem, tabulated_limits
+    from toas_planner.scurve.profile_type import ProfileType
+
+    rows, options = cases
+    decided = 0
+    for profile, length, limits, _, _ in rows[:10]:
+        args = tabulated_limits(SegmentProblem(ProfileType.TYPE_1, length, profile.v_start,
+                                               profile.v_end, limits))
+        for block in (0, 1):
+            _, Ts, Js = sloped._candidates(profile, length, block, limits)
+            for T, J in zip(Ts[::4], Js[::4]):
+                for rate_limit in (0.99, 1.0, 0.999999):
+                    want = all(sloped._passes(T, J, profile.v_start, profile.v_peak, options,
+                                              limits, rate_limit, dense)
+                               for dense in (False, True))
+                    got = compiled.first_passing_loop(
+                        T[None, :].copy(), J[None, :].copy(), profile.v_start,
+                        profile.v_peak, np.inf, options.verify_dt, options.verify_dx,
+                        options.verify_per_phase, sloped._FIRST_TEST_POINTS, 200_000.0,
+                        *args[0], *args[1], rate_limit) == 0
+                    assert got == want
+                    decided += 1
+    assert decided > 300
+    # A row that overflows fails in both.
+    T = np.array([1e200, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0])
+    J = np.array([1e200, 0.0, -1e200, 0.0, -1.0, 0.0, 1.0])
+    profile, length, limits, _, _ = rows[0]
+    args = tabulated_limits(SegmentProblem(ProfileType.TYPE_1, length, profile.v_start,
+                                           profile.v_end, limits))
+    with np.errstate(all="ignore"):
+        assert not sloped._passes(T, J, 0.0, 1.0, options, limits, 0.99, False)
+    assert compiled.first_passing_loop(
+        T[None, :], J[None, :], 0.0, 1.0, np.inf, options.verify_dt, options.verify_dx,
+        options.verify_per_phase, sloped._FIRST_TEST_POINTS, 200_000.0, *args[0], *args[1],
+        0.99) == -1
+
+
+def test_a_sloped_chain_that_fails_verification_or_is_longer_is_not_returned(monkeypatch):
+    # ToasScheduler.sloped returns the unsloped outcome when the sloped chain's
+    # 5 ms samples break a limit, or when it is longer: the plan is then the
+    # plan without sloping, bit for bit.
+    import dataclasses
+
+    from toas_planner.benchmarks.path_suite import _trajectory_digest
+    from toas_planner.path.library import load_curve
+    from toas_planner.planner import toas
+    from toas_planner.planner.api import PlanRequest, plan
+
+    def digest():
+        return _trajectory_digest(plan(PlanRequest(curve=load_curve("diamond"))))
+
+    sloped_plan = digest()
+    monkeypatch.setattr(toas.ToasScheduler, "slope_plateaus", False)
+    flat_plan = digest()
+    assert flat_plan != sloped_plan  # the diamond is sloped (the test can fail)
+    monkeypatch.setattr(toas.ToasScheduler, "slope_plateaus", True)
+    real = toas.verify_samples
+
+    def one_violation(*args, **kwargs):
+        report = real(*args, **kwargs)
+        return dataclasses.replace(report, n_acceleration_violations=1)
+
+    monkeypatch.setattr(toas, "verify_samples", one_violation)
+    assert digest() == flat_plan
+    monkeypatch.setattr(toas, "verify_samples", real)
+    real_sample = toas.sample_segments
+
+    def longer(profiles, s_start, length, ts):
+        motion = real_sample(profiles, s_start, length, ts)
+        t = np.asarray(motion.t)
+        return dataclasses.replace(motion, t=np.append(t, t[-1] + 100.0))
+
+    monkeypatch.setattr(toas, "sample_segments", longer)
+    assert digest() == flat_plan

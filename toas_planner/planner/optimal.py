@@ -407,6 +407,9 @@ def _node_constraints(zero_acceleration_s: Sequence[float],
             raise ValueError(f"{name} = {value!r} m must be inside (0, length = {length!r} m)")
         return x
 
+    for name, value in (("zero_acceleration_s", zero_acceleration_s), ("speed_caps", speed_caps)):
+        if isinstance(value, (str, bytes)) or np.ndim(value) == 0:
+            raise ValueError(f"{name} must be a sequence, got {value!r}")
     zero = [inside(f"zero_acceleration_s[{k}]", v) for k, v in enumerate(zero_acceleration_s)]
     caps: dict[float, float] = {}
     for k, pair in enumerate(speed_caps):

@@ -20,9 +20,11 @@ that passes the dense check is kept. The dense check is the search's final
 one (the same sample spacing, the compiled loop) with the constraint held at
 ``1 - constraint_margin`` (the search's headroom) instead of 1, so a sloped
 plateau does not run closer to the joint limits than the searched profiles'
-sampled checks do. A profile without a cruise (its peak would have to move)
-is returned unchanged. Where the limits are not in the tabulated forms the
-compiled loop reads (numba missing), the same check runs in numpy. This is a
+sampled checks do. A profile is replaced only where that gains at least
+:data:`MIN_GAIN`. A profile that peaks (no cruise) is sloped the same way:
+its peak speed is kept and the shorter blocks leave a cruise. Where the
+limits are not in the tabulated forms the compiled loop reads (numba
+missing), the same check runs in numpy. This is a
 departure from the paper, whose plateaus are flat (``toas_paper`` keeps
 them).
 """
@@ -61,8 +63,15 @@ _FIRST_TEST_POINTS = 8
 #: Most samples of one dense check (as the search's, see ``asymmetric``).
 _MAX_SAMPLES = 200_000
 
-#: A candidate must end within this of the profile's end speed and length (relative).
-_END_RELATIVE = 1e-9
+#: A candidate must end within this of the profile's end speed and length
+#: (relative; the chain's handover takes 1e-12 as rounding).
+_END_RELATIVE = 1e-12
+
+#: A sloped profile is kept only when shorter by at least this (s, and relative to
+#: the duration): a triangular block "sloped" at its ramp jerk, a level already at
+#: its cap or a cruise of rounding size rewrites the same motion, shorter by
+#: rounding alone, and would change the trajectory's bits for nothing.
+MIN_GAIN = 1e-9
 
 
 def _candidates(profile: SCurveProfile, length: float, block: int, limits: SegmentLimits
@@ -190,9 +199,10 @@ def slope_plateaus(profile: SCurveProfile, length: float, limits: SegmentLimits,
     -------
     SCurveProfile
         A profile with the same start, peak and end speeds and length (to
-        1e-9 relative) and a shorter duration, or ``profile`` itself.
+        1e-12 relative) and a duration shorter by at least :data:`MIN_GAIN`
+        (s, relative above 1 s), or ``profile`` itself.
     """
-    if not profile.durations[3] > 0.0 or not profile.v_peak > 0.0:
+    if not profile.v_peak > 0.0:
         return profile
     args = tabulated_limits(SegmentProblem(ProfileType.TYPE_1, float(length),
                                            float(profile.v_start), float(profile.v_end),
@@ -200,10 +210,11 @@ def slope_plateaus(profile: SCurveProfile, length: float, limits: SegmentLimits,
     rate_limit = (1.0 + tolerances.PROFILE_LIMIT_RELATIVE) * (1.0 - options.constraint_margin)
     best = profile
     for block in (0, 1):
+        below = best.duration - MIN_GAIN * max(best.duration, 1.0)
         durations, Ts, Js = _candidates(best, length, block, limits)
         row = 0
         while row < durations.size:
-            row = _first_passing(durations, Ts, Js, row, best, options, limits, args,
+            row = _first_passing(durations, Ts, Js, row, best, below, options, limits, args,
                                  rate_limit)
             if row < 0:
                 break
@@ -221,9 +232,9 @@ def slope_plateaus(profile: SCurveProfile, length: float, limits: SegmentLimits,
 
 
 def _first_passing(durations: np.ndarray, Ts: np.ndarray, Js: np.ndarray, row: int,
-                   best: SCurveProfile, options: AsymmetricOptions, limits: SegmentLimits,
-                   args: tuple | None, rate_limit: float) -> int:
-    """Return the first row from ``row`` on shorter than ``best`` that passes, or -1.
+                   best: SCurveProfile, below: float, options: AsymmetricOptions,
+                   limits: SegmentLimits, args: tuple | None, rate_limit: float) -> int:
+    """Return the first row from ``row`` on shorter than ``below`` (s) that passes, or -1.
 
     By :func:`~toas_planner.scurve.compiled.first_passing_loop` with the
     limits' tabulated arguments ``args``; where they are None (numba
@@ -237,12 +248,12 @@ def _first_passing(durations: np.ndarray, Ts: np.ndarray, Js: np.ndarray, row: i
         speed, rate = args
 
         found = compiled.first_passing_loop(
-            Ts[row:], Js[row:], float(best.v_start), float(best.v_peak), float(best.duration),
+            Ts[row:], Js[row:], float(best.v_start), float(best.v_peak), float(below),
             float(options.verify_dt), float(options.verify_dx), int(options.verify_per_phase),
             _FIRST_TEST_POINTS, float(_MAX_SAMPLES), *speed, *rate, float(rate_limit))
         return -1 if found < 0 else row + found
     for k in range(row, durations.size):
-        if not durations[k] < best.duration:
+        if not durations[k] < below:
             return -1
         if all(_passes(Ts[k], Js[k], best.v_start, best.v_peak, options, limits, rate_limit,
                        dense) for dense in (False, True)):
