@@ -201,7 +201,7 @@ def _tabulated(problem):
 
 def test_a_block_the_bound_passes_has_no_violation():
     rng = np.random.default_rng(9)
-    passed = failed = 0
+    passed = failed = tight_passed = 0
     for v_scale, rate_scale in ((1.0, 1.0), (0.7, 0.8), (2.0, 0.6), (3.0, 3.0)):
         problem = _problem(0.05, 0.1, v_scale=v_scale, rate_scale=rate_scale)
         speed, rate = _tabulated(problem)
@@ -219,9 +219,22 @@ def test_a_block_the_bound_passes_has_no_violation():
                 ta, tb = np.sort(rng.uniform(-0.01, tau[7] + 0.01, 2))
                 if rng.uniform() < 0.5:
                     tb = ta + rng.uniform(0.0, 0.02)
+                # The bound held at a lower rate limit than the speed's (the
+                # sloped plateaus' dense check): a block it passes has no
+                # sample over that rate limit.
+                tight = 0.97 * limit
                 clear, _ = compiled._dense_block_clear(ta, tb, J, tau, xb, vb, ab, 0, has_v_lim,
                                                        v_off, xp, fp, limit, has_rate, r_off,
-                                                       s_lo, h, count, n, groups)
+                                                       s_lo, h, count, n, groups, tight)
+                if clear:
+                    tight_passed += 1
+                    for t in np.linspace(ta, tb, 400):
+                        x, v, a = compiled._profile_state(t, J, tau, xb, vb, ab)
+                        assert not compiled._rate_over(r_off + x, v, a, s_lo, h, count, table,
+                                                       n, tight), (row, ta, tb, t)
+                clear, _ = compiled._dense_block_clear(ta, tb, J, tau, xb, vb, ab, 0, has_v_lim,
+                                                       v_off, xp, fp, limit, has_rate, r_off,
+                                                       s_lo, h, count, n, groups, limit)
                 if not clear:
                     failed += 1
                     continue
@@ -235,6 +248,7 @@ def test_a_block_the_bound_passes_has_no_violation():
                     assert not hit, (row, ta, tb, t)
                     assert v * 1.0 <= np.interp(v_off + x, xp, fp) * limit
     assert passed > 50 and failed > 50
+    assert 0 < tight_passed < passed
 
 
 def test_table_groups_bound_their_cells():

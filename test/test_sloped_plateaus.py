@@ -78,7 +78,12 @@ def test_sloped_profiles_keep_the_joint_limits_on_a_finer_grid(cases):
         assert np.all(v <= v_lim * (1.0 + tolerances.PROFILE_LIMIT_RELATIVE) + 1e-12)
 
 
-def test_the_compiled_candidate_loop_is_the_numpy_reference(cases, monkeypatch):
+@pytest.mark.parametrize("block", [0, 64])
+def test_the_compiled_candidate_loop_is_the_numpy_reference(cases, monkeypatch, block):
+    # block 0: every dense sample formed; 64: runs passed by their bounds.
+    from toas_planner.scurve import compiled
+
+    monkeypatch.setattr(compiled, "DENSE_BLOCK", block)
     rows, options = cases
     fast = [sloped.slope_plateaus(p, L, lim, options) for p, L, lim, _, _ in rows]
     monkeypatch.setattr(sloped, "_COMPILED", False)
@@ -146,7 +151,8 @@ def test_a_sloped_profile_integrates_its_jerks():
         SCurveProfile(T, J + np.array([0, 0.1, 0, 0, 0, 0, 0]), 0.2)
 
 
-def test_the_dense_samples_find_a_notch_the_first_test_misses():
+@pytest.mark.parametrize("block", [0, 64])
+def test_the_dense_samples_find_a_notch_the_first_test_misses(monkeypatch, block):
     # A speed limit with a 40 um notch in the middle of the cruise, between
     # two of the first test's points: only the dense check's samples (25 um
     # apart here) see it, in the compiled loop and in numpy alike.
@@ -154,6 +160,7 @@ def test_the_dense_samples_find_a_notch_the_first_test_misses():
     from toas_planner.scurve.candidates import SegmentProblem, tabulated_limits
     from toas_planner.scurve.profile_type import ProfileType
 
+    monkeypatch.setattr(compiled, "DENSE_BLOCK", block)
     options = load_options()
     T = np.array([0.1, 0.3, 0.05, 0.4, 0.08, 0.25, 0.1])
     a1, a2, d1, d2 = 0.8, 0.5, 0.6, 1.0
@@ -173,9 +180,9 @@ def test_the_dense_samples_find_a_notch_the_first_test_misses():
     rate_limit = 0.99
     assert sloped._passes(T, J, p.v_start, p.v_peak, options, limits, rate_limit, False)
     assert not sloped._passes(T, J, p.v_start, p.v_peak, options, limits, rate_limit, True)
-    found = compiled.first_passing_loop(
+    found = compiled.first_passing(
         T[None, :].copy(), J[None, :].copy(), p.v_start, p.v_peak, np.inf, options.verify_dt,
-        options.verify_dx, options.verify_per_phase, points, 200_000.0, *args[0], *args[1],
+        options.verify_dx, options.verify_per_phase, points, 200_000.0, args[0], args[1],
         rate_limit)
     assert found == -1
     # Without the notch the same candidate passes both.
@@ -183,9 +190,9 @@ def test_the_dense_samples_find_a_notch_the_first_test_misses():
                           None)
     args = tabulated_limits(SegmentProblem(ProfileType.TYPE_1, p.length, p.v_start, p.v_end,
                                            plain))
-    found = compiled.first_passing_loop(
+    found = compiled.first_passing(
         T[None, :].copy(), J[None, :].copy(), p.v_start, p.v_peak, np.inf, options.verify_dt,
-        options.verify_dx, options.verify_per_phase, points, 200_000.0, *args[0], *args[1],
+        options.verify_dx, options.verify_per_phase, points, 200_000.0, args[0], args[1],
         rate_limit)
     assert found == 0
 
@@ -209,11 +216,16 @@ def test_the_headroom_holds_at_the_checks_own_samples(cases):
         assert T[3] >= 0.0
 
 
-def test_every_candidate_is_decided_as_the_numpy_reference_decides(cases):
+@pytest.mark.parametrize("dense_block", [0, 64])
+def test_every_candidate_is_decided_as_the_numpy_reference_decides(
+        cases, monkeypatch, dense_block):
     # Per candidate (not only the profile kept): the compiled loop on one row
     # against _passes' first and dense tests, for both blocks of ten segments,
-    # and with the rate limit at the candidate's own largest ratio and just under.
+    # at three rate limits; the dense samples formed one by one (0) and in
+    # runs passed by their bounds (64).
     from toas_planner.scurve import compiled
+
+    monkeypatch.setattr(compiled, "DENSE_BLOCK", dense_block)
     from toas_planner.scurve.candidates import SegmentProblem, tabulated_limits
     from toas_planner.scurve.profile_type import ProfileType
 
@@ -229,11 +241,11 @@ def test_every_candidate_is_decided_as_the_numpy_reference_decides(cases):
                     want = all(sloped._passes(T, J, profile.v_start, profile.v_peak, options,
                                               limits, rate_limit, dense)
                                for dense in (False, True))
-                    got = compiled.first_passing_loop(
+                    got = compiled.first_passing(
                         T[None, :].copy(), J[None, :].copy(), profile.v_start,
                         profile.v_peak, np.inf, options.verify_dt, options.verify_dx,
                         options.verify_per_phase, sloped._FIRST_TEST_POINTS, 200_000.0,
-                        *args[0], *args[1], rate_limit) == 0
+                        args[0], args[1], rate_limit) == 0
                     assert got == want
                     decided += 1
     assert decided > 300
@@ -245,9 +257,9 @@ def test_every_candidate_is_decided_as_the_numpy_reference_decides(cases):
                                            profile.v_end, limits))
     with np.errstate(all="ignore"):
         assert not sloped._passes(T, J, 0.0, 1.0, options, limits, 0.99, False)
-    assert compiled.first_passing_loop(
+    assert compiled.first_passing(
         T[None, :], J[None, :], 0.0, 1.0, np.inf, options.verify_dt, options.verify_dx,
-        options.verify_per_phase, sloped._FIRST_TEST_POINTS, 200_000.0, *args[0], *args[1],
+        options.verify_per_phase, sloped._FIRST_TEST_POINTS, 200_000.0, args[0], args[1],
         0.99) == -1
 
 
@@ -288,3 +300,69 @@ def test_a_sloped_chain_that_fails_verification_or_is_longer_is_not_returned(mon
 
     monkeypatch.setattr(toas, "sample_segments", longer)
     assert digest() == flat_plan
+
+
+@pytest.mark.parametrize("dense_block", [0, 64])
+def test_the_dense_test_holds_the_rate_limit_it_is_given(cases, monkeypatch, dense_block):
+    # The dense test alone (no first-test points) at a rate limit just under
+    # and just over a profile's own largest ratio at the dense samples: it
+    # fails and passes, also where runs of samples are passed by their
+    # bounds (those bounds are held at the same rate limit, not at 1).
+    from toas_planner.scurve import compiled
+    from toas_planner.scurve.candidates import SegmentProblem, tabulated_limits
+    from toas_planner.scurve.profile_type import ProfileType
+
+    monkeypatch.setattr(compiled, "DENSE_BLOCK", dense_block)
+    rows, options = cases
+    for profile, length, limits, _, _ in rows[:12]:
+        T, J = np.asarray(profile.durations), np.asarray(profile.jerks)
+        total = float(T.sum())
+        n = int(min(np.ceil(max(total / options.verify_dt,
+                                total * profile.v_peak / options.verify_dx)) + 1, 200_000))
+        tau = np.concatenate([[0.0], np.cumsum(T)])
+        per = options.verify_per_phase
+        phase_points = (tau[:7, None] + T[:, None] * (np.arange(per) / per)[None, :]).ravel()
+        x, v, a, _ = profile.evaluate(np.concatenate([np.linspace(0.0, total, n),
+                                                      phase_points]))
+        top = float(np.max(limits.path_constraint(x, v, a)))
+        assert 0.0 < top <= 1.0
+        args = tabulated_limits(SegmentProblem(ProfileType.TYPE_1, length, profile.v_start,
+                                               profile.v_end, limits))
+
+        def found(rate_limit):
+            return compiled.first_passing(
+                T[None, :].copy(), J[None, :].copy(), profile.v_start, profile.v_peak, np.inf,
+                options.verify_dt, options.verify_dx, per, 0, 200_000.0, args[0], args[1],
+                rate_limit)
+
+        assert found(top * (1.0 - 1e-9)) == -1
+        assert found(top * (1.0 + 1e-9)) == 0
+
+
+def test_the_compiled_candidates_are_the_numpy_rows(cases, monkeypatch):
+    # sloped_candidates_loop against _candidate_rows: the same rows, in the
+    # same order, bit for bit; at the segments' own bounds and with the bounds
+    # lowered to 0.9 and 1.2 of each flat level (the caps then bind for part of
+    # the factor pairs), for both blocks.
+    import dataclasses
+
+    rows, _ = cases
+    compared = 0
+    for profile, length, limits, _, _ in rows:
+        for scale in (None, 0.9, 1.2):
+            lim = limits
+            if scale is not None:
+                lim = dataclasses.replace(
+                    limits,
+                    a_acc_max=scale * profile.a_acc if profile.a_acc > 0 else limits.a_acc_max,
+                    a_dec_max=scale * profile.a_dec if profile.a_dec > 0 else limits.a_dec_max)
+            for block in (0, 1):
+                monkeypatch.setattr(sloped, "_COMPILED_CANDIDATES", True)
+                fast = sloped._candidates(profile, length, block, lim)
+                monkeypatch.setattr(sloped, "_COMPILED_CANDIDATES", False)
+                ref = sloped._candidates(profile, length, block, lim)
+                for got, want in zip(fast, ref):
+                    assert got.shape == want.shape
+                    assert got.tobytes() == want.tobytes()
+                compared += fast[0].size
+    assert compared > 5000

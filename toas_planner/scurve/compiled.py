@@ -719,7 +719,7 @@ def first_passing_loop(Ts: np.ndarray, Js: np.ndarray, v_start: float, v_peak: f
                        first_points: int, max_samples: float, has_v_lim: bool, v_off: float,
                        xp: np.ndarray, fp: np.ndarray, tol: float, has_rate: bool,
                        r_off: float, s_lo: float, h: float, count: int, table: np.ndarray,
-                       n: int, rate_limit: float) -> int:
+                       n: int, rate_limit: float, block: int, groups: np.ndarray) -> int:
     """Return the first row of ``Ts``, ``Js`` (K, 7) that passes both checks, or -1.
 
     ``scurve.sloped``'s candidate loop: rows in order, up to the first whose
@@ -731,9 +731,21 @@ def first_passing_loop(Ts: np.ndarray, Js: np.ndarray, v_start: float, v_peak: f
     against ``v_lim (1 + tol)`` as :func:`dense_bad_loop` does and against
     the rate table's ``rate_limit`` (:func:`_sloped_state_fails`). A
     non-finite state fails the row. The same times and tests as
-    ``sloped._passes`` (its reference, tested).
+    ``sloped._passes`` (its reference, tested); the first test starts at
+    the point where the previous row failed it and wraps around, which
+    changes only how soon a failing row is rejected. In the dense test,
+    runs of up to ``block`` samples that :func:`_dense_block_clear` shows
+    free of failures are passed without being formed, as
+    :func:`dense_scan_blocks_loop` passes them (``block`` 0 or 1: every
+    sample; ``groups`` the rate table's :func:`table_groups_loop` bounds).
     """
     limit = 1.0 + tol
+    # Where the last row failed, in each test: the next row is tried there
+    # first (the rows are variants of one profile, most of which fail at the
+    # same point), then around. Whether a row passes does not depend on the
+    # order of its points.
+    first_at = 0
+    count_first = 7 * first_points
     for c in range(Ts.shape[0]):
         T = Ts[c]
         J = Js[c]
@@ -745,34 +757,175 @@ def first_passing_loop(Ts: np.ndarray, Js: np.ndarray, v_start: float, v_peak: f
         tau, xb, vb, ab = profile_knots(T, J, v_start)
         guess = 0
         fails = False
-        for q in range(7 * first_points):
+        for step in range(count_first):
+            q = first_at + step
+            if q >= count_first:
+                q -= count_first
             k = q // first_points
             t = tau[k] + T[k] * ((q - k * first_points) / first_points)
             fails, guess = _sloped_state_fails(t, J, tau, xb, vb, ab, guess, has_v_lim, v_off,
                                                xp, fp, limit, has_rate, r_off, s_lo, h,
                                                count, table, n, rate_limit)
             if fails:
+                first_at = q
                 break
         if fails:
             continue
         m = int(min(np.ceil(max(total / verify_dt, total * v_peak / verify_dx)) + 1,
                     max_samples))
-        step = total / (m - 1) if m > 1 else 0.0
-        for q in range(m + 7 * per_phase):
-            if q < m:
-                t = total if (q == m - 1 and m > 1) else q * step + 0.0
-            else:
-                r = q - m
-                k = r // per_phase
-                t = tau[k] + T[k] * ((r - k * per_phase) / per_phase)
-            fails, guess = _sloped_state_fails(t, J, tau, xb, vb, ab, guess, has_v_lim, v_off,
-                                               xp, fp, limit, has_rate, r_off, s_lo, h,
-                                               count, table, n, rate_limit)
-            if fails:
-                break
+        fails = _sloped_dense_fails(T, J, tau, xb, vb, ab, total, m, per_phase, has_v_lim,
+                                    v_off, xp, fp, limit, has_rate, r_off, s_lo, h, count,
+                                    table, n, rate_limit, block, groups)
         if not fails:
             return c
     return -1
+
+
+@_jit
+def sloped_candidates_loop(T: np.ndarray, J: np.ndarray, dv: float, v_in: float, v_peak: float,
+                           length: float, x_other: float, first: int, cap: float, sign: float,
+                           j_up: float, j_down: float, j_max: float, level: float,
+                           pairs: np.ndarray, Tn: np.ndarray, Jn: np.ndarray) -> int:
+    """Fill the first rows of ``Tn``, ``Jn`` (P, 7) with ``sloped._candidate_rows``; return K.
+
+    Its reference's operations per factor pair (``pairs`` (2, P), in
+    order), element by element: the start and end levels
+    (``numpy.minimum`` with ``cap``, NaN kept), the plateau's duration and
+    jerk, the block's distance phase by phase, the cruise; a pair is kept
+    where the plateau is positive, its jerk within ``j_max`` and the cruise
+    not negative. The same rows bit for bit (tested): in numpy they were
+    ~0.1 ms per block, the sloping's largest part after its dense checks.
+    """
+    k = 0
+    for p in range(pairs.shape[1]):
+        start = level * pairs[0, p]
+        if not (start < cap or start != start):
+            start = cap
+        end = level * pairs[1, p]
+        if not (end < cap or end != end):
+            end = cap
+        ramps = start * start / (2.0 * j_up) + end * end / (2.0 * j_down)
+        plateau = (dv - ramps) / (0.5 * (start + end))
+        jerk = (end - start) / plateau
+        if not (plateau > 0.0 and abs(jerk) <= j_max):
+            continue
+        t_up = start / j_up
+        t_down = end / j_down
+        x = 0.0
+        v = v_in
+        a = 0.0
+        for phase in range(3):
+            if phase == 0:
+                t, j = t_up, sign * j_up
+            elif phase == 1:
+                t, j = plateau, sign * jerk
+            else:
+                t, j = t_down, -sign * j_down
+            x += t * (v + t * (0.5 * a + j * t / 6.0))
+            v += t * (a + 0.5 * j * t)
+            a += j * t
+        cruise = (length - x - x_other) / v_peak
+        if not cruise >= 0.0:
+            continue
+        for q in range(7):
+            Tn[k, q] = T[q]
+            Jn[k, q] = J[q]
+        Tn[k, first] = t_up
+        Tn[k, first + 1] = plateau
+        Tn[k, first + 2] = t_down
+        Jn[k, first + 1] = sign * jerk
+        Tn[k, 3] = cruise
+        k += 1
+    return k
+
+
+@_jit
+def _sloped_dense_fails(T: np.ndarray, J: np.ndarray, tau: np.ndarray, xb: np.ndarray,
+                        vb: np.ndarray, ab: np.ndarray, total: float, m: int, per_phase: int,
+                        has_v_lim: bool, v_off: float, xp: np.ndarray, fp: np.ndarray,
+                        limit: float, has_rate: bool, r_off: float, s_lo: float, h: float,
+                        count: int, table: np.ndarray, n: int, rate_limit: float, block: int,
+                        groups: np.ndarray) -> bool:
+    """Return whether a dense sample of :func:`first_passing_loop`'s row fails.
+
+    The samples of :func:`_dense_time` (``m`` of the linspace over
+    ``total`` s, then ``per_phase`` per phase), in order, each by
+    :func:`_sloped_state_fails`; runs of up to ``block`` samples (the
+    linspace less its last time, or one phase's points) that
+    :func:`_dense_block_clear` shows free of failures are passed unformed, a
+    run not passed is tried again in quarters, then sample by sample (the
+    scheme of :func:`dense_scan_blocks_loop`). A run passes only where none
+    of its samples fails, so the outcome is the sample-by-sample one
+    (tested): the accepted rows' ~10^4 samples each were most of the
+    sloping's CPU (the diamond's 8 rows: 66 202 samples).
+    """
+    step = total / (m - 1) if m > 1 else 0.0
+    count_times = m + 7 * per_phase
+    # Blocks only where the knots and jerks are finite, the times are spaced
+    # and the limits positive (as dense_scan_blocks_loop, for the same reasons).
+    blocks = block > 1 and m > 2 and per_phase > 0 and np.isfinite(step) and limit > 0.0 \
+        and rate_limit > 0.0
+    for k in range(8):
+        blocks = blocks and np.isfinite(tau[k]) and np.isfinite(xb[k]) \
+            and np.isfinite(vb[k]) and np.isfinite(ab[k])
+    for k in range(7):
+        blocks = blocks and np.isfinite(J[k])
+    quarter = block // 4
+    split_until = 0  # samples before it lie in a block not passed
+    plain_until = 0  # samples before it are checked one by one
+    guess = 0
+    q = 0
+    while q < count_times:
+        if blocks and q >= plain_until:
+            size = block if q >= split_until else quarter
+            if q < m:
+                end = m - 1
+            else:
+                end = m + ((q - m) // per_phase + 1) * per_phase
+            if q < split_until and split_until < end:
+                end = split_until
+            if q + size < end:
+                end = q + size
+            if end - q >= 2:
+                clear, guess = _dense_block_clear(
+                    _dense_time(q, m, step, total, tau, T, per_phase),
+                    _dense_time(end - 1, m, step, total, tau, T, per_phase), J, tau, xb, vb,
+                    ab, guess, has_v_lim, v_off, xp, fp, limit, has_rate, r_off, s_lo, h,
+                    count, n, groups, rate_limit)
+                if clear:
+                    q = end
+                    continue
+                if size == block and quarter >= 2:
+                    split_until = end
+                    continue
+                plain_until = end
+        t = _dense_time(q, m, step, total, tau, T, per_phase)
+        fails, guess = _sloped_state_fails(t, J, tau, xb, vb, ab, guess, has_v_lim, v_off, xp,
+                                           fp, limit, has_rate, r_off, s_lo, h, count, table,
+                                           n, rate_limit)
+        if fails:
+            return True
+        q += 1
+    return False
+
+
+def first_passing(Ts: np.ndarray, Js: np.ndarray, v_start: float, v_peak: float,
+                  below: float, verify_dt: float, verify_dx: float, per_phase: int,
+                  first_points: int, max_samples: float, speed: tuple, rate: tuple,
+                  rate_limit: float) -> int:
+    """:func:`first_passing_loop` with runs of :data:`DENSE_BLOCK` samples.
+
+    ``speed`` ``(has_v_lim, v_off, xp, fp, tol)`` and ``rate`` ``(has_rate,
+    r_off, s_lo, h, count, table, n)`` as ``candidates.tabulated_limits``
+    returns them. The rate table's group bounds (:func:`_table_groups`) are
+    formed once per table. ``DENSE_BLOCK`` 0: every dense sample formed.
+    """
+    block = DENSE_BLOCK
+    has_rate, table, n = rate[0], rate[5], rate[6]
+    groups = _table_groups(table, n) if block > 1 and has_rate else _NO_CELL_GROUPS
+    return first_passing_loop(Ts, Js, v_start, v_peak, below, verify_dt, verify_dx, per_phase,
+                              first_points, max_samples, *speed, *rate, rate_limit, block,
+                              groups)
 
 
 #: Samples of one block of the dense check that a bound may pass unformed
@@ -935,11 +1088,12 @@ def _dense_block_clear(ta: float, tb: float, J: np.ndarray, tau: np.ndarray, xb:
                        vb: np.ndarray, ab: np.ndarray, guess: int, has_v_lim: bool,
                        v_off: float, xp: np.ndarray, fp: np.ndarray, limit: float,
                        has_rate: bool, r_off: float, s_lo: float, h: float, count: int,
-                       n: int, groups: np.ndarray) -> Tuple[bool, int]:
+                       n: int, groups: np.ndarray, rate_limit: float) -> Tuple[bool, int]:
     """Return ``(clear, guess)``: True where no sample at times in ``[ta, tb]`` can be a hit.
 
-    A hit of :func:`_dense_hit`: ``v > v_lim limit`` or a rate-table term
-    above ``limit``. The state bounds and the rate part are a copy of
+    A hit: ``v > v_lim limit`` or a rate-table term above ``rate_limit``
+    (:func:`_dense_hit` with ``rate_limit = limit``, or
+    :func:`_sloped_state_fails`). The state bounds and the rate part are a copy of
     ``compiled_bla._block_below`` (numba's cache does not follow a jitted
     call into another file), its cells' bounds read from their groups',
     with the speed-limit test added. The times (clipped as
@@ -1021,7 +1175,7 @@ def _dense_block_clear(ta: float, tb: float, J: np.ndarray, tau: np.ndarray, xb:
         if not np.isfinite(c):
             return False, guess  # (max would drop a NaN)
         c_abs = max(c_abs, c)
-    if not v_hi * c_abs * (1.0 + _DENSE_MARGIN) < limit:
+    if not v_hi * c_abs * (1.0 + _DENSE_MARGIN) < rate_limit:
         return False, guess
     for jj in range(n):
         p_lo = np.inf
@@ -1046,7 +1200,7 @@ def _dense_block_clear(ta: float, tb: float, J: np.ndarray, tau: np.ndarray, xb:
         top = max(abs(low), abs(high))
         size = max(abs(p_lo), abs(p_hi)) * max(abs(a_lo), abs(a_hi)) \
             + max(abs(q_lo), abs(q_hi)) * w_hi
-        if not top + _DENSE_MARGIN * size < limit:
+        if not top + _DENSE_MARGIN * size < rate_limit:
             return False, guess
     return True, guess
 
@@ -1183,7 +1337,7 @@ def dense_scan_blocks_loop(T2: np.ndarray, A: np.ndarray, D: np.ndarray, c: int,
                     _dense_time(q, m, step, total, tau, T, per_phase),
                     _dense_time(end - 1, m, step, total, tau, T, per_phase), J, tau, xb, vb,
                     ab, guess, has_v_lim, v_off, xp, fp, limit, has_rate, r_off, s_lo, h,
-                    count, n, groups)
+                    count, n, groups, limit)
                 if clear:
                     k_step += end - q
                     continue
@@ -2918,9 +3072,13 @@ def warm_up() -> None:
     bound = np.ones(1)
     bound.setflags(write=False)  # boundary_scan keeps its bound arrays read-only
     scan_loop(np.zeros(2), one, bound, bound, bound, bound, bound, bound, bound, 1)
+    seven = np.ones(7)
+    seven.setflags(write=False)  # a profile's own arrays are read-only
+    sloped_candidates_loop(seven, seven, 1.0, 0.0, 1.0, 1.0, 0.0, 0, 1.0, 1.0, 1.0, 1.0, 1.0,
+                           1.0, np.ones((2, 1)), np.empty((1, 7)), np.empty((1, 7)))
     first_passing_loop(np.ones((1, 7)), np.zeros((1, 7)), 0.0, 1.0, 10.0, 1e-3, 1e-3, 2, 2,
                        10.0, True, 0.0, nodes, nodes, 0.0, True, 0.0, 0.0, 1.0, 2, table, 1,
-                       1.0)
+                       1.0, DENSE_BLOCK, _NO_CELL_GROUPS)
     knots = np.ones(7)
     knots.setflags(write=False)  # a profile's own arrays are read-only
     profile_knots(knots, knots, 0.0)

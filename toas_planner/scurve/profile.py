@@ -370,6 +370,11 @@ class SCurveProfile:
         return self._tau
 
     @property
+    def boundary_positions(self) -> np.ndarray:
+        """ndarray, shape (8,): the distance travelled (m) at :attr:`boundary_times`."""
+        return self._x
+
+    @property
     def a_acc(self) -> float:
         """float: peak acceleration of the acceleration block (m/s^2)."""
         return float(max(self._a[1], self._a[2]))

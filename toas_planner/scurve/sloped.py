@@ -37,6 +37,7 @@ from toas_planner.scurve.limits import SegmentLimits
 from toas_planner.scurve.options import AsymmetricOptions
 from toas_planner.scurve.profile import SCurveProfile, evaluate_batch
 from toas_planner.scurve.profile_type import ProfileType
+from toas_planner.scurve.tables import HAVE_NUMBA as _HAVE_NUMBA
 
 #: Factors of the flat level tried for a plateau's start and end levels
 #: (each pair but (1, 1)).
@@ -56,6 +57,10 @@ _PAIRS = _factor_pairs()
 #: Candidates tested in one compiled loop where the limits are tabulated (False:
 #: :func:`_passes` per candidate in numpy, the reference; the same times and tests).
 _COMPILED = True
+
+#: Candidates formed in a compiled loop where numba is installed (False:
+#: :func:`_candidate_rows` in numpy, the reference; the same rows bit for bit).
+_COMPILED_CANDIDATES = True
 
 #: Points per phase of the cheap first test of a candidate (:func:`_passes`).
 _FIRST_TEST_POINTS = 8
@@ -100,21 +105,63 @@ def _candidates(profile: SCurveProfile, length: float, block: int, limits: Segme
         dv, cap, sign = v_peak - profile.v_end, limits.a_dec_max, -1.0
         j_up, j_down = float(-J[4]), float(J[6])
     level = j_up * float(T[first])
+    # The other block's distance, from the profile's knots.
+    x_knots = profile.boundary_positions
+    x_other = float(x_knots[7] - x_knots[4]) if block == 0 else float(x_knots[3])
+    # The block's entry speed.
+    v_in = float(profile.v_start) if block == 0 else v_peak
+    if _COMPILED_CANDIDATES and _HAVE_NUMBA:
+        from toas_planner.scurve import compiled
+
+        Tn = np.empty((_PAIRS.shape[1], 7))
+        Jn = np.empty((_PAIRS.shape[1], 7))
+        k = compiled.sloped_candidates_loop(T, J, float(dv), v_in, v_peak, float(length),
+                                            x_other, first, float(cap), sign, j_up, j_down,
+                                            float(limits.j_max), float(level), _PAIRS, Tn, Jn)
+        if k == 0:
+            return empty
+        Tn, Jn = Tn[:k], Jn[:k]
+    else:
+        Tn, Jn = _candidate_rows(T, J, float(dv), v_in, v_peak, float(length), x_other, first,
+                                 float(cap), sign, j_up, j_down, float(limits.j_max),
+                                 float(level))
+        if Tn.shape[0] == 0:
+            return empty
+    durations = Tn.sum(axis=1)
+    order = np.argsort(durations, kind="stable")
+    return durations[order], Tn[order], Jn[order]
+
+
+def _candidate_rows(T: np.ndarray, J: np.ndarray, dv: float, v_in: float, v_peak: float,
+                    length: float, x_other: float, first: int, cap: float, sign: float,
+                    j_up: float, j_down: float, j_max: float, level: float
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Return the kept candidates' (K, 7) durations and jerks, in pair order (numpy).
+
+    The work of :func:`_candidates` between the profile's block and the
+    sort: ``first`` the block's first phase (0 or 4), ``dv`` its speed
+    change and ``v_in`` its entry speed (m/s), ``cap`` its bound (m/s^2),
+    ``sign`` +1 (accelerating) or -1, ``j_up``, ``j_down`` its ramp jerks
+    (m/s^3, > 0), ``level`` its flat level (m/s^2) and ``x_other`` the
+    other block's distance (m). The reference of
+    :func:`~toas_planner.scurve.compiled.sloped_candidates_loop` (the same
+    rows bit for bit, tested).
+    """
+    none = (np.zeros((0, 7)), np.zeros((0, 7)))
     start = np.minimum(level * _PAIRS[0], cap)
     end = np.minimum(level * _PAIRS[1], cap)
     ramps = start * start / (2.0 * j_up) + end * end / (2.0 * j_down)
     plateau = (dv - ramps) / (0.5 * (start + end))
     with np.errstate(divide="ignore", invalid="ignore"):
         jerk = (end - start) / plateau
-    ok = (plateau > 0.0) & (np.abs(jerk) <= limits.j_max)
+    ok = (plateau > 0.0) & (np.abs(jerk) <= j_max)
     if not ok.any():
-        return empty
+        return none
     start, end, plateau, jerk = start[ok], end[ok], plateau[ok], jerk[ok]
     t_up, t_down = start / j_up, end / j_down
     # The block's distance from its entry speed (the other block's and the
     # cruise's do not change: the peak speed is kept), phase by phase as
     # boundary_states integrates.
-    v_in = float(profile.v_start) if block == 0 else v_peak
     x = np.zeros(start.size)
     v = np.full(start.size, v_in)
     a = np.zeros(start.size)
@@ -122,13 +169,11 @@ def _candidates(profile: SCurveProfile, length: float, block: int, limits: Segme
         x += t * (v + t * (0.5 * a + j * t / 6.0))
         v += t * (a + 0.5 * j * t)
         a += j * t
-    # The other block's distance, from the profile's knots.
-    x_other = (profile._x[7] - profile._x[4]) if block == 0 else profile._x[3]
-    cruise = (length - x - float(x_other)) / v_peak
+    cruise = (length - x - x_other) / v_peak
     keep = cruise >= 0.0
     k = int(np.count_nonzero(keep))
     if k == 0:
-        return empty
+        return none
     Tn = np.repeat(T[None, :], k, axis=0)
     Jn = np.repeat(J[None, :], k, axis=0)
     Tn[:, first] = t_up[keep]
@@ -136,9 +181,7 @@ def _candidates(profile: SCurveProfile, length: float, block: int, limits: Segme
     Tn[:, first + 2] = t_down[keep]
     Jn[:, first + 1] = sign * jerk[keep]
     Tn[:, 3] = cruise[keep]
-    durations = Tn.sum(axis=1)
-    order = np.argsort(durations, kind="stable")
-    return durations[order], Tn[order], Jn[order]
+    return Tn, Jn
 
 
 def _passes(T: np.ndarray, J: np.ndarray, v_start: float, v_peak: float,
@@ -236,7 +279,7 @@ def _first_passing(durations: np.ndarray, Ts: np.ndarray, Js: np.ndarray, row: i
                    limits: SegmentLimits, args: tuple | None, rate_limit: float) -> int:
     """Return the first row from ``row`` on shorter than ``below`` (s) that passes, or -1.
 
-    By :func:`~toas_planner.scurve.compiled.first_passing_loop` with the
+    By :func:`~toas_planner.scurve.compiled.first_passing` with the
     limits' tabulated arguments ``args``; where they are None (numba
     missing, limits in other forms) or :data:`_COMPILED` is False,
     :func:`_passes` per row, the first test and then the dense one (the
@@ -247,10 +290,10 @@ def _first_passing(durations: np.ndarray, Ts: np.ndarray, Js: np.ndarray, row: i
 
         speed, rate = args
 
-        found = compiled.first_passing_loop(
+        found = compiled.first_passing(
             Ts[row:], Js[row:], float(best.v_start), float(best.v_peak), float(below),
             float(options.verify_dt), float(options.verify_dx), int(options.verify_per_phase),
-            _FIRST_TEST_POINTS, float(_MAX_SAMPLES), *speed, *rate, float(rate_limit))
+            _FIRST_TEST_POINTS, float(_MAX_SAMPLES), speed, rate, float(rate_limit))
         return -1 if found < 0 else row + found
     for k in range(row, durations.size):
         if not durations[k] < below:
