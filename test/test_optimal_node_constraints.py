@@ -5,10 +5,7 @@ import functools
 import numpy as np
 import pytest
 
-from toas_planner.kinematics.clik import ClikOptions
 from toas_planner.kinematics.joint_limits import load_joint_limits
-from toas_planner.kinematics.joint_path import JointPath
-from toas_planner.kinematics.robot import default_tool_rotation
 from toas_planner.path.arc_length import ArcLengthPath
 from toas_planner.path.library import load_curve
 from toas_planner.planner import api
@@ -26,9 +23,7 @@ def _diamond():
     defaults = load_planner_defaults()
     limits = load_joint_limits("simulation")
     path = ArcLengthPath(load_curve("diamond"))
-    jp = JointPath.from_path(
-        api._robot(), path, default_tool_rotation(), spacing=api.IK_SPACING_M, limits=limits,
-        options=ClikOptions(null_space_gain=defaults.null_space_gain["simulation"]))
+    jp = api.default_joint_path(path, "simulation")
     return jp.joint_path, path.length, limits, defaults.end_effector["simulation"]
 
 

@@ -79,9 +79,7 @@ def test_optimal_is_no_faster_than_its_own_jerk_unlimited_bound():
     r = cached_plan("diamond", "optimal")
     diag = r.diagnostics
     path = ArcLengthPath(curve)
-    jp = api.JointPath.from_path(
-        api._robot(), path, default_tool_rotation(), spacing=api.IK_SPACING_M, limits=limits,
-        options=api.ClikOptions(null_space_gain=defaults.null_space_gain["simulation"]))
+    jp = api.default_joint_path(path, "simulation")
     bound = jerk_unlimited_bound(jp.joint_path, path.length, limits,
                                  defaults.end_effector["simulation"].a_max)
     assert bound is not None

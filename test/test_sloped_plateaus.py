@@ -235,7 +235,7 @@ def test_every_candidate_is_decided_as_the_numpy_reference_decides(
         args = tabulated_limits(SegmentProblem(ProfileType.TYPE_1, length, profile.v_start,
                                                profile.v_end, limits))
         for block in (0, 1):
-            _, Ts, Js = sloped._candidates(profile, length, block, limits)
+            _, Ts, Js, _ = sloped._candidates(profile, length, block, limits)
             for T, J in zip(Ts[::4], Js[::4]):
                 for rate_limit in (0.99, 1.0, 0.999999):
                     want = all(sloped._passes(T, J, profile.v_start, profile.v_peak, options,
@@ -277,28 +277,28 @@ def test_a_sloped_chain_that_fails_verification_or_is_longer_is_not_returned(mon
     def digest():
         return _trajectory_digest(plan(PlanRequest(curve=load_curve("diamond"))))
 
+    # (The cruise splits off: their own fallback is tested in test_cruise_split.)
+    monkeypatch.setattr(toas.ToasScheduler, "split_cruises", False)
     sloped_plan = digest()
     monkeypatch.setattr(toas.ToasScheduler, "slope_plateaus", False)
     flat_plan = digest()
     assert flat_plan != sloped_plan  # the diamond is sloped (the test can fail)
     monkeypatch.setattr(toas.ToasScheduler, "slope_plateaus", True)
-    real = toas.verify_samples
+    real = toas.sampled_schedule
 
     def one_violation(*args, **kwargs):
-        report = real(*args, **kwargs)
-        return dataclasses.replace(report, n_acceleration_violations=1)
+        motion, joints, report = real(*args, **kwargs)
+        return motion, joints, dataclasses.replace(report, n_acceleration_violations=1)
 
-    monkeypatch.setattr(toas, "verify_samples", one_violation)
+    monkeypatch.setattr(toas, "sampled_schedule", one_violation)
     assert digest() == flat_plan
-    monkeypatch.setattr(toas, "verify_samples", real)
-    real_sample = toas.sample_segments
 
-    def longer(profiles, s_start, length, ts):
-        motion = real_sample(profiles, s_start, length, ts)
+    def longer(*args, **kwargs):
+        motion, joints, report = real(*args, **kwargs)
         t = np.asarray(motion.t)
-        return dataclasses.replace(motion, t=np.append(t, t[-1] + 100.0))
+        return dataclasses.replace(motion, t=np.append(t, t[-1] + 100.0)), joints, report
 
-    monkeypatch.setattr(toas, "sample_segments", longer)
+    monkeypatch.setattr(toas, "sampled_schedule", longer)
     assert digest() == flat_plan
 
 
@@ -341,7 +341,8 @@ def test_the_dense_test_holds_the_rate_limit_it_is_given(cases, monkeypatch, den
 
 def test_the_compiled_candidates_are_the_numpy_rows(cases, monkeypatch):
     # sloped_candidates_loop against _candidate_rows: the same rows, in the
-    # same order, bit for bit; at the segments' own bounds and with the bounds
+    # same order, with the same columns of the pairs, bit for bit; at the
+    # segments' own bounds and with the bounds
     # lowered to 0.9 and 1.2 of each flat level (the caps then bind for part of
     # the factor pairs), for both blocks.
     import dataclasses
@@ -356,13 +357,27 @@ def test_the_compiled_candidates_are_the_numpy_rows(cases, monkeypatch):
                     limits,
                     a_acc_max=scale * profile.a_acc if profile.a_acc > 0 else limits.a_acc_max,
                     a_dec_max=scale * profile.a_dec if profile.a_dec > 0 else limits.a_dec_max)
-            for block in (0, 1):
+            # The coarse grid, and a refinement's pairs around one of its pairs.
+            near = sloped._PAIRS[:, 40][:, None] + sloped._FINE
+            for block, pairs in ((0, sloped._PAIRS), (1, sloped._PAIRS), (0, near), (1, near)):
                 monkeypatch.setattr(sloped, "_COMPILED_CANDIDATES", True)
-                fast = sloped._candidates(profile, length, block, lim)
+                fast = sloped._candidates(profile, length, block, lim, np.inf, pairs)
                 monkeypatch.setattr(sloped, "_COMPILED_CANDIDATES", False)
-                ref = sloped._candidates(profile, length, block, lim)
+                ref = sloped._candidates(profile, length, block, lim, np.inf, pairs)
                 for got, want in zip(fast, ref):
                     assert got.shape == want.shape
                     assert got.tobytes() == want.tobytes()
                 compared += fast[0].size
     assert compared > 5000
+
+
+def test_the_refinement_keeps_the_coarse_pick_or_a_faster_one(cases, monkeypatch):
+    # Around the coarse grid's pair the refinement keeps what passes and is
+    # fastest: never slower than the coarse grid alone, and faster somewhere.
+    rows, options = cases
+    refined = [sloped.slope_plateaus(p, L, lim, options) for p, L, lim, _, _ in rows]
+    monkeypatch.setattr(sloped, "_REFINE", False)
+    coarse = [sloped.slope_plateaus(p, L, lim, options) for p, L, lim, _, _ in rows]
+    gains = [c.duration - r.duration for c, r in zip(coarse, refined)]
+    assert min(gains) >= -1e-12
+    assert sum(g > 1e-9 for g in gains) >= 5

@@ -33,10 +33,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from toas_planner.kinematics.clik import ClikOptions
 from toas_planner.kinematics.joint_limits import load_joint_limits
-from toas_planner.kinematics.joint_path import JointPath
-from toas_planner.kinematics.robot import default_tool_rotation
 from toas_planner.path.arc_length import ArcLengthPath
 from toas_planner.path.library import load_curve
 from toas_planner.path.nurbs import NurbsCurve
@@ -102,11 +99,8 @@ def shape_gap(name: str, seed: int = DEFAULT_SEED) -> ShapeGap:
     limits = load_joint_limits(limits_name)
     ee = defaults.end_effector[limits_name]
     path = ArcLengthPath(curve)
-    gain = (defaults.null_space_gain or {}).get(limits_name)
     # The default request's joint path, as plan() forms it.
-    jp = JointPath.from_path(api._robot(), path, default_tool_rotation(),
-                             spacing=api.IK_SPACING_M, limits=limits,
-                             options=None if gain is None else ClikOptions(null_space_gain=gain))
+    jp = api.default_joint_path(path, limits_name)
     joint_path = jp.joint_path
     assert joint_path is not None, jp.message
     speeds = np.interp(inner, traj.s, traj.sd)

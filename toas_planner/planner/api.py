@@ -37,7 +37,7 @@ from numpy.typing import ArrayLike
 from toas_planner.path.arc_length import ArcLengthPath
 from toas_planner.kinematics.clik import ClikOptions
 from toas_planner.kinematics.joint_limits import JointLimits, load_joint_limits
-from toas_planner.kinematics.joint_path import JointPath
+from toas_planner.kinematics.joint_path import JointPath, JointPathResult
 from toas_planner.kinematics.link_transforms import rotation_from_xyzw
 from toas_planner.path.nurbs import NurbsCurve
 from toas_planner.planner.methods import METHODS, method_names
@@ -453,6 +453,38 @@ def _defaults() -> PlannerDefaults:
     return load_planner_defaults()
 
 
+def _default_clik_options(set_name: str) -> Optional[ClikOptions]:
+    """Return the CLIK options of a request under limit set ``set_name`` that gives none."""
+    gain = (_defaults().null_space_gain or {}).get(set_name)
+    return None if gain is None else ClikOptions(null_space_gain=gain)
+
+
+def default_joint_path(path: ArcLengthPath, set_name: str) -> JointPathResult:
+    """Return q(s) along ``path`` as :func:`plan` forms it for a default request.
+
+    A request with ``limits=set_name`` and no robot, orientation, start
+    configuration or CLIK options of its own: the same robot, tool
+    rotation, node spacing (:data:`IK_SPACING_M`), joint limits and
+    null-space gain, so the same joint path bit for bit (benchmarks and
+    tests that solve other problems on a plan's own q(s)).
+
+    Parameters
+    ----------
+    path : ArcLengthPath
+        The path (arc length in m).
+    set_name : str
+        A joint-limit set of ``config/joint_limits.yaml``.
+
+    Returns
+    -------
+    JointPathResult
+        Its ``joint_path`` when ``ok``.
+    """
+    return JointPath.from_path(_robot(), path, default_tool_rotation(), spacing=IK_SPACING_M,
+                               limits=_joint_limits(set_name),
+                               options=_default_clik_options(set_name))
+
+
 class _Stages:
     def __init__(self) -> None:
         self.times = {name: 0.0 for name in ("ik", "tmp", "vlc", "segmentation", "woa",
@@ -525,9 +557,8 @@ def _plan_one(request: PlanRequest) -> PlanResult:
         return plan_result(planning_time=time.perf_counter() - t_begin, **common, **kwargs)
 
     clik_options = request.clik_options
-    gains = defaults.null_space_gain or {}
-    if clik_options is None and set_name in gains:
-        clik_options = ClikOptions(null_space_gain=gains[set_name])
+    if clik_options is None:
+        clik_options = _default_clik_options(set_name)
     stages.start()
     if request.path is not None:
         path = request.path

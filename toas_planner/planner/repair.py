@@ -629,15 +629,43 @@ def end_approach_caps(problem: ScheduleProblem,
     return caps
 
 
+def sampled_schedule(schedule: Schedule, path_length: float, ts: float, joint_path: JointPath,
+                     limits: JointLimits) -> tuple[PathMotion, JointSamples, VerificationReport]:
+    """Return a schedule's samples, their joints and their verification.
+
+    Parameters
+    ----------
+    schedule : Schedule
+        Chained segment profiles along the path.
+    path_length : float
+        Arc length of the path (m).
+    ts : float
+        Sampling period (s).
+    joint_path : JointPath
+        q(s) the samples are mapped through.
+    limits : JointLimits
+        The limits every sample is verified against.
+
+    Returns
+    -------
+    motion : PathMotion
+        s(t), sd, sdd every ``ts``.
+    joints : JointSamples
+        q, qd, qdd at those samples.
+    report : VerificationReport
+        Finite differences and analytic values against ``limits``.
+    """
+    motion = sample_segments(schedule.profiles, schedule.s_start, path_length, ts)
+    joints = map_to_joints(joint_path, motion.s, motion.sd, motion.sdd)
+    report = verify_samples(joints.q, ts, limits, s=motion.s, qd=joints.qd, qdd=joints.qdd)
+    return motion, joints, report
+
+
 def _sampled(problem: ScheduleProblem, schedule: Schedule
              ) -> tuple[PathMotion, JointSamples, VerificationReport]:
-    """Return a feasible-so-far schedule's 5 ms samples, their joints and their verification."""
-    motion = sample_segments(schedule.profiles, schedule.s_start, problem.path_length,
-                             problem.ts)
-    joints = map_to_joints(problem.joint_path, motion.s, motion.sd, motion.sdd)
-    report = verify_samples(joints.q, problem.ts, problem.limits, s=motion.s, qd=joints.qd,
-                            qdd=joints.qdd)
-    return motion, joints, report
+    """Return :func:`sampled_schedule` of a schedule of ``problem``."""
+    return sampled_schedule(schedule, problem.path_length, problem.ts, problem.joint_path,
+                            problem.limits)
 
 
 def _raised(problem: ScheduleProblem, result: ScheduledMotion, target: np.ndarray,

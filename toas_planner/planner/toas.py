@@ -27,7 +27,7 @@ profile. :class:`SegmentChoice` counts how often each won.
 
 import dataclasses
 import time
-from typing import Any, Callable, Optional, cast
+from typing import Any, Callable, Optional, Sequence, cast
 
 import numpy as np
 
@@ -35,16 +35,16 @@ from toas_planner.planner.bla import bla_segment_planner
 from toas_planner.planner.boundary_scan import (
     envelope_cap, max_reachable_speed, speed_change_distance)
 from toas_planner.planner.joint_constraint import JointRateConstraint
-from toas_planner.planner.repair import Plannable, plannable_of
-from toas_planner.planner.joint_samples import map_to_joints
-from toas_planner.planner.sampling import PathMotion, sample_segments
-from toas_planner.planner.verify import verify_samples
+from toas_planner.planner.cruise_split import split_cruise
+from toas_planner.planner.repair import Plannable, plannable_of, sampled_schedule
+from toas_planner.planner.schedule import Schedule, SegmentPlan
+from toas_planner.planner.sampling import PathMotion
 from toas_planner.planner.scheduler import (
     BOUNDARY_SCALE, MethodOutcome, SchedulingProblem, SegmentPlanner, SegmentPlannerFactory,
     SegmentResult, SegmentScheduler, SpeedLimitFn)
 from toas_planner.planner.segmentation import bisectable, closed_window, open_window, subdivide
 from toas_planner import tolerances
-from toas_planner.arrays import readonly_view
+from toas_planner.arrays import readonly, readonly_view
 from toas_planner.scurve import SegmentLimits, plan_asymmetric
 from toas_planner.scurve.asymmetric import probe_seeds
 from toas_planner.scurve.sloped import slope_plateaus
@@ -550,6 +550,15 @@ def _dip_below_both_ends(length: float, v_start: float, v_end: float, v_cap: flo
 #: path no worse and the CPU within +15 %.
 TOAS_BOUNDARY_SCALE = 0.98
 
+#: Rounds of cruise splits (:meth:`ToasScheduler.sloped`): the parts of one
+#: round may be split again in the next. Measured on the path suite (seed
+#: 20261214): two rounds p90 of toas/optimal 1.0720 -> 1.0701 for +4 % CPU.
+SPLIT_ROUNDS = 2
+
+#: Verifications of a refined chain (:meth:`ToasScheduler.sloped`), each after
+#: the segment of the last violation went back one step.
+REFINE_TRIES = 4
+
 #: TOAS splits a segment where its speed limit has changed by this ratio
 #: (measured on four suite paths, seeded: 0.025, 0.05 and 0.1 gave durations
 #: within 2 % of each other; 0.1 makes the fewest segments).
@@ -579,6 +588,10 @@ class ToasPaperScheduler(SegmentScheduler):
     #: Slope the returned schedule's plateaus where the joints allow
     #: (:meth:`sloped`); the paper's plateaus are flat.
     slope_plateaus = False
+    #: Split the returned schedule's cruises where the limit rises away from
+    #: their least point, both parts searched again (:meth:`sloped`); the
+    #: paper has one S-curve per segment.
+    split_cruises = False
 
     def segment_planner(self, problem: SchedulingProblem,
                         constraint: Optional[JointRateConstraint] = None
@@ -631,6 +644,7 @@ class ToasScheduler(ToasPaperScheduler):
     fallback_bisections = FALLBACK_BISECTIONS
     retry_low_peaks = True
     slope_plateaus = True
+    split_cruises = True
     description = ("WOA asymmetric S-curves per VLC segment (and per sub-segment where the "
                    "limit changes), joint limits searched directly")
 
@@ -688,53 +702,103 @@ class ToasScheduler(ToasPaperScheduler):
 
     def sloped(self, problem: SchedulingProblem, outcome: MethodOutcome,
                constraint: JointRateConstraint) -> MethodOutcome:
-        """Return ``outcome`` with its segments' plateaus sloped, if that verifies and is faster.
+        """Return ``outcome`` with cruises split and plateaus sloped where faster and verified.
 
-        Every segment of the feasible schedule keeps its boundary speeds,
-        peak and length; :func:`~toas_planner.scurve.sloped.slope_plateaus`
-        tilts its plateaus where that is faster and passes the search's
-        dense check under the schedule's own limit and the joint constraint.
-        The chain is then sampled and verified as every schedule is; the
-        sloped motion is returned only when it has no violation and is no
-        longer at the 5 ms samples, else ``outcome`` as it was. Measured on
-        the path suite (seed 20261214): see the README's thirteenth round.
+        With :attr:`split_cruises`, a segment of the feasible schedule whose
+        cruise runs under a limit that rises away from its least point is
+        split there and both parts searched again
+        (:func:`~toas_planner.planner.cruise_split.split_cruise`, up to
+        :data:`SPLIT_ROUNDS` times); with :attr:`slope_plateaus`, every
+        segment (part) then keeps its boundary speeds, peak and length and
+        :func:`~toas_planner.scurve.sloped.slope_plateaus` tilts its
+        plateaus where that is faster and passes the search's dense check
+        under the schedule's own limit and the joint constraint (a split
+        segment is sloped whole too, as a version to fall back on).
+
+        The chain is then sampled and verified as every schedule is. The
+        searches check the joint constraint's table, and the verifier the
+        joint path itself: where they differ a changed segment can break a
+        limit at a 5 ms sample (measured: 2.5-2.9 % on one hold-out path,
+        between the samples the schedule had). The changed segments then go
+        back (:func:`_step_back`) and the chain is verified again, up to
+        :data:`REFINE_TRIES` times. The
+        chain is returned only when it has no violation and is no longer at
+        the 5 ms samples, else ``outcome`` as it was. Measured on the path
+        suite (seed 20261214): see the README's thirteenth and fourteenth
+        rounds.
         """
         schedule = outcome.schedule
-        if (not self.slope_plateaus or not outcome.ok or schedule is None
-                or outcome.motion is None or outcome.v_lim_s is None
+        if (not (self.slope_plateaus or self.split_cruises) or not outcome.ok
+                or schedule is None or outcome.motion is None or outcome.v_lim_s is None
                 or outcome.v_lim_used is None):
             return outcome
         t0 = time.perf_counter()
         options = load_options() if problem.woa_options is None else problem.woa_options
         v_lim_fn = InterpolatedSpeedLimit(outcome.v_lim_s, outcome.v_lim_used)
         j_max = problem.ee_limits.j_max
-        segments = []
-        for seg in schedule.segments:
+        search_options = _planner_options(options)[0]
+
+        def slope(seg: SegmentPlan) -> SegmentPlan:
             profile = seg.profile
             v_cap = max(profile.v_peak, seg.v_start, profile.v_end)
-            if v_cap > 0.0:
-                limits = SegmentLimits(v_cap, seg.a_acc_max, seg.a_dec_max, j_max,
-                                       v_lim_fn.shifted(seg.s_start),
-                                       constraint.shifted(seg.s_start))
-                profile = slope_plateaus(profile, seg.length, limits, options)
-            segments.append(seg if profile is seg.profile
-                            else dataclasses.replace(seg, profile=profile))
-        t1 = time.perf_counter()
+            if not (self.slope_plateaus and v_cap > 0.0):
+                return seg
+            limits = SegmentLimits(v_cap, seg.a_acc_max, seg.a_dec_max, j_max,
+                                   v_lim_fn.shifted(seg.s_start), constraint.shifted(seg.s_start))
+            profile = slope_plateaus(profile, seg.length, limits, options)
+            return seg if profile is seg.profile else dataclasses.replace(seg, profile=profile)
+
+        def split(seg: SegmentPlan) -> tuple[SegmentPlan, ...]:
+            parts: tuple[SegmentPlan, ...] = (seg,)
+            if self.split_cruises:
+                for depth in range(SPLIT_ROUNDS):
+                    parts = tuple(q for part in parts
+                                  for q in split_cruise(part, v_lim_fn, constraint, j_max,
+                                                        search_options,
+                                                        (int(problem.seed), int(seg.index),
+                                                         depth)))
+            return parts
+
+        # Per segment of the schedule, its versions in the order they are taken
+        # back: the segment as it was, sloped, split, split and sloped (equal
+        # versions once).
+        versions: list[list[tuple[SegmentPlan, ...]]] = []
+        for seg in schedule.segments:
+            parts = split(seg)
+            steps: list[tuple[SegmentPlan, ...]] = [(seg,), (slope(seg),)]
+            if len(parts) > 1:
+                steps += [parts, tuple(slope(part) for part in parts)]
+            chain: list[tuple[SegmentPlan, ...]] = [steps[0]]
+            for version in steps[1:]:
+                if len(version) != len(chain[-1]) or any(
+                        a is not b for a, b in zip(version, chain[-1])):
+                    chain.append(version)
+            versions.append(chain)
+        step = [len(v) - 1 for v in versions]
         times = dict(outcome.stage_times)
+        t1 = time.perf_counter()
         times["woa"] = times.get("woa", 0.0) + t1 - t0
-        if all(new is old for new, old in zip(segments, schedule.segments)):
-            return dataclasses.replace(outcome, stage_times=times)
-        sloped = dataclasses.replace(schedule, segments=tuple(segments))
-        motion = sample_segments(sloped.profiles, sloped.s_start, problem.path_length,
-                                 problem.ts)
-        joints = map_to_joints(problem.joint_path, motion.s, motion.sd, motion.sdd)
-        report = verify_samples(joints.q, problem.ts, problem.limits, s=motion.s, qd=joints.qd,
-                                qdd=joints.qdd)
+        for _ in range(REFINE_TRIES):
+            if not any(step):
+                break
+            segments = tuple(part for v, k in zip(versions, step) for part in v[k])
+            refined = _renumbered(schedule, segments)
+            motion, joints, report = sampled_schedule(refined, problem.path_length, problem.ts,
+                                                      problem.joint_path, problem.limits)
+            if report.ok:
+                if motion.duration > outcome.motion.duration:
+                    break
+                times["output"] = times.get("output", 0.0) + time.perf_counter() - t1
+                bounds = readonly(np.append(refined.s_start, problem.path_length))
+                return dataclasses.replace(outcome, motion=motion, joints=joints,
+                                           report=report, schedule=refined,
+                                           segments=len(segments), boundaries_s=bounds,
+                                           stage_times=times)
+            first = report.first_violation
+            if not _step_back(schedule, step, None if first is None else first.s_m):
+                break
         times["output"] = times.get("output", 0.0) + time.perf_counter() - t1
-        if not report.ok or motion.duration > outcome.motion.duration:
-            return dataclasses.replace(outcome, stage_times=times)
-        return dataclasses.replace(outcome, motion=motion, joints=joints, report=report,
-                                   schedule=sloped, stage_times=times)
+        return dataclasses.replace(outcome, stage_times=times)
 
     def boundaries(self, problem: SchedulingProblem) -> tuple[np.ndarray, np.ndarray]:
         """Return the VLC's critical points plus the splits of :func:`subdivide`.
@@ -803,6 +867,38 @@ class ToasScheduler(ToasPaperScheduler):
             lower = ends[int(np.argmin([v_at[e] for e in ends]))]
             caps[lower] = v_at[lower] = low
         return b, caps
+
+
+def _step_back(schedule: Schedule, step: list[int], s_m: Optional[float]) -> bool:
+    """Take changed segments of ``schedule`` back after a violation at ``s_m`` (m); False: none.
+
+    The segment that holds ``s_m``, where it is changed, goes back one step
+    (``step[k] -= 1``). Where it is unchanged, the violation lies between
+    its samples as the schedule had them (the samples' times follow from
+    the durations before them): every changed segment before it goes back
+    to the segment as it was, so its samples are the verified ones again.
+    """
+    if s_m is None or not np.isfinite(s_m):
+        return False
+    starts = [seg.s_start for seg in schedule.segments]
+    k = max(int(np.searchsorted(starts, s_m, side="right")) - 1, 0)
+    if step[k] > 0:
+        step[k] -= 1
+        return True
+    before = [i for i in range(k) if step[i] > 0]
+    for i in before:
+        step[i] = 0
+    return bool(before)
+
+
+def _renumbered(schedule: Schedule, segments: Sequence[SegmentPlan]) -> Schedule:
+    """Return ``schedule`` with ``segments``, renumbered in order, and their boundary speeds."""
+    segs = tuple(seg if seg.index == k else dataclasses.replace(seg, index=k)
+                 for k, seg in enumerate(segments))
+    if len(segs) == len(schedule.segments):
+        return dataclasses.replace(schedule, segments=segs)
+    v = np.array([seg.v_start for seg in segs] + [segs[-1].v_end], dtype=float)
+    return dataclasses.replace(schedule, segments=segs, boundary_v=v)
 
 
 #: A segment is split at a dip of its limit where that shortens the time

@@ -719,7 +719,8 @@ def first_passing_loop(Ts: np.ndarray, Js: np.ndarray, v_start: float, v_peak: f
                        first_points: int, max_samples: float, has_v_lim: bool, v_off: float,
                        xp: np.ndarray, fp: np.ndarray, tol: float, has_rate: bool,
                        r_off: float, s_lo: float, h: float, count: int, table: np.ndarray,
-                       n: int, rate_limit: float, block: int, groups: np.ndarray) -> int:
+                       n: int, rate_limit: float, block: int, groups: np.ndarray,
+                       dense: bool) -> int:
     """Return the first row of ``Ts``, ``Js`` (K, 7) that passes both checks, or -1.
 
     ``scurve.sloped``'s candidate loop: rows in order, up to the first whose
@@ -738,6 +739,7 @@ def first_passing_loop(Ts: np.ndarray, Js: np.ndarray, v_start: float, v_peak: f
     free of failures are passed without being formed, as
     :func:`dense_scan_blocks_loop` passes them (``block`` 0 or 1: every
     sample; ``groups`` the rate table's :func:`table_groups_loop` bounds).
+    ``dense`` False: the first test alone decides.
     """
     limit = 1.0 + tol
     # Where the last row failed, in each test: the next row is tried there
@@ -771,6 +773,8 @@ def first_passing_loop(Ts: np.ndarray, Js: np.ndarray, v_start: float, v_peak: f
                 break
         if fails:
             continue
+        if not dense:  # (the first test alone decides)
+            return c
         m = int(min(np.ceil(max(total / verify_dt, total * v_peak / verify_dx)) + 1,
                     max_samples))
         fails = _sloped_dense_fails(T, J, tau, xb, vb, ab, total, m, per_phase, has_v_lim,
@@ -785,10 +789,12 @@ def first_passing_loop(Ts: np.ndarray, Js: np.ndarray, v_start: float, v_peak: f
 def sloped_candidates_loop(T: np.ndarray, J: np.ndarray, dv: float, v_in: float, v_peak: float,
                            length: float, x_other: float, first: int, cap: float, sign: float,
                            j_up: float, j_down: float, j_max: float, level: float,
-                           pairs: np.ndarray, Tn: np.ndarray, Jn: np.ndarray) -> int:
-    """Fill the first rows of ``Tn``, ``Jn`` (P, 7) with ``sloped._candidate_rows``; return K.
+                           pairs: np.ndarray, Tn: np.ndarray, Jn: np.ndarray,
+                           Pn: np.ndarray) -> int:
+    """Fill the first rows of ``Tn``, ``Jn`` (P, 7) and ``Pn`` (P,); return their count K.
 
-    Its reference's operations per factor pair (``pairs`` (2, P), in
+    ``sloped._candidate_rows``: the rows and their columns of ``pairs``. Its
+    reference's operations per factor pair (``pairs`` (2, P), in
     order), element by element: the start and end levels
     (``numpy.minimum`` with ``cap``, NaN kept), the plateau's duration and
     jerk, the block's distance phase by phase, the cruise; a pair is kept
@@ -835,6 +841,7 @@ def sloped_candidates_loop(T: np.ndarray, J: np.ndarray, dv: float, v_in: float,
         Tn[k, first + 2] = t_down
         Jn[k, first + 1] = sign * jerk
         Tn[k, 3] = cruise
+        Pn[k] = p
         k += 1
     return k
 
@@ -912,8 +919,10 @@ def _sloped_dense_fails(T: np.ndarray, J: np.ndarray, tau: np.ndarray, xb: np.nd
 def first_passing(Ts: np.ndarray, Js: np.ndarray, v_start: float, v_peak: float,
                   below: float, verify_dt: float, verify_dx: float, per_phase: int,
                   first_points: int, max_samples: float, speed: tuple, rate: tuple,
-                  rate_limit: float) -> int:
+                  rate_limit: float, dense: bool = True) -> int:
     """:func:`first_passing_loop` with runs of :data:`DENSE_BLOCK` samples.
+
+    ``dense`` False: the first test alone decides.
 
     ``speed`` ``(has_v_lim, v_off, xp, fp, tol)`` and ``rate`` ``(has_rate,
     r_off, s_lo, h, count, table, n)`` as ``candidates.tabulated_limits``
@@ -925,7 +934,7 @@ def first_passing(Ts: np.ndarray, Js: np.ndarray, v_start: float, v_peak: float,
     groups = _table_groups(table, n) if block > 1 and has_rate else _NO_CELL_GROUPS
     return first_passing_loop(Ts, Js, v_start, v_peak, below, verify_dt, verify_dx, per_phase,
                               first_points, max_samples, *speed, *rate, rate_limit, block,
-                              groups)
+                              groups, bool(dense))
 
 
 #: Samples of one block of the dense check that a bound may pass unformed
@@ -3075,10 +3084,11 @@ def warm_up() -> None:
     seven = np.ones(7)
     seven.setflags(write=False)  # a profile's own arrays are read-only
     sloped_candidates_loop(seven, seven, 1.0, 0.0, 1.0, 1.0, 0.0, 0, 1.0, 1.0, 1.0, 1.0, 1.0,
-                           1.0, np.ones((2, 1)), np.empty((1, 7)), np.empty((1, 7)))
+                           1.0, np.ones((2, 1)), np.empty((1, 7)), np.empty((1, 7)),
+                           np.empty(1, dtype=np.intp))
     first_passing_loop(np.ones((1, 7)), np.zeros((1, 7)), 0.0, 1.0, 10.0, 1e-3, 1e-3, 2, 2,
                        10.0, True, 0.0, nodes, nodes, 0.0, True, 0.0, 0.0, 1.0, 2, table, 1,
-                       1.0, DENSE_BLOCK, _NO_CELL_GROUPS)
+                       1.0, DENSE_BLOCK, _NO_CELL_GROUPS, True)
     knots = np.ones(7)
     knots.setflags(write=False)  # a profile's own arrays are read-only
     profile_knots(knots, knots, 0.0)

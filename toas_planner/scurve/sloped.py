@@ -40,8 +40,18 @@ from toas_planner.scurve.profile_type import ProfileType
 from toas_planner.scurve.tables import HAVE_NUMBA as _HAVE_NUMBA
 
 #: Factors of the flat level tried for a plateau's start and end levels
-#: (each pair but (1, 1)).
-LEVEL_FACTORS = (0.45, 0.55, 0.65, 0.75, 0.85, 0.95, 1.0, 1.05, 1.1, 1.15, 1.2, 1.3, 1.45)
+#: (each pair but (1, 1)), then refined around the pair kept (:data:`FINE_STEPS`).
+LEVEL_FACTORS = (0.3, 0.35, 0.4, 0.45, 0.55, 0.65, 0.75, 0.85, 0.95, 1.0, 1.05, 1.1, 1.15,
+                 1.2, 1.3, 1.45, 1.6, 1.8, 2.0)
+
+#: Offsets of the start and end factors tried around the coarse pair found
+#: (the first to pass the cheap first test). Measured on the path suite (seed
+#: 20261214), against the first grid (13 factors 0.45-1.45, no refinement):
+#: a full grid of 0.3-2.0 in steps of 0.05 (1224 pairs) made 33 of the 62
+#: plannable paths faster and none slower, for 14 times the candidates
+#: tested on the diamond; steps of 0.025, or 0.1-3.0, gained at most 0.035 s
+#: more on any path. See the README's fourteenth round for this grid.
+FINE_STEPS = (-0.05, -0.025, 0.0, 0.025, 0.05)
 
 
 def _factor_pairs() -> np.ndarray:
@@ -54,6 +64,12 @@ def _factor_pairs() -> np.ndarray:
 #: The factor pairs, formed once.
 _PAIRS = _factor_pairs()
 
+#: Refine around the coarse pair (False: the coarse grid alone).
+_REFINE = True
+
+#: The refinement's offsets as (2, Q) pairs (the coarse pair's own among them), formed once.
+_FINE = np.stack([a.ravel() for a in np.meshgrid(FINE_STEPS, FINE_STEPS, indexing="ij")])
+
 #: Candidates tested in one compiled loop where the limits are tabulated (False:
 #: :func:`_passes` per candidate in numpy, the reference; the same times and tests).
 _COMPILED = True
@@ -61,6 +77,10 @@ _COMPILED = True
 #: Candidates formed in a compiled loop where numba is installed (False:
 #: :func:`_candidate_rows` in numpy, the reference; the same rows bit for bit).
 _COMPILED_CANDIDATES = True
+
+#: Relative slack of the rows :func:`_candidates` keeps below a duration: far
+#: above the rounding of two sums of seven durations (~1e-16 relative).
+_BELOW_SLACK = 1e-12
 
 #: Points per phase of the cheap first test of a candidate (:func:`_passes`).
 _FIRST_TEST_POINTS = 8
@@ -79,22 +99,29 @@ _END_RELATIVE = 1e-12
 MIN_GAIN = 1e-9
 
 
-def _candidates(profile: SCurveProfile, length: float, block: int, limits: SegmentLimits
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Return the block's sloped variants, fastest first: durations (K,), T (K, 7), J (K, 7).
+def _candidates(profile: SCurveProfile, length: float, block: int, limits: SegmentLimits,
+                below: float = np.inf, pairs: np.ndarray = _PAIRS
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Return the block's sloped variants, fastest first: durations (K,), T, J (K, 7), pairs (K,).
 
-    Every pair of :data:`LEVEL_FACTORS` but (1, 1) as the plateau's start
-    and end levels (capped at the block's bound), side by side. The block's
+    Every factor pair of ``pairs`` (2, P) (default every pair of
+    :data:`LEVEL_FACTORS` but (1, 1)) as the plateau's start and end levels
+    (capped at the block's bound), side by side; the last array holds each
+    row's column of ``pairs``. The block's
     acceleration (magnitude, m/s^2) rises from 0 to the start level at the
     profile's ramp jerk, runs linearly to the end level over the plateau and
     falls to 0 at the profile's other ramp jerk, changing the speed by as
     much as the flat block; kept where the plateau has a positive duration,
-    its jerk is within ``j_max`` and the cruise a non-negative one.
+    its jerk is within ``j_max`` and the cruise a non-negative one. Only
+    those shorter than ``below`` (s) up to :data:`_BELOW_SLACK` are
+    returned: :func:`_first_passing` stops at the first that is not
+    shorter, and the slack keeps every row its own sum of the durations may
+    still find shorter.
     """
     T = np.asarray(profile.durations, dtype=float)
     J = np.asarray(profile.jerks, dtype=float)
     first = 0 if block == 0 else 4
-    empty = (np.zeros(0), np.zeros((0, 7)), np.zeros((0, 7)))
+    empty = (np.zeros(0), np.zeros((0, 7)), np.zeros((0, 7)), np.zeros(0, dtype=np.intp))
     if T[first] <= 0.0 or T[first + 2] <= 0.0 or J[first + 1] != 0.0:
         return empty
     v_peak = profile.v_peak
@@ -113,43 +140,48 @@ def _candidates(profile: SCurveProfile, length: float, block: int, limits: Segme
     if _COMPILED_CANDIDATES and _HAVE_NUMBA:
         from toas_planner.scurve import compiled
 
-        Tn = np.empty((_PAIRS.shape[1], 7))
-        Jn = np.empty((_PAIRS.shape[1], 7))
+        Tn = np.empty((pairs.shape[1], 7))
+        Jn = np.empty((pairs.shape[1], 7))
+        Pn = np.empty(pairs.shape[1], dtype=np.intp)
         k = compiled.sloped_candidates_loop(T, J, float(dv), v_in, v_peak, float(length),
                                             x_other, first, float(cap), sign, j_up, j_down,
-                                            float(limits.j_max), float(level), _PAIRS, Tn, Jn)
+                                            float(limits.j_max), float(level), pairs, Tn, Jn,
+                                            Pn)
         if k == 0:
             return empty
-        Tn, Jn = Tn[:k], Jn[:k]
+        Tn, Jn, Pn = Tn[:k], Jn[:k], Pn[:k]
     else:
-        Tn, Jn = _candidate_rows(T, J, float(dv), v_in, v_peak, float(length), x_other, first,
-                                 float(cap), sign, j_up, j_down, float(limits.j_max),
-                                 float(level))
+        Tn, Jn, Pn = _candidate_rows(T, J, float(dv), v_in, v_peak, float(length), x_other,
+                                     first, float(cap), sign, j_up, j_down,
+                                     float(limits.j_max), float(level), pairs)
         if Tn.shape[0] == 0:
             return empty
     durations = Tn.sum(axis=1)
-    order = np.argsort(durations, kind="stable")
-    return durations[order], Tn[order], Jn[order]
+    # (A stable sort of the rows kept orders them as the sort of all rows does.)
+    kept = np.flatnonzero(durations < below * (1.0 + _BELOW_SLACK))
+    order = kept[np.argsort(durations[kept], kind="stable")]
+    return durations[order], Tn[order], Jn[order], Pn[order]
 
 
 def _candidate_rows(T: np.ndarray, J: np.ndarray, dv: float, v_in: float, v_peak: float,
                     length: float, x_other: float, first: int, cap: float, sign: float,
-                    j_up: float, j_down: float, j_max: float, level: float
-                    ) -> tuple[np.ndarray, np.ndarray]:
-    """Return the kept candidates' (K, 7) durations and jerks, in pair order (numpy).
+                    j_up: float, j_down: float, j_max: float, level: float,
+                    pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return the kept candidates' (K, 7) durations and jerks and (K,) columns of ``pairs``.
 
     The work of :func:`_candidates` between the profile's block and the
     sort: ``first`` the block's first phase (0 or 4), ``dv`` its speed
     change and ``v_in`` its entry speed (m/s), ``cap`` its bound (m/s^2),
     ``sign`` +1 (accelerating) or -1, ``j_up``, ``j_down`` its ramp jerks
     (m/s^3, > 0), ``level`` its flat level (m/s^2) and ``x_other`` the
-    other block's distance (m). The reference of
+    other block's distance (m); ``pairs`` (2, P) the factor pairs, in
+    order. The reference of
     :func:`~toas_planner.scurve.compiled.sloped_candidates_loop` (the same
     rows bit for bit, tested).
     """
-    none = (np.zeros((0, 7)), np.zeros((0, 7)))
-    start = np.minimum(level * _PAIRS[0], cap)
-    end = np.minimum(level * _PAIRS[1], cap)
+    none = (np.zeros((0, 7)), np.zeros((0, 7)), np.zeros(0, dtype=np.intp))
+    start = np.minimum(level * pairs[0], cap)
+    end = np.minimum(level * pairs[1], cap)
     ramps = start * start / (2.0 * j_up) + end * end / (2.0 * j_down)
     plateau = (dv - ramps) / (0.5 * (start + end))
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -157,6 +189,7 @@ def _candidate_rows(T: np.ndarray, J: np.ndarray, dv: float, v_in: float, v_peak
     ok = (plateau > 0.0) & (np.abs(jerk) <= j_max)
     if not ok.any():
         return none
+    column = np.flatnonzero(ok)
     start, end, plateau, jerk = start[ok], end[ok], plateau[ok], jerk[ok]
     t_up, t_down = start / j_up, end / j_down
     # The block's distance from its entry speed (the other block's and the
@@ -181,7 +214,7 @@ def _candidate_rows(T: np.ndarray, J: np.ndarray, dv: float, v_in: float, v_peak
     Tn[:, first + 2] = t_down[keep]
     Jn[:, first + 1] = sign * jerk[keep]
     Tn[:, 3] = cruise[keep]
-    return Tn, Jn
+    return Tn, Jn, column[keep]
 
 
 def _passes(T: np.ndarray, J: np.ndarray, v_start: float, v_peak: float,
@@ -253,31 +286,77 @@ def slope_plateaus(profile: SCurveProfile, length: float, limits: SegmentLimits,
     rate_limit = (1.0 + tolerances.PROFILE_LIMIT_RELATIVE) * (1.0 - options.constraint_margin)
     best = profile
     for block in (0, 1):
-        below = best.duration - MIN_GAIN * max(best.duration, 1.0)
-        durations, Ts, Js = _candidates(best, length, block, limits)
-        row = 0
-        while row < durations.size:
-            row = _first_passing(durations, Ts, Js, row, best, below, options, limits, args,
-                                 rate_limit)
-            if row < 0:
-                break
-            try:
-                sloped = SCurveProfile(Ts[row], Js[row], best.v_start)
-            except ValueError:  # a block that does not close to rounding: keep the flat one
-                row += 1
+        flat = best
+        below = flat.duration - MIN_GAIN * max(flat.duration, 1.0)
+        # The coarse grid's fastest pair past the first test, then the fastest
+        # pair around it that passes both (else the coarse grid's, as without
+        # the refinement): one dense check per block where the first passes.
+        picked = None
+        if _REFINE:
+            coarse = _pick(flat, length, block, limits, below, _PAIRS, profile, options, args,
+                           rate_limit, dense=False)
+            if coarse is None:
                 continue
-            if (abs(sloped.v_end - profile.v_end) <= _END_RELATIVE * max(profile.v_end, 1.0)
-                    and abs(sloped.length - length) <= _END_RELATIVE * max(length, 1.0)):
-                best = sloped
-                break
-            row += 1
+            near = _PAIRS[:, coarse[1]][:, None] + _FINE
+            picked = _pick(flat, length, block, limits, below,
+                           near[:, (near > 0.0).all(axis=0)], profile, options, args,
+                           rate_limit)
+            if picked is not None and picked[0].duration > coarse[0].duration:
+                # The coarse pair failed the dense test: a coarse pair faster
+                # than the pick that passes both, as the coarse grid alone would
+                # find it (every coarse pair faster than the coarse one failed
+                # the first test, so where the pick is as fast, none can be).
+                faster = _pick(flat, length, block, limits,
+                               picked[0].duration - MIN_GAIN * max(picked[0].duration, 1.0),
+                               _PAIRS, profile, options, args, rate_limit)
+                picked = picked if faster is None else faster
+        if picked is None:
+            picked = _pick(flat, length, block, limits, below, _PAIRS, profile, options, args,
+                           rate_limit)
+        if picked is not None:
+            best = picked[0]
     return best
+
+
+def _pick(flat: SCurveProfile, length: float, block: int, limits: SegmentLimits,
+          below: float, pairs: np.ndarray, profile: SCurveProfile, options: AsymmetricOptions,
+          args: tuple | None, rate_limit: float, dense: bool = True
+          ) -> tuple[SCurveProfile, int] | None:
+    """Return the fastest of ``flat``'s block variants (``pairs``) below ``below`` that passes.
+
+    With its column of ``pairs``; None where none does. ``dense`` False:
+    the first test alone decides (see :func:`_passes`). Candidates by
+    :func:`_candidates`, fastest first, by :func:`_first_passing`; one whose
+    block does not close to rounding (``SCurveProfile`` refuses it), or
+    whose end speed or length is not ``profile``'s (to
+    :data:`_END_RELATIVE`), is passed over.
+    """
+    durations, Ts, Js, columns = _candidates(flat, length, block, limits, below, pairs)
+    row = 0
+    while row < durations.size:
+        row = _first_passing(durations, Ts, Js, row, flat, below, options, limits, args,
+                             rate_limit, dense)
+        if row < 0:
+            return None
+        try:
+            sloped = SCurveProfile(Ts[row], Js[row], flat.v_start)
+        except ValueError:  # a block that does not close to rounding: keep the flat one
+            row += 1
+            continue
+        if (abs(sloped.v_end - profile.v_end) <= _END_RELATIVE * max(profile.v_end, 1.0)
+                and abs(sloped.length - length) <= _END_RELATIVE * max(length, 1.0)):
+            return sloped, int(columns[row])
+        row += 1
+    return None
 
 
 def _first_passing(durations: np.ndarray, Ts: np.ndarray, Js: np.ndarray, row: int,
                    best: SCurveProfile, below: float, options: AsymmetricOptions,
-                   limits: SegmentLimits, args: tuple | None, rate_limit: float) -> int:
+                   limits: SegmentLimits, args: tuple | None, rate_limit: float,
+                   dense: bool = True) -> int:
     """Return the first row from ``row`` on shorter than ``below`` (s) that passes, or -1.
+
+    ``dense`` False: the first test only.
 
     By :func:`~toas_planner.scurve.compiled.first_passing` with the
     limits' tabulated arguments ``args``; where they are None (numba
@@ -293,12 +372,12 @@ def _first_passing(durations: np.ndarray, Ts: np.ndarray, Js: np.ndarray, row: i
         found = compiled.first_passing(
             Ts[row:], Js[row:], float(best.v_start), float(best.v_peak), float(below),
             float(options.verify_dt), float(options.verify_dx), int(options.verify_per_phase),
-            _FIRST_TEST_POINTS, float(_MAX_SAMPLES), speed, rate, float(rate_limit))
+            _FIRST_TEST_POINTS, float(_MAX_SAMPLES), speed, rate, float(rate_limit), dense)
         return -1 if found < 0 else row + found
     for k in range(row, durations.size):
         if not durations[k] < below:
             return -1
         if all(_passes(Ts[k], Js[k], best.v_start, best.v_peak, options, limits, rate_limit,
-                       dense) for dense in (False, True)):
+                       test) for test in ((False, True) if dense else (False,))):
             return k
     return -1

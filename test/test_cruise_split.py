@@ -1,0 +1,216 @@
+"""Cruise splits (``planner.cruise_split``): faster, the same ends, within every limit."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from sine_joint_path import random_segment_limits, sine_joint_path
+from toas_planner import tolerances
+from toas_planner.planner import cruise_split
+from toas_planner.planner.schedule import SegmentPlan
+from toas_planner.scurve import SegmentLimits, plan_asymmetric
+from toas_planner.scurve.options import load_options
+
+JP = sine_joint_path(1.0, 401)
+GRID = np.linspace(0.0, 1.0, 2001)
+
+
+def _segments(seed, count):
+    """Searched segments with a cruise: (SegmentPlan, v_lim, constraint, j_max)."""
+    rng = np.random.default_rng(seed)
+    options = load_options()
+    out = []
+    while len(out) < count:
+        con, v_lim, a_acc, a_dec, j_max, length, s0, ends, v_max = \
+            random_segment_limits(rng, JP, GRID)
+        v0, v1 = (float(e) * f for e, f in zip(ends, rng.uniform(0.0, 0.9, 2)))
+        v_here = v_lim(s0 + np.linspace(0.0, length, 1025))
+        limits = SegmentLimits(max(float(v_here.max()), v0, v1), a_acc, a_dec, j_max,
+                               v_lim.shifted(s0), con.shifted(s0))
+        result = plan_asymmetric(length, v0, v1, limits, options, rng_seed=[seed, len(out)])
+        if result.ok and result.profile.durations[3] > 0.0:
+            seg = SegmentPlan(len(out), s0, length, v0, v1, result.profile,
+                              result.profile_type, a_acc, a_dec)
+            out.append((seg, v_lim, con, j_max))
+    return out, options
+
+
+@pytest.fixture(scope="module")
+def split_cases():
+    rows, options = _segments(20261216, 80)
+    return [(row, cruise_split.split_cruise(row[0], row[1], row[2], row[3], options,
+                                            (7, row[0].index)))
+            for row in rows], options
+
+
+def test_the_gain_bound_is_the_time_above_the_cruise():
+    x = np.linspace(0.0, 0.2, 101)
+    # Twice the cruise speed everywhere: half the cruise's time.
+    assert cruise_split.cruise_gain_bound(x, np.full(101, 0.6), 0.3) == pytest.approx(
+        0.2 / 0.3 / 2.0, rel=1e-12)
+    # At or below the cruise speed: nothing to gain.
+    assert cruise_split.cruise_gain_bound(x, np.full(101, 0.25), 0.3) == 0.0
+    # Above it on half the cruise only.
+    half = np.where(x < 0.1, 0.6, 0.3)
+    assert 0.1 / 0.3 / 2.0 * 0.95 < cruise_split.cruise_gain_bound(x, half, 0.3) \
+        < 0.1 / 0.3 / 2.0 * 1.05
+
+
+def test_split_parts_keep_the_ends_and_meet_at_the_cruise(split_cases):
+    cases, _ = split_cases
+    split = 0
+    for (seg, _, _, _), parts in cases:
+        if len(parts) == 1:
+            assert parts[0] is seg
+            continue
+        split += 1
+        first, second = parts
+        p = seg.profile
+        knots = p.boundary_positions
+        # The split point lies in the cruise, where the speed is the cruise's.
+        assert knots[3] <= first.length <= knots[4]
+        assert first.s_start == seg.s_start
+        assert second.s_start == pytest.approx(seg.s_start + first.length, abs=1e-15)
+        assert first.length + second.length == pytest.approx(seg.length, rel=1e-12)
+        assert first.v_start == seg.v_start and second.v_start == p.v_peak
+        assert first.profile.v_end == pytest.approx(p.v_peak, rel=1e-9, abs=1e-12)
+        assert second.profile.v_end == pytest.approx(p.v_end, rel=1e-9, abs=1e-12)
+        for part in parts:
+            assert part.profile.length == pytest.approx(part.length, rel=1e-9)
+            _, _, a, _ = part.profile.evaluate(np.array([0.0, part.profile.duration]))
+            assert np.all(np.abs(a) <= 1e-9)  # zero acceleration at both ends
+        gain = p.duration - first.duration - second.duration
+        assert gain >= cruise_split.MIN_GAIN * max(p.duration, 1.0)
+    assert split >= 8  # the draws do split (the test can fail)
+
+
+def test_split_parts_keep_every_limit_on_a_fine_grid(split_cases):
+    # A second source of truth: the joint constraint's own numpy values on a
+    # grid 4x finer than the searches' dense check (the searches hold it at
+    # 0.99), the speed limit at the dense check's own samples (between them a
+    # limit with a kink may be passed by ~1e-6: the searches' tolerance).
+    cases, options = split_cases
+    for (seg, v_lim, con, j_max), parts in cases:
+        for part in parts:
+            prof = part.profile
+            n = int(np.ceil(max(prof.duration / options.verify_dt,
+                                prof.duration * prof.v_peak / options.verify_dx))) + 1
+            x, v, _, _ = prof.evaluate(np.linspace(0.0, prof.duration, n))
+            assert np.all(v <= v_lim(part.s_start + x)
+                          * (1.0 + tolerances.PROFILE_LIMIT_RELATIVE) + 1e-12)
+            x, v, a, j = prof.evaluate(np.linspace(0.0, prof.duration, 4 * n))
+            assert np.max(con(part.s_start + x, v, a)) <= 1.0 + 1e-9
+            assert np.all(np.abs(j) <= j_max * (1.0 + 1e-9))
+            assert np.max(a) <= part.a_acc_max * (1.0 + 1e-9)
+            assert np.min(a) >= -part.a_dec_max * (1.0 + 1e-9)
+
+
+def test_a_cruise_with_little_to_gain_is_not_searched(split_cases, monkeypatch):
+    # Where the limit along the cruise leaves less than GAIN_BOUND_S, no search runs.
+    cases, options = split_cases
+
+    def no_search(*args, **kwargs):
+        raise AssertionError("searched")
+
+    monkeypatch.setattr(cruise_split, "plan_asymmetric", no_search)
+    skipped = 0
+    for (seg, v_lim, con, j_max), _ in cases:
+        p = seg.profile
+        knots = p.boundary_positions
+        x = np.linspace(knots[3], knots[4], cruise_split.CRUISE_POINTS)
+        if cruise_split.cruise_gain_bound(x, v_lim(seg.s_start + x), p.v_peak) \
+                < cruise_split.GAIN_BOUND_S:
+            assert cruise_split.split_cruise(seg, v_lim, con, j_max, options, (7, 0)) == (seg,)
+            skipped += 1
+    assert skipped >= 5
+    # A flat limit just above the cruise speed leaves nothing to gain.
+    seg = cases[0][0][0]
+    flat = type(v_lim)(GRID, np.full(GRID.size, seg.profile.v_peak * 1.001))
+    assert cruise_split.split_cruise(seg, flat, None, 10.0, options, (7, 0)) == (seg,)
+
+
+def test_the_scheduler_splits_and_takes_back_what_fails_verification(monkeypatch):
+    # The diamond's segment between its second and third VLC minima cruises
+    # under a limit that dips in the middle: TOAS splits it and is faster.
+    # Where a split part breaks a limit at a 5 ms sample, that segment goes
+    # back (sloped parts, parts, the segment as it was): the plan is then the
+    # plan without splits, bit for bit. A refined chain that is longer at the
+    # samples is not returned: the plan is then the one neither split nor sloped.
+    from toas_planner.benchmarks.path_suite import _trajectory_digest
+    from toas_planner.path.library import load_curve
+    from toas_planner.planner import toas
+    from toas_planner.planner.api import PlanRequest, plan
+    from toas_planner.planner.verify import ANALYTIC, Violation
+
+    def planned():
+        return plan(PlanRequest(curve=load_curve("diamond")))
+
+    # Tries enough for the faked failures and the plan's own step-backs.
+    monkeypatch.setattr(toas, "REFINE_TRIES", 12)
+    with_splits = planned()
+    monkeypatch.setattr(toas.ToasScheduler, "split_cruises", False)
+    without = planned()
+    monkeypatch.setattr(toas.ToasScheduler, "slope_plateaus", False)
+    neither = planned()
+    monkeypatch.setattr(toas.ToasScheduler, "slope_plateaus", True)
+    assert with_splits.ok and without.ok
+    assert with_splits.trajectory.duration < without.trajectory.duration
+    assert with_splits.diagnostics.segments > without.diagnostics.segments
+    assert with_splits.diagnostics.segment_boundaries_s.size \
+        == with_splits.diagnostics.segments + 1
+    old = set(np.round(without.diagnostics.segment_boundaries_s, 12))
+    added = [x for x in with_splits.diagnostics.segment_boundaries_s
+             if round(float(x), 12) not in old]
+    # (One segment of the diamond is split, into two or three parts.)
+    assert 1 <= len(added) <= 2
+    inner = sorted(old)
+    assert len({int(np.searchsorted(inner, x)) for x in added}) == 1
+    monkeypatch.setattr(toas.ToasScheduler, "split_cruises", True)
+    real = toas.sampled_schedule
+    calls = []
+
+    def split_fails(schedule, *args, **kwargs):
+        motion, joints, report = real(schedule, *args, **kwargs)
+        calls.append(len(schedule.segments))
+        starts = [seg.s_start for seg in schedule.segments]
+        split_at = [x for x in starts if any(abs(x - a) < 1e-12 for a in added)]
+        if split_at:
+            bad = Violation("acceleration", 0, 0.0, float(split_at[0]) + 1e-6, 0, "joint1",
+                            1.0, 0.5, 2.0, ANALYTIC)
+            report = dataclasses.replace(report, n_acceleration_violations=1,
+                                         first_violation=bad, worst_violation=bad)
+        return motion, joints, report
+
+    monkeypatch.setattr(toas, "sampled_schedule", split_fails)
+    assert _trajectory_digest(planned()) == _trajectory_digest(without)
+    assert len(calls) >= 2  # it went back and verified again
+
+    def longer(schedule, *args, **kwargs):
+        motion, joints, report = real(schedule, *args, **kwargs)
+        t = np.asarray(motion.t)
+        return dataclasses.replace(motion, t=np.append(t, t[-1] + 100.0)), joints, report
+
+    monkeypatch.setattr(toas, "sampled_schedule", longer)
+    assert _trajectory_digest(planned()) == _trajectory_digest(neither)
+
+
+def test_step_back_takes_back_the_segment_or_what_came_before():
+    from toas_planner.planner import toas
+
+    class Seg:
+        def __init__(self, s_start, length):
+            self.s_start, self.length = s_start, length
+
+    class Sched:
+        segments = [Seg(0.0, 1.0), Seg(1.0, 1.0), Seg(2.0, 1.0), Seg(3.0, 1.0)]
+
+    step = [2, 0, 1, 2]
+    # In a changed segment: it goes back one step.
+    assert toas._step_back(Sched, step, 3.5) and step == [2, 0, 1, 1]
+    # In an unchanged one: every changed segment before it, back to the start.
+    assert toas._step_back(Sched, step, 1.5) and step == [0, 0, 1, 1]
+    # In an unchanged one with nothing changed before it: nothing to take back.
+    assert not toas._step_back(Sched, step, 1.5) and step == [0, 0, 1, 1]
+    assert not toas._step_back(Sched, step, None)
+    assert not toas._step_back(Sched, step, float("nan"))

@@ -1,0 +1,127 @@
+"""Cruise splits: a segment's cruise split where its limit is least, both parts searched again.
+
+A segment's S-curve cruises at one speed, and that speed is held down by
+the least the limit allows anywhere along the cruise. Where the limit
+rises away from that point, the cruise leaves time behind: on the
+diamond's 0.35 m segment between its second and third VLC minima the
+cruise holds 0.303 m/s under a limit that dips to 0.307 m/s in the middle
+and rises to 0.35 m/s on either side.
+
+A point of the cruise moves at the cruise speed with zero acceleration,
+which is what a segment boundary of TOAS's chain asks. So the segment can
+be split there without changing its motion, and each part searched again
+as a segment of its own, from and to the same speeds: each part's peak is
+then held down only by its own stretch of the limit. :func:`split_cruise`
+does this at the cruise's point of least limit, and keeps the two parts
+only where together they are shorter than the segment by at least
+:data:`MIN_GAIN`. Where the limit along the cruise leaves less than
+:data:`GAIN_BOUND_S` to gain (the time at the cruise speed less the time
+at the limit itself, an upper bound), no search is run.
+
+This is a departure from the paper (one S-curve per segment between VLC
+minima); ``toas_paper`` does not split.
+"""
+
+import dataclasses
+from typing import Optional, Sequence
+
+import numpy as np
+
+from toas_planner.planner.joint_constraint import JointRateConstraint
+from toas_planner.planner.schedule import SegmentPlan
+from toas_planner.scurve import SegmentLimits, plan_asymmetric
+from toas_planner.scurve.options import AsymmetricOptions
+from toas_planner.scurve.tables import InterpolatedSpeedLimit
+
+#: Points along a cruise where the limit is read (its least and the gain bound).
+CRUISE_POINTS = 65
+
+#: Points along a part where the limit is read for its speed cap (as the
+#: segment searches read theirs).
+PART_POINTS = 1025
+
+#: A cruise is split only where the limit along it leaves at least this to
+#: gain (s). Measured on the path suite (seed 20261214, 66 plans): no bound:
+#: 2158 part searches, 2.44 s gained; 2 ms: 592, 2.36 s; 5 ms: 292, 2.33 s.
+GAIN_BOUND_S = 5e-3
+
+#: The parts are kept only when shorter than the segment by at least this (s,
+#: relative above 1 s): a split that gains only rounding would change the
+#: trajectory's bits for nothing.
+MIN_GAIN = 1e-9
+
+
+def cruise_gain_bound(x_m: np.ndarray, v_lim: np.ndarray, v_cruise: float) -> float:
+    """Return the most a cruise at ``v_cruise`` could gain under ``v_lim`` (s).
+
+    ``integral (1 / v_cruise - 1 / max(v_cruise, v_lim(x))) dx`` over the
+    samples ``x_m`` (K,) (m, increasing) and ``v_lim`` (K,) (m/s), by the
+    trapezoid rule: the time at the cruise speed less the time at the limit
+    wherever that is faster, which no motion under the limit beats.
+    """
+    x = np.asarray(x_m, dtype=float)
+    gap = 1.0 / v_cruise - 1.0 / np.maximum(v_cruise, np.asarray(v_lim, dtype=float))
+    return float(np.sum(np.diff(x) * 0.5 * (gap[1:] + gap[:-1])))
+
+
+def split_cruise(seg: SegmentPlan, v_lim_fn: InterpolatedSpeedLimit,
+                 constraint: Optional[JointRateConstraint], j_max: float,
+                 options: AsymmetricOptions, rng_seed: Sequence[int]
+                 ) -> tuple[SegmentPlan, ...]:
+    """Return ``seg`` split at its cruise's point of least limit, or ``(seg,)``.
+
+    Parameters
+    ----------
+    seg : SegmentPlan
+        A planned segment of a feasible schedule.
+    v_lim_fn : InterpolatedSpeedLimit
+        The schedule's speed limit (m/s) over the path's arc length (m).
+    constraint : JointRateConstraint or None
+        The joint-rate constraint the segments were searched under.
+    j_max : float
+        Path jerk limit (m/s^3).
+    options : AsymmetricOptions
+        The segment searches' options.
+    rng_seed : sequence of int
+        The parts' searches use ``rng_seed + [part]``.
+
+    Returns
+    -------
+    tuple of SegmentPlan
+        Two parts (the first from ``seg``'s start speed to its cruise speed,
+        the second from there to its end speed; zero acceleration at the
+        split), shorter together by at least :data:`MIN_GAIN`; else
+        ``(seg,)``.
+    """
+    profile = seg.profile
+    if not (profile.durations[3] > 0.0 and profile.v_peak > 0.0):
+        return (seg,)
+    knots = profile.boundary_positions
+    x = np.linspace(float(knots[3]), float(knots[4]), CRUISE_POINTS)
+    v_here = np.asarray(v_lim_fn(seg.s_start + x), dtype=float)
+    v_cruise = float(profile.v_peak)
+    if cruise_gain_bound(x, v_here, v_cruise) < GAIN_BOUND_S:
+        return (seg,)
+    x_split = float(x[int(np.argmin(v_here))])
+    if not (0.0 < x_split < seg.length):
+        return (seg,)
+    ends = ((0.0, x_split, max(0.0, float(seg.v_start)), v_cruise),
+            (x_split, seg.length - x_split, v_cruise, max(0.0, float(profile.v_end))))
+    parts = []
+    for part, (offset, length, v0, v1) in enumerate(ends):
+        s0 = seg.s_start + offset
+        v_part = np.asarray(v_lim_fn(s0 + np.linspace(0.0, length, PART_POINTS)), dtype=float)
+        limits = SegmentLimits(max(float(np.max(v_part)), v0, v1), seg.a_acc_max,
+                               seg.a_dec_max, j_max, v_lim_fn.shifted(s0),
+                               None if constraint is None else constraint.shifted(s0))
+        result = plan_asymmetric(length, v0, v1, limits, options,
+                                 rng_seed=[int(k) for k in rng_seed] + [part])
+        if not result.ok or result.profile is None:
+            return (seg,)
+        parts.append(dataclasses.replace(seg, s_start=s0, length=length, v_start=v0,
+                                         v_end_requested=v1, profile=result.profile,
+                                         profile_type=result.profile_type))
+    duration = float(profile.duration)
+    if not sum(p.duration for p in parts) < duration - MIN_GAIN * max(duration, 1.0):
+        return (seg,)
+    return tuple(parts)
