@@ -750,38 +750,69 @@ class ToasScheduler(ToasPaperScheduler):
 
         def split(seg: SegmentPlan) -> tuple[SegmentPlan, ...]:
             parts: tuple[SegmentPlan, ...] = (seg,)
-            if self.split_cruises:
-                for depth in range(SPLIT_ROUNDS):
-                    parts = tuple(q for part in parts
-                                  for q in split_cruise(part, v_lim_fn, constraint, j_max,
-                                                        search_options,
-                                                        (int(problem.seed), int(seg.index),
-                                                         depth)))
+            if not self.split_cruises:
+                return parts
+            # Each round splits the parts the last one made (a segment it left
+            # whole would be left whole again).
+            fresh = parts
+            for depth in range(SPLIT_ROUNDS):
+                out: list[SegmentPlan] = []
+                made: list[SegmentPlan] = []
+                for part in parts:
+                    pieces = (split_cruise(part, v_lim_fn, constraint, j_max, search_options,
+                                           (int(problem.seed), int(seg.index), depth))
+                              if any(part is f for f in fresh) else (part,))
+                    out.extend(pieces)
+                    if len(pieces) > 1:
+                        made.extend(pieces)
+                if not made:
+                    break
+                parts, fresh = tuple(out), tuple(made)
             return parts
 
         # Per segment of the schedule, its versions in the order they are taken
         # back: the segment as it was, sloped, split, split and sloped (equal
         # versions once).
-        versions: list[list[tuple[SegmentPlan, ...]]] = []
+        # (None: a split segment sloped whole, formed only if a step back
+        # reaches it.)
+        versions: list[list[Optional[tuple[SegmentPlan, ...]]]] = []
         for seg in schedule.segments:
             parts = split(seg)
-            steps: list[tuple[SegmentPlan, ...]] = [(seg,), (slope(seg),)]
+            steps: list[Optional[tuple[SegmentPlan, ...]]]
             if len(parts) > 1:
-                steps += [parts, tuple(slope(part) for part in parts)]
-            chain: list[tuple[SegmentPlan, ...]] = [steps[0]]
-            for version in steps[1:]:
-                if len(version) != len(chain[-1]) or any(
-                        a is not b for a, b in zip(version, chain[-1])):
-                    chain.append(version)
-            versions.append(chain)
+                sloped_parts = tuple(slope(part) for part in parts)
+                steps = [(seg,), None, parts]
+                if any(a is not b for a, b in zip(sloped_parts, parts)):
+                    steps.append(sloped_parts)
+            else:
+                steps = [(seg,)]
+                sloped_seg = slope(seg)
+                if sloped_seg is not seg:
+                    steps.append((sloped_seg,))
+            versions.append(steps)
         step = [len(v) - 1 for v in versions]
+
+        def version(k: int) -> tuple[SegmentPlan, ...]:
+            held = versions[k][step[k]]
+            while held is None:  # the split segment sloped whole
+                whole = slope(schedule.segments[k])
+                if whole is schedule.segments[k]:  # nothing to slope: as it was
+                    del versions[k][step[k]]
+                    step[k] -= 1
+                    held = versions[k][step[k]]
+                else:
+                    held = versions[k][step[k]] = (whole,)
+            return held
+
         times = dict(outcome.stage_times)
         t1 = time.perf_counter()
         times["woa"] = times.get("woa", 0.0) + t1 - t0
         for _ in range(REFINE_TRIES):
             if not any(step):
                 break
-            segments = tuple(part for v, k in zip(versions, step) for part in v[k])
+            segments = tuple(part for k in range(len(versions)) for part in version(k))
+            if not any(step):
+                break
             refined = _renumbered(schedule, segments)
             motion, joints, report = sampled_schedule(refined, problem.path_length, problem.ts,
                                                       problem.joint_path, problem.limits)

@@ -292,15 +292,19 @@ def slope_plateaus(profile: SCurveProfile, length: float, limits: SegmentLimits,
         # pair around it that passes both (else the coarse grid's, as without
         # the refinement): one dense check per block where the first passes.
         picked = None
+        # The coarse grid's candidates once per block (each later search of
+        # them asks for a part of the same sorted rows).
+        rows = _candidates(flat, length, block, limits, below, _PAIRS)
         if _REFINE:
-            coarse = _pick(flat, length, block, limits, below, _PAIRS, profile, options, args,
+            coarse = _pick(flat, length, block, limits, below, rows, profile, options, args,
                            rate_limit, dense=False)
             if coarse is None:
                 continue
             near = _PAIRS[:, coarse[1]][:, None] + _FINE
             picked = _pick(flat, length, block, limits, below,
-                           near[:, (near > 0.0).all(axis=0)], profile, options, args,
-                           rate_limit)
+                           _candidates(flat, length, block, limits, below,
+                                       near[:, (near > 0.0).all(axis=0)]),
+                           profile, options, args, rate_limit)
             if picked is not None and picked[0].duration > coarse[0].duration:
                 # The coarse pair failed the dense test: a coarse pair faster
                 # than the pick that passes both, as the coarse grid alone would
@@ -308,10 +312,10 @@ def slope_plateaus(profile: SCurveProfile, length: float, limits: SegmentLimits,
                 # the first test, so where the pick is as fast, none can be).
                 faster = _pick(flat, length, block, limits,
                                picked[0].duration - MIN_GAIN * max(picked[0].duration, 1.0),
-                               _PAIRS, profile, options, args, rate_limit)
+                               rows, profile, options, args, rate_limit)
                 picked = picked if faster is None else faster
         if picked is None:
-            picked = _pick(flat, length, block, limits, below, _PAIRS, profile, options, args,
+            picked = _pick(flat, length, block, limits, below, rows, profile, options, args,
                            rate_limit)
         if picked is not None:
             best = picked[0]
@@ -319,19 +323,19 @@ def slope_plateaus(profile: SCurveProfile, length: float, limits: SegmentLimits,
 
 
 def _pick(flat: SCurveProfile, length: float, block: int, limits: SegmentLimits,
-          below: float, pairs: np.ndarray, profile: SCurveProfile, options: AsymmetricOptions,
-          args: tuple | None, rate_limit: float, dense: bool = True
-          ) -> tuple[SCurveProfile, int] | None:
-    """Return the fastest of ``flat``'s block variants (``pairs``) below ``below`` that passes.
+          below: float, rows: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+          profile: SCurveProfile, options: AsymmetricOptions, args: tuple | None,
+          rate_limit: float, dense: bool = True) -> tuple[SCurveProfile, int] | None:
+    """Return the fastest of ``flat``'s block variants ``rows`` below ``below`` that passes.
 
-    With its column of ``pairs``; None where none does. ``dense`` False:
-    the first test alone decides (see :func:`_passes`). Candidates by
-    :func:`_candidates`, fastest first, by :func:`_first_passing`; one whose
-    block does not close to rounding (``SCurveProfile`` refuses it), or
-    whose end speed or length is not ``profile``'s (to
-    :data:`_END_RELATIVE`), is passed over.
+    ``rows``: :func:`_candidates` of ``flat`` (at ``below`` or above it).
+    With its column of their pairs; None where none does. ``dense`` False:
+    the first test alone decides (see :func:`_passes`). Fastest first, by
+    :func:`_first_passing`; one whose block does not close to rounding
+    (``SCurveProfile`` refuses it), or whose end speed or length is not
+    ``profile``'s (to :data:`_END_RELATIVE`), is passed over.
     """
-    durations, Ts, Js, columns = _candidates(flat, length, block, limits, below, pairs)
+    durations, Ts, Js, columns = rows
     row = 0
     while row < durations.size:
         row = _first_passing(durations, Ts, Js, row, flat, below, options, limits, args,
