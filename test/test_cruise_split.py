@@ -210,7 +210,31 @@ def test_step_back_takes_back_the_segment_or_what_came_before():
     assert toas._step_back(Sched, step, 3.5) and step == [2, 0, 1, 1]
     # In an unchanged one: every changed segment before it, back to the start.
     assert toas._step_back(Sched, step, 1.5) and step == [0, 0, 1, 1]
-    # In an unchanged one with nothing changed before it: nothing to take back.
-    assert not toas._step_back(Sched, step, 1.5) and step == [0, 0, 1, 1]
+    # In an unchanged one with nothing changed before it: the next changed one.
+    assert toas._step_back(Sched, step, 1.5) and step == [0, 0, 0, 1]
+    assert toas._step_back(Sched, step, 0.5) and step == [0, 0, 0, 0]
+    # Nothing changed anywhere: nothing to take back.
+    assert not toas._step_back(Sched, step, 1.5) and step == [0, 0, 0, 0]
     assert not toas._step_back(Sched, step, None)
     assert not toas._step_back(Sched, step, float("nan"))
+
+
+def test_renumbered_keeps_the_scans_speeds_and_gives_split_points_theirs(split_cases):
+    # _renumbered: indices in order; the schedule's boundary speeds kept, and
+    # a split point's speed its part's start speed (the cruise speed).
+    from toas_planner.planner import toas
+    from toas_planner.planner.schedule import Schedule
+
+    cases, _ = split_cases
+    pairs = [(row[0], parts) for row, parts in cases if len(parts) == 2][:2]
+    assert len(pairs) == 2
+    segs = tuple(dataclasses.replace(seg, index=k) for k, (seg, _) in enumerate(pairs))
+    boundary_v = np.array([0.11, 0.22, 0.33])
+    schedule = Schedule(True, "", segs, boundary_v)
+    out = toas._renumbered(schedule, [pairs[0][1], (segs[1],)])
+    assert [s.index for s in out.segments] == [0, 1, 2]
+    np.testing.assert_array_equal(out.boundary_v,
+                                  [0.11, pairs[0][1][1].v_start, 0.22, 0.33])
+    assert pairs[0][1][1].v_start == pairs[0][0].profile.v_peak
+    same = toas._renumbered(schedule, [(segs[0],), (segs[1],)])
+    assert same.boundary_v is boundary_v and same.segments == segs

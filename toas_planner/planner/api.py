@@ -466,7 +466,9 @@ def default_joint_path(path: ArcLengthPath, set_name: str) -> JointPathResult:
     configuration or CLIK options of its own: the same robot, tool
     rotation, node spacing (:data:`IK_SPACING_M`), joint limits and
     null-space gain, so the same joint path bit for bit (benchmarks and
-    tests that solve other problems on a plan's own q(s)).
+    tests that solve other problems on a plan's own q(s)). Not for a path
+    that :func:`plan` splits at corners: it tracks each piece on its own,
+    from the configuration the last one ended in.
 
     Parameters
     ----------

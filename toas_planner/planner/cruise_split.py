@@ -4,8 +4,8 @@ A segment's S-curve cruises at one speed, and that speed is held down by
 the least the limit allows anywhere along the cruise. Where the limit
 rises away from that point, the cruise leaves time behind: on the
 diamond's 0.35 m segment between its second and third VLC minima the
-cruise holds 0.303 m/s under a limit that dips to 0.307 m/s in the middle
-and rises to 0.35 m/s on either side.
+cruise holds 0.303 m/s under a limit that dips to 0.306 m/s at s = 0.340 m
+and is 0.321 and 0.361 m/s at the cruise's two ends.
 
 A point of the cruise moves at the cruise speed with zero acceleration,
 which is what a segment boundary of TOAS's chain asks. So the segment can
@@ -44,6 +44,10 @@ PART_POINTS = 1025
 #: gain (s). Measured on the path suite (seed 20261214, 66 plans): no bound:
 #: 2158 part searches, 2.44 s gained; 2 ms: 592, 2.36 s; 5 ms: 292, 2.33 s.
 GAIN_BOUND_S = 5e-3
+
+#: A part must end within this of its end speed (relative above 1 m/s; the
+#: chain's handover takes 1e-12 as rounding).
+END_RELATIVE = 1e-12
 
 #: The parts are kept only when shorter than the segment by at least this (s,
 #: relative above 1 s): a split that gains only rounding would change the
@@ -105,7 +109,9 @@ def split_cruise(seg: SegmentPlan, v_lim_fn: InterpolatedSpeedLimit,
     x_split = float(x[int(np.argmin(v_here))])
     if not (0.0 < x_split < seg.length):
         return (seg,)
-    ends = ((0.0, x_split, max(0.0, float(seg.v_start)), v_cruise),
+    # From the profile's own start speed (the chained one may be 1e-9 above
+    # it, where the search brought it to what the segment can brake from).
+    ends = ((0.0, x_split, max(0.0, float(profile.v_start)), v_cruise),
             (x_split, seg.length - x_split, v_cruise, max(0.0, float(profile.v_end))))
     parts = []
     for part, (offset, length, v0, v1) in enumerate(ends):
@@ -118,7 +124,13 @@ def split_cruise(seg: SegmentPlan, v_lim_fn: InterpolatedSpeedLimit,
                                  rng_seed=[int(k) for k in rng_seed] + [part])
         if not result.ok or result.profile is None:
             return (seg,)
-        parts.append(dataclasses.replace(seg, s_start=s0, length=length, v_start=v0,
+        # Each part must end where the next one starts (a step in the speed
+        # would pass the verifier's analytic check unseen).
+        if abs(result.profile.v_end - v1) > END_RELATIVE * max(v1, 1.0):
+            return (seg,)
+        # (The first part starts where the chain handed the segment over.)
+        parts.append(dataclasses.replace(seg, s_start=s0, length=length,
+                                         v_start=seg.v_start if part == 0 else v0,
                                          v_end_requested=v1, profile=result.profile,
                                          profile_type=result.profile_type))
     duration = float(profile.duration)

@@ -758,9 +758,9 @@ class ToasScheduler(ToasPaperScheduler):
             for depth in range(SPLIT_ROUNDS):
                 out: list[SegmentPlan] = []
                 made: list[SegmentPlan] = []
-                for part in parts:
+                for where, part in enumerate(parts):
                     pieces = (split_cruise(part, v_lim_fn, constraint, j_max, search_options,
-                                           (int(problem.seed), int(seg.index), depth))
+                                           (int(problem.seed), int(seg.index), depth, where))
                               if any(part is f for f in fresh) else (part,))
                     out.extend(pieces)
                     if len(pieces) > 1:
@@ -772,48 +772,38 @@ class ToasScheduler(ToasPaperScheduler):
 
         # Per segment of the schedule, its versions in the order they are taken
         # back: the segment as it was, sloped, split, split and sloped (equal
-        # versions once).
-        # (None: a split segment sloped whole, formed only if a step back
-        # reaches it.)
-        versions: list[list[Optional[tuple[SegmentPlan, ...]]]] = []
+        # versions once; the split ones only where, sloped, they are faster than
+        # the segment sloped whole).
+        versions: list[list[tuple[SegmentPlan, ...]]] = []
         for seg in schedule.segments:
+            whole = slope(seg)
+            steps: list[tuple[SegmentPlan, ...]] = [(seg,)]
+            if whole is not seg:
+                steps.append((whole,))
             parts = split(seg)
-            steps: list[Optional[tuple[SegmentPlan, ...]]]
             if len(parts) > 1:
                 sloped_parts = tuple(slope(part) for part in parts)
-                steps = [(seg,), None, parts]
-                if any(a is not b for a, b in zip(sloped_parts, parts)):
-                    steps.append(sloped_parts)
-            else:
-                steps = [(seg,)]
-                sloped_seg = slope(seg)
-                if sloped_seg is not seg:
-                    steps.append((sloped_seg,))
+                if sum(p.duration for p in sloped_parts) < whole.duration:
+                    steps.append(parts)
+                    if any(a is not b for a, b in zip(sloped_parts, parts)):
+                        steps.append(sloped_parts)
             versions.append(steps)
         step = [len(v) - 1 for v in versions]
-
-        def version(k: int) -> tuple[SegmentPlan, ...]:
-            held = versions[k][step[k]]
-            while held is None:  # the split segment sloped whole
-                whole = slope(schedule.segments[k])
-                if whole is schedule.segments[k]:  # nothing to slope: as it was
-                    del versions[k][step[k]]
-                    step[k] -= 1
-                    held = versions[k][step[k]]
-                else:
-                    held = versions[k][step[k]] = (whole,)
-            return held
+        # The chain without splits, sloped: tried last where the step-backs ran out.
+        last = [min(k, 1) for k in step]
 
         times = dict(outcome.stage_times)
         t1 = time.perf_counter()
         times["woa"] = times.get("woa", 0.0) + t1 - t0
-        for _ in range(REFINE_TRIES):
+        for attempt in range(REFINE_TRIES + 1):
+            if attempt == REFINE_TRIES:  # (the slopes alone, as before the splits)
+                if step == last or not any(last):
+                    break
+                step = last
             if not any(step):
                 break
-            segments = tuple(part for k in range(len(versions)) for part in version(k))
-            if not any(step):
-                break
-            refined = _renumbered(schedule, segments)
+            refined = _renumbered(schedule, [versions[k][j] for k, j in enumerate(step)])
+            segments = refined.segments
             motion, joints, report = sampled_schedule(refined, problem.path_length, problem.ts,
                                                       problem.joint_path, problem.limits)
             if report.ok:
@@ -908,6 +898,8 @@ def _step_back(schedule: Schedule, step: list[int], s_m: Optional[float]) -> boo
     its samples as the schedule had them (the samples' times follow from
     the durations before them): every changed segment before it goes back
     to the segment as it was, so its samples are the verified ones again.
+    Where none before it is changed, the violation's finite differences
+    reach into the next changed segment: that one goes back one step.
     """
     if s_m is None or not np.isfinite(s_m):
         return False
@@ -919,17 +911,34 @@ def _step_back(schedule: Schedule, step: list[int], s_m: Optional[float]) -> boo
     before = [i for i in range(k) if step[i] > 0]
     for i in before:
         step[i] = 0
-    return bool(before)
+    if before:
+        return True
+    after = next((i for i in range(k + 1, len(step)) if step[i] > 0), None)
+    if after is None:
+        return False
+    step[after] -= 1
+    return True
 
 
-def _renumbered(schedule: Schedule, segments: Sequence[SegmentPlan]) -> Schedule:
-    """Return ``schedule`` with ``segments``, renumbered in order, and their boundary speeds."""
-    segs = tuple(seg if seg.index == k else dataclasses.replace(seg, index=k)
-                 for k, seg in enumerate(segments))
+def _renumbered(schedule: Schedule, versions: Sequence[tuple[SegmentPlan, ...]]) -> Schedule:
+    """Return ``schedule`` with each segment replaced by its version's parts, renumbered.
+
+    ``versions`` (M,): per segment of ``schedule``, the parts (one or more)
+    that take its place. The boundary speeds stay the schedule's (the
+    look-ahead scan's), and a split point gets its part's start speed.
+    """
+    segs: list[SegmentPlan] = []
+    v = [float(schedule.boundary_v[0])] if len(schedule.boundary_v) else []
+    for k, parts in enumerate(versions):
+        for j, part in enumerate(parts):
+            n = len(segs)
+            segs.append(part if part.index == n else dataclasses.replace(part, index=n))
+            if j > 0:
+                v.append(float(part.v_start))
+        v.append(float(schedule.boundary_v[k + 1]))
     if len(segs) == len(schedule.segments):
-        return dataclasses.replace(schedule, segments=segs)
-    v = np.array([seg.v_start for seg in segs] + [segs[-1].v_end], dtype=float)
-    return dataclasses.replace(schedule, segments=segs, boundary_v=v)
+        return dataclasses.replace(schedule, segments=tuple(segs))
+    return dataclasses.replace(schedule, segments=tuple(segs), boundary_v=np.array(v))
 
 
 #: A segment is split at a dip of its limit where that shortens the time

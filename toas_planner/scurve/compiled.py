@@ -742,7 +742,7 @@ def first_passing_loop(Ts: np.ndarray, Js: np.ndarray, v_start: float, v_peak: f
     ``dense`` False: the first test alone decides.
     """
     limit = 1.0 + tol
-    # Where the last row failed, in each test: the next row is tried there
+    # Where the last row failed the first test: the next row is tried there
     # first (the rows are variants of one profile, most of which fail at the
     # same point), then around. Whether a row passes does not depend on the
     # order of its points.

@@ -12,11 +12,15 @@ segment; it reaches the same speed change sooner, and the cruise at the
 same peak speed takes up the distance.
 
 :func:`slope_plateaus` tries that on a profile the search returned: per
-block (acceleration first), start and end levels on a fixed grid of factors
-of the flat level, each candidate's speed change, peak speed, end speed and
-length the profile's own, its ramps at the profile's ramp jerks and the
-plateau's jerk within ``j_max``; candidates in order of duration, the first
-that passes the dense check is kept. The dense check is the search's final
+block (acceleration first), start and end levels on a coarse grid of
+factors of the flat level (:data:`LEVEL_FACTORS`), each candidate's speed
+change, peak speed, end speed and length the profile's own, its ramps at
+the profile's ramp jerks and the plateau's jerk within ``j_max``; in order
+of duration, the first candidate past a cheap first test is the centre of
+a finer grid (:data:`FINE_STEPS`), whose fastest candidate that passes the
+dense check is kept (where none does, or the coarse pair failed the dense
+check and a faster coarse one passes, the coarse grid's first that passes
+both). The dense check is the search's final
 one (the same sample spacing, the compiled loop) with the constraint held at
 ``1 - constraint_margin`` (the search's headroom) instead of 1, so a sloped
 plateau does not run closer to the joint limits than the searched profiles'
@@ -301,18 +305,18 @@ def slope_plateaus(profile: SCurveProfile, length: float, limits: SegmentLimits,
             if coarse is None:
                 continue
             near = _PAIRS[:, coarse[1]][:, None] + _FINE
+            # (C order: the layout the compiled loop is warmed up for.)
+            near = np.ascontiguousarray(near[:, (near > 0.0).all(axis=0)])
             picked = _pick(flat, length, block, limits, below,
-                           _candidates(flat, length, block, limits, below,
-                                       near[:, (near > 0.0).all(axis=0)]),
+                           _candidates(flat, length, block, limits, below, near),
                            profile, options, args, rate_limit)
             if picked is not None and picked[0].duration > coarse[0].duration:
                 # The coarse pair failed the dense test: a coarse pair faster
                 # than the pick that passes both, as the coarse grid alone would
                 # find it (every coarse pair faster than the coarse one failed
                 # the first test, so where the pick is as fast, none can be).
-                faster = _pick(flat, length, block, limits,
-                               picked[0].duration - MIN_GAIN * max(picked[0].duration, 1.0),
-                               rows, profile, options, args, rate_limit)
+                faster = _pick(flat, length, block, limits, picked[0].duration, rows, profile,
+                               options, args, rate_limit)
                 picked = picked if faster is None else faster
         if picked is None:
             picked = _pick(flat, length, block, limits, below, rows, profile, options, args,
