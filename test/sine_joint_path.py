@@ -45,3 +45,36 @@ def random_segment_limits(rng: np.random.Generator, jp: JointPath, s: np.ndarray
     ends = v_lim(np.array([s0, s0 + length]))
     v_max = float(rng.uniform(0.2, 0.6))
     return con, v_lim, a_acc, a_dec, j_max, length, s0, ends, v_max
+
+
+def searched_segments(seed: int, count: int, jp: JointPath, s: np.ndarray,
+                      cap_by_limit: bool = False) -> tuple[list, object]:
+    """Search seeded random segments of ``jp`` until ``count`` have a cruise.
+
+    Draws as :func:`random_segment_limits`, end speeds 0-0.9 of the limit
+    there, the search ``plan_asymmetric`` with the default options and
+    ``rng_seed=[seed, k]``. The speed cap is the drawn ``v_max`` (or, with
+    ``cap_by_limit``, the limit's largest value along the segment, as the
+    planner's segment searches cap it). Returns ``(rows, options)``, a row
+    ``(result, length, limits, con, s0, v_lim, j_max, v0, v1, a_acc, a_dec)``.
+    """
+    from toas_planner.scurve import SegmentLimits, plan_asymmetric
+    from toas_planner.scurve.options import load_options
+
+    rng = np.random.default_rng(seed)
+    options = load_options()
+    out: list = []
+    while len(out) < count:
+        con, v_lim, a_acc, a_dec, j_max, length, s0, ends, v_max = \
+            random_segment_limits(rng, jp, s)
+        v0, v1 = (float(e) * f for e, f in zip(ends, rng.uniform(0.0, 0.9, 2)))
+        if cap_by_limit:
+            v_here = v_lim(s0 + np.linspace(0.0, length, 1025))
+            v_cap = max(float(v_here.max()), v0, v1)
+        else:
+            v_cap = max(v_max, v0, v1)
+        limits = SegmentLimits(v_cap, a_acc, a_dec, j_max, v_lim.shifted(s0), con.shifted(s0))
+        result = plan_asymmetric(length, v0, v1, limits, options, rng_seed=[seed, len(out)])
+        if result.ok and result.profile.durations[3] > 0.0:
+            out.append((result, length, limits, con, s0, v_lim, j_max, v0, v1, a_acc, a_dec))
+    return out, options

@@ -5,12 +5,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from sine_joint_path import random_segment_limits, sine_joint_path
+from sine_joint_path import searched_segments, sine_joint_path
 from toas_planner import tolerances
 from toas_planner.planner import cruise_split
 from toas_planner.planner.schedule import SegmentPlan
-from toas_planner.scurve import SegmentLimits, plan_asymmetric
-from toas_planner.scurve.options import load_options
 
 JP = sine_joint_path(1.0, 401)
 GRID = np.linspace(0.0, 1.0, 2001)
@@ -18,21 +16,11 @@ GRID = np.linspace(0.0, 1.0, 2001)
 
 def _segments(seed, count):
     """Searched segments with a cruise: (SegmentPlan, v_lim, constraint, j_max)."""
-    rng = np.random.default_rng(seed)
-    options = load_options()
+    rows, options = searched_segments(seed, count, JP, GRID, cap_by_limit=True)
     out = []
-    while len(out) < count:
-        con, v_lim, a_acc, a_dec, j_max, length, s0, ends, v_max = \
-            random_segment_limits(rng, JP, GRID)
-        v0, v1 = (float(e) * f for e, f in zip(ends, rng.uniform(0.0, 0.9, 2)))
-        v_here = v_lim(s0 + np.linspace(0.0, length, 1025))
-        limits = SegmentLimits(max(float(v_here.max()), v0, v1), a_acc, a_dec, j_max,
-                               v_lim.shifted(s0), con.shifted(s0))
-        result = plan_asymmetric(length, v0, v1, limits, options, rng_seed=[seed, len(out)])
-        if result.ok and result.profile.durations[3] > 0.0:
-            seg = SegmentPlan(len(out), s0, length, v0, v1, result.profile,
-                              result.profile_type, a_acc, a_dec)
-            out.append((seg, v_lim, con, j_max))
+    for result, length, _, con, s0, v_lim, j_max, v0, v1, a_acc, a_dec in rows:
+        out.append((SegmentPlan(len(out), s0, length, v0, v1, result.profile,
+                                result.profile_type, a_acc, a_dec), v_lim, con, j_max))
     return out, options
 
 

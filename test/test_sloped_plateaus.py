@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from sine_joint_path import random_segment_limits, sine_joint_path
+from sine_joint_path import searched_segments, sine_joint_path
 from toas_planner import tolerances
-from toas_planner.scurve import SegmentLimits, plan_asymmetric, sloped
+from toas_planner.scurve import SegmentLimits, sloped
 from toas_planner.scurve.options import load_options
 from toas_planner.scurve.profile import SCurveProfile
 
@@ -15,19 +15,8 @@ GRID = np.linspace(0.0, 1.0, 2001)
 
 def _cases(seed, count):
     """Searched profiles of seeded random segments: (profile, length, limits, constraint, s0)."""
-    rng = np.random.default_rng(seed)
-    options = load_options()
-    out = []
-    while len(out) < count:
-        con, v_lim, a_acc, a_dec, j_max, length, s0, ends, v_max = \
-            random_segment_limits(rng, JP, GRID)
-        v0, v1 = (float(e) * f for e, f in zip(ends, rng.uniform(0.0, 0.9, 2)))
-        v_cap = max(v_max, v0, v1)
-        limits = SegmentLimits(v_cap, a_acc, a_dec, j_max, v_lim.shifted(s0), con.shifted(s0))
-        result = plan_asymmetric(length, v0, v1, limits, options, rng_seed=[seed, len(out)])
-        if result.ok and result.profile.durations[3] > 0.0:
-            out.append((result.profile, length, limits, con, s0))
-    return out, options
+    rows, options = searched_segments(seed, count, JP, GRID)
+    return [(r[0].profile, r[1], r[2], r[3], r[4]) for r in rows], options
 
 
 @pytest.fixture(scope="module")

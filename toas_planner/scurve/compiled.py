@@ -847,6 +847,30 @@ def sloped_candidates_loop(T: np.ndarray, J: np.ndarray, dv: float, v_in: float,
 
 
 @_jit
+def _run_end(q: int, k_step: int, first: int, m: int, per_phase: int, split_until: int,
+             size: int) -> int:
+    """Return the end (exclusive) of the run of dense samples from sample ``q``.
+
+    Of a scan that started at sample ``first`` and is at step ``k_step``
+    (``q`` is ``first + k_step``, wrapped): up to ``size`` samples, not past
+    the sample's part (the linspace less its last time, or its phase's
+    points), the scan's start or (a quarter) its block's end, the step
+    ``split_until`` (:func:`dense_scan_blocks_loop`, :func:`_sloped_dense_fails`).
+    """
+    if q < m:
+        end = m - 1
+    else:
+        end = m + ((q - m) // per_phase + 1) * per_phase
+    if q < first and first < end:
+        end = first
+    if k_step < split_until and q + (split_until - k_step) < end:
+        end = q + (split_until - k_step)
+    if q + size < end:
+        end = q + size
+    return end
+
+
+@_jit
 def _sloped_dense_fails(T: np.ndarray, J: np.ndarray, tau: np.ndarray, xb: np.ndarray,
                         vb: np.ndarray, ab: np.ndarray, total: float, m: int, per_phase: int,
                         has_v_lim: bool, v_off: float, xp: np.ndarray, fp: np.ndarray,
@@ -885,14 +909,7 @@ def _sloped_dense_fails(T: np.ndarray, J: np.ndarray, tau: np.ndarray, xb: np.nd
     while q < count_times:
         if blocks and q >= plain_until:
             size = block if q >= split_until else quarter
-            if q < m:
-                end = m - 1
-            else:
-                end = m + ((q - m) // per_phase + 1) * per_phase
-            if q < split_until and split_until < end:
-                end = split_until
-            if q + size < end:
-                end = q + size
+            end = _run_end(q, q, 0, m, per_phase, split_until, size)
             if end - q >= 2:
                 clear, guess = _dense_block_clear(
                     _dense_time(q, m, step, total, tau, T, per_phase),
@@ -1329,18 +1346,7 @@ def dense_scan_blocks_loop(T2: np.ndarray, A: np.ndarray, D: np.ndarray, c: int,
             q -= count_times
         if blocks and k_step >= plain_until:
             size = block if k_step >= split_until else quarter
-            # The run from q: to the block's size, its part's end and the scan's
-            # (and a quarter to its block's end).
-            if q < m:
-                end = m - 1
-            else:
-                end = m + ((q - m) // per_phase + 1) * per_phase
-            if q < first and first < end:
-                end = first
-            if k_step < split_until and q + (split_until - k_step) < end:
-                end = q + (split_until - k_step)
-            if q + size < end:
-                end = q + size
+            end = _run_end(q, k_step, first, m, per_phase, split_until, size)
             if end - q >= 2:
                 clear, guess = _dense_block_clear(
                     _dense_time(q, m, step, total, tau, T, per_phase),
