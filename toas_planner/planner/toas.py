@@ -720,8 +720,9 @@ class ToasScheduler(ToasPaperScheduler):
         joint path itself: where they differ a changed segment can break a
         limit at a 5 ms sample (measured: 2.5-2.9 % on one hold-out path,
         between the samples the schedule had). The changed segments then go
-        back (:func:`_step_back`) and the chain is verified again, up to
-        :data:`REFINE_TRIES` times. The
+        back (:func:`_step_back`) and the chain is verified again,
+        :data:`REFINE_TRIES` verifications in all, then one of the chain
+        sloped without splits. The
         chain is returned only when it has no violation and is no longer at
         the 5 ms samples, else ``outcome`` as it was. Measured on the path
         suite (seed 20261214): see the README's thirteenth and fourteenth
@@ -775,11 +776,14 @@ class ToasScheduler(ToasPaperScheduler):
         # versions once; the split ones only where, sloped, they are faster than
         # the segment sloped whole).
         versions: list[list[tuple[SegmentPlan, ...]]] = []
+        # The chain without splits, sloped: tried last where the step-backs ran out.
+        last: list[int] = []
         for seg in schedule.segments:
             whole = slope(seg)
             steps: list[tuple[SegmentPlan, ...]] = [(seg,)]
             if whole is not seg:
                 steps.append((whole,))
+            last.append(len(steps) - 1)
             parts = split(seg)
             if len(parts) > 1:
                 sloped_parts = tuple(slope(part) for part in parts)
@@ -789,8 +793,6 @@ class ToasScheduler(ToasPaperScheduler):
                         steps.append(sloped_parts)
             versions.append(steps)
         step = [len(v) - 1 for v in versions]
-        # The chain without splits, sloped: tried last where the step-backs ran out.
-        last = [min(k, 1) for k in step]
 
         times = dict(outcome.stage_times)
         t1 = time.perf_counter()
