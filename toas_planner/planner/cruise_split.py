@@ -113,7 +113,9 @@ def split_cruise(seg: SegmentPlan, v_lim_fn: InterpolatedSpeedLimit,
     # it, where the search brought it to what the segment can brake from).
     ends = ((0.0, x_split, max(0.0, float(profile.v_start)), v_cruise),
             (x_split, seg.length - x_split, v_cruise, max(0.0, float(profile.v_end))))
-    parts = []
+    duration = float(profile.duration)
+    below = duration - MIN_GAIN * max(duration, 1.0)
+    parts: list[SegmentPlan] = []
     for part, (offset, length, v0, v1) in enumerate(ends):
         s0 = seg.s_start + offset
         v_part = np.asarray(v_lim_fn(s0 + np.linspace(0.0, length, PART_POINTS)), dtype=float)
@@ -133,7 +135,7 @@ def split_cruise(seg: SegmentPlan, v_lim_fn: InterpolatedSpeedLimit,
                                          v_start=seg.v_start if part == 0 else v0,
                                          v_end_requested=v1, profile=result.profile,
                                          profile_type=result.profile_type))
-    duration = float(profile.duration)
-    if not sum(p.duration for p in parts) < duration - MIN_GAIN * max(duration, 1.0):
-        return (seg,)
+        # (Where the first part alone is not shorter, the second need not be searched.)
+        if not sum(p.duration for p in parts) < below:
+            return (seg,)
     return tuple(parts)
