@@ -78,3 +78,28 @@ def searched_segments(seed: int, count: int, jp: JointPath, s: np.ndarray,
         if result.ok and result.profile.durations[3] > 0.0:
             out.append((result, length, limits, con, s0, v_lim, j_max, v0, v1, a_acc, a_dec))
     return out, options
+
+
+def assert_within_limits(seg, v_lim, con, j_max: float, options) -> None:
+    """Assert a planned segment (a ``SegmentPlan``) keeps every limit on a fine grid.
+
+    A second source of truth for the re-searched segments (cruise splits,
+    merges): the joint constraint's own numpy values on a grid 4x finer than
+    the searches' dense check (the searches hold it at 0.99), the speed
+    limit at the dense check's own samples (between them a limit with a
+    kink may be passed by ~1e-6: the searches' tolerance), the jerk and the
+    segment's acceleration bounds.
+    """
+    from toas_planner import tolerances
+
+    prof = seg.profile
+    n = int(np.ceil(max(prof.duration / options.verify_dt,
+                        prof.duration * prof.v_peak / options.verify_dx))) + 1
+    x, v, _, _ = prof.evaluate(np.linspace(0.0, prof.duration, n))
+    assert np.all(v <= v_lim(seg.s_start + x) * (1.0 + tolerances.PROFILE_LIMIT_RELATIVE)
+                  + 1e-12)
+    x, v, a, j = prof.evaluate(np.linspace(0.0, prof.duration, 4 * n))
+    assert np.max(con(seg.s_start + x, v, a)) <= 1.0 + 1e-9
+    assert np.all(np.abs(j) <= j_max * (1.0 + 1e-9))
+    assert np.max(a) <= seg.a_acc_max * (1.0 + 1e-9)
+    assert np.min(a) >= -seg.a_dec_max * (1.0 + 1e-9)

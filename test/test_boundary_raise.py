@@ -150,10 +150,15 @@ def test_a_boundary_neither_neighbour_accepts_higher_stays():
 def test_toas_on_a_suite_path_with_backed_off_boundaries_is_verified_and_faster(monkeypatch):
     """random_14 of the path suite: TOAS with the raise against TOAS without it.
 
-    Measured: 8.065 s without, 7.885 s with (the optimum: 7.19 s).
+    Measured: 8.065 s without, 7.885 s with (the optimum: 7.19 s), before the
+    segment merges; with them the path plans in 7.76 s with the raise and
+    7.75 s without (the merges take away the low boundaries the raise
+    lifts), so the raise is compared here with the merges off, as it was
+    measured.
     """
     case = suite_path("random_14")
     request = PlanRequest(curve=case.curve, method="toas", limits=case.limits)
+    monkeypatch.setattr(ToasScheduler, "merge_neighbours", False)
     raised = plan(request)
     monkeypatch.setattr(ToasScheduler, "raise_boundaries", False)
     unraised = plan(request)

@@ -5,8 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from sine_joint_path import searched_segments, sine_joint_path
-from toas_planner import tolerances
+from sine_joint_path import assert_within_limits, searched_segments, sine_joint_path
 from toas_planner.planner import cruise_split
 from toas_planner.planner.schedule import SegmentPlan
 
@@ -81,17 +80,7 @@ def test_split_parts_keep_every_limit_on_a_fine_grid(split_cases):
     cases, options = split_cases
     for (seg, v_lim, con, j_max), parts in cases:
         for part in parts:
-            prof = part.profile
-            n = int(np.ceil(max(prof.duration / options.verify_dt,
-                                prof.duration * prof.v_peak / options.verify_dx))) + 1
-            x, v, _, _ = prof.evaluate(np.linspace(0.0, prof.duration, n))
-            assert np.all(v <= v_lim(part.s_start + x)
-                          * (1.0 + tolerances.PROFILE_LIMIT_RELATIVE) + 1e-12)
-            x, v, a, j = prof.evaluate(np.linspace(0.0, prof.duration, 4 * n))
-            assert np.max(con(part.s_start + x, v, a)) <= 1.0 + 1e-9
-            assert np.all(np.abs(j) <= j_max * (1.0 + 1e-9))
-            assert np.max(a) <= part.a_acc_max * (1.0 + 1e-9)
-            assert np.min(a) >= -part.a_dec_max * (1.0 + 1e-9)
+            assert_within_limits(part, v_lim, con, j_max, options)
 
 
 def test_a_cruise_with_little_to_gain_is_not_searched(split_cases, monkeypatch):
@@ -118,6 +107,7 @@ def test_a_cruise_with_little_to_gain_is_not_searched(split_cases, monkeypatch):
     assert cruise_split.split_cruise(seg, flat, None, 10.0, options, (7, 0)) == (seg,)
 
 
+@pytest.mark.integration  # (plans the diamond end to end)
 def test_the_scheduler_splits_and_takes_back_what_fails_verification(monkeypatch):
     # The diamond's segment between its second and third VLC minima cruises
     # under a limit that dips in the middle: TOAS splits it and is faster.
@@ -134,8 +124,10 @@ def test_the_scheduler_splits_and_takes_back_what_fails_verification(monkeypatch
     def planned():
         return plan(PlanRequest(curve=load_curve("diamond")))
 
-    # Tries enough for the faked failures and the plan's own step-backs.
+    # Tries enough for the faked failures and the plan's own step-backs; the
+    # splits alone (test_segment_merge takes the merges).
     monkeypatch.setattr(toas, "REFINE_TRIES", 12)
+    monkeypatch.setattr(toas.ToasScheduler, "merge_neighbours", False)
     with_splits = planned()
     monkeypatch.setattr(toas.ToasScheduler, "split_cruises", False)
     without = planned()
@@ -186,25 +178,19 @@ def test_the_scheduler_splits_and_takes_back_what_fails_verification(monkeypatch
 def test_step_back_takes_back_the_segment_or_what_came_before():
     from toas_planner.planner import toas
 
-    class Seg:
-        def __init__(self, s_start, length):
-            self.s_start, self.length = s_start, length
-
-    class Sched:
-        segments = [Seg(0.0, 1.0), Seg(1.0, 1.0), Seg(2.0, 1.0), Seg(3.0, 1.0)]
-
+    starts = [0.0, 1.0, 2.0, 3.0]  # (where the groups start)
     step = [2, 0, 1, 2]
     # In a changed segment: it goes back one step.
-    assert toas._step_back(Sched, step, 3.5) and step == [2, 0, 1, 1]
+    assert toas._step_back(starts, step, 3.5) and step == [2, 0, 1, 1]
     # In an unchanged one: every changed segment before it, back to the start.
-    assert toas._step_back(Sched, step, 1.5) and step == [0, 0, 1, 1]
+    assert toas._step_back(starts, step, 1.5) and step == [0, 0, 1, 1]
     # In an unchanged one with nothing changed before it: the next changed one.
-    assert toas._step_back(Sched, step, 1.5) and step == [0, 0, 0, 1]
-    assert toas._step_back(Sched, step, 0.5) and step == [0, 0, 0, 0]
+    assert toas._step_back(starts, step, 1.5) and step == [0, 0, 0, 1]
+    assert toas._step_back(starts, step, 0.5) and step == [0, 0, 0, 0]
     # Nothing changed anywhere: nothing to take back.
-    assert not toas._step_back(Sched, step, 1.5) and step == [0, 0, 0, 0]
-    assert not toas._step_back(Sched, step, None)
-    assert not toas._step_back(Sched, step, float("nan"))
+    assert not toas._step_back(starts, step, 1.5) and step == [0, 0, 0, 0]
+    assert not toas._step_back(starts, step, None)
+    assert not toas._step_back(starts, step, float("nan"))
 
 
 def test_renumbered_keeps_the_scans_speeds_and_gives_split_points_theirs(split_cases):

@@ -156,8 +156,8 @@ def _digest(result):
 #: Per ``toas_planner.numerics.numerics_fingerprint()``: the hashes of the default plans
 #: recorded on a machine with those numerics. "2e7dbe2976c7fda4": x86_64 with FMA3/AVX2
 #: (X86_V3) and no AVX-512 (an AMD EPYC here), numpy 2.4.6, the versions of
-#: requirements.txt; the TOAS entries recorded in session 18 (cruise splits and the refined
-#: level grid of the sloped plateaus), the others
+#: requirements.txt; the TOAS entries recorded in session 19 (segment merges: diamond
+#: 6.010 -> 6.005 s, 14 -> 11 segments; butterfly 56.605 -> 56.370 s, 81 -> 63), the others
 #: from main 4937a86, whose every TOAS, toas_paper and BLA plan of the path suite (seeds
 #: 20261214 and 7) the later commits of that session reproduce bit for bit. The table of
 #: "4c9f88b651cfc083" (x86_64 with AVX-512, an Intel Xeon) was deleted when the TOAS
@@ -170,11 +170,11 @@ def _digest(result):
 #: choice) all six hashes differ, their sample, segment and violation counts do not.
 HASHES_BY_FINGERPRINT = {
     "2e7dbe2976c7fda4": {
-        ("diamond", "simulation", "toas"): "4f6acb8533718b40",
+        ("diamond", "simulation", "toas"): "b16091eff0648737",
         ("diamond", "simulation", "toas_paper"): "786e047218e0dd67",
         ("diamond", "simulation", "bla"): "4a220ad191829e37",
         ("diamond", "simulation", "tss"): "71f40207c4508d61",
-        ("butterfly", "experiment", "toas"): "4df87b999d50ce34",
+        ("butterfly", "experiment", "toas"): "6ef6d3f182c8bf53",
         ("butterfly", "experiment", "toas_paper"): "f2ff0db2c4efd745",
     },
 }
@@ -188,11 +188,11 @@ TRAJECTORY_HASHES = HASHES_BY_FINGERPRINT["2e7dbe2976c7fda4"]
 #: budget of seeded_iterations 0 / polish_factors 8, toas_paper 12220 -> 12226 when it ran
 #: the WOA after a seed again, see HASHES_BY_FINGERPRINT.)
 TRAJECTORY_SHAPES = {
-    ("diamond", "simulation", "toas"): (1203, 14, 0),
+    ("diamond", "simulation", "toas"): (1202, 11, 0),
     ("diamond", "simulation", "toas_paper"): (1231, 6, 0),
     ("diamond", "simulation", "bla"): (1716, 6, 0),
     ("diamond", "simulation", "tss"): (1478, 6, 329),
-    ("butterfly", "experiment", "toas"): (11322, 81, 0),
+    ("butterfly", "experiment", "toas"): (11275, 63, 0),
     ("butterfly", "experiment", "toas_paper"): (12226, 17, 0),
 }
 

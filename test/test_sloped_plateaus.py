@@ -252,6 +252,7 @@ def test_every_candidate_is_decided_as_the_numpy_reference_decides(
         0.99) == -1
 
 
+@pytest.mark.integration  # (plans the diamond end to end)
 def test_a_sloped_chain_that_fails_verification_or_is_longer_is_not_returned(monkeypatch):
     # ToasScheduler.sloped returns the unsloped outcome when the sloped chain's
     # 5 ms samples break a limit, or when it is longer: the plan is then the
@@ -266,8 +267,10 @@ def test_a_sloped_chain_that_fails_verification_or_is_longer_is_not_returned(mon
     def digest():
         return _trajectory_digest(plan(PlanRequest(curve=load_curve("diamond"))))
 
-    # (The cruise splits off: their own fallback is tested in test_cruise_split.)
+    # (The cruise splits and merges off: their own fallbacks are tested in
+    # test_cruise_split and test_segment_merge.)
     monkeypatch.setattr(toas.ToasScheduler, "split_cruises", False)
+    monkeypatch.setattr(toas.ToasScheduler, "merge_neighbours", False)
     sloped_plan = digest()
     monkeypatch.setattr(toas.ToasScheduler, "slope_plateaus", False)
     flat_plan = digest()

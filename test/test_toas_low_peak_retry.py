@@ -90,10 +90,11 @@ def test_a_hold_out_path_at_rest_is_not_slower_than_bla_with_the_retry_only(monk
     default, bla = planned("toas"), planned("bla")
     assert default <= bla
     # The retry alone: the refinements after the schedule (sloped plateaus,
-    # cruise splits) also shorten this path without the retry (1.41 s), so
-    # they are off for the comparison that shows what the retry does.
+    # cruise splits, segment merges) also shorten this path without the retry
+    # (1.41 s), so they are off for the comparison that shows what the retry does.
     monkeypatch.setattr(toas.ToasScheduler, "slope_plateaus", False)
     monkeypatch.setattr(toas.ToasScheduler, "split_cruises", False)
+    monkeypatch.setattr(toas.ToasScheduler, "merge_neighbours", False)
     with_retry = planned("toas")
     monkeypatch.setattr(toas.ToasScheduler, "retry_low_peaks", False)
     without = planned("toas")

@@ -31,6 +31,7 @@ from toas_planner.planner.joint_constraint import JointRateConstraint
 from toas_planner.planner.schedule import SegmentPlan
 from toas_planner.scurve import SegmentLimits, plan_asymmetric
 from toas_planner.scurve.options import AsymmetricOptions
+from toas_planner.scurve.result import SCurveResult
 from toas_planner.scurve.tables import InterpolatedSpeedLimit
 
 #: Points along a cruise where the limit is read (its least and the gain bound).
@@ -118,17 +119,9 @@ def split_cruise(seg: SegmentPlan, v_lim_fn: InterpolatedSpeedLimit,
     parts: list[SegmentPlan] = []
     for part, (offset, length, v0, v1) in enumerate(ends):
         s0 = seg.s_start + offset
-        v_part = np.asarray(v_lim_fn(s0 + np.linspace(0.0, length, PART_POINTS)), dtype=float)
-        limits = SegmentLimits(max(float(np.max(v_part)), v0, v1), seg.a_acc_max,
-                               seg.a_dec_max, j_max, v_lim_fn.shifted(s0),
-                               None if constraint is None else constraint.shifted(s0))
-        result = plan_asymmetric(length, v0, v1, limits, options,
-                                 rng_seed=[int(k) for k in rng_seed] + [part])
-        if not result.ok or result.profile is None:
-            return (seg,)
-        # Each part must end where the next one starts (a step in the speed
-        # would pass the verifier's analytic check unseen).
-        if abs(result.profile.v_end - v1) > END_RELATIVE * max(v1, 1.0):
+        result = search_part(s0, length, v0, v1, seg.a_acc_max, seg.a_dec_max, v_lim_fn,
+                             constraint, j_max, options, [int(k) for k in rng_seed] + [part])
+        if result is None or result.profile is None:  # (search_part: a profile, or None)
             return (seg,)
         # (The first part starts where the chain handed the segment over.)
         parts.append(dataclasses.replace(seg, s_start=s0, length=length,
@@ -139,3 +132,41 @@ def split_cruise(seg: SegmentPlan, v_lim_fn: InterpolatedSpeedLimit,
         if not sum(p.duration for p in parts) < below:
             return (seg,)
     return tuple(parts)
+
+
+def search_part(s0: float, length: float, v0: float, v1: float, a_acc: float, a_dec: float,
+                v_lim_fn: InterpolatedSpeedLimit, constraint: Optional[JointRateConstraint],
+                j_max: float, options: AsymmetricOptions, rng_seed: Sequence[int]
+                ) -> Optional[SCurveResult]:
+    """Search one stretch of a schedule again as a segment of its own; None: no profile.
+
+    Parameters
+    ----------
+    s0, length : float
+        Where the stretch starts and how long it is (m).
+    v0, v1 : float
+        Its start and end speed (m/s).
+    a_acc, a_dec : float
+        Its acceleration bounds (m/s^2).
+    v_lim_fn, constraint, j_max, options
+        As :func:`split_cruise`.
+    rng_seed : sequence of int
+        The search's seed.
+
+    Returns
+    -------
+    SCurveResult or None
+        The search's result where it found a profile that ends at ``v1``
+        within :data:`END_RELATIVE` (a step in the speed would pass the
+        verifier's analytic check unseen); else None.
+    """
+    v_part = np.asarray(v_lim_fn(s0 + np.linspace(0.0, length, PART_POINTS)), dtype=float)
+    limits = SegmentLimits(max(float(np.max(v_part)), v0, v1), a_acc, a_dec, j_max,
+                           v_lim_fn.shifted(s0),
+                           None if constraint is None else constraint.shifted(s0))
+    result = plan_asymmetric(length, v0, v1, limits, options, rng_seed=list(rng_seed))
+    if not result.ok or result.profile is None:
+        return None
+    if abs(result.profile.v_end - v1) > END_RELATIVE * max(v1, 1.0):
+        return None
+    return result

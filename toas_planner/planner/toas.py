@@ -35,7 +35,8 @@ from toas_planner.planner.bla import bla_segment_planner
 from toas_planner.planner.boundary_scan import (
     envelope_cap, max_reachable_speed, speed_change_distance)
 from toas_planner.planner.joint_constraint import JointRateConstraint
-from toas_planner.planner.cruise_split import split_cruise
+from toas_planner.planner.cruise_split import MIN_GAIN, split_cruise
+from toas_planner.planner.segment_merge import merge_segments, mergeable
 from toas_planner.planner.repair import Plannable, plannable_of, sampled_schedule
 from toas_planner.planner.schedule import Schedule, SegmentPlan
 from toas_planner.planner.sampling import PathMotion
@@ -556,7 +557,7 @@ TOAS_BOUNDARY_SCALE = 0.98
 SPLIT_ROUNDS = 2
 
 #: Verifications of a refined chain (:meth:`ToasScheduler.sloped`), each after
-#: the segment of the last violation went back one step.
+#: the group of the last violation went back one step (see :func:`_step_back`).
 REFINE_TRIES = 4
 
 #: TOAS splits a segment where its speed limit has changed by this ratio
@@ -592,6 +593,10 @@ class ToasPaperScheduler(SegmentScheduler):
     #: their least point, both parts searched again (:meth:`sloped`); the
     #: paper has one S-curve per segment.
     split_cruises = False
+    #: Merge neighbouring segments of the returned schedule where the chain
+    #: runs through their boundary, searched again as one (:meth:`sloped`);
+    #: the paper's segments are fixed by the VLC's minima.
+    merge_neighbours = False
 
     def segment_planner(self, problem: SchedulingProblem,
                         constraint: Optional[JointRateConstraint] = None
@@ -645,6 +650,7 @@ class ToasScheduler(ToasPaperScheduler):
     retry_low_peaks = True
     slope_plateaus = True
     split_cruises = True
+    merge_neighbours = True
     description = ("WOA asymmetric S-curves per VLC segment (and per sub-segment where the "
                    "limit changes), joint limits searched directly")
 
@@ -702,11 +708,19 @@ class ToasScheduler(ToasPaperScheduler):
 
     def sloped(self, problem: SchedulingProblem, outcome: MethodOutcome,
                constraint: JointRateConstraint) -> MethodOutcome:
-        """Return ``outcome`` with cruises split and plateaus sloped where faster and verified.
+        """Return ``outcome`` with segments merged, cruises split, plateaus sloped where faster.
 
-        With :attr:`split_cruises`, a segment of the feasible schedule whose
-        cruise runs under a limit that rises away from its least point is
-        split there and both parts searched again
+        With :attr:`merge_neighbours`, first, neighbouring segments of the
+        feasible schedule are searched again as one where the chain runs
+        through their boundary below the limit
+        (:func:`~toas_planner.planner.segment_merge.mergeable`), left to
+        right, a merge growing while the next boundary is run through and
+        the merge is faster
+        (:func:`~toas_planner.planner.segment_merge.merge_segments`); a merge
+        is kept only where, split and sloped as below, it is faster than its
+        segments split and sloped. With :attr:`split_cruises`, a segment of
+        the feasible schedule whose cruise runs under a limit that rises
+        away from its least point is split there and both parts searched again
         (:func:`~toas_planner.planner.cruise_split.split_cruise`, up to
         :data:`SPLIT_ROUNDS` times); with :attr:`slope_plateaus`, every
         segment (part) then keeps its boundary speeds, peak and length and
@@ -719,18 +733,19 @@ class ToasScheduler(ToasPaperScheduler):
         searches check the joint constraint's table, and the verifier the
         joint path itself: where they differ a changed segment can break a
         limit at a 5 ms sample (measured: 2.5-2.9 % on one hold-out path,
-        between the samples the schedule had). The changed segments then go
-        back (:func:`_step_back`) and the chain is verified again,
-        :data:`REFINE_TRIES` verifications in all, then one of the chain
-        sloped without splits. The
+        between the samples the schedule had). The changed segments (or
+        merges) then go back (:func:`_step_back`) and the chain is verified
+        again, :data:`REFINE_TRIES` verifications in all, then one of the
+        chain sloped without splits or merges. The
         chain is returned only when it has no violation and is no longer at
         the 5 ms samples, else ``outcome`` as it was. Measured on the path
-        suite (seed 20261214): see the README's thirteenth and fourteenth
+        suite (seed 20261214): see the README's thirteenth to fifteenth
         rounds.
         """
         schedule = outcome.schedule
-        if (not (self.slope_plateaus or self.split_cruises) or not outcome.ok
-                or schedule is None or outcome.motion is None or outcome.v_lim_s is None
+        if (not (self.slope_plateaus or self.split_cruises or self.merge_neighbours)
+                or not outcome.ok or schedule is None or outcome.motion is None
+                or outcome.v_lim_s is None
                 or outcome.v_lim_used is None):
             return outcome
         t0 = time.perf_counter()
@@ -771,19 +786,16 @@ class ToasScheduler(ToasPaperScheduler):
                 parts, fresh = tuple(out), tuple(made)
             return parts
 
-        # Per segment of the schedule, its versions in the order they are taken
-        # back: the segment as it was, sloped, split, split and sloped (equal
-        # versions once; the split ones only where, sloped, they are faster than
-        # the segment sloped whole).
-        versions: list[list[tuple[SegmentPlan, ...]]] = []
-        # The chain without splits, sloped: tried last where the step-backs ran out.
-        last: list[int] = []
-        for seg in schedule.segments:
+        def stepped(seg: SegmentPlan) -> tuple[list[tuple[SegmentPlan, ...]], int]:
+            # Its versions in the order they are taken back: the segment as it
+            # was, sloped, split, split and sloped (equal versions once; the
+            # split ones only where, sloped, they are faster than the segment
+            # sloped whole); and which one is the segment sloped whole.
             whole = slope(seg)
             steps: list[tuple[SegmentPlan, ...]] = [(seg,)]
             if whole is not seg:
                 steps.append((whole,))
-            last.append(len(steps) - 1)
+            alone = len(steps) - 1
             parts = split(seg)
             if len(parts) > 1:
                 sloped_parts = tuple(slope(part) for part in parts)
@@ -791,7 +803,20 @@ class ToasScheduler(ToasPaperScheduler):
                     steps.append(parts)
                     if any(a is not b for a, b in zip(sloped_parts, parts)):
                         steps.append(sloped_parts)
-            versions.append(steps)
+            return steps, alone
+
+        segments = schedule.segments
+
+        def merge(tail: SegmentPlan, k: int, j: int) -> Optional[SegmentPlan]:
+            if not mergeable(tail, segments[j], v_lim_fn):
+                return None
+            return merge_segments(tail, segments[j], v_lim_fn, constraint, j_max,
+                                  search_options, (int(problem.seed), k, j))
+
+        versions, ends, last, floor = _grouped(segments, stepped,
+                                               merge if self.merge_neighbours else None)
+        starts = [float(segments[0 if not g else ends[g - 1] + 1].s_start)
+                  for g in range(len(ends))]
         step = [len(v) - 1 for v in versions]
 
         times = dict(outcome.stage_times)
@@ -804,8 +829,7 @@ class ToasScheduler(ToasPaperScheduler):
                 step = last
             if not any(step):
                 break
-            refined = _renumbered(schedule, [versions[k][j] for k, j in enumerate(step)])
-            segments = refined.segments
+            refined = _renumbered(schedule, [versions[g][j] for g, j in enumerate(step)], ends)
             motion, joints, report = sampled_schedule(refined, problem.path_length, problem.ts,
                                                       problem.joint_path, problem.limits)
             if report.ok:
@@ -815,10 +839,11 @@ class ToasScheduler(ToasPaperScheduler):
                 bounds = readonly(np.append(refined.s_start, problem.path_length))
                 return dataclasses.replace(outcome, motion=motion, joints=joints,
                                            report=report, schedule=refined,
-                                           segments=len(segments), boundaries_s=bounds,
+                                           segments=len(refined.segments),
+                                           boundaries_s=bounds,
                                            stage_times=times)
             first = report.first_violation
-            if not _step_back(schedule, step, None if first is None else first.s_m):
+            if not _step_back(starts, step, None if first is None else first.s_m, floor):
                 break
         times["output"] = times.get("output", 0.0) + time.perf_counter() - t1
         return dataclasses.replace(outcome, stage_times=times)
@@ -892,23 +917,110 @@ class ToasScheduler(ToasPaperScheduler):
         return b, caps
 
 
-def _step_back(schedule: Schedule, step: list[int], s_m: Optional[float]) -> bool:
-    """Take changed segments of ``schedule`` back after a violation at ``s_m`` (m); False: none.
+#: ``stepped(seg) -> (versions, alone)`` of :meth:`ToasScheduler.sloped`: a
+#: segment's versions in the order they are taken back, and which one is the
+#: segment sloped whole.
+Stepped = Callable[[SegmentPlan], tuple[list[tuple[SegmentPlan, ...]], int]]
 
-    The segment that holds ``s_m``, where it is changed, goes back one step
-    (``step[k] -= 1``). Where it is unchanged, the violation lies between
-    its samples as the schedule had them (the samples' times follow from
-    the durations before them): every changed segment before it goes back
-    to the segment as it was, so its samples are the verified ones again.
-    Where none before it is changed, the violation's finite differences
-    reach into the next changed segment: that one goes back one step.
+#: ``merge(tail, k, j) -> SegmentPlan or None``: ``tail`` (segment ``k`` or a
+#: merge from it) merged with segment ``j``, or None where it is not merged.
+Merge = Callable[[SegmentPlan, int, int], Optional[SegmentPlan]]
+
+
+def _grouped(segments: Sequence[SegmentPlan], stepped: Stepped, merge: Optional[Merge]
+             ) -> tuple[list[list[tuple[SegmentPlan, ...]]], list[int], list[int], list[int]]:
+    """Group a schedule's segments, merged where that is faster; return each group's versions.
+
+    Left to right, a group starts at segment ``k`` and grows while ``merge``
+    joins its merge so far with the next segment (greedy; a run whose merge
+    is not kept becomes single segments). A merged group's versions are
+    its segments as they were, each sloped whole, their last versions
+    (where those differ: split and sloped), then the merge's own
+    (``stepped(merge)``); it is kept only where the merge's last version is
+    shorter than its segments' last versions together by at least
+    :data:`~toas_planner.planner.cruise_split.MIN_GAIN`. A single segment's
+    versions are ``stepped(seg)``'s.
+
+    Returns
+    -------
+    versions : list of list of tuple of SegmentPlan
+        (G,) per group, its versions (each the parts that take its place).
+    ends : list of int
+        (G,) the index of each group's last segment.
+    last : list of int
+        (G,) per group, the version of the chain sloped without splits or
+        merges (the segments each sloped whole).
+    floor : list of int
+        (G,) per group, the number of versions that are not a merge's: a
+        step back from a merge's version goes to ``floor - 1``, the
+        segments' own last versions (one verification, however many
+        versions the merge has).
+    """
+    versions: list[list[tuple[SegmentPlan, ...]]] = []
+    ends: list[int] = []
+    last: list[int] = []
+    floor: list[int] = []
+    k = 0
+    while k < len(segments):
+        run, merged = k, None
+        while merge is not None and run + 1 < len(segments):
+            joined = merge(segments[run] if merged is None else merged, k, run + 1)
+            if joined is None:
+                break
+            merged, run = joined, run + 1
+        own = [stepped(seg) for seg in segments[k:run + 1]]
+        if merged is not None:
+            steps_of_merge, _ = stepped(merged)
+            best = tuple(p for steps, _ in own for p in steps[-1])
+            apart = sum(p.duration for p in best)
+            if sum(p.duration for p in steps_of_merge[-1]) < apart - MIN_GAIN * max(apart, 1.0):
+                group = [tuple(segments[k:run + 1])]
+                each = tuple(p for steps, alone in own for p in steps[alone])
+                for version in (each, best):
+                    if len(version) != len(group[-1]) or any(
+                            a is not b for a, b in zip(version, group[-1])):
+                        group.append(version)
+                last.append(1 if len(group) > 1 and group[1] is each else 0)
+                floor.append(len(group))
+                versions.append(group + steps_of_merge)
+                ends.append(run)
+                k = run + 1
+                continue
+        for j, (steps, alone) in enumerate(own):
+            versions.append(steps)
+            last.append(alone)
+            floor.append(len(steps))
+            ends.append(k + j)
+        k = run + 1
+    return versions, ends, last, floor
+
+
+def _step_back(starts: Sequence[float], step: list[int], s_m: Optional[float],
+               floor: Optional[Sequence[int]] = None) -> bool:
+    """Take changed groups back after a violation at ``s_m`` (m); False: none.
+
+    ``starts`` (G,) are where the groups of :meth:`ToasScheduler.sloped`
+    start (m), ``step`` (G,) the version each is at, ``floor`` (G,) the
+    versions of each that are not a merge's (:func:`_grouped`; default:
+    none is). The group that holds ``s_m``, where it is changed, goes back
+    one step (``step[k] -= 1``; from a merge's version to ``floor[k] - 1``).
+    Where it is unchanged, the violation lies between its samples as the
+    schedule had them (the samples' times follow from the durations before
+    them): every changed group before it goes back to its segments as they
+    were, so its samples are the verified ones again. Where none before it
+    is changed, the violation's finite differences reach into the next
+    changed group: that one goes back one step.
     """
     if s_m is None or not np.isfinite(s_m):
         return False
-    starts = [seg.s_start for seg in schedule.segments]
+
+    def back(g: int) -> None:
+        top = step[g] if floor is None else floor[g]
+        step[g] = min(step[g], top) - 1
+
     k = max(int(np.searchsorted(starts, s_m, side="right")) - 1, 0)
     if step[k] > 0:
-        step[k] -= 1
+        back(k)
         return True
     before = [i for i in range(k) if step[i] > 0]
     for i in before:
@@ -918,27 +1030,37 @@ def _step_back(schedule: Schedule, step: list[int], s_m: Optional[float]) -> boo
     after = next((i for i in range(k + 1, len(step)) if step[i] > 0), None)
     if after is None:
         return False
-    step[after] -= 1
+    back(after)
     return True
 
 
-def _renumbered(schedule: Schedule, versions: Sequence[tuple[SegmentPlan, ...]]) -> Schedule:
-    """Return ``schedule`` with each segment replaced by its version's parts, renumbered.
+def _renumbered(schedule: Schedule, versions: Sequence[tuple[SegmentPlan, ...]],
+                ends: Optional[Sequence[int]] = None) -> Schedule:
+    """Return ``schedule`` with each group of segments replaced by its version's parts, renumbered.
 
-    ``versions`` (M,): per segment of ``schedule``, the parts (one or more)
-    that take its place. The boundary speeds stay the schedule's (the
-    look-ahead scan's), and a split point gets its part's start speed.
+    ``versions`` (G,): per group of ``schedule``'s segments, the parts (one
+    or more) that take its place; ``ends`` (G,): the index of each group's
+    last segment (default: one segment per group). The boundary speeds
+    stay the schedule's (the look-ahead scan's) where a version keeps its
+    group's segment boundaries, and a split or merged segment's inner
+    boundary gets its part's start speed.
     """
+    ends = list(range(len(versions))) if ends is None else list(ends)
     segs: list[SegmentPlan] = []
     v = [float(schedule.boundary_v[0])] if len(schedule.boundary_v) else []
-    for k, parts in enumerate(versions):
+    for g, parts in enumerate(versions):
+        first = 0 if g == 0 else ends[g - 1] + 1
+        own = schedule.segments[first:ends[g] + 1]
+        aligned = len(parts) == len(own) and all(
+            p.s_start == o.s_start for p, o in zip(parts, own))
         for j, part in enumerate(parts):
             n = len(segs)
             segs.append(part if part.index == n else dataclasses.replace(part, index=n))
             if j > 0:
-                v.append(float(part.v_start))
-        v.append(float(schedule.boundary_v[k + 1]))
-    if len(segs) == len(schedule.segments):
+                v.append(float(schedule.boundary_v[first + j]) if aligned
+                         else float(part.v_start))
+        v.append(float(schedule.boundary_v[ends[g] + 1]))
+    if len(segs) == len(schedule.segments) and len(versions) == len(schedule.segments):
         return dataclasses.replace(schedule, segments=tuple(segs))
     return dataclasses.replace(schedule, segments=tuple(segs), boundary_v=np.array(v))
 
