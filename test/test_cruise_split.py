@@ -5,6 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from fake_verification import violating
 from sine_joint_path import assert_within_limits, searched_segments, sine_joint_path
 from toas_planner.planner import cruise_split
 from toas_planner.planner.schedule import SegmentPlan
@@ -119,7 +120,6 @@ def test_the_scheduler_splits_and_takes_back_what_fails_verification(monkeypatch
     from toas_planner.path.library import load_curve
     from toas_planner.planner import toas
     from toas_planner.planner.api import PlanRequest, plan
-    from toas_planner.planner.verify import ANALYTIC, Violation
 
     def planned():
         return plan(PlanRequest(curve=load_curve("diamond")))
@@ -150,18 +150,12 @@ def test_the_scheduler_splits_and_takes_back_what_fails_verification(monkeypatch
     real = toas.sampled_schedule
     calls = []
 
-    def split_fails(schedule, *args, **kwargs):
-        motion, joints, report = real(schedule, *args, **kwargs)
-        calls.append(len(schedule.segments))
+    def at_a_split(schedule):
         starts = [seg.s_start for seg in schedule.segments]
         split_at = [x for x in starts if any(abs(x - a) < 1e-12 for a in added)]
-        if split_at:
-            bad = Violation("acceleration", 0, 0.0, float(split_at[0]) + 1e-6, 0, "joint1",
-                            1.0, 0.5, 2.0, ANALYTIC)
-            report = dataclasses.replace(report, n_acceleration_violations=1,
-                                         first_violation=bad, worst_violation=bad)
-        return motion, joints, report
+        return float(split_at[0]) + 1e-6 if split_at else None
 
+    split_fails = violating(real, at_a_split, calls)
     monkeypatch.setattr(toas, "sampled_schedule", split_fails)
     assert _trajectory_digest(planned()) == _trajectory_digest(without)
     assert len(calls) >= 2  # it went back and verified again

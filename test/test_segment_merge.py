@@ -5,6 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from fake_verification import violating
 from sine_joint_path import assert_within_limits, random_segment_limits, sine_joint_path
 from toas_planner.planner import segment_merge
 from toas_planner.planner.schedule import SegmentPlan
@@ -136,7 +137,6 @@ def test_the_scheduler_merges_and_takes_back_what_fails_verification(monkeypatch
     from toas_planner.path.library import load_curve
     from toas_planner.planner import toas
     from toas_planner.planner.api import PlanRequest, plan
-    from toas_planner.planner.verify import ANALYTIC, Violation
 
     def planned():
         return plan(PlanRequest(curve=load_curve("diamond")))
@@ -157,20 +157,16 @@ def test_the_scheduler_merges_and_takes_back_what_fails_verification(monkeypatch
     calls = []
     starts_of_merges = []
 
-    def merge_fails(schedule, *args, **kwargs):
-        motion, joints, report = real(schedule, *args, **kwargs)
-        calls.append(len(schedule.segments))
+    def in_a_merge(schedule):
         ends = [seg.s_start + seg.length for seg in schedule.segments]
         spans = [seg.s_start for seg, end in zip(schedule.segments, ends)
                  if any(seg.s_start < x < end - 1e-12 for x in gone)]
-        if spans:
-            starts_of_merges.append(spans[0])
-            bad = Violation("acceleration", 0, 0.0, float(spans[0]) + 1e-6, 0, "joint1",
-                            1.0, 0.5, 2.0, ANALYTIC)
-            report = dataclasses.replace(report, n_acceleration_violations=1,
-                                         first_violation=bad, worst_violation=bad)
-        return motion, joints, report
+        if not spans:
+            return None
+        starts_of_merges.append(spans[0])
+        return spans[0] + 1e-6
 
+    merge_fails = violating(real, in_a_merge, calls)
     monkeypatch.setattr(toas, "sampled_schedule", merge_fails)
     assert _trajectory_digest(planned()) == _trajectory_digest(without)
     assert len(calls) >= 2 and starts_of_merges  # it went back and verified again

@@ -95,14 +95,8 @@ def merge_segments(first: SegmentPlan, second: SegmentPlan,
     first, second : SegmentPlan
         Neighbouring planned segments of a feasible schedule (``second``
         starts where ``first`` ends; ``first`` may itself be a merge).
-    v_lim_fn : InterpolatedSpeedLimit
-        The schedule's speed limit (m/s) over the path's arc length (m).
-    constraint : JointRateConstraint or None
-        The joint-rate constraint the segments were searched under.
-    j_max : float
-        Path jerk limit (m/s^3).
-    options : AsymmetricOptions
-        The segment searches' options.
+    v_lim_fn, constraint, j_max, options
+        As :func:`~toas_planner.planner.cruise_split.split_cruise`.
     rng_seed : sequence of int
         The search's seed.
 
