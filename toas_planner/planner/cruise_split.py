@@ -27,6 +27,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from toas_planner import tolerances
 from toas_planner.planner.joint_constraint import JointRateConstraint
 from toas_planner.planner.schedule import SegmentPlan
 from toas_planner.scurve import SegmentLimits, plan_asymmetric
@@ -48,12 +49,12 @@ GAIN_BOUND_S = 5e-3
 
 #: A part must end within this of its end speed (relative above 1 m/s; the
 #: chain's handover takes 1e-12 as rounding).
-END_RELATIVE = 1e-12
+END_RELATIVE = tolerances.REFINED_END_RELATIVE
 
 #: The parts are kept only when shorter than the segment by at least this (s,
 #: relative above 1 s): a split that gains only rounding would change the
 #: trajectory's bits for nothing.
-MIN_GAIN = 1e-9
+MIN_GAIN = tolerances.REFINED_MIN_GAIN_S
 
 
 def cruise_gain_bound(x_m: np.ndarray, v_lim: np.ndarray, v_cruise: float) -> float:
@@ -115,7 +116,7 @@ def split_cruise(seg: SegmentPlan, v_lim_fn: InterpolatedSpeedLimit,
     ends = ((0.0, x_split, max(0.0, float(profile.v_start)), v_cruise),
             (x_split, seg.length - x_split, v_cruise, max(0.0, float(profile.v_end))))
     duration = float(profile.duration)
-    below = duration - MIN_GAIN * max(duration, 1.0)
+    below = tolerances.refined_below(duration)
     parts: list[SegmentPlan] = []
     for part, (offset, length, v0, v1) in enumerate(ends):
         s0 = seg.s_start + offset

@@ -12,7 +12,7 @@ than the optimum's.
 :func:`merge_segments` searches the two segments again as one, from the
 first one's start speed to the second one's end speed (the chain's speeds
 on either side stay as they are), and keeps the merge only where it is
-shorter by at least :data:`~toas_planner.planner.cruise_split.MIN_GAIN`.
+shorter by at least :data:`MIN_GAIN`.
 It is tried only at a boundary the chain runs through (:func:`runs_through`:
 where the speed rises on both sides, a single-peak S-curve over both
 segments could not dip there, so a merge cannot follow the chain) and
@@ -35,7 +35,8 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from toas_planner.planner.cruise_split import MIN_GAIN, search_part
+from toas_planner import tolerances
+from toas_planner.planner.cruise_split import search_part
 from toas_planner.planner.joint_constraint import JointRateConstraint
 from toas_planner.planner.schedule import SegmentPlan
 from toas_planner.scurve.options import AsymmetricOptions
@@ -44,6 +45,10 @@ from toas_planner.scurve.tables import InterpolatedSpeedLimit
 #: The chain runs through a boundary where one of its two segments peaks no
 #: more than this (relative) above the boundary's speed.
 THROUGH_RELATIVE = 0.01
+
+#: A merge is kept only when shorter than its segments by at least this (s,
+#: relative above 1 s; :data:`~toas_planner.tolerances.REFINED_MIN_GAIN_S`).
+MIN_GAIN = tolerances.REFINED_MIN_GAIN_S
 
 #: A boundary is merged only where it is crossed below this fraction of the
 #: limit there. Measured on the path suite (seed 20261214, ``plan()`` per
@@ -107,7 +112,7 @@ def merge_segments(first: SegmentPlan, second: SegmentPlan,
         speed, ``second``'s requested end speed, the lower of their
         acceleration bounds), from ``first``'s profile's start speed to
         ``second``'s end speed, shorter than the two together by at least
-        :data:`~toas_planner.planner.cruise_split.MIN_GAIN`; None where the
+        :data:`MIN_GAIN`; None where the
         search finds none such.
     """
     length = float(second.s_start + second.length - first.s_start)
@@ -124,7 +129,7 @@ def merge_segments(first: SegmentPlan, second: SegmentPlan,
     if result is None or result.profile is None:
         return None
     duration = first.duration + second.duration
-    if not result.profile.duration < duration - MIN_GAIN * max(duration, 1.0):
+    if not result.profile.duration < tolerances.refined_below(duration):
         return None
     return dataclasses.replace(first, length=length, v_end_requested=second.v_end_requested,
                                profile=result.profile, profile_type=result.profile_type,

@@ -35,7 +35,7 @@ from toas_planner.planner.bla import bla_segment_planner
 from toas_planner.planner.boundary_scan import (
     envelope_cap, max_reachable_speed, speed_change_distance)
 from toas_planner.planner.joint_constraint import JointRateConstraint
-from toas_planner.planner.cruise_split import MIN_GAIN, split_cruise
+from toas_planner.planner.cruise_split import split_cruise
 from toas_planner.planner.segment_merge import merge_segments, mergeable
 from toas_planner.planner.repair import Plannable, plannable_of, sampled_schedule
 from toas_planner.planner.schedule import Schedule, SegmentPlan
@@ -938,7 +938,7 @@ def _grouped(segments: Sequence[SegmentPlan], stepped: Stepped, merge: Optional[
     (where those differ: split and sloped), then the merge's own
     (``stepped(merge)``); it is kept only where the merge's last version is
     shorter than its segments' last versions together by at least
-    :data:`~toas_planner.planner.cruise_split.MIN_GAIN`. A single segment's
+    :data:`~toas_planner.tolerances.REFINED_MIN_GAIN_S`. A single segment's
     versions are ``stepped(seg)``'s.
 
     Returns
@@ -973,7 +973,7 @@ def _grouped(segments: Sequence[SegmentPlan], stepped: Stepped, merge: Optional[
             steps_of_merge, _ = stepped(merged)
             best = tuple(p for steps, _ in own for p in steps[-1])
             apart = sum(p.duration for p in best)
-            if sum(p.duration for p in steps_of_merge[-1]) < apart - MIN_GAIN * max(apart, 1.0):
+            if sum(p.duration for p in steps_of_merge[-1]) < tolerances.refined_below(apart):
                 group = [tuple(segments[k:run + 1])]
                 each = tuple(p for steps, alone in own for p in steps[alone])
                 for version in (each, best):

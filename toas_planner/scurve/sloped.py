@@ -93,14 +93,14 @@ _FIRST_TEST_POINTS = 8
 _MAX_SAMPLES = 200_000
 
 #: A candidate must end within this of the profile's end speed and length
-#: (relative; the chain's handover takes 1e-12 as rounding).
-_END_RELATIVE = 1e-12
+#: (relative; :data:`~toas_planner.tolerances.REFINED_END_RELATIVE`).
+_END_RELATIVE = tolerances.REFINED_END_RELATIVE
 
 #: A sloped profile is kept only when shorter by at least this (s, and relative to
-#: the duration): a triangular block "sloped" at its ramp jerk, a level already at
-#: its cap or a cruise of rounding size rewrites the same motion, shorter by
-#: rounding alone, and would change the trajectory's bits for nothing.
-MIN_GAIN = 1e-9
+#: the duration; :data:`~toas_planner.tolerances.REFINED_MIN_GAIN_S`): a triangular
+#: block "sloped" at its ramp jerk, a level already at its cap or a cruise of
+#: rounding size rewrites the same motion, shorter by rounding alone.
+MIN_GAIN = tolerances.REFINED_MIN_GAIN_S
 
 
 def _candidates(profile: SCurveProfile, length: float, block: int, limits: SegmentLimits,
@@ -291,7 +291,7 @@ def slope_plateaus(profile: SCurveProfile, length: float, limits: SegmentLimits,
     best = profile
     for block in (0, 1):
         flat = best
-        below = flat.duration - MIN_GAIN * max(flat.duration, 1.0)
+        below = tolerances.refined_below(flat.duration)
         # The coarse grid's fastest pair past the first test, then the fastest
         # pair around it that passes both (else the coarse grid's, as without
         # the refinement): one dense check per block where the first passes.
