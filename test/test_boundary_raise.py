@@ -189,8 +189,9 @@ def test_the_raise_passes_shared_reach_is_that_of_each_question(a_acc, a_dec, mo
     shared = raise_boundary_speeds(before, request, plan_segment, J_MAX)
     one_pass = boundary_raise._raise_pass
 
-    def fresh(segs, request, plan_segment, j_max, exact_handover=True, reach=None):
-        return one_pass(segs, request, plan_segment, j_max, exact_handover, None)
+    def fresh(segs, request, plan_segment, j_max, exact_handover=True, reach=None,
+              lower=None):
+        return one_pass(segs, request, plan_segment, j_max, exact_handover, None, lower)
     monkeypatch.setattr(boundary_raise, "_raise_pass", fresh)
     alone = raise_boundary_speeds(before, request, plan_segment, J_MAX)
     speeds = [[(s.v_start, s.v_end, s.duration) for s in x.segments] for x in (shared, alone)]

@@ -26,6 +26,19 @@ segment planner is the schedule's own (memoised, seeded per segment), so
 the result is deterministic. The caller verifies the raised schedule at
 the 5 ms samples and keeps the original if it breaks a limit or is not
 shorter.
+
+A boundary can also be too fast. The requests sit at 0.98 of the limit
+at the boundary itself; where the limit is lower in the half of a
+neighbouring segment next to the boundary (it rises slowly into it, or
+falls out of it), a single S-curve must creep under that stretch to reach
+or leave the boundary speed at zero acceleration (measured on the path
+suite: near_cusp_02's first 46 mm took 0.80 s, its acceleration block a
+0.74 s ramp of jerk, where the optimum takes about 0.35 s). So where a
+boundary is not raised, and one of its two segments is slow (it takes at
+least :data:`LOWER_SLOWER` times its length over its peak speed), the
+pair is replanned once through the lowest scaled limit of those half
+segments (:func:`lowering_speeds`), and the lower speed kept where the
+pair is faster. This is a departure from the paper, as the raise is.
 """
 
 from typing import TYPE_CHECKING
@@ -46,6 +59,16 @@ if TYPE_CHECKING:  # scheduler imports repair, which imports this module
 #: segments by 0.46 s in all (the other 263 by 11.0 s).
 RAISE_BELOW = 0.9
 
+#: A boundary is tried lower only where one of its two segments takes at
+#: least this many times its length over its peak speed. Measured on the
+#: path suite (seed 20261214): with a lowering tried at every boundary not
+#: raised, 113 of 2628 pairs were faster; at 1.3, 258 pairs are tried and
+#: 35 faster, with 95 % of the time the 113 gained. Per plan: at 1.1, 18 of
+#: 66 TOAS plans faster and 2 slower, median toas/optimal 1.0269, CPU +5.1 %
+#: (median per-path ratio, alternated against main); at 1.3, 14 faster and
+#: 1 slower, 1.0274, +3.4 %.
+LOWER_SLOWER = 1.3
+
 #: Speeds tried per boundary and pass at most (bisection steps).
 RAISE_PROBES = 3
 
@@ -61,7 +84,8 @@ _END_MATCH = 1e-9
 
 def raise_boundary_speeds(schedule: Schedule, request: np.ndarray,
                           plan_segment: "SegmentPlanner", j_max: float,
-                          exact_handover: bool = True) -> Schedule:
+                          exact_handover: bool = True,
+                          lower: "np.ndarray | None" = None) -> Schedule:
     """Return ``schedule`` with interior boundary speeds raised towards ``request``.
 
     Parameters
@@ -81,6 +105,10 @@ def raise_boundary_speeds(schedule: Schedule, request: np.ndarray,
         False: a replanned left segment that reaches the raised speed up to
         rounding hands that speed to the right one
         (:func:`~toas_planner.planner.schedule.handover_speed`).
+    lower : numpy.ndarray, optional
+        (2, M+1) :func:`lowering_speeds` of the schedule's boundaries
+        (m/s): where given, a boundary not raised may be lowered (see the
+        module docstring). None: boundaries are only raised.
 
     Returns
     -------
@@ -88,7 +116,15 @@ def raise_boundary_speeds(schedule: Schedule, request: np.ndarray,
         The same object when nothing was raised; else a new schedule whose
         segments chain (each starts at the speed the previous one reached)
         and whose duration is smaller. Its samples are not verified here.
+
+    Raises
+    ------
+    ValueError
+        If ``lower`` is not (2, M+1).
     """
+    if lower is not None and np.shape(lower) != (2, len(schedule.boundary_v)):
+        raise ValueError(f"lower must be (2, {len(schedule.boundary_v)}) (one column per "
+                         f"boundary), got shape {np.shape(lower)}")
     if not schedule.ok or len(schedule.segments) < 2:
         return schedule
     segs = list(schedule.segments)
@@ -97,7 +133,7 @@ def raise_boundary_speeds(schedule: Schedule, request: np.ndarray,
     # this j_max): the passes after the first ask mostly the same segments.
     reach: dict[tuple[float, float, float], float] = {}
     for _ in range(RAISE_PASSES):
-        raised = _raise_pass(segs, request, plan_segment, j_max, exact_handover, reach)
+        raised = _raise_pass(segs, request, plan_segment, j_max, exact_handover, reach, lower)
         changed = changed or raised
         if not raised:
             break
@@ -109,11 +145,14 @@ def raise_boundary_speeds(schedule: Schedule, request: np.ndarray,
 
 def _raise_pass(segs: list[SegmentPlan], request: np.ndarray, plan_segment: "SegmentPlanner",
                 j_max: float, exact_handover: bool = True,
-                reach: "dict[tuple[float, float, float], float] | None" = None) -> bool:
-    """Raise the boundaries of ``segs`` once, left to right, in place; True if any rose.
+                reach: "dict[tuple[float, float, float], float] | None" = None,
+                lower: "np.ndarray | None" = None) -> bool:
+    """Raise the boundaries of ``segs`` once, left to right, in place; True if any changed.
 
     ``reach``: :func:`max_reachable_speed` at ``j_max`` by ``(v0, distance,
-    a_max)`` as floats, filled in (the pass's own without it).
+    a_max)`` as floats, filled in (the pass's own without it). ``lower``:
+    as for :func:`raise_boundary_speeds`; a boundary not raised is then
+    tried lower (:func:`_lowered_pair`).
     """
     reach = {} if reach is None else reach
 
@@ -132,6 +171,11 @@ def _raise_pass(segs: list[SegmentPlan], request: np.ndarray, plan_segment: "Seg
         top = min(float(request[k]), reachable(left.v_start, left.length, left.a_acc_max),
                   reachable(max(v_far, 0.0), right.length, right.a_dec_max))
         if not v_now < RAISE_BELOW * top or not top > 0.0:
+            pair = None if lower is None else _lowered_pair(left, right, lower[:, k],
+                                                            plan_segment, exact_handover)
+            if pair is not None:
+                segs[k - 1], segs[k] = pair
+                changed = True
             continue
         # Bisection from the middle of [v_now, top]; where the middle fails
         # the lower half, worth less than half the raise, is not searched.
@@ -153,10 +197,74 @@ def _raise_pass(segs: list[SegmentPlan], request: np.ndarray, plan_segment: "Seg
                 break
             else:
                 hi = trial
+        if best is None and lower is not None:
+            best = _lowered_pair(left, right, lower[:, k], plan_segment, exact_handover)
         if best is not None:
             segs[k - 1], segs[k] = best
             changed = True
     return changed
+
+
+def lowering_speeds(boundaries_s: np.ndarray, s: np.ndarray, v_lim: np.ndarray,
+                    scale: float) -> np.ndarray:
+    """Return (2, M+1) the speeds a boundary may be lowered to (m/s; inf: none).
+
+    Row 0: ``scale`` times the least limit over the half of the segment
+    before each boundary next to it, row 1 over the half of the segment
+    after it (the limit's samples in the closed half, inf where there are
+    none, and at the path's ends).
+
+    Parameters
+    ----------
+    boundaries_s : numpy.ndarray
+        (M+1,) increasing segment boundaries (m).
+    s, v_lim : numpy.ndarray
+        (N,) the speed limit the schedule was planned under, on increasing
+        arc lengths (m, m/s).
+    scale : float
+        The boundary requests' fraction of the limit (TOAS: 0.98).
+    """
+    b = np.asarray(boundaries_s, dtype=float)
+    s = np.asarray(s, dtype=float)
+    v_lim = np.asarray(v_lim, dtype=float)
+    out = np.full((2, b.size), np.inf)
+    for k in range(1, b.size - 1):
+        for row, (lo, hi) in enumerate(((0.5 * (b[k - 1] + b[k]), b[k]),
+                                        (b[k], 0.5 * (b[k] + b[k + 1])))):
+            i, j = np.searchsorted(s, lo, side="left"), np.searchsorted(s, hi, side="right")
+            if j > i:
+                out[row, k] = scale * float(np.min(v_lim[i:j]))
+    return out
+
+
+def _slow(seg: SegmentPlan) -> bool:
+    """Whether ``seg`` takes at least :data:`LOWER_SLOWER` times its length over its peak."""
+    v_peak = float(seg.profile.v_peak)
+    return v_peak > 0.0 and seg.duration * v_peak >= LOWER_SLOWER * seg.length
+
+
+def _lowered_pair(left: SegmentPlan, right: SegmentPlan, lower: np.ndarray,
+                  plan_segment: "SegmentPlanner",
+                  exact_handover: bool = True) -> "tuple[SegmentPlan, SegmentPlan] | None":
+    """Return the pair replanned through a lower boundary speed where that is faster, or None.
+
+    ``lower`` (2,): the boundary's :func:`lowering_speeds`. A half
+    segment's speed counts where its segment runs into the boundary from
+    below (the left one) or out of it downwards (the right one), and is
+    below the boundary's speed; the lower of the two is tried, once, and
+    only where either segment is slow (:func:`_slow`).
+    """
+    v_now = float(right.v_start)
+    v_far = float(right.v_end)
+    halves = ((lower[0], left.v_start < v_now), (lower[1], v_far < v_now))
+    tries = [float(v) for v, counts in halves if counts and v < v_now]
+    if not tries or not (_slow(left) or _slow(right)):
+        return None
+    pair = _replan_pair(left, right, min(tries), v_far, plan_segment, exact_handover)
+    if pair is None or not pair[0].duration + pair[1].duration < (
+            left.duration + right.duration - _MIN_GAIN_S):
+        return None
+    return pair
 
 
 def _replan_pair(left: SegmentPlan, right: SegmentPlan, v_mid: float, v_far: float,

@@ -40,7 +40,7 @@ from toas_planner import tolerances
 from toas_planner.arrays import readonly_view
 from toas_planner.kinematics.joint_limits import JointLimits
 from toas_planner.kinematics.joint_path import JointPath
-from toas_planner.planner.boundary_raise import raise_boundary_speeds
+from toas_planner.planner.boundary_raise import lowering_speeds, raise_boundary_speeds
 from toas_planner.planner.boundary_scan import (
     approach_speed, max_reachable_speed, scan_boundary_speeds)
 from toas_planner.planner.joint_samples import JointSamples, map_to_joints
@@ -671,13 +671,20 @@ def _sampled(problem: ScheduleProblem, schedule: Schedule
 def _raised(problem: ScheduleProblem, result: ScheduledMotion, target: np.ndarray,
             plan_segment: "SegmentPlanner", timings: dict[str, float],
             exact_handover: bool = True) -> ScheduledMotion:
-    """Return ``result`` with its low boundary speeds raised, if that verifies; else ``result``."""
+    """Return ``result`` with boundary speeds raised (or lowered) if that verifies, else itself.
+
+    See :func:`~toas_planner.planner.boundary_raise.raise_boundary_speeds`.
+    """
     assert result.schedule is not None and result.motion is not None  # a verified schedule
     target = target.copy()
     target[0], target[-1] = problem.v_start, problem.v_end
     t0 = time.perf_counter()
+    # (The limit the schedule was planned under: the lowering's half segments.)
+    lower = (None if result.v_lim_s is None or result.v_lim is None else
+             lowering_speeds(problem.boundaries_s, result.v_lim_s, result.v_lim,
+                             problem.boundary_scale))
     schedule = raise_boundary_speeds(result.schedule, target, plan_segment, problem.j_max,
-                                     exact_handover)
+                                     exact_handover, lower)
     t1 = time.perf_counter()
     timings["woa"] += t1 - t0
     if schedule is result.schedule:
