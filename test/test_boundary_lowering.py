@@ -54,16 +54,22 @@ def test_lowering_speeds_are_the_least_limit_of_each_half_segment(seed):
     assert np.all(got[:, 0] == np.inf) and np.all(got[:, -1] == np.inf)
 
 
-def _creep_oracle(v_creep, creep_factor, calls=None):
-    """Symmetric S-curves; segment 0 ending above ``v_creep`` gets ``creep_factor`` of A_MAX."""
+def _creep_oracle(v_creep, creep_factor, calls=None, creeper=0, at_end=True, refuse=np.inf):
+    """Symmetric S-curves under A_MAX, J_MAX; one segment creeps above a speed.
+
+    Segment ``creeper`` gets ``creep_factor`` of the acceleration bound
+    where its end speed (``at_end``, else its start speed) is above
+    ``v_creep``; every segment is refused where its start or end speed is
+    above ``refuse``.
+    """
     def plan_segment(i, length, v_start, v_end, a_acc, a_dec):
         if calls is not None:
             calls.append((i, v_start, v_end))
         a = min(a_acc, a_dec)
-        if i == 0 and v_end > v_creep * (1 + 1e-12):
+        if i == creeper and (v_end if at_end else v_start) > v_creep * (1 + 1e-12):
             a = creep_factor * a
         result = plan_symmetric(length, v_start, v_end, V_MAX, a, J_MAX)
-        if not result.ok:
+        if not result.ok or max(v_start, v_end) > refuse * (1 + 1e-12):
             return SimpleNamespace(ok=False, profile=None, profile_type=None,
                                    message="refused", status="refused")
         return result
@@ -123,22 +129,71 @@ def test_no_lowering_is_tried_where_neither_segment_is_slow(monkeypatch):
     assert calls == []
 
 
-def test_a_half_segment_that_does_not_bound_its_segment_is_not_tried():
-    # The left segment brakes into the boundary (it does not run into it from
-    # below) and the right one speeds up out of it: neither half's limit
-    # holds the boundary down, so nothing is planned.
-    b = np.array([0.0, 0.3, 0.45, 0.6])
-    request = np.array([0.0, 0.05, 0.2, 0.0])
-    calls = []
-    plan_segment = _creep_oracle(0.0, 0.3, calls)
+def test_a_right_segment_that_creeps_out_of_its_boundary_lowers_it():
+    # The mirror of the left case: segment 1 brakes out of boundary 1 and
+    # creeps from any start above 0.15 m/s.
+    b = np.array([0.0, 0.15, 0.45])
+    request = np.array([0.0, 0.2, 0.0])
+    plan_segment = _creep_oracle(0.15, 0.3, creeper=1, at_end=False)
     before = chain_segments(b, request, plan_segment, A_MAX, A_MAX, J_MAX)
-    assert before.ok
+    assert before.ok and before.segments[1].v_start > 0.15
+    lowered = raise_boundary_speeds(before, request, plan_segment, J_MAX,
+                                    lower=_lower(b, 1, 1, 0.15))
+    assert lowered is not before
+    assert lowered.segments[1].v_start == pytest.approx(0.15, rel=1e-9)
+    assert lowered.segments[1].v_end == pytest.approx(before.segments[1].v_end, abs=1e-12)
+    assert lowered.duration < before.duration - 0.1
+
+
+def test_the_lower_of_two_halves_is_the_one_tried():
+    b = np.array([0.0, 0.3, 0.45])
+    request = np.array([0.0, 0.2, 0.0])
+    calls = []
+    plan_segment = _creep_oracle(0.15, 0.3, calls)
+    before = chain_segments(b, request, plan_segment, A_MAX, A_MAX, J_MAX)
     lower = np.full((2, b.size), np.inf)
-    lower[1, 1] = 0.04  # boundary 1: the right segment rises out of it
+    lower[:, 1] = (0.17, 0.12)  # both halves count: segment 0 rises, 1 brakes
     calls.clear()
     after = raise_boundary_speeds(before, request, plan_segment, J_MAX, lower=lower)
-    assert not any(c[0] == 0 and c[2] < 0.05 - 1e-12 for c in calls)
-    assert after.segments[1].v_start >= before.segments[1].v_start - 1e-12
+    assert (0, 0.0, 0.12) in calls and not any(c[0] == 0 and c[2] == 0.17 for c in calls)
+    assert after.segments[0].v_end == pytest.approx(0.12, abs=1e-12)
+
+
+def test_a_half_segment_that_does_not_hold_its_boundary_down_is_not_tried():
+    # Boundary 2: segment 1 brakes into it (from 0.2 down to 0.05 m/s), so
+    # the limit over its half does not hold the boundary down; segment 2
+    # speeds up out of it, so neither does its half. Nothing is planned
+    # through a speed below 0.05 m/s there.
+    b = np.array([0.0, 0.3, 0.45, 0.6, 0.9])
+    request = np.array([0.0, 0.2, 0.05, 0.2, 0.0])
+    calls = []
+    plan_segment = _creep_oracle(0.0, 0.3, calls, creeper=1, at_end=False)
+    before = chain_segments(b, request, plan_segment, A_MAX, A_MAX, J_MAX)
+    assert before.ok
+    assert before.segments[1].v_start > before.segments[1].v_end  # brakes into boundary 2
+    assert before.segments[2].v_end > before.segments[2].v_start  # speeds up out of it
+    lower = np.full((2, b.size), np.inf)
+    lower[:, 2] = (0.04, 0.04)
+    calls.clear()
+    raise_boundary_speeds(before, request, plan_segment, J_MAX, lower=lower)
+    assert not any(c[0] == 1 and c[2] < 0.05 - 1e-12 for c in calls)
+    assert not any(c[0] == 2 and c[1] < 0.05 - 1e-12 for c in calls)
+
+
+def test_a_boundary_the_raise_cannot_lift_may_be_lowered():
+    # Boundary 1 sits well below its request, so the raise bisects first;
+    # every speed above 0.17 m/s is refused, so the raise fails, and the
+    # lowering then finds the creep of segment 0 (above 0.15 m/s).
+    b = np.array([0.0, 0.3, 0.45])
+    request = np.array([0.0, 0.5, 0.0])
+    low = np.array([0.0, 0.17, 0.0])
+    plan_segment = _creep_oracle(0.15, 0.3, refuse=0.17)
+    before = chain_segments(b, low, plan_segment, A_MAX, A_MAX, J_MAX)
+    assert before.ok and before.segments[1].v_start < 0.9 * 0.5
+    after = raise_boundary_speeds(before, request, plan_segment, J_MAX,
+                                  lower=_lower(b, 0, 1, 0.15))
+    assert after.segments[0].v_end == pytest.approx(0.15, abs=1e-12)
+    assert after.duration < before.duration - 0.1
 
 
 def test_lower_of_the_wrong_shape_is_refused():
@@ -167,3 +222,51 @@ def test_toas_on_a_suite_path_whose_boundary_makes_a_segment_creep_is_faster(mon
     # plan() verified every 5 ms sample (finite differences and analytic rates).
     assert lowered.diagnostics.verification is not None and lowered.diagnostics.verification.ok
     assert lowered.trajectory.duration < unlowered.trajectory.duration - 0.1
+
+
+def test_a_lowering_that_breaks_a_limit_does_not_cost_the_raises(monkeypatch):
+    """``repair._raised``: where the schedule with a lowering fails verification, the raises alone.
+
+    Boundary 1 is below its request and can rise; boundary 2 makes
+    segment 1 creep and can be lowered. The verification (a stand-in) fails
+    every schedule whose boundary 2 was lowered: the raise of boundary 1 is
+    then kept without the lowering.
+    """
+    from toas_planner.planner import repair
+
+    b = np.array([0.0, 0.1, 0.4, 0.55])
+    request = np.array([0.0, 0.3, 0.2, 0.0])
+    low = np.array([0.0, 0.1, 0.2, 0.0])
+    plan_segment = _creep_oracle(0.15, 0.1, creeper=1)
+    before = chain_segments(b, low, plan_segment, A_MAX, A_MAX, J_MAX)
+    assert before.ok
+    v2 = before.segments[2].v_start
+    assert v2 > 0.15
+    verified = []
+
+    def sampled(problem, schedule):
+        lowered = schedule.segments[2].v_start < v2 - 1e-12
+        verified.append(lowered)
+        motion = SimpleNamespace(duration=round(schedule.duration, 9))
+        return motion, None, SimpleNamespace(ok=not lowered)
+
+    monkeypatch.setattr(repair, "_sampled", sampled)
+    # The limit: 0.153 m/s over boundary 2's left half (so it is tried at
+    # 0.98 * 0.153 m/s, below the creep), far above every speed elsewhere.
+    s = np.linspace(0.0, 0.55, 111)
+    v_lim = np.where((s >= 0.25) & (s <= 0.4), 0.153, 1.0)
+    problem = SimpleNamespace(boundaries_s=b, boundary_scale=0.98, v_start=0.0, v_end=0.0,
+                              j_max=J_MAX)
+    result = repair.ScheduledMotion(True, "", before, SimpleNamespace(duration=before.duration),
+                                    v_lim_s=s, v_lim=v_lim)
+    out = repair._raised(problem, result, request, plan_segment, {"woa": 0.0, "output": 0.0})
+    assert verified == [True, False]  # with the lowering (refused), then without it
+    assert out is not result
+    assert out.schedule.segments[1].v_start > 0.1 + 1e-3  # boundary 1 raised
+    assert out.schedule.segments[2].v_start == pytest.approx(v2, abs=1e-12)  # 2 not lowered
+    # Without the stand-in's refusal the lowering is kept, with the raise.
+    monkeypatch.setattr(repair, "_sampled", lambda problem, schedule: (
+        SimpleNamespace(duration=schedule.duration), None, SimpleNamespace(ok=True)))
+    both = repair._raised(problem, result, request, plan_segment, {"woa": 0.0, "output": 0.0})
+    assert both.schedule.segments[2].v_start < v2 - 1e-3
+    assert both.schedule.segments[1].v_start > 0.1 + 1e-3

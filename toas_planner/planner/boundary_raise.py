@@ -24,8 +24,8 @@ middle fails, nothing is raised: the lower half is worth less than half
 the raise, and every probe costs a search or two). The
 segment planner is the schedule's own (memoised, seeded per segment), so
 the result is deterministic. The caller verifies the raised schedule at
-the 5 ms samples and keeps the original if it breaks a limit or is not
-shorter.
+the 5 ms samples and keeps the original if it breaks a limit or is
+longer at the samples (a tie keeps the raised one, continuously shorter).
 
 A boundary can also be too fast. The requests sit at 0.98 of the limit
 at the boundary itself; where the limit is lower in the half of a
@@ -36,9 +36,14 @@ suite: near_cusp_02's first 46 mm took 0.80 s, its acceleration block a
 0.74 s ramp of jerk, where the optimum takes about 0.35 s). So where a
 boundary is not raised, and one of its two segments is slow (it takes at
 least :data:`LOWER_SLOWER` times its length over its peak speed), the
-pair is replanned once through the lowest scaled limit of those half
-segments (:func:`lowering_speeds`), and the lower speed kept where the
-pair is faster. This is a departure from the paper, as the raise is.
+pair is replanned through the lower of those half segments' scaled
+least limits (:func:`lowering_speeds`; once per pass, where the raise did
+not change the boundary), and the lower speed kept where the pair is
+faster. A segment that starts or ends at rest takes about twice its
+length over its peak, so the boundaries next to one are always tried.
+Where the schedule with its lowerings fails verification, the caller
+verifies the raises alone. This is a departure from the paper, as the
+raise is.
 """
 
 from typing import TYPE_CHECKING
@@ -113,7 +118,7 @@ def raise_boundary_speeds(schedule: Schedule, request: np.ndarray,
     Returns
     -------
     Schedule
-        The same object when nothing was raised; else a new schedule whose
+        The same object when nothing changed; else a new schedule whose
         segments chain (each starts at the speed the previous one reached)
         and whose duration is smaller. Its samples are not verified here.
 
@@ -122,9 +127,11 @@ def raise_boundary_speeds(schedule: Schedule, request: np.ndarray,
     ValueError
         If ``lower`` is not (2, M+1).
     """
-    if lower is not None and np.shape(lower) != (2, len(schedule.boundary_v)):
+    if lower is not None:
+        lower = np.asarray(lower, dtype=float)
+    if lower is not None and lower.shape != (2, len(schedule.boundary_v)):
         raise ValueError(f"lower must be (2, {len(schedule.boundary_v)}) (one column per "
-                         f"boundary), got shape {np.shape(lower)}")
+                         f"boundary), got shape {lower.shape}")
     if not schedule.ok or len(schedule.segments) < 2:
         return schedule
     segs = list(schedule.segments)

@@ -674,28 +674,34 @@ def _raised(problem: ScheduleProblem, result: ScheduledMotion, target: np.ndarra
     """Return ``result`` with boundary speeds raised (or lowered) if that verifies, else itself.
 
     See :func:`~toas_planner.planner.boundary_raise.raise_boundary_speeds`.
+    Where the schedule with its lowerings breaks a limit at a 5 ms sample or
+    is longer there, the raises alone are tried (and verified) as before
+    the lowerings were added, so a lowering cannot cost a raise.
     """
     assert result.schedule is not None and result.motion is not None  # a verified schedule
     target = target.copy()
     target[0], target[-1] = problem.v_start, problem.v_end
-    t0 = time.perf_counter()
     # (The limit the schedule was planned under: the lowering's half segments.)
     lower = (None if result.v_lim_s is None or result.v_lim is None else
              lowering_speeds(problem.boundaries_s, result.v_lim_s, result.v_lim,
                              problem.boundary_scale))
-    schedule = raise_boundary_speeds(result.schedule, target, plan_segment, problem.j_max,
-                                     exact_handover, lower)
-    t1 = time.perf_counter()
-    timings["woa"] += t1 - t0
-    if schedule is result.schedule:
-        return result
-    motion, joints, report = _sampled(problem, schedule)
-    timings["output"] += time.perf_counter() - t1
-    # The sampled duration decides (the continuous one fell, but samples are whole periods).
-    if not report.ok or motion.duration > result.motion.duration:
-        return result
-    return ScheduledMotion(True, "", schedule, motion, joints, report, result.repair_iterations,
-                           result.v_lim_s, result.v_lim, timings=timings)
+    for attempt in (lower, None) if lower is not None else (None,):
+        t0 = time.perf_counter()
+        schedule = raise_boundary_speeds(result.schedule, target, plan_segment,
+                                         problem.j_max, exact_handover, attempt)
+        t1 = time.perf_counter()
+        timings["woa"] += t1 - t0
+        if schedule is result.schedule:
+            return result
+        motion, joints, report = _sampled(problem, schedule)
+        timings["output"] += time.perf_counter() - t1
+        # The sampled duration decides (the continuous one fell, but samples
+        # are whole periods).
+        if report.ok and not motion.duration > result.motion.duration:
+            return ScheduledMotion(True, "", schedule, motion, joints, report,
+                                   result.repair_iterations, result.v_lim_s, result.v_lim,
+                                   timings=timings)
+    return result
 
 
 def _with_failure(result: ScheduledMotion, ok: bool, message: str, violation: Violation,
