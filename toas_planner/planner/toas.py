@@ -44,6 +44,7 @@ from toas_planner.planner.scheduler import (
     BOUNDARY_SCALE, MethodOutcome, SchedulingProblem, SegmentPlanner, SegmentPlannerFactory,
     SegmentResult, SegmentScheduler, SpeedLimitFn)
 from toas_planner.planner.segmentation import bisectable, closed_window, open_window, subdivide
+from toas_planner.planner.velocity_limit import VelocityLimitCurve
 from toas_planner import tolerances
 from toas_planner.arrays import readonly, readonly_view
 from toas_planner.scurve import SegmentLimits, plan_asymmetric
@@ -597,6 +598,10 @@ class ToasPaperScheduler(SegmentScheduler):
     #: runs through their boundary, searched again as one (:meth:`sloped`);
     #: the paper's segments are fixed by the VLC's minima.
     merge_neighbours = False
+    #: Search the segments under the VLC's velocity part alone (with the
+    #: repairs' caps), the joint constraint checking accelerations directly
+    #: (:func:`search_speed_limit`); the paper's search is under the VLC.
+    relax_search_limit = False
 
     def segment_planner(self, problem: SchedulingProblem,
                         constraint: Optional[JointRateConstraint] = None
@@ -611,10 +616,68 @@ class ToasPaperScheduler(SegmentScheduler):
         options = load_options() if problem.woa_options is None else problem.woa_options
         if self.woa_after_seeds:
             options = dataclasses.replace(options, seeded_iterations=options.iterations)
-        return woa_segment_planner(problem.ee_limits.j_max, options, problem.seed,
-                                   constraint=constraint,
-                                   fallback_bisections=self.fallback_bisections,
-                                   retry_low_peaks=self.retry_low_peaks)
+        factory = woa_segment_planner(problem.ee_limits.j_max, options, problem.seed,
+                                      constraint=constraint,
+                                      fallback_bisections=self.fallback_bisections,
+                                      retry_low_peaks=self.retry_low_peaks)
+        if not self.relax_search_limit or problem.vlc.kind != "geometric":
+            return factory
+        vlc = self.scheduled_vlc(problem)
+        v_max = problem.ee_limits.v_max if problem.v_max_hard_cap else None
+
+        def relaxed(v_lim_fn: SpeedLimitFn, boundaries_s: np.ndarray) -> SegmentPlanner:
+            return factory(search_speed_limit(vlc, v_lim_fn, v_max), boundaries_s)
+        return relaxed
+
+
+def search_speed_limit(vlc: VelocityLimitCurve, v_lim_fn: SpeedLimitFn,
+                       v_max: Optional[float] = None) -> SpeedLimitFn:
+    """Return the speed limit a segment search is checked against, under ``v_lim_fn``.
+
+    ``v_lim_fn`` is the limit a schedule plans under: the VLC, lowered by
+    the repairs' caps. Where it is the VLC itself, the VLC's velocity part
+    (``vlc.velocity_bound``, the joint velocity limits alone) takes its
+    place. The VLC's acceleration part, ``sqrt(qdd_lim / |q''|)``, is the
+    joint acceleration limit at zero path acceleration only: a profile
+    that accelerates (or brakes) may pass above it where ``q' sdd`` takes
+    up part of ``q'' sd^2``, and the search checks
+    ``|q' sdd + q'' sd^2| <= qdd_lim`` directly. Measured on the path
+    suite: the jerk-limited optimum passes up to 30 % above the VLC near
+    cusps (near_cusp_02, accelerating at 1 m/s^2); TOAS's plans, searched
+    so, up to 12 % (random_12), and others gain without passing above it
+    (cusp_00 1.795 -> 1.755 s): the search's families and margins are held
+    by the joint limits, not by the VLC. The boundaries, their speeds (each
+    crossed at zero acceleration), the cruise splits and the merges of
+    :meth:`ToasScheduler.sloped` keep the VLC; its sloped plateaus are
+    checked under this limit, as the searches are.
+
+    Parameters
+    ----------
+    vlc : VelocityLimitCurve
+        The schedule's VLC (its ``s``, ``v_lim`` and ``velocity_bound``).
+    v_lim_fn : SpeedLimitFn
+        The limit the schedule plans under. Where it is not an
+        :class:`~toas_planner.scurve.tables.InterpolatedSpeedLimit` on
+        ``vlc.s`` it is returned as it is.
+    v_max : float, optional
+        A hard cap (m/s) on the relaxed limit (the request's
+        ``v_max_hard_cap``): the VLC was capped, its velocity part was not.
+
+    Returns
+    -------
+    SpeedLimitFn
+        An :class:`~toas_planner.scurve.tables.InterpolatedSpeedLimit` on
+        ``vlc.s``: ``v_lim_fn``'s values where they are below the VLC (a
+        repair's cap), else ``vlc.velocity_bound`` (capped at ``v_max``).
+    """
+    if not isinstance(v_lim_fn, InterpolatedSpeedLimit) or v_lim_fn.offset != 0.0 or not (
+            v_lim_fn.s is vlc.s or np.array_equal(v_lim_fn.s, vlc.s)):
+        return v_lim_fn
+    v = np.asarray(v_lim_fn.v)
+    relaxed = np.where(v < vlc.v_lim, v, np.maximum(vlc.velocity_bound, v))
+    if v_max is not None:
+        relaxed = np.minimum(relaxed, v_max)
+    return InterpolatedSpeedLimit(vlc.s, relaxed)
 
 
 def _joint_constraint(problem: SchedulingProblem) -> JointRateConstraint:
@@ -651,6 +714,7 @@ class ToasScheduler(ToasPaperScheduler):
     slope_plateaus = True
     split_cruises = True
     merge_neighbours = True
+    relax_search_limit = True
     description = ("WOA asymmetric S-curves per VLC segment (and per sub-segment where the "
                    "limit changes), joint limits searched directly")
 
@@ -754,13 +818,25 @@ class ToasScheduler(ToasPaperScheduler):
         j_max = problem.ee_limits.j_max
         search_options = _planner_options(options)[0]
 
+        # The sloped plateaus' dense check under the searches' own limit (the
+        # cruise splits and merges keep the VLC: a cruise, and a boundary, is
+        # at zero acceleration). Measured on the path suite, against the
+        # searches relaxed alone: seed 20261214 15 plans faster and 1 slower
+        # against 13 and 1, seed 7 15 and 3 against 13 and 4.
+        slope_limit = v_lim_fn
+        if self.relax_search_limit and problem.vlc.kind == "geometric":
+            slope_limit = cast(InterpolatedSpeedLimit, search_speed_limit(
+                self.scheduled_vlc(problem), v_lim_fn,
+                problem.ee_limits.v_max if problem.v_max_hard_cap else None))
+
         def slope(seg: SegmentPlan) -> SegmentPlan:
             profile = seg.profile
             v_cap = max(profile.v_peak, seg.v_start, profile.v_end)
             if not (self.slope_plateaus and v_cap > 0.0):
                 return seg
             limits = SegmentLimits(v_cap, seg.a_acc_max, seg.a_dec_max, j_max,
-                                   v_lim_fn.shifted(seg.s_start), constraint.shifted(seg.s_start))
+                                   slope_limit.shifted(seg.s_start),
+                                   constraint.shifted(seg.s_start))
             profile = slope_plateaus(profile, seg.length, limits, options)
             return seg if profile is seg.profile else dataclasses.replace(seg, profile=profile)
 
