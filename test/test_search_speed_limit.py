@@ -1,66 +1,122 @@
-"""TOAS's segment searches under the VLC's velocity part (``toas.search_speed_limit``).
+"""TOAS's segment searches under the VLC's velocity part (``toas.velocity_part``).
 
-The relaxed limit is compared with a per-sample reference on a VLC built
-from seeded joint-path derivatives; an integration test on a generated
+The relaxed limit is compared with the joint velocity limits over the
+seeded joint-path derivatives the VLC was built from; the repair loop's
+caps are checked to hold the searches above the VLC too; an integration test on a generated
 suite path checks that the planner then passes above the VLC where the
 optimum does (accelerating, the joints within their limits at every 5 ms
 sample) and is faster for it.
 """
+
+import dataclasses
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from toas_planner.path.suite import suite_path
 from toas_planner.planner.api import PlanRequest, PlanStatus, plan
-from toas_planner.planner.toas import ToasPaperScheduler, ToasScheduler, search_speed_limit
-from toas_planner.planner.velocity_limit import geometric_vlc
-from toas_planner.scurve.tables import InterpolatedSpeedLimit
+from toas_planner.planner.planner_config import load_planner_defaults
+from toas_planner.planner.toas import ToasPaperScheduler, ToasScheduler, velocity_part
+from toas_planner.planner.velocity_limit import VLC_CEILING_MPS, geometric_vlc
+
+
+def _derivatives(seed):
+    rng = np.random.default_rng([20261217, seed])
+    n, k = 4, int(rng.integers(5, 300))
+    s = np.unique(rng.uniform(0.0, 1.0, k))
+    q1 = rng.normal(0.0, 1.0, (s.size, n))
+    q2 = rng.normal(0.0, 20.0, (s.size, n))
+    return q1, q2, s, rng
 
 
 def _vlc(seed):
-    rng = np.random.default_rng([20261217, seed])
-    n, k = 4, int(rng.integers(5, 300))
-    s = np.sort(rng.uniform(0.0, 1.0, k))
-    s = np.unique(s)
-    q1 = rng.normal(0.0, 1.0, (s.size, n))
-    q2 = rng.normal(0.0, 20.0, (s.size, n))
-    return geometric_vlc(s, q1, q2, np.full(n, 1.5), np.full(n, 3.0)), rng
+    q1, q2, s, rng = _derivatives(seed)
+    return geometric_vlc(s, q1, q2, np.full(q1.shape[1], 1.5), np.full(q1.shape[1], 3.0)), rng
 
 
 @pytest.mark.parametrize("seed", range(12))
-def test_the_relaxed_limit_is_the_velocity_part_where_no_cap_holds_the_vlc(seed):
+def test_the_search_limit_is_the_velocity_part_and_never_below_the_vlc(seed):
     vlc, rng = _vlc(seed)
-    caps = np.where(rng.uniform(size=vlc.s.size) < 0.3, rng.uniform(0.0, 2.0, vlc.s.size),
-                    np.inf)
-    v = np.minimum(vlc.v_lim, caps)
     v_max = float(rng.uniform(0.2, 3.0)) if seed % 2 else None
-    got = search_speed_limit(vlc, InterpolatedSpeedLimit(vlc.s, v), v_max)
-    assert isinstance(got, InterpolatedSpeedLimit)
-    expected = []
-    for i in range(vlc.s.size):  # sample by sample
-        value = v[i] if v[i] < vlc.v_lim[i] else max(vlc.velocity_bound[i], v[i])
-        expected.append(value if v_max is None else min(value, v_max))
-    np.testing.assert_array_equal(got(vlc.s), expected)
-    if v_max is None:
-        assert np.all(got(vlc.s) >= v)
-    assert np.all(got(vlc.s) <= np.maximum(vlc.velocity_bound, v))
+    if v_max is not None:
+        vlc = vlc.capped(v_max)  # as plan() caps it for v_max_hard_cap
+    got = velocity_part(vlc, v_max)
+    assert got.shape == vlc.s.shape and not got.flags.writeable
+    # Joint by joint, from the joint path's q' (a second computation of the part).
+    q1 = _derivatives(seed)[0]
+    per_joint = np.min(1.5 / np.abs(q1), axis=1)
+    reference = np.maximum(np.minimum(per_joint, VLC_CEILING_MPS), vlc.v_lim)
+    if v_max is not None:
+        reference = np.minimum(reference, v_max)
+        assert np.all(got <= v_max)
+    np.testing.assert_allclose(got, reference, rtol=1e-15, atol=0.0)
+    assert np.all(got >= vlc.v_lim)
+    # Somewhere the acceleration part binds the VLC, and the search limit is above it.
+    assert np.any(got > vlc.v_lim * 1.01)
 
 
-def test_a_limit_on_another_grid_or_shifted_is_returned_as_it_is():
+def test_the_trial_vlc_is_not_relaxed():
     vlc, _ = _vlc(0)
-    other = InterpolatedSpeedLimit(vlc.s[:-1], vlc.v_lim[:-1])
-    assert search_speed_limit(vlc, other) is other
-    shifted = InterpolatedSpeedLimit(vlc.s, vlc.v_lim).shifted(0.1)
-    assert search_speed_limit(vlc, shifted) is shifted
+    trial = dataclasses.replace(vlc, kind="trial")
+    assert velocity_part(trial) is None
 
-    def plain(x):
-        return np.interp(x, vlc.s, vlc.v_lim)
-    assert search_speed_limit(vlc, plain) is plain
+
+def test_a_repair_cap_above_the_vlc_holds_the_searches(monkeypatch):
+    """schedule_and_repair: the searches' limit is the velocity part under the repairs' caps.
+
+    A cap between the VLC and the velocity part (a violation where a profile
+    passed above the VLC) must hold the next schedule's searches: it is
+    invisible in ``min(VLC, caps)``.
+    """
+    from toas_planner.planner import repair
+
+    vlc, _ = _vlc(3)
+    part = velocity_part(vlc)
+    seen = []
+
+    class Caps:
+        def __init__(self, s, boundaries):
+            self.grid = np.where(part > vlc.v_lim * 1.01, 0.5 * (part + vlc.v_lim), np.inf)
+            self.boundary = np.full(boundaries.size, np.inf)
+
+    monkeypatch.setattr(repair, "_SpeedCaps", Caps)
+
+    def factory(v_lim_fn, boundaries_s):
+        seen.append(np.asarray(v_lim_fn.v).copy())
+        raise _Stop
+
+    problem = repair.ScheduleProblem(
+        1.0, np.array([0.0, 1.0]), vlc, None, SimpleNamespace(acceleration=[], names=()),
+        0.0, 0.0, 1.0, 10.0, 0.005, search_v_lim=part)
+    with pytest.raises(_Stop):
+        repair.schedule_and_repair(problem, factory, 0)
+    caps = Caps(None, np.array([0.0, 1.0])).grid
+    np.testing.assert_array_equal(seen[0], np.minimum(part, caps))
+    assert np.any(seen[0] < part) and np.all(seen[0] >= vlc.v_lim)
+
+
+class _Stop(Exception):
+    """Raised by a stand-in factory once it has seen its limit."""
 
 
 def test_only_toas_relaxes_its_search_limit():
     assert ToasScheduler.relax_search_limit
     assert not ToasPaperScheduler.relax_search_limit
+
+
+@pytest.mark.integration
+def test_a_hard_v_max_holds_the_relaxed_searches():
+    """random_18 with ``v_max_hard_cap`` under a v_max below its unrelaxed plan's peak."""
+    case = suite_path("random_18")
+    free = plan(PlanRequest(curve=case.curve, method="toas", limits=case.limits))
+    assert free.status is PlanStatus.SUCCESS, free.message
+    v_max = 0.8 * float(np.max(free.trajectory.sd))
+    ee = dataclasses.replace(load_planner_defaults().end_effector[case.limits], v_max=v_max)
+    capped = plan(PlanRequest(curve=case.curve, method="toas", limits=case.limits,
+                              ee_limits=ee, v_max_hard_cap=True))
+    assert capped.status is PlanStatus.SUCCESS, capped.message
+    assert np.max(capped.trajectory.sd) <= v_max * (1.0 + 1e-9)
 
 
 @pytest.mark.integration

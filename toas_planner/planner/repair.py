@@ -110,6 +110,11 @@ class ScheduleProblem:
     boundary_caps : numpy.ndarray, optional
         (M+1,) further upper bounds of the requested boundary speeds (m/s),
         before the repairs' caps; None: none.
+    search_v_lim : numpy.ndarray, optional
+        (N,) on ``vlc.s``: the speed limit the segment searches are checked
+        against, before the repairs' caps (m/s), at least ``vlc.v_lim``;
+        None: the VLC. The boundary requests, the back-off search and the
+        boundary lowering keep the VLC.
     """
 
     path_length: float
@@ -125,6 +130,7 @@ class ScheduleProblem:
     boundary_window_m: float = 0.003
     boundary_scale: float = 1.0
     boundary_caps: Optional[np.ndarray] = None
+    search_v_lim: Optional[np.ndarray] = None
 
 
 @dataclass(frozen=True)
@@ -155,6 +161,10 @@ class ScheduledMotion:
         returns this feasible result with its boundary speeds raised, as
         without ``defer_raise`` (the same computation, run when called);
         None otherwise.
+    v_lim_search : numpy.ndarray or None
+        On ``v_lim_s``: the (repaired) limit the last schedule's segment
+        searches were checked against (m/s; ``ScheduleProblem.search_v_lim``
+        under the repairs' caps, else ``v_lim``).
     """
 
     ok: bool
@@ -171,6 +181,7 @@ class ScheduledMotion:
     timings: dict[str, float] = field(default_factory=dict)
     raise_pending: Optional[Callable[[], "ScheduledMotion"]] = field(default=None,
                                                                      compare=False)
+    v_lim_search: Optional[np.ndarray] = field(default=None, compare=False, repr=False)
 
 
 def window_min(s: np.ndarray, v: np.ndarray, x: float, w: float, ordered: bool) -> float:
@@ -388,7 +399,12 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
     last = None
     for iteration in range(max_iterations + 1):
         v_lim = np.minimum(vlc.v_lim, caps.grid)
-        v_lim_fn = InterpolatedSpeedLimit(vlc.s, v_lim)
+        # The searches' limit under the same caps (a cap above the VLC holds
+        # there too: a profile may pass above the VLC, and a violation there
+        # caps it).
+        v_search = (v_lim if problem.search_v_lim is None
+                    else np.minimum(problem.search_v_lim, caps.grid))
+        v_lim_fn = InterpolatedSpeedLimit(vlc.s, v_search)
         # This limit's requests (never written): also the raise's target below.
         requests = _boundary_requests(problem, v_lim)
         request = np.minimum(np.minimum(requests * backoff,
@@ -422,14 +438,15 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
                 return ScheduledMotion(False, schedule.message, schedule,
                                        repair_iterations=iteration, v_lim_s=vlc.s,
                                        v_lim=v_lim, failed_s=schedule.failed_s,
-                                       timings=timings)
+                                       timings=timings, v_lim_search=v_search)
             backoff[target] *= BOUNDARY_BACKOFF
             continue
         t0 = time.perf_counter()
         motion, joints, report = _sampled(problem, schedule)
         timings["output"] += time.perf_counter() - t0
         last = ScheduledMotion(report.ok or not require_feasible, "", schedule, motion, joints,
-                               report, iteration, vlc.s, v_lim, timings=timings)
+                               report, iteration, vlc.s, v_lim, timings=timings,
+                               v_lim_search=v_search)
         if report.ok and require_feasible and raise_boundaries:
             target = np.minimum(requests, np.minimum(caps.boundary, approach))
             if defer_raise:
@@ -700,7 +717,7 @@ def _raised(problem: ScheduleProblem, result: ScheduledMotion, target: np.ndarra
         if report.ok and not motion.duration > result.motion.duration:
             return ScheduledMotion(True, "", schedule, motion, joints, report,
                                    result.repair_iterations, result.v_lim_s, result.v_lim,
-                                   timings=timings)
+                                   timings=timings, v_lim_search=result.v_lim_search)
     return result
 
 
@@ -708,7 +725,8 @@ def _with_failure(result: ScheduledMotion, ok: bool, message: str, violation: Vi
                   names: Optional[tuple[str, ...]] = None) -> ScheduledMotion:
     return ScheduledMotion(ok, message, result.schedule, result.motion, result.joints,
                            result.report, result.repair_iterations, result.v_lim_s,
-                           result.v_lim, violation.s_m, violation.joint_name, result.timings)
+                           result.v_lim, violation.s_m, violation.joint_name, result.timings,
+                           v_lim_search=result.v_lim_search)
 
 
 def _repair(problem: ScheduleProblem, motion: PathMotion, joints: JointSamples,

@@ -172,6 +172,10 @@ class MethodOutcome:
         Of a segment schedule: the chained segments ``motion`` samples.
     v_lim_s : numpy.ndarray or None
         Of a segment schedule: the arc lengths (m) of ``v_lim_used``'s grid.
+    v_lim_search : numpy.ndarray or None
+        Of a segment schedule: the limit its segment searches were checked
+        against, after repairs, on the same grid (m/s; see
+        :meth:`SegmentScheduler.search_speed_limit`).
     """
 
     ok: bool
@@ -189,6 +193,7 @@ class MethodOutcome:
     raise_pending: Optional[Callable[[], "MethodOutcome"]] = field(default=None, compare=False)
     schedule: Optional[Schedule] = field(default=None, compare=False, repr=False)
     v_lim_s: Optional[np.ndarray] = field(default=None, compare=False, repr=False)
+    v_lim_search: Optional[np.ndarray] = field(default=None, compare=False, repr=False)
 
 
 class Scheduler(abc.ABC):
@@ -289,6 +294,14 @@ class SegmentScheduler(Scheduler):
         """Return the speed limit the segments are planned under (default: the VLC)."""
         return problem.vlc
 
+    def search_speed_limit(self, problem: SchedulingProblem) -> Optional[np.ndarray]:
+        """Return the limit the segment searches are checked against on the VLC's grid, or None.
+
+        Before the repairs' caps (m/s), at least :meth:`scheduled_vlc`'s;
+        None (the default): that VLC itself.
+        """
+        return None
+
     def boundaries(self, problem: SchedulingProblem) -> tuple[np.ndarray, np.ndarray | None]:
         """Return the segment boundaries and upper bounds of their speeds.
 
@@ -343,7 +356,8 @@ class SegmentScheduler(Scheduler):
         sched_problem = ScheduleProblem(
             problem.path_length, boundaries, self.scheduled_vlc(problem),
             problem.joint_path, problem.limits, problem.v_start, problem.v_end, ee.a_max,
-            ee.j_max, problem.ts, boundary_scale=self.boundary_scale, boundary_caps=caps)
+            ee.j_max, problem.ts, boundary_scale=self.boundary_scale, boundary_caps=caps,
+            search_v_lim=self.search_speed_limit(problem))
         outcome = schedule_and_repair(sched_problem, factory,
                                       problem.max_repair_iterations if strict else 0,
                                       require_feasible=strict,
@@ -380,4 +394,6 @@ def _method_outcome(outcome: ScheduledMotion, boundaries: np.ndarray,
                          failed_joint=outcome.failed_joint, raise_pending=raise_pending,
                          schedule=outcome.schedule,
                          v_lim_s=None if outcome.v_lim_s is None else _frozen(outcome.v_lim_s),
+                         v_lim_search=(None if outcome.v_lim_search is None
+                                       else _frozen(outcome.v_lim_search)),
                          **common)

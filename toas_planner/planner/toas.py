@@ -3,11 +3,13 @@
 Per segment the WOA scheduler (:func:`toas_planner.scurve.plan_asymmetric`)
 gets the segment length, the chained start speed, the scanned end speed,
 the end-effector acceleration/jerk limits (lowered per segment by the repair
-loop where the joints need it) and the VLC as its in-segment speed limit
-``v_lim(x)``. The segment's own speed cap is the largest VLC value in it, so
-TOAS may exceed the end-effector ``v_max`` wherever the joints allow --
-unless the request keeps ``v_max`` as a hard cap, in which case the VLC has
-already been capped by the caller.
+loop where the joints need it) and an in-segment speed limit ``v_lim(x)``:
+the VLC in ``toas_paper``, the VLC's velocity part in ``toas``
+(:func:`velocity_part`), under the repairs' caps. The segment's own speed
+cap is the largest value of that limit in it, so TOAS may exceed the
+end-effector ``v_max`` wherever the joints allow -- unless the request keeps
+``v_max`` as a hard cap, in which case the caller has capped the VLC and
+:func:`velocity_part` caps its part too.
 
 With a :class:`~toas_planner.planner.joint_constraint.JointRateConstraint`
 the search also enforces the joint limits themselves on (s, sd, sdd) -- the
@@ -600,7 +602,8 @@ class ToasPaperScheduler(SegmentScheduler):
     merge_neighbours = False
     #: Search the segments under the VLC's velocity part alone (with the
     #: repairs' caps), the joint constraint checking accelerations directly
-    #: (:func:`search_speed_limit`); the paper's search is under the VLC.
+    #: (:func:`velocity_part`; the geometric VLC only); the paper's search
+    #: is under the VLC.
     relax_search_limit = False
 
     def segment_planner(self, problem: SchedulingProblem,
@@ -616,68 +619,63 @@ class ToasPaperScheduler(SegmentScheduler):
         options = load_options() if problem.woa_options is None else problem.woa_options
         if self.woa_after_seeds:
             options = dataclasses.replace(options, seeded_iterations=options.iterations)
-        factory = woa_segment_planner(problem.ee_limits.j_max, options, problem.seed,
-                                      constraint=constraint,
-                                      fallback_bisections=self.fallback_bisections,
-                                      retry_low_peaks=self.retry_low_peaks)
-        if not self.relax_search_limit or problem.vlc.kind != "geometric":
-            return factory
-        vlc = self.scheduled_vlc(problem)
-        v_max = problem.ee_limits.v_max if problem.v_max_hard_cap else None
+        return woa_segment_planner(problem.ee_limits.j_max, options, problem.seed,
+                                   constraint=constraint,
+                                   fallback_bisections=self.fallback_bisections,
+                                   retry_low_peaks=self.retry_low_peaks)
 
-        def relaxed(v_lim_fn: SpeedLimitFn, boundaries_s: np.ndarray) -> SegmentPlanner:
-            return factory(search_speed_limit(vlc, v_lim_fn, v_max), boundaries_s)
-        return relaxed
+    def search_speed_limit(self, problem: SchedulingProblem) -> Optional[np.ndarray]:
+        """With :attr:`relax_search_limit`, the VLC's velocity part; else None (the VLC).
+
+        See :func:`velocity_part`. The repairs cap it as they cap the VLC
+        (:func:`~toas_planner.planner.repair.schedule_and_repair`).
+        """
+        if not self.relax_search_limit:
+            return None
+        return velocity_part(self.scheduled_vlc(problem),
+                             problem.ee_limits.v_max if problem.v_max_hard_cap else None)
 
 
-def search_speed_limit(vlc: VelocityLimitCurve, v_lim_fn: SpeedLimitFn,
-                       v_max: Optional[float] = None) -> SpeedLimitFn:
-    """Return the speed limit a segment search is checked against, under ``v_lim_fn``.
+def velocity_part(vlc: VelocityLimitCurve, v_max: Optional[float] = None
+                  ) -> Optional[np.ndarray]:
+    """Return the speed limit TOAS's segment searches are checked against, before repairs.
 
-    ``v_lim_fn`` is the limit a schedule plans under: the VLC, lowered by
-    the repairs' caps. Where it is the VLC itself, the VLC's velocity part
-    (``vlc.velocity_bound``, the joint velocity limits alone) takes its
-    place. The VLC's acceleration part, ``sqrt(qdd_lim / |q''|)``, is the
-    joint acceleration limit at zero path acceleration only: a profile
-    that accelerates (or brakes) may pass above it where ``q' sdd`` takes
-    up part of ``q'' sd^2``, and the search checks
+    The VLC's velocity part, ``vlc.velocity_bound`` (the joint velocity
+    limits alone), at least ``vlc.v_lim``. The VLC's acceleration part,
+    ``sqrt(qdd_lim / |q''|)``, is the joint acceleration limit at zero path
+    acceleration only: a profile that accelerates (or brakes) may pass above
+    it where ``q' sdd`` takes up part of ``q'' sd^2``, and the search checks
     ``|q' sdd + q'' sd^2| <= qdd_lim`` directly. Measured on the path
     suite: the jerk-limited optimum passes up to 30 % above the VLC near
     cusps (near_cusp_02, accelerating at 1 m/s^2); TOAS's plans, searched
     so, up to 12 % (random_12), and others gain without passing above it
-    (cusp_00 1.795 -> 1.755 s): the search's families and margins are held
-    by the joint limits, not by the VLC. The boundaries, their speeds (each
-    crossed at zero acceleration), the cruise splits and the merges of
-    :meth:`ToasScheduler.sloped` keep the VLC; its sloped plateaus are
-    checked under this limit, as the searches are.
+    (cusp_00 1.795 -> 1.755 s): the search's seed families and margins are
+    then held by the joint limits, not by the VLC. The boundaries, their
+    speeds (each crossed at zero acceleration), the back-off search, the
+    cruise splits and the merges of :meth:`ToasScheduler.sloped` keep the
+    VLC; its sloped plateaus are checked under this limit, as the searches
+    are.
 
     Parameters
     ----------
     vlc : VelocityLimitCurve
-        The schedule's VLC (its ``s``, ``v_lim`` and ``velocity_bound``).
-    v_lim_fn : SpeedLimitFn
-        The limit the schedule plans under. Where it is not an
-        :class:`~toas_planner.scurve.tables.InterpolatedSpeedLimit` on
-        ``vlc.s`` it is returned as it is.
+        The schedule's VLC.
     v_max : float, optional
-        A hard cap (m/s) on the relaxed limit (the request's
-        ``v_max_hard_cap``): the VLC was capped, its velocity part was not.
+        A hard cap (m/s) (the request's ``v_max_hard_cap``: the VLC was
+        capped, its velocity part was not).
 
     Returns
     -------
-    SpeedLimitFn
-        An :class:`~toas_planner.scurve.tables.InterpolatedSpeedLimit` on
-        ``vlc.s``: ``v_lim_fn``'s values where they are below the VLC (a
-        repair's cap), else ``vlc.velocity_bound`` (capped at ``v_max``).
+    numpy.ndarray or None
+        (N,) on ``vlc.s`` (m/s), read-only; None where the VLC is not the
+        geometric one (the trial VLC's parts are not joint limits alone).
     """
-    if not isinstance(v_lim_fn, InterpolatedSpeedLimit) or v_lim_fn.offset != 0.0 or not (
-            v_lim_fn.s is vlc.s or np.array_equal(v_lim_fn.s, vlc.s)):
-        return v_lim_fn
-    v = np.asarray(v_lim_fn.v)
-    relaxed = np.where(v < vlc.v_lim, v, np.maximum(vlc.velocity_bound, v))
+    if vlc.kind != "geometric":
+        return None
+    out = np.maximum(vlc.velocity_bound, vlc.v_lim)
     if v_max is not None:
-        relaxed = np.minimum(relaxed, v_max)
-    return InterpolatedSpeedLimit(vlc.s, relaxed)
+        out = np.minimum(out, v_max)
+    return readonly(out)
 
 
 def _joint_constraint(problem: SchedulingProblem) -> JointRateConstraint:
@@ -790,7 +788,8 @@ class ToasScheduler(ToasPaperScheduler):
         segment (part) then keeps its boundary speeds, peak and length and
         :func:`~toas_planner.scurve.sloped.slope_plateaus` tilts its
         plateaus where that is faster and passes the search's dense check
-        under the schedule's own limit and the joint constraint (a split
+        under the searches' own limit (:func:`velocity_part` with the
+        repairs' caps, where TOAS searches so) and the joint constraint (a split
         segment is sloped whole too, as a version to fall back on).
 
         The chain is then sampled and verified as every schedule is. The
@@ -823,11 +822,8 @@ class ToasScheduler(ToasPaperScheduler):
         # at zero acceleration). Measured on the path suite, against the
         # searches relaxed alone: seed 20261214 15 plans faster and 1 slower
         # against 13 and 1, seed 7 15 and 3 against 13 and 4.
-        slope_limit = v_lim_fn
-        if self.relax_search_limit and problem.vlc.kind == "geometric":
-            slope_limit = cast(InterpolatedSpeedLimit, search_speed_limit(
-                self.scheduled_vlc(problem), v_lim_fn,
-                problem.ee_limits.v_max if problem.v_max_hard_cap else None))
+        slope_limit = (v_lim_fn if outcome.v_lim_search is None
+                       else InterpolatedSpeedLimit(outcome.v_lim_s, outcome.v_lim_search))
 
         def slope(seg: SegmentPlan) -> SegmentPlan:
             profile = seg.profile
