@@ -52,6 +52,7 @@ import numpy as np
 
 from toas_planner.planner.boundary_scan import max_reachable_speed
 from toas_planner.planner.schedule import Schedule, SegmentPlan, handover_speed
+from toas_planner.planner.segmentation import bisectable, closed_window
 
 if TYPE_CHECKING:  # scheduler imports repair, which imports this module
     from toas_planner.planner.scheduler import SegmentPlanner
@@ -226,21 +227,22 @@ def lowering_speeds(boundaries_s: np.ndarray, s: np.ndarray, v_lim: np.ndarray,
     boundaries_s : numpy.ndarray
         (M+1,) increasing segment boundaries (m).
     s, v_lim : numpy.ndarray
-        (N,) the speed limit the schedule was planned under, on increasing
-        arc lengths (m, m/s).
+        (N,) the speed limit the schedule was planned under, on its arc
+        lengths (m, m/s).
     scale : float
         The boundary requests' fraction of the limit (TOAS: 0.98).
     """
     b = np.asarray(boundaries_s, dtype=float)
     s = np.asarray(s, dtype=float)
     v_lim = np.asarray(v_lim, dtype=float)
+    ordered = bisectable(s)
     out = np.full((2, b.size), np.inf)
     for k in range(1, b.size - 1):
         for row, (lo, hi) in enumerate(((0.5 * (b[k - 1] + b[k]), b[k]),
                                         (b[k], 0.5 * (b[k] + b[k + 1])))):
-            i, j = np.searchsorted(s, lo, side="left"), np.searchsorted(s, hi, side="right")
-            if j > i:
-                out[row, k] = scale * float(np.min(v_lim[i:j]))
+            inside = closed_window(s, lo, hi, ordered)
+            if inside.size:
+                out[row, k] = scale * float(np.min(v_lim[inside]))
     return out
 
 
