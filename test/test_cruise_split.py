@@ -108,6 +108,77 @@ def test_a_cruise_with_little_to_gain_is_not_searched(split_cases, monkeypatch):
     assert cruise_split.split_cruise(seg, flat, None, 10.0, options, (7, 0)) == (seg,)
 
 
+def test_a_cruise_piece_is_the_profiles_own_motion(split_cases):
+    # cruise_piece against the profile itself (a second source of truth): the
+    # piece before a point of the cruise is the profile up to there, the
+    # piece after it the profile from there on, shifted in time and distance.
+    cases, _ = split_cases
+    rng = np.random.default_rng(20261217)
+    tried = 0
+    for (seg, _, _, _), _ in cases:
+        p = seg.profile
+        knots, times = p.boundary_positions, p.boundary_times
+        if not p.durations[3] > 0.0:
+            continue
+        x_split = float(rng.uniform(knots[3], knots[4]))
+        t_split = float(times[3]) + (x_split - float(knots[3])) / p.v_peak
+        head = cruise_split.cruise_piece(p, x_split, 0)
+        tail = cruise_split.cruise_piece(p, x_split, 1)
+        assert head is not None and tail is not None
+        assert head.duration + tail.duration == pytest.approx(p.duration, rel=1e-12)
+        t = np.linspace(0.0, head.duration, 97)
+        for a, b in zip(head.evaluate(t)[:3], p.evaluate(t)[:3]):
+            np.testing.assert_allclose(a, b, rtol=0.0, atol=1e-12)
+        t = np.linspace(0.0, tail.duration, 97)
+        x, v, a, _ = tail.evaluate(t)
+        x0, v0, a0, _ = p.evaluate(t + t_split)
+        np.testing.assert_allclose(x, x0 - x_split, rtol=0.0, atol=1e-12)
+        np.testing.assert_allclose(v, v0, rtol=0.0, atol=1e-12)
+        np.testing.assert_allclose(a, a0, rtol=0.0, atol=1e-9)
+        assert head.v_end == pytest.approx(p.v_peak, rel=1e-12)
+        assert tail.v_start == p.v_peak and tail.v_end == pytest.approx(p.v_end, rel=1e-12)
+        tried += 1
+    assert tried >= 20
+
+
+def test_a_part_the_search_misses_keeps_the_segments_own_motion(split_cases, monkeypatch):
+    # Where one part's search finds no profile, that part is the segment's
+    # own motion (cruise_piece) and the other part's search still counts; where
+    # neither part is searched successfully the segment stays whole.
+    cases, options = split_cases
+    real = cruise_split.search_part
+    for missed in (0, 1):
+        def search(*args, missed=missed):
+            return None if args[-1][-1] == missed else real(*args)
+
+        monkeypatch.setattr(cruise_split, "search_part", search)
+        kept = 0
+        for (seg, v_lim, con, j_max), _ in cases:
+            parts = cruise_split.split_cruise(seg, v_lim, con, j_max, options,
+                                              (7, seg.index))
+            if len(parts) == 1:
+                assert parts[0] is seg
+                continue
+            kept += 1
+            piece = cruise_split.cruise_piece(seg.profile, parts[0].length, missed)
+            assert piece is not None
+            got = parts[missed].profile
+            np.testing.assert_array_equal(got.durations, piece.durations)
+            np.testing.assert_array_equal(got.jerks, piece.jerks)
+            assert got.v_start == piece.v_start
+            assert sum(part.duration for part in parts) < seg.duration
+            for part in parts:
+                assert_within_limits(part, v_lim, con, j_max, options)
+        assert kept >= 3  # (the draws do split with one part missed)
+
+    def nothing(*args):
+        return None
+
+    monkeypatch.setattr(cruise_split, "search_part", nothing)
+    for (seg, v_lim, con, j_max), _ in cases:
+        assert cruise_split.split_cruise(seg, v_lim, con, j_max, options, (7, 0)) == (seg,)
+
+
 @pytest.mark.integration  # (plans the diamond end to end)
 def test_the_scheduler_splits_and_takes_back_what_fails_verification(monkeypatch):
     # The diamond's segment between its second and third VLC minima cruises

@@ -14,9 +14,15 @@ as a segment of its own, from and to the same speeds: each part's peak is
 then held down only by its own stretch of the limit. :func:`split_cruise`
 does this at the cruise's point of least limit, and keeps the two parts
 only where together they are shorter than the segment by at least
-:data:`MIN_GAIN`. Where the limit along the cruise leaves less than
-:data:`GAIN_BOUND_S` to gain (the time at the cruise speed less the time
-at the limit itself, an upper bound), no search is run.
+:data:`MIN_GAIN`. Where one part's search finds no profile, that part keeps
+the segment's own motion (:func:`cruise_piece`) and the other part's search
+still counts: a part that starts or ends at the cruise speed may leave only a
+narrow band of block levels that pass, which the seed grids can miss
+(measured on the path suite, seed 20261214: 90 of the 254 splits searched
+had one part without a profile; in 39 the other part was faster). Where
+the limit along the cruise leaves less than :data:`GAIN_BOUND_S` to gain
+(the time at the cruise speed less the time at the limit itself, an upper
+bound), no search is run.
 
 This is a departure from the paper (one S-curve per segment between VLC
 minima); ``toas_paper`` does not split.
@@ -32,6 +38,8 @@ from toas_planner.planner.joint_constraint import JointRateConstraint
 from toas_planner.planner.schedule import SegmentPlan
 from toas_planner.scurve import SegmentLimits, plan_asymmetric
 from toas_planner.scurve.options import AsymmetricOptions
+from toas_planner.scurve.profile import SCurveProfile
+from toas_planner.scurve.profile_type import ProfileType
 from toas_planner.scurve.result import SCurveResult
 from toas_planner.scurve.tables import InterpolatedSpeedLimit
 
@@ -96,8 +104,9 @@ def split_cruise(seg: SegmentPlan, v_lim_fn: InterpolatedSpeedLimit,
     tuple of SegmentPlan
         Two parts (the first from ``seg``'s start speed to its cruise speed,
         the second from there to its end speed; zero acceleration at the
-        split), shorter together by at least :data:`MIN_GAIN`; else
-        ``(seg,)``.
+        split), at least one of them searched again (the other, where its
+        search found no profile, ``seg``'s own motion: :func:`cruise_piece`),
+        shorter together by at least :data:`MIN_GAIN`; else ``(seg,)``.
     """
     profile = seg.profile
     if not (profile.durations[3] > 0.0 and profile.v_peak > 0.0):
@@ -118,21 +127,63 @@ def split_cruise(seg: SegmentPlan, v_lim_fn: InterpolatedSpeedLimit,
     duration = float(profile.duration)
     below = tolerances.refined_below(duration)
     parts: list[SegmentPlan] = []
+    searched = 0
     for part, (offset, length, v0, v1) in enumerate(ends):
         s0 = seg.s_start + offset
         result = search_part(s0, length, v0, v1, seg.a_acc_max, seg.a_dec_max, v_lim_fn,
                              constraint, j_max, options, [int(k) for k in rng_seed] + [part])
-        if result is None or result.profile is None:  # (search_part: a profile, or None)
-            return (seg,)
+        piece: Optional[SCurveProfile] = None
+        if result is not None and result.profile is not None:
+            piece, piece_type = result.profile, result.profile_type
+            searched += 1
+        else:
+            # The search found none (a part that starts or ends at the cruise
+            # speed can leave only a narrow band of blocks that pass, which
+            # the seed grids miss): the segment's own motion over the part,
+            # so the other part's search can still gain.
+            piece = cruise_piece(profile, x_split, part)
+            piece_type = ProfileType.TYPE_2_1 if part == 0 else ProfileType.TYPE_2_2
+            if piece is None:
+                return (seg,)
         # (The first part starts where the chain handed the segment over.)
         parts.append(dataclasses.replace(seg, s_start=s0, length=length,
                                          v_start=seg.v_start if part == 0 else v0,
-                                         v_end_requested=v1, profile=result.profile,
-                                         profile_type=result.profile_type))
+                                         v_end_requested=v1, profile=piece,
+                                         profile_type=piece_type))
         # (Where the first part alone is not shorter, the second need not be searched.)
         if not sum(p.duration for p in parts) < below:
             return (seg,)
-    return tuple(parts)
+    return tuple(parts) if searched else (seg,)
+
+
+def cruise_piece(profile: SCurveProfile, x_split: float, part: int) -> Optional[SCurveProfile]:
+    """Return ``profile``'s motion before (``part`` 0) or after (1) ``x_split``, or None.
+
+    ``x_split`` (m) lies in the cruise. The piece is the profile's own
+    acceleration block and the cruise up to ``x_split`` (part 0), or the
+    cruise from there and its deceleration block (part 1), as a profile of
+    its own (the other block's phases of zero duration); None where it
+    does not end at the cruise speed and ``x_split`` (or the profile's end)
+    to :data:`END_RELATIVE`.
+    """
+    knots = profile.boundary_positions
+    v_peak = float(profile.v_peak)
+    durations = np.array(profile.durations, dtype=float)
+    jerks = np.array(profile.jerks, dtype=float)
+    if part == 0:
+        durations[3] = max(0.0, (x_split - float(knots[3])) / v_peak)
+        durations[4:] = 0.0
+        piece = SCurveProfile(durations, jerks, float(profile.v_start))
+        v_want, x_want = v_peak, x_split
+    else:
+        durations[3] = max(0.0, (float(knots[4]) - x_split) / v_peak)
+        durations[:3] = 0.0
+        piece = SCurveProfile(durations, jerks, v_peak)
+        v_want, x_want = float(profile.v_end), float(profile.length) - x_split
+    if (abs(piece.v_end - v_want) > END_RELATIVE * max(v_want, 1.0)
+            or abs(piece.length - x_want) > END_RELATIVE * max(x_want, 1.0)):
+        return None
+    return piece
 
 
 def search_part(s0: float, length: float, v0: float, v1: float, a_acc: float, a_dec: float,
