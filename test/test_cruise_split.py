@@ -7,6 +7,7 @@ import pytest
 
 from fake_verification import violating
 from sine_joint_path import assert_within_limits, searched_segments, sine_joint_path
+from toas_planner import tolerances
 from toas_planner.planner import cruise_split
 from toas_planner.planner.schedule import SegmentPlan
 
@@ -70,6 +71,10 @@ def test_split_parts_keep_the_ends_and_meet_at_the_cruise(split_cases):
             assert np.all(np.abs(a) <= 1e-9)  # zero acceleration at both ends
         gain = p.duration - first.duration - second.duration
         assert gain >= cruise_split.MIN_GAIN * max(p.duration, 1.0)
+        # Each part is no slower than the segment's own motion over it.
+        for k, part in enumerate(parts):
+            own = cruise_split.cruise_piece(p, first.length, k)
+            assert own is not None and part.duration <= own.duration
     assert split >= 8  # the draws do split (the test can fail)
 
 
@@ -120,31 +125,37 @@ def test_a_cruise_piece_is_the_profiles_own_motion(split_cases):
         knots, times = p.boundary_positions, p.boundary_times
         if not p.durations[3] > 0.0:
             continue
-        x_split = float(rng.uniform(knots[3], knots[4]))
-        t_split = float(times[3]) + (x_split - float(knots[3])) / p.v_peak
-        head = cruise_split.cruise_piece(p, x_split, 0)
-        tail = cruise_split.cruise_piece(p, x_split, 1)
-        assert head is not None and tail is not None
-        assert head.duration + tail.duration == pytest.approx(p.duration, rel=1e-12)
-        t = np.linspace(0.0, head.duration, 97)
-        for a, b in zip(head.evaluate(t)[:3], p.evaluate(t)[:3]):
-            np.testing.assert_allclose(a, b, rtol=0.0, atol=1e-12)
-        t = np.linspace(0.0, tail.duration, 97)
-        x, v, a, _ = tail.evaluate(t)
-        x0, v0, a0, _ = p.evaluate(t + t_split)
-        np.testing.assert_allclose(x, x0 - x_split, rtol=0.0, atol=1e-12)
-        np.testing.assert_allclose(v, v0, rtol=0.0, atol=1e-12)
-        np.testing.assert_allclose(a, a0, rtol=0.0, atol=1e-9)
-        assert head.v_end == pytest.approx(p.v_peak, rel=1e-12)
-        assert tail.v_start == p.v_peak and tail.v_end == pytest.approx(p.v_end, rel=1e-12)
-        tried += 1
-    assert tried >= 20
+        # Inside the cruise, and at its two ends (a piece without a cruise).
+        for x_split in (float(rng.uniform(knots[3], knots[4])), float(knots[3]),
+                        float(knots[4])):
+            t_split = float(times[3]) + (x_split - float(knots[3])) / p.v_peak
+            head = cruise_split.cruise_piece(p, x_split, 0)
+            tail = cruise_split.cruise_piece(p, x_split, 1)
+            assert head is not None and tail is not None
+            assert head.duration + tail.duration == pytest.approx(p.duration, rel=1e-12)
+            t = np.linspace(0.0, head.duration, 97)
+            for a, b in zip(head.evaluate(t)[:3], p.evaluate(t)[:3]):
+                np.testing.assert_allclose(a, b, rtol=0.0, atol=1e-12)
+            t = np.linspace(0.0, tail.duration, 97)
+            x, v, a, _ = tail.evaluate(t)
+            x0, v0, a0, _ = p.evaluate(t + t_split)
+            np.testing.assert_allclose(x, x0 - x_split, rtol=0.0, atol=1e-12)
+            np.testing.assert_allclose(v, v0, rtol=0.0, atol=1e-12)
+            # (The tail starts at zero acceleration, where the profile's cruise
+            # carries the rounding its acceleration block left, ~1e-16 m/s^2.)
+            np.testing.assert_allclose(a, a0, rtol=0.0, atol=1e-9)
+            assert head.v_end == pytest.approx(p.v_peak, rel=1e-12)
+            assert tail.v_end == pytest.approx(p.v_end, rel=1e-12)
+            assert head.length == pytest.approx(x_split, rel=1e-12, abs=1e-15)
+            tried += 1
+    assert tried >= 60
 
 
 def test_a_part_the_search_misses_keeps_the_segments_own_motion(split_cases, monkeypatch):
     # Where one part's search finds no profile, that part is the segment's
     # own motion (cruise_piece) and the other part's search still counts; where
-    # neither part is searched successfully the segment stays whole.
+    # neither part's search finds one, the segment stays whole (two pieces of
+    # its own motion are no shorter).
     cases, options = split_cases
     real = cruise_split.search_part
     for missed in (0, 1):
@@ -166,7 +177,7 @@ def test_a_part_the_search_misses_keeps_the_segments_own_motion(split_cases, mon
             np.testing.assert_array_equal(got.durations, piece.durations)
             np.testing.assert_array_equal(got.jerks, piece.jerks)
             assert got.v_start == piece.v_start
-            assert sum(part.duration for part in parts) < seg.duration
+            assert sum(part.duration for part in parts) < tolerances.refined_below(seg.duration)
             for part in parts:
                 assert_within_limits(part, v_lim, con, j_max, options)
         assert kept >= 3  # (the draws do split with one part missed)

@@ -160,8 +160,9 @@ def _digest(result):
 #: 6.010 -> 6.005 s, 14 -> 11 segments; butterfly 56.605 -> 56.370 s, 81 -> 63) and the
 #: butterfly's again in session 20 (its searches under the VLC's velocity part,
 #: toas.search_speed_limit: the same 56.370 s, 11275 samples and 63 segments) and in
-#: session 21 (a cruise split keeps the segment's own motion over a part its search
-#: misses, cruise_split.cruise_piece: 56.370 -> 56.365 s, 63 -> 66 segments), the others
+#: session 21 (a cruise split part is the faster of its search's profile and the
+#: segment's own motion over it, cruise_split.cruise_piece: 56.370 -> 56.360 s, 63 -> 66
+#: segments), the others
 #: from main 4937a86, whose every TOAS, toas_paper and BLA plan of the path suite (seeds
 #: 20261214 and 7) the later commits of that session reproduce bit for bit. The table of
 #: "4c9f88b651cfc083" (x86_64 with AVX-512, an Intel Xeon) was deleted when the TOAS
@@ -178,7 +179,7 @@ HASHES_BY_FINGERPRINT = {
         ("diamond", "simulation", "toas_paper"): "786e047218e0dd67",
         ("diamond", "simulation", "bla"): "4a220ad191829e37",
         ("diamond", "simulation", "tss"): "71f40207c4508d61",
-        ("butterfly", "experiment", "toas"): "181ebd59f4fcc935",
+        ("butterfly", "experiment", "toas"): "f895c5cdac7c3fb1",
         ("butterfly", "experiment", "toas_paper"): "f2ff0db2c4efd745",
     },
 }
@@ -196,7 +197,7 @@ TRAJECTORY_SHAPES = {
     ("diamond", "simulation", "toas_paper"): (1231, 6, 0),
     ("diamond", "simulation", "bla"): (1716, 6, 0),
     ("diamond", "simulation", "tss"): (1478, 6, 329),
-    ("butterfly", "experiment", "toas"): (11274, 66, 0),
+    ("butterfly", "experiment", "toas"): (11273, 66, 0),
     ("butterfly", "experiment", "toas_paper"): (12226, 17, 0),
 }
 

@@ -14,10 +14,11 @@ as a segment of its own, from and to the same speeds: each part's peak is
 then held down only by its own stretch of the limit. :func:`split_cruise`
 does this at the cruise's point of least limit, and keeps the two parts
 only where together they are shorter than the segment by at least
-:data:`MIN_GAIN`. Where one part's search finds no profile, that part keeps
-the segment's own motion (:func:`cruise_piece`) and the other part's search
-still counts: a part that starts or ends at the cruise speed may leave only a
-narrow band of block levels that pass, which the seed grids can miss
+:data:`MIN_GAIN`. Each part is the faster of its search's profile and the
+segment's own motion over it (:func:`cruise_piece`), so a part whose search
+finds no profile, or a slower one, does not stop the other part's gain:
+because a part starts or ends at the cruise speed, its search may leave only
+a narrow band of block levels that pass, which the seed grids can miss
 (measured on the path suite, seed 20261214: 90 of the 254 splits searched
 had one part without a profile; in 39 the other part was faster). Where
 the limit along the cruise leaves less than :data:`GAIN_BOUND_S` to gain
@@ -39,7 +40,6 @@ from toas_planner.planner.schedule import SegmentPlan
 from toas_planner.scurve import SegmentLimits, plan_asymmetric
 from toas_planner.scurve.options import AsymmetricOptions
 from toas_planner.scurve.profile import SCurveProfile
-from toas_planner.scurve.profile_type import ProfileType
 from toas_planner.scurve.result import SCurveResult
 from toas_planner.scurve.tables import InterpolatedSpeedLimit
 
@@ -104,9 +104,9 @@ def split_cruise(seg: SegmentPlan, v_lim_fn: InterpolatedSpeedLimit,
     tuple of SegmentPlan
         Two parts (the first from ``seg``'s start speed to its cruise speed,
         the second from there to its end speed; zero acceleration at the
-        split), at least one of them searched again (the other, where its
-        search found no profile, ``seg``'s own motion: :func:`cruise_piece`),
-        shorter together by at least :data:`MIN_GAIN`; else ``(seg,)``.
+        split), each the faster of its search's profile and ``seg``'s own
+        motion over it (:func:`cruise_piece`), shorter together by at least
+        :data:`MIN_GAIN`; else ``(seg,)``.
     """
     profile = seg.profile
     if not (profile.durations[3] > 0.0 and profile.v_peak > 0.0):
@@ -118,53 +118,67 @@ def split_cruise(seg: SegmentPlan, v_lim_fn: InterpolatedSpeedLimit,
     if cruise_gain_bound(x, v_here, v_cruise) < GAIN_BOUND_S:
         return (seg,)
     x_split = float(x[int(np.argmin(v_here))])
-    if not (0.0 < x_split < seg.length):
+    # (Both parts of some length: the least point may be the cruise's end,
+    # within rounding of the segment's.)
+    margin = END_RELATIVE * max(seg.length, 1.0)
+    if not (margin < x_split < seg.length - margin):
         return (seg,)
     # From the profile's own start speed (the chained one may be 1e-9 above
     # it, where the search brought it to what the segment can brake from).
     ends = ((0.0, x_split, max(0.0, float(profile.v_start)), v_cruise),
             (x_split, seg.length - x_split, v_cruise, max(0.0, float(profile.v_end))))
-    duration = float(profile.duration)
-    below = tolerances.refined_below(duration)
+    below = tolerances.refined_below(float(profile.duration))
     parts: list[SegmentPlan] = []
-    searched = 0
     for part, (offset, length, v0, v1) in enumerate(ends):
         s0 = seg.s_start + offset
         result = search_part(s0, length, v0, v1, seg.a_acc_max, seg.a_dec_max, v_lim_fn,
                              constraint, j_max, options, [int(k) for k in rng_seed] + [part])
-        piece: Optional[SCurveProfile] = None
-        if result is not None and result.profile is not None:
-            piece, piece_type = result.profile, result.profile_type
-            searched += 1
+        # The faster of the search's profile and the segment's own motion over
+        # the part: a part starts or ends at the cruise speed, so its search may
+        # leave only a narrow band of block levels that pass, which the seed
+        # grids can miss (then no profile, or a slower one), and the other
+        # part's search can still gain. (Two pieces of the segment's own motion
+        # are no shorter than the segment: the test below returns it whole.)
+        own = cruise_piece(profile, x_split, part)
+        found = None if result is None else result.profile
+        if found is not None and (own is None or found.duration < own.duration):
+            assert result is not None  # (found is its profile)
+            profile_part, type_part = found, result.profile_type
+        elif own is not None:
+            profile_part, type_part = own, None  # (a piece of a profile: not classified)
         else:
-            # The search found none (a part that starts or ends at the cruise
-            # speed can leave only a narrow band of blocks that pass, which
-            # the seed grids miss): the segment's own motion over the part,
-            # so the other part's search can still gain.
-            piece = cruise_piece(profile, x_split, part)
-            piece_type = ProfileType.TYPE_2_1 if part == 0 else ProfileType.TYPE_2_2
-            if piece is None:
-                return (seg,)
+            return (seg,)
         # (The first part starts where the chain handed the segment over.)
         parts.append(dataclasses.replace(seg, s_start=s0, length=length,
                                          v_start=seg.v_start if part == 0 else v0,
-                                         v_end_requested=v1, profile=piece,
-                                         profile_type=piece_type))
+                                         v_end_requested=v1, profile=profile_part,
+                                         profile_type=type_part))
         # (Where the first part alone is not shorter, the second need not be searched.)
         if not sum(p.duration for p in parts) < below:
             return (seg,)
-    return tuple(parts) if searched else (seg,)
+    return tuple(parts)
 
 
 def cruise_piece(profile: SCurveProfile, x_split: float, part: int) -> Optional[SCurveProfile]:
     """Return ``profile``'s motion before (``part`` 0) or after (1) ``x_split``, or None.
 
-    ``x_split`` (m) lies in the cruise. The piece is the profile's own
-    acceleration block and the cruise up to ``x_split`` (part 0), or the
-    cruise from there and its deceleration block (part 1), as a profile of
-    its own (the other block's phases of zero duration); None where it
-    does not end at the cruise speed and ``x_split`` (or the profile's end)
-    to :data:`END_RELATIVE`.
+    Parameters
+    ----------
+    profile : SCurveProfile
+        A profile with a cruise (phase 4 of positive duration).
+    x_split : float
+        Distance from the profile's start (m), in its cruise.
+    part : int
+        0: the acceleration block and the cruise up to ``x_split``; 1: the
+        cruise from there and the deceleration block.
+
+    Returns
+    -------
+    SCurveProfile or None
+        The piece as a profile of its own (the other block's phases of zero
+        duration, their jerks kept); None where part 0 does not end at the
+        cruise speed and ``x_split``, or part 1 at the profile's end speed and
+        ``profile.length - x_split``, to :data:`END_RELATIVE`.
     """
     knots = profile.boundary_positions
     v_peak = float(profile.v_peak)
