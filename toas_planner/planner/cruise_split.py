@@ -134,11 +134,8 @@ def split_cruise(seg: SegmentPlan, v_lim_fn: InterpolatedSpeedLimit,
         result = search_part(s0, length, v0, v1, seg.a_acc_max, seg.a_dec_max, v_lim_fn,
                              constraint, j_max, options, [int(k) for k in rng_seed] + [part])
         # The faster of the search's profile and the segment's own motion over
-        # the part: a part starts or ends at the cruise speed, so its search may
-        # leave only a narrow band of block levels that pass, which the seed
-        # grids can miss (then no profile, or a slower one), and the other
-        # part's search can still gain. (Two pieces of the segment's own motion
-        # are no shorter than the segment: the test below returns it whole.)
+        # the part (see the module docstring). (Two pieces of the segment's own
+        # motion are no shorter than the segment: the test below returns it whole.)
         own = cruise_piece(profile, x_split, part)
         found = None if result is None else result.profile
         if found is not None and (own is None or found.duration < own.duration):

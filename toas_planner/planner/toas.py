@@ -817,11 +817,12 @@ class ToasScheduler(ToasPaperScheduler):
         j_max = problem.ee_limits.j_max
         search_options = _planner_options(options)[0]
 
-        # The sloped plateaus' dense check under the searches' own limit (the
-        # cruise splits and merges keep the VLC: a cruise, and a boundary, is
-        # at zero acceleration). Measured on the path suite, against the
-        # searches relaxed alone: seed 20261214 15 plans faster and 1 slower
-        # against 13 and 1, seed 7 15 and 3 against 13 and 4.
+        # The sloped plateaus' dense check under the searches' own limit.
+        # Measured on the path suite, against the searches relaxed alone: seed
+        # 20261214 15 plans faster and 1 slower against 13 and 1, seed 7 15
+        # and 3 against 13 and 4. The cruise splits and merges keep the VLC:
+        # relaxing their searches too (split points and merge tests on the
+        # VLC) moved 5 plans by at most 0.05 %, 3 faster and 2 slower.
         slope_limit = (v_lim_fn if outcome.v_lim_search is None
                        else InterpolatedSpeedLimit(outcome.v_lim_s, outcome.v_lim_search))
 
