@@ -114,19 +114,21 @@ def _shape(result):
 #: in session 19, when it began to merge neighbouring segments (planner.segment_merge;
 #: 12 of 18 moved, each with fewer segments), and in session 21, when a cruise split
 #: began to keep the segment's own motion over a part its search misses
-#: (cruise_split.cruise_piece; 8 of 18 moved).
+#: (cruise_split.cruise_piece; 8 of 18 moved), and in session 22, when a segment
+#: whose search finds no profile began to get a sloped one-block one
+#: (sloped.sloped_one_block; 7 of 18 moved).
 DIGESTS_BY_FINGERPRINT = {
     "2e7dbe2976c7fda4": {
-        ("paper_00", "toas"): "9dcf691623195973",
+        ("paper_00", "toas"): "34fe7ec2dc64950b",
         ("paper_00", "toas_paper"): "eab8947c1ff44168",
         ("paper_00", "bla"): "42a0092166f91183",
-        ("random_02", "toas"): "0065a70cf85d5cee",
+        ("random_02", "toas"): "d1caa84d2244c9fc",
         ("random_02", "toas_paper"): "c1a2f54247bd57d2",
         ("random_02", "bla"): "3f64670e21ed422a",
-        ("random_06", "toas"): "88f40831f4837021",
+        ("random_06", "toas"): "522aa3deea5af5ae",
         ("random_06", "toas_paper"): "2e60aecc7605e147",
         ("random_06", "bla"): "3c38959456c3e658",
-        ("random_10", "toas"): "cf17cacd366dbe40",
+        ("random_10", "toas"): "f6ffea1859376136",
         ("random_10", "toas_paper"): "0cc53fd205f18a22",
         ("random_10", "bla"): "a66111ec2217aae5",
         ("random_14", "toas"): "60e3226e7a5c4c93",
@@ -147,7 +149,7 @@ DIGESTS_BY_FINGERPRINT = {
         ("polyline_00", "toas"): "7399de81a7c4fcc8",
         ("polyline_00", "toas_paper"): "ac6b3ed21c0da590",
         ("polyline_00", "bla"): "d8bbac3f60959b36",
-        ("polyline_04", "toas"): "501c9d178a012da3",
+        ("polyline_04", "toas"): "7e01ffc7de22fb88",
         ("polyline_04", "toas_paper"): "75a0b900b4a546b9",
         ("polyline_04", "bla"): "a46c9606e76ec61f",
         ("tangent_corner_01", "toas"): "d90c26ed09f27d09",
@@ -159,13 +161,13 @@ DIGESTS_BY_FINGERPRINT = {
         ("near_cusp_01", "toas"): "8fc27b7d7c245ce0",
         ("near_cusp_01", "toas_paper"): "3a6ebb4c3e003c03",
         ("near_cusp_01", "bla"): "5bfc2c3e7ab41ab2",
-        ("long_01", "toas"): "9ff542090aec493f",
+        ("long_01", "toas"): "7e5db8e46c8d7ad5",
         ("long_01", "toas_paper"): "c809183953726e8f",
         ("long_01", "bla"): "b135150a2b6980de",
         ("tiny_02", "toas"): "3352219e87db3022",
         ("tiny_02", "toas_paper"): "a60fc01f2fab9261",
         ("tiny_02", "bla"): "a1d9136d323361a7",
-        ("helix_00", "toas"): "8bc31befc8f93db1",
+        ("helix_00", "toas"): "bb330f489c8f546f",
         ("helix_00", "toas_paper"): "76adfbc8f64e77e4",
         ("helix_00", "bla"): "c4ea455b2fb40c4f",
         ("unreachable_00", "toas"): "e3b0c44298fc1c14",
@@ -179,16 +181,16 @@ DIGESTS_BY_FINGERPRINT = {
 #: DIGESTS_BY_FINGERPRINT; compared on every machine as
 #: test_suite_plans_keep_their_samples_segments_and_status says.
 SHAPES = {
-    ("paper_00", "toas"): (1202, 11, 0, "success"),
+    ("paper_00", "toas"): (1200, 12, 0, "success"),
     ("paper_00", "toas_paper"): (1231, 6, 0, "success"),
     ("paper_00", "bla"): (1716, 6, 0, "success"),
-    ("random_02", "toas"): (802, 17, 0, "success"),
+    ("random_02", "toas"): (797, 17, 0, "success"),
     ("random_02", "toas_paper"): (846, 4, 0, "success"),
     ("random_02", "bla"): (1060, 4, 0, "success"),
-    ("random_06", "toas"): (1346, 18, 0, "success"),
+    ("random_06", "toas"): (1337, 21, 0, "success"),
     ("random_06", "toas_paper"): (1367, 10, 0, "success"),
     ("random_06", "bla"): (1810, 10, 0, "success"),
-    ("random_10", "toas"): (1324, 25, 0, "success"),
+    ("random_10", "toas"): (1316, 26, 0, "success"),
     ("random_10", "toas_paper"): (1988, 11, 0, "success"),
     ("random_10", "bla"): (2502, 11, 0, "success"),
     ("random_14", "toas"): (1551, 35, 0, "success"),
@@ -209,7 +211,7 @@ SHAPES = {
     ("polyline_00", "toas"): (312, 2, 0, "success"),
     ("polyline_00", "toas_paper"): (323, 2, 0, "success"),
     ("polyline_00", "bla"): (1072, 2, 0, "success"),
-    ("polyline_04", "toas"): (1726, 22, 0, "success"),
+    ("polyline_04", "toas"): (1703, 23, 0, "success"),
     ("polyline_04", "toas_paper"): (1865, 10, 0, "success"),
     ("polyline_04", "bla"): (4177, 10, 0, "success"),
     ("tangent_corner_01", "toas"): (6055, 20, 0, "success"),
@@ -221,7 +223,7 @@ SHAPES = {
     ("near_cusp_01", "toas"): (3291, 17, 0, "success"),
     ("near_cusp_01", "toas_paper"): (3690, 4, 0, "success"),
     ("near_cusp_01", "bla"): (5848, 4, 0, "success"),
-    ("long_01", "toas"): (49486, 193, 0, "success"),
+    ("long_01", "toas"): (49482, 195, 0, "success"),
     ("long_01", "toas_paper"): (54329, 39, 0, "success"),
     ("long_01", "bla"): (81826, 39, 0, "success"),
     ("tiny_02", "toas"): (15, 1, 0, "success"),

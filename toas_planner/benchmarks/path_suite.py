@@ -118,6 +118,17 @@ def _trajectory_digest(result: PlanResult) -> str:
 
 
 def _warm_up(seed: int) -> None:
+    """Warm a worker up as the planner node's worker is, then plan one suite path.
+
+    The compiled loops first (:func:`~toas_planner.planner.joint_constraint.warm_up`):
+    which of them one plan reaches depends on the plan (a plan whose searches
+    all find a profile never reaches the BLA fallback's loop, whose first
+    compilation, without numba's on-disk cache, took ~13 s of a later path's
+    planning time).
+    """
+    from toas_planner.planner.joint_constraint import warm_up
+
+    warm_up()
     path = next(p for p in generate_suite(seed) if p.name == WARM_UP_PATH)
     plan(PlanRequest(curve=path.curve, method="toas", limits=path.limits))
 

@@ -51,7 +51,7 @@ from toas_planner import tolerances
 from toas_planner.arrays import readonly, readonly_view
 from toas_planner.scurve import SegmentLimits, plan_asymmetric
 from toas_planner.scurve.asymmetric import probe_seeds
-from toas_planner.scurve.sloped import slope_plateaus
+from toas_planner.scurve.sloped import slope_plateaus, sloped_one_block
 from toas_planner.scurve.profile_type import ProfileType, classify
 from toas_planner.scurve.result import SCurveResult, SCurveStatus
 from toas_planner.scurve.options import AsymmetricOptions, load_options
@@ -136,7 +136,8 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
                         constraint: Optional[JointRateConstraint] = None,
                         fallback_always: bool = False,
                         fallback_bisections: int = 30,
-                        retry_low_peaks: bool = False
+                        retry_low_peaks: bool = False,
+                        sloped_rescue: bool = False
                         ) -> Callable[[SpeedLimitFn, np.ndarray], SegmentPlanner]:
     """Return the ``plan_factory`` of TOAS for :func:`schedule_and_repair`.
 
@@ -170,6 +171,11 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
         Search a segment again with lower block bounds where its profile
         peaks far below what its limit and length allow
         (:func:`_low_peak_retried`; TOAS, not ``toas_paper``).
+    sloped_rescue : bool, optional
+        Where a segment's search (or its back-off probe) finds no profile,
+        try one with a sloped block
+        (:func:`~toas_planner.scurve.sloped.sloped_one_block`); the faster of
+        it and the fallback is kept (TOAS, not ``toas_paper``).
 
     Returns
     -------
@@ -193,6 +199,8 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
     # the fallback's results (asked by a probe and again by the plan after it).
     seedless: set[tuple[Any, ...]] = set()
     fallbacks: dict[tuple[Any, ...], SegmentResult] = {}
+    # sloped_one_block's results by key (asked by a probe and again by the plan).
+    one_blocks: dict[tuple[Any, ...], Optional[SCurveResult]] = {}
     # The limit's samples (v_here below) by (start, length, _limit_key) where
     # the limit is an InterpolatedSpeedLimit: equal keys give the same
     # samples bit for bit (see _limit_key), and the repairs' and schedules'
@@ -330,6 +338,17 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
                 fallbacks[key] = planner(i, length, v_start, v_end, a_acc, a_dec)
             return fallbacks[key]
 
+        def _one_block(key: tuple[Any, ...], length: float, v_start: float, v_end: float,
+                       limits: SegmentLimits) -> Optional[SCurveResult]:
+            # A function of the key, as the search: a probe that found no
+            # profile asks for it, and the plan of those speeds again.
+            if key not in one_blocks:
+                found = sloped_one_block(length, v_start, v_end, limits, options)
+                # (Not classified: nothing downstream reads a result's type.)
+                one_blocks[key] = None if found is None else SCurveResult(
+                    SCurveStatus.SUCCESS, found, None)
+            return one_blocks[key]
+
         def _plannable(key: tuple[Any, ...], i: int, s0: float, length: float,
                        v_start: float, v_end: float, a_acc: float, a_dec: float,
                        v_here: np.ndarray) -> bool:
@@ -341,6 +360,8 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
                 return True
             if probe.seedless:
                 seedless.add(key)
+            if sloped_rescue and _one_block(key, length, v_start, v_end, limits) is not None:
+                return True
             return fallback and _fallback(key, i, length, v_start, v_end, a_acc, a_dec,
                                           limits.v_max).ok
 
@@ -359,6 +380,11 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
             if retry_low_peaks:
                 woa = _low_peak_retried(woa, length, v_start, v_end, limits, options,
                                         (int(seed), int(i)), v_here)
+            if sloped_rescue and not woa.ok:
+                # Where no flat level passes, a sloped one may; the fallback
+                # below is still compared with it.
+                sloped = _one_block(key, length, v_start, v_end, limits)
+                woa = woa if sloped is None else sloped
             if not fallback or (woa.ok and not fallback_always):
                 tally.woa += int(woa.ok)
                 return woa
@@ -589,6 +615,10 @@ class ToasPaperScheduler(SegmentScheduler):
     #: Search again, with lower block bounds, segments whose profile peaks far
     #: below what they allow (see :func:`woa_segment_planner`); not the paper's.
     retry_low_peaks = False
+    #: Where a segment's search or back-off probe finds no profile, try one
+    #: with a sloped block (see :func:`woa_segment_planner`); the paper's
+    #: plateaus are flat.
+    sloped_rescue = False
     #: Slope the returned schedule's plateaus where the joints allow
     #: (:meth:`sloped`); the paper's plateaus are flat.
     slope_plateaus = False
@@ -622,7 +652,8 @@ class ToasPaperScheduler(SegmentScheduler):
         return woa_segment_planner(problem.ee_limits.j_max, options, problem.seed,
                                    constraint=constraint,
                                    fallback_bisections=self.fallback_bisections,
-                                   retry_low_peaks=self.retry_low_peaks)
+                                   retry_low_peaks=self.retry_low_peaks,
+                                   sloped_rescue=self.sloped_rescue)
 
     def search_speed_limit(self, problem: SchedulingProblem) -> Optional[np.ndarray]:
         """With :attr:`relax_search_limit`, the VLC's velocity part; else None (the VLC).
@@ -709,6 +740,7 @@ class ToasScheduler(ToasPaperScheduler):
     woa_after_seeds = False
     fallback_bisections = FALLBACK_BISECTIONS
     retry_low_peaks = True
+    sloped_rescue = True
     slope_plateaus = True
     split_cruises = True
     merge_neighbours = True

@@ -28,9 +28,16 @@ sampled checks do. A profile is replaced only where that gains at least
 :data:`MIN_GAIN`. A profile that peaks (no cruise) is sloped the same way:
 its peak speed is kept and the shorter blocks leave a cruise. Where the
 limits are not in the tabulated forms the compiled loop reads (numba
-missing), the same check runs in numpy. This is a
-departure from the paper, whose plateaus are flat (``toas_paper`` keeps
-them).
+missing), the same check runs in numpy.
+
+:func:`sloped_one_block` builds a profile the same way for a segment whose
+search found none: a cruise at the higher boundary speed and one block,
+its levels searched from the flat block at its bound with no bound on the
+duration. TOAS asks it where a search (or a back-off probe) fails, so a
+boundary speed is not held down by the flat levels alone.
+
+Both are a departure from the paper, whose plateaus are flat
+(``toas_paper`` keeps them).
 """
 
 import numpy as np
@@ -58,15 +65,23 @@ LEVEL_FACTORS = (0.3, 0.35, 0.4, 0.45, 0.55, 0.65, 0.75, 0.85, 0.95, 1.0, 1.05, 
 FINE_STEPS = (-0.05, -0.025, 0.0, 0.025, 0.05)
 
 
-def _factor_pairs() -> np.ndarray:
-    """Return (2, P): every (start, end) pair of :data:`LEVEL_FACTORS` but (1, 1)."""
-    f_start, f_end = np.meshgrid(LEVEL_FACTORS, LEVEL_FACTORS, indexing="ij")
-    pair = ~((f_start == 1.0) & (f_end == 1.0))
+def _factor_pairs(factors: tuple[float, ...] = LEVEL_FACTORS, flat: bool = False
+                  ) -> np.ndarray:
+    """Return (2, P): every (start, end) pair of ``factors`` but (1, 1) (``flat``: every one)."""
+    f_start, f_end = np.meshgrid(factors, factors, indexing="ij")
+    pair = flat | ~((f_start == 1.0) & (f_end == 1.0))
     return np.stack([f_start[pair], f_end[pair]])
 
 
 #: The factor pairs, formed once.
 _PAIRS = _factor_pairs()
+
+#: The pairs of :func:`sloped_one_block` where its flat block is at its bound:
+#: every factor above 1 is capped to the bound, the level of 1, so its rows
+#: are those of 1 again, later in the pairs' order; the rows of (1, 1) are the
+#: flat block's own, which :data:`_PAIRS` reaches as (1.05, 1) (the fastest
+#: that passes is the same; tested).
+_PAIRS_AT_BOUND = _factor_pairs(tuple(f for f in LEVEL_FACTORS if f <= 1.0), flat=True)
 
 #: Refine around the coarse pair (False: the coarse grid alone).
 _REFINE = True
@@ -257,8 +272,86 @@ def _passes(T: np.ndarray, J: np.ndarray, v_start: float, v_peak: float,
     return True
 
 
+def _one_block_flat(length: float, v_start: float, v_end: float,
+                    limits: SegmentLimits) -> SCurveProfile | None:
+    """Return the flat profile of :func:`sloped_one_block`, or None where its block does not fit.
+
+    It cruises at ``max(v_start, v_end)`` (m/s) and changes speed in one
+    block at the block's bound (or the triangle's level where that is
+    lower), its ramps at ``limits.j_max``; None where the block alone is
+    longer than ``length`` (m) or the peak is 0.
+    """
+    v_peak = max(v_start, v_end)
+    if not v_peak > 0.0:
+        return None
+    j = float(limits.j_max)
+    T = np.zeros(7)
+    J = np.array([j, 0.0, -j, 0.0, -j, 0.0, j])
+    for first, dv, cap in ((0, v_peak - v_start, limits.a_acc_max),
+                           (4, v_peak - v_end, limits.a_dec_max)):
+        if dv <= 0.0:
+            continue
+        level = min(float(cap), float(np.sqrt(dv * j)))
+        T[first] = T[first + 2] = level / j
+        T[first + 1] = max(dv / level - level / j, 0.0)
+    try:
+        block = SCurveProfile(T, J, float(v_start))
+    except ValueError:  # a block that does not close to rounding
+        return None
+    cruise = (length - block.length) / v_peak
+    if cruise < 0.0:
+        return None
+    T[3] = cruise
+    return SCurveProfile(T, J, float(v_start))
+
+
+def sloped_one_block(length: float, v_start: float, v_end: float, limits: SegmentLimits,
+                     options: AsymmetricOptions) -> SCurveProfile | None:
+    """Return a profile with one sloped block that passes the dense check, or None.
+
+    For a segment whose search found no profile: where the joints allow
+    more acceleration at one end of a block than at the other, every flat
+    level the search can try may break a limit while a sloped one passes
+    (measured on the diamond: a 81 mm segment braking into a minimum at
+    0.1165 m/s could be searched from at most 0.3115 m/s, sloped from
+    0.325 m/s). The profile cruises at ``max(v_start, v_end)`` and changes
+    speed in one block, whose start and end levels are searched as
+    :func:`slope_plateaus` searches them, from the flat block at its bound
+    (the fastest flat one), with no bound on the duration (the flat one
+    fails). The same dense check as :func:`slope_plateaus` (the
+    constraint held at ``1 - constraint_margin``), the same ends and length.
+
+    Parameters
+    ----------
+    length : float
+        Segment length (m).
+    v_start, v_end : float
+        Boundary speeds (m/s).
+    limits : SegmentLimits
+        The segment's limits, as for :func:`slope_plateaus`.
+    options : AsymmetricOptions
+        The search's options.
+
+    Returns
+    -------
+    SCurveProfile or None
+        None where the block does not fit in ``length`` or no level pair passes.
+    """
+    flat = _one_block_flat(length, v_start, v_end, limits)
+    if flat is None:
+        return None
+    T = flat.durations
+    # Where the block is a triangle below its bound, levels above it count.
+    first = 0 if T[0] > 0.0 else 4
+    at_bound = T[first + 1] > 0.0
+    out = slope_plateaus(flat, length, limits, options, flat_feasible=False,
+                         pairs=_PAIRS_AT_BOUND if at_bound else _PAIRS)
+    return None if out is flat else out
+
+
 def slope_plateaus(profile: SCurveProfile, length: float, limits: SegmentLimits,
-                   options: AsymmetricOptions) -> SCurveProfile:
+                   options: AsymmetricOptions, flat_feasible: bool = True,
+                   pairs: np.ndarray = _PAIRS) -> SCurveProfile:
     """Return ``profile`` with its plateaus sloped where that is faster and passes; else itself.
 
     Parameters
@@ -274,13 +367,21 @@ def slope_plateaus(profile: SCurveProfile, length: float, limits: SegmentLimits,
     options : AsymmetricOptions
         The search's options: its dense check's spacing and its
         ``constraint_margin``.
+    flat_feasible : bool, optional
+        False: ``profile`` itself does not pass (see
+        :func:`sloped_one_block`); a passing variant is then kept at any
+        duration instead of only where it is faster.
+    pairs : numpy.ndarray, optional
+        (2, P) the coarse grid's factor pairs (default every pair of
+        :data:`LEVEL_FACTORS` but (1, 1)).
 
     Returns
     -------
     SCurveProfile
         A profile with the same start, peak and end speeds and length (to
         1e-12 relative) and a duration shorter by at least :data:`MIN_GAIN`
-        (s, relative above 1 s), or ``profile`` itself.
+        (s, relative above 1 s; with ``flat_feasible`` False any duration),
+        or ``profile`` itself.
     """
     if not profile.v_peak > 0.0:
         return profile
@@ -291,20 +392,23 @@ def slope_plateaus(profile: SCurveProfile, length: float, limits: SegmentLimits,
     best = profile
     for block in (0, 1):
         flat = best
-        below = tolerances.refined_below(flat.duration)
+        # (Where the profile given fails, every passing variant of it is worth
+        # taking; a variant found passes the dense check whole.)
+        below = (np.inf if not flat_feasible and flat is profile
+                 else tolerances.refined_below(flat.duration))
         # The coarse grid's fastest pair past the first test, then the fastest
         # pair around it that passes both (else the coarse grid's, as without
         # the refinement): one dense check per block where the first passes.
         picked = None
         # The coarse grid's candidates once per block (each later search of
         # them asks for a part of the same sorted rows).
-        rows = _candidates(flat, length, block, limits, below, _PAIRS)
+        rows = _candidates(flat, length, block, limits, below, pairs)
         if _REFINE:
             coarse = _pick(flat, length, block, limits, below, rows, profile, options, args,
                            rate_limit, dense=False)
             if coarse is None:
                 continue
-            near = _PAIRS[:, coarse[1]][:, None] + _FINE
+            near = pairs[:, coarse[1]][:, None] + _FINE
             # (C order: the layout the compiled loop is warmed up for.)
             near = np.ascontiguousarray(near[:, (near > 0.0).all(axis=0)])
             picked = _pick(flat, length, block, limits, below,

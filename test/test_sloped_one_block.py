@@ -1,0 +1,171 @@
+"""A sloped one-block profile where a segment's search finds none (``sloped.sloped_one_block``).
+
+A closed-form case (a braking bound that rises along the segment: every
+flat level the search can try breaks it, a sloped one passes), seeded
+random segments of a joint path under its joint-rate constraint (each
+profile found checked on a grid four times finer than the dense check's,
+by the constraint's own numpy values), and TOAS's segment planner asking
+for it where its search fails (``toas_paper``'s does not).
+"""
+
+import types
+
+import numpy as np
+import pytest
+
+from sine_joint_path import assert_within_limits, random_segment_limits, sine_joint_path
+from toas_planner.planner import toas
+from toas_planner.scurve import SegmentLimits, load_options, plan_asymmetric, sloped
+from toas_planner.scurve.result import SCurveStatus
+
+JP = sine_joint_path(1.0, 401)
+GRID = np.linspace(0.0, 1.0, 2001)
+
+#: The closed-form case: braking from V0 to V1 within LENGTH (m) under a bound
+#: that rises from A_START at the segment's start to A_END at its end (m/s^2).
+LENGTH, V0, V1, A_START, A_END = 0.1, 0.33, 0.05, 0.5, 1.0
+
+
+def _rising_braking_bound(x, v, a):
+    """``|a| / allowed(x)``, ``allowed`` rising linearly from A_START to A_END over LENGTH."""
+    allowed = A_START + (A_END - A_START) * np.clip(np.asarray(x) / LENGTH, 0.0, 1.0)
+    return np.abs(np.asarray(a)) / allowed
+
+
+def _rising_limits():
+    return SegmentLimits(0.6, 1.0, 1.0, 10.0, path_constraint=_rising_braking_bound)
+
+
+def _ends_and_shape(profile, length, v0, v1):
+    assert profile.v_start == v0
+    assert profile.v_end == pytest.approx(v1, rel=1e-9, abs=1e-12)
+    assert profile.length == pytest.approx(length, rel=1e-9)
+    # A cruise at the higher boundary speed, and one block.
+    assert profile.v_peak == pytest.approx(max(v0, v1), rel=1e-12)
+    other = slice(0, 3) if v0 >= v1 else slice(4, 7)
+    assert np.all(profile.durations[other] == 0.0)
+
+
+def test_a_rising_braking_bound_is_met_by_a_sloped_block_where_no_flat_level_is():
+    limits = _rising_limits()
+    options = load_options()
+    flat = plan_asymmetric(LENGTH, V0, V1, limits, options, rng_seed=[1, 0])
+    # Braking at a flat level within 0.5 m/s^2 needs more than the 100 mm, and
+    # a higher level breaks the bound where the block starts: the search fails
+    # (measured: from 0.30 m/s it finds a profile, from 0.32 m/s none).
+    assert flat.status is SCurveStatus.VELOCITY_LIMIT_INFEASIBLE
+    out = sloped.sloped_one_block(LENGTH, V0, V1, limits, options)
+    assert out is not None
+    _ends_and_shape(out, LENGTH, V0, V1)
+    # Its plateau is sloped (a flat one cannot pass), and it keeps the bound
+    # on a fine grid (closed form), with the search's headroom.
+    assert out.jerks[5] != 0.0
+    t = np.linspace(0.0, out.duration, 20001)
+    x, v, a, j = out.evaluate(t)
+    assert np.max(_rising_braking_bound(x, v, a)) <= 1.0 - options.constraint_margin + 1e-9
+    assert np.max(np.abs(j)) <= limits.j_max * (1.0 + 1e-12)
+    assert np.min(a) >= -limits.a_dec_max * (1.0 + 1e-12)
+    # Deterministic.
+    again = sloped.sloped_one_block(LENGTH, V0, V1, limits, options)
+    assert again.durations.tobytes() == out.durations.tobytes()
+
+
+def test_none_where_the_block_does_not_fit_or_nothing_moves():
+    limits = _rising_limits()
+    options = load_options()
+    # Braking 0.33 -> 0.05 m/s takes more than 50 mm even at the 1 m/s^2 bound.
+    assert sloped.sloped_one_block(0.05, V0, V1, limits, options) is None
+    assert sloped.sloped_one_block(LENGTH, 0.0, 0.0, limits, options) is None
+    # A bound no level can keep (0.05 m/s^2 at the start, far too low to brake
+    # within the segment at any slope the jerk limit allows).
+
+    def tight(x, v, a):
+        return np.abs(np.asarray(a)) / (0.05 + 0.0 * np.asarray(x))
+    strict = SegmentLimits(0.6, 1.0, 1.0, 10.0, path_constraint=tight)
+    assert sloped.sloped_one_block(LENGTH, V0, V1, strict, options) is None
+
+
+def _failed_random_segments(seed, want):
+    """Seeded random segments whose search fails under the joint-rate constraint."""
+    rng = np.random.default_rng(seed)
+    options = load_options()
+    out = []
+    for k in range(20000):
+        con, v_lim, a_acc, a_dec, j_max, length, s0, ends, v_max = \
+            random_segment_limits(rng, JP, GRID)
+        v0, v1 = (float(e) * f for e, f in zip(ends, rng.uniform(0.6, 1.0, 2)))
+        v_here = v_lim(s0 + np.linspace(0.0, length, 1025))
+        limits = SegmentLimits(max(float(v_here.max()), v0, v1), a_acc, a_dec, j_max,
+                               v_lim.shifted(s0), con.shifted(s0))
+        result = plan_asymmetric(length, v0, v1, limits, options, rng_seed=[seed, k])
+        if result.status is SCurveStatus.VELOCITY_LIMIT_INFEASIBLE:
+            out.append((length, v0, v1, limits, con, v_lim, s0, j_max, a_acc, a_dec))
+        if len(out) == want:
+            break
+    return out, options
+
+
+@pytest.fixture(scope="module")
+def failed():
+    rows, options = _failed_random_segments(20261217, 300)
+    assert len(rows) == 300
+    return rows, options
+
+
+def test_seeded_failed_segments_get_profiles_within_every_limit(failed):
+    rows, options = failed
+    found = 0
+    for length, v0, v1, limits, con, v_lim, s0, j_max, a_acc, a_dec in rows:
+        out = sloped.sloped_one_block(length, v0, v1, limits, options)
+        if out is None:
+            continue
+        found += 1
+        _ends_and_shape(out, length, v0, v1)
+        seg = types.SimpleNamespace(profile=out, s_start=s0, a_acc_max=a_acc, a_dec_max=a_dec)
+        assert_within_limits(seg, v_lim, con, j_max, options)
+    # It must find some, or the test shows nothing (measured: 11 of 300).
+    assert found >= 8, found
+
+
+def _planner(sloped_rescue, limits, s0, length, con, v_lim, options):
+    factory = toas.woa_segment_planner(limits.j_max, options, seed=3, fallback=False,
+                                       constraint=con, sloped_rescue=sloped_rescue)
+    return factory(v_lim, np.array([s0, s0 + length]))
+
+
+def test_toas_segment_planner_asks_for_it_where_its_search_fails(failed):
+    rows, options = failed
+    seen = 0
+    for length, v0, v1, limits, con, v_lim, s0, j_max, a_acc, a_dec in rows:
+        want = sloped.sloped_one_block(length, v0, v1, limits, options)
+        if want is None:
+            continue
+        seen += 1
+        with_it = _planner(True, limits, s0, length, con, v_lim, options)
+        without = _planner(False, limits, s0, length, con, v_lim, options)
+        # The probe first (the back-off search asks it), then the plan.
+        assert with_it.plannable(0, length, v0, v1, a_acc, a_dec)
+        assert not without.plannable(0, length, v0, v1, a_acc, a_dec)
+        got = with_it(0, length, v0, v1, a_acc, a_dec)
+        assert got.ok and got.profile.durations.tobytes() == want.durations.tobytes()
+        assert not without(0, length, v0, v1, a_acc, a_dec).ok
+        if seen == 5:
+            break
+    assert seen == 5
+
+
+def test_the_pairs_at_the_bound_find_what_every_pair_finds(failed, monkeypatch):
+    # The flat block at its bound: the factors above 1 are capped to it, so
+    # leaving them out changes nothing (the same profile, bit for bit).
+    rows, options = failed
+    lean = [sloped.sloped_one_block(r[0], r[1], r[2], r[3], options) for r in rows]
+    monkeypatch.setattr(sloped, "_PAIRS_AT_BOUND", sloped._PAIRS)
+    found = 0
+    for r, want in zip(rows, lean):
+        got = sloped.sloped_one_block(r[0], r[1], r[2], r[3], options)
+        assert (got is None) == (want is None)
+        if got is not None:
+            found += 1
+            assert got.durations.tobytes() == want.durations.tobytes()
+            assert got.jerks.tobytes() == want.jerks.tobytes()
+    assert found >= 5, found
