@@ -210,8 +210,13 @@ def test_toas_on_a_suite_path_whose_boundary_makes_a_segment_creep_is_faster(mon
     """near_cusp_02 of the path suite: TOAS with the lowering against TOAS without it.
 
     Measured: 3.775 s without (its first 46 mm alone took 0.80 s), 3.53 s
-    with; the optimum takes 3.38 s.
+    with; the optimum takes 3.38 s. Both without TOAS's sloped one-block
+    profiles (``ToasScheduler.one_block``), which recover most of it on
+    their own (session 22: 3.525 s without the lowering, 3.46 s with it).
     """
+    from toas_planner.planner.toas import ToasScheduler
+
+    monkeypatch.setattr(ToasScheduler, "one_block", False)
     case = suite_path("near_cusp_02")
     request = PlanRequest(curve=case.curve, method="toas", limits=case.limits)
     lowered = plan(request)

@@ -162,9 +162,10 @@ def _digest(result):
 #: toas.search_speed_limit: the same 56.370 s, 11275 samples and 63 segments) and in
 #: session 21 (a cruise split part is the faster of its search's profile and the
 #: segment's own motion over it, cruise_split.cruise_piece: 56.370 -> 56.360 s, 63 -> 66
-#: segments), the diamond's in session 22 (a segment whose search finds no profile
-#: gets a sloped one-block one, sloped.sloped_one_block: 6.005 -> 5.995 s, 11 -> 12
-#: segments; the butterfly's plan is the same bit for bit), the others
+#: segments), both in session 22 (a segment whose search finds no profile, or whose
+#: profile barely peaks above its higher end, gets a sloped one-block one where that
+#: passes and is faster, sloped.sloped_one_block: diamond 6.005 -> 5.965 s, 11 -> 13
+#: segments; butterfly 56.360 -> 56.345 s, 66 -> 67 segments), the others
 #: from main 4937a86, whose every TOAS, toas_paper and BLA plan of the path suite (seeds
 #: 20261214 and 7) the later commits of that session reproduce bit for bit. The table of
 #: "4c9f88b651cfc083" (x86_64 with AVX-512, an Intel Xeon) was deleted when the TOAS
@@ -177,11 +178,11 @@ def _digest(result):
 #: choice) all six hashes differ, their sample, segment and violation counts do not.
 HASHES_BY_FINGERPRINT = {
     "2e7dbe2976c7fda4": {
-        ("diamond", "simulation", "toas"): "2205e302dbc97a7d",
+        ("diamond", "simulation", "toas"): "761ba2fe7e23468c",
         ("diamond", "simulation", "toas_paper"): "786e047218e0dd67",
         ("diamond", "simulation", "bla"): "4a220ad191829e37",
         ("diamond", "simulation", "tss"): "71f40207c4508d61",
-        ("butterfly", "experiment", "toas"): "f895c5cdac7c3fb1",
+        ("butterfly", "experiment", "toas"): "fd7cf7ae33ee8b97",
         ("butterfly", "experiment", "toas_paper"): "f2ff0db2c4efd745",
     },
 }
@@ -195,11 +196,11 @@ TRAJECTORY_HASHES = HASHES_BY_FINGERPRINT["2e7dbe2976c7fda4"]
 #: budget of seeded_iterations 0 / polish_factors 8, toas_paper 12220 -> 12226 when it ran
 #: the WOA after a seed again, see HASHES_BY_FINGERPRINT.)
 TRAJECTORY_SHAPES = {
-    ("diamond", "simulation", "toas"): (1200, 12, 0),
+    ("diamond", "simulation", "toas"): (1194, 13, 0),
     ("diamond", "simulation", "toas_paper"): (1231, 6, 0),
     ("diamond", "simulation", "bla"): (1716, 6, 0),
     ("diamond", "simulation", "tss"): (1478, 6, 329),
-    ("butterfly", "experiment", "toas"): (11273, 66, 0),
+    ("butterfly", "experiment", "toas"): (11270, 67, 0),
     ("butterfly", "experiment", "toas_paper"): (12226, 17, 0),
 }
 

@@ -16,6 +16,7 @@ import pytest
 from sine_joint_path import assert_within_limits, random_segment_limits, sine_joint_path
 from toas_planner.planner import toas
 from toas_planner.scurve import SegmentLimits, load_options, plan_asymmetric, sloped
+from toas_planner.scurve.profile import SCurveProfile
 from toas_planner.scurve.result import SCurveStatus
 
 JP = sine_joint_path(1.0, 401)
@@ -94,7 +95,8 @@ def _failed_random_segments(seed, want):
         con, v_lim, a_acc, a_dec, j_max, length, s0, ends, v_max = \
             random_segment_limits(rng, JP, GRID)
         v0, v1 = (float(e) * f for e, f in zip(ends, rng.uniform(0.6, 1.0, 2)))
-        v_here = v_lim(s0 + np.linspace(0.0, length, 1025))
+        # (Capped as the planner caps a segment's searches.)
+        v_here = v_lim(s0 + np.linspace(0.0, length, toas._MEMO_SAMPLES))
         limits = SegmentLimits(max(float(v_here.max()), v0, v1), a_acc, a_dec, j_max,
                                v_lim.shifted(s0), con.shifted(s0))
         result = plan_asymmetric(length, v0, v1, limits, options, rng_seed=[seed, k])
@@ -121,15 +123,23 @@ def test_seeded_failed_segments_get_profiles_within_every_limit(failed):
             continue
         found += 1
         _ends_and_shape(out, length, v0, v1)
+        # No pair is faster than the flat block at its bound (what lets a
+        # comparison with a searched profile skip the search).
+        T, J, flat = sloped._one_block_flat(length, v0, v1, limits)
+        assert flat == SCurveProfile(T, J, v0).duration
+        assert out.duration >= flat * (1.0 - 1e-12)
+        assert sloped.sloped_one_block(length, v0, v1, limits, options, below=flat) is None
         seg = types.SimpleNamespace(profile=out, s_start=s0, a_acc_max=a_acc, a_dec_max=a_dec)
         assert_within_limits(seg, v_lim, con, j_max, options)
     # It must find some, or the test shows nothing (measured: 11 of 300).
     assert found >= 8, found
 
 
-def _planner(sloped_rescue, limits, s0, length, con, v_lim, options):
-    factory = toas.woa_segment_planner(limits.j_max, options, seed=3, fallback=False,
-                                       constraint=con, sloped_rescue=sloped_rescue)
+def _planner(one_block, limits, s0, length, con, v_lim, options, fallback=False,
+             tally=None):
+    factory = toas.woa_segment_planner(limits.j_max, options, seed=3, fallback=fallback,
+                                       constraint=con, one_block=one_block,
+                                       tally=tally)
     return factory(v_lim, np.array([s0, s0 + length]))
 
 
@@ -154,12 +164,13 @@ def test_toas_segment_planner_asks_for_it_where_its_search_fails(failed):
     assert seen == 5
 
 
-def test_the_pairs_at_the_bound_find_what_every_pair_finds(failed, monkeypatch):
-    # The flat block at its bound: the factors above 1 are capped to it, so
-    # leaving them out changes nothing (the same profile, bit for bit).
+def test_the_one_block_pairs_find_what_every_pair_finds(failed, monkeypatch):
+    # The flat block at its bound (the factors above 1 are capped to it) or a
+    # triangle (a level above it needs a plateau jerk above j_max): leaving
+    # the factors above 1 out changed no profile of these segments.
     rows, options = failed
     lean = [sloped.sloped_one_block(r[0], r[1], r[2], r[3], options) for r in rows]
-    monkeypatch.setattr(sloped, "_PAIRS_AT_BOUND", sloped._PAIRS)
+    monkeypatch.setattr(sloped, "_PAIRS_ONE_BLOCK", sloped._PAIRS)
     found = 0
     for r, want in zip(rows, lean):
         got = sloped.sloped_one_block(r[0], r[1], r[2], r[3], options)
@@ -169,3 +180,28 @@ def test_the_pairs_at_the_bound_find_what_every_pair_finds(failed, monkeypatch):
             assert got.durations.tobytes() == want.durations.tobytes()
             assert got.jerks.tobytes() == want.jerks.tobytes()
     assert found >= 5, found
+
+
+def test_with_the_fallback_the_sloped_profile_is_taken_and_counted(failed):
+    # TOAS plans with the fallback on: a segment whose search fails and that has
+    # a sloped one-block profile gets it (the fallback is not asked), and the
+    # tally says so; toas_paper does not ask for it, TOAS does.
+    from toas_planner.planner.toas import SegmentChoice, ToasPaperScheduler, ToasScheduler
+
+    assert ToasScheduler.one_block and not ToasPaperScheduler.one_block
+    rows, options = failed
+    seen = 0
+    for length, v0, v1, limits, con, v_lim, s0, j_max, a_acc, a_dec in rows:
+        want = sloped.sloped_one_block(length, v0, v1, limits, options)
+        if want is None:
+            continue
+        tally = SegmentChoice()
+        plan_segment = _planner(True, limits, s0, length, con, v_lim, options, fallback=True,
+                                tally=tally)
+        got = plan_segment(0, length, v0, v1, a_acc, a_dec)
+        if tally.woa:  # the planner's own search found a profile (its WOA draws differ)
+            continue
+        seen += 1
+        assert got.ok and got.profile.durations.tobytes() == want.durations.tobytes()
+        assert tally.as_dict() == {"woa": 0, "fallback": 0, "woa_failed": 1, "sloped": 1}
+    assert seen >= 5, seen

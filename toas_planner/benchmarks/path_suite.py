@@ -125,6 +125,11 @@ def _warm_up(seed: int) -> None:
     all find a profile never reaches the BLA fallback's loop, whose first
     compilation, without numba's on-disk cache, took ~13 s of a later path's
     planning time).
+
+    Parameters
+    ----------
+    seed : int
+        The suite's seed (the warm-up path is planned from that suite).
     """
     from toas_planner.planner.joint_constraint import warm_up
 

@@ -19,7 +19,10 @@ profiles are feasible by construction and the repair loop is a rare fix-up.
 The search (the best of bisected seed families, polished; the WOA over
 seven durations where no seed is feasible, and in ``toas_paper`` after a
 seed too) checks its constraints on samples; against a limit that rises and
-falls steeply inside a segment it sometimes finds no candidate. Such a segment is then planned by
+falls steeply inside a segment it sometimes finds no candidate. In TOAS such
+a segment is then given a profile with one sloped block where one passes
+(:func:`~toas_planner.scurve.sloped.sloped_one_block`); a segment without one
+(every ``toas_paper`` segment without a candidate) is planned by
 the deterministic fallback of
 :func:`toas_planner.planner.bla.bla_segment_planner` (a symmetric S-curve
 whose cruise speed is bisected under the same limits, here not capped at
@@ -94,10 +97,15 @@ class SegmentChoice:
         self.woa = 0
         self.fallback = 0
         self.woa_failed = 0
+        #: Segments that got a sloped one-block profile: where the search found
+        #: none (also counted in ``woa_failed``), or faster than its profile
+        #: (also counted in ``woa``).
+        self.sloped = 0
 
     def as_dict(self) -> dict[str, int]:
         """Return the tally as a dict."""
-        return {"woa": self.woa, "fallback": self.fallback, "woa_failed": self.woa_failed}
+        return {"woa": self.woa, "fallback": self.fallback, "woa_failed": self.woa_failed,
+                "sloped": self.sloped}
 
 
 class SegmentSearch:
@@ -106,7 +114,8 @@ class SegmentSearch:
     Calling it plans the segment (a
     :data:`~toas_planner.planner.scheduler.SegmentPlanner`); :attr:`plannable`
     answers whether it could be planned at those speeds, from the memo when
-    it was, else from the search's seeds and the fallback only
+    it was, else from the search's seeds, TOAS's sloped one-block profile
+    and the fallback only
     (:func:`~toas_planner.scurve.asymmetric.probe_seeds`, with
     :data:`PROBE_REFINEMENTS` sample-plan refinements), without the WOA.
     The local back-off search (:func:`toas_planner.planner.repair._search_backoff`)
@@ -137,7 +146,7 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
                         fallback_always: bool = False,
                         fallback_bisections: int = 30,
                         retry_low_peaks: bool = False,
-                        sloped_rescue: bool = False
+                        one_block: bool = False
                         ) -> Callable[[SpeedLimitFn, np.ndarray], SegmentPlanner]:
     """Return the ``plan_factory`` of TOAS for :func:`schedule_and_repair`.
 
@@ -171,11 +180,14 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
         Search a segment again with lower block bounds where its profile
         peaks far below what its limit and length allow
         (:func:`_low_peak_retried`; TOAS, not ``toas_paper``).
-    sloped_rescue : bool, optional
+    one_block : bool, optional
         Where a segment's search (or its back-off probe) finds no profile,
-        try one with a sloped block
-        (:func:`~toas_planner.scurve.sloped.sloped_one_block`); the faster of
-        it and the fallback is kept (TOAS, not ``toas_paper``).
+        take one with a sloped block where one passes
+        (:func:`~toas_planner.scurve.sloped.sloped_one_block`), instead of
+        the fallback, which then runs only where that finds none too; and
+        where the search's profile peaks at most
+        :data:`ONE_BLOCK_PEAK_RATIO` times the higher boundary speed, keep
+        the faster of the two (TOAS, not ``toas_paper``).
 
     Returns
     -------
@@ -199,8 +211,8 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
     # the fallback's results (asked by a probe and again by the plan after it).
     seedless: set[tuple[Any, ...]] = set()
     fallbacks: dict[tuple[Any, ...], SegmentResult] = {}
-    # sloped_one_block's results by key (asked by a probe and again by the plan).
-    one_blocks: dict[tuple[Any, ...], Optional[SCurveResult]] = {}
+    # sloped_one_block's results by (key, below) (asked by a probe and again by the plan).
+    one_blocks: dict[tuple[tuple[Any, ...], float], Optional[SCurveResult]] = {}
     # The limit's samples (v_here below) by (start, length, _limit_key) where
     # the limit is an InterpolatedSpeedLimit: equal keys give the same
     # samples bit for bit (see _limit_key), and the repairs' and schedules'
@@ -339,15 +351,17 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
             return fallbacks[key]
 
         def _one_block(key: tuple[Any, ...], length: float, v_start: float, v_end: float,
-                       limits: SegmentLimits) -> Optional[SCurveResult]:
+                       limits: SegmentLimits, below: float = np.inf
+                       ) -> Optional[SCurveResult]:
             # A function of the key, as the search: a probe that found no
             # profile asks for it, and the plan of those speeds again.
-            if key not in one_blocks:
-                found = sloped_one_block(length, v_start, v_end, limits, options)
+            where = (key, below)
+            if where not in one_blocks:
+                found = sloped_one_block(length, v_start, v_end, limits, options, below)
                 # (Not classified: nothing downstream reads a result's type.)
-                one_blocks[key] = None if found is None else SCurveResult(
+                one_blocks[where] = None if found is None else SCurveResult(
                     SCurveStatus.SUCCESS, found, None)
-            return one_blocks[key]
+            return one_blocks[where]
 
         def _plannable(key: tuple[Any, ...], i: int, s0: float, length: float,
                        v_start: float, v_end: float, a_acc: float, a_dec: float,
@@ -360,7 +374,7 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
                 return True
             if probe.seedless:
                 seedless.add(key)
-            if sloped_rescue and _one_block(key, length, v_start, v_end, limits) is not None:
+            if one_block and _one_block(key, length, v_start, v_end, limits) is not None:
                 return True
             return fallback and _fallback(key, i, length, v_start, v_end, a_acc, a_dec,
                                           limits.v_max).ok
@@ -380,25 +394,52 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
             if retry_low_peaks:
                 woa = _low_peak_retried(woa, length, v_start, v_end, limits, options,
                                         (int(seed), int(i)), v_here)
-            if sloped_rescue and not woa.ok:
-                # Where no flat level passes, a sloped one may; the fallback
-                # below is still compared with it.
+            rescued = False
+            if one_block and not woa.ok:
+                # Where no flat level passes, a sloped one may: it is taken
+                # instead of the fallback (compared with it only where every
+                # segment's fallback is, fallback_always).
                 sloped = _one_block(key, length, v_start, v_end, limits)
-                woa = woa if sloped is None else sloped
+                if sloped is not None:
+                    woa, rescued = sloped, True
+            elif (one_block and woa.profile is not None
+                  and woa.profile.v_peak <= ONE_BLOCK_PEAK_RATIO * max(v_start, v_end)):
+                # A profile that barely peaks above its higher end: its flat
+                # blocks may be slower than one sloped block (the sloping
+                # after the schedule keeps its peak).
+                # (Faster by the refinements' least gain: not by rounding alone.)
+                below = tolerances.refined_below(woa.profile.duration)
+                sloped = _one_block(key, length, v_start, v_end, limits, below)
+                # (A result of _one_block has its profile.)
+                if (sloped is not None and sloped.profile is not None
+                        and sloped.profile.duration < below):
+                    tally.sloped += 1
+                    tally.woa += 1
+                    return sloped
             if not fallback or (woa.ok and not fallback_always):
-                tally.woa += int(woa.ok)
+                _count(woa, rescued)
                 return woa
             other = _fallback(key, i, length, v_start, v_end, a_acc, a_dec, limits.v_max)
-            if not woa.ok:
-                tally.woa_failed += 1
             # (An ok result has its profile: the None tests only narrow the types.)
             if other.ok and other.profile is not None and (
                     not woa.ok or woa.profile is None
                     or other.profile.duration < woa.profile.duration):
+                tally.woa_failed += int(rescued or not woa.ok)
                 tally.fallback += 1
                 return other
-            tally.woa += int(woa.ok)
+            _count(woa, rescued)
             return woa
+
+        def _count(result: SCurveResult, rescued: bool) -> None:
+            """Tally a result the search (or, ``rescued``, its sloped one-block profile) gave."""
+            if rescued:
+                tally.woa_failed += 1
+                tally.sloped += 1
+            elif result.ok:
+                tally.woa += 1
+            else:
+                tally.woa_failed += 1
+
         return SegmentSearch(plan_segment, plannable)
     return factory
 
@@ -594,6 +635,13 @@ REFINE_TRIES = 4
 #: within 2 % of each other; 0.1 makes the fewest segments).
 SUBDIVIDE_RATIO = 0.1
 
+#: A segment search's profile is compared with the sloped one-block one
+#: (:func:`~toas_planner.scurve.sloped.sloped_one_block`) where it peaks at
+#: most this times the higher boundary speed; the faster is kept. Measured
+#: on the path suite: at 1.05 45 of the 66 plans faster on seed 20261214
+#: and 41 on seed 7, none slower; at 1.15 3 and 5 more, none slower.
+ONE_BLOCK_PEAK_RATIO = 1.15
+
 
 class ToasPaperScheduler(SegmentScheduler):
     """TOAS as the paper's Algorithm 2: one S-curve per segment between VLC minima."""
@@ -615,10 +663,11 @@ class ToasPaperScheduler(SegmentScheduler):
     #: Search again, with lower block bounds, segments whose profile peaks far
     #: below what they allow (see :func:`woa_segment_planner`); not the paper's.
     retry_low_peaks = False
-    #: Where a segment's search or back-off probe finds no profile, try one
-    #: with a sloped block (see :func:`woa_segment_planner`); the paper's
-    #: plateaus are flat.
-    sloped_rescue = False
+    #: Give a segment whose search (or back-off probe) finds no profile, or
+    #: whose profile barely peaks above its higher end, one with a sloped
+    #: block where that passes (and is faster) (see
+    #: :func:`woa_segment_planner`); the paper's plateaus are flat.
+    one_block = False
     #: Slope the returned schedule's plateaus where the joints allow
     #: (:meth:`sloped`); the paper's plateaus are flat.
     slope_plateaus = False
@@ -653,7 +702,7 @@ class ToasPaperScheduler(SegmentScheduler):
                                    constraint=constraint,
                                    fallback_bisections=self.fallback_bisections,
                                    retry_low_peaks=self.retry_low_peaks,
-                                   sloped_rescue=self.sloped_rescue)
+                                   one_block=self.one_block)
 
     def search_speed_limit(self, problem: SchedulingProblem) -> Optional[np.ndarray]:
         """With :attr:`relax_search_limit`, the VLC's velocity part; else None (the VLC).
@@ -740,7 +789,7 @@ class ToasScheduler(ToasPaperScheduler):
     woa_after_seeds = False
     fallback_bisections = FALLBACK_BISECTIONS
     retry_low_peaks = True
-    sloped_rescue = True
+    one_block = True
     slope_plateaus = True
     split_cruises = True
     merge_neighbours = True

@@ -34,7 +34,8 @@ missing), the same check runs in numpy.
 search found none: a cruise at the higher boundary speed and one block,
 its levels searched from the flat block at its bound with no bound on the
 duration. TOAS asks it where a search (or a back-off probe) fails, so a
-boundary speed is not held down by the flat levels alone.
+boundary speed is not held down by the flat levels alone, and where a
+searched profile barely peaks above its higher end (keeping the faster).
 
 Both are a departure from the paper, whose plateaus are flat
 (``toas_paper`` keeps them).
@@ -46,7 +47,7 @@ from toas_planner import tolerances
 from toas_planner.scurve.candidates import SegmentProblem, tabulated_limits
 from toas_planner.scurve.limits import SegmentLimits
 from toas_planner.scurve.options import AsymmetricOptions
-from toas_planner.scurve.profile import SCurveProfile, evaluate_batch
+from toas_planner.scurve.profile import SCurveProfile, boundary_states, evaluate_batch
 from toas_planner.scurve.profile_type import ProfileType
 from toas_planner.scurve.tables import HAVE_NUMBA as _HAVE_NUMBA
 
@@ -76,12 +77,15 @@ def _factor_pairs(factors: tuple[float, ...] = LEVEL_FACTORS, flat: bool = False
 #: The factor pairs, formed once.
 _PAIRS = _factor_pairs()
 
-#: The pairs of :func:`sloped_one_block` where its flat block is at its bound:
-#: every factor above 1 is capped to the bound, the level of 1, so its rows
-#: are those of 1 again, later in the pairs' order; the rows of (1, 1) are the
-#: flat block's own, which :data:`_PAIRS` reaches as (1.05, 1) (the fastest
-#: that passes is the same; tested).
-_PAIRS_AT_BOUND = _factor_pairs(tuple(f for f in LEVEL_FACTORS if f <= 1.0), flat=True)
+#: The pairs of :func:`sloped_one_block`: its flat block is at its bound, where
+#: every factor above 1 is capped to the bound (the level of 1 again), or a
+#: triangle, where a level above the flat one needs a plateau jerk above the
+#: ramps' (j_max); so its coarse grid is the factors up to 1, (1, 1) the flat
+#: block itself. (Measured: the same profiles as with :data:`_PAIRS` on the
+#: path suite, both seeds, and on the test's seeded segments; not bit for bit
+#: by construction: the refinement around a coarse pick of the flat pair, and
+#: a level rebuilt one ulp below the bound, can differ.)
+_PAIRS_ONE_BLOCK = _factor_pairs(tuple(f for f in LEVEL_FACTORS if f <= 1.0), flat=True)
 
 #: Refine around the coarse pair (False: the coarse grid alone).
 _REFINE = True
@@ -272,17 +276,20 @@ def _passes(T: np.ndarray, J: np.ndarray, v_start: float, v_peak: float,
     return True
 
 
-def _one_block_flat(length: float, v_start: float, v_end: float,
-                    limits: SegmentLimits) -> SCurveProfile | None:
-    """Return the flat profile of :func:`sloped_one_block`, or None where its block does not fit.
+def _one_block_flat(length: float, v_start: float, v_end: float, limits: SegmentLimits
+                    ) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """Return the flat profile of :func:`sloped_one_block` as (T, J, duration), or None.
 
     It cruises at ``max(v_start, v_end)`` (m/s) and changes speed in one
     block at the block's bound (or the triangle's level where that is
-    lower), its ramps at ``limits.j_max``; None where the block alone is
-    longer than ``length`` (m) or the peak is 0.
+    lower), its ramps at ``limits.j_max``: (7,) durations (s) and jerks
+    (m/s^3), and its duration as :class:`SCurveProfile` integrates it (s).
+    None where the block alone is longer than ``length`` (m), or the peak
+    is 0 or above ``limits.v_max``. (Not formed as a profile: most callers
+    stop at its duration, and a profile's checks cost more than the rest.)
     """
     v_peak = max(v_start, v_end)
-    if not v_peak > 0.0:
+    if not 0.0 < v_peak <= limits.v_max:
         return None
     j = float(limits.j_max)
     T = np.zeros(7)
@@ -294,22 +301,35 @@ def _one_block_flat(length: float, v_start: float, v_end: float,
         level = min(float(cap), float(np.sqrt(dv * j)))
         T[first] = T[first + 2] = level / j
         T[first + 1] = max(dv / level - level / j, 0.0)
-    try:
-        block = SCurveProfile(T, J, float(v_start))
-    except ValueError:  # a block that does not close to rounding
-        return None
-    cruise = (length - block.length) / v_peak
+    block = _integrated(T, J, float(v_start))[1]
+    cruise = (length - block) / v_peak
     if cruise < 0.0:
         return None
     T[3] = cruise
-    return SCurveProfile(T, J, float(v_start))
+    return T, J, _integrated(T, J, float(v_start))[0]
+
+
+def _integrated(T: np.ndarray, J: np.ndarray, v_start: float) -> tuple[float, float]:
+    """Return (duration, length) (s, m) of (7,) durations and jerks, as a profile has them.
+
+    The same integration on the same (read-only) arrays as the profile's
+    own: the same numbers, and the compiled loop's signature the warm-up
+    loaded (a writable array is another type to numba, compiled anew).
+    """
+    T_ro, J_ro = T.copy(), J.copy()
+    T_ro.setflags(write=False)
+    J_ro.setflags(write=False)
+    tau, x, _, _ = boundary_states(T_ro[None, :], J_ro[None, :], v_start)
+    return float(tau[0, 7]), float(x[0, 7])
 
 
 def sloped_one_block(length: float, v_start: float, v_end: float, limits: SegmentLimits,
-                     options: AsymmetricOptions) -> SCurveProfile | None:
-    """Return a profile with one sloped block that passes the dense check, or None.
+                     options: AsymmetricOptions, below: float = np.inf
+                     ) -> SCurveProfile | None:
+    """Return a profile with one (sloped) block that passes the dense check, or None.
 
-    For a segment whose search found no profile: where the joints allow
+    For a segment whose search found no profile (or whose profile barely
+    peaks above its higher end speed): where the joints allow
     more acceleration at one end of a block than at the other, every flat
     level the search can try may break a limit while a sloped one passes
     (measured on the diamond: a 81 mm segment braking into a minimum at
@@ -331,28 +351,40 @@ def sloped_one_block(length: float, v_start: float, v_end: float, limits: Segmen
         The segment's limits, as for :func:`slope_plateaus`.
     options : AsymmetricOptions
         The search's options.
+    below : float, optional
+        A duration (s) the caller needs a profile to beat (a searched
+        profile's, where the two are compared): where the flat block at its
+        bound is not shorter, no pair can be and none is searched. (A
+        profile found may still be longer: the pairs are searched at any
+        duration, as where nothing is compared; measured, holding them below
+        ``below`` changed 7 of 132 suite plans, all slower, by
+        propagation.)
 
     Returns
     -------
     SCurveProfile or None
-        None where the block does not fit in ``length`` or no level pair passes.
+        The fastest passing pair's profile (the flat block itself where that
+        passes); None where the block does not fit in ``length``,
+        ``max(v_start, v_end)`` is above ``limits.v_max``, the flat block is
+        not shorter than ``below`` or no pair passes.
     """
-    flat = _one_block_flat(length, v_start, v_end, limits)
-    if flat is None:
+    formed = _one_block_flat(length, v_start, v_end, limits)
+    # No pair is faster than the flat block at its bound (its levels are at
+    # most the bound, its ramps at j_max; up to rounding): where that is not
+    # below ``below``, none is searched.
+    if formed is None or not formed[2] < below:
         return None
-    T = flat.durations
-    # Where the block is a triangle below its bound, levels above it count.
-    first = 0 if T[0] > 0.0 else 4
-    at_bound = T[first + 1] > 0.0
-    out = slope_plateaus(flat, length, limits, options, flat_feasible=False,
-                         pairs=_PAIRS_AT_BOUND if at_bound else _PAIRS)
+    # (Each block closes exactly: equal ramp times at opposite jerks.)
+    flat = SCurveProfile(formed[0], formed[1], float(v_start))
+    out = slope_plateaus(flat, length, limits, options, any_duration=True,
+                         pairs=_PAIRS_ONE_BLOCK)
     return None if out is flat else out
 
 
 def slope_plateaus(profile: SCurveProfile, length: float, limits: SegmentLimits,
-                   options: AsymmetricOptions, flat_feasible: bool = True,
+                   options: AsymmetricOptions, any_duration: bool = False,
                    pairs: np.ndarray = _PAIRS) -> SCurveProfile:
-    """Return ``profile`` with its plateaus sloped where that is faster and passes; else itself.
+    """Return ``profile`` with its plateaus sloped where that passes and is faster; else itself.
 
     Parameters
     ----------
@@ -367,10 +399,10 @@ def slope_plateaus(profile: SCurveProfile, length: float, limits: SegmentLimits,
     options : AsymmetricOptions
         The search's options: its dense check's spacing and its
         ``constraint_margin``.
-    flat_feasible : bool, optional
-        False: ``profile`` itself does not pass (see
-        :func:`sloped_one_block`); a passing variant is then kept at any
-        duration instead of only where it is faster.
+    any_duration : bool, optional
+        True: a passing variant of ``profile``'s first sloped block is kept
+        at any duration instead of only where it is faster (for a profile
+        that need not pass itself, see :func:`sloped_one_block`).
     pairs : numpy.ndarray, optional
         (2, P) the coarse grid's factor pairs (default every pair of
         :data:`LEVEL_FACTORS` but (1, 1)).
@@ -380,8 +412,8 @@ def slope_plateaus(profile: SCurveProfile, length: float, limits: SegmentLimits,
     SCurveProfile
         A profile with the same start, peak and end speeds and length (to
         1e-12 relative) and a duration shorter by at least :data:`MIN_GAIN`
-        (s, relative above 1 s; with ``flat_feasible`` False any duration),
-        or ``profile`` itself.
+        (s, relative above 1 s; with ``any_duration``, any duration), or
+        ``profile`` itself.
     """
     if not profile.v_peak > 0.0:
         return profile
@@ -394,7 +426,7 @@ def slope_plateaus(profile: SCurveProfile, length: float, limits: SegmentLimits,
         flat = best
         # (Where the profile given fails, every passing variant of it is worth
         # taking; a variant found passes the dense check whole.)
-        below = (np.inf if not flat_feasible and flat is profile
+        below = (np.inf if any_duration and flat is profile
                  else tolerances.refined_below(flat.duration))
         # The coarse grid's fastest pair past the first test, then the fastest
         # pair around it that passes both (else the coarse grid's, as without
