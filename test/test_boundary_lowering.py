@@ -229,6 +229,22 @@ def test_toas_on_a_suite_path_whose_boundary_makes_a_segment_creep_is_faster(mon
     assert lowered.trajectory.duration < unlowered.trajectory.duration - 0.1
 
 
+@pytest.mark.integration
+def test_the_lowering_still_pays_on_that_path_as_toas_ships(monkeypatch):
+    """The same path with TOAS as it ships (its one-block profiles on): still faster.
+
+    Measured (session 22): 3.525 s without the lowering, 3.46 s with it.
+    """
+    case = suite_path("near_cusp_02")
+    request = PlanRequest(curve=case.curve, method="toas", limits=case.limits)
+    lowered = plan(request)
+    monkeypatch.setattr(boundary_raise, "LOWER_SLOWER", np.inf)
+    unlowered = plan(request)
+    assert lowered.status is PlanStatus.SUCCESS and unlowered.status is PlanStatus.SUCCESS
+    assert lowered.diagnostics.verification is not None and lowered.diagnostics.verification.ok
+    assert lowered.trajectory.duration < unlowered.trajectory.duration
+
+
 def test_a_lowering_that_breaks_a_limit_does_not_cost_the_raises(monkeypatch):
     """``repair._raised``: where the schedule with a lowering fails verification, the raises alone.
 

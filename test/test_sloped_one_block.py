@@ -128,7 +128,6 @@ def test_seeded_failed_segments_get_profiles_within_every_limit(failed):
         T, J, flat = sloped._one_block_flat(length, v0, v1, limits)
         assert flat == SCurveProfile(T, J, v0).duration
         assert out.duration >= flat * (1.0 - 1e-12)
-        assert sloped.sloped_one_block(length, v0, v1, limits, options, below=flat) is None
         seg = types.SimpleNamespace(profile=out, s_start=s0, a_acc_max=a_acc, a_dec_max=a_dec)
         assert_within_limits(seg, v_lim, con, j_max, options)
     # It must find some, or the test shows nothing (measured: 11 of 300).
@@ -198,10 +197,70 @@ def test_with_the_fallback_the_sloped_profile_is_taken_and_counted(failed):
         tally = SegmentChoice()
         plan_segment = _planner(True, limits, s0, length, con, v_lim, options, fallback=True,
                                 tally=tally)
-        got = plan_segment(0, length, v0, v1, a_acc, a_dec)
+        with pytest.MonkeyPatch.context() as mp:
+            # The fallback is not asked where a one-block profile passes.
+            def no_fallback(*args, **kwargs):
+                raise AssertionError("the fallback was planned")
+            mp.setattr(toas, "bla_segment_planner", no_fallback)
+            got = plan_segment(0, length, v0, v1, a_acc, a_dec)
         if tally.woa:  # the planner's own search found a profile (its WOA draws differ)
             continue
         seen += 1
         assert got.ok and got.profile.durations.tobytes() == want.durations.tobytes()
         assert tally.as_dict() == {"woa": 0, "fallback": 0, "woa_failed": 1, "sloped": 1}
     assert seen >= 5, seen
+
+
+def test_no_pair_is_faster_than_the_flat_block_at_its_bound(failed):
+    # What lets a comparison with a searched profile skip the search: every
+    # candidate of every factor pair (all 360, the factors above 1 too) of the
+    # flat block lasts at least as long, up to rounding.
+    rows, options = failed
+    checked = 0
+    for length, v0, v1, limits, *_ in rows:
+        formed = sloped._one_block_flat(length, v0, v1, limits)
+        if formed is None:
+            continue
+        T, J, flat = formed
+        profile = SCurveProfile(T, J, v0)
+        block = 0 if T[0] > 0.0 else 1
+        durations, _, _, _ = sloped._candidates(profile, length, block, limits)
+        checked += durations.size
+        assert np.all(durations >= flat * (1.0 - 1e-12)), (durations.min(), flat)
+    assert checked >= 1000, checked
+
+
+def test_a_searched_profile_that_barely_peaks_gives_way_to_a_faster_one_block(monkeypatch):
+    # Seeded random segments whose search succeeds: where TOAS's planner keeps
+    # the one-block profile, it is faster than the search's own (the planner
+    # without it), counted in the tally, and within every limit.
+    from toas_planner.planner.toas import SegmentChoice
+
+    rng = np.random.default_rng(20261219)
+    options = load_options()
+    seen = 0
+    for k in range(400):
+        con, v_lim, a_acc, a_dec, j_max, length, s0, ends, v_max = \
+            random_segment_limits(rng, JP, GRID)
+        v0, v1 = (float(e) * f for e, f in zip(ends, rng.uniform(0.3, 0.9, 2)))
+        v_here = v_lim(s0 + np.linspace(0.0, length, toas._MEMO_SAMPLES))
+        limits = SegmentLimits(max(float(v_here.max()), v0, v1), a_acc, a_dec, j_max,
+                               v_lim.shifted(s0), con.shifted(s0))
+        tally = SegmentChoice()
+        got = _planner(True, limits, s0, length, con, v_lim, options, tally=tally)(
+            0, length, v0, v1, a_acc, a_dec)
+        if tally.as_dict() != {"woa": 1, "fallback": 0, "woa_failed": 0, "sloped": 1}:
+            continue
+        seen += 1
+        searched = _planner(False, limits, s0, length, con, v_lim, options)(
+            0, length, v0, v1, a_acc, a_dec)
+        assert searched.ok
+        assert searched.profile.v_peak <= toas.ONE_BLOCK_PEAK_RATIO * max(v0, v1)
+        assert got.profile.duration < searched.profile.duration
+        _ends_and_shape(got.profile, length, v0, v1)
+        seg = types.SimpleNamespace(profile=got.profile, s_start=s0, a_acc_max=a_acc,
+                                    a_dec_max=a_dec)
+        assert_within_limits(seg, v_lim, con, j_max, options)
+        if seen == 5:
+            break
+    assert seen == 5, seen

@@ -394,7 +394,7 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
             if retry_low_peaks:
                 woa = _low_peak_retried(woa, length, v_start, v_end, limits, options,
                                         (int(seed), int(i)), v_here)
-            rescued = False
+            rescued = faster = False
             if one_block and not woa.ok:
                 # Where no flat level passes, a sloped one may: it is taken
                 # instead of the fallback (compared with it only where every
@@ -413,11 +413,9 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
                 # (A result of _one_block has its profile.)
                 if (sloped is not None and sloped.profile is not None
                         and sloped.profile.duration < below):
-                    tally.sloped += 1
-                    tally.woa += 1
-                    return sloped
+                    woa, faster = sloped, True
             if not fallback or (woa.ok and not fallback_always):
-                _count(woa, rescued)
+                _count(woa, rescued, faster)
                 return woa
             other = _fallback(key, i, length, v_start, v_end, a_acc, a_dec, limits.v_max)
             # (An ok result has its profile: the None tests only narrow the types.)
@@ -427,16 +425,20 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
                 tally.woa_failed += int(rescued or not woa.ok)
                 tally.fallback += 1
                 return other
-            _count(woa, rescued)
+            _count(woa, rescued, faster)
             return woa
 
-        def _count(result: SCurveResult, rescued: bool) -> None:
-            """Tally a result the search (or, ``rescued``, its sloped one-block profile) gave."""
+        def _count(result: SCurveResult, rescued: bool, faster: bool) -> None:
+            """Tally a result of the search, or its sloped one-block profile.
+
+            ``rescued``: where the search found none; ``faster``: faster than its profile.
+            """
             if rescued:
                 tally.woa_failed += 1
                 tally.sloped += 1
             elif result.ok:
                 tally.woa += 1
+                tally.sloped += int(faster)
             else:
                 tally.woa_failed += 1
 
@@ -637,9 +639,12 @@ SUBDIVIDE_RATIO = 0.1
 
 #: A segment search's profile is compared with the sloped one-block one
 #: (:func:`~toas_planner.scurve.sloped.sloped_one_block`) where it peaks at
-#: most this times the higher boundary speed; the faster is kept. Measured
-#: on the path suite: at 1.05 45 of the 66 plans faster on seed 20261214
-#: and 41 on seed 7, none slower; at 1.15 3 and 5 more, none slower.
+#: most this times the higher boundary speed; the faster (by the
+#: refinements' least gain, :func:`~toas_planner.tolerances.refined_below`)
+#: is kept. Measured on the path suite, against the one-block profile only
+#: where the search fails: at 1.05 45 of the 66 plans (62 plannable paths,
+#: the diamond and the butterfly) faster on seed 20261214 and 41 on seed 7,
+#: none slower; at 1.15, against 1.05, 3 and 5 more faster, none slower.
 ONE_BLOCK_PEAK_RATIO = 1.15
 
 

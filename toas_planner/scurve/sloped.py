@@ -338,7 +338,7 @@ def sloped_one_block(length: float, v_start: float, v_end: float, limits: Segmen
     speed in one block, whose start and end levels are searched as
     :func:`slope_plateaus` searches them, from the flat block at its bound
     (the fastest flat one), with no bound on the duration (the flat one
-    fails). The same dense check as :func:`slope_plateaus` (the
+    may fail). The same dense check as :func:`slope_plateaus` (the
     constraint held at ``1 - constraint_margin``), the same ends and length.
 
     Parameters
@@ -363,15 +363,20 @@ def sloped_one_block(length: float, v_start: float, v_end: float, limits: Segmen
     Returns
     -------
     SCurveProfile or None
-        The fastest passing pair's profile (the flat block itself where that
-        passes); None where the block does not fit in ``length``,
+        The pair the search keeps (as :func:`slope_plateaus` keeps one: the
+        fastest of a coarse grid past a first test, refined; at the bound
+        the flat block is the pair (1, 1)); None where the block does not
+        fit in ``length``,
         ``max(v_start, v_end)`` is above ``limits.v_max``, the flat block is
         not shorter than ``below`` or no pair passes.
     """
     formed = _one_block_flat(length, v_start, v_end, limits)
-    # No pair is faster than the flat block at its bound (its levels are at
-    # most the bound, its ramps at j_max; up to rounding): where that is not
-    # below ``below``, none is searched.
+    # No pair is faster than the flat block at its bound, up to rounding: a
+    # pair keeps the peak and the length, so its duration is L / v_peak plus
+    # the block's integral of (v_peak - v) / v_peak, and with positive levels
+    # at most the bound, ramps at j_max and a plateau jerk within j_max its
+    # speed is nowhere nearer the peak than the flat block's. Where that is
+    # not below ``below``, none is searched.
     if formed is None or not formed[2] < below:
         return None
     # (Each block closes exactly: equal ramp times at opposite jerks.)
