@@ -86,22 +86,31 @@ def test_none_where_the_block_does_not_fit_or_nothing_moves():
     assert sloped.sloped_one_block(LENGTH, V0, V1, strict, options) is None
 
 
+def _random_segment(rng, low, high):
+    """Draw a segment, its end speeds ``low``-``high`` of the limit there, capped as TOAS caps.
+
+    Returns ``(length, v0, v1, limits, con, v_lim, s0, j_max, a_acc, a_dec)``.
+    """
+    con, v_lim, a_acc, a_dec, j_max, length, s0, ends, _ = random_segment_limits(rng, JP, GRID)
+    v0, v1 = (float(e) * f for e, f in zip(ends, rng.uniform(low, high, 2)))
+    # (Capped as the planner caps a segment's searches.)
+    v_here = v_lim(s0 + np.linspace(0.0, length, toas._MEMO_SAMPLES))
+    limits = SegmentLimits(max(float(v_here.max()), v0, v1), a_acc, a_dec, j_max,
+                           v_lim.shifted(s0), con.shifted(s0))
+    return length, v0, v1, limits, con, v_lim, s0, j_max, a_acc, a_dec
+
+
 def _failed_random_segments(seed, want):
     """Seeded random segments whose search fails under the joint-rate constraint."""
     rng = np.random.default_rng(seed)
     options = load_options()
     out = []
     for k in range(20000):
-        con, v_lim, a_acc, a_dec, j_max, length, s0, ends, v_max = \
-            random_segment_limits(rng, JP, GRID)
-        v0, v1 = (float(e) * f for e, f in zip(ends, rng.uniform(0.6, 1.0, 2)))
-        # (Capped as the planner caps a segment's searches.)
-        v_here = v_lim(s0 + np.linspace(0.0, length, toas._MEMO_SAMPLES))
-        limits = SegmentLimits(max(float(v_here.max()), v0, v1), a_acc, a_dec, j_max,
-                               v_lim.shifted(s0), con.shifted(s0))
+        row = _random_segment(rng, 0.6, 1.0)
+        length, v0, v1, limits = row[:4]
         result = plan_asymmetric(length, v0, v1, limits, options, rng_seed=[seed, k])
         if result.status is SCurveStatus.VELOCITY_LIMIT_INFEASIBLE:
-            out.append((length, v0, v1, limits, con, v_lim, s0, j_max, a_acc, a_dec))
+            out.append(row)
         if len(out) == want:
             break
     return out, options
@@ -114,14 +123,17 @@ def failed():
     return rows, options
 
 
-def test_seeded_failed_segments_get_profiles_within_every_limit(failed):
+@pytest.fixture(scope="module")
+def rescued(failed):
+    """The failed segments that have a one-block profile: (row, profile) pairs."""
     rows, options = failed
-    found = 0
-    for length, v0, v1, limits, con, v_lim, s0, j_max, a_acc, a_dec in rows:
-        out = sloped.sloped_one_block(length, v0, v1, limits, options)
-        if out is None:
-            continue
-        found += 1
+    found = [(row, sloped.sloped_one_block(*row[:4], options)) for row in rows]
+    return [(row, out) for row, out in found if out is not None], options
+
+
+def test_seeded_failed_segments_get_profiles_within_every_limit(rescued):
+    pairs, options = rescued
+    for (length, v0, v1, limits, con, v_lim, s0, j_max, a_acc, a_dec), out in pairs:
         _ends_and_shape(out, length, v0, v1)
         # No pair is faster than the flat block at its bound (what lets a
         # comparison with a searched profile skip the search).
@@ -131,7 +143,7 @@ def test_seeded_failed_segments_get_profiles_within_every_limit(failed):
         seg = types.SimpleNamespace(profile=out, s_start=s0, a_acc_max=a_acc, a_dec_max=a_dec)
         assert_within_limits(seg, v_lim, con, j_max, options)
     # It must find some, or the test shows nothing (measured: 11 of 300).
-    assert found >= 8, found
+    assert len(pairs) >= 8, len(pairs)
 
 
 def _planner(one_block, limits, s0, length, con, v_lim, options, fallback=False,
@@ -142,13 +154,10 @@ def _planner(one_block, limits, s0, length, con, v_lim, options, fallback=False,
     return factory(v_lim, np.array([s0, s0 + length]))
 
 
-def test_toas_segment_planner_asks_for_it_where_its_search_fails(failed):
-    rows, options = failed
+def test_toas_segment_planner_asks_for_it_where_its_search_fails(rescued):
+    pairs, options = rescued
     seen = 0
-    for length, v0, v1, limits, con, v_lim, s0, j_max, a_acc, a_dec in rows:
-        want = sloped.sloped_one_block(length, v0, v1, limits, options)
-        if want is None:
-            continue
+    for (length, v0, v1, limits, con, v_lim, s0, j_max, a_acc, a_dec), want in pairs:
         seen += 1
         with_it = _planner(True, limits, s0, length, con, v_lim, options)
         without = _planner(False, limits, s0, length, con, v_lim, options)
@@ -181,19 +190,16 @@ def test_the_one_block_pairs_find_what_every_pair_finds(failed, monkeypatch):
     assert found >= 5, found
 
 
-def test_with_the_fallback_the_sloped_profile_is_taken_and_counted(failed):
+def test_with_the_fallback_the_sloped_profile_is_taken_and_counted(rescued):
     # TOAS plans with the fallback on: a segment whose search fails and that has
     # a sloped one-block profile gets it (the fallback is not asked), and the
     # tally says so; toas_paper does not ask for it, TOAS does.
     from toas_planner.planner.toas import SegmentChoice, ToasPaperScheduler, ToasScheduler
 
     assert ToasScheduler.one_block and not ToasPaperScheduler.one_block
-    rows, options = failed
+    pairs, options = rescued
     seen = 0
-    for length, v0, v1, limits, con, v_lim, s0, j_max, a_acc, a_dec in rows:
-        want = sloped.sloped_one_block(length, v0, v1, limits, options)
-        if want is None:
-            continue
+    for (length, v0, v1, limits, con, v_lim, s0, j_max, a_acc, a_dec), want in pairs:
         tally = SegmentChoice()
         plan_segment = _planner(True, limits, s0, length, con, v_lim, options, fallback=True,
                                 tally=tally)
@@ -240,12 +246,8 @@ def test_a_searched_profile_that_barely_peaks_gives_way_to_a_faster_one_block(mo
     options = load_options()
     seen = 0
     for k in range(400):
-        con, v_lim, a_acc, a_dec, j_max, length, s0, ends, v_max = \
-            random_segment_limits(rng, JP, GRID)
-        v0, v1 = (float(e) * f for e, f in zip(ends, rng.uniform(0.3, 0.9, 2)))
-        v_here = v_lim(s0 + np.linspace(0.0, length, toas._MEMO_SAMPLES))
-        limits = SegmentLimits(max(float(v_here.max()), v0, v1), a_acc, a_dec, j_max,
-                               v_lim.shifted(s0), con.shifted(s0))
+        length, v0, v1, limits, con, v_lim, s0, j_max, a_acc, a_dec = \
+            _random_segment(rng, 0.3, 0.9)
         tally = SegmentChoice()
         got = _planner(True, limits, s0, length, con, v_lim, options, tally=tally)(
             0, length, v0, v1, a_acc, a_dec)
