@@ -357,8 +357,8 @@ def sloped_one_block(length: float, v_start: float, v_end: float, limits: Segmen
         bound is not shorter, no pair can be and none is searched. (A
         profile found may still be longer: the pairs are searched at any
         duration, as where nothing is compared; measured, holding them below
-        ``below`` changed 7 of 132 suite plans, all slower, by
-        propagation.)
+        ``below`` made 7 of the 132 suite plans of two seeds slower and
+        none faster, by propagation.)
 
     Returns
     -------
