@@ -61,7 +61,10 @@ samples_per_phase: [16, 8, 16, 32, 16, 8, 16]
 v_lim_margin: 0.003
 # With a path constraint (the planner's joint limits, ratio(x, v, a) <= 1)
 # candidates must stay below 1 - constraint_margin at the search samples;
-# the final dense check uses 1.
+# the final dense check uses 1. TOAS searches with 0 in its place (its
+# scheduler's constraint_margin; measured faster on the path suite, and its
+# trajectories are verified at every 5 ms sample as before); toas_paper, and
+# plan_asymmetric called with these options, keep this value.
 constraint_margin: 0.01
 verify_dt: 0.001
 # ... and at most verify_dx (m) apart along the path: the planner's joint

@@ -474,6 +474,40 @@ def _planner_options(options: AsymmetricOptions
     return search, probe
 
 
+#: :func:`_scheduler_options` per request: ``(id(options), seeds, margin) -> (options, its own)``.
+_SCHEDULER_OPTIONS: dict[tuple[int, bool, Optional[float]],
+                         tuple[AsymmetricOptions, AsymmetricOptions]] = {}
+
+
+def _scheduler_options(options: AsymmetricOptions, woa_after_seeds: bool,
+                       constraint_margin: Optional[float]) -> AsymmetricOptions:
+    """Return ``options`` with a scheduler's changes (see ``ToasPaperScheduler.search_options``).
+
+    ``woa_after_seeds``: ``seeded_iterations`` set to ``iterations``;
+    ``constraint_margin`` (None: the options' own) in place of the options'.
+    ``options`` itself where neither changes it; else formed once per
+    options object (later searches key their own constants on the object,
+    see :func:`_planner_options`), the entry holding ``options`` so its id
+    stays its own.
+    """
+    changes: dict[str, Any] = {}
+    if woa_after_seeds and options.seeded_iterations != options.iterations:
+        changes["seeded_iterations"] = options.iterations
+    if constraint_margin is not None and constraint_margin != options.constraint_margin:
+        changes["constraint_margin"] = constraint_margin
+    if not changes:
+        return options
+    key = (id(options), woa_after_seeds, constraint_margin)
+    hit = _SCHEDULER_OPTIONS.get(key)
+    if hit is not None and hit[0] is options:
+        return hit[1]
+    changed = dataclasses.replace(options, **changes)
+    if len(_SCHEDULER_OPTIONS) >= 16:
+        _SCHEDULER_OPTIONS.clear()
+    _SCHEDULER_OPTIONS[key] = (options, changed)
+    return changed
+
+
 #: A segment search whose profile peaks below this fraction of the highest
 #: speed the segment allows (:func:`_low_peak_retried`) is searched again.
 RETRY_PEAK_FRACTION = 0.85
@@ -689,6 +723,21 @@ class ToasPaperScheduler(SegmentScheduler):
     #: (:func:`velocity_part`; the geometric VLC only); the paper's search
     #: is under the VLC.
     relax_search_limit = False
+    #: The searches' headroom below the joint constraint, in place of the
+    #: search options' ``constraint_margin``; None: the options' own
+    #: (``config/woa.yaml``: 0.01, the first version's, kept for the
+    #: reproduction).
+    constraint_margin: Optional[float] = None
+
+    def search_options(self, problem: SchedulingProblem) -> AsymmetricOptions:
+        """Return the problem's search options (or ``config/woa.yaml``'s) as this method searches.
+
+        With :attr:`woa_after_seeds` (the options' ``seeded_iterations`` set
+        to their ``iterations``) and :attr:`constraint_margin` applied; the
+        same object for the same options (see :func:`_scheduler_options`).
+        """
+        options = load_options() if problem.woa_options is None else problem.woa_options
+        return _scheduler_options(options, self.woa_after_seeds, self.constraint_margin)
 
     def segment_planner(self, problem: SchedulingProblem,
                         constraint: Optional[JointRateConstraint] = None
@@ -696,13 +745,10 @@ class ToasPaperScheduler(SegmentScheduler):
         """Return the WOA per segment, under the joint-rate constraint of q(s).
 
         ``constraint`` (the problem's, see :func:`_joint_constraint`) is
-        built when not given. The search options are the problem's (or
-        ``config/woa.yaml``), with :attr:`woa_after_seeds` applied.
+        built when not given. The search options are :meth:`search_options`.
         """
         constraint = _joint_constraint(problem) if constraint is None else constraint
-        options = load_options() if problem.woa_options is None else problem.woa_options
-        if self.woa_after_seeds:
-            options = dataclasses.replace(options, seeded_iterations=options.iterations)
+        options = self.search_options(problem)
         return woa_segment_planner(problem.ee_limits.j_max, options, problem.seed,
                                    constraint=constraint,
                                    fallback_bisections=self.fallback_bisections,
@@ -799,6 +845,14 @@ class ToasScheduler(ToasPaperScheduler):
     split_cruises = True
     merge_neighbours = True
     relax_search_limit = True
+    #: TOAS's searches hold the joint constraint itself (no headroom): every
+    #: profile still passes the dense check at the limit, and the trajectory
+    #: its 5 ms verification (repaired, as always, where it does not).
+    #: Measured on the path suite against 0.01 (``plan()`` per path, both
+    #: seeds): 55 of 66 plans faster and 2 slower on seed 20261214, 56 and 2
+    #: on seed 7; the median toas/optimal 1.0223 -> 1.0189 (0.0025: 1.0195,
+    #: 0.005: 1.0212); planning CPU per path (alternated) median ratio 0.95.
+    constraint_margin = 0.0
     description = ("WOA asymmetric S-curves per VLC segment (and per sub-segment where the "
                    "limit changes), joint limits searched directly")
 
@@ -898,7 +952,7 @@ class ToasScheduler(ToasPaperScheduler):
                 or outcome.v_lim_used is None):
             return outcome
         t0 = time.perf_counter()
-        options = load_options() if problem.woa_options is None else problem.woa_options
+        options = self.search_options(problem)
         v_lim_fn = InterpolatedSpeedLimit(outcome.v_lim_s, outcome.v_lim_used)
         j_max = problem.ee_limits.j_max
         search_options = _planner_options(options)[0]
