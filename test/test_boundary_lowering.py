@@ -212,11 +212,15 @@ def test_toas_on_a_suite_path_whose_boundary_makes_a_segment_creep_is_faster(mon
     Measured: 3.775 s without (its first 46 mm alone took 0.80 s), 3.53 s
     with; the optimum takes 3.38 s. Both without TOAS's sloped one-block
     profiles (``ToasScheduler.one_block``), which recover most of it on
-    their own (session 22: 3.525 s without the lowering, 3.46 s with it).
+    their own (session 22: 3.525 s without the lowering, 3.46 s with it),
+    and with the searches' first headroom (``ToasScheduler.constraint_margin``
+    None: the options' 0.01), as it was measured: at the limit, without the
+    one-block profiles, 3.54 s without the lowering and 3.515 s with it.
     """
     from toas_planner.planner.toas import ToasScheduler
 
     monkeypatch.setattr(ToasScheduler, "one_block", False)
+    monkeypatch.setattr(ToasScheduler, "constraint_margin", None)
     case = suite_path("near_cusp_02")
     request = PlanRequest(curve=case.curve, method="toas", limits=case.limits)
     lowered = plan(request)

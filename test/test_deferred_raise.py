@@ -40,12 +40,14 @@ def _same_motion(a, b):
 
 
 def test_a_deferred_raise_returns_the_unraised_schedule_and_raises_it_when_asked(monkeypatch):
-    """random_14 (split segments, backed-off boundaries the raise lifts: see test_boundary_raise).
+    """random_08 (split segments, boundaries left low that the raise lifts).
 
     Each schedule gets its own segment planner; the deferred one is raised
-    after a third schedule has run on the same planner.
+    after a third schedule has run on the same planner. (random_14, used
+    before TOAS searched at the limits, is raised no more: its raised
+    schedule now breaks a limit at a 5 ms sample, and the raise is dropped.)
     """
-    problem = _problem(monkeypatch, "random_14")
+    problem = _problem(monkeypatch, "random_08")
     toas = ToasScheduler()
     boundaries, caps = toas.boundaries(problem)
     at_once = toas.schedule_on(problem, boundaries, caps)

@@ -165,7 +165,10 @@ def _digest(result):
 #: segments), both in session 22 (a segment whose search finds no profile, or whose
 #: profile barely peaks above its higher end, gets a sloped one-block one where that
 #: passes and is faster, sloped.sloped_one_block: diamond 6.005 -> 5.965 s, 11 -> 13
-#: segments; butterfly 56.360 -> 56.345 s, 66 -> 67 segments), the others
+#: segments; butterfly 56.360 -> 56.345 s, 66 -> 67 segments), and both in session 23
+#: (TOAS's searches hold the joint constraint at the limit, ToasScheduler.constraint_margin:
+#: diamond 5.965 -> 5.935 s, 13 -> 16 segments; butterfly 56.345 -> 56.155 s, 67 -> 66
+#: segments), the others
 #: from main 4937a86, whose every TOAS, toas_paper and BLA plan of the path suite (seeds
 #: 20261214 and 7) the later commits of that session reproduce bit for bit. The table of
 #: "4c9f88b651cfc083" (x86_64 with AVX-512, an Intel Xeon) was deleted when the TOAS
@@ -178,11 +181,11 @@ def _digest(result):
 #: choice) all six hashes differ, their sample, segment and violation counts do not.
 HASHES_BY_FINGERPRINT = {
     "2e7dbe2976c7fda4": {
-        ("diamond", "simulation", "toas"): "761ba2fe7e23468c",
+        ("diamond", "simulation", "toas"): "45509db08f58c430",
         ("diamond", "simulation", "toas_paper"): "786e047218e0dd67",
         ("diamond", "simulation", "bla"): "4a220ad191829e37",
         ("diamond", "simulation", "tss"): "71f40207c4508d61",
-        ("butterfly", "experiment", "toas"): "fd7cf7ae33ee8b97",
+        ("butterfly", "experiment", "toas"): "68e46406e0e1102b",
         ("butterfly", "experiment", "toas_paper"): "f2ff0db2c4efd745",
     },
 }
@@ -196,11 +199,11 @@ TRAJECTORY_HASHES = HASHES_BY_FINGERPRINT["2e7dbe2976c7fda4"]
 #: budget of seeded_iterations 0 / polish_factors 8, toas_paper 12220 -> 12226 when it ran
 #: the WOA after a seed again, see HASHES_BY_FINGERPRINT.)
 TRAJECTORY_SHAPES = {
-    ("diamond", "simulation", "toas"): (1194, 13, 0),
+    ("diamond", "simulation", "toas"): (1188, 16, 0),
     ("diamond", "simulation", "toas_paper"): (1231, 6, 0),
     ("diamond", "simulation", "bla"): (1716, 6, 0),
     ("diamond", "simulation", "tss"): (1478, 6, 329),
-    ("butterfly", "experiment", "toas"): (11270, 67, 0),
+    ("butterfly", "experiment", "toas"): (11232, 66, 0),
     ("butterfly", "experiment", "toas_paper"): (12226, 17, 0),
 }
 

@@ -1,4 +1,4 @@
-"""TOAS searches the joint constraint at the limit itself; ``toas_paper`` keeps the options' headroom.
+"""TOAS searches the joint constraint at the limit; ``toas_paper`` keeps the options' headroom.
 
 ``ToasPaperScheduler.constraint_margin`` (None: the search options' own,
 ``config/woa.yaml`` 0.01) and ``ToasScheduler.constraint_margin`` (0): the

@@ -124,8 +124,12 @@ def test_toas_on_a_suite_path_passes_above_the_vlc_and_is_faster(monkeypatch):
     """random_18 of the path suite: TOAS's searches under the velocity part against the VLC.
 
     Measured: 5.690 s under the VLC, 5.620 s relaxed, at most 1.062 times
-    the VLC (the optimum: 5.265 s).
+    the VLC (the optimum: 5.265 s); with the searches' first headroom
+    (``ToasScheduler.constraint_margin`` None: the options' 0.01), as it was
+    measured. At the limit: 5.675 s under the VLC, 5.665 s relaxed (its
+    raise is dropped there: the raised schedule breaks a limit at a sample).
     """
+    monkeypatch.setattr(ToasScheduler, "constraint_margin", None)
     case = suite_path("random_18")
     request = PlanRequest(curve=case.curve, method="toas", limits=case.limits)
     relaxed = plan(request)

@@ -76,8 +76,10 @@ BOUNDARY_BACKOFF = 0.8
 MIN_ACCEL_FACTOR = 0.2
 
 #: Headroom below the joint limits of the braking block that caps the speed
-#: before a path's end (``approach_end``; the segment searches keep their
-#: samples 0.01 below the limits, ``config/woa.yaml`` ``constraint_margin``).
+#: before a path's end (``approach_end``). Measured with TOAS's searches at
+#: the limits (``ToasScheduler.constraint_margin`` 0; the first version's
+#: kept their samples 0.01 below them): 0.01 made 2 of the suite's 66 plans
+#: (seed 20261214) faster, by 5 ms each.
 APPROACH_MARGIN = 0.02
 
 
