@@ -237,7 +237,8 @@ def test_toas_on_a_suite_path_whose_boundary_makes_a_segment_creep_is_faster(mon
 def test_the_lowering_still_pays_on_that_path_as_toas_ships(monkeypatch):
     """The same path with TOAS as it ships (its one-block profiles on): still faster.
 
-    Measured (session 22): 3.525 s without the lowering, 3.46 s with it.
+    Measured (session 22): 3.525 s without the lowering, 3.46 s with it;
+    session 23 (the searches at the limit): 3.50 s without, 3.455 s with it.
     """
     case = suite_path("near_cusp_02")
     request = PlanRequest(curve=case.curve, method="toas", limits=case.limits)

@@ -154,7 +154,8 @@ def test_toas_on_a_suite_path_with_backed_off_boundaries_is_verified_and_faster(
     segment merges; with them the path plans in 7.76 s with the raise and
     7.75 s without (the merges take away the low boundaries the raise
     lifts), so the raise is compared here with the merges off, as it was
-    measured.
+    measured (with the searches' first headroom, 0.01; at the limit, as TOAS
+    ships, it still pays more than 0.1 s here with the merges off).
     """
     case = suite_path("random_14")
     request = PlanRequest(curve=case.curve, method="toas", limits=case.limits)

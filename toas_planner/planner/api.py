@@ -126,7 +126,10 @@ class PlanRequest:
     ee_limits : EndEffectorLimits, optional
         Default: ``config/planner.yaml`` for the limit set's name.
     woa_options : AsymmetricOptions, optional
-        Default ``config/woa.yaml``.
+        Default ``config/woa.yaml``. Each method searches with its own
+        changes applied (``ToasPaperScheduler.search_options``): ``toas``
+        replaces their ``constraint_margin`` with 0, ``toas_paper`` their
+        ``seeded_iterations`` with their ``iterations``.
     seed : int
         Seeds the WOA (segment i uses ``default_rng([seed, i])``).
     ts : float

@@ -474,7 +474,7 @@ def _planner_options(options: AsymmetricOptions
     return search, probe
 
 
-#: :func:`_scheduler_options` per request: ``(id(options), seeds, margin) -> (options, its own)``.
+#: :func:`_scheduler_options` per options object: ``(id(options), seeds, margin) -> (options, its own)``.
 _SCHEDULER_OPTIONS: dict[tuple[int, bool, Optional[float]],
                          tuple[AsymmetricOptions, AsymmetricOptions]] = {}
 
@@ -733,8 +733,9 @@ class ToasPaperScheduler(SegmentScheduler):
         """Return the problem's search options (or ``config/woa.yaml``'s) as this method searches.
 
         With :attr:`woa_after_seeds` (the options' ``seeded_iterations`` set
-        to their ``iterations``) and :attr:`constraint_margin` applied; the
-        same object for the same options (see :func:`_scheduler_options`).
+        to their ``iterations``) and :attr:`constraint_margin` applied (a
+        caller's margin too); the same object for the same options while it
+        is memoised (see :func:`_scheduler_options`).
         """
         options = load_options() if problem.woa_options is None else problem.woa_options
         return _scheduler_options(options, self.woa_after_seeds, self.constraint_margin)
@@ -846,12 +847,14 @@ class ToasScheduler(ToasPaperScheduler):
     merge_neighbours = True
     relax_search_limit = True
     #: TOAS's searches hold the joint constraint itself (no headroom): every
-    #: profile still passes the dense check at the limit, and the trajectory
-    #: its 5 ms verification (repaired, as always, where it does not).
-    #: Measured on the path suite against 0.01 (``plan()`` per path, both
-    #: seeds): 55 of 66 plans faster and 2 slower on seed 20261214, 56 and 2
-    #: on seed 7; the median toas/optimal 1.0223 -> 1.0189 (0.0025: 1.0195,
-    #: 0.005: 1.0212); planning CPU per path (alternated) median ratio 0.95.
+    #: profile still passes the dense check at the limit (of the tabulated
+    #: constraint), and the trajectory its 5 ms verification (a schedule that
+    #: fails it is repaired; a raise or refinement that fails it is dropped
+    #: or stepped back). Measured on the path suite against 0.01 (``plan()``
+    #: per path): 55 of 66 plans faster and 2 slower on seed 20261214, 56 and
+    #: 2 on seed 7; on seed 20261214 the median toas/optimal 1.0223 -> 1.0189
+    #: (0.0025: 1.0195, 0.005: 1.0212); planning CPU per path, alternated in
+    #: two workers, median ratio 0.995 (suite sum -2 %).
     constraint_margin = 0.0
     description = ("WOA asymmetric S-curves per VLC segment (and per sub-segment where the "
                    "limit changes), joint limits searched directly")
