@@ -474,7 +474,8 @@ def _planner_options(options: AsymmetricOptions
     return search, probe
 
 
-#: :func:`_scheduler_options` per options object: ``(id(options), seeds, margin) -> (options, its own)``.
+#: :func:`_scheduler_options` per options object:
+#: ``(id(options), seeds, margin) -> (options, its own)``.
 _SCHEDULER_OPTIONS: dict[tuple[int, bool, Optional[float]],
                          tuple[AsymmetricOptions, AsymmetricOptions]] = {}
 
