@@ -14,9 +14,9 @@ import pytest
 
 from toas_planner.kinematics.joint_limits import load_joint_limits
 from toas_planner.path.suite import suite_path
-from toas_planner.planner.api import PlanRequest, PlanStatus, plan
 from toas_planner.planner.toas import ToasPaperScheduler, ToasScheduler
 from toas_planner.scurve.options import load_options
+from toggled_plans import verified_toggled_plans
 
 
 def _problem(options=None):
@@ -71,18 +71,11 @@ def test_on_a_suite_path_toas_is_faster_without_the_headroom_and_within_the_limi
     the analytic rates); the analytic rates are checked here again from the
     returned samples against the limit set itself.
     """
-    case = suite_path("circle_01")
-    request = PlanRequest(curve=case.curve, method="toas", limits=case.limits)
-    at_limit = plan(request)
-    monkeypatch.setattr(ToasScheduler, "constraint_margin", None)
-    with_headroom = plan(request)
-    for result in (at_limit, with_headroom):
-        assert result.status is PlanStatus.SUCCESS, result.message
-        assert result.diagnostics.verification is not None
-        assert result.diagnostics.verification.ok
+    at_limit, with_headroom = verified_toggled_plans(monkeypatch, "circle_01",
+                                                     "constraint_margin", None)
     assert at_limit.trajectory.duration < with_headroom.trajectory.duration - 0.05
-    # A second source: the samples' own rates and second differences.
-    limits = load_joint_limits(case.limits)
+    # A second source: the samples' analytic rates against the limit set itself.
+    limits = load_joint_limits(suite_path("circle_01").limits)
     tr = at_limit.trajectory
     qd_lim, qdd_lim = np.asarray(limits.velocity), np.asarray(limits.acceleration)
     assert np.all(np.abs(tr.qd) <= qd_lim * (1.0 + 1e-6))

@@ -19,6 +19,7 @@ from toas_planner.planner.api import PlanRequest, PlanStatus, plan
 from toas_planner.planner.planner_config import load_planner_defaults
 from toas_planner.planner.toas import ToasPaperScheduler, ToasScheduler, velocity_part
 from toas_planner.planner.velocity_limit import VLC_CEILING_MPS, geometric_vlc
+from toggled_plans import verified_toggled_plans
 
 
 def _derivatives(seed):
@@ -130,16 +131,8 @@ def test_toas_on_a_suite_path_passes_above_the_vlc_and_is_faster(monkeypatch):
     raise is dropped there: the raised schedule breaks a limit at a sample).
     """
     monkeypatch.setattr(ToasScheduler, "constraint_margin", None)
-    case = suite_path("random_18")
-    request = PlanRequest(curve=case.curve, method="toas", limits=case.limits)
-    relaxed = plan(request)
-    monkeypatch.setattr(ToasScheduler, "relax_search_limit", False)
-    under_vlc = plan(request)
-    for result in (relaxed, under_vlc):
-        assert result.status is PlanStatus.SUCCESS, result.message
-        # plan() verified every 5 ms sample (finite differences and analytic rates).
-        assert result.diagnostics.verification is not None
-        assert result.diagnostics.verification.ok
+    relaxed, under_vlc = verified_toggled_plans(monkeypatch, "random_18", "relax_search_limit",
+                                                False)
     assert relaxed.trajectory.duration < under_vlc.trajectory.duration - 0.05
     # It passes above the VLC, where the path accelerates or brakes.
     traj, diag = relaxed.trajectory, relaxed.diagnostics
