@@ -2,8 +2,10 @@
 
 ``ToasPaperScheduler.constraint_margin`` (None: the search options' own,
 ``config/woa.yaml`` 0.01) and ``ToasScheduler.constraint_margin`` (0): the
-options each method searches with (:meth:`search_options`), and on a suite
-path what TOAS gains by it, every 5 ms sample still within the limits.
+options each method searches with (:meth:`search_options`), that every
+search of a plan is given them (the schedules' and those after them), and
+on a suite path what TOAS gains by it, every 5 ms sample still within the
+limits.
 """
 
 import dataclasses
@@ -13,9 +15,13 @@ import numpy as np
 import pytest
 
 from toas_planner.kinematics.joint_limits import load_joint_limits
+from toas_planner.path.library import load_curve
 from toas_planner.path.suite import suite_path
+from toas_planner.planner import cruise_split
+from toas_planner.planner import toas as toas_module
+from toas_planner.planner.api import PlanRequest, PlanStatus, plan
 from toas_planner.planner.toas import ToasPaperScheduler, ToasScheduler
-from toas_planner.scurve.options import load_options
+from toas_planner.scurve.options import AsymmetricOptions, load_options
 from toggled_plans import verified_toggled_plans
 
 
@@ -83,3 +89,48 @@ def test_on_a_suite_path_toas_is_faster_without_the_headroom_and_within_the_limi
     # It runs closer to them than with the headroom (it is what the time was spent on).
     assert (at_limit.diagnostics.max_acceleration_ratio
             >= with_headroom.diagnostics.max_acceleration_ratio)
+
+
+def _recording(monkeypatch, module, name, seen):
+    """Replace ``module.name`` by a wrapper that records every AsymmetricOptions it is given."""
+    original = getattr(module, name)
+
+    def wrapper(*args, **kwargs):
+        found = [a for a in (*args, *kwargs.values()) if isinstance(a, AsymmetricOptions)]
+        seen.setdefault(name, []).extend(found)
+        return original(*args, **kwargs)
+    monkeypatch.setattr(module, name, wrapper)
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize("method, margin", [("toas", 0.0), ("toas_paper", 0.01)])
+def test_every_search_of_a_plan_runs_with_its_method_s_headroom(monkeypatch, method, margin):
+    """The diamond: every search a plan runs, in the schedules and after them, sees the margin.
+
+    The searches of the schedules (and their back-off probes), and those of
+    TOAS's refinement after them (:meth:`ToasScheduler.sloped`: cruise
+    splits, merges, sloped plateaus and one-block profiles), are each
+    given the options they search with; recorded at the functions the
+    planner calls, every one must carry the method's headroom
+    (``config/woa.yaml``'s 0.01 for ``toas_paper``, 0 for TOAS), so a
+    stage that read the configured options itself would fail here.
+    """
+    seen: dict[str, list[AsymmetricOptions]] = {}
+    hooks = [(toas_module, "plan_asymmetric"), (toas_module, "probe_seeds"),
+             (toas_module, "slope_plateaus"), (toas_module, "sloped_one_block"),
+             (toas_module, "merge_segments"), (toas_module, "split_cruise"),
+             (cruise_split, "plan_asymmetric")]
+    for module, name in hooks:
+        _recording(monkeypatch, module, name, seen)
+    result = plan(PlanRequest(curve=load_curve("diamond"), method=method, limits="simulation"))
+    assert result.status is PlanStatus.SUCCESS, result.message
+    assert seen.get("plan_asymmetric"), "no search was recorded"
+    if method == "toas":
+        # Every stage ran on the diamond (else this test would not see it).
+        assert {name for name, got in seen.items() if got} >= {
+            "plan_asymmetric", "probe_seeds", "slope_plateaus", "sloped_one_block",
+            "merge_segments", "split_cruise"}
+    margins = {name: sorted({o.constraint_margin for o in got}) for name, got in seen.items()}
+    assert all(m == [margin] for m in margins.values() if m), margins
+    if method == "toas_paper":
+        assert all(o.seeded_iterations == o.iterations for o in seen["plan_asymmetric"])
