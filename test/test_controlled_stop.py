@@ -102,10 +102,18 @@ BRIDGE = "toas_planner.ros.servo_bridge_node"
 
 def test_stop_service_decelerates_without_fault_and_the_bag_shows_it(launch_node, ros_node,
                                                                      tmp_path):
-    from test_system import BRIDGE_PARAMS, BRIDGE_SERVICES, PLANNER_PARAMS, Watcher, \
+    from test_system import BRIDGE_ARGS, BRIDGE_SERVICES, PLANNER_PARAMS, Watcher, \
         diamond_request, in_state
 
-    launch_node(BRIDGE, "--ros-args", "--params-file", str(BRIDGE_PARAMS),
+    # The system tests' bridge: its timing windows (a command applied in its
+    # cycle up to 0.25 s after its stamp) and watchdog (2 s) let a planner
+    # starved by a loaded machine stream on. With the shipped 10 ms window a
+    # fresh-clone `make test` beside another one (`make test-stress`) lost
+    # nearly every command (lateness p50 135 ms): the drives stood still,
+    # faulted after 180 commands and this test failed before its stop. The
+    # stop must still end at rest (the last command's velocity is 0 below),
+    # so the longer watchdog hides nothing.
+    launch_node(BRIDGE, *BRIDGE_ARGS,
                 wait_services=BRIDGE_SERVICES, wait_topics=("/joint_states",))
     launch_node(PLANNER, "--ros-args", "--params-file", str(PLANNER_PARAMS),
                 "-p", f"bag_directory:={tmp_path / 'bags'}",
