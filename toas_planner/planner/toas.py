@@ -32,7 +32,7 @@ profile. :class:`SegmentChoice` counts how often each won.
 
 import dataclasses
 import time
-from typing import Any, Callable, Optional, Sequence, cast
+from typing import Any, Callable, Optional, Sequence, TypeVar, cast
 
 import numpy as np
 
@@ -446,9 +446,37 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
     return factory
 
 
-#: :func:`_planner_options` per options: ``id(options) -> (options, its two)``.
-_PLANNER_OPTIONS: dict[int, tuple[AsymmetricOptions, int,
-                                  tuple[AsymmetricOptions, AsymmetricOptions]]] = {}
+_Formed = TypeVar("_Formed")
+
+#: Entries a :func:`_once_per_options` memo holds before it is emptied.
+_OPTIONS_MEMO_SIZE = 16
+
+
+def _once_per_options(memo: dict[tuple[Any, ...], tuple[AsymmetricOptions, _Formed]],
+                      options: AsymmetricOptions, key: tuple[Any, ...],
+                      form: Callable[[], _Formed]) -> _Formed:
+    """Return ``form()`` for ``options`` and ``key``, formed once per options object.
+
+    ``memo`` maps ``(id(options), *key)`` to ``(options, formed)``: the
+    entry holds ``options``, so its id stays its own, and a hit must be
+    that very object. Emptied when it holds :data:`_OPTIONS_MEMO_SIZE`
+    entries (a process sees a few options objects: the configured ones
+    and its callers').
+    """
+    where = (id(options), *key)
+    hit = memo.get(where)
+    if hit is not None and hit[0] is options:
+        return hit[1]
+    formed = form()
+    if len(memo) >= _OPTIONS_MEMO_SIZE:
+        memo.clear()
+    memo[where] = (options, formed)
+    return formed
+
+
+#: :func:`_planner_options` per options object (see :func:`_once_per_options`).
+_PLANNER_OPTIONS: dict[tuple[Any, ...],
+                       tuple[AsymmetricOptions, tuple[AsymmetricOptions, AsymmetricOptions]]] = {}
 
 
 def _planner_options(options: AsymmetricOptions
@@ -460,24 +488,17 @@ def _planner_options(options: AsymmetricOptions
     probes refine their sample plan :data:`PROBE_REFINEMENTS` times. Formed
     once per options object (each ``dataclasses.replace`` validates every
     field again, and a plan forms two planners; the same objects also keep
-    the searches' own per-options constants); the entry holds ``options``,
-    so its id stays its own.
+    the searches' own per-options constants; see :func:`_once_per_options`).
     """
-    hit = _PLANNER_OPTIONS.get(id(options))
-    if hit is not None and hit[0] is options and hit[1] == PROBE_REFINEMENTS:
-        return hit[2]
-    search = dataclasses.replace(options, report_seed_duration=False)
-    probe = dataclasses.replace(search, refinements=min(PROBE_REFINEMENTS, search.refinements))
-    if len(_PLANNER_OPTIONS) >= 16:
-        _PLANNER_OPTIONS.clear()
-    _PLANNER_OPTIONS[id(options)] = (options, PROBE_REFINEMENTS, (search, probe))
-    return search, probe
+    def form() -> tuple[AsymmetricOptions, AsymmetricOptions]:
+        search = dataclasses.replace(options, report_seed_duration=False)
+        return search, dataclasses.replace(
+            search, refinements=min(PROBE_REFINEMENTS, search.refinements))
+    return _once_per_options(_PLANNER_OPTIONS, options, (PROBE_REFINEMENTS,), form)
 
 
-#: :func:`_scheduler_options` per options object:
-#: ``(id(options), seeds, margin) -> (options, its own)``.
-_SCHEDULER_OPTIONS: dict[tuple[int, bool, Optional[float]],
-                         tuple[AsymmetricOptions, AsymmetricOptions]] = {}
+#: :func:`_scheduler_options` per options object and changes (see :func:`_once_per_options`).
+_SCHEDULER_OPTIONS: dict[tuple[Any, ...], tuple[AsymmetricOptions, AsymmetricOptions]] = {}
 
 
 def _scheduler_options(options: AsymmetricOptions, woa_after_seeds: bool,
@@ -488,8 +509,7 @@ def _scheduler_options(options: AsymmetricOptions, woa_after_seeds: bool,
     ``constraint_margin`` (None: the options' own) in place of the options'.
     ``options`` itself where neither changes it; else formed once per
     options object (later searches key their own constants on the object,
-    see :func:`_planner_options`), the entry holding ``options`` so its id
-    stays its own.
+    see :func:`_planner_options`).
     """
     changes: dict[str, Any] = {}
     if woa_after_seeds and options.seeded_iterations != options.iterations:
@@ -498,15 +518,8 @@ def _scheduler_options(options: AsymmetricOptions, woa_after_seeds: bool,
         changes["constraint_margin"] = constraint_margin
     if not changes:
         return options
-    key = (id(options), woa_after_seeds, constraint_margin)
-    hit = _SCHEDULER_OPTIONS.get(key)
-    if hit is not None and hit[0] is options:
-        return hit[1]
-    changed = dataclasses.replace(options, **changes)
-    if len(_SCHEDULER_OPTIONS) >= 16:
-        _SCHEDULER_OPTIONS.clear()
-    _SCHEDULER_OPTIONS[key] = (options, changed)
-    return changed
+    return _once_per_options(_SCHEDULER_OPTIONS, options, (woa_after_seeds, constraint_margin),
+                             lambda: dataclasses.replace(options, **changes))
 
 
 #: A segment search whose profile peaks below this fraction of the highest
