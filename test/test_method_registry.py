@@ -153,34 +153,35 @@ def _digest(result):
 #: TSS unchanged) when TOAS began to slope its returned schedule's plateaus where the
 #: joints allow (scurve.sloped, ToasScheduler.sloped).
 #:
-#: Per ``toas_planner.numerics.numerics_fingerprint()``: the hashes of the default plans
-#: recorded on a machine with those numerics. "2e7dbe2976c7fda4": x86_64 with FMA3/AVX2
-#: (X86_V3) and no AVX-512 (an AMD EPYC here), numpy 2.4.6, the versions of
-#: requirements.txt; the TOAS entries recorded in session 19 (segment merges: diamond
-#: 6.010 -> 6.005 s, 14 -> 11 segments; butterfly 56.605 -> 56.370 s, 81 -> 63) and the
-#: butterfly's again in session 20 (its searches under the VLC's velocity part,
-#: toas.search_speed_limit: the same 56.370 s, 11275 samples and 63 segments) and in
-#: session 21 (a cruise split part is the faster of its search's profile and the
-#: segment's own motion over it, cruise_split.cruise_piece: 56.370 -> 56.360 s, 63 -> 66
-#: segments), both in session 22 (a segment whose search finds no profile, or whose
-#: profile barely peaks above its higher end, gets a sloped one-block one where that
-#: passes and is faster, sloped.sloped_one_block: diamond 6.005 -> 5.965 s, 11 -> 13
-#: segments; butterfly 56.360 -> 56.345 s, 66 -> 67 segments), and both in session 23
+#: Per ``toas_planner.numerics.numerics_fingerprint()``: the hashes of the default plans recorded
+#: on a machine with those numerics. "8f5d4c75dadfb87f": x86_64 with FMA3/AVX2 (X86_V3) and no
+#: AVX-512 (an AMD EPYC here), numpy 2.4.6, the versions of requirements.txt, OpenBLAS on its
+#: Haswell kernels (numpy's and scipy's copies) and GLIBC_TUNABLES unset (until session 25 the
+#: fingerprint left the last two out, and this machine's was "2e7dbe2976c7fda4": with
+#: OPENBLAS_CORETYPE=Prescott the same fingerprint ran other kernels and the pinned TOAS plans'
+#: bytes failed here; the hashes are the same ones, re-keyed); the TOAS entries recorded in session
+#: 19 (segment merges: diamond 6.010 -> 6.005 s, 14 -> 11 segments; butterfly 56.605 -> 56.370 s,
+#: 81 -> 63) and the butterfly's again in session 20 (its searches under the VLC's velocity part,
+#: toas.search_speed_limit: the same 56.370 s, 11275 samples and 63 segments) and in session 21 (a
+#: cruise split part is the faster of its search's profile and the segment's own motion over it,
+#: cruise_split.cruise_piece: 56.370 -> 56.360 s, 63 -> 66 segments), both in session 22 (a segment
+#: whose search finds no profile, or whose profile barely peaks above its higher end, gets a sloped
+#: one-block one where that passes and is faster, sloped.sloped_one_block: diamond 6.005 -> 5.965
+#: s, 11 -> 13 segments; butterfly 56.360 -> 56.345 s, 66 -> 67 segments), and both in session 23
 #: (TOAS's searches hold the joint constraint at the limit, ToasScheduler.constraint_margin:
-#: diamond 5.965 -> 5.935 s, 13 -> 16 segments; butterfly 56.345 -> 56.155 s, 67 -> 66
-#: segments), the others
-#: from main 4937a86, whose every TOAS, toas_paper and BLA plan of the path suite (seeds
+#: diamond 5.965 -> 5.935 s, 13 -> 16 segments; butterfly 56.345 -> 56.155 s, 67 -> 66 segments),
+#: the others from main 4937a86, whose every TOAS, toas_paper and BLA plan of the path suite (seeds
 #: 20261214 and 7) the later commits of that session reproduce bit for bit. The table of
-#: "4c9f88b651cfc083" (x86_64 with AVX-512, an Intel Xeon) was deleted when the TOAS
-#: plans changed, since it could not be recorded again on that machine: there the
-#: shapes below are checked, not the bytes. Where the numerics differ (another CPU's
-#: SIMD kernels, other library versions) the bytes of a plan may differ in their last
-#: bits and the hashes cannot be compared; what the plans must still be is checked by
-#: test_default_plans_keep_their_samples_and_segments. Seen: with numpy's AVX-512 kernels
-#: switched off (NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL AVX512_SPR", an AVX2 machine's
-#: choice) all six hashes differ, their sample, segment and violation counts do not.
+#: "4c9f88b651cfc083" (x86_64 with AVX-512, an Intel Xeon) was deleted when the TOAS plans changed,
+#: since it could not be recorded again on that machine: there the shapes below are checked, not
+#: the bytes. Where the numerics differ (another CPU's SIMD kernels, other library versions) the
+#: bytes of a plan may differ in their last bits and the hashes cannot be compared; what the plans
+#: must still be is checked by test_default_plans_keep_their_samples_and_segments. Seen: with
+#: numpy's AVX-512 kernels switched off (NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL AVX512_SPR",
+#: an AVX2 machine's choice) all six hashes differ, their sample, segment and violation counts do
+#: not.
 HASHES_BY_FINGERPRINT = {
-    "2e7dbe2976c7fda4": {
+    "8f5d4c75dadfb87f": {
         ("diamond", "simulation", "toas"): "45509db08f58c430",
         ("diamond", "simulation", "toas_paper"): "786e047218e0dd67",
         ("diamond", "simulation", "bla"): "4a220ad191829e37",
@@ -192,7 +193,7 @@ HASHES_BY_FINGERPRINT = {
 
 #: The pinned cases (the same in every fingerprint's table, see
 #: test_the_pinned_cases_are_the_same_in_every_table).
-TRAJECTORY_HASHES = HASHES_BY_FINGERPRINT["2e7dbe2976c7fda4"]
+TRAJECTORY_HASHES = HASHES_BY_FINGERPRINT["8f5d4c75dadfb87f"]
 
 #: (sample count, segments, violations) of the same plans: the same on every machine.
 #: (diamond TOAS 1225 -> 1224 and butterfly toas_paper 12225 -> 12220 samples with the

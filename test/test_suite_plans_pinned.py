@@ -120,9 +120,11 @@ def _shape(result):
 #: TOAS plans moved since session 21, toas_paper's and BLA's did not), and in session
 #: 23, when TOAS's searches began to hold the joint constraint at the limit
 #: (ToasScheduler.constraint_margin 0; 16 of the 18 TOAS plans moved, toas_paper's and
-#: BLA's did not).
+#: BLA's did not). Re-keyed in session 25, the digests the same, when the fingerprint
+#: began to name OpenBLAS's kernels and GLIBC_TUNABLES (this machine's was
+#: "2e7dbe2976c7fda4" before: see test_method_registry).
 DIGESTS_BY_FINGERPRINT = {
-    "2e7dbe2976c7fda4": {
+    "8f5d4c75dadfb87f": {
         ("paper_00", "toas"): "9fae12a4e1d01f4b",
         ("paper_00", "toas_paper"): "eab8947c1ff44168",
         ("paper_00", "bla"): "42a0092166f91183",

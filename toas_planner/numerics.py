@@ -10,23 +10,34 @@ differ in the last bit of about 5 % of the values of ``x ** 3``), OpenBLAS
 picks its kernels the same way, and glibc picks FMA variants of its
 elementary functions. Durations, violations and everything the verifier
 checks are unaffected by such bits in the cases the tests pin; the bytes of
-the samples are not.
+the samples are not. Each of these choices can also be forced by the
+environment: numpy's by ``NPY_DISABLE_CPU_FEATURES`` (seen in its dispatch
+table), OpenBLAS's by ``OPENBLAS_CORETYPE`` (seen in the core each OpenBLAS
+copy reports it runs), glibc's by ``GLIBC_TUNABLES`` (kept as set).
 
 :func:`numerics_fingerprint` names that run-time choice, so that a test
 pinning trajectory bytes knows whether the pins were recorded on a machine
 that makes the same choices as the one it runs on.
 """
 
+import ctypes
 import functools
 import hashlib
 import importlib
 import importlib.metadata
 import json
+import os
 import platform
 from typing import Any
 
 #: Distributions whose compiled code computes a plan's numbers.
 _DISTRIBUTIONS = ("numpy", "scipy", "numba", "llvmlite", "pin")
+
+#: The symbols an OpenBLAS build names its running core by: numpy's and scipy's
+#: wheels carry their own copies, with a ``scipy_`` prefix and (64-bit integer
+#: builds) a ``64_`` suffix.
+_CORENAME_SYMBOLS = ("scipy_openblas_get_corename64_", "scipy_openblas_get_corename",
+                     "openblas_get_corename64_", "openblas_get_corename")
 
 
 def _version(name: str) -> str:
@@ -34,6 +45,49 @@ def _version(name: str) -> str:
         return importlib.metadata.version(name)
     except importlib.metadata.PackageNotFoundError:
         return "absent"
+
+
+def blas_cores() -> dict[str, str]:
+    """Return the kernel set ("core") each OpenBLAS loaded in this process runs.
+
+    OpenBLAS picks its kernels at load time by the CPU, or as
+    ``OPENBLAS_CORETYPE`` forces them (another core's kernels can order and
+    round a dot product differently, and the segment searches order their
+    seeds by one). numpy and scipy are imported first, so their copies are
+    among those found.
+
+    Returns
+    -------
+    dict
+        The library's directory name (``numpy.libs``, ``scipy.libs``: the
+        wheel that carries it) -> its core (e.g. ``"Haswell"``), for every
+        OpenBLAS mapped into this process whose core it reports; empty
+        where none is found (another BLAS, or no ``/proc/self/maps``).
+    """
+    import numpy.linalg  # noqa: F401  (loads numpy's BLAS)
+    import scipy.linalg  # noqa: F401  (loads scipy's)
+
+    try:
+        with open("/proc/self/maps", encoding="utf-8") as maps:
+            paths = sorted({line.split()[-1] for line in maps
+                            if "openblas" in os.path.basename(line.split()[-1]).lower()})
+    except OSError:
+        return {}
+    cores: dict[str, str] = {}
+    for path in paths:
+        try:
+            lib = ctypes.CDLL(path)  # already mapped: the same handle, nothing loaded anew
+        except OSError:
+            continue
+        for symbol in _CORENAME_SYMBOLS:
+            get = getattr(lib, symbol, None)
+            if get is not None:
+                get.restype = ctypes.c_char_p
+                name = get()
+                where = os.path.basename(os.path.dirname(path))
+                cores[where] = name.decode() if isinstance(name, bytes) else str(name)
+                break
+    return cores
 
 
 def numerics_platform() -> dict[str, Any]:
@@ -46,8 +100,11 @@ def numerics_platform() -> dict[str, Any]:
         ``versions`` (of numpy, scipy, numba, llvmlite and Pinocchio's
         ``pin``), ``cpu_features`` (the CPU features numpy found that
         select a kernel: the dispatch targets, plus FMA3 for glibc's
-        variants) and ``dispatch`` (per numpy function and signature, the
-        SIMD target it uses here, from :func:`numpy.lib.introspect.opt_func_info`).
+        variants), ``dispatch`` (per numpy function and signature, the
+        SIMD target it uses here, from :func:`numpy.lib.introspect.opt_func_info`),
+        ``blas`` (:func:`blas_cores`) and ``glibc_tunables`` (the
+        ``GLIBC_TUNABLES`` environment variable, "" where unset: it can
+        turn glibc's FMA variants off).
     """
     from numpy.lib.introspect import opt_func_info
 
@@ -65,6 +122,8 @@ def numerics_platform() -> dict[str, Any]:
         "cpu_features": sorted(k for k, on in features.items()
                                if on and (k in dispatchable or k in ("FMA3", "ASIMD"))),
         "dispatch": dispatch,
+        "blas": blas_cores(),
+        "glibc_tunables": os.environ.get("GLIBC_TUNABLES", ""),
     }
 
 
