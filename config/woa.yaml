@@ -53,6 +53,10 @@ perturbation: 0.25
 # the next-best candidate is tried if that fails. A candidate that passed the
 # coarse check but fails the dense one adds its violating phase positions to
 # the coarse plan and the search is repeated, at most `refinements` times.
+# TOAS's searches start from a sparser plan of their own
+# (toas.TOAS_SAMPLES_PER_PHASE, (6, 3, 6, 12, 6, 3, 6): measured on the path
+# suite, planning CPU a median 0.954 per path, durations within 1.1 %);
+# toas_paper, and plan_asymmetric called with these options, keep this one.
 samples_per_phase: [16, 8, 16, 32, 16, 8, 16]
 # During the search candidates must stay below v_lim - v_lim_margin * d(v),
 # d(v) = distance of v to the nearer boundary speed (which may sit on v_lim

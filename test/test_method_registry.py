@@ -170,6 +170,8 @@ def _digest(result):
 #: s, 11 -> 13 segments; butterfly 56.360 -> 56.345 s, 66 -> 67 segments), and both in session 23
 #: (TOAS's searches hold the joint constraint at the limit, ToasScheduler.constraint_margin:
 #: diamond 5.965 -> 5.935 s, 13 -> 16 segments; butterfly 56.345 -> 56.155 s, 67 -> 66 segments),
+#: both in session 25 (TOAS's searches check their candidates first at TOAS_SAMPLES_PER_PHASE:
+#: the same durations, samples and segments, other bytes),
 #: the others from main 4937a86, whose every TOAS, toas_paper and BLA plan of the path suite (seeds
 #: 20261214 and 7) the later commits of that session reproduce bit for bit. The table of
 #: "4c9f88b651cfc083" (x86_64 with AVX-512, an Intel Xeon) was deleted when the TOAS plans changed,
@@ -182,11 +184,11 @@ def _digest(result):
 #: not.
 HASHES_BY_FINGERPRINT = {
     "8f5d4c75dadfb87f": {
-        ("diamond", "simulation", "toas"): "45509db08f58c430",
+        ("diamond", "simulation", "toas"): "b5340910566f988f",
         ("diamond", "simulation", "toas_paper"): "786e047218e0dd67",
         ("diamond", "simulation", "bla"): "4a220ad191829e37",
         ("diamond", "simulation", "tss"): "71f40207c4508d61",
-        ("butterfly", "experiment", "toas"): "68e46406e0e1102b",
+        ("butterfly", "experiment", "toas"): "77e26b0f3d6ac608",
         ("butterfly", "experiment", "toas_paper"): "f2ff0db2c4efd745",
     },
 }

@@ -1,11 +1,12 @@
 """TOAS searches the joint constraint at the limit; ``toas_paper`` keeps the options' headroom.
 
 ``ToasPaperScheduler.constraint_margin`` (None: the search options' own,
-``config/woa.yaml`` 0.01) and ``ToasScheduler.constraint_margin`` (0): the
+``config/woa.yaml`` 0.01) and ``ToasScheduler.constraint_margin`` (0), and
+the same for ``samples_per_phase`` (TOAS: ``TOAS_SAMPLES_PER_PHASE``): the
 options each method searches with (:meth:`search_options`), that every
 search of a plan is given them (the schedules' and those after them), and
-on a suite path what TOAS gains by it, every 5 ms sample still within the
-limits.
+on a suite path what TOAS gains by the headroom, every 5 ms sample still
+within the limits.
 """
 
 import dataclasses
@@ -37,25 +38,31 @@ def _without(options, *names):
     return fields
 
 
-def test_toas_searches_without_headroom_and_everything_else_as_configured():
+def test_toas_searches_without_headroom_on_its_own_samples_and_else_as_configured():
     defaults = load_options()
     assert defaults.constraint_margin == 0.01  # config/woa.yaml
+    assert defaults.samples_per_phase == (16, 8, 16, 32, 16, 8, 16)
     got = ToasScheduler().search_options(_problem())
     assert got.constraint_margin == 0.0
-    assert _without(got, "constraint_margin") == _without(defaults, "constraint_margin")
+    assert got.samples_per_phase == toas_module.TOAS_SAMPLES_PER_PHASE == (6, 3, 6, 12, 6, 3, 6)
+    changed = ("constraint_margin", "samples_per_phase")
+    assert _without(got, *changed) == _without(defaults, *changed)
     # The same object for the same options: later searches key their own
     # constants on it.
     assert ToasScheduler().search_options(_problem()) is got
-    # A caller's options: TOAS replaces their headroom alone.
-    given = dataclasses.replace(defaults, constraint_margin=0.05, iterations=4)
+    # A caller's options: TOAS replaces their headroom and coarse samples alone.
+    given = dataclasses.replace(defaults, constraint_margin=0.05, iterations=4,
+                                samples_per_phase=(2, 2, 2, 2, 2, 2, 2))
     mine = ToasScheduler().search_options(_problem(given))
     assert mine.constraint_margin == 0.0 and mine.iterations == 4
+    assert mine.samples_per_phase == toas_module.TOAS_SAMPLES_PER_PHASE
 
 
 def test_toas_paper_keeps_the_options_headroom_and_runs_the_woa_after_seeds():
     defaults = load_options()
     got = ToasPaperScheduler().search_options(_problem())
     assert got.constraint_margin == defaults.constraint_margin
+    assert got.samples_per_phase == defaults.samples_per_phase
     assert got.seeded_iterations == got.iterations == defaults.iterations
     assert ToasPaperScheduler().search_options(_problem()) is got
     given = dataclasses.replace(defaults, constraint_margin=0.05)
@@ -63,7 +70,8 @@ def test_toas_paper_keeps_the_options_headroom_and_runs_the_woa_after_seeds():
 
 
 def test_options_that_need_no_change_are_returned_as_they_are():
-    given = dataclasses.replace(load_options(), constraint_margin=0.0)
+    given = dataclasses.replace(load_options(), constraint_margin=0.0,
+                                samples_per_phase=toas_module.TOAS_SAMPLES_PER_PHASE)
     assert ToasScheduler().search_options(_problem(given)) is given
 
 
@@ -103,8 +111,10 @@ def _recording(monkeypatch, module, name, seen):
 
 
 @pytest.mark.integration
-@pytest.mark.parametrize("method, margin", [("toas", 0.0), ("toas_paper", 0.01)])
-def test_every_search_of_a_plan_runs_with_its_method_s_headroom(monkeypatch, method, margin):
+@pytest.mark.parametrize("method, margin, samples", [
+    ("toas", 0.0, (6, 3, 6, 12, 6, 3, 6)), ("toas_paper", 0.01, (16, 8, 16, 32, 16, 8, 16))])
+def test_every_search_of_a_plan_runs_with_its_method_s_headroom(monkeypatch, method, margin,
+                                                                samples):
     """The diamond: every search a plan runs, in the schedules and after them, sees the margin.
 
     The searches of the schedules (and their back-off probes), and those of
@@ -112,8 +122,10 @@ def test_every_search_of_a_plan_runs_with_its_method_s_headroom(monkeypatch, met
     splits, merges, sloped plateaus and one-block profiles), are each
     given the options they search with; recorded at the functions the
     planner calls, every one must carry the method's headroom
-    (``config/woa.yaml``'s 0.01 for ``toas_paper``, 0 for TOAS), so a
-    stage that read the configured options itself would fail here.
+    (``config/woa.yaml``'s 0.01 for ``toas_paper``, 0 for TOAS) and coarse
+    sample plan (``config/woa.yaml``'s for ``toas_paper``,
+    ``TOAS_SAMPLES_PER_PHASE`` for TOAS), so a stage that read the
+    configured options itself would fail here.
     """
     seen: dict[str, list[AsymmetricOptions]] = {}
     hooks = [(toas_module, "plan_asymmetric"), (toas_module, "probe_seeds"),
@@ -132,5 +144,7 @@ def test_every_search_of_a_plan_runs_with_its_method_s_headroom(monkeypatch, met
             "merge_segments", "split_cruise"}
     margins = {name: sorted({o.constraint_margin for o in got}) for name, got in seen.items()}
     assert all(m == [margin] for m in margins.values() if m), margins
+    plans = {name: sorted({o.samples_per_phase for o in got}) for name, got in seen.items()}
+    assert all(p == [samples] for p in plans.values() if p), plans
     if method == "toas_paper":
         assert all(o.seeded_iterations == o.iterations for o in seen["plan_asymmetric"])

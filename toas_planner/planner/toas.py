@@ -502,23 +502,28 @@ _SCHEDULER_OPTIONS: dict[tuple[Any, ...], tuple[AsymmetricOptions, AsymmetricOpt
 
 
 def _scheduler_options(options: AsymmetricOptions, woa_after_seeds: bool,
-                       constraint_margin: Optional[float]) -> AsymmetricOptions:
+                       constraint_margin: Optional[float],
+                       samples_per_phase: Optional[tuple[int, ...]] = None
+                       ) -> AsymmetricOptions:
     """Return ``options`` with a scheduler's changes (see ``ToasPaperScheduler.search_options``).
 
     ``woa_after_seeds``: ``seeded_iterations`` set to ``iterations``;
-    ``constraint_margin`` (None: the options' own) in place of the options'.
-    ``options`` itself where neither changes it; else formed once per
-    options object (later searches key their own constants on the object,
-    see :func:`_planner_options`).
+    ``constraint_margin`` and ``samples_per_phase`` (None: the options' own)
+    in place of the options'. ``options`` itself where none changes it;
+    else formed once per options object (later searches key their own
+    constants on the object, see :func:`_planner_options`).
     """
     changes: dict[str, Any] = {}
     if woa_after_seeds and options.seeded_iterations != options.iterations:
         changes["seeded_iterations"] = options.iterations
     if constraint_margin is not None and constraint_margin != options.constraint_margin:
         changes["constraint_margin"] = constraint_margin
+    if samples_per_phase is not None and tuple(samples_per_phase) != options.samples_per_phase:
+        changes["samples_per_phase"] = tuple(samples_per_phase)
     if not changes:
         return options
-    return _once_per_options(_SCHEDULER_OPTIONS, options, (woa_after_seeds, constraint_margin),
+    return _once_per_options(_SCHEDULER_OPTIONS, options,
+                             (woa_after_seeds, constraint_margin, samples_per_phase),
                              lambda: dataclasses.replace(options, **changes))
 
 
@@ -671,6 +676,22 @@ def _dip_below_both_ends(length: float, v_start: float, v_end: float, v_cap: flo
 #: path no worse and the CPU within +15 %.
 TOAS_BOUNDARY_SCALE = 0.98
 
+#: TOAS's coarse sample plan: the points per phase (T1..T7) at which its
+#: segment searches check a candidate first (``config/woa.yaml``'s
+#: ``samples_per_phase``, (16, 8, 16, 32, 16, 8, 16), stays toas_paper's). A
+#: candidate that passes them still passes the dense check before it is
+#: returned, and where that fails the violating times join the sample plan
+#: and the search runs again (the options' ``refinements``), so a sparser
+#: plan costs refinements where it misses a violation and saves checks
+#: everywhere else. Measured on the path suite (``plan()`` per path): seed
+#: 20261214 5 plans faster and 4 slower (all within 1.1 %: random_18
+#: 5.665 -> 5.605 s, helix_01 74.850 -> 75.005 s), seed 7 4 and 5 (random_18
+#: 10.995 -> 11.100 s); planning CPU alternated per path in one process,
+#: median ratio 0.946 and 0.953 in two runs (suite sums -8 % and -3 %);
+#: (8, 4, 8, 16, 8, 4, 8) 0.955, (12, 6, 12, 24, 12, 6, 12) 0.970, (4, 2, 4,
+#: 8, 4, 2, 4) 0.950, twice these 1.096.
+TOAS_SAMPLES_PER_PHASE = (6, 3, 6, 12, 6, 3, 6)
+
 #: Rounds of cruise splits (:meth:`ToasScheduler.sloped`): the parts of one
 #: round may be split again in the next. Measured on the path suite (seed
 #: 20261214): two rounds p90 of toas/optimal 1.0720 -> 1.0701 for +4 % CPU.
@@ -742,17 +763,23 @@ class ToasPaperScheduler(SegmentScheduler):
     #: (``config/woa.yaml``: 0.01, the first version's, kept for the
     #: reproduction).
     constraint_margin: Optional[float] = None
+    #: The searches' coarse sample plan (points per phase, T1..T7), in place of
+    #: the search options' ``samples_per_phase``; None: the options' own
+    #: (``config/woa.yaml``, kept for the reproduction).
+    samples_per_phase: Optional[tuple[int, ...]] = None
 
     def search_options(self, problem: SchedulingProblem) -> AsymmetricOptions:
         """Return the problem's search options (or ``config/woa.yaml``'s) as this method searches.
 
         With :attr:`woa_after_seeds` (the options' ``seeded_iterations`` set
-        to their ``iterations``) and :attr:`constraint_margin` applied (a
-        caller's margin too); the same object for the same options while it
-        is memoised (see :func:`_scheduler_options`).
+        to their ``iterations``), :attr:`constraint_margin` and
+        :attr:`samples_per_phase` applied (over a caller's options too); the
+        same object for the same options while it is memoised (see
+        :func:`_scheduler_options`).
         """
         options = load_options() if problem.woa_options is None else problem.woa_options
-        return _scheduler_options(options, self.woa_after_seeds, self.constraint_margin)
+        return _scheduler_options(options, self.woa_after_seeds, self.constraint_margin,
+                                  self.samples_per_phase)
 
     def segment_planner(self, problem: SchedulingProblem,
                         constraint: Optional[JointRateConstraint] = None
@@ -870,6 +897,7 @@ class ToasScheduler(ToasPaperScheduler):
     #: (0.0025: 1.0195, 0.005: 1.0212); planning CPU per path, alternated in
     #: two workers, median ratio 0.995 (suite sum -2 %).
     constraint_margin = 0.0
+    samples_per_phase = TOAS_SAMPLES_PER_PHASE
     description = ("WOA asymmetric S-curves per VLC segment (and per sub-segment where the "
                    "limit changes), joint limits searched directly")
 
