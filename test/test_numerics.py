@@ -18,7 +18,8 @@ def test_platform_names_the_kernels_numpy_uses_here():
     json.dumps(info)  # JSON-able, as the docstring says
     assert set(info) == {"machine", "libc", "versions", "cpu_features", "dispatch", "blas",
                          "glibc_tunables"}
-    assert info["glibc_tunables"] == os.environ.get("GLIBC_TUNABLES", "")
+    assert info["glibc_tunables"] == ":".join(
+        e for e in os.environ.get("GLIBC_TUNABLES", "").split(":") if e.startswith("glibc.cpu."))
     assert info["versions"]["numpy"] == np.__version__
     # numpy's own report of the kernel behind float64 power is what the dict holds.
     from numpy.lib.introspect import opt_func_info
@@ -79,13 +80,48 @@ def _other_core_env():
     return {"OPENBLAS_CORETYPE": "Prescott"}
 
 
-def test_blas_cores_are_those_openblas_reports_at_load():
+def _wheel_cores():
+    """blas_cores() where numpy's and scipy's wheels carry their OpenBLAS, else skip."""
     cores = blas_cores()
-    if not cores:
-        pytest.skip("no OpenBLAS that reports its core is loaded here")
+    if set(cores) != {"numpy.libs", "scipy.libs"}:
+        pytest.skip(f"numpy's and scipy's OpenBLAS are not the wheels' own here: {cores}")
+    return cores
+
+
+@pytest.mark.system
+def test_blas_cores_are_those_openblas_reports_at_load():
+    cores = _wheel_cores()
     # numpy's and scipy's wheels each carry an OpenBLAS; both report the core.
-    assert set(cores) >= {"numpy.libs", "scipy.libs"}, cores
     assert sorted(cores.values()) == _openblas_verbose_cores({})
+
+
+@pytest.mark.system
+def test_another_package_s_openblas_does_not_change_the_fingerprint():
+    # casadi carries an OpenBLAS of its own (loaded with IPOPT, which the
+    # optimal method solves with); it computes none of the planner's numbers,
+    # and the fingerprint may be asked before or after it is loaded.
+    _wheel_cores()
+    code = ("import casadi as ca, json;"
+            "from toas_planner.numerics import numerics_platform as p, _mapped_paths as m;"
+            "before = json.dumps(p(), sort_keys=True);"
+            "x = ca.SX.sym('x');"
+            "ca.nlpsol('s', 'ipopt', {'x': x, 'f': (x - 1) ** 2},"
+            " {'ipopt.print_level': 0, 'print_time': 0})(x0=0);"
+            "print(json.dumps([before == json.dumps(p(), sort_keys=True),"
+            " [q for q in m() if 'openblas' in q.lower()]]))")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=300, check=True)
+    same, mapped = json.loads(run.stdout.strip().splitlines()[-1])
+    assert any("casadi" in q for q in mapped), mapped  # (else this test shows nothing)
+    assert same
+
+
+def test_only_glibc_s_cpu_tunables_count(monkeypatch):
+    monkeypatch.setenv("GLIBC_TUNABLES", "glibc.malloc.check=0")
+    assert numerics_platform()["glibc_tunables"] == ""
+    monkeypatch.setenv("GLIBC_TUNABLES",
+                       "glibc.malloc.check=0:glibc.cpu.hwcaps=-AVX2_Usable,-FMA_Usable")
+    assert numerics_platform()["glibc_tunables"] == "glibc.cpu.hwcaps=-AVX2_Usable,-FMA_Usable"
 
 
 @pytest.mark.system
@@ -117,7 +153,7 @@ def test_pinned_bytes_are_skipped_not_failed_under_other_blas_kernels():
     node = "test/test_suite_plans_pinned.py::test_suite_plans_are_unchanged_bit_for_bit"
     run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
                           "-p", "no:randomly", "-rs", f"{node}[paper_00-toas]"],
-                         env=env, cwd=REPO, capture_output=True, text=True, timeout=600)
+                         env=env, cwd=REPO, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
     assert "1 skipped" in run.stdout, run.stdout[-3000:]
     assert "recorded on numerics fingerprints" in run.stdout, run.stdout[-3000:]

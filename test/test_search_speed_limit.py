@@ -19,6 +19,7 @@ from toas_planner.planner.api import PlanRequest, PlanStatus, plan
 from toas_planner.planner.planner_config import load_planner_defaults
 from toas_planner.planner.toas import ToasPaperScheduler, ToasScheduler, velocity_part
 from toas_planner.planner.velocity_limit import VLC_CEILING_MPS, geometric_vlc
+from toas_planner.scurve.options import load_options
 from toggled_plans import verified_toggled_plans
 
 
@@ -135,24 +136,41 @@ def test_toas_on_a_suite_path_passes_above_the_vlc_and_is_faster(monkeypatch):
 
     Under the VLC a profile stays under it up to the dense checks' sampling
     of the limit: they read the (piecewise linear) limit at samples at most
-    25 um apart, and at a V-shaped minimum on one of its nodes the limit
-    between two samples is lower than at both. random_18's VLC falls to
-    0.0852 m/s at s = 22.48 mm from 0.105 and 0.099 m/s 0.25 mm either side
-    (about 1 % in 12.5 um), and a sloped plateau of a cruise split's part
-    passes that node at 1.0063 times it (its 5 ms sample nearest at 1.0055):
-    the bound here is that resolution, 1 %, not the limit itself.
+    ``verify_dx`` (25 um) apart, and at a V-shaped minimum on one of its
+    nodes the limit between two samples is lower than at both. random_18's
+    VLC falls to 0.0852 m/s at s = 22.48 mm from 0.105 and 0.099 m/s 0.25 mm
+    either side (about 1 % in 12.5 um), and a sloped plateau of a cruise
+    split's part passes that node at 1.0063 times it (its 5 ms sample nearest
+    at 1.0055). So each sample is held to the highest the limit reaches
+    within ``verify_dx`` of it (under the VLC at most 0.9845 of that, relaxed
+    up to 1.0072), and the relaxed plan must pass above that somewhere.
     """
     monkeypatch.setattr(ToasScheduler, "constraint_margin", None)
     relaxed, under_vlc = verified_toggled_plans(monkeypatch, "random_18", "relax_search_limit",
                                                 False)
     assert relaxed.trajectory.duration < under_vlc.trajectory.duration - 0.05
-    resolution = 0.01
-    # It passes above the VLC by more than that, where the path accelerates or brakes.
+    reach = load_options().verify_dx
+    # It passes above the VLC, where the path accelerates or brakes.
     traj, diag = relaxed.trajectory, relaxed.diagnostics
-    v_lim = np.interp(traj.s, diag.vlc_s, diag.vlc_v)
-    above = traj.sd > v_lim * (1.0 + resolution)
+    above = traj.sd > _limit_near(traj.s, diag.vlc_s, diag.vlc_v, reach) * (1.0 + 1e-3)
     assert above.any()
     assert np.all(np.abs(traj.sdd[above]) > 0.0)
-    assert not np.any(under_vlc.trajectory.sd > np.interp(
-        under_vlc.trajectory.s, under_vlc.diagnostics.vlc_s,
-        under_vlc.diagnostics.vlc_v) * (1.0 + resolution))
+    traj, diag = under_vlc.trajectory, under_vlc.diagnostics
+    assert not np.any(traj.sd > _limit_near(traj.s, diag.vlc_s, diag.vlc_v, reach)
+                      * (1.0 + 1e-3))
+
+
+def _limit_near(s, nodes_s, nodes_v, reach):
+    """The largest value of the piecewise linear limit within ``reach`` (m) of each ``s``.
+
+    The ends of ``[s - reach, s + reach]`` by interpolation and every node
+    inside it (a linear piece takes its largest value at an end).
+    """
+    s = np.asarray(s, dtype=float)
+    out = np.maximum(np.interp(s - reach, nodes_s, nodes_v),
+                     np.interp(s + reach, nodes_s, nodes_v))
+    first = np.searchsorted(nodes_s, s - reach, side="right")
+    last = np.searchsorted(nodes_s, s + reach, side="left")
+    for k in np.flatnonzero(last > first):
+        out[k] = max(out[k], float(np.max(nodes_v[first[k]:last[k]])))
+    return out

@@ -13,7 +13,8 @@ checks are unaffected by such bits in the cases the tests pin; the bytes of
 the samples are not. Each of these choices can also be forced by the
 environment: numpy's by ``NPY_DISABLE_CPU_FEATURES`` (seen in its dispatch
 table), OpenBLAS's by ``OPENBLAS_CORETYPE`` (seen in the core each OpenBLAS
-copy reports it runs), glibc's by ``GLIBC_TUNABLES`` (kept as set).
+copy reports it runs), glibc's by ``GLIBC_TUNABLES`` (its ``glibc.cpu``
+entries).
 
 :func:`numerics_fingerprint` names that run-time choice, so that a test
 pinning trajectory bytes knows whether the pins were recorded on a machine
@@ -47,8 +48,44 @@ def _version(name: str) -> str:
         return "absent"
 
 
+def _mapped_paths() -> list[str]:
+    """Return the files mapped into this process (``/proc/self/maps``), or [] where unknown.
+
+    The path is a line's sixth field, spaces and all; a file deleted since
+    it was mapped keeps its path with `` (deleted)`` after it, dropped here.
+    """
+    try:
+        with open("/proc/self/maps", encoding="utf-8", errors="replace") as maps:
+            lines = maps.read().splitlines()
+    except OSError:
+        return []
+    paths = set()
+    for line in lines:
+        fields = line.split(None, 5)
+        if len(fields) == 6 and fields[5].startswith("/"):
+            paths.add(fields[5].removesuffix(" (deleted)"))
+    return sorted(paths)
+
+
+def _numpy_or_scipy_blas(path: str) -> bool:
+    """Whether a mapped OpenBLAS is numpy's or scipy's, not another package's own copy.
+
+    The wheels carry theirs in ``numpy.libs`` and ``scipy.libs``; numpy and
+    scipy built against the system's (Debian, ROS) link one outside any
+    package directory. A package's own copy (casadi's ``libcasadi-tp-
+    openblas``, loaded with IPOPT by the ``optimal`` method) computes none of a
+    plan's numbers here, and counting it would make the fingerprint depend on
+    whether a process had solved an NLP before it was first asked.
+    """
+    parent = os.path.basename(os.path.dirname(path))
+    if parent in ("numpy.libs", "scipy.libs"):
+        return True
+    parts = path.split(os.sep)
+    return "site-packages" not in parts and "dist-packages" not in parts
+
+
 def blas_cores() -> dict[str, str]:
-    """Return the kernel set ("core") each OpenBLAS loaded in this process runs.
+    """Return the kernel set ("core") numpy's and scipy's OpenBLAS run in this process.
 
     OpenBLAS picks its kernels at load time by the CPU, or as
     ``OPENBLAS_CORETYPE`` forces them (another core's kernels can order and
@@ -60,21 +97,19 @@ def blas_cores() -> dict[str, str]:
     -------
     dict
         The library's directory name (``numpy.libs``, ``scipy.libs``: the
-        wheel that carries it) -> its core (e.g. ``"Haswell"``), for every
-        OpenBLAS mapped into this process whose core it reports; empty
-        where none is found (another BLAS, or no ``/proc/self/maps``).
+        wheel that carries it; a system one's own directory, e.g.
+        ``openblas-pthread``) -> its core (e.g. ``"Haswell"``), for every
+        such OpenBLAS mapped into this process whose core it reports (see
+        :func:`_numpy_or_scipy_blas`); empty where none is found (another
+        BLAS, or no ``/proc/self/maps``).
     """
     import numpy.linalg  # noqa: F401  (loads numpy's BLAS)
     import scipy.linalg  # noqa: F401  (loads scipy's)
 
-    try:
-        with open("/proc/self/maps", encoding="utf-8") as maps:
-            paths = sorted({line.split()[-1] for line in maps
-                            if "openblas" in os.path.basename(line.split()[-1]).lower()})
-    except OSError:
-        return {}
     cores: dict[str, str] = {}
-    for path in paths:
+    for path in _mapped_paths():
+        if "openblas" not in path.lower() or not _numpy_or_scipy_blas(path):
+            continue
         try:
             lib = ctypes.CDLL(path)  # already mapped: the same handle, nothing loaded anew
         except OSError:
@@ -84,10 +119,21 @@ def blas_cores() -> dict[str, str]:
             if get is not None:
                 get.restype = ctypes.c_char_p
                 name = get()
-                where = os.path.basename(os.path.dirname(path))
-                cores[where] = name.decode() if isinstance(name, bytes) else str(name)
+                if name:
+                    where = os.path.basename(os.path.dirname(path))
+                    cores[where] = name.decode(errors="replace")
                 break
     return cores
+
+
+def _glibc_cpu_tunables() -> str:
+    """Return the ``glibc.cpu.*`` entries of ``GLIBC_TUNABLES`` ("" where none).
+
+    Those choose glibc's kernels (its FMA variants among them); the others
+    (``glibc.malloc.*``, ``glibc.rtld.*``, ...) compute no number of a plan.
+    """
+    entries = os.environ.get("GLIBC_TUNABLES", "").split(":")
+    return ":".join(e for e in entries if e.startswith("glibc.cpu."))
 
 
 def numerics_platform() -> dict[str, Any]:
@@ -103,8 +149,8 @@ def numerics_platform() -> dict[str, Any]:
         variants), ``dispatch`` (per numpy function and signature, the
         SIMD target it uses here, from :func:`numpy.lib.introspect.opt_func_info`),
         ``blas`` (:func:`blas_cores`) and ``glibc_tunables`` (the
-        ``GLIBC_TUNABLES`` environment variable, "" where unset: it can
-        turn glibc's FMA variants off).
+        ``glibc.cpu.*`` entries of the ``GLIBC_TUNABLES`` environment
+        variable, "" where none: they can turn glibc's FMA variants off).
     """
     from numpy.lib.introspect import opt_func_info
 
@@ -123,7 +169,7 @@ def numerics_platform() -> dict[str, Any]:
                                if on and (k in dispatchable or k in ("FMA3", "ASIMD"))),
         "dispatch": dispatch,
         "blas": blas_cores(),
-        "glibc_tunables": os.environ.get("GLIBC_TUNABLES", ""),
+        "glibc_tunables": _glibc_cpu_tunables(),
     }
 
 

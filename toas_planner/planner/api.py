@@ -128,8 +128,9 @@ class PlanRequest:
     woa_options : AsymmetricOptions, optional
         Default ``config/woa.yaml``. Each method searches with its own
         changes applied (``ToasPaperScheduler.search_options``): ``toas``
-        replaces their ``constraint_margin`` with 0, ``toas_paper`` their
-        ``seeded_iterations`` with their ``iterations``.
+        replaces their ``constraint_margin`` with 0 and their
+        ``samples_per_phase`` with ``toas.TOAS_SAMPLES_PER_PHASE``,
+        ``toas_paper`` their ``seeded_iterations`` with their ``iterations``.
     seed : int
         Seeds the WOA (segment i uses ``default_rng([seed, i])``).
     ts : float

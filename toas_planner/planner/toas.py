@@ -523,7 +523,8 @@ def _scheduler_options(options: AsymmetricOptions, woa_after_seeds: bool,
     if not changes:
         return options
     return _once_per_options(_SCHEDULER_OPTIONS, options,
-                             (woa_after_seeds, constraint_margin, samples_per_phase),
+                             (woa_after_seeds, constraint_margin,
+                              None if samples_per_phase is None else tuple(samples_per_phase)),
                              lambda: dataclasses.replace(options, **changes))
 
 
@@ -686,10 +687,11 @@ TOAS_BOUNDARY_SCALE = 0.98
 #: everywhere else. Measured on the path suite (``plan()`` per path): seed
 #: 20261214 5 plans faster and 4 slower (all within 1.1 %: random_18
 #: 5.665 -> 5.605 s, helix_01 74.850 -> 75.005 s), seed 7 4 and 5 (random_18
-#: 10.995 -> 11.100 s); planning CPU alternated per path in one process,
-#: median ratio 0.946 and 0.953 in two runs (suite sums -8 % and -3 %);
-#: (8, 4, 8, 16, 8, 4, 8) 0.955, (12, 6, 12, 24, 12, 6, 12) 0.970, (4, 2, 4,
-#: 8, 4, 2, 4) 0.950, twice these 1.096.
+#: 10.995 -> 11.100 s); planning CPU alternated per path in one process (A B
+#: B A twice, medians of 4): median ratio 0.954, suite sum -4 %; in single A B
+#: B A runs 0.946 and 0.953, (8, 4, 8, 16, 8, 4, 8) 0.955, (12, 6, 12, 24, 12,
+#: 6, 12) 0.970, (4, 2, 4, 8, 4, 2, 4) 0.950, and twice the configured plan,
+#: (32, 16, 32, 64, 32, 16, 32), 1.096 (on 8 paths).
 TOAS_SAMPLES_PER_PHASE = (6, 3, 6, 12, 6, 3, 6)
 
 #: Rounds of cruise splits (:meth:`ToasScheduler.sloped`): the parts of one
