@@ -513,18 +513,18 @@ def _scheduler_options(options: AsymmetricOptions, woa_after_seeds: bool,
     else formed once per options object (later searches key their own
     constants on the object, see :func:`_planner_options`).
     """
+    samples = None if samples_per_phase is None else tuple(samples_per_phase)
     changes: dict[str, Any] = {}
     if woa_after_seeds and options.seeded_iterations != options.iterations:
         changes["seeded_iterations"] = options.iterations
     if constraint_margin is not None and constraint_margin != options.constraint_margin:
         changes["constraint_margin"] = constraint_margin
-    if samples_per_phase is not None and tuple(samples_per_phase) != options.samples_per_phase:
-        changes["samples_per_phase"] = tuple(samples_per_phase)
+    if samples is not None and samples != options.samples_per_phase:
+        changes["samples_per_phase"] = samples
     if not changes:
         return options
     return _once_per_options(_SCHEDULER_OPTIONS, options,
-                             (woa_after_seeds, constraint_margin,
-                              None if samples_per_phase is None else tuple(samples_per_phase)),
+                             (woa_after_seeds, constraint_margin, samples),
                              lambda: dataclasses.replace(options, **changes))
 
 
