@@ -989,8 +989,8 @@ class ToasScheduler(ToasPaperScheduler):
         chain sloped without splits or merges. The
         chain is returned only when it has no violation and is no longer at
         the 5 ms samples, else ``outcome`` as it was. Measured on the path
-        suite (seed 20261214): see the README's thirteenth to fifteenth
-        rounds.
+        suite (seed 20261214): see the thirteenth to fifteenth rounds in
+        docs/toas_rounds.md.
         """
         schedule = outcome.schedule
         if (not (self.slope_plateaus or self.split_cruises or self.merge_neighbours)

@@ -62,7 +62,7 @@ LEVEL_FACTORS = (0.3, 0.35, 0.4, 0.45, 0.55, 0.65, 0.75, 0.85, 0.95, 1.0, 1.05, 
 #: a full grid of 0.3-2.0 in steps of 0.05 (1224 pairs) made 33 of the 62
 #: plannable paths faster and none slower, for 14 times the candidates
 #: tested on the diamond; steps of 0.025, or 0.1-3.0, gained at most 0.035 s
-#: more on any path. See the README's fourteenth round for this grid.
+#: more on any path. See the fourteenth round in docs/toas_rounds.md for this grid.
 FINE_STEPS = (-0.05, -0.025, 0.0, 0.025, 0.05)
 
 
