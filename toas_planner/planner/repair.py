@@ -29,9 +29,8 @@ message naming the arc length and the joint -- a violating trajectory is
 never returned as a success.
 """
 
-import functools
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Callable, Optional
 
 import numpy as np
@@ -158,11 +157,6 @@ class ScheduledMotion:
     timings : dict
         Seconds spent per stage: ``"woa"`` (segment scheduling), ``"output"``
         (sampling, joint mapping, verification).
-    raise_pending : callable or None
-        With ``defer_raise`` (see :func:`schedule_and_repair`): ``raise_pending()``
-        returns this feasible result with its boundary speeds raised, as
-        without ``defer_raise`` (the same computation, run when called);
-        None otherwise.
     v_lim_search : numpy.ndarray or None
         On ``v_lim_s``: the (repaired) limit the last schedule's segment
         searches were checked against (m/s; ``ScheduleProblem.search_v_lim``
@@ -181,8 +175,6 @@ class ScheduledMotion:
     failed_s: Optional[float] = None
     failed_joint: Optional[str] = None
     timings: dict[str, float] = field(default_factory=dict)
-    raise_pending: Optional[Callable[[], "ScheduledMotion"]] = field(default=None,
-                                                                     compare=False)
     v_lim_search: Optional[np.ndarray] = field(default=None, compare=False, repr=False)
 
 
@@ -337,8 +329,7 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
                         raise_boundaries: bool = False,
                         approach_end: bool = False,
                         approach_memo: Optional[dict[tuple[float, ...], float]] = None,
-                        exact_handover: bool = True,
-                        defer_raise: bool = False) -> ScheduledMotion:
+                        exact_handover: bool = True) -> ScheduledMotion:
     """Run schedule -> 5 ms samples -> verification, repairing violations.
 
     Parameters
@@ -375,11 +366,6 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
         rounding hands the requested speed to the next, in the chain, the
         back-off search's continuation and the boundary raise
         (:func:`~toas_planner.planner.schedule.handover_speed`).
-    defer_raise : bool, optional
-        With ``raise_boundaries``: return the feasible schedule unraised, with
-        :attr:`ScheduledMotion.raise_pending`, which raises it when called
-        (for a schedule that may not be kept: TOAS's schedule on the paper's
-        segments, raised only when it is the one returned).
 
     Returns
     -------
@@ -451,11 +437,7 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
                                v_lim_search=v_search)
         if report.ok and require_feasible and raise_boundaries:
             target = np.minimum(requests, np.minimum(caps.boundary, approach))
-            if defer_raise:
-                last = replace(last, raise_pending=functools.partial(
-                    _raised, problem, last, target, plan_segment, timings, exact_handover))
-            else:
-                last = _raised(problem, last, target, plan_segment, timings, exact_handover)
+            last = _raised(problem, last, target, plan_segment, timings, exact_handover)
         if report.ok or not require_feasible:
             if not report.ok:
                 first = report.first_violation

@@ -164,10 +164,6 @@ class MethodOutcome:
     stage_times : Mapping[str, float]
         Seconds per planner stage this method spent (``segmentation``,
         ``woa``, ``output``).
-    raise_pending : callable or None
-        Of a segment schedule planned with ``defer_raise`` (see
-        :meth:`SegmentScheduler.schedule_on`): ``raise_pending()`` returns
-        this outcome with its boundary speeds raised; None otherwise.
     schedule : Schedule or None
         Of a segment schedule: the chained segments ``motion`` samples.
     v_lim_s : numpy.ndarray or None
@@ -190,7 +186,6 @@ class MethodOutcome:
     failed_s: Optional[float] = None
     failed_joint: Optional[str] = None
     stage_times: Mapping[str, float] = field(default_factory=dict)
-    raise_pending: Optional[Callable[[], "MethodOutcome"]] = field(default=None, compare=False)
     schedule: Optional[Schedule] = field(default=None, compare=False, repr=False)
     v_lim_s: Optional[np.ndarray] = field(default=None, compare=False, repr=False)
     v_lim_search: Optional[np.ndarray] = field(default=None, compare=False, repr=False)
@@ -326,8 +321,8 @@ class SegmentScheduler(Scheduler):
                     caps: Optional[np.ndarray] = None,
                     segmentation_s: float = 0.0,
                     factory: Optional[SegmentPlannerFactory] = None,
-                    approach_memo: Optional[dict[tuple[float, ...], float]] = None,
-                    defer_raise: bool = False) -> MethodOutcome:
+                    approach_memo: Optional[dict[tuple[float, ...], float]] = None
+                    ) -> MethodOutcome:
         """Schedule, sample, verify and (if feasible by construction) repair on given segments.
 
         Parameters
@@ -345,10 +340,6 @@ class SegmentScheduler(Scheduler):
             Shared by schedules of the same problem: the caps before the
             path's end already found (see
             :func:`~toas_planner.planner.repair.end_approach_caps`).
-        defer_raise : bool, optional
-            With :attr:`raise_boundaries`: the outcome is not raised here but
-            has :attr:`MethodOutcome.raise_pending`, which raises it when called
-            (see :func:`~toas_planner.planner.repair.schedule_and_repair`).
         """
         factory = self.segment_planner(problem) if factory is None else factory
         strict = self.feasible_by_construction
@@ -365,8 +356,7 @@ class SegmentScheduler(Scheduler):
                                       raise_boundaries=self.raise_boundaries,
                                       approach_end=self.approach_end,
                                       approach_memo=approach_memo,
-                                      exact_handover=self.exact_handover,
-                                      defer_raise=defer_raise)
+                                      exact_handover=self.exact_handover)
         return _method_outcome(outcome, boundaries, segmentation_s)
 
 
@@ -386,12 +376,9 @@ def _method_outcome(outcome: ScheduledMotion, boundaries: np.ndarray,
         failed_s=outcome.failed_s, stage_times=times)
     if outcome.motion is None:
         return MethodOutcome(False, outcome.message, **common)
-    pending = outcome.raise_pending
-    raise_pending = None if pending is None else (
-        lambda: _method_outcome(pending(), boundaries, segmentation_s))
     return MethodOutcome(bool(outcome.ok), "" if outcome.ok else outcome.message,
                          outcome.motion, outcome.joints, outcome.report,
-                         failed_joint=outcome.failed_joint, raise_pending=raise_pending,
+                         failed_joint=outcome.failed_joint,
                          schedule=outcome.schedule,
                          v_lim_s=None if outcome.v_lim_s is None else _frozen(outcome.v_lim_s),
                          v_lim_search=(None if outcome.v_lim_search is None

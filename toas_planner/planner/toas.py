@@ -44,7 +44,6 @@ from toas_planner.planner.cruise_split import split_cruise
 from toas_planner.planner.segment_merge import merge_segments, mergeable
 from toas_planner.planner.repair import Plannable, plannable_of, sampled_schedule
 from toas_planner.planner.schedule import Schedule, SegmentPlan
-from toas_planner.planner.sampling import PathMotion
 from toas_planner.planner.scheduler import (
     BOUNDARY_SCALE, MethodOutcome, SchedulingProblem, SegmentPlanner, SegmentPlannerFactory,
     SegmentResult, SegmentScheduler, SpeedLimitFn)
@@ -904,13 +903,18 @@ class ToasScheduler(ToasPaperScheduler):
                    "limit changes), joint limits searched directly")
 
     def schedule(self, problem: SchedulingProblem) -> MethodOutcome:
-        """Plan on the paper's segments, on the split ones and on a mix; return the shortest.
+        """Plan on the split segments, and on a mix with the paper's where faster; return the shorter.
 
-        The mix takes, between every two consecutive VLC minima (boundaries
-        of both schedules), the segments of whichever schedule crossed that
-        stretch faster; it is planned (and verified, and repaired) like the
-        others, its segments by the same searches with the same seeds, so
-        most of them are the earlier results reused.
+        The split schedule is planned (verified, repaired, raised) first.
+        Then each stretch between two consecutive VLC minima that it split
+        is searched as the paper's single segment, between the split
+        schedule's speeds at the two minima and under its final limit
+        (:func:`_papers_stretches`). The mix takes the paper's segment on
+        the stretches where that is faster than the split's segments there,
+        the split's elsewhere; it is planned (and verified, and repaired)
+        like the split schedule, its segments by the same searches with the
+        same seeds, so most of them are the earlier results reused. Where
+        the split schedule fails, the paper's is planned instead.
         """
         t0 = time.perf_counter()
         critical, _ = ToasPaperScheduler.boundaries(self, problem)
@@ -924,33 +928,28 @@ class ToasScheduler(ToasPaperScheduler):
         f_paper = self.segment_planner(problem, constraint)
         # The cap before the path's end, per last segment (the same for most).
         approach: dict[tuple[float, ...], float] = {}
-        # Where a split schedule follows, the paper's is raised only if it is
-        # the one returned (raise_pending): measured on the path suite, its
-        # raise changed no returned trajectory's duration (the mix is chosen
-        # between minima from it unraised), and it was ~a third of the raise.
-        split_follows = boundaries.size != critical.size
-        paper = self.schedule_on(problem, critical, None, t1 - t0, f_paper, approach,
-                                 defer_raise=split_follows)
-        if not split_follows:  # nothing split: the same schedule
+        if boundaries.size == critical.size:  # nothing split: the paper's schedule
+            paper = self.schedule_on(problem, critical, None, t1 - t0, f_paper, approach)
             return self.sloped(problem, paper, constraint)
-        f_split = self.segment_planner(problem, constraint)
         # A stretch between two minima that the split left whole is the
         # paper's segment again: planned by the paper's planner, so with its
         # seed and, where the speeds are the same, from its memo (the split
         # schedule's CPU -15 % on the suite subset).
-        by_stretch = _delegating_factory(critical, boundaries, f_paper, f_split)
-        split = self.schedule_on(problem, boundaries, caps, 0.0, by_stretch, approach)
-        outcomes = [paper, split]
-        if paper.ok and split.ok and paper.motion is not None and split.motion is not None:
-            mixed = _mixed_boundaries(critical, boundaries, caps, paper.motion, split.motion)
+        by_stretch = _delegating_factory(critical, boundaries, f_paper,
+                                         self.segment_planner(problem, constraint))
+        split = self.schedule_on(problem, boundaries, caps, t1 - t0, by_stretch, approach)
+        outcomes = [split]
+        if not split.ok or split.schedule is None:
+            outcomes.append(self.schedule_on(problem, critical, None, 0.0, f_paper, approach))
+        else:
+            use_split = _papers_stretches(critical, split, f_paper, problem.ee_limits.a_max)
+            mixed = _mixed_boundaries(critical, boundaries, caps, use_split)
             if mixed is not None:
-                outcomes.append(self.schedule_on(problem, mixed[0], mixed[1], 0.0,
-                                                 by_stretch, approach))
+                outcomes.append(self.schedule_on(problem, mixed[0], mixed[1], 0.0, by_stretch,
+                                                 approach))
         feasible = [o for o in outcomes if o.ok]
-        # min() keeps the first of equal durations: the paper's, then the split one.
-        best = min(feasible, key=_duration) if feasible else paper
-        if best is paper and paper.raise_pending is not None:
-            best = outcomes[0] = paper.raise_pending()
+        # min() keeps the first of equal durations: the split one.
+        best = min(feasible, key=_duration) if feasible else outcomes[-1]
         times = {k: sum(o.stage_times.get(k, 0.0) for o in outcomes)
                  for o in outcomes for k in o.stage_times}
         return self.sloped(problem, dataclasses.replace(best, stage_times=times), constraint)
@@ -1576,19 +1575,57 @@ def _compiled_binds(s: np.ndarray, v: np.ndarray, reach: float, a_max: float, j_
     return test
 
 
-def _mixed_boundaries(critical: np.ndarray, boundaries: np.ndarray, caps: np.ndarray,
-                      paper: PathMotion, split: PathMotion
-                      ) -> Optional[tuple[np.ndarray, np.ndarray]]:
-    """Return ``(boundaries, caps)`` of the faster schedule per stretch between minima.
+def _papers_stretches(critical: np.ndarray, split: MethodOutcome,
+                      f_paper: SegmentPlannerFactory, a_max: float) -> np.ndarray:
+    """Return where the split schedule is kept, per stretch between two minima.
 
-    ``paper`` and ``split`` are the two schedules' motions; ``critical``
-    their common boundaries, ``boundaries``/``caps`` the split ones. None
-    when one schedule is faster (or equal) on every stretch.
+    ``critical`` (M+1,) the VLC's minima (m), boundaries of ``split``'s
+    schedule too; ``f_paper`` the paper's segment planner factory, ``a_max``
+    the block accelerations (m/s^2). A stretch ``j`` that ``split`` divided
+    is searched as the paper's segment ``j`` from the split schedule's speed
+    at ``critical[j]`` to its speed at ``critical[j + 1]``, under the split
+    outcome's final search limit (its repairs' caps included); it is the
+    paper's (False) where that finds a profile shorter than the split's
+    segments there. A stretch left whole is the split's (True): its
+    segment is the paper's already.
+
+    Returns
+    -------
+    numpy.ndarray
+        (M,) bool, True where the split schedule's segments are kept.
     """
-    t_paper = np.interp(critical, paper.s, paper.t)
-    t_split = np.interp(critical, split.s, split.t)
-    use_split = np.diff(t_split) < np.diff(t_paper)
-    if use_split.all() or not use_split.any():
+    schedule = split.schedule
+    assert schedule is not None and split.v_lim_s is not None  # a feasible outcome
+    segments = schedule.segments
+    starts = np.array([seg.s_start for seg in segments])
+    limit = split.v_lim_search if split.v_lim_search is not None else split.v_lim_used
+    assert limit is not None  # a feasible outcome has its limit
+    by_paper = f_paper(InterpolatedSpeedLimit(split.v_lim_s, limit), critical)
+    # Each minimum is a boundary of both schedules: the split's segment starting there.
+    first = np.searchsorted(starts, critical)
+    use_split = np.ones(critical.size - 1, dtype=bool)
+    for j in range(critical.size - 1):
+        i0, i1 = int(first[j]), int(first[j + 1])
+        if i1 - i0 < 2:
+            continue
+        t_split = sum(seg.duration for seg in segments[i0:i1])
+        v_end = segments[i1].v_start if i1 < len(segments) else segments[-1].profile.v_end
+        result = by_paper(j, float(critical[j + 1] - critical[j]), float(segments[i0].v_start),
+                          max(float(v_end), 0.0), a_max, a_max)
+        if result.ok and result.profile is not None and result.profile.duration < t_split:
+            use_split[j] = False
+    return use_split
+
+
+def _mixed_boundaries(critical: np.ndarray, boundaries: np.ndarray, caps: np.ndarray,
+                      use_split: np.ndarray) -> Optional[tuple[np.ndarray, np.ndarray]]:
+    """Return ``(boundaries, caps)`` of the mix: the split's where ``use_split``, else the paper's.
+
+    ``critical`` (M+1,) the VLC's minima (m), boundaries of both;
+    ``boundaries``/``caps`` the split ones (m, m/s); ``use_split`` (M,) per
+    stretch between minima. None where every stretch is the split's.
+    """
+    if use_split.all():
         return None
     region = np.clip(np.searchsorted(critical, boundaries, side="right") - 1, 0,
                      critical.size - 2)
