@@ -122,7 +122,12 @@ def _shape(result):
 #: (ToasScheduler.constraint_margin 0; 16 of the 18 TOAS plans moved, toas_paper's and
 #: BLA's did not), and in session 25, when TOAS's searches began to check their
 #: candidates first at TOAS_SAMPLES_PER_PHASE (10 of the 18 TOAS plans moved, random_18
-#: by 12 samples and 3 segments; toas_paper's and BLA's did not). Re-keyed in session 25,
+#: by 12 samples and 3 segments; toas_paper's and BLA's did not), and in session 26, when
+#: TOAS began to plan the split schedule first and the paper's segment per split stretch
+#: only where it beats the split there (3 of the 18 TOAS plans moved: random_14 by 1
+#: sample and 2 segments, polyline_04 by 1 segment (the same samples), line_00 in its last
+#: bits; toas_paper's and BLA's did not).
+#: Re-keyed in session 25,
 #: the digests the same, when the fingerprint
 #: began to name OpenBLAS's kernels and GLIBC_TUNABLES (this machine's was
 #: "2e7dbe2976c7fda4" before: see test_method_registry).
@@ -140,7 +145,7 @@ DIGESTS_BY_FINGERPRINT = {
         ("random_10", "toas"): "c61caaf6035611a1",
         ("random_10", "toas_paper"): "0cc53fd205f18a22",
         ("random_10", "bla"): "a66111ec2217aae5",
-        ("random_14", "toas"): "a755a50c5f1394c1",
+        ("random_14", "toas"): "18dcdb98dd248b5e",
         ("random_14", "toas_paper"): "c42af301e780218a",
         ("random_14", "bla"): "b27fc0c2e2e7c837",
         ("random_18", "toas"): "9f44763e57868251",
@@ -152,13 +157,13 @@ DIGESTS_BY_FINGERPRINT = {
         ("arc_03", "toas"): "5c155bb9f610e4b5",
         ("arc_03", "toas_paper"): "5aa77f6b8a14e4be",
         ("arc_03", "bla"): "6554bb8e2f5dbe06",
-        ("line_00", "toas"): "ec2670c616487ef0",
+        ("line_00", "toas"): "b7e717fd978e6dba",
         ("line_00", "toas_paper"): "4fb041628032e621",
         ("line_00", "bla"): "3d9904743f2d6799",
         ("polyline_00", "toas"): "e12f60f2ad5102ce",
         ("polyline_00", "toas_paper"): "ac6b3ed21c0da590",
         ("polyline_00", "bla"): "d8bbac3f60959b36",
-        ("polyline_04", "toas"): "d1afde258116552d",
+        ("polyline_04", "toas"): "d5ca0021f2f19300",
         ("polyline_04", "toas_paper"): "75a0b900b4a546b9",
         ("polyline_04", "bla"): "a46c9606e76ec61f",
         ("tangent_corner_01", "toas"): "8a2b151bffe47c9a",
@@ -202,7 +207,7 @@ SHAPES = {
     ("random_10", "toas"): (1305, 27, 0, "success"),
     ("random_10", "toas_paper"): (1988, 11, 0, "success"),
     ("random_10", "bla"): (2502, 11, 0, "success"),
-    ("random_14", "toas"): (1537, 37, 0, "success"),
+    ("random_14", "toas"): (1536, 35, 0, "success"),
     ("random_14", "toas_paper"): (1787, 15, 0, "success"),
     ("random_14", "bla"): (2201, 15, 0, "success"),
     ("random_18", "toas"): (1122, 29, 0, "success"),
@@ -220,7 +225,7 @@ SHAPES = {
     ("polyline_00", "toas"): (295, 5, 0, "success"),
     ("polyline_00", "toas_paper"): (323, 2, 0, "success"),
     ("polyline_00", "bla"): (1072, 2, 0, "success"),
-    ("polyline_04", "toas"): (1677, 22, 0, "success"),
+    ("polyline_04", "toas"): (1677, 23, 0, "success"),
     ("polyline_04", "toas_paper"): (1865, 10, 0, "success"),
     ("polyline_04", "bla"): (4177, 10, 0, "success"),
     ("tangent_corner_01", "toas"): (6029, 24, 0, "success"),

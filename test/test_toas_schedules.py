@@ -1,9 +1,9 @@
 """TOAS's schedules beyond Algorithm 2: dips split, envelope-bound splits dropped, the mix.
 
 Seeded random limits check the properties the scheduling relies on, with
-a brute-force second computation where one exists; two generated suite
-paths check that the default TOAS is never slower than the paper's
-schedule alone (the paper's one is among its candidates).
+a brute-force second computation where one exists; generated suite paths
+check that the mix is returned only where it beats the split schedule
+alone, and that TOAS is not slower than ``toas_paper`` on two of them.
 """
 
 from types import SimpleNamespace
@@ -15,7 +15,8 @@ from toas_planner.path.suite import suite_path
 from toas_planner.planner.api import PlanRequest, PlanStatus, plan
 from toas_planner.planner.boundary_scan import speed_change_distance
 from toas_planner.planner.toas import (ENVELOPE_DROP, _delegating_factory, _drop_envelope_bound,
-                                       _mixed_boundaries, _unimodal_time, split_at_dips)
+                                       _mixed_boundaries, _papers_stretches, _unimodal_time,
+                                       split_at_dips)
 
 
 def _smooth_limit(rng, n=1500):
@@ -123,20 +124,82 @@ def test_boundaries_to_keep_survive_the_envelope_drop_where_the_limit_does_not_b
     assert unbound > 0, "some kept boundaries must be ones the drop moves when not kept"
 
 
-def test_the_mix_takes_the_faster_schedule_between_every_two_minima():
+def test_the_mix_takes_the_split_segments_only_on_the_stretches_marked_split():
     critical = np.array([0.0, 1.0, 2.0, 3.0])
     split_b = np.array([0.0, 0.5, 1.0, 1.3, 1.6, 2.0, 2.5, 3.0])
     caps = np.arange(split_b.size, dtype=float)
-    s = np.linspace(0.0, 3.0, 301)
-    # The paper's schedule is faster on [1, 2], the split one elsewhere.
-    paper = SimpleNamespace(s=s, t=np.interp(s, critical, [0.0, 2.0, 3.0, 5.0]))
-    split = SimpleNamespace(s=s, t=np.interp(s, critical, [0.0, 1.0, 2.5, 3.5]))
-    b, c = _mixed_boundaries(critical, split_b, caps, paper, split)
+    b, c = _mixed_boundaries(critical, split_b, caps, np.array([True, False, True]))
     assert b.tolist() == [0.0, 0.5, 1.0, 2.0, 2.5, 3.0]
     assert c.tolist() == [0.0, 1.0, 2.0, 5.0, 6.0, 7.0]
-    assert _mixed_boundaries(critical, split_b, caps, paper, paper) is None
-    faster = SimpleNamespace(s=s, t=np.interp(s, critical, [0.0, 1.0, 1.5, 2.0]))
-    assert _mixed_boundaries(critical, split_b, caps, paper, faster) is None
+    assert _mixed_boundaries(critical, split_b, caps, np.array([True, True, True])) is None
+    b, c = _mixed_boundaries(critical, split_b, caps, np.array([False, False, False]))
+    assert b.tolist() == critical.tolist()  # the paper's own schedule
+    assert c.tolist() == [0.0, 2.0, 5.0, 7.0]
+
+
+def _split_outcome(starts, durations, v_starts, v_end, limit_s, limit):
+    """A feasible split outcome as _papers_stretches reads it (its chained segments, its limit)."""
+    segments = [SimpleNamespace(s_start=s0, duration=d, v_start=v,
+                                profile=SimpleNamespace(v_end=v_end))
+                for s0, d, v in zip(starts, durations, v_starts)]
+    return SimpleNamespace(schedule=SimpleNamespace(segments=segments), v_lim_s=limit_s,
+                           v_lim_search=limit, v_lim_used=None)
+
+
+def test_each_divided_stretch_is_searched_as_the_papers_segment_at_the_split_speeds():
+    critical = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
+    # Stretch 0 split in two, 1 left whole, 2 in three, 3 in two.
+    starts = [0.0, 0.5, 1.0, 2.0, 2.3, 2.6, 3.0, 3.5]
+    durations = [1.0, 1.0, 1.5, 0.4, 0.4, 0.4, 0.6, 0.6]
+    v_starts = [0.0, 0.3, 0.2, 0.25, 0.4, 0.35, 0.1, 0.5]
+    limit_s, limit = np.linspace(0.0, 4.0, 9), np.full(9, 0.6)
+    split = _split_outcome(starts, durations, v_starts, -1e-17, limit_s, limit)
+    # The paper's segment is shorter on stretch 0, longer on 2, not found on 3.
+    answers = {0: SimpleNamespace(ok=True, profile=SimpleNamespace(duration=1.9)),
+               2: SimpleNamespace(ok=True, profile=SimpleNamespace(duration=1.3)),
+               3: SimpleNamespace(ok=False, profile=None)}
+    asked = []
+
+    def f_paper(v_lim_fn, boundaries_s):
+        assert np.array_equal(boundaries_s, critical)  # the paper's indices
+        assert np.array_equal(v_lim_fn(limit_s), limit)  # under the split's final limit
+
+        def plan_segment(i, length, v_start, v_end, a_acc, a_dec):
+            asked.append((i, length, v_start, v_end, a_acc, a_dec))
+            return answers[i]
+        return plan_segment
+
+    use_split = _papers_stretches(critical, split, f_paper, 2.0)
+    assert use_split.tolist() == [False, True, True, True]
+    # From the split's speed at each minimum to its speed at the next (the
+    # path's end: the last profile's end speed, never below 0).
+    assert asked == [(0, 1.0, 0.0, 0.2, 2.0, 2.0), (2, 1.0, 0.25, 0.1, 2.0, 2.0),
+                     (3, 1.0, 0.1, 0.0, 2.0, 2.0)]
+
+
+@pytest.mark.parametrize("name", ["paper_01", "random_18"])
+def test_toas_returns_the_mix_only_where_it_is_faster_than_the_split_schedule(monkeypatch,
+                                                                              name):
+    from toas_planner.planner import toas
+
+    path = suite_path(name)
+    request = PlanRequest(curve=path.curve, method="toas", limits=path.limits)
+    marked = []
+    real = toas._papers_stretches
+
+    def recording(*args):
+        marked.append(real(*args))
+        return marked[-1]
+    monkeypatch.setattr(toas, "_papers_stretches", recording)
+    mixed = plan(request)
+    assert mixed.status is PlanStatus.SUCCESS, mixed.message
+    assert mixed.diagnostics.violations == 0
+    assert marked and not marked[0].all(), "the paper's segment must be faster somewhere here"
+    monkeypatch.setattr(toas, "_papers_stretches", lambda critical, *a: np.ones(
+        critical.size - 1, dtype=bool))
+    split_only = plan(request)
+    assert split_only.status is PlanStatus.SUCCESS, split_only.message
+    assert mixed.trajectory.duration <= split_only.trajectory.duration
 
 
 def test_a_stretch_left_whole_is_planned_as_the_papers_segment():

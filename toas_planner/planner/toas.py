@@ -903,7 +903,7 @@ class ToasScheduler(ToasPaperScheduler):
                    "limit changes), joint limits searched directly")
 
     def schedule(self, problem: SchedulingProblem) -> MethodOutcome:
-        """Plan on the split segments, and on a mix with the paper's where faster; return the shorter.
+        """Plan on the split segments, and on a mix with the paper's where faster; return the best.
 
         The split schedule is planned (verified, repaired, raised) first.
         Then each stretch between two consecutive VLC minima that it split
