@@ -148,8 +148,12 @@ def test_schedule_plans_on_the_boundaries_that_boundaries_returns(monkeypatch):
     critical, _ = ToasPaperScheduler.boundaries(toas, problem)
     b, caps = toas.boundaries(problem)
     assert b.size > critical.size
-    assert np.array_equal(seen[0][1], critical) and seen[0][2] is None  # the paper's schedule
-    assert np.array_equal(seen[1][1], b) and np.array_equal(seen[1][2], caps)  # the split one
+    assert np.array_equal(seen[0][1], b) and np.array_equal(seen[0][2], caps)  # the split one
+    assert len(seen) == 2  # and the mix (random_14's paper segment is faster on a stretch)
+    mixed, mixed_caps = seen[1][1], seen[1][2]
+    keep = np.isin(b, mixed)
+    assert np.isin(critical, mixed).all() and keep.sum() == mixed.size  # minima and split points
+    assert np.array_equal(mixed_caps, caps[keep])
 
 
 @pytest.fixture(scope="module")

@@ -864,13 +864,14 @@ class ToasScheduler(ToasPaperScheduler):
     Beyond Algorithm 2: a segment between two VLC minima is also split
     wherever its limit has changed by :data:`SUBDIVIDE_RATIO`, so the chain
     of single-peak S-curves follows a limit that rises and falls inside the
-    paper's segment instead of staying under its lowest stretch. Both
-    schedules are planned and verified; the shorter feasible one is
-    returned (the paper's on a tie). Measured: the split one wins on slowly
-    varying limits (a circle under the experiment limits 28.995 -> 23.45 s),
-    the paper's where the limit rises steeply out of sharp minima and the
-    split ends leave no room for the joint constraint's ``q' sdd`` term
-    (diamond: 6.15 s paper, 6.60 s split).
+    paper's segment instead of staying under its lowest stretch. The split
+    schedule is planned, then a mix that takes the paper's segment on each
+    stretch between minima where that is faster (:meth:`schedule`); the
+    shorter feasible one is returned (the split one on a tie). Measured: the
+    split one wins on slowly varying limits (a circle under the experiment
+    limits 28.995 -> 23.45 s), the paper's segments where the limit rises
+    steeply out of sharp minima and the split ends leave no room for the
+    joint constraint's ``q' sdd`` term (diamond: 6.15 s paper, 6.60 s split).
     """
 
     name = "toas"
