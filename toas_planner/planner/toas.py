@@ -1604,6 +1604,7 @@ def _papers_stretches(critical: np.ndarray, split: MethodOutcome,
     by_paper = f_paper(InterpolatedSpeedLimit(split.v_lim_s, limit), critical)
     # Each minimum is a boundary of both schedules: the split's segment starting there.
     first = np.searchsorted(starts, critical)
+    assert np.array_equal(starts[first[:-1]], critical[:-1])  # minima are split boundaries
     use_split = np.ones(critical.size - 1, dtype=bool)
     for j in range(critical.size - 1):
         i0, i1 = int(first[j]), int(first[j + 1])
