@@ -126,11 +126,9 @@ def _shape(result):
 #: TOAS began to plan the split schedule first and the paper's segment per split stretch
 #: only where it beats the split there (3 of the 18 TOAS plans moved: random_14 by 1
 #: sample and 2 segments, polyline_04 by 1 segment (the same samples), line_00 in its last
-#: bits; toas_paper's and BLA's did not).
-#: Re-keyed in session 25,
-#: the digests the same, when the fingerprint
-#: began to name OpenBLAS's kernels and GLIBC_TUNABLES (this machine's was
-#: "2e7dbe2976c7fda4" before: see test_method_registry).
+#: bits; toas_paper's and BLA's did not). Re-keyed in session 25, the digests the same,
+#: when the fingerprint began to name OpenBLAS's kernels and GLIBC_TUNABLES (this
+#: machine's was "2e7dbe2976c7fda4" before: see test_method_registry).
 DIGESTS_BY_FINGERPRINT = {
     "8f5d4c75dadfb87f": {
         ("paper_00", "toas"): "718ad019df0d7d2b",

@@ -15,7 +15,7 @@ from toas_planner.path.suite import suite_path
 from toas_planner.planner.api import PlanRequest, PlanStatus, plan
 from toas_planner.planner.boundary_scan import speed_change_distance
 from toas_planner.planner.toas import (ENVELOPE_DROP, _delegating_factory, _drop_envelope_bound,
-                                       _mixed_boundaries, _papers_stretches, _unimodal_time,
+                                       _mixed_boundaries, _split_kept, _unimodal_time,
                                        split_at_dips)
 
 
@@ -138,9 +138,8 @@ def test_the_mix_takes_the_split_segments_only_on_the_stretches_marked_split():
 
 
 def _split_outcome(starts, durations, v_starts, v_end, limit_s, limit):
-    """A feasible split outcome as _papers_stretches reads it (its chained segments, its limit)."""
-    segments = [SimpleNamespace(s_start=s0, duration=d, v_start=v,
-                                profile=SimpleNamespace(v_end=v_end))
+    """A feasible split outcome as _split_kept reads it (its chained segments, its limit)."""
+    segments = [SimpleNamespace(s_start=s0, duration=d, v_start=v, v_end_requested=v_end)
                 for s0, d, v in zip(starts, durations, v_starts)]
     return SimpleNamespace(schedule=SimpleNamespace(segments=segments), v_lim_s=limit_s,
                            v_lim_search=limit, v_lim_used=None)
@@ -153,10 +152,11 @@ def test_each_divided_stretch_is_searched_as_the_papers_segment_at_the_split_spe
     durations = [1.0, 1.0, 1.5, 0.4, 0.4, 0.4, 0.6, 0.6]
     v_starts = [0.0, 0.3, 0.2, 0.25, 0.4, 0.35, 0.1, 0.5]
     limit_s, limit = np.linspace(0.0, 4.0, 9), np.full(9, 0.6)
-    split = _split_outcome(starts, durations, v_starts, -1e-17, limit_s, limit)
-    # The paper's segment is shorter on stretch 0, longer on 2, not found on 3.
-    answers = {0: SimpleNamespace(ok=True, profile=SimpleNamespace(duration=1.9)),
-               2: SimpleNamespace(ok=True, profile=SimpleNamespace(duration=1.3)),
+    split = _split_outcome(starts, durations, v_starts, 0.0, limit_s, limit)
+    # The paper's segment is shorter on stretch 0, shorter by rounding only on
+    # 2 (the split's 1.2 s less 1e-12 of it), not found on 3.
+    answers = {0: SimpleNamespace(ok=True, profile=SimpleNamespace(duration=1.999)),
+               2: SimpleNamespace(ok=True, profile=SimpleNamespace(duration=1.2 * (1 - 1e-12))),
                3: SimpleNamespace(ok=False, profile=None)}
     asked = []
 
@@ -169,37 +169,70 @@ def test_each_divided_stretch_is_searched_as_the_papers_segment_at_the_split_spe
             return answers[i]
         return plan_segment
 
-    use_split = _papers_stretches(critical, split, f_paper, 2.0)
+    use_split = _split_kept(critical, split, f_paper, 2.0)
     assert use_split.tolist() == [False, True, True, True]
     # From the split's speed at each minimum to its speed at the next (the
-    # path's end: the last profile's end speed, never below 0).
+    # path's end: the end speed the split schedule asked for).
     assert asked == [(0, 1.0, 0.0, 0.2, 2.0, 2.0), (2, 1.0, 0.25, 0.1, 2.0, 2.0),
                      (3, 1.0, 0.1, 0.0, 2.0, 2.0)]
 
 
 @pytest.mark.parametrize("name", ["paper_01", "random_18"])
-def test_toas_returns_the_mix_only_where_it_is_faster_than_the_split_schedule(monkeypatch,
-                                                                              name):
+def test_toas_returns_the_mix_where_it_is_faster_than_the_split_schedule(monkeypatch, name):
     from toas_planner.planner import toas
 
     path = suite_path(name)
     request = PlanRequest(curve=path.curve, method="toas", limits=path.limits)
     marked = []
-    real = toas._papers_stretches
+    real = toas._split_kept
 
     def recording(*args):
         marked.append(real(*args))
         return marked[-1]
-    monkeypatch.setattr(toas, "_papers_stretches", recording)
+    monkeypatch.setattr(toas, "_split_kept", recording)
     mixed = plan(request)
     assert mixed.status is PlanStatus.SUCCESS, mixed.message
     assert mixed.diagnostics.violations == 0
     assert marked and not marked[0].all(), "the paper's segment must be faster somewhere here"
-    monkeypatch.setattr(toas, "_papers_stretches", lambda critical, *a: np.ones(
+    monkeypatch.setattr(toas, "_split_kept", lambda critical, *a: np.ones(
         critical.size - 1, dtype=bool))
     split_only = plan(request)
     assert split_only.status is PlanStatus.SUCCESS, split_only.message
-    assert mixed.trajectory.duration <= split_only.trajectory.duration
+    assert split_only.diagnostics.violations == 0
+    # On both paths the mix is strictly faster than the split schedule alone.
+    assert mixed.trajectory.duration < split_only.trajectory.duration
+
+
+def test_where_the_split_schedule_fails_the_papers_schedule_is_planned(monkeypatch):
+    from toas_planner.planner import toas
+    from toas_planner.planner.scheduler import MethodOutcome
+
+    path = suite_path("random_14")
+    request = PlanRequest(curve=path.curve, method="toas", limits=path.limits)
+    real = toas.ToasScheduler.schedule_on
+    seen = []
+
+    def split_fails(self, problem, boundaries, caps=None, *args, **kwargs):
+        critical, _ = toas.ToasPaperScheduler.boundaries(self, problem)
+        paper = np.array_equal(boundaries, critical)
+        seen.append(paper)
+        if not paper:
+            return MethodOutcome(False, "split schedule failed (test)")
+        return real(self, problem, boundaries, caps, *args, **kwargs)
+    monkeypatch.setattr(toas.ToasScheduler, "schedule_on", split_fails)
+    result = plan(request)
+    assert seen == [False, True]  # the split one first, then the paper's instead of a mix
+    assert result.status is PlanStatus.SUCCESS, result.message
+    assert result.diagnostics.violations == 0
+
+    def both_fail(self, problem, boundaries, caps=None, *args, **kwargs):
+        critical, _ = toas.ToasPaperScheduler.boundaries(self, problem)
+        which = "paper" if np.array_equal(boundaries, critical) else "split"
+        return MethodOutcome(False, f"{which} schedule failed (test)")
+    monkeypatch.setattr(toas.ToasScheduler, "schedule_on", both_fail)
+    failed = plan(request)
+    assert failed.status is not PlanStatus.SUCCESS
+    assert "paper schedule failed (test)" in failed.message  # the paper's failure, reported
 
 
 def test_a_stretch_left_whole_is_planned_as_the_papers_segment():
@@ -232,7 +265,7 @@ def test_a_stretch_left_whole_is_planned_as_the_papers_segment():
 
 
 @pytest.mark.parametrize("name", ["cusp_02", "random_08"])
-def test_toas_is_never_slower_than_the_paper_schedule_and_within_the_limits(name):
+def test_toas_is_not_slower_than_toas_paper_on_these_paths_and_within_the_limits(name):
     path = suite_path(name)
     toas = plan(PlanRequest(curve=path.curve, method="toas", limits=path.limits))
     paper = plan(PlanRequest(curve=path.curve, method="toas_paper", limits=path.limits))

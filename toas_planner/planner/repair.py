@@ -609,7 +609,7 @@ def end_approach_caps(problem: ScheduleProblem,
 
     ``memo`` (optional) keeps the cap per last segment, end speed and
     end-effector limits for problems on the same joint path and joint
-    limits: TOAS's three schedules of one path often end in the same
+    limits: TOAS's schedules of one path often end in the same
     segment (the cap was ~3 % of a plan's CPU, asked once per schedule).
     """
     b = problem.boundaries_s

@@ -910,7 +910,7 @@ class ToasScheduler(ToasPaperScheduler):
         Then each stretch between two consecutive VLC minima that it split
         is searched as the paper's single segment, between the split
         schedule's speeds at the two minima and under its final limit
-        (:func:`_papers_stretches`). The mix takes the paper's segment on
+        (:func:`_split_kept`). The mix takes the paper's segment on
         the stretches where that is faster than the split's segments there,
         the split's elsewhere; it is planned (and verified, and repaired)
         like the split schedule, its segments by the same searches with the
@@ -940,19 +940,24 @@ class ToasScheduler(ToasPaperScheduler):
                                          self.segment_planner(problem, constraint))
         split = self.schedule_on(problem, boundaries, caps, t1 - t0, by_stretch, approach)
         outcomes = [split]
+        t_stretches = 0.0
         if not split.ok or split.schedule is None:
             outcomes.append(self.schedule_on(problem, critical, None, 0.0, f_paper, approach))
         else:
-            use_split = _papers_stretches(critical, split, f_paper, problem.ee_limits.a_max)
+            t2 = time.perf_counter()
+            use_split = _split_kept(critical, split, f_paper, problem.ee_limits.a_max)
+            t_stretches = time.perf_counter() - t2
             mixed = _mixed_boundaries(critical, boundaries, caps, use_split)
             if mixed is not None:
                 outcomes.append(self.schedule_on(problem, mixed[0], mixed[1], 0.0, by_stretch,
                                                  approach))
         feasible = [o for o in outcomes if o.ok]
-        # min() keeps the first of equal durations: the split one.
+        # min() keeps the first of equal durations: the split one. Where none
+        # is feasible, the last is the paper's (the split one failed).
         best = min(feasible, key=_duration) if feasible else outcomes[-1]
         times = {k: sum(o.stage_times.get(k, 0.0) for o in outcomes)
                  for o in outcomes for k in o.stage_times}
+        times["woa"] = times.get("woa", 0.0) + t_stretches  # the stretches' searches
         return self.sloped(problem, dataclasses.replace(best, stage_times=times), constraint)
 
     def sloped(self, problem: SchedulingProblem, outcome: MethodOutcome,
@@ -1141,7 +1146,9 @@ class ToasScheduler(ToasPaperScheduler):
         -------
         boundaries_s, caps : numpy.ndarray
             (M'+1,) the boundaries (m) and the caps of their speeds (m/s,
-            inf where none), as :meth:`boundaries` returns them.
+            inf where none), as :meth:`boundaries` returns them. Every
+            entry of ``critical`` is one of the boundaries, bit for bit
+            (:meth:`schedule` plans the paper's segments between them).
         """
         ee = problem.ee_limits
         vlc = problem.vlc
@@ -1576,19 +1583,21 @@ def _compiled_binds(s: np.ndarray, v: np.ndarray, reach: float, a_max: float, j_
     return test
 
 
-def _papers_stretches(critical: np.ndarray, split: MethodOutcome,
-                      f_paper: SegmentPlannerFactory, a_max: float) -> np.ndarray:
+def _split_kept(critical: np.ndarray, split: MethodOutcome, f_paper: SegmentPlannerFactory,
+                a_max: float) -> np.ndarray:
     """Return where the split schedule is kept, per stretch between two minima.
 
     ``critical`` (M+1,) the VLC's minima (m), boundaries of ``split``'s
     schedule too; ``f_paper`` the paper's segment planner factory, ``a_max``
     the block accelerations (m/s^2). A stretch ``j`` that ``split`` divided
     is searched as the paper's segment ``j`` from the split schedule's speed
-    at ``critical[j]`` to its speed at ``critical[j + 1]``, under the split
-    outcome's final search limit (its repairs' caps included); it is the
-    paper's (False) where that finds a profile shorter than the split's
-    segments there. A stretch left whole is the split's (True): its
-    segment is the paper's already.
+    at ``critical[j]`` to its speed at ``critical[j + 1]`` (at the path's
+    end, the end speed the split schedule asked for), under the split
+    outcome's final search limit (its repairs' caps included) and with the
+    full block accelerations ``a_max``, as the mix's chain first asks for
+    the segment; it is the paper's (False) where that finds a profile
+    shorter than the split's segments there. A stretch left whole is the
+    split's (True): its segment is the paper's already.
 
     Returns
     -------
@@ -1599,8 +1608,8 @@ def _papers_stretches(critical: np.ndarray, split: MethodOutcome,
     assert schedule is not None and split.v_lim_s is not None  # a feasible outcome
     segments = schedule.segments
     starts = np.array([seg.s_start for seg in segments])
-    limit = split.v_lim_search if split.v_lim_search is not None else split.v_lim_used
-    assert limit is not None  # a feasible outcome has its limit
+    limit = split.v_lim_search
+    assert limit is not None  # (schedule_and_repair gives every feasible outcome its limit)
     by_paper = f_paper(InterpolatedSpeedLimit(split.v_lim_s, limit), critical)
     # Each minimum is a boundary of both schedules: the split's segment starting there.
     first = np.searchsorted(starts, critical)
@@ -1611,10 +1620,16 @@ def _papers_stretches(critical: np.ndarray, split: MethodOutcome,
         if i1 - i0 < 2:
             continue
         t_split = sum(seg.duration for seg in segments[i0:i1])
-        v_end = segments[i1].v_start if i1 < len(segments) else segments[-1].profile.v_end
+        v_end = (segments[i1].v_start if i1 < len(segments)
+                 else segments[-1].v_end_requested)
+        # (A speed handed on, or scanned, at a stop can be a rounding below 0;
+        # an end speed asked for may not be.)
         result = by_paper(j, float(critical[j + 1] - critical[j]), float(segments[i0].v_start),
                           max(float(v_end), 0.0), a_max, a_max)
-        if result.ok and result.profile is not None and result.profile.duration < t_split:
+        # (Shorter by more than rounding: a gain of a few ulps would plan a
+        # second schedule for nothing.)
+        if (result.ok and result.profile is not None
+                and result.profile.duration < tolerances.refined_below(t_split)):
             use_split[j] = False
     return use_split
 
