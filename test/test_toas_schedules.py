@@ -296,3 +296,35 @@ def test_the_paper_variant_runs_the_woa_after_a_seed_and_toas_does_not(monkeypat
         expected = defaults.iterations if after_seeds else defaults.seeded_iterations
         assert options.seeded_iterations == expected
         assert options.iterations == defaults.iterations
+
+
+def test_the_mix_planned_after_the_split_is_the_mix_planned_afresh(monkeypatch):
+    # The mix is planned on factories whose memos the split schedule and the
+    # stretch searches filled first; the searches are pure functions of their
+    # inputs (seeded per segment), so planning it on fresh factories must give
+    # the same motion bit for bit.
+    from toas_planner.planner import toas
+
+    path = suite_path("random_14")
+    calls = []
+    real = toas.ToasScheduler.schedule_on
+
+    def recording(self, problem, boundaries, caps=None, *args, **kwargs):
+        outcome = real(self, problem, boundaries, caps, *args, **kwargs)
+        calls.append((problem, np.array(boundaries), np.array(caps), outcome))
+        return outcome
+    monkeypatch.setattr(toas.ToasScheduler, "schedule_on", recording)
+    assert plan(PlanRequest(curve=path.curve, method="toas", limits=path.limits)).ok
+    monkeypatch.undo()
+    assert len(calls) == 2  # the split schedule, then the mix
+    problem, mixed_b, mixed_caps, mixed = calls[1]
+    scheduler = toas.ToasScheduler()
+    critical, _ = toas.ToasPaperScheduler.boundaries(scheduler, problem)
+    split_b, _ = scheduler.split_boundaries(problem, critical)
+    constraint = toas._joint_constraint(problem)
+    fresh = _delegating_factory(critical, split_b, scheduler.segment_planner(problem, constraint),
+                                scheduler.segment_planner(problem, constraint))
+    again = real(scheduler, problem, mixed_b, mixed_caps, 0.0, fresh, {})
+    assert mixed.ok and again.ok
+    for name in ("t", "s", "sd", "sdd"):
+        assert np.array_equal(getattr(mixed.motion, name), getattr(again.motion, name)), name
