@@ -941,7 +941,7 @@ class ToasScheduler(ToasPaperScheduler):
         split = self.schedule_on(problem, boundaries, caps, t1 - t0, by_stretch, approach)
         outcomes = [split]
         t_stretches = 0.0
-        if not split.ok or split.schedule is None:
+        if not split.ok:
             outcomes.append(self.schedule_on(problem, critical, None, 0.0, f_paper, approach))
         else:
             t2 = time.perf_counter()
