@@ -133,13 +133,18 @@ def test_the_mixed_schedule_asks_the_planner_of_the_segment():
             def plannable(i, *args):
                 asked.append((name, i))
                 return True
-            return SegmentSearch(lambda *args: None, plannable)
+
+            def plan_below(i, *args):
+                asked.append((name, "below", i, args[-1]))
+                return None
+            return SegmentSearch(lambda *args: None, plannable, plan_below)
         return factory
     factory = toas._delegating_factory(critical, split, recording("paper"), recording("split"))
     mixed = factory(lambda s: np.ones_like(s), np.array([0.0, 0.25, 0.5, 1.0]))
     assert mixed.plannable(0, 0.25, 0.1, 0.1, 1.0, 1.0)
     assert mixed.plannable(2, 0.5, 0.1, 0.1, 1.0, 1.0)
-    assert asked == [("split", 0), ("paper", 1)]
+    assert mixed.plan_below(2, 0.5, 0.1, 0.1, 1.0, 1.0, 3.5) is None
+    assert asked == [("split", 0), ("paper", 1), ("paper", "below", 1, 3.5)]
 
 
 def _same_result(a, b):

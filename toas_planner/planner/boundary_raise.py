@@ -52,6 +52,7 @@ import numpy as np
 
 from toas_planner.planner.boundary_scan import max_reachable_speed
 from toas_planner.planner.schedule import Schedule, SegmentPlan, handover_speed
+from toas_planner.planner.segment_queries import planned_below_of
 from toas_planner.planner.segmentation import bisectable, closed_window
 
 if TYPE_CHECKING:  # scheduler imports repair, which imports this module
@@ -83,6 +84,10 @@ RAISE_PASSES = 3
 
 #: Smallest time gain (s) of a pair of segments that counts as faster.
 _MIN_GAIN_S = 1e-6
+
+#: Relative slack (of the pair's duration) of a replanned segment's bound
+#: (:func:`_replan_pair`): far above the rounding of a sum of two durations.
+_BOUND_SLACK = 1e-12
 
 #: Relative tolerance on a replanned segment reaching the unchanged speed at its far end.
 _END_MATCH = 1e-9
@@ -282,19 +287,30 @@ def _replan_pair(left: SegmentPlan, right: SegmentPlan, v_mid: float, v_far: flo
     """Return the two segments replanned through ``v_mid`` (m/s), or None if either fails.
 
     ``left`` keeps its start speed and ``right`` must still end at ``v_far``,
-    as it did before (so the rest of the chain is unchanged).
+    as it did before (so the rest of the chain is unchanged). Each is
+    planned only where it can still make the pair faster than
+    :data:`_MIN_GAIN_S` below the pair's present duration (by
+    :func:`~toas_planner.planner.segment_queries.planned_below_of`, whose
+    search may stop early where its candidates are all too long); None
+    also where one cannot.
     """
-    a = plan_segment(left.index, left.length, left.v_start, v_mid, left.a_acc_max,
-                     left.a_dec_max)
-    if not a.ok or a.profile is None:
+    plan_below = planned_below_of(plan_segment)
+    # (The callers' own test: the new pair's sum below this. Each search's
+    # bound is a hair above what the test leaves it, so the rounding of the
+    # sum cannot pass a pair the bound stopped.)
+    within = left.duration + right.duration - _MIN_GAIN_S
+    a = plan_below(left.index, left.length, left.v_start, v_mid, left.a_acc_max,
+                   left.a_dec_max, within + _BOUND_SLACK * max(within, 1.0))
+    if a is None or not a.ok or a.profile is None:
         return None
     v_join = max(min(handover_speed(a.profile, v_mid, exact_handover), v_mid), 0.0)
     # The far end is asked for at the speed the chain reached there (a relaxed
     # Type 2.x segment ends below its request, and from a higher start it
     # would end elsewhere), and must come out at it.
-    b = plan_segment(right.index, right.length, v_join, max(v_far, 0.0), right.a_acc_max,
-                     right.a_dec_max)
-    if not b.ok or b.profile is None or abs(float(b.profile.v_end) - v_far) > (
+    left_s = float(a.profile.duration)
+    b = plan_below(right.index, right.length, v_join, max(v_far, 0.0), right.a_acc_max,
+                   right.a_dec_max, within - left_s + _BOUND_SLACK * max(within, 1.0))
+    if b is None or not b.ok or b.profile is None or abs(float(b.profile.v_end) - v_far) > (
             _END_MATCH * max(abs(v_far), 1e-12) + 1e-12):
         return None
     return (SegmentPlan(left.index, left.s_start, left.length, left.v_start, v_mid, a.profile,

@@ -46,6 +46,7 @@ from toas_planner.planner.joint_samples import JointSamples, map_to_joints
 from toas_planner.planner.sampling import PathMotion, sample_segments
 from toas_planner.planner.schedule import _SPEED_SLACK as _CHAIN_SLACK
 from toas_planner.planner.schedule import Schedule, chain_segments, handover_speed
+from toas_planner.planner.segment_queries import plannable_of
 from toas_planner.planner.segmentation import bisectable, closed_window, open_window
 from toas_planner.planner.velocity_limit import VelocityLimitCurve
 from toas_planner.planner.verify import (
@@ -811,28 +812,6 @@ def _search_backoffs(problem: ScheduleProblem, schedule: Schedule, request: np.n
             break
         v_prev = None
     return True
-
-
-#: ``plannable(i, L, v_start, v_end, a_acc, a_dec) -> bool``, arguments as a
-#: :data:`~toas_planner.planner.scheduler.SegmentPlanner`'s.
-Plannable = Callable[[int, float, float, float, float, float], bool]
-
-
-def plannable_of(plan_segment: "SegmentPlanner") -> Plannable:
-    """Return ``plannable(i, L, v_start, v_end, a_acc, a_dec) -> bool`` of a segment planner.
-
-    The planner's own cheaper answer where it has one (TOAS:
-    :class:`~toas_planner.planner.toas.SegmentSearch`), else whether its
-    plan succeeds.
-    """
-    own = getattr(plan_segment, "plannable", None)
-    if own is not None:
-        return own
-
-    def plannable(i: int, length: float, v_start: float, v_end: float, a_acc: float,
-                  a_dec: float) -> bool:
-        return plan_segment(i, length, v_start, v_end, a_acc, a_dec).ok
-    return plannable
 
 
 #: Factors the local back-off search tries on a boundary speed, in order

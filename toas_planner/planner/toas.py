@@ -31,6 +31,7 @@ profile. :class:`SegmentChoice` counts how often each won.
 """
 
 import dataclasses
+import math
 import time
 from typing import Any, Callable, Optional, Sequence, TypeVar, cast
 
@@ -42,7 +43,9 @@ from toas_planner.planner.boundary_scan import (
 from toas_planner.planner.joint_constraint import JointRateConstraint
 from toas_planner.planner.cruise_split import split_cruise
 from toas_planner.planner.segment_merge import merge_segments, mergeable
-from toas_planner.planner.repair import Plannable, plannable_of, sampled_schedule
+from toas_planner.planner.repair import sampled_schedule
+from toas_planner.planner.segment_queries import (Plannable, PlannedBelow, planned_below_of,
+                                                  plannable_of, shorter)
 from toas_planner.planner.schedule import Schedule, SegmentPlan
 from toas_planner.planner.scheduler import (
     BOUNDARY_SCALE, MethodOutcome, SchedulingProblem, SegmentPlanner, SegmentPlannerFactory,
@@ -118,7 +121,10 @@ class SegmentSearch:
     (:func:`~toas_planner.scurve.asymmetric.probe_seeds`, with
     :data:`PROBE_REFINEMENTS` sample-plan refinements), without the WOA.
     The local back-off search (:func:`toas_planner.planner.repair._search_backoff`)
-    asks only that question of each speed it tries.
+    asks only that question of each speed it tries. :attr:`plan_below`
+    plans it only where the result is shorter than a bound: where the
+    search shows that none of its candidates left is, it stops
+    (``plan_asymmetric``'s ``below``).
 
     Parameters
     ----------
@@ -126,11 +132,17 @@ class SegmentSearch:
         The ``plan_segment``.
     plannable : callable
         ``plannable(i, L, v_start, v_end, a_acc, a_dec) -> bool``.
+    plan_below : callable
+        ``plan_below(i, L, v_start, v_end, a_acc, a_dec, below) ->
+        SegmentResult | None``: the plan where it succeeds in less than
+        ``below`` (s), else None.
     """
 
-    def __init__(self, plan: SegmentPlanner, plannable: Plannable) -> None:
+    def __init__(self, plan: SegmentPlanner, plannable: Plannable,
+                 plan_below: PlannedBelow) -> None:
         self._plan = plan
         self.plannable = plannable
+        self.plan_below = plan_below
 
     def __call__(self, i: int, length: float, v_start: float, v_end: float, a_acc: float,
                  a_dec: float) -> SegmentResult:
@@ -204,6 +216,8 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
     # a segment's search is a pure function of its inputs (its rng is seeded
     # by [seed, i]), so an unchanged segment reuses its earlier result.
     memo: dict[tuple[Any, ...], SegmentResult] = {}
+    # Per key, the highest bound a bounded search (plan_below) stopped under.
+    above: dict[tuple[Any, ...], float] = {}
     # The answers of SegmentSearch.plannable (the same keys) where no plan was memoised.
     probed: dict[tuple[Any, ...], bool] = {}
     # Keys whose probe found no seed at all (plan_asymmetric's `seedless`), and
@@ -273,6 +287,25 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
                 memo[key] = _plan(key, i, boundaries_s[i], length, v_start, v_end, a_acc,
                                   a_dec, v_here_of(i, length))
             return memo[key]
+
+        def plan_below(i: int, length: float, v_start: float, v_end: float, a_acc: float,
+                       a_dec: float, below: float) -> Optional[SegmentResult]:
+            key = key_of(i, length, v_start, v_end, a_acc, a_dec)
+            result = memo.get(key)
+            if result is None:
+                # A search bounded lower stops where one bounded higher did
+                # (the same steps up to there, the same test, a lower bound).
+                if below <= above.get(key, -math.inf):
+                    return None
+                result = _plan(key, i, boundaries_s[i], length, v_start, v_end, a_acc, a_dec,
+                               v_here_of(i, length), below)
+                if result.status is SCurveStatus.ABOVE_BOUND:
+                    # (Not the unbounded search's result: not memoised as one.)
+                    above[key] = max(below, above.get(key, -math.inf))
+                    return None
+                # Any other result is the unbounded search's (see plan_asymmetric).
+                memo[key] = result
+            return result if shorter(result, below) else None
 
         def plannable(i: int, length: float, v_start: float, v_end: float, a_acc: float,
                       a_dec: float) -> bool:
@@ -380,16 +413,40 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
 
         def _plan(key: tuple[Any, ...], i: int, s0: float, length: float, v_start: float,
                   v_end: float, a_acc: float, a_dec: float,
-                  v_here: np.ndarray) -> SegmentResult:
+                  v_here: np.ndarray, below: float = math.inf) -> SegmentResult:
             v_start, failed, limits = _limits(s0, length, v_start, v_end, a_acc, a_dec, v_here)
             if failed is not None:
                 tally.woa_failed += 1
                 return failed
+            if retry_low_peaks and min(v_start, v_end) <= 0.0:
+                # (A segment at rest may be searched again with a block's bound
+                # lowered, depending on the search's profile: it is searched
+                # unbounded, once.)
+                below = math.inf
             # Where this request's probe found no seed, the search's first seed
             # search would find none either: skipped (the same profile).
             # The generator default_rng([seed, i]), formed only where the WOA runs.
             woa = plan_asymmetric(length, v_start, v_end, limits, options,
-                                  seedless=key in seedless, rng_seed=[int(seed), int(i)])
+                                  seedless=key in seedless, rng_seed=[int(seed), int(i)],
+                                  below=below)
+            if woa.status is SCurveStatus.ABOVE_BOUND:
+                # plan_below's, where none of the search's candidates is short
+                # enough. The unbounded search's result would be one of them, or
+                # -- where every one failed -- the sloped one-block rescue, or
+                # where that finds none the fallback; and a candidate that
+                # barely peaks may give way to a faster one-block profile, which
+                # where shorter than `below` is the rescue's profile (a
+                # one-block search under any bound returns its unbounded profile
+                # or none). Where the rescue or that fallback is shorter, the
+                # search runs unbounded: the result is then the unbounded one.
+                rescue = _one_block(key, length, v_start, v_end, limits) if one_block else None
+                if not (shorter(rescue, below)
+                        or (fallback and (rescue is None or fallback_always)
+                            and shorter(_fallback(key, i, length, v_start, v_end, a_acc,
+                                                  a_dec, limits.v_max), below))):
+                    return woa
+                woa = plan_asymmetric(length, v_start, v_end, limits, options,
+                                      seedless=key in seedless, rng_seed=[int(seed), int(i)])
             if retry_low_peaks:
                 woa = _low_peak_retried(woa, length, v_start, v_end, limits, options,
                                         (int(seed), int(i)), v_here)
@@ -441,7 +498,7 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
             else:
                 tally.woa_failed += 1
 
-        return SegmentSearch(plan_segment, plannable)
+        return SegmentSearch(plan_segment, plannable, plan_below)
     return factory
 
 
@@ -1624,12 +1681,12 @@ def _split_kept(critical: np.ndarray, split: MethodOutcome, f_paper: SegmentPlan
                  else segments[-1].v_end_requested)
         # (A speed handed on, or scanned, at a stop can be a rounding below 0;
         # an end speed asked for may not be.)
-        result = by_paper(j, float(critical[j + 1] - critical[j]), float(segments[i0].v_start),
-                          max(float(v_end), 0.0), a_max, a_max)
         # (Shorter by more than rounding: a gain of a few ulps would plan a
-        # second schedule for nothing.)
-        if (result.ok and result.profile is not None
-                and result.profile.duration < tolerances.refined_below(t_split)):
+        # second schedule for nothing.) A search that shows none of its
+        # candidates left can be that short stops there.
+        if planned_below_of(by_paper)(j, float(critical[j + 1] - critical[j]),
+                                      float(segments[i0].v_start), max(float(v_end), 0.0),
+                                      a_max, a_max, tolerances.refined_below(t_split)) is not None:
             use_split[j] = False
     return use_split
 
@@ -1691,7 +1748,12 @@ def _delegating_factory(critical: np.ndarray, boundaries: np.ndarray,
                       a_dec: float) -> bool:
             planner, j = delegate(i)
             return plannable_of(planner)(j, length, v_start, v_end, a_acc, a_dec)
-        return SegmentSearch(plan_segment, plannable)
+
+        def plan_below(i: int, length: float, v_start: float, v_end: float, a_acc: float,
+                       a_dec: float, below: float) -> Optional[SegmentResult]:
+            planner, j = delegate(i)
+            return planned_below_of(planner)(j, length, v_start, v_end, a_acc, a_dec, below)
+        return SegmentSearch(plan_segment, plannable, plan_below)
     return factory
 
 

@@ -31,6 +31,7 @@ that makes it exact and fast:
 
 import dataclasses
 import functools
+import math
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -1267,6 +1268,30 @@ def _verified_seed_duration(problem: SegmentProblem, seeds: np.ndarray, evaluato
     return None
 
 
+def _least_after(ranked: list[np.ndarray], zero_columns: np.ndarray) -> np.ndarray:
+    """Return (K,) the least duration (s) of ``ranked[k:]`` per ``k``, as their profiles last.
+
+    ``ranked`` (K,) phase-duration rows (7,) of a search's candidates; a
+    row's duration is that of the profile it would give: its type's
+    ``zero_columns`` zeroed, as the fit zeroes them, and every phase at
+    least 0, as :func:`_profile` clips them; then less a relative
+    :data:`_LEAST_SLACK` for the order of the sums. A row that is not
+    finite counts as 0 (it never passes, but it bounds nothing either).
+    """
+    if not ranked:
+        return np.zeros(0)
+    T = np.maximum(np.array(ranked, dtype=float).reshape(-1, 7), 0.0)
+    T[:, zero_columns] = 0.0
+    d = T.sum(axis=1) * (1.0 - _LEAST_SLACK)
+    d[~np.isfinite(d)] = 0.0
+    return np.minimum.accumulate(d[::-1])[::-1]
+
+
+#: Relative slack of :func:`_least_after`'s durations: far above the rounding
+#: of a 7-term sum in another order (~1e-15), far below any gain that counts.
+_LEAST_SLACK = 1e-12
+
+
 def _profile(problem: SegmentProblem, cands: Candidates, row: int = 0) -> SCurveProfile:
     T = np.maximum(cands.durations[row], 0.0)
     a_acc, a_dec = float(cands.a_acc[row]), float(cands.a_dec[row])
@@ -1329,7 +1354,8 @@ def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimit
                     options: AsymmetricOptions | None = None,
                     rng: np.random.Generator | None = None, *,
                     seedless: bool = False,
-                    rng_seed: int | Sequence[int] | None = None) -> SCurveResult:
+                    rng_seed: int | Sequence[int] | None = None,
+                    below: float = math.inf) -> SCurveResult:
     """Plan the time-optimal asymmetric S-curve of one segment.
 
     Parameters
@@ -1362,14 +1388,23 @@ def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimit
         formed only where the WOA runs (the same draws as passing
         ``numpy.random.default_rng(rng_seed)``; forming a generator costs
         ~14 us, and most searches find a seed and run no WOA). Not with ``rng``.
+    below : float, optional
+        The caller wants only a profile shorter than this (s). A candidate
+        that fails the dense check starts the search again on a denser
+        sample plan; where that candidate and every one after it last at
+        least ``below``, a bounded search stops there instead and returns
+        ABOVE_BOUND (no profile). Otherwise it runs as without the bound,
+        so any other result is the unbounded search's, bit for bit. (The
+        search it does not start could have found other candidates,
+        shorter ones among them.) Default inf: no bound.
 
     Returns
     -------
     SCurveResult
         ``status`` SUCCESS with a feasible profile, UNREACHABLE_END_VELOCITY
-        when the start speed cannot be braked to v_end within L, or
+        when the start speed cannot be braked to v_end within L,
         VELOCITY_LIMIT_INFEASIBLE when no candidate satisfies v_lim and the
-        path constraint.
+        path constraint, or ABOVE_BOUND (only with a finite ``below``).
 
     Raises
     ------
@@ -1384,6 +1419,8 @@ def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimit
         raise ValueError("give rng or rng_seed, not both")
     if rng_seed is not None:
         _check_rng_seed(rng_seed)
+    if not below > 0.0:  # (NaN too: a bound no duration is under is a caller's error)
+        raise ValueError(f"below must be > 0 (s) or inf, got {below!r}")
     search = _segment_search(L, v_start, v_end, limits, options)
     if isinstance(search, SCurveResult):
         return search
@@ -1430,6 +1467,8 @@ def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimit
         # the best seed is fitted alone and the rest is formed unbounded when
         # it is read (a row's fit and check are its own).
         rest = len(ranked) - seeds.shape[0] + 1 if partial else -1
+        # With a bound: the least duration of ranked[k:] per k.
+        least = _least_after(ranked, _zero_columns(problem)) if below < math.inf else None
         k, start = -1, 0
         while True:
             k += 1
@@ -1440,6 +1479,8 @@ def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimit
                 seeds = _seed_population(problem, options, evaluator)
                 count += evaluator.count - before
                 ranked[rest:] = list(seeds[1:])
+                least = (_least_after(ranked, _zero_columns(problem)) if least is not None
+                         else None)
             if k >= len(ranked):
                 break
             if k < 2 or k == rest:
@@ -1461,6 +1502,12 @@ def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimit
                                     if options.report_seed_duration else None,
                                     evaluator.count)
             if attempt < options.refinements:
+                if least is not None and least[k] >= below:
+                    # Neither this candidate nor any after it is short enough:
+                    # the bounded search stops instead of searching again.
+                    return SCurveResult(SCurveStatus.ABOVE_BOUND, None, kind,
+                                        f"every candidate left lasts at least {below} s",
+                                        None, evaluator.count)
                 # The coarse sample plan missed this violation: check there from
                 # now on and search again.
                 evaluator.add_samples(cands.durations[r], bad[:: max(1, len(bad) // 8)])

@@ -18,6 +18,9 @@ class SCurveStatus(enum.Enum):
     UNREACHABLE_END_VELOCITY = "unreachable_end_velocity"
     #: No candidate satisfies the velocity-limit function v_lim(x) (Eq. 39).
     VELOCITY_LIMIT_INFEASIBLE = "velocity_limit_infeasible"
+    #: A bounded search stopped: every candidate it had left was at least
+    #: as long as the bound its caller gave (``plan_asymmetric``'s ``below``).
+    ABOVE_BOUND = "above_bound"
 
 
 @dataclass(frozen=True)
