@@ -24,10 +24,10 @@ from toas_planner.planner import boundary_raise, toas
 from toas_planner.planner.api import PlanRequest, plan
 from toas_planner.planner.joint_constraint import JointRateConstraint
 from toas_planner.planner.segment_queries import planned_below_of, shorter
-from toas_planner.planner.toas import SegmentSearch, woa_segment_planner
+from toas_planner.planner.toas import SegmentChoice, SegmentSearch, woa_segment_planner
 from toas_planner.scurve import asymmetric, tables
 from toas_planner.scurve.options import AsymmetricOptions
-from toas_planner.scurve.result import SCurveStatus
+from toas_planner.scurve.result import SCurveResult, SCurveStatus
 
 from sine_joint_path import sine_joint_path
 from test_seed_population_compiled import _problems
@@ -60,25 +60,66 @@ def _refines(monkeypatch):
     return counter
 
 
+def _recorded_bounds(monkeypatch):
+    """Record each stop test's candidates left and its bound (and the stops)."""
+    seen = []
+    least = asymmetric._least_duration
+
+    def recorded(problem, rows):
+        bound = least(problem, rows)
+        seen.append((problem, [np.array(r) for r in rows], bound))
+        return bound
+    monkeypatch.setattr(asymmetric, "_least_duration", recorded)
+    return seen
+
+
+def _profile_durations(problem, rows):
+    """The durations of the profiles ``rows`` give, fitted by a search's evaluator."""
+    ev = asymmetric._Evaluator(problem, np.ones(7), OPTIONS.samples_per_phase,
+                               OPTIONS.v_lim_margin, OPTIONS.constraint_margin)
+    cands, _ = ev.fit(np.array(rows, dtype=float))
+    out = []
+    for r in range(cands.durations.shape[0]):
+        try:
+            out.append(asymmetric._profile(problem, cands, r).duration)
+        except ValueError:  # a row no profile can be formed of is never a result
+            continue
+    return out
+
+
+@pytest.mark.parametrize("seedless", [False, True])
 def test_a_bounded_search_returns_the_unbounded_result_or_stops_where_it_would_refine(
-        monkeypatch):
+        seedless, monkeypatch):
+    # Random constrained segments (seedless: the WOA's own population, as
+    # where the seed grids find nothing), each searched unbounded and under
+    # bounds around its result: a bounded result is the unbounded one, bit
+    # for bit, or a stop; a stop only where the unbounded search refined its
+    # sample plan, and only where every candidate left gives a profile at
+    # least as long as the bound (fitted by the search's own evaluator).
     counter = _refines(monkeypatch)
+    seen = _recorded_bounds(monkeypatch)
     outcomes = collections.Counter()
-    for problem in _problems(61, 120):
+    for problem in _problems(61 + seedless, 120 if not seedless else 40):
         args = (problem.length, min(problem.v_start, problem.limits.v_max),
                 min(problem.v_end, problem.limits.v_max), problem.limits, OPTIONS)
         before = counter["refinements"]
-        want = asymmetric.plan_asymmetric(*args)
+        want = asymmetric.plan_asymmetric(*args, seedless=seedless)
         refined = counter["refinements"] > before
         unbounded = math.inf if want.profile is None else want.profile.duration
         stopped_at = []
         for factor in (4.0, 1.5, 1.0 + 1e-9, 1.0, 0.999, 0.9, 0.5, 1e-3):
             below = factor * (unbounded if want.profile is not None else args[0])
-            got = asymmetric.plan_asymmetric(*args, below=below)
+            seen.clear()
+            got = asymmetric.plan_asymmetric(*args, seedless=seedless, below=below)
             if got.status is SCurveStatus.ABOVE_BOUND:
                 assert got.profile is None
                 # Only where the unbounded search refined its sample plan.
                 assert refined, (problem, below)
+                # The last stop test stopped it: its candidates all too long.
+                stop_problem, rows, bound = seen[-1]
+                assert bound >= below
+                durations = _profile_durations(stop_problem, rows)
+                assert durations and min(durations) >= below * (1.0 - 1e-9)
                 stopped_at.append(below)
                 outcomes["stopped", unbounded < below] += 1
             else:
@@ -88,12 +129,13 @@ def test_a_bounded_search_returns_the_unbounded_result_or_stops_where_it_would_r
         if stopped_at:
             highest = max(stopped_at)
             for factor in (0.7, 0.2):
-                low = asymmetric.plan_asymmetric(*args, below=factor * highest)
+                low = asymmetric.plan_asymmetric(*args, seedless=seedless,
+                                                 below=factor * highest)
                 assert low.status is SCurveStatus.ABOVE_BOUND
-        got = asymmetric.plan_asymmetric(*args, below=math.inf)
+        got = asymmetric.plan_asymmetric(*args, seedless=seedless, below=math.inf)
         _same(got, want)
-    assert outcomes["same"] > 300
-    assert outcomes["stopped", False] > 20
+    assert outcomes["same"] > (300 if not seedless else 100)
+    assert outcomes["stopped", False] > (20 if not seedless else 3)
     # (A stop under a bound above the unbounded result: its refined search
     # found a shorter profile than the candidates the stop saw. Allowed, and
     # counted so the test shows what it covers.)
@@ -151,6 +193,57 @@ def test_plan_below_is_the_plan_where_shorter_and_leaves_the_memo_as_an_unbounde
     assert answers["none", True] <= answers["none", False]
 
 
+def test_a_stopped_search_still_gives_a_shorter_rescue_or_fallback(monkeypatch):
+    # Every bounded search made to stop: plan_below returns the unbounded
+    # plan wherever that plan is not a search's profile (the sloped
+    # one-block profile, where the search found none or it is faster, or
+    # the fallback) and is shorter than the bound; where it is a search's,
+    # None or the plan itself (the rescue's profile was shorter than the
+    # bound: the search ran unbounded). The planner's plans afterwards are a
+    # fresh planner's.
+    con = JointRateConstraint(sine_joint_path(0.4, 401), QD, QDD)
+    boundaries = np.array([0.0, S0, S0 + LENGTH, 0.4])
+
+    def v_lim(s):
+        return np.full(np.shape(s), 0.5)
+    search = toas.plan_asymmetric
+
+    def stopping(*args, below=math.inf, **kwargs):
+        if below < math.inf:
+            return SCurveResult(SCurveStatus.ABOVE_BOUND, None, None)
+        return search(*args, **kwargs)
+    monkeypatch.setattr(toas, "plan_asymmetric", stopping)
+    fresh_tally, bounded_tally = SegmentChoice(), SegmentChoice()
+    fresh = woa_segment_planner(30.0, OPTIONS, seed=5, constraint=con, tally=fresh_tally,
+                                one_block=True)(v_lim, boundaries)
+    bounded = woa_segment_planner(30.0, OPTIONS, seed=5, constraint=con, tally=bounded_tally,
+                                  one_block=True)(v_lim, boundaries)
+    kinds = collections.Counter()
+    for vs in SPEEDS + [0.55, 0.6]:
+        for ve in SPEEDS + [0.55, 0.6]:
+            before = fresh_tally.as_dict()
+            want = fresh(1, LENGTH, vs, ve, 3.0, 3.0)
+            after = fresh_tally.as_dict()
+            # A search's own profile: counted as the WOA's and not sloped.
+            searched = (after["woa"] > before["woa"] and after["sloped"] == before["sloped"])
+            for factor in (1.01, 1.0):
+                below = factor * (want.profile.duration if want.ok else 1.0)
+                got = bounded.plan_below(1, LENGTH, vs, ve, 3.0, 3.0, below)
+                if shorter(want, below) and not searched:
+                    assert got is not None, (vs, ve, below)
+                    _same(got, want)
+                    kinds["rescued" if after["fallback"] == before["fallback"]
+                          else "fallback"] += 1
+                elif got is not None:
+                    assert searched and shorter(want, below), (vs, ve, below)
+                    _same(got, want)
+                    kinds["searched again"] += 1
+                else:
+                    kinds["none", searched] += 1
+            _same(bounded(1, LENGTH, vs, ve, 3.0, 3.0), want)
+    assert kinds["rescued"] > 0 and kinds["fallback"] > 0 and kinds["none", True] > 0
+
+
 def test_planned_below_of_a_plain_planner_is_its_plan_where_shorter():
     calls = []
 
@@ -183,6 +276,7 @@ def _digest(result):
                           + np.ascontiguousarray(traj.t).tobytes()).hexdigest()
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("name", ["random_02", "random_09", "helix_01", "cusp_03"])
 def test_plans_with_bounded_searches_are_the_plans_with_unbounded_ones(name, monkeypatch):
     # The whole planner, with its stretch searches and raise pairs bounded

@@ -11,7 +11,7 @@ the back-off search asks nothing else of a TOAS planner.
 import numpy as np
 import pytest
 
-from toas_planner.planner import repair, toas
+from toas_planner.planner import segment_queries, toas
 from toas_planner.planner.joint_constraint import JointRateConstraint
 from toas_planner.planner.toas import SegmentSearch, woa_segment_planner
 from toas_planner.scurve import SegmentLimits, plan_asymmetric
@@ -117,10 +117,10 @@ def test_the_back_off_asks_a_planner_without_its_own_answer_for_a_plan():
     def plan_segment(i, length, v_start, v_end, a_acc, a_dec):
         seen.append((i, v_start, v_end))
         return Result()
-    ask = repair.plannable_of(plan_segment)
+    ask = segment_queries.plannable_of(plan_segment)
     assert ask(2, 0.1, 0.3, 0.2, 1.0, 1.0) and seen == [(2, 0.3, 0.2)]
     planner = woa_segment_planner(10.0)(_dip_limit(0.25), np.array([0.0, 0.5]))
-    assert repair.plannable_of(planner) == planner.plannable
+    assert segment_queries.plannable_of(planner) == planner.plannable
 
 
 def test_the_mixed_schedule_asks_the_planner_of_the_segment():

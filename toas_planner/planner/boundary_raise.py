@@ -85,8 +85,9 @@ RAISE_PASSES = 3
 #: Smallest time gain (s) of a pair of segments that counts as faster.
 _MIN_GAIN_S = 1e-6
 
-#: Relative slack (of the pair's duration) of a replanned segment's bound
-#: (:func:`_replan_pair`): far above the rounding of a sum of two durations.
+#: Slack of a replanned segment's bound (:func:`_replan_pair`), relative to
+#: the pair's duration above 1 s and in s below: far above the rounding of a
+#: sum of two durations.
 _BOUND_SLACK = 1e-12
 
 #: Relative tolerance on a replanned segment reaching the unchanged speed at its far end.

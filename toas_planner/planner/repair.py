@@ -830,7 +830,8 @@ def _search_backoff(problem: ScheduleProblem, i: int, v0: float, v1: float, v_li
     The segment is tried on its own with one of its interior ends
     lowered, the other brought within a jerk-limited speed change of it as
     the boundary scans would; a try asks only whether it can be planned
-    (:func:`plannable_of`: for TOAS the seeds and the fallback, not the WOA,
+    (:func:`~toas_planner.planner.segment_queries.plannable_of`: for TOAS
+    the seeds and the fallback, not the WOA,
     :class:`~toas_planner.planner.toas.SegmentSearch`), and the next
     schedule plans the segment at the speeds found. Down the factors of :data:`BACKOFF_LADDER`,
     both ends are tried at each factor (the end nearer its own speed limit

@@ -93,7 +93,11 @@ PROBE_REFINEMENTS = 0
 
 
 class SegmentChoice:
-    """Counts of which planner produced each TOAS segment (mutable tally)."""
+    """Counts of which planner produced each TOAS segment (mutable tally).
+
+    A bounded search that stopped (``SegmentSearch.plan_below``) produced
+    no segment and is not counted.
+    """
 
     def __init__(self) -> None:
         self.woa = 0
@@ -290,6 +294,8 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
 
         def plan_below(i: int, length: float, v_start: float, v_end: float, a_acc: float,
                        a_dec: float, below: float) -> Optional[SegmentResult]:
+            if not below > 0.0:  # (no duration is under it; NaN: none either)
+                return None
             key = key_of(i, length, v_start, v_end, a_acc, a_dec)
             result = memo.get(key)
             if result is None:
@@ -430,15 +436,16 @@ def woa_segment_planner(j_max: float, options: Optional[AsymmetricOptions] = Non
                                   seedless=key in seedless, rng_seed=[int(seed), int(i)],
                                   below=below)
             if woa.status is SCurveStatus.ABOVE_BOUND:
-                # plan_below's, where none of the search's candidates is short
-                # enough. The unbounded search's result would be one of them, or
-                # -- where every one failed -- the sloped one-block rescue, or
-                # where that finds none the fallback; and a candidate that
-                # barely peaks may give way to a faster one-block profile, which
-                # where shorter than `below` is the rescue's profile (a
-                # one-block search under any bound returns its unbounded profile
-                # or none). Where the rescue or that fallback is shorter, the
-                # search runs unbounded: the result is then the unbounded one.
+                # plan_below's: the search stopped where it would have searched
+                # again, its candidates left all too long (the search it did not
+                # start is plan_asymmetric's one inexactness). After a search,
+                # _plan takes the sloped one-block rescue where it failed, the
+                # fallback where that finds none too, and a faster one-block
+                # profile where its profile barely peaks -- which, where shorter
+                # than `below`, is the rescue's profile (a one-block search
+                # under any bound returns its unbounded profile or none). Where
+                # the rescue or that fallback is shorter, the search runs
+                # unbounded: the result is then the unbounded one.
                 rescue = _one_block(key, length, v_start, v_end, limits) if one_block else None
                 if not (shorter(rescue, below)
                         or (fallback and (rescue is None or fallback_always)
@@ -1653,8 +1660,11 @@ def _split_kept(critical: np.ndarray, split: MethodOutcome, f_paper: SegmentPlan
     outcome's final search limit (its repairs' caps included) and with the
     full block accelerations ``a_max``, as the mix's chain first asks for
     the segment; it is the paper's (False) where that finds a profile
-    shorter than the split's segments there. A stretch left whole is the
-    split's (True): its segment is the paper's already.
+    shorter than the split's segments there. The search is asked for
+    that profile only (:func:`~toas_planner.planner.segment_queries.planned_below_of`):
+    where it stops, its candidates all longer, the stretch is the
+    split's. A stretch left whole is the split's (True): its segment is
+    the paper's already.
 
     Returns
     -------

@@ -1268,27 +1268,30 @@ def _verified_seed_duration(problem: SegmentProblem, seeds: np.ndarray, evaluato
     return None
 
 
-def _least_after(ranked: list[np.ndarray], zero_columns: np.ndarray) -> np.ndarray:
-    """Return (K,) the least duration (s) of ``ranked[k:]`` per ``k``, as their profiles last.
+def _least_duration(problem: SegmentProblem, rows: list[np.ndarray]) -> float:
+    """Return a lower bound (s) of the durations of the profiles ``rows`` would give.
 
-    ``ranked`` (K,) phase-duration rows (7,) of a search's candidates; a
-    row's duration is that of the profile it would give: its type's
-    ``zero_columns`` zeroed, as the fit zeroes them, and every phase at
-    least 0, as :func:`_profile` clips them; then less a relative
-    :data:`_LEAST_SLACK` for the order of the sums. A row that is not
-    finite counts as 0 (it never passes, but it bounds nothing either).
+    ``rows`` (K,) phase-duration rows (7,) of a search's candidates. Each
+    is fitted as the search fits it (:func:`fit_candidates`: the type's
+    zero phases zeroed, an empty block's cruise solved for) and its phases
+    clipped at 0, as :func:`_profile` forms a profile; the least sum, less
+    a relative :data:`_LEAST_SLACK` for the order of the sums and the
+    compiled fit's rounding. A row whose fit is not finite counts as 0 (it
+    never passes, but it bounds nothing either); no rows: inf.
     """
-    if not ranked:
-        return np.zeros(0)
-    T = np.maximum(np.array(ranked, dtype=float).reshape(-1, 7), 0.0)
-    T[:, zero_columns] = 0.0
-    d = T.sum(axis=1) * (1.0 - _LEAST_SLACK)
+    if not rows:
+        return math.inf
+    with np.errstate(all="ignore"):
+        T = np.maximum(fit_candidates(problem, np.array(rows, dtype=float).reshape(-1, 7))
+                       .durations, 0.0)
+        d = T.sum(axis=1)
     d[~np.isfinite(d)] = 0.0
-    return np.minimum.accumulate(d[::-1])[::-1]
+    return float(d.min()) * (1.0 - _LEAST_SLACK)
 
 
-#: Relative slack of :func:`_least_after`'s durations: far above the rounding
-#: of a 7-term sum in another order (~1e-15), far below any gain that counts.
+#: Relative slack of :func:`_least_duration`: far above the rounding of a
+#: 7-term sum in another order and of the fit's arithmetic (~1e-15), far
+#: below any gain that counts.
 _LEAST_SLACK = 1e-12
 
 
@@ -1467,8 +1470,6 @@ def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimit
         # the best seed is fitted alone and the rest is formed unbounded when
         # it is read (a row's fit and check are its own).
         rest = len(ranked) - seeds.shape[0] + 1 if partial else -1
-        # With a bound: the least duration of ranked[k:] per k.
-        least = _least_after(ranked, _zero_columns(problem)) if below < math.inf else None
         k, start = -1, 0
         while True:
             k += 1
@@ -1479,8 +1480,6 @@ def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimit
                 seeds = _seed_population(problem, options, evaluator)
                 count += evaluator.count - before
                 ranked[rest:] = list(seeds[1:])
-                least = (_least_after(ranked, _zero_columns(problem)) if least is not None
-                         else None)
             if k >= len(ranked):
                 break
             if k < 2 or k == rest:
@@ -1502,7 +1501,7 @@ def plan_asymmetric(L: float, v_start: float, v_end: float, limits: SegmentLimit
                                     if options.report_seed_duration else None,
                                     evaluator.count)
             if attempt < options.refinements:
-                if least is not None and least[k] >= below:
+                if below < math.inf and _least_duration(problem, ranked[k:]) >= below:
                     # Neither this candidate nor any after it is short enough:
                     # the bounded search stops instead of searching again.
                     return SCurveResult(SCurveStatus.ABOVE_BOUND, None, kind,
