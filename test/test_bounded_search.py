@@ -30,6 +30,7 @@ from toas_planner.scurve.options import AsymmetricOptions
 from toas_planner.scurve.result import SCurveResult, SCurveStatus
 
 from sine_joint_path import sine_joint_path
+from test_seed_bound import same_result as _same
 from test_seed_population_compiled import _problems
 
 pytestmark = pytest.mark.skipif(not tables.HAVE_NUMBA, reason="numba is not installed")
@@ -37,15 +38,6 @@ pytestmark = pytest.mark.skipif(not tables.HAVE_NUMBA, reason="numba is not inst
 #: The planner's search options with a coarse first sample plan: more
 #: candidates fail the dense check, so more searches refine.
 OPTIONS = AsymmetricOptions(report_seed_duration=False, samples_per_phase=(2, 1, 2, 3, 2, 1, 2))
-
-
-def _same(got, want):
-    assert got.status is want.status
-    assert (got.profile is None) == (want.profile is None)
-    if want.profile is not None:
-        for field in ("durations", "jerks"):
-            assert np.array_equal(getattr(got.profile, field), getattr(want.profile, field))
-        assert got.profile.v_start == want.profile.v_start
 
 
 def _refines(monkeypatch):

@@ -13,6 +13,16 @@ from test_seed_population_compiled import _evaluator, _evaluator_pair, _problems
 pytestmark = pytest.mark.skipif(not tables.HAVE_NUMBA, reason="numba is not installed")
 
 
+def same_result(got, want):
+    """Assert two search results are the same: status, and profile bit for bit."""
+    assert got.status is want.status
+    assert (got.profile is None) == (want.profile is None)
+    if want.profile is not None:
+        for field in ("durations", "jerks"):
+            assert np.array_equal(getattr(got.profile, field), getattr(want.profile, field))
+        assert got.profile.v_start == want.profile.v_start
+
+
 def test_bounded_seed_population_keeps_the_best_seed():
     # Random constrained Type 1 segments, uniform and grown sample plans,
     # two weightings, a second search of one evaluator (a refinement): the
@@ -74,12 +84,7 @@ def test_bounded_searches_return_the_unbounded_profiles(refinements, monkeypatch
                 problem.length, min(problem.v_start, v_max), min(problem.v_end, v_max),
                 problem.limits, options))
         got, want = results
-        assert got.status is want.status
-        assert (got.profile is None) == (want.profile is None)
-        if want.profile is not None:
-            for field in ("durations", "jerks"):
-                assert np.array_equal(getattr(got.profile, field), getattr(want.profile, field))
-            assert got.profile.v_start == want.profile.v_start
+        same_result(got, want)
         outcomes[want.status.value] += 1
     # Unbounded searches inside the bounded runs: the seeds after the first read
     # (without refinements, the first attempt is the last).
