@@ -125,14 +125,42 @@ def _positions(response):
     return np.array([p.positions for p in response.trajectory.points])
 
 
+#: Seconds without a new reply before a request whose reply was lost is sent again.
+RESEND_AFTER_S = 10.0
+
+
+def _answers(ros_node, clients, requests, sends):
+    """Return the first reply to each of the twenty requests, re-sending lost ones.
+
+    ``sends[i]``: the futures of request ``i`` (``requests[i % 10]`` on
+    ``clients[i % 4]``). The node plans its queue in order, so a request
+    still unanswered while one sent after it has been answered was planned
+    and its reply lost: a reply to a client the server discovered less
+    than rmw_fastrtps's 100 ms before can be (see ``call_service``; the
+    requests only plan, so asking again is safe). Only those are sent
+    again, so the queue never holds more than the twenty.
+    """
+    def done(i):
+        return any(f.done() for f in sends[i])
+    deadline = time.monotonic() + 3.0 * REPLY_DEADLINE_S
+    while not all(done(i) for i in range(20)):
+        assert time.monotonic() < deadline, \
+            f"requests {[i for i in range(20) if not done(i)]} not answered"
+        if spin_until(ros_node, lambda: all(done(i) for i in range(20)), RESEND_AFTER_S):
+            break
+        for i in range(20):
+            if not done(i) and any(done(j) for j in range(i + 1, 20)):
+                sends[i].append(clients[i % 4].call_async(requests[i % 10]))
+    return [next(f for f in sends[i] if f.done()).result() for i in range(20)]
+
+
 def test_twenty_concurrent_requests_are_all_answered_as_sequential_ones(planner, ros_node):
     requests = _distinct_requests()
     clients = [ros_node.create_client(PlanTrajectory, PLAN) for _ in range(4)]
     for client in clients:
         assert client.wait_for_service(timeout_sec=30)
-    futures = [clients[i % 4].call_async(requests[i % 10]) for i in range(20)]
-    assert spin_until(ros_node, lambda: all(f.done() for f in futures), 20 * REPLY_DEADLINE_S)
-    concurrent = [f.result() for f in futures]
+    sends = [[clients[i % 4].call_async(requests[i % 10])] for i in range(20)]
+    concurrent = _answers(ros_node, clients, requests, sends)
     for i, response in enumerate(concurrent):
         assert "busy" not in response.message and "internal" not in response.message, \
             (i, response.message)
