@@ -300,18 +300,20 @@ def _replan_pair(left: SegmentPlan, right: SegmentPlan, v_mid: float, v_far: flo
     # bound is a hair above what the test leaves it, so the rounding of the
     # sum cannot pass a pair the bound stopped.)
     within = left.duration + right.duration - _MIN_GAIN_S
+    slack = _BOUND_SLACK * max(within, 1.0)
+    # (A result plan_below returns succeeded with its profile: the None tests
+    # only narrow the types.)
     a = plan_below(left.index, left.length, left.v_start, v_mid, left.a_acc_max,
-                   left.a_dec_max, within + _BOUND_SLACK * max(within, 1.0))
-    if a is None or not a.ok or a.profile is None:
+                   left.a_dec_max, within + slack)
+    if a is None or a.profile is None:
         return None
     v_join = max(min(handover_speed(a.profile, v_mid, exact_handover), v_mid), 0.0)
     # The far end is asked for at the speed the chain reached there (a relaxed
     # Type 2.x segment ends below its request, and from a higher start it
     # would end elsewhere), and must come out at it.
-    left_s = float(a.profile.duration)
     b = plan_below(right.index, right.length, v_join, max(v_far, 0.0), right.a_acc_max,
-                   right.a_dec_max, within - left_s + _BOUND_SLACK * max(within, 1.0))
-    if b is None or not b.ok or b.profile is None or abs(float(b.profile.v_end) - v_far) > (
+                   right.a_dec_max, within - float(a.profile.duration) + slack)
+    if b is None or b.profile is None or abs(float(b.profile.v_end) - v_far) > (
             _END_MATCH * max(abs(v_far), 1e-12) + 1e-12):
         return None
     return (SegmentPlan(left.index, left.s_start, left.length, left.v_start, v_mid, a.profile,
