@@ -127,11 +127,16 @@ def test_stop_service_decelerates_without_fault_and_the_bag_shows_it(launch_node
     # so a fault here would be the stop's.
     request = diamond_request("bla")
     request.limits = "experiment"
+    # ~/stop answers at once: its client is discovered before the stream (a
+    # reply to a client the server discovered less than rmw_fastrtps's
+    # 100 ms before can be lost, see call_service), by a call that is safe
+    # to repeat while nothing moves.
+    stop = ros_node.create_client(Trigger, "/toas_planner/stop")
+    idle = call_service(ros_node, stop, Trigger.Request(), timeout=60, resend_after=5.0)
+    assert idle.message == "nothing to stop", idle.message
     response = call_service(ros_node, watcher.plan, request, timeout=120)
     assert response.success, response.message
     assert spin_until(ros_node, lambda: len(watcher.commands) >= 300, 60)
-    stop = ros_node.create_client(Trigger, "/toas_planner/stop")
-    assert stop.wait_for_service(timeout_sec=30)
     n_before = len(watcher.commands)
     began = time.monotonic()
     reply = call_service(ros_node, stop, Trigger.Request(), timeout=30)

@@ -5,7 +5,9 @@ test passes only if messages really flowed and every datagram either process
 sent went to 127.0.0.1.
 """
 
+import os
 import re
+import signal
 import shutil
 import subprocess
 import sys
@@ -66,7 +68,9 @@ def test_talker_and_listener_send_only_to_loopback(ros_env, tmp_path):
     finally:
         for p in procs:
             if p.poll() is None:
-                p.kill()
+                # The whole session: strace and the probe it traces (killing
+                # strace alone detaches the probe, which would run on).
+                os.killpg(p.pid, signal.SIGKILL)
                 p.wait(timeout=10)
     assert procs[0].returncode == 0, f"listener got no messages:\n{outputs[0]}"
     assert procs[1].returncode == 0, outputs[1]

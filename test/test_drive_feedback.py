@@ -202,9 +202,8 @@ def test_execute_without_measured_joints_is_refused_and_nothing_is_streamed(
         launch_node, ros_node, tmp_path):
     """With drive feedback required, no /joint_states: no execution, not one without approach."""
     from action_msgs.msg import GoalStatus
-    from test_execute_action import SEND_GOAL, GoalRun, Result, diamond_goal
-    from toas_planner import interface_names as ifn
-    from toas_planner.ros import interfaces as ifc
+    from test_execute_action import SEND_GOAL, GoalRun, Result, diamond_goal, \
+        ready_action_client
 
     launch_node(PLANNER, "--ros-args", "--params-file", str(PLANNER_PARAMS),
                 "-p", f"bag_directory:={tmp_path / 'bags'}", wait_services=[PLAN, SEND_GOAL])
@@ -224,8 +223,7 @@ def test_execute_without_measured_joints_is_refused_and_nothing_is_streamed(
     assert not response.success
     assert response.message.startswith("no /joint_states received; is the servo bridge "
                                        "running?"), response.message
-    client = ifc.action_client(ros_node, ifn.EXECUTE_PATH)
-    assert client.wait_for_server(timeout_sec=30)
+    client = ready_action_client(ros_node)
     run = GoalRun(ros_node, client, diamond_goal())
     assert run.handle.accepted
     status, result = run.wait()
@@ -241,9 +239,8 @@ def test_open_loop_execute_without_joint_states_says_it_has_no_approach(
         launch_node, ros_node, tmp_path):
     """require_drive_feedback false, no bridge: streamed from the first sample, and said so."""
     from action_msgs.msg import GoalStatus
-    from test_execute_action import SEND_GOAL, GoalRun, Result, diamond_goal
-    from toas_planner import interface_names as ifn
-    from toas_planner.ros import interfaces as ifc
+    from test_execute_action import SEND_GOAL, GoalRun, Result, diamond_goal, \
+        ready_action_client
 
     launch_node(PLANNER, "--ros-args", "--params-file", str(PLANNER_PARAMS),
                 "-p", f"bag_directory:={tmp_path / 'bags'}",
@@ -265,8 +262,7 @@ def test_open_loop_execute_without_joint_states_says_it_has_no_approach(
     # The stream was the trajectory's own samples, none of an approach move.
     assert values["samples"] == values["planned"] == str(len(response.trajectory.points))
     assert values["approach_s"] == "0.0"
-    client = ifc.action_client(ros_node, ifn.EXECUTE_PATH)
-    assert client.wait_for_server(timeout_sec=30)
+    client = ready_action_client(ros_node)
     status, result = GoalRun(ros_node, client, diamond_goal()).wait()
     print(f"execute_path: {result.message}")
     assert status == GoalStatus.STATUS_SUCCEEDED and result.status == Result.STATUS_SUCCEEDED

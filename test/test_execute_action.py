@@ -11,6 +11,7 @@ margins: every wait is for a condition, with a deadline of tens of seconds.
 
 import functools
 import math
+import time
 
 import numpy as np
 import pytest
@@ -53,6 +54,9 @@ def ready_drives(watcher):
     assert watcher.wait_drives(lambda s, v: True, timeout=30)
     if any(v["state"] == "Fault" for _, v in watcher.drives().values()):
         assert watcher.trigger("reset_fault").success
+        # The reset takes effect in the next servo cycles; enable is refused
+        # while a drive is still in Fault.
+        assert watcher.wait_drives(lambda s, v: v["state"] != "Fault", timeout=30)
     if not all(v["state"] == "Operation Enabled" for _, v in watcher.drives().values()):
         reply = watcher.trigger("enable")
         assert reply.success, reply.message
@@ -64,9 +68,7 @@ def bus(bags, ros_node):
     """Return (watcher, action client) with every drive Operation Enabled."""
     watcher = Watcher(ros_node)
     ready_drives(watcher)
-    client = ifc.action_client(ros_node, ifn.EXECUTE_PATH)
-    assert client.wait_for_server(timeout_sec=30)
-    return watcher, client
+    return watcher, ready_action_client(ros_node)
 
 
 def diamond_goal(method="bla", **fields):
@@ -75,6 +77,43 @@ def diamond_goal(method="bla", **fields):
     for name, value in fields.items():
         setattr(goal, name, value)
     return goal
+
+
+#: Seconds before a warm-up goal, or the request for its result, is sent again.
+WARM_UP_RESEND_S = 5.0
+
+
+def ready_action_client(node):
+    """Return an ``ExecutePath`` action client the server has discovered.
+
+    A goal is accepted at once, and a reply to a client the server
+    discovered less than rmw_fastrtps's 100 ms before can be lost (see
+    ``ros_testing.call_service``); a goal is not sent twice, so an invalid
+    one (accepted, then aborted by its planning) is sent until one is
+    answered, and each one answered is followed to its result (asked
+    again until it comes: a finished goal's result is kept). No warm-up
+    goal is left when the test's own goals come.
+    """
+    client = ifc.action_client(node, ifn.EXECUTE_PATH)
+    assert client.wait_for_server(timeout_sec=30)
+    goal = diamond_goal()
+    goal.weights = [1.0] * (len(goal.weights) - 1) + [-2.0]
+    sent = []
+    deadline = time.monotonic() + RESULT_TIMEOUT_S
+    while not any(f.done() for f in sent):
+        assert time.monotonic() < deadline, f"no warm-up goal answered ({len(sent)} sent)"
+        sent.append(client.send_goal_async(goal))
+        spin_until(node, lambda: any(f.done() for f in sent), WARM_UP_RESEND_S)
+    spin_until(node, lambda: all(f.done() for f in sent), WARM_UP_RESEND_S)  # in flight
+    for handle in [f.result() for f in sent if f.done()]:
+        if not handle.accepted:
+            continue
+        results = []
+        while not any(r.done() for r in results):
+            assert time.monotonic() < deadline, "a warm-up goal has no result"
+            results.append(handle.get_result_async())
+            spin_until(node, lambda: any(r.done() for r in results), WARM_UP_RESEND_S)
+    return client
 
 
 class GoalRun:

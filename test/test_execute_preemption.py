@@ -14,12 +14,10 @@ from action_msgs.msg import GoalStatus
 from ros_testing import spin_until
 from test_execute_action import (SEND_GOAL, GoalRun, HostStalled, Result, bag_rows,
                                  commands_of, diamond_goal, fd_ratios, no_drive_fault,
-                                 run_repeating_if_host_stalled, REL)
+                                 ready_action_client, run_repeating_if_host_stalled, REL)
 from test_system import (BRIDGE, BRIDGE_ARGS, BRIDGE_SERVICES, PLAN, PLANNER, PLANNER_PARAMS,
                          Watcher)
-from toas_planner import interface_names as ifn
 from toas_planner.kinematics.joint_limits import load_joint_limits
-from toas_planner.ros import interfaces as ifc
 
 
 def test_replace_stops_the_running_goal_and_the_new_one_starts_from_the_arm(
@@ -33,8 +31,7 @@ def test_replace_stops_the_running_goal_and_the_new_one_starts_from_the_arm(
     assert watcher.wait_drives(lambda s, v: v["state"] == "Switch On Disabled", timeout=30)
     assert watcher.trigger("enable").success
     assert watcher.wait_drives(lambda s, v: v["state"] == "Operation Enabled", timeout=30)
-    client = ifc.action_client(ros_node, ifn.EXECUTE_PATH)
-    assert client.wait_for_server(timeout_sec=30)
+    client = ready_action_client(ros_node)
     run_repeating_if_host_stalled(watcher, lambda: _replace_once(ros_node, client))
 
 

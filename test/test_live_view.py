@@ -130,7 +130,8 @@ def test_live_view_serves_every_channel_decodable_on_loopback_only(
         assert wait_until(lambda: collector.channels or collector.error, DEADLINE_S)
         assert collector.error is None, collector.error
         enable = ros_node.create_client(Trigger, "/servo_bridge/enable")
-        assert call_service(ros_node, enable, Trigger.Request(), timeout=60).success
+        assert call_service(ros_node, enable, Trigger.Request(), timeout=60,
+                            resend_after=5.0).success
         plan = ros_node.create_client(PlanTrajectory, "/toas_planner/plan")
         response = call_service(ros_node, plan, plan_request(load_curve("diamond"), "bla",
                                                              execute=True), timeout=120)

@@ -76,7 +76,9 @@ def _bad_requests():
 def test_bad_requests_get_clear_errors_and_the_node_keeps_serving(planner, ros_node):
     client = ros_node.create_client(PlanTrajectory, PLAN)
     for expected, request in _bad_requests():
-        response = call_service(ros_node, client, request, timeout=120)
+        # Refused at once: re-sent where the reply is lost to a client the
+        # server has just discovered (see call_service; refusals are idempotent).
+        response = call_service(ros_node, client, request, timeout=120, resend_after=30.0)
         assert not response.success, expected
         assert expected in response.message, (expected, response.message)
         assert planner.alive(), planner.log()
@@ -91,7 +93,7 @@ def test_second_execute_is_refused_while_streaming_and_halt_ends_it_at_once(plan
     stop = ros_node.create_client(Trigger, "/toas_planner/halt")
     first = call_service(ros_node, client, diamond_request("bla", execute=True), timeout=120)
     assert first.success, first.message
-    assert spin_until(ros_node, lambda: len(received) >= 20, timeout=10.0)
+    assert spin_until(ros_node, lambda: len(received) >= 20, timeout=60.0)
     second = call_service(ros_node, client, diamond_request("bla", execute=True), timeout=120)
     assert not second.success
     assert "busy" in second.message
@@ -130,7 +132,7 @@ def test_parameters_are_described_read_only_with_their_ranges(planner, ros_node)
 
     client = ros_node.create_client(DescribeParameters, "/toas_planner/describe_parameters")
     request = DescribeParameters.Request(names=list(PlannerNodeConfig.parameter_defaults()))
-    response = call_service(ros_node, client, request, timeout=60)
+    response = call_service(ros_node, client, request, timeout=120, resend_after=10.0)
     by_name = {d.name: d for d in response.descriptors}
     assert set(by_name) == set(PlannerNodeConfig.parameter_defaults())
     for name, descriptor in by_name.items():
@@ -144,6 +146,6 @@ def test_parameters_are_described_read_only_with_their_ranges(planner, ros_node)
 
     client = ros_node.create_client(GetParameters, "/toas_planner/get_parameters")
     got = call_service(ros_node, client, GetParameters.Request(
-        names=["methods", "executable_methods"]), timeout=60)
+        names=["methods", "executable_methods"]), timeout=120, resend_after=10.0)
     assert [list(v.string_array_value) for v in got.values] == \
         [list(method_names()), list(executable_method_names())]

@@ -26,6 +26,12 @@ REPLY_DEADLINE_S = 120.0
 #: The node's planning_timeout (s) while fuzzing: it bounds each of the 300
 #: replies, and a timeout is one of the answers the fuzz accepts.
 FUZZ_PLANNING_TIMEOUT_S = 5.0
+#: Seconds without a reply (for a batch: without any new reply) before a
+#: request is sent again. A server that answers at once can lose the reply
+#: to a client it discovered less than rmw_fastrtps's 100 ms before (see
+#: ``ros_testing.call_service``); these requests only plan or are refused,
+#: so asking again is safe.
+RESEND_AFTER_S = 30.0
 
 
 def long_zigzag(n_points=1000):
@@ -55,8 +61,20 @@ def planner(launch_node, tmp_path):
 
 def timed_call(node, client, request, timeout=REPLY_DEADLINE_S):
     begin = time.monotonic()
-    response = call_service(node, client, request, timeout=timeout)
+    response = call_service(node, client, request, timeout=timeout, resend_after=RESEND_AFTER_S)
     return response, time.monotonic() - begin
+
+
+def warm_up(node, client):
+    """Make one round trip on ``client`` with a request refused at once, re-sent until answered.
+
+    After it the server has discovered the client, so a request that must
+    not be sent twice (a burst, a plan to stop) can be sent once: its reply
+    is not lost to discovery.
+    """
+    response = call_service(node, client, diamond(method="no_such_method"),
+                            timeout=REPLY_DEADLINE_S, resend_after=5.0)
+    assert not response.success and "method" in response.message, response.message
 
 
 def test_every_case_of_the_issue_is_answered_with_a_reason(planner, ros_node):
@@ -94,7 +112,11 @@ def test_planning_past_its_deadline_times_out_and_stop_answers_meanwhile(
     _launch(launch_node, tmp_path, "planning_timeout:=20.0")
     client = ros_node.create_client(PlanTrajectory, PLAN)
     stop = ros_node.create_client(Trigger, STOP)
-    assert client.wait_for_service(timeout_sec=30) and stop.wait_for_service(timeout_sec=30)
+    # Both clients discovered first: ~/stop answers at once (see warm_up).
+    warm_up(ros_node, client)
+    idle = call_service(ros_node, stop, Trigger.Request(), timeout=REPLY_DEADLINE_S,
+                        resend_after=5.0)
+    assert idle.message == "nothing to stop", idle.message
     began = time.monotonic()
     slow = client.call_async(long_zigzag())
     stopped = stop.call_async(Trigger.Request())
@@ -125,33 +147,41 @@ def _positions(response):
     return np.array([p.positions for p in response.trajectory.points])
 
 
-#: Seconds without a new reply before a request whose reply was lost is sent again.
-RESEND_AFTER_S = 10.0
-
-
 def _answers(ros_node, clients, requests, sends):
-    """Return the first reply to each of the twenty requests, re-sending lost ones.
+    """Return a reply to each of the twenty requests, re-sending lost ones.
 
     ``sends[i]``: the futures of request ``i`` (``requests[i % 10]`` on
-    ``clients[i % 4]``). The node plans its queue in order, so a request
-    still unanswered while one sent after it has been answered was planned
-    and its reply lost: a reply to a client the server discovered less
-    than rmw_fastrtps's 100 ms before can be (see ``call_service``; the
-    requests only plan, so asking again is safe). Only those are sent
-    again, so the queue never holds more than the twenty.
+    ``clients[i % 4]``). A reply to a client the server discovered less
+    than rmw_fastrtps's 100 ms before can be lost (see ``RESEND_AFTER_S``).
+    The node answers a queued request every plan's time (a fraction of a
+    second, seconds on a loaded host): after ``RESEND_AFTER_S`` without
+    any new reply it is idle, so every request still unanswered lost its
+    reply, and each is sent again once. Asked only when the node is idle,
+    the queue never holds more than the twenty. A reply that is not
+    "busy" is preferred (a re-sent request could meet a full queue).
     """
+    def replies():
+        return sum(f.done() for futures in sends for f in futures)
+
     def done(i):
         return any(f.done() for f in sends[i])
+
     deadline = time.monotonic() + 3.0 * REPLY_DEADLINE_S
     while not all(done(i) for i in range(20)):
         assert time.monotonic() < deadline, \
             f"requests {[i for i in range(20) if not done(i)]} not answered"
-        if spin_until(ros_node, lambda: all(done(i) for i in range(20)), RESEND_AFTER_S):
-            break
+        seen = replies()
+        if spin_until(ros_node, lambda: replies() > seen or all(done(i) for i in range(20)),
+                      RESEND_AFTER_S):
+            continue
         for i in range(20):
-            if not done(i) and any(done(j) for j in range(i + 1, 20)):
+            if not done(i):
                 sends[i].append(clients[i % 4].call_async(requests[i % 10]))
-    return [next(f for f in sends[i] if f.done()).result() for i in range(20)]
+
+    def reply(i):
+        answered = [f.result() for f in sends[i] if f.done()]
+        return next((r for r in answered if not r.message.startswith("busy")), answered[0])
+    return [reply(i) for i in range(20)]
 
 
 def test_twenty_concurrent_requests_are_all_answered_as_sequential_ones(planner, ros_node):
@@ -176,7 +206,8 @@ def test_beyond_the_queue_depth_requests_are_refused_at_once_and_none_is_lost(
         launch_node, tmp_path, ros_node):
     _launch(launch_node, tmp_path, "plan_queue_depth:=2")
     client = ros_node.create_client(PlanTrajectory, PLAN)
-    assert client.wait_for_service(timeout_sec=30)
+    # The refusals come at once: the client is discovered first (see warm_up).
+    warm_up(ros_node, client)
     futures = [client.call_async(diamond("toas", seed=i + 1)) for i in range(8)]
     order = []
 
@@ -186,7 +217,9 @@ def test_beyond_the_queue_depth_requests_are_refused_at_once_and_none_is_lost(
         order.extend(i for i, f in enumerate(futures) if f.done() and i not in order)
         return len(order) == len(futures)
 
-    assert spin_until(ros_node, all_done, 8 * REPLY_DEADLINE_S)
+    # (Under pytest-timeout's 600 s, so a lost reply fails here with its message.)
+    assert spin_until(ros_node, all_done, 4 * REPLY_DEADLINE_S), \
+        f"requests {[i for i in range(8) if i not in order]} not answered"
     replies = [f.result() for f in futures]
     accepted = [i for i, r in enumerate(replies) if r.success]
     refused = [i for i, r in enumerate(replies) if not r.success]

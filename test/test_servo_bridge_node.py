@@ -39,7 +39,11 @@ class Probe:
         self.node = node
         self.states = []
         self.diagnostics = None
-        node.create_subscription(JointState, "/joint_states", self.states.append, qos)
+        # Deep enough for seconds of 200 Hz states while the test thread is
+        # not spinning (a 10-deep reader lost most of them on a loaded host).
+        node.create_subscription(JointState, "/joint_states", self.states.append,
+                                 QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE,
+                                            durability=DurabilityPolicy.VOLATILE))
         node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
         self.pub = node.create_publisher(JointState, "/joint_commands", qos)
         self.clients = {name: node.create_client(Trigger, f"/servo_bridge/{name}")
@@ -51,7 +55,10 @@ class Probe:
         self.diagnostics = msg
 
     def call(self, name):
-        return call_service(self.node, self.clients[name], self._trigger.Request(), timeout=15)
+        # Re-sent where the reply is lost to a client the bridge has just
+        # discovered (see call_service); idempotent while nothing streams.
+        return call_service(self.node, self.clients[name], self._trigger.Request(), timeout=60,
+                            resend_after=5.0)
 
     def position(self):
         return np.array(self.states[-1].position)
@@ -61,7 +68,7 @@ class Probe:
         return {s.hardware_id.split("/", 1)[1]: {kv.key: kv.value for kv in s.values}
                 for s in self.diagnostics.status}
 
-    def wait_diag(self, predicate, timeout=10.0):
+    def wait_diag(self, predicate, timeout=60.0):
         return spin_until(self.node, lambda: self.diagnostics is not None
                           and predicate(self.drive_values()), timeout)
 
@@ -208,6 +215,8 @@ def test_joint_states_at_200_hz_and_commands_by_name(bridge):
     assert bridge.call("enable").success
     q_home = home()
     target = q_home + 0.01
+    # The 40 commands are counted below: the bridge must have matched first.
+    assert spin_until(bridge.node, lambda: bridge.pub.get_subscription_count() > 0, 30)
     # Joint order differs from the bridge's: matched by name. Velocity 0: at rest.
     for _ in range(40):
         bridge.send(target[::-1], np.zeros(9), names=NAMES[::-1])

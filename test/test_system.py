@@ -7,6 +7,7 @@ the stream with the echo emulation, and ``toas demo`` itself.
 """
 
 import json
+import os
 from pathlib import Path
 import signal
 import subprocess
@@ -94,14 +95,19 @@ class Watcher:
         return {name.split(": ", 1)[1]: entry for name, entry in self.status.items()
                 if name.startswith("servo_bridge: ")}
 
-    def wait_drives(self, predicate, timeout=10.0):
+    def wait_drives(self, predicate, timeout=60.0):
         def ready():
             drives = self.drives()
             return len(drives) == 9 and all(predicate(s, v) for s, v in drives.values())
         return spin_until(self.node, ready, timeout)
 
     def trigger(self, name):
-        return call_service(self.node, self.bridge[name], Trigger.Request(), timeout=20)
+        # Answered within a few servo cycles: re-sent where the reply is lost
+        # to a client the bridge has just discovered (see call_service). Each
+        # is idempotent before a stream: enable, disable, reset_fault again
+        # ("no drive in Fault").
+        return call_service(self.node, self.bridge[name], Trigger.Request(), timeout=60,
+                            resend_after=5.0)
 
     def spin(self, seconds):
         spin_until(self.node, lambda: False, seconds)
@@ -282,7 +288,11 @@ def test_echo_emulation_prints_the_commands_of_an_execution(launch_node, ros_nod
     finally:
         if echo.poll() is None:
             echo.send_signal(signal.SIGINT)
-            echo.wait(timeout=10)
+            try:
+                echo.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                os.killpg(echo.pid, signal.SIGKILL)
+                echo.wait(timeout=10)
     text = out.read_text()
     docs = [yaml.safe_load(doc) for doc in text.split("---\n")[:-1]]
     assert len(docs) == 3, text
