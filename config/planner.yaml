@@ -6,7 +6,7 @@
 # (1.3865 m) takes about the paper's 7.030 s:
 #   T = L / v + v / a + a / j = 6.7238 + 0.2062 + 0.1 = 7.030 s
 # with v_max = 0.2062 m/s, a_max = 1.0 m/s^2, j_max = 10 m/s^3
-# (sampled at 5 ms: 7.030 s). The experiment (Section 5, butterfly) specifies
+# (sampled at 5 ms: 7.035 s). The experiment (Section 5, butterfly) specifies
 # a tangential speed of 15 mm/s; a_max and j_max there are our choice
 # (ramps of 2 sqrt(v / j) = 0.77 s at each end).
 end_effector:
