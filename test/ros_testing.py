@@ -94,6 +94,49 @@ def call_service(node, client, request, timeout=30.0, resend_after=None):
         futures.append(client.call_async(request))
 
 
+#: Seconds before a warm-up request is sent again, and the most a warm-up
+#: waits for its other requests in flight once one is answered.
+WARM_UP_RESEND_S = 5.0
+WARM_UP_GRACE_S = 30.0
+
+
+def warm_up(node, client, request, timeout=120.0):
+    """One round trip on ``client`` with ``request``, re-sent until answered; return the reply.
+
+    ``request`` must be safe to repeat and answered at once (a refusal,
+    ``~/stop`` while idle). After the round trip the server has discovered
+    the client, so a request that must not be sent twice (a plan that
+    executes, a burst, a stop) can then be sent once: its reply is not lost
+    to discovery (see :func:`call_service`). The other warm-up requests
+    sent are waited for too, up to ``WARM_UP_GRACE_S`` (one whose reply
+    was lost was already served), so none is left in a server's queue.
+    """
+    if not client.wait_for_service(timeout_sec=timeout):
+        pytest.fail(f"service {client.srv_name} not available after {timeout:.0f} s",
+                    pytrace=False)
+    sent = []
+    deadline = time.monotonic() + timeout
+    while not any(f.done() for f in sent):
+        if time.monotonic() >= deadline:
+            pytest.fail(f"service {client.srv_name}: no warm-up reply within {timeout:.0f} s "
+                        f"({len(sent)} request(s) sent)", pytrace=False)
+        sent.append(client.call_async(request))
+        spin_until(node, lambda: any(f.done() for f in sent), WARM_UP_RESEND_S)
+    spin_until(node, lambda: all(f.done() for f in sent), WARM_UP_GRACE_S)
+    return next(f for f in sent if f.done()).result()
+
+
+def warm_up_plan(node, client):
+    """:func:`warm_up` of a ``PlanTrajectory`` client, with a request refused at once."""
+    from toas_planner.path.library import load_curve
+    from toas_planner.ros.conversions import plan_request
+
+    request = plan_request(load_curve("diamond"), "bla")
+    request.method = "no_such_method"
+    reply = warm_up(node, client, request)
+    assert not reply.success and "method" in reply.message, reply.message
+
+
 def read_bag_with_rosbags(bag_dir):
     """Read a bag with rosbags, the independent reader, types taken only from the bag.
 

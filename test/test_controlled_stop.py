@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 import pytest
-from ros_testing import call_service, read_bag_with_rosbags, spin_until
+from ros_testing import call_service, read_bag_with_rosbags, spin_until, warm_up
 from std_srvs.srv import Trigger
 from toas_planner.kinematics.joint_limits import load_joint_limits
 from toas_planner.path.library import load_curve
@@ -132,7 +132,7 @@ def test_stop_service_decelerates_without_fault_and_the_bag_shows_it(launch_node
     # 100 ms before can be lost, see call_service), by a call that is safe
     # to repeat while nothing moves.
     stop = ros_node.create_client(Trigger, "/toas_planner/stop")
-    idle = call_service(ros_node, stop, Trigger.Request(), timeout=60, resend_after=5.0)
+    idle = warm_up(ros_node, stop, Trigger.Request())
     assert idle.message == "nothing to stop", idle.message
     response = call_service(ros_node, watcher.plan, request, timeout=120)
     assert response.success, response.message

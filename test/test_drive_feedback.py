@@ -2,7 +2,7 @@
 
 import signal
 
-from ros_testing import call_service, read_bag_with_rosbags, spin_until
+from ros_testing import call_service, read_bag_with_rosbags, spin_until, warm_up_plan
 from test_system import (BRIDGE, BRIDGE_ARGS, BRIDGE_SERVICES, PLAN, PLANNER,
                          PLANNER_PARAMS, Watcher, diamond_request, in_state)
 
@@ -15,6 +15,7 @@ def _start(launch_node, ros_node, tmp_path):
     planner = launch_node(PLANNER, "--ros-args", "--params-file", str(PLANNER_PARAMS),
                           "-p", f"bag_directory:={tmp_path / 'bags'}", wait_services=[PLAN])
     watcher = Watcher(ros_node)
+    warm_up_plan(ros_node, watcher.plan)  # its plans execute: each sent once
     assert watcher.wait_drives(in_state("Switch On Disabled"), timeout=30)
     return bridge, planner, watcher
 
@@ -208,6 +209,7 @@ def test_execute_without_measured_joints_is_refused_and_nothing_is_streamed(
     launch_node(PLANNER, "--ros-args", "--params-file", str(PLANNER_PARAMS),
                 "-p", f"bag_directory:={tmp_path / 'bags'}", wait_services=[PLAN, SEND_GOAL])
     watcher = Watcher(ros_node)
+    warm_up_plan(ros_node, watcher.plan)  # its plans execute: each sent once
     # No bridge at all: both parts of the feedback are missing, each named.
     response = call_service(ros_node, watcher.plan, diamond_request("bla"), timeout=120)
     print(f"\nno bridge: {response.message}")
@@ -246,6 +248,7 @@ def test_open_loop_execute_without_joint_states_says_it_has_no_approach(
                 "-p", f"bag_directory:={tmp_path / 'bags'}",
                 "-p", "require_drive_feedback:=false", wait_services=[PLAN, SEND_GOAL])
     watcher = Watcher(ros_node)
+    warm_up_plan(ros_node, watcher.plan)  # the plan executes: sent once
     response = call_service(ros_node, watcher.plan, diamond_request("bla"), timeout=120)
     print(f"\n~/plan: {response.message}")
     assert response.success, response.message

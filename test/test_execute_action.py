@@ -54,8 +54,8 @@ def ready_drives(watcher):
     assert watcher.wait_drives(lambda s, v: True, timeout=30)
     if any(v["state"] == "Fault" for _, v in watcher.drives().values()):
         assert watcher.trigger("reset_fault").success
-        # The reset takes effect in the next servo cycles; enable is refused
-        # while a drive is still in Fault.
+        # (The bridge answers once no drive is in Fault; the diagnostics
+        # read below come at 10 Hz and may not show it yet.)
         assert watcher.wait_drives(lambda s, v: v["state"] != "Fault", timeout=30)
     if not all(v["state"] == "Operation Enabled" for _, v in watcher.drives().values()):
         reply = watcher.trigger("enable")
@@ -79,8 +79,22 @@ def diamond_goal(method="bla", **fields):
     return goal
 
 
-#: Seconds before a warm-up goal, or the request for its result, is sent again.
+#: Seconds before a warm-up goal, or the request for its result, is sent
+#: again; and the most the warm-up waits for the other goals in flight.
 WARM_UP_RESEND_S = 5.0
+WARM_UP_GRACE_S = 30.0
+#: The warm-up's deadline (s): an invalid goal is aborted by its planning in
+#: well under a second.
+WARM_UP_TIMEOUT_S = 120.0
+
+
+def _warm_up_result(node, handle, deadline):
+    """Wait for the result of an accepted warm-up goal, asking again until it comes."""
+    results = []
+    while not any(r.done() for r in results):
+        assert time.monotonic() < deadline, "a warm-up goal has no result"
+        results.append(handle.get_result_async())
+        spin_until(node, lambda: any(r.done() for r in results), WARM_UP_RESEND_S)
 
 
 def ready_action_client(node):
@@ -90,29 +104,29 @@ def ready_action_client(node):
     discovered less than rmw_fastrtps's 100 ms before can be lost (see
     ``ros_testing.call_service``); a goal is not sent twice, so an invalid
     one (accepted, then aborted by its planning) is sent until one is
-    answered, and each one answered is followed to its result (asked
-    again until it comes: a finished goal's result is kept). No warm-up
-    goal is left when the test's own goals come.
+    accepted (with ``preemption: reject`` a goal meeting another in
+    flight is rejected), then the others in flight are waited for, and
+    each one accepted is followed to its result (asked again until it
+    comes: a finished goal's result is kept). No warm-up goal is left
+    running when the test's own goals come.
     """
     client = ifc.action_client(node, ifn.EXECUTE_PATH)
     assert client.wait_for_server(timeout_sec=30)
     goal = diamond_goal()
     goal.weights = [1.0] * (len(goal.weights) - 1) + [-2.0]
     sent = []
-    deadline = time.monotonic() + RESULT_TIMEOUT_S
-    while not any(f.done() for f in sent):
-        assert time.monotonic() < deadline, f"no warm-up goal answered ({len(sent)} sent)"
+    deadline = time.monotonic() + WARM_UP_TIMEOUT_S
+
+    def accepted():
+        return [f.result() for f in sent if f.done() and f.result().accepted]
+
+    while not accepted():
+        assert time.monotonic() < deadline, f"no warm-up goal accepted ({len(sent)} sent)"
         sent.append(client.send_goal_async(goal))
-        spin_until(node, lambda: any(f.done() for f in sent), WARM_UP_RESEND_S)
-    spin_until(node, lambda: all(f.done() for f in sent), WARM_UP_RESEND_S)  # in flight
-    for handle in [f.result() for f in sent if f.done()]:
-        if not handle.accepted:
-            continue
-        results = []
-        while not any(r.done() for r in results):
-            assert time.monotonic() < deadline, "a warm-up goal has no result"
-            results.append(handle.get_result_async())
-            spin_until(node, lambda: any(r.done() for r in results), WARM_UP_RESEND_S)
+        spin_until(node, lambda: bool(accepted()), WARM_UP_RESEND_S)
+    spin_until(node, lambda: all(f.done() for f in sent), WARM_UP_GRACE_S)
+    for handle in accepted():
+        _warm_up_result(node, handle, deadline)
     return client
 
 

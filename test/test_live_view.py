@@ -16,7 +16,7 @@ import threading
 
 import numpy as np
 import pytest
-from ros_testing import REPO_ROOT, call_service, wait_until
+from ros_testing import REPO_ROOT, call_service, wait_until, warm_up_plan
 from std_srvs.srv import Trigger
 from toas_planner.path.library import load_curve
 from toas_planner.resources import urdf_path
@@ -133,6 +133,7 @@ def test_live_view_serves_every_channel_decodable_on_loopback_only(
         assert call_service(ros_node, enable, Trigger.Request(), timeout=60,
                             resend_after=5.0).success
         plan = ros_node.create_client(PlanTrajectory, "/toas_planner/plan")
+        warm_up_plan(ros_node, plan)  # the plan executes: sent once
         response = call_service(ros_node, plan, plan_request(load_curve("diamond"), "bla",
                                                              execute=True), timeout=120)
         assert response.success, response.message

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 from geometry_msgs.msg import Point
-from ros_testing import call_service, spin_until
+from ros_testing import call_service, spin_until, warm_up_plan
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from toas_planner.path.library import load_curve
@@ -91,6 +91,7 @@ def test_second_execute_is_refused_while_streaming_and_halt_ends_it_at_once(plan
     ros_node.create_subscription(JointState, "/joint_commands", received.append, 10)
     client = ros_node.create_client(PlanTrajectory, PLAN)
     stop = ros_node.create_client(Trigger, "/toas_planner/halt")
+    warm_up_plan(ros_node, client)  # the plans execute: each sent once
     first = call_service(ros_node, client, diamond_request("bla", execute=True), timeout=120)
     assert first.success, first.message
     assert spin_until(ros_node, lambda: len(received) >= 20, timeout=60.0)

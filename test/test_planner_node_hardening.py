@@ -12,7 +12,7 @@ from geometry_msgs.msg import Point, Quaternion
 from hypothesis import HealthCheck, given, seed, settings
 from hypothesis import strategies as st
 from bad_requests import diamond, issue_cases
-from ros_testing import call_service, spin_until
+from ros_testing import call_service, spin_until, warm_up, warm_up_plan
 from std_srvs.srv import Trigger
 from toas_planner.path.nurbs import NurbsCurve
 from toas_planner.ros.conversions import plan_request
@@ -65,18 +65,6 @@ def timed_call(node, client, request, timeout=REPLY_DEADLINE_S):
     return response, time.monotonic() - begin
 
 
-def warm_up(node, client):
-    """Make one round trip on ``client`` with a request refused at once, re-sent until answered.
-
-    After it the server has discovered the client, so a request that must
-    not be sent twice (a burst, a plan to stop) can be sent once: its reply
-    is not lost to discovery.
-    """
-    response = call_service(node, client, diamond(method="no_such_method"),
-                            timeout=REPLY_DEADLINE_S, resend_after=5.0)
-    assert not response.success and "method" in response.message, response.message
-
-
 def test_every_case_of_the_issue_is_answered_with_a_reason(planner, ros_node):
     client = ros_node.create_client(PlanTrajectory, PLAN)
     rows = []
@@ -112,10 +100,9 @@ def test_planning_past_its_deadline_times_out_and_stop_answers_meanwhile(
     _launch(launch_node, tmp_path, "planning_timeout:=20.0")
     client = ros_node.create_client(PlanTrajectory, PLAN)
     stop = ros_node.create_client(Trigger, STOP)
-    # Both clients discovered first: ~/stop answers at once (see warm_up).
-    warm_up(ros_node, client)
-    idle = call_service(ros_node, stop, Trigger.Request(), timeout=REPLY_DEADLINE_S,
-                        resend_after=5.0)
+    # Both clients discovered first: ~/stop answers at once (see ros_testing.warm_up).
+    warm_up_plan(ros_node, client)
+    idle = warm_up(ros_node, stop, Trigger.Request())
     assert idle.message == "nothing to stop", idle.message
     began = time.monotonic()
     slow = client.call_async(long_zigzag())
@@ -155,17 +142,22 @@ def _answers(ros_node, clients, requests, sends):
     than rmw_fastrtps's 100 ms before can be lost (see ``RESEND_AFTER_S``).
     The node answers a queued request every plan's time (a fraction of a
     second, seconds on a loaded host): after ``RESEND_AFTER_S`` without
-    any new reply it is idle, so every request still unanswered lost its
-    reply, and each is sent again once. Asked only when the node is idle,
-    the queue never holds more than the twenty. A reply that is not
-    "busy" is preferred (a re-sent request could meet a full queue).
+    any new reply it is most likely idle, so a request still unanswered
+    lost its reply. Each is sent again then, but only once per new reply
+    seen (a plan stalled past ``RESEND_AFTER_S`` does not pile them up),
+    and only while fewer than ``plan_queue_depth`` (32) are outstanding;
+    a "busy" reply does not answer a request.
     """
+    def answered(f):
+        return f.done() and not f.result().message.startswith("busy")
+
     def replies():
-        return sum(f.done() for futures in sends for f in futures)
+        return sum(answered(f) for futures in sends for f in futures)
 
     def done(i):
-        return any(f.done() for f in sends[i])
+        return any(answered(f) for f in sends[i])
 
+    sent_at = [[-1] for _ in range(20)]  # replies seen when each send was made
     deadline = time.monotonic() + 3.0 * REPLY_DEADLINE_S
     while not all(done(i) for i in range(20)):
         assert time.monotonic() < deadline, \
@@ -174,14 +166,13 @@ def _answers(ros_node, clients, requests, sends):
         if spin_until(ros_node, lambda: replies() > seen or all(done(i) for i in range(20)),
                       RESEND_AFTER_S):
             continue
+        outstanding = sum(not f.done() for futures in sends for f in futures)
         for i in range(20):
-            if not done(i):
+            if not done(i) and sent_at[i][-1] < seen and outstanding < 32:
                 sends[i].append(clients[i % 4].call_async(requests[i % 10]))
-
-    def reply(i):
-        answered = [f.result() for f in sends[i] if f.done()]
-        return next((r for r in answered if not r.message.startswith("busy")), answered[0])
-    return [reply(i) for i in range(20)]
+                sent_at[i].append(seen)
+                outstanding += 1
+    return [next(f for f in sends[i] if answered(f)).result() for i in range(20)]
 
 
 def test_twenty_concurrent_requests_are_all_answered_as_sequential_ones(planner, ros_node):
@@ -191,6 +182,11 @@ def test_twenty_concurrent_requests_are_all_answered_as_sequential_ones(planner,
         assert client.wait_for_service(timeout_sec=30)
     sends = [[clients[i % 4].call_async(requests[i % 10])] for i in range(20)]
     concurrent = _answers(ros_node, clients, requests, sends)
+    # The twenty themselves fit the queue: none of them was refused (only a
+    # re-sent one could meet a full queue, and _answers passes over those).
+    refused = [i for i in range(20) if sends[i][0].done()
+               and sends[i][0].result().message.startswith("busy")]
+    assert not refused, refused
     for i, response in enumerate(concurrent):
         assert "busy" not in response.message and "internal" not in response.message, \
             (i, response.message)
@@ -206,8 +202,8 @@ def test_beyond_the_queue_depth_requests_are_refused_at_once_and_none_is_lost(
         launch_node, tmp_path, ros_node):
     _launch(launch_node, tmp_path, "plan_queue_depth:=2")
     client = ros_node.create_client(PlanTrajectory, PLAN)
-    # The refusals come at once: the client is discovered first (see warm_up).
-    warm_up(ros_node, client)
+    # The refusals come at once: the client is discovered first (see ros_testing.warm_up).
+    warm_up_plan(ros_node, client)
     futures = [client.call_async(diamond("toas", seed=i + 1)) for i in range(8)]
     order = []
 

@@ -56,7 +56,8 @@ class Probe:
 
     def call(self, name):
         # Re-sent where the reply is lost to a client the bridge has just
-        # discovered (see call_service); idempotent while nothing streams.
+        # discovered (see call_service); idempotent while nothing streams
+        # (every call here: a second enable would clear scheduled commands).
         return call_service(self.node, self.clients[name], self._trigger.Request(), timeout=60,
                             resend_after=5.0)
 

@@ -20,7 +20,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from conftest import TEST_PLANNING_TIMEOUT_S
 from ros_testing import (REPO_ROOT, call_service, check_bag_robot_model,
-                         read_bag_with_rosbags, spin_until)
+                         read_bag_with_rosbags, spin_until, warm_up_plan)
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from toas_planner.path.library import load_curve
@@ -104,8 +104,9 @@ class Watcher:
     def trigger(self, name):
         # Answered within a few servo cycles: re-sent where the reply is lost
         # to a client the bridge has just discovered (see call_service). Each
-        # is idempotent before a stream: enable, disable, reset_fault again
-        # ("no drive in Fault").
+        # is idempotent before a stream (every call here; a second enable
+        # during one would clear its scheduled commands): enable, disable,
+        # reset_fault again ("no drive in Fault").
         return call_service(self.node, self.bridge[name], Trigger.Request(), timeout=60,
                             resend_after=5.0)
 
@@ -127,6 +128,7 @@ def _start_system(launch_node, ros_node, tmp_path, bridge_args):
     planner = launch_node(PLANNER, "--ros-args", "--params-file", str(PLANNER_PARAMS),
                           "-p", f"bag_directory:={tmp_path / 'bags'}", wait_services=[PLAN])
     watcher = Watcher(ros_node)
+    warm_up_plan(ros_node, watcher.plan)  # its plans execute: each sent once
     assert watcher.wait_drives(in_state("Switch On Disabled"), timeout=30)
     response = watcher.trigger("enable")
     assert response.success, response.message
@@ -282,6 +284,7 @@ def test_echo_emulation_prints_the_commands_of_an_execution(launch_node, ros_nod
                           or echo.poll() is not None, 30), err.read_text()
         assert echo.poll() is None, err.read_text()
         client = ros_node.create_client(PlanTrajectory, PLAN)
+        warm_up_plan(ros_node, client)  # the plan executes: sent once
         response = call_service(ros_node, client, diamond_request(), timeout=120)
         assert response.success, response.message
         assert echo.wait(timeout=60) == 0, err.read_text()
@@ -386,6 +389,7 @@ def test_execution_from_elsewhere_starts_with_an_approach_and_ends_on_the_path(
     launch_node(PLANNER, "--ros-args", "--params-file", str(PLANNER_PARAMS),
                 "-p", f"bag_directory:={tmp_path / 'bags'}", wait_services=[PLAN])
     watcher = Watcher(ros_node)
+    warm_up_plan(ros_node, watcher.plan)  # its plan executes: sent once
     assert watcher.wait_drives(in_state("Switch On Disabled"), timeout=30)
     assert watcher.trigger("enable").success
     assert watcher.wait_drives(in_state("Operation Enabled"))

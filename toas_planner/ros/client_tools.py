@@ -46,7 +46,8 @@ def spin_until(executor: "Executor", predicate: Callable[[], bool], timeout: flo
 
 def call_service(executor: "Executor", client: "Client", request: Any, timeout: float,
                  what: str, error: type[Exception] = TimeoutError,
-                 service_timeout: float | None = None) -> Any:
+                 service_timeout: float | None = None,
+                 resend_after: float | None = None) -> Any:
     """Call a service and return its response, spinning ``executor`` meanwhile.
 
     Parameters
@@ -65,18 +66,43 @@ def call_service(executor: "Executor", client: "Client", request: Any, timeout: 
         Raised when the service is not there or the response is late.
     service_timeout : float, optional
         Longest wait for the service to appear (s); default ``timeout``.
+    resend_after : float, optional
+        For idempotent services only: send the request again when no reply
+        came within this time (s), until ``timeout``; the first reply is
+        returned. rmw_fastrtps can lose the reply to a client the server
+        discovered less than about 100 ms before it answers (the server
+        logs "failed to send response"), which a loaded host makes likely
+        for a service that answers at once on a client just created.
 
     Returns
     -------
     Any
         The response message.
     """
+    if resend_after is not None and not resend_after > 0.0:
+        raise ValueError(f"resend_after must be > 0 (s) or None, got {resend_after!r}")
     wait_s = timeout if service_timeout is None else service_timeout
     if not client.wait_for_service(timeout_sec=wait_s):
         raise error(f"{client.srv_name} not available ({what})")
-    future = client.call_async(request)
-    spin_until(executor, future.done, timeout, what, error)
-    return future.result()
+    deadline = time.monotonic() + timeout
+    futures = [client.call_async(request)]
+
+    def answered() -> bool:
+        return any(f.done() for f in futures)
+
+    while True:
+        step = deadline - time.monotonic()
+        if resend_after is not None:
+            step = min(step, resend_after)
+        try:
+            spin_until(executor, answered, max(step, 0.0), what, error)
+        except error:
+            if resend_after is None or time.monotonic() >= deadline:
+                raise error(f"timed out after {timeout:.0f} s waiting for {what} "
+                            f"({len(futures)} request(s) sent)") from None
+            futures.append(client.call_async(request))
+            continue
+        return next(f for f in futures if f.done()).result()
 
 
 class DiagnosticsWatch:

@@ -167,8 +167,10 @@ def run_demo(path: str = "diamond", limits: str = "simulation", method: str = "t
                 if time.monotonic() > deadline:
                     raise DemoError(f"{client.srv_name} not available after "
                                     f"{STARTUP_TIMEOUT_S:.0f} s")
+        # Re-sent where the reply is lost to the client just created (enable
+        # is idempotent before a stream).
         enabled = call_service(executor, enable, Trigger.Request(), 30.0, "enabling the drives",
-                               DemoError, service_timeout=STARTUP_TIMEOUT_S)
+                               DemoError, service_timeout=STARTUP_TIMEOUT_S, resend_after=5.0)
         if not enabled.success:
             raise DemoError(f"servo_bridge refused to enable: {enabled.message}")
         log(f"demo: drives enabled; planning {path} ({method}, {limits} limits)")
