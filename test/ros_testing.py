@@ -100,30 +100,40 @@ WARM_UP_RESEND_S = 5.0
 WARM_UP_GRACE_S = 30.0
 
 
-def warm_up(node, client, request, timeout=120.0):
+def warm_up(node, client, request, timeout=120.0, answers=None):
     """One round trip on ``client`` with ``request``, re-sent until answered; return the reply.
 
     ``request`` must be safe to repeat and answered at once (a refusal,
-    ``~/stop`` while idle). After the round trip the server has discovered
-    the client, so a request that must not be sent twice (a plan that
-    executes, a burst, a stop) can then be sent once: its reply is not lost
-    to discovery (see :func:`call_service`). The other warm-up requests
-    sent are waited for too, up to ``WARM_UP_GRACE_S`` (one whose reply
-    was lost was already served), so none is left in a server's queue.
+    ``~/stop`` while idle); ``answers(reply)``, where given, tells whether a
+    reply counts (a "busy" refusal need not). After the round trip the
+    server has discovered the client, so a request that must not be sent
+    twice (a plan that executes, a burst, a stop) can then be sent once: its
+    reply is not lost to discovery (see :func:`call_service`). The requests
+    sent after the first one answered are waited for too (those before it
+    were served before it: one client's requests are served in order), so
+    none is left in a server's queue; one of them unanswered after
+    ``WARM_UP_GRACE_S`` fails the test.
     """
     if not client.wait_for_service(timeout_sec=timeout):
         pytest.fail(f"service {client.srv_name} not available after {timeout:.0f} s",
                     pytrace=False)
+
+    def answered(f):
+        return f.done() and (answers is None or answers(f.result()))
+
     sent = []
     deadline = time.monotonic() + timeout
-    while not any(f.done() for f in sent):
+    while not any(answered(f) for f in sent):
         if time.monotonic() >= deadline:
             pytest.fail(f"service {client.srv_name}: no warm-up reply within {timeout:.0f} s "
                         f"({len(sent)} request(s) sent)", pytrace=False)
         sent.append(client.call_async(request))
-        spin_until(node, lambda: any(f.done() for f in sent), WARM_UP_RESEND_S)
-    spin_until(node, lambda: all(f.done() for f in sent), WARM_UP_GRACE_S)
-    return next(f for f in sent if f.done()).result()
+        spin_until(node, lambda: any(answered(f) for f in sent), WARM_UP_RESEND_S)
+    first = next(i for i, f in enumerate(sent) if answered(f))
+    if not spin_until(node, lambda: all(f.done() for f in sent[first:]), WARM_UP_GRACE_S):
+        pytest.fail(f"service {client.srv_name}: warm-up requests still in flight after "
+                    f"{WARM_UP_GRACE_S:.0f} s", pytrace=False)
+    return sent[first].result()
 
 
 def warm_up_plan(node, client):
@@ -133,7 +143,7 @@ def warm_up_plan(node, client):
 
     request = plan_request(load_curve("diamond"), "bla")
     request.method = "no_such_method"
-    reply = warm_up(node, client, request)
+    reply = warm_up(node, client, request, answers=lambda r: not r.message.startswith("busy"))
     assert not reply.success and "method" in reply.message, reply.message
 
 

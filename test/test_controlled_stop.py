@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 import pytest
-from ros_testing import call_service, read_bag_with_rosbags, spin_until, warm_up
+from ros_testing import call_service, read_bag_with_rosbags, spin_until, warm_up, warm_up_plan
 from std_srvs.srv import Trigger
 from toas_planner.kinematics.joint_limits import load_joint_limits
 from toas_planner.path.library import load_curve
@@ -134,6 +134,7 @@ def test_stop_service_decelerates_without_fault_and_the_bag_shows_it(launch_node
     stop = ros_node.create_client(Trigger, "/toas_planner/stop")
     idle = warm_up(ros_node, stop, Trigger.Request())
     assert idle.message == "nothing to stop", idle.message
+    warm_up_plan(ros_node, watcher.plan)  # the plan executes: sent once
     response = call_service(ros_node, watcher.plan, request, timeout=120)
     assert response.success, response.message
     assert spin_until(ros_node, lambda: len(watcher.commands) >= 300, 60)

@@ -94,6 +94,7 @@ def _stream_with_bag(launch_node, ros_node, tmp_path):
         DiagnosticArray, "/diagnostics",
         lambda msg: status.update({s.name: s for s in msg.status}), 10)
     client = ros_node.create_client(PlanTrajectory, PLAN)
+    warm_up_plan(ros_node, client)  # the plan executes: sent once
     response = call_service(ros_node, client, diamond_request("bla"), timeout=120)
     assert response.success, response.message
     assert spin_until(ros_node, lambda: len(commands) >= 20, 60)

@@ -88,13 +88,15 @@ WARM_UP_GRACE_S = 30.0
 WARM_UP_TIMEOUT_S = 120.0
 
 
-def _warm_up_result(node, handle, deadline):
+def _warm_up_result(node, handle):
     """Wait for the result of an accepted warm-up goal, asking again until it comes."""
     results = []
+    deadline = time.monotonic() + WARM_UP_TIMEOUT_S
     while not any(r.done() for r in results):
-        assert time.monotonic() < deadline, "a warm-up goal has no result"
         results.append(handle.get_result_async())
         spin_until(node, lambda: any(r.done() for r in results), WARM_UP_RESEND_S)
+        assert any(r.done() for r in results) or time.monotonic() < deadline, \
+            "a warm-up goal has no result"
 
 
 def ready_action_client(node):
@@ -105,10 +107,11 @@ def ready_action_client(node):
     ``ros_testing.call_service``); a goal is not sent twice, so an invalid
     one (accepted, then aborted by its planning) is sent until one is
     accepted (with ``preemption: reject`` a goal meeting another in
-    flight is rejected), then the others in flight are waited for, and
-    each one accepted is followed to its result (asked again until it
-    comes: a finished goal's result is kept). No warm-up goal is left
-    running when the test's own goals come.
+    flight is rejected), then the goals sent after it are waited for
+    (those before it were answered before it), and each one accepted is
+    followed to its result (asked again until it comes: a finished goal's
+    result is kept). No warm-up goal is left running when the test's own
+    goals come.
     """
     client = ifc.action_client(node, ifn.EXECUTE_PATH)
     assert client.wait_for_server(timeout_sec=30)
@@ -124,9 +127,11 @@ def ready_action_client(node):
         assert time.monotonic() < deadline, f"no warm-up goal accepted ({len(sent)} sent)"
         sent.append(client.send_goal_async(goal))
         spin_until(node, lambda: bool(accepted()), WARM_UP_RESEND_S)
-    spin_until(node, lambda: all(f.done() for f in sent), WARM_UP_GRACE_S)
+    first = next(i for i, f in enumerate(sent) if f.done() and f.result().accepted)
+    assert spin_until(node, lambda: all(f.done() for f in sent[first:]), WARM_UP_GRACE_S), \
+        "warm-up goals still unanswered"
     for handle in accepted():
-        _warm_up_result(node, handle, deadline)
+        _warm_up_result(node, handle)
     return client
 
 

@@ -69,7 +69,8 @@ def call_service(executor: "Executor", client: "Client", request: Any, timeout: 
     resend_after : float, optional
         For idempotent services only: send the request again when no reply
         came within this time (s), until ``timeout``; the first reply is
-        returned. rmw_fastrtps can lose the reply to a client the server
+        returned, once the requests sent after it are answered too (or
+        ``resend_after`` more has passed). rmw_fastrtps can lose the reply to a client the server
         discovered less than about 100 ms before it answers (the server
         logs "failed to send response"), which a loaded host makes likely
         for a service that answers at once on a client just created.
@@ -102,7 +103,19 @@ def call_service(executor: "Executor", client: "Client", request: Any, timeout: 
                             f"({len(futures)} request(s) sent)") from None
             futures.append(client.call_async(request))
             continue
-        return next(f for f in futures if f.done()).result()
+        first = next(i for i, f in enumerate(futures) if f.done())
+        later = futures[first + 1:]
+        if later and resend_after is not None:  # (only re-sends come later)
+            # The requests sent after the one answered are served too (those
+            # before it were served before it): wait for them a while, so
+            # none reaches the server after the caller has moved on.
+            try:
+                spin_until(executor, lambda: all(f.done() for f in later),
+                           min(resend_after, max(deadline - time.monotonic(), 0.0)), what,
+                           error)
+            except error:
+                pass
+        return futures[first].result()
 
 
 class DiagnosticsWatch:
