@@ -5,9 +5,10 @@ spin here, so feedback arrives while this waits.
 """
 
 import time
+import uuid
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from toas_planner import interface_names as ifn
 from toas_planner.ros import interfaces as ifc
@@ -23,6 +24,11 @@ if TYPE_CHECKING:  # rclpy is imported after the loopback DDS environment is app
 
 #: Names of the result's status codes.
 STATUS_NAMES = {0: "SUCCEEDED", 1: "PLANNING_FAILED", 2: "ABORTED", 3: "CANCELED"}
+
+#: Seconds between the cancels of a goal whose acceptance did not arrive, and
+#: the longest the client keeps sending them (see :func:`execute_path`).
+CANCEL_RESEND_S = 5.0
+CANCEL_TIMEOUT_S = 30.0
 
 
 class ExecuteError(Exception):
@@ -79,7 +85,7 @@ def execute_path(node: "Node", executor: "Executor", goal: "ExecutePath.Goal",
     timeout : float
         Longest wait for the result after acceptance (s).
     server_timeout : float
-        Longest wait for the action server (s).
+        Longest wait for the action server, and then for the goal's acceptance (s).
     client : ActionClient, optional
         Reused between calls (default: a new one).
 
@@ -92,7 +98,14 @@ def execute_path(node: "Node", executor: "Executor", goal: "ExecutePath.Goal",
     Raises
     ------
     ExecuteError
-        No server, or no result in time.
+        No server, or no result in time. Also when the goal's acceptance
+        does not come within ``server_timeout``: rmw_fastrtps can lose the
+        reply to a client the server discovered less than about 100 ms
+        before, while the goal runs. The goal then gets a cancel by its id
+        (re-sent every :data:`CANCEL_RESEND_S` until answered, up to
+        :data:`CANCEL_TIMEOUT_S`), so the robot stops (the controlled
+        stop) instead of moving while the caller reports a failure; the
+        message gives the cancel's answer.
     """
     client = client or ifc.action_client(node, ifn.EXECUTE_PATH)
     if not client.wait_for_server(timeout_sec=server_timeout):
@@ -104,8 +117,16 @@ def execute_path(node: "Node", executor: "Executor", goal: "ExecutePath.Goal",
         if on_feedback is not None:
             on_feedback(message.feedback)
 
-    sent = client.send_goal_async(goal, feedback_callback=feedback)
-    spin_until(executor, sent.done, server_timeout, "the goal's acceptance", ExecuteError)
+    goal_id = ifc.message_class("unique_identifier_msgs/msg/UUID")(
+        uuid=list(uuid.uuid4().bytes))
+    sent = client.send_goal_async(goal, feedback_callback=feedback, goal_uuid=goal_id)
+    try:
+        spin_until(executor, sent.done, server_timeout, "the goal's acceptance", ExecuteError)
+    except ExecuteError as lost:
+        raise ExecuteError(f"{lost}; {_cancel_unanswered(executor, client, goal_id)}") from None
+    except KeyboardInterrupt:
+        _cancel_unanswered(executor, client, goal_id)  # Ctrl-C before the acceptance came
+        raise
     handle = sent.result()
     if not handle.accepted:
         return ExecuteOutcome(result=None, feedback=tuple(received), status="REJECTED",
@@ -127,6 +148,41 @@ def execute_path(node: "Node", executor: "Executor", goal: "ExecutePath.Goal",
     result = result_future.result().result
     return ExecuteOutcome(result=result, feedback=tuple(received),
                           status=STATUS_NAMES.get(result.status, str(result.status)))
+
+
+def _cancel_unanswered(executor: "Executor", client: "ActionClient", goal_id: Any) -> str:
+    """Cancel the goal ``goal_id`` whose acceptance did not arrive; return what happened.
+
+    The server may have accepted it (the reply lost) and be executing it:
+    a cancel by its id stops it, and is harmless where it was never
+    received (the server answers that no such goal is running). Sent
+    again every :data:`CANCEL_RESEND_S` until one is answered, for at most
+    :data:`CANCEL_TIMEOUT_S` (its reply can be lost the same way).
+    """
+    from rclpy.action.client import ClientGoalHandle
+
+    response = ifc.message_class(ifn.EXECUTE_PATH.type_name).Impl.SendGoalService.Response(
+        accepted=True)
+    handle = ClientGoalHandle(client, goal_id, response)
+    cancels: list[Any] = []  # rclpy futures of the cancel requests
+    deadline = time.monotonic() + CANCEL_TIMEOUT_S
+    while not any(f.done() for f in cancels) and time.monotonic() < deadline:
+        cancels.append(handle.cancel_goal_async())
+        try:
+            spin_until(executor, lambda: any(f.done() for f in cancels),
+                       min(CANCEL_RESEND_S, max(deadline - time.monotonic(), 0.0)),
+                       "the cancel", ExecuteError)
+        except ExecuteError:
+            continue
+    goal_text = uuid.UUID(bytes=bytes(goal_id.uuid))
+    answered = [f.result() for f in cancels if f.done()]
+    if not answered:
+        return (f"sent a cancel for goal {goal_text} in case it runs ({len(cancels)} times), "
+                f"unanswered after {CANCEL_TIMEOUT_S:.0f} s")
+    canceling = len(answered[0].goals_canceling)
+    return (f"sent a cancel for goal {goal_text} in case it runs: "
+            + ("it was running and is stopping" if canceling else
+               f"the server has no such goal running (return code {answered[0].return_code})"))
 
 
 def execute_standalone(goal: "ExecutePath.Goal",
