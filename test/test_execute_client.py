@@ -54,22 +54,31 @@ class _ActionClient:
 
     def _cancel_goal_async(self, goal_handle):  # what ClientGoalHandle.cancel_goal_async calls
         self.cancelled_ids.append(bytes(goal_handle.goal_id.uuid))
-        if len(self.cancelled_ids) <= self.lost_cancels:
-            return _Future()
+        # As rcl answers a cancel by id: a running goal goes to CANCELING and is
+        # listed; a goal already CANCELING is not cancelable again (terminated).
         response = CancelGoal.Response()
-        if self.running:
+        if not self.running:
+            response.return_code = CancelGoal.Response.ERROR_UNKNOWN_GOAL_ID
+        elif len(self.cancelled_ids) == 1:
             response.goals_canceling = [GoalInfo(goal_id=goal_handle.goal_id)]
         else:
-            response.return_code = CancelGoal.Response.ERROR_UNKNOWN_GOAL_ID
+            response.return_code = CancelGoal.Response.ERROR_GOAL_TERMINATED
+        if len(self.cancelled_ids) <= self.lost_cancels:
+            return _Future()  # taken by the server, its reply lost
         return _Future(response)
+
+
+def _spin_clock(monkeypatch, executor):
+    """Let the waits of the client read a clock of ``executor``'s spins (50 ms each)."""
+    clock = types.SimpleNamespace(monotonic=lambda: 0.05 * executor.spins)
+    monkeypatch.setattr(client_tools, "time", clock)
+    monkeypatch.setattr(execute_client, "time", clock)
 
 
 @pytest.fixture
 def executor(monkeypatch):
     executor = _Executor()
-    clock = types.SimpleNamespace(monotonic=lambda: 0.05 * executor.spins)
-    monkeypatch.setattr(client_tools, "time", clock)
-    monkeypatch.setattr(execute_client, "time", clock)
+    _spin_clock(monkeypatch, executor)
     return executor
 
 
@@ -80,19 +89,46 @@ def _execute(executor, client):
     return str(raised.value)
 
 
-def test_a_lost_acceptance_cancels_the_goal_by_its_id_asking_again(executor):
-    client = _ActionClient(lost_cancels=1, running=True)
+def test_a_lost_acceptance_cancels_the_running_goal_by_its_id(executor):
+    client = _ActionClient(lost_cancels=0, running=True)
     message = _execute(executor, client)
     assert "the goal's acceptance" in message and "it was running and is stopping" in message
     assert len(client.goal_ids) == 1 and len(client.goal_ids[0]) == 16
-    assert client.cancelled_ids == client.goal_ids * 2  # the first cancel's reply lost too
+    assert client.cancelled_ids == client.goal_ids
+
+
+def test_a_cancel_whose_reply_is_lost_is_sent_again_and_its_answer_read_right(executor):
+    # The first cancel was taken (the goal is stopping) and its reply lost: the
+    # second is answered "terminated", which must not read as "no such goal".
+    client = _ActionClient(lost_cancels=1, running=True)
+    message = _execute(executor, client)
+    assert "an earlier cancel is stopping it" in message, message
+    assert client.cancelled_ids == client.goal_ids * 2
 
 
 def test_a_goal_the_server_never_got_is_cancelled_harmlessly(executor):
     client = _ActionClient(lost_cancels=0, running=False)
     message = _execute(executor, client)
-    assert "the server has no such goal running" in message, message
+    assert "the server has no such goal: it did not receive it" in message, message
     assert client.cancelled_ids == client.goal_ids
+
+
+def test_ctrl_c_before_the_acceptance_cancels_the_goal_too(monkeypatch, capsys):
+    client = _ActionClient(lost_cancels=0, running=True)
+
+    class Interrupted(_Executor):
+        def spin_once(self, timeout_sec):
+            super().spin_once(timeout_sec)
+            if self.spins == 3 and not client.cancelled_ids:
+                raise KeyboardInterrupt  # during the wait for the acceptance
+
+    executor = Interrupted()
+    _spin_clock(monkeypatch, executor)
+    goal = make_goal(load_curve("diamond"), "bla")
+    with pytest.raises(KeyboardInterrupt):
+        execute_path(None, executor, goal, server_timeout=10.0, client=client)
+    assert client.cancelled_ids == client.goal_ids
+    assert "it was running and is stopping" in capsys.readouterr().err
 
 
 def test_cancels_stop_after_their_deadline_and_say_so(executor):

@@ -4,6 +4,7 @@ Used by ``toas execute`` and ``toas demo``; the caller's node and executor
 spin here, so feedback arrives while this waits.
 """
 
+import sys
 import time
 import uuid
 from collections.abc import Callable
@@ -125,7 +126,9 @@ def execute_path(node: "Node", executor: "Executor", goal: "ExecutePath.Goal",
     except ExecuteError as lost:
         raise ExecuteError(f"{lost}; {_cancel_unanswered(executor, client, goal_id)}") from None
     except KeyboardInterrupt:
-        _cancel_unanswered(executor, client, goal_id)  # Ctrl-C before the acceptance came
+        # Ctrl-C before the acceptance came: the goal may run all the same.
+        outcome = _cancel_unanswered(executor, client, goal_id)
+        sys.stderr.write(f"execute: interrupted; {outcome}\n")
         raise
     handle = sent.result()
     if not handle.accepted:
@@ -179,10 +182,21 @@ def _cancel_unanswered(executor: "Executor", client: "ActionClient", goal_id: An
     if not answered:
         return (f"sent a cancel for goal {goal_text} in case it runs ({len(cancels)} times), "
                 f"unanswered after {CANCEL_TIMEOUT_S:.0f} s")
-    canceling = len(answered[0].goals_canceling)
-    return (f"sent a cancel for goal {goal_text} in case it runs: "
-            + ("it was running and is stopping" if canceling else
-               f"the server has no such goal running (return code {answered[0].return_code})"))
+    return f"sent a cancel for goal {goal_text} in case it runs: {_cancel_answer(answered[0])}"
+
+
+def _cancel_answer(response: Any) -> str:
+    """Return what a ``CancelGoal`` response to a cancel by goal id says about that goal."""
+    code = int(response.return_code)
+    if len(response.goals_canceling):
+        return "it was running and is stopping"
+    if code == response.ERROR_GOAL_TERMINATED:
+        # (A goal already canceling cannot be cancelled again: a re-sent cancel
+        # whose first one was taken, its reply lost, is answered so.)
+        return f"it had finished, or an earlier cancel is stopping it (return code {code})"
+    if code == response.ERROR_UNKNOWN_GOAL_ID:
+        return f"the server has no such goal: it did not receive it (return code {code})"
+    return f"the server did not cancel it (return code {code})"
 
 
 def execute_standalone(goal: "ExecutePath.Goal",
