@@ -5,33 +5,10 @@ is a future that never completes; here it is one by construction, so what
 the call does next does not depend on DDS or on the host's speed.
 """
 
-import types
-
 import pytest
+from fake_rclpy import FakeFuture as _Future, SpinExecutor as _Executor, spin_clock
 from toas_planner.ros import client_tools
 from toas_planner.ros.client_tools import call_service
-
-
-class _Executor:
-    """Counts spins; a future made with ``after=k`` is answered at the k-th spin after it."""
-
-    def __init__(self):
-        self.spins = 0
-
-    def spin_once(self, timeout_sec):
-        self.spins += 1
-
-
-class _Future:
-    def __init__(self, executor, result, after=0):
-        self._executor, self._result = executor, result
-        self._at = None if result is None else executor.spins + after
-
-    def done(self):
-        return self._at is not None and self._executor.spins >= self._at
-
-    def result(self):
-        return self._result
 
 
 class _Client:
@@ -83,8 +60,7 @@ def test_a_slow_reply_is_returned_once_the_request_sent_again_is_answered_too(mo
     # the first reply comes at spin 30 (1.5 s), after the re-send at about
     # 1 s; the server answers in order, the second 20 spins after it was sent.
     executor = _Executor()
-    monkeypatch.setattr(client_tools, "time",
-                        types.SimpleNamespace(monotonic=lambda: 0.05 * executor.spins))
+    spin_clock(monkeypatch, executor, client_tools)
 
     class Slow(_Client):
         futures = []

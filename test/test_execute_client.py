@@ -6,33 +6,13 @@ on fake clients, with a clock that counts the executor's spins (50 ms each),
 so nothing depends on DDS or on the host's speed.
 """
 
-import types
-
 import pytest
 from action_msgs.msg import GoalInfo
 from action_msgs.srv import CancelGoal
+from fake_rclpy import FakeFuture, SpinExecutor, spin_clock
 from toas_planner.path.library import load_curve
 from toas_planner.ros import client_tools, execute_client
 from toas_planner.ros.execute_client import ExecuteError, execute_path, make_goal
-
-
-class _Executor:
-    def __init__(self):
-        self.spins = 0
-
-    def spin_once(self, timeout_sec):
-        self.spins += 1
-
-
-class _Future:
-    def __init__(self, result=None):
-        self._result = result
-
-    def done(self):
-        return self._result is not None
-
-    def result(self):
-        return self._result
 
 
 class _ActionClient:
@@ -41,8 +21,8 @@ class _ActionClient:
     ``running``: whether the server runs the goal (it accepted it) when the cancel comes.
     """
 
-    def __init__(self, lost_cancels, running):
-        self.lost_cancels, self.running = lost_cancels, running
+    def __init__(self, executor, lost_cancels, running):
+        self.executor, self.lost_cancels, self.running = executor, lost_cancels, running
         self.goal_ids, self.cancelled_ids = [], []
 
     def wait_for_server(self, timeout_sec):
@@ -50,7 +30,7 @@ class _ActionClient:
 
     def send_goal_async(self, goal, feedback_callback=None, goal_uuid=None):
         self.goal_ids.append(bytes(goal_uuid.uuid))
-        return _Future()
+        return FakeFuture(self.executor, None)
 
     def _cancel_goal_async(self, goal_handle):  # what ClientGoalHandle.cancel_goal_async calls
         self.cancelled_ids.append(bytes(goal_handle.goal_id.uuid))
@@ -64,21 +44,14 @@ class _ActionClient:
         else:
             response.return_code = CancelGoal.Response.ERROR_GOAL_TERMINATED
         if len(self.cancelled_ids) <= self.lost_cancels:
-            return _Future()  # taken by the server, its reply lost
-        return _Future(response)
-
-
-def _spin_clock(monkeypatch, executor):
-    """Let the waits of the client read a clock of ``executor``'s spins (50 ms each)."""
-    clock = types.SimpleNamespace(monotonic=lambda: 0.05 * executor.spins)
-    monkeypatch.setattr(client_tools, "time", clock)
-    monkeypatch.setattr(execute_client, "time", clock)
+            return FakeFuture(self.executor, None)  # taken by the server, its reply lost
+        return FakeFuture(self.executor, response)
 
 
 @pytest.fixture
 def executor(monkeypatch):
-    executor = _Executor()
-    _spin_clock(monkeypatch, executor)
+    executor = SpinExecutor()
+    spin_clock(monkeypatch, executor, client_tools, execute_client)
     return executor
 
 
@@ -90,7 +63,7 @@ def _execute(executor, client):
 
 
 def test_a_lost_acceptance_cancels_the_running_goal_by_its_id(executor):
-    client = _ActionClient(lost_cancels=0, running=True)
+    client = _ActionClient(executor, lost_cancels=0, running=True)
     message = _execute(executor, client)
     assert "the goal's acceptance" in message and "it was running and is stopping" in message
     assert len(client.goal_ids) == 1 and len(client.goal_ids[0]) == 16
@@ -100,30 +73,29 @@ def test_a_lost_acceptance_cancels_the_running_goal_by_its_id(executor):
 def test_a_cancel_whose_reply_is_lost_is_sent_again_and_its_answer_read_right(executor):
     # The first cancel was taken (the goal is stopping) and its reply lost: the
     # second is answered "terminated", which must not read as "no such goal".
-    client = _ActionClient(lost_cancels=1, running=True)
+    client = _ActionClient(executor, lost_cancels=1, running=True)
     message = _execute(executor, client)
     assert "an earlier cancel is stopping it" in message, message
     assert client.cancelled_ids == client.goal_ids * 2
 
 
 def test_a_goal_the_server_never_got_is_cancelled_harmlessly(executor):
-    client = _ActionClient(lost_cancels=0, running=False)
+    client = _ActionClient(executor, lost_cancels=0, running=False)
     message = _execute(executor, client)
     assert "the server has no such goal: it did not receive it" in message, message
     assert client.cancelled_ids == client.goal_ids
 
 
 def test_ctrl_c_before_the_acceptance_cancels_the_goal_too(monkeypatch, capsys):
-    client = _ActionClient(lost_cancels=0, running=True)
-
-    class Interrupted(_Executor):
+    class Interrupted(SpinExecutor):
         def spin_once(self, timeout_sec):
             super().spin_once(timeout_sec)
             if self.spins == 3 and not client.cancelled_ids:
                 raise KeyboardInterrupt  # during the wait for the acceptance
 
     executor = Interrupted()
-    _spin_clock(monkeypatch, executor)
+    spin_clock(monkeypatch, executor, client_tools, execute_client)
+    client = _ActionClient(executor, lost_cancels=0, running=True)
     goal = make_goal(load_curve("diamond"), "bla")
     with pytest.raises(KeyboardInterrupt):
         execute_path(None, executor, goal, server_timeout=10.0, client=client)
@@ -132,7 +104,7 @@ def test_ctrl_c_before_the_acceptance_cancels_the_goal_too(monkeypatch, capsys):
 
 
 def test_cancels_stop_after_their_deadline_and_say_so(executor):
-    client = _ActionClient(lost_cancels=10 ** 9, running=True)
+    client = _ActionClient(executor, lost_cancels=10 ** 9, running=True)
     message = _execute(executor, client)
     assert f"unanswered after {execute_client.CANCEL_TIMEOUT_S:.0f} s" in message, message
     # One every CANCEL_RESEND_S, until CANCEL_TIMEOUT_S.
