@@ -6,6 +6,7 @@ every wait here is a condition with a deadline, and a missed deadline raises
 the caller's error type naming what was awaited.
 """
 
+import math
 import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
@@ -44,6 +45,45 @@ def spin_until(executor: "Executor", predicate: Callable[[], bool], timeout: flo
         executor.spin_once(timeout_sec=0.05)
 
 
+def send_until_answered(executor: "Executor", send: Callable[[], Any], timeout: float,
+                        resend_after: float | None) -> list[Any]:
+    """Send a request and spin ``executor`` until one of its futures is done; return them all.
+
+    Parameters
+    ----------
+    executor : rclpy.executors.Executor
+        The executor of the client's node.
+    send : callable
+        ``send() -> Future``: sends the request once.
+    timeout : float
+        Deadline (s); the futures come back undone when it passes.
+    resend_after : float or None
+        For idempotent requests only: send again when no reply came within
+        this time (s). rmw_fastrtps can lose the reply to a client the
+        server discovered less than about 100 ms before it answers (the
+        server logs "failed to send response"), which a loaded host makes
+        likely for a service that answers at once on a client just created.
+
+    Returns
+    -------
+    list
+        The futures, in the order sent.
+    """
+    step = math.inf if resend_after is None else resend_after
+    deadline = time.monotonic() + timeout
+    futures = [send()]
+    again = time.monotonic() + step
+    while not any(f.done() for f in futures):
+        now = time.monotonic()
+        if now > deadline:
+            break
+        if now >= again:
+            futures.append(send())
+            again = now + step
+        executor.spin_once(timeout_sec=0.05)
+    return futures
+
+
 def call_service(executor: "Executor", client: "Client", request: Any, timeout: float,
                  what: str, error: type[Exception] = TimeoutError,
                  service_timeout: float | None = None,
@@ -68,12 +108,10 @@ def call_service(executor: "Executor", client: "Client", request: Any, timeout: 
         Longest wait for the service to appear (s); default ``timeout``.
     resend_after : float, optional
         For idempotent services only: send the request again when no reply
-        came within this time (s), until ``timeout``; the first reply is
-        returned, once the requests sent after it are answered too (or
-        ``resend_after`` more has passed). rmw_fastrtps can lose the reply to a client the server
-        discovered less than about 100 ms before it answers (the server
-        logs "failed to send response"), which a loaded host makes likely
-        for a service that answers at once on a client just created.
+        came within this time (s), until ``timeout`` (see
+        :func:`send_until_answered`). The first reply is returned once the
+        requests sent after it are answered too, or ``resend_after`` more
+        has passed.
 
     Returns
     -------
@@ -86,36 +124,21 @@ def call_service(executor: "Executor", client: "Client", request: Any, timeout: 
     if not client.wait_for_service(timeout_sec=wait_s):
         raise error(f"{client.srv_name} not available ({what})")
     deadline = time.monotonic() + timeout
-    futures = [client.call_async(request)]
-
-    def answered() -> bool:
-        return any(f.done() for f in futures)
-
-    while True:
-        step = deadline - time.monotonic()
-        if resend_after is not None:
-            step = min(step, resend_after)
-        try:
-            spin_until(executor, answered, max(step, 0.0), what, error)
-        except error:
-            if resend_after is None or time.monotonic() >= deadline:
-                raise error(f"timed out after {timeout:.0f} s waiting for {what} "
-                            f"({len(futures)} request(s) sent)") from None
-            futures.append(client.call_async(request))
-            continue
-        first = next(i for i, f in enumerate(futures) if f.done())
-        later = futures[first + 1:]
-        if later and resend_after is not None:  # (only re-sends come later)
-            # The requests sent after the one answered are served too (those
-            # before it were served before it): wait for them a while, so
-            # none reaches the server after the caller has moved on.
-            try:
-                spin_until(executor, lambda: all(f.done() for f in later),
-                           min(resend_after, max(deadline - time.monotonic(), 0.0)), what,
-                           error)
-            except error:
-                pass
-        return futures[first].result()
+    futures = send_until_answered(executor, lambda: client.call_async(request), timeout,
+                                  resend_after)
+    if not any(f.done() for f in futures):
+        raise error(f"timed out after {timeout:.0f} s waiting for {what} "
+                    f"({len(futures)} request(s) sent)")
+    first = next(i for i, f in enumerate(futures) if f.done())
+    later = futures[first + 1:]
+    if later and resend_after is not None:  # (only re-sends come later)
+        # The requests sent after the one answered are served too (those
+        # before it were served before it): wait for them a while, so none
+        # reaches the server after the caller has moved on.
+        end = min(time.monotonic() + resend_after, deadline)
+        while not all(f.done() for f in later) and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+    return futures[first].result()
 
 
 class DiagnosticsWatch:

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 from toas_planner import interface_names as ifn
 from toas_planner.ros import interfaces as ifc
-from toas_planner.ros.client_tools import spin_until
+from toas_planner.ros.client_tools import send_until_answered, spin_until
 from toas_planner.path.nurbs import NurbsCurve
 from toas_planner.ros.conversions import plan_request
 
@@ -167,16 +167,8 @@ def _cancel_unanswered(executor: "Executor", client: "ActionClient", goal_id: An
     response = ifc.message_class(ifn.EXECUTE_PATH.type_name).Impl.SendGoalService.Response(
         accepted=True)
     handle = ClientGoalHandle(client, goal_id, response)
-    cancels: list[Any] = []  # rclpy futures of the cancel requests
-    deadline = time.monotonic() + CANCEL_TIMEOUT_S
-    while not any(f.done() for f in cancels) and time.monotonic() < deadline:
-        cancels.append(handle.cancel_goal_async())
-        try:
-            spin_until(executor, lambda: any(f.done() for f in cancels),
-                       min(CANCEL_RESEND_S, max(deadline - time.monotonic(), 0.0)),
-                       "the cancel", ExecuteError)
-        except ExecuteError:
-            continue
+    cancels = send_until_answered(executor, handle.cancel_goal_async, CANCEL_TIMEOUT_S,
+                                  CANCEL_RESEND_S)
     goal_text = uuid.UUID(bytes=bytes(goal_id.uuid))
     answered = [f.result() for f in cancels if f.done()]
     if not answered:
