@@ -295,6 +295,74 @@ def test_the_dense_check_by_blocks_equals_the_check_of_every_sample(seed):
     assert outcomes == {0, 1}
 
 
+def _wavy_limit(rng, scale):
+    """A tabulated limit with narrow notches (as repairs' caps), scaled by ``scale``."""
+    s = np.linspace(0.0, 0.8, 12801)
+    v = (0.25 + 0.15 * np.sin(rng.uniform(5, 15) * s)) * scale
+    for k in rng.integers(2, s.size - 2, 40):
+        v[k - 1:k + 2] *= rng.uniform(0.9, 0.999)
+    return s, v
+
+
+def _speed_excess(cand, s0, s, v_lim, v_max, num):
+    """Per sample of ``linspace(0, duration, num)``: v / min(v_lim, v_max) (numpy)."""
+    x, v, _, _ = cand.evaluate(np.linspace(0.0, cand.duration, num))
+    return v / np.minimum(np.interp(s0 + x, s, v_lim), v_max)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_a_speed_block_passed_by_its_bound_has_every_sample_under_the_limit(seed):
+    from toas_planner.planner import compiled_bla
+
+    rng = np.random.default_rng(100 + seed)
+    passed = failed = 0
+    for cand, s0, _, _, num in _dense_cases(20 + seed, 30):
+        J, tau, xb, vb, ab = _knots(cand)
+        step = cand.duration / (num - 1)
+        base_s, base_v = _wavy_limit(rng, 1.0)
+        ratio = _speed_excess(cand, s0, base_s, base_v, np.inf, num)
+        for q0 in range(0, num, compiled_bla._BLOCK):
+            q1 = min(q0 + compiled_bla._BLOCK, num)
+            top = float(np.max(ratio[q0:q1]))
+            # The limit scaled to just at, just above and well above the block's speeds.
+            for scale in (top, top * (1.0 + 1e-9), top * (1.0 + 1e-6), top * 1.01, top * 1.5):
+                v_lim = base_v * scale
+                below = compiled_bla._speed_block_below(
+                    q0, q1, num, cand.duration, step, J, tau, xb, vb, ab, s0, 0.0, base_s,
+                    v_lim, np.inf, 1.0, 0.0)
+                if below:
+                    assert np.all(_speed_excess(cand, s0, base_s, v_lim, np.inf,
+                                                num)[q0:q1] < 1.0)
+                passed += below
+                failed += not below
+    assert passed > 500 and failed > 500, (passed, failed)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_dense_speed_check_by_blocks_equals_the_test_of_every_sample(seed):
+    from toas_planner.planner import compiled_bla
+
+    rng = np.random.default_rng(200 + seed)
+    outcomes = set()
+    for cand, s0, _, _, num in _dense_cases(30 + seed, 30):
+        J, tau, xb, vb, ab = _knots(cand)
+        step = cand.duration / (num - 1)
+        s, base_v = _wavy_limit(rng, 1.0)
+        v_max = float(rng.choice([0.3, np.inf]))
+        top = float(np.max(_speed_excess(cand, s0, s, base_v, v_max, num)))
+        for scale in (top * (1.0 - 1e-9), top, top * (1.0 + 1e-12), top * 1.01, 0.5):
+            v_lim = base_v * scale
+            x, v, _, _ = cand.evaluate(np.linspace(0.0, cand.duration, num))
+            want = int(np.all(v <= np.minimum(np.interp(s0 + x, s, v_lim), v_max)
+                              * bla._SPEED_REL + bla._SPEED_SLACK))
+            got = compiled_bla._dense_speed_check(num, cand.duration, step, J, tau, xb, vb,
+                                                  ab, s0, 0.0, s, v_lim, v_max, bla._SPEED_REL,
+                                                  bla._SPEED_SLACK)
+            assert got == want
+            outcomes.add(want)
+    assert outcomes == {0, 1}
+
+
 @pytest.mark.parametrize("field,value", [
     ("v_max", 0.0), ("v_max", np.inf), ("v_max", "1"), ("j_max", -1.0), ("j_max", np.nan),
     ("samples", 400.0), ("samples", 0), ("bisection_steps", 30.0), ("bisection_steps", -1),

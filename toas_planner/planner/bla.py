@@ -121,10 +121,14 @@ def _under_limit(profile: SCurveProfile | SymmetricCandidate, s0: float,
         status = compiled.rate_check_loop(T, J, v_start, times, start, float(tab.s_lo),
                                           float(tab.h), int(tab.count), tab.table, int(tab.n),
                                           bound)
+        if status == 1 and times is not t:
+            status, _ = compiled.speed_check_loop(T, J, v_start, times, start, *speed,
+                                                  _SPEED_REL, _SPEED_SLACK)
         if status >= 0:
             return bool(status)
     x, v, a, _ = profile.evaluate(times)
-    return bool(np.all(constraint(s0 + x, v, a) <= bound))
+    return bool(np.all(constraint(s0 + x, v, a) <= bound)) and (
+        times is t or _dense_speed_ok(s0, x, v, v_ref_fn))
 
 
 def _constraint_samples(profile: SCurveProfile | SymmetricCandidate, t: np.ndarray,
@@ -164,9 +168,26 @@ def _under_limit_numpy(profile: SCurveProfile | SymmetricCandidate, s0: float,
     if constraint is None:
         return True
     times, bound = _constraint_samples(profile, t, float(np.max(v)), samples, constraint, dense)
-    if times is not t:
-        x, v, a, _ = profile.evaluate(times)
-    return bool(np.all(constraint(s0 + x, v, a) <= bound))
+    if times is t:
+        return bool(np.all(constraint(s0 + x, v, a) <= bound))
+    x, v, a, _ = profile.evaluate(times)
+    joints_ok = bool(np.all(constraint(s0 + x, v, a) <= bound))
+    return joints_ok and _dense_speed_ok(s0, x, v, v_ref_fn)
+
+
+def _dense_speed_ok(s0: float, x: np.ndarray, v: np.ndarray,
+                    v_ref_fn: Callable[[np.ndarray], np.ndarray]) -> bool:
+    """Return whether the dense samples (positions ``x``, speeds ``v``) stay under ``v_ref``.
+
+    The speed test of :func:`_under_limit_numpy` at the joint check's dense
+    times. A repair's speed cap is a notch a few of the limit's nodes wide
+    (about 0.1 mm at a slow violation), which the coarse times can step
+    over: then the segment came back the same after every repair, and the
+    plan ran out of repair iterations (measured: 4 of 512 paths of eight
+    fresh suite seeds, each with the verifier's analytic joint acceleration
+    at 1.0003-1.05 of its limit under a cap the plan never saw).
+    """
+    return bool(np.all(v <= v_ref_fn(s0 + x) * _SPEED_REL + _SPEED_SLACK))
 
 
 def bla_segment_planner(v_max: float, j_max: float, samples: int = 400, bisection_steps: int = 30,
@@ -192,7 +213,9 @@ def bla_segment_planner(v_max: float, j_max: float, samples: int = 400, bisectio
     constraint : JointRateConstraint, optional
         When given, a cruise speed is also kept only if the sampled motion
         meets the joint limits themselves (ratio <= 1 - ``CONSTRAINT_MARGIN``),
-        the ``q' sdd`` term included.
+        the ``q' sdd`` term included; the kept cruise is then checked again
+        at samples a quarter of the constraint's grid apart in arc length,
+        both limits (see :func:`_dense_speed_ok`).
     acceleration_halvings : int, optional
         With a constraint: when no cruise speed fits at the segment's
         acceleration bound, retry with it halved, at most this many times.

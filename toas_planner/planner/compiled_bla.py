@@ -25,7 +25,7 @@ in the same order:
 * the sampled checks: ``numpy.linspace``'s times, the speed test of
   ``compiled.speed_check_loop`` and the joint test of
   ``compiled.rate_check_loop`` (the dense times of
-  ``bla._constraint_samples``).
+  ``bla._constraint_samples``, where the speed test runs again).
 
 Wherever Python would raise, ask scipy or evaluate in numpy (a non-finite
 state) the loop returns -1 and the caller plans the segment in Python from
@@ -537,7 +537,88 @@ def _under_limit(T: np.ndarray, a_acc: float, a_dec: float, vs: float, dense: bo
     step = duration / (num - 1)
     if not dense:
         return _rate_samples(0, num, num, duration, step, J, tau, xb, vb, ab, s0, rate, bound)
-    return _dense_rate_check(num, duration, step, J, tau, xb, vb, ab, s0, rate, bound)
+    status = _dense_rate_check(num, duration, step, J, tau, xb, vb, ab, s0, rate, bound)
+    if status != 1:
+        return status
+    # bla._dense_speed_ok: the speed test at the dense times too (every one
+    # of them finite: the joint test formed them all or bounded their blocks).
+    return _dense_speed_check(num, duration, step, J, tau, xb, vb, ab, s0, v_off, xp, fp,
+                              v_max, rel, slack)
+
+
+@_jit
+def _dense_speed_check(num: int, duration: float, step: float, J: np.ndarray,
+                       tau: np.ndarray, xb: np.ndarray, vb: np.ndarray, ab: np.ndarray,
+                       s0: float, v_off: float, xp: np.ndarray, fp: np.ndarray, v_max: float,
+                       rel: float, slack: float) -> int:
+    """``compiled.speed_check_loop``'s test at ``numpy.linspace(0, duration, num)`` (1, 0, -1).
+
+    As :func:`_dense_rate_check`: a block of :data:`_BLOCK` samples whose
+    speeds are provably under the limit (:func:`_speed_block_below`) passes
+    without its samples being formed, the others are tested one by one.
+    """
+    guess = 0
+    q0 = 0
+    while q0 < num:
+        q1 = min(q0 + _BLOCK, num)
+        if not _speed_block_below(q0, q1, num, duration, step, J, tau, xb, vb, ab, s0, v_off,
+                                  xp, fp, v_max, rel, slack):
+            for q in range(q0, q1):
+                x, v, a = _profile_state(_linspace_at(q, num, duration, step), J, tau, xb, vb,
+                                         ab)
+                if not (np.isfinite(x) and np.isfinite(v) and np.isfinite(a)):
+                    return -1
+                y = s0 + x
+                if v_off != 0.0:
+                    y = v_off + y
+                v_lim, guess = _interp(y, xp, fp, guess)
+                v_ref = v_max if v_lim > v_max else v_lim  # numpy.minimum (v_max is finite)
+                if not v <= v_ref * rel + slack:
+                    return 0
+        q0 = q1
+    return 1
+
+
+@_jit
+def _speed_block_below(q0: int, q1: int, num: int, duration: float, step: float,
+                       J: np.ndarray, tau: np.ndarray, xb: np.ndarray, vb: np.ndarray,
+                       ab: np.ndarray, s0: float, v_off: float, xp: np.ndarray, fp: np.ndarray,
+                       v_max: float, rel: float, slack: float) -> bool:
+    """Return True where every sample ``q0 .. q1 - 1`` provably passes the speed test.
+
+    The samples' speeds are at most ``v_hi`` and their arc lengths in
+    ``[s_a, s_z]`` (:func:`_block_states`); ``numpy.interp`` there is a
+    lerp of the nodes around those arc lengths (clamped at the ends), so at
+    least their least value less a rounding margin (:data:`_MARGIN` of the
+    largest): the block passes where ``v_hi`` is below that (and ``v_max``)
+    times ``rel`` plus ``slack``. One node more each side than the arc
+    lengths need covers the rounding of ``v_off + s``.
+    """
+    ok, _, v_hi, _, _, s_a, s_z = _block_states(q0, q1, num, duration, step, J, tau, xb, vb,
+                                                ab, s0)
+    if not ok:
+        return False
+    y_a = s_a
+    y_z = s_z
+    if v_off != 0.0:
+        y_a = v_off + s_a
+        y_z = v_off + s_z
+    k = xp.shape[0]
+    i_a = _bisect_node(y_a, xp, 0, k - 1) - 1 if y_a >= xp[0] else 0
+    i_z = _bisect_node(y_z, xp, 0, k - 1) + 2 if y_z >= xp[0] else 1
+    i_a = max(i_a, 0)
+    i_z = min(i_z, k - 1)
+    least = np.inf
+    largest = 0.0
+    for i in range(i_a, i_z + 1):
+        f = fp[i]
+        if not np.isfinite(f):
+            return False
+        least = min(least, f)
+        largest = max(largest, abs(f))
+    least -= _MARGIN * largest
+    v_ref = v_max if least > v_max else least
+    return v_hi < v_ref * rel + slack
 
 
 #: Samples of one block of the dense joint check (:func:`_block_below`).
@@ -612,30 +693,24 @@ def _cell(s: float, s_lo: float, h: float, count: int) -> int:
 
 
 @_jit
-def _block_below(q0: int, q1: int, num: int, duration: float, step: float, J: np.ndarray,
-                 tau: np.ndarray, xb: np.ndarray, vb: np.ndarray, ab: np.ndarray, s0: float,
-                 rate: Tuple[bool, float, float, int, np.ndarray, int], bound: float) -> bool:
-    """Return True where every sample ``q0 .. q1 - 1`` provably has a ratio below ``bound``.
+def _block_states(q0: int, q1: int, num: int, duration: float, step: float, J: np.ndarray,
+                  tau: np.ndarray, xb: np.ndarray, vb: np.ndarray, ab: np.ndarray, s0: float
+                  ) -> Tuple[bool, float, float, float, float, float, float]:
+    """Bounds of the states of samples ``q0 .. q1 - 1`` (one phase), for the block tests.
 
-    The samples lie in one phase (else False): their times, phase offsets
-    ``d`` and so their ``a`` (linear in ``d``) and ``v`` (quadratic: the
-    ends and the vertex) are bounded by the block's ends, padded by
-    :data:`_PAD` of the terms' magnitudes for the rounding of each sample's
-    own operations; with ``v > 0`` the position grows, so the samples' arc
-    lengths, and so their cells (``_rate_exceeds`` forms a cell monotonically
-    from ``s``), lie between the ends'. Over those cells every tabulated
-    term lies between its node values; the ratio's terms are bounded by
-    interval products, and the block passes only if each bound, with a
-    margin :data:`_MARGIN` of the terms' magnitudes (the lerps' and
-    products' rounding), is below ``bound``. False (check every sample)
-    wherever a value is not finite or the bound is not met.
+    Returns ``(ok, v_lo, v_hi, a_lo, a_hi, s_a, s_z)``: the speeds (the
+    ends and the vertex) and accelerations of the samples lie in ``[v_lo,
+    v_hi]`` and ``[a_lo, a_hi]``, their arc lengths in ``[s_a, s_z]``, each
+    padded by :data:`_PAD` of its terms' magnitudes for the rounding of a
+    sample's own operations (see :func:`_block_below`). ``ok`` False where
+    the samples span two phases, a bound is not finite or ``v_lo <= 0`` (the
+    position need not grow): the samples must then be formed.
     """
-    _, s_lo, h, count, table, n = rate
     ta = min(max(_linspace_at(q0, num, duration, step), 0.0), tau[7])
     tb = min(max(_linspace_at(q1 - 1, num, duration, step), 0.0), tau[7])
     k = _phase(ta, tau)
     if _phase(tb, tau) != k:
-        return False
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     jk, a0, v0, x0 = J[k], ab[k], vb[k], xb[k]
     d0 = ta - tau[k]
     d1 = tb - tau[k]
@@ -661,8 +736,34 @@ def _block_below(q0: int, q1: int, num: int, duration: float, step: float, J: np
     a_hi = max(a0 + jk * d0, a0 + jk * d1) + pad_a
     s_a = s0 + (xa - pad_x)
     s_z = s0 + (xz + pad_x)
-    if not (v_lo > 0.0 and np.isfinite(v_hi) and np.isfinite(a_lo) and np.isfinite(a_hi)
-            and np.isfinite(s_a) and np.isfinite(s_z)):
+    ok = (v_lo > 0.0 and np.isfinite(v_hi) and np.isfinite(a_lo) and np.isfinite(a_hi)
+          and np.isfinite(s_a) and np.isfinite(s_z))
+    return ok, v_lo, v_hi, a_lo, a_hi, s_a, s_z
+
+
+@_jit
+def _block_below(q0: int, q1: int, num: int, duration: float, step: float, J: np.ndarray,
+                 tau: np.ndarray, xb: np.ndarray, vb: np.ndarray, ab: np.ndarray, s0: float,
+                 rate: Tuple[bool, float, float, int, np.ndarray, int], bound: float) -> bool:
+    """Return True where every sample ``q0 .. q1 - 1`` provably has a ratio below ``bound``.
+
+    The samples lie in one phase (else False): their times, phase offsets
+    ``d`` and so their ``a`` (linear in ``d``) and ``v`` (quadratic: the
+    ends and the vertex) are bounded by the block's ends, padded by
+    :data:`_PAD` of the terms' magnitudes for the rounding of each sample's
+    own operations; with ``v > 0`` the position grows, so the samples' arc
+    lengths, and so their cells (``_rate_exceeds`` forms a cell monotonically
+    from ``s``), lie between the ends'. Over those cells every tabulated
+    term lies between its node values; the ratio's terms are bounded by
+    interval products, and the block passes only if each bound, with a
+    margin :data:`_MARGIN` of the terms' magnitudes (the lerps' and
+    products' rounding), is below ``bound``. False (check every sample)
+    wherever a value is not finite or the bound is not met.
+    """
+    _, s_lo, h, count, table, n = rate
+    ok, v_lo, v_hi, a_lo, a_hi, s_a, s_z = _block_states(q0, q1, num, duration, step, J, tau,
+                                                         xb, vb, ab, s0)
+    if not ok:
         return False
     i_a = _cell(s_a, s_lo, h, count)
     i_z = _cell(s_z, s_lo, h, count)
