@@ -14,4 +14,4 @@ Each benchmark is a module ``toas_planner.benchmarks.<name>`` listed in
 
 #: Benchmark modules, in report order.
 BENCHMARKS = ("ik_throughput", "scurve_vs_ruckig", "planning_latency", "path_suite",
-              "streaming_latency")
+              "holdout_seeds", "streaming_latency")
