@@ -46,12 +46,14 @@ def test_the_report_sums_the_seeds_and_names_every_failure():
     paths = _paths()
     per_seed = {"11": holdout_seeds.summarize_seed(paths),
                 "12": holdout_seeds.summarize_seed({"b": paths["b"]})}
-    result = {"seeds": [11, 12], "per_seed": per_seed, "total": holdout_seeds.total(per_seed)}
+    result = {"seeds": [11, 12], "jobs": 2, "per_seed": per_seed,
+              "total": holdout_seeds.total(per_seed)}
     assert result["total"]["methods"]["bla"] == {"passed": 3, "of": 5}
     assert result["total"]["toas_slower_than_bla"] == 2
     lines = holdout_seeds.markdown(result)
     assert any(line.startswith("| 11 | 4 | 4/4 | 2/4 | 5 (a) | 9 (a) | 1 |") for line in lines)
-    assert any(line.startswith("| 12 | 1 | 1/1 | 1/1 |") for line in lines)
+    assert any(line.startswith("| 12 | 1 | 1/1 | 1/1 | 0 | 0 | 1 |") for line in lines)
+    assert any("CPU of plans 2 side by side" in line for line in lines)
     assert any("toas passed 5/5, BLA 3/5; TOAS slower than BLA on 2 path(s)" in line
                for line in lines)
     assert "- seed 11 c: bla infeasible: no feasible trajectory" in lines

@@ -295,19 +295,25 @@ def test_the_dense_check_by_blocks_equals_the_check_of_every_sample(seed):
     assert outcomes == {0, 1}
 
 
-def _wavy_limit(rng, scale):
-    """A tabulated limit with narrow notches (as repairs' caps), scaled by ``scale``."""
-    s = np.linspace(0.0, 0.8, 12801)
-    v = (0.25 + 0.15 * np.sin(rng.uniform(5, 15) * s)) * scale
+def _wavy_limit(rng):
+    """A tabulated limit with narrow notches (as repairs' caps), shorter than the path.
+
+    Nodes on [0, 0.7] (the profiles run to 0.8 m: past the last node
+    numpy.interp holds the last value) and the offset ``v_off`` of the
+    nodes (``InterpolatedSpeedLimit.shifted``'s).
+    """
+    s = np.linspace(0.0, 0.7, 11201)
+    v = 0.25 + 0.15 * np.sin(rng.uniform(5, 15) * s)
     for k in rng.integers(2, s.size - 2, 40):
         v[k - 1:k + 2] *= rng.uniform(0.9, 0.999)
-    return s, v
+    return s, v, float(rng.choice([0.0, 0.013]))
 
 
-def _speed_excess(cand, s0, s, v_lim, v_max, num):
-    """Per sample of ``linspace(0, duration, num)``: v / min(v_lim, v_max) (numpy)."""
+def _speed_test(cand, s0, s, v_lim, v_off, v_max, num):
+    """Per sample of ``linspace(0, duration, num)``: the numpy speed test of ``bla``, and v."""
     x, v, _, _ = cand.evaluate(np.linspace(0.0, cand.duration, num))
-    return v / np.minimum(np.interp(s0 + x, s, v_lim), v_max)
+    ref = np.minimum(np.interp(v_off + (s0 + x), s, v_lim), v_max)
+    return v <= ref * bla._SPEED_REL + bla._SPEED_SLACK, v / ref
 
 
 @pytest.mark.parametrize("seed", range(3))
@@ -319,20 +325,20 @@ def test_a_speed_block_passed_by_its_bound_has_every_sample_under_the_limit(seed
     for cand, s0, _, _, num in _dense_cases(20 + seed, 30):
         J, tau, xb, vb, ab = _knots(cand)
         step = cand.duration / (num - 1)
-        base_s, base_v = _wavy_limit(rng, 1.0)
-        ratio = _speed_excess(cand, s0, base_s, base_v, np.inf, num)
-        for q0 in range(0, num, compiled_bla._BLOCK):
-            q1 = min(q0 + compiled_bla._BLOCK, num)
-            top = float(np.max(ratio[q0:q1]))
-            # The limit scaled to just at, just above and well above the block's speeds.
-            for scale in (top, top * (1.0 + 1e-9), top * (1.0 + 1e-6), top * 1.01, top * 1.5):
-                v_lim = base_v * scale
+        s, base_v, v_off = _wavy_limit(rng)
+        v_max = float(rng.choice([0.3, np.inf]))
+        _, ratio = _speed_test(cand, s0, s, base_v, v_off, v_max, num)
+        for scale in (1.0, 1.0 + 1e-9, 1.0 + 1e-6, 1.01, 1.5):
+            # The limit scaled to just at, just above and well above each block's speeds.
+            for q0 in range(0, num, compiled_bla._BLOCK):
+                q1 = min(q0 + compiled_bla._BLOCK, num)
+                v_lim = base_v * float(np.max(ratio[q0:q1])) * scale
                 below = compiled_bla._speed_block_below(
-                    q0, q1, num, cand.duration, step, J, tau, xb, vb, ab, s0, 0.0, base_s,
-                    v_lim, np.inf, 1.0, 0.0)
+                    q0, q1, num, cand.duration, step, J, tau, xb, vb, ab, s0, v_off, s, v_lim,
+                    v_max, bla._SPEED_REL, bla._SPEED_SLACK)
                 if below:
-                    assert np.all(_speed_excess(cand, s0, base_s, v_lim, np.inf,
-                                                num)[q0:q1] < 1.0)
+                    ok, _ = _speed_test(cand, s0, s, v_lim, v_off, v_max, num)
+                    assert np.all(ok[q0:q1])
                 passed += below
                 failed += not below
     assert passed > 500 and failed > 500, (passed, failed)
@@ -347,19 +353,18 @@ def test_the_dense_speed_check_by_blocks_equals_the_test_of_every_sample(seed):
     for cand, s0, _, _, num in _dense_cases(30 + seed, 30):
         J, tau, xb, vb, ab = _knots(cand)
         step = cand.duration / (num - 1)
-        s, base_v = _wavy_limit(rng, 1.0)
+        s, base_v, v_off = _wavy_limit(rng)
         v_max = float(rng.choice([0.3, np.inf]))
-        top = float(np.max(_speed_excess(cand, s0, s, base_v, v_max, num)))
+        _, ratio = _speed_test(cand, s0, s, base_v, v_off, v_max, num)
+        top = float(np.max(ratio))
         for scale in (top * (1.0 - 1e-9), top, top * (1.0 + 1e-12), top * 1.01, 0.5):
             v_lim = base_v * scale
-            x, v, _, _ = cand.evaluate(np.linspace(0.0, cand.duration, num))
-            want = int(np.all(v <= np.minimum(np.interp(s0 + x, s, v_lim), v_max)
-                              * bla._SPEED_REL + bla._SPEED_SLACK))
+            ok, _ = _speed_test(cand, s0, s, v_lim, v_off, v_max, num)
             got = compiled_bla._dense_speed_check(num, cand.duration, step, J, tau, xb, vb,
-                                                  ab, s0, 0.0, s, v_lim, v_max, bla._SPEED_REL,
-                                                  bla._SPEED_SLACK)
-            assert got == want
-            outcomes.add(want)
+                                                  ab, s0, v_off, s, v_lim, v_max,
+                                                  bla._SPEED_REL, bla._SPEED_SLACK)
+            assert got == int(np.all(ok))
+            outcomes.add(got)
     assert outcomes == {0, 1}
 
 

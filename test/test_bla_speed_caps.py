@@ -38,10 +38,21 @@ def _over(profile, s0, v_lim):
     return float(np.max(v - np.interp(s0 + x, v_lim.s, v_lim.v)))
 
 
-@pytest.mark.parametrize("compiled", [False, True])
+def _untabulated(limit):
+    """The same limit as a plain callable: BLA then takes its numpy checks throughout."""
+    def v_lim(s):
+        return np.interp(s, limit.s, limit.v)
+    v_lim.s, v_lim.v = limit.s, limit.v  # (for _over)
+    return v_lim
+
+
+@pytest.mark.parametrize("checks", ["numpy", "python", "compiled"])
 @pytest.mark.parametrize("seed", range(3))
-def test_a_cap_between_the_coarse_samples_lowers_the_cruise(seed, compiled, monkeypatch):
-    monkeypatch.setattr(bla, "_COMPILED_PLAN", compiled)
+def test_a_cap_between_the_coarse_samples_lowers_the_cruise(seed, checks, monkeypatch):
+    # numpy: an untabulated limit (bla._under_limit_numpy); python: the Python
+    # plan with the compiled speed and joint loops; compiled: bla_plan_loop.
+    monkeypatch.setattr(bla, "_COMPILED_PLAN", checks == "compiled")
+    form = _untabulated if checks == "numpy" else (lambda limit: limit)
     rng = np.random.default_rng(seed)
     # Generous joint limits: only the speed limit binds (the constraint is
     # what makes BLA re-check densely, as it always does in a plan).
@@ -52,7 +63,7 @@ def test_a_cap_between_the_coarse_samples_lowers_the_cruise(seed, compiled, monk
     bounds = np.array([0.0, 0.2, 0.6, 0.8])
     a_max = float(rng.uniform(0.5, 2.0))
     request = (1, 0.4, 0.0, 0.0, a_max, a_max)  # (segment, length, v_start, v_end, a_acc, a_dec)
-    flat = _limit()
+    flat = form(_limit())
     plain = factory(flat, bounds)(*request)
     assert plain.ok and plain.cruise_v == pytest.approx(V_FLAT, rel=1e-6)
     # The notch midway between two of the plain profile's coarse samples, in its cruise.
@@ -63,12 +74,23 @@ def test_a_cap_between_the_coarse_samples_lowers_the_cruise(seed, compiled, monk
     notch_s = 0.2 + 0.5 * (x[q] + x[q + 1])
     assert x[q + 1] - x[q] > 8 * H, "the coarse samples must be able to step over the notch"
     depth = float(rng.uniform(0.002, 0.01))
-    notched = _limit(notch_s, depth)
+    notched = form(_limit(notch_s, depth))
     # The premise: the coarse test alone passes the plain profile, which runs over the notch.
     assert bla._under_limit_numpy(plain.profile, 0.2, notched, 400, None, False)
     assert _over(plain.profile, 0.2, notched) > 0.5 * depth
 
+    refused = []
+    dense_speed_ok = bla._dense_speed_ok
+
+    def spied(*args):
+        refused.append(not dense_speed_ok(*args))
+        return not refused[-1]
+
+    monkeypatch.setattr(bla, "_dense_speed_ok", spied)
     result = factory(notched, bounds)(*request)
+
+    # The numpy checks refused the notch with their own dense test (the others do not call it).
+    assert any(refused) == (checks == "numpy")
 
     assert result.ok
     assert _over(result.profile, 0.2, notched) <= 1e-9 * V_FLAT

@@ -6,7 +6,8 @@ two, so they are no longer unseen. This benchmark plans the same kinds of
 paths generated from :data:`SEEDS` (:func:`toas_planner.path.suite.generate_suite`),
 which no planning change was measured on when they were chosen, with TOAS and
 BLA only (the optimum takes minutes per path): per seed, how many paths each
-method plans within every limit, the failures with their messages, the most
+method passes (plans within every limit, or, on a path the generator marks
+unreachable, fails as unreachable), the failures with their messages, the most
 repair iterations of one plan and where, and the paths where TOAS is slower
 than BLA. The plans run as the path suite's first pass runs them
 (:func:`toas_planner.benchmarks.path_suite.run`, ``jobs`` workers side by
@@ -15,8 +16,9 @@ side, no timing pass), so the CPU figures are of plans beside each other.
 Run before these seeds were added (session 29, eight other fresh seeds,
 101-808): TOAS planned all 448 plannable paths within every limit, one of
 them with 5 repair iterations (near_cusp_02 of seed 606); BLA failed 4 with
-its repairs used up, which its dense re-check now avoids (see
-:func:`toas_planner.planner.bla._dense_speed_ok`). Those seeds are seen now;
+its repairs used up. With BLA's dense re-check testing the speed too (see
+:func:`toas_planner.planner.bla._dense_speed_ok`) it planned all 448, and
+TOAS's 512 plans kept their durations. Those seeds are seen now;
 :data:`SEEDS` are others.
 """
 
@@ -50,15 +52,15 @@ def run(jobs: int = 1, seeds: Sequence[int] = SEEDS) -> dict[str, Any]:
     Returns
     -------
     dict
-        ``seeds``, ``per_seed`` (seed -> :func:`summarize_seed` of its
-        suite) and ``total`` (:func:`total`).
+        ``seeds``, ``jobs``, ``per_seed`` (seed -> :func:`summarize_seed`
+        of its suite) and ``total`` (:func:`total`).
     """
     per_seed = {}
     for seed in seeds:
         result = path_suite.run(seed=int(seed), jobs=jobs, methods=METHODS, timing_repeats=0,
                                 log=None)
         per_seed[str(seed)] = summarize_seed(result["paths"])
-    return {"seeds": [int(s) for s in seeds], "per_seed": per_seed,
+    return {"seeds": [int(s) for s in seeds], "jobs": jobs, "per_seed": per_seed,
             "total": total(per_seed)}
 
 
@@ -117,6 +119,11 @@ def markdown(result: dict[str, Any]) -> list[str]:
     def fmt(value: float | None) -> str:
         return "-" if value is None else f"{value:.2f}"
 
+    def most(figures: dict[str, Any]) -> str:
+        # (No repairs anywhere: no path to name.)
+        count = figures["most_repairs"]
+        return str(count or 0) + (f" ({figures['most_repairs_path']})" if count else "")
+
     lines = ["| seed | paths | toas passed | BLA passed | toas most repairs (one plan) "
              "| BLA most repairs | toas slower than BLA | toas CPU p50 / p99 (s) "
              "| BLA CPU p50 / p99 (s) |",
@@ -126,8 +133,7 @@ def markdown(result: dict[str, Any]) -> list[str]:
         t, b = s["methods"]["toas"], s["methods"]["bla"]
         lines.append(
             f"| {seed} | {s['paths']} | {t['passed']}/{t['of']} | {b['passed']}/{b['of']} | "
-            f"{t['most_repairs']} ({t['most_repairs_path']}) | "
-            f"{b['most_repairs']} ({b['most_repairs_path']}) | "
+            f"{most(t)} | {most(b)} | "
             f"{len(s['toas_slower_than_bla'])} | {fmt(t['cpu_p50_s'])} / {fmt(t['cpu_p99_s'])} "
             f"| {fmt(b['cpu_p50_s'])} / {fmt(b['cpu_p99_s'])} |")
         for method in METHODS:
@@ -144,8 +150,8 @@ def markdown(result: dict[str, Any]) -> list[str]:
               f"({tot['plannable']} plannable); toas passed {t['passed']}/{t['of']}, BLA "
               f"{b['passed']}/{b['of']}; TOAS slower than BLA on "
               f"{tot['toas_slower_than_bla']} path(s); TOAS over {MAX_TOAS_REPAIRS} repair "
-              f"iterations on {tot['toas_over_repair_limit']} path(s). CPU of plans two "
-              "side by side (no timing pass)."]
+              f"iterations on {tot['toas_over_repair_limit']} path(s). CPU of plans "
+              f"{result.get('jobs', 1)} side by side (no timing pass)."]
     if notes:
         lines += [""] + notes
     return lines

@@ -291,7 +291,9 @@ def bla_segment_planner(v_max: float, j_max: float, samples: int = 400, bisectio
 
             # Bisect with the cheap check (samples in time), then check the
             # result densely along the path (see _under_limit); only if that
-            # fails -- rarely -- bisect again below it with dense checks.
+            # fails bisect again below it with dense checks (373 of the 3973
+            # segment plans of the suites of seeds 20261214 and 7; 334 before
+            # the dense check tested the speed too).
             best, cruise = bisect(False, v_max)
             if best is not None and constraint is not None \
                     and not _under_limit(best, s0, v_ref_fn, samples, constraint, True, speed):
