@@ -14,10 +14,10 @@ than BLA. The plans run as the path suite's first pass runs them
 side, no timing pass), so the CPU figures are of plans beside each other.
 
 Run before these seeds were added (session 29, eight other fresh seeds,
-101-808): TOAS planned all 448 plannable paths within every limit, one of
+101-808): TOAS planned all 496 plannable paths within every limit, one of
 them with 5 repair iterations (near_cusp_02 of seed 606); BLA failed 4 with
 its repairs used up. With BLA's dense re-check testing the speed too (see
-:func:`toas_planner.planner.bla._dense_speed_ok`) it planned all 448, and
+:func:`toas_planner.planner.bla._dense_speed_ok`) it planned all 496, and
 TOAS's 512 plans kept their durations. Those seeds are seen now;
 :data:`SEEDS` are others.
 """
