@@ -316,18 +316,24 @@ def _speed_test(cand, s0, s, v_lim, v_off, v_max, num):
     return v <= ref * bla._SPEED_REL + bla._SPEED_SLACK, v / ref
 
 
-@pytest.mark.parametrize("seed", range(3))
-def test_a_speed_block_passed_by_its_bound_has_every_sample_under_the_limit(seed):
-    from toas_planner.planner import compiled_bla
-
+def _speed_cases(seed):
+    """Random profiles under random notched limits, with their knots and speed ratios."""
     rng = np.random.default_rng(100 + seed)
-    passed = failed = 0
     for cand, s0, _, _, num in _dense_cases(20 + seed, 30):
-        J, tau, xb, vb, ab = _knots(cand)
         step = cand.duration / (num - 1)
         s, base_v, v_off = _wavy_limit(rng)
         v_max = float(rng.choice([0.3, np.inf]))
         _, ratio = _speed_test(cand, s0, s, base_v, v_off, v_max, num)
+        yield cand, s0, num, _knots(cand), step, s, base_v, v_off, v_max, ratio
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_a_speed_block_passed_by_its_bound_has_every_sample_under_the_limit(seed):
+    from toas_planner.planner import compiled_bla
+
+    passed = failed = 0
+    for cand, s0, num, knots, step, s, base_v, v_off, v_max, ratio in _speed_cases(seed):
+        J, tau, xb, vb, ab = knots
         for scale in (1.0, 1.0 + 1e-9, 1.0 + 1e-6, 1.01, 1.5):
             # The limit scaled to just at, just above and well above each block's speeds.
             for q0 in range(0, num, compiled_bla._BLOCK):
@@ -348,14 +354,9 @@ def test_a_speed_block_passed_by_its_bound_has_every_sample_under_the_limit(seed
 def test_the_dense_speed_check_by_blocks_equals_the_test_of_every_sample(seed):
     from toas_planner.planner import compiled_bla
 
-    rng = np.random.default_rng(200 + seed)
     outcomes = set()
-    for cand, s0, _, _, num in _dense_cases(30 + seed, 30):
-        J, tau, xb, vb, ab = _knots(cand)
-        step = cand.duration / (num - 1)
-        s, base_v, v_off = _wavy_limit(rng)
-        v_max = float(rng.choice([0.3, np.inf]))
-        _, ratio = _speed_test(cand, s0, s, base_v, v_off, v_max, num)
+    for cand, s0, num, knots, step, s, base_v, v_off, v_max, ratio in _speed_cases(10 + seed):
+        J, tau, xb, vb, ab = knots
         top = float(np.max(ratio))
         for scale in (top * (1.0 - 1e-9), top, top * (1.0 + 1e-12), top * 1.01, 0.5):
             v_lim = base_v * scale

@@ -510,16 +510,10 @@ def _under_limit(T: np.ndarray, a_acc: float, a_dec: float, vs: float, dense: bo
     guess = 0
     v_peak = -np.inf
     for q in range(samples):
-        x, v, a = _profile_state(_linspace_at(q, samples, duration, step), J, tau, xb, vb, ab)
-        if not (np.isfinite(x) and np.isfinite(v) and np.isfinite(a)):
-            return -1
-        y = s0 + x
-        if v_off != 0.0:
-            y = v_off + y
-        v_lim, guess = _interp(y, xp, fp, guess)
-        v_ref = v_max if v_lim > v_max else v_lim  # numpy.minimum (v_max is finite)
-        if not v <= v_ref * rel + slack:
-            return 0
+        status, v, guess = _speed_sample(q, samples, duration, step, J, tau, xb, vb, ab, s0,
+                                         v_off, xp, fp, v_max, rel, slack, guess)
+        if status != 1:
+            return status
         if v > v_peak:
             v_peak = v
     if not has_rate:
@@ -564,19 +558,36 @@ def _dense_speed_check(num: int, duration: float, step: float, J: np.ndarray,
         if not _speed_block_below(q0, q1, num, duration, step, J, tau, xb, vb, ab, s0, v_off,
                                   xp, fp, v_max, rel, slack):
             for q in range(q0, q1):
-                x, v, a = _profile_state(_linspace_at(q, num, duration, step), J, tau, xb, vb,
-                                         ab)
-                if not (np.isfinite(x) and np.isfinite(v) and np.isfinite(a)):
-                    return -1
-                y = s0 + x
-                if v_off != 0.0:
-                    y = v_off + y
-                v_lim, guess = _interp(y, xp, fp, guess)
-                v_ref = v_max if v_lim > v_max else v_lim  # numpy.minimum (v_max is finite)
-                if not v <= v_ref * rel + slack:
-                    return 0
+                status, _, guess = _speed_sample(q, num, duration, step, J, tau, xb, vb, ab,
+                                                 s0, v_off, xp, fp, v_max, rel, slack, guess)
+                if status != 1:
+                    return status
         q0 = q1
     return 1
+
+
+@_jit
+def _speed_sample(q: int, num: int, duration: float, step: float, J: np.ndarray,
+                  tau: np.ndarray, xb: np.ndarray, vb: np.ndarray, ab: np.ndarray, s0: float,
+                  v_off: float, xp: np.ndarray, fp: np.ndarray, v_max: float, rel: float,
+                  slack: float, guess: int) -> Tuple[int, float, int]:
+    """Run the speed test at sample ``q`` of ``numpy.linspace(0, duration, num)``.
+
+    Returns ``(status, v, guess)``: status 1 it passes, 0 it does not, -1 a
+    non-finite state (numpy decides); its speed (m/s); the limit's interval
+    (the next sample's guess).
+    """
+    x, v, a = _profile_state(_linspace_at(q, num, duration, step), J, tau, xb, vb, ab)
+    if not (np.isfinite(x) and np.isfinite(v) and np.isfinite(a)):
+        return -1, v, guess
+    y = s0 + x
+    if v_off != 0.0:
+        y = v_off + y
+    v_lim, guess = _interp(y, xp, fp, guess)
+    v_ref = v_max if v_lim > v_max else v_lim  # numpy.minimum (v_max is finite)
+    if not v <= v_ref * rel + slack:
+        return 0, v, guess
+    return 1, v, guess
 
 
 @_jit
