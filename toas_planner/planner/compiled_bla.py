@@ -602,8 +602,9 @@ def _speed_block_below(q0: int, q1: int, num: int, duration: float, step: float,
     lerp of the nodes around those arc lengths (clamped at the ends), so at
     least their least value less a rounding margin (:data:`_MARGIN` of the
     largest): the block passes where ``v_hi`` is below that (and ``v_max``)
-    times ``rel`` plus ``slack``. One node more each side than the arc
-    lengths need covers the rounding of ``v_off + s``.
+    times ``rel`` plus ``slack``. (Rounding ``v_off + s`` is monotone, so
+    every sample's ``v_off + s`` lies in the bounds' range; the node taken
+    beyond each end only widens the range.)
     """
     ok, _, v_hi, _, _, s_a, s_z = _block_states(q0, q1, num, duration, step, J, tau, xb, vb,
                                                 ab, s0)
