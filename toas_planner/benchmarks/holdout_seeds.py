@@ -91,9 +91,7 @@ def summarize_seed(paths: dict[str, dict[str, Any]]) -> dict[str, Any]:
             "cpu_p50_s": s["planning_cpu_p50_s"], "cpu_p99_s": s["planning_cpu_p99_s"]}
     over = sorted(name for name, e in paths.items()
                   if e["expect"] == "plan" and "toas" in e
-                  and (e["toas"].get("max_piece_repair_iterations",
-                                     e["toas"].get("repair_iterations")) or 0)
-                  > MAX_TOAS_REPAIRS)
+                  and path_suite.piece_repairs(e["toas"]) > MAX_TOAS_REPAIRS)
     return {"paths": summary["paths"], "plannable": summary["plannable"], "methods": methods,
             "toas_slower_than_bla": [[name, paths[name]["toas"]["duration_s"],
                                       paths[name]["bla"]["duration_s"]]

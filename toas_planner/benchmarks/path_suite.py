@@ -160,6 +160,16 @@ def _passed(path: SuitePath, entry: Entry, method: str) -> bool:
     return entry["status"] == "success" and entry["violations"] == 0
 
 
+def piece_repairs(entry: dict[str, Any]) -> int:
+    """Return the repair iterations of one plan of a method's entry (0 where none recorded).
+
+    A path cut at corners is planned piece by piece: its entry's
+    ``max_piece_repair_iterations`` is the most of one piece (entries from
+    before it was recorded have ``repair_iterations`` only).
+    """
+    return entry.get("max_piece_repair_iterations", entry.get("repair_iterations")) or 0
+
+
 def _percentile(values: Sequence[float], q: float) -> float | None:
     return float(np.percentile(values, q)) if values else None
 
@@ -366,10 +376,8 @@ def summarize(paths: dict[str, dict[str, Any]],
         cpu = [e[method]["planning_cpu_s"] for e in entries]
         repairs = [(e[method].get("repair_iterations") or 0, name) for name, e in paths.items()
                    if method in e and e["expect"] == "plan"]
-        # One plan's iterations (a path cut at corners is planned piece by piece).
-        piece_repairs = [(e[method].get("max_piece_repair_iterations",
-                                        e[method].get("repair_iterations")) or 0, name)
-                         for name, e in paths.items() if method in e and e["expect"] == "plan"]
+        one_plan = [(piece_repairs(e[method]), name)
+                    for name, e in paths.items() if method in e and e["expect"] == "plan"]
         short = _seconds_per_metre(
             paths, method, lambda e: SHORT_PATH_M[0] <= e["length_m"] < SHORT_PATH_M[1])
         long = _seconds_per_metre(paths, method, lambda e: e["length_m"] >= LONG_PATH_M)
@@ -388,8 +396,8 @@ def summarize(paths: dict[str, dict[str, Any]],
             "cpu_s_per_m_long": long[0], "long_paths": long[1],
             "max_repairs": max(repairs)[0] if repairs else None,
             "max_repairs_path": max(repairs)[1] if repairs else None,
-            "max_piece_repairs": max(piece_repairs)[0] if piece_repairs else None,
-            "max_piece_repairs_path": max(piece_repairs)[1] if piece_repairs else None}
+            "max_piece_repairs": max(one_plan)[0] if one_plan else None,
+            "max_piece_repairs_path": max(one_plan)[1] if one_plan else None}
         if side:
             summary["methods"][method].update(
                 side_by_side_cpu_p50_s=_percentile(side, 50),

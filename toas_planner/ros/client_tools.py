@@ -38,11 +38,24 @@ def spin_until(executor: "Executor", predicate: Callable[[], bool], timeout: flo
     error : type of Exception
         Raised when the deadline passes.
     """
-    deadline = time.monotonic() + timeout
+    if not _spin_while_not(executor, predicate, time.monotonic() + timeout):
+        raise error(f"timed out after {timeout:.0f} s waiting for {what}")
+
+
+def _spin_while_not(executor: "Executor", predicate: Callable[[], bool], end: float) -> bool:
+    """Spin ``executor`` until ``predicate()`` holds or ``time.monotonic()`` passes ``end``.
+
+    Returns
+    -------
+    bool
+        Whether ``predicate()`` held (checked between spins, and once more
+        at ``end``).
+    """
     while not predicate():
-        if time.monotonic() > deadline:
-            raise error(f"timed out after {timeout:.0f} s waiting for {what}")
+        if time.monotonic() > end:
+            return predicate()
         executor.spin_once(timeout_sec=0.05)
+    return True
 
 
 def send_until_answered(executor: "Executor", send: Callable[[], Any], timeout: float,
@@ -135,9 +148,8 @@ def call_service(executor: "Executor", client: "Client", request: Any, timeout: 
         # The requests sent after the one answered are served too (those
         # before it were served before it): wait for them a while, so none
         # reaches the server after the caller has moved on.
-        end = min(time.monotonic() + resend_after, deadline)
-        while not all(f.done() for f in later) and time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.05)
+        _spin_while_not(executor, lambda: all(f.done() for f in later),
+                        min(time.monotonic() + resend_after, deadline))
     return futures[first].result()
 
 
