@@ -8,12 +8,16 @@ S-curve can follow, so every reschedule failed. These tests pin the
 properties that rule that out, on seeded random grids and violations.
 """
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
+from toas_planner.kinematics.joint_path import JointPath
 from toas_planner.path.suite import suite_path
 from toas_planner.planner.api import PlanRequest, PlanStatus, plan
-from toas_planner.planner.repair import CAP_HALF_WIDTH_S, REPAIR_MARGIN, _SpeedCaps
+from toas_planner.planner.repair import (CAP_HALF_WIDTH_S, REPAIR_MARGIN, _curvature_spread,
+                                        _SpeedCaps)
 from toas_planner.planner.segmentation import subdivide
 from toas_planner.planner.boundary_scan import speed_change_distance
 
@@ -144,3 +148,74 @@ def test_a_boundary_whose_cap_crept_over_four_passes_needs_at_most_three_repairs
     assert r.status is PlanStatus.SUCCESS, r.message
     assert r.diagnostics.violations == 0
     assert r.diagnostics.repair_iterations <= 3
+
+
+def _spike_path(width, spacing, centre=0.01, length=0.02):
+    # Joint 0 a Gaussian bump of the given width (m) on nodes ``spacing``
+    # apart (refined around it, as the IK refines next to a near-cusp),
+    # joint 1 a gentle sine: exact derivatives at the nodes.
+    coarse = np.linspace(0.0, length, 201)
+    fine = centre + np.arange(-40, 41) * spacing
+    s = np.unique(np.concatenate([coarse, fine]))
+    x = (s - centre) / width
+    g = np.exp(-x ** 2)
+    amp = 1e-6
+    q = np.column_stack([amp * g, 0.1 * np.sin(30.0 * s)])
+    dq = np.column_stack([amp * g * (-2.0 * x / width), 3.0 * np.cos(30.0 * s)])
+    ddq = np.column_stack([amp * g * (4.0 * x ** 2 - 2.0) / width ** 2,
+                           -90.0 * np.sin(30.0 * s)])
+    return JointPath(s, q, dq, ddq)
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_a_speed_term_repair_finds_the_curvature_peak_within_one_sample_travel(seed):
+    # The second source of truth: |q''| of the joint path at 20001 points of
+    # the same window. The spread's maximum is within 1 % of it (its 65
+    # points are 1/64 of the window apart, the peak is wider), never above.
+    rng = np.random.default_rng([20261218, seed])
+    width = float(10.0 ** rng.uniform(-6.7, -5.7))   # 0.2-2 um, as the measured near-cusp
+    path = _spike_path(width, width / 2.0)
+    sd = float(10.0 ** rng.uniform(-4.0, -3.0))
+    ts = 0.005
+    reach = sd * ts
+    s_k = 0.01 + float(rng.uniform(-1.0, 1.0)) * reach
+    problem = SimpleNamespace(joint_path=path, ts=ts)
+    q2_k = abs(float(path.q(s_k, 2)[0]))
+    spread = _curvature_spread(problem, s_k, sd, 0, q2_k)
+    dense = np.linspace(s_k - reach, s_k + reach, 20001)
+    peak = float(np.max(np.abs(path.q(dense, 2)[:, 0])))
+    assert spread >= 1.0
+    assert spread * q2_k <= peak * (1.0 + 1e-12)
+    assert spread * q2_k >= 0.99 * peak
+    # Off the peak by more than its width the spread is large: the case the
+    # sample's own q'' under-caps.
+    if abs(s_k - 0.01) > 3.0 * width:
+        assert spread > 10.0
+
+
+def test_the_spread_is_one_where_the_joint_path_is_smooth_or_the_sample_at_rest():
+    path = _spike_path(1e-6, 5e-7)
+    problem = SimpleNamespace(joint_path=path, ts=0.005)
+    s_k = 0.003   # far from the bump: joint 1's sine alone, 90 sin(30 s)
+    q2_k = abs(float(path.q(s_k, 2)[1]))
+    spread = _curvature_spread(problem, s_k, 0.01, 1, q2_k)
+    # At 1 cm/s one sample travels 50 um: the sine's own growth over it.
+    assert spread == pytest.approx(np.sin(30.0 * (s_k + 0.01 * 0.005)) / np.sin(30.0 * s_k),
+                                   rel=1e-4)
+    assert _curvature_spread(problem, s_k, 1e-5, 1, q2_k) == pytest.approx(1.0, abs=1e-4)
+    assert _curvature_spread(problem, s_k, 0.0, 1, q2_k) == 1.0
+    assert _curvature_spread(problem, s_k, 0.01, 1, 0.0) == 1.0
+
+
+@pytest.mark.integration
+def test_a_near_stop_boundary_at_a_curvature_peak_is_capped_by_one_repair():
+    # generate_suite(606) near_cusp_02: a boundary at 0.3 mm/s where |q''|
+    # peaks at 3e7 rad/m^2 within a micrometre. Capped from the sample's own
+    # q'' the next schedule's sample there was at 1.0014 of the limit, and
+    # was capped again: 5 repair iterations (2 of them back-offs of another
+    # segment), 4 with the spread.
+    path = suite_path("near_cusp_02", seed=606)
+    r = plan(PlanRequest(curve=path.curve, method="toas", limits=path.limits))
+    assert r.status is PlanStatus.SUCCESS, r.message
+    assert r.diagnostics.violations == 0
+    assert r.diagnostics.repair_iterations <= 4

@@ -75,6 +75,11 @@ BOUNDARY_BACKOFF = 0.8
 #: Smallest factor one repair step applies to a segment's acceleration bound.
 MIN_ACCEL_FACTOR = 0.2
 
+#: Even points per sample travel either side at which a speed-term repair
+#: looks for a higher ``|q''|`` (:func:`_curvature_spread`): 0.05 µm apart
+#: at the measured near-cusp, whose peak is about 0.5 µm wide.
+SPREAD_POINTS = 65
+
 #: Headroom below the joint limits of the braking block that caps the speed
 #: before a path's end (``approach_end``). Measured with TOAS's searches at
 #: the limits (``ToasScheduler.constraint_margin`` 0; the first version's
@@ -263,6 +268,51 @@ def _boundary_requests(problem: ScheduleProblem, v_lim: np.ndarray) -> np.ndarra
         low = window_mins(s, v_lim, inner, problem.boundary_window_m)
         req[1:-1] = problem.boundary_scale * np.where(low < at, low, at)
     return req if problem.boundary_caps is None else np.minimum(req, problem.boundary_caps)
+
+
+def _curvature_spread(problem: ScheduleProblem, s_k: float, sd_k: float, j: int,
+                      q2_k: float) -> float:
+    """Return how much more curved joint ``j`` gets within one sample's travel of ``s_k``.
+
+    The repairs cap a speed from the ``q'' ṡ^2`` term at the violating
+    sample. The next schedule's samples land elsewhere by up to one
+    sample's travel (``ṡ ts``), and next to a near-cusp ``q''`` can peak
+    within that: measured on ``generate_suite(606)`` near_cusp_02, a
+    boundary at 0.3 mm/s (1.6 µm per sample) where ``|q''|`` is 3.0e7
+    rad/m² at the sample and 1e5 one micrometre away, with nodes of the
+    joint path 0.24 µm apart; the cap from the sample's own ``q''`` left
+    the next schedule's sample there at 1.0014 of the limit, one more
+    verification and repair.
+
+    Parameters
+    ----------
+    problem : ScheduleProblem
+        Its ``joint_path`` and ``ts`` (s) are used.
+    s_k, sd_k : float
+        The violating sample's arc length (m) and speed (m/s).
+    j : int
+        The joint.
+    q2_k : float
+        ``|q_j''(s_k)|`` (rad/m^2) the violation was found with.
+
+    Returns
+    -------
+    float
+        The largest ``|q_j''|`` at :data:`SPREAD_POINTS` even points of
+        ``[s_k - sd_k ts, s_k + sd_k ts]`` and at the joint path's nodes
+        in it, over ``q2_k``; at least 1 (1 where ``sd_k`` or ``q2_k`` is
+        0).
+    """
+    reach = sd_k * problem.ts
+    if not (reach > 0.0 and q2_k > 0.0):
+        return 1.0
+    path = problem.joint_path
+    nodes = path.s_nodes
+    inside = nodes[np.searchsorted(nodes, s_k - reach):
+                   np.searchsorted(nodes, s_k + reach, "right")]
+    s = np.clip(np.concatenate([np.linspace(s_k - reach, s_k + reach, SPREAD_POINTS), inside]),
+                nodes[0], nodes[-1])
+    return max(1.0, float(np.max(np.abs(path.q(s, 2)[:, j]))) / q2_k)
 
 
 def _cap_half_width(vlc_s: np.ndarray, s_k: float, v_k: float) -> float:
@@ -741,6 +791,8 @@ def _repair(problem: ScheduleProblem, motion: PathMotion, joints: JointSamples,
         term_v = abs(joints.q_second[k, j]) * motion.sd[k] ** 2
         term_a = abs(joints.q_prime[k, j] * motion.sdd[k])
         if term_v >= term_a or abs(motion.sdd[k]) == 0.0:
+            r = r * _curvature_spread(problem, motion.s[k], motion.sd[k], j,
+                                      abs(joints.q_second[k, j]))
             caps.apply(motion.s[k], motion.sd[k] * np.sqrt((1.0 - REPAIR_MARGIN) / r),
                        motion.sd[k])
         else:
