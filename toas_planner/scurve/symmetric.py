@@ -118,6 +118,52 @@ def _closed_form_ok(problem: SegmentProblem, T: np.ndarray, a_acc: float, a_dec:
     return v_end <= problem.v_end * (1.0 + _END_TOL)
 
 
+#: A block whose speed change is at most this fraction of ``v_max`` is
+#: rounding, not a block (:func:`_without_rounding_blocks`).
+ROUNDING_BLOCK_RELATIVE = 1e-12
+
+
+def _without_rounding_blocks(problem: SegmentProblem, T: np.ndarray, a_acc: float,
+                             a_dec: float) -> "tuple[np.ndarray, float, float] | None":
+    """Return a fitted candidate that failed the check with its rounding removed, or None.
+
+    Two valid requests fitted in closed form fail the check by rounding
+    alone (found on generated suites: seed 2001 long_02, seed 2004
+    random_16, TSS infeasible): a length that is exactly one block's
+    distance leaves a cruise of -2e-17 s, and a boundary speed one ulp
+    from ``v_max`` leaves a block of 3e-17 m/s whose ill-conditioned fit
+    has a jerk 1.5 times the limit. Here durations down to
+    ``-PROFILE_LIMIT_RELATIVE`` of the total become 0, and a block whose
+    speed change is at most :data:`ROUNDING_BLOCK_RELATIVE` of ``v_max``
+    becomes cruise (its phases' time added to the cruise, its
+    acceleration 0: the distance changes by less than that fraction of
+    ``v_max`` times its ~1e-9 s). The caller checks the result again.
+
+    Returns
+    -------
+    (T, a_acc, a_dec) or None
+        The durations (7,) (s) and block accelerations (m/s^2); None where
+        a duration is more negative than rounding, or nothing changed.
+    """
+    t = np.array(T, dtype=float)
+    total = float(np.sum(np.abs(t)))
+    if not (np.all(np.isfinite(t)) and np.all(t >= -_TOL * total)):
+        return None
+    changed = bool(np.any(t < 0.0))
+    t = np.maximum(t, 0.0)
+    v_tiny = ROUNDING_BLOCK_RELATIVE * problem.limits.v_max
+    accelerations = [a_acc, a_dec]
+    for b, first in enumerate((0, 4)):
+        p = t[first:first + 3]
+        if accelerations[b] != 0.0 and abs(0.5 * accelerations[b] * (p[0] + 2.0 * p[1] + p[2])
+                                           ) <= v_tiny:
+            t[3] += float(np.sum(p))
+            t[first:first + 3] = 0.0
+            accelerations[b] = 0.0
+            changed = True
+    return (t, accelerations[0], accelerations[1]) if changed else None
+
+
 def plan_symmetric_candidate(L: float, v_start: float, v_end: float, v_max: float,
                              a_max: float, j_max: float, rule: str = "reachable"
                              ) -> "SymmetricCandidate | SCurveResult":
@@ -151,10 +197,13 @@ def plan_symmetric_candidate(L: float, v_start: float, v_end: float, v_max: floa
         return SCurveResult(SCurveStatus.UNREACHABLE_END_VELOCITY, None, kind,
                             f"cannot brake from v_start={vs} m/s to v_end={ve} m/s within "
                             f"L={L} m")
-    if not _closed_form_ok(problem, fitted, a_acc, a_dec,
-                           v_fit):  # pragma: no cover - report, do not raise
-        return SCurveResult(SCurveStatus.VELOCITY_LIMIT_INFEASIBLE, None, kind,
-                            "closed-form TSS profile failed the limit check", float(T.sum()), 1)
+    if not _closed_form_ok(problem, fitted, a_acc, a_dec, v_fit):
+        snapped = _without_rounding_blocks(problem, fitted, a_acc, a_dec)
+        if snapped is None or not _closed_form_ok(problem, *snapped, v_fit):
+            return SCurveResult(SCurveStatus.VELOCITY_LIMIT_INFEASIBLE, None, kind,
+                                "closed-form TSS profile failed the limit check",
+                                float(T.sum()), 1)
+        fitted, a_acc, a_dec = snapped
     # (Finite and >= 0 after the check: the copy is what the profile's _vector7 would store.)
     durations = np.array(np.maximum(fitted, 0.0), dtype=float).reshape(-1)
     return SymmetricCandidate(kind, durations, a_acc, a_dec, vs)
