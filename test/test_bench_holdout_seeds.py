@@ -18,14 +18,30 @@ def _path(expect="plan", **methods):
     return entry
 
 
+def _others(**changed):
+    # toas_paper, TSS, TMP and TOPP-RA as path_suite.run records them: a
+    # comparison returned as limits_violated passes.
+    entries = {"toas_paper": _entry(duration=1.4),
+               "tss": _entry(status="limits_violated", duration=1.1, passed=True),
+               "tmp": _entry(status="limits_violated", duration=0.9, passed=True),
+               "toppra": _entry(duration=1.0)}
+    entries.update(changed)
+    return entries
+
+
 def _paths():
+    unreachable = _entry(status="unreachable", duration=None, passed=True)
     return {
-        "a": _path(toas=_entry(duration=1.2, repairs=5), bla=_entry(duration=1.5, repairs=9)),
-        "b": _path(toas=_entry(duration=3.3), bla=_entry(duration=3.1)),
+        "a": _path(toas=_entry(duration=1.2, repairs=5), bla=_entry(duration=1.5, repairs=9),
+                   **_others()),
+        "b": _path(toas=_entry(duration=3.3), bla=_entry(duration=3.1), **_others()),
         "c": _path(toas=_entry(), bla=_entry(status="infeasible", duration=None,
-                                             message="no feasible trajectory")),
-        "u": _path("unreachable", toas=_entry(status="unreachable", duration=None, passed=True),
-                   bla=_entry(status="success", duration=2.0, passed=False)),
+                                             message="no feasible trajectory"),
+                   **_others(tss=_entry(status="infeasible", duration=None,
+                                        message="closed-form TSS profile failed"))),
+        "u": _path("unreachable", toas=unreachable,
+                   bla=_entry(status="success", duration=2.0, passed=False),
+                   **{m: unreachable for m in ("toas_paper", "tss", "tmp", "toppra")}),
     }
 
 
@@ -40,6 +56,9 @@ def test_a_seed_summary_lists_failures_repairs_and_slower_than_bla_by_name():
     assert (toas["most_repairs"], toas["most_repairs_path"]) == (5, "a")
     assert s["toas_slower_than_bla"] == [["b", 3.3, 3.1]]
     assert s["toas_over_repair_limit"] == ["a"]
+    assert (s["methods"]["tss"]["passed"], s["methods"]["tss"]["of"]) == (3, 4)
+    assert [f[:2] for f in s["methods"]["tss"]["failed"]] == [["c", "infeasible"]]
+    assert s["methods"]["tmp"]["passed"] == s["methods"]["toas_paper"]["passed"] == 4
 
 
 def test_the_report_sums_the_seeds_and_names_every_failure():
@@ -51,18 +70,23 @@ def test_the_report_sums_the_seeds_and_names_every_failure():
     assert result["total"]["methods"]["bla"] == {"passed": 3, "of": 5}
     assert result["total"]["toas_slower_than_bla"] == 2
     lines = holdout_seeds.markdown(result)
-    assert any(line.startswith("| 11 | 4 | 4/4 | 2/4 | 5 (a) | 9 (a) | 1 |") for line in lines)
-    assert any(line.startswith("| 12 | 1 | 1/1 | 1/1 | 0 | 0 | 1 |") for line in lines)
-    assert any("CPU of plans 2 side by side" in line for line in lines)
-    assert any("toas passed 5/5, BLA 3/5; TOAS slower than BLA on 2 path(s)" in line
+    assert any("toas_paper / tss / tmp / toppra passed" in line for line in lines[:1])
+    assert any(line.startswith("| 11 | 4 | 4/4 | 2/4 | 4/4 / 3/4 / 4/4 / 4/4 | 5 (a) | 9 (a) | 1 |")
                for line in lines)
+    assert any(line.startswith("| 12 | 1 | 1/1 | 1/1 | 1/1 / 1/1 / 1/1 / 1/1 | 0 | 0 | 1 |")
+               for line in lines)
+    assert any("CPU of plans 2 side by side" in line for line in lines)
+    assert any("toas passed 5/5, BLA 3/5, toas_paper 5/5, tss 4/5, tmp 5/5, toppra 5/5; "
+               "TOAS slower than BLA on 2 path(s)" in line for line in lines)
+    assert "- seed 11 c: tss infeasible: closed-form TSS profile failed" in lines
     assert "- seed 11 c: bla infeasible: no feasible trajectory" in lines
     assert "- seed 12 b: toas 3.3 s slower than BLA 3.1 s" in lines
     assert "- seed 11 a: toas needed more than 3 repair iterations in one plan" in lines
 
 
-def test_the_hold_out_seeds_are_neither_the_suites_tuned_on_nor_session_29s_check():
+def test_the_hold_out_seeds_are_neither_the_suites_tuned_on_nor_the_sessions_checks():
     from toas_planner.path.suite import DEFAULT_SEED
 
-    seen = {DEFAULT_SEED, 7, 101, 202, 303, 404, 505, 606, 707, 808}
+    # Session 29's eight fresh seeds, session 30's four.
+    seen = {DEFAULT_SEED, 7, 101, 202, 303, 404, 505, 606, 707, 808, 2001, 2002, 2003, 2004}
     assert holdout_seeds.SEEDS and not seen & set(holdout_seeds.SEEDS)

@@ -93,6 +93,34 @@ def test_bad_jobs_and_methods_are_refused_by_name():
         path_suite.run(names=["tiny_03"], timing_repeats=-1, log=None)
 
 
+@pytest.mark.parametrize("method, status, violations, passed", [
+    ("tss", "limits_violated", 12, True), ("tmp", "limits_violated", 3, True),
+    ("toppra", "limits_violated", 1, True), ("tss", "success", 0, True),
+    ("tss", "infeasible", 0, False), ("toppra", "infeasible", 0, False),
+    ("toas_paper", "limits_violated", 2, False), ("bla", "limits_violated", 1, False),
+    ("toas", "success", 0, True), ("optimal", "infeasible", 0, False)])
+def test_a_comparison_passes_with_violations_and_a_method_within_the_limits_does_not(
+        method, status, violations, passed):
+    # Which is which comes from the method registry (feasible_by_construction).
+    from types import SimpleNamespace
+
+    path = SimpleNamespace(expect="plan")
+    assert path_suite._passed(path, {"status": status, "violations": violations},
+                              method) is passed
+    unreachable = SimpleNamespace(expect="unreachable")
+    assert path_suite._passed(unreachable, {"status": "unreachable", "violations": 0}, method)
+    assert not path_suite._passed(unreachable, {"status": status, "violations": 0}, method)
+
+
+def test_any_registered_method_runs_on_the_suite():
+    result = path_suite.run(names=["tiny_03"], methods=("tss", "toas_paper"), log=None,
+                            timing_repeats=0)
+    entry = result["paths"]["tiny_03"]
+    assert entry["tss"]["status"] in ("success", "limits_violated")
+    assert entry["tss"]["passed"] and entry["toas_paper"]["passed"]
+    assert entry["toas_paper"]["status"] == "success"
+
+
 @pytest.mark.system  # spawns worker processes
 def test_worker_processes_give_the_same_plans_as_one_process():
     # Spawned workers regenerate the seeded suite; statuses and durations must

@@ -1,15 +1,17 @@
-"""TOAS and BLA on suites of seeds the planner was never tuned on: success, repairs, TOAS vs BLA.
+"""Every method but the optimum on suites of seeds the planner was never tuned on.
 
 The path-suite benchmark plans one seeded suite (seed 20261214), and the
 tests plan it and seed 7; every planning change has been measured on those
 two, so they are no longer unseen. This benchmark plans the same kinds of
 paths generated from :data:`SEEDS` (:func:`toas_planner.path.suite.generate_suite`),
-which no planning change was measured on when they were chosen, with TOAS and
-BLA only (the optimum takes minutes per path): per seed, how many paths each
-method passes (plans within every limit, or, on a path the generator marks
-unreachable, fails as unreachable), the failures with their messages, the most
-repair iterations of one plan and where, and the paths where TOAS is slower
-than BLA. The plans run as the path suite's first pass runs them
+which no planning change was measured on when they were chosen, with every
+method in :data:`METHODS` (the optimum takes minutes per path): per seed, how
+many paths each method passes (``path_suite``'s rule: a method within the
+limits by construction plans within every limit, a comparison such as TSS
+plans, within the limits or not; on a path the generator marks unreachable,
+each fails as unreachable), the failures with their messages, TOAS's and
+BLA's most repair iterations of one plan and where, and the paths where TOAS
+is slower than BLA. The plans run as the path suite's first pass runs them
 (:func:`toas_planner.benchmarks.path_suite.run`, ``jobs`` workers side by
 side, no timing pass), so the CPU figures are of plans beside each other.
 
@@ -18,7 +20,11 @@ Run before these seeds were added (session 29, eight other fresh seeds,
 them with 5 repair iterations (near_cusp_02 of seed 606); BLA failed 4 with
 its repairs used up. With BLA's dense re-check testing the speed too (see
 :func:`toas_planner.planner.bla._dense_speed_ok`) it planned all 496, and
-TOAS's 512 plans kept their durations. Those seeds are seen now;
+TOAS's 512 plans kept their durations. Session 30 planned toas_paper, TSS,
+TMP and TOPP-RA on four more (2001-2004): TSS failed 2 of 256 paths as
+infeasible, its closed-form profile failing its own check by rounding
+(:func:`toas_planner.scurve.symmetric._without_rounding_blocks`), which is
+why those methods are planned here too. Those seeds are seen now;
 :data:`SEEDS` are others.
 """
 
@@ -27,20 +33,20 @@ from typing import Any
 
 from toas_planner.benchmarks import path_suite
 
-TITLE = "Hold-out suites: TOAS and BLA on path-suite seeds no change was tuned on"
+TITLE = "Hold-out suites: every method but the optimum on path-suite seeds no change was tuned on"
 
-#: Suite seeds planned (not 20261214 or 7, nor the eight of session 29's check).
+#: Suite seeds planned (not 20261214 or 7, nor those of session 29's and 30's checks).
 SEEDS = tuple(range(1001, 1011))
 
-#: Methods planned.
-METHODS = ("toas", "bla")
+#: Methods planned: TOAS and BLA first (the per-seed table), then the others.
+METHODS = ("toas", "bla", "toas_paper", "tss", "tmp", "toppra")
 
 #: Repair iterations of one plan that issue 11 allows TOAS.
 MAX_TOAS_REPAIRS = 3
 
 
 def run(jobs: int = 1, seeds: Sequence[int] = SEEDS) -> dict[str, Any]:
-    """Plan every path of every seed's suite with TOAS and BLA.
+    """Plan every path of every seed's suite with every method of :data:`METHODS`.
 
     Parameters
     ----------
@@ -122,16 +128,19 @@ def markdown(result: dict[str, Any]) -> list[str]:
         count = figures["most_repairs"]
         return str(count or 0) + (f" ({figures['most_repairs_path']})" if count else "")
 
-    lines = ["| seed | paths | toas passed | BLA passed | toas most repairs (one plan) "
+    others = METHODS[2:]
+    lines = ["| seed | paths | toas passed | BLA passed | " + " / ".join(others)
+             + " passed | toas most repairs (one plan) "
              "| BLA most repairs | toas slower than BLA | toas CPU p50 / p99 (s) "
              "| BLA CPU p50 / p99 (s) |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|"]
     notes = []
     for seed, s in result["per_seed"].items():
         t, b = s["methods"]["toas"], s["methods"]["bla"]
+        rest = " / ".join(f"{s['methods'][m]['passed']}/{s['methods'][m]['of']}" for m in others)
         lines.append(
             f"| {seed} | {s['paths']} | {t['passed']}/{t['of']} | {b['passed']}/{b['of']} | "
-            f"{most(t)} | {most(b)} | "
+            f"{rest} | {most(t)} | {most(b)} | "
             f"{len(s['toas_slower_than_bla'])} | {fmt(t['cpu_p50_s'])} / {fmt(t['cpu_p99_s'])} "
             f"| {fmt(b['cpu_p50_s'])} / {fmt(b['cpu_p99_s'])} |")
         for method in METHODS:
@@ -144,9 +153,11 @@ def markdown(result: dict[str, Any]) -> list[str]:
                          "repair iterations in one plan")
     tot = result["total"]
     t, b = tot["methods"]["toas"], tot["methods"]["bla"]
+    rest = ", ".join(f"{m} {tot['methods'][m]['passed']}/{tot['methods'][m]['of']}"
+                     for m in others)
     lines += ["", f"Seeds {', '.join(str(s) for s in result['seeds'])}: {tot['paths']} paths "
               f"({tot['plannable']} plannable); toas passed {t['passed']}/{t['of']}, BLA "
-              f"{b['passed']}/{b['of']}; TOAS slower than BLA on "
+              f"{b['passed']}/{b['of']}, {rest}; TOAS slower than BLA on "
               f"{tot['toas_slower_than_bla']} path(s); TOAS over {MAX_TOAS_REPAIRS} repair "
               f"iterations on {tot['toas_over_repair_limit']} path(s). CPU of plans "
               f"{result.get('jobs', 1)} side by side (no timing pass)."]

@@ -39,14 +39,12 @@ import numpy as np
 
 from toas_planner.path.suite import DEFAULT_SEED, SuitePath, generate_suite
 from toas_planner.planner.api import PlanRequest, PlanResult, plan
+from toas_planner.planner.methods import METHODS as REGISTRY
 
 TITLE = "Path suite: every method on generated paths, TOAS against the jerk-limited optimum"
 
-#: Methods run on every path.
+#: Methods run on every path by default (:func:`run` takes any registered one).
 METHODS = ("toas", "optimal", "toppra", "bla")
-
-#: Methods that must succeed on every plannable path (TOPP-RA is a comparison).
-REQUIRED = ("toas", "optimal", "bla")
 
 #: Address-space limit of a worker process (bytes): a runaway plan fails
 #: with MemoryError in its worker instead of taking the machine.
@@ -153,9 +151,17 @@ def _run_by_name(seed: int, name: str, method: str) -> Entry:
 
 
 def _passed(path: SuitePath, entry: Entry, method: str) -> bool:
+    """Whether ``method`` did on ``path`` what it is for.
+
+    On a path the generator marks unreachable: failing as unreachable. On
+    the others, a method whose plans are within the joint limits by
+    construction (toas, toas_paper, BLA, the optimum) must succeed without
+    a violation; the comparisons that are not (TSS, TMP, TOPP-RA) must
+    plan, within the limits or returned as ``limits_violated``.
+    """
     if path.expect == "unreachable":
         return entry["status"] == "unreachable"
-    if method == "toppra":
+    if not REGISTRY[method].feasible_by_construction:
         return entry["status"] in ("success", "limits_violated")
     return entry["status"] == "success" and entry["violations"] == 0
 
@@ -240,8 +246,8 @@ def run(seed: int = DEFAULT_SEED, names: Collection[str] | None = None,
         process). Results do not depend on it; planning times do, through
         the machine's load.
     methods : sequence of str, optional
-        Methods to run (default :data:`METHODS`); ratios need toas,
-        optimal and TOPP-RA.
+        Registered methods to run (default :data:`METHODS`); ratios need
+        toas, optimal and TOPP-RA.
     timing_repeats : int, optional
         Plans of every path with each of :data:`TIMED_METHODS` in the
         timing pass (one at a time, one worker process; the medians are
@@ -265,9 +271,10 @@ def run(seed: int = DEFAULT_SEED, names: Collection[str] | None = None,
             or timing_repeats < 0):
         raise ValueError(f"timing_repeats must be an integer >= 0, got {timing_repeats!r}")
     methods = tuple(methods)
-    unknown = sorted(set(methods) - set(METHODS))
+    unknown = sorted(set(methods) - set(REGISTRY))
     if not methods or unknown:
-        raise ValueError(f"methods must be a non-empty subset of {METHODS}, got {methods!r}")
+        raise ValueError(f"methods must be a non-empty subset of {tuple(REGISTRY)}, "
+                         f"got {methods!r}")
     suite = [p for p in generate_suite(seed) if names is None or p.name in names]
     paths: dict[str, dict[str, Any]] = {}
     for path in suite:
