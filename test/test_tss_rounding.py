@@ -74,3 +74,25 @@ def test_the_two_segments_found_on_the_suites_plan(args):
     r = plan_symmetric(*args)
     assert r.status is SCurveStatus.SUCCESS, r.message
     _check_profile(r, *args)
+
+
+@pytest.mark.parametrize("seed", range(200))
+def test_braking_that_fits_up_to_rounding_plans_and_a_real_shortfall_does_not(seed):
+    # A boundary scan's bisection can leave a braking request a few ulps
+    # longer than its segment (seed 1005 random_18: 0.198 -> 0 m/s in
+    # 0.0294966 m, TSS infeasible). Up to 1e-12 of the length it is
+    # rounding: the braking block is planned. 1e-9 short is not.
+    rng = np.random.default_rng([20261218, 3, seed])
+    v_max, a_max, j_max = _limits(rng)
+    v0 = float(rng.uniform(0.3, 1.0) * v_max)
+    v1 = float(rng.choice([0.0, rng.uniform(0.0, 0.25) * v_max]))
+    direct = float(block_distance(v0, v1, a_max, j_max))
+    L = direct
+    for _ in range(int(rng.integers(1, 6))):
+        L = float(np.nextafter(L, 0.0))
+    r = plan_symmetric(L, v0, v1, v_max, a_max, j_max)
+    assert r.status is SCurveStatus.SUCCESS, r.message
+    _check_profile(r, L, v0, v1, v_max, a_max, j_max)
+    assert r.profile.v_end == pytest.approx(v1, abs=1e-12 * v_max)
+    short = plan_symmetric(direct * (1.0 - 1e-9), v0, v1, v_max, a_max, j_max)
+    assert short.status is SCurveStatus.UNREACHABLE_END_VELOCITY

@@ -19,6 +19,7 @@ from toas_planner.scurve.profile import _BLOCK_CLOSURE_RELATIVE, SCurveProfile
 from toas_planner.scurve.profile_type import ProfileType, classify
 from toas_planner.scurve.result import SCurveResult, SCurveStatus
 from toas_planner.scurve.time_optimal import time_optimal_durations
+from toas_planner.scurve.transitions import block_distance
 
 
 class SymmetricCandidate:
@@ -123,6 +124,11 @@ def _closed_form_ok(problem: SegmentProblem, T: np.ndarray, a_acc: float, a_dec:
 ROUNDING_BLOCK_RELATIVE = 1e-12
 
 
+#: A braking request that needs at most this fraction more than its length
+#: is planned over the braking block's own length (:func:`plan_symmetric_candidate`).
+ROUNDING_LENGTH_RELATIVE = 1e-12
+
+
 def _without_rounding_blocks(problem: SegmentProblem, T: np.ndarray, a_acc: float,
                              a_dec: float) -> "tuple[np.ndarray, float, float] | None":
     """Return a fitted candidate that failed the check with its rounding removed, or None.
@@ -193,6 +199,13 @@ def plan_symmetric_candidate(L: float, v_start: float, v_end: float, v_max: floa
         if T is not None:
             out = planned[0]
             fitted, a_acc, a_dec, v_fit = out[:7], float(out[7]), float(out[8]), float(out[9])
+    if T is None and vs > ve:
+        # A request whose braking fits up to rounding (a boundary scan's
+        # bisection puts the start speed there; seen on generated suites):
+        # the one braking block, a hair longer than L.
+        direct = float(block_distance(vs, ve, limits.a_dec_max, limits.j_max))
+        if direct > L and direct <= L * (1.0 + ROUNDING_LENGTH_RELATIVE):
+            return plan_symmetric_candidate(direct, vs, ve, v_max, a_max, j_max, rule)
     if T is None:
         return SCurveResult(SCurveStatus.UNREACHABLE_END_VELOCITY, None, kind,
                             f"cannot brake from v_start={vs} m/s to v_end={ve} m/s within "
