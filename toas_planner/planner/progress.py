@@ -152,7 +152,7 @@ class PathProgress:
 
     def progress(self, k: int, tau: float, rate: float, q_command: np.ndarray,
                  q_measured: np.ndarray | None, remaining: float,
-                 measured_k: float | None = None) -> "Progress":
+                 measured_tau: float | None = None) -> "Progress":
         """Return the :class:`Progress` after the command of sample ``k``.
 
         Parameters
@@ -167,12 +167,15 @@ class PathProgress:
             (n,) the last measured joints (rad), None before the first.
         remaining : float
             Seconds to the last command as scheduled (s).
-        measured_k : float, optional
-            Stream sample that ``q_measured`` belongs to (its stamp on the
-            commands' grid). The measurement trails the command (drive loop,
-            transport, a distributed-clock buffer: seconds on a loaded host),
-            so the path deviation is computed only once the measurement
-            itself is past the approach; by default the command's ``k``.
+        measured_tau : float, optional
+            Trajectory time (s) of the command that ``q_measured`` belongs
+            to (its stamp on the commands' grid). The measurement trails the
+            command (drive loop, transport, a distributed-clock buffer:
+            seconds on a loaded host), so the path deviation is computed
+            only once the measurement itself is past the approach, which
+            ends at trajectory time ``n_approach * ts`` whatever the clock
+            rate (at a speed scale of 0.5 it takes twice as many commands);
+            by default ``tau``, the last command's.
         """
         s_now = self.arc_length_at(tau)
         commanded = self.tool_position(q_command)
@@ -180,7 +183,8 @@ class PathProgress:
             measured, deviation = np.full(3, np.nan), float("nan")
         else:
             measured = self.tool_position(q_measured)
-            on_path = (k if measured_k is None else measured_k) >= self.n_approach
+            on_path = (tau if measured_tau is None else measured_tau) >= (
+                self.n_approach * self.ts - 1e-12)
             deviation = self.deviation(measured) if on_path else float("nan")
         segment = int(np.clip(np.searchsorted(self.bounds, s_now, side="right") - 1, 0,
                               max(len(self.bounds) - 2, 0)))

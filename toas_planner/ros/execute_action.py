@@ -230,9 +230,13 @@ class ExecutePathServer:
             # so the arm still finishing the approach is not judged against
             # the path.
             q_measured, measured_ns = node.measured_joint_state
-            measured_k = (measured_ns - run["stamp0_ns"]) / period_ns
+            # (The commands' grid is the stream's, at any clock rate: the
+            # measured sample's trajectory time is that command's.)
+            measured_k = math.floor((measured_ns - run["stamp0_ns"]) / period_ns)
+            measured_tau = (run["sent_tau"][min(measured_k, k)] if measured_k >= 0
+                            else -math.inf)
             now = progress.progress(k, tau, rate, run["sent_q"][k], q_measured,
-                                    warp.time_to_end(k), measured_k=measured_k)
+                                    warp.time_to_end(k), measured_tau=measured_tau)
             if not reason and now.path_deviation > path_tol:
                 reason = (f"path_tolerance: the measured tool is {now.path_deviation:.4f} m "
                           f"from the path (tolerance {path_tol:g} m)")
