@@ -294,10 +294,12 @@ def test_diagnostic_status_reads_a_snapshot_of_an_execution_other_threads_write(
 
     execution = WrittenWhileRead(method="bla", samples=1716, stop="SIGTERM: stopping")
     node = SimpleNamespace(_execution=execution, _streamer=SimpleNamespace(busy=True),
-                           callback_guard=CallbackGuard(SimpleNamespace(error=print)))
+                           callback_guard=CallbackGuard(SimpleNamespace(error=print)),
+                           _pending_jobs=1, _pending_executes=0)
     status = PlannerNode._diagnostic_status(node)
     values = {kv.key: kv.value for kv in status.values}
-    assert values == {"busy": "true", "callback_errors": "0", "callback_error_counts": "",
+    assert values == {"busy": "true", "plans_pending": "1", "execution_requested": "false",
+                      "callback_errors": "0", "callback_error_counts": "",
                       "last_callback_error": "",
                       "method": "bla", "samples": "1716", "stop": "SIGTERM: stopping"}
     assert status.level == DiagnosticStatus.OK and status.message == "executing"

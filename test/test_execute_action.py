@@ -382,6 +382,36 @@ def test_speed_override_one_to_03_to_one_holds_the_limits_and_rejects_a_second_g
     assert no_drive_fault(rows)
 
 
+def test_a_goal_while_a_plan_with_execute_is_being_planned_is_rejected(bus, ros_node):
+    # Found in a hostile-client test: a goal sent 50 ms after a ~/plan
+    # request with execute was accepted under ``preemption: reject`` and
+    # stopped that plan's execution. The node says on /diagnostics when an
+    # execution is asked for and still being planned; a goal then is refused.
+    # (The optimum takes seconds to plan: the window is that long; whether
+    # it then executes or times out does not matter here.)
+    from ros_testing import warm_up_plan
+
+    watcher, client = bus
+    status_name = "toas_planner: command streamer"
+
+    def planner(key):
+        entry = watcher.status.get(status_name)
+        return None if entry is None else entry[1].get(key)
+
+    warm_up_plan(ros_node, watcher.plan)  # (the request below must not be sent twice)
+    planned = watcher.plan.call_async(diamond_request(method="optimal"))
+    assert spin_until(ros_node, lambda: planner("execution_requested") == "true", 60), \
+        "the plan request never showed as pending with execute"
+    sent = client.send_goal_async(diamond_goal())
+    assert spin_until(ros_node, sent.done, 60), "goal not answered"
+    assert not sent.result().accepted
+    assert spin_until(ros_node, planned.done, RESULT_TIMEOUT_S)
+    reply = planned.result()
+    assert reply.success == reply.message.endswith("executing"), reply.message
+    assert spin_until(ros_node, lambda: planner("busy") == "false"
+                      and planner("execution_requested") == "false", RESULT_TIMEOUT_S)
+
+
 @repeat_if_host_stalled
 def test_per_request_v_max_caps_the_tool_speed(bus, ros_node):
     watcher, client = bus

@@ -209,6 +209,34 @@ def test_planner_killed_mid_stream_bridge_faults_on_watchdog_holds_and_resets(
                                rtol=0, atol=HOLD_TOLERANCE_RAD)
 
 
+def test_a_goal_running_when_the_planner_gets_sigterm_ends_with_its_result(system):
+    # Found in a hostile-client test: the node stopped the arm and closed the
+    # bag, then shut down under the goal, whose client never got a result
+    # ("feedback publisher is invalid" in the log). The goal must end
+    # aborted, saying why, before the node exits.
+    from action_msgs.msg import GoalStatus
+    from test_execute_action import GoalRun, diamond_goal, ready_action_client
+
+    planner, watcher = system
+    client = ready_action_client(watcher.node)
+    signalled = []
+
+    def sigterm_at_20_percent(run, feedback):
+        if feedback.fraction > 0.2 and not signalled:
+            signalled.append(feedback.arc_length)
+            planner.signal(signal.SIGTERM)
+
+    run = GoalRun(watcher.node, client, diamond_goal(), on_feedback=sigterm_at_20_percent)
+    status, result = run.wait(timeout=120)
+    assert signalled, "the run ended before 20 % feedback"
+    assert status == GoalStatus.STATUS_ABORTED, result.message
+    assert "SIGTERM" in result.message and "came to rest at s = " in result.message, \
+        result.message
+    assert signalled[0] <= result.arc_length < result.path_length
+    assert planner.wait_exit(timeout=60) == 0, planner.log()
+    assert "failed" not in planner.log() and "Traceback" not in planner.log(), planner.log()
+
+
 def test_bag_survives_sigterm_of_the_planner_mid_execution(system, tmp_path):
     planner, watcher = system
     response = start_execution(watcher, min_commands=100)

@@ -77,6 +77,7 @@ class ExecutePathServer:
         self._lock = threading.Lock()
         self._active: _Goal | None = None  # the _Goal that streams or will stream next
         self._in_flight = 0  # accepted goals whose execute callback has not returned
+        self._idle = threading.Condition(self._lock)  # notified as _in_flight falls
         # The goal and cancel callbacks guarded as the node's others: one that
         # raised would end the node; guarded, it returns None, which rclpy
         # takes as a rejection. (rclpy catches what the execute callback
@@ -88,6 +89,20 @@ class ExecutePathServer:
             cancel_callback=guard.wrap(f"{ifn.EXECUTE_PATH.name} cancel", self._on_cancel),
             callback_group=callback_group)
 
+    def wait_idle(self, timeout: float) -> bool:
+        """Wait (bounded, s) until no accepted goal's execute callback runs.
+
+        Returns
+        -------
+        bool
+            True when one ran at the call and none does now; False when
+            none ran, or one still does after ``timeout``.
+        """
+        with self._lock:
+            if self._in_flight == 0:
+                return False
+            return self._idle.wait_for(lambda: self._in_flight == 0, timeout)
+
     def destroy(self) -> None:
         """Destroy the action server (before the node: rclpy's destroy_node leaves it)."""
         self.server.destroy()
@@ -95,10 +110,12 @@ class ExecutePathServer:
     # -- goal and cancel requests -------------------------------------------
     def _on_goal(self, goal_request: "ExecutePath.Goal") -> GoalResponse:
         with self._lock:
-            busy = self._in_flight > 0 or self.node.executing
+            busy = (self._in_flight > 0 or self.node.executing
+                    or self.node.execution_requested)
             if busy and self.node.config.preemption == "reject":
                 self.node.get_logger().warning(
-                    "execute_path goal rejected: an execution is running (preemption: reject)")
+                    "execute_path goal rejected: an execution is running or a ~/plan "
+                    "request with execute is being planned (preemption: reject)")
                 return GoalResponse.REJECT
             self._in_flight += 1
         return GoalResponse.ACCEPT
@@ -126,6 +143,7 @@ class ExecutePathServer:
                 self._in_flight -= 1
                 if self._active is state:
                     self._active = None
+                self._idle.notify_all()
 
     def _finish(self, goal_handle: ServerGoalHandle, status: int, message: str,
                 **figures: Any) -> "ExecutePath.Result":
@@ -273,7 +291,8 @@ class ExecutePathServer:
         where = (f"at s = {outcome.arc_length:.4f} m of {progress.path_length:.4f} m")
         if not reason and run["stop_message"]:
             # Stopped by ~/stop or a signal to the node, not by this goal's client.
-            reason, status = "aborted: stopped by ~/stop", Result.STATUS_ABORTED
+            reason = f"aborted: stopped by {run.get('stop_why') or '~/stop'}"
+            status = Result.STATUS_ABORTED
         if failure:
             status, message = Result.STATUS_ABORTED, f"aborted: {failure} ({where})"
         elif reason:

@@ -155,8 +155,10 @@ class StreamRun(TypedDict):
     ``sent_tau`` (s, the warped clock) what was sent, ``measured``
     (stamp s, (n,) rad) the joint states received. ``no_approach`` says why
     an open-loop run starts without the approach move ('' otherwise; with
-    ``n_approach`` 0 the arm stood at the start). ``stop_s`` is where a
-    controlled stop comes to rest (m); ``report`` is set when the stream ends.
+    ``n_approach`` 0 the arm stood at the start). ``stop_message`` is what a
+    controlled stop does and ``stop_why`` who asked for it ('' without one),
+    ``stop_s`` where it comes to rest (m); ``report`` is set when the stream
+    ends.
     """
 
     q: np.ndarray
@@ -175,6 +177,7 @@ class StreamRun(TypedDict):
     trajectory: Trajectory
     curve: NurbsCurve | None
     stop_message: str
+    stop_why: str
     stop_s: float | None
     failure: str
     done: threading.Event
@@ -334,6 +337,12 @@ class PlannerNode(Node):
         self._jobs_ready = threading.Condition()
         self._deferred: dict[int, _PlanJob] = {}  # id(response) -> job until its header is known
         self._pending_jobs = 0  # queued, waiting for the header, or planning
+        # Those of them from ~/plan with execute=true: an execution asked for,
+        # not streaming yet (execute_path's goals under preemption: reject
+        # are refused meanwhile, as during the execution).
+        self._pending_executes = 0
+        # Why no execution may start any more (a signal is shutting the node down).
+        self._refusing = ""
         self._closing = False
         # Every timer, subscription and service callback is guarded: one that
         # raises is logged (throttled) and counted (callback_errors in
@@ -415,6 +424,7 @@ class PlannerNode(Node):
                                     f"{self.config.plan_queue_depth}); try again later")
                 return response
             self._pending_jobs += 1
+            self._pending_executes += bool(request.execute)
             self._deferred[id(response)] = _PlanJob(request, response)
         return response
 
@@ -443,6 +453,8 @@ class PlannerNode(Node):
             finally:
                 with self._jobs_ready:
                     self._pending_jobs -= 1
+                    if job.on_done is None:  # (a ~/plan request, not a goal's)
+                        self._pending_executes -= bool(job.request.execute)
             try:
                 if job.on_done is not None:
                     job.on_done(job)
@@ -590,6 +602,12 @@ class PlannerNode(Node):
         """Return True while commands stream."""
         return self._streamer.busy
 
+    @property
+    def execution_requested(self) -> bool:
+        """Return True while a ``~/plan`` request with ``execute`` is queued or planning."""
+        with self._jobs_ready:
+            return self._pending_executes > 0
+
     def wait_execution(self, timeout: float) -> bool:
         """Wait (bounded) until no commands stream; return True if none does."""
         return self._streamer.wait(timeout)
@@ -683,6 +701,7 @@ class PlannerNode(Node):
                            f"({(warp.end_tau - tau) / max(rate, 1e-9):.3f} s, "
                            f"{float(s_all[-1]) - s_begin:.4f} m of path)")
             run["stop_message"] = message
+            run["stop_why"] = why
             if self._execution is not None:  # set with self._run
                 self._execution["stop"] = message
         self.get_logger().info(f"{why}: {message}")
@@ -729,7 +748,10 @@ class PlannerNode(Node):
             # holds the interpreter lock throughout.
             execution = execution.copy()
         busy = self._streamer.busy
-        values = {"busy": str(busy).lower(), **dict(self.callback_guard.diagnostic_values())}
+        # (Two ints read without the queue's lock: a status, not a decision.)
+        values = {"busy": str(busy).lower(), "plans_pending": str(self._pending_jobs),
+                  "execution_requested": str(self._pending_executes > 0).lower(),
+                  **dict(self.callback_guard.diagnostic_values())}
         if execution is not None:
             values.update({k: str(v) for k, v in execution.items() if k != "report"})
             report = execution.get("report")
@@ -907,6 +929,8 @@ class PlannerNode(Node):
                          curve: NurbsCurve | None = None) -> tuple[bool, str, StreamRun | None]:
         """Start streaming ``traj``; return (started, why not, the run dict)."""
         with self._execution_lock:
+            if self._refusing:
+                return False, f"not started: {self._refusing}", None
             if self._streamer.busy:
                 return False, "busy: an execution is running; call ~/stop or wait for it", None
             # Streaming to drives that cannot follow moves nothing (and a lost
@@ -975,7 +999,8 @@ class PlannerNode(Node):
                 "warp": warp, "sent_q": sent_q, "sent_qd": sent_qd, "sent_tau": sent_tau,
                 "measured": [], "n_approach": n_approach, "no_approach": no_approach,
                 "stamp0_ns": stamp0_ns,
-                "trajectory": traj, "curve": curve, "stop_message": "", "stop_s": None,
+                "trajectory": traj, "curve": curve, "stop_message": "", "stop_why": "",
+                "stop_s": None,
                 "failure": "", "done": threading.Event(), "closed": threading.Event()}
             streamer = self._streamer
 
@@ -1182,6 +1207,22 @@ class PlannerNode(Node):
             else:
                 self.get_logger().info(f"bag written: {bag.path}")
 
+    def refuse_executions(self, why: str) -> None:
+        """Start no execution from now on (``~/plan`` with execute, goals): ``why`` says why."""
+        with self._execution_lock:
+            self._refusing = why
+
+    def wait_goals(self, timeout: float) -> bool:
+        """Wait (bounded, s) for the execute_path goals in flight to end.
+
+        Returns
+        -------
+        bool
+            True when a goal was in flight and every one ended in time
+            (their results are then for the executor to send).
+        """
+        return self._execute_server.wait_idle(timeout)
+
     def shutdown(self) -> None:
         """Stop a running execution and close its bag (also on SIGINT/SIGTERM)."""
         with self._jobs_ready:
@@ -1212,6 +1253,7 @@ def _on_signal(node: PlannerNode, signum: int, state: dict[str, bool]) -> None:
         rclpy.try_shutdown()
         return
     state["stopping"] = True
+    node.refuse_executions(f"{name}: the planner node is shutting down")
     running, message = node.controlled_stop(name)
     if running:
         # Bounded: a stop takes at most the rest of the trajectory.
@@ -1219,11 +1261,27 @@ def _on_signal(node: PlannerNode, signum: int, state: dict[str, bool]) -> None:
         deadline = time.monotonic() + node.config.settle_time + SETTLE_CATCH_UP_S + 10.0
         while node._bag is not None and time.monotonic() < deadline:
             time.sleep(0.05)  # the settle timer closes the bag
+    # An execute_path goal ends with its result (aborted: stopped) before the
+    # context goes: shut down under it, its client waited for a result that
+    # never came (the goal's feedback publisher was already invalid).
+    if node.wait_goals(min(node.config.planning_timeout, 60.0) + GOAL_RESULT_WAIT_S):
+        time.sleep(RESULT_SEND_S)  # the executor sends each result response
     rclpy.try_shutdown()
 
 
 #: Longest a signal waits for the controlled stop before shutting down anyway (s).
 SIGNAL_STOP_TIMEOUT_S = 120.0
+
+#: Longest a signal waits, beyond ``planning_timeout`` (at most 60 s of it:
+#: a goal being planned ends once planned, refused), for the execute_path
+#: goals to end after the stop (their outcome and bag figures), s.
+GOAL_RESULT_WAIT_S = 30.0
+
+#: Time left to the executor to send a finished goal's result before the
+#: context is shut down (s): the result response is an executor task, which
+#: a loaded host runs within milliseconds; seconds of margin cost only the
+#: shutdown of a node that had a goal.
+RESULT_SEND_S = 2.0
 
 #: Longest the bag stays open beyond ``settle_time`` waiting for the
 #: /joint_states of the settle time to arrive (s); see ``_settle_after``.
