@@ -1,4 +1,4 @@
-"""``execute_path`` when a goal's acceptance does not arrive: the goal is cancelled by its id.
+"""``execute_path`` when a goal's acceptance or result does not arrive: it is cancelled by its id.
 
 The acceptance reply that rmw_fastrtps loses to a client the server has just
 discovered is a future that never completes; here it is one by construction,
@@ -111,3 +111,34 @@ def test_cancels_stop_after_their_deadline_and_say_so(executor):
     expected = execute_client.CANCEL_TIMEOUT_S / execute_client.CANCEL_RESEND_S
     assert expected <= len(client.cancelled_ids) <= expected + 1
     assert set(client.cancelled_ids) == set(client.goal_ids)
+
+
+class _AcceptingClient(_ActionClient):
+    """Accepts its goals at once; their result never comes (a goal running past the timeout)."""
+
+    def send_goal_async(self, goal, feedback_callback=None, goal_uuid=None):
+        from rclpy.action.client import ClientGoalHandle
+
+        self.goal_ids.append(bytes(goal_uuid.uuid))
+        response = execute_client.ifc.message_class(
+            execute_client.ifn.EXECUTE_PATH.type_name).Impl.SendGoalService.Response(accepted=True)
+        client = self
+
+        class Handle(ClientGoalHandle):
+            def get_result_async(self):
+                return FakeFuture(client.executor, None)
+        return FakeFuture(self.executor, Handle(self, goal_uuid, response))
+
+
+def test_a_goal_with_no_result_within_the_timeout_is_cancelled_by_its_id(executor):
+    # Found in a hostile-client test: ``toas execute --timeout 3`` exited with
+    # "no result after 3 s" while the goal ran on to its end.
+    client = _AcceptingClient(executor, lost_cancels=0, running=True)
+    goal = make_goal(load_curve("diamond"), "bla")
+    with pytest.raises(ExecuteError) as raised:
+        execute_path(None, executor, goal, timeout=3.0, server_timeout=10.0, client=client)
+    message = str(raised.value)
+    assert message.startswith("no result after 3 s") and "it was running and is stopping" in message
+    assert client.cancelled_ids == client.goal_ids
+    # (the cancel came after the timeout, not before: 3 s of spins at 50 ms)
+    assert executor.spins >= 3.0 / 0.05

@@ -99,14 +99,14 @@ def execute_path(node: "Node", executor: "Executor", goal: "ExecutePath.Goal",
     Raises
     ------
     ExecuteError
-        No server, or no result in time. Also when the goal's acceptance
-        does not come within ``server_timeout``: rmw_fastrtps can lose the
-        reply to a client the server discovered less than about 100 ms
-        before, while the goal runs. The goal then gets a cancel by its id
-        (re-sent every :data:`CANCEL_RESEND_S` until answered, up to
-        :data:`CANCEL_TIMEOUT_S`), so the robot stops (the controlled
-        stop) instead of moving while the caller reports a failure; the
-        message gives the cancel's answer.
+        No server; no result within ``timeout``; or no acceptance within
+        ``server_timeout`` (rmw_fastrtps can lose the reply to a client the
+        server discovered less than about 100 ms before, while the goal
+        runs). In the last two the goal gets a cancel by its id (re-sent
+        every :data:`CANCEL_RESEND_S` until answered, up to
+        :data:`CANCEL_TIMEOUT_S`), so the robot stops (the controlled stop)
+        instead of moving while the caller reports a failure; the message
+        gives the cancel's answer.
     """
     client = client or ifc.action_client(node, ifn.EXECUTE_PATH)
     if not client.wait_for_server(timeout_sec=server_timeout):
@@ -141,7 +141,11 @@ def execute_path(node: "Node", executor: "Executor", goal: "ExecutePath.Goal",
         try:
             while not result_future.done():
                 if time.monotonic() > deadline:
-                    raise ExecuteError(f"no result after {timeout:.0f} s")
+                    # The caller reports a failure: the robot must not go on
+                    # moving meanwhile (found in a hostile-client test: after
+                    # --timeout the goal ran on to its end).
+                    raise ExecuteError(f"no result after {timeout:.0f} s; "
+                                       f"{_cancel_unanswered(executor, client, goal_id)}")
                 executor.spin_once(timeout_sec=0.05)
         except KeyboardInterrupt:
             if canceled:
@@ -154,7 +158,7 @@ def execute_path(node: "Node", executor: "Executor", goal: "ExecutePath.Goal",
 
 
 def _cancel_unanswered(executor: "Executor", client: "ActionClient", goal_id: Any) -> str:
-    """Cancel the goal ``goal_id`` whose acceptance did not arrive; return what happened.
+    """Cancel the goal ``goal_id`` whose acceptance (or result) did not arrive; say what happened.
 
     The server may have accepted it (the reply lost) and be executing it:
     a cancel by its id stops it, and is harmless where it was never
