@@ -70,3 +70,21 @@ def issue_cases():
         ("degree_above_max", diamond(degree=12), "request.degree"),
         ("method_of_100000_characters", diamond(method="m" * 100_000), "request.method"),
     ]
+
+
+def limit_cases():
+    """Return ``(name, request, text)`` of tiny end-effector limits: the core refuses them.
+
+    Found in a hostile-client test: a tiny limit made the trial profile
+    millions of samples long (a planning worker ran out of its 3000 MB),
+    or failed it with no field named. The request fields are valid; the
+    plan's least duration (``api.least_duration``) is what exceeds the
+    node's ``max_samples``, so the refusal comes from ``plan()`` before any
+    work, naming the limit.
+    """
+    return [
+        ("v_max_1e-4", diamond(v_max=1e-4), "v_max = 0.0001 is too small"),
+        ("v_max_denormal", diamond(v_max=5e-324), "v_max = 4.94066e-324 is too small"),
+        ("a_max_1e-9", diamond(a_max=1e-9), "a_max = 1e-09 is too small"),
+        ("j_max_1e-9_slow", diamond(v_max=5e-4, j_max=1e-9), "j_max = 1e-09 is too small"),
+    ]

@@ -11,7 +11,7 @@ import pytest
 from geometry_msgs.msg import Point, Quaternion
 from hypothesis import HealthCheck, given, seed, settings
 from hypothesis import strategies as st
-from bad_requests import diamond, issue_cases
+from bad_requests import diamond, issue_cases, limit_cases
 from ros_testing import call_service, spin_until, warm_up, warm_up_plan
 from std_srvs.srv import Trigger
 from toas_planner.path.nurbs import NurbsCurve
@@ -68,7 +68,7 @@ def timed_call(node, client, request, timeout=REPLY_DEADLINE_S):
 def test_every_case_of_the_issue_is_answered_with_a_reason(planner, ros_node):
     client = ros_node.create_client(PlanTrajectory, PLAN)
     rows = []
-    for name, request, expected in issue_cases():
+    for name, request, expected in issue_cases() + limit_cases():
         response, elapsed = timed_call(ros_node, client, request)
         rows.append((name, elapsed, response.success, response.message[:110]))
         assert "internal error" not in response.message, (name, response.message)

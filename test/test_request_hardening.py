@@ -10,7 +10,7 @@ import resource
 
 import numpy as np
 import pytest
-from bad_requests import diamond, issue_cases
+from bad_requests import diamond, issue_cases, limit_cases
 from toas_planner.path.arc_length import MAX_PIECES, ArcLengthPath, adaptive_simpson
 from toas_planner.path.nurbs import NurbsCurve
 from toas_planner.path.bounds import PathBounds, check_path_arrays, echo
@@ -219,3 +219,52 @@ def test_the_default_orientation_is_the_cores_exact_matrix_and_others_are_kept()
     tilted = [0.0, math.sin(0.4), 0.0, math.cos(0.4)]
     config = PlannerNodeConfig.from_parameters({"default_orientation": tilted})
     np.testing.assert_array_equal(config.default_rotation, rotation_from_xyzw(*tilted))
+
+
+@pytest.mark.parametrize("name,request_,expected", limit_cases(),
+                         ids=[c[0] for c in limit_cases()])
+def test_a_tiny_end_effector_limit_is_refused_by_the_core_before_any_work(
+        config, name, request_, expected):
+    # The node's request passes validation (each field is a valid number);
+    # plan() with the node's max_samples refuses it at once, naming the
+    # limit, within bounded memory (1.5 GB here; the trial profile of
+    # v_max 1e-4 took more than 3000 MB).
+    from toas_planner.planner.api import PlanRequest, plan
+    from toas_planner.planner.planner_config import EndEffectorLimits
+
+    inputs = config.request_inputs(request_, LIMIT_SETS)
+    with _address_space_limit(1_500_000_000):
+        with pytest.raises(ValueError) as error:
+            plan(PlanRequest(curve=inputs["curve"], method=inputs["method"],
+                             ee_limits=EndEffectorLimits(*inputs["ee_limits"]),
+                             max_samples=config.max_samples))
+    assert expected in str(error.value), str(error.value)
+    assert f"max_samples = {config.max_samples}" in str(error.value)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_the_least_duration_is_below_every_planned_duration(seed):
+    # The second source of truth: durations actually planned (BLA, TSS, TOAS)
+    # on generated paths under drawn end-effector limits, from rest to rest.
+    from toas_planner.path.suite import generate_suite
+    from toas_planner.planner.api import PlanRequest, PlanStatus, least_duration, plan
+    from toas_planner.planner.planner_config import EndEffectorLimits
+
+    rng = np.random.default_rng([20261218, 4, seed])
+    paths = [p for p in generate_suite(20261214) if p.expect == "plan"
+             and p.kind in ("random", "circle", "line", "arc", "tiny")]
+    path = paths[int(rng.integers(len(paths)))]
+    ee = EndEffectorLimits(float(rng.uniform(0.02, 0.3)), float(rng.uniform(0.2, 2.0)),
+                           float(rng.uniform(2.0, 20.0)))
+    v_end = 0.0  # (a drawn end speed may be unreachable under the joint limits)
+    method = ("bla", "tss", "toas")[seed % 3]
+    r = plan(PlanRequest(curve=path.curve, method=method, limits=path.limits, ee_limits=ee,
+                         v_end=v_end))
+    assert r.status in (PlanStatus.SUCCESS, PlanStatus.LIMITS_VIOLATED), r.message
+    length = ArcLengthPath(path.curve).length
+    least, which = least_duration(length, 0.0, v_end, ee)
+    assert which in ("v_max", "a_max", "j_max")
+    # (TOAS may pass v_max where the joints allow: only its a_max bound holds.)
+    bound = least if method != "toas" else least_duration(
+        length, 0.0, v_end, EndEffectorLimits(1e9, ee.a_max, ee.j_max))[0]
+    assert 0.0 < bound <= r.trajectory.duration + 1e-9, (path.name, method, bound)

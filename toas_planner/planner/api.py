@@ -27,6 +27,7 @@ and their arrays, so they can be compared. The core never imports rclpy.
 
 import enum
 import functools
+import math
 import time
 from dataclasses import dataclass, field, fields
 from typing import Any, Dict, Optional, Tuple, Union
@@ -153,6 +154,14 @@ class PlanRequest:
     robot : RobotModel, optional
         The arm; default the package's ``urdf/toas_9dof.urdf``. A caller
         with a URDF of its own (the node's ``urdf_path``) passes its model.
+    max_samples : int, optional
+        Refuse before any work (ValueError naming the end-effector limit)
+        a request whose trajectory cannot have fewer samples of ``ts``:
+        its least duration from the path length and the end-effector
+        limits (:func:`least_duration`) says so. A tiny ``v_max`` or
+        ``a_max`` otherwise makes the trial profile millions of samples
+        long (measured: ``v_max`` 1e-4 m/s on the diamond ran a planning
+        worker out of 3000 MB). None: no bound.
     """
 
     curve: Optional[NurbsCurve] = None
@@ -174,6 +183,7 @@ class PlanRequest:
     report_eq28_drift: bool = False
     clik_options: Optional[ClikOptions] = None
     robot: Optional[RobotModel] = None
+    max_samples: Optional[int] = None
 
     def __post_init__(self) -> None:
         """Validate every field."""
@@ -237,6 +247,11 @@ class PlanRequest:
         if self.clik_options is not None and not isinstance(self.clik_options, ClikOptions):
             raise ValueError(f"clik_options must be a ClikOptions, got "
                              f"{type(self.clik_options).__name__}")
+        if self.max_samples is not None and (
+                isinstance(self.max_samples, bool)
+                or not isinstance(self.max_samples, (int, np.integer)) or self.max_samples < 1):
+            raise ValueError(f"max_samples must be an integer >= 1 or None, got "
+                             f"{self.max_samples!r}")
 
 
 def _empty(shape: tuple[int, ...] = (0,)) -> np.ndarray:
@@ -504,6 +519,39 @@ class _Stages:
         self.times[name] += time.perf_counter() - self._t
 
 
+def least_duration(length: float, v_start: float, v_end: float,
+                   ee: EndEffectorLimits) -> tuple[float, str]:
+    """Return a lower bound (s) of any trajectory's duration along a path, and what sets it.
+
+    Parameters
+    ----------
+    length : float
+        Path length (m).
+    v_start, v_end : float
+        Path speed at the ends (m/s), at most ``ee.v_max``.
+    ee : EndEffectorLimits
+        Every method keeps the path speed, acceleration and jerk within
+        these (TOAS and TOPP-RA may pass ``v_max`` where the joints allow
+        it, never the acceleration).
+
+    Returns
+    -------
+    (float, str)
+        The largest of: ``length / v_max``; the time with ``|s̈| <= a_max``
+        alone (accelerate from ``v_start`` to the peak that still brakes to
+        ``v_end``, then brake); for a rest-to-rest path, the time with
+        ``|s⃛| <= j_max`` alone, ``(32 length / j_max)^(1/3)``. And
+        ``"v_max"``, ``"a_max"`` or ``"j_max"``, the limit of the largest.
+    """
+    bounds = {"v_max": length / ee.v_max}
+    peak = math.sqrt(max(0.0, ee.a_max * length + 0.5 * (v_start ** 2 + v_end ** 2)))
+    bounds["a_max"] = (2.0 * peak - v_start - v_end) / ee.a_max
+    if v_start == 0.0 and v_end == 0.0:
+        bounds["j_max"] = (32.0 * length / ee.j_max) ** (1.0 / 3.0)
+    which = max(bounds, key=bounds.__getitem__)
+    return bounds[which], which
+
+
 def plan(request: PlanRequest) -> PlanResult:
     """Plan a trajectory along the request's path.
 
@@ -571,6 +619,15 @@ def _plan_one(request: PlanRequest) -> PlanResult:
     else:
         assert request.curve is not None  # PlanRequest holds exactly one of the two
         path = ArcLengthPath(request.curve)
+    if request.max_samples is not None:
+        least, which = least_duration(path.length, request.v_start, request.v_end, ee)
+        # (A float comparison: a denormal limit makes the bound infinite.)
+        if least / request.ts + 1.0 > request.max_samples:
+            raise ValueError(
+                f"{which} = {getattr(ee, which):g} is too small for this path: its "
+                f"{path.length:.4g} m take at least {least:.4g} s, "
+                f"{least / request.ts + 1.0:.4g} samples of {request.ts * 1e3:g} ms, more "
+                f"than max_samples = {request.max_samples}")
     jp_result = JointPath.from_path(robot, path, R_target, spacing=IK_SPACING_M,
                                     q_start=request.q_start, limits=limits,
                                     options=clik_options)

@@ -490,7 +490,8 @@ class PlannerNode(Node):
                 ts=self.config.sample_period,
                 # A request's own v_max is a cap (the user asked for that speed).
                 v_max_hard_cap=self.config.cap_at_v_max or inputs["v_max_cap"],
-                q_start=self.config.home_configuration, robot=self.robot)
+                q_start=self.config.home_configuration, robot=self.robot,
+                max_samples=self.config.max_samples)
         except ValueError as exc:
             response.success = False
             response.message = str(exc)
