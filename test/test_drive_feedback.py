@@ -2,6 +2,7 @@
 
 import signal
 
+import pytest
 from ros_testing import call_service, read_bag_with_rosbags, spin_until, warm_up_plan
 from test_system import (BRIDGE, BRIDGE_ARGS, BRIDGE_SERVICES, PLAN, PLANNER,
                          PLANNER_PARAMS, Watcher, diamond_request, in_state)
@@ -304,3 +305,18 @@ def test_diagnostic_status_reads_a_snapshot_of_an_execution_other_threads_write(
                       "method": "bla", "samples": "1716", "stop": "SIGTERM: stopping"}
     assert status.level == DiagnosticStatus.OK and status.message == "executing"
     assert dict(execution) == {"method": "bla", "samples": 1716, "stop": "SIGTERM: stopping"}
+
+
+@pytest.mark.parametrize("missing, hint", [
+    ("drives not enabled (joint1: Switch On Disabled, joint2: Switch On Disabled)",
+     "call /servo_bridge/enable"),
+    # Found in a hostile-client test: the hint said enable, and the bridge
+    # then answered "drives in Fault, call reset_fault first".
+    ("drives not enabled (joint1: Operation Enabled, joint8: Fault)",
+     "call /servo_bridge/reset_fault, then /servo_bridge/enable"),
+    ("drives not enabled (joint1: no report for 2.1 s); no /joint_states received",
+     "is the servo bridge running?")])
+def test_the_hint_of_a_refused_execute_names_the_call_that_helps(missing, hint):
+    from toas_planner.ros.planner_node import feedback_hint
+
+    assert feedback_hint(missing) == hint

@@ -254,6 +254,20 @@ class _PlanJob:
         self.inputs: RequestInputs | None = None
 
 
+def feedback_hint(missing: str) -> str:
+    """Return what to do about the drives' feedback an execute found ``missing``.
+
+    No joint states: the bridge is not there. A drive in Fault must be
+    reset first (the bridge refuses an enable then: "drives in Fault, call
+    reset_fault first"); drives only disabled need an enable.
+    """
+    if "/joint_states" in missing:
+        return "is the servo bridge running?"
+    if ": Fault" in missing:
+        return "call /servo_bridge/reset_fault, then /servo_bridge/enable"
+    return "call /servo_bridge/enable"
+
+
 def _joint_states_stale(measured_at: float, feedback_timeout: float) -> str:
     """Return 'no /joint_states for ... s' when the last (``time.monotonic()`` s) is too old."""
     age = time.monotonic() - measured_at
@@ -942,8 +956,7 @@ class PlannerNode(Node):
             missing = self._wait_feedback(feedback, FEEDBACK_WAIT_S if feedback
                                           else JOINT_STATE_WAIT_S)
             if feedback and missing:
-                hint = ("is the servo bridge running?" if "/joint_states" in missing
-                        else "call /servo_bridge/enable")
+                hint = feedback_hint(missing)
                 return False, (f"{missing}; {hint} (or set require_drive_feedback false "
                                f"to stream open-loop)"), None
             no_approach = ""
