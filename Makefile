@@ -29,12 +29,13 @@ export PYTHONDONTWRITEBYTECODE := 1
 STAMP_REQ := $(VENV)/.stamp-requirements
 STAMP_IFACE := $(VENV)/.stamp-interfaces
 STAMP_PKG := $(VENV)/.stamp-package
+STAMP_COMPILED := $(VENV)/.stamp-compiled
 DATA_FILES := $(wildcard config/*.yaml config/*.xml config/paths/*.yaml urdf/*.urdf launch/*.py) \
 	package.xml setup.py setup.cfg resource/toas_planner
 
 .PHONY: setup test test-fast test-stress lint bench demo clean
 
-setup: $(STAMP_PKG)
+setup: $(STAMP_COMPILED)
 
 $(STAMP_REQ): requirements.txt
 	@command -v $(PYTHON) >/dev/null || { echo "make: $(PYTHON) is required" >&2; exit 1; }
@@ -55,6 +56,14 @@ $(STAMP_IFACE): $(STAMP_REQ) $(wildcard toas_planner_interfaces/*.txt toas_plann
 $(STAMP_PKG): $(STAMP_IFACE) $(DATA_FILES)
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	$(PY) setup.py --quiet install_data --install-dir $(VENV) 2>/dev/null
+	@touch $@
+
+# numba's on-disk cache of every compiled loop, filled once (a cold compile
+# takes about 1.5 min here): a node started after make setup plans at once,
+# instead of its first request waiting for the planning worker to compile.
+# Refilled when a module changes (numba recompiles only what changed).
+$(STAMP_COMPILED): $(STAMP_PKG) $(shell find toas_planner -name '*.py')
+	$(PY) -c "from toas_planner.planner.joint_constraint import warm_up; warm_up()"
 	@touch $@
 
 test: setup
