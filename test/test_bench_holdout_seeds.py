@@ -19,12 +19,11 @@ def _path(expect="plan", **methods):
 
 
 def _others(**changed):
-    # toas_paper, TSS, TMP and TOPP-RA as path_suite.run records them: a
-    # comparison returned as limits_violated passes.
+    # toas_paper, TSS and TMP as path_suite.run records them: a comparison
+    # returned as limits_violated passes.
     entries = {"toas_paper": _entry(duration=1.4),
                "tss": _entry(status="limits_violated", duration=1.1, passed=True),
-               "tmp": _entry(status="limits_violated", duration=0.9, passed=True),
-               "toppra": _entry(duration=1.0)}
+               "tmp": _entry(status="limits_violated", duration=0.9, passed=True)}
     entries.update(changed)
     return entries
 
@@ -41,7 +40,7 @@ def _paths():
                                         message="closed-form TSS profile failed"))),
         "u": _path("unreachable", toas=unreachable,
                    bla=_entry(status="success", duration=2.0, passed=False),
-                   **{m: unreachable for m in ("toas_paper", "tss", "tmp", "toppra")}),
+                   **{m: unreachable for m in ("toas_paper", "tss", "tmp")}),
     }
 
 
@@ -70,13 +69,13 @@ def test_the_report_sums_the_seeds_and_names_every_failure():
     assert result["total"]["methods"]["bla"] == {"passed": 3, "of": 5}
     assert result["total"]["toas_slower_than_bla"] == 2
     lines = holdout_seeds.markdown(result)
-    assert any("toas_paper / tss / tmp / toppra passed" in line for line in lines[:1])
-    assert any(line.startswith("| 11 | 4 | 4/4 | 2/4 | 4/4 / 3/4 / 4/4 / 4/4 | 5 (a) | 9 (a) | 1 |")
+    assert any("toas_paper / tss / tmp passed" in line for line in lines[:1])
+    assert any(line.startswith("| 11 | 4 | 4/4 | 2/4 | 4/4 / 3/4 / 4/4 | 5 (a) | 9 (a) | 1 |")
                for line in lines)
-    assert any(line.startswith("| 12 | 1 | 1/1 | 1/1 | 1/1 / 1/1 / 1/1 / 1/1 | 0 | 0 | 1 |")
+    assert any(line.startswith("| 12 | 1 | 1/1 | 1/1 | 1/1 / 1/1 / 1/1 | 0 | 0 | 1 |")
                for line in lines)
     assert any("CPU of plans 2 side by side" in line for line in lines)
-    assert any("toas passed 5/5, BLA 3/5, toas_paper 5/5, tss 4/5, tmp 5/5, toppra 5/5; "
+    assert any("toas passed 5/5, BLA 3/5, toas_paper 5/5, tss 4/5, tmp 5/5; "
                "TOAS slower than BLA on 2 path(s)" in line for line in lines)
     assert "- seed 11 c: tss infeasible: closed-form TSS profile failed" in lines
     assert "- seed 11 c: bla infeasible: no feasible trajectory" in lines

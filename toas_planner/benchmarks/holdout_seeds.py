@@ -1,11 +1,11 @@
-"""Every method but the optimum on suites of seeds the planner was never tuned on.
+"""TOAS, BLA and the baselines on suites of seeds the planner was never tuned on.
 
 The path-suite benchmark plans one seeded suite (seed 20261214), and the
 tests plan it and seed 7; every planning change has been measured on those
 two, so they are no longer unseen. This benchmark plans the same kinds of
 paths generated from :data:`SEEDS` (:func:`toas_planner.path.suite.generate_suite`),
 which no planning change was measured on when they were chosen, with every
-method in :data:`METHODS` (the optimum takes minutes per path): per seed, how
+method in :data:`METHODS`: per seed, how
 many paths each method passes (``path_suite``'s rule: a method within the
 limits by construction plans within every limit, a comparison such as TSS
 plans, within the limits or not; on a path the generator marks unreachable,
@@ -33,13 +33,17 @@ from typing import Any
 
 from toas_planner.benchmarks import path_suite
 
-TITLE = "Hold-out suites: every method but the optimum on path-suite seeds no change was tuned on"
+TITLE = ("Hold-out suites: TOAS, BLA, toas_paper, TSS and TMP on path-suite seeds no change "
+         "was tuned on")
 
 #: Suite seeds planned (not 20261214 or 7, nor those of session 29's and 30's checks).
 SEEDS = tuple(range(1001, 1011))
 
 #: Methods planned: TOAS and BLA first (the per-seed table), then the others.
-METHODS = ("toas", "bla", "toas_paper", "tss", "tmp", "toppra")
+#: Not the optimum (minutes per path) nor TOPP-RA (a wrapper of the toppra
+#: library, which costs a plan as much as TOAS: the benchmark's time would
+#: double; session 30 planned it on seeds 2001-2004, 256 of 256 passed).
+METHODS = ("toas", "bla", "toas_paper", "tss", "tmp")
 
 #: Repair iterations of one plan that issue 11 allows TOAS.
 MAX_TOAS_REPAIRS = 3
