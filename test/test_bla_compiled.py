@@ -396,3 +396,55 @@ def test_the_profile_type_codes_agree():
 
     assert bla._KINDS == {compiled_bla.TYPE_1: ProfileType.TYPE_1,
                           compiled_bla.TYPE_2_1: ProfileType.TYPE_2_1}
+
+
+def test_the_compiled_candidate_takes_the_same_rounding_bounds_as_tss():
+    from toas_planner.planner import compiled_bla
+    from toas_planner.scurve import symmetric
+
+    assert compiled_bla.ROUNDING_BLOCK_RELATIVE == symmetric.ROUNDING_BLOCK_RELATIVE
+    assert compiled_bla.ROUNDING_LENGTH_RELATIVE == symmetric.ROUNDING_LENGTH_RELATIVE
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_compiled_candidate_equals_tss_where_only_rounding_fits(seed):
+    # The requests TSS now plans through its rounding (test_tss_rounding.py):
+    # braking a few ulps short of its block, a length of exactly one block,
+    # a boundary speed one ulp from v_max. BLA's compiled candidate must
+    # agree with plan_symmetric_candidate bit for bit there too.
+    from toas_planner.planner import compiled_bla
+    from toas_planner.scurve import symmetric
+    from toas_planner.scurve.candidates import _END_TOL, _TOL
+    from toas_planner.scurve.transitions import block_distance
+
+    rng = np.random.default_rng([20261218, 5, seed])
+    T = np.empty(7)
+    outcomes = set()
+    for i in range(600):
+        v_max, a, j = (float(rng.uniform(0.05, 1.0)), float(rng.uniform(0.3, 3.0)),
+                       float(10.0 ** rng.uniform(0.5, 2.0)))
+        low, high = float(rng.uniform(0.0, 0.5 * v_max)), float(rng.uniform(0.5, 1.0) * v_max)
+        case = i % 3
+        if case == 0:  # braking a few ulps short
+            vs, ve = high, low
+            L = float(block_distance(vs, ve, a, j))
+            for _ in range(int(rng.integers(1, 6))):
+                L = float(np.nextafter(L, 0.0))
+        elif case == 1:  # exactly one block, either way
+            vs, ve = (low, high) if rng.random() < 0.5 else (high, low)
+            L = float(block_distance(vs, ve, a, j))
+        else:  # one end one ulp below v_max
+            near = float(np.nextafter(v_max, 0.0))
+            vs, ve = (near, low) if rng.random() < 0.5 else (low, near)
+            L = float(block_distance(vs, ve, a, j)) * float(rng.uniform(1.0, 4.0)) + 1e-4
+        want = symmetric.plan_symmetric_candidate(L, vs, ve, v_max, a, j)
+        status, kind, a_acc, a_dec = compiled_bla._candidate(L, vs, ve, v_max, a, j, _TOL,
+                                                             _END_TOL, T)
+        ok = isinstance(want, symmetric.SymmetricCandidate)
+        assert status >= 0 and bool(status) is ok, (i, L, vs, ve, v_max, a, j)
+        outcomes.add(ok)
+        if ok:
+            assert bla._KINDS[kind] is want.profile_type
+            assert _same(np.maximum(T, 0.0), want.durations)
+            assert _same(a_acc, want._a_acc) and _same(a_dec, want._a_dec)
+    assert outcomes == {True}

@@ -284,9 +284,15 @@ def _candidate(length: float, vs: float, ve: float, v_max: float, a: float, j: f
         direct = _block_distance(vs, ve, a, j)
         if not length >= direct:
             if vs > ve:
-                # Type 2.2: speed_range is None for the very distance classify tested.
-                return (0, 0, 0.0, 0.0) if direct > length else (-1, 0, 0.0, 0.0)
-            kind = TYPE_2_1
+                # Type 2.2: speed_range is None for the very distance classify
+                # tested; a braking that fits up to rounding is planned over
+                # its own length (Python's recursion: classified Type 1 there).
+                if direct > length and direct <= length * (1.0 + ROUNDING_LENGTH_RELATIVE):
+                    length = direct
+                else:
+                    return (0, 0, 0.0, 0.0) if direct > length else (-1, 0, 0.0, 0.0)
+            else:
+                kind = TYPE_2_1
     if kind == TYPE_1:
         top, state = _peak_speed(length, vs, ve, v_max, a, j)
         if state != 1:
@@ -319,27 +325,87 @@ def _candidate(length: float, vs: float, ve: float, v_max: float, a: float, j: f
         a_acc = (length - vs * total) / denom if denom > 0.0 else np.nan
         a_dec = 0.0
         v_fit = vs + 0.5 * a_acc * a_t
-    # symmetric._closed_form_ok.
+    if _closed_form_ok(T, a_acc, a_dec, v_fit, kind, vs, ve, v_max, a, j, tol, end_tol):
+        return 1, kind, a_acc, a_dec
+    # symmetric._without_rounding_blocks, then the check again.
+    snapped, a_acc, a_dec, v_fit = _without_rounding_blocks(vs, v_max, T, a_acc, a_dec)
+    if snapped and _closed_form_ok(T, a_acc, a_dec, v_fit, kind, vs, ve, v_max, a, j, tol,
+                                   end_tol):
+        return 1, kind, a_acc, a_dec
+    return 0, kind, a_acc, a_dec
+
+
+#: ``symmetric.ROUNDING_BLOCK_RELATIVE`` and ``ROUNDING_LENGTH_RELATIVE``
+#: (the same values: tested).
+ROUNDING_BLOCK_RELATIVE = 1e-12
+ROUNDING_LENGTH_RELATIVE = 1e-12
+
+
+@_jit
+def _closed_form_ok(T: np.ndarray, a_acc: float, a_dec: float, v_fit: float, kind: int,
+                    vs: float, ve: float, v_max: float, a: float, j: float, tol: float,
+                    end_tol: float) -> bool:
+    """``symmetric._closed_form_ok`` of one candidate (the same comparisons)."""
     for k in range(7):
         if not (np.isfinite(T[k]) and T[k] >= 0.0):
-            return 0, kind, a_acc, a_dec
+            return False
     if not (np.isfinite(a_acc) and np.isfinite(a_dec) and np.isfinite(v_fit)):
-        return 0, kind, a_acc, a_dec
+        return False
     if not (a_acc >= -tol * a and a_dec >= -tol * a and a_acc <= a * (1.0 + tol)
             and a_dec <= a * (1.0 + tol)):
-        return 0, kind, a_acc, a_dec
+        return False
     jt = j * (1.0 + tol)
     if not (a_acc <= jt * T[0] and a_acc <= jt * T[2] and a_dec <= jt * T[4]
             and a_dec <= jt * T[6]):
-        return 0, kind, a_acc, a_dec
+        return False
     v_peak = vs + 0.5 * a_acc * (T[0] + 2.0 * T[1] + T[2])
     if not (v_peak <= v_max * (1.0 + tol) and v_fit >= -tol * v_max):
-        return 0, kind, a_acc, a_dec
+        return False
     if kind == TYPE_1:
-        ok = abs(v_fit - ve) <= end_tol * v_max
-    else:
-        ok = v_fit <= ve * (1.0 + end_tol)
-    return (1 if ok else 0), kind, a_acc, a_dec
+        return abs(v_fit - ve) <= end_tol * v_max
+    return v_fit <= ve * (1.0 + end_tol)
+
+
+@_jit
+def _without_rounding_blocks(vs: float, v_max: float, T: np.ndarray, a_acc: float,
+                             a_dec: float) -> Tuple[bool, float, float, float]:
+    """``symmetric._without_rounding_blocks`` on ``T`` in place (written only where it changes).
+
+    Returns ``(changed, a_acc, a_dec, v_end)``; ``changed`` False where it
+    returns None (``T`` as it was).
+    """
+    total = 0.0
+    for k in range(7):
+        total += abs(T[k])
+    floor = -ROUNDING_BLOCK_RELATIVE * total
+    for k in range(7):
+        if not (np.isfinite(T[k]) and T[k] >= floor):
+            return False, a_acc, a_dec, 0.0
+    t = T.copy()
+    changed = False
+    for k in range(7):
+        if t[k] < 0.0:
+            t[k] = 0.0
+            changed = True
+    v_tiny = ROUNDING_BLOCK_RELATIVE * v_max
+    acc = np.array([a_acc, a_dec])
+    for b in range(2):
+        first = 4 * b
+        if acc[b] != 0.0 and abs(0.5 * acc[b] * (t[first] + 2.0 * t[first + 1]
+                                                 + t[first + 2])) <= v_tiny:
+            t[3] = t[3] + ((t[first] + t[first + 1]) + t[first + 2])
+            t[first] = 0.0
+            t[first + 1] = 0.0
+            t[first + 2] = 0.0
+            acc[b] = 0.0
+            changed = True
+    if not changed:
+        return False, a_acc, a_dec, 0.0
+    for k in range(7):
+        T[k] = t[k]
+    v_end = (vs + 0.5 * acc[0] * (t[0] + 2.0 * t[1] + t[2])
+             - 0.5 * acc[1] * (t[4] + 2.0 * t[5] + t[6]))
+    return True, acc[0], acc[1], v_end
 
 
 @_jit

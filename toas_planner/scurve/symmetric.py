@@ -119,18 +119,18 @@ def _closed_form_ok(problem: SegmentProblem, T: np.ndarray, a_acc: float, a_dec:
     return v_end <= problem.v_end * (1.0 + _END_TOL)
 
 
-#: A block whose speed change is at most this fraction of ``v_max`` is
-#: rounding, not a block (:func:`_without_rounding_blocks`).
+#: Rounding, relative (:func:`_without_rounding_blocks`): a duration down to
+#: minus this fraction of the total is 0, a block whose speed change is at
+#: most this fraction of ``v_max`` is no block.
 ROUNDING_BLOCK_RELATIVE = 1e-12
-
 
 #: A braking request that needs at most this fraction more than its length
 #: is planned over the braking block's own length (:func:`plan_symmetric_candidate`).
 ROUNDING_LENGTH_RELATIVE = 1e-12
 
 
-def _without_rounding_blocks(problem: SegmentProblem, T: np.ndarray, a_acc: float,
-                             a_dec: float) -> "tuple[np.ndarray, float, float] | None":
+def _without_rounding_blocks(v_start: float, v_max: float, T: np.ndarray, a_acc: float,
+                             a_dec: float) -> "tuple[list[float], float, float, float] | None":
     """Return a fitted candidate that failed the check with its rounding removed, or None.
 
     Two valid requests fitted in closed form fail the check by rounding
@@ -138,36 +138,60 @@ def _without_rounding_blocks(problem: SegmentProblem, T: np.ndarray, a_acc: floa
     random_16, TSS infeasible): a length that is exactly one block's
     distance leaves a cruise of -2e-17 s, and a boundary speed one ulp
     from ``v_max`` leaves a block of 3e-17 m/s whose ill-conditioned fit
-    has a jerk 1.5 times the limit. Here durations down to
-    ``-PROFILE_LIMIT_RELATIVE`` of the total become 0, and a block whose
-    speed change is at most :data:`ROUNDING_BLOCK_RELATIVE` of ``v_max``
+    has a jerk 1.5 times the limit. Here a duration down to
+    ``-ROUNDING_BLOCK_RELATIVE`` of the total becomes 0, and a block whose
+    speed change is at most ``ROUNDING_BLOCK_RELATIVE`` of ``v_max``
     becomes cruise (its phases' time added to the cruise, its
-    acceleration 0: the distance changes by less than that fraction of
-    ``v_max`` times its ~1e-9 s). The caller checks the result again.
+    acceleration 0); the end speed is formed again from the result, which
+    the caller checks again. Measured on 514 candidates it accepts (a
+    review's fuzz): distance within 6e-16 of L, end speed within 3e-16 of
+    ``v_max``. The same operations in the same order as
+    ``compiled_bla._without_rounding_blocks`` (plain float loops, tested
+    bit for bit).
+
+    Parameters
+    ----------
+    v_start, v_max : float
+        The request's start speed and speed limit (m/s).
+    T : numpy.ndarray
+        (7,) the fitted durations (s).
+    a_acc, a_dec : float
+        The fitted block accelerations (m/s^2).
 
     Returns
     -------
-    (T, a_acc, a_dec) or None
-        The durations (7,) (s) and block accelerations (m/s^2); None where
-        a duration is more negative than rounding, or nothing changed.
+    (T, a_acc, a_dec, v_end) or None
+        The durations (7 floats, s), block accelerations (m/s^2) and end
+        speed (m/s); None where a duration is not finite or more negative
+        than rounding, or nothing changed.
     """
-    t = np.array(T, dtype=float)
-    total = float(np.sum(np.abs(t)))
-    if not (np.all(np.isfinite(t)) and np.all(t >= -_TOL * total)):
-        return None
-    changed = bool(np.any(t < 0.0))
-    t = np.maximum(t, 0.0)
-    v_tiny = ROUNDING_BLOCK_RELATIVE * problem.limits.v_max
+    t = [float(x) for x in T]
+    total = 0.0
+    for x in t:
+        total += abs(x)
+    floor = -ROUNDING_BLOCK_RELATIVE * total
+    changed = False
+    for k in range(7):
+        if not (math.isfinite(t[k]) and t[k] >= floor):
+            return None
+        if t[k] < 0.0:
+            t[k] = 0.0
+            changed = True
+    v_tiny = ROUNDING_BLOCK_RELATIVE * v_max
     accelerations = [a_acc, a_dec]
     for b, first in enumerate((0, 4)):
-        p = t[first:first + 3]
-        if accelerations[b] != 0.0 and abs(0.5 * accelerations[b] * (p[0] + 2.0 * p[1] + p[2])
-                                           ) <= v_tiny:
-            t[3] += float(np.sum(p))
-            t[first:first + 3] = 0.0
+        a = accelerations[b]
+        if a != 0.0 and abs(0.5 * a * (t[first] + 2.0 * t[first + 1] + t[first + 2])) <= v_tiny:
+            t[3] = t[3] + ((t[first] + t[first + 1]) + t[first + 2])
+            t[first] = t[first + 1] = t[first + 2] = 0.0
             accelerations[b] = 0.0
             changed = True
-    return (t, accelerations[0], accelerations[1]) if changed else None
+    if not changed:
+        return None
+    a_acc, a_dec = accelerations
+    v_end = (v_start + 0.5 * a_acc * (t[0] + 2.0 * t[1] + t[2])
+             - 0.5 * a_dec * (t[4] + 2.0 * t[5] + t[6]))
+    return t, a_acc, a_dec, v_end
 
 
 def plan_symmetric_candidate(L: float, v_start: float, v_end: float, v_max: float,
@@ -202,7 +226,8 @@ def plan_symmetric_candidate(L: float, v_start: float, v_end: float, v_max: floa
     if T is None and vs > ve:
         # A request whose braking fits up to rounding (a boundary scan's
         # bisection puts the start speed there; seen on generated suites):
-        # the one braking block, a hair longer than L.
+        # the one braking block, a hair longer than L (the candidate's
+        # profile covers ``direct``; the recursion plans it as Type 1).
         direct = float(block_distance(vs, ve, limits.a_dec_max, limits.j_max))
         if direct > L and direct <= L * (1.0 + ROUNDING_LENGTH_RELATIVE):
             return plan_symmetric_candidate(direct, vs, ve, v_max, a_max, j_max, rule)
@@ -211,12 +236,12 @@ def plan_symmetric_candidate(L: float, v_start: float, v_end: float, v_max: floa
                             f"cannot brake from v_start={vs} m/s to v_end={ve} m/s within "
                             f"L={L} m")
     if not _closed_form_ok(problem, fitted, a_acc, a_dec, v_fit):
-        snapped = _without_rounding_blocks(problem, fitted, a_acc, a_dec)
-        if snapped is None or not _closed_form_ok(problem, *snapped, v_fit):
+        snapped = _without_rounding_blocks(vs, limits.v_max, fitted, a_acc, a_dec)
+        if snapped is None or not _closed_form_ok(problem, np.array(snapped[0]), *snapped[1:]):
             return SCurveResult(SCurveStatus.VELOCITY_LIMIT_INFEASIBLE, None, kind,
                                 "closed-form TSS profile failed the limit check",
                                 float(T.sum()), 1)
-        fitted, a_acc, a_dec = snapped
+        fitted, a_acc, a_dec = np.array(snapped[0]), snapped[1], snapped[2]
     # (Finite and >= 0 after the check: the copy is what the profile's _vector7 would store.)
     durations = np.array(np.maximum(fitted, 0.0), dtype=float).reshape(-1)
     return SymmetricCandidate(kind, durations, a_acc, a_dec, vs)
