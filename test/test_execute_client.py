@@ -134,11 +134,19 @@ def test_a_goal_with_no_result_within_the_timeout_is_cancelled_by_its_id(executo
     # Found in a hostile-client test: ``toas execute --timeout 3`` exited with
     # "no result after 3 s" while the goal ran on to its end.
     client = _AcceptingClient(executor, lost_cancels=0, running=True)
+    cancelled_at = []
+    cancel = client._cancel_goal_async
+
+    def timed_cancel(goal_handle):
+        cancelled_at.append(executor.spins)
+        return cancel(goal_handle)
+    client._cancel_goal_async = timed_cancel
     goal = make_goal(load_curve("diamond"), "bla")
     with pytest.raises(ExecuteError) as raised:
         execute_path(None, executor, goal, timeout=3.0, server_timeout=10.0, client=client)
     message = str(raised.value)
-    assert message.startswith("no result after 3 s") and "it was running and is stopping" in message
+    assert message.startswith("no result after 3 s")
+    assert "it was running and is stopping" in message
     assert client.cancelled_ids == client.goal_ids
-    # (the cancel came after the timeout, not before: 3 s of spins at 50 ms)
-    assert executor.spins >= 3.0 / 0.05
+    # The cancel came after the timeout, not before: 3 s of spins at 50 ms.
+    assert cancelled_at and cancelled_at[0] >= 3.0 / 0.05

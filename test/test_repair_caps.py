@@ -16,8 +16,8 @@ import pytest
 from toas_planner.kinematics.joint_path import JointPath
 from toas_planner.path.suite import suite_path
 from toas_planner.planner.api import PlanRequest, PlanStatus, plan
-from toas_planner.planner.repair import (CAP_HALF_WIDTH_S, REPAIR_MARGIN, _curvature_spread,
-                                        _SpeedCaps)
+from toas_planner.planner.repair import (CAP_HALF_WIDTH_S, REPAIR_MARGIN, _SpeedCaps,
+                                         _curvature_spread)
 from toas_planner.planner.segmentation import subdivide
 from toas_planner.planner.boundary_scan import speed_change_distance
 
@@ -150,12 +150,13 @@ def test_a_boundary_whose_cap_crept_over_four_passes_needs_at_most_three_repairs
     assert r.diagnostics.repair_iterations <= 3
 
 
-def _spike_path(width, spacing, centre=0.01, length=0.02):
+def _spike_path(width, spacing, centre=0.01, length=0.02, offset=0.0):
     # Joint 0 a Gaussian bump of the given width (m) on nodes ``spacing``
-    # apart (refined around it, as the IK refines next to a near-cusp),
-    # joint 1 a gentle sine: exact derivatives at the nodes.
+    # apart (refined around it, as the IK refines next to a near-cusp;
+    # ``offset`` of a spacing off the peak), joint 1 a gentle sine: exact
+    # derivatives at the nodes.
     coarse = np.linspace(0.0, length, 201)
-    fine = centre + np.arange(-40, 41) * spacing
+    fine = centre + (np.arange(-40, 41) + offset) * spacing
     s = np.unique(np.concatenate([coarse, fine]))
     x = (s - centre) / width
     g = np.exp(-x ** 2)
@@ -170,11 +171,13 @@ def _spike_path(width, spacing, centre=0.01, length=0.02):
 @pytest.mark.parametrize("seed", range(40))
 def test_a_speed_term_repair_finds_the_curvature_peak_within_one_sample_travel(seed):
     # The second source of truth: |q''| of the joint path at 20001 points of
-    # the same window. The spread's maximum is within 1 % of it (its 65
-    # points are 1/64 of the window apart, the peak is wider), never above.
+    # the same window. The spread's maximum (65 points over the window and
+    # the joint path's nodes in it) is within 5 % of it, never above; with a
+    # node on the peak (every other seed) within 1 %.
     rng = np.random.default_rng([20261218, seed])
     width = float(10.0 ** rng.uniform(-6.7, -5.7))   # 0.2-2 um, as the measured near-cusp
-    path = _spike_path(width, width / 2.0)
+    on_node = seed % 2 == 0
+    path = _spike_path(width, width / 2.0, offset=0.0 if on_node else 0.5)
     sd = float(10.0 ** rng.uniform(-4.0, -3.0))
     ts = 0.005
     reach = sd * ts
@@ -186,7 +189,7 @@ def test_a_speed_term_repair_finds_the_curvature_peak_within_one_sample_travel(s
     peak = float(np.max(np.abs(path.q(dense, 2)[:, 0])))
     assert spread >= 1.0
     assert spread * q2_k <= peak * (1.0 + 1e-12)
-    assert spread * q2_k >= 0.99 * peak
+    assert spread * q2_k >= (0.99 if on_node else 0.95) * peak
     # Off the peak by more than its width the spread is large: the case the
     # sample's own q'' under-caps.
     if abs(s_k - 0.01) > 3.0 * width:

@@ -268,3 +268,28 @@ def test_the_least_duration_is_below_every_planned_duration(seed):
     bound = least if method != "toas" else least_duration(
         length, 0.0, v_end, EndEffectorLimits(1e9, ee.a_max, ee.j_max))[0]
     assert 0.0 < bound <= r.trajectory.duration + 1e-9, (path.name, method, bound)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_least_duration_holds_with_speeds_at_both_ends(seed):
+    # Symmetric S-curves (TSS) of random segments with non-zero boundary
+    # speeds keep every end-effector limit: none is faster than the bound.
+    from toas_planner.planner.api import least_duration
+    from toas_planner.planner.planner_config import EndEffectorLimits
+    from toas_planner.scurve import plan_symmetric
+    from toas_planner.scurve.result import SCurveStatus
+
+    rng = np.random.default_rng([20261218, 6, seed])
+    planned = 0
+    for _ in range(300):
+        ee = EndEffectorLimits(float(rng.uniform(0.05, 1.0)), float(rng.uniform(0.3, 3.0)),
+                               float(10.0 ** rng.uniform(0.5, 2.0)))
+        vs, ve = (float(v) for v in rng.uniform(0.0, ee.v_max, 2))
+        L = float(10.0 ** rng.uniform(-3.0, 0.5))
+        r = plan_symmetric(L, vs, ve, ee.v_max, ee.a_max, ee.j_max)
+        if r.status is not SCurveStatus.SUCCESS or abs(r.profile.v_end - ve) > 1e-9:
+            continue  # (an end speed relaxed: another request)
+        planned += 1
+        least, _ = least_duration(L, vs, ve, ee)
+        assert least <= r.profile.duration * (1.0 + 1e-12), (L, vs, ve, ee)
+    assert planned > 150

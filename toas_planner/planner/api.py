@@ -156,12 +156,14 @@ class PlanRequest:
         with a URDF of its own (the node's ``urdf_path``) passes its model.
     max_samples : int, optional
         Refuse before any work (ValueError naming the end-effector limit)
-        a request whose trajectory cannot have fewer samples of ``ts``:
+        a request whose trial profile cannot have fewer samples of ``ts``:
         its least duration from the path length and the end-effector
         limits (:func:`least_duration`) says so. A tiny ``v_max`` or
         ``a_max`` otherwise makes the trial profile millions of samples
         long (measured: ``v_max`` 1e-4 m/s on the diamond ran a planning
-        worker out of 3000 MB). None: no bound.
+        worker out of 3000 MB). Checked per piece of a path cut at
+        corners (the node checks the whole trajectory's samples after
+        planning too). None: no bound.
     """
 
     curve: Optional[NurbsCurve] = None
@@ -521,7 +523,14 @@ class _Stages:
 
 def least_duration(length: float, v_start: float, v_end: float,
                    ee: EndEffectorLimits) -> tuple[float, str]:
-    """Return a lower bound (s) of any trajectory's duration along a path, and what sets it.
+    """Return a lower bound (s) of the trial profile's duration along a path, and what sets it.
+
+    Every method plans the trial profile first (the TMP, within all three
+    end-effector limits, sampled at ``ts``): its samples are what a tiny
+    limit makes millions of. The bound holds for the plans of BLA, TSS,
+    TMP and ``toas_paper`` too; TOAS, the optimum and TOPP-RA may pass
+    ``v_max`` where the joints allow it (without ``v_max_hard_cap``), and
+    TOPP-RA has no jerk limit.
 
     Parameters
     ----------
@@ -530,9 +539,7 @@ def least_duration(length: float, v_start: float, v_end: float,
     v_start, v_end : float
         Path speed at the ends (m/s), at most ``ee.v_max``.
     ee : EndEffectorLimits
-        Every method keeps the path speed, acceleration and jerk within
-        these (TOAS and TOPP-RA may pass ``v_max`` where the joints allow
-        it, never the acceleration).
+        The end-effector limits.
 
     Returns
     -------
@@ -562,8 +569,14 @@ def plan(request: PlanRequest) -> PlanResult:
     Returns
     -------
     PlanResult
-        Never raises for a valid request: IK failures and infeasibility are
-        statuses with messages.
+        IK failures and infeasibility are statuses with messages.
+
+    Raises
+    ------
+    ValueError
+        ``request`` is not a :class:`PlanRequest`, its fields contradict
+        each other or the robot (``v_start`` above ``v_max``, limits for
+        other joints), or its trial profile would exceed ``max_samples``.
     """
     if not isinstance(request, PlanRequest):
         raise ValueError(f"request must be a PlanRequest, got {type(request).__name__}")
@@ -625,7 +638,7 @@ def _plan_one(request: PlanRequest) -> PlanResult:
         if least / request.ts + 1.0 > request.max_samples:
             raise ValueError(
                 f"{which} = {getattr(ee, which):g} is too small for this path: its "
-                f"{path.length:.4g} m take at least {least:.4g} s, "
+                f"{path.length:.4g} m take the trial profile at least {least:.4g} s, "
                 f"{least / request.ts + 1.0:.4g} samples of {request.ts * 1e3:g} ms, more "
                 f"than max_samples = {request.max_samples}")
     jp_result = JointPath.from_path(robot, path, R_target, spacing=IK_SPACING_M,

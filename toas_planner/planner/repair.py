@@ -75,9 +75,11 @@ BOUNDARY_BACKOFF = 0.8
 #: Smallest factor one repair step applies to a segment's acceleration bound.
 MIN_ACCEL_FACTOR = 0.2
 
-#: Even points per sample travel either side at which a speed-term repair
-#: looks for a higher ``|q''|`` (:func:`_curvature_spread`): 0.05 µm apart
-#: at the measured near-cusp, whose peak is about 0.5 µm wide.
+#: Even points over the window of one sample's travel either side of a
+#: violation (both sides together) at which a speed-term repair looks for a
+#: higher ``|q''|``, with the joint path's nodes in the window
+#: (:func:`_curvature_spread`): 0.05 µm apart at the measured near-cusp,
+#: whose peak is about 0.5 µm wide.
 SPREAD_POINTS = 65
 
 #: Headroom below the joint limits of the braking block that caps the speed

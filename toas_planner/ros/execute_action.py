@@ -89,8 +89,19 @@ class ExecutePathServer:
             cancel_callback=guard.wrap(f"{ifn.EXECUTE_PATH.name} cancel", self._on_cancel),
             callback_group=callback_group)
 
+    @property
+    def goals_in_flight(self) -> int:
+        """Return the accepted goals whose execute callback has not returned."""
+        with self._lock:
+            return self._in_flight
+
     def wait_idle(self, timeout: float) -> bool:
-        """Wait (bounded, s) until no accepted goal's execute callback runs.
+        """Wait (bounded) until no accepted goal's execute callback runs.
+
+        Parameters
+        ----------
+        timeout : float
+            Longest wait (s).
 
         Returns
         -------
@@ -109,6 +120,10 @@ class ExecutePathServer:
 
     # -- goal and cancel requests -------------------------------------------
     def _on_goal(self, goal_request: "ExecutePath.Goal") -> GoalResponse:
+        refusing = self.node.refusing
+        if refusing:  # a signal is shutting the node down
+            self.node.get_logger().warning(f"execute_path goal rejected: {refusing}")
+            return GoalResponse.REJECT
         with self._lock:
             busy = (self._in_flight > 0 or self.node.executing
                     or self.node.execution_requested)
@@ -238,9 +253,11 @@ class ExecutePathServer:
                         Result.STATUS_ABORTED
                 if reason:
                     node.controlled_stop(f"execute_path {reason}")
-            if not run["sent_q"]:
+            if not run["sent_tau"]:
                 continue
-            k = len(run["sent_q"]) - 1
+            # (The streaming thread appends sent_tau after sent_q: its length
+            # is that of the commands whose both are there.)
+            k = len(run["sent_tau"]) - 1
             tau = run["sent_tau"][k]
             _, rate = warp.clock(k)
             # The measured joints trail the commands (by seconds on a loaded
@@ -291,7 +308,7 @@ class ExecutePathServer:
         where = (f"at s = {outcome.arc_length:.4f} m of {progress.path_length:.4f} m")
         if not reason and run["stop_message"]:
             # Stopped by ~/stop or a signal to the node, not by this goal's client.
-            reason = f"aborted: stopped by {run.get('stop_why') or '~/stop'}"
+            reason = f"aborted: stopped ({run.get('stop_why') or '~/stop'})"
             status = Result.STATUS_ABORTED
         if failure:
             status, message = Result.STATUS_ABORTED, f"aborted: {failure} ({where})"

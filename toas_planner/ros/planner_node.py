@@ -493,6 +493,18 @@ class PlannerNode(Node):
             response.message = ("busy: an execution is running; call ~/stop or wait for it "
                                 "to finish")
             return
+        if request.execute and self._refusing:
+            response.success = False
+            response.message = f"not executed: {self._refusing}"
+            return
+        if (request.execute and self.config.preemption == "reject"
+                and self._execute_server.goals_in_flight):
+            # (The reverse of execute_path's own rule: a goal being planned
+            # would stop this execution when it starts.)
+            response.success = False
+            response.message = ("busy: an execute_path goal is being planned or executed "
+                                "(preemption: reject); wait for its result")
+            return
         try:
             inputs = self.config.request_inputs(request, tuple(self.joint_limits))
             plan_request = PlanRequest(
@@ -1222,12 +1234,29 @@ class PlannerNode(Node):
                 self.get_logger().info(f"bag written: {bag.path}")
 
     def refuse_executions(self, why: str) -> None:
-        """Start no execution from now on (``~/plan`` with execute, goals): ``why`` says why."""
+        """Start no execution from now on (``~/plan`` with execute, goals).
+
+        Parameters
+        ----------
+        why : str
+            Why, for the refusals (e.g. ``"SIGTERM: the planner node is
+            shutting down"``).
+        """
         with self._execution_lock:
             self._refusing = why
 
+    @property
+    def refusing(self) -> str:
+        """Return why no execution may start any more ('' while they may)."""
+        return self._refusing
+
     def wait_goals(self, timeout: float) -> bool:
-        """Wait (bounded, s) for the execute_path goals in flight to end.
+        """Wait (bounded) for the execute_path goals in flight to end.
+
+        Parameters
+        ----------
+        timeout : float
+            Longest wait (s).
 
         Returns
         -------
@@ -1258,7 +1287,11 @@ class PlannerNode(Node):
 def _on_signal(node: PlannerNode, signum: int, state: dict[str, bool]) -> None:
     """SIGINT/SIGTERM: stop a running execution under control, then shut down.
 
-    A second signal during the stop halts at once (the emergency path).
+    From the first signal no execution starts (goals and ``~/plan`` with
+    execute are refused); the running one comes to rest along its path, its
+    bag is closed, and every execute_path goal gets its result before the
+    context is shut down. A second signal during the stop halts at once
+    (the emergency path).
     """
     name = signal.Signals(signum).name
     if state.get("stopping"):
