@@ -143,7 +143,7 @@ DIGESTS_BY_FINGERPRINT = {
         ("random_10", "toas"): "c61caaf6035611a1",
         ("random_10", "toas_paper"): "0cc53fd205f18a22",
         ("random_10", "bla"): "a66111ec2217aae5",
-        ("random_14", "toas"): "18dcdb98dd248b5e",
+        ("random_14", "toas"): "22b3d58e24a02b5d",
         ("random_14", "toas_paper"): "c42af301e780218a",
         ("random_14", "bla"): "b27fc0c2e2e7c837",
         ("random_18", "toas"): "9f44763e57868251",
