@@ -171,7 +171,9 @@ def _digest(result):
 #: (TOAS's searches hold the joint constraint at the limit, ToasScheduler.constraint_margin:
 #: diamond 5.965 -> 5.935 s, 13 -> 16 segments; butterfly 56.345 -> 56.155 s, 67 -> 66 segments),
 #: both in session 25 (TOAS's searches check their candidates first at TOAS_SAMPLES_PER_PHASE:
-#: the same durations, samples and segments, other bytes),
+#: the same durations, samples and segments, other bytes), the butterfly's TOAS again in
+#: session 30 (a repair's speed-term cap takes the largest |q''| within one sample's travel,
+#: repair._curvature_spread: the same 56.155 s, 11232 samples and 66 segments, other bytes),
 #: the others from main 4937a86, whose every TOAS, toas_paper and BLA plan of the path suite (seeds
 #: 20261214 and 7) the later commits of that session reproduce bit for bit. The table of
 #: "4c9f88b651cfc083" (x86_64 with AVX-512, an Intel Xeon) was deleted when the TOAS plans changed,
@@ -188,7 +190,7 @@ HASHES_BY_FINGERPRINT = {
         ("diamond", "simulation", "toas_paper"): "786e047218e0dd67",
         ("diamond", "simulation", "bla"): "4a220ad191829e37",
         ("diamond", "simulation", "tss"): "71f40207c4508d61",
-        ("butterfly", "experiment", "toas"): "77e26b0f3d6ac608",
+        ("butterfly", "experiment", "toas"): "5c75f1b3648f8561",
         ("butterfly", "experiment", "toas_paper"): "f2ff0db2c4efd745",
     },
 }
