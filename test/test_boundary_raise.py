@@ -98,8 +98,12 @@ def test_raised_speeds_are_feasible_faster_and_near_the_highest_feasible(seed):
     # chain of boundaries each held by the reach of its neighbour rises a
     # step per pass), no boundary is left where the middle of its bracket
     # (from its speed to the highest one its neighbours could reach) is
-    # feasible: the bisection starts there, and with a threshold oracle
-    # feasibility is monotone.
+    # feasible: the bisection starts there. The brute force below is the
+    # oracle's thresholds and reach; where it says the middle is feasible,
+    # both neighbours planned through it by the oracle itself must show
+    # why not (a jerk-limited block from a higher start can need more
+    # distance to the same end speed: feasibility is not monotone once the
+    # closed form plans exact fits, see test_tss_rounding.py).
     for _ in range(30):
         again = raise_boundary_speeds(after, request, plan_segment, J_MAX)
         if again is after:
@@ -114,7 +118,14 @@ def test_raised_speeds_are_feasible_faster_and_near_the_highest_feasible(seed):
             continue
         top = min(request[k], max_reachable_speed(v[k - 1], b[k] - b[k - 1], A_MAX, J_MAX),
                   max_reachable_speed(v[k + 1], b[k + 1] - b[k], A_MAX, J_MAX))
-        assert best < 0.5 * (v[k] + top) + 1e-9, (k, v[k], best, top)
+        middle = 0.5 * (v[k] + top)
+        if best < middle + 1e-9:
+            continue
+        left = plan_segment(k - 1, b[k] - b[k - 1], v[k - 1], middle, A_MAX, A_MAX)
+        right = plan_segment(k, b[k + 1] - b[k], middle, v[k + 1], A_MAX, A_MAX)
+        through = (left.ok and abs(left.profile.v_end - middle) <= 1e-9 and right.ok
+                   and abs(right.profile.v_end - v[k + 1]) <= 1e-9)
+        assert not through, (k, v[k], best, top)
     # Each segment is a real motion over its own length between its speeds
     # (its profile integrated at 10 us steps, not its closed form).
     for seg in segs:
