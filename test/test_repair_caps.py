@@ -139,15 +139,24 @@ def test_caps_on_the_grid_get_no_extra_margin():
 
 
 @pytest.mark.integration
-def test_a_boundary_whose_cap_crept_over_four_passes_needs_at_most_three_repairs():
+@pytest.mark.parametrize("name, seed, most", [
     # generate_suite(seed=7) near_cusp_00: one boundary next to the near-cusp
     # was capped by four verification passes (violation 1.058 -> 1.032 ->
-    # 1.0085 -> 1.0005), 5 repair iterations in all.
-    path = suite_path("near_cusp_00", seed=7)
+    # 1.0085 -> 1.0005), 5 repair iterations in all; the extra margin per
+    # earlier pass of a boundary's cap.
+    ("near_cusp_00", 7, 3),
+    # generate_suite(606) near_cusp_02: a boundary at 0.3 mm/s where |q''|
+    # peaks at 3e7 rad/m^2 within a micrometre. Capped from the sample's own
+    # q'' the next schedule's sample there was at 1.0014 of the limit, and
+    # was capped again: 5 repair iterations (2 of them back-offs of another
+    # segment), 4 with the curvature spread.
+    ("near_cusp_02", 606, 4)])
+def test_a_boundary_cap_next_to_a_near_cusp_does_not_creep(name, seed, most):
+    path = suite_path(name, seed=seed)
     r = plan(PlanRequest(curve=path.curve, method="toas", limits=path.limits))
     assert r.status is PlanStatus.SUCCESS, r.message
     assert r.diagnostics.violations == 0
-    assert r.diagnostics.repair_iterations <= 3
+    assert r.diagnostics.repair_iterations <= most
 
 
 def _spike_path(width, spacing, centre=0.01, length=0.02, offset=0.0):
@@ -208,17 +217,3 @@ def test_the_spread_is_one_where_the_joint_path_is_smooth_or_the_sample_at_rest(
     assert _curvature_spread(problem, s_k, 1e-5, 1, q2_k) == pytest.approx(1.0, abs=1e-4)
     assert _curvature_spread(problem, s_k, 0.0, 1, q2_k) == 1.0
     assert _curvature_spread(problem, s_k, 0.01, 1, 0.0) == 1.0
-
-
-@pytest.mark.integration
-def test_a_near_stop_boundary_at_a_curvature_peak_is_capped_by_one_repair():
-    # generate_suite(606) near_cusp_02: a boundary at 0.3 mm/s where |q''|
-    # peaks at 3e7 rad/m^2 within a micrometre. Capped from the sample's own
-    # q'' the next schedule's sample there was at 1.0014 of the limit, and
-    # was capped again: 5 repair iterations (2 of them back-offs of another
-    # segment), 4 with the spread.
-    path = suite_path("near_cusp_02", seed=606)
-    r = plan(PlanRequest(curve=path.curve, method="toas", limits=path.limits))
-    assert r.status is PlanStatus.SUCCESS, r.message
-    assert r.diagnostics.violations == 0
-    assert r.diagnostics.repair_iterations <= 4
