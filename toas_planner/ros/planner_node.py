@@ -1251,18 +1251,10 @@ class PlannerNode(Node):
         return self._refusing
 
     def wait_goals(self, timeout: float) -> bool:
-        """Wait (bounded) for the execute_path goals in flight to end.
+        """:meth:`ExecutePathServer.wait_idle` of this node's execute_path server.
 
-        Parameters
-        ----------
-        timeout : float
-            Longest wait (s).
-
-        Returns
-        -------
-        bool
-            True when a goal was in flight and every one ended in time
-            (their results are then for the executor to send).
+        True when a goal was in flight and every one ended within
+        ``timeout`` (s): their results are then for the executor to send.
         """
         return self._execute_server.wait_idle(timeout)
 
