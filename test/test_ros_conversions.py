@@ -92,6 +92,18 @@ def test_invalid_parameters_are_named(name, value, message):
         PlannerNodeConfig.from_parameters({name: value})
 
 
+def test_the_bag_directory_is_made_absolute_at_start(tmp_path, monkeypatch):
+    # Found in a hostile-client test: a result's ``bag`` was relative to the
+    # planner's working directory ("bags/toas_..."), useless to its client.
+    import os
+
+    monkeypatch.chdir(tmp_path)
+    assert PlannerNodeConfig.from_parameters({}).bag_directory == str(tmp_path / "bags")
+    assert PlannerNodeConfig.from_parameters(
+        {"bag_directory": "~/b"}).bag_directory == os.path.expanduser("~/b")
+    assert PlannerNodeConfig.from_parameters({"bag_directory": ""}).bag_directory == ""
+
+
 def test_request_inputs_validate_fields_by_name():
     config = PlannerNodeConfig.from_parameters({})
     request = conversions.plan_request(load_curve("diamond"))

@@ -6,6 +6,7 @@ parameter) are testable without starting ROS.
 
 import dataclasses
 import math
+import os
 from dataclasses import dataclass
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any, Optional, TypedDict
@@ -173,6 +174,16 @@ class RequestInputs(TypedDict):
     seed: int
 
 
+def _absolute(directory: str) -> str:
+    """Return ``directory`` (``~`` expanded) absolute, from the node's working directory at start.
+
+    Every bag path the node reports (``ExecutePath.Result.bag``, the log)
+    is then usable from any other process (a relative one was relative to
+    the planner's working directory). '' (no bags) stays ''.
+    """
+    return os.path.abspath(os.path.expanduser(directory)) if directory else ""
+
+
 def _require(condition: object, name: str, message: str) -> None:
     # ``condition`` is tested for truth: callers pass ``x and y`` expressions.
     if not condition:
@@ -328,7 +339,7 @@ class PlannerNodeConfig:
                    cap_at_v_max=bool(v["cap_at_v_max"]), woa_agents=v["woa.agents"],
                    woa_iterations=v["woa.iterations"], woa_seed=v["woa.seed"],
                    sample_period=float(ts), default_rotation=rotation,
-                   home_configuration=home, bag_directory=v["bag_directory"],
+                   home_configuration=home, bag_directory=_absolute(v["bag_directory"]),
                    settle_time=float(settle), max_control_points=v["max_control_points"],
                    max_samples=v["max_samples"], planning_timeout=float(timeout),
                    planning_memory_limit_mb=v["planning_memory_limit_mb"],
