@@ -86,6 +86,8 @@ def test_the_report_sums_the_seeds_and_names_every_failure():
 def test_the_hold_out_seeds_are_neither_the_suites_tuned_on_nor_the_sessions_checks():
     from toas_planner.path.suite import DEFAULT_SEED
 
-    # Session 29's eight fresh seeds, session 30's four.
-    seen = {DEFAULT_SEED, 7, 101, 202, 303, 404, 505, 606, 707, 808, 2001, 2002, 2003, 2004}
+    # Session 29's eight fresh seeds, session 30's four; the benchmark's own
+    # until session 31 (1001-1010) and that session's check (3001-3010).
+    seen = ({DEFAULT_SEED, 7, 101, 202, 303, 404, 505, 606, 707, 808, 2001, 2002, 2003, 2004}
+            | set(range(1001, 1011)) | set(range(3001, 3011)))
     assert holdout_seeds.SEEDS and not seen & set(holdout_seeds.SEEDS)

@@ -16,7 +16,8 @@ import pytest
 from toas_planner.path.suite import suite_path
 from toas_planner.planner.api import PlanRequest, PlanStatus, plan
 from toas_planner.planner.boundary_scan import max_reachable_speed
-from toas_planner.planner.repair import BACKOFF_BISECTIONS, BACKOFF_LADDER, _search_backoff
+from toas_planner.planner.repair import (
+    BACKOFF_BISECTIONS, BACKOFF_DEEP_LADDER, BACKOFF_LADDER, _search_backoff)
 
 J_MAX = 2.0
 A_MAX = 0.5
@@ -177,6 +178,24 @@ def test_random_18_needs_at_most_three_repairs_and_stays_within_the_limits():
     assert result.trajectory.duration < 6.105
 
 
+@pytest.mark.integration
+@pytest.mark.parametrize("name, seed", [
+    # generate_suite(1005) random_13: a segment needed its start at 0.29 of the
+    # failing schedule's speed; the ladder stops at 0.5, so three blind x0.8
+    # steps came first (4 repair iterations in all, 41.600 s).
+    ("random_13", 1005),
+    # generate_suite(1003) near_cusp_03: a segment after the near-cusp passed
+    # with its end at 0.67 of its speed, not at 0.95, 0.8 nor 0.5 (4 repair
+    # iterations, 22.605 s).
+    ("near_cusp_03", 1003)])
+def test_a_segment_no_ladder_factor_plans_costs_one_repair_iteration_not_blind_steps(name, seed):
+    path = suite_path(name, seed=seed)
+    result = plan(PlanRequest(curve=path.curve, method="toas", limits=path.limits))
+    assert result.status is PlanStatus.SUCCESS, result.message
+    assert result.diagnostics.violations == 0
+    assert result.diagnostics.repair_iterations <= 2
+
+
 @pytest.mark.parametrize("seed", range(20))
 def test_without_a_dip_both_ends_go_down_together_only_where_neither_alone_plans_it(seed):
     # A short segment braking hard (as one of generate_suite(seed=3) random_18's): it
@@ -215,3 +234,92 @@ def test_where_one_end_alone_plans_it_the_other_keeps_its_speed(seed):
     a = np.full(b.size - 1, A_MAX)
     assert _search_backoff(_problem(b, s, v_lim), i, v0, v1, v_lim, plan_segment, ceiling, a, a)
     assert np.isinf(ceiling[i]) and np.isfinite(ceiling[i + 1])
+
+
+def _deep_resolution():
+    steps = np.diff(np.concatenate([[1.0], BACKOFF_DEEP_LADDER]))
+    return float(np.max(np.abs(steps))) / 2 ** BACKOFF_BISECTIONS
+
+
+@pytest.mark.parametrize("seed", range(30))
+@pytest.mark.parametrize("blamed", ["start", "end", "both"])
+def test_below_the_ladder_one_search_goes_deeper_instead_of_blind_steps(seed, blamed):
+    # Hold-out seed 1005's random_13: a segment needing its start at 0.29 of
+    # the failing schedule's speed took three blind x0.8 steps (one repair
+    # iteration each) before the ladder, which stops at 0.5, found it.
+    rng = np.random.default_rng([20261220, seed, ["start", "end", "both"].index(blamed)])
+    s, v_lim, b, i, v0, v1 = _case(rng)
+    threshold = float(rng.uniform(BACKOFF_DEEP_LADDER[-1] + 0.005, BACKOFF_LADDER[-1] - 0.005))
+    length = b[i + 1] - b[i]
+
+    def feasible(v_start, v_end):
+        ok_start = v_start <= threshold * v0 * (1.0 + 1e-12)
+        ok_end = v_end <= threshold * v1 * (1.0 + 1e-12)
+        return {"start": ok_start, "end": ok_end, "both": ok_start and ok_end}[blamed]
+    plan_segment, calls = _oracle(feasible)
+    ceiling = np.full(b.size, np.inf)
+    a = np.full(b.size - 1, A_MAX)
+    assert _search_backoff(_problem(b, s, v_lim), i, v0, v1, v_lim, plan_segment, ceiling, a, a)
+    assert np.isinf(ceiling[0]) and np.isinf(ceiling[-1])
+    if blamed == "both":
+        f = ceiling[i] / v0
+        assert ceiling[i + 1] / v1 == pytest.approx(f, rel=1e-12)
+        assert feasible(ceiling[i], ceiling[i + 1])
+        assert threshold - _deep_resolution() - 1e-9 <= f <= threshold + 1e-9
+    else:
+        e = i if blamed == "start" else i + 1
+        # One end alone passes at a deep factor: the other keeps its speed.
+        assert np.isfinite(ceiling[e]) and np.isinf(ceiling[2 * i + 1 - e])
+        v_e = v0 if e == i else v1
+
+        def feasible_at(f):
+            if e == i:
+                return feasible(f * v0, min(v1, max_reachable_speed(f * v0, length, A_MAX,
+                                                                    J_MAX)))
+            return feasible(min(v0, max_reachable_speed(f * v1, length, A_MAX, J_MAX)), f * v1)
+        found = ceiling[e] / v_e
+        grid = np.linspace(BACKOFF_DEEP_LADDER[-1], BACKOFF_LADDER[-1], 20001)
+        best = max(f for f in grid if feasible_at(f))
+        assert feasible_at(found)
+        assert best - _deep_resolution() - 1e-9 <= found <= best + 1e-9
+    # Bounded: the ladder for the single ends and both, then the deep factors
+    # for all three, then the bisection.
+    assert len(calls) <= (3 * len(BACKOFF_LADDER) + 3 * len(BACKOFF_DEEP_LADDER)
+                          + BACKOFF_BISECTIONS)
+
+
+def test_below_the_deep_ladder_nothing_is_lowered():
+    rng = np.random.default_rng([20261221])
+    s, v_lim, b, i, v0, v1 = _case(rng)
+    floor = 0.5 * BACKOFF_DEEP_LADDER[-1]
+    plan_segment, calls = _oracle(lambda v_start, v_end: v_start <= floor * v0)
+    ceiling = np.full(b.size, np.inf)
+    a = np.full(b.size - 1, A_MAX)
+    assert not _search_backoff(_problem(b, s, v_lim), i, v0, v1, v_lim, plan_segment, ceiling,
+                               a, a)
+    assert np.all(np.isinf(ceiling))
+    # Every factor of both ladders was asked for both single ends and both together.
+    assert len(calls) == 3 * len(BACKOFF_LADDER) + 3 * len(BACKOFF_DEEP_LADDER)
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_the_deep_stage_finds_a_higher_window_where_feasibility_is_not_monotone(seed):
+    # Whether a segment can be planned is not monotone in a boundary speed (a
+    # near-cusp of hold-out seed 1003: its end passed at 0.67 and 0.4 of its
+    # speed, not at 0.7 nor 0.5). Here the end passes in a window between two
+    # of the ladder's factors and again far below: the deep stage takes the window.
+    rng = np.random.default_rng([20261222, seed])
+    s, v_lim, b, i, v0, v1 = _case(rng)
+    lo = float(rng.uniform(0.56, 0.7))
+    hi = lo + 0.06
+    low = float(rng.uniform(0.05, 0.3))
+
+    def feasible(v_start, v_end):
+        f = v_end / v1
+        return lo <= f <= hi or f <= low
+    plan_segment, _ = _oracle(feasible)
+    ceiling = np.full(b.size, np.inf)
+    a = np.full(b.size - 1, A_MAX)
+    assert _search_backoff(_problem(b, s, v_lim), i, v0, v1, v_lim, plan_segment, ceiling, a, a)
+    assert np.isinf(ceiling[i])
+    assert lo - 1e-12 <= ceiling[i + 1] / v1 <= hi + 1e-12

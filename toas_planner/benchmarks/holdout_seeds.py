@@ -24,8 +24,12 @@ TOAS's 512 plans kept their durations. Session 30 planned toas_paper, TSS,
 TMP and TOPP-RA on four more (2001-2004): TSS failed 2 of 256 paths as
 infeasible, its closed-form profile failing its own check by rounding
 (:func:`toas_planner.scurve.symmetric._without_rounding_blocks`), which is
-why those methods are planned here too. Those seeds are seen now;
-:data:`SEEDS` are others.
+why those methods are planned here too. Seeds 1001-1010 were this
+benchmark's from session 29 to 30; two of their paths needed 4 repair
+iterations, which led to the deep stage of TOAS's back-off search
+(:data:`toas_planner.planner.repair.BACKOFF_DEEP_LADDER`, session 31,
+checked on ten more seeds, 3001-3010), so they are seen too. Those seeds
+are all seen now; :data:`SEEDS` are others.
 """
 
 from collections.abc import Sequence
@@ -36,8 +40,8 @@ from toas_planner.benchmarks import path_suite
 TITLE = ("Hold-out suites: TOAS, BLA, toas_paper, TSS and TMP on path-suite seeds no change "
          "was tuned on")
 
-#: Suite seeds planned (not 20261214 or 7, nor those of session 29's and 30's checks).
-SEEDS = tuple(range(1001, 1011))
+#: Suite seeds planned (not 20261214 or 7, nor those of sessions 29-31's checks).
+SEEDS = tuple(range(4001, 4011))
 
 #: Methods planned: TOAS and BLA first (the per-seed table), then the others.
 #: Not the optimum (minutes per path) nor TOPP-RA (a wrapper of the toppra

@@ -875,6 +875,20 @@ BACKOFF_LADDER = (0.95, 0.8, 0.5)
 #: Bisection steps between the last failing and the first feasible factor.
 BACKOFF_BISECTIONS = 2
 
+#: Factors tried, with the same bisection, only where no end (alone or both
+#: together) passes at any factor of :data:`BACKOFF_LADDER`; those are among
+#: them (memoised, they cost nothing again). Before this stage such a
+#: segment took blind :data:`BOUNDARY_BACKOFF` steps, one repair iteration
+#: each: on a random path of hold-out seed 1005 a segment needed its start
+#: at 0.29 of the failing schedule's speed, three blind steps and a fourth
+#: search. The steps above 0.5 are fine because whether a segment can be
+#: planned is not monotone in a boundary speed (the seeds are a grid): on
+#: a near-cusp of seed 1003 an end passed at 0.67 and 0.4 of its speed but
+#: not at 0.7 nor 0.5. The ladder itself stays short: trying all of these
+#: on every unplannable segment would cost each search several times over.
+BACKOFF_DEEP_LADDER = (0.95, 0.9, 0.85, 0.8, 0.75, 0.7, 0.65, 0.6, 0.55, 0.5,
+                       0.4, 0.3, 0.2, 0.14, 0.1, 0.07, 0.05, 0.03)
+
 
 def _search_backoff(problem: ScheduleProblem, i: int, v0: float, v1: float, v_lim: np.ndarray,
                     plan_segment: "SegmentPlanner", ceiling: np.ndarray, a_acc: np.ndarray,
@@ -896,7 +910,10 @@ def _search_backoff(problem: ScheduleProblem, i: int, v0: float, v1: float, v_li
     end nearer the dip is tried first (less distance to cross under it).
     Where neither end alone can be lowered far enough at any factor, both
     are lowered together, each by the same factor (a short segment braking
-    hard may need a lower start and a lower end).
+    hard may need a lower start and a lower end). Where nothing passes at
+    any factor, the factors of :data:`BACKOFF_DEEP_LADDER` are tried the same
+    way (single ends first, then both), so the repair does not fall back to
+    one blind :data:`BOUNDARY_BACKOFF` step per iteration.
 
     Measured on the path suite (random_18): a segment ending at a VLC
     minimum at 0.97 of the limit could not be planned from any start
@@ -956,9 +973,10 @@ def _search_backoff(problem: ScheduleProblem, i: int, v0: float, v1: float, v_li
         lo = min(v0, max_reachable_speed(v, length, a_dec[i], j_max))
         return ask(i, length, lo, v, float(a_acc[i]), float(a_dec[i]))
 
-    def ladder(options: list[Optional[int]]) -> bool:
+    def ladder(options: list[Optional[int]],
+               factors: tuple[float, ...] = BACKOFF_LADDER) -> bool:
         fail = 1.0
-        for f in BACKOFF_LADDER:
+        for f in factors:
             found = next((e for e in options if plannable(e, f)), -1)
             if found == -1:
                 fail = f
@@ -982,4 +1000,8 @@ def _search_backoff(problem: ScheduleProblem, i: int, v0: float, v1: float, v_li
     # Without a dip, both ends lowered together (each by the factor) only where
     # no single end does at any factor, so a segment one end can fix keeps its
     # other end's speed.
-    return bool(both) and not dip and ladder(both)
+    if both and not dip and ladder(both):
+        return True
+    # Nothing passes down to the ladder's last factor: go deeper in this
+    # iteration rather than by blind steps, one iteration each.
+    return ladder(single + both, BACKOFF_DEEP_LADDER)
