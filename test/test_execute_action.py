@@ -153,11 +153,15 @@ class GoalRun:
         if self._on_feedback is not None and self.handle is not None:
             self._on_feedback(self, message.feedback)
 
-    def wait(self, timeout=RESULT_TIMEOUT_S):
-        """Return (goal status, result) once the result arrived."""
+    def wait(self, timeout=RESULT_TIMEOUT_S, judge_drives=True):
+        """Return (goal status, result) once the result arrived.
+
+        ``judge_drives`` False: a drive fault is the test's to judge (a halt
+        faults moving drives by design), not a sign that the host stalled.
+        """
         assert spin_until(self.node, self._result.done, timeout), "no result in time"
         response = self._result.result()
-        if response.result.bag:
+        if response.result.bag and judge_drives:
             # Before any assertion on the outcome: a drive fault after missed
             # frames (HostStalled) also ends the goal aborted.
             no_drive_fault(bag_rows(response.result))
@@ -339,6 +343,40 @@ def test_cancel_mid_run_stops_along_the_path_and_drives_stay_enabled(bus, ros_no
     assert no_drive_fault(rows)
     assert watcher.wait_drives(lambda s, v: v["state"] == "Operation Enabled"
                                and v["fault_active"] == "false", timeout=30)
+
+
+def test_halt_mid_run_aborts_the_goal_saying_it_was_halted(bus, ros_node):
+    # Found in a hostile-client test: ~/halt during a goal ended it with
+    # "goal_tolerance: the tool ended ... m from the path's end", as if the
+    # arm had missed the end by itself. It is aborted as ~/stop's is, saying
+    # who halted it and where.
+    from std_srvs.srv import Trigger
+
+    from ros_testing import warm_up
+
+    watcher, client = bus
+    halt = ifc.client(ros_node, ifn.HALT)
+    # Idle, a halt is answered "nothing to halt" at once: after this round
+    # trip the single halt below is not lost to discovery.
+    assert not warm_up(ros_node, halt, Trigger.Request()).success
+    halts = []
+
+    def halt_at_30_percent(run, feedback):
+        if feedback.fraction > 0.3 and not halts:
+            halts.append((feedback.arc_length, halt.call_async(Trigger.Request())))
+
+    run = GoalRun(ros_node, client, diamond_goal(), on_feedback=halt_at_30_percent)
+    status, result = run.wait(judge_drives=False)
+    assert halts, "the run ended before 30 % feedback"
+    halted_at, reply = halts[0]
+    assert spin_until(ros_node, reply.done, 60), "~/halt not answered"
+    assert reply.result().success, reply.result().message
+    print(f"\nhalt at s = {halted_at:.4f} m: {result.message}")
+    assert status == GoalStatus.STATUS_ABORTED, result.message
+    assert result.status == Result.STATUS_ABORTED
+    assert result.message.startswith("halted: "), result.message
+    assert "~/halt" in result.message and "goal_tolerance" not in result.message
+    assert result.arc_length < result.path_length
 
 
 @repeat_if_host_stalled

@@ -10,7 +10,9 @@ Goal status: a path the planner refuses is accepted and then aborted with
 the planner's reason (``STATUS_PLANNING_FAILED``); a cancel brings the arm to
 rest along the path (``STATUS_CANCELED``, drives stay enabled); a goal
 replaced by a newer one (``preemption: replace``) is stopped the same way
-and aborted with ``preempted``.
+and aborted with ``preempted``; ``~/stop`` or a signal to the node stops it
+the same way too, aborted ``aborted: stopped (...)``; ``~/halt`` (or a
+second signal) ends its stream at once, aborted ``halted: ...``.
 """
 
 import math
@@ -310,8 +312,18 @@ class ExecutePathServer:
             # Stopped by ~/stop or a signal to the node, not by this goal's client.
             reason = f"aborted: stopped ({run.get('stop_why') or '~/stop'})"
             status = Result.STATUS_ABORTED
+        # Cut short by ~/halt or a second signal (report.stopped: a stream that
+        # ended on its own as the halt came is not halted): not at rest along
+        # the path, whatever stop or cancel came before, so neither "came to
+        # rest" nor the goal tolerance describes it. Aborted, as ~/stop is:
+        # CANCELED answers this goal's own client's cancel only.
+        halted = bool(run["halt_why"]) and report is not None and report.stopped
         if failure:
             status, message = Result.STATUS_ABORTED, f"aborted: {failure} ({where})"
+        elif halted:
+            status, message = Result.STATUS_ABORTED, (
+                f"halted: the stream ended at once ({run['halt_why']}) {where}; the drives "
+                f"fault if the arm was moving")
         elif reason:
             message = f"{reason}: came to rest {where}; {run['stop_message']}"
         elif outcome.samples and outcome.final_distance_to_end > goal_tol:

@@ -157,8 +157,9 @@ class StreamRun(TypedDict):
     an open-loop run starts without the approach move ('' otherwise; with
     ``n_approach`` 0 the arm stood at the start). ``stop_message`` is what a
     controlled stop does and ``stop_why`` who asked for it ('' without one),
-    ``stop_s`` where it comes to rest (m); ``report`` is set when the stream
-    ends.
+    ``stop_s`` where it comes to rest (m); ``halt_why`` who ended the stream
+    at once (``~/halt``, a second signal; '' without a halt); ``report`` is
+    set when the stream ends.
     """
 
     q: np.ndarray
@@ -179,6 +180,7 @@ class StreamRun(TypedDict):
     stop_message: str
     stop_why: str
     stop_s: float | None
+    halt_why: str
     failure: str
     done: threading.Event
     closed: threading.Event
@@ -676,15 +678,42 @@ class PlannerNode(Node):
 
     def _on_halt(self, request: "Trigger.Request",
                  response: "Trigger.Response") -> "Trigger.Response":
-        # Emergency: the stream ends after the current command; a moving arm's
-        # drives then fault on their watchdog and hold position.
-        running = self._streamer.stop()
+        running = self.halt("~/halt")
         response.success = running
         response.message = ("halted: the stream ended at once (drives fault if moving)"
                             if running else "nothing to halt")
-        if running:
-            self.get_logger().warning("emergency halt")
         return response
+
+    def halt(self, why: str) -> bool:
+        """End the running stream at once: the emergency path.
+
+        The stream ends after the current command; a moving arm's drives
+        then fault on their watchdog and hold position. The run records who
+        halted it, so an execute_path goal's result says it was halted
+        instead of judging where the arm happened to stop.
+
+        Parameters
+        ----------
+        why : str
+            Who asked (``~/halt``, a second signal), for the log and the run.
+
+        Returns
+        -------
+        bool
+            Whether a stream was running.
+        """
+        # No lock: a second signal runs this in the main thread, possibly
+        # inside the first one's controlled_stop (which holds _stop_lock).
+        run = self._run
+        # Recorded before the stop: the goal reads it once the stream has
+        # ended, and only where the stream was cut short (report.stopped), so
+        # a run that ended on its own meanwhile is not called halted.
+        if run is not None and self._streamer.busy and not run["halt_why"]:
+            run["halt_why"] = why
+        running = self._streamer.stop()
+        if running:
+            self.get_logger().warning(f"emergency halt ({why})")
+        return running
 
     def controlled_stop(self, why: str) -> tuple[bool, str]:
         """Bring a running execution to rest along its path within the joint limits.
@@ -1026,7 +1055,7 @@ class PlannerNode(Node):
                 "measured": [], "n_approach": n_approach, "no_approach": no_approach,
                 "stamp0_ns": stamp0_ns,
                 "trajectory": traj, "curve": curve, "stop_message": "", "stop_why": "",
-                "stop_s": None,
+                "stop_s": None, "halt_why": "",
                 "failure": "", "done": threading.Event(), "closed": threading.Event()}
             streamer = self._streamer
 
@@ -1287,8 +1316,7 @@ def _on_signal(node: PlannerNode, signum: int, state: dict[str, bool]) -> None:
     """
     name = signal.Signals(signum).name
     if state.get("stopping"):
-        node.get_logger().warning(f"{name} again: emergency halt")
-        node._streamer.stop()
+        node.halt(f"{name} again")
         rclpy.try_shutdown()
         return
     state["stopping"] = True
