@@ -81,6 +81,10 @@ def test_bad_requests_get_clear_errors_and_the_node_keeps_serving(planner, ros_n
         response = call_service(ros_node, client, request, timeout=120, resend_after=30.0)
         assert not response.success, expected
         assert expected in response.message, (expected, response.message)
+        # What leads the message once, the status or the field: an unreachable
+        # pose read "unreachable: path not trackable ...: unreachable: pose ...".
+        lead = response.message.split(":", 1)[0]
+        assert response.message.count(lead) == 1, response.message
         assert planner.alive(), planner.log()
     good = call_service(ros_node, client, diamond_request("bla"), timeout=120)
     assert good.success, good.message

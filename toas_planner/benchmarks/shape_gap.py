@@ -92,7 +92,7 @@ def shape_gap(name: str, seed: int = DEFAULT_SEED) -> ShapeGap:
     result = api.plan(request)
     if not result.ok:
         return ShapeGap(name, limits_name, None, None, None, None, 0,
-                        f"toas: {result.status.value}: {result.message}")
+                        f"toas: {result.reason}")
     traj = result.trajectory
     inner = np.asarray(result.diagnostics.segment_boundaries_s, dtype=float)[1:-1]
     defaults = load_planner_defaults()

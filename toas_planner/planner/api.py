@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from toas_planner.path.arc_length import ArcLengthPath
-from toas_planner.kinematics.clik import ClikOptions
+from toas_planner.kinematics.clik import ClikOptions, ClikStatus
 from toas_planner.kinematics.joint_limits import JointLimits, load_joint_limits
 from toas_planner.kinematics.joint_path import JointPath, JointPathResult
 from toas_planner.kinematics.link_transforms import rotation_from_xyzw
@@ -393,7 +393,8 @@ class PlanResult:
         The method's name in :data:`~toas_planner.planner.methods.METHODS`.
     message : str
         Empty on success; on failure where on the path (``s = ... m``), which
-        joint, and why.
+        joint, and why. It does not start with the status: :attr:`reason`
+        puts the two together, as clients read them.
     trajectory : Trajectory
         The samples (empty arrays when planning failed before sampling).
     diagnostics : PlanDiagnostics
@@ -410,6 +411,16 @@ class PlanResult:
     def ok(self) -> bool:
         """True when a trajectory within every joint limit was found."""
         return self.status is PlanStatus.SUCCESS
+
+    @property
+    def reason(self) -> str:
+        """str: the status, then the message: ``"unreachable: path not trackable at ..."``.
+
+        The one place the status is put in front of the message (the
+        planner node's reply, the CLI's error line); the status alone when
+        there is no message.
+        """
+        return f"{self.status.value}: {self.message}" if self.message else self.status.value
 
     def summary(self) -> Dict[str, Any]:
         """Return the CLI's ``plan`` keys as a JSON-serialisable dict."""
@@ -648,9 +659,15 @@ def _plan_one(request: PlanRequest) -> PlanResult:
     if not jp_result.ok:
         failed_s = getattr(jp_result.clik, "failed_s", None)
         where = f" at s = {failed_s:.4f} m" if failed_s is not None else ""
+        # The IK's status names the cause where it says more than this
+        # result's own (joint_limit, singular, discontinuity, interpolation);
+        # its "unreachable" is that status, which PlanResult.reason puts in
+        # front of the message: written here too, it read "unreachable: path
+        # not trackable ...: unreachable: pose ...".
+        cause = ("" if jp_result.status is ClikStatus.UNREACHABLE
+                 else f"{jp_result.status.value}: ")
         return finish(status=PlanStatus.UNREACHABLE, failed_s=failed_s,
-                      message=f"path not trackable{where}: {jp_result.status.value}: "
-                              f"{jp_result.message}")
+                      message=f"path not trackable{where}: {cause}{jp_result.message}")
     jp = jp_result.joint_path
     assert jp is not None  # a result that is ok has its joint path
 

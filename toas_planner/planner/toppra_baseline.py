@@ -136,7 +136,8 @@ def plan_toppra(joint_path: JointPath, length: float, limits: JointLimits, a_max
                                    parametrizer="ParametrizeConstAccel")
     traj = algo.compute_trajectory(v_start, v_end)
     if traj is None:
-        return ToppraResult(False, "toppra found no parametrisation (infeasible)",
+        # (Not "(infeasible)": the plan's status, put in front of the message.)
+        return ToppraResult(False, "toppra found no parametrisation",
                             gridpoints=n_grid)
     duration = float(traj.duration)
     steps = int(np.ceil(duration / ts - 1e-9))

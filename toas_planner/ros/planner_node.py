@@ -559,7 +559,7 @@ class PlannerNode(Node):
             # Baselines that break a joint limit are returned for review but
             # never executed; failures say where on the path and why.
             response.success = False
-            response.message = f"{result.status.value}: {result.message}"
+            response.message = result.reason
             if traj.n_samples:
                 response.trajectory = conversions.joint_trajectory_msg(
                     self.joint_names, traj.t, traj.q, traj.qd, traj.qdd,
