@@ -2,10 +2,14 @@
 
 Each sub-command module ``toas_planner.cli.<name>_cmd`` defines
 ``register(subparsers)``, which adds its parser and sets ``handler`` to a
-function ``handler(args) -> dict | None``. A returned dict is the command's
-report: printed as exactly one JSON object with ``--json``, else as
-``key: value`` lines. Bad input raises :class:`CliError` or ``ValueError``
-and becomes one line on stderr with exit code 2, never a traceback.
+function ``handler(args) -> dict | Failed | int | None``. A returned dict is
+the command's report: printed as exactly one JSON object with ``--json``,
+else as ``key: value`` lines. A :class:`~toas_planner.cli.errors.Failed`
+report (a plan the planner refused, a goal that did not succeed) is
+printed the same way, its reasons go to stderr and the exit code is 1. Bad
+input raises :class:`CliError` or ``ValueError`` and becomes one line on
+stderr with exit code 2, never a traceback (the codes:
+:mod:`toas_planner.cli.errors`).
 """
 
 import argparse
@@ -15,7 +19,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any, NoReturn, TextIO
 
-from toas_planner.cli.errors import CliError
+from toas_planner.cli.errors import EXIT_FAILED, EXIT_OK, EXIT_USAGE, CliError, Failed
 
 #: Sub-command modules, in the order ``toas --help`` lists them.
 COMMANDS = ("path", "plan", "compare", "suite", "bench", "demo", "execute", "report", "live",
@@ -64,14 +68,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (CliError, ValueError, FileNotFoundError, IsADirectoryError) as exc:
         message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         sys.stderr.write(f"toas {args.command}: error: {message}\n")
-        return 2
+        return EXIT_USAGE
     except KeyboardInterrupt:
         return 130
     if isinstance(report, int):
         return report
+    if isinstance(report, Failed):
+        emit(dict(report.report), getattr(args, "json", False))
+        for reason in report.reasons:
+            line = reason.replace("\n", " | ")  # one line per reason, as an error's
+            sys.stderr.write(f"toas {args.command}: failed: {line}\n")
+        return EXIT_FAILED
     if report is not None:
         emit(report, getattr(args, "json", False))
-    return 0
+    return EXIT_OK
 
 
 def console_main() -> None:

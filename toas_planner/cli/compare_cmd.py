@@ -3,7 +3,7 @@
 import argparse
 from typing import Any
 
-from toas_planner.cli.errors import Subparsers
+from toas_planner.cli.errors import Failed, Subparsers
 from toas_planner.cli.plan_cmd import add_common_arguments
 from toas_planner.path.library import load_curve
 from toas_planner.planner.api import PlanRequest, plan
@@ -22,8 +22,14 @@ def register(subparsers: Subparsers) -> None:
     parser.set_defaults(handler=run)
 
 
-def run(args: argparse.Namespace) -> dict[str, Any]:
+def run(args: argparse.Namespace) -> dict[str, Any] | Failed:
     """Return ``{"path", "limits", "methods": {method: plan report}, ...}``.
+
+    :class:`~toas_planner.cli.errors.Failed` (exit code 1, the same report)
+    when a method feasible by construction (the executable ones: ``toas``,
+    ``bla``, ...) did not plan; a baseline that breaks a limit or finds
+    nothing (``limits_violated``, TOPP-RA ``infeasible``) is what the
+    comparison shows, not a failure of the command.
 
     Besides the TOAS ratios, ``over_optimal`` maps every registered method
     to its duration over ``optimal``'s.
@@ -66,4 +72,6 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         comparison["plot"] = str(plot_comparison(
             results, plot_path, title=f"{args.name_or_file}: end-effector speed "
                                       f"({args.limits} limits)"))
-    return comparison
+    failed = tuple(f"{method}: {result.reason}" for method, result in results.items()
+                   if METHODS[method].feasible_by_construction and not result.ok)
+    return Failed(comparison, failed) if failed else comparison

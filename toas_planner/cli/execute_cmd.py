@@ -11,7 +11,7 @@ import argparse
 import sys
 from typing import Any, TYPE_CHECKING
 
-from toas_planner.cli.errors import CliError, Subparsers
+from toas_planner.cli.errors import CliError, Failed, Subparsers
 from toas_planner.planner.methods import executable_method_names
 
 if TYPE_CHECKING:
@@ -69,8 +69,8 @@ def result_report(outcome: "ExecuteOutcome") -> dict[str, Any]:
             "feedback_messages": len(outcome.feedback)}
 
 
-def run(args: argparse.Namespace) -> int:
-    """Send the goal, show progress, print the result; exit 1 unless it succeeded."""
+def run(args: argparse.Namespace) -> dict[str, Any] | Failed:
+    """Send the goal, show progress, return the result; Failed (exit 1) unless it succeeded."""
     from toas_planner.path.library import load_curve
     from toas_planner.ros.execute_client import ExecuteError, execute_standalone, make_goal
 
@@ -96,7 +96,8 @@ def run(args: argparse.Namespace) -> int:
     if not outcome.accepted:
         raise CliError("goal rejected: an execution is running (preemption: reject)")
     report = result_report(outcome)
-    from toas_planner.cli import emit
-
-    emit(report, args.json)
-    return 0 if outcome.status == "SUCCEEDED" else 1
+    if outcome.status != "SUCCEEDED":
+        # The result on stdout as on success, and why on stderr (before, only
+        # in the report).
+        return Failed(report, (f"{outcome.status}: {report['message']}",))
+    return report

@@ -5,7 +5,7 @@ import csv
 import os
 from typing import Any, TYPE_CHECKING
 
-from toas_planner.cli.errors import Subparsers
+from toas_planner.cli.errors import Failed, Subparsers
 from toas_planner.kinematics.joint_limits import LIMIT_SETS
 from toas_planner.path.library import BUILTIN_PATHS, load_curve
 from toas_planner.planner.api import PlanRequest, plan
@@ -56,13 +56,21 @@ def write_csv(trajectory: "Trajectory", path: str | os.PathLike[str]) -> None:
                             + [repr(float(x)) for x in trajectory.qdd[k]])
 
 
-def run(args: argparse.Namespace) -> dict[str, Any]:
-    """Plan and return the ``plan`` report of docs/interfaces.md (plus status, message)."""
+def run(args: argparse.Namespace) -> dict[str, Any] | Failed:
+    """Plan and return the ``plan`` report of docs/interfaces.md (plus status, message).
+
+    A plan that is not ``success`` is :class:`~toas_planner.cli.errors.Failed`
+    (exit code 1, its reason on stderr; before, it exited 0), with the same
+    report; ``--out`` still writes a baseline's samples that break a limit,
+    for review.
+    """
     curve = load_curve(args.name_or_file)
     result = plan(PlanRequest(curve=curve, method=args.method, limits=args.limits,
                               seed=args.seed))
-    if args.out:
-        if result.trajectory.n_samples == 0:
-            raise ValueError(f"no trajectory to write: {result.message}")
+    written = bool(args.out) and result.trajectory.n_samples > 0
+    if written:
         write_csv(result.trajectory, args.out)
-    return result.summary()
+    if result.ok:
+        return result.summary()
+    unwritten = f" (no trajectory: {args.out} not written)" if args.out and not written else ""
+    return Failed(result.summary(), (result.reason + unwritten,))
