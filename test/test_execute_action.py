@@ -271,6 +271,15 @@ def test_invalid_goal_is_aborted_with_the_field_named(bus, ros_node):
         result.message, result.message
     status, result = GoalRun(ros_node, client, diamond_goal(v_max=50.0)).wait()
     assert result.status == Result.STATUS_PLANNING_FAILED and "goal.v_max" in result.message
+    # A client's string echoed in the message comes back as sent (found in a
+    # hostile-client test: every "request." of the message was rewritten,
+    # and a method 'bla.request.v2' came back 'bla.goal.v2').
+    for field, kind in (("method", "method"), ("limits", "joint-limit set")):
+        goal = diamond_goal(**{field: "bla.request.v2"})
+        status, result = GoalRun(ros_node, client, goal).wait()
+        assert result.status == Result.STATUS_PLANNING_FAILED
+        assert result.message.startswith(f"goal.{field}: unknown {kind} 'bla.request.v2'; "), \
+            result.message
     # PlanTrajectory has the same fields, named as request fields.
     request = diamond_request(execute=False)
     request.a_max = -1.0

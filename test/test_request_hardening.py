@@ -41,6 +41,36 @@ def test_issue_case_is_refused_with_its_field_named(config, name, request_, expe
     assert expected in str(error.value), str(error.value)
 
 
+#: The issue's cases refused with a request field named.
+FIELD_CASES = [c for c in issue_cases() if (c[2] or "").startswith("request.")]
+
+
+@pytest.mark.parametrize("name,request_,expected", FIELD_CASES,
+                         ids=[c[0] for c in FIELD_CASES])
+def test_a_goal_gets_its_fields_named_as_the_goals(config, name, request_, expected):
+    # execute_path plans its goal through the same validation: the message
+    # names the goal's field, written so by the validation itself.
+    with pytest.raises(ValueError) as error:
+        config.request_inputs(request_, LIMIT_SETS, "goal")
+    field = expected.removeprefix("request.")
+    assert f"goal.{field}" in str(error.value), str(error.value)
+    assert "request." not in str(error.value), str(error.value)
+
+
+@pytest.mark.parametrize("field", ["method", "limits"])
+def test_a_client_string_is_echoed_as_sent_under_either_name(config, field):
+    # Found in a hostile-client test: execute_path rewrote every "request."
+    # of the message into "goal.", inside the client's own string too
+    # ('bla.request.v2' came back as 'bla.goal.v2').
+    sent = "bla.request.v2"
+    for name in ("request", "goal"):
+        with pytest.raises(ValueError) as error:
+            config.request_inputs(diamond(**{field: sent}), LIMIT_SETS, name)
+        message = str(error.value)
+        assert message.startswith(f"{name}.{field}: unknown "), message
+        assert repr(sent) in message, message
+
+
 def test_uniformly_tiny_weights_give_the_diamond_itself():
     curve = load_curve("diamond")
     tiny = NurbsCurve(curve.degree, curve.knots, curve.control_points, curve.weights * 1e-300)

@@ -42,19 +42,22 @@ def _finite_list(field: str, values: npt.ArrayLike | Sequence[float]) -> np.ndar
 
 
 def curve_from_request(request: "PlanTrajectory.Request", max_control_points: int,
-                       bounds: PathBounds | None = None) -> NurbsCurve:
+                       bounds: PathBounds | None = None, name: str = "request") -> NurbsCurve:
     """Build the NURBS curve of a PlanTrajectory request.
 
     Parameters
     ----------
     request : toas_planner_interfaces.srv.PlanTrajectory.Request
-        The request.
+        The request (or a message with its path fields: an ExecutePath goal).
     max_control_points : int
         Largest accepted number of control points (a memory bound).
     bounds : toas_planner.path.bounds.PathBounds, optional
         Workspace box, degree, knot and weight ranges, minimum length
         (checked before the curve is built); None checks only the curve's
         own rules.
+    name : str
+        What the client calls the message, in front of each field name of
+        an error (``request.weights[3]``, ``goal.weights[3]``).
 
     Returns
     -------
@@ -63,25 +66,26 @@ def curve_from_request(request: "PlanTrajectory.Request", max_control_points: in
     Raises
     ------
     ValueError
-        Naming the request field that is wrong.
+        Naming the field that is wrong, ``name.field``.
     """
     n_points = len(request.control_points)
     if n_points > max_control_points:
-        raise ValueError(f"request.control_points has {n_points} points, more than the "
+        raise ValueError(f"{name}.control_points has {n_points} points, more than the "
                          f"configured limit of {max_control_points}")
     if len(request.knots) > max_control_points + 64 or len(request.weights) > max_control_points:
-        raise ValueError("request.knots/weights are longer than the configured size limit")
-    points = _finite_list("request.control_points",
+        raise ValueError(f"{name}.knots/weights are longer than the configured size limit")
+    points = _finite_list(f"{name}.control_points",
                           [[p.x, p.y, p.z] for p in request.control_points]).reshape(-1, 3)
-    knots = _finite_list("request.knots", request.knots)
-    weights = _finite_list("request.weights", request.weights)
+    knots = _finite_list(f"{name}.knots", request.knots)
+    weights = _finite_list(f"{name}.weights", request.weights)
     if bounds is not None:
-        check_path_arrays(int(request.degree), knots, points, weights, bounds)
+        check_path_arrays(int(request.degree), knots, points, weights, bounds, prefix=f"{name}.")
     try:
         return NurbsCurve(degree=int(request.degree), knots=knots, control_points=points,
                           weights=weights)
     except ValueError as exc:
-        raise ValueError(f"request.{exc}") from None
+        # NurbsCurve's messages start with the field's own name (weights[3] ...).
+        raise ValueError(f"{name}.{exc}") from None
 
 
 def plan_request(curve: NurbsCurve, method: str = "toas", limits: str = "",

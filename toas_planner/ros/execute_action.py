@@ -183,16 +183,17 @@ class ExecutePathServer:
         for name in _PLAN_FIELDS:
             setattr(request, name, getattr(goal, name))
         request.execute = False  # the goal starts the stream itself (after a preempted one)
-        job = self.node.queue_plan(request, self._plan_type.Response())
+        # Errors name the goal's fields (goal.weights[8]): they are the
+        # request's, and the validation writes the name in front itself, so
+        # a client's string echoed in the message is left as it was sent.
+        job = self.node.queue_plan(request, self._plan_type.Response(), name="goal")
         if isinstance(job, str):
             return None, job
         while not job.done.wait(0.1):
             pass  # planning has its own deadline (planning_timeout)
         response = job.response
         if not response.success:
-            # Field names in the goal are the request's.
-            message = response.message.replace("request.", "goal.")
-            return None, message
+            return None, response.message
         return job, ""
 
     def _run_goal(self, goal_handle: ServerGoalHandle, state: _Goal,

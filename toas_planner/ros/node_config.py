@@ -368,16 +368,20 @@ class PlannerNodeConfig:
             defaults, population_size=self.woa_agents or defaults.population_size,
             iterations=self.woa_iterations or defaults.iterations)
 
-    def request_inputs(self, request: "PlanTrajectory.Request",
-                       limit_sets: Sequence[str]) -> RequestInputs:
+    def request_inputs(self, request: "PlanTrajectory.Request", limit_sets: Sequence[str],
+                       name: str = "request") -> RequestInputs:
         """Validate a PlanTrajectory request and return the planner's keyword arguments.
 
         Parameters
         ----------
         request : toas_planner_interfaces.srv.PlanTrajectory.Request
-            The request.
+            The request (or a message with its fields).
         limit_sets : sequence of str
             Joint-limit set names the planner knows.
+        name : str
+            What the client calls the message, in front of each field name
+            of an error (``request.weights[3]``; an execute_path goal's
+            fields are ``goal.weights[3]``).
 
         Returns
         -------
@@ -391,17 +395,17 @@ class PlannerNodeConfig:
         Raises
         ------
         ValueError
-            Naming the request field that is wrong.
+            Naming the field that is wrong, ``name.field``.
         """
         method = request.method or "toas"
         if method not in REQUEST_METHODS:
             # A client's string is echoed cut short: it may be megabytes long.
-            raise ValueError(f"request.method: unknown method {echo(method)}; "
+            raise ValueError(f"{name}.method: unknown method {echo(method)}; "
                              f"one of {list(REQUEST_METHODS)}")
         limits = request.limits or self.default_limits
         if limits not in limit_sets or limits not in self.end_effector_limits:
             known = sorted(set(limit_sets) & set(self.end_effector_limits))
-            raise ValueError(f"request.limits: unknown joint-limit set {echo(limits)}; "
+            raise ValueError(f"{name}.limits: unknown joint-limit set {echo(limits)}; "
                              f"one of {known}")
         configured = self.end_effector_limits[limits]
         ee: list[float] = []
@@ -409,28 +413,29 @@ class PlannerNodeConfig:
             value = getattr(request, field)
             # A request may tighten the configured limits, never widen them.
             if not (math.isfinite(value) and 0.0 <= value <= value_set):
-                raise ValueError(f"request.{field} must be 0 (configured) or in "
+                raise ValueError(f"{name}.{field} must be 0 (configured) or in "
                                  f"(0, {value_set:g}] (limit set {limits!r}), got {value!r}")
             ee.append(float(value) if value > 0.0 else float(value_set))
         scale = request.speed_scale
         if not (math.isfinite(scale) and 0.0 <= scale <= 1.0):
-            raise ValueError(f"request.speed_scale must be in (0, 1] (0 = 1), got {scale!r}")
+            raise ValueError(f"{name}.speed_scale must be in (0, 1] (0 = 1), got {scale!r}")
         scale = float(scale) if scale > 0.0 else 1.0
         if scale < MIN_SPEED_SCALE:
-            raise ValueError(f"request.speed_scale must be >= {MIN_SPEED_SCALE} (or 0 = 1), "
+            raise ValueError(f"{name}.speed_scale must be >= {MIN_SPEED_SCALE} (or 0 = 1), "
                              f"got {scale!r}")
         v_max = ee[0]
         for field in ("start_velocity", "end_velocity"):
             value = getattr(request, field)
             if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"request.{field} must be finite and >= 0, got {value!r}")
+                raise ValueError(f"{name}.{field} must be finite and >= 0, got {value!r}")
             if value > v_max:
-                raise ValueError(f"request.{field} = {value:.6g} m/s exceeds the end-effector "
+                raise ValueError(f"{name}.{field} = {value:.6g} m/s exceeds the end-effector "
                                  f"v_max = {v_max:g} m/s of this request (limit set "
                                  f"{limits!r})")
         curve = conversions.curve_from_request(request, self.max_control_points,
-                                               self.path_bounds)
-        rotation = conversions.rotation_from_quaternion(request.orientation)
+                                               self.path_bounds, name)
+        rotation = conversions.rotation_from_quaternion(request.orientation,
+                                                        f"{name}.orientation")
         return {"curve": curve,
                 "rotation": self.default_rotation if rotation is None else rotation,
                 "v_start": float(request.start_velocity), "v_end": float(request.end_velocity),

@@ -236,16 +236,20 @@ class _PlanJob:
 
     A ``~/plan`` request's response is sent with its ``header``; a goal's
     (``on_done`` set) is handed to ``on_done``, and ``run`` is the execution
-    it started (or None).
+    it started (or None). ``name`` is what the client calls its message,
+    in front of the field an error names (``request.weights[3]``, a goal's
+    ``goal.weights[3]``).
     """
 
     __slots__ = ("request", "response", "header", "received", "on_done", "run", "done",
-                 "result", "review", "inputs")
+                 "result", "review", "inputs", "name")
 
     def __init__(self, request: "PlanTrajectory.Request", response: "PlanTrajectory.Response",
-                 on_done: "Callable[[_PlanJob], None] | None" = None) -> None:
+                 on_done: "Callable[[_PlanJob], None] | None" = None,
+                 name: str = "request") -> None:
         self.request = request
         self.response = response
+        self.name = name
         self.header: Any = None  # rclpy's request header (untyped in rclpy)
         self.received = time.monotonic()
         self.on_done = on_done
@@ -507,8 +511,9 @@ class PlannerNode(Node):
             response.message = ("busy: an execute_path goal is being planned or executed "
                                 "(preemption: reject); wait for its result")
             return
+        name = "request" if job is None else job.name
         try:
-            inputs = self.config.request_inputs(request, tuple(self.joint_limits))
+            inputs = self.config.request_inputs(request, tuple(self.joint_limits), name)
             plan_request = PlanRequest(
                 curve=inputs["curve"], orientation=inputs["rotation"],
                 v_start=inputs["v_start"], v_end=inputs["v_end"], method=inputs["method"],
@@ -528,7 +533,7 @@ class PlannerNode(Node):
         if outcome.status is not WorkerStatus.DONE:
             response.success = False
             response.planning_time = float(outcome.elapsed)
-            prefix = {WorkerStatus.INVALID: "request", WorkerStatus.TIMEOUT: "timeout",
+            prefix = {WorkerStatus.INVALID: name, WorkerStatus.TIMEOUT: "timeout",
                       WorkerStatus.RESOURCES: "resources",
                       WorkerStatus.ERROR: "internal error"}[outcome.status]
             if outcome.status is WorkerStatus.TIMEOUT:
@@ -544,7 +549,7 @@ class PlannerNode(Node):
         bounds = self.config.path_bounds
         if traj.s.size and float(traj.s[-1]) < bounds.min_path_length:
             response.success = False
-            response.message = (f"request.control_points: the path is {float(traj.s[-1]):.3g} "
+            response.message = (f"{name}.control_points: the path is {float(traj.s[-1]):.3g} "
                                 f"m long, below min_path_length = {bounds.min_path_length} m")
             return
         response.planning_time = float(diag.planning_time)
@@ -598,16 +603,26 @@ class PlannerNode(Node):
                     job.run = run
 
     # -- used by the execute_path action (toas_planner.ros.execute_action) ---
-    def queue_plan(self, request: "PlanTrajectory.Request",
-                   response: "PlanTrajectory.Response") -> "_PlanJob | str":
+    def queue_plan(self, request: "PlanTrajectory.Request", response: "PlanTrajectory.Response",
+                   name: str = "request") -> "_PlanJob | str":
         """Queue a plan like ``~/plan`` does; return the job (``done`` is set when planned).
+
+        Parameters
+        ----------
+        request : toas_planner_interfaces.srv.PlanTrajectory.Request
+            What to plan (``execute`` False: the caller starts the stream).
+        response : toas_planner_interfaces.srv.PlanTrajectory.Response
+            Filled in as ``~/plan``'s.
+        name : str
+            What the client calls the message whose fields ``request``
+            holds: the field an error names is ``name.field``.
 
         Returns
         -------
         _PlanJob or str
             The job, or why it was not queued (``busy: queue full``).
         """
-        job = _PlanJob(request, response, on_done=lambda job: job.done.set())
+        job = _PlanJob(request, response, on_done=lambda job: job.done.set(), name=name)
         with self._jobs_ready:
             if self._pending_jobs >= self.config.plan_queue_depth:
                 return (f"busy: queue full ({self._pending_jobs} plan requests waiting, "
