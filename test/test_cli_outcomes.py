@@ -82,7 +82,8 @@ def test_a_baseline_over_its_limits_fails_and_its_samples_are_written(tmp_path, 
     assert code == EXIT_FAILED
     assert json.loads(captured.out)["status"] == "limits_violated"
     assert captured.err == ("toas plan: failed: limits_violated: velocity limit of joint "
-                            "joint1 exceeded\n")
+                            f"joint1 exceeded (its samples written to {out} for review: not "
+                            "within the limits)\n")
     assert len(out.read_text().splitlines()) == 11  # header + 10 samples, for review
 
 
@@ -150,6 +151,18 @@ def test_execute_that_does_not_succeed_exits_1_with_the_message_on_stderr(monkey
                         execute_client.ExecuteOutcome(result, (), "SUCCEEDED"))
     assert main(["execute", "diamond", "--json"]) == EXIT_OK
     assert "failed" not in capsys.readouterr().err
+
+
+def test_a_rejected_goal_exits_1_with_the_reason(monkeypatch, capsys):
+    from toas_planner.ros import execute_client
+
+    monkeypatch.setattr(execute_client, "execute_standalone", lambda goal, **kwargs:
+                        execute_client.ExecuteOutcome(None, (), "REJECTED", accepted=False))
+    assert main(["execute", "diamond", "--json"]) == EXIT_FAILED
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["status"] == "REJECTED"
+    assert captured.err.splitlines()[-1] == ("toas execute: failed: REJECTED: goal rejected: "
+                                             "an execution is running (preemption: reject)")
 
 
 def test_a_usage_error_stays_exit_2(capsys):

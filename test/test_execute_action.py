@@ -370,13 +370,17 @@ def test_halt_mid_run_aborts_the_goal_saying_it_was_halted(bus, ros_node):
     assert not warm_up(ros_node, halt, Trigger.Request()).success
     halts = []
 
-    def halt_at_30_percent(run, feedback):
-        if feedback.fraction > 0.3 and not halts:
+    # Early in the run and at half speed, so the halt's round trip has the
+    # rest of it (seconds) to arrive before the stream's last command: a
+    # halt after that finds the run over, and rightly does not call it halted.
+    def halt_at_10_percent(run, feedback):
+        if feedback.fraction > 0.1 and not halts:
             halts.append((feedback.arc_length, halt.call_async(Trigger.Request())))
 
-    run = GoalRun(ros_node, client, diamond_goal(), on_feedback=halt_at_30_percent)
+    run = GoalRun(ros_node, client, diamond_goal(speed_scale=0.5),
+                  on_feedback=halt_at_10_percent)
     status, result = run.wait(judge_drives=False)
-    assert halts, "the run ended before 30 % feedback"
+    assert halts, "the run ended before 10 % feedback"
     halted_at, reply = halts[0]
     assert spin_until(ros_node, reply.done, 60), "~/halt not answered"
     assert reply.result().success, reply.result().message

@@ -60,7 +60,7 @@ def test_toppra_without_a_parametrisation_leaves_the_status_to_the_reason():
     outcome = plan_toppra(joint_path, 1.0, load_joint_limits("simulation"), 1.0, 0.005,
                           v_start=100.0)  # far above what the joints allow at the start
     assert not outcome.ok
-    assert "infeasible" not in outcome.message, outcome.message
+    assert outcome.message == "toppra found no parametrisation", outcome.message
 
 
 @pytest.mark.parametrize("status", list(PlanStatus))

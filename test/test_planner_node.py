@@ -10,6 +10,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from toas_planner.path.library import load_curve
 from toas_planner.kinematics.robot import RobotModel
+from toas_planner.planner.api import PlanStatus
 from toas_planner.ros.conversions import plan_request
 from toas_planner_interfaces.srv import PlanTrajectory
 
@@ -81,10 +82,10 @@ def test_bad_requests_get_clear_errors_and_the_node_keeps_serving(planner, ros_n
         response = call_service(ros_node, client, request, timeout=120, resend_after=30.0)
         assert not response.success, expected
         assert expected in response.message, (expected, response.message)
-        # What leads the message once, the status or the field: an unreachable
-        # pose read "unreachable: path not trackable ...: unreachable: pose ...".
-        lead = response.message.split(":", 1)[0]
-        assert response.message.count(lead) == 1, response.message
+        # At most one status word: an unreachable pose read "unreachable:
+        # path not trackable ...: unreachable: pose ...".
+        statuses = sum(response.message.count(f"{status.value}:") for status in PlanStatus)
+        assert statuses <= 1, response.message
         assert planner.alive(), planner.log()
     good = call_service(ros_node, client, diamond_request("bla"), timeout=120)
     assert good.success, good.message

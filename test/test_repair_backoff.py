@@ -236,9 +236,12 @@ def test_where_one_end_alone_plans_it_the_other_keeps_its_speed(seed):
     assert np.isinf(ceiling[i]) and np.isfinite(ceiling[i + 1])
 
 
-def _deep_resolution():
-    steps = np.diff(np.concatenate([[1.0], BACKOFF_DEEP_LADDER]))
-    return float(np.max(np.abs(steps))) / 2 ** BACKOFF_BISECTIONS
+def _deep_resolution(best):
+    # The gap between the deep factors either side of ``best``, halved by
+    # every bisection step.
+    factors = (1.0,) + BACKOFF_DEEP_LADDER
+    k = next(k for k in range(1, len(factors)) if factors[k] <= best + 1e-12)
+    return (factors[k - 1] - factors[k]) / 2 ** BACKOFF_BISECTIONS
 
 
 @pytest.mark.parametrize("seed", range(30))
@@ -265,7 +268,7 @@ def test_below_the_ladder_one_search_goes_deeper_instead_of_blind_steps(seed, bl
         f = ceiling[i] / v0
         assert ceiling[i + 1] / v1 == pytest.approx(f, rel=1e-12)
         assert feasible(ceiling[i], ceiling[i + 1])
-        assert threshold - _deep_resolution() - 1e-9 <= f <= threshold + 1e-9
+        assert threshold - _deep_resolution(threshold) - 1e-9 <= f <= threshold + 1e-9
     else:
         e = i if blamed == "start" else i + 1
         # One end alone passes at a deep factor: the other keeps its speed.
@@ -281,7 +284,7 @@ def test_below_the_ladder_one_search_goes_deeper_instead_of_blind_steps(seed, bl
         grid = np.linspace(BACKOFF_DEEP_LADDER[-1], BACKOFF_LADDER[-1], 20001)
         best = max(f for f in grid if feasible_at(f))
         assert feasible_at(found)
-        assert best - _deep_resolution() - 1e-9 <= found <= best + 1e-9
+        assert best - _deep_resolution(best) - 1e-9 <= found <= best + 1e-9
     # Bounded: the ladder for the single ends and both, then the deep factors
     # for all three, then the bisection.
     assert len(calls) <= (3 * len(BACKOFF_LADDER) + 3 * len(BACKOFF_DEEP_LADDER)
@@ -323,3 +326,23 @@ def test_the_deep_stage_finds_a_higher_window_where_feasibility_is_not_monotone(
     assert _search_backoff(_problem(b, s, v_lim), i, v0, v1, v_lim, plan_segment, ceiling, a, a)
     assert np.isinf(ceiling[i])
     assert lo - 1e-12 <= ceiling[i + 1] / v1 <= hi + 1e-12
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_the_deep_stage_keeps_the_other_end_where_one_end_alone_plans_it(seed):
+    # As above the ladder: without a dip, both ends go down together only
+    # where no single end does at any deep factor, though both together
+    # would pass at a higher factor.
+    rng = np.random.default_rng([20261223, seed])
+    s, v_lim, b, i, v0, v1 = _case(rng)
+    lo = float(rng.uniform(0.56, 0.68))
+
+    def feasible(v_start, v_end):
+        f0, f1 = v_start / v0, v_end / v1
+        return lo <= f1 <= lo + 0.06 or (0.88 <= f0 <= 0.92 and 0.88 <= f1 <= 0.92)
+    plan_segment, _ = _oracle(feasible)
+    ceiling = np.full(b.size, np.inf)
+    a = np.full(b.size - 1, A_MAX)
+    assert _search_backoff(_problem(b, s, v_lim), i, v0, v1, v_lim, plan_segment, ceiling, a, a)
+    assert np.isinf(ceiling[i])
+    assert lo - 1e-12 <= ceiling[i + 1] / v1 <= lo + 0.06 + 1e-12

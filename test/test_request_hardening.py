@@ -45,6 +45,11 @@ def test_issue_case_is_refused_with_its_field_named(config, name, request_, expe
 FIELD_CASES = [c for c in issue_cases() if (c[2] or "").startswith("request.")]
 
 
+def test_there_are_cases_with_a_field_named():
+    # The parametrized tests below would pass by running none.
+    assert len(FIELD_CASES) >= 5
+
+
 @pytest.mark.parametrize("name,request_,expected", FIELD_CASES,
                          ids=[c[0] for c in FIELD_CASES])
 def test_a_goal_gets_its_fields_named_as_the_goals(config, name, request_, expected):

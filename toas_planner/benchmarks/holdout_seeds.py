@@ -15,7 +15,7 @@ is slower than BLA. The plans run as the path suite's first pass runs them
 (:func:`toas_planner.benchmarks.path_suite.run`, ``jobs`` workers side by
 side, no timing pass), so the CPU figures are of plans beside each other.
 
-Run before these seeds were added (session 29, eight other fresh seeds,
+Run before seeds 1001-1010 were added (session 29, eight other fresh seeds,
 101-808): TOAS planned all 496 plannable paths within every limit, one of
 them with 5 repair iterations (near_cusp_02 of seed 606); BLA failed 4 with
 its repairs used up. With BLA's dense re-check testing the speed too (see

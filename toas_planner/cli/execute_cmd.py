@@ -94,7 +94,10 @@ def run(args: argparse.Namespace) -> dict[str, Any] | Failed:
         if tty:
             sys.stderr.write("\n")
     if not outcome.accepted:
-        raise CliError("goal rejected: an execution is running (preemption: reject)")
+        # It ran: the server answered, and refused (exit 1, as any goal that
+        # did not succeed; exit 2 is for what could not run at all).
+        why = "goal rejected: an execution is running (preemption: reject)"
+        return Failed({"status": outcome.status, "message": why}, (f"{outcome.status}: {why}",))
     report = result_report(outcome)
     if outcome.status != "SUCCEEDED":
         # The result on stdout as on success, and why on stderr (before, only

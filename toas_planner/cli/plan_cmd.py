@@ -61,8 +61,9 @@ def run(args: argparse.Namespace) -> dict[str, Any] | Failed:
 
     A plan that is not ``success`` is :class:`~toas_planner.cli.errors.Failed`
     (exit code 1, its reason on stderr; before, it exited 0), with the same
-    report; ``--out`` still writes a baseline's samples that break a limit,
-    for review.
+    report; ``--out`` still writes the samples of a plan that has them (a
+    baseline's over its limits, or the last violating schedule of a method
+    that failed), for review, and the reason says so.
     """
     curve = load_curve(args.name_or_file)
     result = plan(PlanRequest(curve=curve, method=args.method, limits=args.limits,
@@ -72,5 +73,8 @@ def run(args: argparse.Namespace) -> dict[str, Any] | Failed:
         write_csv(result.trajectory, args.out)
     if result.ok:
         return result.summary()
-    unwritten = f" (no trajectory: {args.out} not written)" if args.out and not written else ""
-    return Failed(result.summary(), (result.reason + unwritten,))
+    if written:
+        note = f" (its samples written to {args.out} for review: not within the limits)"
+    else:
+        note = f" (no trajectory: {args.out} not written)" if args.out else ""
+    return Failed(result.summary(), (result.reason + note,))

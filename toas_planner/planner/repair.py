@@ -877,7 +877,8 @@ BACKOFF_BISECTIONS = 2
 
 #: Factors tried, with the same bisection, only where no end (alone or both
 #: together) passes at any factor of :data:`BACKOFF_LADDER`; those are among
-#: them (memoised, they cost nothing again). Before this stage such a
+#: them (TOAS's :class:`~toas_planner.planner.toas.SegmentSearch` memoises
+#: its answers, so they cost nothing again). Before this stage such a
 #: segment took blind :data:`BOUNDARY_BACKOFF` steps, one repair iteration
 #: each: on a random path of hold-out seed 1005 a segment needed its start
 #: at 0.29 of the failing schedule's speed, three blind steps and a fourth
@@ -911,9 +912,10 @@ def _search_backoff(problem: ScheduleProblem, i: int, v0: float, v1: float, v_li
     Where neither end alone can be lowered far enough at any factor, both
     are lowered together, each by the same factor (a short segment braking
     hard may need a lower start and a lower end). Where nothing passes at
-    any factor, the factors of :data:`BACKOFF_DEEP_LADDER` are tried the same
-    way (single ends first, then both), so the repair does not fall back to
-    one blind :data:`BOUNDARY_BACKOFF` step per iteration.
+    any factor, the factors of :data:`BACKOFF_DEEP_LADDER` are tried in the
+    same order (under a dip single ends and both at each factor; without
+    one, single ends down all the factors, then both), so the repair does
+    not fall back to one blind :data:`BOUNDARY_BACKOFF` step per iteration.
 
     Measured on the path suite (random_18): a segment ending at a VLC
     minimum at 0.97 of the limit could not be planned from any start
@@ -1003,5 +1005,7 @@ def _search_backoff(problem: ScheduleProblem, i: int, v0: float, v1: float, v_li
     if both and not dip and ladder(both):
         return True
     # Nothing passes down to the ladder's last factor: go deeper in this
-    # iteration rather than by blind steps, one iteration each.
-    return ladder(single + both, BACKOFF_DEEP_LADDER)
+    # iteration rather than by blind steps, one iteration each; in the
+    # same order (without a dip, both ends only where no single end does).
+    deep = [single + both] if dip else [single, both]
+    return any(ladder(options, BACKOFF_DEEP_LADDER) for options in deep if options)

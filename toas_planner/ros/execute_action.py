@@ -11,8 +11,9 @@ the planner's reason (``STATUS_PLANNING_FAILED``); a cancel brings the arm to
 rest along the path (``STATUS_CANCELED``, drives stay enabled); a goal
 replaced by a newer one (``preemption: replace``) is stopped the same way
 and aborted with ``preempted``; ``~/stop`` or a signal to the node stops it
-the same way too, aborted ``aborted: stopped (...)``; ``~/halt`` (or a
-second signal) ends its stream at once, aborted ``halted: ...``.
+the same way too, aborted ``aborted: stopped (...)``; ``~/halt`` ends its
+stream at once, aborted ``halted: ...`` (a second signal halts too, but the
+node then exits at once: its goal's client may get no result).
 """
 
 import math
@@ -313,12 +314,14 @@ class ExecutePathServer:
             # Stopped by ~/stop or a signal to the node, not by this goal's client.
             reason = f"aborted: stopped ({run.get('stop_why') or '~/stop'})"
             status = Result.STATUS_ABORTED
-        # Cut short by ~/halt or a second signal (report.stopped: a stream that
-        # ended on its own as the halt came is not halted): not at rest along
-        # the path, whatever stop or cancel came before, so neither "came to
-        # rest" nor the goal tolerance describes it. Aborted, as ~/stop is:
-        # CANCELED answers this goal's own client's cancel only.
-        halted = bool(run["halt_why"]) and report is not None and report.stopped
+        # Cut short by ~/halt or a second signal before the stream's last
+        # command (the plan's end, or rest after a stop or cancel: run
+        # "ended"; report.stopped would not do, a controlled stop's rest
+        # stops the streamer too): not at rest along the path, whatever stop
+        # or cancel came before, so neither "came to rest" nor the goal
+        # tolerance describes it. Aborted, as ~/stop is: CANCELED answers
+        # this goal's own client's cancel only.
+        halted = bool(run["halt_why"]) and not run["ended"]
         if failure:
             status, message = Result.STATUS_ABORTED, f"aborted: {failure} ({where})"
         elif halted:

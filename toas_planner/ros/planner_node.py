@@ -158,8 +158,10 @@ class StreamRun(TypedDict):
     ``n_approach`` 0 the arm stood at the start). ``stop_message`` is what a
     controlled stop does and ``stop_why`` who asked for it ('' without one),
     ``stop_s`` where it comes to rest (m); ``halt_why`` who ended the stream
-    at once (``~/halt``, a second signal; '' without a halt); ``report`` is
-    set when the stream ends.
+    at once (``~/halt``, a second signal; '' without a halt); ``ended`` is
+    set by the stream's last command (the plan's end, or rest after a
+    controlled stop), so a halt that comes after it did not cut the run
+    short; ``report`` is set when the stream ends.
     """
 
     q: np.ndarray
@@ -181,6 +183,7 @@ class StreamRun(TypedDict):
     stop_why: str
     stop_s: float | None
     halt_why: str
+    ended: bool
     failure: str
     done: threading.Event
     closed: threading.Event
@@ -721,8 +724,9 @@ class PlannerNode(Node):
         # inside the first one's controlled_stop (which holds _stop_lock).
         run = self._run
         # Recorded before the stop: the goal reads it once the stream has
-        # ended, and only where the stream was cut short (report.stopped), so
-        # a run that ended on its own meanwhile is not called halted.
+        # ended, and only where its last command was never sent (run
+        # "ended" unset), so a run that ended or came to rest meanwhile is
+        # not called halted.
         if run is not None and self._streamer.busy and not run["halt_why"]:
             run["halt_why"] = why
         running = self._streamer.stop()
@@ -1070,7 +1074,7 @@ class PlannerNode(Node):
                 "measured": [], "n_approach": n_approach, "no_approach": no_approach,
                 "stamp0_ns": stamp0_ns,
                 "trajectory": traj, "curve": curve, "stop_message": "", "stop_why": "",
-                "stop_s": None, "halt_why": "",
+                "stop_s": None, "halt_why": "", "ended": False,
                 "failure": "", "done": threading.Event(), "closed": threading.Event()}
             streamer = self._streamer
 
@@ -1112,6 +1116,10 @@ class PlannerNode(Node):
                 if feedback and k % 10 == 9:
                     pending_failure[0] = self._feedback_failure(sent_q, stamp0_ns)
                 if sample.last:
+                    # Before the stop below: a halt from now on finds the run
+                    # over, not cut short (the streamer reads its stop flag
+                    # only before the next send).
+                    run["ended"] = True
                     if sample.rate == 0.0:
                         streamer.stop()  # at rest after a controlled stop: the last command
                     return False
