@@ -31,6 +31,50 @@ if TYPE_CHECKING:
 QUATERNION_NORM_TOLERANCE = 1e-3
 
 
+#: Control points :func:`release_points` frees per step: 0.5-1 ms of
+#: deallocation at the 45-110 ns a Point measured on the 2-core test machine.
+RELEASE_CHUNK = 10_000
+
+
+def release_points(message: Any, chunk: int = RELEASE_CHUNK) -> int:
+    """Empty ``message.control_points`` in place, freeing its Points ``chunk`` at a time.
+
+    When the last reference to a list of Points goes, CPython frees every
+    Point in one C call chain. The interpreter lock stays held and no
+    bytecode runs, so the 200 Hz streaming thread of the same process
+    cannot send. Measured beside a 5 ms ticker with the streaming thread's
+    settings: a request of 3e6 points freed in 143-448 ms with a tick gap
+    of as long (47 ms at 1e6, 33 ms at 3e5); a hostile-client test with
+    such a request saw a 261 ms late send and a joint8 following-error
+    fault. Freed a chunk at a time, the lock changes hands between chunks
+    (every 0.2 ms while streaming): the same 3e6 points in 155-245 ms, the
+    longest tick gap 11-19 ms. Within that, one step of about 8 ms remains:
+    glibc giving the emptied heap back to the OS (``brk``, 8.3 ms in strace).
+
+    Parameters
+    ----------
+    message : PlanTrajectory.Request or ExecutePath.Goal
+        A message with a ``control_points`` field. The field is set to an
+        empty list, and the list it held is emptied. That list is also
+        emptied for any other holder: a goal and the plan request made from
+        it share one list. Release a message only when no one needs it.
+    chunk : int
+        Points freed per step, >= 1.
+
+    Returns
+    -------
+    int
+        The number of control points the message had.
+    """
+    points = message.control_points
+    message.control_points = []
+    n_points = len(points)
+    if isinstance(points, list):
+        while points:
+            del points[-chunk:]
+    return n_points
+
+
 def _finite_list(field: str, values: npt.ArrayLike | Sequence[float]) -> np.ndarray:
     # A request's float64[] fields are array.array (a Sequence, not an ArrayLike).
     array = np.asarray(values, dtype=float)
@@ -74,8 +118,15 @@ def curve_from_request(request: "PlanTrajectory.Request", max_control_points: in
                          f"configured limit of {max_control_points}")
     if len(request.knots) > max_control_points + 64 or len(request.weights) > max_control_points:
         raise ValueError(f"{name}.knots/weights are longer than the configured size limit")
-    points = _finite_list(f"{name}.control_points",
-                          [[p.x, p.y, p.z] for p in request.control_points]).reshape(-1, 3)
+    # np.fromiter pulls the values one by one from a generator: bytecode, in
+    # which the interpreter lock changes hands. np.asarray of a list of
+    # [x, y, z] lists was one C call with the lock held (measured beside a
+    # 5 ms ticker: 594 ms and a 299 ms gap for 1e6 points, 57 and 32 ms for
+    # 1e5, sizes a large max_control_points lets through; fromiter 340 ms,
+    # gaps <= 5.3 ms).
+    points = _finite_list(f"{name}.control_points", np.fromiter(
+        (v for p in request.control_points for v in (p.x, p.y, p.z)), dtype=float,
+        count=3 * n_points).reshape(-1, 3))
     knots = _finite_list(f"{name}.knots", request.knots)
     weights = _finite_list(f"{name}.weights", request.weights)
     if bounds is not None:

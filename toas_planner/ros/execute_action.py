@@ -29,6 +29,7 @@ from rclpy.callback_groups import CallbackGroup
 
 from toas_planner import interface_names as ifn
 from toas_planner.planner.progress import PathProgress
+from toas_planner.ros import conversions
 from toas_planner.ros import interfaces as ifc
 
 if TYPE_CHECKING:  # the node imports this module
@@ -88,7 +89,7 @@ class ExecutePathServer:
         guard = node.callback_guard
         self.server = ifc.action_server(
             node, ifn.EXECUTE_PATH, self._execute,
-            goal_callback=guard.wrap(f"{ifn.EXECUTE_PATH.name} goal", self._on_goal),
+            goal_callback=guard.wrap(f"{ifn.EXECUTE_PATH.name} goal", self._goal_response),
             cancel_callback=guard.wrap(f"{ifn.EXECUTE_PATH.name} cancel", self._on_cancel),
             callback_group=callback_group)
 
@@ -137,6 +138,19 @@ class ExecutePathServer:
                 return GoalResponse.REJECT
             self._in_flight += 1
         return GoalResponse.ACCEPT
+
+    def _goal_response(self, goal_request: "ExecutePath.Goal") -> GoalResponse:
+        """Answer a goal request (:meth:`_on_goal`), freeing a rejected goal's Points."""
+        response = None
+        try:
+            response = self._on_goal(goal_request)
+            return response
+        finally:
+            if response is not GoalResponse.ACCEPT:  # rejected, or _on_goal raised
+                # rclpy drops a rejected goal when this returns: its Points in
+                # chunks first (conversions.release_points). An accepted goal's
+                # go once planned, with its plan request's (PlannerNode.queue_plan).
+                conversions.release_points(goal_request)
 
     def _on_cancel(self, goal_handle: ServerGoalHandle) -> CancelResponse:
         return CancelResponse.ACCEPT

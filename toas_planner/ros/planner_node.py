@@ -445,10 +445,16 @@ class PlannerNode(Node):
                 response.message = (f"busy: queue full ({self._pending_jobs} plan requests "
                                     f"waiting, plan_queue_depth = "
                                     f"{self.config.plan_queue_depth}); try again later")
-                return response
-            self._pending_jobs += 1
-            self._pending_executes += bool(request.execute)
-            self._deferred[id(response)] = _PlanJob(request, response)
+                refused = True
+            else:
+                refused = False
+                self._pending_jobs += 1
+                self._pending_executes += bool(request.execute)
+                self._deferred[id(response)] = _PlanJob(request, response)
+        if refused:
+            # rclpy drops the request after this returns: its Points in chunks
+            # first (conversions.release_points), outside the lock.
+            conversions.release_points(request)
         return response
 
     def _on_plan_response_ready(self, response: "PlanTrajectory.Response", header: Any) -> None:
@@ -485,6 +491,10 @@ class PlannerNode(Node):
                     self._send_response(job.response, job.header)
             except Exception as exc:  # noqa: BLE001 - the client or context may be gone
                 self.get_logger().warning(f"plan reply not sent: {type(exc).__name__}: {exc}")
+            # The plan has the curve as arrays (job.inputs): free the request's
+            # Points now, in chunks, rather than all at once with the interpreter
+            # lock held wherever its last reference goes (here at the next job).
+            conversions.release_points(job.request)
 
     def _answer(self, request: "PlanTrajectory.Request", response: "PlanTrajectory.Response",
                 job: _PlanJob | None = None) -> None:
@@ -623,16 +633,24 @@ class PlannerNode(Node):
         Returns
         -------
         _PlanJob or str
-            The job, or why it was not queued (``busy: queue full``).
+            The job, or why it was not queued (``busy: queue full``). Either
+            way the request's ``control_points`` list is emptied in place
+            once planned or refused (:func:`conversions.release_points`),
+            the list of a goal it was copied from with it.
         """
         job = _PlanJob(request, response, on_done=lambda job: job.done.set(), name=name)
         with self._jobs_ready:
             if self._pending_jobs >= self.config.plan_queue_depth:
-                return (f"busy: queue full ({self._pending_jobs} plan requests waiting, "
-                        f"plan_queue_depth = {self.config.plan_queue_depth}); try again later")
-            self._pending_jobs += 1
-            self._jobs.append(job)
-            self._jobs_ready.notify()
+                why = (f"busy: queue full ({self._pending_jobs} plan requests waiting, "
+                       f"plan_queue_depth = {self.config.plan_queue_depth}); try again later")
+            else:
+                why = ""
+                self._pending_jobs += 1
+                self._jobs.append(job)
+                self._jobs_ready.notify()
+        if why:
+            conversions.release_points(request)
+            return why
         return job
 
     def start_planned_execution(self, job: _PlanJob) -> tuple[bool, str, StreamRun | None]:
