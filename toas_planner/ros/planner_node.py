@@ -439,6 +439,14 @@ class PlannerNode(Node):
     # -- services ------------------------------------------------------------
     def _on_plan(self, request: "PlanTrajectory.Request",
                  response: "PlanTrajectory.Response") -> "PlanTrajectory.Response":
+        # Before this runs, rclpy's C take (rcl_take_request_with_info) has
+        # deserialised the request with the interpreter lock held and no
+        # bytecode: measured 84-87 ms for 1e6 control points (250 ms on a
+        # loaded host) and 226-298 ms for 3e6, then 40-50 ms more for each
+        # 3e6-long float64[] (knots, weights). Beside a streaming run, a
+        # command then went out 258-297 ms late, and the bridge's 250 ms
+        # watchdog tripped in 2 of 6 runs. Nothing in this process can bound
+        # that; a streamer in a process of its own could.
         with self._jobs_ready:
             if self._pending_jobs >= self.config.plan_queue_depth:
                 response.success = False
