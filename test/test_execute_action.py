@@ -392,6 +392,38 @@ def test_halt_mid_run_aborts_the_goal_saying_it_was_halted(bus, ros_node):
     assert result.arc_length < result.path_length
 
 
+def test_a_halt_while_a_goal_is_planned_keeps_it_from_starting(bus, ros_node):
+    # Found in a review: ~/halt while a goal was being planned answered
+    # "nothing to halt", and the arm started moving once the plan was ready.
+    # A 5.3 m path (its plan takes most of a second of CPU) so the halt, sent
+    # once the goal is accepted, comes while it plans; were it to come after
+    # the stream started, the goal would end "halted:", also not moving on.
+    from std_srvs.srv import Trigger
+
+    from ros_testing import warm_up
+    from toas_planner.path.suite import suite_path
+
+    watcher, client = bus
+    halt = ifc.client(ros_node, ifn.HALT)
+    assert not warm_up(ros_node, halt, Trigger.Request()).success
+    goal = ExecutePath.Goal()
+    path = suite_path("long_00")
+    plan_request(path.curve, "toas", limits=path.limits, message=goal)
+    run = GoalRun(ros_node, client, goal)
+    assert run.handle.accepted
+    reply = halt.call_async(Trigger.Request())
+    assert spin_until(ros_node, reply.done, 60), "~/halt not answered"
+    print(f"\n~/halt: {reply.result().message}")
+    status, result = run.wait(judge_drives=False)
+    print(f"goal: {result.message}")
+    assert status == GoalStatus.STATUS_ABORTED, result.message
+    assert (result.message.startswith("not executed: ~/halt was called after")
+            or result.message.startswith("halted: ")), result.message
+    if result.message.startswith("not executed"):
+        assert reply.result().success, reply.result().message
+        assert "no execution asked for before this call starts" in reply.result().message
+
+
 @repeat_if_host_stalled
 def test_speed_override_one_to_03_to_one_holds_the_limits_and_rejects_a_second_goal(
         bus, ros_node):

@@ -241,18 +241,21 @@ class _PlanJob:
     (``on_done`` set) is handed to ``on_done``, and ``run`` is the execution
     it started (or None). ``name`` is what the client calls its message,
     in front of the field an error names (``request.weights[3]``, a goal's
-    ``goal.weights[3]``).
+    ``goal.weights[3]``). ``stops_seen`` is the node's count of ``~/stop``
+    and ``~/halt`` calls when the request came: one after it means its
+    execution must not start.
     """
 
     __slots__ = ("request", "response", "header", "received", "on_done", "run", "done",
-                 "result", "review", "inputs", "name")
+                 "result", "review", "inputs", "name", "stops_seen")
 
     def __init__(self, request: "PlanTrajectory.Request", response: "PlanTrajectory.Response",
                  on_done: "Callable[[_PlanJob], None] | None" = None,
-                 name: str = "request") -> None:
+                 name: str = "request", stops_seen: int | None = None) -> None:
         self.request = request
         self.response = response
         self.name = name
+        self.stops_seen = stops_seen
         self.header: Any = None  # rclpy's request header (untyped in rclpy)
         self.received = time.monotonic()
         self.on_done = on_done
@@ -366,6 +369,13 @@ class PlannerNode(Node):
         self._pending_executes = 0
         # Why no execution may start any more (a signal is shutting the node down).
         self._refusing = ""
+        # ~/stop and ~/halt calls so far, and the last one's name: an
+        # execution asked for before one of them never starts (a halt that
+        # found nothing streaming must not be followed by the arm moving
+        # once a goal or ~/plan being planned meanwhile is ready).
+        self._stop_calls = 0
+        self._last_stop_call = ""
+        self._stop_calls_lock = threading.Lock()
         self._closing = False
         # Every timer, subscription and service callback is guarded: one that
         # raises is logged (throttled) and counted (callback_errors in
@@ -458,7 +468,8 @@ class PlannerNode(Node):
                 refused = False
                 self._pending_jobs += 1
                 self._pending_executes += bool(request.execute)
-                self._deferred[id(response)] = _PlanJob(request, response)
+                self._deferred[id(response)] = _PlanJob(request, response,
+                                                        stops_seen=self._stop_calls)
         if refused:
             # rclpy drops the request after this returns: its Points in chunks
             # first (conversions.release_points), outside the lock.
@@ -612,7 +623,8 @@ class PlannerNode(Node):
         if request.execute:
             started, why, run = self._start_execution(
                 traj, review, inputs["method"], self.joint_limits[inputs["limits"]],
-                inputs["speed_scale"], curve=inputs["curve"])
+                inputs["speed_scale"], curve=inputs["curve"],
+                stops_seen=None if job is None else job.stops_seen)
             if not started:
                 response.success = False
                 response.message = why
@@ -646,7 +658,8 @@ class PlannerNode(Node):
             once planned or refused (:func:`conversions.release_points`),
             the list of a goal it was copied from with it.
         """
-        job = _PlanJob(request, response, on_done=lambda job: job.done.set(), name=name)
+        job = _PlanJob(request, response, on_done=lambda job: job.done.set(), name=name,
+                       stops_seen=self._stop_calls)
         with self._jobs_ready:
             if self._pending_jobs >= self.config.plan_queue_depth:
                 why = (f"busy: queue full ({self._pending_jobs} plan requests waiting, "
@@ -668,7 +681,8 @@ class PlannerNode(Node):
             raise ValueError("job: not a successfully planned job (no result)")
         return self._start_execution(job.result.trajectory, job.review, inputs["method"],
                                      self.joint_limits[inputs["limits"]],
-                                     inputs["speed_scale"], curve=inputs["curve"])
+                                     inputs["speed_scale"], curve=inputs["curve"],
+                                     stops_seen=job.stops_seen)
 
     @property
     def executing(self) -> bool:
@@ -717,16 +731,43 @@ class PlannerNode(Node):
 
     def _on_stop(self, request: "Trigger.Request",
                  response: "Trigger.Response") -> "Trigger.Response":
+        waiting = self._stop_call("~/stop")
         response.success, response.message = self.controlled_stop("~/stop")
+        if not response.success and waiting:
+            response.success, response.message = True, waiting
         return response
 
     def _on_halt(self, request: "Trigger.Request",
                  response: "Trigger.Response") -> "Trigger.Response":
+        waiting = self._stop_call("~/halt")
         running = self.halt("~/halt")
-        response.success = running
+        response.success = running or bool(waiting)
         response.message = ("halted: the stream ended at once (drives fault if moving)"
-                            if running else "nothing to halt")
+                            if running else waiting or "nothing to halt")
         return response
+
+    def _stop_call(self, why: str) -> str:
+        """Count a ``~/stop`` or ``~/halt`` call; say which waiting executions it cancels.
+
+        Every execution asked for before it (a ``~/plan`` with execute, an
+        execute_path goal, queued, being planned or waiting for the
+        drives' feedback) is refused when it would start
+        (:meth:`_start_execution`). Returns '' where none waits.
+        """
+        # Not the execution lock: _start_execution holds it while it waits
+        # for the drives' feedback (seconds), and a stop must answer at once.
+        with self._stop_calls_lock:
+            self._stop_calls += 1
+            self._last_stop_call = why
+        if self._streamer.busy:
+            return ""  # the reply is the running stream's stop or halt
+        with self._jobs_ready:
+            waiting = self._pending_executes
+        waiting += self._execute_server.goals_in_flight
+        if waiting <= 0:
+            return ""
+        return (f"nothing streaming; no execution asked for before this call starts "
+                f"({waiting} goal(s) or ~/plan request(s) in progress)")
 
     def halt(self, why: str) -> bool:
         """End the running stream at once: the emergency path.
@@ -1027,8 +1068,14 @@ class PlannerNode(Node):
 
     def _start_execution(self, traj: Trajectory, review: LatchedRecords, method: str,
                          limits: JointLimits, speed_scale: float = 1.0,
-                         curve: NurbsCurve | None = None) -> tuple[bool, str, StreamRun | None]:
-        """Start streaming ``traj``; return (started, why not, the run dict)."""
+                         curve: NurbsCurve | None = None,
+                         stops_seen: int | None = None) -> tuple[bool, str, StreamRun | None]:
+        """Start streaming ``traj``; return (started, why not, the run dict).
+
+        ``stops_seen``: the count of ``~/stop`` and ``~/halt`` calls when the
+        execution was asked for (:attr:`_PlanJob.stops_seen`); where one came
+        since, nothing starts. None: no such check.
+        """
         with self._execution_lock:
             if self._refusing:
                 return False, f"not started: {self._refusing}", None
@@ -1041,6 +1088,11 @@ class PlannerNode(Node):
             feedback = self.config.require_drive_feedback
             missing = self._wait_feedback(feedback, FEEDBACK_WAIT_S if feedback
                                           else JOINT_STATE_WAIT_S)
+            # After the wait for the feedback (up to FEEDBACK_WAIT_S): a stop or
+            # halt during it counts too.
+            if stops_seen is not None and self._stop_calls != stops_seen:
+                return False, (f"{self._last_stop_call} was called after this execution was "
+                               f"asked for"), None
             if feedback and missing:
                 hint = feedback_hint(missing)
                 return False, (f"{missing}; {hint} (or set require_drive_feedback false "
