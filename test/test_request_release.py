@@ -85,8 +85,11 @@ def _planner(depth=4, pending=0):
         joint_limits={"simulation": None, "experiment": None},
         _jobs_ready=threading.Condition(), _jobs=deque(), _deferred={}, _closing=False,
         _pending_jobs=pending, _pending_executes=0, _refusing="", sent=[],
-        _streamer=SimpleNamespace(busy=False))
+        _streamer=SimpleNamespace(busy=False), errors=[], _stop_calls=0)
     node.get_logger = lambda logger=_Logger(): logger
+    node.callback_guard = SimpleNamespace(record=lambda name, exc: node.errors.append(
+        (name, exc)))
+    node.release_points = lambda message: PlannerNode.release_points(node, message)
     node._answer = lambda *args: PlannerNode._answer(node, *args)
     node._plan = lambda *args: PlannerNode._plan(node, *args)
 
@@ -187,7 +190,8 @@ def test_a_rejected_goal_is_freed_in_chunks_and_an_accepted_one_kept(answer):
             raise ZeroDivisionError("division by zero in _on_goal")
         return answer
 
-    server = SimpleNamespace(_on_goal=on_goal)
+    server = SimpleNamespace(_on_goal=on_goal,
+                             node=SimpleNamespace(release_points=release_points))
     goal = ExecutePath.Goal()
     points = goal.control_points = _points()
     if answer is ZeroDivisionError:
@@ -220,3 +224,41 @@ def test_the_conversion_reads_every_point_once_and_names_a_non_finite_one():
     with pytest.raises(ValueError, match=r"request.control_points\[2\] must be finite, "
                                          r"got \[0.7, nan, 1.0\]"):
         curve_from_request(request, max_control_points=n)
+
+
+@pytest.mark.parametrize("chunk", [0, -5, 2.5])
+def test_a_chunk_that_would_not_free_in_steps_is_refused(chunk):
+    request = _request()
+    with pytest.raises(ValueError, match="chunk must be an int >= 1"):
+        release_points(request, chunk=chunk)
+    assert len(request.control_points) == N_POINTS  # untouched
+
+
+def test_a_failure_to_free_is_counted_and_the_node_goes_on():
+    node = _planner()
+
+    class Unfreeable:
+        @property
+        def control_points(self):
+            raise MemoryError("no memory to free with")
+    node.release_points(Unfreeable())  # does not raise
+    assert [(name, type(exc)) for name, exc in node.errors] == [
+        ("control point release", MemoryError)]
+
+
+def test_an_execute_callback_frees_its_goals_points_whatever_its_end():
+    # A goal with an invalid tolerance ends before it is planned: its Points
+    # stayed with rclpy's goal handle (900 s) and went whole at its expiry.
+    goal = ExecutePath.Goal()
+    points = goal.control_points = _points()
+    released = []
+    node = SimpleNamespace(release_points=lambda message: released.append(
+        release_points(message)), get_logger=lambda: _Logger(),
+        controlled_stop=lambda why: None)
+    server = SimpleNamespace(node=node, _lock=threading.Lock(), _active=None, _in_flight=1,
+                             _run_goal=lambda handle, state, previous: "ended early")
+    server._idle = threading.Condition(server._lock)
+    handle = SimpleNamespace(request=goal)
+    assert ExecutePathServer._execute(server, handle) == "ended early"
+    assert released == [N_POINTS] and server._in_flight == 0
+    assert_freed_in_chunks(points)

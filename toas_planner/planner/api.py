@@ -163,7 +163,10 @@ class PlanRequest:
         long (measured: ``v_max`` 1e-4 m/s on the diamond ran a planning
         worker out of 3000 MB). Checked per piece of a path cut at
         corners (the node checks the whole trajectory's samples after
-        planning too). None: no bound.
+        planning too). A schedule the repairs make longer than this (or,
+        with None, than :data:`~toas_planner.planner.repair.SCHEDULE_MAX_SAMPLES`)
+        fails before it is sampled (status ``infeasible``, naming the
+        segment and its speed). None: no bound on the request, only that one.
     """
 
     curve: Optional[NurbsCurve] = None
@@ -700,7 +703,7 @@ def _plan_one(request: PlanRequest) -> PlanResult:
         trial=trial, v_start=request.v_start, v_end=request.v_end, ts=request.ts,
         seed=int(request.seed), v_max_hard_cap=request.v_max_hard_cap,
         max_repair_iterations=max_repairs, woa_options=request.woa_options,
-        segmentation=request.segmentation)
+        segmentation=request.segmentation, max_samples=request.max_samples)
     scheduler = METHODS[request.method]
     outcome = scheduler.schedule(problem)
     for name, seconds in outcome.stage_times.items():

@@ -82,6 +82,13 @@ MIN_ACCEL_FACTOR = 0.2
 #: whose peak is about 0.5 µm wide.
 SPREAD_POINTS = 65
 
+#: Most samples a schedule may have where the problem sets no bound
+#: (``ScheduleProblem.max_samples`` None): 10,000 s at 5 ms, ten arrays of
+#: (N, 9) float64 about 1.4 GB. Found on hold-out seed 4003's long_02: its
+#: repairs took one 34 mm segment near a joint-path singularity down to
+#: 6.5e-7 m/s, a 52,559 s schedule whose sampling raised MemoryError.
+SCHEDULE_MAX_SAMPLES = 2_000_000
+
 #: Headroom below the joint limits of the braking block that caps the speed
 #: before a path's end (``approach_end``). Measured with TOAS's searches at
 #: the limits (``ToasScheduler.constraint_margin`` 0; the first version's
@@ -124,6 +131,10 @@ class ScheduleProblem:
         against, before the repairs' caps (m/s), at least ``vlc.v_lim``;
         None: the VLC. The boundary requests, the back-off search and the
         boundary lowering keep the VLC.
+    max_samples : int, optional
+        Most samples of ``ts`` a schedule may have: a longer one fails before
+        it is sampled (:func:`schedule_and_repair`); None:
+        :data:`SCHEDULE_MAX_SAMPLES`.
     """
 
     path_length: float
@@ -140,6 +151,7 @@ class ScheduleProblem:
     boundary_scale: float = 1.0
     boundary_caps: Optional[np.ndarray] = None
     search_v_lim: Optional[np.ndarray] = None
+    max_samples: Optional[int] = None
 
 
 @dataclass(frozen=True)
@@ -482,6 +494,12 @@ def schedule_and_repair(problem: ScheduleProblem, plan_factory: "PlanFactory",
                                        timings=timings, v_lim_search=v_search)
             backoff[target] *= BOUNDARY_BACKOFF
             continue
+        too_long, slowest_s = _too_long(problem, schedule)
+        if too_long:
+            # Repairs only lower speeds: no later schedule would be shorter.
+            return ScheduledMotion(False, too_long, schedule, repair_iterations=iteration,
+                                   v_lim_s=vlc.s, v_lim=v_lim, failed_s=slowest_s,
+                                   timings=timings, v_lim_search=v_search)
         t0 = time.perf_counter()
         motion, joints, report = _sampled(problem, schedule)
         timings["output"] += time.perf_counter() - t0
@@ -713,6 +731,25 @@ def sampled_schedule(schedule: Schedule, path_length: float, ts: float, joint_pa
     joints = map_to_joints(joint_path, motion.s, motion.sd, motion.sdd)
     report = verify_samples(joints.q, ts, limits, s=motion.s, qd=joints.qd, qdd=joints.qdd)
     return motion, joints, report
+
+
+def _too_long(problem: ScheduleProblem, schedule: Schedule) -> tuple[str, Optional[float]]:
+    """Why ``schedule`` has too many samples to be sampled, and where; ('', None) if it has not.
+
+    The message names the longest segment (its arc lengths, duration and
+    peak speed); the place is that segment's start (m).
+    """
+    bound = SCHEDULE_MAX_SAMPLES if problem.max_samples is None else problem.max_samples
+    samples = schedule.duration / problem.ts + 1.0
+    if samples <= bound:
+        return "", None
+    k = int(np.argmax([seg.duration for seg in schedule.segments]))
+    seg = schedule.segments[k]
+    b = problem.boundaries_s
+    return (f"the schedule takes {schedule.duration:.6g} s, {samples:.6g} samples of "
+            f"{problem.ts * 1e3:g} ms, more than max_samples = {bound}: segment {k} (s = "
+            f"{b[k]:.4f} .. {b[k + 1]:.4f} m) takes {seg.duration:.6g} s at up to "
+            f"{float(seg.profile.v_peak):.3g} m/s"), float(b[k])
 
 
 def _sampled(problem: ScheduleProblem, schedule: Schedule

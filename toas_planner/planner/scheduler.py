@@ -118,6 +118,9 @@ class SchedulingProblem:
         Bound of the repair loop of feasible-by-construction methods.
     woa_options : AsymmetricOptions, optional
     segmentation : SegmentationOptions, optional
+    max_samples : int, optional
+        Most samples of ``ts`` a schedule may have before it is sampled
+        (:attr:`~toas_planner.planner.repair.ScheduleProblem.max_samples`).
     """
 
     path_length: float
@@ -134,6 +137,7 @@ class SchedulingProblem:
     max_repair_iterations: int
     woa_options: Optional[AsymmetricOptions] = None
     segmentation: Optional[SegmentationOptions] = None
+    max_samples: Optional[int] = None
 
 
 @dataclass(frozen=True)
@@ -348,7 +352,7 @@ class SegmentScheduler(Scheduler):
             problem.path_length, boundaries, self.scheduled_vlc(problem),
             problem.joint_path, problem.limits, problem.v_start, problem.v_end, ee.a_max,
             ee.j_max, problem.ts, boundary_scale=self.boundary_scale, boundary_caps=caps,
-            search_v_lim=self.search_speed_limit(problem))
+            search_v_lim=self.search_speed_limit(problem), max_samples=problem.max_samples)
         outcome = schedule_and_repair(sched_problem, factory,
                                       problem.max_repair_iterations if strict else 0,
                                       require_feasible=strict,

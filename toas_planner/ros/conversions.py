@@ -65,7 +65,15 @@ def release_points(message: Any, chunk: int = RELEASE_CHUNK) -> int:
     -------
     int
         The number of control points the message had.
+
+    Raises
+    ------
+    ValueError
+        If ``chunk`` < 1 (0 would free the whole list in one step, a
+        negative one never end).
     """
+    if not (isinstance(chunk, int) and chunk >= 1):
+        raise ValueError(f"chunk must be an int >= 1, got {chunk!r}")
     points = message.control_points
     message.control_points = []
     n_points = len(points)

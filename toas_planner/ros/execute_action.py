@@ -29,7 +29,6 @@ from rclpy.callback_groups import CallbackGroup
 
 from toas_planner import interface_names as ifn
 from toas_planner.planner.progress import PathProgress
-from toas_planner.ros import conversions
 from toas_planner.ros import interfaces as ifc
 
 if TYPE_CHECKING:  # the node imports this module
@@ -148,9 +147,10 @@ class ExecutePathServer:
         finally:
             if response is not GoalResponse.ACCEPT:  # rejected, or _on_goal raised
                 # rclpy drops a rejected goal when this returns: its Points in
-                # chunks first (conversions.release_points). An accepted goal's
-                # go once planned, with its plan request's (PlannerNode.queue_plan).
-                conversions.release_points(goal_request)
+                # chunks first (PlannerNode.release_points). An accepted goal's
+                # go once planned, with its plan request's (the two share the
+                # list), or when its execute callback returns (_execute).
+                self.node.release_points(goal_request)
 
     def _on_cancel(self, goal_handle: ServerGoalHandle) -> CancelResponse:
         return CancelResponse.ACCEPT
@@ -170,6 +170,10 @@ class ExecutePathServer:
             return self._finish(goal_handle, self.action.Result.STATUS_ABORTED,
                                 f"internal error: {type(exc).__name__}: {exc}")
         finally:
+            # rclpy keeps the goal (its result_timeout, 900 s) and would drop
+            # its Points whole then, beside whatever streams: in chunks now,
+            # whether it was planned or ended before (an invalid tolerance).
+            self.node.release_points(goal_handle.request)
             state.finished.set()
             with self._lock:
                 self._in_flight -= 1

@@ -449,14 +449,17 @@ class PlannerNode(Node):
     # -- services ------------------------------------------------------------
     def _on_plan(self, request: "PlanTrajectory.Request",
                  response: "PlanTrajectory.Response") -> "PlanTrajectory.Response":
-        # Before this runs, rclpy's C take (rcl_take_request_with_info) has
-        # deserialised the request with the interpreter lock held and no
-        # bytecode: measured 84-87 ms for 1e6 control points (250 ms on a
-        # loaded host) and 226-298 ms for 3e6, then 40-50 ms more for each
-        # 3e6-long float64[] (knots, weights). Beside a streaming run, a
+        # Before this runs, rclpy's take has deserialised the request: the
+        # middleware's CDR into C structs (rcl_take_request_with_info) with
+        # the interpreter lock held and no bytecode, then the C structs into
+        # Python Points (which runs Point.__init__, so the lock changes
+        # hands). Measured, the take: 84-87 ms for 1e6 control points (250 ms
+        # on a loaded host) and 226-298 ms for 3e6, then 40-50 ms more for
+        # each 3e6-long float64[] (knots, weights). Beside a streaming run, a
         # command then went out 258-297 ms late, and the bridge's 250 ms
-        # watchdog tripped in 2 of 6 runs. Nothing in this process can bound
-        # that; a streamer in a process of its own could.
+        # watchdog tripped in 2 of 6 runs. Nothing in this node bounds that
+        # (a middleware limit on the request's size might; a streamer in a
+        # process of its own would not be held by it).
         with self._jobs_ready:
             if self._pending_jobs >= self.config.plan_queue_depth:
                 response.success = False
@@ -473,7 +476,7 @@ class PlannerNode(Node):
         if refused:
             # rclpy drops the request after this returns: its Points in chunks
             # first (conversions.release_points), outside the lock.
-            conversions.release_points(request)
+            self.release_points(request)
         return response
 
     def _on_plan_response_ready(self, response: "PlanTrajectory.Response", header: Any) -> None:
@@ -510,10 +513,12 @@ class PlannerNode(Node):
                     self._send_response(job.response, job.header)
             except Exception as exc:  # noqa: BLE001 - the client or context may be gone
                 self.get_logger().warning(f"plan reply not sent: {type(exc).__name__}: {exc}")
-            # The plan has the curve as arrays (job.inputs): free the request's
-            # Points now, in chunks, rather than all at once with the interpreter
-            # lock held wherever its last reference goes (here at the next job).
-            conversions.release_points(job.request)
+            # Nothing reads the request after its reply (a plan keeps the curve
+            # as arrays): free its Points now, in chunks, rather than all at
+            # once with the interpreter lock held wherever its last reference
+            # goes (a ~/plan's at the next job; a goal's in rclpy, when its
+            # result expires).
+            self.release_points(job.request)
 
     def _answer(self, request: "PlanTrajectory.Request", response: "PlanTrajectory.Response",
                 job: _PlanJob | None = None) -> None:
@@ -670,7 +675,7 @@ class PlannerNode(Node):
                 self._jobs.append(job)
                 self._jobs_ready.notify()
         if why:
-            conversions.release_points(request)
+            self.release_points(request)
             return why
         return job
 
@@ -745,6 +750,17 @@ class PlannerNode(Node):
         response.message = ("halted: the stream ended at once (drives fault if moving)"
                             if running else waiting or "nothing to halt")
         return response
+
+    def release_points(self, message: Any) -> None:
+        """Free a request's or goal's Points in chunks (:func:`conversions.release_points`).
+
+        Never raises: a failure to free is logged and counted in
+        ``/diagnostics``; the planning thread and the replies go on.
+        """
+        try:
+            conversions.release_points(message)
+        except Exception as exc:  # noqa: BLE001 - freeing must not end the thread
+            self.callback_guard.record("control point release", exc)
 
     def _stop_call(self, why: str) -> str:
         """Count a ``~/stop`` or ``~/halt`` call; say which waiting executions it cancels.
