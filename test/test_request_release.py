@@ -90,6 +90,7 @@ def _planner(depth=4, pending=0):
     node.callback_guard = SimpleNamespace(record=lambda name, exc: node.errors.append(
         (name, exc)))
     node.release_points = lambda message: PlannerNode.release_points(node, message)
+    node._queue_full = lambda: PlannerNode._queue_full(node)
     node._answer = lambda *args: PlannerNode._answer(node, *args)
     node._plan = lambda *args: PlannerNode._plan(node, *args)
 

@@ -461,23 +461,28 @@ class PlannerNode(Node):
         # (a middleware limit on the request's size might; a streamer in a
         # process of its own would not be held by it).
         with self._jobs_ready:
-            if self._pending_jobs >= self.config.plan_queue_depth:
-                response.success = False
-                response.message = (f"busy: queue full ({self._pending_jobs} plan requests "
-                                    f"waiting, plan_queue_depth = "
-                                    f"{self.config.plan_queue_depth}); try again later")
-                refused = True
-            else:
-                refused = False
+            why = self._queue_full()
+            if not why:
                 self._pending_jobs += 1
                 self._pending_executes += bool(request.execute)
                 self._deferred[id(response)] = _PlanJob(request, response,
                                                         stops_seen=self._stop_calls)
-        if refused:
+        if why:
+            response.success, response.message = False, why
             # rclpy drops the request after this returns: its Points in chunks
             # first (conversions.release_points), outside the lock.
             self.release_points(request)
         return response
+
+    def _queue_full(self) -> str:
+        """Why no plan request may be queued now (``busy: queue full ...``), or ''.
+
+        Called with ``_jobs_ready`` held.
+        """
+        if self._pending_jobs < self.config.plan_queue_depth:
+            return ""
+        return (f"busy: queue full ({self._pending_jobs} plan requests waiting, "
+                f"plan_queue_depth = {self.config.plan_queue_depth}); try again later")
 
     def _on_plan_response_ready(self, response: "PlanTrajectory.Response", header: Any) -> None:
         """Queue a deferred request now that its header is known; send others."""
@@ -666,11 +671,8 @@ class PlannerNode(Node):
         job = _PlanJob(request, response, on_done=lambda job: job.done.set(), name=name,
                        stops_seen=self._stop_calls)
         with self._jobs_ready:
-            if self._pending_jobs >= self.config.plan_queue_depth:
-                why = (f"busy: queue full ({self._pending_jobs} plan requests waiting, "
-                       f"plan_queue_depth = {self.config.plan_queue_depth}); try again later")
-            else:
-                why = ""
+            why = self._queue_full()
+            if not why:
                 self._pending_jobs += 1
                 self._jobs.append(job)
                 self._jobs_ready.notify()
